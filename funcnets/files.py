@@ -1,0 +1,428 @@
+"""Files funcnets writes and reads: atomic writes and point-cloud readers.
+
+Writing
+-------
+Every file funcnets saves (networks, fitted models, surfaces, tables,
+pictures) goes through :func:`atomic_write` or :func:`atomic_open`.  The data
+go to a temporary file in the target's directory, which is flushed and
+``fsync``-ed and then moved over the target with :func:`os.replace` (an atomic
+rename on POSIX and Windows).  So a run that is interrupted, by an exception,
+Ctrl-C or a ``kill -9``, leaves either the previous file or the new one, never
+a truncated mix; on an exception the temporary file is removed.
+
+>>> import os, tempfile
+>>> folder = tempfile.mkdtemp()
+>>> path = os.path.join(folder, "net.json")
+>>> atomic_write(path, '{"name": "demo"}')
+>>> open(path, encoding="utf-8").read()
+'{"name": "demo"}'
+>>> try:
+...     with atomic_open(path) as handle:
+...         _ = handle.write("half a fi")
+...         raise RuntimeError("interrupted")
+... except RuntimeError:
+...     pass
+>>> open(path, encoding="utf-8").read()          # the previous file is intact
+'{"name": "demo"}'
+>>> sorted(os.listdir(folder))                   # and no temporary file is left
+['net.json']
+
+Reading
+-------
+:func:`read_points` reads a cloud of points into an ``(n, d)`` float array
+from delimited text (``.csv``, ``.txt``), from ``.xyz`` files and from NumPy
+``.npy`` files.  Malformed files raise :class:`~funcnets.errors.FileFormatError`
+naming the file and the line:
+
+>>> path = os.path.join(folder, "points.csv")
+>>> atomic_write(path, "x,y,z\\n0,0,1\\n1,0,2\\n0,1,abc\\n")
+>>> try:
+...     read_points(path)
+... except FileFormatError as err:
+...     print(str(err).replace(folder + os.sep, ""))
+points.csv, line 4: 'abc' is not a number. Fix or remove the line.
+"""
+
+import contextlib
+import math
+import os
+import re
+import tempfile
+
+import numpy as np
+
+from ._validation import check_choice
+from .errors import DataError, FileFormatError, ParameterError
+
+__all__ = ["atomic_write", "atomic_open", "read_points", "POINT_FORMATS"]
+
+#: The permission bits a newly created file gets, as ``open()`` would give it.
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+_NEW_FILE_MODE = 0o666 & ~_UMASK
+
+_NPY_MAGIC = b"\x93NUMPY"
+
+
+def atomic_write(path, data):
+    """Write ``data`` to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to create or replace.  Its directory must exist.  When
+        ``path`` is a symbolic link, the file it points to is replaced.
+    data : str or bytes
+        A ``str`` is written as UTF-8 text, exactly (no newline translation);
+        ``bytes`` (or ``bytearray``, ``memoryview``) are written as they are.
+
+    Raises
+    ------
+    ParameterError
+        If ``data`` is neither text nor bytes.
+    OSError
+        If the directory does not exist or is not writable; the target is
+        then untouched.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "table.txt")
+    >>> atomic_write(path, "x y\\n1 2\\n")
+    >>> atomic_write(path, b"\\x00\\x01")
+    >>> open(path, "rb").read()
+    b'\\x00\\x01'
+    """
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    elif not isinstance(data, (bytes, bytearray, memoryview)):
+        raise ParameterError(
+            "The 'data' parameter of atomic_write must be a str or bytes. "
+            f"Got {type(data).__name__} instead."
+        )
+    with atomic_open(path, "wb") as handle:
+        handle.write(data)
+
+
+@contextlib.contextmanager
+def atomic_open(path, mode="w", encoding="utf-8"):
+    """Open a temporary file that replaces ``path`` when the block ends cleanly.
+
+    Use it for writers that stream into a file object, such as
+    ``figure.savefig(handle)`` or ``numpy.save(handle, array)``.  When the
+    ``with`` block raises (any exception, ``KeyboardInterrupt`` included), the
+    temporary file is removed and ``path`` keeps its previous content.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to create or replace.
+    mode : {"w", "wt", "wb"}
+        Text (UTF-8 by default) or binary.
+    encoding : str
+        The text encoding (ignored in binary mode).
+
+    Examples
+    --------
+    >>> import os, tempfile, numpy as np
+    >>> path = os.path.join(tempfile.mkdtemp(), "points.npy")
+    >>> with atomic_open(path, "wb") as handle:
+    ...     np.save(handle, np.zeros((2, 3)))
+    >>> np.load(path).shape
+    (2, 3)
+    """
+    check_choice(mode, "mode", "atomic_open", ("w", "wt", "wb"))
+    target = os.path.realpath(os.fspath(path))
+    directory = os.path.dirname(target)
+    fd, temporary = tempfile.mkstemp(
+        prefix="." + os.path.basename(target) + ".", suffix=".tmp", dir=directory
+    )
+    try:
+        _set_mode(fd, target)
+        if mode == "wb":
+            handle = os.fdopen(fd, "wb")
+        else:
+            handle = os.fdopen(fd, "w", encoding=encoding, newline="")
+        with handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(temporary)
+        raise
+    _fsync_directory(directory)
+
+
+def _set_mode(fd, target):
+    """Give the temporary file the target's permissions (or a new file's)."""
+    if not hasattr(os, "fchmod"):
+        return
+    try:
+        mode = os.stat(target).st_mode & 0o7777
+    except FileNotFoundError:
+        mode = _NEW_FILE_MODE
+    os.fchmod(fd, mode)
+
+
+def _fsync_directory(directory):
+    """Make the rename durable (POSIX); a no-op where directories cannot be opened."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+# ---------------------------------------------------------------- reading
+
+#: Commas or semicolons (with any spaces around them), or runs of whitespace.
+_SEPARATOR = re.compile(r"\s*[,;]\s*|\s+")
+_SHOWN = 60
+
+
+def read_points(path, dim=None):
+    """Read a cloud of points from a file into an ``(n, d)`` float array.
+
+    Formats, chosen by the extension (see :data:`POINT_FORMATS`):
+
+    ``.csv``, ``.txt``
+        One point a line, the coordinates separated by commas, semicolons or
+        whitespace.  A first line of column names (``x,y,z``) is skipped;
+        ``#`` starts a comment; blank lines are ignored; numbers may be
+        quoted (``"1.5"``).
+    ``.xyz``
+        Whitespace-separated columns.  As in the XYZ format, the first line
+        may hold the number of points; the line after it is then a free-text
+        title unless it holds only numbers.  The count is checked.
+    ``.npy``
+        A 2-D numeric NumPy array saved with :func:`numpy.save` (no pickles).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to read.
+    dim : int, optional
+        The number of columns the caller needs (3 for x y z).  ``None``
+        accepts any number of columns.
+
+    Returns
+    -------
+    ndarray of shape (n, d), dtype float64
+
+    Raises
+    ------
+    FileFormatError
+        If the file cannot be read, has no points, has a row with another
+        number of columns than the others, a token that is not a number, or a
+        NaN or infinite value (the message names the file and the line).
+    DataError
+        If the array has the wrong shape: not 2-D in a ``.npy`` file, or not
+        ``dim`` columns.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "cloud.xyz")
+    >>> atomic_write(path, "2\\nscanned part\\n0 0 1\\n1 0.5 2\\n")
+    >>> read_points(path, dim=3)
+    array([[0. , 0. , 1. ],
+           [1. , 0.5, 2. ]])
+    """
+    name = os.fspath(path)
+    extension = os.path.splitext(name)[1].lower()
+    reader = POINT_FORMATS.get(extension)
+    if reader is None:
+        known = ", ".join(sorted(POINT_FORMATS))
+        raise FileFormatError(
+            f"Cannot read points from {name}: unknown extension {extension or '(none)'!r}. "
+            f"Use one of {known}."
+        )
+    try:
+        with open(name, "rb") as handle:
+            content = handle.read()
+    except OSError as err:
+        raise FileFormatError(f"Cannot read points from {name}: {err.strerror}.") from err
+    points = reader(content, name)
+    if dim is not None and points.shape[1] != dim:
+        raise DataError(
+            f"{name} has {points.shape[1]} columns per point; {dim} are needed. "
+            f"Got points of shape {points.shape}."
+        )
+    return points
+
+
+def _read_delimited(content, name):
+    """Parse ``.csv`` / ``.txt`` content: any of , ; or whitespace, optional header."""
+    rows = _data_lines(_decode(content, name))
+    if rows and _is_header(rows[0][1]):
+        rows = rows[1:]
+    return _to_array(rows, name)
+
+
+def _read_xyz(content, name):
+    """Parse ``.xyz`` content: whitespace columns, optional count and title lines."""
+    lines = _decode(content, name).splitlines()
+    count = None
+    start = 0
+    tokens = lines[0].split() if lines else []
+    if len(tokens) == 1 and re.fullmatch(r"\d+", tokens[0]):
+        count = int(tokens[0])
+        start = 1
+        title = lines[1].split() if len(lines) > 1 else []
+        if title and not all(_is_number(field) for field in title):
+            start = 2
+    rows = []
+    for number, line in enumerate(lines[start:], start=start + 1):
+        fields = line.split("#", 1)[0].split()
+        if fields:
+            rows.append((number, fields, line))
+    points = _to_array(rows, name)
+    if count is not None and count != len(points):
+        raise FileFormatError(
+            f"{name}, line 1: the file declares {count} points but holds {len(points)}. "
+            "The file may be truncated; fix the count or the data."
+        )
+    return points
+
+
+def _read_npy(content, name):
+    """Load a ``.npy`` array without pickles and check it is 2-D, numeric and finite."""
+    import io
+
+    if not content.startswith(_NPY_MAGIC):
+        raise FileFormatError(f"{name} is not a NumPy .npy file (no .npy header).")
+    try:
+        array = np.load(io.BytesIO(content), allow_pickle=False)
+    except (ValueError, EOFError, OSError) as err:
+        raise FileFormatError(
+            f"{name} is not a readable .npy file ({err}). It may be truncated."
+        ) from err
+    if not (np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.floating)):
+        raise DataError(f"{name} holds an array of dtype {array.dtype}; real numbers are needed.")
+    if array.ndim != 2:
+        raise DataError(
+            f"{name} holds an array of shape {array.shape}; points must be 2-D, (n, d)."
+        )
+    if array.shape[0] == 0 or array.shape[1] == 0:
+        raise FileFormatError(f"{name} holds no points (shape {array.shape}).")
+    array = array.astype(np.float64)
+    bad = np.argwhere(~np.isfinite(array))
+    if len(bad):
+        row, column = bad[0]
+        raise FileFormatError(
+            f"{name}, row {row}: column {column} is {array[row, column]}; "
+            "all coordinates must be finite."
+        )
+    return array
+
+
+#: The point-file readers, by extension: ``reader(content_bytes, name) -> ndarray``.
+POINT_FORMATS = {
+    ".csv": _read_delimited,
+    ".txt": _read_delimited,
+    ".xyz": _read_xyz,
+    ".npy": _read_npy,
+}
+
+
+def _decode(content, name):
+    """Decode UTF-8 text (with or without BOM), refusing binary files."""
+    if content.startswith(_NPY_MAGIC):
+        raise FileFormatError(f"{name} is a NumPy .npy file; give it the .npy extension.")
+    try:
+        text = content.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        line = content.count(b"\n", 0, err.start) + 1
+        raise FileFormatError(
+            f"{name}, line {line}: the file is not UTF-8 text (a binary file?)."
+        ) from err
+    if "\x00" in text:
+        line = text.count("\n", 0, text.index("\x00")) + 1
+        raise FileFormatError(f"{name}, line {line}: NUL byte; the file is not text.")
+    return text
+
+
+def _data_lines(text):
+    """Return ``[(line_number, fields, line)]`` for the non-blank, non-comment lines."""
+    rows = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        body = line.split("#", 1)[0].strip()
+        if body:
+            fields = [_unquote(field) for field in _SEPARATOR.split(body)]
+            rows.append((number, fields, line))
+    return rows
+
+
+def _unquote(field):
+    """Strip one pair of matching quotes, as spreadsheets write them."""
+    if len(field) >= 2 and field[0] == field[-1] and field[0] in "\"'":
+        return field[1:-1].strip()
+    return field
+
+
+def _is_number(token):
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def _is_header(fields):
+    """A header is a line where no field is a number."""
+    return not any(_is_number(field) for field in fields)
+
+
+def _to_array(rows, name):
+    """Convert parsed rows to an array, checking columns, numbers and finiteness."""
+    if not rows:
+        raise FileFormatError(
+            f"{name} holds no points. Write one point a line, the coordinates "
+            "separated by commas, semicolons or whitespace."
+        )
+    width = len(rows[0][1])
+    reference = rows[0][0]
+    values = []
+    for number, fields, line in rows:
+        if len(fields) != width:
+            raise FileFormatError(
+                f"{name}, line {number}: expected {width} columns (as on line {reference}), "
+                f"got {len(fields)}: {_shown(line)!r}. Fix or remove the line."
+            )
+        row = []
+        for field in fields:
+            if field == "":
+                raise FileFormatError(
+                    f"{name}, line {number}: empty field in {_shown(line)!r}. "
+                    "Fix or remove the line."
+                )
+            try:
+                value = float(field)
+            except ValueError:
+                raise FileFormatError(
+                    f"{name}, line {number}: {_shown(field)!r} is not a number. "
+                    "Fix or remove the line."
+                ) from None
+            if not math.isfinite(value):
+                raise FileFormatError(
+                    f"{name}, line {number}: {field!r} is not finite; "
+                    "all coordinates must be finite numbers."
+                )
+            row.append(value)
+        values.append(row)
+    return np.array(values, dtype=np.float64).reshape(len(values), width)
+
+
+def _shown(text):
+    """Shorten a line for a message."""
+    text = text.strip()
+    return text if len(text) <= _SHOWN else text[: _SHOWN - 3] + "..."
