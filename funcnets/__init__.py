@@ -1,0 +1,62 @@
+"""funcnets: functional networks (Castillo) as a usable engine.
+
+The pipeline, one subpackage a stage::
+
+    Network (funcnets.network) -> equations -> simplify (funcnets.simplify)
+      -> learn (funcnets.bases, funcnets.learn) -> FittedNetwork -> use / export
+    funcnets.surface: B-spline surface reconstruction (Iglesias et al. 2004)
+
+Examples
+--------
+>>> import funcnets as fn
+>>> net = fn.models.associative()
+>>> net.equations()
+[Eq(F(F(x, y), w), F(x, F(y, w)))]
+"""
+
+from . import models
+from .draw import draw
+from .errors import (
+    BasisError,
+    DataError,
+    FileFormatError,
+    FitError,
+    FuncNetError,
+    FuncNetWarning,
+    NetworkStructureError,
+    NotFittedError,
+    NotMonotoneError,
+    ParameterError,
+    SimplificationError,
+    SingularSystemError,
+    UnusedInputWarning,
+    VerificationError,
+)
+from .network import PRODUCT, SUM, Evaluation, NeuralFunction, Network, Unit
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Network",
+    "NeuralFunction",
+    "Unit",
+    "Evaluation",
+    "SUM",
+    "PRODUCT",
+    "draw",
+    "models",
+    "FuncNetError",
+    "NetworkStructureError",
+    "SimplificationError",
+    "VerificationError",
+    "DataError",
+    "ParameterError",
+    "BasisError",
+    "FitError",
+    "SingularSystemError",
+    "NotFittedError",
+    "NotMonotoneError",
+    "FileFormatError",
+    "FuncNetWarning",
+    "UnusedInputWarning",
+]

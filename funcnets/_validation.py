@@ -1,0 +1,46 @@
+"""Small helpers that validate parameters with messages in one format."""
+
+import numbers
+
+from .errors import ParameterError
+
+__all__ = ["check_int", "check_choice"]
+
+
+def check_int(value, name, owner, minimum=None, maximum=None):
+    """Return ``value`` as an int, or raise ParameterError in the standard format.
+
+    >>> check_int(3, "degree", "BSpline", minimum=0)
+    3
+    >>> check_int(-1, "degree", "BSpline", minimum=0)
+    Traceback (most recent call last):
+    ...
+    funcnets.errors.ParameterError: The 'degree' parameter of BSpline must be an int >= 0. Got -1 instead.
+    """
+    bound = ""
+    if minimum is not None and maximum is not None:
+        bound = f" in [{minimum}, {maximum}]"
+    elif minimum is not None:
+        bound = f" >= {minimum}"
+    elif maximum is not None:
+        bound = f" <= {maximum}"
+    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    if ok and minimum is not None and value < minimum:
+        ok = False
+    if ok and maximum is not None and value > maximum:
+        ok = False
+    if not ok:
+        raise ParameterError(
+            f"The '{name}' parameter of {owner} must be an int{bound}. Got {value!r} instead."
+        )
+    return int(value)
+
+
+def check_choice(value, name, owner, choices):
+    """Return ``value`` if it is one of ``choices``, else raise ParameterError."""
+    if value not in choices:
+        listed = ", ".join(repr(c) for c in choices)
+        raise ParameterError(
+            f"The '{name}' parameter of {owner} must be one of {listed}. Got {value!r} instead."
+        )
+    return value

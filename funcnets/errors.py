@@ -1,0 +1,94 @@
+"""The exceptions and warnings funcnets raises.
+
+Every error funcnets raises on purpose is a :class:`FuncNetError`; the
+subclasses say which stage refused the input.  Messages name the offending
+unit, function, file or parameter and say how to fix it.
+
+Examples
+--------
+>>> import funcnets as fn
+>>> net = fn.Network("demo")
+>>> x = net.input("x")
+>>> try:
+...     net.input("x")
+... except fn.NetworkStructureError as err:
+...     print(err)
+The network 'demo' already has a unit named 'x'. Choose another name.
+"""
+
+__all__ = [
+    "FuncNetError",
+    "NetworkStructureError",
+    "SimplificationError",
+    "VerificationError",
+    "DataError",
+    "ParameterError",
+    "BasisError",
+    "FitError",
+    "SingularSystemError",
+    "NotFittedError",
+    "NotMonotoneError",
+    "FileFormatError",
+    "FuncNetWarning",
+    "UnusedInputWarning",
+]
+
+
+class FuncNetError(Exception):
+    """Base class of every error funcnets raises on purpose."""
+
+
+class NetworkStructureError(FuncNetError, ValueError):
+    """A network is malformed: a cycle, a dangling link, a wrong arity, a duplicate name."""
+
+
+class SimplificationError(FuncNetError):
+    """A theorem could not be applied to a network that it matched."""
+
+
+class VerificationError(FuncNetError):
+    """A simplification failed its symbolic or numeric check."""
+
+
+class DataError(FuncNetError, ValueError):
+    """Data are missing, non-finite, wrongly shaped or too few for the model."""
+
+
+class ParameterError(FuncNetError, ValueError):
+    """A parameter is out of range or of the wrong type.
+
+    Messages follow one format: "The 'degree' parameter of BSpline must be an
+    int >= 0. Got -1 instead."
+    """
+
+
+class BasisError(FuncNetError, ValueError):
+    """A basis family cannot represent the data: knot spans without data, bad knots."""
+
+
+class FitError(FuncNetError):
+    """Learning failed."""
+
+
+class SingularSystemError(FitError):
+    """The learning system is singular or too ill-conditioned to trust."""
+
+
+class NotFittedError(FuncNetError, AttributeError):
+    """A model was used for prediction before it was fitted."""
+
+
+class NotMonotoneError(FitError, ValueError):
+    """A learned function must be inverted but is not monotone on the requested range."""
+
+
+class FileFormatError(FuncNetError, ValueError):
+    """A file (JSON, CSV, XYZ, NPY) is malformed, truncated or of another kind."""
+
+
+class FuncNetWarning(UserWarning):
+    """Base class of funcnets' warnings."""
+
+
+class UnusedInputWarning(FuncNetWarning):
+    """A network input feeds no neuron."""

@@ -1,0 +1,19 @@
+"""Stage 1: the functional network as a graph, its equations, evaluation and files."""
+
+from .evaluate import Evaluation, evaluate
+from .functions import PRODUCT, SUM, InverseFunction, NeuralFunction, Operator, inverse_name
+from .graph import Network, Neuron, Unit
+
+__all__ = [
+    "Network",
+    "Unit",
+    "Neuron",
+    "NeuralFunction",
+    "InverseFunction",
+    "Operator",
+    "SUM",
+    "PRODUCT",
+    "inverse_name",
+    "Evaluation",
+    "evaluate",
+]

@@ -1,0 +1,245 @@
+"""Neural functions: the functions that neurons of a functional network carry.
+
+A neural function is *unknown* (to be learned), *given* (its concrete form is
+supplied later, for example a basis function chosen at learning time, like the
+families f_i and f*_j of Iglesias et al. 2004), or *concrete* (a sympy
+``Lambda``).  The two built-in n-ary operators :data:`SUM` and :data:`PRODUCT`
+are neural functions too.
+
+Examples
+--------
+>>> import sympy
+>>> import funcnets as fn
+>>> net = fn.Network("demo")
+>>> F = net.function("F", arity=2)
+>>> F.is_unknown, F.arity
+(True, 2)
+>>> t = sympy.Symbol("t")
+>>> g = net.function("g", known=sympy.Lambda(t, t**2))
+>>> g.is_concrete
+True
+>>> g.inverse.name
+'g^-1'
+"""
+
+from dataclasses import dataclass, field
+
+import sympy
+
+from ..errors import NetworkStructureError
+
+__all__ = ["NeuralFunction", "InverseFunction", "Operator", "SUM", "PRODUCT", "inverse_name"]
+
+
+def inverse_name(name):
+    """The name under which the inverse of the function ``name`` is known.
+
+    >>> inverse_name("f")
+    'f^-1'
+    """
+    return f"{name}^-1"
+
+
+def _as_lambda(name, arity, known):
+    """Turn a concrete ``known`` (sympy Lambda or expression) into a Lambda of ``arity``."""
+    if isinstance(known, sympy.Lambda):
+        lam = known
+    elif isinstance(known, sympy.Basic):
+        free = sorted(known.free_symbols, key=lambda s: s.name)
+        if len(free) != arity:
+            raise NetworkStructureError(
+                f"The concrete form of function '{name}' has free symbols "
+                f"{[s.name for s in free]} but arity {arity}. Pass a sympy.Lambda to say "
+                f"which symbol is which argument, e.g. sympy.Lambda((x, y), x*y)."
+            )
+        lam = sympy.Lambda(tuple(free), known)
+    else:
+        raise NetworkStructureError(
+            f"The 'known' parameter of function '{name}' must be None (unknown), True (given "
+            f"later) or a sympy expression / Lambda. Got {known!r} instead."
+        )
+    n_args = len(lam.variables)
+    if n_args != arity:
+        raise NetworkStructureError(
+            f"The concrete form of function '{name}' takes {n_args} argument(s) but the "
+            f"function was declared with arity {arity}. Make them agree."
+        )
+    return lam
+
+
+@dataclass(frozen=True, eq=False)
+class NeuralFunction:
+    """A neural function of a functional network.
+
+    Do not build these directly; use :meth:`Network.function` or
+    :meth:`Network.functions`, which register the function with its network.
+
+    Parameters
+    ----------
+    name : str
+        The function's name, used in equations (``sympy.Function(name)``).
+    arity : int
+        Number of arguments.
+    known : None, True or sympy.Lambda
+        ``None``: unknown, to be learned.  ``True``: given, concrete form
+        supplied later.  A Lambda: concrete.
+    family, index : str or None, int or None
+        For members of a family made with :meth:`Network.functions`.
+    """
+
+    name: str
+    arity: int
+    known: object = None
+    family: str | None = None
+    index: int | None = None
+    network: object = field(default=None, repr=False, compare=False)
+
+    @property
+    def is_unknown(self):
+        """True when the function is to be learned."""
+        return self.known is None
+
+    @property
+    def is_given(self):
+        """True when the function is given but its form is supplied later."""
+        return self.known is True
+
+    @property
+    def is_concrete(self):
+        """True when the function has a concrete sympy form."""
+        return isinstance(self.known, sympy.Lambda)
+
+    @property
+    def is_operator(self):
+        """False: only :data:`SUM` and :data:`PRODUCT` are operators."""
+        return False
+
+    @property
+    def is_inverse(self):
+        return False
+
+    @property
+    def inverse(self):
+        """The inverse of this (arity-1) function, usable as a neuron's function."""
+        if self.arity != 1:
+            raise NetworkStructureError(
+                f"Function '{self.name}' has arity {self.arity}; only functions of one "
+                f"argument have an inverse usable in a neuron."
+            )
+        return InverseFunction(self)
+
+    def sympy(self):
+        """The sympy ``Function`` class named as this function."""
+        return sympy.Function(self.name)
+
+    def apply(self, *args):
+        """The sympy expression of this function applied to ``args``.
+
+        Concrete functions are substituted; the others stay applied
+        ``sympy.Function`` objects.
+        """
+        if self.is_concrete:
+            return self.known(*args)
+        return self.sympy()(*args)
+
+    def __repr__(self):
+        kind = "unknown" if self.is_unknown else "given" if self.is_given else f"= {self.known}"
+        return f"<NeuralFunction {self.name}/{self.arity} {kind}>"
+
+
+@dataclass(frozen=True, eq=False)
+class InverseFunction:
+    """The inverse f^-1 of a one-argument neural function f."""
+
+    function: NeuralFunction
+
+    @property
+    def name(self):
+        return inverse_name(self.function.name)
+
+    arity = 1
+    family = None
+    index = None
+
+    @property
+    def network(self):
+        return self.function.network
+
+    @property
+    def known(self):
+        return self.function.known
+
+    @property
+    def is_unknown(self):
+        return self.function.is_unknown
+
+    @property
+    def is_given(self):
+        return self.function.is_given
+
+    @property
+    def is_concrete(self):
+        return False
+
+    @property
+    def is_operator(self):
+        return False
+
+    @property
+    def is_inverse(self):
+        return True
+
+    @property
+    def inverse(self):
+        return self.function
+
+    def sympy(self):
+        return sympy.Function(self.name)
+
+    def apply(self, arg):
+        return self.sympy()(arg)
+
+    def __eq__(self, other):
+        return isinstance(other, InverseFunction) and other.function is self.function
+
+    def __hash__(self):
+        return hash(("inverse", id(self.function)))
+
+    def __repr__(self):
+        return f"<InverseFunction {self.name}>"
+
+
+@dataclass(frozen=True)
+class Operator:
+    """A built-in n-ary operator neuron: :data:`SUM` or :data:`PRODUCT`."""
+
+    name: str
+    arity = None
+    known = "operator"
+    family = None
+    index = None
+    network = None
+
+    is_unknown = False
+    is_given = False
+    is_concrete = False
+    is_operator = True
+    is_inverse = False
+
+    def apply(self, *args, weights=None):
+        """The sympy expression of the operator on ``args`` (with link ``weights``)."""
+        if weights is not None:
+            args = [w * a for w, a in zip(weights, args)]
+        if self.name == "+":
+            return sympy.Add(*args)
+        return sympy.Mul(*args)
+
+    def __repr__(self):
+        return "fn.SUM" if self.name == "+" else "fn.PRODUCT"
+
+
+SUM = Operator("+")
+"""The n-ary sum neuron ``+``; links into it may carry weights."""
+
+PRODUCT = Operator("x")
+"""The n-ary product neuron ``x``."""

@@ -1,0 +1,695 @@
+"""The :class:`Network` builder: units, neurons and links of a functional network.
+
+A functional network (Castillo 1998) has a layer of input units, layers of
+neurons that carry neural functions, optional intermediate storing units, and
+output units, joined by directed links.  Several links into one unit
+("coincident outputs") say that the values they carry are equal: a functional
+equation.
+
+The builder wraps a :class:`networkx.DiGraph` and exposes read-only views of it.
+
+Examples
+--------
+The associativity equation as a network:
+
+>>> import funcnets as fn
+>>> net = fn.Network("associativity")
+>>> x, y, w = net.inputs("x", "y", "w")
+>>> F = net.function("F", arity=2)
+>>> left = net.neuron(F, net.neuron(F, x, y), w)
+>>> right = net.neuron(F, x, net.neuron(F, y, w))
+>>> u = net.output("u", left, right)
+>>> net.equations()
+[Eq(F(F(x, y), w), F(x, F(y, w)))]
+>>> list(net.inputs)
+['x', 'y', 'w']
+>>> len(net.neurons), net.layers[0]
+(4, ['x', 'y', 'w'])
+"""
+
+import difflib
+import re
+import warnings
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import networkx as nx
+import sympy
+
+from ..errors import NetworkStructureError, UnusedInputWarning
+from .functions import InverseFunction, NeuralFunction, Operator
+
+__all__ = ["Network", "Unit", "Neuron"]
+
+_NAME = re.compile(r"^[^\s,()#\[\]]+$")
+_NEURON_NAME = re.compile(r"^[^\s,()\[\]]+$")
+
+
+@dataclass(frozen=True, eq=False)
+class Unit:
+    """A handle on a unit of a network: an input, a neuron's output, a storing unit, an output.
+
+    Handles are what :meth:`Network.input`, :meth:`Network.neuron`,
+    :meth:`Network.unit` and :meth:`Network.output` return; pass them as the
+    arguments of later neurons.
+    """
+
+    name: str
+    kind: str
+    network: object
+
+    def __repr__(self):
+        return f"<Unit {self.name!r} ({self.kind}) of network {self.network.name!r}>"
+
+
+@dataclass(frozen=True)
+class Neuron:
+    """A neuron: a function applied to the units it is linked from.
+
+    Attributes
+    ----------
+    name : str
+        The neuron's name (also the name of its output unit).
+    function : NeuralFunction, InverseFunction or Operator
+    args : tuple of str
+        Names of the units linked into the neuron, in argument order.
+    weights : tuple or None
+        For :data:`funcnets.SUM` neurons, the weight of each link: a
+        ``sympy.Symbol`` (an unknown constant) or a sympy number.
+    """
+
+    name: str
+    function: object
+    args: tuple
+    weights: tuple | None = None
+
+
+class _BuilderView:
+    """Call it to add to the network; read it as a sequence or mapping."""
+
+    def __init__(self, add, items):
+        self._add = add
+        self._items = items
+
+    def __call__(self, *args, **kwargs):
+        return self._add(*args, **kwargs)
+
+    def __iter__(self):
+        return iter(self._items())
+
+    def __len__(self):
+        return len(self._items())
+
+    def __contains__(self, name):
+        return name in self._items()
+
+    def __getitem__(self, key):
+        items = self._items()
+        if isinstance(items, (dict, MappingProxyType)):
+            return items[key]
+        return items[key]
+
+    def keys(self):
+        return self._items().keys()
+
+    def values(self):
+        return self._items().values()
+
+    def items(self):
+        return self._items().items()
+
+    def __repr__(self):
+        return repr(list(self._items()))
+
+
+class Network:
+    """A functional network, built unit by unit.
+
+    Parameters
+    ----------
+    name : str
+        A name for the network, used in messages, pictures and files.
+
+    Notes
+    -----
+    Builder methods: :meth:`input` / ``inputs(*names)``, :meth:`function` /
+    ``functions(name, count)``, :meth:`neuron`, :meth:`unit`, :meth:`output`,
+    :meth:`connect`.  ``net.inputs`` and ``net.functions`` are also read-only
+    views when not called (``list(net.inputs)``, ``net.functions["F"]``).
+
+    Inspection (read-only): :attr:`inputs`, :attr:`outputs`, :attr:`neurons`,
+    :attr:`functions`, :attr:`units`, :attr:`links`, :attr:`layers`,
+    :attr:`constants`.
+
+    Stage 2 of the method: :meth:`expressions` and :meth:`equations` (in
+    :mod:`funcnets.network.symbolic`); evaluation: :meth:`evaluate`; files:
+    :meth:`to_json`, :meth:`from_json`.
+
+    Examples
+    --------
+    >>> import funcnets as fn
+    >>> net = fn.Network("additive")
+    >>> x1, x2 = net.inputs("x1", "x2")
+    >>> f1, f2 = net.function("f1"), net.function("f2")
+    >>> z = net.output("z", net.neuron(fn.SUM, net.neuron(f1, x1), net.neuron(f2, x2)))
+    >>> net.expressions()
+    {'z': [f1(x1) + f2(x2)]}
+    """
+
+    def __init__(self, name="network"):
+        if not isinstance(name, str) or not name:
+            raise NetworkStructureError(
+                f"The 'name' parameter of Network must be a non-empty str. Got {name!r} instead."
+            )
+        self.name = name
+        self._graph = nx.DiGraph()
+        self._functions = {}
+        self._neurons = {}
+        self._links = {}  # storing / output unit -> list of source names
+        self._inputs = []
+        self._constants = []
+        self._counts = {}
+        self._warned = set()
+
+    # ----------------------------------------------------------------- names
+    def _check_name(self, name, what):
+        pattern = _NEURON_NAME if what == "neuron" else _NAME
+        extra = "" if what == "neuron" else " or '#'"
+        if not isinstance(name, str) or not pattern.match(name):
+            raise NetworkStructureError(
+                f"The name of a {what} must be a non-empty str without spaces, commas, "
+                f"brackets{extra}. Got {name!r} instead."
+            )
+        if name in self._graph:
+            raise NetworkStructureError(
+                f"The network '{self.name}' already has a unit named '{name}'. Choose another name."
+            )
+
+    def _suggest(self, name, pool):
+        close = difflib.get_close_matches(str(name), list(pool), n=3)
+        return f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+
+    def _resolve(self, unit, role):
+        """The node name of ``unit`` (a handle or a name), checked to belong here."""
+        if isinstance(unit, Unit):
+            if unit.network is not self:
+                raise NetworkStructureError(
+                    f"Unit '{unit.name}' belongs to network '{unit.network.name}', not to "
+                    f"'{self.name}'. Build every unit of a network with that network's methods."
+                )
+            return unit.name
+        if isinstance(unit, str):
+            if unit not in self._graph:
+                raise NetworkStructureError(
+                    f"The network '{self.name}' has no unit named '{unit}' to use as {role}."
+                    + self._suggest(unit, self._graph.nodes)
+                )
+            return unit
+        raise NetworkStructureError(
+            f"The {role} must be a unit of network '{self.name}' (what input(), neuron(), "
+            f"unit() return, or its name). Got {type(unit).__name__} {unit!r} instead."
+        )
+
+    def _handle(self, name):
+        return Unit(name, self._graph.nodes[name]["kind"], self)
+
+    # --------------------------------------------------------------- builder
+    def input(self, name):
+        """Add an input unit and return its handle.
+
+        >>> import funcnets as fn
+        >>> fn.Network("n").input("s")
+        <Unit 's' (input) of network 'n'>
+        """
+        self._check_name(name, "unit")
+        self._graph.add_node(name, kind="input")
+        self._inputs.append(name)
+        return self._handle(name)
+
+    def _add_inputs(self, *names):
+        if not names:
+            raise NetworkStructureError("inputs() needs at least one name, e.g. net.inputs('x', 'y').")
+        handles = [self.input(n) for n in names]
+        return handles[0] if len(handles) == 1 else handles
+
+    @property
+    def inputs(self):
+        """Names of the input units; call ``net.inputs("x", "y")`` to add inputs."""
+        return _BuilderView(self._add_inputs, lambda: tuple(self._inputs))
+
+    def function(self, name, arity=1, known=None, *, _family=None, _index=None):
+        """Declare a neural function and return it.
+
+        Parameters
+        ----------
+        name : str
+            Its name in equations.
+        arity : int, default 1
+            Number of arguments.
+        known : None, True, sympy expression or sympy.Lambda, default None
+            ``None``: unknown, learned from data.  ``True``: given; its
+            concrete form is supplied at learning time (for example a basis
+            function).  A sympy expression or Lambda: concrete.
+
+        Examples
+        --------
+        >>> import sympy, funcnets as fn
+        >>> net = fn.Network("n")
+        >>> net.function("F", arity=2)
+        <NeuralFunction F/2 unknown>
+        >>> a = sympy.Symbol("a")
+        >>> net.function("sq", known=sympy.Lambda(a, a**2))
+        <NeuralFunction sq/1 = Lambda(a, a**2)>
+        """
+        from .functions import _as_lambda
+
+        if not isinstance(name, str) or not _NAME.match(name) or name.endswith("^-1"):
+            raise NetworkStructureError(
+                f"The name of a function must be a non-empty str without spaces, commas, "
+                f"brackets, '#' or a trailing '^-1'. Got {name!r} instead."
+            )
+        if name in self._functions:
+            old = self._functions[name]
+            raise NetworkStructureError(
+                f"The network '{self.name}' already has a function named '{name}' (arity "
+                f"{old.arity}). Reuse that function object, or choose another name."
+            )
+        if not isinstance(arity, int) or isinstance(arity, bool) or arity < 1:
+            raise NetworkStructureError(
+                f"The 'arity' parameter of function '{name}' must be an int >= 1. Got {arity!r} instead."
+            )
+        if known is not None and known is not True:
+            known = _as_lambda(name, arity, known)
+        func = NeuralFunction(name, arity, known, _family, _index, self)
+        self._functions[name] = func
+        return func
+
+    def _add_functions(self, name, count, arity=1, known=None):
+        if not isinstance(count, int) or isinstance(count, bool) or count < 1:
+            raise NetworkStructureError(
+                f"The 'count' parameter of functions('{name}', ...) must be an int >= 1. "
+                f"Got {count!r} instead."
+            )
+        return [
+            self.function(f"{name}_{i}", arity, known, _family=name, _index=i) for i in range(count)
+        ]
+
+    @property
+    def functions(self):
+        """Mapping name -> NeuralFunction; call ``net.functions("f", 3)`` for a family f_0, f_1, f_2."""
+        return _BuilderView(self._add_functions, lambda: MappingProxyType(self._functions))
+
+    def families(self):
+        """Families made with ``functions()``: ``{family: [member functions in order]}``."""
+        out = {}
+        for func in self._functions.values():
+            if func.family is not None:
+                out.setdefault(func.family, []).append(func)
+        return out
+
+    def _check_function(self, function):
+        if isinstance(function, Operator):
+            return
+        if isinstance(function, (NeuralFunction, InverseFunction)):
+            base = function.function if isinstance(function, InverseFunction) else function
+            if base.network is not self or self._functions.get(base.name) is not base:
+                owner = base.network.name if base.network is not None else "no network"
+                raise NetworkStructureError(
+                    f"Function '{base.name}' belongs to {owner!r}, not to network '{self.name}'. "
+                    f"Declare it with net.function('{base.name}', ...) on this network."
+                )
+            return
+        raise NetworkStructureError(
+            f"The function of a neuron must be a neural function of network '{self.name}' "
+            f"(from net.function()), its .inverse, fn.SUM or fn.PRODUCT. Got {function!r} instead."
+        )
+
+    def _check_arity(self, function, n_args, name):
+        if isinstance(function, Operator):
+            if n_args < 1:
+                raise NetworkStructureError(
+                    f"Neuron '{name}' ({function!r}) needs at least one input link."
+                )
+            return
+        if n_args != function.arity:
+            raise NetworkStructureError(
+                f"Function '{function.name}' was declared with arity {function.arity} but neuron "
+                f"'{name}' links {n_args} unit(s) into it. Link exactly {function.arity}, or "
+                f"declare another function for this neuron."
+            )
+
+    def _check_weights(self, function, weights, n_args, name):
+        if weights is None:
+            return None
+        if not (isinstance(function, Operator) and function.name == "+"):
+            raise NetworkStructureError(
+                f"Neuron '{name}': only fn.SUM neurons take link weights; got weights for "
+                f"{function!r}."
+            )
+        weights = tuple(weights)
+        if len(weights) != n_args:
+            raise NetworkStructureError(
+                f"Neuron '{name}' has {n_args} input link(s) but {len(weights)} weight(s). "
+                f"Give one weight per link."
+            )
+        out = []
+        for w in weights:
+            if isinstance(w, str):
+                if not _NAME.match(w):
+                    raise NetworkStructureError(
+                        f"Neuron '{name}': the weight name {w!r} is not a valid constant name."
+                    )
+                if w in self._inputs:
+                    raise NetworkStructureError(
+                        f"Neuron '{name}': the weight {w!r} has the name of an input unit; "
+                        f"choose another name for the unknown constant."
+                    )
+                out.append(sympy.Symbol(w))
+            elif isinstance(w, sympy.Symbol):
+                out.append(w)
+            else:
+                try:
+                    value = sympy.sympify(w)
+                except (sympy.SympifyError, TypeError) as err:
+                    raise NetworkStructureError(
+                        f"Neuron '{name}': weight {w!r} is neither a constant name nor a number."
+                    ) from err
+                if not value.is_number:
+                    raise NetworkStructureError(
+                        f"Neuron '{name}': weight {w!r} is neither a constant name nor a number."
+                    )
+                out.append(value)
+        return tuple(out)
+
+    def neuron(self, function, *units, weights=None, name=None):
+        """Add a neuron applying ``function`` to ``units``; return its output unit.
+
+        Parameters
+        ----------
+        function : NeuralFunction, InverseFunction, fn.SUM or fn.PRODUCT
+        *units : Unit or str
+            The units linked into the neuron, in argument order.
+        weights : sequence, optional
+            For ``fn.SUM`` only: one weight per link, a constant name (an
+            unknown constant, learned) or a number.
+        name : str, optional
+            Defaults to ``"<function>#<k>"``.
+
+        Examples
+        --------
+        >>> import funcnets as fn
+        >>> net = fn.Network("n")
+        >>> a, b = net.inputs("a", "b")
+        >>> net.neuron(fn.SUM, a, b, weights=["c", 2])
+        <Unit '+#0' (neuron) of network 'n'>
+        >>> net.expression("+#0")
+        c*a + 2*b
+        """
+        self._check_function(function)
+        fname = function.name
+        if name is None:
+            k = self._counts.get(fname, 0)
+            while f"{fname}#{k}" in self._graph:
+                k += 1
+            self._counts[fname] = k + 1
+            name = f"{fname}#{k}"
+        else:
+            self._check_name(name, "neuron")
+        args = tuple(self._resolve(u, f"an input of neuron '{name}'") for u in units)
+        self._check_arity(function, len(args), name)
+        for a in args:
+            if self._graph.nodes[a]["kind"] == "output":
+                raise NetworkStructureError(
+                    f"Neuron '{name}' links from output unit '{a}'. Outputs end the network; "
+                    f"store the value in an intermediate unit with net.unit() instead."
+                )
+        weights = self._check_weights(function, weights, len(args), name)
+        self._graph.add_node(name, kind="neuron")
+        for pos, a in enumerate(args):
+            self._graph.add_edge(a, name, position=pos)
+        self._neurons[name] = Neuron(name, function, args, weights)
+        for w in weights or ():
+            if isinstance(w, sympy.Symbol) and w.name not in self._constants:
+                self._constants.append(w.name)
+        return self._handle(name)
+
+    def _add_storing(self, name, units, kind):
+        self._check_name(name, "unit")
+        if not units:
+            hint = "net.output('z', u)" if kind == "output" else "net.unit('m', u)"
+            raise NetworkStructureError(
+                f"The {kind} unit '{name}' has no link into it. Give the neuron outputs it "
+                f"stores, e.g. {hint}."
+            )
+        sources = [self._resolve(u, f"a link into {kind} unit '{name}'") for u in units]
+        self._graph.add_node(name, kind=kind)
+        self._links[name] = []
+        for s in sources:
+            self._link(s, name)
+        return self._handle(name)
+
+    def _link(self, source, target):
+        kind = self._graph.nodes[source]["kind"]
+        if kind == "output":
+            raise NetworkStructureError(
+                f"The link {source!r} -> {target!r} starts at an output unit. Outputs end the "
+                f"network; use an intermediate unit (net.unit) to reuse a value."
+            )
+        if source in self._links[target]:
+            raise NetworkStructureError(
+                f"Unit {source!r} is already linked into {target!r}; a second identical link "
+                f"states nothing."
+            )
+        self._graph.add_edge(source, target, position=len(self._links[target]))
+        if not nx.is_directed_acyclic_graph(self._graph):
+            cycle = nx.find_cycle(self._graph, source)
+            self._graph.remove_edge(source, target)
+            path = " -> ".join([e[0] for e in cycle] + [cycle[0][0]])
+            raise NetworkStructureError(
+                f"Linking {source!r} into {target!r} would close the cycle {path}. "
+                f"Information must flow one way, from inputs to outputs."
+            )
+        self._links[target].append(source)
+
+    def unit(self, name, *units):
+        """Add an intermediate storing unit fed by ``units`` (more than one: coincident).
+
+        Examples
+        --------
+        >>> import funcnets as fn
+        >>> net = fn.Network("n")
+        >>> x = net.input("x")
+        >>> f, g = net.function("f"), net.function("g")
+        >>> m = net.unit("m", net.neuron(f, x), net.neuron(g, x))
+        >>> net.equations()
+        [Eq(f(x), g(x))]
+        """
+        return self._add_storing(name, units, "unit")
+
+    def output(self, name, *units):
+        """Add an output unit fed by ``units`` (more than one: coincident outputs)."""
+        return self._add_storing(name, units, "output")
+
+    def connect(self, source, unit):
+        """Add one more link from ``source`` into the storing or output ``unit``."""
+        target = self._resolve(unit, "the target of a link")
+        src = self._resolve(source, "the source of a link")
+        kind = self._graph.nodes[target]["kind"]
+        if kind == "input":
+            raise NetworkStructureError(
+                f"Cannot link {src!r} into input unit {target!r}: inputs receive data, not links. "
+                f"Link into an intermediate unit (net.unit) or an output instead."
+            )
+        if kind == "neuron":
+            raise NetworkStructureError(
+                f"Cannot link {src!r} into neuron {target!r} after it was made; a neuron's "
+                f"inputs are fixed by net.neuron(function, *units)."
+            )
+        self._link(src, target)
+        return self._handle(target)
+
+    # ------------------------------------------------------------ inspection
+    @property
+    def input_names(self):
+        return tuple(self._inputs)
+
+    @property
+    def output_names(self):
+        return tuple(n for n, k in self._graph.nodes(data="kind") if k == "output")
+
+    @property
+    def outputs(self):
+        """Mapping output name -> tuple of the units linked into it."""
+        return MappingProxyType({n: tuple(self._links[n]) for n in self.output_names})
+
+    @property
+    def units(self):
+        """Mapping intermediate storing unit name -> tuple of the units linked into it."""
+        return MappingProxyType(
+            {n: tuple(l) for n, l in self._links.items() if self._graph.nodes[n]["kind"] == "unit"}
+        )
+
+    @property
+    def neurons(self):
+        """Mapping neuron name -> :class:`Neuron`, in creation order."""
+        return MappingProxyType(dict(self._neurons))
+
+    @property
+    def neural_functions(self):
+        """Mapping function name -> :class:`NeuralFunction` (same as reading ``net.functions``)."""
+        return MappingProxyType(self._functions)
+
+    @property
+    def constants(self):
+        """Names of the unknown constants (link weights), in order of first use."""
+        return tuple(self._constants)
+
+    @property
+    def links(self):
+        """All links as ``(source, target)`` pairs, in creation order of their targets."""
+        out = []
+        for node in self._graph.nodes:
+            if node in self._neurons:
+                out += [(a, node) for a in self._neurons[node].args]
+            elif node in self._links:
+                out += [(s, node) for s in self._links[node]]
+        return tuple(out)
+
+    @property
+    def layers(self):
+        """The units and neurons by topological generation, inputs first."""
+        return [sorted(g, key=self._order) for g in nx.topological_generations(self._graph)]
+
+    def _order(self, name):
+        return list(self._graph.nodes).index(name)
+
+    def kind(self, name):
+        """The kind of node ``name``: 'input', 'neuron', 'unit' or 'output'."""
+        return self._graph.nodes[self._resolve(name, "a unit")]["kind"]
+
+    def validate(self):
+        """Check the network as a whole; warn about unused inputs. Returns self.
+
+        Raises
+        ------
+        NetworkStructureError
+            If the network has no output.
+        """
+        if not self.output_names:
+            raise NetworkStructureError(
+                f"The network '{self.name}' has no output unit. Add one with net.output(name, unit)."
+            )
+        for name in self._inputs:
+            if self._graph.out_degree(name) == 0 and name not in self._warned:
+                self._warned.add(name)
+                warnings.warn(
+                    f"Input '{name}' of network '{self.name}' feeds no neuron or unit; "
+                    f"link it or remove it.",
+                    UnusedInputWarning,
+                    stacklevel=3,
+                )
+        return self
+
+    def to_networkx(self):
+        """A copy of the network as a :class:`networkx.DiGraph`.
+
+        Nodes carry ``kind`` ('input', 'neuron', 'unit', 'output') and, for
+        neurons, ``function`` (its name); edges carry ``position`` (argument
+        position or link number) and, into weighted sums, ``weight`` (a str).
+        """
+        g = self._graph.copy()
+        for name, neuron in self._neurons.items():
+            g.nodes[name]["function"] = neuron.function.name
+            for pos, a in enumerate(neuron.args):
+                if neuron.weights is not None:
+                    g.edges[a, name]["weight"] = str(neuron.weights[pos])
+        g.graph["name"] = self.name
+        return g
+
+    def __repr__(self):
+        return (
+            f"<Network {self.name!r}: {len(self._inputs)} inputs, {len(self._neurons)} neurons, "
+            f"{len(self._functions)} functions, {len(self.output_names)} outputs>"
+        )
+
+    # ------------------------------------------------ symbolic, numeric, files
+    def expression(self, unit):
+        """The sympy expression of one unit (of its first link for a storing unit)."""
+        from .symbolic import unit_expression
+
+        return unit_expression(self, self._resolve(unit, "a unit"))
+
+    def expressions(self):
+        """For each output, the sympy expression of each link into it."""
+        from .symbolic import expressions
+
+        return expressions(self)
+
+    def equations(self):
+        """The functional equations that coincident outputs impose (sympy ``Eq``)."""
+        from .symbolic import equations
+
+        return equations(self)
+
+    def evaluate(self, data, functions=None, constants=None):
+        """Evaluate the network on arrays; see :func:`funcnets.network.evaluate.evaluate`."""
+        from .evaluate import evaluate
+
+        return evaluate(self, data, functions, constants)
+
+    def to_dict(self):
+        from .serialize import network_to_dict
+
+        return network_to_dict(self)
+
+    def to_json(self, indent=1):
+        """The network as JSON text; :meth:`from_json` reads it back exactly."""
+        from .serialize import network_to_json
+
+        return network_to_json(self, indent=indent)
+
+    @classmethod
+    def from_dict(cls, data):
+        from .serialize import network_from_dict
+
+        return network_from_dict(data)
+
+    @classmethod
+    def from_json(cls, text):
+        """Read a network written by :meth:`to_json`.
+
+        Raises
+        ------
+        FileFormatError
+            If the text is not a complete funcnets network file.
+        """
+        from .serialize import network_from_json
+
+        return network_from_json(text)
+
+    def save(self, path):
+        """Write the network to ``path`` as JSON, atomically."""
+        from ..files import atomic_write
+
+        atomic_write(path, self.to_json())
+
+    @classmethod
+    def load(cls, path):
+        """Read a network saved with :meth:`save`."""
+        from .serialize import load_network
+
+        return load_network(path)
+
+    def copy(self, name=None):
+        """An independent copy, optionally renamed."""
+        d = self.to_dict()
+        if name is not None:
+            d["name"] = name
+        return Network.from_dict(d)
+
+    def __eq__(self, other):
+        if not isinstance(other, Network):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    __hash__ = None

@@ -1,0 +1,214 @@
+"""Networks as JSON: a lossless round trip, concrete functions included.
+
+The file lists the network's functions and its nodes in creation order, so
+reading it back replays the builder calls and gives an equal network (equal
+equations, equal evaluation).  Concrete functions are stored as ``sympy.srepr``
+text, which is read back with sympy's parser: load network files only from
+sources you trust.
+
+Examples
+--------
+>>> import funcnets as fn
+>>> net = fn.models.associative()
+>>> fn.Network.from_json(net.to_json()) == net
+True
+"""
+
+import json
+from pathlib import Path
+
+import sympy
+
+from ..errors import FileFormatError, FuncNetError, NetworkStructureError
+
+__all__ = ["network_to_dict", "network_to_json", "network_from_dict", "network_from_json", "load_network"]
+
+FORMAT = "funcnets.network"
+VERSION = 1
+
+
+def _function_to_dict(func):
+    if func.is_concrete:
+        known = {"args": [v.name for v in func.known.variables], "expr": sympy.srepr(func.known.expr)}
+    else:
+        known = func.known  # None or True
+    return {"name": func.name, "arity": func.arity, "known": known,
+            "family": func.family, "index": func.index}
+
+
+def _weight_to_json(w):
+    if isinstance(w, sympy.Symbol):
+        return {"constant": w.name}
+    return {"value": sympy.srepr(w)}
+
+
+def network_to_dict(net):
+    """The network as a plain dict (the content of its JSON file)."""
+    nodes = []
+    for name, kind in net._graph.nodes(data="kind"):
+        if kind == "input":
+            nodes.append({"kind": "input", "name": name})
+        elif kind == "neuron":
+            n = net._neurons[name]
+            f = n.function
+            entry = {"kind": "neuron", "name": name,
+                     "function": f.function.name if f.is_inverse else f.name,
+                     "inverse": bool(f.is_inverse), "args": list(n.args)}
+            if f.is_operator:
+                entry["function"] = "SUM" if f.name == "+" else "PRODUCT"
+                entry["operator"] = True
+            if n.weights is not None:
+                entry["weights"] = [_weight_to_json(w) for w in n.weights]
+            nodes.append(entry)
+        else:
+            nodes.append({"kind": kind, "name": name, "links": list(net._links[name])})
+    return {"format": FORMAT, "version": VERSION, "name": net.name,
+            "functions": [_function_to_dict(f) for f in net._functions.values()],
+            "nodes": nodes}
+
+
+def network_to_json(net, indent=1):
+    """The network as JSON text."""
+    return json.dumps(network_to_dict(net), indent=indent)
+
+
+def _need(d, key, where, types):
+    if not isinstance(d, dict) or key not in d:
+        raise FileFormatError(f"Network file: {where} has no field {key!r}. Is the file complete?")
+    value = d[key]
+    if not isinstance(value, types):
+        raise FileFormatError(
+            f"Network file: field {key!r} of {where} has the wrong type "
+            f"({type(value).__name__}). Was the file edited by hand?"
+        )
+    return value
+
+
+def _known_from_dict(entry, where):
+    known = entry.get("known")
+    if known is None or known is True:
+        return known
+    if not isinstance(known, dict):
+        raise FileFormatError(f"Network file: {where} has an unreadable 'known' field {known!r}.")
+    args = _need(known, "args", where, list)
+    expr_text = _need(known, "expr", where, str)
+    try:
+        expr = sympy.parse_expr(expr_text, local_dict={"Symbol": sympy.Symbol}, evaluate=False)
+        expr = sympy.sympify(expr)
+    except Exception as err:  # sympy's parser raises many kinds of errors
+        raise FileFormatError(
+            f"Network file: the concrete form of {where} cannot be parsed ({type(err).__name__})."
+        ) from err
+    return sympy.Lambda(tuple(sympy.Symbol(a) for a in args), expr)
+
+
+def _weight_from_json(w, where):
+    if isinstance(w, dict) and "constant" in w and isinstance(w["constant"], str):
+        return w["constant"]
+    if isinstance(w, dict) and isinstance(w.get("value"), str):
+        try:
+            return sympy.sympify(sympy.parse_expr(w["value"]))
+        except Exception as err:
+            raise FileFormatError(f"Network file: weight {w!r} of {where} is unreadable.") from err
+    raise FileFormatError(f"Network file: weight {w!r} of {where} is unreadable.")
+
+
+def network_from_dict(data):
+    """Rebuild a network from :func:`network_to_dict` output.
+
+    Raises
+    ------
+    FileFormatError
+        If a field is missing or malformed, or the structure is invalid.
+    """
+    from .functions import PRODUCT, SUM
+    from .graph import Network
+
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise FileFormatError(
+            f"This is not a funcnets network file (expected \"format\": \"{FORMAT}\")."
+        )
+    if data.get("version") != VERSION:
+        raise FileFormatError(
+            f"Network file version {data.get('version')!r} is not supported (this funcnets reads {VERSION})."
+        )
+    try:
+        net = Network(_need(data, "name", "the file", str))
+        for i, f in enumerate(_need(data, "functions", "the file", list)):
+            where = f"function #{i}"
+            name = _need(f, "name", where, str)
+            where = f"function {name!r}"
+            net.function(name, _need(f, "arity", where, int), _known_from_dict(f, where),
+                         _family=f.get("family"), _index=f.get("index"))
+        pending = []
+        for i, node in enumerate(_need(data, "nodes", "the file", list)):
+            kind = _need(node, "kind", f"node #{i}", str)
+            name = _need(node, "name", f"node #{i}", str)
+            where = f"node {name!r}"
+            if kind == "input":
+                net.input(name)
+            elif kind == "neuron":
+                fname = _need(node, "function", where, str)
+                if node.get("operator"):
+                    func = {"SUM": SUM, "PRODUCT": PRODUCT}.get(fname)
+                    if func is None:
+                        raise FileFormatError(f"Network file: {where} has unknown operator {fname!r}.")
+                elif fname in net._functions:
+                    func = net._functions[fname]
+                    if node.get("inverse"):
+                        func = func.inverse
+                else:
+                    raise FileFormatError(f"Network file: {where} uses undeclared function {fname!r}.")
+                weights = node.get("weights")
+                if weights is not None:
+                    if not isinstance(weights, list):
+                        raise FileFormatError(f"Network file: 'weights' of {where} must be a list.")
+                    weights = [_weight_from_json(w, where) for w in weights]
+                net.neuron(func, *_need(node, "args", where, list), weights=weights, name=name)
+            elif kind in ("unit", "output"):
+                net._check_name(name, "unit")
+                net._graph.add_node(name, kind=kind)
+                net._links[name] = []
+                links = _need(node, "links", where, list)
+                if not links:
+                    raise NetworkStructureError(f"The {kind} unit '{name}' has no link into it.")
+                pending.append((name, links))
+            else:
+                raise FileFormatError(f"Network file: {where} has unknown kind {kind!r}.")
+        for name, links in pending:
+            for source in links:
+                net._link(net._resolve(source, f"a link into '{name}'"), name)
+    except FileFormatError:
+        raise
+    except FuncNetError as err:
+        raise FileFormatError(f"Network file describes an invalid network: {err}") from err
+    return net
+
+
+def network_from_json(text):
+    """Read a network from JSON text."""
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", errors="replace")
+    if not isinstance(text, str):
+        raise FileFormatError(f"Network JSON must be str or bytes. Got {type(text).__name__}.")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise FileFormatError(
+            f"Network file is not valid JSON (line {err.lineno}, column {err.colno}: {err.msg}); "
+            f"it may be truncated."
+        ) from err
+    return network_from_dict(data)
+
+
+def load_network(path):
+    """Read a network file written by :meth:`Network.save`."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise FileFormatError(f"Cannot read network file '{path}': {err.strerror}.") from err
+    try:
+        return network_from_json(text)
+    except FileFormatError as err:
+        raise FileFormatError(f"{path}: {err}") from err
