@@ -1,0 +1,167 @@
+"""Fault tests: a process killed while it writes leaves the previous file intact.
+
+Each test starts a child Python process that writes through
+funcnets.files, makes it stop at a chosen point (between writing the
+temporary file and the rename, or in the middle of streaming the content), kills
+it with SIGKILL, and checks what is left in the folder: the target holds the
+previous content byte for byte, and the only other entry is the hidden
+temporary file (a killed process cannot remove it; it never has the target's
+name).
+"""
+
+import os
+import select
+import signal
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+pytestmark = pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL")
+
+#: Installed in the child before it writes: ``os.replace`` onto the target
+#: announces READY (with the temporary file's name) and sleeps until killed.
+STALL_REPLACE = textwrap.dedent(
+    """
+    import os, sys, time
+    _target = os.path.realpath(sys.argv[1])
+    _real_replace = os.replace
+
+    def _stalled_replace(source, destination, *args, **kwargs):
+        if os.path.realpath(destination) == _target:
+            print("READY", source, flush=True)
+            time.sleep(120)
+        return _real_replace(source, destination, *args, **kwargs)
+
+    os.replace = _stalled_replace
+    """
+)
+
+
+def start_child(body, target, *args):
+    """Start ``python -c STALL_REPLACE + body`` with sys.argv[1] = target."""
+    code = STALL_REPLACE + textwrap.dedent(body)
+    return subprocess.Popen(
+        [sys.executable, "-c", code, str(target), *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def wait_ready(child, timeout=60):
+    """Return the words after READY on the child's stdout, or fail with its stderr."""
+    ready, _, _ = select.select([child.stdout], [], [], timeout)
+    if not ready:
+        child.kill()
+        pytest.fail(f"the child never got to the stall point: {child.stderr.read()}")
+    line = child.stdout.readline()
+    if not line.startswith("READY"):
+        child.kill()
+        child.wait()
+        pytest.fail(f"the child ended before the stall point: {line!r} {child.stderr.read()}")
+    return line.split()[1:]
+
+
+def kill(child):
+    child.send_signal(signal.SIGKILL)
+    child.wait(timeout=30)
+    child.stdout.close()
+    child.stderr.close()
+    assert child.returncode == -signal.SIGKILL
+
+
+def assert_only_target_and_hidden_temporary(folder, name):
+    left = sorted(os.listdir(folder))
+    assert name in left
+    others = [entry for entry in left if entry != name]
+    assert all(entry.startswith(f".{name}.") and entry.endswith(".tmp") for entry in others), left
+
+
+def test_kill_between_writing_and_rename_keeps_previous_file(tmp_path):
+    from funcnets.files import atomic_write
+
+    target = tmp_path / "surface.json"
+    previous = '{"version": 1, "coefficients": [1, 2, 3]}'
+    atomic_write(target, previous)
+    new = '{"version": 2, "coefficients": [' + ", ".join(["4.5"] * 20000) + "]}"
+    child = start_child(
+        """
+        from funcnets.files import atomic_write
+        atomic_write(sys.argv[1], sys.argv[2])
+        """,
+        target,
+        new,
+    )
+    (temporary,) = wait_ready(child)
+    # The stall is after the content is complete and synced, before the rename.
+    with open(temporary, encoding="utf-8") as handle:
+        assert handle.read() == new
+    kill(child)
+    assert target.read_text(encoding="utf-8") == previous
+    assert_only_target_and_hidden_temporary(tmp_path, "surface.json")
+
+
+def test_kill_while_streaming_keeps_previous_file(tmp_path):
+    from funcnets.files import atomic_write
+
+    target = tmp_path / "table.txt"
+    previous = "x y\n" + "".join(f"{i} {i * i}\n" for i in range(100))
+    atomic_write(target, previous)
+    child = start_child(
+        """
+        import time
+        from funcnets.files import atomic_open
+        with atomic_open(sys.argv[1]) as handle:
+            handle.write("x y\\n0 0\\n1 1\\n")
+            handle.flush()
+            print("READY", handle.name, flush=True)
+            time.sleep(120)
+            handle.write("never written\\n")
+        """,
+        target,
+    )
+    wait_ready(child)
+    kill(child)
+    assert target.read_text(encoding="utf-8") == previous
+    assert_only_target_and_hidden_temporary(tmp_path, "table.txt")
+
+
+def test_kill_before_first_write_creates_no_target(tmp_path):
+    target = tmp_path / "new.json"
+    child = start_child(
+        """
+        from funcnets.files import atomic_write
+        atomic_write(sys.argv[1], "complete")
+        """,
+        target,
+    )
+    wait_ready(child)
+    kill(child)
+    assert not target.exists()
+    assert all(entry.startswith(".new.json.") for entry in os.listdir(tmp_path))
+
+
+def test_a_completed_child_replaces_the_file(tmp_path):
+    """The control: without the kill, the same child does replace the file."""
+    from funcnets.files import atomic_write
+
+    target = tmp_path / "surface.json"
+    atomic_write(target, "old")
+    child = start_child(
+        """
+        from funcnets.files import atomic_write
+        os.replace = _real_replace
+        atomic_write(sys.argv[1], "new")
+        print("READY done", flush=True)
+        """,
+        target,
+    )
+    wait_ready(child)
+    child.wait(timeout=30)
+    child.stdout.close()
+    child.stderr.close()
+    assert child.returncode == 0
+    assert target.read_text() == "new"
+    assert os.listdir(tmp_path) == ["surface.json"]
