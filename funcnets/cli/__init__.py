@@ -1,0 +1,100 @@
+"""The ``funcnets`` command: a thin layer over the library.
+
+Each command lives in its own module, listed in :data:`COMMAND_MODULES`; a
+module defines ``register(subparsers)``, which adds its subparser and sets
+``run`` (a function of the parsed arguments returning an exit status).  User
+errors (:class:`funcnets.FuncNetError`) end the command with a one-line
+message and exit status 2; ``--debug`` shows the traceback instead.
+"""
+
+import argparse
+import difflib
+import importlib
+import sys
+from pathlib import Path
+
+from ..errors import FuncNetError, ParameterError
+
+__all__ = ["main", "load_network", "COMMAND_MODULES"]
+
+COMMAND_MODULES = ("network_cmd",)
+"""The command modules, in the order ``funcnets --help`` lists them."""
+
+
+def _parse_model_args(text, spec):
+    args = []
+    for token in filter(None, (t.strip() for t in text.split(","))):
+        try:
+            args.append(int(token))
+        except ValueError as err:
+            raise ParameterError(
+                f"Model arguments must be integers, as in 'tensor_product_surface:5,5'. "
+                f"Got {token!r} in {spec!r}."
+            ) from err
+    return args
+
+
+def load_network(spec):
+    """The network named by ``spec``: a prebuilt ``MODEL[:a,b,...]`` or a ``FILE.json``.
+
+    >>> load_network("tensor_product_surface:1,2").name
+    'tensor_product_surface(1, 2)'
+    >>> load_network("tensor_prodct_surface:1,2")
+    Traceback (most recent call last):
+    ...
+    funcnets.errors.ParameterError: Unknown model 'tensor_prodct_surface'. Did you mean 'tensor_product_surface'? Prebuilt models: additive, associative, generalized_associative, separable, tensor_product_surface; or give a network file ending in .json.
+    """
+    from .. import models
+    from ..network import Network
+
+    if spec.endswith(".json") or Path(spec).is_file():
+        return Network.load(spec)
+    name, _, rest = spec.partition(":")
+    if name not in models.MODELS:
+        close = difflib.get_close_matches(name, list(models.MODELS), n=2)
+        hint = f" Did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+        raise ParameterError(
+            f"Unknown model {name!r}.{hint} Prebuilt models: {', '.join(sorted(models.MODELS))}; "
+            f"or give a network file ending in .json."
+        )
+    args = _parse_model_args(rest, spec)
+    try:
+        return models.MODELS[name](*args)
+    except TypeError as err:
+        raise ParameterError(f"Model {name!r} does not take the arguments {args}: {err}.") from err
+
+
+def build_parser():
+    """The argument parser of the ``funcnets`` command, with every command registered."""
+    parser = argparse.ArgumentParser(
+        prog="funcnets",
+        description="Functional networks: state, simplify, learn and use them.",
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(title="commands", metavar="COMMAND")
+    for module in COMMAND_MODULES:
+        importlib.import_module(f"{__name__}.{module}").register(sub)
+    return parser
+
+
+def main(argv=None):
+    """Run the ``funcnets`` command; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "run"):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.run(args) or 0)
+    except FuncNetError as err:
+        if args.debug:
+            raise
+        print(f"funcnets: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("funcnets: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
