@@ -1,0 +1,209 @@
+"""Pictures of functional networks, drawn the way Castillo's papers draw them.
+
+Inputs on the left, neurons as circles labelled with their function, storing
+units as small black dots, arrows left to right, outputs on the right.  Link
+weights (the unknown constants of a weighted sum, as in Fig. 2 of Iglesias et
+al. 2004) are written on their links.
+
+Examples
+--------
+>>> import funcnets as fn
+>>> fig = fn.draw(fn.models.tensor_product_surface(2, 2))
+>>> fig.axes[0].get_title()
+'tensor_product_surface(2, 2)'
+"""
+
+import re
+
+import matplotlib
+
+matplotlib.use("Agg") if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg") else None
+import matplotlib.pyplot as plt  # noqa: E402
+import networkx as nx  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+
+__all__ = ["draw", "label"]
+
+_GREEK = {
+    "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa",
+    "lambda", "mu", "nu", "xi", "pi", "rho", "sigma", "tau", "upsilon", "phi", "chi", "psi",
+    "omega", "Gamma", "Delta", "Theta", "Lambda", "Xi", "Pi", "Sigma", "Phi", "Psi", "Omega",
+}
+_RADIUS = 0.32
+
+
+def label(name):
+    """A mathtext label for a function, unit or constant name.
+
+    >>> label("alpha_0"), label("f*_1"), label("f^-1"), label("P_1_2")
+    ('$\\\\alpha_{0}$', '$f^{*}_{1}$', '$f^{-1}$', '$P_{1,2}$')
+    """
+    inverse = name.endswith("^-1")
+    base = name[:-3] if inverse else name
+    parts = base.split("_")
+    head, subs = parts[0], [p for p in parts[1:] if p]
+    star = head.endswith("*")
+    head = head.rstrip("*")
+    if head in _GREEK:
+        head = "\\" + head
+    elif len(head) > 1 and not re.fullmatch(r"[A-Za-z]", head):
+        head = r"\mathrm{" + head.replace("#", r"\#") + "}"
+    sup = "-1" if inverse else ""
+    if star:
+        sup = "*" + sup
+    text = head + (f"^{{{sup}}}" if sup else "") + (f"_{{{','.join(subs)}}}" if subs else "")
+    return f"${text}$"
+
+
+def _network_of(obj):
+    from .network import Network
+
+    if isinstance(obj, Network):
+        return obj
+    net = getattr(obj, "network", None)
+    if isinstance(net, Network):
+        return net
+    from .errors import ParameterError
+
+    raise ParameterError(
+        f"draw() takes a Network, a Simplification or a FittedNetwork. Got {type(obj).__name__}."
+    )
+
+
+def _layout(net):
+    """Node positions: x by layer (outputs last), y by barycentre ordering."""
+    g = net._graph
+    depth = {}
+    for node in nx.topological_sort(g):
+        preds = list(g.predecessors(node))
+        depth[node] = 0 if not preds else 1 + max(depth[p] for p in preds)
+    last = max(depth.values()) if depth else 0
+    for node in net.output_names:
+        depth[node] = max(last, 1)
+    columns = {}
+    for node in g.nodes:  # creation order
+        columns.setdefault(depth[node], []).append(node)
+    ypos = {}
+    for col in sorted(columns):
+        nodes = columns[col]
+        if col > 0:
+            def bary(n):
+                ps = [ypos[p] for p in g.predecessors(n) if p in ypos]
+                return sum(ps) / len(ps) if ps else 0.0
+            nodes.sort(key=bary)
+        for i, node in enumerate(nodes):
+            ypos[node] = -(i - (len(nodes) - 1) / 2)
+    # one backward sweep so that early columns follow what they feed
+    for col in sorted(columns, reverse=True)[1:]:
+        nodes = columns[col]
+
+        def bary_succ(n):
+            ss = [ypos[s] for s in g.successors(n)]
+            return -(sum(ss) / len(ss)) if ss else -ypos[n]
+        if col > 0:
+            nodes.sort(key=bary_succ)
+            for i, node in enumerate(nodes):
+                ypos[node] = -(i - (len(nodes) - 1) / 2)
+    height = max(len(c) for c in columns.values())
+    # spread every column over the full height so columns of few nodes centre nicely
+    pos = {}
+    for col, nodes in columns.items():
+        k = len(nodes)
+        step = (height - 1) / (k - 1) if k > 1 else 0.0
+        step = min(step, 1.6) if k > 1 else 0.0
+        for node in nodes:
+            i = -ypos[node] + (k - 1) / 2
+            pos[node] = (col * 2.2, -(i - (k - 1) / 2) * max(step, 1.0))
+    return pos, height, last
+
+
+def _draw_node(ax, net, node, xy, fontsize):
+    kind = net._graph.nodes[node]["kind"]
+    x, y = xy
+    if kind == "input":
+        ax.text(x, y, label(node), ha="center", va="center", fontsize=fontsize + 2)
+    elif kind == "neuron":
+        func = net._neurons[node].function
+        face = "white" if not func.is_operator else "#f0f0f0"
+        ax.add_patch(Circle(xy, _RADIUS, facecolor=face, edgecolor="black", lw=1.2, zorder=3))
+        text = {"+": "$+$", "x": r"$\times$"}[func.name] if func.is_operator else label(func.name)
+        ax.text(x, y, text, ha="center", va="center", fontsize=fontsize, zorder=4)
+    elif kind == "unit":
+        ax.add_patch(Circle(xy, 0.07, color="black", zorder=3))
+        ax.text(x, y + 0.18, label(node), ha="center", va="bottom", fontsize=fontsize - 2)
+    else:
+        ax.add_patch(Circle(xy, 0.07, color="black", zorder=3))
+        ax.text(x + 0.25, y, label(node), ha="left", va="center", fontsize=fontsize + 2)
+
+
+def _shrink(kind):
+    return {"input": 9, "neuron": 13, "unit": 3, "output": 3}[kind]
+
+
+def draw(network, path=None, *, ax=None, title=None, dpi=150):
+    """Draw a functional network; optionally save the picture.
+
+    Parameters
+    ----------
+    network : Network, Simplification or FittedNetwork
+        What to draw (a simplification or a fitted network draws its network).
+    path : str or Path, optional
+        Where to save the picture (format from the extension), atomically.
+    ax : matplotlib Axes, optional
+        Draw into these axes instead of a new figure.
+    title : str, optional
+        Defaults to the network's name.
+    dpi : int, default 150
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    net = _network_of(network)
+    pos, height, last = _layout(net)
+    fontsize = 11 if height <= 30 else 9
+    if ax is None:
+        width = max(5.0, 2.0 * (last + 1) + 1.5)
+        fig, ax = plt.subplots(figsize=(width, max(3.0, 0.55 * height + 1.2)))
+    else:
+        fig = ax.figure
+    g = net._graph
+    weights = {}
+    for name, neuron in net._neurons.items():
+        if neuron.weights is not None:
+            for a, w in zip(neuron.args, neuron.weights):
+                weights[(a, name)] = str(w)
+    for u, v in g.edges:
+        (x0, y0), (x1, y1) = pos[u], pos[v]
+        ax.annotate(
+            "", xy=(x1, y1), xytext=(x0, y0),
+            arrowprops=dict(arrowstyle="-|>", lw=0.8, color="black", mutation_scale=9,
+                            shrinkA=_shrink(g.nodes[u]["kind"]), shrinkB=_shrink(g.nodes[v]["kind"])),
+            zorder=1,
+        )
+        if (u, v) in weights:
+            ax.text(x0 + 0.3 * (x1 - x0), y0 + 0.3 * (y1 - y0) + 0.06, label(weights[(u, v)]),
+                    fontsize=fontsize - 3, ha="center", va="bottom", color="#333333")
+    for node, xy in pos.items():
+        _draw_node(ax, net, node, xy, fontsize)
+    xs = [p[0] for p in pos.values()]
+    ys = [p[1] for p in pos.values()]
+    ax.set_xlim(min(xs) - 0.8, max(xs) + 1.2)
+    ax.set_ylim(min(ys) - 0.8, max(ys) + 0.8)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.set_title(net.name if title is None else title)
+    if path is not None:
+        _save(fig, path, dpi)
+    return fig
+
+
+def _save(fig, path, dpi):
+    from pathlib import Path
+
+    from .files import atomic_open
+
+    path = Path(path)
+    fmt = path.suffix.lstrip(".").lower() or "png"
+    with atomic_open(path, "wb") as handle:
+        fig.savefig(handle, format=fmt, dpi=dpi, bbox_inches="tight")
