@@ -39,6 +39,16 @@ STALL_REPLACE = textwrap.dedent(
 )
 
 
+#: The checkout under test, first on the child's path whatever its working folder.
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def child_environment():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [ROOT, env.get("PYTHONPATH")]))
+    return env
+
+
 def start_child(body, target, *args):
     """Start ``python -c STALL_REPLACE + body`` with sys.argv[1] = target."""
     code = STALL_REPLACE + textwrap.dedent(body)
@@ -47,6 +57,7 @@ def start_child(body, target, *args):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        env=child_environment(),
     )
 
 
