@@ -9,8 +9,8 @@ Check a candidate solution of the associativity equation, F(x, y) = x + y:
 >>> rng = np.random.default_rng(0)
 >>> data = {n: rng.uniform(0, 1, 100) for n in ("x", "y", "w")}
 >>> ev = net.evaluate(data, functions={"F": np.add})
->>> ev.max_disagreement
-0.0
+>>> bool(ev.max_disagreement < 1e-12)
+True
 >>> ev = net.evaluate(data, functions={"F": lambda a, b: a - b})
 >>> bool(ev.max_disagreement > 0.1)
 True

@@ -403,7 +403,7 @@ class Network:
         >>> net.neuron(fn.SUM, a, b, weights=["c", 2])
         <Unit '+#0' (neuron) of network 'n'>
         >>> net.expression("+#0")
-        c*a + 2*b
+        a*c + 2*b
         """
         self._check_function(function)
         fname = function.name
@@ -567,15 +567,15 @@ class Network:
         """The kind of node ``name``: 'input', 'neuron', 'unit' or 'output'."""
         return self._graph.nodes[self._resolve(name, "a unit")]["kind"]
 
-    def validate(self):
+    def validate(self, need_output=True):
         """Check the network as a whole; warn about unused inputs. Returns self.
 
         Raises
         ------
         NetworkStructureError
-            If the network has no output.
+            If the network has no output (when ``need_output``).
         """
-        if not self.output_names:
+        if need_output and not self.output_names:
             raise NetworkStructureError(
                 f"The network '{self.name}' has no output unit. Add one with net.output(name, unit)."
             )

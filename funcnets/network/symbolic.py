@@ -63,7 +63,7 @@ def equations(net):
     into a storing unit or output, units in creation order.  Trivial
     equations (both sides identical) are kept out.
     """
-    net.validate()
+    net.validate(need_output=False)
     cache = _all_expressions(net)
     eqs = []
     for name, sources in net._links.items():
