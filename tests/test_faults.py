@@ -1,7 +1,7 @@
 """Fault tests: a process killed while it writes leaves the previous file intact.
 
 Each test starts a child Python process that writes through
-funcnets.files, makes it stop at a chosen point (between writing the
+funcnets.files (directly, or as the ``funcnets draw`` command), makes it stop at a chosen point (between writing the
 temporary file and the rename, or in the middle of streaming the content), kills
 it with SIGKILL, and checks what is left in the folder: the target holds the
 previous content byte for byte, and the only other entry is the hidden
@@ -62,17 +62,24 @@ def start_child(body, target, *args):
 
 
 def wait_ready(child, timeout=60):
-    """Return the words after READY on the child's stdout, or fail with its stderr."""
-    ready, _, _ = select.select([child.stdout], [], [], timeout)
-    if not ready:
-        child.kill()
-        pytest.fail(f"the child never got to the stall point: {child.stderr.read()}")
-    line = child.stdout.readline()
-    if not line.startswith("READY"):
-        child.kill()
-        child.wait()
-        pytest.fail(f"the child ended before the stall point: {line!r} {child.stderr.read()}")
-    return line.split()[1:]
+    """Return the words after READY on the child's stdout, or fail with its stderr.
+
+    Other lines the child prints (the CLI's own output) are skipped.
+    """
+    seen = []
+    while True:
+        ready, _, _ = select.select([child.stdout], [], [], timeout)
+        if not ready:
+            child.kill()
+            pytest.fail(f"the child never got to the stall point: {seen} {child.stderr.read()}")
+        line = child.stdout.readline()
+        if line.startswith("READY"):
+            return line.split()[1:]
+        if not line:
+            child.kill()
+            child.wait()
+            pytest.fail(f"the child ended before the stall point: {seen} {child.stderr.read()}")
+        seen.append(line)
 
 
 def kill(child):
@@ -176,3 +183,35 @@ def test_a_completed_child_replaces_the_file(tmp_path):
     assert child.returncode == 0
     assert target.read_text() == "new"
     assert os.listdir(tmp_path) == ["surface.json"]
+
+
+def run_cli_child(target, stall):
+    """Run ``funcnets draw associative -o target`` in a child, stalled before the rename."""
+    body = textwrap.dedent(
+        """
+        from funcnets.cli import main
+        status = main(["draw", "associative", "-o", sys.argv[1]])
+        print("READY", status, flush=True)
+        """
+    )
+    if not stall:
+        body = "os.replace = _real_replace\n" + body
+    return start_child(body, target)
+
+
+def test_cli_killed_while_writing_keeps_the_previous_output(tmp_path):
+    target = tmp_path / "net.png"
+    first = run_cli_child(target, stall=False)
+    assert wait_ready(first) == ["0"]
+    first.wait(timeout=60)
+    first.stdout.close()
+    first.stderr.close()
+    previous = target.read_bytes()
+    assert previous[:8] == b"\x89PNG\r\n\x1a\n"
+    second = run_cli_child(target, stall=True)
+    (temporary,) = wait_ready(second)
+    with open(temporary, "rb") as handle:
+        assert handle.read()[:8] == b"\x89PNG\r\n\x1a\n"  # the new picture was being written
+    kill(second)
+    assert target.read_bytes() == previous
+    assert_only_target_and_hidden_temporary(tmp_path, "net.png")
