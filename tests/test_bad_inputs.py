@@ -514,6 +514,52 @@ def _(tmp_path):
     read_points(tmp_path / "p.npy")
 
 
+# ---------------------------------------------------------------------- CLI
+
+
+def cli_load(spec):
+    from funcnets.cli import load_network
+
+    return load_network(spec)
+
+
+@case("CLI: unknown model suggests close names", fn.ParameterError,
+      "Unknown model 'tensor_prodct_surface'. Did you mean 'tensor_product_surface'?")
+def _(tmp_path):
+    cli_load("tensor_prodct_surface:3,3")
+
+
+@case("CLI: unknown model lists the models", fn.ParameterError,
+      "Prebuilt models: additive, associative, generalized_associative, separable, "
+      "tensor_product_surface; or give a network file ending in .json")
+def _(tmp_path):
+    cli_load("zzz")
+
+
+@case("CLI: model argument not an int", fn.ParameterError,
+      "Model arguments must be integers, as in 'tensor_product_surface:5,5'. Got 'x'")
+def _(tmp_path):
+    cli_load("tensor_product_surface:3,x")
+
+
+@case("CLI: model argument out of range", fn.ParameterError,
+      "The 'm' parameter of tensor_product_surface must be an int >= 0. Got -1 instead.")
+def _(tmp_path):
+    cli_load("tensor_product_surface:-1,2")
+
+
+@case("CLI: too few model arguments", fn.ParameterError,
+      "Model 'tensor_product_surface' does not take the arguments [3]")
+def _(tmp_path):
+    cli_load("tensor_product_surface:3")
+
+
+@case("CLI: truncated network file", fn.FileFormatError, "net.json: Network file is not valid JSON")
+def _(tmp_path):
+    atomic_write(tmp_path / "net.json", _TEXT[:-10])
+    cli_load(str(tmp_path / "net.json"))
+
+
 # ------------------------------------------------------------------ the test
 
 
@@ -542,3 +588,47 @@ def test_bad_input(row, tmp_path):
 def test_the_table_has_one_row_per_id():
     ids = [c.id for c in CASES]
     assert len(ids) == len(set(ids))
+
+
+# ------------------------------------------- the CLI's handling of user errors
+
+#: Command lines that are user errors, each with a fragment of its message.
+CLI_ERRORS = [
+    (["equations", "tensor_prodct_surface:3,3"], "Did you mean 'tensor_product_surface'?"),
+    (["equations", "additive:0"], "The 'k' parameter of additive must be an int >= 1"),
+    (["equations", "missing.json"], "Cannot read network file 'missing.json'"),
+    (["draw", "nothing_like_it", "-o", "x.png"], "Unknown model 'nothing_like_it'"),
+]
+
+
+@pytest.mark.parametrize("argv, fragment", CLI_ERRORS, ids=[" ".join(a) for a, _ in CLI_ERRORS])
+def test_cli_user_error_is_one_line_and_status_2(argv, fragment, capsys, tmp_path, monkeypatch):
+    from funcnets.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith("funcnets: error: ")
+    assert captured.err.count("\n") == 1 and captured.err.endswith("\n")
+    assert fragment in captured.err
+    assert "Traceback" not in captured.err + captured.out
+
+
+@pytest.mark.parametrize("argv, fragment", CLI_ERRORS[:1], ids=["unknown model"])
+def test_cli_debug_shows_the_traceback(argv, fragment, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, PYTHONPATH=root)
+    code = "import sys; from funcnets.cli import main; sys.exit(main(sys.argv[1:]))"
+    plain = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True,
+                           cwd=tmp_path, env=env, timeout=120)
+    debug = subprocess.run([sys.executable, "-c", code, "--debug", *argv], capture_output=True,
+                           text=True, cwd=tmp_path, env=env, timeout=120)
+    assert plain.returncode == 2
+    assert plain.stderr.strip().count("\n") == 0 and "Traceback" not in plain.stderr
+    assert debug.returncode != 0
+    assert "Traceback (most recent call last)" in debug.stderr
+    assert fragment in debug.stderr.splitlines()[-1]
