@@ -1,0 +1,175 @@
+"""Structural matching helpers shared by the theorems.
+
+Theorems look at the *shape* of the sympy expressions of a network's links,
+never at the names or the provenance of the network: a term is "an unknown
+univariate function applied to something", a link is "a sum of products",
+two arguments are "independent" when they share no input.  Arguments may be
+inputs or whole expressions computed upstream (``f(h(x))`` has argument
+``h(x)``), so extra neurons before the matched part do not get in the way.
+
+A :class:`Site` is a unit with coincident links: its links must agree, so
+each extra link gives one functional equation.
+
+Examples
+--------
+>>> import sympy
+>>> x, y = sympy.symbols("x y")
+>>> independent(x, y), independent(x + y, x)
+(True, False)
+>>> natural_key("f_10") > natural_key("f_9")
+True
+"""
+
+import re
+from dataclasses import dataclass
+
+import sympy
+from sympy.core.function import AppliedUndef
+
+__all__ = [
+    "Site",
+    "sites",
+    "function_of",
+    "applied_unknown",
+    "applied_known",
+    "independent",
+    "natural_key",
+    "fresh_name",
+    "taken_names",
+    "input_position",
+    "uses_of",
+    "product_pairs",
+]
+
+
+@dataclass(frozen=True)
+class Site:
+    """A unit with several coincident links: ``name`` and the sympy ``links``."""
+
+    name: str
+    links: tuple
+
+    def equation(self, k=1):
+        """The equation "first link = link k" at this site."""
+        return sympy.Eq(self.links[0], self.links[k], evaluate=False)
+
+
+def sites(net):
+    """Yield a :class:`Site` for every output of ``net`` with two or more links, in order."""
+    for name, links in net.expressions().items():
+        if len(links) >= 2:
+            yield Site(name, tuple(links))
+
+
+def function_of(net, expr):
+    """Return the NeuralFunction applied at the top of ``expr``, or None.
+
+    Inverses (sympy name ``"f^-1"``) are not returned: a theorem that needs an
+    inverse asks for it explicitly.
+    """
+    if not isinstance(expr, AppliedUndef):
+        return None
+    return net.neural_functions.get(expr.func.__name__)
+
+
+def applied_unknown(net, expr, arity=None):
+    """The unknown NeuralFunction applied at the top of ``expr`` (of ``arity``), or None."""
+    fn = function_of(net, expr)
+    if fn is None or not fn.is_unknown:
+        return None
+    if arity is not None and len(expr.args) != arity:
+        return None
+    return fn
+
+
+def applied_known(net, expr, arity=None):
+    """The given or concrete NeuralFunction applied at the top of ``expr``, or None."""
+    fn = function_of(net, expr)
+    if fn is None or fn.is_unknown:
+        return None
+    if arity is not None and len(expr.args) != arity:
+        return None
+    return fn
+
+
+def independent(*exprs):
+    """True when every expression depends on some input and no two share an input.
+
+    Functional equations hold for all values of their variables; when the
+    variables are expressions computed upstream they can only vary freely if
+    they are built from disjoint sets of inputs.
+    """
+    seen = set()
+    for expr in exprs:
+        free = sympy.sympify(expr).free_symbols
+        if not free or free & seen:
+            return False
+        seen |= free
+    return True
+
+
+def natural_key(name):
+    """Sort key that orders ``f_2`` before ``f_10``."""
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", str(name))]
+
+
+def taken_names(net):
+    """Every name already used in ``net``: units, functions and constants."""
+    names = set(net.input_names) | set(net.output_names)
+    names |= set(net.neural_functions)
+    names |= {str(c) for c in net.constants}
+    names |= set(net.neurons)
+    names |= set(net.units)
+    return names
+
+
+def fresh_name(base, taken):
+    """``base`` if it is free, else ``base_1``, ``base_2``, ... ; records the choice in ``taken``.
+
+    >>> taken = {"f", "f_1"}
+    >>> fresh_name("f", taken), fresh_name("f", taken), fresh_name("g", taken)
+    ('f_2', 'f_3', 'g')
+    """
+    name, k = base, 0
+    while name in taken:
+        k += 1
+        name = f"{base}_{k}"
+    taken.add(name)
+    return name
+
+
+def input_position(net, expr):
+    """Position of the first input ``expr`` depends on, in ``net.input_names`` order."""
+    order = {name: k for k, name in enumerate(net.input_names)}
+    free = [order.get(s.name, len(order)) for s in sympy.sympify(expr).free_symbols]
+    return min(free, default=len(order))
+
+
+def uses_of(net, name):
+    """How many neurons of ``net`` apply the function ``name`` (or its inverse)."""
+    count = 0
+    for neuron in net.neurons.values():
+        fn = neuron.function
+        base = getattr(fn, "function", fn)
+        if getattr(base, "name", None) == name:
+            count += 1
+    return count
+
+
+def product_pairs(link):
+    """Split a link into terms ``a(u) * b(v)`` of two univariate applications.
+
+    Returns a list of pairs ``((a_expr, u), (b_expr, v))`` or None when some
+    term has another shape (a coefficient, one factor, three factors, a
+    multivariate function).  Factors keep no particular order: callers sort
+    them by argument.
+    """
+    pairs = []
+    for term in sympy.Add.make_args(link):
+        factors = sympy.Mul.make_args(term)
+        if len(factors) != 2:
+            return None
+        if not all(isinstance(f, AppliedUndef) and len(f.args) == 1 for f in factors):
+            return None
+        pairs.append(tuple((f, f.args[0]) for f in factors))
+    return pairs

@@ -1,0 +1,242 @@
+"""The :class:`Simplification`: what :func:`funcnets.simplify` returns.
+
+It holds the simplified network, the steps of the derivation, and the views
+the learner uses: ``expressions`` (output -> sympy expression), ``constraints``
+and ``gauge`` (Step 4), ``solutions`` (original functions in terms of the new
+ones).  ``str(result)`` reads like a page of the paper; ``to_latex()`` gives
+the same derivation in LaTeX.
+
+Examples
+--------
+>>> import funcnets as fn
+>>> result = fn.simplify(fn.models.associative())
+>>> result.applied
+True
+>>> result.solutions["F"]
+Lambda((x, y), f^-1(f(x) + f(y)))
+>>> result.gauge
+{x_0: None, a: 1}
+>>> print(str(result).splitlines()[0])
+Simplification of the network 'associative'
+"""
+
+from dataclasses import dataclass, field, replace
+
+import sympy
+
+from ..errors import SimplificationError
+from .rebuild import substitute
+
+__all__ = ["Simplification"]
+
+
+@dataclass(frozen=True)
+class Simplification:
+    """The result of simplifying a network with functional-equation theorems.
+
+    Attributes
+    ----------
+    network : Network
+        The equivalent simplified network (the input itself when nothing applied).
+    original : Network
+        The network that was simplified.
+    steps : tuple of Step
+        The theorems applied, in order (Step 3 simplifications, then Step 4
+        uniqueness conditions).
+    unsolved : tuple of sympy.Eq
+        Functional equations the simplified network still states.
+    rejected : tuple of str
+        Theorems that matched but were not used, and why.
+    """
+
+    network: object
+    original: object
+    steps: tuple = ()
+    unsolved: tuple = ()
+    rejected: tuple = ()
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    # ----------------------------------------------------------------- views
+    @property
+    def applied(self):
+        """True when at least one theorem applied (simplification or uniqueness)."""
+        return bool(self.steps)
+
+    @property
+    def simplified(self):
+        """True when a Step-3 theorem changed the network."""
+        return any(step.step == 3 for step in self.steps)
+
+    @property
+    def expressions(self):
+        """Output name -> sympy expression of the simplified network (its first link)."""
+        if "expressions" not in self._cache:
+            self._cache["expressions"] = {
+                out: links[0] for out, links in self.network.expressions().items()
+            }
+        return dict(self._cache["expressions"])
+
+    @property
+    def constraints(self):
+        """The uniqueness conditions (sympy relations) of every step, in order."""
+        return [rel for step in self.steps for rel in step.constraints]
+
+    @property
+    def gauge(self):
+        """Free symbols of :attr:`constraints` -> suggested value, or None (pick from data)."""
+        out = {}
+        for step in self.steps:
+            out.update(step.gauge)
+        return out
+
+    @property
+    def solutions(self):
+        """Original function name -> ``sympy.Lambda`` in terms of the final network's functions."""
+        composed = {}
+        for step in self.steps:
+            new = {k: v for k, v in step.solution.items() if v is not None}
+            for name, lam in list(composed.items()):
+                try:
+                    composed[name] = sympy.Lambda(lam.variables, substitute(lam.expr, new))
+                except SimplificationError:
+                    pass
+            for name, lam in new.items():
+                composed.setdefault(name, lam)
+        return composed
+
+    @property
+    def message(self):
+        """One paragraph saying what happened."""
+        net = self.original
+        if self.simplified:
+            names = ", ".join(step.theorem for step in self.steps)
+            text = f"Simplified the network '{net.name}' with {names}."
+        elif self.applied:
+            names = ", ".join(step.theorem for step in self.steps)
+            text = (
+                f"The network '{net.name}' states no functional equation that needs solving; "
+                f"{names} gave its uniqueness conditions."
+            )
+        elif self.unsolved:
+            eqs = "; ".join(f"{sympy.sstr(eq.lhs)} = {sympy.sstr(eq.rhs)}" for eq in self.unsolved)
+            text = (
+                f"No theorem of the registry applies to the network '{net.name}'. Unsolved "
+                f"functional equations: {eqs}. The network is returned unchanged; to learn it, "
+                f"fit its coincident links as they are, restate the model, or register a "
+                f"theorem for this equation (see docs/simplify.md)."
+            )
+        else:
+            text = (
+                f"The network '{net.name}' has no coincident links (no functional equation) "
+                f"and no uniqueness theorem matches its outputs; it is returned unchanged."
+            )
+        if self.rejected:
+            text += " " + " ".join(self.rejected)
+        return text
+
+    # --------------------------------------------------------------- actions
+    def verify(self, n_points=64, seed=0, tolerance=1e-8):
+        """Check the result symbolically and numerically; see :func:`funcnets.simplify.verify.verify`."""
+        from .verify import verify
+
+        return verify(self, n_points=n_points, seed=seed, tolerance=tolerance)
+
+    def copy(self, original=None):
+        """A copy with its own copies of the networks (``original`` replaces the original)."""
+        network = self.network.copy()
+        steps = tuple(
+            replace(s, network=network if s.network is self.network else _copy(s.network))
+            for s in self.steps
+        )
+        return Simplification(
+            network=network,
+            original=original if original is not None else self.original.copy(),
+            steps=steps,
+            unsolved=self.unsolved,
+            rejected=self.rejected,
+        )
+
+    # ------------------------------------------------------------- printing
+    def __str__(self):
+        return _derivation(self, latex=False)
+
+    def to_latex(self):
+        """The derivation as a LaTeX fragment (one paragraph per step, displayed equations)."""
+        return _derivation(self, latex=True)
+
+    def __repr__(self):
+        steps = ", ".join(step.theorem for step in self.steps) or "nothing applied"
+        return f"<Simplification of {self.original.name!r}: {steps}>"
+
+
+def _copy(net):
+    return None if net is None else net.copy()
+
+
+def _lambda_text(name, lam, latex):
+    head = sympy.Function(name)(*lam.variables)
+    if latex:
+        return f"{sympy.latex(head)} = {sympy.latex(lam.expr)}"
+    return f"{sympy.sstr(head)} = {sympy.sstr(lam.expr)}"
+
+
+def _rel_text(rel, latex):
+    if latex:
+        return sympy.latex(rel)
+    if isinstance(rel, sympy.Eq):
+        return f"{sympy.sstr(rel.lhs)} = {sympy.sstr(rel.rhs)}"
+    return sympy.sstr(rel)
+
+
+def _derivation(result, latex):
+    lines = []
+    esc = (lambda s: str(s).replace("_", r"\_").replace("#", r"\#")) if latex else str
+    eq = (lambda body: f"\\[ {body} \\]") if latex else (lambda body: body)
+    title = f"Simplification of the network '{result.original.name}'"
+    lines.append(f"\\paragraph{{{esc(title)}}}" if latex else title)
+    counts = {3: 0, 4: 0}
+    for step in result.steps:
+        counts[step.step] += 1
+        kind = "simplification" if step.step == 3 else "uniqueness"
+        head = f"Step {step.step}.{counts[step.step]} ({kind}): {step.theorem} at '{step.site}'"
+        lines += ["", f"\\subparagraph{{{esc(head)}}}" if latex else head]
+        lines.append(("Equation: " if not latex else "Equation:") + ("" if latex else _rel_text(step.equation, False)))
+        if latex:
+            lines.append(eq(_rel_text(step.equation, True)))
+        if step.solution:
+            lines.append("General solution:")
+            for name, lam in step.solution.items():
+                lines.append(eq(_lambda_text(name, lam, latex)) if latex else "  " + _lambda_text(name, lam, False))
+        if step.result is not None:
+            expr = step.result.doit()
+            body = (f"{sympy.latex(sympy.Symbol(step.site))} = {sympy.latex(expr)}" if latex
+                    else f"{step.site} = {sympy.sstr(expr)}")
+            lines.append("Result:" if latex else f"Result: {body}")
+            if latex:
+                lines.append(eq(body))
+        if step.conditions:
+            lines.append("Conditions:")
+            lines += [("  - " if not latex else "-- ") + esc(c) for c in step.conditions]
+        if step.note:
+            lines.append(esc(step.note))
+        lines.append(f"Reference: {esc(step.reference)}")
+    lines += ["", "Uniqueness constraints:" if not latex else "\\subparagraph{Uniqueness constraints}"]
+    if not result.constraints:
+        lines.append("  none" if not latex else "None.")
+    for rel in result.constraints:
+        lines.append(eq(_rel_text(rel, True)) if latex else "  " + _rel_text(rel, False))
+    if result.gauge:
+        parts = [f"{s} = {v}" if v is not None else f"{s} chosen from the data" for s, v in result.gauge.items()]
+        lines.append(esc("Gauge: " + ", ".join(parts) + "."))
+    if result.unsolved:
+        lines += ["", "Unsolved equations:" if not latex else "\\subparagraph{Unsolved equations}"]
+        lines += [eq(_rel_text(e, True)) if latex else "  " + _rel_text(e, False) for e in result.unsolved]
+    if not result.applied:
+        lines += ["", esc(result.message)]
+    lines += ["", esc(f"Simplified network '{result.network.name}':") if result.simplified
+              else esc(f"Network '{result.network.name}' (unchanged):")]
+    for out, expr in result.expressions.items():
+        body = (f"{sympy.latex(sympy.Symbol(out))} = {sympy.latex(expr)}" if latex
+                else f"  {out} = {sympy.sstr(expr)}")
+        lines.append(eq(body) if latex else body)
+    return "\n".join(lines)

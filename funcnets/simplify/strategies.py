@@ -1,0 +1,158 @@
+"""How theorems are applied: :func:`simplify` and the :func:`score` it never lets get worse.
+
+The algorithm (in the spirit of ``sympy.strategies.exhaust``):
+
+1. Step 3, simplification: try the Step-3 theorems of the registry in order
+   on every place where they match; the first application whose network
+   scores no worse than the current one is kept, and the search starts
+   again from the top.  It stops when no theorem applies (or after
+   ``max_steps`` applications).
+2. Step 4, uniqueness: every Step-4 theorem adds its conditions for each
+   output it matches whose functions did not already receive constraints in
+   Step 3.
+
+A network's score is the tuple (unknown functions of two or more
+arguments, unknown functions, neurons): smaller is simpler.  Unknown
+functions come before neurons because a tensor product with many product
+neurons but no unknown function (Fig. 2 of the paper) is what the learner
+can fit linearly, unlike the few unknown functions of Fig. 1.
+
+Results are cached on the network's JSON text (model selection simplifies
+the same network many times); each call gets its own copy of the networks.
+
+Examples
+--------
+>>> import funcnets as fn
+>>> score(fn.models.associative())
+(1, 1, 4)
+>>> score(fn.simplify(fn.models.associative()).network)
+(0, 1, 5)
+"""
+
+from collections import OrderedDict
+
+import sympy
+
+from .._validation import check_int
+from ..errors import FuncNetError, SimplificationError
+from .result import Simplification
+
+__all__ = ["simplify", "score", "clear_cache"]
+
+_CACHE = OrderedDict()
+_CACHE_SIZE = 64
+
+
+def score(net):
+    """``(unknown multivariate functions, unknown functions, neurons)`` of ``net``; lower is simpler."""
+    unknown = set()
+    multivariate = set()
+    for neuron in net.neurons.values():
+        fn = neuron.function
+        base = getattr(fn, "function", fn)
+        if not fn.is_operator and base.is_unknown:
+            unknown.add(base.name)
+            if base.arity >= 2:
+                multivariate.add(base.name)
+    return (len(multivariate), len(unknown), len(net.neurons))
+
+
+def clear_cache():
+    """Forget the cached simplifications."""
+    _CACHE.clear()
+
+
+def simplify(net, theorems=None, max_steps=20):
+    """Simplify ``net`` with the functional-equation theorems of the registry.
+
+    Parameters
+    ----------
+    net : Network
+        The initial network (Step 2 of the method).
+    theorems : sequence of Theorem, optional
+        The theorems to use, in order; default :data:`REGISTRY`.
+    max_steps : int, default 20
+        At most this many Step-3 applications.
+
+    Returns
+    -------
+    Simplification
+        ``.applied`` is False when no theorem applies; the network is then
+        returned unchanged and ``.unsolved`` lists its equations.  Never
+        raises for that case.
+
+    Examples
+    --------
+    >>> import funcnets as fn
+    >>> result = fn.simplify(fn.models.tensor_product_surface(2, 2))
+    >>> [step.theorem for step in result.steps]
+    ['tensor_product', 'separable_uniqueness']
+    >>> len(result.network.constants)
+    9
+    """
+    from ..network import Network
+    from .registry import REGISTRY
+
+    if not isinstance(net, Network):
+        raise FuncNetError(
+            f"simplify() needs a funcnets Network (fn.Network or fn.models.*). "
+            f"Got {type(net).__name__} instead."
+        )
+    max_steps = check_int(max_steps, "max_steps", "simplify", minimum=0)
+    theorems = REGISTRY if theorems is None else tuple(theorems)
+    key = None
+    if theorems is REGISTRY:
+        key = (net.to_json(indent=None), max_steps)
+        if key in _CACHE:
+            _CACHE.move_to_end(key)
+            return _CACHE[key].copy(original=net)
+    result = _run(net, theorems, max_steps)
+    if key is not None:
+        _CACHE[key] = result.copy()
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return result
+
+
+def _run(net, theorems, max_steps):
+    current, steps, rejected = net, [], []
+    simplifiers = [t for t in theorems if t.step == 3]
+    for _ in range(max_steps):
+        step = _first_improvement(current, simplifiers, rejected)
+        if step is None:
+            break
+        steps.append(step)
+        current = step.network
+    gauged = set()
+    for step in steps:
+        for rel in step.constraints:
+            gauged |= {f.func.__name__ for f in sympy.sympify(rel).atoms(sympy.core.function.AppliedUndef)}
+    for theorem in (t for t in theorems if t.step == 4):
+        for match in theorem.candidates(current):
+            if match.data.get("functions", set()) & gauged:
+                continue
+            steps.append(theorem.apply(current, match))
+    return Simplification(
+        network=current, original=net, steps=tuple(steps),
+        unsolved=tuple(current.equations()), rejected=tuple(dict.fromkeys(rejected)),
+    )
+
+
+def _first_improvement(net, theorems, rejected):
+    base = score(net)
+    for theorem in theorems:
+        for match in theorem.candidates(net):
+            try:
+                step = theorem.apply(net, match)
+            except SimplificationError as err:
+                rejected.append(f"{theorem.name} matched '{match.site}' but could not apply: {err}")
+                continue
+            new = score(step.network)
+            if new <= base and step.network != net:
+                return step
+            rejected.append(
+                f"{theorem.name} matched '{match.site}' but its result scores {new} "
+                f"against {base} (unknown multivariate functions, unknown functions, neurons); "
+                f"kept the network as it was."
+            )
+    return None

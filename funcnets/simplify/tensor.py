@@ -1,0 +1,215 @@
+"""The tensor-product characterization: the paper's Theorem 1, Fig. 1 -> Fig. 2.
+
+Examples
+--------
+>>> import funcnets as fn
+>>> result = fn.simplify(fn.models.tensor_product_surface(1, 1))
+>>> result.expressions["P"]
+P_0_0*f*_0(t)*f_0(s) + P_0_1*f*_1(t)*f_0(s) + P_1_0*f*_0(t)*f_1(s) + P_1_1*f*_1(t)*f_1(s)
+"""
+
+import sympy
+
+from ..network import PRODUCT, SUM, Network
+from .base import Match, Step, Theorem
+from .bilinear import bilinear_site
+from .matching import fresh_name, natural_key, sites, taken_names
+from .rebuild import rebuild
+
+__all__ = ["TensorProduct"]
+
+
+def _variable(expr, fallback):
+    return expr if isinstance(expr, sympy.Symbol) else sympy.Symbol(fallback)
+
+
+class TensorProduct(Theorem):
+    """Tensor-product surfaces (Iglesias et al. 2004, Theorem 1; Castillo and Iglesias 1997).
+
+    Equation
+    --------
+    sum_{j=0}^{n} alpha_j(s) f*_j(t) = sum_{i=0}^{m} beta_i(t) f_i(s)
+
+    with the families f_0..f_m (of s) and f*_0..f*_n (of t) given and the
+    alpha_j, beta_i unknown: surfaces whose isoparametric curves s = s0 and
+    t = t0 lie in the spans of the two families (the paper's eq. 4).
+
+    General solution
+    ----------------
+    P(s, t) = sum_{i=0}^{m} sum_{j=0}^{n} P_ij f_i(s) f*_j(t)  (the paper's eq. 10),
+    alpha_j(s) = sum_i P_ij f_i(s),  beta_i(t) = sum_j P_ij f*_j(t),
+    with an arbitrary (m+1) x (n+1) matrix of constants P_ij.
+
+    Conditions
+    ----------
+    Each given family is linearly independent.  The two sides' variables are
+    independent (built from disjoint inputs).  Then the solution is general and
+    the P_ij are unique (no further uniqueness constraints).
+
+    Reference
+    ---------
+    A. Iglesias, G. Echevarria, A. Galvez, Functional networks for B-spline
+    surface reconstruction, Future Gener. Comput. Syst. 20 (2004), Theorem 1,
+    eqs. (4), (10), Figs. 1-2; E. Castillo, A. Iglesias, Some characterizations
+    of families of surfaces using functional equations, ACM Trans. Graph. 16
+    (1997) 296-318; proved with Aczel (1966), p. 160.
+    """
+
+    name = "tensor_product"
+    step = 3
+    reference = (
+        "Iglesias, Echevarria & Galvez (2004), Theorem 1, eqs. (4) and (10); "
+        "Castillo & Iglesias (1997); Aczel (1966), p. 160"
+    )
+
+    def candidates(self, net):
+        for site in sites(net):
+            form = bilinear_site(net, site)
+            if form is None:
+                continue
+            found = self._families(net, form)
+            if found is not None:
+                yield Match(self.name, site.name, site.equation(), {"form": form, **found})
+
+    @staticmethod
+    def _families(net, form):
+        """The given families on s and t and the unknown functions paired with them."""
+        orientation = form.unknown_sides(net)
+        if sorted(orientation) != ["s", "t"]:
+            return None
+        left = form.sides[orientation.index("s")]  # alpha_j(s) g_j(t)
+        right = form.sides[orientation.index("t")]  # h_i(s) beta_i(t)
+        alpha = {g.func.__name__: a for a, g in left}
+        beta = {h.func.__name__: b for h, b in right}
+        if len(alpha) != len(left) or len(beta) != len(right):
+            return None
+        unknown = [a.func.__name__ for a, _ in left] + [b.func.__name__ for _, b in right]
+        if len(set(unknown)) != len(unknown):
+            return None
+        return {
+            "s_family": sorted(beta, key=natural_key),
+            "t_family": sorted(alpha, key=natural_key),
+            "alpha": alpha,
+            "beta": beta,
+        }
+
+    def apply(self, net, match):
+        form, hs, gs = match.data["form"], match.data["s_family"], match.data["t_family"]
+        s, t = form.s, form.t
+        taken = taken_names(net)
+        P = [[sympy.Symbol(fresh_name(f"{match.site}_{i}_{j}", taken)) for j in range(len(gs))]
+             for i in range(len(hs))]
+        h = [sympy.Function(name) for name in hs]
+        g = [sympy.Function(name) for name in gs]
+        terms = [sympy.Mul(P[i][j], sympy.Mul(h[i](s), g[j](t), evaluate=False), evaluate=False)
+                 for i in range(len(hs)) for j in range(len(gs))]
+        result = sympy.Add(*terms, evaluate=False)
+        sv, tv = _variable(s, "s"), _variable(t, "t")
+        solution = {}
+        for j, name in enumerate(gs):
+            alpha = match.data["alpha"][name].func.__name__
+            solution[alpha] = sympy.Lambda(sv, sum(P[i][j] * h[i](sv) for i in range(len(hs))))
+        for i, name in enumerate(hs):
+            beta = match.data["beta"][name].func.__name__
+            solution[beta] = sympy.Lambda(tv, sum(P[i][j] * g[j](tv) for j in range(len(gs))))
+        first = [hi(s) for hi in h] + [gj(t) for gj in g]
+        network = rebuild(net, {match.site: result}, solution, {}, first=first)
+        size = f"{len(hs)} x {len(gs)}"
+        return Step(
+            theorem=self.name,
+            site=match.site,
+            equation=match.equation,
+            solution=solution,
+            result=result,
+            conditions=(
+                f"{{{', '.join(hs)}}} linearly independent functions of {s}",
+                f"{{{', '.join(gs)}}} linearly independent functions of {t}",
+            ),
+            reference=self.reference,
+            network=network,
+            note=(
+                f"Coincident links of '{match.site}' state that its isoparametric curves lie in "
+                f"the spans of the given families; the output is a tensor product with a "
+                f"{size} matrix of unknown constants, unique because the families are "
+                f"linearly independent."
+            ),
+        )
+
+    @classmethod
+    def examples(cls):
+        from .. import models
+
+        return [
+            models.tensor_product_surface(0, 0),
+            models.tensor_product_surface(2, 1),
+            _user_tensor(),
+            _upstream_tensor(),
+        ]
+
+    @classmethod
+    def near_misses(cls):
+        return [_same_variable(), _same_orientation(), _all_given()]
+
+
+def _user_tensor():
+    """Fig. 1 typed in by a user: other names, sizes 3 and 2, links and factors swapped."""
+    net = Network("user tensor product")
+    u, v = net.inputs("u", "v")
+    a = net.functions("a", 3, known=True)
+    b = net.functions("b", 2, known=True)
+    p = net.functions("p", 2)
+    q = net.functions("q", 3)
+    right = [net.neuron(PRODUCT, net.neuron(a[i], u), net.neuron(q[i], v)) for i in (2, 0, 1)]
+    left = [net.neuron(PRODUCT, net.neuron(b[j], v), net.neuron(p[j], u)) for j in (1, 0)]
+    net.output("height", net.neuron(SUM, *right), net.neuron(SUM, *left))
+    return net
+
+
+def _upstream_tensor():
+    """Fig. 1 on variables computed upstream: s = h(x), t = x2 (a given h)."""
+    net = Network("upstream tensor product")
+    x1, x2 = net.inputs("x1", "x2")
+    h = net.function("h", known=True)
+    s = net.neuron(h, x1)
+    f = net.functions("f", 2, known=True)
+    g = net.functions("g", 2, known=True)
+    al, be = net.functions("al", 2), net.functions("be", 2)
+    left = [net.neuron(PRODUCT, net.neuron(al[j], s), net.neuron(g[j], x2)) for j in range(2)]
+    right = [net.neuron(PRODUCT, net.neuron(be[i], x2), net.neuron(f[i], s)) for i in range(2)]
+    net.output("z", net.neuron(SUM, *left), net.neuron(SUM, *right))
+    return net
+
+
+def _same_variable():
+    """Both factors on the same input: alpha_j(s) g_j(s) = f_i(s) beta_i(s); no tensor product."""
+    net = Network("same variable")
+    s = net.input("s")
+    f, g = net.functions("f", 2, known=True), net.functions("g", 2, known=True)
+    al, be = net.functions("alpha", 2), net.functions("beta", 2)
+    left = [net.neuron(PRODUCT, net.neuron(al[j], s), net.neuron(g[j], s)) for j in range(2)]
+    right = [net.neuron(PRODUCT, net.neuron(be[i], s), net.neuron(f[i], s)) for i in range(2)]
+    net.output("z", net.neuron(SUM, *left), net.neuron(SUM, *right))
+    return net
+
+
+def _same_orientation():
+    """Unknown functions of s on both sides: sum alpha_j(s) g_j(t) = sum beta_i(s) f_i(t)."""
+    net = Network("same orientation")
+    s, t = net.inputs("s", "t")
+    f, g = net.functions("f", 2, known=True), net.functions("g", 2, known=True)
+    al, be = net.functions("alpha", 2), net.functions("beta", 2)
+    left = [net.neuron(PRODUCT, net.neuron(al[j], s), net.neuron(g[j], t)) for j in range(2)]
+    right = [net.neuron(PRODUCT, net.neuron(be[i], s), net.neuron(f[i], t)) for i in range(2)]
+    net.output("z", net.neuron(SUM, *left), net.neuron(SUM, *right))
+    return net
+
+
+def _all_given():
+    """Every function given: an identity between given functions, nothing to solve for."""
+    net = Network("all given")
+    s, t = net.inputs("s", "t")
+    f, g = net.functions("f", 2, known=True), net.functions("g", 2, known=True)
+    left = [net.neuron(PRODUCT, net.neuron(f[j], s), net.neuron(g[j], t)) for j in range(2)]
+    right = [net.neuron(PRODUCT, net.neuron(g[i], t), net.neuron(f[1 - i], s)) for i in range(2)]
+    net.output("z", net.neuron(SUM, *left), net.neuron(SUM, *right))
+    return net

@@ -1,0 +1,218 @@
+"""Check a :class:`~funcnets.simplify.Simplification`, symbolically and numerically.
+
+Symbolic check (per Step-3 step): substitute the general solution into both
+sides of the matched equation, cancel ``f(f^-1(u)) = u``, expand (logs and
+powers with positive arguments) and require zero; likewise the first side
+against the expression that replaced the links.
+
+Numeric check (independent of the symbolic one): draw random admissible
+functions for the functions of the simplified network (random invertible
+functions where an inverse is used, smooth random functions elsewhere) and
+random constants, evaluate the simplified network with
+:meth:`Network.evaluate`, realize the original functions from
+:attr:`Simplification.solutions`, evaluate the original network, and require
+that its coincident links agree and that its outputs equal the simplified
+ones at random points (inputs drawn in [0.5, 1.5], inside every domain the
+theorems need).
+
+Examples
+--------
+>>> import funcnets as fn
+>>> report = fn.simplify(fn.models.associative()).verify()
+>>> report.ok, report.max_error < 1e-10
+(True, True)
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy
+from sympy.core.function import AppliedUndef
+
+from ..errors import VerificationError
+from .rebuild import substitute
+
+__all__ = ["VerificationReport", "verify", "cancel_inverses", "is_zero"]
+
+
+@dataclass
+class VerificationReport:
+    """What :func:`verify` checked: symbolic identities and the largest numeric error."""
+
+    symbolic: list = field(default_factory=list)
+    max_error: float = 0.0
+    max_disagreement: float = 0.0
+    n_points: int = 0
+
+    @property
+    def ok(self):
+        return all(ok for _, ok in self.symbolic)
+
+    def __str__(self):
+        lines = [f"{'ok ' if ok else 'FAIL'} {label}" for label, ok in self.symbolic]
+        lines.append(
+            f"numeric: {self.n_points} random points, largest output error {self.max_error:.3g}, "
+            f"largest disagreement of the original's coincident links {self.max_disagreement:.3g}"
+        )
+        return "\n".join(lines)
+
+
+def cancel_inverses(expr):
+    """Replace ``f(f^-1(u))`` and ``f^-1(f(u))`` by ``u`` everywhere in ``expr``.
+
+    >>> import sympy
+    >>> x = sympy.Symbol("x")
+    >>> f, finv = sympy.Function("f"), sympy.Function("f^-1")
+    >>> cancel_inverses(f(finv(x) ) + finv(f(2 * x)))
+    3*x
+    """
+    if not expr.args:
+        return expr
+    args = [cancel_inverses(a) for a in expr.args]
+    if isinstance(expr, AppliedUndef) and len(args) == 1 and isinstance(args[0], AppliedUndef):
+        outer, inner = expr.func.__name__, args[0].func.__name__
+        if inner == f"{outer}^-1" or outer == f"{inner}^-1":
+            return args[0].args[0]
+    return expr.func(*args)
+
+
+def is_zero(expr):
+    """True when ``expr`` simplifies to zero (logs and powers taken with positive arguments)."""
+    expr = sympy.expand(cancel_inverses(sympy.sympify(expr)))
+    if expr == 0:
+        return True
+    expr = sympy.expand(sympy.expand_log(sympy.expand_power_base(expr, force=True), force=True))
+    expr = sympy.powsimp(expr, force=True)
+    if expr == 0:
+        return True
+    if sympy.count_ops(expr) > 400:
+        return False
+    return sympy.simplify(expr) == 0
+
+
+def _symbolic(result, report):
+    for k, step in enumerate(result.steps, start=1):
+        if step.step != 3:
+            continue
+        lams = {n: v for n, v in step.solution.items() if v is not None}
+        lhs = substitute(step.equation.lhs, lams)
+        rhs = substitute(step.equation.rhs, lams)
+        report.symbolic.append((f"step {k} ({step.theorem}): the solution satisfies the equation",
+                                is_zero(lhs - rhs)))
+        if step.result is not None:
+            report.symbolic.append((f"step {k} ({step.theorem}): the new output equals the old links",
+                                    is_zero(lhs - step.result)))
+
+
+def _monotone(rng):
+    a = rng.uniform(0.5, 1.5) * rng.choice([-1.0, 1.0])
+    k, b, c = rng.uniform(0.5, 1.5), rng.uniform(-1, 1), rng.uniform(-0.5, 0.5)
+    forward = lambda t: a * np.sinh(k * (np.asarray(t) - c)) + b  # noqa: E731
+    inverse = lambda u: c + np.arcsinh((np.asarray(u) - b) / a) / k  # noqa: E731
+    return forward, inverse
+
+
+def _smooth(rng):
+    a, b, c, w, p = rng.uniform(-1, 1, 5)
+    w = 1.0 + abs(w)
+    return lambda t: a + b * np.asarray(t) + c * np.sin(w * np.asarray(t) + p)  # noqa: E731
+
+
+def _applied_names(exprs):
+    names = set()
+    for expr in exprs:
+        names |= {f.func.__name__ for f in sympy.sympify(expr).atoms(AppliedUndef)}
+    return names
+
+
+def _random_functions(result, rng):
+    """Random callables for every function used by the new network or the solutions."""
+    solutions = result.solutions
+    names = _applied_names([lam.expr for lam in solutions.values()])
+    for fn_ in result.network.neural_functions.values():
+        if not fn_.is_concrete:
+            names.add(fn_.name)
+    for fn_ in result.original.neural_functions.values():
+        if not fn_.is_concrete and fn_.name not in solutions:
+            names.add(fn_.name)
+    table = {}
+    for name in sorted(names):
+        if name.endswith("^-1"):
+            continue
+        arity = _arity(result, name)
+        if arity == 1:
+            forward, inverse = _monotone(rng) if f"{name}^-1" in names or _inverted(result, name) else (_smooth(rng), None)
+            table[name] = forward
+            if inverse is not None:
+                table[f"{name}^-1"] = inverse
+        else:
+            coeffs = rng.uniform(-1, 1, arity + 1)
+            table[name] = lambda *a, c=coeffs: c[0] + sum(ci * np.sin(ai) for ci, ai in zip(c[1:], a))
+    return table
+
+
+def _inverted(result, name):
+    return any(getattr(n.function, "name", "") == f"{name}^-1" for n in result.network.neurons.values())
+
+
+def _arity(result, name):
+    for net in (result.network, result.original):
+        if name in net.neural_functions:
+            return net.neural_functions[name].arity
+    return 1
+
+
+def _lambdify(lam, table, constants):
+    """A numpy callable for ``lam`` whose applied functions call ``table``."""
+    expr = lam.expr.subs({sympy.Symbol(k): v for k, v in constants.items()})
+    namespace, renames = {}, {}
+    for k, f in enumerate(sorted(expr.atoms(AppliedUndef), key=str)):
+        name = f.func.__name__
+        if name not in renames:
+            safe = f"_fn{len(renames)}"
+            renames[name] = sympy.Function(safe)
+            namespace[safe] = table[name]
+    expr = expr.replace(lambda e: isinstance(e, AppliedUndef),
+                        lambda e: renames[e.func.__name__](*e.args))
+    compiled = sympy.lambdify(lam.variables, expr, modules=[namespace, "numpy"])
+    return lambda *a: np.broadcast_to(compiled(*a), np.broadcast(*a).shape) * 1.0
+
+
+def verify(result, n_points=64, seed=0, tolerance=1e-8):
+    """Check ``result`` symbolically and numerically; return a :class:`VerificationReport`.
+
+    Raises
+    ------
+    VerificationError
+        When a symbolic identity fails or the networks disagree numerically
+        by more than ``tolerance`` (relative to the size of the outputs).
+    """
+    report = VerificationReport(n_points=n_points)
+    _symbolic(result, report)
+    rng = np.random.default_rng(seed)
+    table = _random_functions(result, rng)
+    free = set()
+    for lam in result.solutions.values():
+        free |= {s.name for s in lam.expr.free_symbols} - {v.name for v in lam.variables}
+    constants = {c: rng.uniform(0.5, 1.5) for c in set(result.network.constants) | set(result.original.constants) | free}
+    data = {name: rng.uniform(0.5, 1.5, n_points) for name in result.original.input_names}
+    new = result.network.evaluate(data, functions=table, constants=constants)
+    old_table = dict(table)
+    for name, lam in result.solutions.items():
+        old_table[name] = _lambdify(lam, table, constants)
+    old = result.original.evaluate(data, functions=old_table, constants=constants)
+    scale = 1.0 + max(float(np.max(np.abs(v), initial=0.0)) for v in old.outputs.values())
+    report.max_disagreement = old.max_disagreement / scale
+    report.max_error = max(
+        float(np.max(np.abs(np.asarray(new.outputs[o]) - np.asarray(old.outputs[o])), initial=0.0))
+        for o in result.original.output_names
+    ) / scale
+    failed = [label for label, ok in report.symbolic if not ok]
+    if failed or report.max_error > tolerance or report.max_disagreement > tolerance:
+        raise VerificationError(
+            f"The simplification of '{result.original.name}' failed verification: "
+            + (f"symbolic checks failed: {'; '.join(failed)}. " if failed else "")
+            + f"Largest numeric error {report.max_error:.3g}, disagreement of the original's "
+            f"coincident links {report.max_disagreement:.3g} (tolerance {tolerance:g})."
+        )
+    return report
