@@ -206,8 +206,8 @@ class Network:
                 )
             return unit
         raise NetworkStructureError(
-            f"The {role} must be a unit of network '{self.name}' (what input(), neuron(), "
-            f"unit() return, or its name). Got {type(unit).__name__} {unit!r} instead."
+            f"{role[0].upper()}{role[1:]} must be a unit of network '{self.name}' (what input(), "
+            f"neuron(), unit() return, or its name). Got {type(unit).__name__} {unit!r} instead."
         )
 
     def _handle(self, name):
@@ -366,6 +366,11 @@ class Network:
                     )
                 out.append(sympy.Symbol(w))
             elif isinstance(w, sympy.Symbol):
+                if w.name in self._inputs:
+                    raise NetworkStructureError(
+                        f"Neuron '{name}': the weight {w.name!r} has the name of an input unit; "
+                        f"choose another name for the unknown constant."
+                    )
                 out.append(w)
             else:
                 try:
@@ -435,13 +440,14 @@ class Network:
 
     def _add_storing(self, name, units, kind):
         self._check_name(name, "unit")
+        what = "output unit" if kind == "output" else "intermediate unit"
         if not units:
             hint = "net.output('z', u)" if kind == "output" else "net.unit('m', u)"
             raise NetworkStructureError(
-                f"The {kind} unit '{name}' has no link into it. Give the neuron outputs it "
+                f"The {what} '{name}' has no link into it. Give the neuron outputs it "
                 f"stores, e.g. {hint}."
             )
-        sources = [self._resolve(u, f"a link into {kind} unit '{name}'") for u in units]
+        sources = [self._resolve(u, f"a link into {what} '{name}'") for u in units]
         self._graph.add_node(name, kind=kind)
         self._links[name] = []
         for s in sources:

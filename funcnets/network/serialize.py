@@ -3,8 +3,8 @@
 The file lists the network's functions and its nodes in creation order, so
 reading it back replays the builder calls and gives an equal network (equal
 equations, equal evaluation).  Concrete functions are stored as ``sympy.srepr``
-text, which is read back with sympy's parser: load network files only from
-sources you trust.
+text, which is read back by a restricted parser that accepts only nested calls of
+sympy classes on literals (never ``eval``).
 
 Examples
 --------
@@ -20,6 +20,7 @@ from pathlib import Path
 import sympy
 
 from ..errors import FileFormatError, FuncNetError, NetworkStructureError
+from .srepr import parse_srepr
 
 __all__ = ["network_to_dict", "network_to_json", "network_from_dict", "network_from_json", "load_network"]
 
@@ -91,13 +92,17 @@ def _known_from_dict(entry, where):
     if not isinstance(known, dict):
         raise FileFormatError(f"Network file: {where} has an unreadable 'known' field {known!r}.")
     args = _need(known, "args", where, list)
+    if not all(isinstance(a, str) and a for a in args):
+        raise FileFormatError(
+            f"Network file: the 'args' field of the concrete form of {where} must list "
+            f"argument names (strings). Got {args!r}."
+        )
     expr_text = _need(known, "expr", where, str)
     try:
-        expr = sympy.parse_expr(expr_text, local_dict={"Symbol": sympy.Symbol}, evaluate=False)
-        expr = sympy.sympify(expr)
-    except Exception as err:  # sympy's parser raises many kinds of errors
+        expr = parse_srepr(expr_text)
+    except ValueError as err:
         raise FileFormatError(
-            f"Network file: the concrete form of {where} cannot be parsed ({type(err).__name__})."
+            f"Network file: the concrete form of {where} is not a sympy expression ({err})."
         ) from err
     return sympy.Lambda(tuple(sympy.Symbol(a) for a in args), expr)
 
@@ -107,9 +112,15 @@ def _weight_from_json(w, where):
         return w["constant"]
     if isinstance(w, dict) and isinstance(w.get("value"), str):
         try:
-            return sympy.sympify(sympy.parse_expr(w["value"]))
-        except Exception as err:
+            value = parse_srepr(w["value"])
+        except ValueError as err:
             raise FileFormatError(f"Network file: weight {w!r} of {where} is unreadable.") from err
+        if not value.is_number:
+            raise FileFormatError(
+                f"Network file: weight {w!r} of {where} must be a number; unknown constants "
+                f"are written {{\"constant\": name}}."
+            )
+        return value
     raise FileFormatError(f"Network file: weight {w!r} of {where} is unreadable.")
 
 
@@ -138,8 +149,16 @@ def network_from_dict(data):
             where = f"function #{i}"
             name = _need(f, "name", where, str)
             where = f"function {name!r}"
+            family, index = f.get("family"), f.get("index")
+            if not (family is None or isinstance(family, str)) or not (
+                index is None or (isinstance(index, int) and not isinstance(index, bool))
+            ) or (family is None) != (index is None):
+                raise FileFormatError(
+                    f"Network file: {where} has an invalid family {family!r} / index {index!r}; "
+                    f"both must be null, or a name and an int."
+                )
             net.function(name, _need(f, "arity", where, int), _known_from_dict(f, where),
-                         _family=f.get("family"), _index=f.get("index"))
+                         _family=family, _index=index)
         pending = []
         for i, node in enumerate(_need(data, "nodes", "the file", list)):
             kind = _need(node, "kind", f"node #{i}", str)
@@ -171,7 +190,7 @@ def network_from_dict(data):
                 net._links[name] = []
                 links = _need(node, "links", where, list)
                 if not links:
-                    raise NetworkStructureError(f"The {kind} unit '{name}' has no link into it.")
+                    raise NetworkStructureError(f"The {kind} '{name}' has no link into it.")
                 pending.append((name, links))
             else:
                 raise FileFormatError(f"Network file: {where} has unknown kind {kind!r}.")
@@ -198,6 +217,8 @@ def network_from_json(text):
             f"Network file is not valid JSON (line {err.lineno}, column {err.colno}: {err.msg}); "
             f"it may be truncated."
         ) from err
+    except RecursionError as err:
+        raise FileFormatError("Network file is not a network: its JSON is nested too deeply.") from err
     return network_from_dict(data)
 
 
