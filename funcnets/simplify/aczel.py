@@ -19,9 +19,9 @@ p_0(s)*q_0(t) + p_1(s)*q_1(t)
 import sympy
 
 from ..network import PRODUCT, SUM, Network
-from .base import Match, Step, Theorem
-from .bilinear import bilinear_site
-from .matching import fresh_name, sites, taken_names
+from .base import Match, Theorem
+from .bilinear import bilinear_sites
+from .matching import fresh_name, taken_names
 from .rebuild import rebuild
 
 __all__ = ["AczelBilinear"]
@@ -76,10 +76,7 @@ class AczelBilinear(Theorem):
     )
 
     def candidates(self, net):
-        for site in sites(net):
-            form = bilinear_site(net, site)
-            if form is None or form.unknown_sides(net) != ["both", "both"]:
-                continue
+        for site, form in bilinear_sites(net, lambda sides: sides == ["both", "both"]):
             names = [e.func.__name__ for side in form.sides for pair in side for e in pair]
             if len(set(names)) != len(names):
                 continue
@@ -112,10 +109,8 @@ class AczelBilinear(Theorem):
         new = {f"{pn}_{k}": {"arity": 1, "family": pn, "index": k} for k in range(r)}
         new.update({f"{qn}_{k}": {"arity": 1, "family": qn, "index": k} for k in range(r)})
         network = rebuild(net, {match.site: result}, solution, new)
-        return Step(
-            theorem=self.name,
-            site=match.site,
-            equation=match.equation,
+        return self.make_step(
+            match,
             solution=solution,
             result=result,
             conditions=(
@@ -127,7 +122,6 @@ class AczelBilinear(Theorem):
                 "general solution: F(s) = phi(s) A, G(t) = psi(t) B with A B^T = 0; the "
                 "solution listed for the original functions is one representative",
             ),
-            reference=self.reference,
             constraints=constraints,
             gauge={pt: None for pt in points},
             network=network,

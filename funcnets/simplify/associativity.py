@@ -13,7 +13,7 @@ f^-1(f(w) + f(x) + f(y))
 import sympy
 
 from ..network import Network
-from .base import Match, Step, Theorem
+from .base import Match, Theorem
 from .matching import applied_unknown, fresh_name, independent, sites, taken_names
 from .rebuild import rebuild
 
@@ -39,9 +39,21 @@ def _nested(net, expr, inner_position):
     return outer.name, inner.name, abc
 
 
-def _both_orders(site):
-    yield site.links[0], site.links[1]
-    yield site.links[1], site.links[0]
+def _compositions(net, n_functions):
+    """Yield ``(site, equation, names, (x, y, z))`` for A(B(x, y), z) = C(x, D(y, z)).
+
+    ``names`` is ``(A, B, C, D)``; only sites where these are ``n_functions``
+    distinct unknown functions of two arguments and x, y, z are independent.
+    """
+    for site in sites(net, n_links=2):
+        for left, right in (site.links, site.links[::-1]):
+            a, b = _nested(net, left, 0), _nested(net, right, 1)
+            if a is None or b is None or a[2] != b[2]:
+                continue
+            names = (a[0], a[1], b[0], b[1])
+            if len(set(names)) == n_functions and independent(*a[2]):
+                yield site, sympy.Eq(left, right, evaluate=False), names, a[2]
+                break
 
 
 def _point(expr, suffix, taken):
@@ -81,19 +93,8 @@ class Associativity(Theorem):
     reference = "Aczel (1966), sec. 6.2; Castillo, Cobo, Gutierrez & Pruneda (1999)"
 
     def candidates(self, net):
-        for site in sites(net):
-            if len(site.links) != 2:
-                continue
-            for left, right in _both_orders(site):
-                a = _nested(net, left, 0)
-                b = _nested(net, right, 1)
-                if a is None or b is None or a[2] != b[2]:
-                    continue
-                if len({a[0], a[1], b[0], b[1]}) != 1 or not independent(*a[2]):
-                    continue
-                eq = sympy.Eq(left, right, evaluate=False)
-                yield Match(self.name, site.name, eq, {"F": a[0], "args": a[2]})
-                break
+        for site, eq, names, args in _compositions(net, 1):
+            yield Match(self.name, site.name, eq, {"F": names[0], "args": args})
 
     def apply(self, net, match):
         taken = taken_names(net)
@@ -104,10 +105,8 @@ class Associativity(Theorem):
         solution = {match.data["F"]: sympy.Lambda((_x, _y), finv(f(_x) + f(_y)))}
         x0, a = _point(x, 0, taken), sympy.Symbol(fresh_name("a", taken))
         network = rebuild(net, {match.site: result}, solution, {f_name: 1})
-        return Step(
-            theorem=self.name,
-            site=match.site,
-            equation=match.equation,
+        return self.make_step(
+            match,
             solution=solution,
             result=result,
             conditions=(
@@ -115,7 +114,6 @@ class Associativity(Theorem):
                 f"{f_name} continuous and strictly monotone (so {f_name}^-1 exists)",
                 f"{f_name} is unique up to a factor: fix {f_name}({x0}) = {a} with {a} != 0",
             ),
-            reference=self.reference,
             constraints=(sympy.Eq(f(x0), a),),
             gauge={x0: None, a: sympy.Integer(1)},
             network=network,
@@ -175,20 +173,8 @@ class GeneralizedAssociativity(Theorem):
     )
 
     def candidates(self, net):
-        for site in sites(net):
-            if len(site.links) != 2:
-                continue
-            for left, right in _both_orders(site):
-                a = _nested(net, left, 0)
-                b = _nested(net, right, 1)
-                if a is None or b is None or a[2] != b[2]:
-                    continue
-                names = (a[0], a[1], b[0], b[1])
-                if len(set(names)) != 4 or not independent(*a[2]):
-                    continue
-                eq = sympy.Eq(left, right, evaluate=False)
-                yield Match(self.name, site.name, eq, {"FGKN": names, "args": a[2]})
-                break
+        for site, eq, names, args in _compositions(net, 4):
+            yield Match(self.name, site.name, eq, {"FGKN": names, "args": args})
 
     def apply(self, net, match):
         taken = taken_names(net)
@@ -217,10 +203,8 @@ class GeneralizedAssociativity(Theorem):
         )
         network = rebuild(net, {match.site: result}, solution,
                           {names[b]: 1 for b in "kpqr"})
-        return Step(
-            theorem=self.name,
-            site=match.site,
-            equation=match.equation,
+        return self.make_step(
+            match,
             solution=solution,
             result=result,
             conditions=(
@@ -229,7 +213,6 @@ class GeneralizedAssociativity(Theorem):
                 f"({names['k']}, {names['p']}, {names['q']}, {names['r']}) unique up to an "
                 f"affine change fixed by {u0} != {u1}, {a} != 0",
             ),
-            reference=self.reference,
             constraints=constraints,
             gauge={u0: None, u1: None, x0: None, y0: None, a: sympy.Integer(1)},
             network=network,

@@ -141,6 +141,11 @@ class Theorem:
         """Return the :class:`Step` that applies this theorem to ``net`` at ``match``."""
         raise NotImplementedError(f"{type(self).__name__} does not implement apply().")
 
+    def make_step(self, match, **fields):
+        """A :class:`Step` of this theorem at ``match``; ``fields`` fill the rest."""
+        return Step(theorem=self.name, site=match.site, equation=match.equation,
+                    reference=self.reference, step=self.step, **fields)
+
     @classmethod
     def examples(cls):
         """Networks this theorem must match (each one simplifies)."""

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import sympy
 
-from .matching import function_of, independent, input_position, product_pairs
+from .matching import function_of, independent, input_position, product_pairs, sites
 
-__all__ = ["BilinearForm", "bilinear_site"]
+__all__ = ["BilinearForm", "bilinear_site", "bilinear_sites"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,18 @@ class BilinearForm:
                 kinds.add({(True, False): "s", (False, True): "t", (True, True): "both"}.get((ua, ub), "none"))
             out.append(kinds.pop() if len(kinds) == 1 else "mixed")
         return out
+
+
+def bilinear_sites(net, orientation):
+    """Yield ``(site, form)`` for every two-link output whose unknown factors sit as ``orientation``.
+
+    ``orientation`` is a predicate on the sorted list of
+    :meth:`BilinearForm.unknown_sides` (e.g. ``["s", "t"]``).
+    """
+    for site in sites(net, n_links=2):
+        form = bilinear_site(net, site)
+        if form is not None and orientation(sorted(form.unknown_sides(net))):
+            yield site, form
 
 
 def bilinear_site(net, site):

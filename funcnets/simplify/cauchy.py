@@ -20,7 +20,7 @@ c*x + c*y
 import sympy
 
 from ..network import PRODUCT, SUM, Network
-from .base import Match, Step, Theorem
+from .base import Match, Theorem
 from .matching import applied_unknown, fresh_name, independent, sites, taken_names
 from .rebuild import rebuild
 
@@ -61,9 +61,7 @@ class _OperationEquation(Theorem):
     positive = False
 
     def candidates(self, net):
-        for site in sites(net):
-            if len(site.links) != 2:
-                continue
+        for site in sites(net, n_links=2):
             for left, right in (site.links, site.links[::-1]):
                 found = self._match(net, left, right)
                 if found is not None:
@@ -106,14 +104,11 @@ class _OperationEquation(Theorem):
         if self.positive:
             conditions.append(f"{x} > 0 and {y} > 0")
         conditions += list(self.extra_conditions)
-        return Step(
-            theorem=self.name,
-            site=match.site,
-            equation=match.equation,
+        return self.make_step(
+            match,
             solution=solution,
             result=result,
             conditions=tuple(conditions),
-            reference=self.reference,
             network=network,
             note=(
                 f"The unknown function turns the {_WORDS[self.inner]} of its independent "

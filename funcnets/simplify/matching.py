@@ -54,10 +54,10 @@ class Site:
         return sympy.Eq(self.links[0], self.links[k], evaluate=False)
 
 
-def sites(net):
-    """Yield a :class:`Site` for every output of ``net`` with two or more links, in order."""
+def sites(net, n_links=None):
+    """Yield a :class:`Site` for every output of ``net`` with two (or ``n_links``) or more links."""
     for name, links in net.expressions().items():
-        if len(links) >= 2:
+        if len(links) >= 2 and (n_links is None or len(links) == n_links):
             yield Site(name, tuple(links))
 
 

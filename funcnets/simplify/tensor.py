@@ -11,9 +11,9 @@ P_0_0*f*_0(t)*f_0(s) + P_0_1*f*_1(t)*f_0(s) + P_1_0*f*_0(t)*f_1(s) + P_1_1*f*_1(
 import sympy
 
 from ..network import PRODUCT, SUM, Network
-from .base import Match, Step, Theorem
-from .bilinear import bilinear_site
-from .matching import fresh_name, natural_key, sites, taken_names
+from .base import Match, Theorem
+from .bilinear import bilinear_sites
+from .matching import fresh_name, natural_key, taken_names
 from .rebuild import rebuild
 
 __all__ = ["TensorProduct"]
@@ -63,10 +63,7 @@ class TensorProduct(Theorem):
     )
 
     def candidates(self, net):
-        for site in sites(net):
-            form = bilinear_site(net, site)
-            if form is None:
-                continue
+        for site, form in bilinear_sites(net, lambda sides: sides == ["s", "t"]):
             found = self._families(net, form)
             if found is not None:
                 yield Match(self.name, site.name, site.equation(), {"form": form, **found})
@@ -75,8 +72,6 @@ class TensorProduct(Theorem):
     def _families(net, form):
         """The given families on s and t and the unknown functions paired with them."""
         orientation = form.unknown_sides(net)
-        if sorted(orientation) != ["s", "t"]:
-            return None
         left = form.sides[orientation.index("s")]  # alpha_j(s) g_j(t)
         right = form.sides[orientation.index("t")]  # h_i(s) beta_i(t)
         alpha = {g.func.__name__: a for a, g in left}
@@ -115,17 +110,14 @@ class TensorProduct(Theorem):
         first = [hi(s) for hi in h] + [gj(t) for gj in g]
         network = rebuild(net, {match.site: result}, solution, {}, first=first)
         size = f"{len(hs)} x {len(gs)}"
-        return Step(
-            theorem=self.name,
-            site=match.site,
-            equation=match.equation,
+        return self.make_step(
+            match,
             solution=solution,
             result=result,
             conditions=(
                 f"{{{', '.join(hs)}}} linearly independent functions of {s}",
                 f"{{{', '.join(gs)}}} linearly independent functions of {t}",
             ),
-            reference=self.reference,
             network=network,
             note=(
                 f"Coincident links of '{match.site}' state that its isoparametric curves lie in "
@@ -180,36 +172,41 @@ def _upstream_tensor():
     return net
 
 
-def _same_variable():
-    """Both factors on the same input: alpha_j(s) g_j(s) = f_i(s) beta_i(s); no tensor product."""
-    net = Network("same variable")
-    s = net.input("s")
-    f, g = net.functions("f", 2, known=True), net.functions("g", 2, known=True)
-    al, be = net.functions("alpha", 2), net.functions("beta", 2)
-    left = [net.neuron(PRODUCT, net.neuron(al[j], s), net.neuron(g[j], s)) for j in range(2)]
-    right = [net.neuron(PRODUCT, net.neuron(be[i], s), net.neuron(f[i], s)) for i in range(2)]
-    net.output("z", net.neuron(SUM, *left), net.neuron(SUM, *right))
+def _two_sums(label, left, right, one_variable=False):
+    """Output z with links sum_k a_k(.) b_k(.) built from ``(family, variable)`` specs.
+
+    ``left`` and ``right`` are pairs of specs; a spec ``("alpha", "s")`` means
+    the unknown family alpha applied to s, ``("f*", "t")`` a given family
+    (names ending in ``*`` or starting with ``f``/``g`` are given).
+    """
+    net = Network(label)
+    units = {"s": net.input("s")}
+    units["t"] = units["s"] if one_variable else net.input("t")
+    families = {}
+    for name, _ in left + right:
+        if name not in families:
+            families[name] = net.functions(name, 2, known=True if name in ("f", "g") else None)
+    links = []
+    for (fa, va), (fb, vb) in (left, right):
+        terms = [net.neuron(PRODUCT, net.neuron(families[fa][k], units[va]),
+                            net.neuron(families[fb][1 - k if fa == fb else k], units[vb]))
+                 for k in range(2)]
+        links.append(net.neuron(SUM, *terms))
+    net.output("z", *links)
     return net
+
+
+def _same_variable():
+    """Both factors on the same input: alpha_j(s) g_j(s) = beta_i(s) f_i(s); no tensor product."""
+    return _two_sums("same variable", (("alpha", "s"), ("g", "t")), (("beta", "t"), ("f", "s")),
+                     one_variable=True)
 
 
 def _same_orientation():
     """Unknown functions of s on both sides: sum alpha_j(s) g_j(t) = sum beta_i(s) f_i(t)."""
-    net = Network("same orientation")
-    s, t = net.inputs("s", "t")
-    f, g = net.functions("f", 2, known=True), net.functions("g", 2, known=True)
-    al, be = net.functions("alpha", 2), net.functions("beta", 2)
-    left = [net.neuron(PRODUCT, net.neuron(al[j], s), net.neuron(g[j], t)) for j in range(2)]
-    right = [net.neuron(PRODUCT, net.neuron(be[i], s), net.neuron(f[i], t)) for i in range(2)]
-    net.output("z", net.neuron(SUM, *left), net.neuron(SUM, *right))
-    return net
+    return _two_sums("same orientation", (("alpha", "s"), ("g", "t")), (("beta", "s"), ("f", "t")))
 
 
 def _all_given():
     """Every function given: an identity between given functions, nothing to solve for."""
-    net = Network("all given")
-    s, t = net.inputs("s", "t")
-    f, g = net.functions("f", 2, known=True), net.functions("g", 2, known=True)
-    left = [net.neuron(PRODUCT, net.neuron(f[j], s), net.neuron(g[j], t)) for j in range(2)]
-    right = [net.neuron(PRODUCT, net.neuron(g[i], t), net.neuron(f[1 - i], s)) for i in range(2)]
-    net.output("z", net.neuron(SUM, *left), net.neuron(SUM, *right))
-    return net
+    return _two_sums("all given", (("f", "s"), ("g", "t")), (("g", "t"), ("f", "s")))

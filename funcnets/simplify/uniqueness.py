@@ -17,7 +17,7 @@ import sympy
 from sympy.core.function import AppliedUndef
 
 from ..network import PRODUCT, SUM, Network
-from .base import Match, Step, Theorem
+from .base import Match, Theorem
 from .matching import (
     applied_known,
     applied_unknown,
@@ -94,20 +94,16 @@ class AdditiveUniqueness(Theorem):
             constraints.append(sympy.Eq(term.func(point), 0))
             gauge[point] = None
         last = match.data["pairs"][-1][0].func.__name__
-        return Step(
-            theorem=self.name,
-            site=match.site,
-            equation=match.equation,
+        return self.make_step(
+            match,
             conditions=(
                 "the arguments vary independently",
                 "the functions are defined up to additive constants summing to zero",
                 f"{last} is left free and carries the constant term",
             ),
-            reference=self.reference,
             constraints=tuple(constraints),
             gauge=gauge,
             network=net,
-            step=4,
             note=(
                 f"'{match.site}' is a sum of unknown functions of independent variables; "
                 f"each is unique once all but one vanish at a chosen point."
@@ -212,18 +208,14 @@ class SeparableUniqueness(Theorem):
 
     def apply(self, net, match):
         (x, y), (phi, psi) = match.data["args"], match.data["families"]
-        return Step(
-            theorem=self.name,
-            site=match.site,
-            equation=match.equation,
+        return self.make_step(
+            match,
             conditions=(
                 f"{{{', '.join(phi)}}} linearly independent functions of {x}",
                 f"{{{', '.join(psi)}}} linearly independent functions of {y}",
                 "then the coefficients are unique: no constraint is needed",
             ),
-            reference=self.reference,
             network=net,
-            step=4,
             note=(
                 f"'{match.site}' is a linear combination of products of given functions; "
                 f"its {len(phi) * len(psi)} coefficients are unique."
