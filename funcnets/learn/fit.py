@@ -1,0 +1,353 @@
+"""``fn.fit``: learn the neural functions of a functional network from data.
+
+Steps 5 and 6 of Castillo's method, for any network built with the API:
+
+1. the network is simplified (:func:`funcnets.simplify`) when it has
+   coincident outputs, or taken as a :class:`~funcnets.simplify.Simplification`;
+2. the outputs are turned into a residual linear in the coefficients
+   (:mod:`funcnets.learn.linear_form`), and the Step 4 uniqueness constraints
+   into rows ``C a = d``;
+3. every learned function gets its basis (one for all, or a dict by name),
+   whose domain / knots are learned from the training values;
+4. the system is solved by constrained least squares
+   (:mod:`funcnets.learn.lstsq`, optionally penalized,
+   :mod:`funcnets.learn.penalty`), or by linear programming for minimax / L1
+   (:mod:`funcnets.learn.lp`).  A single tensor-product block
+   ``sum_ij P_ij f_i(s) f*_j(t)`` without constraints or penalty goes to the
+   structured solver :func:`funcnets.learn.tensor.solve_tensor_lstsq`, which never
+   forms the ``n x (M N)`` design matrix.
+
+Examples
+--------
+A user-built network ``z = g(x) * y + h(y)``:
+
+>>> import numpy as np
+>>> import funcnets as fn
+>>> from funcnets.bases import Polynomial
+>>> net = fn.Network("mine")
+>>> x, y = net.inputs("x", "y")
+>>> g, h = net.function("g"), net.function("h")
+>>> z = net.output("z", net.neuron(fn.SUM, net.neuron(fn.PRODUCT, net.neuron(g, x), y), net.neuron(h, y)))
+>>> rng = np.random.default_rng(1)
+>>> data = {"x": rng.random(100), "y": rng.random(100)}
+>>> data["z"] = (1 + data["x"] ** 2) * data["y"] + data["y"] ** 3
+>>> fitted = fit(net, data, bases=Polynomial(3))  # doctest: +ELLIPSIS
+Traceback (most recent call last):
+...
+funcnets.errors.SingularSystemError: The least-squares system of 'mine' is singular ...
+
+``g + c`` and ``h - c y`` fit equally well; a constraint fixes the gauge:
+
+>>> fitted = fit(net, data, bases=Polynomial(3), constraints=["g(0) - 1"])
+>>> fitted.training_errors["z"]["max"] < 1e-12
+True
+>>> fitted.diagnostics["solver"], fitted.diagnostics["rank"]
+('qr', 7)
+"""
+
+import numbers
+
+import numpy as np
+
+from .._validation import check_choice
+from ..errors import DataError, FitError, ParameterError
+from .fitted import FittedNetwork, error_summary
+from .linear_form import CONSTANTS, LinearForm
+from .lp import solve_lp
+from .lstsq import MAX_CONDITION, Solution, solve_lstsq
+from .penalty import penalty_matrix
+from .spec import ModelSpec
+
+__all__ = ["fit", "FormSystem", "METHODS"]
+
+#: The solvers, by ``method=`` name.
+METHODS = ("lstsq", "minimax", "l1")
+
+
+class FormSystem:
+    """A :class:`~funcnets.learn.linear_form.LinearForm` on data, as a solvable row system."""
+
+    def __init__(self, form, data):
+        self.form, self.data = form, data
+        self.n_rows = form.n_rows(data)
+        self.n_columns = form.n_columns
+        self.name = form.spec.name
+        self.labels = column_labels(form)
+
+    def chunks(self):
+        return self.form.chunks(self.data)
+
+    def full(self):
+        return self.form.assemble(self.data)
+
+
+def column_labels(form):
+    """``"f[j]"`` for function columns, the constant's name for constants."""
+    labels = []
+    for block in form.blocks:
+        if block.name == CONSTANTS:
+            labels += list(form.spec.constants)
+        else:
+            labels += [f"{block.name}[{j}]" for j in range(block.size)]
+    return labels
+
+
+def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, weights=None,
+        grid=False, max_condition=MAX_CONDITION):
+    """Learn a network's unknown functions and constants from data.
+
+    Parameters
+    ----------
+    network : Network, Simplification or ModelSpec
+        The model.  A Network with coincident outputs is simplified first.
+    data : dict
+        Input and output name -> array.  Inputs are 1-D of one length ``n``;
+        an explicit output may be ``(n, d)`` (e.g. the x, y, z of surface
+        points; all columns share one factorization).  With ``grid=True``
+        (tensor-product models only) the two inputs are the grid lines
+        ``(n_s,)`` and ``(n_t,)`` and the output is ``(n_s, n_t)`` or
+        ``(n_s, n_t, d)``.
+    bases : Basis or dict
+        One basis family for every learned function and given family, or a
+        dict name -> Basis.  Keys are learned function names, given family
+        names (``"f"``, ``"f*"``: the family's i-th member is the basis' i-th
+        function) or names of the original network's functions (their basis
+        then serves the functions that replace them).
+    method : {"lstsq", "minimax", "l1"}
+        Least squares, minimax (Chebyshev) or least absolute deviations.
+    penalty : None, float >= 0 or "gcv"
+        Smoothness penalty weight (least squares only); "gcv" chooses it.
+    constraints : dict or list, optional
+        A dict of gauge values overriding the simplification's suggestions
+        (e.g. ``{"x0": 0.5}``), or a list of extra sympy equations / strings
+        (``["f(0)", "Eq(f(1), 1)"]``; a bare expression means ``expr = 0``).
+    weights : array, optional
+        Nonnegative per-sample weights (shape ``(n,)``, or ``(n_s, n_t)`` on a grid).
+    grid : bool
+        Data on a rectangular grid (tensor-product models).
+    max_condition : float
+        Largest acceptable condition number before SingularSystemError.
+
+    Returns
+    -------
+    FittedNetwork
+    """
+    spec = ModelSpec.coerce(network)
+    check_choice(method, "method", "fit", METHODS)
+    penalty = _check_penalty(penalty, method)
+    form = LinearForm(spec, constraints)
+    tensor = form.tensor_structure()
+    data, vector = _check_data(spec, data, grid, tensor)
+    weights = _check_weights(weights, data, spec, grid)
+    fast = (tensor is not None and method == "lstsq" and penalty is None
+            and not form.constraint_relations)
+    if grid and not fast:
+        data, weights = _expand_grid(data, weights, tensor, spec)
+        grid = False
+    if fast and grid:
+        s, t, fam_s, fam_t, _ = tensor
+        form.attach_bases(bases, {}, given_values={fam_s: data[s], fam_t: data[t]})
+    else:
+        form.attach_bases(bases, data)
+    if penalty is None:
+        _check_coverage(form, data, grid, tensor)
+    if fast:
+        solution = _solve_tensor(form, tensor, data, weights, grid)
+    else:
+        solution = _solve_general(form, data, method, penalty, weights, max_condition)
+    diagnostics = _diagnostics(form, solution, method, data)
+    fitted = FittedNetwork(form, solution.coefficients, diagnostics, vector)
+    fitted.training_errors = _training_errors(fitted, form, data, grid, tensor)
+    return fitted
+
+
+# -- solving ------------------------------------------------------------------------
+def _solve_general(form, data, method, penalty, weights, max_condition):
+    system = FormSystem(form, data)
+    C, d = form.constraint_system(data)
+    row_weights = None if weights is None else np.tile(weights, len(form.outputs))
+    if not len(C):
+        _check_not_homogeneous(form, system)
+    if method != "lstsq":
+        A, b = system.full()
+        return solve_lp(A, b, C if len(C) else None, d, row_weights, method, form.spec.name)
+    P = penalty_matrix(form.blocks, form.n_columns) if penalty is not None else None
+    return solve_lstsq(system, C if len(C) else None, d, row_weights, penalty, P, max_condition)
+
+
+def _solve_tensor(form, tensor, data, weights, grid):
+    from .tensor import solve_tensor_lstsq  # the structured solver of the surface stage
+
+    s, t, fam_s, fam_t, order = tensor
+    out = form.outputs[0].name
+    Bs = form.given_bases[fam_s].design_matrix(data[s])
+    Bt = form.given_bases[fam_t].design_matrix(data[t])
+    sol = solve_tensor_lstsq(Bs, Bt, data[out], grid=grid, weights=weights)
+    C = np.asarray(sol.coefficients, dtype=float)
+    C = C[..., None] if C.ndim == 2 else C
+    coef = np.zeros((form.n_columns, C.shape[2]))
+    coef[form.block(CONSTANTS).start + order] = C
+    n_free = form.n_columns
+    return Solution(coef, int(sol.rank), float(sol.condition), n_free, 0, f"tensor-{sol.method}",
+                    np.asarray(sol.rss, dtype=float), int(sol.n_data))
+
+
+def _check_not_homogeneous(form, system):
+    for _, _, b in system.chunks():
+        if np.any(b != 0):
+            return
+    raise FitError(
+        f"Every equation of '{form.spec.name}' reads (linear combination of unknowns) = 0 and no "
+        "constraint fixes the scale, so the zero solution fits trivially. Add uniqueness "
+        "constraints: simplify the network with fn.simplify (Step 4 supplies them) or pass "
+        "constraints=['f(x0) - 1', ...] with points of your choice."
+    )
+
+
+# -- validation ----------------------------------------------------------------------
+def _check_penalty(penalty, method):
+    if penalty is None:
+        return None
+    ok = penalty == "gcv" if isinstance(penalty, str) else (
+        isinstance(penalty, numbers.Real) and not isinstance(penalty, bool) and np.isfinite(penalty)
+        and penalty >= 0)
+    if not ok:
+        raise ParameterError(
+            f"The 'penalty' parameter of fit must be None, a float >= 0 or 'gcv'. Got {penalty!r} instead.")
+    if method != "lstsq":
+        raise ParameterError(
+            f"The 'penalty' parameter of fit must be None with method={method!r} (penalties apply "
+            f"to least squares only). Got {penalty!r} instead.")
+    return penalty
+
+
+def _check_data(spec, data, grid, tensor):
+    if not isinstance(data, dict):
+        raise DataError(f"The data for '{spec.name}' must be a dict name -> array. Got {type(data).__name__}.")
+    expected = list(spec.inputs) + list(spec.outputs)
+    missing = [n for n in expected if n not in data]
+    extra = [n for n in data if n not in expected]
+    if missing or extra:
+        raise DataError(
+            f"The data for '{spec.name}' must hold the inputs {list(spec.inputs)} and outputs "
+            f"{list(spec.outputs)}." + (f" Missing: {missing}." if missing else "")
+            + (f" Not in the network: {extra}." if extra else ""))
+    arrays = {}
+    for name in expected:
+        arr = np.asarray(data[name], dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise DataError(f"The data entry '{name}' has {int(np.sum(~np.isfinite(arr)))} non-finite "
+                            f"value(s) (shape {arr.shape}). Remove or impute them.")
+        arrays[name] = arr
+    if grid:
+        return _check_grid(spec, arrays, tensor)
+    n = len(arrays[spec.inputs[0]]) if spec.inputs else 0
+    vector = {}
+    for name, arr in arrays.items():
+        is_output = name in spec.outputs
+        if arr.ndim not in ((1, 2) if is_output else (1,)) or len(arr) != n:
+            shapes = {k: v.shape for k, v in arrays.items()}
+            raise DataError(
+                f"The data for '{spec.name}' must be 1-D arrays of one length (outputs may be "
+                f"(n, d)). Got shapes {shapes}.")
+        if is_output:
+            vector[name] = arr.ndim == 2
+    if n == 0:
+        raise DataError(f"The data for '{spec.name}' have no samples.")
+    return arrays, vector
+
+
+def _check_grid(spec, arrays, tensor):
+    if tensor is None:
+        raise ParameterError(
+            f"The 'grid' parameter of fit must be False for '{spec.name}': gridded data need a "
+            "tensor-product model (one output sum_ij P_ij f_i(s) f*_j(t)). Got True instead.")
+    s, t = tensor[0], tensor[1]
+    out = spec.outputs[0]
+    z = arrays[out]
+    ns, nt = len(arrays[s]), len(arrays[t])
+    if arrays[s].ndim != 1 or arrays[t].ndim != 1 or z.ndim not in (2, 3) or z.shape[:2] != (ns, nt):
+        raise DataError(
+            f"With grid=True the data must be {s} (n_s,), {t} (n_t,) and {out} (n_s, n_t) or "
+            f"(n_s, n_t, d). Got {s} {arrays[s].shape}, {t} {arrays[t].shape}, {out} {z.shape}.")
+    return arrays, {out: z.ndim == 3}
+
+
+def _check_weights(weights, data, spec, grid):
+    if weights is None:
+        return None
+    w = np.asarray(weights, dtype=float)
+    if grid:
+        s, t = [n for n in spec.inputs][:2]
+        shape = (len(data[s]), len(data[t]))
+    else:
+        shape = (len(data[spec.inputs[0]]),)
+    if w.shape != shape or not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ParameterError(
+            f"The 'weights' parameter of fit must be a nonnegative finite array of shape {shape}. "
+            f"Got shape {w.shape} instead.")
+    return w
+
+
+def _expand_grid(data, weights, tensor, spec):
+    s, t = tensor[0], tensor[1]
+    out = spec.outputs[0]
+    S, T = np.meshgrid(data[s], data[t], indexing="ij")
+    z = data[out]
+    flat = {s: S.ravel(), t: T.ravel(), out: z.reshape(S.size, *z.shape[2:])}
+    return flat, None if weights is None else weights.ravel()
+
+
+def _check_coverage(form, data, grid, tensor):
+    values = form.argument_values(data) if form.functions else {}
+    for name, basis in form.bases.items():
+        if hasattr(basis, "check_coverage"):
+            basis.check_coverage(values[name])
+    if tensor is not None:
+        s, t, fam_s, fam_t, _ = tensor
+        for fam, var in ((fam_s, s), (fam_t, t)):
+            basis = form.given_bases[fam]
+            if hasattr(basis, "check_coverage"):
+                basis.check_coverage(data[var])
+
+
+# -- reporting ------------------------------------------------------------------------
+def _diagnostics(form, sol, method, data):
+    out = {
+        "method": method,
+        "solver": sol.method,
+        "rank": int(sol.rank),
+        "condition": float(sol.condition),
+        "n_coefficients": int(form.n_columns),
+        "n_free": int(sol.n_free),
+        "n_constraints": int(sol.n_constraints),
+        "n_equations": int(sol.n_rows),
+        "rss": [float(v) for v in np.atleast_1d(sol.rss)],
+        "gauge": form.resolved_gauge(data) if form.gauge else {},
+    }
+    for key in ("penalty", "gcv", "edf"):
+        if getattr(sol, key) is not None:
+            out[key] = float(getattr(sol, key))
+    if sol.objective is not None:
+        out["objective"] = [float(v) for v in sol.objective]
+    return out
+
+
+def _training_errors(fitted, form, data, grid, tensor):
+    if grid:
+        s, t = tensor[0], tensor[1]
+        out = form.outputs[0].name
+        S, T = np.meshgrid(data[s], data[t], indexing="ij")
+        pred = fitted.predict(**{s: S.ravel(), t: T.ravel()})
+        return {out: error_summary(data[out].reshape(pred.shape) - pred)}
+    try:
+        return fitted.errors(data)
+    except (FitError, DataError):
+        # an implicit output whose learned function cannot be inverted everywhere: report the
+        # residual of the linear system instead of the prediction error.
+        errors = {}
+        for k, output in enumerate(form.outputs):
+            n = len(data[form.spec.inputs[0]])
+            A, b = form._assemble_output(output, data, n)
+            errors[output.name] = {**error_summary(b - A @ fitted._coef), "residual": True}
+        return errors

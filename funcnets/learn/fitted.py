@@ -1,0 +1,442 @@
+"""The result of learning: :class:`FittedNetwork`.
+
+A fitted network keeps the linearized model (its :class:`~funcnets.learn.linear_form.LinearForm`
+with the bases fitted on the training data), the coefficients, the solver's
+diagnostics and its errors on the training data.  It predicts vectorized over
+samples; where an output is ``k^-1(S)`` (implicit models, associative
+operators) it inverts the learned ``k`` numerically, after checking that
+``k`` is monotone on the range it is inverted on (else
+:class:`~funcnets.errors.NotMonotoneError`).
+
+Examples
+--------
+>>> import numpy as np, sympy
+>>> import funcnets as fn
+>>> from funcnets.learn import fit
+>>> from funcnets.bases import Polynomial
+>>> net = fn.models.additive(2)
+>>> rng = np.random.default_rng(0)
+>>> x1, x2 = rng.random(50), rng.random(50)
+>>> fitted = fit(net, {"x_1": x1, "x_2": x2, "z": x1**2 + 3 * x2}, bases=Polynomial(2),
+...              constraints=["f_2(0)"])
+>>> np.round(fitted.coefficients("f_1"), 10)
+array([0., 0., 1.])
+>>> fitted.functions["f_2"]
+3.0*x
+>>> float(np.round(fitted.predict(x_1=0.5, x_2=1.0)[0], 12))
+3.25
+"""
+
+import json
+
+import numpy as np
+import scipy.sparse as sp
+import sympy
+from sympy.core.function import AppliedUndef
+
+from ..bases import from_dict as basis_from_dict
+from ..errors import DataError, FileFormatError, NotMonotoneError, ParameterError
+from .linear_form import CHUNK_ROWS, CONSTANTS, LinearForm
+from .spec import INVERSE_SUFFIX, ModelSpec
+
+__all__ = ["FittedNetwork", "invert_monotone", "error_summary"]
+
+#: Grid points used to check monotonicity before a numeric inversion.
+MONOTONE_GRID = 4097
+_FORMAT = "funcnets.FittedNetwork"
+
+
+class FittedNetwork:
+    """A functional network with learned neural functions.
+
+    Built by :func:`funcnets.fit`; not meant to be constructed by hand.
+
+    Attributes
+    ----------
+    spec : ModelSpec
+        What was learned (expressions, function roles, constraints).
+    network, original : Network or None
+        The simplified and the user's networks (``fn.draw(fitted.network)``).
+    diagnostics : dict
+        Solver diagnostics: ``method``, ``solver``, ``rank``, ``condition``,
+        ``n_coefficients``, ``n_constraints``, ``n_equations``, ``rss``, and
+        ``penalty`` / ``gcv`` / ``edf`` / ``objective`` where they apply.
+    training_errors : dict
+        Output name -> ``{"rmse", "mae", "max"}`` of the prediction on the
+        training data (``"residual": True`` when an implicit output could not
+        be predicted there and the errors are those of the residual).
+    inverse_domains : dict
+        Function name -> ``(a, b)``: where a learned function is inverted
+        numerically (default: its training range).  Widen it to predict
+        outside the training range.
+    """
+
+    def __init__(self, form, coefficients, diagnostics, vector_outputs):
+        self._form = form
+        self._coef = np.asarray(coefficients, dtype=float)
+        self.diagnostics = dict(diagnostics)
+        self.vector_outputs = dict(vector_outputs)
+        self.training_errors = {}
+        self.inverse_domains = {name: form.bases[name].domain for name in form.functions}
+
+    # -- views ------------------------------------------------------------------
+    @property
+    def spec(self):
+        return self._form.spec
+
+    @property
+    def network(self):
+        return self.spec.network
+
+    @property
+    def original(self):
+        return self.spec.original
+
+    @property
+    def input_names(self):
+        return tuple(self.spec.inputs)
+
+    @property
+    def output_names(self):
+        return tuple(self.spec.outputs)
+
+    @property
+    def bases(self):
+        """Learned function name -> its fitted :class:`~funcnets.bases.Basis`."""
+        return dict(self._form.bases)
+
+    @property
+    def functions(self):
+        """Learned function name -> sympy expression in ``x`` with the fitted coefficients."""
+        x = sympy.Symbol("x")
+        out = {}
+        for name in self._form.functions:
+            symbolic = self._form.bases[name].symbolic(x)
+            coef = self.coefficients(name)
+            if coef.ndim == 1:
+                out[name] = sympy.Add(*[sympy.Float(c) * phi for c, phi in zip(coef, symbolic) if c != 0])
+            else:
+                out[name] = sympy.Matrix([[sympy.Add(*[sympy.Float(c) * phi for c, phi in zip(col, symbolic) if c != 0])
+                                           for col in coef.T]])
+        return out
+
+    def coefficients(self, name):
+        """Coefficients of a learned function, or the value(s) of unknown constants.
+
+        ``name`` is a learned function (its basis coefficients, shape
+        ``(n_basis,)`` or ``(n_basis, d)``), one unknown constant, or the
+        common prefix of constants named ``prefix_i_j`` (an array indexed
+        ``[i, j]``, e.g. the control points ``P`` of a tensor-product surface).
+        """
+        coef = self._coef if self._coef.shape[1] > 1 else self._coef[:, 0]
+        form = self._form
+        if name in form.functions:
+            return coef[form.block(name).columns].copy()
+        constants = list(self.spec.constants)
+        if name in constants:
+            return coef[form.block(CONSTANTS).start + constants.index(name)].copy()
+        indexed = _indexed_constants(constants, name)
+        if indexed:
+            shape = tuple(max(idx[k] for idx, _ in indexed) + 1 for k in range(len(indexed[0][0])))
+            out = np.zeros(shape + coef.shape[1:])
+            start = form.block(CONSTANTS).start
+            for idx, col in indexed:
+                out[idx] = coef[start + col]
+            return out
+        known = ", ".join(list(form.functions) + constants)
+        raise ParameterError(
+            f"The 'name' parameter of coefficients must be a learned function, an unknown constant "
+            f"or a constant prefix of '{self.spec.name}' ({known}). Got {name!r} instead."
+        )
+
+    # -- prediction ---------------------------------------------------------------
+    def predict(self, **inputs):
+        """Predict the outputs; an ndarray for a single output, else a dict name -> ndarray.
+
+        Inputs are given by name (arrays of equal length, or scalars).
+        """
+        data = self._check_inputs(inputs)
+        out = {}
+        for output in self._form.outputs:
+            out[output.name] = self._predict_output(output, data)
+        return out[self.output_names[0]] if len(out) == 1 else out
+
+    def function(self, name):
+        """A vectorized callable for a learned function, its inverse ``"f^-1"``, a given
+        function or a function of the original network (its solution, e.g. ``F(x, y) =
+        f^-1(f(x) + f(y))``)."""
+        form = self._form
+        if name in form.functions:
+            return lambda x: _squeeze(form.bases[name].evaluate(self._function_coef(name), _vector(x)))
+        if name.endswith(INVERSE_SUFFIX) and name[: -len(INVERSE_SUFFIX)] in form.functions:
+            return lambda v: self._inverse(name[: -len(INVERSE_SUFFIX)], _vector(v))
+        if name in self.spec.given:
+            return lambda x: self._given(name, _vector(x))
+        if name in self.spec.solutions:
+            lam = self.spec.solutions[name]
+            variables = lam.variables if isinstance(lam, sympy.Lambda) else ()
+            body = lam.expr if isinstance(lam, sympy.Lambda) else lam
+
+            def original(*args):
+                if len(args) != len(variables):
+                    raise ParameterError(
+                        f"The function '{name}' takes {len(variables)} arguments. Got {len(args)} instead.")
+                arrays = np.broadcast_arrays(*[np.asarray(a, dtype=float) for a in args])
+                env = {v: _vector(a) for v, a in zip(variables, arrays)}
+                return self._evaluate(body, env).reshape(arrays[0].shape)
+
+            return original
+        known = list(form.functions) + [f + INVERSE_SUFFIX for f in form.functions] + list(self.spec.solutions)
+        raise ParameterError(
+            f"The 'name' parameter of function must be one of {', '.join(map(repr, known))}. "
+            f"Got {name!r} instead."
+        )
+
+    def errors(self, data):
+        """Errors of the prediction on ``data``: output -> ``{"rmse", "mae", "max"}``."""
+        inputs = {k: data[k] for k in self.input_names if k in data}
+        pred = self.predict(**inputs)
+        pred = pred if isinstance(pred, dict) else {self.output_names[0]: pred}
+        return {name: error_summary(np.asarray(data[name], float) - pred[name]) for name in pred}
+
+    # -- serialization ---------------------------------------------------------------
+    def to_dict(self):
+        form = self._form
+        out = {
+            "format": _FORMAT,
+            "version": 1,
+            "spec": self.spec.to_dict(),
+            "bases": {n: b.to_dict() for n, b in form.bases.items()},
+            "given_bases": {n: b.to_dict() for n, b in form.given_bases.items()},
+            "coefficients": self._coef.tolist(),
+            "vector_outputs": self.vector_outputs,
+            "diagnostics": _jsonable(self.diagnostics),
+            "training_errors": _jsonable(self.training_errors),
+            "inverse_domains": {k: list(v) for k, v in self.inverse_domains.items()},
+        }
+        if self.network is not None and hasattr(self.network, "to_json"):
+            out["network"] = json.loads(self.network.to_json())
+        return out
+
+    def to_json(self, indent=None):
+        """JSON text; :meth:`from_json` restores a network that predicts identically."""
+        return json.dumps(self.to_dict(), indent=indent)
+
+    @classmethod
+    def from_json(cls, text):
+        try:
+            data = json.loads(text)
+        except (TypeError, ValueError) as err:
+            raise FileFormatError(f"A FittedNetwork file must be JSON: {err}.") from None
+        if not isinstance(data, dict) or data.get("format") != _FORMAT:
+            raise FileFormatError(
+                f"This JSON is not a fitted network (its 'format' is "
+                f"{data.get('format') if isinstance(data, dict) else None!r}, expected {_FORMAT!r}).")
+        try:
+            spec = ModelSpec.from_dict(data["spec"])
+            if "network" in data:
+                from ..network import Network
+
+                spec.network = Network.from_json(json.dumps(data["network"]))
+            form = LinearForm(spec)
+            bases = {n: basis_from_dict(d) for n, d in {**data["bases"], **data["given_bases"]}.items()}
+            form.attach_bases(bases, None, refit=False)
+            fitted = cls(form, np.array(data["coefficients"], dtype=float), data["diagnostics"],
+                         data["vector_outputs"])
+            fitted.training_errors = data["training_errors"]
+            fitted.inverse_domains = {k: tuple(v) for k, v in data["inverse_domains"].items()}
+        except KeyError as err:
+            raise FileFormatError(f"The fitted-network JSON lacks the entry {err}.") from None
+        return fitted
+
+    def __repr__(self):
+        funcs = ", ".join(self._form.functions) or "none"
+        return (f"<FittedNetwork {self.spec.name!r}: learned {funcs}; "
+                f"{len(self.spec.constants)} constants; method {self.diagnostics.get('method')}>")
+
+    # -- internals -------------------------------------------------------------------
+    def _function_coef(self, name):
+        return self._coef[self._form.block(name).columns]
+
+    def _check_inputs(self, inputs):
+        missing = [n for n in self.input_names if n not in inputs]
+        unknown = [n for n in inputs if n not in self.input_names]
+        if missing or unknown:
+            raise DataError(
+                f"predict of '{self.spec.name}' needs the inputs {list(self.input_names)}. "
+                + (f"Missing: {missing}. " if missing else "")
+                + (f"Not inputs: {unknown}." if unknown else ""))
+        arrays = [np.asarray(inputs[n], dtype=float) for n in self.input_names]
+        try:
+            arrays = np.broadcast_arrays(*arrays)
+        except ValueError:
+            shapes = {n: np.shape(inputs[n]) for n in self.input_names}
+            raise DataError(f"The inputs of predict must have equal lengths. Got shapes {shapes}.") from None
+        return {n: _vector(a) for n, a in zip(self.input_names, arrays)}
+
+    def _predict_output(self, output, data):
+        tensor = self._form.tensor_structure()
+        n = len(next(iter(data.values()))) if data else 1
+        if tensor is not None:
+            value = self._predict_tensor(tensor, data)
+        else:
+            parts = []
+            for lo in range(0, n, CHUNK_ROWS):
+                chunk = {k: v[lo:lo + CHUNK_ROWS] for k, v in data.items()}
+                A, offset = self._form.inner_matrix(output, chunk)
+                parts.append(np.asarray(A @ self._coef) + offset[:, None])
+            value = np.vstack(parts)
+            if output.outer is not None:
+                value = self._inverse(output.outer, value[:, 0])[:, None]
+        return value if self.vector_outputs.get(output.name) else value[:, 0]
+
+    def _predict_tensor(self, tensor, data):
+        s, t, fam_s, fam_t, order = tensor
+        form = self._form
+        Bs = form.given_bases[fam_s].design_matrix(data[s])
+        Bt = form.given_bases[fam_t].design_matrix(data[t])
+        Bt = Bt.toarray() if sp.issparse(Bt) else Bt
+        C = self._coef[form.block(CONSTANTS).start + order]  # (M, N, d)
+        M, N, d = C.shape
+        left = np.asarray(Bs @ C.reshape(M, N * d)).reshape(-1, N, d)
+        return np.einsum("rnd,rn->rd", left, Bt)
+
+    def _given(self, name, x):
+        family, index = self.spec.given[name]
+        key = family if family is not None else name
+        matrix = self._form.given_bases[key].design_matrix(x)
+        matrix = matrix.toarray() if sp.issparse(matrix) else matrix
+        return matrix[:, index if family is not None else 0]
+
+    def _inverse(self, name, values):
+        coef = self._function_coef(name)
+        if coef.shape[1] != 1:
+            raise DataError(f"The learned function '{name}' is vector-valued and cannot be inverted.")
+        domain = self.inverse_domains.get(name) or self._form.bases[name].domain
+        return invert_monotone(self._form.bases[name], coef[:, 0], values, domain, name)
+
+    def _evaluate(self, expr, env):
+        """Numeric value of a sympy expression in learned functions (vectorized)."""
+        if expr in env:
+            return env[expr]
+        if expr.is_number:
+            return np.full(len(next(iter(env.values()))), float(expr)) if env else np.array([float(expr)])
+        if isinstance(expr, sympy.Symbol):
+            if expr.name in self.spec.constants:
+                return np.full(len(next(iter(env.values()))), float(self.coefficients(expr.name)))
+            raise DataError(f"No value for the symbol '{expr.name}' in the function being evaluated.")
+        args = [self._evaluate(a, env) for a in expr.args]
+        if isinstance(expr, sympy.Add):
+            return np.sum(args, axis=0)
+        if isinstance(expr, sympy.Mul):
+            return np.prod(args, axis=0)
+        if isinstance(expr, sympy.Pow):
+            return args[0] ** args[1]
+        if isinstance(expr, AppliedUndef):
+            return self.function(expr.func.__name__)(args[0])
+        dummies = sympy.symbols(f"_a0:{len(args)}")
+        return sympy.lambdify(dummies, expr.func(*dummies), "numpy")(*args)
+
+
+def invert_monotone(basis, coef, values, domain, name="f"):
+    """Solve ``f(x) = v`` for ``x`` in ``domain``, ``f = basis @ coef`` monotone there.
+
+    Checks monotonicity on a grid of ``MONOTONE_GRID`` points (else
+    :class:`NotMonotoneError` naming where ``f`` turns), brackets every value
+    on the grid and refines with safeguarded Newton steps to full precision.
+
+    >>> import numpy as np
+    >>> from funcnets.bases import Polynomial
+    >>> x = invert_monotone(Polynomial(2), np.array([0.0, 0.0, 1.0]), np.array([0.25, 4.0]), (0, 3))
+    >>> np.round(x, 14)
+    array([0.5, 2. ])
+    """
+    lo, hi = float(domain[0]), float(domain[1])
+    grid = np.linspace(lo, hi, MONOTONE_GRID)
+    fg = basis.evaluate(coef, grid)
+    diff = np.diff(fg)
+    scale = max(float(np.max(np.abs(fg))), np.finfo(float).tiny)
+    tol = 1e-12 * scale
+    if np.all(diff >= -tol):
+        sign = 1.0
+    elif np.all(diff <= tol):
+        sign = -1.0
+    else:
+        turn = np.flatnonzero(np.sign(diff[1:]) * np.sign(diff[:-1]) < 0)
+        where = ", ".join(f"{grid[k + 1]:.4g}" for k in turn[:3])
+        raise NotMonotoneError(
+            f"The learned function '{name}' is not monotone on [{lo:.6g}, {hi:.6g}] (it turns near "
+            f"x = {where}), so its inverse {name}^-1, which the model needs, is not defined there. "
+            f"Narrow fitted.inverse_domains['{name}'] to a monotone range, use a smaller or "
+            "monotone basis, or add training data."
+        )
+    g = sign * fg
+    v = sign * np.asarray(values, dtype=float)
+    slack = 1e-10 * scale
+    outside = (v < g[0] - slack) | (v > g[-1] + slack)
+    if np.any(outside):
+        raise DataError(
+            f"{int(outside.sum())} value(s) to invert lie outside the range [{fg.min():.6g}, "
+            f"{fg.max():.6g}] of the learned function '{name}' on [{lo:.6g}, {hi:.6g}]. Predict "
+            f"within the training range or widen fitted.inverse_domains['{name}']."
+        )
+    k = np.clip(np.searchsorted(g, v), 1, MONOTONE_GRID - 1)
+    a, b = grid[k - 1], grid[k]
+    ga, gb = g[k - 1] - v, g[k] - v
+    x = np.where(gb > ga, a - ga * (b - a) / np.where(gb > ga, gb - ga, 1.0), 0.5 * (a + b))
+    x = np.clip(x, a, b)
+    for _ in range(100):
+        gx = sign * basis.evaluate(coef, x) - v
+        a = np.where(gx <= 0, x, a)
+        b = np.where(gx >= 0, x, b)
+        done = (np.abs(gx) <= 4 * np.finfo(float).eps * scale) | (b - a <= 4 * np.finfo(float).eps * np.maximum(1.0, np.abs(x)))
+        if np.all(done):
+            break
+        dg = sign * (basis.derivative_matrix(x, 1) @ coef)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = x - gx / dg
+        inside = np.isfinite(newton) & (newton > a) & (newton < b)
+        x = np.where(done, x, np.where(inside, newton, 0.5 * (a + b)))
+    return x
+
+
+def error_summary(residual):
+    """``{"rmse", "mae", "max"}`` of a residual array (all columns together)."""
+    r = np.abs(np.asarray(residual, dtype=float))
+    if r.size == 0:
+        return {"rmse": 0.0, "mae": 0.0, "max": 0.0}
+    return {"rmse": float(np.sqrt(np.mean(r**2))), "mae": float(np.mean(r)), "max": float(np.max(r))}
+
+
+def _indexed_constants(constants, prefix):
+    out = []
+    for col, name in enumerate(constants):
+        if name.startswith(prefix + "_"):
+            parts = name[len(prefix) + 1:].split("_")
+            if all(p.isdigit() for p in parts):
+                out.append((tuple(int(p) for p in parts), col))
+    if out and len({len(idx) for idx, _ in out}) == 1:
+        return out
+    return []
+
+
+def _vector(x):
+    return np.atleast_1d(np.asarray(x, dtype=float)).ravel()
+
+
+def _squeeze(value):
+    return value[:, 0] if value.ndim == 2 and value.shape[1] == 1 else value
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None if np.isnan(value) else ("inf" if value > 0 else "-inf")
+    return value

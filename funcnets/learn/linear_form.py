@@ -1,0 +1,719 @@
+"""From a model's expressions to a residual that is linear in the coefficients.
+
+Castillo's learning step writes every unknown neural function as
+``f(x) = sum_j a_j phi_j(x)`` (a :class:`~funcnets.bases.Basis`).  Whatever
+the network, the quantities the data must satisfy are then *linear* in the
+coefficients ``a_j`` and the unknown constants, provided each output is
+either
+
+- **explicit**: ``z = E`` with ``E`` linear in the unknown-function values
+  and constants (``z = f(x) + g(y)``, ``z = sum_ij P_ij f_i(s) f*_j(t)``);
+  residual ``E - z``; or
+- **implicit**: ``u = k^-1(S)`` with ``k`` unknown and invertible and ``S``
+  linear; applying ``k`` to both sides gives the residual ``S - k(u)``
+  (``u = k^-1(p(x) + q(y) + r(z))`` -> ``p(x) + q(y) + r(z) - k(u) = 0``, and the
+  associative model ``u = f^-1(f(x) + f(y) + f(w))`` -> ``f(x) + f(y) + f(w) - f(u)``).
+
+Compositions ``f(f^-1(v))`` and ``f^-1(f(v))`` cancel first.  The Step 4
+constraints (``Simplification.constraints`` with gauge values substituted)
+become rows ``C a = d``.
+
+:class:`LinearForm` keeps the linearized outputs (:class:`OutputForm`), the
+column blocks (:class:`Block`, one per unknown function plus one for the
+constants) and assembles the design matrix in row chunks, vectorized over the
+samples: one ``design_matrix`` call per term and chunk, never a Python loop
+over samples.
+
+Examples
+--------
+>>> import numpy as np, sympy
+>>> from funcnets.bases import Polynomial
+>>> from funcnets.learn.spec import ModelSpec
+>>> from funcnets.learn.linear_form import LinearForm
+>>> x, y = sympy.symbols("x y")
+>>> f, g = sympy.Function("f"), sympy.Function("g")
+>>> spec = ModelSpec.from_expressions({"z": f(x) + 2 * g(y)}, inputs=["x", "y"])
+>>> form = LinearForm(spec)
+>>> form.outputs[0]
+OutputForm(z = f(x) + 2*g(y), explicit)
+>>> data = {"x": np.array([0.0, 1.0]), "y": np.array([1.0, 2.0]), "z": np.zeros(2)}
+>>> form.attach_bases(Polynomial(1), data)
+>>> A, b = form.assemble(data)
+>>> A
+array([[1., 0., 2., 2.],
+       [1., 1., 2., 4.]])
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import sympy
+from sympy.core.function import AppliedUndef
+
+from ..bases import Basis
+from ..errors import DataError, FitError, ParameterError
+from .spec import INVERSE_SUFFIX, ModelSpec
+
+__all__ = ["Term", "LinearExpression", "OutputForm", "Block", "LinearForm", "linearize",
+           "cancel_inverses", "CONSTANTS"]
+
+#: Name of the block that holds the unknown constants.
+CONSTANTS = "constants"
+#: Rows per assembled chunk.
+CHUNK_ROWS = 65536
+
+
+@dataclass(frozen=True)
+class Term:
+    """``factor * f(argument)`` (``block`` = f) or ``factor * c`` (constants column ``column``)."""
+
+    block: str
+    column: int
+    argument: object
+    factor: object
+
+
+@dataclass(frozen=True)
+class LinearExpression:
+    """``sum(terms) + offset``, with ``offset`` free of unknowns."""
+
+    terms: tuple
+    offset: object
+
+    def sympy(self, constants):
+        """The expression back in sympy form (for messages)."""
+        parts = [t.factor * (sympy.Function(t.block)(t.argument) if t.block != CONSTANTS
+                             else sympy.Symbol(constants[t.column])) for t in self.terms]
+        return sympy.Add(*parts, self.offset)
+
+
+@dataclass(frozen=True)
+class OutputForm:
+    """One output: ``output = inner`` (explicit) or ``output = outer^-1(inner)`` (implicit)."""
+
+    name: str
+    inner: LinearExpression
+    outer: str | None
+    text: str
+
+    @property
+    def explicit(self):
+        return self.outer is None
+
+    def residual_terms(self):
+        """Terms of the residual ``inner - output`` or ``inner - outer(output)``."""
+        if self.outer is None:
+            return self.inner.terms
+        own = Term(self.outer, -1, sympy.Symbol(self.name), sympy.Integer(-1))
+        return self.inner.terms + (own,)
+
+    def __repr__(self):
+        kind = "explicit" if self.outer is None else f"implicit in {self.outer}"
+        return f"OutputForm({self.name} = {self.text}, {kind})"
+
+
+@dataclass
+class Block:
+    """Columns ``start .. start + size`` of the design matrix, owned by a function or the constants."""
+
+    name: str
+    start: int
+    size: int
+    basis: object = None
+
+    @property
+    def columns(self):
+        return slice(self.start, self.start + self.size)
+
+
+# -- symbolic manipulation --------------------------------------------------------
+def cancel_inverses(expr, names):
+    """Replace ``f(f^-1(v))`` and ``f^-1(f(v))`` by ``v`` for the functions in ``names``.
+
+    >>> import sympy
+    >>> f, finv = sympy.Function("f"), sympy.Function("f^-1")
+    >>> x, y = sympy.symbols("x y")
+    >>> cancel_inverses(finv(f(finv(f(x) + f(y))) + f(x)), {"f"})
+    f^-1(2*f(x) + f(y))
+    """
+    inverse = {n + INVERSE_SUFFIX: n for n in names}
+    forward = {n: n + INVERSE_SUFFIX for n in names}
+
+    def rule(e):
+        if isinstance(e, AppliedUndef) and len(e.args) == 1 and isinstance(e.args[0], AppliedUndef):
+            outer, inner = e.func.__name__, e.args[0].func.__name__
+            if forward.get(outer) == inner or inverse.get(outer) == inner:
+                return e.args[0].args[0]
+        return None
+
+    def walk(e):
+        if not e.args:
+            return e
+        e = e.func(*[walk(a) for a in e.args])
+        while (r := rule(e)) is not None:
+            e = r
+        return e
+
+    return walk(expr)
+
+
+def _unknown_atoms(expr, unknown, constants):
+    funcs = {a for a in expr.atoms(AppliedUndef) if a.func.__name__ in unknown}
+    consts = {s for s in expr.free_symbols if s.name in constants}
+    return funcs | consts
+
+
+def linearize(expr, unknown, constants, where):
+    """Split ``expr`` into ``sum(factor * unknown) + offset``, or raise FitError.
+
+    ``unknown`` is the set of learned function names, ``constants`` the
+    ordered unknown constants; ``where`` names the output for messages.
+
+    >>> import sympy
+    >>> f = sympy.Function("f")
+    >>> x, y, c = sympy.symbols("x y c")
+    >>> lin = linearize(y * f(x) + c + 3, {"f"}, ("c",), "z")
+    >>> [(t.block, t.argument, t.factor) for t in lin.terms], lin.offset
+    ([('constants', None, 1), ('f', x, y)], 3)
+    """
+    index = {name: k for k, name in enumerate(constants)}
+    terms, offset = [], []
+    for part in sympy.Add.make_args(expr):
+        atoms = _unknown_atoms(part, unknown, constants)
+        if not atoms:
+            offset.append(part)
+            continue
+        simple = _split_product(part, atoms, unknown, constants)
+        pairs = [simple] if simple is not None else _split_general(part, atoms, where)
+        for atom, factor in pairs:
+            terms.append(_term(atom, factor, unknown, constants, index, where))
+    return LinearExpression(tuple(terms), sympy.Add(*offset))
+
+
+def _split_product(part, atoms, unknown, constants):
+    """``(atom, factor)`` when ``part`` is ``factor * atom`` with an unknown-free factor."""
+    if len(atoms) != 1:
+        return None
+    atom = next(iter(atoms))
+    if part == atom:
+        return atom, sympy.Integer(1)
+    if isinstance(part, sympy.Mul) and atom in part.args:
+        rest = list(part.args)
+        rest.remove(atom)
+        factor = sympy.Mul(*rest)
+        if not _unknown_atoms(factor, unknown, constants):
+            return atom, factor
+    return None
+
+
+def _split_general(part, atoms, where):
+    dummies = {a: sympy.Dummy() for a in atoms}
+    linear = part.xreplace(dummies)
+    zero = {d: 0 for d in dummies.values()}
+    pairs = []
+    for atom, d in dummies.items():
+        factor = sympy.diff(linear, d)
+        if factor.free_symbols & set(dummies.values()):
+            raise FitError(
+                f"The expression of output '{where}' is not linear in the unknowns: the term "
+                f"{part} multiplies {atom} by other unknowns. Learning needs outputs linear in "
+                "the unknown functions and constants (or of the form k^-1(linear))."
+            )
+        pairs.append((atom, factor.xreplace(zero)))
+    rest = sympy.simplify(linear.xreplace(zero))
+    if rest != 0:
+        raise FitError(f"Internal error: the term {part} of output '{where}' left {rest}.")
+    return pairs
+
+
+def _term(atom, factor, unknown, constants, index, where):
+    if isinstance(atom, sympy.Symbol):
+        return Term(CONSTANTS, index[atom.name], None, factor)
+    if len(atom.args) != 1:
+        raise FitError(
+            f"Output '{where}' uses the unknown function {atom.func.__name__} with "
+            f"{len(atom.args)} arguments ({atom}). Only functions of one variable can be learned "
+            "from a basis: simplify the network first (fn.simplify) or model it with "
+            "functions of one variable."
+        )
+    argument = atom.args[0]
+    inner = _unknown_atoms(argument, unknown, constants) | {
+        a for a in argument.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)}
+    if inner:
+        raise FitError(
+            f"Output '{where}' applies the unknown function {atom.func.__name__} to {argument}, "
+            "which itself contains unknowns; that is not linear in the coefficients. Simplify "
+            "the network or restructure it so that learned functions act on data."
+        )
+    return Term(atom.func.__name__, -1, argument, factor)
+
+
+# -- the linear form -----------------------------------------------------------
+class LinearForm:
+    """The linearized residual of a :class:`~funcnets.learn.spec.ModelSpec`.
+
+    Build it from a spec, then :meth:`attach_bases` (which fits the bases'
+    domains on the data), then :meth:`assemble` the design matrix or
+    :meth:`chunks` of it.  ``constraints`` (dict of gauge values, or a list of
+    extra sympy relations) overrides the spec's suggestions.
+    """
+
+    def __init__(self, spec, constraints=None):
+        self.spec = spec = ModelSpec.coerce(spec)
+        self.unknown = set(spec.unknown)
+        for name, arity in spec.unknown.items():
+            if arity != 1 and _used(spec, name):
+                raise FitError(
+                    f"The unknown function '{name}' of '{spec.name}' has {arity} arguments; only "
+                    "functions of one variable can be learned from a basis. Simplify the network "
+                    "first (fn.simplify) so that it is expressed with functions of one variable."
+                )
+        self.outputs = [self._output(name, spec.expressions[name]) for name in spec.outputs]
+        self.gauge, extra = _merge_gauge(spec, constraints)
+        self.constraint_relations = tuple(spec.constraints) + tuple(extra)
+        used = [t.block for o in self.outputs for t in o.residual_terms() if t.block != CONSTANTS]
+        self.functions = [n for n in spec.unknown if n in used]
+        self.blocks = []
+        self.bases = {}
+        self.given_bases = {}
+        self._compiled = {}
+
+    # -- construction ---------------------------------------------------------------
+    def _output(self, name, expr):
+        spec = self.spec
+        expr = cancel_inverses(sympy.sympify(expr), self.unknown)
+        outer = None
+        if isinstance(expr, AppliedUndef) and expr.func.__name__.endswith(INVERSE_SUFFIX):
+            base = expr.func.__name__[: -len(INVERSE_SUFFIX)]
+            if base in self.unknown:
+                outer, expr = base, expr.args[0]
+        inverses = [a for a in expr.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)]
+        if inverses:
+            raise FitError(
+                f"Output '{name}' of '{spec.name}' uses {inverses[0]} inside its expression; the "
+                "learner handles an inverse only as the outermost function (u = k^-1(...)). "
+                "Simplify the network or restructure it."
+            )
+        inner = linearize(expr, self.unknown, spec.constants, name)
+        text = str(expr if outer is None else sympy.Function(outer + INVERSE_SUFFIX)(expr))
+        return OutputForm(name, inner, outer, text)
+
+    def attach_bases(self, bases, data, refit=True, given_values=None):
+        """Resolve ``bases`` (one Basis or a dict) and fit their domains on ``data``.
+
+        ``given_values`` (family -> values) replaces the argument values the
+        given families are fitted on (gridded data); ``refit=False`` keeps the
+        bases as they are (they must be fitted already).
+        """
+        self.bases, self.given_bases = _resolve_bases(self, bases)
+        if refit:
+            values = self.argument_values(data) if self.functions else {}
+            self.bases = {n: b.fitted(values[n]) for n, b in self.bases.items()}
+            if given_values is None:
+                given_values = self.given_argument_values(data)
+            self.given_bases = {n: b.fitted(given_values.get(n, np.zeros(0)))
+                                if not b.is_fitted else b for n, b in self.given_bases.items()}
+        self._layout()
+
+    def _layout(self):
+        self.blocks, start = [], 0
+        for name in self.functions:
+            self.blocks.append(Block(name, start, self.bases[name].n_basis, self.bases[name]))
+            start += self.bases[name].n_basis
+        if self.spec.constants:
+            self.blocks.append(Block(CONSTANTS, start, len(self.spec.constants)))
+            start += len(self.spec.constants)
+        self.n_columns = start
+
+    def _lambdify(self, symbols, body):
+        key = (symbols, body)
+        if key not in self._compiled:
+            self._compiled[key] = sympy.lambdify(symbols, body, modules="numpy", dummify=True)
+        return self._compiled[key]
+
+    def block(self, name):
+        """The :class:`Block` of function ``name`` (or ``CONSTANTS``)."""
+        for block in self.blocks:
+            if block.name == name:
+                return block
+        raise KeyError(name)
+
+    # -- numeric evaluation ----------------------------------------------------------
+    def argument_values(self, data):
+        """Function name -> concatenated training values of its arguments."""
+        out = {name: [] for name in self.functions}
+        ctx = _Context(self, data)
+        for output in self.outputs:
+            for term in output.residual_terms():
+                if term.block != CONSTANTS:
+                    out[term.block].append(ctx.vector(term.argument))
+        return {k: np.concatenate(v) for k, v in out.items()}
+
+    def given_argument_values(self, data):
+        """Given-basis key -> concatenated values of the arguments of its members."""
+        ctx = _Context(self, data)
+        out = {}
+        for app in self._given_applications():
+            key = _given_key(self.spec, app.func.__name__)
+            out.setdefault(key, []).append(ctx.vector(app.args[0]))
+        return {k: np.concatenate(v) for k, v in out.items()}
+
+    def _given_applications(self):
+        apps = set()
+        for output in self.outputs:
+            for expr in [output.inner.offset] + [e for t in output.inner.terms for e in (t.factor, t.argument)]:
+                if expr is not None:
+                    apps |= {a for a in expr.atoms(AppliedUndef) if a.func.__name__ in self.spec.given}
+        return sorted(apps, key=str)
+
+    def n_rows(self, data):
+        return _n_samples(data, self.spec) * len(self.outputs)
+
+    def chunks(self, data, chunk_rows=CHUNK_ROWS):
+        """Yield ``(rows, A, b)`` for row chunks of the residual system (rows: slice of all rows)."""
+        n = _n_samples(data, self.spec)
+        offset = 0
+        for k, output in enumerate(self.outputs):
+            for lo in range(0, n, chunk_rows):
+                hi = min(n, lo + chunk_rows)
+                part = {name: value[lo:hi] for name, value in data.items()}
+                A, b = self._assemble_output(output, part, hi - lo)
+                yield slice(offset + lo, offset + hi), A, b
+            offset += n
+
+    def assemble(self, data):
+        """The full residual system ``(A, b)``; A is sparse when every block is a B-spline."""
+        parts = [(A, b) for _, A, b in self.chunks(data, chunk_rows=1 << 62)]
+        mats = [A for A, _ in parts]
+        A = sp.vstack(mats, format="csr") if sp.issparse(mats[0]) else np.vstack(mats)
+        return A, np.vstack([b for _, b in parts])
+
+    def inner_matrix(self, output, data):
+        """Design matrix of ``output.inner`` (prediction before any inverse) and its offset."""
+        n = _n_samples(data, self.spec, outputs=False)
+        ctx = _Context(self, data, n)
+        return self._matrix(output.inner.terms, ctx, n), ctx.vector(output.inner.offset)
+
+    def _assemble_output(self, output, data, n):
+        ctx = _Context(self, data, n)
+        A = self._matrix(output.residual_terms(), ctx, n)
+        offset = ctx.vector(output.inner.offset)[:, None]
+        if output.outer is None:
+            observed = np.asarray(data[output.name], dtype=float)
+            b = (observed if observed.ndim == 2 else observed[:, None]) - offset
+        else:
+            b = -offset
+        return A, b
+
+    def _matrix(self, terms, ctx, n):
+        sparse = bool(self.functions) and not self.spec.constants and all(
+            getattr(self.bases[name], "family", None) == "bspline" for name in self.functions)
+        if sparse:
+            return self._sparse_matrix(terms, ctx, n)
+        A = np.zeros((n, self.n_columns))
+        for term in terms:
+            fac = ctx.value(term.factor)
+            if term.block == CONSTANTS:
+                A[:, self.block(CONSTANTS).start + term.column] += fac
+                continue
+            block = self.block(term.block)
+            phi = block.basis.design_matrix(ctx.vector(term.argument))
+            phi = phi.toarray() if sp.issparse(phi) else phi
+            if np.ndim(fac) == 0:
+                A[:, block.columns] += phi if fac == 1.0 else fac * phi
+            else:
+                A[:, block.columns] += fac[:, None] * phi
+        return A
+
+    def _sparse_matrix(self, terms, ctx, n):
+        pieces = {b.name: sp.csr_array((n, b.size)) for b in self.blocks}
+        for term in terms:
+            block = self.block(term.block)
+            phi = block.basis.design_matrix(ctx.vector(term.argument))
+            fac = ctx.value(term.factor)
+            if np.ndim(fac) == 0:
+                pieces[block.name] = pieces[block.name] + (phi if fac == 1.0 else phi * fac)
+            else:
+                pieces[block.name] = pieces[block.name] + sp.csr_array(phi.multiply(fac[:, None]))
+        return sp.hstack([pieces[b.name] for b in self.blocks], format="csr")
+
+    # -- constraints ---------------------------------------------------------------
+    def constraint_system(self, data=None):
+        """``(C, d)`` of the Step 4 constraints with gauge values substituted (C may be 0 x p)."""
+        gauge = self.resolved_gauge(data)
+        rows, rhs = [], []
+        for rel in self.constraint_relations:
+            expr = (rel.lhs - rel.rhs) if isinstance(rel, sympy.Equality) else sympy.sympify(rel)
+            expr = expr.xreplace({sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items()})
+            lin = linearize(expr, self.unknown, self.spec.constants, f"constraint {rel}")
+            row = np.zeros(self.n_columns)
+            ctx = _Context(self, {}, 1)
+            for term in lin.terms:
+                _check_numeric(term, rel)
+                fac = float(ctx.value(term.factor))
+                if term.block == CONSTANTS:
+                    row[self.block(CONSTANTS).start + term.column] += fac
+                    continue
+                block = self._constraint_block(term, rel)
+                phi = block.basis.design_matrix(np.array([float(term.argument)]))
+                phi = phi.toarray() if sp.issparse(phi) else phi
+                row[block.columns] += fac * phi[0]
+            if not lin.offset.is_number:
+                raise FitError(f"The constraint {rel} still has the free symbols "
+                               f"{sorted(map(str, lin.offset.free_symbols))} after the gauge values.")
+            rows.append(row)
+            rhs.append(-float(lin.offset))
+        return np.array(rows).reshape(len(rows), self.n_columns), np.array(rhs, dtype=float)
+
+    def _constraint_block(self, term, rel):
+        try:
+            return self.block(term.block)
+        except KeyError:
+            raise FitError(f"The constraint {rel} involves '{term.block}', which no output uses.") from None
+
+    def resolved_gauge(self, data=None):
+        """Gauge symbol name -> value; None values become points of the function's training range."""
+        out = {k: v for k, v in self.gauge.items() if v is not None}
+        pending = [k for k, v in self.gauge.items() if v is None]
+        if not pending:
+            return out
+        owners = {}
+        for rel in self.constraint_relations:
+            for app in rel.atoms(AppliedUndef):
+                for sym in app.args[0].free_symbols:
+                    if sym.name in pending:
+                        owners.setdefault(app.func.__name__, []).append(sym.name)
+        for name in pending:
+            func = next((f for f, syms in owners.items() if name in syms), None)
+            if func is None or func not in self.bases or data is None:
+                raise ParameterError(
+                    f"The 'constraints' parameter of fit must give a value for the gauge symbol "
+                    f"'{name}' (no value was suggested). Pass constraints={{'{name}': value}}."
+                )
+            values = self.argument_values(data)[func]
+            names = list(dict.fromkeys(owners[func]))
+            q = (names.index(name) + 1) / (len(names) + 1)
+            out[name] = float(np.quantile(values, q))
+        return out
+
+    # -- structure ------------------------------------------------------------------
+    def tensor_structure(self):
+        """``(s, t, family_s, family_t, order)`` for a single tensor-product block, else None.
+
+        ``order[i, j]`` is the constants column of ``P_ij``; the block is
+        ``sum_ij P_ij f_i(s) g_j(t)`` over all pairs, s and t distinct inputs.
+        """
+        if len(self.outputs) != 1 or self.functions or not self.spec.constants:
+            return None
+        out = self.outputs[0]
+        if not out.explicit or out.inner.offset != 0:
+            return None
+        families = self.spec.families()
+        found = {}
+        for term in out.inner.terms:
+            pair = _product_pair(term.factor, self.spec)
+            if pair is None or term.column in found.values():
+                return None
+            found[pair] = term.column
+        sides = {(p[0][0], p[0][2]) for p in found} , {(p[1][0], p[1][2]) for p in found}
+        if len(sides[0]) != 1 or len(sides[1]) != 1:
+            return None
+        (fam_s, s), (fam_t, t) = next(iter(sides[0])), next(iter(sides[1]))
+        if s == t:
+            return None
+        M, N = len(families[fam_s]), len(families[fam_t])
+        if len(found) != M * N or len(found) != len(self.spec.constants):
+            return None
+        order = np.empty((M, N), dtype=int)
+        for ((_, i, _), (_, j, _)), col in found.items():
+            order[i, j] = col
+        return s, t, fam_s, fam_t, order
+
+
+def _product_pair(factor, spec):
+    if not isinstance(factor, sympy.Mul) or len(factor.args) != 2:
+        return None
+    members = []
+    for arg in factor.args:
+        if not (isinstance(arg, AppliedUndef) and arg.func.__name__ in spec.given):
+            return None
+        family, index = spec.given[arg.func.__name__]
+        if family is None or not isinstance(arg.args[0], sympy.Symbol) or arg.args[0].name not in spec.inputs:
+            return None
+        members.append((family, index, arg.args[0].name))
+    members.sort(key=lambda m: spec.inputs.index(m[2]))
+    if members[0][0] == members[1][0]:
+        return None
+    return tuple(members)
+
+
+def _check_numeric(term, rel):
+    free = set()
+    if term.argument is not None:
+        free |= term.argument.free_symbols
+    free |= term.factor.free_symbols
+    if free:
+        raise FitError(
+            f"The constraint {rel} still has the free symbols {sorted(map(str, free))} after the "
+            "gauge values were substituted. Pass their values in constraints={...}."
+        )
+
+
+def _used(spec, name):
+    names = {name, name + INVERSE_SUFFIX}
+    return any(a.func.__name__ in names for e in spec.expressions.values() for a in e.atoms(AppliedUndef))
+
+
+def _merge_gauge(spec, constraints):
+    gauge = dict(spec.gauge)
+    extra = []
+    if constraints is None:
+        return gauge, extra
+    if isinstance(constraints, dict):
+        for key, value in constraints.items():
+            key = str(key)
+            if key not in gauge:
+                listed = ", ".join(repr(k) for k in gauge) or "none"
+                raise ParameterError(
+                    f"The 'constraints' parameter of fit must map gauge symbols of the model "
+                    f"(here: {listed}) to values. Got the unknown key {key!r} instead."
+                )
+            gauge[key] = float(value)
+        return gauge, extra
+    if isinstance(constraints, (list, tuple)):
+        for rel in constraints:
+            rel = sympy.sympify(rel) if isinstance(rel, str) else rel
+            if not isinstance(rel, (sympy.Equality, sympy.Expr)):
+                raise ParameterError(
+                    "The 'constraints' parameter of fit must be a dict of gauge values or a list "
+                    f"of sympy equations. Got the item {rel!r} instead."
+                )
+            extra.append(rel)
+        return gauge, extra
+    raise ParameterError(
+        "The 'constraints' parameter of fit must be None, a dict of gauge values or a list of "
+        f"sympy equations. Got {type(constraints).__name__} instead."
+    )
+
+
+def _given_key(spec, name):
+    family, _ = spec.given[name]
+    return family if family is not None else name
+
+
+def _resolve_bases(form, bases):
+    spec = form.spec
+    wanted = list(form.functions)
+    given_keys = list(dict.fromkeys(_given_key(spec, a.func.__name__) for a in form._given_applications()))
+    if isinstance(bases, Basis):
+        bases = {name: bases for name in wanted + given_keys}
+    if not isinstance(bases, dict):
+        raise ParameterError(
+            "The 'bases' parameter of fit must be a Basis or a dict from function (or family) "
+            f"name to Basis. Got {type(bases).__name__} instead."
+        )
+    bases = dict(bases)
+    for original, solution in spec.solutions.items():
+        if original in bases and original not in wanted + given_keys:
+            body = getattr(solution, "expr", solution)
+            for app in body.atoms(AppliedUndef):
+                base = app.func.__name__.removesuffix(INVERSE_SUFFIX)
+                bases.setdefault(base, bases[original])
+            bases.pop(original)
+    missing = [n for n in wanted + given_keys if n not in bases]
+    if missing:
+        raise ParameterError(
+            f"The 'bases' parameter of fit must give a basis for every learned function and "
+            f"given family of '{spec.name}' ({', '.join(wanted + given_keys)}). Missing: "
+            f"{', '.join(missing)}."
+        )
+    unused = [k for k in bases if k not in wanted + given_keys]
+    if unused:
+        raise ParameterError(
+            f"The 'bases' parameter of fit names {', '.join(map(repr, unused))}, which is not a "
+            f"learned function or given family of '{spec.name}' (those are "
+            f"{', '.join(wanted + given_keys)})."
+        )
+    for name, basis in bases.items():
+        if not isinstance(basis, Basis):
+            raise ParameterError(
+                f"The 'bases' parameter of fit must map '{name}' to a Basis. "
+                f"Got {type(basis).__name__} instead."
+            )
+    families = spec.families()
+    for key in given_keys:
+        size = len(families[key]) if key in families else 1
+        if bases[key].n_basis != size:
+            raise ParameterError(
+                f"The basis for the given family '{key}' must have {size} functions (one per "
+                f"member {families.get(key, [key])[0]}..). Got {bases[key]!r} with "
+                f"{bases[key].n_basis} functions instead."
+            )
+    return {n: bases[n] for n in wanted}, {k: bases[k] for k in given_keys}
+
+
+def _n_samples(data, spec, outputs=True):
+    names = list(spec.inputs) + (list(spec.outputs) if outputs else [])
+    lengths = {n: len(data[n]) for n in names if n in data}
+    if not lengths:
+        raise DataError(f"The data for '{spec.name}' hold none of its inputs {list(spec.inputs)}.")
+    return next(iter(lengths.values()))
+
+
+class _Context:
+    """Numeric values of data expressions for one chunk of samples (with caches)."""
+
+    def __init__(self, form, data, n=None):
+        self.form, self.data = form, data
+        self.n = n if n is not None else _n_samples(data, form.spec)
+        self.cache = {}
+
+    def value(self, expr):
+        """Scalar float or ``(n,)`` array."""
+        if expr is None:
+            return None
+        if expr.is_number:
+            return float(expr)
+        if isinstance(expr, sympy.Symbol):
+            return self._data(expr.name)
+        if expr in self.cache:
+            return self.cache[expr]
+        apps = sorted((a for a in expr.atoms(AppliedUndef) if a.func.__name__ in self.form.spec.given), key=str)
+        dummies = [sympy.Dummy() for _ in apps]
+        body = expr.xreplace(dict(zip(apps, dummies)))
+        symbols = sorted(body.free_symbols - set(dummies), key=lambda s: s.name)
+        func = self.form._lambdify(tuple(symbols) + tuple(dummies), body)
+        args = [self._data(s.name) for s in symbols] + [self._given(a) for a in apps]
+        value = func(*args)
+        self.cache[expr] = value
+        return value
+
+    def vector(self, expr):
+        value = self.value(expr)
+        return np.broadcast_to(np.asarray(value, dtype=float), (self.n,))
+
+    def _data(self, name):
+        if name not in self.data:
+            raise DataError(
+                f"The data for '{self.form.spec.name}' have no entry '{name}'. Give arrays for "
+                f"the inputs {list(self.form.spec.inputs)} and outputs {list(self.form.spec.outputs)}."
+            )
+        value = np.asarray(self.data[name], dtype=float)
+        if value.ndim != 1:
+            raise DataError(
+                f"The data entry '{name}' is used as a scalar variable and must be 1-D. Got shape "
+                f"{value.shape} instead (only explicit outputs may be (n, d))."
+            )
+        return value
+
+    def _given(self, app):
+        name = app.func.__name__
+        key = _given_key(self.form.spec, name)
+        cache_key = ("given", key, app.args[0])
+        if cache_key not in self.cache:
+            matrix = self.form.given_bases[key].design_matrix(self.vector(app.args[0]))
+            self.cache[cache_key] = matrix.toarray() if sp.issparse(matrix) else matrix
+        family, index = self.form.spec.given[name]
+        return self.cache[cache_key][:, index if family is not None else 0]
+

@@ -1,0 +1,360 @@
+"""Least squares with linear equality constraints, without explicit inverses.
+
+Solves ::
+
+    minimize  sum_r w_r |A_r a - b_r|^2  (+ lam * a^T P a)   subject to  C a = d
+
+for one or several right-hand sides ``b`` (columns share every factorization:
+the x, y, z coordinates of surface points cost one solve).
+
+**Constraints: null-space method.**  A pivoted QR factorization of ``C^T``
+gives an orthonormal basis ``Z`` of the null space of ``C`` and a particular
+solution ``a_p`` (triangular solves), so ``a = a_p + Z y`` satisfies the
+constraints for every ``y`` and the problem becomes an unconstrained one in
+``y`` with matrix ``A Z``.  Dependent constraints are detected (rank of
+``C``); inconsistent ones raise :class:`~funcnets.errors.FitError`.
+
+**The reduced problem** is solved by
+
+- ``"qr"``: pivoted QR of ``A Z`` (accurate to ``cond(A) * eps``), used when
+  the system is small enough to hold densely (at most ``QR_LIMIT`` entries); or
+- ``"cholesky"``: the normal equations ``Z^T A^T A Z y = Z^T A^T (b - A a_p)``
+  accumulated over row chunks (the design matrix is never held whole),
+  factorized by Cholesky (``cho_factor``) and followed by one step of
+  iterative refinement on the residual when ``cond(A Z) > REFINE_ABOVE``.
+  The conditioning guard: when ``cond(A Z)`` exceeds ``NORMAL_LIMIT`` (the
+  normal equations would lose too many digits) the solver falls back to QR.
+
+Rank and 2-norm condition number of ``A Z`` are reported (singular values of
+the QR factor ``R``, or square roots of the eigenvalues of the normal
+matrix).  A system whose condition number exceeds ``max_condition`` raises
+:class:`~funcnets.errors.SingularSystemError` whose message gives the
+condition number and the blocks of unknowns that the data do not determine.
+
+Examples
+--------
+>>> import numpy as np
+>>> from funcnets.learn.lstsq import MatrixSystem, solve_lstsq
+>>> A = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+>>> b = np.array([1.0, 2.0, 3.0])
+>>> sol = solve_lstsq(MatrixSystem(A, b))
+>>> np.round(sol.coefficients.ravel(), 12), sol.rank
+(array([1., 2.]), 2)
+
+With the constraint ``a_0 = a_1``:
+
+>>> sol = solve_lstsq(MatrixSystem(A, b), C=np.array([[1.0, -1.0]]), d=np.array([0.0]))
+>>> np.round(sol.coefficients.ravel(), 12)
+array([1.5, 1.5])
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from ..errors import FitError, SingularSystemError
+
+__all__ = ["Solution", "MatrixSystem", "solve_lstsq", "null_space", "normal_equations",
+           "QR_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION"]
+
+#: Largest number of design-matrix entries solved by dense QR.
+QR_LIMIT = 4_000_000
+#: Above this condition number of A Z the normal equations are not trusted (QR fallback).
+NORMAL_LIMIT = 1e6
+#: Above this condition number the Cholesky solution gets one refinement step.
+REFINE_ABOVE = 1e2
+#: Default largest acceptable condition number of A Z.
+MAX_CONDITION = 1e12
+
+
+@dataclass
+class Solution:
+    """A solved linear learning problem.
+
+    Attributes
+    ----------
+    coefficients : ndarray, shape (p, d)
+        One column per right-hand side.
+    rank : int
+        Numerical rank of the reduced matrix ``A Z``.
+    condition : float
+        Its 2-norm condition number.
+    n_free : int
+        Number of free coefficients (columns of ``A Z``).
+    n_constraints : int
+        Rank of the constraint matrix.
+    method : str
+        ``"qr"``, ``"cholesky"``, ``"cholesky+refined"``, ``"penalized-cholesky"``,
+        ``"tensor-..."`` or ``"highs-..."``.
+    rss : ndarray, shape (d,)
+        Weighted residual sum of squares of each column.
+    n_rows : int
+        Number of equations (samples times outputs).
+    penalty : float or None
+        Smoothing weight used.
+    gcv : float or None
+        Generalized cross-validation score at that weight.
+    edf : float or None
+        Effective degrees of freedom (trace of the hat matrix).
+    objective : ndarray or None
+        LP objective per column (max or sum of absolute residuals).
+    """
+
+    coefficients: np.ndarray
+    rank: int
+    condition: float
+    n_free: int
+    n_constraints: int
+    method: str
+    rss: np.ndarray
+    n_rows: int
+    penalty: float | None = None
+    gcv: float | None = None
+    edf: float | None = None
+    objective: np.ndarray | None = None
+
+
+class MatrixSystem:
+    """A residual system ``A a = b`` held in memory (dense or scipy.sparse ``A``).
+
+    Any object with ``n_rows``, ``n_columns``, ``labels``, ``full()`` and
+    ``chunks()`` (yielding ``(rows, A_chunk, b_chunk)``) can be solved; the
+    learner passes one that assembles chunks from a linear form on demand.
+    """
+
+    def __init__(self, A, b, labels=None, name="system", chunk_rows=65536):
+        self.A = A if sp.issparse(A) else np.asarray(A, dtype=float)
+        b = np.asarray(b, dtype=float)
+        self.b = b[:, None] if b.ndim == 1 else b
+        self.n_rows, self.n_columns = self.A.shape
+        self.labels = list(labels) if labels is not None else [f"a[{j}]" for j in range(self.n_columns)]
+        self.name = name
+        self.chunk_rows = chunk_rows
+
+    def full(self):
+        return self.A, self.b
+
+    def chunks(self):
+        for lo in range(0, self.n_rows, self.chunk_rows):
+            rows = slice(lo, min(lo + self.chunk_rows, self.n_rows))
+            yield rows, self.A[rows], self.b[rows]
+
+
+def null_space(C, d, n_columns, n_rhs):
+    """Particular solution ``(p, n_rhs)``, null-space basis ``Z (p, q)`` and rank of ``C``.
+
+    >>> import numpy as np
+    >>> a_p, Z, rank = null_space(np.array([[1.0, 1.0]]), np.array([2.0]), 2, 1)
+    >>> np.round(a_p.ravel(), 12), Z.shape, rank
+    (array([1., 1.]), (2, 1), 1)
+    """
+    if C is None or len(C) == 0:
+        return np.zeros((n_columns, n_rhs)), None, 0
+    C = np.asarray(C, dtype=float)
+    d = np.asarray(d, dtype=float).reshape(len(C), -1)
+    d = np.broadcast_to(d, (len(C), n_rhs))
+    Q, R, piv = sla.qr(C.T, pivoting=True)
+    diag = np.abs(np.diag(R))
+    tol = max(C.shape) * np.finfo(float).eps * (diag[0] if diag.size else 0.0)
+    rank = int(np.count_nonzero(diag > tol))
+    w = sla.solve_triangular(R[:rank, :rank], d[piv[:rank]], trans="T", lower=False)
+    a_p = Q[:, :rank] @ w
+    mismatch = np.max(np.abs(C @ a_p - d), initial=0.0)
+    if mismatch > 1e-8 * max(1.0, np.max(np.abs(d), initial=0.0)):
+        raise FitError(
+            f"The {len(C)} constraints are inconsistent (they cannot all hold; the closest "
+            f"solution misses by {mismatch:.3g}). Remove a constraint or change the gauge values."
+        )
+    return a_p, Q[:, rank:], rank
+
+
+def normal_equations(system, weights=None):
+    """Accumulate ``G = A^T W A``, ``h = A^T W b`` and ``bb = diag(b^T W b)`` over row chunks."""
+    p = system.n_columns
+    G, h, bb = np.zeros((p, p)), None, None
+    for rows, A, b in system.chunks():
+        if weights is not None:
+            w = weights[rows]
+            Aw = (A.multiply(w[:, None]).tocsr() if sp.issparse(A) else A * w[:, None])
+            bw = b * w[:, None]
+        else:
+            Aw, bw = A, b
+        if sp.issparse(A):
+            G += (Aw.T @ A).toarray()
+            hc = np.asarray(Aw.T @ b)
+        else:
+            G += Aw.T @ A
+            hc = Aw.T @ b
+        h = hc if h is None else h + hc
+        bbc = np.einsum("ij,ij->j", bw, b)
+        bb = bbc if bb is None else bb + bbc
+    return G, h, bb
+
+
+def solve_lstsq(system, C=None, d=None, weights=None, penalty=None, penalty_matrix=None,
+                max_condition=MAX_CONDITION, method="auto"):
+    """Solve the (weighted, constrained, optionally penalized) least-squares problem.
+
+    Parameters
+    ----------
+    system : MatrixSystem or compatible
+        The equations.
+    C, d : arrays, optional
+        Equality constraints ``C a = d`` (``d`` broadcast over right-hand sides).
+    weights : (n_rows,) array, optional
+        Nonnegative weights of the squared residuals.
+    penalty : None, float or "gcv"
+        Weight of ``a^T P a`` (``"gcv"``: chosen by generalized cross-validation).
+    penalty_matrix : (p, p) array
+        ``P`` (see :mod:`funcnets.learn.penalty`).
+    method : "auto", "qr" or "cholesky"
+        Force a path (mainly for tests); "auto" picks as described in the module docstring.
+    """
+    n_rhs = _n_rhs(system)
+    a_p, Z, n_constraints = null_space(C, d, system.n_columns, n_rhs)
+    n_free = system.n_columns - n_constraints
+    if n_free == 0:
+        return _finish(system, a_p, weights, 0, 1.0, 0, n_constraints, "constraints")
+    if weights is not None:
+        weights = np.asarray(weights, dtype=float)
+    if penalty is not None:
+        return _penalized(system, a_p, Z, n_constraints, weights, penalty, penalty_matrix, max_condition)
+    small = system.n_rows * system.n_columns <= QR_LIMIT
+    if method == "qr" or (method == "auto" and small):
+        return _qr(system, a_p, Z, n_constraints, weights, max_condition)
+    G, h, bb = normal_equations(system, weights)
+    Gr, hr, _ = _reduce(G, h, bb, a_p, Z)
+    condition, rank = _normal_condition(Gr)
+    if condition > NORMAL_LIMIT and method == "auto":
+        return _qr(system, a_p, Z, n_constraints, weights, max_condition)
+    if condition > max_condition:
+        _raise_singular(system, Gr, Z, condition, rank, n_free)
+    y = sla.cho_solve(sla.cho_factor(Gr), hr)
+    coef = _expand(a_p, Z, y)
+    name = "cholesky"
+    if condition > REFINE_ABOVE:
+        factor = sla.cho_factor(Gr)
+        correction = _project(Z, _gradient(system, coef, weights))
+        coef = coef + _expand(np.zeros_like(a_p), Z, sla.cho_solve(factor, correction))
+        name = "cholesky+refined"
+    return _finish(system, coef, weights, rank, condition, n_free, n_constraints, name)
+
+
+# -- paths ---------------------------------------------------------------------------
+def _qr(system, a_p, Z, n_constraints, weights, max_condition):
+    A, b = system.full()
+    A = A.toarray() if sp.issparse(A) else np.asarray(A, dtype=float)
+    if weights is not None:
+        sw = np.sqrt(weights)[:, None]
+        A, b = A * sw, b * sw
+    M = A if Z is None else A @ Z
+    r = b - A @ a_p
+    Q, R, piv = sla.qr(M, mode="economic", pivoting=True)
+    s = sla.svdvals(R)
+    n_free = M.shape[1]
+    condition = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+    rank = int(np.count_nonzero(s > s[0] * max(M.shape) * np.finfo(float).eps))
+    if condition > max_condition:
+        _raise_singular(system, R, Z, condition, rank, n_free, piv=piv)
+    y = np.empty((n_free, r.shape[1]))
+    y[piv] = sla.solve_triangular(R, Q.T @ r)
+    coef = _expand(a_p, Z, y)
+    return _finish(system, coef, weights, rank, condition, n_free, n_constraints, "qr")
+
+
+def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition):
+    from .penalty import choose_penalty, penalized_solve
+
+    G, h, bb = normal_equations(system, weights)
+    Gr, hr, bbr = _reduce(G, h, bb, a_p, Z)
+    Pr = P if Z is None else Z.T @ P @ Z
+    if penalty == "gcv":
+        lam, score = choose_penalty(Gr, hr, bbr, Pr, system.n_rows)
+    else:
+        lam, score = float(penalty), None
+    y, _, edf = penalized_solve(Gr, hr, bbr, Pr, lam)
+    condition, rank = _normal_condition(Gr + lam * Pr)
+    if condition > max_condition:
+        _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0])
+    coef = _expand(a_p, Z, y)
+    sol = _finish(system, coef, weights, rank, condition, Gr.shape[0], n_constraints,
+                  "penalized-cholesky")
+    sol.penalty, sol.edf = lam, float(edf)
+    n = system.n_rows
+    sol.gcv = score if score is not None else float(n * sol.rss.sum() / max(n - edf, 1e-300) ** 2)
+    return sol
+
+
+# -- helpers -------------------------------------------------------------------------
+def _n_rhs(system):
+    for _, _, b in system.chunks():
+        return b.shape[1]
+    raise FitError(f"The system '{getattr(system, 'name', 'system')}' has no equations (no data rows).")
+
+
+def _reduce(G, h, bb, a_p, Z):
+    hp = h - G @ a_p
+    bbr = bb - 2 * np.einsum("ij,ij->j", a_p, h) + np.einsum("ij,ij->j", a_p, G @ a_p)
+    if Z is None:
+        return G, hp, bbr
+    return Z.T @ G @ Z, Z.T @ hp, bbr
+
+
+def _normal_condition(Gr):
+    evals = np.linalg.eigvalsh(Gr)
+    top = evals[-1]
+    if top <= 0:
+        return float("inf"), 0
+    rank = int(np.count_nonzero(evals > top * Gr.shape[0] * np.finfo(float).eps))
+    condition = float(np.sqrt(top / evals[0])) if evals[0] > 0 else float("inf")
+    return condition, rank
+
+
+def _expand(a_p, Z, y):
+    return a_p + y if Z is None else a_p + Z @ y
+
+
+def _project(Z, g):
+    return g if Z is None else Z.T @ g
+
+
+def _gradient(system, coef, weights):
+    g = np.zeros_like(coef)
+    for rows, A, b in system.chunks():
+        r = b - A @ coef
+        if weights is not None:
+            r = r * weights[rows][:, None]
+        g += np.asarray(A.T @ r)
+    return g
+
+
+def _finish(system, coef, weights, rank, condition, n_free, n_constraints, method):
+    rss = np.zeros(coef.shape[1])
+    for rows, A, b in system.chunks():
+        r = b - A @ coef
+        rss += np.einsum("ij,ij->j", r, r * (weights[rows][:, None] if weights is not None else 1.0))
+    return Solution(coef, rank, condition, n_free, n_constraints, method, rss, system.n_rows)
+
+
+def _raise_singular(system, R, Z, condition, rank, n_free, piv=None):
+    """SingularSystemError naming the blocks the data leave undetermined."""
+    _, _, vt = np.linalg.svd(R)
+    v = vt[-1]
+    if piv is not None:
+        full = np.empty_like(v)
+        full[piv] = v
+        v = full
+    v = v if Z is None else Z @ v
+    labels = getattr(system, "labels", None) or [f"a[{j}]" for j in range(len(v))]
+    big = np.flatnonzero(np.abs(v) > 0.2 * np.max(np.abs(v)))
+    owners = list(dict.fromkeys(labels[j].split("[")[0] for j in big))
+    raise SingularSystemError(
+        f"The least-squares system of '{getattr(system, 'name', 'system')}' is singular or too "
+        f"ill-conditioned to trust: condition number {condition:.3g} (numerical rank {rank} of "
+        f"{n_free} free coefficients). The data do not determine the coefficients of "
+        f"{', '.join(owners)} (e.g. {', '.join(labels[j] for j in big[:4])}). Fix the gauge with "
+        "constraints (e.g. f(x0) = 1), use fewer basis functions, add data where they are missing, "
+        "or pass penalty='gcv'."
+    )

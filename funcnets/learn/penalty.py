@@ -1,0 +1,79 @@
+"""Smoothness penalties and the choice of their weight by generalized cross-validation.
+
+The penalized problem is ::
+
+    minimize  |W^(1/2) (A a - b)|^2 + lam * a^T P a
+
+with ``P`` block diagonal: for every learned function its basis'
+:meth:`~funcnets.bases.Basis.penalty` (the difference penalty of P-splines
+for B-splines, the integrated squared second derivative otherwise), zero for
+the unknown constants.  The weight ``lam`` is either given or chosen to
+minimize the GCV score (Craven & Wahba 1979) ::
+
+    GCV(lam) = n * RSS(lam) / (n - edf(lam))^2,   edf = trace((G + lam P)^-1 G)
+
+computed from the normal equations ``G = A^T W A`` only (each trial is one
+Cholesky factorization of a p x p matrix; no inverse is formed: the trace
+comes from ``cho_solve(G + lam P, G)``).
+
+Examples
+--------
+>>> import numpy as np
+>>> rng = np.random.default_rng(0)
+>>> A = np.vander(np.linspace(0, 1, 50), 6, increasing=True)
+>>> b = np.sin(3 * np.linspace(0, 1, 50))[:, None] + 0.01 * rng.standard_normal((50, 1))
+>>> P = np.diag([0, 0, 1.0, 1, 1, 1])
+>>> lam, score = choose_penalty(A.T @ A, A.T @ b, (b * b).sum(0), P, 50)
+>>> lam > 0 and score > 0
+True
+"""
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["penalty_matrix", "choose_penalty", "penalized_solve", "LAMBDA_GRID"]
+
+#: Trial weights, relative to trace(G) / trace(P).
+LAMBDA_GRID = np.logspace(-12, 4, 81)
+
+
+def penalty_matrix(blocks, n_columns, order=2):
+    """Block-diagonal penalty of the function blocks of a linear form (constants unpenalized)."""
+    P = np.zeros((n_columns, n_columns))
+    for block in blocks:
+        if block.basis is not None:
+            P[block.columns, block.columns] = block.basis.penalty(order)
+    return P
+
+
+def penalized_solve(G, h, bb, P, lam):
+    """Coefficients, residual sum of squares (per column) and edf for weight ``lam``."""
+    factor = sla.cho_factor(G + lam * P)
+    y = sla.cho_solve(factor, h)
+    rss = bb - 2 * np.einsum("ij,ij->j", y, h) + np.einsum("ij,ij->j", y, G @ y)
+    edf = float(np.trace(sla.cho_solve(factor, G)))
+    return y, np.maximum(rss, 0.0), edf
+
+
+def choose_penalty(G, h, bb, P, n, grid=LAMBDA_GRID):
+    """Return ``(lam, gcv)`` minimizing GCV over ``grid * trace(G) / trace(P)``."""
+    scale = np.trace(G) / max(np.trace(P), 1e-300)
+    best = (None, np.inf)
+    for lam in grid * scale:
+        try:
+            _, rss, edf = penalized_solve(G, h, bb, P, lam)
+        except (np.linalg.LinAlgError, sla.LinAlgError):
+            continue
+        if n - edf <= 0.5:
+            continue
+        score = n * float(rss.sum()) / (n - edf) ** 2
+        if score < best[1]:
+            best = (float(lam), score)
+    if best[0] is None:
+        from ..errors import SingularSystemError
+
+        raise SingularSystemError(
+            "No smoothing weight makes the penalized system positive definite: the penalty does "
+            "not reach the undetermined coefficients. Add constraints or data."
+        )
+    return best

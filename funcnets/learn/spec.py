@@ -1,0 +1,216 @@
+"""What the learner needs to know about a model, independent of where it came from.
+
+:class:`ModelSpec` collects the output expressions (sympy), which function
+names are unknown (learned), which are *given* (members of a family whose
+concrete form is a basis chosen at learning time), the unknown constants, the
+Step 4 uniqueness constraints with their gauge values, and the solutions that
+express the original network's functions in terms of the learned ones.
+
+It is built from a :class:`~funcnets.Network` (simplified first when it has
+coincident outputs), from a :class:`~funcnets.simplify.Simplification`, or
+directly from expressions (:meth:`ModelSpec.from_expressions`), and it
+serializes to JSON so that a fitted network can be saved and reloaded without
+its network.
+
+Examples
+--------
+>>> import sympy
+>>> from funcnets.learn.spec import ModelSpec
+>>> x, y = sympy.symbols("x y")
+>>> f, g = sympy.Function("f"), sympy.Function("g")
+>>> spec = ModelSpec.from_expressions({"z": f(x) + 2 * g(y)}, inputs=["x", "y"])
+>>> spec.unknown, spec.outputs
+({'f': 1, 'g': 1}, ('z',))
+"""
+
+import json
+from dataclasses import dataclass, field
+
+import sympy
+from sympy.core.function import AppliedUndef
+
+from ..errors import FileFormatError, FitError, ParameterError
+
+__all__ = ["ModelSpec", "INVERSE_SUFFIX"]
+
+#: Suffix of the sympy name of an inverse function (``f^-1``), as in funcnets.network.
+INVERSE_SUFFIX = "^-1"
+
+
+@dataclass
+class ModelSpec:
+    """The learner's view of a model.
+
+    Attributes
+    ----------
+    name : str
+        For messages.
+    inputs, outputs : tuple of str
+        Data names.
+    expressions : dict
+        Output name -> sympy expression in the input symbols.
+    unknown : dict
+        Learned function name -> arity.
+    given : dict
+        Given function name -> ``(family, index)`` (``(None, None)`` outside a family).
+    constants : tuple of str
+        Unknown constants (link weights).
+    constraints : tuple of sympy relations
+        Step 4 uniqueness conditions.
+    gauge : dict
+        Free symbol name of ``constraints`` -> suggested value or None
+        (None: the learner picks a point of the function's training range).
+    solutions : dict
+        Original function name -> sympy Lambda in the learned functions.
+    network, original : Network or None
+        The simplified and the user's network, when known (not serialized).
+    """
+
+    name: str
+    inputs: tuple
+    outputs: tuple
+    expressions: dict
+    unknown: dict
+    given: dict = field(default_factory=dict)
+    constants: tuple = ()
+    constraints: tuple = ()
+    gauge: dict = field(default_factory=dict)
+    solutions: dict = field(default_factory=dict)
+    network: object = field(default=None, repr=False, compare=False)
+    original: object = field(default=None, repr=False, compare=False)
+
+    # -- constructors ---------------------------------------------------------
+    @classmethod
+    def from_expressions(cls, expressions, inputs, *, given=(), constants=None,
+                         constraints=(), gauge=None, solutions=None, name="model"):
+        """Build a spec from output expressions.
+
+        Function names in the expressions are unknown unless listed in
+        ``given`` (a mapping name -> (family, index), or a sequence of names);
+        inverses ``f^-1`` refer to ``f``.  Free symbols that are not inputs
+        are unknown constants unless ``constants`` lists them explicitly.
+        """
+        expressions = {str(k): sympy.sympify(v) for k, v in expressions.items()}
+        inputs = tuple(str(v) for v in inputs)
+        if not isinstance(given, dict):
+            given = {str(n): (None, None) for n in given}
+        unknown = {}
+        for expr in expressions.values():
+            for app in sorted(expr.atoms(AppliedUndef), key=str):
+                base = _base_name(app.func.__name__)
+                if base not in given:
+                    unknown.setdefault(base, len(app.args))
+        if constants is None:
+            names = set(inputs) | set(expressions)
+            free = set().union(*(e.free_symbols for e in expressions.values()))
+            constants = tuple(sorted(s.name for s in free if s.name not in names))
+        gauge = {str(k): v for k, v in (gauge or {}).items()}
+        return cls(name, inputs, tuple(expressions), expressions, unknown, dict(given),
+                   tuple(constants), tuple(constraints), gauge, dict(solutions or {}))
+
+    @classmethod
+    def from_network(cls, net):
+        """Build a spec from a Network; networks with coincident links are simplified first."""
+        if net.equations():
+            from ..simplify import simplify  # a later stage: imported only when needed
+
+            return cls.from_simplification(simplify(net))
+        expressions = {out: links[0] for out, links in net.expressions().items()}
+        return cls._from_parts(net, net, expressions)
+
+    @classmethod
+    def from_simplification(cls, simp):
+        """Build a spec from a :class:`~funcnets.simplify.Simplification`."""
+        unsolved = getattr(simp, "unsolved", ())
+        if unsolved:
+            raise FitError(
+                f"The simplification of '{simp.original.name}' left equations unsolved "
+                f"({', '.join(str(u) for u in unsolved)}); the learner needs outputs given by "
+                "explicit expressions. Restructure the network or add the missing theorem."
+            )
+        gauge = {str(k): v for k, v in dict(simp.gauge).items()}
+        return cls._from_parts(simp.network, simp.original, dict(simp.expressions),
+                               constraints=tuple(simp.constraints), gauge=gauge,
+                               solutions=dict(simp.solutions))
+
+    @classmethod
+    def _from_parts(cls, net, original, expressions, **extra):
+        unknown, given = {}, {}
+        for name, func in net.neural_functions.items():
+            if func.is_unknown:
+                unknown[name] = func.arity
+            elif func.is_given:
+                given[name] = (func.family, func.index)
+        spec = cls(net.name, tuple(net.input_names), tuple(net.output_names),
+                   {str(k): v for k, v in expressions.items()}, unknown, given,
+                   tuple(str(c) for c in net.constants), **extra)
+        spec.network, spec.original = net, original
+        return spec
+
+    @classmethod
+    def coerce(cls, model):
+        """Return a spec for a Network, Simplification or ModelSpec."""
+        if isinstance(model, ModelSpec):
+            return model
+        if hasattr(model, "expressions") and hasattr(model, "original") and hasattr(model, "gauge"):
+            return cls.from_simplification(model)
+        if hasattr(model, "neural_functions") and hasattr(model, "equations"):
+            return cls.from_network(model)
+        raise ParameterError(
+            "The 'network' parameter of fit must be a Network, a Simplification or a "
+            f"ModelSpec. Got {type(model).__name__} instead."
+        )
+
+    # -- queries ---------------------------------------------------------------
+    def families(self):
+        """Family name -> list of member names ordered by index."""
+        out = {}
+        for name, (family, index) in self.given.items():
+            if family is not None:
+                out.setdefault(family, []).append((index, name))
+        return {fam: [n for _, n in sorted(members)] for fam, members in out.items()}
+
+    # -- serialization ------------------------------------------------------------
+    def to_dict(self):
+        """JSON-ready dict (expressions as sympy ``srepr``)."""
+        return {
+            "name": self.name,
+            "inputs": list(self.inputs),
+            "outputs": list(self.outputs),
+            "expressions": {k: sympy.srepr(v) for k, v in self.expressions.items()},
+            "unknown": dict(self.unknown),
+            "given": {k: list(v) for k, v in self.given.items()},
+            "constants": list(self.constants),
+            "constraints": [sympy.srepr(c) for c in self.constraints],
+            "gauge": {k: (None if v is None else float(v)) for k, v in self.gauge.items()},
+            "solutions": {k: sympy.srepr(v) for k, v in self.solutions.items()},
+        }
+
+    @classmethod
+    def from_dict(cls, data):
+        """Inverse of :meth:`to_dict`."""
+        try:
+            parse = _parse_srepr
+            return cls(
+                data["name"], tuple(data["inputs"]), tuple(data["outputs"]),
+                {k: parse(v) for k, v in data["expressions"].items()},
+                dict(data["unknown"]), {k: tuple(v) for k, v in data["given"].items()},
+                tuple(data["constants"]), tuple(parse(c) for c in data["constraints"]),
+                dict(data["gauge"]), {k: parse(v) for k, v in data["solutions"].items()},
+            )
+        except (KeyError, TypeError) as err:
+            raise FileFormatError(f"The model description is incomplete or malformed: {err}.") from None
+
+    def to_json(self):
+        return json.dumps(self.to_dict())
+
+
+def _base_name(name):
+    return name[: -len(INVERSE_SUFFIX)] if name.endswith(INVERSE_SUFFIX) else name
+
+
+def _parse_srepr(text):
+    try:
+        return sympy.sympify(text)  # sympy's own reader of srepr output
+    except Exception as err:  # noqa: BLE001 - any parse failure is a file-format problem
+        raise FileFormatError(f"Cannot read the sympy expression {text[:80]!r}: {err}.") from None
