@@ -8,8 +8,9 @@ case 2: every function of both sides is unknown.
 Examples
 --------
 >>> import funcnets as fn
+>>> from funcnets.simplify import simplify
 >>> net = AczelBilinear.examples()[0]
->>> result = fn.simplify(net)
+>>> result = simplify(net)
 >>> result.expressions["P"]
 p_0(s)*q_0(t) + p_1(s)*q_1(t)
 >>> result.constraints[:2]

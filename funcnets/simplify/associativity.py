@@ -3,7 +3,8 @@
 Examples
 --------
 >>> import funcnets as fn
->>> result = fn.simplify(fn.models.associative())
+>>> from funcnets.simplify import simplify
+>>> result = simplify(fn.models.associative())
 >>> result.expressions["u"]
 f^-1(f(w) + f(x) + f(y))
 >>> result.constraints

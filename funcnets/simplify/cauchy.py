@@ -10,10 +10,11 @@ outer operation is a sum.
 Examples
 --------
 >>> import funcnets as fn
+>>> from funcnets.simplify import simplify
 >>> net = CauchyAdditive.examples()[0]
 >>> net.equations()
 [Eq(f(x + y), f(x) + f(y))]
->>> fn.simplify(net).expressions["z"]
+>>> simplify(net).expressions["z"]
 c*x + c*y
 """
 

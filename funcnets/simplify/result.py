@@ -9,7 +9,8 @@ the same derivation in LaTeX.
 Examples
 --------
 >>> import funcnets as fn
->>> result = fn.simplify(fn.models.associative())
+>>> from funcnets.simplify import simplify
+>>> result = simplify(fn.models.associative())
 >>> result.applied
 True
 >>> result.solutions["F"]
@@ -142,15 +143,20 @@ class Simplification:
         return verify(self, n_points=n_points, seed=seed, tolerance=tolerance)
 
     def copy(self, original=None):
-        """A copy with its own copies of the networks (``original`` replaces the original)."""
-        network = self.network.copy()
+        """A copy with its own copies of the networks (``original`` replaces the original).
+
+        When no Step-3 theorem changed the network, the copy's network is its
+        original, as for a fresh :func:`simplify` call.
+        """
+        original = original if original is not None else self.original.copy()
+        network = self.network.copy() if self.simplified else original
         steps = tuple(
             replace(s, network=network if s.network is self.network else _copy(s.network))
             for s in self.steps
         )
         return Simplification(
             network=network,
-            original=original if original is not None else self.original.copy(),
+            original=original,
             steps=steps,
             unsolved=self.unsolved,
             rejected=self.rejected,
@@ -167,6 +173,14 @@ class Simplification:
     def __repr__(self):
         steps = ", ".join(step.theorem for step in self.steps) or "nothing applied"
         return f"<Simplification of {self.original.name!r}: {steps}>"
+
+
+_LATEX_SPECIALS = {c: "\\" + c for c in "_#{}&%$"}
+
+
+def _escape(text):
+    """Text for LaTeX: escape its special characters."""
+    return "".join(_LATEX_SPECIALS.get(c, c) for c in str(text))
 
 
 def _copy(net):
@@ -190,7 +204,7 @@ def _rel_text(rel, latex):
 
 def _derivation(result, latex):
     lines = []
-    esc = (lambda s: str(s).replace("_", r"\_").replace("#", r"\#")) if latex else str
+    esc = _escape if latex else str
     eq = (lambda body: f"\\[ {body} \\]") if latex else (lambda body: body)
     title = f"Simplification of the network '{result.original.name}'"
     lines.append(f"\\paragraph{{{esc(title)}}}" if latex else title)

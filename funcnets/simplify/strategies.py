@@ -25,7 +25,7 @@ Examples
 >>> import funcnets as fn
 >>> score(fn.models.associative())
 (1, 1, 4)
->>> score(fn.simplify(fn.models.associative()).network)
+>>> score(simplify(fn.models.associative()).network)
 (0, 1, 5)
 """
 
@@ -84,7 +84,7 @@ def simplify(net, theorems=None, max_steps=20):
     Examples
     --------
     >>> import funcnets as fn
-    >>> result = fn.simplify(fn.models.tensor_product_surface(2, 2))
+    >>> result = simplify(fn.models.tensor_product_surface(2, 2))
     >>> [step.theorem for step in result.steps]
     ['tensor_product', 'separable_uniqueness']
     >>> len(result.network.constants)

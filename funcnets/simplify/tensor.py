@@ -3,7 +3,8 @@
 Examples
 --------
 >>> import funcnets as fn
->>> result = fn.simplify(fn.models.tensor_product_surface(1, 1))
+>>> from funcnets.simplify import simplify
+>>> result = simplify(fn.models.tensor_product_surface(1, 1))
 >>> result.expressions["P"]
 P_0_0*f*_0(t)*f_0(s) + P_0_1*f*_1(t)*f_0(s) + P_1_0*f*_0(t)*f_1(s) + P_1_1*f*_1(t)*f_1(s)
 """

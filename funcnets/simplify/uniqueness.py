@@ -6,10 +6,11 @@ functions (or constants) unique, so that learning is well posed.
 Examples
 --------
 >>> import funcnets as fn
->>> result = fn.simplify(fn.models.additive(3))
+>>> from funcnets.simplify import simplify
+>>> result = simplify(fn.models.additive(3))
 >>> result.constraints
 [Eq(f_1(x_1_0), 0), Eq(f_2(x_2_0), 0)]
->>> fn.simplify(fn.models.separable(2, 2)).constraints
+>>> simplify(fn.models.separable(2, 2)).constraints
 []
 """
 

@@ -18,7 +18,8 @@ theorems need).
 Examples
 --------
 >>> import funcnets as fn
->>> report = fn.simplify(fn.models.associative()).verify()
+>>> from funcnets.simplify import simplify
+>>> report = simplify(fn.models.associative()).verify()
 >>> report.ok, report.max_error < 1e-10
 (True, True)
 """
