@@ -1,0 +1,327 @@
+"""``fit_surface``: B-spline surface reconstruction through the functional-network engine.
+
+The surface is learned exactly as the paper prescribes (Iglesias et al.
+2004, Sec. 5): the network of Fig. 1 (:func:`funcnets.models.tensor_product_surface`)
+is simplified to Fig. 2 (:func:`funcnets.simplify`, Theorem 1 -- a tensor
+product), and the simplified network is learned (:func:`funcnets.fit`) with
+B-spline bases for the two given families ``f`` and ``f*``.  The learned
+constants ``P_i_j`` are the control points.  This module only prepares the
+data (layout, parameters, knots), calls that path and packs the result into a
+:class:`~funcnets.surface.BSplineSurface`.
+
+Input layouts (``d`` = 1, 2 or 3 coordinates per point):
+
+* ``(n_s, n_t, d)`` -- a grid: point ``[a, b]`` at parameters ``(s_a, t_b)``;
+* ``(n, d)`` -- scattered points;
+* ``(n,)`` -- heights, with ``params=(s, t)`` of length ``n``.
+
+Parameters (``params=``): a pair of arrays in [0, 1] (grid: lengths ``n_s``
+and ``n_t``; scattered: length ``n`` each), or a method name -- ``"chord"``
+(grids, the default) or ``"uniform"`` (grids), ``"plane"`` (scattered, the
+default: best-fit-plane projection refined by foot-point correction, see
+:mod:`funcnets.surface.parameterize` for the method and its limits).
+
+Examples
+--------
+>>> import numpy as np
+>>> import funcnets as fn
+>>> s = t = np.linspace(0, 1, 12)
+>>> S, T = np.meshgrid(s, t, indexing="ij")
+>>> grid = np.stack([S, T, np.sin(3 * S) * T], axis=-1)         # (12, 12, 3)
+>>> surf = fn.surface.fit_surface(grid, params="uniform", size=(6, 5))
+>>> surf.control_points.shape, surf.degree
+((6, 5, 3), (3, 3))
+>>> bool(surf.metadata["rms_error"] < 1e-3)
+True
+"""
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .._validation import check_int
+from ..errors import DataError, ParameterError
+from .bspline_surface import BSplineSurface, _degree_pair
+from .knots import resolve_knots
+from .parameterize import GRID_METHODS, foot_points, grid_parameters, plane_parameters
+
+__all__ = ["fit_surface", "SurfaceData", "prepare_data", "surface_network", "learn_control_points"]
+
+
+@dataclass
+class SurfaceData:
+    """Points with their parameters, in one of two layouts.
+
+    ``layout`` is ``"grid"`` (``values (n_s, n_t, d)``, ``s (n_s,)``,
+    ``t (n_t,)``) or ``"scattered"`` (``values (n, d)``, ``s``, ``t (n,)``).
+    ``weights`` matches ``values`` without its last axis (or is None).
+    ``method`` records how the parameters were obtained.
+    """
+
+    layout: str
+    values: np.ndarray
+    s: np.ndarray
+    t: np.ndarray
+    weights: object = None
+    method: str = "given"
+
+    @property
+    def n_points(self):
+        return int(np.prod(self.values.shape[:-1]))
+
+    @property
+    def dim(self):
+        return self.values.shape[-1]
+
+
+def prepare_data(points, params=None, weights=None):
+    """Check ``points`` / ``params`` / ``weights`` and return :class:`SurfaceData`."""
+    X = np.asarray(points, dtype=float)
+    if X.ndim == 1:
+        if params is None or isinstance(params, str):
+            raise DataError(
+                f"An (n,) array of heights needs its parameters: pass params=(s, t) with two "
+                f"arrays of length {len(X)} in [0, 1]."
+            )
+        X = X[:, None]
+    if X.ndim not in (2, 3) or X.shape[-1] not in (1, 2, 3) or X.shape[0] == 0:
+        raise DataError(
+            "points must be an (n, d) array of scattered points, an (n_s, n_t, d) grid or an "
+            f"(n,) array of heights with params, with d in 1, 2, 3. Got shape {np.shape(points)}."
+        )
+    if not np.all(np.isfinite(X)):
+        raise DataError(f"points contain {int(np.sum(~np.isfinite(X)))} non-finite values.")
+    layout = "grid" if X.ndim == 3 else "scattered"
+    if params is None:
+        params = "chord" if layout == "grid" else "plane"
+    if isinstance(params, str):
+        s, t = _parameters_by_method(X, layout, params)
+        method = params
+    else:
+        s, t = _given_parameters(params, X, layout)
+        method = "given"
+    if weights is not None:
+        weights = np.asarray(weights, dtype=float)
+        if weights.shape != X.shape[:-1] or np.any(weights < 0) or not np.all(np.isfinite(weights)):
+            raise DataError(
+                f"weights must be nonnegative and of shape {X.shape[:-1]} (one per point). "
+                f"Got shape {weights.shape} instead."
+            )
+    return SurfaceData(layout, X, s, t, weights, method)
+
+
+def _parameters_by_method(X, layout, method):
+    if layout == "grid":
+        if method not in GRID_METHODS:
+            raise ParameterError(
+                "The 'params' parameter of fit_surface must be 'chord', 'uniform' or a pair of "
+                f"arrays for a grid of points. Got {method!r} instead."
+            )
+        return grid_parameters(X, method)
+    if method != "plane":
+        raise ParameterError(
+            "The 'params' parameter of fit_surface must be 'plane' or a pair of arrays for "
+            f"scattered points. Got {method!r} instead."
+        )
+    if X.shape[1] == 1:
+        raise DataError("Scattered heights (d = 1) need params=(s, t).")
+    s, t, _ = plane_parameters(X)
+    return s, t
+
+
+def _given_parameters(params, X, layout):
+    if len(params) != 2:
+        raise ParameterError(
+            "The 'params' parameter of fit_surface must be a pair (s, t) of arrays or a method "
+            f"name. Got {len(params)} entries instead."
+        )
+    s, t = (np.asarray(p, dtype=float).ravel() for p in params)
+    want = X.shape[:2] if layout == "grid" else (X.shape[0], X.shape[0])
+    if (len(s), len(t)) != tuple(want):
+        raise DataError(
+            f"params must have lengths {want} for points of shape {X.shape} ({layout}). "
+            f"Got lengths ({len(s)}, {len(t)}) instead."
+        )
+    for name, p in (("s", s), ("t", t)):
+        bad = ~((p >= 0) & (p <= 1))
+        if np.any(bad):
+            raise DataError(
+                f"{int(bad.sum())} of the '{name}' parameters lie outside [0, 1]. "
+                "Rescale them, e.g. (x - x.min()) / (x.max() - x.min())."
+            )
+    return s, t
+
+
+def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weights=None,
+                *, iterations=4):
+    """Fit a B-spline surface to points by the functional network of Fig. 2.
+
+    Parameters
+    ----------
+    points : array_like
+        ``(n, d)`` scattered points, an ``(n_s, n_t, d)`` grid, or ``(n,)``
+        heights together with ``params``; ``d`` in 1, 2, 3.
+    params : pair of arrays or str, optional
+        ``(s, t)`` in [0, 1], or ``"chord"`` / ``"uniform"`` (grids, default
+        ``"chord"``) or ``"plane"`` (scattered, the default).
+    size : (M, N) or int
+        Numbers of control points in s and t (an int means ``M = N``).
+    degree : int or (p, q), default 3
+        Polynomial degrees (cubic; the paper's "third order" is degree 2, but
+        its experiments are cubic -- see docs/reproduction.md).
+    knots : "uniform", "averaging", array or pair of those
+        Knot placement per direction (:mod:`funcnets.surface.knots`).
+    weights : array_like, optional
+        Nonnegative weight of each point's squared error.
+    iterations : int, default 4
+        Foot-point correction rounds for ``params="plane"`` (0 keeps the projection).
+
+    Returns
+    -------
+    BSplineSurface
+        ``metadata`` holds the size, degree, number of points, parameterization
+        and the errors at the data: ``rms_error``, ``mean_error``, ``max_error``
+        (Euclidean distances ``|S(s, t) - x|``).
+
+    Raises
+    ------
+    DataError
+        Bad shapes, parameters outside [0, 1], fewer points than coefficients.
+    ParameterError
+        Size or degree out of range, unknown knot or parameter rule.
+    BasisError, SingularSystemError
+        Knot spans (or tensor cells) without data.
+    """
+    data = prepare_data(points, params, weights)
+    surf, data = _fit(data, size, degree, knots, iterations)
+    return surf
+
+
+def _fit(data, size, degree, knots, iterations=4):
+    """Fit ``data`` (SurfaceData); returns (surface, data with the final parameters)."""
+    (M, N), (p, q) = _size_pair(size), _degree_pair(degree, "fit_surface")
+    for n_basis, deg, name in ((M, p, "M"), (N, q, "N")):
+        if n_basis < deg + 1:
+            raise ParameterError(
+                f"The 'size' parameter of fit_surface must give at least degree + 1 = {deg + 1} "
+                f"control points in each direction. Got {name} = {n_basis} instead."
+            )
+    _check_enough(data, M, N)
+    spec_s, spec_t = _knot_specs(knots)
+    U = resolve_knots(spec_s, M, p, data.s, "s")
+    V = resolve_knots(spec_t, N, q, data.t, "t")
+    surf = solve_surface(data, U, V, (p, q))
+    if data.layout == "scattered" and data.method == "plane":
+        X = data.values
+        for _ in range(check_int(iterations, "iterations", "fit_surface", minimum=0)):
+            s, t = foot_points(surf, X, data.s, data.t)
+            data = SurfaceData(data.layout, X, s, t, data.weights, data.method)
+            surf = solve_surface(data, U, V, (p, q))
+        data.method = f"plane+foot-point({iterations})"
+    return _with_errors(surf, data), data
+
+
+def solve_surface(data, U, V, degree):
+    """Learn the control points for fixed parameters and knots; a :class:`BSplineSurface`."""
+    P = learn_control_points(data, U, V, degree)
+    return BSplineSurface(P, (U, V), degree)
+
+
+def learn_control_points(data, U, V, degree):
+    """The engine path: the ``(M, N, d)`` control net for fixed parameters and knots.
+
+    ``models.tensor_product_surface(M - 1, N - 1)`` -> ``simplify`` (cached per
+    size) -> ``fit`` with ``bases.BSpline`` for the given families ``f`` (in s)
+    and ``f*`` (in t); the learned constants ``P_i_j`` are the control points.
+    ``fit`` hands the single tensor block to :mod:`funcnets.learn.tensor`.  Any
+    number ``d`` of coordinates share one factorization (the reproduction fits
+    all surfaces and noise draws of a size in one call).
+    """
+    from .. import bases
+    from ..learn import fit
+
+    (p, q), M, N = degree, len(U) - degree[0] - 1, len(V) - degree[1] - 1
+    family = {
+        "f": bases.BSpline(M, degree=p, knots=np.asarray(U), domain=(0.0, 1.0)),
+        "f*": bases.BSpline(N, degree=q, knots=np.asarray(V), domain=(0.0, 1.0)),
+    }
+    fitted = fit(
+        surface_network(M, N),
+        data={"s": data.s, "t": data.t, "P": data.values},
+        bases=family,
+        weights=data.weights,
+        grid=data.layout == "grid",
+    )
+    return np.asarray(fitted.coefficients("P"), dtype=float).reshape(M, N, data.dim)
+
+
+@lru_cache(maxsize=128)
+def surface_network(M, N):
+    """The simplified network of Fig. 2 for ``M x N`` control points (cached)."""
+    from .. import models
+    from ..simplify import simplify
+
+    return simplify(models.tensor_product_surface(M - 1, N - 1))
+
+
+def _with_errors(surf, data):
+    if data.layout == "grid":
+        fit = surf(data.s, data.t, grid=True)
+    else:
+        fit = surf(data.s, data.t)
+    dist = np.linalg.norm(fit - data.values, axis=-1).ravel()
+    meta = {
+        "size": list(surf.size),
+        "degree": list(surf.degree),
+        "n_points": data.n_points,
+        "layout": data.layout,
+        "parameterization": data.method,
+        "rms_error": float(np.sqrt(np.mean(dist**2))),
+        "mean_error": float(np.mean(dist)),
+        "max_error": float(np.max(dist)),
+    }
+    return BSplineSurface(surf.control_points, surf.knots, surf.degree, meta)
+
+
+def _size_pair(size):
+    if size is None:
+        raise ParameterError(
+            "The 'size' parameter of fit_surface must be an int or a pair (M, N) of control "
+            "point counts. Got None instead; use funcnets.surface.select_surface to choose it."
+        )
+    if isinstance(size, (tuple, list, np.ndarray)):
+        if len(size) != 2:
+            raise ParameterError(
+                "The 'size' parameter of fit_surface must be an int or a pair (M, N). "
+                f"Got {size!r} instead."
+            )
+        return tuple(check_int(v, "size", "fit_surface", minimum=1) for v in size)
+    m = check_int(size, "size", "fit_surface", minimum=1)
+    return m, m
+
+
+def _knot_specs(knots):
+    if isinstance(knots, str):
+        return knots, knots
+    if isinstance(knots, (tuple, list)) and len(knots) == 2 and not np.isscalar(knots[0]):
+        return knots[0], knots[1]
+    raise ParameterError(
+        "The 'knots' parameter of fit_surface must be 'uniform', 'averaging', or a pair of "
+        f"knot arrays / rules (one per direction). Got {type(knots).__name__} instead."
+    )
+
+
+def _check_enough(data, M, N):
+    if data.layout == "grid":
+        n_s, n_t = data.values.shape[:2]
+        if n_s < M or n_t < N:
+            raise DataError(
+                f"A {n_s} x {n_t} grid cannot determine {M} x {N} control points: use at most "
+                f"{n_s} x {n_t} control points, or more data."
+            )
+    elif data.n_points < M * N:
+        raise DataError(
+            f"{data.n_points} points cannot determine {M} x {N} = {M * N} control points. "
+            "Use fewer control points or more data."
+        )

@@ -1,0 +1,351 @@
+"""The B-spline surface value class.
+
+A :class:`BSplineSurface` is the tensor product (paper eq. 3 and 10)::
+
+    S(s, t) = sum_{i<M} sum_{j<N} P[i, j] N_{i,p}(s) N_{j,q}(t),    s, t in [0, 1]
+
+with control points ``P`` of shape ``(M, N, d)`` (``d`` = 1, 2 or 3),
+clamped knot vectors ``knots = (U, V)`` of lengths ``M + p + 1`` and
+``N + q + 1`` and ``degree = (p, q)`` (polynomial degree; the paper's order
+is ``degree + 1``).  Index order: the first control-point index goes with
+``s``, the second with ``t``.
+
+It is an immutable value: :func:`funcnets.surface.fit_surface` makes one,
+:meth:`derivative` returns another, and it serializes losslessly to JSON.
+
+Examples
+--------
+>>> import numpy as np
+>>> from funcnets.surface import BSplineSurface
+>>> from funcnets.surface.knots import uniform_knots
+>>> P = np.zeros((4, 4, 3))
+>>> P[..., 0], P[..., 1] = np.meshgrid(np.linspace(0, 1, 4), np.linspace(0, 2, 4), indexing="ij")
+>>> surf = BSplineSurface(P, (uniform_knots(4, 3), uniform_knots(4, 3)), 3)
+>>> surf(0.5, 0.25).round(6).tolist()          # a flat, affinely parameterized sheet
+[[0.5, 0.5, 0.0]]
+>>> surf.normals(0.5, 0.25).round(6).tolist()
+[[0.0, 0.0, 1.0]]
+>>> BSplineSurface.from_json(surf.to_json()) == surf
+True
+"""
+
+import json
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+from .._validation import check_int
+from ..errors import DataError, FileFormatError, ParameterError
+from .knots import check_knots
+
+__all__ = ["BSplineSurface"]
+
+_FORMAT = "funcnets.BSplineSurface"
+_CHUNK = 65536  # evaluation points per vectorized chunk
+
+
+class BSplineSurface:
+    """A tensor-product B-spline surface on [0, 1] x [0, 1].
+
+    Parameters
+    ----------
+    control_points : array_like, shape (M, N, d) or (M, N)
+        The control net; ``(M, N)`` is read as ``d = 1`` (heights).
+    knots : pair of array_like
+        Clamped knot vectors ``(U, V)`` on [0, 1], lengths ``M + p + 1`` and ``N + q + 1``.
+    degree : int or pair of int
+        Polynomial degrees ``(p, q)``.
+    metadata : dict, optional
+        JSON-serializable information about how the surface was made (errors,
+        parameterization); kept by :meth:`to_json` and ignored by ``==``.
+    """
+
+    def __init__(self, control_points, knots, degree, metadata=None):
+        P = np.array(control_points, dtype=float)
+        if P.ndim == 2:
+            P = P[:, :, None]
+        if P.ndim != 3 or P.shape[2] not in (1, 2, 3):
+            raise DataError(
+                "control_points must have shape (M, N, d) with d in 1, 2, 3. "
+                f"Got shape {np.shape(control_points)} instead."
+            )
+        if not np.all(np.isfinite(P)):
+            raise DataError("control_points must be finite.")
+        p, q = _degree_pair(degree, "BSplineSurface")
+        if len(knots) != 2:
+            raise ParameterError(
+                "The 'knots' parameter of BSplineSurface must be a pair (U, V). "
+                f"Got {len(knots)} entries instead."
+            )
+        M, N = P.shape[:2]
+        for n_basis, deg, name in ((M, p, "s"), (N, q, "t")):
+            if n_basis < deg + 1:
+                raise ParameterError(
+                    f"A degree-{deg} B-spline needs at least {deg + 1} control points in the "
+                    f"{name}-direction. Got {n_basis} instead."
+                )
+        U = check_knots(knots[0], M, p, "s")
+        V = check_knots(knots[1], N, q, "t")
+        self._P, self._knots, self._degree = P, (U, V), (p, q)
+        self._P.setflags(write=False)
+        U.setflags(write=False)
+        V.setflags(write=False)
+        self.metadata = dict(metadata or {})
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def control_points(self):
+        """The control net, shape ``(M, N, d)`` (read-only)."""
+        return self._P
+
+    @property
+    def knots(self):
+        """The pair of clamped knot vectors ``(U, V)``."""
+        return self._knots
+
+    @property
+    def degree(self):
+        """The pair of polynomial degrees ``(p, q)``."""
+        return self._degree
+
+    @property
+    def size(self):
+        """``(M, N)``, the numbers of control points."""
+        return self._P.shape[:2]
+
+    @property
+    def dim(self):
+        """``d``, the dimension of the points (1 for heights)."""
+        return self._P.shape[2]
+
+    def __repr__(self):
+        (M, N), (p, q) = self.size, self.degree
+        return f"BSplineSurface(size=({M}, {N}), degree=({p}, {q}), dim={self.dim})"
+
+    def __eq__(self, other):
+        if not isinstance(other, BSplineSurface):
+            return NotImplemented
+        return (
+            self.degree == other.degree
+            and self._P.shape == other._P.shape
+            and np.array_equal(self._P, other._P)
+            and all(np.array_equal(a, b) for a, b in zip(self.knots, other.knots))
+        )
+
+    __hash__ = None
+
+    # ------------------------------------------------------------------ evaluation
+    def __call__(self, s, t, grid=False):
+        """Evaluate the surface.
+
+        Parameters
+        ----------
+        s, t : array_like
+            Parameters in [0, 1].  Scattered (default): broadcast together and
+            flattened to ``n`` points.  ``grid=True``: 1-D arrays of lengths
+            ``n_s`` and ``n_t``.
+
+        Returns
+        -------
+        ndarray
+            ``(n, d)``, or ``(n_s, n_t, d)`` with ``grid=True``.
+        """
+        if grid:
+            s, t = _params(s, "s").ravel(), _params(t, "t").ravel()
+            Bs = BSpline.design_matrix(s, self._knots[0], self._degree[0])
+            Bt = BSpline.design_matrix(t, self._knots[1], self._degree[1])
+            M, N, d = self._P.shape
+            A = (Bs @ self._P.reshape(M, N * d)).reshape(len(s), N, d)
+            return np.matmul(A.transpose(0, 2, 1), Bt.toarray().T).transpose(0, 2, 1)
+        s, t = np.broadcast_arrays(_params(s, "s"), _params(t, "t"))
+        s, t = s.ravel(), t.ravel()
+        out = np.empty((len(s), self.dim))
+        for lo in range(0, len(s), _CHUNK):
+            hi = lo + _CHUNK
+            si, sv = _supports(s[lo:hi], self._knots[0], self._degree[0])
+            ti, tv = _supports(t[lo:hi], self._knots[1], self._degree[1])
+            patch = self._P[si[:, :, None], ti[:, None, :]]  # (n, p+1, q+1, d)
+            out[lo:hi] = np.einsum("ra,rb,rabd->rd", sv, tv, patch)
+        return out
+
+    def derivative(self, ds=1, dt=0):
+        """The partial derivative surface ``d^(ds+dt) S / ds^ds dt^dt``.
+
+        It is again a B-spline surface, of degrees ``(p - ds, q - dt)``, on the
+        inner knots (NURBS Book eq. 3.7).  Beyond the degree it is zero.
+
+        >>> import numpy as np
+        >>> from funcnets.surface.knots import uniform_knots
+        >>> P = np.arange(9.0).reshape(3, 3)           # z = 6 s + 2 t, bilinear-exact
+        >>> S = BSplineSurface(P, (uniform_knots(3, 2), uniform_knots(3, 2)), 2)
+        >>> S.derivative(1, 0)(0.3, 0.8).round(12).tolist(), S.derivative(0, 1)(0.1, 0.2).round(12).tolist()
+        ([[6.0]], [[2.0]])
+        """
+        ds = check_int(ds, "ds", "BSplineSurface.derivative", minimum=0)
+        dt = check_int(dt, "dt", "BSplineSurface.derivative", minimum=0)
+        P, (U, V), (p, q) = self._P, self._knots, self._degree
+        if ds > p or dt > q:
+            return BSplineSurface(np.zeros((1, 1, self.dim)), ([0.0, 1.0], [0.0, 1.0]), 0)
+        for _ in range(ds):
+            P = p * (P[1:] - P[:-1]) / (U[p + 1 : -1] - U[1:-p - 1])[:, None, None]
+            U, p = U[1:-1], p - 1
+        for _ in range(dt):
+            P = q * (P[:, 1:] - P[:, :-1]) / (V[q + 1 : -1] - V[1:-q - 1])[None, :, None]
+            V, q = V[1:-1], q - 1
+        return BSplineSurface(P, (U, V), (p, q))
+
+    def normals(self, s, t):
+        """Unit normals ``S_s x S_t / |S_s x S_t|`` at the points, shape ``(n, 3)``.
+
+        Only for ``d = 3``; where the cross product vanishes (a degenerate
+        point) the normal is NaN.
+        """
+        if self.dim != 3:
+            raise DataError(f"Normals need a surface in 3-D; this one has d = {self.dim}.")
+        n = np.cross(self.derivative(1, 0)(s, t), self.derivative(0, 1)(s, t))
+        length = np.linalg.norm(n, axis=1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(length > 0, n / length, np.nan)
+
+    def greville(self):
+        """Greville abscissae ``(xi (M,), eta (N,))``: ``sum_i xi_i N_i(s) = s``."""
+        out = []
+        for knots, deg, n in zip(self._knots, self._degree, self.size):
+            if deg == 0:
+                out.append((knots[:-1] + knots[1:]) / 2)
+            else:
+                out.append(np.array([knots[i + 1 : i + deg + 1].mean() for i in range(n)]))
+        return tuple(out)
+
+    def as_3d(self):
+        """The surface as a 3-D surface, for export and pictures.
+
+        ``d = 3`` is returned unchanged.  Heights (``d = 1``) become the graph
+        ``(s, t, z)``: the x and y control coordinates are the Greville abscissae,
+        which reproduce ``x = s`` and ``y = t`` exactly.  Plane curves
+        (``d = 2``) get ``z = 0``.
+        """
+        if self.dim == 3:
+            return self
+        M, N = self.size
+        P = np.zeros((M, N, 3))
+        if self.dim == 1:
+            xi, eta = self.greville()
+            P[..., 0], P[..., 1] = np.meshgrid(xi, eta, indexing="ij")
+            P[..., 2] = self._P[..., 0]
+        else:
+            P[..., :2] = self._P
+        return BSplineSurface(P, self._knots, self._degree, self.metadata)
+
+    # ------------------------------------------------------------------ files
+    def to_dict(self):
+        """A JSON-ready dict (lossless: floats are written with full precision)."""
+        return {
+            "format": _FORMAT,
+            "version": 1,
+            "degree": list(self._degree),
+            "knots": [k.tolist() for k in self._knots],
+            "control_points": self._P.tolist(),
+            "metadata": self.metadata,
+        }
+
+    def to_json(self, path=None):
+        """Serialize to JSON text; with ``path``, also write it (atomically)."""
+        text = json.dumps(self.to_dict())
+        if path is not None:
+            from ..files import atomic_write
+
+            atomic_write(path, text + "\n")
+        return text
+
+    @classmethod
+    def from_dict(cls, data):
+        """Inverse of :meth:`to_dict`; FileFormatError on anything else."""
+        if not isinstance(data, dict) or data.get("format") != _FORMAT:
+            raise FileFormatError(
+                f"Not a funcnets B-spline surface: expected a JSON object with "
+                f"\"format\": \"{_FORMAT}\"."
+            )
+        missing = [k for k in ("degree", "knots", "control_points") if k not in data]
+        if missing:
+            raise FileFormatError(f"The B-spline surface file lacks the fields {missing}.")
+        try:
+            P = np.array(data["control_points"], dtype=float)
+            knots = tuple(np.array(k, dtype=float) for k in data["knots"])
+            degree = tuple(int(d) for d in data["degree"])
+            return cls(P, knots, degree, data.get("metadata"))
+        except (ValueError, TypeError) as err:
+            raise FileFormatError(f"The B-spline surface file is inconsistent: {err}") from err
+
+    @classmethod
+    def from_json(cls, text_or_path):
+        """Read :meth:`to_json` output (text, or a path to a ``.json`` file)."""
+        text = str(text_or_path)
+        if not text.lstrip().startswith("{"):
+            try:
+                with open(text, encoding="utf-8") as handle:
+                    text = handle.read()
+            except OSError as err:
+                raise FileFormatError(f"Cannot read the surface file {text!r}: {err}") from err
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as err:
+            raise FileFormatError(
+                f"The B-spline surface JSON is malformed or truncated ({err.msg} at "
+                f"line {err.lineno}, column {err.colno})."
+            ) from err
+        return cls.from_dict(data)
+
+    def to_3dm(self, path):
+        """Write a Rhino ``.3dm`` file with this surface as a NURBS surface (needs rhino3dm)."""
+        from .export import write_3dm
+
+        write_3dm(self, path)
+
+    def to_obj(self, path, resolution=64):
+        """Write a triangulated mesh of the surface as Wavefront OBJ."""
+        from .export import write_obj
+
+        write_obj(self, path, resolution)
+
+    def to_stl(self, path, resolution=64):
+        """Write a triangulated mesh of the surface as binary STL."""
+        from .export import write_stl
+
+        write_stl(self, path, resolution)
+
+
+def _degree_pair(degree, owner):
+    if isinstance(degree, (tuple, list, np.ndarray)):
+        if len(degree) != 2:
+            raise ParameterError(
+                f"The 'degree' parameter of {owner} must be an int or a pair of ints. "
+                f"Got {degree!r} instead."
+            )
+        return tuple(check_int(d, "degree", owner, minimum=0) for d in degree)
+    d = check_int(degree, "degree", owner, minimum=0)
+    return d, d
+
+
+def _params(x, name):
+    x = np.asarray(x, dtype=float)
+    bad = ~((x >= 0.0) & (x <= 1.0))
+    if np.any(bad):
+        raise DataError(
+            f"{int(bad.sum())} of the {x.size} '{name}' parameters lie outside [0, 1] "
+            "(or are not finite). B-spline surfaces are defined on [0, 1] x [0, 1]; "
+            "rescale the parameters."
+        )
+    return x
+
+
+def _supports(x, knots, degree):
+    """Per-point (indices (n, p+1), values (n, p+1)) of the nonzero basis functions."""
+    B = BSpline.design_matrix(x, knots, degree)
+    k = degree + 1
+    if B.nnz == len(x) * k:
+        return B.indices.reshape(len(x), k), B.data.reshape(len(x), k)
+    dense = B.toarray()  # rare: scipy dropped entries; fall back to a dense gather
+    first = np.clip(np.argmax(dense != 0, axis=1), 0, dense.shape[1] - k)
+    idx = first[:, None] + np.arange(k)
+    return idx, np.take_along_axis(dense, idx, axis=1)

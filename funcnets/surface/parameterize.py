@@ -1,0 +1,118 @@
+"""Parameters (s, t) in [0, 1] for points that come without them.
+
+Grids (``(n_s, n_t, d)`` arrays) get one parameter per grid line:
+
+``"uniform"``
+    ``s_a = a / (n_s - 1)``: index-uniform.  Right when the grid is evenly
+    spaced along the surface; the paper's 16 x 16 grids are of this kind.
+``"chord"``
+    Chord length (NURBS Book, Sec. 9.2.5): along every grid line the
+    cumulative distance between neighbours, normalized to [0, 1], averaged over
+    the lines.  Follows uneven spacing; lines of zero length are skipped.
+
+Scattered points (``(n, d)`` arrays) get ``"plane"`` parameters: the points
+are projected onto their best-fit plane (principal component analysis: the
+two directions of largest variance) and the projections are scaled to the
+unit square.  :func:`foot_points` then refines them against a fitted surface
+(foot-point parameter correction, Hoschek 1988): each parameter pair moves to
+the nearest point of the surface by Gauss-Newton steps, and the surface is
+refitted.
+
+Limits of the plane parameterization (stated once, also in docs/surface.md):
+it needs a surface that is a *height field over its best-fit plane* -- every
+line normal to that plane meets it at most once.  Open patches, saddles,
+gentle domes and tilted or rotated height fields qualify, and so do
+half-cylinders up to a half turn (where the projection compresses near the
+rims and the foot-point correction recovers most of the accuracy).  Closed or
+folded surfaces (full cylinders, spheres, overhangs) do not: project them
+piecewise or supply parameters.  The data should also roughly fill a
+rectangle in the plane: the corners of the unit square that hold no data make
+knot cells without data, which the solver refuses.
+
+Examples
+--------
+>>> import numpy as np
+>>> from funcnets.surface.parameterize import grid_parameters
+>>> x = np.array([0.0, 1.0, 3.0])                       # uneven spacing in s
+>>> P = np.stack([*np.meshgrid(x, [0.0, 1.0], indexing="ij"), np.zeros((3, 2))], axis=-1)
+>>> s, t = grid_parameters(P, "chord")
+>>> s.tolist(), t.tolist()
+([0.0, 0.3333333333333333, 1.0], [0.0, 1.0])
+"""
+
+import numpy as np
+
+from .._validation import check_choice, check_int
+
+__all__ = ["grid_parameters", "plane_parameters", "foot_points", "GRID_METHODS"]
+
+GRID_METHODS = ("chord", "uniform")
+
+
+def grid_parameters(points, method="chord"):
+    """Parameters ``(s (n_s,), t (n_t,))`` of an ``(n_s, n_t, d)`` grid of points."""
+    check_choice(method, "params", "fit_surface", GRID_METHODS)
+    n_s, n_t = points.shape[:2]
+    if method == "uniform":
+        return np.linspace(0.0, 1.0, n_s), np.linspace(0.0, 1.0, n_t)
+    return _chord(points), _chord(points.transpose(1, 0, 2))
+
+
+def _chord(points):
+    """Averaged chord-length parameters along the first axis of a grid."""
+    n = points.shape[0]
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=2)  # (n-1, lines)
+    total = steps.sum(axis=0)
+    ok = total > 0
+    if not np.any(ok):
+        return np.linspace(0.0, 1.0, n)
+    cum = np.vstack([np.zeros(ok.sum()), np.cumsum(steps[:, ok], axis=0) / total[ok]])
+    u = cum.mean(axis=1)
+    u[0], u[-1] = 0.0, 1.0
+    return u
+
+
+def plane_parameters(points):
+    """Parameters of scattered 2-D or 3-D points by projection onto their best-fit plane.
+
+    Returns ``(s, t, frame)`` where ``frame`` is a dict with the plane's
+    ``origin``, its two in-plane ``axes`` (rows) and ``normal``.  ``s`` runs
+    along the direction of largest spread.
+    """
+    X = np.asarray(points, dtype=float)
+    centre = X.mean(axis=0)
+    Y = X - centre
+    if X.shape[1] == 2:  # plane points: their own coordinates
+        axes, normal = np.eye(2), None
+    else:
+        _, _, vt = np.linalg.svd(Y, full_matrices=False)
+        axes, normal = vt[:2], vt[2]
+    uv = Y @ axes.T
+    lo, hi = uv.min(axis=0), uv.max(axis=0)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    st = np.clip((uv - lo) / span, 0.0, 1.0)
+    return st[:, 0], st[:, 1], {"origin": centre, "axes": axes, "normal": normal}
+
+
+def foot_points(surface, points, s, t, iterations=4):
+    """Move ``(s, t)`` towards the nearest surface point of each data point.
+
+    Gauss-Newton on ``|S(s, t) - x|^2`` with the step clipped to [0, 1]
+    (vectorized over the points).  Returns the new ``(s, t)``.
+    """
+    iterations = check_int(iterations, "iterations", "foot_points", minimum=0)
+    X = np.asarray(points, dtype=float)
+    Ss, St = surface.derivative(1, 0), surface.derivative(0, 1)
+    s, t = np.array(s, dtype=float), np.array(t, dtype=float)
+    for _ in range(iterations):
+        r = surface(s, t) - X
+        a, b = Ss(s, t), St(s, t)
+        g1, g2 = np.sum(r * a, axis=1), np.sum(r * b, axis=1)
+        h11, h12, h22 = np.sum(a * a, axis=1), np.sum(a * b, axis=1), np.sum(b * b, axis=1)
+        det = h11 * h22 - h12**2
+        ok = det > 1e-14 * (h11 * h22 + 1e-300)
+        safe = np.where(ok, det, 1.0)
+        ds = np.where(ok, -(h22 * g1 - h12 * g2) / safe, 0.0)
+        dt = np.where(ok, -(h11 * g2 - h12 * g1) / safe, 0.0)
+        s, t = np.clip(s + ds, 0.0, 1.0), np.clip(t + dt, 0.0, 1.0)
+    return s, t

@@ -1,0 +1,221 @@
+"""Model selection over the size of the control net (and the degree).
+
+The paper (Sec. 6) fits every ``(M, N)`` in 4..8 x 4..8, tabulates training
+and testing errors and picks the size that minimizes them.
+:func:`select_surface` does the same for any data: every cell is a
+:func:`~funcnets.surface.fit_surface` fit through the engine path, scored on
+
+- the training points (always),
+- held-out testing points (``test=(points, params)``), and/or
+- ``cv``-fold cross-validation: the points are split at random into ``cv``
+  folds; each fold is predicted by the fit on the others (grid data keep the
+  Kronecker structure out of reach, so folds on a grid use zero weights on
+  the scattered path).
+
+The chosen cell is the most parsimonious one that is nearly best: among the
+cells whose selection error (test mean if given, else cross-validated RMS,
+else training mean) is within ``tolerance`` (default 5 %) of the minimum,
+the one with the fewest control points (then the lower degree, then the lower
+error).  Without a tolerance, the error of a size that already represents the
+surface keeps drifting with the noise, and larger nets win ties by chance.
+
+For scattered points parameterized by ``"plane"``, the selection uses the
+plane projection (no foot-point rounds); the returned surface at the chosen
+size is then refitted with the full parameter correction.
+
+Examples
+--------
+>>> import numpy as np
+>>> import funcnets as fn
+>>> rng = np.random.default_rng(0)
+>>> s, t = rng.random(400), rng.random(400)
+>>> z = s**3 - t**2 + 0.01 * rng.standard_normal(400)
+>>> sel = fn.surface.select_surface(z, params=(s, t), sizes=range(4, 7), cv=5)
+>>> sel.best
+(4, 4, 3)
+>>> sel.surface.size
+(4, 4)
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validation import check_int
+from ..errors import FuncNetError, ParameterError
+from .api import SurfaceData, _fit, prepare_data
+from .bspline_surface import BSplineSurface, _degree_pair
+
+__all__ = ["select_surface", "SurfaceSelection", "TABLES"]
+
+#: The error tables a selection can hold.
+TABLES = ("train_mean", "train_rms", "test_mean", "test_rms", "cv_rms")
+
+
+@dataclass
+class SurfaceSelection:
+    """Result of :func:`select_surface`.
+
+    ``tables[name]`` is an array ``(len(degrees), len(sizes_s), len(sizes_t))``
+    for each name in :data:`TABLES` that was computed (NaN where a fit failed,
+    with the reason in ``failures``).  ``best`` is ``(M, N, degree)``;
+    ``surface`` the fit there.
+    """
+
+    sizes_s: tuple
+    sizes_t: tuple
+    degrees: tuple
+    tables: dict
+    criterion: str
+    best: tuple
+    surface: BSplineSurface
+    failures: dict = field(default_factory=dict)
+
+    def table(self, name=None, degree=None):
+        """A plain-text table (rows M, columns N) of one error measure."""
+        name = name or self.criterion
+        k = self.degrees.index(degree) if degree is not None else self.degrees.index(self.best[2])
+        values = self.tables[name][k]
+        head = "M \\ N " + "".join(f"{n:>10d}" for n in self.sizes_t)
+        lines = [f"{name} (degree {self.degrees[k]})", head]
+        for i, m in enumerate(self.sizes_s):
+            cells = "".join(
+                f"{v:>10.4g}" if np.isfinite(v) else f"{'-':>10}" for v in values[i]
+            )
+            lines.append(f"{m:>6d}" + cells)
+        return "\n".join(lines)
+
+    def to_dict(self):
+        return {
+            "sizes_s": list(self.sizes_s),
+            "sizes_t": list(self.sizes_t),
+            "degrees": list(self.degrees),
+            "criterion": self.criterion,
+            "best": list(self.best),
+            "tables": {k: np.where(np.isfinite(v), v, None).tolist() for k, v in self.tables.items()},
+        }
+
+
+def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uniform",
+                   weights=None, test=None, cv=None, tolerance=0.05, seed=0):
+    """Fit every size (and degree) and choose the best one.
+
+    Parameters
+    ----------
+    points, params, knots, weights
+        As for :func:`~funcnets.surface.fit_surface`.
+    sizes : iterable of int, or pair of iterables
+        Control-point counts tried in s and t (the same in both by default).
+    degrees : int or iterable of int
+        Degrees tried (both directions get the same degree).
+    test : (points, params), optional
+        Testing points in the same layout, with their parameters.
+    cv : int, optional
+        Number of cross-validation folds (>= 2).
+    tolerance : float
+        Relative slack of the parsimony rule (see module docstring).
+    seed : int
+        Seed of the fold assignment.
+
+    Returns
+    -------
+    SurfaceSelection
+    """
+    data = prepare_data(points, params, weights)
+    sizes_s, sizes_t = _size_lists(sizes)
+    degrees = tuple(int(d) for d in np.atleast_1d(degrees))
+    for d in degrees:
+        _degree_pair(d, "select_surface")
+    if cv is not None:
+        cv = check_int(cv, "cv", "select_surface", minimum=2)
+    test_data = prepare_data(*test) if test is not None else None
+    if not (isinstance(tolerance, (int, float)) and tolerance >= 0):
+        raise ParameterError(
+            f"The 'tolerance' parameter of select_surface must be a float >= 0. Got {tolerance!r} instead."
+        )
+    shape = (len(degrees), len(sizes_s), len(sizes_t))
+    names = ["train_mean", "train_rms"]
+    names += ["test_mean", "test_rms"] if test_data is not None else []
+    names += ["cv_rms"] if cv else []
+    tables = {name: np.full(shape, np.nan) for name in names}
+    folds = _folds(data, cv, seed) if cv else None
+    base = SurfaceData(data.layout, data.values, data.s, data.t, data.weights, "given")
+    failures = {}
+    for k, p in enumerate(degrees):
+        for i, M in enumerate(sizes_s):
+            for j, N in enumerate(sizes_t):
+                try:
+                    surf, _ = _fit(base, (M, N), p, knots)
+                    tables["train_mean"][k, i, j] = surf.metadata["mean_error"]
+                    tables["train_rms"][k, i, j] = surf.metadata["rms_error"]
+                    if test_data is not None:
+                        e = _distances(surf, test_data)
+                        tables["test_mean"][k, i, j] = np.mean(e)
+                        tables["test_rms"][k, i, j] = np.sqrt(np.mean(e**2))
+                    if cv:
+                        tables["cv_rms"][k, i, j] = _cv_rms(base, folds, (M, N), p, knots)
+                except FuncNetError as err:
+                    failures[(M, N, p)] = str(err)
+    criterion = "test_mean" if test_data is not None else ("cv_rms" if cv else "train_mean")
+    best = _parsimonious(tables[criterion], sizes_s, sizes_t, degrees, tolerance)
+    if best is None:
+        raise FuncNetError(
+            "No size could be fitted: " + "; ".join(f"{k}: {v}" for k, v in list(failures.items())[:3])
+        )
+    surface, _ = _fit(data, best[:2], best[2], knots)
+    return SurfaceSelection(sizes_s, sizes_t, degrees, tables, criterion, best, surface, failures)
+
+
+def _size_lists(sizes):
+    if isinstance(sizes, tuple) and len(sizes) == 2 and not np.isscalar(sizes[0]):
+        a, b = sizes
+    else:
+        a = b = sizes
+    a, b = tuple(int(v) for v in a), tuple(int(v) for v in b)
+    if not a or not b:
+        raise ParameterError("The 'sizes' parameter of select_surface must not be empty.")
+    return a, b
+
+
+def _distances(surf, data):
+    fit = surf(data.s, data.t, grid=True) if data.layout == "grid" else surf(data.s, data.t)
+    return np.linalg.norm(fit - data.values, axis=-1).ravel()
+
+
+def _folds(data, cv, seed):
+    n = data.n_points
+    rng = np.random.default_rng(seed)
+    return rng.permutation(n) % cv
+
+
+def _cv_rms(data, folds, size, degree, knots):
+    """Root mean squared prediction error over the folds."""
+    flat = _flatten(data)
+    w0 = np.ones(flat.n_points) if flat.weights is None else flat.weights
+    total, count = 0.0, 0
+    for f in range(folds.max() + 1):
+        held = folds == f
+        part = SurfaceData("scattered", flat.values, flat.s, flat.t, np.where(held, 0.0, w0), "given")
+        surf, _ = _fit(part, size, degree, knots)
+        e = np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
+        total, count = total + np.sum(e**2), count + held.sum()
+    return np.sqrt(total / count)
+
+
+def _flatten(data):
+    if data.layout == "scattered":
+        return data
+    S, T = np.meshgrid(data.s, data.t, indexing="ij")
+    w = None if data.weights is None else data.weights.ravel()
+    return SurfaceData("scattered", data.values.reshape(-1, data.dim), S.ravel(), T.ravel(), w)
+
+
+def _parsimonious(table, sizes_s, sizes_t, degrees, tolerance):
+    if not np.any(np.isfinite(table)):
+        return None
+    best = np.nanmin(table)
+    cands = []
+    for k, i, j in zip(*np.nonzero(table <= best * (1 + tolerance))):
+        M, N, p = sizes_s[i], sizes_t[j], degrees[k]
+        cands.append((M * N, p, table[k, i, j], (M, N, p)))
+    return min(cands)[3]
