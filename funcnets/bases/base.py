@@ -65,6 +65,11 @@ class Basis(abc.ABC):
         self.domain = _check_domain(domain, type(self).__name__)
 
     # -- contract -------------------------------------------------------
+    @classmethod
+    def example(cls):
+        """A representative instance of the family (used by the contract tests)."""
+        raise NotImplementedError
+
     @property
     @abc.abstractmethod
     def n_basis(self):

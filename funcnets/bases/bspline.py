@@ -90,6 +90,11 @@ class BSpline(Basis):
         elif self.domain is not None and self.knots_spec == "uniform":
             self.knots = self._clamp(self._uniform_interior())
 
+    @classmethod
+    def example(cls):
+        """A representative instance (used by the contract tests)."""
+        return cls(7, degree=3)
+
     @property
     def n_basis(self):
         return self._n_basis

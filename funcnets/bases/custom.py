@@ -74,6 +74,11 @@ class Custom(Basis):
         self._functions = {}
         super().__init__(domain)
 
+    @classmethod
+    def example(cls):
+        """A representative instance (used by the contract tests)."""
+        return cls(["1", "x", "sin(x)", "x*exp(x)"])
+
     @property
     def n_basis(self):
         return len(self.exprs)

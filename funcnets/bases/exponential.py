@@ -55,6 +55,11 @@ class Exponential(Basis):
         self.rates = tuple(values)
         super().__init__(domain)
 
+    @classmethod
+    def example(cls):
+        """A representative instance (used by the contract tests)."""
+        return cls([0.0, 0.5, -1.0])
+
     @property
     def n_basis(self):
         return len(self.rates)

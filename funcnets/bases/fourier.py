@@ -60,6 +60,11 @@ class Fourier(Basis):
         self.period = period
         super().__init__(domain)
 
+    @classmethod
+    def example(cls):
+        """A representative instance (used by the contract tests)."""
+        return cls(2)
+
     @property
     def n_basis(self):
         return 2 * self.n + 1

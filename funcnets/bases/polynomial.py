@@ -64,6 +64,11 @@ class Polynomial(Basis):
         self.constant = constant
         super().__init__(domain)
 
+    @classmethod
+    def example(cls):
+        """A representative instance (used by the contract tests)."""
+        return cls(3)
+
     @property
     def powers(self):
         """The exponents of the columns, in order."""

@@ -12,11 +12,11 @@ The modules, in the order data flow through them:
 - :mod:`~funcnets.learn.estimator`: a scikit-learn-compatible estimator.
 """
 
-# from .estimator import FunctionalNetworkRegressor
+from .estimator import FunctionalNetworkRegressor
 from .fit import fit
 from .fitted import FittedNetwork
 from .linear_form import LinearForm
-# from .select import Selection, select
+from .select import Selection, select
 from .spec import ModelSpec
 
 __all__ = ["fit", "FittedNetwork", "select", "Selection", "ModelSpec", "LinearForm",

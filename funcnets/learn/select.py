@@ -1,0 +1,306 @@
+"""``fn.select``: model selection and validation (Step 7 of the method).
+
+Fits a model for every combination of a grid of parameters (basis sizes,
+degrees, family sizes ``M``, ``N`` of a tensor-product surface, ...) and
+tabulates, like Tables 2-10 of Iglesias et al. (2004), the errors on the
+training data, on test data (when given), the k-fold cross-validated error
+(``cv=k``) and the minimum description length ::
+
+    MDL = (n / 2) log(RSS / n) + (p / 2) log(n)
+
+(``n`` residual values, ``p`` free coefficients; Castillo et al. 2005,
+sec. 4.5, after Rissanen).  The best candidate minimizes the chosen
+criterion; it is refitted on all data.
+
+Grid parameters are passed by name to ``model`` and ``bases`` when they are
+callables (each gets the parameters its signature accepts), so both the
+network's structure and the basis can vary.
+
+Examples
+--------
+>>> import numpy as np
+>>> import funcnets as fn
+>>> from funcnets.bases import Polynomial
+>>> from funcnets.learn import select
+>>> rng = np.random.default_rng(0)
+>>> x = rng.random(80); y = rng.random(80)
+>>> data = {"x_1": x, "x_2": y, "z": x**3 + y}
+>>> sel = select(fn.models.additive(2), data, {"degree": [1, 2, 3, 4]},
+...              bases=lambda degree: Polynomial(degree), constraints=["f_2(0)"],
+...              cv=4, progress=False)
+>>> sel.best
+{'degree': 3}
+>>> [round(row["cv_rmse"], 3) for row in sel.table][:2]
+[0.126, 0.021]
+>>> sel.table[2]["cv_rmse"] < 1e-12          # degree 3 represents x**3 exactly
+True
+"""
+
+import inspect
+import itertools
+import math
+
+import numpy as np
+
+from .._progress import progress as progress_bar
+from ..errors import FuncNetError, ParameterError
+from .fit import fit
+
+__all__ = ["select", "Selection", "CRITERIA"]
+
+#: Table columns that can be used as the selection criterion.
+CRITERIA = ("test_rmse", "test_mae", "test_max", "cv_rmse", "mdl", "train_rmse", "train_mae", "train_max")
+
+
+class Selection:
+    """The result of :func:`select`.
+
+    Attributes
+    ----------
+    table : list of dict
+        One row per candidate: the grid parameters, ``train_rmse``,
+        ``train_mae``, ``train_max``, ``test_*`` (with test data),
+        ``cv_rmse`` (with ``cv``), ``mdl``, ``n_free`` and ``error`` (the
+        message when the candidate could not be fitted, else None).
+    best : dict
+        Grid parameters of the best candidate.
+    best_fitted : FittedNetwork
+        The best candidate refitted on all the data.
+    criterion : str
+        The column minimized.
+    parameters : tuple of str
+        The grid's parameter names, in order.
+    """
+
+    def __init__(self, table, parameters, criterion, best, best_fitted):
+        self.table, self.parameters, self.criterion = table, parameters, criterion
+        self.best, self.best_fitted = best, best_fitted
+
+    @property
+    def columns(self):
+        return list(self.table[0]) if self.table else []
+
+    def values(self, column):
+        """The ``column`` as an array over the grid (shape: one axis per parameter)."""
+        axes = [list(dict.fromkeys(row[p] for row in self.table)) for p in self.parameters]
+        out = np.full([len(a) for a in axes], np.nan)
+        for row in self.table:
+            idx = tuple(axes[k].index(row[p]) for k, p in enumerate(self.parameters))
+            value = row.get(column)
+            out[idx] = np.nan if value is None else value
+        return out, axes
+
+    def to_text(self, columns=None):
+        """The table as aligned text (best row marked with ``*``)."""
+        columns = columns or [c for c in self.columns if c != "error"]
+        rows = [[_fmt(row.get(c)) for c in columns] for row in self.table]
+        widths = [max(len(c), *(len(r[k]) for r in rows)) for k, c in enumerate(columns)]
+        lines = ["  " + "  ".join(c.rjust(w) for c, w in zip(columns, widths))]
+        for row, cells in zip(self.table, rows):
+            mark = "*" if all(row[p] == self.best[p] for p in self.parameters) else " "
+            lines.append(mark + " " + "  ".join(c.rjust(w) for c, w in zip(cells, widths)))
+        return "\n".join(lines)
+
+    def __str__(self):
+        return self.to_text()
+
+    def __repr__(self):
+        return f"<Selection of {len(self.table)} candidates by {self.criterion}: best {self.best}>"
+
+    def plot(self, value=None, ax=None, log=True):
+        """Heat map of ``value`` (default: the criterion) over one or two grid parameters."""
+        import matplotlib.pyplot as plt
+        from matplotlib.colors import LogNorm
+
+        value = value or self.criterion
+        if len(self.parameters) > 2:
+            raise ParameterError(
+                "The heat map of Selection.plot shows one or two grid parameters. Got "
+                f"{len(self.parameters)} ({', '.join(self.parameters)}) instead.")
+        grid, axes = self.values(value)
+        if grid.ndim == 1:
+            grid, axes = grid[None, :], [[""], axes[0]]
+        if ax is None:
+            _, ax = plt.subplots(figsize=(1.0 + 0.9 * grid.shape[1], 1.0 + 0.7 * grid.shape[0]))
+        positive = np.all(grid[np.isfinite(grid)] > 0)
+        norm = LogNorm() if log and positive and np.isfinite(grid).any() else None
+        image = ax.imshow(grid, cmap="viridis_r", norm=norm, aspect="auto")
+        ax.set_xticks(range(len(axes[1])), [str(v) for v in axes[1]])
+        ax.set_yticks(range(len(axes[0])), [str(v) for v in axes[0]])
+        names = list(self.parameters)
+        ax.set_xlabel(names[-1])
+        if len(names) == 2:
+            ax.set_ylabel(names[0])
+        for (i, j), v in np.ndenumerate(grid):
+            ax.text(j, i, _fmt(v), ha="center", va="center", fontsize=8, color="white")
+        ax.set_title(value)
+        ax.figure.colorbar(image, ax=ax)
+        return ax.figure
+
+
+def select(model, data, grid, *, bases, test=None, cv=None, criterion=None, progress=True,
+           random_state=0, **fit_kwargs):
+    """Fit every candidate of ``grid`` and tabulate training, test, CV errors and MDL.
+
+    Parameters
+    ----------
+    model : Network, Simplification, ModelSpec or callable
+        The model, or ``model(**params)`` returning one (e.g.
+        ``lambda M, N: fn.models.tensor_product_surface(M - 1, N - 1)``).
+    data : dict
+        Training data (as for :func:`fit`).
+    grid : dict
+        Parameter name -> list of values; every combination is a candidate.
+    bases : Basis, dict or callable
+        As for :func:`fit`, or ``bases(**params)`` returning them.
+    test : dict, optional
+        Held-out data; adds ``test_rmse``, ``test_mae``, ``test_max``.
+    cv : int >= 2, optional
+        Number of folds of k-fold cross-validation (scattered data only).
+    criterion : str, optional
+        Column to minimize (one of :data:`CRITERIA`); defaults to
+        ``test_rmse`` with test data, else ``cv_rmse`` with ``cv``, else ``mdl``.
+    progress : bool
+        Show a progress bar (tqdm) while fitting.
+    random_state : int
+        Seed of the fold assignment.
+    **fit_kwargs
+        Passed to :func:`fit` (``method``, ``penalty``, ``constraints``, ...).
+    """
+    grid = _check_grid(grid, model, bases)
+    criterion = _check_criterion(criterion, test, cv)
+    names = tuple(grid)
+    combos = list(itertools.product(*grid.values()))
+    folds = _folds(data, cv, random_state, fit_kwargs.get("grid", False)) if cv else None
+    table = []
+    for values in progress_bar(combos, total=len(combos), desc="select", enabled=progress):
+        params = dict(zip(names, values))
+        table.append(_evaluate(params, model, bases, data, test, folds, fit_kwargs))
+    scores = [row.get(criterion) for row in table]
+    finite = [k for k, v in enumerate(scores) if v is not None and math.isfinite(v)]
+    if not finite:
+        errors = "; ".join(sorted({row["error"] for row in table if row["error"]}))
+        raise ParameterError(f"No candidate of the grid could be fitted ({errors}).")
+    best_row = table[min(finite, key=lambda k: scores[k])]
+    best = {p: best_row[p] for p in names}
+    best_fitted = fit(_call(model, best), data, bases=_call(bases, best), **fit_kwargs)
+    return Selection(table, names, criterion, best, best_fitted)
+
+
+def _evaluate(params, model, bases, data, test, folds, fit_kwargs):
+    row = dict(params)
+    try:
+        fitted = fit(_call(model, params), data, bases=_call(bases, params), **fit_kwargs)
+        train = _residual(fitted, data, fit_kwargs.get("grid", False))
+        row.update(_summary("train", train))
+        if test is not None:
+            row.update(_summary("test", _residual(fitted, test, fit_kwargs.get("grid", False))))
+        if folds is not None:
+            row["cv_rmse"] = _cv_rmse(params, model, bases, data, folds, fit_kwargs)
+        n, p = train.size, fitted.diagnostics["n_free"]
+        rss = float(np.sum(train**2))
+        row["mdl"] = 0.5 * n * math.log(max(rss / n, 1e-300)) + 0.5 * p * math.log(n)
+        row["n_free"] = p
+        row["error"] = None
+    except FuncNetError as err:
+        row.update({"train_rmse": math.nan, "train_mae": math.nan, "train_max": math.nan, "mdl": math.nan,
+                    "n_free": None, "error": f"{type(err).__name__}: {str(err).split('. ')[0]}"})
+        if test is not None:
+            row.update({"test_rmse": math.nan, "test_mae": math.nan, "test_max": math.nan})
+        if folds is not None:
+            row["cv_rmse"] = math.nan
+    return row
+
+
+def _residual(fitted, data, grid):
+    inputs = {k: np.asarray(data[k], float) for k in fitted.input_names}
+    if grid:
+        s, t = fitted.input_names[:2]
+        S, T = np.meshgrid(inputs[s], inputs[t], indexing="ij")
+        inputs = {s: S.ravel(), t: T.ravel()}
+    pred = fitted.predict(**inputs)
+    pred = pred if isinstance(pred, dict) else {fitted.output_names[0]: pred}
+    parts = [np.asarray(data[name], float).reshape(pred[name].shape) - pred[name] for name in pred]
+    return np.concatenate([p.ravel() for p in parts])
+
+
+def _summary(prefix, residual):
+    r = np.abs(residual)
+    return {f"{prefix}_rmse": float(np.sqrt(np.mean(r**2))), f"{prefix}_mae": float(np.mean(r)),
+            f"{prefix}_max": float(np.max(r))}
+
+
+def _cv_rmse(params, model, bases, data, folds, fit_kwargs):
+    squares, count = 0.0, 0
+    for k in range(folds.max() + 1):
+        train = {name: np.asarray(v)[folds != k] for name, v in data.items()}
+        held = {name: np.asarray(v)[folds == k] for name, v in data.items()}
+        fitted = fit(_call(model, params), train, bases=_call(bases, params), **fit_kwargs)
+        r = _residual(fitted, held, False)
+        squares += float(np.sum(r**2))
+        count += r.size
+    return math.sqrt(squares / count)
+
+
+def _folds(data, cv, random_state, grid):
+    if grid:
+        raise ParameterError("The 'cv' parameter of select must be None for gridded data (grid=True). "
+                             f"Got {cv!r} instead.")
+    n = len(next(iter(data.values())))
+    if not isinstance(cv, int) or isinstance(cv, bool) or not 2 <= cv <= n:
+        raise ParameterError(f"The 'cv' parameter of select must be an int in [2, {n}] or None. "
+                             f"Got {cv!r} instead.")
+    rng = np.random.default_rng(random_state)
+    return rng.permutation(np.arange(n) % cv)
+
+
+def _call(obj, params):
+    if not _is_factory(obj):
+        return obj
+    accepted = inspect.signature(obj).parameters
+    return obj(**{k: v for k, v in params.items() if k in accepted})
+
+
+def _is_factory(obj):
+    from ..bases import Basis
+
+    return callable(obj) and not isinstance(obj, (Basis, dict)) and not hasattr(obj, "neural_functions")
+
+
+def _check_grid(grid, model, bases):
+    if not isinstance(grid, dict) or not grid or not all(
+            isinstance(v, (list, tuple, range)) and len(v) for v in grid.values()):
+        raise ParameterError("The 'grid' parameter of select must be a non-empty dict of parameter "
+                             f"name -> non-empty list of values. Got {grid!r} instead.")
+    accepted = set()
+    for obj in (model, bases):
+        if _is_factory(obj):
+            accepted |= set(inspect.signature(obj).parameters)
+    unused = [p for p in grid if p not in accepted]
+    if unused:
+        raise ParameterError(
+            f"The 'grid' parameter of select names {unused}, which neither 'model' nor 'bases' "
+            "accepts. Pass callables taking these parameters, e.g. bases=lambda degree: "
+            "Polynomial(degree).")
+    return {k: list(v) for k, v in grid.items()}
+
+
+def _check_criterion(criterion, test, cv):
+    if criterion is None:
+        return "test_rmse" if test is not None else "cv_rmse" if cv else "mdl"
+    if criterion not in CRITERIA:
+        listed = ", ".join(repr(c) for c in CRITERIA)
+        raise ParameterError(f"The 'criterion' parameter of select must be one of {listed}. "
+                             f"Got {criterion!r} instead.")
+    if criterion.startswith("test") and test is None or criterion == "cv_rmse" and not cv:
+        raise ParameterError(f"The 'criterion' parameter of select is {criterion!r}, which needs "
+                             f"{'test data (test=...)' if criterion.startswith('test') else 'cv=k'}.")
+    return criterion
+
+
+def _fmt(value):
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.3g}"
+    return str(value)
