@@ -133,8 +133,8 @@ class TensorProduct(Theorem):
         from .. import models
 
         return [
-            models.tensor_product_surface(0, 0),
             models.tensor_product_surface(2, 1),
+            models.tensor_product_surface(0, 0),
             _user_tensor(),
             _upstream_tensor(),
         ]

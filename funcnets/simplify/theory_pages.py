@@ -1,0 +1,139 @@
+"""The theory pages of docs/theory/, generated from the registry.
+
+One page per registered theorem: its equation, general solution,
+conditions and reference (from the class docstring), its first example
+network with the simplification funcnets finds, and pictures of the network
+before and after.  The test suite checks that every page in docs/theory/ is
+exactly what :func:`render_page` gives, so the docs cannot drift from the
+registry.  Regenerate them (and the pictures) with::
+
+    python -m funcnets.simplify.theory_pages docs/theory
+
+Examples
+--------
+>>> from funcnets.simplify import get
+>>> page = render_page(get("associativity"))
+>>> page.splitlines()[0]
+'# The associativity equation (`associativity`)'
+>>> "## General solution" in page
+True
+"""
+
+import sys
+from pathlib import Path
+
+import sympy
+
+from .registry import REGISTRY
+from .strategies import simplify
+
+__all__ = ["render_page", "render_index", "write_pages", "page_name"]
+
+_KIND = {3: "Step 3 of the method (simplification)", 4: "Step 4 of the method (uniqueness of representation)"}
+
+
+def page_name(theorem):
+    """The file name of the theorem's page: ``<name>.md``."""
+    return f"{theorem.name}.md"
+
+
+def _title(theorem):
+    summary = theorem.summary()
+    return summary.split(" (", 1)[0].rstrip(".") if summary else theorem.name
+
+
+def _text_block(text):
+    return f"```text\n{text}\n```"
+
+
+def render_page(theorem):
+    """The Markdown of the theorem's theory page."""
+    net = theorem.examples()[0]
+    index = REGISTRY.index(theorem)
+    result = simplify(net)
+    lines = [
+        f"# {_title(theorem)} (`{theorem.name}`)",
+        "",
+        theorem.summary(),
+        "",
+        f"{_KIND[theorem.step]}; registry position {index + 1} of {len(REGISTRY)} "
+        f"(`funcnets.simplify.{type(theorem).__name__}`).",
+    ]
+    for section in ("Equation", "General solution", "Conditions", "Reference"):
+        lines += ["", f"## {section}", ""]
+        body = theorem.section(section)
+        lines.append(_text_block(body) if section in ("Equation", "General solution") else body)
+    lines += [
+        "",
+        "## Example",
+        "",
+        f"The example network `{net.name}`, simplified:",
+        "",
+        "```python",
+        "from funcnets.simplify import get, simplify",
+        "",
+        f'theorem = get("{theorem.name}")',
+        "net = theorem.examples()[0]",
+        "result = simplify(net)",
+        f'assert "{theorem.name}" in [step.theorem for step in result.steps]',
+        "print(net.equations())",
+        "print(result.expressions)",
+        "print(result.constraints)",
+        "result.verify()",
+        "```",
+        "",
+        _text_block("\n".join([
+            sympy.sstr(net.equations()),
+            sympy.sstr(result.expressions),
+            sympy.sstr(result.constraints),
+        ])),
+        "",
+        "## Before and after",
+        "",
+        f"![{net.name}, before](img/{theorem.name}_before.png)",
+        "",
+    ]
+    if theorem.step == 3:
+        lines += [f"![{net.name}, after](img/{theorem.name}_after.png)", ""]
+    else:
+        lines += ["The theorem leaves the network as it is; it only adds the conditions above.", ""]
+    return "\n".join(lines)
+
+
+def render_index():
+    """The Markdown of docs/theory/index.md: the registry as a table."""
+    lines = [
+        "# Theory: the registered theorems",
+        "",
+        "Generated from `funcnets.simplify.REGISTRY` (in the order `simplify` tries them) by",
+        "`python -m funcnets.simplify.theory_pages docs/theory`.",
+        "",
+        "| # | theorem | step | equation |",
+        "| --- | --- | --- | --- |",
+    ]
+    for k, theorem in enumerate(REGISTRY, start=1):
+        equation = " ".join(theorem.section("Equation").split())
+        lines.append(f"| {k} | [{_title(theorem)}]({page_name(theorem)}) | {theorem.step} | `{equation}` |")
+    return "\n".join(lines) + "\n"
+
+
+def write_pages(directory, pictures=True):
+    """Write every theory page (and, with ``pictures``, the before / after PNGs) into ``directory``."""
+    from ..draw import draw
+
+    directory = Path(directory)
+    (directory / "img").mkdir(parents=True, exist_ok=True)
+    (directory / "index.md").write_text(render_index(), encoding="utf-8")
+    for theorem in REGISTRY:
+        (directory / page_name(theorem)).write_text(render_page(theorem), encoding="utf-8")
+        if pictures:
+            import matplotlib.pyplot as plt
+
+            net = theorem.examples()[0]
+            plt.close(draw(net, directory / "img" / f"{theorem.name}_before.png"))
+            if theorem.step == 3:
+                plt.close(draw(simplify(net).network, directory / "img" / f"{theorem.name}_after.png"))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    write_pages(sys.argv[1] if len(sys.argv) > 1 else "docs/theory")
