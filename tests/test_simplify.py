@@ -170,3 +170,27 @@ def test_registry_order_is_the_documented_one():
     assert names.index("cauchy_additive") < names.index("pexider_additive")
     assert names.index("associativity") < names.index("generalized_associativity")
     assert all(t.step == 3 for t in REGISTRY[: names.index("additive_uniqueness")])
+
+
+def test_coincident_intermediate_unit_is_solved_and_used_downstream():
+    net = fn.Network("inner associativity")
+    x, y, w = net.inputs("x", "y", "w")
+    F, g = net.function("F", arity=2), net.function("g", known=True)
+    m = net.unit("m", net.neuron(F, net.neuron(F, x, y), w), net.neuron(F, x, net.neuron(F, y, w)))
+    net.output("z", net.neuron(g, m))
+    result = simplify(net)
+    assert result.steps[0].site == "m" and result.unsolved == ()
+    sx, sy, sw = sympy.symbols("x y w")
+    f, finv, gg = sympy.Function("f"), sympy.Function("f^-1"), sympy.Function("g")
+    assert result.expressions["z"] == gg(finv(f(sx) + f(sy) + f(sw)))
+    result.verify()
+
+
+def test_an_unsolvable_intermediate_unit_blocks_rewriting_with_a_reason():
+    net = fn.models.associative()
+    x, y = net.input_names[:2]
+    f, g = net.function("f1"), net.function("g1")
+    net.unit("m", net.neuron(f, x), net.neuron(g, y))
+    result = simplify(net)
+    assert not result.simplified and result.network is net
+    assert any("coincident intermediate units ['m']" in text for text in result.rejected)

@@ -20,6 +20,8 @@ Examples
 True
 """
 
+import contextlib
+import contextvars
 import re
 from dataclasses import dataclass
 
@@ -39,7 +41,36 @@ __all__ = [
     "input_position",
     "uses_of",
     "product_pairs",
+    "link_expressions",
+    "unit_expressions",
+    "memoized",
 ]
+
+_MEMO = contextvars.ContextVar("funcnets_simplify_expressions", default=None)
+
+
+@contextlib.contextmanager
+def memoized():
+    """Within this block, :func:`link_expressions` computes each network's expressions once.
+
+    :func:`funcnets.simplify` wraps a whole run in it: every theorem scans
+    the same network, and the networks are not modified while it runs.
+    """
+    token = _MEMO.set({})
+    try:
+        yield
+    finally:
+        _MEMO.reset(token)
+
+
+def link_expressions(net):
+    """``net.expressions()``, computed once per network inside :func:`memoized`."""
+    memo = _MEMO.get()
+    if memo is None:
+        return net.expressions()
+    if id(net) not in memo:
+        memo[id(net)] = (net, net.expressions())  # holding net keeps its id unique
+    return memo[id(net)][1]
 
 
 @dataclass(frozen=True)
@@ -55,10 +86,29 @@ class Site:
 
 
 def sites(net, n_links=None):
-    """Yield a :class:`Site` for every output of ``net`` with two (or ``n_links``) or more links."""
-    for name, links in net.expressions().items():
+    """Yield a :class:`Site` for every output or storing unit of ``net`` with coincident links.
+
+    Outputs first, then intermediate storing units; only those with exactly
+    ``n_links`` links when it is given.
+    """
+    for name, links in link_expressions(net).items():
         if len(links) >= 2 and (n_links is None or len(links) == n_links):
             yield Site(name, tuple(links))
+    for name, links in unit_expressions(net).items():
+        if len(links) >= 2 and (n_links is None or len(links) == n_links):
+            yield Site(name, tuple(links))
+
+
+def unit_expressions(net):
+    """For each intermediate storing unit, the sympy expression of each link into it."""
+    memo = _MEMO.get()
+    key = ("units", id(net))
+    if memo is not None and key in memo:
+        return memo[key][1]
+    out = {name: [net.expression(src) for src in sources] for name, sources in net.units.items()}
+    if memo is not None:
+        memo[key] = (net, out)
+    return out
 
 
 def function_of(net, expr):

@@ -39,6 +39,7 @@ from sympy.core.function import AppliedUndef
 
 from ..errors import SimplificationError
 from ..network import PRODUCT, SUM, Network
+from .matching import link_expressions, unit_expressions
 
 __all__ = ["rebuild", "substitute", "ONE", "CONCRETE"]
 
@@ -228,7 +229,9 @@ def rebuild(source, replacements, solutions, new_functions, name=None, first=())
     ----------
     source : Network
     replacements : dict
-        Output name -> the single sympy expression that replaces its links.
+        Output or storing-unit name -> the single sympy expression that
+        replaces its links (a storing unit's value is then that expression
+        wherever the unit is used downstream).
     solutions : dict
         Function name -> ``sympy.Lambda`` (or None when the function simply
         disappears); substituted into every other link of the network.
@@ -249,15 +252,18 @@ def rebuild(source, replacements, solutions, new_functions, name=None, first=())
     Raises
     ------
     SimplificationError
-        When ``source`` has coincident intermediate units (their equations
-        would be lost), or an expression cannot be written with neurons.
+        When ``source`` has other coincident intermediate units (their
+        equations would be lost), or an expression cannot be written with
+        neurons.
     """
-    coincident = [u for u, links in source.units.items() if len(links) > 1]
+    units = unit_expressions(source)
+    coincident = [u for u, links in units.items() if len(links) > 1 and u not in replacements]
     if coincident:
         raise SimplificationError(
             f"The network '{source.name}' has coincident intermediate units {coincident}; "
             f"rewriting it would drop their equations. Make them outputs to simplify them."
         )
+    values = {units[u][0]: expr for u, expr in replacements.items() if u in units}
     lambdas = {k: v for k, v in solutions.items() if v is not None}
     net = Network(name or source.name)
     builder = _Builder(net, source, new_functions)
@@ -265,11 +271,11 @@ def rebuild(source, replacements, solutions, new_functions, name=None, first=())
         builder.inputs[input_name] = net.input(input_name)
     for expr in first:
         builder.unit(expr)
-    for out, links in source.expressions().items():
+    for out, links in link_expressions(source).items():
         if out in replacements:
             exprs = [replacements[out]]
         else:
-            exprs = [substitute(link, lambdas) for link in links]
+            exprs = [substitute(link.xreplace(values), lambdas) for link in links]
         handles = []
         for expr in exprs:
             handle = builder.unit(expr)

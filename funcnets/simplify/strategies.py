@@ -35,6 +35,7 @@ import sympy
 
 from .._validation import check_int
 from ..errors import FuncNetError, SimplificationError
+from .matching import memoized
 from .result import Simplification
 
 __all__ = ["simplify", "score", "clear_cache"]
@@ -106,7 +107,8 @@ def simplify(net, theorems=None, max_steps=20):
         if key in _CACHE:
             _CACHE.move_to_end(key)
             return _CACHE[key].copy(original=net)
-    result = _run(net, theorems, max_steps)
+    with memoized():
+        result = _run(net, theorems, max_steps)
     if key is not None:
         _CACHE[key] = result.copy()
         while len(_CACHE) > _CACHE_SIZE:

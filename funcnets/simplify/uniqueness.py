@@ -25,6 +25,7 @@ from .matching import (
     fresh_name,
     independent,
     input_position,
+    link_expressions,
     taken_names,
     uses_of,
 )
@@ -33,7 +34,7 @@ __all__ = ["AdditiveUniqueness", "SeparableUniqueness"]
 
 
 def _single_links(net):
-    for name, links in net.expressions().items():
+    for name, links in link_expressions(net).items():
         if len(links) == 1:
             yield name, links[0]
 
