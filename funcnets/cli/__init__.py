@@ -17,7 +17,7 @@ from ..errors import FuncNetError, ParameterError
 
 __all__ = ["main", "load_network", "COMMAND_MODULES"]
 
-COMMAND_MODULES = ("network_cmd", "simplify_cmd")
+COMMAND_MODULES = ("network_cmd", "simplify_cmd", "surface_cmd", "reproduce_cmd")
 """The command modules, in the order ``funcnets --help`` lists them."""
 
 

@@ -105,10 +105,10 @@ def check_knots(knots, n_basis, degree, direction):
     if np.any((inner <= 0) | (inner >= 1)):
         raise BasisError(f"The interior knots of {where} must lie strictly inside (0, 1).")
     _, counts = np.unique(inner, return_counts=True)
-    if np.any(counts > degree):
+    if np.any(counts > degree + 1):
         raise BasisError(
-            f"An interior knot of {where} is repeated more than degree = {degree} times, "
-            "which disconnects the surface. Remove the extra copies."
+            f"An interior knot of {where} is repeated more than degree + 1 = {degree + 1} "
+            "times, which leaves basis functions that are identically zero. Remove the extra copies."
         )
     return knots
 
