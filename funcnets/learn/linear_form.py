@@ -605,7 +605,8 @@ def _given_key(spec, name):
 def _resolve_bases(form, bases):
     spec = form.spec
     wanted = list(form.functions)
-    given_keys = list(dict.fromkeys(_given_key(spec, a.func.__name__) for a in form._given_applications()))
+    used = {_given_key(spec, a.func.__name__) for a in form._given_applications()}
+    given_keys = [k for k in dict.fromkeys(_given_key(spec, n) for n in spec.given) if k in used]
     if isinstance(bases, Basis):
         bases = {name: bases for name in wanted + given_keys}
     if not isinstance(bases, dict):

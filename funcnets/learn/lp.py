@@ -46,10 +46,13 @@ def solve_lp(A, b, C=None, d=None, weights=None, method="minimax", name="system"
         w = np.asarray(weights, dtype=float)
         A = sp.csr_array(A.multiply(w[:, None]))
         b = b * w[:, None]
+    if C is not None and len(C):
+        d_all = np.broadcast_to(np.asarray(d, float).reshape(len(C), -1), (len(C), b.shape[1]))
+    else:
+        C, d_all = None, np.zeros((0, b.shape[1]))
     coefs, objectives = [], []
     for k in range(b.shape[1]):
-        x, obj = _solve_column(A, b[:, k], C, None if d is None else np.broadcast_to(
-            np.asarray(d, float).reshape(len(C), -1), (len(C), b.shape[1]))[:, k], method, name)
+        x, obj = _solve_column(A, b[:, k], C, d_all[:, k], method, name)
         coefs.append(x)
         objectives.append(obj)
     coef = np.column_stack(coefs)

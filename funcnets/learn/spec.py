@@ -104,7 +104,7 @@ class ModelSpec:
             names = set(inputs) | set(expressions)
             free = set().union(*(e.free_symbols for e in expressions.values()))
             constants = tuple(sorted(s.name for s in free if s.name not in names))
-        gauge = {str(k): v for k, v in (gauge or {}).items()}
+        gauge = _gauge_values(gauge or {})
         return cls(name, inputs, tuple(expressions), expressions, unknown, dict(given),
                    tuple(constants), tuple(constraints), gauge, dict(solutions or {}))
 
@@ -128,7 +128,7 @@ class ModelSpec:
                 f"({', '.join(str(u) for u in unsolved)}); the learner needs outputs given by "
                 "explicit expressions. Restructure the network or add the missing theorem."
             )
-        gauge = {str(k): v for k, v in dict(simp.gauge).items()}
+        gauge = _gauge_values(dict(simp.gauge))
         return cls._from_parts(simp.network, simp.original, dict(simp.expressions),
                                constraints=tuple(simp.constraints), gauge=gauge,
                                solutions=dict(simp.solutions))
@@ -203,6 +203,10 @@ class ModelSpec:
 
     def to_json(self):
         return json.dumps(self.to_dict())
+
+
+def _gauge_values(gauge):
+    return {str(k): (None if v is None else float(v)) for k, v in gauge.items()}
 
 
 def _base_name(name):

@@ -1,0 +1,295 @@
+"""End-to-end tests of fn.fit and FittedNetwork.
+
+Oracles: exactly representable problems (held-out error near machine
+precision), fits of the same system by another path (tensor fast path vs the
+general solver, vector output vs column by column, weights vs repeated rows),
+direct numpy/linprog solves of hand-built design matrices, and sympy
+substitution of the learned functions.
+"""
+
+import json
+
+import numpy as np
+import pytest
+import scipy.optimize
+import sympy
+
+import funcnets as fn
+from funcnets.bases import BSpline, Polynomial
+from funcnets.errors import (BasisError, DataError, FitError, NotMonotoneError, ParameterError,
+                             SingularSystemError)
+from funcnets.learn import FittedNetwork, ModelSpec, fit
+from funcnets.learn.linear_form import LinearForm, linearize
+
+
+def rng(seed=0):
+    return np.random.default_rng(seed)
+
+
+# -- the paper's exactly representable problems ------------------------------------------
+@pytest.fixture(scope="module")
+def associative_fit():
+    x, y, w = rng(0).uniform(0.1, 1.0, (3, 200))
+    data = {"x": x, "y": y, "w": w, "u": np.sqrt(x**2 + y**2 + w**2)}
+    return fit(fn.models.associative(), data, bases=Polynomial(3))
+
+
+def test_associative_operator_is_recovered_to_machine_precision(associative_fit):
+    x, y, w = rng(1).uniform(0.1, 1.0, (3, 500))
+    pred = associative_fit.predict(x=x, y=y, w=w)
+    np.testing.assert_allclose(pred, np.sqrt(x**2 + y**2 + w**2), rtol=0, atol=1e-13)
+    F = associative_fit.function("F")
+    np.testing.assert_allclose(F(x, y), np.hypot(x, y), rtol=0, atol=1e-13)
+
+
+def test_associative_generator_is_x_squared_up_to_the_gauge(associative_fit):
+    a = associative_fit.coefficients("f")
+    assert abs(a[2]) > 0.1
+    np.testing.assert_allclose(np.delete(a, 2) / a[2], 0.0, atol=1e-12)
+    gauge = associative_fit.diagnostics["gauge"]
+    x0 = next(v for k, v in gauge.items() if k != "a")
+    # the Step-4 constraint f(x_0) = a holds
+    assert float(associative_fit.function("f")(x0)[0]) == pytest.approx(gauge["a"], abs=1e-12)
+
+
+def test_generalized_associativity_with_polynomial_functions():
+    x, y, z = rng(2).uniform(0.0, 1.0, (3, 300))
+    u = np.sqrt(1 + x**2 + 2 * y + z**3)
+    fitted = fit(fn.models.generalized_associative(), {"x": x, "y": y, "z": z, "u": u},
+                 bases=Polynomial(3))
+    xt, yt, zt = rng(3).uniform(0.05, 0.95, (3, 400))
+    np.testing.assert_allclose(fitted.predict(x=xt, y=yt, z=zt), np.sqrt(1 + xt**2 + 2 * yt + zt**3),
+                               atol=1e-12, rtol=0)
+    # k(u) = p(x) + q(y) + r(z) holds for the learned functions (sympy substitution)
+    funcs = fitted.functions
+    X = sympy.Symbol("x")
+    k_of_u = funcs["k"].subs(X, sympy.sqrt(1 + X**2 + 2 * sympy.Symbol("y") + sympy.Symbol("z") ** 3))
+    total = funcs["p"] + funcs["q"].subs(X, sympy.Symbol("y")) + funcs["r"].subs(X, sympy.Symbol("z"))
+    diff = sympy.lambdify(("x", "y", "z"), k_of_u - total)(xt, yt, zt)
+    assert np.max(np.abs(diff)) < 1e-11
+
+
+def _henon(n, a=1.4, b=0.3):
+    s = [0.1, 0.2]
+    for _ in range(n):
+        s.append(1 - a * s[-1] ** 2 + b * s[-2])
+    s = np.array(s)
+    return {"a": s[1:-1], "b": s[:-2], "x": s[2:]}
+
+
+def _henon_network():
+    net = fn.Network("henon")
+    a, b = net.inputs("a", "b")
+    f, g = net.function("f"), net.function("g")
+    net.output("x", net.neuron(fn.SUM, net.neuron(f, a), net.neuron(g, b)))
+    return net
+
+
+@pytest.mark.parametrize("method", ["lstsq", "minimax", "l1"])
+def test_henon_map_coefficients(method):
+    fitted = fit(_henon_network(), _henon(300), bases={"f": Polynomial(2), "g": Polynomial(1)},
+                 constraints=["g(0)"], method=method)
+    np.testing.assert_allclose(fitted.coefficients("f"), [1.0, 0.0, -1.4], atol=1e-9)
+    np.testing.assert_allclose(fitted.coefficients("g"), [0.0, 0.3], atol=1e-9)
+
+
+# -- a user-built network, end to end ----------------------------------------------------------
+def _user_network():
+    net = fn.Network("user")
+    x, y = net.inputs("x", "y")
+    f, g = net.function("f"), net.function("g")
+    xy = net.neuron(fn.PRODUCT, x, y)
+    net.output("z", net.neuron(fn.SUM, net.neuron(f, x), net.neuron(g, xy), y, weights=[1, 1, "c"]))
+    return net
+
+
+def test_user_built_network_end_to_end():
+    x, y = rng(4).uniform(-1, 1, (2, 150))
+    data = {"x": x, "y": y, "z": x**2 - x + (x * y) ** 3 + 0.5 * y + 2}
+    fitted = fit(_user_network(), data, bases=Polynomial(3), constraints=["g(0)"])
+    assert fitted.coefficients("c") == pytest.approx(0.5, abs=1e-12)
+    np.testing.assert_allclose(fitted.coefficients("f"), [2, -1, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(fitted.coefficients("g"), [0, 0, 0, 1], atol=1e-12)
+    xt, yt = rng(5).uniform(-1, 1, (2, 100))
+    np.testing.assert_allclose(fitted.predict(x=xt, y=yt), xt**2 - xt + (xt * yt) ** 3 + 0.5 * yt + 2,
+                               atol=1e-12)
+    again = FittedNetwork.from_json(fitted.to_json())
+    np.testing.assert_array_equal(again.predict(x=xt, y=yt), fitted.predict(x=xt, y=yt))
+    assert again.network == fitted.network
+
+
+def test_gauge_freedom_without_constraint_is_a_singular_system():
+    x, y = rng(4).uniform(-1, 1, (2, 50))
+    data = {"x": x, "y": y, "z": x + y}
+    with pytest.raises(SingularSystemError, match=r"condition number .* f.*g|condition number .* g.*f"):
+        fit(_user_network(), data, bases=Polynomial(2))
+
+
+def test_homogeneous_residual_without_constraints_is_refused():
+    x, y = rng(0).random((2, 30))
+    spec = ModelSpec.from_expressions({"u": sympy.Function("f^-1")(
+        sympy.Function("f")(sympy.Symbol("x")) + sympy.Function("f")(sympy.Symbol("y")))}, inputs=["x", "y"])
+    with pytest.raises(FitError, match="zero solution"):
+        fit(spec, {"x": x, "y": y, "u": np.hypot(x, y)}, bases=Polynomial(3))
+
+
+def test_not_monotone_learned_function_cannot_be_inverted():
+    x, y, w = rng(6).uniform(-1.0, 1.0, (3, 200))
+    fitted = fit(fn.models.associative(), {"x": x, "y": y, "w": w, "u": np.sqrt(x**2 + y**2 + w**2)},
+                 bases=Polynomial(3), constraints={"x_0": 0.8})
+    with pytest.raises(NotMonotoneError, match="'f' is not monotone"):
+        fitted.predict(x=x, y=y, w=w)
+    assert fitted.training_errors["u"]["residual"] is True
+    assert fitted.training_errors["u"]["max"] < 1e-12
+
+
+# -- tensor products: fast path against the general path -----------------------------------
+def _surface_data(n=600, seed=7):
+    s, t = rng(seed).random((2, n))
+    P = np.column_stack([s, t, np.sin(2 * s) * np.cos(3 * t)])
+    return {"s": s, "t": t, "P": P}
+
+
+def test_tensor_fast_path_agrees_with_general_solver():
+    net = fn.models.tensor_product_surface(4, 5)
+    bases = {"f": BSpline(5), "f*": BSpline(6)}
+    data = _surface_data()
+    fast = fit(net, data, bases=bases)
+    general = fit(net, data, bases=bases, constraints=["P_0_0 - P_0_0"])  # forces the general path
+    assert fast.diagnostics["solver"].startswith("tensor")
+    assert not general.diagnostics["solver"].startswith("tensor")
+    np.testing.assert_allclose(fast.coefficients("P"), general.coefficients("P"), atol=1e-10)
+    assert fast.coefficients("P").shape == (5, 6, 3)
+    # x = s and y = t are reproduced exactly by the tensor B-splines
+    s, t = rng(8).random((2, 50))
+    pred = fast.predict(s=s, t=t)
+    np.testing.assert_allclose(pred[:, :2], np.column_stack([s, t]), atol=1e-12)
+
+
+def test_tensor_grid_data_fast_and_general():
+    net = fn.models.tensor_product_surface(3, 3)
+    s, t = np.linspace(0, 1, 12), np.linspace(0, 1, 9)
+    Z = np.sin(s)[:, None] * np.exp(t)[None, :]
+    fast = fit(net, {"s": s, "t": t, "P": Z}, bases=BSpline(4), grid=True)
+    general = fit(net, {"s": s, "t": t, "P": Z}, bases=BSpline(4), grid=True, penalty=0.0)
+    np.testing.assert_allclose(fast.coefficients("P"), general.coefficients("P"), atol=1e-10)
+    assert "P" in fast.training_errors
+
+
+def test_grid_requires_a_tensor_model():
+    x = np.linspace(0, 1, 5)
+    with pytest.raises(ParameterError, match="'grid' parameter of fit"):
+        fit(fn.models.additive(2), {"x_1": x, "x_2": x, "z": np.zeros((5, 5))}, bases=Polynomial(2), grid=True)
+
+
+def test_family_basis_size_must_match_the_family():
+    with pytest.raises(ParameterError, match="family 'f' must have 4 functions"):
+        fit(fn.models.tensor_product_surface(3, 3), _surface_data(), bases=BSpline(5))
+
+
+# -- data layouts, weights, penalties ---------------------------------------------------------
+def test_vector_output_equals_column_by_column_fits():
+    data = _surface_data(300)
+    net = fn.models.separable(2, 2)
+    sep = {"x": data["s"], "y": data["t"], "z": data["P"]}
+    both = fit(net, sep, bases=Polynomial(2), constraints=["c_0_0 - c_0_0"])
+    for k in range(3):
+        single = fit(net, {**sep, "z": data["P"][:, k]}, bases=Polynomial(2), constraints=["c_0_0 - c_0_0"])
+        np.testing.assert_allclose(both.coefficients("c")[..., k], single.coefficients("c"), atol=1e-12)
+    assert both.predict(x=sep["x"][:4], y=sep["y"][:4]).shape == (4, 3)
+
+
+def test_integer_weights_equal_repeated_rows():
+    x1, x2 = rng(9).random((2, 40))
+    z = np.sin(3 * x1) + x2**2
+    w = rng(10).integers(1, 4, 40)
+    net = fn.models.additive(2)
+    weighted = fit(net, {"x_1": x1, "x_2": x2, "z": z}, bases=Polynomial(3), constraints=["f_2(0)"], weights=w)
+    rep = {"x_1": np.repeat(x1, w), "x_2": np.repeat(x2, w), "z": np.repeat(z, w)}
+    repeated = fit(net, rep, bases=Polynomial(3).fitted(x1), constraints=["f_2(0)"])
+    np.testing.assert_allclose(weighted.coefficients("f_1"), repeated.coefficients("f_1"), atol=1e-11)
+
+
+def test_minimax_fit_agrees_with_independent_linprog_of_the_design_matrix():
+    x1, x2 = rng(11).random((2, 80))
+    z = np.cos(2 * x1) + np.sqrt(x2)
+    fitted = fit(fn.models.additive(2), {"x_1": x1, "x_2": x2, "z": z},
+                 bases={"f_1": Polynomial(2), "f_2": Polynomial(2, constant=False)}, method="minimax")
+    A = np.column_stack([np.ones(80), x1, x1**2, x2, x2**2])
+    p = A.shape[1]
+    res = scipy.optimize.linprog(np.r_[np.zeros(p), 1.0],
+                                 A_ub=np.block([[A, -np.ones((80, 1))], [-A, -np.ones((80, 1))]]),
+                                 b_ub=np.r_[z, -z], bounds=[(None, None)] * p + [(0, None)], method="highs-ipm")
+    achieved = np.max(np.abs(fitted.predict(x_1=x1, x_2=x2) - z))
+    assert achieved == pytest.approx(res.fun, rel=1e-7)
+    assert fitted.training_errors["z"]["max"] == pytest.approx(res.fun, rel=1e-7)
+
+
+def test_bspline_gap_is_a_basis_error_unless_penalized():
+    x1 = np.concatenate([np.linspace(0, 0.3, 30), np.linspace(0.8, 1, 30)])
+    x2 = rng(12).random(60)
+    data = {"x_1": x1, "x_2": x2, "z": np.sin(3 * x1) + x2}
+    bases = {"f_1": BSpline(10, degree=1), "f_2": Polynomial(1, constant=False)}
+    with pytest.raises(BasisError, match="Add data points in the unsupported knot intervals"):
+        fit(fn.models.additive(2), data, bases=bases)
+    fitted = fit(fn.models.additive(2), data, bases=bases, penalty="gcv")
+    assert fitted.diagnostics["penalty"] > 0 and fitted.training_errors["z"]["rmse"] < 1e-2
+
+
+def test_penalty_is_refused_for_lp_methods():
+    with pytest.raises(ParameterError, match="'penalty' parameter of fit"):
+        fit(_henon_network(), _henon(20), bases=Polynomial(2), method="l1", penalty=1.0)
+
+
+def test_missing_and_extra_data_are_named():
+    with pytest.raises(DataError, match=r"Missing: \['b'\].*Not in the network: \['q'\]"):
+        fit(_henon_network(), {"a": np.ones(3), "x": np.ones(3), "q": np.ones(3)}, bases=Polynomial(1))
+
+
+def test_unknown_gauge_key_is_a_parameter_error():
+    with pytest.raises(ParameterError, match="gauge symbols"):
+        fit(fn.models.associative(), {"x": np.ones(3), "y": np.ones(3), "w": np.ones(3), "u": np.ones(3)},
+            bases=Polynomial(3), constraints={"nope": 1.0})
+
+
+def test_missing_basis_is_named():
+    with pytest.raises(ParameterError, match="Missing: g"):
+        fit(_henon_network(), _henon(20), bases={"f": Polynomial(2)})
+
+
+# -- the linear form ------------------------------------------------------------------------
+def test_linearize_reassembles_the_expression():
+    x, y, c = sympy.symbols("x y c")
+    f, g = sympy.Function("f"), sympy.Function("g")
+    expr = (x + 1) * (f(x) + 2 * g(x * y)) + c * y**2 - 3 * x
+    lin = linearize(expr, {"f", "g"}, ("c",), "z")
+    rebuilt = lin.sympy(("c",))
+    assert sympy.expand(rebuilt - expr) == 0
+
+
+def test_nonlinear_outputs_are_refused_with_a_reason():
+    x, y = sympy.symbols("x y")
+    f, g = sympy.Function("f"), sympy.Function("g")
+    for expr, match in [(f(x) * g(y), "not linear"), (f(g(x)), "itself contains unknowns"),
+                        (sympy.Function("F")(x, y), "2 arguments")]:
+        with pytest.raises(FitError, match=match):
+            LinearForm(ModelSpec.from_expressions({"z": expr}, inputs=["x", "y"]))
+
+
+def test_implicit_output_residual_applies_the_function_to_both_sides():
+    x, y, u = sympy.symbols("x y u")
+    k, p = sympy.Function("k"), sympy.Function("p")
+    form = LinearForm(ModelSpec.from_expressions({"u": sympy.Function("k^-1")(p(x) + y)}, inputs=["x", "y"]))
+    out = form.outputs[0]
+    assert out.outer == "k"
+    residual = sum(t.factor * sympy.Function(t.block)(t.argument) for t in out.residual_terms()) + out.inner.offset
+    assert sympy.expand(residual - (p(x) + y - k(u))) == 0
+
+
+def test_fitted_network_json_is_plain_json_and_round_trips(associative_fit):
+    text = associative_fit.to_json()
+    assert json.loads(text)["format"] == "funcnets.FittedNetwork"
+    again = FittedNetwork.from_json(text)
+    x, y, w = rng(13).uniform(0.1, 1, (3, 20))
+    np.testing.assert_array_equal(again.predict(x=x, y=y, w=w), associative_fit.predict(x=x, y=y, w=w))
+    assert again.functions == associative_fit.functions
