@@ -14,7 +14,7 @@ Examples
 [Eq(F(F(x, y), w), F(x, F(y, w)))]
 """
 
-from . import models
+from . import bases, models
 from .draw import draw
 from .errors import (
     BasisError,
@@ -33,6 +33,9 @@ from .errors import (
     VerificationError,
 )
 from .network import PRODUCT, SUM, Evaluation, NeuralFunction, Network, Unit
+from .simplify import Simplification, simplify
+from .learn import FittedNetwork, FunctionalNetworkRegressor, Selection, fit, select
+from . import surface  # noqa: E402  (the flagship builds on every stage above)
 
 __version__ = "0.1.0"
 
@@ -45,6 +48,15 @@ __all__ = [
     "PRODUCT",
     "draw",
     "models",
+    "simplify",
+    "Simplification",
+    "bases",
+    "fit",
+    "FittedNetwork",
+    "select",
+    "Selection",
+    "FunctionalNetworkRegressor",
+    "surface",
     "FuncNetError",
     "NetworkStructureError",
     "SimplificationError",
