@@ -34,7 +34,8 @@ from .paper import N_TEST, N_TRAIN, SIZES, SURFACES, noise_draw, published, publ
 from .paper import surface_points, z_errors
 from .select import _parsimonious
 
-__all__ = ["Reproduction", "reproduce", "seed_band", "format_tables", "format_table3"]
+__all__ = ["Reproduction", "reproduce", "seed_band", "format_tables", "format_table3",
+           "reproduction_tables_markdown", "table3_markdown"]
 
 DEGREE = 3
 TOLERANCE = 0.05
@@ -197,3 +198,69 @@ def format_table3(result):
 def _g(v):
     """An exact-looking coordinate: rounded to 1e-9, no negative zero."""
     return f"{round(float(v), 9) + 0.0:g}"
+
+
+def _cell(ours, paper, digits):
+    dev = 100 * (ours / paper - 1)
+    return f"{ours:.{digits}f} / {paper:.{digits}f} ({dev:+.0f}%)"
+
+
+def reproduction_tables_markdown(result, band=None):
+    """Every published table side by side with ours: cells "ours / published (deviation)".
+
+    With ``band = (tables, hits, n_seeds)`` from :func:`seed_band`, each table also
+    states in how many cells the published value lies inside our 5-95 % range
+    over the noise draws.
+    """
+    out = []
+    for name in SURFACES:
+        for which in ("train", "test"):
+            pub = published_table(name, which)
+            kind = "256 training" if which == "train" else "1024 testing"
+            out.append(f"### Table {pub['table']}: Surface {name}, {kind} points\n")
+            for measure, digits in (("mean", 4), ("rms", 5)):
+                ours = result.tables[name][which][measure]
+                paper = np.array(pub[measure])
+                dev = np.abs(np.log(ours / paper))
+                line = f"**{measure}** (seed {result.seed}; median |deviation| {100 * np.median(dev):.1f} %"
+                if band is not None:
+                    draws = band[0][name][which][measure]
+                    lo, hi = np.percentile(draws, [5, 95], axis=0)
+                    inside = int(np.sum((paper >= lo) & (paper <= hi)))
+                    line += f"; published inside our 5-95 % range over {band[2]} draws in {inside}/25 cells"
+                out.append(line + ")\n")
+                out.append("| M \\ N | " + " | ".join(str(n) for n in SIZES) + " |")
+                out.append("|---|" + "---|" * len(SIZES))
+                for i, M in enumerate(SIZES):
+                    cells = [_cell(ours[i, j], paper[i, j], digits) for j in range(len(SIZES))]
+                    out.append(f"| **{M}** | " + " | ".join(cells) + " |")
+                out.append("")
+        paper_best = " or ".join(str(tuple(b)) for b in published()["best"][name])
+        line = f"Best (M, N) of Surface {name}: ours {result.best[name]}, paper {paper_best}"
+        if band is not None:
+            line += f"; over {band[2]} noise draws ours is one of the paper's {band[1][name]} times"
+        out.append(line + ".\n")
+    return "\n".join(out)
+
+
+def table3_markdown(result):
+    """Table 3 side by side: ours, published, both minus Table 1 (the noise-free net)."""
+    ours = result.control_points_I
+    paper = np.array(published()["table3_control_points"])
+    true = np.array(published()["table1_control_points"])
+    lines = [
+        "| x \\ y | " + " | ".join(str(j) for j in range(6)) + " |",
+        "|---|" + "---|" * 6,
+    ]
+    for i in range(6):
+        cells = [f"{ours[i, j, 2]:.4f} / {paper[i, j, 2]:.4f} (Table 1: {true[i, j, 2]:g})" for j in range(6)]
+        lines.append(f"| **{i}** | " + " | ".join(cells) + " |")
+    d_ours, d_paper = ours[..., 2] - true[..., 2], paper[..., 2] - true[..., 2]
+    xy = np.max(np.abs(ours[..., :2] - true[..., :2]))
+    summary = (
+        f"\nz minus Table 1: ours rms {np.sqrt(np.mean(d_ours**2)):.4f}, max {np.max(np.abs(d_ours)):.4f}; "
+        f"published rms {np.sqrt(np.mean(d_paper**2)):.4f}, max {np.max(np.abs(d_paper)):.4f}. "
+        f"x and y equal Table 1 to {xy:.1e} (they carry no noise, and the 6 x 6 cubic basis "
+        "contains the generating surface).\n"
+    )
+    return "\n".join(lines) + summary
