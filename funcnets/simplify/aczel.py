@@ -118,8 +118,8 @@ class AczelBilinear(Theorem):
                 f"{s} and {t} vary independently",
                 f"{pn}_0..{pn}_{r - 1} and {qn}_0..{qn}_{r - 1} linearly independent "
                 f"(a representation of minimal rank {r})",
-                f"the points {', '.join(map(str, points))} make the matrix "
-                f"[{pn}_k({points[0]}..)] invertible",
+                f"the matrix [{pn}_k(s_l)] is invertible at the points "
+                f"{', '.join(map(str, points))}",
                 "general solution: F(s) = phi(s) A, G(t) = psi(t) B with A B^T = 0; the "
                 "solution listed for the original functions is one representative",
             ),
@@ -149,7 +149,8 @@ class AczelBilinear(Theorem):
 
 def _learned_tensor(m, n, swap=False, same_variable=False, repeated=False):
     """Fig. 1 of the paper with the families f and f* to be learned (Step 4, case 2)."""
-    net = Network("learned families" + (" (same variable)" if same_variable else ""))
+    label = " (same variable)" if same_variable else " (one family on both variables)" if repeated else ""
+    net = Network("learned families" + label)
     s, t = net.inputs("s", "t")
     t_arg = s if same_variable else t
     f, fstar = net.functions("f", m + 1), net.functions("f*", n + 1)
