@@ -1,0 +1,370 @@
+"""Property-based tests (hypothesis) of the builder, the JSON loader and the readers.
+
+Two kinds of property:
+
+* random *valid* inputs round-trip exactly: a network built with random
+  builder calls comes back from ``to_json`` / ``from_json`` equal, with equal
+  equations and bit-for-bit equal evaluation; random finite points written to
+  a file are read back exactly;
+* random *invalid* inputs (builder calls with bad arguments, garbage or
+  mutated JSON, garbage point files) raise only ``FuncNetError`` subclasses,
+  never a raw numpy / KeyError / TypeError.
+
+Examples are bounded (``max_examples`` small, no deadline) so the file runs in
+well under a minute; set FUNCNETS_HYPOTHESIS_EXAMPLES to search longer.
+"""
+
+import json
+import os
+import string
+import warnings
+
+import numpy as np
+import pytest
+import sympy
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import funcnets as fn
+from funcnets.files import read_points
+
+#: Raise FUNCNETS_HYPOTHESIS_EXAMPLES (e.g. to 2000) to hunt for bugs locally.
+SETTINGS = settings(
+    max_examples=int(os.environ.get("FUNCNETS_HYPOTHESIS_EXAMPLES", "40")),
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+
+T, U = sympy.symbols("t u")
+CONCRETE = [
+    (1, sympy.Lambda(T, T**2 + 1)),
+    (1, sympy.Lambda(T, sympy.sin(T))),
+    (2, sympy.Lambda((T, U), T * U + 1)),
+    (2, sympy.Lambda((T, U), T - 2 * U)),
+]
+
+
+# ----------------------------------------------------------- valid networks
+
+
+def callable_for(name, arity):
+    """A deterministic vectorized function, different for each name."""
+    k = 1 + sum(map(ord, name)) % 7
+
+    def f(*args):
+        assert len(args) == arity
+        return np.tanh(sum((i + k) * np.asarray(a) for i, a in enumerate(args)) / 10)
+
+    return f
+
+
+@st.composite
+def valid_networks(draw):
+    """A random valid network built with the public builder, with the callables it needs."""
+    net = fn.Network(draw(st.sampled_from(["n", "random", "net_1"])))
+    n_inputs = draw(st.integers(1, 3))
+    available = list(net.inputs(*[f"x{i}" for i in range(n_inputs)])) if n_inputs > 1 else [
+        net.input("x0")
+    ]
+    functions = []
+    for i in range(draw(st.integers(1, 4))):
+        kind = draw(st.sampled_from(["unknown", "given", "concrete", "family"]))
+        if kind == "concrete":
+            arity, known = draw(st.sampled_from(CONCRETE))
+            functions.append(net.function(f"c{i}", arity=arity, known=known))
+        elif kind == "family":
+            functions += net.functions(f"g{i}", draw(st.integers(1, 3)), known=True)
+        else:
+            functions.append(
+                net.function(f"f{i}", arity=draw(st.integers(1, 3)),
+                             known=True if kind == "given" else None)
+            )
+    constant = iter(range(1000))
+    for _ in range(draw(st.integers(1, 6))):
+        choice = draw(st.sampled_from(["function", "inverse", "sum", "product", "unit"]))
+        if choice in ("function", "inverse"):
+            func = draw(st.sampled_from(functions))
+            if choice == "inverse" and func.arity == 1:
+                func = func.inverse
+            args = [draw(st.sampled_from(available)) for _ in range(func.arity)]
+            available.append(net.neuron(func, *args))
+        elif choice in ("sum", "product"):
+            args = draw(st.lists(st.sampled_from(available), min_size=1, max_size=3))
+            if choice == "product":
+                available.append(net.neuron(fn.PRODUCT, *args))
+                continue
+            weights = None
+            if draw(st.booleans()):
+                weights = [
+                    draw(st.one_of(st.just(f"c_{next(constant)}"), st.integers(-3, 3),
+                                   st.sampled_from([0.5, sympy.Rational(1, 3)])))
+                    for _ in args
+                ]
+            available.append(net.neuron(fn.SUM, *args, weights=weights))
+        else:
+            sources = draw(st.lists(st.sampled_from(available), min_size=1, max_size=2,
+                                    unique_by=lambda u: u.name))
+            available.append(net.unit(f"m{len(available)}", *sources))
+    for k in range(draw(st.integers(1, 2))):
+        sources = draw(st.lists(st.sampled_from(available), min_size=1, max_size=3,
+                                unique_by=lambda u: u.name))
+        net.output(f"z{k}", *sources)
+    table = {}
+    for func in net.neural_functions.values():
+        if not func.is_concrete:
+            table[func.name] = callable_for(func.name, func.arity)
+        if func.arity == 1:
+            table[func.inverse.name] = callable_for(func.inverse.name, 1)
+    return net, table
+
+
+@SETTINGS
+@given(valid_networks(), st.integers(0, 2**32 - 1))
+def test_random_networks_round_trip_through_json_exactly(built, seed):
+    net, table = built
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fn.UnusedInputWarning)
+        text = net.to_json()
+        back = fn.Network.from_json(text)
+        assert back == net
+        assert back.to_json() == text
+        assert back.equations() == net.equations()
+        assert back.expressions() == net.expressions()
+        assert back.constants == net.constants
+        rng = np.random.default_rng(seed)
+        data = {name: rng.uniform(-1, 1, 17) for name in net.input_names}
+        constants = {c: rng.uniform(-2, 2) for c in net.constants}
+        before = net.evaluate(data, functions=table, constants=constants)
+        after = back.evaluate(data, functions=table, constants=constants)
+    assert before.outputs.keys() == after.outputs.keys()
+    for name in before.outputs:
+        np.testing.assert_array_equal(before.outputs[name], after.outputs[name])
+    assert before.disagreement == after.disagreement
+
+
+@SETTINGS
+@given(valid_networks())
+def test_copy_is_equal_and_independent(built):
+    net, _ = built
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fn.UnusedInputWarning)
+        copy = net.copy(name="other")
+        assert copy.name == "other"
+        assert copy.equations() == net.equations()
+        copy.input("extra_input")
+        assert "extra_input" not in net.input_names
+
+
+# ------------------------------------------------------ invalid builder calls
+
+NAMES = st.one_of(
+    st.sampled_from(["x0", "x1", "f0", "z0", "m", "a b", "", "a#1", "f^-1", "(", "x0,", "F"]),
+    st.text(string.ascii_letters + " #,()[]^-_", max_size=4),
+    st.integers(), st.none(), st.floats(allow_nan=True),
+)
+ANYTHING = st.one_of(
+    NAMES, st.booleans(), st.lists(st.integers(), max_size=2),
+    st.just(sympy.Symbol("x0")), st.just(sympy.Symbol("q") + 1), st.just(object()),
+)
+
+
+#: How many positional arguments each builder method takes (min, max): the
+#: calls are wrong in their values, not in their Python signature.
+SIGNATURES = {
+    "input": (1, 1), "inputs": (0, 3), "function": (1, 1), "functions": (2, 2),
+    "neuron": (1, 4), "unit": (1, 3), "output": (1, 3), "connect": (2, 2),
+    "expression": (1, 1), "kind": (1, 1), "validate": (0, 0), "equations": (0, 0),
+    "evaluate": (0, 1), "inverse": (0, 0),
+}
+
+
+@st.composite
+def builder_calls(draw):
+    """A list of (method, args, kwargs) with arguments that are often wrong."""
+    calls = []
+    argument = st.one_of(NAMES, st.just("@unit"), st.just("@foreign"), st.just("@function"),
+                         ANYTHING)
+    for _ in range(draw(st.integers(1, 12))):
+        method = draw(st.sampled_from(sorted(SIGNATURES)))
+        low, high = SIGNATURES[method]
+        args = draw(st.lists(argument, min_size=low, max_size=high))
+        kwargs = {}
+        if method == "function" and draw(st.booleans()):
+            kwargs["arity"] = draw(st.one_of(st.integers(-1, 3), ANYTHING))
+        if method == "function" and draw(st.booleans()):
+            kwargs["known"] = draw(st.one_of(st.just(True), st.sampled_from([c for _, c in CONCRETE]),
+                                             ANYTHING))
+        if method == "neuron" and draw(st.booleans()):
+            kwargs["weights"] = draw(st.one_of(st.lists(ANYTHING, max_size=3), ANYTHING))
+        if method == "neuron" and draw(st.booleans()):
+            kwargs["name"] = draw(NAMES)
+        calls.append((method, args, kwargs))
+    return calls
+
+
+def _resolve(arg, net, foreign, made):
+    if arg == "@unit":
+        return made["units"][-1] if made["units"] else "x0"
+    if arg == "@foreign":
+        return foreign
+    if arg == "@function":
+        return made["functions"][-1] if made["functions"] else fn.SUM
+    return arg
+
+
+@SETTINGS
+@given(builder_calls())
+def test_invalid_builder_calls_raise_only_funcnet_errors(calls):
+    net = fn.Network("n")
+    other = fn.Network("other")
+    foreign = other.input("y")
+    made = {"units": [net.input("x0")], "functions": [net.function("f0")]}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fn.UnusedInputWarning)
+        for method, args, kwargs in calls:
+            args = [_resolve(a, net, foreign, made) for a in args]
+            try:
+                if method == "neuron":
+                    result = net.neuron(args[0], *args[1:], **kwargs)
+                elif method == "inverse":
+                    result = made["functions"][-1].inverse
+                elif method == "evaluate":
+                    result = net.evaluate({"x0": np.arange(3.0)}, *args[:1])
+                else:
+                    result = getattr(net, method)(*args, **kwargs)
+            except fn.FuncNetError:
+                continue
+            for item in result if isinstance(result, list) else [result]:
+                if isinstance(item, fn.Unit):
+                    made["units"].append(item)
+                elif isinstance(item, fn.NeuralFunction):
+                    made["functions"].append(item)
+    # Whatever was accepted still makes a network that round-trips.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fn.UnusedInputWarning)
+        assert fn.Network.from_json(net.to_json()) == net
+
+
+# ------------------------------------------------------------ garbage JSON
+
+JSON_VALUES = st.recursive(
+    st.one_of(st.none(), st.booleans(), st.integers(), st.floats(), st.text(max_size=5)),
+    lambda children: st.one_of(st.lists(children, max_size=3),
+                               st.dictionaries(st.text(max_size=6), children, max_size=3)),
+    max_leaves=8,
+)
+
+
+def loads_or_funcnet_error(text):
+    """Read ``text`` as a network; return the network or None on a FuncNetError."""
+    try:
+        return fn.Network.from_json(text)
+    except fn.FuncNetError:
+        return None
+
+
+@SETTINGS
+@given(st.one_of(st.text(max_size=60), st.binary(max_size=60), JSON_VALUES.map(json.dumps)))
+def test_garbage_json_raises_only_funcnet_errors(text):
+    loads_or_funcnet_error(text)
+
+
+_BASE = json.loads(fn.models.separable(1, 1).to_json())
+
+
+def _paths(value, prefix=()):
+    """Every (path) into a nested JSON value."""
+    yield prefix
+    if isinstance(value, dict):
+        for key, item in value.items():
+            yield from _paths(item, prefix + (key,))
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            yield from _paths(item, prefix + (index,))
+
+
+_BASE_PATHS = [p for p in _paths(_BASE) if p]
+
+
+@st.composite
+def mutated_network_json(draw):
+    data = json.loads(json.dumps(_BASE))
+    for _ in range(draw(st.integers(1, 3))):
+        path = draw(st.sampled_from(_BASE_PATHS))
+        parent = data
+        try:
+            for key in path[:-1]:
+                parent = parent[key]
+            action = draw(st.sampled_from(["replace", "delete"]))
+            if action == "delete" and isinstance(parent, dict):
+                parent.pop(path[-1], None)
+            elif action == "delete" and isinstance(parent, list) and path[-1] < len(parent):
+                del parent[path[-1]]
+            else:
+                parent[path[-1]] = draw(JSON_VALUES)
+        except (KeyError, IndexError, TypeError):
+            continue  # an earlier mutation removed this path
+    text = json.dumps(data)
+    if draw(st.booleans()):
+        text = text[: draw(st.integers(0, len(text)))]
+    return text
+
+
+@SETTINGS
+@given(mutated_network_json())
+def test_edited_or_truncated_network_json_raises_only_funcnet_errors(text):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fn.UnusedInputWarning)
+        net = loads_or_funcnet_error(text)
+        if net is not None:  # an edit that still describes a network must round-trip
+            assert fn.Network.from_json(net.to_json()) == net
+
+
+# ------------------------------------------------------------- point files
+
+CSV_ALPHABET = "0123456789.-+eE,; \t\n#xyzna\"'\r"
+
+
+@SETTINGS
+@given(
+    st.one_of(st.text(alphabet=CSV_ALPHABET, max_size=80), st.binary(max_size=80)),
+    st.sampled_from([".csv", ".txt", ".xyz", ".npy"]),
+)
+def test_garbage_point_files_give_points_or_funcnet_errors(tmp_path_factory, content, extension):
+    path = tmp_path_factory.mktemp("p") / f"points{extension}"
+    path.write_bytes(content.encode("utf-8") if isinstance(content, str) else content)
+    try:
+        points = read_points(path)
+    except (fn.FileFormatError, fn.DataError) as err:
+        assert "\n" not in str(err)
+        return
+    assert points.ndim == 2 and points.shape[0] >= 1 and points.shape[1] >= 1
+    assert points.dtype == np.float64 and np.isfinite(points).all()
+
+
+FINITE = st.floats(allow_nan=False, allow_infinity=False, width=64)
+
+
+@SETTINGS
+@given(
+    st.integers(1, 8).flatmap(lambda d: st.lists(st.lists(FINITE, min_size=d, max_size=d),
+                                                  min_size=1, max_size=10)),
+    st.sampled_from([",", ";", " ", "\t", " , "]),
+    st.sampled_from([".csv", ".txt", ".xyz", ".npy"]),
+    st.booleans(),
+)
+def test_finite_points_round_trip_exactly(tmp_path_factory, rows, separator, extension, header):
+    points = np.array(rows, dtype=np.float64)
+    path = tmp_path_factory.mktemp("p") / f"points{extension}"
+    if extension == ".npy":
+        np.save(path, points)
+    else:
+        if extension == ".xyz":
+            separator = " "
+            lines = [str(len(points)), "a title"] if header else []
+        else:
+            lines = [separator.join(f"c{i}" for i in range(points.shape[1]))] if header else []
+        lines += [separator.join(repr(float(v)) for v in row) for row in points]
+        path.write_text("\n".join(lines) + "\n")
+    np.testing.assert_array_equal(read_points(path), points)
+    assert read_points(path).shape == points.shape
