@@ -50,7 +50,7 @@ import numbers
 import numpy as np
 
 from .._validation import check_choice
-from ..errors import DataError, FitError, ParameterError
+from ..errors import DataError, FitError, ParameterError, SingularSystemError
 from .fitted import FittedNetwork, error_summary
 from .linear_form import CONSTANTS, LinearForm
 from .lp import solve_lp
@@ -62,6 +62,8 @@ __all__ = ["fit", "FormSystem", "METHODS"]
 
 #: The solvers, by ``method=`` name.
 METHODS = ("lstsq", "minimax", "l1")
+#: Largest design matrix (entries) the general solver takes over when the tensor solver refuses.
+TENSOR_FALLBACK_LIMIT = 50_000_000
 
 
 class FormSystem:
@@ -151,9 +153,19 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
         form.attach_bases(bases, data)
     if penalty is None:
         _check_coverage(form, data, grid, tensor)
+    solution = None
     if fast:
-        solution = _solve_tensor(form, tensor, data, weights, grid)
-    else:
+        try:
+            solution = _solve_tensor(form, tensor, data, weights, grid)
+        except SingularSystemError:
+            # the structured solver works on the normal equations; a system too ill-conditioned
+            # for them may still be solved by QR when it fits in memory.
+            if _n_samples(data, grid) * form.n_columns > TENSOR_FALLBACK_LIMIT:
+                raise
+            if grid:
+                data, weights = _expand_grid(data, weights, tensor, spec)
+                grid = False
+    if solution is None:
         solution = _solve_general(form, data, method, penalty, weights, max_condition)
     diagnostics = _diagnostics(form, solution, method, data)
     fitted = FittedNetwork(form, solution.coefficients, diagnostics, vector)
@@ -190,6 +202,11 @@ def _solve_tensor(form, tensor, data, weights, grid):
     n_free = form.n_columns
     return Solution(coef, int(sol.rank), float(sol.condition), n_free, 0, f"tensor-{sol.method}",
                     np.asarray(sol.rss, dtype=float), int(sol.n_data))
+
+
+def _n_samples(data, grid):
+    sizes = [len(v) for v in data.values()]
+    return int(np.prod(sorted(sizes)[:2])) if grid else sizes[0]
 
 
 def _check_not_homogeneous(form, system):

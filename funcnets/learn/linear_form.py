@@ -680,15 +680,32 @@ class _Context:
             return self._data(expr.name)
         if expr in self.cache:
             return self.cache[expr]
+        value = self._arithmetic(expr)
+        self.cache[expr] = value
+        return value
+
+    def _arithmetic(self, expr):
+        """Products, sums and powers of data and given functions, without compiling."""
+        if isinstance(expr, AppliedUndef) and expr.func.__name__ in self.form.spec.given:
+            return self._given(expr)
+        if isinstance(expr, (sympy.Mul, sympy.Add)):
+            parts = [self.value(a) for a in expr.args]
+            out = parts[0]
+            for part in parts[1:]:
+                out = out * part if isinstance(expr, sympy.Mul) else out + part
+            return out
+        if isinstance(expr, sympy.Pow):
+            return self.value(expr.base) ** self.value(expr.exp)
+        return self._compiled(expr)
+
+    def _compiled(self, expr):
         apps = sorted((a for a in expr.atoms(AppliedUndef) if a.func.__name__ in self.form.spec.given), key=str)
         dummies = [sympy.Dummy() for _ in apps]
         body = expr.xreplace(dict(zip(apps, dummies)))
         symbols = sorted(body.free_symbols - set(dummies), key=lambda s: s.name)
         func = self.form._lambdify(tuple(symbols) + tuple(dummies), body)
         args = [self._data(s.name) for s in symbols] + [self._given(a) for a in apps]
-        value = func(*args)
-        self.cache[expr] = value
-        return value
+        return func(*args)
 
     def vector(self, expr):
         value = self.value(expr)

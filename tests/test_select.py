@@ -1,0 +1,84 @@
+"""Tests of fn.select: tables over a grid, test errors, k-fold CV, MDL, heat map."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+import pytest
+
+import funcnets as fn
+from funcnets.bases import BSpline, Polynomial
+from funcnets.errors import ParameterError
+from funcnets.learn import fit, select
+
+
+def _separable_data(n, seed):
+    rng = np.random.default_rng(seed)
+    x, y = rng.random((2, n))
+    return {"x": x, "y": y, "z": (1 + x**2) * (2 - y + y**3)}
+
+
+def _separable(degree):
+    return fn.models.separable(degree, degree)
+
+
+def test_select_tabulates_train_and_test_errors_and_picks_the_exact_model():
+    train, test = _separable_data(120, 0), _separable_data(200, 1)
+    sel = select(_separable, train, {"degree": [1, 2, 3, 4]}, bases=lambda degree: Polynomial(degree),
+                 test=test, progress=False)
+    assert [row["degree"] for row in sel.table] == [1, 2, 3, 4]
+    assert sel.criterion == "test_rmse" and sel.best == {"degree": 3}
+    assert sel.table[2]["test_rmse"] < 1e-12 and sel.table[1]["test_rmse"] > 1e-3
+    # an independent check of one table entry
+    fitted = fit(_separable(2), train, bases=Polynomial(2))
+    residual = fitted.predict(x=test["x"], y=test["y"]) - test["z"]
+    assert sel.table[1]["test_max"] == pytest.approx(np.abs(residual).max(), rel=1e-12)
+    assert sel.best_fitted.training_errors["z"]["max"] < 1e-12
+
+
+def test_cross_validation_and_mdl_columns():
+    train = _separable_data(90, 2)
+    rng = np.random.default_rng(3)
+    train["z"] = train["z"] + 1e-3 * rng.standard_normal(90)
+    sel = select(_separable, train, {"degree": [1, 3, 5]}, bases=lambda degree: Polynomial(degree),
+                 cv=3, criterion="mdl", progress=False)
+    assert sel.best == {"degree": 3}
+    for row in sel.table:
+        n, p = 90, row["n_free"]
+        rss = 90 * row["train_rmse"] ** 2
+        assert row["mdl"] == pytest.approx(0.5 * n * np.log(rss / n) + 0.5 * p * np.log(n), rel=1e-9)
+    assert sel.table[1]["cv_rmse"] < sel.table[0]["cv_rmse"]
+
+
+def test_two_parameter_grid_over_network_structure_and_heat_map():
+    rng = np.random.default_rng(4)
+    s, t = rng.random((2, 400))
+    data = {"s": s, "t": t, "P": np.sin(2 * s) * t**2}
+    sel = select(lambda M, N: fn.models.tensor_product_surface(M - 1, N - 1), data,
+                 {"M": [4, 5], "N": [4, 6]}, bases=lambda M, N: {"f": BSpline(M), "f*": BSpline(N)},
+                 progress=False)
+    values, axes = sel.values("train_rmse")
+    assert values.shape == (2, 2) and axes == [[4, 5], [4, 6]]
+    assert values[1, 1] < values[0, 0]
+    figure = sel.plot()
+    assert figure.axes and "M" in str(sel) and "*" in sel.to_text()
+
+
+def test_candidates_that_cannot_be_fitted_are_recorded():
+    x = np.linspace(0, 1, 12)
+    data = {"x_1": x, "x_2": np.random.default_rng(6).random(12), "z": x}
+    sel = select(fn.models.additive(2), data, {"n": [3, 30]},
+                 bases=lambda n: {"f_1": BSpline(n, degree=1), "f_2": Polynomial(1, constant=False)},
+                 progress=False)
+    assert sel.table[1]["error"].startswith("BasisError")
+    assert sel.best == {"n": 3}
+
+
+def test_grid_parameters_must_be_used_and_criteria_need_their_data():
+    data = _separable_data(20, 5)
+    with pytest.raises(ParameterError, match="neither 'model' nor 'bases'"):
+        select(_separable(1), data, {"degree": [1]}, bases=Polynomial(1), progress=False)
+    with pytest.raises(ParameterError, match="needs test data"):
+        select(_separable, data, {"degree": [1]}, bases=lambda degree: Polynomial(degree),
+               criterion="test_rmse", progress=False)
