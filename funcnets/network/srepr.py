@@ -66,11 +66,11 @@ def parse_srepr(text):
     try:
         tree = ast.parse(text, mode="eval")
     except (SyntaxError, RecursionError, MemoryError) as err:
-        raise ValueError(f"not a sympy expression ({type(err).__name__})") from err
+        raise ValueError(f"it cannot be parsed: {type(err).__name__}") from err
     try:
         result = _eval(tree.body)
     except (TypeError, AttributeError, RecursionError) as err:
-        raise ValueError(f"not a valid sympy expression ({err})") from err
+        raise ValueError(f"sympy refused it: {err}") from err
     if not isinstance(result, sympy.Basic):
         raise ValueError("the text does not describe a sympy expression")
     return result
