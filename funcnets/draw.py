@@ -106,6 +106,7 @@ def _layout(net):
                 ypos[node] = -(i - (len(nodes) - 1) / 2)
     height = max(len(c) for c in columns.values())
     # spread every column over the full height so columns of few nodes centre nicely
+    gap = max(2.2, 0.1 * height)  # tall columns get more room, so arrows stay readable
     pos = {}
     for col, nodes in columns.items():
         k = len(nodes)
@@ -113,7 +114,7 @@ def _layout(net):
         step = min(step, 1.6) if k > 1 else 0.0
         for node in nodes:
             i = -ypos[node] + (k - 1) / 2
-            pos[node] = (col * 2.2, -(i - (k - 1) / 2) * max(step, 1.0))
+            pos[node] = (col * gap, -(i - (k - 1) / 2) * max(step, 1.0))
     return pos, height, last
 
 
@@ -163,7 +164,8 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
     pos, height, last = _layout(net)
     fontsize = 11 if height <= 30 else 9
     if ax is None:
-        width = max(5.0, 2.0 * (last + 1) + 1.5)
+        gap = max(2.2, 0.1 * height)
+        width = max(5.0, 0.9 * gap * (last + 1) + 1.5)
         fig, ax = plt.subplots(figsize=(width, max(3.0, 0.55 * height + 1.2)))
     else:
         fig = ax.figure
