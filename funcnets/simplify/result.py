@@ -164,11 +164,11 @@ class Simplification:
 
     # ------------------------------------------------------------- printing
     def __str__(self):
-        return _derivation(self, latex=False)
+        return _derivation(self, _Text())
 
     def to_latex(self):
         """The derivation as a LaTeX fragment (one paragraph per step, displayed equations)."""
-        return _derivation(self, latex=True)
+        return _derivation(self, _Latex())
 
     def __repr__(self):
         steps = ", ".join(step.theorem for step in self.steps) or "nothing applied"
@@ -187,70 +187,89 @@ def _copy(net):
     return None if net is None else net.copy()
 
 
-def _lambda_text(name, lam, latex):
-    head = sympy.Function(name)(*lam.variables)
-    if latex:
-        return f"{sympy.latex(head)} = {sympy.latex(lam.expr)}"
-    return f"{sympy.sstr(head)} = {sympy.sstr(lam.expr)}"
+class _Text:
+    """Plain-text pieces of a derivation."""
+
+    def title(self, text):
+        return text
+
+    def heading(self, text):
+        return text
+
+    def text(self, text):
+        return text
+
+    def item(self, text):
+        return f"  - {text}"
+
+    def math(self, lhs, rhs=None):
+        return f"  {sympy.sstr(lhs)}" + ("" if rhs is None else f" = {sympy.sstr(rhs)}")
 
 
-def _rel_text(rel, latex):
-    if latex:
-        return sympy.latex(rel)
+class _Latex:
+    """LaTeX pieces of a derivation: escaped text, displayed equations."""
+
+    def title(self, text):
+        return f"\\paragraph{{{_escape(text)}}}"
+
+    def heading(self, text):
+        return f"\\subparagraph{{{_escape(text)}}}"
+
+    def text(self, text):
+        return _escape(text)
+
+    def item(self, text):
+        return f"-- {_escape(text)}"
+
+    def math(self, lhs, rhs=None):
+        body = sympy.latex(lhs) + ("" if rhs is None else f" = {sympy.latex(rhs)}")
+        return f"\\[ {body} \\]"
+
+
+def _relation(fmt, rel):
     if isinstance(rel, sympy.Eq):
-        return f"{sympy.sstr(rel.lhs)} = {sympy.sstr(rel.rhs)}"
-    return sympy.sstr(rel)
+        return fmt.math(rel.lhs, rel.rhs)
+    return fmt.math(rel)
 
 
-def _derivation(result, latex):
-    lines = []
-    esc = _escape if latex else str
-    eq = (lambda body: f"\\[ {body} \\]") if latex else (lambda body: body)
-    title = f"Simplification of the network '{result.original.name}'"
-    lines.append(f"\\paragraph{{{esc(title)}}}" if latex else title)
+def _step_lines(fmt, step, number):
+    kind = "simplification" if step.step == 3 else "uniqueness"
+    lines = ["", fmt.heading(f"Step {step.step}.{number} ({kind}): {step.theorem} at '{step.site}'")]
+    lines += [fmt.text("Equation:"), _relation(fmt, step.equation)]
+    if step.solution:
+        lines.append(fmt.text("General solution:"))
+        for name, lam in step.solution.items():
+            lines.append(fmt.math(sympy.Function(name)(*lam.variables), lam.expr))
+    if step.result is not None:
+        lines += [fmt.text("Result:"), fmt.math(sympy.Symbol(step.site), step.result.doit())]
+    if step.conditions:
+        lines.append(fmt.text("Conditions:"))
+        lines += [fmt.item(c) for c in step.conditions]
+    if step.note:
+        lines.append(fmt.text(step.note))
+    lines.append(fmt.text(f"Reference: {step.reference}"))
+    return lines
+
+
+def _derivation(result, fmt):
+    lines = [fmt.title(f"Simplification of the network '{result.original.name}'")]
     counts = {3: 0, 4: 0}
     for step in result.steps:
         counts[step.step] += 1
-        kind = "simplification" if step.step == 3 else "uniqueness"
-        head = f"Step {step.step}.{counts[step.step]} ({kind}): {step.theorem} at '{step.site}'"
-        lines += ["", f"\\subparagraph{{{esc(head)}}}" if latex else head]
-        lines.append(("Equation: " if not latex else "Equation:") + ("" if latex else _rel_text(step.equation, False)))
-        if latex:
-            lines.append(eq(_rel_text(step.equation, True)))
-        if step.solution:
-            lines.append("General solution:")
-            for name, lam in step.solution.items():
-                lines.append(eq(_lambda_text(name, lam, latex)) if latex else "  " + _lambda_text(name, lam, False))
-        if step.result is not None:
-            expr = step.result.doit()
-            body = (f"{sympy.latex(sympy.Symbol(step.site))} = {sympy.latex(expr)}" if latex
-                    else f"{step.site} = {sympy.sstr(expr)}")
-            lines.append("Result:" if latex else f"Result: {body}")
-            if latex:
-                lines.append(eq(body))
-        if step.conditions:
-            lines.append("Conditions:")
-            lines += [("  - " if not latex else "-- ") + esc(c) for c in step.conditions]
-        if step.note:
-            lines.append(esc(step.note))
-        lines.append(f"Reference: {esc(step.reference)}")
-    lines += ["", "Uniqueness constraints:" if not latex else "\\subparagraph{Uniqueness constraints}"]
-    if not result.constraints:
-        lines.append("  none" if not latex else "None.")
-    for rel in result.constraints:
-        lines.append(eq(_rel_text(rel, True)) if latex else "  " + _rel_text(rel, False))
+        lines += _step_lines(fmt, step, counts[step.step])
+    lines += ["", fmt.heading("Uniqueness constraints:")]
+    lines += [_relation(fmt, rel) for rel in result.constraints] or [fmt.text("  none")]
     if result.gauge:
-        parts = [f"{s} = {v}" if v is not None else f"{s} chosen from the data" for s, v in result.gauge.items()]
-        lines.append(esc("Gauge: " + ", ".join(parts) + "."))
+        parts = [f"{s} = {v}" if v is not None else f"{s} chosen from the data"
+                 for s, v in result.gauge.items()]
+        lines.append(fmt.text("Gauge: " + ", ".join(parts) + "."))
     if result.unsolved:
-        lines += ["", "Unsolved equations:" if not latex else "\\subparagraph{Unsolved equations}"]
-        lines += [eq(_rel_text(e, True)) if latex else "  " + _rel_text(e, False) for e in result.unsolved]
+        lines += ["", fmt.heading("Unsolved equations:")]
+        lines += [_relation(fmt, eq) for eq in result.unsolved]
     if not result.applied:
-        lines += ["", esc(result.message)]
-    lines += ["", esc(f"Simplified network '{result.network.name}':") if result.simplified
-              else esc(f"Network '{result.network.name}' (unchanged):")]
-    for out, expr in result.expressions.items():
-        body = (f"{sympy.latex(sympy.Symbol(out))} = {sympy.latex(expr)}" if latex
-                else f"  {out} = {sympy.sstr(expr)}")
-        lines.append(eq(body) if latex else body)
+        lines += ["", fmt.text(result.message)]
+    head = "Simplified network" if result.simplified else "Network"
+    tail = ":" if result.simplified else " (unchanged):"
+    lines += ["", fmt.heading(f"{head} '{result.network.name}'{tail}")]
+    lines += [fmt.math(sympy.Symbol(out), expr) for out, expr in result.expressions.items()]
     return "\n".join(lines)

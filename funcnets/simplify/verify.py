@@ -30,6 +30,7 @@ import numpy as np
 import sympy
 from sympy.core.function import AppliedUndef
 
+from .._validation import check_int
 from ..errors import VerificationError
 from .rebuild import substitute
 
@@ -127,33 +128,33 @@ def _applied_names(exprs):
 
 
 def _random_functions(result, rng):
-    """Random callables for every function used by the new network or the solutions."""
+    """Random callables for every function used by the new network or the solutions.
+
+    A function gets a random invertible function (and its inverse) when a
+    step declares it "monotone" or when its inverse is used anywhere.
+    """
     solutions = result.solutions
     names = _applied_names([lam.expr for lam in solutions.values()])
-    for fn_ in result.network.neural_functions.values():
-        if not fn_.is_concrete:
-            names.add(fn_.name)
-    for fn_ in result.original.neural_functions.values():
-        if not fn_.is_concrete and fn_.name not in solutions:
-            names.add(fn_.name)
+    names |= {f.name for f in result.network.neural_functions.values() if not f.is_concrete}
+    names |= {f.name for f in result.original.neural_functions.values()
+              if not f.is_concrete and f.name not in solutions}
+    names |= {n.function.name for n in result.network.neurons.values()
+              if not (n.function.is_operator or n.function.is_concrete)}
+    invertible = {n[:-3] for n in names if n.endswith("^-1")}
+    invertible |= {n for step in result.steps for n, kind in step.admissible.items() if kind == "monotone"}
+    concrete = {f.name for net in (result.network, result.original)
+                for f in net.neural_functions.values() if f.is_concrete}
     table = {}
-    for name in sorted(names):
-        if name.endswith("^-1"):
-            continue
+    for name in sorted(n for n in names if not n.endswith("^-1") and n not in concrete):
         arity = _arity(result, name)
-        if arity == 1:
-            forward, inverse = _monotone(rng) if f"{name}^-1" in names or _inverted(result, name) else (_smooth(rng), None)
-            table[name] = forward
-            if inverse is not None:
-                table[f"{name}^-1"] = inverse
+        if name in invertible:
+            table[name], table[f"{name}^-1"] = _monotone(rng)
+        elif arity == 1:
+            table[name] = _smooth(rng)
         else:
             coeffs = rng.uniform(-1, 1, arity + 1)
             table[name] = lambda *a, c=coeffs: c[0] + sum(ci * np.sin(ai) for ci, ai in zip(c[1:], a))
     return table
-
-
-def _inverted(result, name):
-    return any(getattr(n.function, "name", "") == f"{name}^-1" for n in result.network.neurons.values())
 
 
 def _arity(result, name):
@@ -167,7 +168,7 @@ def _lambdify(lam, table, constants):
     """A numpy callable for ``lam`` whose applied functions call ``table``."""
     expr = lam.expr.subs({sympy.Symbol(k): v for k, v in constants.items()})
     namespace, renames = {}, {}
-    for k, f in enumerate(sorted(expr.atoms(AppliedUndef), key=str)):
+    for f in sorted(expr.atoms(AppliedUndef), key=str):
         name = f.func.__name__
         if name not in renames:
             safe = f"_fn{len(renames)}"
@@ -179,23 +180,18 @@ def _lambdify(lam, table, constants):
     return lambda *a: np.broadcast_to(compiled(*a), np.broadcast(*a).shape) * 1.0
 
 
-def verify(result, n_points=64, seed=0, tolerance=1e-8):
-    """Check ``result`` symbolically and numerically; return a :class:`VerificationReport`.
-
-    Raises
-    ------
-    VerificationError
-        When a symbolic identity fails or the networks disagree numerically
-        by more than ``tolerance`` (relative to the size of the outputs).
-    """
-    report = VerificationReport(n_points=n_points)
-    _symbolic(result, report)
-    rng = np.random.default_rng(seed)
-    table = _random_functions(result, rng)
-    free = set()
+def _random_constants(result, rng):
+    """Random values in [0.5, 1.5] for the constants of both networks and of the solutions."""
+    names = set(result.network.constants) | set(result.original.constants)
     for lam in result.solutions.values():
-        free |= {s.name for s in lam.expr.free_symbols} - {v.name for v in lam.variables}
-    constants = {c: rng.uniform(0.5, 1.5) for c in set(result.network.constants) | set(result.original.constants) | free}
+        names |= {s.name for s in lam.expr.free_symbols} - {v.name for v in lam.variables}
+    return {name: rng.uniform(0.5, 1.5) for name in sorted(names)}
+
+
+def _numeric(result, report, n_points, rng):
+    """Evaluate both networks on random admissible functions; record the errors in ``report``."""
+    table = _random_functions(result, rng)
+    constants = _random_constants(result, rng)
     data = {name: rng.uniform(0.5, 1.5, n_points) for name in result.original.input_names}
     new = result.network.evaluate(data, functions=table, constants=constants)
     old_table = dict(table)
@@ -208,6 +204,31 @@ def verify(result, n_points=64, seed=0, tolerance=1e-8):
         float(np.max(np.abs(np.asarray(new.outputs[o]) - np.asarray(old.outputs[o])), initial=0.0))
         for o in result.original.output_names
     ) / scale
+
+
+def verify(result, n_points=64, seed=0, tolerance=1e-8):
+    """Check ``result`` symbolically and numerically; return a :class:`VerificationReport`.
+
+    Parameters
+    ----------
+    result : Simplification
+    n_points : int, default 64
+        Random points of the numeric check.
+    seed : int, default 0
+        Seed of the random functions, constants and points (reproducible).
+    tolerance : float, default 1e-8
+        Largest accepted error, relative to 1 + the size of the outputs.
+
+    Raises
+    ------
+    VerificationError
+        When a symbolic identity fails or the networks disagree numerically
+        by more than ``tolerance``.
+    """
+    n_points = check_int(n_points, "n_points", "verify", minimum=1)
+    report = VerificationReport(n_points=n_points)
+    _symbolic(result, report)
+    _numeric(result, report, n_points, np.random.default_rng(seed))
     failed = [label for label, ok in report.symbolic if not ok]
     if failed or report.max_error > tolerance or report.max_disagreement > tolerance:
         raise VerificationError(
