@@ -37,7 +37,6 @@ Examples
 from dataclasses import dataclass, field
 from typing import Any
 
-import sympy
 
 __all__ = ["Theorem", "Match", "Step"]
 
@@ -199,10 +198,3 @@ def docstring_section(doc, title):
             body.append(line)
     return "\n".join(body).strip()
 
-
-def symbols_in(relations):
-    """The free symbols of a sequence of sympy relations, sorted by name."""
-    found = set()
-    for rel in relations:
-        found |= sympy.sympify(rel).free_symbols
-    return sorted(found, key=lambda s: s.name)
