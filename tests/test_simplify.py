@@ -194,3 +194,37 @@ def test_an_unsolvable_intermediate_unit_blocks_rewriting_with_a_reason():
     result = simplify(net)
     assert not result.simplified and result.network is net
     assert any("coincident intermediate units ['m']" in text for text in result.rejected)
+
+
+def _random_fig1(rng):
+    """Fig. 1 typed in by someone else: random names, sizes, term/factor/link order, upstream neurons."""
+    pool = [f"{a}{b}" for a in "abcdeghkmnuvw" for b in "xyz"]
+    names = list(rng.permutation(pool))
+    m, n = (int(k) for k in rng.integers(0, 4, 2))
+    net = fn.Network("random fig1")
+    s_in, t_in = net.inputs(names.pop(), names.pop())
+    s = net.neuron(net.function(names.pop(), known=True), s_in) if rng.random() < 0.5 else s_in
+    f = net.functions(names.pop(), m + 1, known=True)
+    g = net.functions(names.pop(), n + 1, known=True)
+    alpha, beta = net.functions(names.pop(), n + 1), net.functions(names.pop(), m + 1)
+
+    def product(a, b):
+        return net.neuron(fn.PRODUCT, *((a, b) if rng.random() < 0.5 else (b, a)))
+
+    left = [product(net.neuron(alpha[j], s), net.neuron(g[j], t_in)) for j in rng.permutation(n + 1)]
+    right = [product(net.neuron(beta[i], t_in), net.neuron(f[i], s)) for i in rng.permutation(m + 1)]
+    links = [net.neuron(fn.SUM, *left), net.neuron(fn.SUM, *right)]
+    net.output(names.pop(), *(links if rng.random() < 0.5 else links[::-1]))
+    return net, m, n
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_tensor_product_matches_on_structure_not_names(seed):
+    net, m, n = _random_fig1(np.random.default_rng(seed))
+    result = simplify(net)
+    assert [s.theorem for s in result.steps] == ["tensor_product", "separable_uniqueness"]
+    assert len(result.network.constants) == (m + 1) * (n + 1)
+    assert result.network.input_names == net.input_names
+    assert result.network.output_names == net.output_names
+    assert not any(f.is_unknown for f in result.network.neural_functions.values())
+    result.verify(n_points=16)
