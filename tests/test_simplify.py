@@ -228,3 +228,11 @@ def test_tensor_product_matches_on_structure_not_names(seed):
     assert result.network.output_names == net.output_names
     assert not any(f.is_unknown for f in result.network.neural_functions.values())
     result.verify(n_points=16)
+
+
+def test_theorems_parameter_is_checked():
+    with pytest.raises(fn.ParameterError, match="'theorems' parameter of simplify must be a sequence"):
+        simplify(fn.models.associative(), theorems=["associativity"])
+    with pytest.raises(fn.ParameterError, match="'max_steps' parameter of simplify must be an int >= 0"):
+        simplify(fn.models.associative(), max_steps=-1)
+    assert not simplify(fn.models.associative(), max_steps=0).simplified

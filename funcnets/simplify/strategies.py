@@ -34,7 +34,7 @@ from collections import OrderedDict
 import sympy
 
 from .._validation import check_int
-from ..errors import FuncNetError, SimplificationError
+from ..errors import FuncNetError, ParameterError, SimplificationError
 from .matching import memoized
 from .result import Simplification
 
@@ -100,7 +100,7 @@ def simplify(net, theorems=None, max_steps=20):
             f"Got {type(net).__name__} instead."
         )
     max_steps = check_int(max_steps, "max_steps", "simplify", minimum=0)
-    theorems = REGISTRY if theorems is None else tuple(theorems)
+    theorems = REGISTRY if theorems is None else _check_theorems(theorems)
     key = None
     if theorems is REGISTRY:
         key = (net.to_json(indent=None), max_steps)
@@ -114,6 +114,19 @@ def simplify(net, theorems=None, max_steps=20):
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
     return result
+
+
+def _check_theorems(theorems):
+    from .base import Theorem
+
+    theorems = tuple(theorems) if not isinstance(theorems, (str, Theorem)) else (theorems,)
+    bad = [t for t in theorems if not isinstance(t, Theorem)]
+    if bad:
+        raise ParameterError(
+            f"The 'theorems' parameter of simplify must be a sequence of Theorem instances "
+            f"(e.g. funcnets.simplify.REGISTRY[:3]). Got {bad[0]!r} instead."
+        )
+    return theorems
 
 
 def _run(net, theorems, max_steps):
