@@ -185,7 +185,8 @@ class BSpline(Basis):
 
     def _design(self, x):
         self._check_range(x)
-        return scipy.interpolate.BSpline.design_matrix(x, self.knots, self.degree)
+        # extrapolate=True only skips scipy's own range test (done above, vectorized).
+        return scipy.interpolate.BSpline.design_matrix(x, self.knots, self.degree, extrapolate=True)
 
     def _derivative(self, x, order):
         self._check_range(x)

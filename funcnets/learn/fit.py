@@ -73,6 +73,7 @@ class FormSystem:
         self.form, self.data = form, data
         self.n_rows = form.n_rows(data)
         self.n_columns = form.n_columns
+        self.n_rhs = form.n_rhs(data)
         self.name = form.spec.name
         self.labels = column_labels(form)
 
@@ -179,7 +180,7 @@ def _solve_general(form, data, method, penalty, weights, max_condition):
     C, d = form.constraint_system(data)
     row_weights = None if weights is None else np.tile(weights, len(form.outputs))
     if not len(C):
-        _check_not_homogeneous(form, system)
+        _check_not_homogeneous(form, data)
     if method != "lstsq":
         A, b = system.full()
         return solve_lp(A, b, C if len(C) else None, d, row_weights, method, form.spec.name)
@@ -209,10 +210,9 @@ def _n_samples(data, grid):
     return int(np.prod(sorted(sizes)[:2])) if grid else sizes[0]
 
 
-def _check_not_homogeneous(form, system):
-    for _, _, b in system.chunks():
-        if np.any(b != 0):
-            return
+def _check_not_homogeneous(form, data):
+    if not form.rhs_is_zero(data):
+        return
     raise FitError(
         f"Every equation of '{form.spec.name}' reads (linear combination of unknowns) = 0 and no "
         "constraint fixes the scale, so the zero solution fits trivially. Add uniqueness "
@@ -357,6 +357,8 @@ def _training_errors(fitted, form, data, grid, tensor):
         S, T = np.meshgrid(data[s], data[t], indexing="ij")
         pred = fitted.predict(**{s: S.ravel(), t: T.ravel()})
         return {out: error_summary(data[out].reshape(pred.shape) - pred)}
+    if all(o.explicit for o in form.outputs):
+        return _residual_errors(form, data, fitted._coef)
     try:
         return fitted.errors(data)
     except (FitError, DataError):
@@ -368,3 +370,19 @@ def _training_errors(fitted, form, data, grid, tensor):
             A, b = form._assemble_output(output, data, n)
             errors[output.name] = {**error_summary(b - A @ fitted._coef), "residual": True}
         return errors
+
+
+def _residual_errors(form, data, coef):
+    """Prediction errors of explicit outputs from one pass over the residual ``b - A a``."""
+    n = len(data[form.spec.inputs[0]])
+    stats = {o.name: [0.0, 0.0, 0.0, 0] for o in form.outputs}
+    for rows, A, b in form.chunks(data):
+        name = form.outputs[rows.start // n].name
+        r = np.abs(b - A @ coef)
+        acc = stats[name]
+        acc[0] += float(np.sum(r**2))
+        acc[1] += float(np.sum(r))
+        acc[2] = max(acc[2], float(np.max(r, initial=0.0)))
+        acc[3] += r.size
+    return {name: {"rmse": float(np.sqrt(sq / max(k, 1))), "mae": ab / max(k, 1), "max": mx}
+            for name, (sq, ab, mx, k) in stats.items()}

@@ -370,21 +370,44 @@ class LinearForm:
     def n_rows(self, data):
         return _n_samples(data, self.spec) * len(self.outputs)
 
-    def chunks(self, data, chunk_rows=CHUNK_ROWS):
-        """Yield ``(rows, A, b)`` for row chunks of the residual system (rows: slice of all rows)."""
+    def chunks(self, data, chunk_rows=CHUNK_ROWS, reuse=True):
+        """Yield ``(rows, A, b)`` for row chunks of the residual system (rows: slice of all rows).
+
+        With ``reuse`` (the default) dense chunks share one buffer: use each
+        chunk before asking for the next.
+        """
         n = _n_samples(data, self.spec)
+        buffer = np.empty((min(n, chunk_rows), self.n_columns)) if reuse and not self._is_sparse() else None
         offset = 0
-        for k, output in enumerate(self.outputs):
+        for output in self.outputs:
             for lo in range(0, n, chunk_rows):
                 hi = min(n, lo + chunk_rows)
                 part = {name: value[lo:hi] for name, value in data.items()}
-                A, b = self._assemble_output(output, part, hi - lo)
+                out = None if buffer is None else buffer[: hi - lo]
+                A, b = self._assemble_output(output, part, hi - lo, out)
                 yield slice(offset + lo, offset + hi), A, b
             offset += n
 
+    def n_rhs(self, data):
+        """Number of right-hand-side columns (d of a vector-valued output, else 1)."""
+        shapes = [np.shape(data[o.name]) for o in self.outputs if o.explicit]
+        return shapes[0][1] if shapes and len(shapes[0]) == 2 else 1
+
+    def rhs_is_zero(self, data):
+        """True when every right-hand side vanishes (a homogeneous system)."""
+        n = _n_samples(data, self.spec)
+        return not any(np.any(self._rhs(o, _Context(self, data, n), data)) for o in self.outputs)
+
+    def _rhs(self, output, ctx, data):
+        offset = ctx.vector(output.inner.offset)[:, None]
+        if output.outer is not None:
+            return -offset
+        observed = np.asarray(data[output.name], dtype=float)
+        return (observed if observed.ndim == 2 else observed[:, None]) - offset
+
     def assemble(self, data):
         """The full residual system ``(A, b)``; A is sparse when every block is a B-spline."""
-        parts = [(A, b) for _, A, b in self.chunks(data, chunk_rows=1 << 62)]
+        parts = [(A, b) for _, A, b in self.chunks(data, chunk_rows=1 << 62, reuse=False)]
         mats = [A for A, _ in parts]
         A = sp.vstack(mats, format="csr") if sp.issparse(mats[0]) else np.vstack(mats)
         return A, np.vstack([b for _, b in parts])
@@ -395,23 +418,22 @@ class LinearForm:
         ctx = _Context(self, data, n)
         return self._matrix(output.inner.terms, ctx, n), ctx.vector(output.inner.offset)
 
-    def _assemble_output(self, output, data, n):
+    def _assemble_output(self, output, data, n, out=None):
         ctx = _Context(self, data, n)
-        A = self._matrix(output.residual_terms(), ctx, n)
-        offset = ctx.vector(output.inner.offset)[:, None]
-        if output.outer is None:
-            observed = np.asarray(data[output.name], dtype=float)
-            b = (observed if observed.ndim == 2 else observed[:, None]) - offset
-        else:
-            b = -offset
-        return A, b
+        return self._matrix(output.residual_terms(), ctx, n, out), self._rhs(output, ctx, data)
 
-    def _matrix(self, terms, ctx, n):
-        sparse = bool(self.functions) and not self.spec.constants and all(
+    def _is_sparse(self):
+        return bool(self.functions) and not self.spec.constants and all(
             getattr(self.bases[name], "family", None) == "bspline" for name in self.functions)
-        if sparse:
+
+    def _matrix(self, terms, ctx, n, out=None):
+        if self._is_sparse():
             return self._sparse_matrix(terms, ctx, n)
-        A = np.zeros((n, self.n_columns))
+        if out is None:
+            A = np.zeros((n, self.n_columns))
+        else:
+            A = out
+            A.fill(0.0)
         for term in terms:
             fac = ctx.value(term.factor)
             if term.block == CONSTANTS:
@@ -419,8 +441,12 @@ class LinearForm:
                 continue
             block = self.block(term.block)
             phi = block.basis.design_matrix(ctx.vector(term.argument))
-            phi = phi.toarray() if sp.issparse(phi) else phi
-            if np.ndim(fac) == 0:
+            if sp.issparse(phi):
+                coo = phi.tocoo()
+                vals = coo.data if np.ndim(fac) == 0 and fac == 1.0 else coo.data * (
+                    fac if np.ndim(fac) == 0 else fac[coo.row])
+                A[coo.row, block.start + coo.col] += vals
+            elif np.ndim(fac) == 0:
                 A[:, block.columns] += phi if fac == 1.0 else fac * phi
             else:
                 A[:, block.columns] += fac[:, None] * phi

@@ -129,6 +129,7 @@ class MatrixSystem:
         b = np.asarray(b, dtype=float)
         self.b = b[:, None] if b.ndim == 1 else b
         self.n_rows, self.n_columns = self.A.shape
+        self.n_rhs = self.b.shape[1]
         self.labels = list(labels) if labels is not None else [f"a[{j}]" for j in range(self.n_columns)]
         self.name = name
         self.chunk_rows = chunk_rows
@@ -239,7 +240,8 @@ def solve_lstsq(system, C=None, d=None, weights=None, penalty=None, penalty_matr
         correction = _project(Z, _gradient(system, coef, weights))
         coef = coef + _expand(np.zeros_like(a_p), Z, sla.cho_solve(factor, correction))
         name = "cholesky+refined"
-    return _finish(system, coef, weights, rank, condition, n_free, n_constraints, name)
+    return _finish(system, coef, weights, rank, condition, n_free, n_constraints, name,
+                   _normal_rss(G, h, bb, coef))
 
 
 # -- paths ---------------------------------------------------------------------------
@@ -261,7 +263,9 @@ def _qr(system, a_p, Z, n_constraints, weights, max_condition):
     y = np.empty((n_free, r.shape[1]))
     y[piv] = sla.solve_triangular(R, Q.T @ r)
     coef = _expand(a_p, Z, y)
-    return _finish(system, coef, weights, rank, condition, n_free, n_constraints, "qr")
+    residual = r - M @ y
+    return _finish(system, coef, weights, rank, condition, n_free, n_constraints, "qr",
+                   np.einsum("ij,ij->j", residual, residual))
 
 
 def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition):
@@ -280,7 +284,7 @@ def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition
         _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0])
     coef = _expand(a_p, Z, y)
     sol = _finish(system, coef, weights, rank, condition, Gr.shape[0], n_constraints,
-                  "penalized-cholesky")
+                  "penalized-cholesky", _normal_rss(G, h, bb, coef))
     sol.penalty, sol.edf = lam, float(edf)
     n = system.n_rows
     sol.gcv = score if score is not None else float(n * sol.rss.sum() / max(n - edf, 1e-300) ** 2)
@@ -289,6 +293,8 @@ def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition
 
 # -- helpers -------------------------------------------------------------------------
 def _n_rhs(system):
+    if getattr(system, "n_rhs", None):
+        return system.n_rhs
     for _, _, b in system.chunks():
         return b.shape[1]
     raise FitError(f"The system '{getattr(system, 'name', 'system')}' has no equations (no data rows).")
@@ -330,7 +336,15 @@ def _gradient(system, coef, weights):
     return g
 
 
-def _finish(system, coef, weights, rank, condition, n_free, n_constraints, method):
+def _normal_rss(G, h, bb, coef):
+    """RSS from the normal equations, or None where cancellation makes it unreliable."""
+    rss = bb - 2 * np.einsum("ij,ij->j", coef, h) + np.einsum("ij,ij->j", coef, G @ coef)
+    return rss if np.all(rss > 1e-6 * np.maximum(bb, np.finfo(float).tiny)) else None
+
+
+def _finish(system, coef, weights, rank, condition, n_free, n_constraints, method, rss=None):
+    if rss is not None:
+        return Solution(coef, rank, condition, n_free, n_constraints, method, rss, system.n_rows)
     rss = np.zeros(coef.shape[1])
     for rows, A, b in system.chunks():
         r = b - A @ coef
