@@ -133,7 +133,7 @@ def z_errors(fitted_z, true_z):
 
     >>> import numpy as np
     >>> e = np.full((16, 16), 0.01)
-    >>> [round(v, 6) for v in z_errors(e, 0 * e)]      # rms column = 0.01 / 16
+    >>> [round(float(v), 6) for v in z_errors(e, 0 * e)]      # rms column = 0.01 / 16
     [0.01, 0.000625]
     """
     e = np.asarray(fitted_z) - np.asarray(true_z).reshape(

@@ -14,12 +14,9 @@ within 5 % of the smallest (:mod:`funcnets.surface.select`): the paper picks
 "the" minimum, but where a size already represents the surface (Surface II:
 every cubic size does) the remaining differences are noise.
 
-Examples
---------
->>> from funcnets.surface.reproduce import reproduce
->>> result = reproduce(seed=0)
->>> {name: result.best[name] for name in ("I", "II", "IV")}
-{'I': (6, 6), 'II': (4, 4), 'IV': (7, 7)}
+The command ``funcnets reproduce iglesias2004`` prints the result; the
+tests (tests/test_reproduce.py) check it against the published tables; and
+``python examples/reproduce_iglesias2004.py`` writes docs/reproduction.md.
 """
 
 from dataclasses import dataclass
