@@ -11,7 +11,8 @@ Ctrl-C or a ``kill -9``, leaves either the previous file or the new one, never
 a truncated mix; on an exception the temporary file is removed.
 
 >>> import os, tempfile
->>> folder = tempfile.mkdtemp()
+>>> tmp = tempfile.TemporaryDirectory()
+>>> folder = tmp.name
 >>> path = os.path.join(folder, "net.json")
 >>> atomic_write(path, '{"name": "demo"}')
 >>> open(path, encoding="utf-8").read()
@@ -41,6 +42,7 @@ naming the file and the line:
 ... except FileFormatError as err:
 ...     print(str(err).replace(folder + os.sep, ""))
 points.csv, line 4: 'abc' is not a number. Fix or remove the line.
+>>> tmp.cleanup()
 """
 
 import contextlib
@@ -81,17 +83,19 @@ def atomic_write(path, data):
     ParameterError
         If ``data`` is neither text nor bytes.
     OSError
-        If the directory does not exist or is not writable; the target is
-        then untouched.
+        If the directory does not exist or is not writable (the error names
+        ``path``); the target is then untouched.
 
     Examples
     --------
     >>> import os, tempfile
-    >>> path = os.path.join(tempfile.mkdtemp(), "table.txt")
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> path = os.path.join(tmp.name, "table.txt")
     >>> atomic_write(path, "x y\\n1 2\\n")
     >>> atomic_write(path, b"\\x00\\x01")
     >>> open(path, "rb").read()
     b'\\x00\\x01'
+    >>> tmp.cleanup()
     """
     if isinstance(data, str):
         data = data.encode("utf-8")
@@ -125,18 +129,23 @@ def atomic_open(path, mode="w", encoding="utf-8"):
     Examples
     --------
     >>> import os, tempfile, numpy as np
-    >>> path = os.path.join(tempfile.mkdtemp(), "points.npy")
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> path = os.path.join(tmp.name, "points.npy")
     >>> with atomic_open(path, "wb") as handle:
     ...     np.save(handle, np.zeros((2, 3)))
     >>> np.load(path).shape
     (2, 3)
+    >>> tmp.cleanup()
     """
     check_choice(mode, "mode", "atomic_open", ("w", "wt", "wb"))
     target = os.path.realpath(os.fspath(path))
     directory = os.path.dirname(target)
-    fd, temporary = tempfile.mkstemp(
-        prefix="." + os.path.basename(target) + ".", suffix=".tmp", dir=directory
-    )
+    try:
+        fd, temporary = tempfile.mkstemp(
+            prefix="." + os.path.basename(target) + ".", suffix=".tmp", dir=directory
+        )
+    except OSError as err:  # name the file the caller asked for, not the temporary one
+        raise type(err)(err.errno, err.strerror, os.fspath(path)) from None
     try:
         _set_mode(fd, target)
         if mode == "wb":
@@ -231,11 +240,13 @@ def read_points(path, dim=None):
     Examples
     --------
     >>> import os, tempfile
-    >>> path = os.path.join(tempfile.mkdtemp(), "cloud.xyz")
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> path = os.path.join(tmp.name, "cloud.xyz")
     >>> atomic_write(path, "2\\nscanned part\\n0 0 1\\n1 0.5 2\\n")
     >>> read_points(path, dim=3)
     array([[0. , 0. , 1. ],
            [1. , 0.5, 2. ]])
+    >>> tmp.cleanup()
     """
     name = os.fspath(path)
     extension = os.path.splitext(name)[1].lower()

@@ -73,10 +73,25 @@ class TestAtomicWrite:
         assert link.is_symlink()
         assert real.read_text() == "new"
 
-    def test_missing_directory_raises_oserror_and_creates_nothing(self, tmp_path):
-        with pytest.raises(FileNotFoundError):
-            atomic_write(tmp_path / "missing" / "a.txt", "x")
+    def test_missing_directory_raises_oserror_naming_the_target(self, tmp_path):
+        target = tmp_path / "missing" / "a.txt"
+        with pytest.raises(FileNotFoundError) as info:
+            atomic_write(target, "x")
+        assert info.value.filename == str(target)
+        assert str(target) in str(info.value) and ".tmp" not in str(info.value)
         assert os.listdir(tmp_path) == []
+
+    @pytest.mark.skipif(os.geteuid() == 0 if hasattr(os, "geteuid") else True,
+                        reason="root may write into read-only folders")
+    def test_read_only_directory_raises_permission_error(self, tmp_path):
+        folder = tmp_path / "ro"
+        folder.mkdir()
+        os.chmod(folder, 0o500)
+        try:
+            with pytest.raises(PermissionError, match="a.txt"):
+                atomic_write(folder / "a.txt", "x")
+        finally:
+            os.chmod(folder, 0o700)
 
     @pytest.mark.parametrize("data", [None, 3, ["a"], {"a": 1}])
     def test_rejects_data_that_is_neither_text_nor_bytes(self, tmp_path, data):
