@@ -90,7 +90,7 @@ def _layout(net):
             def bary(n):
                 ps = [ypos[p] for p in g.predecessors(n) if p in ypos]
                 return sum(ps) / len(ps) if ps else 0.0
-            nodes.sort(key=bary)
+            nodes.sort(key=lambda n: -bary(n))  # highest barycentre first = top
         for i, node in enumerate(nodes):
             ypos[node] = -(i - (len(nodes) - 1) / 2)
     # one backward sweep so that early columns follow what they feed
@@ -137,8 +137,17 @@ def _draw_node(ax, net, node, xy, fontsize):
         ax.text(x + 0.25, y, label(node), ha="left", va="center", fontsize=fontsize + 2)
 
 
-def _shrink(kind):
-    return {"input": 9, "neuron": 13, "unit": 3, "output": 3}[kind]
+def _clearance(kind):
+    """How far (in data units) an arrow stops short of a node of this kind."""
+    return {"input": 0.28, "neuron": _RADIUS + 0.02, "unit": 0.1, "output": 0.1}[kind]
+
+
+def _trimmed(p, q, start, end):
+    """The segment p -> q shortened by ``start`` at p and ``end`` at q."""
+    (x0, y0), (x1, y1) = p, q
+    length = max(((x1 - x0) ** 2 + (y1 - y0) ** 2) ** 0.5, 1e-9)
+    ux, uy = (x1 - x0) / length, (y1 - y0) / length
+    return (x0 + ux * start, y0 + uy * start), (x1 - ux * end, y1 - uy * end)
 
 
 def draw(network, path=None, *, ax=None, title=None, dpi=150):
@@ -177,11 +186,12 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
                 weights[(a, name)] = str(w)
     for u, v in g.edges:
         (x0, y0), (x1, y1) = pos[u], pos[v]
+        tail, head = _trimmed(pos[u], pos[v], _clearance(g.nodes[u]["kind"]), _clearance(g.nodes[v]["kind"]))
         ax.annotate(
-            "", xy=(x1, y1), xytext=(x0, y0),
+            "", xy=head, xytext=tail,
             arrowprops=dict(arrowstyle="-|>", lw=0.8, color="black", mutation_scale=9,
-                            shrinkA=_shrink(g.nodes[u]["kind"]), shrinkB=_shrink(g.nodes[v]["kind"])),
-            zorder=1,
+                            shrinkA=0, shrinkB=0),
+            zorder=5,
         )
         if (u, v) in weights:
             ax.text(x0 + 0.3 * (x1 - x0), y0 + 0.3 * (y1 - y0) + 0.06, label(weights[(u, v)]),
