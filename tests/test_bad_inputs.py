@@ -26,7 +26,7 @@ class Case:
     id: str
     factory: object  # callable(tmp_path) that feeds the bad input
     expected: type  # the exact FuncNetError subclass, or a FuncNetWarning subclass
-    fragment: str  # must appear in the message
+    fragment: object  # a str, or a tuple of str, that must appear in the message
     xfail: str = None  # reason, where funcnets does not pass yet
 
 
@@ -501,6 +501,538 @@ def _(tmp_path):
     read_points(tmp_path / "p.npy")
 
 
+# -------------------------------------------------------------- fn.fit data
+
+
+def henon_network():
+    """x = f(a) + g(b), f and g unknown (the Henon map of the learn tests)."""
+    net = fn.Network("henon")
+    a, b = net.inputs("a", "b")
+    f, g = net.function("f"), net.function("g")
+    net.output("x", net.neuron(fn.SUM, net.neuron(f, a), net.neuron(g, b)))
+    return net
+
+
+def henon_data(n=50, seed=0):
+    a, b = np.random.default_rng(seed).uniform(-1, 1, (2, n))
+    return {"a": a, "b": b, "x": a**2 + b}
+
+
+def fit_henon(data=None, bases=None, constraints=("g(0)",), **kwargs):
+    from funcnets.bases import Polynomial
+
+    data = henon_data() if data is None else data
+    bases = Polynomial(2) if bases is None else bases
+    return fn.fit(henon_network(), data, bases=bases,
+                  constraints=list(constraints) if constraints else None, **kwargs)
+
+
+def with_entry(name, value, data=None):
+    data = henon_data() if data is None else data
+    data[name] = value
+    return data
+
+
+@case("fit: NaN in an input", fn.DataError,
+      "The data entry 'a' has 1 non-finite value(s) (shape (50,)). Remove or impute them.")
+def _(tmp_path):
+    data = henon_data()
+    data["a"][3] = np.nan
+    fit_henon(data)
+
+
+@case("fit: infinity in the output", fn.DataError, "The data entry 'x' has 1 non-finite value(s)")
+def _(tmp_path):
+    data = henon_data()
+    data["x"][0] = np.inf
+    fit_henon(data)
+
+
+@case("fit: inputs of different lengths", fn.DataError,
+      "must be 1-D arrays of one length (outputs may be (n, d)). Got shapes "
+      "{'a': (50,), 'b': (49,), 'x': (50,)}")
+def _(tmp_path):
+    data = henon_data()
+    fit_henon(with_entry("b", data["b"][:-1], data))
+
+
+@case("fit: a 2-D input", fn.DataError, "Got shapes {'a': (10, 5), 'b': (50,), 'x': (50,)}")
+def _(tmp_path):
+    data = henon_data()
+    fit_henon(with_entry("a", data["a"].reshape(10, 5), data))
+
+
+@case("fit: a missing input", fn.DataError,
+      "must hold the inputs ['a', 'b'] and outputs ['x']. Missing: ['b'].")
+def _(tmp_path):
+    data = henon_data()
+    del data["b"]
+    fit_henon(data)
+
+
+@case("fit: no samples", fn.DataError, "The data for 'henon' have no samples.")
+def _(tmp_path):
+    fit_henon({"a": [], "b": [], "x": []})
+
+
+@case("fit: non-numeric data", fn.DataError, "'a'",
+      xfail="data['a'] = ['x'] * 50 raises numpy's raw ValueError \"could not convert string to "
+            "float: 'x'\"; it should be a DataError naming the entry 'a' (as evaluate() does: "
+            "\"data['a'] is not numeric\")")
+def _(tmp_path):
+    fit_henon(with_entry("a", ["x"] * 50))
+
+
+@case("fit: ragged data", fn.DataError, "'a'",
+      xfail="data['a'] = [[1], [2, 3]] raises numpy's raw ValueError \"setting an array element "
+            "with a sequence...\"; it should be a DataError naming the entry 'a'")
+def _(tmp_path):
+    fit_henon(with_entry("a", [[1.0], [2.0, 3.0]]))
+
+
+@case("fit: fewer points than coefficients (least squares)", fn.DataError, "coefficients",
+      xfail="4 samples for Polynomial(5) f and g (11 free coefficients) raise a raw "
+            "ValueError \"expected square matrix\" from the solver; it should be a DataError "
+            "such as \"4 samples cannot determine the 11 coefficients of f, g\"")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    fit_henon(henon_data(4), bases=Polynomial(5))
+
+
+@case("fit: fewer points than coefficients (minimax)", fn.DataError, "coefficients",
+      xfail="with method='minimax', 4 samples for 11 free coefficients are accepted and one "
+            "of infinitely many exact fits is returned silently; it should be refused like "
+            "least squares (DataError naming the counts)")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    fit_henon(henon_data(4), bases=Polynomial(5), method="minimax")
+
+
+@case("fit: fewer points than coefficients (tensor product)", fn.DataError, "coefficients",
+      xfail="10 scattered points for the 5 x 5 = 25 P_i_j of tensor_product_surface(4, 4) "
+            "raise a raw ValueError \"expected square matrix\" (the tensor fast path); it "
+            "should be a DataError like fit_surface's \"10 points cannot determine 5 x 5 = 25 "
+            "control points\"")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+
+    s, t = np.random.default_rng(0).uniform(0, 1, (2, 10))
+    fn.fit(fn.models.tensor_product_surface(4, 4), {"s": s, "t": t, "P": s * t}, bases=BSpline(5))
+
+
+@case("fit: knot spans with no data", fn.BasisError,
+      ("BSpline(n_basis=30, degree=3, knots='uniform') has no data in the knot spans [",
+       "so the coefficients of basis functions 14, 15, 16, 17, 18, 19 are not determined",
+       "Add data points in the unsupported knot intervals, remove or move knots, reduce the "
+       "spline degree, or shrink the fitting domain."))
+def _(tmp_path):
+    from funcnets.bases import BSpline
+
+    rng = np.random.default_rng(0)
+    a = np.concatenate([rng.uniform(-1, -0.2, 100), rng.uniform(0.5, 1, 100)])
+    b = rng.uniform(-1, 1, 200)
+    fit_henon({"a": a, "b": b, "x": a**2 + b}, bases=BSpline(30))
+
+
+@case("fit: gauge freedom makes the system singular", fn.SingularSystemError,
+      ("The least-squares system of 'henon' is singular or too ill-conditioned to trust: "
+       "condition number ", "The data do not determine the coefficients of f, g",
+       "Fix the gauge with constraints"))
+def _(tmp_path):
+    fit_henon(henon_data(100), constraints=None)
+
+
+@case("fit: collinear inputs", fn.SingularSystemError, "condition number ")
+def _(tmp_path):
+    data = henon_data(100)
+    fit_henon(with_entry("b", data["a"].copy(), data))
+
+
+@case("fit: ill-conditioned polynomial", fn.SingularSystemError,
+      ("condition number ", "(numerical rank "))
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    data = henon_data(100)
+    fit_henon(with_entry("a", 1e6 + data["a"] * 1e-6, data), bases=Polynomial(6))
+
+
+@case("fit: a constant input", fn.DataError,
+      "cannot learn its domain from training values that are all equal to 0.3. Give the basis "
+      "a domain=(a, b) or use varied data.")
+def _(tmp_path):
+    data = henon_data()
+    fit_henon(with_entry("a", np.full(50, 0.3), data))
+
+
+@case("fit: homogeneous system without constraints", fn.FitError, "the zero solution fits trivially")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+    from funcnets.learn import ModelSpec
+
+    x, y = np.random.default_rng(0).random((2, 30))
+    f = sympy.Function("f")
+    spec = ModelSpec.from_expressions(
+        {"u": sympy.Function("f^-1")(f(sympy.Symbol("x")) + f(sympy.Symbol("y")))}, inputs=["x", "y"])
+    fn.fit(spec, {"x": x, "y": y, "u": np.hypot(x, y)}, bases=Polynomial(3))
+
+
+@case("fit: unknown method", fn.ParameterError,
+      "The 'method' parameter of fit must be one of 'lstsq', 'minimax', 'l1'. Got 'lsq' instead.")
+def _(tmp_path):
+    fit_henon(method="lsq")
+
+
+@case("fit: negative penalty", fn.ParameterError,
+      "The 'penalty' parameter of fit must be None, a float >= 0 or 'gcv'. Got -1 instead.")
+def _(tmp_path):
+    fit_henon(penalty=-1)
+
+
+@case("fit: a basis missing", fn.ParameterError,
+      "must give a basis for every learned function and given family of 'henon' (f, g). Missing: g.")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    fit_henon(bases={"f": Polynomial(2)})
+
+
+@case("fit: weights of the wrong shape", fn.ParameterError,
+      "The 'weights' parameter of fit must be a nonnegative finite array of shape (50,). "
+      "Got shape (3,) instead.")
+def _(tmp_path):
+    fit_henon(weights=np.ones(3))
+
+
+@case("fit: constraint on a function the network lacks", fn.FitError, "'h'",
+      xfail="constraints=['h(0)'] (no function h in the network) says \"The constraint h(0) "
+            "still has the free symbols [] after the gauge values.\", which does not say what "
+            "is wrong; it should say that 'h' is not a function of 'henon' (f, g)")
+def _(tmp_path):
+    fit_henon(constraints=["h(0)"])
+
+
+@case("fit: constraint that does not parse", fn.ParameterError, "'g(0'",
+      xfail="constraints=['g(0'] raises sympy's raw SympifyError (a multi-line message with a "
+            "TokenError), not a FuncNetError; it should be a ParameterError quoting 'g(0'")
+def _(tmp_path):
+    fit_henon(constraints=["g(0"])
+
+
+# ------------------------------------------- fitted models and the estimator
+
+
+@case("estimator: predict before fit", fn.NotFittedError,
+      "This FunctionalNetworkRegressor is not fitted yet; call fit(X, y) first.")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    fn.FunctionalNetworkRegressor(henon_network(), bases=Polynomial(2)).predict(np.ones((3, 2)))
+
+
+@case("estimator: predict with another number of columns", fn.DataError,
+      "X has 3 columns; the estimator was fitted with 2.")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    data = henon_data()
+    model = fn.FunctionalNetworkRegressor(henon_network(), bases=Polynomial(2), constraints=["g(0)"])
+    model.fit(np.column_stack([data["a"], data["b"]]), data["x"])
+    model.predict(np.ones((3, 3)))
+
+
+@case("basis: design matrix before its knots are known", fn.NotFittedError,
+      "has no knots yet. Pass domain=(a, b) or call .fitted(x) with the training values first.")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+
+    BSpline(5).design_matrix(np.linspace(0, 1, 4))
+
+
+@case("basis: degree out of range", fn.ParameterError,
+      "The 'degree' parameter of Polynomial must be an int >= 0. Got -1 instead.")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    Polynomial(-1)
+
+
+@case("basis: too few B-splines for the degree", fn.ParameterError,
+      "The 'n_basis' parameter of BSpline must be an int >= 4. Got 2 instead.")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+
+    BSpline(2, degree=3)
+
+
+@case("predict: a missing input", fn.DataError, "predict of 'henon' needs the inputs ['a', 'b']. Missing: ['b'].")
+def _(tmp_path):
+    fit_henon().predict(a=[1.0, 2.0])
+
+
+@case("predict: NaN", fn.DataError, "non-finite value(s)")
+def _(tmp_path):
+    fit_henon().predict(a=[np.nan, 0.5], b=[0.1, 0.2])
+
+
+@case("predict: non-numeric input", fn.DataError, "'a'",
+      xfail="predict(a=['q', 2], b=[1, 1]) raises numpy's raw ValueError \"could not convert "
+            "string to float: 'q'\"; it should be a DataError naming the input 'a'")
+def _(tmp_path):
+    fit_henon().predict(a=["q", 2], b=[1, 1])
+
+
+@case("invert: a learned function that is not monotone", fn.NotMonotoneError,
+      ("The learned function 'f' is not monotone on [", "so its inverse f^-1, which the model "
+       "needs, is not defined there"))
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    x, y, w = np.random.default_rng(6).uniform(-1.0, 1.0, (3, 200))
+    fitted = fn.fit(fn.models.associative(), {"x": x, "y": y, "w": w, "u": np.sqrt(x**2 + y**2 + w**2)},
+                    bases=Polynomial(3), constraints={"x_0": 0.8})
+    fitted.predict(x=x, y=y, w=w)
+
+
+@case("fitted JSON: truncated", fn.FileFormatError, "A FittedNetwork file must be JSON")
+def _(tmp_path):
+    text = fit_henon().to_json()
+    fn.FittedNetwork.from_json(text[: len(text) // 2])
+
+
+@case("fitted JSON: another kind of file", fn.FileFormatError,
+      "This JSON is not a fitted network (its 'format' is None, expected 'funcnets.FittedNetwork')")
+def _(tmp_path):
+    fn.FittedNetwork.from_json("[]")
+
+
+# ------------------------------------------------------------------ surfaces
+
+
+def grid_points(n_s=12, n_t=10):
+    s, t = np.meshgrid(np.linspace(0, 1, n_s), np.linspace(0, 1, n_t), indexing="ij")
+    return np.stack([s, t, np.sin(s + t)], axis=-1)
+
+
+def fit_surface(*args, **kwargs):
+    from funcnets.surface import fit_surface
+
+    return fit_surface(*args, **kwargs)
+
+
+def surface_text():
+    return fit_surface(grid_points(), size=(5, 5)).to_json()
+
+
+def edited_surface(edit):
+    from funcnets.surface import BSplineSurface
+
+    data = json.loads(surface_text())
+    edit(data)
+    return BSplineSurface.from_json(json.dumps(data))
+
+
+@case("surface: parameters outside [0, 1]", fn.DataError,
+      "60 of the 's' parameters lie outside [0, 1]. Rescale them")
+def _(tmp_path):
+    points = grid_points().reshape(-1, 3)
+    fit_surface(points, params=(points[:, 0] * 2, points[:, 1]), size=5)
+
+
+@case("surface: negative parameters", fn.DataError, "of the 's' parameters lie outside [0, 1]")
+def _(tmp_path):
+    points = grid_points().reshape(-1, 3)
+    fit_surface(points, params=(points[:, 0] - 0.5, points[:, 1]), size=5)
+
+
+@case("surface: parameters of the wrong length", fn.DataError, "params must have lengths (120, 120)")
+def _(tmp_path):
+    points = grid_points().reshape(-1, 3)
+    fit_surface(points, params=(points[:10, 0], points[:, 1]), size=5)
+
+
+@case("surface: negative degree", fn.ParameterError,
+      "The 'degree' parameter of fit_surface must be an int >= 0. Got -1 instead.")
+def _(tmp_path):
+    fit_surface(grid_points(), size=5, degree=-1)
+
+
+@case("surface: fractional degree", fn.ParameterError,
+      "The 'degree' parameter of fit_surface must be an int >= 0. Got 2.5 instead.")
+def _(tmp_path):
+    fit_surface(grid_points(), size=5, degree=2.5)
+
+
+@case("surface: degree too high for the size", fn.ParameterError,
+      "must give at least degree + 1 = 8 control points in each direction. Got M = 5 instead.")
+def _(tmp_path):
+    fit_surface(grid_points(), size=5, degree=7)
+
+
+@case("surface: size 0", fn.ParameterError,
+      "The 'size' parameter of fit_surface must be an int >= 1. Got 0 instead.")
+def _(tmp_path):
+    fit_surface(grid_points(), size=0)
+
+
+@case("surface: size of three numbers", fn.ParameterError,
+      "The 'size' parameter of fit_surface must be an int or a pair (M, N). Got (5, 5, 5) instead.")
+def _(tmp_path):
+    fit_surface(grid_points(), size=(5, 5, 5))
+
+
+@case("surface: no size", fn.ParameterError, "use funcnets.surface.select_surface to choose it")
+def _(tmp_path):
+    fit_surface(grid_points())
+
+
+@case("surface: more control points than grid lines", fn.DataError,
+      "A 12 x 10 grid cannot determine 50 x 5 control points")
+def _(tmp_path):
+    fit_surface(grid_points(), size=(50, 5))
+
+
+@case("surface: fewer points than control points", fn.DataError,
+      "20 points cannot determine 5 x 5 = 25 control points. Use fewer control points or more data.")
+def _(tmp_path):
+    fit_surface(grid_points().reshape(-1, 3)[:20], size=(5, 5))
+
+
+@case("surface: points of the wrong shape", fn.DataError, "Got shape (5, 5, 5, 3).")
+def _(tmp_path):
+    fit_surface(np.zeros((5, 5, 5, 3)), size=4)
+
+
+@case("surface: non-finite points", fn.DataError, "points contain 1 non-finite values.")
+def _(tmp_path):
+    points = grid_points()
+    points[3, 4, 2] = np.nan
+    fit_surface(points, size=4)
+
+
+@case("surface: unknown knot rule", fn.ParameterError,
+      "The 'knots' parameter of fit_surface must be 'uniform', 'averaging'")
+def _(tmp_path):
+    fit_surface(grid_points(), size=5, knots="magic")
+
+
+@case("surface: knot spans with no data", fn.BasisError,
+      ("has no data in the knot spans [0.4, 0.6), [0.6, 0.8), [0.8, 1) of the domain [0, 1]",
+       "Add data points in the unsupported knot intervals"))
+def _(tmp_path):
+    points = grid_points().reshape(-1, 3)
+    half = points[points[:, 0] < 0.4]
+    fit_surface(half, params=(half[:, 0], half[:, 1]), size=(8, 4))
+
+
+@case("surface: a file name instead of points", fn.DataError, "read_points",
+      xfail="fit_surface('points.csv', size=5) raises numpy's raw ValueError \"could not "
+            "convert string to float: 'points.csv'\"; it should be a DataError saying points "
+            "must be an array and pointing to funcnets.files.read_points")
+def _(tmp_path):
+    fit_surface("points.csv", size=5)
+
+
+@case("surface: ragged points", fn.DataError, "points must be",
+      xfail="fit_surface([[1, 2, 3], [1, 2]], size=5) raises numpy's raw ValueError "
+            "\"setting an array element with a sequence\"; it should be a DataError")
+def _(tmp_path):
+    fit_surface([[1.0, 2.0, 3.0], [1.0, 2.0]], size=5)
+
+
+@case("surface: collinear points cannot be parameterized on a plane", fn.DataError, "collinear",
+      xfail="100 points on the line x = y = z are fitted without complaint (params='plane' "
+            "spreads rounding noise of the second principal direction over [0, 1], and a "
+            "4 x 4 surface interpolates the line with max error 6e-14): a meaningless surface; "
+            "plane_parameters should refuse points whose second singular value is ~0")
+def _(tmp_path):
+    fit_surface(np.column_stack([np.linspace(0, 1, 100)] * 3), size=4)
+
+
+@case("surface: evaluation outside [0, 1]", fn.DataError,
+      "1 of the 1 's' parameters lie outside [0, 1] (or are not finite)")
+def _(tmp_path):
+    fit_surface(grid_points(), size=(5, 5))(np.array([1.5]), np.array([0.5]))
+
+
+@case("surface JSON: truncated", fn.FileFormatError,
+      "The B-spline surface JSON is malformed or truncated")
+def _(tmp_path):
+    from funcnets.surface import BSplineSurface
+
+    text = surface_text()
+    BSplineSurface.from_json(text[: len(text) // 2])
+
+
+@case("surface JSON: truncated file", fn.FileFormatError, "malformed or truncated")
+def _(tmp_path):
+    from funcnets.surface import BSplineSurface
+
+    atomic_write(tmp_path / "surface.json", surface_text()[:-3])
+    BSplineSurface.from_json(tmp_path / "surface.json")
+
+
+@case("surface JSON: a network file", fn.FileFormatError,
+      'Not a funcnets B-spline surface: expected a JSON object with "format"')
+def _(tmp_path):
+    from funcnets.surface import BSplineSurface
+
+    BSplineSurface.from_json(fn.models.associative().to_json())
+
+
+@case("surface JSON: degree edited", fn.FileFormatError,
+      "A degree-9 B-spline needs at least 10 control points in the s-direction. Got 5 instead.")
+def _(tmp_path):
+    edited_surface(lambda d: d.update(degree=[9, 9]))
+
+
+@case("surface JSON: negative degree", fn.FileFormatError,
+      "The 'degree' parameter of BSplineSurface must be an int >= 0. Got -1 instead.")
+def _(tmp_path):
+    edited_surface(lambda d: d.update(degree=[-1, 3]))
+
+
+@case("surface JSON: a knot removed", fn.FileFormatError,
+      "The knot vector of the s-direction must have 9 entries")
+def _(tmp_path):
+    edited_surface(lambda d: d["knots"][0].pop())
+
+
+@case("surface JSON: knots reversed", fn.FileFormatError,
+      "The knot vector of the s-direction must be finite and nondecreasing.")
+def _(tmp_path):
+    edited_surface(lambda d: d["knots"][0].reverse())
+
+
+@case("surface JSON: a null control point", fn.FileFormatError, "control_points must be finite.")
+def _(tmp_path):
+    edited_surface(lambda d: d["control_points"][0][0].__setitem__(0, None))
+
+
+@case("surface JSON: a field removed", fn.FileFormatError,
+      "The B-spline surface file lacks the fields ['knots'].")
+def _(tmp_path):
+    edited_surface(lambda d: d.pop("knots"))
+
+
+@case("surface JSON: metadata of the wrong type", fn.FileFormatError, "'metadata'",
+      xfail="\"metadata\": 5 gives \"The B-spline surface file is inconsistent: 'int' object is "
+            "not iterable\", which names neither the field nor the fix; it should name "
+            "'metadata' (a JSON object)")
+def _(tmp_path):
+    edited_surface(lambda d: d.update(metadata=5))
+
+
+@case("draw: unsupported picture format", fn.ParameterError, "'bmpx'",
+      xfail="fn.draw(net, 'x.bmpx') raises matplotlib's raw ValueError \"Format 'bmpx' is not "
+            "supported (supported formats: ...)\"; it should be a ParameterError listing the "
+            "formats (the temporary file is removed, no partial picture is left)")
+def _(tmp_path):
+    fn.draw(fn.models.associative(), tmp_path / "x.bmpx")
+
+
 # ---------------------------------------------------------------------- CLI
 
 
@@ -562,14 +1094,19 @@ def test_bad_input(row, tmp_path):
             row.factory(tmp_path)
         messages = [str(w.message) for w in caught if type(w.message) is row.expected]
         assert messages, f"no {row.expected.__name__}; got {[str(w.message) for w in caught]}"
-        assert any(row.fragment in m for m in messages), messages
+        assert any(all(f in m for f in fragments(row)) for m in messages), messages
         return
     with pytest.raises(Exception) as info:
         row.factory(tmp_path)
     error = info.value
     assert type(error) is row.expected, f"{type(error).__name__}: {error}"
-    assert row.fragment in str(error)
+    for fragment in fragments(row):
+        assert fragment in str(error)
     assert "\n" not in str(error)
+
+
+def fragments(row):
+    return (row.fragment,) if isinstance(row.fragment, str) else row.fragment
 
 
 def test_the_table_has_one_row_per_id():
@@ -585,14 +1122,46 @@ CLI_ERRORS = [
     (["equations", "additive:0"], "The 'k' parameter of additive must be an int >= 1"),
     (["equations", "missing.json"], "Cannot read network file 'missing.json'"),
     (["draw", "nothing_like_it", "-o", "x.png"], "Unknown model 'nothing_like_it'"),
+    (["fit-surface", "bad.csv", "--size", "4x4"],
+     "bad.csv, line 3: expected 3 columns (as on line 2), got 2: '1,2'"),
+    (["fit-surface", "missing.csv", "--size", "4x4"], "Cannot read points from missing.csv"),
+    (["fit-surface", "points.csv", "--size", "4"], "The '--size' option of fit-surface must read MxN"),
+    (["fit-surface", "points.csv", "--size", "40x40"], "100 points cannot determine 40 x 40"),
+    (["fit-surface", "points.csv", "--size", "4x4", "--degree", "-1"],
+     "The 'degree' parameter of fit_surface must be an int >= 0. Got -1 instead."),
+    pytest.param(
+        ["simplify", "associative", "-o", "no/such/folder/s.json"], "no/such/folder/s.json",
+        marks=pytest.mark.xfail(strict=True, reason=(
+            "an output path in a missing folder gives a raw FileNotFoundError traceback and "
+            "exit status 1: main() catches only FuncNetError; it should print one line "
+            "('funcnets: error: [Errno 2] No such file or directory: ...') and exit 2")),
+        id="simplify -o into a missing folder"),
+    pytest.param(
+        ["draw", "associative", "-o", "x.bmpx"], "'bmpx'",
+        marks=pytest.mark.xfail(strict=True, reason=(
+            "an unsupported picture extension gives matplotlib's raw ValueError traceback "
+            "and exit status 1")),
+        id="draw -o x.bmpx"),
 ]
 
 
-@pytest.mark.parametrize("argv, fragment", CLI_ERRORS, ids=[" ".join(a) for a, _ in CLI_ERRORS])
+def write_cli_inputs(folder):
+    s, t = np.meshgrid(np.linspace(0, 1, 10), np.linspace(0, 1, 10))
+    table = np.column_stack([s.ravel(), t.ravel(), np.sin(s + t).ravel()])
+    atomic_write(folder / "points.csv", "x,y,z\n" + "".join(f"{a},{b},{c}\n" for a, b, c in table.tolist()))
+    atomic_write(folder / "bad.csv", "x,y,z\n0,0,1\n1,2\n")
+
+
+def cli_id(param):
+    return None if hasattr(param, "marks") else " ".join(param[0])  # pytest.param has its id
+
+
+@pytest.mark.parametrize("argv, fragment", CLI_ERRORS, ids=[cli_id(p) for p in CLI_ERRORS])
 def test_cli_user_error_is_one_line_and_status_2(argv, fragment, capsys, tmp_path, monkeypatch):
     from funcnets.cli import main
 
     monkeypatch.chdir(tmp_path)
+    write_cli_inputs(tmp_path)
     assert main(argv) == 2
     captured = capsys.readouterr()
     assert captured.err.startswith("funcnets: error: ")
