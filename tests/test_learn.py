@@ -293,3 +293,19 @@ def test_fitted_network_json_is_plain_json_and_round_trips(associative_fit):
     x, y, w = rng(13).uniform(0.1, 1, (3, 20))
     np.testing.assert_array_equal(again.predict(x=x, y=y, w=w), associative_fit.predict(x=x, y=y, w=w))
     assert again.functions == associative_fit.functions
+
+
+def test_bases_may_be_keyed_by_the_original_function_name(associative_fit):
+    x, y, w = rng(0).uniform(0.1, 1.0, (3, 200))
+    data = {"x": x, "y": y, "w": w, "u": np.sqrt(x**2 + y**2 + w**2)}
+    by_original = fit(fn.models.associative(), data, bases={"F": Polynomial(3)})
+    np.testing.assert_allclose(by_original.coefficients("f"), associative_fit.coefficients("f"), atol=1e-12)
+
+
+def test_fitted_network_draws_its_network(associative_fit):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    figure = fn.draw(associative_fit)
+    assert figure.axes
+    assert associative_fit.network is not None and "f" in associative_fit.network.neural_functions
