@@ -575,6 +575,14 @@ def _(tmp_path):
     fit_henon({"a": [], "b": [], "x": []})
 
 
+@case("fit: a scalar input (found by hypothesis)", fn.DataError, "Got shapes",
+      xfail="data['a'] = 0.27 (a 0-d array) with 1-D 'b' and 'x' raises a raw TypeError "
+            "\"len() of unsized object\" in fit's data check; it should be the DataError "
+            "\"must be 1-D arrays of one length ... Got shapes {'a': (), ...}\"")
+def _(tmp_path):
+    fit_henon(with_entry("a", np.float64(0.27)))
+
+
 @case("fit: non-numeric data", fn.DataError, "'a'",
       xfail="data['a'] = ['x'] * 50 raises numpy's raw ValueError \"could not convert string to "
             "float: 'x'\"; it should be a DataError naming the entry 'a' (as evaluate() does: "

@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 import pytest
 import sympy
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, reject, settings
 from hypothesis import strategies as st
 
 import funcnets as fn
@@ -368,3 +368,113 @@ def test_finite_points_round_trip_exactly(tmp_path_factory, rows, separator, ext
         path.write_text("\n".join(lines) + "\n")
     np.testing.assert_array_equal(read_points(path), points)
     assert read_points(path).shape == points.shape
+
+
+# ------------------------------------------------------------------ fn.fit
+
+
+def henon_network():
+    net = fn.Network("henon")
+    a, b = net.inputs("a", "b")
+    f, g = net.function("f"), net.function("g")
+    net.output("x", net.neuron(fn.SUM, net.neuron(f, a), net.neuron(g, b)))
+    return net
+
+
+#: Known failures, listed in tests/test_bad_inputs.py as xfail rows, are kept out of the
+#: search so that it can find new ones: 0-d inputs (a scalar input raises a raw
+#: TypeError) are not generated, and fewer samples than coefficients (a raw ValueError
+#: "expected square matrix") is rejected below.
+KNOWN_FIT_FAILURES = ("expected square matrix",)
+
+NUMERIC_ENTRIES = st.one_of(
+    st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), max_size=12),
+    st.lists(st.floats(-1, 1), min_size=0, max_size=12).map(np.asarray),
+    st.integers(1, 3).flatmap(lambda r: st.lists(st.integers(0, 4), min_size=r, max_size=r)).map(
+        lambda shape: np.random.default_rng(len(shape)).uniform(-1, 1, shape)),
+)
+
+
+@st.composite
+def bad_fit_data(draw):
+    """Numeric fit data that are often wrong: NaN, inf, shapes, missing or extra entries."""
+    n = draw(st.integers(0, 12))
+    rng = np.random.default_rng(draw(st.integers(0, 2**16)))
+    data = {"a": rng.uniform(-1, 1, n), "b": rng.uniform(-1, 1, n)}
+    data["x"] = data["a"] ** 2 + data["b"]
+    for _ in range(draw(st.integers(0, 3))):
+        key = draw(st.sampled_from(["a", "b", "x", "extra"]))
+        if draw(st.booleans()):
+            data[key] = draw(NUMERIC_ENTRIES)
+        else:
+            data.pop(key, None)
+    return data
+
+
+@SETTINGS
+@given(bad_fit_data(), st.sampled_from(["lstsq", "minimax", "l1"]), st.integers(0, 4))
+def test_bad_numeric_fit_data_raise_only_funcnet_errors(data, method, degree):
+    from funcnets.bases import Polynomial
+
+    try:
+        fitted = fn.fit(henon_network(), data, bases=Polynomial(degree), constraints=["g(0)"],
+                        method=method)
+    except fn.FuncNetError as err:
+        assert "\n" not in str(err)
+        return
+    except ValueError as err:
+        if any(known in str(err) for known in KNOWN_FIT_FAILURES):
+            reject()
+        raise
+    prediction = fitted.predict(a=np.asarray(data["a"]), b=np.asarray(data["b"]))
+    assert np.all(np.isfinite(prediction))
+
+
+@SETTINGS
+@given(st.integers(0, 4), st.integers(0, 3), st.integers(0, 2**32 - 1))
+def test_fitted_networks_round_trip_through_json_exactly(degree_f, degree_g, seed):
+    from funcnets.bases import Polynomial
+
+    rng = np.random.default_rng(seed)
+    a, b = rng.uniform(-1, 1, (2, 40))
+    data = {"a": a, "b": b, "x": np.sin(2 * a) + b**3 + rng.normal(0, 0.01, 40)}
+    fitted = fn.fit(henon_network(), data, bases={"f": Polynomial(degree_f), "g": Polynomial(degree_g)},
+                    constraints=["g(0)"])
+    back = fn.FittedNetwork.from_json(fitted.to_json())
+    at, bt = rng.uniform(-1, 1, (2, 25))
+    np.testing.assert_array_equal(back.predict(a=at, b=bt), fitted.predict(a=at, b=bt))
+    for name in ("f", "g"):
+        np.testing.assert_array_equal(back.coefficients(name), fitted.coefficients(name))
+
+
+# ------------------------------------------------------------------ surfaces
+
+
+@SETTINGS
+@given(st.integers(1, 3), st.integers(1, 3), st.integers(0, 3), st.integers(0, 2), st.integers(1, 3),
+       st.integers(0, 2**32 - 1))
+def test_surfaces_round_trip_through_json_exactly(p, q, extra_m, extra_n, dim, seed):
+    from funcnets.surface import BSplineSurface
+    from funcnets.surface.knots import uniform_knots
+
+    M, N = p + 1 + extra_m, q + 1 + extra_n
+    rng = np.random.default_rng(seed)
+    surface = BSplineSurface(rng.normal(size=(M, N, dim)) * 10.0 ** rng.integers(-5, 5),
+                             (uniform_knots(M, p), uniform_knots(N, q)), (p, q))
+    back = BSplineSurface.from_json(surface.to_json())
+    np.testing.assert_array_equal(back.control_points, surface.control_points)
+    s, t = rng.uniform(0, 1, (2, 30))
+    np.testing.assert_array_equal(back(s, t), surface(s, t))
+
+
+@SETTINGS
+@given(st.one_of(st.text(max_size=40), JSON_VALUES.map(json.dumps)))
+def test_garbage_surface_json_raises_only_funcnet_errors(text):
+    from funcnets.surface import BSplineSurface
+
+    if not text.lstrip().startswith("{"):
+        text = "{" + text  # keep from_json from taking the text for a file name
+    try:
+        BSplineSurface.from_json(text)
+    except fn.FileFormatError:
+        pass
