@@ -104,10 +104,10 @@ class TensorProduct(Theorem):
         solution = {}
         for j, name in enumerate(gs):
             alpha = match.data["alpha"][name].func.__name__
-            solution[alpha] = sympy.Lambda(sv, sum(P[i][j] * h[i](sv) for i in range(len(hs))))
+            solution[alpha] = sympy.Lambda(sv, sympy.Add(*(P[i][j] * h[i](sv) for i in range(len(hs)))))
         for i, name in enumerate(hs):
             beta = match.data["beta"][name].func.__name__
-            solution[beta] = sympy.Lambda(tv, sum(P[i][j] * g[j](tv) for j in range(len(gs))))
+            solution[beta] = sympy.Lambda(tv, sympy.Add(*(P[i][j] * g[j](tv) for j in range(len(gs)))))
         first = [hi(s) for hi in h] + [gj(t) for gj in g]
         network = rebuild(net, {match.site: result}, solution, {}, first=first)
         size = f"{len(hs)} x {len(gs)}"

@@ -84,7 +84,7 @@ class AdditiveUniqueness(Theorem):
                 continue
             order = sorted(range(len(terms)), key=lambda k: (input_position(net, args[k]), names[k]))
             pairs = [(terms[k], args[k]) for k in order]
-            yield Match(self.name, name, sympy.Eq(sympy.Symbol(name), link),
+            yield Match(self.name, name, sympy.Eq(sympy.Symbol(name), link, evaluate=False),
                         {"pairs": pairs, "functions": set(names)})
 
     def apply(self, net, match):
@@ -177,7 +177,7 @@ class SeparableUniqueness(Theorem):
         for name, link in _single_links(net):
             found = self._terms(net, link, constants)
             if found is not None:
-                yield Match(self.name, name, sympy.Eq(sympy.Symbol(name), link), found)
+                yield Match(self.name, name, sympy.Eq(sympy.Symbol(name), link, evaluate=False), found)
 
     @staticmethod
     def _terms(net, link, constants):
