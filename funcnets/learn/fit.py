@@ -152,6 +152,7 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
         form.attach_bases(bases, {}, given_values={fam_s: data[s], fam_t: data[t]})
     else:
         form.attach_bases(bases, data)
+    _check_enough_data(form, data, grid)
     if penalty is None:
         _check_coverage(form, data, grid, tensor)
     solution = None
@@ -251,7 +252,11 @@ def _check_data(spec, data, grid, tensor):
             + (f" Not in the network: {extra}." if extra else ""))
     arrays = {}
     for name in expected:
-        arr = np.asarray(data[name], dtype=float)
+        try:
+            arr = np.asarray(data[name], dtype=float)
+        except (TypeError, ValueError) as err:
+            raise DataError(f"The data entry '{name}' must be a numeric array of equal-length rows "
+                            f"({err}).") from None
         if not np.all(np.isfinite(arr)):
             raise DataError(f"The data entry '{name}' has {int(np.sum(~np.isfinite(arr)))} non-finite "
                             f"value(s) (shape {arr.shape}). Remove or impute them.")
@@ -313,6 +318,17 @@ def _expand_grid(data, weights, tensor, spec):
     z = data[out]
     flat = {s: S.ravel(), t: T.ravel(), out: z.reshape(S.size, *z.shape[2:])}
     return flat, None if weights is None else weights.ravel()
+
+
+def _check_enough_data(form, data, grid):
+    n_rows = _n_samples(data, grid) * len(form.outputs)
+    n_free = form.n_columns - len(form.constraint_relations)
+    if n_rows < n_free:
+        owners = ", ".join(b.name if b.basis is not None else "the constants" for b in form.blocks)
+        raise DataError(
+            f"{n_rows} equations ({_n_samples(data, grid)} samples) cannot determine the {n_free} "
+            f"free coefficients of {owners} ({form.n_columns} coefficients, "
+            f"{len(form.constraint_relations)} constraints). Use fewer basis functions or more data.")
 
 
 def _check_coverage(form, data, grid, tensor):

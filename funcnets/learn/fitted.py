@@ -266,7 +266,12 @@ class FittedNetwork:
                 f"predict of '{self.spec.name}' needs the inputs {list(self.input_names)}. "
                 + (f"Missing: {missing}. " if missing else "")
                 + (f"Not inputs: {unknown}." if unknown else ""))
-        arrays = [np.asarray(inputs[n], dtype=float) for n in self.input_names]
+        arrays = []
+        for name in self.input_names:
+            try:
+                arrays.append(np.asarray(inputs[name], dtype=float))
+            except (TypeError, ValueError) as err:
+                raise DataError(f"The input '{name}' of predict must be numeric ({err}).") from None
         try:
             arrays = np.broadcast_arrays(*arrays)
         except ValueError:

@@ -470,6 +470,7 @@ class LinearForm:
         gauge = self.resolved_gauge(data)
         rows, rhs = [], []
         for rel in self.constraint_relations:
+            self._check_constraint_functions(rel)
             expr = (rel.lhs - rel.rhs) if isinstance(rel, sympy.Equality) else sympy.sympify(rel)
             expr = expr.xreplace({sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items()})
             lin = linearize(expr, self.unknown, self.spec.constants, f"constraint {rel}")
@@ -491,6 +492,15 @@ class LinearForm:
             rows.append(row)
             rhs.append(-float(lin.offset))
         return np.array(rows).reshape(len(rows), self.n_columns), np.array(rhs, dtype=float)
+
+    def _check_constraint_functions(self, rel):
+        for app in sorted(rel.atoms(AppliedUndef), key=str):
+            name = app.func.__name__
+            if name not in self.functions:
+                learned = ", ".join(self.functions) or "none"
+                raise FitError(
+                    f"The constraint {rel} involves '{name}', which is not a learned function of "
+                    f"'{self.spec.name}' (those are: {learned}). Constrain the learned functions.")
 
     def _constraint_block(self, term, rel):
         try:
@@ -609,7 +619,14 @@ def _merge_gauge(spec, constraints):
         return gauge, extra
     if isinstance(constraints, (list, tuple)):
         for rel in constraints:
-            rel = sympy.sympify(rel) if isinstance(rel, str) else rel
+            if isinstance(rel, str):
+                try:
+                    rel = sympy.sympify(rel)
+                except (sympy.SympifyError, SyntaxError, TypeError) as err:
+                    reason = str(err).strip().splitlines()[-1] if str(err).strip() else type(err).__name__
+                    raise ParameterError(
+                        "The 'constraints' parameter of fit must hold sympy equations or strings "
+                        f"sympy can read. Got {rel!r} instead ({reason}).") from None
             if not isinstance(rel, (sympy.Equality, sympy.Expr)):
                 raise ParameterError(
                     "The 'constraints' parameter of fit must be a dict of gauge values or a list "
