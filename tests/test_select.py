@@ -71,7 +71,7 @@ def test_candidates_that_cannot_be_fitted_are_recorded():
     sel = select(fn.models.additive(2), data, {"n": [3, 30]},
                  bases=lambda n: {"f_1": BSpline(n, degree=1), "f_2": Polynomial(1, constant=False)},
                  progress=False)
-    assert sel.table[1]["error"].startswith("BasisError")
+    assert sel.table[1]["error"].startswith("DataError: 12 equations")
     assert sel.best == {"n": 3}
 
 
