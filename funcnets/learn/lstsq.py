@@ -23,7 +23,8 @@ constraints for every ``y`` and the problem becomes an unconstrained one in
   factorized by Cholesky (``cho_factor``) and followed by one step of
   iterative refinement on the residual when ``cond(A Z) > REFINE_ABOVE``.
   The conditioning guard: when ``cond(A Z)`` exceeds ``NORMAL_LIMIT`` (the
-  normal equations would lose too many digits) the solver falls back to QR.
+  normal equations would lose too many digits) the solver falls back to QR
+  (for design matrices up to ``QR_FALLBACK_LIMIT`` entries; beyond, it refuses).
 
 Rank and 2-norm condition number of ``A Z`` are reported (singular values of
 the QR factor ``R``, or square roots of the eigenvalues of the normal
@@ -57,12 +58,14 @@ import scipy.sparse as sp
 from ..errors import FitError, SingularSystemError
 
 __all__ = ["Solution", "MatrixSystem", "solve_lstsq", "null_space", "normal_equations",
-           "QR_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION"]
+           "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION"]
 
 #: Largest number of design-matrix entries solved by dense QR.
 QR_LIMIT = 4_000_000
 #: Above this condition number of A Z the normal equations are not trusted (QR fallback).
 NORMAL_LIMIT = 1e6
+#: Largest design matrix (entries) assembled densely for the QR fallback of the normal equations.
+QR_FALLBACK_LIMIT = 100_000_000
 #: Above this condition number the Cholesky solution gets one refinement step.
 REFINE_ABOVE = 1e2
 #: Default largest acceptable condition number of A Z.
@@ -229,6 +232,9 @@ def solve_lstsq(system, C=None, d=None, weights=None, penalty=None, penalty_matr
     Gr, hr, _ = _reduce(G, h, bb, a_p, Z)
     condition, rank = _normal_condition(Gr)
     if condition > NORMAL_LIMIT and method == "auto":
+        if system.n_rows * system.n_columns > QR_FALLBACK_LIMIT:
+            _raise_singular(system, Gr, Z, condition, rank, n_free,
+                            advice="(The system is too large to fall back to QR.) ")
         return _qr(system, a_p, Z, n_constraints, weights, max_condition)
     if condition > max_condition:
         _raise_singular(system, Gr, Z, condition, rank, n_free)
@@ -352,7 +358,7 @@ def _finish(system, coef, weights, rank, condition, n_free, n_constraints, metho
     return Solution(coef, rank, condition, n_free, n_constraints, method, rss, system.n_rows)
 
 
-def _raise_singular(system, R, Z, condition, rank, n_free, piv=None):
+def _raise_singular(system, R, Z, condition, rank, n_free, piv=None, advice=""):
     """SingularSystemError naming the blocks the data leave undetermined."""
     _, _, vt = np.linalg.svd(R)
     v = vt[-1]
@@ -368,7 +374,7 @@ def _raise_singular(system, R, Z, condition, rank, n_free, piv=None):
         f"The least-squares system of '{getattr(system, 'name', 'system')}' is singular or too "
         f"ill-conditioned to trust: condition number {condition:.3g} (numerical rank {rank} of "
         f"{n_free} free coefficients). The data do not determine the coefficients of "
-        f"{', '.join(owners)} (e.g. {', '.join(labels[j] for j in big[:4])}). Fix the gauge with "
+        f"{', '.join(owners)} (e.g. {', '.join(labels[j] for j in big[:4])}). {advice}Fix the gauge with "
         "constraints (e.g. f(x0) = 1), use fewer basis functions, add data where they are missing, "
         "or pass penalty='gcv'."
     )
