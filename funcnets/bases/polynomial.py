@@ -24,7 +24,6 @@ array([[1., 2., 4., 8.]])
 import math
 
 import numpy as np
-import sympy
 
 from .._validation import check_int
 from ..errors import ParameterError
