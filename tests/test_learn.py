@@ -309,3 +309,13 @@ def test_fitted_network_draws_its_network(associative_fit):
     figure = fn.draw(associative_fit)
     assert figure.axes
     assert associative_fit.network is not None and "f" in associative_fit.network.neural_functions
+
+
+def test_bases_by_original_names_of_generalized_associativity():
+    x, y, z = rng(2).uniform(0.0, 1.0, (3, 200))
+    u = np.sqrt(1 + x**2 + 2 * y + z**3)
+    cubic = Polynomial(3)
+    fitted = fit(fn.models.generalized_associative(), {"x": x, "y": y, "z": z, "u": u},
+                 bases={"F": cubic, "G": cubic, "K": cubic, "N": cubic})
+    assert sorted(fitted.functions) == ["k", "p", "q", "r"]
+    assert fitted.training_errors["u"]["max"] < 1e-12

@@ -663,7 +663,8 @@ def _resolve_bases(form, bases):
             body = getattr(solution, "expr", solution)
             for app in body.atoms(AppliedUndef):
                 base = app.func.__name__.removesuffix(INVERSE_SUFFIX)
-                bases.setdefault(base, bases[original])
+                if base in wanted:
+                    bases.setdefault(base, bases[original])
             bases.pop(original)
     missing = [n for n in wanted + given_keys if n not in bases]
     if missing:
