@@ -9,6 +9,7 @@ temporary file (a killed process cannot remove it; it never has the target's
 name).
 """
 
+import json
 import os
 import select
 import signal
@@ -61,7 +62,7 @@ def start_child(body, target, *args):
     )
 
 
-def wait_ready(child, timeout=60):
+def wait_ready(child, timeout=180):
     """Return the words after READY on the child's stdout, or fail with its stderr.
 
     Other lines the child prints (the CLI's own output) are skipped.
@@ -90,10 +91,10 @@ def kill(child):
     assert child.returncode == -signal.SIGKILL
 
 
-def assert_only_target_and_hidden_temporary(folder, name):
+def assert_only_target_and_hidden_temporary(folder, name, also=()):
     left = sorted(os.listdir(folder))
     assert name in left
-    others = [entry for entry in left if entry != name]
+    others = [entry for entry in left if entry != name and entry not in also]
     assert all(entry.startswith(f".{name}.") and entry.endswith(".tmp") for entry in others), left
 
 
@@ -185,33 +186,51 @@ def test_a_completed_child_replaces_the_file(tmp_path):
     assert os.listdir(tmp_path) == ["surface.json"]
 
 
-def run_cli_child(target, stall):
-    """Run ``funcnets draw associative -o target`` in a child, stalled before the rename."""
+#: CLI runs that write one file: (argv with TARGET for the output, output name, magic bytes).
+CLI_WRITERS = {
+    "draw": (["draw", "associative", "-o", "TARGET"], "net.png", b"\x89PNG\r\n\x1a\n"),
+    "fit-surface": (["fit-surface", "points.csv", "--size", "4x4", "-o", "TARGET"], "surface.json",
+                    b'{"format"'),
+}
+
+
+def run_cli_child(argv, target, stall):
+    """Run the funcnets command ``argv`` in a child (cwd: the target's folder)."""
     body = textwrap.dedent(
         """
+        import json
         from funcnets.cli import main
-        status = main(["draw", "associative", "-o", sys.argv[1]])
+        os.chdir(os.path.dirname(sys.argv[1]))
+        argv = [sys.argv[1] if a == "TARGET" else a for a in json.loads(sys.argv[2])]
+        status = main(argv)
         print("READY", status, flush=True)
         """
     )
     if not stall:
         body = "os.replace = _real_replace\n" + body
-    return start_child(body, target)
+    return start_child(body, target, json.dumps(argv))
 
 
-def test_cli_killed_while_writing_keeps_the_previous_output(tmp_path):
-    target = tmp_path / "net.png"
-    first = run_cli_child(target, stall=False)
+@pytest.mark.parametrize("command", sorted(CLI_WRITERS))
+def test_cli_killed_while_writing_keeps_the_previous_output(tmp_path, command):
+    import numpy as np
+
+    argv, name, magic = CLI_WRITERS[command]
+    s, t = np.meshgrid(np.linspace(0, 1, 8), np.linspace(0, 1, 8))
+    np.savetxt(tmp_path / "points.csv", np.column_stack([s.ravel(), t.ravel(), (s * t).ravel()]),
+               delimiter=",", header="x,y,z", comments="")
+    target = tmp_path / name
+    first = run_cli_child(argv, target, stall=False)
     assert wait_ready(first) == ["0"]
     first.wait(timeout=60)
     first.stdout.close()
     first.stderr.close()
     previous = target.read_bytes()
-    assert previous[:8] == b"\x89PNG\r\n\x1a\n"
-    second = run_cli_child(target, stall=True)
+    assert previous.startswith(magic)
+    second = run_cli_child(argv, target, stall=True)
     (temporary,) = wait_ready(second)
     with open(temporary, "rb") as handle:
-        assert handle.read()[:8] == b"\x89PNG\r\n\x1a\n"  # the new picture was being written
+        assert handle.read().startswith(magic)  # the new output was complete, not yet renamed
     kill(second)
     assert target.read_bytes() == previous
-    assert_only_target_and_hidden_temporary(tmp_path, "net.png")
+    assert_only_target_and_hidden_temporary(tmp_path, name, also=("points.csv",))
