@@ -44,6 +44,7 @@ array([[1., 0., 2., 2.],
        [1., 1., 2., 4.]])
 """
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,7 +96,7 @@ class OutputForm:
     name: str
     inner: LinearExpression
     outer: str | None
-    text: str
+    expression: object
 
     @property
     def explicit(self):
@@ -110,7 +111,7 @@ class OutputForm:
 
     def __repr__(self):
         kind = "explicit" if self.outer is None else f"implicit in {self.outer}"
-        return f"OutputForm({self.name} = {self.text}, {kind})"
+        return f"OutputForm({self.name} = {self.expression}, {kind})"
 
 
 @dataclass
@@ -139,6 +140,8 @@ def cancel_inverses(expr, names):
     """
     inverse = {n + INVERSE_SUFFIX: n for n in names}
     forward = {n: n + INVERSE_SUFFIX for n in names}
+    if not any(a.func.__name__ in inverse for a in expr.atoms(AppliedUndef)):
+        return expr
 
     def rule(e):
         if isinstance(e, AppliedUndef) and len(e.args) == 1 and isinstance(e.args[0], AppliedUndef):
@@ -189,6 +192,12 @@ def linearize(expr, unknown, constants, where):
         for atom, factor in pairs:
             terms.append(_term(atom, factor, unknown, constants, index, where))
     return LinearExpression(tuple(terms), sympy.Add(*offset))
+
+
+@functools.lru_cache(maxsize=256)
+def _linearize_cached(expr, unknown, constants, where):
+    """:func:`linearize`, memoized: refitting a model (model selection, surfaces) reuses it."""
+    return linearize(expr, unknown, constants, where)
 
 
 def _split_product(part, atoms, unknown, constants):
@@ -295,9 +304,9 @@ class LinearForm:
                 "learner handles an inverse only as the outermost function (u = k^-1(...)). "
                 "Simplify the network or restructure it."
             )
-        inner = linearize(expr, self.unknown, spec.constants, name)
-        text = str(expr if outer is None else sympy.Function(outer + INVERSE_SUFFIX)(expr))
-        return OutputForm(name, inner, outer, text)
+        inner = _linearize_cached(expr, frozenset(self.unknown), tuple(spec.constants), name)
+        whole = expr if outer is None else sympy.Function(outer + INVERSE_SUFFIX)(expr)
+        return OutputForm(name, inner, outer, whole)
 
     def attach_bases(self, bases, data, refit=True, given_values=None):
         """Resolve ``bases`` (one Basis or a dict) and fit their domains on ``data``.
