@@ -287,6 +287,7 @@ class LinearForm:
         self.bases = {}
         self.given_bases = {}
         self._compiled = {}
+        self._tensor = None
 
     # -- construction ---------------------------------------------------------------
     def _output(self, name, expr):
@@ -549,6 +550,11 @@ class LinearForm:
         ``order[i, j]`` is the constants column of ``P_ij``; the block is
         ``sum_ij P_ij f_i(s) g_j(t)`` over all pairs, s and t distinct inputs.
         """
+        if self._tensor is None:
+            self._tensor = (self._find_tensor(),)
+        return self._tensor[0]
+
+    def _find_tensor(self):
         if len(self.outputs) != 1 or self.functions or not self.spec.constants:
             return None
         out = self.outputs[0]
