@@ -50,9 +50,24 @@ def child_environment():
     return env
 
 
-def start_child(body, target, *args):
-    """Start ``python -c STALL_REPLACE + body`` with sys.argv[1] = target."""
-    code = STALL_REPLACE + textwrap.dedent(body)
+#: Prepended to children that need only funcnets.files: registers an empty
+#: ``funcnets`` package so that the import skips sympy, matplotlib and the rest.
+LIGHT_IMPORT = textwrap.dedent(
+    f"""
+    import types
+    _package = types.ModuleType("funcnets")
+    _package.__path__ = [{os.path.join(ROOT, "funcnets")!r}]
+    sys.modules["funcnets"] = _package
+    """
+)
+
+
+def start_child(body, target, *args, light=False):
+    """Start ``python -c STALL_REPLACE + body`` with sys.argv[1] = target.
+
+    ``light=True`` for bodies that import only funcnets.files (see LIGHT_IMPORT).
+    """
+    code = STALL_REPLACE + (LIGHT_IMPORT if light else "") + textwrap.dedent(body)
     return subprocess.Popen(
         [sys.executable, "-c", code, str(target), *map(str, args)],
         stdout=subprocess.PIPE,
@@ -112,6 +127,7 @@ def test_kill_between_writing_and_rename_keeps_previous_file(tmp_path):
         """,
         target,
         new,
+        light=True,
     )
     (temporary,) = wait_ready(child)
     # The stall is after the content is complete and synced, before the rename.
@@ -140,6 +156,7 @@ def test_kill_while_streaming_keeps_previous_file(tmp_path):
             handle.write("never written\\n")
         """,
         target,
+        light=True,
     )
     wait_ready(child)
     kill(child)
@@ -155,6 +172,7 @@ def test_kill_before_first_write_creates_no_target(tmp_path):
         atomic_write(sys.argv[1], "complete")
         """,
         target,
+        light=True,
     )
     wait_ready(child)
     kill(child)
@@ -176,6 +194,7 @@ def test_a_completed_child_replaces_the_file(tmp_path):
         print("READY done", flush=True)
         """,
         target,
+        light=True,
     )
     wait_ready(child)
     child.wait(timeout=30)
@@ -194,8 +213,8 @@ CLI_WRITERS = {
 }
 
 
-def run_cli_child(argv, target, stall):
-    """Run the funcnets command ``argv`` in a child (cwd: the target's folder)."""
+def run_cli_child(argv, target):
+    """Run the funcnets command ``argv`` in a child (cwd: the target's folder), stalled."""
     body = textwrap.dedent(
         """
         import json
@@ -206,8 +225,6 @@ def run_cli_child(argv, target, stall):
         print("READY", status, flush=True)
         """
     )
-    if not stall:
-        body = "os.replace = _real_replace\n" + body
     return start_child(body, target, json.dumps(argv))
 
 
@@ -220,14 +237,9 @@ def test_cli_killed_while_writing_keeps_the_previous_output(tmp_path, command):
     np.savetxt(tmp_path / "points.csv", np.column_stack([s.ravel(), t.ravel(), (s * t).ravel()]),
                delimiter=",", header="x,y,z", comments="")
     target = tmp_path / name
-    first = run_cli_child(argv, target, stall=False)
-    assert wait_ready(first) == ["0"]
-    first.wait(timeout=60)
-    first.stdout.close()
-    first.stderr.close()
-    previous = target.read_bytes()
-    assert previous.startswith(magic)
-    second = run_cli_child(argv, target, stall=True)
+    previous = magic + b" the output of an earlier run"
+    target.write_bytes(previous)
+    second = run_cli_child(argv, target)
     (temporary,) = wait_ready(second)
     with open(temporary, "rb") as handle:
         assert handle.read().startswith(magic)  # the new output was complete, not yet renamed
