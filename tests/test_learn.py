@@ -160,6 +160,8 @@ def test_tensor_fast_path_agrees_with_general_solver():
     assert not general.diagnostics["solver"].startswith("tensor")
     np.testing.assert_allclose(fast.coefficients("P"), general.coefficients("P"), atol=1e-10)
     assert fast.coefficients("P").shape == (5, 6, 3)
+    for key in ("rmse", "mae", "max"):  # the structured error pass agrees with the general one
+        assert fast.training_errors["P"][key] == pytest.approx(general.training_errors["P"][key], rel=1e-9, abs=1e-14)
     # x = s and y = t are reproduced exactly by the tensor B-splines
     s, t = rng(8).random((2, 50))
     pred = fast.predict(s=s, t=t)

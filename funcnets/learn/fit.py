@@ -48,6 +48,7 @@ True
 import numbers
 
 import numpy as np
+from scipy import sparse
 
 from .._validation import check_choice
 from ..errors import DataError, FitError, ParameterError, SingularSystemError
@@ -373,6 +374,8 @@ def _training_errors(fitted, form, data, grid, tensor):
         S, T = np.meshgrid(data[s], data[t], indexing="ij")
         pred = fitted.predict(**{s: S.ravel(), t: T.ravel()})
         return {out: error_summary(data[out].reshape(pred.shape) - pred)}
+    if tensor is not None:
+        return _tensor_errors(form, tensor, data, fitted._coef)
     if all(o.explicit for o in form.outputs):
         return _residual_errors(form, data, fitted._coef)
     try:
@@ -386,6 +389,29 @@ def _training_errors(fitted, form, data, grid, tensor):
             A, b = form._assemble_output(output, data, n)
             errors[output.name] = {**error_summary(b - A @ fitted._coef), "residual": True}
         return errors
+
+
+def _tensor_errors(form, tensor, data, coef, chunk=65536):
+    """Errors of a scattered tensor-product fit from its two sparse design matrices.
+
+    The prediction at point k is ``sum_ab Bs[k, a] C[a, b] Bt[k, b]``; rows are
+    processed in chunks so that no (n, M N) matrix is ever formed.
+    """
+    s, t, fam_s, fam_t, order = tensor
+    out = form.outputs[0].name
+    C = coef[form.block(CONSTANTS).start + order]  # (M, N, d)
+    values = np.asarray(data[out], dtype=float).reshape(len(data[s]), -1)
+    Bs = sparse.csr_array(form.given_bases[fam_s].design_matrix(data[s]))
+    Bt = sparse.csr_array(form.given_bases[fam_t].design_matrix(data[t]))
+    sq = ab = mx = 0.0
+    for start in range(0, values.shape[0], chunk):
+        rows = slice(start, start + chunk)
+        bs, bt = Bs[rows], Bt[rows].toarray()
+        pred = np.stack([np.sum((bs @ C[:, :, k]) * bt, axis=1) for k in range(C.shape[2])], axis=1)
+        r = np.abs(values[rows] - pred)
+        sq, ab, mx = sq + float(np.sum(r**2)), ab + float(np.sum(r)), max(mx, float(np.max(r, initial=0.0)))
+    k = max(values.size, 1)
+    return {out: {"rmse": float(np.sqrt(sq / k)), "mae": ab / k, "max": mx}}
 
 
 def _residual_errors(form, data, coef):
