@@ -91,6 +91,12 @@ def main(argv=None):
             raise
         print(f"funcnets: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a file that cannot be read or written: the user's to fix
+        if args.debug:
+            raise
+        where = f": {err.filename}" if err.filename else ""
+        print(f"funcnets: error: {err.strerror or err}{where}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("funcnets: interrupted", file=sys.stderr)
         return 130

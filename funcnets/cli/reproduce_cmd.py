@@ -40,8 +40,9 @@ def write_figures(result, directory):
     from ..surface.paper import SURFACES
     from ..surface_plots import plot_surfaces
 
-    if not os.path.isdir(directory):
-        raise ParameterError(f"The '--figures' directory {directory!r} does not exist. Create it first.")
+    if os.path.exists(directory) and not os.path.isdir(directory):
+        raise ParameterError(f"The '--figures' path {directory!r} is a file; give a directory.")
+    os.makedirs(directory, exist_ok=True)
     net = tensor_product_surface(2, 2)
     paths = [os.path.join(directory, f"fig{k}.png") for k in (1, 2, 3)]
     draw(net, paths[0])
