@@ -46,10 +46,12 @@ points.csv, line 4: 'abc' is not a number. Fix or remove the line.
 """
 
 import contextlib
+import io
 import math
 import os
 import re
 import tempfile
+import warnings
 
 import numpy as np
 
@@ -273,7 +275,11 @@ def read_points(path, dim=None):
 
 def _read_delimited(content, name):
     """Parse ``.csv`` / ``.txt`` content: any of , ; or whitespace, optional header."""
-    rows = _data_lines(_decode(content, name))
+    lines = _decode(content, name).splitlines()
+    points = _fast_array(lines, separators=True)
+    if points is not None:
+        return points
+    rows = _data_lines(lines)
     if rows and _is_header(rows[0][1]):
         rows = rows[1:]
     return _to_array(rows, name)
@@ -291,12 +297,14 @@ def _read_xyz(content, name):
         title = lines[1].split() if len(lines) > 1 else []
         if title and not all(_is_number(field) for field in title):
             start = 2
-    rows = []
-    for number, line in enumerate(lines[start:], start=start + 1):
-        fields = line.split("#", 1)[0].split()
-        if fields:
-            rows.append((number, fields, line))
-    points = _to_array(rows, name)
+    points = _fast_array(lines[start:], separators=False)
+    if points is None:
+        rows = []
+        for number, line in enumerate(lines[start:], start=start + 1):
+            fields = line.split("#", 1)[0].split()
+            if fields:
+                rows.append((number, fields, line))
+        points = _to_array(rows, name)
     if count is not None and count != len(points):
         raise FileFormatError(
             f"{name}, line 1: the file declares {count} points but holds {len(points)}. "
@@ -307,8 +315,6 @@ def _read_xyz(content, name):
 
 def _read_npy(content, name):
     """Load a ``.npy`` array without pickles and check it is 2-D, numeric and finite."""
-    import io
-
     if not content.startswith(_NPY_MAGIC):
         raise FileFormatError(f"{name} is not a NumPy .npy file (no .npy header).")
     try:
@@ -362,10 +368,54 @@ def _decode(content, name):
     return text
 
 
-def _data_lines(text):
+def _fast_array(lines, separators):
+    """Parse clean files with numpy's C parser; None when a line needs the careful reader.
+
+    ``separators=True`` reads the delimited format (commas, semicolons or
+    whitespace, a header line); ``False`` the .xyz rules (whitespace, no header).
+
+    The careful reader (:func:`_to_array`) is the reference: this fast path
+    returns only what it would return, and gives up (None) on anything it
+    would have to report (empty fields, quotes, bad tokens, ragged rows,
+    non-finite values) or that numpy reads differently (commas mixed with
+    semicolons or with whitespace between fields), so that the careful
+    reader names the line.  tests/test_properties.py checks the agreement.
+    """
+    text = "\n".join(lines)  # lines hold no line breaks, so "\n" alone separates them
+    if '"' in text or "'" in text:
+        return None
+    if "#" in text:
+        text = _COMMENT.sub("", text)
+    delimiter = None  # runs of whitespace
+    if separators:
+        first = _FIRST_LINE.search(text)
+        if first and _is_header(first.group().translate(_SEPARATORS_TO_SPACE).split()):
+            text = text[first.end():]  # drop a header line of names
+        if "," in text and ";" in text:
+            return None
+        # numpy refuses the empty fields of "1,,2" or "1,2," once told the delimiter
+        delimiter = "," if "," in text else ";" if ";" in text else None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # numpy warns, rather than fails, on empty input
+            points = np.loadtxt(io.StringIO(text), delimiter=delimiter, comments=None, ndmin=2,
+                                dtype=np.float64)
+    except (ValueError, UserWarning):
+        return None
+    if points.size == 0 or not np.isfinite(points).all():
+        return None
+    return points
+
+
+_COMMENT = re.compile(r"#[^\n]*")
+_FIRST_LINE = re.compile(r"\S[^\n]*")
+_SEPARATORS_TO_SPACE = str.maketrans(",;", "  ")
+
+
+def _data_lines(lines):
     """Return ``[(line_number, fields, line)]`` for the non-blank, non-comment lines."""
     rows = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    for number, line in enumerate(lines, start=1):
         body = line.split("#", 1)[0].strip()
         if body:
             fields = [_unquote(field) for field in _SEPARATOR.split(body)]

@@ -583,46 +583,38 @@ def _(tmp_path):
     fit_henon(with_entry("a", np.float64(0.27)))
 
 
-@case("fit: non-numeric data", fn.DataError, "'a'",
-      xfail="data['a'] = ['x'] * 50 raises numpy's raw ValueError \"could not convert string to "
-            "float: 'x'\"; it should be a DataError naming the entry 'a' (as evaluate() does: "
-            "\"data['a'] is not numeric\")")
+@case("fit: non-numeric data", fn.DataError,
+      "The data entry 'a' must be a numeric array of equal-length rows (could not convert "
+      "string to float: 'x').")
 def _(tmp_path):
     fit_henon(with_entry("a", ["x"] * 50))
 
 
-@case("fit: ragged data", fn.DataError, "'a'",
-      xfail="data['a'] = [[1], [2, 3]] raises numpy's raw ValueError \"setting an array element "
-            "with a sequence...\"; it should be a DataError naming the entry 'a'")
+@case("fit: ragged data", fn.DataError,
+      "The data entry 'a' must be a numeric array of equal-length rows")
 def _(tmp_path):
     fit_henon(with_entry("a", [[1.0], [2.0, 3.0]]))
 
 
-@case("fit: fewer points than coefficients (least squares)", fn.DataError, "coefficients",
-      xfail="4 samples for Polynomial(5) f and g (11 free coefficients) raise a raw "
-            "ValueError \"expected square matrix\" from the solver; it should be a DataError "
-            "such as \"4 samples cannot determine the 11 coefficients of f, g\"")
+@case("fit: fewer points than coefficients (least squares)", fn.DataError,
+      "4 equations (4 samples) cannot determine the 11 free coefficients of f, g (12 "
+      "coefficients, 1 constraints). Use fewer basis functions or more data.")
 def _(tmp_path):
     from funcnets.bases import Polynomial
 
     fit_henon(henon_data(4), bases=Polynomial(5))
 
 
-@case("fit: fewer points than coefficients (minimax)", fn.DataError, "coefficients",
-      xfail="with method='minimax', 4 samples for 11 free coefficients are accepted and one "
-            "of infinitely many exact fits is returned silently; it should be refused like "
-            "least squares (DataError naming the counts)")
+@case("fit: fewer points than coefficients (minimax)", fn.DataError,
+      "4 equations (4 samples) cannot determine the 11 free coefficients of f, g")
 def _(tmp_path):
     from funcnets.bases import Polynomial
 
     fit_henon(henon_data(4), bases=Polynomial(5), method="minimax")
 
 
-@case("fit: fewer points than coefficients (tensor product)", fn.DataError, "coefficients",
-      xfail="10 scattered points for the 5 x 5 = 25 P_i_j of tensor_product_surface(4, 4) "
-            "raise a raw ValueError \"expected square matrix\" (the tensor fast path); it "
-            "should be a DataError like fit_surface's \"10 points cannot determine 5 x 5 = 25 "
-            "control points\"")
+@case("fit: fewer points than coefficients (tensor product)", fn.DataError,
+      "10 equations (10 samples) cannot determine the 25 free coefficients")
 def _(tmp_path):
     from funcnets.bases import BSpline
 
@@ -714,17 +706,16 @@ def _(tmp_path):
     fit_henon(weights=np.ones(3))
 
 
-@case("fit: constraint on a function the network lacks", fn.FitError, "'h'",
-      xfail="constraints=['h(0)'] (no function h in the network) says \"The constraint h(0) "
-            "still has the free symbols [] after the gauge values.\", which does not say what "
-            "is wrong; it should say that 'h' is not a function of 'henon' (f, g)")
+@case("fit: constraint on a function the network lacks", fn.FitError,
+      "The constraint h(0) involves 'h', which is not a learned function of 'henon' (those "
+      "are: f, g).")
 def _(tmp_path):
     fit_henon(constraints=["h(0)"])
 
 
-@case("fit: constraint that does not parse", fn.ParameterError, "'g(0'",
-      xfail="constraints=['g(0'] raises sympy's raw SympifyError (a multi-line message with a "
-            "TokenError), not a FuncNetError; it should be a ParameterError quoting 'g(0'")
+@case("fit: constraint that does not parse", fn.ParameterError,
+      "The 'constraints' parameter of fit must hold sympy equations or strings sympy can read. "
+      "Got 'g(0' instead")
 def _(tmp_path):
     fit_henon(constraints=["g(0"])
 
@@ -785,9 +776,8 @@ def _(tmp_path):
     fit_henon().predict(a=[np.nan, 0.5], b=[0.1, 0.2])
 
 
-@case("predict: non-numeric input", fn.DataError, "'a'",
-      xfail="predict(a=['q', 2], b=[1, 1]) raises numpy's raw ValueError \"could not convert "
-            "string to float: 'q'\"; it should be a DataError naming the input 'a'")
+@case("predict: non-numeric input", fn.DataError,
+      "The input 'a' of predict must be numeric (could not convert string to float: 'q').")
 def _(tmp_path):
     fit_henon().predict(a=["q", 2], b=[1, 1])
 

@@ -273,6 +273,25 @@ class TestReadDelimited:
             read_points(path)
 
 
+class TestFastPathRegressions:
+    """Cases where numpy's fast path once disagreed with the careful reader (found by hypothesis)."""
+
+    def test_a_name_line_in_xyz_is_not_a_header(self, tmp_path):
+        path = write_bytes(tmp_path / "p.xyz", b";\r0")
+        with pytest.raises(FileFormatError, match="line 1: ';' is not a number"):
+            read_points(path)
+
+    def test_a_separator_before_a_comment_is_an_empty_field(self, tmp_path):
+        path = write_text(tmp_path / "p.csv", "0,# comment\n")
+        with pytest.raises(FileFormatError, match="line 1: empty field in '0,# comment'"):
+            read_points(path)
+
+    @pytest.mark.parametrize("text", ["1,2\n3;4\n", "1,2\n3 4\n", "1 ,2\n3, 4\n"])
+    def test_mixed_separators_give_the_careful_result(self, tmp_path, text):
+        path = write_text(tmp_path / "p.csv", text)
+        np.testing.assert_array_equal(read_points(path), [[1, 2], [3, 4]])
+
+
 class TestReadXYZ:
     def test_count_and_title_lines(self, tmp_path):
         path = write_text(tmp_path / "p.xyz", "3\nframe 3 of a scan\n0 0 1\n1 0 2\n2 1 3\n")

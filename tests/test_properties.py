@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 import pytest
 import sympy
-from hypothesis import HealthCheck, given, reject, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import funcnets as fn
@@ -381,11 +381,9 @@ def henon_network():
     return net
 
 
-#: Known failures, listed in tests/test_bad_inputs.py as xfail rows, are kept out of the
-#: search so that it can find new ones: 0-d inputs (a scalar input raises a raw
-#: TypeError) are not generated, and fewer samples than coefficients (a raw ValueError
-#: "expected square matrix") is rejected below.
-KNOWN_FIT_FAILURES = ("expected square matrix",)
+#: A known failure, listed in tests/test_bad_inputs.py as an xfail row, is kept out of
+#: the search so that it can find new ones: 0-d inputs (a scalar input raises a raw
+#: TypeError) are not generated.
 
 NUMERIC_ENTRIES = st.one_of(
     st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), max_size=12),
@@ -422,10 +420,6 @@ def test_bad_numeric_fit_data_raise_only_funcnet_errors(data, method, degree):
     except fn.FuncNetError as err:
         assert "\n" not in str(err)
         return
-    except ValueError as err:
-        if any(known in str(err) for known in KNOWN_FIT_FAILURES):
-            reject()
-        raise
     prediction = fitted.predict(a=np.asarray(data["a"]), b=np.asarray(data["b"]))
     assert np.all(np.isfinite(prediction))
 
@@ -478,3 +472,36 @@ def test_garbage_surface_json_raises_only_funcnet_errors(text):
         BSplineSurface.from_json(text)
     except fn.FileFormatError:
         pass
+
+
+PARITY_ALPHABET = "0123456789.-+eE,; \t\n\r#xnaif_\"'\x0b\x0c\xa0\u2028"
+
+
+@SETTINGS
+@given(st.text(alphabet=PARITY_ALPHABET, max_size=60), st.sampled_from([".csv", ".xyz"]))
+def test_fast_point_reader_agrees_with_the_careful_one(tmp_path_factory, text, extension):
+    """read_points' numpy fast path returns exactly what the line-by-line reader would."""
+    import funcnets.files as files
+
+    path = tmp_path_factory.mktemp("p") / f"points{extension}"
+    path.write_text(text, encoding="utf-8", newline="")
+
+    def outcome():
+        try:
+            return read_points(path)
+        except (fn.FileFormatError, fn.DataError) as err:
+            return f"{type(err).__name__}: {err}"
+
+    fast = outcome()
+    original = files._fast_array
+    files._fast_array = lambda lines, separators: None
+    try:
+        careful = outcome()
+    finally:
+        files._fast_array = original
+    assert type(fast) is type(careful), (fast, careful)
+    if isinstance(careful, str):
+        assert fast == careful
+    else:
+        np.testing.assert_array_equal(fast, careful)
+        assert fast.shape == careful.shape
