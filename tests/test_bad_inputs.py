@@ -252,6 +252,15 @@ def _(tmp_path):
     fn.Network("n").functions("f", 0)
 
 
+@case("builder: family named by an int (found by hypothesis)", fn.NetworkStructureError,
+      "Got 0 instead.",
+      xfail="net.functions(0, 1) is accepted and makes function '0_0' of family 0 (an int); "
+            "net.to_json() then writes a file that Network.from_json refuses (\"function '0_0' "
+            "has an invalid family 0 / index 0\"): the builder should refuse the name")
+def _(tmp_path):
+    fn.Network("n").functions(0, 1)
+
+
 @case("builder: sum of nothing", fn.NetworkStructureError,
       "Neuron '+#0' (fn.SUM) needs at least one input link.")
 def _(tmp_path):
