@@ -1137,13 +1137,6 @@ CLI_ERRORS = [
     (["fit-surface", "points.csv", "--size", "4x4", "--degree", "-1"],
      "The 'degree' parameter of fit_surface must be an int >= 0. Got -1 instead."),
     pytest.param(
-        ["simplify", "associative", "-o", "no/such/folder/s.json"], "no/such/folder/s.json",
-        marks=pytest.mark.xfail(strict=True, reason=(
-            "an output path in a missing folder gives a raw FileNotFoundError traceback and "
-            "exit status 1: main() catches only FuncNetError; it should print one line "
-            "('funcnets: error: [Errno 2] No such file or directory: ...') and exit 2")),
-        id="simplify -o into a missing folder"),
-    pytest.param(
         ["draw", "associative", "-o", "x.bmpx"], "'bmpx'",
         marks=pytest.mark.xfail(strict=True, reason=(
             "an unsupported picture extension gives matplotlib's raw ValueError traceback "
@@ -1165,11 +1158,30 @@ def cli_id(param):
 
 @pytest.mark.parametrize("argv, fragment", CLI_ERRORS, ids=[cli_id(p) for p in CLI_ERRORS])
 def test_cli_user_error_is_one_line_and_status_2(argv, fragment, capsys, tmp_path, monkeypatch):
+    run_cli_expecting(argv, fragment, 2, capsys, tmp_path, monkeypatch)
+
+
+#: Files that cannot be read or written: status 1 (the CLI's choice for OS errors).
+CLI_OS_ERRORS = [
+    (["simplify", "associative", "-o", "no/such/folder/s.json"],
+     "No such file or directory: no/such/folder/s.json"),
+    (["fit-surface", "points.csv", "--size", "4x4", "-o", "no/such/folder/s.json"],
+     "No such file or directory: no/such/folder/s.json"),
+]
+
+
+@pytest.mark.parametrize("argv, fragment", CLI_OS_ERRORS, ids=[cli_id(p) for p in CLI_OS_ERRORS])
+def test_cli_file_error_is_one_line_and_status_1(argv, fragment, capsys, tmp_path, monkeypatch):
+    run_cli_expecting(argv, fragment, 1, capsys, tmp_path, monkeypatch)
+    assert not (tmp_path / "no").exists()
+
+
+def run_cli_expecting(argv, fragment, status, capsys, tmp_path, monkeypatch):
     from funcnets.cli import main
 
     monkeypatch.chdir(tmp_path)
     write_cli_inputs(tmp_path)
-    assert main(argv) == 2
+    assert main(argv) == status
     captured = capsys.readouterr()
     assert captured.err.startswith("funcnets: error: ")
     assert captured.err.count("\n") == 1 and captured.err.endswith("\n")
