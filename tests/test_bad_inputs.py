@@ -815,6 +815,46 @@ def _(tmp_path):
     fn.FittedNetwork.from_json("[]")
 
 
+def code_that_touches(marker):
+    """Python source that creates ``marker`` when a loader evaluates it."""
+    return f"__import__('pathlib').Path({str(marker)!r}).touch()"
+
+
+def refuse_running_code(load, marker):
+    """Call ``load``; fail (whatever it raised) if it created ``marker``."""
+    try:
+        load()
+    finally:
+        if marker.exists():
+            raise AssertionError("loading the file ran Python code that it contained")
+
+
+@case("fitted JSON: code in an expression is not run", fn.FileFormatError,
+      "Cannot read the sympy expression",
+      xfail="FittedNetwork.from_json reads the model's expressions with sympy.sympify, which "
+            "evals them: an edited file with \"__import__('pathlib').Path(...).touch()\" "
+            "as an expression runs that code, then fails with a raw AttributeError "
+            "(\"'NoneType' object has no attribute 'atoms'\"); it should use the safe srepr "
+            "reader of funcnets.network.srepr and raise FileFormatError")
+def _(tmp_path):
+    data = json.loads(fit_henon().to_json())
+    data["spec"]["expressions"]["x"] = code_that_touches(tmp_path / "ran")
+    refuse_running_code(lambda: fn.FittedNetwork.from_json(json.dumps(data)), tmp_path / "ran")
+
+
+@case("basis dict: code in a Custom expression is not run", fn.FileFormatError, "custom",
+      xfail="bases.from_dict({'family': 'custom', 'exprs': [<python code>], ...}) evals the "
+            "code (sympify), then raises a raw AttributeError (\"'NoneType' object has no "
+            "attribute 'free_symbols'\"); fitted-network files carry these dicts, so loading "
+            "one runs its code; it should raise FileFormatError without evaluating")
+def _(tmp_path):
+    from funcnets import bases
+
+    spec = {"family": "custom", "exprs": [code_that_touches(tmp_path / "ran")], "symbol": "x",
+            "domain": None}
+    refuse_running_code(lambda: bases.from_dict(spec), tmp_path / "ran")
+
+
 # ------------------------------------------------------------------ surfaces
 
 
