@@ -217,5 +217,13 @@ def _save(fig, path, dpi):
 
     path = Path(path)
     fmt = path.suffix.lstrip(".").lower() or "png"
+    supported = fig.canvas.get_supported_filetypes()
+    if fmt not in supported:
+        from .errors import ParameterError
+
+        raise ParameterError(
+            f"Cannot write a picture in the format {fmt!r} ({path.name}). Use one of: "
+            f"{', '.join(sorted(supported))}."
+        )
     with atomic_open(path, "wb") as handle:
         fig.savefig(handle, format=fmt, dpi=dpi, bbox_inches="tight")

@@ -87,7 +87,25 @@ class Custom(Basis):
         return [e.subs(self.symbol, x_symbol) for e in self.exprs]
 
     def _params(self):
-        return {"exprs": [str(e) for e in self.exprs], "symbol": str(self.symbol)}
+        return {"exprs": [sympy.srepr(e) for e in self.exprs], "symbol": str(self.symbol)}
+
+    @classmethod
+    def _from_dict(cls, data):
+        """Rebuild from :meth:`to_dict` output without evaluating code from the file."""
+        from ..errors import FileFormatError
+        from ..network.srepr import parse_srepr
+
+        exprs = data.get("exprs")
+        if not isinstance(exprs, list) or not all(isinstance(e, str) for e in exprs):
+            raise FileFormatError("The custom basis entry 'exprs' must be a list of sympy srepr strings.")
+        try:
+            parsed = [parse_srepr(e) for e in exprs]
+        except ValueError as err:
+            raise FileFormatError(f"The custom basis entry 'exprs' is not sympy srepr text: {err}.") from None
+        symbol = data.get("symbol")
+        if symbol is not None and not isinstance(symbol, str):
+            raise FileFormatError("The custom basis entry 'symbol' must be a name (a str).")
+        return cls(parsed, None if symbol is None else sympy.Symbol(symbol), data.get("domain"))
 
     def _design(self, x):
         return self._derivative(x, 0)

@@ -264,11 +264,12 @@ def _check_data(spec, data, grid, tensor):
         arrays[name] = arr
     if grid:
         return _check_grid(spec, arrays, tensor)
-    n = len(arrays[spec.inputs[0]]) if spec.inputs else 0
+    first = arrays[spec.inputs[0]] if spec.inputs else None
+    n = first.shape[0] if first is not None and first.ndim else -1
     vector = {}
     for name, arr in arrays.items():
         is_output = name in spec.outputs
-        if arr.ndim not in ((1, 2) if is_output else (1,)) or len(arr) != n:
+        if arr.ndim not in ((1, 2) if is_output else (1,)) or arr.shape[0] != n:
             shapes = {k: v.shape for k, v in arrays.items()}
             raise DataError(
                 f"The data for '{spec.name}' must be 1-D arrays of one length (outputs may be "

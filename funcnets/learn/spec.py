@@ -189,6 +189,7 @@ class ModelSpec:
     @classmethod
     def from_dict(cls, data):
         """Inverse of :meth:`to_dict`."""
+        _check_fields(data)
         try:
             parse = _parse_srepr
             return cls(
@@ -205,6 +206,28 @@ class ModelSpec:
         return json.dumps(self.to_dict())
 
 
+_FIELDS = {"name": str, "inputs": list, "outputs": list, "expressions": dict, "unknown": dict,
+           "given": dict, "constants": list, "constraints": list, "gauge": dict, "solutions": dict}
+
+
+def _check_fields(data):
+    """Refuse a model description whose fields have the wrong JSON types, naming the field."""
+    if not isinstance(data, dict):
+        raise FileFormatError(f"The model description must be a JSON object. Got {type(data).__name__}.")
+    for key, kind in _FIELDS.items():
+        if key not in data:
+            raise FileFormatError(f"The model description lacks the field {key!r}.")
+        if not isinstance(data[key], kind):
+            raise FileFormatError(
+                f"The model description's field {key!r} must be a JSON "
+                f"{'object' if kind is dict else 'array' if kind is list else 'string'}. "
+                f"Got {type(data[key]).__name__}."
+            )
+    for key in ("inputs", "outputs", "constants"):
+        if not all(isinstance(v, str) for v in data[key]):
+            raise FileFormatError(f"The model description's field {key!r} must list names (strings).")
+
+
 def _gauge_values(gauge):
     return {str(k): (None if v is None else float(v)) for k, v in gauge.items()}
 
@@ -214,7 +237,11 @@ def _base_name(name):
 
 
 def _parse_srepr(text):
+    from ..network.srepr import parse_srepr  # accepts srepr output only, never evals
+
+    if not isinstance(text, str):
+        raise FileFormatError(f"Cannot read the sympy expression {text!r}: expected srepr text.")
     try:
-        return sympy.sympify(text)  # sympy's own reader of srepr output
-    except Exception as err:  # noqa: BLE001 - any parse failure is a file-format problem
+        return parse_srepr(text)
+    except ValueError as err:
         raise FileFormatError(f"Cannot read the sympy expression {text[:80]!r}: {err}.") from None

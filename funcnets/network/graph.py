@@ -285,6 +285,11 @@ class Network:
         return func
 
     def _add_functions(self, name, count, arity=1, known=None):
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise NetworkStructureError(
+                f"The 'name' parameter of functions() must be a family name (a str without "
+                f"spaces, commas, brackets or '#'). Got {name!r} instead."
+            )
         if not isinstance(count, int) or isinstance(count, bool) or count < 1:
             raise NetworkStructureError(
                 f"The 'count' parameter of functions('{name}', ...) must be an int >= 1. "

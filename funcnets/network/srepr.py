@@ -66,7 +66,7 @@ def parse_srepr(text):
     try:
         tree = ast.parse(text, mode="eval")
     except (SyntaxError, RecursionError, MemoryError) as err:
-        raise ValueError(f"it cannot be parsed: {type(err).__name__}") from err
+        raise ValueError(type(err).__name__) from err
     try:
         result = _eval(tree.body)
     except (TypeError, AttributeError, RecursionError) as err:

@@ -77,7 +77,18 @@ class SurfaceData:
 
 def prepare_data(points, params=None, weights=None):
     """Check ``points`` / ``params`` / ``weights`` and return :class:`SurfaceData`."""
-    X = np.asarray(points, dtype=float)
+    if isinstance(points, (str, bytes)) or hasattr(points, "__fspath__"):
+        raise DataError(
+            f"points must be an array, not the file name {str(points)!r}; read the file first "
+            f"with funcnets.files.read_points(path)."
+        )
+    try:
+        X = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise DataError(
+            f"points must be a numeric array with rows of equal length (an (n, d) array, an "
+            f"(n_s, n_t, d) grid or (n,) heights); numpy could not read it ({err})."
+        ) from None
     if X.ndim == 1:
         if params is None or isinstance(params, str):
             raise DataError(

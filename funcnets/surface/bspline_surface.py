@@ -269,6 +269,11 @@ class BSplineSurface:
         missing = [k for k in ("degree", "knots", "control_points") if k not in data]
         if missing:
             raise FileFormatError(f"The B-spline surface file lacks the fields {missing}.")
+        if data.get("metadata") is not None and not isinstance(data["metadata"], dict):
+            raise FileFormatError(
+                f"The B-spline surface file's 'metadata' must be a JSON object (or absent). "
+                f"Got {type(data['metadata']).__name__}."
+            )
         try:
             P = np.array(data["control_points"], dtype=float)
             knots = tuple(np.array(k, dtype=float) for k in data["knots"])

@@ -43,6 +43,7 @@ Examples
 import numpy as np
 
 from .._validation import check_choice, check_int
+from ..errors import DataError
 
 __all__ = ["grid_parameters", "plane_parameters", "foot_points", "GRID_METHODS"]
 
@@ -85,7 +86,13 @@ def plane_parameters(points):
     if X.shape[1] == 2:  # plane points: their own coordinates
         axes, normal = np.eye(2), None
     else:
-        _, _, vt = np.linalg.svd(Y, full_matrices=False)
+        _, sv, vt = np.linalg.svd(Y, full_matrices=False)
+        if sv.size < 2 or sv[1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):
+            raise DataError(
+                f"The {len(X)} points are collinear (or coincide): no plane to project them on, "
+                f"so they cannot be parameterized as a surface. Give params=(s, t), or points "
+                f"that span a surface."
+            )
         axes, normal = vt[:2], vt[2]
     uv = Y @ axes.T
     lo, hi = uv.min(axis=0), uv.max(axis=0)
