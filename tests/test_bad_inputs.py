@@ -253,10 +253,8 @@ def _(tmp_path):
 
 
 @case("builder: family named by an int (found by hypothesis)", fn.NetworkStructureError,
-      "Got 0 instead.",
-      xfail="net.functions(0, 1) is accepted and makes function '0_0' of family 0 (an int); "
-            "net.to_json() then writes a file that Network.from_json refuses (\"function '0_0' "
-            "has an invalid family 0 / index 0\"): the builder should refuse the name")
+      "The 'name' parameter of functions() must be a family name (a str without spaces, "
+      "commas, brackets or '#'). Got 0 instead.")
 def _(tmp_path):
     fn.Network("n").functions(0, 1)
 
@@ -418,10 +416,7 @@ def _(tmp_path):
 
 
 @case("network JSON: unparsable concrete form", fn.FileFormatError,
-      "the concrete form of function 'g' is not a sympy expression (SyntaxError",
-      xfail="the message repeats itself: \"the concrete form of function 'g' is not a sympy "
-            "expression (not a sympy expression (SyntaxError))\"; the inner reason should "
-            "be given once")
+      "Network file: the concrete form of function 'g' is not a sympy expression (SyntaxError).")
 def _(tmp_path):
     network_file(functions=[{"name": "g", "arity": 1, "known": {"args": ["t"], "expr": "Add(("}}])
 
@@ -584,10 +579,8 @@ def _(tmp_path):
     fit_henon({"a": [], "b": [], "x": []})
 
 
-@case("fit: a scalar input (found by hypothesis)", fn.DataError, "Got shapes",
-      xfail="data['a'] = 0.27 (a 0-d array) with 1-D 'b' and 'x' raises a raw TypeError "
-            "\"len() of unsized object\" in fit's data check; it should be the DataError "
-            "\"must be 1-D arrays of one length ... Got shapes {'a': (), ...}\"")
+@case("fit: a scalar input (found by hypothesis)", fn.DataError,
+      "Got shapes {'a': (), 'b': (50,), 'x': (50,)}.")
 def _(tmp_path):
     fit_henon(with_entry("a", np.float64(0.27)))
 
@@ -815,6 +808,49 @@ def _(tmp_path):
     fn.FittedNetwork.from_json("[]")
 
 
+def edited_fitted(edit):
+    data = json.loads(fit_henon().to_json())
+    edit(data)
+    return fn.FittedNetwork.from_json(json.dumps(data))
+
+
+@case("fitted JSON: expressions edited to null (found by hypothesis)", fn.FileFormatError,
+      "The model description's field 'expressions' must be a JSON object. Got NoneType.")
+def _(tmp_path):
+    edited_fitted(lambda d: d["spec"].update(expressions=None))
+
+
+@case("fitted JSON: an output name edited to a list (found by hypothesis)", fn.FileFormatError,
+      "The model description's field 'outputs' must list names (strings).")
+def _(tmp_path):
+    edited_fitted(lambda d: d["spec"].update(outputs=[[]]))
+
+
+@case("fitted JSON: an input name edited to a list (found by hypothesis)", fn.FileFormatError,
+      "The model description's field 'inputs' must list names (strings).")
+def _(tmp_path):
+    edited_fitted(lambda d: d["spec"].update(inputs=[[], "b"])).predict(a=np.zeros(3), b=np.zeros(3))
+
+
+@case("fitted JSON: a coefficient row emptied (found by hypothesis)", fn.FileFormatError,
+      "coefficients",
+      xfail="\"coefficients\": [[], [..], ...] (one row emptied) raises numpy's raw ValueError "
+            "\"setting an array element with a sequence ... inhomogeneous shape\"; it should be "
+            "a FileFormatError naming the 'coefficients' field")
+def _(tmp_path):
+    edited_fitted(lambda d: d["coefficients"][0].clear()).predict(a=np.zeros(3), b=np.zeros(3))
+
+
+@case("fitted JSON: a coefficient row removed (found by hypothesis)", fn.FileFormatError,
+      "coefficients",
+      xfail="deleting one of the 6 rows of \"coefficients\" is accepted by from_json, and "
+            "predict() raises numpy's raw ValueError \"matmul: Input operand 1 has a mismatch "
+            "in its core dimension 0 ... (size 5 is different from 6)\"; loading should check "
+            "the count against the bases and raise FileFormatError")
+def _(tmp_path):
+    edited_fitted(lambda d: d["coefficients"].pop(0)).predict(a=np.zeros(3), b=np.zeros(3))
+
+
 def code_that_touches(marker):
     """Python source that creates ``marker`` when a loader evaluates it."""
     return f"__import__('pathlib').Path({str(marker)!r}).touch()"
@@ -830,23 +866,15 @@ def refuse_running_code(load, marker):
 
 
 @case("fitted JSON: code in an expression is not run", fn.FileFormatError,
-      "Cannot read the sympy expression",
-      xfail="FittedNetwork.from_json reads the model's expressions with sympy.sympify, which "
-            "evals them: an edited file with \"__import__('pathlib').Path(...).touch()\" "
-            "as an expression runs that code, then fails with a raw AttributeError "
-            "(\"'NoneType' object has no attribute 'atoms'\"); it should use the safe srepr "
-            "reader of funcnets.network.srepr and raise FileFormatError")
+      ("Cannot read the sympy expression", "unexpected Attribute in a sympy expression"))
 def _(tmp_path):
     data = json.loads(fit_henon().to_json())
     data["spec"]["expressions"]["x"] = code_that_touches(tmp_path / "ran")
     refuse_running_code(lambda: fn.FittedNetwork.from_json(json.dumps(data)), tmp_path / "ran")
 
 
-@case("basis dict: code in a Custom expression is not run", fn.FileFormatError, "custom",
-      xfail="bases.from_dict({'family': 'custom', 'exprs': [<python code>], ...}) evals the "
-            "code (sympify), then raises a raw AttributeError (\"'NoneType' object has no "
-            "attribute 'free_symbols'\"); fitted-network files carry these dicts, so loading "
-            "one runs its code; it should raise FileFormatError without evaluating")
+@case("basis dict: code in a Custom expression is not run", fn.FileFormatError,
+      "The custom basis entry 'exprs' is not sympy srepr text: unexpected Attribute")
 def _(tmp_path):
     from funcnets import bases
 
@@ -974,26 +1002,21 @@ def _(tmp_path):
     fit_surface(half, params=(half[:, 0], half[:, 1]), size=(8, 4))
 
 
-@case("surface: a file name instead of points", fn.DataError, "read_points",
-      xfail="fit_surface('points.csv', size=5) raises numpy's raw ValueError \"could not "
-            "convert string to float: 'points.csv'\"; it should be a DataError saying points "
-            "must be an array and pointing to funcnets.files.read_points")
+@case("surface: a file name instead of points", fn.DataError,
+      "points must be an array, not the file name 'points.csv'; read the file first with "
+      "funcnets.files.read_points(path).")
 def _(tmp_path):
     fit_surface("points.csv", size=5)
 
 
-@case("surface: ragged points", fn.DataError, "points must be",
-      xfail="fit_surface([[1, 2, 3], [1, 2]], size=5) raises numpy's raw ValueError "
-            "\"setting an array element with a sequence\"; it should be a DataError")
+@case("surface: ragged points", fn.DataError,
+      "points must be a numeric array with rows of equal length")
 def _(tmp_path):
     fit_surface([[1.0, 2.0, 3.0], [1.0, 2.0]], size=5)
 
 
-@case("surface: collinear points cannot be parameterized on a plane", fn.DataError, "collinear",
-      xfail="100 points on the line x = y = z are fitted without complaint (params='plane' "
-            "spreads rounding noise of the second principal direction over [0, 1], and a "
-            "4 x 4 surface interpolates the line with max error 6e-14): a meaningless surface; "
-            "plane_parameters should refuse points whose second singular value is ~0")
+@case("surface: collinear points cannot be parameterized on a plane", fn.DataError,
+      "The 100 points are collinear (or coincide): no plane to project them on")
 def _(tmp_path):
     fit_surface(np.column_stack([np.linspace(0, 1, 100)] * 3), size=4)
 
@@ -1064,18 +1087,14 @@ def _(tmp_path):
     edited_surface(lambda d: d.pop("knots"))
 
 
-@case("surface JSON: metadata of the wrong type", fn.FileFormatError, "'metadata'",
-      xfail="\"metadata\": 5 gives \"The B-spline surface file is inconsistent: 'int' object is "
-            "not iterable\", which names neither the field nor the fix; it should name "
-            "'metadata' (a JSON object)")
+@case("surface JSON: metadata of the wrong type", fn.FileFormatError,
+      "The B-spline surface file's 'metadata' must be a JSON object (or absent). Got int.")
 def _(tmp_path):
     edited_surface(lambda d: d.update(metadata=5))
 
 
-@case("draw: unsupported picture format", fn.ParameterError, "'bmpx'",
-      xfail="fn.draw(net, 'x.bmpx') raises matplotlib's raw ValueError \"Format 'bmpx' is not "
-            "supported (supported formats: ...)\"; it should be a ParameterError listing the "
-            "formats (the temporary file is removed, no partial picture is left)")
+@case("draw: unsupported picture format", fn.ParameterError,
+      "Cannot write a picture in the format 'bmpx' (x.bmpx). Use one of: ")
 def _(tmp_path):
     fn.draw(fn.models.associative(), tmp_path / "x.bmpx")
 
@@ -1176,12 +1195,7 @@ CLI_ERRORS = [
     (["fit-surface", "points.csv", "--size", "40x40"], "100 points cannot determine 40 x 40"),
     (["fit-surface", "points.csv", "--size", "4x4", "--degree", "-1"],
      "The 'degree' parameter of fit_surface must be an int >= 0. Got -1 instead."),
-    pytest.param(
-        ["draw", "associative", "-o", "x.bmpx"], "'bmpx'",
-        marks=pytest.mark.xfail(strict=True, reason=(
-            "an unsupported picture extension gives matplotlib's raw ValueError traceback "
-            "and exit status 1")),
-        id="draw -o x.bmpx"),
+    (["draw", "associative", "-o", "x.bmpx"], "Cannot write a picture in the format 'bmpx'"),
 ]
 
 

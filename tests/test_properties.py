@@ -271,11 +271,8 @@ def test_garbage_json_raises_only_funcnet_errors(text):
     loads_or_funcnet_error(text)
 
 
-_BASE = json.loads(fn.models.separable(1, 1).to_json())
-
-
 def _paths(value, prefix=()):
-    """Every (path) into a nested JSON value."""
+    """Every path into a nested JSON value."""
     yield prefix
     if isinstance(value, dict):
         for key, item in value.items():
@@ -285,14 +282,13 @@ def _paths(value, prefix=()):
             yield from _paths(item, prefix + (index,))
 
 
-_BASE_PATHS = [p for p in _paths(_BASE) if p]
-
-
 @st.composite
-def mutated_network_json(draw):
-    data = json.loads(json.dumps(_BASE))
+def mutated_json(draw, base):
+    """The JSON text of ``base`` after 1-3 random edits (a field replaced or deleted), maybe cut."""
+    data = json.loads(json.dumps(base))
+    paths = [p for p in _paths(base) if p]
     for _ in range(draw(st.integers(1, 3))):
-        path = draw(st.sampled_from(_BASE_PATHS))
+        path = draw(st.sampled_from(paths))
         parent = data
         try:
             for key in path[:-1]:
@@ -305,11 +301,15 @@ def mutated_network_json(draw):
             else:
                 parent[path[-1]] = draw(JSON_VALUES)
         except (KeyError, IndexError, TypeError):
-            continue  # an earlier mutation removed this path
+            continue  # an earlier edit removed this path
     text = json.dumps(data)
     if draw(st.booleans()):
         text = text[: draw(st.integers(0, len(text)))]
     return text
+
+
+def mutated_network_json():
+    return mutated_json(json.loads(fn.models.separable(1, 1).to_json()))
 
 
 @SETTINGS
@@ -507,3 +507,54 @@ def test_fast_point_reader_agrees_with_the_careful_one(tmp_path_factory, text, e
     else:
         np.testing.assert_array_equal(fast, careful)
         assert fast.shape == careful.shape
+
+
+def _fitted_base():
+    from funcnets.bases import Polynomial
+
+    a, b = np.random.default_rng(0).uniform(-1, 1, (2, 30))
+    fitted = fn.fit(henon_network(), {"a": a, "b": b, "x": a**2 + b}, bases=Polynomial(2),
+                    constraints=["g(0)"])
+    return json.loads(fitted.to_json())
+
+
+def _surface_base():
+    from funcnets.surface import BSplineSurface
+    from funcnets.surface.knots import uniform_knots
+
+    P = np.arange(4 * 5 * 3, dtype=float).reshape(4, 5, 3)
+    return json.loads(BSplineSurface(P, (uniform_knots(4, 2), uniform_knots(5, 3)), (2, 3)).to_json())
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "hypothesis found raw numpy errors from edited 'coefficients' of fitted-network files "
+    "(a row emptied: ValueError inhomogeneous shape; a row removed: matmul ValueError in "
+    "predict); see the 'fitted JSON: a coefficient row' rows of tests/test_bad_inputs.py"))
+@SETTINGS
+@given(st.data())
+def test_edited_fitted_network_json_raises_only_funcnet_errors(data):
+    text = data.draw(mutated_json(_FITTED_BASE))
+    try:
+        fitted = fn.FittedNetwork.from_json(text)
+        fitted.predict(a=np.linspace(-0.5, 0.5, 3), b=np.zeros(3))
+    except fn.FuncNetError:
+        pass
+
+
+@SETTINGS
+@given(st.data())
+def test_edited_surface_json_raises_only_funcnet_errors(data):
+    from funcnets.surface import BSplineSurface
+
+    text = data.draw(mutated_json(_SURFACE_BASE))
+    if not text.lstrip().startswith("{"):
+        text = "{" + text
+    try:
+        surface = BSplineSurface.from_json(text)
+    except fn.FileFormatError:
+        return
+    assert np.all(np.isfinite(surface(np.linspace(0, 1, 4), np.linspace(0, 1, 4))))
+
+
+_FITTED_BASE = _fitted_base()
+_SURFACE_BASE = _surface_base()
