@@ -175,7 +175,10 @@ def test_tensor_grid_data_fast_and_general():
     fast = fit(net, {"s": s, "t": t, "P": Z}, bases=BSpline(4), grid=True)
     general = fit(net, {"s": s, "t": t, "P": Z}, bases=BSpline(4), grid=True, penalty=0.0)
     np.testing.assert_allclose(fast.coefficients("P"), general.coefficients("P"), atol=1e-10)
-    assert "P" in fast.training_errors
+    S, T = np.meshgrid(s, t, indexing="ij")
+    residual = Z.ravel() - fast.predict(s=S.ravel(), t=T.ravel()).ravel()
+    assert fast.training_errors["P"]["max"] == pytest.approx(np.abs(residual).max(), rel=1e-9)
+    assert fast.training_errors["P"]["rmse"] == pytest.approx(np.sqrt(np.mean(residual**2)), rel=1e-9)
 
 
 def test_grid_requires_a_tensor_model():

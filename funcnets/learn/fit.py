@@ -370,11 +370,13 @@ def _diagnostics(form, sol, method, data):
 
 def _training_errors(fitted, form, data, grid, tensor):
     if grid:
-        s, t = tensor[0], tensor[1]
+        s, t, fam_s, fam_t, order = tensor
         out = form.outputs[0].name
-        S, T = np.meshgrid(data[s], data[t], indexing="ij")
-        pred = fitted.predict(**{s: S.ravel(), t: T.ravel()})
-        return {out: error_summary(data[out].reshape(pred.shape) - pred)}
+        C = fitted._coef[form.block(CONSTANTS).start + order]  # (M, N, d)
+        Bs = _dense(form.given_bases[fam_s].design_matrix(data[s]))
+        Bt = _dense(form.given_bases[fam_t].design_matrix(data[t]))
+        pred = np.einsum("am,mnd,bn->abd", Bs, C, Bt, optimize=True)  # Bs C Bt^T per coordinate
+        return {out: error_summary(np.asarray(data[out], dtype=float).reshape(pred.shape) - pred)}
     if tensor is not None:
         return _tensor_errors(form, tensor, data, fitted._coef)
     if all(o.explicit for o in form.outputs):
@@ -390,6 +392,10 @@ def _training_errors(fitted, form, data, grid, tensor):
             A, b = form._assemble_output(output, data, n)
             errors[output.name] = {**error_summary(b - A @ fitted._coef), "residual": True}
         return errors
+
+
+def _dense(matrix):
+    return matrix.toarray() if sparse.issparse(matrix) else np.asarray(matrix, dtype=float)
 
 
 def _tensor_errors(form, tensor, data, coef, chunk=65536):
