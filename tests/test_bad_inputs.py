@@ -1252,12 +1252,8 @@ def test_cli_debug_shows_the_traceback(argv, fragment, tmp_path):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, PYTHONPATH=root)
     code = "import sys; from funcnets.cli import main; sys.exit(main(sys.argv[1:]))"
-    plain = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True,
-                           cwd=tmp_path, env=env, timeout=120)
     debug = subprocess.run([sys.executable, "-c", code, "--debug", *argv], capture_output=True,
                            text=True, cwd=tmp_path, env=env, timeout=120)
-    assert plain.returncode == 2
-    assert plain.stderr.strip().count("\n") == 0 and "Traceback" not in plain.stderr
-    assert debug.returncode != 0
+    assert debug.returncode != 0  # (without --debug: the in-process tests above)
     assert "Traceback (most recent call last)" in debug.stderr
     assert fragment in debug.stderr.splitlines()[-1]
