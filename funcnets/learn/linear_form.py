@@ -288,6 +288,7 @@ class LinearForm:
         self.given_bases = {}
         self._compiled = {}
         self._tensor = None
+        self._apps = None
 
     # -- construction ---------------------------------------------------------------
     def _output(self, name, expr):
@@ -370,12 +371,12 @@ class LinearForm:
         return {k: np.concatenate(v) for k, v in out.items()}
 
     def _given_applications(self):
-        apps = set()
-        for output in self.outputs:
-            for expr in [output.inner.offset] + [e for t in output.inner.terms for e in (t.factor, t.argument)]:
-                if expr is not None:
-                    apps |= {a for a in expr.atoms(AppliedUndef) if a.func.__name__ in self.spec.given}
-        return sorted(apps, key=str)
+        if self._apps is None:  # the outputs never change after construction: compute once
+            apps = set()
+            for output in self.outputs:
+                apps |= _given_atoms(output.inner, frozenset(self.spec.given))
+            self._apps = sorted(apps, key=str)
+        return self._apps
 
     def n_rows(self, data):
         return _n_samples(data, self.spec) * len(self.outputs)
@@ -653,6 +654,16 @@ def _merge_gauge(spec, constraints):
         "The 'constraints' parameter of fit must be None, a dict of gauge values or a list of "
         f"sympy equations. Got {type(constraints).__name__} instead."
     )
+
+
+@functools.lru_cache(maxsize=256)
+def _given_atoms(inner, given):
+    """The applications of given functions in a linearized output (cached per output form)."""
+    apps = set()
+    for expr in [inner.offset] + [e for t in inner.terms for e in (t.factor, t.argument)]:
+        if expr is not None:
+            apps |= {a for a in expr.atoms(AppliedUndef) if a.func.__name__ in given}
+    return frozenset(apps)
 
 
 def _given_key(spec, name):
