@@ -883,6 +883,74 @@ def _(tmp_path):
     refuse_running_code(lambda: bases.from_dict(spec), tmp_path / "ran")
 
 
+# --------------------------------------------------- selection and simplify
+
+
+def select_henon(grid=None, data=None, **kwargs):
+    from funcnets.bases import Polynomial
+
+    return fn.select(henon_network(), henon_data() if data is None else data,
+                     {"degree": [1, 2]} if grid is None else grid,
+                     bases=lambda degree: Polynomial(degree), constraints=["g(0)"], progress=False,
+                     **kwargs)
+
+
+@case("select: folds out of range", fn.ParameterError,
+      "The 'cv' parameter of select must be an int in [2, 50] or None. Got 1 instead.")
+def _(tmp_path):
+    select_henon(cv=1)
+
+
+@case("select: a grid parameter nothing takes", fn.ParameterError,
+      "The 'grid' parameter of select names ['degre'], which neither 'model' nor 'bases' accepts")
+def _(tmp_path):
+    select_henon(grid={"degre": [1, 2]})
+
+
+@case("select: unknown criterion", fn.ParameterError,
+      "The 'criterion' parameter of select must be one of 'test_rmse'")
+def _(tmp_path):
+    select_henon(criterion="aic")
+
+
+@case("select: no candidate can be fitted", fn.ParameterError,
+      ("No candidate of the grid could be fitted", "5 equations (5 samples) cannot determine"))
+def _(tmp_path):
+    select_henon(grid={"degree": [6, 7]}, data=henon_data(5))
+
+
+@case("select_surface: folds out of range", fn.ParameterError,
+      "The 'cv' parameter of select_surface must be an int >= 2. Got 1 instead.")
+def _(tmp_path):
+    from funcnets.surface import select_surface
+
+    select_surface(grid_points(), sizes=range(4, 6), cv=1)
+
+
+@case("select_surface: no size can be fitted", fn.ParameterError, "No size could be fitted",
+      xfail="select_surface(grid, sizes=[50, 60]) on a 12 x 10 grid raises the base class "
+            "FuncNetError (\"No size could be fitted: ...\"), where fn.select raises "
+            "ParameterError for the same situation; sizes=[0, 1] also tries each fit instead "
+            "of refusing the sizes up front")
+def _(tmp_path):
+    from funcnets.surface import select_surface
+
+    select_surface(grid_points(), sizes=[50, 60])
+
+
+@case("simplify: not a network", fn.ParameterError, "simplify() needs a funcnets Network",
+      xfail="fn.simplify('associative') raises the base class FuncNetError; a subclass "
+            "(ParameterError, as for its 'theorems' parameter) should say which input was wrong")
+def _(tmp_path):
+    fn.simplify("associative")
+
+
+@case("simplify: theorems of the wrong type", fn.ParameterError,
+      "The 'theorems' parameter of simplify must be a sequence of Theorem instances")
+def _(tmp_path):
+    fn.simplify(fn.models.associative(), theorems=["nope"])
+
+
 # ------------------------------------------------------------------ surfaces
 
 
