@@ -195,6 +195,27 @@ def linearize(expr, unknown, constants, where):
 
 
 @functools.lru_cache(maxsize=256)
+def _output_form(name, expr, unknown, constants, model):
+    """The :class:`OutputForm` of output ``name`` = ``expr`` (memoized: refits reuse it)."""
+    expr = cancel_inverses(expr, unknown)
+    outer = None
+    if isinstance(expr, AppliedUndef) and expr.func.__name__.endswith(INVERSE_SUFFIX):
+        base = expr.func.__name__[: -len(INVERSE_SUFFIX)]
+        if base in unknown:
+            outer, expr = base, expr.args[0]
+    inverses = [a for a in expr.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)]
+    if inverses:
+        raise FitError(
+            f"Output '{name}' of '{model}' uses {inverses[0]} inside its expression; the "
+            "learner handles an inverse only as the outermost function (u = k^-1(...)). "
+            "Simplify the network or restructure it."
+        )
+    inner = _linearize_cached(expr, unknown, constants, name)
+    whole = expr if outer is None else sympy.Function(outer + INVERSE_SUFFIX)(expr)
+    return OutputForm(name, inner, outer, whole)
+
+
+@functools.lru_cache(maxsize=256)
 def _linearize_cached(expr, unknown, constants, where):
     """:func:`linearize`, memoized: refitting a model (model selection, surfaces) reuses it."""
     return linearize(expr, unknown, constants, where)
@@ -292,23 +313,8 @@ class LinearForm:
 
     # -- construction ---------------------------------------------------------------
     def _output(self, name, expr):
-        spec = self.spec
-        expr = cancel_inverses(sympy.sympify(expr), self.unknown)
-        outer = None
-        if isinstance(expr, AppliedUndef) and expr.func.__name__.endswith(INVERSE_SUFFIX):
-            base = expr.func.__name__[: -len(INVERSE_SUFFIX)]
-            if base in self.unknown:
-                outer, expr = base, expr.args[0]
-        inverses = [a for a in expr.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)]
-        if inverses:
-            raise FitError(
-                f"Output '{name}' of '{spec.name}' uses {inverses[0]} inside its expression; the "
-                "learner handles an inverse only as the outermost function (u = k^-1(...)). "
-                "Simplify the network or restructure it."
-            )
-        inner = _linearize_cached(expr, frozenset(self.unknown), tuple(spec.constants), name)
-        whole = expr if outer is None else sympy.Function(outer + INVERSE_SUFFIX)(expr)
-        return OutputForm(name, inner, outer, whole)
+        return _output_form(name, sympy.sympify(expr), frozenset(self.unknown),
+                            tuple(self.spec.constants), self.spec.name)
 
     def attach_bases(self, bases, data, refit=True, given_values=None):
         """Resolve ``bases`` (one Basis or a dict) and fit their domains on ``data``.
