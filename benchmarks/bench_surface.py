@@ -18,10 +18,19 @@ Every funcnets time includes the whole engine path (network, cached simplificati
 repeats and the ratios peer / fit_surface and peer / solver (> 1: funcnets is faster).
 "solver" is :func:`funcnets.learn.tensor.solve_tensor_lstsq` with the design matrices,
 i.e. the engine's numerical work without its per-call symbolic set-up.
+
+FITPACK and geomdl run on one core, so by default BLAS is limited to one thread too
+(``OPENBLAS_NUM_THREADS`` etc. = 1, set before numpy is imported); set those variables
+yourself to measure with more threads.  On a busy 2-core machine multithreaded BLAS
+can be many times slower than single-threaded BLAS.
 """
 
+import os
 import sys
 import time
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import numpy as np
 from scipy.interpolate import LSQBivariateSpline, RectBivariateSpline
