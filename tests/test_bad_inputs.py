@@ -585,6 +585,18 @@ def _(tmp_path):
     fit_henon(with_entry("a", np.float64(0.27)))
 
 
+@case("fit: a value so large that the basis overflows (found by hypothesis)", fn.DataError,
+      "'a'",
+      xfail="data['a'] = [0] * 11 + [1e200] with Polynomial(2) overflows to inf in the design "
+            "matrix, and scipy raises a raw ValueError (\"array must not contain infs or "
+            "NaNs\" with lstsq; \"Invalid input for linprog: A_ub must not contain values inf, "
+            "nan, or None\" with minimax / l1); fit should check the design matrix and raise a "
+            "DataError naming the input 'a' and its range (rescale the data)")
+def _(tmp_path):
+    data = henon_data(12)
+    fit_henon(with_entry("a", np.r_[np.zeros(11), 1e200], data))
+
+
 @case("fit: non-numeric data", fn.DataError,
       "The data entry 'a' must be a numeric array of equal-length rows (could not convert "
       "string to float: 'x').")

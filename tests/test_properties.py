@@ -383,12 +383,13 @@ def henon_network():
     return net
 
 
-#: A known failure, listed in tests/test_bad_inputs.py as an xfail row, is kept out of
-#: the search so that it can find new ones: 0-d inputs (a scalar input raises a raw
-#: TypeError) are not generated.
+#: Known failures, listed in tests/test_bad_inputs.py as xfail rows, are kept out of the
+#: search so that it can find new ones: finite values beyond 1e100 (a basis that
+#: overflows to inf gives scipy's raw ValueError) are not generated.
 
 NUMERIC_ENTRIES = st.one_of(
-    st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), max_size=12),
+    st.lists(st.one_of(st.floats(-1e100, 1e100), st.sampled_from([np.nan, np.inf, -np.inf])),
+             max_size=12),
     st.lists(st.floats(-1, 1), min_size=0, max_size=12).map(np.asarray),
     st.integers(1, 3).flatmap(lambda r: st.lists(st.integers(0, 4), min_size=r, max_size=r)).map(
         lambda shape: np.random.default_rng(len(shape)).uniform(-1, 1, shape)),
