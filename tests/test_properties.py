@@ -391,8 +391,9 @@ NUMERIC_ENTRIES = st.one_of(
     st.lists(st.one_of(st.floats(-1e100, 1e100), st.sampled_from([np.nan, np.inf, -np.inf])),
              max_size=12),
     st.lists(st.floats(-1, 1), min_size=0, max_size=12).map(np.asarray),
-    st.integers(1, 3).flatmap(lambda r: st.lists(st.integers(0, 4), min_size=r, max_size=r)).map(
+    st.integers(0, 3).flatmap(lambda r: st.lists(st.integers(0, 4), min_size=r, max_size=r)).map(
         lambda shape: np.random.default_rng(len(shape)).uniform(-1, 1, shape)),
+    st.floats(-1, 1), st.integers(-2, 2), st.booleans(),
 )
 
 
