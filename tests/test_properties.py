@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 import pytest
 import sympy
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import funcnets as fn
@@ -560,3 +560,76 @@ def test_edited_surface_json_raises_only_funcnet_errors(data):
 
 _FITTED_BASE = _fitted_base()
 _SURFACE_BASE = _surface_base()
+
+
+# ---------------------------------------------------------------------- CLI
+
+MODEL_SPECS = st.one_of(
+    st.sampled_from(["associative", "additive:2", "separable:1,1", "tensor_product_surface:1,1",
+                     "tensor_prodct_surface:1,1", "additive:x", "additive:-1", "additive",
+                     "additive:1,2,3", "separable:1", ":", "", "net.json", "bad.json",
+                     "points.csv", "missing.json"]),
+    st.text(alphabet="abc:,-1.json", max_size=8),
+)
+OPTION_VALUES = st.sampled_from(["4x4", "3x5", "4", "0x0", "x", "4:5", "5:3", "-1", "0", "2", "3",
+                                 "out.json", "out.png", "out.bmpx", "no/such/out.json",
+                                 "points.csv", "bad.csv", "empty.csv"])
+
+
+@st.composite
+def command_lines(draw):
+    command = draw(st.sampled_from(["equations", "simplify", "fit-surface"]))
+    first = draw(OPTION_VALUES if command == "fit-surface" else MODEL_SPECS)
+    options = {"equations": ["--latex"], "simplify": ["-o", "--latex", "--verify"],
+               "fit-surface": ["--size", "--select", "--degree", "--cv", "-o"]}[command]
+    if command == "fit-surface" and draw(st.booleans()):
+        first = "points.csv"  # mostly a good file, so that the options get exercised
+    argv = [command, first]
+    chosen = draw(st.lists(st.sampled_from(options), max_size=3, unique=True))
+    if command == "fit-surface" and draw(st.booleans()):
+        chosen = [draw(st.sampled_from(["--size", "--select"]))] + [
+            o for o in chosen if o not in ("--size", "--select")]
+    for option in chosen:
+        argv.append(option)
+        if option not in ("--latex", "--verify"):
+            argv.append(draw(OPTION_VALUES))
+    return argv
+
+
+@pytest.fixture(scope="module")
+def cli_folder(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("cli")
+    s, t = np.meshgrid(np.linspace(0, 1, 6), np.linspace(0, 1, 6))
+    np.savetxt(folder / "points.csv", np.column_stack([s.ravel(), t.ravel(), (s * t).ravel()]),
+               delimiter=",")
+    (folder / "bad.csv").write_text("0,0,1\n1,2\n")
+    (folder / "empty.csv").write_text("")
+    (folder / "net.json").write_text(fn.models.associative().to_json())
+    (folder / "bad.json").write_text(fn.models.associative().to_json()[:50])
+    return folder
+
+
+@settings(SETTINGS, max_examples=max(20, SETTINGS.max_examples // 5))  # each runs a command
+@given(command_lines())
+def test_random_command_lines_end_with_a_status_never_a_traceback(cli_folder, argv):
+    import contextlib
+    import io
+
+    from funcnets.cli import main
+
+    cwd = os.getcwd()
+    err, out = io.StringIO(), io.StringIO()
+    os.chdir(cli_folder)
+    try:
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+            try:
+                status = main(argv)
+            except SystemExit as stop:  # argparse's usage errors
+                status = stop.code
+    finally:
+        os.chdir(cwd)
+    event(f"{argv[0]} -> status {status}")
+    assert isinstance(status, int)
+    assert "Traceback" not in err.getvalue()
+    if status != 0:
+        assert err.getvalue().strip(), "a failing command must say why"
