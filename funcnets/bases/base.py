@@ -112,7 +112,14 @@ class Basis(abc.ABC):
         """
         x = _as_values(x, type(self).__name__)
         self._require_domain()
-        return self._design(x)
+        matrix = self._design(x)
+        values = matrix.data if hasattr(matrix, "toarray") else matrix
+        if not np.all(np.isfinite(values)):
+            raise DataError(
+                f"{self!r} overflows on values in [{np.min(x):.3g}, {np.max(x):.3g}]: its design "
+                f"matrix is not finite there. Rescale the data (e.g. to [0, 1] or [-1, 1])."
+            )
+        return matrix
 
     def derivative_matrix(self, x, order=1):
         """Return the ``(len(x), n_basis)`` matrix of ``d^order phi_j / dx^order`` at ``x``."""

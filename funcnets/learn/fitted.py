@@ -241,8 +241,18 @@ class FittedNetwork:
             form = LinearForm(spec)
             bases = {n: basis_from_dict(d) for n, d in {**data["bases"], **data["given_bases"]}.items()}
             form.attach_bases(bases, None, refit=False)
-            fitted = cls(form, np.array(data["coefficients"], dtype=float), data["diagnostics"],
-                         data["vector_outputs"])
+            try:
+                coef = np.array(data["coefficients"], dtype=float)
+            except (TypeError, ValueError) as err:
+                raise FileFormatError(
+                    f"The fitted-network JSON's 'coefficients' must be a numeric array ({err})."
+                ) from None
+            if coef.ndim not in (1, 2) or coef.shape[0] != form.n_columns:
+                raise FileFormatError(
+                    f"The fitted-network JSON's 'coefficients' has shape {coef.shape}, but its model "
+                    f"and bases need {form.n_columns} rows. Was the file edited or truncated?"
+                )
+            fitted = cls(form, coef, data["diagnostics"], data["vector_outputs"])
             fitted.training_errors = data["training_errors"]
             fitted.inverse_domains = {k: tuple(v) for k, v in data["inverse_domains"].items()}
         except KeyError as err:

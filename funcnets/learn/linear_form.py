@@ -457,7 +457,10 @@ class LinearForm:
                 A[:, self.block(CONSTANTS).start + term.column] += fac
                 continue
             block = self.block(term.block)
-            phi = block.basis.design_matrix(ctx.vector(term.argument))
+            try:
+                phi = block.basis.design_matrix(ctx.vector(term.argument))
+            except DataError as err:
+                raise DataError(f"{term.block}({term.argument}) with data '{term.argument}': {err}") from None
             if sp.issparse(phi):
                 coo = phi.tocoo()
                 vals = coo.data if np.ndim(fac) == 0 and fac == 1.0 else coo.data * (

@@ -34,7 +34,7 @@ from collections import OrderedDict
 import sympy
 
 from .._validation import check_int
-from ..errors import FuncNetError, ParameterError, SimplificationError
+from ..errors import ParameterError, SimplificationError
 from .matching import memoized
 from .result import Simplification
 
@@ -95,7 +95,7 @@ def simplify(net, theorems=None, max_steps=20):
     from .registry import REGISTRY
 
     if not isinstance(net, Network):
-        raise FuncNetError(
+        raise ParameterError(
             f"simplify() needs a funcnets Network (fn.Network or fn.models.*). "
             f"Got {type(net).__name__} instead."
         )

@@ -159,8 +159,9 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
     criterion = "test_mean" if test_data is not None else ("cv_rms" if cv else "train_mean")
     best = _parsimonious(tables[criterion], sizes_s, sizes_t, degrees, tolerance)
     if best is None:
-        raise FuncNetError(
+        raise ParameterError(
             "No size could be fitted: " + "; ".join(f"{k}: {v}" for k, v in list(failures.items())[:3])
+            + ". Choose smaller sizes or give more points."
         )
     surface, _ = _fit(data, best[:2], best[2], knots)
     return SurfaceSelection(sizes_s, sizes_t, degrees, tables, criterion, best, surface, failures)
@@ -174,6 +175,11 @@ def _size_lists(sizes):
     a, b = tuple(int(v) for v in a), tuple(int(v) for v in b)
     if not a or not b:
         raise ParameterError("The 'sizes' parameter of select_surface must not be empty.")
+    if min(a + b) < 2:
+        raise ParameterError(
+            f"The 'sizes' parameter of select_surface must hold numbers of control points >= 2. "
+            f"Got {sorted(set(a + b))} instead."
+        )
     return a, b
 
 
