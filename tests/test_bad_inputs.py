@@ -586,12 +586,8 @@ def _(tmp_path):
 
 
 @case("fit: a value so large that the basis overflows (found by hypothesis)", fn.DataError,
-      "'a'",
-      xfail="data['a'] = [0] * 11 + [1e200] with Polynomial(2) overflows to inf in the design "
-            "matrix, and scipy raises a raw ValueError (\"array must not contain infs or "
-            "NaNs\" with lstsq; \"Invalid input for linprog: A_ub must not contain values inf, "
-            "nan, or None\" with minimax / l1); fit should check the design matrix and raise a "
-            "DataError naming the input 'a' and its range (rescale the data)")
+      "f(a) with data 'a': Polynomial(degree=2, constant=True) overflows on values in [0, 1e+200]: "
+      "its design matrix is not finite there. Rescale the data")
 def _(tmp_path):
     data = henon_data(12)
     fit_henon(with_entry("a", np.r_[np.zeros(11), 1e200], data))
@@ -845,22 +841,35 @@ def _(tmp_path):
 
 
 @case("fitted JSON: a coefficient row emptied (found by hypothesis)", fn.FileFormatError,
-      "coefficients",
-      xfail="\"coefficients\": [[], [..], ...] (one row emptied) raises numpy's raw ValueError "
-            "\"setting an array element with a sequence ... inhomogeneous shape\"; it should be "
-            "a FileFormatError naming the 'coefficients' field")
+      "The fitted-network JSON's 'coefficients' must be a numeric array")
 def _(tmp_path):
     edited_fitted(lambda d: d["coefficients"][0].clear()).predict(a=np.zeros(3), b=np.zeros(3))
 
 
 @case("fitted JSON: a coefficient row removed (found by hypothesis)", fn.FileFormatError,
-      "coefficients",
-      xfail="deleting one of the 6 rows of \"coefficients\" is accepted by from_json, and "
-            "predict() raises numpy's raw ValueError \"matmul: Input operand 1 has a mismatch "
-            "in its core dimension 0 ... (size 5 is different from 6)\"; loading should check "
-            "the count against the bases and raise FileFormatError")
+      "The fitted-network JSON's 'coefficients' has shape (5, 1), but its model and bases need "
+      "6 rows. Was the file edited or truncated?")
 def _(tmp_path):
     edited_fitted(lambda d: d["coefficients"].pop(0)).predict(a=np.zeros(3), b=np.zeros(3))
+
+
+@case("fitted JSON: bases edited to null (found by hypothesis)", fn.FileFormatError, "'bases'",
+      xfail="\"bases\": null raises a raw TypeError (\"'NoneType' object is not a mapping\") "
+            "in FittedNetwork.from_json ({**data['bases'], ...}); it should be a "
+            "FileFormatError naming the 'bases' field")
+def _(tmp_path):
+    edited_fitted(lambda d: d.update(bases=None))
+
+
+@case("basis dict: family edited to a list (found by hypothesis)", fn.FileFormatError,
+      "Cannot rebuild a basis from",
+      xfail="bases.from_dict({'family': []}) raises a raw TypeError (\"unhashable type: "
+            "'list'\") from the `family not in FAMILIES` test; it should be the FileFormatError "
+            "\"Cannot rebuild a basis from [] ...\"")
+def _(tmp_path):
+    from funcnets import bases
+
+    bases.from_dict({"family": [], "degree": 2})
 
 
 def code_that_touches(marker):
@@ -939,20 +948,17 @@ def _(tmp_path):
     select_surface(grid_points(), sizes=range(4, 6), cv=1)
 
 
-@case("select_surface: no size can be fitted", fn.ParameterError, "No size could be fitted",
-      xfail="select_surface(grid, sizes=[50, 60]) on a 12 x 10 grid raises the base class "
-            "FuncNetError (\"No size could be fitted: ...\"), where fn.select raises "
-            "ParameterError for the same situation; sizes=[0, 1] also tries each fit instead "
-            "of refusing the sizes up front")
+@case("select_surface: no size can be fitted", fn.ParameterError,
+      ("No size could be fitted: (50, 50, 3): A 12 x 10 grid cannot determine 50 x 50 control "
+       "points"))
 def _(tmp_path):
     from funcnets.surface import select_surface
 
     select_surface(grid_points(), sizes=[50, 60])
 
 
-@case("simplify: not a network", fn.ParameterError, "simplify() needs a funcnets Network",
-      xfail="fn.simplify('associative') raises the base class FuncNetError; a subclass "
-            "(ParameterError, as for its 'theorems' parameter) should say which input was wrong")
+@case("simplify: not a network", fn.ParameterError,
+      "simplify() needs a funcnets Network (fn.Network or fn.models.*). Got str instead.")
 def _(tmp_path):
     fn.simplify("associative")
 
