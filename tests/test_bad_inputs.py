@@ -861,6 +861,38 @@ def _(tmp_path):
     edited_fitted(lambda d: d.update(bases=None))
 
 
+#: Fields of a fitted-network file that from_json uses without checking their type
+#: (found by hypothesis): (where, field, edited value, the raw error it gives).
+UNCHECKED_FITTED_FIELDS = [
+    ((), "given_bases", [], "TypeError: 'list' object is not a mapping"),
+    ((), "diagnostics", 3, "TypeError: 'int' object is not iterable (dict(diagnostics))"),
+    ((), "vector_outputs", [[1, 2, 3]], "ValueError: dictionary update sequence element #0 has "
+                                        "length 3; 2 is required"),
+    ((), "inverse_domains", {"f": True}, "TypeError: 'bool' object is not iterable"),
+    (("spec",), "given", {"f": [1]}, "ValueError: not enough values to unpack (expected 2, got 1)"),
+]
+
+
+def _add_unchecked_fitted_rows():
+    for where, field_name, value, raw in UNCHECKED_FITTED_FIELDS:
+        def factory(tmp_path, where=where, field_name=field_name, value=value):
+            def edit(data):
+                target = data
+                for key in where:
+                    target = target[key]
+                target[field_name] = value
+            edited_fitted(edit).predict(a=np.zeros(3), b=np.zeros(3))
+
+        CASES.append(Case(
+            f"fitted JSON: {field_name!r} of the wrong type (found by hypothesis)", factory,
+            fn.FileFormatError, f"'{field_name}'",
+            f"{field_name!r} edited to {value!r} raises a raw {raw} while loading or predicting; "
+            f"it should be a FileFormatError naming the '{field_name}' field"))
+
+
+_add_unchecked_fitted_rows()
+
+
 @case("basis dict: family edited to a list (found by hypothesis)", fn.FileFormatError,
       "Cannot rebuild a basis from",
       xfail="bases.from_dict({'family': []}) raises a raw TypeError (\"unhashable type: "

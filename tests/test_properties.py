@@ -529,10 +529,10 @@ def _surface_base():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "hypothesis found raw TypeErrors from edited fitted-network files: \"bases\": null "
-    "('NoneType' object is not a mapping) and a basis 'family' edited to a list (unhashable "
-    "type: 'list'); see the 'fitted JSON: bases' and 'basis dict: family' rows of "
-    "tests/test_bad_inputs.py"))
+    "hypothesis found raw TypeErrors / ValueErrors from edited fitted-network files: "
+    "\"bases\": null, a basis 'family' edited to a list, and unchecked types of "
+    "'given_bases', 'diagnostics', 'vector_outputs', 'inverse_domains' and spec 'given'; see "
+    "the 'fitted JSON' and 'basis dict' rows of tests/test_bad_inputs.py"))
 @SETTINGS
 @given(st.data())
 def test_edited_fitted_network_json_raises_only_funcnet_errors(data):
