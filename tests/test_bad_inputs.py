@@ -752,6 +752,36 @@ def _(tmp_path):
     model.predict(np.ones((3, 3)))
 
 
+@case("estimator: ragged X (found by hypothesis)", fn.DataError, "X must be",
+      xfail="FunctionalNetworkRegressor.fit([[0.0], []], y) raises numpy's raw ValueError "
+            "(\"setting an array element with a sequence\") in _as_2d; it should be a "
+            "DataError (\"X must be a 2-D numeric array ...\"); predict() has the same gap")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    fn.FunctionalNetworkRegressor(henon_network(), bases=Polynomial(2)).fit([[0.0], []], [1.0, 2.0])
+
+
+@case("estimator: scalar y (found by hypothesis)", fn.DataError, "y",
+      xfail="FunctionalNetworkRegressor.fit([[0.3, 0.1]], True) raises a raw TypeError "
+            "(\"len() of unsized object\"); it should be a DataError about the shape of y")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    fn.FunctionalNetworkRegressor(henon_network(), bases=Polynomial(2)).fit([[0.3, 0.1]], True)
+
+
+@case("estimator: ragged y (found by hypothesis)", fn.DataError, "y",
+      xfail="FunctionalNetworkRegressor.fit(X, [[0.1], [], [0.2]]) raises numpy's raw "
+            "ValueError (\"setting an array element with a sequence\"); it should be a "
+            "DataError about y")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    fn.FunctionalNetworkRegressor(henon_network(), bases=Polynomial(2)).fit(
+        np.zeros((3, 2)), [[0.1], [], [0.2]])
+
+
 @case("basis: design matrix before its knots are known", fn.NotFittedError,
       "has no knots yet. Pass domain=(a, b) or call .fitted(x) with the training values first.")
 def _(tmp_path):
@@ -1038,6 +1068,15 @@ def _(tmp_path):
 def _(tmp_path):
     points = grid_points().reshape(-1, 3)
     fit_surface(points, params=(points[:, 0] - 0.5, points[:, 1]), size=5)
+
+
+@case("surface: ragged parameters (found by hypothesis)", fn.DataError, "params",
+      xfail="fit_surface(points, params=([[], [0.5, 0.2]], t)) raises numpy's raw ValueError "
+            "(\"setting an array element with a sequence\") in _given_parameters; it should "
+            "be a DataError about params")
+def _(tmp_path):
+    points = grid_points().reshape(-1, 3)
+    fit_surface(points, params=([[], [0.5, 0.2]], points[:, 1]), size=4)
 
 
 @case("surface: parameters of the wrong length", fn.DataError, "params must have lengths (120, 120)")

@@ -563,6 +563,41 @@ _FITTED_BASE = _fitted_base()
 _SURFACE_BASE = _surface_base()
 
 
+RAGGED_OR_NOT = st.one_of(
+    NUMERIC_ENTRIES, st.lists(st.lists(st.floats(-1, 1), max_size=3), max_size=6))
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "hypothesis found raw numpy errors for ragged X or y and a TypeError for a scalar y; see "
+    "the 'estimator: ... (found by hypothesis)' rows of tests/test_bad_inputs.py"))
+@SETTINGS
+@given(RAGGED_OR_NOT, RAGGED_OR_NOT, RAGGED_OR_NOT)
+def test_estimator_bad_arrays_raise_only_funcnet_errors(X, y, X_new):
+    from funcnets.bases import Polynomial
+
+    model = fn.FunctionalNetworkRegressor(henon_network(), bases=Polynomial(2), constraints=["g(0)"])
+    try:
+        model.fit(X, y)
+        model.predict(X_new)
+    except fn.FuncNetError:
+        pass
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "hypothesis found numpy's raw ValueError for ragged params; see the 'surface: ragged "
+    "parameters' row of tests/test_bad_inputs.py"))
+@SETTINGS
+@given(RAGGED_OR_NOT, RAGGED_OR_NOT, RAGGED_OR_NOT,
+       st.sampled_from([None, (4, 4), 3, (2, 5)]), st.sampled_from([None, "plane", "chord"]))
+def test_fit_surface_bad_arrays_raise_only_funcnet_errors(points, s, t, size, method):
+    from funcnets.surface import fit_surface
+
+    try:
+        fit_surface(points, params=method if method else (s, t), size=size)
+    except fn.FuncNetError:
+        pass
+
+
 # ---------------------------------------------------------------------- CLI
 
 MODEL_SPECS = st.one_of(
