@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 import pytest
 import sympy
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 import funcnets as fn
@@ -528,15 +528,21 @@ def _surface_base():
     return json.loads(BSplineSurface(P, (uniform_knots(4, 2), uniform_knots(5, 3)), (2, 3)).to_json())
 
 
+_FITTED_BASE = _fitted_base()
+_SURFACE_BASE = _surface_base()
+
+
+# Known failures are pinned with @example so that a strict xfail fails the same way on every
+# run (a fresh hypothesis database might otherwise miss them in a few dozen examples).
 @pytest.mark.xfail(strict=True, reason=(
     "hypothesis found raw TypeErrors / ValueErrors from edited fitted-network files: "
     "\"bases\": null, a basis 'family' edited to a list, and unchecked types of "
     "'given_bases', 'diagnostics', 'vector_outputs', 'inverse_domains' and spec 'given'; see "
     "the 'fitted JSON' and 'basis dict' rows of tests/test_bad_inputs.py"))
 @SETTINGS
-@given(st.data())
-def test_edited_fitted_network_json_raises_only_funcnet_errors(data):
-    text = data.draw(mutated_json(_FITTED_BASE))
+@given(mutated_json(_FITTED_BASE))
+@example(json.dumps({**_FITTED_BASE, "bases": None}))
+def test_edited_fitted_network_json_raises_only_funcnet_errors(text):
     try:
         fitted = fn.FittedNetwork.from_json(text)
         fitted.predict(a=np.linspace(-0.5, 0.5, 3), b=np.zeros(3))
@@ -559,9 +565,6 @@ def test_edited_surface_json_raises_only_funcnet_errors(data):
     assert np.all(np.isfinite(surface(np.linspace(0, 1, 4), np.linspace(0, 1, 4))))
 
 
-_FITTED_BASE = _fitted_base()
-_SURFACE_BASE = _surface_base()
-
 
 RAGGED_OR_NOT = st.one_of(
     NUMERIC_ENTRIES, st.lists(st.lists(st.floats(-1, 1), max_size=3), max_size=6))
@@ -572,6 +575,7 @@ RAGGED_OR_NOT = st.one_of(
     "the 'estimator: ... (found by hypothesis)' rows of tests/test_bad_inputs.py"))
 @SETTINGS
 @given(RAGGED_OR_NOT, RAGGED_OR_NOT, RAGGED_OR_NOT)
+@example([[0.0], []], [1.0, 2.0], [[0.0, 0.0]])
 def test_estimator_bad_arrays_raise_only_funcnet_errors(X, y, X_new):
     from funcnets.bases import Polynomial
 
@@ -589,6 +593,7 @@ def test_estimator_bad_arrays_raise_only_funcnet_errors(X, y, X_new):
 @SETTINGS
 @given(RAGGED_OR_NOT, RAGGED_OR_NOT, RAGGED_OR_NOT,
        st.sampled_from([None, (4, 4), 3, (2, 5)]), st.sampled_from([None, "plane", "chord"]))
+@example(np.zeros((3, 3)), [[], [0.5, 0.2]], [0.1, 0.2, 0.3], 3, None)
 def test_fit_surface_bad_arrays_raise_only_funcnet_errors(points, s, t, size, method):
     from funcnets.surface import fit_surface
 
