@@ -38,7 +38,8 @@ FAMILIES = {
 
 def from_dict(data):
     """Rebuild a basis from :meth:`Basis.to_dict` output (domain and knots included)."""
-    if not isinstance(data, dict) or data.get("family") not in FAMILIES:
+    family = data.get("family") if isinstance(data, dict) else None
+    if not isinstance(family, str) or family not in FAMILIES:
         family = data.get("family") if isinstance(data, dict) else data
         known = ", ".join(repr(k) for k in FAMILIES)
         raise FileFormatError(

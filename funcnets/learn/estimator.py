@@ -93,7 +93,7 @@ class FunctionalNetworkRegressor:
     def fit(self, X, y, sample_weight=None):
         """Learn from ``X`` (n, k) and ``y`` (n,) or (n, d); returns self."""
         X = _as_2d(X)
-        y = np.asarray(y, dtype=float)
+        y = _as_y(y)
         if len(y) != len(X):
             raise DataError(f"X and y must have the same number of rows. Got {len(X)} and {len(y)}.")
         network = self.network
@@ -137,7 +137,7 @@ class FunctionalNetworkRegressor:
 
     def score(self, X, y, sample_weight=None):
         """Coefficient of determination R^2 (averaged over output columns)."""
-        y = np.asarray(y, dtype=float)
+        y = _as_y(y)
         pred = self.predict(X)
         w = np.ones(len(y)) if sample_weight is None else np.asarray(sample_weight, dtype=float)
         y2, p2 = y.reshape(len(y), -1), pred.reshape(len(y), -1)
@@ -149,8 +149,24 @@ class FunctionalNetworkRegressor:
         return float(np.mean(r2))
 
 
+def _numeric(value, name, shape_hint):
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise DataError(
+            f"{name} must be a numeric array of shape {shape_hint} with rows of equal length ({err})."
+        ) from None
+
+
+def _as_y(y):
+    y = _numeric(y, "y", "(n_samples,) or (n_samples, n_outputs)")
+    if y.ndim not in (1, 2):
+        raise DataError(f"y must be a 1-D or 2-D array (n_samples[, n_outputs]). Got shape {y.shape}.")
+    return y
+
+
 def _as_2d(X):
-    X = np.asarray(X, dtype=float)
+    X = _numeric(X, "X", "(n_samples, n_features)")
     if X.ndim != 2:
         raise DataError(f"X must be a 2-D array (n_samples, n_features). Got shape {X.shape}.")
     return X

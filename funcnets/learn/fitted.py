@@ -232,6 +232,7 @@ class FittedNetwork:
             raise FileFormatError(
                 f"This JSON is not a fitted network (its 'format' is "
                 f"{data.get('format') if isinstance(data, dict) else None!r}, expected {_FORMAT!r}).")
+        _check_fitted_fields(data)
         try:
             spec = ModelSpec.from_dict(data["spec"])
             if "network" in data:
@@ -434,6 +435,33 @@ def _bracketed_newton(basis, coef, sign, grid, g, v, scale):
         inside = np.isfinite(newton) & (newton > a) & (newton < b)
         x = np.where(done, x, np.where(inside, newton, 0.5 * (a + b)))
     return x
+
+
+_FITTED_FIELDS = {"spec": dict, "bases": dict, "given_bases": dict, "coefficients": list,
+                  "vector_outputs": dict, "diagnostics": dict, "training_errors": dict,
+                  "inverse_domains": dict}
+
+
+def _check_fitted_fields(data):
+    """Refuse a fitted-network file whose top-level fields have the wrong JSON types."""
+    for key, kind in _FITTED_FIELDS.items():
+        if key not in data:
+            raise FileFormatError(f"The fitted-network JSON lacks the entry {key!r}.")
+        if not isinstance(data[key], kind):
+            raise FileFormatError(
+                f"The fitted-network JSON's {key!r} must be a JSON "
+                f"{'object' if kind is dict else 'array'}. Got {type(data[key]).__name__}."
+            )
+    for key in ("bases", "given_bases"):
+        if not all(isinstance(v, dict) for v in data[key].values()):
+            raise FileFormatError(f"The fitted-network JSON's {key!r} must map names to basis objects.")
+    if not all(isinstance(v, bool) for v in data["vector_outputs"].values()):
+        raise FileFormatError("The fitted-network JSON's 'vector_outputs' must map outputs to true/false.")
+    for name, dom in data["inverse_domains"].items():
+        if not (isinstance(dom, list) and len(dom) == 2 and all(isinstance(v, (int, float)) for v in dom)):
+            raise FileFormatError(
+                f"The fitted-network JSON's 'inverse_domains' entry {name!r} must be a pair of numbers."
+            )
 
 
 def error_summary(residual):

@@ -226,6 +226,17 @@ def _check_fields(data):
     for key in ("inputs", "outputs", "constants"):
         if not all(isinstance(v, str) for v in data[key]):
             raise FileFormatError(f"The model description's field {key!r} must list names (strings).")
+    for name, entry in data["given"].items():
+        ok = isinstance(entry, list) and len(entry) == 2
+        ok = ok and (entry[0] is None or isinstance(entry[0], str))
+        ok = ok and (entry[1] is None or (isinstance(entry[1], int) and not isinstance(entry[1], bool)))
+        if not ok:
+            raise FileFormatError(
+                f"The model description's field 'given' must map each given function to "
+                f"[family, index]; {name!r} has {entry!r}."
+            )
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in data["unknown"].values()):
+        raise FileFormatError("The model description's field 'unknown' must map functions to arities (ints).")
 
 
 def _gauge_values(gauge):

@@ -147,7 +147,12 @@ def _given_parameters(params, X, layout):
             "The 'params' parameter of fit_surface must be a pair (s, t) of arrays or a method "
             f"name. Got {len(params)} entries instead."
         )
-    s, t = (np.asarray(p, dtype=float).ravel() for p in params)
+    try:
+        s, t = (np.asarray(p, dtype=float).ravel() for p in params)
+    except (TypeError, ValueError) as err:
+        raise DataError(
+            f"params must be a pair (s, t) of numeric 1-D arrays in [0, 1] ({err})."
+        ) from None
     want = X.shape[:2] if layout == "grid" else (X.shape[0], X.shape[0])
     if (len(s), len(t)) != tuple(want):
         raise DataError(
