@@ -228,6 +228,16 @@ def _(tmp_path):
     net.neuron(len, x)
 
 
+@case("evaluate: functions that are not a mapping (found by hypothesis)", fn.DataError, "functions",
+      xfail="net.evaluate(data, functions='x0') raises a raw ValueError (\"dictionary update "
+            "sequence element #0 has length 1; 2 is required\") and functions=<a Unit> a raw "
+            "TypeError (\"'Unit' object is not iterable\"), from dict(functions); it should be "
+            "a DataError saying functions must map function names to callables")
+def _(tmp_path):
+    net = fn.models.associative()
+    net.evaluate({"x": [1.0], "y": [2.0], "w": [3.0]}, functions="x0")
+
+
 @case("builder: inverse of a function of two arguments", fn.NetworkStructureError,
       "Function 'F' has arity 2; only functions of one argument have an inverse")
 def _(tmp_path):
@@ -752,29 +762,25 @@ def _(tmp_path):
     model.predict(np.ones((3, 3)))
 
 
-@case("estimator: ragged X (found by hypothesis)", fn.DataError, "X must be",
-      xfail="FunctionalNetworkRegressor.fit([[0.0], []], y) raises numpy's raw ValueError "
-            "(\"setting an array element with a sequence\") in _as_2d; it should be a "
-            "DataError (\"X must be a 2-D numeric array ...\"); predict() has the same gap")
+@case("estimator: ragged X (found by hypothesis)", fn.DataError,
+      "X must be a numeric array of shape (n_samples, n_features) with rows of equal length")
 def _(tmp_path):
     from funcnets.bases import Polynomial
 
     fn.FunctionalNetworkRegressor(henon_network(), bases=Polynomial(2)).fit([[0.0], []], [1.0, 2.0])
 
 
-@case("estimator: scalar y (found by hypothesis)", fn.DataError, "y",
-      xfail="FunctionalNetworkRegressor.fit([[0.3, 0.1]], True) raises a raw TypeError "
-            "(\"len() of unsized object\"); it should be a DataError about the shape of y")
+@case("estimator: scalar y (found by hypothesis)", fn.DataError,
+      "y must be a 1-D or 2-D array (n_samples[, n_outputs]). Got shape ().")
 def _(tmp_path):
     from funcnets.bases import Polynomial
 
     fn.FunctionalNetworkRegressor(henon_network(), bases=Polynomial(2)).fit([[0.3, 0.1]], True)
 
 
-@case("estimator: ragged y (found by hypothesis)", fn.DataError, "y",
-      xfail="FunctionalNetworkRegressor.fit(X, [[0.1], [], [0.2]]) raises numpy's raw "
-            "ValueError (\"setting an array element with a sequence\"); it should be a "
-            "DataError about y")
+@case("estimator: ragged y (found by hypothesis)", fn.DataError,
+      "y must be a numeric array of shape (n_samples,) or (n_samples, n_outputs) with rows of "
+      "equal length")
 def _(tmp_path):
     from funcnets.bases import Polynomial
 
@@ -883,16 +889,14 @@ def _(tmp_path):
     edited_fitted(lambda d: d["coefficients"].pop(0)).predict(a=np.zeros(3), b=np.zeros(3))
 
 
-@case("fitted JSON: bases edited to null (found by hypothesis)", fn.FileFormatError, "'bases'",
-      xfail="\"bases\": null raises a raw TypeError (\"'NoneType' object is not a mapping\") "
-            "in FittedNetwork.from_json ({**data['bases'], ...}); it should be a "
-            "FileFormatError naming the 'bases' field")
+@case("fitted JSON: bases edited to null (found by hypothesis)", fn.FileFormatError,
+      "The fitted-network JSON's 'bases' must be a JSON object. Got NoneType.")
 def _(tmp_path):
     edited_fitted(lambda d: d.update(bases=None))
 
 
-#: Fields of a fitted-network file that from_json uses without checking their type
-#: (found by hypothesis): (where, field, edited value, the raw error it gives).
+#: Fields of a fitted-network file that from_json once used without checking their type
+#: (found by hypothesis): (where, field, edited value, the raw error it gave).
 UNCHECKED_FITTED_FIELDS = [
     ((), "given_bases", [], "TypeError: 'list' object is not a mapping"),
     ((), "diagnostics", 3, "TypeError: 'int' object is not iterable (dict(diagnostics))"),
@@ -914,20 +918,15 @@ def _add_unchecked_fitted_rows():
             edited_fitted(edit).predict(a=np.zeros(3), b=np.zeros(3))
 
         CASES.append(Case(
-            f"fitted JSON: {field_name!r} of the wrong type (found by hypothesis)", factory,
-            fn.FileFormatError, f"'{field_name}'",
-            f"{field_name!r} edited to {value!r} raises a raw {raw} while loading or predicting; "
-            f"it should be a FileFormatError naming the '{field_name}' field"))
+            f"fitted JSON: {field_name!r} of the wrong type (found by hypothesis; was a raw "
+            f"{raw.split(':')[0]})", factory, fn.FileFormatError, f"'{field_name}'"))
 
 
 _add_unchecked_fitted_rows()
 
 
 @case("basis dict: family edited to a list (found by hypothesis)", fn.FileFormatError,
-      "Cannot rebuild a basis from",
-      xfail="bases.from_dict({'family': []}) raises a raw TypeError (\"unhashable type: "
-            "'list'\") from the `family not in FAMILIES` test; it should be the FileFormatError "
-            "\"Cannot rebuild a basis from [] ...\"")
+      "Cannot rebuild a basis from []: the 'family' entry must be one of 'polynomial'")
 def _(tmp_path):
     from funcnets import bases
 
@@ -1070,10 +1069,8 @@ def _(tmp_path):
     fit_surface(points, params=(points[:, 0] - 0.5, points[:, 1]), size=5)
 
 
-@case("surface: ragged parameters (found by hypothesis)", fn.DataError, "params",
-      xfail="fit_surface(points, params=([[], [0.5, 0.2]], t)) raises numpy's raw ValueError "
-            "(\"setting an array element with a sequence\") in _given_parameters; it should "
-            "be a DataError about params")
+@case("surface: ragged parameters (found by hypothesis)", fn.DataError,
+      "params must be a pair (s, t) of numeric 1-D arrays in [0, 1]")
 def _(tmp_path):
     points = grid_points().reshape(-1, 3)
     fit_surface(points, params=([[], [0.5, 0.2]], points[:, 1]), size=4)

@@ -231,7 +231,10 @@ def test_invalid_builder_calls_raise_only_funcnet_errors(calls):
                 elif method == "inverse":
                     result = made["functions"][-1].inverse
                 elif method == "evaluate":
-                    result = net.evaluate({"x0": np.arange(3.0)}, *args[:1])
+                    # functions= that is not a mapping: a known raw error, see the
+                    # "evaluate: functions that are not a mapping" row of test_bad_inputs.py
+                    functions = args[0] if args and isinstance(args[0], dict) else None
+                    result = net.evaluate({"x0": np.arange(3.0)}, functions)
                 else:
                     result = getattr(net, method)(*args, **kwargs)
             except fn.FuncNetError:
@@ -383,13 +386,8 @@ def henon_network():
     return net
 
 
-#: Known failures, listed in tests/test_bad_inputs.py as xfail rows, are kept out of the
-#: search so that it can find new ones: finite values beyond 1e100 (a basis that
-#: overflows to inf gives scipy's raw ValueError) are not generated.
-
 NUMERIC_ENTRIES = st.one_of(
-    st.lists(st.one_of(st.floats(-1e100, 1e100), st.sampled_from([np.nan, np.inf, -np.inf])),
-             max_size=12),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), max_size=12),
     st.lists(st.floats(-1, 1), min_size=0, max_size=12).map(np.asarray),
     st.integers(0, 3).flatmap(lambda r: st.lists(st.integers(0, 4), min_size=r, max_size=r)).map(
         lambda shape: np.random.default_rng(len(shape)).uniform(-1, 1, shape)),
@@ -415,6 +413,8 @@ def bad_fit_data(draw):
 
 @SETTINGS
 @given(bad_fit_data(), st.sampled_from(["lstsq", "minimax", "l1"]), st.integers(0, 4))
+@example({"a": [0.0] * 11 + [1e200], "b": np.linspace(-1, 1, 12), "x": np.zeros(12)}, "lstsq", 2)
+@example({"a": np.float64(0.27), "b": np.zeros(12), "x": np.zeros(12)}, "lstsq", 1)
 def test_bad_numeric_fit_data_raise_only_funcnet_errors(data, method, degree):
     from funcnets.bases import Polynomial
 
@@ -532,13 +532,7 @@ _FITTED_BASE = _fitted_base()
 _SURFACE_BASE = _surface_base()
 
 
-# Known failures are pinned with @example so that a strict xfail fails the same way on every
-# run (a fresh hypothesis database might otherwise miss them in a few dozen examples).
-@pytest.mark.xfail(strict=True, reason=(
-    "hypothesis found raw TypeErrors / ValueErrors from edited fitted-network files: "
-    "\"bases\": null, a basis 'family' edited to a list, and unchecked types of "
-    "'given_bases', 'diagnostics', 'vector_outputs', 'inverse_domains' and spec 'given'; see "
-    "the 'fitted JSON' and 'basis dict' rows of tests/test_bad_inputs.py"))
+# The failures hypothesis found are pinned with @example, so they stay covered on every run.
 @SETTINGS
 @given(mutated_json(_FITTED_BASE))
 @example(json.dumps({**_FITTED_BASE, "bases": None}))
@@ -570,9 +564,6 @@ RAGGED_OR_NOT = st.one_of(
     NUMERIC_ENTRIES, st.lists(st.lists(st.floats(-1, 1), max_size=3), max_size=6))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "hypothesis found raw numpy errors for ragged X or y and a TypeError for a scalar y; see "
-    "the 'estimator: ... (found by hypothesis)' rows of tests/test_bad_inputs.py"))
 @SETTINGS
 @given(RAGGED_OR_NOT, RAGGED_OR_NOT, RAGGED_OR_NOT)
 @example([[0.0], []], [1.0, 2.0], [[0.0, 0.0]])
@@ -587,9 +578,6 @@ def test_estimator_bad_arrays_raise_only_funcnet_errors(X, y, X_new):
         pass
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "hypothesis found numpy's raw ValueError for ragged params; see the 'surface: ragged "
-    "parameters' row of tests/test_bad_inputs.py"))
 @SETTINGS
 @given(RAGGED_OR_NOT, RAGGED_OR_NOT, RAGGED_OR_NOT,
        st.sampled_from([None, (4, 4), 3, (2, 5)]), st.sampled_from([None, "plane", "chord"]))
