@@ -61,6 +61,11 @@ class Evaluation:
 
 
 def _callables(net, functions):
+    if functions is not None and not isinstance(functions, Mapping):
+        raise DataError(
+            f"The 'functions' of evaluate must map function names to callables, e.g. "
+            f"{{'F': numpy.add}}. Got {type(functions).__name__} instead."
+        )
     functions = dict(functions or {})
     table = {}
     for name, func in net._functions.items():
@@ -129,6 +134,11 @@ def evaluate(net, data, functions=None, constants=None):
     """
     net.validate()
     table = _callables(net, functions)
+    if constants is not None and not isinstance(constants, Mapping):
+        raise DataError(
+            f"The 'constants' of evaluate must map constant names to numbers. "
+            f"Got {type(constants).__name__} instead."
+        )
     constants = dict(constants or {})
     missing = [c for c in net.constants if c not in constants]
     if missing:
