@@ -228,11 +228,9 @@ def _(tmp_path):
     net.neuron(len, x)
 
 
-@case("evaluate: functions that are not a mapping (found by hypothesis)", fn.DataError, "functions",
-      xfail="net.evaluate(data, functions='x0') raises a raw ValueError (\"dictionary update "
-            "sequence element #0 has length 1; 2 is required\") and functions=<a Unit> a raw "
-            "TypeError (\"'Unit' object is not iterable\"), from dict(functions); it should be "
-            "a DataError saying functions must map function names to callables")
+@case("evaluate: functions that are not a mapping (found by hypothesis)", fn.DataError,
+      "The 'functions' of evaluate must map function names to callables, e.g. {'F': numpy.add}. "
+      "Got str instead.")
 def _(tmp_path):
     net = fn.models.associative()
     net.evaluate({"x": [1.0], "y": [2.0], "w": [3.0]}, functions="x0")

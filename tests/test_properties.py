@@ -216,6 +216,8 @@ def _resolve(arg, net, foreign, made):
 
 @SETTINGS
 @given(builder_calls())
+@example([("output", ["x1", "x0"], {}), ("evaluate", ["x0"], {})])
+@example([("output", ["x1", "x0"], {}), ("evaluate", ["@unit"], {})])
 def test_invalid_builder_calls_raise_only_funcnet_errors(calls):
     net = fn.Network("n")
     other = fn.Network("other")
@@ -231,10 +233,7 @@ def test_invalid_builder_calls_raise_only_funcnet_errors(calls):
                 elif method == "inverse":
                     result = made["functions"][-1].inverse
                 elif method == "evaluate":
-                    # functions= that is not a mapping: a known raw error, see the
-                    # "evaluate: functions that are not a mapping" row of test_bad_inputs.py
-                    functions = args[0] if args and isinstance(args[0], dict) else None
-                    result = net.evaluate({"x0": np.arange(3.0)}, functions)
+                    result = net.evaluate({"x0": np.arange(3.0)}, *args[:1])
                 else:
                     result = getattr(net, method)(*args, **kwargs)
             except fn.FuncNetError:
