@@ -16,6 +16,7 @@ Examples
 
 from . import bases, models
 from .draw import draw
+from .files import read_points
 from .errors import (
     BasisError,
     DataError,
@@ -47,6 +48,7 @@ __all__ = [
     "SUM",
     "PRODUCT",
     "draw",
+    "read_points",
     "models",
     "simplify",
     "Simplification",

@@ -616,7 +616,7 @@ def _(tmp_path):
 
 @case("fit: fewer points than coefficients (least squares)", fn.DataError,
       "4 equations (4 samples) cannot determine the 11 free coefficients of f, g (12 "
-      "coefficients, 1 constraints). Use fewer basis functions or more data.")
+      "coefficients, 1 constraint). Use fewer basis functions or more data.")
 def _(tmp_path):
     from funcnets.bases import Polynomial
 

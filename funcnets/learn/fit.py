@@ -330,7 +330,8 @@ def _check_enough_data(form, data, grid):
         raise DataError(
             f"{n_rows} equations ({_n_samples(data, grid)} samples) cannot determine the {n_free} "
             f"free coefficients of {owners} ({form.n_columns} coefficients, "
-            f"{len(form.constraint_relations)} constraints). Use fewer basis functions or more data.")
+            f"{len(form.constraint_relations)} constraint{'s' if len(form.constraint_relations) != 1 else ''}). "
+            "Use fewer basis functions or more data.")
 
 
 def _check_coverage(form, data, grid, tensor):

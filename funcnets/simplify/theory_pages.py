@@ -24,6 +24,7 @@ from pathlib import Path
 
 import sympy
 
+from ..files import atomic_write
 from .registry import REGISTRY
 from .strategies import simplify
 
@@ -123,9 +124,9 @@ def write_pages(directory, pictures=True):
 
     directory = Path(directory)
     (directory / "img").mkdir(parents=True, exist_ok=True)
-    (directory / "index.md").write_text(render_index(), encoding="utf-8")
+    atomic_write(directory / "index.md", render_index())
     for theorem in REGISTRY:
-        (directory / page_name(theorem)).write_text(render_page(theorem), encoding="utf-8")
+        atomic_write(directory / page_name(theorem), render_page(theorem))
         if pictures:
             import matplotlib.pyplot as plt
 
