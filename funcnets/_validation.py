@@ -4,7 +4,9 @@ import numbers
 
 from .errors import ParameterError
 
-__all__ = ["check_int", "check_choice"]
+__all__ = ["check_int", "check_choice", "check_json_fields"]
+
+_JSON_KIND = {dict: "object", list: "array", str: "string"}
 
 
 def check_int(value, name, owner, minimum=None, maximum=None):
@@ -44,3 +46,25 @@ def check_choice(value, name, owner, choices):
             f"The '{name}' parameter of {owner} must be one of {listed}. Got {value!r} instead."
         )
     return value
+
+
+def check_json_fields(data, fields, what):
+    """Raise FileFormatError unless ``data`` has every field of ``fields`` with its JSON type.
+
+    >>> check_json_fields({"a": []}, {"a": list}, "The file")
+    >>> check_json_fields({"a": 3}, {"a": list}, "The file")
+    Traceback (most recent call last):
+    ...
+    funcnets.errors.FileFormatError: The file's field 'a' must be a JSON array. Got int.
+    """
+    from .errors import FileFormatError
+
+    if not isinstance(data, dict):
+        raise FileFormatError(f"{what} must be a JSON object. Got {type(data).__name__}.")
+    for key, kind in fields.items():
+        if key not in data:
+            raise FileFormatError(f"{what} lacks the field {key!r}.")
+        if not isinstance(data[key], kind):
+            raise FileFormatError(
+                f"{what}'s field {key!r} must be a JSON {_JSON_KIND[kind]}. Got {type(data[key]).__name__}."
+            )

@@ -888,7 +888,7 @@ def _(tmp_path):
 
 
 @case("fitted JSON: bases edited to null (found by hypothesis)", fn.FileFormatError,
-      "The fitted-network JSON's 'bases' must be a JSON object. Got NoneType.")
+      "The fitted-network JSON's field 'bases' must be a JSON object. Got NoneType.")
 def _(tmp_path):
     edited_fitted(lambda d: d.update(bases=None))
 

@@ -35,6 +35,7 @@ import sympy
 from sympy.core.function import AppliedUndef
 
 from ..bases import from_dict as basis_from_dict
+from .._validation import check_json_fields
 from ..errors import DataError, FileFormatError, NotMonotoneError, ParameterError
 from .linear_form import CHUNK_ROWS, CONSTANTS, LinearForm
 from .spec import INVERSE_SUFFIX, ModelSpec
@@ -444,14 +445,7 @@ _FITTED_FIELDS = {"spec": dict, "bases": dict, "given_bases": dict, "coefficient
 
 def _check_fitted_fields(data):
     """Refuse a fitted-network file whose top-level fields have the wrong JSON types."""
-    for key, kind in _FITTED_FIELDS.items():
-        if key not in data:
-            raise FileFormatError(f"The fitted-network JSON lacks the entry {key!r}.")
-        if not isinstance(data[key], kind):
-            raise FileFormatError(
-                f"The fitted-network JSON's {key!r} must be a JSON "
-                f"{'object' if kind is dict else 'array'}. Got {type(data[key]).__name__}."
-            )
+    check_json_fields(data, _FITTED_FIELDS, "The fitted-network JSON")
     for key in ("bases", "given_bases"):
         if not all(isinstance(v, dict) for v in data[key].values()):
             raise FileFormatError(f"The fitted-network JSON's {key!r} must map names to basis objects.")

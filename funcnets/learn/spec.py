@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import sympy
 from sympy.core.function import AppliedUndef
 
+from .._validation import check_json_fields
 from ..errors import FileFormatError, FitError, ParameterError
 
 __all__ = ["ModelSpec", "INVERSE_SUFFIX"]
@@ -212,17 +213,7 @@ _FIELDS = {"name": str, "inputs": list, "outputs": list, "expressions": dict, "u
 
 def _check_fields(data):
     """Refuse a model description whose fields have the wrong JSON types, naming the field."""
-    if not isinstance(data, dict):
-        raise FileFormatError(f"The model description must be a JSON object. Got {type(data).__name__}.")
-    for key, kind in _FIELDS.items():
-        if key not in data:
-            raise FileFormatError(f"The model description lacks the field {key!r}.")
-        if not isinstance(data[key], kind):
-            raise FileFormatError(
-                f"The model description's field {key!r} must be a JSON "
-                f"{'object' if kind is dict else 'array' if kind is list else 'string'}. "
-                f"Got {type(data[key]).__name__}."
-            )
+    check_json_fields(data, _FIELDS, "The model description")
     for key in ("inputs", "outputs", "constants"):
         if not all(isinstance(v, str) for v in data[key]):
             raise FileFormatError(f"The model description's field {key!r} must list names (strings).")
