@@ -112,7 +112,8 @@ class Basis(abc.ABC):
         """
         x = _as_values(x, type(self).__name__)
         self._require_domain()
-        matrix = self._design(x)
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is checked just below
+            matrix = self._design(x)
         values = matrix.data if hasattr(matrix, "toarray") else matrix
         if not np.all(np.isfinite(values)):
             raise DataError(
