@@ -153,6 +153,17 @@ class TestParameters:
             assert np.max(np.abs(A @ coef - p)) < 1e-10
             assert p.min() == 0 and p.max() == 1
 
+    def test_plane_parameters_of_a_square_region_fill_the_corners(self, rng):
+        # the principal axes of a square are arbitrary (equal variances); the enclosing
+        # rectangle aligns (s, t) with the square's sides, so no corner of [0, 1]^2 is empty
+        uv = rng.random((4000, 2))
+        Q, _ = np.linalg.qr(rng.standard_normal((3, 3)))
+        X = np.c_[uv, np.zeros(4000)] @ Q.T
+        s, t, _ = plane_parameters(X)
+        for cs in (s < 0.1, s > 0.9):
+            for ct in (t < 0.1, t > 0.9):
+                assert np.sum(cs & ct) > 10
+
     def test_foot_points_recover_the_parameters(self, rng):
         surf = random_surface(rng, M=5, N=5, degree=(3, 3))
         s, t = rng.uniform(0.2, 0.8, 50), rng.uniform(0.2, 0.8, 50)

@@ -12,7 +12,11 @@ Grids (``(n_s, n_t, d)`` arrays) get one parameter per grid line:
 
 Scattered points (``(n, d)`` arrays) get ``"plane"`` parameters: the points
 are projected onto their best-fit plane (principal component analysis: the
-two directions of largest variance) and the projections are scaled to the
+normal is the direction of least variance), the in-plane axes are turned to
+the sides of the smallest rectangle that encloses the projections (rotating
+calipers over their convex hull; principal axes alone are arbitrary for
+square-ish regions and can put the data on the diagonals of the parameter
+square, leaving its corners empty), and the projections are scaled to the
 unit square.  :func:`foot_points` then refines them against a fitted surface
 (foot-point parameter correction, Hoschek 1988): each parameter pair moves to
 the nearest point of the surface by Gauss-Newton steps, and the surface is
@@ -95,10 +99,37 @@ def plane_parameters(points):
             )
         axes, normal = vt[:2], vt[2]
     uv = Y @ axes.T
+    rotation = _enclosing_rectangle(uv)
+    axes, uv = rotation @ axes, uv @ rotation.T
     lo, hi = uv.min(axis=0), uv.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
     st = np.clip((uv - lo) / span, 0.0, 1.0)
     return st[:, 0], st[:, 1], {"origin": centre, "axes": axes, "normal": normal}
+
+
+def _enclosing_rectangle(uv):
+    """Rotation (2 x 2) taking ``uv`` to the axes of its minimum-area enclosing rectangle.
+
+    The longer side becomes the first axis.  An optimal rectangle has a side
+    on an edge of the convex hull, so only the hull's edge directions are tried.
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = uv[ConvexHull(uv).vertices]
+    except (QhullError, ValueError):  # too few or degenerate points: keep the principal axes
+        return np.eye(2)
+    edges = np.roll(hull, -1, axis=0) - hull
+    angles = np.unique(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2))
+    best, best_area = np.eye(2), np.inf
+    for a in angles:
+        R = np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]])
+        r = hull @ R.T
+        extent = r.max(axis=0) - r.min(axis=0)
+        if extent[0] * extent[1] < best_area * (1 - 1e-9):
+            best_area = extent[0] * extent[1]
+            best = R if extent[0] >= extent[1] else np.array([R[1], -R[0]])
+    return best
 
 
 def foot_points(surface, points, s, t, iterations=4):
