@@ -110,8 +110,9 @@ def plane_parameters(points):
 def _enclosing_rectangle(uv):
     """Rotation (2 x 2) taking ``uv`` to the axes of its minimum-area enclosing rectangle.
 
-    The longer side becomes the first axis.  An optimal rectangle has a side
-    on an edge of the convex hull, so only the hull's edge directions are tried.
+    The side along which the points vary most becomes the first axis (as with
+    principal axes).  An optimal rectangle has a side on an edge of the convex
+    hull, so only the hull's edge directions are tried.
     """
     from scipy.spatial import ConvexHull, QhullError
 
@@ -127,9 +128,9 @@ def _enclosing_rectangle(uv):
         r = hull @ R.T
         extent = r.max(axis=0) - r.min(axis=0)
         if extent[0] * extent[1] < best_area * (1 - 1e-9):
-            best_area = extent[0] * extent[1]
-            best = R if extent[0] >= extent[1] else np.array([R[1], -R[0]])
-    return best
+            best_area, best = extent[0] * extent[1], R
+    spread = np.var(uv @ best.T, axis=0)
+    return best if spread[0] >= spread[1] else np.array([best[1], -best[0]])
 
 
 def foot_points(surface, points, s, t, iterations=4):
