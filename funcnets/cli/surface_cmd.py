@@ -9,6 +9,8 @@ errors (and the selection table) and writes the requested files.
 
 import re
 
+import numpy as np
+
 from ..errors import ParameterError
 
 __all__ = ["register"]
@@ -30,6 +32,19 @@ def _range(text):
     return range(int(match.group(1)), int(match.group(2)) + 1)
 
 
+def _params(points, method):
+    """``None`` (the library's plane parameters) or (s, t) = x and y scaled to [0, 1]."""
+    if method == "plane":
+        return None
+    if points.shape[1] != 3:
+        raise ParameterError("--params xy needs x y z points (3 columns): it treats z as a height over (x, y).")
+    lo, span = points[:, :2].min(axis=0), np.ptp(points[:, :2], axis=0)
+    if np.any(span == 0):
+        raise ParameterError("--params xy needs points that vary in both x and y.")
+    st = (points[:, :2] - lo) / span
+    return st[:, 0], st[:, 1]
+
+
 def _fit_surface(args):
     from ..files import read_points
     from ..surface import fit_surface, select_surface
@@ -39,8 +54,10 @@ def _fit_surface(args):
         raise ParameterError(
             f"fit-surface needs points with 2 or 3 coordinates (x y [z]); {args.input} has {points.shape[1]} columns."
         )
+    params = _params(points, args.params)
     if args.select:
-        selection = select_surface(points, sizes=_range(args.select), degrees=args.degree, cv=args.cv)
+        selection = select_surface(points, params=params, sizes=_range(args.select), degrees=args.degree,
+                                   cv=args.cv)
         print(selection.table("cv_rms"))
         print(f"best (M, N) = {selection.best[:2]} (degree {selection.best[2]}, "
               f"{args.cv}-fold cross-validated RMS, 5 % parsimony rule)")
@@ -52,7 +69,7 @@ def _fit_surface(args):
             plot_selection(selection, table_png)
             print(f"wrote {table_png}")
     else:
-        surface = fit_surface(points, size=_size(args.size), degree=args.degree)
+        surface = fit_surface(points, params=params, size=_size(args.size), degree=args.degree)
     meta = surface.metadata
     print(f"{meta['n_points']} points, {surface.size[0]} x {surface.size[1]} control points, degree "
           f"{surface.degree[0]}, parameters: {meta['parameterization']}")
@@ -87,6 +104,10 @@ def register(subparsers):
     size.add_argument("--size", metavar="MxN", help="numbers of control points, e.g. 8x8")
     size.add_argument("--select", metavar="LO:HI", help="choose M and N in LO..HI by cross-validation")
     p.add_argument("--degree", type=int, default=3, help="polynomial degree (default 3, cubic)")
+    p.add_argument("--params", choices=("plane", "xy"), default="plane",
+                   help="parameters of the points: 'plane' (projection on the best-fit plane with "
+                        "foot-point correction, the default) or 'xy' (x and y scaled to [0, 1]: "
+                        "for height fields z = f(x, y))")
     p.add_argument("--cv", type=int, default=5, help="cross-validation folds for --select (default 5)")
     p.add_argument("-o", "--output", metavar="surface.json", help="write the surface as JSON")
     p.add_argument("--plot", metavar="surface.png", help="picture of the surface over the data")
