@@ -66,9 +66,9 @@ class Basis(abc.ABC):
 
     # -- contract -------------------------------------------------------
     @classmethod
+    @abc.abstractmethod
     def example(cls):
         """A representative instance of the family (used by the contract tests)."""
-        raise NotImplementedError
 
     @property
     @abc.abstractmethod

@@ -34,6 +34,7 @@ Examples
 ()
 """
 
+import abc
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -110,7 +111,7 @@ class Step:
     admissible: dict = field(default_factory=dict)
 
 
-class Theorem:
+class Theorem(abc.ABC):
     """Base class of the registered theorems.
 
     Subclasses set ``name`` and ``step``, write a docstring with the sections
@@ -136,9 +137,9 @@ class Theorem:
         """Return the first :class:`Match` of this theorem in ``net``, or None."""
         return next(iter(self.candidates(net)), None)
 
+    @abc.abstractmethod
     def apply(self, net, match):
         """Return the :class:`Step` that applies this theorem to ``net`` at ``match``."""
-        raise NotImplementedError(f"{type(self).__name__} does not implement apply().")
 
     def make_step(self, match, **fields):
         """A :class:`Step` of this theorem at ``match``; ``fields`` fill the rest."""
