@@ -15,12 +15,9 @@ Examples
 
 import re
 
-import matplotlib
-
-matplotlib.use("Agg") if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg") else None
-import matplotlib.pyplot as plt  # noqa: E402
-import networkx as nx  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
+import networkx as nx
+from matplotlib.figure import Figure  # no pyplot: the user's backend is left alone
+from matplotlib.patches import Circle
 
 __all__ = ["draw", "label"]
 
@@ -175,7 +172,8 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
     if ax is None:
         gap = max(2.2, 0.1 * height)
         width = max(5.0, 0.9 * gap * (last + 1) + 1.5)
-        fig, ax = plt.subplots(figsize=(width, max(3.0, 0.55 * height + 1.2)))
+        fig = Figure(figsize=(width, max(3.0, 0.55 * height + 1.2)))
+        ax = fig.subplots()
     else:
         fig = ax.figure
     g = net._graph

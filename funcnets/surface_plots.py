@@ -24,11 +24,9 @@ Examples
 
 import io
 
-import matplotlib
-
-matplotlib.use("Agg", force=False)
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
+from matplotlib.figure import Figure  # no pyplot: the user's backend is left alone
+from matplotlib.patches import Rectangle
 
 __all__ = ["plot_surface", "plot_error_table", "plot_selection", "plot_surfaces"]
 
@@ -71,7 +69,7 @@ def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, tit
 
 def plot_surface(surface, points=None, control_net=True, path=None, title=None, resolution=40):
     """A fitted surface (shaded), its data points (black) and its control net (red)."""
-    fig = plt.figure(figsize=(6.5, 5.5))
+    fig = Figure(figsize=(6.5, 5.5))
     ax = fig.add_subplot(projection="3d")
     M, N = surface.size
     _draw_surface(ax, surface, points, control_net, resolution,
@@ -83,7 +81,8 @@ def plot_error_table(table, sizes_s, sizes_t, ax=None, title=None, best=None, fm
     """Heat map of a (len(sizes_s), len(sizes_t)) error table; the ``best`` cell boxed."""
     own = ax is None
     if own:
-        fig, ax = plt.subplots(figsize=(4.2, 3.6))
+        fig = Figure(figsize=(4.2, 3.6))
+        ax = fig.subplots()
     else:
         fig = ax.figure
     values = np.asarray(table, dtype=float)
@@ -103,7 +102,7 @@ def plot_error_table(table, sizes_s, sizes_t, ax=None, title=None, best=None, fm
                         fontsize=7, color=colour)
     if best is not None:
         i, j = list(sizes_s).index(best[0]), list(sizes_t).index(best[1])
-        ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="cyan", lw=2))
+        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="cyan", lw=2))
     if title:
         ax.set_title(title, fontsize=9)
     fig.colorbar(image, ax=ax, shrink=0.8, label="log10(error)")
@@ -114,7 +113,8 @@ def plot_selection(selection, path=None):
     """Heat maps of every table of a :class:`~funcnets.surface.SurfaceSelection` (best degree)."""
     names = list(selection.tables)
     k = selection.degrees.index(selection.best[2])
-    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.8), squeeze=False)
+    fig = Figure(figsize=(4.2 * len(names), 3.8))
+    axes = fig.subplots(1, len(names), squeeze=False)
     for ax, name in zip(axes[0], names):
         plot_error_table(selection.tables[name][k], selection.sizes_s, selection.sizes_t, ax=ax,
                          title=name.replace("_", " "), best=selection.best[:2])
@@ -128,7 +128,7 @@ def plot_surfaces(surfaces, titles=None, points=None, path=None, control_net=Fal
     """Several surfaces on a 2-column grid (the paper's Fig. 3 with four)."""
     n = len(surfaces)
     rows = (n + 1) // 2
-    fig = plt.figure(figsize=(10, 4.6 * rows))
+    fig = Figure(figsize=(10, 4.6 * rows))
     for k, surf in enumerate(surfaces):
         ax = fig.add_subplot(rows, 2, k + 1, projection="3d")
         data = None if points is None else points[k]

@@ -109,7 +109,7 @@ class Selection:
 
     def plot(self, value=None, ax=None, log=True):
         """Heat map of ``value`` (default: the criterion) over one or two grid parameters."""
-        import matplotlib.pyplot as plt
+        from matplotlib.figure import Figure  # no pyplot: the user's backend is left alone
         from matplotlib.colors import LogNorm
 
         value = value or self.criterion
@@ -121,7 +121,7 @@ class Selection:
         if grid.ndim == 1:
             grid, axes = grid[None, :], [[""], axes[0]]
         if ax is None:
-            _, ax = plt.subplots(figsize=(1.0 + 0.9 * grid.shape[1], 1.0 + 0.7 * grid.shape[0]))
+            ax = Figure(figsize=(1.0 + 0.9 * grid.shape[1], 1.0 + 0.7 * grid.shape[0])).subplots()
         positive = np.all(grid[np.isfinite(grid)] > 0)
         norm = LogNorm() if log and positive and np.isfinite(grid).any() else None
         image = ax.imshow(grid, cmap="viridis_r", norm=norm, aspect="auto")

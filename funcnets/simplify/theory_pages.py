@@ -128,12 +128,10 @@ def write_pages(directory, pictures=True):
     for theorem in REGISTRY:
         atomic_write(directory / page_name(theorem), render_page(theorem))
         if pictures:
-            import matplotlib.pyplot as plt
-
             net = theorem.examples()[0]
-            plt.close(draw(net, directory / "img" / f"{theorem.name}_before.png"))
+            draw(net, directory / "img" / f"{theorem.name}_before.png")
             if theorem.step == 3:
-                plt.close(draw(simplify(net).network, directory / "img" / f"{theorem.name}_after.png"))
+                draw(simplify(net).network, directory / "img" / f"{theorem.name}_after.png")
 
 
 if __name__ == "__main__":  # pragma: no cover
