@@ -58,7 +58,7 @@ import numpy as np
 from ._validation import check_choice
 from .errors import DataError, FileFormatError, ParameterError
 
-__all__ = ["atomic_write", "atomic_open", "read_points", "POINT_FORMATS"]
+__all__ = ["atomic_write", "atomic_open", "read_points", "parse_json", "POINT_FORMATS"]
 
 #: The permission bits a newly created file gets, as ``open()`` would give it.
 _UMASK = os.umask(0o022)
@@ -487,3 +487,30 @@ def _shown(text):
     """Shorten a line for a message."""
     text = text.strip()
     return text if len(text) <= _SHOWN else text[: _SHOWN - 3] + "..."
+
+
+def parse_json(text, what):
+    """Parse JSON ``text`` of a funcnets file; FileFormatError (naming ``what``) if it is not JSON.
+
+    >>> parse_json('{"a": 1}', "Network file")
+    {'a': 1}
+    >>> parse_json('{"a": ', "Network file")
+    Traceback (most recent call last):
+    ...
+    funcnets.errors.FileFormatError: Network file is not valid JSON (line 1, column 7: Expecting value); it may be truncated.
+    """
+    import json
+
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", errors="replace")
+    if not isinstance(text, str):
+        raise FileFormatError(f"{what} must be JSON text (str or bytes). Got {type(text).__name__}.")
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as err:
+        raise FileFormatError(
+            f"{what} is not valid JSON (line {err.lineno}, column {err.colno}: {err.msg}); "
+            f"it may be truncated."
+        ) from None
+    except RecursionError:
+        raise FileFormatError(f"{what} is not valid: its JSON is nested too deeply.") from None

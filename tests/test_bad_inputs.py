@@ -464,7 +464,7 @@ def _(tmp_path):
 
 
 @case("network JSON: not text", fn.FileFormatError,
-      "Network JSON must be str or bytes. Got NoneType.")
+      "Network file must be JSON text (str or bytes). Got NoneType.")
 def _(tmp_path):
     fn.Network.from_json(None)
 
@@ -838,7 +838,7 @@ def _(tmp_path):
     fitted.predict(x=x, y=y, w=w)
 
 
-@case("fitted JSON: truncated", fn.FileFormatError, "A FittedNetwork file must be JSON")
+@case("fitted JSON: truncated", fn.FileFormatError, "Fitted-network file is not valid JSON (line ")
 def _(tmp_path):
     text = fit_henon().to_json()
     fn.FittedNetwork.from_json(text[: len(text) // 2])
@@ -1180,7 +1180,7 @@ def _(tmp_path):
 
 
 @case("surface JSON: truncated", fn.FileFormatError,
-      "The B-spline surface JSON is malformed or truncated")
+      "The B-spline surface file is not valid JSON")
 def _(tmp_path):
     from funcnets.surface import BSplineSurface
 
@@ -1188,7 +1188,7 @@ def _(tmp_path):
     BSplineSurface.from_json(text[: len(text) // 2])
 
 
-@case("surface JSON: truncated file", fn.FileFormatError, "malformed or truncated")
+@case("surface JSON: truncated file", fn.FileFormatError, "is not valid JSON (line ")
 def _(tmp_path):
     from funcnets.surface import BSplineSurface
 

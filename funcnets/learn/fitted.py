@@ -225,10 +225,9 @@ class FittedNetwork:
 
     @classmethod
     def from_json(cls, text):
-        try:
-            data = json.loads(text)
-        except (TypeError, ValueError) as err:
-            raise FileFormatError(f"A FittedNetwork file must be JSON: {err}.") from None
+        from ..files import parse_json
+
+        data = parse_json(text, "Fitted-network file")
         if not isinstance(data, dict) or data.get("format") != _FORMAT:
             raise FileFormatError(
                 f"This JSON is not a fitted network (its 'format' is "

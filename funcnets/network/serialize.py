@@ -206,20 +206,9 @@ def network_from_dict(data):
 
 def network_from_json(text):
     """Read a network from JSON text."""
-    if isinstance(text, bytes):
-        text = text.decode("utf-8", errors="replace")
-    if not isinstance(text, str):
-        raise FileFormatError(f"Network JSON must be str or bytes. Got {type(text).__name__}.")
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise FileFormatError(
-            f"Network file is not valid JSON (line {err.lineno}, column {err.colno}: {err.msg}); "
-            f"it may be truncated."
-        ) from err
-    except RecursionError as err:
-        raise FileFormatError("Network file is not a network: its JSON is nested too deeply.") from err
-    return network_from_dict(data)
+    from ..files import parse_json
+
+    return network_from_dict(parse_json(text, "Network file"))
 
 
 def load_network(path):

@@ -292,14 +292,9 @@ class BSplineSurface:
                     text = handle.read()
             except OSError as err:
                 raise FileFormatError(f"Cannot read the surface file {text!r}: {err}") from err
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as err:
-            raise FileFormatError(
-                f"The B-spline surface JSON is malformed or truncated ({err.msg} at "
-                f"line {err.lineno}, column {err.colno})."
-            ) from err
-        return cls.from_dict(data)
+        from ..files import parse_json
+
+        return cls.from_dict(parse_json(text, "The B-spline surface file"))
 
     def to_3dm(self, path):
         """Write a Rhino ``.3dm`` file with this surface as a NURBS surface (needs rhino3dm)."""
