@@ -104,11 +104,10 @@ def _inputs(net, data):
         except (TypeError, ValueError) as err:
             raise DataError(f"data[{name!r}] is not numeric: {err}.") from err
     try:
-        shapes = np.broadcast_shapes(*(v.shape for v in values.values()))
+        np.broadcast_shapes(*(v.shape for v in values.values()))
     except ValueError as err:
         listed = ", ".join(f"{k}: {v.shape}" for k, v in values.items())
         raise DataError(f"The input arrays do not broadcast together ({listed}).") from err
-    del shapes
     return values
 
 

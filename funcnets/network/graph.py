@@ -359,18 +359,12 @@ class Network:
             )
         out = []
         for w in weights:
-            if isinstance(w, str):
-                if not _NAME.match(w):
-                    raise NetworkStructureError(
-                        f"Neuron '{name}': the weight name {w!r} is not a valid constant name."
-                    )
-                if w in self._inputs:
-                    raise NetworkStructureError(
-                        f"Neuron '{name}': the weight {w!r} has the name of an input unit; "
-                        f"choose another name for the unknown constant."
-                    )
-                out.append(sympy.Symbol(w))
-            elif isinstance(w, sympy.Symbol):
+            if isinstance(w, str) and not _NAME.match(w):
+                raise NetworkStructureError(
+                    f"Neuron '{name}': the weight name {w!r} is not a valid constant name."
+                )
+            if isinstance(w, (str, sympy.Symbol)):
+                w = sympy.Symbol(w) if isinstance(w, str) else w
                 if w.name in self._inputs:
                     raise NetworkStructureError(
                         f"Neuron '{name}': the weight {w.name!r} has the name of an input unit; "
@@ -569,10 +563,8 @@ class Network:
     @property
     def layers(self):
         """The units and neurons by topological generation, inputs first."""
-        return [sorted(g, key=self._order) for g in nx.topological_generations(self._graph)]
-
-    def _order(self, name):
-        return list(self._graph.nodes).index(name)
+        order = {name: k for k, name in enumerate(self._graph.nodes)}  # creation order
+        return [sorted(g, key=order.__getitem__) for g in nx.topological_generations(self._graph)]
 
     def kind(self, name):
         """The kind of node ``name``: 'input', 'neuron', 'unit' or 'output'."""
