@@ -107,11 +107,10 @@ def _layout(net):
     pos = {}
     for col, nodes in columns.items():
         k = len(nodes)
-        step = (height - 1) / (k - 1) if k > 1 else 0.0
-        step = min(step, 1.6) if k > 1 else 0.0
+        # short columns spread out (up to 1.6 apart) so that they span the tallest one
+        spacing = min(max((height - 1) / (k - 1), 1.0), 1.6) if k > 1 else 1.0
         for node in nodes:
-            i = -ypos[node] + (k - 1) / 2
-            pos[node] = (col * gap, -(i - (k - 1) / 2) * max(step, 1.0))
+            pos[node] = (col * gap, ypos[node] * spacing)
     return pos, height, last
 
 
