@@ -19,10 +19,10 @@ Examples
 >>> x1, x2 = rng.random(50), rng.random(50)
 >>> fitted = fit(net, {"x_1": x1, "x_2": x2, "z": x1**2 + 3 * x2}, bases=Polynomial(2),
 ...              constraints=["f_2(0)"])
->>> np.round(fitted.coefficients("f_1"), 10)
-array([0., 0., 1.])
->>> fitted.functions["f_2"]
-3.0*x
+>>> np.allclose(fitted.coefficients("f_1"), [0.0, 0.0, 1.0])
+True
+>>> fitted.functions["f_1"], fitted.functions["f_2"]
+(1.0*x**2, 3.0*x)
 >>> float(np.round(fitted.predict(x_1=0.5, x_2=1.0)[0], 12))
 3.25
 """
@@ -44,6 +44,9 @@ __all__ = ["FittedNetwork", "invert_monotone", "error_summary"]
 
 #: Grid points used to check monotonicity before a numeric inversion.
 MONOTONE_GRID = 4097
+#: :attr:`FittedNetwork.functions` leaves out the terms whose coefficient is at most this
+#: fraction of the largest coefficient magnitude of the same function (rounding noise).
+NEGLIGIBLE_COEFFICIENT = 1e-12
 _FORMAT = "funcnets.FittedNetwork"
 
 
@@ -108,17 +111,25 @@ class FittedNetwork:
 
     @property
     def functions(self):
-        """Learned function name -> sympy expression in ``x`` with the fitted coefficients."""
+        """Learned function name -> sympy expression in ``x`` with the fitted coefficients.
+
+        A vector-valued function gives a one-row ``sympy.Matrix``, one
+        expression a component.  Terms whose coefficient magnitude is at most
+        :data:`NEGLIGIBLE_COEFFICIENT` (1e-12) times the largest coefficient
+        magnitude of the same function (or component) are left out: they are
+        rounding noise of the solver, and their last bits differ between
+        BLAS builds.  :meth:`coefficients` and :meth:`predict` keep every
+        coefficient as it was fitted.
+        """
         x = sympy.Symbol("x")
         out = {}
         for name in self._form.functions:
             symbolic = self._form.bases[name].symbolic(x)
             coef = self.coefficients(name)
             if coef.ndim == 1:
-                out[name] = sympy.Add(*[sympy.Float(c) * phi for c, phi in zip(coef, symbolic) if c != 0])
+                out[name] = _expression(coef, symbolic)
             else:
-                out[name] = sympy.Matrix([[sympy.Add(*[sympy.Float(c) * phi for c, phi in zip(col, symbolic) if c != 0])
-                                           for col in coef.T]])
+                out[name] = sympy.Matrix([[_expression(col, symbolic) for col in coef.T]])
         return out
 
     def coefficients(self, name):
@@ -475,6 +486,13 @@ def _indexed_constants(constants, prefix):
     if out and len({len(idx) for idx, _ in out}) == 1:
         return out
     return []
+
+
+def _expression(coef, symbolic):
+    """``sum_k coef[k] * symbolic[k]`` without the negligible terms (see :attr:`FittedNetwork.functions`)."""
+    magnitude = np.abs(coef)
+    negligible = magnitude <= NEGLIGIBLE_COEFFICIENT * np.max(magnitude, initial=0.0)
+    return sympy.Add(*[sympy.Float(c) * phi for c, phi, drop in zip(coef, symbolic, negligible) if not drop])
 
 
 def _vector(x):
