@@ -3,8 +3,7 @@
 One parametrized table, :data:`CASES`.  A row gives a factory (a function of
 a temporary folder that feeds the bad input to funcnets), the exact
 ``FuncNetError`` subclass (or warning class) expected and a fragment that the
-message must contain.  Rows where funcnets does not yet give the right error
-are marked ``xfail(strict=True)`` with the reason, so they flip when fixed.
+message must contain.
 
 Every message is also checked to be one line (the CLI prints it as is).
 """
@@ -27,17 +26,16 @@ class Case:
     factory: object  # callable(tmp_path) that feeds the bad input
     expected: type  # the exact FuncNetError subclass, or a FuncNetWarning subclass
     fragment: object  # a str, or a tuple of str, that must appear in the message
-    xfail: str = None  # reason, where funcnets does not pass yet
 
 
 CASES = []
 
 
-def case(id, expected, fragment, xfail=None):
+def case(id, expected, fragment):
     """Decorator adding the decorated factory to the table."""
 
     def add(factory):
-        CASES.append(Case(id, factory, expected, fragment, xfail))
+        CASES.append(Case(id, factory, expected, fragment))
         return factory
 
     return add
@@ -1300,11 +1298,7 @@ def _(tmp_path):
 # ------------------------------------------------------------------ the test
 
 
-@pytest.mark.parametrize(
-    "row",
-    [pytest.param(c, id=c.id, marks=[pytest.mark.xfail(strict=True, reason=c.xfail)] if c.xfail else [])
-     for c in CASES],
-)
+@pytest.mark.parametrize("row", CASES, ids=[c.id for c in CASES])
 def test_bad_input(row, tmp_path):
     if issubclass(row.expected, Warning):
         with warnings.catch_warnings(record=True) as caught:
