@@ -19,6 +19,8 @@ import networkx as nx
 from matplotlib.figure import Figure  # no pyplot: the user's backend is left alone
 from matplotlib.patches import Circle
 
+from ._figures import save_figure
+
 __all__ = ["draw", "label"]
 
 _GREEK = {
@@ -154,7 +156,8 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
     network : Network, Simplification or FittedNetwork
         What to draw (a simplification or a fitted network draws its network).
     path : str or Path, optional
-        Where to save the picture (format from the extension), atomically.
+        Where to save the picture, atomically, in the format of its suffix
+        (``.png``, ``.svg``, ``.pdf``, ...; no suffix: PNG).
     ax : matplotlib Axes, optional
         Draw into these axes instead of a new figure.
     title : str, optional
@@ -164,6 +167,12 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    ParameterError
+        If ``path`` has a suffix that is not a picture format matplotlib can
+        write (the message lists those it can).
     """
     net = _network_of(network)
     pos, height, last = _layout(net)
@@ -203,24 +212,5 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
     ax.axis("off")
     ax.set_title(net.name if title is None else title)
     if path is not None:
-        _save(fig, path, dpi)
+        save_figure(fig, path, dpi)
     return fig
-
-
-def _save(fig, path, dpi):
-    from pathlib import Path
-
-    from .files import atomic_open
-
-    path = Path(path)
-    fmt = path.suffix.lstrip(".").lower() or "png"
-    supported = fig.canvas.get_supported_filetypes()
-    if fmt not in supported:
-        from .errors import ParameterError
-
-        raise ParameterError(
-            f"Cannot write a picture in the format {fmt!r} ({path.name}). Use one of: "
-            f"{', '.join(sorted(supported))}."
-        )
-    with atomic_open(path, "wb") as handle:
-        fig.savefig(handle, format=fmt, dpi=dpi, bbox_inches="tight")

@@ -6,7 +6,10 @@
 - :func:`plot_surfaces` -- several surfaces side by side (the paper's Fig. 3).
 
 Every function returns the matplotlib Figure and, with ``path``, also saves
-it (PNG by the extension) atomically.
+it atomically in the format of the path's suffix (``.png``, ``.svg``,
+``.pdf``, ...; no suffix: PNG), with :func:`funcnets._figures.save_figure`,
+the saver of every picture funcnets draws.  A suffix that is not a picture
+format raises :class:`~funcnets.errors.ParameterError`.
 
 Examples
 --------
@@ -22,23 +25,20 @@ Examples
 1
 """
 
-import io
-
 import numpy as np
 from matplotlib.figure import Figure  # no pyplot: the user's backend is left alone
 from matplotlib.patches import Rectangle
 
+from ._figures import save_figure
+
 __all__ = ["plot_surface", "plot_error_table", "plot_selection", "plot_surfaces"]
+
+_DPI = 120
 
 
 def _save(fig, path):
     if path is not None:
-        from .files import atomic_write
-
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format=str(path).rsplit(".", 1)[-1].lower() or "png", dpi=120,
-                    bbox_inches="tight")
-        atomic_write(path, buffer.getvalue())
+        save_figure(fig, path, _DPI)
     return fig
 
 

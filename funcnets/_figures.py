@@ -1,0 +1,86 @@
+"""The one saver of every picture funcnets draws (networks, surfaces, error tables).
+
+:func:`save_figure` takes the format from the file name's suffix (no suffix:
+PNG), refuses formats matplotlib cannot write with a
+:class:`~funcnets.errors.ParameterError` that lists the ones it can, and
+writes the file atomically (:func:`funcnets.files.atomic_open`): an
+interrupted save leaves the previous file, never a truncated picture.
+
+Examples
+--------
+>>> picture_format("fig1.PNG"), picture_format("surface"), picture_format("out/table.svg")
+('png', 'png', 'svg')
+>>> picture_format("surface.bmpx")
+Traceback (most recent call last):
+...
+funcnets.errors.ParameterError: Cannot write a picture in the format 'bmpx' (surface.bmpx). Use one of: ..., png, ... (as the file name's suffix; a name without a suffix is written as PNG).
+"""
+
+from pathlib import Path
+
+from .errors import ParameterError
+
+__all__ = ["picture_format", "save_figure", "supported_formats"]
+
+
+def supported_formats():
+    """The picture formats (file-name suffixes without the dot) matplotlib can write, sorted."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return sorted(FigureCanvasBase.get_supported_filetypes())
+
+
+def picture_format(path):
+    """The format of the picture file ``path``: its suffix, lower case, or ``"png"`` when it has none.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The picture file to write.
+
+    Returns
+    -------
+    str
+        A format matplotlib can write (``"png"``, ``"svg"``, ``"pdf"``, ...).
+
+    Raises
+    ------
+    ParameterError
+        If the suffix names a format matplotlib cannot write; the message
+        lists the formats it can.
+    """
+    path = Path(path)
+    fmt = path.suffix[1:].lower() or "png"
+    supported = supported_formats()
+    if fmt not in supported:
+        raise ParameterError(
+            f"Cannot write a picture in the format {fmt!r} ({path.name}). Use one of: "
+            f"{', '.join(supported)} (as the file name's suffix; a name without a suffix is "
+            f"written as PNG)."
+        )
+    return fmt
+
+
+def save_figure(fig, path, dpi):
+    """Save the matplotlib figure ``fig`` to ``path`` atomically, in the format of its suffix.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The picture.
+    path : str or os.PathLike
+        Where to write it; the file is written under exactly this name (a
+        name without a suffix holds a PNG picture).
+    dpi : float
+        Resolution of raster formats.
+
+    Raises
+    ------
+    ParameterError
+        If the suffix names a format matplotlib cannot write (nothing is written).
+    """
+    from .files import atomic_open
+
+    fmt = picture_format(path)
+    with atomic_open(path, "wb") as handle:
+        fig.savefig(handle, format=fmt, dpi=dpi, bbox_inches="tight")
