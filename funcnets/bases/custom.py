@@ -17,6 +17,7 @@ import numpy as np
 import sympy
 
 from ..errors import ParameterError
+from ..network.numeric import lambdify
 from .base import Basis
 
 __all__ = ["Custom"]
@@ -98,13 +99,13 @@ class Custom(Basis):
         exprs = data.get("exprs")
         if not isinstance(exprs, list) or not all(isinstance(e, str) for e in exprs):
             raise FileFormatError("The custom basis entry 'exprs' must be a list of sympy srepr strings.")
-        try:
-            parsed = [parse_srepr(e) for e in exprs]
-        except ValueError as err:
-            raise FileFormatError(f"The custom basis entry 'exprs' is not sympy srepr text: {err}.") from None
         symbol = data.get("symbol")
         if symbol is not None and not isinstance(symbol, str):
             raise FileFormatError("The custom basis entry 'symbol' must be a name (a str).")
+        try:
+            parsed = [parse_srepr(e, symbols=None if symbol is None else (symbol,)) for e in exprs]
+        except ValueError as err:
+            raise FileFormatError(f"The custom basis entry 'exprs' is refused: {err}.") from None
         return cls(parsed, None if symbol is None else sympy.Symbol(symbol), data.get("domain"))
 
     def _design(self, x):
@@ -113,7 +114,8 @@ class Custom(Basis):
     def _derivative(self, x, order):
         if order not in self._functions:
             exprs = [sympy.diff(e, self.symbol, order) if order else e for e in self.exprs]
-            self._functions[order] = [sympy.lambdify(self.symbol, e, "numpy") for e in exprs]
+            self._functions[order] = [lambdify((self.symbol,), e, what=f"The custom basis function {e}")
+                                      for e in exprs]
         out = np.empty((x.size, self.n_basis))
         for j, func in enumerate(self._functions[order]):
             out[:, j] = np.broadcast_to(np.asarray(func(x), dtype=float), x.shape)

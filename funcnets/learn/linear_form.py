@@ -54,6 +54,7 @@ from sympy.core.function import AppliedUndef
 
 from ..bases import Basis
 from ..errors import DataError, FitError, ParameterError
+from ..network.numeric import lambdify
 from .spec import INVERSE_SUFFIX, ModelSpec
 
 __all__ = ["Term", "LinearExpression", "OutputForm", "Block", "LinearForm", "linearize",
@@ -346,7 +347,7 @@ class LinearForm:
     def _lambdify(self, symbols, body):
         key = (symbols, body)
         if key not in self._compiled:
-            self._compiled[key] = sympy.lambdify(symbols, body, modules="numpy", dummify=True)
+            self._compiled[key] = lambdify(symbols, body, what=f"The model of '{self.spec.name}'")
         return self._compiled[key]
 
     def block(self, name):

@@ -191,14 +191,22 @@ class ModelSpec:
     def from_dict(cls, data):
         """Inverse of :meth:`to_dict`."""
         _check_fields(data)
+        functions = [*data["unknown"], *data["given"]]
+        functions += [f + INVERSE_SUFFIX for f in functions]
+        symbols = [*data["inputs"], *data["outputs"], *data["constants"], *data["gauge"]]
+
+        def parse(text, field):
+            return _parse_srepr(text, field, symbols, functions)
+
         try:
-            parse = _parse_srepr
             return cls(
                 data["name"], tuple(data["inputs"]), tuple(data["outputs"]),
-                {k: parse(v) for k, v in data["expressions"].items()},
+                {k: parse(v, f"expressions[{k!r}]") for k, v in data["expressions"].items()},
                 dict(data["unknown"]), {k: tuple(v) for k, v in data["given"].items()},
-                tuple(data["constants"]), tuple(parse(c) for c in data["constraints"]),
-                dict(data["gauge"]), {k: parse(v) for k, v in data["solutions"].items()},
+                tuple(data["constants"]),
+                tuple(parse(c, f"constraints[{i}]") for i, c in enumerate(data["constraints"])),
+                dict(data["gauge"]),
+                {k: parse(v, f"solutions[{k!r}]") for k, v in data["solutions"].items()},
             )
         except (KeyError, TypeError) as err:
             raise FileFormatError(f"The model description is incomplete or malformed: {err}.") from None
@@ -238,12 +246,14 @@ def _base_name(name):
     return name[: -len(INVERSE_SUFFIX)] if name.endswith(INVERSE_SUFFIX) else name
 
 
-def _parse_srepr(text):
-    from ..network.srepr import parse_srepr  # accepts srepr output only, never evals
+def _parse_srepr(text, field, symbols, functions):
+    from ..network.srepr import parse_srepr  # accepts checked srepr output only, never evals
 
     if not isinstance(text, str):
-        raise FileFormatError(f"Cannot read the sympy expression {text!r}: expected srepr text.")
+        raise FileFormatError(
+            f"The model description's field {field} must be sympy srepr text. Got {text!r}."[:300])
     try:
-        return parse_srepr(text)
+        return parse_srepr(text, symbols=symbols, functions=functions)
     except ValueError as err:
-        raise FileFormatError(f"Cannot read the sympy expression {text[:80]!r}: {err}.") from None
+        raise FileFormatError(
+            f"The model description's field {field} is refused: {err} (read {text[:60]!r}).") from None

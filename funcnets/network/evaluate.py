@@ -24,6 +24,7 @@ import numpy as np
 import sympy
 
 from ..errors import DataError
+from .numeric import lambdify
 
 __all__ = ["Evaluation", "evaluate"]
 
@@ -70,7 +71,8 @@ def _callables(net, functions):
     table = {}
     for name, func in net._functions.items():
         if func.is_concrete:
-            table[name] = sympy.lambdify(func.known.variables, func.known.expr, "numpy")
+            table[name] = lambdify(func.known.variables, func.known.expr,
+                                   what=f"The concrete form of function {name!r}")
     for key, value in functions.items():
         family = net.families().get(key)
         if family is not None and not callable(value):

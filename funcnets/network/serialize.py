@@ -99,11 +99,11 @@ def _known_from_dict(entry, where):
         )
     expr_text = _need(known, "expr", where, str)
     try:
-        expr = parse_srepr(expr_text)
+        expr = parse_srepr(expr_text, symbols=args)
     except ValueError as err:
         raise FileFormatError(
-            f"Network file: the concrete form of {where} is not a sympy expression ({err})."
-        ) from err
+            f"Network file: the concrete form ('known'.'expr') of {where} is refused: {err}."
+        ) from None
     return sympy.Lambda(tuple(sympy.Symbol(a) for a in args), expr)
 
 
@@ -114,7 +114,8 @@ def _weight_from_json(w, where):
         try:
             value = parse_srepr(w["value"])
         except ValueError as err:
-            raise FileFormatError(f"Network file: weight {w!r} of {where} is unreadable.") from err
+            raise FileFormatError(
+                f"Network file: weight {w['value'][:60]!r} of {where} is refused: {err}.") from None
         if not value.is_number:
             raise FileFormatError(
                 f"Network file: weight {w!r} of {where} must be a number; unknown constants "

@@ -1,76 +1,228 @@
-"""Read ``sympy.srepr`` text back without running arbitrary code.
+"""Read ``sympy.srepr`` text back safely: nothing in a file runs, nothing computes for long.
 
 ``sympy.parse_expr`` evaluates its input with Python's ``eval``, so an edited
-network file could run code on loading.  :func:`parse_srepr` accepts only the
-shape ``srepr`` writes: nested calls of sympy classes (``Add``, ``Symbol``,
-``Integer``, ``sin``, ``Function('f')`` ...) whose arguments are such calls,
-numbers, strings or booleans.
+network file could run code on loading.  :func:`parse_srepr` reads only the
+shape ``srepr`` writes -- nested calls of an explicit list of sympy classes
+(:data:`CLASSES`) on literals -- and checks what the expression may contain:
+
+- numbers are bounded before anything is built (:data:`MAX_DIGITS` digits,
+  :data:`MAX_EXPONENT` for the exponent of a power, :data:`MAX_PRECISION` bits
+  for a float), so no file can make sympy compute for long (a power tower
+  such as ``Pow(Integer(7), Pow(Integer(10), Integer(100000000)))`` is refused);
+- applied undefined functions (``Function('f')(x)``) must be among the names
+  the caller allows (the network's own functions, or none at all);
+- free symbols must be among the names the caller allows (the declared
+  arguments, inputs and constants).
+
+Whatever is refused raises :class:`ValueError` naming the offending class,
+function or symbol; the readers of network and model files turn it into a
+:class:`~funcnets.errors.FileFormatError` naming the field.
 
 >>> import sympy
 >>> x = sympy.Symbol("x")
->>> parse_srepr(sympy.srepr(sympy.sin(x)**2 + sympy.Rational(1, 3))) == sympy.sin(x)**2 + sympy.Rational(1, 3)
+>>> parse_srepr(sympy.srepr(sympy.sin(x)**2 + sympy.pi / 3)) == sympy.sin(x)**2 + sympy.pi / 3
 True
 >>> parse_srepr("__import__('os').getpid()")
 Traceback (most recent call last):
 ...
 ValueError: unexpected Attribute in a sympy expression
+>>> parse_srepr("Function('exec')(Symbol('x'))", functions=("f",))
+Traceback (most recent call last):
+...
+ValueError: the function 'exec' is not one of the functions allowed here (f)
 """
 
 import ast
+import importlib
 
 import sympy
+from sympy.core.function import AppliedUndef
 
-__all__ = ["parse_srepr"]
+__all__ = ["parse_srepr", "CLASSES", "MAX_DIGITS", "MAX_EXPONENT", "MAX_PRECISION", "MAX_LENGTH"]
 
-_LITERALS = (ast.Constant,)
+#: Largest number of decimal digits of an integer, numerator or denominator.
+MAX_DIGITS = 400
+#: Largest magnitude of a numeric exponent (``x**e``).
+MAX_EXPONENT = 1000
+#: Largest binary precision of a ``Float`` (53 is double precision).
+MAX_PRECISION = 1024
+#: Longest srepr text read (characters).
+MAX_LENGTH = 2_000_000
+
+_MAX_BITS = int(MAX_DIGITS * 3.3219280948873626) + 1
+_MAX_STRING = 1000
+
+# What the library itself writes (sympy.srepr of concrete forms, weights, Custom
+# bases, model expressions, constraints and solutions), and the elementary
+# functions a user may give a concrete form: every other name is refused.
+_CORE = ("Add", "Mul", "Pow", "Symbol", "Dummy", "Integer", "Rational", "Float", "Tuple",
+         "Lambda", "Function")
+_LOGIC = ("Equality", "Unequality", "StrictLessThan", "LessThan", "StrictGreaterThan",
+          "GreaterThan", "And", "Or", "Not", "Piecewise", "ExprCondPair")
+_ELEMENTARY = ("exp", "log", "sin", "cos", "tan", "cot", "sec", "csc", "asin", "acos", "atan",
+               "acot", "atan2", "sinh", "cosh", "tanh", "coth", "sech", "csch", "asinh", "acosh",
+               "atanh", "Abs", "sign", "Min", "Max", "floor", "ceiling", "Heaviside")
+#: Name -> sympy class: the only callables a file may name.
+CLASSES = {name: getattr(sympy, name) for name in _CORE + _LOGIC + _ELEMENTARY if name != "ExprCondPair"}
+CLASSES["ExprCondPair"] = sympy.functions.elementary.piecewise.ExprCondPair
+# Singletons written as bare names (srepr(pi) is 'pi').
+_NAMES = {"pi": sympy.pi, "E": sympy.E, "I": sympy.I, "oo": sympy.oo, "zoo": sympy.zoo,
+          "nan": sympy.nan, "true": sympy.true, "false": sympy.false,
+          "EulerGamma": sympy.EulerGamma, "GoldenRatio": sympy.GoldenRatio}
+# The assumption keywords sympy knows (Symbol('x', positive=True)); sympy itself
+# accepts any keyword, so unknown ones are refused here.
+_ASSUMPTIONS = frozenset(getattr(importlib.import_module("sympy.core.assumptions"), "_assume_defined", ())
+                         ) | {"commutative", "complex", "real", "extended_real", "integer", "rational",
+                              "positive", "negative", "nonnegative", "nonpositive", "nonzero", "zero",
+                              "finite", "infinite", "even", "odd", "prime", "composite", "imaginary"}
+
+
+def _bits(value):
+    if isinstance(value, sympy.Rational):
+        return max(int(value.p).bit_length(), int(value.q).bit_length())
+    return 0
+
+
+def _check_literal(value):
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > _MAX_BITS:
+        raise ValueError(f"an integer of more than {MAX_DIGITS} digits")
+    if isinstance(value, float):
+        raise ValueError("a bare float (srepr writes Float('digits', precision=bits))")
+    if isinstance(value, str) and len(value) > _MAX_STRING:
+        raise ValueError(f"a string of more than {_MAX_STRING} characters")
+    return value
+
+
+def _check_power(base, exponent):
+    if not exponent.is_number:
+        return
+    if exponent.is_Rational:
+        too_big = max(abs(int(exponent.p)), int(exponent.q)) > MAX_EXPONENT
+    else:
+        too_big = not bool(abs(exponent) <= MAX_EXPONENT)
+    if too_big:
+        raise ValueError(f"a power with an exponent beyond {MAX_EXPONENT}")
+    if base.is_Rational and exponent.is_Rational and _bits(base) * abs(int(exponent.p)) > _MAX_BITS:
+        raise ValueError(f"a power whose value has more than {MAX_DIGITS} digits")
+
+
+def _check_call(name, args, kwargs):
+    """Refuse, before building it, a call that could compute for long."""
+    if name == "Float":
+        precision = kwargs.get("precision", 53)
+        if not isinstance(precision, int) or isinstance(precision, bool) or not 1 <= precision <= MAX_PRECISION:
+            raise ValueError(f"Float precision {precision!r} is not an int in [1, {MAX_PRECISION}]")
+        if set(kwargs) - {"precision"} or len(args) != 1 or not isinstance(args[0], str):
+            raise ValueError("Float must read Float('digits', precision=bits)")
+        return
+    if name in ("Integer", "Rational"):
+        if kwargs or not 1 <= len(args) <= 2 or not all(isinstance(a, int) and not isinstance(a, bool)
+                                                         for a in args):
+            raise ValueError(f"{name} must read {name}(int) or Rational(int, int)")
+        return
+    if name in ("Symbol", "Dummy", "Function"):
+        if not args or not isinstance(args[0], str) or len(args) != 1:
+            raise ValueError(f"{name} must read {name}('name', ...)")
+        extra = set(kwargs) - _ASSUMPTIONS - ({"dummy_index"} if name == "Dummy" else set())
+        if extra:
+            raise ValueError(f"{name} has unknown keyword(s) {sorted(extra)}")
+        if not all(isinstance(v, bool) or (k == "dummy_index" and isinstance(v, int))
+                   for k, v in kwargs.items()):
+            raise ValueError(f"the assumptions of {name} must be True or False")
+        return
+    if kwargs:
+        raise ValueError(f"{name} takes no keyword arguments in a funcnets file")
+    if not all(isinstance(a, sympy.Basic) for a in args):
+        raise ValueError(f"the arguments of {name} must be sympy expressions")
+    if name == "Pow" and len(args) == 2:
+        _check_power(*args)
+    if name in ("Add", "Mul") and sum(_bits(a) for a in args) > 2 * _MAX_BITS:
+        raise ValueError(f"a {name} of numbers with more than {MAX_DIGITS} digits in all")
 
 
 def _callee(node):
     if isinstance(node, ast.Name):
-        obj = getattr(sympy, node.id, None)
-        ok = isinstance(obj, type) and issubclass(obj, sympy.Basic)
-        ok = ok or isinstance(obj, sympy.FunctionClass) or obj is sympy.Function
-        if not ok:
-            raise ValueError(f"{node.id!r} is not a sympy class")
-        return obj
+        if node.id not in CLASSES:
+            raise ValueError(f"{node.id!r} is not a sympy class that funcnets files may contain")
+        return node.id, CLASSES[node.id]
     if isinstance(node, ast.Call):  # Function('f')(x)
-        return _eval(node)
+        func = _eval(node)
+        if not isinstance(func, sympy.core.function.UndefinedFunction):
+            raise ValueError("only Function('name') may be called on arguments")
+        return "applied function", func
     raise ValueError(f"unexpected {type(node).__name__} in a sympy expression")
 
 
 def _eval(node):
     if isinstance(node, ast.Constant) and isinstance(node.value, (int, float, str, bool)):
-        return node.value
+        return _check_literal(node.value)
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub) and isinstance(node.operand, ast.Constant):
-        return -node.operand.value
+        return -_check_literal(node.operand.value)
+    if isinstance(node, ast.Name) and node.id in _NAMES:
+        return _NAMES[node.id]
     if isinstance(node, (ast.Tuple, ast.List)):
         return tuple(_eval(e) for e in node.elts)
     if isinstance(node, ast.Call):
-        func = _callee(node.func)
+        name, func = _callee(node.func)
         args = [_eval(a) for a in node.args]
-        kwargs = {k.arg: _eval(k.value) for k in node.keywords if k.arg is not None}
-        if len(kwargs) != len(node.keywords):
+        if any(k.arg is None for k in node.keywords):
             raise ValueError("** arguments are not allowed in a sympy expression")
-        return func(*args, **kwargs)
+        kwargs = {k.arg: _eval(k.value) for k in node.keywords}
+        _check_call(name, args, kwargs)
+        result = func(*args, **kwargs)
+        if _bits(result) > _MAX_BITS:
+            raise ValueError(f"a number of more than {MAX_DIGITS} digits")
+        if isinstance(result, sympy.Pow):  # (x**a)**b combines: check the combined exponent
+            _check_power(*result.args)
+        return result
     raise ValueError(f"unexpected {type(node).__name__} in a sympy expression")
 
 
-def parse_srepr(text):
-    """The sympy object that ``text`` (written by ``sympy.srepr``) describes.
+def _allowed(kind, name, allowed):
+    if allowed is not None and name not in allowed:
+        listed = ", ".join(sorted(allowed)) or "none"
+        raise ValueError(f"the {kind} {name!r} is not one of the {kind}s allowed here ({listed})")
+
+
+def parse_srepr(text, symbols=None, functions=()):
+    """The sympy object that ``text`` (written by ``sympy.srepr``) describes, checked.
+
+    Parameters
+    ----------
+    text : str
+        ``sympy.srepr`` output.
+    symbols : collection of str or None, default None
+        The names the expression's free symbols may have (``None``: any name).
+    functions : collection of str or None, default ()
+        The names of the undefined functions it may apply (``()``: none;
+        ``None``: any name).
 
     Raises
     ------
     ValueError
-        If the text is anything but nested calls of sympy classes on literals.
+        If the text is anything but nested calls of :data:`CLASSES` on bounded
+        literals, or names a symbol or function that is not allowed.
     """
+    if not isinstance(text, str):
+        raise ValueError(f"expected srepr text, got {type(text).__name__}")
+    if len(text) > MAX_LENGTH:
+        raise ValueError(f"the text is longer than {MAX_LENGTH} characters")
     try:
         tree = ast.parse(text, mode="eval")
-    except (SyntaxError, RecursionError, MemoryError) as err:
-        raise ValueError(type(err).__name__) from err
+    except (SyntaxError, RecursionError, MemoryError, ValueError) as err:
+        raise ValueError(f"not srepr text ({type(err).__name__}: {err})"[:300]) from None
     try:
         result = _eval(tree.body)
-    except (TypeError, AttributeError, RecursionError) as err:
-        raise ValueError(f"sympy refused it: {err}") from err
+    except ValueError:
+        raise
+    except RecursionError:
+        raise ValueError("the expression is nested too deeply") from None
+    except Exception as err:  # a whitelisted sympy constructor refused its arguments
+        raise ValueError(f"sympy refused it: {type(err).__name__}: {err}"[:300]) from None
     if not isinstance(result, sympy.Basic):
         raise ValueError("the text does not describe a sympy expression")
+    for app in sorted(result.atoms(AppliedUndef), key=str):
+        _allowed("function", app.func.__name__, None if functions is None else set(functions))
+    for symbol in sorted(result.free_symbols, key=str):
+        _allowed("symbol", symbol.name, None if symbols is None else set(symbols))
     return result

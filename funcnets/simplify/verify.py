@@ -32,6 +32,7 @@ from sympy.core.function import AppliedUndef
 
 from .._validation import check_int
 from ..errors import VerificationError
+from ..network.numeric import lambdify
 from .rebuild import substitute
 
 __all__ = ["VerificationReport", "verify", "cancel_inverses", "is_zero"]
@@ -167,16 +168,7 @@ def _arity(result, name):
 def _lambdify(lam, table, constants):
     """A numpy callable for ``lam`` whose applied functions call ``table``."""
     expr = lam.expr.subs({sympy.Symbol(k): v for k, v in constants.items()})
-    namespace, renames = {}, {}
-    for f in sorted(expr.atoms(AppliedUndef), key=str):
-        name = f.func.__name__
-        if name not in renames:
-            safe = f"_fn{len(renames)}"
-            renames[name] = sympy.Function(safe)
-            namespace[safe] = table[name]
-    expr = expr.replace(lambda e: isinstance(e, AppliedUndef),
-                        lambda e: renames[e.func.__name__](*e.args))
-    compiled = sympy.lambdify(lam.variables, expr, modules=[namespace, "numpy"])
+    compiled = lambdify(lam.variables, expr, table, what="A solution")
     return lambda *a: np.broadcast_to(compiled(*a), np.broadcast(*a).shape) * 1.0
 
 
