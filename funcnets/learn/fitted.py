@@ -37,6 +37,7 @@ from sympy.core.function import AppliedUndef
 from ..bases import from_dict as basis_from_dict
 from .._validation import check_json_fields
 from ..errors import DataError, FileFormatError, NotMonotoneError, ParameterError
+from ..network.numeric import lambdify
 from .linear_form import CHUNK_ROWS, CONSTANTS, LinearForm
 from .spec import INVERSE_SUFFIX, ModelSpec
 
@@ -362,7 +363,7 @@ class FittedNetwork:
         if isinstance(expr, AppliedUndef):
             return self.function(expr.func.__name__)(args[0])
         dummies = sympy.symbols(f"_a0:{len(args)}")
-        return sympy.lambdify(dummies, expr.func(*dummies), "numpy")(*args)
+        return lambdify(dummies, expr.func(*dummies), what=f"The output expression {expr}")(*args)
 
 
 def invert_monotone(basis, coef, values, domain, name="f", extend=None):
