@@ -16,10 +16,11 @@ Examples
 import re
 
 import networkx as nx
-from matplotlib.figure import Figure  # no pyplot: the user's backend is left alone
-from matplotlib.patches import Circle
 
 from ._figures import save_figure
+
+# matplotlib is imported by the functions that draw, not here: `import funcnets` stays fast.
+# They use matplotlib.figure.Figure, never pyplot, so the user's backend is left alone.
 
 __all__ = ["draw", "label"]
 
@@ -117,6 +118,8 @@ def _layout(net):
 
 
 def _draw_node(ax, net, node, xy, fontsize):
+    from matplotlib.patches import Circle
+
     kind = net._graph.nodes[node]["kind"]
     x, y = xy
     if kind == "input":
@@ -174,6 +177,8 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
         If ``path`` has a suffix that is not a picture format matplotlib can
         write (the message lists those it can).
     """
+    from matplotlib.figure import Figure
+
     net = _network_of(network)
     pos, height, last = _layout(net)
     fontsize = 11 if height <= 30 else 9

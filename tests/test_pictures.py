@@ -5,6 +5,8 @@ left behind) and the CLI's exit status and stderr.
 """
 
 import os
+import subprocess
+import sys
 
 import matplotlib
 
@@ -149,3 +151,16 @@ def test_cli_draw_svg(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(["draw", "associative", "-o", "net.svg"]) == 0
     assert (tmp_path / "net.svg").read_bytes().startswith(MAGIC["svg"])
+
+
+# ---------------------------------------------------------------- import cost
+
+
+def test_import_funcnets_does_not_import_matplotlib():
+    code = ("import sys, funcnets; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib'))")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
