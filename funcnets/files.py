@@ -8,7 +8,10 @@ go to a temporary file in the target's directory, which is flushed and
 ``fsync``-ed and then moved over the target with :func:`os.replace` (an atomic
 rename on POSIX and Windows).  So a run that is interrupted, by an exception,
 Ctrl-C or a ``kill -9``, leaves either the previous file or the new one, never
-a truncated mix; on an exception the temporary file is removed.
+a truncated mix; on an exception the temporary file is removed.  The
+temporary file is created with the permissions the target will have (those
+of the file it replaces, or those ``open()`` gives a new file under the
+current umask), so they are never wider than the target's.
 
 >>> import os, tempfile
 >>> tmp = tempfile.TemporaryDirectory()
@@ -46,11 +49,11 @@ points.csv, line 4: 'abc' is not a number. Fix or remove the line.
 """
 
 import contextlib
+import errno
 import io
 import math
 import os
 import re
-import tempfile
 import warnings
 
 import numpy as np
@@ -60,10 +63,8 @@ from .errors import DataError, FileFormatError, ParameterError
 
 __all__ = ["atomic_write", "atomic_open", "read_points", "parse_json", "POINT_FORMATS"]
 
-#: The permission bits a newly created file gets, as ``open()`` would give it.
-_UMASK = os.umask(0o022)
-os.umask(_UMASK)
-_NEW_FILE_MODE = 0o666 & ~_UMASK
+#: Random names tried for the temporary file before giving up (a clash is already unlikely).
+_TEMPORARY_ATTEMPTS = 100
 
 _NPY_MAGIC = b"\x93NUMPY"
 
@@ -143,13 +144,10 @@ def atomic_open(path, mode="w", encoding="utf-8"):
     target = os.path.realpath(os.fspath(path))
     directory = os.path.dirname(target)
     try:
-        fd, temporary = tempfile.mkstemp(
-            prefix="." + os.path.basename(target) + ".", suffix=".tmp", dir=directory
-        )
+        fd, temporary = _create_temporary(target)
     except OSError as err:  # name the file the caller asked for, not the temporary one
         raise type(err)(err.errno, err.strerror, os.fspath(path)) from None
     try:
-        _set_mode(fd, target)
         if mode == "wb":
             handle = os.fdopen(fd, "wb")
         else:
@@ -168,15 +166,39 @@ def atomic_open(path, mode="w", encoding="utf-8"):
     _fsync_directory(directory)
 
 
-def _set_mode(fd, target):
-    """Give the temporary file the target's permissions (or a new file's)."""
-    if not hasattr(os, "fchmod"):
-        return
+def _create_temporary(target):
+    """Create the hidden temporary file ``.<name>.<random>.tmp`` beside ``target``.
+
+    Returns ``(fd, path)``.  The file gets the permissions ``target`` must
+    end up with, without reading or changing the process umask (changing it
+    would race with other threads): when ``target`` exists, its mode (created
+    as that mode less the umask, then set exactly with ``fchmod``, so never
+    wider than the target's); else ``0o666``, less the umask as the kernel
+    applies it, which is what ``open()`` gives a new file.
+    """
+    directory, name = os.path.split(target)
     try:
-        mode = os.stat(target).st_mode & 0o7777
+        keep = os.stat(target).st_mode & 0o7777
     except FileNotFoundError:
-        mode = _NEW_FILE_MODE
-    os.fchmod(fd, mode)
+        keep = None
+    flags = (os.O_WRONLY | os.O_CREAT | os.O_EXCL
+             | getattr(os, "O_BINARY", 0) | getattr(os, "O_NOFOLLOW", 0))
+    for _ in range(_TEMPORARY_ATTEMPTS):
+        temporary = os.path.join(directory, f".{name}.{os.urandom(6).hex()}.tmp")
+        try:
+            fd = os.open(temporary, flags, 0o666 if keep is None else keep & 0o777)
+        except FileExistsError:
+            continue
+        if keep is not None and hasattr(os, "fchmod"):
+            try:
+                os.fchmod(fd, keep)
+            except BaseException:
+                os.close(fd)
+                with contextlib.suppress(OSError):
+                    os.unlink(temporary)
+                raise
+        return fd, temporary
+    raise FileExistsError(errno.EEXIST, "No free name for a temporary file", target)
 
 
 def _fsync_directory(directory):

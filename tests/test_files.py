@@ -8,6 +8,9 @@ and ``os.fsync`` for the cleanup paths.
 import io
 import os
 import stat
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
@@ -63,6 +66,63 @@ class TestAtomicWrite:
         assert stat.S_IMODE(os.stat(tmp_path / "new.txt").st_mode) == stat.S_IMODE(
             os.stat(tmp_path / "plain.txt").st_mode
         )
+
+    @pytest.mark.skipif(os.name != "posix", reason="POSIX permission bits")
+    @pytest.mark.parametrize("umask", [0o022, 0o077, 0o002, 0o000])
+    def test_new_file_follows_the_umask_in_force_when_it_is_written(self, tmp_path, umask):
+        previous = os.umask(umask)  # set after funcnets.files was imported
+        try:
+            atomic_write(tmp_path / "new.txt", "x")
+        finally:
+            os.umask(previous)
+        assert stat.S_IMODE(os.stat(tmp_path / "new.txt").st_mode) == 0o666 & ~umask
+
+    @pytest.mark.skipif(os.name != "posix", reason="POSIX permission bits")
+    @pytest.mark.parametrize("existing", [None, 0o600, 0o640, 0o755])
+    def test_the_temporary_file_is_never_wider_than_the_target(self, tmp_path, monkeypatch, existing):
+        path = tmp_path / "secret.txt"
+        if existing is not None:
+            path.write_text("old")
+            os.chmod(path, existing)
+        seen = []
+        real_replace = os.replace
+
+        def replace(source, destination):
+            seen.append(stat.S_IMODE(os.stat(source).st_mode))
+            return real_replace(source, destination)
+
+        monkeypatch.setattr(os, "replace", replace)
+        previous = os.umask(0)  # the widest umask: only the requested mode limits the file
+        try:
+            with atomic_open(path) as handle:
+                temporary = [e for e in os.listdir(tmp_path) if e.endswith(".tmp")]
+                seen.append(stat.S_IMODE(os.stat(tmp_path / temporary[0]).st_mode))
+                handle.write("new")
+        finally:
+            os.umask(previous)
+        expected = 0o666 if existing is None else existing
+        assert seen == [expected, expected]
+        assert stat.S_IMODE(os.stat(path).st_mode) == expected
+        assert path.read_text() == "new"
+
+    def test_importing_and_writing_never_change_the_umask(self, tmp_path):
+        code = textwrap.dedent(
+            """
+            import os, sys
+            calls = []
+            real = os.umask
+            os.umask = lambda mask: calls.append(mask) or real(mask)
+            from funcnets.files import atomic_write
+            atomic_write(os.path.join(sys.argv[1], "a.txt"), "x")
+            atomic_write(os.path.join(sys.argv[1], "a.txt"), "y")
+            print(calls)
+            """
+        )
+        done = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True,
+                              text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.strip() == "[]"
+        assert (tmp_path / "a.txt").read_text() == "y"
 
     def test_writes_through_a_symbolic_link(self, tmp_path):
         real = tmp_path / "real.txt"
