@@ -92,17 +92,56 @@ class Simplification:
 
     @property
     def solutions(self):
-        """Original function name -> ``sympy.Lambda`` in terms of the final network's functions."""
-        composed = {}
-        for step in self.steps:
+        """Original function name -> ``sympy.Lambda`` in terms of the final network's functions.
+
+        The general solutions of the steps are composed: a solution found in
+        one step is rewritten with the solutions of the later steps.
+
+        Raises
+        ------
+        SimplificationError
+            If a solution uses the inverse of a function that a later step
+            solved (``F = f^-1(f(x) + f(y))``, then ``f(x) = c x``): the
+            solution cannot then be written in the final network's
+            functions, and leaving it in terms of ``f``, which the final
+            network no longer has, would be wrong.
+
+        Examples
+        --------
+        >>> import sympy, funcnets as fn
+        >>> from funcnets.simplify import Simplification, Step
+        >>> x, y, c = sympy.symbols("x y c")
+        >>> f, finv = sympy.Function("f"), sympy.Function("f^-1")
+        >>> net = fn.models.associative()
+        >>> first = Step("associativity", "u", sympy.Eq(x, x),
+        ...              solution={"F": sympy.Lambda((x, y), finv(f(x) + f(y)))})
+        >>> second = Step("cauchy_additive", "v", sympy.Eq(x, x), solution={"f": sympy.Lambda(x, c * x)})
+        >>> Simplification(net, net, steps=(first,)).solutions
+        {'F': Lambda((x, y), f^-1(f(x) + f(y)))}
+        >>> Simplification(net, net, steps=(first, second)).solutions
+        Traceback (most recent call last):
+        ...
+        funcnets.errors.SimplificationError: The solution of 'F' from step 1 (associativity) cannot be written in the functions of the simplified network, because step 2 (cauchy_additive) solved 'f': Cannot substitute the solution of 'f' into its inverse 'f^-1'. Simplify without that theorem: simplify(net, theorems=[t for t in REGISTRY if t.name != 'cauchy_additive']).
+        """
+        composed, origin = {}, {}
+        for number, step in enumerate(self.steps, start=1):
             new = {k: v for k, v in step.solution.items() if v is not None}
             for name, lam in list(composed.items()):
                 try:
                     composed[name] = sympy.Lambda(lam.variables, substitute(lam.expr, new))
-                except SimplificationError:
-                    pass
+                except SimplificationError as err:
+                    solved = ", ".join(f"'{k}'" for k in new)
+                    raise SimplificationError(
+                        f"The solution of '{name}' from step {origin[name]} cannot be written in "
+                        f"the functions of the simplified network, because step {number} "
+                        f"({step.theorem}) solved {solved}: {str(err).rstrip('.')}. Simplify "
+                        f"without that theorem: simplify(net, theorems=[t for t in REGISTRY "
+                        f"if t.name != {step.theorem!r}])."
+                    ) from err
             for name, lam in new.items():
-                composed.setdefault(name, lam)
+                if name not in composed:
+                    composed[name] = lam
+                    origin[name] = f"{number} ({step.theorem})"
         return composed
 
     @property
