@@ -1,4 +1,8 @@
-"""The docs' code runs: every ```python block of docs/**/*.md, and the docstring examples."""
+"""The docs' code runs: every ```python block of docs/**/*.md, and the docstring examples.
+
+Also: every funcnets path the theory pages name (``funcnets.simplify.aczel.AczelBilinear``)
+imports.
+"""
 
 import doctest
 import importlib
@@ -16,6 +20,10 @@ import funcnets  # noqa: E402
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 BLOCK = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
 PAGES = sorted(p for p in DOCS.rglob("*.md"))
+THEORY_PAGES = sorted((DOCS / "theory").glob("*.md"))
+#: A dotted funcnets path, looked for inside the `code spans` of a page.
+DOTTED = re.compile(r"\bfuncnets(?:\.\w+)+")
+CODE_SPAN = re.compile(r"`([^`\n]+)`")
 
 
 def _modules():
@@ -49,3 +57,38 @@ def test_docstring_examples(module, tmp_path, monkeypatch):
         runner.run(test)
     result = runner.summarize(verbose=False)
     assert result.failed == 0, f"{result.failed} docstring example(s) failed in {module}"
+
+
+def _resolve(path):
+    """The object ``path`` names, as ``from <module> import <name>`` (or the module itself)."""
+    parts = path.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:cut]))
+        except ModuleNotFoundError:
+            continue
+        for attribute in parts[cut:]:
+            obj = getattr(obj, attribute)
+        return obj
+    raise ModuleNotFoundError(path)
+
+
+@pytest.mark.parametrize("page", THEORY_PAGES, ids=[p.name for p in THEORY_PAGES])
+def test_theory_page_names_import_paths_that_work(page):
+    text = page.read_text(encoding="utf-8")
+    paths = sorted({p for span in CODE_SPAN.findall(text) for p in DOTTED.findall(span)})
+    assert paths, f"{page.name} names no funcnets path"
+    for path in paths:
+        try:
+            _resolve(path)
+        except (ImportError, AttributeError) as err:
+            raise AssertionError(f"{page.name} names {path}, which does not import: {err}") from err
+
+
+def test_every_theorem_page_names_its_class():
+    from funcnets.simplify import REGISTRY
+
+    for theorem in REGISTRY:
+        text = (DOCS / "theory" / f"{theorem.name}.md").read_text(encoding="utf-8")
+        named = {_resolve(p) for span in CODE_SPAN.findall(text) for p in DOTTED.findall(span)}
+        assert type(theorem) in named, f"{theorem.name}.md does not name its class"

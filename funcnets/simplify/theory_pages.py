@@ -43,6 +43,12 @@ def _title(theorem):
     return summary.split(" (", 1)[0].rstrip(".") if summary else theorem.name
 
 
+def _class_path(theorem):
+    """The import path of the theorem's class, ``module.Class`` (``from module import Class``)."""
+    cls = type(theorem)
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
 def _text_block(text):
     return f"```text\n{text}\n```"
 
@@ -58,7 +64,7 @@ def render_page(theorem):
         theorem.summary(),
         "",
         f"{_KIND[theorem.step]}; registry position {index + 1} of {len(REGISTRY)} "
-        f"(`funcnets.simplify.{type(theorem).__name__}`).",
+        f"(`{_class_path(theorem)}`).",
     ]
     for section in ("Equation", "General solution", "Conditions", "Reference"):
         lines += ["", f"## {section}", ""]
