@@ -36,7 +36,6 @@ __all__ = ["Reproduction", "reproduce", "seed_band", "format_tables", "format_ta
 
 DEGREE = 3
 TOLERANCE = 0.05
-_TABLE_NUMBERS = {"I": (2, 4), "II": (5, 6), "III": (7, 8), "IV": (9, 10)}
 
 
 @dataclass
