@@ -422,7 +422,7 @@ def _(tmp_path):
 
 
 @case("network JSON: unparsable concrete form", fn.FileFormatError,
-      "Network file: the concrete form of function 'g' is not a sympy expression (SyntaxError).")
+      "Network file: the concrete form ('known'.'expr') of function 'g' is refused: not srepr text (SyntaxError")
 def _(tmp_path):
     network_file(functions=[{"name": "g", "arity": 1, "known": {"args": ["t"], "expr": "Add(("}}])
 
@@ -435,7 +435,7 @@ def _(tmp_path):
 
 
 @case("network JSON: code in a concrete form is not run", fn.FileFormatError,
-      "the concrete form of function 'g' is not a sympy expression (unexpected Attribute")
+      "the concrete form ('known'.'expr') of function 'g' is refused: unexpected Attribute")
 def _(tmp_path):
     network_file(functions=[{"name": "g", "arity": 1,
                              "known": {"args": ["t"], "expr": "__import__('os').getpid()"}}])
@@ -944,7 +944,7 @@ def refuse_running_code(load, marker):
 
 
 @case("fitted JSON: code in an expression is not run", fn.FileFormatError,
-      ("Cannot read the sympy expression", "unexpected Attribute in a sympy expression"))
+      ("The model description's field expressions['x'] is refused", "unexpected Attribute in a sympy expression"))
 def _(tmp_path):
     data = json.loads(fit_henon().to_json())
     data["spec"]["expressions"]["x"] = code_that_touches(tmp_path / "ran")
@@ -952,13 +952,84 @@ def _(tmp_path):
 
 
 @case("basis dict: code in a Custom expression is not run", fn.FileFormatError,
-      "The custom basis entry 'exprs' is not sympy srepr text: unexpected Attribute")
+      "The custom basis entry 'exprs' is refused: unexpected Attribute")
 def _(tmp_path):
     from funcnets import bases
 
     spec = {"family": "custom", "exprs": [code_that_touches(tmp_path / "ran")], "symbol": "x",
             "domain": None}
     refuse_running_code(lambda: bases.from_dict(spec), tmp_path / "ran")
+
+
+def exec_bytes(marker):
+    """srepr text applying an undefined 'exec' to the bytes of code that creates ``marker``."""
+    code = f"open({str(marker)!r}, 'w').close()".encode()
+    return f"Function('exec')(Function('bytes')(Tuple({', '.join(f'Integer({b})' for b in code)})))"
+
+
+def concrete_file(expr):
+    return network_file(functions=[{"name": "g", "arity": 1, "known": {"args": ["s"], "expr": expr}}])
+
+
+@case("network JSON: a concrete form applying 'exec' to bytes is refused at load", fn.FileFormatError,
+      ("concrete form ('known'.'expr') of function 'g' is refused", "'bytes', 'exec'"))
+def _(tmp_path):
+    refuse_running_code(lambda: concrete_file(f"Add(Symbol('s'), {exec_bytes(tmp_path / 'ran')})"),
+                        tmp_path / "ran")
+
+
+@case("network JSON: a builtin called by name ('print')", fn.FileFormatError,
+      "the function 'print' is not one of the functions allowed here (none)")
+def _(tmp_path):
+    concrete_file("Function('print')(Symbol('s'))")
+
+
+@case("network JSON: a power tower", fn.FileFormatError, "a power with an exponent beyond 1000")
+def _(tmp_path):
+    concrete_file("Pow(Integer(7), Pow(Integer(10), Integer(100000000)))")
+
+
+@case("network JSON: a huge integer", fn.FileFormatError, "an integer of more than 400 digits")
+def _(tmp_path):
+    concrete_file("Mul(Symbol('s'), Integer(" + "7" * 1000 + "))")
+
+
+@case("network JSON: nesting deeper than the parser takes", fn.FileFormatError, "not srepr text")
+def _(tmp_path):
+    concrete_file("sin(" * 5000 + "Symbol('s')" + ")" * 5000)
+
+
+@case("network JSON: a concrete form with a symbol that is not an argument", fn.FileFormatError,
+      "the symbol 'y' is not one of the symbols allowed here (s)")
+def _(tmp_path):
+    concrete_file("Add(Symbol('s'), Symbol('y'))")
+
+
+@case("fitted JSON: an output expression applying 'exec'", fn.FileFormatError,
+      ("The model description's field expressions['x'] is refused", "'bytes', 'exec'"))
+def _(tmp_path):
+    data = json.loads(fit_henon().to_json())
+    data["spec"]["expressions"]["x"] = exec_bytes(tmp_path / "ran")
+    refuse_running_code(lambda: fn.FittedNetwork.from_json(json.dumps(data)), tmp_path / "ran")
+
+
+@case("evaluate: a concrete form built in Python that applies 'exec'", fn.DataError,
+      "calls the function 'bytes', which has no numeric value here")
+def _(tmp_path):
+    s = sympy.Symbol("s")
+    payload = sympy.Function("exec")(sympy.Function("bytes")(sympy.Tuple(*b"print(1)")))
+    net, x, y = xy_network()
+    net.output("z", net.neuron(fn.SUM, net.neuron(net.function("g", 1, known=sympy.Lambda(s, s + payload)), x), y))
+    net.evaluate({"x": np.ones(2), "y": np.ones(2)})
+
+
+@case("evaluate: a concrete form that is complex on the data", fn.DataError,
+      "The function 'g' of neuron 'g#0' gives complex values on these data")
+def _(tmp_path):
+    s = sympy.Symbol("s")
+    net, x, y = xy_network()
+    net.output("z", net.neuron(fn.SUM, net.neuron(net.function("g", 1, known=sympy.Lambda(s, s + sympy.I * s)), x), y))
+    net.evaluate({"x": -np.ones(2), "y": np.ones(2)})
 
 
 # --------------------------------------------------- selection and simplify

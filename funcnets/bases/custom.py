@@ -17,7 +17,7 @@ import numpy as np
 import sympy
 
 from ..errors import ParameterError
-from ..network.numeric import lambdify
+from ..network.numeric import as_real, lambdify
 from .base import Basis
 
 __all__ = ["Custom"]
@@ -54,6 +54,12 @@ class Custom(Basis):
             ) from None
         if not parsed:
             raise ParameterError("The 'exprs' parameter of Custom must not be empty. Got [] instead.")
+        for e in parsed:
+            if not isinstance(e, sympy.Expr) or isinstance(e, sympy.Tuple):
+                raise ParameterError(
+                    "The 'exprs' parameter of Custom must hold scalar expressions. Got "
+                    f"{type(e).__name__} {str(e)[:60]!r} instead."
+                )
         free = set().union(*(e.free_symbols for e in parsed))
         if symbol is None:
             if len(free) > 1:
@@ -106,7 +112,10 @@ class Custom(Basis):
             parsed = [parse_srepr(e, symbols=None if symbol is None else (symbol,)) for e in exprs]
         except ValueError as err:
             raise FileFormatError(f"The custom basis entry 'exprs' is refused: {err}.") from None
-        return cls(parsed, None if symbol is None else sympy.Symbol(symbol), data.get("domain"))
+        try:
+            return cls(parsed, None if symbol is None else sympy.Symbol(symbol), data.get("domain"))
+        except ParameterError as err:
+            raise FileFormatError(f"The custom basis entry is invalid: {err}") from None
 
     def _design(self, x):
         return self._derivative(x, 0)
@@ -118,7 +127,7 @@ class Custom(Basis):
                                       for e in exprs]
         out = np.empty((x.size, self.n_basis))
         for j, func in enumerate(self._functions[order]):
-            out[:, j] = np.broadcast_to(np.asarray(func(x), dtype=float), x.shape)
+            out[:, j] = np.broadcast_to(as_real(func(x), f"The custom basis function {self.exprs[j]}"), x.shape)
         return out
 
     def __deepcopy__(self, memo):

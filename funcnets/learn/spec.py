@@ -195,8 +195,8 @@ class ModelSpec:
         functions += [f + INVERSE_SUFFIX for f in functions]
         symbols = [*data["inputs"], *data["outputs"], *data["constants"], *data["gauge"]]
 
-        def parse(text, field):
-            return _parse_srepr(text, field, symbols, functions)
+        def parse(text, field, kinds=(sympy.Expr,)):
+            return _parse_srepr(text, field, symbols, functions, kinds)
 
         try:
             return cls(
@@ -204,9 +204,10 @@ class ModelSpec:
                 {k: parse(v, f"expressions[{k!r}]") for k, v in data["expressions"].items()},
                 dict(data["unknown"]), {k: tuple(v) for k, v in data["given"].items()},
                 tuple(data["constants"]),
-                tuple(parse(c, f"constraints[{i}]") for i, c in enumerate(data["constraints"])),
+                tuple(parse(c, f"constraints[{i}]", (sympy.Expr, sympy.Equality))
+                      for i, c in enumerate(data["constraints"])),
                 dict(data["gauge"]),
-                {k: parse(v, f"solutions[{k!r}]") for k, v in data["solutions"].items()},
+                {k: parse(v, f"solutions[{k!r}]", (sympy.Lambda,)) for k, v in data["solutions"].items()},
             )
         except (KeyError, TypeError) as err:
             raise FileFormatError(f"The model description is incomplete or malformed: {err}.") from None
@@ -246,14 +247,22 @@ def _base_name(name):
     return name[: -len(INVERSE_SUFFIX)] if name.endswith(INVERSE_SUFFIX) else name
 
 
-def _parse_srepr(text, field, symbols, functions):
+def _parse_srepr(text, field, symbols, functions, kinds):
     from ..network.srepr import parse_srepr  # accepts checked srepr output only, never evals
 
     if not isinstance(text, str):
         raise FileFormatError(
             f"The model description's field {field} must be sympy srepr text. Got {text!r}."[:300])
     try:
-        return parse_srepr(text, symbols=symbols, functions=functions)
+        value = parse_srepr(text, symbols=symbols, functions=functions)
     except ValueError as err:
         raise FileFormatError(
             f"The model description's field {field} is refused: {err} (read {text[:60]!r}).") from None
+    nested = [a for a in sympy.preorder_traversal(value) if isinstance(a, sympy.Lambda) and a is not value]
+    if not isinstance(value, kinds) or (sympy.Lambda not in kinds and isinstance(value, sympy.Lambda)) or nested:
+        expected = " or ".join({sympy.Expr: "an expression", sympy.Equality: "an equation",
+                                sympy.Lambda: "a Lambda"}[k] for k in kinds)
+        raise FileFormatError(
+            f"The model description's field {field} must be {expected}. Got {type(value).__name__} "
+            f"{str(value)[:60]!r}.")
+    return value

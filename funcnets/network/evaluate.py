@@ -24,7 +24,7 @@ import numpy as np
 import sympy
 
 from ..errors import DataError
-from .numeric import lambdify
+from .numeric import as_real, lambdify
 
 __all__ = ["Evaluation", "evaluate"]
 
@@ -168,7 +168,7 @@ def evaluate(net, data, functions=None, constants=None):
                     f"Evaluating neuron '{name}' needs a callable for function '{func.name}'. "
                     f"Pass functions={{{func.name!r}: callable}}."
                 )
-            out = np.asarray(table[func.name](*args), dtype=float)
+            out = as_real(table[func.name](*args), f"The function '{func.name}' of neuron '{name}'")
         values[name] = out
     links, disagreement = {}, {}
     for unit, sources in net._links.items():

@@ -25,13 +25,14 @@ Traceback (most recent call last):
 funcnets.errors.DataError: The expression calls the function 'exec', which has no numeric value here. Give it as a callable (functions={'exec': ...}).
 """
 
+import numpy as np
 import sympy
 from sympy.core.function import AppliedUndef
 
 from ..errors import DataError
 from .srepr import CLASSES
 
-__all__ = ["lambdify", "NUMERIC_FUNCTIONS"]
+__all__ = ["lambdify", "as_real", "NUMERIC_FUNCTIONS"]
 
 #: The sympy function classes that compiled expressions may apply (numpy evaluates them).
 NUMERIC_FUNCTIONS = frozenset(cls for cls in CLASSES.values()
@@ -58,6 +59,8 @@ def lambdify(args, expr, functions=None, what="The expression"):
         has a free symbol that is not an argument.
     """
     expr = sympy.sympify(expr)
+    if not isinstance(expr, sympy.Expr) or expr.has(sympy.Lambda):
+        raise DataError(f"{what} is a {type(expr).__name__}, not a scalar expression: {str(expr)[:80]}.")
     functions = functions or {}
     namespace = {"__builtins__": {}}
     renames = {}
@@ -86,4 +89,28 @@ def lambdify(args, expr, functions=None, what="The expression"):
             f"{what} has the symbol(s) {', '.join(sorted(s.name for s in free))} besides its "
             f"arguments ({', '.join(str(a) for a in args)}). Give them values first."
         )
-    return sympy.lambdify(tuple(args), expr, modules=[namespace, "numpy"], dummify=True)
+    try:
+        return sympy.lambdify(tuple(args), expr, modules=[namespace, "numpy"], dummify=True)
+    except Exception as err:  # the printer refused a value (zoo, ...): nothing was run
+        raise DataError(f"{what} cannot be evaluated numerically ({type(err).__name__}: {err}): "
+                        f"{str(expr)[:80]}.") from None
+
+
+def as_real(value, what):
+    """``value`` as a float array, or a DataError saying that ``what`` gave complex or non-numbers.
+
+    >>> as_real(np.array([1 + 0j, 2]), "f")
+    array([1., 2.])
+    """
+    value = np.asarray(value)
+    if np.iscomplexobj(value):
+        if np.any(value.imag != 0):
+            raise DataError(
+                f"{what} gives complex values on these data (e.g. a negative number to a "
+                f"fractional power). Keep the inputs in its real domain."
+            )
+        value = value.real
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise DataError(f"{what} gives non-numeric values ({err}).") from None

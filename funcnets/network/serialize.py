@@ -104,6 +104,11 @@ def _known_from_dict(entry, where):
         raise FileFormatError(
             f"Network file: the concrete form ('known'.'expr') of {where} is refused: {err}."
         ) from None
+    if not isinstance(expr, sympy.Expr) or expr.has(sympy.Lambda):
+        raise FileFormatError(
+            f"Network file: the concrete form ('known'.'expr') of {where} must be a scalar "
+            f"expression. Got a {type(expr).__name__}."
+        )
     return sympy.Lambda(tuple(sympy.Symbol(a) for a in args), expr)
 
 

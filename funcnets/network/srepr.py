@@ -134,6 +134,9 @@ def _check_call(name, args, kwargs):
         raise ValueError(f"{name} takes no keyword arguments in a funcnets file")
     if not all(isinstance(a, sympy.Basic) for a in args):
         raise ValueError(f"the arguments of {name} must be sympy expressions")
+    if (name in ("Add", "Mul", "Pow") or name in _ELEMENTARY) and not all(
+            isinstance(a, sympy.Expr) and not isinstance(a, sympy.Lambda) for a in args):
+        raise ValueError(f"the arguments of {name} must be numbers or expressions (not tuples or relations)")
     if name == "Pow" and len(args) == 2:
         _check_power(*args)
     if name in ("Add", "Mul") and sum(_bits(a) for a in args) > 2 * _MAX_BITS:
@@ -178,10 +181,13 @@ def _eval(node):
     raise ValueError(f"unexpected {type(node).__name__} in a sympy expression")
 
 
-def _allowed(kind, name, allowed):
-    if allowed is not None and name not in allowed:
+def _allowed(kind, names, allowed):
+    bad = sorted(set(names) - set(allowed)) if allowed is not None else []
+    if bad:
         listed = ", ".join(sorted(allowed)) or "none"
-        raise ValueError(f"the {kind} {name!r} is not one of the {kind}s allowed here ({listed})")
+        quoted = ", ".join(repr(n) for n in bad)
+        raise ValueError(f"the {kind}{'s' if len(bad) > 1 else ''} {quoted} {'are' if len(bad) > 1 else 'is'} "
+                         f"not one of the {kind}s allowed here ({listed})")
 
 
 def parse_srepr(text, symbols=None, functions=()):
@@ -221,8 +227,6 @@ def parse_srepr(text, symbols=None, functions=()):
         raise ValueError(f"sympy refused it: {type(err).__name__}: {err}"[:300]) from None
     if not isinstance(result, sympy.Basic):
         raise ValueError("the text does not describe a sympy expression")
-    for app in sorted(result.atoms(AppliedUndef), key=str):
-        _allowed("function", app.func.__name__, None if functions is None else set(functions))
-    for symbol in sorted(result.free_symbols, key=str):
-        _allowed("symbol", symbol.name, None if symbols is None else set(symbols))
+    _allowed("function", {app.func.__name__ for app in result.atoms(AppliedUndef)}, functions)
+    _allowed("symbol", {symbol.name for symbol in result.free_symbols}, symbols)
     return result
