@@ -127,7 +127,6 @@ class Theorem(abc.ABC):
     name = "theorem"
     step = 3
     reference = ""
-    conditions = ()
 
     def candidates(self, net):
         """Yield every :class:`Match` of this theorem in ``net`` (none by default)."""
