@@ -104,10 +104,7 @@ class _BuilderView:
         return name in self._items()
 
     def __getitem__(self, key):
-        items = self._items()
-        if isinstance(items, (dict, MappingProxyType)):
-            return items[key]
-        return items[key]
+        return self._items()[key]
 
     def keys(self):
         return self._items().keys()
