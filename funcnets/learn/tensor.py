@@ -478,7 +478,7 @@ def _factorize(G, K):
         except np.linalg.LinAlgError:
             return None, np.inf
         anorm = np.max(np.sum(np.abs(Gd), axis=0))
-        rcond, info = sla.lapack.dpocon(factor[0], anorm, uplo="L")
+        rcond, _ = sla.lapack.dpocon(factor[0], anorm, uplo="L")
         condition = np.sqrt(1.0 / rcond) if rcond > 0 else np.inf
         return (lambda b: sla.cho_solve(factor, b, check_finite=False)), condition
     lower = sp.tril(G, format="coo")
