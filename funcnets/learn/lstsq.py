@@ -238,11 +238,11 @@ def solve_lstsq(system, C=None, d=None, weights=None, penalty=None, penalty_matr
         return _qr(system, a_p, Z, n_constraints, weights, max_condition)
     if condition > max_condition:
         _raise_singular(system, Gr, Z, condition, rank, n_free)
-    y = sla.cho_solve(sla.cho_factor(Gr), hr)
+    factor = sla.cho_factor(Gr)
+    y = sla.cho_solve(factor, hr)
     coef = _expand(a_p, Z, y)
     name = "cholesky"
     if condition > REFINE_ABOVE:
-        factor = sla.cho_factor(Gr)
         correction = _project(Z, _gradient(system, coef, weights))
         coef = coef + _expand(np.zeros_like(a_p), Z, sla.cho_solve(factor, correction))
         name = "cholesky+refined"
