@@ -113,19 +113,38 @@ class TestScattered:
         sol = solve_tensor_lstsq(BSpline.design_matrix(u, ks, 3), BSpline.design_matrix(v, kt, 3), z)
         np.testing.assert_allclose(sol.coefficients, ref.get_coeffs().reshape(M, N), atol=1e-9)
 
-    def test_sparse_cells_path_equals_per_cell_path(self, rng):
+    def test_sparse_cells_path_equals_per_cell_path(self, rng, monkeypatch):
         # few points per cell switches to the chunked reduceat accumulation
         n, M, N = 2500, 25, 25
         u, v = rng.random(n), rng.random(n)
         u[:300], v[:300] = np.repeat(np.linspace(0, 1, 30), 10), np.tile(np.linspace(0, 1, 10), 30)
         Bs, Bt = dm(u, M), dm(v, N)
         z = rng.standard_normal(n)
-        try:
-            sol = solve_tensor_lstsq(Bs, Bt, z, max_condition=1e12)
-        except SingularSystemError:
-            pytest.skip("random design happened to starve a basis function")
-        ref = np.linalg.lstsq(face_split(Bs, Bt), z, rcond=None)[0]
-        np.testing.assert_allclose(sol.coefficients.ravel(), ref, atol=1e-7)
+        A = face_split(Bs, Bt)
+        assert np.linalg.matrix_rank(A) == M * N  # the seeded design gives every function data
+        paths, original = [], tensor._CellBlocks
+
+        def blocks(per_cell=None):
+            class Recorded(original):
+                def __init__(self, *args):
+                    super().__init__(*args)
+                    if per_cell is not None:
+                        self.per_cell = per_cell
+                    paths.append(self.per_cell)
+
+            return Recorded
+
+        monkeypatch.setattr(tensor, "_CellBlocks", blocks())
+        sparse = solve_tensor_lstsq(Bs, Bt, z, max_condition=1e12)
+        assert paths and not any(paths)  # this design takes the chunked path by itself
+        paths.clear()
+        monkeypatch.setattr(tensor, "_CellBlocks", blocks(per_cell=True))
+        per_cell = solve_tensor_lstsq(Bs, Bt, z, max_condition=1e12)
+        assert paths and all(paths)
+        ref = np.linalg.lstsq(A, z, rcond=None)[0]
+        np.testing.assert_allclose(sparse.coefficients.ravel(), ref, atol=1e-7)
+        np.testing.assert_allclose(sparse.coefficients, per_cell.coefficients, atol=1e-9)
+        np.testing.assert_allclose(sparse.rss, per_cell.rss, rtol=1e-9)
 
     def test_dense_non_bspline_design_matrices(self, rng):
         n = 200
