@@ -108,12 +108,14 @@ class TestBSplineSurface:
 
 
 class TestKnots:
-    def test_uniform_knots_match_the_bases_module(self):
-        basis = fn.bases.BSpline(9, degree=3, domain=(0.0, 1.0)) if hasattr(fn, "bases") else None
-        from funcnets.bases import BSpline as Basis
-
-        np.testing.assert_allclose(uniform_knots(9, 3), Basis(9, degree=3, domain=(0.0, 1.0)).knots)
-        assert basis is None or basis.n_basis == 9
+    @pytest.mark.parametrize("M, p", [(9, 3), (4, 3), (6, 2), (5, 0)])
+    def test_uniform_knots_match_the_bases_module(self, M, p):
+        knots = uniform_knots(M, p)
+        # clamped: p + 1 zeros, M - p - 1 equally spaced interior knots, p + 1 ones
+        clamped = np.r_[[0.0] * (p + 1), np.linspace(0, 1, M - p + 1)[1:-1], [1.0] * (p + 1)]
+        np.testing.assert_allclose(knots, clamped, atol=1e-15)
+        basis = fn.bases.BSpline(M, degree=p, domain=(0.0, 1.0))
+        np.testing.assert_allclose(knots, basis.knots, atol=1e-15)
 
     def test_averaging_rule_follows_nurbs_book_969(self):
         u = np.array([0, 0.1, 0.15, 0.3, 0.6, 0.62, 0.8, 1.0])
