@@ -730,8 +730,8 @@ def _(tmp_path):
 
 
 @case("fit: constraint that does not parse", fn.ParameterError,
-      "The 'constraints' parameter of fit must hold sympy equations or strings sympy can read. "
-      "Got 'g(0' instead")
+      "The 'constraints' parameter of fit must hold sympy equations or formulas such as 'g(0)' or "
+      "'f(1) == 2'. Got 'g(0' instead")
 def _(tmp_path):
     fit_henon(constraints=["g(0"])
 

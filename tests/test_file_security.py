@@ -292,3 +292,30 @@ def test_mutated_expression_fields_never_run_code_nor_escape(data, fitted_files,
         except fn.FuncNetError:
             pass
     assert not sentinel.exists()
+
+
+# -- formulas typed as strings ----------------------------------------------------------------------
+
+
+def test_a_constraint_string_is_read_without_eval(tmp_path):
+    rng = np.random.default_rng(1)
+    a, b = rng.random((2, 40))
+    data = {"a": a, "b": b, "x": a**2 + b}
+    with pytest.raises(fn.ParameterError, match="formulas such as 'g\\(0\\)'") as info:
+        fit(henon(), data, bases=Polynomial(2), constraints=[code_string(tmp_path / "ran")])
+    assert "\n" not in str(info.value)
+    assert not (tmp_path / "ran").exists()
+    fitted = fit(henon(), data, bases=Polynomial(2), constraints=["g(0) == 0"])
+    assert abs(float(fitted.function("g")(np.array([0.0]))[0])) < 1e-9
+
+
+def test_a_custom_basis_string_is_read_without_eval(tmp_path):
+    with pytest.raises(fn.ParameterError, match="must hold sympy expressions"):
+        Custom(["1", code_string(tmp_path / "ran")])
+    assert not (tmp_path / "ran").exists()
+    basis = Custom(["1", "x^2", "sqrt(x)*log(x)"])
+    np.testing.assert_allclose(basis.design_matrix(np.array([4.0]))[0], [1, 16, 2 * np.log(4)], rtol=1e-14)
+
+
+def code_string(marker):
+    return f"__import__('pathlib').Path({str(marker)!r}).touch()"

@@ -17,6 +17,7 @@ import numpy as np
 import sympy
 
 from ..errors import ParameterError
+from ..network.formula import as_sympy
 from ..network.numeric import as_real, lambdify
 from .base import Basis
 
@@ -46,8 +47,8 @@ class Custom(Basis):
                 f"strings. Got {exprs!r} instead."
             )
         try:
-            parsed = [sympy.sympify(e) for e in exprs]
-        except (sympy.SympifyError, TypeError) as err:
+            parsed = [as_sympy(e) for e in exprs]
+        except (sympy.SympifyError, TypeError, ValueError) as err:
             raise ParameterError(
                 f"The 'exprs' parameter of Custom must hold sympy expressions. Got {exprs!r} "
                 f"instead ({err})."

@@ -54,6 +54,7 @@ from sympy.core.function import AppliedUndef
 
 from ..bases import Basis
 from ..errors import DataError, FitError, ParameterError
+from ..network.formula import parse_formula
 from ..network.numeric import lambdify
 from .spec import INVERSE_SUFFIX, ModelSpec
 
@@ -647,12 +648,11 @@ def _merge_gauge(spec, constraints):
         for rel in constraints:
             if isinstance(rel, str):
                 try:
-                    rel = sympy.sympify(rel)
-                except (sympy.SympifyError, SyntaxError, TypeError) as err:
-                    reason = str(err).strip().splitlines()[-1] if str(err).strip() else type(err).__name__
+                    rel = parse_formula(rel)
+                except ValueError as err:
                     raise ParameterError(
-                        "The 'constraints' parameter of fit must hold sympy equations or strings "
-                        f"sympy can read. Got {rel!r} instead ({reason}).") from None
+                        "The 'constraints' parameter of fit must hold sympy equations or formulas "
+                        f"such as 'g(0)' or 'f(1) == 2'. Got {rel!r} instead ({err}).") from None
             if not isinstance(rel, (sympy.Equality, sympy.Expr)):
                 raise ParameterError(
                     "The 'constraints' parameter of fit must be a dict of gauge values or a list "

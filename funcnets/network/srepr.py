@@ -38,7 +38,7 @@ import importlib
 import sympy
 from sympy.core.function import AppliedUndef
 
-__all__ = ["parse_srepr", "CLASSES", "MAX_DIGITS", "MAX_EXPONENT", "MAX_PRECISION", "MAX_LENGTH"]
+__all__ = ["parse_srepr", "read_tree", "build", "check_names", "CLASSES", "MAX_DIGITS", "MAX_EXPONENT", "MAX_PRECISION", "MAX_LENGTH"]
 
 #: Largest number of decimal digits of an integer, numerator or denominator.
 MAX_DIGITS = 400
@@ -171,14 +171,24 @@ def _eval(node):
         if any(k.arg is None for k in node.keywords):
             raise ValueError("** arguments are not allowed in a sympy expression")
         kwargs = {k.arg: _eval(k.value) for k in node.keywords}
-        _check_call(name, args, kwargs)
-        result = func(*args, **kwargs)
-        if _bits(result) > _MAX_BITS:
-            raise ValueError(f"a number of more than {MAX_DIGITS} digits")
-        if isinstance(result, sympy.Pow):  # (x**a)**b combines: check the combined exponent
-            _check_power(*result.args)
-        return result
+        return build(name, func, args, kwargs)
     raise ValueError(f"unexpected {type(node).__name__} in a sympy expression")
+
+
+def build(name, func, args, kwargs=None):
+    """``func(*args, **kwargs)`` after the bounds checks of the reader, and checked again after.
+
+    ``name`` is the key of ``func`` in :data:`CLASSES`, or ``"applied function"``
+    for an undefined function applied to ``args``.
+    """
+    kwargs = kwargs or {}
+    _check_call(name, args, kwargs)
+    result = func(*args, **kwargs)
+    if _bits(result) > _MAX_BITS:
+        raise ValueError(f"a number of more than {MAX_DIGITS} digits")
+    if isinstance(result, sympy.Pow):  # (x**a)**b combines: check the combined exponent
+        _check_power(*result.args)
+    return result
 
 
 def _allowed(kind, names, allowed):
@@ -188,6 +198,32 @@ def _allowed(kind, names, allowed):
         quoted = ", ".join(repr(n) for n in bad)
         raise ValueError(f"the {kind}{'s' if len(bad) > 1 else ''} {quoted} {'are' if len(bad) > 1 else 'is'} "
                          f"not one of the {kind}s allowed here ({listed})")
+
+
+def read_tree(text, reader, what):
+    """``reader(tree)`` of the Python syntax tree of ``text``; every failure a ValueError.
+
+    The shared frame of :func:`parse_srepr` and
+    :func:`funcnets.network.formula.parse_formula`: the text's length is
+    bounded, it is parsed (never run), and whatever ``reader`` or the sympy
+    constructors it calls raise becomes a one-line ValueError.
+    """
+    if not isinstance(text, str):
+        raise ValueError(f"expected {what} (a str), got {type(text).__name__}")
+    if len(text) > MAX_LENGTH:
+        raise ValueError(f"the text is longer than {MAX_LENGTH} characters")
+    try:
+        tree = ast.parse(text, mode="eval")
+    except (SyntaxError, RecursionError, MemoryError, ValueError) as err:
+        raise ValueError(f"not {what} ({type(err).__name__}: {getattr(err, 'msg', err)})"[:300]) from None
+    try:
+        return reader(tree.body)
+    except ValueError:
+        raise
+    except RecursionError:
+        raise ValueError("the expression is nested too deeply") from None
+    except Exception as err:  # a whitelisted sympy constructor refused its arguments
+        raise ValueError(f"sympy refused it: {type(err).__name__}: {err}"[:300]) from None
 
 
 def parse_srepr(text, symbols=None, functions=()):
@@ -209,24 +245,17 @@ def parse_srepr(text, symbols=None, functions=()):
         If the text is anything but nested calls of :data:`CLASSES` on bounded
         literals, or names a symbol or function that is not allowed.
     """
-    if not isinstance(text, str):
-        raise ValueError(f"expected srepr text, got {type(text).__name__}")
-    if len(text) > MAX_LENGTH:
-        raise ValueError(f"the text is longer than {MAX_LENGTH} characters")
-    try:
-        tree = ast.parse(text, mode="eval")
-    except (SyntaxError, RecursionError, MemoryError, ValueError) as err:
-        raise ValueError(f"not srepr text ({type(err).__name__}: {err})"[:300]) from None
-    try:
-        result = _eval(tree.body)
-    except ValueError:
-        raise
-    except RecursionError:
-        raise ValueError("the expression is nested too deeply") from None
-    except Exception as err:  # a whitelisted sympy constructor refused its arguments
-        raise ValueError(f"sympy refused it: {type(err).__name__}: {err}"[:300]) from None
+    result = read_tree(text, _eval, "srepr text")
     if not isinstance(result, sympy.Basic):
         raise ValueError("the text does not describe a sympy expression")
-    _allowed("function", {app.func.__name__ for app in result.atoms(AppliedUndef)}, functions)
-    _allowed("symbol", {symbol.name for symbol in result.free_symbols}, symbols)
-    return result
+    return check_names(result, symbols, functions)
+
+
+def check_names(expr, symbols=None, functions=()):
+    """``expr``, after checking its free symbols and applied functions against the allowed names.
+
+    ``None`` allows any name; raises :class:`ValueError` naming the others.
+    """
+    _allowed("function", {app.func.__name__ for app in expr.atoms(AppliedUndef)}, functions)
+    _allowed("symbol", {symbol.name for symbol in expr.free_symbols}, symbols)
+    return expr
