@@ -1,4 +1,4 @@
-"""The docs' code runs: every ```python block of docs/**/*.md, and the docstring examples.
+"""The docs' code runs: every ```python block of README.md and docs/**/*.md, and the docstring examples.
 
 Also: every funcnets path the theory pages name (``funcnets.simplify.aczel.AczelBilinear``)
 imports.
@@ -18,6 +18,7 @@ matplotlib.use("Agg")
 import funcnets  # noqa: E402
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
+README = DOCS.parent / "README.md"
 BLOCK = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
 PAGES = sorted(p for p in DOCS.rglob("*.md"))
 THEORY_PAGES = sorted((DOCS / "theory").glob("*.md"))
@@ -32,8 +33,8 @@ def _modules():
             yield info.name
 
 
-@pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(DOCS)) for p in PAGES])
-def test_doc_page_code_runs(page, tmp_path, monkeypatch):
+def _run_python_blocks(page, tmp_path, monkeypatch):
+    """Run the ```python blocks of ``page`` in order, in one namespace, in ``tmp_path``."""
     blocks = BLOCK.findall(page.read_text(encoding="utf-8"))
     monkeypatch.chdir(tmp_path)
     namespace = {"__name__": f"docs_{page.stem}"}
@@ -45,6 +46,17 @@ def test_doc_page_code_runs(page, tmp_path, monkeypatch):
     import matplotlib.pyplot as plt
 
     plt.close("all")
+    return blocks
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(DOCS)) for p in PAGES])
+def test_doc_page_code_runs(page, tmp_path, monkeypatch):
+    _run_python_blocks(page, tmp_path, monkeypatch)
+
+
+def test_readme_code_runs(tmp_path, monkeypatch):
+    blocks = _run_python_blocks(README, tmp_path, monkeypatch)
+    assert blocks, "README.md has no ```python block to run"
 
 
 @pytest.mark.parametrize("module", sorted(_modules()))
