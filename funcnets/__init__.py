@@ -33,7 +33,7 @@ from .errors import (
     UnusedInputWarning,
     VerificationError,
 )
-from .network import PRODUCT, SUM, Evaluation, NeuralFunction, Network, Unit
+from .network import PRODUCT, SUM, TENSOR, Evaluation, NeuralFunction, Network, Unit
 from .simplify import Simplification, simplify
 from .learn import FittedNetwork, FunctionalNetworkRegressor, Selection, fit, select
 from . import surface  # noqa: E402  (the flagship builds on every stage above)
@@ -47,6 +47,7 @@ __all__ = [
     "Evaluation",
     "SUM",
     "PRODUCT",
+    "TENSOR",
     "draw",
     "read_points",
     "models",

@@ -1,7 +1,7 @@
 """Stage 1: the functional network as a graph, its equations, evaluation and files."""
 
 from .evaluate import Evaluation, evaluate
-from .functions import PRODUCT, SUM, InverseFunction, NeuralFunction, Operator, inverse_name
+from .functions import PRODUCT, SUM, TENSOR, InverseFunction, NeuralFunction, Operator, inverse_name
 from .graph import Network, Neuron, Unit
 
 __all__ = [
@@ -13,6 +13,7 @@ __all__ = [
     "Operator",
     "SUM",
     "PRODUCT",
+    "TENSOR",
     "inverse_name",
     "Evaluation",
     "evaluate",

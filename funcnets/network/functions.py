@@ -28,7 +28,7 @@ import sympy
 
 from ..errors import NetworkStructureError
 
-__all__ = ["NeuralFunction", "InverseFunction", "Operator", "SUM", "PRODUCT", "inverse_name"]
+__all__ = ["NeuralFunction", "InverseFunction", "Operator", "SUM", "PRODUCT", "TENSOR", "inverse_name"]
 
 
 def inverse_name(name):
@@ -228,6 +228,11 @@ class Operator:
 
     def apply(self, *args, weights=None):
         """The sympy expression of the operator on ``args`` (with link ``weights``)."""
+        if self.name == "tensor":  # weights: a TensorWeights; args: the M rows, then the N columns
+            M, N = weights.shape
+            rows, cols = args[:M], args[M:]
+            return sympy.Add(*(sympy.Symbol(weights.name(i, j)) * rows[i] * cols[j]
+                               for i in range(M) for j in range(N)))
         if weights is not None:
             args = [w * a for w, a in zip(weights, args)]
         if self.name == "+":
@@ -235,7 +240,7 @@ class Operator:
         return sympy.Mul(*args)
 
     def __repr__(self):
-        return "fn.SUM" if self.name == "+" else "fn.PRODUCT"
+        return {"+": "fn.SUM", "x": "fn.PRODUCT"}.get(self.name, "fn.TENSOR")
 
 
 SUM = Operator("+")
@@ -243,3 +248,8 @@ SUM = Operator("+")
 
 PRODUCT = Operator("x")
 """The n-ary product neuron ``x``."""
+
+TENSOR = Operator("tensor")
+"""The tensor-product neuron ``sum_ij P_ij r_i c_j`` of rows r and columns c
+(:meth:`Network.tensor`): Fig. 2 of Iglesias et al. (2004) as one neuron whose
+``M x N`` link weights are unknown constants."""

@@ -37,7 +37,8 @@ import networkx as nx
 import sympy
 
 from ..errors import NetworkStructureError, UnusedInputWarning
-from .functions import InverseFunction, NeuralFunction, Operator
+from .families import TensorWeights
+from .functions import TENSOR, InverseFunction, NeuralFunction, Operator
 
 __all__ = ["Network", "Unit", "Neuron"]
 
@@ -73,9 +74,11 @@ class Neuron:
     function : NeuralFunction, InverseFunction or Operator
     args : tuple of str
         Names of the units linked into the neuron, in argument order.
-    weights : tuple or None
+    weights : tuple, TensorWeights or None
         For :data:`funcnets.SUM` neurons, the weight of each link: a
-        ``sympy.Symbol`` (an unknown constant) or a sympy number.
+        ``sympy.Symbol`` (an unknown constant) or a sympy number.  For
+        :data:`funcnets.TENSOR` neurons, the :class:`TensorWeights` naming the
+        ``M x N`` unknown constants.
     """
 
     name: str
@@ -164,7 +167,7 @@ class Network:
         self._neurons = {}
         self._links = {}  # storing / output unit -> list of source names
         self._inputs = []
-        self._constants = []
+        self._constants = {}  # name -> None: an ordered set
         self._counts = {}
         self._warned = set()
 
@@ -309,7 +312,12 @@ class Network:
                 out.setdefault(func.family, []).append(func)
         return out
 
-    def _check_function(self, function):
+    def _check_function(self, function, via_tensor=False):
+        if function is TENSOR and not via_tensor:
+            raise NetworkStructureError(
+                "Build tensor-product neurons with net.tensor(rows, cols, constants='P'); "
+                "net.neuron(fn.TENSOR, ...) cannot say which units are rows and which columns."
+            )
         if isinstance(function, Operator):
             return
         if isinstance(function, (NeuralFunction, InverseFunction)):
@@ -382,7 +390,7 @@ class Network:
                 out.append(value)
         return tuple(out)
 
-    def neuron(self, function, *units, weights=None, name=None):
+    def neuron(self, function, *units, weights=None, name=None, _tensor=False):
         """Add a neuron applying ``function`` to ``units``; return its output unit.
 
         Parameters
@@ -406,7 +414,7 @@ class Network:
         >>> net.expression("+#0")
         a*c + 2*b
         """
-        self._check_function(function)
+        self._check_function(function, via_tensor=_tensor)
         fname = function.name
         if name is None:
             k = self._counts.get(fname, 0)
@@ -430,9 +438,68 @@ class Network:
             self._graph.add_edge(a, name, position=pos)
         self._neurons[name] = Neuron(name, function, args, weights)
         for w in weights or ():
-            if isinstance(w, sympy.Symbol) and w.name not in self._constants:
-                self._constants.append(w.name)
+            if isinstance(w, sympy.Symbol):
+                self._constants.setdefault(w.name, None)
         return self._handle(name)
+
+    def tensor(self, rows, cols, constants="P", name=None):
+        """Add a tensor-product neuron ``sum_ij P_ij rows[i] cols[j]``; return its output unit.
+
+        This is Fig. 2 of Iglesias et al. (2004) as one neuron: the ``M x N``
+        products of the row and column units, each weighted by an unknown
+        constant ``{constants}_{i}_{j}``.  :func:`funcnets.simplify` builds it
+        from Fig. 1; build it by hand to state a tensor-product model directly.
+
+        Parameters
+        ----------
+        rows, cols : sequence of Unit or str
+            The M row units and the N column units (e.g. neurons of the
+            members f_0(s) .. f_{M-1}(s) and f*_0(t) .. f*_{N-1}(t)).
+        constants : str, default "P"
+            Prefix of the unknown constants.
+        name : str, optional
+            Defaults to ``"tensor#<k>"``.
+
+        Examples
+        --------
+        >>> import funcnets as fn
+        >>> net = fn.Network("fig2")
+        >>> s, t = net.inputs("s", "t")
+        >>> f, g = net.functions("f", 2, known=True), net.functions("g", 2, known=True)
+        >>> rows = [net.neuron(fi, s) for fi in f]
+        >>> cols = [net.neuron(gj, t) for gj in g]
+        >>> net.output("z", net.tensor(rows, cols))
+        <Unit 'z' (output) of network 'fig2'>
+        >>> net.expressions()["z"][0]
+        P_0_0*f_0(s)*g_0(t) + P_0_1*f_0(s)*g_1(t) + P_1_0*f_1(s)*g_0(t) + P_1_1*f_1(s)*g_1(t)
+        >>> net.expressions(indexed=True)["z"][0]
+        Sum(f_i(s)*g_j(t)*P[i, j], (i, 0, 1), (j, 0, 1))
+        """
+        rows, cols = list(rows), list(cols)
+        if not rows or not cols:
+            raise NetworkStructureError(
+                f"A tensor neuron needs at least one row and one column unit. Got {len(rows)} "
+                f"row(s) and {len(cols)} column(s)."
+            )
+        if not isinstance(constants, str) or not _NAME.match(constants):
+            raise NetworkStructureError(
+                f"The 'constants' parameter of tensor must be a constant-name prefix (a str). "
+                f"Got {constants!r} instead."
+            )
+        weights = TensorWeights(constants, (len(rows), len(cols)))
+        taken = set(self._inputs) | set(self._functions) | set(self._constants)
+        clash = [n for n in (weights.name(0, 0), weights.name(len(rows) - 1, len(cols) - 1)) if n in taken]
+        if clash or any(c.startswith(f"{constants}_") for c in self._constants):
+            raise NetworkStructureError(
+                f"The constants '{constants}_i_j' of a tensor neuron would clash with the name "
+                f"{(clash or [next(c for c in self._constants if c.startswith(constants))])[0]!r} "
+                f"of network '{self.name}'. Choose another prefix with constants=..."
+            )
+        handle = self.neuron(TENSOR, *rows, *cols, name=name, _tensor=True)
+        neuron = self._neurons[handle.name]
+        self._neurons[handle.name] = Neuron(neuron.name, TENSOR, neuron.args, weights)
+        self._constants.update(dict.fromkeys(weights.names))
+        return handle
 
     def _add_storing(self, name, units, kind):
         self._check_name(name, "unit")
@@ -613,23 +680,37 @@ class Network:
         )
 
     # ------------------------------------------------ symbolic, numeric, files
-    def expression(self, unit):
-        """The sympy expression of one unit (of its first link for a storing unit)."""
+    def expression(self, unit, indexed=False):
+        """The sympy expression of one unit (of its first link for a storing unit).
+
+        ``indexed=True`` keeps sums over whole families and tensor neurons as
+        ``sympy.Sum`` objects (see :mod:`funcnets.network.families`).
+        """
         from .symbolic import unit_expression
 
-        return unit_expression(self, self._resolve(unit, "a unit"))
+        return unit_expression(self, self._resolve(unit, "a unit"), indexed)
 
-    def expressions(self):
-        """For each output, the sympy expression of each link into it."""
+    def expressions(self, indexed=False):
+        """For each output, the sympy expression of each link into it.
+
+        By default every family is written out member by member (as many
+        terms as members); ``indexed=True`` keeps each sum over a whole family
+        and each tensor neuron as one ``sympy.Sum``, whose size does not
+        depend on the families' sizes.  :func:`funcnets.network.families.expand`
+        turns the indexed form into the default one.
+        """
         from .symbolic import expressions
 
-        return expressions(self)
+        return expressions(self, indexed)
 
-    def equations(self):
-        """The functional equations that coincident outputs impose (sympy ``Eq``)."""
+    def equations(self, indexed=False):
+        """The functional equations that coincident outputs impose (sympy ``Eq``).
+
+        ``indexed=True``: families as ``sympy.Sum`` objects, as in :meth:`expressions`.
+        """
         from .symbolic import equations
 
-        return equations(self)
+        return equations(self, indexed)
 
     def evaluate(self, data, functions=None, constants=None):
         """Evaluate the network on arrays; see :func:`funcnets.network.evaluate.evaluate`."""

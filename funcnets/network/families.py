@@ -1,0 +1,231 @@
+"""Families of functions as single symbolic objects.
+
+A family ``net.functions("f", m)`` is the functions f_0 .. f_{m-1}.  Written
+out, a network that uses a whole family -- the sum ``sum_j alpha_j(s) f*_j(t)``
+of Fig. 1 of Iglesias et al. (2004), the tensor product
+``sum_ij P_ij f_i(s) f*_j(t)`` of its Fig. 2 -- has one term per member, and
+every symbolic step would grow with the family.  Here the family stays one
+object:
+
+- :class:`Member` is ``f_i(x)`` with a symbolic index ``i``;
+- a coefficient matrix is ``IndexedBase("P")[i, j]``;
+- a sum over a family is a ``sympy.Sum`` over its index;
+- :func:`family_sum` recognizes, from the graph alone (no sympy), a SUM
+  neuron whose links are the products ``A_k(u) B_k(v)`` over all members of two
+  families, in any order;
+- :func:`expand` writes an indexed expression out member by member, exactly
+  as :meth:`Network.expressions` does by default.
+
+Examples
+--------
+>>> import funcnets as fn
+>>> net = fn.models.tensor_product_surface(2, 2)
+>>> net.equations(indexed=True)
+[Eq(Sum(alpha_k(s)*f*_k(t), (k, 0, 2)), Sum(beta_k(t)*f_k(s), (k, 0, 2)))]
+>>> expand(net.equations(indexed=True)[0]) == net.equations()[0]
+True
+"""
+
+from dataclasses import dataclass, field
+
+import sympy
+
+__all__ = ["Member", "FamilySum", "TensorWeights", "family_sum", "family_sums", "expand",
+           "member_name", "tensor_sum"]
+
+
+def member_name(family, index):
+    """The name of member ``index`` of ``family`` (as ``net.functions`` names it).
+
+    >>> member_name("f*", 3)
+    'f*_3'
+    """
+    return f"{family}_{index}"
+
+
+class Member(sympy.Function):
+    """``f_i(x)``: member ``i`` of the family ``f`` applied to ``x``; ``i`` may be symbolic.
+
+    The arguments are ``(Symbol(family), index, *args)``.
+
+    >>> i, s = sympy.symbols("i s")
+    >>> m = Member(sympy.Symbol("f"), i, s)
+    >>> m, m.subs(i, 2).expand_member()
+    (f_i(s), f_2(s))
+    """
+
+    @classmethod
+    def eval(cls, family, index, *args):
+        return None  # never evaluates: expand_member() writes a concrete member out
+
+    @property
+    def family(self):
+        return self.args[0].name
+
+    @property
+    def index(self):
+        return self.args[1]
+
+    @property
+    def arguments(self):
+        return self.args[2:]
+
+    def expand_member(self):
+        """``f_2(x)`` as the plain applied function of that member (the index must be a number)."""
+        if not self.index.is_Integer:
+            return self
+        return sympy.Function(member_name(self.family, int(self.index)))(*self.arguments)
+
+    def _sympystr(self, printer):
+        args = ", ".join(printer._print(a) for a in self.arguments)
+        return f"{self.family}_{printer._print(self.index)}({args})"
+
+    def _latex(self, printer):
+        args = ", ".join(printer._print(a) for a in self.arguments)
+        return f"{self.family}_{{{printer._print(self.index)}}}\\left({args}\\right)"
+
+
+@dataclass(frozen=True)
+class TensorWeights:
+    """The ``M x N`` unknown constants ``{prefix}_{i}_{j}`` of a tensor neuron, named lazily.
+
+    >>> w = TensorWeights("P", (2, 3))
+    >>> w.names[:4], w.name(1, 2)
+    (('P_0_0', 'P_0_1', 'P_0_2', 'P_1_0'), 'P_1_2')
+    """
+
+    prefix: str
+    shape: tuple
+    _names: list = field(default_factory=list, compare=False, repr=False)
+
+    def name(self, i, j):
+        return f"{self.prefix}_{i}_{j}"
+
+    @property
+    def names(self):
+        """All names, row-major (``P_0_0, P_0_1, ...``)."""
+        if not self._names:
+            M, N = self.shape
+            p = self.prefix
+            self._names.extend(f"{p}_{i}_{j}" for i in range(M) for j in range(N))
+        return tuple(self._names)
+
+    @property
+    def size(self):
+        return self.shape[0] * self.shape[1]
+
+
+@dataclass(frozen=True)
+class FamilySum:
+    """A SUM neuron equal to ``sum_k A_k(u) B_k(v)`` over all members of the families A and B.
+
+    ``factors`` holds ``((A, u), (B, v))`` in a canonical order (by family
+    name); ``size`` is the families' common size.
+    """
+
+    neuron: str
+    factors: tuple
+    size: int
+
+    def indexed(self, index):
+        """``Sum(A_k(u) B_k(v), (k, 0, size - 1))`` with ``index`` as k (units as symbols)."""
+        body = sympy.Mul(*(Member(sympy.Symbol(fam), index, sympy.Symbol(unit)) for fam, unit in self.factors))
+        return sympy.Sum(body, (index, 0, self.size - 1))
+
+
+def _member(net, name):
+    """``(family, index, argument unit)`` of a neuron applying one family member, else None."""
+    neuron = net._neurons.get(name)
+    if neuron is None or len(neuron.args) != 1:
+        return None
+    func = neuron.function
+    if func.is_operator or func.is_inverse or func.family is None:
+        return None
+    if func.name != member_name(func.family, func.index):
+        return None
+    return func.family, func.index, neuron.args[0]
+
+
+def family_sum(net, name):
+    """The :class:`FamilySum` that the neuron ``name`` computes, or None.
+
+    Structural (reads the graph, builds no sympy): the neuron is an unweighted
+    SUM whose every link is an unweighted PRODUCT of two members
+    ``A_k(u), B_k(v)`` with the same index k, every k of the two families (of
+    equal size) exactly once.
+    """
+    neuron = net._neurons.get(name)
+    if neuron is None or not neuron.function.is_operator or neuron.function.name != "+":
+        return None
+    if neuron.weights is not None and any(w != 1 for w in neuron.weights):
+        return None
+    key, seen = None, set()
+    for arg in neuron.args:
+        product = net._neurons.get(arg)
+        if product is None or product.function is not _product() or len(product.args) != 2:
+            return None
+        members = [_member(net, a) for a in product.args]
+        if None in members or members[0][1] != members[1][1]:
+            return None
+        pair = tuple(sorted(((fam, unit) for fam, _, unit in members)))
+        if pair[0][0] == pair[1][0] or (key is not None and pair != key):
+            return None
+        key = pair
+        if members[0][1] in seen:
+            return None
+        seen.add(members[0][1])
+    if key is None:
+        return None
+    families = net.families()
+    size = len(seen)
+    if any(len(families[fam]) != size for fam, _ in key) or seen != set(range(size)):
+        return None
+    return FamilySum(name, key, size)
+
+
+def family_sums(net):
+    """``{neuron: FamilySum}`` for every SUM neuron of ``net`` that sums over whole families."""
+    out = {}
+    for name, neuron in net._neurons.items():
+        if neuron.function.is_operator and neuron.function.name == "+":
+            found = family_sum(net, name)
+            if found is not None:
+                out[name] = found
+    return out
+
+
+def _product():
+    from .functions import PRODUCT
+
+    return PRODUCT
+
+
+def tensor_sum(prefix, rows, s, cols, t, i, j):
+    """``Sum(P[i, j] * rows_i(s) * cols_j(t), (i, 0, M - 1), (j, 0, N - 1))``.
+
+    ``rows`` and ``cols`` are ``(family, size)`` pairs; ``s`` and ``t`` sympy
+    expressions of the arguments.
+    """
+    (fr, M), (fc, N) = rows, cols
+    P = sympy.IndexedBase(prefix)
+    body = P[i, j] * Member(sympy.Symbol(fr), i, s) * Member(sympy.Symbol(fc), j, t)
+    return sympy.Sum(body, (i, 0, M - 1), (j, 0, N - 1))
+
+
+def expand(expr):
+    """``expr`` written out member by member: sums done, ``P[i, j]`` as the constant ``P_i_j``.
+
+    The result equals what :meth:`Network.expressions` and
+    :meth:`Network.equations` return by default.
+    """
+    if isinstance(expr, sympy.Equality):
+        return sympy.Eq(expand(expr.lhs), expand(expr.rhs), evaluate=False)
+    if isinstance(expr, sympy.Lambda):
+        return sympy.Lambda(expr.variables, expand(expr.expr))
+    done = expr.doit(deep=False) if expr.has(sympy.Sum) else expr
+    done = done.replace(lambda e: isinstance(e, sympy.Sum), lambda e: e.doit(deep=False))
+    return done.replace(
+        lambda e: isinstance(e, (Member, sympy.Indexed)),
+        lambda e: e.expand_member() if isinstance(e, Member)
+        else sympy.Symbol("_".join([e.base.label.name, *map(str, e.indices)])),
+    )
