@@ -369,7 +369,7 @@ def _(tmp_path):
 
 
 @case("network JSON: newer version", fn.FileFormatError,
-      "Network file version 9 is not supported (this funcnets reads 1)")
+      "Network file version 9 is not supported (this funcnets reads versions 1, 2)")
 def _(tmp_path):
     edited(lambda d: d.update(version=9))
 

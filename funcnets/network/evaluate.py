@@ -158,7 +158,9 @@ def evaluate(net, data, functions=None, constants=None):
         neuron = net._neurons[name]
         args = [values[a] for a in neuron.args]
         func = neuron.function
-        if func.is_operator:
+        if func.is_operator and func.name == "tensor":
+            out = _tensor(neuron, args, constants)
+        elif func.is_operator:
             if neuron.weights is not None:
                 args = [_weight(w, constants) * a for w, a in zip(neuron.weights, args)]
             out = sum(args[1:], args[0]) if func.name == "+" else np.prod(np.broadcast_arrays(*args), axis=0)
@@ -180,6 +182,14 @@ def evaluate(net, data, functions=None, constants=None):
             )
     outputs = {o: values[o] for o in net.output_names}
     return Evaluation(outputs, links, disagreement, values)
+
+
+def _tensor(neuron, args, constants):
+    """``sum_ij P_ij rows_i cols_j`` of a tensor neuron, one contraction."""
+    M, N = neuron.weights.shape
+    P = np.array([constants[n] for n in neuron.weights.names], dtype=float).reshape(M, N)
+    values = np.broadcast_arrays(*args)  # one common sample shape
+    return np.einsum("i...,ij,j...->...", np.stack(values[:M]), P, np.stack(values[M:]))
 
 
 def _weight(w, constants):

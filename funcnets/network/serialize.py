@@ -25,7 +25,9 @@ from .srepr import parse_srepr
 __all__ = ["network_to_dict", "network_to_json", "network_from_dict", "network_from_json", "load_network"]
 
 FORMAT = "funcnets.network"
-VERSION = 1
+#: Version 2 added tensor neurons (``"function": "TENSOR"``); version 1 files are read as before.
+VERSION = 2
+READS = (1, 2)
 
 
 def _function_to_dict(func):
@@ -56,9 +58,12 @@ def network_to_dict(net):
                      "function": f.function.name if f.is_inverse else f.name,
                      "inverse": bool(f.is_inverse), "args": list(n.args)}
             if f.is_operator:
-                entry["function"] = "SUM" if f.name == "+" else "PRODUCT"
+                entry["function"] = {"+": "SUM", "x": "PRODUCT"}.get(f.name, "TENSOR")
                 entry["operator"] = True
-            if n.weights is not None:
+            if f.is_operator and f.name == "tensor":
+                entry["shape"] = list(n.weights.shape)
+                entry["constants"] = n.weights.prefix
+            elif n.weights is not None:
                 entry["weights"] = [_weight_to_json(w) for w in n.weights]
             nodes.append(entry)
         else:
@@ -130,6 +135,18 @@ def _weight_from_json(w, where):
     raise FileFormatError(f"Network file: weight {w!r} of {where} is unreadable.")
 
 
+def _tensor_from_dict(net, node, name, where):
+    shape = _need(node, "shape", where, list)
+    args = _need(node, "args", where, list)
+    if len(shape) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in shape) \
+            or shape[0] + shape[1] != len(args):
+        raise FileFormatError(
+            f"Network file: the tensor neuron {where} needs \"shape\": [M, N] (ints >= 1) with "
+            f"M + N = the number of its args ({len(args)}). Got {shape!r}."
+        )
+    net.tensor(args[:shape[0]], args[shape[0]:], constants=_need(node, "constants", where, str), name=name)
+
+
 def network_from_dict(data):
     """Rebuild a network from :func:`network_to_dict` output.
 
@@ -145,9 +162,10 @@ def network_from_dict(data):
         raise FileFormatError(
             f"This is not a funcnets network file (expected \"format\": \"{FORMAT}\")."
         )
-    if data.get("version") != VERSION:
+    if data.get("version") not in READS:
         raise FileFormatError(
-            f"Network file version {data.get('version')!r} is not supported (this funcnets reads {VERSION})."
+            f"Network file version {data.get('version')!r} is not supported (this funcnets reads "
+            f"versions {', '.join(map(str, READS))})."
         )
     try:
         net = Network(_need(data, "name", "the file", str))
@@ -174,6 +192,9 @@ def network_from_dict(data):
                 net.input(name)
             elif kind == "neuron":
                 fname = _need(node, "function", where, str)
+                if node.get("operator") and fname == "TENSOR":
+                    _tensor_from_dict(net, node, name, where)
+                    continue
                 if node.get("operator"):
                     func = {"SUM": SUM, "PRODUCT": PRODUCT}.get(fname)
                     if func is None:
