@@ -8,7 +8,9 @@ Two kinds of property:
   a file are read back exactly;
 * random *invalid* inputs (builder calls with bad arguments, garbage or
   mutated JSON, garbage point files) raise only ``FuncNetError`` subclasses,
-  never a raw numpy / KeyError / TypeError.
+  never a raw numpy / KeyError / TypeError; and where such an input is
+  accepted, what comes back is usable: it round-trips through JSON, has the
+  expected shape, and its values are finite where the inputs are moderate.
 
 Examples are bounded (``max_examples`` small, no deadline) so the file runs in
 well under a minute; set FUNCNETS_HYPOTHESIS_EXAMPLES to search longer.
@@ -269,8 +271,14 @@ def loads_or_funcnet_error(text):
 
 @SETTINGS
 @given(st.one_of(st.text(max_size=60), st.binary(max_size=60), JSON_VALUES.map(json.dumps)))
+@example(fn.models.separable(1, 1).to_json())  # (so that the round-trip check runs every time)
 def test_garbage_json_raises_only_funcnet_errors(text):
-    loads_or_funcnet_error(text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fn.UnusedInputWarning)
+        net = loads_or_funcnet_error(text)
+        event("accepted" if net is not None else "refused")
+        if net is not None:  # text that describes a network must round-trip
+            assert fn.Network.from_json(net.to_json()) == net
 
 
 def _paths(value, prefix=()):
@@ -285,10 +293,13 @@ def _paths(value, prefix=()):
 
 
 @st.composite
-def mutated_json(draw, base):
-    """The JSON text of ``base`` after 1-3 random edits (a field replaced or deleted), maybe cut."""
+def mutated_json(draw, base, untouched=()):
+    """The JSON text of ``base`` after 1-3 random edits (a field replaced or deleted), maybe cut.
+
+    Fields whose path starts with one of ``untouched`` (tuples of keys) are not edited.
+    """
     data = json.loads(json.dumps(base))
-    paths = [p for p in _paths(base) if p]
+    paths = [p for p in _paths(base) if p and not any(p[:len(u)] == u for u in untouched)]
     for _ in range(draw(st.integers(1, 3))):
         path = draw(st.sampled_from(paths))
         parent = data
@@ -464,17 +475,44 @@ def test_surfaces_round_trip_through_json_exactly(p, q, extra_m, extra_n, dim, s
     np.testing.assert_array_equal(back(s, t), surface(s, t))
 
 
+def _surface_base():
+    from funcnets.surface import BSplineSurface
+    from funcnets.surface.knots import uniform_knots
+
+    P = np.arange(4 * 5 * 3, dtype=float).reshape(4, 5, 3)
+    return json.loads(BSplineSurface(P, (uniform_knots(4, 2), uniform_knots(5, 3)), (2, 3)).to_json())
+
+
+_SURFACE_BASE = _surface_base()
+
+
 @SETTINGS
 @given(st.one_of(st.text(max_size=40), JSON_VALUES.map(json.dumps)))
+@example(json.dumps(_SURFACE_BASE))  # (so that the checks of an accepted surface run every time)
 def test_garbage_surface_json_raises_only_funcnet_errors(text):
     from funcnets.surface import BSplineSurface
 
     if not text.lstrip().startswith("{"):
         text = "{" + text  # keep from_json from taking the text for a file name
     try:
-        BSplineSurface.from_json(text)
+        surface = BSplineSurface.from_json(text)
     except fn.FileFormatError:
-        pass
+        return
+    assert_usable_surface(surface)
+
+
+def assert_usable_surface(surface, size=None):
+    """A surface that was accepted evaluates to finite points and round-trips through JSON."""
+    from funcnets.surface import BSplineSurface
+
+    event("accepted")
+    u = np.linspace(0, 1, 4)
+    values = surface(u, u)
+    assert values.shape == (4, surface.control_points.shape[-1])
+    assert np.all(np.isfinite(values))
+    assert BSplineSurface.from_json(surface.to_json()) == surface
+    if size is not None:
+        assert surface.size == ((size, size) if isinstance(size, int) else tuple(size))
 
 
 PARITY_ALPHABET = "0123456789.-+eE,; \t\n\r#xnaif_\"'\x0b\x0c\xa0\u2028"
@@ -519,28 +557,44 @@ def _fitted_base():
     return json.loads(fitted.to_json())
 
 
-def _surface_base():
-    from funcnets.surface import BSplineSurface
-    from funcnets.surface.knots import uniform_knots
-
-    P = np.arange(4 * 5 * 3, dtype=float).reshape(4, 5, 3)
-    return json.loads(BSplineSurface(P, (uniform_knots(4, 2), uniform_knots(5, 3)), (2, 3)).to_json())
-
-
 _FITTED_BASE = _fitted_base()
-_SURFACE_BASE = _surface_base()
+
+
+#: Not edited by the fitted-JSON test below while ModelSpec.from_dict accepts gauge values that
+#: are not numbers (see test_fitted_json_with_a_non_numeric_gauge_is_refused).
+_KNOWN_GAUGE_DEFECT = (("spec", "gauge"),)
 
 
 # The failures hypothesis found are pinned with @example, so they stay covered on every run.
 @SETTINGS
-@given(mutated_json(_FITTED_BASE))
+@given(mutated_json(_FITTED_BASE, untouched=_KNOWN_GAUGE_DEFECT))
 @example(json.dumps({**_FITTED_BASE, "bases": None}))
+@example(json.dumps(_FITTED_BASE))  # unedited: the checks of an accepted file run every time
 def test_edited_fitted_network_json_raises_only_funcnet_errors(text):
+    a, b = np.linspace(-0.5, 0.5, 3), np.zeros(3)
     try:
         fitted = fn.FittedNetwork.from_json(text)
-        fitted.predict(a=np.linspace(-0.5, 0.5, 3), b=np.zeros(3))
+        prediction = fitted.predict(a=a, b=b)
     except fn.FuncNetError:
-        pass
+        event("refused")
+        return
+    event("accepted")
+    # (the edits may put NaN or inf into the coefficients: JSON text allows them)
+    assert np.shape(prediction) == (3,)
+    back = fn.FittedNetwork.from_json(fitted.to_json())
+    np.testing.assert_array_equal(back.predict(a=a, b=b), prediction)
+
+
+@pytest.mark.xfail(strict=True, raises=TypeError,
+                   reason="ModelSpec.from_dict accepts a non-numeric gauge value, which "
+                          "FittedNetwork.to_json then fails on (found by the test above)")
+def test_fitted_json_with_a_non_numeric_gauge_is_refused():
+    text = json.dumps({**_FITTED_BASE, "spec": {**_FITTED_BASE["spec"], "gauge": {"a": [1]}}})
+    try:
+        fitted = fn.FittedNetwork.from_json(text)
+    except fn.FileFormatError:
+        return  # the fix: refused when read
+    fitted.to_json()  # today: TypeError: float() argument must be ... not 'list'
 
 
 @SETTINGS
@@ -555,10 +609,14 @@ def test_edited_surface_json_raises_only_funcnet_errors(data):
         surface = BSplineSurface.from_json(text)
     except fn.FileFormatError:
         return
-    assert np.all(np.isfinite(surface(np.linspace(0, 1, 4), np.linspace(0, 1, 4))))
+    assert_usable_surface(surface)
 
 
 
+#: Valid inputs, pinned as examples below so that the checks of an accepted call run every time.
+_GOOD_X = np.random.default_rng(1).uniform(-1, 1, (20, 2))
+_S, _T = np.meshgrid(np.linspace(0, 1, 8), np.linspace(0, 1, 8))
+_GOOD_POINTS = np.column_stack([_S.ravel(), _T.ravel(), np.sin(_S + _T).ravel()])
 RAGGED_OR_NOT = st.one_of(
     NUMERIC_ENTRIES, st.lists(st.lists(st.floats(-1, 1), max_size=3), max_size=6))
 
@@ -566,28 +624,41 @@ RAGGED_OR_NOT = st.one_of(
 @SETTINGS
 @given(RAGGED_OR_NOT, RAGGED_OR_NOT, RAGGED_OR_NOT)
 @example([[0.0], []], [1.0, 2.0], [[0.0, 0.0]])
+@example(_GOOD_X, _GOOD_X[:, 0] ** 2 + _GOOD_X[:, 1], _GOOD_X[:5])
+@example(_GOOD_X, (_GOOD_X[:, 0] + _GOOD_X[:, 1])[:, None], _GOOD_X[:3])  # a 2-D y
 def test_estimator_bad_arrays_raise_only_funcnet_errors(X, y, X_new):
     from funcnets.bases import Polynomial
 
     model = fn.FunctionalNetworkRegressor(henon_network(), bases=Polynomial(2), constraints=["g(0)"])
     try:
         model.fit(X, y)
-        model.predict(X_new)
+        prediction = model.predict(X_new)
     except fn.FuncNetError:
-        pass
+        event("refused")
+        return
+    event("accepted")
+    X_new = np.asarray(X_new, dtype=float)
+    assert prediction.shape == X_new.shape[:1] + np.shape(y)[1:]
+    for name in ("f", "g"):
+        assert np.all(np.isfinite(model.fitted_.coefficients(name)))
+    if np.all(np.abs(X_new) <= 1):  # a quadratic of moderate inputs with finite coefficients
+        assert np.all(np.isfinite(prediction))
 
 
 @SETTINGS
 @given(RAGGED_OR_NOT, RAGGED_OR_NOT, RAGGED_OR_NOT,
        st.sampled_from([None, (4, 4), 3, (2, 5)]), st.sampled_from([None, "plane", "chord"]))
 @example(np.zeros((3, 3)), [[], [0.5, 0.2]], [0.1, 0.2, 0.3], 3, None)
+@example(_GOOD_POINTS, None, None, (4, 4), "plane")
+@example(_GOOD_POINTS, _GOOD_POINTS[:, 0], _GOOD_POINTS[:, 1], (4, 4), None)
 def test_fit_surface_bad_arrays_raise_only_funcnet_errors(points, s, t, size, method):
     from funcnets.surface import fit_surface
 
     try:
-        fit_surface(points, params=method if method else (s, t), size=size)
+        surface = fit_surface(points, params=method if method else (s, t), size=size)
     except fn.FuncNetError:
-        pass
+        return
+    assert_usable_surface(surface, size)
 
 
 # ---------------------------------------------------------------------- CLI
