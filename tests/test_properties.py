@@ -597,6 +597,33 @@ def test_fitted_json_with_a_non_numeric_gauge_is_refused():
     fitted.to_json()  # today: TypeError: float() argument must be ... not 'list'
 
 
+COEFFICIENTS = st.tuples(st.floats(-10, 10), st.integers(-20, 3)).map(lambda m_e: m_e[0] * 10.0 ** m_e[1])
+
+
+@SETTINGS
+@given(st.lists(COEFFICIENTS, min_size=6, max_size=6))
+@example([1.0, -2.5e-16, 3.0, 0.0, 1e-12, 1.0])  # at the tolerance: 1e-12 * max is dropped
+def test_fitted_functions_leave_out_only_negligible_terms(values):
+    from funcnets.learn.fitted import NEGLIGIBLE_COEFFICIENT
+
+    fitted = fn.FittedNetwork.from_json(
+        json.dumps({**_FITTED_BASE, "coefficients": [[v] for v in values]}))
+    x = sympy.Symbol("x")
+    grid = np.linspace(-1, 1, 9)
+    for name in ("f", "g"):
+        coef = fitted.coefficients(name)  # for the basis 1, x, x**2
+        expr = fitted.functions[name]
+        largest = np.max(np.abs(coef))
+        kept = {k for k, c in enumerate(coef) if abs(c) > NEGLIGIBLE_COEFFICIENT * largest}
+        terms = sympy.Poly(expr, x).as_dict() if expr != 0 else {}
+        assert {k for (k,) in terms} == kept
+        for (k,), c in terms.items():
+            assert float(c) == coef[k]  # the kept coefficients are the fitted ones, unrounded
+        value = sympy.lambdify(x, expr, "numpy")(grid) * np.ones_like(grid)
+        np.testing.assert_allclose(value, fitted.function(name)(grid), rtol=0,
+                                   atol=3 * NEGLIGIBLE_COEFFICIENT * largest + 1e-300)
+
+
 @SETTINGS
 @given(st.data())
 def test_edited_surface_json_raises_only_funcnet_errors(data):
