@@ -70,15 +70,81 @@ def _network_of(obj):
     )
 
 
-def _layout(net):
+#: Families with more members than this are drawn as one node (``f_0..f_79``).
+MAX_MEMBERS = 8
+
+
+def _display_graph(net, max_members):
+    """The graph to draw: one node per unit, or per family above ``max_members``.
+
+    Node attributes: ``kind`` ('input', 'neuron', 'unit', 'output'), ``text``
+    (a mathtext label) and ``operator``; edge attribute ``weight`` (a label or
+    None).  Members of a large family applied to one unit become one node;
+    products that pair members of such groups index by index become one node.
+    """
+    from .network.families import _member
+
+    families = net.families()
+    big = {f for f, members in families.items() if max_members is not None and len(members) > max_members}
+    group = {}
+    for name in net._graph.nodes:  # creation order, so groups are named after their first node
+        found = _member(net, name) if big else None
+        if found is not None and found[0] in big:
+            family, _, arg = found
+            group[name] = ("member", family, arg)
+            continue
+        neuron = net._neurons.get(name)
+        if big and neuron is not None and neuron.function.is_operator and neuron.function.name == "x":
+            members = [_member(net, a) for a in neuron.args]
+            if all(m is not None and m[0] in big for m in members) and len({m[1] for m in members}) == 1:
+                group[name] = ("product", tuple(group[a] for a in neuron.args))
+                continue
+        group[name] = name
+    g = nx.DiGraph()
+    for name in net._graph.nodes:
+        key = group[name]
+        if key in g:
+            continue
+        kind = net._graph.nodes[name]["kind"]
+        if isinstance(key, tuple) and key[0] == "member":
+            size = len(families[key[1]])
+            text = label(f"{key[1]}_0..{size - 1}")
+            g.add_node(key, kind="neuron", text=text, operator=False)
+        elif isinstance(key, tuple):
+            g.add_node(key, kind="neuron", text=r"$\times_k$", operator=True)
+        elif kind == "neuron":
+            func = net._neurons[name].function
+            if func.is_operator:
+                text = {"+": "$+$", "x": r"$\times$"}.get(func.name, r"$\Sigma P_{ij}$")
+                if func.name == "tensor":
+                    text = rf"$\Sigma {label(net._neurons[name].weights.prefix).strip('$')}_{{ij}}$"
+            else:
+                text = label(func.name)
+            g.add_node(key, kind=kind, text=text, operator=func.is_operator)
+        else:
+            g.add_node(key, kind=kind, text=label(name), operator=False)
+    for name, neuron in net._neurons.items():
+        weights = neuron.weights if isinstance(neuron.weights, tuple) else None
+        for pos, a in enumerate(neuron.args):
+            u, v = group[a], group[name]
+            if u != v and not g.has_edge(u, v):
+                g.add_edge(u, v, weight=None if weights is None or u != a else str(weights[pos]))
+    for target, sources in net._links.items():
+        for a in sources:
+            if not g.has_edge(group[a], group[target]):
+                g.add_edge(group[a], group[target], weight=None)
+    g.graph["outputs"] = [group[o] for o in net.output_names]
+    return g
+
+
+def _layout(g):
     """Node positions: x by layer (outputs last), y by barycentre ordering."""
-    g = net._graph
     depth = {}
     for node in nx.topological_sort(g):
         preds = list(g.predecessors(node))
         depth[node] = 0 if not preds else 1 + max(depth[p] for p in preds)
     last = max(depth.values()) if depth else 0
-    for node in net.output_names:
+    for node in g.graph["outputs"]:
         depth[node] = max(last, 1)
     columns = {}
     for node in g.nodes:  # creation order
@@ -117,30 +183,37 @@ def _layout(net):
     return pos, height, last
 
 
-def _draw_node(ax, net, node, xy, fontsize):
+def _draw_node(ax, g, node, xy, fontsize):
     from matplotlib.patches import Circle
 
-    kind = net._graph.nodes[node]["kind"]
+    kind, text = g.nodes[node]["kind"], g.nodes[node]["text"]
     x, y = xy
     if kind == "input":
-        ax.text(x, y, label(node), ha="center", va="center", fontsize=fontsize + 2)
+        ax.text(x, y, text, ha="center", va="center", fontsize=fontsize + 2)
     elif kind == "neuron":
-        func = net._neurons[node].function
-        face = "white" if not func.is_operator else "#f0f0f0"
-        ax.add_patch(Circle(xy, _RADIUS, facecolor=face, edgecolor="black", lw=1.2, zorder=3))
-        text = {"+": "$+$", "x": r"$\times$"}[func.name] if func.is_operator else label(func.name)
-        ax.text(x, y, text, ha="center", va="center", fontsize=fontsize, zorder=4)
+        face = "#f0f0f0" if g.nodes[node]["operator"] else "white"
+        radius = _radius(g, node)
+        ax.add_patch(Circle(xy, radius, facecolor=face, edgecolor="black", lw=1.2, zorder=3))
+        ax.text(x, y, text, ha="center", va="center", fontsize=fontsize - (2 if ".." in text else 0),
+                zorder=4)
     elif kind == "unit":
         ax.add_patch(Circle(xy, 0.07, color="black", zorder=3))
-        ax.text(x, y + 0.18, label(node), ha="center", va="bottom", fontsize=fontsize - 2)
+        ax.text(x, y + 0.18, text, ha="center", va="bottom", fontsize=fontsize - 2)
     else:
         ax.add_patch(Circle(xy, 0.07, color="black", zorder=3))
-        ax.text(x + 0.25, y, label(node), ha="left", va="center", fontsize=fontsize + 2)
+        ax.text(x + 0.25, y, text, ha="left", va="center", fontsize=fontsize + 2)
 
 
-def _clearance(kind):
-    """How far (in data units) an arrow stops short of a node of this kind."""
-    return {"input": 0.28, "neuron": _RADIUS + 0.02, "unit": 0.1, "output": 0.1}[kind]
+def _radius(g, node):
+    """Neurons drawn for a whole family (or a tensor) are larger circles."""
+    text = g.nodes[node]["text"]
+    return _RADIUS * (1.5 if ".." in text or "Sigma" in text else 1.0)
+
+
+def _clearance(g, node):
+    """How far (in data units) an arrow stops short of ``node``."""
+    kind = g.nodes[node]["kind"]
+    return _radius(g, node) + 0.02 if kind == "neuron" else {"input": 0.28, "unit": 0.1, "output": 0.1}[kind]
 
 
 def _trimmed(p, q, start, end):
@@ -151,7 +224,7 @@ def _trimmed(p, q, start, end):
     return (x0 + ux * start, y0 + uy * start), (x1 - ux * end, y1 - uy * end)
 
 
-def draw(network, path=None, *, ax=None, title=None, dpi=150):
+def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_MEMBERS):
     """Draw a functional network; optionally save the picture.
 
     Parameters
@@ -166,6 +239,10 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
     title : str, optional
         Defaults to the network's name.
     dpi : int, default 150
+    max_members : int or None, default MAX_MEMBERS
+        A family with more members is drawn as one node (``f_0..f_79``), and
+        the products pairing two such families index by index as one node
+        ``x_k``; ``None`` draws every member.
 
     Returns
     -------
@@ -180,7 +257,8 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
     from matplotlib.figure import Figure
 
     net = _network_of(network)
-    pos, height, last = _layout(net)
+    g = _display_graph(net, max_members)
+    pos, height, last = _layout(g)
     fontsize = 11 if height <= 30 else 9
     if ax is None:
         gap = max(2.2, 0.1 * height)
@@ -189,15 +267,10 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
         ax = fig.subplots()
     else:
         fig = ax.figure
-    g = net._graph
-    weights = {}
-    for name, neuron in net._neurons.items():
-        if neuron.weights is not None:
-            for a, w in zip(neuron.args, neuron.weights):
-                weights[(a, name)] = str(w)
+    weights = {(u, v): w for u, v, w in g.edges(data="weight") if w is not None}
     for u, v in g.edges:
         (x0, y0), (x1, y1) = pos[u], pos[v]
-        tail, head = _trimmed(pos[u], pos[v], _clearance(g.nodes[u]["kind"]), _clearance(g.nodes[v]["kind"]))
+        tail, head = _trimmed(pos[u], pos[v], _clearance(g, u), _clearance(g, v))
         ax.annotate(
             "", xy=head, xytext=tail,
             arrowprops=dict(arrowstyle="-|>", lw=0.8, color="black", mutation_scale=9,
@@ -208,7 +281,7 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150):
             ax.text(x0 + 0.3 * (x1 - x0), y0 + 0.3 * (y1 - y0) + 0.06, label(weights[(u, v)]),
                     fontsize=fontsize - 3, ha="center", va="bottom", color="#333333")
     for node, xy in pos.items():
-        _draw_node(ax, net, node, xy, fontsize)
+        _draw_node(ax, g, node, xy, fontsize)
     xs = [p[0] for p in pos.values()]
     ys = [p[1] for p in pos.values()]
     ax.set_xlim(min(xs) - 0.8, max(xs) + 1.2)

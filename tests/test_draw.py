@@ -7,12 +7,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
 import funcnets as fn  # noqa: E402
-from funcnets.draw import _layout, label  # noqa: E402
+from funcnets.draw import MAX_MEMBERS, _display_graph, _layout, label  # noqa: E402
 
 
 def test_inputs_left_outputs_right_neurons_between():
     net = fn.models.tensor_product_surface(5, 5)
-    pos, _, _ = _layout(net)
+    pos, _, _ = _layout(_display_graph(net, MAX_MEMBERS))
     inputs = [pos[n][0] for n in net.inputs]
     outputs = [pos[n][0] for n in net.output_names]
     neurons = [pos[n][0] for n in net.neurons]
@@ -48,3 +48,23 @@ def test_labels(name, expected):
 def test_draw_refuses_other_objects():
     with pytest.raises(fn.ParameterError, match="Network"):
         fn.draw(42)
+
+
+def test_large_families_are_drawn_as_one_node_each_and_small_ones_expanded():
+    fig1 = fn.models.tensor_product_surface(79, 79)
+    g = _display_graph(fig1, MAX_MEMBERS)
+    texts = {g.nodes[n]["text"] for n in g.nodes}
+    assert {r"$\alpha_{0..79}$", "$f^{*}_{0..79}$", r"$\beta_{0..79}$", "$f_{0..79}$"} <= texts
+    assert len(g) == 2 + 4 + 2 + 2 + 1  # inputs, four families, two product groups, two sums, output
+    fig2 = fn.simplify(fig1).network
+    g2 = _display_graph(fig2, MAX_MEMBERS)
+    assert len(g2) == 2 + 2 + 1 + 1 and r"$\Sigma P_{ij}$" in {g2.nodes[n]["text"] for n in g2.nodes}
+    assert len(_display_graph(fig1, None)) == len(fig1._graph)  # None expands every member
+    small = fn.models.tensor_product_surface(3, 3)
+    assert len(_display_graph(small, MAX_MEMBERS)) == len(small._graph)
+
+
+def test_a_large_surface_network_draws_quickly_enough_to_read(tmp_path):
+    fig = fn.draw(fn.simplify(fn.models.tensor_product_surface(79, 79)), tmp_path / "fig2.svg")
+    assert (tmp_path / "fig2.svg").stat().st_size > 0
+    plt.close(fig)

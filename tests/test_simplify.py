@@ -42,13 +42,14 @@ def test_tensor_product_network_follows_the_learner_conventions(m, n):
     used = {nr.function.name for nr in net.neurons.values() if not nr.function.is_operator}
     assert used == {f"f_{i}" for i in range(m + 1)} | {f"f*_{j}" for j in range(n + 1)}
     assert all(net.neural_functions[name].is_given for name in used)
-    products = [nr for nr in net.neurons.values() if nr.function is fn.PRODUCT]
-    assert len(products) == (m + 1) * (n + 1) if (m, n) != (0, 0) else len(products) <= 1
-    sums = [nr for nr in net.neurons.values() if nr.function is fn.SUM]
-    assert len(sums) == 1
+    tensors = [nr for nr in net.neurons.values() if nr.function is fn.TENSOR]
+    assert len(tensors) == 1 and len(net.neurons) == (m + 1) + (n + 1) + 1  # Fig. 2: one tensor neuron
+    rows = [net.neurons[a].function.name for a in tensors[0].args[:m + 1]]
+    cols = [net.neurons[a].function.name for a in tensors[0].args[m + 1:]]
+    assert rows == [f"f_{i}" for i in range(m + 1)] and cols == [f"f*_{j}" for j in range(n + 1)]
     expected = [f"P_{i}_{j}" for i in range(m + 1) for j in range(n + 1)]
-    assert [str(w) for w in sums[0].weights] == expected
-    assert net.outputs["P"] == (sums[0].name,)
+    assert list(tensors[0].weights.names) == expected == list(net.constants)
+    assert net.outputs["P"] == (tensors[0].name,)
 
 
 @pytest.mark.parametrize("m,n", [(1, 2), (3, 3)])

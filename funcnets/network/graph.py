@@ -30,7 +30,7 @@ The associativity equation as a network:
 import difflib
 import re
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 
 import networkx as nx
@@ -762,15 +762,33 @@ class Network:
         return load_network(path)
 
     def copy(self, name=None):
-        """An independent copy, optionally renamed."""
-        d = self.to_dict()
-        if name is not None:
-            d["name"] = name
-        return Network.from_dict(d)
+        """An independent copy, optionally renamed.
+
+        Structural (no file round trip): the graph and the records are copied,
+        every function is re-declared on the copy.
+        """
+        new = Network(self.name if name is None else name)
+        new._graph = self._graph.copy()
+        new._functions = {k: replace(f, network=new) for k, f in self._functions.items()}
+
+        def mapped(func):
+            if isinstance(func, InverseFunction):
+                return InverseFunction(new._functions[func.function.name])
+            return func if isinstance(func, Operator) else new._functions[func.name]
+
+        new._neurons = {k: Neuron(n.name, mapped(n.function), n.args, n.weights)
+                        for k, n in self._neurons.items()}
+        new._links = {k: list(v) for k, v in self._links.items()}
+        new._inputs = list(self._inputs)
+        new._constants = dict(self._constants)
+        new._counts = dict(self._counts)
+        return new
 
     def __eq__(self, other):
         if not isinstance(other, Network):
             return NotImplemented
+        if len(self._graph) != len(other._graph) or len(self._constants) != len(other._constants):
+            return False
         return self.to_dict() == other.to_dict()
 
     __hash__ = None

@@ -64,12 +64,17 @@ def memoized():
 
 
 def link_expressions(net):
-    """``net.expressions()``, computed once per network inside :func:`memoized`."""
+    """``net.expressions()``, computed once per network inside :func:`memoized`.
+
+    Tensor neurons stay indexed (one ``sympy.Sum``, see
+    :mod:`funcnets.network.families`): the theorems that concern them read
+    the graph, and no other theorem applies to them.
+    """
     memo = _MEMO.get()
     if memo is None:
-        return net.expressions()
+        return net.expressions(indexed="tensors")
     if id(net) not in memo:
-        memo[id(net)] = (net, net.expressions())  # holding net keeps its id unique
+        memo[id(net)] = (net, net.expressions(indexed="tensors"))  # holding net keeps its id unique
     return memo[id(net)][1]
 
 
@@ -91,8 +96,13 @@ def sites(net, n_links=None):
     Outputs first, then intermediate storing units; only those with exactly
     ``n_links`` links when it is given.
     """
+    def wanted(count):
+        return count >= 2 and (n_links is None or count == n_links)
+
+    if not any(wanted(len(sources)) for sources in net._links.values()):
+        return  # no coincident links: nothing to build
     for name, links in link_expressions(net).items():
-        if len(links) >= 2 and (n_links is None or len(links) == n_links):
+        if wanted(len(links)):
             yield Site(name, tuple(links))
     for name, links in unit_expressions(net).items():
         if len(links) >= 2 and (n_links is None or len(links) == n_links):
@@ -105,7 +115,8 @@ def unit_expressions(net):
     key = ("units", id(net))
     if memo is not None and key in memo:
         return memo[key][1]
-    out = {name: [net.expression(src) for src in sources] for name, sources in net.units.items()}
+    out = {name: [net.expression(src, indexed="tensors") for src in sources]
+           for name, sources in net.units.items()}
     if memo is not None:
         memo[key] = (net, out)
     return out

@@ -63,7 +63,7 @@ def clear_cache():
     _CACHE.clear()
 
 
-def simplify(net, theorems=None, max_steps=20):
+def simplify(net, theorems=None, max_steps=20, cache=True):
     """Simplify ``net`` with the functional-equation theorems of the registry.
 
     Parameters
@@ -74,6 +74,10 @@ def simplify(net, theorems=None, max_steps=20):
         The theorems to use, in order; default :data:`REGISTRY`.
     max_steps : int, default 20
         At most this many Step-3 applications.
+    cache : bool, default True
+        Reuse the result of an equal network simplified before (the key is
+        the network's JSON; the result is copied in and out).  Callers that
+        keep their own cache pass False.
 
     Returns
     -------
@@ -102,7 +106,7 @@ def simplify(net, theorems=None, max_steps=20):
     max_steps = check_int(max_steps, "max_steps", "simplify", minimum=0)
     theorems = REGISTRY if theorems is None else _check_theorems(theorems)
     key = None
-    if theorems is REGISTRY:
+    if theorems is REGISTRY and cache:
         key = (net.to_json(indent=None), max_steps)
         if key in _CACHE:
             _CACHE.move_to_end(key)

@@ -9,15 +9,18 @@ Examples
 P_0_0*f*_0(t)*f_0(s) + P_0_1*f*_1(t)*f_0(s) + P_1_0*f*_0(t)*f_1(s) + P_1_1*f*_1(t)*f_1(s)
 """
 
+from collections.abc import Mapping
+
 import sympy
 
 from ..network import PRODUCT, SUM, Network
+from ..network.families import Member, family_sum, member_name, tensor_sum
 from .base import Match, Theorem
 from .bilinear import bilinear_sites
 from .matching import fresh_name, natural_key, taken_names
 from .rebuild import rebuild
 
-__all__ = ["TensorProduct"]
+__all__ = ["TensorProduct", "TensorSolutions"]
 
 
 def _variable(expr, fallback):
@@ -64,6 +67,10 @@ class TensorProduct(Theorem):
     )
 
     def candidates(self, net):
+        found = list(self._family_candidates(net))
+        if found:  # Fig. 1 recognized at family level: no sympy term per member
+            yield from found
+            return
         for site, form in bilinear_sites(net, lambda sides: sides == ["s", "t"]):
             found = self._families(net, form)
             if found is not None:
@@ -89,7 +96,73 @@ class TensorProduct(Theorem):
             "beta": beta,
         }
 
+    # -- family level --------------------------------------------------------------------
+    def _family_candidates(self, net):
+        """Fig. 1 read from the graph: a network that is exactly two family sums into one output.
+
+        ``sum_k A_k(s) B_k(t) = sum_k C_k(t) D_k(s)`` with A, C unknown, B, D
+        given, s and t distinct inputs.  Anything else (upstream variables,
+        other outputs or neurons) is left to the term-by-term matcher.
+        """
+        outputs = net.output_names
+        if len(outputs) != 1 or net.units or len(net._links[outputs[0]]) != 2:
+            return
+        site = outputs[0]
+        sums = [family_sum(net, src) for src in net._links[site]]
+        if None in sums:
+            return
+        oriented = [_orient(net, fs) for fs in sums]
+        if None in oriented:
+            return
+        (A, s, B, t), (C, t2, D, s2) = oriented
+        if (s, t) != (s2, t2):
+            (A, s, B, t), (C, t2, D, s2) = oriented[::-1]
+        if (s, t) != (s2, t2) or s == t or s not in net.input_names or t not in net.input_names:
+            return
+        if net.input_names.index(s) > net.input_names.index(t):  # s is the first input
+            (A, s, B, t), (C, t, D, s) = (C, t, D, s), (A, s, B, t)
+        used = {n for fs in sums for n in _sum_neurons(net, fs)}
+        if used != set(net.neurons):
+            return
+        k = sympy.Symbol("k")
+        left, right = (fs.indexed(k) for fs in sums)
+        sym = {sympy.Symbol(s): sympy.Symbol(s), sympy.Symbol(t): sympy.Symbol(t)}
+        equation = sympy.Eq(left.xreplace(sym), right.xreplace(sym), evaluate=False)
+        yield Match(self.name, site, equation, {"family": (s, t, A, B, C, D)})
+
+    def _apply_family(self, net, match):
+        s, t, A, B, C, D = match.data["family"]
+        families = net.families()
+        M, N = len(families[D]), len(families[B])
+        taken = taken_names(net)
+        prefix = match.site
+        while any(f"{prefix}_{i}_{j}" in taken for i, j in ((0, 0), (M - 1, N - 1))) or any(
+                name.startswith(f"{prefix}_") for name in net.constants):
+            prefix = fresh_name(prefix, taken)
+        new = Network(net.name)
+        units = {name: new.input(name) for name in net.input_names}
+        rows = [new.neuron(new.function(member_name(D, i), 1, True, _family=D, _index=i), units[s])
+                for i in range(M)]
+        cols = [new.neuron(new.function(member_name(B, j), 1, True, _family=B, _index=j), units[t])
+                for j in range(N)]
+        new.output(match.site, new.tensor(rows, cols, constants=prefix))
+        i, j = sympy.symbols("i j")
+        sv, tv = sympy.Symbol(s), sympy.Symbol(t)
+        return self.make_step(
+            match,
+            solution=TensorSolutions(prefix, (A, C), (D, B), (M, N), (sv, tv)),
+            result=tensor_sum(prefix, (D, M), sv, (B, N), tv, i, j),
+            conditions=(
+                f"{{{_listed(D, M)}}} linearly independent functions of {s}",
+                f"{{{_listed(B, N)}}} linearly independent functions of {t}",
+            ),
+            network=new,
+            note=_note(match.site, M, N),
+        )
+
     def apply(self, net, match):
+        if "family" in match.data:
+            return self._apply_family(net, match)
         form, hs, gs = match.data["form"], match.data["s_family"], match.data["t_family"]
         s, t = form.s, form.t
         taken = taken_names(net)
@@ -110,7 +183,6 @@ class TensorProduct(Theorem):
             solution[beta] = sympy.Lambda(tv, sympy.Add(*(P[i][j] * g[j](tv) for j in range(len(gs)))))
         first = [hi(s) for hi in h] + [gj(t) for gj in g]
         network = rebuild(net, {match.site: result}, solution, {}, first=first)
-        size = f"{len(hs)} x {len(gs)}"
         return self.make_step(
             match,
             solution=solution,
@@ -120,12 +192,7 @@ class TensorProduct(Theorem):
                 f"{{{', '.join(gs)}}} linearly independent functions of {t}",
             ),
             network=network,
-            note=(
-                f"Coincident links of '{match.site}' state that its isoparametric curves lie in "
-                f"the spans of the given families; the output is a tensor product with a "
-                f"{size} matrix of unknown constants, unique because the families are "
-                f"linearly independent."
-            ),
+            note=_note(match.site, len(hs), len(gs)),
         )
 
     @classmethod
@@ -142,6 +209,98 @@ class TensorProduct(Theorem):
     @classmethod
     def near_misses(cls):
         return [_same_variable(), _same_orientation(), _all_given()]
+
+
+def _note(site, M, N):
+    return (f"Coincident links of '{site}' state that its isoparametric curves lie in the spans "
+            f"of the given families; the output is a tensor product with a {M} x {N} matrix of "
+            f"unknown constants, unique because the families are linearly independent.")
+
+
+def _listed(family, size):
+    return ", ".join(member_name(family, i) for i in range(size))
+
+
+def _orient(net, fs):
+    """``(unknown family, its unit, given family, its unit)`` of a family sum, else None."""
+    families = net.families()
+    (fa, ua), (fb, ub) = fs.factors
+    kinds = [families[fa][0].is_unknown, families[fb][0].is_unknown]
+    given = [families[fa][0].is_given, families[fb][0].is_given]
+    if kinds == [True, False] and given[1]:
+        return fa, ua, fb, ub
+    if kinds == [False, True] and given[0]:
+        return fb, ub, fa, ua
+    return None
+
+
+def _sum_neurons(net, fs):
+    """The neurons of a family sum: the SUM, its products and their member neurons."""
+    out = [fs.neuron]
+    for product in net.neurons[fs.neuron].args:
+        out.append(product)
+        out.extend(net.neurons[product].args)
+    return out
+
+
+class TensorSolutions(Mapping):
+    """The solutions ``alpha_j(s) = sum_i P_ij f_i(s)`` and ``beta_i(t) = sum_j P_ij f*_j(t)``.
+
+    A mapping member name -> ``sympy.Lambda``, built on demand (a member at a
+    time), so that an 80 x 80 surface does not write 160 sums of 80 terms
+    unless they are asked for; :attr:`indexed` gives the two family-level
+    solutions.
+
+    >>> sol = TensorSolutions("P", ("alpha", "beta"), ("f", "f*"), (2, 3), sympy.symbols("s t"))
+    >>> len(sol), sol["alpha_1"]
+    (5, Lambda(s, P_0_1*f_0(s) + P_1_1*f_1(s)))
+    >>> sol.indexed["beta"]
+    Lambda((k, t), Sum(f*_j(t)*P[k, j], (j, 0, 2)))
+    """
+
+    def __init__(self, prefix, unknown, given, shape, variables):
+        self.prefix, self.unknown, self.given = prefix, unknown, given
+        self.shape, self.variables = shape, variables
+        (A, C), (M, N) = unknown, shape
+        self._keys = [member_name(A, j) for j in range(N)] + [member_name(C, i) for i in range(M)]
+        self._index = {name: k for k, name in enumerate(self._keys)}
+        self._built = {}
+
+    def __getitem__(self, name):
+        if name not in self._built:
+            k = self._index[name]  # KeyError for names it does not solve
+            (D, B), (M, N), (s, t) = self.given, self.shape, self.variables
+            P = self.prefix
+            if k < N:  # alpha_j(s) = sum_i P_ij f_i(s)
+                body = sympy.Add(*(sympy.Symbol(f"{P}_{i}_{k}") * sympy.Function(member_name(D, i))(s)
+                                   for i in range(M)))
+                self._built[name] = sympy.Lambda(s, body)
+            else:  # beta_i(t) = sum_j P_ij f*_j(t)
+                i = k - N
+                body = sympy.Add(*(sympy.Symbol(f"{P}_{i}_{j}") * sympy.Function(member_name(B, j))(t)
+                                   for j in range(N)))
+                self._built[name] = sympy.Lambda(t, body)
+        return self._built[name]
+
+    def __iter__(self):
+        return iter(self._keys)
+
+    def __len__(self):
+        return len(self._keys)
+
+    @property
+    def indexed(self):
+        """``{family: Lambda((k, x), Sum(...))}``: the two solutions at family level."""
+        (A, C), (D, B), (M, N), (s, t) = self.unknown, self.given, self.shape, self.variables
+        i, j, k = sympy.symbols("i j k")
+        P = sympy.IndexedBase(self.prefix)
+        return {
+            A: sympy.Lambda((k, s), sympy.Sum(P[i, k] * Member(sympy.Symbol(D), i, s), (i, 0, M - 1))),
+            C: sympy.Lambda((k, t), sympy.Sum(P[k, j] * Member(sympy.Symbol(B), j, t), (j, 0, N - 1))),
+        }
+
+    def __repr__(self):
+        return f"<TensorSolutions of {', '.join(self.unknown)}: {len(self)} members>"
 
 
 def _user_tensor():

@@ -173,11 +173,33 @@ class SeparableUniqueness(Theorem):
     )
 
     def candidates(self, net):
-        constants = {sympy.Symbol(c) for c in net.constants}
+        constants = None
         for name, link in _single_links(net):
-            found = self._terms(net, link, constants)
+            found = self._tensor(net, name)
+            if found is None:
+                if constants is None:
+                    constants = {sympy.Symbol(c) for c in net.constants}
+                found = self._terms(net, link, constants)
             if found is not None:
                 yield Match(self.name, name, sympy.Eq(sympy.Symbol(name), link, evaluate=False), found)
+
+    @staticmethod
+    def _tensor(net, output):
+        """The match of a tensor neuron over two whole families of distinct inputs (read from the graph)."""
+        from ..network.families import member_name
+        from ..network.symbolic import _tensor_sides
+
+        neuron = net.neurons.get(net.outputs[output][0])
+        if neuron is None or not neuron.function.is_operator or neuron.function.name != "tensor":
+            return None
+        sides = _tensor_sides(net, neuron)
+        if sides is None or sides[0][1] == sides[1][1] or not all(u in net.input_names for _, u in sides):
+            return None
+        sides = sorted(sides, key=lambda side: net.input_names.index(side[1]))
+        families = net.families()
+        return {"args": tuple(sympy.Symbol(u) for _, u in sides),
+                "families": tuple(sorted(member_name(f, i) for i in range(len(families[f]))) for f, _ in sides),
+                "functions": set()}
 
     @staticmethod
     def _terms(net, link, constants):

@@ -93,18 +93,34 @@ def is_zero(expr):
     return sympy.simplify(expr) == 0
 
 
+#: Largest number of terms a family-level (indexed) step is written out to for the symbolic check.
+EXPAND_LIMIT = 2500
+
+
 def _symbolic(result, report):
+    from ..network.families import expand
+
     for k, step in enumerate(result.steps, start=1):
         if step.step != 3:
             continue
+        equation, output = step.equation, step.result
+        if equation.has(sympy.Sum) or (output is not None and output.has(sympy.Sum)):
+            size = len(step.solution) ** 2 // 4 + len(step.solution)
+            if size > EXPAND_LIMIT:
+                report.symbolic.append((
+                    f"step {k} ({step.theorem}): not checked symbolically at this size (families "
+                    f"of {len(step.solution)} members in all; the numeric check covers it)", True))
+                continue
+            equation = expand(equation)
+            output = None if output is None else expand(output)
         lams = {n: v for n, v in step.solution.items() if v is not None}
-        lhs = substitute(step.equation.lhs, lams)
-        rhs = substitute(step.equation.rhs, lams)
+        lhs = substitute(equation.lhs, lams)
+        rhs = substitute(equation.rhs, lams)
         report.symbolic.append((f"step {k} ({step.theorem}): the solution satisfies the equation",
                                 is_zero(lhs - rhs)))
-        if step.result is not None:
+        if output is not None:
             report.symbolic.append((f"step {k} ({step.theorem}): the new output equals the old links",
-                                    is_zero(lhs - step.result)))
+                                    is_zero(lhs - output)))
 
 
 def _monotone(rng):

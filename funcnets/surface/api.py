@@ -278,7 +278,7 @@ def surface_network(M, N):
     from .. import models
     from ..simplify import simplify
 
-    return simplify(models.tensor_product_surface(M - 1, N - 1))
+    return simplify(models.tensor_product_surface(M - 1, N - 1), cache=False)
 
 
 def _with_errors(surf, data):
