@@ -560,14 +560,9 @@ def _fitted_base():
 _FITTED_BASE = _fitted_base()
 
 
-#: Not edited by the fitted-JSON test below while ModelSpec.from_dict accepts gauge values that
-#: are not numbers (see test_fitted_json_with_a_non_numeric_gauge_is_refused).
-_KNOWN_GAUGE_DEFECT = (("spec", "gauge"),)
-
-
 # The failures hypothesis found are pinned with @example, so they stay covered on every run.
 @SETTINGS
-@given(mutated_json(_FITTED_BASE, untouched=_KNOWN_GAUGE_DEFECT))
+@given(mutated_json(_FITTED_BASE))
 @example(json.dumps({**_FITTED_BASE, "bases": None}))
 @example(json.dumps(_FITTED_BASE))  # unedited: the checks of an accepted file run every time
 def test_edited_fitted_network_json_raises_only_funcnet_errors(text):
@@ -585,16 +580,10 @@ def test_edited_fitted_network_json_raises_only_funcnet_errors(text):
     np.testing.assert_array_equal(back.predict(a=a, b=b), prediction)
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError,
-                   reason="ModelSpec.from_dict accepts a non-numeric gauge value, which "
-                          "FittedNetwork.to_json then fails on (found by the test above)")
 def test_fitted_json_with_a_non_numeric_gauge_is_refused():
     text = json.dumps({**_FITTED_BASE, "spec": {**_FITTED_BASE["spec"], "gauge": {"a": [1]}}})
-    try:
-        fitted = fn.FittedNetwork.from_json(text)
-    except fn.FileFormatError:
-        return  # the fix: refused when read
-    fitted.to_json()  # today: TypeError: float() argument must be ... not 'list'
+    with pytest.raises(fn.FileFormatError, match="'gauge' must map symbols to numbers or null"):
+        fn.FittedNetwork.from_json(text)
 
 
 COEFFICIENTS = st.tuples(st.floats(-10, 10), st.integers(-20, 3)).map(lambda m_e: m_e[0] * 10.0 ** m_e[1])

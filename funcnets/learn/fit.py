@@ -48,7 +48,6 @@ True
 import numbers
 
 import numpy as np
-from scipy import sparse
 
 from .._validation import check_choice
 from ..errors import DataError, FitError, ParameterError, SingularSystemError
@@ -140,7 +139,7 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     check_choice(method, "method", "fit", METHODS)
     penalty = _check_penalty(penalty, method)
     form = LinearForm(spec, constraints)
-    tensor = form.tensor_structure()
+    tensor = form.tensor
     data, vector = _check_data(spec, data, grid, tensor)
     weights = _check_weights(weights, data, spec, grid)
     fast = (tensor is not None and method == "lstsq" and penalty is None
@@ -149,7 +148,7 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
         data, weights = _expand_grid(data, weights, tensor, spec)
         grid = False
     if fast and grid:
-        s, t, fam_s, fam_t, _ = tensor
+        (s, t), (fam_s, fam_t) = tensor.inputs, tensor.families
         form.attach_bases(bases, {}, given_values={fam_s: data[s], fam_t: data[t]})
     else:
         form.attach_bases(bases, data)
@@ -159,7 +158,7 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     solution = None
     if fast:
         try:
-            solution = _solve_tensor(form, tensor, data, weights, grid)
+            solution = tensor.solve(form, data, weights, grid, max_condition)
         except SingularSystemError:
             # the structured solver works on the normal equations; a system too ill-conditioned
             # for them may still be solved by QR when it fits in memory.
@@ -188,23 +187,6 @@ def _solve_general(form, data, method, penalty, weights, max_condition):
         return solve_lp(A, b, C if len(C) else None, d, row_weights, method, form.spec.name)
     P = penalty_matrix(form.blocks, form.n_columns) if penalty is not None else None
     return solve_lstsq(system, C if len(C) else None, d, row_weights, penalty, P, max_condition)
-
-
-def _solve_tensor(form, tensor, data, weights, grid):
-    from .tensor import solve_tensor_lstsq  # the structured solver of the surface stage
-
-    s, t, fam_s, fam_t, order = tensor
-    out = form.outputs[0].name
-    Bs = form.given_bases[fam_s].design_matrix(data[s])
-    Bt = form.given_bases[fam_t].design_matrix(data[t])
-    sol = solve_tensor_lstsq(Bs, Bt, data[out], grid=grid, weights=weights)
-    C = np.asarray(sol.coefficients, dtype=float)
-    C = C[..., None] if C.ndim == 2 else C
-    coef = np.zeros((form.n_columns, C.shape[2]))
-    coef[form.block(CONSTANTS).start + order] = C
-    n_free = form.n_columns
-    return Solution(coef, int(sol.rank), float(sol.condition), n_free, 0, f"tensor-{sol.method}",
-                    np.asarray(sol.rss, dtype=float), int(sol.n_data))
 
 
 def _n_samples(data, grid):
@@ -286,7 +268,7 @@ def _check_grid(spec, arrays, tensor):
         raise ParameterError(
             f"The 'grid' parameter of fit must be False for '{spec.name}': gridded data need a "
             "tensor-product model (one output sum_ij P_ij f_i(s) f*_j(t)). Got True instead.")
-    s, t = tensor[0], tensor[1]
+    s, t = tensor.inputs
     out = spec.outputs[0]
     z = arrays[out]
     ns, nt = len(arrays[s]), len(arrays[t])
@@ -314,7 +296,7 @@ def _check_weights(weights, data, spec, grid):
 
 
 def _expand_grid(data, weights, tensor, spec):
-    s, t = tensor[0], tensor[1]
+    s, t = tensor.inputs
     out = spec.outputs[0]
     S, T = np.meshgrid(data[s], data[t], indexing="ij")
     z = data[out]
@@ -340,11 +322,7 @@ def _check_coverage(form, data, grid, tensor):
         if hasattr(basis, "check_coverage"):
             basis.check_coverage(values[name])
     if tensor is not None:
-        s, t, fam_s, fam_t, _ = tensor
-        for fam, var in ((fam_s, s), (fam_t, t)):
-            basis = form.given_bases[fam]
-            if hasattr(basis, "check_coverage"):
-                basis.check_coverage(data[var])
+        tensor.check_coverage(form, data)
 
 
 # -- reporting ------------------------------------------------------------------------
@@ -370,16 +348,8 @@ def _diagnostics(form, sol, method, data):
 
 
 def _training_errors(fitted, form, data, grid, tensor):
-    if grid:
-        s, t, fam_s, fam_t, order = tensor
-        out = form.outputs[0].name
-        C = fitted._coef[form.block(CONSTANTS).start + order]  # (M, N, d)
-        Bs = _dense(form.given_bases[fam_s].design_matrix(data[s]))
-        Bt = _dense(form.given_bases[fam_t].design_matrix(data[t]))
-        pred = np.einsum("am,mnd,bn->abd", Bs, C, Bt, optimize=True)  # Bs C Bt^T per coordinate
-        return {out: error_summary(np.asarray(data[out], dtype=float).reshape(pred.shape) - pred)}
     if tensor is not None:
-        return _tensor_errors(form, tensor, data, fitted._coef)
+        return tensor.errors(form, fitted._coef, data, grid)
     if all(o.explicit for o in form.outputs):
         return _residual_errors(form, data, fitted._coef)
     try:
@@ -393,33 +363,6 @@ def _training_errors(fitted, form, data, grid, tensor):
             A, b = form._assemble_output(output, data, n)
             errors[output.name] = {**error_summary(b - A @ fitted._coef), "residual": True}
         return errors
-
-
-def _dense(matrix):
-    return matrix.toarray() if sparse.issparse(matrix) else np.asarray(matrix, dtype=float)
-
-
-def _tensor_errors(form, tensor, data, coef, chunk=65536):
-    """Errors of a scattered tensor-product fit from its two sparse design matrices.
-
-    The prediction at point k is ``sum_ab Bs[k, a] C[a, b] Bt[k, b]``; rows are
-    processed in chunks so that no (n, M N) matrix is ever formed.
-    """
-    s, t, fam_s, fam_t, order = tensor
-    out = form.outputs[0].name
-    C = coef[form.block(CONSTANTS).start + order]  # (M, N, d)
-    values = np.asarray(data[out], dtype=float).reshape(len(data[s]), -1)
-    Bs = sparse.csr_array(form.given_bases[fam_s].design_matrix(data[s]))
-    Bt = sparse.csr_array(form.given_bases[fam_t].design_matrix(data[t]))
-    sq = ab = mx = 0.0
-    for start in range(0, values.shape[0], chunk):
-        rows = slice(start, start + chunk)
-        bs, bt = Bs[rows], Bt[rows].toarray()
-        pred = np.stack([np.sum((bs @ C[:, :, k]) * bt, axis=1) for k in range(C.shape[2])], axis=1)
-        r = np.abs(values[rows] - pred)
-        sq, ab, mx = sq + float(np.sum(r**2)), ab + float(np.sum(r)), max(mx, float(np.max(r, initial=0.0)))
-    k = max(values.size, 1)
-    return {out: {"rmse": float(np.sqrt(sq / k)), "mae": ab / k, "max": mx}}
 
 
 def _residual_errors(form, data, coef):

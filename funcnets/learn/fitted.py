@@ -49,6 +49,9 @@ MONOTONE_GRID = 4097
 #: fraction of the largest coefficient magnitude of the same function (rounding noise).
 NEGLIGIBLE_COEFFICIENT = 1e-12
 _FORMAT = "funcnets.FittedNetwork"
+#: Version 2 may hold family-level (indexed) expressions; version 1 files are read as before.
+_VERSION = 2
+_READS = (1, 2)
 
 
 class FittedNetwork:
@@ -145,6 +148,10 @@ class FittedNetwork:
         form = self._form
         if name in form.functions:
             return coef[form.block(name).columns].copy()
+        tensor = form.tensor
+        if tensor is not None and name == _prefix(self.spec.constants[int(tensor.order[0, 0])]):
+            return tensor.control_net(form, coef if coef.ndim > 1 else coef[:, None]).reshape(
+                tensor.shape + coef.shape[1:])
         constants = list(self.spec.constants)
         if name in constants:
             return coef[form.block(CONSTANTS).start + constants.index(name)].copy()
@@ -169,6 +176,10 @@ class FittedNetwork:
         Inputs are given by name (arrays of equal length, or scalars).
         """
         data = self._check_inputs(inputs)
+        tensor = self._form.tensor
+        if tensor is not None:  # the structured path: no sympy
+            value = tensor.predict(self._form, self._coef, data)
+            return value if self.vector_outputs.get(tensor.output) else value[:, 0]
         out = {}
         for output in self._form.outputs:
             out[output.name] = self._predict_output(output, data)
@@ -217,7 +228,7 @@ class FittedNetwork:
         form = self._form
         out = {
             "format": _FORMAT,
-            "version": 1,
+            "version": _VERSION,
             "spec": self.spec.to_dict(),
             "bases": {n: b.to_dict() for n, b in form.bases.items()},
             "given_bases": {n: b.to_dict() for n, b in form.given_bases.items()},
@@ -244,6 +255,10 @@ class FittedNetwork:
             raise FileFormatError(
                 f"This JSON is not a fitted network (its 'format' is "
                 f"{data.get('format') if isinstance(data, dict) else None!r}, expected {_FORMAT!r}).")
+        if data.get("version") not in _READS:
+            raise FileFormatError(
+                f"Fitted-network file version {data.get('version')!r} is not supported (this funcnets "
+                f"reads versions {', '.join(map(str, _READS))}).")
         _check_fitted_fields(data)
         try:
             spec = ModelSpec.from_dict(data["spec"])
@@ -303,31 +318,16 @@ class FittedNetwork:
         return {n: _vector(a) for n, a in zip(self.input_names, arrays)}
 
     def _predict_output(self, output, data):
-        tensor = self._form.tensor_structure()
         n = len(next(iter(data.values()))) if data else 1
-        if tensor is not None:
-            value = self._predict_tensor(tensor, data)
-        else:
-            parts = []
-            for lo in range(0, n, CHUNK_ROWS):
-                chunk = {k: v[lo:lo + CHUNK_ROWS] for k, v in data.items()}
-                A, offset = self._form.inner_matrix(output, chunk)
-                parts.append(np.asarray(A @ self._coef) + offset[:, None])
-            value = np.vstack(parts)
-            if output.outer is not None:
-                value = self._inverse(output.outer, value[:, 0])[:, None]
+        parts = []
+        for lo in range(0, n, CHUNK_ROWS):
+            chunk = {k: v[lo:lo + CHUNK_ROWS] for k, v in data.items()}
+            A, offset = self._form.inner_matrix(output, chunk)
+            parts.append(np.asarray(A @ self._coef) + offset[:, None])
+        value = np.vstack(parts)
+        if output.outer is not None:
+            value = self._inverse(output.outer, value[:, 0])[:, None]
         return value if self.vector_outputs.get(output.name) else value[:, 0]
-
-    def _predict_tensor(self, tensor, data):
-        s, t, fam_s, fam_t, order = tensor
-        form = self._form
-        Bs = form.given_bases[fam_s].design_matrix(data[s])
-        Bt = form.given_bases[fam_t].design_matrix(data[t])
-        Bt = Bt.toarray() if sp.issparse(Bt) else Bt
-        C = self._coef[form.block(CONSTANTS).start + order]  # (M, N, d)
-        M, N, d = C.shape
-        left = np.asarray(Bs @ C.reshape(M, N * d)).reshape(-1, N, d)
-        return np.einsum("rnd,rn->rd", left, Bt)
 
     def _given(self, name, x):
         family, index = self.spec.given[name]
@@ -364,6 +364,11 @@ class FittedNetwork:
             return self.function(expr.func.__name__)(args[0])
         dummies = sympy.symbols(f"_a0:{len(args)}")
         return lambdify(dummies, expr.func(*dummies), what=f"The output expression {expr}")(*args)
+
+
+def _prefix(name):
+    """``P`` of a tensor constant ``P_i_j``."""
+    return name.rsplit("_", 2)[0]
 
 
 def invert_monotone(basis, coef, values, domain, name="f", extend=None):

@@ -57,6 +57,7 @@ from ..errors import DataError, FitError, ParameterError
 from ..network.formula import parse_formula
 from ..network.numeric import lambdify
 from .spec import INVERSE_SUFFIX, ModelSpec
+from .tensor_block import TensorBlock, product_pair
 
 __all__ = ["Term", "LinearExpression", "OutputForm", "Block", "LinearForm", "linearize",
            "cancel_inverses", "CONSTANTS"]
@@ -301,17 +302,33 @@ class LinearForm:
                     "functions of one variable can be learned from a basis. Simplify the network "
                     "first (fn.simplify) so that it is expressed with functions of one variable."
                 )
-        self.outputs = [self._output(name, spec.expressions[name]) for name in spec.outputs]
+        self._outputs = None
+        self._tensor = TensorBlock.find(spec)  # an indexed tensor product: no term per coefficient
         self.gauge, extra = _merge_gauge(spec, constraints)
         self.constraint_relations = tuple(spec.constraints) + tuple(extra)
-        used = [t.block for o in self.outputs for t in o.residual_terms() if t.block != CONSTANTS]
-        self.functions = [n for n in spec.unknown if n in used]
+        if self._tensor is not None:
+            self.functions = []
+        else:
+            used = [t.block for o in self.outputs for t in o.residual_terms() if t.block != CONSTANTS]
+            self.functions = [n for n in spec.unknown if n in used]
+            self._tensor = self._find_tensor()
         self.blocks = []
         self.bases = {}
         self.given_bases = {}
         self._compiled = {}
-        self._tensor = None
         self._apps = None
+
+    @property
+    def outputs(self):
+        """The linearized outputs (:class:`OutputForm`), written out term by term on first use.
+
+        A tensor-product model never needs them on its structured path; the
+        general solvers (penalties, constraints, minimax) do.
+        """
+        if self._outputs is None:
+            self._outputs = [self._output(name, _written_out(self.spec.expressions[name]))
+                             for name in self.spec.outputs]
+        return self._outputs
 
     # -- construction ---------------------------------------------------------------
     def _output(self, name, expr):
@@ -556,15 +573,14 @@ class LinearForm:
         return out
 
     # -- structure ------------------------------------------------------------------
-    def tensor_structure(self):
-        """``(s, t, family_s, family_t, order)`` for a single tensor-product block, else None.
+    @property
+    def tensor(self):
+        """The :class:`~funcnets.learn.tensor_block.TensorBlock` of a single tensor-product
+        output ``sum_ij P_ij f_i(s) g_j(t)`` (s and t distinct inputs), else None.
 
-        ``order[i, j]`` is the constants column of ``P_ij``; the block is
-        ``sum_ij P_ij f_i(s) g_j(t)`` over all pairs, s and t distinct inputs.
+        Found once, when the form is built.
         """
-        if self._tensor is None:
-            self._tensor = (self._find_tensor(),)
-        return self._tensor[0]
+        return self._tensor
 
     def _find_tensor(self):
         if len(self.outputs) != 1 or self.functions or not self.spec.constants:
@@ -572,43 +588,19 @@ class LinearForm:
         out = self.outputs[0]
         if not out.explicit or out.inner.offset != 0:
             return None
-        families = self.spec.families()
         found = {}
         for term in out.inner.terms:
-            pair = _product_pair(term.factor, self.spec)
+            pair = product_pair(term.factor, self.spec)
             if pair is None or term.column in found.values():
                 return None
             found[pair] = term.column
-        sides = {(p[0][0], p[0][2]) for p in found} , {(p[1][0], p[1][2]) for p in found}
-        if len(sides[0]) != 1 or len(sides[1]) != 1:
-            return None
-        (fam_s, s), (fam_t, t) = next(iter(sides[0])), next(iter(sides[1]))
-        if s == t:
-            return None
-        M, N = len(families[fam_s]), len(families[fam_t])
-        if len(found) != M * N or len(found) != len(self.spec.constants):
-            return None
-        order = np.empty((M, N), dtype=int)
-        for ((_, i, _), (_, j, _)), col in found.items():
-            order[i, j] = col
-        return s, t, fam_s, fam_t, order
+        return TensorBlock.from_terms(self.spec, out.name, found)
 
 
-def _product_pair(factor, spec):
-    if not isinstance(factor, sympy.Mul) or len(factor.args) != 2:
-        return None
-    members = []
-    for arg in factor.args:
-        if not (isinstance(arg, AppliedUndef) and arg.func.__name__ in spec.given):
-            return None
-        family, index = spec.given[arg.func.__name__]
-        if family is None or not isinstance(arg.args[0], sympy.Symbol) or arg.args[0].name not in spec.inputs:
-            return None
-        members.append((family, index, arg.args[0].name))
-    members.sort(key=lambda m: spec.inputs.index(m[2]))
-    if members[0][0] == members[1][0]:
-        return None
-    return tuple(members)
+def _written_out(expr):
+    from ..network.families import expand
+
+    return expand(expr) if isinstance(expr, sympy.Basic) and expr.has(sympy.Sum) else expr
 
 
 def _check_numeric(term, rel):

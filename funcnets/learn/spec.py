@@ -130,9 +130,11 @@ class ModelSpec:
                 "explicit expressions. Restructure the network or add the missing theorem."
             )
         gauge = _gauge_values(dict(simp.gauge))
-        return cls._from_parts(simp.network, simp.original, dict(simp.expressions),
+        # tensor neurons stay indexed (one Sum, not a term per coefficient); solutions built on demand
+        expressions = {out: links[0] for out, links in simp.network.expressions(indexed="tensors").items()}
+        return cls._from_parts(simp.network, simp.original, expressions,
                                constraints=tuple(simp.constraints), gauge=gauge,
-                               solutions=dict(simp.solutions))
+                               solutions=simp.solutions)
 
     @classmethod
     def _from_parts(cls, net, original, expressions, **extra):
@@ -193,7 +195,10 @@ class ModelSpec:
         _check_fields(data)
         functions = [*data["unknown"], *data["given"]]
         functions += [f + INVERSE_SUFFIX for f in functions]
-        symbols = [*data["inputs"], *data["outputs"], *data["constants"], *data["gauge"]]
+        symbols = {*data["inputs"], *data["outputs"], *data["constants"], *data["gauge"]}
+        # family-level (indexed) expressions name the given families and the tensor constants' prefix
+        symbols |= {entry[0] for entry in data["given"].values() if entry[0] is not None}
+        symbols |= {c.rsplit("_", 2)[0] for c in data["constants"] if c.count("_") >= 2}
 
         def parse(text, field, kinds=(sympy.Expr,)):
             return _parse_srepr(text, field, symbols, functions, kinds)
@@ -235,6 +240,11 @@ def _check_fields(data):
                 f"The model description's field 'given' must map each given function to "
                 f"[family, index]; {name!r} has {entry!r}."
             )
+    for name, value in data["gauge"].items():
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise FileFormatError(
+                f"The model description's field 'gauge' must map symbols to numbers or null; "
+                f"{name!r} has {value!r}.")
     if not all(isinstance(v, int) and not isinstance(v, bool) for v in data["unknown"].values()):
         raise FileFormatError("The model description's field 'unknown' must map functions to arities (ints).")
 

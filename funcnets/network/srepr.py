@@ -38,6 +38,8 @@ import importlib
 import sympy
 from sympy.core.function import AppliedUndef
 
+from .families import Member
+
 __all__ = ["parse_srepr", "read_tree", "build", "check_names", "CLASSES", "MAX_DIGITS", "MAX_EXPONENT", "MAX_PRECISION", "MAX_LENGTH"]
 
 #: Largest number of decimal digits of an integer, numerator or denominator.
@@ -57,14 +59,20 @@ _MAX_STRING = 1000
 # functions a user may give a concrete form: every other name is refused.
 _CORE = ("Add", "Mul", "Pow", "Symbol", "Dummy", "Integer", "Rational", "Float", "Tuple",
          "Lambda", "Function")
+# Families at family level (funcnets.network.families): Sum over an index, P[i, j], f_i(x).
+_INDEXED = ("Sum", "Indexed", "IndexedBase")
 _LOGIC = ("Equality", "Unequality", "StrictLessThan", "LessThan", "StrictGreaterThan",
           "GreaterThan", "And", "Or", "Not", "Piecewise", "ExprCondPair")
 _ELEMENTARY = ("exp", "log", "sin", "cos", "tan", "cot", "sec", "csc", "asin", "acos", "atan",
                "acot", "atan2", "sinh", "cosh", "tanh", "coth", "sech", "csch", "asinh", "acosh",
                "atanh", "Abs", "sign", "Min", "Max", "floor", "ceiling", "Heaviside")
 #: Name -> sympy class: the only callables a file may name.
-CLASSES = {name: getattr(sympy, name) for name in _CORE + _LOGIC + _ELEMENTARY if name != "ExprCondPair"}
+CLASSES = {name: getattr(sympy, name) for name in _CORE + _INDEXED + _LOGIC + _ELEMENTARY
+           if name != "ExprCondPair"}
 CLASSES["ExprCondPair"] = sympy.functions.elementary.piecewise.ExprCondPair
+CLASSES["Member"] = Member
+#: Largest number of terms a Sum read from a file may stand for.
+MAX_TERMS = 10**7
 # Singletons written as bare names (srepr(pi) is 'pi').
 _NAMES = {"pi": sympy.pi, "E": sympy.E, "I": sympy.I, "oo": sympy.oo, "zoo": sympy.zoo,
           "nan": sympy.nan, "true": sympy.true, "false": sympy.false,
@@ -139,8 +147,24 @@ def _check_call(name, args, kwargs):
         raise ValueError(f"the arguments of {name} must be numbers or expressions (not tuples or relations)")
     if name == "Pow" and len(args) == 2:
         _check_power(*args)
+    if name == "Sum":
+        _check_sum(args)
     if name in ("Add", "Mul") and sum(_bits(a) for a in args) > 2 * _MAX_BITS:
         raise ValueError(f"a {name} of numbers with more than {MAX_DIGITS} digits in all")
+
+
+def _check_sum(args):
+    if len(args) < 2 or not isinstance(args[0], sympy.Expr):
+        raise ValueError("Sum must read Sum(expression, Tuple(index, low, high), ...)")
+    terms = 1
+    for limit in args[1:]:
+        ok = isinstance(limit, sympy.Tuple) and len(limit) == 3 and isinstance(limit[0], sympy.Symbol)
+        ok = ok and all(isinstance(v, sympy.Integer) for v in limit[1:])
+        if not ok:
+            raise ValueError("the limits of a Sum must be Tuple(index, low, high) with integer bounds")
+        terms *= max(int(limit[2]) - int(limit[1]) + 1, 0)
+    if terms > MAX_TERMS:
+        raise ValueError(f"a Sum of more than {MAX_TERMS} terms")
 
 
 def _callee(node):
@@ -194,7 +218,8 @@ def build(name, func, args, kwargs=None):
 def _allowed(kind, names, allowed):
     bad = sorted(set(names) - set(allowed)) if allowed is not None else []
     if bad:
-        listed = ", ".join(sorted(allowed)) or "none"
+        names = sorted(allowed)
+        listed = ", ".join(names[:12]) + (f", ... ({len(names)} names)" if len(names) > 12 else "") or "none"
         quoted = ", ".join(repr(n) for n in bad)
         raise ValueError(f"the {kind}{'s' if len(bad) > 1 else ''} {quoted} {'are' if len(bad) > 1 else 'is'} "
                          f"not one of the {kind}s allowed here ({listed})")
@@ -257,5 +282,5 @@ def check_names(expr, symbols=None, functions=()):
     ``None`` allows any name; raises :class:`ValueError` naming the others.
     """
     _allowed("function", {app.func.__name__ for app in expr.atoms(AppliedUndef)}, functions)
-    _allowed("symbol", {symbol.name for symbol in expr.free_symbols}, symbols)
+    _allowed("symbol", {s.name for s in expr.free_symbols if isinstance(s, sympy.Symbol)}, symbols)
     return expr

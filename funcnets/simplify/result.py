@@ -123,6 +123,9 @@ class Simplification:
         ...
         funcnets.errors.SimplificationError: The solution of 'F' from step 1 (associativity) cannot be written in the functions of the simplified network, because step 2 (cauchy_additive) solved 'f': Cannot substitute the solution of 'f' into its inverse 'f^-1'. Simplify without that theorem: simplify(net, theorems=[t for t in REGISTRY if t.name != 'cauchy_additive']).
         """
+        solving = [step for step in self.steps if step.solution]
+        if len(solving) == 1:  # nothing to compose: the step's own (possibly lazy) mapping
+            return solving[0].solution
         composed, origin = {}, {}
         for number, step in enumerate(self.steps, start=1):
             new = {k: v for k, v in step.solution.items() if v is not None}

@@ -1,0 +1,219 @@
+"""The tensor-product block: ``sum_ij P_ij f_i(s) g_j(t)`` learned as one ``(M, N)`` array.
+
+Fig. 2 of Iglesias et al. (2004) is a linear model whose design matrix is the
+row-wise Kronecker product of two design matrices, ``B_s`` (n, M) and ``B_t``
+(n, N).  :class:`TensorBlock` owns what the learner needs of it -- its
+families, inputs and coefficient layout, the design matrices, the solve,
+prediction and errors -- so that the surface path never walks sympy terms
+and is recognized once per model.
+
+It is found in a :class:`~funcnets.learn.spec.ModelSpec` from the indexed
+output ``Sum(P[i, j]*f_i(s)*g_j(t), (i, 0, M-1), (j, 0, N-1))`` that
+:func:`funcnets.simplify` gives (no term per coefficient), or from the
+written-out expression of a model built term by term.
+
+Examples
+--------
+>>> import funcnets as fn
+>>> from funcnets.learn.spec import ModelSpec
+>>> spec = ModelSpec.coerce(fn.simplify(fn.models.tensor_product_surface(2, 3)))
+>>> block = TensorBlock.find(spec)
+>>> block.shape, block.inputs, block.families
+((3, 4), ('s', 't'), ('f', 'f*'))
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sparse
+import sympy
+from sympy.core.function import AppliedUndef
+
+from ..network.families import Member
+
+__all__ = ["TensorBlock"]
+
+
+@dataclass(frozen=True, eq=False)
+class TensorBlock:
+    """One output equal to ``sum_ij P_ij f_i(s) g_j(t)`` over two whole given families.
+
+    Attributes
+    ----------
+    output : str
+    inputs : (str, str)
+        s and t, distinct inputs.
+    families : (str, str)
+        The given families on s (rows, M members) and on t (columns, N members).
+    order : ndarray of int, shape (M, N)
+        ``order[i, j]``: the position of ``P_ij`` among the model's constants.
+    """
+
+    output: str
+    inputs: tuple
+    families: tuple
+    order: np.ndarray
+
+    @property
+    def shape(self):
+        return self.order.shape
+
+    # -- recognition -----------------------------------------------------------------
+    @classmethod
+    def find(cls, spec):
+        """The block of a spec with one tensor-product output and nothing else, or None."""
+        if len(spec.outputs) != 1 or not spec.constants:
+            return None
+        out = spec.outputs[0]
+        expr = spec.expressions[out]
+        if isinstance(expr, sympy.Sum):
+            return cls._from_indexed(spec, out, expr)
+        return None
+
+    @classmethod
+    def _from_indexed(cls, spec, out, expr):
+        body, limits = expr.function, expr.limits
+        if len(limits) != 2 or not isinstance(body, sympy.Mul):
+            return None
+        members = [f for f in body.args if isinstance(f, Member)]
+        coefs = [f for f in body.args if isinstance(f, sympy.Indexed)]
+        if len(members) != 2 or len(coefs) != 1 or len(body.args) != 3:
+            return None
+        (i, i0, i1), (j, j0, j1) = limits
+        if (i0, j0) != (0, 0) or tuple(coefs[0].indices) != (i, j):
+            return None
+        by_index = {m.index: m for m in members}
+        if set(by_index) != {i, j}:
+            return None
+        rows, cols = by_index[i], by_index[j]
+        sides = []
+        for member in (rows, cols):
+            arg = member.arguments
+            if len(arg) != 1 or not isinstance(arg[0], sympy.Symbol) or arg[0].name not in spec.inputs:
+                return None
+            sides.append((member.family, arg[0].name))
+        (fs, s), (ft, t) = sides
+        families = spec.families()
+        M, N = int(i1) + 1, int(j1) + 1
+        if s == t or len(families.get(fs, ())) != M or len(families.get(ft, ())) != N:
+            return None
+        prefix = coefs[0].base.label.name
+        position = {name: k for k, name in enumerate(spec.constants)}
+        try:
+            order = np.array([[position[f"{prefix}_{a}_{b}"] for b in range(N)] for a in range(M)])
+        except KeyError:
+            return None
+        if order.size != len(spec.constants):
+            return None
+        return cls(out, (s, t), (fs, ft), order)
+
+    @classmethod
+    def from_terms(cls, spec, out, pairs):
+        """The block from written-out terms: ``pairs`` maps ``((fam_s, i, s), (fam_t, j, t))`` to a column."""
+        sides = {(p[0][0], p[0][2]) for p in pairs}, {(p[1][0], p[1][2]) for p in pairs}
+        if len(sides[0]) != 1 or len(sides[1]) != 1:
+            return None
+        (fam_s, s), (fam_t, t) = next(iter(sides[0])), next(iter(sides[1]))
+        families = spec.families()
+        M, N = len(families[fam_s]), len(families[fam_t])
+        if s == t or len(pairs) != M * N or len(pairs) != len(spec.constants):
+            return None
+        order = np.empty((M, N), dtype=int)
+        for ((_, i, _), (_, j, _)), col in pairs.items():
+            order[i, j] = col
+        return cls(out, (s, t), (fam_s, fam_t), order)
+
+    # -- numbers ---------------------------------------------------------------------
+    def design(self, form, data):
+        """The two design matrices ``B_s`` (n_s, M) and ``B_t`` (n_t, N) on ``data``."""
+        (s, t), (fs, ft) = self.inputs, self.families
+        return (form.given_bases[fs].design_matrix(data[s]),
+                form.given_bases[ft].design_matrix(data[t]))
+
+    def control_net(self, form, coef):
+        """The coefficients as an ``(M, N, d)`` array."""
+        from .linear_form import CONSTANTS
+
+        return coef[form.block(CONSTANTS).start + self.order]
+
+    def solve(self, form, data, weights, grid, max_condition):
+        """Least squares on the structure (:func:`funcnets.learn.tensor.solve_tensor_lstsq`)."""
+        from .lstsq import Solution
+        from .tensor import solve_tensor_lstsq
+
+        Bs, Bt = self.design(form, data)
+        sol = solve_tensor_lstsq(Bs, Bt, data[self.output], grid=grid, weights=weights,
+                                 max_condition=max_condition)
+        C = np.asarray(sol.coefficients, dtype=float)
+        C = C[..., None] if C.ndim == 2 else C
+        coef = np.zeros((form.n_columns, C.shape[2]))
+        from .linear_form import CONSTANTS
+
+        coef[form.block(CONSTANTS).start + self.order] = C
+        return Solution(coef, int(sol.rank), float(sol.condition), form.n_columns, 0,
+                        f"tensor-{sol.method}", np.asarray(sol.rss, dtype=float), int(sol.n_data))
+
+    def predict(self, form, coef, data):
+        """``(n, d)`` predictions at scattered ``(s, t)``."""
+        Bs, Bt = self.design(form, data)
+        Bt = Bt.toarray() if sparse.issparse(Bt) else Bt
+        C = self.control_net(form, coef)
+        M, N, d = C.shape
+        left = np.asarray(Bs @ C.reshape(M, N * d)).reshape(-1, N, d)
+        return np.einsum("rnd,rn->rd", left, Bt)
+
+    def errors(self, form, coef, data, grid, chunk=65536):
+        """Training errors ``{output: {"rmse", "mae", "max"}}`` from the design matrices.
+
+        On a grid the prediction is ``B_s C B_t^T`` per coordinate; scattered
+        rows are processed in chunks so that no (n, M N) matrix is formed.
+        """
+        from .fitted import error_summary
+
+        C = self.control_net(form, coef)
+        Bs, Bt = self.design(form, data)
+        values = np.asarray(data[self.output], dtype=float)
+        if grid:
+            Bs, Bt = _dense(Bs), _dense(Bt)
+            pred = np.einsum("am,mnd,bn->abd", Bs, C, Bt, optimize=True)
+            return {self.output: error_summary(values.reshape(pred.shape) - pred)}
+        values = values.reshape(values.shape[0], -1)
+        Bs, Bt = sparse.csr_array(Bs), sparse.csr_array(Bt)
+        sq = ab = mx = 0.0
+        for start in range(0, values.shape[0], chunk):
+            rows = slice(start, start + chunk)
+            bs, bt = Bs[rows], Bt[rows].toarray()
+            pred = np.stack([np.sum((bs @ C[:, :, k]) * bt, axis=1) for k in range(C.shape[2])], axis=1)
+            r = np.abs(values[rows] - pred)
+            sq, ab = sq + float(np.sum(r**2)), ab + float(np.sum(r))
+            mx = max(mx, float(np.max(r, initial=0.0)))
+        k = max(values.size, 1)
+        return {self.output: {"rmse": float(np.sqrt(sq / k)), "mae": ab / k, "max": mx}}
+
+    def check_coverage(self, form, data):
+        for family, var in zip(self.families, self.inputs):
+            basis = form.given_bases[family]
+            if hasattr(basis, "check_coverage"):
+                basis.check_coverage(data[var])
+
+
+def _dense(matrix):
+    return matrix.toarray() if sparse.issparse(matrix) else np.asarray(matrix, dtype=float)
+
+
+def product_pair(factor, spec):
+    """``((fam_s, i, s), (fam_t, j, t))`` for a written-out term ``f_i(s) g_j(t)``, else None."""
+    if not isinstance(factor, sympy.Mul) or len(factor.args) != 2:
+        return None
+    members = []
+    for arg in factor.args:
+        if not (isinstance(arg, AppliedUndef) and arg.func.__name__ in spec.given):
+            return None
+        family, index = spec.given[arg.func.__name__]
+        if family is None or not isinstance(arg.args[0], sympy.Symbol) or arg.args[0].name not in spec.inputs:
+            return None
+        members.append((family, index, arg.args[0].name))
+    members.sort(key=lambda m: spec.inputs.index(m[2]))
+    if members[0][0] == members[1][0]:
+        return None
+    return tuple(members)
