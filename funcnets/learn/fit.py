@@ -179,7 +179,7 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
 def _solve_general(form, data, method, penalty, weights, max_condition):
     system = FormSystem(form, data)
     C, d = form.constraint_system(data)
-    row_weights = None if weights is None else np.tile(weights, len(form.outputs))
+    row_weights = None if weights is None else np.tile(weights, len(form.spec.outputs))
     if not len(C):
         _check_not_homogeneous(form, data)
     if method != "lstsq":
@@ -305,7 +305,7 @@ def _expand_grid(data, weights, tensor, spec):
 
 
 def _check_enough_data(form, data, grid):
-    n_rows = _n_samples(data, grid) * len(form.outputs)
+    n_rows = _n_samples(data, grid) * len(form.spec.outputs)
     n_free = form.n_columns - len(form.constraint_relations)
     if n_rows < n_free:
         owners = ", ".join(b.name if b.basis is not None else "the constants" for b in form.blocks)

@@ -388,12 +388,21 @@ class LinearForm:
 
     def given_argument_values(self, data):
         """Given-basis key -> concatenated values of the arguments of its members."""
+        if self._tensor is not None:  # rows on s, columns on t
+            return {fam: np.asarray(data[var], dtype=float)
+                    for fam, var in zip(self._tensor.families, self._tensor.inputs)}
         ctx = _Context(self, data)
         out = {}
         for app in self._given_applications():
             key = _given_key(self.spec, app.func.__name__)
             out.setdefault(key, []).append(ctx.vector(app.args[0]))
         return {k: np.concatenate(v) for k, v in out.items()}
+
+    def given_keys(self):
+        """The given-basis keys (families, or single given functions) the outputs use."""
+        if self._tensor is not None:
+            return set(self._tensor.families)
+        return {_given_key(self.spec, a.func.__name__) for a in self._given_applications()}
 
     def _given_applications(self):
         if self._apps is None:  # the outputs never change after construction: compute once
@@ -404,7 +413,7 @@ class LinearForm:
         return self._apps
 
     def n_rows(self, data):
-        return _n_samples(data, self.spec) * len(self.outputs)
+        return _n_samples(data, self.spec) * len(self.spec.outputs)
 
     def chunks(self, data, chunk_rows=CHUNK_ROWS, reuse=True):
         """Yield ``(rows, A, b)`` for row chunks of the residual system (rows: slice of all rows).
@@ -583,7 +592,7 @@ class LinearForm:
         return self._tensor
 
     def _find_tensor(self):
-        if len(self.outputs) != 1 or self.functions or not self.spec.constants:
+        if len(self.spec.outputs) != 1 or self.functions or not self.spec.constants:
             return None
         out = self.outputs[0]
         if not out.explicit or out.inner.offset != 0:
@@ -676,7 +685,7 @@ def _given_key(spec, name):
 def _resolve_bases(form, bases):
     spec = form.spec
     wanted = list(form.functions)
-    used = {_given_key(spec, a.func.__name__) for a in form._given_applications()}
+    used = form.given_keys()
     given_keys = [k for k in dict.fromkeys(_given_key(spec, n) for n in spec.given) if k in used]
     if isinstance(bases, Basis):
         bases = {name: bases for name in wanted + given_keys}
@@ -686,14 +695,14 @@ def _resolve_bases(form, bases):
             f"name to Basis. Got {type(bases).__name__} instead."
         )
     bases = dict(bases)
-    for original, solution in spec.solutions.items():
-        if original in bases and original not in wanted + given_keys:
-            body = getattr(solution, "expr", solution)
-            for app in body.atoms(AppliedUndef):
-                base = app.func.__name__.removesuffix(INVERSE_SUFFIX)
-                if base in wanted:
-                    bases.setdefault(base, bases[original])
-            bases.pop(original)
+    for original in [k for k in bases if k not in wanted + given_keys and k in spec.solutions]:
+        solution = spec.solutions[original]  # (solutions may be built on demand: ask for these only)
+        body = getattr(solution, "expr", solution)
+        for app in body.atoms(AppliedUndef):
+            base = app.func.__name__.removesuffix(INVERSE_SUFFIX)
+            if base in wanted:
+                bases.setdefault(base, bases[original])
+        bases.pop(original)
     missing = [n for n in wanted + given_keys if n not in bases]
     if missing:
         raise ParameterError(

@@ -155,9 +155,12 @@ class ModelSpec:
         """Return a spec for a Network, Simplification or ModelSpec."""
         if isinstance(model, ModelSpec):
             return model
-        if hasattr(model, "expressions") and hasattr(model, "original") and hasattr(model, "gauge"):
+        from ..network import Network
+        from ..simplify.result import Simplification
+
+        if isinstance(model, Simplification):
             return cls.from_simplification(model)
-        if hasattr(model, "neural_functions") and hasattr(model, "equations"):
+        if isinstance(model, Network):
             return cls.from_network(model)
         raise ParameterError(
             "The 'network' parameter of fit must be a Network, a Simplification or a "
