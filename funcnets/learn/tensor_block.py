@@ -29,7 +29,7 @@ import scipy.sparse as sparse
 import sympy
 from sympy.core.function import AppliedUndef
 
-from ..network.families import Member
+from ..network.families import Member, TensorWeights
 
 __all__ = ["TensorBlock"]
 
@@ -98,13 +98,17 @@ class TensorBlock:
         if s == t or len(families.get(fs, ())) != M or len(families.get(ft, ())) != N:
             return None
         prefix = coefs[0].base.label.name
-        position = {name: k for k, name in enumerate(spec.constants)}
-        try:
-            order = np.array([[position[f"{prefix}_{a}_{b}"] for b in range(N)] for a in range(M)])
-        except KeyError:
+        constants = spec.constants
+        if len(constants) != M * N:
             return None
-        if order.size != len(spec.constants):
-            return None
+        if tuple(constants) == TensorWeights(prefix, (M, N)).names:
+            order = np.arange(M * N).reshape(M, N)  # the row-major names of a tensor neuron
+        else:
+            position = {name: k for k, name in enumerate(constants)}
+            try:
+                order = np.array([[position[f"{prefix}_{a}_{b}"] for b in range(N)] for a in range(M)])
+            except KeyError:
+                return None
         return cls(out, (s, t), (fs, ft), order)
 
     @classmethod

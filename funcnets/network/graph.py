@@ -487,18 +487,20 @@ class Network:
                 f"Got {constants!r} instead."
             )
         weights = TensorWeights(constants, (len(rows), len(cols)))
-        taken = set(self._inputs) | set(self._functions) | set(self._constants)
+        names = [c for c in self._constants if isinstance(c, str)]
+        names += [c.prefix for c in self._constants if isinstance(c, TensorWeights)]
+        taken = set(self._inputs) | set(self._functions) | set(names)
         clash = [n for n in (weights.name(0, 0), weights.name(len(rows) - 1, len(cols) - 1)) if n in taken]
-        if clash or any(c.startswith(f"{constants}_") for c in self._constants):
+        clash += [c for c in names if c == constants or c.startswith(f"{constants}_")]
+        if clash:
             raise NetworkStructureError(
                 f"The constants '{constants}_i_j' of a tensor neuron would clash with the name "
-                f"{(clash or [next(c for c in self._constants if c.startswith(constants))])[0]!r} "
-                f"of network '{self.name}'. Choose another prefix with constants=..."
+                f"{clash[0]!r} of network '{self.name}'. Choose another prefix with constants=..."
             )
         handle = self.neuron(TENSOR, *rows, *cols, name=name, _tensor=True)
         neuron = self._neurons[handle.name]
         self._neurons[handle.name] = Neuron(neuron.name, TENSOR, neuron.args, weights)
-        self._constants.update(dict.fromkeys(weights.names))
+        self._constants[weights] = None  # its M x N names are written out when asked for
         return handle
 
     def _add_storing(self, name, units, kind):
@@ -530,7 +532,8 @@ class Network:
                 f"states nothing."
             )
         self._graph.add_edge(source, target, position=len(self._links[target]))
-        if not nx.is_directed_acyclic_graph(self._graph):
+        # the new edge closes a cycle exactly when the target already reaches the source
+        if self._graph.out_degree(target) and nx.has_path(self._graph, target, source):
             cycle = nx.find_cycle(self._graph, source)
             self._graph.remove_edge(source, target)
             path = " -> ".join([e[0] for e in cycle] + [cycle[0][0]])
@@ -611,7 +614,13 @@ class Network:
     @property
     def constants(self):
         """Names of the unknown constants (link weights), in order of first use."""
-        return tuple(self._constants)
+        out = []
+        for c in self._constants:
+            if isinstance(c, TensorWeights):
+                out.extend(c.names)
+            else:
+                out.append(c)
+        return tuple(out)
 
     @property
     def links(self):
@@ -787,7 +796,7 @@ class Network:
     def __eq__(self, other):
         if not isinstance(other, Network):
             return NotImplemented
-        if len(self._graph) != len(other._graph) or len(self._constants) != len(other._constants):
+        if len(self._graph) != len(other._graph) or list(self._constants) != list(other._constants):
             return False
         return self.to_dict() == other.to_dict()
 

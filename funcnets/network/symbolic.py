@@ -34,7 +34,7 @@ class _Values:
 
     def __init__(self, net, indexed=False):
         self.net, self.indexed, self.cache, self.plans = net, indexed, {}, {}
-        taken = set(net._inputs) | set(net._constants)
+        taken = set(net._inputs) | {c for c in net._constants if isinstance(c, str)}
         self.k, self.i, self.j = (sympy.Symbol(_fresh(base, taken)) for base in ("k", "i", "j"))
 
     def __getitem__(self, name):
