@@ -271,13 +271,11 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
     if rank < M * N or condition > limit:
         raise _singular([], (M, N), condition, limit, n_s * n_t)
     d = Z.shape[2]
-    Y = (Qs.T @ Z.reshape(n_s, n_t * d)).reshape(M, n_t, d)  # Qs^T Z
-    Y = np.matmul(Y.transpose(0, 2, 1), Qt).transpose(0, 2, 1)  # ... Qt   -> (M, N, d)
-    C = sla.solve_triangular(Rs, Y.reshape(M, N * d)).reshape(M, N, d)
+    Y = _right(Qs.T @ Z.reshape(n_s, n_t * d), Qt, d)  # Qs^T Z Qt -> (M, N * d)
+    C = sla.solve_triangular(Rs, Y).reshape(M, N, d)
     C = sla.solve_triangular(Rt, C.transpose(1, 0, 2).reshape(N, M * d))
-    C = C.reshape(N, M, d).transpose(1, 0, 2)
-    fit = (Bs @ C.reshape(M, N * d)).reshape(n_s, N, d)
-    fit = np.matmul(fit.transpose(0, 2, 1), Bt.T).transpose(0, 2, 1)
+    C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
+    fit = _right(Bs @ C.reshape(M, N * d), Bt.T, d).reshape(n_s, n_t, d)  # Bs C Bt^T
     rss = np.sum((Z - fit) ** 2, axis=(0, 1))
     return TensorSolution(
         coefficients=C[..., 0] if scalar else C,
@@ -288,6 +286,13 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
         method="grid-qr",
         shape=(M, N),
     )
+
+
+def _right(A, B, d):
+    """``A`` (r, k * d) read as (r, k, d), times ``B`` (k, c) along k: (r, c * d), one 2-D product."""
+    r, k = A.shape[0], B.shape[0]
+    AB = A.reshape(r, k, d).transpose(0, 2, 1).reshape(r * d, k) @ B  # (r * d, c)
+    return AB.reshape(r, d, -1).transpose(0, 2, 1).reshape(r, -1)
 
 
 # ------------------------------------------------------------------------- scattered

@@ -212,6 +212,16 @@ def tensor_sum(prefix, rows, s, cols, t, i, j):
     return sympy.Sum(body, (i, 0, M - 1), (j, 0, N - 1))
 
 
+def _written_sum(total):
+    """A Sum as the plain sum of its terms, one per index value (nothing else is expanded)."""
+    import itertools
+
+    indices = [limit[0] for limit in total.limits]
+    ranges = [range(int(limit[1]), int(limit[2]) + 1) for limit in total.limits]
+    return sympy.Add(*(total.function.xreplace(dict(zip(indices, map(sympy.Integer, values))))
+                       for values in itertools.product(*ranges)))
+
+
 def expand(expr):
     """``expr`` written out member by member: sums done, ``P[i, j]`` as the constant ``P_i_j``.
 
@@ -222,8 +232,7 @@ def expand(expr):
         return sympy.Eq(expand(expr.lhs), expand(expr.rhs), evaluate=False)
     if isinstance(expr, sympy.Lambda):
         return sympy.Lambda(expr.variables, expand(expr.expr))
-    done = expr.doit(deep=False) if expr.has(sympy.Sum) else expr
-    done = done.replace(lambda e: isinstance(e, sympy.Sum), lambda e: e.doit(deep=False))
+    done = expr.replace(lambda e: isinstance(e, sympy.Sum), _written_sum) if expr.has(sympy.Sum) else expr
     return done.replace(
         lambda e: isinstance(e, (Member, sympy.Indexed)),
         lambda e: e.expand_member() if isinstance(e, Member)
