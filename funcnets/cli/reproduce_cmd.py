@@ -1,5 +1,6 @@
 """``funcnets reproduce iglesias2004``: the paper's experiment, tables and figures."""
 
+import errno
 import json
 import os
 
@@ -11,45 +12,60 @@ PAPERS = ("iglesias2004",)
 
 
 def _reproduce(args):
+    from ..files import atomic_write
     from ..surface.reproduce import format_table3, format_tables, reproduce
 
     if args.paper not in PAPERS:
         raise ParameterError(
             f"The 'paper' argument of reproduce must be one of {', '.join(PAPERS)}. Got {args.paper!r} instead."
         )
+    for path in filter(None, (args.json, args.html)):
+        _check_writable(path)  # before the run, not after it
     result = reproduce(seed=args.seed)
     print(format_tables(result))
     print()
     print(format_table3(result))
     if args.json:
-        from ..files import atomic_write
-
         atomic_write(args.json, json.dumps(result.to_dict(), indent=1) + "\n")
         print(f"wrote {args.json}")
+    figures = _figures(result) if args.figures or args.html else None
     if args.figures:
-        for path in write_figures(result, args.figures):
+        for path in write_figures(figures, args.figures):
             print(f"wrote {path}")
+    if args.html:
+        from ..surface.report_html import html_report
+
+        atomic_write(args.html, html_report(result, figures))
+        print(f"wrote {args.html}")
     return 0
 
 
-def write_figures(result, directory):
-    """Fig. 1, Fig. 2 (the networks) and Fig. 3 (the four fitted surfaces) as PNG."""
-    from ..draw import draw
-    from ..models import tensor_product_surface
-    from ..simplify import simplify
-    from ..surface.paper import SURFACES
-    from ..surface_plots import plot_surfaces
+def _check_writable(path):
+    """Refuse, as writing would, a file whose folder is missing or that is a folder."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), path)
+    if os.path.isdir(path):
+        raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), path)
+
+
+def _figures(result):
+    from ..surface.report_html import reproduction_figures
+
+    return reproduction_figures(result)
+
+
+def write_figures(figures, directory):
+    """Save Fig. 1, Fig. 2 and Fig. 3 (:func:`~funcnets.surface.report_html.reproduction_figures`) as PNG."""
+    from .._figures import save_figure
 
     if os.path.exists(directory) and not os.path.isdir(directory):
         raise ParameterError(f"The '--figures' path {directory!r} is a file; give a directory.")
     os.makedirs(directory, exist_ok=True)
-    net = tensor_product_surface(2, 2)
-    paths = [os.path.join(directory, f"fig{k}.png") for k in (1, 2, 3)]
-    draw(net, paths[0])
-    draw(simplify(net).network, paths[1])
-    titles = [f"Surface {name}: {result.best[name][0]} x {result.best[name][1]} control points"
-              for name in SURFACES]
-    plot_surfaces([result.surfaces[name] for name in SURFACES], titles, path=paths[2])
+    paths = []
+    for figure in figures:
+        paths.append(os.path.join(directory, f"{figure.name}.png"))
+        save_figure(figure.figure, paths[-1], figure.dpi)
     return paths
 
 
@@ -64,4 +80,7 @@ def register(subparsers):
     p.add_argument("--seed", type=int, default=0, help="seed of the eq. (9) noise (default 0)")
     p.add_argument("--json", metavar="FILE", help="write the tables as JSON")
     p.add_argument("--figures", metavar="DIR", help="write fig1.png, fig2.png, fig3.png into DIR")
+    p.add_argument("--html", metavar="FILE",
+                   help="write one self-contained HTML page: the tables beside the paper's, "
+                        "Table 3, the figures and the settled ambiguities")
     p.set_defaults(run=_reproduce)
