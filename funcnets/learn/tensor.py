@@ -71,12 +71,12 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..errors import DataError, SingularSystemError
+from .lstsq import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
 
 __all__ = ["TensorSolution", "solve_tensor_lstsq"]
 
 _DENSE_LIMIT = 2000  # unknowns up to which the scattered Gram is factorized dense
 _CHUNK = 8192  # rows per vectorized chunk when cells hold few rows
-_REFINE_ABOVE = 1e3  # refine the normal-equation solution when cond(A) exceeds this
 
 
 @dataclass
@@ -135,8 +135,10 @@ def solve_tensor_lstsq(Bs, Bt, values, *, grid=False, weights=None, max_conditio
     max_condition : float, optional
         Largest acceptable condition number of the design matrix; above it a
         :class:`~funcnets.errors.SingularSystemError` is raised.  Defaults to
-        ``1e12`` on the grid (QR) path and ``1e6`` on the scattered
-        (normal-equations) path.
+        :data:`~funcnets.learn.lstsq.MAX_CONDITION`; the scattered path
+        (normal equations) never accepts more than
+        :data:`~funcnets.learn.lstsq.NORMAL_LIMIT` (``fn.fit`` then falls back
+        to QR).
 
     Returns
     -------
@@ -248,7 +250,7 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
                 sp.csr_array(Bs)[rows], sp.csr_array(Bt)[cols], vals, w.ravel(), max_condition
             )
             return sol
-    limit = 1e12 if max_condition is None else float(max_condition)
+    limit = MAX_CONDITION if max_condition is None else float(max_condition)
     empty_s = np.flatnonzero(~np.any(Bs != 0, axis=0))
     empty_t = np.flatnonzero(~np.any(Bt != 0, axis=0))
     if len(empty_s) or len(empty_t) or n_s < M or n_t < N:
@@ -335,7 +337,8 @@ def _solve_scattered(Bs, Bt, values, weights, max_condition):
         )
     Z, scalar = _check_values(values, (n,), f"Bs {Bs.shape}, Bt {Bt.shape}, scattered")
     w = None if weights is None else _check_weights(weights, (n,))
-    limit = 1e6 if max_condition is None else float(max_condition)
+    # normal equations square the condition: beyond NORMAL_LIMIT they are not trusted (fit falls back to QR)
+    limit = min(NORMAL_LIMIT, MAX_CONDITION if max_condition is None else float(max_condition))
     d, K = Z.shape[1], M * N
     idx_s, val_s, cons_s = _row_supports(Bs)
     idx_t, val_t, cons_t = _row_supports(Bt)
@@ -375,7 +378,7 @@ def _solve_scattered(Bs, Bt, values, weights, max_condition):
     if not np.isfinite(condition) or condition > limit:
         raise _singular([], (M, N), condition, limit, n)
     c = solve(rhs)
-    refine = condition > _REFINE_ABOVE
+    refine = condition > REFINE_ABOVE
     rss, corr = blocks.residuals(c[local], refine)
     method = "scattered-cholesky"
     if refine:
