@@ -75,7 +75,7 @@ from .lstsq import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one
 
 __all__ = ["TensorSolution", "solve_tensor_lstsq"]
 
-_DENSE_LIMIT = 2000  # unknowns up to which the scattered Gram is factorized dense
+_DENSE_LIMIT = 400  # unknowns up to which the scattered Gram is factorized dense (then banded)
 _CHUNK = 8192  # rows per vectorized chunk when cells hold few rows
 
 

@@ -167,38 +167,67 @@ class TensorBlock:
         return np.einsum("rnd,rn->rd", left, Bt)
 
     def errors(self, form, coef, data, grid, chunk=65536):
-        """Training errors ``{output: {"rmse", "mae", "max"}}`` from the design matrices.
+        """Training errors ``{output: {...}}`` from the design matrices, in one pass.
 
-        On a grid the prediction is ``B_s C B_t^T`` per coordinate; scattered
-        rows are processed in chunks so that no (n, M N) matrix is formed.
+        ``rmse``, ``mae``, ``max`` over every coordinate of every sample, and
+        ``distance_rms``, ``distance_mean``, ``distance_max``: of the Euclidean
+        distance between each sample and its prediction (the error of a point
+        of a surface).  On a grid the prediction is ``B_s C B_t^T`` per
+        coordinate; scattered rows are processed in chunks so that no
+        (n, M N) matrix is formed.
         """
-        from .fitted import error_summary
-
         C = self.control_net(form, coef)
         Bs, Bt = self.design(form, data)
         values = np.asarray(data[self.output], dtype=float)
+        stats = _ErrorStats()
         if grid:
             Bs, Bt = _dense(Bs), _dense(Bt)
-            pred = np.einsum("am,mnd,bn->abd", Bs, C, Bt, optimize=True)
-            return {self.output: error_summary(values.reshape(pred.shape) - pred)}
+            d = C.shape[2]
+            values = values.reshape(Bs.shape[0], Bt.shape[0], d)
+            for start in range(0, Bs.shape[0], max(1, chunk // max(Bt.shape[0], 1))):
+                rows = slice(start, start + max(1, chunk // max(Bt.shape[0], 1)))
+                pred = np.einsum("am,mnd,bn->abd", Bs[rows], C, Bt, optimize=True)
+                stats.add((values[rows] - pred).reshape(-1, d))
+            return {self.output: stats.summary()}
         values = values.reshape(values.shape[0], -1)
         Bs, Bt = sparse.csr_array(Bs), sparse.csr_array(Bt)
-        sq = ab = mx = 0.0
         for start in range(0, values.shape[0], chunk):
             rows = slice(start, start + chunk)
             bs, bt = Bs[rows], Bt[rows].toarray()
             pred = np.stack([np.sum((bs @ C[:, :, k]) * bt, axis=1) for k in range(C.shape[2])], axis=1)
-            r = np.abs(values[rows] - pred)
-            sq, ab = sq + float(np.sum(r**2)), ab + float(np.sum(r))
-            mx = max(mx, float(np.max(r, initial=0.0)))
-        k = max(values.size, 1)
-        return {self.output: {"rmse": float(np.sqrt(sq / k)), "mae": ab / k, "max": mx}}
+            stats.add(values[rows] - pred)
+        return {self.output: stats.summary()}
 
     def check_coverage(self, form, data):
         for family, var in zip(self.families, self.inputs):
             basis = form.given_bases[family]
             if hasattr(basis, "check_coverage"):
                 basis.check_coverage(data[var])
+
+
+class _ErrorStats:
+    """Running sums of residuals ``(n, d)``: per coordinate and per sample (Euclidean)."""
+
+    def __init__(self):
+        self.sq = self.ab = self.mx = self.dist = self.dist_sq = self.dist_max = 0.0
+        self.n = self.k = 0
+
+    def add(self, r):
+        a = np.abs(r)
+        dist = np.sqrt(np.sum(r**2, axis=1))
+        self.sq += float(np.sum(a**2))
+        self.ab += float(np.sum(a))
+        self.mx = max(self.mx, float(np.max(a, initial=0.0)))
+        self.dist += float(np.sum(dist))
+        self.dist_max = max(self.dist_max, float(np.max(dist, initial=0.0)))
+        self.n += a.size
+        self.k += r.shape[0]
+
+    def summary(self):
+        n, k = max(self.n, 1), max(self.k, 1)
+        return {"rmse": float(np.sqrt(self.sq / n)), "mae": self.ab / n, "max": self.mx,
+                "distance_rms": float(np.sqrt(self.sq / k)), "distance_mean": self.dist / k,
+                "distance_max": self.dist_max}
 
 
 def _dense(matrix):

@@ -239,9 +239,15 @@ def _fit(data, size, degree, knots, iterations=4):
 
 
 def solve_surface(data, U, V, degree):
-    """Learn the control points for fixed parameters and knots; a :class:`BSplineSurface`."""
-    P = learn_control_points(data, U, V, degree)
-    return BSplineSurface(P, (U, V), degree)
+    """Learn the control points for fixed parameters and knots; a :class:`BSplineSurface`.
+
+    Its ``meta`` holds the errors at the data that the learner computed from
+    its design matrices (read by :func:`_with_errors`: no second evaluation).
+    """
+    P, fitted = _control_points(data, U, V, degree)
+    errors = fitted.training_errors.get("P", {})
+    meta = {k: errors[k] for k in ("distance_rms", "distance_mean", "distance_max") if k in errors}
+    return BSplineSurface(P, (U, V), degree, meta)
 
 
 def learn_control_points(data, U, V, degree):
@@ -254,6 +260,11 @@ def learn_control_points(data, U, V, degree):
     number ``d`` of coordinates share one factorization (the reproduction fits
     all surfaces and noise draws of a size in one call).
     """
+    return _control_points(data, U, V, degree)[0]
+
+
+def _control_points(data, U, V, degree):
+    """``(control net (M, N, d), FittedNetwork)`` of :func:`learn_control_points`."""
     from .. import bases
     from ..learn import fit
 
@@ -269,7 +280,7 @@ def learn_control_points(data, U, V, degree):
         weights=data.weights,
         grid=data.layout == "grid",
     )
-    return np.asarray(fitted.coefficients("P"), dtype=float).reshape(M, N, data.dim)
+    return np.asarray(fitted.coefficients("P"), dtype=float).reshape(M, N, data.dim), fitted
 
 
 @lru_cache(maxsize=128)
@@ -282,20 +293,22 @@ def surface_network(M, N):
 
 
 def _with_errors(surf, data):
-    if data.layout == "grid":
-        fit = surf(data.s, data.t, grid=True)
+    known = surf.metadata
+    if "distance_rms" in known:  # computed by the learner from its design matrices
+        rms, mean, largest = known["distance_rms"], known["distance_mean"], known["distance_max"]
     else:
-        fit = surf(data.s, data.t)
-    dist = np.linalg.norm(fit - data.values, axis=-1).ravel()
+        fit = surf(data.s, data.t, grid=True) if data.layout == "grid" else surf(data.s, data.t)
+        dist = np.linalg.norm(fit - data.values, axis=-1).ravel()
+        rms, mean, largest = float(np.sqrt(np.mean(dist**2))), float(np.mean(dist)), float(np.max(dist))
     meta = {
         "size": list(surf.size),
         "degree": list(surf.degree),
         "n_points": data.n_points,
         "layout": data.layout,
         "parameterization": data.method,
-        "rms_error": float(np.sqrt(np.mean(dist**2))),
-        "mean_error": float(np.mean(dist)),
-        "max_error": float(np.max(dist)),
+        "rms_error": float(rms),
+        "mean_error": float(mean),
+        "max_error": float(largest),
     }
     return BSplineSurface(surf.control_points, surf.knots, surf.degree, meta)
 
