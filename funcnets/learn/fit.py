@@ -155,13 +155,15 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     _check_enough_data(form, data, grid)
     if penalty is None:
         _check_coverage(form, data, grid, tensor)
-    solution = None
+    solution = design = None
     if fast:
         try:
-            solution = tensor.solve(form, data, weights, grid, max_condition)
+            design = tensor.design(form, data)  # built once: for the solve and the errors
+            solution = tensor.solve(form, data, weights, grid, max_condition, design)
         except SingularSystemError:
             # the structured solver works on the normal equations; a system too ill-conditioned
             # for them may still be solved by QR when it fits in memory.
+            design = None
             if _n_samples(data, grid) * form.n_columns > TENSOR_FALLBACK_LIMIT:
                 raise
             if grid:
@@ -171,7 +173,7 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
         solution = _solve_general(form, data, method, penalty, weights, max_condition)
     diagnostics = _diagnostics(form, solution, method, data)
     fitted = FittedNetwork(form, solution.coefficients, diagnostics, vector)
-    fitted.training_errors = _training_errors(fitted, form, data, grid, tensor)
+    fitted.training_errors = _training_errors(fitted, form, data, grid, tensor, design)
     return fitted
 
 
@@ -347,9 +349,9 @@ def _diagnostics(form, sol, method, data):
     return out
 
 
-def _training_errors(fitted, form, data, grid, tensor):
+def _training_errors(fitted, form, data, grid, tensor, design=None):
     if tensor is not None:
-        return tensor.errors(form, fitted._coef, data, grid)
+        return tensor.errors(form, fitted._coef, data, grid, design=design)
     if all(o.explicit for o in form.outputs):
         return _residual_errors(form, data, fitted._coef)
     try:

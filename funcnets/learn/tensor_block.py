@@ -140,12 +140,15 @@ class TensorBlock:
 
         return coef[form.block(CONSTANTS).start + self.order]
 
-    def solve(self, form, data, weights, grid, max_condition):
-        """Least squares on the structure (:func:`funcnets.learn.tensor.solve_tensor_lstsq`)."""
+    def solve(self, form, data, weights, grid, max_condition, design=None):
+        """Least squares on the structure (:func:`funcnets.learn.tensor.solve_tensor_lstsq`).
+
+        ``design``: the matrices of :meth:`design` on these data, when already built.
+        """
         from .lstsq import Solution
         from .tensor import solve_tensor_lstsq
 
-        Bs, Bt = self.design(form, data)
+        Bs, Bt = self.design(form, data) if design is None else design
         sol = solve_tensor_lstsq(Bs, Bt, data[self.output], grid=grid, weights=weights,
                                  max_condition=max_condition)
         C = np.asarray(sol.coefficients, dtype=float)
@@ -166,7 +169,7 @@ class TensorBlock:
         left = np.asarray(Bs @ C.reshape(M, N * d)).reshape(-1, N, d)
         return np.einsum("rnd,rn->rd", left, Bt)
 
-    def errors(self, form, coef, data, grid, chunk=65536):
+    def errors(self, form, coef, data, grid, chunk=65536, design=None):
         """Training errors ``{output: {...}}`` from the design matrices, in one pass.
 
         ``rmse``, ``mae``, ``max`` over every coordinate of every sample, and
@@ -177,7 +180,7 @@ class TensorBlock:
         (n, M N) matrix is formed.
         """
         C = self.control_net(form, coef)
-        Bs, Bt = self.design(form, data)
+        Bs, Bt = self.design(form, data) if design is None else design
         values = np.asarray(data[self.output], dtype=float)
         stats = _ErrorStats()
         if grid:
