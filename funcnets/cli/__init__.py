@@ -17,7 +17,8 @@ from ..errors import FuncNetError, ParameterError
 
 __all__ = ["main", "load_network", "COMMAND_MODULES"]
 
-COMMAND_MODULES = ("network_cmd", "simplify_cmd", "surface_cmd", "reproduce_cmd")
+COMMAND_MODULES = ("network_cmd", "simplify_cmd", "fit_cmd", "predict_cmd", "surface_cmd",
+                   "reproduce_cmd")
 """The command modules, in the order ``funcnets --help`` lists them."""
 
 
