@@ -292,6 +292,23 @@ class FittedNetwork:
         return (f"<FittedNetwork {self.spec.name!r}: learned {funcs}; "
                 f"{len(self.spec.constants)} constants; method {self.diagnostics.get('method')}>")
 
+    def summary(self):
+        """The learned functions, coefficients, training errors and solver diagnostics, as text.
+
+        A ``str`` (``print(fitted.summary())``), laid out as statsmodels'
+        summaries; a notebook shows the same tables as HTML.  A tensor-product
+        model's coefficient array is given by its shape and range.
+        """
+        from ..display import fitted_summary
+
+        return fitted_summary(self)
+
+    def _repr_html_(self):
+        """IPython's display: :meth:`summary` as HTML tables; see funcnets.display."""
+        from ..display import fitted_html
+
+        return fitted_html(self)
+
     # -- internals -------------------------------------------------------------------
     def _function_coef(self, name):
         return self._coef[self._form.block(name).columns]

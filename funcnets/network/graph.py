@@ -801,3 +801,10 @@ class Network:
         return self.to_dict() == other.to_dict()
 
     __hash__ = None
+
+    # ------------------------------------------------------------- notebooks
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        """IPython's display: the drawing (SVG), the equations (LaTeX), both (Markdown); see funcnets.display."""
+        from ..display import network_bundle
+
+        return network_bundle(self, include, exclude)

@@ -216,6 +216,18 @@ class Simplification:
         steps = ", ".join(step.theorem for step in self.steps) or "nothing applied"
         return f"<Simplification of {self.original.name!r}: {steps}>"
 
+    def _repr_markdown_(self):
+        """IPython's display: the derivation with ``$$`` math (large families as sums); see funcnets.display."""
+        from ..display import derivation_markdown
+
+        return derivation_markdown(self)
+
+    def _repr_latex_(self):
+        """IPython's display (nbconvert to PDF): :meth:`to_latex`, large families as sums."""
+        from ..display import derivation_latex
+
+        return derivation_latex(self)
+
 
 _LATEX_SPECIALS = {c: "\\" + c for c in "_#{}&%$"}
 

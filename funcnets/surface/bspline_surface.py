@@ -134,6 +134,12 @@ class BSplineSurface:
 
     __hash__ = None
 
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        """IPython's display: a small picture (PNG) with the size, degree and errors (HTML)."""
+        from ..display import surface_bundle
+
+        return surface_bundle(self, include, exclude)
+
     # ------------------------------------------------------------------ evaluation
     def __call__(self, s, t, grid=False):
         """Evaluate the surface.
