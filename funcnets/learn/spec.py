@@ -121,7 +121,16 @@ class ModelSpec:
 
     @classmethod
     def from_simplification(cls, simp):
-        """Build a spec from a :class:`~funcnets.simplify.Simplification`."""
+        """Build a spec from a :class:`~funcnets.simplify.Simplification` (once: it is cached there)."""
+        cached = simp._cache.get("spec")
+        if cached is not None and cached.network is simp.network:
+            return cached
+        spec = cls._from_simplification(simp)
+        simp._cache["spec"] = spec
+        return spec
+
+    @classmethod
+    def _from_simplification(cls, simp):
         unsolved = getattr(simp, "unsolved", ())
         if unsolved:
             raise FitError(

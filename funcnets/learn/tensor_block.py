@@ -61,7 +61,16 @@ class TensorBlock:
     # -- recognition -----------------------------------------------------------------
     @classmethod
     def find(cls, spec):
-        """The block of a spec with one tensor-product output and nothing else, or None."""
+        """The block of a spec with one tensor-product output and nothing else, or None.
+
+        Found once per spec (cached on it).
+        """
+        if "_tensor_block" not in spec.__dict__:
+            spec.__dict__["_tensor_block"] = cls._find(spec)
+        return spec.__dict__["_tensor_block"]
+
+    @classmethod
+    def _find(cls, spec):
         if len(spec.outputs) != 1 or not spec.constants:
             return None
         out = spec.outputs[0]

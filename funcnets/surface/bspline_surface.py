@@ -41,7 +41,6 @@ from .knots import check_knots
 __all__ = ["BSplineSurface"]
 
 _FORMAT = "funcnets.BSplineSurface"
-_CHUNK = 65536  # evaluation points per vectorized chunk
 
 
 class BSplineSurface:
@@ -164,15 +163,15 @@ class BSplineSurface:
             A = (Bs @ self._P.reshape(M, N * d)).reshape(len(s), N, d)
             return np.matmul(A.transpose(0, 2, 1), Bt.toarray().T).transpose(0, 2, 1)
         s, t = np.broadcast_arrays(_params(s, "s"), _params(t, "t"))
-        s, t = s.ravel(), t.ravel()
-        out = np.empty((len(s), self.dim))
-        for lo in range(0, len(s), _CHUNK):
-            hi = lo + _CHUNK
-            si, sv = _supports(s[lo:hi], self._knots[0], self._degree[0])
-            ti, tv = _supports(t[lo:hi], self._knots[1], self._degree[1])
-            patch = self._P[si[:, :, None], ti[:, None, :]]  # (n, p+1, q+1, d)
-            out[lo:hi] = np.einsum("ra,rb,rabd->rd", sv, tv, patch)
-        return out
+        # scipy's compiled tensor-product evaluation (same knots, same control net)
+        return self._ndbspline()(np.column_stack([s.ravel(), t.ravel()]))
+
+    def _ndbspline(self):
+        if getattr(self, "_nd", None) is None:
+            from scipy.interpolate import NdBSpline
+
+            self._nd = NdBSpline(self._knots, self._P, self._degree, extrapolate=False)
+        return self._nd
 
     def derivative(self, ds=1, dt=0):
         """The partial derivative surface ``d^(ds+dt) S / ds^ds dt^dt``.
@@ -343,15 +342,3 @@ def _params(x, name):
             "rescale the parameters."
         )
     return x
-
-
-def _supports(x, knots, degree):
-    """Per-point (indices (n, p+1), values (n, p+1)) of the nonzero basis functions."""
-    B = BSpline.design_matrix(x, knots, degree)
-    k = degree + 1
-    if B.nnz == len(x) * k:
-        return B.indices.reshape(len(x), k), B.data.reshape(len(x), k)
-    dense = B.toarray()  # rare: scipy dropped entries; fall back to a dense gather
-    first = np.clip(np.argmax(dense != 0, axis=1), 0, dense.shape[1] - k)
-    idx = first[:, None] + np.arange(k)
-    return idx, np.take_along_axis(dense, idx, axis=1)
