@@ -124,6 +124,9 @@ def _display_graph(net, max_members):
         else:
             g.add_node(key, kind=kind, text=label(name), operator=False)
     for name, neuron in net._neurons.items():
+        if neuron.function.is_operator and neuron.function.name == "tensor" and not big:
+            _expand_tensor(g, net, neuron, group)
+            continue
         weights = neuron.weights if isinstance(neuron.weights, tuple) else None
         for pos, a in enumerate(neuron.args):
             u, v = group[a], group[name]
@@ -135,6 +138,21 @@ def _display_graph(net, max_members):
                 g.add_edge(group[a], group[target], weight=None)
     g.graph["outputs"] = [group[o] for o in net.output_names]
     return g
+
+
+def _expand_tensor(g, net, neuron, group):
+    """A small tensor neuron drawn as the paper's Fig. 2: a product per pair, one weighted sum."""
+    M, N = neuron.weights.shape
+    total = group[neuron.name]
+    g.nodes[total].update(text="$+$")
+    rows, cols = neuron.args[:M], neuron.args[M:]
+    for i in range(M):
+        for j in range(N):
+            product = (neuron.name, i, j)
+            g.add_node(product, kind="neuron", text=r"$\times$", operator=True)
+            g.add_edge(group[rows[i]], product, weight=None)
+            g.add_edge(group[cols[j]], product, weight=None)
+            g.add_edge(product, total, weight=neuron.weights.name(i, j))
 
 
 def _layout(g):

@@ -68,3 +68,12 @@ def test_a_large_surface_network_draws_quickly_enough_to_read(tmp_path):
     fig = fn.draw(fn.simplify(fn.models.tensor_product_surface(79, 79)), tmp_path / "fig2.svg")
     assert (tmp_path / "fig2.svg").stat().st_size > 0
     plt.close(fig)
+
+
+def test_a_small_tensor_neuron_is_drawn_as_the_papers_fig2():
+    fig2 = fn.simplify(fn.models.tensor_product_surface(2, 2)).network
+    g = _display_graph(fig2, MAX_MEMBERS)
+    texts = [g.nodes[n]["text"] for n in g.nodes]
+    assert texts.count(r"$\times$") == 9 and texts.count("$+$") == 1
+    weights = {w for _, _, w in g.edges(data="weight") if w}
+    assert weights == {f"P_{i}_{j}" for i in range(3) for j in range(3)}
