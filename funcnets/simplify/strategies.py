@@ -114,7 +114,7 @@ def simplify(net, theorems=None, max_steps=20, cache=True):
     with memoized():
         result = _run(net, theorems, max_steps)
     if key is not None:
-        _CACHE[key] = result.copy()
+        _CACHE[key] = result.copy(original=net)  # (its original is replaced on every hit: no copy needed)
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
     return result
