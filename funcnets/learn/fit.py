@@ -173,7 +173,7 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
         solution = _solve_general(form, data, method, penalty, weights, max_condition)
     diagnostics = _diagnostics(form, solution, method, data)
     fitted = FittedNetwork(form, solution.coefficients, diagnostics, vector)
-    fitted.training_errors = _training_errors(fitted, form, data, grid, tensor, design)
+    fitted.training_errors = solution.errors or _training_errors(fitted, form, data, grid, tensor, design)
     return fitted
 
 

@@ -103,6 +103,9 @@ class Solution:
         Effective degrees of freedom (trace of the hat matrix).
     objective : ndarray or None
         LP objective per column (max or sum of absolute residuals).
+    errors : dict or None
+        Errors at the data, where the solver already summarized its residual
+        (the tensor grid path), else None.
     """
 
     coefficients: np.ndarray
@@ -117,6 +120,7 @@ class Solution:
     gcv: float | None = None
     edf: float | None = None
     objective: np.ndarray | None = None
+    errors: dict | None = None
 
 
 class MatrixSystem:

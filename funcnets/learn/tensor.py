@@ -73,7 +73,7 @@ import scipy.sparse as sp
 from ..errors import DataError, SingularSystemError
 from .lstsq import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
 
-__all__ = ["TensorSolution", "solve_tensor_lstsq"]
+__all__ = ["TensorSolution", "solve_tensor_lstsq", "ErrorStats"]
 
 _DENSE_LIMIT = 400  # unknowns up to which the scattered Gram is factorized dense (then banded)
 _CHUNK = 8192  # rows per vectorized chunk when cells hold few rows
@@ -101,6 +101,9 @@ class TensorSolution:
         iterative refinement was applied).
     shape : tuple
         ``(M, N)``, the numbers of basis functions in s and t.
+    errors : dict or None
+        Unweighted errors at the data (see :class:`ErrorStats`) where the solve
+        already formed the residual (the unweighted grid path), else None.
     """
 
     coefficients: np.ndarray
@@ -110,6 +113,38 @@ class TensorSolution:
     rss: np.ndarray
     method: str
     shape: tuple = field(default=(0, 0))
+    errors: dict = None
+
+
+class ErrorStats:
+    """Running sums of residuals ``(n, d)``: per coordinate and per sample (Euclidean).
+
+    >>> stats = ErrorStats()
+    >>> stats.add(np.array([[3.0, 4.0], [0.0, 0.0]]))
+    >>> {k: round(v, 6) for k, v in stats.summary().items()}
+    {'rmse': 2.5, 'mae': 1.75, 'max': 4.0, 'distance_rms': 3.535534, 'distance_mean': 2.5, 'distance_max': 5.0}
+    """
+
+    def __init__(self):
+        self.sq = self.ab = self.mx = self.dist = self.dist_max = 0.0
+        self.n = self.k = 0
+
+    def add(self, r):
+        a = np.abs(r)
+        dist = np.sqrt(np.sum(r**2, axis=1))
+        self.sq += float(np.sum(a**2))
+        self.ab += float(np.sum(a))
+        self.mx = max(self.mx, float(np.max(a, initial=0.0)))
+        self.dist += float(np.sum(dist))
+        self.dist_max = max(self.dist_max, float(np.max(dist, initial=0.0)))
+        self.n += a.size
+        self.k += r.shape[0]
+
+    def summary(self):
+        n, k = max(self.n, 1), max(self.k, 1)
+        return {"rmse": float(np.sqrt(self.sq / n)), "mae": self.ab / n, "max": self.mx,
+                "distance_rms": float(np.sqrt(self.sq / k)), "distance_mean": self.dist / k,
+                "distance_max": self.dist_max}
 
 
 def solve_tensor_lstsq(Bs, Bt, values, *, grid=False, weights=None, max_condition=None):
@@ -277,8 +312,13 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
     C = sla.solve_triangular(Rs, Y).reshape(M, N, d)
     C = sla.solve_triangular(Rt, C.transpose(1, 0, 2).reshape(N, M * d))
     C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
-    fit = _right(Bs @ C.reshape(M, N * d), Bt.T, d).reshape(n_s, n_t, d)  # Bs C Bt^T
-    rss = np.sum((Z - fit) ** 2, axis=(0, 1))
+    residual = Z - _right(Bs @ C.reshape(M, N * d), Bt.T, d).reshape(n_s, n_t, d)  # Z - Bs C Bt^T
+    rss = np.sum(residual**2, axis=(0, 1))
+    errors = None
+    if weights is None:  # the residual is the error at the data: summarize it once, here
+        stats = ErrorStats()
+        stats.add(residual.reshape(n_s * n_t, d))
+        errors = stats.summary()
     return TensorSolution(
         coefficients=C[..., 0] if scalar else C,
         rank=rank,
@@ -287,6 +327,7 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
         rss=rss,
         method="grid-qr",
         shape=(M, N),
+        errors=errors,
     )
 
 

@@ -167,7 +167,8 @@ class TensorBlock:
 
         coef[form.block(CONSTANTS).start + self.order] = C
         return Solution(coef, int(sol.rank), float(sol.condition), form.n_columns, 0,
-                        f"tensor-{sol.method}", np.asarray(sol.rss, dtype=float), int(sol.n_data))
+                        f"tensor-{sol.method}", np.asarray(sol.rss, dtype=float), int(sol.n_data),
+                        errors=None if sol.errors is None else {self.output: sol.errors})
 
     def predict(self, form, coef, data):
         """``(n, d)`` predictions at scattered ``(s, t)``."""
@@ -188,10 +189,12 @@ class TensorBlock:
         coordinate; scattered rows are processed in chunks so that no
         (n, M N) matrix is formed.
         """
+        from .tensor import ErrorStats
+
         C = self.control_net(form, coef)
         Bs, Bt = self.design(form, data) if design is None else design
         values = np.asarray(data[self.output], dtype=float)
-        stats = _ErrorStats()
+        stats = ErrorStats()
         if grid:
             Bs, Bt = _dense(Bs), _dense(Bt)
             d = C.shape[2]
@@ -215,31 +218,6 @@ class TensorBlock:
             basis = form.given_bases[family]
             if hasattr(basis, "check_coverage"):
                 basis.check_coverage(data[var])
-
-
-class _ErrorStats:
-    """Running sums of residuals ``(n, d)``: per coordinate and per sample (Euclidean)."""
-
-    def __init__(self):
-        self.sq = self.ab = self.mx = self.dist = self.dist_sq = self.dist_max = 0.0
-        self.n = self.k = 0
-
-    def add(self, r):
-        a = np.abs(r)
-        dist = np.sqrt(np.sum(r**2, axis=1))
-        self.sq += float(np.sum(a**2))
-        self.ab += float(np.sum(a))
-        self.mx = max(self.mx, float(np.max(a, initial=0.0)))
-        self.dist += float(np.sum(dist))
-        self.dist_max = max(self.dist_max, float(np.max(dist, initial=0.0)))
-        self.n += a.size
-        self.k += r.shape[0]
-
-    def summary(self):
-        n, k = max(self.n, 1), max(self.k, 1)
-        return {"rmse": float(np.sqrt(self.sq / n)), "mae": self.ab / n, "max": self.mx,
-                "distance_rms": float(np.sqrt(self.sq / k)), "distance_mean": self.dist / k,
-                "distance_max": self.dist_max}
 
 
 def _dense(matrix):
