@@ -35,8 +35,10 @@ Reading
 -------
 :func:`read_points` reads a cloud of points into an ``(n, d)`` float array
 from delimited text (``.csv``, ``.txt``), from ``.xyz`` files and from NumPy
-``.npy`` files.  Malformed files raise :class:`~funcnets.errors.FileFormatError`
-naming the file and the line:
+``.npy`` files; with the optional extras, from PLY (``.ply``, extra ``ply``)
+and LAS/LAZ (``.las``, ``.laz``, extra ``las``) files.  Malformed files raise
+:class:`~funcnets.errors.FileFormatError` naming the file and the line (or
+the field):
 
 >>> path = os.path.join(folder, "points.csv")
 >>> atomic_write(path, "x,y,z\\n0,0,1\\n1,0,2\\n0,1,abc\\n")
@@ -50,16 +52,18 @@ points.csv, line 4: 'abc' is not a number. Fix or remove the line.
 
 import contextlib
 import errno
+import importlib
 import io
 import math
 import os
 import re
+import struct
 import warnings
 
 import numpy as np
 
 from ._validation import check_choice
-from .errors import DataError, FileFormatError, ParameterError
+from .errors import DataError, FileFormatError, FuncNetError, ParameterError
 
 __all__ = ["atomic_write", "atomic_open", "read_points", "parse_json", "POINT_FORMATS"]
 
@@ -238,6 +242,15 @@ def read_points(path, dim=None):
         title unless it holds only numbers.  The count is checked.
     ``.npy``
         A 2-D numeric NumPy array saved with :func:`numpy.save` (no pickles).
+    ``.ply``
+        The ``x``, ``y``, ``z`` properties of the ``vertex`` element, ASCII or
+        binary; other elements (faces) and properties (normals, colours) are
+        ignored.  Needs plyfile: ``pip install 'funcnets[ply]'``.
+    ``.las``, ``.laz``
+        The x, y, z of every point record, scaled as laspy reports them (the
+        stored integers times the header's scale plus its offset); other
+        dimensions (intensity, classification) are ignored.  Needs laspy,
+        and for LAZ a decompressor (lazrs): ``pip install 'funcnets[las]'``.
 
     Parameters
     ----------
@@ -256,7 +269,10 @@ def read_points(path, dim=None):
     FileFormatError
         If the file cannot be read, has no points, has a row with another
         number of columns than the others, a token that is not a number, or a
-        NaN or infinite value (the message names the file and the line).
+        NaN or infinite value (the message names the file and the line); if a
+        PLY file has no ``vertex`` element or no x, y or z, a PLY or LAS file
+        is truncated or corrupt, or the library that reads it is missing (the
+        message says which extra to install).
     DataError
         If the array has the wrong shape: not 2-D in a ``.npy`` file, or not
         ``dim`` columns.
@@ -353,15 +369,228 @@ def _read_npy(content, name):
         )
     if array.shape[0] == 0 or array.shape[1] == 0:
         raise FileFormatError(f"{name} holds no points (shape {array.shape}).")
-    array = array.astype(np.float64)
-    bad = np.argwhere(~np.isfinite(array))
+    return _require_finite(array.astype(np.float64), name, "row")
+
+
+def _read_ply(content, name):
+    """Read x, y, z of the ``vertex`` element of an ASCII or binary PLY file (plyfile)."""
+    plyfile = _optional_module("plyfile", "ply", name)
+    _check_signature(content, b"ply", "a PLY file", name)
+    # from the file, not from `content`: plyfile memory-maps binary elements of a file, but
+    # reads those of a byte stream a row at a time (15 s instead of 0.04 s for 3e6 vertices)
+    failures = (plyfile.PlyParseError, UnicodeDecodeError, ValueError, OverflowError, OSError)
+    with _parsing(name, "PLY", failures):
+        data = plyfile.PlyData.read(name)
+    if "vertex" not in data:
+        found = ", ".join(repr(element.name) for element in data.elements) or "none"
+        raise FileFormatError(
+            f"{name} has no 'vertex' element (elements: {found}); "
+            "the points of a PLY file are its vertices."
+        )
+    vertex = data["vertex"]
+    columns = [_ply_coordinate(plyfile, vertex, axis, name) for axis in "xyz"]
+    if vertex.count == 0:
+        raise FileFormatError(f"{name} holds no points (its 'vertex' element is empty).")
+    return _require_finite(np.column_stack(columns).astype(np.float64), name, "vertex", "xyz")
+
+
+def _ply_coordinate(plyfile, vertex, axis, name):
+    """The scalar property ``axis`` of the PLY ``vertex`` element, or FileFormatError."""
+    properties = {prop.name: prop for prop in vertex.properties}
+    if axis not in properties:
+        found = ", ".join(map(repr, properties)) or "none"
+        raise FileFormatError(
+            f"{name}, element 'vertex': no property {axis!r} (properties: {found}); "
+            "x, y and z are needed."
+        )
+    if isinstance(properties[axis], plyfile.PlyListProperty):  # a list per vertex
+        raise FileFormatError(
+            f"{name}, element 'vertex': property {axis!r} is a list; "
+            "x, y and z must be scalar properties."
+        )
+    return vertex[axis]
+
+
+#: Points of a LAS/LAZ file decompressed and scaled at a time (bounds the memory a
+#: header with a wrong point count can claim).
+_LAS_CHUNK = 1_000_000
+#: Bytes before the data of each variable-length record (VLR) of a LAS file.
+_VLR_HEADER = 54
+
+
+def _read_las(content, name):
+    """Read the scaled x, y, z of the point records of a LAS or LAZ file (laspy).
+
+    The counts that laspy and lazrs trust (records, points, chunks) are first
+    checked against the file's size; the extended records at the end of a
+    LAS 1.4 file (EVLRs) are not read: they hold no coordinates.
+    """
+    laspy = _optional_module("laspy", "las", name)
+    _check_signature(content, b"LASF", "a LAS file", name)
+    # struct.error: a header field cut short; RuntimeError: the LAZ backends (lazrs, laszip)
+    failures = (laspy.errors.LaspyException, ValueError, RuntimeError, EOFError, struct.error)
+    with _parsing(name, "LAS", failures):
+        _check_vlr_count(content, name)
+        header = laspy.LasHeader.read_from(io.BytesIO(content), read_evlrs=False)
+        backends = _laz_backends(laspy, header, name)
+        _check_las_counts(content, header, name)
+        with laspy.open(io.BytesIO(content), laz_backend=backends, read_evlrs=False) as reader:
+            chunks = [np.column_stack((chunk.x, chunk.y, chunk.z))
+                      for chunk in reader.chunk_iterator(_LAS_CHUNK)]
+    if header.point_count == 0:
+        raise FileFormatError(f"{name} holds no points (its header declares 0).")
+    points = np.concatenate(chunks) if chunks else np.empty((0, 3))
+    if len(points) != header.point_count:
+        raise _declared_more(name, header.point_count, len(points))
+    return _require_finite(points, name, "point", "xyz",
+                           hint=" LAS stores integers times the header's scale plus its offset: "
+                                "check them.")
+
+
+def _laz_backends(laspy, header, name):
+    """The LAZ decompressors for laspy to try, or FileFormatError when a LAZ file has none.
+
+    laspy's first choice, ``LazrsParallel``, is left out: it allocates the
+    file's LASzip chunk size times the record size up front, and a corrupt
+    chunk size aborts the interpreter (a Rust allocation failure, which no
+    ``except`` catches).  The sequential ``Lazrs`` reads the same files,
+    about 1.5 times slower on two cores.
+    """
+    available = laspy.LazBackend.detect_available()
+    backends = tuple(backend for backend in (laspy.LazBackend.Lazrs, laspy.LazBackend.Laszip)
+                     if backend in available)
+    if header.are_points_compressed and not backends:
+        raise FileFormatError(
+            f"Cannot read points from {name}: it is compressed (LAZ), and laspy has no LAZ "
+            "backend; pip install 'funcnets[las]' (which installs lazrs)."
+        )
+    return backends
+
+
+def _check_vlr_count(content, name):
+    """Refuse a VLR count that cannot fit between the header and the points.
+
+    Such a header is corrupt (the records lie there), and laspy would read
+    that many records, empty ones once the header's bytes run out: one
+    corrupt byte of the count keeps it busy, and growing, for hours.
+    """
+    if len(content) < 104:
+        return  # laspy refuses a header this short
+    header_size, point_offset, records = struct.unpack_from("<HII", content, 94)
+    if records * _VLR_HEADER > min(point_offset, len(content)) - header_size:
+        raise FileFormatError(
+            f"{name}: the header declares {records} variable-length records, more than fit "
+            "before its points; the header is corrupt."
+        )
+
+
+def _check_las_counts(content, header, name):
+    """Refuse point or chunk counts that the file is too short to hold."""
+    if header.are_points_compressed:
+        _check_chunk_table(content, header.offset_to_point_data, name)
+        return
+    start, record = header.offset_to_point_data, header.point_format.size
+    if start + header.point_count * record > len(content):
+        raise _declared_more(name, header.point_count, max(len(content) - start, 0) // record)
+
+
+def _check_chunk_table(content, start, name):
+    """Refuse a LAZ chunk table that declares more chunks than the file has bytes.
+
+    The points of a LAZ file (from ``start``) begin with the offset of its
+    chunk table, or, when the writer could not seek back, the file ends with
+    it.  lazrs reserves memory for every chunk the table declares, and a
+    failed reservation aborts the interpreter (no ``except`` catches it).
+    """
+    size = len(content)
+    if size < start + 8:
+        return  # the decompressor reports a file this short
+    table = struct.unpack_from("<q", content, start)[0]
+    if table <= start:
+        table = struct.unpack_from("<q", content, size - 8)[0]
+    chunks = struct.unpack_from("<I", content, table + 4)[0] if start < table <= size - 8 else 0
+    if chunks > size:
+        raise FileFormatError(
+            f"{name}: its LAZ chunk table declares {chunks} chunks in a file of {size} "
+            "bytes; the file is corrupt."
+        )
+
+
+def _optional_module(module, extra, name):
+    """Import the library that reads ``name``, or say which funcnets extra installs it."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as err:
+        extension = os.path.splitext(name)[1].lower()
+        raise FileFormatError(
+            f"Cannot read points from {name}: {extension} files need the optional "
+            f"dependency {module}; pip install 'funcnets[{extra}]'."
+        ) from err
+
+
+def _check_signature(content, signature, kind, name):
+    """Refuse an empty file, or one that does not start as ``kind`` files do."""
+    if not content:
+        raise FileFormatError(f"{name} holds no points: the file is empty (0 bytes).")
+    if not content.startswith(signature):
+        raise FileFormatError(
+            f"{name} is not {kind} (it does not start with {signature.decode()!r})."
+        )
+
+
+@contextlib.contextmanager
+def _parsing(name, kind, failures):
+    """Turn the errors (``failures``) of the library reading a ``kind`` file into FileFormatError.
+
+    Our own errors pass through; the library's message is kept on one line.
+    A panic of a Rust extension (lazrs) on corrupt bytes counts as a failure
+    too: pyo3 raises it as a ``BaseException``, out of reach of ``except
+    Exception``.
+    """
+    try:
+        yield
+    except FuncNetError:
+        raise
+    except MemoryError as err:
+        raise FileFormatError(
+            f"{name}: not enough memory for the points its header declares; "
+            "the header may be corrupt."
+        ) from err
+    except BaseException as err:
+        if not (isinstance(err, failures) or _is_rust_panic(err)):
+            raise
+        reason = " ".join(str(err).split()) or type(err).__name__
+        raise FileFormatError(
+            f"{name} is not a readable {kind} file ({reason}). It may be truncated or corrupt."
+        ) from err
+
+
+def _is_rust_panic(err):
+    return (type(err).__module__, type(err).__name__) == ("pyo3_runtime", "PanicException")
+
+
+def _declared_more(name, declared, held):
+    return FileFormatError(
+        f"{name}: the header declares {declared} points but the file holds {held}. "
+        "The file may be truncated."
+    )
+
+
+def _require_finite(points, name, row_word, labels=None, hint=""):
+    """Return ``points``, or FileFormatError naming the first NaN or infinite value.
+
+    ``row_word`` names a row in the message ("row 3", "vertex 3"); ``labels``
+    the columns ("x"), by default "column 0", "column 1", ...
+    """
+    bad = np.argwhere(~np.isfinite(points))
     if len(bad):
         row, column = bad[0]
+        label = labels[column] if labels else f"column {column}"
         raise FileFormatError(
-            f"{name}, row {row}: column {column} is {array[row, column]}; "
-            "all coordinates must be finite."
+            f"{name}, {row_word} {row}: {label} is {points[row, column]}; "
+            f"all coordinates must be finite.{hint}"
         )
-    return array
+    return points
 
 
 #: The point-file readers, by extension: ``reader(content_bytes, name) -> ndarray``.
@@ -370,6 +599,9 @@ POINT_FORMATS = {
     ".txt": _read_delimited,
     ".xyz": _read_xyz,
     ".npy": _read_npy,
+    ".ply": _read_ply,
+    ".las": _read_las,
+    ".laz": _read_las,
 }
 
 

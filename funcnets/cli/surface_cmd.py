@@ -1,6 +1,7 @@
 """``funcnets fit-surface``: a B-spline surface from a file of points.
 
-Reads x y z points (CSV/TXT with an optional header, ``.xyz``, ``.npy``),
+Reads x y z points (CSV/TXT with an optional header, ``.xyz``, ``.npy``, and
+with the ``ply`` and ``las`` extras ``.ply``, ``.las``, ``.laz``),
 parameterizes them on their best-fit plane with foot-point correction
 (:mod:`funcnets.surface.parameterize`), fits a fixed size (``--size MxN``)
 or chooses it by 5-fold cross-validation (``--select 4:12``), prints the
@@ -96,10 +97,12 @@ def register(subparsers):
     """Add the ``fit-surface`` command."""
     p = subparsers.add_parser(
         "fit-surface", help="fit a B-spline surface to a file of points",
-        description="Fit a B-spline surface to x y z points (CSV/TXT, .xyz, .npy) through the "
-                    "functional network of Iglesias et al. (2004).",
+        description="Fit a B-spline surface to x y z points (CSV/TXT, .xyz, .npy, .ply, .las/.laz) "
+                    "through the functional network of Iglesias et al. (2004).",
     )
-    p.add_argument("input", metavar="INPUT", help="points file: .csv/.txt (x y z columns), .xyz or .npy")
+    p.add_argument("input", metavar="INPUT",
+                   help="points file: .csv/.txt (x y z columns), .xyz, .npy, .ply (its vertices; "
+                        "pip install 'funcnets[ply]') or .las/.laz (pip install 'funcnets[las]')")
     size = p.add_mutually_exclusive_group(required=True)
     size.add_argument("--size", metavar="MxN", help="numbers of control points, e.g. 8x8")
     size.add_argument("--select", metavar="LO:HI", help="choose M and N in LO..HI by cross-validation")
