@@ -83,7 +83,7 @@ class NotMonotoneError(FitError, ValueError):
 
 
 class FileFormatError(FuncNetError, ValueError):
-    """A file (JSON, CSV, XYZ, NPY) is malformed, truncated or of another kind."""
+    """A file (network or model JSON, CSV, TXT, XYZ, NPY, PLY, LAS/LAZ) is malformed, truncated or of another kind."""
 
 
 class FuncNetWarning(UserWarning):
