@@ -119,8 +119,12 @@ B-splines, for every (M, N) in 4..8 x 4..8, and tabulates training and testing e
 (Tables 2, 4-10) and the control points of Surface I (Table 3).  Run it with
 
 ```text
-funcnets reproduce iglesias2004 [--seed 0] [--json tables.json] [--figures DIR]
+funcnets reproduce iglesias2004 [--seed 0] [--json tables.json] [--figures DIR] [--html FILE]
 ```
+
+`--html report.html` writes the whole result as one self-contained page: these tables beside
+the published ones with each cell shaded by its deviation, the best sizes, Table 3, Figs. 1-3
+embedded and the readings settled below.
 
 Every fit goes through the engine: `models.tensor_product_surface(M-1, N-1)` ->
 `simplify` -> `fit` with `bases.BSpline` (`funcnets.surface.api.learn_control_points`);
