@@ -655,7 +655,9 @@ def _(tmp_path):
 @case("fit: gauge freedom makes the system singular", fn.SingularSystemError,
       ("The least-squares system of 'henon' is singular or too ill-conditioned to trust: "
        "condition number ", "The data do not determine the coefficients of f, g",
-       "Fix the gauge with constraints"))
+       "Fix the gauge with constraints",
+       "Step 4 of the method gives this network's uniqueness constraints (Eq(f(a_0), 0)): "
+       "fit fn.simplify(net) instead of the network."))
 def _(tmp_path):
     fit_henon(henon_data(100), constraints=None)
 

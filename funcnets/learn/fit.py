@@ -170,7 +170,13 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
                 data, weights = _expand_grid(data, weights, tensor, spec)
                 grid = False
     if solution is None:
-        solution = _solve_general(form, data, method, penalty, weights, max_condition)
+        try:
+            solution = _solve_general(form, data, method, penalty, weights, max_condition)
+        except SingularSystemError as err:
+            hint = _step4_hint(network, constraints)
+            if hint:
+                raise SingularSystemError(f"{err} {hint}") from None
+            raise
     diagnostics = _diagnostics(form, solution, method, data)
     fitted = FittedNetwork(form, solution.coefficients, diagnostics, vector)
     fitted.training_errors = solution.errors or _training_errors(fitted, form, data, grid, tensor, design)
@@ -189,6 +195,22 @@ def _solve_general(form, data, method, penalty, weights, max_condition):
         return solve_lp(A, b, C if len(C) else None, d, row_weights, method, form.spec.name)
     P = penalty_matrix(form.blocks, form.n_columns) if penalty is not None else None
     return solve_lstsq(system, C if len(C) else None, d, row_weights, penalty, P, max_condition)
+
+
+def _step4_hint(network, constraints):
+    """The next step to name when a plain network without constraints is singular: Step 4."""
+    from ..network import Network
+
+    if not isinstance(network, Network) or constraints is not None or network.equations():
+        return ""
+    from ..simplify import simplify
+
+    found = simplify(network).constraints
+    if not found:
+        return ""
+    listed = ", ".join(str(c) for c in found[:3]) + (", ..." if len(found) > 3 else "")
+    return (f"Step 4 of the method gives this network's uniqueness constraints ({listed}): "
+            f"fit fn.simplify(net) instead of the network.")
 
 
 def _n_samples(data, grid):
