@@ -183,7 +183,9 @@ def _arity(result, name):
 
 def _lambdify(lam, table, constants):
     """A numpy callable for ``lam`` whose applied functions call ``table``."""
-    expr = lam.expr.subs({sympy.Symbol(k): v for k, v in constants.items()})
+    # only the constants the solution uses, replaced exactly (subs with every constant is quadratic)
+    used = {s for s in lam.expr.free_symbols if s.name in constants}
+    expr = lam.expr.xreplace({s: sympy.Float(constants[s.name]) for s in used})
     compiled = lambdify(lam.variables, expr, table, what="A solution")
     return lambda *a: np.broadcast_to(compiled(*a), np.broadcast(*a).shape) * 1.0
 
