@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 import funcnets as fn
 from funcnets.bases import Custom, Polynomial
 from funcnets.learn import FittedNetwork, fit
+from test_bad_inputs import henon_network as henon  # x = f(a) + g(b), as in the bad-input table
 
 #: Seconds any single load or use may take before the test fails (a hang guard, not a timing).
 LIMIT = 20
@@ -57,14 +58,6 @@ def network_with_concrete(expr_text, args=("s",)):
                                  {"kind": "neuron", "name": "g#0", "function": "g",
                                   "inverse": False, "args": ["x"]},
                                  {"kind": "output", "name": "z", "links": ["g#0"]}]})
-
-
-def henon():
-    net = fn.Network("henon")
-    a, b = net.inputs("a", "b")
-    f, g = net.function("f"), net.function("g")
-    net.output("x", net.neuron(fn.SUM, net.neuron(f, a), net.neuron(g, b)))
-    return net
 
 
 @pytest.fixture(scope="module")
