@@ -5,7 +5,7 @@ import pytest
 import scipy.sparse as sp
 from scipy.interpolate import BSpline, LSQBivariateSpline
 
-import funcnets.learn.tensor as tensor
+import funcnets.learn.tensor_normal as tensor_normal
 from funcnets.errors import DataError, SingularSystemError
 from funcnets.learn.tensor import solve_tensor_lstsq
 
@@ -104,7 +104,7 @@ class TestScattered:
 
     @pytest.mark.parametrize("M,N", [(30, 30), (5, 40), (40, 5)])
     def test_banded_path_and_refinement(self, rng, monkeypatch, M, N):
-        monkeypatch.setattr(tensor, "_DENSE_LIMIT", 10)  # force the banded Cholesky
+        monkeypatch.setattr(tensor_normal, "_DENSE_LIMIT", 10)  # force the banded Cholesky
         n = 4000
         u, v = rng.random(n), rng.random(n)
         z = np.cos(5 * u + 2 * v)
@@ -122,7 +122,7 @@ class TestScattered:
         z = rng.standard_normal(n)
         A = face_split(Bs, Bt)
         assert np.linalg.matrix_rank(A) == M * N  # the seeded design gives every function data
-        paths, original = [], tensor._CellBlocks
+        paths, original = [], tensor_normal._CellBlocks
 
         def blocks(per_cell=None):
             class Recorded(original):
@@ -134,11 +134,11 @@ class TestScattered:
 
             return Recorded
 
-        monkeypatch.setattr(tensor, "_CellBlocks", blocks())
+        monkeypatch.setattr(tensor_normal, "_CellBlocks", blocks())
         sparse = solve_tensor_lstsq(Bs, Bt, z, max_condition=1e12)
         assert paths and not any(paths)  # this design takes the chunked path by itself
         paths.clear()
-        monkeypatch.setattr(tensor, "_CellBlocks", blocks(per_cell=True))
+        monkeypatch.setattr(tensor_normal, "_CellBlocks", blocks(per_cell=True))
         per_cell = solve_tensor_lstsq(Bs, Bt, z, max_condition=1e12)
         assert paths and all(paths)
         ref = np.linalg.lstsq(A, z, rcond=None)[0]

@@ -1,0 +1,544 @@
+"""Normal equations of a scattered tensor-product fit: accumulated, summed, solved.
+
+For scattered samples the design matrix ``A`` of ``sum_ij C_ij Bs[r, i] Bt[r, j]``
+is the row-wise Kronecker ("face-splitting") product of ``Bs`` (n, M) and
+``Bt`` (n, N).  Its normal equations ::
+
+    G c = h,    G = A^T W A  (M N x M N, sparse, banded),    h = A^T W z
+
+are a sum over the rows, so they can be built chunk by chunk (memory-mapped
+files, chunks on a cluster) and added up: :class:`TensorNormal` is one
+chunk's share (or a sum of shares), :func:`tensor_normal_equations` builds it,
+and :func:`solve_tensor_normal` solves the sum once, optionally with a
+quadratic penalty ``weight * c^T P c`` (smoothing) and linear equality
+constraints ``K c = k`` on the coefficients (curves to interpolate).
+
+Unknowns are in natural order, ``q = i * N + j`` (the coefficient ``C[i, j]``
+of the s-function ``i`` and the t-function ``j``); the factorization reorders
+them internally so that the band of ``G`` is the narrower one.
+
+Examples
+--------
+>>> import numpy as np
+>>> from scipy.interpolate import BSpline
+>>> knots = np.r_[0, 0, 0, 0, 0.5, 1, 1, 1, 1]          # cubic, 5 functions
+>>> rng = np.random.default_rng(1)
+>>> u, v = rng.random(600), rng.random(600)
+>>> C = rng.standard_normal((5, 5))
+>>> Bs, Bt = BSpline.design_matrix(u, knots, 3), BSpline.design_matrix(v, knots, 3)
+>>> z = np.einsum("ri,ij,rj->r", Bs.toarray(), C, Bt.toarray())
+>>> halves = [tensor_normal_equations(Bs[:300], Bt[:300], z[:300]),
+...           tensor_normal_equations(Bs[300:], Bt[300:], z[300:])]
+>>> total = sum(halves)                                  # chunks add up
+>>> total.n_data, total.shape
+(600, (5, 5))
+>>> bool(np.allclose(solve_tensor_normal(total).coefficients, C))
+True
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from ..errors import DataError, SingularSystemError
+from .lstsq import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE
+from .tensor_result import TensorSolution, as_matrix, check_values, check_weights, singular_error
+
+__all__ = ["TensorNormal", "tensor_normal_equations", "solve_tensor_normal"]
+
+_DENSE_LIMIT = 400  # unknowns up to which G is factorized dense (then banded)
+_CHUNK = 8192  # rows per vectorized chunk when cells hold few rows
+
+
+@dataclass(eq=False)
+class TensorNormal:
+    """The normal equations of a scattered tensor fit, for one chunk of data or a sum of chunks.
+
+    Attributes
+    ----------
+    G : scipy.sparse.csr_array, shape (M N, M N)
+        ``A^T W A`` in natural order (``q = i * N + j``).
+    h : ndarray, shape (M N, d)
+        ``A^T W z``.
+    bb : ndarray, shape (d,)
+        ``z^T W z``, for the residual sum of squares.
+    n_data : int
+        Number of rows accumulated.
+    shape : (int, int)
+        ``(M, N)``.
+    support : (int, int)
+        Widest row supports seen in ``Bs`` and ``Bt`` (``p + 1``, ``q + 1`` for
+        B-splines of degrees p, q): they decide the unknowns' ordering.
+    scalar : bool
+        Whether the values were one column without an output axis.
+
+    Chunks add with ``+`` (and ``sum``); ``a - b`` removes a chunk that ``a``
+    contains (the training folds of cross-validation).  The object is
+    picklable, so partial sums can be computed on other processes.
+    """
+
+    G: object
+    h: np.ndarray
+    bb: np.ndarray
+    n_data: int
+    shape: tuple
+    support: tuple = (1, 1)
+    scalar: bool = False
+
+    @classmethod
+    def zero(cls, shape, d=1, scalar=False):
+        """The empty sum for ``shape`` = (M, N) and ``d`` outputs."""
+        K = int(shape[0]) * int(shape[1])
+        return cls(sp.csr_array((K, K)), np.zeros((K, d)), np.zeros(d), 0, tuple(shape), (1, 1), scalar)
+
+    def _combine(self, other, sign):
+        if isinstance(other, (int, float)) and other == 0:
+            return self
+        if not isinstance(other, TensorNormal):
+            return NotImplemented
+        if other.shape != self.shape or other.h.shape != self.h.shape:
+            raise DataError(
+                f"Cannot combine the normal equations of a {self.shape} fit with {self.h.shape[1]} "
+                f"outputs and one of a {other.shape} fit with {other.h.shape[1]}: every chunk must "
+                "use the same bases and the same output columns."
+            )
+        support = tuple(max(a, b) for a, b in zip(self.support, other.support))
+        return TensorNormal(self.G + sign * other.G, self.h + sign * other.h, self.bb + sign * other.bb,
+                            self.n_data + sign * other.n_data, self.shape, support,
+                            self.scalar and other.scalar)
+
+    def __add__(self, other):
+        return self._combine(other, 1)
+
+    __radd__ = __add__
+
+    def __sub__(self, other):
+        return self._combine(other, -1)
+
+
+def tensor_normal_equations(Bs, Bt, values, weights=None):
+    """The normal equations of one chunk of scattered rows.
+
+    Parameters
+    ----------
+    Bs, Bt : ndarray or scipy.sparse matrix
+        Design matrices ``(n, M)`` and ``(n, N)`` at the chunk's points.
+    values : array_like, shape (n,) or (n, d)
+    weights : array_like, shape (n,), optional
+        Nonnegative weights of the squared residuals.
+
+    Returns
+    -------
+    TensorNormal
+    """
+    return _accumulate(*_scattered_inputs(Bs, Bt, values, weights))[0]
+
+
+def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints=None):
+    """Solve summed normal equations, optionally penalized and constrained.
+
+    Minimizes ``|W^(1/2) (A c - z)|^2 + weight * c^T P c`` subject to
+    ``K c = k``.
+
+    Parameters
+    ----------
+    normal : TensorNormal
+    max_condition : float, optional
+        Largest acceptable condition number of the design (its square for
+        ``G``); never more than :data:`~funcnets.learn.lstsq.NORMAL_LIMIT`.
+    penalty : (P, weight), optional
+        ``P`` a symmetric positive semidefinite ``(M N, M N)`` matrix in natural
+        order (dense or sparse) and ``weight`` a nonnegative float, or
+        ``"gcv"`` to choose it by generalized cross-validation
+        (:func:`funcnets.learn.tensor_gcv.choose_weight`).
+    constraints : (K, k), optional
+        ``K`` of shape ``(m, M N)`` (natural order) and ``k`` of shape ``(m,)``
+        or ``(m, d)``: the coefficients satisfy them exactly (to rounding).
+        Redundant constraints are fine; inconsistent ones raise DataError.
+
+    Returns
+    -------
+    TensorSolution
+        ``rss`` is the data part of the objective (without the penalty);
+        ``smoothing`` describes the penalty when one was given.
+
+    Raises
+    ------
+    SingularSystemError
+        Data, penalty and constraints together do not determine every
+        coefficient, or the system is too ill-conditioned.
+    """
+    c, _, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
+    rss = _normal_rss(normal, c)
+    return _solution(normal, c, condition, rss, _method(penalty, constraints), smoothing)
+
+
+def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None):
+    """In-memory scattered solve: normal equations, then exact residuals (and refinement)."""
+    normal, blocks, local = _accumulate(*_scattered_inputs(Bs, Bt, values, weights))
+    c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
+    plain = penalty is None and constraints is None
+    refine = plain and condition > REFINE_ABOVE
+    rss, corr = blocks.residuals(c[local], refine)
+    method = _method(penalty, constraints)
+    if refine:
+        g = _scatter(local, corr, c.shape[0])
+        dc = solve(g)
+        c = c + dc
+        rss = np.maximum(rss - 2 * np.sum(dc * g, axis=0) + np.sum(dc * (normal.G @ dc), axis=0), 0.0)
+        method += "+refined"
+    return _solution(normal, c, condition, rss, method, smoothing)
+
+
+# --------------------------------------------------------------------------- accumulate
+
+
+def _scattered_inputs(Bs, Bt, values, weights):
+    Bs, Bt = as_matrix(Bs, "Bs"), as_matrix(Bt, "Bt")
+    (n, _), (n_t, _) = Bs.shape, Bt.shape
+    if n_t != n:
+        raise DataError(
+            f"Scattered design matrices must have one row per point: Bs has {n} rows "
+            f"and Bt has {n_t}. Pass grid=True for gridded data."
+        )
+    Z, scalar = check_values(np.asarray(values, dtype=float), (n,),
+                             f"Bs {Bs.shape}, Bt {Bt.shape}, scattered")
+    w = None if weights is None else check_weights(weights, (n,))
+    return Bs, Bt, Z, w, scalar
+
+
+def _accumulate(Bs, Bt, Z, w, scalar):
+    """(TensorNormal, cell blocks, per-cell natural indices) of scattered rows."""
+    (n, M), N = Bs.shape, Bt.shape[1]
+    d, K = Z.shape[1], M * N
+    idx_s, val_s, cons_s = _row_supports(Bs)
+    idx_t, val_t, cons_t = _row_supports(Bt)
+    ks, kt = idx_s.shape[1], idx_t.shape[1]
+    # support key of every row: rows with equal keys share their local index set
+    if cons_s and cons_t:
+        key = idx_s[:, 0] * N + idx_t[:, 0]
+    else:
+        key = np.unique(np.hstack([idx_s, idx_t]), axis=0, return_inverse=True)[1].ravel()
+    order = np.argsort(key, kind="stable")
+    _, starts = np.unique(key[order], return_index=True)
+    bounds = np.r_[starts, n]
+    first = order[starts]
+    local = (idx_s[first, :, None] * N + idx_t[first, None, :]).reshape(len(starts), ks * kt)
+    # rows sorted by cell, scaled by sqrt(weights): V (n, ks*kt), Zs (n, d)
+    V = (val_s[order, :, None] * val_t[order, None, :]).reshape(n, ks * kt)
+    Zs = Z[order]
+    if w is not None:
+        sw = np.sqrt(w[order])
+        V *= sw[:, None]
+        Zs = Zs * sw[:, None]
+    blocks = _CellBlocks(V, Zs, bounds)
+    gram_cells, rhs_cells = blocks.normal_equations()
+    rows = np.broadcast_to(local[:, :, None], gram_cells.shape).ravel()
+    cols = np.broadcast_to(local[:, None, :], gram_cells.shape).ravel()
+    G = sp.coo_array((gram_cells.ravel(), (rows, cols)), shape=(K, K)).tocsr()
+    bb = np.einsum("rd,rd->d", Zs, Zs)
+    normal = TensorNormal(G, _scatter(local, rhs_cells, K), bb, n, (M, N), (ks, kt), scalar)
+    return normal, blocks, local
+
+
+def _row_supports(B):
+    """Per-row column indices and values of a sparse matrix, padded to equal width.
+
+    Returns ``(idx (n, k) int64, val (n, k) float, consecutive bool)``; padded
+    entries repeat the row's first column with value 0.
+    """
+    B = sp.csr_array(B)
+    B.sum_duplicates()
+    counts = np.diff(B.indptr)
+    n = B.shape[0]
+    k = max(int(counts.max(initial=0)), 1)
+    if np.all(counts == k):
+        idx = B.indices.reshape(n, k).astype(np.int64)
+        val = B.data.reshape(n, k).astype(float)
+    else:
+        pos = np.arange(B.nnz) - np.repeat(B.indptr[:-1], counts)
+        row = np.repeat(np.arange(n), counts)
+        first = np.zeros(n, dtype=np.int64)
+        nonempty = counts > 0
+        first[nonempty] = B.indices[B.indptr[:-1][nonempty]]
+        idx = np.repeat(first[:, None], k, axis=1)
+        val = np.zeros((n, k))
+        idx[row, pos] = B.indices
+        val[row, pos] = B.data
+    consecutive = bool(np.all(idx == idx[:, :1] + np.arange(k)))
+    return idx, val, consecutive
+
+
+class _CellBlocks:
+    """Rows sorted by support cell; per-cell normal equations and residuals.
+
+    Well-populated cells use one BLAS product per cell; when cells hold few
+    rows each, chunks of rows are reduced with ``np.add.reduceat`` instead.
+    """
+
+    def __init__(self, V, Z, bounds):
+        self.V, self.Z, self.bounds = V, Z, bounds
+        self.n_cells = len(bounds) - 1
+        self.per_cell = len(V) >= 48 * self.n_cells
+
+    def _cells(self):
+        b = self.bounds
+        return ((c, b[c], b[c + 1]) for c in range(self.n_cells))
+
+    def _chunks(self):
+        """Yield (first cell, last cell + 1, row lo, row hi) covering whole cells."""
+        b, c0 = self.bounds, 0
+        while c0 < self.n_cells:
+            c1 = int(np.searchsorted(b, b[c0] + _CHUNK, side="right")) - 1
+            c1 = min(max(c1, c0 + 1), self.n_cells)
+            yield c0, c1, b[c0], b[c1]
+            c0 = c1
+
+    def normal_equations(self):
+        V, Z = self.V, self.Z
+        kl, d = V.shape[1], Z.shape[1]
+        gram = np.empty((self.n_cells, kl, kl))
+        rhs = np.empty((self.n_cells, kl, d))
+        if self.per_cell:
+            for c, lo, hi in self._cells():
+                gram[c] = V[lo:hi].T @ V[lo:hi]
+                rhs[c] = V[lo:hi].T @ Z[lo:hi]
+            return gram, rhs
+        for c0, c1, lo, hi in self._chunks():
+            at = self.bounds[c0:c1] - lo
+            Vc = V[lo:hi]
+            gram[c0:c1] = np.add.reduceat(Vc[:, :, None] * Vc[:, None, :], at, axis=0)
+            rhs[c0:c1] = np.add.reduceat(Vc[:, :, None] * Z[lo:hi, None, :], at, axis=0)
+        return gram, rhs
+
+    def residuals(self, c_local, with_correction):
+        """rss (d,) and, optionally, per-cell A^T r blocks for refinement."""
+        V, Z = self.V, self.Z
+        d = Z.shape[1]
+        rss = np.zeros(d)
+        corr = np.zeros((self.n_cells, V.shape[1], d)) if with_correction else None
+        if self.per_cell:
+            for c, lo, hi in self._cells():
+                r = Z[lo:hi] - V[lo:hi] @ c_local[c]
+                rss += np.einsum("rd,rd->d", r, r)
+                if with_correction:
+                    corr[c] = V[lo:hi].T @ r
+            return rss, corr
+        for c0, c1, lo, hi in self._chunks():
+            cell = np.repeat(np.arange(c1 - c0), np.diff(self.bounds[c0 : c1 + 1]))
+            r = Z[lo:hi] - np.einsum("rk,rkd->rd", V[lo:hi], c_local[c0:c1][cell])
+            rss += np.einsum("rd,rd->d", r, r)
+            if with_correction:
+                at = self.bounds[c0:c1] - lo
+                corr[c0:c1] = np.add.reduceat(V[lo:hi, :, None] * r[:, None, :], at, axis=0)
+        return rss, corr
+
+
+def _scatter(local, blocks, K):
+    """Sum per-cell vectors ``blocks`` (n_cells, kl, d) into a (K, d) array."""
+    d = blocks.shape[2]
+    out = np.zeros((K, d))
+    for k in range(d):
+        out[:, k] = np.bincount(local.ravel(), blocks[:, :, k].ravel(), K)
+    return out
+
+
+# -------------------------------------------------------------------------------- solve
+
+
+def _solve(normal, max_condition, penalty, constraints):
+    """(c (K, d), solve, condition, smoothing info) for the summed normal equations."""
+    M, N = normal.shape
+    K, d = M * N, normal.h.shape[1]
+    limit = min(NORMAL_LIMIT, MAX_CONDITION if max_condition is None else float(max_condition))
+    if normal.n_data <= 0:
+        raise DataError(f"No data were accumulated for the {M} x {N} tensor fit.")
+    A, b, smoothing = normal.G, normal.h, None
+    if penalty is not None:
+        P, weight = _check_penalty(penalty, K)
+        if isinstance(weight, str):
+            from .tensor_gcv import choose_weight
+
+            weight, smoothing = choose_weight(normal, P, constraints)
+        else:
+            smoothing = {"weight": weight}
+        A = A + weight * P
+    if constraints is not None:
+        Kc, kc = _check_constraints(constraints, K, d)
+        rho = A.diagonal().sum() / max(float(np.sum(Kc * Kc)), np.finfo(float).tiny)
+        A = A + rho * sp.csr_array(Kc.T @ Kc)  # exact for every feasible c; makes A definite
+        b = b + rho * (Kc.T @ kc)
+    diag = A.diagonal()
+    if np.any(diag <= 0):
+        empty = [(int(q // N), int(q % N)) for q in np.flatnonzero(diag <= 0)]
+        raise singular_error(sorted(empty), (M, N), np.inf, limit, normal.n_data)
+    solve, condition = _factor(A, normal)
+    if solve is None or not np.isfinite(condition) or condition > limit:
+        raise _undetermined(normal, condition, limit, penalty, constraints)
+    c = solve(b)
+    if constraints is not None:
+        c = _meet(c, solve, Kc, kc)
+    if smoothing is not None and "edf" not in smoothing and K <= _DENSE_LIMIT:
+        smoothing["edf"] = float(np.trace(solve(normal.G.toarray())))
+    return c, solve, condition, smoothing
+
+
+def _meet(c, solve, Kc, kc):
+    """Project the minimizer onto ``Kc c = kc`` through the Schur complement (A-inner product)."""
+    Y = solve(Kc.T)  # A^-1 K^T, (K, m)
+    S = Kc @ Y
+    mult = np.linalg.lstsq(S, Kc @ c - kc, rcond=None)[0]
+    c = c - Y @ mult
+    miss = np.max(np.abs(Kc @ c - kc), initial=0.0)
+    scale = max(np.max(np.abs(kc), initial=0.0), np.max(np.abs(c), initial=0.0), 1.0)
+    if miss > 1e-8 * scale:
+        raise DataError(
+            f"The {Kc.shape[0]} equality constraints are inconsistent: the best coefficients miss "
+            f"them by {miss:.3g}. Check that the prescribed values agree where constraints meet "
+            "(for curves: where they cross)."
+        )
+    return c
+
+
+def _check_penalty(penalty, K):
+    try:
+        P, weight = penalty
+    except (TypeError, ValueError):
+        raise DataError("penalty must be a pair (P, weight): a (K, K) matrix and a weight or 'gcv'.") from None
+    P = sp.csr_array(P, dtype=float)
+    if P.shape != (K, K):
+        raise DataError(f"The penalty matrix must have shape ({K}, {K}). Got {P.shape} instead.")
+    if isinstance(weight, str):
+        if weight != "gcv":
+            raise DataError(f"The penalty weight must be a nonnegative number or 'gcv'. Got {weight!r}.")
+        return P, weight
+    weight = float(weight)
+    if not np.isfinite(weight) or weight < 0:
+        raise DataError(f"The penalty weight must be a finite nonnegative number. Got {weight!r}.")
+    return P, weight
+
+
+def _check_constraints(constraints, K, d):
+    try:
+        Kc, kc = constraints
+    except (TypeError, ValueError):
+        raise DataError("constraints must be a pair (K, k): a (m, M*N) matrix and (m,) or (m, d) values.") from None
+    Kc = Kc.toarray() if sp.issparse(Kc) else np.asarray(Kc, dtype=float)
+    kc = np.asarray(kc, dtype=float)
+    kc = kc[:, None] if kc.ndim == 1 else kc
+    if Kc.ndim != 2 or Kc.shape[1] != K or kc.shape != (Kc.shape[0], d):
+        raise DataError(
+            f"constraints must be K of shape (m, {K}) and k of shape (m,) or (m, {d}). "
+            f"Got {Kc.shape} and {kc.shape}."
+        )
+    if not (np.all(np.isfinite(Kc)) and np.all(np.isfinite(kc))):
+        raise DataError("The equality constraints contain non-finite numbers.")
+    return Kc, kc
+
+
+def _undetermined(normal, condition, limit, penalty, constraints):
+    if penalty is None and constraints is None:
+        return singular_error([], normal.shape, condition, limit, normal.n_data)
+    M, N = normal.shape
+    parts = [p for p, on in (("the penalty", penalty is not None), ("the constraints", constraints is not None)) if on]
+    return SingularSystemError(
+        f"The data and {' and '.join(parts)} do not determine all {M} x {N} coefficients "
+        f"(condition number {condition:.3g} > {limit:.3g}): some combination of coefficients is "
+        "seen by neither. A roughness penalty leaves its null space (for the thin-plate energy: "
+        "planes) to the data, so at least three points not on a line are needed. Add data, "
+        "constraints, or use fewer basis functions."
+    )
+
+
+def _factor(A, normal):
+    """Factorize the SPD ``A`` (natural order) with the narrower band; return (solve, condition)."""
+    M, N = normal.shape
+    K = M * N
+    ks, kt = normal.support
+    if (ks - 1) * N + kt <= (kt - 1) * M + ks:
+        return _factorize(A, K)
+    perm = np.arange(K).reshape(M, N).T.ravel()  # t-major position -> natural index
+    solve_p, condition = _factorize(sp.csr_array(A)[perm][:, perm], K)
+    if solve_p is None:
+        return None, condition
+
+    def solve(b):
+        out = np.empty_like(b, dtype=float)
+        out[perm] = solve_p(b[perm])
+        return out
+
+    return solve, condition
+
+
+def _factorize(G, K):
+    """Cholesky-factorize the SPD ``G``; return (solve, condition of A)."""
+    if K <= _DENSE_LIMIT:
+        Gd = G.toarray()
+        try:
+            factor = sla.cho_factor(Gd, lower=True, check_finite=False)
+        except np.linalg.LinAlgError:
+            return None, np.inf
+        anorm = np.max(np.sum(np.abs(Gd), axis=0))
+        rcond, _ = sla.lapack.dpocon(factor[0], anorm, uplo="L")
+        condition = np.sqrt(1.0 / rcond) if rcond > 0 else np.inf
+        return (lambda b: sla.cho_solve(factor, b, check_finite=False)), condition
+    lower = sp.tril(G, format="coo")
+    bw = int(np.max(lower.row - lower.col, initial=0))
+    ab = np.zeros((bw + 1, K))
+    ab[lower.row - lower.col, lower.col] = lower.data
+    try:
+        cb = sla.cholesky_banded(ab, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None, np.inf
+
+    def solve(b):
+        return sla.cho_solve_banded((cb, True), b, check_finite=False)
+
+    return solve, _condition_estimate(G, solve, K)
+
+
+def _condition_estimate(G, solve, K, iterations=12):
+    """Power / inverse-power estimate of sqrt(cond(G)) = cond(A) (a lower bound)."""
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal(K)
+    y = x.copy()
+    big = small = 1.0
+    for _ in range(iterations):
+        x = G @ x
+        big = np.linalg.norm(x)
+        x /= big
+        y = solve(y)
+        small = np.linalg.norm(y)
+        y /= small
+    return float(np.sqrt(big * small))
+
+
+def _normal_rss(normal, c):
+    rss = normal.bb - 2 * np.einsum("kd,kd->d", c, normal.h) + np.einsum("kd,kd->d", c, normal.G @ c)
+    return np.maximum(rss, 0.0)
+
+
+def _method(penalty, constraints):
+    method = "scattered-cholesky"
+    if penalty is not None:
+        method += "+penalty"
+    if constraints is not None:
+        method += "+constraints"
+    return method
+
+
+def _solution(normal, c, condition, rss, method, smoothing):
+    M, N = normal.shape
+    C = c.reshape(M, N, -1)
+    return TensorSolution(
+        coefficients=C[..., 0] if normal.scalar else C,
+        rank=M * N,
+        condition=float(condition),
+        n_data=int(normal.n_data),
+        rss=rss,
+        method=method,
+        shape=(M, N),
+        smoothing=smoothing,
+    )
