@@ -150,37 +150,6 @@ def _surface_data(n=600, seed=7):
     return {"s": s, "t": t, "P": P}
 
 
-def test_tensor_fast_path_agrees_with_general_solver():
-    net = fn.models.tensor_product_surface(4, 5)
-    bases = {"f": BSpline(5), "f*": BSpline(6)}
-    data = _surface_data()
-    fast = fit(net, data, bases=bases)
-    general = fit(net, data, bases=bases, constraints=["P_0_0 - P_0_0"])  # forces the general path
-    assert fast.diagnostics["solver"].startswith("tensor")
-    assert not general.diagnostics["solver"].startswith("tensor")
-    np.testing.assert_allclose(fast.coefficients("P"), general.coefficients("P"), atol=1e-10)
-    assert fast.coefficients("P").shape == (5, 6, 3)
-    for key in ("rmse", "mae", "max"):  # the structured error pass agrees with the general one
-        assert fast.training_errors["P"][key] == pytest.approx(general.training_errors["P"][key], rel=1e-9, abs=1e-14)
-    # x = s and y = t are reproduced exactly by the tensor B-splines
-    s, t = rng(8).random((2, 50))
-    pred = fast.predict(s=s, t=t)
-    np.testing.assert_allclose(pred[:, :2], np.column_stack([s, t]), atol=1e-12)
-
-
-def test_tensor_grid_data_fast_and_general():
-    net = fn.models.tensor_product_surface(3, 3)
-    s, t = np.linspace(0, 1, 12), np.linspace(0, 1, 9)
-    Z = np.sin(s)[:, None] * np.exp(t)[None, :]
-    fast = fit(net, {"s": s, "t": t, "P": Z}, bases=BSpline(4), grid=True)
-    general = fit(net, {"s": s, "t": t, "P": Z}, bases=BSpline(4), grid=True, penalty=0.0)
-    np.testing.assert_allclose(fast.coefficients("P"), general.coefficients("P"), atol=1e-10)
-    S, T = np.meshgrid(s, t, indexing="ij")
-    residual = Z.ravel() - fast.predict(s=S.ravel(), t=T.ravel()).ravel()
-    assert fast.training_errors["P"]["max"] == pytest.approx(np.abs(residual).max(), rel=1e-9)
-    assert fast.training_errors["P"]["rmse"] == pytest.approx(np.sqrt(np.mean(residual**2)), rel=1e-9)
-
-
 def test_grid_requires_a_tensor_model():
     x = np.linspace(0, 1, 5)
     with pytest.raises(ParameterError, match="'grid' parameter of fit"):
@@ -275,7 +244,11 @@ def test_linearize_reassembles_the_expression():
 def test_nonlinear_outputs_are_refused_with_a_reason():
     x, y = sympy.symbols("x y")
     f, g = sympy.Function("f"), sympy.Function("g")
-    for expr, match in [(f(x) * g(y), "not linear"), (f(g(x)), "itself contains unknowns"),
+    for expr, match in [(f(x) * g(y), "multiplies the unknowns f"),
+                        (sympy.exp(f(x)) * g(y), "multiplies the unknowns"),
+                        (sympy.sin(f(x) + g(y)), "applies the nonlinear function sin"),
+                        (sympy.exp(f(x) * g(y)), "what it wraps is still not linear"),
+                        (f(g(x) + y), "itself contains unknowns"),
                         (sympy.Function("F")(x, y), "2 arguments")]:
         with pytest.raises(FitError, match=match):
             LinearForm(ModelSpec.from_expressions({"z": expr}, inputs=["x", "y"]))

@@ -86,6 +86,8 @@ class FittedNetwork:
         self.vector_outputs = dict(vector_outputs)
         self.training_errors = {}
         self.inverse_domains = {name: form.bases[name].domain for name in form.functions}
+        if form.signs:
+            self.diagnostics["output_signs"] = dict(form.signs)
 
     # -- views ------------------------------------------------------------------
     @property
@@ -154,7 +156,8 @@ class FittedNetwork:
                 tensor.shape + coef.shape[1:])
         constants = list(self.spec.constants)
         if name in constants:
-            return coef[form.block(CONSTANTS).start + constants.index(name)].copy()
+            value = coef[form.block(CONSTANTS).start + constants.index(name)].copy()
+            return form.decode_constant(name, value)
         indexed = _indexed_constants(constants, name)
         if indexed:
             shape = tuple(max(idx[k] for idx, _ in indexed) + 1 for k in range(len(indexed[0][0])))
@@ -185,10 +188,19 @@ class FittedNetwork:
             out[output.name] = self._predict_output(output, data)
         return out[self.output_names[0]] if len(out) == 1 else out
 
-    def function(self, name):
+    def function(self, name, values=None):
         """A vectorized callable for a learned function, its inverse ``"f^-1"``, a given
         function or a function of the original network (its solution, e.g. ``F(x, y) =
-        f^-1(f(x) + f(y))``)."""
+        f^-1(f(x) + f(y))``).
+
+        Where the solution of an original function is not determined by the fit
+        (Pexider's ``g(x) = c x + a``: ``a`` splits a constant between ``g`` and
+        ``h``; generalized associativity's ``F = k^-1(f(x) + r(y))``: ``f`` is any
+        invertible function), a ParameterError names the free parts and how to fix
+        them; ``values`` fixes them: symbol name -> number, function name (and
+        ``"f^-1"`` for its inverse) -> vectorized callable.
+        """
+        values = dict(values or {})
         form = self._form
         if name in form.functions:
             return lambda x: _squeeze(form.bases[name].evaluate(self._function_coef(name), _vector(x)))
@@ -200,6 +212,7 @@ class FittedNetwork:
             lam = self.spec.solutions[name]
             variables = lam.variables if isinstance(lam, sympy.Lambda) else ()
             body = lam.expr if isinstance(lam, sympy.Lambda) else lam
+            body = self._fix_free_parts(name, variables, body, values)
 
             def original(*args):
                 if len(args) != len(variables):
@@ -268,6 +281,7 @@ class FittedNetwork:
                 spec.network = Network.from_json(json.dumps(data["network"]))
             form = LinearForm(spec)
             bases = {n: basis_from_dict(d) for n, d in {**data["bases"], **data["given_bases"]}.items()}
+            form.signs = {str(k): int(v) for k, v in data["diagnostics"].get("output_signs", {}).items()}
             form.attach_bases(bases, None, refit=False)
             try:
                 coef = np.array(data["coefficients"], dtype=float)
@@ -310,6 +324,29 @@ class FittedNetwork:
         return fitted_html(self)
 
     # -- internals -------------------------------------------------------------------
+    def _free_parts(self, variables, body):
+        """Constants and functions of a solution that the fit does not determine."""
+        known = set(self.spec.constants) | {str(v) for v in variables}
+        symbols = sorted(s.name for s in body.free_symbols if s.name not in known)
+        learned = set(self._form.functions) | set(self.spec.given)
+        conventional = getattr(self._form, "conventional", {})
+        funcs = sorted({a.func.__name__ for a in body.atoms(AppliedUndef)
+                        if a.func.__name__.removesuffix(INVERSE_SUFFIX) not in learned
+                        or a.func.__name__.removesuffix(INVERSE_SUFFIX) in conventional})
+        return symbols, funcs
+
+    def _fix_free_parts(self, name, variables, body, values):
+        """``body`` with the user's ``values`` for its free parts, or a ParameterError saying what is free."""
+        symbols, funcs = self._free_parts(variables, body)
+        missing = [k for k in symbols + funcs if k not in values]
+        if missing:
+            raise ParameterError(_unidentifiable_message(
+                name, variables, body, symbols, funcs, missing, getattr(self._form, "conventional", {})))
+        for key in symbols:
+            body = body.xreplace({sympy.Symbol(key): sympy.Float(values[key])})
+        self._fixed_functions = {k: values[k] for k in funcs}
+        return body
+
     def _function_coef(self, name):
         return self._coef[self._form.block(name).columns]
 
@@ -344,6 +381,7 @@ class FittedNetwork:
         value = np.vstack(parts)
         if output.outer is not None:
             value = self._inverse(output.outer, value[:, 0])[:, None]
+        value = self._form.apply_outer(output, value, data)
         return value if self.vector_outputs.get(output.name) else value[:, 0]
 
     def _given(self, name, x):
@@ -378,9 +416,55 @@ class FittedNetwork:
         if isinstance(expr, sympy.Pow):
             return args[0] ** args[1]
         if isinstance(expr, AppliedUndef):
-            return self.function(expr.func.__name__)(args[0])
+            fixed = getattr(self, "_fixed_functions", {}).get(expr.func.__name__)
+            return (fixed if fixed is not None else self.function(expr.func.__name__))(args[0])
         dummies = sympy.symbols(f"_a0:{len(args)}")
         return lambdify(dummies, expr.func(*dummies), what=f"The output expression {expr}")(*args)
+
+
+def _unidentifiable_message(name, variables, body, symbols, funcs, missing, conventional):
+    """Which part of an original function's solution is free, and what fixes it."""
+    shown = f"{name}({', '.join(map(str, variables))}) = {body}"
+    parts = []
+    if symbols:
+        point = _fixing_point(name, variables, body, symbols[0])
+        parts.append(
+            f"the constant{'s' if len(symbols) > 1 else ''} {', '.join(symbols)} "
+            f"{'are' if len(symbols) > 1 else 'is'} not identifiable from the outputs (any value "
+            "gives the same predictions)" + (f"; fixing {symbols[0]} is the uniqueness "
+                                             f"constraint {point}" if point else ""))
+    free = [f for f in funcs if f.removesuffix(INVERSE_SUFFIX) not in conventional]
+    if free:
+        funcs = free
+        parts.append(
+            f"the function{'s' if len(funcs) > 1 else ''} {', '.join(funcs)} "
+            f"{'are' if len(funcs) > 1 else 'is'} arbitrary (only the composition the network "
+            "computes is determined)")
+    for func in funcs:
+        base = func.removesuffix(INVERSE_SUFFIX)
+        if base in conventional and base == func:
+            rel, composite = conventional[base]
+            parts.append(
+                f"the level of {base} was fixed by convention ({rel}): the new function "
+                f"{composite} absorbed the unknown inside it, and the network does not determine "
+                f"that level (fit with your own constraints=[...] fixing {base} completely, or "
+                f"pass {base} and {base}^-1)")
+    example = ", ".join(f"{k!r}: 1.0" if k in symbols else f"{k!r}: <callable>" for k in missing)
+    return (f"The function '{name}' of the original network is not determined by the fit: "
+            f"{shown}, where {' and '.join(parts)}. Fix the free part with "
+            f"fitted.function({name!r}, values={{{example}}}).")
+
+
+def _fixing_point(name, variables, body, symbol):
+    """``g(0) = a``: the value of the solution at 0 (or 1) that fixing ``symbol`` sets."""
+    if len(variables) != 1:
+        return ""
+    for point in (0, 1):
+        value = body.xreplace({variables[0]: sympy.Integer(point)})
+        zero_power = any(p.base == 0 for p in value.atoms(sympy.Pow))
+        if value.has(sympy.Symbol(symbol)) and not zero_power and not value.has(sympy.zoo, sympy.nan):
+            return f"{name}({point}) = {value}"
+    return ""
 
 
 def _prefix(name):

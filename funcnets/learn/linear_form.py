@@ -56,6 +56,7 @@ from ..bases import Basis
 from ..errors import DataError, FitError, ParameterError
 from ..network.formula import parse_formula
 from ..network.numeric import lambdify
+from .outer import peel
 from .spec import INVERSE_SUFFIX, ModelSpec
 from .tensor_block import TensorBlock, product_pair
 
@@ -94,16 +95,25 @@ class LinearExpression:
 
 @dataclass(frozen=True)
 class OutputForm:
-    """One output: ``output = inner`` (explicit) or ``output = outer^-1(inner)`` (implicit)."""
+    """One output: ``output = inner`` (explicit), ``output = outer^-1(inner)`` (implicit), or
+    ``output = g(inner)`` with ``g`` a known invertible function (``transform``, an
+    :class:`~funcnets.learn.outer.OuterTransform`: the residual is ``inner - g^-1(output)``).
+
+    ``composites`` maps the name of a new unknown function of one variable to the
+    composition it stands for (``"f(h(x))"`` -> ``f(h(x))``).
+    """
 
     name: str
     inner: LinearExpression
     outer: str | None
     expression: object
+    transform: object = None
+    composites: tuple = ()
 
     @property
     def explicit(self):
-        return self.outer is None
+        """True when the output is the linear inside itself (no outer function to undo)."""
+        return self.outer is None and self.transform is None
 
     def residual_terms(self):
         """Terms of the residual ``inner - output`` or ``inner - outer(output)``."""
@@ -113,7 +123,10 @@ class OutputForm:
         return self.inner.terms + (own,)
 
     def __repr__(self):
-        kind = "explicit" if self.outer is None else f"implicit in {self.outer}"
+        if self.transform is not None:
+            kind = f"learned as {self.transform.describe(self.name)}"
+        else:
+            kind = "explicit" if self.outer is None else f"implicit in {self.outer}"
         return f"OutputForm({self.name} = {self.expression}, {kind})"
 
 
@@ -213,9 +226,58 @@ def _output_form(name, expr, unknown, constants, model):
             "learner handles an inverse only as the outermost function (u = k^-1(...)). "
             "Simplify the network or restructure it."
         )
-    inner = _linearize_cached(expr, unknown, constants, name)
     whole = expr if outer is None else sympy.Function(outer + INVERSE_SUFFIX)(expr)
-    return OutputForm(name, inner, outer, whole)
+    expr, composites = reparameterize_composites(expr, unknown, constants)
+    unknown = unknown | {c for c, _ in composites}
+    transform = None
+    try:
+        inner = _linearize_cached(expr, unknown, constants, name)
+    except FitError:
+        peeled = None if outer is not None else peel(expr, unknown, constants)
+        if peeled is None:
+            raise
+        try:
+            inner = _linearize_cached(peeled[1], unknown, constants, name)
+        except FitError:
+            raise FitError(
+                f"Output '{name}' of '{model}' is {whole}: its known outer function was undone "
+                f"({peeled[0].describe(name)} = {peeled[1]}), but what it wraps is still not linear "
+                "in the unknown functions and constants, so least squares cannot learn it.") from None
+        transform = peeled[0]
+    return OutputForm(name, inner, outer, whole, transform, composites)
+
+
+def reparameterize_composites(expr, unknown, constants):
+    """Replace an unknown applied to an expression with unknowns by a new unknown of its input.
+
+    ``f(h(x))`` with ``f`` and ``h`` unknown is any function of ``x`` (when its
+    argument depends on the one input ``x``), learned as the new function
+    ``"f(h(x))"``.  Returns the new expression and the pairs ``(name, composition)``.
+
+    >>> import sympy
+    >>> f, h, finv = sympy.Function("f"), sympy.Function("h"), sympy.Function("f^-1")
+    >>> x, y = sympy.symbols("x y")
+    >>> new, pairs = reparameterize_composites(f(h(x)) + f(y), {"f", "h"}, ())
+    >>> new.atoms(sympy.core.function.AppliedUndef) == {f(y), sympy.Function("f(h(x))")(x)}, pairs
+    (True, (('f(h(x))', f(h(x))),))
+    """
+    found = {}
+    for app in sorted(expr.atoms(AppliedUndef), key=lambda a: len(str(a)), reverse=True):
+        if app.func.__name__ not in unknown or len(app.args) != 1 or _is_inside(app, found):
+            continue
+        argument = app.args[0]
+        inner = _unknown_atoms(argument, unknown, constants) | {
+            a for a in argument.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)}
+        variables = {v for v in argument.free_symbols if v.name not in constants}
+        if inner and len(variables) == 1:
+            found[app] = sympy.Function(str(app))(next(iter(variables)))
+    if not found:
+        return expr, ()
+    return expr.xreplace(found), tuple((new.func.__name__, old) for old, new in found.items())
+
+
+def _is_inside(app, found):
+    return any(app != outer and app in outer.atoms(AppliedUndef) for outer in found)
 
 
 @functools.lru_cache(maxsize=256)
@@ -248,16 +310,28 @@ def _split_general(part, atoms, where):
     for atom, d in dummies.items():
         factor = sympy.diff(linear, d)
         if factor.free_symbols & set(dummies.values()):
-            raise FitError(
-                f"The expression of output '{where}' is not linear in the unknowns: the term "
-                f"{part} multiplies {atom} by other unknowns. Learning needs outputs linear in "
-                "the unknown functions and constants (or of the form k^-1(linear))."
-            )
+            raise FitError(_nonlinear_message(part, atoms, where))
         pairs.append((atom, factor.xreplace(zero)))
     rest = sympy.simplify(linear.xreplace(zero))
     if rest != 0:
         raise FitError(f"Internal error: the term {part} of output '{where}' left {rest}.")
     return pairs
+
+
+def _nonlinear_message(part, atoms, where):
+    """Why ``part`` is not linear: a product of unknowns, or a nonlinear function of them."""
+    factors = [f for f in sympy.Mul.make_args(part) if f.atoms(AppliedUndef) & atoms
+               or f.free_symbols & atoms]
+    listed = ", ".join(sorted(map(str, atoms)))
+    if len(factors) > 1:
+        why = f"the term {part} multiplies the unknowns {listed} together"
+    else:
+        head = factors[0].func.__name__ if factors and factors[0].args else str(part)
+        why = f"the term {part} applies the nonlinear function {head} to the unknowns {listed}"
+    return (f"The expression of output '{where}' is not linear in the unknowns: {why}. "
+            "Learning needs outputs linear in the unknown functions and constants, of the form "
+            "k^-1(linear) with k unknown, or a known invertible function (exp, log, a power, "
+            "a constant factor) of something linear.")
 
 
 def _term(atom, factor, unknown, constants, index, where):
@@ -306,17 +380,44 @@ class LinearForm:
         self._tensor = TensorBlock.find(spec)  # an indexed tensor product: no term per coefficient
         self.gauge, extra = _merge_gauge(spec, constraints)
         self.constraint_relations = tuple(spec.constraints) + tuple(extra)
+        self.conventional = {}
         if self._tensor is not None:
             self.functions = []
         else:
             used = [t.block for o in self.outputs for t in o.residual_terms() if t.block != CONSTANTS]
-            self.functions = [n for n in spec.unknown if n in used]
+            composites = [c for o in self.outputs for c, _ in o.composites if c in used]
+            self.functions = [n for n in spec.unknown if n in used] + list(dict.fromkeys(composites))
+            self.unknown |= set(composites)
             self._tensor = self._find_tensor()
+            if not isinstance(constraints, (list, tuple)):
+                self._add_composite_gauge()
         self.blocks = []
         self.bases = {}
         self.given_bases = {}
         self._compiled = {}
         self._apps = None
+        self.signs = {}
+
+    def _add_composite_gauge(self):
+        """Fix the level shared by ``f`` and a new function ``F = f(h(x))`` where the residual
+        does not see it.
+
+        ``f -> f + b`` with ``F -> F + k b`` leaves every residual unchanged when,
+        output by output, the factors of the ``f`` terms add up to ``-k`` times
+        those of the ``F`` terms (``f(y) + F(x) - f(u)``: k = -1).  Then
+        ``f(x_c) = 0`` at a point ``x_c`` of its training range is added: the
+        original network does not determine that level either (another ``h``
+        compensates), and the predictions do not depend on it.
+        """
+        for output in self._outputs or ():
+            for name, composition in output.composites:
+                outer = composition.func.__name__
+                if outer in self.functions and _shared_level(self._outputs, outer, name):
+                    point = sympy.Symbol(_fresh_gauge_name(self.gauge, self.spec))
+                    self.gauge[point.name] = None
+                    rel = sympy.Eq(sympy.Function(outer)(point), 0)
+                    self.constraint_relations += (rel,)
+                    self.conventional[outer] = (rel, name)
 
     @property
     def outputs(self):
@@ -343,6 +444,8 @@ class LinearForm:
         bases as they are (they must be fitted already).
         """
         self.bases, self.given_bases = _resolve_bases(self, bases)
+        if refit and data:
+            self._find_signs(data)
         if refit:
             values = self.argument_values(data) if self.functions else {}
             self.bases = {n: b.fitted(values[n]) for n, b in self.bases.items()}
@@ -435,7 +538,7 @@ class LinearForm:
 
     def n_rhs(self, data):
         """Number of right-hand-side columns (d of a vector-valued output, else 1)."""
-        shapes = [np.shape(data[o.name]) for o in self.outputs if o.explicit]
+        shapes = [np.shape(data[o.name]) for o in self.outputs if o.outer is None]
         return shapes[0][1] if shapes and len(shapes[0]) == 2 else 1
 
     def rhs_is_zero(self, data):
@@ -448,7 +551,40 @@ class LinearForm:
         if output.outer is not None:
             return -offset
         observed = np.asarray(data[output.name], dtype=float)
-        return (observed if observed.ndim == 2 else observed[:, None]) - offset
+        observed = observed if observed.ndim == 2 else observed[:, None]
+        if output.transform is not None:
+            observed = output.transform.invert(observed, ctx.value, self.signs.get(output.name, 1),
+                                               output.name)
+        return observed - offset
+
+    def apply_outer(self, output, inside, data):
+        """The prediction ``g(inside)`` of an output with a known outer function ``g``."""
+        if output.transform is None:
+            return inside
+        ctx = _Context(self, data, len(inside))
+        return output.transform.apply(inside, ctx.value, self.signs.get(output.name, 1))
+
+    def _find_signs(self, data):
+        """The sign of each output learned as ``log|z|`` (a layer ``d * exp(E)``)."""
+        for output in self.outputs:
+            if output.transform is None or output.transform.scaled is None:
+                continue
+            z = np.asarray(data[output.name], dtype=float)
+            if np.all(z > 0) or np.all(z < 0):
+                self.signs[output.name] = 1 if z.flat[0] > 0 else -1
+                continue
+            raise FitError(
+                f"Output '{output.name}' = {output.expression} is learned through "
+                f"log|{output.name}| = log|{output.transform.scaled}| + ..., which needs outputs "
+                f"of one sign and never zero. Got {int(np.sum(z > 0))} positive and "
+                f"{int(np.sum(z <= 0))} nonpositive values.")
+
+    def decode_constant(self, name, value):
+        """The value of constant ``name`` from its column (``log|d|`` for a scaled layer)."""
+        for output in self._outputs or ():
+            if output.transform is not None and output.transform.scaled == name:
+                return self.signs.get(output.name, 1) * np.exp(value)
+        return value
 
     def assemble(self, data):
         """The full residual system ``(A, b)``; A is sparse when every block is a B-spline."""
@@ -703,6 +839,7 @@ def _resolve_bases(form, bases):
             if base in wanted:
                 bases.setdefault(base, bases[original])
         bases.pop(original)
+    _composite_bases(form, bases, wanted)
     missing = [n for n in wanted + given_keys if n not in bases]
     if missing:
         raise ParameterError(
@@ -733,6 +870,42 @@ def _resolve_bases(form, bases):
                 f"{bases[key].n_basis} functions instead."
             )
     return {n: bases[n] for n in wanted}, {k: bases[k] for k in given_keys}
+
+
+def _shared_level(outputs, outer, composite):
+    """True when shifting ``outer`` by b and ``composite`` by k b (one k) changes no residual."""
+    ratios = set()
+    for output in outputs:
+        a = sympy.Add(*[t.factor for t in output.residual_terms() if t.block == outer])
+        b = sympy.Add(*[t.factor for t in output.residual_terms() if t.block == composite])
+        if b == 0:
+            if a != 0:
+                return False
+            continue
+        ratio = sympy.simplify(a / b)
+        if ratio.free_symbols:
+            return False
+        ratios.add(ratio)
+    return len(ratios) == 1
+
+
+def _fresh_gauge_name(gauge, spec):
+    taken = set(gauge) | set(spec.inputs) | set(spec.outputs) | set(spec.constants)
+    k = 0
+    while f"x_c{k}" in taken:
+        k += 1
+    return f"x_c{k}"
+
+
+def _composite_bases(form, bases, wanted):
+    """A new function ``f(h(x))`` takes the basis given for ``f``; ``h``'s own key is dropped."""
+    composites = dict(c for o in (form._outputs or ()) for c in o.composites)
+    for name, composition in composites.items():
+        if name not in bases and composition.func.__name__ in bases:
+            bases[name] = bases[composition.func.__name__]
+    absorbed = {a.func.__name__ for c in composites.values() for a in c.atoms(AppliedUndef)}
+    for key in absorbed - set(wanted):
+        bases.pop(key, None)
 
 
 def _n_samples(data, spec, outputs=True):

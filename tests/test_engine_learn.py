@@ -1,0 +1,212 @@
+"""The learner's reach beyond linear outputs (issue 13, item 2): known outer functions,
+one-parameter families of Cauchy's and Pexider's equations, composite unknowns.
+
+Every network is typed here by hand, with other names and construction orders than the
+examples; exact data must give back the generating functions to 1e-8 at held-out points.
+"""
+
+import numpy as np
+import pytest
+import sympy
+
+import funcnets as fn
+from funcnets.bases import Polynomial
+from funcnets.errors import FitError, ParameterError
+from funcnets.learn import FittedNetwork
+from funcnets.learn.nonlinear import refine
+from funcnets.simplify import simplify
+
+T = sympy.Symbol("t")
+
+
+def rng(seed=0):
+    return np.random.default_rng(seed)
+
+
+def exp_of_sum():
+    """w = exp(v(q) + u(p)) through a storing unit and a concrete exp neuron."""
+    net = fn.Network("exp of a sum")
+    q, p = net.inputs("q", "p")
+    u, v = net.function("u"), net.function("v")
+    e = net.function("expo", known=sympy.Lambda(T, sympy.exp(T)))
+    s = net.unit("s", net.neuron(fn.SUM, net.neuron(v, q), net.neuron(u, p)))
+    net.output("w", net.neuron(e, s))
+    return net
+
+
+def test_known_exp_outside_a_sum_is_learned_through_the_log():
+    p, q = rng(1).uniform(-1, 1, (2, 150))
+    data = {"q": q, "p": p, "w": np.exp(np.cos(p) + q**3)}
+    fitted = fn.fit(exp_of_sum(), data, bases=Polynomial(14), constraints=["v(0)"])
+    assert "learned as log(w)" in repr(fitted._form.outputs[0])
+    pt, qt = rng(2).uniform(-0.9, 0.9, (2, 40))
+    np.testing.assert_allclose(fitted.predict(p=pt, q=qt), np.exp(np.cos(pt) + qt**3), rtol=1e-8)
+    np.testing.assert_allclose(fitted.function("v")(qt), qt**3, atol=1e-8)
+    # the errors are those of the predictions, in the output's own units
+    assert fitted.training_errors["w"]["max"] < 1e-9
+
+
+def test_a_constant_factor_and_offset_around_the_exp_are_undone_too():
+    x, y = sympy.symbols("a b")
+    f, g = sympy.Function("phi"), sympy.Function("psi")
+    spec = fn.learn.ModelSpec.from_expressions({"out": 3 * sympy.exp(f(x) + g(y)) - 2}, inputs=["a", "b"])
+    a, b = rng(3).uniform(0, 1, (2, 100))
+    data = {"a": a, "b": b, "out": 3 * np.exp(a**2 + 2 * b) - 2}
+    fitted = fn.fit(spec, data, bases=Polynomial(2), constraints=["psi(0)"])
+    at, bt = rng(4).uniform(0, 1, (2, 30))
+    np.testing.assert_allclose(fitted.predict(a=at, b=bt), 3 * np.exp(at**2 + 2 * bt) - 2, rtol=1e-9)
+
+
+def test_an_output_outside_the_range_of_the_outer_function_is_refused():
+    p, q = rng(5).uniform(-1, 1, (2, 50))
+    data = {"q": q, "p": p, "w": np.sin(3 * p)}
+    with pytest.raises(FitError, match=r"learned through log\(w\).*> 0"):
+        fn.fit(exp_of_sum(), data, bases=Polynomial(3), constraints=["v(0)"])
+
+
+def cauchy_exponential_net():
+    """phi(b + a) = phi(b) * phi(a), links in the other order."""
+    net = fn.Network("mine exp")
+    b, a = net.inputs("b", "a")
+    phi = net.function("phi")
+    net.output("y", net.neuron(fn.PRODUCT, net.neuron(phi, a), net.neuron(phi, b)),
+               net.neuron(phi, net.neuron(fn.SUM, b, a)))
+    return net
+
+
+def pexider_power_net():
+    """k(s t) = m(s) n(t), right-hand side first."""
+    net = fn.Network("mine power")
+    s, t = net.inputs("s", "t")
+    k, m, n = net.function("n"), net.function("m"), net.function("k")
+    net.output("o", net.neuron(fn.PRODUCT, net.neuron(m, s), net.neuron(n, t)),
+               net.neuron(k, net.neuron(fn.PRODUCT, t, s)))
+    return net
+
+
+def test_cauchy_exponential_family_is_learned():
+    result = simplify(cauchy_exponential_net())
+    assert [s.theorem for s in result.steps] == ["cauchy_exponential"]
+    a, b = rng(6).uniform(-1, 1, (2, 80))
+    fitted = fn.fit(result, {"a": a, "b": b, "y": np.exp(-0.8 * (a + b))}, bases=Polynomial(1))
+    (c,) = result.network.constants
+    assert abs(float(fitted.coefficients(c)) + 0.8) < 1e-10
+    xt = rng(7).uniform(-1, 1, 20)
+    np.testing.assert_allclose(fitted.function("phi")(xt), np.exp(-0.8 * xt), rtol=1e-9)
+    again = FittedNetwork.from_json(fitted.to_json())
+    np.testing.assert_array_equal(again.predict(a=xt, b=xt), fitted.predict(a=xt, b=xt))
+
+
+@pytest.mark.parametrize("d", [2.5, -0.4])
+def test_pexider_power_family_is_learned_with_the_sign_of_its_factor(d):
+    result = simplify(pexider_power_net())
+    assert [s.theorem for s in result.steps] == ["pexider_power"]
+    s, t = rng(8).uniform(0.2, 2, (2, 80))
+    data = {"s": s, "t": t, "o": d * (s * t) ** 1.7}
+    fitted = fn.fit(result, data, bases=Polynomial(1))
+    st, tt = rng(9).uniform(0.3, 1.8, (2, 25))
+    np.testing.assert_allclose(fitted.predict(s=st, t=tt), d * (st * tt) ** 1.7, rtol=1e-9)
+    np.testing.assert_allclose(fitted.function("n")(st), d * st**1.7, rtol=1e-9)
+    assert fitted.diagnostics["output_signs"] == {"o": 1 if d > 0 else -1}
+
+
+def test_an_output_of_both_signs_cannot_be_learned_as_log_abs():
+    result = simplify(pexider_power_net())
+    s, t = rng(10).uniform(0.2, 2, (2, 40))
+    with pytest.raises(FitError, match="one sign"):
+        fn.fit(result, {"s": s, "t": t, "o": s - t}, bases=Polynomial(1))
+
+
+def test_refine_minimizes_the_error_in_the_output_units_and_keeps_exact_fits():
+    result = simplify(cauchy_exponential_net())
+    a, b = rng(11).uniform(-1, 1, (2, 300))
+    y = np.exp(0.6 * (a + b))
+    exact = fn.fit(result, {"a": a, "b": b, "y": y}, bases=Polynomial(1))
+    assert refine(exact, {"a": a, "b": b, "y": y}).training_errors["y"]["max"] < 1e-10
+    noisy = y + 0.05 * rng(12).standard_normal(300)
+    linear = fn.fit(result, {"a": a, "b": b, "y": noisy}, bases=Polynomial(1))
+    refined = refine(linear, {"a": a, "b": b, "y": noisy})
+    c = result.network.constants[0]
+    # the refined constant is the least-squares one in y's units: no other c does better
+    def rss(value):
+        return float(np.sum((np.exp(value * (a + b)) - noisy) ** 2))
+    best = float(refined.coefficients(c))
+    assert rss(best) <= rss(float(linear.coefficients(c))) + 1e-12
+    assert rss(best) <= min(rss(best + 1e-4), rss(best - 1e-4))
+    assert "refined" in refined.diagnostics
+
+
+def associativity_after_h():
+    """G(G(h(a), b), c) = G(h(a), G(b, c)): an unknown upstream of the associative operator."""
+    net = fn.Network("assoc after h")
+    c, b, a = net.inputs("c", "b", "a")
+    h = net.function("h")
+    G = net.function("G", arity=2)
+    ha = net.neuron(h, a)
+    net.output("u", net.neuron(G, ha, net.neuron(G, b, c)), net.neuron(G, net.neuron(G, ha, b), c))
+    return net
+
+
+def test_an_unknown_inside_an_unknown_is_a_new_function_of_its_input():
+    result = simplify(associativity_after_h())
+    A, B, C = rng(13).uniform(0.5, 1.5, (3, 300))
+    truth = lambda a, b, c: np.sqrt((a**2 + 1) ** 2 + b**2 + c**2)  # noqa: E731
+    data = {"a": A, "b": B, "c": C, "u": truth(A, B, C)}
+    fitted = fn.fit(result, data, bases=Polynomial(4))
+    (composite,) = [n for n in fitted.functions if "(" in n]
+    assert composite == "f(h(a))"
+    At, Bt, Ct = rng(14).uniform(0.6, 1.4, (3, 40))
+    np.testing.assert_allclose(fitted.predict(a=At, b=Bt, c=Ct), truth(At, Bt, Ct), rtol=1e-8)
+    # G is not identifiable: h absorbs the level of f; function('G') says so
+    with pytest.raises(ParameterError, match="level of f was fixed by convention"):
+        fitted.function("G")
+    # fixing f's level yourself determines G (f(0) = 0 for G(x, y) = sqrt(x^2 + y^2))
+    fixed = fn.fit(result, data, bases={"G": Polynomial(4), "h": Polynomial(4)}, constraints=["f(0)"])
+    np.testing.assert_allclose(fixed.function("G")(Bt, Ct), np.hypot(Bt, Ct), rtol=1e-8)
+    again = FittedNetwork.from_json(fitted.to_json())
+    np.testing.assert_array_equal(again.predict(a=At, b=Bt, c=Ct), fitted.predict(a=At, b=Bt, c=Ct))
+
+
+def test_a_negative_scaled_exponential_round_trips_through_json():
+    x, c, d = sympy.symbols("x c d")
+    spec = fn.learn.ModelSpec.from_expressions({"z": d * sympy.exp(c * x)}, inputs=["x"])
+    xs = rng(15).uniform(-1, 1, 60)
+    fitted = fn.fit(spec, {"x": xs, "z": -3.0 * np.exp(0.25 * xs)}, bases=Polynomial(1))
+    assert abs(float(fitted.coefficients("d")) + 3.0) < 1e-12
+    again = FittedNetwork.from_json(fitted.to_json())
+    assert abs(float(again.coefficients("d")) + 3.0) < 1e-12
+    np.testing.assert_array_equal(again.predict(x=xs), fitted.predict(x=xs))
+
+
+def pexider_additive_net():
+    """r(v + w) = p(w) + q(v)."""
+    net = fn.Network("mine pexider")
+    w, v = net.inputs("w", "v")
+    r, p, q = net.function("r"), net.function("p"), net.function("q")
+    net.output("z", net.neuron(fn.SUM, net.neuron(q, v), net.neuron(p, w)),
+               net.neuron(r, net.neuron(fn.SUM, v, w)))
+    return net
+
+
+def test_function_of_an_original_function_says_what_is_not_identifiable():
+    result = simplify(pexider_additive_net())
+    w, v = rng(16).uniform(-1, 1, (2, 50))
+    fitted = fn.fit(result, {"w": w, "v": v, "z": 2 * (w + v) + 1}, bases=Polynomial(1))
+    xt = rng(17).uniform(-1, 1, 10)
+    np.testing.assert_allclose(fitted.function("r")(xt), 2 * xt + 1, atol=1e-12)
+    with pytest.raises(ParameterError, match=r"constant a is not identifiable.*constraint p\(0\) = "):
+        fitted.function("p")
+    (free,) = {str(s) for s in result.solutions["p"].expr.free_symbols} - set(result.network.constants) - {"t"}
+    p = fitted.function("p", values={free: 0.25})
+    q = fitted.function("q", values={free: 0.25})
+    np.testing.assert_allclose(p(xt) + q(-xt / 2), 2 * (xt / 2) + 1, atol=1e-12)
+
+
+def test_function_of_generalized_associativity_names_the_arbitrary_function():
+    result = simplify(fn.models.generalized_associative())
+    X, Y, Z = rng(18).uniform(0.5, 1.5, (3, 300))
+    fitted = fn.fit(result, {"x": X, "y": Y, "z": Z, "u": X + Y + Z}, bases=Polynomial(2))
+    with pytest.raises(ParameterError, match=r"function f is arbitrary.*values=\{'f': <callable>\}"):
+        fitted.function("F")
+    with pytest.raises(ParameterError, match=r"'f\^-1'"):
+        fitted.function("G")
