@@ -40,23 +40,39 @@ __all__ = ["VerificationReport", "verify", "cancel_inverses", "is_zero"]
 
 @dataclass
 class VerificationReport:
-    """What :func:`verify` checked: symbolic identities and the largest numeric error."""
+    """What :func:`verify` checked: symbolic identities and the largest numeric error.
+
+    ``unsolved`` lists the equations no theorem solved (as text, ``lhs = rhs``)
+    and ``unsolved_sites`` the units that state them: their coincident links
+    are left out of ``max_disagreement``, since nothing claims they agree.
+    ``ok`` says every step taken is right; ``complete`` that, in addition,
+    nothing is left unsolved.
+    """
 
     symbolic: list = field(default_factory=list)
     max_error: float = 0.0
     max_disagreement: float = 0.0
     n_points: int = 0
+    unsolved: list = field(default_factory=list)
+    unsolved_sites: list = field(default_factory=list)
 
     @property
     def ok(self):
         return all(ok for _, ok in self.symbolic)
 
+    @property
+    def complete(self):
+        return self.ok and not self.unsolved
+
     def __str__(self):
         lines = [f"{'ok ' if ok else 'FAIL'} {label}" for label, ok in self.symbolic]
+        if not self.symbolic:
+            lines.append("no step was taken: nothing to check symbolically")
         lines.append(
             f"numeric: {self.n_points} random points, largest output error {self.max_error:.3g}, "
-            f"largest disagreement of the original's coincident links {self.max_disagreement:.3g}"
+            f"largest disagreement of the original's solved coincident links {self.max_disagreement:.3g}"
         )
+        lines += [f"unsolved: {eq}" for eq in self.unsolved]
         return "\n".join(lines)
 
 
@@ -209,11 +225,19 @@ def _numeric(result, report, n_points, rng):
         old_table[name] = _lambdify(lam, table, constants)
     old = result.original.evaluate(data, functions=old_table, constants=constants)
     scale = 1.0 + max(float(np.max(np.abs(v), initial=0.0)) for v in old.outputs.values())
-    report.max_disagreement = old.max_disagreement / scale
+    solved = {unit: value for unit, value in old.disagreement.items()
+              if unit not in report.unsolved_sites}
+    report.max_disagreement = max(solved.values(), default=0.0) / scale
     report.max_error = max(
         float(np.max(np.abs(np.asarray(new.outputs[o]) - np.asarray(old.outputs[o])), initial=0.0))
         for o in result.original.output_names
     ) / scale
+
+
+def _coincident_units(net):
+    """The units of ``net`` with several links: where its unsolved equations are stated."""
+    units = {**dict(net.outputs), **dict(net.units)}
+    return sorted(name for name, sources in units.items() if len(sources) >= 2)
 
 
 def verify(result, n_points=64, seed=0, tolerance=1e-8):
@@ -229,14 +253,38 @@ def verify(result, n_points=64, seed=0, tolerance=1e-8):
     tolerance : float, default 1e-8
         Largest accepted error, relative to 1 + the size of the outputs.
 
+    Returns
+    -------
+    VerificationReport
+        What was checked, and the equations left unsolved (``report.unsolved``;
+        ``report.complete`` is False when there are any).  Equations that no
+        theorem solved are reported, never raised: only a wrong step raises.
+
     Raises
     ------
     VerificationError
-        When a symbolic identity fails or the networks disagree numerically
-        by more than ``tolerance``.
+        When a symbolic identity of a step taken fails, or the networks
+        disagree numerically by more than ``tolerance`` (outputs, or the
+        coincident links that a step solved).
+
+    Examples
+    --------
+    Nothing applies to F(F(x, y), z) = F(z, F(y, x)); the report says so:
+
+    >>> import funcnets as fn
+    >>> from funcnets.simplify import simplify
+    >>> net = fn.Network("permuted")
+    >>> x, y, z = net.inputs("x", "y", "z")
+    >>> F = net.function("F", arity=2)
+    >>> _ = net.output("u", net.neuron(F, net.neuron(F, x, y), z), net.neuron(F, z, net.neuron(F, y, x)))
+    >>> report = simplify(net).verify()
+    >>> report.ok, report.complete, report.unsolved
+    (True, False, ['F(F(x, y), z) = F(z, F(y, x))'])
     """
     n_points = check_int(n_points, "n_points", "verify", minimum=1)
     report = VerificationReport(n_points=n_points)
+    report.unsolved = [f"{sympy.sstr(eq.lhs)} = {sympy.sstr(eq.rhs)}" for eq in result.unsolved]
+    report.unsolved_sites = _coincident_units(result.network) if result.unsolved else []
     _symbolic(result, report)
     _numeric(result, report, n_points, np.random.default_rng(seed))
     failed = [label for label, ok in report.symbolic if not ok]
