@@ -150,10 +150,19 @@ class Basis(abc.ABC):
         """Return the ``(n_basis, n_basis)`` roughness penalty matrix.
 
         The generic penalty is the Gram matrix of the ``order``-th derivatives
-        over the domain, ``K_jk = int phi_j^(order)(x) phi_k^(order)(x) dx``,
-        computed by Gauss-Legendre quadrature (exact for polynomials up to
-        degree 127), so that ``a @ K @ a = int f^(order)(x)^2 dx``.
+        (:meth:`gram`), so that ``a @ K @ a = int f^(order)(x)^2 dx``.
         B-splines override it with the difference penalty of P-splines.
+        """
+        return self.gram(order)
+
+    def gram(self, order=0):
+        """Return the Gram matrix of the ``order``-th derivatives over the domain.
+
+        ``K_jk = int phi_j^(order)(x) phi_k^(order)(x) dx``, computed by
+        Gauss-Legendre quadrature (exact for polynomials up to degree 127);
+        B-splines integrate exactly span by span.  Thin-plate smoothing of
+        tensor-product surfaces is built from these
+        (:func:`funcnets.learn.roughness.thin_plate_penalty`).
         """
         order = _check_order(order, type(self).__name__)
         self._require_domain()

@@ -124,6 +124,30 @@ class BSpline(Basis):
         d = np.diff(np.eye(self._n_basis), n=order, axis=0)
         return d.T @ d
 
+    def gram(self, order=0):
+        """Exact Gram matrix of the ``order``-th derivatives, ``int B_j^(order) B_k^(order) dx``.
+
+        Gauss-Legendre quadrature with ``degree + 1`` nodes on every knot span
+        (exact: the integrand is a polynomial of degree ``2 (degree - order)``
+        there).
+
+        >>> import numpy as np
+        >>> b = BSpline(4, degree=1, domain=(0, 3))     # hat functions on 0, 1, 2, 3
+        >>> np.round(b.gram(0) * 6, 12)[1].tolist()     # the 1-D mass matrix of linear elements
+        [1.0, 4.0, 1.0, 0.0]
+        """
+        order = check_int(order, "order", "BSpline", minimum=0)
+        self._require_domain()
+        if order > self.degree:
+            return np.zeros((self._n_basis, self._n_basis))
+        nodes, weights = np.polynomial.legendre.leggauss(self.degree + 1)
+        breaks = np.unique(self.knots)
+        lo, hi = breaks[:-1], breaks[1:]
+        x = (0.5 * (hi - lo)[:, None] * nodes + 0.5 * (hi + lo)[:, None]).ravel()
+        w = (0.5 * (hi - lo)[:, None] * weights).ravel()
+        d = self.derivative_matrix(x, order)
+        return (d.T * w) @ d
+
     def check_coverage(self, x):
         """Raise :class:`BasisError` if a basis function has no training value in its support.
 

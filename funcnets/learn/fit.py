@@ -13,9 +13,11 @@ Steps 5 and 6 of Castillo's method, for any network built with the API:
    (:mod:`funcnets.learn.lstsq`, optionally penalized,
    :mod:`funcnets.learn.penalty`), or by linear programming for minimax / L1
    (:mod:`funcnets.learn.lp`).  A single tensor-product block
-   ``sum_ij P_ij f_i(s) f*_j(t)`` without constraints or penalty goes to the
-   structured solver :func:`funcnets.learn.tensor.solve_tensor_lstsq`, which never
-   forms the ``n x (M N)`` design matrix.
+   ``sum_ij P_ij f_i(s) f*_j(t)`` (:class:`~funcnets.learn.tensor_block.TensorBlock`)
+   goes to the structured solver :func:`funcnets.learn.tensor.solve_tensor_lstsq`,
+   which never forms the ``n x (M N)`` design matrix -- with its equality
+   constraints and with ``penalty=`` as the thin-plate energy of the surface
+   (:mod:`funcnets.learn.roughness`).
 
 Examples
 --------
@@ -51,6 +53,7 @@ import numpy as np
 
 from .._validation import check_choice
 from ..errors import DataError, FitError, ParameterError, SingularSystemError
+from .constraints import CoefficientConstraints
 from .fitted import FittedNetwork, error_summary
 from .linear_form import CONSTANTS, LinearForm
 from .lp import solve_lp
@@ -120,10 +123,16 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
         Least squares, minimax (Chebyshev) or least absolute deviations.
     penalty : None, float >= 0 or "gcv"
         Smoothness penalty weight (least squares only); "gcv" chooses it.
-    constraints : dict or list, optional
+        Learned functions get their basis' penalty
+        (:meth:`~funcnets.bases.Basis.penalty`); a tensor-product block gets
+        the thin-plate energy of its surface
+        (:func:`~funcnets.learn.roughness.thin_plate_penalty`).
+    constraints : dict, list or CoefficientConstraints, optional
         A dict of gauge values overriding the simplification's suggestions
-        (e.g. ``{"x0": 0.5}``), or a list of extra sympy equations / strings
-        (``["f(0)", "Eq(f(1), 1)"]``; a bare expression means ``expr = 0``).
+        (e.g. ``{"x0": 0.5}``), a list of extra sympy equations / strings
+        (``["f(0)", "Eq(f(1), 1)"]``; a bare expression means ``expr = 0``),
+        or :class:`~funcnets.learn.constraints.CoefficientConstraints` on the
+        model's constants (tensor-product models).
     weights : array, optional
         Nonnegative per-sample weights (shape ``(n,)``, or ``(n_s, n_t)`` on a grid).
     grid : bool
@@ -138,12 +147,16 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     spec = ModelSpec.coerce(network)
     check_choice(method, "method", "fit", METHODS)
     penalty = _check_penalty(penalty, method)
-    form = LinearForm(spec, constraints)
+    numeric = constraints if isinstance(constraints, CoefficientConstraints) else None
+    form = LinearForm(spec, None if numeric is not None else constraints)
     tensor = form.tensor
+    if numeric is not None and tensor is None:
+        raise ParameterError(
+            f"CoefficientConstraints apply to tensor-product models; '{spec.name}' is not one. "
+            "Pass its constraints as equations: constraints=['f(0) - 1', ...].")
     data, vector = _check_data(spec, data, grid, tensor)
     weights = _check_weights(weights, data, spec, grid)
-    fast = (tensor is not None and method == "lstsq" and penalty is None
-            and not form.constraint_relations)
+    fast = tensor is not None and method == "lstsq"
     if grid and not fast:
         data, weights = _expand_grid(data, weights, tensor, spec)
         grid = False
@@ -152,19 +165,22 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
         form.attach_bases(bases, {}, given_values={fam_s: data[s], fam_t: data[t]})
     else:
         form.attach_bases(bases, data)
-    _check_enough_data(form, data, grid)
-    if penalty is None:
+    held = fast and (penalty is not None or numeric is not None or bool(form.constraint_relations))
+    if not held:  # a penalty or constraints may determine functions that see no data
+        _check_enough_data(form, data, grid)
+    if penalty is None and not held:
         _check_coverage(form, data, grid, tensor)
     solution = design = None
     if fast:
         try:
             design = tensor.design(form, data)  # built once: for the solve and the errors
-            solution = tensor.solve(form, data, weights, grid, max_condition, design)
+            solution = tensor.solve(form, data, weights, grid, max_condition, design, penalty,
+                                    _tensor_constraints(form, numeric, data, grid))
         except SingularSystemError:
             # the structured solver works on the normal equations; a system too ill-conditioned
-            # for them may still be solved by QR when it fits in memory.
+            # for them may still be solved by QR when it fits in memory (unpenalized, unconstrained).
             design = None
-            if _n_samples(data, grid) * form.n_columns > TENSOR_FALLBACK_LIMIT:
+            if held or _n_samples(data, grid) * form.n_columns > TENSOR_FALLBACK_LIMIT:
                 raise
             if grid:
                 data, weights = _expand_grid(data, weights, tensor, spec)
@@ -184,6 +200,24 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
 
 
 # -- solving ------------------------------------------------------------------------
+def _tensor_constraints(form, numeric, data, grid):
+    """``(C, d)`` over the model's constants for a tensor block, or None."""
+    shape = np.shape(data[form.tensor.output])
+    n_out = shape[-1] if len(shape) == (3 if grid else 2) else 1
+    parts = []
+    if numeric is not None:
+        parts.append(numeric.over(form.spec.constants, n_out))
+    if form.constraint_relations:
+        C, d = form.constraint_system(data)
+        start = form.block(CONSTANTS).start
+        C = np.asarray(C, dtype=float)[:, start:start + len(form.spec.constants)]
+        d = np.asarray(d, dtype=float).reshape(len(C), -1)
+        parts.append((C, np.repeat(d, n_out, axis=1) if d.shape[1] == 1 else d))
+    if not parts:
+        return None
+    return np.vstack([C for C, _ in parts]), np.vstack([d for _, d in parts])
+
+
 def _solve_general(form, data, method, penalty, weights, max_condition):
     system = FormSystem(form, data)
     C, d = form.constraint_system(data)
@@ -366,6 +400,8 @@ def _diagnostics(form, sol, method, data):
     for key in ("penalty", "gcv", "edf"):
         if getattr(sol, key) is not None:
             out[key] = float(getattr(sol, key))
+    if sol.curve is not None:
+        out["gcv_curve"] = sol.curve
     if sol.objective is not None:
         out["objective"] = [float(v) for v in sol.objective]
     return out

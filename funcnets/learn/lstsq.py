@@ -106,6 +106,9 @@ class Solution:
     errors : dict or None
         Errors at the data, where the solver already summarized its residual
         (the tensor grid path), else None.
+    curve : dict or None
+        The GCV curve searched (``weights``, ``scores``) when the weight was
+        chosen by GCV on the tensor path.
     """
 
     coefficients: np.ndarray
@@ -121,6 +124,7 @@ class Solution:
     edf: float | None = None
     objective: np.ndarray | None = None
     errors: dict | None = None
+    curve: dict | None = None
 
 
 class MatrixSystem:

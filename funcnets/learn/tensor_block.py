@@ -149,26 +149,43 @@ class TensorBlock:
 
         return coef[form.block(CONSTANTS).start + self.order]
 
-    def solve(self, form, data, weights, grid, max_condition, design=None):
+    def solve(self, form, data, weights, grid, max_condition, design=None, penalty=None,
+              constraints=None):
         """Least squares on the structure (:func:`funcnets.learn.tensor.solve_tensor_lstsq`).
 
         ``design``: the matrices of :meth:`design` on these data, when already built.
+        ``penalty``: a weight or ``"gcv"`` for the thin-plate energy of the block
+        (:meth:`penalty_matrix`).  ``constraints``: ``(C, d)`` over the model's
+        constants (``spec.constants`` order), met exactly.
         """
         from .lstsq import Solution
         from .tensor import solve_tensor_lstsq
 
         Bs, Bt = self.design(form, data) if design is None else design
+        pen = None if penalty is None else (self.penalty_matrix(form), penalty)
+        con = None if constraints is None else (constraints[0][:, self.order.ravel()], constraints[1])
         sol = solve_tensor_lstsq(Bs, Bt, data[self.output], grid=grid, weights=weights,
-                                 max_condition=max_condition)
+                                 max_condition=max_condition, penalty=pen, constraints=con)
         C = np.asarray(sol.coefficients, dtype=float)
         C = C[..., None] if C.ndim == 2 else C
         coef = np.zeros((form.n_columns, C.shape[2]))
         from .linear_form import CONSTANTS
 
         coef[form.block(CONSTANTS).start + self.order] = C
-        return Solution(coef, int(sol.rank), float(sol.condition), form.n_columns, 0,
+        info = sol.smoothing or {}
+        return Solution(coef, int(sol.rank), float(sol.condition), form.n_columns,
+                        0 if con is None else int(np.linalg.matrix_rank(con[0])),
                         f"tensor-{sol.method}", np.asarray(sol.rss, dtype=float), int(sol.n_data),
-                        errors=None if sol.errors is None else {self.output: sol.errors})
+                        penalty=info.get("weight"), gcv=info.get("gcv"), edf=info.get("edf"),
+                        errors=None if sol.errors is None else {self.output: sol.errors},
+                        curve=_curve(info))
+
+    def penalty_matrix(self, form):
+        """The thin-plate energy of the block's surface (:func:`funcnets.learn.roughness.thin_plate_penalty`)."""
+        from .roughness import thin_plate_penalty
+
+        fs, ft = self.families
+        return thin_plate_penalty(form.given_bases[fs], form.given_bases[ft])
 
     def predict(self, form, coef, data):
         """``(n, d)`` predictions at scattered ``(s, t)``."""
@@ -218,6 +235,14 @@ class TensorBlock:
             basis = form.given_bases[family]
             if hasattr(basis, "check_coverage"):
                 basis.check_coverage(data[var])
+
+
+def _curve(info):
+    """The searched GCV curve, JSON-ready (None where the score is undefined), or None."""
+    if "scores" not in info:
+        return None
+    scores = [None if not np.isfinite(v) else float(v) for v in info["scores"]]
+    return {"weights": [float(v) for v in info["weights"]], "scores": scores}
 
 
 def _dense(matrix):

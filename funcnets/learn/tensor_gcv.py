@@ -81,7 +81,7 @@ def choose_weight(normal, P, constraints=None, grid=LAMBDA_GRID):
     n = float(normal.n_data)
     s = np.trace(G) / max(np.trace(P), np.finfo(float).tiny)
     try:
-        mu, V = sla.eigh(s * P, G + s * P, check_finite=False)
+        mu, V = sla.eigh(s * P, G + s * P, driver="gvd", check_finite=False)
     except (np.linalg.LinAlgError, ValueError):
         raise SingularSystemError(
             f"The data do not determine the null space of the penalty ({K} coefficients): no "
