@@ -17,6 +17,7 @@ from .network import PRODUCT, SUM, Network
 
 __all__ = [
     "tensor_product_surface",
+    "parametric_curve",
     "associative",
     "generalized_associative",
     "additive",
@@ -59,6 +60,38 @@ def tensor_product_surface(m, n):
     left = [net.neuron(PRODUCT, net.neuron(alpha[j], s), net.neuron(fstar[j], t)) for j in range(n + 1)]
     right = [net.neuron(PRODUCT, net.neuron(beta[i], t), net.neuron(f[i], s)) for i in range(m + 1)]
     net.output("P", net.neuron(SUM, *left), net.neuron(SUM, *right))
+    return net
+
+
+def parametric_curve(m):
+    """A curve whose coordinates lie in a given span: the one-parameter case of Fig. 2.
+
+    The network states ::
+
+        x(s) = sum_{i=0}^{m} P_i f_i(s)
+
+    with the family f_0..f_m given and the constants ``P_0..P_m`` unknown.
+    With B-spline bases for ``f`` the ``P_i`` are the control polygon of a
+    B-spline curve (:func:`funcnets.surface.fit_curve`); an output ``x`` of
+    shape ``(n, d)`` learns the ``d`` coordinates in one solve.
+
+    Parameters
+    ----------
+    m : int >= 0
+        The family has m + 1 members.
+
+    Examples
+    --------
+    >>> import funcnets as fn
+    >>> fn.models.parametric_curve(2).expressions()
+    {'x': [P_0*f_0(s) + P_1*f_1(s) + P_2*f_2(s)]}
+    """
+    m = check_int(m, "m", "parametric_curve", minimum=0)
+    net = Network(f"parametric_curve({m})")
+    s = net.input("s")
+    f = net.functions("f", m + 1, known=True)
+    weights = [f"P_{i}" for i in range(m + 1)]
+    net.output("x", net.neuron(SUM, *(net.neuron(fi, s) for fi in f), weights=weights))
     return net
 
 

@@ -10,13 +10,24 @@ learned with B-spline bases.
   training / testing / cross-validation tables;
 - :class:`BSplineSurface` -- the value class: evaluation, derivatives,
   normals, JSON, ``.3dm``, OBJ / STL;
+- :func:`gordon_surface`, :func:`coons_patch` -- transfinite interpolation of a
+  network of curves (the paper's Sec. 7, Theorem 3);
+- :func:`fit_curve`, :class:`BSplineCurve` -- B-spline curves from points
+  (the one-parameter case of the same network);
+- :func:`isocurve_constraints` -- prescribed isoparametric curves as linear
+  equality constraints on a control net;
 - :mod:`funcnets.surface.paper` -- the paper's Surfaces I-IV and its experiment.
 
-See docs/surface.md and docs/reproduction.md.
+See docs/surface.md, docs/gordon.md and docs/reproduction.md.
 """
 
 from .api import fit_surface
 from .bspline_surface import BSplineSurface
+from .curve import BSplineCurve, fit_curve
+from .curve_constraints import isocurve_constraints
+from .gordon import GordonSurface, coons_patch, gordon_surface
 from .select import SurfaceSelection, select_surface
 
-__all__ = ["fit_surface", "select_surface", "SurfaceSelection", "BSplineSurface"]
+__all__ = ["fit_surface", "select_surface", "SurfaceSelection", "BSplineSurface",
+           "gordon_surface", "coons_patch", "GordonSurface", "fit_curve", "BSplineCurve",
+           "isocurve_constraints"]
