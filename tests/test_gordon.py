@@ -433,3 +433,27 @@ def test_repeated_parameters_and_mixed_dimensions_are_refused():
         isocurve_constraints({"s": [(0.5, c), (0.7, flat)]}, surf.knots, surf.degree)
     with pytest.raises(ParameterError, match="pair \\(U, V\\)"):
         isocurve_constraints({"s": [(0.5, c)]}, surf.knots[0], surf.degree)
+
+
+def test_the_constraints_go_through_fn_fit_on_the_tensor_path():
+    from funcnets import bases
+    from funcnets.learn.constraints import CoefficientConstraints
+    from funcnets.surface.api import surface_network
+
+    surf = _surface(M=7, N=6, p=3, q=3, seed=16)
+    (U, V), (M, N) = surf.knots, surf.size
+    curves = _curves(surf, [0.0, 1.0], [0.0])
+    C, d = isocurve_constraints(curves, surf.knots, surf.degree)
+    names = [f"P_{a}_{b}" for a in range(M) for b in range(N)]            # row-major = column a*N + b
+    rng = np.random.default_rng(16)
+    s, t = rng.random(2000), rng.random(2000)
+    data = {"s": s, "t": t, "P": surf(s, t) + 0.01 * rng.standard_normal((2000, 3))}
+    family = {"f": bases.BSpline(M, degree=3, knots=U, domain=(0.0, 1.0)),
+              "f*": bases.BSpline(N, degree=3, knots=V, domain=(0.0, 1.0))}
+    held = fn.fit(surface_network(M, N), data, bases=family,
+                  constraints=CoefficientConstraints(C, d, constants=names))
+    free = fn.fit(surface_network(M, N), data, bases=family)
+    assert held.diagnostics["solver"].startswith("tensor")
+    assert _curve_error(held.coefficients("P"), surf, curves) < 1e-10
+    rms = [f.training_errors["P"]["rmse"] for f in (held, free)]
+    assert rms[0] < 1.05 * rms[1]
