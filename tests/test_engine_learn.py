@@ -210,3 +210,51 @@ def test_function_of_generalized_associativity_names_the_arbitrary_function():
         fitted.function("F")
     with pytest.raises(ParameterError, match=r"'f\^-1'"):
         fitted.function("G")
+
+
+def aczel_all_unknown():
+    """a_0(u) b_0(v) + a_1(u) b_1(v) = c_0(v) d_0(u) + c_1(v) d_1(u) + c_2(v) d_2(u), typed by hand."""
+    net = fn.Network("all unknown")
+    v, u = net.inputs("v", "u")
+    a, b = net.functions("a", 2), net.functions("b", 2)
+    c, d = net.functions("c", 3), net.functions("d", 3)
+    left = [net.neuron(fn.PRODUCT, net.neuron(b[k], v), net.neuron(a[k], u)) for k in range(2)]
+    right = [net.neuron(fn.PRODUCT, net.neuron(d[k], u), net.neuron(c[k], v)) for k in range(3)]
+    net.output("Q", net.neuron(fn.SUM, *right), net.neuron(fn.SUM, *left))
+    return net
+
+
+def test_aczel_all_unknown_sum_is_fitted_as_a_rank_limited_model():
+    from funcnets.learn.rank import fit_rank
+
+    result = simplify(aczel_all_unknown())
+    assert [s.theorem for s in result.steps] == ["aczel_bilinear"]
+    truth = lambda u, v: (1 + u**2) * v + (u - 2 * u**3) * (v**2 - 1)  # noqa: E731 (rank 2)
+    u, v = rng(19).uniform(0, 1, (2, 300))
+    with pytest.raises(FitError, match="fit_rank"):
+        fn.fit(result, {"u": u, "v": v, "Q": truth(u, v)}, bases=Polynomial(3))
+    fitted = fit_rank(result, {"u": u, "v": v, "Q": truth(u, v)}, bases=Polynomial(3))
+    ut, vt = rng(20).uniform(0.05, 0.95, (2, 40))
+    np.testing.assert_allclose(fitted.predict(u=ut, v=vt), truth(ut, vt), atol=1e-8)
+    p, q = fitted._p_names, fitted._q_names
+    points = fitted.diagnostics["rank_limited"]["gauge_points"]
+    # the gauge p_k(s_l) = delta_kl makes q_l(t) = Q(s_l, t): an oracle independent of the fit
+    assert fitted.rank_inputs == ("v", "u")  # the first input carries the p_k
+    for k in range(2):
+        np.testing.assert_allclose(fitted.function(p[k])(np.array(points)), np.eye(2)[k], atol=1e-9)
+        np.testing.assert_allclose(fitted.function(q[k])(ut), truth(ut, points[k]), atol=1e-8)
+    # the original functions come from the step's solutions: the sums still agree
+    left = sum(fitted.function(f"a_{k}")(ut) * fitted.function(f"b_{k}")(vt) for k in range(2))
+    np.testing.assert_allclose(left, truth(ut, vt), atol=1e-8)
+    assert fitted.diagnostics["rank_limited"]["rank"] == 2
+
+
+def test_rank_fit_refuses_data_of_lower_rank_and_other_models():
+    from funcnets.learn.rank import fit_rank
+
+    result = simplify(aczel_all_unknown())
+    u, v = rng(21).uniform(0, 1, (2, 100))
+    with pytest.raises(FitError, match="rank below 2"):
+        fit_rank(result, {"u": u, "v": v, "Q": u * v}, bases=Polynomial(3))
+    with pytest.raises(FitError, match="sum_k p_k"):
+        fit_rank(exp_of_sum(), {"p": u, "q": v, "w": u}, bases=Polynomial(3))
