@@ -106,6 +106,21 @@ def isocurve_constraints(curves, knots, degree, *, tol=TOLERANCE, independent=Tr
         Keys other than "s" and "t", bad degrees.
     BasisError
         Knot vectors that are not clamped on [0, 1] or of the wrong length.
+
+    Examples
+    --------
+    The boundary ``s = 0`` of a bilinear 2 x 2 net and the boundary ``t = 0``
+    share the corner ``P[0, 0]``: 2 + 2 equations, one of them redundant.
+
+    >>> import numpy as np
+    >>> from scipy.interpolate import BSpline
+    >>> line = lambda a, b: BSpline([0, 0, 1, 1], np.array([a, b], dtype=float), 1)
+    >>> curves = {"s": [(0.0, line([0, 0], [0, 1]))], "t": [(0.0, line([0, 0], [1, 0]))]}
+    >>> C, d = isocurve_constraints(curves, ([0, 0, 1, 1], [0, 0, 1, 1]), 1)
+    >>> C.tolist(), d.tolist()
+    ([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]], [[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]])
+    >>> isocurve_constraints(curves, ([0, 0, 1, 1], [0, 0, 1, 1]), 1, independent=False)[0].shape
+    (4, 4)
     """
     (p, q) = _degree_pair(degree, "isocurve_constraints")
     U, V = _surface_knots(knots, (p, q))

@@ -90,8 +90,24 @@ def gordon_surface(g, s_values, f, t_values, *, tol=TOLERANCE, blend_degree=3):
     DataError
         Empty families, lengths that differ from the parameters, parameters
         outside [0, 1] or not strictly increasing, curves returning the wrong
-        shape or different dimensions, or two curves that do not meet (the
-        message names the first such pair).
+        shape or different dimensions, a B-spline curve not clamped on
+        [0, 1], or two curves that do not meet (the message names the first
+        such pair).
+
+    Examples
+    --------
+    Three curves of a paraboloid in each direction; the Gordon surface passes
+    through all six (and, the paraboloid being quadratic, is the paraboloid):
+
+    >>> import numpy as np
+    >>> v = lambda s, t: np.stack(np.broadcast_arrays(s, t, s**2 + t**2), axis=-1)
+    >>> values = [0.0, 0.5, 1.0]
+    >>> surf = gordon_surface([lambda t, s=s: v(s, t) for s in values], values,
+    ...                       [lambda s, t=t: v(s, t) for t in values], values)
+    >>> surf
+    GordonSurface(curves=(3, 3), blend_degree=(2, 2), dim=3)
+    >>> bool(np.allclose(surf([0.1, 0.7], [0.3, 0.9]), v(np.array([0.1, 0.7]), np.array([0.3, 0.9]))))
+    True
     """
     tol = _check_tol(tol)
     blend_degree = check_int(blend_degree, "blend_degree", "gordon_surface", minimum=1)
