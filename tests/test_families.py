@@ -178,3 +178,80 @@ def test_a_general_solver_still_takes_a_tensor_model_written_out():
     minimax = fit(spec, {"s": s, "t": t, "P": 1 + s * t**2}, bases=bases, method="minimax")
     np.testing.assert_allclose(minimax.coefficients("P"), exact.coefficients("P"), atol=1e-7)
     assert not minimax.diagnostics["solver"].startswith("tensor-")
+
+
+# -- the builder's records: what simplify reads instead of walking the families ---------------
+def _graph_from_records(net):
+    """The graph an independent reading of the public views gives: kinds, argument positions, links."""
+    import networkx as nx
+
+    g = nx.DiGraph()
+    for name in net.input_names:
+        g.add_node(name, kind="input")
+    for name, neuron in net.neurons.items():
+        g.add_node(name, kind="neuron")
+    for kind, units in (("unit", net.units), ("output", net.outputs)):
+        for name in units:
+            g.add_node(name, kind=kind)
+    for name, neuron in net.neurons.items():
+        for pos, a in enumerate(neuron.args):
+            g.add_edge(a, name, position=pos)
+    for units in (net.units, net.outputs):
+        for name, sources in units.items():
+            for pos, a in enumerate(sources):
+                g.add_edge(a, name, position=pos)
+    return g
+
+
+def test_the_graph_is_built_when_asked_for_and_kept_in_step_with_the_builder():
+    net = hand_built(3, 2)
+    early = fn.Network("early")
+    x, y = early.inputs("x", "y")
+    f = early.function("f", arity=2)
+    first = early.neuron(f, x, y)
+    assert early.layers == [["x", "y"], [first.name]]  # the graph exists from here on
+    m = early.unit("m", early.neuron(f, first, y))
+    early.output("z", early.neuron(f, m, x), early.neuron(f, y, x))
+    for built in (net, early, early.copy()):
+        expected = _graph_from_records(built)
+        graph = built.to_networkx()
+        assert dict(graph.nodes(data="kind")) == dict(expected.nodes(data="kind"))
+        assert sorted(graph.edges(data="position")) == sorted(expected.edges(data="position"))
+    with pytest.raises(fn.errors.NetworkStructureError, match="cycle"):
+        early.connect(early.neurons[early.outputs["z"][0]].name, "m")
+    assert sorted(early.to_networkx().edges) == sorted(_graph_from_records(early).edges)
+
+
+def test_family_records_survive_copies_and_files():
+    net = hand_built(3, 2)
+    for other in (net.copy(), fn.Network.from_json(net.to_json())):
+        assert family_sums(other) == family_sums(net)
+        assert [s.theorem for s in fn.simplify(other, cache=False).steps] == \
+            ["tensor_product", "separable_uniqueness"]
+    fig2 = fn.simplify(net).network
+    from funcnets.network.families import tensor_sides
+
+    (tensor,) = [n for n in fig2.neurons.values() if n.function is fn.TENSOR]
+    assert tensor_sides(fig2, tensor.name) == (("a", "u"), ("b", "v"))
+    assert tensor_sides(fig2.copy(), tensor.name) == (("a", "u"), ("b", "v"))
+
+
+def test_the_build_history_is_the_cache_key():
+    one, two = hand_built(3, 2), hand_built(3, 2)
+    assert one._key() == two._key() == one.copy()._key()
+    assert one._key() != hand_built(3, 2, seed=1)._key()  # other order of the terms
+    renamed = one.copy(name="other")
+    assert renamed._key() != one._key()
+
+
+def test_a_cached_result_changed_by_its_first_caller_is_not_handed_out_again():
+    from funcnets.simplify import clear_cache
+
+    clear_cache()
+    first = fn.simplify(fn.models.tensor_product_surface(2, 2))
+    reference = fn.simplify(fn.models.tensor_product_surface(2, 2), cache=False)
+    hit = fn.simplify(fn.models.tensor_product_surface(2, 2))
+    assert hit.network == reference.network and hit.network is not first.network
+    first.network.input("extra")  # the first caller changes the network it got
+    again = fn.simplify(fn.models.tensor_product_surface(2, 2))
+    assert "extra" not in again.network.input_names and again.network == reference.network

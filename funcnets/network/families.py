@@ -30,8 +30,8 @@ from dataclasses import dataclass, field
 
 import sympy
 
-__all__ = ["Member", "FamilySum", "TensorWeights", "family_sum", "family_sums", "expand",
-           "member_name", "tensor_sum"]
+__all__ = ["Member", "FamilySum", "FamilyIndex", "TensorWeights", "family_sum", "family_sums",
+           "tensor_sides", "expand", "member_name", "tensor_sum"]
 
 
 def member_name(family, index):
@@ -133,71 +133,144 @@ class FamilySum:
         return sympy.Sum(body, (index, 0, self.size - 1))
 
 
+class FamilyIndex:
+    """What a network's builder records about its families, one neuron at a time.
+
+    Recognizing a sum over a family (:func:`family_sum`) or the families of a
+    tensor neuron (:func:`tensor_sides`) reads each member once, when its
+    neuron is made; afterwards the questions cost the same for a family of 4
+    or of 400 members.  :class:`funcnets.Network` keeps one index and feeds it
+    every function and neuron it declares.
+
+    Attributes
+    ----------
+    members : dict
+        Family -> names of its member functions, in order.
+    applied : dict
+        Neuron applying one member -> ``(family, index, argument unit)``.
+    pairs : dict
+        Unweighted PRODUCT of two members of distinct families with the same
+        index -> ``(((family, unit), (family, unit)) by family name, index)``.
+    sums : dict
+        Unweighted SUM whose links are such products of one pair of families,
+        each index once -> ``(pair, number of links, smallest index, largest index)``.
+    tensors : dict
+        TENSOR neuron whose rows and columns are each the members of one family
+        on one unit, in index order -> ``((row family, unit), (column family, unit))``.
+    """
+
+    __slots__ = ("members", "member_of", "applied", "pairs", "sums", "tensors")
+
+    def __init__(self):
+        self.members, self.member_of, self.applied = {}, {}, {}
+        self.pairs, self.sums, self.tensors = {}, {}, {}
+
+    def copy(self):
+        new = FamilyIndex()
+        new.members = {k: list(v) for k, v in self.members.items()}
+        new.member_of = dict(self.member_of)
+        new.applied, new.pairs = dict(self.applied), dict(self.pairs)
+        new.sums, new.tensors = dict(self.sums), dict(self.tensors)
+        return new
+
+    def size(self, family):
+        """The number of members of ``family`` (0 for a name that is no family)."""
+        return len(self.members.get(family, ()))
+
+    def add_function(self, func):
+        if func.family is not None:
+            self.members.setdefault(func.family, []).append(func.name)
+            if func.name == member_name(func.family, func.index):
+                self.member_of[func.name] = (func.family, func.index)
+
+    def add_neuron(self, neuron):
+        func = neuron.function
+        if not func.is_operator:
+            member = self.member_of.get(func.name)  # (an inverse's name is no member's)
+            if member is not None and len(neuron.args) == 1:
+                self.applied[neuron.name] = (*member, neuron.args[0])
+        elif func.name == "x":
+            self._add_pair(neuron)
+        elif func.name == "+":
+            self._add_sum(neuron)
+
+    def _add_pair(self, neuron):
+        if len(neuron.args) != 2:
+            return
+        first, second = (self.applied.get(a) for a in neuron.args)
+        if first is None or second is None or first[1] != second[1] or first[0] == second[0]:
+            return
+        pair = tuple(sorted(((first[0], first[2]), (second[0], second[2]))))
+        self.pairs[neuron.name] = (pair, first[1])
+
+    def _add_sum(self, neuron):
+        if neuron.weights is not None and any(w != 1 for w in neuron.weights):
+            return
+        terms = [self.pairs.get(a) for a in neuron.args]
+        if None in terms or len({pair for pair, _ in terms}) != 1:
+            return
+        indices = {index for _, index in terms}
+        if len(indices) != len(terms):
+            return
+        self.sums[neuron.name] = (terms[0][0], len(terms), min(indices), max(indices))
+
+    def add_tensor(self, neuron):
+        M = neuron.weights.shape[0]
+        sides = []
+        for units in (neuron.args[:M], neuron.args[M:]):
+            members = [self.applied.get(u) for u in units]
+            if None in members or len({(f, a) for f, _, a in members}) != 1:
+                return
+            if [i for _, i, _ in members] != list(range(len(units))):
+                return
+            sides.append((members[0][0], members[0][2]))
+        self.tensors[neuron.name] = tuple(sides)
+
+
 def _member(net, name):
     """``(family, index, argument unit)`` of a neuron applying one family member, else None."""
-    neuron = net._neurons.get(name)
-    if neuron is None or len(neuron.args) != 1:
-        return None
-    func = neuron.function
-    if func.is_operator or func.is_inverse or func.family is None:
-        return None
-    if func.name != member_name(func.family, func.index):
-        return None
-    return func.family, func.index, neuron.args[0]
+    return net._family_index.applied.get(name)
 
 
 def family_sum(net, name):
     """The :class:`FamilySum` that the neuron ``name`` computes, or None.
 
-    Structural (reads the graph, builds no sympy): the neuron is an unweighted
-    SUM whose every link is an unweighted PRODUCT of two members
-    ``A_k(u), B_k(v)`` with the same index k, every k of the two families (of
-    equal size) exactly once.
+    Structural (reads what the builder recorded, builds no sympy, costs the
+    same for any family size): the neuron is an unweighted SUM whose every
+    link is an unweighted PRODUCT of two members ``A_k(u), B_k(v)`` with the
+    same index k, every k of the two families (of equal size) exactly once.
     """
-    neuron = net._neurons.get(name)
-    if neuron is None or not neuron.function.is_operator or neuron.function.name != "+":
+    index = net._family_index
+    found = index.sums.get(name)
+    if found is None:
         return None
-    if neuron.weights is not None and any(w != 1 for w in neuron.weights):
+    pair, size, low, high = found
+    if (low, high) != (0, size - 1) or any(index.size(fam) != size for fam, _ in pair):
         return None
-    key, seen = None, set()
-    for arg in neuron.args:
-        product = net._neurons.get(arg)
-        if product is None or product.function is not _product() or len(product.args) != 2:
-            return None
-        members = [_member(net, a) for a in product.args]
-        if None in members or members[0][1] != members[1][1]:
-            return None
-        pair = tuple(sorted(((fam, unit) for fam, _, unit in members)))
-        if pair[0][0] == pair[1][0] or (key is not None and pair != key):
-            return None
-        key = pair
-        if members[0][1] in seen:
-            return None
-        seen.add(members[0][1])
-    if key is None:
+    return FamilySum(name, pair, size)
+
+
+def tensor_sides(net, name):
+    """``((row family, unit), (column family, unit))`` of the tensor neuron ``name`` when its
+    rows and columns are whole families in index order, each on one unit; else None."""
+    index = net._family_index
+    sides = index.tensors.get(name)
+    if sides is None:
         return None
-    families = net.families()
-    size = len(seen)
-    if any(len(families[fam]) != size for fam, _ in key) or seen != set(range(size)):
+    shape = net._neurons[name].weights.shape
+    if any(index.size(fam) != n for (fam, _), n in zip(sides, shape)):
         return None
-    return FamilySum(name, key, size)
+    return sides
 
 
 def family_sums(net):
     """``{neuron: FamilySum}`` for every SUM neuron of ``net`` that sums over whole families."""
     out = {}
-    for name, neuron in net._neurons.items():
-        if neuron.function.is_operator and neuron.function.name == "+":
-            found = family_sum(net, name)
-            if found is not None:
-                out[name] = found
+    for name in net._family_index.sums:
+        found = family_sum(net, name)
+        if found is not None:
+            out[name] = found
     return out
-
-
-def _product():
-    from .functions import PRODUCT
-
-    return PRODUCT
 
 
 def tensor_sum(prefix, rows, s, cols, t, i, j):

@@ -30,19 +30,29 @@ The associativity equation as a network:
 import difflib
 import re
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from types import MappingProxyType
 
 import networkx as nx
 import sympy
 
 from ..errors import NetworkStructureError, UnusedInputWarning
-from .families import TensorWeights
-from .functions import TENSOR, InverseFunction, NeuralFunction, Operator
+from .families import FamilyIndex, TensorWeights
+from .functions import TENSOR, InverseFunction, NeuralFunction, Operator, _as_lambda
 
 __all__ = ["Network", "Unit", "Neuron"]
 
 _NAME = re.compile(r"^[^\s,()#\[\]]+$")
+_new = object.__new__
+
+
+def _record(cls, **fields):
+    """An instance of the frozen dataclass ``cls`` holding ``fields`` (all of them, already
+    checked), made without its ``__init__``: the builder's hot path makes one per function,
+    neuron and handle, and the frozen ``__init__`` costs several times a dict update."""
+    obj = _new(cls)
+    obj.__dict__.update(fields)
+    return obj
 _NEURON_NAME = re.compile(r"^[^\s,()\[\]]+$")
 
 
@@ -162,7 +172,14 @@ class Network:
                 f"The 'name' parameter of Network must be a non-empty str. Got {name!r} instead."
             )
         self.name = name
-        self._graph = nx.DiGraph()
+        self._kinds = {}  # unit -> 'input', 'neuron', 'unit' or 'output', in creation order
+        self._edges = []  # (source, target, position) of every link, in creation order
+        self._used = set()  # units that feed a neuron or a storing unit
+        self._nx = None  # the networkx graph, built when asked for (see _graph)
+        self._family_index = FamilyIndex()
+        self._log = []  # one hashable record per builder call: the network's history (_key)
+        self._uses = {}  # function name -> neurons applying it (or its inverse)
+        self._unknown_used = [0, 0]  # unknown functions applied by some neuron: multivariate, all
         self._functions = {}
         self._neurons = {}
         self._links = {}  # storing / output unit -> list of source names
@@ -170,6 +187,55 @@ class Network:
         self._constants = {}  # name -> None: an ordered set
         self._counts = {}
         self._warned = set()
+
+    # ------------------------------------------------------------ the graph
+    @property
+    def _graph(self):
+        """The network as a :class:`networkx.DiGraph` (nodes with ``kind``, edges with ``position``).
+
+        Built on first use and kept up to date afterwards: building a network
+        touches only plain dicts, and the graph algorithms (layers, cycles,
+        evaluation order) get the graph when they need it.
+        """
+        if self._nx is None:
+            g = nx.DiGraph()
+            g.add_nodes_from((name, {"kind": kind}) for name, kind in self._kinds.items())
+            g.add_edges_from((a, b, {"position": pos}) for a, b, pos in self._edges)
+            self._nx = g
+        return self._nx
+
+    def _add_node(self, name, kind):
+        self._kinds[name] = kind
+        if self._nx is not None:
+            self._nx.add_node(name, kind=kind)
+
+    def _add_edge(self, source, target, position):
+        self._edges.append((source, target, position))
+        self._used.add(source)
+        if self._nx is not None:
+            self._nx.add_edge(source, target, position=position)
+
+    def _key(self):
+        """A hashable record of how the network was built; equal records mean equal networks.
+
+        Two networks built by the same calls in the same order have equal
+        keys (a copy has its original's key); :func:`funcnets.simplify` caches
+        its results on it.  Its size is the number of builder calls, and it
+        costs no more than a tuple of them.
+        """
+        return (self.name, tuple(self._log))
+
+    def _note_use(self, function):
+        base = function.function if function.is_inverse else function
+        count = self._uses.get(base.name, 0)
+        self._uses[base.name] = count + 1
+        if count == 0 and base.is_unknown:
+            self._unknown_used[1] += 1
+            self._unknown_used[0] += base.arity >= 2
+
+    def _unknown_counts(self):
+        """``(unknown functions of two or more arguments, unknown functions)`` applied by neurons."""
+        return tuple(self._unknown_used)
 
     # ----------------------------------------------------------------- names
     def _check_name(self, name, what):
@@ -180,7 +246,7 @@ class Network:
                 f"The name of a {what} must be a non-empty str without spaces, commas, "
                 f"brackets{extra}. Got {name!r} instead."
             )
-        if name in self._graph:
+        if name in self._kinds:
             raise NetworkStructureError(
                 f"The network '{self.name}' already has a unit named '{name}'. Choose another name."
             )
@@ -199,10 +265,10 @@ class Network:
                 )
             return unit.name
         if isinstance(unit, str):
-            if unit not in self._graph:
+            if unit not in self._kinds:
                 raise NetworkStructureError(
                     f"The network '{self.name}' has no unit named '{unit}' to use as {role}."
-                    + self._suggest(unit, self._graph.nodes)
+                    + self._suggest(unit, self._kinds)
                 )
             return unit
         raise NetworkStructureError(
@@ -211,7 +277,7 @@ class Network:
         )
 
     def _handle(self, name):
-        return Unit(name, self._graph.nodes[name]["kind"], self)
+        return _record(Unit, name=name, kind=self._kinds[name], network=self)
 
     # --------------------------------------------------------------- builder
     def input(self, name):
@@ -222,8 +288,9 @@ class Network:
         <Unit 's' (input) of network 'n'>
         """
         self._check_name(name, "unit")
-        self._graph.add_node(name, kind="input")
+        self._add_node(name, "input")
         self._inputs.append(name)
+        self._log.append(("input", name))
         return self._handle(name)
 
     def _add_inputs(self, *names):
@@ -261,8 +328,6 @@ class Network:
         >>> net.function("sq", known=sympy.Lambda(a, a**2))
         <NeuralFunction sq/1 = Lambda(a, a**2)>
         """
-        from .functions import _as_lambda
-
         if not isinstance(name, str) or not _NAME.match(name) or name.endswith("^-1"):
             raise NetworkStructureError(
                 f"The name of a function must be a non-empty str without spaces, commas, "
@@ -280,8 +345,17 @@ class Network:
             )
         if known is not None and known is not True:
             known = _as_lambda(name, arity, known)
-        func = NeuralFunction(name, arity, known, _family, _index, self)
+        concrete = None if known is None or known is True else (
+            tuple(v.name for v in known.variables), sympy.srepr(known.expr))
+        return self._declare(name, arity, known, _family, _index, concrete)
+
+    def _declare(self, name, arity, known, family, index, concrete):
+        """Register the checked function ``name``; ``concrete`` is its form's record (or None)."""
+        func = _record(NeuralFunction, name=name, arity=arity, known=known, family=family,
+                       index=index, network=self)
         self._functions[name] = func
+        self._family_index.add_function(func)
+        self._log.append(("function", name, arity, known is True, concrete, family, index))
         return func
 
     def _add_functions(self, name, count, arity=1, known=None):
@@ -295,9 +369,15 @@ class Network:
                 f"The 'count' parameter of functions('{name}', ...) must be an int >= 1. "
                 f"Got {count!r} instead."
             )
-        return [
-            self.function(f"{name}_{i}", arity, known, _family=name, _index=i) for i in range(count)
-        ]
+        first = self.function(f"{name}_0", arity, known, _family=name, _index=0)  # every check
+        concrete = self._log[-1][4]
+        out = [first]
+        for i in range(1, count):
+            member = f"{name}_{i}"
+            if member in self._functions:  # its error message
+                self.function(member, arity, known, _family=name, _index=i)
+            out.append(self._declare(member, arity, first.known, name, i, concrete))
+        return out
 
     @property
     def functions(self):
@@ -306,11 +386,9 @@ class Network:
 
     def families(self):
         """Families made with ``functions()``: ``{family: [member functions in order]}``."""
-        out = {}
-        for func in self._functions.values():
-            if func.family is not None:
-                out.setdefault(func.family, []).append(func)
-        return out
+        functions = self._functions
+        return {family: [functions[n] for n in names]
+                for family, names in self._family_index.members.items()}
 
     def _check_function(self, function, via_tensor=False):
         if function is TENSOR and not via_tensor:
@@ -414,33 +492,90 @@ class Network:
         >>> net.expression("+#0")
         a*c + 2*b
         """
-        self._check_function(function, via_tensor=_tensor)
+        plain = type(function) is NeuralFunction  # the common case, checked inline
+        if not (plain and function.network is self and self._functions.get(function.name) is function):
+            self._check_function(function, via_tensor=_tensor)
         fname = function.name
+        kinds = self._kinds
         if name is None:
-            k = self._counts.get(fname, 0)
-            while f"{fname}#{k}" in self._graph:
-                k += 1
-            self._counts[fname] = k + 1
+            counts = self._counts
+            k = counts.get(fname, 0)
             name = f"{fname}#{k}"
+            while name in kinds:
+                k += 1
+                name = f"{fname}#{k}"
+            counts[fname] = k + 1
         else:
             self._check_name(name, "neuron")
-        args = tuple(self._resolve(u, f"an input of neuron '{name}'") for u in units)
-        self._check_arity(function, len(args), name)
+        args = tuple([u.name if type(u) is Unit and u.network is self
+                      else u if type(u) is str and u in kinds
+                      else self._resolve(u, f"an input of neuron '{name}'") for u in units])
+        if not plain or len(args) != function.arity:
+            self._check_arity(function, len(args), name)
         for a in args:
-            if self._graph.nodes[a]["kind"] == "output":
+            if kinds[a] == "output":
                 raise NetworkStructureError(
                     f"Neuron '{name}' links from output unit '{a}'. Outputs end the network; "
                     f"store the value in an intermediate unit with net.unit() instead."
                 )
-        weights = self._check_weights(function, weights, len(args), name)
-        self._graph.add_node(name, kind="neuron")
+        if weights is not None:
+            weights = self._check_weights(function, weights, len(args), name)
+        kinds[name] = "neuron"
+        edges, used = self._edges, self._used
         for pos, a in enumerate(args):
-            self._graph.add_edge(a, name, position=pos)
-        self._neurons[name] = Neuron(name, function, args, weights)
-        for w in weights or ():
-            if isinstance(w, sympy.Symbol):
-                self._constants.setdefault(w.name, None)
-        return self._handle(name)
+            edges.append((a, name, pos))
+            used.add(a)
+        if self._nx is not None:
+            self._nx.add_node(name, kind="neuron")
+            self._nx.add_edges_from((a, name, {"position": pos}) for pos, a in enumerate(args))
+        neuron = self._neurons[name] = _record(Neuron, name=name, function=function, args=args,
+                                               weights=weights)
+        if weights is not None:
+            for w in weights:
+                if isinstance(w, sympy.Symbol):
+                    self._constants.setdefault(w.name, None)
+        if plain:
+            fkey = fname
+            self._note_use(function)
+        elif function.is_inverse:
+            fkey = (function.function.name, "^-1")
+            self._note_use(function)
+        else:
+            fkey = (fname,)
+        if not _tensor:
+            self._family_index.add_neuron(neuron)
+        self._log.append(("neuron", name, fkey, args, None if weights is None else tuple(
+            w.name if isinstance(w, sympy.Symbol) else (sympy.srepr(w),) for w in weights)))
+        return _record(Unit, name=name, kind="neuron", network=self)
+
+    def _apply_each(self, functions, unit):
+        """``[self.neuron(f, unit).name for f in functions]`` for functions of one argument, checked
+        once (the Fig. 2 that :func:`funcnets.simplify` builds applies whole families this way)."""
+        source = self._resolve(unit, "the input of a family's neurons")
+        if self._kinds[source] == "output":
+            return [self.neuron(f, source).name for f in functions]  # (its error message)
+        names = []
+        for func in functions:
+            if func.is_operator or func.arity != 1:
+                names.append(self.neuron(func, source).name)
+                continue
+            self._check_function(func)
+            fname = func.name
+            k = self._counts.get(fname, 0)
+            while f"{fname}#{k}" in self._kinds:
+                k += 1
+            self._counts[fname] = k + 1
+            name = f"{fname}#{k}"
+            self._add_node(name, "neuron")
+            self._add_edge(source, name, 0)
+            neuron = self._neurons[name] = _record(Neuron, name=name, function=func,
+                                                   args=(source,), weights=None)
+            self._note_use(func)
+            self._family_index.add_neuron(neuron)
+            self._log.append(("neuron", name, (fname, "^-1") if func.is_inverse else fname,
+                              (source,), None))
+            names.append(name)
+        return names
 
     def tensor(self, rows, cols, constants="P", name=None):
         """Add a tensor-product neuron ``sum_ij P_ij rows[i] cols[j]``; return its output unit.
@@ -499,8 +634,10 @@ class Network:
             )
         handle = self.neuron(TENSOR, *rows, *cols, name=name, _tensor=True)
         neuron = self._neurons[handle.name]
-        self._neurons[handle.name] = Neuron(neuron.name, TENSOR, neuron.args, weights)
+        neuron = self._neurons[handle.name] = Neuron(neuron.name, TENSOR, neuron.args, weights)
         self._constants[weights] = None  # its M x N names are written out when asked for
+        self._family_index.add_tensor(neuron)
+        self._log.append(("tensor", handle.name, constants, weights.shape))
         return handle
 
     def _add_storing(self, name, units, kind):
@@ -513,14 +650,19 @@ class Network:
                 f"stores, e.g. {hint}."
             )
         sources = [self._resolve(u, f"a link into {what} '{name}'") for u in units]
-        self._graph.add_node(name, kind=kind)
-        self._links[name] = []
+        self._storing_node(name, kind)
         for s in sources:
             self._link(s, name)
         return self._handle(name)
 
+    def _storing_node(self, name, kind):
+        """Add the storing or output unit ``name``, without links yet."""
+        self._add_node(name, kind)
+        self._links[name] = []
+        self._log.append((kind, name))
+
     def _link(self, source, target):
-        kind = self._graph.nodes[source]["kind"]
+        kind = self._kinds[source]
         if kind == "output":
             raise NetworkStructureError(
                 f"The link {source!r} -> {target!r} starts at an output unit. Outputs end the "
@@ -531,17 +673,20 @@ class Network:
                 f"Unit {source!r} is already linked into {target!r}; a second identical link "
                 f"states nothing."
             )
-        self._graph.add_edge(source, target, position=len(self._links[target]))
-        # the new edge closes a cycle exactly when the target already reaches the source
-        if self._graph.out_degree(target) and nx.has_path(self._graph, target, source):
-            cycle = nx.find_cycle(self._graph, source)
-            self._graph.remove_edge(source, target)
+        # the new link closes a cycle exactly when the target already reaches the source
+        if target in self._used and nx.has_path(self._graph, target, source):
+            graph = self._graph
+            graph.add_edge(source, target)
+            cycle = nx.find_cycle(graph, source)
+            graph.remove_edge(source, target)
             path = " -> ".join([e[0] for e in cycle] + [cycle[0][0]])
             raise NetworkStructureError(
                 f"Linking {source!r} into {target!r} would close the cycle {path}. "
                 f"Information must flow one way, from inputs to outputs."
             )
+        self._add_edge(source, target, len(self._links[target]))
         self._links[target].append(source)
+        self._log.append(("link", source, target))
 
     def unit(self, name, *units):
         """Add an intermediate storing unit fed by ``units`` (more than one: coincident).
@@ -566,7 +711,7 @@ class Network:
         """Add one more link from ``source`` into the storing or output ``unit``."""
         target = self._resolve(unit, "the target of a link")
         src = self._resolve(source, "the source of a link")
-        kind = self._graph.nodes[target]["kind"]
+        kind = self._kinds[target]
         if kind == "input":
             raise NetworkStructureError(
                 f"Cannot link {src!r} into input unit {target!r}: inputs receive data, not links. "
@@ -587,7 +732,7 @@ class Network:
 
     @property
     def output_names(self):
-        return tuple(n for n, k in self._graph.nodes(data="kind") if k == "output")
+        return tuple(n for n, k in self._kinds.items() if k == "output")
 
     @property
     def outputs(self):
@@ -598,7 +743,7 @@ class Network:
     def units(self):
         """Mapping intermediate storing unit name -> tuple of the units linked into it."""
         return MappingProxyType(
-            {n: tuple(l) for n, l in self._links.items() if self._graph.nodes[n]["kind"] == "unit"}
+            {n: tuple(l) for n, l in self._links.items() if self._kinds[n] == "unit"}
         )
 
     @property
@@ -626,7 +771,7 @@ class Network:
     def links(self):
         """All links as ``(source, target)`` pairs, in creation order of their targets."""
         out = []
-        for node in self._graph.nodes:
+        for node in self._kinds:
             if node in self._neurons:
                 out += [(a, node) for a in self._neurons[node].args]
             elif node in self._links:
@@ -636,12 +781,12 @@ class Network:
     @property
     def layers(self):
         """The units and neurons by topological generation, inputs first."""
-        order = {name: k for k, name in enumerate(self._graph.nodes)}  # creation order
+        order = {name: k for k, name in enumerate(self._kinds)}  # creation order
         return [sorted(g, key=order.__getitem__) for g in nx.topological_generations(self._graph)]
 
     def kind(self, name):
         """The kind of node ``name``: 'input', 'neuron', 'unit' or 'output'."""
-        return self._graph.nodes[self._resolve(name, "a unit")]["kind"]
+        return self._kinds[self._resolve(name, "a unit")]
 
     def validate(self, need_output=True):
         """Check the network as a whole; warn about unused inputs. Returns self.
@@ -656,7 +801,7 @@ class Network:
                 f"The network '{self.name}' has no output unit. Add one with net.output(name, unit)."
             )
         for name in self._inputs:
-            if self._graph.out_degree(name) == 0 and name not in self._warned:
+            if name not in self._used and name not in self._warned:
                 self._warned.add(name)
                 warnings.warn(
                     f"Input '{name}' of network '{self.name}' feeds no neuron or unit; "
@@ -777,16 +922,23 @@ class Network:
         every function is re-declared on the copy.
         """
         new = Network(self.name if name is None else name)
-        new._graph = self._graph.copy()
-        new._functions = {k: replace(f, network=new) for k, f in self._functions.items()}
+        new._kinds, new._edges, new._used = dict(self._kinds), list(self._edges), set(self._used)
+        new._family_index = self._family_index.copy()
+        new._log, new._uses, new._unknown_used = list(self._log), dict(self._uses), list(self._unknown_used)
+        new._functions = {k: NeuralFunction(f.name, f.arity, f.known, f.family, f.index, new)
+                          for k, f in self._functions.items()}
 
-        def mapped(func):
-            if isinstance(func, InverseFunction):
-                return InverseFunction(new._functions[func.function.name])
-            return func if isinstance(func, Operator) else new._functions[func.name]
+        def mapped(neuron):
+            func = neuron.function
+            if func.is_operator:
+                return neuron  # records of operators hold nothing of the network: shared
+            if func.is_inverse:
+                func = InverseFunction(new._functions[func.function.name])
+            else:
+                func = new._functions[func.name]
+            return Neuron(neuron.name, func, neuron.args, neuron.weights)
 
-        new._neurons = {k: Neuron(n.name, mapped(n.function), n.args, n.weights)
-                        for k, n in self._neurons.items()}
+        new._neurons = {k: mapped(n) for k, n in self._neurons.items()}
         new._links = {k: list(v) for k, v in self._links.items()}
         new._inputs = list(self._inputs)
         new._constants = dict(self._constants)
@@ -796,7 +948,7 @@ class Network:
     def __eq__(self, other):
         if not isinstance(other, Network):
             return NotImplemented
-        if len(self._graph) != len(other._graph) or list(self._constants) != list(other._constants):
+        if len(self._kinds) != len(other._kinds) or list(self._constants) != list(other._constants):
             return False
         return self.to_dict() == other.to_dict()
 

@@ -48,7 +48,7 @@ def _weight_to_json(w):
 def network_to_dict(net):
     """The network as a plain dict (the content of its JSON file)."""
     nodes = []
-    for name, kind in net._graph.nodes(data="kind"):
+    for name, kind in net._kinds.items():
         if kind == "input":
             nodes.append({"kind": "input", "name": name})
         elif kind == "neuron":
@@ -213,8 +213,7 @@ def network_from_dict(data):
                 net.neuron(func, *_need(node, "args", where, list), weights=weights, name=name)
             elif kind in ("unit", "output"):
                 net._check_name(name, "unit")
-                net._graph.add_node(name, kind=kind)
-                net._links[name] = []
+                net._storing_node(name, kind)
                 links = _need(node, "links", where, list)
                 if not links:
                     raise NetworkStructureError(f"The {kind} '{name}' has no link into it.")

@@ -19,7 +19,7 @@ Fig. 1 of Iglesias et al. (2004) with m = n = 1 gives their eq. (4):
 
 import sympy
 
-from .families import family_sum, tensor_sum
+from .families import family_sum, tensor_sides, tensor_sum
 
 __all__ = ["unit_expression", "expressions", "equations"]
 
@@ -59,7 +59,7 @@ class _Values:
         if name in self.plans:
             return self.plans[name]
         net = self.net
-        kind = net._graph.nodes[name]["kind"]
+        kind = net._kinds[name]
         if kind == "input":
             plan = (kind, (), lambda: sympy.Symbol(name))
         elif kind != "neuron":
@@ -93,25 +93,7 @@ class _Values:
 def _tensor_sides(net, neuron):
     """``((row family, unit), (column family, unit))`` when the rows and columns of a tensor
     neuron are whole families in index order, each on one unit; else None."""
-    M = neuron.weights.shape[0]
-    sides = []
-    for units in (neuron.args[:M], neuron.args[M:]):
-        members = [_member(net, u) for u in units]
-        if None in members or len({(f, a) for f, _, a in members}) != 1:
-            return None
-        family, _, arg = members[0]
-        if [i for _, i, _ in members] != list(range(len(units))):
-            return None
-        if len(net.families()[family]) != len(units):
-            return None
-        sides.append((family, arg))
-    return tuple(sides)
-
-
-def _member(net, name):
-    from .families import _member as member
-
-    return member(net, name)
+    return tensor_sides(net, neuron.name)
 
 
 def _fresh(base, taken):

@@ -17,8 +17,9 @@ functions come before neurons because a tensor product with many product
 neurons but no unknown function (Fig. 2 of the paper) is what the learner
 can fit linearly, unlike the few unknown functions of Fig. 1.
 
-Results are cached on the network's JSON text (model selection simplifies
-the same network many times); each call gets its own copy of the networks.
+Results are cached on the network's build history (``Network._key``: model
+selection simplifies the same network many times); each call gets its own
+copy of the networks.
 
 Examples
 --------
@@ -46,16 +47,8 @@ _CACHE_SIZE = 64
 
 def score(net):
     """``(unknown multivariate functions, unknown functions, neurons)`` of ``net``; lower is simpler."""
-    unknown = set()
-    multivariate = set()
-    for neuron in net.neurons.values():
-        fn = neuron.function
-        base = getattr(fn, "function", fn)
-        if not fn.is_operator and base.is_unknown:
-            unknown.add(base.name)
-            if base.arity >= 2:
-                multivariate.add(base.name)
-    return (len(multivariate), len(unknown), len(net.neurons))
+    multivariate, unknown = net._unknown_counts()  # kept by the builder: no walk over the neurons
+    return (multivariate, unknown, len(net._neurons))
 
 
 def clear_cache():
@@ -75,9 +68,9 @@ def simplify(net, theorems=None, max_steps=20, cache=True):
     max_steps : int, default 20
         At most this many Step-3 applications.
     cache : bool, default True
-        Reuse the result of an equal network simplified before (the key is
-        the network's JSON; the result is copied in and out).  Callers that
-        keep their own cache pass False.
+        Reuse the result of a network built by the same calls before (the
+        key is the network's build history; every hit gets its own copy of
+        the result).  Callers that keep their own cache pass False.
 
     Returns
     -------
@@ -107,17 +100,27 @@ def simplify(net, theorems=None, max_steps=20, cache=True):
     theorems = REGISTRY if theorems is None else _check_theorems(theorems)
     key = None
     if theorems is REGISTRY and cache:
-        key = (net.to_json(indent=None), max_steps)
-        if key in _CACHE:
+        key = (net._key(), max_steps)
+        hit = _CACHE.get(key)
+        if hit is not None and _stamps(hit[0]) == hit[1]:
             _CACHE.move_to_end(key)
-            return _CACHE[key].copy(original=net)
+            return hit[0].copy(original=net)
     with memoized():
         result = _run(net, theorems, max_steps)
     if key is not None:
-        _CACHE[key] = result.copy(original=net)  # (its original is replaced on every hit: no copy needed)
+        # the first caller shares the cached result; the stamps tell whether it changed it since
+        _CACHE[key] = (result, _stamps(result))
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
     return result
+
+
+def _stamps(result):
+    """How far each network of ``result`` (its original aside, replaced on every hit) was built:
+    a network changed after it was cached has a longer history (or another name)."""
+    nets = {id(n): n for n in (result.network, *(s.network for s in result.steps))
+            if n is not None and n is not result.original}
+    return tuple((n.name, len(n._log)) for n in nets.values())
 
 
 def _check_theorems(theorems):

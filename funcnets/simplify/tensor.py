@@ -121,30 +121,23 @@ class TensorProduct(Theorem):
             return
         if net.input_names.index(s) > net.input_names.index(t):  # s is the first input
             (A, s, B, t), (C, t, D, s) = (C, t, D, s), (A, s, B, t)
-        used = {n for fs in sums for n in _sum_neurons(net, fs)}
-        if used != set(net.neurons):
+        # each sum is its SUM, a PRODUCT per index and the two member neurons of each product,
+        # none shared (the products of one sum pair other families than those of the other)
+        if len(net._neurons) != 2 + 3 * (sums[0].size + sums[1].size):
             return
         k = sympy.Symbol("k")
         left, right = (fs.indexed(k) for fs in sums)
-        sym = {sympy.Symbol(s): sympy.Symbol(s), sympy.Symbol(t): sympy.Symbol(t)}
-        equation = sympy.Eq(left.xreplace(sym), right.xreplace(sym), evaluate=False)
+        equation = sympy.Eq(left, right, evaluate=False)
         yield Match(self.name, site, equation, {"family": (s, t, A, B, C, D)})
 
     def _apply_family(self, net, match):
         s, t, A, B, C, D = match.data["family"]
-        families = net.families()
-        M, N = len(families[D]), len(families[B])
-        taken = taken_names(net)
-        prefix = match.site
-        while any(f"{prefix}_{i}_{j}" in taken for i, j in ((0, 0), (M - 1, N - 1))) or any(
-                name.startswith(f"{prefix}_") for name in net.constants):
-            prefix = fresh_name(prefix, taken)
+        M, N = net._family_index.size(D), net._family_index.size(B)
+        prefix = _free_prefix(net, match.site, M, N)
         new = Network(net.name)
         units = {name: new.input(name) for name in net.input_names}
-        rows = [new.neuron(new.function(member_name(D, i), 1, True, _family=D, _index=i), units[s])
-                for i in range(M)]
-        cols = [new.neuron(new.function(member_name(B, j), 1, True, _family=B, _index=j), units[t])
-                for j in range(N)]
+        rows = new._apply_each(new.functions(D, M, known=True), units[s])
+        cols = new._apply_each(new.functions(B, N, known=True), units[t])
         new.output(match.site, new.tensor(rows, cols, constants=prefix))
         i, j = sympy.symbols("i j")
         sv, tv = sympy.Symbol(s), sympy.Symbol(t)
@@ -221,26 +214,34 @@ def _listed(family, size):
     return ", ".join(member_name(family, i) for i in range(size))
 
 
+def _free_prefix(net, site, M, N):
+    """The prefix of the tensor constants: ``site``, or a fresh name when ``site_i_j`` is taken."""
+    constants = net.constants
+
+    def clash(prefix, taken):
+        return any(taken(f"{prefix}_{i}_{j}") for i, j in ((0, 0), (M - 1, N - 1))) or any(
+            name.startswith(f"{prefix}_") for name in constants)
+
+    # membership in taken_names(net) without building that set (it holds every neuron)
+    if not clash(site, lambda name: name in net._kinds or name in net._functions or name in constants):
+        return site
+    taken, prefix = taken_names(net), site
+    while clash(prefix, taken.__contains__):
+        prefix = fresh_name(prefix, taken)
+    return prefix
+
+
 def _orient(net, fs):
     """``(unknown family, its unit, given family, its unit)`` of a family sum, else None."""
-    families = net.families()
     (fa, ua), (fb, ub) = fs.factors
-    kinds = [families[fa][0].is_unknown, families[fb][0].is_unknown]
-    given = [families[fa][0].is_given, families[fb][0].is_given]
+    first = [net._functions[net._family_index.members[fam][0]] for fam in (fa, fb)]
+    kinds = [f.is_unknown for f in first]
+    given = [f.is_given for f in first]
     if kinds == [True, False] and given[1]:
         return fa, ua, fb, ub
     if kinds == [False, True] and given[0]:
         return fb, ub, fa, ua
     return None
-
-
-def _sum_neurons(net, fs):
-    """The neurons of a family sum: the SUM, its products and their member neurons."""
-    out = [fs.neuron]
-    for product in net.neurons[fs.neuron].args:
-        out.append(product)
-        out.extend(net.neurons[product].args)
-    return out
 
 
 class TensorSolutions(Mapping):
