@@ -65,7 +65,8 @@ import numpy as np
 from ._validation import check_choice
 from .errors import DataError, FileFormatError, FuncNetError, ParameterError
 
-__all__ = ["atomic_write", "atomic_open", "read_points", "parse_json", "POINT_FORMATS"]
+__all__ = ["atomic_write", "atomic_open", "read_points", "open_points", "point_files", "parse_json",
+           "POINT_FORMATS"]
 
 #: Random names tried for the temporary file before giving up (a clash is already unlikely).
 _TEMPORARY_ATTEMPTS = 100
@@ -311,6 +312,92 @@ def read_points(path, dim=None):
     return points
 
 
+def open_points(path, chunk_rows=1 << 20):
+    """Memory-map the ``(n, d)`` points of a ``.npy`` file, checked without loading them.
+
+    The header is checked as :func:`read_points` checks it (a numeric 2-D
+    array, no pickles); the values are checked for NaN and infinities
+    ``chunk_rows`` rows at a time, so memory holds one chunk.  The returned
+    read-only :class:`numpy.memmap` is what the streamed fits read
+    (:mod:`funcnets.surface.stream`).
+
+    Raises
+    ------
+    FileFormatError
+        Not a readable ``.npy`` file, no points, or a NaN or infinite
+        coordinate (the message names the row).
+    DataError
+        Not a 2-D array of real numbers.
+
+    Examples
+    --------
+    >>> import os, tempfile, numpy as np
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> path = os.path.join(tmp.name, "cloud.npy")
+    >>> np.save(path, np.arange(12.0).reshape(4, 3))
+    >>> points = open_points(path)
+    >>> type(points).__name__, points.shape
+    ('memmap', (4, 3))
+    >>> del points
+    >>> tmp.cleanup()
+    """
+    name = os.fspath(path)
+    try:
+        with open(name, "rb") as handle:
+            magic = handle.read(len(_NPY_MAGIC))
+    except OSError as err:
+        raise FileFormatError(f"Cannot read points from {name}: {err.strerror}.") from err
+    if magic != _NPY_MAGIC:
+        raise FileFormatError(f"{name} is not a NumPy .npy file (no .npy header).")
+    try:
+        array = np.load(name, mmap_mode="r", allow_pickle=False)
+    except (ValueError, EOFError, OSError) as err:
+        raise FileFormatError(f"{name} is not a readable .npy file ({err}). It may be truncated.") from err
+    _check_npy_array(array, name)
+    for lo in range(0, array.shape[0], chunk_rows):
+        chunk = np.asarray(array[lo:lo + chunk_rows], dtype=np.float64)
+        if not np.all(np.isfinite(chunk)):
+            bad = np.argwhere(~np.isfinite(chunk))[0]
+            raise FileFormatError(f"{name}, row {lo + bad[0]}: column {bad[1]} is {chunk[tuple(bad)]}; "
+                                  f"all coordinates must be finite.")
+    return array
+
+
+def point_files(pattern):
+    """The ``.npy`` files a folder holds or a glob pattern matches, sorted; else ``[pattern]``.
+
+    A chunked point cloud is a folder (or a pattern such as
+    ``"tiles/part-*.npy"``) of ``.npy`` files of equal column counts.
+
+    >>> import os, tempfile, numpy as np
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> for k in (1, 0):
+    ...     np.save(os.path.join(tmp.name, f"part{k}.npy"), np.zeros((2, 3)))
+    >>> [os.path.basename(p) for p in point_files(tmp.name)]
+    ['part0.npy', 'part1.npy']
+    >>> tmp.cleanup()
+    """
+    import glob
+
+    name = os.fspath(pattern)
+    if os.path.isdir(name):
+        found = sorted(glob.glob(os.path.join(glob.escape(name), "*.npy")))
+        where = f"the folder {name}"
+    elif glob.has_magic(name):
+        found = sorted(glob.glob(name))
+        where = f"the pattern {name!r}"
+    else:
+        return [name]
+    if not found:
+        raise FileFormatError(f"No .npy files in {where}. A chunked point cloud is a folder (or a "
+                              "glob pattern) of .npy files of (n, d) points.")
+    wrong = [f for f in found if not f.lower().endswith(".npy")]
+    if wrong:
+        raise FileFormatError(f"{wrong[0]} (matched by {where}) is not a .npy file; chunked point "
+                              "clouds are read from .npy files only.")
+    return found
+
+
 def _read_delimited(content, name):
     """Parse ``.csv`` / ``.txt`` content: any of , ; or whitespace, optional header."""
     lines = _decode(content, name).splitlines()
@@ -361,6 +448,11 @@ def _read_npy(content, name):
         raise FileFormatError(
             f"{name} is not a readable .npy file ({err}). It may be truncated."
         ) from err
+    _check_npy_array(array, name)
+    return _require_finite(array.astype(np.float64), name, "row")
+
+
+def _check_npy_array(array, name):
     if not (np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.floating)):
         raise DataError(f"{name} holds an array of dtype {array.dtype}; real numbers are needed.")
     if array.ndim != 2:
@@ -369,7 +461,6 @@ def _read_npy(content, name):
         )
     if array.shape[0] == 0 or array.shape[1] == 0:
         raise FileFormatError(f"{name} holds no points (shape {array.shape}).")
-    return _require_finite(array.astype(np.float64), name, "row")
 
 
 def _read_ply(content, name):

@@ -6,8 +6,16 @@ parameterizes them on their best-fit plane with foot-point correction
 (:mod:`funcnets.surface.parameterize`), fits a fixed size (``--size MxN``)
 or chooses it by 5-fold cross-validation (``--select 4:12``), prints the
 errors (and the selection table) and writes the requested files.
+
+``.npy`` input is memory-mapped and fitted chunk by chunk
+(:mod:`funcnets.surface.stream`): memory holds one chunk and the normal
+equations, whatever the file size.  A folder or glob of ``.npy`` files is
+one cloud in chunks; ``--workers N`` fits it on a local Dask cluster and
+``--scheduler ADDRESS`` on a running one (:mod:`funcnets.learn.distributed`).
 """
 
+import contextlib
+import os
 import re
 
 import numpy as np
@@ -15,6 +23,9 @@ import numpy as np
 from ..errors import ParameterError
 
 __all__ = ["register"]
+
+#: Rows per Dask block of a single .npy file fitted on a cluster.
+_CLUSTER_CHUNK = 1 << 20
 
 
 def _size(text):
@@ -47,14 +58,18 @@ def _params(points, method):
 
 
 def _fit_surface(args):
-    from ..files import read_points
+    from ..files import point_files, read_points
     from ..surface import fit_surface, select_surface
 
-    points = read_points(args.input)
-    if points.shape[1] not in (2, 3):
-        raise ParameterError(
-            f"fit-surface needs points with 2 or 3 coordinates (x y [z]); {args.input} has {points.shape[1]} columns."
-        )
+    paths = point_files(args.input)
+    streamed = len(paths) > 1 or paths[0].lower().endswith(".npy")
+    if (args.scheduler or args.workers) and not streamed:
+        raise ParameterError("--scheduler and --workers need .npy input (one file, a folder or a glob "
+                             f"of .npy chunks) that the workers can read. Got {args.input}.")
+    if streamed and not args.select:
+        return _report(args, _fit_streamed(args, paths), None)
+    points = read_points(paths[0]) if len(paths) == 1 else np.vstack([read_points(p) for p in paths])
+    _check_columns(points.shape[1], args.input)
     params = _params(points, args.params)
     if args.select:
         selection = select_surface(points, params=params, sizes=_range(args.select), degrees=args.degree,
@@ -71,6 +86,61 @@ def _fit_surface(args):
             print(f"wrote {table_png}")
     else:
         surface = fit_surface(points, params=params, size=_size(args.size), degree=args.degree)
+    return _report(args, surface, points)
+
+
+def _check_columns(d, name):
+    if d not in (2, 3):
+        raise ParameterError(f"fit-surface needs points with 2 or 3 coordinates (x y [z]); {name} has {d} columns.")
+
+
+def _fit_streamed(args, paths):
+    """Memory-mapped .npy input, chunked over files; on a Dask cluster with --scheduler/--workers."""
+    from ..files import open_points
+    from ..surface.stream import fit_surface_streamed, point_chunks
+
+    arrays = [open_points(p) for p in paths]
+    columns = {a.shape[1] for a in arrays}
+    if len(columns) != 1:
+        raise ParameterError(f"The .npy chunks of {args.input} must have the same number of columns. "
+                             f"Got {sorted(columns)}.")
+    d = columns.pop()
+    _check_columns(d, args.input)
+    if args.params == "xy" and d != 3:
+        raise ParameterError("--params xy needs x y z points (3 columns): it treats z as a height over (x, y).")
+    params = "xy" if args.params == "xy" else "plane"
+    options = {"params": params, "size": _size(args.size), "degree": args.degree}
+    if not (args.scheduler or args.workers):
+        points = arrays[0] if len(arrays) == 1 else point_chunks(arrays)
+        return fit_surface_streamed(points, **options)
+    from ..learn.distributed import npy_array
+
+    with _client(args) as client:
+        points = npy_array([os.path.abspath(p) for p in paths], chunk_rows=_CLUSTER_CHUNK)
+        return fit_surface_streamed(points, client=client, **options)
+
+
+@contextlib.contextmanager
+def _client(args):
+    """A dask.distributed client of the scheduler at ``--scheduler``, or of a local cluster."""
+    from ..learn.distributed import require_dask
+
+    require_dask()
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ParameterError("--scheduler and --workers need dask.distributed: "
+                             "pip install 'funcnets[distributed]'.") from None
+    if args.scheduler:
+        with Client(args.scheduler) as client:
+            yield client
+        return
+    with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        yield client
+
+
+def _report(args, surface, points):
     meta = surface.metadata
     print(f"{meta['n_points']} points, {surface.size[0]} x {surface.size[1]} control points, degree "
           f"{surface.degree[0]}, parameters: {meta['parameterization']}")
@@ -82,7 +152,7 @@ def _fit_surface(args):
     if args.plot:
         from ..surface_plots import plot_surface
 
-        plot_surface(surface, points=points, path=args.plot)
+        plot_surface(surface, points=points if points is not None else _preview(args), path=args.plot)
         print(f"wrote {args.plot}")
     if args.rhino:
         surface.to_3dm(args.rhino)
@@ -93,6 +163,20 @@ def _fit_surface(args):
     return 0
 
 
+def _preview(args):
+    """At most about 1e5 of the points of streamed input, for the picture."""
+    from ..files import open_points, point_files
+
+    points = open_points(point_files(args.input)[0])
+    return np.asarray(points[:: max(1, len(points) // 100_000)])
+
+
+def _workers(text):
+    if not text.isdigit() or int(text) < 1:
+        raise ParameterError(f"The '--workers' option of fit-surface must be a positive integer. Got {text!r} instead.")
+    return int(text)
+
+
 def register(subparsers):
     """Add the ``fit-surface`` command."""
     p = subparsers.add_parser(
@@ -101,8 +185,9 @@ def register(subparsers):
                     "through the functional network of Iglesias et al. (2004).",
     )
     p.add_argument("input", metavar="INPUT",
-                   help="points file: .csv/.txt (x y z columns), .xyz, .npy, .ply (its vertices; "
-                        "pip install 'funcnets[ply]') or .las/.laz (pip install 'funcnets[las]')")
+                   help="points file: .csv/.txt (x y z columns), .xyz, .npy (memory-mapped and "
+                        "streamed), .ply (its vertices; pip install 'funcnets[ply]') or .las/.laz "
+                        "(pip install 'funcnets[las]'); or a folder or glob of .npy chunks")
     size = p.add_mutually_exclusive_group(required=True)
     size.add_argument("--size", metavar="MxN", help="numbers of control points, e.g. 8x8")
     size.add_argument("--select", metavar="LO:HI", help="choose M and N in LO..HI by cross-validation")
@@ -116,4 +201,10 @@ def register(subparsers):
     p.add_argument("--plot", metavar="surface.png", help="picture of the surface over the data")
     p.add_argument("--3dm", dest="rhino", metavar="surface.3dm", help="write a Rhino .3dm NURBS surface")
     p.add_argument("--obj", metavar="mesh.obj", help="write a triangulated OBJ mesh")
+    cluster = p.add_mutually_exclusive_group()
+    cluster.add_argument("--scheduler", metavar="ADDRESS",
+                         help="fit on the Dask cluster at ADDRESS (tcp://host:8786); the workers read "
+                              "the .npy files, which must lie on storage they share")
+    cluster.add_argument("--workers", metavar="N", type=_workers,
+                         help="fit on a local Dask cluster of N worker processes")
     p.set_defaults(run=_fit_surface)

@@ -1,0 +1,825 @@
+"""Fitting data that do not fit in memory: chunk sources and streamed normal equations.
+
+Least squares needs the data only through sums over the samples: the normal
+equations ``G = A^T W A``, ``h = A^T W b``, ``bb = b^T W b`` and, after the
+solve, the error sums.  A sum over the samples is a sum over chunks of
+samples, so :func:`fit_streamed` reads the data chunk by chunk, keeps one
+chunk's design rows at a time and adds up per-chunk partial sums; memory is
+bounded by the chunk size and the ``p x p`` normal matrix, not by ``n``.
+The same per-chunk functions run on a Dask cluster
+(:mod:`funcnets.learn.distributed`), where the partial sums are combined by a
+tree reduction: streaming and distributed fitting are one mechanism.
+
+Sources (:func:`as_source`) -- ``data`` given to :func:`fit_streamed` (or to
+:func:`funcnets.fit`, which hands streamed data here) is one of
+
+* a dict name -> array whose arrays are memory-mapped (``np.load(path,
+  mmap_mode="r")``, ``np.memmap``) or plain numpy arrays: read ``chunk_rows``
+  rows at a time;
+* a list (or tuple) of chunk dicts, or a function returning a fresh iterable
+  of chunk dicts on every call (each pass over the data calls it once; a
+  one-shot generator cannot be read twice and is refused);
+* a dict of dask arrays (:mod:`funcnets.learn.distributed`).
+
+The passes over the data: (1) a scan -- number of samples, finiteness, shapes
+and the range of every basis argument, on which the bases learn their
+domains; (2) the partial normal equations, with the counts of samples per
+knot span that the coverage check needs; (3) for an ill-conditioned general
+system, one refinement step (``A^T W r``); (4) the errors at the data.  A
+progress bar (:mod:`funcnets._progress`) shows each pass.
+
+The result is the :class:`~funcnets.learn.FittedNetwork` that ``fn.fit``
+returns on the same data in memory, with the same coefficients up to rounding
+(the general path solves the normal equations by Cholesky where the in-memory
+fit of a small system uses QR; both are refused above ``max_condition`` and a
+system the normal equations cannot trust is refused instead of falling back
+to QR).  Not streamed: minimax and L1 fits (linear programs over all rows),
+gridded data, quantile knots and gauge values left to the learner (give
+them: ``constraints={"x_0": 0.5}``).
+
+Examples
+--------
+>>> import numpy as np
+>>> import funcnets as fn
+>>> from funcnets.bases import Polynomial
+>>> rng = np.random.default_rng(0)
+>>> x1, x2 = rng.random((2, 5000))
+>>> data = {"x_1": x1, "x_2": x2, "z": np.exp(x1) + x2**2}
+>>> model = fn.models.additive(2)
+>>> streamed = fit_streamed(model, data, Polynomial(6), constraints=["f_2(0)"], chunk_rows=1000)
+>>> direct = fn.fit(model, data, Polynomial(6), constraints=["f_2(0)"])
+>>> bool(np.allclose(streamed.coefficients("f_1"), direct.coefficients("f_1"), atol=1e-10))
+True
+>>> streamed.diagnostics["n_chunks"], streamed.diagnostics["solver"]
+(5, 'cholesky+refined')
+
+A list of chunk dicts (or a function returning one) is read the same way:
+
+>>> chunks = [{k: v[i:i + 2500] for k, v in data.items()} for i in (0, 2500)]
+>>> again = fit_streamed(model, chunks, Polynomial(6), constraints=["f_2(0)"])
+>>> bool(np.allclose(again.coefficients("f_1"), direct.coefficients("f_1"), atol=1e-10))
+True
+"""
+
+import dataclasses
+import functools
+import sys
+import types
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+from sympy.core.function import AppliedUndef
+
+from .._progress import progress
+from ..errors import DataError, FitError, ParameterError, SingularSystemError
+from .fitted import FittedNetwork
+from .linear_form import LinearForm, _resolve_bases
+from .lstsq import (MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE, Solution, _expand, _gradient, _normal_condition,
+                    _normal_rss, _project, _raise_singular, _reduce, normal_equations, null_space)
+from .spec import ModelSpec
+from .tensor import ErrorStats
+
+__all__ = ["fit_streamed", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
+           "IterableSource", "Sums", "Range", "StreamErrors", "CHUNK_ROWS", "WEIGHTS"]
+
+#: Rows per chunk read from an array source (about 25 MB of x, y, z).
+CHUNK_ROWS = 1 << 20
+#: The key under which a chunk carries its samples' weights.
+WEIGHTS = "(weights)"
+_EMPTY = object()
+
+
+# ------------------------------------------------------------------- recognizing input
+def is_dask(value):
+    """True for a dask array (checked without importing dask when it is not loaded)."""
+    module = sys.modules.get("dask.array")
+    return module is not None and isinstance(value, module.Array)
+
+
+def is_streamed(data):
+    """True when ``data`` should be fitted chunk by chunk instead of in memory.
+
+    A :class:`ChunkSource`, a list / tuple / function of chunks, or a dict
+    holding a memory-mapped or dask array.
+
+    >>> import numpy as np
+    >>> is_streamed({"x": np.zeros(3)}), is_streamed([{"x": np.zeros(3)}])
+    (False, True)
+    """
+    if isinstance(data, ChunkSource) or callable(data):
+        return True
+    if isinstance(data, (list, tuple)):
+        return bool(data) and all(isinstance(c, dict) for c in data)
+    if isinstance(data, dict):
+        return any(isinstance(v, np.memmap) or is_dask(v) for v in data.values())
+    return False
+
+
+def as_source(data, weights=None, chunk_rows=None):
+    """The :class:`ChunkSource` of streamed ``data`` (see the module docstring)."""
+    if isinstance(data, ChunkSource):
+        if weights is not None:
+            raise ParameterError(
+                "The 'weights' parameter of fit must be None for a ChunkSource: give every chunk "
+                f"its weights under the key {WEIGHTS!r}.")
+        return data
+    if isinstance(data, dict) and any(is_dask(v) for v in data.values()):
+        from .distributed import DaskSource
+
+        return DaskSource(data, weights, chunk_rows)
+    if isinstance(data, dict):
+        return ArraySource(data, weights, chunk_rows)
+    if isinstance(data, (list, tuple)) or callable(data) or hasattr(data, "__next__"):
+        return IterableSource(data, weights)
+    raise DataError(
+        "Streamed data must be a dict of (memory-mapped) arrays, a list of chunk dicts or a "
+        f"function returning an iterable of chunk dicts. Got {type(data).__name__} instead.")
+
+
+# ------------------------------------------------------------------------- sources
+class ChunkSource:
+    """Row chunks of named columns, read once per pass.
+
+    Subclasses give :meth:`chunks` (an iterator of dicts name -> float
+    array, fresh on every call) and may know ``n_chunks``.  :meth:`reduce`
+    runs one pass: the sum of ``func(chunk)`` over the chunks, with a
+    progress bar; :meth:`mapped` derives a source whose chunks are
+    ``func(chunk)`` (computed as they are read).
+    """
+
+    n_chunks = None
+
+    def chunks(self):
+        raise NotImplementedError
+
+    def reduce(self, func, desc="pass"):
+        """``func(chunk_1) + func(chunk_2) + ...`` over one pass."""
+        total = _EMPTY
+        for chunk in progress(self.chunks(), total=self.n_chunks, desc=desc):
+            part = func(chunk)
+            total = part if total is _EMPTY else total + part
+        if total is _EMPTY:
+            raise DataError("The streamed data hold no chunks.")
+        return total
+
+    def mapped(self, func):
+        """A source whose chunks are ``func(chunk)``."""
+        return _MappedSource(self, func)
+
+
+class _MappedSource(ChunkSource):
+    def __init__(self, base, func):
+        self.base, self.func = base, func
+        self.n_chunks = base.n_chunks
+
+    def chunks(self):
+        return map(self.func, self.base.chunks())
+
+
+class ArraySource(ChunkSource):
+    """Chunks of ``chunk_rows`` rows of a dict of equal-length arrays (memory-mapped or not).
+
+    >>> import numpy as np
+    >>> src = ArraySource({"x": np.arange(5.0)}, chunk_rows=2)
+    >>> [c["x"].tolist() for c in src.chunks()]
+    [[0.0, 1.0], [2.0, 3.0], [4.0]]
+    """
+
+    def __init__(self, columns, weights=None, chunk_rows=None):
+        self.columns = dict(columns)
+        if weights is not None:
+            self.columns[WEIGHTS] = weights
+        lengths = {k: np.shape(v)[0] if np.ndim(v) else None for k, v in self.columns.items()}
+        if len(set(lengths.values())) != 1 or None in lengths.values():
+            shapes = {k: np.shape(v) for k, v in self.columns.items()}
+            raise DataError(f"Streamed arrays must share their first axis (one row per sample). "
+                            f"Got shapes {shapes}.")
+        self.n_rows = next(iter(lengths.values()))
+        self.chunk_rows = int(chunk_rows or CHUNK_ROWS)
+        self.n_chunks = max(1, -(-self.n_rows // self.chunk_rows))
+
+    def chunks(self):
+        for lo in range(0, max(self.n_rows, 1), self.chunk_rows):
+            yield {k: _floats(v[lo:lo + self.chunk_rows], k) for k, v in self.columns.items()}
+
+
+class IterableSource(ChunkSource):
+    """Chunks from a list of dicts or from a function returning a fresh iterable of them.
+
+    ``weights``: None, or a list (or function) of weight arrays, one per chunk.
+    """
+
+    def __init__(self, chunks, weights=None):
+        self.factory, self.weights = _factory(chunks, "data"), _factory(weights, "weights")
+        self.n_chunks = len(chunks) if isinstance(chunks, (list, tuple)) else None
+
+    def chunks(self):
+        weights = iter(self.weights()) if self.weights is not None else None
+        for k, chunk in enumerate(self.factory()):
+            if not isinstance(chunk, dict):
+                raise DataError(f"Chunk {k} of the streamed data must be a dict name -> array. "
+                                f"Got {type(chunk).__name__} instead.")
+            out = {name: _floats(v, name) for name, v in chunk.items()}
+            if weights is not None:
+                out[WEIGHTS] = _floats(next(weights), WEIGHTS)
+            yield out
+
+
+def _factory(chunks, what):
+    if chunks is None:
+        return None
+    if isinstance(chunks, (list, tuple)):
+        return lambda: chunks
+    if callable(chunks):
+        return chunks
+    raise DataError(
+        f"Streamed {what} must be a list of chunks or a function returning a fresh iterable of "
+        f"chunks (every pass over the data reads them again; a generator can be read only once). "
+        f"Got {type(chunks).__name__} instead.")
+
+
+def _floats(value, name):
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise DataError(f"The data entry '{name}' must be a numeric array of equal-length rows "
+                        f"({err}).") from None
+
+
+# ---------------------------------------------------------------- partial sums
+class Sums(dict):
+    """Named partial results of one chunk; ``a + b`` adds them key by key.
+
+    Values are anything with ``+`` (numbers, arrays, :class:`Range`,
+    :class:`StreamErrors`, nested Sums); a key present on one side is kept.
+
+    >>> (Sums(n=2, r=Range(0.0, 1.0)) + Sums(n=3, r=Range(-1.0, 0.5)))["r"]
+    Range(lo=-1.0, hi=1.0)
+    """
+
+    def __add__(self, other):
+        out = Sums(self)
+        for key, value in other.items():
+            out[key] = out[key] + value if key in out else value
+        return out
+
+
+class Range:
+    """Smallest and largest value seen; ``+`` widens."""
+
+    def __init__(self, lo, hi):
+        self.lo, self.hi = float(lo), float(hi)
+
+    @classmethod
+    def of(cls, values):
+        values = np.asarray(values, dtype=float)
+        return cls(np.min(values, initial=np.inf), np.max(values, initial=-np.inf))
+
+    def __add__(self, other):
+        return Range(min(self.lo, other.lo), max(self.hi, other.hi))
+
+    def __repr__(self):
+        return f"Range(lo={self.lo!r}, hi={self.hi!r})"
+
+
+class _Trailing:
+    """The shape of a column after its first axis; ``+`` checks that the chunks agree."""
+
+    def __init__(self, name, shape):
+        self.name, self.shape = name, tuple(shape)
+
+    def __add__(self, other):
+        if other.shape != self.shape:
+            raise DataError(f"The chunks of the data entry '{self.name}' disagree in shape: rows of "
+                            f"shape {self.shape} and {other.shape}. Give every chunk the same columns.")
+        return self
+
+
+class StreamErrors(ErrorStats):
+    """:class:`~funcnets.learn.tensor.ErrorStats` that add up over chunks (``a + b``)."""
+
+    @classmethod
+    def of(cls, residual):
+        stats = cls()
+        stats.add(np.asarray(residual, dtype=float).reshape(len(residual), -1))
+        return stats
+
+    def __add__(self, other):
+        out = StreamErrors()
+        for key in ("sq", "ab", "dist", "n", "k"):
+            setattr(out, key, getattr(self, key) + getattr(other, key))
+        out.mx, out.dist_max = max(self.mx, other.mx), max(self.dist_max, other.dist_max)
+        return out
+
+    def basic(self):
+        """``{"rmse", "mae", "max"}``, as :func:`funcnets.learn.fitted.error_summary` gives."""
+        return {k: v for k, v in self.summary().items() if k in ("rmse", "mae", "max")}
+
+
+# ------------------------------------------------------------------- the fit
+def fit_streamed(network, data, bases, method="lstsq", penalty=None, constraints=None,
+                 weights=None, grid=False, max_condition=MAX_CONDITION, *, chunk_rows=None):
+    """:func:`funcnets.fit` on data read chunk by chunk (same arguments, same result).
+
+    Parameters
+    ----------
+    network, bases, penalty, constraints, max_condition
+        As for :func:`funcnets.fit`.
+    data : dict of arrays, list of chunk dicts, function or ChunkSource
+        See the module docstring.  Every chunk maps every input and output
+        name to an array of the chunk's samples.
+    method : "lstsq"
+        Only least squares streams.
+    weights : array, list of arrays or None
+        Per-sample weights: an array aligned with array data, or one array per
+        chunk of chunked data.
+    grid : False
+        Gridded data are not streamed.
+    chunk_rows : int, optional
+        Rows per chunk of array data (default :data:`CHUNK_ROWS`).
+
+    Returns
+    -------
+    FittedNetwork
+        ``diagnostics`` also hold ``n_chunks`` and ``streamed: True``.
+    """
+    from .fit import _check_penalty, _step4_hint
+
+    if isinstance(data, dict) and not any(is_dask(v) for v in data.values()) and (grid or method != "lstsq"):
+        from .fit import fit  # memory-mapped arrays, for what only the in-memory fit solves
+
+        return fit(network, {k: np.asarray(v) for k, v in data.items()}, bases, method, penalty,
+                   constraints, None if weights is None else np.asarray(weights), grid, max_condition)
+    spec = ModelSpec.coerce(network)
+    _check_streamable(spec, method, grid)
+    penalty = _check_penalty(penalty, method)
+    source = as_source(data, weights, chunk_rows)
+    form = LinearForm(spec, constraints)
+    job = _Job(form, penalty)
+    scan = source.reduce(job.scan, desc=f"{spec.name}: scan")
+    vector = _check_scan(spec, scan)
+    job.attach(bases, scan)
+    try:
+        solution, sums = _solve(job, source, scan, max_condition)
+    except SingularSystemError as err:
+        hint = _step4_hint(network, constraints)
+        if hint:
+            raise SingularSystemError(f"{err} {hint}") from None
+        raise
+    fitted = FittedNetwork(form, solution.coefficients, {}, vector)
+    errors = source.reduce(functools.partial(job.errors, fitted), desc=f"{spec.name}: errors")
+    if solution.rss is None:
+        solution.rss = errors["rss"]
+    from .fit import _diagnostics
+
+    fitted.diagnostics = {**_diagnostics(form, solution, method, None), **fitted.diagnostics,
+                          "n_chunks": int(scan["chunks"]), "streamed": True}
+    fitted.training_errors = job.summarize(errors)
+    return fitted
+
+
+def _check_streamable(spec, method, grid):
+    if method != "lstsq":
+        raise ParameterError(
+            f"The 'method' parameter of fit must be 'lstsq' for streamed data (minimax and L1 are "
+            f"linear programs over all rows at once). Got {method!r} instead; load the data into "
+            "memory for those.")
+    if grid:
+        raise ParameterError(
+            "The 'grid' parameter of fit must be False for streamed data: give gridded data as "
+            "arrays in memory, or as scattered samples (s, t, value) in chunks. Got True instead.")
+
+
+def _check_scan(spec, scan):
+    for name in list(spec.inputs) + list(spec.outputs):
+        bad = scan["nonfinite"].get(name, 0)
+        if bad:
+            raise DataError(f"The data entry '{name}' has {int(bad)} non-finite value(s) (shape "
+                            f"{(scan['n'], *scan['trailing'][name].shape)}). Remove or impute them.")
+    if scan["n"] == 0:
+        raise DataError(f"The data for '{spec.name}' have no samples.")
+    if scan.get("negative_weights", 0):
+        raise ParameterError(
+            f"The 'weights' parameter of fit must be a nonnegative finite array of shape "
+            f"({scan['n']},). Got {int(scan['negative_weights'])} negative or non-finite weight(s).")
+    return {name: bool(scan["trailing"][name].shape) for name in spec.outputs}
+
+
+def _solve(job, source, scan, max_condition):
+    from .fit import _check_enough_data
+
+    form = job.form
+    _check_enough_data(form, {"samples": range(scan["n"])}, False)
+    sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
+    if job.penalty is None:
+        job.check_coverage(sums["counts"])
+    refine = functools.partial(_refinement_pass, job, source)
+    if job.tensor_path:
+        return job.solve_tensor(sums["normal"], max_condition, refine), sums
+    _resolve_gauge(job, source, scan)
+    C, d = form.constraint_system(None)
+    if not len(C) and not sums["rhs_nonzero"]:
+        from .fit import _check_not_homogeneous
+
+        _check_not_homogeneous(form, next(iter(source.chunks())))
+    G, h, bb = sums["G"], sums["h"], sums["bb"]
+    return solve_normal(job.system(scan["n"]), G, h, bb, C if len(C) else None, d, job.penalty,
+                        max_condition, refine), sums
+
+
+def _resolve_gauge(job, source, scan):
+    """Gauge values left to the learner: quantiles of the function's arguments, as in memory.
+
+    :meth:`LinearForm.resolved_gauge` puts the k-th of m pending symbols of a
+    function at the ``k / (m + 1)`` quantile of its training arguments; here
+    the quantile is found exactly by narrowing a histogram over the passes.
+    """
+    form = job.form
+    pending = [k for k, v in form.gauge.items() if v is None]
+    owners = {}
+    for rel in form.constraint_relations:
+        for app in rel.atoms(AppliedUndef):
+            for sym in app.args[0].free_symbols:
+                if sym.name in pending:
+                    owners.setdefault(app.func.__name__, []).append(sym.name)
+    for name in pending:
+        func = next((f for f, syms in owners.items() if name in syms), None)
+        if func is None or func not in form.bases:
+            continue  # resolved_gauge names what to pass
+        names = list(dict.fromkeys(owners[func]))
+        values_of = _ArgumentValues(form, func)
+        form.gauge[name] = _quantile(source, values_of, (names.index(name) + 1) / (len(names) + 1),
+                                     scan["ranges"][func])
+
+
+class _ArgumentValues:
+    def __init__(self, form, name):
+        self.form, self.name = form, name
+
+    def __call__(self, chunk):
+        return self.form.argument_values(_data(chunk))[self.name]
+
+
+#: Values gathered at most to finish a streamed quantile; histogram bins per narrowing pass.
+_GATHER, _BINS = 1 << 16, 4096
+
+
+def _quantile(source, values_of, q, bracket):
+    """``np.quantile(values, q)`` (linear interpolation) over all chunks, exactly.
+
+    Each pass counts the values below the bracket and histograms those in it;
+    the bracket narrows to the bins holding the two order statistics needed,
+    until few enough values remain to be gathered and sorted.
+    """
+    lo, hi, below = bracket.lo, bracket.hi, 0
+    while True:
+        part = source.reduce(_Histogram(values_of, lo, hi), desc="gauge quantile")
+        n, counts = part["n"], part["counts"]
+        h = (n - 1) * q
+        k = int(np.floor(h))
+        ranks = np.array([k, min(k + 1, n - 1)]) - below - part["below"]
+        if counts.sum() <= _GATHER or part["inside"].lo == part["inside"].hi:
+            inside = np.sort(source.reduce(_Gather(values_of, lo, hi), desc="gauge quantile")["v"].values)
+            a, b = inside[ranks]
+            return float(a + (b - a) * (h - k))
+        cum = np.cumsum(counts)
+        first, last = np.searchsorted(cum, ranks, side="right")
+        edges = np.linspace(lo, hi, _BINS + 1)
+        below += part["below"] + (int(cum[first - 1]) if first else 0)
+        lo, hi = edges[first], edges[last + 1] if last + 1 < _BINS else hi
+
+
+def _in_bracket(v, lo, hi):
+    return (v >= lo) & (v <= hi)
+
+
+class _Histogram:
+    def __init__(self, values_of, lo, hi):
+        self.values_of, self.lo, self.hi = values_of, lo, hi
+
+    def __call__(self, chunk):
+        v = self.values_of(chunk)
+        inside = v[_in_bracket(v, self.lo, self.hi)]
+        edges = np.linspace(self.lo, self.hi, _BINS + 1)
+        bins = np.clip(np.searchsorted(edges, inside, side="right") - 1, 0, _BINS - 1)
+        return Sums(n=len(v), below=int(np.sum(v < self.lo)), inside=Range.of(inside) if len(inside)
+                    else Range(np.inf, -np.inf), counts=np.bincount(bins, minlength=_BINS))
+
+
+class _Gather(_Histogram):
+    def __call__(self, chunk):
+        v = self.values_of(chunk)
+        return Sums(v=_Values(v[_in_bracket(v, self.lo, self.hi)]))
+
+
+class _Values:
+    """A few values gathered from the chunks; ``+`` concatenates."""
+
+    def __init__(self, values):
+        self.values = np.asarray(values, dtype=float)
+
+    def __add__(self, other):
+        return _Values(np.concatenate([self.values, other.values]))
+
+
+def _refinement_pass(job, source, coef):
+    return source.reduce(functools.partial(job.gradient, coef), desc=f"{job.form.spec.name}: refine")
+
+
+def solve_normal(system, G, h, bb, C=None, d=None, penalty=None, max_condition=MAX_CONDITION,
+                 refine=None):
+    """Solve summed normal equations as :func:`~funcnets.learn.lstsq.solve_lstsq` does.
+
+    The Cholesky branch of ``solve_lstsq`` on ``G = A^T W A``, ``h = A^T W b``,
+    ``bb = diag(b^T W b)`` already summed.  A system whose condition number
+    exceeds :data:`~funcnets.learn.lstsq.NORMAL_LIMIT` (where the in-memory
+    solver falls back to QR on the whole matrix) is refused.  ``system`` names the problem
+    (``name``, ``labels``, ``n_rows``, ``n_columns``) for messages;
+    ``refine(coef)``, when given, returns ``A^T W (b - A coef)`` (one more
+    pass over the data) for the refinement step of an ill-conditioned system.
+    The returned Solution's ``rss`` is None where the normal equations cannot
+    give it reliably.
+    """
+    p, n_rhs = G.shape[0], h.shape[1]
+    a_p, Z, n_constraints = null_space(C, d, p, n_rhs)
+    n_free = p - n_constraints
+    if n_free == 0:
+        return Solution(a_p, 0, 1.0, 0, n_constraints, "constraints", _normal_rss(G, h, bb, a_p),
+                        system.n_rows)
+    if penalty is not None:
+        return _penalized_normal(system, G, h, bb, a_p, Z, n_constraints, penalty, max_condition)
+    Gr, hr, _ = _reduce(G, h, bb, a_p, Z)
+    condition, rank = _normal_condition(Gr)
+    if condition > min(max_condition, NORMAL_LIMIT):  # beyond, the in-memory fit needs QR
+        _raise_singular(system, Gr, Z, condition, rank, n_free)
+    try:
+        factor = sla.cho_factor(Gr)
+    except np.linalg.LinAlgError:
+        _raise_singular(system, Gr, Z, np.inf, rank, n_free)
+    coef = _expand(a_p, Z, sla.cho_solve(factor, hr))
+    name = "cholesky"
+    if condition > REFINE_ABOVE and refine is not None:
+        correction = sla.cho_solve(factor, _project(Z, refine(coef)))
+        coef = coef + _expand(np.zeros_like(a_p), Z, correction)
+        name = "cholesky+refined"
+    return Solution(coef, rank, condition, n_free, n_constraints, name, _normal_rss(G, h, bb, coef),
+                    system.n_rows)
+
+
+def _penalized_normal(system, G, h, bb, a_p, Z, n_constraints, penalty, max_condition):
+    from .penalty import choose_penalty, penalized_solve, penalty_matrix
+
+    P = penalty_matrix(system.blocks, system.n_columns)
+    Gr, hr, bbr = _reduce(G, h, bb, a_p, Z)
+    Pr = P if Z is None else Z.T @ P @ Z
+    if penalty == "gcv":
+        lam, score = choose_penalty(Gr, hr, bbr, Pr, system.n_rows)
+    else:
+        lam, score = float(penalty), None
+    y, _, edf = penalized_solve(Gr, hr, bbr, Pr, lam)
+    condition, rank = _normal_condition(Gr + lam * Pr)
+    if condition > max_condition:
+        _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0])
+    coef = _expand(a_p, Z, y)
+    rss = _normal_rss(G, h, bb, coef)
+    if rss is None:
+        rss = np.maximum(bb - 2 * np.einsum("ij,ij->j", coef, h)
+                         + np.einsum("ij,ij->j", coef, G @ coef), 0.0)
+    sol = Solution(coef, rank, condition, Gr.shape[0], n_constraints, "penalized-cholesky", rss,
+                   system.n_rows, penalty=lam, edf=float(edf))
+    n = system.n_rows
+    sol.gcv = score if score is not None else float(n * sol.rss.sum() / max(n - edf, 1e-300) ** 2)
+    return sol
+
+
+# ------------------------------------------------------------- per-chunk work
+class _Job:
+    """What every pass computes on one chunk; picklable, so that it runs on Dask workers too."""
+
+    def __init__(self, form, penalty):
+        self.form, self.penalty = form, penalty
+        tensor = form.tensor
+        self.tensor_path = (tensor is not None and penalty is None and not form.constraint_relations)
+        self.names = list(form.spec.inputs) + list(form.spec.outputs)
+
+    # -- pass 1: scan ---------------------------------------------------------------
+    def scan(self, chunk):
+        spec = self.form.spec
+        missing = [n for n in self.names if n not in chunk]
+        extra = [n for n in chunk if n not in self.names and n != WEIGHTS]
+        if missing or extra:
+            raise DataError(
+                f"The data for '{spec.name}' must hold the inputs {list(spec.inputs)} and outputs "
+                f"{list(spec.outputs)}." + (f" Missing: {missing}." if missing else "")
+                + (f" Not in the network: {extra}." if extra else ""))
+        n = _check_chunk_shapes(spec, chunk)
+        out = Sums(n=n, chunks=1, nonfinite=Sums(), trailing=Sums(), ranges=Sums())
+        for name in self.names:
+            out["nonfinite"][name] = int(np.sum(~np.isfinite(chunk[name])))
+            out["trailing"][name] = _Trailing(name, chunk[name].shape[1:])
+        if WEIGHTS in chunk:
+            w = chunk[WEIGHTS]
+            if w.shape != (n,):
+                raise ParameterError(
+                    f"The 'weights' parameter of fit must hold one weight per sample: a chunk of "
+                    f"{n} samples got weights of shape {w.shape}.")
+            out["negative_weights"] = int(np.sum(~(np.isfinite(w) & (w >= 0))))
+        if sum(out["nonfinite"].values()) == 0:
+            out["ranges"] = self._ranges(chunk)
+        return out
+
+    def _ranges(self, chunk):
+        form = self.form
+        values = form.argument_values(chunk) if form.functions else {}
+        values.update(form.given_argument_values(chunk) if form.given_keys() else {})
+        return Sums({key: Range.of(v) for key, v in values.items() if np.size(v)})
+
+    def attach(self, bases, scan):
+        """Resolve the bases and learn their domains from the scanned ranges."""
+        form = self.form
+        learned, given = _resolve_bases(form, bases)
+        ranges = scan["ranges"]
+        fitted = {}
+        for name, basis in {**learned, **given}.items():
+            if basis.is_fitted and name in given:
+                fitted[name] = basis
+                continue
+            if getattr(basis, "knots_spec", None) == "quantile" and not basis.is_fitted:
+                raise ParameterError(
+                    f"The basis of '{name}' places its knots at quantiles of the data, which a "
+                    f"streamed fit does not hold; give the basis knots=array or 'uniform'. Got "
+                    f"{basis!r}.")
+            rng = ranges.get(name)
+            fitted[name] = basis.fitted(np.zeros(0) if rng is None else np.array([rng.lo, rng.hi]))
+        form.attach_bases(fitted, {}, refit=False)
+
+    # -- pass 2: normal equations ---------------------------------------------------------
+    def normal(self, chunk):
+        out = Sums(counts=self._counts(chunk))
+        if self.tensor_path:
+            from .tensor import tensor_normal_equations
+
+            tensor = self.form.tensor
+            Bs, Bt = tensor.design(self.form, chunk)
+            out["normal"] = tensor_normal_equations(Bs, Bt, chunk[tensor.output], chunk.get(WEIGHTS))
+            return out
+        system, weights = self._system(chunk)
+        out["G"], out["h"], out["bb"] = normal_equations(system, weights)
+        out["rhs_nonzero"] = not self.form.rhs_is_zero(_data(chunk))
+        return out
+
+    def _system(self, chunk):
+        from .fit import FormSystem
+
+        w = chunk.get(WEIGHTS)
+        weights = None if w is None else np.tile(w, len(self.form.spec.outputs))
+        return FormSystem(self.form, _data(chunk)), weights
+
+    def _counts(self, chunk):
+        """Samples per knot span of every B-spline basis (for the coverage check)."""
+        form, out = self.form, Sums()
+        if self.penalty is not None:
+            return out
+        values = form.argument_values(chunk) if form.functions else {}
+        if form.tensor is not None:
+            values.update(form.given_argument_values(chunk))
+        every = {**form.bases, **form.given_bases}
+        for name, x in values.items():
+            basis = every.get(name)
+            if hasattr(basis, "check_coverage"):
+                out[name] = _span_counts(basis, x)
+        return out
+
+    def check_coverage(self, counts):
+        """The in-memory check (BasisError naming the empty spans), from the span counts."""
+        every = {**self.form.bases, **self.form.given_bases}
+        for name, count in counts.items():
+            t = every[name].knots
+            middle = 0.5 * (t[:-1] + t[1:])
+            every[name].check_coverage(middle[count > 0])
+
+    def system(self, n):
+        """What the solver's messages need to know of the system."""
+        from .fit import column_labels
+
+        form = self.form
+        return types.SimpleNamespace(name=form.spec.name, labels=column_labels(form),
+                                     n_rows=n * len(form.spec.outputs), n_columns=form.n_columns,
+                                     blocks=form.blocks)
+
+    def solve_tensor(self, normal, max_condition, refine):
+        """Solve the summed tensor normal equations; refine once as the in-memory solver does.
+
+        ``refine(coef)`` is a pass over the data returning ``A^T W r`` in the
+        solver's natural order ``(M N, d)``.
+        """
+        from .tensor import solve_tensor_normal
+
+        sol = solve_tensor_normal(normal, max_condition=max_condition)
+        c = np.asarray(sol.coefficients, dtype=float).reshape(normal.h.shape)
+        rss, method = np.asarray(sol.rss, dtype=float), f"tensor-{sol.method}"
+        if sol.condition > REFINE_ABOVE:
+            g = refine(self._coef(c))
+            step = dataclasses.replace(normal, h=g, scalar=False)
+            dc = np.asarray(solve_tensor_normal(step, max_condition=max_condition).coefficients)
+            dc = dc.reshape(c.shape)
+            c = c + dc
+            rss = np.maximum(rss - 2 * np.sum(dc * g, axis=0) + np.sum(dc * (normal.G @ dc), axis=0), 0.0)
+            method += "+refined"
+        return Solution(self._coef(c), int(sol.rank), float(sol.condition), self.form.n_columns, 0,
+                        method, rss, int(sol.n_data))
+
+    def _coef(self, c):
+        """The tensor solver's ``(M N, d)`` coefficients as the form's columns."""
+        from .linear_form import CONSTANTS
+
+        form, tensor = self.form, self.form.tensor
+        coef = np.zeros((form.n_columns, c.shape[1]))
+        coef[form.block(CONSTANTS).start + tensor.order.ravel()] = c
+        return coef
+
+    # -- pass 3: refinement -------------------------------------------------------------
+    def gradient(self, coef, chunk):
+        if self.tensor_path:
+            tensor = self.form.tensor
+            Bs, Bt = tensor.design(self.form, chunk)
+            values = chunk[tensor.output].reshape(len(chunk[tensor.output]), -1)
+            r = values - tensor.predict(self.form, coef, chunk)
+            if WEIGHTS in chunk:
+                r = r * chunk[WEIGHTS][:, None]
+            Bt = Bt.toarray() if sp.issparse(Bt) else np.asarray(Bt)
+            g = [np.asarray(Bs.T @ (Bt * r[:, k:k + 1])).ravel() for k in range(r.shape[1])]
+            return np.stack(g, axis=1)  # (M N, d), natural order i * N + j
+        system, weights = self._system(chunk)
+        return _gradient(system, coef, weights)
+
+    # -- pass 4: errors ------------------------------------------------------------------
+    def errors(self, fitted, chunk):
+        form, coef = self.form, fitted._coef
+        if form.tensor is not None:
+            tensor = form.tensor
+            values = chunk[tensor.output].reshape(len(chunk[tensor.output]), -1)
+            residual = values - tensor.predict(form, coef, chunk)
+            w = chunk.get(WEIGHTS)
+            rss = np.einsum("rd,rd->d", residual, residual * (1.0 if w is None else w[:, None]))
+            return Sums(tensor=StreamErrors.of(residual), rss=rss)
+        system, weights = self._system(chunk)
+        n = len(chunk[self.names[0]])
+        out = Sums(rss=0.0, residual=Sums())
+        for rows, A, b in system.chunks():
+            r = b - A @ coef
+            name = form.outputs[rows.start // n].name
+            out["residual"] = out["residual"] + Sums({name: StreamErrors.of(r.ravel()[:, None])})
+            w = 1.0 if weights is None else weights[rows][:, None]
+            out["rss"] = out["rss"] + np.einsum("ij,ij->j", r, r * w)
+        if not all(o.explicit for o in form.outputs):
+            out["prediction"] = _prediction_errors(fitted, chunk)
+        return out
+
+    def summarize(self, errors):
+        """The training errors in the form the in-memory fit reports them."""
+        if "tensor" in errors:
+            return {self.form.tensor.output: errors["tensor"].summary()}
+        prediction = errors.get("prediction")
+        if prediction is not None and "failed" not in prediction:
+            return {name: stats.basic() for name, stats in prediction.items()}
+        residual = {name: stats.basic() for name, stats in errors["residual"].items()}
+        if prediction is not None:  # an implicit output whose function could not be inverted
+            residual = {name: {**stats, "residual": True} for name, stats in residual.items()}
+        return residual
+
+
+def _prediction_errors(fitted, chunk):
+    try:
+        pred = fitted.predict(**{k: chunk[k] for k in fitted.input_names})
+    except (FitError, DataError):
+        return Sums(failed=1)
+    pred = pred if isinstance(pred, dict) else {fitted.output_names[0]: pred}
+    return Sums({name: StreamErrors.of(np.ravel(chunk[name] - p)[:, None]) for name, p in pred.items()})
+
+
+def _data(chunk):
+    return {k: v for k, v in chunk.items() if k != WEIGHTS}
+
+
+def _check_chunk_shapes(spec, chunk):
+    first = chunk[spec.inputs[0]] if spec.inputs else next(iter(chunk.values()))
+    n = first.shape[0] if first.ndim else -1
+    for name in list(spec.inputs) + list(spec.outputs):
+        arr = chunk[name]
+        if arr.ndim not in ((1, 2) if name in spec.outputs else (1,)) or arr.shape[0] != n:
+            shapes = {k: v.shape for k, v in chunk.items() if k != WEIGHTS}
+            raise DataError(
+                f"The data for '{spec.name}' must be 1-D arrays of one length (outputs may be "
+                f"(n, d)). Got shapes {shapes} in one chunk.")
+    return n
+
+
+def _span_counts(basis, x):
+    """Samples of ``x`` in each knot span of a B-spline basis (as its coverage check counts them)."""
+    t, k, n = basis.knots, basis.degree, basis.n_basis
+    x = np.asarray(x, dtype=float).ravel()
+    inside = x[(x >= t[k]) & (x <= t[n])]
+    spans = np.clip(np.searchsorted(t, inside, side="right") - 1, k, n - 1)
+    return np.bincount(spans, minlength=len(t) - 1)
