@@ -35,6 +35,7 @@ Examples
 True
 """
 
+import numbers
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -56,7 +57,9 @@ class SurfaceData:
     ``layout`` is ``"grid"`` (``values (n_s, n_t, d)``, ``s (n_s,)``,
     ``t (n_t,)``) or ``"scattered"`` (``values (n, d)``, ``s``, ``t (n,)``).
     ``weights`` matches ``values`` without its last axis (or is None).
-    ``method`` records how the parameters were obtained.
+    ``method`` records how the parameters were obtained; ``frame`` is the
+    ``(origin, span)`` of x and y for ``params="xy"`` (``s = (x - x0) / span_x``,
+    ``t = (y - y0) / span_y``).
     """
 
     layout: str
@@ -65,6 +68,7 @@ class SurfaceData:
     t: np.ndarray
     weights: object = None
     method: str = "given"
+    frame: tuple = None
 
     @property
     def n_points(self):
@@ -106,7 +110,11 @@ def prepare_data(points, params=None, weights=None):
     layout = "grid" if X.ndim == 3 else "scattered"
     if params is None:
         params = "chord" if layout == "grid" else "plane"
-    if isinstance(params, str):
+    frame = None
+    if isinstance(params, str) and params == "xy":
+        s, t, frame = _xy_parameters(X, layout)
+        method = "xy"
+    elif isinstance(params, str):
         s, t = _parameters_by_method(X, layout, params)
         method = params
     else:
@@ -119,7 +127,21 @@ def prepare_data(points, params=None, weights=None):
                 f"weights must be nonnegative and of shape {X.shape[:-1]} (one per point). "
                 f"Got shape {weights.shape} instead."
             )
-    return SurfaceData(layout, X, s, t, weights, method)
+    return SurfaceData(layout, X, s, t, weights, method, frame)
+
+
+def _xy_parameters(X, layout):
+    """Height fields: s, t = x, y scaled to [0, 1], and the frame ``(origin, span)``."""
+    if layout != "scattered" or X.shape[1] != 3:
+        raise DataError(
+            "params='xy' needs scattered x y z points, shape (n, 3): it treats z as a height over "
+            f"(x, y). Got shape {X.shape}."
+        )
+    lo, span = X[:, :2].min(axis=0), np.ptp(X[:, :2], axis=0)
+    if np.any(span == 0):
+        raise DataError("params='xy' needs points that vary in both x and y.")
+    st = (X[:, :2] - lo) / span
+    return st[:, 0], st[:, 1], ([float(v) for v in lo], [float(v) for v in span])
 
 
 def _parameters_by_method(X, layout, method):
@@ -170,7 +192,7 @@ def _given_parameters(params, X, layout):
 
 
 def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weights=None,
-                *, iterations=4):
+                *, smoothing=None, curves=None, iterations=4):
     """Fit a B-spline surface to points by the functional network of Fig. 2.
 
     Parameters
@@ -180,7 +202,9 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         heights together with ``params``; ``d`` in 1, 2, 3.
     params : pair of arrays or str, optional
         ``(s, t)`` in [0, 1], or ``"chord"`` / ``"uniform"`` (grids, default
-        ``"chord"``) or ``"plane"`` (scattered, the default).
+        ``"chord"``), ``"plane"`` (scattered, the default) or ``"xy"``
+        (scattered x y z heights: x and y scaled to [0, 1]; evaluate the result
+        in the data's units with :meth:`BSplineSurface.at_xy`).
     size : (M, N) or int
         Numbers of control points in s and t (an int means ``M = N``).
     degree : int or (p, q), default 3
@@ -190,6 +214,21 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         Knot placement per direction (:mod:`funcnets.surface.knots`).
     weights : array_like, optional
         Nonnegative weight of each point's squared error.
+    smoothing : None, float >= 0 or "gcv"
+        Weight of a roughness penalty, the thin-plate energy
+        ``int int S_ss^2 + 2 S_st^2 + S_tt^2 ds dt`` (per coordinate), or
+        ``"gcv"`` to choose it by generalized cross-validation.  It is
+        ``fn.fit``'s ``penalty=`` on the tensor block
+        (:mod:`funcnets.learn.roughness`).  Planes are reproduced exactly; with
+        smoothing, holes, empty knot spans and fewer points than control
+        points are fine as long as the data fix a plane.  See docs/smoothing.md.
+    curves : dict, optional
+        Isoparametric curves the surface must interpolate exactly, ``{"s":
+        [(s_i, g_i), ...], "t": [(t_j, f_j), ...]}`` with ``g_i`` a curve in t
+        (a scipy ``BSpline`` with ``(n, d)`` coefficients, or a callable): the
+        mixed problem of the paper's Section 7
+        (:func:`funcnets.surface.curve_constraints.isocurve_constraints`; the
+        constraints are the network's, solved with the data).  See docs/gordon.md.
     iterations : int, default 4
         Foot-point correction rounds for ``params="plane"`` (0 keeps the projection).
 
@@ -198,7 +237,12 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     BSplineSurface
         ``metadata`` holds the size, degree, number of points, parameterization
         and the errors at the data: ``rms_error``, ``mean_error``, ``max_error``
-        (Euclidean distances ``|S(s, t) - x|``).
+        (Euclidean distances ``|S(s, t) - x|``); with ``smoothing``, also
+        ``smoothing`` (the weight), ``edf`` (effective degrees of freedom),
+        ``gcv`` (the score) and ``gcv_curve`` (when chosen by GCV); with
+        ``curves``, ``n_curve_constraints``.  ``surface.parameters`` and
+        ``surface.residuals`` give the fitted ``(s, t)`` of every point and its
+        residual.
 
     Raises
     ------
@@ -210,11 +254,23 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         Knot spans (or tensor cells) without data.
     """
     data = prepare_data(points, params, weights)
-    surf, data = _fit(data, size, degree, knots, iterations)
+    surf, data = _fit(data, size, degree, knots, iterations, _check_smoothing(smoothing), curves)
     return surf
 
 
-def _fit(data, size, degree, knots, iterations=4):
+def _check_smoothing(smoothing, owner="fit_surface"):
+    """``smoothing`` checked: None, a finite float >= 0 or ``"gcv"``."""
+    if smoothing is None or (isinstance(smoothing, str) and smoothing == "gcv"):
+        return smoothing
+    ok = isinstance(smoothing, numbers.Real) and not isinstance(smoothing, bool)
+    if not ok or not np.isfinite(smoothing) or smoothing < 0:
+        raise ParameterError(
+            f"The 'smoothing' parameter of {owner} must be None, a number >= 0 or 'gcv'. "
+            f"Got {smoothing!r} instead.")
+    return float(smoothing)
+
+
+def _fit(data, size, degree, knots, iterations=4, smoothing=None, curves=None):
     """Fit ``data`` (SurfaceData); returns (surface, data with the final parameters)."""
     (M, N), (p, q) = _size_pair(size), _degree_pair(degree, "fit_surface")
     for n_basis, deg, name in ((M, p, "M"), (N, q, "N")):
@@ -223,30 +279,51 @@ def _fit(data, size, degree, knots, iterations=4):
                 f"The 'size' parameter of fit_surface must give at least degree + 1 = {deg + 1} "
                 f"control points in each direction. Got {name} = {n_basis} instead."
             )
-    _check_enough(data, M, N)
+    if smoothing is None and curves is None:
+        _check_enough(data, M, N)
     spec_s, spec_t = _knot_specs(knots)
     U = resolve_knots(spec_s, M, p, data.s, "s")
     V = resolve_knots(spec_t, N, q, data.t, "t")
-    surf = solve_surface(data, U, V, (p, q))
+    held = None if curves is None else _curve_constraints(curves, U, V, (p, q))
+    surf = solve_surface(data, U, V, (p, q), smoothing, held)
     if data.layout == "scattered" and data.method == "plane":
         X = data.values
         for _ in range(check_int(iterations, "iterations", "fit_surface", minimum=0)):
             s, t = foot_points(surf, X, data.s, data.t)
             data = SurfaceData(data.layout, X, s, t, data.weights, data.method)
-            surf = solve_surface(data, U, V, (p, q))
+            surf = solve_surface(data, U, V, (p, q), smoothing, held)
         data.method = f"plane+foot-point({iterations})"
     return _with_errors(surf, data), data
 
 
-def solve_surface(data, U, V, degree):
+def _curve_constraints(curves, U, V, degree):
+    from ..learn.constraints import CoefficientConstraints
+    from .curve_constraints import isocurve_constraints
+
+    C, d = isocurve_constraints(curves, (U, V), degree)
+    M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
+    names = [f"P_{a}_{b}" for a in range(M) for b in range(N)]  # column a * N + b is P[a, b]
+    return CoefficientConstraints(C, d, constants=names, description="curve constraints")
+
+
+#: What the learner reports that a surface keeps in its metadata.
+_LEARNER_META = {"penalty": "smoothing", "edf": "edf", "gcv": "gcv", "gcv_curve": "gcv_curve",
+                 "n_constraints": "n_curve_constraints"}
+
+
+def solve_surface(data, U, V, degree, smoothing=None, constraints=None):
     """Learn the control points for fixed parameters and knots; a :class:`BSplineSurface`.
 
     Its ``meta`` holds the errors at the data that the learner computed from
-    its design matrices (read by :func:`_with_errors`: no second evaluation).
+    its design matrices (read by :func:`_with_errors`: no second evaluation),
+    and what the learner chose (smoothing weight, edf, GCV score).
     """
-    P, fitted = _control_points(data, U, V, degree)
+    P, fitted = _control_points(data, U, V, degree, smoothing, constraints)
     errors = fitted.training_errors.get("P", {})
     meta = {k: errors[k] for k in ("distance_rms", "distance_mean", "distance_max") if k in errors}
+    diag = fitted.diagnostics
+    meta.update({name: diag[key] for key, name in _LEARNER_META.items()
+                 if key in diag and (key != "n_constraints" or constraints is not None)})
     return BSplineSurface(P, (U, V), degree, meta)
 
 
@@ -263,7 +340,7 @@ def learn_control_points(data, U, V, degree):
     return _control_points(data, U, V, degree)[0]
 
 
-def _control_points(data, U, V, degree):
+def _control_points(data, U, V, degree, smoothing=None, constraints=None):
     """``(control net (M, N, d), FittedNetwork)`` of :func:`learn_control_points`."""
     from .. import bases
     from ..learn import fit
@@ -279,6 +356,8 @@ def _control_points(data, U, V, degree):
         bases=family,
         weights=data.weights,
         grid=data.layout == "grid",
+        penalty=smoothing,
+        constraints=constraints,
     )
     return np.asarray(fitted.coefficients("P"), dtype=float).reshape(M, N, data.dim), fitted
 
@@ -310,7 +389,12 @@ def _with_errors(surf, data):
         "mean_error": float(mean),
         "max_error": float(largest),
     }
-    return BSplineSurface(surf.control_points, surf.knots, surf.degree, meta)
+    meta.update({k: known[k] for k in _LEARNER_META.values() if k in known})
+    if data.frame is not None:
+        meta["xy_frame"] = {"origin": data.frame[0], "span": data.frame[1]}
+    result = BSplineSurface(surf.control_points, surf.knots, surf.degree, meta)
+    result._fit_data = data
+    return result
 
 
 def _size_pair(size):

@@ -117,6 +117,67 @@ class BSplineSurface:
         """``d``, the dimension of the points (1 for heights)."""
         return self._P.shape[2]
 
+    # ---------------------------------------------------------- fitted data
+    @property
+    def parameters(self):
+        """``(s, t)``: the parameters every point was fitted at (after foot-point correction).
+
+        ``None`` for a surface that :func:`~funcnets.surface.fit_surface` did not
+        fit in this session (the points are not stored in files).  Scattered:
+        two ``(n,)`` arrays; grid: ``(n_s,)`` and ``(n_t,)``.
+        """
+        data = getattr(self, "_fit_data", None)
+        return None if data is None else (data.s, data.t)
+
+    @property
+    def residuals(self):
+        """``points - S(s, t)`` at the fitted parameters, ``(n, d)`` (grid: ``(n_s, n_t, d)``), or None.
+
+        >>> import numpy as np
+        >>> from funcnets.surface import fit_surface
+        >>> xy = np.random.default_rng(0).random((300, 2))
+        >>> surf = fit_surface(np.c_[xy, xy[:, 0] * xy[:, 1]], params="xy", size=5)
+        >>> s, t = surf.parameters
+        >>> surf.residuals.shape, bool(np.abs(surf.residuals).max() < 1e-12)
+        ((300, 3), True)
+        """
+        data = getattr(self, "_fit_data", None)
+        if data is None:
+            return None
+        if getattr(self, "_residuals", None) is None:
+            grid = data.layout == "grid"
+            self._residuals = data.values - self(data.s, data.t, grid=grid)
+        return self._residuals
+
+    def at_xy(self, x, y):
+        """Evaluate a height-field surface (``params="xy"``) at ``(x, y)`` in the data's units.
+
+        Returns the ``(n, 3)`` surface points over ``(x, y)``: x and y are
+        reproduced exactly (they are planes), z is the fitted height.
+
+        >>> import numpy as np
+        >>> from funcnets.surface import fit_surface
+        >>> rng = np.random.default_rng(1)
+        >>> x, y = 100 + 50 * rng.random(400), -20 + 10 * rng.random(400)
+        >>> surf = fit_surface(np.c_[x, y, 0.1 * x - y], params="xy", size=4)
+        >>> np.round(surf.at_xy([120.0], [-15.0]), 9).tolist()
+        [[120.0, -15.0, 27.0]]
+        """
+        frame = self.metadata.get("xy_frame")
+        if frame is None:
+            raise ParameterError(
+                "at_xy needs a surface fitted with params='xy' (its metadata 'xy_frame' maps x, y "
+                "to the parameters); call the surface with (s, t) in [0, 1] instead.")
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        (x0, y0), (sx, sy) = frame["origin"], frame["span"]
+        s, t = (x.ravel() - x0) / sx, (y.ravel() - y0) / sy
+        outside = (s < -1e-12) | (s > 1 + 1e-12) | (t < -1e-12) | (t > 1 + 1e-12)
+        if np.any(outside):
+            raise DataError(
+                f"{int(outside.sum())} of the (x, y) points lie outside the fitted rectangle "
+                f"x in [{x0:.6g}, {x0 + sx:.6g}], y in [{y0:.6g}, {y0 + sy:.6g}].")
+        return self(np.clip(s, 0, 1), np.clip(t, 0, 1))
+
     def __repr__(self):
         (M, N), (p, q) = self.size, self.degree
         return f"BSplineSurface(size=({M}, {N}), degree=({p}, {q}), dim={self.dim})"

@@ -1,0 +1,170 @@
+"""fit_surface for real data: smoothing (thin-plate + GCV), prescribed curves, x-y height fields, parameters back."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.interpolate import BSpline
+
+from funcnets.errors import DataError, ParameterError, SingularSystemError
+from funcnets.surface import BSplineSurface, fit_surface
+
+
+def rng(seed=0):
+    return np.random.default_rng(seed)
+
+
+def truth(x, y):
+    return np.sin(3 * x) * np.cos(2 * y) + 0.5 * x * y
+
+
+def test_nine_points_on_a_plane_with_4x4_control_points():
+    # scipy's under-determined case: 9 points, 16 control points
+    x, y = rng(3).random((2, 9))
+    surf = fit_surface(np.c_[x, y, 1 + 2 * x - 3 * y], params="xy", size=4, smoothing="gcv")
+    g = np.linspace(0, 1, 9)
+    (x0, y0), (sx, sy) = surf.metadata["xy_frame"]["origin"], surf.metadata["xy_frame"]["span"]
+    X, Y = (a.ravel() for a in np.meshgrid(x0 + sx * g, y0 + sy * g, indexing="ij"))
+    np.testing.assert_allclose(surf.at_xy(X, Y)[:, 2], 1 + 2 * X - 3 * Y, atol=1e-8)
+    with pytest.raises(DataError, match="cannot determine"):
+        fit_surface(np.c_[x, y, 1 + 2 * x - 3 * y], params="xy", size=4)
+
+
+def test_a_hole_is_filled_smoothly_and_noise_is_reduced():
+    r = rng(1)
+    x, y = r.random((2, 3000))
+    keep = (x - 0.5) ** 2 + (y - 0.5) ** 2 > 0.2**2
+    x, y = np.r_[x[keep], 0, 1, 0, 1], np.r_[y[keep], 0, 0, 1, 1]
+    z = truth(x, y) + 0.05 * r.standard_normal(len(x))
+    with pytest.raises(SingularSystemError):
+        fit_surface(np.c_[x, y, z], params="xy", size=25)
+    surf = fit_surface(np.c_[x, y, z], params="xy", size=25, smoothing="gcv")
+    g = np.linspace(0, 1, 41)
+    X, Y = (a.ravel() for a in np.meshgrid(g, g, indexing="ij"))
+    err = surf.at_xy(X, Y)[:, 2] - truth(X, Y)
+    assert np.sqrt(np.mean(err**2)) < 0.02  # the noise is 0.05
+    meta = surf.metadata
+    assert meta["smoothing"] > 0 and 3 < meta["edf"] < 625 and meta["gcv"] > 0
+    assert len(meta["gcv_curve"]["weights"]) == len(meta["gcv_curve"]["scores"])
+    again = BSplineSurface.from_json(json.dumps(surf.to_dict()))
+    assert again.metadata["smoothing"] == meta["smoothing"] and again == surf
+
+
+def test_a_fixed_weight_and_3d_points_and_weights():
+    r = rng(2)
+    s, t = r.random((2, 800))
+    pts = np.c_[s, t, truth(s, t)] + 0.01 * r.standard_normal((800, 3))
+    w = r.random(800) + 0.5
+    light = fit_surface(pts, params=(s, t), size=10, smoothing=1e-6, weights=w)
+    heavy = fit_surface(pts, params=(s, t), size=10, smoothing=10.0, weights=w)
+    assert light.metadata["smoothing"] == 1e-6
+    assert heavy.metadata["rms_error"] > light.metadata["rms_error"]
+    # a heavy thin-plate penalty leaves (nearly) the best-fitting plane in each coordinate
+    A = np.c_[np.ones(800), s, t] * np.sqrt(w)[:, None]
+    plane = np.linalg.lstsq(A, pts * np.sqrt(w)[:, None], rcond=None)[0]
+    flat = fit_surface(pts, params=(s, t), size=10, smoothing=1e9, weights=w)
+    np.testing.assert_allclose(flat(s, t), np.c_[np.ones(800), s, t] @ plane, atol=1e-4)
+
+
+def gcv_and_loo(lam, B, z, P):
+    n = len(z)
+    G = B.T @ B
+    H = B @ np.linalg.solve(G + lam * P, B.T)
+    r = z - H @ z
+    gcv = n * np.sum(r**2) / (n - np.trace(H)) ** 2
+    loo = 0.0
+    for i in range(n):  # brute force: refit without point i
+        keep = np.arange(n) != i
+        c = np.linalg.solve(B[keep].T @ B[keep] + lam * P, B[keep].T @ z[keep])
+        loo += (z[i] - B[i] @ c) ** 2
+    return gcv, loo / n
+
+
+def test_gcv_weight_is_close_to_the_brute_force_leave_one_out_weight():
+    from funcnets.bases import BSpline as Basis
+    from funcnets.learn.roughness import thin_plate_penalty
+
+    r = rng(4)
+    s, t = r.random((2, 150))
+    z = truth(s, t) + 0.1 * r.standard_normal(150)
+    surf = fit_surface(z, params=(s, t), size=6, smoothing="gcv")
+    chosen = surf.metadata["smoothing"]
+    fs, ft = Basis(6, domain=(0, 1)), Basis(6, domain=(0, 1))
+    Bs, Bt = fs.design_matrix(s).toarray(), ft.design_matrix(t).toarray()
+    B = (Bs[:, :, None] * Bt[:, None, :]).reshape(150, -1)
+    P = thin_plate_penalty(fs, ft).toarray()
+    lams = chosen * np.logspace(-2, 2, 17)
+    scores = np.array([gcv_and_loo(lam, B, z, P) for lam in lams])
+    assert surf.metadata["gcv"] == pytest.approx(gcv_and_loo(chosen, B, z, P)[0], rel=1e-6)
+    assert scores[8, 0] <= scores[:, 0].min() * (1 + 1e-6)  # chosen = the GCV minimum (centre)
+    best_loo = lams[np.argmin(scores[:, 1])]
+    assert 0.1 < best_loo / chosen < 10  # GCV approximates leave-one-out
+    assert scores[8, 1] <= 1.05 * scores[:, 1].min()
+
+
+def test_prescribed_boundary_curves_are_met_exactly():
+    r = rng(5)
+    U = np.r_[0, 0, 0, np.linspace(0, 1, 6), 1, 1, 1]  # cubic, 8 functions
+    P = r.standard_normal((8, 8, 3))
+    true = BSplineSurface(P, (U, U), 3)
+    s, t = r.random((2, 2500))
+    pts = true(s, t) + 0.02 * r.standard_normal((2500, 3))
+    g0, g1 = BSpline(U, P[0], 3), BSpline(U, P[-1], 3)
+    f0 = BSpline(U, P[:, 0], 3)
+    held = fit_surface(pts, params=(s, t), size=8, curves={"s": [(0.0, g0), (1.0, g1)], "t": [(0.0, f0)]})
+    free = fit_surface(pts, params=(s, t), size=8)
+    u = np.linspace(0, 1, 60)
+    np.testing.assert_allclose(held(np.zeros(60), u), g0(u), atol=1e-10)
+    np.testing.assert_allclose(held(np.ones(60), u), g1(u), atol=1e-10)
+    np.testing.assert_allclose(held(u, np.zeros(60)), f0(u), atol=1e-10)
+    assert held.metadata["rms_error"] == pytest.approx(free.metadata["rms_error"], rel=0.05)
+    assert held.metadata["n_curve_constraints"] > 0
+    smooth = fit_surface(pts, params=(s, t), size=8, smoothing="gcv", curves={"s": [(0.0, g0)]})
+    np.testing.assert_allclose(smooth(np.zeros(60), u), g0(u), atol=1e-10)
+
+
+def test_curves_outside_the_spline_space_are_refused():
+    U = np.r_[0, 0, 0, np.linspace(0, 1, 6), 1, 1, 1]
+    odd = BSpline(np.r_[0, 0, 0, 0, 0.33, 1, 1, 1, 1], np.ones((5, 1)), 3)
+    s, t = rng(6).random((2, 400))
+    with pytest.raises(DataError, match="knot"):
+        fit_surface(s * t, params=(s, t), size=8, knots=(U, U), curves={"s": [(0.0, odd)]})
+
+
+def test_parameters_and_residuals_come_back():
+    r = rng(7)
+    xy = r.random((500, 2))
+    pts = np.c_[xy, truth(xy[:, 0], xy[:, 1]) + 0.01 * r.standard_normal(500)]
+    surf = fit_surface(pts, size=6)  # plane projection + foot-point correction
+    s, t = surf.parameters
+    assert s.shape == t.shape == (500,)
+    np.testing.assert_allclose(surf.residuals, pts - surf(s, t), atol=1e-14)
+    assert np.sqrt(np.mean(np.sum(surf.residuals**2, axis=1))) == pytest.approx(surf.metadata["rms_error"], rel=1e-9)
+    assert BSplineSurface.from_json(json.dumps(surf.to_dict())).parameters is None
+
+
+def test_xy_height_fields_in_data_units():
+    r = rng(8)
+    x, y = 500 + 200 * r.random(600), 40 + 5 * r.random(600)
+    z = 0.01 * (x - 500) ** 2 / 100 + np.sin(y)
+    surf = fit_surface(np.c_[x, y, z], params="xy", size=12)
+    P = surf.at_xy(x[:20], y[:20])
+    np.testing.assert_allclose(P[:, :2], np.c_[x[:20], y[:20]], atol=1e-9)
+    np.testing.assert_allclose(P[:, 2], z[:20], atol=2e-3)
+    with pytest.raises(DataError, match="outside"):
+        surf.at_xy([0.0], [0.0])
+    plain = fit_surface(np.c_[x, y, z], size=6)
+    with pytest.raises(ParameterError, match="params='xy'"):
+        plain.at_xy(x[:2], y[:2])
+
+
+@pytest.mark.parametrize("bad", [-1.0, "aic", float("nan"), True])
+def test_bad_smoothing_is_refused(bad):
+    s, t = rng(9).random((2, 100))
+    with pytest.raises(ParameterError, match="smoothing"):
+        fit_surface(s + t, params=(s, t), size=5, smoothing=bad)
+
+
+def test_xy_needs_scattered_heights():
+    with pytest.raises(DataError, match="xy"):
+        fit_surface(rng(0).random((50, 2)), params="xy", size=4)
