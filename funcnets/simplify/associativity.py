@@ -63,7 +63,7 @@ def _point(expr, suffix, taken):
 
 
 class Associativity(Theorem):
-    """The associativity equation (Abel 1826; Aczel 1966, sec. 6.2).
+    """The associativity equation (Abel 1826; Aczel 1966).
 
     Equation
     --------
@@ -84,14 +84,14 @@ class Associativity(Theorem):
     Reference
     ---------
     J. Aczel, Lectures on Functional Equations and Their Applications,
-    Academic Press, 1966, sec. 6.2; E. Castillo, A. Cobo, J. M. Gutierrez,
+    Academic Press, 1966 (the associativity equation); E. Castillo, A. Cobo, J. M. Gutierrez,
     R. E. Pruneda, Functional Networks with Applications, Kluwer, 1999
     (the associativity functional network).
     """
 
     name = "associativity"
     step = 3
-    reference = "Aczel (1966), sec. 6.2; Castillo, Cobo, Gutierrez & Pruneda (1999)"
+    reference = "Aczel (1966); Castillo, Cobo, Gutierrez & Pruneda (1999)"
 
     def candidates(self, net):
         for site, eq, names, args in _compositions(net, 1):
@@ -138,7 +138,7 @@ class Associativity(Theorem):
 
 
 class GeneralizedAssociativity(Theorem):
-    """Generalized associativity (Aczel, Belousov and Hosszu 1960; Aczel 1966, sec. 6.4).
+    """Generalized associativity (Aczel, Belousov and Hosszu 1960; Aczel 1966).
 
     Equation
     --------
@@ -163,13 +163,13 @@ class GeneralizedAssociativity(Theorem):
     J. Aczel, V. D. Belousov, M. Hosszu, Generalized associativity and
     bisymmetry on quasigroups, Acta Math. Acad. Sci. Hungar. 11 (1960)
     127-136; J. Aczel, Lectures on Functional Equations and Their
-    Applications, 1966, sec. 6.4; Castillo, Cobo, Gutierrez & Pruneda (1999).
+    Applications, 1966 (generalized associativity); Castillo, Cobo, Gutierrez & Pruneda (1999).
     """
 
     name = "generalized_associativity"
     step = 3
     reference = (
-        "Aczel, Belousov & Hosszu (1960); Aczel (1966), sec. 6.4; "
+        "Aczel, Belousov & Hosszu (1960); Aczel (1966); "
         "Castillo, Cobo, Gutierrez & Pruneda (1999)"
     )
 

@@ -1,11 +1,14 @@
 """Cauchy's four functional equations and Pexider's generalizations.
 
 Each equation states that an unknown function turns one operation (``+`` or
-``*``) on two independent variables into another: f(x + y) = f(x) + f(y) and
-so on.  Their continuous solutions are one-parameter families (Pexider's:
+``*``) on two or more independent variables into another: f(x + y) = f(x) +
+f(y) and so on (Pexider's also with weighted arguments, f(a x + b y) = g(x) +
+h(y)).  Their continuous solutions are one-parameter families (Pexider's:
 one parameter plus constants), so the solved network has no unknown function
 left, only unknown constants as link weights, learned linearly when the
-outer operation is a sum.
+outer operation is a sum and through the logarithm otherwise
+(:mod:`funcnets.learn.outer`).  The patterns with some functions repeated are
+in :mod:`funcnets.simplify.repeated`.
 
 Examples
 --------
@@ -41,24 +44,68 @@ _OPS = {"+": sympy.Add, "*": sympy.Mul}
 _WORDS = {"+": "sum", "*": "product"}
 
 
-def _split(expr, op):
-    """The two operands when ``expr`` is ``a op b`` (exactly two operands), else None."""
-    if not isinstance(expr, _OPS[op]) or len(expr.args) != 2:
+def _operands(expr, op, constants):
+    """``[(weight, variable), ...]`` of ``w_1 x_1 + ... + w_n x_n`` (or ``x_1^w_1 ... x_n^w_n``).
+
+    A weight is a number or an unknown constant of the network; None when
+    ``expr`` is not such a sum (product) of at least two operands.
+    """
+    if not isinstance(expr, _OPS[op]) or len(expr.args) < 2:
         return None
-    return expr.args
+    out = []
+    for arg in expr.args:
+        weight, variable = _weight(arg, op, constants)
+        if variable is None:
+            return None
+        out.append((weight, variable))
+    return out
+
+
+def _weight(arg, op, constants):
+    def is_weight(e):
+        return e.is_number or (isinstance(e, sympy.Symbol) and e.name in constants)
+
+    if op == "*":
+        if isinstance(arg, sympy.Pow) and is_weight(arg.exp) and not is_weight(arg.base):
+            return arg.exp, arg.base
+        return (sympy.Integer(1), arg) if not is_weight(arg) else (None, None)
+    factors = sympy.Mul.make_args(arg)
+    weight = sympy.Mul(*[f for f in factors if is_weight(f)])
+    variable = sympy.Mul(*[f for f in factors if not is_weight(f)])
+    return (weight, variable) if variable != 1 else (None, None)
+
+
+#: The one-parameter shapes of the solutions, by (inner, outer) operation.
+_SHAPES = {
+    ("+", "+"): lambda t, c: c * t,
+    ("+", "*"): lambda t, c: sympy.exp(c * t),
+    ("*", "+"): lambda t, c: c * sympy.log(t),
+    ("*", "*"): lambda t, c: t**c,
+}
+
+
+def _expand(expr):
+    """Distribute constants over sums (``c*(x + y)`` -> ``c*x + c*y``), nothing else."""
+    return sympy.expand(expr, power_exp=False, power_base=False, log=False, multinomial=False)
 
 
 class _OperationEquation(Theorem):
-    """Shared matching for f(x inner y) = g(x) outer h(y).
+    """Shared matching for f(x_1 inner ... inner x_n) = g_1(x_1) outer ... outer g_n(x_n).
 
-    Subclasses set ``inner`` and ``outer`` ("+" or "*"), ``same`` (True for
-    Cauchy: one function; False for Pexider: three distinct functions), and
-    implement ``solve(names, constants)`` -> (solution dict, result builder).
+    Subclasses set ``inner`` and ``outer`` ("+" or "*") and ``pattern``:
+    "same" (Cauchy: one function), "distinct" (Pexider: n + 1 functions) or
+    "repeated" (some but not all of them equal).  ``weighted`` allows
+    weights ``f(a x + b y)`` (``f(x^a y^b)`` for a product), Pexider only.
+    Every solution is the common shape (``c t``, ``exp(c t)``, ``c log t``,
+    ``t^c``) with a level per function (added for a sum, a factor for a
+    product); the levels satisfy one relation, and equal functions have
+    equal levels.
     """
 
     inner = "+"
     outer = "+"
-    same = True
+    pattern = "same"
+    weighted = False
     positive = False
 
     def candidates(self, net):
@@ -74,37 +121,50 @@ class _OperationEquation(Theorem):
         f = applied_unknown(net, left, arity=1)
         if f is None:
             return None
-        operands = _split(left.args[0], self.inner)
-        outer = _split(right, self.outer)
-        if operands is None or outer is None or not independent(*operands):
+        constants = {str(c) for c in net.constants}
+        operands = _operands(left.args[0], self.inner, constants)
+        terms = sympy.Add.make_args(right) if self.outer == "+" else sympy.Mul.make_args(right)
+        if operands is None or len(terms) != len(operands):
             return None
-        x, y = operands
+        weights, variables = [w for w, _ in operands], [v for _, v in operands]
+        if not independent(*variables):
+            return None
+        if not self.weighted and any(w != 1 for w in weights):
+            return None
         by_arg = {}
-        for term in outer:
+        for term in terms:
             g = applied_unknown(net, term, arity=1)
             if g is None:
                 return None
             by_arg[term.args[0]] = g.name
-        if set(by_arg) != {x, y}:
+        if set(by_arg) != set(variables):
             return None
-        names = (f.name, by_arg[x], by_arg[y])
-        if self.same and len(set(names)) != 1:
+        names = (f.name, *[by_arg[v] for v in variables])
+        if not self._pattern_ok(names):
             return None
-        if not self.same and len(set(names)) != 3:
-            return None
-        return {"names": names, "args": (x, y)}
+        return {"names": names, "args": tuple(variables), "weights": tuple(weights)}
+
+    def _pattern_ok(self, names):
+        count = len(set(names))
+        if self.pattern == "same":
+            return count == 1
+        if self.pattern == "distinct":
+            return count == len(names)
+        return 1 < count < len(names)
 
     def apply(self, net, match):
         taken = taken_names(net)
-        constants = {k: sympy.Symbol(fresh_name(k, taken)) for k in ("c", "d", "a")}
-        solution, result_of = self.solve(match.data["names"], constants)
-        x, y = match.data["args"]
-        result = result_of(x, y)
+        names, variables = match.data["names"], match.data["args"]
+        c = sympy.Symbol(fresh_name("c", taken))
+        solution, constants = self.solve(names, match.data["weights"], c, taken)
+        result = solution[names[0]](match.equation.lhs.args[0])
+        if all(w == 1 for w in match.data["weights"]):
+            result = _expand(result)  # c*x + c*y; weighted, c*(2*x + 3*y) keeps one weight a link
         network = rebuild(net, {match.site: result}, solution, {})
-        conditions = [f"{match.data['names'][0]} continuous at a point (or bounded on an interval)"]
+        conditions = [f"{names[0]} continuous at a point (or bounded on an interval)"]
         if self.positive:
-            conditions.append(f"{x} > 0 and {y} > 0")
-        conditions += list(self.extra_conditions)
+            conditions.append(" and ".join(f"{v} > 0" for v in variables))
+        conditions += list(self.extra_conditions) + list(constants.get("conditions", ()))
         return self.make_step(
             match,
             solution=solution,
@@ -121,333 +181,328 @@ class _OperationEquation(Theorem):
     extra_conditions = ()
 
     @classmethod
-    def _network(cls, names, inner=None, outer=None, label=None):
-        """f(x inner y) = g(x) outer h(y) built with the public API."""
+    def _network(cls, names, inner=None, outer=None, label=None, weights=None, order=1):
+        """f(w_1 x_1 inner ...) = g_1(x_1) outer ... built with the public API (``order=-1``:
+        the right-hand side first and the operands reversed)."""
         inner, outer = inner or cls.inner, outer or cls.outer
         net = Network(label or f"{cls.__name__} example")
-        x, y = net.inputs("x", "y")
+        labels = ["x", "y", "z", "w"][: len(names) - 1]
+        variables = net.inputs(*labels[::order])[::order]
         funcs = {}
         for name in names:
             if name not in funcs:
                 funcs[name] = net.function(name)
         op = {"+": SUM, "*": PRODUCT}
-        left = net.neuron(funcs[names[0]], net.neuron(op[inner], x, y))
-        right = net.neuron(op[outer], net.neuron(funcs[names[1]], x), net.neuron(funcs[names[2]], y))
-        net.output("z", left, right)
+        if weights is None:
+            args = list(variables)
+        elif inner == "+":
+            args = [net.neuron(SUM, v, weights=[w]) for v, w in zip(variables, weights)]
+        else:
+            args = [net.neuron(net.function(f"pow{w}", known=sympy.Lambda(_t, _t**w)), v)
+                    for v, w in zip(variables, weights)]
+        left = net.neuron(funcs[names[0]], net.neuron(op[inner], *args[::order]))
+        right = net.neuron(op[outer], *[net.neuron(funcs[n], v) for n, v in zip(names[1:], variables)][::order])
+        net.output("out" if "z" in labels else "z", *((left, right) if order == 1 else (right, left)))
         return net
 
     @classmethod
     def examples(cls):
-        names = ("f", "f", "f") if cls.same else ("f", "g", "h")
-        other = ("phi", "phi", "phi") if cls.same else ("k", "p", "q")
-        net = cls._network(names)
-        user = Network(f"{cls.__name__} user example")
-        a, b = user.inputs("a", "b")
-        funcs = {n: user.function(n) for n in dict.fromkeys(other)}
-        op = {"+": SUM, "*": PRODUCT}
-        right = user.neuron(op[cls.outer], user.neuron(funcs[other[2]], b), user.neuron(funcs[other[1]], a))
-        left = user.neuron(funcs[other[0]], user.neuron(op[cls.inner], b, a))
-        user.output("out", right, left)
-        return [net, user]
+        kinds = {"same": [("f",) * 3, ("phi",) * 4],
+                 "distinct": [("f", "g", "h"), ("k", "p", "q", "r")],
+                 "repeated": [("f", "g", "g"), ("k", "k", "p"), ("u", "v", "w", "v")]}[cls.pattern]
+        nets = [cls._network(kinds[0])]
+        nets += [cls._network(names, label=f"{cls.__name__} user example {k}", order=-1)
+                 for k, names in enumerate(kinds[1:], start=1)]
+        if cls.weighted:
+            nets.append(cls._network(kinds[0], label="weighted arguments", weights=(2, 3)))
+        return nets
 
     @classmethod
     def near_misses(cls):
         flip = {"+": "*", "*": "+"}
-        mixed = ("f", "f", "g") if cls.same else ("f", "g", "g")
+        canonical = {"same": ("f", "f", "f"), "distinct": ("f", "g", "h"), "repeated": ("f", "g", "g")}
+        other = {"same": ("f", "f", "g"), "distinct": ("f", "g", "g"), "repeated": ("f", "g", "h")}
         misses = [
-            cls._network(("f", "f", "f") if cls.same else ("f", "g", "h"), outer=flip[cls.outer],
-                         inner=flip[cls.inner], label="other operations"),
-            cls._network(mixed, label="mixed functions"),
+            cls._network(canonical[cls.pattern], outer=flip[cls.outer], inner=flip[cls.inner],
+                         label="other operations"),
+            cls._network(other[cls.pattern], label="other functions"),
         ]
+        if not cls.weighted:
+            misses.append(cls._network(canonical[cls.pattern], weights=(2, 3), label="weighted arguments"))
         net = Network("shared variable")
         x = net.input("x")
         f = net.function("f")
-        g, h = (f, f) if cls.same else (net.function("g"), net.function("h"))
+        g = f if cls.pattern == "same" else net.function("g")
+        h = net.function("h") if cls.pattern == "distinct" else g
         op = {"+": SUM, "*": PRODUCT}
         net.output("z", net.neuron(f, net.neuron(op[cls.inner], x, x)),
                    net.neuron(op[cls.outer], net.neuron(g, x), net.neuron(h, x)))
         misses.append(net)
         return misses
 
+    def solve(self, names, weights, c, taken):
+        """The solutions of every function, and notes: ``(solution dict, {"conditions": ...})``."""
+        shape = _SHAPES[(self.inner, self.outer)]
+        levels, free, notes = self._levels(names, taken)
+        solution = {}
+        combine = (lambda body, level: body + level) if self.outer == "+" else (lambda body, level: level * body)
+        solution[names[0]] = sympy.Lambda(_t, combine(shape(_t, c), levels[0]))
+        for k, name in enumerate(names[1:]):
+            w = weights[k]
+            arg = w * _t if self.inner == "+" else _t**w
+            solution.setdefault(name, sympy.Lambda(_t, combine(shape(arg, c), levels[k + 1])))
+        return solution, {"conditions": notes}
+
+    def _levels(self, names, taken):
+        """The level of each position (f, g_1..g_n), their free constants, and notes."""
+        unit = sympy.Integer(0 if self.outer == "+" else 1)
+        if self.pattern == "same":
+            return [unit] * len(names), [], ()
+        d = sympy.Symbol(fresh_name("d", taken))
+        a = [sympy.Symbol(fresh_name("a", taken)) for _ in names[2:]]
+        last = d - sympy.Add(*a) if self.outer == "+" else d / sympy.Mul(*a)
+        levels = [d, *a, last]
+        if self.pattern == "distinct":
+            return levels, a, ()
+        return _identify(names, levels, a, d)
+
+
+def _identify(names, levels, free, d):
+    """Equal functions have equal levels: solve for the free constants (then for ``d``)."""
+    groups = {}
+    for name, level in zip(names, levels):
+        groups.setdefault(name, []).append(level)
+    equations = [sympy.Eq(g[0], other) for g in groups.values() for other in g[1:]]
+    for unknowns in (free, free + [d]):
+        found = sympy.solve(equations, unknowns, dict=True) if unknowns else []
+        if found:
+            choice = sorted(found, key=lambda sol: sum(v.could_extract_minus_sign() for v in sol.values()))[0]
+            notes = ()
+            if len(found) > 1:
+                notes = (f"the other solution{'s' if len(found) > 2 else ''} of the levels: "
+                         + "; ".join(", ".join(f"{k} = {v}" for k, v in sol.items())
+                                     for sol in found if sol is not choice),)
+            return [sympy.simplify(level.xreplace(choice)) for level in levels], \
+                [s for s in free if s not in choice], notes
+    return levels, free, ()
+
 
 class CauchyAdditive(_OperationEquation):
-    """Cauchy's additive equation (Aczel 1966, sec. 2.1).
+    """Cauchy's additive equation (Cauchy 1821; Aczel 1966).
 
     Equation
     --------
-    f(x + y) = f(x) + f(y)
+    f(x_1 + ... + x_n) = f(x_1) + ... + f(x_n), n >= 2 (f(x + y) = f(x) + f(y))
 
     General solution
     ----------------
-    f(x) = c x, so the output becomes z = c x + c y.
+    f(x) = c x, so the output becomes z = c x_1 + ... + c x_n.
 
     Conditions
     ----------
     f continuous at one point, or bounded (or monotone, or measurable) on an
-    interval; x and y vary independently.  c is unique.
+    interval; the variables vary independently.  c is unique.  With n > 2
+    variables the equation implies the two-variable one (set the others to 0).
 
     Reference
     ---------
-    A. L. Cauchy, Cours d'analyse (1821); J. Aczel, Lectures on Functional
-    Equations and Their Applications, 1966, sec. 2.1.
+    A. L. Cauchy, Cours d'analyse (1821); J. Aczel, Lectures on Functional Equations and Their Applications, Academic Press, 1966.
     """
 
     name = "cauchy_additive"
-    inner, outer, same = "+", "+", True
-    reference = "Cauchy (1821); Aczel (1966), sec. 2.1"
-
-    def solve(self, names, k):
-        c = k["c"]
-        return {names[0]: sympy.Lambda(_t, c * _t)}, lambda x, y: c * x + c * y
-
+    inner, outer, pattern = "+", "+", "same"
+    reference = "Cauchy (1821); Aczel (1966)"
 
 class CauchyExponential(_OperationEquation):
-    """Cauchy's exponential equation (Aczel 1966, sec. 2.1).
+    """Cauchy's exponential equation (Aczel 1966).
 
     Equation
     --------
-    f(x + y) = f(x) f(y)
+    f(x_1 + ... + x_n) = f(x_1) ... f(x_n), n >= 2 (f(x + y) = f(x) f(y))
 
     General solution
     ----------------
-    f(x) = exp(c x) (or f = 0), so the output becomes z = exp(c x + c y).
+    f(x) = exp(c x) (or f = 0), so the output becomes z = exp(c x_1 + ... + c x_n).
 
     Conditions
     ----------
-    f continuous at a point and not identically zero; x and y vary
+    f continuous at a point and not identically zero; the variables vary
     independently.  c is unique.
 
     Reference
     ---------
-    J. Aczel, Lectures on Functional Equations and Their Applications, 1966,
-    sec. 2.1.
+    J. Aczel, Lectures on Functional Equations and Their Applications, Academic Press, 1966 (Cauchy's equations).
     """
 
     name = "cauchy_exponential"
-    inner, outer, same = "+", "*", True
-    reference = "Aczel (1966), sec. 2.1"
+    inner, outer, pattern = "+", "*", "same"
+    reference = "Aczel (1966)"
     extra_conditions = ("f not identically zero (f = 0 is the other solution)",)
 
-    def solve(self, names, k):
-        c = k["c"]
-        return {names[0]: sympy.Lambda(_t, sympy.exp(c * _t))}, lambda x, y: sympy.exp(c * x + c * y)
-
-
 class CauchyLogarithmic(_OperationEquation):
-    """Cauchy's logarithmic equation (Aczel 1966, sec. 2.1).
+    """Cauchy's logarithmic equation (Aczel 1966).
 
     Equation
     --------
-    f(x y) = f(x) + f(y)
+    f(x_1 ... x_n) = f(x_1) + ... + f(x_n), n >= 2 (f(x y) = f(x) + f(y))
 
     General solution
     ----------------
-    f(x) = c log(x), so the output becomes z = c log(x y).
+    f(x) = c log(x), so the output becomes z = c log(x_1 ... x_n).
 
     Conditions
     ----------
-    x > 0 and y > 0; f continuous at a point; x and y vary independently.
-    c is unique.
+    x_1, ..., x_n > 0; f continuous at a point; the variables vary
+    independently.  c is unique.
 
     Reference
     ---------
-    J. Aczel, Lectures on Functional Equations and Their Applications, 1966,
-    sec. 2.1.
+    J. Aczel, Lectures on Functional Equations and Their Applications, Academic Press, 1966 (Cauchy's equations).
     """
 
     name = "cauchy_logarithmic"
-    inner, outer, same, positive = "*", "+", True, True
-    reference = "Aczel (1966), sec. 2.1"
-
-    def solve(self, names, k):
-        c = k["c"]
-        return {names[0]: sympy.Lambda(_t, c * sympy.log(_t))}, lambda x, y: c * sympy.log(x * y)
-
+    inner, outer, pattern, positive = "*", "+", "same", True
+    reference = "Aczel (1966)"
 
 class CauchyPower(_OperationEquation):
-    """Cauchy's power equation (Aczel 1966, sec. 2.1).
+    """Cauchy's power equation (Aczel 1966).
 
     Equation
     --------
-    f(x y) = f(x) f(y)
+    f(x_1 ... x_n) = f(x_1) ... f(x_n), n >= 2 (f(x y) = f(x) f(y))
 
     General solution
     ----------------
-    f(x) = x^c (or f = 0), so the output becomes z = (x y)^c.
+    f(x) = x^c (or f = 0), so the output becomes z = (x_1 ... x_n)^c.
 
     Conditions
     ----------
-    x > 0 and y > 0; f continuous at a point and not identically zero; x and
-    y vary independently.  c is unique.
+    x_1, ..., x_n > 0; f continuous at a point and not identically zero;
+    the variables vary independently.  c is unique.
 
     Reference
     ---------
-    J. Aczel, Lectures on Functional Equations and Their Applications, 1966,
-    sec. 2.1.
+    J. Aczel, Lectures on Functional Equations and Their Applications, Academic Press, 1966 (Cauchy's equations).
     """
 
     name = "cauchy_power"
-    inner, outer, same, positive = "*", "*", True, True
-    reference = "Aczel (1966), sec. 2.1"
+    inner, outer, pattern, positive = "*", "*", "same", True
+    reference = "Aczel (1966)"
     extra_conditions = ("f not identically zero (f = 0 is the other solution)",)
 
-    def solve(self, names, k):
-        c = k["c"]
-        return {names[0]: sympy.Lambda(_t, _t ** c)}, lambda x, y: (x * y) ** c
-
-
 class PexiderAdditive(_OperationEquation):
-    """Pexider's additive equation (Aczel 1966, sec. 3.1).
+    """Pexider's additive equation (Pexider 1903; Aczel 1966).
 
     Equation
     --------
-    f(x + y) = g(x) + h(y)
+    f(w_1 x_1 + ... + w_n x_n) = g_1(x_1) + ... + g_n(x_n), n >= 2, the
+    functions distinct, the weights w_i nonzero numbers or unknown constants
+    (f(x + y) = g(x) + h(y); weighted f(a x + b y) = g(x) + h(y))
 
     General solution
     ----------------
-    f(x) = c x + d, g(x) = c x + a, h(x) = c x + d - a, so the output becomes
-    z = c x + c y + d.
+    f(x) = c x + d, g_i(x) = c w_i x + a_i with a_1 + ... + a_n = d (for
+    n = 2: g(x) = c x + a, h(x) = c x + d - a), so the output becomes
+    z = c (w_1 x_1 + ... + w_n x_n) + d.
 
     Conditions
     ----------
-    One of f, g, h continuous at a point; x and y vary independently.  c and
-    d are unique; a is not identifiable from z (it splits d between g and h)
-    and does not appear in the simplified network.
+    One of the functions continuous at a point; the variables vary
+    independently.  c and d are unique; the a_i are not identifiable from z
+    (they split d between the g_i) and do not appear in the simplified network.
 
     Reference
     ---------
-    J. Pexider, Notiz ueber Funktionaltheoreme, Monatsh. Math. Phys. 14
-    (1903) 293-301; J. Aczel, Lectures on Functional Equations and Their
-    Applications, 1966, sec. 3.1.
+    J. Pexider, Notiz ueber Funktionaltheoreme, Monatsh. Math. Phys. 14 (1903) 293-301; J. Aczel, Lectures on Functional Equations and Their Applications, Academic Press, 1966 (Pexider's equations); weights: substitute x_i -> x_i / w_i.
     """
 
     name = "pexider_additive"
-    inner, outer, same = "+", "+", False
-    reference = "Pexider (1903); Aczel (1966), sec. 3.1"
-
-    def solve(self, names, k):
-        c, d, a = k["c"], k["d"], k["a"]
-        f, g, h = names
-        solution = {
-            f: sympy.Lambda(_t, c * _t + d),
-            g: sympy.Lambda(_t, c * _t + a),
-            h: sympy.Lambda(_t, c * _t + d - a),
-        }
-        return solution, lambda x, y: c * x + c * y + d
-
+    inner, outer, pattern, weighted = "+", "+", "distinct", True
+    reference = "Pexider (1903); Aczel (1966)"
 
 class PexiderExponential(_OperationEquation):
-    """Pexider's exponential equation (Aczel 1966, sec. 3.1).
+    """Pexider's exponential equation (Pexider 1903; Aczel 1966).
 
     Equation
     --------
-    f(x + y) = g(x) h(y)
+    f(w_1 x_1 + ... + w_n x_n) = g_1(x_1) ... g_n(x_n), n >= 2, the functions
+    distinct, the weights nonzero numbers or unknown constants
+    (f(x + y) = g(x) h(y))
 
     General solution
     ----------------
-    f(x) = d exp(c x), g(x) = a exp(c x), h(x) = (d / a) exp(c x), so the
-    output becomes z = d exp(c x + c y).
+    f(x) = d exp(c x), g_i(x) = a_i exp(c w_i x) with a_1 ... a_n = d (for
+    n = 2: g(x) = a exp(c x), h(x) = (d / a) exp(c x)), so the output becomes
+    z = d exp(c (w_1 x_1 + ... + w_n x_n)).
 
     Conditions
     ----------
-    g and h not identically zero (else f = 0); one of them continuous at a
-    point; x and y vary independently.  c and d are unique.
+    The functions on the right not identically zero (else f = 0); one of
+    them continuous at a point; the variables vary independently.  c and d
+    are unique.
 
     Reference
     ---------
-    J. Pexider (1903); J. Aczel, Lectures on Functional Equations and Their
-    Applications, 1966, sec. 3.1.
+    J. Pexider, Notiz ueber Funktionaltheoreme, Monatsh. Math. Phys. 14 (1903) 293-301; J. Aczel, Lectures on Functional Equations and Their Applications, Academic Press, 1966 (Pexider's equations).
     """
 
     name = "pexider_exponential"
-    inner, outer, same = "+", "*", False
-    reference = "Pexider (1903); Aczel (1966), sec. 3.1"
+    inner, outer, pattern, weighted = "+", "*", "distinct", True
+    reference = "Pexider (1903); Aczel (1966)"
     extra_conditions = ("the functions on the right are not identically zero",)
 
-    def solve(self, names, k):
-        c, d, a = k["c"], k["d"], k["a"]
-        f, g, h = names
-        solution = {
-            f: sympy.Lambda(_t, d * sympy.exp(c * _t)),
-            g: sympy.Lambda(_t, a * sympy.exp(c * _t)),
-            h: sympy.Lambda(_t, d / a * sympy.exp(c * _t)),
-        }
-        return solution, lambda x, y: d * sympy.exp(c * x + c * y)
-
-
 class PexiderLogarithmic(_OperationEquation):
-    """Pexider's logarithmic equation (Aczel 1966, sec. 3.1).
+    """Pexider's logarithmic equation (Pexider 1903; Aczel 1966).
 
     Equation
     --------
-    f(x y) = g(x) + h(y)
+    f(x_1^w_1 ... x_n^w_n) = g_1(x_1) + ... + g_n(x_n), n >= 2, the functions
+    distinct, the weights nonzero numbers or unknown constants (f(x y) = g(x) + h(y))
 
     General solution
     ----------------
-    f(x) = c log(x) + d, g(x) = c log(x) + a, h(x) = c log(x) + d - a, so
-    the output becomes z = c log(x y) + d.
+    f(x) = c log(x) + d, g_i(x) = c w_i log(x) + a_i with a_1 + ... + a_n = d,
+    so the output becomes z = c log(x_1^w_1 ... x_n^w_n) + d.
 
     Conditions
     ----------
-    x > 0 and y > 0; one of f, g, h continuous at a point; x and y vary
-    independently.  c and d are unique.
+    x_1, ..., x_n > 0; one of the functions continuous at a point; the
+    variables vary independently.  c and d are unique.
 
     Reference
     ---------
-    J. Pexider (1903); J. Aczel, Lectures on Functional Equations and Their
-    Applications, 1966, sec. 3.1.
+    J. Pexider, Notiz ueber Funktionaltheoreme, Monatsh. Math. Phys. 14 (1903) 293-301; J. Aczel, Lectures on Functional Equations and Their Applications, Academic Press, 1966 (Pexider's equations).
     """
 
     name = "pexider_logarithmic"
-    inner, outer, same, positive = "*", "+", False, True
-    reference = "Pexider (1903); Aczel (1966), sec. 3.1"
-
-    def solve(self, names, k):
-        c, d, a = k["c"], k["d"], k["a"]
-        f, g, h = names
-        log = sympy.log
-        solution = {
-            f: sympy.Lambda(_t, c * log(_t) + d),
-            g: sympy.Lambda(_t, c * log(_t) + a),
-            h: sympy.Lambda(_t, c * log(_t) + d - a),
-        }
-        return solution, lambda x, y: c * log(x * y) + d
-
+    inner, outer, pattern, weighted, positive = "*", "+", "distinct", True, True
+    reference = "Pexider (1903); Aczel (1966)"
 
 class PexiderPower(_OperationEquation):
-    """Pexider's power equation (Aczel 1966, sec. 3.1).
+    """Pexider's power equation (Pexider 1903; Aczel 1966).
 
     Equation
     --------
-    f(x y) = g(x) h(y)
+    f(x_1^w_1 ... x_n^w_n) = g_1(x_1) ... g_n(x_n), n >= 2, the functions
+    distinct, the weights nonzero numbers or unknown constants (f(x y) = g(x) h(y))
 
     General solution
     ----------------
-    f(x) = d x^c, g(x) = a x^c, h(x) = (d / a) x^c, so the output becomes
-    z = d (x y)^c.
+    f(x) = d x^c, g_i(x) = a_i x^(c w_i) with a_1 ... a_n = d, so the output
+    becomes z = d (x_1^w_1 ... x_n^w_n)^c.
 
     Conditions
     ----------
-    x > 0 and y > 0; g and h not identically zero; one of them continuous at
-    a point; x and y vary independently.  c and d are unique.
+    x_1, ..., x_n > 0; the functions on the right not identically zero; one
+    of them continuous at a point; the variables vary independently.  c and d
+    are unique.
 
     Reference
     ---------
-    J. Pexider (1903); J. Aczel, Lectures on Functional Equations and Their
-    Applications, 1966, sec. 3.1.
+    J. Pexider, Notiz ueber Funktionaltheoreme, Monatsh. Math. Phys. 14 (1903) 293-301; J. Aczel, Lectures on Functional Equations and Their Applications, Academic Press, 1966 (Pexider's equations).
     """
 
     name = "pexider_power"
-    inner, outer, same, positive = "*", "*", False, True
-    reference = "Pexider (1903); Aczel (1966), sec. 3.1"
+    inner, outer, pattern, weighted, positive = "*", "*", "distinct", True, True
+    reference = "Pexider (1903); Aczel (1966)"
     extra_conditions = ("the functions on the right are not identically zero",)
-
-    def solve(self, names, k):
-        c, d, a = k["c"], k["d"], k["a"]
-        f, g, h = names
-        solution = {
-            f: sympy.Lambda(_t, d * _t ** c),
-            g: sympy.Lambda(_t, a * _t ** c),
-            h: sympy.Lambda(_t, d / a * _t ** c),
-        }
-        return solution, lambda x, y: d * (x * y) ** c

@@ -31,6 +31,12 @@ from .cauchy import (
     PexiderLogarithmic,
     PexiderPower,
 )
+from .repeated import (
+    PexiderAdditiveRepeated,
+    PexiderExponentialRepeated,
+    PexiderLogarithmicRepeated,
+    PexiderPowerRepeated,
+)
 from .tensor import TensorProduct
 from .uniqueness import AdditiveUniqueness, SeparableUniqueness
 
@@ -49,6 +55,10 @@ REGISTRY = (
     PexiderExponential(),
     PexiderLogarithmic(),
     PexiderPower(),
+    PexiderAdditiveRepeated(),
+    PexiderExponentialRepeated(),
+    PexiderLogarithmicRepeated(),
+    PexiderPowerRepeated(),
     AdditiveUniqueness(),
     SeparableUniqueness(),
 )
