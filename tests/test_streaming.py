@@ -315,3 +315,15 @@ def test_cli_reports_bad_npy_chunks(tmp_path, capsys):
     with pytest.raises(FileFormatError, match="not a NumPy .npy file"):
         (tmp_path / "fake.npy").write_text("x,y,z\n")
         open_points(tmp_path / "fake.npy")
+
+
+# a GCV weight is the minimum of a flat curve: summing the normal equations in another order moves it
+@pytest.mark.parametrize("penalty, tol", [(1e-6, 1e-9), ("gcv", 1e-5)])
+def test_penalized_surface_streams(scattered, penalty, tol):
+    data, w = scattered
+    net, family = surface_network(12, 12), _surface_bases(12, 12)
+    direct = fn.fit(net, data, family, weights=w, penalty=penalty)
+    streamed = fit_streamed(net, data, family, weights=w, penalty=penalty, chunk_rows=5000)
+    _close(streamed.coefficients("P"), direct.coefficients("P"), tol)
+    assert streamed.diagnostics["solver"] == direct.diagnostics["solver"]
+    assert streamed.diagnostics["penalty"] == pytest.approx(direct.diagnostics["penalty"], rel=100 * tol)

@@ -73,6 +73,7 @@ from sympy.core.function import AppliedUndef
 
 from .._progress import progress
 from ..errors import DataError, FitError, ParameterError, SingularSystemError
+from .constraints import CoefficientConstraints
 from .fitted import FittedNetwork
 from .linear_form import LinearForm, _resolve_bases
 from .lstsq import (MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE, Solution, _expand, _gradient, _normal_condition,
@@ -355,8 +356,13 @@ def fit_streamed(network, data, bases, method="lstsq", penalty=None, constraints
     _check_streamable(spec, method, grid)
     penalty = _check_penalty(penalty, method)
     source = as_source(data, weights, chunk_rows)
-    form = LinearForm(spec, constraints)
-    job = _Job(form, penalty)
+    numeric = constraints if isinstance(constraints, CoefficientConstraints) else None
+    form = LinearForm(spec, None if numeric is not None else constraints)
+    if numeric is not None and form.tensor is None:
+        raise ParameterError(
+            f"CoefficientConstraints apply to tensor-product models; '{spec.name}' is not one. "
+            "Pass its constraints as equations: constraints=['f(0) - 1', ...].")
+    job = _Job(form, penalty, numeric)
     scan = source.reduce(job.scan, desc=f"{spec.name}: scan")
     vector = _check_scan(spec, scan)
     job.attach(bases, scan)
@@ -410,9 +416,10 @@ def _solve(job, source, scan, max_condition):
     from .fit import _check_enough_data
 
     form = job.form
-    _check_enough_data(form, {"samples": range(scan["n"])}, False)
+    if not job.held:  # a penalty or constraints may determine functions that see no data
+        _check_enough_data(form, {"samples": range(scan["n"])}, False)
     sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
-    if job.penalty is None:
+    if job.penalty is None and not job.held:
         job.check_coverage(sums["counts"])
     refine = functools.partial(_refinement_pass, job, source)
     if job.tensor_path:
@@ -597,10 +604,11 @@ def _penalized_normal(system, G, h, bb, a_p, Z, n_constraints, penalty, max_cond
 class _Job:
     """What every pass computes on one chunk; picklable, so that it runs on Dask workers too."""
 
-    def __init__(self, form, penalty):
-        self.form, self.penalty = form, penalty
-        tensor = form.tensor
-        self.tensor_path = (tensor is not None and penalty is None and not form.constraint_relations)
+    def __init__(self, form, penalty, numeric=None):
+        self.form, self.penalty, self.numeric = form, penalty, numeric
+        self.tensor_path = form.tensor is not None
+        self.held = self.tensor_path and (penalty is not None or numeric is not None
+                                          or bool(form.constraint_relations))
         self.names = list(form.spec.inputs) + list(form.spec.outputs)
 
     # -- pass 1: scan ---------------------------------------------------------------
@@ -714,12 +722,20 @@ class _Job:
         ``refine(coef)`` is a pass over the data returning ``A^T W r`` in the
         solver's natural order ``(M N, d)``.
         """
+        from .fit import _tensor_constraints
         from .tensor import solve_tensor_normal
+        from .tensor_block import _curve
 
-        sol = solve_tensor_normal(normal, max_condition=max_condition)
+        form, tensor = self.form, self.form.tensor
+        pen = None if self.penalty is None else (tensor.penalty_matrix(form), self.penalty)
+        shape = {tensor.output: np.empty((0,) if normal.scalar else (0, normal.h.shape[1]))}
+        con = _tensor_constraints(form, self.numeric, shape, False)
+        con = None if con is None else (con[0][:, tensor.order.ravel()], con[1])
+        sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con)
         c = np.asarray(sol.coefficients, dtype=float).reshape(normal.h.shape)
         rss, method = np.asarray(sol.rss, dtype=float), f"tensor-{sol.method}"
-        if sol.condition > REFINE_ABOVE:
+        info = sol.smoothing or {}
+        if sol.condition > REFINE_ABOVE and not self.held:
             g = refine(self._coef(c))
             step = dataclasses.replace(normal, h=g, scalar=False)
             dc = np.asarray(solve_tensor_normal(step, max_condition=max_condition).coefficients)
@@ -727,8 +743,10 @@ class _Job:
             c = c + dc
             rss = np.maximum(rss - 2 * np.sum(dc * g, axis=0) + np.sum(dc * (normal.G @ dc), axis=0), 0.0)
             method += "+refined"
-        return Solution(self._coef(c), int(sol.rank), float(sol.condition), self.form.n_columns, 0,
-                        method, rss, int(sol.n_data))
+        return Solution(self._coef(c), int(sol.rank), float(sol.condition), form.n_columns,
+                        0 if con is None else int(np.linalg.matrix_rank(con[0])), method, rss,
+                        int(sol.n_data), penalty=info.get("weight"), gcv=info.get("gcv"),
+                        edf=info.get("edf"), curve=_curve(info))
 
     def _coef(self, c):
         """The tensor solver's ``(M N, d)`` coefficients as the form's columns."""

@@ -110,7 +110,7 @@ def point_chunks(arrays, chunk_rows=None):
 
 
 def fit_surface_streamed(points, params=None, size=None, degree=3, knots="uniform", weights=None,
-                         *, iterations=4, chunk_rows=None, client=None):
+                         *, smoothing=None, curves=None, iterations=4, chunk_rows=None, client=None):
     """:func:`funcnets.surface.fit_surface` on streamed points (same arguments, same surface).
 
     Parameters
@@ -118,7 +118,7 @@ def fit_surface_streamed(points, params=None, size=None, degree=3, knots="unifor
     points : memory-mapped array, dask array, function or ChunkSource
         See the module docstring.
     params : "xy", "plane", or (s, t) of the same kind as ``points``
-    size, degree, knots, iterations
+    size, degree, knots, smoothing, curves, iterations
         As for :func:`~funcnets.surface.fit_surface` (``knots`` "uniform" or arrays).
     weights : array of the same kind as ``points``, optional
     chunk_rows : int, optional
@@ -130,11 +130,12 @@ def fit_surface_streamed(points, params=None, size=None, degree=3, knots="unifor
     -------
     BSplineSurface
     """
+    extra = {k: v for k, v in (("smoothing", smoothing), ("curves", curves)) if v is not None}
     if isinstance(points, np.memmap) and _needs_memory(points, params, knots):
         from .api import fit_surface
 
         return fit_surface(np.asarray(points), _loaded(params), size, degree, knots,
-                           _loaded(weights), iterations=iterations)
+                           _loaded(weights), iterations=iterations, **extra)
     (M, N), (p, q) = _size_pair(size), _degree_pair(degree, "fit_surface")
     for n_basis, deg, name in ((M, p, "M"), (N, q, "N")):
         if n_basis < deg + 1:
@@ -146,16 +147,18 @@ def fit_surface_streamed(points, params=None, size=None, degree=3, knots="unifor
     source = _source(points, params, weights, chunk_rows, client)
     scan = source.reduce(_scan, desc="points: scan")
     method = _method(params, scan)
-    _check_enough(types.SimpleNamespace(layout="scattered", n_points=scan["n"]), M, N)
+    if not extra:
+        _check_enough(types.SimpleNamespace(layout="scattered", n_points=scan["n"]), M, N)
+    learner = _Learner(U, V, (p, q), **extra)
     parameterized = source.mapped(_parameterizer(source, method, scan), **_keep(source))
     if method != "plane" or not iterations:
-        surf = _solve(parameterized, U, V, (p, q))
+        surf = learner(parameterized)
     else:
         with _Parameters(source, parameterized, scan["n"]) as current:
-            surf = _solve(current.source, U, V, (p, q))
+            surf = learner(current.source)
             for _ in range(check_int(iterations, "iterations", "fit_surface", minimum=0)):
                 current.advance(_FootStep(surf))
-                surf = _solve(current.source, U, V, (p, q))
+                surf = learner(current.source)
         method = f"plane+foot-point({iterations})"
     return _packed(surf, scan["n"], method, scan if method == "xy" else None)
 
@@ -167,6 +170,7 @@ def _packed(surf, n, method, xy):
             "layout": "scattered", "parameterization": method,
             "rms_error": float(known["distance_rms"]), "mean_error": float(known["distance_mean"]),
             "max_error": float(known["distance_max"])}
+    meta.update({k: v for k, v in known.items() if not k.startswith("distance_")})
     if xy is not None:
         meta["xy_frame"] = {"origin": [xy["x"].lo, xy["y"].lo],
                             "span": [xy["x"].hi - xy["x"].lo, xy["y"].hi - xy["y"].lo]}
@@ -457,18 +461,43 @@ class _FootStep:
 
 
 # ------------------------------------------------------------------------ solve
-def _solve(source, U, V, degree):
-    """The surface for the source's current parameters (one streamed engine fit)."""
-    from .. import bases
+class _Learner:
+    """One streamed engine fit per call: the surface for a source's current parameters.
 
-    (p, q), M, N = degree, len(U) - degree[0] - 1, len(V) - degree[1] - 1
-    family = {"f": bases.BSpline(M, degree=p, knots=np.asarray(U), domain=(0.0, 1.0)),
-              "f*": bases.BSpline(N, degree=q, knots=np.asarray(V), domain=(0.0, 1.0))}
-    fitted = fit_streamed(surface_network(M, N), source.mapped(_engine_chunk), family)
-    errors = fitted.training_errors.get("P", {})
-    meta = {k: errors[k] for k in ("distance_rms", "distance_mean", "distance_max") if k in errors}
-    P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(M, N, -1)
-    return BSplineSurface(P, (U, V), degree, meta)
+    ``smoothing`` and ``curves`` go to the learner as in memory (a penalty on
+    the tensor block, curve constraints on its coefficients).
+    """
+
+    def __init__(self, U, V, degree, smoothing=None, curves=None):
+        from .. import bases
+
+        self.U, self.V, self.degree, self.smoothing = U, V, degree, smoothing
+        (p, q), self.M, self.N = degree, len(U) - degree[0] - 1, len(V) - degree[1] - 1
+        self.family = {"f": bases.BSpline(self.M, degree=p, knots=np.asarray(U), domain=(0.0, 1.0)),
+                       "f*": bases.BSpline(self.N, degree=q, knots=np.asarray(V), domain=(0.0, 1.0))}
+        self.held = None
+        if smoothing is not None:
+            from .api import _check_smoothing
+
+            self.smoothing = _check_smoothing(smoothing)
+        if curves is not None:
+            from .api import _curve_constraints
+
+            self.held = _curve_constraints(curves, U, V, degree)
+
+    def __call__(self, source):
+        fitted = fit_streamed(surface_network(self.M, self.N), source.mapped(_engine_chunk),
+                              self.family, penalty=self.smoothing, constraints=self.held)
+        errors = fitted.training_errors.get("P", {})
+        meta = {k: errors[k] for k in ("distance_rms", "distance_mean", "distance_max") if k in errors}
+        if self.smoothing is not None or self.held is not None:
+            from .api import _LEARNER_META
+
+            diag = fitted.diagnostics
+            meta.update({name: diag[key] for key, name in _LEARNER_META.items()
+                         if key in diag and (key != "n_constraints" or self.held is not None)})
+        P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(self.M, self.N, -1)
+        return BSplineSurface(P, (self.U, self.V), self.degree, meta)
 
 
 def _engine_chunk(chunk):
