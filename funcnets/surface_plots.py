@@ -3,7 +3,8 @@
 - :func:`plot_surface` -- a fitted surface over its data points, with the control net;
 - :func:`plot_error_table` -- a heat map of one error table (rows M, columns N);
 - :func:`plot_selection` -- the heat maps of a :class:`~funcnets.surface.SurfaceSelection`;
-- :func:`plot_surfaces` -- several surfaces side by side (the paper's Fig. 3).
+- :func:`plot_surfaces` -- several surfaces side by side (the paper's Fig. 3);
+- :func:`plot_gcv` -- the GCV curve searched by ``fit_surface(..., smoothing="gcv")``.
 
 Every function returns the matplotlib Figure and, with ``path``, also saves
 it atomically in the format of the path's suffix (``.png``, ``.svg``,
@@ -31,7 +32,7 @@ from matplotlib.patches import Rectangle
 
 from ._figures import save_figure
 
-__all__ = ["plot_surface", "plot_error_table", "plot_selection", "plot_surfaces"]
+__all__ = ["plot_surface", "plot_error_table", "plot_selection", "plot_surfaces", "plot_gcv"]
 
 _DPI = 120
 
@@ -135,3 +136,60 @@ def plot_surfaces(surfaces, titles=None, points=None, path=None, control_net=Fal
         _draw_surface(ax, surf, data, control_net, 36, None if titles is None else titles[k])
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_gcv(result, path=None, ax=None):
+    """The GCV score against the smoothing weight, with the chosen weight marked.
+
+    Parameters
+    ----------
+    result : BSplineSurface or FittedNetwork
+        Fitted with ``smoothing="gcv"`` (``fit_surface``) or ``penalty="gcv"``
+        on a tensor-product model (``fn.fit``): its metadata (diagnostics)
+        hold ``gcv_curve``.
+    path : str, optional
+        Where to save the picture.
+    ax : matplotlib Axes, optional
+        Draw into it instead of a new figure.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from funcnets.surface import fit_surface
+    >>> rng = np.random.default_rng(0)
+    >>> x, y = rng.random((2, 400))
+    >>> surf = fit_surface(np.c_[x, y, np.sin(3 * x) + 0.1 * rng.standard_normal(400)],
+    ...                    params="xy", size=8, smoothing="gcv")
+    >>> fig = plot_gcv(surf)
+    >>> fig.axes[0].get_xscale()
+    'log'
+    """
+    from .errors import ParameterError
+
+    meta = getattr(result, "metadata", None)
+    if meta is None:
+        meta = getattr(result, "diagnostics", {})
+    curve = meta.get("gcv_curve")
+    if curve is None:
+        raise ParameterError(
+            "plot_gcv needs a fit whose smoothing weight was chosen by GCV: fit_surface(..., "
+            "smoothing='gcv') or fn.fit(..., penalty='gcv') on a tensor-product model.")
+    w = np.asarray(curve["weights"], dtype=float)
+    score = np.array([np.nan if v is None else v for v in curve["scores"]], dtype=float)
+    if ax is None:
+        fig = Figure(figsize=(5.5, 3.6))
+        ax = fig.add_subplot()
+    else:
+        fig = ax.figure
+    ax.plot(w, score, color="tab:blue", lw=1.5, label="GCV score")
+    chosen = meta.get("smoothing", meta.get("penalty"))
+    ax.axvline(chosen, color="tab:red", ls="--", lw=1,
+               label=f"chosen {chosen:.3g} (edf {meta.get('edf', float('nan')):.1f})")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("smoothing weight")
+    ax.set_ylabel("GCV")
+    ax.legend(frameon=False, fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
