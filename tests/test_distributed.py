@@ -1,0 +1,108 @@
+"""Fits on a Dask cluster (funcnets.learn.distributed) equal the in-memory fits.
+
+A LocalCluster of 2 worker processes is started by the tests; the data are
+generated on the workers (dask.array random), so the client holds them only
+to compute the in-memory oracle.
+"""
+
+import numpy as np
+import pytest
+
+distributed = pytest.importorskip("dask.distributed", reason="dask[distributed] is not installed")
+da = pytest.importorskip("dask.array", reason="dask is not installed")
+
+import funcnets as fn  # noqa: E402
+from funcnets import bases  # noqa: E402
+from funcnets.errors import SingularSystemError  # noqa: E402
+from funcnets.learn.distributed import DaskSource, fit_distributed, npy_array  # noqa: E402
+from funcnets.surface.stream import fit_surface_streamed  # noqa: E402
+
+TOL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def client():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  memory_limit="1GiB", dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        yield client
+
+
+def _gathered(lazy):
+    """The in-memory oracle's copy (arrays a distributed client returns may be unaligned)."""
+    return np.array(lazy.compute())
+
+
+def _close(a, b, tol=TOL):
+    assert np.max(np.abs(np.asarray(a) - np.asarray(b))) <= tol * max(1.0, np.max(np.abs(b)))
+
+
+def test_surface_of_4e5_scattered_points(client):
+    rng = da.random.default_rng(11)
+    n = 400_000
+    st = rng.random((n, 2), chunks=(50_000, 2))
+    s, t = st[:, 0], st[:, 1]
+    z = da.sin(3 * s) * da.cos(2 * t) + 0.01 * rng.standard_normal(n, chunks=50_000)
+    points = da.stack([s, t, z], axis=1)
+    surf = fit_surface_streamed(points, params=(s, t), size=(20, 20), client=client)
+    S, T, X = _gathered(s), _gathered(t), _gathered(points)
+    direct = fn.surface.fit_surface(X, params=(S, T), size=(20, 20))
+    _close(surf.control_points, direct.control_points)
+    assert surf.metadata["n_points"] == n
+    assert surf.metadata["rms_error"] == pytest.approx(direct.metadata["rms_error"], rel=1e-9)
+
+
+def test_user_built_network(client):
+    net = fn.Network("mine")
+    x, y = net.inputs("x", "y")
+    g, h = net.function("g"), net.function("h")
+    net.output("z", net.neuron(fn.SUM, net.neuron(fn.PRODUCT, net.neuron(g, x), y), net.neuron(h, y)))
+    rng = da.random.default_rng(3)
+    xs, ys = rng.random(60_000, chunks=15_000), rng.random(60_000, chunks=15_000)
+    zs = (1 + xs**2) * ys + ys**3 + 0.01 * rng.standard_normal(60_000, chunks=15_000)
+    w = rng.uniform(0.5, 1.5, 60_000, chunks=15_000)
+    lazy = {"x": xs, "y": ys, "z": zs}
+    fitted = fit_distributed(net, lazy, bases.Polynomial(3), constraints=["g(0) - 1"], weights=w,
+                             client=client)
+    data = {k: _gathered(v) for k, v in lazy.items()}
+    direct = fn.fit(net, data, bases.Polynomial(3), constraints=["g(0) - 1"], weights=_gathered(w))
+    for name in ("g", "h"):
+        _close(fitted.coefficients(name), direct.coefficients(name))
+    assert fitted.diagnostics["n_chunks"] == 4
+    assert fitted.training_errors["z"]["rmse"] == pytest.approx(direct.training_errors["z"]["rmse"], rel=1e-9)
+    # fn.fit takes the same dask arrays and runs on the current scheduler (this client)
+    again = fn.fit(net, lazy, bases.Polynomial(3), constraints=["g(0) - 1"])
+    unweighted = fn.fit(net, data, bases.Polynomial(3), constraints=["g(0) - 1"])
+    _close(again.coefficients("g"), unweighted.coefficients("g"))
+    with pytest.raises(SingularSystemError):
+        fit_distributed(net, lazy, bases.Polynomial(3), client=client)
+
+
+def test_chunk_files_and_foot_points_on_the_cluster(client, tmp_path):
+    rng = np.random.default_rng(1)
+    xy = rng.uniform(-1, 1, (8000, 2))
+    Q, _ = np.linalg.qr(rng.standard_normal((3, 3)))
+    saddle = np.c_[xy, 0.3 * (xy[:, 0] ** 2 - xy[:, 1] ** 2)] @ Q.T
+    paths = []
+    for k in range(4):
+        paths.append(str(tmp_path / f"part{k}.npy"))
+        np.save(paths[-1], saddle[k * 2000:(k + 1) * 2000])
+    points = npy_array(paths, chunk_rows=1000)
+    assert points.numblocks == (8, 1)
+    surf = fit_surface_streamed(points, size=(5, 5), client=client)
+    direct = fn.surface.fit_surface(saddle, size=(5, 5))
+    assert surf.metadata["parameterization"] == "plane+foot-point(4)"
+    diffs = [np.abs(direct.control_points - surf.control_points[::a, ::b]).max()
+             for a in (1, -1) for b in (1, -1)]
+    assert min(diffs) < 1e-9
+
+
+def test_partial_sums_are_small(client):
+    arr = da.ones((10_000, 3), chunks=(1000, 3))
+    source = DaskSource({"X": arr}, client=client)
+    total = source.reduce(_column_sums)
+    assert total.shape == (3,) and float(total[0]) == 10_000.0
+
+
+def _column_sums(chunk):
+    return chunk["X"].sum(axis=0)
