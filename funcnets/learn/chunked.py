@@ -68,15 +68,14 @@ import types
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse as sp
 from sympy.core.function import AppliedUndef
 
 from .._progress import progress
-from ..errors import DataError, FitError, ParameterError, SingularSystemError
+from ..errors import DataError, FitError, ParameterError
 from .constraints import CoefficientConstraints
 from .fitted import FittedNetwork
 from .linear_form import LinearForm, _resolve_bases
-from .lstsq import (MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE, Solution, _expand, _gradient, _normal_condition,
+from .lstsq import (MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE, MatrixSystem, Solution, _expand, _gradient, _normal_condition,
                     _normal_rss, _project, _raise_singular, _reduce, normal_equations, null_space)
 from .spec import ModelSpec
 from .tensor import ErrorStats
@@ -84,8 +83,8 @@ from .tensor import ErrorStats
 __all__ = ["fit_streamed", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
            "IterableSource", "Sums", "Range", "StreamErrors", "CHUNK_ROWS", "WEIGHTS"]
 
-#: Rows per chunk read from an array source (about 25 MB of x, y, z).
-CHUNK_ROWS = 1 << 20
+#: Rows per chunk read from an array source (6 MB of x, y, z; a few hundred MB of work arrays).
+CHUNK_ROWS = 1 << 18
 #: The key under which a chunk carries its samples' weights.
 WEIGHTS = "(weights)"
 _EMPTY = object()
@@ -345,14 +344,14 @@ def fit_streamed(network, data, bases, method="lstsq", penalty=None, constraints
     FittedNetwork
         ``diagnostics`` also hold ``n_chunks`` and ``streamed: True``.
     """
-    from .fit import _check_penalty, _step4_hint
+    from .fit import _check_penalty, with_uniqueness
 
     if isinstance(data, dict) and not any(is_dask(v) for v in data.values()) and (grid or method != "lstsq"):
         from .fit import fit  # memory-mapped arrays, for what only the in-memory fit solves
 
         return fit(network, {k: np.asarray(v) for k, v in data.items()}, bases, method, penalty,
                    constraints, None if weights is None else np.asarray(weights), grid, max_condition)
-    spec = ModelSpec.coerce(network)
+    spec = ModelSpec.coerce(with_uniqueness(network))
     _check_streamable(spec, method, grid)
     penalty = _check_penalty(penalty, method)
     source = as_source(data, weights, chunk_rows)
@@ -366,13 +365,7 @@ def fit_streamed(network, data, bases, method="lstsq", penalty=None, constraints
     scan = source.reduce(job.scan, desc=f"{spec.name}: scan")
     vector = _check_scan(spec, scan)
     job.attach(bases, scan)
-    try:
-        solution, sums = _solve(job, source, scan, max_condition)
-    except SingularSystemError as err:
-        hint = _step4_hint(network, constraints)
-        if hint:
-            raise SingularSystemError(f"{err} {hint}") from None
-        raise
+    solution, sums = _solve(job, source, scan, max_condition)
     fitted = FittedNetwork(form, solution.coefficients, {}, vector)
     errors = source.reduce(functools.partial(job.errors, fitted), desc=f"{spec.name}: errors")
     if solution.rss is None:
@@ -426,13 +419,30 @@ def _solve(job, source, scan, max_condition):
         return job.solve_tensor(sums["normal"], max_condition, refine), sums
     _resolve_gauge(job, source, scan)
     C, d = form.constraint_system(None)
+    G, h, bb = sums["G"], sums["h"], sums["bb"]
+    if len(C):
+        from .gauge import gauge_rows
+
+        C, d, dropped = gauge_rows(_root_system(G), C, d, form.automatic,
+                                   homogeneous=not sums["rhs_nonzero"])
+        form.dropped_constraints = [form.constraint_relations[k] for k in dropped]
     if not len(C) and not sums["rhs_nonzero"]:
         from .fit import _check_not_homogeneous
 
         _check_not_homogeneous(form, next(iter(source.chunks())))
-    G, h, bb = sums["G"], sums["h"], sums["bb"]
     return solve_normal(job.system(scan["n"]), G, h, bb, C if len(C) else None, d, job.penalty,
                         max_condition, refine), sums
+
+
+def _root_system(G):
+    """A ``p x p`` row system ``R`` with ``R^T R = G``: the summed normal equations as rows.
+
+    For the solver's helpers that read a system's rows (``gauge_rows`` finds the
+    free directions from ``R^T R``).
+    """
+    evals, evecs = np.linalg.eigh(G)
+    R = np.sqrt(np.maximum(evals, 0.0))[:, None] * evecs.T
+    return MatrixSystem(R, np.zeros((len(G), 1)))
 
 
 def _resolve_gauge(job, source, scan):
@@ -760,15 +770,11 @@ class _Job:
     # -- pass 3: refinement -------------------------------------------------------------
     def gradient(self, coef, chunk):
         if self.tensor_path:
-            tensor = self.form.tensor
-            Bs, Bt = tensor.design(self.form, chunk)
-            values = chunk[tensor.output].reshape(len(chunk[tensor.output]), -1)
-            r = values - tensor.predict(self.form, coef, chunk)
+            rows = _TensorRows(self.form, chunk)
+            r = rows.residual(coef)
             if WEIGHTS in chunk:
                 r = r * chunk[WEIGHTS][:, None]
-            Bt = Bt.toarray() if sp.issparse(Bt) else np.asarray(Bt)
-            g = [np.asarray(Bs.T @ (Bt * r[:, k:k + 1])).ravel() for k in range(r.shape[1])]
-            return np.stack(g, axis=1)  # (M N, d), natural order i * N + j
+            return rows.transpose_times(r)  # (M N, d), natural order i * N + j
         system, weights = self._system(chunk)
         return _gradient(system, coef, weights)
 
@@ -776,9 +782,7 @@ class _Job:
     def errors(self, fitted, chunk):
         form, coef = self.form, fitted._coef
         if form.tensor is not None:
-            tensor = form.tensor
-            values = chunk[tensor.output].reshape(len(chunk[tensor.output]), -1)
-            residual = values - tensor.predict(form, coef, chunk)
+            residual = _TensorRows(form, chunk).residual(coef)
             w = chunk.get(WEIGHTS)
             rss = np.einsum("rd,rd->d", residual, residual * (1.0 if w is None else w[:, None]))
             return Sums(tensor=StreamErrors.of(residual), rss=rss)
@@ -806,6 +810,39 @@ class _Job:
         if prediction is not None:  # an implicit output whose function could not be inverted
             residual = {name: {**stats, "residual": True} for name, stats in residual.items()}
         return residual
+
+
+class _TensorRows:
+    """A chunk's tensor design rows by their supports: ``(p+1)(q+1)`` products per row.
+
+    Predictions and ``A^T r`` without forming the ``(n, N)`` dense matrices
+    :meth:`TensorBlock.predict` builds (memory per chunk stays ``O(n (p+1)(q+1))``).
+    """
+
+    def __init__(self, form, chunk):
+        from .tensor_normal import _row_supports
+
+        self.form, self.tensor, self.chunk = form, form.tensor, chunk
+        Bs, Bt = self.tensor.design(form, chunk)
+        self.idx_s, self.val_s, _ = _row_supports(Bs)
+        self.idx_t, self.val_t, _ = _row_supports(Bt)
+        self.shape = (Bs.shape[1], Bt.shape[1])
+
+    def residual(self, coef):
+        """``values - prediction``, ``(n, d)``."""
+        C = self.tensor.control_net(self.form, coef)  # (M, N, d)
+        local = C[self.idx_s[:, :, None], self.idx_t[:, None, :]]  # (n, ks, kt, d)
+        pred = np.einsum("ra,rb,rabd->rd", self.val_s, self.val_t, local)
+        values = self.chunk[self.tensor.output]
+        return values.reshape(len(values), -1) - pred
+
+    def transpose_times(self, r):
+        """``A^T r`` for ``r`` (n, d), as an ``(M N, d)`` array in the order ``i * N + j``."""
+        M, N = self.shape
+        flat = (self.idx_s[:, :, None] * N + self.idx_t[:, None, :]).ravel()
+        products = self.val_s[:, :, None] * self.val_t[:, None, :]
+        return np.stack([np.bincount(flat, (products * r[:, k, None, None]).ravel(), M * N)
+                         for k in range(r.shape[1])], axis=1)
 
 
 def _prediction_errors(fitted, chunk):
