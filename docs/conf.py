@@ -200,3 +200,5 @@ def setup(app):
     app.connect("builder-inited", _generate)
     app.connect("autodoc-process-docstring", theorem_sections, priority=400)  # before numpydoc
     app.connect("source-read", _toctree_tolerance)
+    # The root page is read again at every build, so that its "More pages" are up to date.
+    app.connect("env-get-outdated", lambda app, env, added, changed, removed: [root_doc])

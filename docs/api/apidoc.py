@@ -86,7 +86,7 @@ def _kind(obj):
         return "mod"
     if inspect.isclass(obj):
         return "exc" if issubclass(obj, BaseException) else "class"
-    if callable(obj) and (inspect.isfunction(obj) or inspect.isbuiltin(obj)):
+    if inspect.isroutine(inspect.unwrap(obj)):  # functools.cache wrappers included
         return "func"
     return "data"
 
@@ -114,7 +114,7 @@ def _entry(modname, name, obj, table):
         return [f".. autoexception:: {full}", "   :show-inheritance:", ""]
     if kind == "func":
         return [f".. autofunction:: {full}", ""]
-    lines = [f".. py:data:: {full}"]
+    lines = [f".. py:data:: {name}", f"   :module: {modname}"]
     value = repr(obj)
     if len(value) <= MAX_VALUE and "\n" not in value:
         lines.append(f"   :value: {value}")

@@ -4,9 +4,9 @@ Every ``examples/*.py`` gets a page: its docstring, its pictures and its code.
 The pictures are drawn at build time by the recipe :data:`PICTURES` keeps for
 the example: the network the example builds, drawn by :func:`funcnets.draw`,
 with its simplification when a theorem changed it, and the pictures the example
-itself writes. An example without a recipe shows its committed pictures,
-``docs/img/<example>*.png``; tests/test_sphinx.py checks that every example has
-a picture. ``examples/tutorial.ipynb`` is copied beside the pages (myst-nb runs
+itself writes. An example without a recipe shows the pictures committed in
+``docs/img/`` that its code names (those it writes); tests/test_sphinx.py checks
+that every example has a picture. ``examples/tutorial.ipynb`` is copied beside the pages (myst-nb runs
 it). :func:`write_gallery` is run by ``docs/conf.py`` before every build and
 rewrites a file only when its contents change.
 """
@@ -74,9 +74,9 @@ PICTURES = {
 
 
 def committed(docs, script):
-    """The pictures of ``script`` committed as ``docs/img/<example>*.png``."""
-    return [(path.stem[len(script.stem):].lstrip("_") or "picture", "", path.read_bytes())
-            for path in sorted((docs / "img").glob(f"{script.stem}*.png"))]
+    """The pictures committed in ``docs/img/`` that ``script`` names (their paths)."""
+    code = script.read_text(encoding="utf-8")
+    return [path for path in sorted((docs / "img").glob("*.png")) if path.name in code]
 
 
 def _load(script):
@@ -110,15 +110,16 @@ def title_and_text(script):
     return first.strip().rstrip("."), rest.strip("\n")
 
 
-def example_page(script, pictures, explained):
-    """The reST page of one example; ``explained``: its page in docs/examples/ exists."""
+def example_page(script, figures, explained):
+    """The reST page of one example: ``figures`` ``[(image, caption), ...]`` (paths from docs/);
+    ``explained``: its page in docs/examples/ exists."""
     title, text = title_and_text(script)
     lines = [title, "=" * len(title), "", f"Script: ``examples/{script.name}``.", ""]
     if explained:
         lines += [f"The example explained step by step: :doc:`/examples/{script.stem}`.", ""]
     lines += [".. code-block:: text", ""] + [f"   {line}".rstrip() for line in text.splitlines()] + [""]
-    for name, caption, _ in pictures:
-        lines += [f".. figure:: {script.stem}_{name}.png", f"   :width: {WIDTH}", ""]
+    for image, caption in figures:
+        lines += [f".. figure:: {image}", f"   :width: {WIDTH}", ""]
         lines += [f"   {caption}", ""] if caption else []
     lines += [".. rubric:: The script", "", f".. literalinclude:: ../../../examples/{script.name}",
               "   :language: python", ""]
@@ -126,15 +127,30 @@ def example_page(script, pictures, explained):
 
 
 def thumbnails(entries):
-    """The gallery's grid: a picture and a link per example."""
+    """The gallery's grid: ``entries`` ``[(example, title, image or None), ...]``."""
     lines = []
-    for stem, title, picture in entries:
-        if picture is None:
-            lines += [f"- :doc:`{title} <generated/{stem}>`", ""]
+    for stem, title, image in entries:
+        link = f":doc:`{title} <generated/{stem}>`"
+        if image is None:
+            lines += [f"- {link}", ""]
             continue
-        lines += [f".. figure:: generated/{stem}_{picture}.png", "   :figclass: funcnets-thumb",
-                  f"   :target: generated/{stem}.html", "", f"   :doc:`{title} <generated/{stem}>`", ""]
+        lines += [f".. figure:: {image}", "   :figclass: funcnets-thumb",
+                  f"   :target: generated/{stem}.html", "", f"   {link}", ""]
     return "\n".join(lines)
+
+
+def _figures(script, docs, out):
+    """Draw (or find) the pictures of ``script``: ``([(image, caption), ...], files written)``."""
+    if script.stem not in PICTURES:
+        return [(f"/{path.relative_to(docs).as_posix()}", "") for path in committed(docs, script)], []
+    with contextlib.redirect_stdout(io.StringIO()):
+        pictures = PICTURES[script.stem](_load(script))
+    figures, files = [], []
+    for name, caption, picture in pictures:
+        files.append(f"{script.stem}_{name}.png")
+        _write_if_changed(out / files[-1], _png(picture))
+        figures.append((f"/{(out / files[-1]).relative_to(docs).as_posix()}", caption))
+    return figures, files
 
 
 def write_gallery(examples, docs):
@@ -148,24 +164,18 @@ def write_gallery(examples, docs):
     examples, docs = Path(examples), Path(docs)
     out = docs / "gallery" / "generated"
     out.mkdir(parents=True, exist_ok=True)
-    keep, entries = set(), []
+    keep, entries = {"thumbnails.inc"}, []
     for script in sorted(examples.glob("*.py")):
-        pictures = committed(docs, script)
-        if script.stem in PICTURES:
-            with contextlib.redirect_stdout(io.StringIO()):
-                pictures = PICTURES[script.stem](_load(script))
-        for name, _, picture in pictures:
-            _write_if_changed(out / f"{script.stem}_{name}.png", _png(picture))
-            keep.add(f"{script.stem}_{name}.png")
+        figures, files = _figures(script, docs, out)
+        keep.update(files)
         explained = (docs / "examples" / f"{script.stem}.md").exists()
-        _write_if_changed(out / f"{script.stem}.rst", example_page(script, pictures, explained))
+        _write_if_changed(out / f"{script.stem}.rst", example_page(script, figures, explained))
         keep.add(f"{script.stem}.rst")
-        entries.append((script.stem, title_and_text(script)[0], pictures[-1][0] if pictures else None))
+        entries.append((script.stem, title_and_text(script)[0], figures[-1][0] if figures else None))
     for notebook in sorted(examples.glob("*.ipynb")):
         _write_if_changed(out / notebook.name, notebook.read_bytes())
         keep.add(notebook.name)
     _write_if_changed(out / "thumbnails.inc", thumbnails(entries))
-    keep.add("thumbnails.inc")
     for old in out.iterdir():
         if old.name not in keep:
             old.unlink() if old.is_file() else shutil.rmtree(old)
