@@ -8,9 +8,14 @@ and testing errors and picks the size that minimizes them.
 - the training points (always),
 - held-out testing points (``test=(points, params)``), and/or
 - ``cv``-fold cross-validation: the points are split at random into ``cv``
-  folds; each fold is predicted by the fit on the others (grid data keep the
-  Kronecker structure out of reach, so folds on a grid use zero weights on
-  the scattered path).
+  folds; each fold is predicted by the fit on the others (grid points are
+  split one by one, as scattered points).
+
+The sizes share their work (:class:`funcnets.surface.sweep.SizeSweep`): each
+one-dimensional design matrix is built once per size, an unweighted grid is
+solved separably from one QR factorization per size and direction, and the
+training folds of a cell are its normal equations minus those of the fold.
+Every cell equals the engine fit at that size (:func:`fit_surface`), to rounding.
 
 The chosen cell is the most parsimonious one that is nearly best: among the
 cells whose selection error (test mean if given, else cross-validated RMS,
@@ -45,6 +50,7 @@ from .._validation import check_int
 from ..errors import FuncNetError, ParameterError
 from .api import SurfaceData, _fit, prepare_data
 from .bspline_surface import BSplineSurface, _degree_pair
+from .sweep import SizeSweep
 
 __all__ = ["select_surface", "SurfaceSelection", "TABLES"]
 
@@ -140,20 +146,21 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
     tables = {name: np.full(shape, np.nan) for name in names}
     folds = _folds(data, cv, seed) if cv else None
     base = SurfaceData(data.layout, data.values, data.s, data.t, data.weights, "given")
+    sweep = SizeSweep(base, knots, folds)
     failures = {}
     for k, p in enumerate(degrees):
         for i, M in enumerate(sizes_s):
             for j, N in enumerate(sizes_t):
                 try:
-                    surf, _ = _fit(base, (M, N), p, knots)
-                    tables["train_mean"][k, i, j] = surf.metadata["mean_error"]
-                    tables["train_rms"][k, i, j] = surf.metadata["rms_error"]
+                    cell = sweep.fit(M, N, p)
+                    tables["train_mean"][k, i, j] = cell.mean
+                    tables["train_rms"][k, i, j] = cell.rms
                     if test_data is not None:
-                        e = _distances(surf, test_data)
+                        e = _distances(cell.surface, test_data)
                         tables["test_mean"][k, i, j] = np.mean(e)
                         tables["test_rms"][k, i, j] = np.sqrt(np.mean(e**2))
                     if cv:
-                        tables["cv_rms"][k, i, j] = _cv_rms(base, folds, (M, N), p, knots)
+                        tables["cv_rms"][k, i, j] = sweep.cv_rms(cell)
                 except FuncNetError as err:
                     failures[(M, N, p)] = str(err)
     criterion = "test_mean" if test_data is not None else ("cv_rms" if cv else "train_mean")
@@ -192,28 +199,6 @@ def _folds(data, cv, seed):
     n = data.n_points
     rng = np.random.default_rng(seed)
     return rng.permutation(n) % cv
-
-
-def _cv_rms(data, folds, size, degree, knots):
-    """Root mean squared prediction error over the folds."""
-    flat = _flatten(data)
-    w0 = np.ones(flat.n_points) if flat.weights is None else flat.weights
-    total, count = 0.0, 0
-    for f in range(folds.max() + 1):
-        held = folds == f
-        part = SurfaceData("scattered", flat.values, flat.s, flat.t, np.where(held, 0.0, w0), "given")
-        surf, _ = _fit(part, size, degree, knots)
-        e = np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
-        total, count = total + np.sum(e**2), count + held.sum()
-    return np.sqrt(total / count)
-
-
-def _flatten(data):
-    if data.layout == "scattered":
-        return data
-    S, T = np.meshgrid(data.s, data.t, indexing="ij")
-    w = None if data.weights is None else data.weights.ravel()
-    return SurfaceData("scattered", data.values.reshape(-1, data.dim), S.ravel(), T.ravel(), w)
 
 
 def _parsimonious(table, sizes_s, sizes_t, degrees, tolerance):

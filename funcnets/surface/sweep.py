@@ -1,0 +1,327 @@
+"""Size sweeps that share their work across the sizes of a selection.
+
+:func:`funcnets.surface.select_surface` fits the same data at every
+``(M, N)`` of a range.  A tensor-product fit is made of two one-dimensional
+halves, and the half in s does not depend on N (nor the half in t on M), so
+a sweep does each half once per size instead of once per cell:
+
+- **design matrices**: ``B_M(s)`` once per M, ``B_N(t)`` once per N (and the
+  rows of every cross-validation fold cut from them once);
+- **grids** (unweighted): the least-squares solution is separable,
+  ``C = R_M^-1 (Q_M^T Z Q_N) R_N^-T`` with the thin QR factorizations
+  ``B_M = Q_M R_M`` and ``B_N = Q_N R_N`` (the grid solver of
+  :mod:`funcnets.learn.tensor`).  The sweep factorizes each ``B_M`` and
+  ``B_N`` once and projects the data once per M (``Q_M^T Z``); a cell is
+  then one product with ``Q_N``, two triangular solves and its residual:
+  ``M + N`` one-dimensional problems for the whole ``M x N`` table, not
+  ``M x N`` two-dimensional ones;
+- **cross-validation** (and scattered or weighted data): the normal
+  equations of a cell are a sum over the data
+  (:class:`funcnets.learn.tensor_normal.TensorNormal`), so they are
+  accumulated once per fold; the system of training fold f is the total
+  minus fold f.
+
+A cell computes what the engine path (:func:`~funcnets.surface.fit_surface`
+with the data's parameters) computes, to rounding.  A cell the sweep cannot
+vouch for -- a size the data do not determine, a knot span without data, a
+condition number past the solver's limit or above the one where the engine
+refines its solution -- is fitted by the engine path itself, so its errors,
+and the messages of the sizes that fail, are those of ``fit_surface``.
+
+Examples
+--------
+>>> import numpy as np
+>>> from funcnets.surface.api import prepare_data
+>>> s = t = np.linspace(0, 1, 30)
+>>> S, T = np.meshgrid(s, t, indexing="ij")
+>>> sweep = SizeSweep(prepare_data((np.sin(3 * S) * T)[..., None], params=(s, t)), "uniform")
+>>> cell = sweep.fit(6, 5, 3)
+>>> cell.surface.size, bool(cell.rms < 1e-2)
+((6, 5), True)
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from .. import bases
+from ..errors import FuncNetError, SingularSystemError
+from ..learn.lstsq import MAX_CONDITION, REFINE_ABOVE
+from ..learn.tensor import _right, solve_tensor_normal, tensor_normal_equations
+from .api import SurfaceData, _fit, _knot_specs
+from .bspline_surface import BSplineSurface
+from .knots import resolve_knots
+
+__all__ = ["SizeSweep", "Cell"]
+
+_KEEP_DENSE = 1 << 20  # entries of a fold's dense design matrix kept for the next cells
+_DENSE_SYSTEM = 400  # unknowns up to which the fold systems are combined as dense matrices
+
+
+class Cell:
+    """One fitted size of a sweep: ``surface``, the training errors ``mean`` and ``rms``
+    (distances ``|S(s, t) - x|`` at the data, as ``fit_surface``'s metadata), and
+    whether the engine path fitted it (``engine``)."""
+
+    def __init__(self, size, degree, surface, mean, rms, engine=False):
+        self.size, self.degree, self.surface = size, degree, surface
+        self.mean, self.rms, self.engine = mean, rms, engine
+
+
+class _Side:
+    """One direction at one size: knots, basis, design matrix (and its QR, made when needed).
+
+    ``problem`` says why the engine would raise for this direction alone (fewer
+    control points than the degree needs, knots it cannot resolve, a basis
+    function without data), else None.
+    """
+
+    def __init__(self, params, spec, n_basis, degree, direction):
+        self.n_basis, self.problem, self._qr = n_basis, None, None
+        self.projection, self.parts = None, {}  # made by the sweep when it needs them
+        if n_basis < degree + 1:
+            self.problem = "too few control points for the degree"  # the engine's ParameterError
+            return
+        try:
+            self.knots = resolve_knots(spec, n_basis, degree, params, direction)
+            basis = bases.BSpline(n_basis, degree=degree, knots=np.asarray(self.knots), domain=(0.0, 1.0))
+            basis.check_coverage(params)
+            self.B = basis.design_matrix(params)
+        except FuncNetError as err:
+            self.problem = err
+
+    def qr(self):
+        """``(B dense, Q, R, rank, condition)`` as the grid solver computes them."""
+        if self._qr is None:
+            B = self.B.toarray()
+            Q, R = sla.qr(B, mode="economic")
+            sv = sla.svdvals(R)
+            rank = int(np.sum(sv > sv[0] * max(B.shape) * np.finfo(float).eps))
+            self._qr = (B, Q, R, rank, sv[0] / sv[-1] if sv[-1] > 0 else np.inf)
+        return self._qr
+
+
+class SizeSweep:
+    """The shared work of fitting ``data`` at many sizes (see the module docstring).
+
+    Parameters
+    ----------
+    data : SurfaceData
+        Points with fixed parameters (``select_surface`` passes its data with
+        ``method="given"``: no foot-point correction).
+    knots : "uniform", "averaging", array or pair of those
+        As for :func:`~funcnets.surface.fit_surface`.
+    folds : ndarray of int, optional
+        The cross-validation fold of every point (flattened for grids).
+    """
+
+    def __init__(self, data, knots, folds=None):
+        self.data, self.knots, self.folds = data, knots, folds
+        self._specs = _knot_specs(knots)
+        self._sides = {}
+        self.separable = data.layout == "grid" and data.weights is None
+        self.flat = _flatten(data)
+        w = self.flat.weights
+        self._w = np.ones(self.flat.n_points) if w is None else w
+        self._rows = {"all": None}  # part of the (flattened) points -> their indices
+        self._n_folds = 0 if folds is None else int(folds.max()) + 1
+        for f in range(self._n_folds):
+            self._rows["fold", f] = np.flatnonzero(folds == f)
+            self._rows["train", f] = np.flatnonzero(folds != f)
+        self._normals = {}
+
+    # -- the two directions, once per size --------------------------------------------------
+    def side(self, direction, n_basis, degree):
+        key = (direction, n_basis, degree)
+        if key not in self._sides:
+            params = self.data.s if direction == "s" else self.data.t
+            spec = self._specs[0] if direction == "s" else self._specs[1]
+            self._sides[key] = _Side(params, spec, n_basis, degree, direction)
+        return self._sides[key]
+
+    def _design(self, side, direction, part, dense=False):
+        """The side's design matrix at the flattened points of ``part`` ("all", ("fold", f) or
+        ("train", f)), sparse or dense (grids: rows repeated).  The sparse matrices of all points
+        and of each fold are kept (together twice the sparse design), and the dense ones of the
+        folds while they are small; the rest is cut when needed."""
+        key = (part, dense)
+        if key in side.parts:
+            return side.parts[key]
+        if dense:
+            B = self._design(side, direction, part).toarray()
+        elif part == "all" and self.data.layout == "scattered":
+            B = side.B
+        elif part == "all":
+            n_s, n_t = self.data.values.shape[:2]
+            index = np.repeat(np.arange(n_s), n_t) if direction == "s" else np.tile(np.arange(n_t), n_s)
+            B = sp.csr_array(side.B)[index]
+        else:
+            B = self._design(side, direction, "all")[self._rows[part]]
+        if part == "all" or (part[0] == "fold" and (not dense or B.size <= _KEEP_DENSE)):
+            side.parts[key] = B
+        return B
+
+    def _part(self, array, part):
+        rows = self._rows[part]
+        return array if rows is None else array[rows]
+
+    # -- training fits ----------------------------------------------------------------------
+    def fit(self, M, N, degree):
+        """The :class:`Cell` of size ``(M, N)``; raises what ``fit_surface`` raises for it."""
+        sides = self.side("s", M, degree), self.side("t", N, degree)
+        if self._determined(M, N, degree, sides):
+            cell = self._grid_cell(M, N, degree, *sides) if self.separable else \
+                self._normal_cell(M, N, degree, *sides)
+            if cell is not None:
+                return cell
+        return self._engine_cell(self.data, M, N, degree)
+
+    def _determined(self, M, N, degree, sides):
+        """Whether the engine's checks before its solve pass (else the engine says why not)."""
+        if any(side.problem is not None for side in sides):
+            return False
+        if self.data.layout == "grid":
+            n_s, n_t = self.data.values.shape[:2]
+            return n_s >= M and n_t >= N
+        return self.data.n_points >= M * N
+
+    def _engine_cell(self, data, M, N, degree):
+        surf, _ = _fit(data, (M, N), degree, self.knots)
+        return Cell((M, N), degree, surf, surf.metadata["mean_error"], surf.metadata["rms_error"], True)
+
+    def _grid_cell(self, M, N, degree, side_s, side_t):
+        """The separable grid solve (as the engine's grid solver), from the shared halves."""
+        Bs, _, Rs, rank_s, cond_s = side_s.qr()
+        Bt, Qt, Rt, rank_t, cond_t = side_t.qr()
+        if rank_s * rank_t < M * N or cond_s * cond_t > MAX_CONDITION:
+            return None
+        Z = self.data.values
+        (n_s, n_t, d) = Z.shape
+        Y = _right(self._projection(side_s), Qt, d)  # Qs^T Z Qt -> (M, N * d)
+        C = sla.solve_triangular(Rs, Y).reshape(M, N, d)
+        C = sla.solve_triangular(Rt, C.transpose(1, 0, 2).reshape(N, M * d))
+        C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
+        residual = Z - _right(Bs @ C.reshape(M, N * d), Bt.T, d).reshape(n_s, n_t, d)
+        return self._cell(M, N, degree, side_s, side_t, C, residual.reshape(n_s * n_t, d))
+
+    def _projection(self, side_s):
+        """``Q_M^T Z`` (M, n_t * d), once per size in s."""
+        if side_s.projection is None:
+            Z = self.data.values
+            side_s.projection = side_s.qr()[1].T @ Z.reshape(Z.shape[0], -1)
+        return side_s.projection
+
+    def _normal_cell(self, M, N, degree, side_s, side_t):
+        """Scattered (or weighted grid) data: the normal equations, summed over the folds."""
+        total = self._folds(side_s, side_t).total if self._n_folds else self._normal(side_s, side_t, "all")
+        C = self._solve(total, side_s, side_t, "all")
+        if C is None:
+            return None
+        residual = self.flat.values - self._predict(side_s, side_t, C, "all")
+        return self._cell(M, N, degree, side_s, side_t, C, residual)
+
+    def _solve(self, normal, side_s, side_t, part):
+        """The coefficients (M, N, d) from summed normal equations of the points ``part``, as the
+        engine's scattered solver finds them (one step of refinement on the exact residual above
+        its threshold); None where the engine must decide (a singular or ill-conditioned system)."""
+        try:
+            solution = solve_tensor_normal(normal)
+        except SingularSystemError:
+            return None
+        M, N = normal.shape
+        C = solution.coefficients.reshape(M, N, -1)
+        if solution.condition <= REFINE_ABOVE:
+            return C
+        r = self._part(self.flat.values, part) - self._predict(side_s, side_t, C, part)
+        r *= self._part(self._w, part)[:, None]
+        Bs, Bt = self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True)
+        g = np.stack([Bs.T @ (Bt * r[:, [k]]) for k in range(r.shape[1])], axis=-1).reshape(M * N, -1)
+        step = solve_tensor_normal(replace(normal, h=g)).coefficients
+        return C + step.reshape(C.shape)
+
+    def _cell(self, M, N, degree, side_s, side_t, C, residual):
+        dist = np.abs(residual[:, 0]) if residual.shape[1] == 1 else np.sqrt(np.sum(residual**2, axis=1))
+        k = residual.shape[0]
+        mean, rms = float(np.sum(dist) / k), float(np.sqrt(np.sum(residual**2) / k))
+        surface = BSplineSurface(C, (side_s.knots, side_t.knots), degree)
+        return Cell((M, N), degree, surface, mean, rms)
+
+    # -- cross-validation -------------------------------------------------------------------
+    def cv_rms(self, cell):
+        """Root mean squared prediction error of ``cell``'s size over the folds."""
+        (M, N), degree = cell.size, cell.degree
+        sides = self.side("s", M, degree), self.side("t", N, degree)
+        fast = self._determined(M, N, degree, sides)
+        folds = self._folds(*sides) if fast else None
+        flat, w0 = self.flat, self._w
+        sq, count = 0.0, 0
+        for f in range(self._n_folds):
+            C = self._solve(folds.training(f), *sides, ("train", f)) if fast else None
+            if C is not None:
+                e = np.linalg.norm(self._predict(*sides, C, ("fold", f)) - self._part(flat.values, ("fold", f)),
+                                   axis=1)
+            else:  # the engine, as a fit with zero weights on the fold
+                held = self.folds == f
+                part = SurfaceData("scattered", flat.values, flat.s, flat.t, np.where(held, 0.0, w0), "given")
+                surf = self._engine_cell(part, M, N, degree).surface
+                e = np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
+            sq, count = sq + np.sum(e**2), count + len(e)
+        return np.sqrt(sq / count)
+
+    def _folds(self, side_s, side_t):
+        """The :class:`_FoldSystems` of one cell (kept for the cell last asked for)."""
+        key = (id(side_s), id(side_t))
+        if key not in self._normals:
+            parts = [self._normal(side_s, side_t, ("fold", f)) for f in range(self._n_folds)]
+            self._normals = {key: _FoldSystems(parts)}
+        return self._normals[key]
+
+    def _normal(self, side_s, side_t, part):
+        return tensor_normal_equations(self._design(side_s, "s", part), self._design(side_t, "t", part),
+                                       self._part(self.flat.values, part), self._part(self._w, part))
+
+    def _predict(self, side_s, side_t, C, part):
+        """``sum_ij C_ij Bs[r, i] Bt[r, j]`` at the flattened points of ``part``: (n, d)."""
+        Bs, Bt = self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True)
+        return np.stack([np.sum((Bs @ C[:, :, k]) * Bt, axis=1) for k in range(C.shape[2])], axis=1)
+
+
+class _FoldSystems:
+    """The normal equations of every fold of a cell, their sum (all data, ``total``), and the
+    training systems ``total - fold``.  Small systems are combined as dense matrices, which
+    costs a fraction of sparse sums and differences."""
+
+    def __init__(self, parts):
+        self.parts = parts
+        self.dense = parts[0].G.shape[0] <= _DENSE_SYSTEM
+        if self.dense:
+            self._G = [p.G.toarray() for p in parts]
+            self._G_total = np.sum(self._G, axis=0)
+            self.total = self._with(self._G_total, sum(p.h for p in parts), sum(p.bb for p in parts),
+                                    sum(p.n_data for p in parts))
+        else:
+            self.total = sum(parts)
+
+    def _with(self, G, h, bb, n_data):
+        support = tuple(max(p.support[k] for p in self.parts) for k in (0, 1))
+        first = self.parts[0]
+        return replace(first, G=sp.csr_array(G), h=h, bb=bb, n_data=n_data, support=support)
+
+    def training(self, f):
+        """The system of every fold but ``f``."""
+        if not self.dense:
+            return self.total - self.parts[f]
+        part, total = self.parts[f], self.total
+        return self._with(self._G_total - self._G[f], total.h - part.h, total.bb - part.bb,
+                          total.n_data - part.n_data)
+
+
+def _flatten(data):
+    """Grid data as scattered points (row-major), weights flattened alike."""
+    if data.layout == "scattered":
+        return data
+    S, T = np.meshgrid(data.s, data.t, indexing="ij")
+    w = None if data.weights is None else data.weights.ravel()
+    return SurfaceData("scattered", data.values.reshape(-1, data.dim), S.ravel(), T.ravel(), w)

@@ -1,0 +1,120 @@
+"""The size sweep of select_surface: every cell equals an engine fit at that size.
+
+Oracle: the selection as it was computed before the sweep, one ``fit_surface``
+per cell and one zero-weight ``fit_surface`` per cross-validation fold.
+"""
+
+import numpy as np
+import pytest
+
+from funcnets.errors import FuncNetError
+from funcnets.surface import fit_surface, select_surface
+from funcnets.surface.sweep import SizeSweep
+
+
+def reference_tables(points, params, sizes, degrees=3, knots="uniform", weights=None, test=None,
+                     cv=None, seed=0):
+    """The tables and failures of select_surface, cell by cell through fit_surface."""
+    X = np.asarray(points, dtype=float)
+    X = X[:, None] if X.ndim == 1 else X
+    grid = X.ndim == 3
+    s, t = (np.asarray(p, dtype=float) for p in params)
+    sizes_s, sizes_t = sizes if isinstance(sizes, tuple) else (sizes, sizes)
+    degrees = tuple(np.atleast_1d(degrees))
+    if grid:  # cross-validation splits the grid's points one by one
+        S, T = np.meshgrid(s, t, indexing="ij")
+        flat = (X.reshape(-1, X.shape[-1]), S.ravel(), T.ravel(), None if weights is None else weights.ravel())
+    else:
+        flat = (X, s, t, weights)
+    n = flat[0].shape[0]
+    folds = np.random.default_rng(seed).permutation(n) % cv if cv else None
+    shape = (len(degrees), len(sizes_s), len(sizes_t))
+    tables = {name: np.full(shape, np.nan) for name in ("train_mean", "train_rms", "test_mean", "test_rms", "cv_rms")}
+    failures = {}
+    for k, p in enumerate(degrees):
+        for i, M in enumerate(sizes_s):
+            for j, N in enumerate(sizes_t):
+                try:
+                    surf = fit_surface(X, params=(s, t), size=(M, N), degree=p, knots=knots, weights=weights)
+                    tables["train_mean"][k, i, j] = surf.metadata["mean_error"]
+                    tables["train_rms"][k, i, j] = surf.metadata["rms_error"]
+                    if test is not None:
+                        e = np.linalg.norm(surf(*test[1]) - test[0], axis=-1)
+                        tables["test_mean"][k, i, j], tables["test_rms"][k, i, j] = np.mean(e), np.sqrt(np.mean(e**2))
+                    if cv:
+                        values, fs, ft, w = flat
+                        w0 = np.ones(n) if w is None else w
+                        sq = 0.0
+                        for f in range(cv):
+                            held = folds == f
+                            part = fit_surface(values, params=(fs, ft), size=(M, N), degree=p, knots=knots,
+                                               weights=np.where(held, 0.0, w0))
+                            sq += np.sum(np.linalg.norm(part(fs[held], ft[held]) - values[held], axis=1) ** 2)
+                        tables["cv_rms"][k, i, j] = np.sqrt(sq / n)
+                except FuncNetError as err:
+                    failures[(M, N, p)] = str(err)
+    return tables, failures
+
+
+def assert_same_selection(points, params, **options):
+    sel = select_surface(points, params=params, **options)
+    tables, failures = reference_tables(points, params, **options)
+    for name, table in sel.tables.items():
+        ref = tables[name]
+        assert np.array_equal(np.isnan(table), np.isnan(ref)), name
+        ok = np.isfinite(ref)
+        np.testing.assert_allclose(table[ok], ref[ok], rtol=1e-9, atol=0, err_msg=name)
+    assert sel.failures == failures
+    return sel
+
+
+@pytest.fixture
+def scattered():
+    rng = np.random.default_rng(0)
+    s, t = rng.random(500), rng.random(500)
+    return np.sin(3 * s) * np.cos(2 * t) + 0.01 * rng.standard_normal(500), (s, t)
+
+
+def test_scattered_cross_validation_equals_fold_by_fold_fits(scattered):
+    z, params = scattered
+    sel = assert_same_selection(z, params, sizes=range(3, 8), cv=4, seed=2)
+    assert (3, 3, 3) in sel.failures  # fewer control points than the degree needs: the engine's message
+
+
+def test_degrees_averaging_knots_weights_and_test_points(scattered):
+    z, (s, t) = scattered
+    w = np.random.default_rng(1).random(500) + 0.1
+    assert_same_selection(z, (s, t), sizes=(range(4, 7), range(3, 6)), degrees=(2, 3), knots="averaging",
+                          weights=w, test=(z[:80, None], (s[:80], t[:80])), cv=3)
+
+
+def test_sizes_the_data_cannot_determine_fail_as_in_the_engine(scattered):
+    z, (s, t) = scattered
+    keep = (s < 0.3) | (s > 0.75)  # a gap: ill-conditioned fits, refined or left to the engine
+    sel = assert_same_selection(z[keep][:150], (s[keep][:150], t[keep][:150]), sizes=range(5, 14), cv=3)
+    assert sel.failures  # 150 points cannot determine 13 x 13 control points
+
+
+def test_grids_are_swept_separably_with_and_without_weights():
+    rng = np.random.default_rng(2)
+    s, t = np.linspace(0, 1, 21), np.linspace(0, 1, 17)
+    S, T = np.meshgrid(s, t, indexing="ij")
+    grid = np.stack([S, T, np.sin(3 * S) * T + 0.01 * rng.standard_normal(S.shape)], axis=-1)
+    sel = assert_same_selection(grid, (s, t), sizes=range(4, 19))
+    assert any(size[1] > 17 for size in sel.failures)  # more control points than grid lines
+    assert_same_selection(grid[..., 2:], (s, t), sizes=range(4, 8), cv=3)
+    assert_same_selection(grid[..., 2:], (s, t), sizes=range(4, 8), weights=rng.random(S.shape) + 0.5)
+
+
+def test_a_grid_cell_is_the_engine_fit():
+    s, t = np.linspace(0, 1, 30), np.linspace(0, 1, 25)
+    S, T = np.meshgrid(s, t, indexing="ij")
+    grid = (np.exp(S) * np.cos(2 * T))[..., None]
+    from funcnets.surface.api import prepare_data
+
+    sweep = SizeSweep(prepare_data(grid, params=(s, t)), "uniform")
+    for M, N in ((6, 9), (9, 6), (12, 12)):
+        cell, engine = sweep.fit(M, N, 3), fit_surface(grid, params=(s, t), size=(M, N))
+        assert not cell.engine
+        np.testing.assert_allclose(cell.surface.control_points, engine.control_points, rtol=0, atol=1e-12)
+        assert cell.rms == pytest.approx(engine.metadata["rms_error"], rel=1e-12)
