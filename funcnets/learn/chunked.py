@@ -824,24 +824,25 @@ class _TensorRows:
 
         self.form, self.tensor, self.chunk = form, form.tensor, chunk
         Bs, Bt = self.tensor.design(form, chunk)
-        self.idx_s, self.val_s, _ = _row_supports(Bs)
-        self.idx_t, self.val_t, _ = _row_supports(Bt)
-        self.shape = (Bs.shape[1], Bt.shape[1])
+        idx_s, val_s, _ = _row_supports(Bs)
+        idx_t, val_t, _ = _row_supports(Bt)
+        self.shape = M, N = Bs.shape[1], Bt.shape[1]
+        n = len(idx_s)
+        self.flat = (idx_s[:, :, None] * N + idx_t[:, None, :]).reshape(n, -1)  # unknown i * N + j
+        self.products = (val_s[:, :, None] * val_t[:, None, :]).reshape(n, -1)  # its row entry
 
     def residual(self, coef):
         """``values - prediction``, ``(n, d)``."""
-        C = self.tensor.control_net(self.form, coef)  # (M, N, d)
-        local = C[self.idx_s[:, :, None], self.idx_t[:, None, :]]  # (n, ks, kt, d)
-        pred = np.einsum("ra,rb,rabd->rd", self.val_s, self.val_t, local)
+        C = self.tensor.control_net(self.form, coef).reshape(-1, coef.shape[1])  # (M N, d)
+        pred = np.stack([np.einsum("rk,rk->r", self.products, np.take(C[:, k], self.flat))
+                         for k in range(C.shape[1])], axis=1)
         values = self.chunk[self.tensor.output]
         return values.reshape(len(values), -1) - pred
 
     def transpose_times(self, r):
         """``A^T r`` for ``r`` (n, d), as an ``(M N, d)`` array in the order ``i * N + j``."""
-        M, N = self.shape
-        flat = (self.idx_s[:, :, None] * N + self.idx_t[:, None, :]).ravel()
-        products = self.val_s[:, :, None] * self.val_t[:, None, :]
-        return np.stack([np.bincount(flat, (products * r[:, k, None, None]).ravel(), M * N)
+        K = self.shape[0] * self.shape[1]
+        return np.stack([np.bincount(self.flat.ravel(), (self.products * r[:, k:k + 1]).ravel(), K)
                          for k in range(r.shape[1])], axis=1)
 
 
