@@ -7,6 +7,7 @@ package, independently of docs/api/apidoc.py.
 """
 
 import importlib
+import importlib.util
 import inspect
 import os
 import pkgutil
@@ -92,13 +93,24 @@ def test_every_name_is_documented_once(site):
 
 
 @pytest.mark.parametrize("script", EXAMPLES, ids=[s.stem for s in EXAMPLES])
-def test_the_gallery_shows_every_example_with_a_picture_and_its_code(site, script):
+def test_the_gallery_shows_every_example_with_its_pictures_and_its_code(site, script):
+    gallery = _module(DOCS / "gallery" / "gallery.py")
     page = (site / "gallery" / "generated" / f"{script.stem}.html").read_text(encoding="utf-8")
-    assert "<img" in page, (f"the gallery has no picture of {script.name}: give it a recipe in "
-                            f"docs/gallery/gallery.py's PICTURES, or name a picture committed in docs/img/ in it")
+    if script.stem in gallery.PICTURES or gallery.committed(DOCS, script):
+        assert "<img" in page, f"the gallery page of {script.name} has no picture"
     last_def = [line for line in script.read_text(encoding="utf-8").splitlines() if line.startswith("def ")][-1]
     assert re.sub(r"\W", "", last_def) in re.sub(r"<[^>]+>|\W", "", page), "the page lacks the script's code"
     assert f"generated/{script.stem}.html" in (site / "gallery" / "index.html").read_text(encoding="utf-8")
+
+
+def test_the_examples_that_draw_networks_or_write_pictures_have_pictures():
+    gallery = _module(DOCS / "gallery" / "gallery.py")
+    for script in EXAMPLES:
+        code = script.read_text(encoding="utf-8")
+        if re.search(r"fn\.Network\(|fn\.models\.|savefig|save_figure|plot_\w+\(", code):
+            assert script.stem in gallery.PICTURES or gallery.committed(DOCS, script), (
+                f"{script.name} builds a network or writes a picture, and the gallery shows none: give it "
+                f"a recipe in docs/gallery/gallery.py's PICTURES, or commit its picture in docs/img/")
 
 
 def test_the_notebook_tutorial_is_on_the_site_with_its_displays(site):
@@ -107,11 +119,15 @@ def test_the_notebook_tutorial_is_on_the_site_with_its_displays(site):
     assert "FittedNetwork" in page and "<table" in page, "the fitted network's summary table"
 
 
+def _module(path):
+    spec = importlib.util.spec_from_file_location(f"docs_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _conf():
-    spec = importlib.util.spec_from_file_location("docs_conf", DOCS / "conf.py")
-    conf = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(conf)
-    return conf
+    return _module(DOCS / "conf.py")
 
 
 def test_a_page_added_later_is_put_in_a_toctree():
