@@ -106,3 +106,22 @@ def test_partial_sums_are_small(client):
 
 def _column_sums(chunk):
     return chunk["X"].sum(axis=0)
+
+
+def test_cli_fits_chunk_files_on_a_scheduler(client, tmp_path, capsys):
+    from funcnets.cli import main
+
+    rng = np.random.default_rng(5)
+    xy = rng.random((20_000, 2))
+    cloud = np.c_[xy, np.sin(3 * xy[:, 0]) * xy[:, 1]]
+    for k in range(4):
+        np.save(tmp_path / f"part{k}.npy", cloud[k * 5000:(k + 1) * 5000])
+    address = client.scheduler.address
+    out = tmp_path / "surface.json"
+    assert main(["fit-surface", str(tmp_path), "--params", "xy", "--size", "7x6", "--scheduler", address,
+                 "-o", str(out)]) == 0
+    assert "20000 points, 7 x 6 control points" in capsys.readouterr().out
+    direct = fn.surface.fit_surface(cloud, params="xy", size=(7, 6))
+    _close(fn.surface.BSplineSurface.from_json(out).control_points, direct.control_points)
+    assert main(["fit-surface", str(tmp_path / "part0.npy"), "--size", "4x4", "--workers", "0"]) == 2
+    assert "positive integer" in capsys.readouterr().err

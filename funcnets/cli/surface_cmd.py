@@ -61,6 +61,9 @@ def _fit_surface(args):
     from ..files import point_files, read_points
     from ..surface import fit_surface, select_surface
 
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"The '--workers' option of fit-surface must be a positive integer. "
+                             f"Got {args.workers} instead.")
     paths = point_files(args.input)
     streamed = len(paths) > 1 or paths[0].lower().endswith(".npy")
     if (args.scheduler or args.workers) and not streamed:
@@ -171,12 +174,6 @@ def _preview(args):
     return np.asarray(points[:: max(1, len(points) // 100_000)])
 
 
-def _workers(text):
-    if not text.isdigit() or int(text) < 1:
-        raise ParameterError(f"The '--workers' option of fit-surface must be a positive integer. Got {text!r} instead.")
-    return int(text)
-
-
 def register(subparsers):
     """Add the ``fit-surface`` command."""
     p = subparsers.add_parser(
@@ -205,6 +202,6 @@ def register(subparsers):
     cluster.add_argument("--scheduler", metavar="ADDRESS",
                          help="fit on the Dask cluster at ADDRESS (tcp://host:8786); the workers read "
                               "the .npy files, which must lie on storage they share")
-    cluster.add_argument("--workers", metavar="N", type=_workers,
+    cluster.add_argument("--workers", metavar="N", type=int,
                          help="fit on a local Dask cluster of N worker processes")
     p.set_defaults(run=_fit_surface)
