@@ -61,13 +61,20 @@ _DENSE_SYSTEM = 400  # unknowns up to which the fold systems are combined as den
 
 
 class Cell:
-    """One fitted size of a sweep: ``surface``, the training errors ``mean`` and ``rms``
-    (distances ``|S(s, t) - x|`` at the data, as ``fit_surface``'s metadata), and
-    whether the engine path fitted it (``engine``)."""
+    """One fitted size of a sweep: the training errors ``mean`` and ``rms`` (distances
+    ``|S(s, t) - x|`` at the data, as ``fit_surface``'s metadata), the ``surface`` (made
+    when asked for), and whether the engine path fitted it (``engine``)."""
 
-    def __init__(self, size, degree, surface, mean, rms, engine=False):
-        self.size, self.degree, self.surface = size, degree, surface
-        self.mean, self.rms, self.engine = mean, rms, engine
+    def __init__(self, size, degree, mean, rms, surface=None, coefficients=None, knots=None):
+        self.size, self.degree, self.mean, self.rms = size, degree, mean, rms
+        self.engine = surface is not None
+        self._surface, self._coefficients, self._knots = surface, coefficients, knots
+
+    @property
+    def surface(self):
+        if self._surface is None:
+            self._surface = BSplineSurface(self._coefficients, self._knots, self.degree)
+        return self._surface
 
 
 class _Side:
@@ -130,7 +137,7 @@ class SizeSweep:
         for f in range(self._n_folds):
             self._rows["fold", f] = np.flatnonzero(folds == f)
             self._rows["train", f] = np.flatnonzero(folds != f)
-        self._normals = {}
+        self._normals, self._buffers = {}, None
 
     # -- the two directions, once per size --------------------------------------------------
     def side(self, direction, n_basis, degree):
@@ -189,22 +196,47 @@ class SizeSweep:
 
     def _engine_cell(self, data, M, N, degree):
         surf, _ = _fit(data, (M, N), degree, self.knots)
-        return Cell((M, N), degree, surf, surf.metadata["mean_error"], surf.metadata["rms_error"], True)
+        return Cell((M, N), degree, surf.metadata["mean_error"], surf.metadata["rms_error"], surface=surf)
 
     def _grid_cell(self, M, N, degree, side_s, side_t):
         """The separable grid solve (as the engine's grid solver), from the shared halves."""
-        Bs, _, Rs, rank_s, cond_s = side_s.qr()
-        Bt, Qt, Rt, rank_t, cond_t = side_t.qr()
+        _, _, Rs, rank_s, cond_s = side_s.qr()
+        _, Qt, Rt, rank_t, cond_t = side_t.qr()
         if rank_s * rank_t < M * N or cond_s * cond_t > MAX_CONDITION:
             return None
         Z = self.data.values
-        (n_s, n_t, d) = Z.shape
-        Y = _right(self._projection(side_s), Qt, d)  # Qs^T Z Qt -> (M, N * d)
+        d = Z.shape[2]
+        Ys = self._projection(side_s)
+        Y = Ys @ Qt if d == 1 else _right(Ys, Qt, d)  # Qs^T Z Qt -> (M, N * d)
         C = sla.solve_triangular(Rs, Y).reshape(M, N, d)
         C = sla.solve_triangular(Rt, C.transpose(1, 0, 2).reshape(N, M * d))
         C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
-        residual = Z - _right(Bs @ C.reshape(M, N * d), Bt.T, d).reshape(n_s, n_t, d)
-        return self._cell(M, N, degree, side_s, side_t, C, residual.reshape(n_s * n_t, d))
+        mean, rms = self._grid_errors(side_s.B, side_t.B, C)
+        return Cell((M, N), degree, mean, rms, coefficients=C, knots=(side_s.knots, side_t.knots))
+
+    def _grid_errors(self, Bs, Bt, C):
+        """Mean and RMS distance of the grid from ``Bs C Bt^T`` (sparse products, per coordinate).
+
+        The residuals go into arrays kept by the sweep: a fresh (n_s, n_t) array per cell and
+        operation would cost more in page faults than the arithmetic on it."""
+        Z = self.data.values
+        n_s, n_t, d = Z.shape
+        if self._buffers is None:
+            self._buffers = np.empty((2, n_s, n_t))
+        r, squares = self._buffers
+        for k in range(d):
+            np.subtract(Z[:, :, k], (Bt @ (Bs @ C[:, :, k]).T).T, out=r)
+            if k == 0:
+                np.multiply(r, r, out=squares)
+            else:
+                squares += r * r
+        n = n_s * n_t
+        total = float(np.sum(squares))
+        if d == 1:
+            dist = np.abs(r, out=r)
+        else:
+            dist = np.sqrt(squares, out=r)
+        return float(np.sum(dist) / n), float(np.sqrt(total / n))
 
     def _projection(self, side_s):
         """``Q_M^T Z`` (M, n_t * d), once per size in s."""
@@ -242,11 +274,11 @@ class SizeSweep:
         return C + step.reshape(C.shape)
 
     def _cell(self, M, N, degree, side_s, side_t, C, residual):
-        dist = np.abs(residual[:, 0]) if residual.shape[1] == 1 else np.sqrt(np.sum(residual**2, axis=1))
-        k = residual.shape[0]
-        mean, rms = float(np.sum(dist) / k), float(np.sqrt(np.sum(residual**2) / k))
-        surface = BSplineSurface(C, (side_s.knots, side_t.knots), degree)
-        return Cell((M, N), degree, surface, mean, rms)
+        squares = np.sum(residual**2, axis=1)
+        dist = np.abs(residual[:, 0]) if residual.shape[1] == 1 else np.sqrt(squares)
+        n = residual.shape[0]
+        return Cell((M, N), degree, float(np.sum(dist) / n), float(np.sqrt(np.sum(squares) / n)),
+                    coefficients=C, knots=(side_s.knots, side_t.knots))
 
     # -- cross-validation -------------------------------------------------------------------
     def cv_rms(self, cell):
