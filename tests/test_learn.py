@@ -169,7 +169,7 @@ def test_vector_output_equals_column_by_column_fits():
     both = fit(net, sep, bases=Polynomial(2), constraints=["c_0_0 - c_0_0"])
     for k in range(3):
         single = fit(net, {**sep, "z": data["P"][:, k]}, bases=Polynomial(2), constraints=["c_0_0 - c_0_0"])
-        np.testing.assert_allclose(both.coefficients("c")[..., k], single.coefficients("c"), atol=1e-12)
+        np.testing.assert_allclose(both.coefficients("c")[..., k], single.coefficients("c"), atol=1e-10)  # normal equations: rounding of multi- vs single-column solves
     assert both.predict(x=sep["x"][:4], y=sep["y"][:4]).shape == (4, 3)
 
 

@@ -44,12 +44,13 @@ import scipy.sparse as sp
 
 from ..errors import DataError, SingularSystemError
 from .lstsq import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE
-from .tensor_result import TensorSolution, as_matrix, check_values, check_weights, singular_error
+from .tensor_result import ErrorStats, TensorSolution, as_matrix, check_values, check_weights, singular_error
 
 __all__ = ["TensorNormal", "tensor_normal_equations", "solve_tensor_normal"]
 
 _DENSE_LIMIT = 400  # unknowns up to which G is factorized dense (then banded)
 _CHUNK = 8192  # rows per vectorized chunk when cells hold few rows
+_SMALL_ROWS = 2_000_000  # n * K up to which the face-splitting product is formed outright
 
 
 @dataclass(eq=False)
@@ -181,7 +182,9 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
     plain = penalty is None and constraints is None
     refine = plain and condition > REFINE_ABOVE
-    rss, corr = blocks.residuals(c[local], refine)
+    # unweighted and final: the residual pass also gives the errors at the data (no second pass)
+    stats = ErrorStats() if weights is None and not refine else None
+    rss, corr = blocks.residuals(c[local], refine, stats)
     method = _method(penalty, constraints)
     if refine:
         g = _scatter(local, corr, c.shape[0])
@@ -189,7 +192,9 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
         c = c + dc
         rss = np.maximum(rss - 2 * np.sum(dc * g, axis=0) + np.sum(dc * (normal.G @ dc), axis=0), 0.0)
         method += "+refined"
-    return _solution(normal, c, condition, rss, method, smoothing)
+    sol = _solution(normal, c, condition, rss, method, smoothing)
+    sol.errors = None if stats is None else stats.summary()
+    return sol
 
 
 # --------------------------------------------------------------------------- accumulate
@@ -213,6 +218,8 @@ def _accumulate(Bs, Bt, Z, w, scalar):
     """(TensorNormal, cell blocks, per-cell natural indices) of scattered rows."""
     (n, M), N = Bs.shape, Bt.shape[1]
     d, K = Z.shape[1], M * N
+    if K <= _DENSE_LIMIT and n * K <= _SMALL_ROWS:
+        return _accumulate_dense(Bs, Bt, Z, w, scalar)
     idx_s, val_s, cons_s = _row_supports(Bs)
     idx_t, val_t, cons_t = _row_supports(Bt)
     ks, kt = idx_s.shape[1], idx_t.shape[1]
@@ -241,6 +248,28 @@ def _accumulate(Bs, Bt, Z, w, scalar):
     bb = np.einsum("rd,rd->d", Zs, Zs)
     normal = TensorNormal(G, _scatter(local, rhs_cells, K), bb, n, (M, N), (ks, kt), scalar)
     return normal, blocks, local
+
+
+def _accumulate_dense(Bs, Bt, Z, w, scalar):
+    """Small problems: the face-splitting product formed outright, one BLAS product (one "cell")."""
+    Bs = Bs.toarray() if sp.issparse(Bs) else np.asarray(Bs)
+    Bt = Bt.toarray() if sp.issparse(Bt) else np.asarray(Bt)
+    (n, M), N = Bs.shape, Bt.shape[1]
+    K = M * N
+    V = (Bs[:, :, None] * Bt[:, None, :]).reshape(n, K)
+    Zs = Z
+    if w is not None:
+        sw = np.sqrt(w)
+        V *= sw[:, None]
+        Zs = Z * sw[:, None]
+    blocks = _CellBlocks(V, Zs, np.array([0, n]))
+    blocks.per_cell = True
+    gram, rhs = blocks.normal_equations()
+    support = (int(np.max(np.count_nonzero(Bs, axis=1), initial=1)),
+               int(np.max(np.count_nonzero(Bt, axis=1), initial=1)))
+    bb = np.einsum("rd,rd->d", Zs, Zs)
+    normal = TensorNormal(sp.csr_array(gram[0]), rhs[0], bb, n, (M, N), support, scalar)
+    return normal, blocks, np.arange(K)[None, :]
 
 
 def _row_supports(B):
@@ -313,8 +342,12 @@ class _CellBlocks:
             rhs[c0:c1] = np.add.reduceat(Vc[:, :, None] * Z[lo:hi, None, :], at, axis=0)
         return gram, rhs
 
-    def residuals(self, c_local, with_correction):
-        """rss (d,) and, optionally, per-cell A^T r blocks for refinement."""
+    def residuals(self, c_local, with_correction, stats=None):
+        """rss (d,) and, optionally, per-cell A^T r blocks for refinement.
+
+        ``stats`` (an :class:`~funcnets.learn.tensor_result.ErrorStats`), when
+        given, receives the residuals (meaningful for unweighted rows).
+        """
         V, Z = self.V, self.Z
         d = Z.shape[1]
         rss = np.zeros(d)
@@ -323,6 +356,8 @@ class _CellBlocks:
             for c, lo, hi in self._cells():
                 r = Z[lo:hi] - V[lo:hi] @ c_local[c]
                 rss += np.einsum("rd,rd->d", r, r)
+                if stats is not None:
+                    stats.add(r)
                 if with_correction:
                     corr[c] = V[lo:hi].T @ r
             return rss, corr
@@ -330,6 +365,8 @@ class _CellBlocks:
             cell = np.repeat(np.arange(c1 - c0), np.diff(self.bounds[c0 : c1 + 1]))
             r = Z[lo:hi] - np.einsum("rk,rkd->rd", V[lo:hi], c_local[c0:c1][cell])
             rss += np.einsum("rd,rd->d", r, r)
+            if stats is not None:
+                stats.add(r)
             if with_correction:
                 at = self.bounds[c0:c1] - lo
                 corr[c0:c1] = np.add.reduceat(V[lo:hi, :, None] * r[:, None, :], at, axis=0)
@@ -367,6 +404,8 @@ def _solve(normal, max_condition, penalty, constraints):
         A = A + weight * P
     if constraints is not None:
         Kc, kc = _check_constraints(constraints, K, d)
+        constraints = constraints if len(Kc) else None
+    if constraints is not None:
         rho = A.diagonal().sum() / max(float(np.sum(Kc * Kc)), np.finfo(float).tiny)
         A = A + rho * sp.csr_array(Kc.T @ Kc)  # exact for every feasible c; makes A definite
         b = b + rho * (Kc.T @ kc)
@@ -435,7 +474,12 @@ def _check_constraints(constraints, K, d):
         )
     if not (np.all(np.isfinite(Kc)) and np.all(np.isfinite(kc))):
         raise DataError("The equality constraints contain non-finite numbers.")
-    return Kc, kc
+    empty = ~np.any(Kc != 0, axis=1)
+    if np.any(empty & np.any(kc != 0, axis=1)):
+        raise DataError(
+            f"{int(np.sum(empty & np.any(kc != 0, axis=1)))} equality constraints read 0 = (nonzero "
+            "value): they involve no coefficient. Check the constraint matrix.")
+    return Kc[~empty], kc[~empty]
 
 
 def _undetermined(normal, condition, limit, penalty, constraints):

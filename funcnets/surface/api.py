@@ -253,6 +253,12 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     BasisError, SingularSystemError
         Knot spans (or tensor cells) without data.
     """
+    # -- streamed / distributed input (funcnets.learn.chunked) --
+    from .stream import fit_surface_streamed, is_streamed_points
+    if is_streamed_points(points):
+        return fit_surface_streamed(points, params, size, degree, knots, weights,
+                                    smoothing=smoothing, curves=curves, iterations=iterations)
+    # -- end of streamed input --
     data = prepare_data(points, params, weights)
     surf, data = _fit(data, size, degree, knots, iterations, _check_smoothing(smoothing), curves)
     return surf
@@ -392,7 +398,7 @@ def _with_errors(surf, data):
     meta.update({k: known[k] for k in _LEARNER_META.values() if k in known})
     if data.frame is not None:
         meta["xy_frame"] = {"origin": data.frame[0], "span": data.frame[1]}
-    result = BSplineSurface(surf.control_points, surf.knots, surf.degree, meta)
+    result = surf.with_metadata(meta)
     result._fit_data = data
     return result
 

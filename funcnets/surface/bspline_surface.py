@@ -117,6 +117,13 @@ class BSplineSurface:
         """``d``, the dimension of the points (1 for heights)."""
         return self._P.shape[2]
 
+    def with_metadata(self, metadata):
+        """The same surface (shared read-only arrays, no re-validation) with other ``metadata``."""
+        other = object.__new__(BSplineSurface)
+        other._P, other._knots, other._degree = self._P, self._knots, self._degree
+        other.metadata = dict(metadata or {})
+        return other
+
     # ---------------------------------------------------------- fitted data
     @property
     def parameters(self):
