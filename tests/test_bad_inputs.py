@@ -652,14 +652,125 @@ def _(tmp_path):
     fit_henon({"a": a, "b": b, "x": a**2 + b}, bases=BSpline(30))
 
 
+def henon_spec():
+    """The Henon model as bare expressions: no Step 4, so its gauge is free."""
+    from funcnets.learn import ModelSpec
+
+    a, b = sympy.symbols("a b")
+    return ModelSpec.from_expressions({"x": sympy.Function("f")(a) + sympy.Function("g")(b)},
+                                      inputs=["a", "b"], name="henon")
+
+
 @case("fit: gauge freedom makes the system singular", fn.SingularSystemError,
       ("The least-squares system of 'henon' is singular or too ill-conditioned to trust: "
        "condition number ", "The data do not determine the coefficients of f, g",
-       "Fix the gauge with constraints",
-       "Step 4 of the method gives this network's uniqueness constraints (Eq(f(a_0), 0)): "
-       "fit fn.simplify(net) instead of the network."))
+       "Fix the gauge with constraints", "fn.simplify(net).constraints lists"))
 def _(tmp_path):
-    fit_henon(henon_data(100), constraints=None)
+    from funcnets.bases import Polynomial
+
+    fn.fit(henon_spec(), henon_data(100), bases=Polynomial(2))
+
+
+@case("fit: a fixed penalty on an undetermined gauge", fn.SingularSystemError,
+      ("The data do not determine the coefficients of f, g",
+       "A penalty cannot choose among coefficients that give the same fit (a gauge)"))
+def _(tmp_path):
+    from funcnets.bases import BSpline
+
+    fn.fit(henon_spec(), henon_data(200), bases=BSpline(8), penalty=1e-3)
+
+
+@case("fit: a GCV penalty on an undetermined gauge", fn.SingularSystemError,
+      "A penalty cannot choose among coefficients that give the same fit (a gauge)")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+
+    fn.fit(henon_spec(), henon_data(200), bases=BSpline(8), penalty="gcv")
+
+
+def exp_network():
+    """w = exp(f(a) + g(b)) through a concrete exp neuron."""
+    net = fn.Network("exp")
+    a, b = net.inputs("a", "b")
+    f, g = net.function("f"), net.function("g")
+    e = net.function("e", known=sympy.Lambda(sympy.Symbol("t"), sympy.exp(sympy.Symbol("t"))))
+    net.output("w", net.neuron(e, net.neuron(fn.SUM, net.neuron(f, a), net.neuron(g, b))))
+    return net
+
+
+@case("fit: outputs outside the range of a known outer function", fn.FitError,
+      ("Output 'w' is learned through log(w) (its known outer function inverted), which is "
+       "undefined at ", "the outputs must be > 0 there."))
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    a, b = np.random.default_rng(0).uniform(-1, 1, (2, 50))
+    fn.fit(exp_network(), {"a": a, "b": b, "w": a}, bases=Polynomial(2))
+
+
+@case("fit: a known outer function around something nonlinear", fn.FitError,
+      "its known outer function was undone (log(w) = f(a)*g(b)), but what it wraps is still not linear")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+    from funcnets.learn import ModelSpec
+
+    a, b = sympy.symbols("a b")
+    f, g = sympy.Function("f"), sympy.Function("g")
+    spec = ModelSpec.from_expressions({"w": sympy.exp(f(a) * g(b))}, inputs=["a", "b"])
+    x, y = np.random.default_rng(0).uniform(0.5, 1, (2, 50))
+    fn.fit(spec, {"a": x, "b": y, "w": np.exp(x * y)}, bases=Polynomial(2))
+
+
+@case("fit: a scaled exponential family with outputs of both signs", fn.FitError,
+      "which needs outputs of one sign and never zero. Got ")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+    from funcnets.simplify.cauchy import PexiderExponential
+
+    x, y = np.random.default_rng(0).uniform(-1, 1, (2, 50))
+    fn.fit(PexiderExponential.examples()[0], {"x": x, "y": y, "z": x + y}, bases=Polynomial(1))
+
+
+@case("fit: a product of unknown functions", fn.FitError,
+      ("multiplies the unknowns", "is fitted by funcnets.learn.rank.fit_rank"))
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+    from funcnets.simplify.aczel import AczelBilinear
+
+    s, t = np.random.default_rng(0).uniform(0, 1, (2, 60))
+    fn.fit(AczelBilinear.examples()[0], {"s": s, "t": t, "P": s * t}, bases=Polynomial(2))
+
+
+@case("fit_rank: data of lower rank than the model", fn.FitError,
+      "has rank below 2 (singular values ")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+    from funcnets.learn.rank import fit_rank
+    from funcnets.simplify.aczel import AczelBilinear
+
+    s, t = np.random.default_rng(0).uniform(0, 1, (2, 60))
+    fit_rank(AczelBilinear.examples()[0], {"s": s, "t": t, "P": s * t}, bases=Polynomial(2))
+
+
+@case("fit_rank: not a sum of products", fn.FitError, "fit_rank needs a model whose one output is")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+    from funcnets.learn.rank import fit_rank
+
+    fit_rank(henon_network(), henon_data(), bases=Polynomial(2))
+
+
+@case("function: an original function the fit does not determine", fn.ParameterError,
+      ("The function 'g' of the original network is not determined by the fit: g(t) = a + c*t",
+       "the constant a is not identifiable", "fixing a is the uniqueness constraint g(0) = a",
+       "fitted.function('g', values={'a': 1.0})"))
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+    from funcnets.simplify.cauchy import PexiderAdditive
+
+    x, y = np.random.default_rng(0).uniform(-1, 1, (2, 50))
+    fitted = fn.fit(PexiderAdditive.examples()[0], {"x": x, "y": y, "z": x + y + 1}, bases=Polynomial(1))
+    fitted.function("g")
 
 
 @case("fit: collinear inputs", fn.SingularSystemError, "condition number ")

@@ -101,9 +101,10 @@ class FunctionalNetworkRegressor:
             from ..models import additive
 
             network = additive(X.shape[1])
+        from .fit import with_uniqueness
         from .spec import ModelSpec
 
-        spec = ModelSpec.coerce(network)
+        spec = ModelSpec.coerce(with_uniqueness(network))  # Steps 3 and 4, as fn.fit does
         names = tuple(self.input_names) if self.input_names is not None else tuple(spec.inputs)
         if len(names) != X.shape[1] or set(names) != set(spec.inputs):
             raise DataError(

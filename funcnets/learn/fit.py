@@ -55,13 +55,14 @@ from .._validation import check_choice
 from ..errors import DataError, FitError, ParameterError, SingularSystemError
 from .constraints import CoefficientConstraints
 from .fitted import FittedNetwork, error_summary
+from .gauge import gauge_rows
 from .linear_form import CONSTANTS, LinearForm
 from .lp import solve_lp
 from .lstsq import MAX_CONDITION, Solution, solve_lstsq
 from .penalty import penalty_matrix
 from .spec import ModelSpec
 
-__all__ = ["fit", "FormSystem", "METHODS"]
+__all__ = ["fit", "FormSystem", "METHODS", "with_uniqueness"]
 
 #: The solvers, by ``method=`` name.
 METHODS = ("lstsq", "minimax", "l1")
@@ -105,7 +106,9 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     Parameters
     ----------
     network : Network, Simplification or ModelSpec
-        The model.  A Network with coincident outputs is simplified first.
+        The model.  A Network goes through Steps 3 and 4 first
+        (:func:`funcnets.simplify`: its equations solved, its uniqueness
+        constraints found), so it fits as its Simplification does.
     data : dict
         Input and output name -> array.  Inputs are 1-D of one length ``n``;
         an explicit output may be ``(n, d)`` (e.g. the x, y, z of surface
@@ -131,6 +134,9 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
         A dict of gauge values overriding the simplification's suggestions
         (e.g. ``{"x0": 0.5}``), a list of extra sympy equations / strings
         (``["f(0)", "Eq(f(1), 1)"]``; a bare expression means ``expr = 0``),
+        which always hold: a uniqueness constraint of Step 4 is added only
+        where it fixes a direction that neither these, the bases nor the data
+        fix (those left out are in ``diagnostics["dropped_constraints"]``),
         or :class:`~funcnets.learn.constraints.CoefficientConstraints` on the
         model's constants (tensor-product models).
     weights : array, optional
@@ -144,7 +150,7 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     -------
     FittedNetwork
     """
-    spec = ModelSpec.coerce(network)
+    spec = ModelSpec.coerce(with_uniqueness(network))
     check_choice(method, "method", "fit", METHODS)
     penalty = _check_penalty(penalty, method)
     numeric = constraints if isinstance(constraints, CoefficientConstraints) else None
@@ -186,13 +192,7 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
                 data, weights = _expand_grid(data, weights, tensor, spec)
                 grid = False
     if solution is None:
-        try:
-            solution = _solve_general(form, data, method, penalty, weights, max_condition)
-        except SingularSystemError as err:
-            hint = _step4_hint(network, constraints)
-            if hint:
-                raise SingularSystemError(f"{err} {hint}") from None
-            raise
+        solution = _solve_general(form, data, method, penalty, weights, max_condition)
     diagnostics = _diagnostics(form, solution, method, data)
     fitted = FittedNetwork(form, solution.coefficients, diagnostics, vector)
     fitted.training_errors = solution.errors or _training_errors(fitted, form, data, grid, tensor, design)
@@ -218,10 +218,25 @@ def _tensor_constraints(form, numeric, data, grid):
     return np.vstack([C for C, _ in parts]), np.vstack([d for _, d in parts])
 
 
+def with_uniqueness(model):
+    """Steps 3 and 4 for a plain Network: its :func:`~funcnets.simplify.simplify` result
+    (the simplified network and its uniqueness constraints); other models as they are."""
+    from ..network import Network
+
+    if not isinstance(model, Network):
+        return model
+    from ..simplify import simplify
+
+    return simplify(model)
+
+
 def _solve_general(form, data, method, penalty, weights, max_condition):
     system = FormSystem(form, data)
     C, d = form.constraint_system(data)
     row_weights = None if weights is None else np.tile(weights, len(form.spec.outputs))
+    if len(C):
+        C, d, dropped = gauge_rows(system, C, d, form.automatic, row_weights, form.rhs_is_zero(data))
+        form.dropped_constraints = [form.constraint_relations[k] for k in dropped]
     if not len(C):
         _check_not_homogeneous(form, data)
     if method != "lstsq":
@@ -229,22 +244,6 @@ def _solve_general(form, data, method, penalty, weights, max_condition):
         return solve_lp(A, b, C if len(C) else None, d, row_weights, method, form.spec.name)
     P = penalty_matrix(form.blocks, form.n_columns) if penalty is not None else None
     return solve_lstsq(system, C if len(C) else None, d, row_weights, penalty, P, max_condition)
-
-
-def _step4_hint(network, constraints):
-    """The next step to name when a plain network without constraints is singular: Step 4."""
-    from ..network import Network
-
-    if not isinstance(network, Network) or constraints is not None or network.equations():
-        return ""
-    from ..simplify import simplify
-
-    found = simplify(network).constraints
-    if not found:
-        return ""
-    listed = ", ".join(str(c) for c in found[:3]) + (", ..." if len(found) > 3 else "")
-    return (f"Step 4 of the method gives this network's uniqueness constraints ({listed}): "
-            f"fit fn.simplify(net) instead of the network.")
 
 
 def _n_samples(data, grid):
@@ -364,14 +363,21 @@ def _expand_grid(data, weights, tensor, spec):
 
 def _check_enough_data(form, data, grid):
     n_rows = _n_samples(data, grid) * len(form.spec.outputs)
-    n_free = form.n_columns - len(form.constraint_relations)
+    n_constraints = _n_sure_constraints(form)
+    n_free = form.n_columns - n_constraints
     if n_rows < n_free:
         owners = ", ".join(b.name if b.basis is not None else "the constants" for b in form.blocks)
         raise DataError(
             f"{n_rows} equations ({_n_samples(data, grid)} samples) cannot determine the {n_free} "
             f"free coefficients of {owners} ({form.n_columns} coefficients, "
-            f"{len(form.constraint_relations)} constraint{'s' if len(form.constraint_relations) != 1 else ''}). "
+            f"{n_constraints} constraint{'s' if n_constraints != 1 else ''}). "
             "Use fewer basis functions or more data.")
+
+
+def _n_sure_constraints(form):
+    """The constraints that will hold: the user's, or else Step 4's (some may prove redundant)."""
+    user = sum(1 for auto in form.automatic if not auto)
+    return user if user else len(form.automatic)
 
 
 def _check_coverage(form, data, grid, tensor):
@@ -397,6 +403,9 @@ def _diagnostics(form, sol, method, data):
         "rss": [float(v) for v in np.atleast_1d(sol.rss)],
         "gauge": form.resolved_gauge(data) if form.gauge else {},
     }
+    dropped = getattr(form, "dropped_constraints", ())
+    if dropped:  # Step-4 constraints that fixed no free direction (the bases or yours did)
+        out["dropped_constraints"] = [str(rel) for rel in dropped]
     for key in ("penalty", "gcv", "edf"):
         if getattr(sol, key) is not None:
             out[key] = float(getattr(sol, key))

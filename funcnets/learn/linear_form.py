@@ -382,6 +382,10 @@ class LinearForm:
         self._tensor = TensorBlock.find(spec)  # an indexed tensor product: no term per coefficient
         self.gauge, extra = _merge_gauge(spec, constraints)
         self.constraint_relations = tuple(spec.constraints) + tuple(extra)
+        # Step 4's uniqueness constraints (and the composite gauge) are automatic: the solver
+        # keeps one only where it removes a direction the data leave free (gauge_rows);
+        # the user's own equations always hold.
+        self.automatic = (True,) * len(spec.constraints) + (False,) * len(extra)
         self.conventional = {}
         if self._tensor is not None:
             self.functions = []
@@ -419,6 +423,7 @@ class LinearForm:
                     self.gauge[point.name] = None
                     rel = sympy.Eq(sympy.Function(outer)(point), 0)
                     self.constraint_relations += (rel,)
+                    self.automatic += (True,)
                     self.conventional[outer] = (rel, name)
 
     @property
@@ -446,7 +451,7 @@ class LinearForm:
         bases as they are (they must be fitted already).
         """
         self.bases, self.given_bases = _resolve_bases(self, bases)
-        if refit and data:
+        if refit and data and self._tensor is None:  # a tensor block has no transformed output
             self._find_signs(data)
         if refit:
             values = self.argument_values(data) if self.functions else {}

@@ -288,14 +288,19 @@ def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition
     G, h, bb = normal_equations(system, weights)
     Gr, hr, bbr = _reduce(G, h, bb, a_p, Z)
     Pr = P if Z is None else Z.T @ P @ Z
+    _check_penalty_reaches(system, Gr, Pr, Z)
     if penalty == "gcv":
         lam, score = choose_penalty(Gr, hr, bbr, Pr, system.n_rows)
     else:
         lam, score = float(penalty), None
-    y, _, edf = penalized_solve(Gr, hr, bbr, Pr, lam)
     condition, rank = _normal_condition(Gr + lam * Pr)
-    if condition > max_condition:
-        _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0])
+    if condition > max_condition or rank < Gr.shape[0]:
+        _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0],
+                        advice=_PENALTY_ADVICE)
+    try:
+        y, _, edf = penalized_solve(Gr, hr, bbr, Pr, lam)
+    except (np.linalg.LinAlgError, sla.LinAlgError):
+        _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0], advice=_PENALTY_ADVICE)
     coef = _expand(a_p, Z, y)
     sol = _finish(system, coef, weights, rank, condition, Gr.shape[0], n_constraints,
                   "penalized-cholesky", _normal_rss(G, h, bb, coef))
@@ -303,6 +308,22 @@ def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition
     n = system.n_rows
     sol.gcv = score if score is not None else float(n * sol.rss.sum() / max(n - edf, 1e-300) ** 2)
     return sol
+
+
+_PENALTY_ADVICE = ("A penalty cannot choose among coefficients that give the same fit (a gauge): "
+                   "it only smooths what the data determine. ")
+
+
+def _check_penalty_reaches(system, Gr, Pr, Z):
+    """A penalized system whose free directions the penalty does not reach is an error.
+
+    A direction that neither the data (``Gr``) nor the penalty (``Pr``) see
+    is left to rounding; so is a gauge that both see only through the penalty
+    weight.  Either way the fit would be arbitrary there, so it is refused.
+    """
+    condition, rank = _normal_condition(Gr + Pr * (np.trace(Gr) / max(np.trace(Pr), 1e-300)))
+    if rank < Gr.shape[0]:
+        _raise_singular(system, Gr + Pr, Z, condition, rank, Gr.shape[0], advice=_PENALTY_ADVICE)
 
 
 # -- helpers -------------------------------------------------------------------------
@@ -383,6 +404,7 @@ def _raise_singular(system, R, Z, condition, rank, n_free, piv=None, advice=""):
         f"ill-conditioned to trust: condition number {condition:.3g} (numerical rank {rank} of "
         f"{n_free} free coefficients). The data do not determine the coefficients of "
         f"{', '.join(owners)} (e.g. {', '.join(labels[j] for j in big[:4])}). {advice}Fix the gauge with "
-        "constraints (e.g. f(x0) = 1), use fewer basis functions, add data where they are missing, "
-        "or pass penalty='gcv'."
+        "constraints (e.g. f(x0) = 1; fn.simplify(net).constraints lists the network's uniqueness "
+        "constraints), use fewer basis functions, or add data where they are missing; once the gauge "
+        "is fixed, penalty='gcv' can determine coefficients that see no data."
     )
