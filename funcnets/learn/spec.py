@@ -79,6 +79,7 @@ class ModelSpec:
     solutions: dict = field(default_factory=dict)
     network: object = field(default=None, repr=False, compare=False)
     original: object = field(default=None, repr=False, compare=False)
+    _families: tuple = field(default=None, init=False, repr=False, compare=False)
 
     # -- constructors ---------------------------------------------------------
     @classmethod
@@ -155,7 +156,7 @@ class ModelSpec:
                 given[name] = (func.family, func.index)
         spec = cls(net.name, tuple(net.input_names), tuple(net.output_names),
                    {str(k): v for k, v in expressions.items()}, unknown, given,
-                   tuple(str(c) for c in net.constants), **extra)
+                   tuple(net.constants), **extra)  # names (str) already
         spec.network, spec.original = net, original
         return spec
 
@@ -178,12 +179,15 @@ class ModelSpec:
 
     # -- queries ---------------------------------------------------------------
     def families(self):
-        """Family name -> list of member names ordered by index."""
-        out = {}
-        for name, (family, index) in self.given.items():
-            if family is not None:
-                out.setdefault(family, []).append((index, name))
-        return {fam: [n for _, n in sorted(members)] for fam, members in out.items()}
+        """Family name -> list of member names ordered by index (computed once per ``given``)."""
+        key = (id(self.given), len(self.given))
+        if self._families is None or self._families[0] != key:
+            out = {}
+            for name, (family, index) in self.given.items():
+                if family is not None:
+                    out.setdefault(family, []).append((index, name))
+            self._families = (key, {fam: [n for _, n in sorted(members)] for fam, members in out.items()})
+        return {fam: list(names) for fam, names in self._families[1].items()}
 
     # -- serialization ------------------------------------------------------------
     def to_dict(self):

@@ -26,7 +26,8 @@ Examples
 True
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import lru_cache
 
 import sympy
 
@@ -85,6 +86,11 @@ class Member(sympy.Function):
         return f"{self.family}_{{{printer._print(self.index)}}}\\left({args}\\right)"
 
 
+@lru_cache(maxsize=64)
+def _tensor_names(prefix, M, N):
+    return tuple(f"{prefix}_{i}_{j}" for i in range(M) for j in range(N))
+
+
 @dataclass(frozen=True)
 class TensorWeights:
     """The ``M x N`` unknown constants ``{prefix}_{i}_{j}`` of a tensor neuron, named lazily.
@@ -96,19 +102,14 @@ class TensorWeights:
 
     prefix: str
     shape: tuple
-    _names: list = field(default_factory=list, compare=False, repr=False)
 
     def name(self, i, j):
         return f"{self.prefix}_{i}_{j}"
 
     @property
     def names(self):
-        """All names, row-major (``P_0_0, P_0_1, ...``)."""
-        if not self._names:
-            M, N = self.shape
-            p = self.prefix
-            self._names.extend(f"{p}_{i}_{j}" for i in range(M) for j in range(N))
-        return tuple(self._names)
+        """All names, row-major (``P_0_0, P_0_1, ...``); one tuple per prefix and shape, shared."""
+        return _tensor_names(self.prefix, *self.shape)
 
     @property
     def size(self):
