@@ -191,14 +191,48 @@ def _load(path):
     return module
 
 
+#: Exported path -> documented path (funcnets.Network -> funcnets.network.Network).
+ALIASES = {}
+
+
 def _generate(app):
-    _load(DOCS / "api" / "apidoc.py").write_pages(DOCS / "api" / "generated")
+    ALIASES.update(_load(DOCS / "api" / "apidoc.py").write_pages(DOCS / "api" / "generated"))
     _load(DOCS / "gallery" / "gallery.py").write_gallery(DOCS.parent / "examples", DOCS)
+
+
+def _dealias(target):
+    """``target`` with its longest aliased prefix replaced by the documented path, or None."""
+    parts = target.split(".")
+    for cut in range(len(parts), 0, -1):
+        head = ".".join(parts[:cut])
+        if head in ALIASES:
+            return ".".join([ALIASES[head]] + parts[cut:])
+    return None
+
+
+def resolve_alias(app, env, node, contnode):
+    """Link a reference to a name by any path it is exported under (``funcnets.fit``,
+    ``Step`` inside ``funcnets.simplify.base``) to the one place it is documented."""
+    if node.get("refdomain") != "py":
+        return None
+    target, module, cls = node["reftarget"], node.get("py:module"), node.get("py:class")
+    candidates = [target] + [f"{module}.{cls}.{target}" for _ in [0] if module and cls]
+    candidates += [f"{module}.{target}"] if module else []
+    domain = env.domains["py"]
+    for candidate in candidates:
+        documented = _dealias(candidate)
+        if documented:
+            found = domain.resolve_xref(env, node["refdoc"], app.builder, node["reftype"],
+                                        documented, node, contnode)
+            if found is not None:
+                return found
+    return None
 
 
 def setup(app):
     app.connect("builder-inited", _generate)
     app.connect("autodoc-process-docstring", theorem_sections, priority=400)  # before numpydoc
     app.connect("source-read", _toctree_tolerance)
+    app.connect("missing-reference", resolve_alias)
     # The root page is read again at every build, so that its "More pages" are up to date.
     app.connect("env-get-outdated", lambda app, env, added, changed, removed: [root_doc])

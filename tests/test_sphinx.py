@@ -85,6 +85,13 @@ def test_the_api_reference_lists_every_name_of_every_all(site):
     assert not missing, f"{len(missing)} public names not in the API reference: {missing}"
 
 
+def test_a_reference_by_an_exported_path_links_to_where_the_name_is_documented(site):
+    # funcnets/display.py's docstring says :class:`~funcnets.Network`; Network is documented
+    # as funcnets.network.Network
+    page = (site / "api" / "generated" / "funcnets.display.html").read_text(encoding="utf-8")
+    assert 'href="funcnets.network.html#funcnets.network.Network"' in page
+
+
 def test_every_name_is_documented_once(site):
     ids = [a for p in (site / "api" / "generated").glob("*.html")
            for a in ANCHOR.findall(p.read_text(encoding="utf-8"))]

@@ -58,6 +58,24 @@ def homes(table, top="funcnets"):
     return home
 
 
+def aliases(table, home):
+    """``{"funcnets.Network": "funcnets.network.Network", ...}``: every exported path of a name
+    that is not where it is documented, to where it is (modules: to themselves); and a name
+    alone (``"Step"``) when one object is exported under it."""
+    documented = {}
+    for (name, _), modname in home.items():
+        documented.setdefault(name, set()).add(f"{modname}.{name}")
+    result = {name: paths.pop() for name, paths in documented.items() if len(paths) == 1}
+    for modname, names in table.items():
+        for name, obj in names:
+            if isinstance(obj, types.ModuleType):
+                if obj.__name__ != f"{modname}.{name}":
+                    result[f"{modname}.{name}"] = obj.__name__
+            elif home[(name, id(obj))] != modname:
+                result[f"{modname}.{name}"] = f"{home[(name, id(obj))]}.{name}"
+    return result
+
+
 def _summary(text):
     """The first paragraph of ``text``, on one line."""
     paragraph = inspect.cleandoc(text or "").split("\n\n")[0]
@@ -176,8 +194,8 @@ def write_pages(outdir, package="funcnets"):
 
     Returns
     -------
-    list of str
-        The module names, one page each (``outdir / f"{name}.rst"``).
+    dict
+        :func:`aliases`: the other paths of the documented names, for cross-references.
     """
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -189,4 +207,4 @@ def write_pages(outdir, package="funcnets"):
     for old in outdir.glob("*.rst"):
         if old.stem not in modules:
             old.unlink()
-    return modules
+    return aliases(table, home)
