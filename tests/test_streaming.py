@@ -327,3 +327,15 @@ def test_penalized_surface_streams(scattered, penalty, tol):
     _close(streamed.coefficients("P"), direct.coefficients("P"), tol)
     assert streamed.diagnostics["solver"] == direct.diagnostics["solver"]
     assert streamed.diagnostics["penalty"] == pytest.approx(direct.diagnostics["penalty"], rel=100 * tol)
+
+
+def test_streaming_needs_no_dask(monkeypatch, user_data):
+    from funcnets.learn.distributed import require_dask
+
+    for name in ("dask", "dask.array", "dask.distributed"):
+        monkeypatch.setitem(__import__("sys").modules, name, None)  # "import dask" now fails
+    chunks = [{k: v[i:i + 2500] for k, v in user_data.items()} for i in (0, 2500)]
+    fitted = fit_streamed(_user_network(), chunks, bases.Polynomial(3), constraints=["g(0) - 1"])
+    assert fitted.diagnostics["n_chunks"] == 2
+    with pytest.raises(ParameterError, match=r"pip install 'funcnets\[distributed\]'"):
+        require_dask()

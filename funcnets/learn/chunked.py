@@ -31,11 +31,13 @@ progress bar (:mod:`funcnets._progress`) shows each pass.
 The result is the :class:`~funcnets.learn.FittedNetwork` that ``fn.fit``
 returns on the same data in memory, with the same coefficients up to rounding
 (the general path solves the normal equations by Cholesky where the in-memory
-fit of a small system uses QR; both are refused above ``max_condition`` and a
-system the normal equations cannot trust is refused instead of falling back
-to QR).  Not streamed: minimax and L1 fits (linear programs over all rows),
-gridded data, quantile knots and gauge values left to the learner (give
-them: ``constraints={"x_0": 0.5}``).
+fit of a small system uses QR; a system whose condition number exceeds
+:data:`~funcnets.learn.lstsq.NORMAL_LIMIT`, which the in-memory fit would
+hand to QR on the whole matrix, is refused with the in-memory message).
+Gauge values left to the learner (quantiles of a function's arguments) are
+found exactly, by histogram passes.  Not streamed: minimax and L1 fits
+(linear programs over all rows), gridded data and quantile knots; for
+memory-mapped arrays those fall back to the in-memory fit.
 
 Examples
 --------

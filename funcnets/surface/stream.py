@@ -67,6 +67,7 @@ from .._validation import check_int
 from ..errors import DataError, ParameterError
 from ..learn.chunked import (WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, Sums,
                              fit_streamed, is_dask)
+from ..learn.distributed import DaskSource  # (imports dask only when a dask array is fitted)
 from .api import _check_enough, _knot_specs, _size_pair, surface_network
 from .bspline_surface import BSplineSurface, _degree_pair
 from .knots import resolve_knots
@@ -199,7 +200,7 @@ def _streamed_knots(spec, n_basis, degree, direction):
 
 def _keep(source):
     """Dask sources keep each stage's parameters in the workers' memory; local ones recompute."""
-    return {"persist": True} if hasattr(source, "client") else {}
+    return {"persist": True} if isinstance(source, DaskSource) else {}
 
 
 # ----------------------------------------------------------------------- sources
@@ -216,8 +217,6 @@ def _source(points, params, weights, chunk_rows, client):
             "The 'params' parameter of fit_surface must be 'xy', 'plane' or a pair of arrays for "
             f"streamed points. Got {params!r} instead.")
     if is_dask(points):
-        from ..learn.distributed import DaskSource
-
         return DaskSource(columns, weights, chunk_rows, client)
     if isinstance(points, ChunkSource):
         return points
@@ -406,7 +405,7 @@ class _Parameters:
         self.source = parameterized
 
     def __enter__(self):
-        if not hasattr(self.points, "client"):
+        if not isinstance(self.points, DaskSource):
             self.folder = tempfile.TemporaryDirectory(prefix="funcnets-params-")
             self.s, self.t = (np.lib.format.open_memmap(os.path.join(self.folder.name, f"{k}.npy"),
                                                         mode="w+", shape=(self.n,)) for k in "st")
