@@ -20,6 +20,7 @@ Examples
 
 from ..errors import ParameterError
 from .aczel import AczelBilinear
+from .additive_split import AdditiveSplit
 from .associativity import Associativity, GeneralizedAssociativity
 from .cauchy import (
     CauchyAdditive,
@@ -38,6 +39,7 @@ from .repeated import (
     PexiderPowerRepeated,
 )
 from .tensor import TensorProduct
+from .translation import TranslationEquation
 from .uniqueness import AdditiveUniqueness, SeparableUniqueness
 
 __all__ = ["REGISTRY", "get"]
@@ -47,6 +49,8 @@ REGISTRY = (
     AczelBilinear(),
     Associativity(),
     GeneralizedAssociativity(),
+    TranslationEquation(),
+    AdditiveSplit(),
     CauchyAdditive(),
     CauchyExponential(),
     CauchyLogarithmic(),

@@ -1,0 +1,122 @@
+"""The theorems added for issue 13 (item 3), end to end: networks typed by hand with other names
+and construction orders, simplified, fitted on exact data, checked at held-out points to 1e-8."""
+
+import numpy as np
+import pytest
+
+import funcnets as fn
+from funcnets.bases import Polynomial
+from funcnets.simplify import simplify
+
+
+def rng(seed=0):
+    return np.random.default_rng(seed)
+
+
+def flow_network():
+    """Phi(Phi(p, b), a) = Phi(p, a + b): the time steps in the other order, right side first."""
+    net = fn.Network("my flow")
+    a, b, p = net.inputs("a", "b", "p")
+    Phi = net.function("Phi", arity=2)
+    total = net.neuron(fn.SUM, b, a)
+    net.output("q", net.neuron(Phi, p, total), net.neuron(Phi, net.neuron(Phi, p, b), a))
+    return net
+
+
+def test_translation_equation_learns_the_flow():
+    result = simplify(flow_network())
+    assert [s.theorem for s in result.steps] == ["translation_equation"]
+    report = result.verify()
+    assert report.complete
+    p, a, b = rng(1).uniform(0.5, 1.0, 200), rng(2).uniform(0, 0.5, 200), rng(3).uniform(0, 0.5, 200)
+    flow = lambda x, s: np.cbrt(x**3 + s)  # noqa: E731  f(x) = x^3
+    data = {"p": p, "a": a, "b": b, "q": flow(flow(p, b), a)}
+    fitted = fn.fit(result, data, bases=Polynomial(3))
+    pt, at, bt = rng(4).uniform(0.55, 0.95, 30), rng(5).uniform(0, 0.4, 30), rng(6).uniform(0, 0.4, 30)
+    np.testing.assert_allclose(fitted.predict(p=pt, a=at, b=bt), flow(pt, at + bt), rtol=1e-8)
+    # F is determined (f's level cancels in f^-1(f(x) + s))
+    np.testing.assert_allclose(fitted.function("Phi")(pt, at), flow(pt, at), rtol=1e-8)
+
+
+def split_network():
+    """Q(v, w) = p(w) + r(v), the sum first."""
+    net = fn.Network("my split")
+    w, v = net.inputs("w", "v")
+    Q = net.function("Q", arity=2)
+    p, r = net.function("p"), net.function("r")
+    net.output("out", net.neuron(fn.SUM, net.neuron(p, w), net.neuron(r, v)), net.neuron(Q, v, w))
+    return net
+
+
+def test_additive_split_learns_the_function_of_two_variables():
+    result = simplify(split_network())
+    assert [s.theorem for s in result.steps] == ["additive_split", "additive_uniqueness"]
+    v, w = rng(7).uniform(-1, 1, (2, 100))
+    truth = lambda v, w: v**3 - v + w**2  # noqa: E731
+    fitted = fn.fit(result, {"v": v, "w": w, "out": truth(v, w)}, bases=Polynomial(3))
+    vt, wt = rng(8).uniform(-1, 1, (2, 30))
+    np.testing.assert_allclose(fitted.function("Q")(vt, wt), truth(vt, wt), atol=1e-10)
+
+
+def cauchy3():
+    """k(c + b + a) = k(a) + k(b) + k(c)."""
+    net = fn.Network("three-term Cauchy typed by hand")
+    c, b, a = net.inputs("c", "b", "a")
+    k = net.function("k")
+    net.output("y", net.neuron(fn.SUM, net.neuron(k, a), net.neuron(k, b), net.neuron(k, c)),
+               net.neuron(k, net.neuron(fn.SUM, c, b, a)))
+    return net
+
+
+def test_cauchy_in_three_variables():
+    result = simplify(cauchy3())
+    assert [s.theorem for s in result.steps] == ["cauchy_additive"]
+    a, b, c = rng(9).uniform(-1, 1, (3, 50))
+    fitted = fn.fit(result, {"a": a, "b": b, "c": c, "y": -2.5 * (a + b + c)}, bases=Polynomial(1))
+    xt = rng(10).uniform(-1, 1, 10)
+    np.testing.assert_allclose(fitted.function("k")(xt), -2.5 * xt, atol=1e-12)
+
+
+def weighted_pexider():
+    """r(3 s - 0.5 t) = m(t) + n(s) with numeric link weights."""
+    net = fn.Network("weighted Pexider typed by hand")
+    t, s = net.inputs("t", "s")
+    r, m, n = net.function("r"), net.function("m"), net.function("n")
+    inner = net.neuron(fn.SUM, s, t, weights=[3.0, -0.5])
+    net.output("o", net.neuron(r, inner), net.neuron(fn.SUM, net.neuron(m, t), net.neuron(n, s)))
+    return net
+
+
+def test_pexider_with_weighted_arguments():
+    result = simplify(weighted_pexider())
+    assert [s.theorem for s in result.steps] == ["pexider_additive"]
+    s, t = rng(11).uniform(-1, 1, (2, 60))
+    fitted = fn.fit(result, {"s": s, "t": t, "o": 0.8 * (3 * s - 0.5 * t) + 2}, bases=Polynomial(1))
+    xt = rng(12).uniform(-2, 2, 10)
+    np.testing.assert_allclose(fitted.function("r")(xt), 0.8 * xt + 2, atol=1e-12)
+    (free,) = {str(x) for x in result.solutions["m"].expr.free_symbols} - set(result.network.constants) - {"t"}
+    m = fitted.function("m", values={free: 0.5})
+    n = fitted.function("n", values={free: 0.5})
+    np.testing.assert_allclose(m(xt) + n(xt), 0.8 * (3 * xt - 0.5 * xt) + 2, atol=1e-12)
+
+
+@pytest.mark.parametrize("outer", ["sum", "product"])
+def test_pexider_with_a_repeated_function(outer):
+    """p(u + v) = q(u) + q(v), or p(u + v) = q(u) q(v)."""
+    net = fn.Network("repeated")
+    v, u = net.inputs("v", "u")
+    p, q = net.function("p"), net.function("q")
+    op = fn.SUM if outer == "sum" else fn.PRODUCT
+    net.output("z", net.neuron(op, net.neuron(q, u), net.neuron(q, v)),
+               net.neuron(p, net.neuron(fn.SUM, v, u)))
+    result = simplify(net)
+    name = "pexider_additive_repeated" if outer == "sum" else "pexider_exponential_repeated"
+    assert [s.theorem for s in result.steps] == [name]
+    u, v = rng(13).uniform(-1, 1, (2, 60))
+    if outer == "sum":
+        q_true, z = (lambda x: 1.5 * x + 0.25), 1.5 * (u + v) + 0.5
+    else:
+        q_true, z = (lambda x: 0.5 * np.exp(-0.7 * x)), 0.25 * np.exp(-0.7 * (u + v))
+    fitted = fn.fit(result, {"u": u, "v": v, "z": z}, bases=Polynomial(1))
+    xt = rng(14).uniform(-1, 1, 10)
+    np.testing.assert_allclose(fitted.function("q")(xt), q_true(xt), rtol=1e-9, atol=1e-12)
