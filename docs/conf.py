@@ -39,7 +39,6 @@ extensions = [
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
 root_doc = "index"
 exclude_patterns = ["_build", "**/.ipynb_checkpoints", "**/*.inc"]
-templates_path = ["_templates"]
 
 # ------------------------------------------------------------------ MyST
 # Headings get anchors, so that the pages' links to sections (page.md#section) resolve.

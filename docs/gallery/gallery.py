@@ -103,6 +103,13 @@ def _write_if_changed(path, data):
     os.replace(tmp, path)
 
 
+def _after_docstring(script):
+    """The first line of ``script`` after its docstring (the page shows the docstring above the code)."""
+    body = ast.parse(script.read_text(encoding="utf-8")).body
+    docstring = body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+    return body[0].end_lineno + 1 if docstring else 1
+
+
 def title_and_text(script):
     """The first line of the script's docstring (without its full stop) and the rest."""
     doc = ast.get_docstring(ast.parse(script.read_text(encoding="utf-8"))) or script.stem
@@ -122,7 +129,7 @@ def example_page(script, figures, explained):
         lines += [f".. figure:: {image}", f"   :width: {WIDTH}", ""]
         lines += [f"   {caption}", ""] if caption else []
     lines += [".. rubric:: The script", "", f".. literalinclude:: ../../../examples/{script.name}",
-              "   :language: python", ""]
+              "   :language: python", f"   :lines: {_after_docstring(script)}-", ""]
     return "\n".join(lines)
 
 
