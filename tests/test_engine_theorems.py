@@ -120,3 +120,17 @@ def test_pexider_with_a_repeated_function(outer):
     fitted = fn.fit(result, {"u": u, "v": v, "z": z}, bases=Polynomial(1))
     xt = rng(14).uniform(-1, 1, 10)
     np.testing.assert_allclose(fitted.function("q")(xt), q_true(xt), rtol=1e-9, atol=1e-12)
+
+
+def test_jensen_learns_an_affine_function():
+    net = fn.Network("my Jensen")
+    b, a = net.inputs("b", "a")
+    h = net.function("h")
+    right = net.neuron(fn.SUM, net.neuron(h, a), net.neuron(h, b), weights=[0.3, 0.7])
+    net.output("m", right, net.neuron(h, net.neuron(fn.SUM, b, a, weights=[0.7, 0.3])))
+    result = simplify(net)
+    assert [s.theorem for s in result.steps] == ["jensen"]
+    a, b = rng(15).uniform(-1, 1, (2, 40))
+    fitted = fn.fit(result, {"a": a, "b": b, "m": 4 * (0.3 * a + 0.7 * b) - 1}, bases=Polynomial(1))
+    xt = rng(16).uniform(-1, 1, 10)
+    np.testing.assert_allclose(fitted.function("h")(xt), 4 * xt - 1, atol=1e-12)

@@ -32,6 +32,7 @@ from .cauchy import (
     PexiderLogarithmic,
     PexiderPower,
 )
+from .jensen import JensenEquation
 from .repeated import (
     PexiderAdditiveRepeated,
     PexiderExponentialRepeated,
@@ -63,6 +64,7 @@ REGISTRY = (
     PexiderExponentialRepeated(),
     PexiderLogarithmicRepeated(),
     PexiderPowerRepeated(),
+    JensenEquation(),
     AdditiveUniqueness(),
     SeparableUniqueness(),
 )
