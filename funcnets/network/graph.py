@@ -37,6 +37,7 @@ import networkx as nx
 import sympy
 
 from ..errors import NetworkStructureError, UnusedInputWarning
+from . import symbolic  # imported here, not on first use: a fresh process fits without compiling it
 from .families import FamilyIndex, TensorWeights
 from .functions import TENSOR, InverseFunction, NeuralFunction, Operator, _as_lambda
 
@@ -534,15 +535,23 @@ class Network:
             for w in weights:
                 if isinstance(w, sympy.Symbol):
                     self._constants.setdefault(w.name, None)
-        if plain:
+        if plain:  # (inline _note_use and FamilyIndex.add_neuron: the builder's hot path)
             fkey = fname
-            self._note_use(function)
+            uses = self._uses
+            count = uses.get(fname, 0)
+            uses[fname] = count + 1
+            if count == 0 and function.known is None:
+                self._unknown_used[1] += 1
+                self._unknown_used[0] += function.arity >= 2
+            member = self._family_index.member_of.get(fname)
+            if member is not None and len(args) == 1:
+                self._family_index.applied[name] = (*member, args[0])
         elif function.is_inverse:
             fkey = (function.function.name, "^-1")
             self._note_use(function)
         else:
             fkey = (fname,)
-        if not _tensor:
+        if not (_tensor or plain):
             self._family_index.add_neuron(neuron)
         self._log.append(("neuron", name, fkey, args, None if weights is None else tuple(
             w.name if isinstance(w, sympy.Symbol) else (sympy.srepr(w),) for w in weights)))
@@ -840,9 +849,7 @@ class Network:
         ``indexed=True`` keeps sums over whole families and tensor neurons as
         ``sympy.Sum`` objects (see :mod:`funcnets.network.families`).
         """
-        from .symbolic import unit_expression
-
-        return unit_expression(self, self._resolve(unit, "a unit"), indexed)
+        return symbolic.unit_expression(self, self._resolve(unit, "a unit"), indexed)
 
     def expressions(self, indexed=False):
         """For each output, the sympy expression of each link into it.
@@ -853,18 +860,14 @@ class Network:
         depend on the families' sizes.  :func:`funcnets.network.families.expand`
         turns the indexed form into the default one.
         """
-        from .symbolic import expressions
-
-        return expressions(self, indexed)
+        return symbolic.expressions(self, indexed)
 
     def equations(self, indexed=False):
         """The functional equations that coincident outputs impose (sympy ``Eq``).
 
         ``indexed=True``: families as ``sympy.Sum`` objects, as in :meth:`expressions`.
         """
-        from .symbolic import equations
-
-        return equations(self, indexed)
+        return symbolic.equations(self, indexed)
 
     def evaluate(self, data, functions=None, constants=None):
         """Evaluate the network on arrays; see :func:`funcnets.network.evaluate.evaluate`."""
