@@ -233,7 +233,8 @@ def _output_form(name, expr, unknown, constants, model):
     try:
         inner = _linearize_cached(expr, unknown, constants, name)
     except FitError:
-        peeled = None if outer is not None else peel(expr, unknown, constants)
+        peeled = None if outer is not None else peel(
+            expr, unknown, constants, lambda e: _is_linear(e, unknown, constants, name))
         if peeled is None:
             raise
         try:
@@ -245,6 +246,14 @@ def _output_form(name, expr, unknown, constants, model):
                 "in the unknown functions and constants, so least squares cannot learn it.") from None
         transform = peeled[0]
     return OutputForm(name, inner, outer, whole, transform, composites)
+
+
+def _is_linear(expr, unknown, constants, name):
+    try:
+        _linearize_cached(expr, unknown, constants, name)
+    except FitError:
+        return False
+    return True
 
 
 def reparameterize_composites(expr, unknown, constants):

@@ -102,17 +102,19 @@ def _numeric(expr, placeholder, values, value, sign):
         return np.broadcast_to(func(values, *columns), values.shape).astype(float)
 
 
-def peel(expr, unknown, constants):
+def peel(expr, unknown, constants, is_linear=None):
     """Split ``expr`` into a known invertible outer function and its inside.
 
     Returns ``(OuterTransform, inside)`` or None when no known outer layer can
     be removed.  ``unknown`` holds the learned function names, ``constants``
-    the unknown constants; the inside is not checked for linearity here.
+    the unknown constants; ``is_linear(inside)`` (optional) stops the peeling
+    as soon as the inside is linear (``exp(c log(x))`` stops at ``c log(x)``
+    instead of dividing by ``log(x)``).
     """
     forward, inverse, layers = _S, _Z, []
     scaled, domain = None, ""
     current = expr
-    while True:
+    while not (layers and is_linear is not None and is_linear(current)):
         step = _layer(current, unknown, constants)
         if step is None:
             break
