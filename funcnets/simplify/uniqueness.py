@@ -33,6 +33,19 @@ from .matching import (
 __all__ = ["AdditiveUniqueness", "SeparableUniqueness"]
 
 
+def _inside_known(link):
+    """The sum inside known invertible layers: ``exp(S)``, ``log(S)``, ``a * S + b`` (numbers a, b)."""
+    while True:
+        if isinstance(link, (sympy.exp, sympy.log)):
+            link = link.args[0]
+        elif isinstance(link, sympy.Mul) and len(link.args) == 2 and link.args[0].is_number:
+            link = link.args[1]
+        elif isinstance(link, sympy.Add) and any(a.is_number for a in link.args):
+            link = sympy.Add(*[a for a in link.args if not a.is_number])
+        else:
+            return link
+
+
 def _single_links(net):
     for name, links in link_expressions(net).items():
         if len(links) == 1:
@@ -44,7 +57,8 @@ class AdditiveUniqueness(Theorem):
 
     Equation
     --------
-    z = f_1(x_1) + ... + f_k(x_k)  (no functional equation; k >= 2)
+    z = f_1(x_1) + ... + f_k(x_k)  (no functional equation; k >= 2), or a known
+    invertible function of that sum (exp, log, a constant factor or offset)
 
     General solution
     ----------------
@@ -70,7 +84,7 @@ class AdditiveUniqueness(Theorem):
 
     def candidates(self, net):
         for name, link in _single_links(net):
-            terms = sympy.Add.make_args(link)
+            terms = sympy.Add.make_args(_inside_known(link))
             if len(terms) < 2:
                 continue
             fns = [applied_unknown(net, term, arity=1) for term in terms]
