@@ -113,7 +113,11 @@ def test_fit_surface_on_a_memory_mapped_file(tmp_path):
         _close(surf.control_points, direct.control_points)
         assert surf.metadata["rms_error"] == pytest.approx(direct.metadata["rms_error"], rel=1e-9)
         assert surf.metadata["n_points"] == 40_000
-    assert by_xy.metadata["xy_frame"]["origin"] == pytest.approx(list(cloud[:, :2].min(axis=0)))
+    in_memory = fn.surface.fit_surface(cloud, params="xy", size=(10, 8))
+    for key in ("origin", "span"):
+        assert by_xy.metadata["xy_frame"][key] == pytest.approx(in_memory.metadata["xy_frame"][key])
+    _close(by_xy.at_xy([2.5, 3.0], [0.0, 0.5]), in_memory.at_xy([2.5, 3.0], [0.0, 0.5]))
+    assert by_xy.parameters is None and by_xy.residuals is None  # n-sized: not kept
 
 
 def test_plane_parameters_and_foot_points_stream(tmp_path):
