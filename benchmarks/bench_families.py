@@ -1,6 +1,6 @@
 """Families of functions at scale: the targets of the "families" issue, measured side by side.
 
-    python benchmarks/bench_families.py [--quick] [--repeat N]
+    python benchmarks/bench_families.py [--quick] [--repeat N] [--clock wall|cpu]
 
 Rows (funcnets against its reference, the ratio, the target, PASS/FAIL):
 
@@ -18,6 +18,10 @@ Rows (funcnets against its reference, the ratio, the target, PASS/FAIL):
    ``make_lsq_spline`` along s (``axis=0``), then along t (``axis=1``), on the same knots.
    Timing starts in the child after its imports and the loading of the DEM; every
    repeat is a new child.  Target: ratio <= 5.  The two control nets are compared.
+   The children run with Python's bytecode cache on (``PYTHONDONTWRITEBYTECODE``
+   removed, the cache in a temporary ``PYTHONPYCACHEPREFIX``, filled by one untimed
+   child first), as an installed package has it: modules the first fit imports on
+   first use are then loaded, not compiled from source.
 4. Warm ``fit_surface`` on the DEM at 80 x 80 against its numerical core (what
    ``funcnets.learn.fit._solve_tensor`` runs: the two B-spline design matrices and
    ``funcnets.learn.tensor.solve_tensor_lstsq``).  Target: overhead = warm fit_surface -
@@ -31,12 +35,17 @@ Printed: median seconds over the repeats (3 by default, 5 for the warm row, 1 wi
 repeating, so slow rows run fewer times: the ``n`` column says how many), the ratio
 funcnets / reference, and the verdict.  Like bench_surface.py, BLAS is limited to one
 thread (``OPENBLAS_NUM_THREADS`` etc. = 1 unless set), and the children inherit that.
+
+``--clock cpu`` times with the CPU time of the process (rows 1-4; the children's own
+clock in row 3) and of the child processes (row 5) instead of the wall clock: on a
+machine that other jobs share, waiting for a core then does not count.
 """
 
 import argparse
 import json
 import os
 import random
+import resource
 import shutil
 import subprocess
 import sys
@@ -58,18 +67,28 @@ from funcnets.surface import fit_surface
 from funcnets.surface.api import surface_network
 
 DEM_SIZE = 80
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
+clock = time.perf_counter  # set by --clock
 
 
-def timed_runs(run, repeats, budget, setup=None):
+def children_cpu():
+    """CPU seconds (user + system) of the finished child processes."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def timed_runs(run, repeats, budget, setup=None, timer=None):
     """(median seconds, number of runs): ``setup`` (untimed) then ``run``, ``repeats`` times
-    at most, stopping early once the runs have taken ``budget`` seconds."""
+    at most, stopping early once the runs have taken ``budget`` seconds (of ``timer``,
+    default the chosen clock)."""
+    clock_ = timer or clock
     times = []
     for _ in range(repeats):
         if setup is not None:
             setup()
-        t0 = time.perf_counter()
+        t0 = clock_()
         run()
-        times.append(time.perf_counter() - t0)
+        times.append(clock_() - t0)
         if sum(times) > budget:
             break
     return float(np.median(times)), len(times)
@@ -140,20 +159,21 @@ from scipy.interpolate import make_lsq_spline
 from funcnets.surface import fit_surface
 
 M = int(sys.argv[1])
+clock = {"wall": time.perf_counter, "cpu": time.process_time}[sys.argv[2]]
 z = np.asarray(cbook.get_sample_data("jacksboro_fault_dem.npz")["elevation"], dtype=float)
 n_s, n_t = z.shape
 s, t = np.arange(n_s) / (n_s - 1), np.arange(n_t) / (n_t - 1)
 knots = np.r_[np.zeros(3), np.linspace(0.0, 1.0, M - 2), np.ones(3)]   # uniform, clamped, cubic
 np.linalg.qr(np.ones((8, 8)))                                          # BLAS start-up
 
-t0 = time.perf_counter()
+t0 = clock()
 surf = fit_surface(z[..., None], params=(s, t), size=(M, M))
-ours = time.perf_counter() - t0
+ours = clock() - t0
 
-t0 = time.perf_counter()
+t0 = clock()
 C = make_lsq_spline(s, z, knots, k=3, axis=0).c                       # (M, n_t)
 C = make_lsq_spline(t, C, knots, k=3, axis=1).c.T   # BSpline keeps its own axis first: (M, M)
-ref = time.perf_counter() - t0
+ref = clock() - t0
 
 same_knots = all(np.array_equal(k, knots) for k in surf.knots)
 print(json.dumps({"ours": ours, "ref": ref, "same_knots": bool(same_knots),
@@ -163,15 +183,24 @@ print(json.dumps({"ours": ours, "ref": ref, "same_knots": bool(same_knots),
 
 def dem_fresh_row(repeats, budget):
     runs = []
-    start = time.perf_counter()
-    for _ in range(repeats):
-        out = subprocess.run([sys.executable, "-c", CHILD, str(DEM_SIZE)], capture_output=True,
-                             text=True, env=os.environ.copy())
-        if out.returncode:
-            raise RuntimeError(f"the DEM child failed:\n{out.stderr}")
-        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
-        if time.perf_counter() - start > budget:
-            break
+    name = "cpu" if clock is time.process_time else "wall"
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, PYTHONPYCACHEPREFIX=cache)
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+
+        def child():
+            out = subprocess.run([sys.executable, "-c", CHILD, str(DEM_SIZE), name], capture_output=True,
+                                 text=True, env=env)
+            if out.returncode:
+                raise RuntimeError(f"the DEM child failed:\n{out.stderr}")
+            return json.loads(out.stdout.strip().splitlines()[-1])
+
+        child()  # fills the bytecode cache
+        start = time.perf_counter()
+        for _ in range(repeats):
+            runs.append(child())
+            if time.perf_counter() - start > budget:
+                break
     z, _, _ = load_dem()
     diff = max(r["max_diff"] for r in runs)
     note = (f"DEM {z.shape[0]} x {z.shape[1]}, {DEM_SIZE} x {DEM_SIZE}: max |control net funcnets - "
@@ -236,8 +265,9 @@ def cli_row(repeats, budget):
                 printed[extra[0]] = out.stdout
             return go
 
-        ref, n_ref = timed_runs(run(["--size", "14x14"]), repeats, budget)
-        ours, n_ours = timed_runs(run(["--select", "4:14"]), repeats, budget)
+        timer = children_cpu if clock is time.process_time else time.perf_counter
+        ref, n_ref = timed_runs(run(["--size", "14x14"]), repeats, budget, timer=timer)
+        ours, n_ours = timed_runs(run(["--select", "4:14"]), repeats, budget, timer=timer)
     best = [ln for ln in printed["--select"].splitlines() if ln.startswith("best")]
     return dict(name="5 CLI fit-surface --select 4:14 (3000 pts)", ours=ours, n_ours=n_ours,
                 ref=ref, n_ref=n_ref, ref_name="CLI --size 14x14", kind="ratio", limit=2.5,
@@ -273,7 +303,11 @@ def main(argv=None):
                         help="runs per contender (default 3, 5 for the warm row; 1 with --quick)")
     parser.add_argument("--budget", type=float, default=30.0,
                         help="stop repeating a contender once its runs took this many seconds")
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
+                        help="wall time (default) or CPU time of the process and its children")
     args = parser.parse_args(argv)
+    global clock
+    clock = CLOCKS[args.clock]
     repeats = args.repeat or (1 if args.quick else 3)
     warm_repeats = args.repeat or (1 if args.quick else 5)
     t_start = time.perf_counter()
@@ -292,7 +326,7 @@ def main(argv=None):
                   f"(target {target}) {'PASS' if ok else 'FAIL'}", flush=True)
         print(f"  [{label}: {time.perf_counter() - t0:.0f} s]", flush=True)
     print()
-    print(f"families targets; median seconds; BLAS threads {os.environ['OPENBLAS_NUM_THREADS']}; "
+    print(f"families targets; median {args.clock} seconds; BLAS threads {os.environ['OPENBLAS_NUM_THREADS']}; "
           f"total {time.perf_counter() - t_start:.0f} s; funcnets from {os.path.dirname(fn.__file__)}")
     print(table(rows))
     return 0

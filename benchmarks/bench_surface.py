@@ -1,6 +1,32 @@
 """B-spline surface fitting: funcnets (engine path) against scipy and geomdl, one process.
 
-    python benchmarks/bench_surface.py [--quick]
+    python benchmarks/bench_surface.py [--quick] [--only peers|targets]
+
+Two parts.  **Peers** (below) compare the engine with scipy and geomdl over a
+range of sizes.  **Targets** run every row of the "fast numerics at scale"
+issue (11) against its peer side by side and print time, peer time, the ratio,
+the target, PASS/FAIL and the agreement of the results:
+
+1. 3e5 scattered heights, cubic, 40 x 40 interior knots: speed-up over
+   ``LSQBivariateSpline`` >= 25 (agreement: max |values| difference at the data);
+2. 1e6 scattered, 40 x 40 interior knots: speed-up >= 40, values equal to 1e-9;
+3. 1e6 scattered, 100 x 100 interior knots: time <= 2 x the 40 x 40 fit (row 2);
+4. 1e3 scattered, 8 x 8 control points: speed-up >= 1;
+5. the Jacksboro DEM (344 x 403 heights), 80 x 80, warm ``fit_surface`` against
+   scipy's separable least squares (``make_lsq_spline`` along s, then along t):
+   time <= 1 x;
+6. model selection on the DEM, M, N in 4..40 (1369 fits, training RMS each):
+   ``select_surface`` against the same sweep with scipy (``make_lsq_spline``
+   along s once per M, then along t per cell, the RMS from the design
+   matrices): time <= 1 x (agreement: max relative difference of the RMS tables);
+7. evaluating a 43 x 43 cubic surface at 1e6 points against scipy's ``NdBSpline``:
+   time <= 1 x, values equal to 1e-12;
+8. ``funcnets fit-surface FILE.npy --params xy --size 43x43`` on 1e7 points against
+   the same command on 1e6 (``bench_streaming.py``): time <= 12 x, peak RSS <= file
+   size + 1 GiB.
+
+``--quick`` skips rows 2, 3 and 8 (a minute of FITPACK and a 240 MB file) and
+runs the others once.
 
 Cases (same knots and degree 3 for every contender of a case):
 
@@ -25,20 +51,20 @@ yourself to measure with more threads.  On a busy 2-core machine multithreaded B
 can be many times slower than single-threaded BLAS.
 """
 
+import argparse
 import os
 import sys
+import tempfile
 import time
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import numpy as np
-from scipy.interpolate import LSQBivariateSpline, RectBivariateSpline
-
-from scipy.interpolate import BSpline
+from scipy.interpolate import BSpline, LSQBivariateSpline, NdBSpline, RectBivariateSpline, make_lsq_spline
 
 from funcnets.learn.tensor import solve_tensor_lstsq
-from funcnets.surface import fit_surface
+from funcnets.surface import BSplineSurface, fit_surface, select_surface
 from funcnets.surface.knots import uniform_knots
 
 
@@ -107,9 +133,7 @@ def geomdl_grid(n, M, repeats):
     row(f"grid 3-D {n:>3d} x {n:<3d}, {M}x{M}", ours, solver, [("geomdl", geo)])
 
 
-def main(quick=False):
-    warm = np.random.default_rng(1).random((3, 200))
-    fit_surface(warm[0], params=(warm[1], warm[2]), size=(4, 4))  # imports, BLAS start-up
+def peers(quick):
     print("B-spline surface fitting, degree 3; median seconds (peer / funcnets)")
     for n, M in [(1_000, 8), (10_000, 12), (100_000, 20)] + ([] if quick else [(1_000_000, 30)]):
         scattered(n, M, 5 if n <= 10_000 else (3 if n <= 100_000 else 1))
@@ -119,5 +143,180 @@ def main(quick=False):
         geomdl_grid(n, M, 3)
 
 
+# -- the targets of issue 11 -----------------------------------------------------------------
+def heights(n, seed=0):
+    rng = np.random.default_rng(seed)
+    s, t = rng.random(n), rng.random(n)
+    return s, t, np.sin(4 * s) * np.cos(3 * t) + 0.01 * rng.standard_normal(n)
+
+
+def scattered_target(n, interior, repeats, peer_repeats=1):
+    """(funcnets s, LSQBivariateSpline s or None, max |value difference| at the data or None)."""
+    s, t, z = heights(n)
+    M = interior + 4
+    U = uniform_knots(M, 3)
+    surf = fit_surface(z, params=(s, t), size=(M, M))  # (the simplification of this size, once)
+    ours = median_time(lambda: fit_surface(z, params=(s, t), size=(M, M)), repeats)
+    if not peer_repeats:
+        return ours, None, None
+
+    def peer():
+        return LSQBivariateSpline(s, t, z, U[4:-4], U[4:-4], bbox=[0, 1, 0, 1], kx=3, ky=3)
+
+    lsq = peer()
+    diff = float(np.max(np.abs(surf(s, t)[:, 0] - lsq(s, t, grid=False))))
+    return ours, median_time(peer, peer_repeats), diff
+
+
+def load_dem():
+    from matplotlib import cbook
+
+    z = np.asarray(cbook.get_sample_data("jacksboro_fault_dem.npz")["elevation"], dtype=float)
+    n_s, n_t = z.shape
+    return z, np.arange(n_s) / (n_s - 1), np.arange(n_t) / (n_t - 1)
+
+
+def separable_lsq(s, t, z, U, V):
+    """scipy's separable least squares on a grid: along s (axis 0), then along t."""
+    C = make_lsq_spline(s, z, U, k=3, axis=0).c              # (M, n_t)
+    return make_lsq_spline(t, C, V, k=3, axis=1).c.T          # BSpline keeps its axis first: (M, N)
+
+
+def scipy_sweep(s, t, z, sizes):
+    """The training RMS of every (M, N) with scipy: along s once per M, along t per cell."""
+    knots = {M: uniform_knots(M, 3) for M in sizes}
+    Bt = {N: BSpline.design_matrix(t, knots[N], 3) for N in sizes}
+    rms = np.empty((len(sizes), len(sizes)))
+    for i, M in enumerate(sizes):
+        C1 = make_lsq_spline(s, z, knots[M], k=3, axis=0).c   # (M, n_t)
+        Bs = BSpline.design_matrix(s, knots[M], 3)
+        for j, N in enumerate(sizes):
+            C = make_lsq_spline(t, C1.T, knots[N], k=3, axis=0).c.T
+            rms[i, j] = np.sqrt(np.mean((z - (Bs @ C) @ Bt[N].T) ** 2))
+    return rms
+
+
+def dem_rows(repeats):
+    z, s, t = load_dem()
+    grid = z[..., None]
+    surf = fit_surface(grid, params=(s, t), size=(80, 80))
+    U, V = surf.knots
+    ours = median_time(lambda: fit_surface(grid, params=(s, t), size=(80, 80)), max(repeats, 3))
+    peer = median_time(lambda: separable_lsq(s, t, z, U, V), max(repeats, 3))
+    diff = float(np.max(np.abs(surf.control_points[..., 0] - separable_lsq(s, t, z, U, V))))
+    rows = [dict(name="5 DEM 344x403, 80x80, warm", ours=ours, peer=peer, peer_name="make_lsq_spline x2",
+                 kind="time", limit=1.0, agree=f"control nets differ by {diff:.2g} m")]
+    sizes = range(4, 41)
+    t0 = time.perf_counter()
+    sel = select_surface(grid, params=(s, t), sizes=sizes)
+    ours = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ref = scipy_sweep(s, t, z, sizes)
+    peer = time.perf_counter() - t0
+    rel = float(np.max(np.abs(sel.tables["train_rms"][0] - ref) / ref))
+    rows.append(dict(name="6 DEM selection 4..40 (1369 fits)", ours=ours, peer=peer,
+                     peer_name="make_lsq_spline sweep", kind="time", limit=1.0,
+                     agree=f"RMS tables: max rel. diff {rel:.2g}; best {sel.best[:2]}"))
+    return rows
+
+
+def evaluation_row(repeats):
+    rng = np.random.default_rng(5)
+    U = uniform_knots(43, 3)
+    surf = BSplineSurface(rng.standard_normal((43, 43)), (U, U), 3)
+    s, t = rng.random(1_000_000), rng.random(1_000_000)
+    xi = np.c_[s, t]
+    nd = NdBSpline((U, U), surf.control_points[..., 0], 3)
+    ours = median_time(lambda: surf(s, t), repeats)
+    peer = median_time(lambda: nd(xi), repeats)
+    diff = float(np.max(np.abs(surf(s, t)[:, 0] - nd(xi))))
+    return dict(name="7 evaluate 43x43 at 1e6 points", ours=ours, peer=peer, peer_name="NdBSpline",
+                kind="time", limit=1.0, agree=f"max |difference| {diff:.2g} (target 1e-12)")
+
+
+def streaming_row():
+    from bench_streaming import run_cli, write_cloud
+
+    folder = tempfile.mkdtemp(prefix="funcnets-bench-")
+    try:
+        measured = {}
+        for n in (1_000_000, 10_000_000):
+            path = os.path.join(folder, f"cloud_{n}.npy")
+            write_cloud(path, n)
+            seconds, rss, _ = run_cli(path)
+            measured[n] = (seconds, rss, os.path.getsize(path))
+            os.remove(path)
+    finally:
+        os.rmdir(folder)
+    (small, _, _), (big, rss, size) = measured[1_000_000], measured[10_000_000]
+    ok = rss <= size + (1 << 30)
+    return dict(name="8 CLI .npy 1e7 vs 1e6 points, 43x43", ours=big, peer=small, peer_name="same command, 1e6",
+                kind="time", limit=12.0,
+                agree=f"peak RSS {rss / 2**20:.0f} MiB, file {size / 2**20:.0f} MiB: "
+                      f"{'within' if ok else 'OVER'} file + 1 GiB")
+
+
+def targets(quick):
+    repeats = 1 if quick else 3
+    rows = []
+    ours, peer, diff = scattered_target(300_000, 40, 1)
+    rows.append(dict(name="1 scattered 3e5, 40x40 interior knots", ours=ours, peer=peer,
+                     peer_name="LSQBivariateSpline", kind="speedup", limit=25.0,
+                     agree=f"max |value difference| {diff:.2g}"))
+    if not quick:
+        ours40, peer, diff = scattered_target(1_000_000, 40, 1)
+        rows.append(dict(name="2 scattered 1e6, 40x40 interior knots", ours=ours40, peer=peer,
+                         peer_name="LSQBivariateSpline", kind="speedup", limit=40.0,
+                         agree=f"max |value difference| {diff:.2g} (target 1e-9)"))
+        ours100, _, _ = scattered_target(1_000_000, 100, 1, peer_repeats=0)
+        rows.append(dict(name="3 scattered 1e6, 100x100 interior knots", ours=ours100, peer=ours40,
+                         peer_name="funcnets 40x40 (row 2)", kind="time", limit=2.0, agree=""))
+    ours, peer, diff = scattered_target(1_000, 4, 5, peer_repeats=5)
+    rows.append(dict(name="4 scattered 1e3, 8x8 control points", ours=ours, peer=peer,
+                     peer_name="LSQBivariateSpline", kind="speedup", limit=1.0,
+                     agree=f"max |value difference| {diff:.2g}"))
+    rows += dem_rows(repeats)
+    rows.append(evaluation_row(max(repeats, 3)))
+    if not quick:
+        rows.append(streaming_row())
+    return rows
+
+
+def verdict(r):
+    """(measured text, target text, passed)."""
+    if r["kind"] == "speedup":
+        value = r["peer"] / r["ours"]
+        return f"{value:7.2f}x faster", f">= {r['limit']:g}x", value >= r["limit"]
+    value = r["ours"] / r["peer"]
+    return f"{value:7.2f}x the time", f"<= {r['limit']:g}x", value <= r["limit"]
+
+
+def print_targets(rows):
+    print("\nissue 11 targets; median seconds; BLAS threads "
+          f"{os.environ['OPENBLAS_NUM_THREADS']}")
+    head = f"{'row':<42} {'funcnets s':>10}  {'peer':<24} {'peer s':>8}  {'measured':>17} {'target':>7}  result"
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        measured, target, ok = verdict(r)
+        print(f"{r['name']:<42} {r['ours']:10.4f}  {r['peer_name']:<24} {r['peer']:8.4f}  {measured:>17} "
+              f"{target:>7}  {'PASS' if ok else 'FAIL'}")
+        if r["agree"]:
+            print(f"{'':<44}{r['agree']}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smaller run: skip the largest rows")
+    parser.add_argument("--only", choices=("peers", "targets"), help="run one part only")
+    args = parser.parse_args(argv)
+    warm = np.random.default_rng(1).random((3, 200))
+    fit_surface(warm[0], params=(warm[1], warm[2]), size=(4, 4))  # imports, BLAS start-up
+    if args.only != "targets":
+        peers(args.quick)
+    if args.only != "peers":
+        print_targets(targets(args.quick))
+
+
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv)
+    main()
