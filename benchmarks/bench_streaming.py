@@ -4,7 +4,8 @@
 
 Writes a height field of n points (x, y, z) as a ``.npy`` file per size (1e7
 points: 240 MB), then runs the command line on it in a child process and
-reports the wall time and the child's peak resident memory (``ru_maxrss`` of
+reports the wall time (and the child's CPU time: on a shared machine the
+wall time also counts waiting for a core) and the child's peak resident memory (``ru_maxrss`` of
 ``os.wait4``, what ``/usr/bin/time -v`` prints as "Maximum resident set
 size").  The targets (issue 11): peak RSS <= file size + 1 GiB, and the
 1e7-point time <= 12 x the 1e6-point time.  The file is memory-mapped and
@@ -40,7 +41,7 @@ def write_cloud(path, n, seed=0, block=1 << 21):
 
 
 def run_cli(path, size="43x43"):
-    """(seconds, peak RSS in bytes, stdout) of the command in a child process."""
+    """(wall seconds, CPU seconds, peak RSS in bytes, stdout) of the command in a child process."""
     cmd = [sys.executable, "-m", "funcnets", "fit-surface", path, "--params", "xy", "--size", size]
     env = dict(os.environ, FUNCNETS_PROGRESS="0")
     start = time.perf_counter()
@@ -50,7 +51,7 @@ def run_cli(path, size="43x43"):
     seconds = time.perf_counter() - start
     if status != 0:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{output}")
-    return seconds, usage.ru_maxrss * 1024, output
+    return seconds, usage.ru_utime + usage.ru_stime, usage.ru_maxrss * 1024, output
 
 
 def main(argv=None):
@@ -66,10 +67,10 @@ def main(argv=None):
         path = os.path.join(folder, f"cloud_{n}.npy")
         if not os.path.exists(path):
             write_cloud(path, n)
-        seconds, rss, output = run_cli(path)
+        seconds, cpu, rss, output = run_cli(path)
         size = os.path.getsize(path)
         rows.append((n, seconds, rss, size))
-        print(f"n={n:>10}  file {size / 2**20:8.1f} MiB  time {seconds:7.2f} s  peak RSS "
+        print(f"n={n:>10}  file {size / 2**20:8.1f} MiB  time {seconds:7.2f} s (CPU {cpu:6.2f} s)  peak RSS "
               f"{rss / 2**20:8.1f} MiB  (target <= file + 1 GiB = {(size + GIB) / 2**20:.0f} MiB: "
               f"{'ok' if rss <= size + GIB else 'MISSED'})")
         print("    " + output.strip().replace("\n", "\n    "))
