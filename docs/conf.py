@@ -12,12 +12,15 @@ and the gallery (``docs/gallery/generated/``, from ``examples/``:
 """
 
 import importlib.util
+import inspect
 import os
 import re
 import warnings
 from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+from sphinx.util import logging  # noqa: E402
 
 import funcnets  # noqa: E402
 
@@ -32,7 +35,6 @@ extensions = [
     "myst_nb",  # MyST Markdown (myst-parser) and notebooks
     "numpydoc",
     "sphinx.ext.autodoc",
-    "sphinx.ext.intersphinx",
     "sphinx.ext.mathjax",
 ]
 
@@ -61,8 +63,6 @@ autodoc_typehints = "none"
 numpydoc_show_class_members = False
 numpydoc_attributes_as_param_list = True
 
-intersphinx_mapping = {}  # the build reaches no network; references stay local
-
 # ------------------------------------------------------------------ HTML
 html_theme = "pydata_sphinx_theme"
 html_title = f"funcnets {version}"
@@ -78,7 +78,7 @@ html_show_sourcelink = False
 
 
 # ------------------------------------------------------------------ docstring sections
-#: The sections of a theorem's docstring (one per theorem class, docs/design.md). numpydoc
+#: The sections of a theorem's docstring (every class of funcnets.simplify.REGISTRY). numpydoc
 #: knows none of them and would drop them; they are shown as rubrics after the summary.
 THEOREM_SECTIONS = ("equation", "general solution", "conditions", "reference")
 #: numpydoc's own sections.
@@ -113,8 +113,6 @@ def _sections(lines):
 
 def _where(obj):
     """``"file:line"`` of ``obj``'s source, or None."""
-    import inspect
-
     try:
         return f"{inspect.getsourcefile(obj)}:{inspect.getsourcelines(obj)[1]}"
     except (TypeError, OSError):
@@ -136,8 +134,6 @@ def theorem_sections(app, what, name, obj, options, lines):
         elif key in NUMPYDOC_SECTIONS:
             first = start if first is None else first
         elif (name, key) not in PENDING_SECTIONS:
-            from sphinx.util import logging
-
             logging.getLogger(__name__).warning(
                 f"The docstring of {name} has a section {title!r} that numpydoc does not know "
                 f"(it would be dropped): use one of numpydoc's sections.", location=_where(obj))
@@ -195,6 +191,7 @@ ALIASES = {}
 
 
 def _generate(app):
+    ALIASES.clear()
     ALIASES.update(_load(DOCS / "api" / "apidoc.py").write_pages(DOCS / "api" / "generated"))
     _load(DOCS / "gallery" / "gallery.py").write_gallery(DOCS.parent / "examples", DOCS)
 
@@ -215,8 +212,11 @@ def resolve_alias(app, env, node, contnode):
     if node.get("refdomain") != "py":
         return None
     target, module, cls = node["reftarget"], node.get("py:module"), node.get("py:class")
-    candidates = [target] + [f"{module}.{cls}.{target}" for _ in [0] if module and cls]
-    candidates += [f"{module}.{target}"] if module else []
+    candidates = [target]
+    if module and cls:
+        candidates.append(f"{module}.{cls}.{target}")
+    if module:
+        candidates.append(f"{module}.{target}")
     domain = env.domains["py"]
     for candidate in candidates:
         documented = _dealias(candidate)
