@@ -167,11 +167,13 @@ def _report(args, surface, points):
 
 
 def _preview(args):
-    """At most about 1e5 of the points of streamed input, for the picture."""
-    from ..files import open_points, point_files
+    """About 1e5 of the points of streamed input, evenly from every file, for the picture."""
+    from ..files import point_files
 
-    points = open_points(point_files(args.input)[0])
-    return np.asarray(points[:: max(1, len(points) // 100_000)])
+    arrays = [np.load(p, mmap_mode="r") for p in point_files(args.input)]
+    step = max(1, sum(len(a) for a in arrays) // 100_000)
+    return np.vstack([np.asarray(a[::step], dtype=float) for a in arrays])
+
 
 
 def register(subparsers):
