@@ -109,7 +109,7 @@ def _kind(obj):
     return "data"
 
 
-def _target(modname, name, obj, home):
+def _target(name, obj, home):
     if isinstance(obj, types.ModuleType):
         return obj.__name__
     return f"{home[(name, id(obj))]}.{name}"
@@ -167,7 +167,7 @@ def page(modname, table, home, modules):
     lines += [".. rubric:: Names", ""]
     rows = []
     for name, obj in table[modname]:
-        target = _target(modname, name, obj, home)
+        target = _target(name, obj, home)
         role = "mod" if isinstance(obj, types.ModuleType) else "obj"
         doc = obj.__doc__ if _kind(obj) != "data" else "\n".join(_attribute_docs(table, name, obj))
         rows.append((f":py:{role}:`{name} <{target}>`", _summary(doc)))
