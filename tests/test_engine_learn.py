@@ -258,3 +258,16 @@ def test_rank_fit_refuses_data_of_lower_rank_and_other_models():
         fit_rank(result, {"u": u, "v": v, "Q": u * v}, bases=Polynomial(3))
     with pytest.raises(FitError, match="sum_k p_k"):
         fit_rank(exp_of_sum(), {"p": u, "q": v, "w": u}, bases=Polynomial(3))
+
+
+def test_a_storing_unit_fed_to_a_known_doubling_is_learned():
+    net = fn.Network("doubled")
+    y, x = net.inputs("y", "x")
+    g, f = net.function("g"), net.function("f")
+    twice = net.function("twice", known=sympy.Lambda(T, 2 * T))
+    s = net.unit("s", net.neuron(fn.SUM, net.neuron(f, x), net.neuron(g, y)))
+    net.output("z", net.neuron(twice, s))
+    x_, y_ = rng(22).uniform(-1, 1, (2, 80))
+    fitted = fn.fit(net, {"x": x_, "y": y_, "z": 2 * (x_**2 + np.sin(1.0) * y_)}, bases=Polynomial(2))
+    xt, yt = rng(23).uniform(-1, 1, (2, 20))
+    np.testing.assert_allclose(fitted.predict(x=xt, y=yt), 2 * (xt**2 + np.sin(1.0) * yt), atol=1e-10)

@@ -57,8 +57,9 @@ class AdditiveUniqueness(Theorem):
 
     Equation
     --------
-    z = f_1(x_1) + ... + f_k(x_k)  (no functional equation; k >= 2), or a known
-    invertible function of that sum (exp, log, a constant factor or offset)
+    z = f_1(x_1) + ... + f_k(x_k)  (no functional equation; k >= 2; the terms may
+    have numeric factors), or a known invertible function of that sum (exp,
+    log, a constant factor or offset)
 
     General solution
     ----------------
@@ -84,7 +85,7 @@ class AdditiveUniqueness(Theorem):
 
     def candidates(self, net):
         for name, link in _single_links(net):
-            terms = sympy.Add.make_args(_inside_known(link))
+            terms = [t.as_coeff_Mul()[1] for t in sympy.Add.make_args(_inside_known(link))]
             if len(terms) < 2:
                 continue
             fns = [applied_unknown(net, term, arity=1) for term in terms]
