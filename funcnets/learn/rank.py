@@ -37,6 +37,7 @@ from sympy.core.function import AppliedUndef
 
 from ..errors import FitError, ParameterError
 from .fitted import FittedNetwork, _squeeze, _vector
+from .nonlinear import _dense
 from .spec import ModelSpec
 
 __all__ = ["fit_rank", "rank_structure", "RankFittedNetwork"]
@@ -237,7 +238,3 @@ def _gauge_points(spec, values, constraints, r):
             f"Got the unknown key(s) {unknown} instead.")
     return [float(given[n]) if n in given else float(np.quantile(values, (l + 1) / (r + 1)))
             for l, n in enumerate(names)]
-
-
-def _dense(A):
-    return A.toarray() if hasattr(A, "toarray") else A

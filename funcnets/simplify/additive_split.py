@@ -21,7 +21,7 @@ import sympy
 
 from ..network import SUM, Network
 from .base import Match, Theorem
-from .matching import applied_unknown, independent, sites
+from .matching import applied_unknown, independent, two_link_matches
 from .rebuild import rebuild
 
 __all__ = ["AdditiveSplit"]
@@ -60,12 +60,8 @@ class AdditiveSplit(Theorem):
     reference = "Castillo, Cobo, Gutierrez & Pruneda (1999); Castillo, Iglesias & Ruiz-Cobo (2005)"
 
     def candidates(self, net):
-        for site in sites(net, n_links=2):
-            for left, right in (site.links, site.links[::-1]):
-                found = _match(net, left, right)
-                if found is not None:
-                    yield Match(self.name, site.name, sympy.Eq(left, right, evaluate=False), found)
-                    break
+        for site, equation, found in two_link_matches(net, _match):
+            yield Match(self.name, site.name, equation, found)
 
     def apply(self, net, match):
         F, G, H = match.data["names"]

@@ -25,7 +25,7 @@ import sympy
 
 from ..network import PRODUCT, SUM, Network
 from .base import Match, Theorem
-from .matching import applied_unknown, fresh_name, independent, sites, taken_names
+from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
 from .rebuild import rebuild
 
 __all__ = [
@@ -109,13 +109,8 @@ class _OperationEquation(Theorem):
     positive = False
 
     def candidates(self, net):
-        for site in sites(net, n_links=2):
-            for left, right in (site.links, site.links[::-1]):
-                found = self._match(net, left, right)
-                if found is not None:
-                    eq = sympy.Eq(left, right, evaluate=False)
-                    yield Match(self.name, site.name, eq, found)
-                    break
+        for site, equation, found in two_link_matches(net, self._match):
+            yield Match(self.name, site.name, equation, found)
 
     def _match(self, net, left, right):
         f = applied_unknown(net, left, arity=1)

@@ -18,7 +18,7 @@ import sympy
 
 from ..network import SUM, Network
 from .base import Match, Theorem
-from .matching import applied_unknown, fresh_name, independent, sites, taken_names
+from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
 from .rebuild import rebuild
 
 __all__ = ["JensenEquation"]
@@ -55,12 +55,8 @@ class JensenEquation(Theorem):
     reference = "Jensen (1906); Aczel (1966)"
 
     def candidates(self, net):
-        for site in sites(net, n_links=2):
-            for left, right in (site.links, site.links[::-1]):
-                found = _match(net, left, right)
-                if found is not None:
-                    yield Match(self.name, site.name, sympy.Eq(left, right, evaluate=False), found)
-                    break
+        for site, equation, found in two_link_matches(net, _match):
+            yield Match(self.name, site.name, equation, found)
 
     def apply(self, net, match):
         taken = taken_names(net)

@@ -44,6 +44,7 @@ __all__ = [
     "link_expressions",
     "unit_expressions",
     "memoized",
+    "two_link_matches",
 ]
 
 _MEMO = contextvars.ContextVar("funcnets_simplify_expressions", default=None)
@@ -120,6 +121,21 @@ def unit_expressions(net):
     if memo is not None:
         memo[key] = (net, out)
     return out
+
+
+def two_link_matches(net, match):
+    """Yield ``(site, equation, data)`` where ``match(net, one_link, other_link)`` finds a form.
+
+    Each site with two coincident links is tried both ways round (the first
+    way that matches wins); ``data`` is what ``match`` returned, and the
+    equation reads ``one_link = other_link`` in that order.
+    """
+    for site in sites(net, n_links=2):
+        for left, right in (site.links, site.links[::-1]):
+            found = match(net, left, right)
+            if found is not None:
+                yield site, sympy.Eq(left, right, evaluate=False), found
+                break
 
 
 def function_of(net, expr):
