@@ -54,6 +54,22 @@ def _record(cls, **fields):
     obj = _new(cls)
     obj.__dict__.update(fields)
     return obj
+
+
+def _neuron(name, function, args, weights):
+    """``Neuron(name, function, args, weights)`` on the hot path (see :func:`_record`)."""
+    obj = _new(Neuron)
+    d = obj.__dict__
+    d["name"], d["function"], d["args"], d["weights"] = name, function, args, weights
+    return obj
+
+
+def _unit(name, kind, network):
+    """``Unit(name, kind, network)`` on the hot path (see :func:`_record`)."""
+    obj = _new(Unit)
+    d = obj.__dict__
+    d["name"], d["kind"], d["network"] = name, kind, network
+    return obj
 _NEURON_NAME = re.compile(r"^[^\s,()\[\]]+$")
 
 
@@ -185,6 +201,7 @@ class Network:
         self._neurons = {}
         self._links = {}  # storing / output unit -> list of source names
         self._inputs = []
+        self._outputs = []
         self._constants = {}  # name -> None: an ordered set
         self._counts = {}
         self._warned = set()
@@ -278,7 +295,7 @@ class Network:
         )
 
     def _handle(self, name):
-        return _record(Unit, name=name, kind=self._kinds[name], network=self)
+        return _unit(name, self._kinds[name], self)
 
     # --------------------------------------------------------------- builder
     def input(self, name):
@@ -508,9 +525,15 @@ class Network:
             counts[fname] = k + 1
         else:
             self._check_name(name, "neuron")
-        args = tuple([u.name if type(u) is Unit and u.network is self
-                      else u if type(u) is str and u in kinds
-                      else self._resolve(u, f"an input of neuron '{name}'") for u in units])
+        args = []
+        for u in units:
+            if type(u) is Unit and u.network is self:
+                args.append(u.name)
+            elif type(u) is str and u in kinds:
+                args.append(u)
+            else:
+                args.append(self._resolve(u, f"an input of neuron '{name}'"))
+        args = tuple(args)
         if not plain or len(args) != function.arity:
             self._check_arity(function, len(args), name)
         for a in args:
@@ -529,8 +552,7 @@ class Network:
         if self._nx is not None:
             self._nx.add_node(name, kind="neuron")
             self._nx.add_edges_from((a, name, {"position": pos}) for pos, a in enumerate(args))
-        neuron = self._neurons[name] = _record(Neuron, name=name, function=function, args=args,
-                                               weights=weights)
+        neuron = self._neurons[name] = _neuron(name, function, args, weights)
         if weights is not None:
             for w in weights:
                 if isinstance(w, sympy.Symbol):
@@ -555,7 +577,7 @@ class Network:
             self._family_index.add_neuron(neuron)
         self._log.append(("neuron", name, fkey, args, None if weights is None else tuple(
             w.name if isinstance(w, sympy.Symbol) else (sympy.srepr(w),) for w in weights)))
-        return _record(Unit, name=name, kind="neuron", network=self)
+        return _unit(name, "neuron", self)
 
     def _apply_each(self, functions, unit):
         """``[self.neuron(f, unit).name for f in functions]`` for functions of one argument, checked
@@ -577,8 +599,7 @@ class Network:
             name = f"{fname}#{k}"
             self._add_node(name, "neuron")
             self._add_edge(source, name, 0)
-            neuron = self._neurons[name] = _record(Neuron, name=name, function=func,
-                                                   args=(source,), weights=None)
+            neuron = self._neurons[name] = _neuron(name, func, (source,), None)
             self._note_use(func)
             self._family_index.add_neuron(neuron)
             self._log.append(("neuron", name, (fname, "^-1") if func.is_inverse else fname,
@@ -668,6 +689,8 @@ class Network:
         """Add the storing or output unit ``name``, without links yet."""
         self._add_node(name, kind)
         self._links[name] = []
+        if kind == "output":
+            self._outputs.append(name)
         self._log.append((kind, name))
 
     def _link(self, source, target):
@@ -741,7 +764,7 @@ class Network:
 
     @property
     def output_names(self):
-        return tuple(n for n, k in self._kinds.items() if k == "output")
+        return tuple(self._outputs)
 
     @property
     def outputs(self):
@@ -943,7 +966,7 @@ class Network:
 
         new._neurons = {k: mapped(n) for k, n in self._neurons.items()}
         new._links = {k: list(v) for k, v in self._links.items()}
-        new._inputs = list(self._inputs)
+        new._inputs, new._outputs = list(self._inputs), list(self._outputs)
         new._constants = dict(self._constants)
         new._counts = dict(self._counts)
         return new

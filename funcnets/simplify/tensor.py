@@ -262,14 +262,25 @@ class TensorSolutions(Mapping):
     def __init__(self, prefix, unknown, given, shape, variables):
         self.prefix, self.unknown, self.given = prefix, unknown, given
         self.shape, self.variables = shape, variables
-        (A, C), (M, N) = unknown, shape
-        self._keys = [member_name(A, j) for j in range(N)] + [member_name(C, i) for i in range(M)]
-        self._index = {name: k for k, name in enumerate(self._keys)}
         self._built = {}
+
+    @property
+    def _keys(self):
+        (A, C), (M, N) = self.unknown, self.shape
+        return [member_name(A, j) for j in range(N)] + [member_name(C, i) for i in range(M)]
+
+    def _position(self, name):
+        """``j`` for ``alpha_j``, ``N + i`` for ``beta_i``; KeyError for names it does not solve."""
+        (A, C), (M, N) = self.unknown, self.shape
+        for family, size, offset in ((A, N, 0), (C, M, N)):
+            index = name[len(family) + 1:] if isinstance(name, str) and name.startswith(f"{family}_") else ""
+            if index.isdigit() and member_name(family, int(index)) == name and int(index) < size:
+                return offset + int(index)
+        raise KeyError(name)
 
     def __getitem__(self, name):
         if name not in self._built:
-            k = self._index[name]  # KeyError for names it does not solve
+            k = self._position(name)
             (D, B), (M, N), (s, t) = self.given, self.shape, self.variables
             P = self.prefix
             if k < N:  # alpha_j(s) = sum_i P_ij f_i(s)
@@ -287,7 +298,7 @@ class TensorSolutions(Mapping):
         return iter(self._keys)
 
     def __len__(self):
-        return len(self._keys)
+        return self.shape[0] + self.shape[1]
 
     @property
     def indexed(self):
