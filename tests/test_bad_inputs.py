@@ -741,6 +741,17 @@ def _(tmp_path):
     fn.fit(AczelBilinear.examples()[0], {"s": s, "t": t, "P": s * t}, bases=Polynomial(2))
 
 
+@case("fit: the bisymmetry solution multiplies constants by an unknown function", fn.FitError,
+      ("is not linear in the unknowns", "multiplies the unknowns"))
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+    from funcnets.simplify.bisymmetry import Bisymmetry
+
+    x, y, u, v = np.random.default_rng(0).uniform(0.5, 1.5, (4, 60))
+    fn.fit(Bisymmetry.examples()[0], {"x": x, "y": y, "u": u, "v": v, "z": x + y + u + v},
+           bases=Polynomial(2))
+
+
 @case("fit_rank: data of lower rank than the model", fn.FitError,
       "has rank below 2 (singular values ")
 def _(tmp_path):

@@ -134,3 +134,15 @@ def test_jensen_learns_an_affine_function():
     fitted = fn.fit(result, {"a": a, "b": b, "m": 4 * (0.3 * a + 0.7 * b) - 1}, bases=Polynomial(1))
     xt = rng(16).uniform(-1, 1, 10)
     np.testing.assert_allclose(fitted.function("h")(xt), 4 * xt - 1, atol=1e-12)
+
+
+def test_bisymmetry_simplifies_and_verifies_on_a_hand_typed_network():
+    net = fn.Network("my bisymmetry")
+    d, c, b, a = net.inputs("d", "c", "b", "a")
+    M = net.function("M", arity=2)
+    exchanged = net.neuron(M, net.neuron(M, a, c), net.neuron(M, b, d))
+    net.output("o", exchanged, net.neuron(M, net.neuron(M, a, b), net.neuron(M, c, d)))
+    result = simplify(net)
+    assert [s.theorem for s in result.steps] == ["bisymmetry"]
+    assert result.verify().complete
+    assert len(result.constraints) == 2

@@ -332,10 +332,12 @@ def _nonlinear_message(part, atoms, where):
     factors = [f for f in sympy.Mul.make_args(part) if f.atoms(AppliedUndef) & atoms
                or f.free_symbols & atoms]
     listed = ", ".join(sorted(map(str, atoms)))
-    if len(factors) > 1:
+    if len(factors) > 1 and all(isinstance(f, AppliedUndef) for f in factors):
         why = (f"the term {part} multiplies the unknowns {listed} together (a sum of products "
                "of unknown functions of two inputs, as aczel_bilinear leaves, is fitted by "
                "funcnets.learn.rank.fit_rank)")
+    elif len(factors) > 1:
+        why = f"the term {part} multiplies the unknowns {listed} together"
     else:
         head = factors[0].func.__name__ if factors and factors[0].args else str(part)
         why = f"the term {part} applies the nonlinear function {head} to the unknowns {listed}"

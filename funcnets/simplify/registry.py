@@ -22,6 +22,7 @@ from ..errors import ParameterError
 from .aczel import AczelBilinear
 from .additive_split import AdditiveSplit
 from .associativity import Associativity, GeneralizedAssociativity
+from .bisymmetry import Bisymmetry
 from .cauchy import (
     CauchyAdditive,
     CauchyExponential,
@@ -51,6 +52,7 @@ REGISTRY = (
     Associativity(),
     GeneralizedAssociativity(),
     TranslationEquation(),
+    Bisymmetry(),
     AdditiveSplit(),
     CauchyAdditive(),
     CauchyExponential(),
