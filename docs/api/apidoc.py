@@ -115,6 +115,12 @@ def _target(name, obj, home):
     return f"{home[(name, id(obj))]}.{name}"
 
 
+def _heading(title):
+    # "-": the level of the sections of a numpydoc docstring (Examples), which the module's
+    # docstring above may have: these are their siblings.
+    return [title, "-" * len(title), ""]
+
+
 def _table(rows):
     lines = [".. list-table::", "   :widths: 30 70", "   :class: funcnets-api-table", ""]
     for link, summary in rows:
@@ -161,10 +167,10 @@ def page(modname, table, home, modules):
     lines += [f".. automodule:: {modname}", "   :no-members:", *no_index, ""]
     kids = _children(modname, modules)
     if kids:
-        lines += [".. rubric:: Modules", ""]
+        lines += _heading("Modules")
         lines += _table((f":doc:`{kid}`", _summary(importlib.import_module(kid).__doc__)) for kid in kids)
         lines += [".. toctree::", "   :hidden:", ""] + [f"   {kid}" for kid in kids] + [""]
-    lines += [".. rubric:: Names", ""]
+    lines += _heading("Names")
     rows = []
     for name, obj in table[modname]:
         target = _target(name, obj, home)
@@ -175,7 +181,7 @@ def page(modname, table, home, modules):
     own = [(name, obj) for name, obj in table[modname]
            if not isinstance(obj, types.ModuleType) and home[(name, id(obj))] == modname]
     if own:
-        lines += [".. rubric:: Reference", ""]
+        lines += _heading("Reference")
         for name, obj in own:
             lines += _entry(modname, name, obj, table)
     return "\n".join(lines).rstrip() + "\n"
