@@ -184,6 +184,6 @@ def write_gallery(examples, docs):
         keep.add(notebook.name)
     _write_if_changed(out / "thumbnails.inc", thumbnails(entries))
     for old in out.iterdir():
-        if old.name not in keep:
+        if old.name not in keep and not old.name.startswith("."):  # another build's temporary file
             old.unlink() if old.is_file() else shutil.rmtree(old)
     return [stem for stem, _, _ in entries]
