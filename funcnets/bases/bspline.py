@@ -208,6 +208,7 @@ class BSpline(Basis):
             self.knots = self._clamp(self._quantile_interior(x))
 
     def _design(self, x):
+        x = np.require(x, dtype=float, requirements=["C", "A"])  # scipy needs aligned, contiguous x
         self._check_range(x)
         # extrapolate=True only skips scipy's own range test (done above, vectorized).
         return scipy.interpolate.BSpline.design_matrix(x, self.knots, self.degree, extrapolate=True)

@@ -150,6 +150,12 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     -------
     FittedNetwork
     """
+    # -- streamed / distributed input (funcnets.learn.chunked) --
+    from .chunked import fit_streamed, is_streamed
+    if is_streamed(data):
+        return fit_streamed(network, data, bases, method, penalty, constraints, weights, grid,
+                            max_condition)
+    # -- end of streamed input --
     spec = ModelSpec.coerce(with_uniqueness(network))
     check_choice(method, "method", "fit", METHODS)
     penalty = _check_penalty(penalty, method)
