@@ -118,3 +118,17 @@ def test_a_grid_cell_is_the_engine_fit():
         assert not cell.engine
         np.testing.assert_allclose(cell.surface.control_points, engine.control_points, rtol=0, atol=1e-12)
         assert cell.rms == pytest.approx(engine.metadata["rms_error"], rel=1e-12)
+
+
+def test_a_sweep_that_keeps_few_design_matrices_gives_the_same_tables(monkeypatch, scattered):
+    import funcnets.surface.sweep as sweep_module
+
+    z, (s, t) = scattered
+    monkeypatch.setattr(sweep_module, "_KEEP_BYTES", 0)  # large data: sides are remade, not kept
+    assert_same_selection(z[:300], (s[:300], t[:300]), sizes=range(4, 7), cv=3)
+    from funcnets.surface.api import SurfaceData
+
+    sweep = SizeSweep(SurfaceData("scattered", z[:, None], s, t), "uniform")
+    for M in range(4, 9):
+        sweep.fit(M, M, 3)
+    assert len(sweep._sides) == 2

@@ -40,6 +40,7 @@ Examples
 ((6, 5), True)
 """
 
+from collections import OrderedDict
 from dataclasses import replace
 
 import numpy as np
@@ -57,6 +58,7 @@ from .knots import resolve_knots
 __all__ = ["SizeSweep", "Cell"]
 
 _KEEP_DENSE = 1 << 20  # entries of a fold's dense design matrix kept for the next cells
+_KEEP_BYTES = 1 << 28  # design matrices kept across cells (the least recently used go first)
 _DENSE_SYSTEM = 400  # unknowns up to which the fold systems are combined as dense matrices
 
 
@@ -99,6 +101,17 @@ class _Side:
         except FuncNetError as err:
             self.problem = err
 
+    def nbytes(self):
+        """Memory held by the side's matrices (design matrices, their parts, the QR)."""
+        arrays = [getattr(self, "B", None), self.projection, *self.parts.values(), *(self._qr or ())[:3]]
+        total = 0
+        for a in arrays:
+            if sp.issparse(a):
+                total += a.data.nbytes + a.indices.nbytes + a.indptr.nbytes
+            elif isinstance(a, np.ndarray):
+                total += a.nbytes
+        return total
+
     def qr(self):
         """``(B dense, Q, R, rank, condition)`` as the grid solver computes them."""
         if self._qr is None:
@@ -127,7 +140,7 @@ class SizeSweep:
     def __init__(self, data, knots, folds=None):
         self.data, self.knots, self.folds = data, knots, folds
         self._specs = _knot_specs(knots)
-        self._sides = {}
+        self._sides = OrderedDict()
         self.separable = data.layout == "grid" and data.weights is None
         self.flat = _flatten(data)
         w = self.flat.weights
@@ -141,12 +154,20 @@ class SizeSweep:
 
     # -- the two directions, once per size --------------------------------------------------
     def side(self, direction, n_basis, degree):
+        """The :class:`_Side` of one direction and size, made once and kept while the kept
+        sides hold less than ``_KEEP_BYTES`` (large data: the least recently used go)."""
         key = (direction, n_basis, degree)
-        if key not in self._sides:
-            params = self.data.s if direction == "s" else self.data.t
-            spec = self._specs[0] if direction == "s" else self._specs[1]
-            self._sides[key] = _Side(params, spec, n_basis, degree, direction)
-        return self._sides[key]
+        if key in self._sides:
+            self._sides.move_to_end(key)
+            return self._sides[key]
+        params = self.data.s if direction == "s" else self.data.t
+        spec = self._specs[0] if direction == "s" else self._specs[1]
+        side = self._sides[key] = _Side(params, spec, n_basis, degree, direction)
+        kept = sum(other.nbytes() for other in self._sides.values())
+        while kept > _KEEP_BYTES and len(self._sides) > 2:
+            _, old = self._sides.popitem(last=False)
+            kept -= old.nbytes()
+        return side
 
     def _design(self, side, direction, part, dense=False):
         """The side's design matrix at the flattened points of ``part`` ("all", ("fold", f) or
