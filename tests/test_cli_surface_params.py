@@ -21,7 +21,7 @@ def height_field(tmp_path):
 def test_xy_parameters_fit_a_height_field(height_field, tmp_path, capsys):
     out = tmp_path / "surface.json"
     assert main(["fit-surface", str(height_field), "--size", "8x8", "--params", "xy", "-o", str(out)]) == 0
-    assert "parameters: given" in capsys.readouterr().out
+    assert "parameters: xy" in capsys.readouterr().out
     surface = json.loads(out.read_text())
     P = np.array(surface["control_points"])
     # x and y are linear in (s, t), so their control points are exact; z stays within the data range
@@ -36,3 +36,29 @@ def test_xy_parameters_need_three_columns(tmp_path, capsys):
     np.savetxt(path, np.random.default_rng(0).random((50, 2)), delimiter=",")
     assert main(["fit-surface", str(path), "--size", "4x4", "--params", "xy"]) == 2
     assert "needs x y z points" in capsys.readouterr().err
+
+
+def test_smoothing_option_prints_what_was_chosen(tmp_path, capsys):
+    rng = np.random.default_rng(3)
+    x, y = rng.random((2, 600))
+    path = tmp_path / "pts.csv"
+    np.savetxt(path, np.c_[x, y, np.sin(3 * x) * y + 0.05 * rng.standard_normal(600)], delimiter=",")
+    out = tmp_path / "s.json"
+    assert main(["fit-surface", str(path), "--size", "10x10", "--params", "xy", "--smoothing", "gcv",
+                 "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "chosen by GCV" in text and "effective degrees of freedom" in text
+    from funcnets.surface import BSplineSurface
+
+    saved = BSplineSurface.from_json(out.read_text())
+    assert saved.metadata["smoothing"] > 0 and "xy_frame" in saved.metadata
+    assert main(["fit-surface", str(path), "--size", "10x10", "--smoothing", "0.5"]) == 0
+    assert "weight 0.5 (given)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("bad", ["-1", "abc", "nan"])
+def test_bad_smoothing_option(tmp_path, capsys, bad):
+    path = tmp_path / "pts.csv"
+    np.savetxt(path, np.random.default_rng(0).random((50, 3)), delimiter=",")
+    assert main(["fit-surface", str(path), "--size", "4x4", "--smoothing", bad]) == 2
+    assert "--smoothing" in capsys.readouterr().err

@@ -45,16 +45,14 @@ def _range(text):
 
 
 def _params(points, method):
-    """``None`` (the library's plane parameters) or (s, t) = x and y scaled to [0, 1]."""
+    """``None`` (the library's plane parameters) or ``"xy"`` (x and y scaled to [0, 1])."""
     if method == "plane":
         return None
     if points.shape[1] != 3:
         raise ParameterError("--params xy needs x y z points (3 columns): it treats z as a height over (x, y).")
-    lo, span = points[:, :2].min(axis=0), np.ptp(points[:, :2], axis=0)
-    if np.any(span == 0):
+    if np.any(np.ptp(points[:, :2], axis=0) == 0):
         raise ParameterError("--params xy needs points that vary in both x and y.")
-    st = (points[:, :2] - lo) / span
-    return st[:, 0], st[:, 1]
+    return "xy"
 
 
 def _fit_surface(args):
@@ -69,8 +67,12 @@ def _fit_surface(args):
     if (args.scheduler or args.workers) and not streamed:
         raise ParameterError("--scheduler and --workers need .npy input (one file, a folder or a glob "
                              f"of .npy chunks) that the workers can read. Got {args.input}.")
+    smoothing = _smoothing(args.smoothing)
+    if args.select and smoothing is not None:
+        raise ParameterError("--smoothing applies to --size fits; --select chooses the size of an "
+                             "unpenalized fit. Select first, then refit the chosen size with --smoothing.")
     if streamed and not args.select:
-        return _report(args, _fit_streamed(args, paths), None)
+        return _report(args, _fit_streamed(args, paths, smoothing), None)
     points = read_points(paths[0]) if len(paths) == 1 else np.vstack([read_points(p) for p in paths])
     _check_columns(points.shape[1], args.input)
     params = _params(points, args.params)
@@ -88,8 +90,23 @@ def _fit_surface(args):
             plot_selection(selection, table_png)
             print(f"wrote {table_png}")
     else:
-        surface = fit_surface(points, params=params, size=_size(args.size), degree=args.degree)
+        surface = fit_surface(points, params=params, size=_size(args.size), degree=args.degree,
+                              smoothing=smoothing)
     return _report(args, surface, points)
+
+
+def _smoothing(text):
+    """``--smoothing``: ``gcv`` or a weight >= 0."""
+    if text is None or text == "gcv":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not np.isfinite(value) or value < 0:
+        raise ParameterError(f"The '--smoothing' option of fit-surface must be 'gcv' or a number >= 0. "
+                             f"Got {text!r} instead.")
+    return value
 
 
 def _check_columns(d, name):
@@ -97,7 +114,7 @@ def _check_columns(d, name):
         raise ParameterError(f"fit-surface needs points with 2 or 3 coordinates (x y [z]); {name} has {d} columns.")
 
 
-def _fit_streamed(args, paths):
+def _fit_streamed(args, paths, smoothing=None):
     """Memory-mapped .npy input, chunked over files; on a Dask cluster with --scheduler/--workers."""
     from ..files import open_points
     from ..surface.stream import fit_surface_streamed, point_chunks
@@ -112,7 +129,7 @@ def _fit_streamed(args, paths):
     if args.params == "xy" and d != 3:
         raise ParameterError("--params xy needs x y z points (3 columns): it treats z as a height over (x, y).")
     params = "xy" if args.params == "xy" else "plane"
-    options = {"params": params, "size": _size(args.size), "degree": args.degree}
+    options = {"params": params, "size": _size(args.size), "degree": args.degree, "smoothing": smoothing}
     if not (args.scheduler or args.workers):
         points = arrays[0] if len(arrays) == 1 else point_chunks(arrays)
         return fit_surface_streamed(points, **options)
@@ -149,6 +166,11 @@ def _report(args, surface, points):
           f"{surface.degree[0]}, parameters: {meta['parameterization']}")
     print(f"distance to the data: rms {meta['rms_error']:.6g}  mean {meta['mean_error']:.6g}  "
           f"max {meta['max_error']:.6g}")
+    if meta.get("smoothing") is not None:
+        how = "chosen by GCV" if "gcv_curve" in meta else "given"
+        gcv = f", GCV {meta['gcv']:.6g}" if meta.get("gcv") is not None else ""
+        edf = f", effective degrees of freedom {meta['edf']:.1f}" if meta.get("edf") is not None else ""
+        print(f"smoothing: thin-plate weight {meta['smoothing']:.6g} ({how}){edf}{gcv}")
     if args.output:
         surface.to_json(args.output)
         print(f"wrote {args.output}")
@@ -196,6 +218,9 @@ def register(subparsers):
                         "foot-point correction, the default) or 'xy' (x and y scaled to [0, 1]: "
                         "for height fields z = f(x, y))")
     p.add_argument("--cv", type=int, default=5, help="cross-validation folds for --select (default 5)")
+    p.add_argument("--smoothing", metavar="gcv|VALUE",
+                   help="thin-plate smoothing: 'gcv' chooses the weight by generalized cross-validation, "
+                        "a number fixes it (default: none, exact least squares); see docs/smoothing.md")
     p.add_argument("-o", "--output", metavar="surface.json", help="write the surface as JSON")
     p.add_argument("--plot", metavar="surface.png", help="picture of the surface over the data")
     p.add_argument("--3dm", dest="rhino", metavar="surface.3dm", help="write a Rhino .3dm NURBS surface")
