@@ -731,14 +731,15 @@ def _(tmp_path):
     fn.fit(PexiderExponential.examples()[0], {"x": x, "y": y, "z": x + y}, bases=Polynomial(1))
 
 
-@case("fit: a product of unknown functions", fn.FitError,
+@case("fit: a product of unknown functions by minimax", fn.FitError,
       ("multiplies the unknowns", "is fitted by funcnets.learn.rank.fit_rank"))
 def _(tmp_path):
     from funcnets.bases import Polynomial
     from funcnets.simplify.aczel import AczelBilinear
 
     s, t = np.random.default_rng(0).uniform(0, 1, (2, 60))
-    fn.fit(AczelBilinear.examples()[0], {"s": s, "t": t, "P": s * t}, bases=Polynomial(2))
+    fn.fit(AczelBilinear.examples()[0], {"s": s, "t": t, "P": s * t}, bases=Polynomial(2),
+           method="minimax")
 
 
 @case("fit: the bisymmetry solution multiplies constants by an unknown function", fn.FitError,

@@ -231,10 +231,13 @@ def test_aczel_all_unknown_sum_is_fitted_as_a_rank_limited_model():
     assert [s.theorem for s in result.steps] == ["aczel_bilinear"]
     truth = lambda u, v: (1 + u**2) * v + (u - 2 * u**3) * (v**2 - 1)  # noqa: E731 (rank 2)
     u, v = rng(19).uniform(0, 1, (2, 300))
-    with pytest.raises(FitError, match="fit_rank"):
-        fn.fit(result, {"u": u, "v": v, "Q": truth(u, v)}, bases=Polynomial(3))
+    with pytest.raises(FitError, match="fit_rank"):  # the LP solvers do not take it
+        fn.fit(result, {"u": u, "v": v, "Q": truth(u, v)}, bases=Polynomial(3), method="minimax")
     fitted = fit_rank(result, {"u": u, "v": v, "Q": truth(u, v)}, bases=Polynomial(3))
     ut, vt = rng(20).uniform(0.05, 0.95, (2, 40))
+    via_fit = fn.fit(aczel_all_unknown(), {"u": u, "v": v, "Q": truth(u, v)}, bases=Polynomial(3))
+    np.testing.assert_allclose(via_fit.predict(u=ut, v=vt), truth(ut, vt), atol=1e-8)
+    assert via_fit.diagnostics["rank_limited"]["rank"] == 2
     np.testing.assert_allclose(fitted.predict(u=ut, v=vt), truth(ut, vt), atol=1e-8)
     p, q = fitted._p_names, fitted._q_names
     points = fitted.diagnostics["rank_limited"]["gauge_points"]

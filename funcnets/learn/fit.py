@@ -60,6 +60,7 @@ from .linear_form import CONSTANTS, LinearForm
 from .lp import solve_lp
 from .lstsq import MAX_CONDITION, Solution, solve_lstsq
 from .penalty import penalty_matrix
+from .rank import fit_rank, rank_structure
 from .spec import ModelSpec
 
 __all__ = ["fit", "FormSystem", "METHODS", "with_uniqueness"]
@@ -159,6 +160,8 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     spec = ModelSpec.coerce(with_uniqueness(network))
     check_choice(method, "method", "fit", METHODS)
     penalty = _check_penalty(penalty, method)
+    if method == "lstsq" and penalty is None and rank_structure(spec) is not None:
+        return fit_rank(spec, data, bases, constraints, weights)  # Aczel's all-unknown sum of products
     numeric = constraints if isinstance(constraints, CoefficientConstraints) else None
     form = LinearForm(spec, None if numeric is not None else constraints)
     tensor = form.tensor

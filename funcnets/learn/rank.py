@@ -11,7 +11,9 @@ triples of ``C`` (exact on exact data: ``C`` then has rank ``r``), and fixes
 the gauge ``p -> p A``, ``q -> q A^-T`` by the step's constraints
 ``p_k(s_l) = delta_kl``.  On noisy data the truncation is the best rank-``r``
 approximation of ``C`` in the Frobenius norm of the coefficients, not of the
-data errors.
+data errors.  ``fn.fit`` hands such a model (least squares, no penalty) to
+:func:`fit_rank`; a fitted file reloads as the truncated tensor product (it
+predicts the same, without the ``p_k``, ``q_k`` by name).
 
 Examples
 --------
@@ -94,9 +96,9 @@ def fit_rank(model, data, bases, constraints=None, weights=None):
     -------
     RankFittedNetwork
     """
-    from .fit import fit
+    from .fit import fit, with_uniqueness
 
-    spec = ModelSpec.coerce(model)
+    spec = ModelSpec.coerce(with_uniqueness(model))
     found = rank_structure(spec)
     if found is None:
         raise FitError(
@@ -230,6 +232,11 @@ class RankFittedNetwork(FittedNetwork):
 
 def _gauge_points(spec, values, constraints, r):
     names = sorted((str(k) for k in spec.gauge), key=str)[:r]
+    if constraints is not None and not isinstance(constraints, dict):
+        raise ParameterError(
+            "The 'constraints' parameter of fit must be None or a dict of gauge points "
+            f"({', '.join(names)}) for a rank-limited model (its gauge p_k(s_l) = delta_kl is "
+            f"fixed after the fit). Got {type(constraints).__name__} instead.")
     given = dict(constraints or {})
     unknown = [k for k in given if k not in names]
     if unknown:
