@@ -14,8 +14,6 @@ Examples
 
 import os
 
-from tqdm.auto import tqdm
-
 __all__ = ["progress", "ENV_VARIABLE"]
 
 #: Set to "0" to silence every funcnets progress bar.
@@ -26,4 +24,6 @@ def progress(iterable, total=None, desc=None, enabled=True):
     """Return ``iterable`` wrapped in a progress bar, or unchanged when disabled."""
     if not enabled or os.environ.get(ENV_VARIABLE, "1") == "0":
         return iterable
+    from tqdm.auto import tqdm  # imported on first use: in a notebook it inspects the widgets
+
     return tqdm(iterable, total=total, desc=desc, disable=None, leave=False)

@@ -52,6 +52,7 @@ from .draw import MAX_MEMBERS, draw
 from .errors import FuncNetError, FuncNetWarning
 
 __all__ = [
+    "SHOWN_VALUES",
     "has_large_family",
     "network_bundle",
     "network_latex",

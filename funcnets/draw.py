@@ -22,7 +22,7 @@ from ._figures import save_figure
 # matplotlib is imported by the functions that draw, not here: `import funcnets` stays fast.
 # They use matplotlib.figure.Figure, never pyplot, so the user's backend is left alone.
 
-__all__ = ["draw", "label"]
+__all__ = ["draw", "label", "MAX_MEMBERS"]
 
 _GREEK = {
     "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa",

@@ -4,7 +4,6 @@ The notebook is committed without outputs (small diffs); nbclient runs it in a
 fresh kernel, once per session.
 """
 
-import re
 from pathlib import Path
 
 import pytest
@@ -15,7 +14,6 @@ nbclient = pytest.importorskip("nbclient", reason="nbclient is not installed (th
 NOTEBOOK = Path(__file__).resolve().parent.parent / "examples" / "tutorial.ipynb"
 #: stderr a cell may write until it is fixed where it comes from: tqdm.auto, imported by
 #: funcnets/_progress.py at import time, warns in a kernel without ipywidgets.
-PENDING_STDERR = re.compile(r"\S*tqdm\Wauto\.py:\d+: TqdmWarning: IProgress not found.*?notebook_tqdm\n", re.S)
 
 
 @pytest.fixture(scope="module")
@@ -77,4 +75,4 @@ def test_no_cell_writes_to_stderr(executed):
     for cell in executed.cells:
         for out in getattr(cell, "outputs", []):
             if out.output_type == "stream" and out.name == "stderr":
-                assert not PENDING_STDERR.sub("", out.text).strip(), f"{cell.source!r} wrote {out.text!r}"
+                assert not out.text.strip(), f"{cell.source!r} wrote {out.text!r}"

@@ -16,7 +16,9 @@ singular: holes, fewer points than coefficients), ``V^T B V = I`` and
 
 The score is minimized over :data:`~funcnets.learn.penalty.LAMBDA_GRID`
 (relative to ``s = trace(G) / trace(P)``), then refined by a bounded scalar
-search in ``log L`` between the grid neighbours of the best point.  Linear
+search in ``log L`` between the grid neighbours of the best point.  Ties --
+exact data in the penalty's null space score 0 at every weight -- go to the
+largest weight, whose system is the best conditioned.  Linear
 equality constraints are eliminated first (the search runs in their null
 space).  Dense: meant for up to :data:`DENSE_LIMIT` unknowns.
 
@@ -107,7 +109,9 @@ def choose_weight(normal, P, constraints=None, grid=LAMBDA_GRID):
             f"GCV is undefined for every trial weight: {int(n)} data leave no residual degrees of "
             f"freedom for {K} coefficients. Add data or use fewer control points."
         )
-    best = int(np.nanargmin(scores))
+    # ties (exact data: RSS = 0 at every weight) go to the largest weight, the best-conditioned system
+    low = np.nanmin(scores)
+    best = int(np.flatnonzero(scores <= low * (1 + 1e-9) + 1e-13 * bb / n)[-1])
     lo, hi = np.log(grid[max(best - 1, 0)]), np.log(grid[min(best + 1, len(grid) - 1)])
     L = grid[best]
     if hi > lo:

@@ -43,7 +43,7 @@ from .knots import check_knots, resolve_knots
 from .parameterize import GRID_METHODS, grid_parameters
 
 __all__ = ["BSplineCurve", "fit_curve", "as_bspline", "common_space", "embedding_matrix",
-           "space_difference"]
+           "space_difference", "KNOT_TOLERANCE"]
 
 #: Knots closer than this are the same knot when spaces are compared or merged.
 KNOT_TOLERANCE = 1e-12
