@@ -124,16 +124,17 @@ def test_refine_minimizes_the_error_in_the_output_units_and_keeps_exact_fits():
     exact = fn.fit(result, {"a": a, "b": b, "y": y}, bases=Polynomial(1))
     assert refine(exact, {"a": a, "b": b, "y": y}).training_errors["y"]["max"] < 1e-10
     noisy = y + 0.05 * rng(12).standard_normal(300)
-    linear = fn.fit(result, {"a": a, "b": b, "y": noisy}, bases=Polynomial(1))
-    refined = refine(linear, {"a": a, "b": b, "y": noisy})
+    refined = fn.fit(result, {"a": a, "b": b, "y": noisy}, bases=Polynomial(1))  # fit refines itself
     c = result.network.constants[0]
     # the refined constant is the least-squares one in y's units: no other c does better
     def rss(value):
         return float(np.sum((np.exp(value * (a + b)) - noisy) ** 2))
     best = float(refined.coefficients(c))
-    assert rss(best) <= rss(float(linear.coefficients(c))) + 1e-12
+    log_linear = float(np.linalg.lstsq((a + b)[:, None], np.log(noisy), rcond=None)[0][0])
+    assert rss(best) < rss(log_linear)
     assert rss(best) <= min(rss(best + 1e-4), rss(best - 1e-4))
     assert "refined" in refined.diagnostics
+    assert refine(refined, {"a": a, "b": b, "y": noisy}).coefficients(c) == pytest.approx(best, abs=1e-8)
 
 
 def associativity_after_h():

@@ -60,6 +60,7 @@ from .linear_form import CONSTANTS, LinearForm
 from .lp import solve_lp
 from .lstsq import MAX_CONDITION, Solution, solve_lstsq
 from .penalty import penalty_matrix
+from .nonlinear import refine
 from .rank import fit_rank, rank_structure
 from .spec import ModelSpec
 
@@ -67,6 +68,8 @@ __all__ = ["fit", "FormSystem", "METHODS", "with_uniqueness"]
 
 #: The solvers, by ``method=`` name.
 METHODS = ("lstsq", "minimax", "l1")
+#: Largest dense Jacobian (entries) for which fit refines an inverted outer function itself.
+REFINE_LIMIT = 4_000_000
 #: Largest design matrix (entries) the general solver takes over when the tensor solver refuses.
 TENSOR_FALLBACK_LIMIT = 50_000_000
 
@@ -205,7 +208,16 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     diagnostics = _diagnostics(form, solution, method, data)
     fitted = FittedNetwork(form, solution.coefficients, diagnostics, vector)
     fitted.training_errors = solution.errors or _training_errors(fitted, form, data, grid, tensor, design)
+    if method == "lstsq" and penalty is None and tensor is None and _refinable(form, fitted, data):
+        fitted = refine(fitted, data, weights)  # least squares in the outputs' own units
     return fitted
+
+
+def _refinable(form, fitted, data):
+    """An output learned through an inverted outer function, small enough for a dense Jacobian."""
+    if fitted._coef.shape[1] != 1 or not any(o.transform is not None for o in form.outputs):
+        return False
+    return form.n_rows(data) * form.n_columns <= REFINE_LIMIT
 
 
 # -- solving ------------------------------------------------------------------------

@@ -6,7 +6,9 @@ the errors by ``1 / g'``.  :func:`refine` then minimizes the errors in the
 outputs' own units, ``sum (g(S(a)) - z)^2``, with
 ``scipy.optimize.least_squares`` started from the linear solution, keeping
 the uniqueness constraints ``C a = d`` (the coefficients move in the null
-space of ``C``).  The one-parameter families of Cauchy's and Pexider's
+space of ``C``).  ``fn.fit`` (least squares, no penalty) calls it itself
+when the dense Jacobian has at most ``funcnets.learn.fit.REFINE_LIMIT``
+entries; ``diagnostics["refined"]`` then says so.  The one-parameter families of Cauchy's and Pexider's
 exponential and power equations (``exp(c (x + y))``, ``d (x y)^c``) are the
 typical case: linearized by the logarithm, refined in the original space.
 
@@ -22,9 +24,8 @@ d*exp(c*x + c*y)
 >>> rng = np.random.default_rng(0)
 >>> x, y = rng.uniform(0, 1, (2, 200))
 >>> z = 2.0 * np.exp(0.5 * (x + y)) + 0.01 * rng.standard_normal(200)
->>> linear = fn.fit(result, {"x": x, "y": y, "z": z}, bases=Polynomial(1))
->>> refined = refine(linear, {"x": x, "y": y, "z": z})
->>> bool(refined.training_errors["z"]["rmse"] <= linear.training_errors["z"]["rmse"])
+>>> refined = fn.fit(result, {"x": x, "y": y, "z": z}, bases=Polynomial(1))
+>>> "refined" in refined.diagnostics
 True
 >>> abs(float(refined.coefficients("d")) - 2.0) < 0.05
 True

@@ -15,11 +15,11 @@ inverse is applied to the observed outputs, which keeps least squares linear.
   column of ``d`` holds ``log|d|`` while solving and the sign of ``d`` is the
   sign of the outputs (which must not change sign).
 
-The least-squares criterion is then the one of the inverted outputs,
-``sum (g^-1(z) - S)^2``; the errors the fitted network reports are those of
-its predictions ``g(S)`` in the outputs' own units.
-:func:`funcnets.learn.nonlinear.refine` minimizes the error in the original
-space, starting from that solution.
+The least-squares criterion of that solve is the one of the inverted outputs,
+``sum (g^-1(z) - S)^2``; ``fn.fit`` then refines it in the original space
+(:func:`funcnets.learn.nonlinear.refine`, ``sum (g(S) - z)^2``), and the
+errors the fitted network reports are those of its predictions ``g(S)`` in
+the outputs' own units.
 
 Examples
 --------
