@@ -579,34 +579,6 @@ class Network:
             w.name if isinstance(w, sympy.Symbol) else (sympy.srepr(w),) for w in weights)))
         return _unit(name, "neuron", self)
 
-    def _apply_each(self, functions, unit):
-        """``[self.neuron(f, unit).name for f in functions]`` for functions of one argument, checked
-        once (the Fig. 2 that :func:`funcnets.simplify` builds applies whole families this way)."""
-        source = self._resolve(unit, "the input of a family's neurons")
-        if self._kinds[source] == "output":
-            return [self.neuron(f, source).name for f in functions]  # (its error message)
-        names = []
-        for func in functions:
-            if func.is_operator or func.arity != 1:
-                names.append(self.neuron(func, source).name)
-                continue
-            self._check_function(func)
-            fname = func.name
-            k = self._counts.get(fname, 0)
-            while f"{fname}#{k}" in self._kinds:
-                k += 1
-            self._counts[fname] = k + 1
-            name = f"{fname}#{k}"
-            self._add_node(name, "neuron")
-            self._add_edge(source, name, 0)
-            neuron = self._neurons[name] = _neuron(name, func, (source,), None)
-            self._note_use(func)
-            self._family_index.add_neuron(neuron)
-            self._log.append(("neuron", name, (fname, "^-1") if func.is_inverse else fname,
-                              (source,), None))
-            names.append(name)
-        return names
-
     def tensor(self, rows, cols, constants="P", name=None):
         """Add a tensor-product neuron ``sum_ij P_ij rows[i] cols[j]``; return its output unit.
 
