@@ -169,7 +169,9 @@ class BSpline(Basis):
         inside = x[(x >= t[k]) & (x <= t[n])]
         spans = np.clip(np.searchsorted(t, inside, side="right") - 1, k, n - 1)
         counts = np.bincount(spans, minlength=n)
-        support = np.array([counts[max(j, k): min(j + k + 1, n)].sum() for j in range(n)])
+        c = np.r_[0, np.cumsum(counts)]  # support of function j: spans max(j, k) .. min(j + k, n - 1)
+        j = np.arange(n)
+        support = c[np.minimum(j + k + 1, n)] - c[np.maximum(j, k)]
         missing = np.flatnonzero(support == 0)
         if missing.size == 0:
             return

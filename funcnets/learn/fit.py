@@ -154,11 +154,13 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     -------
     FittedNetwork
     """
-    # -- streamed / distributed input (funcnets.learn.chunked) --
-    from .chunked import fit_streamed, is_streamed
-    if is_streamed(data):
-        return fit_streamed(network, data, bases, method, penalty, constraints, weights, grid,
-                            max_condition)
+    # -- streamed / distributed input (funcnets.learn.chunked); plain arrays skip the import --
+    if not (isinstance(data, dict) and all(type(v) is np.ndarray for v in data.values())):
+        from .chunked import fit_streamed, is_streamed
+
+        if is_streamed(data):
+            return fit_streamed(network, data, bases, method, penalty, constraints, weights, grid,
+                                max_condition)
     # -- end of streamed input --
     spec = ModelSpec.coerce(with_uniqueness(network))
     check_choice(method, "method", "fit", METHODS)

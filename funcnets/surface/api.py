@@ -253,11 +253,13 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     BasisError, SingularSystemError
         Knot spans (or tensor cells) without data.
     """
-    # -- streamed / distributed input (funcnets.learn.chunked) --
-    from .stream import fit_surface_streamed, is_streamed_points
-    if is_streamed_points(points):
-        return fit_surface_streamed(points, params, size, degree, knots, weights,
-                                    smoothing=smoothing, curves=curves, iterations=iterations)
+    # -- streamed / distributed input (funcnets.surface.stream); a plain array skips the import --
+    if type(points) is not np.ndarray:
+        from .stream import fit_surface_streamed, is_streamed_points
+
+        if is_streamed_points(points):
+            return fit_surface_streamed(points, params, size, degree, knots, weights,
+                                        smoothing=smoothing, curves=curves, iterations=iterations)
     # -- end of streamed input --
     data = prepare_data(points, params, weights)
     surf, data = _fit(data, size, degree, knots, iterations, _check_smoothing(smoothing), curves)
