@@ -16,11 +16,12 @@ def _non_associative():
     return net
 
 
-def _mixed_cauchy():
-    net = fn.Network("mixed Cauchy")
+def _mixed_arguments():
+    # like Pexider, but the left argument is x + x y: no theorem of the registry applies
+    net = fn.Network("mixed arguments")
     x, y = net.inputs("x", "y")
     f, g = net.function("f"), net.function("g")
-    net.output("z", net.neuron(f, net.neuron(fn.SUM, x, y)),
+    net.output("z", net.neuron(f, net.neuron(fn.SUM, x, net.neuron(fn.PRODUCT, x, y))),
                net.neuron(fn.SUM, net.neuron(f, x), net.neuron(g, y)))
     return net
 
@@ -36,16 +37,20 @@ def _tensor_on_one_variable():
     return net
 
 
-def _three_variable_cauchy():
-    net = fn.Network("three-term Cauchy")
-    x, y, w = net.inputs("x", "y", "w")
+def _offset_cauchy():
+    # f(x + y) = f(x) f(y) + f(x y): Cauchy's exponential equation with an extra term
+    net = fn.Network("offset Cauchy")
+    x, y = net.inputs("x", "y")
     f = net.function("f")
-    net.output("z", net.neuron(f, net.neuron(fn.SUM, x, y, w)),
-               net.neuron(fn.SUM, net.neuron(f, x), net.neuron(f, y), net.neuron(f, w)))
+    net.output("z", net.neuron(f, net.neuron(fn.SUM, x, y)),
+               net.neuron(fn.SUM, net.neuron(fn.PRODUCT, net.neuron(f, x), net.neuron(f, y)),
+                          net.neuron(f, net.neuron(fn.PRODUCT, x, y))))
     return net
 
 
-NEAR_MISSES = [_non_associative, _mixed_cauchy, _tensor_on_one_variable, _three_variable_cauchy]
+# (the mixed and the three-variable Cauchy networks that stood here are solved now: Pexider with
+# repeated functions, Cauchy in n variables -- see tests/test_engine_theorems.py)
+NEAR_MISSES = [_non_associative, _mixed_arguments, _tensor_on_one_variable, _offset_cauchy]
 
 
 @pytest.mark.parametrize("build", NEAR_MISSES, ids=lambda b: b.__name__)
