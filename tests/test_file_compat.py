@@ -65,3 +65,22 @@ def test_surface_files_load_and_evaluate_as_written(folder):
     x, y = np.array(values["x"]), np.array(values["y"])
     surface = fn.surface.BSplineSurface.from_json(folder / "surface.json")
     np.testing.assert_allclose(surface(x, y), values["surface"], rtol=1e-12, atol=1e-12)
+
+
+def test_fitted_files_whose_solutions_name_free_constants_and_operators_round_trip():
+    # a Pexider solution keeps a free constant 'a'; generalized associativity names operators
+    import numpy as np
+
+    import funcnets as fn
+    from funcnets.bases import Polynomial
+    from funcnets.learn import FittedNetwork
+
+    net = fn.Network("pexider")
+    x, y = net.inputs("x", "y")
+    f, g, h = net.function("f"), net.function("g"), net.function("h")
+    net.output("z", net.neuron(f, net.neuron(fn.SUM, x, y)), net.neuron(fn.SUM, net.neuron(g, x), net.neuron(h, y)))
+    r = np.random.default_rng(0)
+    X, Y = r.random((2, 60))
+    fitted = fn.fit(fn.simplify(net), {"x": X, "y": Y, "z": 2 * (X + Y) + 1}, bases=Polynomial(2))
+    back = FittedNetwork.from_json(fitted.to_json())
+    np.testing.assert_allclose(back.predict(x=X, y=Y), fitted.predict(x=X, y=Y), atol=1e-12)

@@ -203,7 +203,21 @@ class ModelSpec:
             "constraints": [sympy.srepr(c) for c in self.constraints],
             "gauge": {k: (None if v is None else float(v)) for k, v in self.gauge.items()},
             "solutions": {k: sympy.srepr(v) for k, v in self.solutions.items()},
+            # what the solutions may name beyond the model (a Pexider solution's free constant,
+            # generalized associativity's operators): allowed in 'solutions' only
+            **self._solution_names(),
         }
+
+    def _solution_names(self):
+        known_symbols = {*self.inputs, *self.outputs, *self.constants, *self.gauge}
+        known_functions = {*self.unknown, *self.given}
+        symbols, functions = set(), set()
+        for solution in self.solutions.values():
+            symbols |= {str(x) for x in solution.free_symbols} - known_symbols
+            functions |= {_base_name(f.func.__name__) for f in solution.atoms(AppliedUndef)} - known_functions
+        if not (symbols or functions):
+            return {}
+        return {"solution_symbols": sorted(symbols), "solution_functions": sorted(functions)}
 
     @classmethod
     def from_dict(cls, data):
@@ -216,8 +230,15 @@ class ModelSpec:
         symbols |= {entry[0] for entry in data["given"].values() if entry[0] is not None}
         symbols |= {c.rsplit("_", 2)[0] for c in data["constants"] if c.count("_") >= 2}
 
+        extra_symbols, extra_functions = _names(data, "solution_symbols"), _names(data, "solution_functions")
+        extra_functions += [f + INVERSE_SUFFIX for f in extra_functions]
+
         def parse(text, field, kinds=(sympy.Expr,)):
             return _parse_srepr(text, field, symbols, functions, kinds)
+
+        def parse_solution(text, field):
+            return _parse_srepr(text, field, symbols | set(extra_symbols), functions + extra_functions,
+                                (sympy.Lambda,))
 
         try:
             return cls(
@@ -228,7 +249,7 @@ class ModelSpec:
                 tuple(parse(c, f"constraints[{i}]", (sympy.Expr, sympy.Equality))
                       for i, c in enumerate(data["constraints"])),
                 dict(data["gauge"]),
-                {k: parse(v, f"solutions[{k!r}]", (sympy.Lambda,)) for k, v in data["solutions"].items()},
+                {k: parse_solution(v, f"solutions[{k!r}]") for k, v in data["solutions"].items()},
             )
         except (KeyError, TypeError) as err:
             raise FileFormatError(f"The model description is incomplete or malformed: {err}.") from None
@@ -263,6 +284,14 @@ def _check_fields(data):
                 f"{name!r} has {value!r}.")
     if not all(isinstance(v, int) and not isinstance(v, bool) for v in data["unknown"].values()):
         raise FileFormatError("The model description's field 'unknown' must map functions to arities (ints).")
+
+
+def _names(data, key):
+    """The optional list of names ``data[key]`` (absent in files written before it existed)."""
+    names = data.get(key, [])
+    if not isinstance(names, list) or not all(isinstance(n, str) and n.isidentifier() for n in names):
+        raise FileFormatError(f"The model description's field {key!r} must list names (identifiers).")
+    return list(names)
 
 
 def _gauge_values(gauge):
