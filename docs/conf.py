@@ -85,23 +85,15 @@ THEOREM_SECTIONS = ("equation", "general solution", "conditions", "reference")
 NUMPYDOC_SECTIONS = ("parameters", "attributes", "methods", "returns", "yields", "receives",
                      "other parameters", "raises", "warns", "warnings", "see also", "notes",
                      "references", "examples")
-#: Unknown sections that are known and waiting for their fix in a file this build does not
-#: own: (object, section) -> why. Every other unknown section fails the build.
-PENDING_SECTIONS = {
-    # Member.eval has no docstring of its own and inherits sympy.Function.eval's, whose
-    # "Explanation" section numpydoc drops. Fix: a docstring for Member.eval
-    # (funcnets/network/families.py, the line after "def eval(cls, family, index, *args):").
-    ("funcnets.network.families.Member.eval", "explanation"): "inherited from sympy",
-}
+#: Unknown sections that are known and waiting for their fix: (object, section) -> why.
+#: Every other unknown section fails the build.
+PENDING_SECTIONS = {}
 
 
 # numpydoc also parses each docstring for a signature, and says on stderr that it skips the
 # sections above; theorem_sections keeps them.
 warnings.filterwarnings("ignore", r"Unknown section (Equation|General Solution|Conditions|Reference)"
                         r" in the docstring of", UserWarning, "numpydoc")
-# The one pending in PENDING_SECTIONS.
-warnings.filterwarnings("ignore", r"Unknown section Explanation in the docstring of eval in "
-                        r".*families\.py", UserWarning, "numpydoc")
 
 
 def _sections(lines):

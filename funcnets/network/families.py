@@ -57,7 +57,8 @@ class Member(sympy.Function):
 
     @classmethod
     def eval(cls, family, index, *args):
-        return None  # never evaluates: expand_member() writes a concrete member out
+        """Leave the member unevaluated (:func:`expand` writes a concrete member out)."""
+        return None
 
     @property
     def family(self):
