@@ -30,18 +30,36 @@ def rng():
 
 
 class TestGrid:
-    def test_equals_dense_kronecker_lstsq(self, rng):
+    @pytest.mark.parametrize("path", ["qr", "cholesky"])
+    def test_equals_dense_kronecker_lstsq(self, rng, monkeypatch, path):
+        # the Cholesky path is taken for well-conditioned directions (cond(Bs) cond(Bt) <= REFINE_ABOVE)
+        import funcnets.learn.tensor as tensor
+
+        monkeypatch.setattr(tensor, "REFINE_ABOVE", 0.0 if path == "qr" else np.inf)
         s, t = np.sort(rng.random(23)), np.sort(rng.random(17))
         Bs, Bt = dm(s, 7), dm(t, 5, p=2)
         Z = rng.standard_normal((23, 17))
         sol = solve_tensor_lstsq(Bs, Bt, Z, grid=True)
         A = np.kron(Bs.toarray(), Bt.toarray())
         ref, res, *_ = np.linalg.lstsq(A, Z.ravel(), rcond=None)
-        np.testing.assert_allclose(sol.coefficients, ref.reshape(7, 5), atol=1e-11)
-        np.testing.assert_allclose(sol.rss[0], res[0], rtol=1e-10)
-        assert sol.rank == 35 and sol.n_data == 23 * 17 and sol.method == "grid-qr"
+        np.testing.assert_allclose(sol.coefficients, ref.reshape(7, 5), atol=1e-10)
+        np.testing.assert_allclose(sol.rss[0], res[0], rtol=1e-9)
+        assert sol.rank == 35 and sol.n_data == 23 * 17 and sol.method == f"grid-{path}"
         sv = np.linalg.svd(A, compute_uv=False)
-        assert sol.condition == pytest.approx(sv[0] / sv[-1], rel=1e-8)
+        if path == "qr":
+            assert sol.condition == pytest.approx(sv[0] / sv[-1], rel=1e-8)
+        else:  # LAPACK's estimate of each direction's condition number
+            assert 0.1 < sol.condition / (sv[0] / sv[-1]) < 10
+
+    def test_well_conditioned_grids_take_the_cholesky_path(self, rng):
+        s, t = np.linspace(0, 1, 60), np.linspace(0, 1, 50)
+        Bs, Bt = dm(s, 8), dm(t, 6)
+        Z = rng.standard_normal((60, 50, 2))
+        sol = solve_tensor_lstsq(Bs, Bt, Z, grid=True)
+        assert sol.method == "grid-cholesky"
+        A = np.kron(Bs.toarray(), Bt.toarray())
+        ref = np.linalg.lstsq(A, Z.reshape(-1, 2), rcond=None)[0]
+        np.testing.assert_allclose(sol.coefficients.reshape(48, 2), ref, atol=1e-11)
 
     def test_vector_values_share_the_factorization(self, rng):
         s, t = np.linspace(0, 1, 15), np.linspace(0, 1, 11)

@@ -50,13 +50,13 @@ def test_tensor_fast_path_equals_the_dense_lstsq_oracle():
     np.testing.assert_allclose(fast.predict(s=s, t=t)[:, :2], np.column_stack([s, t]), atol=1e-12)
 
 
-def test_tensor_grid_qr_equals_the_grid_normal_equations():
+def test_tensor_grid_solve_equals_the_grid_normal_equations():
     net = fn.models.tensor_product_surface(3, 3)
     s, t = np.linspace(0, 1, 12), np.linspace(0, 1, 9)
     Z = np.sin(s)[:, None] * np.exp(t)[None, :]
     qr = fit(net, {"s": s, "t": t, "P": Z}, bases=BSpline(4), grid=True)
     normal = fit(net, {"s": s, "t": t, "P": Z}, bases=BSpline(4), grid=True, penalty=0.0)
-    assert qr.diagnostics["solver"] == "tensor-grid-qr"
+    assert qr.diagnostics["solver"] in ("tensor-grid-qr", "tensor-grid-cholesky")
     assert "penalty" in normal.diagnostics["solver"]
     np.testing.assert_allclose(qr.coefficients("P"), normal.coefficients("P"), atol=1e-10)
     S, T = np.meshgrid(s, t, indexing="ij")

@@ -69,7 +69,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..errors import SingularSystemError
-from .lstsq import MAX_CONDITION  # the solvers' one set of tolerances
+from .lstsq import MAX_CONDITION, REFINE_ABOVE  # the solvers' one set of tolerances
 from .tensor_normal import TensorNormal, solve_scattered, solve_tensor_normal, tensor_normal_equations
 from .tensor_result import ErrorStats, TensorSolution, as_matrix, check_values, check_weights, singular_error
 
@@ -195,21 +195,22 @@ def _grid_as_scattered(Bs, Bt, values, weights):
 
 
 def _solve_grid(Bs, Bt, values, weights, max_condition):
-    Bs = Bs.toarray() if sp.issparse(Bs) else Bs
-    Bt = Bt.toarray() if sp.issparse(Bt) else Bt
+    Bs_sparse, Bt_sparse = sp.csr_array(Bs), sp.csr_array(Bt)
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
     Z, scalar = check_values(values, (n_s, n_t), f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
     if weights is not None:
         if isinstance(weights, tuple) and len(weights) == 2:
             ws = np.sqrt(check_weights(weights[0], (n_s,)))
             wt = np.sqrt(check_weights(weights[1], (n_t,)))
-            Bs, Bt = Bs * ws[:, None], Bt * wt[:, None]
+            Bs_sparse = sp.csr_array(sp.diags_array(ws) @ Bs_sparse)
+            Bt_sparse = sp.csr_array(sp.diags_array(wt) @ Bt_sparse)
+            Bs, Bt = Bs_sparse, Bt_sparse
             Z = Z * ws[:, None, None] * wt[None, :, None]
         else:
             return solve_scattered(*_grid_as_scattered(Bs, Bt, values, weights), max_condition)
     limit = MAX_CONDITION if max_condition is None else float(max_condition)
-    empty_s = np.flatnonzero(~np.any(Bs != 0, axis=0))
-    empty_t = np.flatnonzero(~np.any(Bt != 0, axis=0))
+    empty_s = np.flatnonzero(np.bincount(Bs_sparse.indices[Bs_sparse.data != 0], minlength=M) == 0)
+    empty_t = np.flatnonzero(np.bincount(Bt_sparse.indices[Bt_sparse.data != 0], minlength=N) == 0)
     if len(empty_s) or len(empty_t) or n_s < M or n_t < N:
         empty = [(i, j) for i in empty_s for j in range(N)]
         empty += [(i, j) for j in empty_t for i in range(M) if i not in set(empty_s)]
@@ -220,6 +221,11 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
                 "Use fewer basis functions or more data."
             )
         raise singular_error(sorted(empty), (M, N), np.inf, limit, n_s * n_t)
+    fast = _grid_cholesky(Bs_sparse, Bt_sparse, Z, scalar, weights is None)
+    if fast is not None:
+        return fast
+    Bs = Bs.toarray() if sp.issparse(Bs) else Bs
+    Bt = Bt.toarray() if sp.issparse(Bt) else Bt
     Qs, Rs = sla.qr(Bs, mode="economic")
     Qt, Rt = sla.qr(Bt, mode="economic")
     sv_s, sv_t = sla.svdvals(Rs), sla.svdvals(Rt)
@@ -248,6 +254,58 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
         n_data=n_s * n_t,
         rss=rss,
         method="grid-qr",
+        shape=(M, N),
+        errors=errors,
+    )
+
+
+def _grid_cholesky(Bs, Bt, Z, scalar, unweighted):
+    """The grid solve by one small Cholesky factorization per direction, or None.
+
+    ``C = Gs^-1 (Bs^T Z Bt) Gt^-1`` with ``Gs = Bs^T Bs``, ``Gt = Bt^T Bt``, every
+    product with a design matrix sparse.  It squares each direction's condition
+    number, so it is taken only when ``cond(Bs) cond(Bt) <= REFINE_ABOVE`` (the
+    usual case for B-splines on well-spread grid lines); otherwise the QR path
+    keeps the accuracy of QR.
+    """
+    (n_s, M), (n_t, N) = Bs.shape, Bt.shape
+    factors, conditions = [], []
+    for B in (Bs, Bt):
+        G = (B.T @ B).toarray()
+        try:
+            factor = sla.cho_factor(G, lower=True, check_finite=False)
+        except np.linalg.LinAlgError:
+            return None
+        rcond, _ = sla.lapack.dpocon(factor[0], np.max(np.sum(np.abs(G), axis=0)), uplo="L")
+        if not rcond > 0:
+            return None
+        factors.append(factor)
+        conditions.append(np.sqrt(1.0 / rcond))
+    condition = conditions[0] * conditions[1]
+    if condition > REFINE_ABOVE:
+        return None
+    d = Z.shape[2]
+    H = Bs.T @ Z.reshape(n_s, n_t * d)  # (M, n_t d)
+    H = (Bt.T @ H.reshape(M, n_t, d).transpose(1, 0, 2).reshape(n_t, M * d))  # (N, M d)
+    C = sla.cho_solve(factors[1], H, check_finite=False).reshape(N, M, d).transpose(1, 0, 2)
+    C = sla.cho_solve(factors[0], np.ascontiguousarray(C).reshape(M, N * d), check_finite=False)
+    C = C.reshape(M, N, d)
+    left = Bs @ C.reshape(M, N * d)  # (n_s, N d)
+    pred = Bt @ left.reshape(n_s, N, d).transpose(1, 0, 2).reshape(N, n_s * d)  # (n_t, n_s d)
+    residual = Z - pred.reshape(n_t, n_s, d).transpose(1, 0, 2)
+    rss = np.einsum("abd,abd->d", residual, residual)
+    errors = None
+    if unweighted:
+        stats = ErrorStats()
+        stats.add(residual.reshape(n_s * n_t, d))
+        errors = stats.summary()
+    return TensorSolution(
+        coefficients=C[..., 0] if scalar else C,
+        rank=M * N,
+        condition=float(condition),
+        n_data=n_s * n_t,
+        rss=rss,
+        method="grid-cholesky",
         shape=(M, N),
         errors=errors,
     )

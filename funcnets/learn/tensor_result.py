@@ -33,7 +33,8 @@ class TensorSolution:
         Weighted residual sum of squares, one entry per output (shape ``(d,)``;
         ``(1,)`` for scalar values).
     method : str
-        ``"grid-qr"`` or ``"scattered-cholesky"`` (``"+refined"`` when one step of
+        ``"grid-cholesky"`` (well-conditioned grids), ``"grid-qr"`` or
+        ``"scattered-cholesky"`` (``"+refined"`` when one step of
         iterative refinement was applied).
     shape : tuple
         ``(M, N)``, the numbers of basis functions in s and t.
@@ -72,14 +73,15 @@ class ErrorStats:
         self.n = self.k = 0
 
     def add(self, r):
-        a = np.abs(r)
-        dist = np.sqrt(np.sum(r**2, axis=1))
-        self.sq += float(np.sum(a**2))
+        sq_rows = np.einsum("nd,nd->n", r, r)  # squared distance of each sample
+        dist = np.sqrt(sq_rows)
+        a = dist if r.shape[1] == 1 else np.abs(r)  # one coordinate: |r| is the distance
+        self.sq += float(np.sum(sq_rows))
         self.ab += float(np.sum(a))
         self.mx = max(self.mx, float(np.max(a, initial=0.0)))
         self.dist += float(np.sum(dist))
         self.dist_max = max(self.dist_max, float(np.max(dist, initial=0.0)))
-        self.n += a.size
+        self.n += r.size
         self.k += r.shape[0]
 
     def summary(self):
