@@ -14,8 +14,7 @@ Examples
 [Eq(F(F(x, y), w), F(x, F(y, w)))]
 """
 
-from . import bases, models
-from .draw import draw
+from . import bases, draw, models  # draw and simplify: modules called as their functions
 from .files import read_points
 from .errors import (
     BasisError,
@@ -34,7 +33,8 @@ from .errors import (
     VerificationError,
 )
 from .network import PRODUCT, SUM, TENSOR, Evaluation, NeuralFunction, Network, Unit
-from .simplify import Simplification, simplify
+from . import simplify
+from .simplify import Simplification
 from .learn import FittedNetwork, FunctionalNetworkRegressor, Selection, fit, select
 from . import surface  # noqa: E402  (the flagship builds on every stage above)
 

@@ -3,7 +3,8 @@
 Inputs on the left, neurons as circles labelled with their function, storing
 units as small black dots, arrows left to right, outputs on the right.  Link
 weights (the unknown constants of a weighted sum, as in Fig. 2 of Iglesias et
-al. 2004) are written on their links.
+al. 2004) are written on their links.  The module is callable: ``funcnets.draw(net)``
+is :func:`draw` (``funcnets._callable``).
 
 Examples
 --------
@@ -310,3 +311,8 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_ME
     if path is not None:
         save_figure(fig, path, dpi)
     return fig
+
+
+from ._callable import make_callable  # noqa: E402
+
+make_callable(__name__, draw)  # funcnets.draw(net) is draw(net)

@@ -5,7 +5,7 @@ import sympy
 
 import funcnets as fn
 from funcnets.simplify import simplify
-from funcnets.simplify.verify import cancel_inverses, is_zero
+from funcnets.simplify import cancel_inverses, is_zero
 
 
 def _non_associative():

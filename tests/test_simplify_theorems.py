@@ -17,7 +17,7 @@ import sympy
 
 import funcnets as fn
 from funcnets.simplify import REGISTRY, score, simplify
-from funcnets.simplify.verify import verify
+from funcnets.simplify import verify
 from funcnets.simplify.result import Simplification
 
 EXAMPLES = [(t, k, net) for t in REGISTRY for k, net in enumerate(t.examples())]

@@ -160,11 +160,7 @@ def page(modname, table, home, modules):
     module = importlib.import_module(modname)
     title = modname
     lines = [title, "=" * len(title), ""]
-    # A module named like a documented object (funcnets.learn.fit, the module of the
-    # function funcnets.learn.fit) is not indexed: the name belongs to the object.
-    documented = {f"{m}.{n}" for (n, _), m in home.items()}
-    no_index = ["   :no-index:"] if modname in documented else []
-    lines += [f".. automodule:: {modname}", "   :no-members:", *no_index, ""]
+    lines += [f".. automodule:: {modname}", "   :no-members:", ""]
     kids = _children(modname, modules)
     if kids:
         lines += _heading("Modules")

@@ -262,7 +262,7 @@ def check_columns(columns, path, needed, allowed, spec_name):
 
 # ------------------------------------------------------------------ the command
 def _method(text):
-    from ..learn.fit import METHODS
+    from ..learn import METHODS
 
     if text not in METHODS:
         raise ParameterError(

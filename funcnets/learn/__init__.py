@@ -6,18 +6,20 @@ The modules, in the order data flow through them:
 - :mod:`~funcnets.learn.linear_form`: the residual linear in the coefficients;
 - :mod:`~funcnets.learn.lstsq`, :mod:`~funcnets.learn.lp`, :mod:`~funcnets.learn.penalty`,
   :mod:`~funcnets.learn.tensor`: the solvers;
-- :mod:`~funcnets.learn.fit`: :func:`fit`, tying them together;
+- ``funcnets.learn._fit``: :func:`fit`, tying them together;
 - :mod:`~funcnets.learn.fitted`: :class:`FittedNetwork`, the result;
-- :mod:`~funcnets.learn.select`: :func:`select`, model selection (Step 7);
+- ``funcnets.learn._select``: :func:`select`, model selection (Step 7);
 - :mod:`~funcnets.learn.estimator`: a scikit-learn-compatible estimator.
+
+The modules of :func:`fit` and :func:`select` are private (their names are the functions').
 """
 
 from .estimator import FunctionalNetworkRegressor
-from .fit import fit
+from ._fit import METHODS, FormSystem, fit, with_uniqueness
 from .fitted import FittedNetwork
 from .linear_form import LinearForm
-from .select import Selection, select
+from ._select import CRITERIA, Selection, select
 from .spec import ModelSpec
 
 __all__ = ["fit", "FittedNetwork", "select", "Selection", "ModelSpec", "LinearForm",
-           "FunctionalNetworkRegressor"]
+           "FunctionalNetworkRegressor", "METHODS", "FormSystem", "with_uniqueness", "CRITERIA"]

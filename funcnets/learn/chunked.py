@@ -346,10 +346,10 @@ def fit_streamed(network, data, bases, method="lstsq", penalty=None, constraints
     FittedNetwork
         ``diagnostics`` also hold ``n_chunks`` and ``streamed: True``.
     """
-    from .fit import _check_penalty, with_uniqueness
+    from ._fit import _check_penalty, with_uniqueness
 
     if isinstance(data, dict) and not any(is_dask(v) for v in data.values()) and (grid or method != "lstsq"):
-        from .fit import fit  # memory-mapped arrays, for what only the in-memory fit solves
+        from ._fit import fit  # memory-mapped arrays, for what only the in-memory fit solves
 
         return fit(network, {k: np.asarray(v) for k, v in data.items()}, bases, method, penalty,
                    constraints, None if weights is None else np.asarray(weights), grid, max_condition)
@@ -372,7 +372,7 @@ def fit_streamed(network, data, bases, method="lstsq", penalty=None, constraints
     errors = source.reduce(functools.partial(job.errors, fitted), desc=f"{spec.name}: errors")
     if solution.rss is None:
         solution.rss = errors["rss"]
-    from .fit import _diagnostics
+    from ._fit import _diagnostics
 
     fitted.diagnostics = {**_diagnostics(form, solution, method, None), **fitted.diagnostics,
                           "n_chunks": int(scan["chunks"]), "streamed": True}
@@ -408,7 +408,7 @@ def _check_scan(spec, scan):
 
 
 def _solve(job, source, scan, max_condition):
-    from .fit import _check_enough_data
+    from ._fit import _check_enough_data
 
     form = job.form
     if not job.held:  # a penalty or constraints may determine functions that see no data
@@ -429,7 +429,7 @@ def _solve(job, source, scan, max_condition):
                                    homogeneous=not sums["rhs_nonzero"])
         form.dropped_constraints = [form.constraint_relations[k] for k in dropped]
     if not len(C) and not sums["rhs_nonzero"]:
-        from .fit import _check_not_homogeneous
+        from ._fit import _check_not_homogeneous
 
         _check_not_homogeneous(form, next(iter(source.chunks())))
     return solve_normal(job.system(scan["n"]), G, h, bb, C if len(C) else None, d, job.penalty,
@@ -690,7 +690,7 @@ class _Job:
         return out
 
     def _system(self, chunk):
-        from .fit import FormSystem
+        from ._fit import FormSystem
 
         w = chunk.get(WEIGHTS)
         weights = None if w is None else np.tile(w, len(self.form.spec.outputs))
@@ -721,7 +721,7 @@ class _Job:
 
     def system(self, n):
         """What the solver's messages need to know of the system."""
-        from .fit import column_labels
+        from ._fit import column_labels
 
         form = self.form
         return types.SimpleNamespace(name=form.spec.name, labels=column_labels(form),
@@ -734,7 +734,7 @@ class _Job:
         ``refine(coef)`` is a pass over the data returning ``A^T W r`` in the
         solver's natural order ``(M N, d)``.
         """
-        from .fit import _tensor_constraints
+        from ._fit import _tensor_constraints
         from .tensor import solve_tensor_normal
         from .tensor_block import _curve
 

@@ -27,7 +27,7 @@ import inspect
 import numpy as np
 
 from ..errors import DataError, NotFittedError, ParameterError
-from .fit import fit
+from ._fit import fit
 
 __all__ = ["FunctionalNetworkRegressor"]
 
@@ -101,7 +101,7 @@ class FunctionalNetworkRegressor:
             from ..models import additive
 
             network = additive(X.shape[1])
-        from .fit import with_uniqueness
+        from ._fit import with_uniqueness
         from .spec import ModelSpec
 
         spec = ModelSpec.coerce(with_uniqueness(network))  # Steps 3 and 4, as fn.fit does

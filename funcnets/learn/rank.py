@@ -96,7 +96,7 @@ def fit_rank(model, data, bases, constraints=None, weights=None):
     -------
     RankFittedNetwork
     """
-    from .fit import fit, with_uniqueness
+    from ._fit import fit, with_uniqueness
 
     spec = ModelSpec.coerce(with_uniqueness(model))
     found = rank_structure(spec)

@@ -1,6 +1,6 @@
 """Stage 1: the functional network as a graph, its equations, evaluation and files."""
 
-from .evaluate import Evaluation, evaluate
+from ._evaluate import Evaluation, evaluate
 from .functions import PRODUCT, SUM, TENSOR, InverseFunction, NeuralFunction, Operator, inverse_name
 from .graph import Network, Neuron, Unit
 

@@ -865,8 +865,8 @@ class Network:
         return symbolic.equations(self, indexed)
 
     def evaluate(self, data, functions=None, constants=None):
-        """Evaluate the network on arrays; see :func:`funcnets.network.evaluate.evaluate`."""
-        from .evaluate import evaluate
+        """Evaluate the network on arrays; see :func:`funcnets.network.evaluate`."""
+        from ._evaluate import evaluate
 
         return evaluate(self, data, functions, constants)
 

@@ -9,7 +9,8 @@ The theorems live one family a module (:mod:`.tensor`, :mod:`.aczel`,
 :mod:`.associativity`, :mod:`.cauchy`, :mod:`.uniqueness`) and are listed in
 one ordered registry, :data:`REGISTRY` (:mod:`.registry`); :func:`simplify`
 (:mod:`.strategies`) applies them and returns a :class:`Simplification`
-(:mod:`.result`), which can check itself (:mod:`.verify`).
+(:mod:`.result`), which can check itself (:func:`verify`).  The package is callable:
+``funcnets.simplify(net)`` is :func:`simplify` (``funcnets._callable``).
 
 Examples
 --------
@@ -26,7 +27,10 @@ from .base import Match, Step, Theorem
 from .registry import REGISTRY, get
 from .result import Simplification
 from .strategies import clear_cache, score, simplify
-from .verify import VerificationReport, verify
+from ._verify import VerificationReport, cancel_inverses, is_zero, verify
+from .._callable import make_callable
+
+make_callable(__name__, simplify)  # funcnets.simplify(net) is simplify(net)
 
 __all__ = [
     "simplify",
@@ -40,4 +44,6 @@ __all__ = [
     "clear_cache",
     "verify",
     "VerificationReport",
+    "cancel_inverses",
+    "is_zero",
 ]

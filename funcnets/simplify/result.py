@@ -179,8 +179,8 @@ class Simplification:
 
     # --------------------------------------------------------------- actions
     def verify(self, n_points=64, seed=0, tolerance=1e-8):
-        """Check the result symbolically and numerically; see :func:`funcnets.simplify.verify.verify`."""
-        from .verify import verify
+        """Check the result symbolically and numerically; see :func:`funcnets.simplify.verify`."""
+        from ._verify import verify
 
         return verify(self, n_points=n_points, seed=seed, tolerance=tolerance)
 

@@ -44,7 +44,7 @@ import numpy as np
 
 from .._progress import progress as progress_bar
 from ..errors import FuncNetError, ParameterError
-from .fit import fit
+from ._fit import fit
 
 __all__ = ["select", "Selection", "CRITERIA"]
 
