@@ -53,6 +53,7 @@ can be many times slower than single-threaded BLAS.
 
 import argparse
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -243,11 +244,11 @@ def streaming_row():
         for n in (1_000_000, 10_000_000):
             path = os.path.join(folder, f"cloud_{n}.npy")
             write_cloud(path, n)
-            seconds, rss, _ = run_cli(path)
+            seconds, _, rss, _ = run_cli(path)  # wall s, CPU s, peak RSS, stdout
             measured[n] = (seconds, rss, os.path.getsize(path))
             os.remove(path)
     finally:
-        os.rmdir(folder)
+        shutil.rmtree(folder, ignore_errors=True)
     (small, _, _), (big, rss, size) = measured[1_000_000], measured[10_000_000]
     ok = rss <= size + (1 << 30)
     return dict(name="8 CLI .npy 1e7 vs 1e6 points, 43x43", ours=big, peer=small, peer_name="same command, 1e6",
