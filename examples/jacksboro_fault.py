@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib import cbook
 
 from funcnets.surface import select_surface
-from funcnets.surface_plots import plot_selection, plot_surface
+from funcnets.surface.plots import plot_selection, plot_surface
 
 SIZES = (8, 14, 20, 26)
 

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 
 from funcnets._figures import save_figure
 from funcnets.surface import fit_surface
-from funcnets.surface_plots import plot_gcv
+from funcnets.surface.plots import plot_gcv
 
 
 def truth(x, y):

@@ -15,7 +15,6 @@ Examples
 """
 
 from . import bases, draw, models  # draw and simplify: modules called as their functions
-from .files import read_points
 from .errors import (
     BasisError,
     DataError,
@@ -37,6 +36,7 @@ from . import simplify
 from .simplify import Simplification
 from .learn import FittedNetwork, FunctionalNetworkRegressor, Selection, fit, select
 from . import surface  # noqa: E402  (the flagship builds on every stage above)
+from .files import read_points  # noqa: E402  (the point readers are the surface stage's)
 
 __version__ = "0.1.0"
 

@@ -3,7 +3,7 @@
 :func:`save_figure` takes the format from the file name's suffix (no suffix:
 PNG), refuses formats matplotlib cannot write with a
 :class:`~funcnets.errors.ParameterError` that lists the ones it can, and
-writes the file atomically (:func:`funcnets.files.atomic_open`): an
+writes the file atomically (:func:`funcnets.files.atomic_open`, from ``funcnets._io``): an
 interrupted save leaves the previous file, never a truncated picture.
 
 Examples
@@ -79,7 +79,7 @@ def save_figure(fig, path, dpi):
     ParameterError
         If the suffix names a format matplotlib cannot write (nothing is written).
     """
-    from .files import atomic_open
+    from ._io import atomic_open
 
     fmt = picture_format(path)
     with atomic_open(path, "wb") as handle:

@@ -407,7 +407,7 @@ _SURFACE_ERRORS = (("rms_error", "RMS error"), ("mean_error", "mean error"), ("m
 
 
 def _surface_png(surface):
-    from .surface_plots import plot_surface  # imports matplotlib: only when a picture is asked for
+    from .surface.plots import plot_surface  # imports matplotlib: only when a picture is asked for
 
     fig = plot_surface(surface, control_net=max(surface.size) <= NET_SHOWN, resolution=24)
     fig.set_size_inches(4.0, 3.4)

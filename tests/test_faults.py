@@ -50,7 +50,7 @@ def child_environment():
     return env
 
 
-#: Prepended to children that need only funcnets.files: registers an empty
+#: Prepended to children that need only funcnets._io (the atomic writes of funcnets.files): registers an empty
 #: ``funcnets`` package so that the import skips sympy, matplotlib and the rest.
 LIGHT_IMPORT = textwrap.dedent(
     f"""
@@ -65,7 +65,7 @@ LIGHT_IMPORT = textwrap.dedent(
 def start_child(body, target, *args, light=False):
     """Start ``python -c STALL_REPLACE + body`` with sys.argv[1] = target.
 
-    ``light=True`` for bodies that import only funcnets.files (see LIGHT_IMPORT).
+    ``light=True`` for bodies that import only funcnets._io (see LIGHT_IMPORT).
     """
     code = STALL_REPLACE + (LIGHT_IMPORT if light else "") + textwrap.dedent(body)
     return subprocess.Popen(
@@ -122,7 +122,7 @@ def test_kill_between_writing_and_rename_keeps_previous_file(tmp_path):
     new = '{"version": 2, "coefficients": [' + ", ".join(["4.5"] * 20000) + "]}"
     child = start_child(
         """
-        from funcnets.files import atomic_write
+        from funcnets._io import atomic_write
         atomic_write(sys.argv[1], sys.argv[2])
         """,
         target,
@@ -147,7 +147,7 @@ def test_kill_while_streaming_keeps_previous_file(tmp_path):
     child = start_child(
         """
         import time
-        from funcnets.files import atomic_open
+        from funcnets._io import atomic_open
         with atomic_open(sys.argv[1]) as handle:
             handle.write("x y\\n0 0\\n1 1\\n")
             handle.flush()
@@ -168,7 +168,7 @@ def test_kill_before_first_write_creates_no_target(tmp_path):
     target = tmp_path / "new.json"
     child = start_child(
         """
-        from funcnets.files import atomic_write
+        from funcnets._io import atomic_write
         atomic_write(sys.argv[1], "complete")
         """,
         target,
@@ -188,7 +188,7 @@ def test_a_completed_child_replaces_the_file(tmp_path):
     atomic_write(target, "old")
     child = start_child(
         """
-        from funcnets.files import atomic_write
+        from funcnets._io import atomic_write
         os.replace = _real_replace
         atomic_write(sys.argv[1], "new")
         print("READY done", flush=True)

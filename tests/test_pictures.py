@@ -18,7 +18,7 @@ from matplotlib.figure import Figure  # noqa: E402
 import funcnets as fn  # noqa: E402
 from funcnets._figures import picture_format, save_figure, supported_formats  # noqa: E402
 from funcnets.cli import main  # noqa: E402
-from funcnets.surface_plots import plot_selection, plot_surface, plot_surfaces  # noqa: E402
+from funcnets.surface.plots import plot_selection, plot_surface, plot_surfaces  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 MAGIC = {"png": PNG, "pdf": b"%PDF", "svg": b"<?xml"}

@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-import funcnets.files
+import funcnets.surface.pointfiles
 from funcnets.errors import FileFormatError
 from funcnets.files import read_points
 
@@ -166,7 +166,7 @@ def test_laz_reads_back_the_scaled_coordinates_laspy_reports(tmp_path):
 @pytest.mark.parametrize("name", ["cloud.las", pytest.param("cloud.laz", marks=needs_laz)])
 def test_las_is_read_in_chunks_that_join_in_order(tmp_path, monkeypatch, name):
     expected = write_las(tmp_path / name, height_field(50))
-    monkeypatch.setattr(funcnets.files, "_LAS_CHUNK", 7)
+    monkeypatch.setattr(funcnets.surface.pointfiles, "_LAS_CHUNK", 7)
     np.testing.assert_array_equal(read_points(tmp_path / name), expected)
 
 

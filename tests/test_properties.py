@@ -522,7 +522,7 @@ PARITY_ALPHABET = "0123456789.-+eE,; \t\n\r#xnaif_\"'\x0b\x0c\xa0\u2028"
 @given(st.text(alphabet=PARITY_ALPHABET, max_size=60), st.sampled_from([".csv", ".xyz"]))
 def test_fast_point_reader_agrees_with_the_careful_one(tmp_path_factory, text, extension):
     """read_points' numpy fast path returns exactly what the line-by-line reader would."""
-    import funcnets.files as files
+    import funcnets.surface.pointfiles as files
 
     path = tmp_path_factory.mktemp("p") / f"points{extension}"
     path.write_text(text, encoding="utf-8", newline="")

@@ -4,19 +4,30 @@ Every registered theorem has docs/theory/<name>.md, exactly what
 ``render_page`` gives (so equation, solution, conditions and reference match
 the class docstring), with its before / after pictures on disk; there is no
 page for a theorem that is not registered; docs/simplify.md links every page.
-Regenerate with ``python -m funcnets.simplify.theory_pages docs/theory``.
+Regenerate with ``python docs/theory/theory_pages.py docs/theory``.
 """
 
+import importlib.util
 import re
 from pathlib import Path
 
 import pytest
 
 from funcnets.simplify import REGISTRY
-from funcnets.simplify.theory_pages import page_name, render_index, render_page
 
 THEORY = Path(__file__).resolve().parent.parent / "docs" / "theory"
-HINT = "regenerate with: python -m funcnets.simplify.theory_pages docs/theory"
+HINT = "regenerate with: python docs/theory/theory_pages.py docs/theory"
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location("docs_theory_pages", THEORY / "theory_pages.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_PAGES = _generator()
+page_name, render_index, render_page = _PAGES.page_name, _PAGES.render_index, _PAGES.render_page
 
 
 @pytest.mark.parametrize("theorem", REGISTRY, ids=lambda t: t.name)

@@ -49,7 +49,8 @@ import re
 import numpy as np
 
 from ..errors import DataError, FileFormatError, ParameterError
-from ..files import _data_lines, _is_header, atomic_write, read_points
+from ..files import atomic_write, read_points
+from ..surface.pointfiles import _data_lines, _is_header
 
 __all__ = ["register", "parse_bases", "resolve_bases", "read_columns", "check_columns", "summary",
            "error_line",

@@ -84,7 +84,7 @@ def _fit_surface(args):
               f"{args.cv}-fold cross-validated RMS, 5 % parsimony rule)")
         surface = selection.surface
         if args.plot:
-            from ..surface_plots import plot_selection
+            from ..surface.plots import plot_selection
 
             table_png = args.plot.rsplit(".", 1)[0] + "_selection.png"
             plot_selection(selection, table_png)
@@ -175,7 +175,7 @@ def _report(args, surface, points):
         surface.to_json(args.output)
         print(f"wrote {args.output}")
     if args.plot:
-        from ..surface_plots import plot_surface
+        from ..surface.plots import plot_surface
 
         plot_surface(surface, points=points if points is not None else _preview(args), path=args.plot)
         print(f"wrote {args.plot}")

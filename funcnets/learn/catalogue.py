@@ -23,7 +23,7 @@ import sys
 import sympy
 
 from ..errors import FitError
-from ..files import atomic_write
+from .._io import atomic_write
 from ..simplify import REGISTRY, simplify
 from .linear_form import LinearForm
 from .rank import rank_structure

@@ -261,7 +261,7 @@ class FittedNetwork:
 
     @classmethod
     def from_json(cls, text):
-        from ..files import parse_json
+        from .._io import parse_json
 
         data = parse_json(text, "Fitted-network file")
         if not isinstance(data, dict) or data.get("format") != _FORMAT:

@@ -902,7 +902,7 @@ class Network:
 
     def save(self, path):
         """Write the network to ``path`` as JSON, atomically."""
-        from ..files import atomic_write
+        from .._io import atomic_write
 
         atomic_write(path, self.to_json())
 

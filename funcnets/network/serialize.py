@@ -232,7 +232,7 @@ def network_from_dict(data):
 
 def network_from_json(text):
     """Read a network from JSON text."""
-    from ..files import parse_json
+    from .._io import parse_json
 
     return network_from_dict(parse_json(text, "Network file"))
 

@@ -16,7 +16,9 @@ learned with B-spline bases.
   (the one-parameter case of the same network);
 - :func:`isocurve_constraints` -- prescribed isoparametric curves as linear
   equality constraints on a control net;
-- :mod:`funcnets.surface.paper` -- the paper's Surfaces I-IV and its experiment.
+- :mod:`funcnets.surface.paper` -- the paper's Surfaces I-IV and its experiment;
+- :mod:`funcnets.surface.plots` -- pictures of surfaces and selection tables (matplotlib);
+- :mod:`funcnets.surface.pointfiles` -- point-cloud files (:func:`funcnets.files.read_points`).
 
 See docs/surface.md, docs/gordon.md and docs/reproduction.md.
 """

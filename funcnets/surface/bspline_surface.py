@@ -326,7 +326,7 @@ class BSplineSurface:
         """Serialize to JSON text; with ``path``, also write it (atomically)."""
         text = json.dumps(self.to_dict())
         if path is not None:
-            from ..files import atomic_write
+            from .._io import atomic_write
 
             atomic_write(path, text + "\n")
         return text
@@ -365,7 +365,7 @@ class BSplineSurface:
                     text = handle.read()
             except OSError as err:
                 raise FileFormatError(f"Cannot read the surface file {text!r}: {err}") from err
-        from ..files import parse_json
+        from .._io import parse_json
 
         return cls.from_dict(parse_json(text, "The B-spline surface file"))
 

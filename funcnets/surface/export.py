@@ -30,7 +30,7 @@ import tempfile
 import numpy as np
 
 from ..errors import FileFormatError, FuncNetError
-from ..files import atomic_write
+from .._io import atomic_write
 from .._validation import check_int
 
 __all__ = ["write_3dm", "to_rhino", "write_obj", "write_stl", "read_stl", "mesh"]

@@ -125,7 +125,7 @@ def reproduction_figures(result):
     from ..draw import draw
     from ..models import tensor_product_surface
     from ..simplify import simplify
-    from ..surface_plots import plot_surfaces
+    from ..surface.plots import plot_surfaces
 
     net = tensor_product_surface(2, 2)
     titles = [f"Surface {name}: {result.best[name][0]} x {result.best[name][1]} control points"

@@ -7,7 +7,10 @@ before and after.  The test suite checks that every page in docs/theory/ is
 exactly what :func:`render_page` gives, so the docs cannot drift from the
 registry.  Regenerate them (and the pictures) with::
 
-    python -m funcnets.simplify.theory_pages docs/theory
+    python docs/theory/theory_pages.py docs/theory
+
+A script of the docs, as ``docs/api/apidoc.py`` and ``docs/gallery/gallery.py`` are: it
+writes documentation, which no user of the library needs, so it is not in the package.
 
 Examples
 --------
@@ -24,9 +27,8 @@ from pathlib import Path
 
 import sympy
 
-from ..files import atomic_write
-from .registry import REGISTRY
-from .strategies import simplify
+from funcnets.files import atomic_write
+from funcnets.simplify import REGISTRY, simplify
 
 __all__ = ["render_page", "render_index", "write_pages", "page_name"]
 
@@ -113,7 +115,7 @@ def render_index():
         "# Theory: the registered theorems",
         "",
         "Generated from `funcnets.simplify.REGISTRY` (in the order `simplify` tries them) by",
-        "`python -m funcnets.simplify.theory_pages docs/theory`.",
+        "`python docs/theory/theory_pages.py docs/theory`.",
         "",
         "| # | theorem | step | equation |",
         "| --- | --- | --- | --- |",
@@ -126,7 +128,7 @@ def render_index():
 
 def write_pages(directory, pictures=True):
     """Write every theory page (and, with ``pictures``, the before / after PNGs) into ``directory``."""
-    from ..draw import draw
+    from funcnets import draw
 
     directory = Path(directory)
     (directory / "img").mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,202 @@
+"""The low-level files of funcnets: atomic writes and the JSON of its files.
+
+Every file funcnets saves (networks, fitted models, surfaces, tables,
+pictures) goes through :func:`atomic_write` or :func:`atomic_open`.  The data
+go to a temporary file in the target's directory, which is flushed and
+``fsync``-ed and then moved over the target with :func:`os.replace` (an atomic
+rename on POSIX and Windows).  So a run that is interrupted, by an exception,
+Ctrl-C or a ``kill -9``, leaves either the previous file or the new one, never
+a truncated mix; on an exception the temporary file is removed.  The
+temporary file is created with the permissions the target will have (those
+of the file it replaces, or those ``open()`` gives a new file under the
+current umask), so they are never wider than the target's.  Every funcnets
+file that is JSON is parsed by :func:`parse_json`.
+
+Every stage imports these from here (the network, the learner, the surface);
+the public module is :mod:`funcnets.files`, which also has the point readers.
+"""
+
+import contextlib
+import errno
+import os
+
+from ._validation import check_choice
+from .errors import FileFormatError, ParameterError
+
+__all__ = ["atomic_write", "atomic_open", "parse_json"]
+
+#: Random names tried for the temporary file before giving up (a clash is already unlikely).
+_TEMPORARY_ATTEMPTS = 100
+
+
+def atomic_write(path, data):
+    """Write ``data`` to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to create or replace.  Its directory must exist.  When
+        ``path`` is a symbolic link, the file it points to is replaced.
+    data : str or bytes
+        A ``str`` is written as UTF-8 text, exactly (no newline translation);
+        ``bytes`` (or ``bytearray``, ``memoryview``) are written as they are.
+
+    Raises
+    ------
+    ParameterError
+        If ``data`` is neither text nor bytes.
+    OSError
+        If the directory does not exist or is not writable (the error names
+        ``path``); the target is then untouched.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> path = os.path.join(tmp.name, "table.txt")
+    >>> atomic_write(path, "x y\\n1 2\\n")
+    >>> atomic_write(path, b"\\x00\\x01")
+    >>> open(path, "rb").read()
+    b'\\x00\\x01'
+    >>> tmp.cleanup()
+    """
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    elif not isinstance(data, (bytes, bytearray, memoryview)):
+        raise ParameterError(
+            "The 'data' parameter of atomic_write must be a str or bytes. "
+            f"Got {type(data).__name__} instead."
+        )
+    with atomic_open(path, "wb") as handle:
+        handle.write(data)
+
+
+@contextlib.contextmanager
+def atomic_open(path, mode="w", encoding="utf-8"):
+    """Open a temporary file that replaces ``path`` when the block ends cleanly.
+
+    Use it for writers that stream into a file object, such as
+    ``figure.savefig(handle)`` or ``numpy.save(handle, array)``.  When the
+    ``with`` block raises (any exception, ``KeyboardInterrupt`` included), the
+    temporary file is removed and ``path`` keeps its previous content.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to create or replace.
+    mode : {"w", "wt", "wb"}
+        Text (UTF-8 by default) or binary.
+    encoding : str
+        The text encoding (ignored in binary mode).
+
+    Examples
+    --------
+    >>> import os, tempfile, numpy as np
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> path = os.path.join(tmp.name, "points.npy")
+    >>> with atomic_open(path, "wb") as handle:
+    ...     np.save(handle, np.zeros((2, 3)))
+    >>> np.load(path).shape
+    (2, 3)
+    >>> tmp.cleanup()
+    """
+    check_choice(mode, "mode", "atomic_open", ("w", "wt", "wb"))
+    target = os.path.realpath(os.fspath(path))
+    directory = os.path.dirname(target)
+    try:
+        fd, temporary = _create_temporary(target)
+    except OSError as err:  # name the file the caller asked for, not the temporary one
+        raise type(err)(err.errno, err.strerror, os.fspath(path)) from None
+    try:
+        if mode == "wb":
+            handle = os.fdopen(fd, "wb")
+        else:
+            handle = os.fdopen(fd, "w", encoding=encoding, newline="")
+        with handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(temporary)
+        raise
+    _fsync_directory(directory)
+
+
+def _create_temporary(target):
+    """Create the hidden temporary file ``.<name>.<random>.tmp`` beside ``target``.
+
+    Returns ``(fd, path)``.  The file gets the permissions ``target`` must
+    end up with, without reading or changing the process umask (changing it
+    would race with other threads): when ``target`` exists, its mode (created
+    as that mode less the umask, then set exactly with ``fchmod``, so never
+    wider than the target's); else ``0o666``, less the umask as the kernel
+    applies it, which is what ``open()`` gives a new file.
+    """
+    directory, name = os.path.split(target)
+    try:
+        keep = os.stat(target).st_mode & 0o7777
+    except FileNotFoundError:
+        keep = None
+    flags = (os.O_WRONLY | os.O_CREAT | os.O_EXCL
+             | getattr(os, "O_BINARY", 0) | getattr(os, "O_NOFOLLOW", 0))
+    for _ in range(_TEMPORARY_ATTEMPTS):
+        temporary = os.path.join(directory, f".{name}.{os.urandom(6).hex()}.tmp")
+        try:
+            fd = os.open(temporary, flags, 0o666 if keep is None else keep & 0o777)
+        except FileExistsError:
+            continue
+        if keep is not None and hasattr(os, "fchmod"):
+            try:
+                os.fchmod(fd, keep)
+            except BaseException:
+                os.close(fd)
+                with contextlib.suppress(OSError):
+                    os.unlink(temporary)
+                raise
+        return fd, temporary
+    raise FileExistsError(errno.EEXIST, "No free name for a temporary file", target)
+
+
+def _fsync_directory(directory):
+    """Make the rename durable (POSIX); a no-op where directories cannot be opened."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def parse_json(text, what):
+    """Parse JSON ``text`` of a funcnets file; FileFormatError (naming ``what``) if it is not JSON.
+
+    >>> parse_json('{"a": 1}', "Network file")
+    {'a': 1}
+    >>> parse_json('{"a": ', "Network file")
+    Traceback (most recent call last):
+    ...
+    funcnets.errors.FileFormatError: Network file is not valid JSON (line 1, column 7: Expecting value); it may be truncated.
+    """
+    import json
+
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", errors="replace")
+    if not isinstance(text, str):
+        raise FileFormatError(f"{what} must be JSON text (str or bytes). Got {type(text).__name__}.")
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as err:
+        raise FileFormatError(
+            f"{what} is not valid JSON (line {err.lineno}, column {err.colno}: {err.msg}); "
+            f"it may be truncated."
+        ) from None
+    except RecursionError:
+        raise FileFormatError(f"{what} is not valid: its JSON is nested too deeply.") from None

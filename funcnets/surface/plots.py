@@ -1,0 +1,198 @@
+"""Pictures of B-spline surfaces and of model-selection tables (matplotlib).
+
+- :func:`plot_surface` -- a fitted surface over its data points, with the control net;
+- :func:`plot_error_table` -- a heat map of one error table (rows M, columns N);
+- :func:`plot_selection` -- the heat maps of a :class:`~funcnets.surface.SurfaceSelection`;
+- :func:`plot_surfaces` -- several surfaces side by side (the paper's Fig. 3);
+- :func:`plot_gcv` -- the GCV curve searched by ``fit_surface(..., smoothing="gcv")``.
+
+Every function returns the matplotlib Figure and, with ``path``, also saves
+it atomically in the format of the path's suffix (``.png``, ``.svg``,
+``.pdf``, ...; no suffix: PNG), with :func:`funcnets._figures.save_figure`,
+the saver of every picture funcnets draws.  A suffix that is not a picture
+format raises :class:`~funcnets.errors.ParameterError`.
+
+This module imports matplotlib: :mod:`funcnets.surface` does not import it
+(``import funcnets`` stays fast).  ``funcnets.surface_plots`` is its old name.
+
+Examples
+--------
+>>> import numpy as np
+>>> import funcnets as fn
+>>> from funcnets.surface.plots import plot_surface
+>>> u = np.linspace(0, 1, 10)
+>>> S, T = np.meshgrid(u, u, indexing="ij")
+>>> grid = np.stack([S, T, S * T], axis=-1)
+>>> surf = fn.surface.fit_surface(grid, params="uniform", size=(4, 4))
+>>> fig = plot_surface(surf, points=grid)
+>>> len(fig.axes)
+1
+"""
+
+import numpy as np
+from matplotlib.figure import Figure  # no pyplot: the user's backend is left alone
+from matplotlib.patches import Rectangle
+
+from .._figures import save_figure
+
+__all__ = ["plot_surface", "plot_error_table", "plot_selection", "plot_surfaces", "plot_gcv"]
+
+_DPI = 120
+
+
+def _save(fig, path):
+    if path is not None:
+        save_figure(fig, path, _DPI)
+    return fig
+
+
+def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, title=None):
+    surf3 = surface.as_3d()
+    u = np.linspace(0, 1, resolution)
+    P = surf3(u, u, grid=True)
+    ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], cmap="viridis", alpha=0.75,
+                    linewidth=0, antialiased=True, rcount=resolution, ccount=resolution)
+    if points is not None:
+        X = np.asarray(points, dtype=float).reshape(-1, np.shape(points)[-1])
+        if X.shape[1] == 3:
+            ax.scatter(X[:, 0], X[:, 1], X[:, 2], s=4, c="k", depthshade=False, label="data")
+    if control_net:
+        C = surf3.control_points
+        for i in range(C.shape[0]):
+            ax.plot(C[i, :, 0], C[i, :, 1], C[i, :, 2], color="tab:red", lw=0.8)
+        for j in range(C.shape[1]):
+            ax.plot(C[:, j, 0], C[:, j, 1], C[:, j, 2], color="tab:red", lw=0.8)
+        ax.scatter(C[..., 0].ravel(), C[..., 1].ravel(), C[..., 2].ravel(), s=10,
+                   c="tab:red", depthshade=False, label="control net")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    if title:
+        ax.set_title(title, fontsize=10)
+
+
+def plot_surface(surface, points=None, control_net=True, path=None, title=None, resolution=40):
+    """A fitted surface (shaded), its data points (black) and its control net (red)."""
+    fig = Figure(figsize=(6.5, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    M, N = surface.size
+    _draw_surface(ax, surface, points, control_net, resolution,
+                  title or f"B-spline surface, {M} x {N} control points")
+    return _save(fig, path)
+
+
+def plot_error_table(table, sizes_s, sizes_t, ax=None, title=None, best=None, fmt="{:.3g}"):
+    """Heat map of a (len(sizes_s), len(sizes_t)) error table; the ``best`` cell boxed."""
+    own = ax is None
+    if own:
+        fig = Figure(figsize=(4.2, 3.6))
+        ax = fig.subplots()
+    else:
+        fig = ax.figure
+    values = np.asarray(table, dtype=float)
+    shown = np.log10(np.where(values > 0, values, np.nan))
+    image = ax.imshow(shown, cmap="magma_r", origin="upper")
+    ax.set_xticks(range(len(sizes_t)), [str(n) for n in sizes_t])
+    ax.set_yticks(range(len(sizes_s)), [str(m) for m in sizes_s])
+    ax.set_xlabel("N")
+    ax.set_ylabel("M")
+    finite = shown[np.isfinite(shown)]
+    middle = (finite.min() + finite.max()) / 2 if finite.size else 0
+    for i in range(values.shape[0]):
+        for j in range(values.shape[1]):
+            if np.isfinite(values[i, j]):
+                colour = "white" if shown[i, j] > middle else "black"
+                ax.text(j, i, fmt.format(values[i, j]), ha="center", va="center",
+                        fontsize=7, color=colour)
+    if best is not None:
+        i, j = list(sizes_s).index(best[0]), list(sizes_t).index(best[1])
+        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="cyan", lw=2))
+    if title:
+        ax.set_title(title, fontsize=9)
+    fig.colorbar(image, ax=ax, shrink=0.8, label="log10(error)")
+    return fig
+
+
+def plot_selection(selection, path=None):
+    """Heat maps of every table of a :class:`~funcnets.surface.SurfaceSelection` (best degree)."""
+    names = list(selection.tables)
+    k = selection.degrees.index(selection.best[2])
+    fig = Figure(figsize=(4.2 * len(names), 3.8))
+    axes = fig.subplots(1, len(names), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        plot_error_table(selection.tables[name][k], selection.sizes_s, selection.sizes_t, ax=ax,
+                         title=name.replace("_", " "), best=selection.best[:2])
+    fig.suptitle(f"Model selection (degree {selection.best[2]}): best (M, N) = "
+                 f"{selection.best[:2]} by {selection.criterion.replace('_', ' ')}", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_surfaces(surfaces, titles=None, points=None, path=None, control_net=False):
+    """Several surfaces on a 2-column grid (the paper's Fig. 3 with four)."""
+    n = len(surfaces)
+    rows = (n + 1) // 2
+    fig = Figure(figsize=(10, 4.6 * rows))
+    for k, surf in enumerate(surfaces):
+        ax = fig.add_subplot(rows, 2, k + 1, projection="3d")
+        data = None if points is None else points[k]
+        _draw_surface(ax, surf, data, control_net, 36, None if titles is None else titles[k])
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_gcv(result, path=None, ax=None):
+    """The GCV score against the smoothing weight, with the chosen weight marked.
+
+    Parameters
+    ----------
+    result : BSplineSurface or FittedNetwork
+        Fitted with ``smoothing="gcv"`` (``fit_surface``) or ``penalty="gcv"``
+        on a tensor-product model (``fn.fit``): its metadata (diagnostics)
+        hold ``gcv_curve``.
+    path : str, optional
+        Where to save the picture.
+    ax : matplotlib Axes, optional
+        Draw into it instead of a new figure.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from funcnets.surface import fit_surface
+    >>> rng = np.random.default_rng(0)
+    >>> x, y = rng.random((2, 400))
+    >>> surf = fit_surface(np.c_[x, y, np.sin(3 * x) + 0.1 * rng.standard_normal(400)],
+    ...                    params="xy", size=8, smoothing="gcv")
+    >>> fig = plot_gcv(surf)
+    >>> fig.axes[0].get_xscale()
+    'log'
+    """
+    from ..errors import ParameterError
+
+    meta = getattr(result, "metadata", None)
+    if meta is None:
+        meta = getattr(result, "diagnostics", {})
+    curve = meta.get("gcv_curve")
+    if curve is None:
+        raise ParameterError(
+            "plot_gcv needs a fit whose smoothing weight was chosen by GCV: fit_surface(..., "
+            "smoothing='gcv') or fn.fit(..., penalty='gcv') on a tensor-product model.")
+    w = np.asarray(curve["weights"], dtype=float)
+    score = np.array([np.nan if v is None else v for v in curve["scores"]], dtype=float)
+    if ax is None:
+        fig = Figure(figsize=(5.5, 3.6))
+        ax = fig.add_subplot()
+    else:
+        fig = ax.figure
+    ax.plot(w, score, color="tab:blue", lw=1.5, label="GCV score")
+    chosen = meta.get("smoothing", meta.get("penalty"))
+    ax.axvline(chosen, color="tab:red", ls="--", lw=1,
+               label=f"chosen {chosen:.3g} (edf {meta.get('edf', float('nan')):.1f})")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("smoothing weight")
+    ax.set_ylabel("GCV")
+    ax.legend(frameon=False, fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
