@@ -353,13 +353,16 @@ class _CellBlocks:
         rss = np.zeros(d)
         corr = np.zeros((self.n_cells, V.shape[1], d)) if with_correction else None
         if self.per_cell:
+            R = np.empty_like(Z) if stats is not None else None  # summarized once, at the end
             for c, lo, hi in self._cells():
                 r = Z[lo:hi] - V[lo:hi] @ c_local[c]
                 rss += np.einsum("rd,rd->d", r, r)
-                if stats is not None:
-                    stats.add(r)
+                if R is not None:
+                    R[lo:hi] = r
                 if with_correction:
                     corr[c] = V[lo:hi].T @ r
+            if R is not None:
+                stats.add(R)
             return rss, corr
         for c0, c1, lo, hi in self._chunks():
             cell = np.repeat(np.arange(c1 - c0), np.diff(self.bounds[c0 : c1 + 1]))
