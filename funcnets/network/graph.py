@@ -39,7 +39,7 @@ import sympy
 from ..errors import NetworkStructureError, UnusedInputWarning
 from . import symbolic  # imported here, not on first use: a fresh process fits without compiling it
 from .families import FamilyIndex, TensorWeights
-from .functions import TENSOR, InverseFunction, NeuralFunction, Operator, _as_lambda
+from .functions import PRODUCT, SUM, TENSOR, InverseFunction, NeuralFunction, Operator, _as_lambda
 
 __all__ = ["Network", "Unit", "Neuron"]
 
@@ -870,7 +870,110 @@ class Network:
 
         return evaluate(self, data, functions, constants)
 
+    # --------------------------------------------------------------- records
+    def records(self):
+        """The network as plain records: ``(name, functions, nodes)``, each list in creation order.
+
+        :meth:`from_records` builds an equal network from them; :meth:`to_dict` writes them
+        as JSON (funcnets.network.serialize).
+
+        - a function: ``{"name", "arity", "known", "family", "index"}``, ``known`` None
+          (unknown), True (given) or a sympy Lambda (concrete);
+        - an input: ``{"kind": "input", "name"}``;
+        - a neuron: ``{"kind": "neuron", "name", "function", "inverse", "args"}``, the name of
+          its function (of the function inverted when ``inverse``); an operator's neuron also
+          has ``"operator": True`` and ``function`` "SUM", "PRODUCT" or "TENSOR", a weighted
+          sum ``"weights"`` (sympy Symbols and numbers), a tensor neuron ``"shape"`` (its
+          ``[M, N]``: the first M args are the rows) and ``"constants"`` (the name ``P``);
+        - an intermediate or output unit: ``{"kind": "unit" or "output", "name", "links"}``.
+
+        Examples
+        --------
+        >>> import funcnets as fn
+        >>> net = fn.models.associative()
+        >>> name, functions, nodes = net.records()
+        >>> functions
+        [{'name': 'F', 'arity': 2, 'known': None, 'family': None, 'index': None}]
+        >>> nodes[3]
+        {'kind': 'neuron', 'name': 'F#0', 'function': 'F', 'inverse': False, 'args': ['x', 'y']}
+        >>> fn.Network.from_records(name, functions, nodes) == net
+        True
+        """
+        functions = [{"name": f.name, "arity": f.arity, "known": f.known, "family": f.family,
+                      "index": f.index} for f in self._functions.values()]
+        nodes = []
+        for name, kind in self._kinds.items():
+            if kind == "input":
+                nodes.append({"kind": "input", "name": name})
+            elif kind == "neuron":
+                nodes.append(self._neuron_record(self._neurons[name]))
+            else:
+                nodes.append({"kind": kind, "name": name, "links": list(self._links[name])})
+        return self.name, functions, nodes
+
+    @staticmethod
+    def _neuron_record(neuron):
+        f = neuron.function
+        record = {"kind": "neuron", "name": neuron.name,
+                  "function": f.function.name if f.is_inverse else f.name,
+                  "inverse": bool(f.is_inverse), "args": list(neuron.args)}
+        if f.is_operator:
+            record["function"] = {"+": "SUM", "x": "PRODUCT"}.get(f.name, "TENSOR")
+            record["operator"] = True
+        if f.is_operator and f.name == "tensor":
+            record["shape"] = list(neuron.weights.shape)
+            record["constants"] = neuron.weights.prefix
+        elif neuron.weights is not None:
+            record["weights"] = list(neuron.weights)
+        return record
+
+    @classmethod
+    def from_records(cls, name, functions, nodes):
+        """The network that :meth:`records` describes, built by replaying its builder calls.
+
+        ``functions`` and ``nodes`` are iterables, read once in order (a reader may check
+        each record as it is asked for); the links of the storing units are made after the
+        last node, so that a unit may name a source made after it (:meth:`connect`).
+
+        Raises
+        ------
+        NetworkStructureError
+            If a record states an invalid network (the builder's messages).
+        """
+        net = cls(name)
+        for f in functions:
+            net.function(f["name"], f["arity"], f["known"], _family=f["family"], _index=f["index"])
+        pending = []
+        for node in nodes:
+            kind, unit = node["kind"], node["name"]
+            if kind == "input":
+                net.input(unit)
+            elif kind in ("unit", "output"):
+                net._check_name(unit, "unit")
+                net._storing_node(unit, kind)
+                if not node["links"]:
+                    raise NetworkStructureError(f"The {kind} '{unit}' has no link into it.")
+                pending.append((unit, node["links"]))
+            elif node.get("operator") and node["function"] == "TENSOR":
+                args, rows = node["args"], node["shape"][0]
+                net.tensor(args[:rows], args[rows:], constants=node["constants"], name=unit)
+            else:
+                net.neuron(net._record_function(node), *node["args"], weights=node.get("weights"),
+                           name=unit)
+        for unit, links in pending:
+            for source in links:
+                net._link(net._resolve(source, f"a link into '{unit}'"), unit)
+        return net
+
+    def _record_function(self, node):
+        """The function a neuron record applies."""
+        if node.get("operator"):
+            return {"SUM": SUM, "PRODUCT": PRODUCT}[node["function"]]
+        func = self._functions[node["function"]]
+        return func.inverse if node.get("inverse") else func
+
     def to_dict(self):
+        """The network as a plain dict, the content of its JSON file (:meth:`records`, as JSON)."""
         from .serialize import network_to_dict
 
         return network_to_dict(self)
@@ -883,9 +986,10 @@ class Network:
 
     @classmethod
     def from_dict(cls, data):
+        """Read a network from :meth:`to_dict`'s dict."""
         from .serialize import network_from_dict
 
-        return network_from_dict(data)
+        return network_from_dict(data, cls)
 
     @classmethod
     def from_json(cls, text):
@@ -898,7 +1002,7 @@ class Network:
         """
         from .serialize import network_from_json
 
-        return network_from_json(text)
+        return network_from_json(text, cls)
 
     def save(self, path):
         """Write the network to ``path`` as JSON, atomically."""
@@ -911,7 +1015,7 @@ class Network:
         """Read a network saved with :meth:`save`."""
         from .serialize import load_network
 
-        return load_network(path)
+        return load_network(path, cls)
 
     def copy(self, name=None):
         """An independent copy, optionally renamed.

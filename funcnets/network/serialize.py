@@ -19,7 +19,7 @@ from pathlib import Path
 
 import sympy
 
-from ..errors import FileFormatError, FuncNetError, NetworkStructureError
+from ..errors import FileFormatError, FuncNetError
 from .srepr import parse_srepr
 
 __all__ = ["network_to_dict", "network_to_json", "network_from_dict", "network_from_json", "load_network"]
@@ -30,13 +30,11 @@ VERSION = 2
 READS = (1, 2)
 
 
-def _function_to_dict(func):
-    if func.is_concrete:
-        known = {"args": [v.name for v in func.known.variables], "expr": sympy.srepr(func.known.expr)}
-    else:
-        known = func.known  # None or True
-    return {"name": func.name, "arity": func.arity, "known": known,
-            "family": func.family, "index": func.index}
+def _function_to_dict(record):
+    known = record["known"]
+    if isinstance(known, sympy.Lambda):
+        known = {"args": [v.name for v in known.variables], "expr": sympy.srepr(known.expr)}
+    return dict(record, known=known)
 
 
 def _weight_to_json(w):
@@ -45,32 +43,18 @@ def _weight_to_json(w):
     return {"value": sympy.srepr(w)}
 
 
+def _node_to_dict(record):
+    if record.get("weights") is not None:
+        return dict(record, weights=[_weight_to_json(w) for w in record["weights"]])
+    return record
+
+
 def network_to_dict(net):
-    """The network as a plain dict (the content of its JSON file)."""
-    nodes = []
-    for name, kind in net._kinds.items():
-        if kind == "input":
-            nodes.append({"kind": "input", "name": name})
-        elif kind == "neuron":
-            n = net._neurons[name]
-            f = n.function
-            entry = {"kind": "neuron", "name": name,
-                     "function": f.function.name if f.is_inverse else f.name,
-                     "inverse": bool(f.is_inverse), "args": list(n.args)}
-            if f.is_operator:
-                entry["function"] = {"+": "SUM", "x": "PRODUCT"}.get(f.name, "TENSOR")
-                entry["operator"] = True
-            if f.is_operator and f.name == "tensor":
-                entry["shape"] = list(n.weights.shape)
-                entry["constants"] = n.weights.prefix
-            elif n.weights is not None:
-                entry["weights"] = [_weight_to_json(w) for w in n.weights]
-            nodes.append(entry)
-        else:
-            nodes.append({"kind": kind, "name": name, "links": list(net._links[name])})
-    return {"format": FORMAT, "version": VERSION, "name": net.name,
-            "functions": [_function_to_dict(f) for f in net._functions.values()],
-            "nodes": nodes}
+    """The network as a plain dict (the content of its JSON file): its :meth:`~Network.records`."""
+    name, functions, nodes = net.records()
+    return {"format": FORMAT, "version": VERSION, "name": name,
+            "functions": [_function_to_dict(f) for f in functions],
+            "nodes": [_node_to_dict(n) for n in nodes]}
 
 
 def network_to_json(net, indent=1):
@@ -135,7 +119,7 @@ def _weight_from_json(w, where):
     raise FileFormatError(f"Network file: weight {w!r} of {where} is unreadable.")
 
 
-def _tensor_from_dict(net, node, name, where):
+def _tensor_record(node, name, where):
     shape = _need(node, "shape", where, list)
     args = _need(node, "args", where, list)
     if len(shape) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in shape) \
@@ -144,20 +128,81 @@ def _tensor_from_dict(net, node, name, where):
             f"Network file: the tensor neuron {where} needs \"shape\": [M, N] (ints >= 1) with "
             f"M + N = the number of its args ({len(args)}). Got {shape!r}."
         )
-    net.tensor(args[:shape[0]], args[shape[0]:], constants=_need(node, "constants", where, str), name=name)
+    return {"kind": "neuron", "name": name, "function": "TENSOR", "inverse": False, "args": args,
+            "operator": True, "shape": shape, "constants": _need(node, "constants", where, str)}
 
 
-def network_from_dict(data):
-    """Rebuild a network from :func:`network_to_dict` output.
+def _function_records(data, declared):
+    """The function records of the file, checked one at a time (``declared`` gets their names)."""
+    for i, f in enumerate(_need(data, "functions", "the file", list)):
+        where = f"function #{i}"
+        name = _need(f, "name", where, str)
+        where = f"function {name!r}"
+        family, index = f.get("family"), f.get("index")
+        if not (family is None or isinstance(family, str)) or not (
+            index is None or (isinstance(index, int) and not isinstance(index, bool))
+        ) or (family is None) != (index is None):
+            raise FileFormatError(
+                f"Network file: {where} has an invalid family {family!r} / index {index!r}; "
+                f"both must be null, or a name and an int."
+            )
+        arity = _need(f, "arity", where, int)
+        declared.add(name)
+        yield {"name": name, "arity": arity, "known": _known_from_dict(f, where),
+               "family": family, "index": index}
+
+
+def _neuron_record(node, name, where, declared):
+    fname = _need(node, "function", where, str)
+    if node.get("operator") and fname == "TENSOR":
+        return _tensor_record(node, name, where)
+    if node.get("operator"):
+        if fname not in ("SUM", "PRODUCT"):
+            raise FileFormatError(f"Network file: {where} has unknown operator {fname!r}.")
+    elif fname not in declared:
+        raise FileFormatError(f"Network file: {where} uses undeclared function {fname!r}.")
+    weights = node.get("weights")
+    if weights is not None:
+        if not isinstance(weights, list):
+            raise FileFormatError(f"Network file: 'weights' of {where} must be a list.")
+        weights = [_weight_from_json(w, where) for w in weights]
+    record = {"kind": "neuron", "name": name, "function": fname,
+              "inverse": bool(node.get("inverse")) and not node.get("operator"),
+              "args": _need(node, "args", where, list)}
+    if node.get("operator"):
+        record["operator"] = True
+    if weights is not None:
+        record["weights"] = weights
+    return record
+
+
+def _node_records(data, declared):
+    """The node records of the file, checked one at a time, in the file's order."""
+    for i, node in enumerate(_need(data, "nodes", "the file", list)):
+        kind = _need(node, "kind", f"node #{i}", str)
+        name = _need(node, "name", f"node #{i}", str)
+        where = f"node {name!r}"
+        if kind == "input":
+            yield {"kind": "input", "name": name}
+        elif kind == "neuron":
+            yield _neuron_record(node, name, where, declared)
+        elif kind in ("unit", "output"):
+            yield {"kind": kind, "name": name, "links": _need(node, "links", where, list)}
+        else:
+            raise FileFormatError(f"Network file: {where} has unknown kind {kind!r}.")
+
+
+def network_from_dict(data, cls):
+    """Rebuild a network of class ``cls`` from :func:`network_to_dict` output.
+
+    The file's records are read and checked one at a time while
+    ``cls.from_records`` builds the network from them.
 
     Raises
     ------
     FileFormatError
         If a field is missing or malformed, or the structure is invalid.
     """
-    from .functions import PRODUCT, SUM
-    from .graph import Network
-
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise FileFormatError(
             f"This is not a funcnets network file (expected \"format\": \"{FORMAT}\")."
@@ -168,83 +213,30 @@ def network_from_dict(data):
             f"versions {', '.join(map(str, READS))})."
         )
     try:
-        net = Network(_need(data, "name", "the file", str))
-        for i, f in enumerate(_need(data, "functions", "the file", list)):
-            where = f"function #{i}"
-            name = _need(f, "name", where, str)
-            where = f"function {name!r}"
-            family, index = f.get("family"), f.get("index")
-            if not (family is None or isinstance(family, str)) or not (
-                index is None or (isinstance(index, int) and not isinstance(index, bool))
-            ) or (family is None) != (index is None):
-                raise FileFormatError(
-                    f"Network file: {where} has an invalid family {family!r} / index {index!r}; "
-                    f"both must be null, or a name and an int."
-                )
-            net.function(name, _need(f, "arity", where, int), _known_from_dict(f, where),
-                         _family=family, _index=index)
-        pending = []
-        for i, node in enumerate(_need(data, "nodes", "the file", list)):
-            kind = _need(node, "kind", f"node #{i}", str)
-            name = _need(node, "name", f"node #{i}", str)
-            where = f"node {name!r}"
-            if kind == "input":
-                net.input(name)
-            elif kind == "neuron":
-                fname = _need(node, "function", where, str)
-                if node.get("operator") and fname == "TENSOR":
-                    _tensor_from_dict(net, node, name, where)
-                    continue
-                if node.get("operator"):
-                    func = {"SUM": SUM, "PRODUCT": PRODUCT}.get(fname)
-                    if func is None:
-                        raise FileFormatError(f"Network file: {where} has unknown operator {fname!r}.")
-                elif fname in net._functions:
-                    func = net._functions[fname]
-                    if node.get("inverse"):
-                        func = func.inverse
-                else:
-                    raise FileFormatError(f"Network file: {where} uses undeclared function {fname!r}.")
-                weights = node.get("weights")
-                if weights is not None:
-                    if not isinstance(weights, list):
-                        raise FileFormatError(f"Network file: 'weights' of {where} must be a list.")
-                    weights = [_weight_from_json(w, where) for w in weights]
-                net.neuron(func, *_need(node, "args", where, list), weights=weights, name=name)
-            elif kind in ("unit", "output"):
-                net._check_name(name, "unit")
-                net._storing_node(name, kind)
-                links = _need(node, "links", where, list)
-                if not links:
-                    raise NetworkStructureError(f"The {kind} '{name}' has no link into it.")
-                pending.append((name, links))
-            else:
-                raise FileFormatError(f"Network file: {where} has unknown kind {kind!r}.")
-        for name, links in pending:
-            for source in links:
-                net._link(net._resolve(source, f"a link into '{name}'"), name)
+        name = _need(data, "name", "the file", str)
+        declared = set()
+        return cls.from_records(name, _function_records(data, declared), _node_records(data, declared))
     except FileFormatError:
         raise
     except FuncNetError as err:
         raise FileFormatError(f"Network file describes an invalid network: {err}") from err
-    return net
 
 
-def network_from_json(text):
-    """Read a network from JSON text."""
+def network_from_json(text, cls):
+    """Read a network of class ``cls`` from JSON text."""
     from .._io import parse_json
 
-    return network_from_dict(parse_json(text, "Network file"))
+    return network_from_dict(parse_json(text, "Network file"), cls)
 
 
-def load_network(path):
-    """Read a network file written by :meth:`Network.save`."""
+def load_network(path, cls):
+    """Read a network file written by :meth:`Network.save` into a network of class ``cls``."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise FileFormatError(f"Cannot read network file '{path}': {err.strerror}.") from err
     try:
-        return network_from_json(text)
+        return network_from_json(text, cls)
     except FileFormatError as err:
         raise FileFormatError(f"{path}: {err}") from err
