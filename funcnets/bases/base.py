@@ -60,6 +60,12 @@ class Basis(abc.ABC):
     family = None
     #: Whether :meth:`design_matrix` needs a domain (Fourier, B-splines) or not.
     requires_domain = False
+    #: Whether :meth:`design_matrix` returns a ``scipy.sparse.csr_array`` (B-splines: at most
+    #: ``degree + 1`` nonzeros a row) rather than an ndarray.
+    sparse_design = False
+    #: Whether the basis functions are defined beyond the domain (polynomials, Fourier
+    #: series, exponentials), rather than zero outside it (B-splines).
+    extrapolates = True
 
     def __init__(self, domain=None):
         self.domain = _check_domain(domain, type(self).__name__)
@@ -107,8 +113,9 @@ class Basis(abc.ABC):
     def design_matrix(self, x):
         """Return the ``(len(x), n_basis)`` matrix ``phi_j(x_i)``.
 
-        An ndarray for every family except :class:`~funcnets.bases.BSpline`,
-        which returns a ``scipy.sparse.csr_array``.
+        An ndarray, or a ``scipy.sparse.csr_array`` for the families with
+        :attr:`sparse_design` (:class:`~funcnets.bases.BSpline`); see
+        :meth:`dense_design_matrix`.
         """
         x = _as_values(x, type(self).__name__)
         self._require_domain()
@@ -121,6 +128,41 @@ class Basis(abc.ABC):
                 f"matrix is not finite there. Rescale the data (e.g. to [0, 1] or [-1, 1])."
             )
         return matrix
+
+    def dense_design_matrix(self, x):
+        """:meth:`design_matrix` as an ndarray, whatever the family.
+
+        >>> import numpy as np
+        >>> from funcnets.bases import BSpline
+        >>> BSpline(4, degree=1, domain=(0.0, 1.0)).dense_design_matrix(np.array([0.0]))
+        array([[1., 0., 0., 0.]])
+        """
+        matrix = self.design_matrix(x)
+        return matrix.toarray() if self.sparse_design else matrix
+
+    def check_coverage(self, x):
+        """Raise :class:`~funcnets.errors.BasisError` if a basis function has no training value where it is nonzero.
+
+        Such a function's column of the design matrix is zero on the data, so
+        the data do not determine its coefficient.  The default: the functions
+        are nonzero almost everywhere, there is nothing to check (B-splines
+        name their empty knot spans).  The same as
+        ``check_coverage_counts(coverage_counts(x))``.
+        """
+        self.check_coverage_counts(self.coverage_counts(x))
+
+    def coverage_counts(self, x):
+        """What :meth:`check_coverage` counts of the values ``x``, summable over chunks of them.
+
+        ``None`` (the default) when there is nothing to count; an int array
+        for B-splines (the values in each knot span).  A streamed fit adds the
+        counts of its chunks and calls :meth:`check_coverage_counts` once.
+        """
+        return None
+
+    def check_coverage_counts(self, counts):
+        """:meth:`check_coverage` from the (summed) :meth:`coverage_counts` of the training values."""
+        return None
 
     def derivative_matrix(self, x, order=1):
         """Return the ``(len(x), n_basis)`` matrix of ``d^order phi_j / dx^order`` at ``x``."""

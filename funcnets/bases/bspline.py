@@ -67,6 +67,8 @@ class BSpline(Basis):
 
     family = "bspline"
     requires_domain = True
+    sparse_design = True
+    extrapolates = False
 
     def __init__(self, n_basis, degree=3, knots="uniform", domain=None):
         self.degree = check_int(degree, "degree", "BSpline", minimum=0)
@@ -163,12 +165,25 @@ class BSpline(Basis):
         ...     print(str(err).split(". ")[0])
         BSpline(n_basis=5, degree=0, knots='uniform') has no data in the knot spans [0.4, 0.6) of the domain [0, 1], so the coefficient of basis function 2 is not determined by the data
         """
+        self.check_coverage_counts(self.coverage_counts(x))
+
+    def coverage_counts(self, x):
+        """The number of values of ``x`` in each knot span (index ``i``: ``[t_i, t_{i+1})``).
+
+        >>> import numpy as np
+        >>> BSpline(3, degree=1, domain=(0.0, 1.0)).coverage_counts(np.array([0.1, 0.2, 0.9]))
+        array([0, 2, 1])
+        """
         self._require_domain()
         x = np.asarray(x, dtype=float).ravel()
         t, k, n = self.knots, self.degree, self._n_basis
         inside = x[(x >= t[k]) & (x <= t[n])]
         spans = np.clip(np.searchsorted(t, inside, side="right") - 1, k, n - 1)
-        counts = np.bincount(spans, minlength=n)
+        return np.bincount(spans, minlength=n)
+
+    def check_coverage_counts(self, counts):
+        """:meth:`check_coverage` from the summed :meth:`coverage_counts` of the training values."""
+        t, k, n = self.knots, self.degree, self._n_basis
         c = np.r_[0, np.cumsum(counts)]  # support of function j: spans max(j, k) .. min(j + k, n - 1)
         j = np.arange(n)
         support = c[np.minimum(j + k + 1, n)] - c[np.maximum(j, k)]

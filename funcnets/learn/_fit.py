@@ -406,8 +406,7 @@ def _n_sure_constraints(form):
 def _check_coverage(form, data, grid, tensor):
     values = form.argument_values(data) if form.functions else {}
     for name, basis in form.bases.items():
-        if hasattr(basis, "check_coverage"):
-            basis.check_coverage(values[name])
+        basis.check_coverage(values[name])
     if tensor is not None:
         tensor.check_coverage(form, data)
 

@@ -697,7 +697,7 @@ class _Job:
         return FormSystem(self.form, _data(chunk)), weights
 
     def _counts(self, chunk):
-        """Samples per knot span of every B-spline basis (for the coverage check)."""
+        """The coverage counts of every basis that has them (Basis.coverage_counts)."""
         form, out = self.form, Sums()
         if self.penalty is not None:
             return out
@@ -706,18 +706,16 @@ class _Job:
             values.update(form.given_argument_values(chunk))
         every = {**form.bases, **form.given_bases}
         for name, x in values.items():
-            basis = every.get(name)
-            if hasattr(basis, "check_coverage"):
-                out[name] = _span_counts(basis, x)
+            counts = every[name].coverage_counts(x) if name in every else None
+            if counts is not None:
+                out[name] = counts
         return out
 
     def check_coverage(self, counts):
         """The in-memory check (BasisError naming the empty spans), from the span counts."""
         every = {**self.form.bases, **self.form.given_bases}
         for name, count in counts.items():
-            t = every[name].knots
-            middle = 0.5 * (t[:-1] + t[1:])
-            every[name].check_coverage(middle[count > 0])
+            every[name].check_coverage_counts(count)
 
     def system(self, n):
         """What the solver's messages need to know of the system."""
@@ -872,12 +870,3 @@ def _check_chunk_shapes(spec, chunk):
                 f"The data for '{spec.name}' must be 1-D arrays of one length (outputs may be "
                 f"(n, d)). Got shapes {shapes} in one chunk.")
     return n
-
-
-def _span_counts(basis, x):
-    """Samples of ``x`` in each knot span of a B-spline basis (as its coverage check counts them)."""
-    t, k, n = basis.knots, basis.degree, basis.n_basis
-    x = np.asarray(x, dtype=float).ravel()
-    inside = x[(x >= t[k]) & (x <= t[n])]
-    spans = np.clip(np.searchsorted(t, inside, side="right") - 1, k, n - 1)
-    return np.bincount(spans, minlength=len(t) - 1)

@@ -30,7 +30,6 @@ True
 import json
 
 import numpy as np
-import scipy.sparse as sp
 import sympy
 from sympy.core.function import AppliedUndef
 
@@ -387,8 +386,7 @@ class FittedNetwork:
     def _given(self, name, x):
         family, index = self.spec.given[name]
         key = family if family is not None else name
-        matrix = self._form.given_bases[key].design_matrix(x)
-        matrix = matrix.toarray() if sp.issparse(matrix) else matrix
+        matrix = self._form.given_bases[key].dense_design_matrix(x)
         return matrix[:, index if family is not None else 0]
 
     def _inverse(self, name, values):
@@ -489,7 +487,7 @@ def invert_monotone(basis, coef, values, domain, name="f", extend=None):
     array([0.5, 2. ])
     """
     if extend is None:
-        extend = getattr(basis, "family", None) != "bspline"
+        extend = basis.extrapolates
     lo, hi = float(domain[0]), float(domain[1])
     v = np.asarray(values, dtype=float)
     for attempt in range(8 if extend else 1):

@@ -623,7 +623,7 @@ class LinearForm:
 
     def _is_sparse(self):
         return bool(self.functions) and not self.spec.constants and all(
-            getattr(self.bases[name], "family", None) == "bspline" for name in self.functions)
+            self.bases[name].sparse_design for name in self.functions)
 
     def _matrix(self, terms, ctx, n, out=None):
         if self._is_sparse():
@@ -685,8 +685,7 @@ class LinearForm:
                     row[self.block(CONSTANTS).start + term.column] += fac
                     continue
                 block = self._constraint_block(term, rel)
-                phi = block.basis.design_matrix(np.array([float(term.argument)]))
-                phi = phi.toarray() if sp.issparse(phi) else phi
+                phi = block.basis.dense_design_matrix(np.array([float(term.argument)]))
                 row[block.columns] += fac * phi[0]
             if not lin.offset.is_number:
                 raise FitError(f"The constraint {rel} still has the free symbols "
@@ -1002,8 +1001,7 @@ class _Context:
         key = _given_key(self.form.spec, name)
         cache_key = ("given", key, app.args[0])
         if cache_key not in self.cache:
-            matrix = self.form.given_bases[key].design_matrix(self.vector(app.args[0]))
-            self.cache[cache_key] = matrix.toarray() if sp.issparse(matrix) else matrix
+            self.cache[cache_key] = self.form.given_bases[key].dense_design_matrix(self.vector(app.args[0]))
         family, index = self.form.spec.given[name]
         return self.cache[cache_key][:, index if family is not None else 0]
 

@@ -232,9 +232,7 @@ class TensorBlock:
 
     def check_coverage(self, form, data):
         for family, var in zip(self.families, self.inputs):
-            basis = form.given_bases[family]
-            if hasattr(basis, "check_coverage"):
-                basis.check_coverage(data[var])
+            form.given_bases[family].check_coverage(data[var])
 
 
 def _curve(info):
