@@ -3,7 +3,9 @@
 The modules, in the order data flow through them:
 
 - :mod:`~funcnets.learn.spec`: :class:`ModelSpec`, what the learner needs of a model;
-- :mod:`~funcnets.learn.linear_form`: the residual linear in the coefficients;
+- :mod:`~funcnets.learn.linearize`: an output's expression, linear in the coefficients;
+- :mod:`~funcnets.learn.linear_form`: the residual linear in the coefficients, its column
+  blocks and bases (:mod:`~funcnets.learn.context`: the numeric values of its data terms);
 - :mod:`~funcnets.learn.lstsq`, :mod:`~funcnets.learn.lp`, :mod:`~funcnets.learn.penalty`,
   :mod:`~funcnets.learn.tensor`: the solvers;
 - ``funcnets.learn._fit``: :func:`fit`, tying them together;

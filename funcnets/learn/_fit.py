@@ -208,16 +208,17 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
     if solution is None:
         solution = _solve_general(form, data, method, penalty, weights, max_condition)
     diagnostics = _diagnostics(form, solution, method, data)
-    fitted = FittedNetwork(form, solution.coefficients, diagnostics, vector)
-    fitted.training_errors = solution.errors or _training_errors(fitted, form, data, grid, tensor, design)
-    if method == "lstsq" and penalty is None and tensor is None and _refinable(form, fitted, data):
+    coef = np.asarray(solution.coefficients, dtype=float)
+    errors = solution.errors or _training_errors(form, coef, vector, data, grid, tensor, design)
+    fitted = FittedNetwork(form, coef, diagnostics, vector, training_errors=errors)
+    if method == "lstsq" and penalty is None and tensor is None and _refinable(form, coef, data):
         fitted = refine(fitted, data, weights)  # least squares in the outputs' own units
     return fitted
 
 
-def _refinable(form, fitted, data):
+def _refinable(form, coef, data):
     """An output learned through an inverted outer function, small enough for a dense Jacobian."""
-    if fitted._coef.shape[1] != 1 or not any(o.transform is not None for o in form.outputs):
+    if coef.shape[1] != 1 or not any(o.transform is not None for o in form.outputs):
         return False
     return form.n_rows(data) * form.n_columns <= REFINE_LIMIT
 
@@ -438,13 +439,13 @@ def _diagnostics(form, sol, method, data):
     return out
 
 
-def _training_errors(fitted, form, data, grid, tensor, design=None):
+def _training_errors(form, coef, vector, data, grid, tensor, design=None):
     if tensor is not None:
-        return tensor.errors(form, fitted._coef, data, grid, design=design)
+        return tensor.errors(form, coef, data, grid, design=design)
     if all(o.explicit for o in form.outputs):
-        return _residual_errors(form, data, fitted._coef)
+        return _residual_errors(form, data, coef)
     try:
-        return fitted.errors(data)
+        return FittedNetwork(form, coef, {}, vector).errors(data)  # what the fitted model predicts
     except (FitError, DataError):
         # an implicit output whose learned function cannot be inverted everywhere: report the
         # residual of the linear system instead of the prediction error.
@@ -452,7 +453,7 @@ def _training_errors(fitted, form, data, grid, tensor, design=None):
         for k, output in enumerate(form.outputs):
             n = len(data[form.spec.inputs[0]])
             A, b = form._assemble_output(output, data, n)
-            errors[output.name] = {**error_summary(b - A @ fitted._coef), "residual": True}
+            errors[output.name] = {**error_summary(b - A @ coef), "residual": True}
         return errors
 
 

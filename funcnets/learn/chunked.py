@@ -368,16 +368,16 @@ def fit_streamed(network, data, bases, method="lstsq", penalty=None, constraints
     vector = _check_scan(spec, scan)
     job.attach(bases, scan)
     solution, sums = _solve(job, source, scan, max_condition)
-    fitted = FittedNetwork(form, solution.coefficients, {}, vector)
-    errors = source.reduce(functools.partial(job.errors, fitted), desc=f"{spec.name}: errors")
+    probe = FittedNetwork(form, solution.coefficients, {}, vector)  # predicts for the errors
+    errors = source.reduce(functools.partial(job.errors, probe), desc=f"{spec.name}: errors")
     if solution.rss is None:
         solution.rss = errors["rss"]
     from ._fit import _diagnostics
 
-    fitted.diagnostics = {**_diagnostics(form, solution, method, None), **fitted.diagnostics,
-                          "n_chunks": int(scan["chunks"]), "streamed": True}
-    fitted.training_errors = job.summarize(errors)
-    return fitted
+    diagnostics = {**_diagnostics(form, solution, method, None), **probe.diagnostics,
+                   "n_chunks": int(scan["chunks"]), "streamed": True}
+    return FittedNetwork(form, solution.coefficients, diagnostics, vector,
+                         training_errors=job.summarize(errors))
 
 
 def _check_streamable(spec, method, grid):

@@ -35,15 +35,14 @@ from sympy.core.function import AppliedUndef
 
 from ..bases import from_dict as basis_from_dict
 from .._validation import check_json_fields
-from ..errors import DataError, FileFormatError, NotMonotoneError, ParameterError
+from ..errors import DataError, FileFormatError, ParameterError
 from ..network.numeric import lambdify
+from .invert import MONOTONE_GRID, invert_monotone  # noqa: F401  (MONOTONE_GRID: its old home)
 from .linear_form import CHUNK_ROWS, CONSTANTS, LinearForm
 from .spec import INVERSE_SUFFIX, ModelSpec
 
-__all__ = ["FittedNetwork", "invert_monotone", "error_summary"]
+__all__ = ["FittedNetwork", "error_summary"]
 
-#: Grid points used to check monotonicity before a numeric inversion.
-MONOTONE_GRID = 4097
 #: :attr:`FittedNetwork.functions` leaves out the terms whose coefficient is at most this
 #: fraction of the largest coefficient magnitude of the same function (rounding noise).
 NEGLIGIBLE_COEFFICIENT = 1e-12
@@ -78,12 +77,12 @@ class FittedNetwork:
         outside the training range.
     """
 
-    def __init__(self, form, coefficients, diagnostics, vector_outputs):
+    def __init__(self, form, coefficients, diagnostics, vector_outputs, training_errors=None):
         self._form = form
         self._coef = np.asarray(coefficients, dtype=float)
         self.diagnostics = dict(diagnostics)
         self.vector_outputs = dict(vector_outputs)
-        self.training_errors = {}
+        self.training_errors = dict(training_errors or {})
         self.inverse_domains = {name: form.bases[name].domain for name in form.functions}
         if form.signs:
             self.diagnostics["output_signs"] = dict(form.signs)
@@ -468,89 +467,6 @@ def _fixing_point(name, variables, body, symbol):
 def _prefix(name):
     """``P`` of a tensor constant ``P_i_j``."""
     return name.rsplit("_", 2)[0]
-
-
-def invert_monotone(basis, coef, values, domain, name="f", extend=None):
-    """Solve ``f(x) = v`` for ``x`` in ``domain``, ``f = basis @ coef`` monotone there.
-
-    Checks monotonicity on a grid of ``MONOTONE_GRID`` points (else
-    :class:`NotMonotoneError` naming where ``f`` turns), brackets every value
-    on the grid and refines with safeguarded Newton steps to full precision.
-    Values beyond ``f``'s range on ``domain`` widen the domain (bases that
-    extrapolate only, i.e. not B-splines; ``extend`` overrides) step by step,
-    as long as ``f`` stays monotone.
-
-    >>> import numpy as np
-    >>> from funcnets.bases import Polynomial
-    >>> x = invert_monotone(Polynomial(2), np.array([0.0, 0.0, 1.0]), np.array([0.25, 4.0]), (0, 1))
-    >>> np.round(x, 14)
-    array([0.5, 2. ])
-    """
-    if extend is None:
-        extend = basis.extrapolates
-    lo, hi = float(domain[0]), float(domain[1])
-    v = np.asarray(values, dtype=float)
-    for attempt in range(8 if extend else 1):
-        grid = np.linspace(lo, hi, MONOTONE_GRID)
-        fg = basis.evaluate(coef, grid)
-        sign = _monotone_sign(fg, grid, name, (lo, hi), attempt > 0)
-        g = sign * fg
-        scale = max(float(np.max(np.abs(fg))), np.finfo(float).tiny)
-        slack = 1e-10 * scale
-        low, high = (sign * v < g[0] - slack), (sign * v > g[-1] + slack)
-        if not (np.any(low) or np.any(high)):
-            return _bracketed_newton(basis, coef, sign, grid, g, sign * v, scale)
-        step = 0.25 * (float(domain[1]) - float(domain[0])) * 2.0**attempt
-        left, right = (low, high) if sign > 0 else (high, low)
-        lo, hi = lo - step * np.any(left), hi + step * np.any(right)
-    outside = low | high
-    raise DataError(
-        f"{int(outside.sum())} value(s) to invert lie outside the range [{fg.min():.6g}, "
-        f"{fg.max():.6g}] of the learned function '{name}' on [{float(domain[0]):.6g}, "
-        f"{float(domain[1]):.6g}]. Predict within the training range or widen "
-        f"fitted.inverse_domains['{name}']."
-    )
-
-
-def _monotone_sign(fg, grid, name, domain, extended):
-    diff = np.diff(fg)
-    tol = 1e-12 * max(float(np.max(np.abs(fg))), np.finfo(float).tiny)
-    if np.all(diff >= -tol):
-        return 1.0
-    if np.all(diff <= tol):
-        return -1.0
-    turn = np.flatnonzero(np.sign(diff[1:]) * np.sign(diff[:-1]) < 0)
-    where = ", ".join(f"{grid[k + 1]:.4g}" for k in turn[:3])
-    beyond = " (widened beyond the training range to reach the requested values)" if extended else ""
-    raise NotMonotoneError(
-        f"The learned function '{name}' is not monotone on [{domain[0]:.6g}, {domain[1]:.6g}]"
-        f"{beyond}: it turns near x = {where}, so its inverse {name}^-1, which the model needs, "
-        f"is not defined there. Predict within the training range, narrow "
-        f"fitted.inverse_domains['{name}'] to a monotone range, use a smaller or monotone basis, "
-        "or add training data."
-    )
-
-
-def _bracketed_newton(basis, coef, sign, grid, g, v, scale):
-    eps = np.finfo(float).eps
-    k = np.clip(np.searchsorted(g, v), 1, grid.size - 1)
-    a, b = grid[k - 1], grid[k]
-    ga, gb = g[k - 1] - v, g[k] - v
-    x = np.where(gb > ga, a - ga * (b - a) / np.where(gb > ga, gb - ga, 1.0), 0.5 * (a + b))
-    x = np.clip(x, a, b)
-    for _ in range(100):
-        gx = sign * basis.evaluate(coef, x) - v
-        a = np.where(gx <= 0, x, a)
-        b = np.where(gx >= 0, x, b)
-        done = (np.abs(gx) <= 4 * eps * scale) | (b - a <= 4 * eps * np.maximum(1.0, np.abs(x)))
-        if np.all(done):
-            break
-        dg = sign * (basis.derivative_matrix(x, 1) @ coef)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = x - gx / dg
-        inside = np.isfinite(newton) & (newton > a) & (newton < b)
-        x = np.where(done, x, np.where(inside, newton, 0.5 * (a + b)))
-    return x
 
 
 _FITTED_FIELDS = {"spec": dict, "bases": dict, "given_bases": dict, "coefficients": list,

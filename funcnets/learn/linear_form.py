@@ -1,5 +1,9 @@
 """From a model's expressions to a residual that is linear in the coefficients.
 
+The linear form with its column blocks and bases; the symbolic linearization it
+starts from is :mod:`funcnets.learn.linearize`, the numeric values of its data
+expressions :mod:`funcnets.learn.context`.
+
 Castillo's learning step writes every unknown neural function as
 ``f(x) = sum_j a_j phi_j(x)`` (a :class:`~funcnets.bases.Basis`).  Whatever
 the network, the quantities the data must satisfy are then *linear* in the
@@ -56,78 +60,16 @@ from ..bases import Basis
 from ..errors import DataError, FitError, ParameterError
 from ..network.formula import parse_formula
 from ..network.numeric import lambdify
-from .outer import peel
+from .context import Context, _given_key, _n_samples
+from .linearize import (CONSTANTS, LinearExpression, OutputForm, Term, _output_form,  # noqa: F401
+                        cancel_inverses, linearize)  # (the old home of the symbolic names)
 from .spec import INVERSE_SUFFIX, ModelSpec
 from .tensor_block import TensorBlock, product_pair
 
-__all__ = ["Term", "LinearExpression", "OutputForm", "Block", "LinearForm", "linearize",
-           "cancel_inverses", "CONSTANTS"]
+__all__ = ["Block", "LinearForm", "CHUNK_ROWS"]
 
-#: Name of the block that holds the unknown constants.
-CONSTANTS = "constants"
 #: Rows per assembled chunk.
 CHUNK_ROWS = 65536
-
-
-@dataclass(frozen=True)
-class Term:
-    """``factor * f(argument)`` (``block`` = f) or ``factor * c`` (constants column ``column``)."""
-
-    block: str
-    column: int
-    argument: object
-    factor: object
-
-
-@dataclass(frozen=True)
-class LinearExpression:
-    """``sum(terms) + offset``, with ``offset`` free of unknowns."""
-
-    terms: tuple
-    offset: object
-
-    def sympy(self, constants):
-        """The expression back in sympy form (for messages)."""
-        parts = [t.factor * (sympy.Function(t.block)(t.argument) if t.block != CONSTANTS
-                             else sympy.Symbol(constants[t.column])) for t in self.terms]
-        return sympy.Add(*parts, self.offset)
-
-
-@dataclass(frozen=True)
-class OutputForm:
-    """One output: ``output = inner`` (explicit), ``output = outer^-1(inner)`` (implicit), or
-    ``output = g(inner)`` with ``g`` a known invertible function (``transform``, an
-    :class:`~funcnets.learn.outer.OuterTransform`: the residual is ``inner - g^-1(output)``).
-
-    ``composites`` maps the name of a new unknown function of one variable to the
-    composition it stands for (``"f(h(x))"`` -> ``f(h(x))``).
-    """
-
-    name: str
-    inner: LinearExpression
-    outer: str | None
-    expression: object
-    transform: object = None
-    composites: tuple = ()
-
-    @property
-    def explicit(self):
-        """True when the output is the linear inside itself (no outer function to undo)."""
-        return self.outer is None and self.transform is None
-
-    def residual_terms(self):
-        """Terms of the residual ``inner - output`` or ``inner - outer(output)``."""
-        if self.outer is None:
-            return self.inner.terms
-        own = Term(self.outer, -1, sympy.Symbol(self.name), sympy.Integer(-1))
-        return self.inner.terms + (own,)
-
-    def __repr__(self):
-        if self.transform is not None:
-            kind = f"learned as {self.transform.describe(self.name)}"
-        else:
-            kind = "explicit" if self.outer is None else f"implicit in {self.outer}"
-        return f"OutputForm({self.name} = {self.expression}, {kind})"
 
 
 @dataclass
@@ -142,231 +84,6 @@ class Block:
     @property
     def columns(self):
         return slice(self.start, self.start + self.size)
-
-
-# -- symbolic manipulation --------------------------------------------------------
-def cancel_inverses(expr, names):
-    """Replace ``f(f^-1(v))`` and ``f^-1(f(v))`` by ``v`` for the functions in ``names``.
-
-    >>> import sympy
-    >>> f, finv = sympy.Function("f"), sympy.Function("f^-1")
-    >>> x, y = sympy.symbols("x y")
-    >>> cancel_inverses(finv(f(finv(f(x) + f(y))) + f(x)), {"f"})
-    f^-1(2*f(x) + f(y))
-    """
-    inverse = {n + INVERSE_SUFFIX: n for n in names}
-    forward = {n: n + INVERSE_SUFFIX for n in names}
-    if not any(a.func.__name__ in inverse for a in expr.atoms(AppliedUndef)):
-        return expr
-
-    def rule(e):
-        if isinstance(e, AppliedUndef) and len(e.args) == 1 and isinstance(e.args[0], AppliedUndef):
-            outer, inner = e.func.__name__, e.args[0].func.__name__
-            if forward.get(outer) == inner or inverse.get(outer) == inner:
-                return e.args[0].args[0]
-        return None
-
-    def walk(e):
-        if not e.args:
-            return e
-        e = e.func(*[walk(a) for a in e.args])
-        while (r := rule(e)) is not None:
-            e = r
-        return e
-
-    return walk(expr)
-
-
-def _unknown_atoms(expr, unknown, constants):
-    funcs = {a for a in expr.atoms(AppliedUndef) if a.func.__name__ in unknown}
-    consts = {s for s in expr.free_symbols if s.name in constants}
-    return funcs | consts
-
-
-def linearize(expr, unknown, constants, where):
-    """Split ``expr`` into ``sum(factor * unknown) + offset``, or raise FitError.
-
-    ``unknown`` is the set of learned function names, ``constants`` the
-    ordered unknown constants; ``where`` names the output for messages.
-
-    >>> import sympy
-    >>> f = sympy.Function("f")
-    >>> x, y, c = sympy.symbols("x y c")
-    >>> lin = linearize(y * f(x) + c + 3, {"f"}, ("c",), "z")
-    >>> [(t.block, t.argument, t.factor) for t in lin.terms], lin.offset
-    ([('constants', None, 1), ('f', x, y)], 3)
-    """
-    index = {name: k for k, name in enumerate(constants)}
-    terms, offset = [], []
-    for part in sympy.Add.make_args(expr):
-        atoms = _unknown_atoms(part, unknown, constants)
-        if not atoms:
-            offset.append(part)
-            continue
-        simple = _split_product(part, atoms, unknown, constants)
-        pairs = [simple] if simple is not None else _split_general(part, atoms, where)
-        for atom, factor in pairs:
-            terms.append(_term(atom, factor, unknown, constants, index, where))
-    return LinearExpression(tuple(terms), sympy.Add(*offset))
-
-
-@functools.lru_cache(maxsize=256)
-def _output_form(name, expr, unknown, constants, model):
-    """The :class:`OutputForm` of output ``name`` = ``expr`` (memoized: refits reuse it)."""
-    expr = cancel_inverses(expr, unknown)
-    outer = None
-    if isinstance(expr, AppliedUndef) and expr.func.__name__.endswith(INVERSE_SUFFIX):
-        base = expr.func.__name__[: -len(INVERSE_SUFFIX)]
-        if base in unknown:
-            outer, expr = base, expr.args[0]
-    inverses = [a for a in expr.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)]
-    if inverses:
-        raise FitError(
-            f"Output '{name}' of '{model}' uses {inverses[0]} inside its expression; the "
-            "learner handles an inverse only as the outermost function (u = k^-1(...)). "
-            "Simplify the network or restructure it."
-        )
-    whole = expr if outer is None else sympy.Function(outer + INVERSE_SUFFIX)(expr)
-    expr, composites = reparameterize_composites(expr, unknown, constants)
-    unknown = unknown | {c for c, _ in composites}
-    transform = None
-    try:
-        inner = _linearize_cached(expr, unknown, constants, name)
-    except FitError:
-        peeled = None if outer is not None else peel(
-            expr, unknown, constants, lambda e: _is_linear(e, unknown, constants, name))
-        if peeled is None:
-            raise
-        try:
-            inner = _linearize_cached(peeled[1], unknown, constants, name)
-        except FitError:
-            raise FitError(
-                f"Output '{name}' of '{model}' is {whole}: its known outer function was undone "
-                f"({peeled[0].describe(name)} = {peeled[1]}), but what it wraps is still not linear "
-                "in the unknown functions and constants, so least squares cannot learn it.") from None
-        transform = peeled[0]
-    return OutputForm(name, inner, outer, whole, transform, composites)
-
-
-def _is_linear(expr, unknown, constants, name):
-    try:
-        _linearize_cached(expr, unknown, constants, name)
-    except FitError:
-        return False
-    return True
-
-
-def reparameterize_composites(expr, unknown, constants):
-    """Replace an unknown applied to an expression with unknowns by a new unknown of its input.
-
-    ``f(h(x))`` with ``f`` and ``h`` unknown is any function of ``x`` (when its
-    argument depends on the one input ``x``), learned as the new function
-    ``"f(h(x))"``.  Returns the new expression and the pairs ``(name, composition)``.
-
-    >>> import sympy
-    >>> f, h, finv = sympy.Function("f"), sympy.Function("h"), sympy.Function("f^-1")
-    >>> x, y = sympy.symbols("x y")
-    >>> new, pairs = reparameterize_composites(f(h(x)) + f(y), {"f", "h"}, ())
-    >>> new.atoms(sympy.core.function.AppliedUndef) == {f(y), sympy.Function("f(h(x))")(x)}, pairs
-    (True, (('f(h(x))', f(h(x))),))
-    """
-    found = {}
-    for app in sorted(expr.atoms(AppliedUndef), key=lambda a: len(str(a)), reverse=True):
-        if app.func.__name__ not in unknown or len(app.args) != 1 or _is_inside(app, found):
-            continue
-        argument = app.args[0]
-        inner = _unknown_atoms(argument, unknown, constants) | {
-            a for a in argument.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)}
-        variables = {v for v in argument.free_symbols if v.name not in constants}
-        if inner and len(variables) == 1:
-            found[app] = sympy.Function(str(app))(next(iter(variables)))
-    if not found:
-        return expr, ()
-    return expr.xreplace(found), tuple((new.func.__name__, old) for old, new in found.items())
-
-
-def _is_inside(app, found):
-    return any(app != outer and app in outer.atoms(AppliedUndef) for outer in found)
-
-
-@functools.lru_cache(maxsize=256)
-def _linearize_cached(expr, unknown, constants, where):
-    """:func:`linearize`, memoized: refitting a model (model selection, surfaces) reuses it."""
-    return linearize(expr, unknown, constants, where)
-
-
-def _split_product(part, atoms, unknown, constants):
-    """``(atom, factor)`` when ``part`` is ``factor * atom`` with an unknown-free factor."""
-    if len(atoms) != 1:
-        return None
-    atom = next(iter(atoms))
-    if part == atom:
-        return atom, sympy.Integer(1)
-    if isinstance(part, sympy.Mul) and atom in part.args:
-        rest = list(part.args)
-        rest.remove(atom)
-        factor = sympy.Mul(*rest)
-        if not _unknown_atoms(factor, unknown, constants):
-            return atom, factor
-    return None
-
-
-def _split_general(part, atoms, where):
-    dummies = {a: sympy.Dummy() for a in atoms}
-    linear = part.xreplace(dummies)
-    zero = {d: 0 for d in dummies.values()}
-    pairs = []
-    for atom, d in dummies.items():
-        factor = sympy.diff(linear, d)
-        if factor.free_symbols & set(dummies.values()):
-            raise FitError(_nonlinear_message(part, atoms, where))
-        pairs.append((atom, factor.xreplace(zero)))
-    rest = sympy.simplify(linear.xreplace(zero))
-    if rest != 0:
-        raise FitError(f"Internal error: the term {part} of output '{where}' left {rest}.")
-    return pairs
-
-
-def _nonlinear_message(part, atoms, where):
-    """Why ``part`` is not linear: a product of unknowns, or a nonlinear function of them."""
-    factors = [f for f in sympy.Mul.make_args(part) if f.atoms(AppliedUndef) & atoms
-               or f.free_symbols & atoms]
-    listed = ", ".join(sorted(map(str, atoms)))
-    if len(factors) > 1 and all(isinstance(f, AppliedUndef) for f in factors):
-        why = (f"the term {part} multiplies the unknowns {listed} together (a sum of products "
-               "of unknown functions of two inputs, as aczel_bilinear leaves, is fitted by "
-               "funcnets.learn.rank.fit_rank)")
-    elif len(factors) > 1:
-        why = f"the term {part} multiplies the unknowns {listed} together"
-    else:
-        head = factors[0].func.__name__ if factors and factors[0].args else str(part)
-        why = f"the term {part} applies the nonlinear function {head} to the unknowns {listed}"
-    return (f"The expression of output '{where}' is not linear in the unknowns: {why}. "
-            "Learning needs outputs linear in the unknown functions and constants, of the form "
-            "k^-1(linear) with k unknown, or a known invertible function (exp, log, a power, "
-            "a constant factor) of something linear.")
-
-
-def _term(atom, factor, unknown, constants, index, where):
-    if isinstance(atom, sympy.Symbol):
-        return Term(CONSTANTS, index[atom.name], None, factor)
-    if len(atom.args) != 1:
-        raise FitError(
-            f"Output '{where}' uses the unknown function {atom.func.__name__} with "
-            f"{len(atom.args)} arguments ({atom}). Only functions of one variable can be learned "
-            "from a basis: simplify the network first (fn.simplify) or model it with "
-            "functions of one variable."
-        )
-    argument = atom.args[0]
-    inner = _unknown_atoms(argument, unknown, constants) | {
-        a for a in argument.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)}
-    if inner:
-        raise FitError(
-            f"Output '{where}' applies the unknown function {atom.func.__name__} to {argument}, "
-            "which itself contains unknowns; that is not linear in the coefficients. Simplify "
-            "the network or restructure it so that learned functions act on data."
-        )
-    return Term(atom.func.__name__, -1, argument, factor)
 
 
 # -- the linear form -----------------------------------------------------------
@@ -500,7 +217,7 @@ class LinearForm:
     def argument_values(self, data):
         """Function name -> concatenated training values of its arguments."""
         out = {name: [] for name in self.functions}
-        ctx = _Context(self, data)
+        ctx = Context(self, data)
         for output in self.outputs:
             for term in output.residual_terms():
                 if term.block != CONSTANTS:
@@ -512,7 +229,7 @@ class LinearForm:
         if self._tensor is not None:  # rows on s, columns on t
             return {fam: np.asarray(data[var], dtype=float)
                     for fam, var in zip(self._tensor.families, self._tensor.inputs)}
-        ctx = _Context(self, data)
+        ctx = Context(self, data)
         out = {}
         for app in self._given_applications():
             key = _given_key(self.spec, app.func.__name__)
@@ -562,7 +279,7 @@ class LinearForm:
     def rhs_is_zero(self, data):
         """True when every right-hand side vanishes (a homogeneous system)."""
         n = _n_samples(data, self.spec)
-        return not any(np.any(self._rhs(o, _Context(self, data, n), data)) for o in self.outputs)
+        return not any(np.any(self._rhs(o, Context(self, data, n), data)) for o in self.outputs)
 
     def _rhs(self, output, ctx, data):
         offset = ctx.vector(output.inner.offset)[:, None]
@@ -579,7 +296,7 @@ class LinearForm:
         """The prediction ``g(inside)`` of an output with a known outer function ``g``."""
         if output.transform is None:
             return inside
-        ctx = _Context(self, data, len(inside))
+        ctx = Context(self, data, len(inside))
         return output.transform.apply(inside, ctx.value, self.signs.get(output.name, 1))
 
     def _find_signs(self, data):
@@ -614,11 +331,11 @@ class LinearForm:
     def inner_matrix(self, output, data):
         """Design matrix of ``output.inner`` (prediction before any inverse) and its offset."""
         n = _n_samples(data, self.spec, outputs=False)
-        ctx = _Context(self, data, n)
+        ctx = Context(self, data, n)
         return self._matrix(output.inner.terms, ctx, n), ctx.vector(output.inner.offset)
 
     def _assemble_output(self, output, data, n, out=None):
-        ctx = _Context(self, data, n)
+        ctx = Context(self, data, n)
         return self._matrix(output.residual_terms(), ctx, n, out), self._rhs(output, ctx, data)
 
     def _is_sparse(self):
@@ -677,7 +394,7 @@ class LinearForm:
             expr = expr.xreplace({sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items()})
             lin = linearize(expr, self.unknown, self.spec.constants, f"constraint {rel}")
             row = np.zeros(self.n_columns)
-            ctx = _Context(self, {}, 1)
+            ctx = Context(self, {}, 1)
             for term in lin.terms:
                 _check_numeric(term, rel)
                 fac = float(ctx.value(term.factor))
@@ -830,11 +547,6 @@ def _given_atoms(inner, given):
     return frozenset(apps)
 
 
-def _given_key(spec, name):
-    family, _ = spec.given[name]
-    return family if family is not None else name
-
-
 def _resolve_bases(form, bases):
     spec = form.spec
     wanted = list(form.functions)
@@ -923,85 +635,3 @@ def _composite_bases(form, bases, wanted):
     absorbed = {a.func.__name__ for c in composites.values() for a in c.atoms(AppliedUndef)}
     for key in absorbed - set(wanted):
         bases.pop(key, None)
-
-
-def _n_samples(data, spec, outputs=True):
-    names = list(spec.inputs) + (list(spec.outputs) if outputs else [])
-    lengths = {n: len(data[n]) for n in names if n in data}
-    if not lengths:
-        raise DataError(f"The data for '{spec.name}' hold none of its inputs {list(spec.inputs)}.")
-    return next(iter(lengths.values()))
-
-
-class _Context:
-    """Numeric values of data expressions for one chunk of samples (with caches)."""
-
-    def __init__(self, form, data, n=None):
-        self.form, self.data = form, data
-        self.n = n if n is not None else _n_samples(data, form.spec)
-        self.cache = {}
-
-    def value(self, expr):
-        """Scalar float or ``(n,)`` array."""
-        if expr is None:
-            return None
-        if expr.is_number:
-            return float(expr)
-        if isinstance(expr, sympy.Symbol):
-            return self._data(expr.name)
-        if expr in self.cache:
-            return self.cache[expr]
-        value = self._arithmetic(expr)
-        self.cache[expr] = value
-        return value
-
-    def _arithmetic(self, expr):
-        """Products, sums and powers of data and given functions, without compiling."""
-        if isinstance(expr, AppliedUndef) and expr.func.__name__ in self.form.spec.given:
-            return self._given(expr)
-        if isinstance(expr, (sympy.Mul, sympy.Add)):
-            parts = [self.value(a) for a in expr.args]
-            out = parts[0]
-            for part in parts[1:]:
-                out = out * part if isinstance(expr, sympy.Mul) else out + part
-            return out
-        if isinstance(expr, sympy.Pow):
-            return self.value(expr.base) ** self.value(expr.exp)
-        return self._compiled(expr)
-
-    def _compiled(self, expr):
-        apps = sorted((a for a in expr.atoms(AppliedUndef) if a.func.__name__ in self.form.spec.given), key=str)
-        dummies = [sympy.Dummy() for _ in apps]
-        body = expr.xreplace(dict(zip(apps, dummies)))
-        symbols = sorted(body.free_symbols - set(dummies), key=lambda s: s.name)
-        func = self.form._lambdify(tuple(symbols) + tuple(dummies), body)
-        args = [self._data(s.name) for s in symbols] + [self._given(a) for a in apps]
-        return func(*args)
-
-    def vector(self, expr):
-        value = self.value(expr)
-        return np.broadcast_to(np.asarray(value, dtype=float), (self.n,))
-
-    def _data(self, name):
-        if name not in self.data:
-            raise DataError(
-                f"The data for '{self.form.spec.name}' have no entry '{name}'. Give arrays for "
-                f"the inputs {list(self.form.spec.inputs)} and outputs {list(self.form.spec.outputs)}."
-            )
-        value = np.asarray(self.data[name], dtype=float)
-        if value.ndim != 1:
-            raise DataError(
-                f"The data entry '{name}' is used as a scalar variable and must be 1-D. Got shape "
-                f"{value.shape} instead (only explicit outputs may be (n, d))."
-            )
-        return value
-
-    def _given(self, app):
-        name = app.func.__name__
-        key = _given_key(self.form.spec, name)
-        cache_key = ("given", key, app.args[0])
-        if cache_key not in self.cache:
-            self.cache[cache_key] = self.form.given_bases[key].dense_design_matrix(self.vector(app.args[0]))
-        family, index = self.form.spec.given[name]
-        return self.cache[cache_key][:, index if family is not None else 0]
-

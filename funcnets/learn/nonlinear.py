@@ -126,9 +126,9 @@ class _OutputPart:
         return (np.reshape(self.root, (-1, 1)) if np.ndim(self.root) else 1.0) * slope[:, None] * self.A
 
     def _slope(self, inside):
-        from .linear_form import _Context
+        from .context import Context
 
-        ctx = _Context(self.form, self.data, len(inside))
+        ctx = Context(self.form, self.data, len(inside))
         sign = self.form.signs.get(self.output.name, 1)
         return self.output.transform.derivative(inside, ctx.value, sign)
 
