@@ -19,6 +19,7 @@ import re
 import networkx as nx
 
 from ._figures import save_figure
+from .network.functions import base_name, is_inverse_name
 
 # matplotlib is imported by the functions that draw, not here: `import funcnets` stays fast.
 # They use matplotlib.figure.Figure, never pyplot, so the user's backend is left alone.
@@ -39,8 +40,8 @@ def label(name):
     >>> label("alpha_0"), label("f*_1"), label("f^-1"), label("P_1_2")
     ('$\\\\alpha_{0}$', '$f^{*}_{1}$', '$f^{-1}$', '$P_{1,2}$')
     """
-    inverse = name.endswith("^-1")
-    base = name[:-3] if inverse else name
+    inverse = is_inverse_name(name)
+    base = base_name(name)
     parts = base.split("_")
     head, subs = parts[0], [p for p in parts[1:] if p]
     star = head.endswith("*")

@@ -36,10 +36,12 @@ from sympy.core.function import AppliedUndef
 from ..bases import from_dict as basis_from_dict
 from .._validation import check_json_fields
 from ..errors import DataError, FileFormatError, ParameterError
+from ..network.functions import base_name, inverse_name, is_inverse_name
 from ..network.numeric import lambdify
 from .invert import MONOTONE_GRID, invert_monotone  # noqa: F401  (MONOTONE_GRID: its old home)
-from .linear_form import CHUNK_ROWS, CONSTANTS, LinearForm
-from .spec import INVERSE_SUFFIX, ModelSpec
+from .linear_form import CONSTANTS, LinearForm
+from .lstsq import CHUNK_ROWS
+from .spec import ModelSpec
 
 __all__ = ["FittedNetwork", "error_summary"]
 
@@ -202,8 +204,8 @@ class FittedNetwork:
         form = self._form
         if name in form.functions:
             return lambda x: _squeeze(form.bases[name].evaluate(self._function_coef(name), _vector(x)))
-        if name.endswith(INVERSE_SUFFIX) and name[: -len(INVERSE_SUFFIX)] in form.functions:
-            return lambda v: self._inverse(name[: -len(INVERSE_SUFFIX)], _vector(v))
+        if is_inverse_name(name) and base_name(name) in form.functions:
+            return lambda v: self._inverse(base_name(name), _vector(v))
         if name in self.spec.given:
             return lambda x: self._given(name, _vector(x))
         if name in self.spec.solutions:
@@ -221,7 +223,7 @@ class FittedNetwork:
                 return self._evaluate(body, env).reshape(arrays[0].shape)
 
             return original
-        known = list(form.functions) + [f + INVERSE_SUFFIX for f in form.functions] + list(self.spec.solutions)
+        known = list(form.functions) + [inverse_name(f) for f in form.functions] + list(self.spec.solutions)
         raise ParameterError(
             f"The 'name' parameter of function must be one of {', '.join(map(repr, known))}. "
             f"Got {name!r} instead."
@@ -329,8 +331,8 @@ class FittedNetwork:
         learned = set(self._form.functions) | set(self.spec.given)
         conventional = getattr(self._form, "conventional", {})
         funcs = sorted({a.func.__name__ for a in body.atoms(AppliedUndef)
-                        if a.func.__name__.removesuffix(INVERSE_SUFFIX) not in learned
-                        or a.func.__name__.removesuffix(INVERSE_SUFFIX) in conventional})
+                        if base_name(a.func.__name__) not in learned
+                        or base_name(a.func.__name__) in conventional})
         return symbols, funcs
 
     def _fix_free_parts(self, name, variables, body, values):
@@ -430,7 +432,7 @@ def _unidentifiable_message(name, variables, body, symbols, funcs, missing, conv
             f"{'are' if len(symbols) > 1 else 'is'} not identifiable from the outputs (any value "
             "gives the same predictions)" + (f"; fixing {symbols[0]} is the uniqueness "
                                              f"constraint {point}" if point else ""))
-    free = [f for f in funcs if f.removesuffix(INVERSE_SUFFIX) not in conventional]
+    free = [f for f in funcs if base_name(f) not in conventional]
     if free:
         funcs = free
         parts.append(
@@ -438,7 +440,7 @@ def _unidentifiable_message(name, variables, body, symbols, funcs, missing, conv
             f"{'are' if len(funcs) > 1 else 'is'} arbitrary (only the composition the network "
             "computes is determined)")
     for func in funcs:
-        base = func.removesuffix(INVERSE_SUFFIX)
+        base = base_name(func)
         if base in conventional and base == func:
             rel, composite = conventional[base]
             parts.append(

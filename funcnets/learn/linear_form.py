@@ -59,17 +59,16 @@ from sympy.core.function import AppliedUndef
 from ..bases import Basis
 from ..errors import DataError, FitError, ParameterError
 from ..network.formula import parse_formula
+from ..network.functions import base_name, inverse_name
 from ..network.numeric import lambdify
 from .context import Context, _given_key, _n_samples
+from .lstsq import CHUNK_ROWS
 from .linearize import (CONSTANTS, LinearExpression, OutputForm, Term, _output_form,  # noqa: F401
                         cancel_inverses, linearize)  # (the old home of the symbolic names)
-from .spec import INVERSE_SUFFIX, ModelSpec
+from .spec import ModelSpec
 from .tensor_block import TensorBlock, product_pair
 
-__all__ = ["Block", "LinearForm", "CHUNK_ROWS"]
-
-#: Rows per assembled chunk.
-CHUNK_ROWS = 65536
+__all__ = ["Block", "LinearForm"]
 
 
 @dataclass
@@ -495,7 +494,7 @@ def _check_numeric(term, rel):
 
 
 def _used(spec, name):
-    names = {name, name + INVERSE_SUFFIX}
+    names = {name, inverse_name(name)}
     return any(a.func.__name__ in names for e in spec.expressions.values() for a in e.atoms(AppliedUndef))
 
 
@@ -564,7 +563,7 @@ def _resolve_bases(form, bases):
         solution = spec.solutions[original]  # (solutions may be built on demand: ask for these only)
         body = getattr(solution, "expr", solution)
         for app in body.atoms(AppliedUndef):
-            base = app.func.__name__.removesuffix(INVERSE_SUFFIX)
+            base = base_name(app.func.__name__)
             if base in wanted:
                 bases.setdefault(base, bases[original])
         bases.pop(original)

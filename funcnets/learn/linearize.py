@@ -26,7 +26,7 @@ from sympy.core.function import AppliedUndef
 
 from ..errors import FitError
 from .outer import peel
-from .spec import INVERSE_SUFFIX
+from ..network.functions import base_name, cancel_inverses, inverse_name, is_inverse_name
 
 __all__ = ["Term", "LinearExpression", "OutputForm", "linearize", "cancel_inverses", "CONSTANTS"]
 
@@ -95,38 +95,6 @@ class OutputForm:
         return f"OutputForm({self.name} = {self.expression}, {kind})"
 
 
-def cancel_inverses(expr, names):
-    """Replace ``f(f^-1(v))`` and ``f^-1(f(v))`` by ``v`` for the functions in ``names``.
-
-    >>> import sympy
-    >>> f, finv = sympy.Function("f"), sympy.Function("f^-1")
-    >>> x, y = sympy.symbols("x y")
-    >>> cancel_inverses(finv(f(finv(f(x) + f(y))) + f(x)), {"f"})
-    f^-1(2*f(x) + f(y))
-    """
-    inverse = {n + INVERSE_SUFFIX: n for n in names}
-    forward = {n: n + INVERSE_SUFFIX for n in names}
-    if not any(a.func.__name__ in inverse for a in expr.atoms(AppliedUndef)):
-        return expr
-
-    def rule(e):
-        if isinstance(e, AppliedUndef) and len(e.args) == 1 and isinstance(e.args[0], AppliedUndef):
-            outer, inner = e.func.__name__, e.args[0].func.__name__
-            if forward.get(outer) == inner or inverse.get(outer) == inner:
-                return e.args[0].args[0]
-        return None
-
-    def walk(e):
-        if not e.args:
-            return e
-        e = e.func(*[walk(a) for a in e.args])
-        while (r := rule(e)) is not None:
-            e = r
-        return e
-
-    return walk(expr)
-
-
 def _unknown_atoms(expr, unknown, constants):
     funcs = {a for a in expr.atoms(AppliedUndef) if a.func.__name__ in unknown}
     consts = {s for s in expr.free_symbols if s.name in constants}
@@ -165,18 +133,18 @@ def _output_form(name, expr, unknown, constants, model):
     """The :class:`OutputForm` of output ``name`` = ``expr`` (memoized: refits reuse it)."""
     expr = cancel_inverses(expr, unknown)
     outer = None
-    if isinstance(expr, AppliedUndef) and expr.func.__name__.endswith(INVERSE_SUFFIX):
-        base = expr.func.__name__[: -len(INVERSE_SUFFIX)]
+    if isinstance(expr, AppliedUndef) and is_inverse_name(expr.func.__name__):
+        base = base_name(expr.func.__name__)
         if base in unknown:
             outer, expr = base, expr.args[0]
-    inverses = [a for a in expr.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)]
+    inverses = [a for a in expr.atoms(AppliedUndef) if is_inverse_name(a.func.__name__)]
     if inverses:
         raise FitError(
             f"Output '{name}' of '{model}' uses {inverses[0]} inside its expression; the "
             "learner handles an inverse only as the outermost function (u = k^-1(...)). "
             "Simplify the network or restructure it."
         )
-    whole = expr if outer is None else sympy.Function(outer + INVERSE_SUFFIX)(expr)
+    whole = expr if outer is None else sympy.Function(inverse_name(outer))(expr)
     expr, composites = reparameterize_composites(expr, unknown, constants)
     unknown = unknown | {c for c, _ in composites}
     transform = None
@@ -226,7 +194,7 @@ def reparameterize_composites(expr, unknown, constants):
             continue
         argument = app.args[0]
         inner = _unknown_atoms(argument, unknown, constants) | {
-            a for a in argument.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)}
+            a for a in argument.atoms(AppliedUndef) if is_inverse_name(a.func.__name__)}
         variables = {v for v in argument.free_symbols if v.name not in constants}
         if inner and len(variables) == 1:
             found[app] = sympy.Function(str(app))(next(iter(variables)))
@@ -309,7 +277,7 @@ def _term(atom, factor, unknown, constants, index, where):
         )
     argument = atom.args[0]
     inner = _unknown_atoms(argument, unknown, constants) | {
-        a for a in argument.atoms(AppliedUndef) if a.func.__name__.endswith(INVERSE_SUFFIX)}
+        a for a in argument.atoms(AppliedUndef) if is_inverse_name(a.func.__name__)}
     if inner:
         raise FitError(
             f"Output '{where}' applies the unknown function {atom.func.__name__} to {argument}, "

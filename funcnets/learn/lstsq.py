@@ -58,7 +58,12 @@ import scipy.sparse as sp
 from ..errors import FitError, SingularSystemError
 
 __all__ = ["Solution", "MatrixSystem", "solve_lstsq", "null_space", "normal_equations",
-           "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION"]
+           "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION", "CHUNK_ROWS"]
+
+#: Rows the in-memory learner assembles, multiplies or predicts at once (its temporary matrices
+#: hold this many rows).  The streamed fit reads its own, larger chunks
+#: (:data:`funcnets.learn.chunked.CHUNK_ROWS`).
+CHUNK_ROWS = 65536
 
 #: Largest number of design-matrix entries solved by dense QR.
 QR_LIMIT = 4_000_000
@@ -135,7 +140,7 @@ class MatrixSystem:
     learner passes one that assembles chunks from a linear form on demand.
     """
 
-    def __init__(self, A, b, labels=None, name="system", chunk_rows=65536):
+    def __init__(self, A, b, labels=None, name="system", chunk_rows=CHUNK_ROWS):
         self.A = A if sp.issparse(A) else np.asarray(A, dtype=float)
         b = np.asarray(b, dtype=float)
         self.b = b[:, None] if b.ndim == 1 else b

@@ -38,6 +38,7 @@ import sympy
 from sympy.core.function import AppliedUndef
 
 from ..errors import FitError
+from ..network.functions import base_name
 
 __all__ = ["OuterTransform", "peel"]
 
@@ -155,7 +156,7 @@ def _root(p):
 
 
 def _has_unknown(expr, unknown, constants):
-    if any(a.func.__name__.removesuffix("^-1") in unknown for a in expr.atoms(AppliedUndef)):
+    if any(base_name(a.func.__name__) in unknown for a in expr.atoms(AppliedUndef)):
         return True
     return any(s.name in constants for s in expr.free_symbols)
 

@@ -30,6 +30,7 @@ import sympy
 from sympy.core.function import AppliedUndef
 
 from ..network.families import Member, TensorWeights
+from .lstsq import CHUNK_ROWS
 
 __all__ = ["TensorBlock"]
 
@@ -196,7 +197,7 @@ class TensorBlock:
         left = np.asarray(Bs @ C.reshape(M, N * d)).reshape(-1, N, d)
         return np.einsum("rnd,rn->rd", left, Bt)
 
-    def errors(self, form, coef, data, grid, chunk=65536, design=None):
+    def errors(self, form, coef, data, grid, chunk=CHUNK_ROWS, design=None):
         """Training errors ``{output: {...}}`` from the design matrices, in one pass.
 
         ``rmse``, ``mae``, ``max`` over every coordinate of every sample, and

@@ -28,7 +28,12 @@ import sympy
 
 from ..errors import NetworkStructureError
 
-__all__ = ["NeuralFunction", "InverseFunction", "Operator", "SUM", "PRODUCT", "TENSOR", "inverse_name"]
+__all__ = ["NeuralFunction", "InverseFunction", "Operator", "SUM", "PRODUCT", "TENSOR", "inverse_name",
+           "is_inverse_name", "base_name", "cancel_inverses", "INVERSE_SUFFIX"]
+
+#: What the name of an inverse adds to its function's name (``f`` -> ``f^-1``); the helpers
+#: below are the one place that spells the convention out.
+INVERSE_SUFFIX = "^-1"
 
 
 def inverse_name(name):
@@ -37,7 +42,58 @@ def inverse_name(name):
     >>> inverse_name("f")
     'f^-1'
     """
-    return f"{name}^-1"
+    return name + INVERSE_SUFFIX
+
+
+def is_inverse_name(name):
+    """True when ``name`` names an inverse (``"f^-1"``).
+
+    >>> is_inverse_name("f^-1"), is_inverse_name("f")
+    (True, False)
+    """
+    return name.endswith(INVERSE_SUFFIX)
+
+
+def base_name(name):
+    """The function an inverse's name inverts (``"f^-1"`` -> ``"f"``); other names unchanged.
+
+    >>> base_name("f^-1"), base_name("f")
+    ('f', 'f')
+    """
+    return name.removesuffix(INVERSE_SUFFIX)
+
+
+def cancel_inverses(expr, names=None):
+    """Replace ``f(f^-1(v))`` and ``f^-1(f(v))`` by ``v``, for the functions in ``names`` (default: all).
+
+    >>> import sympy
+    >>> f, finv = sympy.Function("f"), sympy.Function("f^-1")
+    >>> x, y = sympy.symbols("x y")
+    >>> cancel_inverses(finv(f(finv(f(x) + f(y))) + f(x)), {"f"})
+    f^-1(2*f(x) + f(y))
+    >>> cancel_inverses(f(finv(x)) + finv(f(2 * x)))
+    3*x
+    """
+    from sympy.core.function import AppliedUndef
+
+    def cancels(outer, inner):
+        pair = outer == inverse_name(inner) or inner == inverse_name(outer)
+        return pair and (names is None or base_name(outer) in names)
+
+    if not any(is_inverse_name(a.func.__name__) and (names is None or base_name(a.func.__name__) in names)
+               for a in expr.atoms(AppliedUndef)):
+        return expr
+
+    def walk(e):
+        if not e.args:
+            return e
+        e = e.func(*[walk(a) for a in e.args])
+        while (isinstance(e, AppliedUndef) and len(e.args) == 1 and isinstance(e.args[0], AppliedUndef)
+               and cancels(e.func.__name__, e.args[0].func.__name__)):
+            e = e.args[0].args[0]
+        return e
+
+    return walk(expr)
 
 
 def _as_lambda(name, arity, known):

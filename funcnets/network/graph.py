@@ -39,7 +39,8 @@ import sympy
 from ..errors import NetworkStructureError, UnusedInputWarning
 from . import symbolic  # imported here, not on first use: a fresh process fits without compiling it
 from .families import FamilyIndex, TensorWeights
-from .functions import PRODUCT, SUM, TENSOR, InverseFunction, NeuralFunction, Operator, _as_lambda
+from .functions import (PRODUCT, SUM, TENSOR, InverseFunction, NeuralFunction, Operator, _as_lambda,
+                        is_inverse_name)
 
 __all__ = ["Network", "Unit", "Neuron"]
 
@@ -346,7 +347,7 @@ class Network:
         >>> net.function("sq", known=sympy.Lambda(a, a**2))
         <NeuralFunction sq/1 = Lambda(a, a**2)>
         """
-        if not isinstance(name, str) or not _NAME.match(name) or name.endswith("^-1"):
+        if not isinstance(name, str) or not _NAME.match(name) or is_inverse_name(name):
             raise NetworkStructureError(
                 f"The name of a function must be a non-empty str without spaces, commas, "
                 f"brackets, '#' or a trailing '^-1'. Got {name!r} instead."

@@ -32,6 +32,7 @@ from sympy.core.function import AppliedUndef
 
 from .._validation import check_int
 from ..errors import VerificationError
+from ..network.functions import base_name, cancel_inverses, inverse_name, is_inverse_name
 from ..network.numeric import lambdify
 from .rebuild import substitute
 
@@ -74,25 +75,6 @@ class VerificationReport:
         )
         lines += [f"unsolved: {eq}" for eq in self.unsolved]
         return "\n".join(lines)
-
-
-def cancel_inverses(expr):
-    """Replace ``f(f^-1(u))`` and ``f^-1(f(u))`` by ``u`` everywhere in ``expr``.
-
-    >>> import sympy
-    >>> x = sympy.Symbol("x")
-    >>> f, finv = sympy.Function("f"), sympy.Function("f^-1")
-    >>> cancel_inverses(f(finv(x) ) + finv(f(2 * x)))
-    3*x
-    """
-    if not expr.args:
-        return expr
-    args = [cancel_inverses(a) for a in expr.args]
-    if isinstance(expr, AppliedUndef) and len(args) == 1 and isinstance(args[0], AppliedUndef):
-        outer, inner = expr.func.__name__, args[0].func.__name__
-        if inner == f"{outer}^-1" or outer == f"{inner}^-1":
-            return args[0].args[0]
-    return expr.func(*args)
 
 
 def is_zero(expr):
@@ -173,15 +155,15 @@ def _random_functions(result, rng):
               if not f.is_concrete and f.name not in solutions}
     names |= {n.function.name for n in result.network.neurons.values()
               if not (n.function.is_operator or n.function.is_concrete)}
-    invertible = {n[:-3] for n in names if n.endswith("^-1")}
+    invertible = {base_name(n) for n in names if is_inverse_name(n)}
     invertible |= {n for step in result.steps for n, kind in step.admissible.items() if kind == "monotone"}
     concrete = {f.name for net in (result.network, result.original)
                 for f in net.neural_functions.values() if f.is_concrete}
     table = {}
-    for name in sorted(n for n in names if not n.endswith("^-1") and n not in concrete):
+    for name in sorted(n for n in names if not is_inverse_name(n) and n not in concrete):
         arity = _arity(result, name)
         if name in invertible:
-            table[name], table[f"{name}^-1"] = _monotone(rng)
+            table[name], table[inverse_name(name)] = _monotone(rng)
         elif arity == 1:
             table[name] = _smooth(rng)
         else:

@@ -14,6 +14,7 @@ f^-1(f(w) + f(x) + f(y))
 import sympy
 
 from ..network import Network
+from ..network.functions import inverse_name
 from .base import Match, Theorem
 from .matching import applied_unknown, fresh_name, independent, sites, taken_names
 from .rebuild import rebuild
@@ -100,7 +101,7 @@ class Associativity(Theorem):
     def apply(self, net, match):
         taken = taken_names(net)
         f_name = fresh_name("f", taken)
-        f, finv = sympy.Function(f_name), sympy.Function(f"{f_name}^-1")
+        f, finv = sympy.Function(f_name), sympy.Function(inverse_name(f_name))
         x, y, z = match.data["args"]
         result = finv(sympy.Add(f(x), f(y), f(z), evaluate=False))
         solution = {match.data["F"]: sympy.Lambda((_x, _y), finv(f(_x) + f(_y)))}
@@ -181,7 +182,7 @@ class GeneralizedAssociativity(Theorem):
         taken = taken_names(net)
         names = {b: fresh_name(b, taken) for b in "kpqrfn"}
         fn = {b: sympy.Function(v) for b, v in names.items()}
-        inv = {b: sympy.Function(f"{v}^-1") for b, v in names.items()}
+        inv = {b: sympy.Function(inverse_name(v)) for b, v in names.items()}
         x, y, z = match.data["args"]
         F, G, K, N = match.data["FGKN"]
         k, p, q, r, f, n = (fn[b] for b in "kpqrfn")

@@ -22,6 +22,7 @@ Lambda((x, y), f^-1(a*f(x) + b*f(y) + c))
 import sympy
 
 from ..network import Network
+from ..network.functions import inverse_name
 from .base import Match, Theorem
 from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
 from .rebuild import rebuild
@@ -68,7 +69,7 @@ class Bisymmetry(Theorem):
     def apply(self, net, match):
         taken = taken_names(net)
         f_name = fresh_name("f", taken)
-        f, finv = sympy.Function(f_name), sympy.Function(f"{f_name}^-1")
+        f, finv = sympy.Function(f_name), sympy.Function(inverse_name(f_name))
         a, b, c = (sympy.Symbol(fresh_name(k, taken)) for k in ("a", "b", "c"))
         x, y, u, v = match.data["args"]
         result = finv(a * (a * f(x) + b * f(y) + c) + b * (a * f(u) + b * f(v) + c) + c)

@@ -39,6 +39,7 @@ from sympy.core.function import AppliedUndef
 
 from ..errors import SimplificationError
 from ..network import PRODUCT, SUM, Network
+from ..network.functions import base_name, is_inverse_name
 from .matching import link_expressions, unit_expressions
 
 __all__ = ["rebuild", "substitute", "ONE", "CONCRETE"]
@@ -80,9 +81,9 @@ def substitute(expr, solutions):
             name = node.func.__name__
             if name in solutions:
                 return solutions[name](*args)
-            if name.endswith("^-1") and name[:-3] in solutions:
+            if is_inverse_name(name) and base_name(name) in solutions:
                 raise SimplificationError(
-                    f"Cannot substitute the solution of '{name[:-3]}' into its inverse '{name}'."
+                    f"Cannot substitute the solution of '{base_name(name)}' into its inverse '{name}'."
                 )
             return node.func(*args)
         return node.func(*args)
@@ -142,8 +143,8 @@ class _Builder:
         if isinstance(expr, AppliedUndef):
             name = expr.func.__name__
             args = [self.unit(a) for a in expr.args]
-            if name.endswith("^-1"):
-                return self.net.neuron(self.function(name[:-3]).inverse, *args)
+            if is_inverse_name(name):
+                return self.net.neuron(self.function(base_name(name)).inverse, *args)
             return self.net.neuron(self.function(name), *args)
         if expr.func in CONCRETE and len(expr.args) == 1:
             return self.net.neuron(self.concrete(*CONCRETE[expr.func]), self.unit(expr.args[0]))
