@@ -1,4 +1,5 @@
-"""The one saver of every picture funcnets draws (networks, surfaces, error tables).
+"""The one saver of every picture funcnets draws (networks, surfaces, error tables), and the
+one heat map of a table (:func:`heat_map`: surface selections and ``Selection.plot``).
 
 :func:`save_figure` takes the format from the file name's suffix (no suffix:
 PNG), refuses formats matplotlib cannot write with a
@@ -18,9 +19,41 @@ funcnets.errors.ParameterError: Cannot write a picture in the format 'bmpx' (sur
 
 from pathlib import Path
 
+import numpy as np
+
 from .errors import ParameterError
 
-__all__ = ["picture_format", "save_figure", "supported_formats"]
+__all__ = ["picture_format", "save_figure", "supported_formats", "heat_map"]
+
+
+def heat_map(ax, shown, rows, cols, texts, colours, *, cmap, fontsize, norm=None, aspect=None,
+             colorbar=None):
+    """Draw the table ``shown`` on ``ax``, one coloured cell an entry with its text written on it.
+
+    ``rows`` and ``cols`` label the ticks; ``texts[i, j]`` (None: no text) is written in
+    ``colours[i, j]``; ``colorbar`` holds the keywords of the colour bar beside it.  Returns
+    the image.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from matplotlib.figure import Figure
+    >>> ax = Figure().subplots()
+    >>> values = np.array([[1.0, 2.0], [3.0, 4.0]])
+    >>> texts = np.array([["1", "2"], ["3", None]], dtype=object)
+    >>> image = heat_map(ax, values, [5, 6], [7, 8], texts, np.full((2, 2), "white"), cmap="viridis",
+    ...                  fontsize=8)
+    >>> len(ax.texts), len(ax.figure.axes)
+    (3, 2)
+    """
+    image = ax.imshow(shown, cmap=cmap, norm=norm, aspect=aspect)
+    ax.set_xticks(range(len(cols)), [str(v) for v in cols])
+    ax.set_yticks(range(len(rows)), [str(v) for v in rows])
+    for (i, j), text in np.ndenumerate(texts):
+        if text is not None:
+            ax.text(j, i, text, ha="center", va="center", fontsize=fontsize, color=colours[i, j])
+    ax.figure.colorbar(image, ax=ax, **(colorbar or {}))
+    return image
 
 
 def supported_formats():

@@ -124,17 +124,16 @@ class Selection:
             ax = Figure(figsize=(1.0 + 0.9 * grid.shape[1], 1.0 + 0.7 * grid.shape[0])).subplots()
         positive = np.all(grid[np.isfinite(grid)] > 0)
         norm = LogNorm() if log and positive and np.isfinite(grid).any() else None
-        image = ax.imshow(grid, cmap="viridis_r", norm=norm, aspect="auto")
-        ax.set_xticks(range(len(axes[1])), [str(v) for v in axes[1]])
-        ax.set_yticks(range(len(axes[0])), [str(v) for v in axes[0]])
+        from .._figures import heat_map
+
         names = list(self.parameters)
         ax.set_xlabel(names[-1])
         if len(names) == 2:
             ax.set_ylabel(names[0])
-        for (i, j), v in np.ndenumerate(grid):
-            ax.text(j, i, _fmt(v), ha="center", va="center", fontsize=8, color="white")
         ax.set_title(value)
-        ax.figure.colorbar(image, ax=ax)
+        texts = np.vectorize(_fmt, otypes=[object])(grid)
+        heat_map(ax, grid, axes[0], axes[1], texts, np.full(grid.shape, "white"), cmap="viridis_r",
+                 norm=norm, aspect="auto", fontsize=8)
         return ax.figure
 
 

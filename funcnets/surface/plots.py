@@ -33,7 +33,7 @@ import numpy as np
 from matplotlib.figure import Figure  # no pyplot: the user's backend is left alone
 from matplotlib.patches import Rectangle
 
-from .._figures import save_figure
+from .._figures import heat_map, save_figure
 
 __all__ = ["plot_surface", "plot_error_table", "plot_selection", "plot_surfaces", "plot_gcv"]
 
@@ -91,25 +91,20 @@ def plot_error_table(table, sizes_s, sizes_t, ax=None, title=None, best=None, fm
         fig = ax.figure
     values = np.asarray(table, dtype=float)
     shown = np.log10(np.where(values > 0, values, np.nan))
-    image = ax.imshow(shown, cmap="magma_r", origin="upper")
-    ax.set_xticks(range(len(sizes_t)), [str(n) for n in sizes_t])
-    ax.set_yticks(range(len(sizes_s)), [str(m) for m in sizes_s])
-    ax.set_xlabel("N")
-    ax.set_ylabel("M")
     finite = shown[np.isfinite(shown)]
     middle = (finite.min() + finite.max()) / 2 if finite.size else 0
-    for i in range(values.shape[0]):
-        for j in range(values.shape[1]):
-            if np.isfinite(values[i, j]):
-                colour = "white" if shown[i, j] > middle else "black"
-                ax.text(j, i, fmt.format(values[i, j]), ha="center", va="center",
-                        fontsize=7, color=colour)
+    texts = np.array([[fmt.format(v) if np.isfinite(v) else None for v in row] for row in values],
+                     dtype=object).reshape(values.shape)
+    colours = np.where(shown > middle, "white", "black")
+    ax.set_xlabel("N")
+    ax.set_ylabel("M")
     if best is not None:
         i, j = list(sizes_s).index(best[0]), list(sizes_t).index(best[1])
         ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="cyan", lw=2))
     if title:
         ax.set_title(title, fontsize=9)
-    fig.colorbar(image, ax=ax, shrink=0.8, label="log10(error)")
+    heat_map(ax, shown, sizes_s, sizes_t, texts, colours, cmap="magma_r", fontsize=7,
+             colorbar={"shrink": 0.8, "label": "log10(error)"})
     return fig
 
 
