@@ -1,19 +1,9 @@
 """The low-level files of funcnets: atomic writes and the JSON of its files.
 
-Every file funcnets saves (networks, fitted models, surfaces, tables,
-pictures) goes through :func:`atomic_write` or :func:`atomic_open`.  The data
-go to a temporary file in the target's directory, which is flushed and
-``fsync``-ed and then moved over the target with :func:`os.replace` (an atomic
-rename on POSIX and Windows).  So a run that is interrupted, by an exception,
-Ctrl-C or a ``kill -9``, leaves either the previous file or the new one, never
-a truncated mix; on an exception the temporary file is removed.  The
-temporary file is created with the permissions the target will have (those
-of the file it replaces, or those ``open()`` gives a new file under the
-current umask), so they are never wider than the target's.  Every funcnets
-file that is JSON is parsed by :func:`parse_json`.
-
-Every stage imports these from here (the network, the learner, the surface);
-the public module is :mod:`funcnets.files`, which also has the point readers.
+What :mod:`funcnets.files` documents as "Writing" (:func:`atomic_write`,
+:func:`atomic_open`) and the one JSON parser of funcnets files
+(:func:`parse_json`).  Every stage imports them from here; the public module
+is :mod:`funcnets.files`, which also has the point readers.
 """
 
 import contextlib

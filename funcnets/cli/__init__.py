@@ -15,7 +15,25 @@ from pathlib import Path
 
 from ..errors import FuncNetError, ParameterError
 
-__all__ = ["main", "load_network", "COMMAND_MODULES"]
+__all__ = ["main", "load_network", "COMMAND_MODULES", "gcv_or_weight"]
+
+
+def gcv_or_weight(text, option, command):
+    """The value of a ``--penalty`` / ``--smoothing`` option: None, ``"gcv"`` or a weight >= 0.
+
+    >>> gcv_or_weight("0.5", "--smoothing", "fit-surface"), gcv_or_weight("gcv", "--penalty", "fit")
+    (0.5, 'gcv')
+    """
+    if text is None or text == "gcv":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value >= 0 or value == float("inf"):
+        raise ParameterError(
+            f"The '{option}' option of {command} must be 'gcv' or a number >= 0. Got {text!r} instead.")
+    return value
 
 COMMAND_MODULES = ("network_cmd", "simplify_cmd", "fit_cmd", "predict_cmd", "surface_cmd",
                    "reproduce_cmd")

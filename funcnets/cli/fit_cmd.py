@@ -51,6 +51,7 @@ import numpy as np
 from ..errors import DataError, FileFormatError, ParameterError
 from ..files import atomic_write, read_points
 from ..surface.pointfiles import _data_lines, _is_header
+from . import gcv_or_weight
 
 __all__ = ["register", "parse_bases", "resolve_bases", "read_columns", "check_columns", "summary",
            "error_line",
@@ -271,26 +272,13 @@ def _method(text):
     return text
 
 
-def _penalty(text):
-    if text is None or text == "gcv":
-        return text
-    try:
-        value = float(text)
-    except ValueError:
-        value = -1.0
-    if not value >= 0 or value == float("inf"):
-        raise ParameterError(
-            f"The '--penalty' option of fit must be 'gcv' or a number >= 0. Got {text!r} instead.")
-    return value
-
-
 def _fit(args):
     from ..learn import ModelSpec, fit
     from ..network import Network
     from ..simplify import simplify
     from .reproduce_cmd import _check_writable
 
-    method, penalty = _method(args.method), _penalty(args.penalty)
+    method, penalty = _method(args.method), gcv_or_weight(args.penalty, "--penalty", "fit")
     parsed = parse_bases(args.bases) if args.bases else {}
     if args.output:
         _check_writable(args.output)

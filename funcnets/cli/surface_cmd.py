@@ -21,6 +21,7 @@ import re
 import numpy as np
 
 from ..errors import ParameterError
+from . import gcv_or_weight
 
 __all__ = ["register"]
 
@@ -67,7 +68,7 @@ def _fit_surface(args):
     if (args.scheduler or args.workers) and not streamed:
         raise ParameterError("--scheduler and --workers need .npy input (one file, a folder or a glob "
                              f"of .npy chunks) that the workers can read. Got {args.input}.")
-    smoothing = _smoothing(args.smoothing)
+    smoothing = gcv_or_weight(args.smoothing, "--smoothing", "fit-surface")
     if args.select and smoothing is not None:
         raise ParameterError("--smoothing applies to --size fits; --select chooses the size of an "
                              "unpenalized fit. Select first, then refit the chosen size with --smoothing.")
@@ -93,20 +94,6 @@ def _fit_surface(args):
         surface = fit_surface(points, params=params, size=_size(args.size), degree=args.degree,
                               smoothing=smoothing)
     return _report(args, surface, points)
-
-
-def _smoothing(text):
-    """``--smoothing``: ``gcv`` or a weight >= 0."""
-    if text is None or text == "gcv":
-        return text
-    try:
-        value = float(text)
-    except ValueError:
-        value = -1.0
-    if not np.isfinite(value) or value < 0:
-        raise ParameterError(f"The '--smoothing' option of fit-surface must be 'gcv' or a number >= 0. "
-                             f"Got {text!r} instead.")
-    return value
 
 
 def _check_columns(d, name):

@@ -70,7 +70,6 @@ import types
 
 import numpy as np
 import scipy.linalg as sla
-from sympy.core.function import AppliedUndef
 
 from .._progress import progress
 from ..errors import DataError, FitError, ParameterError
@@ -456,12 +455,7 @@ def _resolve_gauge(job, source, scan):
     """
     form = job.form
     pending = [k for k, v in form.gauge.items() if v is None]
-    owners = {}
-    for rel in form.constraint_relations:
-        for app in rel.atoms(AppliedUndef):
-            for sym in app.args[0].free_symbols:
-                if sym.name in pending:
-                    owners.setdefault(app.func.__name__, []).append(sym.name)
+    owners = form.gauge_owners(pending)
     for name in pending:
         func = next((f for f, syms in owners.items() if name in syms), None)
         if func is None or func not in form.bases:

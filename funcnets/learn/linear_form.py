@@ -425,18 +425,23 @@ class LinearForm:
         except KeyError:
             raise FitError(f"The constraint {rel} involves '{term.block}', which no output uses.") from None
 
-    def resolved_gauge(self, data=None):
-        """Gauge symbol name -> value; None values become points of the function's training range."""
-        out = {k: v for k, v in self.gauge.items() if v is not None}
-        pending = [k for k, v in self.gauge.items() if v is None]
-        if not pending:
-            return out
+    def gauge_owners(self, pending):
+        """Function name -> the gauge symbols of ``pending`` in the arguments of its constraints."""
         owners = {}
         for rel in self.constraint_relations:
             for app in rel.atoms(AppliedUndef):
                 for sym in app.args[0].free_symbols:
                     if sym.name in pending:
                         owners.setdefault(app.func.__name__, []).append(sym.name)
+        return owners
+
+    def resolved_gauge(self, data=None):
+        """Gauge symbol name -> value; None values become points of the function's training range."""
+        out = {k: v for k, v in self.gauge.items() if v is not None}
+        pending = [k for k, v in self.gauge.items() if v is None]
+        if not pending:
+            return out
+        owners = self.gauge_owners(pending)
         for name in pending:
             func = next((f for f, syms in owners.items() if name in syms), None)
             if func is None or func not in self.bases or data is None:
