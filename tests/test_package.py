@@ -1,0 +1,65 @@
+"""The package's layout: every public module is reached by its dotted path, and the stages
+import one way (network -> simplify -> bases / learn -> surface).
+
+Oracles: the import system itself (``importlib``, ``sys.modules``) in fresh processes.
+"""
+
+import importlib
+import json
+import os
+import pkgutil
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+import funcnets as fn
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+MODULES = sorted(i.name for i in pkgutil.walk_packages(fn.__path__, "funcnets.")
+                 if not i.name.endswith("__main__"))
+#: Each stage, and the later stages (and the public files module, which reads point clouds for
+#: the surface stage) that importing it must not import.
+STAGES = {
+    "network": ("simplify", "learn", "surface", "files"),
+    "simplify": ("learn", "surface", "files"),
+    "bases": ("simplify", "learn", "surface"),
+    "learn": ("surface", "files"),
+}
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_no_name_hides_a_module(name):
+    """``funcnets.simplify.REGISTRY``: the attribute a package gives a submodule's name is that submodule."""
+    parent, _, last = name.rpartition(".")
+    module = importlib.import_module(name)
+    assert getattr(importlib.import_module(parent), last) is module, (
+        f"{parent}.{last} is not the module {name}: a name of {parent} hides it; make the module "
+        f"private ({parent}._{last}) or the package callable (funcnets._callable)")
+
+
+def test_the_callable_modules_are_their_functions():
+    import funcnets.simplify.tensor as tensor  # the dotted import that a function would break
+
+    assert tensor.TensorProduct in [type(t) for t in fn.simplify.REGISTRY]
+    net = fn.models.associative()
+    assert fn.simplify(net).network == fn.simplify.simplify(net).network
+    assert fn.draw(net).axes[0].get_title() == "associative"
+
+
+@pytest.mark.parametrize("stage", sorted(STAGES))
+def test_a_stage_imports_no_later_stage(stage):
+    code = textwrap.dedent(f"""
+        import json, sys, types
+        package = types.ModuleType("funcnets")
+        package.__path__ = [{os.path.join(ROOT, "funcnets")!r}]
+        sys.modules["funcnets"] = package
+        import funcnets.{stage}
+        print(json.dumps(sorted({{m.split(".")[1] for m in sys.modules if m.startswith("funcnets.")}})))
+        """)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, MPLBACKEND="Agg"))
+    assert run.returncode == 0, run.stderr[-2000:]
+    imported = set(json.loads(run.stdout.strip().splitlines()[-1]))
+    assert not imported & set(STAGES[stage]), f"funcnets.{stage} imports {sorted(imported & set(STAGES[stage]))}"
