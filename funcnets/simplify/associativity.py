@@ -16,7 +16,7 @@ import sympy
 from ..network import Network
 from ..network.functions import inverse_name
 from .base import Match, Theorem
-from .matching import applied_unknown, fresh_name, independent, sites, taken_names
+from .matching import applied_unknown, fresh_invertible, fresh_name, independent, sites, taken_names
 from .rebuild import rebuild
 
 __all__ = ["Associativity", "GeneralizedAssociativity"]
@@ -100,8 +100,7 @@ class Associativity(Theorem):
 
     def apply(self, net, match):
         taken = taken_names(net)
-        f_name = fresh_name("f", taken)
-        f, finv = sympy.Function(f_name), sympy.Function(inverse_name(f_name))
+        f_name, f, finv = fresh_invertible(taken)
         x, y, z = match.data["args"]
         result = finv(sympy.Add(f(x), f(y), f(z), evaluate=False))
         solution = {match.data["F"]: sympy.Lambda((_x, _y), finv(f(_x) + f(_y)))}

@@ -22,9 +22,9 @@ Lambda((x, y), f^-1(a*f(x) + b*f(y) + c))
 import sympy
 
 from ..network import Network
-from ..network.functions import inverse_name
 from .base import Match, Theorem
-from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
+from .matching import (applied_unknown, fresh_invertible, fresh_name, independent, taken_names,
+                       two_link_matches)
 from .rebuild import rebuild
 
 __all__ = ["Bisymmetry"]
@@ -68,8 +68,7 @@ class Bisymmetry(Theorem):
 
     def apply(self, net, match):
         taken = taken_names(net)
-        f_name = fresh_name("f", taken)
-        f, finv = sympy.Function(f_name), sympy.Function(inverse_name(f_name))
+        f_name, f, finv = fresh_invertible(taken)
         a, b, c = (sympy.Symbol(fresh_name(k, taken)) for k in ("a", "b", "c"))
         x, y, u, v = match.data["args"]
         result = finv(a * (a * f(x) + b * f(y) + c) + b * (a * f(u) + b * f(v) + c) + c)

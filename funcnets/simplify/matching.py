@@ -37,6 +37,7 @@ __all__ = [
     "independent",
     "natural_key",
     "fresh_name",
+    "fresh_invertible",
     "taken_names",
     "input_position",
     "uses_of",
@@ -213,6 +214,19 @@ def fresh_name(base, taken):
         name = f"{base}_{k}"
     taken.add(name)
     return name
+
+
+def fresh_invertible(taken, base="f"):
+    """A new invertible function of a solution: ``(name, f, f^-1)`` (sympy function classes).
+
+    >>> name, f, finv = fresh_invertible({"f"})
+    >>> name, finv(f(1))
+    ('f_1', f_1^-1(f_1(1)))
+    """
+    from ..network.functions import inverse_name
+
+    name = fresh_name(base, taken)
+    return name, sympy.Function(name), sympy.Function(inverse_name(name))
 
 
 def input_position(net, expr):

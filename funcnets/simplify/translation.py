@@ -21,9 +21,9 @@ Examples
 import sympy
 
 from ..network import SUM, Network
-from ..network.functions import inverse_name
 from .base import Match, Theorem
-from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
+from .matching import (applied_unknown, fresh_invertible, fresh_name, independent, taken_names,
+                       two_link_matches)
 from .rebuild import rebuild
 
 __all__ = ["TranslationEquation"]
@@ -68,8 +68,7 @@ class TranslationEquation(Theorem):
 
     def apply(self, net, match):
         taken = taken_names(net)
-        f_name = fresh_name("f", taken)
-        f, finv = sympy.Function(f_name), sympy.Function(inverse_name(f_name))
+        f_name, f, finv = fresh_invertible(taken)
         x, s, t = match.data["args"]
         result = finv(sympy.Add(f(x), s, t))
         solution = {match.data["F"]: sympy.Lambda((_x, _y), finv(f(_x) + _y))}
