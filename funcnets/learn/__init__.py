@@ -20,8 +20,9 @@ from .estimator import FunctionalNetworkRegressor
 from ._fit import METHODS, FormSystem, fit, with_uniqueness
 from .fitted import FittedNetwork
 from .linear_form import LinearForm
-from ._select import CRITERIA, Selection, select
+from ._select import CRITERIA, Selection, kfold_labels, select
 from .spec import ModelSpec
 
 __all__ = ["fit", "FittedNetwork", "select", "Selection", "ModelSpec", "LinearForm",
-           "FunctionalNetworkRegressor", "METHODS", "FormSystem", "with_uniqueness", "CRITERIA"]
+           "FunctionalNetworkRegressor", "METHODS", "FormSystem", "with_uniqueness", "CRITERIA",
+           "kfold_labels"]

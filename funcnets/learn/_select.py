@@ -46,7 +46,7 @@ from .._progress import progress as progress_bar
 from ..errors import FuncNetError, ParameterError
 from ._fit import fit
 
-__all__ = ["select", "Selection", "CRITERIA"]
+__all__ = ["select", "Selection", "CRITERIA", "kfold_labels"]
 
 #: Table columns that can be used as the selection criterion.
 CRITERIA = ("test_rmse", "test_mae", "test_max", "cv_rmse", "mdl", "train_rmse", "train_mae", "train_max")
@@ -249,8 +249,20 @@ def _folds(data, cv, random_state, grid):
     if not isinstance(cv, int) or isinstance(cv, bool) or not 2 <= cv <= n:
         raise ParameterError(f"The 'cv' parameter of select must be an int in [2, {n}] or None. "
                              f"Got {cv!r} instead.")
-    rng = np.random.default_rng(random_state)
-    return rng.permutation(np.arange(n) % cv)
+    return kfold_labels(n, cv, random_state)
+
+
+def kfold_labels(n, cv, seed=0):
+    """The fold ``0 .. cv - 1`` of each of ``n`` samples: as balanced as ``n`` allows, in random order.
+
+    The one k-fold splitter: :func:`select` and :func:`funcnets.surface.select_surface` draw
+    their folds with it, so the same seed gives the same folds.
+
+    >>> labels = kfold_labels(7, 3, seed=0)
+    >>> sorted(labels.tolist())
+    [0, 0, 0, 1, 1, 2, 2]
+    """
+    return np.random.default_rng(seed).permutation(np.arange(n) % cv)
 
 
 def _call(obj, params):

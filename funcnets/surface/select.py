@@ -48,6 +48,7 @@ import numpy as np
 
 from .._validation import check_int
 from ..errors import FuncNetError, ParameterError
+from ..learn import kfold_labels
 from .api import SurfaceData, _fit, prepare_data
 from .bspline_surface import BSplineSurface, _degree_pair
 from .sweep import SizeSweep
@@ -196,9 +197,7 @@ def _distances(surf, data):
 
 
 def _folds(data, cv, seed):
-    n = data.n_points
-    rng = np.random.default_rng(seed)
-    return rng.permutation(n) % cv
+    return kfold_labels(data.n_points, cv, seed)
 
 
 def _parsimonious(table, sizes_s, sizes_t, degrees, tolerance):
