@@ -23,7 +23,7 @@ Rows (funcnets against its reference, the ratio, the target, PASS/FAIL):
    child first), as an installed package has it: modules the first fit imports on
    first use are then loaded, not compiled from source.
 4. Warm ``fit_surface`` on the DEM at 80 x 80 against its numerical core (what
-   ``funcnets.learn._fit._solve_tensor`` runs: the two B-spline design matrices and
+   ``fn.fit``'s tensor path runs (``TensorBlock.design`` and ``TensorBlock.solve``): the two B-spline design matrices and
    ``funcnets.learn.tensor.solve_tensor_lstsq``).  Target: overhead = warm fit_surface -
    core < 1 ms.
 5. ``funcnets fit-surface pts.csv --select 4:14 --params xy`` on 3000 scattered heights
@@ -213,7 +213,7 @@ def dem_fresh_row(repeats, budget):
 
 
 def numerical_core(s, t, values, U, V):
-    """What fn.fit's tensor path computes numerically (learn._fit._solve_tensor)."""
+    """What fn.fit's tensor path computes numerically (TensorBlock.design and solve)."""
     bs = bases.BSpline(len(U) - 4, degree=3, knots=U, domain=(0.0, 1.0))
     bt = bases.BSpline(len(V) - 4, degree=3, knots=V, domain=(0.0, 1.0))
     return bs, bt, lambda: solve_tensor_lstsq(bs.design_matrix(s), bt.design_matrix(t), values,

@@ -31,11 +31,11 @@ from sympy.core.function import AppliedUndef
 
 from .._validation import check_json_fields
 from ..errors import FileFormatError, FitError, ParameterError
+from ..network.functions import INVERSE_SUFFIX, base_name
 
 __all__ = ["ModelSpec", "INVERSE_SUFFIX"]
 
 #: Suffix of the sympy name of an inverse function (``f^-1``), as in funcnets.network.
-INVERSE_SUFFIX = "^-1"
 
 
 @dataclass
@@ -99,7 +99,7 @@ class ModelSpec:
         unknown = {}
         for expr in expressions.values():
             for app in sorted(expr.atoms(AppliedUndef), key=str):
-                base = _base_name(app.func.__name__)
+                base = base_name(app.func.__name__)
                 if base not in given:
                     unknown.setdefault(base, len(app.args))
         if constants is None:
@@ -214,7 +214,7 @@ class ModelSpec:
         symbols, functions = set(), set()
         for solution in self.solutions.values():
             symbols |= {str(x) for x in solution.free_symbols} - known_symbols
-            functions |= {_base_name(f.func.__name__) for f in solution.atoms(AppliedUndef)} - known_functions
+            functions |= {base_name(f.func.__name__) for f in solution.atoms(AppliedUndef)} - known_functions
         if not (symbols or functions):
             return {}
         return {"solution_symbols": sorted(symbols), "solution_functions": sorted(functions)}
@@ -296,10 +296,6 @@ def _names(data, key):
 
 def _gauge_values(gauge):
     return {str(k): (None if v is None else float(v)) for k, v in gauge.items()}
-
-
-def _base_name(name):
-    return name[: -len(INVERSE_SUFFIX)] if name.endswith(INVERSE_SUFFIX) else name
 
 
 def _parse_srepr(text, field, symbols, functions, kinds):
