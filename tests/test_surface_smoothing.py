@@ -168,3 +168,21 @@ def test_bad_smoothing_is_refused(bad):
 def test_xy_needs_scattered_heights():
     with pytest.raises(DataError, match="xy"):
         fit_surface(rng(0).random((50, 2)), params="xy", size=4)
+
+
+def test_select_surface_with_smoothing_fits_every_size_smoothed():
+    from funcnets.surface import select_surface
+
+    r = rng(11)
+    x, y = r.random((2, 600))
+    z = truth(x, y) + 0.05 * r.standard_normal(600)
+    sel = select_surface(np.c_[x, y, z], params="xy", sizes=[6, 10], cv=3, smoothing="gcv")
+    assert np.all(np.isfinite(sel.tables["cv_rms"]))
+    assert sel.surface.metadata["smoothing"] > 0
+    # a cell's training error is the smoothed engine fit's
+    best = fit_surface(np.c_[x, y, z], params="xy", size=sel.best[:2], smoothing="gcv")
+    k, i, j = 0, [6, 10].index(sel.best[0]), [6, 10].index(sel.best[1])
+    assert sel.tables["train_rms"][k, i, j] == pytest.approx(best.metadata["rms_error"], rel=1e-9)
+    # fewer points than control points: plain selection fails there, smoothed selection does not
+    few = np.c_[x[:40], y[:40], z[:40]]
+    assert np.isfinite(select_surface(few, params="xy", sizes=[8], smoothing=1e-3).tables["train_rms"]).all()

@@ -69,9 +69,6 @@ def _fit_surface(args):
         raise ParameterError("--scheduler and --workers need .npy input (one file, a folder or a glob "
                              f"of .npy chunks) that the workers can read. Got {args.input}.")
     smoothing = gcv_or_weight(args.smoothing, "--smoothing", "fit-surface")
-    if args.select and smoothing is not None:
-        raise ParameterError("--smoothing applies to --size fits; --select chooses the size of an "
-                             "unpenalized fit. Select first, then refit the chosen size with --smoothing.")
     if streamed and not args.select:
         return _report(args, _fit_streamed(args, paths, smoothing), None)
     points = read_points(paths[0]) if len(paths) == 1 else np.vstack([read_points(p) for p in paths])
@@ -79,7 +76,7 @@ def _fit_surface(args):
     params = _params(points, args.params)
     if args.select:
         selection = select_surface(points, params=params, sizes=_range(args.select), degrees=args.degree,
-                                   cv=args.cv)
+                                   cv=args.cv, smoothing=smoothing)
         print(selection.table("cv_rms"))
         print(f"best (M, N) = {selection.best[:2]} (degree {selection.best[2]}, "
               f"{args.cv}-fold cross-validated RMS, 5 % parsimony rule)")

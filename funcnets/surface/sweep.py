@@ -135,10 +135,14 @@ class SizeSweep:
         As for :func:`~funcnets.surface.fit_surface`.
     folds : ndarray of int, optional
         The cross-validation fold of every point (flattened for grids).
+    smoothing : None, float or "gcv"
+        As for :func:`~funcnets.surface.fit_surface`.  A smoothed sweep fits
+        every cell (and every training fold, on its own points) through the
+        engine path: the shared unpenalized solves do not apply.
     """
 
-    def __init__(self, data, knots, folds=None):
-        self.data, self.knots, self.folds = data, knots, folds
+    def __init__(self, data, knots, folds=None, smoothing=None):
+        self.data, self.knots, self.folds, self.smoothing = data, knots, folds, smoothing
         self._specs = _knot_specs(knots)
         self._sides = OrderedDict()
         self.separable = data.layout == "grid" and data.weights is None
@@ -198,6 +202,8 @@ class SizeSweep:
     # -- training fits ----------------------------------------------------------------------
     def fit(self, M, N, degree):
         """The :class:`Cell` of size ``(M, N)``; raises what ``fit_surface`` raises for it."""
+        if self.smoothing is not None:
+            return self._engine_cell(self.data, M, N, degree)
         sides = self.side("s", M, degree), self.side("t", N, degree)
         if self._determined(M, N, degree, sides):
             cell = self._grid_cell(M, N, degree, *sides) if self.separable else \
@@ -216,7 +222,7 @@ class SizeSweep:
         return self.data.n_points >= M * N
 
     def _engine_cell(self, data, M, N, degree):
-        surf, _ = _fit(data, (M, N), degree, self.knots)
+        surf, _ = _fit(data, (M, N), degree, self.knots, smoothing=self.smoothing)
         return Cell((M, N), degree, surf.metadata["mean_error"], surf.metadata["rms_error"], surface=surf)
 
     def _grid_cell(self, M, N, degree, side_s, side_t):
@@ -305,6 +311,8 @@ class SizeSweep:
     def cv_rms(self, cell):
         """Root mean squared prediction error of ``cell``'s size over the folds."""
         (M, N), degree = cell.size, cell.degree
+        if self.smoothing is not None:
+            return self._penalized_cv_rms(M, N, degree)
         sides = self.side("s", M, degree), self.side("t", N, degree)
         fast = self._determined(M, N, degree, sides)
         folds = self._folds(*sides) if fast else None
@@ -320,6 +328,18 @@ class SizeSweep:
                 part = SurfaceData("scattered", flat.values, flat.s, flat.t, np.where(held, 0.0, w0), "given")
                 surf = self._engine_cell(part, M, N, degree).surface
                 e = np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
+            sq, count = sq + np.sum(e**2), count + len(e)
+        return np.sqrt(sq / count)
+
+    def _penalized_cv_rms(self, M, N, degree):
+        """CV of a smoothed size: each training fold fitted on its own points (GCV sees only them)."""
+        flat, sq, count = self.flat, 0.0, 0
+        for f in range(self._n_folds):
+            held = self.folds == f
+            w = None if flat.weights is None else flat.weights[~held]
+            part = SurfaceData("scattered", flat.values[~held], flat.s[~held], flat.t[~held], w, "given")
+            surf = self._engine_cell(part, M, N, degree).surface
+            e = np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
             sq, count = sq + np.sum(e**2), count + len(e)
         return np.sqrt(sq / count)
 
