@@ -17,6 +17,7 @@ Examples
 import re
 
 import networkx as nx
+import numpy as np
 
 from ._figures import save_figure
 from .network.functions import base_name, is_inverse_name
@@ -148,10 +149,15 @@ def _expand_tensor(g, net, neuron, group):
     total = group[neuron.name]
     g.nodes[total].update(text="$+$")
     rows, cols = neuron.args[:M], neuron.args[M:]
+    # the paper's order: the f family above the f* family, the products row-major between
+    for i, member in enumerate(rows):
+        g.nodes[group[member]]["rank"] = (0, i)
+    for j, member in enumerate(cols):
+        g.nodes[group[member]]["rank"] = (1, j)
     for i in range(M):
         for j in range(N):
             product = (neuron.name, i, j)
-            g.add_node(product, kind="neuron", text=r"$\times$", operator=True)
+            g.add_node(product, kind="neuron", text=r"$\times$", operator=True, rank=(i, j))
             g.add_edge(group[rows[i]], product, weight=None)
             g.add_edge(group[cols[j]], product, weight=None)
             g.add_edge(product, total, weight=neuron.weights.name(i, j))
@@ -170,9 +176,14 @@ def _layout(g):
     for node in g.nodes:  # creation order
         columns.setdefault(depth[node], []).append(node)
     ypos = {}
+    def ranked(nodes):  # a column laid out in a fixed order (an expanded tensor neuron)
+        return all("rank" in g.nodes[n] for n in nodes)
+
     for col in sorted(columns):
         nodes = columns[col]
-        if col > 0:
+        if ranked(nodes):
+            nodes.sort(key=lambda n: g.nodes[n]["rank"])
+        elif col > 0:
             def bary(n):
                 ps = [ypos[p] for p in g.predecessors(n) if p in ypos]
                 return sum(ps) / len(ps) if ps else 0.0
@@ -186,7 +197,7 @@ def _layout(g):
         def bary_succ(n):
             ss = [ypos[s] for s in g.successors(n)]
             return -(sum(ss) / len(ss)) if ss else -ypos[n]
-        if col > 0:
+        if col > 0 and not ranked(nodes):
             nodes.sort(key=bary_succ)
             for i, node in enumerate(nodes):
                 ypos[node] = -(i - (len(nodes) - 1) / 2)
@@ -297,9 +308,11 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_ME
                             shrinkA=0, shrinkB=0),
             zorder=5,
         )
-        if (u, v) in weights:
-            ax.text(x0 + 0.3 * (x1 - x0), y0 + 0.3 * (y1 - y0) + 0.06, label(weights[(u, v)]),
-                    fontsize=fontsize - 3, ha="center", va="bottom", color="#333333")
+        if (u, v) in weights:  # along its edge, near the tail, so that it reads as that link's weight
+            angle = np.degrees(np.arctan2(y1 - y0, x1 - x0))
+            ax.text(x0 + 0.3 * (x1 - x0), y0 + 0.3 * (y1 - y0), label(weights[(u, v)]),
+                    fontsize=fontsize - 3, ha="center", va="bottom", color="#333333",
+                    rotation=angle, rotation_mode="anchor", transform_rotates_text=True)
     for node, xy in pos.items():
         _draw_node(ax, g, node, xy, fontsize)
     xs = [p[0] for p in pos.values()]

@@ -77,3 +77,16 @@ def test_a_small_tensor_neuron_is_drawn_as_the_papers_fig2():
     assert texts.count(r"$\times$") == 9 and texts.count("$+$") == 1
     weights = {w for _, _, w in g.edges(data="weight") if w}
     assert weights == {f"P_{i}_{j}" for i in range(3) for j in range(3)}
+
+
+def test_fig2_groups_the_families_as_the_paper_does():
+    # the f family above the f* family, the products in row-major order between them and the sum
+    fig2 = fn.simplify(fn.models.tensor_product_surface(2, 3)).network
+    g = _display_graph(fig2, MAX_MEMBERS)
+    pos, _, _ = _layout(g)
+    ranked = [n for n in g.nodes if "rank" in g.nodes[n]]
+    members = sorted((n for n in ranked if isinstance(g.nodes[n]["rank"], tuple) and not isinstance(n, tuple)),
+                     key=lambda n: -pos[n][1])
+    assert [g.nodes[n]["rank"] for n in members] == [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2), (1, 3)]
+    products = sorted((n for n in ranked if isinstance(n, tuple)), key=lambda n: -pos[n][1])
+    assert [n[1:] for n in products] == [(i, j) for i in range(3) for j in range(4)]
