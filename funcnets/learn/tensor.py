@@ -241,22 +241,7 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
     C = sla.solve_triangular(Rt, C.transpose(1, 0, 2).reshape(N, M * d))
     C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
     residual = Z - _right(Bs @ C.reshape(M, N * d), Bt.T, d).reshape(n_s, n_t, d)  # Z - Bs C Bt^T
-    rss = np.sum(residual**2, axis=(0, 1))
-    errors = None
-    if weights is None:  # the residual is the error at the data: summarize it once, here
-        stats = ErrorStats()
-        stats.add(residual.reshape(n_s * n_t, d))
-        errors = stats.summary()
-    return TensorSolution(
-        coefficients=C[..., 0] if scalar else C,
-        rank=rank,
-        condition=float(condition),
-        n_data=n_s * n_t,
-        rss=rss,
-        method="grid-qr",
-        shape=(M, N),
-        errors=errors,
-    )
+    return _grid_solution(C, residual, scalar, rank, condition, "grid-qr", weights is None)
 
 
 def _grid_cholesky(Bs, Bt, Z, scalar, unweighted):
@@ -293,20 +278,25 @@ def _grid_cholesky(Bs, Bt, Z, scalar, unweighted):
     left = Bs @ C.reshape(M, N * d)  # (n_s, N d)
     pred = Bt @ left.reshape(n_s, N, d).transpose(1, 0, 2).reshape(N, n_s * d)  # (n_t, n_s d)
     residual = Z - pred.reshape(n_t, n_s, d).transpose(1, 0, 2)
-    rss = np.einsum("abd,abd->d", residual, residual)
+    return _grid_solution(C, residual, scalar, M * N, condition, "grid-cholesky", unweighted)
+
+
+def _grid_solution(C, residual, scalar, rank, condition, method, unweighted):
+    """The TensorSolution of a grid solve from its ``(M, N, d)`` coefficients and ``(n_s, n_t, d)`` residual."""
+    n_s, n_t, d = residual.shape
     errors = None
-    if unweighted:
+    if unweighted:  # the residual is the error at the data: summarize it once, here
         stats = ErrorStats()
         stats.add(residual.reshape(n_s * n_t, d))
         errors = stats.summary()
     return TensorSolution(
         coefficients=C[..., 0] if scalar else C,
-        rank=M * N,
+        rank=rank,
         condition=float(condition),
         n_data=n_s * n_t,
-        rss=rss,
-        method="grid-cholesky",
-        shape=(M, N),
+        rss=np.einsum("abd,abd->d", residual, residual),
+        method=method,
+        shape=C.shape[:2],
         errors=errors,
     )
 
