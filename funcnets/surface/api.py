@@ -332,7 +332,7 @@ def solve_surface(data, U, V, degree, smoothing=None, constraints=None):
     diag = fitted.diagnostics
     meta.update({name: diag[key] for key, name in _LEARNER_META.items()
                  if key in diag and (key != "n_constraints" or constraints is not None)})
-    return BSplineSurface(P, (U, V), degree, meta)
+    return BSplineSurface._trusted(P, (U, V), degree, meta)  # knots and degree checked in _fit
 
 
 def learn_control_points(data, U, V, degree):

@@ -117,6 +117,21 @@ class BSplineSurface:
         """``d``, the dimension of the points (1 for heights)."""
         return self._P.shape[2]
 
+    @classmethod
+    def _trusted(cls, control_points, knots, degree, metadata=None):
+        """A surface from the learner's own output: knots from ``resolve_knots``, finite ``(M, N, d)`` net.
+
+        Skips the validation of the public constructor (the inputs were checked on the way in).
+        """
+        surface = object.__new__(cls)
+        P = np.array(control_points, dtype=float)
+        U, V = (np.array(k, dtype=float) for k in knots)
+        for array in (P, U, V):
+            array.setflags(write=False)
+        surface._P, surface._knots, surface._degree = P, (U, V), tuple(degree)
+        surface.metadata = dict(metadata or {})
+        return surface
+
     def with_metadata(self, metadata):
         """The same surface (shared read-only arrays, no re-validation) with other ``metadata``."""
         other = object.__new__(BSplineSurface)
