@@ -551,11 +551,21 @@ def _given_atoms(inner, given):
     return frozenset(apps)
 
 
+def _all_given_keys(spec):
+    """The given families and standalone given functions of ``spec``, in order (once per ``given``)."""
+    key = (id(spec.given), len(spec.given))
+    cached = spec.__dict__.get("_given_keys")
+    if cached is None or cached[0] != key:
+        cached = (key, tuple(dict.fromkeys(_given_key(spec, n) for n in spec.given)))
+        spec.__dict__["_given_keys"] = cached
+    return cached[1]
+
+
 def _resolve_bases(form, bases):
     spec = form.spec
     wanted = list(form.functions)
     used = form.given_keys()
-    given_keys = [k for k in dict.fromkeys(_given_key(spec, n) for n in spec.given) if k in used]
+    given_keys = [k for k in _all_given_keys(spec) if k in used]
     if isinstance(bases, Basis):
         bases = {name: bases for name in wanted + given_keys}
     if not isinstance(bases, dict):
