@@ -252,11 +252,12 @@ def _accumulate(Bs, Bt, Z, w, scalar):
 
 def _accumulate_dense(Bs, Bt, Z, w, scalar):
     """Small problems: the face-splitting product formed outright, one BLAS product (one "cell")."""
+    support = (_widest_row(Bs), _widest_row(Bt))
     Bs = Bs.toarray() if sp.issparse(Bs) else np.asarray(Bs)
     Bt = Bt.toarray() if sp.issparse(Bt) else np.asarray(Bt)
     (n, M), N = Bs.shape, Bt.shape[1]
     K = M * N
-    V = (Bs[:, :, None] * Bt[:, None, :]).reshape(n, K)
+    V = np.repeat(Bs, N, axis=1) * np.tile(Bt, (1, M))  # row r: Bs[r] (x) Bt[r], column i * N + j
     Zs = Z
     if w is not None:
         sw = np.sqrt(w)
@@ -265,11 +266,23 @@ def _accumulate_dense(Bs, Bt, Z, w, scalar):
     blocks = _CellBlocks(V, Zs, np.array([0, n]))
     blocks.per_cell = True
     gram, rhs = blocks.normal_equations()
-    support = (int(np.max(np.count_nonzero(Bs, axis=1), initial=1)),
-               int(np.max(np.count_nonzero(Bt, axis=1), initial=1)))
     bb = np.einsum("rd,rd->d", Zs, Zs)
-    normal = TensorNormal(sp.csr_array(gram[0]), rhs[0], bb, n, (M, N), support, scalar)
+    normal = TensorNormal(_dense_csr(gram[0]), rhs[0], bb, n, (M, N), support, scalar)
     return normal, blocks, np.arange(K)[None, :]
+
+
+def _widest_row(B):
+    """The most nonzeros in a row of ``B`` (its row support)."""
+    if sp.issparse(B):
+        return int(np.max(np.diff(sp.csr_array(B).indptr), initial=1))
+    return int(np.max(np.count_nonzero(B, axis=1), initial=1))
+
+
+def _dense_csr(G):
+    """A dense square matrix as CSR without scanning it for zeros (every entry stored)."""
+    K = G.shape[0]
+    return sp.csr_array((np.ascontiguousarray(G).ravel(), np.tile(np.arange(K), K),
+                         np.arange(0, K * K + 1, K)), shape=(K, K))
 
 
 def _row_supports(B):
