@@ -350,14 +350,11 @@ def learn_control_points(data, U, V, degree):
 
 def _control_points(data, U, V, degree, smoothing=None, constraints=None):
     """``(control net (M, N, d), FittedNetwork)`` of :func:`learn_control_points`."""
-    from .. import bases
     from ..learn import fit
 
     (p, q), M, N = degree, len(U) - degree[0] - 1, len(V) - degree[1] - 1
-    family = {
-        "f": bases.BSpline(M, degree=p, knots=np.asarray(U), domain=(0.0, 1.0)),
-        "f*": bases.BSpline(N, degree=q, knots=np.asarray(V), domain=(0.0, 1.0)),
-    }
+    family = {"f": _spline_basis(p, np.asarray(U, dtype=float).tobytes()),
+              "f*": _spline_basis(q, np.asarray(V, dtype=float).tobytes())}
     fitted = fit(
         surface_network(M, N),
         data={"s": data.s, "t": data.t, "P": data.values},
@@ -368,6 +365,15 @@ def _control_points(data, U, V, degree, smoothing=None, constraints=None):
         constraints=constraints,
     )
     return np.asarray(fitted.coefficients("P"), dtype=float).reshape(M, N, data.dim), fitted
+
+
+@lru_cache(maxsize=256)
+def _spline_basis(degree, knots):
+    """The B-spline basis of ``degree`` on a knot vector (its bytes), made and checked once."""
+    from .. import bases
+
+    U = np.frombuffer(knots, dtype=float)
+    return bases.BSpline(len(U) - degree - 1, degree=degree, knots=U, domain=(0.0, 1.0))
 
 
 @lru_cache(maxsize=128)
