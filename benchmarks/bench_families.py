@@ -30,7 +30,8 @@ Rows (funcnets against its reference, the ratio, the target, PASS/FAIL):
    ``sin(3x) cos(2y)`` against one ``funcnets fit-surface pts.csv --size 14x14 --params xy``;
    whole commands, each a subprocess.  Target: ratio <= 2.5.
 
-Printed: median seconds over the repeats (3 by default, 5 for the warm row, 1 with
+Printed: median seconds over the repeats (3 by default, 41 for the warm row -- a difference of two
+millisecond medians needs many runs -- 1 with
 ``--quick``; a contender whose runs have taken more than ``--budget`` seconds stops
 repeating, so slow rows run fewer times: the ``n`` column says how many), the ratio
 funcnets / reference, and the verdict.  Like bench_surface.py, BLAS is limited to one
@@ -300,7 +301,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one run per contender")
     parser.add_argument("--repeat", type=int, default=None,
-                        help="runs per contender (default 3, 5 for the warm row; 1 with --quick)")
+                        help="runs per contender (default 3, 41 for the warm row; 1 with --quick)")
     parser.add_argument("--budget", type=float, default=30.0,
                         help="stop repeating a contender once its runs took this many seconds")
     parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
@@ -309,7 +310,7 @@ def main(argv=None):
     global clock
     clock = CLOCKS[args.clock]
     repeats = args.repeat or (1 if args.quick else 3)
-    warm_repeats = args.repeat or (1 if args.quick else 5)
+    warm_repeats = args.repeat or (1 if args.quick else 41)
     t_start = time.perf_counter()
     fn.simplify(fn.models.tensor_product_surface(1, 2))          # imports, sympy start-up
     rows = []
