@@ -63,6 +63,7 @@ A list of chunk dicts (or a function returning one) is read the same way:
 True
 """
 
+import abc
 import dataclasses
 import functools
 import sys
@@ -139,7 +140,7 @@ def as_source(data, weights=None, chunk_rows=None):
 
 
 # ------------------------------------------------------------------------- sources
-class ChunkSource:
+class ChunkSource(abc.ABC):
     """Row chunks of named columns, read once per pass.
 
     Subclasses give :meth:`chunks` (an iterator of dicts name -> float
@@ -151,8 +152,9 @@ class ChunkSource:
 
     n_chunks = None
 
+    @abc.abstractmethod
     def chunks(self):
-        raise NotImplementedError
+        """An iterator of chunk dicts (name -> float array), fresh on every call."""
 
     def reduce(self, func, desc="pass"):
         """``func(chunk_1) + func(chunk_2) + ...`` over one pass."""

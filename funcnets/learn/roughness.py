@@ -32,8 +32,8 @@ A plane costs nothing; a saddle ``s t`` costs ``2 * int int 1 = 2``:
 >>> ct = make_lsq_spline(x, x, g.knots, 3).c       # coefficients of t
 >>> plane = (1 + 2 * cs[:, None] - ct[None, :]).ravel()
 >>> saddle = (cs[:, None] * ct[None, :]).ravel()
->>> round(float(plane @ P @ plane), 9), round(float(saddle @ P @ saddle), 9)
-(0.0, 2.0)
+>>> bool(abs(plane @ P @ plane) < 1e-9), bool(abs(saddle @ P @ saddle - 2) < 1e-9)
+(True, True)
 """
 
 import numpy as np

@@ -123,21 +123,22 @@ class BSplineSurface:
 
         Skips the validation of the public constructor (the inputs were checked on the way in).
         """
-        surface = object.__new__(cls)
         P = np.array(control_points, dtype=float)
         U, V = (np.array(k, dtype=float) for k in knots)
         for array in (P, U, V):
             array.setflags(write=False)
-        surface._P, surface._knots, surface._degree = P, (U, V), tuple(degree)
-        surface.metadata = dict(metadata or {})
-        return surface
+        return cls._from_parts(P, (U, V), tuple(degree), metadata)
 
     def with_metadata(self, metadata):
         """The same surface (shared read-only arrays, no re-validation) with other ``metadata``."""
-        other = object.__new__(BSplineSurface)
-        other._P, other._knots, other._degree = self._P, self._knots, self._degree
-        other.metadata = dict(metadata or {})
-        return other
+        return self._from_parts(self._P, self._knots, self._degree, metadata)
+
+    @classmethod
+    def _from_parts(cls, P, knots, degree, metadata):
+        surface = object.__new__(cls)
+        surface._P, surface._knots, surface._degree = P, knots, degree
+        surface.metadata = dict(metadata or {})
+        return surface
 
     # ---------------------------------------------------------- fitted data
     @property
