@@ -82,17 +82,17 @@ def gcv_and_loo(lam, B, z, P):
 
 def test_gcv_weight_is_close_to_the_brute_force_leave_one_out_weight():
     from funcnets.bases import BSpline as Basis
-    from funcnets.learn.roughness import thin_plate_penalty
+    from funcnets.learn.roughness import ROUGHNESS, thin_plate_penalty
 
     r = rng(4)
     s, t = r.random((2, 150))
     z = truth(s, t) + 0.1 * r.standard_normal(150)
-    surf = fit_surface(z, params=(s, t), size=6, smoothing="gcv")
+    surf = fit_surface(z, params=(s, t), size=6, smoothing="gcv")  # roughness "auto"
     chosen = surf.metadata["smoothing"]
     fs, ft = Basis(6, domain=(0, 1)), Basis(6, domain=(0, 1))
     Bs, Bt = fs.design_matrix(s).toarray(), ft.design_matrix(t).toarray()
     B = (Bs[:, :, None] * Bt[:, None, :]).reshape(150, -1)
-    P = thin_plate_penalty(fs, ft).toarray()
+    P = thin_plate_penalty(fs, ft, order=ROUGHNESS[surf.metadata["roughness"]]).toarray()
     lams = chosen * np.logspace(-2, 2, 17)
     scores = np.array([gcv_and_loo(lam, B, z, P) for lam in lams])
     assert surf.metadata["gcv"] == pytest.approx(gcv_and_loo(chosen, B, z, P)[0], rel=1e-6)

@@ -159,6 +159,11 @@ def _report(args, surface, points):
         edf = f", effective degrees of freedom {meta['edf']:.1f}" if meta.get("edf") is not None else ""
         print(f"smoothing: {meta.get('roughness', 'thin-plate')} weight {meta['smoothing']:.6g} "
               f"({how}){edf}{gcv}")
+        candidates = meta.get("roughness_gcv") or {}
+        if len(candidates) > 1:  # roughness "auto": which energies GCV compared
+            scores = ", ".join(f"{name} {'undetermined' if v is None else f'{v:.6g}'}"
+                               for name, v in candidates.items())
+            print(f"energy chosen by GCV score: {scores}")
     if args.output:
         surface.to_json(args.output)
         print(f"wrote {args.output}")
@@ -209,10 +214,11 @@ def register(subparsers):
     p.add_argument("--smoothing", metavar="gcv|VALUE",
                    help="thin-plate smoothing: 'gcv' chooses the weight by generalized cross-validation, "
                         "a number fixes it (default: none, exact least squares); see docs/smoothing.md")
-    p.add_argument("--roughness", choices=("thin-plate", "thin-plate-3"), default="thin-plate",
-                   help="the energy --smoothing weighs: 'thin-plate' (bending energy, planes kept; the "
-                        "default) or 'thin-plate-3' (third derivatives, quadratics kept: closer on "
-                        "smooth, well-covered surfaces, wilder beyond the data)")
+    p.add_argument("--roughness", choices=("auto", "thin-plate", "thin-plate-3"), default="auto",
+                   help="the energy --smoothing weighs: 'thin-plate' (bending energy, planes kept), "
+                        "'thin-plate-3' (third derivatives, quadratics kept: closer on smooth surfaces, "
+                        "wilder beyond the data), or 'auto' (the default: with --smoothing gcv the one "
+                        "with the lower GCV score, else 'thin-plate')")
     p.add_argument("-o", "--output", metavar="surface.json", help="write the surface as JSON")
     p.add_argument("--plot", metavar="surface.png", help="picture of the surface over the data")
     p.add_argument("--3dm", dest="rhino", metavar="surface.3dm", help="write a Rhino .3dm NURBS surface")

@@ -106,7 +106,7 @@ def column_labels(form):
 
 
 def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, weights=None,
-        grid=False, max_condition=MAX_CONDITION, *, roughness="thin-plate"):
+        grid=False, max_condition=MAX_CONDITION, *, roughness="auto"):
     """Learn a network's unknown functions and constants from data.
 
     Parameters
@@ -136,11 +136,13 @@ def fit(network, data, bases, method="lstsq", penalty=None, constraints=None, we
         (:meth:`~funcnets.bases.Basis.penalty`); a tensor-product block gets
         the thin-plate energy of its surface
         (:func:`~funcnets.learn.roughness.thin_plate_penalty`).
-    roughness : {"thin-plate", "thin-plate-3"}
+    roughness : {"auto", "thin-plate", "thin-plate-3"}
         Which thin-plate energy a tensor-product block's penalty is: order 2
-        (the bending energy, null space the planes) or 3 (null space the
-        quadratics; B-splines of degree >= 3).  Other models take only the
-        default.
+        (the bending energy, null space the planes), 3 (null space the
+        quadratics; B-splines of degree >= 3), or ``"auto"`` (the default):
+        with ``penalty="gcv"`` the one with the lower GCV score, else order 2
+        (:mod:`funcnets.learn.roughness`; ``diagnostics["roughness"]`` says
+        which).  Other models take only the default.
     constraints : dict, list or CoefficientConstraints, optional
         A dict of gauge values overriding the simplification's suggestions
         (e.g. ``{"x0": 0.5}``), a list of extra sympy equations / strings
@@ -500,6 +502,10 @@ def _diagnostics(form, sol, method, data):
             out[key] = float(getattr(sol, key))
     if sol.curve is not None:
         out["gcv_curve"] = sol.curve
+    if sol.roughness is not None:  # the energy of a tensor block's penalty (the chosen one, "auto")
+        out["roughness"] = sol.roughness
+    if sol.roughness_gcv is not None:
+        out["roughness_gcv"] = {k: None if v is None else float(v) for k, v in sol.roughness_gcv.items()}
     if sol.objective is not None:
         out["objective"] = [float(v) for v in sol.objective]
     return out

@@ -328,7 +328,7 @@ class StreamErrors(ErrorStats):
 # ------------------------------------------------------------------- the fit
 def fit_streamed(network, data, bases, method="lstsq", penalty=None, constraints=None,
                  weights=None, grid=False, max_condition=MAX_CONDITION, *, chunk_rows=None,
-                 roughness="thin-plate"):
+                 roughness="auto"):
     """:func:`funcnets.fit` on data read chunk by chunk (same arguments, same result).
 
     Parameters
@@ -751,17 +751,17 @@ class _Job:
         """
         from ._fit import _tensor_constraints
         from .tensor import solve_tensor_normal
-        from .tensor_block import _curve
+        from .tensor_block import smoothing_fields
 
         form, tensor = self.form, self.form.tensor
-        pen = None if self.penalty is None else (tensor.penalty_matrix(form, self.energy), self.penalty)
+        pen = None if self.penalty is None else (tensor.penalty_matrix(form, self.energy, self.penalty),
+                                                 self.penalty)
         shape = {tensor.output: np.empty((0,) if normal.scalar else (0, normal.h.shape[1]))}
         con = _tensor_constraints(form, self.numeric, shape, False)
         con = None if con is None else (con[0][:, tensor.order.ravel()], con[1])
         sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con)
         c = np.asarray(sol.coefficients, dtype=float).reshape(normal.h.shape)
         rss, method = np.asarray(sol.rss, dtype=float), f"tensor-{sol.method}"
-        info = sol.smoothing or {}
         if sol.condition > REFINE_ABOVE and not self.held:
             g = refine(self._coef(c))
             step = dataclasses.replace(normal, h=g, scalar=False)
@@ -772,8 +772,7 @@ class _Job:
             method += "+refined"
         return Solution(self._coef(c), int(sol.rank), float(sol.condition), form.n_columns,
                         0 if con is None else int(np.linalg.matrix_rank(con[0])), method, rss,
-                        int(sol.n_data), penalty=info.get("weight"), gcv=info.get("gcv"),
-                        edf=info.get("edf"), curve=_curve(info))
+                        int(sol.n_data), **smoothing_fields(sol.smoothing))
 
     def _coef(self, c):
         """The tensor solver's ``(M N, d)`` coefficients as the form's columns."""

@@ -114,6 +114,11 @@ class Solution:
     curve : dict or None
         The GCV curve searched (``weights``, ``scores``) when the weight was
         chosen by GCV on the tensor path.
+    roughness : str or None
+        The thin-plate energy of a tensor block's penalty
+        (:mod:`funcnets.learn.roughness`), the chosen one for ``"auto"``.
+    roughness_gcv : dict or None
+        ``{energy: GCV score}`` of the candidates ``"auto"`` chose among.
     """
 
     coefficients: np.ndarray
@@ -130,6 +135,8 @@ class Solution:
     objective: np.ndarray | None = None
     errors: dict | None = None
     curve: dict | None = None
+    roughness: str | None = None
+    roughness_gcv: dict | None = None
 
 
 class MatrixSystem:

@@ -26,6 +26,14 @@ exactly and which the data must determine:
   noise; beyond the data it continues the curvature, so it extrapolates less
   tamely (docs/smoothing.md has the figures).
 
+- ``"auto"`` (the default everywhere): with the weight chosen by GCV, both
+  energies are tried, each at its own best weight, and the one with the
+  lower GCV score is kept (:func:`funcnets.learn.tensor_gcv.choose_penalty`):
+  the same criterion that picks the weight, minimized over one more, discrete,
+  choice.  Order 3 is a candidate only where both families have third
+  derivatives, and only if the data determine its null space.  With a fixed
+  weight (whose scale differs between the orders) ``"auto"`` is order 2.
+
 This is the penalty that ``fit(penalty=...)`` puts on a tensor block and
 ``fit_surface(smoothing=...)`` puts on a surface (for a 3-D surface, on each
 coordinate).
@@ -64,23 +72,60 @@ import scipy.sparse as sp
 
 from ..errors import ParameterError
 
-__all__ = ["thin_plate_penalty", "roughness_order", "check_tensor_roughness", "ROUGHNESS"]
+__all__ = ["thin_plate_penalty", "tensor_penalties", "roughness_order", "check_tensor_roughness",
+           "ROUGHNESS", "AUTO", "AUTO_ORDERS"]
 
 #: The roughness penalties by name: the order ``m`` of the thin-plate energy.
 ROUGHNESS = {"thin-plate": 2, "thin-plate-3": 3}
 
+#: The name of the choice by GCV between the energies (module docstring), the default.
+AUTO = "auto"
+
+#: The orders ``"auto"`` chooses among, the fallback (and the fixed-weight energy) first.
+AUTO_ORDERS = (2, 3)
+
+_NAMES = {order: name for name, order in ROUGHNESS.items()}
+
 
 def roughness_order(roughness, owner="fit_surface"):
-    """The order ``m`` of a roughness penalty named in :data:`ROUGHNESS`.
+    """The order ``m`` of a roughness penalty named in :data:`ROUGHNESS`; :data:`AUTO_ORDERS` for ``"auto"``.
 
-    >>> roughness_order("thin-plate"), roughness_order("thin-plate-3")
-    (2, 3)
+    >>> roughness_order("thin-plate"), roughness_order("thin-plate-3"), roughness_order("auto")
+    (2, 3, (2, 3))
     """
+    if isinstance(roughness, str) and roughness == AUTO:
+        return AUTO_ORDERS
     if isinstance(roughness, str) and roughness in ROUGHNESS:
         return ROUGHNESS[roughness]
-    names = ", ".join(repr(name) for name in ROUGHNESS)
+    names = ", ".join(repr(name) for name in (AUTO, *ROUGHNESS))
     raise ParameterError(
         f"The 'roughness' parameter of {owner} must be one of {names}. Got {roughness!r} instead.")
+
+
+def tensor_penalties(basis_s, basis_t, energy, weight="gcv"):
+    """``{name: penalty matrix}``: the energies a tensor fit with this weight chooses among.
+
+    ``energy`` is an order (one candidate) or :data:`AUTO_ORDERS`: then both
+    orders when ``weight`` is ``"gcv"`` and both families have third
+    derivatives, else order 2 alone.
+
+    >>> from funcnets.bases import BSpline
+    >>> cubic, quadratic = BSpline(6, domain=(0, 1)), BSpline(6, degree=2, domain=(0, 1))
+    >>> list(tensor_penalties(cubic, cubic, AUTO_ORDERS))
+    ['thin-plate', 'thin-plate-3']
+    >>> list(tensor_penalties(cubic, cubic, AUTO_ORDERS, weight=0.1)), list(tensor_penalties(cubic, quadratic, AUTO_ORDERS))
+    (['thin-plate'], ['thin-plate'])
+    """
+    if not isinstance(energy, tuple):
+        return {_NAMES.get(energy, f"order {energy}"): thin_plate_penalty(basis_s, basis_t, energy)}
+    first, *rest = energy
+    out = {_NAMES[first]: thin_plate_penalty(basis_s, basis_t, first)}
+    for m in rest if isinstance(weight, str) else ():
+        try:
+            out[_NAMES[m]] = thin_plate_penalty(basis_s, basis_t, m)
+        except ParameterError:  # a family without m-th derivatives: not a candidate
+            continue
+    return out
 
 
 def check_tensor_roughness(order, tensor_path, model):
@@ -96,11 +141,11 @@ def check_tensor_roughness(order, tensor_path, model):
     ...     print(str(err).split(";")[0])
     The 'roughness' parameter of fit applies to tensor-product models fitted by least squares
     """
-    if order != ROUGHNESS["thin-plate"] and not tensor_path:
+    if order not in (ROUGHNESS["thin-plate"], AUTO_ORDERS) and not tensor_path:
         raise ParameterError(
             "The 'roughness' parameter of fit applies to tensor-product models fitted by least "
             f"squares; '{model}' is not one (its penalty is its bases' own). Leave roughness at "
-            "'thin-plate'.")
+            "'auto' (or 'thin-plate').")
 
 
 def thin_plate_penalty(basis_s, basis_t, order=2):

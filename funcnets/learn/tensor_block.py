@@ -170,7 +170,7 @@ class TensorBlock:
         from .tensor_normal import solve_scattered
 
         design = self.design(form, data) if design is None else design
-        pen = None if penalty is None else (self.penalty_matrix(form, energy), penalty)
+        pen = None if penalty is None else (self.penalty_matrix(form, energy, penalty), penalty)
         con = None if constraints is None else (constraints[0][:, self.order.ravel()], constraints[1])
         rows = None if grid else getattr(design, "rows", None)
         if rows is not None:  # the compiled kernels build the rows from the points
@@ -185,20 +185,23 @@ class TensorBlock:
         from .linear_form import CONSTANTS
 
         coef[form.block(CONSTANTS).start + self.order] = C
-        info = sol.smoothing or {}
         return Solution(coef, int(sol.rank), float(sol.condition), form.n_columns,
                         0 if con is None else int(np.linalg.matrix_rank(con[0])),
                         f"tensor-{sol.method}", np.asarray(sol.rss, dtype=float), int(sol.n_data),
-                        penalty=info.get("weight"), gcv=info.get("gcv"), edf=info.get("edf"),
                         errors=None if sol.errors is None else {self.output: sol.errors},
-                        curve=_curve(info))
+                        **smoothing_fields(sol.smoothing))
 
-    def penalty_matrix(self, form, energy=2):
-        """The thin-plate energy of order ``energy`` of the block's surface (:func:`funcnets.learn.roughness.thin_plate_penalty`)."""
-        from .roughness import thin_plate_penalty
+    def penalty_matrix(self, form, energy=2, weight="gcv"):
+        """``{name: matrix}``: the thin-plate energies of the block's surface that this weight may use.
+
+        One for an order ``energy``; for ``roughness="auto"`` (``energy`` a tuple)
+        the candidates GCV chooses among
+        (:func:`funcnets.learn.roughness.tensor_penalties`).
+        """
+        from .roughness import tensor_penalties
 
         fs, ft = self.families
-        return thin_plate_penalty(form.given_bases[fs], form.given_bases[ft], energy)
+        return tensor_penalties(form.given_bases[fs], form.given_bases[ft], energy, weight)
 
     def predict(self, form, coef, data):
         """``(n, d)`` predictions at scattered ``(s, t)``."""
@@ -317,6 +320,14 @@ def _evaluate_rows(rows, C):
     """``sum_ij C[i, j] N_i(s) N_j(t)`` at the rows' points with the compiled kernel, ``(n, d)``."""
     rs, rt = rows
     return evaluate_tensor(rs.x, rt.x, (rs.knots, rt.knots), (rs.degree, rt.degree), C)
+
+
+def smoothing_fields(info):
+    """A tensor solution's smoothing information as :class:`~funcnets.learn.lstsq.Solution` fields."""
+    info = info or {}
+    return {"penalty": info.get("weight"), "gcv": info.get("gcv"), "edf": info.get("edf"),
+            "curve": _curve(info), "roughness": info.get("roughness"),
+            "roughness_gcv": info.get("roughness_gcv")}
 
 
 def _curve(info):

@@ -65,7 +65,7 @@ from scipy.optimize import minimize_scalar
 from ..errors import FitError, ParameterError, SingularSystemError
 from .penalty import LAMBDA_GRID
 
-__all__ = ["choose_weight", "CRITERIA", "DENSE_LIMIT", "BANDED_ABOVE"]
+__all__ = ["choose_weight", "choose_penalty", "CRITERIA", "DENSE_LIMIT", "BANDED_ABOVE"]
 
 #: Most unknowns (after eliminating constraints) of the dense search: constraints and REML.
 DENSE_LIMIT = 4000
@@ -122,6 +122,75 @@ def choose_weight(normal, P, constraints=None, grid=LAMBDA_GRID, criterion="gcv"
     if criterion == "reml":
         info["reml"] = float(spectrum.score(L, "reml")[0])
     return float(L * s), info
+
+
+def choose_penalty(normal, candidates, constraints=None, grid=LAMBDA_GRID):
+    """``(name, P, weight, info)``: the candidate penalty with the lowest GCV score at its best weight.
+
+    GCV estimates the prediction error of any linear smoother, so the scores of
+    different penalties, each at the weight :func:`choose_weight` picks for it,
+    compare directly: this is the choice of ``roughness="auto"``
+    (:mod:`funcnets.learn.roughness`).  A candidate whose null space the data
+    do not determine (a :class:`~funcnets.errors.SingularSystemError` from
+    :func:`choose_weight`) drops out; scores equal to 1e-8 go to the earlier
+    candidate (exact data in every null space score 0 everywhere).
+
+    Parameters
+    ----------
+    normal : funcnets.learn.tensor_normal.TensorNormal
+    candidates : dict
+        ``{name: (K, K) penalty}`` in order of preference.
+    constraints, grid
+        As for :func:`choose_weight`.
+
+    Returns
+    -------
+    name, P, weight
+        The chosen candidate and its weight.
+    info : dict
+        :func:`choose_weight`'s information for it, plus ``roughness`` (the
+        name) and ``roughness_gcv``: ``{name: GCV score}`` of every candidate
+        (None where its null space was not determined).
+
+    Raises
+    ------
+    SingularSystemError
+        If no candidate's null space is determined (the first one's error).
+
+    Examples
+    --------
+    Noisy samples of a smooth surface prefer the third-order energy:
+
+    >>> import numpy as np
+    >>> from funcnets.bases import BSpline
+    >>> from funcnets.learn.roughness import tensor_penalties, AUTO_ORDERS
+    >>> from funcnets.learn.tensor_normal import tensor_normal_equations
+    >>> f = BSpline(10, domain=(0, 1))
+    >>> rng = np.random.default_rng(0)
+    >>> u, v = rng.random((2, 800))
+    >>> z = np.sin(3 * u) * np.cos(2 * v) + 0.05 * rng.standard_normal(800)
+    >>> normal = tensor_normal_equations(f.design_matrix(u), f.design_matrix(v), z)
+    >>> name, P, weight, info = choose_penalty(normal, tensor_penalties(f, f, AUTO_ORDERS))
+    >>> name, sorted(info["roughness_gcv"])
+    ('thin-plate-3', ['thin-plate', 'thin-plate-3'])
+    """
+    if not candidates:
+        raise ParameterError("choose_penalty needs at least one candidate penalty.")
+    best, scores, first_error = None, {}, None
+    for name, P in candidates.items():
+        try:
+            weight, info = choose_weight(normal, P, constraints, grid)
+        except SingularSystemError as err:
+            scores[name] = None
+            first_error = first_error or err
+            continue
+        scores[name] = info["gcv"]
+        if best is None or info["gcv"] < best[3]["gcv"] * (1 - 1e-8):
+            best = (name, P, weight, info)
+    if best is None:
+        raise first_error
+    best[3].update(roughness=best[0], roughness_gcv=scores)
+    return best
 
 
 def _searched(spectrum, grid, criterion, decades=4, most=6):

@@ -157,7 +157,10 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
         ``P`` a symmetric positive semidefinite ``(M N, M N)`` matrix in natural
         order (dense or sparse) and ``weight`` a nonnegative float, or
         ``"gcv"`` to choose it by generalized cross-validation
-        (:func:`funcnets.learn.tensor_gcv.choose_weight`).
+        (:func:`funcnets.learn.tensor_gcv.choose_weight`).  ``P`` may be a
+        dict ``{name: matrix}`` of candidates: with ``"gcv"`` the one with the
+        lowest score is used (:func:`funcnets.learn.tensor_gcv.choose_penalty`),
+        and the solution's ``smoothing`` says which (``roughness``).
     constraints : (K, k), optional
         ``K`` of shape ``(m, M N)`` (natural order) and ``k`` of shape ``(m,)``
         or ``(m, d)``: the coefficients satisfy them exactly (to rounding).
@@ -483,19 +486,59 @@ def _scatter(local, blocks, K):
 def _solve(normal, max_condition, penalty, constraints):
     """(c (K, d), solve, condition, smoothing info) for the summed normal equations."""
     M, N = normal.shape
-    K, d = M * N, normal.h.shape[1]
     limit = min(NORMAL_LIMIT, MAX_CONDITION if max_condition is None else float(max_condition))
     if normal.n_data <= 0:
         raise DataError(f"No data were accumulated for the {M} x {N} tensor fit.")
-    A, b, smoothing = normal.G, normal.h, None
-    if penalty is not None:
-        P, weight = _check_penalty(penalty, K)
-        if isinstance(weight, str):
-            from .tensor_gcv import choose_weight
+    if penalty is None:
+        return _solve_with(normal, limit, None, constraints)
+    P, weight = _check_penalty(penalty, M * N)
+    candidates = P if isinstance(P, dict) else {None: P}
+    if isinstance(weight, str):
+        return _solve_choosing(normal, limit, candidates, constraints, penalty)
+    (name, P), = candidates.items()
+    smoothing = {"weight": weight} if name is None else {"weight": weight, "roughness": name}
+    return _solve_with(normal, limit, (P, weight, smoothing), constraints, penalty)
 
-            weight, smoothing = choose_weight(normal, P, constraints)
-        else:
-            smoothing = {"weight": weight}
+
+def _solve_choosing(normal, limit, candidates, constraints, penalty):
+    """:func:`_solve` with the weight, and the penalty among ``candidates``, chosen by GCV.
+
+    The best-scoring candidate whose penalized system the data determine is
+    used: one that scores but does not solve (its null space is determined
+    only to rounding: points on a conic, for the third-order energy) drops out.
+    """
+    from .tensor_gcv import choose_penalty
+
+    remaining, failed = dict(candidates), None
+    while True:
+        try:
+            name, P, weight, info = choose_penalty(normal, remaining, constraints)
+        except SingularSystemError as err:
+            raise failed or err from None
+        try:
+            out = _solve_with(normal, limit, (P, weight, info), constraints, penalty)
+        except SingularSystemError as err:
+            if len(remaining) == 1:
+                raise
+            failed = failed or err
+            del remaining[name]
+            continue
+        scores = info.pop("roughness_gcv")
+        info.pop("roughness")
+        if name is not None:
+            info["roughness"] = name
+        if len(candidates) > 1:  # dropped ones: None
+            info["roughness_gcv"] = {k: scores.get(k) if k in remaining else None for k in candidates}
+        return out
+
+
+def _solve_with(normal, limit, weighted, constraints, penalty=None):
+    """:func:`_solve` for a chosen ``(P, weight, smoothing info)`` (or None: no penalty)."""
+    M, N = normal.shape
+    K, d = M * N, normal.h.shape[1]
+    A, b, smoothing = normal.G, normal.h, None
+    if weighted is not None:
+        P, weight, smoothing = weighted
         A = A + weight * P
     if constraints is not None:
         Kc, kc = _check_constraints(constraints, K, d)
@@ -561,10 +604,20 @@ def _meet(c, solve, Kc, kc):
 
 
 def _check_penalty(penalty, K):
+    """``(P, weight)`` checked; ``P`` a CSR matrix, or a dict of them (candidates)."""
     try:
         P, weight = penalty
     except (TypeError, ValueError):
         raise DataError("penalty must be a pair (P, weight): a (K, K) matrix and a weight or 'gcv'.") from None
+    if isinstance(P, dict):
+        if not P:
+            raise DataError("The penalty's dict of candidate matrices is empty.")
+        if len(P) > 1 and not isinstance(weight, str):
+            raise DataError(
+                f"Several candidate penalties ({', '.join(map(str, P))}) need the weight 'gcv', "
+                f"which chooses among them; a fixed weight {weight!r} needs one matrix.")
+        checked = {name: _check_penalty((matrix, weight), K)[0] for name, matrix in P.items()}
+        return checked, weight
     P = sp.csr_array(P, dtype=float)
     if P.shape != (K, K):
         raise DataError(f"The penalty matrix must have shape ({K}, {K}). Got {P.shape} instead.")
@@ -623,9 +676,10 @@ def _undetermined(normal, condition, limit, penalty, constraints):
     return SingularSystemError(
         f"The data and {' and '.join(parts)} do not determine all {M} x {N} coefficients "
         f"(condition number {condition:.3g} > {limit:.3g}): some combination of coefficients is "
-        "seen by neither. A roughness penalty leaves its null space (for the thin-plate energy: "
-        "planes) to the data, so at least three points not on a line are needed. Add data, "
-        "constraints, or use fewer basis functions."
+        "seen by neither. A roughness penalty leaves its null space to the data: for the "
+        "thin-plate energy a plane (at least three points not on a line), for the third-order "
+        "energy a quadratic (six points not on a conic). Add data, constraints, or use fewer "
+        "basis functions."
     )
 
 
@@ -634,7 +688,7 @@ def _too_heavy(normal, penalty, limit):
     P, weight = penalty
     if isinstance(weight, str):
         return None
-    P = sp.csr_array(P, dtype=float)
+    P = sp.csr_array(next(iter(P.values())) if isinstance(P, dict) else P, dtype=float)  # one, if fixed
     moderate = normal.G.diagonal().sum() / max(P.diagonal().sum(), np.finfo(float).tiny)
     if not weight > moderate:
         return None

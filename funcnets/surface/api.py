@@ -221,7 +221,7 @@ def _given_parameters(params, X, layout):
 
 
 def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weights=None,
-                *, smoothing=None, roughness="thin-plate", curves=None, iterations=4):
+                *, smoothing=None, roughness="auto", curves=None, iterations=4):
     """Fit a B-spline surface to points by the functional network of Fig. 2.
 
     Parameters
@@ -244,19 +244,23 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     weights : array_like, optional
         Nonnegative weight of each point's squared error.
     smoothing : None, float >= 0 or "gcv"
-        Weight of a roughness penalty, the thin-plate energy
-        ``int int S_ss^2 + 2 S_st^2 + S_tt^2 ds dt`` (per coordinate), or
-        ``"gcv"`` to choose it by generalized cross-validation.  It is
+        Weight of a roughness penalty, a thin-plate energy (per coordinate;
+        ``roughness``), or ``"gcv"`` to choose it by generalized
+        cross-validation.  It is
         ``fn.fit``'s ``penalty=`` on the tensor block
         (:mod:`funcnets.learn.roughness`).  Planes are reproduced exactly; with
         smoothing, holes, empty knot spans and fewer points than control
         points are fine as long as the data fix a plane.  See docs/smoothing.md.
-    roughness : {"thin-plate", "thin-plate-3"}
+    roughness : {"auto", "thin-plate", "thin-plate-3"}
         The energy ``smoothing`` weighs: the thin-plate (bending) energy
-        above, or the third-order one ``S_sss^2 + 3 S_sst^2 + 3 S_stt^2 +
-        S_ttt^2`` (quadratics reproduced exactly, the data must fix one; degree
-        >= 3), which fits smooth surfaces covered by data more closely but
-        extrapolates less tamely (docs/smoothing.md).
+        ``int int S_ss^2 + 2 S_st^2 + S_tt^2 ds dt``, or the third-order one
+        ``S_sss^2 + 3 S_sst^2 + 3 S_stt^2 + S_ttt^2`` (quadratics reproduced
+        exactly, the data must fix one; degree >= 3), which fits smooth
+        surfaces more closely but extrapolates less tamely.  ``"auto"`` (the
+        default): with ``smoothing="gcv"``, whichever of the two has the lower
+        GCV score at its own best weight (order 2 where order 3 is not
+        possible); with a fixed weight, the thin-plate energy.  The metadata
+        say which was used (docs/smoothing.md).
     curves : dict, optional
         Isoparametric curves the surface must interpolate exactly, ``{"s":
         [(s_i, g_i), ...], "t": [(t_j, f_j), ...]}`` with ``g_i`` a curve in t
@@ -275,8 +279,9 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         (Euclidean distances ``|S(s, t) - x|``); with ``smoothing``, also
         ``smoothing`` (the weight), ``edf`` (effective degrees of freedom;
         None for a fixed weight above 2000 coefficients), ``gcv`` (the score;
-        None for a fixed weight), ``gcv_curve`` (when chosen by GCV) and
-        ``roughness``; with
+        None for a fixed weight), ``gcv_curve`` (when chosen by GCV),
+        ``roughness`` (the energy used) and, for ``"auto"`` with GCV,
+        ``roughness_gcv`` (each candidate's score); with
         ``curves``, ``n_curve_constraints``.  ``surface.parameters`` and
         ``surface.residuals`` give the fitted ``(s, t)`` of every point and its
         residual.
@@ -327,7 +332,7 @@ def _check_roughness(roughness, owner="fit_surface"):
     return roughness
 
 
-def _fit(data, size, degree, knots, iterations=4, smoothing=None, curves=None, roughness="thin-plate"):
+def _fit(data, size, degree, knots, iterations=4, smoothing=None, curves=None, roughness="auto"):
     """Fit ``data`` (SurfaceData); returns (surface, data with the final parameters)."""
     (M, N), (p, q) = _size_pair(size), _degree_pair(degree, "fit_surface")
     for n_basis, deg, name in ((M, p, "M"), (N, q, "N")):
@@ -365,10 +370,11 @@ def _curve_constraints(curves, U, V, degree):
 
 #: What the learner reports that a surface keeps in its metadata.
 _LEARNER_META = {"penalty": "smoothing", "edf": "edf", "gcv": "gcv", "gcv_curve": "gcv_curve",
+                 "roughness": "roughness", "roughness_gcv": "roughness_gcv",
                  "n_constraints": "n_curve_constraints"}
 
 
-def solve_surface(data, U, V, degree, smoothing=None, constraints=None, roughness="thin-plate"):
+def solve_surface(data, U, V, degree, smoothing=None, constraints=None, roughness="auto"):
     """Learn the control points for fixed parameters and knots; a :class:`BSplineSurface`.
 
     Its ``meta`` holds the errors at the data that the learner computed from
@@ -382,7 +388,7 @@ def solve_surface(data, U, V, degree, smoothing=None, constraints=None, roughnes
     meta.update({name: diag[key] for key, name in _LEARNER_META.items()
                  if key in diag and (key != "n_constraints" or constraints is not None)})
     if smoothing is not None:
-        meta["roughness"] = roughness
+        meta.setdefault("roughness", roughness)  # the learner says which energy it used
         for name in ("edf", "gcv"):  # None where not computed (a fixed weight; edf above EDF_LIMIT)
             meta.setdefault(name, None)
     return BSplineSurface._trusted(P, (U, V), degree, meta)  # knots and degree checked in _fit
@@ -401,7 +407,7 @@ def learn_control_points(data, U, V, degree):
     return _control_points(data, U, V, degree)[0]
 
 
-def _control_points(data, U, V, degree, smoothing=None, constraints=None, roughness="thin-plate"):
+def _control_points(data, U, V, degree, smoothing=None, constraints=None, roughness="auto"):
     """``(control net (M, N, d), FittedNetwork)`` of :func:`learn_control_points`."""
     from ..learn import fit
 
@@ -457,7 +463,7 @@ def _with_errors(surf, data):
         "mean_error": float(mean),
         "max_error": float(largest),
     }
-    meta.update({k: known[k] for k in (*_LEARNER_META.values(), "roughness") if k in known})
+    meta.update({k: known[k] for k in _LEARNER_META.values() if k in known})
     if data.frame is not None:
         meta["xy_frame"] = {"origin": data.frame[0], "span": data.frame[1]}
     result = surf.with_metadata(meta)

@@ -144,7 +144,8 @@ def plot_gcv(result, path=None, ax=None):
     result : BSplineSurface or FittedNetwork
         Fitted with ``smoothing="gcv"`` (``fit_surface``) or ``penalty="gcv"``
         on a tensor-product model (``fn.fit``): its metadata (diagnostics)
-        hold ``gcv_curve``.
+        hold ``gcv_curve``.  With ``roughness="auto"`` a dotted line marks the
+        best score of the energy that was not chosen.
     path : str, optional
         Where to save the picture.
     ax : matplotlib Axes, optional
@@ -179,10 +180,14 @@ def plot_gcv(result, path=None, ax=None):
         ax = fig.add_subplot()
     else:
         fig = ax.figure
-    ax.plot(w, score, color="tab:blue", lw=1.5, label="GCV score")
+    energy = meta.get("roughness")
+    ax.plot(w, score, color="tab:blue", lw=1.5, label="GCV score" + (f", {energy}" if energy else ""))
     chosen = meta.get("smoothing", meta.get("penalty"))
     ax.axvline(chosen, color="tab:red", ls="--", lw=1,
                label=f"chosen {chosen:.3g} (edf {meta.get('edf', float('nan')):.1f})")
+    for (name, best), color in zip(((k, v) for k, v in (meta.get("roughness_gcv") or {}).items()
+                                    if k != energy and v is not None), ("tab:gray", "tab:olive")):
+        ax.axhline(best, color=color, ls=":", lw=1, label=f"best score of {name} (not chosen)")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("smoothing weight")

@@ -105,7 +105,7 @@ class SurfaceSelection:
 
 def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uniform",
                    weights=None, test=None, cv=None, tolerance=0.05, seed=0, *, smoothing=None,
-                   roughness="thin-plate"):
+                   roughness="auto"):
     """Fit every size (and degree) and choose the best one.
 
     Parameters
@@ -128,7 +128,7 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
         As for :func:`~funcnets.surface.fit_surface`, for every size (with
         ``"gcv"`` the weight is chosen per size, and per training fold).
         Smoothed sizes are fitted one by one through the engine path.
-    roughness : {"thin-plate", "thin-plate-3"}
+    roughness : {"auto", "thin-plate", "thin-plate-3"}
         The energy ``smoothing`` weighs, as for ``fit_surface``.
 
     Returns

@@ -111,7 +111,7 @@ def point_chunks(arrays, chunk_rows=None):
 
 
 def fit_surface_streamed(points, params=None, size=None, degree=3, knots="uniform", weights=None,
-                         *, smoothing=None, roughness="thin-plate", curves=None, iterations=4,
+                         *, smoothing=None, roughness="auto", curves=None, iterations=4,
                          chunk_rows=None, client=None):
     """:func:`funcnets.surface.fit_surface` on streamed points (same arguments, same surface).
 
@@ -472,7 +472,7 @@ class _Learner:
     the tensor block, curve constraints on its coefficients).
     """
 
-    def __init__(self, U, V, degree, smoothing=None, curves=None, roughness="thin-plate"):
+    def __init__(self, U, V, degree, smoothing=None, curves=None, roughness="auto"):
         from .. import bases
 
         self.U, self.V, self.degree, self.smoothing = U, V, degree, smoothing
@@ -503,7 +503,7 @@ class _Learner:
             meta.update({name: diag[key] for key, name in _LEARNER_META.items()
                          if key in diag and (key != "n_constraints" or self.held is not None)})
         if self.smoothing is not None:
-            meta["roughness"] = self.roughness
+            meta.setdefault("roughness", self.roughness)  # the learner says which energy it used
         P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(self.M, self.N, -1)
         return BSplineSurface(P, (self.U, self.V), self.degree, meta)
 

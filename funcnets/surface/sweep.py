@@ -139,11 +139,11 @@ class SizeSweep:
         As for :func:`~funcnets.surface.fit_surface`.  A smoothed sweep fits
         every cell (and every training fold, on its own points) through the
         engine path: the shared unpenalized solves do not apply.
-    roughness : {"thin-plate", "thin-plate-3"}
+    roughness : {"auto", "thin-plate", "thin-plate-3"}
         The energy ``smoothing`` weighs, as for ``fit_surface``.
     """
 
-    def __init__(self, data, knots, folds=None, smoothing=None, roughness="thin-plate"):
+    def __init__(self, data, knots, folds=None, smoothing=None, roughness="auto"):
         self.data, self.knots, self.folds, self.smoothing = data, knots, folds, smoothing
         self.roughness = roughness
         self._specs = _knot_specs(knots)
