@@ -5,8 +5,9 @@
 3000 heights of ``sin(3x) cos(2y) + x y / 2`` with noise 0.05, and no data in a disk of
 radius 0.2.  A 16 x 16 cubic net fitted by plain least squares follows the noise and
 flares in the hole (the functions whose support lies in the hole see no data: at this
-size the plain fit is still determined, but barely); ``smoothing="gcv"`` adds the
-thin-plate energy with the weight chosen by generalized cross-validation.  Prints both
+size the plain fit is still determined, but barely); ``smoothing="gcv"`` adds a
+roughness penalty, with the energy (the thin-plate energy of order 2 or 3) and its
+weight chosen by generalized cross-validation.  Prints both
 RMS errors against the true surface (over the whole square, and in the hole) and writes
 ``smoothing_compare.png`` (the two surfaces over the data) and ``smoothing_gcv.png``
 (the GCV curve) into OUTDIR.
@@ -52,8 +53,9 @@ def main(outdir="."):
         rms, hole = errors(surf)
         print(f"{name:16s} RMS vs truth {rms:.4f} (in the hole {hole:.4f})")
     meta = smooth.metadata
-    print(f"chosen weight {meta['smoothing']:.3g}, effective degrees of freedom {meta['edf']:.1f} "
-          f"of 256, GCV {meta['gcv']:.3g}")
+    print(f"chosen energy {meta['roughness']}, weight {meta['smoothing']:.3g}, effective degrees of "
+          f"freedom {meta['edf']:.1f} of 256, GCV {meta['gcv']:.3g}")
+    print("GCV score of each energy: " + ", ".join(f"{k} {v:.5g}" for k, v in meta["roughness_gcv"].items()))
     fig = Figure(figsize=(10, 4.2))
     g = np.linspace(0, 1, 60)
     X, Y = np.meshgrid(g, g, indexing="ij")

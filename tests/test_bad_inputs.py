@@ -1637,6 +1637,44 @@ def _(tmp_path):
     fit_surface(np.random.default_rng(0).random((500, 3)), params="xy", size=6, smoothing=1e20)
 
 
+@case("surface: an unknown roughness", fn.ParameterError,
+      "The 'roughness' parameter of fit_surface must be one of 'auto', 'thin-plate', 'thin-plate-3'")
+def _(tmp_path):
+    fit_surface(np.random.default_rng(0).random((100, 3)), params="xy", size=4, smoothing="gcv",
+                roughness="thin-plate-2")
+
+
+@case("surface: data on a circle fix no quadratic (the third-order energy)", fn.SingularSystemError,
+      "for the third-order energy a quadratic (six points not on a conic)")
+def _(tmp_path):
+    th = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    x, y = 0.5 + 0.4 * np.cos(th), 0.5 + 0.4 * np.sin(th)
+    fit_surface(np.c_[x, y, x + np.cos(th)], params="xy", size=6, smoothing="gcv", roughness="thin-plate-3")
+
+
+@case("tensor solve: several candidate penalties with a fixed weight", fn.DataError,
+      "Several candidate penalties (thin-plate, thin-plate-3) need the weight 'gcv'")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+    from funcnets.learn.roughness import AUTO_ORDERS, tensor_penalties
+    from funcnets.learn.tensor_normal import solve_scattered
+
+    b = BSpline(5, domain=(0, 1))
+    s, t = np.random.default_rng(0).random((2, 100))
+    solve_scattered(b.design_matrix(s), b.design_matrix(t), s * t, penalty=(tensor_penalties(b, b, AUTO_ORDERS), 0.1))
+
+
+@case("choose_penalty: no candidates", fn.ParameterError, "choose_penalty needs at least one candidate penalty")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+    from funcnets.learn.tensor_gcv import choose_penalty
+    from funcnets.learn.tensor_normal import tensor_normal_equations
+
+    b = BSpline(5, domain=(0, 1))
+    s, t = np.random.default_rng(0).random((2, 100))
+    choose_penalty(tensor_normal_equations(b.design_matrix(s), b.design_matrix(t), s * t), {})
+
+
 @case("surface: evaluation outside [0, 1]", fn.DataError,
       "1 of the 1 's' parameters lie outside [0, 1] (or are not finite)")
 def _(tmp_path):

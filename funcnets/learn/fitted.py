@@ -70,7 +70,10 @@ class FittedNetwork:
     diagnostics : dict
         Solver diagnostics: ``method``, ``solver``, ``rank``, ``condition``,
         ``n_coefficients``, ``n_constraints``, ``n_equations``, ``rss``, and
-        ``penalty`` / ``gcv`` / ``edf`` / ``objective`` where they apply.
+        ``penalty`` / ``gcv`` / ``edf`` / ``objective`` where they apply; for a
+        penalized tensor block also ``gcv_curve``, ``roughness`` (the energy
+        used) and, for ``roughness="auto"``, ``roughness_gcv`` (each energy's
+        best GCV score).
     training_errors : dict
         Output name -> ``{"rmse", "mae", "max"}`` of the prediction on the
         training data (``"residual": True`` when an implicit output could not
