@@ -29,6 +29,7 @@ from .errors import (
     SimplificationError,
     SingularSystemError,
     UnusedInputWarning,
+    SmoothingWeightWarning,
     VerificationError,
 )
 from .network import PRODUCT, SUM, TENSOR, Evaluation, NeuralFunction, Network, Unit
@@ -74,4 +75,5 @@ __all__ = [
     "FileFormatError",
     "FuncNetWarning",
     "UnusedInputWarning",
+    "SmoothingWeightWarning",
 ]

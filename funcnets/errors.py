@@ -31,6 +31,7 @@ __all__ = [
     "FileFormatError",
     "FuncNetWarning",
     "UnusedInputWarning",
+    "SmoothingWeightWarning",
 ]
 
 
@@ -92,3 +93,7 @@ class FuncNetWarning(UserWarning):
 
 class UnusedInputWarning(FuncNetWarning):
     """A network input feeds no neuron."""
+
+
+class SmoothingWeightWarning(FuncNetWarning):
+    """The weight GCV chose left the system too ill-conditioned; a larger searched weight was used."""

@@ -153,3 +153,25 @@ def test_the_cli_and_the_picture_say_what_gcv_compared(tmp_path, capsys):
     surf = fit_surface(np.c_[s, t, z], params="xy", size=8, smoothing="gcv")
     labels = [line.get_label() for line in plot_gcv(surf).axes[0].lines]
     assert "GCV score, thin-plate-3" in labels and "best score of thin-plate (not chosen)" in labels
+
+
+def test_a_gcv_weight_too_small_to_trust_is_raised_to_the_first_that_solves():
+    # noise-free heights on a circle: the spline interpolates them at every tiny weight (GCV
+    # about 0 there), and the tiniest leaves the system too ill-conditioned to trust
+    th = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    x, y = 0.5 + 0.4 * np.cos(th), 0.5 + 0.4 * np.sin(th)
+    z = 1 + x - 2 * y + 0.1 * np.cos(3 * th)
+    with pytest.warns(fn.SmoothingWeightWarning, match="the smallest searched weight above it that solves"):
+        surf = fit_surface(np.c_[x, y, z], params="xy", size=6, smoothing="gcv")
+    meta = surf.metadata
+    assert meta["roughness"] == "thin-plate" and meta["roughness_gcv"]["thin-plate-3"] is None
+    searched = np.asarray(meta["gcv_curve"]["weights"])
+    assert meta["smoothing"] in searched  # a searched weight, the first above GCV's that solves
+    assert meta["rms_error"] < 1e-6  # the points are still (nearly) interpolated
+    # a fixed weight at that value gives the same surface, without a warning
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        again = fit_surface(np.c_[x, y, z], params="xy", size=6, smoothing=meta["smoothing"])
+    np.testing.assert_allclose(again.control_points, surf.control_points, atol=1e-10)

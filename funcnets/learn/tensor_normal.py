@@ -518,11 +518,14 @@ def _solve_choosing(normal, limit, candidates, constraints, penalty):
         try:
             out = _solve_with(normal, limit, (P, weight, info), constraints, penalty)
         except SingularSystemError as err:
-            if len(remaining) == 1:
+            out = _trusted_heavier(normal, limit, P, info, constraints, penalty, err)
+            if out is None and len(remaining) == 1:
                 raise
-            failed = failed or err
-            del remaining[name]
-            continue
+            if out is None:
+                failed = failed or err
+                del remaining[name]
+                continue
+            info = out[3]
         scores = info.pop("roughness_gcv")
         info.pop("roughness")
         if name is not None:
@@ -530,6 +533,44 @@ def _solve_choosing(normal, limit, candidates, constraints, penalty):
         if len(candidates) > 1:  # dropped ones: None
             info["roughness_gcv"] = {k: scores.get(k) if k in remaining else None for k in candidates}
         return out
+
+
+#: How many searched weights above GCV's choice :func:`_trusted_heavier` tries.
+HEAVIER_TRIES = 12
+
+
+def _trusted_heavier(normal, limit, P, info, constraints, penalty, err):
+    """:func:`_solve_with` at the first searched weight above GCV's choice that solves, or None.
+
+    GCV can prefer a weight whose system is too ill-conditioned to trust: data
+    that the spline interpolates almost exactly (noise-free points on a curve)
+    score about 0 at every tiny weight.  The score rises away from the
+    minimum, so the first trusted weight above it is the best trusted one
+    there.  The solve's smoothing information is ``info`` at that weight
+    (``gcv_weight`` keeps GCV's choice), and a
+    :class:`~funcnets.errors.SmoothingWeightWarning` says so.
+    """
+    weights, scores = np.asarray(info["weights"], dtype=float), np.asarray(info["scores"], dtype=float)
+    for k in np.flatnonzero(weights > info["weight"])[:HEAVIER_TRIES]:
+        trial = {key: v for key, v in info.items() if key != "edf"}
+        trial.update(weight=float(weights[k]), gcv=float(scores[k]) if np.isfinite(scores[k]) else None,
+                     gcv_weight=info["weight"])
+        try:
+            out = _solve_with(normal, limit, (P, weights[k], trial), constraints, penalty)
+        except SingularSystemError:
+            continue
+        import warnings
+
+        from ..errors import SmoothingWeightWarning
+
+        warnings.warn(SmoothingWeightWarning(
+            f"The smoothing weight GCV chose, {info['weight']:.3g}, leaves the system too "
+            f"ill-conditioned to trust ({str(err).split(' (')[1].split(')')[0]}); the smallest "
+            f"searched weight above it that solves, {weights[k]:.3g}, was used. The data are "
+            "nearly interpolated at tiny weights (noise-free points on a curve?); pass a fixed "
+            "weight to choose another."), stacklevel=2)
+        return out
+    return None
 
 
 def _solve_with(normal, limit, weighted, constraints, penalty=None):
