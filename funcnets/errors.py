@@ -91,6 +91,19 @@ class FuncNetWarning(UserWarning):
     """Base class of funcnets' warnings."""
 
 
+def warn(warning):
+    """Issue ``warning`` at the first frame outside the funcnets package: the user's call."""
+    import os
+    import sys
+    import warnings
+
+    root = os.path.dirname(os.path.abspath(__file__)) + os.sep
+    frame, level = sys._getframe(1), 2
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(root):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(warning, stacklevel=level)
+
+
 class UnusedInputWarning(FuncNetWarning):
     """A network input feeds no neuron."""
 

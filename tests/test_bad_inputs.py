@@ -1664,15 +1664,62 @@ def _(tmp_path):
     solve_scattered(b.design_matrix(s), b.design_matrix(t), s * t, penalty=(tensor_penalties(b, b, AUTO_ORDERS), 0.1))
 
 
-@case("choose_penalty: no candidates", fn.ParameterError, "choose_penalty needs at least one candidate penalty")
+@case("choose_weight: a penalty matrix of the wrong shape", fn.ParameterError,
+      "A penalty matrix for these normal equations must have shape (25, 25). Got (3, 3) instead.")
 def _(tmp_path):
     from funcnets.bases import BSpline
-    from funcnets.learn.tensor_gcv import choose_penalty
+    from funcnets.learn.tensor_gcv import choose_weight
     from funcnets.learn.tensor_normal import tensor_normal_equations
 
     b = BSpline(5, domain=(0, 1))
     s, t = np.random.default_rng(0).random((2, 100))
-    choose_penalty(tensor_normal_equations(b.design_matrix(s), b.design_matrix(t), s * t), {})
+    choose_weight(tensor_normal_equations(b.design_matrix(s), b.design_matrix(t), s * t), np.eye(3))
+
+
+@case("choose_weight: a penalty matrix with NaN", fn.ParameterError,
+      "A penalty matrix must be finite; this one holds NaN or infinite entries.")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+    from funcnets.learn.tensor_gcv import choose_weight
+    from funcnets.learn.tensor_normal import tensor_normal_equations
+
+    b = BSpline(5, domain=(0, 1))
+    s, t = np.random.default_rng(0).random((2, 100))
+    choose_weight(tensor_normal_equations(b.design_matrix(s), b.design_matrix(t), s * t), np.full((25, 25), np.nan))
+
+
+@case("choose_roughness: candidates not in a dict", fn.ParameterError,
+      "choose_roughness needs at least one candidate penalty, as a dict {name: matrix}. Got list")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+    from funcnets.learn.tensor_gcv import choose_roughness
+    from funcnets.learn.tensor_normal import tensor_normal_equations
+
+    b = BSpline(5, domain=(0, 1))
+    s, t = np.random.default_rng(0).random((2, 100))
+    choose_roughness(tensor_normal_equations(b.design_matrix(s), b.design_matrix(t), s * t), [np.eye(25)])
+
+
+@case("fit: roughness with minimax on a tensor model", fn.ParameterError,
+      "applies to tensor-product models fitted by least squares (method='lstsq')")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+
+    s, t = np.random.default_rng(0).random((2, 200))
+    b = BSpline(5, domain=(0, 1))
+    fn.fit(fn.simplify(fn.models.tensor_product_surface(4, 4)), data={"s": s, "t": t, "P": s * t},
+           bases={"f": b, "f*": b}, method="minimax", roughness="thin-plate-3")
+
+
+@case("choose_roughness: no candidates", fn.ParameterError, "choose_roughness needs at least one candidate penalty")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+    from funcnets.learn.tensor_gcv import choose_roughness
+    from funcnets.learn.tensor_normal import tensor_normal_equations
+
+    b = BSpline(5, domain=(0, 1))
+    s, t = np.random.default_rng(0).random((2, 100))
+    choose_roughness(tensor_normal_equations(b.design_matrix(s), b.design_matrix(t), s * t), {})
 
 
 @case("surface: evaluation outside [0, 1]", fn.DataError,

@@ -14,7 +14,7 @@ from funcnets.bases import BSpline
 from funcnets.cli import main
 from funcnets.errors import DataError, SingularSystemError
 from funcnets.learn.roughness import AUTO_ORDERS, tensor_penalties, thin_plate_penalty
-from funcnets.learn.tensor_gcv import choose_penalty, choose_weight
+from funcnets.learn.tensor_gcv import choose_roughness, choose_weight
 from funcnets.learn.tensor_normal import solve_scattered, tensor_normal_equations
 from funcnets.surface import BSplineSurface, fit_surface
 from funcnets.surface.plots import plot_gcv
@@ -59,12 +59,12 @@ def test_auto_keeps_the_energy_with_the_lower_gcv_score_and_is_that_fit():
         assert scores[name] <= brute_force_gcv(s, t, z, 9, order, w) * (1 + 1e-6)
 
 
-def test_choose_penalty_is_choose_weight_of_the_best_candidate():
+def test_choose_roughness_is_choose_weight_of_the_best_candidate():
     s, t, z = cloud(seed=3)
     b = BSpline(8, domain=(0, 1))
     normal = tensor_normal_equations(b.design_matrix(s), b.design_matrix(t), z)
     candidates = tensor_penalties(b, b, AUTO_ORDERS)
-    name, P, weight, info = choose_penalty(normal, candidates)
+    name, P, weight, info = choose_roughness(normal, candidates)
     singles = {k: choose_weight(normal, M) for k, M in candidates.items()}
     assert name == min(singles, key=lambda k: singles[k][1]["gcv"])
     assert weight == singles[name][0] and P is candidates[name]
@@ -175,3 +175,65 @@ def test_a_gcv_weight_too_small_to_trust_is_raised_to_the_first_that_solves():
         warnings.simplefilter("error")
         again = fit_surface(np.c_[x, y, z], params="xy", size=6, smoothing=meta["smoothing"])
     np.testing.assert_allclose(again.control_points, surf.control_points, atol=1e-10)
+
+
+def _circle(seed, n=300):
+    th = np.random.default_rng(seed).random(n) * 2 * np.pi
+    return 0.5 + 0.4 * np.cos(th), 0.5 + 0.4 * np.sin(th)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_raised_weight_is_searched_as_far_as_needed_and_scored_where_used(seed, tmp_path, capsys):
+    cx, cy = _circle(seed)
+    with pytest.warns(fn.SmoothingWeightWarning) as caught:
+        surf = fit_surface(np.c_[cx, cy, np.sin(3 * cx)], params=(cx, cy), size=8, smoothing="gcv")
+    assert caught[0].filename == __file__  # the warning points at the user's call
+    meta = surf.metadata
+    assert meta["rms_error"] < 1e-6
+    assert meta["roughness_gcv"][meta["roughness"]] == meta["gcv"]  # the score of the weight used
+    assert meta["roughness_gcv"]["thin-plate-3"] is None  # a circle fixes no quadratic
+    path = tmp_path / "circle.csv"
+    np.savetxt(path, np.c_[cx, cy, np.sin(3 * cx)], delimiter=",")
+    assert main(["fit-surface", str(path), "--size", "8x8", "--params", "xy", "--smoothing", "gcv"]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("funcnets: warning: The smoothing weight GCV chose") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("z", [lambda x, y: np.full_like(x, 5.0), lambda x, y: 1 + 2 * x - 3 * y,
+                               lambda x, y: 1e6 * (1 + 2 * x - 3 * y)], ids=["constant", "plane", "plane x 1e6"])
+def test_exact_data_in_both_null_spaces_keep_the_thin_plate_energy(z):
+    for seed in (1, 3):
+        x, y = np.random.default_rng(seed).random((2, 400))
+        surf = fit_surface(np.c_[x, y, z(x, y)], params="xy", size=8, smoothing="gcv")
+        assert surf.metadata["roughness"] == "thin-plate"  # a tie within rounding goes to order 2
+        scale = max(1.0, float(np.max(np.abs(z(x, y)))))
+        assert np.max(np.abs(surf.at_xy(x, y)[:, 2] - z(x, y))) < 1e-8 * scale
+
+
+@pytest.mark.parametrize("params", ["xy", "plane"])
+def test_map_coordinates_give_the_fit_of_the_same_cloud_at_the_origin(params, tmp_path):
+    # UTM-like offsets: GCV must score the surface, not the rounding of the offsets
+    rng = np.random.default_rng(0)
+    x, y = rng.random((2, 1500))
+    z = np.sin(3 * x) * np.cos(2 * y) + 0.05 * rng.standard_normal(1500)
+    offset = np.array([500000.0, 4e6, 300.0])
+    near = fit_surface(np.c_[1000 * x, 1000 * y, z], params=params, size=8, smoothing="gcv")
+    far = fit_surface(np.c_[1000 * x, 1000 * y, z] + offset, params=params, size=8, smoothing="gcv")
+    for key in ("roughness", "roughness_gcv"):
+        assert far.metadata[key] == pytest.approx(near.metadata[key], rel=1e-6) if key != "roughness" \
+            else far.metadata[key] == near.metadata[key]
+    # the GCV minimum is flat: rounding in the plane's foot points moves the weight a little
+    assert far.metadata["smoothing"] == pytest.approx(near.metadata["smoothing"], rel=1e-2)
+    for key in ("edf", "rms_error"):
+        assert far.metadata[key] == pytest.approx(near.metadata[key], rel=1e-3)
+    if params == "xy":  # the same frame: the same control net, moved (the plane's axes may turn)
+        np.testing.assert_allclose(far.control_points - offset, near.control_points, atol=1e-5)
+    path = tmp_path / "far.npy"
+    np.save(path, np.c_[1000 * x, 1000 * y, z] + offset)
+    streamed = fit_surface_streamed(np.load(path, mmap_mode="r"), params=params, size=8, smoothing="gcv",
+                                    chunk_rows=400)
+    assert streamed.metadata["roughness"] == far.metadata["roughness"]
+    assert streamed.metadata["smoothing"] == pytest.approx(far.metadata["smoothing"], rel=1e-2)
+    assert streamed.metadata["edf"] == pytest.approx(far.metadata["edf"], rel=1e-3)
+    if params == "xy":
+        np.testing.assert_allclose(streamed.control_points, far.control_points, atol=1e-3)

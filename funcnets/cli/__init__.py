@@ -9,12 +9,14 @@ shows the traceback instead.
 """
 
 import argparse
+import contextlib
 import difflib
 import importlib
 import sys
+import warnings
 from pathlib import Path
 
-from ..errors import FuncNetError, ParameterError
+from ..errors import FuncNetError, FuncNetWarning, ParameterError
 
 __all__ = ["main", "load_network", "COMMAND_MODULES", "gcv_or_weight", "check_writable"]
 
@@ -113,6 +115,27 @@ def build_parser():
     return parser
 
 
+@contextlib.contextmanager
+def _warnings_as_lines(debug):
+    """funcnets' warnings as one ``funcnets: warning: ...`` line on stderr (as Python prints them with --debug)."""
+    if debug:
+        yield
+        return
+    shown = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, FuncNetWarning):
+            print(f"funcnets: warning: {message}", file=sys.stderr)
+        else:
+            shown(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = shown
+
+
 def main(argv=None):
     """Run the ``funcnets`` command; returns the exit status."""
     parser = build_parser()
@@ -121,7 +144,8 @@ def main(argv=None):
         parser.print_help()
         return 2
     try:
-        return int(args.run(args) or 0)
+        with _warnings_as_lines(args.debug):
+            return int(args.run(args) or 0)
     except FuncNetError as err:
         if args.debug:
             raise

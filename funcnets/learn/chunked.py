@@ -423,6 +423,8 @@ def _solve(job, source, scan, max_condition):
     form = job.form
     if not job.held:  # a penalty or constraints may determine functions that see no data
         _check_enough_data(form, {"samples": range(scan["n"])}, False)
+    if job.tensor_path and job.penalty is not None and "output_sum" in scan:
+        job.centre(scan["output_sum"] / scan["n"])
     sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
     if job.penalty is None and not job.held:
         job.check_coverage(sums["counts"])
@@ -626,6 +628,7 @@ class _Job:
 
     def __init__(self, form, penalty, numeric=None, energy=2):
         self.form, self.penalty, self.numeric, self.energy = form, penalty, numeric, energy
+        self.shift = None  # the tensor output's mean, taken out of a penalized solve (set after the scan)
         self.tensor_path = form.tensor is not None
         self.held = self.tensor_path and (penalty is not None or numeric is not None
                                           or bool(form.constraint_relations))
@@ -656,6 +659,8 @@ class _Job:
             out["zero_weights"] = int(np.sum(w == 0))
         if sum(out["nonfinite"].values()) == 0:
             out["ranges"] = self._ranges(chunk)
+            if self.tensor_path:  # for the output's mean, taken out before a penalized solve
+                out["output_sum"] = np.sum(np.asarray(chunk[self.form.tensor.output], dtype=float), axis=0)
         return out
 
     def _ranges(self, chunk):
@@ -683,6 +688,13 @@ class _Job:
             fitted[name] = basis.fitted(np.zeros(0) if rng is None else np.array([rng.lo, rng.hi]))
         form.attach_bases(fitted, {}, refit=False)
 
+    def centre(self, mean):
+        """Take the tensor output's ``mean`` out of the normal equations (see ``TensorBlock.centred``)."""
+        from .tensor_block import Shift
+
+        unit = self.form.tensor.unit(self.form)
+        self.shift = None if unit is None else Shift(unit, np.ravel(mean))
+
     # -- pass 2: normal equations ---------------------------------------------------------
     def normal(self, chunk):
         out = Sums(counts=self._counts(chunk))
@@ -691,7 +703,10 @@ class _Job:
 
             tensor = self.form.tensor
             Bs, Bt = tensor.design(self.form, chunk)
-            out["normal"] = tensor_normal_equations(Bs, Bt, chunk[tensor.output], chunk.get(WEIGHTS))
+            values = chunk[tensor.output]
+            if self.shift is not None:
+                values = np.asarray(values, dtype=float) - self.shift.mean.reshape(np.shape(values)[1:])
+            out["normal"] = tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
             return out
         system, weights = self._system(chunk)
         out["G"], out["h"], out["bb"] = normal_equations(system, weights)
@@ -759,8 +774,12 @@ class _Job:
         shape = {tensor.output: np.empty((0,) if normal.scalar else (0, normal.h.shape[1]))}
         con = _tensor_constraints(form, self.numeric, shape, False)
         con = None if con is None else (con[0][:, tensor.order.ravel()], con[1])
+        if self.shift is not None:
+            con = self.shift.constraints(con)
         sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con)
         c = np.asarray(sol.coefficients, dtype=float).reshape(normal.h.shape)
+        if self.shift is not None:  # the mean back: the refinement and the errors see the data
+            c = c + self.shift.unit[:, None] * self.shift.mean[None, :]
         rss, method = np.asarray(sol.rss, dtype=float), f"tensor-{sol.method}"
         if sol.condition > REFINE_ABOVE and not self.held:
             g = refine(self._coef(c))

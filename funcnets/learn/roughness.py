@@ -15,7 +15,7 @@ so it does not depend on how the axes are turned.  Its null space is the
 polynomials of total degree below ``m``, which a penalized fit reproduces
 exactly and which the data must determine:
 
-- ``m = 2`` (``"thin-plate"``, the default everywhere): the bending energy
+- ``m = 2`` (``"thin-plate"``): the bending energy
   ``S_ss^2 + 2 S_st^2 + S_tt^2``; null space the planes ``a + b s + c t``
   (three points not on a line fix one).  Across a hole or beyond the data it
   continues the surface as flat as it can.
@@ -28,7 +28,7 @@ exactly and which the data must determine:
 
 - ``"auto"`` (the default everywhere): with the weight chosen by GCV, both
   energies are tried, each at its own best weight, and the one with the
-  lower GCV score is kept (:func:`funcnets.learn.tensor_gcv.choose_penalty`):
+  lower GCV score is kept (:func:`funcnets.learn.tensor_gcv.choose_roughness`):
   the same criterion that picks the weight, minimized over one more, discrete,
   choice.  Order 3 is a candidate only where both families have third
   derivatives, and only if the data determine its null space.  With a fixed
@@ -139,13 +139,13 @@ def check_tensor_roughness(order, tensor_path, model):
     ...     check_tensor_roughness(3, False, "additive")
     ... except ParameterError as err:
     ...     print(str(err).split(";")[0])
-    The 'roughness' parameter of fit applies to tensor-product models fitted by least squares
+    The 'roughness' parameter of fit applies to tensor-product models fitted by least squares (method='lstsq')
     """
     if order not in (ROUGHNESS["thin-plate"], AUTO_ORDERS) and not tensor_path:
         raise ParameterError(
             "The 'roughness' parameter of fit applies to tensor-product models fitted by least "
-            f"squares; '{model}' is not one (its penalty is its bases' own). Leave roughness at "
-            "'auto' (or 'thin-plate').")
+            f"squares (method='lstsq'); '{model}' is not fitted that way here (its penalty, if "
+            "any, is its bases' own). Leave roughness at 'auto' (or 'thin-plate').")
 
 
 def thin_plate_penalty(basis_s, basis_t, order=2):

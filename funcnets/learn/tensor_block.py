@@ -172,15 +172,20 @@ class TensorBlock:
         design = self.design(form, data) if design is None else design
         pen = None if penalty is None else (self.penalty_matrix(form, energy, penalty), penalty)
         con = None if constraints is None else (constraints[0][:, self.order.ravel()], constraints[1])
+        values, shift = data[self.output], None
+        if pen is not None:  # GCV and the penalized residual need values near 0 (module docstring)
+            values, shift, con = self.centred(form, values, 2 if grid else 1, con)
         rows = None if grid else getattr(design, "rows", None)
         if rows is not None:  # the compiled kernels build the rows from the points
-            sol = solve_scattered(*rows, data[self.output], weights, max_condition, pen, con)
+            sol = solve_scattered(*rows, values, weights, max_condition, pen, con)
         else:
             Bs, Bt = design
-            sol = solve_tensor_lstsq(Bs, Bt, data[self.output], grid=grid, weights=weights,
+            sol = solve_tensor_lstsq(Bs, Bt, values, grid=grid, weights=weights,
                                      max_condition=max_condition, penalty=pen, constraints=con)
         C = np.asarray(sol.coefficients, dtype=float)
         C = C[..., None] if C.ndim == 2 else C
+        if shift is not None:
+            C = C + shift.unit.reshape(C.shape[:2])[..., None] * shift.mean
         coef = np.zeros((form.n_columns, C.shape[2]))
         from .linear_form import CONSTANTS
 
@@ -190,6 +195,33 @@ class TensorBlock:
                         f"tensor-{sol.method}", np.asarray(sol.rss, dtype=float), int(sol.n_data),
                         errors=None if sol.errors is None else {self.output: sol.errors},
                         **smoothing_fields(sol.smoothing))
+
+    def unit(self, form):
+        """``(M N,)`` coefficients (natural order) of the constant 1, or None if the families cannot make it.
+
+        All ones for B-splines (a partition of unity on their domain).
+        """
+        fs, ft = self.families
+        a, b = (_unit_coefficients(form.given_bases[f]) for f in (fs, ft))
+        return None if a is None or b is None else np.outer(a, b).ravel()
+
+    def centred(self, form, values, lead, constraints=None):
+        """``(values - mean, Shift or None, constraints)``: the output moved to mean 0.
+
+        ``lead``: the number of leading sample axes (1 scattered, 2 grid).  The
+        constant is in every roughness penalty's null space, so the penalized
+        fit of the centred values plus the mean is the fit of the values; the
+        constraints' right-hand sides move with it.  None (values unchanged)
+        where the families cannot make a constant.
+        """
+        unit = self.unit(form)
+        values = np.asarray(values, dtype=float)
+        if unit is None or values.size == 0:
+            return values, None, constraints
+        flat = values.reshape(int(np.prod(values.shape[:lead])), -1)
+        mean = flat.mean(axis=0)
+        shift = Shift(unit, mean)
+        return values - mean.reshape(values.shape[lead:]), shift, shift.constraints(constraints)
 
     def penalty_matrix(self, form, energy=2, weight="gcv"):
         """``{name: matrix}``: the thin-plate energies of the block's surface that this weight may use.
@@ -320,6 +352,32 @@ def _evaluate_rows(rows, C):
     """``sum_ij C[i, j] N_i(s) N_j(t)`` at the rows' points with the compiled kernel, ``(n, d)``."""
     rs, rt = rows
     return evaluate_tensor(rs.x, rt.x, (rs.knots, rt.knots), (rs.degree, rt.degree), C)
+
+
+class Shift:
+    """The mean taken out of a tensor block's output: ``unit`` (the constant's coefficients) and ``mean`` (d,)."""
+
+    def __init__(self, unit, mean):
+        self.unit, self.mean = unit, np.atleast_1d(np.asarray(mean, dtype=float))
+
+    def constraints(self, constraints):
+        """``(K, k - (K unit) mean)``: the constraints on the centred coefficients."""
+        if constraints is None:
+            return None
+        K, k = constraints
+        k = np.asarray(k, dtype=float)
+        moved = np.asarray(K @ self.unit, dtype=float)
+        return K, (k - moved[:, None] * self.mean if k.ndim == 2 else k - moved * self.mean[0])
+
+
+def _unit_coefficients(basis):
+    """Coefficients of the constant 1 in a family (exact ones for B-splines), or None."""
+    lo, hi = basis.domain
+    x = np.linspace(lo, hi, 4 * basis.n_basis + 8)
+    B = np.asarray(basis.dense_design_matrix(x), dtype=float)
+    a = np.linalg.lstsq(B, np.ones(len(x)), rcond=None)[0]
+    a = np.where(np.abs(a - np.round(a)) < 1e-10, np.round(a), a)
+    return a if np.max(np.abs(B @ a - 1.0)) < 1e-10 else None
 
 
 def smoothing_fields(info):

@@ -65,7 +65,7 @@ from scipy.optimize import minimize_scalar
 from ..errors import FitError, ParameterError, SingularSystemError
 from .penalty import LAMBDA_GRID
 
-__all__ = ["choose_weight", "choose_penalty", "CRITERIA", "DENSE_LIMIT", "BANDED_ABOVE"]
+__all__ = ["choose_weight", "choose_roughness", "score_tolerance", "CRITERIA", "DENSE_LIMIT", "BANDED_ABOVE"]
 
 #: Most unknowns (after eliminating constraints) of the dense search: constraints and REML.
 DENSE_LIMIT = 4000
@@ -106,6 +106,7 @@ def choose_weight(normal, P, constraints=None, grid=LAMBDA_GRID, criterion="gcv"
     if criterion not in CRITERIA:
         raise ParameterError(
             f"The 'criterion' parameter of choose_weight must be 'gcv' or 'reml'. Got {criterion!r} instead.")
+    _check_penalty_matrix(P, normal.G.shape[0])
     grid = np.asarray(grid, dtype=float)
     spectrum = _banded(normal, P, criterion) if constraints is None else None
     if spectrum is None:
@@ -124,16 +125,17 @@ def choose_weight(normal, P, constraints=None, grid=LAMBDA_GRID, criterion="gcv"
     return float(L * s), info
 
 
-def choose_penalty(normal, candidates, constraints=None, grid=LAMBDA_GRID):
+def choose_roughness(normal, candidates, constraints=None, grid=LAMBDA_GRID, solve=None):
     """``(name, P, weight, info)``: the candidate penalty with the lowest GCV score at its best weight.
 
     GCV estimates the prediction error of any linear smoother, so the scores of
     different penalties, each at the weight :func:`choose_weight` picks for it,
     compare directly: this is the choice of ``roughness="auto"``
     (:mod:`funcnets.learn.roughness`).  A candidate whose null space the data
-    do not determine (a :class:`~funcnets.errors.SingularSystemError` from
-    :func:`choose_weight`) drops out; scores equal to 1e-8 go to the earlier
-    candidate (exact data in every null space score 0 everywhere).
+    do not determine (a :class:`~funcnets.errors.SingularSystemError`) drops
+    out.  Scores closer than rounding at the scale of the data
+    (:func:`score_tolerance`) are equal, and equal scores go to the earlier
+    candidate: exact data in every null space score about 0 with all of them.
 
     Parameters
     ----------
@@ -142,20 +144,28 @@ def choose_penalty(normal, candidates, constraints=None, grid=LAMBDA_GRID):
         ``{name: (K, K) penalty}`` in order of preference.
     constraints, grid
         As for :func:`choose_weight`.
+    solve : callable, optional
+        ``solve(P, weight, info) -> info``: the candidate's solve at its weight,
+        which may move the weight (and return the information at the weight
+        it used) or raise SingularSystemError (the candidate drops out).  The
+        tensor solver passes one, so that the energies compete with the fits
+        they can actually give.
 
     Returns
     -------
     name, P, weight
         The chosen candidate and its weight.
     info : dict
-        :func:`choose_weight`'s information for it, plus ``roughness`` (the
-        name) and ``roughness_gcv``: ``{name: GCV score}`` of every candidate
-        (None where its null space was not determined).
+        Its information (:func:`choose_weight`'s, or ``solve``'s), plus
+        ``roughness`` (the name) and ``roughness_gcv``: ``{name: GCV score}`` of
+        every candidate (None where it dropped out).
 
     Raises
     ------
+    ParameterError
+        If ``candidates`` is not a non-empty dict.
     SingularSystemError
-        If no candidate's null space is determined (the first one's error).
+        If every candidate drops out (the first one's error).
 
     Examples
     --------
@@ -170,27 +180,63 @@ def choose_penalty(normal, candidates, constraints=None, grid=LAMBDA_GRID):
     >>> u, v = rng.random((2, 800))
     >>> z = np.sin(3 * u) * np.cos(2 * v) + 0.05 * rng.standard_normal(800)
     >>> normal = tensor_normal_equations(f.design_matrix(u), f.design_matrix(v), z)
-    >>> name, P, weight, info = choose_penalty(normal, tensor_penalties(f, f, AUTO_ORDERS))
+    >>> name, P, weight, info = choose_roughness(normal, tensor_penalties(f, f, AUTO_ORDERS))
     >>> name, sorted(info["roughness_gcv"])
     ('thin-plate-3', ['thin-plate', 'thin-plate-3'])
     """
-    if not candidates:
-        raise ParameterError("choose_penalty needs at least one candidate penalty.")
-    best, scores, first_error = None, {}, None
+    if not isinstance(candidates, dict) or not candidates:
+        raise ParameterError(
+            "choose_roughness needs at least one candidate penalty, as a dict {name: matrix}. "
+            f"Got {type(candidates).__name__} {candidates!r:.60} instead.")
+    tol = score_tolerance(normal)
+    best, scores, errors = None, {}, []
     for name, P in candidates.items():
         try:
             weight, info = choose_weight(normal, P, constraints, grid)
+            if solve is not None:
+                info = solve(P, weight, info)
         except SingularSystemError as err:
             scores[name] = None
-            first_error = first_error or err
+            errors.append(err)
             continue
         scores[name] = info["gcv"]
-        if best is None or info["gcv"] < best[3]["gcv"] * (1 - 1e-8):
-            best = (name, P, weight, info)
+        if best is None or _beats(info["gcv"], best[3]["gcv"], tol):
+            best = (name, P, float(info["weight"]), info)
     if best is None:
-        raise first_error
+        raise errors[0]
     best[3].update(roughness=best[0], roughness_gcv=scores)
     return best
+
+
+def _check_penalty_matrix(P, K):
+    shape = getattr(P, "shape", None)
+    if shape != (K, K):
+        raise ParameterError(
+            f"A penalty matrix for these normal equations must have shape ({K}, {K}). Got "
+            f"{shape if shape is not None else type(P).__name__} instead.")
+    values = P.data if sp.issparse(P) else np.asarray(P, dtype=float)
+    if not np.all(np.isfinite(values)):
+        raise ParameterError("A penalty matrix must be finite; this one holds NaN or infinite entries.")
+
+
+def score_tolerance(normal):
+    """GCV scores closer than this are equal: 1e-10 of the data's mean square (rounding).
+
+    >>> from types import SimpleNamespace
+    >>> score_tolerance(SimpleNamespace(bb=[4.0, 0.0], n_data=2))
+    2e-10
+    """
+    bb = float(np.sum(np.asarray(normal.bb, dtype=float)))
+    return 1e-10 * max(bb, 0.0) / max(int(normal.n_data), 1)
+
+
+def _beats(score, best, tol):
+    """Whether a GCV score is lower than the best one beyond rounding (None: undefined, never)."""
+    if score is None or not np.isfinite(score):
+        return False
+    if best is None or not np.isfinite(best):
+        return True
+    return score < best - tol and score < best * (1 - 1e-8)
 
 
 def _searched(spectrum, grid, criterion, decades=4, most=6):

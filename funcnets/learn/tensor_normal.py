@@ -159,7 +159,7 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
         ``"gcv"`` to choose it by generalized cross-validation
         (:func:`funcnets.learn.tensor_gcv.choose_weight`).  ``P`` may be a
         dict ``{name: matrix}`` of candidates: with ``"gcv"`` the one with the
-        lowest score is used (:func:`funcnets.learn.tensor_gcv.choose_penalty`),
+        lowest score is used (:func:`funcnets.learn.tensor_gcv.choose_roughness`),
         and the solution's ``smoothing`` says which (``roughness``).
     constraints : (K, k), optional
         ``K`` of shape ``(m, M N)`` (natural order) and ``k`` of shape ``(m,)``
@@ -503,73 +503,63 @@ def _solve(normal, max_condition, penalty, constraints):
 def _solve_choosing(normal, limit, candidates, constraints, penalty):
     """:func:`_solve` with the weight, and the penalty among ``candidates``, chosen by GCV.
 
-    The best-scoring candidate whose penalized system the data determine is
-    used: one that scores but does not solve (its null space is determined
-    only to rounding: points on a conic, for the third-order energy) drops out.
+    Every candidate is solved at its weight (:func:`funcnets.learn.tensor_gcv.choose_roughness`
+    with a ``solve``): one whose system is too ill-conditioned there moves to the
+    first searched weight above that solves (:func:`_trusted_heavier`), and one
+    that solves nowhere drops out (its null space is determined only to
+    rounding: points on a conic, for the third-order energy).  The energies then
+    compete with the scores of the fits they give.
     """
-    from .tensor_gcv import choose_penalty
+    from .tensor_gcv import choose_roughness
 
-    remaining, failed = dict(candidates), None
-    while True:
-        try:
-            name, P, weight, info = choose_penalty(normal, remaining, constraints)
-        except SingularSystemError as err:
-            raise failed or err from None
+    solved = {}
+
+    def solve(P, weight, info):
         try:
             out = _solve_with(normal, limit, (P, weight, info), constraints, penalty)
         except SingularSystemError as err:
-            out = _trusted_heavier(normal, limit, P, info, constraints, penalty, err)
-            if out is None and len(remaining) == 1:
-                raise
+            out = _trusted_heavier(normal, limit, P, info, constraints, penalty)
             if out is None:
-                failed = failed or err
-                del remaining[name]
-                continue
-            info = out[3]
-        scores = info.pop("roughness_gcv")
+                raise err from None
+        solved[id(P)] = out
+        return out[3]
+
+    name, P, _, info = choose_roughness(normal, candidates, constraints, solve=solve)
+    if name is None:  # one unnamed matrix: nothing was compared
         info.pop("roughness")
-        if name is not None:
-            info["roughness"] = name
-        if len(candidates) > 1:  # dropped ones: None
-            info["roughness_gcv"] = {k: scores.get(k) if k in remaining else None for k in candidates}
-        return out
+        info.pop("roughness_gcv")
+    elif len(candidates) == 1:
+        info.pop("roughness_gcv")
+    if "gcv_weight" in info:
+        from ..errors import SmoothingWeightWarning, warn
+
+        warn(SmoothingWeightWarning(
+            f"The smoothing weight GCV chose, {info['gcv_weight']:.3g}, leaves the system too "
+            f"ill-conditioned to trust; the smallest searched weight above it that solves, "
+            f"{info['weight']:.3g}, was used. The data are nearly interpolated at tiny weights "
+            "(noise-free points on a curve?); pass a fixed weight to choose another."))
+    return solved[id(P)]
 
 
-#: How many searched weights above GCV's choice :func:`_trusted_heavier` tries.
-HEAVIER_TRIES = 12
-
-
-def _trusted_heavier(normal, limit, P, info, constraints, penalty, err):
+def _trusted_heavier(normal, limit, P, info, constraints, penalty):
     """:func:`_solve_with` at the first searched weight above GCV's choice that solves, or None.
 
     GCV can prefer a weight whose system is too ill-conditioned to trust: data
     that the spline interpolates almost exactly (noise-free points on a curve)
     score about 0 at every tiny weight.  The score rises away from the
     minimum, so the first trusted weight above it is the best trusted one
-    there.  The solve's smoothing information is ``info`` at that weight
-    (``gcv_weight`` keeps GCV's choice), and a
-    :class:`~funcnets.errors.SmoothingWeightWarning` says so.
+    there.  The solve's smoothing information is ``info`` at that weight, with
+    ``gcv_weight`` (GCV's choice).
     """
     weights, scores = np.asarray(info["weights"], dtype=float), np.asarray(info["scores"], dtype=float)
-    for k in np.flatnonzero(weights > info["weight"])[:HEAVIER_TRIES]:
+    for k in np.flatnonzero(weights > info["weight"]):
         trial = {key: v for key, v in info.items() if key != "edf"}
         trial.update(weight=float(weights[k]), gcv=float(scores[k]) if np.isfinite(scores[k]) else None,
                      gcv_weight=info["weight"])
         try:
-            out = _solve_with(normal, limit, (P, weights[k], trial), constraints, penalty)
+            return _solve_with(normal, limit, (P, weights[k], trial), constraints, penalty)
         except SingularSystemError:
             continue
-        import warnings
-
-        from ..errors import SmoothingWeightWarning
-
-        warnings.warn(SmoothingWeightWarning(
-            f"The smoothing weight GCV chose, {info['weight']:.3g}, leaves the system too "
-            f"ill-conditioned to trust ({str(err).split(' (')[1].split(')')[0]}); the smallest "
-            f"searched weight above it that solves, {weights[k]:.3g}, was used. The data are "
-            "nearly interpolated at tiny weights (noise-free points on a curve?); pass a fixed "
-            "weight to choose another."), stacklevel=2)
-        return out
     return None
 
 
