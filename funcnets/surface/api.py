@@ -264,7 +264,9 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     curves : dict, optional
         Isoparametric curves the surface must interpolate exactly, ``{"s":
         [(s_i, g_i), ...], "t": [(t_j, f_j), ...]}`` with ``g_i`` a curve in t
-        (a scipy ``BSpline`` with ``(n, d)`` coefficients, or a callable): the
+        (a scipy ``BSpline`` with ``(n, d)`` coefficients, or a ``BSplineCurve``,
+        in the spline space of the surface's t-knots; fit a measured curve first
+        with :func:`funcnets.surface.fit_curve`): the
         mixed problem of the paper's Section 7
         (:func:`funcnets.surface.curve_constraints.isocurve_constraints`; the
         constraints are the network's, solved with the data).  See docs/gordon.md.
