@@ -237,3 +237,12 @@ def test_map_coordinates_give_the_fit_of_the_same_cloud_at_the_origin(params, tm
     assert streamed.metadata["edf"] == pytest.approx(far.metadata["edf"], rel=1e-3)
     if params == "xy":
         np.testing.assert_allclose(streamed.control_points, far.control_points, atol=1e-3)
+
+
+def test_the_cli_refuses_a_roughness_without_smoothing(tmp_path, capsys):
+    path = tmp_path / "pts.csv"
+    np.savetxt(path, np.random.default_rng(0).random((100, 3)), delimiter=",")
+    assert main(["fit-surface", str(path), "--size", "4x4", "--roughness", "thin-plate-3"]) == 2
+    err = capsys.readouterr().err
+    assert "--roughness thin-plate-3 chooses the energy that --smoothing weighs" in err
+    assert main(["fit-surface", str(path), "--size", "4x4"]) == 0  # the default roughness says nothing

@@ -69,6 +69,10 @@ def _fit_surface(args):
         raise ParameterError("--scheduler and --workers need .npy input (one file, a folder or a glob "
                              f"of .npy chunks) that the workers can read. Got {args.input}.")
     smoothing = gcv_or_weight(args.smoothing, "--smoothing", "fit-surface")
+    if smoothing is None and args.roughness != "auto":
+        raise ParameterError(f"--roughness {args.roughness} chooses the energy that --smoothing weighs; "
+                             "without --smoothing (gcv or a weight) the fit has no penalty. Add "
+                             "--smoothing gcv, or drop --roughness.")
     for path in filter(None, (args.output, args.plot)):
         check_writable(path)  # before the fit, not after it
     if streamed and not args.select:
