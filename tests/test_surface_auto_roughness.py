@@ -246,3 +246,15 @@ def test_the_cli_refuses_a_roughness_without_smoothing(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--roughness thin-plate-3 chooses the energy that --smoothing weighs" in err
     assert main(["fit-surface", str(path), "--size", "4x4"]) == 0  # the default roughness says nothing
+
+
+def test_the_energy_chosen_does_not_depend_on_the_extent_of_the_cloud():
+    rng = np.random.default_rng(0)
+    u, v = rng.random((2, 3000))
+    z = 300 + 40 * np.sin(3 * u) * np.cos(2 * v) + 0.5 * rng.standard_normal(3000)
+    metas = [fit_surface(np.c_[span * u, span * v, z], params="xy", size=12, smoothing="gcv").metadata
+             for span in (1.0, 3e3, 3e4)]
+    assert {m["roughness"] for m in metas} == {"thin-plate-3"}  # the 1 % gap is not a tie
+    for m in metas[1:]:  # the flat minimum moves a little with the rounding of the x, y columns
+        assert m["smoothing"] == pytest.approx(metas[0]["smoothing"], rel=2e-2)
+        assert m["edf"] == pytest.approx(metas[0]["edf"], rel=1e-2)

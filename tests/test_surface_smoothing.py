@@ -202,3 +202,69 @@ def test_a_noisy_plane_is_smoothed_to_the_plane_at_any_size(size):
     A = np.c_[np.ones(3000), x, y]
     plane = np.linalg.lstsq(A, z, rcond=None)[0]  # the least-squares plane: the limit of heavy smoothing
     assert np.max(np.abs(surf(S, T).ravel() - np.c_[np.ones(S.size), S, T] @ plane)) < 1e-3
+
+
+def _held_boundary():
+    """1500 noisy points, an 8 x 8 cubic net and its two s-boundary curves held (least squares of the truth)."""
+    from scipy.interpolate import make_lsq_spline
+
+    from funcnets.surface.knots import uniform_knots
+
+    r = rng(1)
+    s, t = r.random((2, 1500))
+    z = truth(s, t) + 0.05 * r.standard_normal(1500)
+    U = uniform_knots(8, 3)
+    g = np.linspace(0, 1, 200)
+    curves = {"s": [(x, make_lsq_spline(g, truth(x + 0 * g, g)[:, None], U, 3)) for x in (0.0, 1.0)]}
+    return s, t, z, U, curves
+
+
+def _constrained_oracle(s, t, z, U, curves, lam):
+    """Dense constrained penalized fit in the constraints' null space: (GCV, edf)."""
+    import scipy.linalg as sla
+
+    from funcnets.bases import BSpline as Basis
+    from funcnets.learn.roughness import thin_plate_penalty
+    from funcnets.surface.curve_constraints import isocurve_constraints
+
+    A = np.einsum("ri,rj->rij", BSpline.design_matrix(s, U, 3).toarray(),
+                  BSpline.design_matrix(t, U, 3).toarray()).reshape(len(z), -1)
+    f = Basis(8, knots=U, domain=(0, 1))
+    P = thin_plate_penalty(f, f).toarray()
+    C, d = isocurve_constraints(curves, (U, U), 3)
+    C, d = np.asarray(C), np.asarray(d).reshape(len(C), -1)
+    c0, Z = np.linalg.lstsq(C, d, rcond=None)[0], sla.null_space(C)
+    H = Z.T @ (A.T @ A + lam * P) @ Z
+    c = c0 + Z @ np.linalg.solve(H, Z.T @ (A.T @ z[:, None] - (A.T @ A + lam * P) @ c0))
+    edf = np.trace(np.linalg.solve(H, Z.T @ A.T @ A @ Z))
+    r = z - (A @ c).ravel()
+    return len(z) * (r @ r) / (len(z) - edf) ** 2, edf
+
+
+def test_gcv_with_prescribed_curves_scores_the_constrained_fit_it_returns():
+    s, t, z, U, curves = _held_boundary()
+    held = fit_surface(z, params=(s, t), size=8, smoothing="gcv", roughness="thin-plate", curves=curves)
+    meta = held.metadata
+    gcv, edf = _constrained_oracle(s, t, z, U, curves, meta["smoothing"])
+    assert meta["gcv"] == pytest.approx(gcv, rel=1e-8) and meta["edf"] == pytest.approx(edf, rel=1e-8)
+    for lam in meta["smoothing"] * np.array([0.3, 3.0]):  # the chosen weight is the constrained minimum
+        assert _constrained_oracle(s, t, z, U, curves, lam)[0] >= gcv
+    # a fixed weight reports the same (constrained) edf for the same fit
+    fixed = fit_surface(z, params=(s, t), size=8, smoothing=meta["smoothing"], roughness="thin-plate",
+                        curves=curves)
+    assert fixed.metadata["edf"] == pytest.approx(edf, rel=1e-8)
+    np.testing.assert_allclose(fixed.control_points, held.control_points, atol=1e-12)
+
+
+def test_points_of_weight_zero_do_not_move_a_smoothed_fit():
+    r = rng(0)
+    x, y = r.random((2, 3000))
+    z = truth(x, y) + 0.05 * r.standard_normal(3000)
+    w = np.ones(3000)
+    w[:30] = 0
+    nodata = z.copy()
+    nodata[:30] = 1e5  # no-data values kept in the file, left out by their weight
+    a = fit_surface(np.c_[x, y, z], params="xy", size=12, smoothing="gcv", weights=w)
+    b = fit_surface(np.c_[x, y, nodata], params="xy", size=12, smoothing="gcv", weights=w)
+    assert (a.metadata["roughness"], a.metadata["smoothing"]) == (b.metadata["roughness"], b.metadata["smoothing"])
+    np.testing.assert_allclose(a.control_points, b.control_points, atol=1e-8)

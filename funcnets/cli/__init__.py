@@ -121,19 +121,25 @@ def _warnings_as_lines(debug):
     if debug:
         yield
         return
-    shown = warnings.showwarning
+    shown, more = warnings.showwarning, {}
 
     def show(message, category, filename, lineno, file=None, line=None):
-        if issubclass(category, FuncNetWarning):
-            print(f"funcnets: warning: {message}", file=sys.stderr)
-        else:
+        if not issubclass(category, FuncNetWarning):
             shown(message, category, filename, lineno, file, line)
+        elif category in more:  # once per kind: a sweep or foot-point rounds repeat it
+            more[category] += 1
+        else:
+            more[category] = 0
+            print(f"funcnets: warning: {message}", file=sys.stderr)
 
     warnings.showwarning = show
     try:
         yield
     finally:
         warnings.showwarning = shown
+        for category, count in more.items():
+            if count:
+                print(f"funcnets: warning: ({count} more {category.__name__} like it)", file=sys.stderr)
 
 
 def main(argv=None):

@@ -423,8 +423,8 @@ def _solve(job, source, scan, max_condition):
     form = job.form
     if not job.held:  # a penalty or constraints may determine functions that see no data
         _check_enough_data(form, {"samples": range(scan["n"])}, False)
-    if job.tensor_path and job.penalty is not None and "output_sum" in scan:
-        job.centre(scan["output_sum"] / scan["n"])
+    if job.tensor_path and job.penalty is not None and scan.get("weight_sum", 0) > 0:
+        job.centre(scan["output_sum"] / scan["weight_sum"])
     sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
     if job.penalty is None and not job.held:
         job.check_coverage(sums["counts"])
@@ -659,8 +659,10 @@ class _Job:
             out["zero_weights"] = int(np.sum(w == 0))
         if sum(out["nonfinite"].values()) == 0:
             out["ranges"] = self._ranges(chunk)
-            if self.tensor_path:  # for the output's mean, taken out before a penalized solve
-                out["output_sum"] = np.sum(np.asarray(chunk[self.form.tensor.output], dtype=float), axis=0)
+            if self.tensor_path:  # for the output's (weighted) mean, taken out before a penalized solve
+                values = np.asarray(chunk[self.form.tensor.output], dtype=float)
+                w = np.ones(len(values)) if WEIGHTS not in chunk else np.asarray(chunk[WEIGHTS], dtype=float)
+                out["output_sum"], out["weight_sum"] = w @ values.reshape(len(values), -1), float(np.sum(w))
         return out
 
     def _ranges(self, chunk):

@@ -174,7 +174,7 @@ class TensorBlock:
         con = None if constraints is None else (constraints[0][:, self.order.ravel()], constraints[1])
         values, shift = data[self.output], None
         if pen is not None:  # GCV and the penalized residual need values near 0 (module docstring)
-            values, shift, con = self.centred(form, values, 2 if grid else 1, con)
+            values, shift, con = self.centred(form, values, 2 if grid else 1, con, weights)
         rows = None if grid else getattr(design, "rows", None)
         if rows is not None:  # the compiled kernels build the rows from the points
             sol = solve_scattered(*rows, values, weights, max_condition, pen, con)
@@ -205,10 +205,11 @@ class TensorBlock:
         a, b = (_unit_coefficients(form.given_bases[f]) for f in (fs, ft))
         return None if a is None or b is None else np.outer(a, b).ravel()
 
-    def centred(self, form, values, lead, constraints=None):
-        """``(values - mean, Shift or None, constraints)``: the output moved to mean 0.
+    def centred(self, form, values, lead, constraints=None, weights=None):
+        """``(values - mean, Shift or None, constraints)``: the output moved to (weighted) mean 0.
 
-        ``lead``: the number of leading sample axes (1 scattered, 2 grid).  The
+        ``lead``: the number of leading sample axes (1 scattered, 2 grid);
+        ``weights``: one per sample (points of weight 0 do not move it).  The
         constant is in every roughness penalty's null space, so the penalized
         fit of the centred values plus the mean is the fit of the values; the
         constraints' right-hand sides move with it.  None (values unchanged)
@@ -219,7 +220,11 @@ class TensorBlock:
         if unit is None or values.size == 0:
             return values, None, constraints
         flat = values.reshape(int(np.prod(values.shape[:lead])), -1)
-        mean = flat.mean(axis=0)
+        w = None if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+        if w is not None and w.shape == flat.shape[:1] and np.sum(w) > 0:
+            mean = (w @ flat) / np.sum(w)
+        else:
+            mean = flat.mean(axis=0)
         shift = Shift(unit, mean)
         return values - mean.reshape(values.shape[lead:]), shift, shift.constraints(constraints)
 

@@ -220,14 +220,17 @@ def _check_penalty_matrix(P, K):
 
 
 def score_tolerance(normal):
-    """GCV scores closer than this are equal: 1e-10 of the data's mean square (rounding).
+    """GCV scores closer than this are equal: 1e-13 of the data's mean square, about rounding.
+
+    The scores come from ``z^T z`` less the fitted part, so their rounding is
+    a few hundred units in the last place of the (centred) data's mean square.
 
     >>> from types import SimpleNamespace
     >>> score_tolerance(SimpleNamespace(bb=[4.0, 0.0], n_data=2))
-    2e-10
+    2e-13
     """
     bb = float(np.sum(np.asarray(normal.bb, dtype=float)))
-    return 1e-10 * max(bb, 0.0) / max(int(normal.n_data), 1)
+    return 1e-13 * max(bb, 0.0) / max(int(normal.n_data), 1)
 
 
 def _beats(score, best, tol):
@@ -453,6 +456,11 @@ def _reduced(normal, P, constraints):
     k = np.asarray(k, dtype=float).reshape(C.shape[0], -1)
     c0 = np.linalg.lstsq(C, k, rcond=None)[0]  # a particular solution
     Z = sla.null_space(C)
+    # c = c0 + Z y costs lam (Z^T P c0) in y's normal equations, a right-hand side that moves
+    # with the weight; the particular solution P-orthogonal to the null space (Z^T P c0 = 0)
+    # removes it, so that the reduced problem below is the penalized fit at every weight
+    PZ = P @ Z
+    c0 = c0 - Z @ np.linalg.lstsq(Z.T @ PZ, PZ.T @ c0, rcond=None)[0]
     r = h - G @ c0
     bb_r = bb - 2 * np.sum(c0 * h, axis=0) + np.sum(c0 * (G @ c0), axis=0)
     return Z.T @ G @ Z, Z.T @ r, bb_r, Z.T @ P @ Z

@@ -603,6 +603,14 @@ EDF_LIMIT = 2000
 def _edf(normal, A, solve, constraints):
     """``trace(A^-1 G)`` of a fixed weight: dense, or from the band of ``A^-1``; None if too large."""
     K = A.shape[0]
+    if constraints is not None:  # the hat matrix of the fit in the constraints' null space
+        if K > _DENSE_LIMIT:
+            return None
+        Kc = constraints[0].toarray() if sp.issparse(constraints[0]) else np.asarray(constraints[0], dtype=float)
+        Z = sla.null_space(Kc)
+        G = normal.G.toarray() if sp.issparse(normal.G) else np.asarray(normal.G)
+        AZ = np.asarray(A @ Z)  # A's rho K^T K term vanishes on Z
+        return float(np.trace(sla.solve(Z.T @ AZ, Z.T @ (G @ Z), assume_a="pos")))
     if K <= _DENSE_LIMIT:
         return float(np.trace(solve(normal.G.toarray())))
     if K > EDF_LIMIT or constraints is not None:

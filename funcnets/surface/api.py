@@ -282,8 +282,8 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         ``smoothing`` (the weight), ``edf`` (effective degrees of freedom;
         None for a fixed weight above 2000 coefficients), ``gcv`` (the score;
         None for a fixed weight), ``gcv_curve`` (when chosen by GCV),
-        ``roughness`` (the energy used) and, for ``"auto"`` with GCV,
-        ``roughness_gcv`` (each candidate's score); with
+        ``roughness`` (the energy used) and, where ``"auto"`` with GCV compared
+        two energies, ``roughness_gcv`` (each one's score); with
         ``curves``, ``n_curve_constraints``.  ``surface.parameters`` and
         ``surface.residuals`` give the fitted ``(s, t)`` of every point and its
         residual.
