@@ -1711,6 +1711,13 @@ def _(tmp_path):
            bases={"f": b, "f*": b}, method="minimax", roughness="thin-plate-3")
 
 
+@case("surface: GCV with as many points as the null space", fn.SingularSystemError,
+      ("3 data leave no residual degrees of freedom", "keeps the penalty's null space, 3 degrees of freedom"))
+def _(tmp_path):
+    x, y = np.random.default_rng(0).random((2, 3))
+    fit_surface(np.c_[x, y, x + y], params="xy", size=8, smoothing="gcv")
+
+
 @case("choose_roughness: no candidates", fn.ParameterError, "choose_roughness needs at least one candidate penalty")
 def _(tmp_path):
     from funcnets.bases import BSpline

@@ -167,6 +167,7 @@ def test_a_gcv_weight_too_small_to_trust_is_raised_to_the_first_that_solves():
     assert meta["roughness"] == "thin-plate" and meta["roughness_gcv"]["thin-plate-3"] is None
     searched = np.asarray(meta["gcv_curve"]["weights"])
     assert meta["smoothing"] in searched  # a searched weight, the first above GCV's that solves
+    assert meta["gcv_weight"] < meta["smoothing"]  # GCV's own, kept in the metadata
     assert meta["rms_error"] < 1e-6  # the points are still (nearly) interpolated
     # a fixed weight at that value gives the same surface, without a warning
     import warnings
@@ -195,7 +196,9 @@ def test_the_raised_weight_is_searched_as_far_as_needed_and_scored_where_used(se
     path = tmp_path / "circle.csv"
     np.savetxt(path, np.c_[cx, cy, np.sin(3 * cx)], delimiter=",")
     assert main(["fit-surface", str(path), "--size", "8x8", "--params", "xy", "--smoothing", "gcv"]) == 0
-    err = capsys.readouterr().err
+    captured = capsys.readouterr()
+    assert "(chosen by GCV, raised from GCV's " in captured.out
+    err = captured.err
     assert err.startswith("funcnets: warning: The smoothing weight GCV chose") and err.count("\n") == 1
 
 

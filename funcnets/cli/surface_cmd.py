@@ -159,6 +159,8 @@ def _report(args, surface, points):
           f"max {meta['max_error']:.6g}")
     if meta.get("smoothing") is not None:
         how = "chosen by GCV" if "gcv_curve" in meta else "given"
+        if meta.get("gcv_weight") is not None:
+            how += f", raised from GCV's {meta['gcv_weight']:.3g} so that the system solves"
         gcv = f", GCV {meta['gcv']:.6g}" if meta.get("gcv") is not None else ""
         edf = f", effective degrees of freedom {meta['edf']:.1f}" if meta.get("edf") is not None else ""
         print(f"smoothing: {meta.get('roughness', 'thin-plate')} weight {meta['smoothing']:.6g} "

@@ -497,7 +497,7 @@ def _diagnostics(form, sol, method, data):
     dropped = getattr(form, "dropped_constraints", ())
     if dropped:  # Step-4 constraints that fixed no free direction (the bases or yours did)
         out["dropped_constraints"] = [str(rel) for rel in dropped]
-    for key in ("penalty", "gcv", "edf"):
+    for key in ("penalty", "gcv", "edf", "gcv_weight"):
         if getattr(sol, key) is not None:
             out[key] = float(getattr(sol, key))
     if sol.curve is not None:

@@ -119,6 +119,9 @@ class Solution:
         (:mod:`funcnets.learn.roughness`), the chosen one for ``"auto"``.
     roughness_gcv : dict or None
         ``{energy: GCV score}`` of the candidates ``"auto"`` chose among.
+    gcv_weight : float or None
+        GCV's own weight, where it left the system too ill-conditioned and the
+        ``penalty`` used is the first larger searched weight that solves.
     """
 
     coefficients: np.ndarray
@@ -137,6 +140,7 @@ class Solution:
     curve: dict | None = None
     roughness: str | None = None
     roughness_gcv: dict | None = None
+    gcv_weight: float | None = None
 
 
 class MatrixSystem:

@@ -390,7 +390,7 @@ def smoothing_fields(info):
     info = info or {}
     return {"penalty": info.get("weight"), "gcv": info.get("gcv"), "edf": info.get("edf"),
             "curve": _curve(info), "roughness": info.get("roughness"),
-            "roughness_gcv": info.get("roughness_gcv")}
+            "roughness_gcv": info.get("roughness_gcv"), "gcv_weight": info.get("gcv_weight")}
 
 
 def _curve(info):

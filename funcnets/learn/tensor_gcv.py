@@ -252,10 +252,13 @@ def _searched(spectrum, grid, criterion, decades=4, most=6):
     """
     scores = spectrum.score(grid, criterion)
     if not np.any(np.isfinite(scores)):
+        rank = getattr(spectrum, "rank", None)
+        floor = (f" Even the heaviest weight keeps the penalty's null space, {spectrum.K - rank} "
+                 "degrees of freedom (a plane: 3, a quadratic: 6), so more data than that are "
+                 "needed; or pass a fixed weight.") if rank is not None else " Add data or use fewer control points."
         raise SingularSystemError(
             f"{criterion.upper()} is undefined for every trial weight: {int(spectrum.n)} data leave "
-            f"no residual degrees of freedom for {spectrum.K} coefficients. Add data or use "
-            "fewer control points.")
+            f"no residual degrees of freedom for {spectrum.K} coefficients.{floor}")
     if spectrum.exact(grid[-1]):
         return grid, scores
     ratio = grid[-1] / grid[-2]

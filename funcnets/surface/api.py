@@ -282,8 +282,10 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         ``smoothing`` (the weight), ``edf`` (effective degrees of freedom;
         None for a fixed weight above 2000 coefficients), ``gcv`` (the score;
         None for a fixed weight), ``gcv_curve`` (when chosen by GCV),
-        ``roughness`` (the energy used) and, where ``"auto"`` with GCV compared
-        two energies, ``roughness_gcv`` (each one's score); with
+        ``roughness`` (the energy used), where ``"auto"`` with GCV compared
+        two energies ``roughness_gcv`` (each one's score), and ``gcv_weight``
+        where GCV's own weight left the system too ill-conditioned and a larger
+        one was used (a ``SmoothingWeightWarning`` says so); with
         ``curves``, ``n_curve_constraints``.  ``surface.parameters`` and
         ``surface.residuals`` give the fitted ``(s, t)`` of every point and its
         residual.
@@ -372,7 +374,7 @@ def _curve_constraints(curves, U, V, degree):
 
 #: What the learner reports that a surface keeps in its metadata.
 _LEARNER_META = {"penalty": "smoothing", "edf": "edf", "gcv": "gcv", "gcv_curve": "gcv_curve",
-                 "roughness": "roughness", "roughness_gcv": "roughness_gcv",
+                 "roughness": "roughness", "roughness_gcv": "roughness_gcv", "gcv_weight": "gcv_weight",
                  "n_constraints": "n_curve_constraints"}
 
 
