@@ -705,9 +705,7 @@ class _Job:
 
             tensor = self.form.tensor
             Bs, Bt = tensor.design(self.form, chunk)
-            values = chunk[tensor.output]
-            if self.shift is not None:
-                values = np.asarray(values, dtype=float) - self.shift.mean.reshape(np.shape(values)[1:])
+            values = chunk[tensor.output] if self.shift is None else self.shift.remove(chunk[tensor.output])
             out["normal"] = tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
             return out
         system, weights = self._system(chunk)
@@ -781,7 +779,7 @@ class _Job:
         sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con)
         c = np.asarray(sol.coefficients, dtype=float).reshape(normal.h.shape)
         if self.shift is not None:  # the mean back: the refinement and the errors see the data
-            c = c + self.shift.unit[:, None] * self.shift.mean[None, :]
+            c = self.shift.restore(c)
         rss, method = np.asarray(sol.rss, dtype=float), f"tensor-{sol.method}"
         if sol.condition > REFINE_ABOVE and not self.held:
             g = refine(self._coef(c))

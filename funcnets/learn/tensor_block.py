@@ -185,7 +185,7 @@ class TensorBlock:
         C = np.asarray(sol.coefficients, dtype=float)
         C = C[..., None] if C.ndim == 2 else C
         if shift is not None:
-            C = C + shift.unit.reshape(C.shape[:2])[..., None] * shift.mean
+            C = shift.restore(C)
         coef = np.zeros((form.n_columns, C.shape[2]))
         from .linear_form import CONSTANTS
 
@@ -226,7 +226,7 @@ class TensorBlock:
         else:
             mean = flat.mean(axis=0)
         shift = Shift(unit, mean)
-        return values - mean.reshape(values.shape[lead:]), shift, shift.constraints(constraints)
+        return shift.remove(values, lead), shift, shift.constraints(constraints)
 
     def penalty_matrix(self, form, energy=2, weight="gcv"):
         """``{name: matrix}``: the thin-plate energies of the block's surface that this weight may use.
@@ -364,6 +364,16 @@ class Shift:
 
     def __init__(self, unit, mean):
         self.unit, self.mean = unit, np.atleast_1d(np.asarray(mean, dtype=float))
+
+    def remove(self, values, lead=1):
+        """``values - mean``; ``lead`` leading sample axes (1 scattered, 2 grid)."""
+        values = np.asarray(values, dtype=float)
+        return values - self.mean.reshape(values.shape[lead:])
+
+    def restore(self, coefficients):
+        """Centred coefficients, ``(M N, d)`` or ``(M, N, d)`` in natural order, with the mean added back."""
+        c = np.asarray(coefficients, dtype=float)
+        return c + self.unit.reshape(c.shape[:-1])[..., None] * self.mean
 
     def constraints(self, constraints):
         """``(K, k - (K unit) mean)``: the constraints on the centred coefficients."""
