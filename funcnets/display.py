@@ -2,9 +2,10 @@
 
 IPython asks an object for its ``_repr_*_`` methods (``_repr_svg_``,
 ``_repr_html_``, ``_repr_mimebundle_``, ...); the classes keep one-line
-methods that call the functions here.  Nothing here imports IPython, and
-nothing imports this module before a notebook asks for a picture, so
-``import funcnets`` stays as fast as it was.
+methods that call the functions here through the render hook
+(:func:`funcnets._render.render`, the one place that imports this module, on
+first use), so ``import funcnets`` stays as fast as it was and no core module
+imports this one.  Nothing here imports IPython.
 
 - :class:`~funcnets.Network`: its drawing (``image/svg+xml``, by
   :func:`funcnets.draw`), its equations (``text/latex``; the output

@@ -63,3 +63,60 @@ def test_a_stage_imports_no_later_stage(stage):
     assert run.returncode == 0, run.stderr[-2000:]
     imported = set(json.loads(run.stdout.strip().splitlines()[-1]))
     assert not imported & set(STAGES[stage]), f"funcnets.{stage} imports {sorted(imported & set(STAGES[stage]))}"
+
+
+def _imported_modules(path):
+    """The funcnets modules that the source of ``path`` imports, anywhere in the file (absolute names)."""
+    import ast
+
+    rel = os.path.relpath(path, ROOT)[:-3].replace(os.sep, ".")
+    here = rel[:-len(".__init__")] if rel.endswith(".__init__") else rel.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(open(path).read())):
+        if isinstance(node, ast.ImportFrom):
+            base = here
+            for _ in range(node.level - 1):
+                base = base.rpartition(".")[0]
+            module = (f"{base}.{node.module}" if node.module else base) if node.level else node.module or ""
+            found |= {module} | {f"{module}.{a.name}" for a in node.names}
+        elif isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+    return {m for m in found if m.startswith("funcnets")}
+
+
+def test_no_core_module_imports_display():
+    """The render protocol: core objects reach funcnets.display only through funcnets._render."""
+    core = [os.path.join(d, f) for sub in ("network", "simplify", "bases", "learn", "surface")
+            for d, _, files in os.walk(os.path.join(ROOT, "funcnets", sub)) for f in files if f.endswith(".py")]
+    offenders = sorted(os.path.relpath(p, ROOT) for p in core if "funcnets.display" in _imported_modules(p))
+    assert not offenders, f"these core modules import funcnets.display (use funcnets._render.render): {offenders}"
+
+
+def test_display_is_loaded_on_first_render_only():
+    code = textwrap.dedent("""
+        import sys
+        import numpy as np
+        import funcnets as fn
+        net = fn.models.associative()
+        result = fn.simplify(net)
+        x, y = np.random.default_rng(0).uniform(0.1, 1, (2, 30))
+        fitted = fn.fit(fn.models.additive(2), {"x_1": x, "x_2": y, "z": np.sin(x) + y ** 2},
+                        fn.bases.Polynomial(3))
+        print("funcnets.display" in sys.modules)
+        text = fitted.summary()
+        print("funcnets.display" in sys.modules, "coefficients" in text.lower())
+        """)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, MPLBACKEND="Agg"))
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.split() == ["False", "True", "True"], run.stdout
+
+
+def test_render_refuses_an_unknown_view():
+    from funcnets._render import VIEWS, render
+
+    with pytest.raises(ValueError, match="not a view"):
+        render("network_svg", fn.models.associative())
+    import funcnets.display as display
+
+    assert all(callable(getattr(display, view)) for view in VIEWS)

@@ -35,6 +35,7 @@ import sympy
 from sympy.core.function import AppliedUndef
 
 from .._io import jsonable
+from .._render import render
 from .._validation import check_json_fields
 from ..bases import from_dict as basis_from_dict
 from ..errors import DataError, FileFormatError, ParameterError
@@ -327,15 +328,11 @@ class FittedNetwork:
         summaries; a notebook shows the same tables as HTML.  A tensor-product
         model's coefficient array is given by its shape and range.
         """
-        from ..display import fitted_summary
-
-        return fitted_summary(self)
+        return render("fitted_summary", self)
 
     def _repr_html_(self):
         """IPython's display: :meth:`summary` as HTML tables; see funcnets.display."""
-        from ..display import fitted_html
-
-        return fitted_html(self)
+        return render("fitted_html", self)
 
     # -- internals -------------------------------------------------------------------
     def _free_parts(self, variables, body):

@@ -33,6 +33,7 @@ from sympy.core.function import AppliedUndef
 from ..bases.bspline import BSpline
 from ..bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, evaluate_tensor, kernels
 from ..network.families import Member, TensorWeights
+from .linearize import CONSTANTS
 from .lstsq import CHUNK_ROWS
 
 __all__ = ["TensorBlock", "TensorDesign"]
@@ -152,8 +153,6 @@ class TensorBlock:
 
     def control_net(self, form, coef):
         """The coefficients as an ``(M, N, d)`` array."""
-        from .linear_form import CONSTANTS
-
         return coef[form.block(CONSTANTS).start + self.order]
 
     def solve(self, form, data, weights, grid, max_condition, design=None, penalty=None,
@@ -187,8 +186,6 @@ class TensorBlock:
         if shift is not None:
             C = shift.restore(C)
         coef = np.zeros((form.n_columns, C.shape[2]))
-        from .linear_form import CONSTANTS
-
         coef[form.block(CONSTANTS).start + self.order] = C
         return Solution(coef, int(sol.rank), float(sol.condition), form.n_columns,
                         0 if con is None else int(np.linalg.matrix_rank(con[0])),

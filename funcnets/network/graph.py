@@ -36,6 +36,7 @@ from types import MappingProxyType
 import networkx as nx
 import sympy
 
+from .._render import render
 from ..errors import NetworkStructureError, UnusedInputWarning
 from . import symbolic  # imported here, not on first use: a fresh process fits without compiling it
 from .families import FamilyIndex, TensorWeights
@@ -1068,6 +1069,4 @@ class Network:
     # ------------------------------------------------------------- notebooks
     def _repr_mimebundle_(self, include=None, exclude=None):
         """IPython's display: the drawing (SVG), the equations (LaTeX), both (Markdown); see funcnets.display."""
-        from ..display import network_bundle
-
-        return network_bundle(self, include, exclude)
+        return render("network_bundle", self, include, exclude)

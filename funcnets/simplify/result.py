@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, replace
 
 import sympy
 
+from .._render import render
 from ..errors import SimplificationError
 from .rebuild import substitute
 
@@ -206,15 +207,11 @@ class Simplification:
 
     # ------------------------------------------------------------- printing
     def __str__(self):
-        from ..display import shown  # large families at family level, as in the notebook display
-
-        return _derivation(shown(self), _Text())
+        return _derivation(render("shown", self), _Text())  # large families at family level, as in a notebook
 
     def to_latex(self):
         """The derivation as a LaTeX fragment (one paragraph per step, displayed equations)."""
-        from ..display import shown
-
-        return _derivation(shown(self), _Latex())
+        return _derivation(render("shown", self), _Latex())
 
     def __repr__(self):
         steps = ", ".join(step.theorem for step in self.steps) or "nothing applied"
@@ -222,15 +219,11 @@ class Simplification:
 
     def _repr_markdown_(self):
         """IPython's display: the derivation with ``$$`` math (large families as sums); see funcnets.display."""
-        from ..display import derivation_markdown
-
-        return derivation_markdown(self)
+        return render("derivation_markdown", self)
 
     def _repr_latex_(self):
         """IPython's display (nbconvert to PDF): :meth:`to_latex`, large families as sums."""
-        from ..display import derivation_latex
-
-        return derivation_latex(self)
+        return render("derivation_latex", self)
 
 
 _LATEX_SPECIALS = {c: "\\" + c for c in "_#{}&%$"}

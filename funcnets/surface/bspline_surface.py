@@ -33,6 +33,7 @@ True
 import numpy as np
 from scipy.interpolate import BSpline
 
+from .._render import render
 from .._validation import check_int
 from ..bases.bspline_kernels import MIN_EVAL_POINTS, evaluate_tensor, kernels
 from ..errors import DataError, FileFormatError, ParameterError
@@ -219,9 +220,7 @@ class BSplineSurface:
 
     def _repr_mimebundle_(self, include=None, exclude=None):
         """IPython's display: a small picture (PNG) with the size, degree and errors (HTML)."""
-        from ..display import surface_bundle
-
-        return surface_bundle(self, include, exclude)
+        return render("surface_bundle", self, include, exclude)
 
     # ------------------------------------------------------------------ evaluation
     def __call__(self, s, t, grid=False):
