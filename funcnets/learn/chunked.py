@@ -79,7 +79,9 @@ from .constraints import CoefficientConstraints
 from .fitted import FittedNetwork
 from .linear_form import LinearForm, _resolve_bases
 from .lstsq import (MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE, MatrixSystem, Solution, _expand, _gradient, _normal_condition,
-                    _normal_rss, _project, _raise_singular, _reduce, normal_equations, null_space)
+                    _normal_rss, _project, _raise_singular, _reduce, normal_equations, null_space,
+                    solve_penalized)
+from .penalty import penalty_matrix
 from .roughness import check_tensor_roughness, roughness_order
 from .spec import ModelSpec
 from .tensor import ErrorStats
@@ -577,7 +579,9 @@ def solve_normal(system, G, h, bb, C=None, d=None, penalty=None, max_condition=M
         return Solution(a_p, 0, 1.0, 0, n_constraints, "constraints", _normal_rss(G, h, bb, a_p),
                         system.n_rows)
     if penalty is not None:
-        return _penalized_normal(system, G, h, bb, a_p, Z, n_constraints, penalty, max_condition)
+        P = penalty_matrix(system.blocks, system.n_columns)
+        return solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_condition,
+                               system.n_data_rows)
     Gr, hr, _ = _reduce(G, h, bb, a_p, Z)
     condition, rank = _normal_condition(Gr)
     if condition > min(max_condition, NORMAL_LIMIT):  # beyond, the in-memory fit needs QR
@@ -594,32 +598,6 @@ def solve_normal(system, G, h, bb, C=None, d=None, penalty=None, max_condition=M
         name = "cholesky+refined"
     return Solution(coef, rank, condition, n_free, n_constraints, name, _normal_rss(G, h, bb, coef),
                     system.n_rows)
-
-
-def _penalized_normal(system, G, h, bb, a_p, Z, n_constraints, penalty, max_condition):
-    from .penalty import choose_penalty, penalized_solve, penalty_matrix
-
-    P = penalty_matrix(system.blocks, system.n_columns)
-    Gr, hr, bbr = _reduce(G, h, bb, a_p, Z)
-    Pr = P if Z is None else Z.T @ P @ Z
-    if penalty == "gcv":
-        lam, score = choose_penalty(Gr, hr, bbr, Pr, system.n_data_rows)
-    else:
-        lam, score = float(penalty), None
-    y, _, edf = penalized_solve(Gr, hr, bbr, Pr, lam)
-    condition, rank = _normal_condition(Gr + lam * Pr)
-    if condition > max_condition:
-        _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0])
-    coef = _expand(a_p, Z, y)
-    rss = _normal_rss(G, h, bb, coef)
-    if rss is None:
-        rss = np.maximum(bb - 2 * np.einsum("ij,ij->j", coef, h)
-                         + np.einsum("ij,ij->j", coef, G @ coef), 0.0)
-    sol = Solution(coef, rank, condition, Gr.shape[0], n_constraints, "penalized-cholesky", rss,
-                   system.n_rows, penalty=lam, edf=float(edf))
-    n = system.n_rows
-    sol.gcv = score if score is not None else float(n * sol.rss.sum() / max(n - edf, 1e-300) ** 2)
-    return sol
 
 
 # ------------------------------------------------------------- per-chunk work

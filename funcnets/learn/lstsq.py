@@ -56,8 +56,10 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..errors import FitError, SingularSystemError
+from .penalty import penalized_solve
+from .tensor_gcv import NormalEquations, choose_weight, reduce_penalized
 
-__all__ = ["Solution", "MatrixSystem", "solve_lstsq", "null_space", "normal_equations",
+__all__ = ["Solution", "MatrixSystem", "solve_lstsq", "solve_penalized", "null_space", "normal_equations",
            "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION", "CHUNK_ROWS"]
 
 #: Rows the in-memory learner assembles, multiplies or predicts at once (its temporary matrices
@@ -299,31 +301,49 @@ def _qr(system, a_p, Z, n_constraints, weights, max_condition):
 
 
 def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition):
-    from .penalty import choose_penalty, penalized_solve
-
     G, h, bb = normal_equations(system, weights)
-    Gr, hr, bbr = _reduce(G, h, bb, a_p, Z)
-    Pr = P if Z is None else Z.T @ P @ Z
+    n_data = system.n_rows if weights is None else int(np.count_nonzero(weights))  # weight 0: not data
+    return solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_condition, n_data,
+                           data_rss=lambda coef: _finish(system, coef, weights, 0, 1.0, 0, 0, "").rss)
+
+
+def solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_condition, n_data,
+                    data_rss=None):
+    """The penalized least-squares solve of summed normal equations, in memory or streamed.
+
+    ``G, h, bb`` are ``A^T W A``, ``A^T W b``, ``diag(b^T W b)``; ``a_p, Z``
+    the constraints' particular solution and null space (:func:`null_space`);
+    ``penalty`` a weight or ``"gcv"``, searched by
+    :func:`funcnets.learn.tensor_gcv.choose_weight` (the search of every
+    learner) on the problem reduced to the null space by
+    :func:`~funcnets.learn.tensor_gcv.reduce_penalized`; ``n_data`` the
+    number of rows of positive weight (GCV's ``n``).  ``data_rss(coef)``, when
+    given, recomputes the residual sum of squares from the data where the
+    normal equations cannot give it reliably.  The Solution carries the
+    weight, its edf ``trace((G + lam P)^-1 G)`` and the GCV score of the
+    fit returned.
+    """
+    Gr, hr, bbr, Pr, a_p = reduce_penalized(G, h, bb, P, a_p, Z)
     _check_penalty_reaches(system, Gr, Pr, Z)
     if penalty == "gcv":
-        n = system.n_rows if weights is None else int(np.count_nonzero(weights))  # weight 0: not data
-        lam, score = choose_penalty(Gr, hr, bbr, Pr, n)
+        lam, _ = choose_weight(NormalEquations(Gr, hr, bbr, n_data), Pr)
     else:
-        lam, score = float(penalty), None
+        lam = float(penalty)
     condition, rank = _normal_condition(Gr + lam * Pr)
     if condition > max_condition or rank < Gr.shape[0]:
         _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0],
                         advice=_PENALTY_ADVICE)
     try:
-        y, _, edf = penalized_solve(Gr, hr, bbr, Pr, lam)
+        y, reduced_rss, edf = penalized_solve(Gr, hr, bbr, Pr, lam)
     except (np.linalg.LinAlgError, sla.LinAlgError):
         _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0], advice=_PENALTY_ADVICE)
     coef = _expand(a_p, Z, y)
-    sol = _finish(system, coef, weights, rank, condition, Gr.shape[0], n_constraints,
-                  "penalized-cholesky", _normal_rss(G, h, bb, coef))
-    sol.penalty, sol.edf = lam, float(edf)
-    n = system.n_rows
-    sol.gcv = score if score is not None else float(n * sol.rss.sum() / max(n - edf, 1e-300) ** 2)
+    rss = _normal_rss(G, h, bb, coef)
+    if rss is None:
+        rss = data_rss(coef) if data_rss is not None else reduced_rss
+    sol = Solution(coef, rank, condition, Gr.shape[0], n_constraints, "penalized-cholesky", rss,
+                   system.n_rows, penalty=lam, edf=float(edf))
+    sol.gcv = float(n_data * np.sum(rss) / max(n_data - edf, 1e-300) ** 2)
     return sol
 
 

@@ -1,4 +1,4 @@
-"""Smoothness penalties and the choice of their weight by generalized cross-validation.
+"""Smoothness penalties of the general learner, and its penalized solve.
 
 The penalized problem is ::
 
@@ -12,9 +12,13 @@ minimize the GCV score (Craven & Wahba 1979) ::
 
     GCV(lam) = n * RSS(lam) / (n - edf(lam))^2,   edf = trace((G + lam P)^-1 G)
 
-computed from the normal equations ``G = A^T W A`` only (each trial is one
-Cholesky factorization of a p x p matrix; no inverse is formed: the trace
-comes from ``cho_solve(G + lam P, G)``).
+computed from the normal equations ``G = A^T W A`` only.  The search is the
+one of the tensor learner, :func:`funcnets.learn.tensor_gcv.choose_weight`
+(a grid, extended upwards while its top is best, refined between the best
+point's neighbours; ties and flat tails settled the same way), so that the
+general path and the tensor path choose the same weight on the same
+problem; :func:`choose_penalty` is its thin wrapper for summed normal
+equations given as arrays.
 
 Examples
 --------
@@ -31,10 +35,9 @@ True
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["penalty_matrix", "choose_penalty", "penalized_solve", "LAMBDA_GRID"]
+from .tensor_gcv import LAMBDA_GRID, NormalEquations, choose_weight
 
-#: Trial weights, relative to trace(G) / trace(P).
-LAMBDA_GRID = np.logspace(-12, 4, 81)
+__all__ = ["penalty_matrix", "choose_penalty", "penalized_solve", "LAMBDA_GRID"]
 
 
 def penalty_matrix(blocks, n_columns, order=2):
@@ -56,24 +59,13 @@ def penalized_solve(G, h, bb, P, lam):
 
 
 def choose_penalty(G, h, bb, P, n, grid=LAMBDA_GRID):
-    """Return ``(lam, gcv)`` minimizing GCV over ``grid * trace(G) / trace(P)``."""
-    scale = np.trace(G) / max(np.trace(P), 1e-300)
-    best = (None, np.inf)
-    for lam in grid * scale:
-        try:
-            _, rss, edf = penalized_solve(G, h, bb, P, lam)
-        except (np.linalg.LinAlgError, sla.LinAlgError):
-            continue
-        if n - edf <= 0.5:
-            continue
-        score = n * float(rss.sum()) / (n - edf) ** 2
-        if score < best[1]:
-            best = (float(lam), score)
-    if best[0] is None:
-        from ..errors import SingularSystemError
+    """Return ``(lam, gcv)`` minimizing GCV, searched over ``grid * trace(G) / trace(P)`` and refined.
 
-        raise SingularSystemError(
-            "No smoothing weight makes the penalized system positive definite: the penalty does "
-            "not reach the undetermined coefficients. Add constraints or data."
-        )
-    return best
+    The search of :func:`funcnets.learn.tensor_gcv.choose_weight`, for normal
+    equations given as arrays (``n``: the number of data, rows of positive
+    weight).  Raises :class:`~funcnets.errors.SingularSystemError` when no
+    weight makes the penalized system definite or GCV is undefined everywhere.
+    """
+    lam, info = choose_weight(NormalEquations(np.asarray(G, dtype=float), np.asarray(h, dtype=float),
+                                              np.asarray(bb, dtype=float), int(n)), P, grid=grid)
+    return lam, info["gcv"]

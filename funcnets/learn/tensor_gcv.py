@@ -26,7 +26,7 @@ GCV is the default: it estimates the prediction error, and on smooth
 surfaces, whose roughness is far below that of the prior's sample paths, REML
 smooths too little (Wahba 1985; docs/smoothing.md has the figures).
 
-The score is minimized over :data:`~funcnets.learn.penalty.LAMBDA_GRID`
+The score is minimized over :data:`LAMBDA_GRID`
 (relative to ``s = trace(G) / trace(P)``; extended upwards while its top
 weight is the best), then refined by a bounded scalar search in ``log L``
 between the grid neighbours of the best point.  Ties --
@@ -57,15 +57,20 @@ Examples
 (True, True)
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.optimize import minimize_scalar
 
 from ..errors import FitError, ParameterError, SingularSystemError
-from .penalty import LAMBDA_GRID
 
-__all__ = ["choose_weight", "choose_roughness", "score_tolerance", "CRITERIA", "DENSE_LIMIT", "BANDED_ABOVE"]
+__all__ = ["choose_weight", "choose_roughness", "score_tolerance", "NormalEquations", "CRITERIA", "DENSE_LIMIT",
+           "BANDED_ABOVE", "LAMBDA_GRID"]
+
+#: Trial weights, relative to trace(G) / trace(P).
+LAMBDA_GRID = np.logspace(-12, 4, 81)
 
 #: Most unknowns (after eliminating constraints) of the dense search: constraints and REML.
 DENSE_LIMIT = 4000
@@ -78,12 +83,30 @@ BANDED_ABOVE = 2000
 CRITERIA = ("gcv", "reml")
 
 
+@dataclass(frozen=True)
+class NormalEquations:
+    """Summed normal equations, all that :func:`choose_weight` reads of a problem.
+
+    ``G = A^T W A`` (dense or sparse, ``(K, K)``), ``h = A^T W b`` (``(K, d)``),
+    ``bb = diag(b^T W b)`` (``(d,)``) and ``n_data``, the number of rows with a
+    positive weight (GCV's ``n``).  A tensor block's
+    :class:`~funcnets.learn.tensor_normal.TensorNormal` has the same fields, so
+    the general learner and the tensor learner search their weights with the
+    same code.
+    """
+
+    G: object
+    h: np.ndarray
+    bb: np.ndarray
+    n_data: int
+
+
 def choose_weight(normal, P, constraints=None, grid=LAMBDA_GRID, criterion="gcv"):
     """``(weight, info)`` minimizing GCV (or REML) for the summed normal equations ``normal``.
 
     Parameters
     ----------
-    normal : funcnets.learn.tensor_normal.TensorNormal
+    normal : NormalEquations or funcnets.learn.tensor_normal.TensorNormal
     P : array_like or sparse, shape (K, K)
         Symmetric positive semidefinite penalty, natural order.
     constraints : (K, k), optional
@@ -458,12 +481,27 @@ def _reduced(normal, P, constraints):
     C = C.toarray() if sp.issparse(C) else np.asarray(C, dtype=float)
     k = np.asarray(k, dtype=float).reshape(C.shape[0], -1)
     c0 = np.linalg.lstsq(C, k, rcond=None)[0]  # a particular solution
-    Z = sla.null_space(C)
-    # c = c0 + Z y costs lam (Z^T P c0) in y's normal equations, a right-hand side that moves
-    # with the weight; the particular solution P-orthogonal to the null space (Z^T P c0 = 0)
-    # removes it, so that the reduced problem below is the penalized fit at every weight
+    Gr, hr, bb_r, Pr, _ = reduce_penalized(G, h, bb, P, c0, sla.null_space(C))
+    return Gr, hr, bb_r, Pr
+
+
+def reduce_penalized(G, h, bb, P, c0, Z):
+    """A penalized problem with constraints as one without: ``(Gr, hr, bbr, Pr, c0)`` in ``c = c0 + Z y``.
+
+    ``c0`` is a particular solution of the constraints and ``Z`` an
+    orthonormal basis of their null space (None: no constraints).  Substituting
+    ``c = c0 + Z y`` in ``|W^(1/2)(A c - b)|^2 + lam c^T P c`` costs
+    ``lam (Z^T P c0)`` in ``y``'s normal equations, a right-hand side that
+    moves with the weight; the particular solution is therefore first taken
+    P-orthogonal to the null space (``Z^T P c0 = 0``, which keeps ``C c0 = d``),
+    so that the reduced problem ``(Gr + lam Pr) y = hr`` *is* the penalized
+    fit at every weight, and GCV searches and scores the fit it returns.  The
+    returned ``c0`` is that particular solution.
+    """
+    if Z is None:
+        return G, h, bb, P, c0
     PZ = P @ Z
     c0 = c0 - Z @ np.linalg.lstsq(Z.T @ PZ, PZ.T @ c0, rcond=None)[0]
     r = h - G @ c0
     bb_r = bb - 2 * np.sum(c0 * h, axis=0) + np.sum(c0 * (G @ c0), axis=0)
-    return Z.T @ G @ Z, Z.T @ r, bb_r, Z.T @ P @ Z
+    return Z.T @ G @ Z, Z.T @ r, bb_r, Z.T @ P @ Z, c0
