@@ -91,6 +91,7 @@ class FittedNetwork:
         self.vector_outputs = dict(vector_outputs)
         self.training_errors = dict(training_errors or {})
         self.inverse_domains = {name: form.bases[name].domain for name in form.functions}
+        self.choices = None  # (constant, [(value, fit), ...]): fits the data do not tell apart
         if form.signs:
             self.diagnostics["output_signs"] = dict(form.signs)
 
@@ -219,25 +220,56 @@ class FittedNetwork:
         if name in self.spec.given:
             return lambda x: self._given(name, _vector(x))
         if name in self.spec.solutions:
-            lam = self.spec.solutions[name]
-            variables = lam.variables if isinstance(lam, sympy.Lambda) else ()
-            body = lam.expr if isinstance(lam, sympy.Lambda) else lam
-            body = self._fix_free_parts(name, variables, body, values)
-
-            def original(*args):
-                if len(args) != len(variables):
-                    raise ParameterError(
-                        f"The function '{name}' takes {len(variables)} arguments. Got {len(args)} instead.")
-                arrays = _broadcast_arguments(name, args)
-                env = {v: _vector(a) for v, a in zip(variables, arrays)}
-                return self._evaluate(body, env).reshape(arrays[0].shape)
-
-            return original
+            chosen, values = self._chosen(name, values)
+            return chosen._solution(name, values)
         known = list(form.functions) + [inverse_name(f) for f in form.functions] + list(self.spec.solutions)
         raise ParameterError(
             f"The 'name' parameter of function must be one of {', '.join(map(repr, known))}. "
             f"Got {name!r} instead."
         )
+
+    def _solution(self, name, values):
+        """The callable of the original function ``name`` of this fit, its free parts fixed by ``values``."""
+        lam = self.spec.solutions[name]
+        variables = lam.variables if isinstance(lam, sympy.Lambda) else ()
+        body = lam.expr if isinstance(lam, sympy.Lambda) else lam
+        body = self._fix_free_parts(name, variables, body, values)
+
+        def original(*args):
+            if len(args) != len(variables):
+                raise ParameterError(
+                    f"The function '{name}' takes {len(variables)} arguments. Got {len(args)} instead.")
+            arrays = _broadcast_arguments(name, args)
+            env = {v: _vector(a) for v, a in zip(variables, arrays)}
+            return self._evaluate(body, env).reshape(arrays[0].shape)
+
+        return original
+
+    def _chosen(self, name, values):
+        """The fit among :attr:`choices` that ``values`` picks for the original function ``name``,
+        and the rest of ``values``; a ParameterError listing every choice when none is picked.
+
+        ``choices`` are fits of equal cost that the data do not tell apart (bisymmetry's
+        ``(a, b)`` and ``(-a, -b)``); they are one free part of ``name``, fixed as the others
+        are, by ``values={constant: value}`` with the value of one of the fits.
+        """
+        if self.choices is None:
+            return self, values
+        key, options = self.choices
+        bodies = [fit.spec.solutions.get(name) for _, fit in options]
+        if all(b == bodies[0] for b in bodies):
+            return self, values  # the same whichever fit: determined
+        values = dict(values or {})
+        shown = [(v, _solution_text(name, fit)) for v, fit in options]
+        if key not in values:
+            raise ParameterError(_choice_message(name, key, shown))
+        value = values.pop(key)
+        for v, fit in options:
+            if isinstance(value, numbers.Real) and abs(value - v) <= 1e-6 * max(1.0, abs(v)):
+                return fit, values
+        raise ParameterError(
+            f"The 'values' parameter of function must give {key!r} one of the values the data "
+            f"allow ({', '.join(f'{v:.6g}' for v, _ in options)}). Got {value!r:.40} instead.")
 
     def errors(self, data):
         """Errors of the prediction on ``data``: output -> ``{"rmse", "mae", "max"}``."""
@@ -263,6 +295,10 @@ class FittedNetwork:
         }
         if self.network is not None and hasattr(self.network, "to_json"):
             out["network"] = json.loads(self.network.to_json())
+        if self.choices is not None:
+            key, options = self.choices
+            out["choices"] = {"constant": key, "options": [
+                [v, None if fit is self else fit.to_dict()] for v, fit in options]}
         return out
 
     def to_json(self, indent=None):
@@ -311,6 +347,7 @@ class FittedNetwork:
             fitted = cls(form, coef, data["diagnostics"], data["vector_outputs"])
             fitted.training_errors = data["training_errors"]
             fitted.inverse_domains = {k: tuple(v) for k, v in data["inverse_domains"].items()}
+            fitted.choices = _file_choices(cls, data, fitted)
         except KeyError as err:
             raise FileFormatError(f"The fitted-network JSON lacks the entry {err}.") from None
         return fitted
@@ -451,6 +488,41 @@ class FittedNetwork:
             return (fixed if fixed is not None else self.function(expr.func.__name__))(args[0])
         dummies = sympy.symbols(f"_a0:{len(args)}")
         return lambdify(dummies, expr.func(*dummies), what=f"The output expression {expr}")(*args)
+
+
+def _solution_text(name, fit):
+    """``M(x, y) = f^-1(0.4*f(x) - 0.6*f(y) + 0.3)``: a solution with the fit's constants."""
+    lam = fit.spec.solutions[name]
+    body = lam.expr if isinstance(lam, sympy.Lambda) else lam
+    subs = {sympy.Symbol(c): sympy.Float(float(fit.coefficients(c))) for c in fit.spec.constants
+            if sympy.Symbol(c) in body.free_symbols}
+    body = body.xreplace(subs)
+    body = body.xreplace({v: sympy.Float(float(f"{float(v):.6g}")) for v in body.atoms(sympy.Float)})
+    variables = ", ".join(map(str, lam.variables)) if isinstance(lam, sympy.Lambda) else ""
+    return f"{name}({variables}) = {body}"
+
+
+def _choice_message(name, key, shown):
+    """Every fit of ``name`` the data allow, and how to pick one (see FittedNetwork._chosen)."""
+    listed = " and ".join(text for _, text in shown)
+    picks = " or ".join(f"fitted.function({name!r}, values={{{key!r}: {v:.6g}}})" for v, _ in shown)
+    return (f"The function '{name}' of the original network is not determined by the fit: the data "
+            f"fit {listed} equally well (the outputs do not tell them apart). Choose one with "
+            f"{picks}.")
+
+
+def _file_choices(cls, data, fitted):
+    """The :attr:`FittedNetwork.choices` of a fitted-network file (None when it has none)."""
+    choices = data.get("choices")
+    if choices is None:
+        return None
+    try:
+        options = [(float(v), fitted if d is None else cls.from_json(json.dumps(d)))
+                   for v, d in choices["options"]]
+        return str(choices["constant"]), options
+    except (TypeError, ValueError, KeyError, IndexError) as err:
+        raise FileFormatError(f"The fitted-network JSON's 'choices' entry is invalid ({err!r:.80}). "
+                              "Was the file edited?") from None
 
 
 def _unidentifiable_message(name, variables, body, symbols, funcs, missing, conventional):

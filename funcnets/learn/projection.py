@@ -210,6 +210,12 @@ def fit_projected(model, data, bases, method="lstsq", penalty=None, constraints=
             f"linear once those constants are fixed (what bisymmetry leaves); '{spec.name}' is "
             "not of that form. Fit it with fn.fit.")
     _check_method(spec, names, method, penalty)
+    pinned, kept = pins(spec, names, constraints)
+    if pinned or kept[0]:  # a constraint fixes a projected constant: substitute it, fit the rest
+        from ._fit import fit
+
+        rest = _substituted(spec, tuple(pinned), tuple(pinned.values()), drop=kept[0])
+        return _with_pinned(fit(rest, data, bases, method, penalty, kept[1], weights), spec, pinned)
     checked, vector = _check_data(spec, data, False, None)
     if any(vector.values()):
         raise DataError(
@@ -233,7 +239,74 @@ def fit_projected(model, data, bases, method="lstsq", penalty=None, constraints=
                    "projected": info}
     fitted = ProjectedFittedNetwork(form, coef[:, None], diagnostics, spec, values)
     _check_predictions(fitted, checked, names, best)
+    if sign != "determined":  # -P fits as well: the other operator is offered, never hidden
+        other_coef, _ = problem.coefficients(-best)
+        other_form = LinearForm(_substituted(spec, names, -best), constraints)
+        other_form.attach_bases(bases, checked)
+        other_info = {**info, "constants": {k: -v for k, v in values.items()}}
+        other = ProjectedFittedNetwork(other_form, other_coef[:, None],
+                                       {**diagnostics, "projected": other_info}, spec,
+                                       other_info["constants"])
+        _check_predictions(other, checked, names, -best)
+        fitted.choices = (names[0], [(values[names[0]], fitted), (-values[names[0]], other)])
+        info["alternatives"] = [other_info["constants"]]
     return fitted
+
+
+def pins(spec, names, constraints):
+    """The constraints that fix a projected constant to a number, solved: ``({name: value}, kept)``.
+
+    A relation in constants alone that holds exactly one projected constant
+    (``c - 1``, ``2*a == 1``) *pins* it: the constant is substituted before
+    the fit, so that it is no longer projected (a model linear once it is
+    fixed is then fitted linearly).  Step 4's pins (weighted Pexider's
+    ``c = 1``) are used when the user passes no list of equations; a list
+    replaces them, as it replaces Step 4's other constraints here.  ``kept``
+    is ``(Step 4 relations to drop from the spec, the user's constraints
+    left)``.  Any other relation that names a projected constant is refused:
+    the projection cannot impose it.
+    """
+    from .linear_form import _merge_gauge
+
+    user = isinstance(constraints, (list, tuple))
+    gauge, extra = _merge_gauge(spec, constraints)
+    values = {sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items() if v is not None}
+    pinned, drop, left = {}, [], []
+    relations = [(r, False) for r in extra] + [(r, True) for r in spec.constraints]
+    for rel, auto in relations:
+        expr = (rel.lhs - rel.rhs) if isinstance(rel, sympy.Equality) else sympy.sympify(rel)
+        expr = expr.xreplace(values)
+        held = sorted((s.name for s in expr.free_symbols if s.name in names))
+        if not held or (auto and user):  # Step 4's pins give way to the user's list
+            left.append(rel) if not auto else drop.append(rel) if held else None
+            continue
+        name = held[0]
+        solved = sympy.solve(expr, sympy.Symbol(name)) if len(held) == 1 and not expr.atoms(
+            AppliedUndef) and expr.free_symbols == {sympy.Symbol(name)} else []
+        if len(solved) != 1 or not solved[0].is_real:
+            raise FitError(
+                f"The constraint {rel} of '{spec.name}' names the constant(s) {', '.join(held)}, "
+                f"which are found by variable projection ({', '.join(names)} multiply unknown "
+                "functions): a constraint can only fix one of them to a number (such as "
+                f"'{name} - 1'). Rewrite it, or constrain the other unknowns.")
+        pinned[name] = float(solved[0])
+        drop.append(rel) if auto else None
+    return pinned, (drop, left if user else constraints)
+
+
+def _with_pinned(fitted, spec, pinned):
+    """``fitted`` (of the model with ``pinned`` substituted) answering for the pinned constants too."""
+    if isinstance(fitted, ProjectedFittedNetwork):
+        for fit in [fitted] + [f for _, f in (fitted.choices or (None, []))[1] if f is not fitted]:
+            fit.projected.update(pinned)
+            fit.projected_spec = spec
+            fit.diagnostics["projected"]["pinned"] = dict(pinned)
+        return fitted
+    out = ProjectedFittedNetwork(fitted._form, fitted._coef, {**fitted.diagnostics, "pinned": dict(pinned)},
+                                 spec, pinned)
+    out.vector_outputs = dict(fitted.vector_outputs)
+    out.training_errors = fitted.training_errors
+    return out
 
 
 def _check_method(spec, names, method, penalty):
@@ -503,14 +576,16 @@ def _point(names, values):
     return "(" + ", ".join(f"{n} = {float(v):.6g}" for n, v in zip(names, values)) + ")"
 
 
-def _substituted(spec, names, values):
-    """The spec with the projected constants replaced by their numbers."""
+def _substituted(spec, names, values, drop=()):
+    """The spec with the projected constants replaced by their numbers (and the constraints
+    ``drop`` left out: the pins that fixed them)."""
     subs = {sympy.Symbol(n): sympy.Float(float(v)) for n, v in zip(names, values)}
     return dataclasses.replace(
         spec,
         expressions={k: e.xreplace(subs) for k, e in spec.expressions.items()},
         constants=tuple(c for c in spec.constants if c not in names),
         solutions={k: s.xreplace(subs) for k, s in spec.solutions.items()},
+        constraints=tuple(r for r in spec.constraints if not any(r is d for d in drop)),
     )
 
 

@@ -224,7 +224,7 @@ class RankFittedNetwork(FittedNetwork):
         S, T = _vector(data[s]), _vector(data[t])
         Phi, Psi = np.asarray(_dense(basis_s.design_matrix(S))), np.asarray(_dense(basis_t.design_matrix(T)))
         B, D, rss_truncated, rss, rounds = alternate(Phi, Psi, _vector(data[out]), weights, B, D)
-        points = _gauge_points(spec, data[s], constraints, r)
+        points = _gauge_points(spec, s, data[s], constraints, r)
         Pm = np.asarray(_dense(basis_s.design_matrix(np.array(points))) @ B)  # [l, k] = p_k(s_l)
         if np.linalg.cond(Pm) > 1e12:
             raise FitError(
@@ -288,8 +288,22 @@ class RankFittedNetwork(FittedNetwork):
                 (self._q_names, self._form.given_bases["cols"], self._D))
 
 
-def _gauge_points(spec, values, constraints, r):
+def gauge_names(spec, s, r):
+    """The names of the ``r`` gauge points ``s_l`` of ``p_k(s_l) = delta_kl``: the
+    simplification's (``aczel_bilinear``), else fresh ones after ``s`` (a sum of products
+    built directly has no equation, so no Step 4 of its own: the gauge is the learner's)."""
     names = sorted((str(k) for k in spec.gauge), key=str)[:r]
+    taken = set(names) | set(spec.inputs) | set(spec.constants) | set(spec.unknown)
+    l = 0
+    while len(names) < r:
+        if f"{s}_{l}" not in taken:
+            names.append(f"{s}_{l}")
+        l += 1
+    return names
+
+
+def _gauge_points(spec, s, values, constraints, r):
+    names = gauge_names(spec, s, r)
     if constraints is not None and not isinstance(constraints, dict):
         raise ParameterError(
             "The 'constraints' parameter of fit must be None or a dict of gauge points "

@@ -160,11 +160,18 @@ class _OperationEquation(Theorem):
         if self.positive:
             conditions.append(" and ".join(f"{v} > 0" for v in variables))
         conditions += list(self.extra_conditions) + list(constants.get("conditions", ()))
+        weights = match.data["weights"]
+        # every weight unknown: c and the weights trade off (c w_i is what the output sees), so
+        # Step 4 fixes the scale c = 1 and the weights carry it
+        scale = (sympy.Eq(c, 1),) if weights and not any(w.is_number for w in weights) else ()
+        if scale:
+            conditions.append(f"{c} = 1: only the products of {c} with the weights are determined")
         return self.make_step(
             match,
             solution=solution,
             result=result,
             conditions=tuple(conditions),
+            constraints=scale,
             network=network,
             note=(
                 f"The unknown function turns the {_WORDS[self.inner]} of its independent "
