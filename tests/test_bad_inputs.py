@@ -1119,6 +1119,42 @@ def _(tmp_path):
     pexider_fit().function("g", values={"a_1": 0.5, "c": 7.0})
 
 
+def bisymmetry_fit(A=-0.4, B=0.6, C=0.5):
+    """A bisymmetric operator with a < 0, fitted: (a, b) and (-a, -b) fit its outputs alike."""
+    net = fn.Network("bisymmetric")
+    p, q, r, s = net.inputs("p", "q", "r", "s")
+    M = net.function("M", arity=2)
+    net.output("w", net.neuron(M, net.neuron(M, p, r), net.neuron(M, q, s)),
+               net.neuron(M, net.neuron(M, p, q), net.neuron(M, r, s)))
+    mean = lambda x, y: np.cbrt(A * x**3 + B * y**3 + C)  # noqa: E731
+    P, Q, R, S = np.random.default_rng(1).uniform(0.2, 1.0, (4, 200))
+    return fn.fit(net, {"p": P, "q": Q, "r": R, "s": S, "w": mean(mean(P, R), mean(Q, S))},
+                  bases=fn.bases.Polynomial(3))
+
+
+@case("function: an operator the data fix only up to a common sign", fn.ParameterError,
+      ("The function 'M' of the original network is not determined by the fit: the data fit M(x, y) = ",
+       "fitted.function('M', values={'a': -0.4})"))
+def _(tmp_path):
+    bisymmetry_fit().function("M")
+
+
+@case("function: a value of the sign-free constant that no fit has", fn.ParameterError,
+      "The 'values' parameter of function must give 'a' one of the values the data allow (0.4, -0.4)")
+def _(tmp_path):
+    bisymmetry_fit().function("M", values={"a": 0.3})
+
+
+@case("fit: a constraint that ties two projected constants", fn.FitError,
+      "names the constant(s) a, b, which are found by variable projection")
+def _(tmp_path):
+    from funcnets.simplify.bisymmetry import Bisymmetry
+
+    x, y, u, v = np.random.default_rng(0).uniform(0.1, 1.0, (4, 60))
+    fn.fit(Bisymmetry.examples()[0], {"x": x, "y": y, "u": u, "v": v, "z": x + y + u + v},
+           bases=fn.bases.Polynomial(2), constraints=["a - b"])
+
+
 @case("function: arguments of two shapes", fn.DataError,
       "The arguments of 'F' must have one shape (or broadcast to one). Got shapes [(2,), (3,)]")
 def _(tmp_path):

@@ -63,7 +63,8 @@ def test_exact_data_recover_the_constants_and_the_mean():
     np.testing.assert_allclose([fitted.coefficients("a_1"), fitted.coefficients("b_1")], [A, B],
                                rtol=1e-9)
     x, y = held_out()
-    np.testing.assert_allclose(fitted.function("M")(x, y), mean(A, B, C)(x, y), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(fitted.function("M", values={"a_1": A})(x, y), mean(A, B, C)(x, y),
+                               rtol=1e-8, atol=1e-10)
     # f and c are the generating ones up to the stated gauge f -> p f + q, c -> p c + q (1 - a - b)
     f = fitted.function("f")
     p = (f(0.7) - f(-0.4)) / (g(0.7) - g(-0.4))
@@ -97,7 +98,10 @@ def test_the_common_sign_is_a_gauge_fixed_by_a_positive():
     assert "a_1 > 0 chosen" in fitted.diagnostics["projected"]["sign"]
     x, y = held_out()
     other = mean(-A, -B, C * (1 + A + B) / (1 - A - B))
-    np.testing.assert_allclose(fitted.function("M")(x, y), other(x, y), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(fitted.function("M", values={"a_1": -A})(x, y), other(x, y),
+                               rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(fitted.function("M", values={"a_1": A})(x, y), mean(A, B, C)(x, y),
+                               rtol=1e-8, atol=1e-10)
 
 
 def test_starts_of_either_sign_end_at_the_same_representative():
@@ -155,7 +159,8 @@ def test_a_saved_fit_reloads_with_the_constants_as_numbers(tmp_path):
     inputs = {k: test[k] for k in "abcd"}
     np.testing.assert_allclose(back.predict(**inputs), fitted.predict(**inputs), rtol=1e-12)
     x, y = held_out()
-    np.testing.assert_allclose(back.function("M")(x, y), mean(0.6, 0.3, 0.2)(x, y), rtol=1e-8)
+    np.testing.assert_allclose(back.function("M", values={"a_1": 0.6})(x, y), mean(0.6, 0.3, 0.2)(x, y),
+                               rtol=1e-8)
     assert fitted.diagnostics["rank"] == fitted.diagnostics["n_free"]  # the summary's "rank r of n"
 
 

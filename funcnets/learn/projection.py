@@ -25,9 +25,16 @@ What is checked, so that no wrong answer comes back silently:
 
 - *sign*: when ``P`` and ``-P`` leave the same residual (bisymmetry: the
   composed output fixes ``(a, b)`` only up to a common sign, since ``a^2``,
-  ``a b`` and ``b^2`` are what it sees), the representative with the first
-  projected constant > 0 is returned and ``diagnostics["projected"]["sign"]``
-  says so (only starts with that sign are tried);
+  ``a b`` and ``b^2`` are what it sees), the coefficients are those of the
+  representative with the first projected constant > 0 and
+  ``diagnostics["projected"]["sign"]`` says so (only starts with that sign
+  are tried); the other representative is fitted too, and an original
+  function that differs between them (bisymmetry's operator) is one of the
+  fit's :attr:`~funcnets.learn.fitted.FittedNetwork.choices`: ``function``
+  refuses it, listing both, until ``values={"a": v}`` picks one;
+- *pins*: a constraint that fixes a projected constant to a number
+  (``c - 1``; weighted Pexider's Step 4 ``c = 1``) is substituted before the
+  fit (:func:`pins`), and what is left is fitted by ``fn.fit``;
 - *identifiability*: the Jacobian of the projected residual (Kaufman's)
   with a singular value below 1e-8 of what moving ``P`` alone changes means
   the linear unknowns undo that change, so the data do not determine ``P``
@@ -57,7 +64,7 @@ Examples
 >>> fitted = fn.fit(result, data, bases=Polynomial(2))
 >>> [round(float(fitted.coefficients(k)), 8) for k in ("a", "b")]
 [0.3, 0.5]
->>> bool(abs(fitted.function("F")(0.5, 0.7) - F(0.5, 0.7)) < 1e-8)
+>>> bool(abs(fitted.function("F", values={"a": 0.3})(0.5, 0.7) - F(0.5, 0.7)) < 1e-8)
 True
 """
 

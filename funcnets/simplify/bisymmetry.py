@@ -54,8 +54,12 @@ class Bisymmetry(Theorem):
     (c -> p c + q (1 - a - b)): fix f(x_0) = 0 and f(x_1) = 1.  The composed
     output sees a^2, a b and b^2 only, so it fixes (a, b) up to a common sign:
     (-a, -b, c (1 + a + b) / (1 - a - b)) gives the same output (a + b != 1)
-    with another F.  The learner takes a > 0 (F increasing in its first
-    argument where f is increasing).
+    with another F: the outputs do not tell the two operators apart.  The
+    learner's coefficients are those of the representative with a > 0 (a
+    gauge of the simplified model, like f's), and the original F is offered
+    as both operators: ``fitted.function("F")`` refuses, listing them, and
+    ``fitted.function("F", values={"a": v})`` with either value v of a
+    (the one listed, or its negative) gives that one.
 
     Learning
     --------
@@ -64,9 +68,9 @@ class Bisymmetry(Theorem):
     8 starting points (a > 0), the coefficients of f and c solved linearly for each
     (a, b) under f(x_0) = 0, f(x_1) = 1; the residual is measured in the
     coordinate of f.  ``fitted.coefficients("a")``, ``("b")``, ``("c")`` give
-    the constants, ``fitted.function("F")`` the mean and
-    ``fitted.diagnostics["projected"]`` the sign convention, the cost and the
-    starts.  Refused, by name: a penalty or another method, a zero a or b, a
+    the constants, ``fitted.function("F", values={"a": v})`` the mean and
+    ``fitted.diagnostics["projected"]`` the sign convention, the other
+    representative (``"alternatives"``), the cost and the starts.  Refused, by name: a penalty or another method, a zero a or b, a
     learned f that is not monotone on the data, and data that leave (a, b)
     undetermined or at two minima of equal cost.
 

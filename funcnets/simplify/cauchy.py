@@ -412,6 +412,8 @@ class PexiderAdditive(_OperationEquation):
     One of the functions continuous at a point; the variables vary
     independently.  c and d are unique; the a_i are not identifiable from z
     (they split d between the g_i) and do not appear in the simplified network.
+    With every weight an unknown constant only the products c w_i are
+    unique (c and the weights trade off): Step 4 fixes c = 1.
 
     Reference
     ---------
@@ -442,6 +444,8 @@ class PexiderExponential(_OperationEquation):
     The functions on the right not identically zero (else f = 0); one of
     them continuous at a point; the variables vary independently.  c and d
     are unique.
+    With every weight an unknown constant only the products c w_i are
+    unique (c and the weights trade off): Step 4 fixes c = 1.
 
     Reference
     ---------
@@ -470,6 +474,8 @@ class PexiderLogarithmic(_OperationEquation):
     ----------
     x_1, ..., x_n > 0; one of the functions continuous at a point; the
     variables vary independently.  c and d are unique.
+    With every weight an unknown constant only the products c w_i are
+    unique (c and the weights trade off): Step 4 fixes c = 1.
 
     Reference
     ---------
@@ -498,6 +504,8 @@ class PexiderPower(_OperationEquation):
     x_1, ..., x_n > 0; the functions on the right not identically zero; one
     of them continuous at a point; the variables vary independently.  c and d
     are unique.
+    With every weight an unknown constant only the products c w_i are
+    unique (c and the weights trade off): Step 4 fixes c = 1.
 
     Reference
     ---------
