@@ -82,6 +82,11 @@ class FittedNetwork:
         Function name -> ``(a, b)``: where a learned function is inverted
         numerically (default: its training range).  Widen it to predict
         outside the training range.
+    choices : tuple or None
+        ``(constant, [(value, fit), ...])`` when fits of equal cost that the
+        data do not tell apart give different original functions (bisymmetry's
+        ``(a, b)`` and ``(-a, -b)``): :meth:`function` then refuses such a
+        function until ``values={constant: value}`` picks one.  None otherwise.
     """
 
     def __init__(self, form, coefficients, diagnostics, vector_outputs, training_errors=None):
@@ -209,7 +214,9 @@ class FittedNetwork:
         ``h``; generalized associativity's ``F = k^-1(f(x) + r(y))``: ``f`` is any
         invertible function), a ParameterError names the free parts and how to fix
         them; ``values`` fixes them: symbol name -> number, function name (and
-        ``"f^-1"`` for its inverse) -> vectorized callable.
+        ``"f^-1"`` for its inverse) -> vectorized callable.  Where the data fit
+        several such functions equally (:attr:`choices`), the ParameterError
+        lists them all and ``values={constant: value}`` picks one.
         """
         values = dict(values or {})
         form = self._form
