@@ -160,11 +160,18 @@ class _OperationEquation(Theorem):
         if self.positive:
             conditions.append(" and ".join(f"{v} > 0" for v in variables))
         conditions += list(self.extra_conditions) + list(constants.get("conditions", ()))
+        weights = match.data["weights"]
+        # every weight unknown: c and the weights trade off (c w_i is what the output sees), so
+        # Step 4 fixes the scale c = 1 and the weights carry it
+        scale = (sympy.Eq(c, 1),) if weights and not any(w.is_number for w in weights) else ()
+        if scale:
+            conditions.append(f"{c} = 1: only the products of {c} with the weights are determined")
         return self.make_step(
             match,
             solution=solution,
             result=result,
             conditions=tuple(conditions),
+            constraints=scale,
             network=network,
             note=(
                 f"The unknown function turns the {_WORDS[self.inner]} of its independent "
@@ -405,6 +412,8 @@ class PexiderAdditive(_OperationEquation):
     One of the functions continuous at a point; the variables vary
     independently.  c and d are unique; the a_i are not identifiable from z
     (they split d between the g_i) and do not appear in the simplified network.
+    With every weight an unknown constant only the products c w_i are
+    unique (c and the weights trade off): Step 4 fixes c = 1.
 
     Reference
     ---------
@@ -435,6 +444,8 @@ class PexiderExponential(_OperationEquation):
     The functions on the right not identically zero (else f = 0); one of
     them continuous at a point; the variables vary independently.  c and d
     are unique.
+    With every weight an unknown constant only the products c w_i are
+    unique (c and the weights trade off): Step 4 fixes c = 1.
 
     Reference
     ---------
@@ -463,6 +474,8 @@ class PexiderLogarithmic(_OperationEquation):
     ----------
     x_1, ..., x_n > 0; one of the functions continuous at a point; the
     variables vary independently.  c and d are unique.
+    With every weight an unknown constant only the products c w_i are
+    unique (c and the weights trade off): Step 4 fixes c = 1.
 
     Reference
     ---------
@@ -491,6 +504,8 @@ class PexiderPower(_OperationEquation):
     x_1, ..., x_n > 0; the functions on the right not identically zero; one
     of them continuous at a point; the variables vary independently.  c and d
     are unique.
+    With every weight an unknown constant only the products c w_i are
+    unique (c and the weights trade off): Step 4 fixes c = 1.
 
     Reference
     ---------
