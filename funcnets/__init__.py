@@ -30,6 +30,7 @@ from .errors import (
     SingularSystemError,
     UnusedInputWarning,
     SmoothingWeightWarning,
+    SurfaceFitWarning,
     VerificationError,
 )
 from .network import PRODUCT, SUM, TENSOR, Evaluation, NeuralFunction, Network, Unit
@@ -76,4 +77,5 @@ __all__ = [
     "FuncNetWarning",
     "UnusedInputWarning",
     "SmoothingWeightWarning",
+    "SurfaceFitWarning",
 ]

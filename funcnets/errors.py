@@ -32,6 +32,7 @@ __all__ = [
     "FuncNetWarning",
     "UnusedInputWarning",
     "SmoothingWeightWarning",
+    "SurfaceFitWarning",
 ]
 
 
@@ -88,7 +89,39 @@ class FileFormatError(FuncNetError, ValueError):
 
 
 class FuncNetWarning(UserWarning):
-    """Base class of funcnets' warnings."""
+    """Base class of funcnets' warnings.
+
+    A warning that advises other arguments names them through ``advice``, a
+    sequence of ``(argument, value)`` pairs filling the ``{0}``, ``{1}``, ...
+    of ``message``: ``str(warning)`` writes them as Python arguments
+    (``params='xy'``; a value None gives the bare name), :meth:`for_cli` as
+    the ``funcnets`` command's options (``--params xy``), which are named
+    after the arguments.
+
+    >>> w = FuncNetWarning("Try {0} or a smaller {1}.", advice=[("smoothing", "gcv"), ("size", None)])
+    >>> str(w), w.for_cli()
+    ("Try smoothing='gcv' or a smaller size.", 'Try --smoothing gcv or a smaller --size.')
+    """
+
+    def __init__(self, message, advice=()):
+        self.template, self.advice = message, tuple(advice)
+        super().__init__(self._render(_as_argument) if self.advice else message)
+
+    def for_cli(self):
+        """The message with its advice written as command-line options."""
+        return self._render(_as_option) if self.advice else str(self)
+
+    def _render(self, write):
+        return self.template.format(*(write(name, value) for name, value in self.advice))
+
+
+def _as_argument(name, value):
+    return name if value is None else f"{name}={value!r}"
+
+
+def _as_option(name, value):
+    flag = "--" + name.replace("_", "-")
+    return flag if value is None else f"{flag} {value}"
 
 
 def warn(warning):
@@ -110,3 +143,8 @@ class UnusedInputWarning(FuncNetWarning):
 
 class SmoothingWeightWarning(FuncNetWarning):
     """The weight GCV chose left the system too ill-conditioned; a larger searched weight was used."""
+
+
+class SurfaceFitWarning(FuncNetWarning):
+    """A fitted surface strays from its data: a control net far outside their bounding box, or errors
+    of the order of their spread (:mod:`funcnets.surface.fit_check`)."""

@@ -284,7 +284,8 @@ class TestFitSurface:
 
     def test_prepare_data_picks_the_layout(self, rng):
         assert prepare_data(rng.random((4, 5, 3))).layout == "grid"
-        assert prepare_data(rng.random((40, 3))).method == "plane"
+        xy = rng.random((40, 2))  # a tilted, gently curved patch: a graph over its best-fit plane
+        assert prepare_data(np.c_[xy, 0.5 * xy[:, 0] + 0.1 * xy[:, 1] ** 2]).method == "plane"
 
     def test_learn_control_points_takes_many_outputs(self, rng):
         u = np.linspace(0, 1, 9)

@@ -117,7 +117,11 @@ def build_parser():
 
 @contextlib.contextmanager
 def _warnings_as_lines(debug):
-    """funcnets' warnings as one ``funcnets: warning: ...`` line on stderr (as Python prints them with --debug)."""
+    """funcnets' warnings as one ``funcnets: warning: ...`` line on stderr (as Python prints them with --debug).
+
+    The advice a warning gives names the command's options, not Python arguments
+    (:meth:`funcnets.FuncNetWarning.for_cli`).
+    """
     if debug:
         yield
         return
@@ -130,7 +134,8 @@ def _warnings_as_lines(debug):
             more[category] += 1
         else:
             more[category] = 0
-            print(f"funcnets: warning: {message}", file=sys.stderr)
+            text = message.for_cli() if isinstance(message, FuncNetWarning) else message
+            print(f"funcnets: warning: {text}", file=sys.stderr)
 
     warnings.showwarning = show
     try:

@@ -2,7 +2,8 @@
 
 Reads x y z points (CSV/TXT with an optional header, ``.xyz``, ``.npy``, and
 with the ``ply`` and ``las`` extras ``.ply``, ``.las``, ``.laz``),
-parameterizes them on their best-fit plane with foot-point correction
+parameterizes them on their best-fit plane with foot-point correction, or
+by x and y where that plane folds a height field
 (:mod:`funcnets.surface.parameterize`), fits a fixed size (``--size MxN``)
 or chooses it by 5-fold cross-validation (``--select 4:12``), prints the
 errors (and the selection table) and writes the requested files.
@@ -46,9 +47,9 @@ def _range(text):
 
 
 def _params(points, method):
-    """``None`` (the library's plane parameters) or ``"xy"`` (x and y scaled to [0, 1])."""
-    if method == "plane":
-        return None
+    """``None`` (the library's choice), ``"plane"`` or ``"xy"`` (x and y scaled to [0, 1])."""
+    if method in ("auto", "plane"):
+        return None if method == "auto" else method
     if points.shape[1] != 3:
         raise ParameterError("--params xy needs x y z points (3 columns): it treats z as a height over (x, y).")
     if np.any(np.ptp(points[:, :2], axis=0) == 0):
@@ -118,7 +119,7 @@ def _fit_streamed(args, paths, smoothing=None):
     _check_columns(d, args.input)
     if args.params == "xy" and d != 3:
         raise ParameterError("--params xy needs x y z points (3 columns): it treats z as a height over (x, y).")
-    params = "xy" if args.params == "xy" else "plane"
+    params = None if args.params == "auto" else args.params
     options = {"params": params, "size": _size(args.size), "degree": args.degree, "smoothing": smoothing,
                "roughness": args.roughness}
     if not (args.scheduler or args.workers):
@@ -155,6 +156,8 @@ def _report(args, surface, points):
     meta = surface.metadata
     print(f"{meta['n_points']} points, {surface.size[0]} x {surface.size[1]} control points, degree "
           f"{surface.degree[0]}, parameters: {meta['parameterization']}")
+    if meta.get("parameterization_reason"):  # --params auto: which rule chose them
+        print(f"parameters chosen: {meta['parameterization_reason']}")
     print(f"distance to the data: rms {meta['rms_error']:.6g}  mean {meta['mean_error']:.6g}  "
           f"max {meta['max_error']:.6g}")
     if meta.get("smoothing") is not None:
@@ -212,10 +215,11 @@ def register(subparsers):
     size.add_argument("--size", metavar="MxN", help="numbers of control points, e.g. 8x8")
     size.add_argument("--select", metavar="LO:HI", help="choose M and N in LO..HI by cross-validation")
     p.add_argument("--degree", type=int, default=3, help="polynomial degree (default 3, cubic)")
-    p.add_argument("--params", choices=("plane", "xy"), default="plane",
+    p.add_argument("--params", choices=("auto", "plane", "xy"), default="auto",
                    help="parameters of the points: 'plane' (projection on the best-fit plane with "
-                        "foot-point correction, the default) or 'xy' (x and y scaled to [0, 1]: "
-                        "for height fields z = f(x, y))")
+                        "foot-point correction), 'xy' (x and y scaled to [0, 1]: for height fields "
+                        "z = f(x, y)) or 'auto' (the default: 'plane', unless the points fold over "
+                        "their best-fit plane and not over x, y; see docs/surface.md)")
     p.add_argument("--cv", type=int, default=5, help="cross-validation folds for --select (default 5)")
     p.add_argument("--smoothing", metavar="gcv|VALUE",
                    help="thin-plate smoothing: 'gcv' chooses the weight by generalized cross-validation, "

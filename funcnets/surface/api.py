@@ -36,7 +36,7 @@ True
 """
 
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -44,8 +44,9 @@ import numpy as np
 from .._validation import check_int, is_complex
 from ..errors import DataError, ParameterError
 from .bspline_surface import BSplineSurface, _degree_pair
+from .fit_check import check_fit_to_points
 from .knots import resolve_knots
-from .parameterize import GRID_METHODS, foot_points, grid_parameters, plane_parameters
+from .parameterize import GRID_METHODS, choose_scattered, foot_points, grid_parameters, plane_parameters
 
 __all__ = ["fit_surface", "SurfaceData", "prepare_data", "surface_network", "learn_control_points"]
 
@@ -59,7 +60,9 @@ class SurfaceData:
     ``weights`` matches ``values`` without its last axis (or is None).
     ``method`` records how the parameters were obtained; ``frame`` is the
     ``(origin, span)`` of x and y for ``params="xy"`` (``s = (x - x0) / span_x``,
-    ``t = (y - y0) / span_y``).
+    ``t = (y - y0) / span_y``); ``reason`` says why the default chose
+    ``method`` for scattered points (:func:`~funcnets.surface.parameterize.choose_scattered`),
+    None where it was given.
     """
 
     layout: str
@@ -69,6 +72,7 @@ class SurfaceData:
     weights: object = None
     method: str = "given"
     frame: tuple = None
+    reason: str = None
 
     @property
     def n_points(self):
@@ -111,8 +115,11 @@ def prepare_data(points, params=None, weights=None):
     if not np.all(np.isfinite(X)):
         raise DataError(f"points contain {int(np.sum(~np.isfinite(X)))} non-finite values.")
     layout = "grid" if X.ndim == 3 else "scattered"
-    if params is None:
-        params = "chord" if layout == "grid" else "plane"
+    reason = None
+    if params is None and layout == "grid":
+        params = "chord"
+    elif params is None:
+        params, reason = choose_scattered(X)
     frame = None
     if isinstance(params, str) and params == "xy":
         s, t, frame = _xy_parameters(X, layout)
@@ -125,7 +132,7 @@ def prepare_data(points, params=None, weights=None):
         method = "given"
     if weights is not None:
         weights = _surface_weights(weights, X.shape[:-1])
-    return SurfaceData(layout, X, s, t, weights, method, frame)
+    return SurfaceData(layout, X, s, t, weights, method, frame, reason)
 
 
 
@@ -311,6 +318,7 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     data = prepare_data(points, params, weights)
     surf, data = _fit(data, size, degree, knots, iterations, _check_smoothing(smoothing), curves,
                       _check_roughness(roughness))
+    check_fit_to_points(surf, data.values, data.weights)
     return surf
 
 
@@ -356,9 +364,9 @@ def _fit(data, size, degree, knots, iterations=4, smoothing=None, curves=None, r
         X = data.values
         for _ in range(check_int(iterations, "iterations", "fit_surface", minimum=0)):
             s, t = foot_points(surf, X, data.s, data.t)
-            data = SurfaceData(data.layout, X, s, t, data.weights, data.method)
+            data = replace(data, s=s, t=t)
             surf = solve_surface(data, U, V, (p, q), smoothing, held, roughness)
-        data.method = f"plane+foot-point({iterations})"
+        data = replace(data, method=f"plane+foot-point({iterations})")
     return _with_errors(surf, data), data
 
 
@@ -468,6 +476,8 @@ def _with_errors(surf, data):
         "max_error": float(largest),
     }
     meta.update({k: known[k] for k in _LEARNER_META.values() if k in known})
+    if data.reason is not None:
+        meta["parameterization_reason"] = data.reason
     if data.frame is not None:
         meta["xy_frame"] = {"origin": data.frame[0], "span": data.frame[1]}
     result = surf.with_metadata(meta)

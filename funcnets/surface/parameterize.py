@@ -22,6 +22,17 @@ unit square.  :func:`foot_points` then refines them against a fitted surface
 the nearest point of the surface by Gauss-Newton steps, and the surface is
 refitted.
 
+The default for scattered x y z points (``params=None``) is chosen by
+:func:`choose_scattered`: ``"plane"``, unless the points fold over their
+best-fit plane and are a graph over x, y -- then ``"xy"``.  A projection
+direction *folds* the points where the surface turns edge-on to it: more than
+:data:`FOLD_FRACTION` of the local normals (principal components of each
+point's :data:`NEIGHBOURS` nearest neighbours) lie within
+:data:`EDGE_ON_DEGREES` of perpendicular to it.  A height field
+``z = f(x, y)`` with steep slopes can have a best-fit plane tilted so far
+from z that its projection folds (two sheets over one parameter pair): no
+foot-point correction can undo that, and the fit goes wild.
+
 Limits of the plane parameterization (stated once, also in docs/surface.md):
 it needs a surface that is a *height field over its best-fit plane* -- every
 line normal to that plane meets it at most once.  Open patches, saddles,
@@ -49,9 +60,19 @@ import numpy as np
 from .._validation import check_choice, check_int
 from ..errors import DataError
 
-__all__ = ["grid_parameters", "plane_parameters", "foot_points", "GRID_METHODS"]
+__all__ = ["grid_parameters", "plane_parameters", "foot_points", "choose_scattered", "local_normals",
+           "GRID_METHODS"]
 
 GRID_METHODS = ("chord", "uniform")
+
+#: A local normal within this many degrees of perpendicular to a projection direction is edge-on to it.
+EDGE_ON_DEGREES = 10.0
+#: A projection folds the points when more than this fraction of their local normals are edge-on to it.
+FOLD_FRACTION = 0.01
+#: Points in each neighbourhood whose principal components give a local normal.
+NEIGHBOURS = 16
+#: Local normals are estimated on at most this many points (an even stride through larger clouds).
+NORMAL_SAMPLE = 20000
 
 
 def grid_parameters(points, method="chord"):
@@ -90,7 +111,7 @@ def plane_parameters(points):
     if X.shape[1] == 2:  # plane points: their own coordinates
         axes, normal = np.eye(2), None
     else:
-        _, sv, vt = np.linalg.svd(Y, full_matrices=False)
+        sv, vt = _principal_axes(Y)
         if sv.size < 2 or sv[1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):
             raise DataError(
                 f"The {len(X)} points are collinear (or coincide): no plane to project them on, "
@@ -105,6 +126,74 @@ def plane_parameters(points):
     span = np.where(hi > lo, hi - lo, 1.0)
     st = np.clip((uv - lo) / span, 0.0, 1.0)
     return st[:, 0], st[:, 1], {"origin": centre, "axes": axes, "normal": normal}
+
+
+def local_normals(points, k=NEIGHBOURS, limit=NORMAL_SAMPLE):
+    """Unit normals ``(m, 3)`` of the surface through ``(n, 3)`` points, at ``m <= limit`` of them.
+
+    Each is the direction of least spread of a point's ``k`` nearest neighbours
+    (principal components, as for the best-fit plane); its sign is arbitrary.
+    Clouds above ``limit`` points are thinned by an even stride first.
+    """
+    from scipy.spatial import cKDTree
+
+    X = np.asarray(points, dtype=float)
+    X = X[:: -(-len(X) // limit)] if len(X) > limit else X
+    k = min(k, len(X))
+    _, idx = cKDTree(X).query(X, k)
+    hood = X[idx] - X[idx].mean(axis=1, keepdims=True)
+    _, vectors = np.linalg.eigh(np.einsum("nki,nkj->nij", hood, hood))
+    return vectors[:, :, 0]
+
+
+def edge_on_fraction(normals, direction):
+    """Fraction of ``normals`` within :data:`EDGE_ON_DEGREES` of perpendicular to ``direction``."""
+    return float(np.mean(np.abs(normals @ direction) < np.sin(np.radians(EDGE_ON_DEGREES))))
+
+
+def choose_scattered(points):
+    """The parameterization of scattered points: ``(method, reason)``, method ``"plane"`` or ``"xy"``.
+
+    ``"plane"`` unless the points fold over their best-fit plane (more than
+    :data:`FOLD_FRACTION` of their local normals edge-on to it) and do not
+    fold over x, y; then ``"xy"``.  Surfaces that fold both ways (half
+    cylinders, closed surfaces) keep ``"plane"``.  ``reason`` says which rule
+    decided, with the measured fractions.
+
+    >>> rng = np.random.default_rng(0)
+    >>> xy = rng.uniform(-1, 1, (3000, 2))
+    >>> steep = np.c_[xy, np.sin(3 * xy[:, 0]) + 0.5 * xy[:, 1] ** 2]     # z = f(x, y), steep
+    >>> choose_scattered(steep)[0], choose_scattered(steep @ [[0, 1, 0], [0, 0, 1], [1, 0, 0]])[0]
+    ('xy', 'plane')
+    """
+    X = np.asarray(points, dtype=float)
+    if X.ndim != 2 or X.shape[1] != 3 or len(X) < 4:
+        return "plane", "plane: the points' own plane (fewer than 3 coordinates or 4 points)"
+    sv, axes = _principal_axes(X - X.mean(axis=0))
+    if sv[1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):  # no surface: plane_parameters says so
+        return "plane", "plane: the points span no plane"
+    normal = axes[2]
+    normals = local_normals(X)
+    over_plane = edge_on_fraction(normals, normal)
+    tilt = float(np.degrees(np.arccos(min(1.0, abs(normal[2])))))
+    if over_plane <= FOLD_FRACTION:
+        return "plane", (f"plane: the points are a graph over their best-fit plane ({over_plane:.1%} of "
+                         f"the local normals edge-on to it)")
+    over_xy = edge_on_fraction(normals, np.array([0.0, 0.0, 1.0]))
+    flat = np.any(np.ptp(X[:, :2], axis=0) == 0)
+    if over_xy <= FOLD_FRACTION and not flat:
+        return "xy", (f"xy: the points fold over their best-fit plane, tilted {tilt:.0f} degrees from z "
+                      f"({over_plane:.1%} of the local normals edge-on to it), and are a graph over "
+                      f"x, y ({over_xy:.1%})")
+    return "plane", (f"plane: the points fold over their best-fit plane ({over_plane:.1%} of the local "
+                     f"normals edge-on to it) and over x, y ({over_xy:.1%}); give params=(s, t) for a "
+                     "closed or folded surface")
+
+
+def _principal_axes(Y):
+    """Singular values and principal axes (rows, largest spread first) of centred points ``Y``."""
+    _, sv, vt = np.linalg.svd(Y, full_matrices=False)
+    return sv, vt
 
 
 def oriented_axes(axes):

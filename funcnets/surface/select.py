@@ -49,6 +49,7 @@ import numpy as np
 from .._validation import check_int
 from ..errors import FuncNetError, ParameterError
 from ..learn import kfold_labels
+from .fit_check import check_fit_to_points
 from .api import SurfaceData, _check_roughness, _check_smoothing, _fit, prepare_data
 from .bspline_surface import BSplineSurface, _degree_pair
 from .sweep import SizeSweep
@@ -181,6 +182,7 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
             + ". Choose smaller sizes or give more points."
         )
     surface, _ = _fit(data, best[:2], best[2], knots, smoothing=smoothing, roughness=roughness)
+    check_fit_to_points(surface, data.values, data.weights)
     return SurfaceSelection(sizes_s, sizes_t, degrees, tables, criterion, best, surface, failures)
 
 

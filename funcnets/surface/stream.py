@@ -71,7 +71,8 @@ from ..learn.distributed import DaskSource  # (imports dask only when a dask arr
 from .api import _check_enough, _knot_specs, _size_pair, surface_network
 from .bspline_surface import BSplineSurface, _degree_pair
 from .knots import resolve_knots
-from .parameterize import _enclosing_rectangle, foot_points, oriented_axes
+from .fit_check import Box, check_fit
+from .parameterize import NORMAL_SAMPLE, _enclosing_rectangle, choose_scattered, foot_points, oriented_axes
 
 __all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks"]
 
@@ -166,10 +167,13 @@ def fit_surface_streamed(points, params=None, size=None, degree=3, knots="unifor
                 current.advance(_FootStep(surf))
                 surf = learner(current.source)
         method = f"plane+foot-point({iterations})"
-    return _packed(surf, scan["n"], method, scan if method == "xy" else None)
+    surf = _packed(surf, scan["n"], method, scan if method == "xy" else None, scan.get("reason"))
+    moments = scan["moments"]
+    check_fit(surf, scan["box"], float(np.sqrt(np.trace(moments.scatter) / moments.n)))
+    return surf
 
 
-def _packed(surf, n, method, xy):
+def _packed(surf, n, method, xy, reason=None):
     """The surface with the metadata the in-memory fit gives it (errors from the learner)."""
     known = surf.metadata
     meta = {"size": list(surf.size), "degree": list(surf.degree), "n_points": int(n),
@@ -177,6 +181,8 @@ def _packed(surf, n, method, xy):
             "rms_error": float(known["distance_rms"]), "mean_error": float(known["distance_mean"]),
             "max_error": float(known["distance_max"])}
     meta.update({k: v for k, v in known.items() if not k.startswith("distance_")})
+    if reason is not None:
+        meta["parameterization_reason"] = reason
     if xy is not None:
         meta["xy_frame"] = {"origin": [xy["x"].lo, xy["y"].lo],
                             "span": [xy["x"].hi - xy["x"].lo, xy["y"].hi - xy["y"].lo]}
@@ -265,7 +271,8 @@ def _scan(chunk):
             out[f"outside_{name}"] = int(np.sum(~((p >= 0) & (p <= 1))))
     elif X.shape[1] >= 2:
         out["x"], out["y"] = Range.of(X[:, 0]), Range.of(X[:, 1])
-        out["moments"] = _Moments.of(X)
+        out["sample"] = _Sample(X)
+    out["moments"], out["box"] = _Moments.of(X), Box.of(X)
     if WEIGHTS in chunk:
         w = chunk[WEIGHTS]
         out["bad_weights"] = int(w.shape != (len(X),) or np.any(~(np.isfinite(w) & (w >= 0))))
@@ -290,6 +297,8 @@ def _method(params, scan):
         return "given"
     if d == 1:
         raise DataError("Scattered heights (d = 1) need params=(s, t).")
+    if params is None:
+        params, scan["reason"] = choose_scattered(scan["sample"].points)
     if params == "xy":
         if d != 3:
             raise DataError("params='xy' needs scattered x y z points, shape (n, 3): it treats z as "
@@ -344,6 +353,19 @@ class _Moments:
         mean = self.mean + delta * (other.n / n)
         scatter = self.scatter + other.scatter + np.outer(delta, delta) * (self.n * other.n / n)
         return _Moments(n, mean, scatter)
+
+
+class _Sample:
+    """An even stride through the points, at most :data:`NORMAL_SAMPLE` of them; ``+`` pools and thins.
+
+    The sample on which the default parameterization is chosen (:func:`choose_scattered`)."""
+
+    def __init__(self, X):
+        self.points = np.asarray(X[:: -(-len(X) // NORMAL_SAMPLE)] if len(X) > NORMAL_SAMPLE else X,
+                                 dtype=float)
+
+    def __add__(self, other):
+        return _Sample(np.vstack([self.points, other.points]))
 
 
 class _Hull:
