@@ -1586,6 +1586,15 @@ def _(tmp_path):
     fit_surface(np.column_stack([np.linspace(0, 1, 100)] * 3), size=4)
 
 
+@case("surface: a plane that folds a height field", fn.SurfaceFitWarning,
+      ("The fitted surface strays from the data (plane+foot-point(4) parameters): its control net reaches",
+       "Try params='xy' if z is a height over x, y, smoothing='gcv' or fewer control points"))
+def _(tmp_path):
+    xy = np.random.default_rng(0).uniform(-1, 1, (3000, 2))  # z = f(x, y) steep: the best plane tilts
+    fit_surface(np.c_[xy, np.sin(3 * xy[:, 0]) * np.cos(2 * xy[:, 1]) + 0.5 * xy[:, 1] ** 2],
+                params="plane", size=(8, 8))
+
+
 @case("surface: weights that are not numbers", fn.DataError,
       "weights must be numbers, one per point (shape (100,)). Got str 'abc'")
 def _(tmp_path):

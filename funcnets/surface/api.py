@@ -17,9 +17,14 @@ Input layouts (``d`` = 1, 2 or 3 coordinates per point):
 
 Parameters (``params=``): a pair of arrays in [0, 1] (grid: lengths ``n_s``
 and ``n_t``; scattered: length ``n`` each), or a method name -- ``"chord"``
-(grids, the default) or ``"uniform"`` (grids), ``"plane"`` (scattered, the
-default: best-fit-plane projection refined by foot-point correction, see
-:mod:`funcnets.surface.parameterize` for the method and its limits).
+(grids, the default) or ``"uniform"`` (grids), ``"plane"`` (scattered:
+best-fit-plane projection refined by foot-point correction, see
+:mod:`funcnets.surface.parameterize` for the method and its limits) or
+``"xy"``.  The default for scattered points is ``"plane"``, or ``"xy"`` where
+the best-fit plane folds a height field that x, y do not
+(:func:`~funcnets.surface.parameterize.choose_scattered`; the metadata's
+``parameterization_reason`` says which and why).  Every fit is checked
+against its data (:mod:`funcnets.surface.fit_check`).
 
 Examples
 --------
@@ -238,9 +243,11 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         heights together with ``params``; ``d`` in 1, 2, 3.
     params : pair of arrays or str, optional
         ``(s, t)`` in [0, 1], or ``"chord"`` / ``"uniform"`` (grids, default
-        ``"chord"``), ``"plane"`` (scattered, the default) or ``"xy"``
-        (scattered x y z heights: x and y scaled to [0, 1]; evaluate the result
-        in the data's units with :meth:`BSplineSurface.at_xy`).
+        ``"chord"``), ``"plane"`` or ``"xy"`` (scattered x y z heights: x and
+        y scaled to [0, 1]; evaluate the result in the data's units with
+        :meth:`BSplineSurface.at_xy`).  For scattered points the default is
+        ``"plane"``, or ``"xy"`` where the points fold over their best-fit
+        plane and not over x, y (docs/surface.md).
     size : (M, N) or int
         Numbers of control points in s and t (an int means ``M = N``).
     degree : int or (p, q), default 3
@@ -284,6 +291,7 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     -------
     BSplineSurface
         ``metadata`` holds the size, degree, number of points, parameterization
+        (and, where the default chose it, ``parameterization_reason``)
         and the errors at the data: ``rms_error``, ``mean_error``, ``max_error``
         (Euclidean distances ``|S(s, t) - x|``); with ``smoothing``, also
         ``smoothing`` (the weight), ``edf`` (effective degrees of freedom;

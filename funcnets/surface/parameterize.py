@@ -128,6 +128,11 @@ def plane_parameters(points):
     return st[:, 0], st[:, 1], {"origin": centre, "axes": axes, "normal": normal}
 
 
+def thinned(X, limit=NORMAL_SAMPLE):
+    """At most ``limit`` rows of ``X``: an even stride through it."""
+    return X[:: -(-len(X) // limit)] if len(X) > limit else X
+
+
 def local_normals(points, k=NEIGHBOURS, limit=NORMAL_SAMPLE):
     """Unit normals ``(m, 3)`` of the surface through ``(n, 3)`` points, at ``m <= limit`` of them.
 
@@ -137,8 +142,7 @@ def local_normals(points, k=NEIGHBOURS, limit=NORMAL_SAMPLE):
     """
     from scipy.spatial import cKDTree
 
-    X = np.asarray(points, dtype=float)
-    X = X[:: -(-len(X) // limit)] if len(X) > limit else X
+    X = thinned(np.asarray(points, dtype=float), limit)
     k = min(k, len(X))
     _, idx = cKDTree(X).query(X, k)
     hood = X[idx] - X[idx].mean(axis=1, keepdims=True)

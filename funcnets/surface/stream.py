@@ -21,7 +21,11 @@ Parameters (``params=``):
 ``"xy"``
     x and y scaled to [0, 1] by their ranges (a height field ``z = f(x, y)``;
     the errors are vertical).  One pass finds the ranges.
-``"plane"`` (the default)
+``None`` (the default)
+    As in memory: ``"plane"``, or ``"xy"`` where the points fold over their
+    best-fit plane and not over x, y (:func:`~funcnets.surface.parameterize.choose_scattered`,
+    applied to an even stride of at most 20000 points collected in the first pass).
+``"plane"``
     As in memory: projection onto the best-fit plane (the plane from the
     mean and scatter matrix summed over chunks), axes turned to the smallest
     enclosing rectangle (of the union of the chunks' convex hulls, which is
@@ -72,7 +76,7 @@ from .api import _check_enough, _knot_specs, _size_pair, surface_network
 from .bspline_surface import BSplineSurface, _degree_pair
 from .knots import resolve_knots
 from .fit_check import Box, check_fit
-from .parameterize import NORMAL_SAMPLE, _enclosing_rectangle, choose_scattered, foot_points, oriented_axes
+from .parameterize import _enclosing_rectangle, choose_scattered, foot_points, oriented_axes, thinned
 
 __all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks"]
 
@@ -120,7 +124,7 @@ def fit_surface_streamed(points, params=None, size=None, degree=3, knots="unifor
     ----------
     points : memory-mapped array, dask array, function or ChunkSource
         See the module docstring.
-    params : "xy", "plane", or (s, t) of the same kind as ``points``
+    params : None, "xy", "plane", or (s, t) of the same kind as ``points``
     size, degree, knots, smoothing, roughness, curves, iterations
         As for :func:`~funcnets.surface.fit_surface` (``knots`` "uniform" or arrays).
     weights : array of the same kind as ``points``, optional
@@ -356,13 +360,12 @@ class _Moments:
 
 
 class _Sample:
-    """An even stride through the points, at most :data:`NORMAL_SAMPLE` of them; ``+`` pools and thins.
+    """An even stride through the points, at most ``NORMAL_SAMPLE`` of them; ``+`` pools and thins.
 
     The sample on which the default parameterization is chosen (:func:`choose_scattered`)."""
 
     def __init__(self, X):
-        self.points = np.asarray(X[:: -(-len(X) // NORMAL_SAMPLE)] if len(X) > NORMAL_SAMPLE else X,
-                                 dtype=float)
+        self.points = np.asarray(thinned(X), dtype=float)
 
     def __add__(self, other):
         return _Sample(np.vstack([self.points, other.points]))
