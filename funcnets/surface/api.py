@@ -17,9 +17,14 @@ Input layouts (``d`` = 1, 2 or 3 coordinates per point):
 
 Parameters (``params=``): a pair of arrays in [0, 1] (grid: lengths ``n_s``
 and ``n_t``; scattered: length ``n`` each), or a method name -- ``"chord"``
-(grids, the default) or ``"uniform"`` (grids), ``"plane"`` (scattered, the
-default: best-fit-plane projection refined by foot-point correction, see
-:mod:`funcnets.surface.parameterize` for the method and its limits).
+(grids, the default) or ``"uniform"`` (grids), ``"plane"`` (scattered:
+best-fit-plane projection refined by foot-point correction, see
+:mod:`funcnets.surface.parameterize` for the method and its limits) or
+``"xy"``.  The default for scattered points is ``"plane"``, or ``"xy"`` where
+the best-fit plane folds a height field that x, y do not
+(:func:`~funcnets.surface.parameterize.choose_scattered`; the metadata's
+``parameterization_reason`` says which and why).  Every fit is checked
+against its data (:mod:`funcnets.surface.fit_check`).
 
 Examples
 --------
@@ -36,7 +41,7 @@ True
 """
 
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -44,8 +49,9 @@ import numpy as np
 from .._validation import check_int, is_complex
 from ..errors import DataError, ParameterError
 from .bspline_surface import BSplineSurface, _degree_pair
+from .fit_check import check_fit_to_points
 from .knots import resolve_knots
-from .parameterize import GRID_METHODS, foot_points, grid_parameters, plane_parameters
+from .parameterize import GRID_METHODS, choose_scattered, foot_points, grid_parameters, plane_parameters
 
 __all__ = ["fit_surface", "SurfaceData", "prepare_data", "surface_network", "learn_control_points"]
 
@@ -59,7 +65,9 @@ class SurfaceData:
     ``weights`` matches ``values`` without its last axis (or is None).
     ``method`` records how the parameters were obtained; ``frame`` is the
     ``(origin, span)`` of x and y for ``params="xy"`` (``s = (x - x0) / span_x``,
-    ``t = (y - y0) / span_y``).
+    ``t = (y - y0) / span_y``); ``reason`` says why the default chose
+    ``method`` for scattered points (:func:`~funcnets.surface.parameterize.choose_scattered`),
+    None where it was given.
     """
 
     layout: str
@@ -69,6 +77,7 @@ class SurfaceData:
     weights: object = None
     method: str = "given"
     frame: tuple = None
+    reason: str = None
 
     @property
     def n_points(self):
@@ -111,8 +120,11 @@ def prepare_data(points, params=None, weights=None):
     if not np.all(np.isfinite(X)):
         raise DataError(f"points contain {int(np.sum(~np.isfinite(X)))} non-finite values.")
     layout = "grid" if X.ndim == 3 else "scattered"
-    if params is None:
-        params = "chord" if layout == "grid" else "plane"
+    reason = None
+    if params is None and layout == "grid":
+        params = "chord"
+    elif params is None:
+        params, reason = choose_scattered(X)
     frame = None
     if isinstance(params, str) and params == "xy":
         s, t, frame = _xy_parameters(X, layout)
@@ -125,7 +137,7 @@ def prepare_data(points, params=None, weights=None):
         method = "given"
     if weights is not None:
         weights = _surface_weights(weights, X.shape[:-1])
-    return SurfaceData(layout, X, s, t, weights, method, frame)
+    return SurfaceData(layout, X, s, t, weights, method, frame, reason)
 
 
 
@@ -231,9 +243,11 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         heights together with ``params``; ``d`` in 1, 2, 3.
     params : pair of arrays or str, optional
         ``(s, t)`` in [0, 1], or ``"chord"`` / ``"uniform"`` (grids, default
-        ``"chord"``), ``"plane"`` (scattered, the default) or ``"xy"``
-        (scattered x y z heights: x and y scaled to [0, 1]; evaluate the result
-        in the data's units with :meth:`BSplineSurface.at_xy`).
+        ``"chord"``), ``"plane"`` or ``"xy"`` (scattered x y z heights: x and
+        y scaled to [0, 1]; evaluate the result in the data's units with
+        :meth:`BSplineSurface.at_xy`).  For scattered points the default is
+        ``"plane"``, or ``"xy"`` where the points fold over their best-fit
+        plane and not over x, y (docs/surface.md).
     size : (M, N) or int
         Numbers of control points in s and t (an int means ``M = N``).
     degree : int or (p, q), default 3
@@ -277,6 +291,7 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     -------
     BSplineSurface
         ``metadata`` holds the size, degree, number of points, parameterization
+        (and, where the default chose it, ``parameterization_reason``)
         and the errors at the data: ``rms_error``, ``mean_error``, ``max_error``
         (Euclidean distances ``|S(s, t) - x|``); with ``smoothing``, also
         ``smoothing`` (the weight), ``edf`` (effective degrees of freedom;
@@ -311,6 +326,7 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     data = prepare_data(points, params, weights)
     surf, data = _fit(data, size, degree, knots, iterations, _check_smoothing(smoothing), curves,
                       _check_roughness(roughness))
+    check_fit_to_points(surf, data.values, data.weights)
     return surf
 
 
@@ -356,9 +372,9 @@ def _fit(data, size, degree, knots, iterations=4, smoothing=None, curves=None, r
         X = data.values
         for _ in range(check_int(iterations, "iterations", "fit_surface", minimum=0)):
             s, t = foot_points(surf, X, data.s, data.t)
-            data = SurfaceData(data.layout, X, s, t, data.weights, data.method)
+            data = replace(data, s=s, t=t)
             surf = solve_surface(data, U, V, (p, q), smoothing, held, roughness)
-        data.method = f"plane+foot-point({iterations})"
+        data = replace(data, method=f"plane+foot-point({iterations})")
     return _with_errors(surf, data), data
 
 
@@ -468,6 +484,8 @@ def _with_errors(surf, data):
         "max_error": float(largest),
     }
     meta.update({k: known[k] for k in _LEARNER_META.values() if k in known})
+    if data.reason is not None:
+        meta["parameterization_reason"] = data.reason
     if data.frame is not None:
         meta["xy_frame"] = {"origin": data.frame[0], "span": data.frame[1]}
     result = surf.with_metadata(meta)
