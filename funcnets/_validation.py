@@ -4,7 +4,7 @@ import numbers
 
 from .errors import ParameterError
 
-__all__ = ["check_int", "check_choice", "check_json_fields", "is_complex"]
+__all__ = ["check_int", "check_choice", "check_json_fields", "is_complex", "check_weights", "WeightTally"]
 
 _JSON_KIND = {dict: "object", list: "array", str: "string"}
 
@@ -82,3 +82,101 @@ def is_complex(values):
         return bool(np.iscomplexobj(values))
     except (TypeError, ValueError):  # ragged: refused with its own message
         return False
+
+
+class WeightTally(dict):
+    """What is wrong with weights, counted so that chunks add up: the one check of every learner.
+
+    ``WeightTally.of(w)`` counts the entries of one array (or chunk) that are
+    not finite or negative (``bad``), those that are 0 (``zero``) and all of
+    them (``n``), and remembers the first bad entry; tallies of consecutive
+    chunks add with ``+`` (the first bad entry's index counts from the start of
+    the first), so a streamed fit checks chunk by chunk what
+    :func:`check_weights` checks at once.  :meth:`check` raises the error that
+    names the defect.
+
+    >>> import numpy as np
+    >>> tally = WeightTally.of(np.array([1.0, 0.0])) + WeightTally.of(np.array([1.0, -2.0]))
+    >>> tally["bad"], tally["zero"], tally["n"], tally["first"]
+    (1, 1, 4, (3, -2.0))
+    >>> tally.check("fit", "sample")
+    Traceback (most recent call last):
+    ...
+    funcnets.errors.DataError: The 'weights' parameter of fit must be finite and nonnegative: 1 of the 4 are not (the first at index 3: -2). Give each sample a weight >= 0 (0 leaves it out).
+    """
+
+    @classmethod
+    def of(cls, w):
+        """The tally of one float array ``w``."""
+        import numpy as np
+
+        bad = ~(np.isfinite(w) & (w >= 0))
+        first = None
+        if np.any(bad):
+            index = tuple(int(k) for k in np.argwhere(bad)[0])
+            first = (index[0] if len(index) == 1 else index, float(w[index]))
+        return cls(bad=int(bad.sum()), zero=int(np.sum(w == 0)), n=int(w.size), first=first)
+
+    def __add__(self, other):
+        first = self["first"]
+        if first is None and other["first"] is not None:
+            where, value = other["first"]
+            first = (where + self["n"] if isinstance(where, int) else where, value)
+        return WeightTally(bad=self["bad"] + other["bad"], zero=self["zero"] + other["zero"],
+                           n=self["n"] + other["n"], first=first)
+
+    def check(self, owner, per, whole=True):
+        """Raise DataError if a weight is not finite or negative, or (``whole`` data) if every one is 0."""
+        from .errors import DataError
+
+        if self["bad"]:
+            where, value = self["first"]
+            raise DataError(
+                f"The 'weights' parameter of {owner} must be finite and nonnegative: {self['bad']} of "
+                f"the {self['n']} are not (the first at index {where}: {value:g}). Give each {per} a "
+                "weight >= 0 (0 leaves it out).")
+        if whole and self["n"] and self["zero"] == self["n"]:
+            raise DataError(
+                f"The 'weights' parameter of {owner} is all zero: no {per} enters the fit. Give the "
+                f"{self['n']} {per}s positive weights (0 leaves a {per} out).")
+
+
+def check_weights(weights, shape, owner, per="sample", whole=True):
+    """``weights`` as a float array of ``shape``: finite, nonnegative, not all zero (None stays None).
+
+    The one check of per-sample weights for every learner (``fn.fit``, the
+    streamed fit, ``fit_surface``, ``fit_curve``, the tensor solvers); the
+    error is a :class:`~funcnets.errors.DataError` that names ``owner``, the
+    expected shape and the first offending entry.  ``whole=False`` checks one
+    chunk of the data, which may weigh all its samples 0.
+
+    >>> check_weights([1, 2], (2,), "fit")
+    array([1., 2.])
+    >>> check_weights([1, 2], (3,), "fit_surface", per="point")
+    Traceback (most recent call last):
+    ...
+    funcnets.errors.DataError: The 'weights' parameter of fit_surface must be one number per point, shape (3,). Got shape (2,) instead.
+    """
+    if weights is None:
+        return None
+    import numpy as np
+
+    from .errors import DataError
+
+    shape = tuple(int(k) for k in shape)
+    if isinstance(weights, (dict, str, bytes)) or is_complex(weights):
+        raise DataError(
+            f"The 'weights' parameter of {owner} must be numbers, one per {per} (shape {shape}). Got "
+            f"{type(weights).__name__} {str(weights)[:40]!r} instead.")
+    try:
+        w = np.asarray(weights, dtype=float)
+    except (TypeError, ValueError):
+        raise DataError(
+            f"The 'weights' parameter of {owner} must be numbers, one per {per} (shape {shape}). Got "
+            f"{type(weights).__name__} {str(weights)[:40]!r} instead.") from None
+    if w.shape != shape:
+        raise DataError(
+            f"The 'weights' parameter of {owner} must be one number per {per}, shape {shape}. Got "
+            f"shape {w.shape} instead.")
+    WeightTally.of(w).check(owner, per, whole)
+    return w

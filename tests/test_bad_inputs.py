@@ -955,11 +955,33 @@ def _(tmp_path):
     fit_henon(bases={"f": Polynomial(2), "gg": Polynomial(2)})
 
 
-@case("fit: weights of the wrong shape", fn.ParameterError,
-      "The 'weights' parameter of fit must be a nonnegative finite array of shape (50,). "
+@case("fit: weights of the wrong shape", fn.DataError,
+      "The 'weights' parameter of fit must be one number per sample, shape (50,). "
       "Got shape (3,) instead.")
 def _(tmp_path):
     fit_henon(weights=np.ones(3))
+
+
+@case("fit: a negative weight", fn.DataError,
+      "The 'weights' parameter of fit must be finite and nonnegative: 1 of the 50 are not (the first "
+      "at index 4: -1). Give each sample a weight >= 0 (0 leaves it out).")
+def _(tmp_path):
+    fit_henon(weights=np.where(np.arange(50) == 4, -1.0, 1.0))
+
+
+@case("fit, streamed: a negative weight in the second chunk", fn.DataError,
+      "The 'weights' parameter of fit must be finite and nonnegative: 1 of the 50 are not (the first "
+      "at index 29: nan)")
+def _(tmp_path):
+    data, w = henon_data(), np.where(np.arange(50) == 29, np.nan, 1.0)
+    chunks = [{k: v[:25] for k, v in data.items()}, {k: v[25:] for k, v in data.items()}]
+    fn.fit(henon_spec(), chunks, bases=fn.bases.Polynomial(2), weights=[w[:25], w[25:]])
+
+
+@case("fit: all weights zero", fn.DataError,
+      "The 'weights' parameter of fit is all zero: no sample enters the fit.")
+def _(tmp_path):
+    fit_henon(weights=np.zeros(50))
 
 
 @case("fit: constraint on a function the network lacks", fn.FitError,
@@ -1155,8 +1177,8 @@ def _(tmp_path):
     fn.fit(henon_spec(), chunks, bases=fn.bases.Polynomial(2))
 
 
-@case("fit: weights given as a dict", fn.ParameterError,
-      "The 'weights' parameter of fit must be a nonnegative finite array, one weight per sample. Got dict")
+@case("fit: weights given as a dict", fn.DataError,
+      "The 'weights' parameter of fit must be numbers, one per sample (shape (50,)). Got dict")
 def _(tmp_path):
     fn.fit(henon_spec(), henon_data(), bases=fn.bases.Polynomial(2), weights={"x": np.ones(50)})
 
@@ -1587,19 +1609,29 @@ def _(tmp_path):
 
 
 @case("surface: weights that are not numbers", fn.DataError,
-      "weights must be numbers, one per point (shape (100,)). Got str 'abc'")
+      "The 'weights' parameter of fit_surface must be numbers, one per point (shape (100,)). Got str 'abc'")
 def _(tmp_path):
     fit_surface(np.random.default_rng(0).random((100, 3)), params="xy", size=4, weights="abc")
 
 
 @case("surface: a negative weight", fn.DataError,
-      "weights must be finite and nonnegative: 1 of the 100 are not (the first at index 7: -1)")
+      "The 'weights' parameter of fit_surface must be finite and nonnegative: 1 of the 100 are not "
+      "(the first at index 7: -1)")
 def _(tmp_path):
     fit_surface(np.random.default_rng(0).random((100, 3)), params="xy", size=4,
                 weights=np.where(np.arange(100) == 7, -1.0, 1.0))
 
 
-@case("surface: all weights zero", fn.DataError, "weights are all zero: no point enters the fit")
+@case("surface, streamed: a negative weight", fn.DataError,
+      "The 'weights' parameter of fit_surface must be finite and nonnegative: 1 of the 100 are not "
+      "(the first at index 60: -3)")
+def _(tmp_path):
+    X, w = np.random.default_rng(0).random((100, 3)), np.where(np.arange(100) == 60, -3.0, 1.0)
+    fit_surface(lambda: iter([X[:50], X[50:]]), params="xy", size=4, weights=lambda: iter([w[:50], w[50:]]))
+
+
+@case("surface: all weights zero", fn.DataError,
+      "The 'weights' parameter of fit_surface is all zero: no point enters the fit")
 def _(tmp_path):
     fit_surface(np.random.default_rng(0).random((100, 3)), params="xy", size=4, weights=np.zeros(100))
 

@@ -145,7 +145,7 @@ def test_metadata_errors_are_the_distances_at_the_data():
     (np.random.default_rng(0).random((9, 2)), {"params": np.linspace(0, 2, 9)}, DataError, r"outside \[0, 1\]"),
     (np.random.default_rng(0).random((9, 2)), {"params": [0, .1, .2, .5, .4, .6, .7, .8, 1]}, DataError,
      r"nondecreasing along the points.*params\[4\] = 0.4 < params\[3\] = 0.5"),
-    (np.random.default_rng(0).random((9, 2)), {"weights": -np.ones(9)}, DataError, "weights must be nonnegative"),
+    (np.random.default_rng(0).random((9, 2)), {"weights": -np.ones(9)}, DataError, "weights. parameter of fit_curve must be finite and nonnegative"),
     (np.random.default_rng(0).random((9, 2)), {"knots": [0.5, 0.6, 0.7]}, BasisError, "knot vector"),
 ])
 def test_bad_inputs_are_refused_with_a_message(points, kwargs, error, match):

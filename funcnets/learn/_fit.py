@@ -51,7 +51,7 @@ import numbers
 
 import numpy as np
 
-from .._validation import check_choice, is_complex
+from .._validation import check_choice, check_weights, is_complex
 from ..errors import DataError, FitError, ParameterError, SingularSystemError
 from .constraints import CoefficientConstraints
 from .fitted import FittedNetwork, error_summary
@@ -424,24 +424,13 @@ def _check_grid(spec, arrays, tensor):
 
 
 def _check_weights(weights, data, spec, grid):
-    if weights is None:
-        return None
-    try:
-        w = np.asarray(weights, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(
-            f"The 'weights' parameter of fit must be a nonnegative finite array, one weight per "
-            f"sample. Got {type(weights).__name__} instead.") from None
+    """One weight per sample (``(n_s, n_t)`` on a grid), by :func:`funcnets._validation.check_weights`."""
     if grid:
         s, t = [n for n in spec.inputs][:2]
         shape = (len(data[s]), len(data[t]))
     else:
         shape = (len(data[spec.inputs[0]]),)
-    if w.shape != shape or not np.all(np.isfinite(w)) or np.any(w < 0):
-        raise ParameterError(
-            f"The 'weights' parameter of fit must be a nonnegative finite array of shape {shape}. "
-            f"Got shape {w.shape} instead.")
-    return w
+    return check_weights(weights, shape, "fit")
 
 
 def _expand_grid(data, weights, tensor, spec):

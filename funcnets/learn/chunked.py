@@ -73,7 +73,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .._progress import progress
-from .._validation import is_complex
+from .._validation import WeightTally, is_complex
 from ..errors import DataError, FitError, ParameterError
 from .constraints import CoefficientConstraints
 from .fitted import FittedNetwork
@@ -412,10 +412,8 @@ def _check_scan(spec, scan):
                             f"{(scan['n'], *scan['trailing'][name].shape)}). Remove or impute them.")
     if scan["n"] == 0:
         raise DataError(f"The data for '{spec.name}' have no samples.")
-    if scan.get("negative_weights", 0):
-        raise ParameterError(
-            f"The 'weights' parameter of fit must be a nonnegative finite array of shape "
-            f"({scan['n']},). Got {int(scan['negative_weights'])} negative or non-finite weight(s).")
+    if "weights" in scan:
+        scan["weights"].check("fit", "sample")
     return {name: bool(scan["trailing"][name].shape) for name in spec.outputs}
 
 
@@ -448,7 +446,7 @@ def _solve(job, source, scan, max_condition):
         from ._fit import _check_not_homogeneous
 
         _check_not_homogeneous(form, next(iter(source.chunks())))
-    system = job.system(scan["n"], scan.get("zero_weights", 0))
+    system = job.system(scan["n"], scan["weights"]["zero"] if "weights" in scan else 0)
     return solve_normal(system, G, h, bb, C if len(C) else None, d, job.penalty,
                         max_condition, refine), sums
 
@@ -630,11 +628,10 @@ class _Job:
         if WEIGHTS in chunk:
             w = chunk[WEIGHTS]
             if w.shape != (n,):
-                raise ParameterError(
-                    f"The 'weights' parameter of fit must hold one weight per sample: a chunk of "
+                raise DataError(
+                    f"The 'weights' parameter of fit must be one number per sample: a chunk of "
                     f"{n} samples got weights of shape {w.shape}.")
-            out["negative_weights"] = int(np.sum(~(np.isfinite(w) & (w >= 0))))
-            out["zero_weights"] = int(np.sum(w == 0))
+            out["weights"] = WeightTally.of(w)
         if sum(out["nonfinite"].values()) == 0:
             out["ranges"] = self._ranges(chunk)
             if self.tensor_path:  # for the output's (weighted) mean, taken out before a penalized solve

@@ -68,10 +68,11 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from .._validation import check_weights
 from ..errors import SingularSystemError
 from .lstsq import MAX_CONDITION, REFINE_ABOVE  # the solvers' one set of tolerances
 from .tensor_normal import TensorNormal, solve_scattered, solve_tensor_normal, tensor_normal_equations
-from .tensor_result import ErrorStats, TensorSolution, as_matrix, check_values, check_weights, singular_error
+from .tensor_result import ErrorStats, TensorSolution, as_matrix, check_values, singular_error
 
 __all__ = ["TensorSolution", "solve_tensor_lstsq", "ErrorStats", "TensorNormal",
            "tensor_normal_equations", "solve_tensor_normal", "grid_normal_equations"]
@@ -167,7 +168,8 @@ def grid_normal_equations(Bs, Bt, values, weights=None):
                              f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
     ws, wt = np.ones(n_s), np.ones(n_t)
     if weights is not None:
-        ws, wt = check_weights(weights[0], (n_s,)), check_weights(weights[1], (n_t,))
+        ws = check_weights(weights[0], (n_s,), "grid_normal_equations", whole=False)
+        wt = check_weights(weights[1], (n_t,), "grid_normal_equations", whole=False)
     Gs, Gt = Bs.T @ (Bs * ws[:, None]), Bt.T @ (Bt * wt[:, None])
     d = Z.shape[2]
     Zw = Z * ws[:, None, None] * wt[None, :, None]
@@ -186,7 +188,7 @@ def _full_grid_weights(weights):
 def _grid_as_scattered(Bs, Bt, values, weights):
     """The rows of a grid with full ``(n_s, n_t)`` weights, as a scattered problem."""
     n_s, n_t = Bs.shape[0], Bt.shape[0]
-    w = check_weights(weights, (n_s, n_t))
+    w = check_weights(weights, (n_s, n_t), "solve_tensor_lstsq", per="grid point")
     rows, cols = np.repeat(np.arange(n_s), n_t), np.tile(np.arange(n_t), n_s)
     vals = values.reshape(n_s * n_t, *values.shape[2:])
     return sp.csr_array(Bs)[rows], sp.csr_array(Bt)[cols], vals, w.ravel()
@@ -201,8 +203,8 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
     Z, scalar = check_values(values, (n_s, n_t), f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
     if weights is not None:
         if isinstance(weights, tuple) and len(weights) == 2:
-            ws = np.sqrt(check_weights(weights[0], (n_s,)))
-            wt = np.sqrt(check_weights(weights[1], (n_t,)))
+            ws = np.sqrt(check_weights(weights[0], (n_s,), "solve_tensor_lstsq", per="grid row"))
+            wt = np.sqrt(check_weights(weights[1], (n_t,), "solve_tensor_lstsq", per="grid column"))
             Bs_sparse = sp.csr_array(sp.diags_array(ws) @ Bs_sparse)
             Bt_sparse = sp.csr_array(sp.diags_array(wt) @ Bt_sparse)
             Bs, Bt = Bs_sparse, Bt_sparse

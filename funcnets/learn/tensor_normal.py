@@ -45,7 +45,8 @@ import scipy.sparse as sp
 from ..bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, kernels
 from ..errors import DataError, SingularSystemError
 from .lstsq import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE
-from .tensor_result import ErrorStats, TensorSolution, as_matrix, check_values, check_weights, singular_error
+from .._validation import check_weights
+from .tensor_result import ErrorStats, TensorSolution, as_matrix, check_values, singular_error
 
 __all__ = ["TensorNormal", "tensor_normal_equations", "solve_tensor_normal"]
 
@@ -220,7 +221,7 @@ def _scattered_inputs(Bs, Bt, values, weights):
         )
     Z, scalar = check_values(np.asarray(values, dtype=float), (n,),
                              f"Bs {Bs.shape}, Bt {Bt.shape}, scattered")
-    w = None if weights is None else check_weights(weights, (n,))
+    w = check_weights(weights, (n,), "tensor_normal_equations", per="row", whole=False)
     return Bs, Bt, Z, w, scalar
 
 

@@ -138,16 +138,6 @@ def check_values(values, n_rows, what):
     return (values[..., None] if scalar else values), scalar
 
 
-def check_weights(weights, shape):
-    """``weights`` as a float array of ``shape``, finite and nonnegative."""
-    w = np.asarray(weights, dtype=float)
-    if w.shape != shape:
-        raise DataError(f"weights must have shape {shape}. Got shape {w.shape} instead.")
-    if not np.all(np.isfinite(w)) or np.any(w < 0):
-        raise DataError("weights must be finite and nonnegative.")
-    return w
-
-
 def singular_error(empty, shape, condition, limit, n_data):
     """The SingularSystemError of an M x N tensor system: starved functions ``empty`` or a bad condition."""
     M, N = shape

@@ -41,7 +41,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .._validation import check_int, is_complex
+from .._validation import check_int, check_weights, is_complex
 from ..errors import DataError, ParameterError
 from .bspline_surface import BSplineSurface, _degree_pair
 from .knots import resolve_knots
@@ -124,34 +124,9 @@ def prepare_data(points, params=None, weights=None):
         s, t = _given_parameters(params, X, layout)
         method = "given"
     if weights is not None:
-        weights = _surface_weights(weights, X.shape[:-1])
+        weights = check_weights(weights, X.shape[:-1], "fit_surface", per="point")
     return SurfaceData(layout, X, s, t, weights, method, frame)
 
-
-
-def _surface_weights(weights, shape):
-    """``weights`` as a float array of ``shape`` (one per point), finite and nonnegative."""
-    try:
-        w = np.asarray(weights, dtype=float)
-    except (TypeError, ValueError):
-        raise DataError(
-            f"weights must be numbers, one per point (shape {shape}). Got {type(weights).__name__} "
-            f"{str(weights)[:40]!r}.") from None
-    if w.shape != shape:
-        raise DataError(f"weights must be nonnegative and of shape {shape} (one per point). "
-                        f"Got shape {w.shape} instead.")
-    bad = ~(np.isfinite(w) & (w >= 0))
-    if not np.any(bad) and not np.any(w > 0):
-        raise DataError(f"weights are all zero: no point enters the fit. Give the {w.size} points "
-                        "positive weights (0 leaves a point out).")
-    if np.any(bad):
-        first = tuple(int(k) for k in np.argwhere(bad)[0])
-        where = first[0] if len(first) == 1 else first
-        raise DataError(
-            f"weights must be finite and nonnegative: {int(bad.sum())} of the {w.size} are not "
-            f"(the first at index {where}: {float(w[first]):g}). Give each point a weight >= 0 (0 leaves "
-            "it out).")
-    return w
 
 
 def _xy_parameters(X, layout):

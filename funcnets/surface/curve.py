@@ -38,7 +38,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from .._io import check_spline_file, jsonable, read_json_file, write_json
-from .._validation import check_choice, check_int
+from .._validation import check_choice, check_int, check_weights
 from ..errors import DataError, FileFormatError, FuncNetError, ParameterError
 from .knots import check_knots, resolve_knots
 from .parameterize import GRID_METHODS, grid_parameters
@@ -239,7 +239,7 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
             "Use fewer control points or more points."
         )
     s, method = _curve_parameters(X, params)
-    w = _curve_weights(weights, len(X))
+    w = check_weights(weights, (len(X),), "fit_curve", per="point")
     if isinstance(knots, str):
         check_choice(knots, "knots", "fit_curve", ("uniform", "averaging"))
     U = resolve_knots(knots, size, degree, s, "s")
@@ -297,16 +297,6 @@ def _curve_parameters(X, params):
             "by their parameter, or let params='chord' compute them."
         )
     return s, "given"
-
-
-def _curve_weights(weights, n):
-    if weights is None:
-        return None
-    w = np.asarray(weights, dtype=float)
-    if w.shape != (n,) or not np.all(np.isfinite(w)) or np.any(w < 0):
-        raise DataError(f"weights must be nonnegative and of shape ({n},) (one per point). "
-                        f"Got shape {w.shape} instead.")
-    return w
 
 
 def _learn_control_polygon(s, X, U, degree, weights):

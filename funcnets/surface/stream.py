@@ -63,7 +63,7 @@ import types
 import numpy as np
 
 from .._progress import progress
-from .._validation import check_int
+from .._validation import WeightTally, check_int
 from ..errors import DataError, ParameterError
 from ..learn.chunked import (WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, Sums,
                              fit_streamed, is_dask)
@@ -268,7 +268,10 @@ def _scan(chunk):
         out["moments"] = _Moments.of(X)
     if WEIGHTS in chunk:
         w = chunk[WEIGHTS]
-        out["bad_weights"] = int(w.shape != (len(X),) or np.any(~(np.isfinite(w) & (w >= 0))))
+        if w.shape != (len(X),):
+            raise DataError(f"The 'weights' parameter of fit_surface must be one number per point: a "
+                            f"chunk of {len(X)} points got weights of shape {w.shape}.")
+        out["weights"] = WeightTally.of(w)
     return out
 
 
@@ -278,8 +281,8 @@ def _method(params, scan):
     if len(scan["d"]) != 1:
         raise DataError(f"Every chunk of points must have the same number of coordinates. Got "
                         f"chunks with {sorted(scan['d'])}.")
-    if scan.get("bad_weights"):
-        raise DataError(f"weights must be nonnegative and of shape ({scan['n']},) (one per point).")
+    if "weights" in scan:
+        scan["weights"].check("fit_surface", "point")
     d = next(iter(scan["d"]))
     if isinstance(params, (tuple, list)):
         for name in ("s", "t"):
