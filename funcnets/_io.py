@@ -183,8 +183,43 @@ def _fsync_directory(directory):
         os.close(fd)
 
 
+def decode_text(data, what):
+    """``data`` (bytes) as UTF-8 text; FileFormatError naming ``what`` and the line if it is not UTF-8.
+
+    >>> decode_text(b'{"name": "caf\\xc3\\xa9"}', "Network file")
+    '{"name": "café"}'
+    >>> decode_text(b'{"name":\\n "caf\\xe9"}', "Network file")
+    Traceback (most recent call last):
+    ...
+    funcnets.errors.FileFormatError: Network file is not UTF-8 text (line 2, byte 14: 0xe9). Save it as UTF-8.
+    """
+    if isinstance(data, str):
+        return data
+    try:
+        return bytes(data).decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        raise FileFormatError(
+            f"{what} is not UTF-8 text (line {line}, byte {err.start}: 0x{data[err.start]:02x}). "
+            "Save it as UTF-8.") from None
+
+
+def read_text_file(path, what):
+    """The UTF-8 text of the file ``path``; FileFormatError naming ``what`` if unreadable or not UTF-8."""
+    try:
+        with open(path, "rb") as handle:
+            data = handle.read()
+    except (OSError, ValueError) as err:  # ValueError: a NUL in the path
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        raise FileFormatError(f"Cannot read {what[0].lower() + what[1:]} '{os.fspath(path)}': {reason}.") from err
+    return decode_text(data, f"{what} '{os.fspath(path)}'")
+
+
 def parse_json(text, what):
     """Parse JSON ``text`` of a funcnets file; FileFormatError (naming ``what``) if it is not JSON.
+
+    Bytes must be UTF-8 (:func:`decode_text`); an integer too long for Python
+    to convert (more than 4300 digits) is refused as the JSON it is not.
 
     >>> parse_json('{"a": 1}', "Network file")
     {'a': 1}
@@ -195,8 +230,8 @@ def parse_json(text, what):
     """
     import json
 
-    if isinstance(text, bytes):
-        text = text.decode("utf-8", errors="replace")
+    if isinstance(text, (bytes, bytearray, memoryview)):
+        text = decode_text(text, what)
     if not isinstance(text, str):
         raise FileFormatError(f"{what} must be JSON text (str or bytes). Got {type(text).__name__}.")
     try:
@@ -208,6 +243,10 @@ def parse_json(text, what):
         ) from None
     except RecursionError:
         raise FileFormatError(f"{what} is not valid: its JSON is nested too deeply.") from None
+    except ValueError:  # Python's int-string limit: a number of thousands of digits
+        raise FileFormatError(
+            f"{what} is not valid: it holds a number of more than 4300 digits, which no field "
+            "of a funcnets file may hold.") from None
 
 
 def jsonable(value):
@@ -247,30 +286,33 @@ def read_json_file(text_or_path, what):
 
     ``what`` names the file in errors ("The B-spline surface file").
     """
-    text = str(text_or_path)
+    text = os.fspath(text_or_path) if isinstance(text_or_path, os.PathLike) else text_or_path
+    if isinstance(text, (bytes, bytearray)):
+        text = decode_text(text, what)
+    if not isinstance(text, str):
+        raise FileFormatError(f"{what} must be JSON text or a path. Got {type(text).__name__}.")
     if not text.lstrip().startswith("{"):
-        try:
-            with open(text, encoding="utf-8") as handle:
-                text = handle.read()
-        except OSError as err:
-            raise FileFormatError(f"Cannot read {what[0].lower() + what[1:]} {text!r}: {err}") from err
+        if "\x00" in text:
+            raise FileFormatError(f"{what}: {text[:40]!r} is neither JSON text (it does not start "
+                                  "with '{') nor a path (it holds a NUL character).")
+        text = read_text_file(text, what)
     return parse_json(text, what)
 
 
 def check_spline_file(data, fmt, kind):
-    """Refuse a B-spline ``kind`` ("surface", "curve") file that is not of format ``fmt`` (version
-    1) or lacks its fields; FileFormatError naming what is wrong."""
+    """``data`` checked against the declared fields of a B-spline ``kind`` ("surface", "curve")
+    file of format ``fmt``, version 1 (:data:`funcnets._fields` types, see docs/files.md);
+    FileFormatError naming the field that is wrong."""
+    from ._fields import check_file
+    from ._schemas import spline_file
+
     if not isinstance(data, dict) or data.get("format") != fmt:
         raise FileFormatError(
             f"Not a funcnets B-spline {kind}: expected a JSON object with \"format\": \"{fmt}\".")
+    what = f"The B-spline {kind} file"
+    data = check_file(data, spline_file(kind), what)
     if data.get("version", 1) != 1:
         raise FileFormatError(
-            f"The B-spline {kind} file has version {data.get('version')!r}; this funcnets reads "
+            f"{what} has version {data.get('version')!r}; this funcnets reads "
             "version 1. Upgrade funcnets to read it.")
-    missing = [k for k in ("degree", "knots", "control_points") if k not in data]
-    if missing:
-        raise FileFormatError(f"The B-spline {kind} file lacks the fields {missing}.")
-    if data.get("metadata") is not None and not isinstance(data["metadata"], dict):
-        raise FileFormatError(
-            f"The B-spline {kind} file's 'metadata' must be a JSON object (or absent). "
-            f"Got {type(data['metadata']).__name__}.")
+    return data

@@ -4,13 +4,34 @@ import numbers
 
 from .errors import ParameterError
 
-__all__ = ["check_int", "check_choice", "check_json_fields", "is_complex"]
+__all__ = ["check_int", "check_choice", "check_json_fields", "is_complex", "LIMITS"]
+
+#: Functions of one basis (B-splines, polynomial terms, Fourier terms) and control points of a
+#: B-spline per direction: a knot vector of this length is 800 kB.
+MAX_BASIS = 100_000
+#: Polynomial degree of a B-spline (basis, curve, surface); CAD systems stop far below.
+MAX_DEGREE = 32
+#: Characters of a name (unit, function, output, key of a file's object).
+MAX_NAME = 1000
+#: Characters of any other string field of a file.
+MAX_TEXT = 1_000_000
+#: Highest file version any funcnets file may declare (versions are small integers).
+MAX_VERSION = 1000
+#: Columns a CSV/TXT header may name, and bytes of a PLY header.
+MAX_COLUMNS = 10_000
+MAX_PLY_HEADER = 1 << 20
+#: The fixed limits, by name (docs/files.md lists them).
+LIMITS = {"MAX_BASIS": MAX_BASIS, "MAX_DEGREE": MAX_DEGREE, "MAX_NAME": MAX_NAME, "MAX_TEXT": MAX_TEXT,
+          "MAX_VERSION": MAX_VERSION, "MAX_COLUMNS": MAX_COLUMNS, "MAX_PLY_HEADER": MAX_PLY_HEADER}
 
 _JSON_KIND = {dict: "object", list: "array", str: "string"}
 
 
-def check_int(value, name, owner, minimum=None, maximum=None):
+def check_int(value, name, owner, minimum=None, maximum=None, limit=None):
     """Return ``value`` as an int, or raise ParameterError in the standard format.
+
+    ``limit`` is a safety bound (one of :data:`LIMITS`) rather than part of the
+    parameter's meaning: a value above it is refused with a message that says so.
 
     >>> check_int(3, "degree", "BSpline", minimum=0)
     3
@@ -18,6 +39,10 @@ def check_int(value, name, owner, minimum=None, maximum=None):
     Traceback (most recent call last):
     ...
     funcnets.errors.ParameterError: The 'degree' parameter of BSpline must be an int >= 0. Got -1 instead.
+    >>> check_int(100000, "degree", "BSpline", minimum=0, limit=MAX_DEGREE)
+    Traceback (most recent call last):
+    ...
+    funcnets.errors.ParameterError: The 'degree' parameter of BSpline must be an int <= 32 (a limit of funcnets, see docs/files.md). Got 100000 instead.
     """
     bound = ""
     if minimum is not None and maximum is not None:
@@ -33,7 +58,12 @@ def check_int(value, name, owner, minimum=None, maximum=None):
         ok = False
     if not ok:
         raise ParameterError(
-            f"The '{name}' parameter of {owner} must be an int{bound}. Got {value!r} instead."
+            f"The '{name}' parameter of {owner} must be an int{bound}. Got {value!r:.60} instead."
+        )
+    if limit is not None and value > limit:
+        raise ParameterError(
+            f"The '{name}' parameter of {owner} must be an int <= {limit} (a limit of funcnets, see "
+            f"docs/files.md). Got {value!r:.60} instead."
         )
     return int(value)
 

@@ -1807,7 +1807,7 @@ def _(tmp_path):
 
 
 @case("surface JSON: negative degree", fn.FileFormatError,
-      "The 'degree' parameter of BSplineSurface must be an int >= 0. Got -1 instead.")
+      "The B-spline surface file's field 'degree[0]' must be an integer in [0, 32]. Got -1.")
 def _(tmp_path):
     edited_surface(lambda d: d.update(degree=[-1, 3]))
 
@@ -1824,19 +1824,21 @@ def _(tmp_path):
     edited_surface(lambda d: d["knots"][0].reverse())
 
 
-@case("surface JSON: a null control point", fn.FileFormatError, "control_points must be finite.")
+@case("surface JSON: a null control point", fn.FileFormatError,
+      "The B-spline surface file's field 'control_points' must be a 2 or 3-dimensional array of finite "
+      "numbers, at most 100000 a side. Got an array of shape (5, 5, 3) holding None.")
 def _(tmp_path):
     edited_surface(lambda d: d["control_points"][0][0].__setitem__(0, None))
 
 
 @case("surface JSON: a field removed", fn.FileFormatError,
-      "The B-spline surface file lacks the fields ['knots'].")
+      "The B-spline surface file's field 'knots' must be present. It is missing.")
 def _(tmp_path):
     edited_surface(lambda d: d.pop("knots"))
 
 
 @case("surface JSON: metadata of the wrong type", fn.FileFormatError,
-      "The B-spline surface file's 'metadata' must be a JSON object (or absent). Got int.")
+      "The B-spline surface file's field 'metadata' must be a JSON object (or null). Got 5.")
 def _(tmp_path):
     edited_surface(lambda d: d.update(metadata=5))
 

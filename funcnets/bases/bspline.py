@@ -38,7 +38,7 @@ import numpy as np
 import scipy.interpolate
 import sympy
 
-from .._validation import check_int
+from .._validation import MAX_BASIS, MAX_DEGREE, check_int
 from ..errors import BasisError, DataError, NotFittedError, ParameterError
 from .base import Basis
 
@@ -71,8 +71,8 @@ class BSpline(Basis):
     extrapolates = False
 
     def __init__(self, n_basis, degree=3, knots="uniform", domain=None):
-        self.degree = check_int(degree, "degree", "BSpline", minimum=0)
-        self._n_basis = check_int(n_basis, "n_basis", "BSpline", minimum=self.degree + 1)
+        self.degree = check_int(degree, "degree", "BSpline", minimum=0, limit=MAX_DEGREE)
+        self._n_basis = check_int(n_basis, "n_basis", "BSpline", minimum=self.degree + 1, limit=MAX_BASIS)
         if isinstance(knots, str):
             if knots not in ("uniform", "quantile"):
                 raise ParameterError(

@@ -24,7 +24,7 @@ import math
 import numpy as np
 import sympy
 
-from .._validation import check_int
+from .._validation import MAX_BASIS, check_int
 from ..errors import ParameterError
 from .base import Basis
 
@@ -48,7 +48,7 @@ class Fourier(Basis):
     requires_domain = True
 
     def __init__(self, n, period=None, domain=None):
-        self.n = check_int(n, "n", "Fourier", minimum=0)
+        self.n = check_int(n, "n", "Fourier", minimum=0, limit=MAX_BASIS)
         if period is not None:
             ok = isinstance(period, (int, float)) and not isinstance(period, bool)
             if not ok or not (math.isfinite(period) and period > 0):

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .._validation import check_int
+from .._validation import MAX_BASIS, check_int
 from ..errors import ParameterError
 from .base import Basis
 
@@ -50,7 +50,7 @@ class Polynomial(Basis):
     family = "polynomial"
 
     def __init__(self, degree, constant=True, domain=None):
-        self.degree = check_int(degree, "degree", "Polynomial", minimum=0)
+        self.degree = check_int(degree, "degree", "Polynomial", minimum=0, limit=MAX_BASIS)
         if not isinstance(constant, bool):
             raise ParameterError(
                 f"The 'constant' parameter of Polynomial must be a bool. Got {constant!r} instead."

@@ -35,6 +35,8 @@ import sympy
 from sympy.core.function import AppliedUndef
 
 from .._io import jsonable
+from .._fields import check_file
+from .._schemas import FITTED_FILE, basis_sizes
 from .._validation import check_json_fields
 from ..bases import from_dict as basis_from_dict
 from ..errors import DataError, FileFormatError, ParameterError
@@ -278,11 +280,13 @@ class FittedNetwork:
             raise FileFormatError(
                 f"This JSON is not a fitted network (its 'format' is "
                 f"{data.get('format') if isinstance(data, dict) else None!r}, expected {_FORMAT!r}).")
-        if data.get("version") not in _READS:
+        if data.get("version") not in _READS or isinstance(data.get("version"), bool):
             raise FileFormatError(
-                f"Fitted-network file version {data.get('version')!r} is not supported (this funcnets "
+                f"Fitted-network file version {data.get('version')!r:.40} is not supported (this funcnets "
                 f"reads versions {', '.join(map(str, _READS))}).")
         _check_fitted_fields(data)
+        data = check_file(data, FITTED_FILE, "The fitted-network JSON")
+        _check_basis_sizes(data)
         try:
             spec = ModelSpec.from_dict(data["spec"])
             if "network" in data:
@@ -296,7 +300,7 @@ class FittedNetwork:
                     bases[n] = basis_from_dict(d)
                 except (ParameterError, DataError) as err:  # a file's field, not a fit argument
                     raise FileFormatError(f"The fitted-network JSON's basis of {n!r} is invalid: {err}") from None
-            form.signs = {str(k): int(v) for k, v in data["diagnostics"].get("output_signs", {}).items()}
+            form.signs = _output_signs(data["diagnostics"].get("output_signs", {}), spec)
             form.attach_bases(bases, None, refit=False)
             coef = _file_coefficients(data["coefficients"])
             if coef.shape[1] > 1 and not any(data["vector_outputs"].values()):
@@ -552,6 +556,32 @@ def _check_fitted_fields(data):
             raise FileFormatError(
                 f"The fitted-network JSON's 'inverse_domains' entry {name!r} must be a pair of numbers."
             )
+
+
+def _check_basis_sizes(data):
+    """Refuse a learned basis larger than the file's coefficients, before it is built.
+
+    Each learned function owns rows of 'coefficients', so no size field of its
+    basis (``n_basis``, ``degree``, ``n``, the number of ``exprs``) can exceed
+    their number; a basis of 1e9 functions would allocate its knots first.
+    """
+    rows = len(data["coefficients"])
+    for name, entry in data["bases"].items():
+        for key, size in basis_sizes(entry).items():
+            if size > rows:
+                raise FileFormatError(
+                    f"The fitted-network JSON's basis of {name!r} declares {key} = {size}, more than "
+                    f"the {rows} coefficient rows of the file. Was the file edited?")
+
+
+def _output_signs(signs, spec):
+    """The checked 'output_signs' (+1 or -1 by output): names that are not outputs are refused."""
+    unknown = [k for k in signs if k not in spec.outputs]
+    if unknown:
+        raise FileFormatError(
+            f"The fitted-network JSON's field 'diagnostics.output_signs' names {unknown[0]!r:.60}, "
+            f"which is not an output (outputs: {', '.join(spec.outputs)}).")
+    return {k: int(v) for k, v in signs.items()}
 
 
 def error_summary(residual):

@@ -19,6 +19,9 @@ from pathlib import Path
 
 import sympy
 
+from .._fields import check_file
+from .._io import read_text_file
+from .._schemas import NETWORK_FILE
 from ..errors import FileFormatError, FuncNetError
 from .srepr import parse_srepr
 
@@ -209,11 +212,12 @@ def network_from_dict(data, cls):
         raise FileFormatError(
             f"This is not a funcnets network file (expected \"format\": \"{FORMAT}\")."
         )
-    if data.get("version") not in READS:
+    if data.get("version") not in READS or isinstance(data.get("version"), bool):
         raise FileFormatError(
-            f"Network file version {data.get('version')!r} is not supported (this funcnets reads "
+            f"Network file version {data.get('version')!r:.40} is not supported (this funcnets reads "
             f"versions {', '.join(map(str, READS))})."
         )
+    check_file(data, NETWORK_FILE, "Network file")
     try:
         name = _need(data, "name", "the file", str)
         declared = set()
@@ -234,10 +238,7 @@ def network_from_json(text, cls):
 def load_network(path, cls):
     """Read a network file written by :meth:`Network.save` into a network of class ``cls``."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise FileFormatError(f"Cannot read network file '{path}': {err.strerror}.") from err
+    text = read_text_file(path, "Network file")
     try:
         return network_from_json(text, cls)
     except FileFormatError as err:

@@ -41,7 +41,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .._validation import check_int, is_complex
+from .._validation import MAX_BASIS, check_int, is_complex
 from ..errors import DataError, ParameterError
 from .bspline_surface import BSplineSurface, _degree_pair
 from .knots import resolve_knots
@@ -487,8 +487,8 @@ def _size_pair(size):
                 "The 'size' parameter of fit_surface must be an int or a pair (M, N). "
                 f"Got {size!r} instead."
             )
-        return tuple(check_int(v, "size", "fit_surface", minimum=1) for v in size)
-    m = check_int(size, "size", "fit_surface", minimum=1)
+        return tuple(check_int(v, "size", "fit_surface", minimum=1, limit=MAX_BASIS) for v in size)
+    m = check_int(size, "size", "fit_surface", minimum=1, limit=MAX_BASIS)
     return m, m
 
 

@@ -33,9 +33,9 @@ True
 import numpy as np
 from scipy.interpolate import BSpline
 
-from .._validation import check_int
+from .._validation import MAX_DEGREE, check_int
 from ..bases.bspline_kernels import MIN_EVAL_POINTS, evaluate_tensor, kernels
-from ..errors import DataError, FileFormatError, ParameterError
+from ..errors import DataError, FileFormatError, FuncNetError, ParameterError
 from .knots import check_knots
 
 __all__ = ["BSplineSurface"]
@@ -359,13 +359,12 @@ class BSplineSurface:
         """Inverse of :meth:`to_dict`; FileFormatError on anything else."""
         from .._io import check_spline_file
 
-        check_spline_file(data, _FORMAT, "surface")
+        data = check_spline_file(data, _FORMAT, "surface")  # every field typed and bounded
         try:
             P = np.array(data["control_points"], dtype=float)
             knots = tuple(np.array(k, dtype=float) for k in data["knots"])
-            degree = tuple(int(d) for d in data["degree"])
-            return cls(P, knots, degree, data.get("metadata"))
-        except (ValueError, TypeError) as err:
+            return cls(P, knots, data["degree"], data.get("metadata"))
+        except FuncNetError as err:
             raise FileFormatError(f"The B-spline surface file is inconsistent: {err}") from err
 
     @classmethod
@@ -414,8 +413,8 @@ def _degree_pair(degree, owner):
                 f"The 'degree' parameter of {owner} must be an int or a pair of ints. "
                 f"Got {degree!r} instead."
             )
-        return tuple(check_int(d, "degree", owner, minimum=0) for d in degree)
-    d = check_int(degree, "degree", owner, minimum=0)
+        return tuple(check_int(d, "degree", owner, minimum=0, limit=MAX_DEGREE) for d in degree)
+    d = check_int(degree, "degree", owner, minimum=0, limit=MAX_DEGREE)
     return d, d
 
 

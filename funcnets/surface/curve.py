@@ -38,7 +38,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from .._io import check_spline_file, jsonable, read_json_file, write_json
-from .._validation import check_choice, check_int
+from .._validation import MAX_BASIS, MAX_DEGREE, check_choice, check_int
 from ..errors import DataError, FileFormatError, FuncNetError, ParameterError
 from .knots import check_knots, resolve_knots
 from .parameterize import GRID_METHODS, grid_parameters
@@ -87,7 +87,7 @@ class BSplineCurve:
                 "control_points must be a finite (n, d) array. "
                 f"Got shape {np.shape(control_points)} instead."
             )
-        degree = check_int(degree, "degree", "BSplineCurve", minimum=0)
+        degree = check_int(degree, "degree", "BSplineCurve", minimum=0, limit=MAX_DEGREE)
         if len(P) < degree + 1:
             raise ParameterError(
                 f"A degree-{degree} B-spline curve needs at least {degree + 1} control points. "
@@ -160,7 +160,7 @@ class BSplineCurve:
     @classmethod
     def from_dict(cls, data):
         """Inverse of :meth:`to_dict`; FileFormatError on anything else."""
-        check_spline_file(data, CURVE_FORMAT, "curve")
+        data = check_spline_file(data, CURVE_FORMAT, "curve")  # every field typed and bounded
         try:
             return cls(np.array(data["control_points"], dtype=float), np.array(data["knots"], dtype=float),
                        data["degree"], data.get("metadata"))
@@ -231,8 +231,8 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
     True
     """
     X = _curve_points(points)
-    degree = check_int(degree, "degree", "fit_curve", minimum=0)
-    size = check_int(size, "size", "fit_curve", minimum=degree + 1)
+    degree = check_int(degree, "degree", "fit_curve", minimum=0, limit=MAX_DEGREE)
+    size = check_int(size, "size", "fit_curve", minimum=degree + 1, limit=MAX_BASIS)
     if len(X) < size:
         raise DataError(
             f"{len(X)} points cannot determine {size} control points. "
