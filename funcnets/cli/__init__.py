@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..errors import FuncNetError, FuncNetWarning, ParameterError
 
-__all__ = ["main", "load_network", "COMMAND_MODULES", "gcv_or_weight", "check_writable"]
+__all__ = ["main", "load_network", "COMMAND_MODULES", "gcv_or_weight", "check_writable", "derived_path"]
 
 
 def check_writable(path):
@@ -35,6 +35,27 @@ def check_writable(path):
         raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), path)
     if os.path.isdir(path):
         raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), path)
+
+
+def derived_path(path, tag, suffix=".png"):
+    """The path of a file written beside ``path``: its stem, then ``tag`` and ``suffix``, in its folder.
+
+    Computed by pathlib, which cuts only the last suffix (``a.d/pic`` gives
+    ``a.d/pic_selection.png``, never ``./a_selection.png``), and checked as
+    :func:`check_writable` checks ``path``, so that a command can call it
+    before its work.
+
+    >>> import os, tempfile
+    >>> folder = tempfile.mkdtemp()
+    >>> os.mkdir(os.path.join(folder, "a.d"))
+    >>> [derived_path(os.path.join(folder, name), "_selection").relative_to(folder).as_posix()
+    ...  for name in ("a.d/pic", "a.d/s.v2.svg")]
+    ['a.d/pic_selection.png', 'a.d/s.v2_selection.png']
+    """
+    path = Path(path)
+    derived = path.with_name(f"{path.stem}{tag}{suffix}")
+    check_writable(derived)
+    return derived
 
 
 def gcv_or_weight(text, option, command):

@@ -45,9 +45,11 @@ funcnets.errors.ParameterError: The '--bases' option cannot read 'f=poly:three':
 
 import os
 import re
+from collections import Counter
 
 import numpy as np
 
+from .._validation import MAX_COLUMNS
 from ..errors import DataError, FileFormatError, ParameterError
 from ..files import atomic_write, read_points
 from ..surface.pointfiles import _data_lines, _is_header
@@ -223,6 +225,10 @@ def read_columns(path):
             f"columns. Got the extension {extension or '(none)'!r}.")
     values = read_points(path)
     number, names = _header(path)
+    if len(names) > MAX_COLUMNS:
+        raise FileFormatError(
+            f"{path}, line {number}: the header names {len(names)} columns; funcnets reads at most "
+            f"{MAX_COLUMNS} (a limit, see docs/files.md).")
     if not _is_header(names):
         raise FileFormatError(
             f"{path}, line {number}: the first line must name the columns (x,y,z), not hold numbers.")
@@ -230,7 +236,7 @@ def read_columns(path):
         raise FileFormatError(
             f"{path}, line {number}: the header names {len(names)} columns, the rows hold "
             f"{values.shape[1]}. Fix the header.")
-    repeated = sorted({n for n in names if names.count(n) > 1})
+    repeated = sorted(n for n, count in Counter(names).items() if count > 1)  # linear in the header
     if repeated:
         raise FileFormatError(f"{path}, line {number}: the column {repeated[0]!r} is named twice.")
     return {name: values[:, j] for j, name in enumerate(names)}

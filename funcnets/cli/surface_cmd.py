@@ -21,7 +21,7 @@ import re
 import numpy as np
 
 from ..errors import ParameterError
-from . import check_writable, gcv_or_weight
+from . import check_writable, derived_path, gcv_or_weight
 
 __all__ = ["register"]
 
@@ -75,6 +75,7 @@ def _fit_surface(args):
                              "--smoothing gcv, or drop --roughness.")
     for path in filter(None, (args.output, args.plot)):
         check_writable(path)  # before the fit, not after it
+    table_png = derived_path(args.plot, "_selection") if args.plot and args.select else None
     if streamed and not args.select:
         return _report(args, _fit_streamed(args, paths, smoothing), None)
     points = read_points(paths[0]) if len(paths) == 1 else np.vstack([read_points(p) for p in paths])
@@ -90,7 +91,6 @@ def _fit_surface(args):
         if args.plot:
             from ..surface.plots import plot_selection
 
-            table_png = args.plot.rsplit(".", 1)[0] + "_selection.png"
             plot_selection(selection, table_png)
             print(f"wrote {table_png}")
     else:

@@ -32,6 +32,7 @@ import warnings
 import numpy as np
 
 from .._io import atomic_write  # noqa: F401  (the examples write their files with it)
+from .._validation import MAX_PLY_HEADER
 from ..errors import DataError, FileFormatError, FuncNetError
 
 __all__ = ["read_points", "open_points", "point_files", "POINT_FORMATS"]
@@ -260,6 +261,7 @@ def _read_npy(content, name):
     """Load a ``.npy`` array without pickles and check it is 2-D, numeric and finite."""
     if not content.startswith(_NPY_MAGIC):
         raise FileFormatError(f"{name} is not a NumPy .npy file (no .npy header).")
+    _check_npy_size(content, name)
     try:
         array = np.load(io.BytesIO(content), allow_pickle=False)
     except (ValueError, EOFError, OSError) as err:
@@ -268,6 +270,30 @@ def _read_npy(content, name):
         ) from err
     _check_npy_array(array, name)
     return _require_finite(array.astype(np.float64), name, "row")
+
+
+def _check_npy_size(content, name):
+    """Refuse a ``.npy`` header that declares more data than the file holds, before numpy allocates it.
+
+    Reading from memory, numpy allocates the declared shape first and fills it
+    after; a 64-byte file can declare a (1e12, 3) array.  (The memory-mapped
+    path, :func:`open_points`, has numpy check the file's size.)
+    """
+    from numpy.lib import format as npy_format
+
+    stream = io.BytesIO(content)
+    try:
+        version = npy_format.read_magic(stream)
+        read_header = npy_format.read_array_header_1_0 if version == (1, 0) else npy_format.read_array_header_2_0
+        shape, _, dtype = read_header(stream)
+    except (ValueError, EOFError, OSError, SyntaxError) as err:
+        raise FileFormatError(f"{name} is not a readable .npy file ({err}). It may be truncated.") from err
+    declared = math.prod(shape) * dtype.itemsize
+    held = len(content) - stream.tell()
+    if declared > held:
+        raise FileFormatError(
+            f"{name}: its .npy header declares an array of shape {shape} ({declared} bytes), but the "
+            f"file holds {held} bytes of data. The file is truncated or its header is corrupt.")
 
 
 def _check_npy_array(array, name):
@@ -285,6 +311,7 @@ def _read_ply(content, name):
     """Read x, y, z of the ``vertex`` element of an ASCII or binary PLY file (plyfile)."""
     plyfile = _optional_module("plyfile", "ply", name)
     _check_signature(content, b"ply", "a PLY file", name)
+    _check_ply_header(content, name)
     # from the file, not from `content`: plyfile memory-maps binary elements of a file, but
     # reads those of a byte stream a row at a time (15 s instead of 0.04 s for 3e6 vertices)
     failures = (plyfile.PlyParseError, UnicodeDecodeError, ValueError, OverflowError, OSError)
@@ -301,6 +328,15 @@ def _read_ply(content, name):
     if vertex.count == 0:
         raise FileFormatError(f"{name} holds no points (its 'vertex' element is empty).")
     return _require_finite(np.column_stack(columns).astype(np.float64), name, "vertex", "xyz")
+
+
+def _check_ply_header(content, name):
+    """Refuse a PLY header (up to ``end_header``) longer than :data:`MAX_PLY_HEADER` bytes."""
+    end = content.find(b"end_header", 0, MAX_PLY_HEADER + len(b"end_header"))
+    if end < 0:
+        raise FileFormatError(
+            f"{name}: no 'end_header' line in its first {MAX_PLY_HEADER} bytes; a PLY header "
+            f"(elements, properties, comments) may be at most {MAX_PLY_HEADER} bytes long.")
 
 
 def _ply_coordinate(plyfile, vertex, axis, name):
@@ -351,9 +387,31 @@ def _read_las(content, name):
     points = np.concatenate(chunks) if chunks else np.empty((0, 3))
     if len(points) != header.point_count:
         raise _declared_more(name, header.point_count, len(points))
+    _check_las_bounds(points, header, name)
     return _require_finite(points, name, "point", "xyz",
                            hint=" LAS stores integers times the header's scale plus its offset: "
                                 "check them.")
+
+
+def _check_las_bounds(points, header, name):
+    """Refuse a point outside the bounding box its LAS header declares (``mins``, ``maxs``).
+
+    The box is a required field of every LAS header; a point outside it means
+    a corrupt header or corrupt records.  Half a unit of the header's scale is
+    allowed for the rounding of the stored integers.
+    """
+    lo, hi = np.asarray(header.mins, dtype=float), np.asarray(header.maxs, dtype=float)
+    slack = np.abs(np.asarray(header.scales, dtype=float)) / 2 + 1e-9 * np.maximum(np.abs(lo), np.abs(hi))
+    with np.errstate(invalid="ignore"):
+        outside = (points < lo - slack) | (points > hi + slack)
+    if np.any(outside):
+        row, column = np.argwhere(outside)[0]
+        axis = "xyz"[column]
+        raise FileFormatError(
+            f"{name}, point {row}: {axis} = {points[row, column]:.10g} lies outside the bounding box "
+            f"its header declares ({axis} in [{lo[column]:.10g}, {hi[column]:.10g}]; "
+            f"{int(outside.any(axis=1).sum())} points lie outside). The header or the points are "
+            "corrupt; rewrite the file's header (laspy's update_header, lasinfo -repair_bb).")
 
 
 def _laz_backends(laspy, header, name):
