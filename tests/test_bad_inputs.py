@@ -1843,6 +1843,112 @@ def _(tmp_path):
     edited_surface(lambda d: d.update(metadata=5))
 
 
+@case("surface JSON: a degree of Infinity", fn.FileFormatError,
+      "The B-spline surface file's field 'degree' must be an integer in [0, 32] or an array")
+def _(tmp_path):
+    edited_surface(lambda d: d.update(degree=float("inf")))
+
+
+@case("surface JSON: a degree of 100000", fn.FileFormatError,
+      "The B-spline surface file's field 'degree[0]' must be an integer in [0, 32]. Got 100000.")
+def _(tmp_path):
+    edited_surface(lambda d: d.update(degree=[100000, 3]))
+
+
+@case("surface JSON: a NUL in the text", fn.FileFormatError, "nor a path (it holds a NUL character)")
+def _(tmp_path):
+    from funcnets.surface import BSplineSurface
+
+    BSplineSurface.from_json("\x00" + surface_text())
+
+
+@case("surface JSON: an xy_frame that is not a mapping", fn.FileFormatError,
+      "The B-spline surface file's field 'metadata.xy_frame' must be a JSON object. Got 5.")
+def _(tmp_path):
+    edited_surface(lambda d: d["metadata"].update(xy_frame=5))
+
+
+@case("surface JSON: a metadata error written as text", fn.FileFormatError,
+      "field 'metadata.rms_error' must be a finite number >= 0. Got 'small'.")
+def _(tmp_path):
+    edited_surface(lambda d: d["metadata"].update(rms_error="small"))
+
+
+@case("surface JSON: a version of 5000 digits", fn.FileFormatError, "a number of more than 4300 digits")
+def _(tmp_path):
+    from funcnets.surface import BSplineSurface
+
+    BSplineSurface.from_json(surface_text().replace('"version": 1', '"version": ' + "9" * 5000))
+
+
+@case("fitted JSON: an output sign of 7", fn.FileFormatError,
+      "field 'diagnostics.output_signs.x' must be one of 1, -1. Got 7.")
+def _(tmp_path):
+    edited_fitted(lambda d: d["diagnostics"].update(output_signs={"x": 7}))
+
+
+@case("fitted JSON: a basis of 1e9 functions", fn.FileFormatError,
+      "field 'bases.f.n_basis' must be an integer in [1, 100000]. Got 1000000000.")
+def _(tmp_path):
+    edited_fitted(lambda d: d["bases"].update(f={"family": "bspline", "n_basis": 10**9, "degree": 3,
+                                                 "knots": "uniform", "domain": [0, 1]}))
+
+
+@case("fitted JSON: a basis larger than the file's coefficients", fn.FileFormatError,
+      "basis of 'f' declares n_basis = 5000, more than the")
+def _(tmp_path):
+    edited_fitted(lambda d: d["bases"].update(f={"family": "bspline", "n_basis": 5000, "degree": 3,
+                                                 "knots": "uniform", "domain": [0, 1]}))
+
+
+@case("network JSON: a byte that is not UTF-8", fn.FileFormatError, "is not UTF-8 text (line ")
+def _(tmp_path):
+    raw = fn.models.associative().to_json().encode().replace(b'"associative"', b'"assoc\xe9"')
+    (tmp_path / "net.json").write_bytes(raw)
+    fn.Network.load(tmp_path / "net.json")
+
+
+@case("network JSON: a version of true", fn.FileFormatError, "Network file version True is not supported")
+def _(tmp_path):
+    data = json.loads(fn.models.associative().to_json())
+    data["version"] = True
+    fn.Network.from_json(json.dumps(data))
+
+
+@case("basis: a billion B-splines", fn.ParameterError,
+      "The 'n_basis' parameter of BSpline must be an int <= 100000 (a limit of funcnets")
+def _(tmp_path):
+    fn.bases.BSpline(10**9)
+
+
+@case("points: a .npy header declaring more than the file holds", fn.FileFormatError,
+      "its .npy header declares an array of shape (1000000000000, 3)")
+def _(tmp_path):
+    import struct
+
+    header = "{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000000, 3), }".ljust(53) + "\n"
+    (tmp_path / "huge.npy").write_bytes(b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode())
+    read_points(tmp_path / "huge.npy")
+
+
+@case("points: a PLY header longer than 1 MB", fn.FileFormatError, "no 'end_header' line in its first")
+def _(tmp_path):
+    pytest.importorskip("plyfile")
+    atomic_write(tmp_path / "big.ply", "ply\nformat ascii 1.0\ncomment " + "x" * (1 << 21) + "\nelement vertex 1\n"
+                 "property float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n")
+    read_points(tmp_path / "big.ply")
+
+
+@case("fit CLI: a header of more than 10000 names", fn.FileFormatError,
+      "the header names 10001 columns; funcnets reads at most 10000")
+def _(tmp_path):
+    from funcnets.cli.fit_cmd import read_columns
+
+    n = 10_001
+    atomic_write(tmp_path / "wide.csv", ",".join(f"c{i}" for i in range(n)) + "\n" + ",".join(["1"] * n) + "\n")
+    read_columns(tmp_path / "wide.csv")
+
+
 @case("draw: unsupported picture format", fn.ParameterError,
       "Cannot write a picture in the format 'bmpx' (x.bmpx). Use one of: ")
 def _(tmp_path):
@@ -1942,6 +2048,8 @@ CLI_ERRORS = [
     (["fit-surface", "points.csv", "--size", "4x4", "--degree", "-1"],
      "The 'degree' parameter of fit_surface must be an int >= 0. Got -1 instead."),
     (["draw", "associative", "-o", "x.bmpx"], "Cannot write a picture in the format 'bmpx'"),
+    (["fit-surface", "points.csv", "--size", "4x4", "--degree", "100000"],
+     "The 'degree' parameter of fit_surface must be an int <= 32 (a limit of funcnets"),
 ]
 
 

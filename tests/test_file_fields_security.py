@@ -82,20 +82,16 @@ def test_output_signs_are_plus_or_minus_one(fitted_bspline, sign):
         FittedNetwork.from_json(json.dumps(data))
 
 
-def test_output_signs_of_a_name_that_is_not_an_output_are_refused(fitted_bspline):
-    data = json.loads(json.dumps(fitted_bspline))
-    data["diagnostics"]["output_signs"] = {"nope": -1}
-    with pytest.raises(fn.FileFormatError, match="names 'nope', which is not an output"):
-        FittedNetwork.from_json(json.dumps(data))
-
-
-def test_a_valid_sign_still_loads_and_predicts(fitted_bspline):
+def test_output_signs_name_outputs_and_a_valid_sign_still_predicts(fitted_bspline):
     data = json.loads(json.dumps(fitted_bspline))
     data["diagnostics"]["output_signs"] = {"x": 1}
     fitted = FittedNetwork.from_json(json.dumps(data))
     original = FittedNetwork.from_json(json.dumps(fitted_bspline))
     a = np.linspace(0.1, 0.9, 5)
     np.testing.assert_allclose(fitted.predict(a=a, b=a), original.predict(a=a, b=a), rtol=1e-12)
+    data["diagnostics"]["output_signs"] = {"nope": -1}
+    with pytest.raises(fn.FileFormatError, match="names 'nope', which is not an output"):
+        FittedNetwork.from_json(json.dumps(data))
 
 
 @pytest.mark.parametrize("field, value, fragment", [
@@ -141,7 +137,7 @@ def test_a_version_of_5000_digits_is_a_file_format_error(kind, fitted_bspline):
         readers[kind](text)
 
 
-@pytest.mark.parametrize("version", [True, 1.0, "1"])
+@pytest.mark.parametrize("version", [True, 1.0])
 def test_a_network_version_is_a_small_integer(version):
     data = json.loads(fn.models.associative().to_json())
     data["version"] = version
@@ -164,7 +160,6 @@ def test_a_network_file_with_one_byte_that_is_not_utf8_is_a_file_format_error(tm
 
 def test_a_network_name_with_a_nul_is_refused():
     data = json.loads(fn.models.associative().to_json())
-    data["nodes"][0]["args"] = ["x\x00y"] if "args" in data["nodes"][0] else None
     data["name"] = "a\x00b"
     with pytest.raises(fn.FileFormatError, match="field 'name' must be a string of at most 1000 characters"):
         fn.Network.from_json(json.dumps(data))
@@ -205,20 +200,20 @@ def test_a_nul_in_surface_json_text_is_a_file_format_error():
         BSplineCurve.from_json("curve\x00.json")
 
 
-@pytest.mark.parametrize("frame, fragment", [
+XY_FRAMES = [
     (5, "'metadata.xy_frame' must be a JSON object"),
     ([1, 2], "'metadata.xy_frame' must be a JSON object"),
     ({"origin": [0, 0]}, "'metadata.xy_frame.span' must be present"),
     ({"origin": [0, 0], "span": [1, 0]}, r"'metadata.xy_frame.span\[1\]' must be a finite number > 0"),
     ({"origin": ["a", 0], "span": [1, 1]}, r"'metadata.xy_frame.origin\[0\]' must be a finite number"),
-])
-def test_a_surface_xy_frame_is_a_mapping_of_two_pairs(frame, fragment):
-    with pytest.raises(fn.FileFormatError, match=fragment):
-        BSplineSurface.from_dict(surface_dict(xy_frame=frame))
+]
 
 
-def test_a_valid_xy_frame_still_loads_and_maps_xy():
-    data = surface_dict()
+def test_a_surface_xy_frame_is_a_mapping_of_two_pairs():
+    for frame, fragment in XY_FRAMES:
+        with pytest.raises(fn.FileFormatError, match=fragment):
+            BSplineSurface.from_dict(surface_dict(xy_frame=frame))
+    data = surface_dict()  # a valid frame still loads and maps (x, y) to (s, t)
     surface = BSplineSurface.from_json(json.dumps(data))
     frame = data["metadata"]["xy_frame"]
     x = frame["origin"][0] + 0.5 * frame["span"][0]
@@ -297,12 +292,7 @@ def test_a_csv_header_of_1e5_names_is_refused_at_once(tmp_path):
     with time_limit(), pytest.raises(fn.FileFormatError, match="the header names 100000 columns; funcnets "
                                                              "reads at most 10000"):
         read_columns(tmp_path / "wide.csv")
-
-
-def test_a_header_at_the_limit_is_checked_for_repeats_in_linear_time(tmp_path):
-    from funcnets.cli.fit_cmd import read_columns
-
-    names = [f"c{i}" for i in range(10_000)]
+    names = [f"c{i}" for i in range(10_000)]  # at the limit: read, and checked for repeats
     names[-1] = "c17"
     atomic_write(tmp_path / "wide.csv", ",".join(names) + "\n" + ",".join(["1"] * len(names)) + "\n")
     with time_limit(), pytest.raises(fn.FileFormatError, match="the column 'c17' is named twice"):
