@@ -292,8 +292,9 @@ def _check_npy_size(content, name):
     held = len(content) - stream.tell()
     if declared > held:
         raise FileFormatError(
-            f"{name}: its .npy header declares an array of shape {shape} ({declared} bytes), but the "
-            f"file holds {held} bytes of data. The file is truncated or its header is corrupt.")
+            f"{name} is not a readable .npy file (its .npy header declares an array of shape {shape} "
+            f"({declared} bytes), but the file holds {held} bytes of data). It may be truncated, or "
+            "its header is corrupt.")
 
 
 def _check_npy_array(array, name):
