@@ -962,6 +962,19 @@ def _(tmp_path):
     fit_henon(weights=np.ones(3))
 
 
+@case("fit: a negative weight", fn.ParameterError,
+      "of shape (50,). Got 1 negative or non-finite weight(s) (the first at index 4: -1) instead.")
+def _(tmp_path):
+    fit_henon(weights=np.where(np.arange(50) == 4, -1.0, 1.0))
+
+
+@case("fit: every weight zero", fn.ParameterError,
+      "The 'weights' parameter of fit must give at least one sample a positive weight (0 leaves a "
+      "sample out). Got all 50 weights zero instead.")
+def _(tmp_path):
+    fit_henon(weights=np.zeros(50))
+
+
 @case("fit: constraint on a function the network lacks", fn.FitError,
       "The constraint h(0) involves 'h', which is not a learned function of 'henon' (those "
       "are: f, g).")

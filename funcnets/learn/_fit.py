@@ -437,10 +437,21 @@ def _check_weights(weights, data, spec, grid):
         shape = (len(data[s]), len(data[t]))
     else:
         shape = (len(data[spec.inputs[0]]),)
-    if w.shape != shape or not np.all(np.isfinite(w)) or np.any(w < 0):
+    if w.shape != shape:
         raise ParameterError(
             f"The 'weights' parameter of fit must be a nonnegative finite array of shape {shape}. "
             f"Got shape {w.shape} instead.")
+    bad = ~(np.isfinite(w) & (w >= 0))
+    if np.any(bad):
+        first = tuple(int(k) for k in np.argwhere(bad)[0])
+        raise ParameterError(
+            f"The 'weights' parameter of fit must be a nonnegative finite array of shape {shape}. "
+            f"Got {int(bad.sum())} negative or non-finite weight(s) (the first at index "
+            f"{first[0] if len(first) == 1 else first}: {float(w[first]):g}) instead.")
+    if not np.any(w > 0):
+        raise ParameterError(
+            "The 'weights' parameter of fit must give at least one sample a positive weight (0 "
+            f"leaves a sample out). Got all {w.size} weights zero instead.")
     return w
 
 

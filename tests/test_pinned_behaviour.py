@@ -1,0 +1,118 @@
+"""Behaviour that a mutation of the library once left unnoticed, pinned against independent oracles.
+
+Each test here was written after a hand-made mutation of a decision point
+(a validation check, a solver's choice, a tie rule, the gauge, the mean
+shift) passed the rest of the suite; the test fails on that mutation.  The
+oracles are naive: a dense hat matrix and its trace, scipy's B-spline design
+matrices, ``numpy.linalg.lstsq``, the true function.
+"""
+
+import numpy as np
+import pytest
+import scipy.interpolate as si
+import scipy.linalg as sla
+
+import funcnets as fn
+from funcnets.bases import BSpline, Polynomial
+
+
+def rng(seed):
+    return np.random.default_rng(seed)
+
+
+def cubic_design(x, n_basis):
+    """scipy's design matrix of the uniform clamped cubic B-splines on [0, 1] (funcnets' "uniform")."""
+    knots = np.r_[[0.0] * 3, np.linspace(0, 1, n_basis - 2), [1.0] * 3]
+    return si.BSpline.design_matrix(np.atleast_1d(x), knots, 3).toarray()
+
+
+def difference_penalty(n_basis):
+    """The P-spline penalty of Eilers & Marx: squared second differences of the coefficients."""
+    D = np.diff(np.eye(n_basis), 2, axis=0)
+    return D.T @ D
+
+
+# --------------------------------------------------------------- GCV of the general path
+def additive_problem(n=200, m=12, seed=3):
+    """z = f_1(x_1) + f_2(x_2) + noise, the gauge f_1(0.5) = 0, and its naive hat matrix."""
+    r = rng(seed)
+    x1, x2 = r.random((2, n))
+    z = np.sin(3 * x1) + x2**2 + 0.1 * r.standard_normal(n)
+    A = np.hstack([cubic_design(x1, m), cubic_design(x2, m)])
+    P = sla.block_diag(difference_penalty(m), difference_penalty(m))
+    Z = sla.null_space(np.hstack([cubic_design(0.5, m), np.zeros((1, m))]))  # f_1(0.5) = 0
+    return {"x_1": x1, "x_2": x2, "z": z}, A @ Z, Z.T @ P @ Z, m
+
+
+def brute_force_gcv(M, Pr, z, lam, w=None):
+    """n RSS / (n - trace H)^2 with the hat matrix H formed densely (weights: W^1/2 scaling)."""
+    sw = np.ones(len(z)) if w is None else np.sqrt(w)
+    Ms, zs = M * sw[:, None], z * sw
+    H = Ms @ np.linalg.solve(Ms.T @ Ms + lam * Pr, Ms.T)
+    res = zs - H @ zs
+    n = np.count_nonzero(sw)
+    return n * (res @ res) / (n - np.trace(H)) ** 2
+
+
+@pytest.mark.parametrize("streamed", [False, True], ids=["in memory", "streamed"])
+@pytest.mark.parametrize("weighted", [False, True], ids=["unweighted", "weighted"])
+def test_the_general_paths_gcv_weight_minimizes_a_brute_force_gcv_score(streamed, weighted):
+    """penalty='gcv' on a non-tensor model picks the weight that minimizes GCV, not merely one that
+    solves: the brute-force score over 721 weights (10^-10 .. 10^8) has its minimum within one step
+    of the learner's grid (0.2 decades) of the chosen weight, at a score within 1 %; and the score
+    reported is the brute-force score at that weight."""
+    data, M, Pr, m = additive_problem()
+    w = rng(4).uniform(0.5, 2.0, len(data["z"])) if weighted else None
+    kwargs = {"bases": {"f_1": BSpline(m, domain=(0, 1)), "f_2": BSpline(m, domain=(0, 1))},
+              "penalty": "gcv", "constraints": ["f_1(0.5)"]}
+    if streamed:
+        data = [{k: v[a:a + 50] for k, v in data.items()} for a in range(0, 200, 50)]
+        if weighted:
+            w = [w[a:a + 50] for a in range(0, 200, 50)]
+    fitted = fn.fit(fn.models.additive(2), data, weights=w, **kwargs)
+    lam = fitted.diagnostics["penalty"]
+    z = np.concatenate([c["z"] for c in data]) if streamed else data["z"]
+    wv = None if w is None else np.concatenate(w) if streamed else w
+    grid = np.logspace(-10, 8, 721)
+    scores = np.array([brute_force_gcv(M, Pr, z, g, wv) for g in grid])
+    best = int(np.argmin(scores))
+    assert 0 < best < len(grid) - 1  # an interior minimum: the grid brackets it
+    assert abs(np.log10(lam / grid[best])) <= 0.2 + 1e-9
+    assert brute_force_gcv(M, Pr, z, lam, wv) <= scores[best] * 1.01
+    assert fitted.diagnostics["gcv"] == pytest.approx(brute_force_gcv(M, Pr, z, lam, wv), rel=1e-6)
+
+
+# --------------------------------------------------------------- weights of fn.fit
+def weights_problem():
+    r = rng(5)
+    x1, x2 = r.random((2, 50))
+    return {"x_1": x1, "x_2": x2, "z": np.sin(3 * x1) + x2**2}
+
+
+@pytest.mark.parametrize("penalty", [None, "gcv"])
+@pytest.mark.parametrize("weights, message", [
+    (np.where(np.arange(50) == 7, -1.0, 1.0),
+     "The 'weights' parameter of fit must be a nonnegative finite array of shape (50,). Got 1 "
+     "negative or non-finite weight(s) (the first at index 7: -1) instead."),
+    (np.where(np.arange(50) % 10 == 3, np.nan, 1.0),
+     "The 'weights' parameter of fit must be a nonnegative finite array of shape (50,). Got 5 "
+     "negative or non-finite weight(s) (the first at index 3: nan) instead."),
+    (np.zeros(50),
+     "The 'weights' parameter of fit must give at least one sample a positive weight (0 leaves a "
+     "sample out). Got all 50 weights zero instead."),
+], ids=["negative", "nan", "all zero"])
+def test_fit_refuses_bad_weights_by_name(weights, message, penalty):
+    """Without the check a negative weight dies inside scipy (a raw ValueError from sqrt of the
+    weights) and all-zero weights read as a singular system that blames the basis."""
+    with pytest.raises(fn.ParameterError) as err:
+        fn.fit(fn.models.additive(2), weights_problem(), bases=Polynomial(3), weights=weights,
+               penalty=penalty)
+    assert str(err.value) == message
+
+
+def test_streamed_fit_refuses_negative_weights_by_name():
+    data = weights_problem()
+    chunks = [{k: v[a:a + 25] for k, v in data.items()} for a in (0, 25)]
+    w = [np.ones(25), np.where(np.arange(25) < 2, -1.0, 1.0)]
+    with pytest.raises(fn.ParameterError, match=r"of shape \(50,\)\. Got 2 negative or non-finite"):
+        fn.fit(fn.models.additive(2), chunks, bases=Polynomial(3), weights=w)
