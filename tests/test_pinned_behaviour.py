@@ -116,3 +116,21 @@ def test_streamed_fit_refuses_negative_weights_by_name():
     w = [np.ones(25), np.where(np.arange(25) < 2, -1.0, 1.0)]
     with pytest.raises(fn.ParameterError, match=r"of shape \(50,\)\. Got 2 negative or non-finite"):
         fn.fit(fn.models.additive(2), chunks, bases=Polynomial(3), weights=w)
+
+
+@pytest.mark.parametrize("streamed", [False, True], ids=["in memory", "streamed"])
+def test_a_given_weights_gcv_score_does_not_count_rows_of_weight_zero(streamed):
+    """The GCV score reported for a fixed penalty weight is the brute-force score with the rows of
+    weight 0 left out of n, as it is when GCV chooses the weight (it had counted them: the same
+    weight scored 0.0015 given and 0.0023 chosen)."""
+    data, M, Pr, m = additive_problem(n=200, seed=6)
+    w = np.where(np.arange(200) % 3 == 0, 0.0, 1.0)
+    kwargs = {"bases": {"f_1": BSpline(m, domain=(0, 1)), "f_2": BSpline(m, domain=(0, 1))},
+              "penalty": 0.5, "constraints": ["f_1(0.5)"]}
+    if streamed:
+        fitted = fn.fit(fn.models.additive(2), [{k: v[a:a + 50] for k, v in data.items()}
+                                                for a in range(0, 200, 50)],
+                        weights=[w[a:a + 50] for a in range(0, 200, 50)], **kwargs)
+    else:
+        fitted = fn.fit(fn.models.additive(2), data, weights=w, **kwargs)
+    assert fitted.diagnostics["gcv"] == pytest.approx(brute_force_gcv(M, Pr, data["z"], 0.5, w), rel=1e-6)

@@ -602,8 +602,9 @@ def _penalized_normal(system, G, h, bb, a_p, Z, n_constraints, penalty, max_cond
     P = penalty_matrix(system.blocks, system.n_columns)
     Gr, hr, bbr = _reduce(G, h, bb, a_p, Z)
     Pr = P if Z is None else Z.T @ P @ Z
+    n = system.n_data_rows  # rows of weight 0 are not data
     if penalty == "gcv":
-        lam, score = choose_penalty(Gr, hr, bbr, Pr, system.n_data_rows)
+        lam, score = choose_penalty(Gr, hr, bbr, Pr, n)
     else:
         lam, score = float(penalty), None
     y, _, edf = penalized_solve(Gr, hr, bbr, Pr, lam)
@@ -617,7 +618,6 @@ def _penalized_normal(system, G, h, bb, a_p, Z, n_constraints, penalty, max_cond
                          + np.einsum("ij,ij->j", coef, G @ coef), 0.0)
     sol = Solution(coef, rank, condition, Gr.shape[0], n_constraints, "penalized-cholesky", rss,
                    system.n_rows, penalty=lam, edf=float(edf))
-    n = system.n_rows
     sol.gcv = score if score is not None else float(n * sol.rss.sum() / max(n - edf, 1e-300) ** 2)
     return sol
 

@@ -305,8 +305,8 @@ def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition
     Gr, hr, bbr = _reduce(G, h, bb, a_p, Z)
     Pr = P if Z is None else Z.T @ P @ Z
     _check_penalty_reaches(system, Gr, Pr, Z)
+    n = system.n_rows if weights is None else int(np.count_nonzero(weights))  # weight 0: not data
     if penalty == "gcv":
-        n = system.n_rows if weights is None else int(np.count_nonzero(weights))  # weight 0: not data
         lam, score = choose_penalty(Gr, hr, bbr, Pr, n)
     else:
         lam, score = float(penalty), None
@@ -322,7 +322,6 @@ def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition
     sol = _finish(system, coef, weights, rank, condition, Gr.shape[0], n_constraints,
                   "penalized-cholesky", _normal_rss(G, h, bb, coef))
     sol.penalty, sol.edf = lam, float(edf)
-    n = system.n_rows
     sol.gcv = score if score is not None else float(n * sol.rss.sum() / max(n - edf, 1e-300) ** 2)
     return sol
 
