@@ -134,3 +134,75 @@ def test_a_given_weights_gcv_score_does_not_count_rows_of_weight_zero(streamed):
     else:
         fitted = fn.fit(fn.models.additive(2), data, weights=w, **kwargs)
     assert fitted.diagnostics["gcv"] == pytest.approx(brute_force_gcv(M, Pr, data["z"], 0.5, w), rel=1e-6)
+
+
+# --------------------------------------------------------------- parameter checks at their bounds
+def test_check_int_refuses_bools_and_values_just_past_its_bounds():
+    """True is an int to Python but not a degree; the bounds are inclusive and no wider."""
+    from funcnets._validation import check_int
+
+    with pytest.raises(fn.ParameterError, match=r"^The 'degree' parameter of BSpline must be an int >= 0\. "
+                                                r"Got True instead\.$"):
+        BSpline(8, degree=True)
+    assert check_int(4, "k", "X", minimum=1, maximum=4) == 4 and check_int(1, "k", "X", 1, 4) == 1
+    for bad in (0, 5):
+        with pytest.raises(fn.ParameterError, match=rf"^The 'k' parameter of X must be an int in \[1, 4\]\. "
+                                                    rf"Got {bad} instead\.$"):
+            check_int(bad, "k", "X", minimum=1, maximum=4)
+
+
+def henon_net():
+    net = fn.Network("henon")
+    a, b = net.inputs("a", "b")
+    f, g = net.function("f"), net.function("g")
+    net.output("x", net.neuron(fn.SUM, net.neuron(f, a), net.neuron(g, b)))
+    return net
+
+
+def henon_data(n):
+    a, b = rng(0).uniform(-1, 1, (2, n))
+    return {"a": a, "b": b, "x": a**2 + b}
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"max_condition": 0.5}, "The 'max_condition' parameter of fit must be a number >= 1 (the largest "
+                             "condition number of the design to trust). Got 0.5 instead."),
+    ({"penalty": True}, "The 'penalty' parameter of fit must be None, a float >= 0 or 'gcv'. Got True instead."),
+    ({"penalty": np.inf}, "The 'penalty' parameter of fit must be None, a float >= 0 or 'gcv'. Got inf instead."),
+], ids=["max_condition 0.5", "penalty True", "penalty inf"])
+def test_fit_refuses_parameters_just_outside_their_range(kwargs, message):
+    with pytest.raises(fn.ParameterError) as err:
+        fn.fit(henon_net(), henon_data(50), bases=Polynomial(2), constraints=["g(0)"], **kwargs)
+    assert str(err.value) == message
+
+
+@pytest.mark.parametrize("constraints", [None, ["g(0)"]], ids=["Step 4's gauge", "the user's gauge"])
+def test_as_many_samples_as_free_coefficients_fit_and_one_fewer_is_refused(constraints):
+    """x = f(a) + g(b) with quadratics: 6 coefficients, one gauge, so 5 samples determine the fit
+    (it is then the true function, which the bases hold) and 4 are refused by count -- whether
+    the gauge is the user's or Step 4's."""
+    fitted = fn.fit(henon_net(), henon_data(5), bases=Polynomial(2), constraints=constraints)
+    a, b = rng(1).uniform(-1, 1, (2, 20))
+    np.testing.assert_allclose(fitted.predict(a=a, b=b), a**2 + b, atol=1e-8)
+    with pytest.raises(fn.DataError) as err:
+        fn.fit(henon_net(), henon_data(4), bases=Polynomial(2), constraints=constraints)
+    assert str(err.value) == ("4 equations (4 samples) cannot determine the 5 free coefficients of f, g "
+                              "(6 coefficients, 1 constraint). Use fewer basis functions or more data.")
+
+
+# --------------------------------------------------------------- tie rule of the roughness choice
+@pytest.mark.parametrize("seed", [2, 4])
+def test_two_energies_that_both_fit_a_plane_exactly_tie_and_the_first_is_kept(seed):
+    """A plane lies in the null space of both thin-plate energies, so both fit it exactly and their
+    GCV scores are equal up to rounding (here 1e-9 against data of mean square 1e6): the tie goes
+    to the earlier candidate, order 2. A rule without the absolute tolerance picked order 3 on
+    rounding alone."""
+    from funcnets.learn.roughness import AUTO_ORDERS, tensor_penalties
+    from funcnets.learn.tensor_gcv import choose_roughness
+    from funcnets.learn.tensor_normal import tensor_normal_equations
+
+    f = BSpline(8, domain=(0, 1))
+    u, v = rng(seed).random((2, 400))
+    normal = tensor_normal_equations(f.design_matrix(u), f.design_matrix(v), 1e3 * (0.3 + 2 * u - v))
+    name, *_ = choose_roughness(normal, tensor_penalties(f, f, AUTO_ORDERS))
+    assert name == "thin-plate"
