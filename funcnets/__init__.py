@@ -37,6 +37,7 @@ from . import simplify
 from .simplify import Simplification
 from .learn import FittedNetwork, FunctionalNetworkRegressor, Selection, fit, select
 from . import surface  # noqa: E402  (the flagship builds on every stage above)
+from .surface import BSplineCurve, BSplineSurface  # noqa: E402  (named so in their files)
 from .files import read_points  # noqa: E402  (the point readers are the surface stage's)
 
 __version__ = "0.1.0"
@@ -61,6 +62,8 @@ __all__ = [
     "Selection",
     "FunctionalNetworkRegressor",
     "surface",
+    "BSplineSurface",
+    "BSplineCurve",
     "FuncNetError",
     "NetworkStructureError",
     "SimplificationError",

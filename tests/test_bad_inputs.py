@@ -1940,6 +1940,8 @@ CLI_ERRORS = [
     (["fit-surface", "points.csv", "--size", "4x4", "--degree", "-1"],
      "The 'degree' parameter of fit_surface must be an int >= 0. Got -1 instead."),
     (["draw", "associative", "-o", "x.bmpx"], "Cannot write a picture in the format 'bmpx'"),
+    (["fit-surface", "points.csv", "--szie", "4x4"], "fit-surface: unknown option --szie; did you mean --size?"),
+    (["fit-surface", "points.csv"], "fit-surface: one of the arguments --size --select is required"),
 ]
 
 

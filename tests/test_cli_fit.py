@@ -210,3 +210,31 @@ def test_predict_bad_inputs(additive, capsys):
     expect_error(["predict", "fitted.json", "test.csv", "-o", "no/such/out.csv"],
                  "No such file or directory: no/such/out.csv", 2, capsys)
     assert not (folder / "out.csv").exists()
+
+
+def test_predict_without_output_writes_the_csv_to_standard_output(additive, capsys):
+    folder, test = additive
+    assert main(["fit", "add.json", "train.csv", "--bases", "poly:2", "-o", "fitted.json"]) == 0
+    capsys.readouterr()
+    assert main(["predict", "fitted.json", "test.csv"]) == 0
+    captured = capsys.readouterr()
+    lines = captured.out.splitlines()
+    assert lines[0] == "x_1,x_2,z" and len(lines) == 1 + len(test["z"])  # the CSV alone, as Unix tools
+    values = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    np.testing.assert_array_equal(values[:, :2], np.column_stack([test["x_1"], test["x_2"]]))
+    np.testing.assert_allclose(values[:, 2], test["x_1"] ** 2 + 3 * test["x_2"], rtol=0, atol=1e-8)
+    assert "z: rmse " in captured.err and "against the column of test.csv" in captured.err  # messages: stderr
+    assert not list(folder.glob("out*"))
+
+
+def test_predict_writes_the_inputs_as_they_were_read(additive, capsys):
+    folder, _ = additive
+    assert main(["fit", "add.json", "train.csv", "--bases", "poly:2", "-o", "fitted.json"]) == 0
+    rows = ["1.041111,0.3", "0.1,2e-05", "0.7,0.25"]
+    atomic_write(folder / "short.csv", "x_1,x_2\n" + "\n".join(rows) + "\n")
+    assert main(["predict", "fitted.json", "short.csv", "-o", "out.csv"]) == 0
+    written = (folder / "out.csv").read_text().splitlines()
+    assert [line.rsplit(",", 1)[0] for line in written[1:]] == rows  # not 1.0411109999999999
+    z = np.array([float(line.rsplit(",", 1)[1]) for line in written[1:]])
+    x = np.array([[float(v) for v in row.split(",")] for row in rows])
+    np.testing.assert_allclose(z, x[:, 0] ** 2 + 3 * x[:, 1], rtol=0, atol=1e-8)

@@ -63,3 +63,20 @@ def test_a_stage_imports_no_later_stage(stage):
     assert run.returncode == 0, run.stderr[-2000:]
     imported = set(json.loads(run.stdout.strip().splitlines()[-1]))
     assert not imported & set(STAGES[stage]), f"funcnets.{stage} imports {sorted(imported & set(STAGES[stage]))}"
+
+
+def test_the_value_classes_are_reached_by_the_names_their_files_give(tmp_path):
+    """A surface or curve file says ``"format": "funcnets.BSplineSurface"``: that name is the class."""
+    import numpy as np
+
+    s, t = np.meshgrid(np.linspace(0, 1, 8), np.linspace(0, 1, 8))
+    points = np.column_stack([s.ravel(), t.ravel(), (s * t).ravel()])
+    surface = fn.surface.fit_surface(points, size=(4, 4), params=(s.ravel(), t.ravel()))
+    u = np.linspace(0, 1, 12)
+    curve = fn.surface.fit_curve(np.column_stack([u, u ** 2]), 4)
+    for value in (surface, curve):
+        data = json.loads(value.to_json())
+        module, _, name = data["format"].rpartition(".")
+        cls = getattr(importlib.import_module(module), name)
+        assert cls is type(value) and name in fn.__all__
+        np.testing.assert_allclose(cls.from_json(value.to_json()).control_points, value.control_points)

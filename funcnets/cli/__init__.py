@@ -102,14 +102,70 @@ def load_network(spec):
         raise ParameterError(f"Model {name!r} does not take the arguments {args}: {err}.") from err
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are one-line ParameterErrors that name a mistyped option first.
+
+    argparse itself checks required options before it looks at unknown ones, so
+    ``fit-surface x.csv --szie 8x8`` would be told that ``--size`` or
+    ``--select`` is required.  The top-level parser names the unknown options
+    it is left with; a command's parser (:class:`_CommandParser`) also looks
+    for them before any other error, since the unknown option is then the cause.
+    """
+
+    def parse_known_args(self, args=None, namespace=None):
+        namespace, extras = super().parse_known_args(args, namespace)
+        self._refuse_unknown(extras)
+        return namespace, extras
+
+    def error(self, message):
+        """Raise the usage error as a :class:`ParameterError` (``main`` prints it as one line)."""
+        command = self.prog.partition(" ")[2]
+        hint = "" if "did you mean" in message else f" (see {self.prog} --help)"
+        raise ParameterError(f"{command + ': ' if command else ''}{message}{hint}")
+
+    def _refuse_unknown(self, tokens):
+        """``self.error`` naming the first option among ``tokens`` that this parser does not know."""
+        from ..surface.pointfiles import _is_number  # "-1" is a value, as argparse reads it
+
+        known = list(self._option_string_actions)
+        for token in tokens:
+            if token == "--":
+                return
+            name = token.partition("=")[0]
+            if not name.startswith("-") or name == "-" or _is_number(name) or _is_known(name, known):
+                continue
+            close = difflib.get_close_matches(name, [k for k in known if k.startswith("--")], n=1)
+            self.error(f"unknown option {name}" + (f"; did you mean {close[0]}?" if close else ""))
+
+
+class _CommandParser(_Parser):
+    """A command's parser: an unknown option is named before a missing required one."""
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._tokens = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(args, namespace)
+
+    def error(self, message):
+        tokens, self._tokens = getattr(self, "_tokens", ()), ()  # once: the refusal calls error too
+        self._refuse_unknown(tokens)
+        super().error(message)
+
+
+def _is_known(name, known):
+    """An option of ``known``, or what argparse accepts for one (a unique ``--`` prefix, ``-oVALUE``)."""
+    if name.startswith("--"):
+        return any(k.startswith(name) for k in known)
+    return name[:2] in known
+
+
 def build_parser():
     """The argument parser of the ``funcnets`` command, with every command registered."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="funcnets",
         description="Functional networks: state, simplify, learn and use them.",
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
-    sub = parser.add_subparsers(title="commands", metavar="COMMAND")
+    sub = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=_CommandParser)
     for module in COMMAND_MODULES:
         importlib.import_module(f"{__name__}.{module}").register(sub)
     return parser
@@ -145,7 +201,11 @@ def _warnings_as_lines(debug):
 def main(argv=None):
     """Run the ``funcnets`` command; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except ParameterError as err:  # a usage error (_Parser.error)
+        print(f"funcnets: error: {err}", file=sys.stderr)
+        return 2
     if not hasattr(args, "run"):
         parser.print_help()
         return 2
