@@ -988,7 +988,7 @@ def _(tmp_path):
 
 
 @case("estimator: predict with another number of columns", fn.DataError,
-      "X has 3 columns; the estimator was fitted with 2.")
+      "X has 3 features, but FunctionalNetworkRegressor is expecting 2 features as input")
 def _(tmp_path):
     from funcnets.bases import Polynomial
 
@@ -996,6 +996,47 @@ def _(tmp_path):
     model = fn.FunctionalNetworkRegressor(henon_network(), bases=Polynomial(2), constraints=["g(0)"])
     model.fit(np.column_stack([data["a"], data["b"]]), data["x"])
     model.predict(np.ones((3, 3)))
+
+
+@case("estimator: fit without y", fn.DataError,
+      "FunctionalNetworkRegressor requires y to be passed, but the target y is None.")
+def _(tmp_path):
+    fn.FunctionalNetworkRegressor().fit(np.ones((5, 2)), None)
+
+
+@case("estimator: fit on one sample", fn.DataError, "needs at least 2 samples to fit. Got 1 sample")
+def _(tmp_path):
+    fn.FunctionalNetworkRegressor().fit(np.ones((1, 2)), [1.0])
+
+
+@case("estimator: complex X", fn.DataError, "Complex data not supported: X holds complex numbers")
+def _(tmp_path):
+    fn.FunctionalNetworkRegressor().fit(np.ones((5, 2)) * 1j, np.ones(5))
+
+
+@case("estimator: sparse X", fn.DataError, "X is a sparse matrix; FunctionalNetworkRegressor needs a dense "
+      "array. Pass X.toarray().")
+def _(tmp_path):
+    import scipy.sparse
+
+    fn.FunctionalNetworkRegressor().fit(scipy.sparse.csr_array(np.ones((5, 2))), np.ones(5))
+
+
+@case("estimator: NaN in y", fn.DataError, "Input y contains NaN (1 non-finite of 5 values)")
+def _(tmp_path):
+    fn.FunctionalNetworkRegressor().fit(np.ones((5, 2)), [1.0, 2.0, np.nan, 3.0, 4.0])
+
+
+@case("fit: every weight zero", fn.ParameterError, "must give some sample a weight > 0. Got all weights zero")
+def _(tmp_path):
+    fit_henon(weights=np.zeros(50))
+
+
+@case("B-spline: a value beyond its tangent lines", fn.DataError,
+      "is defined on [0, 1] and continued by its tangent lines up to 10% of that width beyond its ends, "
+      "but got values in [1.2, 1.2]")
+def _(tmp_path):
+    fn.bases.BSpline(5, domain=(0.0, 1.0)).design_matrix([1.2])
 
 
 @case("estimator: ragged X (found by hypothesis)", fn.DataError,

@@ -15,8 +15,16 @@ Knot placement (``knots=``):
 - an array: the full knot vector (length ``n_basis + degree + 1``) or only the
   interior knots (length ``n_basis - degree - 1``, clamped to the domain).
 
+Beyond its domain ``[a, b]`` a B-spline function is continued by its tangent
+line at the nearer end, ``f(x) = f(b) + (x - b) f'(b)``, up to
+:data:`TANGENT_MARGIN` (10 %) of the domain's width beyond each end; further out
+is a ``DataError``.  So a model learned on training values predicts points just
+outside their range (a cross-validation fold's test points), tamely; a learned
+domain is the training values' range, a given one may leave values on the
+tangent lines in fitting too.
+
 The design matrix is a ``scipy.sparse.csr_array`` with at most ``k + 1``
-nonzeros per row (``BSpline.design_matrix``).  The roughness penalty is the
+nonzeros per row (``BSpline.design_matrix``; ``k + 2`` beyond the domain).  The roughness penalty is the
 difference penalty of P-splines (Eilers & Marx 1996): ``D.T @ D`` with ``D``
 the ``order``-th difference matrix of the coefficients.
 
@@ -36,13 +44,19 @@ True
 
 import numpy as np
 import scipy.interpolate
+import scipy.sparse
 import sympy
 
 from .._validation import check_int
 from ..errors import BasisError, DataError, NotFittedError, ParameterError
 from .base import Basis
 
-__all__ = ["BSpline"]
+__all__ = ["BSpline", "TANGENT_MARGIN"]
+
+#: How far beyond each end of its domain, as a fraction of the domain's width, a B-spline
+#: function is continued by its tangent line (design matrices, and the inversion of a learned
+#: B-spline, :func:`funcnets.learn.invert.invert_monotone`).
+TANGENT_MARGIN = 0.1
 
 _SCIPY_ADVICE = (
     "Add data points in the unsupported knot intervals, remove or move knots, "
@@ -227,14 +241,32 @@ class BSpline(Basis):
     def _design(self, x):
         x = np.require(x, dtype=float, requirements=["C", "A"])  # scipy needs aligned, contiguous x
         self._check_range(x)
+        inner = self._clip(x)
         # extrapolate=True only skips scipy's own range test (done above, vectorized).
-        return scipy.interpolate.BSpline.design_matrix(x, self.knots, self.degree, extrapolate=True)
+        matrix = scipy.interpolate.BSpline.design_matrix(inner, self.knots, self.degree, extrapolate=True)
+        beyond = np.flatnonzero(inner != x)
+        if beyond.size == 0:
+            return matrix
+        tangent = self._derivative(inner[beyond], 1) * (x - inner)[beyond, None]  # f(end) + (x - end) f'(end)
+        rows, cols = np.nonzero(tangent)
+        step = scipy.sparse.csr_array((tangent[rows, cols], (beyond[rows], cols)), shape=matrix.shape)
+        return scipy.sparse.csr_array(matrix + step)
 
     def _derivative(self, x, order):
         self._check_range(x)
+        inner = self._clip(x)
         eye = np.eye(self._n_basis)
         spline = scipy.interpolate.BSpline(self.knots, eye, self.degree, extrapolate=False)
-        return spline.derivative(order)(x) if order <= self.degree else np.zeros((x.size, self._n_basis))
+        if order > self.degree:
+            return np.zeros((x.size, self._n_basis))
+        d = spline.derivative(order)(inner)
+        if order > 1:
+            d[inner != x] = 0.0  # the tangent line beyond the domain
+        return d
+
+    def _clip(self, x):
+        """``x`` moved onto the domain: the ends, for values beyond them (see the tangent lines)."""
+        return np.clip(x, self.knots[self.degree], self.knots[self._n_basis])
 
     def _require_domain(self):
         if self.knots is None:
@@ -307,13 +339,17 @@ class BSpline(Basis):
                 )
         return arr
 
-    def _check_range(self, x):
+    def _check_range(self, x, margin=TANGENT_MARGIN):
+        """DataError for values beyond the domain by more than ``margin`` of its width."""
         lo, hi = float(self.knots[self.degree]), float(self.knots[self._n_basis])
-        if x.size and (x.min() < lo or x.max() > hi):
+        pad = margin * (hi - lo)
+        if x.size and (x.min() < lo - pad or x.max() > hi + pad):
+            reach = (f" and continued by its tangent lines up to {margin:.0%} of that width beyond "
+                     "its ends," if margin else "")
             raise DataError(
-                f"{self!r} is defined on [{lo:.6g}, {hi:.6g}] but got values in "
-                f"[{x.min():.6g}, {x.max():.6g}]. B-splines do not extrapolate: give the basis a "
-                "wider domain=(a, b) when fitting."
+                f"{self!r} is defined on [{lo:.6g}, {hi:.6g}]{reach} but got values in "
+                f"[{x.min():.6g}, {x.max():.6g}]. B-splines do not extrapolate further: give the "
+                "basis a wider domain=(a, b) when fitting."
             )
 
     @classmethod

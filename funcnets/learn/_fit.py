@@ -441,6 +441,9 @@ def _check_weights(weights, data, spec, grid):
         raise ParameterError(
             f"The 'weights' parameter of fit must be a nonnegative finite array of shape {shape}. "
             f"Got shape {w.shape} instead.")
+    if w.size and not np.any(w > 0):
+        raise ParameterError("The 'weights' parameter of fit must give some sample a weight > 0. "
+                             "Got all weights zero instead.")
     return w
 
 
