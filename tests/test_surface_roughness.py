@@ -109,6 +109,5 @@ def test_the_cli_roughness_flag(tmp_path, capsys):
                  "--roughness", "thin-plate-3", "-o", str(out)]) == 0
     assert "smoothing: thin-plate-3 weight" in capsys.readouterr().out
     assert BSplineSurface.from_json(out.read_text()).metadata["roughness"] == "thin-plate-3"
-    with pytest.raises(SystemExit) as exit_:
-        main(["fit-surface", str(path), "--size", "8x8", "--smoothing", "gcv", "--roughness", "bumpy"])
-    assert exit_.value.code == 2 and "--roughness" in capsys.readouterr().err
+    assert main(["fit-surface", str(path), "--size", "8x8", "--smoothing", "gcv", "--roughness", "bumpy"]) == 2
+    assert "--roughness" in capsys.readouterr().err  # argparse's refusal, as one line

@@ -91,7 +91,8 @@ def register(subparsers):
         "predict", help="predict a fitted network's outputs on a CSV file",
         description=(
             "Read a fitted network (funcnets fit -o) and a CSV file whose header names its inputs; "
-            "write a CSV file of the inputs and the predicted outputs."),
+            "write a CSV file of the inputs and the predicted outputs (to -o FILE, or to standard "
+            "output)."),
     )
     p.add_argument("fitted", metavar="fitted.json", help="a fitted-network file (funcnets fit -o)")
     p.add_argument("data", metavar="DATA.csv",

@@ -58,6 +58,7 @@ CONVENTION_CHECKS = {
 #: Checks whose data cannot determine a model richer than a line per feature: refused by name.
 SMALL_DATA_CHECKS = dict.fromkeys(
     ("check_estimators_dtypes", "check_sample_weights_not_an_array", "check_sample_weights_shape",
+     "check_sample_weights_pandas_series",
      "check_sample_weights_not_overwritten", "check_regressor_multioutput",
      "check_regressors_no_decision_function",
      "check_sample_weights_invariance",  # (scikit-learn < 1.6)
@@ -81,7 +82,7 @@ def expected_failed_checks(estimator):
     >>> sorted(expected_failed_checks(FunctionalNetworkRegressor(bases=Polynomial(1))))[:3]
     ['check_dtype_object', 'check_estimators_unfitted', 'check_sample_weight_equivalence_on_dense_data']
     >>> len(expected_failed_checks(FunctionalNetworkRegressor()))
-    12
+    13
     """
     linear = estimator.network is None and getattr(estimator.bases, "n_basis", 3) <= 2
     return {**CONVENTION_CHECKS, **({} if linear else SMALL_DATA_CHECKS)}
