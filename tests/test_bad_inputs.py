@@ -1032,13 +1032,6 @@ def _(tmp_path):
     fit_henon(weights=np.zeros(50))
 
 
-@case("B-spline: a value beyond its tangent lines", fn.DataError,
-      "is defined on [0, 1] and continued by its tangent lines up to 10% of that width beyond its ends, "
-      "but got values in [1.2, 1.2]")
-def _(tmp_path):
-    fn.bases.BSpline(5, domain=(0.0, 1.0)).design_matrix([1.2])
-
-
 @case("estimator: ragged X (found by hypothesis)", fn.DataError,
       "X must be a numeric array of shape (n_samples, n_features) with rows of equal length")
 def _(tmp_path):

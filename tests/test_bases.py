@@ -216,26 +216,21 @@ def test_bspline_coverage_error_names_spans_and_gives_scipys_advice():
     basis.check_coverage(np.linspace(0, 1, 50))  # full coverage passes
 
 
-def test_bspline_continues_by_its_tangent_lines_then_refuses():
+def test_bspline_continues_by_its_tangent_lines():
     """Oracle: scipy's spline and its derivative at the ends, f(b) + (x - b) f'(b)."""
     import scipy.interpolate
 
     basis = BSpline(6, domain=(-1.0, 1.0)).fitted(np.linspace(-1, 1, 20))
     c = np.random.default_rng(0).normal(size=(6, 2))
     spline = scipy.interpolate.BSpline(basis.knots, c, 3)
-    x = np.array([-1.2, -1.05, -1.0, 0.3, 1.0, 1.01, 1.2])
+    x = np.array([-4.0, -1.05, -1.0, 0.3, 1.0, 1.01, 1.2, 7.5])
     end = np.clip(x, -1, 1)
     expected = spline(end) + (x - end)[:, None] * spline(end, 1)
-    np.testing.assert_allclose(basis.design_matrix(x) @ c, expected, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(basis.design_matrix(x) @ c, expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(basis.derivative_matrix(x, 1) @ c, spline(end, 1), rtol=0, atol=1e-12)
     second = basis.derivative_matrix(x, 2) @ c
-    np.testing.assert_array_equal(second[[0, 1, 5, 6]], 0.0)  # a line beyond the ends
+    np.testing.assert_array_equal(second[[0, 1, 5, 6, 7]], 0.0)  # a line beyond the ends
     np.testing.assert_allclose(second[[2, 3, 4]], spline(end[[2, 3, 4]], 2), rtol=1e-12, atol=1e-12)
-    with pytest.raises(DataError, match=r"defined on \[-1, 1\] and continued by its tangent lines up "
-                                        r"to 10% of that width"):
-        basis.design_matrix([1.25])
-    with pytest.raises(DataError, match=r"defined on \[-1, 1\]"):
-        basis.design_matrix([-1.5])
 
 
 def test_bspline_parameter_errors():

@@ -63,8 +63,8 @@ class Basis(abc.ABC):
     #: Whether :meth:`design_matrix` returns a ``scipy.sparse.csr_array`` (B-splines: at most
     #: ``degree + 1`` nonzeros a row) rather than an ndarray.
     sparse_design = False
-    #: Whether the basis functions are defined beyond the domain (polynomials, Fourier
-    #: series, exponentials), rather than zero outside it (B-splines).
+    #: Whether the basis functions continue their own form beyond the domain (polynomials,
+    #: Fourier series, exponentials), rather than by their tangent lines at its ends (B-splines).
     extrapolates = True
 
     def __init__(self, domain=None):

@@ -16,15 +16,13 @@ Knot placement (``knots=``):
   interior knots (length ``n_basis - degree - 1``, clamped to the domain).
 
 Beyond its domain ``[a, b]`` a B-spline function is continued by its tangent
-line at the nearer end, ``f(x) = f(b) + (x - b) f'(b)``, up to
-:data:`TANGENT_MARGIN` (10 %) of the domain's width beyond each end; further out
-is a ``DataError``.  So a model learned on training values predicts points just
-outside their range (a cross-validation fold's test points), tamely; a learned
-domain is the training values' range, a given one may leave values on the
-tangent lines in fitting too.
+line at the nearer end, ``f(x) = f(b) + (x - b) f'(b)`` (scikit-learn's
+``SplineTransformer(extrapolation="linear")``): a model learned on training
+values predicts points outside their range (a cross-validation fold's test
+points) tamely, as a line.  The learned domain is the training values' range.
 
 The design matrix is a ``scipy.sparse.csr_array`` with at most ``k + 1``
-nonzeros per row (``BSpline.design_matrix``; ``k + 2`` beyond the domain).  The roughness penalty is the
+nonzeros per row (``BSpline.design_matrix``).  The roughness penalty is the
 difference penalty of P-splines (Eilers & Marx 1996): ``D.T @ D`` with ``D``
 the ``order``-th difference matrix of the coefficients.
 
@@ -51,12 +49,7 @@ from .._validation import check_int
 from ..errors import BasisError, DataError, NotFittedError, ParameterError
 from .base import Basis
 
-__all__ = ["BSpline", "TANGENT_MARGIN"]
-
-#: How far beyond each end of its domain, as a fraction of the domain's width, a B-spline
-#: function is continued by its tangent line (design matrices, and the inversion of a learned
-#: B-spline, :func:`funcnets.learn.invert.invert_monotone`).
-TANGENT_MARGIN = 0.1
+__all__ = ["BSpline"]
 
 _SCIPY_ADVICE = (
     "Add data points in the unsupported knot intervals, remove or move knots, "
@@ -240,7 +233,6 @@ class BSpline(Basis):
 
     def _design(self, x):
         x = np.require(x, dtype=float, requirements=["C", "A"])  # scipy needs aligned, contiguous x
-        self._check_range(x)
         inner = self._clip(x)
         # extrapolate=True only skips scipy's own range test (done above, vectorized).
         matrix = scipy.interpolate.BSpline.design_matrix(inner, self.knots, self.degree, extrapolate=True)
@@ -253,7 +245,6 @@ class BSpline(Basis):
         return scipy.sparse.csr_array(matrix + step)
 
     def _derivative(self, x, order):
-        self._check_range(x)
         inner = self._clip(x)
         eye = np.eye(self._n_basis)
         spline = scipy.interpolate.BSpline(self.knots, eye, self.degree, extrapolate=False)
@@ -339,17 +330,14 @@ class BSpline(Basis):
                 )
         return arr
 
-    def _check_range(self, x, margin=TANGENT_MARGIN):
-        """DataError for values beyond the domain by more than ``margin`` of its width."""
+    def _check_range(self, x):
+        """DataError for values beyond the domain (the compiled kernels hold no tangent lines)."""
         lo, hi = float(self.knots[self.degree]), float(self.knots[self._n_basis])
-        pad = margin * (hi - lo)
-        if x.size and (x.min() < lo - pad or x.max() > hi + pad):
-            reach = (f" and continued by its tangent lines up to {margin:.0%} of that width beyond "
-                     "its ends," if margin else "")
+        if x.size and (x.min() < lo or x.max() > hi):
             raise DataError(
-                f"{self!r} is defined on [{lo:.6g}, {hi:.6g}]{reach} but got values in "
-                f"[{x.min():.6g}, {x.max():.6g}]. B-splines do not extrapolate further: give the "
-                "basis a wider domain=(a, b) when fitting."
+                f"{self!r} is defined on [{lo:.6g}, {hi:.6g}] but got values in "
+                f"[{x.min():.6g}, {x.max():.6g}]; a tensor-product fit takes no values beyond the "
+                "domain: give the basis a wider domain=(a, b) when fitting."
             )
 
     @classmethod

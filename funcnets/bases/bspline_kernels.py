@@ -158,16 +158,16 @@ class SplineRows:
     def of_basis(cls, basis, x):
         """The rows of a fitted :class:`~funcnets.bases.BSpline` basis at ``x``.
 
-        Values outside the basis' domain (or not finite) raise the basis' own
-        error, as its ``design_matrix`` does beyond its tangent lines (the
-        kernels hold no tangent lines: rows are of values in the domain).
+        Values that are not finite raise the basis' own error, as its
+        ``design_matrix`` does; values outside its domain raise a DataError
+        (the kernels hold no tangent lines: rows are of values in the domain).
         """
         x = np.asarray(x, dtype=float)
         knots, degree = np.asarray(basis.knots, dtype=float), int(basis.degree)
         lo, hi = knots[degree], knots[len(knots) - degree - 1]
         if x.ndim != 1 or (x.size and not (x.min() >= lo and x.max() <= hi)):
             basis.design_matrix(x)  # raises its DataError naming what is wrong
-            basis._check_range(x, margin=0.0)
+            basis._check_range(x)
             raise AssertionError("the basis accepted values outside its domain")  # pragma: no cover
         return cls(x, knots, degree)
 

@@ -8,13 +8,17 @@ safeguarded Newton steps.
 
 import numpy as np
 
-from ..bases.bspline import TANGENT_MARGIN  # B-splines' own tangent lines, inverted
 from ..errors import DataError, NotMonotoneError
 
 __all__ = ["invert_monotone", "MONOTONE_GRID", "TANGENT_MARGIN"]
 
 #: Grid points used to check monotonicity before a numeric inversion.
 MONOTONE_GRID = 4097
+
+
+#: How far beyond its domain (a fraction of the domain's width) a function that does not
+#: extrapolate (B-splines) is continued by its tangent line, for inversion only.
+TANGENT_MARGIN = 0.1
 
 
 def invert_monotone(basis, coef, values, domain, name="f", extend=None):
