@@ -978,6 +978,14 @@ def _(tmp_path):
     fn.fit(henon_spec(), chunks, bases=fn.bases.Polynomial(2), weights=[w[:25], w[25:]])
 
 
+@case("fit: training values beyond a B-spline's given domain", fn.DataError,
+      "is defined on [0, 1] but the training values reach [-0.99")
+def _(tmp_path):
+    from funcnets.bases import BSpline, Polynomial
+
+    fit_henon(bases={"f": BSpline(6, domain=(0, 1)), "g": Polynomial(2)})
+
+
 @case("fit: all weights zero", fn.DataError,
       "The 'weights' parameter of fit is all zero: no sample enters the fit.")
 def _(tmp_path):
@@ -1047,11 +1055,6 @@ def _(tmp_path):
 @case("estimator: NaN in y", fn.DataError, "Input y contains NaN (1 non-finite of 5 values)")
 def _(tmp_path):
     fn.FunctionalNetworkRegressor().fit(np.ones((5, 2)), [1.0, 2.0, np.nan, 3.0, 4.0])
-
-
-@case("fit: every weight zero", fn.ParameterError, "must give some sample a weight > 0. Got all weights zero")
-def _(tmp_path):
-    fit_henon(weights=np.zeros(50))
 
 
 @case("estimator: ragged X (found by hypothesis)", fn.DataError,

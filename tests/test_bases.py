@@ -52,8 +52,12 @@ def test_derivative_matrix_matches_sympy_diff(family, order):
 def test_fitted_learns_domain_and_is_idempotent(family):
     basis = _fitted(family)
     assert basis.is_fitted and basis.domain == (0.2, 1.7)
-    again = basis.fitted(np.array([5.0, 6.0]))
+    inside = np.array([0.5, 1.0])
+    again = basis.fitted(np.array([5.0, 6.0]) if basis.extrapolates else inside)
     assert again.domain == basis.domain and again == basis
+    if not basis.extrapolates:  # tangent lines beyond the domain are for prediction, not for fitting
+        with pytest.raises(DataError, match=r"is defined on \[0.2, 1.7\] but the training values reach"):
+            basis.fitted(np.array([5.0, 6.0]))
     assert bases.FAMILIES[family].example().domain is None  # fitted() returned a copy
 
 

@@ -107,8 +107,25 @@ class Basis(abc.ABC):
                     f"equal to {lo!r}. Give the basis a domain=(a, b) or use varied data."
                 )
             new.domain = (lo, hi)
+        elif not self.extrapolates:
+            new._check_training_range(x)
         new._learn(x)
         return new
+
+    def _check_training_range(self, x):
+        """Training values beyond a given domain are refused where the basis continues by tangent lines.
+
+        Those lines are for predicting a little beyond the training range (a
+        cross-validation fold's test points); a fit whose own data lie beyond the
+        domain it was given would be a fit of lines, not of the basis.
+        """
+        x = _as_values(x, type(self).__name__)
+        lo, hi = self.domain
+        if x.size and (np.min(x) < lo or np.max(x) > hi):
+            raise DataError(
+                f"{self!r} is defined on [{lo:.6g}, {hi:.6g}] but the training values reach "
+                f"[{float(np.min(x)):.6g}, {float(np.max(x)):.6g}]. Give the basis a domain=(a, b) "
+                "that holds the training data, or none (it is then learned from them).")
 
     def design_matrix(self, x):
         """Return the ``(len(x), n_basis)`` matrix ``phi_j(x_i)``.
