@@ -141,15 +141,15 @@ def _chunks(data, k=4):
 def test_a_streamed_homogeneous_fit_takes_the_same_gauge_as_in_memory(noise, monkeypatch):
     """The streamed fit finds the gauge from the summed normal equations of the design with
     each chunk's outputs shuffled, as the in-memory fit does from the whole design."""
-    from funcnets.learn import _fit
+    from funcnets.learn import chunked
 
     rng = np.random.default_rng(1)
     d = {"x": rng.uniform(0, 1, 300), "y": rng.uniform(0.3, 1.3, 300), "w": rng.uniform(0.3, 1.3, 300)}
     u = np.sqrt((1 + d["x"]) ** 2 + d["y"] ** 2 + d["w"] ** 2) + noise * rng.standard_normal(300)
     data = {**d, "u": u}
     memory = fn.fit(_upstream_associativity(), data, bases.Polynomial(2))
-    shuffled, calls = _fit._shuffled_outputs, []
-    monkeypatch.setattr(_fit, "_shuffled_outputs", lambda form, data: calls.append(1) or shuffled(form, data))
+    shuffled, calls = chunked.shuffled_outputs, []
+    monkeypatch.setattr(chunked, "shuffled_outputs", lambda form, data: calls.append(1) or shuffled(form, data))
     streamed = fn.fit(_upstream_associativity(), _chunks(data), bases.Polynomial(2))
     assert len(calls) == 4  # once per chunk
     assert streamed.diagnostics.get("dropped_constraints") == memory.diagnostics.get("dropped_constraints")

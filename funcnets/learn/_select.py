@@ -212,7 +212,7 @@ def _check_fit_kwargs(fit_kwargs):
 def _check_test(test, model, grid):
     """The held-out data checked once, as fit checks training data (DataError naming 'test')."""
     from ..errors import DataError
-    from ._fit import _check_data, with_uniqueness
+    from .problem import check_data, with_uniqueness
     from .spec import ModelSpec
 
     spec = ModelSpec.coerce(with_uniqueness(model))
@@ -224,7 +224,7 @@ def _check_test(test, model, grid):
             raise DataError(f"The 'test' data of select must hold {sorted(expected)}. Got {sorted(test)}.")
         return
     try:
-        _check_data(spec, test, False, None)
+        check_data(spec, test, False, None)
     except DataError as err:
         raise DataError(f"The 'test' data of select: {err}") from None
 

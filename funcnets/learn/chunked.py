@@ -63,27 +63,27 @@ A list of chunk dicts (or a function returning one) is read the same way:
 True
 """
 
-import abc
 import dataclasses
 import functools
-import sys
 import types
 
 import numpy as np
 import scipy.linalg as sla
 
-from .._progress import progress
 from .._validation import WeightTally, is_complex
 from ..errors import DataError, FitError, ParameterError
-from .constraints import CoefficientConstraints
 from .fitted import FittedNetwork
-from .linear_form import LinearForm, _resolve_bases
+from .linear_form import _resolve_bases
 from .lstsq import (MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE, MatrixSystem, Solution, _expand, _gradient, _normal_condition,
                     _normal_rss, _project, _raise_singular, _reduce, normal_equations, null_space,
                     solve_penalized)
 from .penalty import penalty_matrix
-from .roughness import check_tensor_roughness, roughness_order
-from .spec import ModelSpec
+from .problem import check_problem
+from .registry import learn, learner_for
+from .sources import WEIGHTS, ChunkSource, DaskSource, is_dask
+from .system import (FormSystem, check_enough_data, check_not_homogeneous, column_labels, shuffled_outputs,
+                     tensor_constraints)
+from .system import diagnostics as report
 from .tensor import ErrorStats
 
 __all__ = ["fit_streamed", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
@@ -91,18 +91,9 @@ __all__ = ["fit_streamed", "is_streamed", "is_dask", "as_source", "ChunkSource",
 
 #: Rows per chunk read from an array source (6 MB of x, y, z; a few hundred MB of work arrays).
 CHUNK_ROWS = 1 << 18
-#: The key under which a chunk carries its samples' weights.
-WEIGHTS = "(weights)"
-_EMPTY = object()
 
 
 # ------------------------------------------------------------------- recognizing input
-def is_dask(value):
-    """True for a dask array (checked without importing dask when it is not loaded)."""
-    module = sys.modules.get("dask.array")
-    return module is not None and isinstance(value, module.Array)
-
-
 def is_streamed(data):
     """True when ``data`` should be fitted chunk by chunk instead of in memory.
 
@@ -131,8 +122,6 @@ def as_source(data, weights=None, chunk_rows=None):
                 f"its weights under the key {WEIGHTS!r}.")
         return data
     if isinstance(data, dict) and any(is_dask(v) for v in data.values()):
-        from .distributed import DaskSource
-
         return DaskSource(data, weights, chunk_rows)
     if isinstance(data, dict):
         return ArraySource(data, weights, chunk_rows)
@@ -144,46 +133,6 @@ def as_source(data, weights=None, chunk_rows=None):
 
 
 # ------------------------------------------------------------------------- sources
-class ChunkSource(abc.ABC):
-    """Row chunks of named columns, read once per pass.
-
-    Subclasses give :meth:`chunks` (an iterator of dicts name -> float
-    array, fresh on every call) and may know ``n_chunks``.  :meth:`reduce`
-    runs one pass: the sum of ``func(chunk)`` over the chunks, with a
-    progress bar; :meth:`mapped` derives a source whose chunks are
-    ``func(chunk)`` (computed as they are read).
-    """
-
-    n_chunks = None
-
-    @abc.abstractmethod
-    def chunks(self):
-        """An iterator of chunk dicts (name -> float array), fresh on every call."""
-
-    def reduce(self, func, desc="pass"):
-        """``func(chunk_1) + func(chunk_2) + ...`` over one pass."""
-        total = _EMPTY
-        for chunk in progress(self.chunks(), total=self.n_chunks, desc=desc):
-            part = func(chunk)
-            total = part if total is _EMPTY else total + part
-        if total is _EMPTY:
-            raise DataError("The streamed data hold no chunks.")
-        return total
-
-    def mapped(self, func):
-        """A source whose chunks are ``func(chunk)``."""
-        return _MappedSource(self, func)
-
-
-class _MappedSource(ChunkSource):
-    def __init__(self, base, func):
-        self.base, self.func = base, func
-        self.n_chunks = base.n_chunks
-
-    def chunks(self):
-        return map(self.func, self.base.chunks())
-
-
 class ArraySource(ChunkSource):
     """Chunks of ``chunk_rows`` rows of a dict of equal-length arrays (memory-mapped or not).
 
@@ -355,27 +304,18 @@ def fit_streamed(network, data, bases, method="lstsq", penalty=None, constraints
     FittedNetwork
         ``diagnostics`` also hold ``n_chunks`` and ``streamed: True``.
     """
-    from ._fit import _check_penalty, with_uniqueness
-
     if isinstance(data, dict) and not any(is_dask(v) for v in data.values()) and (grid or method != "lstsq"):
-        from ._fit import fit  # memory-mapped arrays, for what only the in-memory fit solves
-
-        return fit(network, {k: np.asarray(v) for k, v in data.items()}, bases, method, penalty,
-                   constraints, None if weights is None else np.asarray(weights), grid, max_condition,
-                   roughness=roughness)
-    spec = ModelSpec.coerce(with_uniqueness(network))
-    _check_streamable(spec, method, grid)
-    penalty = _check_penalty(penalty, method)
+        # memory-mapped arrays, for what only the in-memory learners solve
+        return learn(check_problem(network, {k: np.asarray(v) for k, v in data.items()}, bases, method,
+                                   penalty, constraints, None if weights is None else np.asarray(weights),
+                                   grid, max_condition, roughness))
+    problem = check_problem(network, None, bases, method, penalty, constraints, None, grid,
+                            max_condition, roughness, streamed=True)
+    learner_for(problem).refuse_streamed(problem)  # the learners that need the data in memory
+    _check_streamable(grid)
     source = as_source(data, weights, chunk_rows)
-    numeric = constraints if isinstance(constraints, CoefficientConstraints) else None
-    form = LinearForm(spec, None if numeric is not None else constraints)
-    if numeric is not None and form.tensor is None:
-        raise ParameterError(
-            f"CoefficientConstraints apply to tensor-product models; '{spec.name}' is not one. "
-            "Pass its constraints as equations: constraints=['f(0) - 1', ...].")
-    energy = roughness_order(roughness, "fit")
-    check_tensor_roughness(energy, form.tensor is not None, spec.name)
-    job = _Job(form, penalty, numeric, energy)
+    spec, form, penalty, energy = problem.spec, problem.form, problem.penalty, problem.energy
+    job = _Job(form, penalty, problem.numeric, energy)
     scan = source.reduce(job.scan, desc=f"{spec.name}: scan")
     vector = _check_scan(spec, scan)
     job.attach(bases, scan)
@@ -384,20 +324,13 @@ def fit_streamed(network, data, bases, method="lstsq", penalty=None, constraints
     errors = source.reduce(functools.partial(job.errors, probe), desc=f"{spec.name}: errors")
     if solution.rss is None:
         solution.rss = errors["rss"]
-    from ._fit import _diagnostics
-
-    diagnostics = {**_diagnostics(form, solution, method, None), **probe.diagnostics,
+    diagnostics = {**report(form, solution, method, None), **probe.diagnostics,
                    "n_chunks": int(scan["chunks"]), "streamed": True}
     return FittedNetwork(form, solution.coefficients, diagnostics, vector,
                          training_errors=job.summarize(errors))
 
 
-def _check_streamable(spec, method, grid):
-    if method != "lstsq":
-        raise ParameterError(
-            f"The 'method' parameter of fit must be 'lstsq' for streamed data (minimax and L1 are "
-            f"linear programs over all rows at once). Got {method!r} instead; load the data into "
-            "memory for those.")
+def _check_streamable(grid):
     if grid:
         raise ParameterError(
             "The 'grid' parameter of fit must be False for streamed data: give gridded data as "
@@ -418,11 +351,9 @@ def _check_scan(spec, scan):
 
 
 def _solve(job, source, scan, max_condition):
-    from ._fit import _check_enough_data
-
     form = job.form
     if not job.held:  # a penalty or constraints may determine functions that see no data
-        _check_enough_data(form, {"samples": range(scan["n"])}, False)
+        check_enough_data(form, {"samples": range(scan["n"])}, False)
     if job.tensor_path and job.penalty is not None and scan.get("weight_sum", 0) > 0:
         job.centre(scan["output_sum"] / scan["weight_sum"])
     sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
@@ -443,9 +374,7 @@ def _solve(job, source, scan, max_condition):
                                    homogeneous=homogeneous, null_system=null)
         form.dropped_constraints = [form.constraint_relations[k] for k in dropped]
     if not len(C) and not sums["rhs_nonzero"]:
-        from ._fit import _check_not_homogeneous
-
-        _check_not_homogeneous(form, next(iter(source.chunks())))
+        check_not_homogeneous(form, next(iter(source.chunks())))
     system = job.system(scan["n"], scan["weights"]["zero"] if "weights" in scan else 0)
     return solve_normal(system, G, h, bb, C if len(C) else None, d, job.penalty,
                         max_condition, refine), sums
@@ -689,14 +618,10 @@ class _Job:
         if not out["rhs_nonzero"] and any(self.form.automatic):
             # a homogeneous system's gauge is what the design with shuffled outputs leaves
             # free (funcnets.learn.gauge); shuffled within the chunk, the same on any worker
-            from ._fit import _shuffled_outputs
-
-            out["G_null"], _, _ = normal_equations(_shuffled_outputs(self.form, _data(chunk)), weights)
+            out["G_null"], _, _ = normal_equations(shuffled_outputs(self.form, _data(chunk)), weights)
         return out
 
     def _system(self, chunk):
-        from ._fit import FormSystem
-
         w = chunk.get(WEIGHTS)
         weights = None if w is None else np.tile(w, len(self.form.spec.outputs))
         return FormSystem(self.form, _data(chunk)), weights
@@ -725,8 +650,6 @@ class _Job:
     def system(self, n, zero_weights=0):
         """What the solver's messages need to know of the system (``n_data_rows``: the rows
         of positive weight, GCV's n)."""
-        from ._fit import column_labels
-
         form = self.form
         outputs = len(form.spec.outputs)
         return types.SimpleNamespace(name=form.spec.name, labels=column_labels(form),
@@ -739,7 +662,6 @@ class _Job:
         ``refine(coef)`` is a pass over the data returning ``A^T W r`` in the
         solver's natural order ``(M N, d)``.
         """
-        from ._fit import _tensor_constraints
         from .tensor import solve_tensor_normal
         from .tensor_block import smoothing_fields
 
@@ -747,7 +669,7 @@ class _Job:
         pen = None if self.penalty is None else (tensor.penalty_matrix(form, self.energy, self.penalty),
                                                  self.penalty)
         shape = {tensor.output: np.empty((0,) if normal.scalar else (0, normal.h.shape[1]))}
-        con = _tensor_constraints(form, self.numeric, shape, False)
+        con = tensor_constraints(form, self.numeric, shape, False)
         con = None if con is None else (con[0][:, tensor.order.ravel()], con[1])
         if self.shift is not None:
             con = self.shift.constraints(con)

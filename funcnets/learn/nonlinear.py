@@ -7,7 +7,7 @@ outputs' own units, ``sum (g(S(a)) - z)^2``, with
 ``scipy.optimize.least_squares`` started from the linear solution, keeping
 the uniqueness constraints ``C a = d`` (the coefficients move in the null
 space of ``C``).  ``fn.fit`` (least squares, no penalty) calls it itself
-when the dense Jacobian has at most ``funcnets.learn._fit.REFINE_LIMIT``
+when the dense Jacobian has at most ``funcnets.learn.learners.REFINE_LIMIT``
 entries; ``diagnostics["refined"]`` then says so.  The one-parameter families of Cauchy's and Pexider's
 exponential and power equations (``exp(c (x + y))``, ``d (x y)^c``) are the
 typical case: linearized by the logarithm, refined in the original space.

@@ -34,7 +34,8 @@ What is checked, so that no wrong answer comes back silently:
   refuses it, listing both, until ``values={"a": v}`` picks one;
 - *pins*: a constraint that fixes a projected constant to a number
   (``c - 1``; weighted Pexider's Step 4 ``c = 1``) is substituted before the
-  fit (:func:`pins`), and what is left is fitted by ``fn.fit``;
+  fit (:func:`pins`), and what is left is fitted by the general least-squares
+  learner (or by this one, while projected constants are left);
 - *identifiability*: the Jacobian of the projected residual (Kaufman's)
   with a singular value below 1e-8 of what moving ``P`` alone changes means
   the linear unknowns undo that change, so the data do not determine ``P``
@@ -46,8 +47,8 @@ What is checked, so that no wrong answer comes back silently:
 - *monotonicity*: the model's inverse ``f^-1`` must exist on the data
   (FitError naming where ``f`` turns).
 
-``fn.fit`` hands such a model (least squares, no penalty) to
-:func:`fit_projected` itself.
+``fn.fit`` hands such a model to the learner :class:`VariableProjection`
+(as :func:`fit_projected` does).
 
 Examples
 --------
@@ -80,10 +81,13 @@ from sympy.core.function import AppliedUndef
 from ..errors import DataError, FitError, ParameterError, SingularSystemError
 from ..network.functions import base_name
 from .fitted import FittedNetwork
+from .learners import GeneralLeastSquares, Learner
+from .linear_form import LinearForm, _merge_gauge
 from .nonlinear import _dense
+from .problem import check_problem, with_uniqueness
 from .spec import ModelSpec
 
-__all__ = ["projected_constants", "fit_projected", "ProjectedFittedNetwork", "STARTS"]
+__all__ = ["VariableProjection", "projected_constants", "fit_projected", "ProjectedFittedNetwork", "STARTS"]
 
 #: Starting values tried for each projected constant (all combinations, at most 3 constants).
 STARTS = (-1.5, -0.5, 0.5, 1.5)
@@ -206,58 +210,90 @@ def fit_projected(model, data, bases, method="lstsq", penalty=None, constraints=
     -------
     ProjectedFittedNetwork
     """
-    from ._fit import _check_data, _check_weights, with_uniqueness
-    from .linear_form import LinearForm
-
     spec = ModelSpec.coerce(with_uniqueness(model))
-    names = projected_constants(spec)
-    if names is None:
+    if projected_constants(spec) is None:
         raise FitError(
             f"fit_projected needs a model whose unknown constants multiply unknown functions, "
             f"linear once those constants are fixed (what bisymmetry leaves); '{spec.name}' is "
             "not of that form. Fit it with fn.fit.")
-    _check_method(spec, names, method, penalty)
-    pinned, kept = pins(spec, names, constraints)
-    if pinned or kept[0]:  # a constraint fixes a projected constant: substitute it, fit the rest
-        from ._fit import fit
+    problem = check_problem(spec, data, bases, method, penalty, constraints, weights)
+    return VariableProjection(starts, max_nfev).fit(problem)
 
-        rest = _substituted(spec, tuple(pinned), tuple(pinned.values()), drop=kept[0])
-        return _with_pinned(fit(rest, data, bases, method, penalty, kept[1], weights), spec, pinned)
-    checked, vector = _check_data(spec, data, False, None)
-    if any(vector.values()):
+
+class VariableProjection(Learner):
+    """Constants that multiply unknown functions, by variable projection (Golub and Pereyra).
+
+    Matches a model with projected constants (:func:`projected_constants`,
+    what ``bisymmetry`` and weighted Pexider leave); it refuses other methods
+    than least squares and a penalty, naming why.  A constraint that pins a
+    projected constant is substituted first; a model left without projected
+    constants is then linear and solved by
+    :class:`~funcnets.learn.learners.GeneralLeastSquares` on the same checked data.
+    """
+
+    name = "variable_projection"
+    streams = False
+
+    def __init__(self, starts=None, max_nfev=200):
+        self.starts, self.max_nfev = starts, max_nfev
+
+    def matches(self, problem):
+        return projected_constants(problem.spec) is not None
+
+    def refuse_streamed(self, problem):
         raise DataError(
-            f"The outputs of '{spec.name}' must be 1-D for a fit by variable projection (its "
-            f"constants {', '.join(names)} multiply unknown functions). Got "
-            f"{ {k: checked[k].shape for k, v in vector.items() if v} }; fit one column at a time.")
-    weights = _check_weights(weights, checked, spec, False)
-    problem = _Projection(spec, names, checked, bases, constraints, weights)
-    best, sign = problem.solve(_starts(starts, names), max_nfev)
-    coef, rank = problem.coefficients(best)
-    form = LinearForm(_substituted(spec, names, best), constraints)
-    form.attach_bases(bases, checked)
-    values = dict(zip(names, map(float, best)))
-    info = {"constants": values, "sign": sign, "starts": problem.n_starts, "nfev": problem.nfev,
-            "cost": problem.cost, "singular_values": problem.singular_values}
-    diagnostics = {"method": "lstsq", "solver": "variable projection", "rank": rank,
-                   "condition": problem.condition,
-                   "n_coefficients": form.n_columns, "n_free": problem.free.shape[1],
-                   "n_constraints": len(problem.rows), "n_equations": problem.n_rows,
-                   "rss": [2.0 * problem.cost], "gauge": form.resolved_gauge(checked) if form.gauge else {},
-                   "projected": info}
-    fitted = ProjectedFittedNetwork(form, coef[:, None], diagnostics, spec, values)
-    _check_predictions(fitted, checked, names, best)
-    if sign != "determined":  # -P fits as well: the other operator is offered, never hidden
-        other_coef, _ = problem.coefficients(-best)
-        other_form = LinearForm(_substituted(spec, names, -best), constraints)
-        other_form.attach_bases(bases, checked)
-        other_info = {**info, "constants": {k: -v for k, v in values.items()}}
-        other = ProjectedFittedNetwork(other_form, other_coef[:, None],
-                                       {**diagnostics, "projected": other_info}, spec,
-                                       other_info["constants"])
-        _check_predictions(other, checked, names, -best)
-        fitted.choices = (names[0], [(values[names[0]], fitted), (-values[names[0]], other)])
-        info["alternatives"] = [other_info["constants"]]
-    return fitted
+            f"'{problem.name}' is learned by variable projection (its constants "
+            f"{', '.join(projected_constants(problem.spec))} multiply unknown functions), which "
+            "needs its data in memory. Pass a dict of numpy arrays (read the chunks and "
+            "concatenate them).")
+
+    def fit(self, problem):
+        spec, bases, constraints, weights = problem.spec, problem.bases, problem.constraints, problem.weights
+        names = projected_constants(spec)
+        _check_method(spec, names, problem.method, problem.penalty)
+        pinned, kept = pins(spec, names, constraints)
+        if pinned or kept[0]:  # a constraint fixes a projected constant: substitute it, fit the rest
+            rest = problem.derive(spec=_substituted(spec, tuple(pinned), tuple(pinned.values()), drop=kept[0]),
+                                  constraints=kept[1])
+            learner = VariableProjection() if self.matches(rest) else GeneralLeastSquares()
+            return _with_pinned(learner.fit(rest), spec, pinned)
+        return self._project(spec, names, problem.data, problem.vector, bases, constraints, weights)
+
+    def _project(self, spec, names, checked, vector, bases, constraints, weights):
+        starts, max_nfev = self.starts, self.max_nfev
+        if any(vector.values()):
+            raise DataError(
+                f"The outputs of '{spec.name}' must be 1-D for a fit by variable projection (its "
+                f"constants {', '.join(names)} multiply unknown functions). Got "
+                f"{ {k: checked[k].shape for k, v in vector.items() if v} }; fit one column at a time.")
+        projection = _Projection(spec, names, checked, bases, constraints, weights)
+        best, sign = projection.solve(_starts(starts, names), max_nfev)
+        coef, rank = projection.coefficients(best)
+        form = LinearForm(_substituted(spec, names, best), constraints)
+        form.attach_bases(bases, checked)
+        values = dict(zip(names, map(float, best)))
+        info = {"constants": values, "sign": sign, "starts": projection.n_starts, "nfev": projection.nfev,
+                "cost": projection.cost, "singular_values": projection.singular_values}
+        diagnostics = {"method": "lstsq", "solver": "variable projection", "rank": rank,
+                       "condition": projection.condition,
+                       "n_coefficients": form.n_columns, "n_free": projection.free.shape[1],
+                       "n_constraints": len(projection.rows), "n_equations": projection.n_rows,
+                       "rss": [2.0 * projection.cost], "gauge": form.resolved_gauge(checked) if form.gauge else {},
+                       "projected": info}
+        fitted = ProjectedFittedNetwork(form, coef[:, None], diagnostics, spec, values)
+        _check_predictions(fitted, checked, names, best)
+        if sign != "determined":  # -P fits as well: the other operator is offered, never hidden
+            other_coef, _ = projection.coefficients(-best)
+            other_form = LinearForm(_substituted(spec, names, -best), constraints)
+            other_form.attach_bases(bases, checked)
+            other_info = {**info, "constants": {k: -v for k, v in values.items()}}
+            other = ProjectedFittedNetwork(other_form, other_coef[:, None],
+                                           {**diagnostics, "projected": other_info}, spec,
+                                           other_info["constants"])
+            _check_predictions(other, checked, names, -best)
+            fitted.choices = (names[0], [(values[names[0]], fitted), (-values[names[0]], other)])
+            info["alternatives"] = [other_info["constants"]]
+        return fitted
 
 
 def pins(spec, names, constraints):
@@ -273,8 +309,6 @@ def pins(spec, names, constraints):
     left)``.  Any other relation that names a projected constant is refused:
     the projection cannot impose it.
     """
-    from .linear_form import _merge_gauge
-
     user = isinstance(constraints, (list, tuple))
     gauge, extra = _merge_gauge(spec, constraints)
     values = {sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items() if v is not None}
@@ -345,8 +379,6 @@ class _Projection:
     """The residual left by the linear unknowns for fixed projected constants ``P``."""
 
     def __init__(self, spec, names, data, bases, constraints, weights):
-        from .linear_form import LinearForm
-
         self.names, self.spec = names, spec
         self.n = len(data[spec.inputs[0]])
         rest = tuple(c for c in spec.constants if c not in names)

@@ -16,8 +16,9 @@ step lowers the (weighted) residual sum of squares, until it changes by less
 than :data:`ALS_TOLERANCE` (at most :data:`ALS_ITERATIONS` rounds).  The gauge
 ``p -> p A``, ``q -> q A^-T`` is then fixed by the step's constraints
 ``p_k(s_l) = delta_kl``.  ``fn.fit`` hands such a model (least squares, no
-penalty) to :func:`fit_rank`; a fitted file reloads as the rank-``r`` tensor
-product (it predicts the same, without the ``p_k``, ``q_k`` by name).
+penalty) to the learner :class:`RankLimited`, as :func:`fit_rank` does; a
+fitted file reloads as the rank-``r`` tensor product (it predicts the same,
+without the ``p_k``, ``q_k`` by name).
 
 Examples
 --------
@@ -41,12 +42,14 @@ import numpy as np
 import sympy
 from sympy.core.function import AppliedUndef
 
-from ..errors import FitError, ParameterError
+from ..errors import DataError, FitError, ParameterError
 from .fitted import FittedNetwork, _broadcast_arguments, _squeeze, _vector
+from .learners import Learner, TensorBlockLeastSquares
 from .nonlinear import _dense
+from .problem import check_problem, with_uniqueness
 from .spec import ModelSpec
 
-__all__ = ["fit_rank", "rank_structure", "RankFittedNetwork", "ALS_TOLERANCE", "ALS_ITERATIONS"]
+__all__ = ["fit_rank", "rank_structure", "RankLimited", "RankFittedNetwork", "ALS_TOLERANCE", "ALS_ITERATIONS"]
 
 #: Relative decrease of the residual sum of squares below which the alternation stops.
 ALS_TOLERANCE = 1e-12
@@ -107,20 +110,49 @@ def fit_rank(model, data, bases, constraints=None, weights=None):
     -------
     RankFittedNetwork
     """
-    from ._fit import fit, with_uniqueness
-
     spec = ModelSpec.coerce(with_uniqueness(model))
-    found = rank_structure(spec)
-    if found is None:
+    if rank_structure(spec) is None:
         raise FitError(
             f"fit_rank needs a model whose one output is sum_k p_k(s) q_k(t) with every function "
             f"unknown, such as what aczel_bilinear leaves; '{spec.name}' is not of that form.")
-    out, s, t, p_names, q_names = found
-    bp, bq = _side_basis(bases, p_names, "p"), _side_basis(bases, q_names, "q")
-    tensor = _tensor_spec(spec, out, s, t, bp.n_basis, bq.n_basis)
-    full = fit(tensor, {s: data[s], t: data[t], out: data[out]}, bases={"rows": bp, "cols": bq},
-               weights=weights)
-    return RankFittedNetwork(full, spec, found, data, constraints, weights)
+    return RankLimited().fit(check_problem(spec, data, bases, constraints=constraints, weights=weights))
+
+
+class RankLimited(Learner):
+    """Aczel's sum of products of unknown functions, as a rank-limited tensor product.
+
+    Matches least squares without a penalty on a model whose one output is
+    ``sum_k p_k(s) q_k(t)`` with every function unknown
+    (:func:`rank_structure`).  Its full tensor product is solved by
+    :class:`~funcnets.learn.learners.TensorBlockLeastSquares` on the same
+    checked data, then truncated and refined by alternating least squares.
+    """
+
+    name = "rank_limited"
+    streams = False
+
+    def matches(self, problem):
+        return (problem.method == "lstsq" and problem.penalty is None
+                and rank_structure(problem.spec) is not None)
+
+    def fit(self, problem):
+        spec, data = problem.spec, problem.data
+        found = rank_structure(spec)
+        out, s, t, p_names, q_names = found
+        bp, bq = _side_basis(problem.bases, p_names, "p"), _side_basis(problem.bases, q_names, "q")
+        tensor = _tensor_spec(spec, out, s, t, bp.n_basis, bq.n_basis)
+        full = TensorBlockLeastSquares().fit(problem.derive(
+            spec=tensor, data={s: data[s], t: data[t], out: data[out]}, bases={"rows": bp, "cols": bq},
+            constraints=None))
+        return RankFittedNetwork(full, spec, found, data, problem.constraints, problem.weights)
+
+    def refuse_streamed(self, problem):
+        raise DataError(
+            f"'{problem.name}' is learned as a rank-limited model (its output is a sum of products "
+            "of unknown functions: funcnets.learn.rank.fit_rank), which needs its data in memory. "
+            "Pass a dict of numpy arrays (read the chunks and concatenate them).")
+
+
 
 
 def alternate(Phi, Psi, z, w, B, D, iterations=None, tolerance=None):
