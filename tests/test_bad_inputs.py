@@ -839,6 +839,16 @@ def _(tmp_path):
     fn.fit(Bisymmetry.examples()[0], ArraySource(_bisymmetric_data()), bases=fn.bases.Polynomial(2))
 
 
+@case("fit: streamed data for a rank-limited model (a sum of products of unknowns)", fn.DataError,
+      ("is learned as a rank-limited model", "needs its data in memory"))
+def _(tmp_path):
+    from funcnets.learn.chunked import ArraySource
+    from funcnets.simplify.aczel import AczelBilinear
+
+    s, t = np.random.default_rng(0).uniform(0, 1, (2, 60))
+    fn.fit(AczelBilinear.examples()[0], ArraySource({"s": s, "t": t, "P": s * t}), bases=fn.bases.Polynomial(2))
+
+
 @case("fit_projected: a model without constants times unknown functions", fn.FitError,
       ("fit_projected needs a model whose unknown constants multiply unknown functions",
        "Fit it with fn.fit"))

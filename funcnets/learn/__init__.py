@@ -8,6 +8,10 @@ The modules, in the order data flow through them:
   blocks and bases (:mod:`~funcnets.learn.context`: the numeric values of its data terms);
 - :mod:`~funcnets.learn.lstsq`, :mod:`~funcnets.learn.lp`, :mod:`~funcnets.learn.penalty`,
   :mod:`~funcnets.learn.tensor`: the solvers;
+- :mod:`~funcnets.learn.problem`: the checked :class:`~funcnets.learn.problem.Problem`
+  (arguments validated once); :mod:`~funcnets.learn.registry`: which learner
+  (:mod:`~funcnets.learn.learners`, :mod:`~funcnets.learn.rank`,
+  :mod:`~funcnets.learn.projection`) solves it;
 - ``funcnets.learn._fit``: :func:`fit`, tying them together;
 - :mod:`~funcnets.learn.fitted`: :class:`FittedNetwork`, the result;
 - ``funcnets.learn._select``: :func:`select`, model selection (Step 7);

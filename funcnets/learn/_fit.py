@@ -13,7 +13,7 @@ Steps 5 and 6 of Castillo's method, for any network built with the API:
    and the learner registry (:mod:`funcnets.learn.registry`) picks the
    learner that solves it: constrained least squares
    (:mod:`funcnets.learn.lstsq`, optionally penalized,
-   :mod:`funcnets.learn.penalty`), or by linear programming for minimax / L1
+   :mod:`funcnets.learn.penalty`), linear programming for minimax / L1
    (:mod:`funcnets.learn.lp`).  A single tensor-product block
    ``sum_ij P_ij f_i(s) f*_j(t)`` (:class:`~funcnets.learn.tensor_block.TensorBlock`)
    goes to the structured solver :func:`funcnets.learn.tensor.solve_tensor_lstsq`,

@@ -20,9 +20,9 @@ Examples
 >>> import numpy as np, funcnets as fn
 >>> from funcnets.bases import Polynomial
 >>> x = np.linspace(0, 1, 20)
->>> problem = check_problem(fn.models.additive(2), {"x0": x, "x1": x, "y": 2 * x}, Polynomial(2))
->>> problem.method, problem.penalty, problem.data["y"].shape, problem.vector
-('lstsq', None, (20,), {'y': False})
+>>> problem = check_problem(fn.models.additive(2), {"x_1": x, "x_2": x, "z": 2 * x}, Polynomial(2))
+>>> problem.method, problem.penalty, problem.data["z"].shape, problem.vector
+('lstsq', None, (20,), {'z': False})
 >>> problem.method = "l1"
 Traceback (most recent call last):
 ...
