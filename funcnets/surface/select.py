@@ -50,7 +50,8 @@ from .._validation import check_int
 from ..errors import FuncNetError, ParameterError
 from ..learn import kfold_labels
 from .fit_check import check_fit_to_points
-from .api import SurfaceData, _check_roughness, _check_smoothing, _fit, prepare_data
+from .learner import fit_data
+from .problem import SurfaceData, check_roughness, check_smoothing, prepare_data
 from .bspline_surface import BSplineSurface, _degree_pair
 from .sweep import SizeSweep
 
@@ -137,8 +138,8 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
     SurfaceSelection
     """
     data = prepare_data(points, params, weights)
-    smoothing = _check_smoothing(smoothing, "select_surface")
-    roughness = _check_roughness(roughness, "select_surface")
+    smoothing = check_smoothing(smoothing, "select_surface")
+    roughness = check_roughness(roughness, "select_surface")
     sizes_s, sizes_t = _size_lists(sizes)
     degrees = tuple(int(d) for d in np.atleast_1d(degrees))
     for d in degrees:
@@ -181,7 +182,7 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
             "No size could be fitted: " + "; ".join(f"{k}: {v}" for k, v in list(failures.items())[:3])
             + ". Choose smaller sizes or give more points."
         )
-    surface, _ = _fit(data, best[:2], best[2], knots, smoothing=smoothing, roughness=roughness)
+    surface, _ = fit_data(data, best[:2], best[2], knots, smoothing=smoothing, roughness=roughness)
     check_fit_to_points(surface, data.values, data.weights)
     return SurfaceSelection(sizes_s, sizes_t, degrees, tables, criterion, best, surface, failures)
 

@@ -72,10 +72,12 @@ from ..errors import DataError, ParameterError
 from ..learn.chunked import (WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, Sums,
                              fit_streamed, is_dask)
 from ..learn.distributed import DaskSource  # (imports dask only when a dask array is fitted)
-from .api import _check_enough, _knot_specs, _size_pair, surface_network
-from .bspline_surface import BSplineSurface, _degree_pair
-from .knots import resolve_knots
+from .bspline_surface import BSplineSurface
 from .fit_check import Box, check_fit
+from .knots import resolve_knots
+from .learner import fit_in_memory, learner_meta, spline_family, surface_network
+from .problem import (check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
+                      knot_specs)
 from .parameterize import _enclosing_rectangle, choose_scattered, foot_points, oriented_axes, thinned
 
 __all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks"]
@@ -137,29 +139,21 @@ def fit_surface_streamed(points, params=None, size=None, degree=3, knots="unifor
     -------
     BSplineSurface
     """
+    if isinstance(points, np.memmap) and _needs_memory(points, params, knots):
+        return fit_in_memory(np.asarray(points), _loaded(params), size, degree, knots, _loaded(weights),
+                             smoothing=smoothing, roughness=roughness, curves=curves,
+                             iterations=iterations)
     extra = {k: v for k, v in (("smoothing", smoothing), ("curves", curves)) if v is not None}
     if smoothing is not None:
-        from .api import _check_roughness
-
-        extra["roughness"] = _check_roughness(roughness)
-    if isinstance(points, np.memmap) and _needs_memory(points, params, knots):
-        from .api import fit_surface
-
-        return fit_surface(np.asarray(points), _loaded(params), size, degree, knots,
-                           _loaded(weights), iterations=iterations, **extra)
-    (M, N), (p, q) = _size_pair(size), _degree_pair(degree, "fit_surface")
-    for n_basis, deg, name in ((M, p, "M"), (N, q, "N")):
-        if n_basis < deg + 1:
-            raise ParameterError(
-                f"The 'size' parameter of fit_surface must give at least degree + 1 = {deg + 1} "
-                f"control points in each direction. Got {name} = {n_basis} instead.")
+        extra["roughness"] = check_roughness(roughness)
+    (M, N), (p, q) = check_shape(size, degree)
     U, V = (_streamed_knots(spec, n, deg, d) for spec, n, deg, d in
-            zip(_knot_specs(knots), (M, N), (p, q), "st"))
+            zip(knot_specs(knots), (M, N), (p, q), "st"))
     source = _source(points, params, weights, chunk_rows, client)
     scan = source.reduce(_scan, desc="points: scan")
     method = _method(params, scan)
     if not extra:
-        _check_enough(types.SimpleNamespace(layout="scattered", n_points=scan["n"]), M, N)
+        check_enough(types.SimpleNamespace(layout="scattered", n_points=scan["n"]), M, N)
     learner = _Learner(U, V, (p, q), **extra)
     parameterized = source.mapped(_parameterizer(source, method, scan), **_keep(source))
     if method != "plane" or not iterations:
@@ -195,7 +189,7 @@ def _packed(surf, n, method, xy, reason=None):
 
 def _needs_memory(points, params, knots):
     """A memory-mapped input that only the in-memory fit handles (a grid, averaging knots)."""
-    averaging = any(isinstance(k, str) and k == "averaging" for k in _knot_specs(knots))
+    averaging = any(isinstance(k, str) and k == "averaging" for k in knot_specs(knots))
     return points.ndim == 3 or averaging or (isinstance(params, str) and params not in ("xy", "plane"))
 
 
@@ -501,37 +495,18 @@ class _Learner:
     """
 
     def __init__(self, U, V, degree, smoothing=None, curves=None, roughness="auto"):
-        from .. import bases
-
-        self.U, self.V, self.degree, self.smoothing = U, V, degree, smoothing
-        self.roughness = roughness
-        (p, q), self.M, self.N = degree, len(U) - degree[0] - 1, len(V) - degree[1] - 1
-        self.family = {"f": bases.BSpline(self.M, degree=p, knots=np.asarray(U), domain=(0.0, 1.0)),
-                       "f*": bases.BSpline(self.N, degree=q, knots=np.asarray(V), domain=(0.0, 1.0))}
-        self.held = None
-        if smoothing is not None:
-            from .api import _check_smoothing
-
-            self.smoothing = _check_smoothing(smoothing)
-        if curves is not None:
-            from .api import _curve_constraints
-
-            self.held = _curve_constraints(curves, U, V, degree)
+        self.U, self.V, self.degree, self.roughness = U, V, degree, roughness
+        self.M, self.N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
+        self.family = spline_family(U, V, degree)  # the in-memory fit's bases (one cache)
+        self.smoothing = None if smoothing is None else check_smoothing(smoothing)
+        self.held = None if curves is None else curve_constraints(curves, U, V, degree)
 
     def __call__(self, source):
         fitted = fit_streamed(surface_network(self.M, self.N), source.mapped(_engine_chunk),
                               self.family, penalty=self.smoothing, constraints=self.held,
                               roughness=self.roughness)
-        errors = fitted.training_errors.get("P", {})
-        meta = {k: errors[k] for k in ("distance_rms", "distance_mean", "distance_max") if k in errors}
-        if self.smoothing is not None or self.held is not None:
-            from .api import _LEARNER_META
-
-            diag = fitted.diagnostics
-            meta.update({name: diag[key] for key, name in _LEARNER_META.items()
-                         if key in diag and (key != "n_constraints" or self.held is not None)})
-        if self.smoothing is not None:
-            meta.setdefault("roughness", self.roughness)  # the learner says which energy it used
+        meta = learner_meta(fitted.training_errors.get("P", {}), fitted.diagnostics, self.smoothing,
+                            self.held, self.roughness)
         P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(self.M, self.N, -1)
         return BSplineSurface(P, (self.U, self.V), self.degree, meta)
 

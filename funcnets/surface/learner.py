@@ -1,0 +1,279 @@
+"""The surface learner: the engine's tensor block, built once per fit and re-solved per parameterization.
+
+A surface is learned as the paper prescribes (Iglesias et al. 2004, Sec. 5):
+the network of Fig. 1 (:func:`funcnets.models.tensor_product_surface`) is
+simplified to Fig. 2 (:func:`funcnets.simplify`, Theorem 1 -- a tensor product;
+:func:`surface_network`, cached per size); its
+:class:`~funcnets.learn.linear_form.LinearForm` recognizes the one
+tensor-product block ``sum_ij P_ij f_i(s) f*_j(t)``, and that block's solve
+(:meth:`~funcnets.learn.tensor_block.TensorBlock.solve`, the structured
+least squares of :mod:`funcnets.learn.tensor`, which ``fn.fit`` also runs for
+this model) learns the constants ``P_i_j`` -- the control points -- with
+B-spline bases for ``f`` and ``f*``.
+
+:class:`SurfaceLearner` builds the network's linear form, the bases and the
+roughness penalties once; each call builds only the design matrices for the
+current ``(s, t)`` and solves.  The foot-point rounds of a ``"plane"`` fit
+(:func:`fit_data`) are such calls: one linear form, one penalty per energy and
+one check of the points (:mod:`funcnets.surface.problem`), however many
+rounds.  Where the structured solve finds the system singular, that call goes
+through ``fn.fit`` on the same data, which names the knot spans without data
+or solves by QR where the system allows it (as for any tensor fit).
+
+Examples
+--------
+>>> import numpy as np
+>>> from funcnets.surface.problem import prepare_data
+>>> s = t = np.linspace(0, 1, 9)
+>>> S, T = np.meshgrid(s, t, indexing="ij")
+>>> data = prepare_data((S + 2 * T)[..., None], params=(s, t))       # a plane, heights on a grid
+>>> U = V = np.r_[0, 0, 0, 0, 0.5, 1, 1, 1, 1]
+>>> learner = SurfaceLearner(U, V, (3, 3), "grid")
+>>> surf = learner(data)
+>>> surf.control_points.shape, bool(surf.metadata["distance_max"] < 1e-12)
+((5, 5, 1), True)
+"""
+
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+import numpy as np
+
+from .._validation import check_int
+from ..errors import SingularSystemError
+from ..learn.linear_form import LinearForm
+from ..learn.lstsq import MAX_CONDITION
+from ..learn.roughness import roughness_order
+from ..learn.spec import ModelSpec
+from ..learn.tensor_block import TensorBlock
+from .bspline_surface import BSplineSurface
+from .knots import resolve_knots
+from .parameterize import foot_points
+from .fit_check import check_fit_to_points
+from .problem import (check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
+                      knot_specs, prepare_data)
+
+__all__ = ["SurfaceLearner", "surface_network", "learn_control_points", "fit_data", "fit_in_memory",
+           "learner_meta"]
+
+#: What the learner reports (``fn.fit``'s diagnostics) that a surface keeps in its metadata.
+LEARNER_META = {"penalty": "smoothing", "edf": "edf", "gcv": "gcv", "gcv_curve": "gcv_curve",
+                "roughness": "roughness", "roughness_gcv": "roughness_gcv", "gcv_weight": "gcv_weight",
+                "n_constraints": "n_curve_constraints"}
+
+
+@lru_cache(maxsize=128)
+def surface_network(M, N):
+    """The simplified network of Fig. 2 for ``M x N`` control points (cached)."""
+    from .. import models  # models and simplify load sympy's solvers: on the first surface fit only
+    from ..simplify import simplify
+
+    return simplify(models.tensor_product_surface(M - 1, N - 1), cache=False)
+
+
+@lru_cache(maxsize=256)
+def _spline_basis(degree, knots):
+    """The B-spline basis of ``degree`` on a knot vector (its bytes), made and checked once."""
+    from .. import bases
+
+    U = np.frombuffer(knots, dtype=float)
+    return bases.BSpline(len(U) - degree - 1, degree=degree, knots=U, domain=(0.0, 1.0))
+
+
+def spline_family(U, V, degree):
+    """``{"f": basis in s, "f*": basis in t}``: the given families of Fig. 2 on knots ``U``, ``V``."""
+    return {"f": _spline_basis(degree[0], np.asarray(U, dtype=float).tobytes()),
+            "f*": _spline_basis(degree[1], np.asarray(V, dtype=float).tobytes())}
+
+
+@dataclass(frozen=True, eq=False)
+class _SurfaceBlock(TensorBlock):
+    """The tensor block of one surface fit: its roughness penalties built once for its knots.
+
+    Every solve of the fit (each foot-point round) asks for the same energies
+    of the same bases; the first request builds them.
+    """
+
+    penalties: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def of(cls, block):
+        return cls(block.output, block.inputs, block.families, block.order)
+
+    def penalty_matrix(self, form, energy=2, weight="gcv"):
+        key = (energy, isinstance(weight, str))  # the candidates depend on the weight only so
+        if key not in self.penalties:
+            self.penalties[key] = super().penalty_matrix(form, energy, weight)
+        return self.penalties[key]
+
+
+class SurfaceLearner:
+    """The control points of Fig. 2 for fixed knots, on data whose parameters may change.
+
+    Parameters
+    ----------
+    U, V : array
+        Knot vectors in s and t (checked; ``M = len(U) - p - 1``).
+    degree : (p, q)
+    layout : {"grid", "scattered"}
+    smoothing : None, float or "gcv"
+        Checked (:func:`~funcnets.surface.problem.check_smoothing`).
+    constraints : CoefficientConstraints, optional
+        On the ``P_a_b`` (:func:`~funcnets.surface.problem.curve_constraints`).
+    roughness : str
+        Checked (:func:`~funcnets.surface.problem.check_roughness`).
+
+    Calling it with a :class:`~funcnets.surface.problem.SurfaceData` (checked)
+    returns a :class:`~funcnets.surface.BSplineSurface` whose metadata hold the
+    errors at the data (``distance_rms``, ``distance_mean``, ``distance_max``)
+    and what the learner chose (:data:`LEARNER_META`).
+    """
+
+    def __init__(self, U, V, degree, layout, smoothing=None, constraints=None, roughness="auto"):
+        self.knots, self.degree, self.grid = (U, V), tuple(degree), layout == "grid"
+        self.smoothing, self.constraints, self.roughness = smoothing, constraints, roughness
+        self.M, self.N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
+        self.network = surface_network(self.M, self.N)
+        self.family = spline_family(U, V, degree)
+        self.form = LinearForm(ModelSpec.coerce(self.network), None)
+        self.form.attach_bases(self.family, {}, refit=False)  # B-splines on given knots: fitted
+        self.block = _SurfaceBlock.of(self.form.tensor)
+        self.energy = roughness_order(roughness)
+
+    def __call__(self, data):
+        values = {"s": data.s, "t": data.t, "P": data.values}
+        design = self.block.design(self.form, values)  # built once: for the solve and the errors
+        held = None if self.constraints is None else self.constraints.over(self.form.spec.constants,
+                                                                            data.dim)
+        try:
+            sol = self.block.solve(self.form, values, data.weights, self.grid, MAX_CONDITION, design,
+                                   self.smoothing, held, self.energy)
+        except SingularSystemError:
+            return self._through_fit(data)
+        coef = np.asarray(sol.coefficients, dtype=float)
+        errors = sol.errors or self.block.errors(self.form, coef, values, self.grid, design=design)
+        return self._surface(self.block.control_net(self.form, coef), errors["P"], _diagnostics(sol))
+
+    def _through_fit(self, data):
+        """``fn.fit`` on the same data: its coverage check names empty knot spans, or it solves by QR."""
+        from ..learn import fit  # the public fit loads its whole learner registry: on this path only
+
+        fitted = fit(self.network, data={"s": data.s, "t": data.t, "P": data.values},
+                     bases=self.family, weights=data.weights, grid=self.grid,
+                     penalty=self.smoothing, constraints=self.constraints, roughness=self.roughness)
+        P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(self.M, self.N, data.dim)
+        return self._surface(P, fitted.training_errors.get("P", {}), fitted.diagnostics)
+
+    def _surface(self, P, errors, diagnostics):
+        meta = learner_meta(errors, diagnostics, self.smoothing, self.constraints, self.roughness)
+        return BSplineSurface._trusted(P, self.knots, self.degree, meta)  # knots checked by the caller
+
+
+def _diagnostics(sol):
+    """The learner's choices in a tensor solution, named as ``fn.fit``'s diagnostics name them."""
+    out = {key: float(getattr(sol, key)) for key in ("penalty", "gcv", "edf", "gcv_weight")
+           if getattr(sol, key) is not None}
+    out["n_constraints"] = int(sol.n_constraints)
+    if sol.curve is not None:
+        out["gcv_curve"] = sol.curve
+    if sol.roughness is not None:
+        out["roughness"] = sol.roughness
+    if sol.roughness_gcv is not None:
+        out["roughness_gcv"] = {k: None if v is None else float(v) for k, v in sol.roughness_gcv.items()}
+    return out
+
+
+def learner_meta(errors, diagnostics, smoothing, constraints, roughness):
+    """A surface's metadata from its learner: errors at the data and the choices (:data:`LEARNER_META`).
+
+    The one mapping for in-memory and streamed fits: ``errors`` is the
+    learner's training errors of ``P``, ``diagnostics`` its diagnostics.
+    """
+    meta = {k: errors[k] for k in ("distance_rms", "distance_mean", "distance_max") if k in errors}
+    meta.update({name: diagnostics[key] for key, name in LEARNER_META.items()
+                 if key in diagnostics and (key != "n_constraints" or constraints is not None)})
+    if smoothing is not None:
+        meta.setdefault("roughness", roughness)  # the learner says which energy it used
+        for name in ("edf", "gcv"):  # None where not computed (a fixed weight; edf above EDF_LIMIT)
+            meta.setdefault(name, None)
+    return meta
+
+
+def learn_control_points(data, U, V, degree):
+    """The engine path: the ``(M, N, d)`` control net for fixed parameters and knots.
+
+    ``models.tensor_product_surface(M - 1, N - 1)`` -> ``simplify`` (cached per
+    size) -> the linear form's tensor block with ``bases.BSpline`` for the
+    given families ``f`` (in s) and ``f*`` (in t), solved by
+    :mod:`funcnets.learn.tensor` (:class:`SurfaceLearner`); the learned
+    constants ``P_i_j`` are the control points.  Any number ``d`` of
+    coordinates share one factorization (the reproduction fits all surfaces
+    and noise draws of a size in one call).
+    """
+    return SurfaceLearner(U, V, degree, data.layout)(data).control_points
+
+
+def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=None, roughness="auto"):
+    """Fit checked ``data`` (SurfaceData); returns (surface, data with the final parameters).
+
+    ``smoothing`` and ``roughness`` are checked already; ``size``, ``degree``,
+    ``knots``, ``curves`` and ``iterations`` are checked here.  One
+    :class:`SurfaceLearner` serves the first fit and every foot-point round
+    of ``"plane"`` parameters.
+    """
+    (M, N), (p, q) = check_shape(size, degree)
+    if smoothing is None and curves is None:
+        check_enough(data, M, N)
+    rounds = check_int(iterations, "iterations", "fit_surface", minimum=0)
+    spec_s, spec_t = knot_specs(knots)
+    U = resolve_knots(spec_s, M, p, data.s, "s")
+    V = resolve_knots(spec_t, N, q, data.t, "t")
+    held = None if curves is None else curve_constraints(curves, U, V, (p, q))
+    learner = SurfaceLearner(U, V, (p, q), data.layout, smoothing, held, roughness)
+    surf = learner(data)
+    if data.layout == "scattered" and data.method == "plane":
+        for _ in range(rounds):
+            s, t = foot_points(surf, data.values, data.s, data.t)
+            data = replace(data, s=s, t=t)
+            surf = learner(data)
+        data = replace(data, method=f"plane+foot-point({iterations})")
+    return with_errors(surf, data), data
+
+
+def fit_in_memory(points, params=None, size=None, degree=3, knots="uniform", weights=None, *,
+                  smoothing=None, roughness="auto", curves=None, iterations=4):
+    """:func:`funcnets.surface.fit_surface` on points in memory: checked once, fitted, checked against them."""
+    data = prepare_data(points, params, weights)
+    surf, data = fit_data(data, size, degree, knots, iterations, check_smoothing(smoothing), curves,
+                          check_roughness(roughness))
+    check_fit_to_points(surf, data.values, data.weights)
+    return surf
+
+
+def with_errors(surf, data):
+    """The fitted surface with the metadata of a fit: size, layout, parameterization, errors."""
+    known = surf.metadata
+    if "distance_rms" in known:  # computed by the learner from its design matrices
+        rms, mean, largest = known["distance_rms"], known["distance_mean"], known["distance_max"]
+    else:
+        fit = surf(data.s, data.t, grid=True) if data.layout == "grid" else surf(data.s, data.t)
+        dist = np.linalg.norm(fit - data.values, axis=-1).ravel()
+        rms, mean, largest = float(np.sqrt(np.mean(dist**2))), float(np.mean(dist)), float(np.max(dist))
+    meta = {
+        "size": list(surf.size),
+        "degree": list(surf.degree),
+        "n_points": data.n_points,
+        "layout": data.layout,
+        "parameterization": data.method,
+        "rms_error": float(rms),
+        "mean_error": float(mean),
+        "max_error": float(largest),
+    }
+    meta.update({k: known[k] for k in LEARNER_META.values() if k in known})
+    if data.reason is not None:
+        meta["parameterization_reason"] = data.reason
+    if data.frame is not None:
+        meta["xy_frame"] = {"origin": data.frame[0], "span": data.frame[1]}
+    result = surf.with_metadata(meta)
+    result._fit_data = data
+    return result
