@@ -1,0 +1,90 @@
+"""One fit_surface of a cloud builds its linear form and penalties once and checks its points once.
+
+The foot-point rounds of ``params="plane"`` re-solve the tensor block of one
+:class:`~funcnets.surface.learner.SurfaceLearner` on the new parameters
+(funcnets.surface.learner); the result is the least-squares surface on the
+final parameters, checked against FITPACK (``LSQBivariateSpline``) and against
+the public ``fn.fit`` on those parameters.
+"""
+
+import collections
+
+import numpy as np
+import pytest
+from scipy.interpolate import LSQBivariateSpline
+
+import funcnets as fn
+from funcnets.learn import _fit, linear_form, roughness
+from funcnets.surface import learner, problem
+from funcnets.surface.api import surface_network
+
+
+@pytest.fixture
+def cloud():
+    """3000 points of a gently curved patch, tilted out of every coordinate plane."""
+    rng = np.random.default_rng(0)
+    xy = rng.random((3000, 2))
+    X = np.c_[xy, 0.3 * np.sin(3 * xy[:, 0]) * xy[:, 1] + 0.002 * rng.standard_normal(3000)]
+    a = np.radians(20)
+    tilt = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+    return X @ tilt.T
+
+
+@pytest.fixture
+def counts(monkeypatch):
+    """Calls of LinearForm(), thin_plate_penalty (by order), and the checks of the points.
+
+    The points are checked by the surface's ``prepare_data`` and, in every
+    call of ``fn.fit``, by its data check (counted alike).
+    """
+    seen = collections.Counter()
+
+    def counted(key, original):
+        def call(*args, **kwargs):
+            seen[key(*args, **kwargs) if callable(key) else key] += 1
+            return original(*args, **kwargs)
+        return call
+
+    init = linear_form.LinearForm.__init__
+    monkeypatch.setattr(linear_form.LinearForm, "__init__", counted("LinearForm", init))
+    monkeypatch.setattr(roughness, "thin_plate_penalty",
+                        counted(lambda bs, bt, order=2: f"penalty order {order}", roughness.thin_plate_penalty))
+    check = counted("points checked", problem.prepare_data)
+    for module in (problem, learner):  # every module that binds the one check
+        monkeypatch.setattr(module, "prepare_data", check)
+    monkeypatch.setattr(_fit, "_check_data", counted("points checked", _fit._check_data))
+    return seen
+
+
+def test_a_cloud_fit_builds_its_linear_form_once_and_checks_its_points_once(cloud, counts):
+    surf = fn.surface.fit_surface(cloud, params="plane", size=(8, 8), iterations=4)
+    assert surf.metadata["parameterization"] == "plane+foot-point(4)"
+    assert counts == {"LinearForm": 1, "points checked": 1}
+
+
+def test_a_gcv_cloud_fit_builds_each_penalty_once(cloud, counts):
+    surf = fn.surface.fit_surface(cloud, params="plane", size=(8, 8), smoothing="gcv", iterations=4)
+    assert set(surf.metadata["roughness_gcv"]) == {"thin-plate", "thin-plate-3"}  # both energies searched
+    assert counts == {"LinearForm": 1, "points checked": 1, "penalty order 2": 1, "penalty order 3": 1}
+
+
+def test_the_rounds_give_fitpacks_least_squares_surface_on_the_final_parameters(cloud):
+    surf = fn.surface.fit_surface(cloud, params="plane", size=(8, 7), iterations=4)
+    s, t = surf.parameters
+    (U, V), (p, q) = surf.knots, surf.degree
+    for k in range(3):
+        oracle = LSQBivariateSpline(s, t, cloud[:, k], U[p + 1:-p - 1], V[q + 1:-q - 1], kx=p, ky=q,
+                                    bbox=[0, 1, 0, 1])
+        expected = oracle.get_coeffs().reshape(8, 7)
+        np.testing.assert_allclose(surf.control_points[..., k], expected, rtol=0, atol=1e-10)
+
+
+def test_the_rounds_of_a_gcv_fit_equal_fn_fit_on_the_final_parameters(cloud):
+    surf = fn.surface.fit_surface(cloud, params="plane", size=(8, 8), smoothing="gcv", iterations=3)
+    s, t = surf.parameters
+    family = learner.spline_family(*surf.knots, surf.degree)
+    fitted = fn.fit(surface_network(8, 8), {"s": s, "t": t, "P": cloud}, family, penalty="gcv")
+    P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(8, 8, 3)
+    np.testing.assert_allclose(surf.control_points, P, rtol=0, atol=1e-10)
+    assert surf.metadata["smoothing"] == pytest.approx(fitted.diagnostics["penalty"], rel=1e-10)
+    assert surf.metadata["roughness"] == fitted.diagnostics["roughness"]
