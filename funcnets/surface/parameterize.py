@@ -60,7 +60,7 @@ import numpy as np
 from .._validation import check_choice, check_int
 from ..errors import DataError
 
-__all__ = ["grid_parameters", "plane_parameters", "foot_points", "choose_scattered", "local_normals",
+__all__ = ["grid_parameters", "plane_parameters", "PlaneFrame", "foot_points", "choose_scattered", "local_normals",
            "GRID_METHODS"]
 
 GRID_METHODS = ("chord", "uniform")
@@ -120,12 +120,43 @@ def plane_parameters(points):
             )
         axes, normal = oriented_axes(vt[:2]), vt[2]
     uv = Y @ axes.T
-    rotation = _enclosing_rectangle(uv)
-    axes, uv = rotation @ axes, uv @ rotation.T
-    lo, hi = uv.min(axis=0), uv.max(axis=0)
-    span = np.where(hi > lo, hi - lo, 1.0)
-    st = np.clip((uv - lo) / span, 0.0, 1.0)
-    return st[:, 0], st[:, 1], {"origin": centre, "axes": axes, "normal": normal}
+    frame = PlaneFrame.fitted(centre, axes, uv)
+    st = frame.of_projections(uv)
+    return st[:, 0], st[:, 1], {"origin": centre, "axes": frame.axes, "normal": normal}
+
+
+class PlaneFrame:
+    """Parameters ``clip(((X - origin) @ axes.T - lo) / span, 0, 1)``: the map of the plane parameterization.
+
+    Made by :meth:`fitted` from the plane's origin and axes and the points'
+    projections (or only the vertices of their convex hull, which the
+    streamed fit gathers chunk by chunk); applied to points ``(n, d)`` it
+    gives their ``(n, 2)`` parameters.
+    """
+
+    def __init__(self, origin, axes, lo, span, rotation=None):
+        self.origin, self.axes, self.lo, self.span = origin, axes, lo, span
+        self.rotation = np.eye(2) if rotation is None else rotation
+
+    @classmethod
+    def fitted(cls, origin, plane, uv):
+        """The frame of the plane through ``origin`` along ``plane`` (rows), whose points project to ``uv``.
+
+        Its axes are ``plane`` turned to the sides of the smallest rectangle
+        enclosing ``uv`` (:func:`_enclosing_rectangle`), scaled to its sides.
+        """
+        rotation = _enclosing_rectangle(uv)
+        turned = uv @ rotation.T
+        lo, hi = turned.min(axis=0), turned.max(axis=0)
+        return cls(origin, rotation @ plane, lo, np.where(hi > lo, hi - lo, 1.0), rotation)
+
+    def __call__(self, X):
+        """The ``(n, 2)`` parameters of points ``X`` (n, d)."""
+        return np.clip(((X - self.origin) @ self.axes.T - self.lo) / self.span, 0.0, 1.0)
+
+    def of_projections(self, uv):
+        """The parameters of points whose projections on the unturned plane axes are ``uv``."""
+        return np.clip((uv @ self.rotation.T - self.lo) / self.span, 0.0, 1.0)
 
 
 def thinned(X, limit=NORMAL_SAMPLE):

@@ -31,10 +31,12 @@ Parameters (``params=``):
     enclosing rectangle (of the union of the chunks' convex hulls, which is
     the hull of all points), then ``iterations`` rounds of foot-point
     correction, each chunk's parameters moved to the nearest points of the
-    current surface.  The plane's axes come from an eigendecomposition of
-    the scatter matrix where the in-memory fit uses an SVD of the points:
-    an axis may come out reversed, which gives the same surface with its
-    control net mirrored.
+    current surface.  The map is the in-memory fit's
+    (:class:`~funcnets.surface.parameterize.PlaneFrame`), its axes the
+    eigenvectors of the scatter matrix (the in-memory fit's right singular
+    vectors of the points) with one sign convention
+    (:func:`~funcnets.surface.parameterize.oriented_axes`): both give the same
+    parameters and the same control net to rounding.
 ``(s, t)``
     Arrays of the same kind as the points (memory-mapped arrays, dask arrays,
     or functions returning iterables of chunks aligned with the points').
@@ -78,7 +80,7 @@ from .knots import resolve_knots
 from .learner import fit_in_memory, learner_meta, spline_family, surface_network
 from .problem import (check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
                       knot_specs)
-from .parameterize import _enclosing_rectangle, choose_scattered, foot_points, oriented_axes, thinned
+from .parameterize import PlaneFrame, choose_scattered, foot_points, oriented_axes, thinned
 
 __all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks"]
 
@@ -316,7 +318,8 @@ def _parameterizer(source, method, scan):
         return _given
     if method == "xy":
         x, y = scan["x"], scan["y"]
-        return _Affine(np.array([x.lo, y.lo]), np.eye(2, 3), np.array([x.hi - x.lo, y.hi - y.lo]))
+        return _Affine(PlaneFrame(np.zeros(3), np.eye(2, 3), np.array([x.lo, y.lo]),
+                                  np.array([x.hi - x.lo, y.hi - y.lo])))
     return _plane_frame(source, scan["moments"])
 
 
@@ -325,14 +328,13 @@ def _given(chunk):
 
 
 class _Affine:
-    """Parameters ``clip(((X - origin) @ axes.T - lo) / span, 0, 1)`` of each chunk."""
+    """Each chunk's parameters by a :class:`~funcnets.surface.parameterize.PlaneFrame`."""
 
-    def __init__(self, lo, axes, span, origin=None):
-        self.lo, self.axes, self.span = lo, axes, span
-        self.origin = np.zeros(axes.shape[1]) if origin is None else origin
+    def __init__(self, frame):
+        self.frame = frame
 
     def __call__(self, chunk):
-        st = np.clip(((chunk["X"] - self.origin) @ self.axes.T - self.lo) / self.span, 0.0, 1.0)
+        st = self.frame(chunk["X"])
         return {**chunk, "s": st[:, 0], "t": st[:, 1]}
 
 
@@ -388,34 +390,39 @@ def _hull_vertices(uv):
 
 
 def _plane_frame(source, moments):
-    """The ``_Affine`` map of the plane parameterization (mean, axes, enclosing rectangle)."""
-    d = moments.mean.shape[0]
-    if d == 2:
-        axes = np.eye(2)
-    else:
-        evals, evecs = np.linalg.eigh(moments.scatter)
-        sv = np.sqrt(np.maximum(evals[::-1], 0.0))
-        if sv[1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):
-            raise DataError(
-                f"The {moments.n} points are collinear (or coincide): no plane to project them on, "
-                f"so they cannot be parameterized as a surface. Give params=(s, t), or points "
-                f"that span a surface.")
-        axes = oriented_axes(evecs[:, ::-1][:, :2].T)
-    project = _Affine(np.zeros(2), axes, np.ones(2), moments.mean)
-    hull = source.reduce(_HullOf(project), desc="points: plane")
-    rotation = _enclosing_rectangle(hull.uv)
-    uv = hull.uv @ rotation.T
-    lo, hi = uv.min(axis=0), uv.max(axis=0)
-    return _Affine(lo, rotation @ axes, np.where(hi > lo, hi - lo, 1.0), moments.mean)
+    """The ``_Affine`` map of the plane parameterization: the in-memory fit's
+    :class:`~funcnets.surface.parameterize.PlaneFrame`, from the summed moments
+    and the hull of the chunks' projections."""
+    axes = np.eye(2) if moments.mean.shape[0] == 2 else _scatter_axes(moments)
+    hull = source.reduce(_HullOf(moments.mean, axes), desc="points: plane")
+    return _Affine(PlaneFrame.fitted(moments.mean, axes, hull.uv))
+
+
+def _scatter_axes(moments):
+    """The in-plane axes (rows, :func:`~funcnets.surface.parameterize.oriented_axes`) of the scatter matrix.
+
+    The eigenvectors of ``sum (x - mean)(x - mean)^T``: the right singular
+    vectors of the centred points that the in-memory fit computes.
+    """
+    evals, evecs = np.linalg.eigh(moments.scatter)
+    sv = np.sqrt(np.maximum(evals[::-1], 0.0))
+    if sv[1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):
+        raise DataError(
+            f"The {moments.n} points are collinear (or coincide): no plane to project them on, "
+            f"so they cannot be parameterized as a surface. Give params=(s, t), or points "
+            f"that span a surface.")
+    return oriented_axes(evecs[:, ::-1][:, :2].T)
 
 
 class _HullOf:
-    def __init__(self, project):
-        self.project = project
+    """The hull of a chunk's projections onto the plane through ``origin`` along ``axes``."""
+
+    def __init__(self, origin, axes):
+        self.origin, self.axes = origin, axes
 
     def __call__(self, chunk):
         X = chunk["X"]
-        uv = (X - self.project.origin) @ self.project.axes.T
+        uv = (X - self.origin) @ self.axes.T
         return _Hull(uv)
 
 
