@@ -44,13 +44,14 @@ True
 
 import numpy as np
 
-from .learner import fit_data, fit_in_memory, learn_control_points, surface_network
+from .learner import _spline_basis, fit_data, fit_in_memory, learn_control_points, surface_network
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
 __all__ = ["fit_surface", "SurfaceData", "prepare_data", "surface_network", "learn_control_points"]
 
 #: The names of the one checked problem and of the learner, where they were before
-#: (:mod:`funcnets.surface.sweep` and older callers import them from here).
+#: (:mod:`funcnets.surface.sweep`, older callers and tests import them from here;
+#: ``_spline_basis`` is :mod:`funcnets.surface.learner`'s).
 _fit, _knot_specs, _check_smoothing, _check_roughness = fit_data, knot_specs, check_smoothing, check_roughness
 
 
