@@ -31,10 +31,12 @@ Parameters (``params=``):
     enclosing rectangle (of the union of the chunks' convex hulls, which is
     the hull of all points), then ``iterations`` rounds of foot-point
     correction, each chunk's parameters moved to the nearest points of the
-    current surface.  The plane's axes come from an eigendecomposition of
-    the scatter matrix where the in-memory fit uses an SVD of the points:
-    an axis may come out reversed, which gives the same surface with its
-    control net mirrored.
+    current surface.  The map is the in-memory fit's
+    (:class:`~funcnets.surface.parameterize.PlaneFrame`), its axes the
+    eigenvectors of the scatter matrix (the in-memory fit's right singular
+    vectors of the points) with one sign convention
+    (:func:`~funcnets.surface.parameterize.oriented_axes`): both give the same
+    parameters and the same control net to rounding.
 ``(s, t)``
     Arrays of the same kind as the points (memory-mapped arrays, dask arrays,
     or functions returning iterables of chunks aligned with the points').
@@ -72,11 +74,13 @@ from ..errors import DataError, ParameterError
 from ..learn.chunked import (WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, Sums,
                              fit_streamed, is_dask)
 from ..learn.distributed import DaskSource  # (imports dask only when a dask array is fitted)
-from .api import _check_enough, _knot_specs, _size_pair, surface_network
-from .bspline_surface import BSplineSurface, _degree_pair
-from .knots import resolve_knots
+from .bspline_surface import BSplineSurface
 from .fit_check import Box, check_fit
-from .parameterize import _enclosing_rectangle, choose_scattered, foot_points, oriented_axes, thinned
+from .knots import resolve_knots
+from .learner import fit_in_memory, learner_meta, spline_family, surface_network
+from .problem import (check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
+                      knot_specs)
+from .parameterize import PlaneFrame, choose_scattered, foot_points, oriented_axes, thinned
 
 __all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks"]
 
@@ -137,29 +141,21 @@ def fit_surface_streamed(points, params=None, size=None, degree=3, knots="unifor
     -------
     BSplineSurface
     """
+    if isinstance(points, np.memmap) and _needs_memory(points, params, knots):
+        return fit_in_memory(np.asarray(points), _loaded(params), size, degree, knots, _loaded(weights),
+                             smoothing=smoothing, roughness=roughness, curves=curves,
+                             iterations=iterations)
     extra = {k: v for k, v in (("smoothing", smoothing), ("curves", curves)) if v is not None}
     if smoothing is not None:
-        from .api import _check_roughness
-
-        extra["roughness"] = _check_roughness(roughness)
-    if isinstance(points, np.memmap) and _needs_memory(points, params, knots):
-        from .api import fit_surface
-
-        return fit_surface(np.asarray(points), _loaded(params), size, degree, knots,
-                           _loaded(weights), iterations=iterations, **extra)
-    (M, N), (p, q) = _size_pair(size), _degree_pair(degree, "fit_surface")
-    for n_basis, deg, name in ((M, p, "M"), (N, q, "N")):
-        if n_basis < deg + 1:
-            raise ParameterError(
-                f"The 'size' parameter of fit_surface must give at least degree + 1 = {deg + 1} "
-                f"control points in each direction. Got {name} = {n_basis} instead.")
+        extra["roughness"] = check_roughness(roughness)
+    (M, N), (p, q) = check_shape(size, degree)
     U, V = (_streamed_knots(spec, n, deg, d) for spec, n, deg, d in
-            zip(_knot_specs(knots), (M, N), (p, q), "st"))
+            zip(knot_specs(knots), (M, N), (p, q), "st"))
     source = _source(points, params, weights, chunk_rows, client)
     scan = source.reduce(_scan, desc="points: scan")
     method = _method(params, scan)
     if not extra:
-        _check_enough(types.SimpleNamespace(layout="scattered", n_points=scan["n"]), M, N)
+        check_enough(types.SimpleNamespace(layout="scattered", n_points=scan["n"]), M, N)
     learner = _Learner(U, V, (p, q), **extra)
     parameterized = source.mapped(_parameterizer(source, method, scan), **_keep(source))
     if method != "plane" or not iterations:
@@ -195,7 +191,7 @@ def _packed(surf, n, method, xy, reason=None):
 
 def _needs_memory(points, params, knots):
     """A memory-mapped input that only the in-memory fit handles (a grid, averaging knots)."""
-    averaging = any(isinstance(k, str) and k == "averaging" for k in _knot_specs(knots))
+    averaging = any(isinstance(k, str) and k == "averaging" for k in knot_specs(knots))
     return points.ndim == 3 or averaging or (isinstance(params, str) and params not in ("xy", "plane"))
 
 
@@ -322,7 +318,8 @@ def _parameterizer(source, method, scan):
         return _given
     if method == "xy":
         x, y = scan["x"], scan["y"]
-        return _Affine(np.array([x.lo, y.lo]), np.eye(2, 3), np.array([x.hi - x.lo, y.hi - y.lo]))
+        return _Affine(PlaneFrame(np.zeros(3), np.eye(2, 3), np.array([x.lo, y.lo]),
+                                  np.array([x.hi - x.lo, y.hi - y.lo])))
     return _plane_frame(source, scan["moments"])
 
 
@@ -331,14 +328,13 @@ def _given(chunk):
 
 
 class _Affine:
-    """Parameters ``clip(((X - origin) @ axes.T - lo) / span, 0, 1)`` of each chunk."""
+    """Each chunk's parameters by a :class:`~funcnets.surface.parameterize.PlaneFrame`."""
 
-    def __init__(self, lo, axes, span, origin=None):
-        self.lo, self.axes, self.span = lo, axes, span
-        self.origin = np.zeros(axes.shape[1]) if origin is None else origin
+    def __init__(self, frame):
+        self.frame = frame
 
     def __call__(self, chunk):
-        st = np.clip(((chunk["X"] - self.origin) @ self.axes.T - self.lo) / self.span, 0.0, 1.0)
+        st = self.frame(chunk["X"])
         return {**chunk, "s": st[:, 0], "t": st[:, 1]}
 
 
@@ -394,34 +390,39 @@ def _hull_vertices(uv):
 
 
 def _plane_frame(source, moments):
-    """The ``_Affine`` map of the plane parameterization (mean, axes, enclosing rectangle)."""
-    d = moments.mean.shape[0]
-    if d == 2:
-        axes = np.eye(2)
-    else:
-        evals, evecs = np.linalg.eigh(moments.scatter)
-        sv = np.sqrt(np.maximum(evals[::-1], 0.0))
-        if sv[1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):
-            raise DataError(
-                f"The {moments.n} points are collinear (or coincide): no plane to project them on, "
-                f"so they cannot be parameterized as a surface. Give params=(s, t), or points "
-                f"that span a surface.")
-        axes = oriented_axes(evecs[:, ::-1][:, :2].T)
-    project = _Affine(np.zeros(2), axes, np.ones(2), moments.mean)
-    hull = source.reduce(_HullOf(project), desc="points: plane")
-    rotation = _enclosing_rectangle(hull.uv)
-    uv = hull.uv @ rotation.T
-    lo, hi = uv.min(axis=0), uv.max(axis=0)
-    return _Affine(lo, rotation @ axes, np.where(hi > lo, hi - lo, 1.0), moments.mean)
+    """The ``_Affine`` map of the plane parameterization: the in-memory fit's
+    :class:`~funcnets.surface.parameterize.PlaneFrame`, from the summed moments
+    and the hull of the chunks' projections."""
+    axes = np.eye(2) if moments.mean.shape[0] == 2 else _scatter_axes(moments)
+    hull = source.reduce(_HullOf(moments.mean, axes), desc="points: plane")
+    return _Affine(PlaneFrame.fitted(moments.mean, axes, hull.uv))
+
+
+def _scatter_axes(moments):
+    """The in-plane axes (rows, :func:`~funcnets.surface.parameterize.oriented_axes`) of the scatter matrix.
+
+    The eigenvectors of ``sum (x - mean)(x - mean)^T``: the right singular
+    vectors of the centred points that the in-memory fit computes.
+    """
+    evals, evecs = np.linalg.eigh(moments.scatter)
+    sv = np.sqrt(np.maximum(evals[::-1], 0.0))
+    if sv[1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):
+        raise DataError(
+            f"The {moments.n} points are collinear (or coincide): no plane to project them on, "
+            f"so they cannot be parameterized as a surface. Give params=(s, t), or points "
+            f"that span a surface.")
+    return oriented_axes(evecs[:, ::-1][:, :2].T)
 
 
 class _HullOf:
-    def __init__(self, project):
-        self.project = project
+    """The hull of a chunk's projections onto the plane through ``origin`` along ``axes``."""
+
+    def __init__(self, origin, axes):
+        self.origin, self.axes = origin, axes
 
     def __call__(self, chunk):
         X = chunk["X"]
-        uv = (X - self.project.origin) @ self.project.axes.T
+        uv = (X - self.origin) @ self.axes.T
         return _Hull(uv)
 
 
@@ -501,37 +502,18 @@ class _Learner:
     """
 
     def __init__(self, U, V, degree, smoothing=None, curves=None, roughness="auto"):
-        from .. import bases
-
-        self.U, self.V, self.degree, self.smoothing = U, V, degree, smoothing
-        self.roughness = roughness
-        (p, q), self.M, self.N = degree, len(U) - degree[0] - 1, len(V) - degree[1] - 1
-        self.family = {"f": bases.BSpline(self.M, degree=p, knots=np.asarray(U), domain=(0.0, 1.0)),
-                       "f*": bases.BSpline(self.N, degree=q, knots=np.asarray(V), domain=(0.0, 1.0))}
-        self.held = None
-        if smoothing is not None:
-            from .api import _check_smoothing
-
-            self.smoothing = _check_smoothing(smoothing)
-        if curves is not None:
-            from .api import _curve_constraints
-
-            self.held = _curve_constraints(curves, U, V, degree)
+        self.U, self.V, self.degree, self.roughness = U, V, degree, roughness
+        self.M, self.N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
+        self.family = spline_family(U, V, degree)  # the in-memory fit's bases (one cache)
+        self.smoothing = None if smoothing is None else check_smoothing(smoothing)
+        self.held = None if curves is None else curve_constraints(curves, U, V, degree)
 
     def __call__(self, source):
         fitted = fit_streamed(surface_network(self.M, self.N), source.mapped(_engine_chunk),
                               self.family, penalty=self.smoothing, constraints=self.held,
                               roughness=self.roughness)
-        errors = fitted.training_errors.get("P", {})
-        meta = {k: errors[k] for k in ("distance_rms", "distance_mean", "distance_max") if k in errors}
-        if self.smoothing is not None or self.held is not None:
-            from .api import _LEARNER_META
-
-            diag = fitted.diagnostics
-            meta.update({name: diag[key] for key, name in _LEARNER_META.items()
-                         if key in diag and (key != "n_constraints" or self.held is not None)})
-        if self.smoothing is not None:
-            meta.setdefault("roughness", self.roughness)  # the learner says which energy it used
+        meta = learner_meta(fitted.training_errors.get("P", {}), fitted.diagnostics, self.smoothing,
+                            self.held, self.roughness)
         P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(self.M, self.N, -1)
         return BSplineSurface(P, (self.U, self.V), self.degree, meta)
 
