@@ -14,7 +14,8 @@ import pytest
 from scipy.interpolate import LSQBivariateSpline
 
 import funcnets as fn
-from funcnets.learn import _fit, linear_form, roughness
+from funcnets.learn import linear_form, roughness
+from funcnets.learn import problem as learn_problem
 from funcnets.surface import learner, problem
 from funcnets.surface.api import surface_network
 
@@ -52,7 +53,7 @@ def counts(monkeypatch):
     check = counted("points checked", problem.prepare_data)
     for module in (problem, learner):  # every module that binds the one check
         monkeypatch.setattr(module, "prepare_data", check)
-    monkeypatch.setattr(_fit, "_check_data", counted("points checked", _fit._check_data))
+    monkeypatch.setattr(learn_problem, "check_data", counted("points checked", learn_problem.check_data))
     return seen
 
 

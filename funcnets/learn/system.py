@@ -15,7 +15,7 @@ from ..errors import DataError, FitError
 from .fitted import FittedNetwork, error_summary
 from .linear_form import CONSTANTS
 
-__all__ = ["FormSystem", "column_labels", "shuffled_outputs", "n_samples", "expand_grid",
+__all__ = ["FormSystem", "smoothing_diagnostics", "column_labels", "shuffled_outputs", "n_samples", "expand_grid",
            "check_enough_data", "check_coverage", "check_not_homogeneous", "tensor_constraints",
            "diagnostics", "training_errors"]
 
@@ -135,6 +135,19 @@ def tensor_constraints(form, numeric, data, grid):
     return np.vstack([C for C, _ in parts]), np.vstack([d for _, d in parts])
 
 
+def smoothing_diagnostics(sol):
+    """The smoothing choices of a solution (weight, GCV score, edf, the curve searched, the energy)."""
+    out = {key: float(getattr(sol, key)) for key in ("penalty", "gcv", "edf", "gcv_weight")
+           if getattr(sol, key) is not None}
+    if sol.curve is not None:
+        out["gcv_curve"] = sol.curve
+    if sol.roughness is not None:  # the energy of a tensor block's penalty (the chosen one, "auto")
+        out["roughness"] = sol.roughness
+    if sol.roughness_gcv is not None:
+        out["roughness_gcv"] = {k: None if v is None else float(v) for k, v in sol.roughness_gcv.items()}
+    return out
+
+
 def diagnostics(form, sol, method, data):
     out = {
         "method": method,
@@ -151,15 +164,7 @@ def diagnostics(form, sol, method, data):
     dropped = getattr(form, "dropped_constraints", ())
     if dropped:  # Step-4 constraints that fixed no free direction (the bases or yours did)
         out["dropped_constraints"] = [str(rel) for rel in dropped]
-    for key in ("penalty", "gcv", "edf", "gcv_weight"):
-        if getattr(sol, key) is not None:
-            out[key] = float(getattr(sol, key))
-    if sol.curve is not None:
-        out["gcv_curve"] = sol.curve
-    if sol.roughness is not None:  # the energy of a tensor block's penalty (the chosen one, "auto")
-        out["roughness"] = sol.roughness
-    if sol.roughness_gcv is not None:
-        out["roughness_gcv"] = {k: None if v is None else float(v) for k, v in sol.roughness_gcv.items()}
+    out.update(smoothing_diagnostics(sol))
     if sol.objective is not None:
         out["objective"] = [float(v) for v in sol.objective]
     return out

@@ -45,6 +45,7 @@ from ..learn.linear_form import LinearForm
 from ..learn.lstsq import MAX_CONDITION
 from ..learn.roughness import roughness_order
 from ..learn.spec import ModelSpec
+from ..learn.system import smoothing_diagnostics
 from ..learn.tensor_block import TensorBlock
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
@@ -171,16 +172,7 @@ class SurfaceLearner:
 
 def _diagnostics(sol):
     """The learner's choices in a tensor solution, named as ``fn.fit``'s diagnostics name them."""
-    out = {key: float(getattr(sol, key)) for key in ("penalty", "gcv", "edf", "gcv_weight")
-           if getattr(sol, key) is not None}
-    out["n_constraints"] = int(sol.n_constraints)
-    if sol.curve is not None:
-        out["gcv_curve"] = sol.curve
-    if sol.roughness is not None:
-        out["roughness"] = sol.roughness
-    if sol.roughness_gcv is not None:
-        out["roughness_gcv"] = {k: None if v is None else float(v) for k, v in sol.roughness_gcv.items()}
-    return out
+    return {**smoothing_diagnostics(sol), "n_constraints": int(sol.n_constraints)}
 
 
 def learner_meta(errors, diagnostics, smoothing, constraints, roughness):
