@@ -36,51 +36,56 @@ _BINARY = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**
 _FUNCTIONS = {name: CLASSES[name] for name in _ELEMENTARY}
 
 
-def _number(value):
+def _number(value, budget):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"unexpected constant {value!r} in a formula")
     if isinstance(value, float):
-        return build("Float", sympy.Float, [repr(value)], {"precision": 53})
-    return build("Integer", sympy.Integer, [value])
+        return build("Float", sympy.Float, [repr(value)], {"precision": 53}, budget)
+    return build("Integer", sympy.Integer, [value], budget=budget)
 
 
-def _binary(op, left, right):
+def _binary(op, left, right, budget):
     if op == "+":
-        return build("Add", sympy.Add, [left, right])
+        return build("Add", sympy.Add, [left, right], budget=budget)
     if op == "-":
-        return build("Add", sympy.Add, [left, build("Mul", sympy.Mul, [sympy.S.NegativeOne, right])])
+        negated = build("Mul", sympy.Mul, [sympy.S.NegativeOne, right], budget=budget)
+        return build("Add", sympy.Add, [left, negated], budget=budget)
     if op == "*":
-        return build("Mul", sympy.Mul, [left, right])
+        return build("Mul", sympy.Mul, [left, right], budget=budget)
     if op == "/":
-        return build("Mul", sympy.Mul, [left, build("Pow", sympy.Pow, [right, sympy.S.NegativeOne])])
-    return build("Pow", sympy.Pow, [left, right])
+        inverse = build("Pow", sympy.Pow, [right, sympy.S.NegativeOne], budget=budget)
+        return build("Mul", sympy.Mul, [left, inverse], budget=budget)
+    return build("Pow", sympy.Pow, [left, right], budget=budget)
 
 
-def _read(node):
+def _read(node, budget):
     if isinstance(node, ast.Constant):
-        return _number(node.value)
+        return _number(node.value, budget)
     if isinstance(node, ast.Name):
         if node.id in _NAMES:
             return _NAMES[node.id]
-        return build("Symbol", sympy.Symbol, [node.id])
+        return build("Symbol", sympy.Symbol, [node.id], budget=budget)
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
-        value = _read(node.operand)
-        return build("Mul", sympy.Mul, [sympy.S.NegativeOne, value]) if isinstance(node.op, ast.USub) else value
+        value = _read(node.operand, budget)
+        if isinstance(node.op, ast.UAdd):
+            return value
+        return build("Mul", sympy.Mul, [sympy.S.NegativeOne, value], budget=budget)
     if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-        return _binary(_BINARY[type(node.op)], _read(node.left), _read(node.right))
+        return _binary(_BINARY[type(node.op)], _read(node.left, budget), _read(node.right, budget), budget)
     if isinstance(node, ast.Compare) and len(node.ops) == 1 and isinstance(node.ops[0], ast.Eq):
-        return build("Equality", sympy.Eq, [_read(node.left), _read(node.comparators[0])])
+        sides = [_read(node.left, budget), _read(node.comparators[0], budget)]
+        return build("Equality", sympy.Eq, sides, budget=budget)
     if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and not node.keywords:
-        args = [_read(a) for a in node.args]
+        args = [_read(a, budget) for a in node.args]
         name = node.func.id
         if name == "Eq":
-            return build("Equality", sympy.Eq, args)
+            return build("Equality", sympy.Eq, args, budget=budget)
         if name == "sqrt" and len(args) == 1:
-            return build("Pow", sympy.Pow, [args[0], sympy.S.Half])
+            return build("Pow", sympy.Pow, [args[0], sympy.S.Half], budget=budget)
         if name in _FUNCTIONS:
-            return build(name, _FUNCTIONS[name], args)
-        func = build("Function", sympy.Function, [name])
-        return build("applied function", func, args)
+            return build(name, _FUNCTIONS[name], args, budget=budget)
+        func = build("Function", sympy.Function, [name], budget=budget)
+        return build("applied function", func, args, budget=budget)
     if isinstance(node, ast.Call):
         raise ValueError(f"only a name can be called in a formula ({ast.unparse(node.func)[:40]} is not one)")
     raise ValueError(f"unexpected {type(node).__name__} in a formula")

@@ -1,16 +1,23 @@
-"""Numeric callables of sympy expressions, through an explicit namespace.
+"""Numeric callables of sympy expressions, with no code generated from them.
 
-``sympy.lambdify`` prints an expression as Python source and runs it in a
-namespace that falls back on Python's builtins: an undefined function named
-``exec`` or ``open`` would call the builtin, and a free symbol is looked up by
-name.  :func:`lambdify` closes every such door before compiling:
+:func:`lambdify` keeps the interface of ``sympy.lambdify`` but never prints an
+expression as source: it walks the expression tree once into a plan of numpy
+operations (:mod:`funcnets.network._plan`), from a closed table with one
+entry per node type, and runs that plan on each call.  What the callable can
+reach is exactly
 
-- each applied undefined function must be bound by the caller (``functions``,
-  name -> callable: the user's own code, bound by name, never looked up);
-- every other function must be one of the elementary functions of
-  :data:`funcnets.network.srepr.CLASSES`, which numpy evaluates;
-- every free symbol must be an argument;
-- the generated code runs with no builtins.
+- numpy's operations of :data:`funcnets.network._plan.OPERATIONS` (the
+  elementary functions of :data:`funcnets.network.srepr.CLASSES`, arithmetic,
+  relations, logic, ``Piecewise``, ``Min``/``Max``, and ``Sum`` over integer
+  ranges);
+- the callables of the undefined functions the expression applies, which the
+  caller binds by name (``functions``: the user's own code, never looked up);
+- its arguments, bound by position.
+
+A name in the expression -- a symbol, a ``Sum``'s index, a function's name --
+is never looked up in any namespace, so none can reach Python's builtins.
+Every free symbol must be an argument.  An evaluation whose sums would run more
+than :data:`MAX_WORK` element operations is refused before it starts.
 
 Examples
 --------
@@ -25,18 +32,22 @@ Traceback (most recent call last):
 funcnets.errors.DataError: The expression calls the function 'exec', which has no numeric value here. Give it as a callable (functions={'exec': ...}).
 """
 
+import math
+
 import numpy as np
 import sympy
 from sympy.core.function import AppliedUndef
 
 from ..errors import DataError
-from .srepr import CLASSES
+from ._plan import OPERATIONS, plan
+from .families import Member
 
-__all__ = ["lambdify", "as_real", "NUMERIC_FUNCTIONS"]
+__all__ = ["lambdify", "as_real", "NUMERIC_FUNCTIONS", "MAX_WORK"]
 
-#: The sympy function classes that compiled expressions may apply (numpy evaluates them).
-NUMERIC_FUNCTIONS = frozenset(cls for cls in CLASSES.values()
-                              if isinstance(cls, sympy.FunctionClass) and cls is not sympy.Function)
+#: The sympy function classes that expressions may apply (numpy evaluates them).
+NUMERIC_FUNCTIONS = frozenset({Member} | {cls for cls in OPERATIONS if isinstance(cls, sympy.FunctionClass)})
+#: Most element operations (steps x points) one evaluation of an expression with sums may run.
+MAX_WORK = 10**9
 
 
 def lambdify(args, expr, functions=None, what="The expression"):
@@ -48,22 +59,26 @@ def lambdify(args, expr, functions=None, what="The expression"):
         The arguments, in order.
     expr : sympy expression
     functions : mapping of str to callable, optional
-        The numeric values of the undefined functions that ``expr`` applies.
+        The numeric values of the undefined functions that ``expr`` applies
+        (and of the members ``f_k`` of the families it sums over).
     what : str
         How messages name ``expr``.
 
     Raises
     ------
     DataError
-        If ``expr`` applies a function that is neither bound nor elementary, or
-        has a free symbol that is not an argument.
+        If ``expr`` applies a function that is neither bound nor elementary,
+        has a free symbol that is not an argument, or sums more terms than
+        funcnets evaluates; the callable raises it when its sums would run
+        more than :data:`MAX_WORK` element operations on the points given.
     """
-    expr = sympy.sympify(expr)
+    try:
+        expr = sympy.sympify(expr, strict=True)
+    except sympy.SympifyError:
+        raise DataError(f"{what} is not a sympy expression: {str(expr)[:80]}.") from None
     if not isinstance(expr, sympy.Expr) or expr.has(sympy.Lambda):
         raise DataError(f"{what} is a {type(expr).__name__}, not a scalar expression: {str(expr)[:80]}.")
     functions = functions or {}
-    namespace = {"__builtins__": {}}
-    renames = {}
     for app in sorted(expr.atoms(AppliedUndef), key=str):
         name = app.func.__name__
         if name not in functions:
@@ -71,11 +86,6 @@ def lambdify(args, expr, functions=None, what="The expression"):
                 f"{what} calls the function {name!r}, which has no numeric value here. Give it "
                 f"as a callable (functions={{{name!r}: ...}})."
             )
-        if name not in renames:
-            renames[name] = sympy.Function(f"_fn{len(renames)}")
-            namespace[renames[name].__name__] = functions[name]
-    if renames:
-        expr = expr.replace(lambda e: isinstance(e, AppliedUndef), lambda e: renames[e.func.__name__](*e.args))
     for app in sorted(expr.atoms(sympy.Function), key=str):
         cls = type(app)
         if not isinstance(app, AppliedUndef) and cls not in NUMERIC_FUNCTIONS:
@@ -83,17 +93,29 @@ def lambdify(args, expr, functions=None, what="The expression"):
                 f"{what} applies {cls.__name__}, which funcnets does not evaluate numerically. "
                 f"Use the elementary functions ({', '.join(sorted(c.__name__ for c in NUMERIC_FUNCTIONS))})."
             )
-    free = expr.free_symbols - set(args)
+    families = {m.args[0] for m in expr.atoms(Member)}  # f of f_k(x) names the callables f_0, f_1, ...
+    free = expr.free_symbols - set(args) - families
     if free:
         raise DataError(
             f"{what} has the symbol(s) {', '.join(sorted(s.name for s in free))} besides its "
             f"arguments ({', '.join(str(a) for a in args)}). Give them values first."
         )
-    try:
-        return sympy.lambdify(tuple(args), expr, modules=[namespace, "numpy"], dummify=True)
-    except Exception as err:  # the printer refused a value (zoo, ...): nothing was run
-        raise DataError(f"{what} cannot be evaluated numerically ({type(err).__name__}: {err}): "
-                        f"{str(expr)[:80]}.") from None
+    steps = plan(tuple(args), expr, functions, what)
+    if not steps.summed:
+        return steps
+    return lambda *values: steps(*_bounded(steps.cost, values, what, expr))
+
+
+def _bounded(cost, values, what, expr):
+    """``values``, after checking that ``cost`` steps on their points stay within :data:`MAX_WORK`."""
+    points = math.prod(np.broadcast_shapes(*(np.shape(v) for v in values))) if values else 1
+    if cost * points > MAX_WORK:
+        raise DataError(
+            f"{what} would run {cost} steps on each of {points} points ({cost * points:.2g} operations; "
+            f"funcnets evaluates at most {MAX_WORK:.0e}). Evaluate fewer points at a time or write "
+            f"its sums in closed form: {str(expr)[:80]}."
+        )
+    return values
 
 
 def as_real(value, what):

@@ -6,9 +6,21 @@ shape ``srepr`` writes -- nested calls of an explicit list of sympy classes
 (:data:`CLASSES`) on literals -- and checks what the expression may contain:
 
 - numbers are bounded before anything is built (:data:`MAX_DIGITS` digits,
-  :data:`MAX_EXPONENT` for the exponent of a power, :data:`MAX_PRECISION` bits
-  for a float), so no file can make sympy compute for long (a power tower
-  such as ``Pow(Integer(7), Pow(Integer(10), Integer(100000000)))`` is refused);
+  :data:`MAX_EXPONENT` for the exponent of a power, also through the factors
+  of a product, :data:`MAX_PRECISION` bits and a decimal exponent of at most
+  :data:`MAX_FLOAT_EXPONENT` for a float), so no file can make sympy compute
+  for long (a power tower such as
+  ``Pow(Integer(7), Pow(Integer(10), Integer(100000000)))`` is refused);
+- the work of sympy's constructors is bounded before each call: at most
+  :data:`MAX_ARGS` arguments to a node (:data:`MAX_MINMAX_ARGS` to ``Min`` and
+  ``Max``, which compare theirs pairwise), counted after sympy flattens nested
+  nodes of the same kind, and at most :data:`MAX_BUILD_COST` for the whole text;
+- what was *built* is walked once more (sympy rewrites while it builds: a power
+  of a product comes back as a product of powers, nested sums merge): every
+  number (digits, exponents, finite floats; ``nan`` and ``zoo`` are refused),
+  the arguments of every node, the depth (:data:`MAX_DEPTH`), the node count
+  (:data:`MAX_NODES`) and the product of nested summation ranges
+  (:data:`MAX_TERMS`);
 - applied undefined functions (``Function('f')(x)``) must be among the names
   the caller allows (the network's own functions, or none at all);
 - free symbols must be among the names the caller allows (the declared
@@ -34,13 +46,17 @@ ValueError: the function 'exec' is not one of the functions allowed here (f)
 
 import ast
 import importlib
+import math
+import re
 
 import sympy
 from sympy.core.function import AppliedUndef
 
 from .families import Member
 
-__all__ = ["parse_srepr", "read_tree", "build", "check_names", "CLASSES", "MAX_DIGITS", "MAX_EXPONENT", "MAX_PRECISION", "MAX_LENGTH"]
+__all__ = ["parse_srepr", "read_tree", "build", "check_names", "check_built", "Budget", "CLASSES", "MAX_DIGITS",
+           "MAX_EXPONENT", "MAX_PRECISION", "MAX_FLOAT_EXPONENT", "MAX_LENGTH", "MAX_TERMS", "MAX_ARGS",
+           "MAX_MINMAX_ARGS", "MAX_BUILD_COST", "MAX_DEPTH", "MAX_NODES"]
 
 #: Largest number of decimal digits of an integer, numerator or denominator.
 MAX_DIGITS = 400
@@ -48,8 +64,21 @@ MAX_DIGITS = 400
 MAX_EXPONENT = 1000
 #: Largest binary precision of a ``Float`` (53 is double precision).
 MAX_PRECISION = 1024
+#: Largest magnitude of the decimal exponent of a ``Float`` (a double reaches 1e308).
+MAX_FLOAT_EXPONENT = 308
 #: Longest srepr text read (characters).
 MAX_LENGTH = 2_000_000
+#: Most arguments of one node (after sympy flattens nested Add, Mul, And, Or, ...).
+MAX_ARGS = 10_000
+#: Most arguments of one Min or Max (sympy compares them pairwise: quadratic, and slow per pair).
+MAX_MINMAX_ARGS = 8
+#: Most construction work for one text: an argument counts 1, a Piecewise pair 20, an And/Or
+#: argument 10, a Min or Max of n arguments 100 n^2 (about 10 microseconds of sympy each).
+MAX_BUILD_COST = 50_000
+#: Deepest nesting of a built expression.
+MAX_DEPTH = 250
+#: Most nodes of a built expression (counted as a tree: shared subexpressions count each time).
+MAX_NODES = 200_000
 
 _MAX_BITS = int(MAX_DIGITS * 3.3219280948873626) + 1
 _MAX_STRING = 1000
@@ -71,8 +100,12 @@ CLASSES = {name: getattr(sympy, name) for name in _CORE + _INDEXED + _LOGIC + _E
            if name != "ExprCondPair"}
 CLASSES["ExprCondPair"] = sympy.functions.elementary.piecewise.ExprCondPair
 CLASSES["Member"] = Member
-#: Largest number of terms a Sum read from a file may stand for.
+#: Largest number of terms a Sum read from a file may stand for (nested sums: the product).
 MAX_TERMS = 10**7
+# Construction cost of one argument of these classes (see MAX_BUILD_COST); Min and Max are quadratic.
+_WEIGHTS = {"Piecewise": 20, "And": 10, "Or": 10}
+_MINMAX = ("Min", "Max")
+_FLOAT_TEXT = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d{1,6})?")
 # Singletons written as bare names (srepr(pi) is 'pi').
 _NAMES = {"pi": sympy.pi, "E": sympy.E, "I": sympy.I, "oo": sympy.oo, "zoo": sympy.zoo,
           "nan": sympy.nan, "true": sympy.true, "false": sympy.false,
@@ -104,6 +137,12 @@ def _check_literal(value):
 def _check_power(base, exponent):
     if not exponent.is_number:
         return
+    if isinstance(base, sympy.Mul) and exponent.is_Rational:  # sympy distributes it over the factors
+        for factor in base.args:
+            _check_power(factor, exponent)
+        return
+    if isinstance(base, sympy.Pow) and exponent.is_Rational and base.exp.is_Rational:
+        _check_power(base.base, base.exp * exponent)  # (x**a)**b may combine into x**(a*b)
     if exponent.is_Rational:
         too_big = max(abs(int(exponent.p)), int(exponent.q)) > MAX_EXPONENT
     else:
@@ -122,6 +161,7 @@ def _check_call(name, args, kwargs):
             raise ValueError(f"Float precision {precision!r} is not an int in [1, {MAX_PRECISION}]")
         if set(kwargs) - {"precision"} or len(args) != 1 or not isinstance(args[0], str):
             raise ValueError("Float must read Float('digits', precision=bits)")
+        _check_float_text(args[0])
         return
     if name in ("Integer", "Rational"):
         if kwargs or not 1 <= len(args) <= 2 or not all(isinstance(a, int) and not isinstance(a, bool)
@@ -153,6 +193,48 @@ def _check_call(name, args, kwargs):
         raise ValueError(f"a {name} of numbers with more than {MAX_DIGITS} digits in all")
 
 
+def _check_float_text(text):
+    """Refuse a Float's digits that sympy would take long to convert (``'1e99999999'``)."""
+    match = _FLOAT_TEXT.fullmatch(text.strip())
+    if match is None:
+        raise ValueError(f"Float({text[:40]!r}) is not a decimal number (inf and nan are refused)")
+    digits = match.group(1).lstrip("0").split(".")[0]
+    exponent = int(match.group(2)[1:]) if match.group(2) else 0
+    if abs(exponent) > MAX_FLOAT_EXPONENT + len(text) or exponent + len(digits) > MAX_FLOAT_EXPONENT + 1:
+        raise ValueError(f"a Float beyond double precision (magnitude above 1e{MAX_FLOAT_EXPONENT})")
+
+
+def _flat_count(name, func, args):
+    """The number of arguments sympy's constructor of ``func`` handles (nested ones of its kind flattened)."""
+    if name in ("Add", "Mul", "And", "Or", "Min", "Max"):
+        return sum(len(a.args) if type(a) is func else 1 for a in args)
+    return len(args)
+
+
+class Budget:
+    """The construction work left for one text (:data:`MAX_BUILD_COST`), spent call by call."""
+
+    __slots__ = ("left",)
+
+    def __init__(self, total=MAX_BUILD_COST):
+        self.left = total
+
+    def spend(self, name, func, args):
+        n = _flat_count(name, func, args)
+        limit = MAX_MINMAX_ARGS if name in _MINMAX else MAX_ARGS
+        if n > limit:
+            raise ValueError(f"a {name} of {n} arguments (at most {limit})")
+        self.left -= 100 * n * n if name in _MINMAX else _WEIGHTS.get(name, 1) * max(n, 1)
+        if self.left < 0:
+            raise ValueError(f"an expression that takes sympy more than {MAX_BUILD_COST} steps to build "
+                             f"(about {MAX_BUILD_COST // 100000 or 1} s); write it smaller")
+
+
+def _terms(low, high):
+    """The number of terms of a sum from ``low`` to ``high`` (sympy's convention: b < a - 1 sums a - b - 1)."""
+    return high - low + 1 if high >= low else low - high - 1
+
+
 def _check_sum(args):
     if len(args) < 2 or not isinstance(args[0], sympy.Expr):
         raise ValueError("Sum must read Sum(expression, Tuple(index, low, high), ...)")
@@ -162,25 +244,25 @@ def _check_sum(args):
         ok = ok and all(isinstance(v, sympy.Integer) for v in limit[1:])
         if not ok:
             raise ValueError("the limits of a Sum must be Tuple(index, low, high) with integer bounds")
-        terms *= max(int(limit[2]) - int(limit[1]) + 1, 0)
+        terms *= _terms(int(limit[1]), int(limit[2]))
     if terms > MAX_TERMS:
         raise ValueError(f"a Sum of more than {MAX_TERMS} terms")
 
 
-def _callee(node):
+def _callee(node, budget):
     if isinstance(node, ast.Name):
         if node.id not in CLASSES:
             raise ValueError(f"{node.id!r} is not a sympy class that funcnets files may contain")
         return node.id, CLASSES[node.id]
     if isinstance(node, ast.Call):  # Function('f')(x)
-        func = _eval(node)
+        func = _eval(node, budget)
         if not isinstance(func, sympy.core.function.UndefinedFunction):
             raise ValueError("only Function('name') may be called on arguments")
         return "applied function", func
     raise ValueError(f"unexpected {type(node).__name__} in a sympy expression")
 
 
-def _eval(node):
+def _eval(node, budget):
     if isinstance(node, ast.Constant) and isinstance(node.value, (int, float, str, bool)):
         return _check_literal(node.value)
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub) and isinstance(node.operand, ast.Constant):
@@ -188,31 +270,70 @@ def _eval(node):
     if isinstance(node, ast.Name) and node.id in _NAMES:
         return _NAMES[node.id]
     if isinstance(node, (ast.Tuple, ast.List)):
-        return tuple(_eval(e) for e in node.elts)
+        return tuple(_eval(e, budget) for e in node.elts)
     if isinstance(node, ast.Call):
-        name, func = _callee(node.func)
-        args = [_eval(a) for a in node.args]
+        name, func = _callee(node.func, budget)
+        args = [_eval(a, budget) for a in node.args]
         if any(k.arg is None for k in node.keywords):
             raise ValueError("** arguments are not allowed in a sympy expression")
-        kwargs = {k.arg: _eval(k.value) for k in node.keywords}
-        return build(name, func, args, kwargs)
+        kwargs = {k.arg: _eval(k.value, budget) for k in node.keywords}
+        return build(name, func, args, kwargs, budget)
     raise ValueError(f"unexpected {type(node).__name__} in a sympy expression")
 
 
-def build(name, func, args, kwargs=None):
+def build(name, func, args, kwargs=None, budget=None):
     """``func(*args, **kwargs)`` after the bounds checks of the reader, and checked again after.
 
     ``name`` is the key of ``func`` in :data:`CLASSES`, or ``"applied function"``
-    for an undefined function applied to ``args``.
+    for an undefined function applied to ``args``; ``budget`` (a
+    :class:`Budget`) is the construction work left for the whole text.
     """
     kwargs = kwargs or {}
     _check_call(name, args, kwargs)
+    (budget or Budget()).spend(name, func, args)
     result = func(*args, **kwargs)
-    if _bits(result) > _MAX_BITS:
-        raise ValueError(f"a number of more than {MAX_DIGITS} digits")
-    if isinstance(result, sympy.Pow):  # (x**a)**b combines: check the combined exponent
-        _check_power(*result.args)
+    for node in (result, *result.args) if isinstance(result, sympy.Basic) else ():
+        _check_node(node)  # what sympy made of the call: x**a**b, (2*x)**n, ...
     return result
+
+
+def _check_node(node):
+    """Refuse one built node whose numbers, exponent or arguments are out of bounds."""
+    if isinstance(node, sympy.Float):
+        if not math.isfinite(float(node)):
+            raise ValueError(f"a Float that is not a finite double ({str(node)[:40]})")
+    elif _bits(node) > _MAX_BITS:
+        raise ValueError(f"a number of more than {MAX_DIGITS} digits")
+    elif node is sympy.nan or node is sympy.zoo:
+        raise ValueError(f"{node} (not a number); funcnets refuses it as it refuses NaN weights")
+    elif isinstance(node, sympy.Pow):
+        _check_power(*node.args)
+    limit = MAX_MINMAX_ARGS if isinstance(node, (sympy.Min, sympy.Max)) else MAX_ARGS
+    if len(node.args) > limit:
+        raise ValueError(f"a {type(node).__name__} of {len(node.args)} arguments (at most {limit})")
+
+
+def check_built(expr):
+    """``expr`` after walking it once: every node checked, and its depth, size and sums bounded.
+
+    Raises :class:`ValueError` naming the first bound that ``expr`` exceeds.
+    """
+    stack, count = [(expr, 1, 1)], 0
+    while stack:
+        node, depth, terms = stack.pop()
+        count += 1
+        if count > MAX_NODES:
+            raise ValueError(f"an expression of more than {MAX_NODES} nodes")
+        if depth > MAX_DEPTH:
+            raise ValueError(f"an expression nested more than {MAX_DEPTH} deep")
+        _check_node(node)
+        if isinstance(node, sympy.Sum):
+            terms *= math.prod(_terms(int(low), int(high)) if low.is_Integer and high.is_Integer else 1
+                               for _, low, high in node.limits)
+            if terms > MAX_TERMS:
+                raise ValueError(f"nested sums of more than {MAX_TERMS} terms in all")
+        stack.extend((arg, depth + 1, terms) for arg in node.args)
+    return expr
 
 
 def _allowed(kind, names, allowed):
@@ -226,12 +347,14 @@ def _allowed(kind, names, allowed):
 
 
 def read_tree(text, reader, what):
-    """``reader(tree)`` of the Python syntax tree of ``text``; every failure a ValueError.
+    """``reader(tree, budget)`` of the Python syntax tree of ``text``, checked; every failure a ValueError.
 
     The shared frame of :func:`parse_srepr` and
     :func:`funcnets.network.formula.parse_formula`: the text's length is
-    bounded, it is parsed (never run), and whatever ``reader`` or the sympy
-    constructors it calls raise becomes a one-line ValueError.
+    bounded, it is parsed (never run), ``reader`` builds it within one
+    :class:`Budget`, what it built passes :func:`check_built`, and whatever
+    ``reader`` or the sympy constructors it calls raise becomes a one-line
+    ValueError.
     """
     if not isinstance(text, str):
         raise ValueError(f"expected {what} (a str), got {type(text).__name__}")
@@ -242,7 +365,8 @@ def read_tree(text, reader, what):
     except (SyntaxError, RecursionError, MemoryError, ValueError) as err:
         raise ValueError(f"not {what} ({type(err).__name__}: {getattr(err, 'msg', err)})"[:300]) from None
     try:
-        return reader(tree.body)
+        result = reader(tree.body, Budget())
+        return check_built(result) if isinstance(result, sympy.Basic) else result
     except ValueError:
         raise
     except RecursionError:
@@ -281,6 +405,9 @@ def check_names(expr, symbols=None, functions=()):
 
     ``None`` allows any name; raises :class:`ValueError` naming the others.
     """
-    _allowed("function", {app.func.__name__ for app in expr.atoms(AppliedUndef)}, functions)
+    applied = {app.func.__name__ for app in expr.atoms(AppliedUndef)}
+    if functions is not None and not functions:  # nothing may be applied: no family member either
+        applied |= {f"{m.family}_{m.index}" for m in expr.atoms(Member)}
+    _allowed("function", applied, functions)
     _allowed("symbol", {s.name for s in expr.free_symbols if isinstance(s, sympy.Symbol)}, symbols)
     return expr
