@@ -74,9 +74,10 @@ OPERATIONS = {
 }
 
 # Atoms without a value as a float of their own (compared by identity: they are singletons).
-_SPECIAL = ((sympy.S.ImaginaryUnit, 1j), (sympy.S.Infinity, float("inf")),
-            (sympy.S.NegativeInfinity, float("-inf")), (sympy.S.NaN, float("nan")),
-            (sympy.S.true, True), (sympy.S.false, False))
+# Constants are numpy scalars, so arithmetic on them follows numpy (inf, nan), never raises.
+_SPECIAL = ((sympy.S.ImaginaryUnit, np.complex128(1j)), (sympy.S.Infinity, np.float64("inf")),
+            (sympy.S.NegativeInfinity, np.float64("-inf")), (sympy.S.NaN, np.float64("nan")),
+            (sympy.S.true, np.True_), (sympy.S.false, np.False_))
 
 
 class Plan:
@@ -152,7 +153,7 @@ class _Builder:
         if not (node.is_Number or node.is_NumberSymbol) or node is sympy.S.ComplexInfinity:
             self.refuse(node, f"contains {type(node).__name__}, which funcnets does not evaluate numerically")
         try:
-            return float(node)
+            return np.float64(float(node))
         except OverflowError:
             self.refuse(node, "has a number beyond double precision")
 
@@ -200,7 +201,7 @@ class _Builder:
             self.refuse(node, f"would run {cost} steps per point (a sum of {len(values)} terms); "
                               f"funcnets evaluates at most {MAX_STEPS}. Write the sum in closed form")
         self.plan.summed = True
-        terms = [float(k) for k in values]
+        terms = [np.float64(k) for k in values]
         return self.plan.step(functools.partial(_sum, inner.plan, terms, sign), range(n), cost)
 
     def member(self, node):
@@ -211,7 +212,7 @@ class _Builder:
             return self.plan.step(self.bound(member_name(family, int(index))), inputs)
         if index not in self.ranges:
             self.refuse(node, "applies a family member whose index is neither a number nor a Sum's index")
-        table = {float(k): self.bound(member_name(family, k)) for k in self.ranges[index]}
+        table = {np.float64(k): self.bound(member_name(family, k)) for k in self.ranges[index]}
         return self.plan.step(functools.partial(_member, table), [self.slots[index], *inputs])
 
     def bound(self, name):
@@ -228,7 +229,7 @@ def _member(table, index, *args):
 
 
 def _sum(body, terms, sign, *values):
-    total = 0.0
+    total = np.float64(0.0)
     for k in terms:
         total = total + body(*values, k)
     return -total if sign < 0 else total

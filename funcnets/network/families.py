@@ -33,7 +33,7 @@ from functools import lru_cache
 
 import sympy
 
-__all__ = ["Member", "FamilySum", "SeparableSum", "FamilyIndex", "TensorWeights", "FamilyRelations",
+__all__ = ["MAX_TENSOR_SIZE", "MAX_WRITTEN_SIZE", "check_tensor_shape", "Member", "FamilySum", "SeparableSum", "FamilyIndex", "TensorWeights", "FamilyRelations",
            "family_sum", "family_sums", "family_separable", "member_kinds", "tensor_sides", "expand",
            "member_name", "tensor_sum"]
 
@@ -129,6 +129,25 @@ class FamilyRelations(Sequence):
         return NotImplemented
 
     __hash__ = None
+
+
+#: Most members (M x N) of one tensor neuron: checked before it is built or read from a file.
+MAX_TENSOR_SIZE = 10**6
+#: Most members of a tensor neuron written out term by term (larger ones stay indexed).
+MAX_WRITTEN_SIZE = 4096
+
+
+def check_tensor_shape(shape, where):
+    """``shape`` (M, N) if ``M * N`` is within :data:`MAX_TENSOR_SIZE`, else a message naming ``where``.
+
+    Returns None when the shape is fine, the message otherwise (the caller raises
+    its own error class).
+    """
+    M, N = shape
+    if M * N > MAX_TENSOR_SIZE:
+        return (f"{where} declares {M} x {N} = {M * N} members; funcnets builds at most "
+                f"{MAX_TENSOR_SIZE} (e.g. 1000 x 1000).")
+    return None
 
 
 @lru_cache(maxsize=64)

@@ -285,7 +285,13 @@ class Operator:
     def apply(self, *args, weights=None):
         """The sympy expression of the operator on ``args`` (with link ``weights``)."""
         if self.name == "tensor":  # weights: a TensorWeights; args: the M rows, then the N columns
+            from .families import MAX_WRITTEN_SIZE
+
             M, N = weights.shape
+            if M * N > MAX_WRITTEN_SIZE:
+                raise NetworkStructureError(
+                    f"A tensor neuron of {M} x {N} = {M * N} members is not written out term by term "
+                    f"(at most {MAX_WRITTEN_SIZE}); ask for its indexed form (indexed=True).")
             rows, cols = args[:M], args[M:]
             return sympy.Add(*(sympy.Symbol(weights.name(i, j)) * rows[i] * cols[j]
                                for i in range(M) for j in range(N)))

@@ -38,7 +38,7 @@ import sympy
 
 from ..errors import NetworkStructureError, UnusedInputWarning
 from . import symbolic  # imported here, not on first use: a fresh process fits without compiling it
-from .families import FamilyIndex, TensorWeights
+from .families import FamilyIndex, TensorWeights, check_tensor_shape
 from .functions import (PRODUCT, SUM, TENSOR, InverseFunction, NeuralFunction, Operator, _as_lambda,
                         is_inverse_name)
 
@@ -627,6 +627,9 @@ class Network:
                 f"A tensor neuron needs at least one row and one column unit. Got {len(rows)} "
                 f"row(s) and {len(cols)} column(s)."
             )
+        too_big = check_tensor_shape((len(rows), len(cols)), "A tensor neuron")
+        if too_big:
+            raise NetworkStructureError(too_big + " Fit a smaller tensor product.")
         if not isinstance(constants, str) or not _NAME.match(constants):
             raise NetworkStructureError(
                 f"The 'constants' parameter of tensor must be a constant-name prefix (a str). "

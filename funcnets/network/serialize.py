@@ -20,6 +20,7 @@ from pathlib import Path
 import sympy
 
 from ..errors import FileFormatError, FuncNetError
+from .families import check_tensor_shape
 from .srepr import parse_srepr
 
 __all__ = ["network_to_dict", "network_to_json", "network_from_dict", "network_from_json", "load_network"]
@@ -128,6 +129,9 @@ def _tensor_record(node, name, where):
             f"Network file: the tensor neuron {where} needs \"shape\": [M, N] (ints >= 1) with "
             f"M + N = the number of its args ({len(args)}). Got {shape!r}."
         )
+    too_big = check_tensor_shape(shape, f"The \"shape\" of the tensor neuron {where}")
+    if too_big:
+        raise FileFormatError(f"Network file: {too_big}")
     return {"kind": "neuron", "name": name, "function": "TENSOR", "inverse": False, "args": args,
             "operator": True, "shape": shape, "constants": _need(node, "constants", where, str)}
 

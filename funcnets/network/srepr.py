@@ -105,7 +105,7 @@ MAX_TERMS = 10**7
 # Construction cost of one argument of these classes (see MAX_BUILD_COST); Min and Max are quadratic.
 _WEIGHTS = {"Piecewise": 20, "And": 10, "Or": 10}
 _MINMAX = ("Min", "Max")
-_FLOAT_TEXT = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d{1,6})?")
+_FLOAT_TEXT = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 # Singletons written as bare names (srepr(pi) is 'pi').
 _NAMES = {"pi": sympy.pi, "E": sympy.E, "I": sympy.I, "oo": sympy.oo, "zoo": sympy.zoo,
           "nan": sympy.nan, "true": sympy.true, "false": sympy.false,
