@@ -91,17 +91,20 @@ class Plan:
         Whether the expression has a Sum (its cost is not bounded by its size).
     """
 
-    __slots__ = ("n_inputs", "registers", "steps", "result", "cost", "summed")
+    __slots__ = ("n_inputs", "registers", "steps", "result", "cost", "summed", "what", "names")
 
-    def __init__(self, n_inputs):
+    def __init__(self, n_inputs, what="The expression"):
         self.n_inputs, self.registers, self.steps = n_inputs, [None] * n_inputs, []
-        self.result, self.cost, self.summed = None, 0, False
+        self.result, self.cost, self.summed, self.what = None, 0, False, what
+        self.names = {}  # step -> the table operation's sympy name (steps of the caller's callables: none)
 
     def constant(self, value):
         self.registers.append(value)
         return len(self.registers) - 1
 
-    def step(self, op, inputs, cost=1):
+    def step(self, op, inputs, cost=1, name=None):
+        if name is not None:
+            self.names[len(self.steps)] = name
         self.registers.append(None)
         self.steps.append((op, tuple(inputs), len(self.registers) - 1))
         self.cost += cost
@@ -112,8 +115,16 @@ class Plan:
             raise TypeError(f"the expression takes {self.n_inputs} arguments ({len(values)} given)")
         registers = self.registers.copy()
         registers[:self.n_inputs] = values
-        for op, inputs, out in self.steps:
-            registers[out] = op(*[registers[i] for i in inputs])
+        done = 0
+        try:
+            for op, inputs, out in self.steps:
+                registers[out] = op(*[registers[i] for i in inputs])
+                done += 1
+        except (TypeError, ValueError, ArithmeticError) as err:
+            if done not in self.names:  # the caller's own callable: its error is the caller's
+                raise
+            raise DataError(f"{self.what} cannot apply {self.names[done]} to these values "
+                            f"({type(err).__name__}: {str(err)[:120]}).") from None
         return registers[self.result]
 
 
@@ -126,7 +137,7 @@ class _Builder:
 
     def __init__(self, slots, n_inputs, functions, what, ranges=None):
         self.slots, self.functions, self.what, self.ranges = slots, functions, what, ranges or {}
-        self.plan = Plan(n_inputs)
+        self.plan = Plan(n_inputs, what)
         self.memo = {}
 
     def refuse(self, node, why):
@@ -175,7 +186,7 @@ class _Builder:
             args = [part for pair in args for part in pair.args]
         if arity is not None and len(args) != arity:
             self.refuse(node, f"applies {cls.__name__} to {len(args)} arguments instead of {arity}")
-        return self.plan.step(op, [self.read(a) for a in args])
+        return self.plan.step(op, [self.read(a) for a in args], name=cls.__name__)
 
     def sum(self, node):
         """A Sum: the plan of its body, with the index as one more input, run once per term."""
