@@ -106,9 +106,23 @@ class Plan:
         if name is not None:
             self.names[len(self.steps)] = name
         self.registers.append(None)
-        self.steps.append((op, tuple(inputs), len(self.registers) - 1))
+        self.steps.append((op, tuple(inputs), len(self.registers) - 1, ()))
         self.cost += cost
         return len(self.registers) - 1
+
+    def finish(self, result):
+        """Set the result register; free each intermediate after the step that reads it last."""
+        self.result = result
+        last = {}
+        for k, (_, inputs, _, _) in enumerate(self.steps):
+            for i in inputs:
+                if i >= self.n_inputs and self.registers[i] is None and i != result:
+                    last[i] = k
+        frees = {}
+        for i, k in last.items():
+            frees.setdefault(k, []).append(i)
+        self.steps = [(op, inputs, out, tuple(frees.get(k, ()))) for k, (op, inputs, out, _) in enumerate(self.steps)]
+        return self
 
     def __call__(self, *values):
         if len(values) != self.n_inputs:
@@ -117,8 +131,10 @@ class Plan:
         registers[:self.n_inputs] = values
         done = 0
         try:
-            for op, inputs, out in self.steps:
+            for op, inputs, out, frees in self.steps:
                 registers[out] = op(*[registers[i] for i in inputs])
+                for i in frees:  # an intermediate array read for the last time: numpy reuses its memory
+                    registers[i] = None
                 done += 1
         except (TypeError, ValueError, ArithmeticError) as err:
             if done not in self.names:  # the caller's own callable: its error is the caller's
@@ -206,7 +222,7 @@ class _Builder:
         n = self.plan.n_inputs
         inner = _Builder({**self.slots, index: n}, n + 1, self.functions, self.what,
                          {**self.ranges, index: values})
-        inner.plan.result = inner.read(body)
+        inner.plan.finish(inner.read(body))
         cost = max(len(values), 1) * (inner.plan.cost + 1)
         if cost > MAX_STEPS:
             self.refuse(node, f"would run {cost} steps per point (a sum of {len(values)} terms); "
@@ -255,7 +271,7 @@ def plan(args, expr, functions, what="The expression"):
     """
     builder = _Builder({a: i for i, a in enumerate(args)}, len(args), functions, what)
     try:
-        builder.plan.result = builder.read(expr)
+        builder.plan.finish(builder.read(expr))
     except RecursionError:
         raise DataError(f"{what} is nested too deeply to evaluate: {str(expr)[:80]}.") from None
     if builder.plan.cost > MAX_STEPS:
