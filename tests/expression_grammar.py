@@ -121,7 +121,7 @@ def run(n_examples, folder):
 
     warnings.filterwarnings("ignore", category=HypothesisWarning)  # long generated texts
     example()
-    print(f"examples {n_examples}: accepted {stats['accepted']}, refused {stats['refused']}, "
+    print(f"examples {stats['accepted'] + stats['refused']}: accepted {stats['accepted']}, refused {stats['refused']}, "
           f"slowest {stats['slowest']:.2f} s")
 
 
