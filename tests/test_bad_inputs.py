@@ -463,6 +463,35 @@ def _(tmp_path):
                              "known": {"args": ["t"], "expr": "__import__('os').getpid()"}}])
 
 
+@case("network JSON: a float beyond double precision in a concrete form", fn.FileFormatError,
+      ("concrete form ('known'.'expr') of function 'g' is refused", "beyond double precision"))
+def _(tmp_path):
+    network_file(functions=[{"name": "g", "arity": 1, "known": {
+        "args": ["t"], "expr": "Mul(Symbol('t'), Float('1e999999', precision=53))"}}])
+
+
+@case("network JSON: a Max of thousands of rationals (quadratic in sympy)", fn.FileFormatError,
+      ("concrete form ('known'.'expr') of function 'g' is refused", "Max of"))
+def _(tmp_path):
+    args = ", ".join(f"Rational({i}, {i + 1})" for i in range(1, 3000))
+    network_file(functions=[{"name": "g", "arity": 1, "known": {"args": ["t"], "expr": f"Max({args}, Symbol('t'))"}}])
+
+
+@case("network JSON: nested sums of 1e14 terms", fn.FileFormatError,
+      ("concrete form ('known'.'expr') of function 'g' is refused", "nested sums of more than"))
+def _(tmp_path):
+    inner = "Sum(Symbol('t'), Tuple(Symbol('k'), Integer(0), Integer(9999999)))"
+    network_file(functions=[{"name": "g", "arity": 1, "known": {
+        "args": ["t"], "expr": f"Sum({inner}, Tuple(Symbol('j'), Integer(0), Integer(9999999)))"}}])
+
+
+@case("network JSON: a family member in a concrete form", fn.FileFormatError,
+      ("concrete form ('known'.'expr') of function 'g' is refused", "is not one of the functions"))
+def _(tmp_path):
+    network_file(functions=[{"name": "g", "arity": 1, "known": {
+        "args": ["t"], "expr": "Member(Symbol('t'), Integer(0), Symbol('t'))"}}])
+
+
 @case("network JSON: family edited to a number", fn.FileFormatError,
       "function 'g' has an invalid family 3 / index 'q'")
 def _(tmp_path):
