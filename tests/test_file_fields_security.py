@@ -50,6 +50,9 @@ def surface_dict(**metadata):
 def run_limited(code, tmp_path):
     """Run ``code`` in a fresh interpreter limited to 3 GB of address space; (stdout, peak RSS in MB).
 
+    The peak is the process's own high-water mark (``VmHWM``, Linux): ``ru_maxrss`` carries
+    the parent's peak across ``exec``, so under a large pytest process it measured pytest.
+
     The limit keeps a regression from taking the machine's memory; the peak
     resident memory measured is what the test bounds.
     """
@@ -61,7 +64,9 @@ def run_limited(code, tmp_path):
         "try:", body, '    print("ACCEPTED")',
         "except funcnets.FuncNetError as err:",
         '    print(type(err).__name__ + ": " + str(err))',
-        'print("PEAK", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)'])
+        # VmHWM: the peak of this process's own memory (ru_maxrss keeps the parent's across exec)
+        'print("PEAK", next(int(line.split()[1]) for line in open("/proc/self/status")'
+        ' if line.startswith("VmHWM")) // 1024)'])
     env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""),
                OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path,
