@@ -64,7 +64,6 @@ True
 """
 
 import abc
-import dataclasses
 import functools
 import sys
 import types
@@ -751,22 +750,15 @@ class _Job:
         con = None if con is None else (con[0][:, tensor.order.ravel()], con[1])
         if self.shift is not None:
             con = self.shift.constraints(con)
-        sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con)
+        gradient = None if self.held else (lambda c: refine(self._coef(c)))  # a pass over the chunks
+        sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con,
+                                  gradient=gradient)
         c = np.asarray(sol.coefficients, dtype=float).reshape(normal.h.shape)
-        if self.shift is not None:  # the mean back: the refinement and the errors see the data
+        if self.shift is not None:  # the mean back: the errors see the data
             c = self.shift.restore(c)
-        rss, method = np.asarray(sol.rss, dtype=float), f"tensor-{sol.method}"
-        if sol.condition > REFINE_ABOVE and not self.held:
-            g = refine(self._coef(c))
-            step = dataclasses.replace(normal, h=g, scalar=False)
-            dc = np.asarray(solve_tensor_normal(step, max_condition=max_condition).coefficients)
-            dc = dc.reshape(c.shape)
-            c = c + dc
-            rss = np.maximum(rss - 2 * np.sum(dc * g, axis=0) + np.sum(dc * (normal.G @ dc), axis=0), 0.0)
-            method += "+refined"
         return Solution(self._coef(c), int(sol.rank), float(sol.condition), form.n_columns,
-                        0 if con is None else int(np.linalg.matrix_rank(con[0])), method, rss,
-                        int(sol.n_data), **smoothing_fields(sol.smoothing))
+                        0 if con is None else int(np.linalg.matrix_rank(con[0])), f"tensor-{sol.method}",
+                        np.asarray(sol.rss, dtype=float), int(sol.n_data), **smoothing_fields(sol.smoothing))
 
     def _coef(self, c):
         """The tensor solver's ``(M N, d)`` coefficients as the form's columns."""

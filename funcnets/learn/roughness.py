@@ -65,6 +65,7 @@ The third-order energy leaves the saddle alone too:
 True
 """
 
+from collections import OrderedDict
 from math import comb
 
 import numpy as np
@@ -168,6 +169,48 @@ def thin_plate_penalty(basis_s, basis_t, order=2):
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 2:
         raise ParameterError(
             f"The 'order' parameter of thin_plate_penalty must be an integer >= 2. Got {order!r} instead.")
+    key = _penalty_key(basis_s, basis_t, int(order))
+    if key is None:
+        return _build_thin_plate(basis_s, basis_t, int(order))
+    if key in _CACHE:
+        _CACHE.move_to_end(key)
+        return _CACHE[key]
+    P = _CACHE[key] = _frozen(_build_thin_plate(basis_s, basis_t, int(order)))
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return P
+
+
+#: Penalties kept (the least recently used go first): a smoothing search, the foot-point
+#: rounds of a surface fit and a size sweep ask for the same few knot vectors again and again.
+_CACHE_SIZE = 32
+_CACHE = OrderedDict()
+
+
+def _penalty_key(basis_s, basis_t, order):
+    """What the penalty depends on -- each family's kind, parameters, knots and domain -- or None.
+
+    A family described by its :meth:`~funcnets.bases.Basis.to_dict` (B-splines: degree,
+    knots, domain; polynomials: degree, domain) is keyed on it; one that holds
+    expressions (:class:`~funcnets.bases.Custom`) or has no domain yet is not cached.
+    """
+    keys = []
+    for basis in (basis_s, basis_t):
+        if getattr(basis, "family", None) == "custom" or getattr(basis, "domain", None) is None:
+            return None
+        keys.append((type(basis).__qualname__, repr(basis.to_dict())))
+    return (*keys, order)
+
+
+def _frozen(P):
+    """The cached matrix, read-only: a caller that changed it in place would change every later fit."""
+    for array in (P.data, P.indices, P.indptr):
+        array.flags.writeable = False
+    return P
+
+
+def _build_thin_plate(basis_s, basis_t, order):
+    """:func:`thin_plate_penalty` without the cache."""
     G = [[sp.csr_array(_symmetric(b.gram(k))) for k in range(order + 1)] for b in (basis_s, basis_t)]
     for name, basis, grams in (("s", basis_s, G[0]), ("t", basis_t, G[1])):
         if grams[order].count_nonzero() == 0:

@@ -28,6 +28,20 @@ bases.  Two layouts of data are handled without ever forming the dense
   and one step of iterative refinement on the residual restores the
   accuracy lost to squaring the condition number when it matters.
 
+One dispatch
+------------
+:func:`tensor_path` is the one place that decides how a tensor block is
+solved, from the problem: its layout, weights, penalty and constraints
+(:data:`PATHS` lists the paths); the size and the conditioning then decide
+within a path (dense or banded Cholesky, Cholesky or QR).  Every solve of a
+tensor block goes through it -- ``fn.fit`` and ``fit_surface``
+(:meth:`~funcnets.learn.tensor_block.TensorBlock.solve`), the streamed fit
+(:func:`solve_tensor_normal` on the summed chunks, refined by a pass over
+them) and the size sweeps of :mod:`funcnets.surface.sweep` (which keep one
+:class:`GridFactor` per direction and size and call :func:`solve_grid_factors`).
+Whether the compiled kernels (:mod:`funcnets.bases.bspline_kernels`) or numpy
+build the scattered normal equations is an implementation detail below it.
+
 Conventions
 -----------
 ``C`` is indexed ``C[i, j]`` with ``i`` the s-basis (rows of the control net)
@@ -69,26 +83,89 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from .._validation import check_weights
+from ..bases.bspline_kernels import SplineRows
 from ..errors import SingularSystemError
 from .lstsq import MAX_CONDITION, REFINE_ABOVE  # the solvers' one set of tolerances
-from .tensor_normal import TensorNormal, solve_scattered, solve_tensor_normal, tensor_normal_equations
+from .tensor_normal import (TensorNormal, face_splitting, scattered_inputs, solve_scattered,
+                            solve_tensor_normal, tensor_normal_equations)
 from .tensor_result import ErrorStats, TensorSolution, as_matrix, check_values, singular_error
 
-__all__ = ["TensorSolution", "solve_tensor_lstsq", "ErrorStats", "TensorNormal",
-           "tensor_normal_equations", "solve_tensor_normal", "grid_normal_equations"]
+__all__ = ["TensorSolution", "solve_tensor_lstsq", "tensor_path", "PATHS", "ErrorStats", "TensorNormal",
+           "tensor_normal_equations", "solve_tensor_normal", "grid_normal_equations", "GridFactor",
+           "solve_grid_factors", "QR_ROWS_LIMIT"]
+
+_SCATTERED = ("scattered-cholesky", "scattered-cholesky+refined", "scattered-qr", "scattered-cholesky+penalty",
+              "scattered-cholesky+constraints", "scattered-cholesky+penalty+constraints")
+
+#: The paths of :func:`tensor_path`, each with the ``method`` names its solutions report.
+PATHS = {
+    "grid": ("grid-cholesky", "grid-qr"),
+    "grid-normal": ("grid-normal-cholesky+penalty", "grid-normal-cholesky+constraints",
+                    "grid-normal-cholesky+penalty+constraints"),
+    "grid-rows": _SCATTERED,
+    "scattered": _SCATTERED,
+}
+
+#: Most entries ``n * M * N`` of the dense row-wise Kronecker design that the scattered path
+#: factorizes by QR when the normal equations are too ill-conditioned (8 bytes each).
+QR_ROWS_LIMIT = 50_000_000
+
+
+def tensor_path(grid, weights=None, penalty=None, constraints=None):
+    """The path that solves a tensor block: the one dispatch of the tensor solvers.
+
+    Returns one key of :data:`PATHS`:
+
+    ``"grid"``
+        Gridded, unpenalized, unconstrained, unweighted or weighted per grid
+        row and column (a pair ``(ws, wt)``): the separable solve
+        ``C = Bs^+ Z Bt^+T``, by one Cholesky factorization per direction when
+        ``cond(Bs) cond(Bt) <= REFINE_ABOVE`` (``"grid-cholesky"``), else by
+        one thin QR per direction (``"grid-qr"``, :class:`GridFactor`).
+    ``"grid-normal"``
+        Gridded with a penalty or constraints: the Kronecker normal
+        equations ``Gs (x) Gt`` (:func:`grid_normal_equations`), solved as the
+        scattered ones are.
+    ``"grid-rows"``
+        Gridded with a full ``(n_s, n_t)`` array of weights (not separable):
+        its rows as scattered data.
+    ``"scattered"``
+        The normal equations accumulated cell by cell (compiled kernels or
+        numpy), dense or banded Cholesky, one step of refinement on the exact
+        residual above ``REFINE_ABOVE``.  A plain (unpenalized, unconstrained)
+        system too ill-conditioned for the normal equations
+        (:data:`~funcnets.learn.lstsq.NORMAL_LIMIT`) is solved by pivoted QR
+        of the dense row-wise Kronecker design (``"scattered-qr"``) when it has
+        at most :data:`QR_ROWS_LIMIT` entries.
+
+    >>> tensor_path(True), tensor_path(True, penalty=(None, "gcv")), tensor_path(False)
+    ('grid', 'grid-normal', 'scattered')
+    >>> import numpy as np
+    >>> tensor_path(True, weights=np.ones((3, 4))), tensor_path(True, weights=(np.ones(3), np.ones(4)))
+    ('grid-rows', 'grid')
+    """
+    if not grid:
+        return "scattered"
+    if _full_grid_weights(weights):
+        return "grid-rows"
+    return "grid" if penalty is None and constraints is None else "grid-normal"
 
 
 def solve_tensor_lstsq(Bs, Bt, values, *, grid=False, weights=None, max_condition=None,
                        penalty=None, constraints=None):
     """Least-squares coefficients of a tensor-product expansion.
 
-    Minimizes ``sum_r w_r |values_r - sum_ij C_ij Bs[r, i] Bt[r, j]|^2``.
+    Minimizes ``sum_r w_r |values_r - sum_ij C_ij Bs[r, i] Bt[r, j]|^2``, by the
+    path :func:`tensor_path` chooses.
 
     Parameters
     ----------
-    Bs, Bt : ndarray or scipy.sparse matrix
+    Bs, Bt : ndarray, scipy.sparse matrix or SplineRows
         Design matrices of the s- and t-bases.  Scattered: ``(n, M)`` and
-        ``(n, N)`` at the same points.  Grid: ``(n_s, M)`` and ``(n_t, N)``.
+        ``(n, N)`` at the same points (or both
+        :class:`~funcnets.bases.bspline_kernels.SplineRows`: the compiled
+        kernels compute the rows from the points).  Grid: ``(n_s, M)`` and
+        ``(n_t, N)``.
     values : array_like
         Scattered: ``(n,)`` or ``(n, d)``.  Grid: ``(n_s, n_t)`` or
         ``(n_s, n_t, d)``, ``values[a, b]`` observed at ``(s_a, t_b)``.
@@ -102,10 +179,9 @@ def solve_tensor_lstsq(Bs, Bt, values, *, grid=False, weights=None, max_conditio
     max_condition : float, optional
         Largest acceptable condition number of the design matrix; above it a
         :class:`~funcnets.errors.SingularSystemError` is raised.  Defaults to
-        :data:`~funcnets.learn.lstsq.MAX_CONDITION`; the scattered path
-        (normal equations) never accepts more than
-        :data:`~funcnets.learn.lstsq.NORMAL_LIMIT` (``fn.fit`` then falls back
-        to QR).
+        :data:`~funcnets.learn.lstsq.MAX_CONDITION`; the normal equations are
+        trusted up to :data:`~funcnets.learn.lstsq.NORMAL_LIMIT`, and a plain
+        scattered system beyond is solved by QR (:func:`tensor_path`).
     penalty : (P, weight), optional
         A quadratic penalty ``weight * c^T P c`` on the coefficients in
         natural order (``c[i * N + j] = C[i, j]``), ``weight`` a number or
@@ -118,6 +194,7 @@ def solve_tensor_lstsq(Bs, Bt, values, *, grid=False, weights=None, max_conditio
     Returns
     -------
     TensorSolution
+        ``method`` names the path taken (:data:`PATHS`).
 
     Raises
     ------
@@ -135,17 +212,20 @@ def solve_tensor_lstsq(Bs, Bt, values, *, grid=False, weights=None, max_conditio
     >>> np.round(sol.coefficients, 12).tolist()
     [[1.0, 1.0], [1.0, 1.0]]
     """
+    path = tensor_path(grid, weights, penalty, constraints)
+    if path == "scattered":
+        return _solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints)
     Bs, Bt = as_matrix(Bs, "Bs"), as_matrix(Bt, "Bt")
     values = np.asarray(values, dtype=float)
-    if grid and penalty is None and constraints is None:
+    if path == "grid":
         return _solve_grid(Bs, Bt, values, weights, max_condition)
-    if grid and not _full_grid_weights(weights):
+    if path == "grid-normal":
         normal = grid_normal_equations(Bs, Bt, values, weights)
-        return solve_tensor_normal(normal, max_condition=max_condition, penalty=penalty,
-                                   constraints=constraints)
-    if grid:
-        Bs, Bt, values, weights = _grid_as_scattered(Bs, Bt, values, weights)
-    return solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints)
+        sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=penalty,
+                                  constraints=constraints)
+        sol.method = sol.method.replace("scattered", "grid-normal", 1)
+        return sol
+    return _solve_scattered(*_grid_as_scattered(Bs, Bt, values, weights), max_condition, penalty, constraints)
 
 
 def grid_normal_equations(Bs, Bt, values, weights=None):
@@ -194,7 +274,100 @@ def _grid_as_scattered(Bs, Bt, values, weights):
     return sp.csr_array(Bs)[rows], sp.csr_array(Bt)[cols], vals, w.ravel()
 
 
+# ------------------------------------------------------------------------- scattered
+
+
+def _solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints):
+    """The scattered path: normal equations, or QR where they are too ill-conditioned (plain only)."""
+    try:
+        return solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints)
+    except SingularSystemError as err:
+        if penalty is not None or constraints is not None or getattr(err, "starved", False):
+            raise
+        matrices = [B.matrix() if isinstance(B, SplineRows) else B for B in (Bs, Bt)]
+        if matrices[0].shape[0] * matrices[0].shape[1] * matrices[1].shape[1] > QR_ROWS_LIMIT:
+            raise
+        return _scattered_qr(*matrices, values, weights, max_condition)
+
+
+def _scattered_qr(Bs, Bt, values, weights, max_condition):
+    """Pivoted QR of the dense row-wise Kronecker design: the accuracy of QR, ``cond(A)`` not its square."""
+    Bs, Bt, Z, w, scalar = scattered_inputs(Bs, Bt, values, weights)
+    (n, M), N = Bs.shape, Bt.shape[1]
+    A, b = face_splitting(Bs, Bt), Z
+    if w is not None:
+        sw = np.sqrt(w)[:, None]
+        A, b = A * sw, Z * sw
+    Q, R, piv = sla.qr(A, mode="economic", pivoting=True, check_finite=False)
+    sv = sla.svdvals(R)
+    condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
+    rank = int(np.count_nonzero(sv > sv[0] * max(A.shape) * np.finfo(float).eps))
+    limit = MAX_CONDITION if max_condition is None else float(max_condition)
+    n_data = n if w is None else int(np.count_nonzero(w))
+    if rank < M * N or condition > limit:
+        raise singular_error([], (M, N), condition, limit, n_data)
+    c = np.empty((M * N, b.shape[1]))
+    c[piv] = sla.solve_triangular(R, Q.T @ b, check_finite=False)
+    residual = b - A @ c
+    errors = None
+    if w is None:
+        stats = ErrorStats()
+        stats.add(residual)
+        errors = stats.summary()
+    C = c.reshape(M, N, -1)
+    return TensorSolution(coefficients=C[..., 0] if scalar else C, rank=rank, condition=condition,
+                          n_data=n_data, rss=np.einsum("nd,nd->d", residual, residual),
+                          method="scattered-qr", shape=(M, N), errors=errors)
+
+
 # ------------------------------------------------------------------------------ grid
+
+
+class GridFactor:
+    """One direction of a grid solve: its design matrix (dense), thin QR, rank and condition.
+
+    The grid's least-squares solution is separable (module docstring), so a
+    factor depends on one direction alone: the size sweeps of
+    :mod:`funcnets.surface.sweep` keep one per direction and size and combine
+    them with :func:`solve_grid_factors`, as :func:`solve_tensor_lstsq`'s
+    ``"grid-qr"`` path does.
+
+    >>> import numpy as np
+    >>> f = GridFactor(np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]))
+    >>> f.rank, round(f.condition, 6)
+    (2, 1.224745)
+    """
+
+    def __init__(self, B):
+        self.B = B.toarray() if sp.issparse(B) else np.asarray(B, dtype=float)
+        self.Q, self.R = sla.qr(self.B, mode="economic")
+        sv = sla.svdvals(self.R)
+        tol = sv[0] * max(self.B.shape) * np.finfo(float).eps
+        self.rank = int(np.sum(sv > tol))
+        self.condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
+
+    def project(self, Z):
+        """``Q^T Z`` for grid values ``Z`` (n_s, n_t, d) or (n_s, n_t * d): ``(M, n_t * d)``."""
+        return self.Q.T @ Z.reshape(Z.shape[0], -1)
+
+
+def solve_grid_factors(fs, ft, Z, limit=MAX_CONDITION, projected=None):
+    """The grid coefficients ``(M, N, d)`` ``R_s^-1 (Q_s^T Z Q_t) R_t^-T`` from two :class:`GridFactor`.
+
+    ``Z`` is ``(n_s, n_t, d)``; ``projected``: ``fs.project(Z)`` when already
+    computed (a sweep does it once per size in s).  Returns None where the
+    factors do not determine the coefficients (rank below ``M N`` or condition
+    above ``limit``): the caller decides what that means.
+    """
+    M, N = fs.R.shape[0], ft.R.shape[0]
+    if fs.rank * ft.rank < M * N or fs.condition * ft.condition > limit:
+        return None
+    d = Z.shape[2]
+    Ys = fs.project(Z) if projected is None else projected
+    Y = Ys @ ft.Q if d == 1 else _right(Ys, ft.Q, d)  # Qs^T Z Qt -> (M, N * d)
+    C = sla.solve_triangular(fs.R, Y).reshape(M, N, d)
+    C = sla.solve_triangular(ft.R, C.transpose(1, 0, 2).reshape(N, M * d))
+    return np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
 
 
 def _solve_grid(Bs, Bt, values, weights, max_condition):
@@ -202,15 +375,12 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
     Z, scalar = check_values(values, (n_s, n_t), f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
     if weights is not None:
-        if isinstance(weights, tuple) and len(weights) == 2:
-            ws = np.sqrt(check_weights(weights[0], (n_s,), "solve_tensor_lstsq", per="grid row"))
-            wt = np.sqrt(check_weights(weights[1], (n_t,), "solve_tensor_lstsq", per="grid column"))
-            Bs_sparse = sp.csr_array(sp.diags_array(ws) @ Bs_sparse)
-            Bt_sparse = sp.csr_array(sp.diags_array(wt) @ Bt_sparse)
-            Bs, Bt = Bs_sparse, Bt_sparse
-            Z = Z * ws[:, None, None] * wt[None, :, None]
-        else:
-            return solve_scattered(*_grid_as_scattered(Bs, Bt, values, weights), max_condition)
+        ws = np.sqrt(check_weights(weights[0], (n_s,), "solve_tensor_lstsq", per="grid row"))
+        wt = np.sqrt(check_weights(weights[1], (n_t,), "solve_tensor_lstsq", per="grid column"))
+        Bs_sparse = sp.csr_array(sp.diags_array(ws) @ Bs_sparse)
+        Bt_sparse = sp.csr_array(sp.diags_array(wt) @ Bt_sparse)
+        Bs, Bt = Bs_sparse, Bt_sparse
+        Z = Z * ws[:, None, None] * wt[None, :, None]
     limit = MAX_CONDITION if max_condition is None else float(max_condition)
     empty_s = np.flatnonzero(np.bincount(Bs_sparse.indices[Bs_sparse.data != 0], minlength=M) == 0)
     empty_t = np.flatnonzero(np.bincount(Bt_sparse.indices[Bt_sparse.data != 0], minlength=N) == 0)
@@ -227,24 +397,14 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
     fast = _grid_cholesky(Bs_sparse, Bt_sparse, Z, scalar, weights is None)
     if fast is not None:
         return fast
-    Bs = Bs.toarray() if sp.issparse(Bs) else Bs
-    Bt = Bt.toarray() if sp.issparse(Bt) else Bt
-    Qs, Rs = sla.qr(Bs, mode="economic")
-    Qt, Rt = sla.qr(Bt, mode="economic")
-    sv_s, sv_t = sla.svdvals(Rs), sla.svdvals(Rt)
-    tol_s = sv_s[0] * max(Bs.shape) * np.finfo(float).eps
-    tol_t = sv_t[0] * max(Bt.shape) * np.finfo(float).eps
-    rank = int(np.sum(sv_s > tol_s)) * int(np.sum(sv_t > tol_t))
-    condition = (sv_s[0] / sv_s[-1]) * (sv_t[0] / sv_t[-1]) if sv_s[-1] * sv_t[-1] > 0 else np.inf
-    if rank < M * N or condition > limit:
-        raise singular_error([], (M, N), condition, limit, n_s * n_t)
+    fs, ft = GridFactor(Bs), GridFactor(Bt)
+    C = solve_grid_factors(fs, ft, Z, limit)
+    if C is None:
+        raise singular_error([], (M, N), fs.condition * ft.condition, limit, n_s * n_t)
     d = Z.shape[2]
-    Y = _right(Qs.T @ Z.reshape(n_s, n_t * d), Qt, d)  # Qs^T Z Qt -> (M, N * d)
-    C = sla.solve_triangular(Rs, Y).reshape(M, N, d)
-    C = sla.solve_triangular(Rt, C.transpose(1, 0, 2).reshape(N, M * d))
-    C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
-    residual = Z - _right(Bs @ C.reshape(M, N * d), Bt.T, d).reshape(n_s, n_t, d)  # Z - Bs C Bt^T
-    return _grid_solution(C, residual, scalar, rank, condition, "grid-qr", weights is None)
+    residual = Z - _right(fs.B @ C.reshape(M, N * d), ft.B.T, d).reshape(n_s, n_t, d)  # Z - Bs C Bt^T
+    return _grid_solution(C, residual, scalar, fs.rank * ft.rank, fs.condition * ft.condition, "grid-qr",
+                          weights is None)
 
 
 def _grid_cholesky(Bs, Bt, Z, scalar, unweighted):

@@ -157,7 +157,7 @@ class TensorBlock:
 
     def solve(self, form, data, weights, grid, max_condition, design=None, penalty=None,
               constraints=None, energy=2):
-        """Least squares on the structure (:func:`funcnets.learn.tensor.solve_tensor_lstsq`).
+        """Least squares on the structure, by the one dispatch of :func:`funcnets.learn.tensor.solve_tensor_lstsq`.
 
         ``design``: the matrices of :meth:`design` on these data, when already built.
         ``penalty``: a weight or ``"gcv"`` for the thin-plate energy of order
@@ -166,7 +166,6 @@ class TensorBlock:
         """
         from .lstsq import Solution
         from .tensor import solve_tensor_lstsq
-        from .tensor_normal import solve_scattered
 
         design = self.design(form, data) if design is None else design
         pen = None if penalty is None else (self.penalty_matrix(form, energy, penalty), penalty)
@@ -175,12 +174,9 @@ class TensorBlock:
         if pen is not None:  # GCV and the penalized residual need values near 0 (module docstring)
             values, shift, con = self.centred(form, values, 2 if grid else 1, con, weights)
         rows = None if grid else getattr(design, "rows", None)
-        if rows is not None:  # the compiled kernels build the rows from the points
-            sol = solve_scattered(*rows, values, weights, max_condition, pen, con)
-        else:
-            Bs, Bt = design
-            sol = solve_tensor_lstsq(Bs, Bt, values, grid=grid, weights=weights,
-                                     max_condition=max_condition, penalty=pen, constraints=con)
+        Bs, Bt = design if rows is None else rows  # rows: the compiled kernels build them from the points
+        sol = solve_tensor_lstsq(Bs, Bt, values, grid=grid, weights=weights, max_condition=max_condition,
+                                 penalty=pen, constraints=con)
         C = np.asarray(sol.coefficients, dtype=float)
         C = C[..., None] if C.ndim == 2 else C
         if shift is not None:

@@ -139,10 +139,10 @@ def tensor_normal_equations(Bs, Bt, values, weights=None):
     -------
     TensorNormal
     """
-    return _accumulate(*_scattered_inputs(Bs, Bt, values, weights))[0]
+    return _accumulate(*scattered_inputs(Bs, Bt, values, weights))[0]
 
 
-def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints=None):
+def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints=None, gradient=None):
     """Solve summed normal equations, optionally penalized and constrained.
 
     Minimizes ``|W^(1/2) (A c - z)|^2 + weight * c^T P c`` subject to
@@ -166,6 +166,13 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
         ``K`` of shape ``(m, M N)`` (natural order) and ``k`` of shape ``(m,)``
         or ``(m, d)``: the coefficients satisfy them exactly (to rounding).
         Redundant constraints are fine; inconsistent ones raise DataError.
+    gradient : callable, optional
+        ``gradient(c)``: ``A^T W (z - A c)`` (``(M N, d)``, natural order) for
+        coefficients ``c`` (``(M N, d)``), from a pass over the data.  Given, a
+        plain (unpenalized, unconstrained) solve whose condition number is
+        above :data:`~funcnets.learn.lstsq.REFINE_ABOVE` takes one step of
+        iterative refinement with it, as the in-memory solver does with its
+        exact residuals (the streamed fit and the size sweeps pass one).
 
     Returns
     -------
@@ -179,36 +186,48 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
         Data, penalty and constraints together do not determine every
         coefficient, or the system is too ill-conditioned.
     """
-    c, _, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
+    c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
     rss = _normal_rss(normal, c)
-    return _solution(normal, c, condition, rss, _method(penalty, constraints), smoothing)
+    method = _method(penalty, constraints)
+    if gradient is not None and _refines(penalty, constraints, condition):
+        c, rss = _refine(normal, solve, c, gradient(c), rss)
+        method += "+refined"
+    return _solution(normal, c, condition, rss, method, smoothing)
 
 
 def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None):
     """In-memory scattered solve: normal equations, then exact residuals (and refinement)."""
-    normal, blocks, local = _accumulate(*_scattered_inputs(Bs, Bt, values, weights))
+    normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
     c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
-    plain = penalty is None and constraints is None
-    refine = plain and condition > REFINE_ABOVE
+    refine = _refines(penalty, constraints, condition)
     # unweighted and final: the residual pass also gives the errors at the data (no second pass)
     stats = ErrorStats() if weights is None and not refine else None
     rss, corr = blocks.residuals(c[local], refine, stats)
     method = _method(penalty, constraints)
     if refine:
-        g = _scatter(local, corr, c.shape[0])
-        dc = solve(g)
-        c = c + dc
-        rss = np.maximum(rss - 2 * np.sum(dc * g, axis=0) + np.sum(dc * (normal.G @ dc), axis=0), 0.0)
+        c, rss = _refine(normal, solve, c, _scatter(local, corr, c.shape[0]), rss)
         method += "+refined"
     sol = _solution(normal, c, condition, rss, method, smoothing)
     sol.errors = None if stats is None else stats.summary()
     return sol
 
 
+def _refines(penalty, constraints, condition):
+    """Whether a solve takes one step of iterative refinement: plain, and above REFINE_ABOVE."""
+    return penalty is None and constraints is None and condition > REFINE_ABOVE
+
+
+def _refine(normal, solve, c, g, rss):
+    """One step of refinement ``c + G^-1 g`` (``g = A^T W r``) and its residual sum of squares."""
+    dc = solve(g)
+    rss = np.maximum(rss - 2 * np.sum(dc * g, axis=0) + np.sum(dc * (normal.G @ dc), axis=0), 0.0)
+    return c + dc, rss
+
+
 # --------------------------------------------------------------------------- accumulate
 
 
-def _scattered_inputs(Bs, Bt, values, weights):
+def scattered_inputs(Bs, Bt, values, weights):
     rows = isinstance(Bs, SplineRows), isinstance(Bt, SplineRows)
     if not all(rows):
         Bs, Bt = (B.matrix() if held else B for B, held in zip((Bs, Bt), rows))
@@ -285,7 +304,7 @@ def _accumulate_dense(Bs, Bt, Z, w, scalar):
     Bt = Bt.toarray() if sp.issparse(Bt) else np.asarray(Bt)
     (n, M), N = Bs.shape, Bt.shape[1]
     K = M * N
-    V = np.repeat(Bs, N, axis=1) * np.tile(Bt, (1, M))  # row r: Bs[r] (x) Bt[r], column i * N + j
+    V = face_splitting(Bs, Bt)
     Zs = Z
     if w is not None:
         sw = np.sqrt(w)
@@ -297,6 +316,14 @@ def _accumulate_dense(Bs, Bt, Z, w, scalar):
     bb = np.einsum("rd,rd->d", Zs, Zs)
     normal = TensorNormal(_dense_csr(gram[0]), rhs[0], bb, _n_weighted(n, w), (M, N), support, scalar)
     return normal, blocks, np.arange(K)[None, :]
+
+
+def face_splitting(Bs, Bt):
+    """The dense row-wise Kronecker product of ``Bs`` (n, M) and ``Bt`` (n, N): row r is
+    ``Bs[r] (x) Bt[r]``, column ``i * N + j``."""
+    Bs = Bs.toarray() if sp.issparse(Bs) else np.asarray(Bs, dtype=float)
+    Bt = Bt.toarray() if sp.issparse(Bt) else np.asarray(Bt, dtype=float)
+    return np.repeat(Bs, Bt.shape[1], axis=1) * np.tile(Bt, (1, Bs.shape[1]))
 
 
 def _widest_row(B):

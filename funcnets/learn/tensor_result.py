@@ -33,9 +33,12 @@ class TensorSolution:
         Weighted residual sum of squares, one entry per output (shape ``(d,)``;
         ``(1,)`` for scalar values).
     method : str
-        ``"grid-cholesky"`` (well-conditioned grids), ``"grid-qr"`` or
+        The path taken (:data:`funcnets.learn.tensor.PATHS`):
+        ``"grid-cholesky"`` (well-conditioned grids), ``"grid-qr"``,
+        ``"grid-normal-cholesky"`` (grids with a penalty or constraints),
         ``"scattered-cholesky"`` (``"+refined"`` when one step of
-        iterative refinement was applied).
+        iterative refinement was applied) or ``"scattered-qr"``; with
+        ``"+penalty"`` and ``"+constraints"`` where they apply.
     shape : tuple
         ``(M, N)``, the numbers of basis functions in s and t.
     errors : dict or None
@@ -153,10 +156,12 @@ def singular_error(empty, shape, condition, limit, n_data):
             f"the {M} x {N} tensor system is too ill-conditioned to trust "
             f"(condition number {condition:.3g} > {limit:.3g})"
         )
-    return SingularSystemError(
+    error = SingularSystemError(
         f"Cannot solve for {M} x {N} coefficients from {n_data} data: {what}. "
         "Add data points in the unsupported knot intervals, remove or move knots, "
         "use fewer basis functions or a lower degree, or shrink the fitting domain; or "
         "smooth (fit_surface(..., smoothing='gcv'), fn.fit(..., penalty='gcv')), which "
         "determines the functions that see no data."
     )
+    error.starved = bool(len(empty))  # no other solver can help: the data do not reach them
+    return error

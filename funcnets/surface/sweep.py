@@ -9,10 +9,12 @@ a sweep does each half once per size instead of once per cell:
   rows of every cross-validation fold cut from them once);
 - **grids** (unweighted): the least-squares solution is separable,
   ``C = R_M^-1 (Q_M^T Z Q_N) R_N^-T`` with the thin QR factorizations
-  ``B_M = Q_M R_M`` and ``B_N = Q_N R_N`` (the grid solver of
-  :mod:`funcnets.learn.tensor`).  The sweep factorizes each ``B_M`` and
-  ``B_N`` once and projects the data once per M (``Q_M^T Z``); a cell is
-  then one product with ``Q_N``, two triangular solves and its residual:
+  ``B_M = Q_M R_M`` and ``B_N = Q_N R_N`` (the ``"grid-qr"`` path of
+  :mod:`funcnets.learn.tensor`, whose :class:`~funcnets.learn.tensor.GridFactor`
+  and :func:`~funcnets.learn.tensor.solve_grid_factors` the sweep uses).  The
+  sweep factorizes each ``B_M`` and ``B_N`` once and projects the data once
+  per M (``Q_M^T Z``); a cell is then one product with ``Q_N``, two
+  triangular solves and its residual:
   ``M + N`` one-dimensional problems for the whole ``M x N`` table, not
   ``M x N`` two-dimensional ones;
 - **cross-validation** (and scattered or weighted data): the normal
@@ -44,13 +46,11 @@ from collections import OrderedDict
 from dataclasses import replace
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
 from .. import bases
 from ..errors import FuncNetError, SingularSystemError
-from ..learn.lstsq import MAX_CONDITION, REFINE_ABOVE
-from ..learn.tensor import _right, solve_tensor_normal, tensor_normal_equations
+from ..learn.tensor import GridFactor, solve_grid_factors, solve_tensor_normal, tensor_normal_equations
 from .api import SurfaceData, _fit, _knot_specs
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
@@ -103,7 +103,8 @@ class _Side:
 
     def nbytes(self):
         """Memory held by the side's matrices (design matrices, their parts, the QR)."""
-        arrays = [getattr(self, "B", None), self.projection, *self.parts.values(), *(self._qr or ())[:3]]
+        factor = () if self._qr is None else (self._qr.B, self._qr.Q, self._qr.R)
+        arrays = [getattr(self, "B", None), self.projection, *self.parts.values(), *factor]
         total = 0
         for a in arrays:
             if sp.issparse(a):
@@ -113,13 +114,9 @@ class _Side:
         return total
 
     def qr(self):
-        """``(B dense, Q, R, rank, condition)`` as the grid solver computes them."""
+        """The direction's :class:`~funcnets.learn.tensor.GridFactor`, made once."""
         if self._qr is None:
-            B = self.B.toarray()
-            Q, R = sla.qr(B, mode="economic")
-            sv = sla.svdvals(R)
-            rank = int(np.sum(sv > sv[0] * max(B.shape) * np.finfo(float).eps))
-            self._qr = (B, Q, R, rank, sv[0] / sv[-1] if sv[-1] > 0 else np.inf)
+            self._qr = GridFactor(self.B)
         return self._qr
 
 
@@ -230,17 +227,9 @@ class SizeSweep:
 
     def _grid_cell(self, M, N, degree, side_s, side_t):
         """The separable grid solve (as the engine's grid solver), from the shared halves."""
-        _, _, Rs, rank_s, cond_s = side_s.qr()
-        _, Qt, Rt, rank_t, cond_t = side_t.qr()
-        if rank_s * rank_t < M * N or cond_s * cond_t > MAX_CONDITION:
+        C = solve_grid_factors(side_s.qr(), side_t.qr(), self.data.values, projected=self._projection(side_s))
+        if C is None:
             return None
-        Z = self.data.values
-        d = Z.shape[2]
-        Ys = self._projection(side_s)
-        Y = Ys @ Qt if d == 1 else _right(Ys, Qt, d)  # Qs^T Z Qt -> (M, N * d)
-        C = sla.solve_triangular(Rs, Y).reshape(M, N, d)
-        C = sla.solve_triangular(Rt, C.transpose(1, 0, 2).reshape(N, M * d))
-        C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
         mean, rms = self._grid_errors(side_s.B, side_t.B, C)
         return Cell((M, N), degree, mean, rms, coefficients=C, knots=(side_s.knots, side_t.knots))
 
@@ -271,8 +260,7 @@ class SizeSweep:
     def _projection(self, side_s):
         """``Q_M^T Z`` (M, n_t * d), once per size in s."""
         if side_s.projection is None:
-            Z = self.data.values
-            side_s.projection = side_s.qr()[1].T @ Z.reshape(Z.shape[0], -1)
+            side_s.projection = side_s.qr().project(self.data.values)
         return side_s.projection
 
     def _normal_cell(self, M, N, degree, side_s, side_t):
@@ -288,20 +276,20 @@ class SizeSweep:
         """The coefficients (M, N, d) from summed normal equations of the points ``part``, as the
         engine's scattered solver finds them (one step of refinement on the exact residual above
         its threshold); None where the engine must decide (a singular or ill-conditioned system)."""
+        M, N = normal.shape
+
+        def gradient(c):  # A^T W r at the points of the part
+            C = c.reshape(M, N, -1)
+            r = self._part(self.flat.values, part) - self._predict(side_s, side_t, C, part)
+            r *= self._part(self._w, part)[:, None]
+            Bs, Bt = self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True)
+            return np.stack([Bs.T @ (Bt * r[:, [k]]) for k in range(r.shape[1])], axis=-1).reshape(M * N, -1)
+
         try:
-            solution = solve_tensor_normal(normal)
+            solution = solve_tensor_normal(normal, gradient=gradient)
         except SingularSystemError:
             return None
-        M, N = normal.shape
-        C = solution.coefficients.reshape(M, N, -1)
-        if solution.condition <= REFINE_ABOVE:
-            return C
-        r = self._part(self.flat.values, part) - self._predict(side_s, side_t, C, part)
-        r *= self._part(self._w, part)[:, None]
-        Bs, Bt = self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True)
-        g = np.stack([Bs.T @ (Bt * r[:, [k]]) for k in range(r.shape[1])], axis=-1).reshape(M * N, -1)
-        step = solve_tensor_normal(replace(normal, h=g)).coefficients
-        return C + step.reshape(C.shape)
+        return solution.coefficients.reshape(M, N, -1)
 
     def _cell(self, M, N, degree, side_s, side_t, C, residual):
         squares = np.sum(residual**2, axis=1)
