@@ -176,7 +176,7 @@ def test_scattered_solve_equals_lstsq_and_numpy_path(use, names_s, names_t, d, w
 @pytest.mark.parametrize("weighted", [False, True])
 def test_residual_pass_gives_rss_errors_and_correction(use, weighted):
     """The per-cell A^T W r of the refinement step, summed, equals the dense A^T W (z - A c)."""
-    from funcnets.learn.tensor_normal import _accumulate, _scatter, _scattered_inputs
+    from funcnets.learn.tensor_normal import _accumulate, _scatter, scattered_inputs
 
     (U, p), (V, q) = KNOTS["cubic-repeated"], KNOTS["quadratic-repeated"]
     s, t, Z, w = scattered(np.random.default_rng(5), 700, U, p, V, q, 3, weighted)
@@ -184,7 +184,7 @@ def test_residual_pass_gives_rss_errors_and_correction(use, weighted):
     c = np.random.default_rng(6).standard_normal((A.shape[1], 3))  # any coefficients
     W = np.ones(len(s)) if w is None else w
     use("numba")
-    normal, cells, local = _accumulate(*_scattered_inputs(SplineRows(s, U, p), SplineRows(t, V, q), Z, w))
+    normal, cells, local = _accumulate(*scattered_inputs(SplineRows(s, U, p), SplineRows(t, V, q), Z, w))
     stats = ErrorStats()
     rss, corr = cells.residuals(c[local], True, stats)
     r = Z - A @ c
