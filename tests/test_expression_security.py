@@ -188,7 +188,7 @@ def test_a_tensor_too_large_to_write_out_stays_indexed():
 
 
 def test_expression_grammar_only_refuses_by_name_within_time_and_memory(tmp_path):
-    examples = int(os.environ.get("FUNCNETS_FUZZ_EXAMPLES", "150"))
+    examples = int(os.environ.get("FUNCNETS_FUZZ_EXAMPLES", "300"))
     run = subprocess.run([sys.executable, str(HERE / "expression_grammar.py"), str(examples), str(tmp_path)],
                          capture_output=True, text=True, timeout=60 + examples, cwd=HERE)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
