@@ -41,16 +41,14 @@ from .lstsq import solve_lstsq
 from .nonlinear import refine
 from .penalty import penalty_matrix
 from .system import (FormSystem, check_coverage, check_enough_data, check_not_homogeneous,
-                     diagnostics, expand_grid, n_samples, shuffled_outputs, tensor_constraints,
+                     diagnostics, expand_grid, shuffled_outputs, tensor_constraints,
                      training_errors)
 
 __all__ = ["Learner", "TensorBlockLeastSquares", "LinearProgram", "GeneralLeastSquares",
-           "REFINE_LIMIT", "TENSOR_FALLBACK_LIMIT"]
+           "REFINE_LIMIT"]
 
 #: Largest dense Jacobian (entries) for which fit refines an inverted outer function itself.
 REFINE_LIMIT = 4_000_000
-#: Largest design matrix (entries) the general solver takes over when the tensor solver refuses.
-TENSOR_FALLBACK_LIMIT = 50_000_000
 
 
 class Learner(abc.ABC):
@@ -166,31 +164,18 @@ def _fit_form(problem, structured):
         # the tensor block's coverage is checked only if its solve fails: a function without
         # data makes the structured system singular, and the check then names the empty spans
         check_coverage(form, data, grid, None if structured else tensor)
-    solution = design = structured_error = None
+    solution = design = None
     if structured:
         try:
             design = tensor.design(form, data)  # built once: for the solve and the errors
             solution = tensor.solve(form, data, weights, grid, problem.max_condition, design, penalty,
                                     tensor_constraints(form, numeric, data, grid), problem.energy)
-        except SingularSystemError as err:
-            structured_error = err
+        except SingularSystemError:
             if coverage:
                 tensor.check_coverage(form, data)  # a BasisError that names the empty knot spans
-            # the structured solver works on the normal equations; a system too ill-conditioned
-            # for them may still be solved by QR when it fits in memory (unpenalized, unconstrained).
-            design = None
-            if held or n_samples(data, grid) * form.n_columns > TENSOR_FALLBACK_LIMIT:
-                raise
-            if grid:
-                data, weights = expand_grid(data, weights, tensor, spec)
-                grid = False
-    if solution is None:
-        try:
-            solution = _solve_rows(form, data, method, penalty, weights, problem.max_condition)
-        except SingularSystemError:
-            if structured_error is None:
-                raise
-            raise structured_error from None  # it names the tensor functions without data
+            raise  # the block's own dispatch already fell back to QR where that could help
+    else:
+        solution = _solve_rows(form, data, method, penalty, weights, problem.max_condition)
     report = diagnostics(form, solution, method, data)
     coef = np.asarray(solution.coefficients, dtype=float)
     errors = solution.errors or training_errors(form, coef, vector, data, grid, tensor, design)
