@@ -48,8 +48,9 @@ def counts(monkeypatch):
 
     init = linear_form.LinearForm.__init__
     monkeypatch.setattr(linear_form.LinearForm, "__init__", counted("LinearForm", init))
-    monkeypatch.setattr(roughness, "thin_plate_penalty",
-                        counted(lambda bs, bt, order=2: f"penalty order {order}", roughness.thin_plate_penalty))
+    roughness._CACHE.clear()  # count the builds of this fit (the cache keeps penalties across fits)
+    monkeypatch.setattr(roughness, "_build_thin_plate",
+                        counted(lambda bs, bt, order: f"penalty order {order}", roughness._build_thin_plate))
     check = counted("points checked", problem.prepare_data)
     for module in (problem, learner):  # every module that binds the one check
         monkeypatch.setattr(module, "prepare_data", check)

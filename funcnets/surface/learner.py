@@ -34,7 +34,7 @@ Examples
 ((5, 5, 1), True)
 """
 
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from functools import lru_cache
 
 import numpy as np
@@ -46,7 +46,6 @@ from ..learn.lstsq import MAX_CONDITION
 from ..learn.roughness import roughness_order
 from ..learn.spec import ModelSpec
 from ..learn.system import smoothing_diagnostics
-from ..learn.tensor_block import TensorBlock
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
 from .parameterize import foot_points
@@ -87,27 +86,6 @@ def spline_family(U, V, degree):
             "f*": _spline_basis(degree[1], np.asarray(V, dtype=float).tobytes())}
 
 
-@dataclass(frozen=True, eq=False)
-class _SurfaceBlock(TensorBlock):
-    """The tensor block of one surface fit: its roughness penalties built once for its knots.
-
-    Every solve of the fit (each foot-point round) asks for the same energies
-    of the same bases; the first request builds them.
-    """
-
-    penalties: dict = field(default_factory=dict, repr=False)
-
-    @classmethod
-    def of(cls, block):
-        return cls(block.output, block.inputs, block.families, block.order)
-
-    def penalty_matrix(self, form, energy=2, weight="gcv"):
-        key = (energy, isinstance(weight, str))  # the candidates depend on the weight only so
-        if key not in self.penalties:
-            self.penalties[key] = super().penalty_matrix(form, energy, weight)
-        return self.penalties[key]
-
-
 class SurfaceLearner:
     """The control points of Fig. 2 for fixed knots, on data whose parameters may change.
 
@@ -138,7 +116,7 @@ class SurfaceLearner:
         self.family = spline_family(U, V, degree)
         self.form = LinearForm(ModelSpec.coerce(self.network), None)
         self.form.attach_bases(self.family, {}, refit=False)  # B-splines on given knots: fitted
-        self.block = _SurfaceBlock.of(self.form.tensor)
+        self.block = self.form.tensor  # its penalties come from roughness.py's cache, built once per knots
         self.energy = roughness_order(roughness)
 
     def __call__(self, data):
