@@ -180,3 +180,34 @@ def test_every_pass_shows_a_progress_bar_over_the_blocks(client, monkeypatch, wh
     assert fitted.diagnostics["n_chunks"] == 4
     assert len(bars.bars) >= 2  # the scan and the normal equations at least
     assert all(bar.total == 4 and bar.steps == 4 and bar.desc for bar in bars.bars)
+
+
+@pytest.mark.parametrize("penalty", [None, 1e-3], ids=["no penalty", "fixed weight"])
+def test_in_memory_chunked_and_dask_fits_agree_to_1e_10(client, penalty):
+    """One data path: the same problem in memory (one chunk), as a list of chunks and as dask
+    blocks gives the same coefficients to 1e-10, on the general path and on the tensor path."""
+    rng = da.random.default_rng(21)
+    n = 24_000
+    x, y = rng.random(n, chunks=6_000), rng.random(n, chunks=6_000)
+    w = rng.uniform(0.5, 2.0, n, chunks=6_000)
+    cases = [
+        (fn.simplify(fn.models.additive(2)), {"x_1": x, "x_2": y, "z": da.sin(3 * x) + y ** 2},
+         bases.BSpline(8, domain=(0, 1)), ("f_1", "f_2")),
+        (fn.models.tensor_product_surface(5, 4), {"s": x, "t": y, "P": da.sin(3 * x) * da.cos(2 * y)},
+         {"f": bases.BSpline(6, domain=(0, 1)), "f*": bases.BSpline(5, domain=(0, 1))}, ("P",)),
+    ]
+    for net, lazy, basis, names in cases:
+        if penalty is not None and "P" in names:
+            options = {"penalty": penalty, "roughness": "thin-plate"}
+        else:
+            options = {} if penalty is None else {"penalty": penalty}
+        data = {k: _gathered(v) for k, v in lazy.items()}
+        weights = _gathered(w)
+        direct = fn.fit(net, data, basis, weights=weights, **options)
+        cuts = range(0, n + 1, 6_000)
+        chunks = [{k: v[a:b] for k, v in data.items()} for a, b in zip(cuts, cuts[1:])]
+        listed = fn.fit(net, chunks, basis, weights=[weights[a:b] for a, b in zip(cuts, cuts[1:])], **options)
+        blocks = fn.fit(net, lazy, basis, weights=w, **options)
+        for name in names:
+            _close(listed.coefficients(name), direct.coefficients(name), 1e-10)
+            _close(blocks.coefficients(name), direct.coefficients(name), 1e-10)
