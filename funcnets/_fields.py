@@ -19,6 +19,7 @@ The fixed limits (:data:`LIMITS` of :mod:`funcnets._validation`) are listed in
 docs/files.md, "What a file's fields may hold".
 """
 
+import abc
 import math
 
 from ._validation import MAX_NAME, MAX_TEXT
@@ -39,7 +40,7 @@ class _Refused(Exception):
         self.path, self.wanted, self.value = path, wanted, value
 
 
-class Field:
+class Field(abc.ABC):
     """A declared field: ``check(value, path)`` returns ``value`` or refuses it.
 
     ``null=True`` also accepts JSON ``null``.
@@ -55,16 +56,17 @@ class Field:
             raise _Refused(path, self.describe() + (" (or null)" if self.null else ""), value)
         return self.inner(value, path)
 
+    @abc.abstractmethod
     def accepts(self, value):
         """Whether ``value`` has the declared type and range (containers: the container itself)."""
-        raise NotImplementedError
 
     def inner(self, value, path):
         """Check what a container holds; ``value`` itself for a scalar."""
         return value
 
+    @abc.abstractmethod
     def describe(self):
-        raise NotImplementedError
+        """What the field must be, for the message ("an integer in [1, 100000]")."""
 
 
 def _is_int(value):
