@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ParameterError
+from ._io import atomic_open
 
 __all__ = ["picture_format", "save_figure", "supported_formats", "heat_map"]
 
@@ -112,8 +113,6 @@ def save_figure(fig, path, dpi):
     ParameterError
         If the suffix names a format matplotlib cannot write (nothing is written).
     """
-    from ._io import atomic_open
-
     fmt = picture_format(path)
     with atomic_open(path, "wb") as handle:
         fig.savefig(handle, format=fmt, dpi=dpi, bbox_inches="tight")

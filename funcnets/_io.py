@@ -12,6 +12,8 @@ import os
 
 from ._validation import check_choice
 from .errors import FileFormatError, ParameterError
+from ._fields import check_file
+from ._schemas import spline_file
 
 __all__ = ["atomic_write", "atomic_open", "parse_json"]
 
@@ -303,9 +305,6 @@ def check_spline_file(data, fmt, kind):
     """``data`` checked against the declared fields of a B-spline ``kind`` ("surface", "curve")
     file of format ``fmt``, version 1 (:data:`funcnets._fields` types, see docs/files.md);
     FileFormatError naming the field that is wrong."""
-    from ._fields import check_file
-    from ._schemas import spline_file
-
     if not isinstance(data, dict) or data.get("format") != fmt:
         raise FileFormatError(
             f"Not a funcnets B-spline {kind}: expected a JSON object with \"format\": \"{fmt}\".")

@@ -3,6 +3,8 @@
 import numbers
 
 from .errors import ParameterError
+from .errors import FileFormatError
+from .errors import DataError
 
 __all__ = ["check_int", "check_choice", "check_json_fields", "is_complex", "check_weights", "WeightTally",
            "LIMITS"]
@@ -88,8 +90,6 @@ def check_json_fields(data, fields, what):
     ...
     funcnets.errors.FileFormatError: The file's field 'a' must be a JSON array. Got int.
     """
-    from .errors import FileFormatError
-
     if not isinstance(data, dict):
         raise FileFormatError(f"{what} must be a JSON object. Got {type(data).__name__}.")
     for key, kind in fields.items():
@@ -158,8 +158,6 @@ class WeightTally(dict):
 
     def check(self, owner, per, whole=True):
         """Raise DataError if a weight is not finite or negative, or (``whole`` data) if every one is 0."""
-        from .errors import DataError
-
         if self["bad"]:
             where, value = self["first"]
             raise DataError(
@@ -191,8 +189,6 @@ def check_weights(weights, shape, owner, per="sample", whole=True):
     if weights is None:
         return None
     import numpy as np
-
-    from .errors import DataError
 
     shape = tuple(int(k) for k in shape)
     if isinstance(weights, (dict, str, bytes)) or is_complex(weights):

@@ -51,6 +51,9 @@ import sympy
 
 from .draw import MAX_MEMBERS, draw
 from .errors import FuncNetError, FuncNetWarning
+from .simplify.tensor import TensorSolutions
+from .simplify.result import _derivation
+from .learn.fitted import _prefix
 
 __all__ = [
     "SHOWN_VALUES",
@@ -204,8 +207,6 @@ def _family_solution(solution):
     Other steps' solutions are returned as they are; the lazy per-member
     mapping of the tensor step is never iterated.
     """
-    from .simplify.tensor import TensorSolutions
-
     if not isinstance(solution, TensorSolutions):
         return solution
     out = {}
@@ -244,8 +245,6 @@ def derivation_markdown(result):
     The same text as ``str(result)`` and :meth:`~funcnets.Simplification.to_latex`
     (one derivation, three formats); large families at family level.
     """
-    from .simplify.result import _derivation
-
     return _derivation(shown(result), _Markdown())
 
 
@@ -294,8 +293,6 @@ def _diagnostics_table(fitted):
 
 def _coefficient_tables(fitted):
     """The learned functions, the given ones, and the constants or the tensor coefficient array."""
-    from .learn.fitted import _prefix
-
     form = fitted._form
     functions = [[name, repr(form.bases[name]), _values(fitted.coefficients(name))]
                  for name in form.functions]

@@ -59,14 +59,11 @@ def label(name):
 
 
 def _network_of(obj):
-    from .network import Network
-
     if isinstance(obj, Network):
         return obj
     net = getattr(obj, "network", None)
     if isinstance(net, Network):
         return net
-    from .errors import ParameterError
 
     raise ParameterError(
         f"draw() takes a Network, a Simplification or a FittedNetwork. Got {type(obj).__name__}."
@@ -85,8 +82,6 @@ def _display_graph(net, max_members):
     None).  Members of a large family applied to one unit become one node;
     products that pair members of such groups index by index become one node.
     """
-    from .network.families import _member
-
     families = net.families()
     big = {f for f, members in families.items() if max_members is not None and len(members) > max_members}
     group = {}
@@ -328,5 +323,8 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_ME
 
 
 from ._callable import make_callable  # noqa: E402
+from .network import Network
+from .errors import ParameterError
+from .network.families import _member
 
 make_callable(__name__, draw)  # funcnets.draw(net) is draw(net)

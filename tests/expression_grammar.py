@@ -88,11 +88,15 @@ def network(text):
                                  {"kind": "output", "name": "z", "links": ["g#0"]}]})
 
 
+class Hung(BaseException):
+    """An example ran past its time; a BaseException, so that no ``except Exception`` takes it for a refusal."""
+
+
 def stop(signum, frame):
-    raise AssertionError(f"an example took more than {SECONDS} s")
+    raise Hung(f"an example took more than {SECONDS} s")
 
 
-def run(n_examples, folder):
+def run(n_examples, folder, fixed=False):
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
     with open("/proc/self/statm") as f:
         used = int(f.read().split()[0]) * resource.getpagesize()
@@ -101,7 +105,7 @@ def run(n_examples, folder):
     points = {"x": np.linspace(-2, 2, 2000)}
     stats = {"slowest": 0.0, "accepted": 0, "refused": 0}
 
-    @settings(max_examples=n_examples, deadline=None, database=None,
+    @settings(max_examples=n_examples, deadline=None, database=None, derandomize=fixed,
               suppress_health_check=list(HealthCheck))
     @given(grammar(folder))
     def example(text):
@@ -128,4 +132,4 @@ def run(n_examples, folder):
 if __name__ == "__main__":
     from pathlib import Path
 
-    run(int(sys.argv[1]), Path(sys.argv[2]))
+    run(int(sys.argv[1]), Path(sys.argv[2]), fixed=len(sys.argv) > 3 and sys.argv[3] == "fixed")

@@ -55,16 +55,16 @@ def test_fit_curve_on_given_knots_and_interior_knots():
 
 
 def test_fit_curve_goes_through_fn_fit(monkeypatch):
-    import funcnets.learn as learn
+    import funcnets.surface.curve as curve  # the engine's fit, as curve.py binds it
 
     calls = []
-    real = learn.fit
+    real = curve.fit
 
     def spy(network, data, **kwargs):
         calls.append((network.name, sorted(data)))
         return real(network, data, **kwargs)
 
-    monkeypatch.setattr(learn, "fit", spy)
+    monkeypatch.setattr(curve, "fit", spy)
     u, X = _noisy_curve(50, 3)
     fn.surface.fit_curve(X, size=5, params=u)
     assert calls == [("parametric_curve(4)", ["s", "x"])]

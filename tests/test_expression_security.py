@@ -144,6 +144,10 @@ def test_family_members_are_bound_by_name_and_an_unbound_one_is_named():
     ("Add(" * 150 + "Add(" + ", ".join(f"Symbol('s{i}')" for i in range(2000)) + ")"
      + ", Symbol('s'))" * 150, "to build"),
     ("Member(Symbol('s'), Integer(0), Symbol('s'))", "the function 's_0' is not one of the functions"),
+    # found by the grammar: sympy's floor evaluates a Sum's integer part (1.5 s each, 17 s for six)
+    ("Add(" + ", ".join(f"floor(Sum(Integer({k}), Tuple(Symbol('j'), Integer(0), Integer(1000))))"
+                        for k in range(3, 9)) + ")", "a floor of a Sum"),
+    ("ceiling(Sum(Symbol('s'), Tuple(Symbol('j'), Integer(0), Integer(9))))", "a ceiling of a Sum"),
 ])
 def test_crafted_concrete_forms_are_refused_by_name_at_load(text, fragment):
     with time_limit(10), pytest.raises(fn.FileFormatError) as info:
@@ -188,8 +192,10 @@ def test_a_tensor_too_large_to_write_out_stays_indexed():
 
 
 def test_expression_grammar_only_refuses_by_name_within_time_and_memory(tmp_path):
+    # a fixed set of examples by default (CI must not fail at random); FUNCNETS_FUZZ_EXAMPLES=N explores anew
     examples = int(os.environ.get("FUNCNETS_FUZZ_EXAMPLES", "300"))
-    run = subprocess.run([sys.executable, str(HERE / "expression_grammar.py"), str(examples), str(tmp_path)],
+    mode = "random" if "FUNCNETS_FUZZ_EXAMPLES" in os.environ else "fixed"
+    run = subprocess.run([sys.executable, str(HERE / "expression_grammar.py"), str(examples), str(tmp_path), mode],
                          capture_output=True, text=True, timeout=60 + examples, cwd=HERE)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     assert f"examples {examples}:" in run.stdout and not (tmp_path / "ran").exists()

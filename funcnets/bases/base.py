@@ -34,6 +34,7 @@ import copy
 import numpy as np
 
 from ..errors import DataError, NotFittedError, ParameterError
+from .._validation import check_int
 
 __all__ = ["Basis"]
 
@@ -293,8 +294,6 @@ def _check_domain(domain, owner):
 
 
 def _check_order(order, owner):
-    from .._validation import check_int
-
     return check_int(order, "order", owner, minimum=0)
 
 

@@ -20,6 +20,8 @@ from ..errors import ParameterError
 from ..network.formula import as_sympy
 from ..network.numeric import as_real, lambdify
 from .base import Basis
+from ..errors import FileFormatError
+from ..network.srepr import parse_srepr
 
 __all__ = ["Custom"]
 
@@ -100,9 +102,6 @@ class Custom(Basis):
     @classmethod
     def _from_dict(cls, data):
         """Rebuild from :meth:`to_dict` output without evaluating code from the file."""
-        from ..errors import FileFormatError
-        from ..network.srepr import parse_srepr
-
         exprs = data.get("exprs")
         if not isinstance(exprs, list) or not all(isinstance(e, str) for e in exprs):
             raise FileFormatError("The custom basis entry 'exprs' must be a list of sympy srepr strings.")

@@ -17,6 +17,8 @@ import warnings
 from pathlib import Path
 
 from ..errors import FuncNetError, FuncNetWarning, ParameterError
+from ..network import Network
+from ..surface.pointfiles import _is_number
 
 __all__ = ["main", "load_network", "COMMAND_MODULES", "gcv_or_weight", "check_writable", "derived_path"]
 
@@ -104,7 +106,6 @@ def load_network(spec):
     funcnets.errors.ParameterError: Unknown model 'tensor_prodct_surface'. Did you mean 'tensor_product_surface'? Prebuilt models: additive, associative, generalized_associative, parametric_curve, separable, tensor_product_surface; or give a network file ending in .json.
     """
     from .. import models
-    from ..network import Network
 
     if spec.endswith(".json") or Path(spec).is_file():
         return Network.load(spec)
@@ -146,8 +147,6 @@ class _Parser(argparse.ArgumentParser):
 
     def _refuse_unknown(self, tokens):
         """``self.error`` naming the first option among ``tokens`` that this parser does not know."""
-        from ..surface.pointfiles import _is_number  # "-1" is a value, as argparse reads it
-
         known = list(self._option_string_actions)
         for token in tokens:
             if token == "--":

@@ -54,6 +54,16 @@ from ..errors import DataError, FileFormatError, ParameterError
 from ..files import atomic_write, read_points
 from ..surface.pointfiles import _data_lines, _is_header
 from . import gcv_or_weight
+from ..bases import Polynomial
+from ..bases import Fourier
+from ..bases import BSpline
+from ..bases import Exponential
+from ..bases import Custom
+from ..network.formula import as_sympy
+from ..learn import METHODS
+from ..learn import ModelSpec, fit
+from ..network import Network
+from ..simplify import simplify
 
 __all__ = ["register", "parse_bases", "resolve_bases", "read_columns", "check_columns", "summary",
            "error_line",
@@ -82,22 +92,16 @@ def _integer(text, what, example):
 
 
 def _polynomial(args):
-    from ..bases import Polynomial
-
     (degree,) = _arguments(args, 1, "poly:DEGREE")
     return Polynomial(_integer(degree, "DEGREE", "poly:3"))
 
 
 def _fourier(args):
-    from ..bases import Fourier
-
     (n,) = _arguments(args, 1, "fourier:N")
     return Fourier(_integer(n, "N", "fourier:5"))
 
 
 def _bspline(args):
-    from ..bases import BSpline
-
     parts = _arguments(args, (1, 2), "bspline:N[:DEGREE]")
     n = _integer(parts[0], "N", "bspline:12")
     degree = _integer(parts[1], "DEGREE", "bspline:12:3") if len(parts) > 1 else 3
@@ -105,8 +109,6 @@ def _bspline(args):
 
 
 def _exponential(args):
-    from ..bases import Exponential
-
     rates = []
     for rate in _split(args, ";"):
         try:
@@ -117,9 +119,6 @@ def _exponential(args):
 
 
 def _custom(args):
-    from ..bases import Custom
-    from ..network.formula import as_sympy
-
     exprs = []
     for term in _split(args, ";"):
         if not term.strip():
@@ -186,8 +185,6 @@ def parse_bases(text):
 
 def resolve_bases(parsed, spec):
     """The ``bases`` dict for :func:`funcnets.fit`: every learned function and given family of ``spec``."""
-    from ..bases import BSpline
-
     families = spec.families()
     lone = [name for name, (family, _) in spec.given.items() if family is None]
     known = list(spec.unknown) + list(families) + lone
@@ -270,8 +267,6 @@ def check_columns(columns, path, needed, allowed, spec_name):
 
 # ------------------------------------------------------------------ the command
 def _method(text):
-    from ..learn import METHODS
-
     if text not in METHODS:
         raise ParameterError(
             f"The '--method' option of fit must be one of {', '.join(METHODS)}. Got {text!r} instead.")
@@ -279,9 +274,6 @@ def _method(text):
 
 
 def _fit(args):
-    from ..learn import ModelSpec, fit
-    from ..network import Network
-    from ..simplify import simplify
     from . import check_writable
 
     method, penalty = _method(args.method), gcv_or_weight(args.penalty, "--penalty", "fit")

@@ -13,14 +13,15 @@ import time
 
 import numpy as np
 from scipy.interpolate import BSpline
+from ..bases import bspline_kernels as bk
+from ..learn.tensor import solve_tensor_lstsq
+from ..surface import fit_surface
 
 __all__ = ["register", "status", "compile_kernels"]
 
 
 def status():
     """One line: the ``FUNCNETS_KERNELS`` mode and whether numba can be loaded."""
-    from ..bases import bspline_kernels as bk
-
     mode = bk.mode()
     try:
         import numba
@@ -41,10 +42,6 @@ def compile_kernels():
     meanwhile and restored afterwards; without numba the ParameterError of
     :func:`funcnets.bases.bspline_kernels.kernels` says what to install.
     """
-    from ..bases import bspline_kernels as bk
-    from ..learn.tensor import solve_tensor_lstsq
-    from ..surface import fit_surface
-
     before = os.environ.get(bk.ENV_VAR)
     os.environ[bk.ENV_VAR] = "numba"
     try:

@@ -3,6 +3,7 @@
 import sympy
 
 from . import load_network
+from ..draw import draw
 
 __all__ = ["register"]
 
@@ -20,8 +21,6 @@ def _equations(args):
 
 
 def _draw(args):
-    from ..draw import draw
-
     net = load_network(args.model)
     draw(net, args.output)
     print(f"wrote {args.output}")

@@ -18,14 +18,15 @@ import numpy as np
 
 from ..errors import FileFormatError
 from .fit_cmd import check_columns, error_line, read_columns
+from ..learn import FittedNetwork
+from ..files import atomic_write
+from ..learn.fitted import error_summary
 
 __all__ = ["register", "load_fitted"]
 
 
 def load_fitted(path):
     """The :class:`~funcnets.FittedNetwork` saved in ``path``; FileFormatError naming the file."""
-    from ..learn import FittedNetwork
-
     try:
         with open(path, "rb") as handle:
             content = handle.read()
@@ -38,8 +39,6 @@ def load_fitted(path):
 
 
 def _predict(args):
-    from ..files import atomic_write
-    from ..learn.fitted import error_summary
     from . import check_writable
 
     if args.output is not None:

@@ -5,6 +5,8 @@ import os
 
 from ..errors import ParameterError
 from . import check_writable
+from ..files import atomic_write
+from .._figures import save_figure
 
 __all__ = ["register"]
 
@@ -12,7 +14,6 @@ PAPERS = ("iglesias2004",)
 
 
 def _reproduce(args):
-    from ..files import atomic_write
     from ..surface.reproduce import format_table3, format_tables, reproduce
 
     if args.paper not in PAPERS:
@@ -48,8 +49,6 @@ def _figures(result):
 
 def write_figures(figures, directory):
     """Save Fig. 1, Fig. 2 and Fig. 3 (:func:`~funcnets.surface.report_html.reproduction_figures`) as PNG."""
-    from .._figures import save_figure
-
     if os.path.exists(directory) and not os.path.isdir(directory):
         raise ParameterError(f"The '--figures' path {directory!r} is a file; give a directory.")
     os.makedirs(directory, exist_ok=True)

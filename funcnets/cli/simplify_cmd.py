@@ -15,13 +15,13 @@ Simplification of the network 'associative'
 """
 
 from . import check_writable, load_network
+from ..simplify import simplify
+from ..draw import draw
 
 __all__ = ["register"]
 
 
 def _simplify(args):
-    from ..simplify import simplify
-
     net = load_network(args.model)
     for path in filter(None, (args.output, args.draw)):
         check_writable(path)  # before the work, not after it
@@ -34,8 +34,6 @@ def _simplify(args):
         result.network.save(args.output)
         print(f"wrote {args.output}")
     if args.draw:
-        from ..draw import draw
-
         draw(result.network, args.draw)
         print(f"wrote {args.draw}")
     return 0

@@ -23,6 +23,9 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import check_writable, derived_path, gcv_or_weight
+from ..files import point_files, read_points
+from ..surface import fit_surface, select_surface
+from ..files import open_points
 
 __all__ = ["register"]
 
@@ -58,9 +61,6 @@ def _params(points, method):
 
 
 def _fit_surface(args):
-    from ..files import point_files, read_points
-    from ..surface import fit_surface, select_surface
-
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"The '--workers' option of fit-surface must be a positive integer. "
                              f"Got {args.workers} instead.")
@@ -107,7 +107,6 @@ def _check_columns(d, name):
 
 def _fit_streamed(args, paths, smoothing=None):
     """Memory-mapped .npy input, chunked over files; on a Dask cluster with --scheduler/--workers."""
-    from ..files import open_points
     from ..surface.stream import fit_surface_streamed, point_chunks
 
     arrays = [open_points(p) for p in paths]

@@ -45,6 +45,11 @@ import numpy as np
 from .._progress import progress as progress_bar
 from ..errors import FuncNetError, ParameterError
 from ._fit import fit
+from ..errors import DataError
+from .problem import check_data, with_uniqueness
+from .spec import ModelSpec
+from ..bases import Basis
+from .._figures import heat_map
 
 __all__ = ["select", "Selection", "CRITERIA", "kfold_labels"]
 
@@ -132,7 +137,6 @@ class Selection:
             ax = Figure(figsize=(1.0 + 0.9 * grid.shape[1], 1.0 + 0.7 * grid.shape[0])).subplots()
         positive = np.all(grid[np.isfinite(grid)] > 0)
         norm = LogNorm() if log and positive and np.isfinite(grid).any() else None
-        from .._figures import heat_map
 
         names = list(self.parameters)
         ax.set_xlabel(names[-1])
@@ -211,10 +215,6 @@ def _check_fit_kwargs(fit_kwargs):
 
 def _check_test(test, model, grid):
     """The held-out data checked once, as fit checks training data (DataError naming 'test')."""
-    from ..errors import DataError
-    from .problem import check_data, with_uniqueness
-    from .spec import ModelSpec
-
     spec = ModelSpec.coerce(with_uniqueness(model))
     if not isinstance(test, dict):
         raise DataError(f"The 'test' data of select must be a dict name -> array. Got {type(test).__name__}.")
@@ -316,8 +316,6 @@ def _call(obj, params):
 
 
 def _is_factory(obj):
-    from ..bases import Basis
-
     return callable(obj) and not isinstance(obj, (Basis, dict)) and not hasattr(obj, "neural_functions")
 
 

@@ -84,6 +84,13 @@ from .system import (FormSystem, check_enough_data, check_not_homogeneous, colum
                      tensor_constraints)
 from .system import diagnostics as report
 from .tensor import ErrorStats
+from .gauge import gauge_rows
+from .tensor_block import Shift
+from .tensor import tensor_normal_equations
+from .tensor import solve_tensor_normal
+from .tensor_block import smoothing_fields
+from .linear_form import CONSTANTS
+from .tensor_normal import _row_supports
 
 __all__ = ["fit_streamed", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
            "IterableSource", "Sums", "Range", "StreamErrors", "CHUNK_ROWS", "WEIGHTS"]
@@ -365,8 +372,6 @@ def _solve(job, source, scan, max_condition):
     C, d = form.constraint_system(None)
     G, h, bb = sums["G"], sums["h"], sums["bb"]
     if len(C):
-        from .gauge import gauge_rows
-
         homogeneous = not sums["rhs_nonzero"]
         null = _root_system(sums["G_null"]) if homogeneous and "G_null" in sums else None
         C, d, dropped = gauge_rows(_root_system(G), C, d, form.automatic,
@@ -595,8 +600,6 @@ class _Job:
 
     def centre(self, mean):
         """Take the tensor output's ``mean`` out of the normal equations (see ``TensorBlock.centred``)."""
-        from .tensor_block import Shift
-
         unit = self.form.tensor.unit(self.form)
         self.shift = None if unit is None else Shift(unit, np.ravel(mean))
 
@@ -604,8 +607,6 @@ class _Job:
     def normal(self, chunk):
         out = Sums(counts=self._counts(chunk))
         if self.tensor_path:
-            from .tensor import tensor_normal_equations
-
             tensor = self.form.tensor
             Bs, Bt = tensor.design(self.form, chunk)
             values = chunk[tensor.output] if self.shift is None else self.shift.remove(chunk[tensor.output])
@@ -661,9 +662,6 @@ class _Job:
         ``refine(coef)`` is a pass over the data returning ``A^T W r`` in the
         solver's natural order ``(M N, d)``.
         """
-        from .tensor import solve_tensor_normal
-        from .tensor_block import smoothing_fields
-
         form, tensor = self.form, self.form.tensor
         pen = None if self.penalty is None else (tensor.penalty_matrix(form, self.energy, self.penalty),
                                                  self.penalty)
@@ -684,8 +682,6 @@ class _Job:
 
     def _coef(self, c):
         """The tensor solver's ``(M N, d)`` coefficients as the form's columns."""
-        from .linear_form import CONSTANTS
-
         form, tensor = self.form, self.form.tensor
         coef = np.zeros((form.n_columns, c.shape[1]))
         coef[form.block(CONSTANTS).start + tensor.order.ravel()] = c
@@ -744,8 +740,6 @@ class _TensorRows:
     """
 
     def __init__(self, form, chunk):
-        from .tensor_normal import _row_supports
-
         self.form, self.tensor, self.chunk = form, form.tensor, chunk
         Bs, Bt = self.tensor.design(form, chunk)
         idx_s, val_s, _ = _row_supports(Bs)

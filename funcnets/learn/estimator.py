@@ -36,6 +36,10 @@ import numpy as np
 
 from ..errors import DataError, NotFittedError, ParameterError
 from ._fit import fit
+from ._fit import with_uniqueness
+from .spec import ModelSpec
+from ..bases import Polynomial
+from ..models import additive
 
 __all__ = ["FunctionalNetworkRegressor", "expected_failed_checks", "CONVENTION_CHECKS", "SMALL_DATA_CHECKS"]
 
@@ -175,11 +179,7 @@ class FunctionalNetworkRegressor:
                             f"{len(X)} sample{'' if len(X) == 1 else 's'} (n_samples = {len(X)}).")
         network = self.network
         if network is None:
-            from ..models import additive
-
             network = additive(X.shape[1])
-        from ._fit import with_uniqueness
-        from .spec import ModelSpec
 
         spec = ModelSpec.coerce(with_uniqueness(network))  # Steps 3 and 4, as fn.fit does
         names = tuple(self.input_names) if self.input_names is not None else tuple(spec.inputs)
@@ -197,7 +197,6 @@ class FunctionalNetworkRegressor:
         if len(spec.outputs) != 1:
             raise ParameterError("FunctionalNetworkRegressor needs a network with one output. "
                                  f"Got outputs {list(spec.outputs)}.")
-        from ..bases import Polynomial
 
         data = {name: X[:, k] for k, name in enumerate(names)}
         data[spec.outputs[0]] = y

@@ -47,6 +47,8 @@ from .invert import MONOTONE_GRID, invert_monotone  # noqa: F401  (MONOTONE_GRID
 from .linear_form import CONSTANTS, LinearForm
 from .lstsq import CHUNK_ROWS
 from .spec import ModelSpec
+from .._io import parse_json
+from ..network import Network
 
 __all__ = ["FittedNetwork", "error_summary"]
 
@@ -317,8 +319,6 @@ class FittedNetwork:
 
     @classmethod
     def from_json(cls, text):
-        from .._io import parse_json
-
         data = parse_json(text, "Fitted-network file")
         if not isinstance(data, dict) or data.get("format") != _FORMAT:
             raise FileFormatError(
@@ -334,8 +334,6 @@ class FittedNetwork:
         try:
             spec = ModelSpec.from_dict(data["spec"])
             if "network" in data:
-                from ..network import Network
-
                 spec.network = Network.from_json(json.dumps(data["network"]))
             form = LinearForm(spec)
             bases = {}

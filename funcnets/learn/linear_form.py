@@ -67,6 +67,7 @@ from .linearize import (CONSTANTS, LinearExpression, OutputForm, Term, _output_f
                         cancel_inverses, linearize)  # (the old home of the symbolic names)
 from .spec import ModelSpec
 from .tensor_block import TensorBlock, product_pair
+from ..network.families import expand
 
 __all__ = ["Block", "LinearForm"]
 
@@ -516,8 +517,6 @@ class LinearForm:
 
 
 def _written_out(expr):
-    from ..network.families import expand
-
     return expand(expr) if isinstance(expr, sympy.Basic) and expr.has(sympy.Sum) else expr
 
 

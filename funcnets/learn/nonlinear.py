@@ -37,6 +37,8 @@ import scipy.optimize
 import scipy.sparse as sp
 
 from ..errors import FitError, ParameterError
+from .fitted import FittedNetwork
+from .context import Context
 
 __all__ = ["refine"]
 
@@ -63,8 +65,6 @@ def refine(fitted, data, weights=None, max_nfev=200):
         ``nfev``, ``cost`` and ``status``.  A model without outer function
         comes back unchanged.
     """
-    from .fitted import FittedNetwork
-
     form = fitted._form
     if not any(o.transform is not None for o in form.outputs):
         return fitted
@@ -126,8 +126,6 @@ class _OutputPart:
         return (np.reshape(self.root, (-1, 1)) if np.ndim(self.root) else 1.0) * slope[:, None] * self.A
 
     def _slope(self, inside):
-        from .context import Context
-
         ctx = Context(self.form, self.data, len(inside))
         sign = self.form.signs.get(self.output.name, 1)
         return self.output.transform.derivative(inside, ctx.value, sign)

@@ -39,6 +39,7 @@ from sympy.core.function import AppliedUndef
 
 from ..errors import FitError
 from ..network.functions import base_name
+from ..network.numeric import lambdify
 
 __all__ = ["OuterTransform", "peel"]
 
@@ -92,8 +93,6 @@ class OuterTransform:
 def _numeric(expr, inner, values, value, sign):
     """``expr`` evaluated with the symbol ``inner`` (the inside of the outer function) at
     ``values`` and its other symbols (data terms) given by ``value(symbol)``."""
-    from ..network.numeric import lambdify
-
     values = np.asarray(values, dtype=float)
     expr = expr.xreplace({SIGN: sympy.Integer(sign)})
     data = sorted(expr.free_symbols - {inner}, key=lambda s: s.name)

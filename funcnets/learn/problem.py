@@ -43,6 +43,8 @@ from .linear_form import LinearForm
 from .lstsq import MAX_CONDITION
 from .roughness import roughness_order
 from .spec import ModelSpec
+from ..network import Network
+from ..simplify import simplify
 
 __all__ = ["Problem", "check_problem", "with_uniqueness", "check_data", "check_penalty",
            "check_sample_weights", "METHODS"]
@@ -147,11 +149,8 @@ def check_problem(network, data, bases, method="lstsq", penalty=None, constraint
 def with_uniqueness(model):
     """Steps 3 and 4 for a plain Network: its :func:`~funcnets.simplify.simplify` result
     (the simplified network and its uniqueness constraints); other models as they are."""
-    from ..network import Network  # the network layer sits above the learner's modules
-
     if not isinstance(model, Network):
         return model
-    from ..simplify import simplify
 
     return simplify(model)
 

@@ -32,6 +32,10 @@ from sympy.core.function import AppliedUndef
 from .._validation import check_json_fields
 from ..errors import FileFormatError, FitError, ParameterError
 from ..network.functions import INVERSE_SUFFIX, base_name
+from ..network.srepr import parse_srepr
+from ..simplify import simplify
+from ..network import Network
+from ..simplify.result import Simplification
 
 __all__ = ["ModelSpec", "INVERSE_SUFFIX"]
 
@@ -114,8 +118,6 @@ class ModelSpec:
     def from_network(cls, net):
         """Build a spec from a Network; networks with coincident links are simplified first."""
         if net.equations():
-            from ..simplify import simplify  # a later stage: imported only when needed
-
             return cls.from_simplification(simplify(net))
         expressions = {out: links[0] for out, links in net.expressions().items()}
         return cls._from_parts(net, net, expressions)
@@ -165,8 +167,6 @@ class ModelSpec:
         """Return a spec for a Network, Simplification or ModelSpec."""
         if isinstance(model, ModelSpec):
             return model
-        from ..network import Network
-        from ..simplify.result import Simplification
 
         if isinstance(model, Simplification):
             return cls.from_simplification(model)
@@ -299,8 +299,6 @@ def _gauge_values(gauge):
 
 
 def _parse_srepr(text, field, symbols, functions, kinds):
-    from ..network.srepr import parse_srepr  # accepts checked srepr output only, never evals
-
     if not isinstance(text, str):
         raise FileFormatError(
             f"The model description's field {field} must be sympy srepr text. Got {text!r}."[:300])

@@ -35,6 +35,10 @@ from ..bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, evaluate_tensor, k
 from ..network.families import Member, TensorWeights
 from .linearize import CONSTANTS
 from .lstsq import CHUNK_ROWS
+from .lstsq import Solution
+from .tensor import solve_tensor_lstsq
+from .roughness import tensor_penalties
+from .tensor import ErrorStats
 
 __all__ = ["TensorBlock", "TensorDesign"]
 
@@ -164,9 +168,6 @@ class TensorBlock:
         ``energy`` of the block (:meth:`penalty_matrix`).  ``constraints``: ``(C, d)`` over the model's
         constants (``spec.constants`` order), met exactly.
         """
-        from .lstsq import Solution
-        from .tensor import solve_tensor_lstsq
-
         design = self.design(form, data) if design is None else design
         pen = None if penalty is None else (self.penalty_matrix(form, energy, penalty), penalty)
         con = None if constraints is None else (constraints[0][:, self.order.ravel()], constraints[1])
@@ -228,8 +229,6 @@ class TensorBlock:
         the candidates GCV chooses among
         (:func:`funcnets.learn.roughness.tensor_penalties`).
         """
-        from .roughness import tensor_penalties
-
         fs, ft = self.families
         return tensor_penalties(form.given_bases[fs], form.given_bases[ft], energy, weight)
 
@@ -255,8 +254,6 @@ class TensorBlock:
         coordinate; scattered rows are processed in chunks so that no
         (n, M N) matrix is formed.
         """
-        from .tensor import ErrorStats
-
         C = self.control_net(form, coef)
         design = self.design(form, data) if design is None else design
         values = np.asarray(data[self.output], dtype=float)

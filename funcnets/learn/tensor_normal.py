@@ -47,6 +47,8 @@ from ..errors import DataError, SingularSystemError
 from .lstsq import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE
 from .._validation import check_weights
 from .tensor_result import ErrorStats, TensorSolution, as_matrix, check_values, singular_error
+from .tensor_gcv import choose_roughness
+from ..errors import SmoothingWeightWarning, warn
 
 __all__ = ["TensorNormal", "tensor_normal_equations", "solve_tensor_normal"]
 
@@ -538,8 +540,6 @@ def _solve_choosing(normal, limit, candidates, constraints, penalty):
     rounding: points on a conic, for the third-order energy).  The energies then
     compete with the scores of the fits they give.
     """
-    from .tensor_gcv import choose_roughness
-
     solved = {}
 
     def solve(P, weight, info):
@@ -559,8 +559,6 @@ def _solve_choosing(normal, limit, candidates, constraints, penalty):
     elif len(candidates) == 1:
         info.pop("roughness_gcv")
     if "gcv_weight" in info:
-        from ..errors import SmoothingWeightWarning, warn
-
         warn(SmoothingWeightWarning(
             f"The smoothing weight GCV chose, {info['gcv_weight']:.3g}, leaves the system too "
             f"ill-conditioned to trust; the smallest searched weight above it that solves, "

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import sympy
 
 from ..errors import NetworkStructureError
+from .families import MAX_WRITTEN_SIZE
 
 __all__ = ["NeuralFunction", "InverseFunction", "Operator", "SUM", "PRODUCT", "TENSOR", "inverse_name",
            "is_inverse_name", "base_name", "cancel_inverses", "INVERSE_SUFFIX"]
@@ -285,7 +286,6 @@ class Operator:
     def apply(self, *args, weights=None):
         """The sympy expression of the operator on ``args`` (with link ``weights``)."""
         if self.name == "tensor":  # weights: a TensorWeights; args: the M rows, then the N columns
-            from .families import MAX_WRITTEN_SIZE
 
             M, N = weights.shape
             if M * N > MAX_WRITTEN_SIZE:

@@ -42,6 +42,8 @@ from . import symbolic  # imported here, not on first use: a fresh process fits 
 from .families import FamilyIndex, TensorWeights, check_tensor_shape
 from .functions import (PRODUCT, SUM, TENSOR, InverseFunction, NeuralFunction, Operator, _as_lambda,
                         is_inverse_name)
+from ._evaluate import evaluate
+from .._io import atomic_write
 
 __all__ = ["Network", "Unit", "Neuron"]
 
@@ -879,8 +881,6 @@ class Network:
 
     def evaluate(self, data, functions=None, constants=None):
         """Evaluate the network on arrays; see :func:`funcnets.network.evaluate`."""
-        from ._evaluate import evaluate
-
         return evaluate(self, data, functions, constants)
 
     # --------------------------------------------------------------- records
@@ -1019,8 +1019,6 @@ class Network:
 
     def save(self, path):
         """Write the network to ``path`` as JSON, atomically."""
-        from .._io import atomic_write
-
         atomic_write(path, self.to_json())
 
     @classmethod

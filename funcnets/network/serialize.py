@@ -25,6 +25,7 @@ from .._schemas import NETWORK_FILE
 from ..errors import FileFormatError, FuncNetError
 from .families import check_tensor_shape
 from .srepr import parse_srepr
+from .._io import parse_json
 
 __all__ = ["network_to_dict", "network_to_json", "network_from_dict", "network_from_json", "load_network"]
 
@@ -234,8 +235,6 @@ def network_from_dict(data, cls):
 
 def network_from_json(text, cls):
     """Read a network of class ``cls`` from JSON text."""
-    from .._io import parse_json
-
     return network_from_dict(parse_json(text, "Network file"), cls)
 
 

@@ -211,6 +211,11 @@ def _flat_count(name, func, args):
     return len(args)
 
 
+#: Classes whose constructor (and every ordering or printing of the result) evaluates a numeric
+#: argument's integer part: of a Sum, about 1.5 s each (found by the expression grammar); refused.
+_ROUNDING = frozenset({"floor", "ceiling"})
+
+
 class Budget:
     """The construction work left for one text (:data:`MAX_BUILD_COST`), spent call by call."""
 
@@ -291,6 +296,9 @@ def build(name, func, args, kwargs=None, budget=None):
     kwargs = kwargs or {}
     _check_call(name, args, kwargs)
     (budget or Budget()).spend(name, func, args)
+    if name in _ROUNDING and any(isinstance(a, sympy.Basic) and a.has(sympy.Sum) for a in args):
+        raise ValueError(f"a {name} of a Sum (sympy sums it numerically, for seconds, whenever it builds, "
+                         "orders or prints it); take the rounding inside the sum")
     result = func(*args, **kwargs)
     for node in (result, *result.args) if isinstance(result, sympy.Basic) else ():
         _check_node(node)  # what sympy made of the call: x**a**b, (2*x)**n, ...

@@ -35,6 +35,7 @@ from ..errors import VerificationError
 from ..network.functions import base_name, cancel_inverses, inverse_name, is_inverse_name
 from ..network.numeric import lambdify
 from .rebuild import substitute
+from ..network.families import expand
 
 __all__ = ["VerificationReport", "verify", "cancel_inverses", "is_zero"]
 
@@ -96,8 +97,6 @@ EXPAND_LIMIT = 2500
 
 
 def _symbolic(result, report):
-    from ..network.families import expand
-
     for k, step in enumerate(result.steps, start=1):
         if step.step != 3:
             continue

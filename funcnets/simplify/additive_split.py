@@ -23,6 +23,7 @@ from ..network import SUM, Network
 from .base import Match, Theorem
 from .matching import applied_unknown, independent, two_link_matches
 from .rebuild import rebuild
+from ..network import PRODUCT
 
 __all__ = ["AdditiveSplit"]
 
@@ -113,8 +114,6 @@ def _match(net, left, right):
 def _network(names=("F", "G", "H"), inputs=("x", "y"), swap=False, label="split", op="sum",
              same=False, shared=False):
     """F(x, y) = G(x) + H(y) built with the public API."""
-    from ..network import PRODUCT
-
     net = Network(label if label != "split" or not swap else "user split")
     x, y = (net.input(inputs[0]),) * 2 if shared else net.inputs(*inputs)
     if swap:

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import sympy
 from sympy.core.function import AppliedUndef
+from ..network.families import FamilyRelations
+from ..network.functions import inverse_name
 
 __all__ = [
     "Site",
@@ -212,8 +214,6 @@ def constrained_functions(relations):
     >>> sorted(constrained_functions([sympy.Eq(f(x), 0), sympy.Eq(g(f(x)), 1)]))
     ['f', 'g']
     """
-    from ..network.families import FamilyRelations
-
     if isinstance(relations, FamilyRelations):
         return set(relations.functions)
     names = set()
@@ -244,8 +244,6 @@ def fresh_invertible(taken, base="f"):
     >>> name, finv(f(1))
     ('f_1', f_1^-1(f_1(1)))
     """
-    from ..network.functions import inverse_name
-
     name = fresh_name(base, taken)
     return name, sympy.Function(name), sympy.Function(inverse_name(name))
 

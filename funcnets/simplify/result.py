@@ -28,6 +28,7 @@ import sympy
 from .._render import render
 from ..errors import SimplificationError
 from .rebuild import substitute
+from ._verify import verify
 
 __all__ = ["Simplification"]
 
@@ -181,8 +182,6 @@ class Simplification:
     # --------------------------------------------------------------- actions
     def verify(self, n_points=64, seed=0, tolerance=1e-8):
         """Check the result symbolically and numerically; see :func:`funcnets.simplify.verify`."""
-        from ._verify import verify
-
         return verify(self, n_points=n_points, seed=seed, tolerance=tolerance)
 
     def copy(self, original=None):

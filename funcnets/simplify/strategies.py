@@ -37,6 +37,9 @@ from .._validation import check_int
 from ..errors import ParameterError, SimplificationError
 from .matching import constrained_functions, memoized
 from .result import Simplification
+from ..network import Network
+from .registry import REGISTRY
+from .base import Theorem
 
 __all__ = ["simplify", "score", "clear_cache"]
 
@@ -87,9 +90,6 @@ def simplify(net, theorems=None, max_steps=20, cache=True):
     >>> len(result.network.constants)
     9
     """
-    from ..network import Network
-    from .registry import REGISTRY
-
     if not isinstance(net, Network):
         raise ParameterError(
             f"simplify() needs a funcnets Network (fn.Network or fn.models.*). "
@@ -123,8 +123,6 @@ def _stamps(result):
 
 
 def _check_theorems(theorems):
-    from .base import Theorem
-
     theorems = tuple(theorems) if not isinstance(theorems, (str, Theorem)) else (theorems,)
     bad = [t for t in theorems if not isinstance(t, Theorem)]
     if bad:

@@ -30,6 +30,7 @@ from .matching import (
     taken_names,
     uses_of,
 )
+from ..network.symbolic import _tensor_sides
 
 __all__ = ["AdditiveUniqueness", "SeparableUniqueness"]
 
@@ -231,8 +232,6 @@ class SeparableUniqueness(Theorem):
     @staticmethod
     def _tensor(net, output):
         """The match of a tensor neuron over two whole families of distinct inputs (read from the graph)."""
-        from ..network.symbolic import _tensor_sides
-
         neuron = net.neurons.get(net.outputs[output][0])
         if neuron is None or not neuron.function.is_operator or neuron.function.name != "tensor":
             return None

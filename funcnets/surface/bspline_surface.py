@@ -38,6 +38,9 @@ from .._validation import MAX_DEGREE, check_int
 from ..bases.bspline_kernels import MIN_EVAL_POINTS, evaluate_tensor, kernels
 from ..errors import DataError, FileFormatError, FuncNetError, ParameterError
 from .knots import check_knots
+from .._io import write_json
+from .._io import check_spline_file
+from .._io import read_json_file
 
 __all__ = ["BSplineSurface"]
 
@@ -349,15 +352,11 @@ class BSplineSurface:
 
     def to_json(self, path=None):
         """Serialize to JSON text; with ``path``, also write it (atomically)."""
-        from .._io import write_json
-
         return write_json(self.to_dict(), path)
 
     @classmethod
     def from_dict(cls, data):
         """Inverse of :meth:`to_dict`; FileFormatError on anything else."""
-        from .._io import check_spline_file
-
         data = check_spline_file(data, _FORMAT, "surface")  # every field typed and bounded
         try:
             P = np.array(data["control_points"], dtype=float)
@@ -369,8 +368,6 @@ class BSplineSurface:
     @classmethod
     def from_json(cls, text_or_path):
         """Read :meth:`to_json` output (text, or a path to a ``.json`` file)."""
-        from .._io import read_json_file
-
         return cls.from_dict(read_json_file(text_or_path, "The B-spline surface file"))
 
     def to_3dm(self, path):

@@ -42,6 +42,7 @@ from .._validation import MAX_BASIS, MAX_DEGREE, check_choice, check_int, check_
 from ..errors import DataError, FileFormatError, FuncNetError, ParameterError
 from .knots import check_knots, resolve_knots
 from .parameterize import GRID_METHODS, grid_parameters
+from ..learn import fit
 
 __all__ = ["BSplineCurve", "fit_curve", "as_bspline", "common_space", "embedding_matrix",
            "space_difference", "KNOT_TOLERANCE"]
@@ -302,7 +303,6 @@ def _curve_parameters(X, params):
 def _learn_control_polygon(s, X, U, degree, weights):
     """The engine path: ``models.parametric_curve`` -> ``fit`` with a B-spline family ``f``."""
     from .. import bases
-    from ..learn import fit
 
     n_basis = len(U) - degree - 1
     family = bases.BSpline(n_basis, degree=degree, knots=np.asarray(U), domain=(0.0, 1.0))

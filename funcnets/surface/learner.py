@@ -52,6 +52,8 @@ from .parameterize import foot_points
 from .fit_check import check_fit_to_points
 from .problem import (check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
                       knot_specs, prepare_data)
+from ..simplify import simplify
+from ..learn import fit
 
 __all__ = ["SurfaceLearner", "surface_network", "learn_control_points", "fit_data", "fit_in_memory",
            "learner_meta"]
@@ -66,7 +68,6 @@ LEARNER_META = {"penalty": "smoothing", "edf": "edf", "gcv": "gcv", "gcv_curve":
 def surface_network(M, N):
     """The simplified network of Fig. 2 for ``M x N`` control points (cached)."""
     from .. import models  # models and simplify load sympy's solvers: on the first surface fit only
-    from ..simplify import simplify
 
     return simplify(models.tensor_product_surface(M - 1, N - 1), cache=False)
 
@@ -135,8 +136,6 @@ class SurfaceLearner:
 
     def _through_fit(self, data):
         """``fn.fit`` on the same data: its coverage check names empty knot spans, or it solves by QR."""
-        from ..learn import fit  # the public fit loads its whole learner registry: on this path only
-
         fitted = fit(self.network, data={"s": data.s, "t": data.t, "P": data.values},
                      bases=self.family, weights=data.weights, grid=self.grid,
                      penalty=self.smoothing, constraints=self.constraints, roughness=self.roughness)

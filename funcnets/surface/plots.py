@@ -34,6 +34,7 @@ from matplotlib.figure import Figure  # no pyplot: the user's backend is left al
 from matplotlib.patches import Rectangle
 
 from .._figures import heat_map, save_figure
+from ..errors import ParameterError
 
 __all__ = ["plot_surface", "plot_error_table", "plot_selection", "plot_surfaces", "plot_gcv"]
 
@@ -163,8 +164,6 @@ def plot_gcv(result, path=None, ax=None):
     >>> fig.axes[0].get_xscale()
     'log'
     """
-    from ..errors import ParameterError
-
     meta = getattr(result, "metadata", None)
     if meta is None:
         meta = getattr(result, "diagnostics", {})

@@ -32,6 +32,9 @@ import numpy as np
 
 from .paper import NOISE, N_TEST, N_TRAIN, SIZES, SURFACES, published, published_table
 from .reproduce import DEGREE, TOLERANCE
+from ..draw import draw
+from ..models import tensor_product_surface
+from ..simplify import simplify
 
 __all__ = ["html_report", "reproduction_figures", "deviation_class", "PaperFigure",
            "DEVIATION_BOUNDS", "DEVIATION_COLOURS", "AMBIGUITIES"]
@@ -122,9 +125,6 @@ def reproduction_figures(result):
         ``fig1`` (the network of the surface), ``fig2`` (its simplification)
         and ``fig3`` (each surface at our best size), as matplotlib Figures.
     """
-    from ..draw import draw
-    from ..models import tensor_product_surface
-    from ..simplify import simplify
     from ..surface.plots import plot_surfaces
 
     net = tensor_product_surface(2, 2)

@@ -81,6 +81,7 @@ from .learner import fit_in_memory, learner_meta, spline_family, surface_network
 from .problem import (check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
                       knot_specs)
 from .parameterize import PlaneFrame, choose_scattered, foot_points, oriented_axes, thinned
+from ..learn.chunked import CHUNK_ROWS
 
 __all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks"]
 
@@ -107,8 +108,6 @@ def point_chunks(arrays, chunk_rows=None):
     >>> [c.shape for c in chunks()]
     [(3, 3), (2, 3), (2, 3)]
     """
-    from ..learn.chunked import CHUNK_ROWS
-
     arrays, step = list(arrays), int(chunk_rows or CHUNK_ROWS)
 
     def chunks():
