@@ -34,6 +34,7 @@ Examples
 ((5, 5, 1), True)
 """
 
+import types
 from dataclasses import replace
 from functools import lru_cache
 
@@ -42,13 +43,15 @@ import numpy as np
 from .._validation import check_int
 from ..errors import SingularSystemError
 from ..learn.linear_form import LinearForm
+from ..learn.chunked import WEIGHTS, Sums
 from ..learn.lstsq import MAX_CONDITION
 from ..learn.roughness import roughness_order
 from ..learn.spec import ModelSpec
 from ..learn.system import smoothing_diagnostics
+from ..learn.tensor import solve_tensor_normal, tensor_normal_equations
+from ..learn.tensor_block import smoothing_fields
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
-from .parameterize import foot_points
 from .fit_check import check_fit_to_points
 from .problem import (check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
                       knot_specs, prepare_data)
@@ -121,10 +124,12 @@ class SurfaceLearner:
         self.energy = roughness_order(roughness)
 
     def __call__(self, data):
-        values = {"s": data.s, "t": data.t, "P": data.values}
-        design = self.block.design(self.form, values)  # built once: for the solve and the errors
         held = None if self.constraints is None else self.constraints.over(self.form.spec.constants,
                                                                             data.dim)
+        if data.source is not None:
+            return self._from_source(data, held)
+        values = {"s": data.s, "t": data.t, "P": data.values}
+        design = self.block.design(self.form, values)  # built once: for the solve and the errors
         try:
             sol = self.block.solve(self.form, values, data.weights, self.grid, MAX_CONDITION, design,
                                    self.smoothing, held, self.energy)
@@ -133,6 +138,38 @@ class SurfaceLearner:
         coef = np.asarray(sol.coefficients, dtype=float)
         errors = sol.errors or self.block.errors(self.form, coef, values, self.grid, design=design)
         return self._surface(self.block.control_net(self.form, coef), errors["P"], _diagnostics(sol))
+
+    def _from_source(self, data, held):
+        """The surface for streamed points: the block's normal equations summed in one pass, solved.
+
+        ``data.source`` yields chunks ``{"X", "s", "t"}`` (and weights); the
+        penalty, the constraints and the mean taken out of a penalized solve
+        (``data.mean``, from the scan) are the in-memory solve's
+        (:meth:`~funcnets.learn.tensor_block.TensorBlock.solve`).  Errors at
+        the points are left to the caller (one more pass, for the final surface only).
+        """
+        form, block = self.form, self.block
+        pen = None if self.smoothing is None else (block.penalty_matrix(form, self.energy, self.smoothing),
+                                                   self.smoothing)
+        con = None if held is None else (held[0][:, block.order.ravel()], held[1])
+        shift = None
+        if pen is not None:  # the scan's (weighted) mean, as the one row whose mean it is
+            _, shift, con = block.centred(form, np.asarray(data.mean, dtype=float)[None], 1, con)
+        bases = [form.given_bases[f] for f in block.families]
+        sums = data.source.reduce(_NormalPass(form, block, shift, pen is None and con is None),
+                                  desc="points: normal equations")
+        for basis, name in zip(bases, block.inputs):
+            if name in sums:  # no penalty nor constraints: every knot span needs points, as in memory
+                basis.check_coverage_counts(sums[name])
+        sol = solve_tensor_normal(sums["normal"], max_condition=MAX_CONDITION, penalty=pen, constraints=con,
+                                  gradient=lambda c: data.source.reduce(_GradientPass(self, c),
+                                                                        desc="points: refine"))
+        C = np.asarray(sol.coefficients, dtype=float).reshape(self.M, self.N, -1)
+        if shift is not None:
+            C = shift.restore(C)
+        diagnostics = {**smoothing_diagnostics(types.SimpleNamespace(**smoothing_fields(sol.smoothing))),
+                       "n_constraints": 0 if con is None else int(np.linalg.matrix_rank(con[0]))}
+        return self._surface(C, {}, diagnostics)
 
     def _through_fit(self, data):
         """``fn.fit`` on the same data: its coverage check names empty knot spans, or it solves by QR."""
@@ -145,6 +182,48 @@ class SurfaceLearner:
     def _surface(self, P, errors, diagnostics):
         meta = learner_meta(errors, diagnostics, self.smoothing, self.constraints, self.roughness)
         return BSplineSurface._trusted(P, self.knots, self.degree, meta)  # knots checked by the caller
+
+
+class _NormalPass:
+    """One chunk's share of the block's normal equations (and, where asked, its knot-span counts).
+
+    Picklable: on a Dask cluster it runs on the workers.
+    """
+
+    def __init__(self, form, block, shift, counts):
+        self.form, self.block, self.shift, self.counts = form, block, shift, counts
+
+    def __call__(self, chunk):
+        Bs, Bt = self.block.design(self.form, chunk)
+        values = _values(chunk) if self.shift is None else self.shift.remove(_values(chunk))
+        out = Sums(normal=tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS)))
+        if self.counts:
+            for family, name in zip(self.block.families, self.block.inputs):
+                out[name] = self.form.given_bases[family].coverage_counts(chunk[name])
+        return out
+
+
+class _GradientPass:
+    """``A^T W (z - A c)`` of one chunk, ``(M N, d)`` in natural order: the refinement step's residual.
+
+    The ``h`` of the residuals' normal equations (one more pass, for an ill-conditioned plain solve).
+    """
+
+    def __init__(self, learner, c):
+        self.form, self.block = learner.form, learner.block
+        self.surface = BSplineSurface._trusted(c.reshape(learner.M, learner.N, -1), learner.knots,
+                                               learner.degree, {})
+
+    def __call__(self, chunk):
+        Bs, Bt = self.block.design(self.form, chunk)
+        residual = _values(chunk) - self.surface(chunk["s"], chunk["t"])
+        return tensor_normal_equations(Bs, Bt, residual, chunk.get(WEIGHTS)).h
+
+
+def _values(chunk):
+    """A chunk's points as ``(n, d)``."""
+    X = np.asarray(chunk["X"], dtype=float)
+    return X[:, None] if X.ndim == 1 else X
 
 
 def _diagnostics(sol):
@@ -183,12 +262,15 @@ def learn_control_points(data, U, V, degree):
 
 
 def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=None, roughness="auto"):
-    """Fit checked ``data`` (SurfaceData); returns (surface, data with the final parameters).
+    """Fit checked ``data``; returns (surface, data with the final parameters).
 
-    ``smoothing`` and ``roughness`` are checked already; ``size``, ``degree``,
-    ``knots``, ``curves`` and ``iterations`` are checked here.  One
+    ``data`` is a :class:`~funcnets.surface.problem.SurfaceData` (points in
+    memory) or streamed points (:class:`funcnets.surface.stream.StreamedPoints`,
+    ``source`` set): the same fit with another source.  ``smoothing`` and
+    ``roughness`` are checked already; ``size``, ``degree``, ``knots``,
+    ``curves`` and ``iterations`` are checked here.  One
     :class:`SurfaceLearner` serves the first fit and every foot-point round
-    of ``"plane"`` parameters.
+    of ``"plane"`` parameters (``data.foot_pointed``).
     """
     (M, N), (p, q) = check_shape(size, degree)
     if smoothing is None and curves is None:
@@ -202,8 +284,7 @@ def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=Non
     surf = learner(data)
     if data.layout == "scattered" and data.method == "plane":
         for _ in range(rounds):
-            s, t = foot_points(surf, data.values, data.s, data.t)
-            data = replace(data, s=s, t=t)
+            data = data.foot_pointed(surf)
             surf = learner(data)
         data = replace(data, method=f"plane+foot-point({iterations})")
     return with_errors(surf, data), data
@@ -220,14 +301,16 @@ def fit_in_memory(points, params=None, size=None, degree=3, knots="uniform", wei
 
 
 def with_errors(surf, data):
-    """The fitted surface with the metadata of a fit: size, layout, parameterization, errors."""
+    """The fitted surface with the metadata of a fit: size, layout, parameterization, errors.
+
+    The errors come from the learner where its solve computed them, else from
+    ``data.distances`` (streamed points: one pass).
+    """
     known = surf.metadata
     if "distance_rms" in known:  # computed by the learner from its design matrices
         rms, mean, largest = known["distance_rms"], known["distance_mean"], known["distance_max"]
     else:
-        fit = surf(data.s, data.t, grid=True) if data.layout == "grid" else surf(data.s, data.t)
-        dist = np.linalg.norm(fit - data.values, axis=-1).ravel()
-        rms, mean, largest = float(np.sqrt(np.mean(dist**2))), float(np.mean(dist)), float(np.max(dist))
+        rms, mean, largest = data.distances(surf)
     meta = {
         "size": list(surf.size),
         "degree": list(surf.degree),
@@ -244,5 +327,6 @@ def with_errors(surf, data):
     if data.frame is not None:
         meta["xy_frame"] = {"origin": data.frame[0], "span": data.frame[1]}
     result = surf.with_metadata(meta)
-    result._fit_data = data
+    if data.source is None:  # points in memory: surface.parameters and .residuals
+        result._fit_data = data
     return result

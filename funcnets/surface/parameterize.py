@@ -60,8 +60,8 @@ import numpy as np
 from .._validation import check_choice, check_int
 from ..errors import DataError
 
-__all__ = ["grid_parameters", "plane_parameters", "PlaneFrame", "foot_points", "choose_scattered", "local_normals",
-           "GRID_METHODS"]
+__all__ = ["grid_parameters", "plane_parameters", "plane_axes", "Moments", "PlaneFrame", "foot_points",
+           "choose_scattered", "local_normals", "GRID_METHODS", "COLLINEAR"]
 
 GRID_METHODS = ("chord", "uniform")
 
@@ -69,6 +69,10 @@ GRID_METHODS = ("chord", "uniform")
 EDGE_ON_DEGREES = 10.0
 #: A projection folds the points when more than this fraction of their local normals are edge-on to it.
 FOLD_FRACTION = 0.01
+#: Points whose spread across their principal line (a standard deviation) is at most this fraction of
+#: their spread along it are collinear: no plane to project them on (rounding of the scatter matrix
+#: leaves about 1e-8 on exactly collinear points).
+COLLINEAR = 1e-6
 #: Points in each neighbourhood whose principal components give a local normal.
 NEIGHBOURS = 16
 #: Local normals are estimated on at most this many points (an even stride through larger clouds).
@@ -103,26 +107,77 @@ def plane_parameters(points):
 
     Returns ``(s, t, frame)`` where ``frame`` is a dict with the plane's
     ``origin``, its two in-plane ``axes`` (rows) and ``normal``.  ``s`` runs
-    along the direction of largest spread.
+    along the direction of largest spread.  The plane is
+    :func:`plane_axes` of the points' :class:`Moments` and the map
+    :meth:`PlaneFrame.fitted` -- what the streamed fit computes from moments
+    and hulls summed over chunks.
     """
     X = np.asarray(points, dtype=float)
-    centre = X.mean(axis=0)
-    Y = X - centre
-    if X.shape[1] == 2:  # plane points: their own coordinates
-        axes, normal = np.eye(2), None
-    else:
-        sv, vt = _principal_axes(Y)
-        if sv.size < 2 or sv[1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):
-            raise DataError(
-                f"The {len(X)} points are collinear (or coincide): no plane to project them on, "
-                f"so they cannot be parameterized as a surface. Give params=(s, t), or points "
-                f"that span a surface."
-            )
-        axes, normal = oriented_axes(vt[:2]), vt[2]
-    uv = Y @ axes.T
-    frame = PlaneFrame.fitted(centre, axes, uv)
+    moments = Moments.of(X)
+    axes, normal = plane_axes(moments)
+    uv = (X - moments.mean) @ axes.T
+    frame = PlaneFrame.fitted(moments.mean, axes, uv)
     st = frame.of_projections(uv)
-    return st[:, 0], st[:, 1], {"origin": centre, "axes": frame.axes, "normal": normal}
+    return st[:, 0], st[:, 1], {"origin": moments.mean, "axes": frame.axes, "normal": normal}
+
+
+class Moments:
+    """Count, mean and scatter matrix of points; ``+`` merges (Chan et al.'s pairwise update).
+
+    The best-fit plane's data: in memory of all the points at once, streamed
+    of every chunk, added up.
+    """
+
+    def __init__(self, n, mean, scatter):
+        self.n, self.mean, self.scatter = n, mean, scatter
+
+    @classmethod
+    def of(cls, X):
+        mean = X.mean(axis=0)
+        Y = X - mean
+        return cls(len(X), mean, Y.T @ Y)
+
+    def __add__(self, other):
+        n = self.n + other.n
+        delta = other.mean - self.mean
+        mean = self.mean + delta * (other.n / n)
+        scatter = self.scatter + other.scatter + np.outer(delta, delta) * (self.n * other.n / n)
+        return Moments(n, mean, scatter)
+
+    def spread(self):
+        """``(d,)`` variances along the principal axes, largest first, and the axes (rows)."""
+        evals, evecs = np.linalg.eigh(self.scatter)
+        return np.maximum(evals[::-1], 0.0) / max(self.n, 1), evecs[:, ::-1].T
+
+    def spans_plane(self):
+        """Whether the points spread across their principal line by more than :data:`COLLINEAR` of their extent.
+
+        Scale-aware: the second principal spread is compared with the first
+        (and both with rounding of the scatter matrix, whose eigenvalues carry
+        errors of about ``eps`` times the largest -- ``1e-8`` of the extent in
+        standard deviations), so exactly collinear points are refused however
+        the rounding falls.
+        """
+        var, _ = self.spread()
+        return var.size >= 2 and var[0] > 0 and var[1] > COLLINEAR**2 * var[0]
+
+
+def plane_axes(moments):
+    """``(axes (2, d), normal or None)``: the best-fit plane of points with these :class:`Moments`.
+
+    The in-plane axes are the principal axes of largest spread, with one sign
+    convention (:func:`oriented_axes`); 2-D points are their own plane.
+    Raises DataError for collinear or coincident points (:meth:`Moments.spans_plane`).
+    """
+    if moments.mean.shape[0] == 2:  # plane points: their own coordinates
+        return np.eye(2), None
+    if not moments.spans_plane():
+        raise DataError(
+            f"The {moments.n} points are collinear (or coincide): no plane to project them on, "
+            f"so they cannot be parameterized as a surface. Give params=(s, t), or points "
+            f"that span a surface.")
+    _, axes = moments.spread()
+    return oriented_axes(axes[:2]), axes[2]
 
 
 class PlaneFrame:
@@ -149,6 +204,12 @@ class PlaneFrame:
         turned = uv @ rotation.T
         lo, hi = turned.min(axis=0), turned.max(axis=0)
         return cls(origin, rotation @ plane, lo, np.where(hi > lo, hi - lo, 1.0), rotation)
+
+    @classmethod
+    def xy(cls, lo, span):
+        """The frame of ``params="xy"``: ``(s, t) = ((x, y) - lo) / span`` of ``(n, 3)`` points."""
+        lo, span = np.asarray(lo, dtype=float), np.asarray(span, dtype=float)
+        return cls(np.zeros(3), np.eye(2, 3), lo, span)
 
     def __call__(self, X):
         """The ``(n, 2)`` parameters of points ``X`` (n, d)."""
@@ -204,10 +265,10 @@ def choose_scattered(points):
     X = np.asarray(points, dtype=float)
     if X.ndim != 2 or X.shape[1] != 3 or len(X) < 4:
         return "plane", "plane: the points' own plane (fewer than 3 coordinates or 4 points)"
-    sv, axes = _principal_axes(X - X.mean(axis=0))
-    if sv[1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):  # no surface: plane_parameters says so
+    moments = Moments.of(X)
+    if not moments.spans_plane():  # no surface: plane_parameters says so
         return "plane", "plane: the points span no plane"
-    normal = axes[2]
+    normal = plane_axes(moments)[1]
     normals = local_normals(X)
     over_plane = edge_on_fraction(normals, normal)
     tilt = float(np.degrees(np.arccos(min(1.0, abs(normal[2])))))
@@ -225,18 +286,12 @@ def choose_scattered(points):
                      "closed or folded surface")
 
 
-def _principal_axes(Y):
-    """Singular values and principal axes (rows, largest spread first) of centred points ``Y``."""
-    _, sv, vt = np.linalg.svd(Y, full_matrices=False)
-    return sv, vt
-
-
 def oriented_axes(axes):
     """Principal axes (rows) with one sign convention: each row's largest component positive.
 
-    An eigenvector's sign is arbitrary, and the SVD of the points (in memory) and
-    the eigendecomposition of their scatter matrix (streamed) choose differently;
-    with one convention both parameterize the same points alike.
+    An eigenvector's sign is arbitrary (and the scatter matrices of the points
+    summed in memory and over chunks differ in rounding); with one convention
+    both parameterize the same points alike.
     """
     axes = np.array(axes, dtype=float)
     flip = axes[np.arange(len(axes)), np.argmax(np.abs(axes), axis=1)] < 0

@@ -17,7 +17,7 @@ without validating the points again.
 """
 
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -27,9 +27,10 @@ from ..learn.constraints import CoefficientConstraints
 from ..learn.roughness import roughness_order
 from .bspline_surface import _degree_pair
 from .curve_constraints import isocurve_constraints
-from .parameterize import GRID_METHODS, choose_scattered, grid_parameters, plane_parameters
+from .parameterize import (GRID_METHODS, PlaneFrame, choose_scattered, foot_points, grid_parameters,
+                           plane_parameters)
 
-__all__ = ["SurfaceData", "prepare_data", "check_shape", "knot_specs", "check_smoothing",
+__all__ = ["SurfaceData", "prepare_data", "xy_frame", "check_shape", "knot_specs", "check_smoothing",
            "check_roughness", "check_enough", "curve_constraints"]
 
 
@@ -55,6 +56,7 @@ class SurfaceData:
     method: str = "given"
     frame: tuple = None
     reason: str = None
+    source = None  # points in memory (streamed points carry their chunk source: funcnets.surface.stream)
 
     @property
     def n_points(self):
@@ -63,6 +65,17 @@ class SurfaceData:
     @property
     def dim(self):
         return self.values.shape[-1]
+
+    def foot_pointed(self, surface):
+        """These data with every point's parameters moved to its foot point on ``surface`` (one round)."""
+        s, t = foot_points(surface, self.values, self.s, self.t)
+        return replace(self, s=s, t=t)
+
+    def distances(self, surface):
+        """``(rms, mean, max)`` of the distances ``|S(s, t) - x|`` of the points from ``surface``."""
+        fit = surface(self.s, self.t, grid=self.layout == "grid")
+        dist = np.linalg.norm(fit - self.values, axis=-1).ravel()
+        return float(np.sqrt(np.mean(dist**2))), float(np.mean(dist)), float(np.max(dist))
 
 
 def prepare_data(points, params=None, weights=None):
@@ -104,7 +117,7 @@ def prepare_data(points, params=None, weights=None):
         params, reason = choose_scattered(X)
     frame = None
     if isinstance(params, str) and params == "xy":
-        s, t, frame = _xy_parameters(X, layout)
+        s, t, frame = _xy_parameters(X)
         method = "xy"
     elif isinstance(params, str):
         s, t = _parameters_by_method(X, layout, params)
@@ -117,18 +130,29 @@ def prepare_data(points, params=None, weights=None):
     return SurfaceData(layout, X, s, t, weights, method, frame, reason)
 
 
-def _xy_parameters(X, layout):
+def _xy_parameters(X):
     """Height fields: s, t = x, y scaled to [0, 1], and the frame ``(origin, span)``."""
-    if layout != "scattered" or X.shape[1] != 3:
+    flat = X.reshape(-1, X.shape[-1])[:, :2]
+    frame = xy_frame(X.shape, flat.min(axis=0), flat.max(axis=0))  # (a grid's shape is refused)
+    st = frame(X)
+    return st[:, 0], st[:, 1], ([float(v) for v in frame.lo], [float(v) for v in frame.span])
+
+
+def xy_frame(shape, lo, hi):
+    """The :class:`~funcnets.surface.parameterize.PlaneFrame` of ``params="xy"``, checked.
+
+    ``shape``: the points' ``(n, d)``; ``lo``, ``hi``: the least and largest x
+    and y (in memory of the points, streamed of the scan).
+    """
+    if len(shape) != 2 or shape[1] != 3:
         raise DataError(
             "params='xy' needs scattered x y z points, shape (n, 3): it treats z as a height over "
-            f"(x, y). Got shape {X.shape}."
+            f"(x, y). Got shape {tuple(shape)}."
         )
-    lo, span = X[:, :2].min(axis=0), np.ptp(X[:, :2], axis=0)
-    if np.any(span == 0):
+    span = np.asarray(hi, dtype=float) - np.asarray(lo, dtype=float)
+    if not np.all(span > 0):
         raise DataError("params='xy' needs points that vary in both x and y.")
-    st = (X[:, :2] - lo) / span
-    return st[:, 0], st[:, 1], ([float(v) for v in lo], [float(v) for v in span])
+    return PlaneFrame.xy(lo, span)
 
 
 def _parameters_by_method(X, layout, method):

@@ -1,11 +1,15 @@
 """``fit_surface`` on points that do not fit in memory: memory-mapped, chunked or dask arrays.
 
-The surface is learned through the same engine path as in memory (the
-simplified network of Fig. 2 and :func:`funcnets.fit`), with the tensor
-block's normal equations accumulated chunk by chunk
-(:mod:`funcnets.learn.chunked`) -- or block by block on a Dask cluster
-(:mod:`funcnets.learn.distributed`).  Memory holds one chunk of points and
-the ``M N x M N`` banded normal matrix.
+The surface is learned by the fit of points in memory with another source:
+:func:`~funcnets.surface.learner.fit_data` with one
+:class:`~funcnets.surface.learner.SurfaceLearner` (the simplified network of
+Fig. 2, its linear form and penalties built once), whose every solve --
+the first fit and each foot-point round -- is one pass over the points that
+sums the tensor block's normal equations chunk by chunk
+(:func:`~funcnets.learn.tensor.tensor_normal_equations`), or block by block on
+a Dask cluster (:class:`~funcnets.learn.sources.DaskSource`).  The points are
+checked once, in the first pass (the scan); memory holds one chunk of points
+and the ``M N x M N`` banded normal matrix.
 
 Points (``(n, d)`` scattered, or ``(n,)`` heights with given parameters):
 
@@ -31,11 +35,10 @@ Parameters (``params=``):
     enclosing rectangle (of the union of the chunks' convex hulls, which is
     the hull of all points), then ``iterations`` rounds of foot-point
     correction, each chunk's parameters moved to the nearest points of the
-    current surface.  The map is the in-memory fit's
-    (:class:`~funcnets.surface.parameterize.PlaneFrame`), its axes the
-    eigenvectors of the scatter matrix (the in-memory fit's right singular
-    vectors of the points) with one sign convention
-    (:func:`~funcnets.surface.parameterize.oriented_axes`): both give the same
+    current surface.  The plane and the map are the in-memory fit's
+    (:func:`~funcnets.surface.parameterize.plane_axes` of the points'
+    :class:`~funcnets.surface.parameterize.Moments`, summed over chunks;
+    :class:`~funcnets.surface.parameterize.PlaneFrame`): both give the same
     parameters and the same control net to rounding.
 ``(s, t)``
     Arrays of the same kind as the points (memory-mapped arrays, dask arrays,
@@ -62,28 +65,25 @@ Examples
 True
 """
 
+import contextlib
 import os
 import tempfile
-import types
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .._progress import progress
 from .._validation import WeightTally, check_int
 from ..errors import DataError, ParameterError
-from ..learn.chunked import (WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, Sums,
-                             fit_streamed, is_dask)
-from ..learn.distributed import DaskSource  # (imports dask only when a dask array is fitted)
-from .bspline_surface import BSplineSurface
+from ..learn.chunked import (CHUNK_ROWS, WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, StreamErrors,
+                             Sums, is_dask)
+from ..learn.sources import DaskSource  # (imports dask only when a dask array is fitted)
 from .fit_check import Box, check_fit
-from .knots import resolve_knots
-from .learner import fit_in_memory, learner_meta, spline_family, surface_network
-from .problem import (check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
-                      knot_specs)
-from .parameterize import PlaneFrame, choose_scattered, foot_points, oriented_axes, thinned
-from ..learn.chunked import CHUNK_ROWS
+from .learner import fit_data, fit_in_memory
+from .parameterize import Moments, PlaneFrame, choose_scattered, foot_points, plane_axes, thinned
+from .problem import check_roughness, check_shape, check_smoothing, knot_specs, xy_frame
 
-__all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks"]
+__all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks", "StreamedPoints"]
 
 
 def is_streamed_points(points):
@@ -144,48 +144,68 @@ def fit_surface_streamed(points, params=None, size=None, degree=3, knots="unifor
         return fit_in_memory(np.asarray(points), _loaded(params), size, degree, knots, _loaded(weights),
                              smoothing=smoothing, roughness=roughness, curves=curves,
                              iterations=iterations)
-    extra = {k: v for k, v in (("smoothing", smoothing), ("curves", curves)) if v is not None}
-    if smoothing is not None:
-        extra["roughness"] = check_roughness(roughness)
-    (M, N), (p, q) = check_shape(size, degree)
-    U, V = (_streamed_knots(spec, n, deg, d) for spec, n, deg, d in
-            zip(knot_specs(knots), (M, N), (p, q), "st"))
+    # the options first, before a pass over the data (fit_data checks them alike)
+    smoothing, roughness = check_smoothing(smoothing), check_roughness(roughness)
+    check_shape(size, degree)
+    rounds = check_int(iterations, "iterations", "fit_surface", minimum=0)
+    _refuse_averaging(knots)
     source = _source(points, params, weights, chunk_rows, client)
-    scan = source.reduce(_scan, desc="points: scan")
-    method = _method(params, scan)
-    if not extra:
-        check_enough(types.SimpleNamespace(layout="scattered", n_points=scan["n"]), M, N)
-    learner = _Learner(U, V, (p, q), **extra)
-    parameterized = source.mapped(_parameterizer(source, method, scan), **_keep(source))
-    if method != "plane" or not iterations:
-        surf = learner(parameterized)
-    else:
-        with _Parameters(source, parameterized, scan["n"]) as current:
-            surf = learner(current.source)
-            for _ in range(check_int(iterations, "iterations", "fit_surface", minimum=0)):
-                current.advance(_FootStep(surf))
-                surf = learner(current.source)
-        method = f"plane+foot-point({iterations})"
-    surf = _packed(surf, scan["n"], method, scan if method == "xy" else None, scan.get("reason"))
+    scan = source.reduce(_scan, desc="points: scan")  # the one check of the points
+    data = _streamed_points(source, params, scan)
+    foot_point = data.method == "plane" and rounds > 0
+    with _Parameters(source, data.source, scan["n"]) if foot_point else contextlib.nullcontext() as stored:
+        if stored is not None:
+            data = replace(data, source=stored.source, stored=stored)
+        surf, _ = fit_data(data, size, degree, knots, rounds, smoothing, curves, roughness)
     moments = scan["moments"]
     check_fit(surf, scan["box"], float(np.sqrt(np.trace(moments.scatter) / moments.n)))
     return surf
 
 
-def _packed(surf, n, method, xy, reason=None):
-    """The surface with the metadata the in-memory fit gives it (errors from the learner)."""
-    known = surf.metadata
-    meta = {"size": list(surf.size), "degree": list(surf.degree), "n_points": int(n),
-            "layout": "scattered", "parameterization": method,
-            "rms_error": float(known["distance_rms"]), "mean_error": float(known["distance_mean"]),
-            "max_error": float(known["distance_max"])}
-    meta.update({k: v for k, v in known.items() if not k.startswith("distance_")})
-    if reason is not None:
-        meta["parameterization_reason"] = reason
-    if xy is not None:
-        meta["xy_frame"] = {"origin": [xy["x"].lo, xy["y"].lo],
-                            "span": [xy["x"].hi - xy["x"].lo, xy["y"].hi - xy["y"].lo]}
-    return BSplineSurface(surf.control_points, surf.knots, surf.degree, meta)
+@dataclass
+class StreamedPoints:
+    """Points read chunk by chunk with their parameters: :class:`~funcnets.surface.problem.SurfaceData` of a source.
+
+    ``source`` yields chunks ``{"X", "s", "t"}`` (and weights) at the current
+    parameters; ``mean`` is the points' (weighted) mean, from the scan, which
+    a penalized solve takes out.  :func:`~funcnets.surface.learner.fit_data`
+    fits it as it fits points in memory: :meth:`foot_pointed` moves the
+    parameters one foot-point round (a pass), :meth:`distances` measures a
+    surface against the points (a pass).
+    """
+
+    source: object
+    n_points: int
+    dim: int
+    mean: np.ndarray
+    method: str
+    frame: tuple = None
+    reason: str = None
+    stored: object = None  # the _Parameters the foot-point rounds write to
+
+    layout = "scattered"
+    s = t = None  # not held: knots placed by the parameters ("averaging") are not streamed
+
+    def foot_pointed(self, surface):
+        """These points with every parameter moved to its foot point on ``surface``."""
+        self.stored.advance(_FootStep(surface))
+        return replace(self, source=self.stored.source)
+
+    def distances(self, surface):
+        """``(rms, mean, max)`` of the distances ``|S(s, t) - x|`` of the points from ``surface``."""
+        stats = self.source.reduce(_Residuals(surface), desc="points: errors").summary()
+        return stats["distance_rms"], stats["distance_mean"], stats["distance_max"]
+
+
+class _Residuals:
+    """:class:`~funcnets.learn.chunked.StreamErrors` of a chunk's points from ``surface``."""
+
+    def __init__(self, surface):
+        self.surface = surface
+
+    def __call__(self, chunk):
+        X = chunk["X"]
+        return StreamErrors.of((X[:, None] if X.ndim == 1 else X) - self.surface(chunk["s"], chunk["t"]))
 
 
 def _needs_memory(points, params, knots):
@@ -200,12 +220,11 @@ def _loaded(value):
     return np.asarray(value) if isinstance(value, np.memmap) else value
 
 
-def _streamed_knots(spec, n_basis, degree, direction):
-    if isinstance(spec, str) and spec == "averaging":
+def _refuse_averaging(knots):
+    if any(isinstance(spec, str) and spec == "averaging" for spec in knot_specs(knots)):
         raise ParameterError(
             "The 'knots' parameter of fit_surface must be 'uniform' or knot arrays for streamed "
             "points ('averaging' sorts every parameter value). Got 'averaging' instead.")
-    return resolve_knots(spec, n_basis, degree, None, direction)
 
 
 def _keep(source):
@@ -271,17 +290,19 @@ def _scan(chunk):
     elif X.shape[1] >= 2:
         out["x"], out["y"] = Range.of(X[:, 0]), Range.of(X[:, 1])
         out["sample"] = _Sample(X)
-    out["moments"], out["box"] = _Moments.of(X), Box.of(X)
+    out["moments"], out["box"] = Moments.of(X), Box.of(X)
     if WEIGHTS in chunk:
         w = chunk[WEIGHTS]
         if w.shape != (len(X),):
             raise DataError(f"The 'weights' parameter of fit_surface must be one number per point: a "
                             f"chunk of {len(X)} points got weights of shape {w.shape}.")
         out["weights"] = WeightTally.of(w)
+        out["weight_sum"], out["weighted_sum"] = float(np.sum(w)), w @ X  # the weighted mean
     return out
 
 
-def _method(params, scan):
+def _streamed_points(source, params, scan):
+    """The scanned points as :class:`StreamedPoints` at their first parameters (the scan checked)."""
     if scan["nonfinite"]:
         raise DataError(f"points contain {scan['nonfinite']} non-finite values.")
     if len(scan["d"]) != 1:
@@ -289,39 +310,41 @@ def _method(params, scan):
                         f"chunks with {sorted(scan['d'])}.")
     if "weights" in scan:
         scan["weights"].check("fit_surface", "point")
-    d = next(iter(scan["d"]))
+    d, n, moments = next(iter(scan["d"])), scan["n"], scan["moments"]
+    weighted = scan.get("weight_sum", 0) > 0
+    mean = scan["weighted_sum"] / scan["weight_sum"] if weighted else moments.mean
+    method, frame, reason = _method(params, scan, d)
+    if method == "given":
+        step = _given
+    elif method == "xy":
+        step = _Affine(frame)
+        frame = ([float(v) for v in frame.lo], [float(v) for v in frame.span])
+    else:
+        step = _plane_frame(source, moments)
+    return StreamedPoints(source.mapped(step, **_keep(source)), n, d, mean, method, frame, reason)
+
+
+def _method(params, scan, d):
+    """``(method, PlaneFrame of "xy" or None, reason)``, the parameters checked as in memory."""
     if isinstance(params, (tuple, list)):
         for name in ("s", "t"):
             if scan[f"outside_{name}"]:
                 raise DataError(
                     f"{scan[f'outside_{name}']} of the '{name}' parameters lie outside [0, 1]. "
                     "Rescale them, e.g. (x - x.min()) / (x.max() - x.min()).")
-        return "given"
+        return "given", None, None
     if d == 1:
         raise DataError("Scattered heights (d = 1) need params=(s, t).")
+    reason = None
     if params is None:
-        params, scan["reason"] = choose_scattered(scan["sample"].points)
+        params, reason = choose_scattered(scan["sample"].points)
     if params == "xy":
-        if d != 3:
-            raise DataError("params='xy' needs scattered x y z points, shape (n, 3): it treats z as "
-                            f"a height over (x, y). Got shape ({scan['n']}, {d}).")
-        if not (scan["x"].hi > scan["x"].lo and scan["y"].hi > scan["y"].lo):
-            raise DataError("params='xy' needs points that vary in both x and y.")
-        return "xy"
-    return "plane"
+        x, y = scan["x"], scan["y"]
+        return "xy", xy_frame((scan["n"], d), [x.lo, y.lo], [x.hi, y.hi]), reason
+    return "plane", None, reason
 
 
 # -------------------------------------------------------------------- parameters
-def _parameterizer(source, method, scan):
-    if method == "given":
-        return _given
-    if method == "xy":
-        x, y = scan["x"], scan["y"]
-        return _Affine(PlaneFrame(np.zeros(3), np.eye(2, 3), np.array([x.lo, y.lo]),
-                                  np.array([x.hi - x.lo, y.hi - y.lo])))
-    return _plane_frame(source, scan["moments"])
-
-
 def _given(chunk):
     return {**chunk, "s": chunk["s"].ravel(), "t": chunk["t"].ravel()}
 
@@ -335,26 +358,6 @@ class _Affine:
     def __call__(self, chunk):
         st = self.frame(chunk["X"])
         return {**chunk, "s": st[:, 0], "t": st[:, 1]}
-
-
-class _Moments:
-    """Count, mean and scatter matrix of points; ``+`` merges (Chan et al.'s pairwise update)."""
-
-    def __init__(self, n, mean, scatter):
-        self.n, self.mean, self.scatter = n, mean, scatter
-
-    @classmethod
-    def of(cls, X):
-        mean = X.mean(axis=0)
-        Y = X - mean
-        return cls(len(X), mean, Y.T @ Y)
-
-    def __add__(self, other):
-        n = self.n + other.n
-        delta = other.mean - self.mean
-        mean = self.mean + delta * (other.n / n)
-        scatter = self.scatter + other.scatter + np.outer(delta, delta) * (self.n * other.n / n)
-        return _Moments(n, mean, scatter)
 
 
 class _Sample:
@@ -392,25 +395,9 @@ def _plane_frame(source, moments):
     """The ``_Affine`` map of the plane parameterization: the in-memory fit's
     :class:`~funcnets.surface.parameterize.PlaneFrame`, from the summed moments
     and the hull of the chunks' projections."""
-    axes = np.eye(2) if moments.mean.shape[0] == 2 else _scatter_axes(moments)
+    axes, _ = plane_axes(moments)
     hull = source.reduce(_HullOf(moments.mean, axes), desc="points: plane")
     return _Affine(PlaneFrame.fitted(moments.mean, axes, hull.uv))
-
-
-def _scatter_axes(moments):
-    """The in-plane axes (rows, :func:`~funcnets.surface.parameterize.oriented_axes`) of the scatter matrix.
-
-    The eigenvectors of ``sum (x - mean)(x - mean)^T``: the right singular
-    vectors of the centred points that the in-memory fit computes.
-    """
-    evals, evecs = np.linalg.eigh(moments.scatter)
-    sv = np.sqrt(np.maximum(evals[::-1], 0.0))
-    if sv[1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):
-        raise DataError(
-            f"The {moments.n} points are collinear (or coincide): no plane to project them on, "
-            f"so they cannot be parameterized as a surface. Give params=(s, t), or points "
-            f"that span a surface.")
-    return oriented_axes(evecs[:, ::-1][:, :2].T)
 
 
 class _HullOf:
@@ -490,36 +477,3 @@ class _FootStep:
     def __call__(self, chunk):
         s, t = foot_points(self.surface, chunk["X"], chunk["s"], chunk["t"])
         return {**chunk, "s": s, "t": t}
-
-
-# ------------------------------------------------------------------------ solve
-class _Learner:
-    """One streamed engine fit per call: the surface for a source's current parameters.
-
-    ``smoothing`` and ``curves`` go to the learner as in memory (a penalty on
-    the tensor block, curve constraints on its coefficients).
-    """
-
-    def __init__(self, U, V, degree, smoothing=None, curves=None, roughness="auto"):
-        self.U, self.V, self.degree, self.roughness = U, V, degree, roughness
-        self.M, self.N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
-        self.family = spline_family(U, V, degree)  # the in-memory fit's bases (one cache)
-        self.smoothing = None if smoothing is None else check_smoothing(smoothing)
-        self.held = None if curves is None else curve_constraints(curves, U, V, degree)
-
-    def __call__(self, source):
-        fitted = fit_streamed(surface_network(self.M, self.N), source.mapped(_engine_chunk),
-                              self.family, penalty=self.smoothing, constraints=self.held,
-                              roughness=self.roughness)
-        meta = learner_meta(fitted.training_errors.get("P", {}), fitted.diagnostics, self.smoothing,
-                            self.held, self.roughness)
-        P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(self.M, self.N, -1)
-        return BSplineSurface(P, (self.U, self.V), self.degree, meta)
-
-
-def _engine_chunk(chunk):
-    X = chunk["X"]
-    out = {"s": chunk["s"], "t": chunk["t"], "P": X[:, None] if X.ndim == 1 else X}
-    if WEIGHTS in chunk:
-        out[WEIGHTS] = chunk[WEIGHTS]
-    return out
