@@ -4,7 +4,10 @@ The foot-point rounds of ``params="plane"`` re-solve the tensor block of one
 :class:`~funcnets.surface.learner.SurfaceLearner` on the new parameters
 (funcnets.surface.learner); the result is the least-squares surface on the
 final parameters, checked against FITPACK (``LSQBivariateSpline``) and against
-the public ``fn.fit`` on those parameters.
+the public ``fn.fit`` on those parameters.  Streamed points
+(funcnets.surface.stream) are the same fit with another source: one learner,
+the points checked in one pass (the scan), each round one pass that sums the
+normal equations.
 """
 
 import collections
@@ -16,7 +19,8 @@ from scipy.interpolate import LSQBivariateSpline
 import funcnets as fn
 from funcnets.learn import linear_form, roughness
 from funcnets.learn import problem as learn_problem
-from funcnets.surface import learner, problem
+from funcnets.learn.chunked import ArraySource
+from funcnets.surface import learner, problem, stream
 from funcnets.surface.api import surface_network
 
 
@@ -55,7 +59,20 @@ def counts(monkeypatch):
     for module in (problem, learner):  # every module that binds the one check
         monkeypatch.setattr(module, "prepare_data", check)
     monkeypatch.setattr(learn_problem, "check_data", counted("points checked", learn_problem.check_data))
+    monkeypatch.setattr(stream, "_scan", counted("chunks checked", stream._scan))  # the streamed check
     return seen
+
+
+class _CountedPasses(ArraySource):
+    """The cloud in chunks of 1000 points, counting the passes over it."""
+
+    def __init__(self, X, weights=None):
+        super().__init__({"X": X}, weights, chunk_rows=1000)
+        self.passes = 0
+
+    def chunks(self):
+        self.passes += 1
+        return super().chunks()
 
 
 def test_a_cloud_fit_builds_its_linear_form_once_and_checks_its_points_once(cloud, counts):
@@ -90,3 +107,37 @@ def test_the_rounds_of_a_gcv_fit_equal_fn_fit_on_the_final_parameters(cloud):
     np.testing.assert_allclose(surf.control_points, P, rtol=0, atol=1e-10)
     assert surf.metadata["smoothing"] == pytest.approx(fitted.diagnostics["penalty"], rel=1e-10)
     assert surf.metadata["roughness"] == fitted.diagnostics["roughness"]
+
+
+# -- streamed points: the same fit with another source ---------------------------------------------
+ROUNDS = 4
+#: The passes of a streamed "plane" fit: the scan, the plane's hull, the first parameters stored,
+#: then one pass of normal equations per solve (1 + ROUNDS) and one per foot-point round (ROUNDS),
+#: and the errors of the final surface.
+PLANE_PASSES = 3 + (1 + ROUNDS) + ROUNDS + 1
+
+
+def test_a_streamed_cloud_fit_builds_its_form_once_and_checks_each_chunk_once(cloud, counts):
+    source = _CountedPasses(cloud)
+    surf = fn.surface.fit_surface(source, params="plane", size=(8, 8), smoothing=1e-4, iterations=ROUNDS)
+    assert surf.metadata["parameterization"] == f"plane+foot-point({ROUNDS})"
+    assert counts == {"LinearForm": 1, "chunks checked": 3, "penalty order 2": 1}
+    assert source.passes == PLANE_PASSES
+
+
+def test_a_streamed_gcv_cloud_fit_builds_each_penalty_once(cloud, counts):
+    source = _CountedPasses(cloud)
+    surf = fn.surface.fit_surface(source, params="plane", size=(8, 8), smoothing="gcv", iterations=ROUNDS)
+    assert set(surf.metadata["roughness_gcv"]) == {"thin-plate", "thin-plate-3"}
+    assert counts == {"LinearForm": 1, "chunks checked": 3, "penalty order 2": 1, "penalty order 3": 1}
+    assert source.passes == PLANE_PASSES
+
+
+def test_the_streamed_rounds_give_the_in_memory_surface(cloud):
+    """Same parameters, same control net: FITPACK's on the in-memory fit's final parameters."""
+    memory = fn.surface.fit_surface(cloud, params="plane", size=(8, 7), iterations=ROUNDS)
+    streamed = fn.surface.fit_surface(_CountedPasses(cloud), params="plane", size=(8, 7), iterations=ROUNDS)
+    np.testing.assert_allclose(streamed.control_points, memory.control_points, rtol=0, atol=1e-10)
+    for key in ("rms_error", "mean_error", "max_error"):
+        assert streamed.metadata[key] == pytest.approx(memory.metadata[key], rel=1e-8)
+    assert streamed.parameters is None and memory.parameters is not None  # streamed: the points not kept

@@ -116,7 +116,7 @@ def plane_parameters(points):
     moments = Moments.of(X)
     axes, normal = plane_axes(moments)
     uv = (X - moments.mean) @ axes.T
-    frame = PlaneFrame.fitted(moments.mean, axes, uv)
+    frame = PlaneFrame.fitted(moments.mean, axes, uv, moments.scatter)
     st = frame.of_projections(uv)
     return st[:, 0], st[:, 1], {"origin": moments.mean, "axes": frame.axes, "normal": normal}
 
@@ -194,13 +194,16 @@ class PlaneFrame:
         self.rotation = np.eye(2) if rotation is None else rotation
 
     @classmethod
-    def fitted(cls, origin, plane, uv):
+    def fitted(cls, origin, plane, uv, scatter):
         """The frame of the plane through ``origin`` along ``plane`` (rows), whose points project to ``uv``.
 
         Its axes are ``plane`` turned to the sides of the smallest rectangle
-        enclosing ``uv`` (:func:`_enclosing_rectangle`), scaled to its sides.
+        enclosing ``uv`` (:func:`_enclosing_rectangle`), scaled to its sides;
+        the side along which the points vary most (by their ``(d, d)``
+        ``scatter`` matrix, :class:`Moments`) is the first.  ``uv`` may be
+        only the vertices of the projections' convex hull: the frame is the same.
         """
-        rotation = _enclosing_rectangle(uv)
+        rotation = _enclosing_rectangle(uv, plane @ scatter @ plane.T)
         turned = uv @ rotation.T
         lo, hi = turned.min(axis=0), turned.max(axis=0)
         return cls(origin, rotation @ plane, lo, np.where(hi > lo, hi - lo, 1.0), rotation)
@@ -299,12 +302,13 @@ def oriented_axes(axes):
     return axes
 
 
-def _enclosing_rectangle(uv):
+def _enclosing_rectangle(uv, scatter):
     """Rotation (2 x 2) taking ``uv`` to the axes of its minimum-area enclosing rectangle.
 
-    The side along which the points vary most becomes the first axis (as with
-    principal axes).  An optimal rectangle has a side on an edge of the convex
-    hull, so only the hull's edge directions are tried.
+    The side along which the points vary most (by their ``(2, 2)`` in-plane
+    ``scatter``) becomes the first axis (as with principal axes).  An optimal
+    rectangle has a side on an edge of the convex hull, so only the hull's
+    edge directions are tried.
     """
     from scipy.spatial import ConvexHull, QhullError
 
@@ -321,7 +325,7 @@ def _enclosing_rectangle(uv):
         extent = r.max(axis=0) - r.min(axis=0)
         if extent[0] * extent[1] < best_area * (1 - 1e-9):
             best_area, best = extent[0] * extent[1], R
-    spread = np.var(uv @ best.T, axis=0)
+    spread = np.einsum("ij,jk,ik->i", best, scatter, best)
     return best if spread[0] >= spread[1] else np.array([best[1], -best[0]])
 
 

@@ -397,7 +397,7 @@ def _plane_frame(source, moments):
     and the hull of the chunks' projections."""
     axes, _ = plane_axes(moments)
     hull = source.reduce(_HullOf(moments.mean, axes), desc="points: plane")
-    return _Affine(PlaneFrame.fitted(moments.mean, axes, hull.uv))
+    return _Affine(PlaneFrame.fitted(moments.mean, axes, hull.uv, moments.scatter))
 
 
 class _HullOf:
