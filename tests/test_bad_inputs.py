@@ -1720,6 +1720,13 @@ def _(tmp_path):
     fit_surface(np.column_stack([np.linspace(0, 1, 100)] * 3), size=4)
 
 
+@case("surface, streamed: exactly collinear points (the scatter matrix's rounding is no plane)", fn.DataError,
+      "The 100 points are collinear (or coincide): no plane to project them on")
+def _(tmp_path):
+    line = np.array([300.0, -1000.0, 2000.0]) + np.linspace(0, 1, 100)[:, None] * [1.0, 2.0, -0.5]
+    fit_surface(lambda: iter([line[:50], line[50:]]), params="plane", size=4)
+
+
 @case("surface: a plane that folds a height field", fn.SurfaceFitWarning,
       ("The fitted surface strays from the data (plane+foot-point(4) parameters): its control net reaches",
        "Try params='xy' if z is a height over x, y, smoothing='gcv' or fewer control points"))

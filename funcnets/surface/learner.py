@@ -18,7 +18,11 @@ current ``(s, t)`` and solves.  The foot-point rounds of a ``"plane"`` fit
 one check of the points (:mod:`funcnets.surface.problem`), however many
 rounds.  Where the structured solve finds the system singular, that call goes
 through ``fn.fit`` on the same data, which names the knot spans without data
-or solves by QR where the system allows it (as for any tensor fit).
+or solves by QR where the system allows it (as for any tensor fit).  Streamed
+points (:class:`funcnets.surface.stream.StreamedPoints`) are the same calls on
+another source: each sums the block's normal equations over one pass
+(:func:`~funcnets.learn.tensor.tensor_normal_equations`) and solves them
+(:func:`~funcnets.learn.tensor.solve_tensor_normal`).
 
 Examples
 --------

@@ -302,6 +302,16 @@ def oriented_axes(axes):
     return axes
 
 
+def hull_vertices(uv):
+    """The vertices of the convex hull of 2-D points ``uv``, or None where they enclose no area."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return uv[ConvexHull(uv).vertices]
+    except (QhullError, ValueError):
+        return None
+
+
 def _enclosing_rectangle(uv, scatter):
     """Rotation (2 x 2) taking ``uv`` to the axes of its minimum-area enclosing rectangle.
 
@@ -310,11 +320,8 @@ def _enclosing_rectangle(uv, scatter):
     rectangle has a side on an edge of the convex hull, so only the hull's
     edge directions are tried.
     """
-    from scipy.spatial import ConvexHull, QhullError
-
-    try:
-        hull = uv[ConvexHull(uv).vertices]
-    except (QhullError, ValueError):  # too few or degenerate points: keep the principal axes
+    hull = hull_vertices(uv)
+    if hull is None:  # too few or degenerate points: keep the principal axes
         return np.eye(2)
     edges = np.roll(hull, -1, axis=0) - hull
     angles = np.unique(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2))

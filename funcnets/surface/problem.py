@@ -107,8 +107,7 @@ def prepare_data(points, params=None, weights=None):
             "points must be an (n, d) array of scattered points, an (n_s, n_t, d) grid or an "
             f"(n,) array of heights with params, with d in 1, 2, 3. Got shape {np.shape(points)}."
         )
-    if not np.all(np.isfinite(X)):
-        raise DataError(f"points contain {int(np.sum(~np.isfinite(X)))} non-finite values.")
+    check_finite(int(np.sum(~np.isfinite(X))))
     layout = "grid" if X.ndim == 3 else "scattered"
     reason = None
     if params is None and layout == "grid":
@@ -198,13 +197,21 @@ def _given_parameters(params, X, layout):
             raise DataError(f"{int(missing.sum())} of the '{name}' parameters are not finite "
                             f"(the first at index {int(np.flatnonzero(missing)[0])}). Give every "
                             "point a parameter in [0, 1].")
-        bad = ~((p >= 0) & (p <= 1))
-        if np.any(bad):
-            raise DataError(
-                f"{int(bad.sum())} of the '{name}' parameters lie outside [0, 1]. "
-                "Rescale them, e.g. (x - x.min()) / (x.max() - x.min())."
-            )
+        check_unit_interval(name, int(np.sum(~((p >= 0) & (p <= 1)))))
     return s, t
+
+
+def check_finite(n_bad):
+    """Refuse points with ``n_bad`` non-finite coordinates (counted in memory, or by the streamed scan)."""
+    if n_bad:
+        raise DataError(f"points contain {n_bad} non-finite values.")
+
+
+def check_unit_interval(name, n_outside):
+    """Refuse ``n_outside`` parameters ``name`` ("s" or "t") outside [0, 1] (counted in memory or by the scan)."""
+    if n_outside:
+        raise DataError(f"{n_outside} of the '{name}' parameters lie outside [0, 1]. "
+                        "Rescale them, e.g. (x - x.min()) / (x.max() - x.min()).")
 
 
 def check_smoothing(smoothing, owner="fit_surface"):

@@ -80,8 +80,9 @@ from ..learn.chunked import (CHUNK_ROWS, WEIGHTS, ArraySource, ChunkSource, Iter
 from ..learn.sources import DaskSource  # (imports dask only when a dask array is fitted)
 from .fit_check import Box, check_fit
 from .learner import fit_data, fit_in_memory
-from .parameterize import Moments, PlaneFrame, choose_scattered, foot_points, plane_axes, thinned
-from .problem import check_roughness, check_shape, check_smoothing, knot_specs, xy_frame
+from .parameterize import Moments, PlaneFrame, choose_scattered, foot_points, hull_vertices, plane_axes, thinned
+from .problem import (check_finite, check_roughness, check_shape, check_smoothing, check_unit_interval, knot_specs,
+                      xy_frame)
 
 __all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks", "StreamedPoints"]
 
@@ -210,8 +211,11 @@ class _Residuals:
 
 def _needs_memory(points, params, knots):
     """A memory-mapped input that only the in-memory fit handles (a grid, averaging knots)."""
-    averaging = any(isinstance(k, str) and k == "averaging" for k in knot_specs(knots))
-    return points.ndim == 3 or averaging or (isinstance(params, str) and params not in ("xy", "plane"))
+    return points.ndim == 3 or _averaging(knots) or (isinstance(params, str) and params not in ("xy", "plane"))
+
+
+def _averaging(knots):
+    return any(isinstance(spec, str) and spec == "averaging" for spec in knot_specs(knots))
 
 
 def _loaded(value):
@@ -221,7 +225,7 @@ def _loaded(value):
 
 
 def _refuse_averaging(knots):
-    if any(isinstance(spec, str) and spec == "averaging" for spec in knot_specs(knots)):
+    if _averaging(knots):
         raise ParameterError(
             "The 'knots' parameter of fit_surface must be 'uniform' or knot arrays for streamed "
             "points ('averaging' sorts every parameter value). Got 'averaging' instead.")
@@ -303,8 +307,7 @@ def _scan(chunk):
 
 def _streamed_points(source, params, scan):
     """The scanned points as :class:`StreamedPoints` at their first parameters (the scan checked)."""
-    if scan["nonfinite"]:
-        raise DataError(f"points contain {scan['nonfinite']} non-finite values.")
+    check_finite(scan["nonfinite"])
     if len(scan["d"]) != 1:
         raise DataError(f"Every chunk of points must have the same number of coordinates. Got "
                         f"chunks with {sorted(scan['d'])}.")
@@ -328,10 +331,7 @@ def _method(params, scan, d):
     """``(method, PlaneFrame of "xy" or None, reason)``, the parameters checked as in memory."""
     if isinstance(params, (tuple, list)):
         for name in ("s", "t"):
-            if scan[f"outside_{name}"]:
-                raise DataError(
-                    f"{scan[f'outside_{name}']} of the '{name}' parameters lie outside [0, 1]. "
-                    "Rescale them, e.g. (x - x.min()) / (x.max() - x.min()).")
+            check_unit_interval(name, scan[f"outside_{name}"])
         return "given", None, None
     if d == 1:
         raise DataError("Scattered heights (d = 1) need params=(s, t).")
@@ -376,19 +376,11 @@ class _Hull:
     """The convex-hull vertices of the points seen; ``+`` keeps the hull of the union."""
 
     def __init__(self, uv):
-        self.uv = _hull_vertices(uv)
+        hull = hull_vertices(uv)
+        self.uv = uv if hull is None else hull
 
     def __add__(self, other):
         return _Hull(np.vstack([self.uv, other.uv]))
-
-
-def _hull_vertices(uv):
-    from scipy.spatial import ConvexHull, QhullError
-
-    try:
-        return uv[ConvexHull(uv).vertices]
-    except (QhullError, ValueError):
-        return uv
 
 
 def _plane_frame(source, moments):
