@@ -150,13 +150,11 @@ class Moments:
         return np.maximum(evals[::-1], 0.0) / max(self.n, 1), evecs[:, ::-1].T
 
     def spans_plane(self):
-        """Whether the points spread across their principal line by more than :data:`COLLINEAR` of their extent.
+        """Whether the points spread across their principal line by more than :data:`COLLINEAR` of their length.
 
-        Scale-aware: the second principal spread is compared with the first
-        (and both with rounding of the scatter matrix, whose eigenvalues carry
-        errors of about ``eps`` times the largest -- ``1e-8`` of the extent in
-        standard deviations), so exactly collinear points are refused however
-        the rounding falls.
+        Relative to the cloud, at any scale; exactly collinear points (whose
+        scatter matrix keeps rounding of about ``eps`` times its largest
+        eigenvalue) are refused however the rounding falls.
         """
         var, _ = self.spread()
         return var.size >= 2 and var[0] > 0 and var[1] > COLLINEAR**2 * var[0]

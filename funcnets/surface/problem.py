@@ -173,14 +173,18 @@ def _parameters_by_method(X, layout, method):
     return s, t
 
 
-def _given_parameters(params, X, layout):
+def check_pair(params):
+    """``params`` given as arrays: a pair ``(s, t)`` (in memory and streamed)."""
     if len(params) != 2:
         raise ParameterError(
             "The 'params' parameter of fit_surface must be a pair (s, t) of arrays or a method "
-            f"name. Got {len(params)} entries instead."
-        )
+            f"name. Got {len(params)} entries instead.")
+    return params
+
+
+def _given_parameters(params, X, layout):
     try:
-        s, t = (np.asarray(p, dtype=float).ravel() for p in params)
+        s, t = (np.asarray(p, dtype=float).ravel() for p in check_pair(params))
     except (TypeError, ValueError) as err:
         raise DataError(
             f"params must be a pair (s, t) of numeric 1-D arrays in [0, 1] ({err})."
@@ -208,7 +212,7 @@ def check_finite(n_bad):
 
 
 def check_unit_interval(name, n_outside):
-    """Refuse ``n_outside`` parameters ``name`` ("s" or "t") outside [0, 1] (counted in memory or by the scan)."""
+    """Refuse ``n_outside`` parameters ``name`` ("s" or "t") outside [0, 1] (counted in memory or streamed)."""
     if n_outside:
         raise DataError(f"{n_outside} of the '{name}' parameters lie outside [0, 1]. "
                         "Rescale them, e.g. (x - x.min()) / (x.max() - x.min()).")

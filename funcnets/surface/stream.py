@@ -80,9 +80,10 @@ from ..learn.chunked import (CHUNK_ROWS, WEIGHTS, ArraySource, ChunkSource, Iter
 from ..learn.sources import DaskSource  # (imports dask only when a dask array is fitted)
 from .fit_check import Box, check_fit
 from .learner import fit_data, fit_in_memory
-from .parameterize import Moments, PlaneFrame, choose_scattered, foot_points, hull_vertices, plane_axes, thinned
-from .problem import (check_finite, check_roughness, check_shape, check_smoothing, check_unit_interval, knot_specs,
-                      xy_frame)
+from .parameterize import (Moments, PlaneFrame, choose_scattered, foot_points, hull_vertices, plane_axes,
+                           thinned)
+from .problem import (check_finite, check_pair, check_roughness, check_shape, check_smoothing,
+                      check_unit_interval, knot_specs, xy_frame)
 
 __all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks", "StreamedPoints"]
 
@@ -165,7 +166,8 @@ def fit_surface_streamed(points, params=None, size=None, degree=3, knots="unifor
 
 @dataclass
 class StreamedPoints:
-    """Points read chunk by chunk with their parameters: :class:`~funcnets.surface.problem.SurfaceData` of a source.
+    """Points read chunk by chunk, with their parameters: the :class:`~funcnets.surface.problem.SurfaceData`
+    of a chunk source.
 
     ``source`` yields chunks ``{"X", "s", "t"}`` (and weights) at the current
     parameters; ``mean`` is the points' (weighted) mean, from the scan, which
@@ -240,11 +242,7 @@ def _keep(source):
 def _source(points, params, weights, chunk_rows, client):
     columns = {"X": points}
     if isinstance(params, (tuple, list)):
-        if len(params) != 2:
-            raise ParameterError(
-                "The 'params' parameter of fit_surface must be a pair (s, t) of arrays or a method "
-                f"name. Got {len(params)} entries instead.")
-        columns.update(s=params[0], t=params[1])
+        columns.update(zip("st", check_pair(params)))
     elif params not in (None, "xy", "plane"):
         raise ParameterError(
             "The 'params' parameter of fit_surface must be 'xy', 'plane' or a pair of arrays for "
