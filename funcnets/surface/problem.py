@@ -17,7 +17,7 @@ without validating the points again.
 """
 
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -27,9 +27,10 @@ from ..learn.constraints import CoefficientConstraints
 from ..learn.roughness import roughness_order
 from .bspline_surface import _degree_pair
 from .curve_constraints import isocurve_constraints
-from .parameterize import GRID_METHODS, choose_scattered, grid_parameters, plane_parameters
+from .parameterize import (GRID_METHODS, PlaneFrame, choose_scattered, foot_points, grid_parameters,
+                           plane_parameters)
 
-__all__ = ["SurfaceData", "prepare_data", "check_shape", "knot_specs", "check_smoothing",
+__all__ = ["SurfaceData", "prepare_data", "xy_frame", "check_shape", "knot_specs", "check_smoothing",
            "check_roughness", "check_enough", "curve_constraints"]
 
 
@@ -55,6 +56,7 @@ class SurfaceData:
     method: str = "given"
     frame: tuple = None
     reason: str = None
+    source = None  # points in memory (streamed points carry their chunk source: funcnets.surface.stream)
 
     @property
     def n_points(self):
@@ -63,6 +65,17 @@ class SurfaceData:
     @property
     def dim(self):
         return self.values.shape[-1]
+
+    def foot_pointed(self, surface):
+        """These data with every point's parameters moved to its foot point on ``surface`` (one round)."""
+        s, t = foot_points(surface, self.values, self.s, self.t)
+        return replace(self, s=s, t=t)
+
+    def distances(self, surface):
+        """``(rms, mean, max)`` of the distances ``|S(s, t) - x|`` of the points from ``surface``."""
+        fit = surface(self.s, self.t, grid=self.layout == "grid")
+        dist = np.linalg.norm(fit - self.values, axis=-1).ravel()
+        return float(np.sqrt(np.mean(dist**2))), float(np.mean(dist)), float(np.max(dist))
 
 
 def prepare_data(points, params=None, weights=None):
@@ -94,8 +107,7 @@ def prepare_data(points, params=None, weights=None):
             "points must be an (n, d) array of scattered points, an (n_s, n_t, d) grid or an "
             f"(n,) array of heights with params, with d in 1, 2, 3. Got shape {np.shape(points)}."
         )
-    if not np.all(np.isfinite(X)):
-        raise DataError(f"points contain {int(np.sum(~np.isfinite(X)))} non-finite values.")
+    check_finite(int(np.sum(~np.isfinite(X))))
     layout = "grid" if X.ndim == 3 else "scattered"
     reason = None
     if params is None and layout == "grid":
@@ -104,7 +116,7 @@ def prepare_data(points, params=None, weights=None):
         params, reason = choose_scattered(X)
     frame = None
     if isinstance(params, str) and params == "xy":
-        s, t, frame = _xy_parameters(X, layout)
+        s, t, frame = _xy_parameters(X)
         method = "xy"
     elif isinstance(params, str):
         s, t = _parameters_by_method(X, layout, params)
@@ -117,18 +129,29 @@ def prepare_data(points, params=None, weights=None):
     return SurfaceData(layout, X, s, t, weights, method, frame, reason)
 
 
-def _xy_parameters(X, layout):
+def _xy_parameters(X):
     """Height fields: s, t = x, y scaled to [0, 1], and the frame ``(origin, span)``."""
-    if layout != "scattered" or X.shape[1] != 3:
+    flat = X.reshape(-1, X.shape[-1])[:, :2]
+    frame = xy_frame(X.shape, flat.min(axis=0), flat.max(axis=0))  # (a grid's shape is refused)
+    st = frame(X)
+    return st[:, 0], st[:, 1], ([float(v) for v in frame.lo], [float(v) for v in frame.span])
+
+
+def xy_frame(shape, lo, hi):
+    """The :class:`~funcnets.surface.parameterize.PlaneFrame` of ``params="xy"``, checked.
+
+    ``shape``: the points' ``(n, d)``; ``lo``, ``hi``: the least and largest x
+    and y (in memory of the points, streamed of the scan).
+    """
+    if len(shape) != 2 or shape[1] != 3:
         raise DataError(
             "params='xy' needs scattered x y z points, shape (n, 3): it treats z as a height over "
-            f"(x, y). Got shape {X.shape}."
+            f"(x, y). Got shape {tuple(shape)}."
         )
-    lo, span = X[:, :2].min(axis=0), np.ptp(X[:, :2], axis=0)
-    if np.any(span == 0):
+    span = np.asarray(hi, dtype=float) - np.asarray(lo, dtype=float)
+    if not np.all(span > 0):
         raise DataError("params='xy' needs points that vary in both x and y.")
-    st = (X[:, :2] - lo) / span
-    return st[:, 0], st[:, 1], ([float(v) for v in lo], [float(v) for v in span])
+    return PlaneFrame.xy(lo, span)
 
 
 def _parameters_by_method(X, layout, method):
@@ -150,14 +173,18 @@ def _parameters_by_method(X, layout, method):
     return s, t
 
 
-def _given_parameters(params, X, layout):
+def check_pair(params):
+    """``params`` given as arrays: a pair ``(s, t)`` (in memory and streamed)."""
     if len(params) != 2:
         raise ParameterError(
             "The 'params' parameter of fit_surface must be a pair (s, t) of arrays or a method "
-            f"name. Got {len(params)} entries instead."
-        )
+            f"name. Got {len(params)} entries instead.")
+    return params
+
+
+def _given_parameters(params, X, layout):
     try:
-        s, t = (np.asarray(p, dtype=float).ravel() for p in params)
+        s, t = (np.asarray(p, dtype=float).ravel() for p in check_pair(params))
     except (TypeError, ValueError) as err:
         raise DataError(
             f"params must be a pair (s, t) of numeric 1-D arrays in [0, 1] ({err})."
@@ -174,13 +201,21 @@ def _given_parameters(params, X, layout):
             raise DataError(f"{int(missing.sum())} of the '{name}' parameters are not finite "
                             f"(the first at index {int(np.flatnonzero(missing)[0])}). Give every "
                             "point a parameter in [0, 1].")
-        bad = ~((p >= 0) & (p <= 1))
-        if np.any(bad):
-            raise DataError(
-                f"{int(bad.sum())} of the '{name}' parameters lie outside [0, 1]. "
-                "Rescale them, e.g. (x - x.min()) / (x.max() - x.min())."
-            )
+        check_unit_interval(name, int(np.sum(~((p >= 0) & (p <= 1)))))
     return s, t
+
+
+def check_finite(n_bad):
+    """Refuse points with ``n_bad`` non-finite coordinates (counted in memory, or by the streamed scan)."""
+    if n_bad:
+        raise DataError(f"points contain {n_bad} non-finite values.")
+
+
+def check_unit_interval(name, n_outside):
+    """Refuse ``n_outside`` parameters ``name`` ("s" or "t") outside [0, 1] (counted in memory or streamed)."""
+    if n_outside:
+        raise DataError(f"{n_outside} of the '{name}' parameters lie outside [0, 1]. "
+                        "Rescale them, e.g. (x - x.min()) / (x.max() - x.min()).")
 
 
 def check_smoothing(smoothing, owner="fit_surface"):
