@@ -2092,6 +2092,20 @@ def _(tmp_path):
     read_points(tmp_path / "big.ply")
 
 
+@case("STEP: a file that is not STEP", fn.FileFormatError, "is not a readable STEP file (OpenCASCADE refused it)")
+def _(tmp_path):
+    pytest.importorskip("OCP")
+    atomic_write(tmp_path / "s.step", "solid cube\nendsolid\n")
+    fn.surface.BSplineSurface.from_step(tmp_path / "s.step")
+
+
+@case("IGES: a file with curves but no surface", fn.FileFormatError, "holds no non-rational B-spline surface")
+def _(tmp_path):
+    pytest.importorskip("OCP")
+    fn.surface.BSplineCurve(np.eye(3), [0, 0, 0, 1, 1, 1], 2).to_iges(tmp_path / "c.igs")
+    fn.surface.BSplineSurface.from_iges(tmp_path / "c.igs")
+
+
 @case("fit CLI: a header of more than 10000 names", fn.FileFormatError,
       "the header names 10001 columns; funcnets reads at most 10000")
 def _(tmp_path):

@@ -26,6 +26,7 @@ from . import check_writable, derived_path, gcv_or_weight
 from ..files import point_files, read_points
 from ..surface import fit_surface, select_surface
 from ..files import open_points
+from ..surface.cad_occt import CAD_FORMATS, write_cad
 
 __all__ = ["register"]
 
@@ -74,7 +75,7 @@ def _fit_surface(args):
         raise ParameterError(f"--roughness {args.roughness} chooses the energy that --smoothing weighs; "
                              "without --smoothing (gcv or a weight) the fit has no penalty. Add "
                              "--smoothing gcv, or drop --roughness.")
-    for path in filter(None, (args.output, args.plot)):
+    for path in filter(None, (args.output, args.plot, args.rhino, args.obj)):
         check_writable(path)  # before the fit, not after it
     table_png = derived_path(args.plot, "_selection") if args.plot and args.select else None
     if streamed and not args.select:
@@ -151,6 +152,30 @@ def _client(args):
         yield client
 
 
+#: What ``-o`` writes for each suffix (any other suffix: the surface's JSON file, as before).
+_OUTPUT_KINDS = {".3dm": "3dm", **CAD_FORMATS}
+
+
+def output_kind(path):
+    """``"json"``, ``"3dm"``, ``"step"`` or ``"iges"`` from the suffix of ``path`` (any other: JSON).
+
+    >>> output_kind("surf.STP"), output_kind("surf.igs"), output_kind("out/surface.txt")
+    ('step', 'iges', 'json')
+    """
+    return _OUTPUT_KINDS.get(os.path.splitext(path)[1].lower(), "json")
+
+
+def write_surface(surface, path):
+    """Write ``surface`` in the format the suffix of ``path`` names (:func:`output_kind`)."""
+    kind = output_kind(path)
+    if kind == "json":
+        surface.to_json(path)
+    elif kind == "3dm":
+        surface.to_3dm(path)
+    else:
+        write_cad(surface, path, kind)
+
+
 def _report(args, surface, points):
     meta = surface.metadata
     print(f"{meta['n_points']} points, {surface.size[0]} x {surface.size[1]} control points, degree "
@@ -173,7 +198,7 @@ def _report(args, surface, points):
                                for name, v in candidates.items())
             print(f"energy chosen by GCV score: {scores}")
     if args.output:
-        surface.to_json(args.output)
+        write_surface(surface, args.output)
         print(f"wrote {args.output}")
     if args.plot:
         from ..surface.plots import plot_surface
@@ -228,7 +253,9 @@ def register(subparsers):
                         "'thin-plate-3' (third derivatives, quadratics kept: closer on smooth surfaces, "
                         "wilder beyond the data), or 'auto' (the default: with --smoothing gcv the one "
                         "with the lower GCV score, else 'thin-plate')")
-    p.add_argument("-o", "--output", metavar="surface.json", help="write the surface as JSON")
+    p.add_argument("-o", "--output", metavar="surface.json",
+                   help="write the surface: .json (funcnets' file), .3dm (Rhino), .step/.stp or "
+                        ".iges/.igs (exact B-spline surface, pip install 'funcnets[step]')")
     p.add_argument("--plot", metavar="surface.png", help="picture of the surface over the data")
     p.add_argument("--3dm", dest="rhino", metavar="surface.3dm", help="write a Rhino .3dm NURBS surface")
     p.add_argument("--obj", metavar="mesh.obj", help="write a triangulated OBJ mesh")

@@ -41,6 +41,7 @@ from .knots import check_knots
 from .._io import write_json
 from .._io import check_spline_file
 from .._io import read_json_file
+from .cad_occt import read_one, write_cad
 
 __all__ = ["BSplineSurface"]
 
@@ -375,6 +376,32 @@ class BSplineSurface:
         from .export import write_3dm
 
         write_3dm(self, path)
+
+    def to_step(self, path):
+        """Write a STEP file (AP214) with this surface, exactly (needs the extra ``step``, OpenCASCADE).
+
+        Heights and plane surfaces are lifted to 3-D first (:meth:`as_3d`);
+        :meth:`from_step` reads the file back to the same surface (docs/export.md).
+        """
+        write_cad(self, path, "step")
+
+    def to_iges(self, path):
+        """Write an IGES file (entity 128) with this surface, exactly (needs the extra ``step``)."""
+        write_cad(self, path, "iges")
+
+    @classmethod
+    def from_step(cls, path, index=None):
+        """The B-spline surface of a STEP file (the ``index``-th where it holds several; needs ``step``).
+
+        Knots are mapped affinely onto [0, 1] (the file's range is kept in
+        ``metadata["parameter_range"]``); rational (NURBS) surfaces are refused.
+        """
+        return read_one(path, cls, index, "step")
+
+    @classmethod
+    def from_iges(cls, path, index=None):
+        """The B-spline surface of an IGES file, as :meth:`from_step` (needs the extra ``step``)."""
+        return read_one(path, cls, index, "iges")
 
     def to_obj(self, path, resolution=64):
         """Write a triangulated mesh of the surface as Wavefront OBJ."""

@@ -40,6 +40,7 @@ from scipy.interpolate import BSpline
 from .._io import check_spline_file, jsonable, read_json_file, write_json
 from .._validation import MAX_BASIS, MAX_DEGREE, check_choice, check_int, check_weights
 from ..errors import DataError, FileFormatError, FuncNetError, ParameterError
+from .cad_occt import read_one, write_cad
 from .knots import check_knots, resolve_knots
 from .parameterize import GRID_METHODS, grid_parameters
 from ..learn import fit
@@ -172,6 +173,27 @@ class BSplineCurve:
     def from_json(cls, text_or_path):
         """Read :meth:`to_json` output (text, or a path to a ``.json`` file)."""
         return cls.from_dict(read_json_file(text_or_path, "The B-spline curve file"))
+
+    def to_step(self, path):
+        """Write a STEP file with this curve, exactly (needs the extra ``step``, OpenCASCADE).
+
+        Plane curves get ``z = 0``; see :mod:`funcnets.surface.cad_occt`.
+        """
+        write_cad(self, path, "step")
+
+    def to_iges(self, path):
+        """Write an IGES file (entity 126) with this curve, exactly (needs the extra ``step``)."""
+        write_cad(self, path, "iges")
+
+    @classmethod
+    def from_step(cls, path, index=None):
+        """The free B-spline curve of a STEP file (the ``index``-th where it holds several)."""
+        return read_one(path, cls, index, "step")
+
+    @classmethod
+    def from_iges(cls, path, index=None):
+        """The free B-spline curve of an IGES file, as :meth:`from_step`."""
+        return read_one(path, cls, index, "iges")
 
     def __eq__(self, other):
         if not isinstance(other, BSplineCurve):
