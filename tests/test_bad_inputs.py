@@ -2106,6 +2106,24 @@ def _(tmp_path):
     fn.surface.BSplineSurface.from_iges(tmp_path / "c.igs")
 
 
+@case("GeoTIFF: three bands, not one of heights", fn.FileFormatError, "has 3 bands; a DEM is one band of heights")
+def _(tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    with rasterio.open(tmp_path / "rgb.tif", "w", driver="GTiff", height=2, width=2, count=3,
+                       dtype="uint8") as target:
+        target.write(np.zeros((3, 2, 2), "uint8"))
+    read_points(tmp_path / "rgb.tif")
+
+
+@case("GeoTIFF: every cell no-data", fn.FileFormatError, "holds no points: every one of its 4 cells is no-data")
+def _(tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    with rasterio.open(tmp_path / "void.tif", "w", driver="GTiff", height=2, width=2, count=1,
+                       dtype="float32", nodata=-1.0) as target:
+        target.write(np.full((1, 2, 2), -1.0, "float32"))
+    read_points(tmp_path / "void.tif")
+
+
 @case("fit CLI: a header of more than 10000 names", fn.FileFormatError,
       "the header names 10001 columns; funcnets reads at most 10000")
 def _(tmp_path):

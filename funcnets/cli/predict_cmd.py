@@ -10,13 +10,24 @@ Every number is written in its shortest form that reads back exactly (Python's
 ``repr``): an input read as ``1.041111`` is written as ``1.041111``.  Columns
 named after outputs may be present (a held-out test set): they are not copied,
 and the errors of the prediction against them are printed.
+
+A B-spline surface file (``funcnets fit-surface dem.tif -o surface.json``)
+predicts on a raster instead: ``funcnets predict surface.json dem.tif -o
+fitted.tif [--shape ROWSxCOLS]`` writes the surface's heights as a GeoTIFF
+with the georeference of ``dem.tif``, on its grid or on ``ROWS x COLS`` cells
+of the same extent (:mod:`funcnets.surface.geotiff`, extra ``gis``).
 """
+
+import re
 
 import sys
 
 import numpy as np
 
-from ..errors import FileFormatError
+from ..errors import FileFormatError, ParameterError
+from ..files import read_points
+from ..surface import BSplineSurface
+from ..surface.geotiff import RASTER_SUFFIXES, write_geotiff
 from .fit_cmd import check_columns, error_line, read_columns
 from ..learn import FittedNetwork
 from ..files import atomic_write
@@ -43,6 +54,11 @@ def _predict(args):
 
     if args.output is not None:
         check_writable(args.output)
+    if args.data.lower().endswith(RASTER_SUFFIXES):
+        return _predict_raster(args)
+    if args.shape is not None:
+        raise ParameterError("--shape sets the cells of a raster prediction; "
+                             f"{args.data} is not a raster (.tif, .tiff).")
     messages = sys.stdout if args.output is not None else sys.stderr  # stdout: the CSV alone
     fitted = load_fitted(args.fitted)
     columns = read_columns(args.data)
@@ -62,6 +78,35 @@ def _predict(args):
     atomic_write(args.output, _csv(table))
     print(f"wrote {args.output} ({len(columns[inputs[0]])} rows)")
     return 0
+
+
+def _predict_raster(args):
+    """A surface's heights on the grid of the raster ``args.data``, written as a GeoTIFF."""
+    if args.output is None or not args.output.lower().endswith(RASTER_SUFFIXES):
+        raise ParameterError(f"predict on the raster {args.data} writes a GeoTIFF: give -o out.tif.")
+    try:
+        surface = BSplineSurface.from_json(args.fitted)
+    except FileFormatError as err:
+        raise FileFormatError(f"{args.fitted}: predict on a raster needs a B-spline surface file "
+                              f"(funcnets fit-surface dem.tif -o surface.json): {err}") from err
+    shape = None if args.shape is None else _shape(args.shape)
+    heights = write_geotiff(surface, args.output, args.data, shape)
+    if shape is None:  # the raster's own cells: the errors against its heights
+        data = read_points(args.data)
+        err = error_summary(surface.at_xy(data[:, 0], data[:, 1])[:, 2] - data[:, 2])
+        print(f"{error_line('height', err)} against the {len(data)} cells of {args.data}")
+    rows, cols = heights.shape
+    print(f"wrote {args.output} ({rows} x {cols} cells, {int(np.isnan(heights).sum())} no-data "
+          "outside the fitted rectangle)")
+    return 0
+
+
+def _shape(text):
+    match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not match or min(int(match.group(1)), int(match.group(2))) < 1:
+        raise ParameterError(f"The '--shape' option of predict must read ROWSxCOLS, e.g. 400x600. "
+                             f"Got {text!r} instead.")
+    return int(match.group(1)), int(match.group(2))
 
 
 def _output_columns(name, values):
@@ -93,9 +138,15 @@ def register(subparsers):
             "write a CSV file of the inputs and the predicted outputs (to -o FILE, or to standard "
             "output)."),
     )
-    p.add_argument("fitted", metavar="fitted.json", help="a fitted-network file (funcnets fit -o)")
+    p.add_argument("fitted", metavar="fitted.json",
+                   help="a fitted-network file (funcnets fit -o), or a B-spline surface file "
+                        "(funcnets fit-surface -o) to predict on a raster")
     p.add_argument("data", metavar="DATA.csv",
-                   help="a .csv/.txt file: a header line naming the inputs, one sample a line")
+                   help="a .csv/.txt file: a header line naming the inputs, one sample a line; or a "
+                        "GeoTIFF (.tif) whose grid and georeference a surface's heights are written on")
+    p.add_argument("--shape", metavar="ROWSxCOLS",
+                   help="raster prediction: the output's cells over the raster's extent "
+                        "(default: the raster's own grid)")
     p.add_argument("-o", "--output", metavar="out.csv",
                    help="the CSV file to write: the input columns, then one column per output "
                         "(default: standard output)")

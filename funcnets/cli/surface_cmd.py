@@ -1,7 +1,8 @@
 """``funcnets fit-surface``: a B-spline surface from a file of points.
 
 Reads x y z points (CSV/TXT with an optional header, ``.xyz``, ``.npy``, and
-with the ``ply`` and ``las`` extras ``.ply``, ``.las``, ``.laz``),
+with the ``ply``, ``las`` and ``gis`` extras ``.ply``, ``.las``, ``.laz`` and
+GeoTIFF DEMs ``.tif``: heights over map coordinates, fitted with ``--params xy``),
 parameterizes them on their best-fit plane with foot-point correction, or
 by x and y where that plane folds a height field
 (:mod:`funcnets.surface.parameterize`), fits a fixed size (``--size MxN``)
@@ -27,6 +28,7 @@ from ..files import point_files, read_points
 from ..surface import fit_surface, select_surface
 from ..files import open_points
 from ..surface.cad_occt import CAD_FORMATS, write_cad
+from ..surface.geotiff import RASTER_SUFFIXES
 
 __all__ = ["register"]
 
@@ -83,6 +85,9 @@ def _fit_surface(args):
     points = read_points(paths[0]) if len(paths) == 1 else np.vstack([read_points(p) for p in paths])
     _check_columns(points.shape[1], args.input)
     params = _params(points, args.params)
+    if args.params == "auto" and paths[0].lower().endswith(RASTER_SUFFIXES):
+        params = "xy"  # a raster is a height field: at_xy then takes its map coordinates
+        print(f"{args.input} is a raster: fitting its heights over its map coordinates (--params xy)")
     if args.select:
         selection = select_surface(points, params=params, sizes=_range(args.select), degrees=args.degree,
                                    cv=args.cv, smoothing=smoothing, roughness=args.roughness)
@@ -228,13 +233,15 @@ def register(subparsers):
     """Add the ``fit-surface`` command."""
     p = subparsers.add_parser(
         "fit-surface", help="fit a B-spline surface to a file of points",
-        description="Fit a B-spline surface to x y z points (CSV/TXT, .xyz, .npy, .ply, .las/.laz) "
+        description="Fit a B-spline surface to x y z points (CSV/TXT, .xyz, .npy, .ply, .las/.laz, "
+                    "a GeoTIFF DEM) "
                     "through the functional network of Iglesias et al. (2004).",
     )
     p.add_argument("input", metavar="INPUT",
                    help="points file: .csv/.txt (x y z columns), .xyz, .npy (memory-mapped and "
-                        "streamed), .ply (its vertices; pip install 'funcnets[ply]') or .las/.laz "
-                        "(pip install 'funcnets[las]'); or a folder or glob of .npy chunks")
+                        "streamed), .ply (its vertices; pip install 'funcnets[ply]'), .las/.laz "
+                        "(pip install 'funcnets[las]') or a GeoTIFF DEM .tif (its valid cells in map "
+                        "coordinates; pip install 'funcnets[gis]'); or a folder or glob of .npy chunks")
     size = p.add_mutually_exclusive_group(required=True)
     size.add_argument("--size", metavar="MxN", help="numbers of control points, e.g. 8x8")
     size.add_argument("--select", metavar="LO:HI", help="choose M and N in LO..HI by cross-validation")

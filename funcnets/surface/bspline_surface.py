@@ -42,6 +42,7 @@ from .._io import write_json
 from .._io import check_spline_file
 from .._io import read_json_file
 from .cad_occt import read_one, write_cad
+from .geotiff import write_geotiff
 
 __all__ = ["BSplineSurface"]
 
@@ -402,6 +403,14 @@ class BSplineSurface:
     def from_iges(cls, path, index=None):
         """The B-spline surface of an IGES file, as :meth:`from_step` (needs the extra ``step``)."""
         return read_one(path, cls, index, "iges")
+
+    def to_geotiff(self, path, like, shape=None):
+        """Write the heights of a DEM's fit as a GeoTIFF on the grid of the raster ``like`` (extra ``gis``).
+
+        ``shape=(rows, cols)`` resamples the extent of ``like``; see
+        :func:`funcnets.surface.geotiff.write_geotiff`.  Returns the heights.
+        """
+        return write_geotiff(self, path, like, shape)
 
     def to_obj(self, path, resolution=64):
         """Write a triangulated mesh of the surface as Wavefront OBJ."""

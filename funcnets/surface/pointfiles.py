@@ -2,7 +2,8 @@
 
 :func:`read_points` reads delimited text (``.csv``, ``.txt``), ``.xyz`` files
 and NumPy ``.npy`` files; with the optional extras, PLY (``.ply``, extra
-``ply``) and LAS/LAZ (``.las``, ``.laz``, extra ``las``) files.  Malformed
+``ply``), LAS/LAZ (``.las``, ``.laz``, extra ``las``) and GeoTIFF DEM
+(``.tif``, ``.tiff``, extra ``gis``) files.  Malformed
 files raise :class:`~funcnets.errors.FileFormatError` naming the file and the
 line (or the field).  :func:`open_points` memory-maps a ``.npy`` file for the
 streamed fits, :func:`point_files` lists the files of a folder or pattern.
@@ -71,6 +72,12 @@ def read_points(path, dim=None):
         stored integers times the header's scale plus its offset); other
         dimensions (intensity, classification) are ignored.  Needs laspy,
         and for LAZ a decompressor (lazrs): ``pip install 'funcnets[las]'``.
+    ``.tif``, ``.tiff``
+        A one-band raster of heights (a GeoTIFF DEM): one point per cell, its
+        centre in the raster's map coordinates (its affine transform) and its
+        value as z; no-data cells (the band's nodata value, its mask, NaN)
+        are left out.  Needs rasterio: ``pip install 'funcnets[gis]'``
+        (:mod:`funcnets.surface.geotiff` writes a fitted surface back).
 
     Parameters
     ----------
@@ -484,6 +491,45 @@ def _check_chunk_table(content, start, name):
         )
 
 
+def _read_geotiff(content, name):
+    """The cell centres (map coordinates) and heights of a one-band raster, no-data cells left out."""
+    rasterio = _optional_module("rasterio", "gis", name)
+    with _parsing(name, "GeoTIFF", (rasterio.errors.RasterioError,)), open_raster(rasterio, content) as source:
+        if source.count != 1:
+            raise FileFormatError(f"{name} has {source.count} bands; a DEM is one band of heights. "
+                                  "Save the height band alone (gdal_translate -b 1).")
+        band = source.read(1, masked=True).astype(float)
+        x, y = raster_centres(source.transform, source.height, source.width)
+    keep = ~np.ma.getmaskarray(band) & np.isfinite(band.filled(np.nan))
+    if not keep.any():
+        raise FileFormatError(f"{name} holds no points: every one of its {band.size} cells is no-data.")
+    return np.column_stack([x[keep], y[keep], band.data[keep]])
+
+
+@contextlib.contextmanager
+def open_raster(rasterio, content):
+    """A rasterio dataset of the bytes ``content`` (not georeferenced: pixel coordinates, no warning)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
+        with rasterio.io.MemoryFile(content) as memory, memory.open() as source:
+            yield source
+
+
+def raster_centres(transform, rows, cols):
+    """The map coordinates ``(x, y)``, each ``(rows, cols)``, of the cell centres of a raster.
+
+    ``transform`` is the affine ``(a, b, c, d, e, f)``: ``x = a col + b row + c``,
+    ``y = d col + e row + f`` (rasterio's ``Affine``, GDAL's geotransform reordered).
+
+    >>> x, y = raster_centres((10, 0, 500, 0, -10, 900), 2, 3)
+    >>> x.tolist(), y.tolist()
+    ([[505.0, 515.0, 525.0], [505.0, 515.0, 525.0]], [[895.0, 895.0, 895.0], [885.0, 885.0, 885.0]])
+    """
+    col, row = np.meshgrid(np.arange(cols) + 0.5, np.arange(rows) + 0.5)
+    a, b, c, d, e, f = tuple(transform)[:6]
+    return a * col + b * row + c, d * col + e * row + f
+
+
 def _optional_module(module, extra, name):
     """Import the library that reads ``name``, or say which funcnets extra installs it."""
     try:
@@ -570,6 +616,8 @@ POINT_FORMATS = {
     ".ply": _read_ply,
     ".las": _read_las,
     ".laz": _read_las,
+    ".tif": _read_geotiff,
+    ".tiff": _read_geotiff,
 }
 
 
