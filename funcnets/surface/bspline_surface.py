@@ -43,6 +43,7 @@ from .._io import check_spline_file
 from .._io import read_json_file
 from .cad_occt import read_one, write_cad
 from .geotiff import write_geotiff
+from .view3d import to_pyvista
 
 __all__ = ["BSplineSurface"]
 
@@ -411,6 +412,13 @@ class BSplineSurface:
         :func:`funcnets.surface.geotiff.write_geotiff`.  Returns the heights.
         """
         return write_geotiff(self, path, like, shape)
+
+    def to_pyvista(self, resolution=64, points=None):
+        """A ``pyvista.MultiBlock`` to rotate in a notebook: the mesh, the control net, the data (extra ``view``).
+
+        See :func:`funcnets.surface.view3d.to_pyvista`.
+        """
+        return to_pyvista(self, resolution, points)
 
     def to_obj(self, path, resolution=64):
         """Write a triangulated mesh of the surface as Wavefront OBJ."""
