@@ -33,9 +33,21 @@ def _modules():
             yield info.name
 
 
+#: ``<!-- requires: OCP rasterio -->``: the page's code needs these optional modules (else skipped).
+REQUIRES = re.compile(r"<!--\s*requires:\s*([\w. ]+?)\s*-->")
+
+
 def _run_python_blocks(page, tmp_path, monkeypatch):
-    """Run the ```python blocks of ``page`` in order, in one namespace, in ``tmp_path``."""
-    blocks = BLOCK.findall(page.read_text(encoding="utf-8"))
+    """Run the ```python blocks of ``page`` in order, in one namespace, in ``tmp_path``.
+
+    A page that declares ``<!-- requires: module ... -->`` (an optional extra) is
+    skipped, by the module's name, where one of them is not installed.
+    """
+    text = page.read_text(encoding="utf-8")
+    for declared in REQUIRES.findall(text):
+        for module in declared.split():
+            pytest.importorskip(module, reason=f"{page.name} needs the optional module {module}")
+    blocks = BLOCK.findall(text)
     monkeypatch.chdir(tmp_path)
     namespace = {"__name__": f"docs_{page.stem}"}
     for i, code in enumerate(blocks):
