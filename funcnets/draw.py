@@ -58,6 +58,14 @@ def label(name):
     return f"${text}$"
 
 
+def _default_title(obj, net):
+    """The network's name; a simplification's drawing says that it is one."""
+    original = getattr(obj, "original", None)
+    if isinstance(original, Network) and not isinstance(obj, Network):
+        return f"{net.name}, simplified"
+    return net.name
+
+
 def _network_of(obj):
     if isinstance(obj, Network):
         return obj
@@ -242,12 +250,52 @@ def _clearance(g, node):
     return _radius(g, node) + 0.02 if kind == "neuron" else {"input": 0.28, "unit": 0.1, "output": 0.1}[kind]
 
 
-def _trimmed(p, q, start, end):
-    """The segment p -> q shortened by ``start`` at p and ``end`` at q."""
+#: Bends tried, in order, for an edge whose straight line would cross another node
+#: (the control point's offset from the midpoint, as a fraction of the edge's length).
+_BENDS = (0.0, 0.18, -0.18, 0.3, -0.3, 0.45, -0.45)
+
+
+def _control(p, q, bend):
+    """The control point of the quadratic Bezier p -> q bent by ``bend`` (0: a straight line)."""
     (x0, y0), (x1, y1) = p, q
-    length = max(((x1 - x0) ** 2 + (y1 - y0) ** 2) ** 0.5, 1e-9)
-    ux, uy = (x1 - x0) / length, (y1 - y0) / length
-    return (x0 + ux * start, y0 + uy * start), (x1 - ux * end, y1 - uy * end)
+    return ((x0 + x1) / 2 + bend * (y1 - y0), (y0 + y1) / 2 - bend * (x1 - x0))
+
+
+def _bezier(p, c, q, t):
+    t = np.asarray(t, dtype=float)[..., None]
+    p, c, q = (np.asarray(a, dtype=float) for a in (p, c, q))
+    return ((1 - t) ** 2 * p + 2 * t * (1 - t) * c + t**2 * q).squeeze()
+
+
+def _bend(g, pos, u, v):
+    """The first bend of :data:`_BENDS` whose curve u -> v keeps clear of every other node."""
+    t = np.linspace(0.0, 1.0, 41)
+    others = [n for n in g.nodes if n not in (u, v)]
+    if not others:
+        return 0.0
+    centres = np.array([pos[n] for n in others])
+    room = np.array([_clearance(g, n) + 0.06 for n in others])
+    for bend in _BENDS:
+        curve = _bezier(pos[u], _control(pos[u], pos[v], bend), pos[v], t)
+        gaps = np.linalg.norm(curve[:, None, :] - centres[None, :, :], axis=2)
+        if np.all(gaps > room[None, :]):
+            return bend
+    return 0.0
+
+
+def _trimmed_curve(p, c, q, start, end):
+    """The vertices of the Bezier p -> c -> q cut ``start`` after p and ``end`` before q.
+
+    The piece of a quadratic Bezier between parameters ``a < b`` is again one,
+    with the control point ``(1-a)(1-b) p + ((1-a) b + a (1-b)) c + a b q``.
+    """
+    t = np.linspace(0.0, 1.0, 401)
+    curve = _bezier(p, c, q, t)
+    a = t[np.argmax(np.linalg.norm(curve - np.asarray(p), axis=1) >= start)]
+    b = t[::-1][np.argmax(np.linalg.norm(curve[::-1] - np.asarray(q), axis=1) >= end)]
+    p, c, q = (np.asarray(x, dtype=float) for x in (p, c, q))
+    middle = (1 - a) * (1 - b) * p + ((1 - a) * b + a * (1 - b)) * c + a * b * q
+    return np.array([_bezier(p, c, q, a), middle, _bezier(p, c, q, b)])
 
 
 def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_MEMBERS):
@@ -281,6 +329,8 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_ME
         write (the message lists those it can).
     """
     from matplotlib.figure import Figure
+    from matplotlib.patches import FancyArrowPatch
+    from matplotlib.path import Path
 
     net = _network_of(network)
     g = _display_graph(net, max_members)
@@ -295,19 +345,17 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_ME
         fig = ax.figure
     weights = {(u, v): w for u, v, w in g.edges(data="weight") if w is not None}
     for u, v in g.edges:
-        (x0, y0), (x1, y1) = pos[u], pos[v]
-        tail, head = _trimmed(pos[u], pos[v], _clearance(g, u), _clearance(g, v))
-        ax.annotate(
-            "", xy=head, xytext=tail,
-            arrowprops=dict(arrowstyle="-|>", lw=0.8, color="black", mutation_scale=9,
-                            shrinkA=0, shrinkB=0),
-            zorder=5,
-        )
-        if (u, v) in weights:  # along its edge, near the tail, so that it reads as that link's weight
-            angle = np.degrees(np.arctan2(y1 - y0, x1 - x0))
-            ax.text(x0 + 0.3 * (x1 - x0), y0 + 0.3 * (y1 - y0), label(weights[(u, v)]),
-                    fontsize=fontsize - 3, ha="center", va="bottom", color="#333333",
-                    rotation=angle, rotation_mode="anchor", transform_rotates_text=True)
+        bend = _bend(g, pos, u, v)
+        curve = _trimmed_curve(pos[u], _control(pos[u], pos[v], bend), pos[v],
+                               _clearance(g, u), _clearance(g, v))
+        ax.add_patch(FancyArrowPatch(path=Path(curve, [Path.MOVETO, Path.CURVE3, Path.CURVE3]),
+                                     arrowstyle="-|>", lw=0.8, color="black", mutation_scale=9,
+                                     shrinkA=0, shrinkB=0, zorder=5))
+        if (u, v) in weights:  # on its edge, near the tail, so that it reads as that link's weight
+            x, y = _bezier(pos[u], _control(pos[u], pos[v], bend), pos[v], 0.3)
+            ax.text(x, y, label(weights[(u, v)]), fontsize=fontsize - 2, ha="center", va="center",
+                    color="#222222", zorder=6,
+                    bbox=dict(boxstyle="round,pad=0.12", facecolor="white", edgecolor="none", alpha=0.9))
     for node, xy in pos.items():
         _draw_node(ax, g, node, xy, fontsize)
     xs = [p[0] for p in pos.values()]
@@ -316,7 +364,7 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_ME
     ax.set_ylim(min(ys) - 0.8, max(ys) + 0.8)
     ax.set_aspect("equal")
     ax.axis("off")
-    ax.set_title(net.name if title is None else title)
+    ax.set_title(_default_title(network, net) if title is None else title)
     if path is not None:
         save_figure(fig, path, dpi)
     return fig

@@ -4,6 +4,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import funcnets as fn  # noqa: E402
@@ -90,3 +91,29 @@ def test_fig2_groups_the_families_as_the_paper_does():
     assert [g.nodes[n]["rank"] for n in members] == [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2), (1, 3)]
     products = sorted((n for n in ranked if isinstance(n, tuple)), key=lambda n: -pos[n][1])
     assert [n[1:] for n in products] == [(i, j) for i in range(3) for j in range(4)]
+
+
+def test_no_edge_of_the_associativity_drawing_passes_through_another_node():
+    from funcnets.draw import _bend, _bezier, _control, _radius
+
+    g = _display_graph(fn.models.associative(), MAX_MEMBERS)
+    pos, _, _ = _layout(g)
+    t = np.linspace(0, 1, 200)
+    for u, v in g.edges:
+        curve = _bezier(pos[u], _control(pos[u], pos[v], _bend(g, pos, u, v)), pos[v], t)
+        for node in g.nodes:
+            if node not in (u, v) and g.nodes[node]["kind"] == "neuron":
+                assert np.linalg.norm(curve - np.array(pos[node]), axis=1).min() > _radius(g, node)
+    straight = [(u, v) for u, v in g.edges if _bend(g, pos, u, v) == 0.0]
+    assert len(straight) == len(g.edges) - 2  # only x -> F(x, .) and w -> F(., w) skip a layer
+
+
+def test_fig2_is_titled_as_the_simplified_network_and_its_weights_read_level():
+    net = fn.models.tensor_product_surface(2, 2)
+    assert fn.draw(net).axes[0].get_title() == "tensor_product_surface(2, 2)"
+    fig2 = fn.draw(fn.simplify(net))
+    assert fig2.axes[0].get_title() == "tensor_product_surface(2, 2), simplified"
+    weights = [t for t in fig2.axes[0].texts if t.get_text().startswith("$P_")]
+    assert len(weights) == 9
+    assert all(t.get_rotation() == 0 and t.get_fontsize() >= 9 and t.get_bbox_patch() for t in weights)
+    plt.close("all")

@@ -164,3 +164,66 @@ def test_import_funcnets_does_not_import_matplotlib():
                           timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]"
+
+
+# ---------------------------------------------------------------- legible at the size shown
+
+
+def _rendered(fig):
+    """The renderer of ``fig`` after drawing it with Agg (the figures are made without pyplot)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+def _overlaps(boxes):
+    return [(a, b) for k, a in enumerate(boxes) for b in boxes[k + 1:] if a.overlaps(b)]
+
+
+def test_fig3_tick_labels_do_not_run_together():
+    u = np.linspace(0, 1, 10)
+    S, T = np.meshgrid(2 * u - 1, 2 * u - 1, indexing="ij")
+    grid = np.stack([S, T, np.sin(2 * S) * T], axis=-1)
+    surf = fn.surface.fit_surface(grid, params="uniform", size=(5, 5))
+    fig = plot_surfaces([surf] * 4, titles=["I", "II", "III", "IV"])
+    _rendered(fig)
+    # mplot3d reports stale extents for its tick labels, so the check is on what makes them
+    # run together: at 10 x 4.6 inches for two panels, more than five labels of "-0.75" per axis
+    for ax in fig.axes:
+        for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim()), (ax.zaxis, ax.get_zlim())):
+            shown = [v for v in axis.get_majorticklocs() if lo <= v <= hi]
+            assert 2 <= len(shown) <= 5
+            assert all(t.get_fontsize() <= 8 for t in axis.get_ticklabels())
+
+
+def test_plot_surface_draws_a_light_subsample_of_a_large_cloud():
+    from funcnets.surface.plots import MAX_DRAWN_POINTS
+
+    rng = np.random.default_rng(0)
+    xy = rng.random((5000, 2))
+    points = np.c_[xy, xy[:, 0] * xy[:, 1]]
+    surf = fn.surface.fit_surface(points, params="xy", size=(4, 4))
+    ax = plot_surface(surf, points=points, control_net=False, resolution=8).axes[0]
+    (cloud,) = ax.collections[1:]  # the shaded surface, then the data
+    assert len(cloud.get_offsets()) <= MAX_DRAWN_POINTS and cloud.get_alpha() < 1
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+        f"data ({len(cloud.get_offsets())} of 5000 shown)"]
+
+
+def test_the_numbers_of_a_heat_map_fit_their_cells():
+    from funcnets.surface.plots import plot_error_table
+
+    sizes = list(range(4, 13))
+    table = 0.0150 + 0.0001 * np.add.outer(np.arange(9), np.arange(9)) ** 1.5  # 0.015 .. 0.0216
+    table[8, 8] = np.nan  # a size that could not be fitted: no number
+    ax = plot_error_table(table, sizes, sizes, title="cv rms", best=(5, 4)).axes[0]
+    renderer = _rendered(ax.figure)
+    cell = ax.transData.transform([1, 0])[0] - ax.transData.transform([0, 0])[0]
+    boxes = [t.get_window_extent(renderer) for t in ax.texts]
+    assert len(boxes) == 80 and max(b.width for b in boxes) < 0.9 * cell and not _overlaps(boxes)
+    assert ax.get_title() == r"cv rms ($\times 10^{-2}$)"  # the common power of ten, said once
+    texts = [t.get_text() for t in ax.texts]
+    assert "1.5" in texts and all(len(t) <= 4 for t in texts)  # 0.015 written 1.5 (units of 1e-2)
+    np.testing.assert_allclose([float(t) for t in texts], 100 * table.ravel()[:80], rtol=5e-3)

@@ -47,16 +47,31 @@ def _save(fig, path):
     return fig
 
 
+#: Data points drawn over a surface at most: beyond, an even subsample (the count is in the legend).
+MAX_DRAWN_POINTS = 1500
+
+
+def _drawn_points(X):
+    """An even subsample of the rows of ``X``, at most :data:`MAX_DRAWN_POINTS` (every k-th row)."""
+    step = -(-len(X) // MAX_DRAWN_POINTS)
+    return X[::step]
+
+
 def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, title=None):
+    from matplotlib.ticker import MaxNLocator
+
     surf3 = surface.as_3d()
     u = np.linspace(0, 1, resolution)
     P = surf3(u, u, grid=True)
-    ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], cmap="viridis", alpha=0.75,
+    ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], cmap="viridis", alpha=0.8,
                     linewidth=0, antialiased=True, rcount=resolution, ccount=resolution)
     if points is not None:
         X = np.asarray(points, dtype=float).reshape(-1, np.shape(points)[-1])
-        if X.shape[1] == 3:
-            ax.scatter(X[:, 0], X[:, 1], X[:, 2], s=4, c="k", depthshade=False, label="data")
+        if X.shape[1] == 3:  # few, small and light enough that the surface and its holes show
+            shown = _drawn_points(X)
+            what = "data" if len(shown) == len(X) else f"data ({len(shown)} of {len(X)} shown)"
+            ax.scatter(shown[:, 0], shown[:, 1], shown[:, 2], s=3, c="k", alpha=0.45, linewidths=0,
+                       depthshade=False, label=what)
     if control_net:
         C = surf3.control_points
         for i in range(C.shape[0]):
@@ -65,6 +80,9 @@ def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, tit
             ax.plot(C[:, j, 0], C[:, j, 1], C[:, j, 2], color="tab:red", lw=0.8)
         ax.scatter(C[..., 0].ravel(), C[..., 1].ravel(), C[..., 2].ravel(), s=10,
                    c="tab:red", depthshade=False, label="control net")
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few ticks, so that "-1.00-0.75-0.50" cannot happen
+        axis.set_major_locator(MaxNLocator(4))
+    ax.tick_params(labelsize=8)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")
@@ -73,28 +91,60 @@ def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, tit
 
 
 def plot_surface(surface, points=None, control_net=True, path=None, title=None, resolution=40):
-    """A fitted surface (shaded), its data points (black) and its control net (red)."""
+    """A fitted surface (shaded), its data points (black) and its control net (red).
+
+    At most :data:`MAX_DRAWN_POINTS` data points are drawn (an even subsample of
+    larger clouds, said in the legend), small and translucent, so that the
+    surface, and any hole in the data, stays visible.
+    """
     fig = Figure(figsize=(6.5, 5.5))
     ax = fig.add_subplot(projection="3d")
     M, N = surface.size
     _draw_surface(ax, surface, points, control_net, resolution,
                   title or f"B-spline surface, {M} x {N} control points")
+    if points is not None or control_net:
+        ax.legend(loc="upper left", fontsize=8, frameon=False, markerscale=2)
     return _save(fig, path)
 
 
-def plot_error_table(table, sizes_s, sizes_t, ax=None, title=None, best=None, fmt="{:.3g}"):
-    """Heat map of a (len(sizes_s), len(sizes_t)) error table; the ``best`` cell boxed."""
-    own = ax is None
-    if own:
-        fig = Figure(figsize=(4.2, 3.6))
+def _table_size(n_rows, n_cols):
+    """Inches of one heat map: room for a four-character number in every cell."""
+    return max(3.6, 0.5 * n_cols + 1.9), max(3.0, 0.36 * n_rows + 1.3)
+
+
+def _common_scale(values):
+    """The power of ten that the numbers of a table are written in (0: as they are).
+
+    >>> _common_scale(np.array([0.0157, 0.0212])), _common_scale(np.array([3.5, 12.0]))
+    (-2, 0)
+    """
+    finite = np.abs(values[np.isfinite(values) & (values != 0)])
+    if not finite.size:
+        return 0
+    exponent = int(np.floor(np.log10(finite.max())))
+    return exponent if exponent < -1 or exponent > 2 else 0
+
+
+def plot_error_table(table, sizes_s, sizes_t, ax=None, title=None, best=None, fmt=None):
+    """Heat map of a (len(sizes_s), len(sizes_t)) error table; the ``best`` cell boxed.
+
+    The numbers are written with three significant digits in a power of ten
+    common to the table (said in the title: "(x 10^-2)"), so that they fit
+    their cells; ``fmt`` (a format string such as ``"{:.3g}"``) writes them as
+    given instead.
+    """
+    values = np.asarray(table, dtype=float)
+    if ax is None:
+        fig = Figure(figsize=_table_size(*values.shape))
         ax = fig.subplots()
     else:
         fig = ax.figure
-    values = np.asarray(table, dtype=float)
     shown = np.log10(np.where(values > 0, values, np.nan))
     finite = shown[np.isfinite(shown)]
     middle = (finite.min() + finite.max()) / 2 if finite.size else 0
-    texts = np.array([[fmt.format(v) if np.isfinite(v) else None for v in row] for row in values],
+    scale = 0 if fmt is not None else _common_scale(values)
+    write = (fmt or "{:.3g}").format
+    texts = np.array([[write(v / 10.0**scale) if np.isfinite(v) else None for v in row] for row in values],
                      dtype=object).reshape(values.shape)
     colours = np.where(shown > middle, "white", "black")
     ax.set_xlabel("N")
@@ -102,8 +152,9 @@ def plot_error_table(table, sizes_s, sizes_t, ax=None, title=None, best=None, fm
     if best is not None:
         i, j = list(sizes_s).index(best[0]), list(sizes_t).index(best[1])
         ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="cyan", lw=2))
-    if title:
-        ax.set_title(title, fontsize=9)
+    if title or scale:
+        unit = rf" ($\times 10^{{{scale}}}$)" if scale else ""
+        ax.set_title(f"{title or ''}{unit}", fontsize=9)
     heat_map(ax, shown, sizes_s, sizes_t, texts, colours, cmap="magma_r", fontsize=7,
              colorbar={"shrink": 0.8, "label": "log10(error)"})
     return fig
@@ -113,7 +164,8 @@ def plot_selection(selection, path=None):
     """Heat maps of every table of a :class:`~funcnets.surface.SurfaceSelection` (best degree)."""
     names = list(selection.tables)
     k = selection.degrees.index(selection.best[2])
-    fig = Figure(figsize=(4.2 * len(names), 3.8))
+    width, height = _table_size(len(selection.sizes_s), len(selection.sizes_t))
+    fig = Figure(figsize=(width * len(names), height + 0.4))
     axes = fig.subplots(1, len(names), squeeze=False)
     for ax, name in zip(axes[0], names):
         plot_error_table(selection.tables[name][k], selection.sizes_s, selection.sizes_t, ax=ax,

@@ -134,7 +134,7 @@ def reproduction_figures(result):
     return [
         PaperFigure("fig1", f"Fig. 1. The functional network of a surface, {net.name}.", draw(net), 150),
         PaperFigure("fig2", "Fig. 2. The same network simplified (Theorem 1): one tensor product.",
-                    draw(simplify(net).network), 150),
+                    draw(simplify(net)), 150),  # titled "..., simplified": not Fig. 1's title
         PaperFigure("fig3", "Fig. 3. The four surfaces fitted at our best sizes.", fig3, 120),
     ]
 
