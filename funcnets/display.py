@@ -216,10 +216,39 @@ def _family_solution(solution):
     return out
 
 
+#: A braced list of names in a condition ("{f_0, f_1, ..., f_79} linearly independent").
+_LISTED = re.compile(r"\{([^{}]+)\}")
+_MEMBER = re.compile(r"\s*(.+?)_(\d+)\s*")
+
+
+def _indexed_condition(text):
+    """A condition with every braced list of a large family's members written as the family.
+
+    >>> _indexed_condition("{f_1, f_0, f_10, f_2, f_3, f_4, f_5, f_6, f_7, f_8, f_9} linearly independent")
+    '{f_k, k = 0..10} linearly independent'
+    >>> _indexed_condition("{f_0, f_1} linearly independent, {a_0, b_0}")
+    '{f_0, f_1} linearly independent, {a_0, b_0}'
+    """
+    def family(match):
+        members = [_MEMBER.fullmatch(part) for part in match.group(1).split(",")]
+        if len(members) <= MAX_MEMBERS or not all(members) or len({m.group(1) for m in members}) != 1:
+            return match.group(0)
+        indices = sorted(int(m.group(2)) for m in members)
+        if indices != list(range(indices[0], indices[-1] + 1)):
+            return match.group(0)
+        return f"{{{members[0].group(1)}_k, k = {indices[0]}..{indices[-1]}}}"
+
+    return _LISTED.sub(family, text)
+
+
 def _family_level(result):
-    """A view of a :class:`~funcnets.Simplification` with every sum over a family kept as one ``Sum``."""
+    """A view of a :class:`~funcnets.Simplification` with every sum over a family kept as one ``Sum``.
+
+    Its conditions name a large family once (``{f_k, k = 0..79}``), not member by member.
+    """
     steps = tuple(
-        replace(step, solution=_family_solution(step.solution))
+        replace(step, solution=_family_solution(step.solution),
+                conditions=tuple(_indexed_condition(c) for c in step.conditions))
         for step in result.steps
     )
     network = result.network

@@ -14,24 +14,19 @@ Examples
 'tensor_product_surface(2, 2)'
 """
 
-import re
 
 import networkx as nx
 import numpy as np
 
 from ._figures import save_figure
 from .network.functions import base_name, is_inverse_name
+from .network.mathtext import latex_head
 
 # matplotlib is imported by the functions that draw, not here: `import funcnets` stays fast.
 # They use matplotlib.figure.Figure, never pyplot, so the user's backend is left alone.
 
 __all__ = ["draw", "label", "MAX_MEMBERS"]
 
-_GREEK = {
-    "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa",
-    "lambda", "mu", "nu", "xi", "pi", "rho", "sigma", "tau", "upsilon", "phi", "chi", "psi",
-    "omega", "Gamma", "Delta", "Theta", "Lambda", "Xi", "Pi", "Sigma", "Phi", "Psi", "Omega",
-}
 _RADIUS = 0.32
 
 
@@ -41,20 +36,9 @@ def label(name):
     >>> label("alpha_0"), label("f*_1"), label("f^-1"), label("P_1_2")
     ('$\\\\alpha_{0}$', '$f^{*}_{1}$', '$f^{-1}$', '$P_{1,2}$')
     """
-    inverse = is_inverse_name(name)
-    base = base_name(name)
-    parts = base.split("_")
+    parts = base_name(name).split("_")
     head, subs = parts[0], [p for p in parts[1:] if p]
-    star = head.endswith("*")
-    head = head.rstrip("*")
-    if head in _GREEK:
-        head = "\\" + head
-    elif len(head) > 1 and not re.fullmatch(r"[A-Za-z]", head):
-        head = r"\mathrm{" + head.replace("#", r"\#") + "}"
-    sup = "-1" if inverse else ""
-    if star:
-        sup = "*" + sup
-    text = head + (f"^{{{sup}}}" if sup else "") + (f"_{{{','.join(subs)}}}" if subs else "")
+    text = latex_head(head, "-1" if is_inverse_name(name) else "") + (f"_{{{','.join(subs)}}}" if subs else "")
     return f"${text}$"
 
 

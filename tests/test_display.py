@@ -236,3 +236,21 @@ def test_surface_shows_a_picture_and_its_size_degree_and_errors():
             f"{surf.metadata['max_error']:.4g}"} <= set(texts)
     assert "data:image/png;base64," in data[HTML]
     assert set(shown(surf, include={HTML})) == {HTML}
+
+
+def test_the_latex_of_large_families_uses_greek_letters_stars_and_indexed_conditions():
+    import re
+
+    import funcnets as fn
+
+    result = fn.simplify(fn.models.tensor_product_surface(79, 79))
+    for text in (result.to_latex(), result._repr_markdown_()):
+        assert r"\alpha_{k}\left(s\right)" in text and r"\beta_{k}\left(t\right)" in text
+        assert r"f^{*}_{k}\left(t\right)" in text and r"f^{*}_{j}\left(t\right)" in text
+        assert not re.search(r"(?<!\\)\b(alpha|beta)_\{", text) and "f*_{" not in text
+        assert "f\\_79" not in text and "f\\_10, f" not in text  # no member written out, none in string order
+    conditions = [line for line in result.to_latex().splitlines() if "linearly independent" in line]
+    assert r"\{f\_k, k = 0..79\} linearly independent functions of s" in conditions[-2]
+    assert r"\{f*\_k, k = 0..79\} linearly independent functions of t" in conditions[-1]
+    small = fn.simplify(fn.models.tensor_product_surface(2, 2)).to_latex()
+    assert r"\{f\_0, f\_1, f\_2\} linearly independent functions of s" in small  # small families written out

@@ -68,7 +68,8 @@ def test_member_substitution_and_expansion():
     i, s = sympy.symbols("i s")
     m = Member(sympy.Symbol("f*"), i, s)
     assert str(m) == "f*_i(s)" and m.subs(i, 4).expand_member() == sympy.Function("f*_4")(s)
-    assert sympy.latex(m) == r"f*_{i}\left(s\right)"
+    assert sympy.latex(m) == r"f^{*}_{i}\left(s\right)"  # the star a superscript, as in the paper
+    assert sympy.latex(Member(sympy.Symbol("alpha"), i, s)) == r"\alpha_{i}\left(s\right)"
 
 
 @pytest.mark.parametrize("M,N", [(1, 1), (3, 2), (4, 4)])

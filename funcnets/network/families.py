@@ -33,6 +33,8 @@ from functools import lru_cache
 
 import sympy
 
+from .mathtext import latex_head
+
 __all__ = ["MAX_TENSOR_SIZE", "MAX_WRITTEN_SIZE", "check_tensor_shape", "Member", "FamilySum", "SeparableSum", "FamilyIndex", "TensorWeights", "FamilyRelations",
            "family_sum", "family_sums", "family_separable", "member_kinds", "tensor_sides", "expand",
            "member_name", "tensor_sum"]
@@ -85,9 +87,9 @@ class Member(sympy.Function):
         args = ", ".join(printer._print(a) for a in self.arguments)
         return f"{self.family}_{printer._print(self.index)}({args})"
 
-    def _latex(self, printer):
+    def _latex(self, printer):  # alpha_k(s) as \alpha_{k}, f*_k(t) as f^{*}_{k}
         args = ", ".join(printer._print(a) for a in self.arguments)
-        return f"{self.family}_{{{printer._print(self.index)}}}\\left({args}\\right)"
+        return f"{latex_head(self.family)}_{{{printer._print(self.index)}}}\\left({args}\\right)"
 
 
 class FamilyRelations(Sequence):
