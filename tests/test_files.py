@@ -460,7 +460,7 @@ class TestReadNpy:
 
 class TestReadPointsCommon:
     def test_every_format_is_registered_with_a_dotted_lowercase_extension(self):
-        assert set(POINT_FORMATS) == {".csv", ".txt", ".xyz", ".npy", ".ply", ".las", ".laz"}
+        assert set(POINT_FORMATS) == {".csv", ".txt", ".xyz", ".npy", ".ply", ".las", ".laz", ".tif", ".tiff"}
 
     # PLY and LAS/LAZ (written by plyfile and laspy; LAS rounds to its scale): test_pointcloud_files.py
     @pytest.mark.parametrize("extension", [".csv", ".npy", ".txt", ".xyz"])
@@ -479,7 +479,7 @@ class TestReadPointsCommon:
 
     def test_unknown_extension_lists_the_known_ones(self, tmp_path):
         path = write_text(tmp_path / "p.dat", "1 2 3\n")
-        with pytest.raises(FileFormatError, match=r"unknown extension '.dat'. Use one of .csv, .las, .laz, .npy, .ply, .txt, .xyz"):
+        with pytest.raises(FileFormatError, match=r"unknown extension '.dat'. Use one of .csv, .las, .laz, .npy, .ply, .tif, .tiff, .txt, .xyz"):
             read_points(path)
 
     def test_missing_file_is_a_file_format_error(self, tmp_path):

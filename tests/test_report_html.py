@@ -197,3 +197,13 @@ def test_cli_html_bad_path_is_one_line_before_the_run(path, fragment, capsys, tm
     argv = ["reproduce", "iglesias2004", "--html", path]
     run_cli_expecting(argv, fragment, 2, capsys, tmp_path, monkeypatch)
     assert not (tmp_path / "no").exists()
+
+
+def test_the_tables_of_a_pair_grow_to_share_the_page(text):
+    # each pair of Tables 2-10 sits in a flex row; without growing, two tables of five N took
+    # about 400 px each of a 1400 px page
+    import re
+
+    css = text[text.index("<style>"):text.index("</style>")]
+    assert re.search(r"\.pair > table\.paper-table \{ flex: 1 1 \d+em; \}", css)
+    assert 'class="pair"><table id="table-2" class="paper-table">' in text.replace("\n", "")

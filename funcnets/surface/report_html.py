@@ -92,6 +92,8 @@ td .pub { color: #444; font-size: 0.9em; }
 td.best { outline: 3px solid #1f62b4; outline-offset: -3px; }
 td.paper-best .pub { font-style: italic; font-weight: bold; }
 .pair { display: flex; flex-wrap: wrap; gap: 0 1em; align-items: flex-start; }
+.pair > table.paper-table { flex: 1 1 36em; }  /* two tables share the page's width, or one takes it */
+table.paper-table td, table.paper-table th { padding: 2px 6px; }
 ul.legend { list-style: none; padding: 0; display: flex; flex-wrap: wrap; gap: 0.4em 1.6em; }
 .swatch { display: inline-block; width: 2.2em; height: 1.1em; border: 1px solid #999;
           vertical-align: middle; }
