@@ -252,9 +252,16 @@ def _bezier(p, c, q, t):
 
 
 def _bend(g, pos, u, v):
-    """The first bend of :data:`_BENDS` whose curve u -> v keeps clear of every other node."""
+    """The first bend of :data:`_BENDS` whose curve u -> v keeps clear of every other neuron.
+
+    Only the neurons (circles) of the columns between u's and v's are
+    obstacles: an edge that skips a layer bends around it, while the fans
+    between neighbouring columns (Fig. 1) stay straight.
+    """
     t = np.linspace(0.0, 1.0, 41)
-    others = [n for n in g.nodes if n not in (u, v)]
+    lo, hi = sorted((pos[u][0], pos[v][0]))
+    others = [n for n in g.nodes if n not in (u, v) and g.nodes[n]["kind"] == "neuron"
+              and lo + 1e-9 < pos[n][0] < hi - 1e-9]
     if not others:
         return 0.0
     centres = np.array([pos[n] for n in others])
