@@ -2099,6 +2099,38 @@ def _(tmp_path):
     read_points(tmp_path / "big.ply")
 
 
+@case("STEP: a file that is not STEP", fn.FileFormatError, "is not a readable STEP file (OpenCASCADE refused it)")
+def _(tmp_path):
+    pytest.importorskip("OCP")
+    atomic_write(tmp_path / "s.step", "solid cube\nendsolid\n")
+    fn.surface.BSplineSurface.from_step(tmp_path / "s.step")
+
+
+@case("IGES: a file with curves but no surface", fn.FileFormatError, "holds no non-rational B-spline surface")
+def _(tmp_path):
+    pytest.importorskip("OCP")
+    fn.surface.BSplineCurve(np.eye(3), [0, 0, 0, 1, 1, 1], 2).to_iges(tmp_path / "c.igs")
+    fn.surface.BSplineSurface.from_iges(tmp_path / "c.igs")
+
+
+@case("GeoTIFF: three bands, not one of heights", fn.FileFormatError, "has 3 bands; a DEM is one band of heights")
+def _(tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    with rasterio.open(tmp_path / "rgb.tif", "w", driver="GTiff", height=2, width=2, count=3,
+                       dtype="uint8") as target:
+        target.write(np.zeros((3, 2, 2), "uint8"))
+    read_points(tmp_path / "rgb.tif")
+
+
+@case("GeoTIFF: every cell no-data", fn.FileFormatError, "holds no points: every one of its 4 cells is no-data")
+def _(tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    with rasterio.open(tmp_path / "void.tif", "w", driver="GTiff", height=2, width=2, count=1,
+                       dtype="float32", nodata=-1.0) as target:
+        target.write(np.full((1, 2, 2), -1.0, "float32"))
+    read_points(tmp_path / "void.tif")
+
+
 @case("fit CLI: a header of more than 10000 names", fn.FileFormatError,
       "the header names 10001 columns; funcnets reads at most 10000")
 def _(tmp_path):
@@ -2212,6 +2244,9 @@ CLI_ERRORS = [
      "The 'degree' parameter of fit_surface must be an int <= 32 (a limit of funcnets"),
     (["fit-surface", "points.csv", "--szie", "4x4"], "fit-surface: unknown option --szie; did you mean --size?"),
     (["fit-surface", "points.csv"], "fit-surface: one of the arguments --size --select is required"),
+    (["predict", "fitted.json", "points.csv", "--shape", "4x4"],
+     "--shape sets the cells of a raster prediction; points.csv is not a raster (.tif, .tiff)."),
+    (["predict", "surface.json", "dem.tif"], "predict on the raster dem.tif writes a GeoTIFF: give -o out.tif."),
 ]
 
 

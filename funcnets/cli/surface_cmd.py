@@ -1,7 +1,8 @@
 """``funcnets fit-surface``: a B-spline surface from a file of points.
 
 Reads x y z points (CSV/TXT with an optional header, ``.xyz``, ``.npy``, and
-with the ``ply`` and ``las`` extras ``.ply``, ``.las``, ``.laz``),
+with the ``ply``, ``las`` and ``gis`` extras ``.ply``, ``.las``, ``.laz`` and
+GeoTIFF DEMs ``.tif``: heights over map coordinates, fitted with ``--params xy``),
 parameterizes them on their best-fit plane with foot-point correction, or
 by x and y where that plane folds a height field
 (:mod:`funcnets.surface.parameterize`), fits a fixed size (``--size MxN``)
@@ -26,6 +27,8 @@ from . import check_writable, derived_path, gcv_or_weight
 from ..files import point_files, read_points
 from ..surface import fit_surface, select_surface
 from ..files import open_points
+from ..surface.cad_occt import CAD_FORMATS, write_cad
+from ..surface.geotiff import RASTER_SUFFIXES
 
 __all__ = ["register"]
 
@@ -74,7 +77,7 @@ def _fit_surface(args):
         raise ParameterError(f"--roughness {args.roughness} chooses the energy that --smoothing weighs; "
                              "without --smoothing (gcv or a weight) the fit has no penalty. Add "
                              "--smoothing gcv, or drop --roughness.")
-    for path in filter(None, (args.output, args.plot)):
+    for path in filter(None, (args.output, args.plot, args.rhino, args.obj)):
         check_writable(path)  # before the fit, not after it
     table_png = derived_path(args.plot, "_selection") if args.plot and args.select else None
     if streamed and not args.select:
@@ -82,6 +85,9 @@ def _fit_surface(args):
     points = read_points(paths[0]) if len(paths) == 1 else np.vstack([read_points(p) for p in paths])
     _check_columns(points.shape[1], args.input)
     params = _params(points, args.params)
+    if args.params == "auto" and paths[0].lower().endswith(RASTER_SUFFIXES):
+        params = "xy"  # a raster is a height field: at_xy then takes its map coordinates
+        print(f"{args.input} is a raster: fitting its heights over its map coordinates (--params xy)")
     if args.select:
         selection = select_surface(points, params=params, sizes=_range(args.select), degrees=args.degree,
                                    cv=args.cv, smoothing=smoothing, roughness=args.roughness)
@@ -151,6 +157,30 @@ def _client(args):
         yield client
 
 
+#: What ``-o`` writes for each suffix (any other suffix: the surface's JSON file, as before).
+_OUTPUT_KINDS = {".3dm": "3dm", **CAD_FORMATS}
+
+
+def output_kind(path):
+    """``"json"``, ``"3dm"``, ``"step"`` or ``"iges"`` from the suffix of ``path`` (any other: JSON).
+
+    >>> output_kind("surf.STP"), output_kind("surf.igs"), output_kind("out/surface.txt")
+    ('step', 'iges', 'json')
+    """
+    return _OUTPUT_KINDS.get(os.path.splitext(path)[1].lower(), "json")
+
+
+def write_surface(surface, path):
+    """Write ``surface`` in the format the suffix of ``path`` names (:func:`output_kind`)."""
+    kind = output_kind(path)
+    if kind == "json":
+        surface.to_json(path)
+    elif kind == "3dm":
+        surface.to_3dm(path)
+    else:
+        write_cad(surface, path, kind)
+
+
 def _report(args, surface, points):
     meta = surface.metadata
     print(f"{meta['n_points']} points, {surface.size[0]} x {surface.size[1]} control points, degree "
@@ -173,7 +203,7 @@ def _report(args, surface, points):
                                for name, v in candidates.items())
             print(f"energy chosen by GCV score: {scores}")
     if args.output:
-        surface.to_json(args.output)
+        write_surface(surface, args.output)
         print(f"wrote {args.output}")
     if args.plot:
         from ..surface.plots import plot_surface
@@ -203,13 +233,15 @@ def register(subparsers):
     """Add the ``fit-surface`` command."""
     p = subparsers.add_parser(
         "fit-surface", help="fit a B-spline surface to a file of points",
-        description="Fit a B-spline surface to x y z points (CSV/TXT, .xyz, .npy, .ply, .las/.laz) "
+        description="Fit a B-spline surface to x y z points (CSV/TXT, .xyz, .npy, .ply, .las/.laz, "
+                    "a GeoTIFF DEM) "
                     "through the functional network of Iglesias et al. (2004).",
     )
     p.add_argument("input", metavar="INPUT",
                    help="points file: .csv/.txt (x y z columns), .xyz, .npy (memory-mapped and "
-                        "streamed), .ply (its vertices; pip install 'funcnets[ply]') or .las/.laz "
-                        "(pip install 'funcnets[las]'); or a folder or glob of .npy chunks")
+                        "streamed), .ply (its vertices; pip install 'funcnets[ply]'), .las/.laz "
+                        "(pip install 'funcnets[las]') or a GeoTIFF DEM .tif (its valid cells in map "
+                        "coordinates; pip install 'funcnets[gis]'); or a folder or glob of .npy chunks")
     size = p.add_mutually_exclusive_group(required=True)
     size.add_argument("--size", metavar="MxN", help="numbers of control points, e.g. 8x8")
     size.add_argument("--select", metavar="LO:HI", help="choose M and N in LO..HI by cross-validation")
@@ -228,7 +260,9 @@ def register(subparsers):
                         "'thin-plate-3' (third derivatives, quadratics kept: closer on smooth surfaces, "
                         "wilder beyond the data), or 'auto' (the default: with --smoothing gcv the one "
                         "with the lower GCV score, else 'thin-plate')")
-    p.add_argument("-o", "--output", metavar="surface.json", help="write the surface as JSON")
+    p.add_argument("-o", "--output", metavar="surface.json",
+                   help="write the surface: .json (funcnets' file), .3dm (Rhino), .step/.stp or "
+                        ".iges/.igs (exact B-spline surface, pip install 'funcnets[step]')")
     p.add_argument("--plot", metavar="surface.png", help="picture of the surface over the data")
     p.add_argument("--3dm", dest="rhino", metavar="surface.3dm", help="write a Rhino .3dm NURBS surface")
     p.add_argument("--obj", metavar="mesh.obj", help="write a triangulated OBJ mesh")
