@@ -1564,7 +1564,9 @@ def _(tmp_path):
 
 
 @case("simplify: not a network", fn.ParameterError,
-      "simplify() needs a funcnets Network (fn.Network or fn.models.*). Got str instead.")
+      "simplify() needs a funcnets Network (fn.Network or fn.models.*) or a functional equation "
+      "(text such as 'f(x + y) = f(x) + f(y)', or a sympy Eq). Got the name 'associative' "
+      "instead.")
 def _(tmp_path):
     fn.simplify("associative")
 

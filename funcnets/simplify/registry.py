@@ -34,7 +34,9 @@ from .cauchy import (
     PexiderPower,
 )
 from .jensen import JensenEquation
+from .reproductive import ReproductiveFamily
 from .serial import SerialNetwork
+from .sum_difference import DAlembertEquation, QuadraticEquation
 from .repeated import (
     PexiderAdditiveRepeated,
     PexiderExponentialRepeated,
@@ -69,6 +71,9 @@ REGISTRY = (
     PexiderLogarithmicRepeated(),
     PexiderPowerRepeated(),
     JensenEquation(),
+    QuadraticEquation(),
+    DAlembertEquation(),
+    ReproductiveFamily(),
     AdditiveUniqueness(),
     SeparableUniqueness(),
 )

@@ -32,9 +32,11 @@ Examples
 
 from collections import OrderedDict
 
+import sympy
 
 from .._validation import check_int
 from ..errors import ParameterError, SimplificationError
+from .equation import equation_network
 from .matching import constrained_functions, memoized
 from .result import Simplification
 from ..network import Network
@@ -63,8 +65,11 @@ def simplify(net, theorems=None, max_steps=20, cache=True):
 
     Parameters
     ----------
-    net : Network
-        The initial network (Step 2 of the method).
+    net : Network, str or sympy.Eq
+        The initial network (Step 2 of the method), or a functional equation
+        as text (``"f(x + y) = f(x) + f(y)"``) or sympy: it stands for the
+        network whose one output has the two sides as coincident links
+        (:func:`funcnets.simplify.equation.equation_network`).
     theorems : sequence of Theorem, optional
         The theorems to use, in order; default :data:`REGISTRY`.
     max_steps : int, default 20
@@ -89,11 +94,16 @@ def simplify(net, theorems=None, max_steps=20, cache=True):
     ['tensor_product', 'separable_uniqueness']
     >>> len(result.network.constants)
     9
+    >>> simplify("g(u)*g(v) = g(u + v)").solutions["g"]
+    Lambda(t, exp(c*t))
     """
+    if isinstance(net, sympy.Equality) or (isinstance(net, str) and not net.strip().isidentifier()):
+        net = equation_network(net)
     if not isinstance(net, Network):
+        got = f"the name {net!r}" if isinstance(net, str) else type(net).__name__
         raise ParameterError(
-            f"simplify() needs a funcnets Network (fn.Network or fn.models.*). "
-            f"Got {type(net).__name__} instead."
+            f"simplify() needs a funcnets Network (fn.Network or fn.models.*) or a functional "
+            f"equation (text such as 'f(x + y) = f(x) + f(y)', or a sympy Eq). Got {got} instead."
         )
     max_steps = check_int(max_steps, "max_steps", "simplify", minimum=0)
     theorems = REGISTRY if theorems is None else _check_theorems(theorems)
