@@ -26,7 +26,7 @@ import re
 import sympy
 from sympy.core.function import AppliedUndef
 
-from ..errors import ParameterError
+from ..errors import ParameterError, SimplificationError
 from ..network import Network
 from ..network.formula import parse_formula
 from .matching import fresh_name, natural_key
@@ -83,9 +83,8 @@ def equation_network(equation, name="equation"):
         If ``equation`` is not an equation, has no variable or no unknown
         function, a side without variables, or a function used with two
         arities.
-    SimplificationError
-        If a side cannot be written with neurons (a bare number, a function
-        the network vocabulary lacks).
+        Also if a side cannot be written with neurons (a function such as
+        tan that the network vocabulary lacks).
     """
     equation = read_equation(equation)
     variables = sorted((s.name for s in equation.free_symbols), key=natural_key)
@@ -107,5 +106,10 @@ def equation_network(equation, name="equation"):
     for variable in variables:
         builder.inputs[variable] = net.input(variable)
     output = fresh_name("z", set(variables) | set(arities))
-    net.output(output, builder.unit(equation.lhs), builder.unit(equation.rhs))
+    try:
+        net.output(output, builder.unit(equation.lhs), builder.unit(equation.rhs))
+    except SimplificationError as err:
+        raise ParameterError(f"The equation {equation} cannot be stated by a network: {err} "
+                             f"(neurons compute sums, products, powers, exp, log, sin, cos and "
+                             f"the unknown functions).") from None
     return net
