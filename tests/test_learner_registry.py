@@ -26,7 +26,8 @@ ORDER = ["rank_limited", "variable_projection", "tensor_block", "linear_program"
 
 # the learner of each theorem's first example (docs/catalogue.md's last column), by least squares
 EXPECTED = {"tensor_product": "tensor_block", "separable_uniqueness": "tensor_block",
-            "aczel_bilinear": "rank_limited", "bisymmetry": "variable_projection"}
+            "aczel_bilinear": "rank_limited", "bisymmetry": "variable_projection",
+            "dalembert_equation": None}  # cos(a x): no learner takes a constant inside cos yet
 MODELS = {"additive": (fn.models.additive(2), "general_least_squares"),
           "separable": (fn.models.separable(3, 3), "tensor_block"),
           "tensor_product_surface": (fn.models.tensor_product_surface(3, 3), "tensor_block"),
@@ -58,6 +59,10 @@ def test_the_registry_order_is_the_documented_one():
 def test_each_theorem_example_gets_its_learner_and_only_the_specific_learner_matches_it(name, model):
     expected = EXPECTED.get(name, "general_least_squares")
     problem = _problem(model)
+    if expected is None:
+        with pytest.raises(fn.FitError, match="nonlinear function"):
+            learner_for(problem)
+        return
     assert learner_for(problem).name == expected
     structural = [learner.name for learner in REGISTRY[:2] if learner.matches(problem)]
     assert structural == ([expected] if expected in ORDER[:2] else [])  # rank, projection: theirs only

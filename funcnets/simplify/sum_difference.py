@@ -154,7 +154,7 @@ class QuadraticEquation(_SumDifference):
 
 
 class DAlembertEquation(_SumDifference):
-    """D'Alembert's functional equation (d'Alembert 1769; Cauchy 1821; Aczel 1966).
+    """D'Alembert's functional equation (Cauchy 1821; Aczel 1966).
 
     Equation
     --------
@@ -180,6 +180,15 @@ class DAlembertEquation(_SumDifference):
     and Their Applications, Academic Press, 1966 (d'Alembert's equation);
     J. Aczel and J. Dhombres, Functional Equations in Several Variables,
     Cambridge University Press, 1989.
+
+    Learning
+    --------
+    Not yet: the frequency a stands inside the cosine, so the output is not
+    linear in it, no known invertible function of the output makes it so,
+    and variable projection (:mod:`funcnets.learn.projection`) needs a
+    system polynomial in the projected constants.  ``fn.fit`` refuses the
+    simplified network with a FitError naming cos; the simplification and
+    ``verify()`` hold.
     """
 
     name = "dalembert_equation"
