@@ -196,3 +196,18 @@ def test_the_new_theorems_come_before_the_step_4_theorems():
     names = [t.name for t in REGISTRY]
     for name in NEW:
         assert get(name).step == 3 and names.index(name) < names.index("additive_uniqueness")
+
+
+def test_a_function_of_three_variables_split_into_a_sum_fits_exact_and_noisy_data():
+    """F(x, y, w) = G(x) + H(y) + K(w) typed as an equation: F is learned through G, H, K."""
+    def truth(x, y, w):
+        return x**2 + (y**3 - y) + 2 * w
+
+    text = "F(x, y, w) = G(x) + H(y) + K(w)"
+    assert [s.theorem for s in fn.simplify(text).steps] == ["additive_split", "additive_uniqueness"]
+    fitted, error = _fit_and_check(text, truth, ("x", "y", "w"), Polynomial(3), noise=0.0)
+    assert error < 1e-8
+    F = fitted.function("F")
+    assert abs(F(0.3, -0.2, 0.7) - truth(0.3, -0.2, 0.7)) < 1e-8
+    noisy, error = _fit_and_check(text, truth, ("x", "y", "w"), Polynomial(3), noise=0.02)
+    assert error < 0.03

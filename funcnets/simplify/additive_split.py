@@ -1,10 +1,10 @@
-"""F(x, y) = G(x) + H(y): an unknown function of two variables that is a sum.
+"""F(x, y) = G(x) + H(y): an unknown function of two or more variables that is a sum.
 
-When a network states that an unknown F of two independent arguments equals
-a sum of unknown functions of each, F is additively separable and the
-network needs only G and H (functions of one variable, learnable from a
-basis); G and H are unique up to a constant shared between them, which the
-additive model's uniqueness condition of Step 4 fixes.
+When a network states that an unknown F of n >= 2 independent arguments
+equals a sum of distinct unknown functions of each, F is additively
+separable and the network needs only the functions of one variable
+(learnable from a basis); they are unique up to constants that add up to
+zero, which the additive model's uniqueness condition of Step 4 fixes.
 
 Examples
 --------
@@ -31,22 +31,26 @@ _x, _y = sympy.symbols("x y")
 
 
 class AdditiveSplit(Theorem):
-    """A function of two variables that is a sum of functions of each (Castillo et al. 1999).
+    """A function of several variables that is a sum of functions of each (Castillo et al. 1999).
 
     Equation
     --------
-    F(x, y) = G(x) + H(y)
+    F(x, y) = G(x) + H(y); in n >= 2 variables F(x_1, ..., x_n) = G_1(x_1)
+    + ... + G_n(x_n), the G_i distinct
 
     General solution
     ----------------
     F(x, y) = G(x) + H(y) for any G and H; the output becomes z = G(x) + H(y)
-    and F leaves the network.  (G, H) and (G + k, H - k) give the same F.
+    and F leaves the network.  (G, H) and (G + k, H - k) give the same F
+    (n variables: F = G_1(x_1) + ... + G_n(x_n), the G_i unique up to
+    constants k_i with k_1 + ... + k_n = 0).
 
     Conditions
     ----------
-    x and y vary independently; F appears only at this output.  The constant
-    k is fixed by the additive model's uniqueness condition (Step 4,
-    additive_uniqueness: G(x_0) = 0).
+    x and y (x_1, ..., x_n) vary independently; F appears only at this
+    output.  The constants are fixed by the additive model's uniqueness
+    condition (Step 4, additive_uniqueness: G(x_0) = 0, one such condition
+    for each of the first n - 1 functions).
 
     Reference
     ---------
@@ -65,40 +69,42 @@ class AdditiveSplit(Theorem):
             yield Match(self.name, site.name, equation, found)
 
     def apply(self, net, match):
-        F, G, H = match.data["names"]
-        x, y = match.data["args"]
-        g, h = sympy.Function(G), sympy.Function(H)
-        result = g(x) + h(y)
-        solution = {F: sympy.Lambda((_x, _y), g(_x) + h(_y))}
+        F, parts = match.data["names"][0], match.data["names"][1:]
+        args = match.data["args"]
+        functions = [sympy.Function(g) for g in parts]
+        result = sympy.Add(*(g(a) for g, a in zip(functions, args)))
+        dummies = sympy.symbols(f"x_1:{len(args) + 1}") if len(args) > 2 else (_x, _y)
+        solution = {F: sympy.Lambda(dummies, sympy.Add(*(g(d) for g, d in zip(functions, dummies))))}
         network = rebuild(net, {match.site: result}, solution, {})
+        names = ", ".join(parts)
+        variables = ", ".join(str(a) for a in args)
         return self.make_step(
             match,
             solution=solution,
             result=result,
-            conditions=(f"{x} and {y} vary independently",
-                        f"({G}, {H}) unique up to ({G} + k, {H} - k): fixed in Step 4"),
+            conditions=(f"{variables} vary independently",
+                        f"({names}) unique up to constants that add up to zero: fixed in Step 4"),
             network=network,
-            note=(f"Both links of '{match.site}' must agree for all {x}, {y}: the function of two "
-                  f"variables {F} is the sum of {G} and {H}, and leaves the network."),
+            note=(f"Both links of '{match.site}' must agree for all {variables}: the function of "
+                  f"{len(args)} variables {F} is the sum of {names}, and leaves the network."),
         )
 
     @classmethod
     def examples(cls):
-        return [_network(), _network(("Q", "p", "q"), inputs=("a", "b"), swap=True)]
+        return [_network(), _network(("Q", "p", "q"), inputs=("a", "b"), swap=True),
+                _network(("Psi", "u", "v", "w"), inputs=("c", "a", "b"), swap=True)]
 
     @classmethod
     def near_misses(cls):
         return [_network(label="product", op="product"), _network(label="same function", same=True),
-                _network(label="shared variable", shared=True)]
+                _network(label="shared variable", shared=True),
+                _network(("F", "G", "H", "K"), label="a variable without its function", missing=True)]
 
 
 def _match(net, left, right):
-    F = applied_unknown(net, left, arity=2)
+    F = applied_unknown(net, left)
     terms = sympy.Add.make_args(right)
-    if F is None or len(terms) != 2:
-        return None
-    x, y = left.args
-    if not independent(x, y):
+    if F is None or F.arity < 2 or len(terms) != F.arity or not independent(*left.args):
         return None
     by_arg = {}
     for term in terms:
@@ -106,22 +112,29 @@ def _match(net, left, right):
         if g is None or g is F:
             return None
         by_arg[term.args[0]] = g.name
-    if set(by_arg) != {x, y} or by_arg[x] == by_arg[y]:
+    if set(by_arg) != set(left.args) or len(set(by_arg.values())) != len(by_arg):
         return None
-    return {"names": (F.name, by_arg[x], by_arg[y]), "args": (x, y)}
+    return {"names": (F.name, *(by_arg[a] for a in left.args)), "args": tuple(left.args)}
 
 
 def _network(names=("F", "G", "H"), inputs=("x", "y"), swap=False, label="split", op="sum",
-             same=False, shared=False):
-    """F(x, y) = G(x) + H(y) built with the public API."""
+             same=False, shared=False, missing=False):
+    """F(x, y) = G(x) + H(y) (one function of one variable more per input) built with the public API.
+
+    ``missing`` leaves the last variable's function out of the sum; ``swap`` reverses the
+    order of the variables in the links and puts the sum first.
+    """
     net = Network(label if label != "split" or not swap else "user split")
-    x, y = (net.input(inputs[0]),) * 2 if shared else net.inputs(*inputs)
+    inputs = (*inputs, "w") if missing else inputs
+    variables = [net.input(inputs[0])] * 2 if shared else list(net.inputs(*inputs))
     if swap:
-        x, y = y, x
-    F = net.function(names[0], arity=2)
-    G = net.function(names[1])
-    H = G if same else net.function(names[2])
-    right = net.neuron(SUM if op == "sum" else PRODUCT, net.neuron(G, x), net.neuron(H, y))
-    left = net.neuron(F, x, y)
+        variables = variables[::-1]
+    F = net.function(names[0], arity=len(variables))
+    parts = [net.function(names[1])]
+    for name in names[2:len(variables) + 1]:
+        parts.append(parts[0] if same else net.function(name))
+    terms = [net.neuron(g, v) for g, v in zip(parts, variables[:len(variables) - missing])]
+    right = net.neuron(SUM if op == "sum" else PRODUCT, *terms)
+    left = net.neuron(F, *variables)
     net.output("z", *((right, left) if swap else (left, right)))
     return net
