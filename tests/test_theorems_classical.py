@@ -211,3 +211,39 @@ def test_a_function_of_three_variables_split_into_a_sum_fits_exact_and_noisy_dat
     assert abs(F(0.3, -0.2, 0.7) - truth(0.3, -0.2, 0.7)) < 1e-8
     noisy, error = _fit_and_check(text, truth, ("x", "y", "w"), Polynomial(3), noise=0.02)
     assert error < 0.03
+
+
+# ----------------------------------------------------------- any bracketing of four or more inputs
+BRACKETED = "F(G(x1, x2), H(x3, x4)) = K(L(x1, M(x2, x3)), x4)"
+
+
+def _norm(*xs):
+    return np.sqrt(sum(x**2 for x in xs))  # k^-1(f_1 + ... + f_4) with k(z) = z^2, f_i(x) = x^2
+
+
+def test_two_bracketings_without_a_common_grouping_fit_exact_and_noisy_data():
+    result = fn.simplify(BRACKETED)
+    assert result.steps[0].theorem == "bracketed_associativity"
+    rng = np.random.default_rng(11)
+    names = ("x1", "x2", "x3", "x4")
+    train = dict(zip(names, rng.uniform(0.2, 1.0, (4, 400))))
+    held = dict(zip(names, rng.uniform(0.25, 0.95, (4, 100))))
+    exact = fn.fit(result, {**train, "z": _norm(*train.values())}, bases=Polynomial(2))
+    assert np.max(np.abs(exact.predict(**held) - _norm(*held.values()))) < 1e-8
+    noise = 0.01
+    z = _norm(*train.values()) + noise * rng.standard_normal(400)
+    noisy = fn.fit(result, {**train, "z": z}, bases=Polynomial(2))
+    assert np.sqrt(np.mean((noisy.predict(**held) - _norm(*held.values())) ** 2)) < noise
+
+
+@pytest.mark.parametrize("text", [
+    "F(G(x1, x2), H(x3, x4)) = K(L(M(x1, x2), x3), x4)",   # the grouping (x1, x2) in common
+    "F(G(x1, x2), H(x3, x4)) = K(L(x1, M(x3, x2)), x4)",   # inputs in another order
+    "F(G(x1, x2), H(x3, x4)) = K(G(x1, M(x2, x3)), x4)",   # a function in both trees
+    "F(G(x1, x2), H(x3, x1)) = K(L(x1, M(x2, x3)), x1)",   # an input twice
+])
+def test_bracketings_that_are_not_irreducible_are_declined(text):
+    result = fn.simplify(text)
+    assert "bracketed_associativity" not in [s.theorem for s in result.steps]
+    if result.simplified:
+        assert result.verify(n_points=20).ok

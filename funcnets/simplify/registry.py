@@ -23,6 +23,7 @@ from .aczel import AczelBilinear
 from .additive_split import AdditiveSplit
 from .associativity import Associativity, GeneralizedAssociativity
 from .bisymmetry import Bisymmetry
+from .bracketing import BracketedAssociativity
 from .cauchy import (
     CauchyAdditive,
     CauchyExponential,
@@ -55,6 +56,7 @@ REGISTRY = (
     Associativity(),
     GeneralizedAssociativity(),
     SerialNetwork(),
+    BracketedAssociativity(),
     TranslationEquation(),
     Bisymmetry(),
     AdditiveSplit(),

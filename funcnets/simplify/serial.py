@@ -31,7 +31,7 @@ from .base import Match, Theorem
 from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
 from .rebuild import rebuild
 
-__all__ = ["SerialNetwork"]
+__all__ = ["SerialNetwork", "sum_inside_k"]
 
 _x, _y = sympy.symbols("x y")
 #: Fewest inputs this theorem takes (three inputs are generalized associativity).
@@ -106,47 +106,16 @@ class SerialNetwork(Theorem):
             yield Match(self.name, site.name, equation, found)
 
     def apply(self, net, match):
-        taken = taken_names(net)
-        args, left, right = match.data["args"], match.data["left"], match.data["right"]
-        n = len(args)
-        names = {"k": fresh_name("k", taken)}
-        names.update({f"f{i}": fresh_name(f"f_{i}", taken) for i in range(1, n + 1)})
-        names.update({f"phi{j}": fresh_name(f"phi_{j}", taken) for j in range(1, n - 1)})
-        names.update({f"psi{j}": fresh_name(f"psi_{j}", taken) for j in range(1, n - 1)})
-        fn = {key: sympy.Function(v) for key, v in names.items()}
-        inv = {key: sympy.Function(inverse_name(v)) for key, v in names.items()}
-        f = [fn[f"f{i}"] for i in range(1, n + 1)]
-        result = inv["k"](sympy.Add(*[f[i](args[i]) for i in range(n)], evaluate=False))
-        solution = _solution(left, right, fn, inv, f, n)
-        site = sympy.Symbol(match.site)
-        z0, z1 = _point(site, 0, taken), _point(site, 1, taken)
-        points = [_point(x, 0, taken) for x in args[:-1]]
-        a = sympy.Symbol(fresh_name("a", taken))
-        constraints = (sympy.Eq(fn["k"](z0), 0), sympy.Eq(fn["k"](z1), a),
-                       *(sympy.Eq(f[i](p), 0) for i, p in enumerate(points)))
-        network = rebuild(net, {match.site: result}, solution,
-                          {names[key]: 1 for key in ["k", *(f"f{i}" for i in range(1, n + 1))]})
-        monotone = [names["k"], *(names[k] for k in names if k.startswith(("phi", "psi")))]
-        return self.make_step(
-            match,
-            solution=solution,
-            result=result,
-            conditions=(
-                f"{', '.join(left + right)} continuous and strictly monotone in each variable",
-                f"{', '.join(str(x) for x in args)} vary independently",
-                f"{', '.join(monotone)} continuous and strictly monotone; the intermediate "
-                f"{', '.join(monotone[1:])} are not determined by '{match.site}'",
-                f"({names['k']}, {', '.join(names[f'f{i}'] for i in range(1, n + 1))}) unique up "
-                f"to an affine change fixed by {z0} != {z1}, {a} != 0",
-            ),
-            constraints=constraints,
-            gauge={z0: None, z1: None, **{p: None for p in points}, a: sympy.Integer(1)},
-            network=network,
-            note=(f"The links of '{match.site}' combine {n} inputs one at a time from the left "
-                  f"and from the right: the output is additive in them inside one monotone "
-                  f"function {names['k']}."),
-            admissible={name: "monotone" for name in monotone},
-        )
+        left, right = match.data["left"], match.data["right"]
+        n = len(match.data["args"])
+        inner = {f"{b}{j}": f"{b}_{j}" for b in ("phi", "psi") for j in range(1, n - 1)}
+
+        def solve(fn, inv, f):
+            return _solution(left, right, fn, inv, f, n)
+
+        note = (f"The links of '{match.site}' combine {n} inputs one at a time from the left "
+                f"and from the right: the output is additive in them inside one monotone function")
+        return sum_inside_k(self, net, match, left + right, inner, solve, note)
 
     @classmethod
     def examples(cls):
@@ -159,6 +128,58 @@ class SerialNetwork(Theorem):
                 _network(label="a function used twice", repeated=True),
                 _network(label="an input used twice", dependent=True),
                 _network(label="blocks of two", pairs=True)]
+
+
+def sum_inside_k(theorem, net, match, originals, inner, solve, note):
+    """The step whose output is ``k^-1(f_1(x_1) + ... + f_n(x_n))`` over ``match.data["args"]``.
+
+    ``inner`` maps a key to the name (before :func:`fresh_name`) of each
+    intermediate monotone function of the solution (they leave the network);
+    ``solve(fn, inv, f)`` gives the Lambdas of the
+    ``originals`` from the new functions (``fn``/``inv``: key -> function
+    class and its inverse for "k", "f1", ... and each key of ``inner``;
+    ``f``: the f_i in order), ``note`` the step's explanation (the name of k
+    is appended).  Step 4: (k, f_1, ..., f_n) are unique up to an affine
+    change, fixed by k(z_0) = 0, k(z_1) = a, f_i(x_i_0) = 0 (i < n).
+    """
+    taken = taken_names(net)
+    args = match.data["args"]
+    n = len(args)
+    names = {"k": fresh_name("k", taken)}
+    names.update({f"f{i}": fresh_name(f"f_{i}", taken) for i in range(1, n + 1)})
+    names.update({key: fresh_name(base, taken) for key, base in inner.items()})
+    fn = {key: sympy.Function(v) for key, v in names.items()}
+    inv = {key: sympy.Function(inverse_name(v)) for key, v in names.items()}
+    f = [fn[f"f{i}"] for i in range(1, n + 1)]
+    result = inv["k"](sympy.Add(*[f[i](args[i]) for i in range(n)], evaluate=False))
+    solution = solve(fn, inv, f)
+    site = sympy.Symbol(match.site)
+    z0, z1 = _point(site, 0, taken), _point(site, 1, taken)
+    points = [_point(x, 0, taken) for x in args[:-1]]
+    a = sympy.Symbol(fresh_name("a", taken))
+    constraints = (sympy.Eq(fn["k"](z0), 0), sympy.Eq(fn["k"](z1), a),
+                   *(sympy.Eq(f[i](p), 0) for i, p in enumerate(points)))
+    network = rebuild(net, {match.site: result}, solution,
+                      {names[key]: 1 for key in ["k", *(f"f{i}" for i in range(1, n + 1))]})
+    monotone = [names["k"], *(names[key] for key in inner)]
+    return theorem.make_step(
+        match,
+        solution=solution,
+        result=result,
+        conditions=(
+            f"{', '.join(originals)} continuous and strictly monotone in each variable",
+            f"{', '.join(str(x) for x in args)} vary independently",
+            f"{', '.join(monotone)} continuous and strictly monotone; the intermediate "
+            f"{', '.join(monotone[1:])} are not determined by '{match.site}'",
+            f"({names['k']}, {', '.join(names[f'f{i}'] for i in range(1, n + 1))}) unique up "
+            f"to an affine change fixed by {z0} != {z1}, {a} != 0",
+        ),
+        constraints=constraints,
+        gauge={z0: None, z1: None, **{p: None for p in points}, a: sympy.Integer(1)},
+        network=network,
+        note=f"{note} {names['k']}.",
+        admissible={name: "monotone" for name in monotone},
+    )
 
 
 def _solution(left, right, fn, inv, f, n):
