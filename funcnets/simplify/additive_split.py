@@ -20,8 +20,8 @@ Examples
 import sympy
 
 from ..network import SUM, Network
-from .base import Match, Theorem
-from .matching import applied_unknown, independent, two_link_matches
+from .base import Theorem
+from .matching import applied_unknown, independent, two_link_candidates
 from .rebuild import rebuild
 from ..network import PRODUCT
 
@@ -65,8 +65,7 @@ class AdditiveSplit(Theorem):
     reference = "Castillo, Cobo, Gutierrez & Pruneda (1999); Castillo, Iglesias & Ruiz-Cobo (2005)"
 
     def candidates(self, net):
-        for site, equation, found in two_link_matches(net, _match):
-            yield Match(self.name, site.name, equation, found)
+        return two_link_candidates(self, net, _match)
 
     def apply(self, net, match):
         F, parts = match.data["names"][0], match.data["names"][1:]

@@ -24,9 +24,9 @@ Lambda((x, y), f^-1(a*f(x) + b*f(y) + c))
 import sympy
 
 from ..network import Network
-from .base import Match, Theorem
+from .base import Theorem
 from .matching import (applied_unknown, fresh_invertible, fresh_name, independent, taken_names,
-                       two_link_matches)
+                       two_link_candidates)
 from .rebuild import rebuild
 
 __all__ = ["Bisymmetry"]
@@ -88,8 +88,7 @@ class Bisymmetry(Theorem):
     reference = "Aczel (1948); Aczel (1966); Aczel & Dhombres (1989, ch. 17)"
 
     def candidates(self, net):
-        for site, equation, found in two_link_matches(net, _match):
-            yield Match(self.name, site.name, equation, found)
+        return two_link_candidates(self, net, _match)
 
     def apply(self, net, match):
         taken = taken_names(net)

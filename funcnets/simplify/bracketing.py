@@ -24,8 +24,8 @@ k^-1(f_1(x_1) + f_2(x_2) + f_3(x_3) + f_4(x_4))
 import sympy
 
 from ..network import Network
-from .base import Match, Theorem
-from .matching import applied_unknown, independent, two_link_matches
+from .base import Theorem
+from .matching import applied_unknown, independent, two_link_candidates
 from .serial import MIN_INPUTS, sum_inside_k
 
 __all__ = ["BracketedAssociativity"]
@@ -89,12 +89,12 @@ class BracketedAssociativity(Theorem):
     reference = "Aczel, Belousov & Hosszu (1960); Belousov (1966); Aczel (1966)"
 
     def candidates(self, net):
-        for site, equation, found in two_link_matches(net, _match):
-            yield Match(self.name, site.name, equation, found)
+        return two_link_candidates(self, net, _match)
 
     def apply(self, net, match):
         trees = match.data["trees"]
-        inner = {f"phi{j}": f"phi_{j}" for j in range(1, 2 * len(match.data["args"]) - 3)}  # 2 (n - 2) inner nodes
+        n = len(match.data["args"])
+        inner = {f"phi{j}": f"phi_{j}" for j in range(1, 2 * n - 3)}  # the 2 (n - 2) inner nodes
 
         def solve(fn, inv, f):
             keys = iter(inner)
@@ -104,7 +104,7 @@ class BracketedAssociativity(Theorem):
             return out
 
         originals = [name for tree in trees for name in _names(tree)]
-        note = (f"The links of '{match.site}' combine {len(match.data['args'])} inputs in two "
+        note = (f"The links of '{match.site}' combine {n} inputs in two "
                 "bracketings with no grouping in common: the output is additive in them inside "
                 "one monotone function")
         return sum_inside_k(self, net, match, originals, inner, solve, note)

@@ -24,8 +24,8 @@ c*x + c*y
 import sympy
 
 from ..network import PRODUCT, SUM, Network
-from .base import Match, Theorem
-from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
+from .base import Theorem
+from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild
 
 __all__ = [
@@ -109,8 +109,7 @@ class _OperationEquation(Theorem):
     positive = False
 
     def candidates(self, net):
-        for site, equation, found in two_link_matches(net, self._match):
-            yield Match(self.name, site.name, equation, found)
+        return two_link_candidates(self, net, self._match)
 
     def _match(self, net, left, right):
         f = applied_unknown(net, left, arity=1)

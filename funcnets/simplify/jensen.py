@@ -17,8 +17,8 @@ c*(0.5*x + 0.5*y) + d
 import sympy
 
 from ..network import SUM, Network
-from .base import Match, Theorem
-from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
+from .base import Theorem
+from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild
 
 __all__ = ["JensenEquation"]
@@ -55,8 +55,7 @@ class JensenEquation(Theorem):
     reference = "Jensen (1906); Aczel (1966)"
 
     def candidates(self, net):
-        for site, equation, found in two_link_matches(net, _match):
-            yield Match(self.name, site.name, equation, found)
+        return two_link_candidates(self, net, _match)
 
     def apply(self, net, match):
         taken = taken_names(net)

@@ -29,6 +29,7 @@ import sympy
 from sympy.core.function import AppliedUndef
 from ..network.families import FamilyRelations
 from ..network.functions import inverse_name
+from .base import Match
 
 __all__ = [
     "Site",
@@ -49,6 +50,7 @@ __all__ = [
     "unit_expressions",
     "memoized",
     "two_link_matches",
+    "two_link_candidates",
 ]
 
 _MEMO = contextvars.ContextVar("funcnets_simplify_expressions", default=None)
@@ -140,6 +142,16 @@ def two_link_matches(net, match):
             if found is not None:
                 yield site, sympy.Eq(left, right, evaluate=False), found
                 break
+
+
+def two_link_candidates(theorem, net, match):
+    """Yield a :class:`~funcnets.simplify.base.Match` of ``theorem`` wherever ``match`` finds a form.
+
+    The ``candidates`` of a theorem of one equation between two coincident
+    links (:func:`two_link_matches`).
+    """
+    for site, equation, found in two_link_matches(net, match):
+        yield Match(theorem.name, site.name, equation, found)
 
 
 def function_of(net, expr):

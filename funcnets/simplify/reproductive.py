@@ -20,8 +20,8 @@ exp((s + t)*g(x))
 import sympy
 
 from ..network import PRODUCT, SUM, Network
-from .base import Match, Theorem
-from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
+from .base import Theorem
+from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild
 
 __all__ = ["ReproductiveFamily"]
@@ -63,8 +63,7 @@ class ReproductiveFamily(Theorem):
     reference = "Aczel (1966); Castillo & Ruiz-Cobo (1992)"
 
     def candidates(self, net):
-        for site, equation, found in two_link_matches(net, _match):
-            yield Match(self.name, site.name, equation, found)
+        return two_link_candidates(self, net, _match)
 
     def apply(self, net, match):
         taken = taken_names(net)

@@ -27,8 +27,8 @@ import sympy
 from ..network import Network
 from ..network.functions import inverse_name
 from .associativity import _point  # a gauge point named after its variable: x -> x_0
-from .base import Match, Theorem
-from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
+from .base import Theorem
+from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild
 
 __all__ = ["SerialNetwork", "sum_inside_k"]
@@ -102,8 +102,7 @@ class SerialNetwork(Theorem):
     reference = "Castillo, Cobo, Gomez-Nesterkin & Hadi (2000); Aczel, Belousov & Hosszu (1960)"
 
     def candidates(self, net):
-        for site, equation, found in two_link_matches(net, _match):
-            yield Match(self.name, site.name, equation, found)
+        return two_link_candidates(self, net, _match)
 
     def apply(self, net, match):
         left, right = match.data["left"], match.data["right"]

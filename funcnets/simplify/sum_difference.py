@@ -24,8 +24,8 @@ import itertools
 import sympy
 
 from ..network import PRODUCT, SUM, Network
-from .base import Match, Theorem
-from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_matches
+from .base import Theorem
+from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild, substitute
 
 __all__ = ["DAlembertEquation", "QuadraticEquation"]
@@ -57,8 +57,7 @@ class _SumDifference(Theorem):
     """
 
     def candidates(self, net):
-        for site, equation, found in two_link_matches(net, self._match):
-            yield Match(self.name, site.name, equation, found)
+        return two_link_candidates(self, net, self._match)
 
     def _match(self, net, left, right):
         terms = residual_terms(left, right)
@@ -82,7 +81,8 @@ class _SumDifference(Theorem):
         constant = sympy.Symbol(fresh_name(new_constant, taken))
         solution = {match.data["f"]: sympy.Lambda(_t, shape(_t, constant))}
         if scale:
-            result = constant * substitute(match.equation.lhs, {match.data["f"]: sympy.Lambda(_t, shape(_t, 1))})
+            unit = {match.data["f"]: sympy.Lambda(_t, shape(_t, 1))}
+            result = constant * substitute(match.equation.lhs, unit)
         else:
             result = substitute(match.equation.lhs, solution)
         return solution, result, rebuild(net, {match.site: result}, solution, {}), constant

@@ -21,9 +21,9 @@ Examples
 import sympy
 
 from ..network import SUM, Network
-from .base import Match, Theorem
+from .base import Theorem
 from .matching import (applied_unknown, fresh_invertible, fresh_name, independent, taken_names,
-                       two_link_matches)
+                       two_link_candidates)
 from .rebuild import rebuild
 
 __all__ = ["TranslationEquation"]
@@ -63,8 +63,7 @@ class TranslationEquation(Theorem):
     reference = "Aczel (1966); Aczel & Dhombres (1989)"
 
     def candidates(self, net):
-        for site, equation, found in two_link_matches(net, _match):
-            yield Match(self.name, site.name, equation, found)
+        return two_link_candidates(self, net, _match)
 
     def apply(self, net, match):
         taken = taken_names(net)
