@@ -1571,6 +1571,50 @@ def _(tmp_path):
     fn.simplify("associative")
 
 
+@case("simplify: an equation without '='", fn.ParameterError,
+      ("The equation 'f(x) + 1' has no '='", "Write it as 'left = right'"))
+def _(tmp_path):
+    fn.simplify("f(x) + 1")
+
+
+@case("simplify: an equation with two '='", fn.ParameterError, "has more than one '='")
+def _(tmp_path):
+    fn.simplify("f(x) = f(y) = 1")
+
+
+@case("simplify: an equation that cannot be read", fn.ParameterError,
+      ("The equation 'f(x = 2' cannot be read", "Write it as 'left = right'"))
+def _(tmp_path):
+    fn.simplify("f(x = 2")
+
+
+@case("simplify: an equation that holds trivially", fn.ParameterError, "holds trivially")
+def _(tmp_path):
+    fn.simplify("f(x + y) = f(y + x)")
+
+
+@case("simplify: an equation without unknown function", fn.ParameterError, "has no unknown function")
+def _(tmp_path):
+    fn.simplify("x + y = 2*x")
+
+
+@case("simplify: an equation with a function of two arities", fn.ParameterError,
+      "uses the function 'f' with 2 arities")
+def _(tmp_path):
+    fn.simplify("f(x) = f(x, y)")
+
+
+@case("simplify: an equation with a constant side", fn.ParameterError, "has the constant side 1")
+def _(tmp_path):
+    fn.simplify("f(x) = 1")
+
+
+@case("simplify: an equation no network can state", fn.ParameterError,
+      ("cannot be stated by a network", "tan(x)"))
+def _(tmp_path):
+    fn.simplify("f(x) = tan(x)")
+
+
 @case("simplify: theorems of the wrong type", fn.ParameterError,
       "The 'theorems' parameter of simplify must be a sequence of Theorem instances")
 def _(tmp_path):
