@@ -69,10 +69,15 @@ class BracketedAssociativity(Theorem):
     is irreducible exactly when they share no grouping; by Belousov's
     theorem the node functions of an irreducible balanced identity of
     quasigroups are isotopic to one group, and a continuous group on a real
-    interval is (R, +) (Aczel), which gives the sums.  For four inputs the
-    cases also follow by fixing one input and applying generalized
-    associativity to three, then Pexider's equation, as in the serial
-    network's derivation.
+    interval is (R, +) (Aczel), which gives the sums.  The first example
+    also follows directly: in F(G(x_1, x_2), H(x_3, x_4)) = K(L(x_1, M(x_2,
+    x_3)), x_4), fixing x_4 makes L(x_1, M(x_2, x_3)) a function of G(x_1,
+    x_2) and x_3, generalized associativity in (x_1, x_2, x_3), so L(x_1,
+    M(x_2, x_3)) = l^-1(p(x_1) + q(x_2) + r(x_3)) and G = g^-1(p + q); with
+    U = p(x_1) + q(x_2) what is left, K(l^-1(U + r(x_3)), x_4) =
+    F(g^-1(U), H(x_3, x_4)), is generalized associativity in (U, x_3, x_4)
+    whose inner function is a sum, so the outer one is k^-1(a (U + r(x_3)) +
+    b + s(x_4)).
 
     Reference
     ---------
