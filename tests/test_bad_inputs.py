@@ -1564,9 +1564,55 @@ def _(tmp_path):
 
 
 @case("simplify: not a network", fn.ParameterError,
-      "simplify() needs a funcnets Network (fn.Network or fn.models.*). Got str instead.")
+      "simplify() needs a funcnets Network (fn.Network or fn.models.*) or a functional equation "
+      "(text such as 'f(x + y) = f(x) + f(y)', or a sympy Eq). Got the name 'associative' "
+      "instead.")
 def _(tmp_path):
     fn.simplify("associative")
+
+
+@case("simplify: an equation without '='", fn.ParameterError,
+      ("The equation 'f(x) + 1' has no '='", "Write it as 'left = right'"))
+def _(tmp_path):
+    fn.simplify("f(x) + 1")
+
+
+@case("simplify: an equation with two '='", fn.ParameterError, "has more than one '='")
+def _(tmp_path):
+    fn.simplify("f(x) = f(y) = 1")
+
+
+@case("simplify: an equation that cannot be read", fn.ParameterError,
+      ("The equation 'f(x = 2' cannot be read", "Write it as 'left = right'"))
+def _(tmp_path):
+    fn.simplify("f(x = 2")
+
+
+@case("simplify: an equation that holds trivially", fn.ParameterError, "holds trivially")
+def _(tmp_path):
+    fn.simplify("f(x + y) = f(y + x)")
+
+
+@case("simplify: an equation without unknown function", fn.ParameterError, "has no unknown function")
+def _(tmp_path):
+    fn.simplify("x + y = 2*x")
+
+
+@case("simplify: an equation with a function of two arities", fn.ParameterError,
+      "uses the function 'f' with 2 arities")
+def _(tmp_path):
+    fn.simplify("f(x) = f(x, y)")
+
+
+@case("simplify: an equation with a constant side", fn.ParameterError, "has the constant side 1")
+def _(tmp_path):
+    fn.simplify("f(x) = 1")
+
+
+@case("simplify: an equation no network can state", fn.ParameterError,
+      ("cannot be stated by a network", "tan(x)"))
+def _(tmp_path):
+    fn.simplify("f(x) = tan(x)")
 
 
 @case("simplify: theorems of the wrong type", fn.ParameterError,

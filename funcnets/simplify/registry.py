@@ -23,6 +23,7 @@ from .aczel import AczelBilinear
 from .additive_split import AdditiveSplit
 from .associativity import Associativity, GeneralizedAssociativity
 from .bisymmetry import Bisymmetry
+from .bracketing import BracketedAssociativity
 from .cauchy import (
     CauchyAdditive,
     CauchyExponential,
@@ -34,7 +35,9 @@ from .cauchy import (
     PexiderPower,
 )
 from .jensen import JensenEquation
+from .reproductive import ReproductiveFamily
 from .serial import SerialNetwork
+from .sum_difference import DAlembertEquation, QuadraticEquation
 from .repeated import (
     PexiderAdditiveRepeated,
     PexiderExponentialRepeated,
@@ -53,6 +56,7 @@ REGISTRY = (
     Associativity(),
     GeneralizedAssociativity(),
     SerialNetwork(),
+    BracketedAssociativity(),
     TranslationEquation(),
     Bisymmetry(),
     AdditiveSplit(),
@@ -69,6 +73,9 @@ REGISTRY = (
     PexiderLogarithmicRepeated(),
     PexiderPowerRepeated(),
     JensenEquation(),
+    QuadraticEquation(),
+    DAlembertEquation(),
+    ReproductiveFamily(),
     AdditiveUniqueness(),
     SeparableUniqueness(),
 )
