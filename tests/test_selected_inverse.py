@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 
 from funcnets.bases import BSpline
 from funcnets.errors import FitError
-from funcnets.learn import tensor_gcv, tensor_normal
+from funcnets.learn.smoothing import _search as tensor_gcv
+from funcnets.learn.tensor import _solve as tensor_normal
 from funcnets.learn.roughness import thin_plate_penalty
 from funcnets.learn.selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 from funcnets.learn.tensor_normal import solve_tensor_normal, tensor_normal_equations

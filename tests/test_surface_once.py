@@ -14,7 +14,8 @@ import pytest
 from scipy.interpolate import LSQBivariateSpline
 
 import funcnets as fn
-from funcnets.learn import linear_form, roughness
+from funcnets.learn import linear_form
+from funcnets.learn.smoothing import _penalty as roughness
 from funcnets.learn import problem as learn_problem
 from funcnets.surface import learner, problem
 from funcnets.surface.api import surface_network

@@ -5,7 +5,8 @@ import pytest
 import scipy.sparse as sp
 from scipy.interpolate import BSpline, LSQBivariateSpline
 
-import funcnets.learn.tensor_normal as tensor_normal
+import funcnets.learn.tensor._normal as tensor_normal
+import funcnets.learn.tensor._solve as tensor_solve
 from funcnets.errors import DataError, SingularSystemError
 from funcnets.learn.tensor import solve_tensor_lstsq
 
@@ -33,7 +34,7 @@ class TestGrid:
     @pytest.mark.parametrize("path", ["qr", "cholesky"])
     def test_equals_dense_kronecker_lstsq(self, rng, monkeypatch, path):
         # the Cholesky path is taken for well-conditioned directions (cond(Bs) cond(Bt) <= REFINE_ABOVE)
-        import funcnets.learn.tensor as tensor
+        import funcnets.learn.tensor._solve as tensor
 
         monkeypatch.setattr(tensor, "REFINE_ABOVE", 0.0 if path == "qr" else np.inf)
         s, t = np.sort(rng.random(23)), np.sort(rng.random(17))
@@ -122,7 +123,7 @@ class TestScattered:
 
     @pytest.mark.parametrize("M,N", [(30, 30), (5, 40), (40, 5)])
     def test_banded_path_and_refinement(self, rng, monkeypatch, M, N):
-        monkeypatch.setattr(tensor_normal, "_DENSE_LIMIT", 10)  # force the banded Cholesky
+        monkeypatch.setattr(tensor_solve, "_DENSE_LIMIT", 10)  # force the banded Cholesky
         n = 4000
         u, v = rng.random(n), rng.random(n)
         z = np.cos(5 * u + 2 * v)

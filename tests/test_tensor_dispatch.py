@@ -14,7 +14,7 @@ from scipy.interpolate import LSQBivariateSpline
 from funcnets.bases import BSpline
 from funcnets.bases.bspline_kernels import SplineRows
 from funcnets.errors import SingularSystemError
-from funcnets.learn import roughness
+from funcnets.learn.smoothing import _penalty as roughness
 from funcnets.learn.roughness import thin_plate_penalty
 from funcnets.learn.tensor import PATHS, solve_tensor_lstsq, solve_tensor_normal, tensor_normal_equations, tensor_path
 

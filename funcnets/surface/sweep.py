@@ -302,37 +302,30 @@ class SizeSweep:
     def cv_rms(self, cell):
         """Root mean squared prediction error of ``cell``'s size over the folds."""
         (M, N), degree = cell.size, cell.degree
-        if self.smoothing is not None:
-            return self._penalized_cv_rms(M, N, degree)
-        sides = self.side("s", M, degree), self.side("t", N, degree)
-        fast = self._determined(M, N, degree, sides)
-        folds = self._folds(*sides) if fast else None
-        flat, w0 = self.flat, self._w
+        sides = None if self.smoothing is not None else (self.side("s", M, degree), self.side("t", N, degree))
+        folds = self._folds(*sides) if sides and self._determined(M, N, degree, sides) else None
         sq, count = 0.0, 0
         for f in range(self._n_folds):
-            C = self._solve(folds.training(f), *sides, ("train", f)) if fast else None
+            C = None if folds is None else self._solve(folds.training(f), *sides, ("train", f))
             if C is not None:
-                e = np.linalg.norm(self._predict(*sides, C, ("fold", f)) - self._part(flat.values, ("fold", f)),
+                e = np.linalg.norm(self._predict(*sides, C, ("fold", f)) - self._part(self.flat.values, ("fold", f)),
                                    axis=1)
-            else:  # the engine, as a fit with zero weights on the fold
-                held = self.folds == f
-                part = SurfaceData("scattered", flat.values, flat.s, flat.t, np.where(held, 0.0, w0), "given")
-                surf = self._engine_cell(part, M, N, degree).surface
-                e = np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
+            else:
+                e = self._engine_fold(f, M, N, degree)
             sq, count = sq + np.sum(e**2), count + len(e)
         return np.sqrt(sq / count)
 
-    def _penalized_cv_rms(self, M, N, degree):
-        """CV of a smoothed size: each training fold fitted on its own points (GCV sees only them)."""
-        flat, sq, count = self.flat, 0.0, 0
-        for f in range(self._n_folds):
-            held = self.folds == f
+    def _engine_fold(self, f, M, N, degree):
+        """The distances at fold ``f`` of the engine's fit to the other folds: a smoothed size on their
+        own points (GCV sees only them), else all points with zero weights on the fold."""
+        flat, held = self.flat, self.folds == f
+        if self.smoothing is not None:
             w = None if flat.weights is None else flat.weights[~held]
             part = SurfaceData("scattered", flat.values[~held], flat.s[~held], flat.t[~held], w, "given")
-            surf = self._engine_cell(part, M, N, degree).surface
-            e = np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
-            sq, count = sq + np.sum(e**2), count + len(e)
-        return np.sqrt(sq / count)
+        else:
+            part = SurfaceData("scattered", flat.values, flat.s, flat.t, np.where(held, 0.0, self._w), "given")
+        surf = self._engine_cell(part, M, N, degree).surface
+        return np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
 
     def _folds(self, side_s, side_t):
         """The :class:`_FoldSystems` of one cell (kept for the cell last asked for)."""

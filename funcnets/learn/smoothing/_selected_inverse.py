@@ -1,0 +1,109 @@
+"""The band of the inverse of a banded symmetric positive definite matrix (selected inversion).
+
+The effective degrees of freedom of a penalized fit, ``trace((G + lam P)^-1 G)``,
+need only the entries of the inverse inside the band of ``G``: for ``A = U^T U``
+(``U`` the banded upper Cholesky factor) the entries ``Z = A^-1`` within the band
+follow row by row from the last one (the recurrence of Takahashi, Fagan and
+Chen, 1973, for the sparse inverse) ::
+
+    Z[i, j] = -(1 / U[i, i]) sum_{i < k <= i + b} U[i, k] Z[k, j]      (i < j <= i + b)
+    Z[i, i] = (1 / U[i, i]) (1 / U[i, i] - sum_{i < k <= i + b} U[i, k] Z[k, i])
+
+Taken a block of rows at a time, the recurrence is a few dense products per
+block, so the band of the inverse costs ``O(K b^2)``, the same order as the
+factorization, where the dense inverse costs ``O(K^3)``.  :mod:`funcnets.learn.smoothing` uses it to choose a
+smoothing weight for tensor fits too large for its dense eigenproblem.
+
+Storage is LAPACK's upper band form, as :func:`scipy.linalg.cholesky_banded`
+takes it: ``ab[b + i - j, j] = A[i, j]`` for ``i <= j <= i + b``.
+
+Examples
+--------
+>>> import numpy as np
+>>> import scipy.linalg as sla
+>>> A = np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]])
+>>> U = sla.cholesky_banded(upper_band(A, 1))
+>>> Z = inverse_band(U)
+>>> bool(np.allclose(Z[1], np.diagonal(np.linalg.inv(A))))
+True
+>>> bool(np.isclose(trace_of_product(Z, upper_band(A, 1)), 3.0))   # trace(A^-1 A)
+True
+"""
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+__all__ = ["bandwidth", "upper_band", "inverse_band", "trace_of_product"]
+
+
+def bandwidth(A):
+    """The largest ``|i - j|`` over the nonzeros of ``A`` (dense or sparse)."""
+    if sp.issparse(A):
+        coo = sp.coo_array(A)
+        return int(np.max(np.abs(coo.row - coo.col), initial=0))
+    i, j = np.nonzero(np.asarray(A))
+    return int(np.max(np.abs(i - j), initial=0))
+
+
+def upper_band(A, b):
+    """``A`` (dense or sparse, symmetric) in upper band storage of bandwidth ``b``: ``(b + 1, K)``."""
+    K = A.shape[0]
+    ab = np.zeros((b + 1, K))
+    if sp.issparse(A):
+        A = sp.dia_array(sp.triu(sp.csr_array(A)))
+        for offset, row in zip(A.offsets, A.data):
+            if 0 <= offset <= b:
+                ab[b - offset, offset:] = row[offset:K]
+        return ab
+    A = np.asarray(A, dtype=float)
+    for k in range(min(b, K - 1) + 1):
+        ab[b - k, k:] = np.diagonal(A, k)
+    return ab
+
+
+def inverse_band(U, block=None):
+    """The band of ``(U^T U)^-1`` in the storage of ``U``, the upper band Cholesky factor.
+
+    The rows are taken ``block`` at a time from the last (default: the bandwidth,
+    between 16 and 128), so that each step is a few dense products: for the rows
+    ``I`` and the ``b`` rows ``J`` after them, ``Z[I, J] = -U[I, I]^-1 U[I, J] Z[J, J]``
+    and ``Z[I, I] = U[I, I]^-1 (U[I, I]^-T - U[I, J] Z[J, I])``.
+    """
+    b1, K = U.shape
+    b = b1 - 1
+    block = int(np.clip(b, 16, 128)) if block is None else int(block)
+    R = np.zeros((K, b + 1))  # R[k, d] = Z[k, k + d]
+    offsets = np.arange(b + 1)
+    end = K
+    while end > 0:
+        start = max(0, end - block)
+        m, nj = end - start, min(end + b, K) - end
+        rows = np.broadcast_to(np.arange(m)[:, None], (m, b + 1))
+        cols = rows + offsets  # row p of the block holds columns p .. p + b of its band
+        inside = start + cols < end + nj
+        dense = np.zeros((m, m + b + 1 + nj))
+        dense[rows[inside], cols[inside]] = U[(b - offsets + 0 * rows)[inside], (start + cols)[inside]]
+        Uii, Uij = dense[:, :m], dense[:, m:m + nj]
+        Zij = np.zeros((m, nj))
+        if nj:
+            a, c = np.triu_indices(nj)
+            Zjj = np.zeros((nj, nj))
+            Zjj[a, c] = Zjj[c, a] = R[end + a, c - a]
+            Zij = -sla.solve_triangular(Uii, Uij @ Zjj, check_finite=False)
+        inv_t = sla.solve_triangular(Uii, np.eye(m), trans="T", check_finite=False)
+        Zii = sla.solve_triangular(Uii, inv_t - Uij @ Zij.T, check_finite=False)
+        dense[:, :m], dense[:, m:m + nj] = 0.5 * (Zii + Zii.T), Zij
+        dense[:, m + nj:] = 0.0
+        R[start:end] = dense[rows, cols]
+        end = start
+    Z = np.zeros_like(U)
+    for d in range(b + 1):
+        Z[b - d, d:] = R[:K - d, d]
+    return Z
+
+
+def trace_of_product(Z, B):
+    """``trace(Z B)`` for symmetric ``Z`` and ``B`` in the same upper band storage."""
+    b = Z.shape[0] - 1
+    return float(np.sum(Z[b] * B[b]) + 2.0 * np.sum(Z[:b] * B[:b]))

@@ -1,0 +1,422 @@
+"""The tensor-product block: ``sum_ij P_ij f_i(s) g_j(t)`` learned as one ``(M, N)`` array.
+
+Fig. 2 of Iglesias et al. (2004) is a linear model whose design matrix is the
+row-wise Kronecker product of two design matrices, ``B_s`` (n, M) and ``B_t``
+(n, N).  :class:`TensorBlock` owns what the learner needs of it -- its
+families, inputs and coefficient layout, the design matrices, the solve,
+prediction and errors -- so that the surface path never walks sympy terms
+and is recognized once per model.
+
+It is found in a :class:`~funcnets.learn.spec.ModelSpec` from the indexed
+output ``Sum(P[i, j]*f_i(s)*g_j(t), (i, 0, M-1), (j, 0, N-1))`` that
+:func:`funcnets.simplify` gives (no term per coefficient), or from the
+written-out expression of a model built term by term.
+
+Examples
+--------
+>>> import funcnets as fn
+>>> from funcnets.learn.spec import ModelSpec
+>>> spec = ModelSpec.coerce(fn.simplify(fn.models.tensor_product_surface(2, 3)))
+>>> block = TensorBlock.find(spec)
+>>> block.shape, block.inputs, block.families
+((3, 4), ('s', 't'), ('f', 'f*'))
+"""
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sparse
+import sympy
+from sympy.core.function import AppliedUndef
+
+from ...bases.bspline import BSpline
+from ...bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, evaluate_tensor, kernels
+from ...network.families import Member, TensorWeights
+from ..linearize import CONSTANTS
+from ..lstsq import CHUNK_ROWS, Solution
+from ..smoothing import tensor_penalties
+from ._result import ErrorStats
+from ._solve import solve_tensor_lstsq
+
+__all__ = ["TensorBlock", "TensorDesign", "Shift", "smoothing_fields", "product_pair"]
+
+
+@dataclass(frozen=True, eq=False)
+class TensorBlock:
+    """One output equal to ``sum_ij P_ij f_i(s) g_j(t)`` over two whole given families.
+
+    Attributes
+    ----------
+    output : str
+    inputs : (str, str)
+        s and t, distinct inputs.
+    families : (str, str)
+        The given families on s (rows, M members) and on t (columns, N members).
+    order : ndarray of int, shape (M, N)
+        ``order[i, j]``: the position of ``P_ij`` among the model's constants.
+    """
+
+    output: str
+    inputs: tuple
+    families: tuple
+    order: np.ndarray
+
+    @property
+    def shape(self):
+        return self.order.shape
+
+    # -- recognition -----------------------------------------------------------------
+    @classmethod
+    def find(cls, spec):
+        """The block of a spec with one tensor-product output and nothing else, or None.
+
+        Found once per spec (cached on it).
+        """
+        if "_tensor_block" not in spec.__dict__:
+            spec.__dict__["_tensor_block"] = cls._find(spec)
+        return spec.__dict__["_tensor_block"]
+
+    @classmethod
+    def _find(cls, spec):
+        if len(spec.outputs) != 1 or not spec.constants:
+            return None
+        out = spec.outputs[0]
+        expr = spec.expressions[out]
+        if isinstance(expr, sympy.Sum):
+            return cls._from_indexed(spec, out, expr)
+        return None
+
+    @classmethod
+    def _from_indexed(cls, spec, out, expr):
+        body, limits = expr.function, expr.limits
+        if len(limits) != 2 or not isinstance(body, sympy.Mul):
+            return None
+        members = [f for f in body.args if isinstance(f, Member)]
+        coefs = [f for f in body.args if isinstance(f, sympy.Indexed)]
+        if len(members) != 2 or len(coefs) != 1 or len(body.args) != 3:
+            return None
+        (i, i0, i1), (j, j0, j1) = limits
+        if (i0, j0) != (0, 0) or tuple(coefs[0].indices) != (i, j):
+            return None
+        by_index = {m.index: m for m in members}
+        if set(by_index) != {i, j}:
+            return None
+        rows, cols = by_index[i], by_index[j]
+        sides = []
+        for member in (rows, cols):
+            arg = member.arguments
+            if len(arg) != 1 or not isinstance(arg[0], sympy.Symbol) or arg[0].name not in spec.inputs:
+                return None
+            sides.append((member.family, arg[0].name))
+        (fs, s), (ft, t) = sides
+        families = spec.families()
+        M, N = int(i1) + 1, int(j1) + 1
+        if s == t or len(families.get(fs, ())) != M or len(families.get(ft, ())) != N:
+            return None
+        prefix = coefs[0].base.label.name
+        constants = spec.constants
+        if len(constants) != M * N:
+            return None
+        if tuple(constants) == TensorWeights(prefix, (M, N)).names:
+            order = np.arange(M * N).reshape(M, N)  # the row-major names of a tensor neuron
+        else:
+            position = {name: k for k, name in enumerate(constants)}
+            try:
+                order = np.array([[position[f"{prefix}_{a}_{b}"] for b in range(N)] for a in range(M)])
+            except KeyError:
+                return None
+        return cls(out, (s, t), (fs, ft), order)
+
+    @classmethod
+    def from_terms(cls, spec, out, pairs):
+        """The block from written-out terms: ``pairs`` maps ``((fam_s, i, s), (fam_t, j, t))`` to a column."""
+        sides = {(p[0][0], p[0][2]) for p in pairs}, {(p[1][0], p[1][2]) for p in pairs}
+        if len(sides[0]) != 1 or len(sides[1]) != 1:
+            return None
+        (fam_s, s), (fam_t, t) = next(iter(sides[0])), next(iter(sides[1]))
+        families = spec.families()
+        M, N = len(families[fam_s]), len(families[fam_t])
+        if s == t or len(pairs) != M * N or len(pairs) != len(spec.constants):
+            return None
+        order = np.empty((M, N), dtype=int)
+        for ((_, i, _), (_, j, _)), col in pairs.items():
+            order[i, j] = col
+        return cls(out, (s, t), (fam_s, fam_t), order)
+
+    # -- numbers ---------------------------------------------------------------------
+    def design(self, form, data):
+        """The two design matrices ``B_s`` (n_s, M) and ``B_t`` (n_t, N) on ``data``.
+
+        A :class:`TensorDesign`: it unpacks as the pair of matrices
+        (``Bs, Bt = block.design(form, data)``), built when first asked for.
+        """
+        (s, t), (fs, ft) = self.inputs, self.families
+        return TensorDesign((form.given_bases[fs], form.given_bases[ft]), (data[s], data[t]))
+
+    def control_net(self, form, coef):
+        """The coefficients as an ``(M, N, d)`` array."""
+        return coef[form.block(CONSTANTS).start + self.order]
+
+    def solve(self, form, data, weights, grid, max_condition, design=None, penalty=None,
+              constraints=None, energy=2):
+        """Least squares on the structure, by the one dispatch of :func:`funcnets.learn.tensor.solve_tensor_lstsq`.
+
+        ``design``: the matrices of :meth:`design` on these data, when already built.
+        ``penalty``: a weight or ``"gcv"`` for the thin-plate energy of order
+        ``energy`` of the block (:meth:`penalty_matrix`).  ``constraints``: ``(C, d)`` over the model's
+        constants (``spec.constants`` order), met exactly.
+        """
+        design = self.design(form, data) if design is None else design
+        pen = None if penalty is None else (self.penalty_matrix(form, energy, penalty), penalty)
+        con = None if constraints is None else (constraints[0][:, self.order.ravel()], constraints[1])
+        values, shift = data[self.output], None
+        if pen is not None:  # GCV and the penalized residual need values near 0 (module docstring)
+            values, shift, con = self.centred(form, values, 2 if grid else 1, con, weights)
+        rows = None if grid else getattr(design, "rows", None)
+        Bs, Bt = design if rows is None else rows  # rows: the compiled kernels build them from the points
+        sol = solve_tensor_lstsq(Bs, Bt, values, grid=grid, weights=weights, max_condition=max_condition,
+                                 penalty=pen, constraints=con)
+        C = np.asarray(sol.coefficients, dtype=float)
+        C = C[..., None] if C.ndim == 2 else C
+        if shift is not None:
+            C = shift.restore(C)
+        coef = np.zeros((form.n_columns, C.shape[2]))
+        coef[form.block(CONSTANTS).start + self.order] = C
+        return Solution(coef, int(sol.rank), float(sol.condition), form.n_columns,
+                        0 if con is None else int(np.linalg.matrix_rank(con[0])),
+                        f"tensor-{sol.method}", np.asarray(sol.rss, dtype=float), int(sol.n_data),
+                        errors=None if sol.errors is None else {self.output: sol.errors},
+                        **smoothing_fields(sol.smoothing))
+
+    def unit(self, form):
+        """``(M N,)`` coefficients (natural order) of the constant 1, or None if the families cannot make it.
+
+        All ones for B-splines (a partition of unity on their domain).
+        """
+        fs, ft = self.families
+        a, b = (_unit_coefficients(form.given_bases[f]) for f in (fs, ft))
+        return None if a is None or b is None else np.outer(a, b).ravel()
+
+    def centred(self, form, values, lead, constraints=None, weights=None):
+        """``(values - mean, Shift or None, constraints)``: the output moved to (weighted) mean 0.
+
+        ``lead``: the number of leading sample axes (1 scattered, 2 grid);
+        ``weights``: one per sample (points of weight 0 do not move it).  The
+        constant is in every roughness penalty's null space, so the penalized
+        fit of the centred values plus the mean is the fit of the values; the
+        constraints' right-hand sides move with it.  None (values unchanged)
+        where the families cannot make a constant.
+        """
+        unit = self.unit(form)
+        values = np.asarray(values, dtype=float)
+        if unit is None or values.size == 0:
+            return values, None, constraints
+        flat = values.reshape(int(np.prod(values.shape[:lead])), -1)
+        w = None if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+        if w is not None and w.shape == flat.shape[:1] and np.sum(w) > 0:
+            mean = (w @ flat) / np.sum(w)
+        else:
+            mean = flat.mean(axis=0)
+        shift = Shift(unit, mean)
+        return shift.remove(values, lead), shift, shift.constraints(constraints)
+
+    def penalty_matrix(self, form, energy=2, weight="gcv"):
+        """``{name: matrix}``: the thin-plate energies of the block's surface that this weight may use.
+
+        One for an order ``energy``; for ``roughness="auto"`` (``energy`` a tuple)
+        the candidates GCV chooses among
+        (:func:`funcnets.learn.smoothing.tensor_penalties`).
+        """
+        fs, ft = self.families
+        return tensor_penalties(form.given_bases[fs], form.given_bases[ft], energy, weight)
+
+    def predict(self, form, coef, data):
+        """``(n, d)`` predictions at scattered ``(s, t)``."""
+        design = self.design(form, data)
+        C = self.control_net(form, coef)
+        if design.rows is not None:
+            return _evaluate_rows(design.rows, C)
+        Bs, Bt = design
+        Bt = Bt.toarray() if sparse.issparse(Bt) else Bt
+        M, N, d = C.shape
+        left = np.asarray(Bs @ C.reshape(M, N * d)).reshape(-1, N, d)
+        return np.einsum("rnd,rn->rd", left, Bt)
+
+    def errors(self, form, coef, data, grid, chunk=CHUNK_ROWS, design=None):
+        """Training errors ``{output: {...}}`` from the design matrices, in one pass.
+
+        ``rmse``, ``mae``, ``max`` over every coordinate of every sample, and
+        ``distance_rms``, ``distance_mean``, ``distance_max``: of the Euclidean
+        distance between each sample and its prediction (the error of a point
+        of a surface).  On a grid the prediction is ``B_s C B_t^T`` per
+        coordinate; scattered rows are processed in chunks so that no
+        (n, M N) matrix is formed.
+        """
+        C = self.control_net(form, coef)
+        design = self.design(form, data) if design is None else design
+        values = np.asarray(data[self.output], dtype=float)
+        stats = ErrorStats()
+        if grid:
+            Bs, Bt = (_dense(B) for B in design)
+            d = C.shape[2]
+            values = values.reshape(Bs.shape[0], Bt.shape[0], d)
+            for start in range(0, Bs.shape[0], max(1, chunk // max(Bt.shape[0], 1))):
+                rows = slice(start, start + max(1, chunk // max(Bt.shape[0], 1)))
+                pred = np.einsum("am,mnd,bn->abd", Bs[rows], C, Bt, optimize=True)
+                stats.add((values[rows] - pred).reshape(-1, d))
+            return {self.output: stats.summary()}
+        values = values.reshape(values.shape[0], -1)
+        rows = getattr(design, "rows", None)
+        if rows is not None:
+            stats.add(values - _evaluate_rows(rows, C), overwrite=True)
+            return {self.output: stats.summary()}
+        Bs, Bt = (sparse.csr_array(B) for B in design)
+        for start in range(0, values.shape[0], chunk):
+            rows = slice(start, start + chunk)
+            bs, bt = Bs[rows], Bt[rows].toarray()
+            pred = np.stack([np.sum((bs @ C[:, :, k]) * bt, axis=1) for k in range(C.shape[2])], axis=1)
+            stats.add(values[rows] - pred)
+        return {self.output: stats.summary()}
+
+    def check_coverage(self, form, data):
+        for family, var in zip(self.families, self.inputs):
+            form.given_bases[family].check_coverage(data[var])
+
+
+class TensorDesign:
+    """The design matrices of a tensor block on some data, built when first asked for.
+
+    ``Bs, Bt = design`` (or ``design[0]``, ``design[1]``) gives the two
+    matrices, built once from the bases' ``design_matrix``.  :attr:`rows`
+    is the pair of :class:`~funcnets.bases.bspline_kernels.SplineRows` (the
+    points, checked against the bases' domains) from which the compiled
+    kernels compute the basis values, so that a scattered fit never builds
+    the matrices -- when both families are :class:`~funcnets.bases.BSpline`
+    bases and the kernels are on for this many points
+    (:mod:`funcnets.bases.bspline_kernels`); else None.  Both are made on
+    first use: a gridded fit, which needs only the matrices, never looks at
+    :attr:`rows` (nor loads numba).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from funcnets.bases import BSpline
+    >>> basis = BSpline(5, degree=2, domain=(0.0, 1.0))
+    >>> x = np.linspace(0, 1, 7)
+    >>> Bs, Bt = TensorDesign((basis, basis), (x, x))
+    >>> Bs.shape, Bt.shape
+    ((7, 5), (7, 5))
+    """
+
+    def __init__(self, bases, values):
+        self.bases, self.values = tuple(bases), tuple(values)
+        self._matrices = None
+
+    @functools.cached_property
+    def rows(self):
+        if not _spline_rows_pay(self.bases, self.values):
+            return None
+        return tuple(SplineRows.of_basis(b, x) for b, x in zip(self.bases, self.values))
+
+    def _build(self):
+        if self._matrices is None:
+            self._matrices = tuple(b.design_matrix(x) for b, x in zip(self.bases, self.values))
+        return self._matrices
+
+    def __iter__(self):
+        return iter(self._build())
+
+    def __getitem__(self, k):
+        return self._build()[k]
+
+    def __len__(self):
+        return 2
+
+
+def _spline_rows_pay(bases, values):
+    """Both bases B-splines, one scattered row per point, and the kernels on for that many."""
+    if not all(isinstance(b, BSpline) and b.is_fitted for b in bases):
+        return False
+    n = np.shape(values[0])
+    return len(n) == 1 and np.shape(values[1]) == n and kernels(n[0], MIN_FIT_ROWS) is not None
+
+
+def _evaluate_rows(rows, C):
+    """``sum_ij C[i, j] N_i(s) N_j(t)`` at the rows' points with the compiled kernel, ``(n, d)``."""
+    rs, rt = rows
+    return evaluate_tensor(rs.x, rt.x, (rs.knots, rt.knots), (rs.degree, rt.degree), C)
+
+
+class Shift:
+    """The mean taken out of a tensor block's output: ``unit`` (the constant's coefficients) and ``mean`` (d,)."""
+
+    def __init__(self, unit, mean):
+        self.unit, self.mean = unit, np.atleast_1d(np.asarray(mean, dtype=float))
+
+    def remove(self, values, lead=1):
+        """``values - mean``; ``lead`` leading sample axes (1 scattered, 2 grid)."""
+        values = np.asarray(values, dtype=float)
+        return values - self.mean.reshape(values.shape[lead:])
+
+    def restore(self, coefficients):
+        """Centred coefficients, ``(M N, d)`` or ``(M, N, d)`` in natural order, with the mean added back."""
+        c = np.asarray(coefficients, dtype=float)
+        return c + self.unit.reshape(c.shape[:-1])[..., None] * self.mean
+
+    def constraints(self, constraints):
+        """``(K, k - (K unit) mean)``: the constraints on the centred coefficients."""
+        if constraints is None:
+            return None
+        K, k = constraints
+        k = np.asarray(k, dtype=float)
+        moved = np.asarray(K @ self.unit, dtype=float)
+        return K, (k - moved[:, None] * self.mean if k.ndim == 2 else k - moved * self.mean[0])
+
+
+def _unit_coefficients(basis):
+    """Coefficients of the constant 1 in a family (exact ones for B-splines), or None."""
+    lo, hi = basis.domain
+    x = np.linspace(lo, hi, 4 * basis.n_basis + 8)
+    B = np.asarray(basis.dense_design_matrix(x), dtype=float)
+    a = np.linalg.lstsq(B, np.ones(len(x)), rcond=None)[0]
+    a = np.where(np.abs(a - np.round(a)) < 1e-10, np.round(a), a)
+    return a if np.max(np.abs(B @ a - 1.0)) < 1e-10 else None
+
+
+def smoothing_fields(info):
+    """A tensor solution's smoothing information as :class:`~funcnets.learn.lstsq.Solution` fields."""
+    info = info or {}
+    return {"penalty": info.get("weight"), "gcv": info.get("gcv"), "edf": info.get("edf"),
+            "curve": _curve(info), "roughness": info.get("roughness"),
+            "roughness_gcv": info.get("roughness_gcv"), "gcv_weight": info.get("gcv_weight")}
+
+
+def _curve(info):
+    """The searched GCV curve, JSON-ready (None where the score is undefined), or None."""
+    if "scores" not in info:
+        return None
+    scores = [None if not np.isfinite(v) else float(v) for v in info["scores"]]
+    return {"weights": [float(v) for v in info["weights"]], "scores": scores}
+
+
+def _dense(matrix):
+    return matrix.toarray() if sparse.issparse(matrix) else np.asarray(matrix, dtype=float)
+
+
+def product_pair(factor, spec):
+    """``((fam_s, i, s), (fam_t, j, t))`` for a written-out term ``f_i(s) g_j(t)``, else None."""
+    if not isinstance(factor, sympy.Mul) or len(factor.args) != 2:
+        return None
+    members = []
+    for arg in factor.args:
+        if not (isinstance(arg, AppliedUndef) and arg.func.__name__ in spec.given):
+            return None
+        family, index = spec.given[arg.func.__name__]
+        if family is None or not isinstance(arg.args[0], sympy.Symbol) or arg.args[0].name not in spec.inputs:
+            return None
+        members.append((family, index, arg.args[0].name))
+    members.sort(key=lambda m: spec.inputs.index(m[2]))
+    if members[0][0] == members[1][0]:
+        return None
+    return tuple(members)

@@ -1,0 +1,756 @@
+"""The one solve of a tensor block: the dispatch (:func:`tensor_path`) and every path under it.
+
+The package docstring (:mod:`funcnets.learn.tensor`) describes the paths and
+their conventions.
+
+>>> tensor_path(False), tensor_path(True)
+('scattered', 'grid')
+"""
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from ..._validation import check_weights
+from ...bases.bspline_kernels import SplineRows
+from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, warn
+from ..lstsq import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
+from ..smoothing import check_penalty, choose_roughness, edf
+from ._normal import TensorNormal, _accumulate, _scatter, face_splitting, scattered_inputs
+from ._result import ErrorStats, TensorSolution, as_matrix, check_values, singular_error
+
+__all__ = ["solve_tensor_lstsq", "tensor_path", "PATHS", "solve_tensor_normal", "solve_scattered",
+           "grid_normal_equations", "GridFactor", "solve_grid_factors", "QR_ROWS_LIMIT"]
+
+_DENSE_LIMIT = 400  # unknowns up to which G is factorized dense (then banded)
+
+_SCATTERED = ("scattered-cholesky", "scattered-cholesky+refined", "scattered-qr", "scattered-cholesky+penalty",
+              "scattered-cholesky+constraints", "scattered-cholesky+penalty+constraints")
+
+#: The paths of :func:`tensor_path`, each with the ``method`` names its solutions report.
+PATHS = {
+    "grid": ("grid-cholesky", "grid-qr"),
+    "grid-normal": ("grid-normal-cholesky+penalty", "grid-normal-cholesky+constraints",
+                    "grid-normal-cholesky+penalty+constraints"),
+    "grid-rows": _SCATTERED,
+    "scattered": _SCATTERED,
+}
+
+#: Most entries ``n * M * N`` of the dense row-wise Kronecker design that the scattered path
+#: factorizes by QR when the normal equations are too ill-conditioned (8 bytes each).
+QR_ROWS_LIMIT = 50_000_000
+
+
+def tensor_path(grid, weights=None, penalty=None, constraints=None):
+    """The path that solves a tensor block: the one dispatch of the tensor solvers.
+
+    Returns one key of :data:`PATHS`:
+
+    ``"grid"``
+        Gridded, unpenalized, unconstrained, unweighted or weighted per grid
+        row and column (a pair ``(ws, wt)``): the separable solve
+        ``C = Bs^+ Z Bt^+T``, by one Cholesky factorization per direction when
+        ``cond(Bs) cond(Bt) <= REFINE_ABOVE`` (``"grid-cholesky"``), else by
+        one thin QR per direction (``"grid-qr"``, :class:`GridFactor`).
+    ``"grid-normal"``
+        Gridded with a penalty or constraints: the Kronecker normal
+        equations ``Gs (x) Gt`` (:func:`grid_normal_equations`), solved as the
+        scattered ones are.
+    ``"grid-rows"``
+        Gridded with a full ``(n_s, n_t)`` array of weights (not separable):
+        its rows as scattered data.
+    ``"scattered"``
+        The normal equations accumulated cell by cell (compiled kernels or
+        numpy), dense or banded Cholesky, one step of refinement on the exact
+        residual above ``REFINE_ABOVE``.  A plain (unpenalized, unconstrained)
+        system too ill-conditioned for the normal equations
+        (:data:`~funcnets.learn.lstsq.NORMAL_LIMIT`) is solved by pivoted QR
+        of the dense row-wise Kronecker design (``"scattered-qr"``) when it has
+        at most :data:`QR_ROWS_LIMIT` entries.
+
+    >>> tensor_path(True), tensor_path(True, penalty=(None, "gcv")), tensor_path(False)
+    ('grid', 'grid-normal', 'scattered')
+    >>> import numpy as np
+    >>> tensor_path(True, weights=np.ones((3, 4))), tensor_path(True, weights=(np.ones(3), np.ones(4)))
+    ('grid-rows', 'grid')
+    """
+    if not grid:
+        return "scattered"
+    if _full_grid_weights(weights):
+        return "grid-rows"
+    return "grid" if penalty is None and constraints is None else "grid-normal"
+
+
+def solve_tensor_lstsq(Bs, Bt, values, *, grid=False, weights=None, max_condition=None,
+                       penalty=None, constraints=None):
+    """Least-squares coefficients of a tensor-product expansion.
+
+    Minimizes ``sum_r w_r |values_r - sum_ij C_ij Bs[r, i] Bt[r, j]|^2``, by the
+    path :func:`tensor_path` chooses.
+
+    Parameters
+    ----------
+    Bs, Bt : ndarray, scipy.sparse matrix or SplineRows
+        Design matrices of the s- and t-bases.  Scattered: ``(n, M)`` and
+        ``(n, N)`` at the same points (or both
+        :class:`~funcnets.bases.bspline_kernels.SplineRows`: the compiled
+        kernels compute the rows from the points).  Grid: ``(n_s, M)`` and
+        ``(n_t, N)``.
+    values : array_like
+        Scattered: ``(n,)`` or ``(n, d)``.  Grid: ``(n_s, n_t)`` or
+        ``(n_s, n_t, d)``, ``values[a, b]`` observed at ``(s_a, t_b)``.
+    grid : bool
+        Which layout ``values`` has.
+    weights : array_like, optional
+        Nonnegative weights of the squared residuals, shaped like ``values``
+        without the output axis.  On a grid, a pair ``(ws, wt)`` of per-row and
+        per-column weights keeps the fast Kronecker path; a full ``(n_s, n_t)``
+        array falls back to the scattered solver.
+    max_condition : float, optional
+        Largest acceptable condition number of the design matrix; above it a
+        :class:`~funcnets.errors.SingularSystemError` is raised.  Defaults to
+        :data:`~funcnets.learn.lstsq.MAX_CONDITION`; the normal equations are
+        trusted up to :data:`~funcnets.learn.lstsq.NORMAL_LIMIT`, and a plain
+        scattered system beyond is solved by QR (:func:`tensor_path`).
+    penalty : (P, weight), optional
+        A quadratic penalty ``weight * c^T P c`` on the coefficients in
+        natural order (``c[i * N + j] = C[i, j]``), ``weight`` a number or
+        ``"gcv"``; see :func:`solve_tensor_normal`.
+    constraints : (K, k), optional
+        Linear equality constraints ``K c = k`` met exactly.  With a penalty
+        or constraints both layouts are solved through the normal equations
+        (:func:`grid_normal_equations` on a grid).
+
+    Returns
+    -------
+    TensorSolution
+        ``method`` names the path taken (:data:`PATHS`).
+
+    Raises
+    ------
+    DataError
+        Shapes disagree, values are not finite or weights are negative.
+    SingularSystemError
+        Some basis functions see no data, or the system is too ill-conditioned;
+        the message lists the starved basis functions and the condition number.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Bs = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
+    >>> sol = solve_tensor_lstsq(Bs, Bs, np.ones((3, 3)), grid=True)
+    >>> np.round(sol.coefficients, 12).tolist()
+    [[1.0, 1.0], [1.0, 1.0]]
+    """
+    path = tensor_path(grid, weights, penalty, constraints)
+    if path == "scattered":
+        return _solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints)
+    Bs, Bt = as_matrix(Bs, "Bs"), as_matrix(Bt, "Bt")
+    values = np.asarray(values, dtype=float)
+    if path == "grid":
+        return _solve_grid(Bs, Bt, values, weights, max_condition)
+    if path == "grid-normal":
+        normal = grid_normal_equations(Bs, Bt, values, weights)
+        sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=penalty,
+                                  constraints=constraints)
+        sol.method = sol.method.replace("scattered", "grid-normal", 1)
+        return sol
+    return _solve_scattered(*_grid_as_scattered(Bs, Bt, values, weights), max_condition, penalty, constraints)
+
+
+def grid_normal_equations(Bs, Bt, values, weights=None):
+    """The :class:`TensorNormal` of gridded data, ``G = Gs (x) Gt`` and ``h = vec(Bs^T Z Bt)``.
+
+    ``values`` is ``(n_s, n_t)`` or ``(n_s, n_t, d)``; ``weights`` None or a
+    pair ``(ws, wt)`` of per-row and per-column weights.
+
+    >>> import numpy as np
+    >>> B = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
+    >>> normal = grid_normal_equations(B, B, np.ones((3, 3)))
+    >>> normal.shape, normal.n_data
+    ((2, 2), 9)
+    """
+    Bs, Bt = as_matrix(Bs, "Bs"), as_matrix(Bt, "Bt")
+    Bs = Bs.toarray() if sp.issparse(Bs) else Bs
+    Bt = Bt.toarray() if sp.issparse(Bt) else Bt
+    (n_s, M), (n_t, N) = Bs.shape, Bt.shape
+    Z, scalar = check_values(np.asarray(values, dtype=float), (n_s, n_t),
+                             f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
+    ws, wt = np.ones(n_s), np.ones(n_t)
+    if weights is not None:
+        ws = check_weights(weights[0], (n_s,), "grid_normal_equations", whole=False)
+        wt = check_weights(weights[1], (n_t,), "grid_normal_equations", whole=False)
+    Gs, Gt = Bs.T @ (Bs * ws[:, None]), Bt.T @ (Bt * wt[:, None])
+    d = Z.shape[2]
+    Zw = Z * ws[:, None, None] * wt[None, :, None]
+    H = _right((Bs.T @ Zw.reshape(n_s, n_t * d)), Bt, d)  # Bs^T W Z W Bt -> (M, N * d)
+    bb = np.sum(Z * Zw, axis=(0, 1))
+    support = (int(np.max(np.sum(Bs != 0, axis=1), initial=1)), int(np.max(np.sum(Bt != 0, axis=1), initial=1)))
+    G = sp.csr_array(sp.kron(sp.csr_array(Gs), sp.csr_array(Gt)))
+    n_data = int(np.count_nonzero(ws)) * int(np.count_nonzero(wt))  # rows of weight 0 are not data
+    return TensorNormal(G, H.reshape(M * N, d), bb, n_data, (M, N), support, scalar)
+
+
+def _full_grid_weights(weights):
+    return weights is not None and not (isinstance(weights, tuple) and len(weights) == 2)
+
+
+def _grid_as_scattered(Bs, Bt, values, weights):
+    """The rows of a grid with full ``(n_s, n_t)`` weights, as a scattered problem."""
+    n_s, n_t = Bs.shape[0], Bt.shape[0]
+    w = check_weights(weights, (n_s, n_t), "solve_tensor_lstsq", per="grid point")
+    rows, cols = np.repeat(np.arange(n_s), n_t), np.tile(np.arange(n_t), n_s)
+    vals = values.reshape(n_s * n_t, *values.shape[2:])
+    return sp.csr_array(Bs)[rows], sp.csr_array(Bt)[cols], vals, w.ravel()
+
+
+# ------------------------------------------------------------------------- scattered
+
+
+def _solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints):
+    """The scattered path: normal equations, or QR where they are too ill-conditioned (plain only)."""
+    try:
+        return solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints)
+    except SingularSystemError as err:
+        if penalty is not None or constraints is not None or getattr(err, "starved", False):
+            raise
+        matrices = [B.matrix() if isinstance(B, SplineRows) else B for B in (Bs, Bt)]
+        if matrices[0].shape[0] * matrices[0].shape[1] * matrices[1].shape[1] > QR_ROWS_LIMIT:
+            raise
+        return _scattered_qr(*matrices, values, weights, max_condition)
+
+
+def _scattered_qr(Bs, Bt, values, weights, max_condition):
+    """Pivoted QR of the dense row-wise Kronecker design: the accuracy of QR, ``cond(A)`` not its square."""
+    Bs, Bt, Z, w, scalar = scattered_inputs(Bs, Bt, values, weights)
+    (n, M), N = Bs.shape, Bt.shape[1]
+    A, b = face_splitting(Bs, Bt), Z
+    if w is not None:
+        sw = np.sqrt(w)[:, None]
+        A, b = A * sw, Z * sw
+    Q, R, piv = sla.qr(A, mode="economic", pivoting=True, check_finite=False)
+    rank, condition = _rank_condition(R, A.shape)
+    limit = MAX_CONDITION if max_condition is None else float(max_condition)
+    n_data = n if w is None else int(np.count_nonzero(w))
+    if rank < M * N or condition > limit:
+        raise singular_error([], (M, N), condition, limit, n_data)
+    c = np.empty((M * N, b.shape[1]))
+    c[piv] = sla.solve_triangular(R, Q.T @ b, check_finite=False)
+    residual = b - A @ c
+    rss = np.einsum("nd,nd->d", residual, residual)
+    return _result(c.reshape(M, N, -1), scalar, rank, condition, n_data, rss, "scattered-qr",
+                   residual if w is None else None)
+
+
+def _rank_condition(R, shape):
+    """The numerical rank and the 2-norm condition number of a QR factorization's ``R`` (of an ``A`` of ``shape``)."""
+    sv = sla.svdvals(R)
+    rank = int(np.count_nonzero(sv > sv[0] * max(shape) * np.finfo(float).eps))
+    return rank, (float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf)
+
+
+def _result(C, scalar, rank, condition, n_data, rss, method, residual=None, smoothing=None):
+    """The :class:`TensorSolution` of coefficients ``C`` (M, N, d); ``residual`` (n, d), where given, is
+    the error at the data, summarized here (and overwritten)."""
+    errors = None
+    if residual is not None:
+        stats = ErrorStats()
+        stats.add(residual, overwrite=True)
+        errors = stats.summary()
+    return TensorSolution(coefficients=C[..., 0] if scalar else C, rank=int(rank), condition=float(condition),
+                          n_data=int(n_data), rss=rss, method=method, shape=C.shape[:2], errors=errors,
+                          smoothing=smoothing)
+
+
+# ------------------------------------------------------------------------------ grid
+
+
+class GridFactor:
+    """One direction of a grid solve: its design matrix (dense), thin QR, rank and condition.
+
+    The grid's least-squares solution is separable (module docstring), so a
+    factor depends on one direction alone: the size sweeps of
+    :mod:`funcnets.surface.sweep` keep one per direction and size and combine
+    them with :func:`solve_grid_factors`, as :func:`solve_tensor_lstsq`'s
+    ``"grid-qr"`` path does.
+
+    >>> import numpy as np
+    >>> f = GridFactor(np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]))
+    >>> f.rank, round(f.condition, 6)
+    (2, 1.224745)
+    """
+
+    def __init__(self, B):
+        self.B = B.toarray() if sp.issparse(B) else np.asarray(B, dtype=float)
+        self.Q, self.R = sla.qr(self.B, mode="economic")
+        self.rank, self.condition = _rank_condition(self.R, self.B.shape)
+
+    def project(self, Z):
+        """``Q^T Z`` for grid values ``Z`` (n_s, n_t, d) or (n_s, n_t * d): ``(M, n_t * d)``."""
+        return self.Q.T @ Z.reshape(Z.shape[0], -1)
+
+
+def solve_grid_factors(fs, ft, Z, limit=MAX_CONDITION, projected=None):
+    """The grid coefficients ``(M, N, d)`` ``R_s^-1 (Q_s^T Z Q_t) R_t^-T`` from two :class:`GridFactor`.
+
+    ``Z`` is ``(n_s, n_t, d)``; ``projected``: ``fs.project(Z)`` when already
+    computed (a sweep does it once per size in s).  Returns None where the
+    factors do not determine the coefficients (rank below ``M N`` or condition
+    above ``limit``): the caller decides what that means.
+    """
+    M, N = fs.R.shape[0], ft.R.shape[0]
+    if fs.rank * ft.rank < M * N or fs.condition * ft.condition > limit:
+        return None
+    d = Z.shape[2]
+    Ys = fs.project(Z) if projected is None else projected
+    Y = Ys @ ft.Q if d == 1 else _right(Ys, ft.Q, d)  # Qs^T Z Qt -> (M, N * d)
+    C = sla.solve_triangular(fs.R, Y).reshape(M, N, d)
+    C = sla.solve_triangular(ft.R, C.transpose(1, 0, 2).reshape(N, M * d))
+    return np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
+
+
+def _solve_grid(Bs, Bt, values, weights, max_condition):
+    Bs_sparse, Bt_sparse = sp.csr_array(Bs), sp.csr_array(Bt)
+    (n_s, M), (n_t, N) = Bs.shape, Bt.shape
+    Z, scalar = check_values(values, (n_s, n_t), f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
+    if weights is not None:
+        ws = np.sqrt(check_weights(weights[0], (n_s,), "solve_tensor_lstsq", per="grid row"))
+        wt = np.sqrt(check_weights(weights[1], (n_t,), "solve_tensor_lstsq", per="grid column"))
+        Bs_sparse = sp.csr_array(sp.diags_array(ws) @ Bs_sparse)
+        Bt_sparse = sp.csr_array(sp.diags_array(wt) @ Bt_sparse)
+        Bs, Bt = Bs_sparse, Bt_sparse
+        Z = Z * ws[:, None, None] * wt[None, :, None]
+    limit = MAX_CONDITION if max_condition is None else float(max_condition)
+    empty_s = np.flatnonzero(np.bincount(Bs_sparse.indices[Bs_sparse.data != 0], minlength=M) == 0)
+    empty_t = np.flatnonzero(np.bincount(Bt_sparse.indices[Bt_sparse.data != 0], minlength=N) == 0)
+    if len(empty_s) or len(empty_t) or n_s < M or n_t < N:
+        empty = [(i, j) for i in empty_s for j in range(N)]
+        empty += [(i, j) for j in empty_t for i in range(M) if i not in set(empty_s)]
+        if not empty:
+            raise SingularSystemError(
+                f"A {n_s} x {n_t} grid cannot determine {M} x {N} coefficients: each "
+                "direction needs at least as many grid lines as basis functions. "
+                "Use fewer basis functions or more data."
+            )
+        raise singular_error(sorted(empty), (M, N), np.inf, limit, n_s * n_t)
+    fast = _grid_cholesky(Bs_sparse, Bt_sparse, Z, scalar, weights is None)
+    if fast is not None:
+        return fast
+    fs, ft = GridFactor(Bs), GridFactor(Bt)
+    C = solve_grid_factors(fs, ft, Z, limit)
+    if C is None:
+        raise singular_error([], (M, N), fs.condition * ft.condition, limit, n_s * n_t)
+    d = Z.shape[2]
+    residual = Z - _right(fs.B @ C.reshape(M, N * d), ft.B.T, d).reshape(n_s, n_t, d)  # Z - Bs C Bt^T
+    return _grid_solution(C, residual, scalar, fs.rank * ft.rank, fs.condition * ft.condition, "grid-qr",
+                          weights is None)
+
+
+def _grid_cholesky(Bs, Bt, Z, scalar, unweighted):
+    """The grid solve by one small Cholesky factorization per direction, or None.
+
+    ``C = Gs^-1 (Bs^T Z Bt) Gt^-1`` with ``Gs = Bs^T Bs``, ``Gt = Bt^T Bt``, every
+    product with a design matrix sparse.  It squares each direction's condition
+    number, so it is taken only when ``cond(Bs) cond(Bt) <= REFINE_ABOVE`` (the
+    usual case for B-splines on well-spread grid lines); otherwise the QR path
+    keeps the accuracy of QR.
+    """
+    (n_s, M), (n_t, N) = Bs.shape, Bt.shape
+    (fs, cs), (ft, ct) = (_cholesky((B.T @ B).toarray()) for B in (Bs, Bt))
+    condition = cs * ct
+    if not condition <= REFINE_ABOVE:  # also a factorization that failed (inf)
+        return None
+    factors = fs, ft
+    d = Z.shape[2]
+    H = Bs.T @ Z.reshape(n_s, n_t * d)  # (M, n_t d)
+    H = (Bt.T @ H.reshape(M, n_t, d).transpose(1, 0, 2).reshape(n_t, M * d))  # (N, M d)
+    C = sla.cho_solve(factors[1], H, check_finite=False).reshape(N, M, d).transpose(1, 0, 2)
+    C = sla.cho_solve(factors[0], np.ascontiguousarray(C).reshape(M, N * d), check_finite=False)
+    C = C.reshape(M, N, d)
+    left = Bs @ C.reshape(M, N * d)  # (n_s, N d)
+    X = np.ascontiguousarray(left.reshape(n_s, N, d).transpose(1, 0, 2)).reshape(N, n_s * d)
+    pred = Bt @ X  # (n_t, n_s d): the prediction, transposed
+    # residual^T written over the prediction: one array of the data's size, no other
+    residual_t = pred.reshape(n_t, n_s, d)
+    np.subtract(Z.transpose(1, 0, 2), residual_t, out=residual_t)
+    return _grid_solution(C, residual_t, scalar, M * N, condition, "grid-cholesky", unweighted)
+
+
+def _grid_solution(C, residual, scalar, rank, condition, method, unweighted):
+    """The TensorSolution of a grid solve from its ``(M, N, d)`` coefficients and residual.
+
+    ``residual`` is ``(n_s, n_t, d)`` or its transpose ``(n_t, n_s, d)`` (only its rows
+    are summarized); it is overwritten.  Unweighted, the residual is the error at the data.
+    """
+    rows = residual.reshape(-1, residual.shape[2])
+    rss = np.einsum("nd,nd->d", rows, rows)
+    return _result(C, scalar, rank, condition, len(rows), rss, method, rows if unweighted else None)
+
+
+def _right(A, B, d):
+    """``A`` (r, k * d) read as (r, k, d), times ``B`` (k, c) along k: (r, c * d), one 2-D product."""
+    r, k = A.shape[0], B.shape[0]
+    AB = A.reshape(r, k, d).transpose(0, 2, 1).reshape(r * d, k) @ B  # (r * d, c)
+    return AB.reshape(r, d, -1).transpose(0, 2, 1).reshape(r, -1)
+
+
+# ------------------------------------------------------------------- normal equations
+
+
+def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints=None, gradient=None):
+    """Solve summed normal equations, optionally penalized and constrained.
+
+    Minimizes ``|W^(1/2) (A c - z)|^2 + weight * c^T P c`` subject to
+    ``K c = k``.
+
+    Parameters
+    ----------
+    normal : TensorNormal
+    max_condition : float, optional
+        Largest acceptable condition number of the design (its square for
+        ``G``); never more than :data:`~funcnets.learn.lstsq.NORMAL_LIMIT`.
+    penalty : (P, weight), optional
+        ``P`` a symmetric positive semidefinite ``(M N, M N)`` matrix in natural
+        order (dense or sparse) and ``weight`` a nonnegative float, or
+        ``"gcv"`` to choose it by generalized cross-validation
+        (:func:`funcnets.learn.smoothing.choose_weight`).  ``P`` may be a
+        dict ``{name: matrix}`` of candidates: with ``"gcv"`` the one with the
+        lowest score is used (:func:`funcnets.learn.smoothing.choose_roughness`),
+        and the solution's ``smoothing`` says which (``roughness``).
+    constraints : (K, k), optional
+        ``K`` of shape ``(m, M N)`` (natural order) and ``k`` of shape ``(m,)``
+        or ``(m, d)``: the coefficients satisfy them exactly (to rounding).
+        Redundant constraints are fine; inconsistent ones raise DataError.
+    gradient : callable, optional
+        ``gradient(c)``: ``A^T W (z - A c)`` (``(M N, d)``, natural order) for
+        coefficients ``c`` (``(M N, d)``), from a pass over the data.  Given, a
+        plain (unpenalized, unconstrained) solve whose condition number is
+        above :data:`~funcnets.learn.lstsq.REFINE_ABOVE` takes one step of
+        iterative refinement with it, as the in-memory solver does with its
+        exact residuals (the streamed fit and the size sweeps pass one).
+
+    Returns
+    -------
+    TensorSolution
+        ``rss`` is the data part of the objective (without the penalty);
+        ``smoothing`` describes the penalty when one was given.
+
+    Raises
+    ------
+    SingularSystemError
+        Data, penalty and constraints together do not determine every
+        coefficient, or the system is too ill-conditioned.
+    """
+    c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
+    rss = _normal_rss(normal, c)
+    method = _method(penalty, constraints)
+    if gradient is not None and _refines(penalty, constraints, condition):
+        c, rss = _refine(normal, solve, c, gradient(c), rss)
+        method += "+refined"
+    return _solution(normal, c, condition, rss, method, smoothing)
+
+
+def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None):
+    """In-memory scattered solve: normal equations, then exact residuals (and refinement)."""
+    normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
+    c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
+    refine = _refines(penalty, constraints, condition)
+    # unweighted and final: the residual pass also gives the errors at the data (no second pass)
+    stats = ErrorStats() if weights is None and not refine else None
+    rss, corr = blocks.residuals(c[local], refine, stats)
+    method = _method(penalty, constraints)
+    if refine:
+        c, rss = _refine(normal, solve, c, _scatter(local, corr, c.shape[0]), rss)
+        method += "+refined"
+    sol = _solution(normal, c, condition, rss, method, smoothing)
+    sol.errors = None if stats is None else stats.summary()
+    return sol
+
+
+def _refines(penalty, constraints, condition):
+    """Whether a solve takes one step of iterative refinement: plain, and above REFINE_ABOVE."""
+    return penalty is None and constraints is None and condition > REFINE_ABOVE
+
+
+def _refine(normal, solve, c, g, rss):
+    """One step of refinement ``c + G^-1 g`` (``g = A^T W r``) and its residual sum of squares."""
+    dc = solve(g)
+    rss = np.maximum(rss - 2 * np.sum(dc * g, axis=0) + np.sum(dc * (normal.G @ dc), axis=0), 0.0)
+    return c + dc, rss
+
+
+# -------------------------------------------------------------------------------- solve
+
+
+def _solve(normal, max_condition, penalty, constraints):
+    """(c (K, d), solve, condition, smoothing info) for the summed normal equations."""
+    M, N = normal.shape
+    limit = min(NORMAL_LIMIT, MAX_CONDITION if max_condition is None else float(max_condition))
+    if normal.n_data <= 0:
+        raise DataError(f"No data were accumulated for the {M} x {N} tensor fit.")
+    if penalty is None:
+        return _solve_with(normal, limit, None, constraints)
+    P, weight = check_penalty(penalty, M * N)
+    candidates = P if isinstance(P, dict) else {None: P}
+    if isinstance(weight, str):
+        return _solve_choosing(normal, limit, candidates, constraints, penalty)
+    (name, P), = candidates.items()
+    smoothing = {"weight": weight} if name is None else {"weight": weight, "roughness": name}
+    return _solve_with(normal, limit, (P, weight, smoothing), constraints, penalty)
+
+
+def _solve_choosing(normal, limit, candidates, constraints, penalty):
+    """:func:`_solve` with the weight, and the penalty among ``candidates``, chosen by GCV.
+
+    Every candidate is solved at its weight (:func:`funcnets.learn.smoothing.choose_roughness`
+    with a ``solve``): one whose system is too ill-conditioned there moves to the
+    first searched weight above that solves (:func:`_trusted_heavier`), and one
+    that solves nowhere drops out (its null space is determined only to
+    rounding: points on a conic, for the third-order energy).  The energies then
+    compete with the scores of the fits they give.
+    """
+    solved = {}
+
+    def solve(P, weight, info):
+        try:
+            out = _solve_with(normal, limit, (P, weight, info), constraints, penalty)
+        except SingularSystemError as err:
+            out = _trusted_heavier(normal, limit, P, info, constraints, penalty)
+            if out is None:
+                raise err from None
+        solved[id(P)] = out
+        return out[3]
+
+    name, P, _, info = choose_roughness(normal, candidates, constraints, solve=solve)
+    if name is None:  # one unnamed matrix: nothing was compared
+        info.pop("roughness")
+        info.pop("roughness_gcv")
+    elif len(candidates) == 1:
+        info.pop("roughness_gcv")
+    if "gcv_weight" in info:
+        warn(SmoothingWeightWarning(
+            f"The smoothing weight GCV chose, {info['gcv_weight']:.3g}, leaves the system too "
+            f"ill-conditioned to trust; the smallest searched weight above it that solves, "
+            f"{info['weight']:.3g}, was used. The data are nearly interpolated at tiny weights "
+            "(noise-free points on a curve?); pass a fixed weight to choose another."))
+    return solved[id(P)]
+
+
+def _trusted_heavier(normal, limit, P, info, constraints, penalty):
+    """:func:`_solve_with` at the first searched weight above GCV's choice that solves, or None.
+
+    GCV can prefer a weight whose system is too ill-conditioned to trust: data
+    that the spline interpolates almost exactly (noise-free points on a curve)
+    score about 0 at every tiny weight.  The score rises away from the
+    minimum, so the first trusted weight above it is the best trusted one
+    there.  The solve's smoothing information is ``info`` at that weight, with
+    ``gcv_weight`` (GCV's choice).
+    """
+    weights, scores = np.asarray(info["weights"], dtype=float), np.asarray(info["scores"], dtype=float)
+    for k in np.flatnonzero(weights > info["weight"]):
+        trial = {key: v for key, v in info.items() if key != "edf"}
+        trial.update(weight=float(weights[k]), gcv=float(scores[k]) if np.isfinite(scores[k]) else None,
+                     gcv_weight=info["weight"])
+        try:
+            return _solve_with(normal, limit, (P, weights[k], trial), constraints, penalty)
+        except SingularSystemError:
+            continue
+    return None
+
+
+def _solve_with(normal, limit, weighted, constraints, penalty=None):
+    """:func:`_solve` for a chosen ``(P, weight, smoothing info)`` (or None: no penalty)."""
+    M, N = normal.shape
+    K, d = M * N, normal.h.shape[1]
+    A, b, smoothing = normal.G, normal.h, None
+    if weighted is not None:
+        P, weight, smoothing = weighted
+        A = A + weight * P
+    if constraints is not None:
+        Kc, kc = _check_constraints(constraints, K, d)
+        constraints = constraints if len(Kc) else None
+    if constraints is not None:
+        rho = A.diagonal().sum() / max(float(np.sum(Kc * Kc)), np.finfo(float).tiny)
+        A = A + rho * sp.csr_array(Kc.T @ Kc)  # exact for every feasible c; makes A definite
+        b = b + rho * (Kc.T @ kc)
+    diag = A.diagonal()
+    if np.any(diag <= 0):
+        empty = [(int(q // N), int(q % N)) for q in np.flatnonzero(diag <= 0)]
+        raise singular_error(sorted(empty), (M, N), np.inf, limit, normal.n_data)
+    solve, condition = _factor(A, normal)
+    if solve is None or not np.isfinite(condition) or condition > limit:
+        raise _undetermined(normal, condition, limit, penalty, constraints)
+    c = solve(b)
+    if constraints is not None:
+        c = _meet(c, solve, Kc, kc)
+    if smoothing is not None and "edf" not in smoothing:
+        dof = edf(normal.G, A, solve, constraints)
+        if dof is not None:
+            smoothing["edf"] = dof
+    return c, solve, condition, smoothing
+
+
+def _meet(c, solve, Kc, kc):
+    """Project the minimizer onto ``Kc c = kc`` through the Schur complement (A-inner product)."""
+    Y = solve(Kc.T)  # A^-1 K^T, (K, m)
+    S = Kc @ Y
+    mult = np.linalg.lstsq(S, Kc @ c - kc, rcond=None)[0]
+    c = c - Y @ mult
+    miss = np.max(np.abs(Kc @ c - kc), initial=0.0)
+    scale = max(np.max(np.abs(kc), initial=0.0), np.max(np.abs(c), initial=0.0), 1.0)
+    if miss > 1e-8 * scale:
+        raise DataError(
+            f"The {Kc.shape[0]} equality constraints are inconsistent: the best coefficients miss "
+            f"them by {miss:.3g}. Check that the prescribed values agree where constraints meet "
+            "(for curves: where they cross)."
+        )
+    return c
+
+
+def _check_constraints(constraints, K, d):
+    try:
+        Kc, kc = constraints
+    except (TypeError, ValueError):
+        raise DataError("constraints must be a pair (K, k): a (m, M*N) matrix and (m,) or (m, d) values.") from None
+    Kc = Kc.toarray() if sp.issparse(Kc) else np.asarray(Kc, dtype=float)
+    kc = np.asarray(kc, dtype=float)
+    kc = kc[:, None] if kc.ndim == 1 else kc
+    if Kc.ndim != 2 or Kc.shape[1] != K or kc.shape != (Kc.shape[0], d):
+        raise DataError(
+            f"constraints must be K of shape (m, {K}) and k of shape (m,) or (m, {d}). "
+            f"Got {Kc.shape} and {kc.shape}."
+        )
+    if not (np.all(np.isfinite(Kc)) and np.all(np.isfinite(kc))):
+        raise DataError("The equality constraints contain non-finite numbers.")
+    empty = ~np.any(Kc != 0, axis=1)
+    if np.any(empty & np.any(kc != 0, axis=1)):
+        raise DataError(
+            f"{int(np.sum(empty & np.any(kc != 0, axis=1)))} equality constraints read 0 = (nonzero "
+            "value): they involve no coefficient. Check the constraint matrix.")
+    return Kc[~empty], kc[~empty]
+
+
+def _undetermined(normal, condition, limit, penalty, constraints):
+    if penalty is None and constraints is None:
+        return singular_error([], normal.shape, condition, limit, normal.n_data)
+    M, N = normal.shape
+    too_heavy = _too_heavy(normal, penalty, limit) if constraints is None else None
+    if too_heavy is not None:
+        return SingularSystemError(
+            f"The penalty weight {too_heavy[0]:.3g} makes the {M} x {N} system too ill-conditioned "
+            f"to trust (condition number {condition:.3g} > {limit:.3g}), though the data and the "
+            f"penalty determine it: at the weight {too_heavy[1]:.3g} it solves. Beyond the weight "
+            "where the fit has become the penalty's null-space fit (a plane, for the thin-plate "
+            "energy) a larger one changes nothing; use a smaller weight or 'gcv'.")
+    parts = [p for p, on in (("the penalty", penalty is not None), ("the constraints", constraints is not None)) if on]
+    return SingularSystemError(
+        f"The data and {' and '.join(parts)} do not determine all {M} x {N} coefficients "
+        f"(condition number {condition:.3g} > {limit:.3g}): some combination of coefficients is "
+        "seen by neither. A roughness penalty leaves its null space to the data: for the "
+        "thin-plate energy a plane (at least three points not on a line), for the third-order "
+        "energy a quadratic (six points not on a conic). Add data, constraints, or use fewer "
+        "basis functions."
+    )
+
+
+def _too_heavy(normal, penalty, limit):
+    """``(weight, moderate)`` when a fixed weight, not the data, makes the system ill-conditioned."""
+    P, weight = penalty
+    if isinstance(weight, str):
+        return None
+    P = sp.csr_array(next(iter(P.values())) if isinstance(P, dict) else P, dtype=float)  # one, if fixed
+    moderate = normal.G.diagonal().sum() / max(P.diagonal().sum(), np.finfo(float).tiny)
+    if not weight > moderate:
+        return None
+    solve, condition = _factor(normal.G + moderate * P, normal)
+    return (float(weight), float(moderate)) if solve is not None and condition <= limit else None
+
+
+def _factor(A, normal):
+    """Factorize the SPD ``A`` (natural order) with the narrower band; return (solve, condition)."""
+    M, N = normal.shape
+    K = M * N
+    ks, kt = normal.support
+    if (ks - 1) * N + kt <= (kt - 1) * M + ks:
+        return _factorize(A, K)
+    perm = np.arange(K).reshape(M, N).T.ravel()  # t-major position -> natural index
+    solve_p, condition = _factorize(sp.csr_array(A)[perm][:, perm], K)
+    if solve_p is None:
+        return None, condition
+
+    def solve(b):
+        out = np.empty_like(b, dtype=float)
+        out[perm] = solve_p(b[perm])
+        return out
+
+    return solve, condition
+
+
+def _factorize(G, K):
+    """Cholesky-factorize the SPD ``G``; return (solve, condition of A)."""
+    if K <= _DENSE_LIMIT:
+        factor, condition = _cholesky(G.toarray())
+        if factor is None:
+            return None, np.inf
+        return (lambda b: sla.cho_solve(factor, b, check_finite=False)), condition
+    lower = sp.tril(G, format="coo")
+    bw = int(np.max(lower.row - lower.col, initial=0))
+    ab = np.zeros((bw + 1, K))
+    ab[lower.row - lower.col, lower.col] = lower.data
+    try:
+        cb = sla.cholesky_banded(ab, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None, np.inf
+
+    def solve(b):
+        return sla.cho_solve_banded((cb, True), b, check_finite=False)
+
+    return solve, _condition_estimate(G, solve, K)
+
+
+def _cholesky(G):
+    """``(factor, condition)``: the dense Cholesky factor of the SPD ``G`` and ``sqrt(cond(G))``, the
+    condition number of the design it comes from (LAPACK's ``pocon`` estimate); ``(None, inf)`` if
+    ``G`` is not definite."""
+    try:
+        factor = sla.cho_factor(G, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None, np.inf
+    rcond, _ = sla.lapack.dpocon(factor[0], np.max(np.sum(np.abs(G), axis=0)), uplo="L")
+    return (factor, np.sqrt(1.0 / rcond)) if rcond > 0 else (None, np.inf)
+
+
+def _condition_estimate(G, solve, K, iterations=12):
+    """Power / inverse-power estimate of sqrt(cond(G)) = cond(A) (a lower bound)."""
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal(K)
+    y = x.copy()
+    big = small = 1.0
+    for _ in range(iterations):
+        x = G @ x
+        big = np.linalg.norm(x)
+        x /= big
+        y = solve(y)
+        small = np.linalg.norm(y)
+        y /= small
+    return float(np.sqrt(big * small))
+
+
+def _normal_rss(normal, c):
+    rss = normal.bb - 2 * np.einsum("kd,kd->d", c, normal.h) + np.einsum("kd,kd->d", c, normal.G @ c)
+    return np.maximum(rss, 0.0)
+
+
+def _method(penalty, constraints):
+    method = "scattered-cholesky"
+    if penalty is not None:
+        method += "+penalty"
+    if constraints is not None:
+        method += "+constraints"
+    return method
+
+
+def _solution(normal, c, condition, rss, method, smoothing):
+    M, N = normal.shape
+    return _result(c.reshape(M, N, -1), normal.scalar, M * N, condition, normal.n_data, rss, method,
+                   smoothing=smoothing)
