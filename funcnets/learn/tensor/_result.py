@@ -116,7 +116,9 @@ class ErrorStats:
 
 def as_matrix(B, name):
     """``B`` as a CSR array or a float ndarray, checked 2-D."""
-    if sp.issparse(B):
+    if isinstance(B, sp.csr_array) and B.dtype == float:
+        pass  # as it is: a conversion costs a tenth of a small grid's solve
+    elif sp.issparse(B):
         B = sp.csr_array(B, dtype=float)
     else:
         B = np.asarray(B, dtype=float)

@@ -310,7 +310,7 @@ def solve_grid_factors(fs, ft, Z, limit=MAX_CONDITION, projected=None):
 
 
 def _solve_grid(Bs, Bt, values, weights, max_condition):
-    Bs_sparse, Bt_sparse = sp.csr_array(Bs), sp.csr_array(Bt)
+    Bs_sparse, Bt_sparse = (B if isinstance(B, sp.csr_array) else sp.csr_array(B) for B in (Bs, Bt))
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
     Z, scalar = check_values(values, (n_s, n_t), f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
     if weights is not None:
@@ -356,7 +356,9 @@ def _grid_cholesky(Bs, Bt, Z, scalar, unweighted):
     keeps the accuracy of QR.
     """
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
-    (fs, cs), (ft, ct) = (_cholesky((B.T @ B).toarray()) for B in (Bs, Bt))
+    # the Gram matrices of the (few) columns densely: one BLAS call each, where a sparse product's
+    # overhead costs a fifth of a 200 x 200 grid's solve
+    (fs, cs), (ft, ct) = (_cholesky((lambda D: D.T @ D)(B.toarray())) for B in (Bs, Bt))
     condition = cs * ct
     if not condition <= REFINE_ABOVE:  # also a factorization that failed (inf)
         return None
