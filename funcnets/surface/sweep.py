@@ -50,7 +50,8 @@ import scipy.sparse as sp
 
 from .. import bases
 from ..errors import FuncNetError, SingularSystemError
-from ..learn.tensor import GridFactor, solve_grid_factors, solve_tensor_normal, tensor_normal_equations
+from ..learn.tensor import (ErrorStats, GridFactor, predict_tensor, solve_grid_factors, solve_tensor_normal,
+                            tensor_normal_equations)
 from .api import SurfaceData, _fit, _knot_specs
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
@@ -292,11 +293,11 @@ class SizeSweep:
         return solution.coefficients.reshape(M, N, -1)
 
     def _cell(self, M, N, degree, side_s, side_t, C, residual):
-        squares = np.sum(residual**2, axis=1)
-        dist = np.abs(residual[:, 0]) if residual.shape[1] == 1 else np.sqrt(squares)
-        n = residual.shape[0]
-        return Cell((M, N), degree, float(np.sum(dist) / n), float(np.sqrt(np.sum(squares) / n)),
-                    coefficients=C, knots=(side_s.knots, side_t.knots))
+        stats = ErrorStats()
+        stats.add(residual, overwrite=True)
+        e = stats.summary()
+        return Cell((M, N), degree, e["distance_mean"], e["distance_rms"], coefficients=C,
+                    knots=(side_s.knots, side_t.knots))
 
     # -- cross-validation -------------------------------------------------------------------
     def cv_rms(self, cell):
@@ -341,8 +342,7 @@ class SizeSweep:
 
     def _predict(self, side_s, side_t, C, part):
         """``sum_ij C_ij Bs[r, i] Bt[r, j]`` at the flattened points of ``part``: (n, d)."""
-        Bs, Bt = self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True)
-        return np.stack([np.sum((Bs @ C[:, :, k]) * Bt, axis=1) for k in range(C.shape[2])], axis=1)
+        return predict_tensor(self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True), C)
 
 
 class _FoldSystems:

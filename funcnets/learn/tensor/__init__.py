@@ -99,7 +99,7 @@ The same surface from scattered samples:
 True
 """
 
-from ._block import Shift, TensorBlock, TensorDesign, product_pair, smoothing_fields
+from ._block import Shift, TensorBlock, TensorDesign, predict_tensor, product_pair, smoothing_fields
 from ._normal import TensorNormal, face_splitting, scattered_inputs, tensor_normal_equations
 from ._result import ErrorStats, TensorSolution, as_matrix, check_values, singular_error
 from ._solve import (PATHS, QR_ROWS_LIMIT, GridFactor, grid_normal_equations, solve_grid_factors, solve_scattered,
@@ -107,4 +107,4 @@ from ._solve import (PATHS, QR_ROWS_LIMIT, GridFactor, grid_normal_equations, so
 
 __all__ = ["TensorSolution", "solve_tensor_lstsq", "tensor_path", "PATHS", "ErrorStats", "TensorNormal",
            "tensor_normal_equations", "solve_tensor_normal", "grid_normal_equations", "GridFactor",
-           "solve_grid_factors", "QR_ROWS_LIMIT", "solve_scattered", "TensorBlock", "TensorDesign"]
+           "solve_grid_factors", "QR_ROWS_LIMIT", "solve_scattered", "TensorBlock", "TensorDesign", "predict_tensor"]

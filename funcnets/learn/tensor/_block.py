@@ -39,7 +39,7 @@ from ..smoothing import tensor_penalties
 from ._result import ErrorStats
 from ._solve import solve_tensor_lstsq
 
-__all__ = ["TensorBlock", "TensorDesign", "Shift", "smoothing_fields", "product_pair"]
+__all__ = ["TensorBlock", "TensorDesign", "Shift", "smoothing_fields", "product_pair", "predict_tensor"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -235,13 +235,7 @@ class TensorBlock:
         """``(n, d)`` predictions at scattered ``(s, t)``."""
         design = self.design(form, data)
         C = self.control_net(form, coef)
-        if design.rows is not None:
-            return _evaluate_rows(design.rows, C)
-        Bs, Bt = design
-        Bt = Bt.toarray() if sparse.issparse(Bt) else Bt
-        M, N, d = C.shape
-        left = np.asarray(Bs @ C.reshape(M, N * d)).reshape(-1, N, d)
-        return np.einsum("rnd,rn->rd", left, Bt)
+        return _evaluate_rows(design.rows, C) if design.rows is not None else predict_tensor(*design, C)
 
     def errors(self, form, coef, data, grid, chunk=CHUNK_ROWS, design=None):
         """Training errors ``{output: {...}}`` from the design matrices, in one pass.
@@ -274,9 +268,7 @@ class TensorBlock:
         Bs, Bt = (sparse.csr_array(B) for B in design)
         for start in range(0, values.shape[0], chunk):
             rows = slice(start, start + chunk)
-            bs, bt = Bs[rows], Bt[rows].toarray()
-            pred = np.stack([np.sum((bs @ C[:, :, k]) * bt, axis=1) for k in range(C.shape[2])], axis=1)
-            stats.add(values[rows] - pred)
+            stats.add(values[rows] - predict_tensor(Bs[rows], Bt[rows], C), overwrite=True)
         return {self.output: stats.summary()}
 
     def check_coverage(self, form, data):
@@ -340,6 +332,13 @@ def _spline_rows_pay(bases, values):
         return False
     n = np.shape(values[0])
     return len(n) == 1 and np.shape(values[1]) == n and kernels(n[0], MIN_FIT_ROWS) is not None
+
+
+def predict_tensor(Bs, Bt, C):
+    """``sum_ij C[i, j] Bs[r, i] Bt[r, j]`` from the design matrices, ``(n, d)``."""
+    M, N, d = C.shape
+    left = np.asarray(Bs @ C.reshape(M, N * d)).reshape(-1, N, d)
+    return np.einsum("rnd,rn->rd", left, _dense(Bt))
 
 
 def _evaluate_rows(rows, C):

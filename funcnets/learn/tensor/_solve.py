@@ -144,7 +144,7 @@ def solve_tensor_lstsq(Bs, Bt, values, *, grid=False, weights=None, max_conditio
     """
     path = tensor_path(grid, weights, penalty, constraints)
     if path == "scattered":
-        return _solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints)
+        return solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints)
     Bs, Bt = as_matrix(Bs, "Bs"), as_matrix(Bt, "Bt")
     values = np.asarray(values, dtype=float)
     if path == "grid":
@@ -155,7 +155,7 @@ def solve_tensor_lstsq(Bs, Bt, values, *, grid=False, weights=None, max_conditio
                                   constraints=constraints)
         sol.method = sol.method.replace("scattered", "grid-normal", 1)
         return sol
-    return _solve_scattered(*_grid_as_scattered(Bs, Bt, values, weights), max_condition, penalty, constraints)
+    return solve_scattered(*_grid_as_scattered(Bs, Bt, values, weights), max_condition, penalty, constraints)
 
 
 def grid_normal_equations(Bs, Bt, values, weights=None):
@@ -205,19 +205,6 @@ def _grid_as_scattered(Bs, Bt, values, weights):
 
 
 # ------------------------------------------------------------------------- scattered
-
-
-def _solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints):
-    """The scattered path: normal equations, or QR where they are too ill-conditioned (plain only)."""
-    try:
-        return solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints)
-    except SingularSystemError as err:
-        if penalty is not None or constraints is not None or getattr(err, "starved", False):
-            raise
-        matrices = [B.matrix() if isinstance(B, SplineRows) else B for B in (Bs, Bt)]
-        if matrices[0].shape[0] * matrices[0].shape[1] * matrices[1].shape[1] > QR_ROWS_LIMIT:
-            raise
-        return _scattered_qr(*matrices, values, weights, max_condition)
 
 
 def _scattered_qr(Bs, Bt, values, weights, max_condition):
@@ -453,9 +440,18 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
 
 
 def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None):
-    """In-memory scattered solve: normal equations, then exact residuals (and refinement)."""
+    """The scattered path: normal equations, then exact residuals (and refinement); a plain system too
+    ill-conditioned for the normal equations by QR (:func:`tensor_path`)."""
     normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
-    c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
+    try:
+        c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
+    except SingularSystemError as err:
+        if penalty is not None or constraints is not None or getattr(err, "starved", False):
+            raise
+        matrices = [B.matrix() if isinstance(B, SplineRows) else B for B in (Bs, Bt)]
+        if matrices[0].shape[0] * matrices[0].shape[1] * matrices[1].shape[1] > QR_ROWS_LIMIT:
+            raise
+        return _scattered_qr(*matrices, values, weights, max_condition)
     refine = _refines(penalty, constraints, condition)
     # unweighted and final: the residual pass also gives the errors at the data (no second pass)
     stats = ErrorStats() if weights is None and not refine else None
