@@ -99,9 +99,9 @@ The same surface from scattered samples:
 True
 """
 
-from ._block import Shift, TensorBlock, TensorDesign, predict_tensor, product_pair, smoothing_fields
-from ._normal import TensorNormal, face_splitting, scattered_inputs, tensor_normal_equations
-from ._result import ErrorStats, TensorSolution, as_matrix, check_values, singular_error
+from ._block import TensorBlock, TensorDesign, predict_tensor
+from ._normal import TensorNormal, tensor_normal_equations
+from ._result import ErrorStats, TensorSolution
 from ._solve import (PATHS, QR_ROWS_LIMIT, GridFactor, grid_normal_equations, solve_grid_factors, solve_scattered,
                      solve_tensor_lstsq, solve_tensor_normal, tensor_path)
 

@@ -40,7 +40,6 @@ True
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..._validation import check_weights
@@ -165,7 +164,7 @@ def scattered_inputs(Bs, Bt, values, weights):
 def _accumulate(Bs, Bt, Z, w, scalar):
     """(TensorNormal, cell blocks, per-cell natural indices) of scattered rows."""
     (n, M), N = Bs.shape, Bt.shape[1]
-    d, K = Z.shape[1], M * N
+    K = M * N
     compiled = kernels(n, MIN_FIT_ROWS)
     if isinstance(Bs, SplineRows):
         if compiled is not None:
