@@ -1841,6 +1841,19 @@ def _(tmp_path):
     choose_weight(tensor_normal_equations(b.design_matrix(s), b.design_matrix(t), s * t), np.full((25, 25), np.nan))
 
 
+@case("solve_tensor_normal: a penalty matrix with NaN (the one check of choose_weight)", fn.DataError,
+      "A penalty matrix must be finite; this one holds NaN or infinite entries.")
+def _(tmp_path):
+    from funcnets.bases import BSpline
+    from funcnets.learn.tensor import solve_tensor_normal, tensor_normal_equations
+
+    b = BSpline(5, domain=(0, 1))
+    s, t = np.random.default_rng(0).random((2, 100))
+    P = np.eye(25)
+    P[3, 3] = np.nan
+    solve_tensor_normal(tensor_normal_equations(b.design_matrix(s), b.design_matrix(t), s * t), penalty=(P, 0.1))
+
+
 @case("choose_roughness: candidates not in a dict", fn.ParameterError,
       "choose_roughness needs at least one candidate penalty, as a dict {name: matrix}. Got list")
 def _(tmp_path):
