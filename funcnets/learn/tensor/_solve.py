@@ -343,9 +343,7 @@ def _grid_cholesky(Bs, Bt, Z, scalar, unweighted):
     keeps the accuracy of QR.
     """
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
-    # the Gram matrices of the (few) columns densely: one BLAS call each, where a sparse product's
-    # overhead costs a fifth of a 200 x 200 grid's solve
-    (fs, cs), (ft, ct) = (_cholesky((lambda D: D.T @ D)(B.toarray())) for B in (Bs, Bt))
+    (fs, cs), (ft, ct) = (_cholesky((B.T @ B).toarray()) for B in (Bs, Bt))
     condition = cs * ct
     if not condition <= REFINE_ABOVE:  # also a factorization that failed (inf)
         return None
