@@ -50,7 +50,8 @@ import scipy.sparse as sp
 
 from .. import bases
 from ..errors import FuncNetError, SingularSystemError
-from ..learn.tensor import GridFactor, solve_grid_factors, solve_tensor_normal, tensor_normal_equations
+from ..learn.tensor import (ErrorStats, GridFactor, predict_tensor, solve_grid_factors, solve_tensor_normal,
+                            tensor_normal_equations)
 from .api import SurfaceData, _fit, _knot_specs
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
@@ -292,47 +293,40 @@ class SizeSweep:
         return solution.coefficients.reshape(M, N, -1)
 
     def _cell(self, M, N, degree, side_s, side_t, C, residual):
-        squares = np.sum(residual**2, axis=1)
-        dist = np.abs(residual[:, 0]) if residual.shape[1] == 1 else np.sqrt(squares)
-        n = residual.shape[0]
-        return Cell((M, N), degree, float(np.sum(dist) / n), float(np.sqrt(np.sum(squares) / n)),
-                    coefficients=C, knots=(side_s.knots, side_t.knots))
+        stats = ErrorStats()
+        stats.add(residual, overwrite=True)
+        e = stats.summary()
+        return Cell((M, N), degree, e["distance_mean"], e["distance_rms"], coefficients=C,
+                    knots=(side_s.knots, side_t.knots))
 
     # -- cross-validation -------------------------------------------------------------------
     def cv_rms(self, cell):
         """Root mean squared prediction error of ``cell``'s size over the folds."""
         (M, N), degree = cell.size, cell.degree
-        if self.smoothing is not None:
-            return self._penalized_cv_rms(M, N, degree)
-        sides = self.side("s", M, degree), self.side("t", N, degree)
-        fast = self._determined(M, N, degree, sides)
-        folds = self._folds(*sides) if fast else None
-        flat, w0 = self.flat, self._w
+        sides = None if self.smoothing is not None else (self.side("s", M, degree), self.side("t", N, degree))
+        folds = self._folds(*sides) if sides and self._determined(M, N, degree, sides) else None
         sq, count = 0.0, 0
         for f in range(self._n_folds):
-            C = self._solve(folds.training(f), *sides, ("train", f)) if fast else None
+            C = None if folds is None else self._solve(folds.training(f), *sides, ("train", f))
             if C is not None:
-                e = np.linalg.norm(self._predict(*sides, C, ("fold", f)) - self._part(flat.values, ("fold", f)),
+                e = np.linalg.norm(self._predict(*sides, C, ("fold", f)) - self._part(self.flat.values, ("fold", f)),
                                    axis=1)
-            else:  # the engine, as a fit with zero weights on the fold
-                held = self.folds == f
-                part = SurfaceData("scattered", flat.values, flat.s, flat.t, np.where(held, 0.0, w0), "given")
-                surf = self._engine_cell(part, M, N, degree).surface
-                e = np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
+            else:
+                e = self._engine_fold(f, M, N, degree)
             sq, count = sq + np.sum(e**2), count + len(e)
         return np.sqrt(sq / count)
 
-    def _penalized_cv_rms(self, M, N, degree):
-        """CV of a smoothed size: each training fold fitted on its own points (GCV sees only them)."""
-        flat, sq, count = self.flat, 0.0, 0
-        for f in range(self._n_folds):
-            held = self.folds == f
+    def _engine_fold(self, f, M, N, degree):
+        """The distances at fold ``f`` of the engine's fit to the other folds: a smoothed size on their
+        own points (GCV sees only them), else all points with zero weights on the fold."""
+        flat, held = self.flat, self.folds == f
+        if self.smoothing is not None:
             w = None if flat.weights is None else flat.weights[~held]
             part = SurfaceData("scattered", flat.values[~held], flat.s[~held], flat.t[~held], w, "given")
-            surf = self._engine_cell(part, M, N, degree).surface
-            e = np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
-            sq, count = sq + np.sum(e**2), count + len(e)
-        return np.sqrt(sq / count)
+        else:
+            part = SurfaceData("scattered", flat.values, flat.s, flat.t, np.where(held, 0.0, self._w), "given")
+        surf = self._engine_cell(part, M, N, degree).surface
+        return np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
 
     def _folds(self, side_s, side_t):
         """The :class:`_FoldSystems` of one cell (kept for the cell last asked for)."""
@@ -348,8 +342,7 @@ class SizeSweep:
 
     def _predict(self, side_s, side_t, C, part):
         """``sum_ij C_ij Bs[r, i] Bt[r, j]`` at the flattened points of ``part``: (n, d)."""
-        Bs, Bt = self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True)
-        return np.stack([np.sum((Bs @ C[:, :, k]) * Bt, axis=1) for k in range(C.shape[2])], axis=1)
+        return predict_tensor(self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True), C)
 
 
 class _FoldSystems:
