@@ -47,7 +47,7 @@ from ..errors import FuncNetError, ParameterError
 from ._fit import fit
 from ..errors import DataError
 from .problem import check_data, with_uniqueness
-from .spec import ModelSpec
+from .form.spec import ModelSpec
 from ..bases import Basis
 from .._figures import heat_map
 

@@ -1,10 +1,12 @@
 """docs/catalogue.md: every registered theorem with what ``fn.fit`` learns after it.
 
 One row per theorem of :data:`funcnets.simplify.REGISTRY`: its equation and
-general solution (from the class docstring), and what the learner does with
-the simplified first example (found by building its linear form, not
-written by hand), so the table cannot drift from the code.  The test suite
-checks that docs/catalogue.md is exactly :func:`render_catalogue`;
+general solution (from the class docstring), the learner that
+:func:`funcnets.learn.registry.learner_for` chooses for the simplified first
+example (asked of the registry, so the table names the learner ``fn.fit``
+runs), and what that learner solves, found by building the example's linear
+form, not written by hand, so the table cannot drift from the code.  The test
+suite checks that docs/catalogue.md is exactly :func:`render_catalogue`;
 regenerate it with::
 
     python -m funcnets.learn.catalogue docs/catalogue.md
@@ -14,8 +16,8 @@ Examples
 >>> from funcnets.simplify import get
 >>> learned(get("cauchy_exponential"))
 'least squares on log(z) = c*x + c*y (the known outer function undone; nonlinear.refine fits in z)'
->>> learned(get("aczel_bilinear")).startswith("rank-limited")
-True
+>>> learner_of(get("aczel_bilinear"))
+'rank_limited'
 """
 
 import dataclasses
@@ -26,38 +28,53 @@ import sympy
 from ..errors import FitError
 from .._io import atomic_write
 from ..simplify import REGISTRY, simplify
-from .linear_form import LinearForm
+from .form.linear_form import LinearForm
+from .problem import check_problem
 from .projection import projected_constants
-from .rank import rank_structure
-from .spec import ModelSpec
+from .registry import learner_for
 
-__all__ = ["render_catalogue", "learned"]
+__all__ = ["render_catalogue", "learned", "learner_of"]
 
 
 def _one_line(text):
     return " ".join(text.split()).replace("|", "/")
 
 
+def _learning(theorem):
+    """``(learner, problem)`` for the simplified first example of ``theorem``; learner None if none
+    matches, with the FitError that says why in place of the problem."""
+    problem = check_problem(simplify(theorem.examples()[0]), None, None, streamed=True)
+    try:
+        return learner_for(problem), problem
+    except FitError as err:  # no linear form, and no learner of its own for the model
+        return None, err
+
+
+def learner_of(theorem):
+    """The name of the registered learner that ``fn.fit`` runs on the first example of ``theorem``."""
+    learner, _ = _learning(theorem)
+    return learner.name if learner is not None else "none"
+
+
 def learned(theorem):
     """What fit learns from the simplified first example of ``theorem``, in words."""
-    result = simplify(theorem.examples()[0])
-    spec = ModelSpec.coerce(result)
-    projected = projected_constants(spec)
-    if projected is not None:  # the constants become data while the linear part is solved
+    learner, problem = _learning(theorem)
+    if learner is None:
+        return f"not learned: {str(problem).split(': ', 1)[-1].split('.')[0]}"
+    spec = problem.spec
+    if learner.name == "variable_projection":  # the constants become data while the linear part is solved
+        projected = projected_constants(spec)
         names = ", ".join(projected)
         lifted = dataclasses.replace(spec, inputs=tuple(spec.inputs) + projected,
                                      constants=tuple(c for c in spec.constants if c not in projected))
         return (f"variable projection (funcnets.learn.projection): least_squares over {names}; "
                 f"for fixed {names}, {_describe(LinearForm(lifted), lifted)}")
-    try:
-        form = LinearForm(spec)
-    except FitError as err:
-        if rank_structure(spec) is not None:
-            return "rank-limited separable model: funcnets.learn.rank.fit_rank (full tensor fit, truncated SVD, alternating least squares)"
-        return f"not learned: {str(err).split(': ', 1)[-1].split('.')[0]}"
-    if form.tensor is not None:
+    if learner.name == "rank_limited":
+        return ("rank-limited separable model (funcnets.learn.rank): full tensor fit, truncated SVD, "
+                "alternating least squares")
+    if learner.name == "tensor_block":
         return "linear least squares on the tensor-product constants (structured solver)"
-    return _describe(form, spec)
+    return _describe(problem.form, spec)
 
 
 def _describe(form, spec):
@@ -85,18 +102,19 @@ def render_catalogue():
         "# Catalogue: the theorems and what fit learns after them",
         "",
         "Generated from `funcnets.simplify.REGISTRY` by `python -m funcnets.learn.catalogue "
-        "docs/catalogue.md`; the last column is what `fn.fit` does with the simplified first "
-        "example of each theorem (`funcnets.simplify.get(name).examples()[0]`), found by building "
-        "its linear form. Each theorem has a worked page in [theory/](theory/index.md).",
+        "docs/catalogue.md`; the last two columns are the learner `fn.fit` runs on the "
+        "simplified first example of each theorem (`funcnets.simplify.get(name).examples()[0]`), "
+        "as `funcnets.learn.registry.learner_for` chooses it, and what that learner solves, found "
+        "by building the example's linear form. Each theorem has a worked page in [theory/](theory/index.md).",
         "",
-        "| theorem | step | equation | general solution | what fit learns |",
-        "| --- | --- | --- | --- | --- |",
+        "| theorem | step | equation | general solution | learner | what fit learns |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for theorem in REGISTRY:
         equation = _one_line(theorem.section("Equation"))
         solution = _one_line(theorem.section("General solution").split("\n\n")[0])
         lines.append(f"| [`{theorem.name}`](theory/{theorem.name}.md) | {theorem.step} | {equation} | "
-                     f"{solution} | {_one_line(learned(theorem))} |")
+                     f"{solution} | `{learner_of(theorem)}` | {_one_line(learned(theorem))} |")
     return "\n".join(lines) + "\n"
 
 

@@ -37,7 +37,7 @@ import numpy as np
 from ..errors import DataError, NotFittedError, ParameterError
 from ._fit import fit
 from ._fit import with_uniqueness
-from .spec import ModelSpec
+from .form.spec import ModelSpec
 from ..bases import Polynomial
 from ..models import additive
 

@@ -44,9 +44,9 @@ from ..errors import DataError, FileFormatError, ParameterError
 from ..network.functions import base_name, inverse_name, is_inverse_name
 from ..network.numeric import lambdify
 from .invert import MONOTONE_GRID, invert_monotone  # noqa: F401  (MONOTONE_GRID: its old home)
-from .linear_form import CONSTANTS, LinearForm
+from .form.linear_form import CONSTANTS, LinearForm
 from .lstsq import CHUNK_ROWS
-from .spec import ModelSpec
+from .form.spec import ModelSpec
 from .._io import parse_json
 from ..network import Network
 
