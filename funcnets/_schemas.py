@@ -88,7 +88,7 @@ _DIAGNOSTICS = {
 }
 
 FITTED_FILE = Record({
-    "version": VERSION,
+    "version": VERSION, "spec": Record({}), "coefficients": Numbers(2),
     "bases": Map(BASIS), "given_bases": Map(BASIS),
     "vector_outputs": Map(Flag()),
     "diagnostics": Record(_DIAGNOSTICS),

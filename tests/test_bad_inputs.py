@@ -782,6 +782,21 @@ def _(tmp_path):
     fn.fit(PexiderExponential.examples()[0], {"x": x, "y": y, "z": x + y}, bases=Polynomial(1))
 
 
+@case("fit: a product of unknowns beside another term (fit_rank would refuse it too)", fn.FitError,
+      "(products of unknown functions are learned only in an output that is nothing but a sum of "
+      "them, sum_k p_k(s) q_k(t), as aczel_bilinear leaves)")
+def _(tmp_path):
+    import sympy
+    from funcnets.bases import Polynomial
+    from funcnets.learn.spec import ModelSpec
+
+    x, y = sympy.symbols("x y")
+    p, q, r = (sympy.Function(n) for n in "pqr")
+    s, t = np.random.default_rng(0).uniform(0, 1, (2, 60))
+    spec = ModelSpec.from_expressions({"z": p(x) * q(y) + r(x)}, inputs=["x", "y"])
+    fn.fit(spec, {"x": s, "y": t, "z": s * t + s}, bases=Polynomial(2))
+
+
 @case("fit: a product of unknown functions by minimax", fn.FitError,
       ("multiplies the unknowns", "is fitted by funcnets.learn.rank.fit_rank"))
 def _(tmp_path):
@@ -1327,25 +1342,29 @@ def _(tmp_path):
 
 
 @case("fitted JSON: a coefficient row emptied (found by hypothesis)", fn.FileFormatError,
-      "The fitted-network JSON's 'coefficients' must be a list of rows of numbers")
+      "The fitted-network JSON's field 'coefficients' must be a 2-dimensional array of finite "
+      "numbers (rectangular). Got a ragged array.")
 def _(tmp_path):
     edited_fitted(lambda d: d["coefficients"][0].clear()).predict(a=np.zeros(3), b=np.zeros(3))
 
 
 @case("fitted JSON: coefficients flattened to one list", fn.FileFormatError,
-      "The fitted-network JSON's 'coefficients' must be a list of rows of numbers")
+      "The fitted-network JSON's field 'coefficients' must be a 2-dimensional array of finite "
+      "numbers. Got an array of shape (6,).")
 def _(tmp_path):
     edited_fitted(lambda d: d.update(coefficients=[row[0] for row in d["coefficients"]]))
 
 
 @case("fitted JSON: a coefficient written as text", fn.FileFormatError,
-      "The fitted-network JSON's 'coefficients' must be a list of rows of numbers")
+      "The fitted-network JSON's field 'coefficients' must be a 2-dimensional array of finite "
+      "numbers. Got an array of shape (6, 1) holding '1.0'.")
 def _(tmp_path):
     edited_fitted(lambda d: d["coefficients"][0].__setitem__(0, "1.0"))
 
 
 @case("fitted JSON: a NaN coefficient", fn.FileFormatError,
-      "The fitted-network JSON's 'coefficients' hold 1 non-finite value(s)")
+      "The fitted-network JSON's field 'coefficients' must be a 2-dimensional array of finite "
+      "numbers. Got an array of shape (6, 1) holding nan.")
 def _(tmp_path):
     edited_fitted(lambda d: d["coefficients"][0].__setitem__(0, float("nan")))
 
@@ -1364,7 +1383,8 @@ def _(tmp_path):
 
 
 @case("fitted JSON: bases edited to null (found by hypothesis)", fn.FileFormatError,
-      "The fitted-network JSON's field 'bases' must be a JSON object. Got NoneType.")
+      "The fitted-network JSON's field 'bases' must be a JSON object mapping names to a JSON "
+      "object. Got None.")
 def _(tmp_path):
     edited_fitted(lambda d: d.update(bases=None))
 
@@ -1393,7 +1413,7 @@ def _add_unchecked_fitted_rows():
 
         CASES.append(Case(
             f"fitted JSON: {field_name!r} of the wrong type (found by hypothesis; was a raw "
-            f"{raw.split(':')[0]})", factory, fn.FileFormatError, f"'{field_name}'"))
+            f"{raw.split(':')[0]})", factory, fn.FileFormatError, f"field '{field_name}"))
 
 
 _add_unchecked_fitted_rows()

@@ -44,7 +44,9 @@ import numpy as np
 
 from .._progress import progress as progress_bar
 from ..errors import FuncNetError, ParameterError
+from .._validation import check_choice
 from ._fit import fit
+from .fitted import error_summary
 from ..errors import DataError
 from .problem import check_data, with_uniqueness
 from .form.spec import ModelSpec
@@ -267,9 +269,7 @@ def _residual(fitted, data, grid):
 
 
 def _summary(prefix, residual):
-    r = np.abs(residual)
-    return {f"{prefix}_rmse": float(np.sqrt(np.mean(r**2))), f"{prefix}_mae": float(np.mean(r)),
-            f"{prefix}_max": float(np.max(r))}
+    return {f"{prefix}_{k}": v for k, v in error_summary(residual).items()}
 
 
 def _cv_rmse(params, model, bases, data, folds, fit_kwargs):
@@ -340,10 +340,7 @@ def _check_grid(grid, model, bases):
 def _check_criterion(criterion, test, cv):
     if criterion is None:
         return "test_rmse" if test is not None else "cv_rmse" if cv else "mdl"
-    if criterion not in CRITERIA:
-        listed = ", ".join(repr(c) for c in CRITERIA)
-        raise ParameterError(f"The 'criterion' parameter of select must be one of {listed}. "
-                             f"Got {criterion!r} instead.")
+    check_choice(criterion, "criterion", "select", CRITERIA)
     if criterion.startswith("test") and test is None or criterion == "cv_rmse" and not cv:
         raise ParameterError(f"The 'criterion' parameter of select is {criterion!r}, which needs "
                              f"{'test data (test=...)' if criterion.startswith('test') else 'cv=k'}.")

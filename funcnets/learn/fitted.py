@@ -38,7 +38,6 @@ from .._io import jsonable
 from .._fields import check_file
 from .._render import render
 from .._schemas import FITTED_FILE, basis_sizes
-from .._validation import check_json_fields
 from ..bases import from_dict as basis_from_dict
 from ..errors import DataError, FileFormatError, ParameterError
 from ..network.functions import base_name, inverse_name, is_inverse_name
@@ -328,7 +327,6 @@ class FittedNetwork:
             raise FileFormatError(
                 f"Fitted-network file version {data.get('version')!r:.40} is not supported (this funcnets "
                 f"reads versions {', '.join(map(str, _READS))}).")
-        _check_fitted_fields(data)
         data = check_file(data, FITTED_FILE, "The fitted-network JSON")
         _check_basis_sizes(data)
         try:
@@ -344,8 +342,8 @@ class FittedNetwork:
                     raise FileFormatError(f"The fitted-network JSON's basis of {n!r} is invalid: {err}") from None
             form.signs = _output_signs(data["diagnostics"].get("output_signs", {}), spec)
             form.attach_bases(bases, None, refit=False)
-            coef = _file_coefficients(data["coefficients"])
-            if coef.shape[1] > 1 and not any(data["vector_outputs"].values()):
+            coef = np.array(data["coefficients"], dtype=float)  # rows of finite numbers (FITTED_FILE)
+            if coef.shape[1] != 1 and not any(data["vector_outputs"].values()):
                 raise FileFormatError(
                     f"The fitted-network JSON's 'coefficients' have {coef.shape[1]} columns, but its "
                     "outputs are scalar (one column). Was the file edited?")
@@ -592,44 +590,6 @@ def _broadcast_arguments(name, args):
     except ValueError:
         raise DataError(f"The arguments of '{name}' must have one shape (or broadcast to one). "
                         f"Got shapes {[a.shape for a in arrays]}.") from None
-
-
-def _file_coefficients(rows):
-    """The 'coefficients' of a fitted file: rows of JSON numbers of one length, finite."""
-    numbers = (isinstance(rows, list) and rows
-               and all(isinstance(r, list) and r and len(r) == len(rows[0]) for r in rows)
-               and all(isinstance(v, (int, float)) and not isinstance(v, bool) for r in rows for v in r))
-    if not numbers:
-        raise FileFormatError(
-            "The fitted-network JSON's 'coefficients' must be a list of rows of numbers, one row "
-            "per coefficient and one column per output component, as to_json writes it. Was the "
-            "file edited?")
-    coef = np.array(rows, dtype=float)
-    if not np.all(np.isfinite(coef)):
-        raise FileFormatError(
-            f"The fitted-network JSON's 'coefficients' hold {int(np.sum(~np.isfinite(coef)))} "
-            "non-finite value(s). Was the file edited?")
-    return coef
-
-
-_FITTED_FIELDS = {"spec": dict, "bases": dict, "given_bases": dict, "coefficients": list,
-                  "vector_outputs": dict, "diagnostics": dict, "training_errors": dict,
-                  "inverse_domains": dict}
-
-
-def _check_fitted_fields(data):
-    """Refuse a fitted-network file whose top-level fields have the wrong JSON types."""
-    check_json_fields(data, _FITTED_FIELDS, "The fitted-network JSON")
-    for key in ("bases", "given_bases"):
-        if not all(isinstance(v, dict) for v in data[key].values()):
-            raise FileFormatError(f"The fitted-network JSON's {key!r} must map names to basis objects.")
-    if not all(isinstance(v, bool) for v in data["vector_outputs"].values()):
-        raise FileFormatError("The fitted-network JSON's 'vector_outputs' must map outputs to true/false.")
-    for name, dom in data["inverse_domains"].items():
-        if not (isinstance(dom, list) and len(dom) == 2 and all(isinstance(v, (int, float)) for v in dom)):
-            raise FileFormatError(
-                f"The fitted-network JSON's 'inverse_domains' entry {name!r} must be a pair of numbers."
-            )
 
 
 def _check_basis_sizes(data):

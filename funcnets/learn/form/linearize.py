@@ -125,7 +125,7 @@ def linearize(expr, unknown, constants, where):
         if simple is not None:
             pairs = [simple]
         else:
-            pairs, rest = _split_general(part, atoms, where)
+            pairs, rest = _split_general(part, atoms, where, expr)
             offset.append(rest)  # c (a + b w) with w unknown: c a is known
         for atom, factor in pairs:
             terms.append(_term(atom, factor, unknown, constants, index, where))
@@ -233,7 +233,7 @@ def _split_product(part, atoms, unknown, constants):
     return None
 
 
-def _split_general(part, atoms, where):
+def _split_general(part, atoms, where, whole):
     dummies = {a: sympy.Dummy() for a in atoms}
     linear = part.xreplace(dummies)
     zero = {d: 0 for d in dummies.values()}
@@ -241,21 +241,25 @@ def _split_general(part, atoms, where):
     for atom, d in dummies.items():
         factor = sympy.diff(linear, d)
         if factor.free_symbols & set(dummies.values()):
-            raise FitError(_nonlinear_message(part, atoms, where))
+            raise FitError(_nonlinear_message(part, atoms, where, whole))
         pairs.append((atom, factor.xreplace(zero)))
     rest = sympy.simplify(linear.xreplace(zero))  # the part of ``part`` free of the atoms
     return pairs, rest
 
 
-def _nonlinear_message(part, atoms, where):
-    """Why ``part`` is not linear: a product of unknowns, or a nonlinear function of them."""
+def _nonlinear_message(part, atoms, where, whole):
+    """Why ``part`` (a term of ``whole``) is not linear: a product of unknowns, or a nonlinear
+    function of them."""
     factors = [f for f in sympy.Mul.make_args(part) if f.atoms(AppliedUndef) & atoms
                or f.free_symbols & atoms]
     listed = ", ".join(sorted(map(str, atoms)))
     if len(factors) > 1 and all(isinstance(f, AppliedUndef) for f in factors):
-        why = (f"the term {part} multiplies the unknowns {listed} together (a sum of products "
-               "of unknown functions of two inputs, as aczel_bilinear leaves, is fitted by "
-               "funcnets.learn.rank.fit_rank)")
+        why = f"the term {part} multiplies the unknowns {listed} together "
+        why += ("(a sum of products of unknown functions of two inputs, as aczel_bilinear leaves, "
+                "is fitted by funcnets.learn.rank.fit_rank, by least squares without a penalty)"
+                if all(_product_pair(p) for p in sympy.Add.make_args(whole)) else
+                "(products of unknown functions are learned only in an output that is nothing "
+                "but a sum of them, sum_k p_k(s) q_k(t), as aczel_bilinear leaves)")
     elif len(factors) > 1:
         why = f"the term {part} multiplies the unknowns {listed} together"
     else:
@@ -265,6 +269,14 @@ def _nonlinear_message(part, atoms, where):
             "Learning needs outputs linear in the unknown functions and constants, of the form "
             "k^-1(linear) with k unknown, or a known invertible function (exp, log, a power, "
             "a constant factor) of something linear.")
+
+
+def _product_pair(term):
+    """Whether ``term`` is ``p(s) * q(t)``: two functions of two different symbols (Aczel's terms)."""
+    factors = sympy.Mul.make_args(term)
+    return len(factors) == 2 and all(isinstance(f, AppliedUndef) and len(f.args) == 1
+                                     and isinstance(f.args[0], sympy.Symbol) for f in factors) and (
+        factors[0].args[0] != factors[1].args[0])
 
 
 def _term(atom, factor, unknown, constants, index, where):
