@@ -168,10 +168,14 @@ class AnyOf(Field):
 
 
 class Seq(Field):
-    """A JSON array of ``item`` fields: exactly ``length`` of them, or at most ``max_len``."""
+    """A JSON array of ``item`` fields: exactly ``length`` of them, or at most ``max_len``.
+
+    A tuple of fields as ``item`` declares the array position by position (its length).
+    """
 
     def __init__(self, item, length=None, max_len=None, null=False):
         super().__init__(null)
+        length = len(item) if isinstance(item, tuple) else length
         self.item, self.length, self.max_len = item, length, max_len
 
     def accepts(self, value):
@@ -179,9 +183,13 @@ class Seq(Field):
             self.max_len is None or len(value) <= self.max_len)
 
     def inner(self, value, path):
-        return [self.item.check(v, f"{path}[{i}]") for i, v in enumerate(value)]
+        items = self.item if isinstance(self.item, tuple) else (self.item,) * len(value)
+        return [item.check(v, f"{path}[{i}]") for i, (item, v) in enumerate(zip(items, value))]
 
     def describe(self):
+        if isinstance(self.item, tuple):
+            return f"an array of {self.length} items: " + ", then ".join(
+                f.describe() + (" (or null)" if f.null else "") for f in self.item)
         count = f"{self.length} " if self.length is not None else ""
         most = f" (at most {self.max_len})" if self.max_len is not None else ""
         return f"an array of {count}items{most}, each {self.item.describe()}"

@@ -87,8 +87,18 @@ _DIAGNOSTICS = {
     "gauge": Map(Number(null=True)), "output_signs": Map(Choice(1, -1)),
 }
 
+#: A fitted file's model (ModelSpec.to_dict); srepr.py parses its expressions, constraints, solutions.
+_SPEC_FIELDS = ("name", "inputs", "outputs", "expressions", "unknown", "given", "constants",
+                "constraints", "gauge", "solutions")
+_SPEC = Record({
+    "name": NAME, "inputs": Seq(NAME), "outputs": Seq(NAME), "constants": Seq(NAME),
+    "expressions": Map(Text()), "constraints": Seq(Text()), "solutions": Map(Text()),
+    "unknown": Map(Int(0, MAX_BASIS)), "given": Map(Seq((Text(MAX_NAME, null=True), Int(0, MAX_BASIS, null=True)))),
+    "gauge": Map(Number(null=True)),
+}, required=_SPEC_FIELDS)
+
 FITTED_FILE = Record({
-    "version": VERSION, "spec": Record({}), "coefficients": Numbers(2),
+    "version": VERSION, "spec": _SPEC, "coefficients": Numbers(2),
     "bases": Map(BASIS), "given_bases": Map(BASIS),
     "vector_outputs": Map(Flag()),
     "diagnostics": Record(_DIAGNOSTICS),

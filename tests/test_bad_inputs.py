@@ -782,6 +782,17 @@ def _(tmp_path):
     fn.fit(PexiderExponential.examples()[0], {"x": x, "y": y, "z": x + y}, bases=Polynomial(1))
 
 
+@case("fit: a constraint whose constant part holds a symbol that is no gauge symbol", fn.FitError,
+      "The constraint -b + f_1(0) still has the free symbols ['b'] after the gauge values were "
+      "substituted. Pass their values in constraints={...}.")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    x = np.linspace(0, 1, 20)
+    fn.fit(fn.models.additive(2), {"x_1": x, "x_2": x, "z": x}, bases=Polynomial(2),
+           constraints=["f_1(0) - b"])
+
+
 @case("fit: a product of unknowns beside another term (fit_rank would refuse it too)", fn.FitError,
       "(products of unknown functions are learned only in an output that is nothing but a sum of "
       "them, sum_k p_k(s) q_k(t), as aczel_bilinear leaves)")
@@ -1324,19 +1335,22 @@ def _(tmp_path):
 
 
 @case("fitted JSON: expressions edited to null (found by hypothesis)", fn.FileFormatError,
-      "The model description's field 'expressions' must be a JSON object. Got NoneType.")
+      "The fitted-network JSON's field 'spec.expressions' must be a JSON object mapping names to a "
+      "string of at most 1000000 characters without NUL. Got None.")
 def _(tmp_path):
     edited_fitted(lambda d: d["spec"].update(expressions=None))
 
 
 @case("fitted JSON: an output name edited to a list (found by hypothesis)", fn.FileFormatError,
-      "The model description's field 'outputs' must list names (strings).")
+      "The fitted-network JSON's field 'spec.outputs[0]' must be a string of at most 1000 characters "
+      "without NUL. Got a JSON array of 0 items.")
 def _(tmp_path):
     edited_fitted(lambda d: d["spec"].update(outputs=[[]]))
 
 
 @case("fitted JSON: an input name edited to a list (found by hypothesis)", fn.FileFormatError,
-      "The model description's field 'inputs' must list names (strings).")
+      "The fitted-network JSON's field 'spec.inputs[0]' must be a string of at most 1000 characters "
+      "without NUL. Got a JSON array of 0 items.")
 def _(tmp_path):
     edited_fitted(lambda d: d["spec"].update(inputs=[[], "b"])).predict(a=np.zeros(3), b=np.zeros(3))
 
@@ -1413,7 +1427,7 @@ def _add_unchecked_fitted_rows():
 
         CASES.append(Case(
             f"fitted JSON: {field_name!r} of the wrong type (found by hypothesis; was a raw "
-            f"{raw.split(':')[0]})", factory, fn.FileFormatError, f"field '{field_name}"))
+            f"{raw.split(':')[0]})", factory, fn.FileFormatError, f"field '{'.'.join(where + (field_name,))}"))
 
 
 _add_unchecked_fitted_rows()

@@ -582,7 +582,7 @@ def test_edited_fitted_network_json_raises_only_funcnet_errors(text):
 
 def test_fitted_json_with_a_non_numeric_gauge_is_refused():
     text = json.dumps({**_FITTED_BASE, "spec": {**_FITTED_BASE["spec"], "gauge": {"a": [1]}}})
-    with pytest.raises(fn.FileFormatError, match="'gauge' must map symbols to numbers or null"):
+    with pytest.raises(fn.FileFormatError, match=r"field 'spec.gauge.a' must be a finite number \(or null\)"):
         fn.FittedNetwork.from_json(text)
 
 

@@ -1,31 +1,37 @@
 """Stage 4: learning the neural functions of a (simplified) functional network.
 
-The modules, in the order data flow through them:
+A package per idea, in the order a fit goes through them:
 
-- :mod:`~funcnets.learn.spec`: :class:`ModelSpec`, what the learner needs of a model;
-- :mod:`~funcnets.learn.linearize`: an output's expression, linear in the coefficients;
-- :mod:`~funcnets.learn.linear_form`: the residual linear in the coefficients, its column
-  blocks and bases (:mod:`~funcnets.learn.context`: the numeric values of its data terms);
-- :mod:`~funcnets.learn.lstsq`, :mod:`~funcnets.learn.lp`, :mod:`~funcnets.learn.penalty`,
-  :mod:`~funcnets.learn.tensor`: the solvers;
-- :mod:`~funcnets.learn.problem`: the checked :class:`~funcnets.learn.problem.Problem`
-  (arguments validated once); :mod:`~funcnets.learn.registry`: which learner
-  (:mod:`~funcnets.learn.learners`, :mod:`~funcnets.learn.rank`,
-  :mod:`~funcnets.learn.projection`) solves it;
-- ``funcnets.learn._fit``: :func:`fit`, tying them together;
+- :mod:`funcnets.learn.solvers`: the checked problem (:func:`fit`'s arguments
+  validated once into a frozen ``Problem``), the one registry that decides which
+  learner runs, and the learners (linear least squares, minimax/L1 by linear
+  programming, rank-limited sums, variable projection, known outer functions);
+- :mod:`funcnets.learn.sources`: the data-source protocol (in memory is one chunk;
+  chunked files and Dask blocks are other sources);
+- :mod:`funcnets.learn.tensor`: the one tensor-block solver and its dispatch;
+- :mod:`funcnets.learn.smoothing`: penalties built once per basis and knots, the one
+  GCV/REML weight search, one edf;
+- :mod:`funcnets.learn.form`: the model's linear form, what every learner solves
+  (:class:`ModelSpec`, linearization, :class:`LinearForm`, coefficient constraints,
+  the gauge);
 - :mod:`~funcnets.learn.fitted`: :class:`FittedNetwork`, the result;
-- ``funcnets.learn._select``: :func:`select`, model selection (Step 7);
-- :mod:`~funcnets.learn.estimator`: a scikit-learn-compatible estimator.
+- ``funcnets.learn._fit``: :func:`fit`; ``funcnets.learn._select``: :func:`select`,
+  model selection (Step 7); :mod:`~funcnets.learn.estimator`: a
+  scikit-learn-compatible estimator; :mod:`~funcnets.learn.catalogue`: what the
+  registry's learners do with each theorem (docs/catalogue.md).
 
-The modules of :func:`fit` and :func:`select` are private (their names are the functions').
+The modules of :func:`fit` and :func:`select` are private (their names are the
+functions').  A module that moved into a package keeps its old flat path
+(``funcnets.learn.spec`` is ``funcnets.learn.form.spec``), so every documented
+import works as before.
 """
 
 from .estimator import FunctionalNetworkRegressor
 from ._fit import METHODS, FormSystem, fit, with_uniqueness
 from .fitted import FittedNetwork
-from .linear_form import LinearForm
+from .form.linear_form import LinearForm
 from ._select import CRITERIA, Selection, kfold_labels, select
-from .spec import ModelSpec
+from .form.spec import ModelSpec
 
 __all__ = ["fit", "FittedNetwork", "select", "Selection", "ModelSpec", "LinearForm",
            "FunctionalNetworkRegressor", "METHODS", "FormSystem", "with_uniqueness", "CRITERIA",

@@ -428,20 +428,17 @@ class LinearForm:
             expr = (rel.lhs - rel.rhs) if isinstance(rel, sympy.Equality) else sympy.sympify(rel)
             expr = expr.xreplace({sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items()})
             lin = linearize(expr, self.unknown, self.spec.constants, f"constraint {rel}")
+            _check_numeric(lin, rel)
             row = np.zeros(self.n_columns)
             ctx = Context(self, {}, 1)
             for term in lin.terms:
-                _check_numeric(term, rel)
                 fac = float(ctx.value(term.factor))
                 if term.block == CONSTANTS:
                     row[self.block(CONSTANTS).start + term.column] += fac
                     continue
-                block = self._constraint_block(term, rel)
+                block = self.block(term.block)  # a learned function: _check_constraint_functions
                 phi = block.basis.dense_design_matrix(np.array([float(term.argument)]))
                 row[block.columns] += fac * phi[0]
-            if not lin.offset.is_number:
-                raise FitError(f"The constraint {rel} still has the free symbols "
-                               f"{sorted(map(str, lin.offset.free_symbols))} after the gauge values.")
             rows.append(row)
             rhs.append(-float(lin.offset))
         return np.array(rows).reshape(len(rows), self.n_columns), np.array(rhs, dtype=float)
@@ -454,12 +451,6 @@ class LinearForm:
                 raise FitError(
                     f"The constraint {rel} involves '{name}', which is not a learned function of "
                     f"'{self.spec.name}' (those are: {learned}). Constrain the learned functions.")
-
-    def _constraint_block(self, term, rel):
-        try:
-            return self.block(term.block)
-        except KeyError:
-            raise FitError(f"The constraint {rel} involves '{term.block}', which no output uses.") from None
 
     def gauge_owners(self, pending):
         """Function name -> the gauge symbols of ``pending`` in the arguments of its constraints."""
@@ -520,11 +511,11 @@ def _written_out(expr):
     return expand(expr) if isinstance(expr, sympy.Basic) and expr.has(sympy.Sum) else expr
 
 
-def _check_numeric(term, rel):
-    free = set()
-    if term.argument is not None:
-        free |= term.argument.free_symbols
-    free |= term.factor.free_symbols
+def _check_numeric(lin, rel):
+    """Refuse a constraint whose linearized terms or offset still hold symbols."""
+    free = set(lin.offset.free_symbols).union(*(
+        t.factor.free_symbols | (t.argument.free_symbols if t.argument is not None else set())
+        for t in lin.terms))
     if free:
         raise FitError(
             f"The constraint {rel} still has the free symbols {sorted(map(str, free))} after the "

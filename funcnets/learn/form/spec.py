@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 import sympy
 from sympy.core.function import AppliedUndef
 
-from ..._validation import check_json_fields
 from ...errors import FileFormatError, FitError, ParameterError
 from ...network.functions import INVERSE_SUFFIX, base_name
 from ...network.srepr import parse_srepr
@@ -221,8 +220,8 @@ class ModelSpec:
 
     @classmethod
     def from_dict(cls, data):
-        """Inverse of :meth:`to_dict`."""
-        _check_fields(data)
+        """Inverse of :meth:`to_dict` (the fields' JSON types checked by the file's reader:
+        ``spec`` of :data:`funcnets._schemas.FITTED_FILE`)."""
         functions = [*data["unknown"], *data["given"]]
         functions += [f + INVERSE_SUFFIX for f in functions]
         symbols = {*data["inputs"], *data["outputs"], *data["constants"], *data["gauge"]}
@@ -256,34 +255,6 @@ class ModelSpec:
 
     def to_json(self):
         return json.dumps(self.to_dict())
-
-
-_FIELDS = {"name": str, "inputs": list, "outputs": list, "expressions": dict, "unknown": dict,
-           "given": dict, "constants": list, "constraints": list, "gauge": dict, "solutions": dict}
-
-
-def _check_fields(data):
-    """Refuse a model description whose fields have the wrong JSON types, naming the field."""
-    check_json_fields(data, _FIELDS, "The model description")
-    for key in ("inputs", "outputs", "constants"):
-        if not all(isinstance(v, str) for v in data[key]):
-            raise FileFormatError(f"The model description's field {key!r} must list names (strings).")
-    for name, entry in data["given"].items():
-        ok = isinstance(entry, list) and len(entry) == 2
-        ok = ok and (entry[0] is None or isinstance(entry[0], str))
-        ok = ok and (entry[1] is None or (isinstance(entry[1], int) and not isinstance(entry[1], bool)))
-        if not ok:
-            raise FileFormatError(
-                f"The model description's field 'given' must map each given function to "
-                f"[family, index]; {name!r} has {entry!r}."
-            )
-    for name, value in data["gauge"].items():
-        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            raise FileFormatError(
-                f"The model description's field 'gauge' must map symbols to numbers or null; "
-                f"{name!r} has {value!r}.")
-    if not all(isinstance(v, int) and not isinstance(v, bool) for v in data["unknown"].values()):
-        raise FileFormatError("The model description's field 'unknown' must map functions to arities (ints).")
 
 
 def _names(data, key):
