@@ -471,27 +471,15 @@ class FittedNetwork:
         return invert_monotone(self._form.bases[name], coef[:, 0], values, domain, name)
 
     def _evaluate(self, expr, env):
-        """Numeric value of a sympy expression in learned functions (vectorized)."""
-        if expr in env:
-            return env[expr]
-        if expr.is_number:
-            return np.full(len(next(iter(env.values()))), float(expr)) if env else np.array([float(expr)])
-        if isinstance(expr, sympy.Symbol):
-            if expr.name in self.spec.constants:
-                return np.full(len(next(iter(env.values()))), float(self.coefficients(expr.name)))
-            raise DataError(f"No value for the symbol '{expr.name}' in the function being evaluated.")
-        args = [self._evaluate(a, env) for a in expr.args]
-        if isinstance(expr, sympy.Add):
-            return np.sum(args, axis=0)
-        if isinstance(expr, sympy.Mul):
-            return np.prod(args, axis=0)
-        if isinstance(expr, sympy.Pow):
-            return args[0] ** args[1]
-        if isinstance(expr, AppliedUndef):
-            fixed = getattr(self, "_fixed_functions", {}).get(expr.func.__name__)
-            return (fixed if fixed is not None else self.function(expr.func.__name__))(args[0])
-        dummies = sympy.symbols(f"_a0:{len(args)}")
-        return lambdify(dummies, expr.func(*dummies), what=f"The output expression {expr}")(*args)
+        """Numeric value of a sympy expression in learned functions (vectorized over ``env``)."""
+        n = len(next(iter(env.values()))) if env else 1
+        expr = expr.xreplace({c: sympy.Float(float(self.coefficients(c.name))) for c in expr.free_symbols
+                              if c.name in self.spec.constants and c not in env})
+        fixed = getattr(self, "_fixed_functions", {})
+        functions = {a.func.__name__: fixed.get(a.func.__name__) or self.function(a.func.__name__)
+                     for a in expr.atoms(AppliedUndef)}
+        value = lambdify(tuple(env), expr, functions, what=f"The function {expr}")(*env.values())
+        return np.broadcast_to(np.asarray(value, dtype=float), (n,))
 
 
 def _solution_text(name, fit):

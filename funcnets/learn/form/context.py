@@ -15,11 +15,6 @@ from ...errors import DataError
 __all__ = ["Context"]
 
 
-def _given_key(spec, name):
-    family, _ = spec.given[name]
-    return family if family is not None else name
-
-
 def _n_samples(data, spec, outputs=True):
     names = list(spec.inputs) + (list(spec.outputs) if outputs else [])
     lengths = {n: len(data[n]) for n in names if n in data}
@@ -93,7 +88,7 @@ class Context:
 
     def _given(self, app):
         name = app.func.__name__
-        key = _given_key(self.form.spec, name)
+        key = self.form.spec.given_key(name)
         cache_key = ("given", key, app.args[0])
         if cache_key not in self.cache:
             self.cache[cache_key] = self.form.given_bases[key].dense_design_matrix(self.vector(app.args[0]))

@@ -61,7 +61,7 @@ from ...errors import DataError, FitError, ParameterError
 from ...network.formula import parse_formula
 from ...network.functions import base_name, inverse_name
 from ...network.numeric import lambdify
-from .context import Context, _given_key, _n_samples
+from .context import Context, _n_samples
 from ..lstsq import CHUNK_ROWS
 from .linearize import (CONSTANTS, LinearExpression, OutputForm, Term, _output_form,  # noqa: F401
                         cancel_inverses, linearize)  # (the old home of the symbolic names)
@@ -267,7 +267,7 @@ class LinearForm:
         ctx = Context(self, data)
         out = {}
         for app in self._given_applications():
-            key = _given_key(self.spec, app.func.__name__)
+            key = self.spec.given_key(app.func.__name__)
             out.setdefault(key, []).append(ctx.vector(app.args[0]))
         return {k: np.concatenate(v) for k, v in out.items()}
 
@@ -275,7 +275,7 @@ class LinearForm:
         """The given-basis keys (families, or single given functions) the outputs use."""
         if self._tensor is not None:
             return set(self._tensor.families)
-        return {_given_key(self.spec, a.func.__name__) for a in self._given_applications()}
+        return {self.spec.given_key(a.func.__name__) for a in self._given_applications()}
 
     def _given_applications(self):
         if self._apps is None:  # the outputs never change after construction: compute once
@@ -378,12 +378,12 @@ class LinearForm:
             self.bases[name].sparse_design for name in self.functions)
 
     def _matrix(self, terms, ctx, n, out=None):
-        if self._is_sparse():
-            return self._sparse_matrix(terms, ctx, n)
-        if out is None:
-            A = np.zeros((n, self.n_columns))
-        else:
-            A = out
+        """The columns of ``terms`` on ``n`` samples: sparse (CSR) when every block is a sparse
+        basis and there are no constants (:meth:`_is_sparse`), else dense (in ``out`` if given)."""
+        sparse = self._is_sparse()
+        entries = []  # (rows, columns, values) of a sparse matrix
+        A = None if sparse else np.zeros((n, self.n_columns)) if out is None else out
+        if out is not None and not sparse:
             A.fill(0.0)
         for term in terms:
             fac = ctx.value(term.factor)
@@ -399,24 +399,18 @@ class LinearForm:
                 coo = phi.tocoo()
                 vals = coo.data if np.ndim(fac) == 0 and fac == 1.0 else coo.data * (
                     fac if np.ndim(fac) == 0 else fac[coo.row])
-                A[coo.row, block.start + coo.col] += vals
+                if sparse:
+                    entries.append((coo.row, block.start + coo.col, vals))
+                else:
+                    A[coo.row, block.start + coo.col] += vals
             elif np.ndim(fac) == 0:
                 A[:, block.columns] += phi if fac == 1.0 else fac * phi
             else:
                 A[:, block.columns] += fac[:, None] * phi
-        return A
-
-    def _sparse_matrix(self, terms, ctx, n):
-        pieces = {b.name: sp.csr_array((n, b.size)) for b in self.blocks}
-        for term in terms:
-            block = self.block(term.block)
-            phi = block.basis.design_matrix(ctx.vector(term.argument))
-            fac = ctx.value(term.factor)
-            if np.ndim(fac) == 0:
-                pieces[block.name] = pieces[block.name] + (phi if fac == 1.0 else phi * fac)
-            else:
-                pieces[block.name] = pieces[block.name] + sp.csr_array(phi.multiply(fac[:, None]))
-        return sp.hstack([pieces[b.name] for b in self.blocks], format="csr")
+        if not sparse:
+            return A
+        rows, cols, vals = (np.concatenate(part) for part in zip(*entries)) if entries else ([], [], [])
+        return sp.csr_array((vals, (rows, cols)), shape=(n, self.n_columns))
 
     # -- constraints ---------------------------------------------------------------
     def constraint_system(self, data=None):
@@ -576,21 +570,11 @@ def _given_atoms(inner, given):
     return frozenset(apps)
 
 
-def _all_given_keys(spec):
-    """The given families and standalone given functions of ``spec``, in order (once per ``given``)."""
-    key = (id(spec.given), len(spec.given))
-    cached = spec.__dict__.get("_given_keys")
-    if cached is None or cached[0] != key:
-        cached = (key, tuple(dict.fromkeys(_given_key(spec, n) for n in spec.given)))
-        spec.__dict__["_given_keys"] = cached
-    return cached[1]
-
-
 def _resolve_bases(form, bases):
     spec = form.spec
     wanted = list(form.functions)
     used = form.given_keys()
-    given_keys = [k for k in _all_given_keys(spec) if k in used]
+    given_keys = [k for k in spec.given_keys() if k in used]
     if isinstance(bases, Basis):
         bases = {name: bases for name in wanted + given_keys}
     if not isinstance(bases, dict):

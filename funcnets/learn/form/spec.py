@@ -179,14 +179,27 @@ class ModelSpec:
     # -- queries ---------------------------------------------------------------
     def families(self):
         """Family name -> list of member names ordered by index (computed once per ``given``)."""
+        return {fam: list(names) for fam, names in self._given_index()[0].items()}
+
+    def given_key(self, name):
+        """The basis key of given function ``name``: its family, or itself outside a family."""
+        family, _ = self.given[name]
+        return family if family is not None else name
+
+    def given_keys(self):
+        """The given families and standalone given functions, in order (once per ``given``)."""
+        return self._given_index()[1]
+
+    def _given_index(self):
         key = (id(self.given), len(self.given))
         if self._families is None or self._families[0] != key:
             out = {}
             for name, (family, index) in self.given.items():
                 if family is not None:
                     out.setdefault(family, []).append((index, name))
-            self._families = (key, {fam: [n for _, n in sorted(members)] for fam, members in out.items()})
-        return {fam: list(names) for fam, names in self._families[1].items()}
+            self._families = (key, {fam: [n for _, n in sorted(members)] for fam, members in out.items()},
+                              tuple(dict.fromkeys(self.given_key(n) for n in self.given)))
+        return self._families[1:]
 
     # -- serialization ------------------------------------------------------------
     def to_dict(self):
