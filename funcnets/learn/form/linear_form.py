@@ -378,12 +378,12 @@ class LinearForm:
             self.bases[name].sparse_design for name in self.functions)
 
     def _matrix(self, terms, ctx, n, out=None):
-        """The columns of ``terms`` on ``n`` samples: sparse (CSR) when every block is a sparse
-        basis and there are no constants (:meth:`_is_sparse`), else dense (in ``out`` if given)."""
-        sparse = self._is_sparse()
-        entries = []  # (rows, columns, values) of a sparse matrix
-        A = None if sparse else np.zeros((n, self.n_columns)) if out is None else out
-        if out is not None and not sparse:
+        if self._is_sparse():
+            return self._sparse_matrix(terms, ctx, n)
+        if out is None:
+            A = np.zeros((n, self.n_columns))
+        else:
+            A = out
             A.fill(0.0)
         for term in terms:
             fac = ctx.value(term.factor)
@@ -399,18 +399,24 @@ class LinearForm:
                 coo = phi.tocoo()
                 vals = coo.data if np.ndim(fac) == 0 and fac == 1.0 else coo.data * (
                     fac if np.ndim(fac) == 0 else fac[coo.row])
-                if sparse:
-                    entries.append((coo.row, block.start + coo.col, vals))
-                else:
-                    A[coo.row, block.start + coo.col] += vals
+                A[coo.row, block.start + coo.col] += vals
             elif np.ndim(fac) == 0:
                 A[:, block.columns] += phi if fac == 1.0 else fac * phi
             else:
                 A[:, block.columns] += fac[:, None] * phi
-        if not sparse:
-            return A
-        rows, cols, vals = (np.concatenate(part) for part in zip(*entries)) if entries else ([], [], [])
-        return sp.csr_array((vals, (rows, cols)), shape=(n, self.n_columns))
+        return A
+
+    def _sparse_matrix(self, terms, ctx, n):
+        pieces = {b.name: sp.csr_array((n, b.size)) for b in self.blocks}
+        for term in terms:
+            block = self.block(term.block)
+            phi = block.basis.design_matrix(ctx.vector(term.argument))
+            fac = ctx.value(term.factor)
+            if np.ndim(fac) == 0:
+                pieces[block.name] = pieces[block.name] + (phi if fac == 1.0 else phi * fac)
+            else:
+                pieces[block.name] = pieces[block.name] + sp.csr_array(phi.multiply(fac[:, None]))
+        return sp.hstack([pieces[b.name] for b in self.blocks], format="csr")
 
     # -- constraints ---------------------------------------------------------------
     def constraint_system(self, data=None):
