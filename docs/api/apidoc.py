@@ -28,11 +28,25 @@ MAX_VALUE = 60
 
 
 def public_modules(package="funcnets"):
-    """The names of the public modules of ``package`` (itself included) that define ``__all__``."""
+    """The names of the public modules of ``package`` (itself included) that define ``__all__``.
+
+    A moved module's old path (the module itself under another name: ``funcnets.learn.spec``
+    is ``funcnets.learn.form.spec``) is not a page of its own; see :func:`moved_modules`.
+    """
+    return [n for n in _public_names(package) if hasattr(importlib.import_module(n), "__all__")
+            and importlib.import_module(n).__name__ == n]
+
+
+def moved_modules(package="funcnets"):
+    """``{old path: module name}`` of the public paths that are a moved module under its old name."""
+    return {n: importlib.import_module(n).__name__ for n in _public_names(package)
+            if importlib.import_module(n).__name__ != n}
+
+
+def _public_names(package):
     root = importlib.import_module(package)
     names = [package] + sorted(info.name for info in pkgutil.walk_packages(root.__path__, package + "."))
-    public = [n for n in names if not any(part.startswith("_") for part in n.split("."))]
-    return [n for n in public if hasattr(importlib.import_module(n), "__all__")]
+    return [n for n in names if not any(part.startswith("_") for part in n.split("."))]
 
 
 def exported(modules):
@@ -209,4 +223,9 @@ def write_pages(outdir, package="funcnets"):
     for old in outdir.glob("*.rst"):
         if old.stem not in modules:
             old.unlink()
-    return aliases(table, home)
+    result = aliases(table, home)
+    for old, new in moved_modules(package).items():  # an old path's names link where the module's do
+        result[old] = new
+        for name, _ in table.get(new, ()):
+            result[f"{old}.{name}"] = result.get(f"{new}.{name}", f"{new}.{name}")
+    return result
