@@ -782,6 +782,32 @@ def _(tmp_path):
     fn.fit(PexiderExponential.examples()[0], {"x": x, "y": y, "z": x + y}, bases=Polynomial(1))
 
 
+@case("fit: a constraint whose constant part holds a symbol that is no gauge symbol", fn.FitError,
+      "The constraint -b + f_1(0) still has the free symbols ['b'] after the gauge values were "
+      "substituted. Pass their values in constraints={...}.")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    x = np.linspace(0, 1, 20)
+    fn.fit(fn.models.additive(2), {"x_1": x, "x_2": x, "z": x}, bases=Polynomial(2),
+           constraints=["f_1(0) - b"])
+
+
+@case("fit: a product of unknowns beside another term (fit_rank would refuse it too)", fn.FitError,
+      "(products of unknown functions are learned only in an output that is nothing but a sum of "
+      "them, sum_k p_k(s) q_k(t), as aczel_bilinear leaves)")
+def _(tmp_path):
+    import sympy
+    from funcnets.bases import Polynomial
+    from funcnets.learn.spec import ModelSpec
+
+    x, y = sympy.symbols("x y")
+    p, q, r = (sympy.Function(n) for n in "pqr")
+    s, t = np.random.default_rng(0).uniform(0, 1, (2, 60))
+    spec = ModelSpec.from_expressions({"z": p(x) * q(y) + r(x)}, inputs=["x", "y"])
+    fn.fit(spec, {"x": s, "y": t, "z": s * t + s}, bases=Polynomial(2))
+
+
 @case("fit: a product of unknown functions by minimax", fn.FitError,
       ("multiplies the unknowns", "is fitted by funcnets.learn.rank.fit_rank"))
 def _(tmp_path):
@@ -1309,43 +1335,50 @@ def _(tmp_path):
 
 
 @case("fitted JSON: expressions edited to null (found by hypothesis)", fn.FileFormatError,
-      "The model description's field 'expressions' must be a JSON object. Got NoneType.")
+      "The fitted-network JSON's field 'spec.expressions' must be a JSON object mapping names to a "
+      "string of at most 1000000 characters without NUL. Got None.")
 def _(tmp_path):
     edited_fitted(lambda d: d["spec"].update(expressions=None))
 
 
 @case("fitted JSON: an output name edited to a list (found by hypothesis)", fn.FileFormatError,
-      "The model description's field 'outputs' must list names (strings).")
+      "The fitted-network JSON's field 'spec.outputs[0]' must be a string of at most 1000 characters "
+      "without NUL. Got a JSON array of 0 items.")
 def _(tmp_path):
     edited_fitted(lambda d: d["spec"].update(outputs=[[]]))
 
 
 @case("fitted JSON: an input name edited to a list (found by hypothesis)", fn.FileFormatError,
-      "The model description's field 'inputs' must list names (strings).")
+      "The fitted-network JSON's field 'spec.inputs[0]' must be a string of at most 1000 characters "
+      "without NUL. Got a JSON array of 0 items.")
 def _(tmp_path):
     edited_fitted(lambda d: d["spec"].update(inputs=[[], "b"])).predict(a=np.zeros(3), b=np.zeros(3))
 
 
 @case("fitted JSON: a coefficient row emptied (found by hypothesis)", fn.FileFormatError,
-      "The fitted-network JSON's 'coefficients' must be a list of rows of numbers")
+      "The fitted-network JSON's field 'coefficients' must be a 2-dimensional array of finite "
+      "numbers (rectangular). Got a ragged array.")
 def _(tmp_path):
     edited_fitted(lambda d: d["coefficients"][0].clear()).predict(a=np.zeros(3), b=np.zeros(3))
 
 
 @case("fitted JSON: coefficients flattened to one list", fn.FileFormatError,
-      "The fitted-network JSON's 'coefficients' must be a list of rows of numbers")
+      "The fitted-network JSON's field 'coefficients' must be a 2-dimensional array of finite "
+      "numbers. Got an array of shape (6,).")
 def _(tmp_path):
     edited_fitted(lambda d: d.update(coefficients=[row[0] for row in d["coefficients"]]))
 
 
 @case("fitted JSON: a coefficient written as text", fn.FileFormatError,
-      "The fitted-network JSON's 'coefficients' must be a list of rows of numbers")
+      "The fitted-network JSON's field 'coefficients' must be a 2-dimensional array of finite "
+      "numbers. Got an array of shape (6, 1) holding '1.0'.")
 def _(tmp_path):
     edited_fitted(lambda d: d["coefficients"][0].__setitem__(0, "1.0"))
 
 
 @case("fitted JSON: a NaN coefficient", fn.FileFormatError,
-      "The fitted-network JSON's 'coefficients' hold 1 non-finite value(s)")
+      "The fitted-network JSON's field 'coefficients' must be a 2-dimensional array of finite "
+      "numbers. Got an array of shape (6, 1) holding nan.")
 def _(tmp_path):
     edited_fitted(lambda d: d["coefficients"][0].__setitem__(0, float("nan")))
 
@@ -1364,7 +1397,8 @@ def _(tmp_path):
 
 
 @case("fitted JSON: bases edited to null (found by hypothesis)", fn.FileFormatError,
-      "The fitted-network JSON's field 'bases' must be a JSON object. Got NoneType.")
+      "The fitted-network JSON's field 'bases' must be a JSON object mapping names to a JSON "
+      "object. Got None.")
 def _(tmp_path):
     edited_fitted(lambda d: d.update(bases=None))
 
@@ -1393,7 +1427,7 @@ def _add_unchecked_fitted_rows():
 
         CASES.append(Case(
             f"fitted JSON: {field_name!r} of the wrong type (found by hypothesis; was a raw "
-            f"{raw.split(':')[0]})", factory, fn.FileFormatError, f"'{field_name}'"))
+            f"{raw.split(':')[0]})", factory, fn.FileFormatError, f"field '{'.'.join(where + (field_name,))}"))
 
 
 _add_unchecked_fitted_rows()
