@@ -165,7 +165,7 @@ def _additive_lazy(seed):
 def test_every_pass_shows_a_progress_bar_over_the_blocks(client, monkeypatch, where):
     import dask
 
-    from funcnets.learn import sources as module
+    from funcnets.learn.sources import blocks as module  # the Dask source's passes
 
     bars = _Bars()
     monkeypatch.setattr(module, "progress", bars)

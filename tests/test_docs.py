@@ -63,6 +63,8 @@ def test_readme_code_runs(tmp_path, monkeypatch):
 def test_docstring_examples(module, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     mod = importlib.import_module(module)
+    if mod.__name__ != module:  # an old path naming a moved module: its examples run under its name
+        pytest.skip(f"{module} is {mod.__name__}")
     finder = doctest.DocTestFinder(exclude_empty=True)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     for test in finder.find(mod, module):

@@ -141,7 +141,7 @@ def _chunks(data, k=4):
 def test_a_streamed_homogeneous_fit_takes_the_same_gauge_as_in_memory(noise, monkeypatch):
     """The streamed fit finds the gauge from the summed normal equations of the design with
     each chunk's outputs shuffled, as the in-memory fit does from the whole design."""
-    from funcnets.learn import chunked
+    from funcnets.learn.solvers import streamed as chunked  # the streamed passes
 
     rng = np.random.default_rng(1)
     d = {"x": rng.uniform(0, 1, 300), "y": rng.uniform(0.3, 1.3, 300), "w": rng.uniform(0.3, 1.3, 300)}

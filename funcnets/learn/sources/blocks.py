@@ -1,75 +1,21 @@
-"""Chunk sources: the protocol the streamed fit reads its data through, and its Dask source.
+"""The Dask source: aligned row blocks of dask arrays, whose passes run as dask tasks.
 
-:class:`ChunkSource` yields row chunks of named columns (dicts name -> float
-array, a chunk's weights under :data:`WEIGHTS`) and sums a function over them
-in one pass (:meth:`ChunkSource.reduce`); :class:`DaskSource` is the source of
-dask arrays, whose passes run as dask tasks and tree reductions
-(:mod:`funcnets.learn.distributed`).  The array and iterable sources are in
-:mod:`funcnets.learn.chunked`.  Dask is imported only when a dask array is fitted.
+Each pass of :meth:`DaskSource.reduce` is one task per block and a tree of
+additions of the partial sums (:mod:`funcnets.learn.sources.distributed`).
+Dask is imported only when a dask array is fitted.
 """
 
-import abc
 import functools
 import operator
 import pickle
-import sys
 
 import numpy as np
 
-from .._progress import progress
-from ..errors import DataError, ParameterError
+from ..._progress import progress
+from ...errors import DataError, ParameterError
+from .protocol import WEIGHTS, ChunkSource, is_dask
 
-__all__ = ["ChunkSource", "DaskSource", "WEIGHTS", "is_dask", "require_dask"]
-
-#: The key under which a chunk carries its samples' weights.
-WEIGHTS = "(weights)"
-_EMPTY = object()
-
-
-def is_dask(value):
-    """True for a dask array (checked without importing dask when it is not loaded)."""
-    module = sys.modules.get("dask.array")
-    return module is not None and isinstance(value, module.Array)
-
-
-class ChunkSource(abc.ABC):
-    """Row chunks of named columns, read once per pass.
-
-    Subclasses give :meth:`chunks` (an iterator of dicts name -> float
-    array, fresh on every call) and may know ``n_chunks``.  :meth:`reduce`
-    runs one pass: the sum of ``func(chunk)`` over the chunks, with a
-    progress bar; :meth:`mapped` derives a source whose chunks are
-    ``func(chunk)`` (computed as they are read).
-    """
-
-    n_chunks = None
-
-    @abc.abstractmethod
-    def chunks(self):
-        """An iterator of chunk dicts (name -> float array), fresh on every call."""
-
-    def reduce(self, func, desc="pass"):
-        """``func(chunk_1) + func(chunk_2) + ...`` over one pass."""
-        total = _EMPTY
-        for chunk in progress(self.chunks(), total=self.n_chunks, desc=desc):
-            part = func(chunk)
-            total = part if total is _EMPTY else total + part
-        if total is _EMPTY:
-            raise DataError("The streamed data hold no chunks.")
-        return total
-
-    def mapped(self, func):
-        """A source whose chunks are ``func(chunk)``."""
-        return _MappedSource(self, func)
-
-
-class _MappedSource(ChunkSource):
-    def __init__(self, base, func):
-        self.base, self.func = base, func
-        self.n_chunks = base.n_chunks
-
-    def chunks(self):
-        return map(self.func, self.base.chunks())
+__all__ = ["DaskSource", "require_dask", "is_dask"]
 
 
 def require_dask():

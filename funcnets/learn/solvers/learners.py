@@ -1,0 +1,253 @@
+"""The learners of linear forms, and the vocabulary every learner shares.
+
+A learner is a rule in the sense of the simplifier's theorems
+(:mod:`funcnets.simplify.base`): :meth:`Learner.matches` looks at a checked
+:class:`~funcnets.learn.problem.Problem` and says whether this learner
+solves it, :meth:`Learner.fit` solves it into a
+:class:`~funcnets.learn.fitted.FittedNetwork`.  The one ordered tuple of
+learners is :data:`funcnets.learn.registry.REGISTRY`; no learner calls the
+public :func:`funcnets.fit` (one that reduces its problem to another hands
+the derived problem to the learner that solves it).
+
+The three learners here solve the model's linear form
+(:mod:`funcnets.learn.linear_form`):
+
+* :class:`TensorBlockLeastSquares`: a single tensor-product block
+  ``sum_ij P_ij f_i(s) f*_j(t)`` by the structured solver
+  (:meth:`~funcnets.learn.tensor_block.TensorBlock.solve`), with the general
+  QR solve as its fallback when the normal equations are too ill-conditioned;
+* :class:`LinearProgram`: minimax (Chebyshev) and L1 by linear programming
+  (:mod:`funcnets.learn.lp`);
+* :class:`GeneralLeastSquares`: constrained (optionally penalized) least
+  squares on the assembled rows (:mod:`funcnets.learn.lstsq`), refined in the
+  outputs' own units when an outer function was inverted
+  (:mod:`funcnets.learn.nonlinear`).
+
+The other two learners live with their models: rank-limited sums of products
+(:class:`funcnets.learn.rank.RankLimited`) and variable projection for
+constants that multiply unknown functions
+(:class:`funcnets.learn.projection.VariableProjection`).
+"""
+
+import abc
+
+import numpy as np
+
+from ...errors import ParameterError, SingularSystemError
+from ..fitted import FittedNetwork
+from ..gauge import gauge_rows
+from .lp import solve_lp
+from .lstsq import solve_lstsq
+from .nonlinear import refine
+from ..penalty import penalty_matrix
+from .streamed import Passes
+from .system import (FormSystem, check_coverage, check_enough_data, check_not_homogeneous,
+                     diagnostics, expand_grid, n_samples, shuffled_outputs, tensor_constraints,
+                     training_errors)
+
+__all__ = ["Learner", "TensorBlockLeastSquares", "LinearProgram", "GeneralLeastSquares",
+           "REFINE_LIMIT", "fit_form", "InMemory"]
+
+#: Largest dense Jacobian (entries) for which fit refines an inverted outer function itself.
+REFINE_LIMIT = 4_000_000
+
+
+class Learner(abc.ABC):
+    """Base class of the registered learners.
+
+    Subclasses set ``name``, say in :meth:`matches` which checked problems
+    they solve and solve them in :meth:`fit`.  ``thin_plate`` says whether the
+    learner takes a ``roughness=`` other than the default (only a tensor
+    block's penalty is a thin-plate energy); ``streams`` whether the streamed
+    fit (:mod:`funcnets.learn.chunked`) can learn its problems chunk by chunk
+    -- a learner that cannot says why in :meth:`refuse_streamed`.
+    """
+
+    name = "learner"
+    thin_plate = False
+    streams = True
+
+    @abc.abstractmethod
+    def matches(self, problem):
+        """Whether this learner solves ``problem`` (a :class:`~funcnets.learn.problem.Problem`)."""
+
+    @abc.abstractmethod
+    def fit(self, problem, source=None):
+        """The :class:`~funcnets.learn.fitted.FittedNetwork` of ``problem``.
+
+        ``source``: None for the problem's own arrays in memory, or the
+        :class:`~funcnets.learn.sources.protocol.ChunkSource` of a streamed
+        fit (then ``problem.data`` is None), which only a learner that
+        ``streams`` is given.
+        """
+
+    def refuse_streamed(self, problem):
+        """Raise the error that says why ``problem`` cannot be streamed (streams: nothing)."""
+
+    def summary(self):
+        """The first line of the docstring."""
+        return (type(self).__doc__ or "").strip().split("\n", 1)[0]
+
+    def __repr__(self):
+        return f"{type(self).__name__}()"
+
+
+class TensorBlockLeastSquares(Learner):
+    """A single tensor-product block by least squares, never forming its ``n x (M N)`` design.
+
+    Matches least squares on a model whose linear form is one block
+    ``sum_ij P_ij f_i(s) f*_j(t)`` (:attr:`LinearForm.tensor`), on scattered
+    or gridded data, with constraints on its constants and a thin-plate penalty.
+    """
+
+    name = "tensor_block"
+    thin_plate = True
+
+    def matches(self, problem):
+        return problem.method == "lstsq" and problem.tensor is not None
+
+    def fit(self, problem, source=None):
+        return fit_form(problem, source, structured=True)
+
+
+class LinearProgram(Learner):
+    """Minimax (Chebyshev) or least absolute deviations, by linear programming.
+
+    Matches ``method="minimax"`` or ``"l1"`` on any linear form; the rows are
+    assembled in memory (a linear program reads them all at once).
+    """
+
+    name = "linear_program"
+    streams = False
+
+    def matches(self, problem):
+        return problem.method in ("minimax", "l1")
+
+    def fit(self, problem, source=None):
+        return fit_form(problem, source, structured=False)
+
+    def refuse_streamed(self, problem):
+        raise ParameterError(
+            f"The 'method' parameter of fit must be 'lstsq' for streamed data (minimax and L1 are "
+            f"linear programs over all rows at once). Got {problem.method!r} instead; load the data "
+            "into memory for those.")
+
+
+class GeneralLeastSquares(Learner):
+    """Constrained, optionally penalized least squares on the rows of any linear form.
+
+    Matches every least-squares problem (the last learner tried); an output
+    learned through an inverted outer function is refined in its own units.
+    """
+
+    name = "general_least_squares"
+
+    def matches(self, problem):
+        return problem.method == "lstsq"
+
+    def fit(self, problem, source=None):
+        return fit_form(problem, source, structured=False)
+
+
+def fit_form(problem, source, structured):
+    """Solve the problem's linear form from its source: the steps of every linear-form learner.
+
+    ``source`` is None for the problem's own arrays in memory (one chunk:
+    :class:`InMemory` keeps the rows and may solve them by QR), or a
+    :class:`~funcnets.learn.sources.protocol.ChunkSource` of streamed data
+    (:class:`~funcnets.learn.solvers.streamed.Passes`: one pass per step, the
+    normal equations summed over the chunks).  Either way: the bases learn
+    their domains, the same checks run, the gauge is fixed, the system is
+    solved by the tensor block's structured solver or the general one, and
+    the errors are taken at the data.
+    """
+    form, method, penalty = problem.form, problem.method, problem.penalty
+    rows = InMemory(problem, structured) if source is None else Passes(problem, source)
+    rows.attach()
+    held = structured and (penalty is not None or problem.numeric is not None
+                           or bool(form.constraint_relations))
+    if not held:  # a penalty or constraints may determine functions that see no data
+        check_enough_data(form, rows.n_samples)
+    solution = rows.solve(structured, coverage=penalty is None and not held)
+    errors = rows.errors(solution)
+    coef = np.asarray(solution.coefficients, dtype=float)
+    report = {**diagnostics(form, solution, method, rows.data), **rows.diagnostics}
+    fitted = FittedNetwork(form, coef, report, rows.vector, training_errors=errors)
+    if (source is None and method == "lstsq" and penalty is None and form.tensor is None
+            and _refinable(form, coef, rows.data)):
+        fitted = refine(fitted, rows.data, rows.weights)  # least squares in the outputs' own units
+    return fitted
+
+
+class InMemory:
+    """A linear-form learner's steps on the problem's arrays held in memory (see :func:`fit_form`)."""
+
+    diagnostics = {}
+
+    def __init__(self, problem, structured):
+        self.problem, self.form, self.structured = problem, problem.form, structured
+        self.data, self.weights, self.grid = problem.data, problem.weights, problem.grid
+        self.vector = problem.vector
+        if self.grid and not structured:
+            self.data, self.weights = expand_grid(self.data, self.weights, self.form.tensor, problem.spec)
+            self.grid = False
+
+    def attach(self):
+        form, data, tensor = self.form, self.data, self.form.tensor
+        if self.structured and self.grid:
+            (s, t), (fam_s, fam_t) = tensor.inputs, tensor.families
+            form.attach_bases(self.problem.bases, {}, given_values={fam_s: data[s], fam_t: data[t]})
+        else:
+            form.attach_bases(self.problem.bases, data)
+        self.n_samples = n_samples(data, self.grid)
+
+    def solve(self, structured, coverage):
+        form, data, grid, tensor, problem = self.form, self.data, self.grid, self.form.tensor, self.problem
+        if coverage:
+            # the tensor block's coverage is checked only if its solve fails: a function without
+            # data makes the structured system singular, and the check then names the empty spans
+            check_coverage(form, data, grid, None if structured else tensor)
+        if not structured:
+            return _solve_rows(form, data, problem.method, problem.penalty, self.weights,
+                               problem.max_condition)
+        try:
+            self.design = tensor.design(form, data)  # built once: for the solve and the errors
+            return tensor.solve(form, data, self.weights, grid, problem.max_condition, self.design,
+                                problem.penalty, tensor_constraints(form, problem.numeric, data, grid),
+                                problem.energy)
+        except SingularSystemError:
+            if coverage:
+                tensor.check_coverage(form, data)  # a BasisError that names the empty knot spans
+            raise  # the block's own dispatch already fell back to QR where that could help
+
+    def errors(self, solution):
+        coef = np.asarray(solution.coefficients, dtype=float)
+        tensor = self.form.tensor
+        return solution.errors or training_errors(self.form, coef, self.vector, self.data, self.grid,
+                                                  tensor, getattr(self, "design", None))
+
+
+def _refinable(form, coef, data):
+    """An output learned through an inverted outer function, small enough for a dense Jacobian."""
+    if coef.shape[1] != 1 or not any(o.transform is not None for o in form.outputs):
+        return False
+    return form.n_rows(data) * form.n_columns <= REFINE_LIMIT
+
+
+def _solve_rows(form, data, method, penalty, weights, max_condition):
+    """The general solve on the assembled rows: least squares (QR, penalized) or a linear program."""
+    system = FormSystem(form, data)
+    C, d = form.constraint_system(data)
+    row_weights = None if weights is None else np.tile(weights, len(form.spec.outputs))
+    if len(C):
+        homogeneous = form.rhs_is_zero(data)
+        C, d, dropped = gauge_rows(system, C, d, form.automatic, row_weights, homogeneous,
+                                   shuffled_outputs(form, data) if homogeneous else None)
+        form.dropped_constraints = [form.constraint_relations[k] for k in dropped]
+    if not len(C):
+        check_not_homogeneous(form, data)
+    if method != "lstsq":
+        A, b = system.full()
+        return solve_lp(A, b, C if len(C) else None, d, row_weights, method, form.spec.name)
+    P = penalty_matrix(form.blocks, form.n_columns) if penalty is not None else None
+    return solve_lstsq(system, C if len(C) else None, d, row_weights, penalty, P, max_condition)

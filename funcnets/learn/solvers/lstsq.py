@@ -1,0 +1,495 @@
+"""Least squares with linear equality constraints, without explicit inverses.
+
+Solves ::
+
+    minimize  sum_r w_r |A_r a - b_r|^2  (+ lam * a^T P a)   subject to  C a = d
+
+for one or several right-hand sides ``b`` (columns share every factorization:
+the x, y, z coordinates of surface points cost one solve).
+
+**Constraints: null-space method.**  A pivoted QR factorization of ``C^T``
+gives an orthonormal basis ``Z`` of the null space of ``C`` and a particular
+solution ``a_p`` (triangular solves), so ``a = a_p + Z y`` satisfies the
+constraints for every ``y`` and the problem becomes an unconstrained one in
+``y`` with matrix ``A Z``.  Dependent constraints are detected (rank of
+``C``); inconsistent ones raise :class:`~funcnets.errors.FitError`.
+
+**The reduced problem** is solved by
+
+- ``"qr"``: pivoted QR of ``A Z`` (accurate to ``cond(A) * eps``), used when
+  the system is small enough to hold densely (at most ``QR_LIMIT`` entries); or
+- ``"cholesky"``: the normal equations ``Z^T A^T A Z y = Z^T A^T (b - A a_p)``
+  accumulated over row chunks (the design matrix is never held whole),
+  factorized by Cholesky (``cho_factor``) and followed by one step of
+  iterative refinement on the residual when ``cond(A Z) > REFINE_ABOVE``.
+  The conditioning guard: when ``cond(A Z)`` exceeds ``NORMAL_LIMIT`` (the
+  normal equations would lose too many digits) the solver falls back to QR
+  (for design matrices up to ``QR_FALLBACK_LIMIT`` entries; beyond, it refuses).
+
+Rank and 2-norm condition number of ``A Z`` are reported (singular values of
+the QR factor ``R``, or square roots of the eigenvalues of the normal
+matrix).  A system whose condition number exceeds ``max_condition`` raises
+:class:`~funcnets.errors.SingularSystemError` whose message gives the
+condition number and the blocks of unknowns that the data do not determine.
+
+Examples
+--------
+>>> import numpy as np
+>>> from funcnets.learn.lstsq import MatrixSystem, solve_lstsq
+>>> A = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+>>> b = np.array([1.0, 2.0, 3.0])
+>>> sol = solve_lstsq(MatrixSystem(A, b))
+>>> np.round(sol.coefficients.ravel(), 12), sol.rank
+(array([1., 2.]), 2)
+
+With the constraint ``a_0 = a_1``:
+
+>>> sol = solve_lstsq(MatrixSystem(A, b), C=np.array([[1.0, -1.0]]), d=np.array([0.0]))
+>>> np.round(sol.coefficients.ravel(), 12)
+array([1.5, 1.5])
+"""
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from ...errors import FitError, SingularSystemError
+from ..penalty import penalized_solve, penalty_matrix
+from ..tensor_gcv import NormalEquations, choose_weight, reduce_penalized
+
+__all__ = ["Solution", "MatrixSystem", "solve_lstsq", "solve_penalized", "solve_normal", "null_space", "normal_equations",
+           "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION", "CHUNK_ROWS"]
+
+#: Rows the in-memory learner assembles, multiplies or predicts at once (its temporary matrices
+#: hold this many rows).  The streamed fit reads its own, larger chunks
+#: (:data:`funcnets.learn.chunked.CHUNK_ROWS`).
+CHUNK_ROWS = 65536
+
+#: Largest number of design-matrix entries solved by dense QR.
+QR_LIMIT = 4_000_000
+#: Above this condition number of A Z the normal equations are not trusted (QR fallback).
+NORMAL_LIMIT = 1e6
+#: Largest design matrix (entries) assembled densely for the QR fallback of the normal equations.
+QR_FALLBACK_LIMIT = 100_000_000
+#: Above this condition number the Cholesky solution gets one refinement step.
+REFINE_ABOVE = 1e2
+#: Default largest acceptable condition number of A Z.
+MAX_CONDITION = 1e12
+
+
+@dataclass
+class Solution:
+    """A solved linear learning problem.
+
+    Attributes
+    ----------
+    coefficients : ndarray, shape (p, d)
+        One column per right-hand side.
+    rank : int
+        Numerical rank of the reduced matrix ``A Z``.
+    condition : float
+        Its 2-norm condition number.
+    n_free : int
+        Number of free coefficients (columns of ``A Z``).
+    n_constraints : int
+        Rank of the constraint matrix.
+    method : str
+        ``"qr"``, ``"cholesky"``, ``"cholesky+refined"``, ``"penalized-cholesky"``,
+        ``"tensor-..."`` or ``"highs-..."``.
+    rss : ndarray, shape (d,)
+        Weighted residual sum of squares of each column.
+    n_rows : int
+        Number of equations (samples times outputs).
+    penalty : float or None
+        Smoothing weight used.
+    gcv : float or None
+        Generalized cross-validation score at that weight.
+    edf : float or None
+        Effective degrees of freedom (trace of the hat matrix).
+    objective : ndarray or None
+        LP objective per column (max or sum of absolute residuals).
+    errors : dict or None
+        Errors at the data, where the solver already summarized its residual
+        (the tensor grid path), else None.
+    curve : dict or None
+        The GCV curve searched (``weights``, ``scores``) when the weight was
+        chosen by GCV on the tensor path.
+    roughness : str or None
+        The thin-plate energy of a tensor block's penalty
+        (:mod:`funcnets.learn.roughness`), the chosen one for ``"auto"``.
+    roughness_gcv : dict or None
+        ``{energy: GCV score}`` of the candidates ``"auto"`` chose among.
+    gcv_weight : float or None
+        GCV's own weight, where it left the system too ill-conditioned and the
+        ``penalty`` used is the first larger searched weight that solves.
+    """
+
+    coefficients: np.ndarray
+    rank: int
+    condition: float
+    n_free: int
+    n_constraints: int
+    method: str
+    rss: np.ndarray
+    n_rows: int
+    penalty: float | None = None
+    gcv: float | None = None
+    edf: float | None = None
+    objective: np.ndarray | None = None
+    errors: dict | None = None
+    curve: dict | None = None
+    roughness: str | None = None
+    roughness_gcv: dict | None = None
+    gcv_weight: float | None = None
+
+
+class MatrixSystem:
+    """A residual system ``A a = b`` held in memory (dense or scipy.sparse ``A``).
+
+    Any object with ``n_rows``, ``n_columns``, ``labels``, ``full()`` and
+    ``chunks()`` (yielding ``(rows, A_chunk, b_chunk)``) can be solved; the
+    learner passes one that assembles chunks from a linear form on demand.
+    """
+
+    def __init__(self, A, b, labels=None, name="system", chunk_rows=CHUNK_ROWS):
+        self.A = A if sp.issparse(A) else np.asarray(A, dtype=float)
+        b = np.asarray(b, dtype=float)
+        self.b = b[:, None] if b.ndim == 1 else b
+        self.n_rows, self.n_columns = self.A.shape
+        self.n_rhs = self.b.shape[1]
+        self.labels = list(labels) if labels is not None else [f"a[{j}]" for j in range(self.n_columns)]
+        self.name = name
+        self.chunk_rows = chunk_rows
+
+    def full(self):
+        return self.A, self.b
+
+    def chunks(self):
+        for lo in range(0, self.n_rows, self.chunk_rows):
+            rows = slice(lo, min(lo + self.chunk_rows, self.n_rows))
+            yield rows, self.A[rows], self.b[rows]
+
+
+def null_space(C, d, n_columns, n_rhs):
+    """Particular solution ``(p, n_rhs)``, null-space basis ``Z (p, q)`` and rank of ``C``.
+
+    >>> import numpy as np
+    >>> a_p, Z, rank = null_space(np.array([[1.0, 1.0]]), np.array([2.0]), 2, 1)
+    >>> np.round(a_p.ravel(), 12), Z.shape, rank
+    (array([1., 1.]), (2, 1), 1)
+    """
+    if C is None or len(C) == 0:
+        return np.zeros((n_columns, n_rhs)), None, 0
+    C = np.asarray(C, dtype=float)
+    d = np.asarray(d, dtype=float).reshape(len(C), -1)
+    d = np.broadcast_to(d, (len(C), n_rhs))
+    Q, R, piv = sla.qr(C.T, pivoting=True)
+    diag = np.abs(np.diag(R))
+    tol = max(C.shape) * np.finfo(float).eps * (diag[0] if diag.size else 0.0)
+    rank = int(np.count_nonzero(diag > tol))
+    w = sla.solve_triangular(R[:rank, :rank], d[piv[:rank]], trans="T", lower=False)
+    a_p = Q[:, :rank] @ w
+    mismatch = np.max(np.abs(C @ a_p - d), initial=0.0)
+    if mismatch > 1e-8 * max(1.0, np.max(np.abs(d), initial=0.0)):
+        raise FitError(
+            f"The {len(C)} constraints are inconsistent (they cannot all hold; the closest "
+            f"solution misses by {mismatch:.3g}). Remove a constraint or change the gauge values."
+        )
+    return a_p, Q[:, rank:], rank
+
+
+def normal_equations(system, weights=None):
+    """Accumulate ``G = A^T W A``, ``h = A^T W b`` and ``bb = diag(b^T W b)`` over row chunks."""
+    p = system.n_columns
+    G, h, bb = np.zeros((p, p)), None, None
+    for rows, A, b in system.chunks():
+        if weights is not None:
+            w = weights[rows]
+            Aw = (A.multiply(w[:, None]).tocsr() if sp.issparse(A) else A * w[:, None])
+            bw = b * w[:, None]
+        else:
+            Aw, bw = A, b
+        if sp.issparse(A):
+            G += (Aw.T @ A).toarray()
+            hc = np.asarray(Aw.T @ b)
+        else:
+            G += Aw.T @ A
+            hc = Aw.T @ b
+        h = hc if h is None else h + hc
+        bbc = np.einsum("ij,ij->j", bw, b)
+        bb = bbc if bb is None else bb + bbc
+    return G, h, bb
+
+
+def solve_lstsq(system, C=None, d=None, weights=None, penalty=None, penalty_matrix=None,
+                max_condition=MAX_CONDITION, method="auto"):
+    """Solve the (weighted, constrained, optionally penalized) least-squares problem.
+
+    Parameters
+    ----------
+    system : MatrixSystem or compatible
+        The equations.
+    C, d : arrays, optional
+        Equality constraints ``C a = d`` (``d`` broadcast over right-hand sides).
+    weights : (n_rows,) array, optional
+        Nonnegative weights of the squared residuals.
+    penalty : None, float or "gcv"
+        Weight of ``a^T P a`` (``"gcv"``: chosen by generalized cross-validation).
+    penalty_matrix : (p, p) array
+        ``P`` (see :mod:`funcnets.learn.penalty`).
+    method : "auto", "qr" or "cholesky"
+        Force a path (mainly for tests); "auto" picks as described in the module docstring.
+    """
+    n_rhs = _n_rhs(system)
+    a_p, Z, n_constraints = null_space(C, d, system.n_columns, n_rhs)
+    n_free = system.n_columns - n_constraints
+    if n_free == 0:
+        return _finish(system, a_p, weights, 0, 1.0, 0, n_constraints, "constraints")
+    if weights is not None:
+        weights = np.asarray(weights, dtype=float)
+    if penalty is not None:
+        return _penalized(system, a_p, Z, n_constraints, weights, penalty, penalty_matrix, max_condition)
+    small = system.n_rows * system.n_columns <= QR_LIMIT
+    if method == "qr" or (method == "auto" and small):
+        return _qr(system, a_p, Z, n_constraints, weights, max_condition)
+    G, h, bb = normal_equations(system, weights)
+    fallback = None
+    if method == "auto":  # beyond NORMAL_LIMIT the normal equations lose too many digits: QR
+        fallback = functools.partial(_qr_fallback, system, a_p, Z, n_constraints, weights, max_condition)
+    sol = _cholesky(system, G, h, bb, a_p, Z, n_constraints, max_condition,
+                    lambda coef: _gradient(system, coef, weights), fallback)
+    if sol.rss is None:
+        sol.rss = _finish(system, sol.coefficients, weights, 0, 1.0, 0, 0, "").rss
+    return sol
+
+
+def solve_normal(system, G, h, bb, C=None, d=None, penalty=None, max_condition=MAX_CONDITION,
+                 refine=None):
+    """Solve summed normal equations as :func:`solve_lstsq` does (its Cholesky branch).
+
+    ``G = A^T W A``, ``h = A^T W b``, ``bb = diag(b^T W b)`` already summed
+    (over the chunks of a streamed source).  A system whose condition number
+    exceeds :data:`NORMAL_LIMIT` (where the in-memory solver falls back to QR
+    on the whole matrix) is refused.  ``system`` names the problem (``name``,
+    ``labels``, ``n_rows``, ``n_columns``) for messages; ``refine(coef)``,
+    when given, returns ``A^T W (b - A coef)`` (one more pass over the data)
+    for the refinement step of an ill-conditioned system.  The returned
+    Solution's ``rss`` is None where the normal equations cannot give it reliably.
+    """
+    p, n_rhs = G.shape[0], h.shape[1]
+    a_p, Z, n_constraints = null_space(C, d, p, n_rhs)
+    if p == n_constraints:
+        return Solution(a_p, 0, 1.0, 0, n_constraints, "constraints", _normal_rss(G, h, bb, a_p),
+                        system.n_rows)
+    if penalty is not None:
+        P = penalty_matrix(system.blocks, system.n_columns)
+        return solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_condition,
+                               system.n_data_rows)
+    return _cholesky(system, G, h, bb, a_p, Z, n_constraints, min(max_condition, NORMAL_LIMIT), refine)
+
+
+def _cholesky(system, G, h, bb, a_p, Z, n_constraints, limit, refine, fallback=None):
+    """Cholesky on the normal equations reduced to the constraints' null space, refined once
+    above :data:`REFINE_ABOVE`; ``fallback(condition, rank, Gr)`` takes a system beyond
+    :data:`NORMAL_LIMIT` (in memory: QR), else one beyond ``limit`` is refused."""
+    Gr, hr, _ = _reduce(G, h, bb, a_p, Z)
+    condition, rank = _normal_condition(Gr)
+    n_free = Gr.shape[0]
+    if fallback is not None and condition > NORMAL_LIMIT:
+        return fallback(condition, rank, Gr)
+    if condition > limit:
+        _raise_singular(system, Gr, Z, condition, rank, n_free)
+    try:
+        factor = sla.cho_factor(Gr)
+    except np.linalg.LinAlgError:
+        _raise_singular(system, Gr, Z, np.inf, rank, n_free)
+    coef = _expand(a_p, Z, sla.cho_solve(factor, hr))
+    name = "cholesky"
+    if condition > REFINE_ABOVE and refine is not None:
+        correction = sla.cho_solve(factor, _project(Z, refine(coef)))
+        coef = coef + _expand(np.zeros_like(a_p), Z, correction)
+        name = "cholesky+refined"
+    return Solution(coef, rank, condition, n_free, n_constraints, name, _normal_rss(G, h, bb, coef),
+                    system.n_rows)
+
+
+def _qr_fallback(system, a_p, Z, n_constraints, weights, max_condition, condition, rank, Gr):
+    if system.n_rows * system.n_columns > QR_FALLBACK_LIMIT:
+        _raise_singular(system, Gr, Z, condition, rank, Gr.shape[0],
+                        advice="(The system is too large to fall back to QR.) ")
+    return _qr(system, a_p, Z, n_constraints, weights, max_condition)
+
+
+# -- paths ---------------------------------------------------------------------------
+def _qr(system, a_p, Z, n_constraints, weights, max_condition):
+    A, b = system.full()
+    A = A.toarray() if sp.issparse(A) else np.asarray(A, dtype=float)
+    if weights is not None:
+        sw = np.sqrt(weights)[:, None]
+        A, b = A * sw, b * sw
+    M = A if Z is None else A @ Z
+    r = b - A @ a_p
+    Q, R, piv = sla.qr(M, mode="economic", pivoting=True)
+    s = sla.svdvals(R)
+    n_free = M.shape[1]
+    condition = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+    rank = int(np.count_nonzero(s > s[0] * max(M.shape) * np.finfo(float).eps))
+    if condition > max_condition:
+        _raise_singular(system, R, Z, condition, rank, n_free, piv=piv)
+    y = np.empty((n_free, r.shape[1]))
+    y[piv] = sla.solve_triangular(R, Q.T @ r)
+    coef = _expand(a_p, Z, y)
+    residual = r - M @ y
+    return _finish(system, coef, weights, rank, condition, n_free, n_constraints, "qr",
+                   np.einsum("ij,ij->j", residual, residual))
+
+
+def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition):
+    G, h, bb = normal_equations(system, weights)
+    n_data = system.n_rows if weights is None else int(np.count_nonzero(weights))  # weight 0: not data
+    return solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_condition, n_data,
+                           data_rss=lambda coef: _finish(system, coef, weights, 0, 1.0, 0, 0, "").rss)
+
+
+def solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_condition, n_data,
+                    data_rss=None):
+    """The penalized least-squares solve of summed normal equations, in memory or streamed.
+
+    ``G, h, bb`` are ``A^T W A``, ``A^T W b``, ``diag(b^T W b)``; ``a_p, Z``
+    the constraints' particular solution and null space (:func:`null_space`);
+    ``penalty`` a weight or ``"gcv"``, searched by
+    :func:`funcnets.learn.tensor_gcv.choose_weight` (the search of every
+    learner) on the problem reduced to the null space by
+    :func:`~funcnets.learn.tensor_gcv.reduce_penalized`; ``n_data`` the
+    number of rows of positive weight (GCV's ``n``).  ``data_rss(coef)``, when
+    given, recomputes the residual sum of squares from the data where the
+    normal equations cannot give it reliably.  The Solution carries the
+    weight, its edf ``trace((G + lam P)^-1 G)`` and the GCV score of the
+    fit returned.
+    """
+    Gr, hr, bbr, Pr, a_p = reduce_penalized(G, h, bb, P, a_p, Z)
+    _check_penalty_reaches(system, Gr, Pr, Z)
+    if penalty == "gcv":
+        lam, _ = choose_weight(NormalEquations(Gr, hr, bbr, n_data), Pr)
+    else:
+        lam = float(penalty)
+    condition, rank = _normal_condition(Gr + lam * Pr)
+    if condition > max_condition or rank < Gr.shape[0]:
+        _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0],
+                        advice=_PENALTY_ADVICE)
+    try:
+        y, reduced_rss, edf = penalized_solve(Gr, hr, bbr, Pr, lam)
+    except (np.linalg.LinAlgError, sla.LinAlgError):
+        _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0], advice=_PENALTY_ADVICE)
+    coef = _expand(a_p, Z, y)
+    rss = _normal_rss(G, h, bb, coef)
+    if rss is None:
+        rss = data_rss(coef) if data_rss is not None else reduced_rss
+    sol = Solution(coef, rank, condition, Gr.shape[0], n_constraints, "penalized-cholesky", rss,
+                   system.n_rows, penalty=lam, edf=float(edf))
+    sol.gcv = float(n_data * np.sum(rss) / max(n_data - edf, 1e-300) ** 2)
+    return sol
+
+
+_PENALTY_ADVICE = ("A penalty cannot choose among coefficients that give the same fit (a gauge): "
+                   "it only smooths what the data determine. ")
+
+
+def _check_penalty_reaches(system, Gr, Pr, Z):
+    """A penalized system whose free directions the penalty does not reach is an error.
+
+    A direction that neither the data (``Gr``) nor the penalty (``Pr``) see
+    is left to rounding; so is a gauge that both see only through the penalty
+    weight.  Either way the fit would be arbitrary there, so it is refused.
+    """
+    condition, rank = _normal_condition(Gr + Pr * (np.trace(Gr) / max(np.trace(Pr), 1e-300)))
+    if rank < Gr.shape[0]:
+        _raise_singular(system, Gr + Pr, Z, condition, rank, Gr.shape[0], advice=_PENALTY_ADVICE)
+
+
+# -- helpers -------------------------------------------------------------------------
+def _n_rhs(system):
+    if getattr(system, "n_rhs", None):
+        return system.n_rhs
+    for _, _, b in system.chunks():
+        return b.shape[1]
+    raise FitError(f"The system '{getattr(system, 'name', 'system')}' has no equations (no data rows).")
+
+
+def _reduce(G, h, bb, a_p, Z):
+    hp = h - G @ a_p
+    bbr = bb - 2 * np.einsum("ij,ij->j", a_p, h) + np.einsum("ij,ij->j", a_p, G @ a_p)
+    if Z is None:
+        return G, hp, bbr
+    return Z.T @ G @ Z, Z.T @ hp, bbr
+
+
+def _normal_condition(Gr):
+    evals = np.linalg.eigvalsh(Gr)
+    top = evals[-1]
+    if top <= 0:
+        return float("inf"), 0
+    rank = int(np.count_nonzero(evals > top * Gr.shape[0] * np.finfo(float).eps))
+    condition = float(np.sqrt(top / evals[0])) if evals[0] > 0 else float("inf")
+    return condition, rank
+
+
+def _expand(a_p, Z, y):
+    return a_p + y if Z is None else a_p + Z @ y
+
+
+def _project(Z, g):
+    return g if Z is None else Z.T @ g
+
+
+def _gradient(system, coef, weights):
+    g = np.zeros_like(coef)
+    for rows, A, b in system.chunks():
+        r = b - A @ coef
+        if weights is not None:
+            r = r * weights[rows][:, None]
+        g += np.asarray(A.T @ r)
+    return g
+
+
+def _normal_rss(G, h, bb, coef):
+    """RSS from the normal equations, or None where cancellation makes it unreliable."""
+    rss = bb - 2 * np.einsum("ij,ij->j", coef, h) + np.einsum("ij,ij->j", coef, G @ coef)
+    return rss if np.all(rss > 1e-6 * np.maximum(bb, np.finfo(float).tiny)) else None
+
+
+def _finish(system, coef, weights, rank, condition, n_free, n_constraints, method, rss=None):
+    if rss is not None:
+        return Solution(coef, rank, condition, n_free, n_constraints, method, rss, system.n_rows)
+    rss = np.zeros(coef.shape[1])
+    for rows, A, b in system.chunks():
+        r = b - A @ coef
+        rss += np.einsum("ij,ij->j", r, r * (weights[rows][:, None] if weights is not None else 1.0))
+    return Solution(coef, rank, condition, n_free, n_constraints, method, rss, system.n_rows)
+
+
+def _raise_singular(system, R, Z, condition, rank, n_free, piv=None, advice=""):
+    """SingularSystemError naming the blocks the data leave undetermined."""
+    _, _, vt = np.linalg.svd(R)
+    v = vt[-1]
+    if piv is not None:
+        full = np.empty_like(v)
+        full[piv] = v
+        v = full
+    v = v if Z is None else Z @ v
+    labels = getattr(system, "labels", None) or [f"a[{j}]" for j in range(len(v))]
+    big = np.flatnonzero(np.abs(v) > 0.2 * np.max(np.abs(v)))
+    owners = list(dict.fromkeys(labels[j].split("[")[0] for j in big))
+    example = next((o for o in owners if o != "constants"), "f")  # a function the data leave free
+    raise SingularSystemError(
+        f"The least-squares system of '{getattr(system, 'name', 'system')}' is singular or too "
+        f"ill-conditioned to trust: condition number {condition:.3g} (numerical rank {rank} of "
+        f"{n_free} free coefficients). The data do not determine the coefficients of "
+        f"{', '.join(owners)} (e.g. {', '.join(labels[j] for j in big[:4])}). {advice}Fix the gauge with "
+        f"constraints (e.g. {example}(x0) = 1; fn.simplify(net).constraints lists the network's uniqueness "
+        "constraints), use fewer basis functions, or add data where they are missing; once the gauge "
+        "is fixed, penalty='gcv' can determine coefficients that see no data."
+    )

@@ -1,0 +1,660 @@
+"""Variable projection: models whose unknown constants multiply unknown functions.
+
+Bisymmetry leaves ``z = f^-1(a (a f(x) + b f(y) + c) + b (a f(u) + b f(v) + c) + c)``:
+the constants ``a``, ``b`` multiply values of the unknown ``f``, so the
+residual ``f(z) - a^2 f(x) - a b f(y) - a b f(u) - b^2 f(v) - c (1 + a + b)``
+is not linear in the unknowns.  For *fixed* ``(a, b)`` it is: the remaining
+unknowns (the coefficients of ``f`` and the constant ``c``) solve a linear
+least-squares problem under the Step-4 constraints ``C theta = d``.
+:func:`fit_projected` optimizes the projected constants ``P`` (here
+``(a, b)``) by ``scipy.optimize.least_squares`` on the residual that the
+linear solve leaves (the *variable projection* of Golub and Pereyra), from
+several starting points, and keeps the linear unknowns of the best ``P``:
+the result is an ordinary :class:`~funcnets.learn.fitted.FittedNetwork` of
+the model with ``P`` substituted (:class:`ProjectedFittedNetwork` also
+answers ``coefficients("a")``).  The system is a polynomial in ``P``; it is
+assembled once per node of a small interpolation grid in ``P`` and
+interpolated (exactly) at every evaluation.
+
+The criterion is the one of the linear path for an unknown outer function:
+the residual in the coordinate of ``f`` (``f(z) - ...``), with the gauge of
+``f`` fixed by the step's constraints; the errors reported are those of the
+predictions ``z`` in the outputs' own units.
+
+What is checked, so that no wrong answer comes back silently:
+
+- *sign*: when ``P`` and ``-P`` leave the same residual (bisymmetry: the
+  composed output fixes ``(a, b)`` only up to a common sign, since ``a^2``,
+  ``a b`` and ``b^2`` are what it sees), the coefficients are those of the
+  representative with the first projected constant > 0 and
+  ``diagnostics["projected"]["sign"]`` says so (only starts with that sign
+  are tried); the other representative is fitted too, and an original
+  function that differs between them (bisymmetry's operator) is one of the
+  fit's :attr:`~funcnets.learn.fitted.FittedNetwork.choices`: ``function``
+  refuses it, listing both, until ``values={"a": v}`` picks one;
+- *pins*: a constraint that fixes a projected constant to a number
+  (``c - 1``; weighted Pexider's Step 4 ``c = 1``) is substituted before the
+  fit (:func:`pins`), and what is left is fitted by the general least-squares
+  learner (or by this one, while projected constants are left);
+- *identifiability*: the Jacobian of the projected residual (Kaufman's)
+  with a singular value below 1e-8 of what moving ``P`` alone changes means
+  the linear unknowns undo that change, so the data do not determine ``P``
+  (FitError);
+- *several minima*: distinct starting points that end at different ``P``
+  with the same cost (FitError naming them);
+- *degenerate terms*: a projected constant that comes out 0 removes the
+  functions it multiplies (FitError; the theorems require it nonzero);
+- *monotonicity*: the model's inverse ``f^-1`` must exist on the data
+  (FitError naming where ``f`` turns).
+
+``fn.fit`` hands such a model to the learner :class:`VariableProjection`
+(as :func:`fit_projected` does).
+
+Examples
+--------
+>>> import numpy as np, funcnets as fn
+>>> from funcnets.bases import Polynomial
+>>> from funcnets.simplify.bisymmetry import Bisymmetry
+>>> result = fn.simplify(Bisymmetry.examples()[0])
+>>> projected_constants(result)
+('a', 'b')
+>>> rng = np.random.default_rng(0)
+>>> x, y, u, v = rng.uniform(0.1, 1.0, (4, 300))
+>>> F = lambda p, q: np.sqrt(0.3 * p**2 + 0.5 * q**2 + 0.1)
+>>> data = {"x": x, "y": y, "u": u, "v": v, "z": F(F(x, y), F(u, v))}
+>>> fitted = fn.fit(result, data, bases=Polynomial(2))
+>>> [round(float(fitted.coefficients(k)), 8) for k in ("a", "b")]
+[0.3, 0.5]
+>>> bool(abs(fitted.function("F", values={"a": 0.3})(0.5, 0.7) - F(0.5, 0.7)) < 1e-8)
+True
+"""
+
+import dataclasses
+import itertools
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+import sympy
+from sympy.core.function import AppliedUndef
+
+from ...errors import DataError, FitError, ParameterError, SingularSystemError
+from ...network.functions import base_name
+from ..fitted import FittedNetwork
+from .learners import GeneralLeastSquares, Learner
+from ..linear_form import LinearForm, _merge_gauge
+from .nonlinear import _dense
+from .problem import check_problem, with_uniqueness
+from ..spec import ModelSpec
+
+__all__ = ["VariableProjection", "projected_constants", "fit_projected", "ProjectedFittedNetwork", "STARTS"]
+
+#: Starting values tried for each projected constant (all combinations, at most 3 constants).
+STARTS = (-1.5, -0.5, 0.5, 1.5)
+#: Largest number of projected constants (the starting grid has len(STARTS)**k points).
+MAX_PROJECTED = 3
+#: Relative singular value of the projected Jacobian below which P is not determined.
+IDENTIFIABLE = 1e-8
+#: Residual reported where the model is not finite for the projected constants (a wall).
+UNDEFINED = 1e100
+#: Largest interpolation table of the system in P (entries); larger problems assemble per evaluation.
+TABLE_LIMIT = 50_000_000
+
+
+def projected_constants(model):
+    """The constants to project out, in the spec's order, or None.
+
+    They are the unknown constants that multiply an unknown function (in the
+    expanded output expressions).  None when there are none, or when fixing
+    them still leaves a term nonlinear in the unknowns (a product of two other
+    constants, or of another constant and a function).
+
+    >>> import sympy
+    >>> x, y = sympy.symbols("x y")
+    >>> f = sympy.Function("f")
+    >>> a, b, c = sympy.symbols("a b c")
+    >>> spec = ModelSpec.from_expressions({"z": a * f(x) + b * f(y) + c}, inputs=["x", "y"])
+    >>> projected_constants(spec)
+    ('a', 'b')
+    >>> projected_constants(ModelSpec.from_expressions({"z": f(x) + c}, inputs=["x"])) is None
+    True
+    >>> w = sympy.Symbol("w")
+    >>> projected_constants(ModelSpec.from_expressions({"z": c * (x + w * y) + b}, inputs=["x", "y"]))
+    ('w',)
+    """
+    spec = model if isinstance(model, ModelSpec) else ModelSpec.coerce(model)
+    if "_projected" not in spec.__dict__:  # once per spec: fn.fit asks on every call
+        spec.__dict__["_projected"] = _projected_constants(spec)
+    return spec.__dict__["_projected"]
+
+
+def _projected_constants(spec):
+    constants = set(spec.constants)
+    if not constants:
+        return None
+    found, products = set(), []
+    for expr in spec.expressions.values():
+        for mul in _products(sympy.expand(expr)):
+            consts, unknowns = _factors(mul, constants, spec.unknown)
+            if consts and unknowns:
+                found |= set(consts)
+            products.append((consts, unknowns))
+    if not found:
+        # no constant multiplies a function, but constants may multiply each other (Pexider
+        # with an unknown weight: c (a + w b) + d): project the first one that leaves it linear
+        tied = set().union(*(k for k, _ in products if len(k) > 1))
+        order = [c for c in reversed(spec.constants) if c in tied] if tied else []
+        found = next(({c} for c in order if _linear_without({c}, products)), set())
+    if not found or len(found) > MAX_PROJECTED or not _linear_without(found, products):
+        return None
+    return tuple(c for c in spec.constants if c in found)
+
+
+def _linear_without(projected, products):
+    """True when every product is linear in the unknowns once the constants ``projected`` are fixed."""
+    return all(len([c for c in consts if c not in projected]) + (1 if unknowns else 0) <= 1
+               for consts, unknowns in products)
+
+
+def _products(expr):
+    """Every product node of ``expr`` (nested ones too), and lone factors as one-factor products."""
+    for node in sympy.preorder_traversal(expr):
+        if isinstance(node, sympy.Mul):
+            yield node
+        elif isinstance(node, sympy.Add):
+            for term in node.args:
+                if not isinstance(term, sympy.Mul):
+                    yield sympy.Mul(term, evaluate=False)
+
+
+def _factors(mul, constants, unknown):
+    """``(constant names with multiplicity, unknown applications)`` among the factors of ``mul``."""
+    consts, unknowns = [], []
+    for factor in mul.args if isinstance(mul, sympy.Mul) else (mul,):
+        base, power = factor.as_base_exp()
+        if isinstance(base, sympy.Symbol) and base.name in constants:
+            consts += [base.name] * (int(power) if power.is_Integer and power > 0 else 2)
+        elif isinstance(base, AppliedUndef) and base_name(base.func.__name__) in unknown:
+            unknowns.append(base)
+    return consts, unknowns
+
+
+def fit_projected(model, data, bases, method="lstsq", penalty=None, constraints=None, weights=None,
+                  starts=None, max_nfev=200):
+    """Fit a model whose constants multiply unknown functions, by variable projection.
+
+    Parameters
+    ----------
+    model : Simplification, Network or ModelSpec
+        A model with projected constants (:func:`projected_constants`), such
+        as what ``bisymmetry`` leaves.
+    data : dict
+        Input and output name -> 1-D array.
+    bases : Basis or dict
+        As for :func:`funcnets.fit`.
+    method, penalty
+        Only ``"lstsq"`` without penalty (the projection is a least-squares
+        construction); others are refused with the next step.
+    constraints : list or dict, optional
+        As for :func:`funcnets.fit` (the Step-4 gauge by default).
+    weights : array, optional
+        Nonnegative per-sample weights.
+    starts : sequence of tuples, optional
+        Starting values of the projected constants (default: every
+        combination of :data:`STARTS`; only those with a positive first
+        constant when ``P`` and ``-P`` fit the same).
+    max_nfev : int
+        Largest number of residual evaluations per start.
+
+    Returns
+    -------
+    ProjectedFittedNetwork
+    """
+    spec = ModelSpec.coerce(with_uniqueness(model))
+    if projected_constants(spec) is None:
+        raise FitError(
+            f"fit_projected needs a model whose unknown constants multiply unknown functions, "
+            f"linear once those constants are fixed (what bisymmetry leaves); '{spec.name}' is "
+            "not of that form. Fit it with fn.fit.")
+    problem = check_problem(spec, data, bases, method, penalty, constraints, weights)
+    return VariableProjection(starts, max_nfev).fit(problem)
+
+
+class VariableProjection(Learner):
+    """Constants that multiply unknown functions, by variable projection (Golub and Pereyra).
+
+    Matches a model with projected constants (:func:`projected_constants`,
+    what ``bisymmetry`` and weighted Pexider leave); it refuses other methods
+    than least squares and a penalty, naming why.  A constraint that pins a
+    projected constant is substituted first; a model left without projected
+    constants is then linear and solved by
+    :class:`~funcnets.learn.learners.GeneralLeastSquares` on the same checked data.
+    """
+
+    name = "variable_projection"
+    streams = False
+
+    def __init__(self, starts=None, max_nfev=200):
+        self.starts, self.max_nfev = starts, max_nfev
+
+    def matches(self, problem):
+        return projected_constants(problem.spec) is not None
+
+    def refuse_streamed(self, problem):
+        raise DataError(
+            f"'{problem.name}' is learned by variable projection (its constants "
+            f"{', '.join(projected_constants(problem.spec))} multiply unknown functions), which "
+            "needs its data in memory. Pass a dict of numpy arrays (read the chunks and "
+            "concatenate them).")
+
+    def fit(self, problem, source=None):
+        spec, bases, constraints, weights = problem.spec, problem.bases, problem.constraints, problem.weights
+        names = projected_constants(spec)
+        _check_method(spec, names, problem.method, problem.penalty)
+        pinned, kept = pins(spec, names, constraints)
+        if pinned or kept[0]:  # a constraint fixes a projected constant: substitute it, fit the rest
+            rest = problem.derive(spec=_substituted(spec, tuple(pinned), tuple(pinned.values()), drop=kept[0]),
+                                  constraints=kept[1])
+            learner = VariableProjection() if self.matches(rest) else GeneralLeastSquares()
+            return _with_pinned(learner.fit(rest), spec, pinned)
+        return self._project(spec, names, problem.data, problem.vector, bases, constraints, weights)
+
+    def _project(self, spec, names, checked, vector, bases, constraints, weights):
+        starts, max_nfev = self.starts, self.max_nfev
+        if any(vector.values()):
+            raise DataError(
+                f"The outputs of '{spec.name}' must be 1-D for a fit by variable projection (its "
+                f"constants {', '.join(names)} multiply unknown functions). Got "
+                f"{ {k: checked[k].shape for k, v in vector.items() if v} }; fit one column at a time.")
+        projection = _Projection(spec, names, checked, bases, constraints, weights)
+        best, sign = projection.solve(_starts(starts, names), max_nfev)
+        coef, rank = projection.coefficients(best)
+        form = LinearForm(_substituted(spec, names, best), constraints)
+        form.attach_bases(bases, checked)
+        values = dict(zip(names, map(float, best)))
+        info = {"constants": values, "sign": sign, "starts": projection.n_starts, "nfev": projection.nfev,
+                "cost": projection.cost, "singular_values": projection.singular_values}
+        diagnostics = {"method": "lstsq", "solver": "variable projection", "rank": rank,
+                       "condition": projection.condition,
+                       "n_coefficients": form.n_columns, "n_free": projection.free.shape[1],
+                       "n_constraints": len(projection.rows), "n_equations": projection.n_rows,
+                       "rss": [2.0 * projection.cost], "gauge": form.resolved_gauge(checked) if form.gauge else {},
+                       "projected": info}
+        fitted = ProjectedFittedNetwork(form, coef[:, None], diagnostics, spec, values)
+        _check_predictions(fitted, checked, names, best)
+        if sign != "determined":  # -P fits as well: the other operator is offered, never hidden
+            other_coef, _ = projection.coefficients(-best)
+            other_form = LinearForm(_substituted(spec, names, -best), constraints)
+            other_form.attach_bases(bases, checked)
+            other_info = {**info, "constants": {k: -v for k, v in values.items()}}
+            other = ProjectedFittedNetwork(other_form, other_coef[:, None],
+                                           {**diagnostics, "projected": other_info}, spec,
+                                           other_info["constants"])
+            _check_predictions(other, checked, names, -best)
+            fitted.choices = (names[0], [(values[names[0]], fitted), (-values[names[0]], other)])
+            info["alternatives"] = [other_info["constants"]]
+        return fitted
+
+
+def pins(spec, names, constraints):
+    """The constraints that fix a projected constant to a number, solved: ``({name: value}, kept)``.
+
+    A relation in constants alone that holds exactly one projected constant
+    (``c - 1``, ``2*a == 1``) *pins* it: the constant is substituted before
+    the fit, so that it is no longer projected (a model linear once it is
+    fixed is then fitted linearly).  Step 4's pins (weighted Pexider's
+    ``c = 1``) are used when the user passes no list of equations; a list
+    replaces them, as it replaces Step 4's other constraints here.  ``kept``
+    is ``(Step 4 relations to drop from the spec, the user's constraints
+    left)``.  Any other relation that names a projected constant is refused:
+    the projection cannot impose it.
+    """
+    user = isinstance(constraints, (list, tuple))
+    gauge, extra = _merge_gauge(spec, constraints)
+    values = {sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items() if v is not None}
+    pinned, drop, left = {}, [], []
+    relations = [(r, False) for r in extra] + [(r, True) for r in spec.constraints]
+    for rel, auto in relations:
+        expr = (rel.lhs - rel.rhs) if isinstance(rel, sympy.Equality) else sympy.sympify(rel)
+        expr = expr.xreplace(values)
+        held = sorted((s.name for s in expr.free_symbols if s.name in names))
+        if not held or (auto and user):  # Step 4's pins give way to the user's list
+            left.append(rel) if not auto else drop.append(rel) if held else None
+            continue
+        name = held[0]
+        solved = sympy.solve(expr, sympy.Symbol(name)) if len(held) == 1 and not expr.atoms(
+            AppliedUndef) and expr.free_symbols == {sympy.Symbol(name)} else []
+        if len(solved) != 1 or not solved[0].is_real:
+            raise FitError(
+                f"The constraint {rel} of '{spec.name}' names the constant(s) {', '.join(held)}, "
+                f"which are found by variable projection ({', '.join(names)} multiply unknown "
+                "functions): a constraint can only fix one of them to a number (such as "
+                f"'{name} - 1'). Rewrite it, or constrain the other unknowns.")
+        pinned[name] = float(solved[0])
+        drop.append(rel) if auto else None
+    return pinned, (drop, left if user else constraints)
+
+
+def _with_pinned(fitted, spec, pinned):
+    """``fitted`` (of the model with ``pinned`` substituted) answering for the pinned constants too."""
+    if isinstance(fitted, ProjectedFittedNetwork):
+        for fit in [fitted] + [f for _, f in (fitted.choices or (None, []))[1] if f is not fitted]:
+            fit.projected.update(pinned)
+            fit.projected_spec = spec
+            fit.diagnostics["projected"]["pinned"] = dict(pinned)
+        return fitted
+    out = ProjectedFittedNetwork(fitted._form, fitted._coef, {**fitted.diagnostics, "pinned": dict(pinned)},
+                                 spec, pinned)
+    out.vector_outputs = dict(fitted.vector_outputs)
+    out.training_errors = fitted.training_errors
+    return out
+
+
+def _check_method(spec, names, method, penalty):
+    listed = ", ".join(names)
+    if method != "lstsq":
+        raise ParameterError(
+            f"The 'method' parameter of fit must be 'lstsq' for '{spec.name}': its constants "
+            f"{listed} multiply unknown functions and are found by variable projection, a "
+            f"least-squares construction. Got {method!r} instead.")
+    if penalty is not None:
+        raise ParameterError(
+            f"The 'penalty' parameter of fit must be None for '{spec.name}': its constants "
+            f"{listed} are found by variable projection, which is not penalized. Fit without "
+            f"a penalty and choose the basis size with fn.select. Got {penalty!r} instead.")
+
+
+def _starts(starts, names):
+    if starts is None:
+        return [np.array(p, dtype=float) for p in itertools.product(STARTS, repeat=len(names))]
+    points = [np.asarray(p, dtype=float).ravel() for p in starts]
+    if not points or any(p.shape != (len(names),) or not np.all(np.isfinite(p)) for p in points):
+        raise ParameterError(
+            f"The 'starts' parameter of fit_projected must list finite points of {len(names)} "
+            f"values ({', '.join(names)}). Got {starts!r} instead."[:300])
+    return points
+
+
+class _Projection:
+    """The residual left by the linear unknowns for fixed projected constants ``P``."""
+
+    def __init__(self, spec, names, data, bases, constraints, weights):
+        self.names, self.spec = names, spec
+        self.n = len(data[spec.inputs[0]])
+        rest = tuple(c for c in spec.constants if c not in names)
+        lifted = dataclasses.replace(spec, inputs=tuple(spec.inputs) + names, constants=rest)
+        self.data = {**data, **{p: np.ones(self.n) for p in names}}
+        self.form = LinearForm(lifted, constraints)
+        self.form.attach_bases(bases, self.data)
+        C, d = self.form.constraint_system(self.data)
+        C, d = np.asarray(_dense(C), dtype=float), np.asarray(d, dtype=float).ravel()
+        # the user's constraints replace Step 4's (they fix the same freedom); else Step 4's all
+        user = [k for k, auto in enumerate(self.form.automatic) if not auto]
+        self.rows = user or list(range(len(C)))
+        C, d = C[self.rows], d[self.rows]
+        p = self.form.n_columns
+        self.base = np.linalg.lstsq(C, d, rcond=None)[0] if len(C) else np.zeros(p)
+        self.free = scipy.linalg.null_space(C) if len(C) else np.eye(p)
+        if len(C) and not np.allclose(C @ self.base, d, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(d).max())):
+            raise FitError(f"The constraints of '{spec.name}' contradict each other; drop one.")
+        self.n_rows = self.n * len(spec.outputs)
+        self.root = 1.0 if weights is None else np.sqrt(np.tile(weights, len(spec.outputs)))
+        self.nfev, self.n_starts = 0, 0
+        self.table = None
+        self.table = _Table.build(self, _degrees(spec, names))
+        if not np.any(self._system(np.ones(len(names)))[1]):
+            raise FitError(
+                f"Every equation of '{spec.name}' reads (linear combination of unknowns) = 0 and "
+                f"the {len(self.rows)} constraint(s) used do not fix the scale, so the zero "
+                "solution fits trivially. Keep Step 4's constraints (constraints=None) or add one "
+                "that fixes the scale, such as 'f(x1) - 1' with a point x1 of your choice.")
+
+    def _assemble(self, P):
+        """The linear system ``(A, b)`` of the unknowns for the projected constants ``P``."""
+        if self.table is not None:
+            weights = self.table.weights(P)
+            return np.tensordot(weights, self.table.A, 1), np.tensordot(weights, self.table.b, 1)
+        for name, value in zip(self.names, P):
+            self.data[name] = np.full(self.n, float(value))
+        A, b = self.form.assemble(self.data)
+        return np.asarray(_dense(A), dtype=float), np.asarray(b, dtype=float)[:, 0]
+
+    def _system(self, P):
+        """``(M, rhs)``: the weighted design on the free directions and its right-hand side."""
+        A, b = self._assemble(P)
+        rhs = self.root * (b - A @ self.base)
+        M = (self.root * A.T).T @ self.free if np.ndim(self.root) else A @ self.free
+        return M, rhs
+
+    def residual(self, P):
+        self.nfev += 1
+        with np.errstate(all="ignore"):
+            M, rhs = self._system(P)
+        if not (np.all(np.isfinite(M)) and np.all(np.isfinite(rhs))):
+            return np.full(len(rhs), UNDEFINED)  # the model is undefined at P: a wall for the optimizer
+        y = np.linalg.lstsq(M, rhs, rcond=None)[0]
+        return M @ y - rhs
+
+    def coefficients(self, P):
+        """The linear unknowns at ``P`` and the rank of their system on the free directions
+        (all of them, or an error); ``condition`` keeps that system's condition number."""
+        M, rhs = self._system(P)
+        y, _, rank, sigma = np.linalg.lstsq(M, rhs, rcond=None)
+        rank = int(np.count_nonzero(sigma > 1e-10 * max(float(sigma[0]), np.finfo(float).tiny))) \
+            if len(sigma) else 0
+        if rank < M.shape[1]:
+            raise SingularSystemError(
+                f"With {_point(self.names, P)} fixed, the linear unknowns of '{self.spec.name}' are "
+                f"not determined: {M.shape[1] - rank} direction(s) stay free under the "
+                f"{len(self.rows)} constraint(s) used. Keep Step 4's constraints (constraints=None) "
+                "or pass constraints that fix every gauge freedom, or use a smaller basis.")
+        self.condition = float(sigma[0] / sigma[-1]) if len(sigma) else 1.0
+        return self.base + self.free @ y, rank
+
+    def solve(self, starts, max_nfev):
+        """The best ``P`` over the starts, after the checks of the module docstring."""
+        probe = np.linspace(0.73, -0.41, len(self.names))  # a generic point
+        scale = 2.0 * self._cost(probe) or 1.0
+        symmetric = _same(self._cost(-probe), self._cost(probe), scale)
+        if symmetric:  # P and -P fit the same: the starts with a negative first constant repeat
+            starts = [p for p in starts if p[0] > 0] or starts
+        ends = []
+        for start in starts:
+            sol = scipy.optimize.least_squares(self.residual, start, max_nfev=max_nfev, xtol=1e-15,
+                                               ftol=1e-15, gtol=1e-15, x_scale="jac")
+            self.n_starts += 1
+            if np.all(np.isfinite(sol.x)) and sol.status > 0:
+                ends.append((float(sol.cost), sol.x))
+        if not ends:
+            raise FitError(
+                f"The variable projection of '{self.spec.name}' did not converge from any of "
+                f"{len(starts)} starting points; check the data, or pass starts= to "
+                "funcnets.learn.projection.fit_projected.")
+        ends.sort(key=lambda e: e[0])
+        cost, best = ends[0]
+        if cost >= 0.5 * self.n_rows * UNDEFINED**2 * 1e-3:
+            raise FitError(
+                f"The model '{self.spec.name}' is undefined (not finite) at every point the "
+                f"variable projection reached, e.g. {_point(self.names, best)}; pass starts= to "
+                "funcnets.learn.projection.fit_projected where it is defined.")
+        symmetric = symmetric and _same(self._cost(-best), cost, scale)
+        if symmetric and best[0] < 0:
+            best = -best
+        self._check_nonzero(best)
+        self.coefficients(best)  # the linear unknowns are determined there (else the gauge is open)
+        self._check_identifiable(best)
+        self._check_unique(ends, cost, best, symmetric, scale)
+        self.cost = cost
+        return best, (f"{self.names} and their negatives fit the same; {self.names[0]} > 0 chosen"
+                      if symmetric else "determined")
+
+    def _cost(self, P):
+        return 0.5 * float(np.sum(self.residual(P) ** 2))
+
+    def _unprojected(self, P):
+        """``d(A theta - b)/dP`` at ``P`` with the linear unknowns held: what ``P`` alone moves
+        (through the design and through the right-hand side: ``z = c y + c h(x)``)."""
+        theta, _ = self.coefficients(P)
+        columns = []
+        for i in range(len(P)):
+            h = 1e-6 * max(1.0, abs(float(P[i])))
+            step = np.zeros(len(P))
+            step[i] = h
+            ends = []
+            for sign in (1.0, -1.0):
+                A, b = self._assemble(P + sign * step)
+                ends.append(self.root * (A @ theta - b))
+            columns.append((ends[0] - ends[1]) / (2 * h))
+        return np.column_stack(columns)
+
+    def _check_identifiable(self, best):
+        """What moving ``P`` changes once the linear unknowns have adapted (Kaufman's Jacobian
+        of the projected residual), against what it changes with them held."""
+        D = self._unprojected(best)
+        M, _ = self._system(best)
+        J = D - M @ np.linalg.lstsq(M, D, rcond=None)[0]
+        sigma = np.linalg.svd(J, compute_uv=False)
+        self.singular_values = sigma.tolist()
+        if sigma[-1] <= IDENTIFIABLE * max(float(np.linalg.norm(D, 2)), np.finfo(float).tiny):
+            raise FitError(
+                f"The data do not determine the constants {', '.join(self.names)} of "
+                f"'{self.spec.name}' (singular values of the projected Jacobian "
+                f"{np.array2string(sigma, precision=3)} at {_point(self.names, best)}, where moving "
+                f"them alone changes the residual by {np.linalg.norm(D, 2):.3g}): they trade "
+                "off against the scale of the functions they multiply. Fix one with a "
+                "constraint, or simplify the network first (fn.simplify) so that Step 4 fixes it.")
+
+    def _check_unique(self, ends, cost, best, symmetric, scale):
+        for other_cost, other in ends[1:]:
+            if not _same(other_cost, cost, scale):
+                break
+            candidates = (other, -other) if symmetric else (other,)
+            if not any(np.allclose(c, best, rtol=1e-6, atol=1e-9) for c in candidates):
+                raise FitError(
+                    f"The variable projection of '{self.spec.name}' ends at two different "
+                    f"points with the same cost: {_point(self.names, best)} and "
+                    f"{_point(self.names, other)}. The data do not single out the constants; "
+                    "add data over a wider range or use a smaller basis.")
+
+    def _check_nonzero(self, best):
+        tiny = 1e-8 * max(1.0, float(np.max(np.abs(best))))
+        zero = [n for n, v in zip(self.names, best) if abs(v) <= tiny]
+        if zero:
+            raise FitError(
+                f"The fitted constant(s) {', '.join(zero)} of '{self.spec.name}' are 0 "
+                f"({_point(self.names, best)}): the functions they multiply drop out, against "
+                "the conditions of the theorem (they must be nonzero). The data do not follow "
+                "the model; check the network and the data.")
+
+
+class _Table:
+    """``A(P)``, ``b(P)`` interpolated from their values at the nodes of a tensor grid in ``P``.
+
+    The system is a polynomial in the projected constants (per-constant
+    degree ``d``), so Lagrange interpolation on ``d + 1`` nodes per constant
+    reproduces it; one assembly per node replaces one per evaluation.
+    """
+
+    def __init__(self, nodes, A, b):
+        self.nodes, self.A, self.b = nodes, A, b
+
+    @classmethod
+    def build(cls, problem, degrees):
+        """The table for ``problem``, or None when too large or not reproduced at a test point."""
+        nodes = [np.linspace(-1.0, 1.0, d + 1) for d in degrees]
+        grid = list(itertools.product(*nodes))
+        if len(grid) * problem.n_rows * problem.form.n_columns > TABLE_LIMIT:
+            return None
+        test = np.linspace(0.37, -0.61, len(degrees))  # not a node
+        try:  # problem.table is still None: direct assemblies
+            with np.errstate(all="ignore"):
+                systems = [problem._assemble(np.array(P)) for P in grid]
+                exact = problem._assemble(test)
+        except (FitError, DataError):  # a node where the system is undefined (a constant in 1/a)
+            return None
+        table = cls(nodes, np.stack([A for A, _ in systems]), np.stack([b for _, b in systems]))
+        guess = (np.tensordot(table.weights(test), table.A, 1), np.tensordot(table.weights(test), table.b, 1))
+        for got, want in zip(guess, exact):
+            if not np.allclose(got, want, rtol=1e-10, atol=1e-10 * max(1.0, float(np.abs(want).max()))):
+                return None
+        return table
+
+    def weights(self, P):
+        """The tensor Lagrange weights of the grid nodes at ``P`` (in ``itertools.product`` order)."""
+        factors = []
+        for t, p in zip(self.nodes, P):
+            ell = np.ones(len(t))
+            for m in range(len(t)):
+                for l in range(len(t)):
+                    if l != m:
+                        ell[m] *= (p - t[l]) / (t[m] - t[l])
+            factors.append(ell)
+        out = factors[0]
+        for ell in factors[1:]:
+            out = np.multiply.outer(out, ell).ravel()
+        return out
+
+
+def _degrees(spec, names):
+    """The largest power (at least 1) of each projected constant in the expanded outputs; a
+    constant that also sits inside a function is caught by the table's test point."""
+    degrees = dict.fromkeys(names, 0)
+    for expr in spec.expressions.values():
+        for mul in _products(sympy.expand(expr)):
+            consts, _ = _factors(mul, set(names), spec.unknown)
+            for name in names:
+                degrees[name] = max(degrees[name], consts.count(name))
+    return [max(degrees[n], 1) for n in names]
+
+
+def _same(a, b, scale):
+    return abs(a - b) <= 1e-9 * max(abs(a), abs(b)) + 1e-24 * scale
+
+
+def _point(names, values):
+    return "(" + ", ".join(f"{n} = {float(v):.6g}" for n, v in zip(names, values)) + ")"
+
+
+def _substituted(spec, names, values, drop=()):
+    """The spec with the projected constants replaced by their numbers (and the constraints
+    ``drop`` left out: the pins that fixed them)."""
+    subs = {sympy.Symbol(n): sympy.Float(float(v)) for n, v in zip(names, values)}
+    return dataclasses.replace(
+        spec,
+        expressions={k: e.xreplace(subs) for k, e in spec.expressions.items()},
+        constants=tuple(c for c in spec.constants if c not in names),
+        solutions={k: s.xreplace(subs) for k, s in spec.solutions.items()},
+        constraints=tuple(r for r in spec.constraints if not any(r is d for d in drop)),
+    )
+
+
+def _check_predictions(fitted, data, names, best):
+    """The model's inverse must exist on the training data (the theorem needs f monotone)."""
+    try:
+        fitted.training_errors = fitted.errors(data)
+    except FitError as err:
+        raise FitError(
+            f"The fit of '{fitted.spec.name}' at {_point(names, best)} learned a function that "
+            f"its outputs cannot be predicted from: {err}") from None
+
+
+class ProjectedFittedNetwork(FittedNetwork):
+    """A fit by variable projection: the model with its projected constants as numbers.
+
+    ``coefficients(name)`` also answers for the projected constants;
+    ``projected`` maps them to their values, ``projected_spec`` is the model
+    before substitution, and ``diagnostics["projected"]`` holds the values,
+    the sign convention, the number of starts and residual evaluations, the
+    cost and the singular values of the projected Jacobian.  Saved to a file,
+    it reloads as the substituted model (it predicts the same).
+    """
+
+    def __init__(self, form, coefficients, diagnostics, spec, values):
+        super().__init__(form, coefficients, diagnostics, {o: False for o in spec.outputs})
+        self.projected = dict(values)
+        self.projected_spec = spec
+
+    def coefficients(self, name):
+        if name in self.projected:
+            return np.float64(self.projected[name])
+        return super().coefficients(name)

@@ -1,0 +1,524 @@
+"""A linear-form learner's passes over streamed data: the normal equations summed over chunks.
+
+Least squares needs the data only through sums over the samples: the normal
+equations ``G = A^T W A``, ``h = A^T W b``, ``bb = b^T W b`` and, after the
+solve, the error sums.  A sum over the samples is a sum over chunks of
+samples, so the learner (:func:`funcnets.learn.solvers.learners.fit_form`,
+with :class:`Passes` for a streamed source, as :func:`funcnets.fit` and
+:func:`~funcnets.learn.solvers._fit.fit_streamed` give it) reads the data chunk by chunk, keeps one
+chunk's design rows at a time and adds up per-chunk partial sums; memory is
+bounded by the chunk size and the ``p x p`` normal matrix, not by ``n``.
+The same per-chunk functions run on a Dask cluster
+(:mod:`funcnets.learn.distributed`), where the partial sums are combined by a
+tree reduction: streaming and distributed fitting are one mechanism.
+
+Sources (:func:`~funcnets.learn.sources.arrays.as_source`) -- streamed ``data``
+given to :func:`funcnets.fit` or ``fit_streamed`` is one of
+
+* a dict name -> array whose arrays are memory-mapped (``np.load(path,
+  mmap_mode="r")``, ``np.memmap``) or plain numpy arrays: read ``chunk_rows``
+  rows at a time;
+* a list (or tuple) of chunk dicts, or a function returning a fresh iterable
+  of chunk dicts on every call (each pass over the data calls it once; a
+  one-shot generator cannot be read twice and is refused);
+* a dict of dask arrays (:mod:`funcnets.learn.distributed`).
+
+The passes over the data: (1) a scan -- number of samples, finiteness, shapes
+and the range of every basis argument, on which the bases learn their
+domains; (2) the partial normal equations, with the counts of samples per
+knot span that the coverage check needs; (3) for an ill-conditioned general
+system, one refinement step (``A^T W r``); (4) the errors at the data.  A
+progress bar (:mod:`funcnets._progress`) shows each pass.
+
+The result is the :class:`~funcnets.learn.FittedNetwork` that ``fn.fit``
+returns on the same data in memory, with the same coefficients up to rounding
+(the general path solves the normal equations by Cholesky where the in-memory
+fit of a small system uses QR; a system whose condition number exceeds
+:data:`~funcnets.learn.lstsq.NORMAL_LIMIT`, which the in-memory fit would
+hand to QR on the whole matrix, is refused with the in-memory message).
+Gauge values left to the learner (quantiles of a function's arguments) are
+found exactly, by histogram passes.  Not streamed: minimax and L1 fits
+(linear programs over all rows), gridded data and quantile knots; for
+memory-mapped arrays those fall back to the in-memory fit.
+
+Examples
+--------
+>>> import numpy as np
+>>> import funcnets as fn
+>>> from funcnets.bases import Polynomial
+>>> from funcnets.learn.chunked import fit_streamed
+>>> rng = np.random.default_rng(0)
+>>> x1, x2 = rng.random((2, 5000))
+>>> data = {"x_1": x1, "x_2": x2, "z": np.exp(x1) + x2**2}
+>>> model = fn.models.additive(2)
+>>> streamed = fit_streamed(model, data, Polynomial(6), constraints=["f_2(0)"], chunk_rows=1000)
+>>> direct = fn.fit(model, data, Polynomial(6), constraints=["f_2(0)"])
+>>> bool(np.allclose(streamed.coefficients("f_1"), direct.coefficients("f_1"), atol=1e-10))
+True
+>>> streamed.diagnostics["n_chunks"], streamed.diagnostics["solver"]
+(5, 'cholesky+refined')
+
+A list of chunk dicts (or a function returning one) is read the same way:
+
+>>> chunks = [{k: v[i:i + 2500] for k, v in data.items()} for i in (0, 2500)]
+>>> again = fit_streamed(model, chunks, Polynomial(6), constraints=["f_2(0)"])
+>>> bool(np.allclose(again.coefficients("f_1"), direct.coefficients("f_1"), atol=1e-10))
+True
+"""
+
+import functools
+import types
+
+import numpy as np
+
+from ..._validation import WeightTally
+from ...errors import DataError, FitError, ParameterError
+from ..fitted import FittedNetwork
+from ..gauge import gauge_rows
+from ..linear_form import CONSTANTS, _resolve_bases
+from ..sources.arrays import CHUNK_ROWS, ArraySource, IterableSource, as_source, is_streamed
+from ..sources.protocol import WEIGHTS, ChunkSource, Range, StreamErrors, Sums, _Trailing, is_dask
+from ..tensor import solve_tensor_normal, tensor_normal_equations
+from ..tensor_block import Shift, smoothing_fields
+from ..tensor_normal import _row_supports
+from .lstsq import MatrixSystem, Solution, _gradient, normal_equations, solve_normal
+from .system import check_not_homogeneous, column_labels, shuffled_outputs, tensor_constraints
+from .system import FormSystem
+
+__all__ = ["Passes", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
+           "IterableSource", "Sums", "Range", "StreamErrors", "CHUNK_ROWS", "WEIGHTS"]
+
+
+# ------------------------------------------------------------------- the passes
+class Passes:
+    """A linear-form learner's passes over a streamed source (what :class:`InMemory` is for held data).
+
+    The learner (:func:`funcnets.learn.solvers.learners.fit_form`) runs the
+    same steps on either: :meth:`attach` (a scan pass: checks, sizes, ranges;
+    the bases learn their domains), :meth:`solve` (the normal-equations pass,
+    the coverage check from its span counts, the gauge, the solve) and
+    :meth:`errors` (the error pass).
+    """
+
+    def __init__(self, problem, source):
+        self.problem, self.source, self.form = problem, source, problem.form
+        self.job = _Job(problem.form, problem.penalty, problem.numeric, problem.energy)
+        self.data = None
+
+    def attach(self):
+        spec = self.form.spec
+        self.scan = self.source.reduce(self.job.scan, desc=f"{spec.name}: scan")
+        self.vector = _check_scan(spec, self.scan)
+        self.job.attach(self.problem.bases, self.scan)
+        self.n_samples = int(self.scan["n"])
+
+    def solve(self, structured, coverage):
+        job, source, scan, form = self.job, self.source, self.scan, self.form
+        if job.tensor_path and job.penalty is not None and scan.get("weight_sum", 0) > 0:
+            job.centre(scan["output_sum"] / scan["weight_sum"])
+        sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
+        if coverage:
+            job.check_coverage(sums["counts"])
+        refine = functools.partial(_refinement_pass, job, source)
+        if structured:
+            return job.solve_tensor(sums["normal"], self.problem.max_condition, refine)
+        _resolve_gauge(job, source, scan)
+        C, d = form.constraint_system(None)
+        G, h, bb = sums["G"], sums["h"], sums["bb"]
+        if len(C):
+            homogeneous = not sums["rhs_nonzero"]
+            null = _root_system(sums["G_null"]) if homogeneous and "G_null" in sums else None
+            C, d, dropped = gauge_rows(_root_system(G), C, d, form.automatic,
+                                       homogeneous=homogeneous, null_system=null)
+            form.dropped_constraints = [form.constraint_relations[k] for k in dropped]
+        if not len(C) and not sums["rhs_nonzero"]:
+            check_not_homogeneous(form, next(iter(source.chunks())))
+        system = job.system(scan["n"], scan["weights"]["zero"] if "weights" in scan else 0)
+        return solve_normal(system, G, h, bb, C if len(C) else None, d, job.penalty,
+                            self.problem.max_condition, refine)
+
+    def errors(self, solution):
+        """The training errors from one pass (and the rss where the normal equations lost it)."""
+        probe = FittedNetwork(self.form, solution.coefficients, {}, self.vector)  # predicts for the errors
+        errors = self.source.reduce(functools.partial(self.job.errors, probe),
+                                    desc=f"{self.form.spec.name}: errors")
+        if solution.rss is None:
+            solution.rss = errors["rss"]
+        self.diagnostics = {**probe.diagnostics, "n_chunks": int(self.scan["chunks"]), "streamed": True}
+        return self.job.summarize(errors)
+
+
+def _check_scan(spec, scan):
+    for name in list(spec.inputs) + list(spec.outputs):
+        bad = scan["nonfinite"].get(name, 0)
+        if bad:
+            raise DataError(f"The data entry '{name}' has {int(bad)} non-finite value(s) (shape "
+                            f"{(scan['n'], *scan['trailing'][name].shape)}). Remove or impute them.")
+    if scan["n"] == 0:
+        raise DataError(f"The data for '{spec.name}' have no samples.")
+    if "weights" in scan:
+        scan["weights"].check("fit", "sample")
+    return {name: bool(scan["trailing"][name].shape) for name in spec.outputs}
+
+def _root_system(G):
+    """A ``p x p`` row system ``R`` with ``R^T R = G``: the summed normal equations as rows.
+
+    For the solver's helpers that read a system's rows (``gauge_rows`` finds the
+    free directions from ``R^T R``).
+    """
+    evals, evecs = np.linalg.eigh(G)
+    R = np.sqrt(np.maximum(evals, 0.0))[:, None] * evecs.T
+    return MatrixSystem(R, np.zeros((len(G), 1)))
+
+
+def _resolve_gauge(job, source, scan):
+    """Gauge values left to the learner: quantiles of the function's arguments, as in memory.
+
+    :meth:`LinearForm.resolved_gauge` puts the k-th of m pending symbols of a
+    function at the ``k / (m + 1)`` quantile of its training arguments; here
+    the quantile is found exactly by narrowing a histogram over the passes.
+    """
+    form = job.form
+    pending = [k for k, v in form.gauge.items() if v is None]
+    owners = form.gauge_owners(pending)
+    for name in pending:
+        func = next((f for f, syms in owners.items() if name in syms), None)
+        if func is None or func not in form.bases:
+            continue  # resolved_gauge names what to pass
+        names = list(dict.fromkeys(owners[func]))
+        values_of = _ArgumentValues(form, func)
+        form.gauge[name] = _quantile(source, values_of, (names.index(name) + 1) / (len(names) + 1),
+                                     scan["ranges"][func])
+
+
+class _ArgumentValues:
+    def __init__(self, form, name):
+        self.form, self.name = form, name
+
+    def __call__(self, chunk):
+        return self.form.argument_values(_data(chunk))[self.name]
+
+
+#: Values gathered at most to finish a streamed quantile; histogram bins per narrowing pass.
+_GATHER, _BINS = 1 << 16, 4096
+
+
+def _quantile(source, values_of, q, bracket):
+    """``np.quantile(values, q)`` (linear interpolation) over all chunks, exactly.
+
+    Each pass counts the values below the bracket and histograms those in it;
+    the bracket narrows to the bins holding the two order statistics needed,
+    until few enough values remain to be gathered and sorted.
+    """
+    lo, hi, below = bracket.lo, bracket.hi, 0
+    while True:
+        part = source.reduce(_Histogram(values_of, lo, hi), desc="gauge quantile")
+        n, counts = part["n"], part["counts"]
+        h = (n - 1) * q
+        k = int(np.floor(h))
+        ranks = np.array([k, min(k + 1, n - 1)]) - below - part["below"]
+        if counts.sum() <= _GATHER or part["inside"].lo == part["inside"].hi:
+            inside = np.sort(source.reduce(_Gather(values_of, lo, hi), desc="gauge quantile")["v"].values)
+            a, b = inside[ranks]
+            return float(a + (b - a) * (h - k))
+        cum = np.cumsum(counts)
+        first, last = np.searchsorted(cum, ranks, side="right")
+        edges = np.linspace(lo, hi, _BINS + 1)
+        below += part["below"] + (int(cum[first - 1]) if first else 0)
+        lo, hi = edges[first], edges[last + 1] if last + 1 < _BINS else hi
+
+
+def _in_bracket(v, lo, hi):
+    return (v >= lo) & (v <= hi)
+
+
+class _Histogram:
+    def __init__(self, values_of, lo, hi):
+        self.values_of, self.lo, self.hi = values_of, lo, hi
+
+    def __call__(self, chunk):
+        v = self.values_of(chunk)
+        inside = v[_in_bracket(v, self.lo, self.hi)]
+        edges = np.linspace(self.lo, self.hi, _BINS + 1)
+        bins = np.clip(np.searchsorted(edges, inside, side="right") - 1, 0, _BINS - 1)
+        return Sums(n=len(v), below=int(np.sum(v < self.lo)), inside=Range.of(inside) if len(inside)
+                    else Range(np.inf, -np.inf), counts=np.bincount(bins, minlength=_BINS))
+
+
+class _Gather(_Histogram):
+    def __call__(self, chunk):
+        v = self.values_of(chunk)
+        return Sums(v=_Values(v[_in_bracket(v, self.lo, self.hi)]))
+
+
+class _Values:
+    """A few values gathered from the chunks; ``+`` concatenates."""
+
+    def __init__(self, values):
+        self.values = np.asarray(values, dtype=float)
+
+    def __add__(self, other):
+        return _Values(np.concatenate([self.values, other.values]))
+
+
+def _refinement_pass(job, source, coef):
+    return source.reduce(functools.partial(job.gradient, coef), desc=f"{job.form.spec.name}: refine")
+
+
+# ------------------------------------------------------------- per-chunk work
+class _Job:
+    """What every pass computes on one chunk; picklable, so that it runs on Dask workers too."""
+
+    def __init__(self, form, penalty, numeric=None, energy=2):
+        self.form, self.penalty, self.numeric, self.energy = form, penalty, numeric, energy
+        self.shift = None  # the tensor output's mean, taken out of a penalized solve (set after the scan)
+        self.tensor_path = form.tensor is not None
+        self.held = self.tensor_path and (penalty is not None or numeric is not None
+                                          or bool(form.constraint_relations))
+        self.names = list(form.spec.inputs) + list(form.spec.outputs)
+
+    # -- pass 1: scan ---------------------------------------------------------------
+    def scan(self, chunk):
+        spec = self.form.spec
+        missing = [n for n in self.names if n not in chunk]
+        extra = [n for n in chunk if n not in self.names and n != WEIGHTS]
+        if missing or extra:
+            raise DataError(
+                f"The data for '{spec.name}' must hold the inputs {list(spec.inputs)} and outputs "
+                f"{list(spec.outputs)}." + (f" Missing: {missing}." if missing else "")
+                + (f" Not in the network: {extra}." if extra else ""))
+        n = _check_chunk_shapes(spec, chunk)
+        out = Sums(n=n, chunks=1, nonfinite=Sums(), trailing=Sums(), ranges=Sums())
+        for name in self.names:
+            out["nonfinite"][name] = int(np.sum(~np.isfinite(chunk[name])))
+            out["trailing"][name] = _Trailing(name, chunk[name].shape[1:])
+        if WEIGHTS in chunk:
+            w = chunk[WEIGHTS]
+            if w.shape != (n,):
+                raise DataError(
+                    f"The 'weights' parameter of fit must be one number per sample: a chunk of "
+                    f"{n} samples got weights of shape {w.shape}.")
+            out["weights"] = WeightTally.of(w)
+        if sum(out["nonfinite"].values()) == 0:
+            out["ranges"] = self._ranges(chunk)
+            if self.tensor_path:  # for the output's (weighted) mean, taken out before a penalized solve
+                values = np.asarray(chunk[self.form.tensor.output], dtype=float)
+                w = np.ones(len(values)) if WEIGHTS not in chunk else np.asarray(chunk[WEIGHTS], dtype=float)
+                out["output_sum"], out["weight_sum"] = w @ values.reshape(len(values), -1), float(np.sum(w))
+        return out
+
+    def _ranges(self, chunk):
+        form = self.form
+        values = form.argument_values(chunk) if form.functions else {}
+        values.update(form.given_argument_values(chunk) if form.given_keys() else {})
+        return Sums({key: Range.of(v) for key, v in values.items() if np.size(v)})
+
+    def attach(self, bases, scan):
+        """Resolve the bases and learn their domains from the scanned ranges."""
+        form = self.form
+        learned, given = _resolve_bases(form, bases)
+        ranges = scan["ranges"]
+        fitted = {}
+        for name, basis in {**learned, **given}.items():
+            if basis.is_fitted and name in given:
+                fitted[name] = basis
+                continue
+            if getattr(basis, "knots_spec", None) == "quantile" and not basis.is_fitted:
+                raise ParameterError(
+                    f"The basis of '{name}' places its knots at quantiles of the data, which a "
+                    f"streamed fit does not hold; give the basis knots=array or 'uniform'. Got "
+                    f"{basis!r}.")
+            rng = ranges.get(name)
+            fitted[name] = basis.fitted(np.zeros(0) if rng is None else np.array([rng.lo, rng.hi]))
+        form.attach_bases(fitted, {}, refit=False)
+
+    def centre(self, mean):
+        """Take the tensor output's ``mean`` out of the normal equations (see ``TensorBlock.centred``)."""
+        unit = self.form.tensor.unit(self.form)
+        self.shift = None if unit is None else Shift(unit, np.ravel(mean))
+
+    # -- pass 2: normal equations ---------------------------------------------------------
+    def normal(self, chunk):
+        out = Sums(counts=self._counts(chunk))
+        if self.tensor_path:
+            tensor = self.form.tensor
+            Bs, Bt = tensor.design(self.form, chunk)
+            values = chunk[tensor.output] if self.shift is None else self.shift.remove(chunk[tensor.output])
+            out["normal"] = tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
+            return out
+        system, weights = self._system(chunk)
+        out["G"], out["h"], out["bb"] = normal_equations(system, weights)
+        out["rhs_nonzero"] = not self.form.rhs_is_zero(_data(chunk))
+        if not out["rhs_nonzero"] and any(self.form.automatic):
+            # a homogeneous system's gauge is what the design with shuffled outputs leaves
+            # free (funcnets.learn.gauge); shuffled within the chunk, the same on any worker
+            out["G_null"], _, _ = normal_equations(shuffled_outputs(self.form, _data(chunk)), weights)
+        return out
+
+    def _system(self, chunk):
+        w = chunk.get(WEIGHTS)
+        weights = None if w is None else np.tile(w, len(self.form.spec.outputs))
+        return FormSystem(self.form, _data(chunk)), weights
+
+    def _counts(self, chunk):
+        """The coverage counts of every basis that has them (Basis.coverage_counts)."""
+        form, out = self.form, Sums()
+        if self.penalty is not None:
+            return out
+        values = form.argument_values(chunk) if form.functions else {}
+        if form.tensor is not None:
+            values.update(form.given_argument_values(chunk))
+        every = {**form.bases, **form.given_bases}
+        for name, x in values.items():
+            counts = every[name].coverage_counts(x) if name in every else None
+            if counts is not None:
+                out[name] = counts
+        return out
+
+    def check_coverage(self, counts):
+        """The in-memory check (BasisError naming the empty spans), from the span counts."""
+        every = {**self.form.bases, **self.form.given_bases}
+        for name, count in counts.items():
+            every[name].check_coverage_counts(count)
+
+    def system(self, n, zero_weights=0):
+        """What the solver's messages need to know of the system (``n_data_rows``: the rows
+        of positive weight, GCV's n)."""
+        form = self.form
+        outputs = len(form.spec.outputs)
+        return types.SimpleNamespace(name=form.spec.name, labels=column_labels(form),
+                                     n_rows=n * outputs, n_data_rows=(n - zero_weights) * outputs,
+                                     n_columns=form.n_columns, blocks=form.blocks)
+
+    def solve_tensor(self, normal, max_condition, refine):
+        """Solve the summed tensor normal equations; refine once as the in-memory solver does.
+
+        ``refine(coef)`` is a pass over the data returning ``A^T W r`` in the
+        solver's natural order ``(M N, d)``.
+        """
+        form, tensor = self.form, self.form.tensor
+        pen = None if self.penalty is None else (tensor.penalty_matrix(form, self.energy, self.penalty),
+                                                 self.penalty)
+        shape = {tensor.output: np.empty((0,) if normal.scalar else (0, normal.h.shape[1]))}
+        con = tensor_constraints(form, self.numeric, shape, False)
+        con = None if con is None else (con[0][:, tensor.order.ravel()], con[1])
+        if self.shift is not None:
+            con = self.shift.constraints(con)
+        gradient = None if self.held else (lambda c: refine(self._coef(c)))  # a pass over the chunks
+        sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con,
+                                  gradient=gradient)
+        c = np.asarray(sol.coefficients, dtype=float).reshape(normal.h.shape)
+        if self.shift is not None:  # the mean back: the errors see the data
+            c = self.shift.restore(c)
+        return Solution(self._coef(c), int(sol.rank), float(sol.condition), form.n_columns,
+                        0 if con is None else int(np.linalg.matrix_rank(con[0])), f"tensor-{sol.method}",
+                        np.asarray(sol.rss, dtype=float), int(sol.n_data), **smoothing_fields(sol.smoothing))
+
+    def _coef(self, c):
+        """The tensor solver's ``(M N, d)`` coefficients as the form's columns."""
+        form, tensor = self.form, self.form.tensor
+        coef = np.zeros((form.n_columns, c.shape[1]))
+        coef[form.block(CONSTANTS).start + tensor.order.ravel()] = c
+        return coef
+
+    # -- pass 3: refinement -------------------------------------------------------------
+    def gradient(self, coef, chunk):
+        if self.tensor_path:
+            rows = _TensorRows(self.form, chunk)
+            r = rows.residual(coef)
+            if WEIGHTS in chunk:
+                r = r * chunk[WEIGHTS][:, None]
+            return rows.transpose_times(r)  # (M N, d), natural order i * N + j
+        system, weights = self._system(chunk)
+        return _gradient(system, coef, weights)
+
+    # -- pass 4: errors ------------------------------------------------------------------
+    def errors(self, fitted, chunk):
+        form, coef = self.form, fitted._coef
+        if form.tensor is not None:
+            residual = _TensorRows(form, chunk).residual(coef)
+            w = chunk.get(WEIGHTS)
+            rss = np.einsum("rd,rd->d", residual, residual * (1.0 if w is None else w[:, None]))
+            return Sums(tensor=StreamErrors.of(residual), rss=rss)
+        system, weights = self._system(chunk)
+        n = len(chunk[self.names[0]])
+        out = Sums(rss=0.0, residual=Sums())
+        for rows, A, b in system.chunks():
+            r = b - A @ coef
+            name = form.outputs[rows.start // n].name
+            out["residual"] = out["residual"] + Sums({name: StreamErrors.of(r.ravel()[:, None])})
+            w = 1.0 if weights is None else weights[rows][:, None]
+            out["rss"] = out["rss"] + np.einsum("ij,ij->j", r, r * w)
+        if not all(o.explicit for o in form.outputs):
+            out["prediction"] = _prediction_errors(fitted, chunk)
+        return out
+
+    def summarize(self, errors):
+        """The training errors in the form the in-memory fit reports them."""
+        if "tensor" in errors:
+            return {self.form.tensor.output: errors["tensor"].summary()}
+        prediction = errors.get("prediction")
+        if prediction is not None and "failed" not in prediction:
+            return {name: stats.basic() for name, stats in prediction.items()}
+        residual = {name: stats.basic() for name, stats in errors["residual"].items()}
+        if prediction is not None:  # an implicit output whose function could not be inverted
+            residual = {name: {**stats, "residual": True} for name, stats in residual.items()}
+        return residual
+
+
+class _TensorRows:
+    """A chunk's tensor design rows by their supports: ``(p+1)(q+1)`` products per row.
+
+    Predictions and ``A^T r`` without forming the ``(n, N)`` dense matrices
+    :meth:`TensorBlock.predict` builds (memory per chunk stays ``O(n (p+1)(q+1))``).
+    """
+
+    def __init__(self, form, chunk):
+        self.form, self.tensor, self.chunk = form, form.tensor, chunk
+        Bs, Bt = self.tensor.design(form, chunk)
+        idx_s, val_s, _ = _row_supports(Bs)
+        idx_t, val_t, _ = _row_supports(Bt)
+        self.shape = M, N = Bs.shape[1], Bt.shape[1]
+        n = len(idx_s)
+        self.flat = (idx_s[:, :, None] * N + idx_t[:, None, :]).reshape(n, -1)  # unknown i * N + j
+        self.products = (val_s[:, :, None] * val_t[:, None, :]).reshape(n, -1)  # its row entry
+
+    def residual(self, coef):
+        """``values - prediction``, ``(n, d)``."""
+        C = self.tensor.control_net(self.form, coef).reshape(-1, coef.shape[1])  # (M N, d)
+        pred = np.stack([np.einsum("rk,rk->r", self.products, np.take(C[:, k], self.flat))
+                         for k in range(C.shape[1])], axis=1)
+        values = self.chunk[self.tensor.output]
+        return values.reshape(len(values), -1) - pred
+
+    def transpose_times(self, r):
+        """``A^T r`` for ``r`` (n, d), as an ``(M N, d)`` array in the order ``i * N + j``."""
+        K = self.shape[0] * self.shape[1]
+        return np.stack([np.bincount(self.flat.ravel(), (self.products * r[:, k:k + 1]).ravel(), K)
+                         for k in range(r.shape[1])], axis=1)
+
+
+def _prediction_errors(fitted, chunk):
+    try:
+        pred = fitted.predict(**{k: chunk[k] for k in fitted.input_names})
+    except (FitError, DataError):
+        return Sums(failed=1)
+    pred = pred if isinstance(pred, dict) else {fitted.output_names[0]: pred}
+    return Sums({name: StreamErrors.of(np.ravel(chunk[name] - p)[:, None]) for name, p in pred.items()})
+
+
+def _data(chunk):
+    return {k: v for k, v in chunk.items() if k != WEIGHTS}
+
+
+def _check_chunk_shapes(spec, chunk):
+    first = chunk[spec.inputs[0]] if spec.inputs else next(iter(chunk.values()))
+    n = first.shape[0] if first.ndim else -1
+    for name in list(spec.inputs) + list(spec.outputs):
+        arr = chunk[name]
+        if arr.ndim not in ((1, 2) if name in spec.outputs else (1,)) or arr.shape[0] != n:
+            shapes = {k: v.shape for k, v in chunk.items() if k != WEIGHTS}
+            raise DataError(
+                f"The data for '{spec.name}' must be 1-D arrays of one length (outputs may be "
+                f"(n, d)). Got shapes {shapes} in one chunk.")
+    return n

@@ -1,0 +1,205 @@
+"""A linear form on checked data as a solvable row system, and what its learners report.
+
+Shared by the in-memory learners (:mod:`funcnets.learn.learners`) and the
+streamed fit (:mod:`funcnets.learn.chunked`): :class:`FormSystem` (the rows of
+a :class:`~funcnets.learn.linear_form.LinearForm` on data), the checks that
+need the form and the data together (enough equations, coverage of the bases,
+a homogeneous system without a scale), a tensor block's constraints over the
+model's constants, and the ``diagnostics`` / ``training_errors`` of a
+:class:`~funcnets.learn.fitted.FittedNetwork`.
+"""
+
+import numpy as np
+
+from ...errors import DataError, FitError
+from ..fitted import FittedNetwork, error_summary
+from ..linear_form import CONSTANTS
+
+__all__ = ["FormSystem", "smoothing_diagnostics", "column_labels", "shuffled_outputs", "n_samples", "expand_grid",
+           "check_enough_data", "check_coverage", "check_not_homogeneous", "tensor_constraints",
+           "diagnostics", "training_errors"]
+
+
+class FormSystem:
+    """A :class:`~funcnets.learn.linear_form.LinearForm` on data, as a solvable row system."""
+
+    def __init__(self, form, data):
+        self.form, self.data = form, data
+        self.n_rows = form.n_rows(data)
+        self.n_columns = form.n_columns
+        self.n_rhs = form.n_rhs(data)
+        self.name = form.spec.name
+        self.labels = column_labels(form)
+
+    def chunks(self):
+        return self.form.chunks(self.data)
+
+    def full(self):
+        return self.form.assemble(self.data)
+
+
+def column_labels(form):
+    """``"f[j]"`` for function columns, the constant's name for constants."""
+    labels = []
+    for block in form.blocks:
+        if block.name == CONSTANTS:
+            labels += list(form.spec.constants)
+        else:
+            labels += [f"{block.name}[{j}]" for j in range(block.size)]
+    return labels
+
+
+def shuffled_outputs(form, data):
+    """The design of ``data`` with the outputs shuffled: its free directions are the gauge.
+
+    On exact data the solution of a homogeneous system is itself a null
+    direction; shuffling the outputs (same values, so inside every basis
+    domain) breaks the model's relation and leaves only what is free on any
+    data (see :func:`funcnets.learn.gauge.gauge_rows`).
+    """
+    n = n_samples(data, False)
+    order = np.random.default_rng(0).permutation(n)
+    shuffled = dict(data)
+    for name in form.spec.outputs:
+        shuffled[name] = np.asarray(data[name])[order]
+    return FormSystem(form, shuffled)
+
+
+def n_samples(data, grid):
+    sizes = [len(v) for v in data.values()]
+    return int(np.prod(sorted(sizes)[:2])) if grid else sizes[0]
+
+
+def expand_grid(data, weights, tensor, spec):
+    s, t = tensor.inputs
+    out = spec.outputs[0]
+    S, T = np.meshgrid(data[s], data[t], indexing="ij")
+    z = data[out]
+    flat = {s: S.ravel(), t: T.ravel(), out: z.reshape(S.size, *z.shape[2:])}
+    return flat, None if weights is None else weights.ravel()
+
+
+def check_enough_data(form, n):
+    """Refuse ``n`` samples too few for the form's free coefficients."""
+    n_rows = n * len(form.spec.outputs)
+    n_constraints = n_sure_constraints(form)
+    n_free = form.n_columns - n_constraints
+    if n_rows < n_free:
+        owners = ", ".join(b.name if b.basis is not None else "the constants" for b in form.blocks)
+        raise DataError(
+            f"{n_rows} equations ({n} samples) cannot determine the {n_free} "
+            f"free coefficients of {owners} ({form.n_columns} coefficients, "
+            f"{n_constraints} constraint{'s' if n_constraints != 1 else ''}). "
+            "Use fewer basis functions or more data.")
+
+
+def n_sure_constraints(form):
+    """The constraints that will hold: the user's, or else Step 4's (some may prove redundant)."""
+    user = sum(1 for auto in form.automatic if not auto)
+    return user if user else len(form.automatic)
+
+
+def check_coverage(form, data, grid, tensor):
+    values = form.argument_values(data) if form.functions else {}
+    for name, basis in form.bases.items():
+        basis.check_coverage(values[name])
+    if tensor is not None:
+        tensor.check_coverage(form, data)
+
+
+def check_not_homogeneous(form, data):
+    if not form.rhs_is_zero(data):
+        return
+    raise FitError(
+        f"Every equation of '{form.spec.name}' reads (linear combination of unknowns) = 0 and no "
+        "constraint fixes the scale, so the zero solution fits trivially. Add uniqueness "
+        "constraints: simplify the network with fn.simplify (Step 4 supplies them) or pass "
+        "constraints=['f(x0) - 1', ...] with points of your choice."
+    )
+
+
+def tensor_constraints(form, numeric, data, grid):
+    """``(C, d)`` over the model's constants for a tensor block, or None."""
+    shape = np.shape(data[form.tensor.output])
+    n_out = shape[-1] if len(shape) == (3 if grid else 2) else 1
+    parts = []
+    if numeric is not None:
+        parts.append(numeric.over(form.spec.constants, n_out))
+    if form.constraint_relations:
+        C, d = form.constraint_system(data)
+        start = form.block(CONSTANTS).start
+        C = np.asarray(C, dtype=float)[:, start:start + len(form.spec.constants)]
+        d = np.asarray(d, dtype=float).reshape(len(C), -1)
+        parts.append((C, np.repeat(d, n_out, axis=1) if d.shape[1] == 1 else d))
+    if not parts:
+        return None
+    return np.vstack([C for C, _ in parts]), np.vstack([d for _, d in parts])
+
+
+def smoothing_diagnostics(sol):
+    """The smoothing choices of a solution (weight, GCV score, edf, the curve searched, the energy)."""
+    out = {key: float(getattr(sol, key)) for key in ("penalty", "gcv", "edf", "gcv_weight")
+           if getattr(sol, key) is not None}
+    if sol.curve is not None:
+        out["gcv_curve"] = sol.curve
+    if sol.roughness is not None:  # the energy of a tensor block's penalty (the chosen one, "auto")
+        out["roughness"] = sol.roughness
+    if sol.roughness_gcv is not None:
+        out["roughness_gcv"] = {k: None if v is None else float(v) for k, v in sol.roughness_gcv.items()}
+    return out
+
+
+def diagnostics(form, sol, method, data):
+    out = {
+        "method": method,
+        "solver": sol.method,
+        "rank": int(sol.rank),
+        "condition": float(sol.condition),
+        "n_coefficients": int(form.n_columns),
+        "n_free": int(sol.n_free),
+        "n_constraints": int(sol.n_constraints),
+        "n_equations": int(sol.n_rows),
+        "rss": [float(v) for v in np.atleast_1d(sol.rss)],
+        "gauge": form.resolved_gauge(data) if form.gauge else {},
+    }
+    dropped = getattr(form, "dropped_constraints", ())
+    if dropped:  # Step-4 constraints that fixed no free direction (the bases or yours did)
+        out["dropped_constraints"] = [str(rel) for rel in dropped]
+    out.update(smoothing_diagnostics(sol))
+    if sol.objective is not None:
+        out["objective"] = [float(v) for v in sol.objective]
+    return out
+
+
+def training_errors(form, coef, vector, data, grid, tensor, design=None):
+    if tensor is not None:
+        return tensor.errors(form, coef, data, grid, design=design)
+    if all(o.explicit for o in form.outputs):
+        return residual_errors(form, data, coef)
+    try:
+        return FittedNetwork(form, coef, {}, vector).errors(data)  # what the fitted model predicts
+    except (FitError, DataError):
+        # an implicit output whose learned function cannot be inverted everywhere: report the
+        # residual of the linear system instead of the prediction error.
+        errors = {}
+        for k, output in enumerate(form.outputs):
+            n = len(data[form.spec.inputs[0]])
+            A, b = form._assemble_output(output, data, n)
+            errors[output.name] = {**error_summary(b - A @ coef), "residual": True}
+        return errors
+
+
+def residual_errors(form, data, coef):
+    """Prediction errors of explicit outputs from one pass over the residual ``b - A a``."""
+    n = len(data[form.spec.inputs[0]])
+    stats = {o.name: [0.0, 0.0, 0.0, 0] for o in form.outputs}
+    for rows, A, b in form.chunks(data):
+        name = form.outputs[rows.start // n].name
+        r = np.abs(b - A @ coef)
+        acc = stats[name]
+        acc[0] += float(np.sum(r**2))
+        acc[1] += float(np.sum(r))
+        acc[2] = max(acc[2], float(np.max(r, initial=0.0)))
+        acc[3] += r.size
+    return {name: {"rmse": float(np.sqrt(sq / max(k, 1))), "mae": ab / max(k, 1), "max": mx}
+            for name, (sq, ab, mx, k) in stats.items()}

@@ -1,0 +1,143 @@
+"""Chunk sources: the protocol every learner reads its data through, and the partial sums of a pass.
+
+:class:`ChunkSource` yields row chunks of named columns (dicts name -> float
+array, a chunk's weights under :data:`WEIGHTS`) and sums a function over them
+in one pass (:meth:`ChunkSource.reduce`); the sums are numbers, arrays or the
+``+``-able records here (:class:`Sums`, :class:`Range`, :class:`StreamErrors`).
+The array and iterable sources are in :mod:`funcnets.learn.sources.arrays`;
+:class:`~funcnets.learn.sources.blocks.DaskSource` is the source of dask
+arrays, whose passes run as dask tasks and tree reductions
+(:mod:`funcnets.learn.sources.distributed`).  Dask is imported only when a
+dask array is fitted.
+"""
+
+import abc
+import sys
+
+import numpy as np
+
+from ..._progress import progress
+from ...errors import DataError
+from ..tensor import ErrorStats
+
+__all__ = ["ChunkSource", "WEIGHTS", "is_dask", "Sums", "Range", "StreamErrors"]
+
+#: The key under which a chunk carries its samples' weights.
+WEIGHTS = "(weights)"
+_EMPTY = object()
+
+
+def is_dask(value):
+    """True for a dask array (checked without importing dask when it is not loaded)."""
+    module = sys.modules.get("dask.array")
+    return module is not None and isinstance(value, module.Array)
+
+
+class ChunkSource(abc.ABC):
+    """Row chunks of named columns, read once per pass.
+
+    Subclasses give :meth:`chunks` (an iterator of dicts name -> float
+    array, fresh on every call) and may know ``n_chunks``.  :meth:`reduce`
+    runs one pass: the sum of ``func(chunk)`` over the chunks, with a
+    progress bar; :meth:`mapped` derives a source whose chunks are
+    ``func(chunk)`` (computed as they are read).
+    """
+
+    n_chunks = None
+
+    @abc.abstractmethod
+    def chunks(self):
+        """An iterator of chunk dicts (name -> float array), fresh on every call."""
+
+    def reduce(self, func, desc="pass"):
+        """``func(chunk_1) + func(chunk_2) + ...`` over one pass."""
+        total = _EMPTY
+        for chunk in progress(self.chunks(), total=self.n_chunks, desc=desc):
+            part = func(chunk)
+            total = part if total is _EMPTY else total + part
+        if total is _EMPTY:
+            raise DataError("The streamed data hold no chunks.")
+        return total
+
+    def mapped(self, func):
+        """A source whose chunks are ``func(chunk)``."""
+        return _MappedSource(self, func)
+
+
+class _MappedSource(ChunkSource):
+    def __init__(self, base, func):
+        self.base, self.func = base, func
+        self.n_chunks = base.n_chunks
+
+    def chunks(self):
+        return map(self.func, self.base.chunks())
+
+
+# ---------------------------------------------------------------- partial sums
+class Sums(dict):
+    """Named partial results of one chunk; ``a + b`` adds them key by key.
+
+    Values are anything with ``+`` (numbers, arrays, :class:`Range`,
+    :class:`StreamErrors`, nested Sums); a key present on one side is kept.
+
+    >>> (Sums(n=2, r=Range(0.0, 1.0)) + Sums(n=3, r=Range(-1.0, 0.5)))["r"]
+    Range(lo=-1.0, hi=1.0)
+    """
+
+    def __add__(self, other):
+        out = Sums(self)
+        for key, value in other.items():
+            out[key] = out[key] + value if key in out else value
+        return out
+
+
+class Range:
+    """Smallest and largest value seen; ``+`` widens."""
+
+    def __init__(self, lo, hi):
+        self.lo, self.hi = float(lo), float(hi)
+
+    @classmethod
+    def of(cls, values):
+        values = np.asarray(values, dtype=float)
+        return cls(np.min(values, initial=np.inf), np.max(values, initial=-np.inf))
+
+    def __add__(self, other):
+        return Range(min(self.lo, other.lo), max(self.hi, other.hi))
+
+    def __repr__(self):
+        return f"Range(lo={self.lo!r}, hi={self.hi!r})"
+
+
+class _Trailing:
+    """The shape of a column after its first axis; ``+`` checks that the chunks agree."""
+
+    def __init__(self, name, shape):
+        self.name, self.shape = name, tuple(shape)
+
+    def __add__(self, other):
+        if other.shape != self.shape:
+            raise DataError(f"The chunks of the data entry '{self.name}' disagree in shape: rows of "
+                            f"shape {self.shape} and {other.shape}. Give every chunk the same columns.")
+        return self
+
+
+class StreamErrors(ErrorStats):
+    """:class:`~funcnets.learn.tensor.ErrorStats` that add up over chunks (``a + b``)."""
+
+    @classmethod
+    def of(cls, residual):
+        stats = cls()
+        stats.add(np.asarray(residual, dtype=float).reshape(len(residual), -1))
+        return stats
+
+    def __add__(self, other):
+        out = StreamErrors()
+        for key in ("sq", "ab", "dist", "n", "k"):
+            setattr(out, key, getattr(self, key) + getattr(other, key))
+        out.mx, out.dist_max = max(self.mx, other.mx), max(self.dist_max, other.dist_max)
+        return out
+
+    def basic(self):
+        """``{"rmse", "mae", "max"}``, as :func:`funcnets.learn.fitted.error_summary` gives."""
+        return {k: v for k, v in self.summary().items() if k in ("rmse", "mae", "max")}
