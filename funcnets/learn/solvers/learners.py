@@ -40,10 +40,9 @@ from .lp import solve_lp
 from .lstsq import solve_lstsq
 from .nonlinear import refine
 from ..penalty import penalty_matrix
-from .streamed import Passes
+from .streamed import Passes, error_sums, summarize_errors
 from .system import (FormSystem, check_coverage, check_enough_data, check_not_homogeneous,
-                     diagnostics, expand_grid, n_samples, shuffled_outputs, tensor_constraints,
-                     training_errors)
+                     diagnostics, expand_grid, n_samples, shuffled_outputs, tensor_constraints)
 
 __all__ = ["Learner", "TensorBlockLeastSquares", "LinearProgram", "GeneralLeastSquares",
            "REFINE_LIMIT", "fit_form", "InMemory"]
@@ -221,10 +220,13 @@ class InMemory:
             raise  # the block's own dispatch already fell back to QR where that could help
 
     def errors(self, solution):
-        coef = np.asarray(solution.coefficients, dtype=float)
-        tensor = self.form.tensor
-        return solution.errors or training_errors(self.form, coef, self.vector, self.data, self.grid,
-                                                  tensor, getattr(self, "design", None))
+        """The errors at the data: the tensor block's own, or the error pass on the one chunk."""
+        form, coef = self.form, np.asarray(solution.coefficients, dtype=float)
+        if form.tensor is not None:
+            return solution.errors or form.tensor.errors(form, coef, self.data, self.grid,
+                                                         design=getattr(self, "design", None))
+        probe = FittedNetwork(form, coef, {}, self.vector)  # predicts an implicit output's errors
+        return summarize_errors(form, error_sums(form, probe, self.data))
 
 
 def _refinable(form, coef, data):

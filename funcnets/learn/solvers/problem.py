@@ -36,18 +36,19 @@ from typing import Any
 
 import numpy as np
 
-from ..._validation import check_choice, check_weights, is_complex
+from ..._validation import check_choice, check_weights
 from ...errors import DataError, ParameterError
 from ..constraints import CoefficientConstraints
 from ..linear_form import LinearForm
 from .lstsq import MAX_CONDITION
 from ..roughness import roughness_order
+from ..sources.protocol import float_array
 from ..spec import ModelSpec
 from ...network import Network
 from ...simplify import simplify
 
 __all__ = ["Problem", "check_problem", "with_uniqueness", "check_data", "check_penalty",
-           "check_sample_weights", "METHODS"]
+           "check_sample_weights", "check_names", "check_rows", "METHODS"]
 
 #: The solvers, by ``method=`` name.
 METHODS = ("lstsq", "minimax", "l1")
@@ -176,45 +177,47 @@ def check_data(spec, data, grid, tensor):
     """The data of ``spec`` as float arrays: ``(arrays, vector)`` (vector: output -> has columns)."""
     if not isinstance(data, dict):
         raise DataError(f"The data for '{spec.name}' must be a dict name -> array. Got {type(data).__name__}.")
-    expected = list(spec.inputs) + list(spec.outputs)
-    missing = [n for n in expected if n not in data]
-    extra = [n for n in data if n not in expected]
-    if missing or extra:
-        raise DataError(
-            f"The data for '{spec.name}' must hold the inputs {list(spec.inputs)} and outputs "
-            f"{list(spec.outputs)}." + (f" Missing: {missing}." if missing else "")
-            + (f" Not in the network: {extra}." if extra else ""))
+    check_names(spec, data)
     arrays = {}
-    for name in expected:
-        if is_complex(data[name]):
-            raise DataError(f"The data entry '{name}' is complex; funcnets fits real data. Pass its "
-                            "real part (.real) if the imaginary part is rounding noise.")
-        try:
-            arr = np.asarray(data[name], dtype=float)
-        except (TypeError, ValueError) as err:
-            raise DataError(f"The data entry '{name}' must be a numeric array of equal-length rows "
-                            f"({err}).") from None
+    for name in list(spec.inputs) + list(spec.outputs):
+        arr = float_array(data[name], name, copy=False)
         if not np.all(np.isfinite(arr)):
             raise DataError(f"The data entry '{name}' has {int(np.sum(~np.isfinite(arr)))} non-finite "
                             f"value(s) (shape {arr.shape}). Remove or impute them.")
         arrays[name] = arr
     if grid:
         return _check_grid(spec, arrays, tensor)
-    first = arrays[spec.inputs[0]] if spec.inputs else None
-    n = first.shape[0] if first is not None and first.ndim else -1
-    vector = {}
-    for name, arr in arrays.items():
-        is_output = name in spec.outputs
-        if arr.ndim not in ((1, 2) if is_output else (1,)) or arr.shape[0] != n:
-            shapes = {k: v.shape for k, v in arrays.items()}
-            raise DataError(
-                f"The data for '{spec.name}' must be 1-D arrays of one length (outputs may be "
-                f"(n, d)). Got shapes {shapes}.")
-        if is_output:
-            vector[name] = arr.ndim == 2
+    n = check_rows(spec, arrays)
+    vector = {name: arrays[name].ndim == 2 for name in spec.outputs}
     if n == 0:
         raise DataError(f"The data for '{spec.name}' have no samples.")
     return arrays, vector
+
+
+def check_names(spec, data, allowed=()):
+    """Refuse data missing an input or output of ``spec``, or naming one it does not have."""
+    expected = list(spec.inputs) + list(spec.outputs)
+    missing = [n for n in expected if n not in data]
+    extra = [n for n in data if n not in expected and n not in allowed]
+    if missing or extra:
+        raise DataError(
+            f"The data for '{spec.name}' must hold the inputs {list(spec.inputs)} and outputs "
+            f"{list(spec.outputs)}." + (f" Missing: {missing}." if missing else "")
+            + (f" Not in the network: {extra}." if extra else ""))
+
+
+def check_rows(spec, arrays, where=""):
+    """The number of samples: 1-D inputs and 1-D or ``(n, d)`` outputs of one length, else a DataError."""
+    first = arrays[spec.inputs[0]] if spec.inputs else next(iter(arrays.values()))
+    n = first.shape[0] if first.ndim else -1
+    for name in list(spec.inputs) + list(spec.outputs):
+        arr = arrays[name]
+        if arr.ndim not in ((1, 2) if name in spec.outputs else (1,)) or arr.shape[0] != n:
+            shapes = {k: v.shape for k, v in arrays.items() if k in spec.inputs or k in spec.outputs}
+            raise DataError(
+                f"The data for '{spec.name}' must be 1-D arrays of one length (outputs may be "
+                f"(n, d)). Got shapes {shapes}{where}.")
+    return n
 
 
 def _check_grid(spec, arrays, tensor):

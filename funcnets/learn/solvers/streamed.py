@@ -81,11 +81,12 @@ from ..sources.protocol import WEIGHTS, ChunkSource, Range, StreamErrors, Sums, 
 from ..tensor import solve_tensor_normal, tensor_normal_equations
 from ..tensor_block import Shift, smoothing_fields
 from ..tensor_normal import _row_supports
+from .problem import check_names, check_rows
 from .lstsq import MatrixSystem, Solution, _gradient, normal_equations, solve_normal
 from .system import check_not_homogeneous, column_labels, shuffled_outputs, tensor_constraints
 from .system import FormSystem
 
-__all__ = ["Passes", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
+__all__ = ["Passes", "error_sums", "summarize_errors", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
            "IterableSource", "Sums", "Range", "StreamErrors", "CHUNK_ROWS", "WEIGHTS"]
 
 
@@ -140,12 +141,12 @@ class Passes:
     def errors(self, solution):
         """The training errors from one pass (and the rss where the normal equations lost it)."""
         probe = FittedNetwork(self.form, solution.coefficients, {}, self.vector)  # predicts for the errors
-        errors = self.source.reduce(functools.partial(self.job.errors, probe),
+        errors = self.source.reduce(functools.partial(error_sums, self.form, probe),
                                     desc=f"{self.form.spec.name}: errors")
         if solution.rss is None:
             solution.rss = errors["rss"]
         self.diagnostics = {**probe.diagnostics, "n_chunks": int(self.scan["chunks"]), "streamed": True}
-        return self.job.summarize(errors)
+        return summarize_errors(self.form, errors)
 
 
 def _check_scan(spec, scan):
@@ -280,14 +281,8 @@ class _Job:
     # -- pass 1: scan ---------------------------------------------------------------
     def scan(self, chunk):
         spec = self.form.spec
-        missing = [n for n in self.names if n not in chunk]
-        extra = [n for n in chunk if n not in self.names and n != WEIGHTS]
-        if missing or extra:
-            raise DataError(
-                f"The data for '{spec.name}' must hold the inputs {list(spec.inputs)} and outputs "
-                f"{list(spec.outputs)}." + (f" Missing: {missing}." if missing else "")
-                + (f" Not in the network: {extra}." if extra else ""))
-        n = _check_chunk_shapes(spec, chunk)
+        check_names(spec, chunk, allowed=(WEIGHTS,))
+        n = check_rows(spec, chunk, " in one chunk")
         out = Sums(n=n, chunks=1, nonfinite=Sums(), trailing=Sums(), ranges=Sums())
         for name in self.names:
             out["nonfinite"][name] = int(np.sum(~np.isfinite(chunk[name])))
@@ -432,38 +427,43 @@ class _Job:
         system, weights = self._system(chunk)
         return _gradient(system, coef, weights)
 
-    # -- pass 4: errors ------------------------------------------------------------------
-    def errors(self, fitted, chunk):
-        form, coef = self.form, fitted._coef
-        if form.tensor is not None:
-            residual = _TensorRows(form, chunk).residual(coef)
-            w = chunk.get(WEIGHTS)
-            rss = np.einsum("rd,rd->d", residual, residual * (1.0 if w is None else w[:, None]))
-            return Sums(tensor=StreamErrors.of(residual), rss=rss)
-        system, weights = self._system(chunk)
-        n = len(chunk[self.names[0]])
-        out = Sums(rss=0.0, residual=Sums())
-        for rows, A, b in system.chunks():
-            r = b - A @ coef
-            name = form.outputs[rows.start // n].name
-            out["residual"] = out["residual"] + Sums({name: StreamErrors.of(r.ravel()[:, None])})
-            w = 1.0 if weights is None else weights[rows][:, None]
-            out["rss"] = out["rss"] + np.einsum("ij,ij->j", r, r * w)
-        if not all(o.explicit for o in form.outputs):
-            out["prediction"] = _prediction_errors(fitted, chunk)
-        return out
+def error_sums(form, fitted, chunk):
+    """The error pass's partial sums on one chunk: residuals, weighted rss, predictions.
 
-    def summarize(self, errors):
-        """The training errors in the form the in-memory fit reports them."""
-        if "tensor" in errors:
-            return {self.form.tensor.output: errors["tensor"].summary()}
-        prediction = errors.get("prediction")
-        if prediction is not None and "failed" not in prediction:
-            return {name: stats.basic() for name, stats in prediction.items()}
-        residual = {name: stats.basic() for name, stats in errors["residual"].items()}
-        if prediction is not None:  # an implicit output whose function could not be inverted
-            residual = {name: {**stats, "residual": True} for name, stats in residual.items()}
-        return residual
+    One chunk in memory gives the in-memory fit its training errors
+    (:func:`summarize_errors`), as the chunks of a streamed source do.
+    """
+    coef = fitted._coef
+    if form.tensor is not None:
+        residual = _TensorRows(form, chunk).residual(coef)
+        w = chunk.get(WEIGHTS)
+        rss = np.einsum("rd,rd->d", residual, residual * (1.0 if w is None else w[:, None]))
+        return Sums(tensor=StreamErrors.of(residual), rss=rss)
+    w = chunk.get(WEIGHTS)
+    weights = None if w is None else np.tile(w, len(form.spec.outputs))
+    n = len(chunk[form.spec.inputs[0]])
+    out = Sums(rss=0.0, residual=Sums())
+    for rows, A, b in FormSystem(form, _data(chunk)).chunks():
+        r = b - A @ coef
+        name = form.outputs[rows.start // n].name
+        out["residual"] = out["residual"] + Sums({name: StreamErrors.of(r.ravel()[:, None])})
+        out["rss"] = out["rss"] + np.einsum("ij,ij->j", r, r * (1.0 if weights is None else weights[rows][:, None]))
+    if not all(o.explicit for o in form.outputs):
+        out["prediction"] = _prediction_errors(fitted, chunk)
+    return out
+
+
+def summarize_errors(form, errors):
+    """The training errors from the summed :func:`error_sums`: output -> ``{"rmse", "mae", "max"}``."""
+    if "tensor" in errors:
+        return {form.tensor.output: errors["tensor"].summary()}
+    prediction = errors.get("prediction")
+    if prediction is not None and "failed" not in prediction:
+        return {name: stats.basic() for name, stats in prediction.items()}
+    residual = {name: stats.basic() for name, stats in errors["residual"].items()}
+    if prediction is not None:  # an implicit output whose function could not be inverted
+        residual = {name: {**stats, "residual": True} for name, stats in residual.items()}
+    return residual
 
 
 class _TensorRows:
@@ -509,16 +509,3 @@ def _prediction_errors(fitted, chunk):
 
 def _data(chunk):
     return {k: v for k, v in chunk.items() if k != WEIGHTS}
-
-
-def _check_chunk_shapes(spec, chunk):
-    first = chunk[spec.inputs[0]] if spec.inputs else next(iter(chunk.values()))
-    n = first.shape[0] if first.ndim else -1
-    for name in list(spec.inputs) + list(spec.outputs):
-        arr = chunk[name]
-        if arr.ndim not in ((1, 2) if name in spec.outputs else (1,)) or arr.shape[0] != n:
-            shapes = {k: v.shape for k, v in chunk.items() if k != WEIGHTS}
-            raise DataError(
-                f"The data for '{spec.name}' must be 1-D arrays of one length (outputs may be "
-                f"(n, d)). Got shapes {shapes} in one chunk.")
-    return n

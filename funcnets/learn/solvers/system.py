@@ -1,23 +1,23 @@
 """A linear form on checked data as a solvable row system, and what its learners report.
 
-Shared by the in-memory learners (:mod:`funcnets.learn.learners`) and the
-streamed fit (:mod:`funcnets.learn.chunked`): :class:`FormSystem` (the rows of
+Shared by the linear-form learners on arrays in memory and on streamed
+sources (:func:`funcnets.learn.solvers.learners.fit_form`): :class:`FormSystem` (the rows of
 a :class:`~funcnets.learn.linear_form.LinearForm` on data), the checks that
 need the form and the data together (enough equations, coverage of the bases,
 a homogeneous system without a scale), a tensor block's constraints over the
-model's constants, and the ``diagnostics`` / ``training_errors`` of a
-:class:`~funcnets.learn.fitted.FittedNetwork`.
+model's constants, and the ``diagnostics`` of a
+:class:`~funcnets.learn.fitted.FittedNetwork` (its training errors come from
+the error pass, :func:`funcnets.learn.solvers.streamed.error_sums`).
 """
 
 import numpy as np
 
 from ...errors import DataError, FitError
-from ..fitted import FittedNetwork, error_summary
 from ..linear_form import CONSTANTS
 
 __all__ = ["FormSystem", "smoothing_diagnostics", "column_labels", "shuffled_outputs", "n_samples", "expand_grid",
            "check_enough_data", "check_coverage", "check_not_homogeneous", "tensor_constraints",
-           "diagnostics", "training_errors"]
+           "diagnostics"]
 
 
 class FormSystem:
@@ -169,37 +169,3 @@ def diagnostics(form, sol, method, data):
     if sol.objective is not None:
         out["objective"] = [float(v) for v in sol.objective]
     return out
-
-
-def training_errors(form, coef, vector, data, grid, tensor, design=None):
-    if tensor is not None:
-        return tensor.errors(form, coef, data, grid, design=design)
-    if all(o.explicit for o in form.outputs):
-        return residual_errors(form, data, coef)
-    try:
-        return FittedNetwork(form, coef, {}, vector).errors(data)  # what the fitted model predicts
-    except (FitError, DataError):
-        # an implicit output whose learned function cannot be inverted everywhere: report the
-        # residual of the linear system instead of the prediction error.
-        errors = {}
-        for k, output in enumerate(form.outputs):
-            n = len(data[form.spec.inputs[0]])
-            A, b = form._assemble_output(output, data, n)
-            errors[output.name] = {**error_summary(b - A @ coef), "residual": True}
-        return errors
-
-
-def residual_errors(form, data, coef):
-    """Prediction errors of explicit outputs from one pass over the residual ``b - A a``."""
-    n = len(data[form.spec.inputs[0]])
-    stats = {o.name: [0.0, 0.0, 0.0, 0] for o in form.outputs}
-    for rows, A, b in form.chunks(data):
-        name = form.outputs[rows.start // n].name
-        r = np.abs(b - A @ coef)
-        acc = stats[name]
-        acc[0] += float(np.sum(r**2))
-        acc[1] += float(np.sum(r))
-        acc[2] = max(acc[2], float(np.max(r, initial=0.0)))
-        acc[3] += r.size
-    return {name: {"rmse": float(np.sqrt(sq / max(k, 1))), "mae": ab / max(k, 1), "max": mx}
-            for name, (sq, ab, mx, k) in stats.items()}

@@ -11,10 +11,9 @@ learners that keep their rows.
 
 import numpy as np
 
-from ..._validation import is_complex
 from ...errors import DataError, ParameterError
 from .blocks import DaskSource, is_dask
-from .protocol import WEIGHTS, ChunkSource
+from .protocol import WEIGHTS, ChunkSource, float_array
 
 __all__ = ["CHUNK_ROWS", "is_streamed", "as_source", "ArraySource", "IterableSource"]
 
@@ -86,7 +85,7 @@ class ArraySource(ChunkSource):
 
     def chunks(self):
         for lo in range(0, max(self.n_rows, 1), self.chunk_rows):
-            yield {k: _floats(v[lo:lo + self.chunk_rows], k) for k, v in self.columns.items()}
+            yield {k: float_array(v[lo:lo + self.chunk_rows], k) for k, v in self.columns.items()}
 
 
 class IterableSource(ChunkSource):
@@ -105,9 +104,9 @@ class IterableSource(ChunkSource):
             if not isinstance(chunk, dict):
                 raise DataError(f"Chunk {k} of the streamed data must be a dict name -> array. "
                                 f"Got {type(chunk).__name__} instead.")
-            out = {name: _floats(v, name) for name, v in chunk.items()}
+            out = {name: float_array(v, name) for name, v in chunk.items()}
             if weights is not None:
-                out[WEIGHTS] = _floats(next(weights), WEIGHTS)
+                out[WEIGHTS] = float_array(next(weights), WEIGHTS)
             yield out
 
 
@@ -122,14 +121,3 @@ def _factory(chunks, what):
         f"Streamed {what} must be a list of chunks or a function returning a fresh iterable of "
         f"chunks (every pass over the data reads them again; a generator can be read only once). "
         f"Got {type(chunks).__name__} instead.")
-
-
-def _floats(value, name):
-    if is_complex(value):
-        raise DataError(f"The data entry '{name}' is complex; funcnets fits real data. Pass its real "
-                        "part (.real) if the imaginary part is rounding noise.")
-    try:
-        return np.array(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise DataError(f"The data entry '{name}' must be a numeric array of equal-length rows "
-                        f"({err}).") from None

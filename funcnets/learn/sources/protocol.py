@@ -17,10 +17,11 @@ import sys
 import numpy as np
 
 from ..._progress import progress
+from ..._validation import is_complex
 from ...errors import DataError
 from ..tensor import ErrorStats
 
-__all__ = ["ChunkSource", "WEIGHTS", "is_dask", "Sums", "Range", "StreamErrors"]
+__all__ = ["ChunkSource", "WEIGHTS", "is_dask", "float_array", "Sums", "Range", "StreamErrors"]
 
 #: The key under which a chunk carries its samples' weights.
 WEIGHTS = "(weights)"
@@ -31,6 +32,18 @@ def is_dask(value):
     """True for a dask array (checked without importing dask when it is not loaded)."""
     module = sys.modules.get("dask.array")
     return module is not None and isinstance(value, module.Array)
+
+
+def float_array(value, name, copy=True):
+    """The data entry ``name`` as a float array (a copy unless ``copy=False``), or a DataError."""
+    if is_complex(value):
+        raise DataError(f"The data entry '{name}' is complex; funcnets fits real data. Pass its real "
+                        "part (.real) if the imaginary part is rounding noise.")
+    try:
+        return np.array(value, dtype=float, copy=copy or None)
+    except (TypeError, ValueError) as err:
+        raise DataError(f"The data entry '{name}' must be a numeric array of equal-length rows "
+                        f"({err}).") from None
 
 
 class ChunkSource(abc.ABC):
