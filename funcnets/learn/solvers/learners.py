@@ -33,16 +33,15 @@ import abc
 
 import numpy as np
 
-from ...errors import ParameterError, SingularSystemError
+from ...errors import DataError, ParameterError, SingularSystemError
 from ..fitted import FittedNetwork
-from ..gauge import gauge_rows
 from .lp import solve_lp
 from .lstsq import solve_lstsq
 from .nonlinear import refine
 from ..penalty import penalty_matrix
 from .streamed import Passes, error_sums, summarize_errors
-from .system import (FormSystem, check_coverage, check_enough_data, check_not_homogeneous,
-                     diagnostics, expand_grid, n_samples, shuffled_outputs, tensor_constraints)
+from .system import (FormSystem, check_coverage, check_enough_data, diagnostics, expand_grid, fix_gauge,
+                     n_samples, shuffled_outputs, tensor_constraints)
 
 __all__ = ["Learner", "TensorBlockLeastSquares", "LinearProgram", "GeneralLeastSquares",
            "REFINE_LIMIT", "fit_form", "InMemory"]
@@ -81,7 +80,18 @@ class Learner(abc.ABC):
         """
 
     def refuse_streamed(self, problem):
-        """Raise the error that says why ``problem`` cannot be streamed (streams: nothing)."""
+        """Raise the error that says why ``problem`` cannot be streamed (streams: nothing).
+
+        A learner that keeps its rows names itself in :meth:`learned_as`.
+        """
+        if not self.streams:
+            raise DataError(
+                f"'{problem.name}' is learned {self.learned_as(problem)}, which needs its data in "
+                "memory. Pass a dict of numpy arrays (read the chunks and concatenate them).")
+
+    def learned_as(self, problem):
+        """How this learner learns ``problem``, for the message of :meth:`refuse_streamed`."""
+        return f"by {self.name}"
 
     def summary(self):
         """The first line of the docstring."""
@@ -239,17 +249,12 @@ def _refinable(form, coef, data):
 def _solve_rows(form, data, method, penalty, weights, max_condition):
     """The general solve on the assembled rows: least squares (QR, penalized) or a linear program."""
     system = FormSystem(form, data)
-    C, d = form.constraint_system(data)
     row_weights = None if weights is None else np.tile(weights, len(form.spec.outputs))
-    if len(C):
-        homogeneous = form.rhs_is_zero(data)
-        C, d, dropped = gauge_rows(system, C, d, form.automatic, row_weights, homogeneous,
-                                   shuffled_outputs(form, data) if homogeneous else None)
-        form.dropped_constraints = [form.constraint_relations[k] for k in dropped]
-    if not len(C):
-        check_not_homogeneous(form, data)
+    homogeneous = form.rhs_is_zero(data)
+    C, d = fix_gauge(form, *form.constraint_system(data), system, row_weights, homogeneous,
+                     shuffled_outputs(form, data) if homogeneous else None)
     if method != "lstsq":
         A, b = system.full()
-        return solve_lp(A, b, C if len(C) else None, d, row_weights, method, form.spec.name)
+        return solve_lp(A, b, C, d, row_weights, method, form.spec.name)
     P = penalty_matrix(form.blocks, form.n_columns) if penalty is not None else None
-    return solve_lstsq(system, C if len(C) else None, d, row_weights, penalty, P, max_condition)
+    return solve_lstsq(system, C, d, row_weights, penalty, P, max_condition)

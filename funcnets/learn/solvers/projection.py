@@ -240,12 +240,9 @@ class VariableProjection(Learner):
     def matches(self, problem):
         return projected_constants(problem.spec) is not None
 
-    def refuse_streamed(self, problem):
-        raise DataError(
-            f"'{problem.name}' is learned by variable projection (its constants "
-            f"{', '.join(projected_constants(problem.spec))} multiply unknown functions), which "
-            "needs its data in memory. Pass a dict of numpy arrays (read the chunks and "
-            "concatenate them).")
+    def learned_as(self, problem):
+        return (f"by variable projection (its constants {', '.join(projected_constants(problem.spec))} "
+                "multiply unknown functions)")
 
     def fit(self, problem, source=None):
         spec, bases, constraints, weights = problem.spec, problem.bases, problem.constraints, problem.weights

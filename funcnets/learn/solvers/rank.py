@@ -42,7 +42,7 @@ import numpy as np
 import sympy
 from sympy.core.function import AppliedUndef
 
-from ...errors import DataError, FitError, ParameterError
+from ...errors import FitError, ParameterError
 from ..fitted import FittedNetwork, _broadcast_arguments, _squeeze, _vector
 from .learners import Learner, TensorBlockLeastSquares
 from .nonlinear import _dense
@@ -146,11 +146,9 @@ class RankLimited(Learner):
             constraints=None))
         return RankFittedNetwork(full, spec, found, data, problem.constraints, problem.weights)
 
-    def refuse_streamed(self, problem):
-        raise DataError(
-            f"'{problem.name}' is learned as a rank-limited model (its output is a sum of products "
-            "of unknown functions: funcnets.learn.rank.fit_rank), which needs its data in memory. "
-            "Pass a dict of numpy arrays (read the chunks and concatenate them).")
+    def learned_as(self, problem):
+        return ("as a rank-limited model (its output is a sum of products of unknown functions: "
+                "funcnets.learn.rank.fit_rank)")
 
 
 

@@ -74,7 +74,6 @@ import numpy as np
 from ..._validation import WeightTally
 from ...errors import DataError, FitError, ParameterError
 from ..fitted import FittedNetwork
-from ..gauge import gauge_rows
 from ..linear_form import CONSTANTS, _resolve_bases
 from ..sources.arrays import CHUNK_ROWS, ArraySource, IterableSource, as_source, is_streamed
 from ..sources.protocol import WEIGHTS, ChunkSource, Range, StreamErrors, Sums, _Trailing, is_dask
@@ -83,7 +82,7 @@ from ..tensor_block import Shift, smoothing_fields
 from ..tensor_normal import _row_supports
 from .problem import check_names, check_rows
 from .lstsq import MatrixSystem, Solution, _gradient, normal_equations, solve_normal
-from .system import check_not_homogeneous, column_labels, shuffled_outputs, tensor_constraints
+from .system import column_labels, fix_gauge, shuffled_outputs, tensor_constraints
 from .system import FormSystem
 
 __all__ = ["Passes", "error_sums", "summarize_errors", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
@@ -124,19 +123,12 @@ class Passes:
         if structured:
             return job.solve_tensor(sums["normal"], self.problem.max_condition, refine)
         _resolve_gauge(job, source, scan)
-        C, d = form.constraint_system(None)
         G, h, bb = sums["G"], sums["h"], sums["bb"]
-        if len(C):
-            homogeneous = not sums["rhs_nonzero"]
-            null = _root_system(sums["G_null"]) if homogeneous and "G_null" in sums else None
-            C, d, dropped = gauge_rows(_root_system(G), C, d, form.automatic,
-                                       homogeneous=homogeneous, null_system=null)
-            form.dropped_constraints = [form.constraint_relations[k] for k in dropped]
-        if not len(C) and not sums["rhs_nonzero"]:
-            check_not_homogeneous(form, next(iter(source.chunks())))
+        homogeneous = not sums["rhs_nonzero"]
+        null = _root_system(sums["G_null"]) if homogeneous and "G_null" in sums else None
+        C, d = fix_gauge(form, *form.constraint_system(None), _root_system(G), None, homogeneous, null)
         system = job.system(scan["n"], scan["weights"]["zero"] if "weights" in scan else 0)
-        return solve_normal(system, G, h, bb, C if len(C) else None, d, job.penalty,
-                            self.problem.max_condition, refine)
+        return solve_normal(system, G, h, bb, C, d, job.penalty, self.problem.max_condition, refine)
 
     def errors(self, solution):
         """The training errors from one pass (and the rss where the normal equations lost it)."""

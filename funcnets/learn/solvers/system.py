@@ -13,10 +13,11 @@ the error pass, :func:`funcnets.learn.solvers.streamed.error_sums`).
 import numpy as np
 
 from ...errors import DataError, FitError
+from ..gauge import gauge_rows
 from ..linear_form import CONSTANTS
 
 __all__ = ["FormSystem", "smoothing_diagnostics", "column_labels", "shuffled_outputs", "n_samples", "expand_grid",
-           "check_enough_data", "check_coverage", "check_not_homogeneous", "tensor_constraints",
+           "check_enough_data", "check_coverage", "fix_gauge", "tensor_constraints",
            "diagnostics"]
 
 
@@ -107,15 +108,26 @@ def check_coverage(form, data, grid, tensor):
         tensor.check_coverage(form, data)
 
 
-def check_not_homogeneous(form, data):
-    if not form.rhs_is_zero(data):
-        return
-    raise FitError(
-        f"Every equation of '{form.spec.name}' reads (linear combination of unknowns) = 0 and no "
-        "constraint fixes the scale, so the zero solution fits trivially. Add uniqueness "
-        "constraints: simplify the network with fn.simplify (Step 4 supplies them) or pass "
-        "constraints=['f(x0) - 1', ...] with points of your choice."
-    )
+def fix_gauge(form, C, d, system, weights, homogeneous, null_system=None):
+    """The constraints ``(C, d)`` that fix a free direction of ``system``, or ``(None, d)``.
+
+    :func:`~funcnets.learn.gauge.gauge_rows` keeps the user's constraints and
+    the Step-4 ones that fix a direction the data leave free (the others go to
+    ``form.dropped_constraints``); a homogeneous system (every equation reads
+    ``... = 0``) left without a constraint is refused, its zero solution fitting trivially.
+    """
+    if len(C):
+        C, d, dropped = gauge_rows(system, C, d, form.automatic, weights, homogeneous, null_system)
+        form.dropped_constraints = [form.constraint_relations[k] for k in dropped]
+    if len(C):
+        return C, d
+    if homogeneous:
+        raise FitError(
+            f"Every equation of '{form.spec.name}' reads (linear combination of unknowns) = 0 and no "
+            "constraint fixes the scale, so the zero solution fits trivially. Add uniqueness "
+            "constraints: simplify the network with fn.simplify (Step 4 supplies them) or pass "
+            "constraints=['f(x0) - 1', ...] with points of your choice.")
+    return None, d
 
 
 def tensor_constraints(form, numeric, data, grid):
