@@ -169,3 +169,30 @@ def test_a_streamed_rank_model_is_refused_by_its_learner():
     chunks = [_rank_data(np.random.default_rng(k)) for k in range(2)]
     with pytest.raises(fn.DataError, match="rank-limited model .* needs its data in memory"):
         fn.fit(simplify(get("aczel_bilinear").examples()[0]), chunks, bases.Polynomial(2))
+
+
+@pytest.mark.parametrize("model", ["additive", "separable"])
+def test_arrays_and_streamed_data_take_the_one_learner_path(model, monkeypatch, tmp_path):
+    """fn.fit on arrays and on chunks of them is the same learner step (fit_form) with
+    another source: None (the arrays in memory) or a chunk source; same coefficients."""
+    from funcnets.learn.solvers import learners
+    from funcnets.learn.sources.protocol import ChunkSource
+
+    spec, _ = MODELS[model]
+    rng = np.random.default_rng(3)
+    s, t = rng.random((2, 3000))
+    names = list(check_problem(spec, None, bases.Polynomial(2), streamed=True).spec.inputs)
+    data = {names[0]: s, names[1]: t, "z": np.exp(s) * (1 + t**2) + 0.01 * rng.standard_normal(3000)}
+    np.save(tmp_path / "z.npy", data["z"])
+    mapped = {**data, "z": np.load(tmp_path / "z.npy", mmap_mode="r")}
+    real, sources = learners.fit_form, []
+    monkeypatch.setattr(learners, "fit_form", lambda p, source, structured: sources.append(source)
+                        or real(p, source, structured))
+    options = {"constraints": ["f_2(0)"]} if model == "additive" else {}
+    direct = fn.fit(spec, data, bases.Polynomial(3), **options)
+    streamed = fn.fit(spec, mapped, bases.Polynomial(3), chunk_rows=1000, **options)
+    assert sources[0] is None and isinstance(sources[1], ChunkSource) and len(sources) == 2
+    assert streamed.diagnostics["n_chunks"] == 3 and streamed.diagnostics["streamed"]
+    np.testing.assert_allclose(streamed._coef, direct._coef, rtol=0, atol=1e-10)
+    for key, value in direct.training_errors["z"].items():
+        assert streamed.training_errors["z"][key] == pytest.approx(value, rel=1e-9)
