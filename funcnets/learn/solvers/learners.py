@@ -191,7 +191,7 @@ def fit_form(problem, source, structured):
 class InMemory:
     """A linear-form learner's steps on the problem's arrays held in memory (see :func:`fit_form`)."""
 
-    diagnostics = {}
+    diagnostics, design = {}, None  # a tensor block's design, once built: for the solve and the errors
 
     def __init__(self, problem, structured):
         self.problem, self.form, self.structured = problem, problem.form, structured
@@ -220,7 +220,7 @@ class InMemory:
             return _solve_rows(form, data, problem.method, problem.penalty, self.weights,
                                problem.max_condition)
         try:
-            self.design = tensor.design(form, data)  # built once: for the solve and the errors
+            self.design = tensor.design(form, data)
             return tensor.solve(form, data, self.weights, grid, problem.max_condition, self.design,
                                 problem.penalty, tensor_constraints(form, problem.numeric, data, grid),
                                 problem.energy)
@@ -234,7 +234,7 @@ class InMemory:
         form, coef = self.form, np.asarray(solution.coefficients, dtype=float)
         if form.tensor is not None:
             return solution.errors or form.tensor.errors(form, coef, self.data, self.grid,
-                                                         design=getattr(self, "design", None))
+                                                         design=self.design)
         probe = FittedNetwork(form, coef, {}, self.vector)  # predicts an implicit output's errors
         return summarize_errors(form, error_sums(form, probe, self.data))
 

@@ -10,7 +10,9 @@ chunk's design rows at a time and adds up per-chunk partial sums; memory is
 bounded by the chunk size and the ``p x p`` normal matrix, not by ``n``.
 The same per-chunk functions run on a Dask cluster
 (:mod:`funcnets.learn.distributed`), where the partial sums are combined by a
-tree reduction: streaming and distributed fitting are one mechanism.
+tree reduction: streaming and distributed fitting are one mechanism, and a
+fit of arrays in memory runs the same learner steps on its one chunk
+(:class:`~funcnets.learn.solvers.learners.InMemory`: the rows kept, QR where they fit).
 
 Sources (:func:`~funcnets.learn.sources.arrays.as_source`) -- streamed ``data``
 given to :func:`funcnets.fit` or ``fit_streamed`` is one of

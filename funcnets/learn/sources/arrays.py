@@ -4,9 +4,10 @@
 :class:`~funcnets.learn.sources.protocol.ChunkSource`: arrays (memory-mapped
 or not) are read :data:`CHUNK_ROWS` rows at a time, a list of chunk dicts or a
 function returning a fresh iterable of them one chunk at a time, dask arrays
-block by block (:class:`~funcnets.learn.sources.blocks.DaskSource`).  Arrays
-held in memory are one chunk: :meth:`ArraySource.held` gives them to the
-learners that keep their rows.
+block by block (:class:`~funcnets.learn.sources.blocks.DaskSource`).  The
+checked arrays of an in-memory fit are its one chunk: the linear-form learner
+runs the same steps on them and keeps their rows
+(:class:`~funcnets.learn.solvers.learners.InMemory`).
 """
 
 import numpy as np
