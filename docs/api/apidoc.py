@@ -32,7 +32,9 @@ def public_modules(package="funcnets"):
     root = importlib.import_module(package)
     names = [package] + sorted(info.name for info in pkgutil.walk_packages(root.__path__, package + "."))
     public = [n for n in names if not any(part.startswith("_") for part in n.split("."))]
-    return [n for n in public if hasattr(importlib.import_module(n), "__all__")]
+    # an old path that names a moved module (``funcnets.learn.lstsq``) is documented under the new one
+    return [n for n in public if importlib.import_module(n).__name__ == n
+            and hasattr(importlib.import_module(n), "__all__")]
 
 
 def exported(modules):
@@ -166,14 +168,14 @@ def page(modname, table, home, modules):
         lines += _heading("Modules")
         lines += _table((f":doc:`{kid}`", _summary(importlib.import_module(kid).__doc__)) for kid in kids)
         lines += [".. toctree::", "   :hidden:", ""] + [f"   {kid}" for kid in kids] + [""]
-    lines += _heading("Names")
     rows = []
     for name, obj in table[modname]:
         target = _target(name, obj, home)
         role = "mod" if isinstance(obj, types.ModuleType) else "obj"
         doc = obj.__doc__ if _kind(obj) != "data" else "\n".join(_attribute_docs(table, name, obj))
         rows.append((f":py:{role}:`{name} <{target}>`", _summary(doc)))
-    lines += _table(rows)
+    if rows:  # a package whose names live in its modules has none of its own
+        lines += _heading("Names") + _table(rows)
     own = [(name, obj) for name, obj in table[modname]
            if not isinstance(obj, types.ModuleType) and home[(name, id(obj))] == modname]
     if own:

@@ -13,3 +13,5 @@
 
 The old flat paths (``funcnets.learn.lstsq`` ...) name the same modules.
 """
+
+__all__ = []  # the names live in the modules above
