@@ -20,7 +20,16 @@ Each module keeps its old path (``funcnets.learn.spec`` is this package's ``spec
 
 from .constraints import CoefficientConstraints
 from .gauge import gauge_rows
-from .linear_form import LinearForm
 from .spec import ModelSpec
 
 __all__ = ["ModelSpec", "LinearForm", "CoefficientConstraints", "gauge_rows"]
+
+
+def __getattr__(name):
+    """``LinearForm`` on first use (PEP 562): the linear form holds a tensor block, and the tensor
+    package reads :mod:`~funcnets.learn.form.linearize`, so loading the form's package must not load
+    the tensor package first."""
+    if name == "LinearForm":
+        from .linear_form import LinearForm  # start-up order: see the docstring
+        return LinearForm
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
