@@ -27,7 +27,7 @@ import works as before.
 """
 
 from .estimator import FunctionalNetworkRegressor
-from ._fit import METHODS, FormSystem, fit, with_uniqueness
+from .solvers._fit import METHODS, FormSystem, fit, with_uniqueness
 from .fitted import FittedNetwork
 from .form.linear_form import LinearForm
 from ._select import CRITERIA, Selection, kfold_labels, select

@@ -45,10 +45,10 @@ import numpy as np
 from .._progress import progress as progress_bar
 from ..errors import FuncNetError, ParameterError
 from .._validation import check_choice
-from ._fit import fit
+from .solvers._fit import fit
 from .fitted import error_summary
 from ..errors import DataError
-from .problem import check_data, with_uniqueness
+from .solvers.problem import check_data, with_uniqueness
 from .form.spec import ModelSpec
 from ..bases import Basis
 from .._figures import heat_map

@@ -29,9 +29,9 @@ from ..errors import FitError
 from .._io import atomic_write
 from ..simplify import REGISTRY, simplify
 from .form.linear_form import LinearForm
-from .problem import check_problem
-from .projection import projected_constants
-from .registry import learner_for
+from .solvers.problem import check_problem
+from .solvers.projection import projected_constants
+from .solvers.registry import learner_for
 
 __all__ = ["render_catalogue", "learned", "learner_of"]
 

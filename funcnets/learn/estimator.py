@@ -35,8 +35,8 @@ import inspect
 import numpy as np
 
 from ..errors import DataError, NotFittedError, ParameterError
-from ._fit import fit
-from ._fit import with_uniqueness
+from .solvers._fit import fit
+from .solvers._fit import with_uniqueness
 from .form.spec import ModelSpec
 from ..bases import Polynomial
 from ..models import additive

@@ -1,4 +1,6 @@
-"""Roughness penalties, moved to :mod:`funcnets.learn.smoothing` (this path keeps working)."""
+"""Moved to :mod:`funcnets.learn.smoothing` (``smoothing._penalty``); this old path names the same module."""
+import sys
 
-from .smoothing._penalty import *  # noqa: F401,F403
-from .smoothing._penalty import _CACHE, __all__  # noqa: F401
+from .smoothing import _penalty
+
+sys.modules[__name__] = _penalty

@@ -1,4 +1,6 @@
-"""The band of an inverse, moved to :mod:`funcnets.learn.smoothing` (this path keeps working)."""
+"""Moved to :mod:`funcnets.learn.smoothing` (``smoothing._selected_inverse``); this old path names the same module."""
+import sys
 
-from .smoothing._selected_inverse import *  # noqa: F401,F403
-from .smoothing._selected_inverse import __all__  # noqa: F401
+from .smoothing import _selected_inverse
+
+sys.modules[__name__] = _selected_inverse

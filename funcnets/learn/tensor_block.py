@@ -1,4 +1,6 @@
-"""The tensor-product block, moved to :mod:`funcnets.learn.tensor` (this path keeps working)."""
+"""Moved to :mod:`funcnets.learn.tensor` (``tensor._block``); this old path names the same module."""
+import sys
 
-from .tensor._block import *  # noqa: F401,F403
-from .tensor._block import __all__  # noqa: F401
+from .tensor import _block
+
+sys.modules[__name__] = _block

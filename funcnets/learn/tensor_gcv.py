@@ -1,4 +1,6 @@
-"""The weight search, moved to :mod:`funcnets.learn.smoothing` (this path keeps working)."""
+"""Moved to :mod:`funcnets.learn.smoothing` (``smoothing._search``); this old path names the same module."""
+import sys
 
-from .smoothing._search import *  # noqa: F401,F403
-from .smoothing._search import __all__, _banded  # noqa: F401
+from .smoothing import _search
+
+sys.modules[__name__] = _search

@@ -1,4 +1,6 @@
-"""The tensor solvers' result and error sums, moved to :mod:`funcnets.learn.tensor` (this path keeps working)."""
+"""Moved to :mod:`funcnets.learn.tensor` (``tensor._result``); this old path names the same module."""
+import sys
 
-from .tensor._result import *  # noqa: F401,F403
-from .tensor._result import __all__  # noqa: F401
+from .tensor import _result
+
+sys.modules[__name__] = _result

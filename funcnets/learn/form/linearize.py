@@ -25,7 +25,7 @@ import sympy
 from sympy.core.function import AppliedUndef
 
 from ...errors import FitError
-from ..outer import peel
+from ..solvers.outer import peel
 from ...network.functions import base_name, cancel_inverses, inverse_name, is_inverse_name
 
 __all__ = ["Term", "LinearExpression", "OutputForm", "linearize", "cancel_inverses", "CONSTANTS"]

@@ -38,7 +38,7 @@ from ..fitted import FittedNetwork
 from .lp import solve_lp
 from .lstsq import solve_lstsq
 from .nonlinear import refine
-from ..penalty import penalty_matrix
+from ..smoothing._penalty import penalty_matrix
 from .streamed import Passes, error_sums, summarize_errors
 from .system import (FormSystem, check_coverage, check_enough_data, diagnostics, expand_grid, fix_gauge,
                      n_samples, shuffled_outputs, tensor_constraints)

@@ -57,8 +57,9 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ...errors import FitError, SingularSystemError
-from ..penalty import penalized_solve, penalty_matrix
-from ..tensor_gcv import NormalEquations, choose_weight, reduce_penalized
+from ..smoothing._solve import penalized_solve
+from ..smoothing._penalty import penalty_matrix
+from ..smoothing._search import NormalEquations, choose_weight, reduce_penalized
 
 __all__ = ["Solution", "MatrixSystem", "solve_lstsq", "solve_penalized", "solve_normal", "null_space", "normal_equations",
            "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION", "CHUNK_ROWS"]

@@ -38,7 +38,7 @@ import scipy.sparse as sp
 
 from ...errors import FitError, ParameterError
 from ..fitted import FittedNetwork
-from ..context import Context
+from ..form.context import Context
 
 __all__ = ["refine"]
 

@@ -38,12 +38,12 @@ import numpy as np
 
 from ..._validation import check_choice, check_weights
 from ...errors import DataError, ParameterError
-from ..constraints import CoefficientConstraints
-from ..linear_form import LinearForm
+from ..form.constraints import CoefficientConstraints
+from ..form.linear_form import LinearForm
 from .lstsq import MAX_CONDITION
-from ..roughness import roughness_order
+from ..smoothing._penalty import roughness_order
 from ..sources.protocol import float_array
-from ..spec import ModelSpec
+from ..form.spec import ModelSpec
 from ...network import Network
 from ...simplify import simplify
 

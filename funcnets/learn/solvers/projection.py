@@ -82,10 +82,10 @@ from ...errors import DataError, FitError, ParameterError, SingularSystemError
 from ...network.functions import base_name
 from ..fitted import FittedNetwork
 from .learners import GeneralLeastSquares, Learner
-from ..linear_form import LinearForm, _merge_gauge
+from ..form.linear_form import LinearForm, _merge_gauge
 from .nonlinear import _dense
 from .problem import check_problem, with_uniqueness
-from ..spec import ModelSpec
+from ..form.spec import ModelSpec
 
 __all__ = ["VariableProjection", "projected_constants", "fit_projected", "ProjectedFittedNetwork", "STARTS"]
 

@@ -47,7 +47,7 @@ from ..fitted import FittedNetwork, _broadcast_arguments, _squeeze, _vector
 from .learners import Learner, TensorBlockLeastSquares
 from .nonlinear import _dense
 from .problem import check_problem, with_uniqueness
-from ..spec import ModelSpec
+from ..form.spec import ModelSpec
 
 __all__ = ["fit_rank", "rank_structure", "RankLimited", "RankFittedNetwork", "ALS_TOLERANCE", "ALS_ITERATIONS"]
 

@@ -34,7 +34,7 @@ Examples
 from .learners import GeneralLeastSquares, LinearProgram, TensorBlockLeastSquares
 from .projection import VariableProjection
 from .rank import RankLimited
-from ..roughness import check_tensor_roughness
+from ..smoothing._penalty import check_tensor_roughness
 
 __all__ = ["REGISTRY", "learner_for", "learn"]
 

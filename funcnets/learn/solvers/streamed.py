@@ -76,12 +76,12 @@ import numpy as np
 from ..._validation import WeightTally
 from ...errors import DataError, FitError, ParameterError
 from ..fitted import FittedNetwork
-from ..linear_form import CONSTANTS, _resolve_bases
+from ..form.linear_form import CONSTANTS, _resolve_bases
 from ..sources.arrays import CHUNK_ROWS, ArraySource, IterableSource, as_source, is_streamed
 from ..sources.protocol import WEIGHTS, ChunkSource, Range, StreamErrors, Sums, _Trailing, is_dask
 from ..tensor import solve_tensor_normal, tensor_normal_equations
-from ..tensor_block import Shift, smoothing_fields
-from ..tensor_normal import _row_supports
+from ..tensor._block import Shift, smoothing_fields
+from ..tensor._normal import _row_supports
 from .problem import check_names, check_rows
 from .lstsq import MatrixSystem, Solution, _gradient, normal_equations, solve_normal
 from .system import column_labels, fix_gauge, shuffled_outputs, tensor_constraints
