@@ -6,6 +6,12 @@ The pipeline, one subpackage a stage::
       -> learn (funcnets.bases, funcnets.learn) -> FittedNetwork -> use / export
     funcnets.surface: B-spline surface reconstruction (Iglesias et al. 2004)
 
+``import funcnets`` loads only the exceptions: each public name below is
+imported from its stage on first use (PEP 562, as scipy and networkx load
+their subpackages), so that ``funcnets --help`` and a script that needs one
+stage do not pay for sympy, scipy and networkx at start-up.  ``dir(funcnets)``
+lists every public name and stage.
+
 Examples
 --------
 >>> import funcnets as fn
@@ -14,7 +20,8 @@ Examples
 [Eq(F(F(x, y), w), F(x, F(y, w)))]
 """
 
-from . import bases, draw, models  # draw and simplify: modules called as their functions
+import importlib
+
 from .errors import (
     BasisError,
     DataError,
@@ -33,15 +40,23 @@ from .errors import (
     SurfaceFitWarning,
     VerificationError,
 )
-from .network import PRODUCT, SUM, TENSOR, Evaluation, NeuralFunction, Network, Unit
-from . import simplify
-from .simplify import Simplification
-from .learn import FittedNetwork, FunctionalNetworkRegressor, Selection, fit, select
-from . import surface  # noqa: E402  (the flagship builds on every stage above)
-from .surface import BSplineCurve, BSplineSurface  # noqa: E402  (named so in their files)
-from .files import read_points  # noqa: E402  (the point readers are the surface stage's)
 
 __version__ = "0.1.0"
+
+#: The public names that live in a stage: name -> the module that defines it, imported on first use.
+_LAZY_NAMES = {
+    **dict.fromkeys(("Network", "NeuralFunction", "Unit", "Evaluation", "SUM", "PRODUCT", "TENSOR"),
+                    "funcnets.network"),
+    "Simplification": "funcnets.simplify",
+    **dict.fromkeys(("fit", "FittedNetwork", "select", "Selection", "FunctionalNetworkRegressor"),
+                    "funcnets.learn"),
+    "BSplineSurface": "funcnets.surface",
+    "BSplineCurve": "funcnets.surface",
+    "read_points": "funcnets.files",
+}
+#: The stages and public modules reached as attributes (``fn.models``, ``fn.simplify(net)``), imported on first use.
+_SUBMODULES = ("network", "simplify", "bases", "learn", "surface", "models", "draw", "files", "display",
+               "surface_plots", "errors", "cli")
 
 __all__ = [
     "Network",
@@ -82,3 +97,19 @@ __all__ = [
     "SmoothingWeightWarning",
     "SurfaceFitWarning",
 ]
+
+
+def __getattr__(name):
+    """A public name or stage of funcnets, imported on first use and kept (PEP 562)."""
+    if name in _LAZY_NAMES:
+        value = getattr(importlib.import_module(_LAZY_NAMES[name]), name)
+    elif name in _SUBMODULES:
+        value = importlib.import_module(f"{__name__}.{name}")
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__) | set(_SUBMODULES))

@@ -6,7 +6,7 @@ from .errors import ParameterError
 from .errors import FileFormatError
 from .errors import DataError
 
-__all__ = ["check_int", "check_choice", "check_json_fields", "is_complex", "check_weights", "WeightTally",
+__all__ = ["is_number", "check_int", "check_choice", "check_json_fields", "is_complex", "check_weights", "WeightTally",
            "LIMITS"]
 
 #: Functions of one basis (B-splines, polynomial terms, Fourier terms) and control points of a
@@ -28,6 +28,19 @@ LIMITS = {"MAX_BASIS": MAX_BASIS, "MAX_DEGREE": MAX_DEGREE, "MAX_NAME": MAX_NAME
           "MAX_VERSION": MAX_VERSION, "MAX_COLUMNS": MAX_COLUMNS, "MAX_PLY_HEADER": MAX_PLY_HEADER}
 
 _JSON_KIND = {dict: "object", list: "array", str: "string"}
+
+
+def is_number(text):
+    """Whether ``text`` reads as a number (``float``): a data field, or a negative number among options.
+
+    >>> is_number("-1.5e3"), is_number("x")
+    (True, False)
+    """
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def check_int(value, name, owner, minimum=None, maximum=None, limit=None):

@@ -137,3 +137,51 @@ def test_the_value_classes_are_reached_by_the_names_their_files_give(tmp_path):
         cls = getattr(importlib.import_module(module), name)
         assert cls is type(value) and name in fn.__all__
         np.testing.assert_allclose(cls.from_json(value.to_json()).control_points, value.control_points)
+
+
+HEAVY = ("numpy", "scipy", "sympy", "networkx", "matplotlib")
+
+
+def _loaded_after(code):
+    """The heavy libraries in ``sys.modules`` after ``code`` runs in a fresh process."""
+    probe = code + f"\nimport sys\nprint(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))"
+    run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, MPLBACKEND="Agg"))
+    assert run.returncode == 0, run.stderr[-2000:]
+    return json.loads(run.stdout.strip().splitlines()[-1].replace("'", '"'))
+
+
+def test_import_funcnets_loads_no_stage():
+    """``import funcnets`` is the exceptions only: every stage loads on first use (PEP 562)."""
+    assert _loaded_after("import funcnets") == []
+    assert "sympy" in _loaded_after("import funcnets\nfuncnets.Network('n')")  # the stage, on first use
+
+
+def test_the_command_parses_before_it_imports_a_stage():
+    """``funcnets --help`` and a usage error build every parser and import no stage."""
+    code = textwrap.dedent("""
+        import contextlib, io
+        from funcnets.cli import main
+        with contextlib.redirect_stdout(io.StringIO()):
+            try:
+                main(["--help"])
+            except SystemExit:
+                pass
+        with contextlib.redirect_stderr(io.StringIO()):
+            assert main(["fit-surface", "points.csv", "--szie", "8x8"]) == 2
+        """)
+    assert _loaded_after(code) == []
+
+
+def test_every_public_name_resolves_and_is_listed():
+    """The lazy names are the objects of their stages, and ``dir`` (autocompletion) lists them all."""
+    import funcnets.learn
+    import funcnets.network
+    import funcnets.surface
+
+    assert set(fn.__all__) <= set(dir(fn))
+    assert fn.Network is funcnets.network.Network and fn.select is funcnets.learn.select
+    assert fn.BSplineSurface is funcnets.surface.BSplineSurface
+    assert all(getattr(fn, name) is not None for name in fn.__all__)
+    with pytest.raises(AttributeError, match="no attribute 'Netwrok'"):
+        fn.Netwrok

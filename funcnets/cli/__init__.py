@@ -1,8 +1,12 @@
 """The ``funcnets`` command: a thin layer over the library.
 
-Each command lives in its own module, listed in :data:`COMMAND_MODULES`; a
-module defines ``register(subparsers)``, which adds its subparser and sets
-``run`` (a function of the parsed arguments returning an exit status).  User
+Each command has two modules: ``NAME_args`` (listed in :data:`COMMAND_MODULES`)
+defines ``register(subparsers)``, which adds its subparser and sets ``run``
+(:func:`command`: a function of the parsed arguments returning an exit status),
+and ``NAME_cmd`` does the work.  The parsers import no stage of the library, so
+``funcnets --help`` and a usage error answer at once (tests/test_package.py
+times it); the command's module, with the stages it needs, is imported after
+its arguments parse.  User
 errors (:class:`funcnets.FuncNetError`) end the command with a one-line
 message and exit status 2, as do files that cannot be read or written; ``--debug``
 shows the traceback instead.
@@ -16,11 +20,11 @@ import sys
 import warnings
 from pathlib import Path
 
+from .._validation import is_number
 from ..errors import FuncNetError, FuncNetWarning, ParameterError
-from ..network import Network
-from ..surface.pointfiles import _is_number
 
-__all__ = ["main", "load_network", "COMMAND_MODULES", "gcv_or_weight", "check_writable", "derived_path"]
+__all__ = ["main", "command", "load_network", "COMMAND_MODULES", "gcv_or_weight", "check_writable",
+           "derived_path"]
 
 
 def check_writable(path):
@@ -77,9 +81,26 @@ def gcv_or_weight(text, option, command):
             f"The '{option}' option of {command} must be 'gcv' or a number >= 0. Got {text!r} instead.")
     return value
 
-COMMAND_MODULES = ("network_cmd", "simplify_cmd", "fit_cmd", "predict_cmd", "surface_cmd",
-                   "reproduce_cmd", "kernels_cmd")
-"""The command modules, in the order ``funcnets --help`` lists them."""
+COMMAND_MODULES = ("network_args", "simplify_args", "fit_args", "predict_args", "surface_args",
+                   "reproduce_args", "kernels_args")
+"""The modules that register the commands' parsers, in the order ``funcnets --help`` lists them."""
+
+
+def command(module, function):
+    """A command's ``run``: ``function`` of ``funcnets.cli.<module>``, imported when the command runs.
+
+    The parsers name the work this way, not by importing it, so that parsing
+    loads no stage (sympy, scipy, networkx: start-up time).
+
+    >>> run = command("simplify_cmd", "_simplify")
+    >>> run.__qualname__
+    'simplify_cmd._simplify'
+    """
+    def run(args):
+        return getattr(importlib.import_module(f"{__name__}.{module}"), function)(args)
+
+    run.__qualname__ = f"{module}.{function}"
+    return run
 
 
 def _parse_model_args(text, spec):
@@ -105,10 +126,10 @@ def load_network(spec):
     ...
     funcnets.errors.ParameterError: Unknown model 'tensor_prodct_surface'. Did you mean 'tensor_product_surface'? Prebuilt models: additive, associative, generalized_associative, parametric_curve, separable, tensor_product_surface; or give a network file ending in .json.
     """
-    from .. import models
+    from .. import models, network  # the network stage (sympy, networkx) loads when a command runs: start-up time
 
     if spec.endswith(".json") or Path(spec).is_file():
-        return Network.load(spec)
+        return network.Network.load(spec)
     name, _, rest = spec.partition(":")
     if name not in models.MODELS:
         close = difflib.get_close_matches(name, list(models.MODELS), n=2)
@@ -152,7 +173,7 @@ class _Parser(argparse.ArgumentParser):
             if token == "--":
                 return
             name = token.partition("=")[0]
-            if not name.startswith("-") or name == "-" or _is_number(name) or _is_known(name, known):
+            if not name.startswith("-") or name == "-" or is_number(name) or _is_known(name, known):
                 continue
             close = difflib.get_close_matches(name, [k for k in known if k.startswith("--")], n=1)
             self.error(f"unknown option {name}" + (f"; did you mean {close[0]}?" if close else ""))

@@ -17,7 +17,7 @@ from ..bases import bspline_kernels as bk
 from ..learn.tensor import solve_tensor_lstsq
 from ..surface import fit_surface
 
-__all__ = ["register", "status", "compile_kernels"]
+__all__ = ["status", "compile_kernels"]
 
 
 def status():
@@ -69,15 +69,3 @@ def _run(args):
         print(f"compiled kernels ready in {seconds:.1f} s (numba's on-disk cache)")
     print(status())
     return 0
-
-
-def register(subparsers):
-    """Add the ``kernels`` command."""
-    p = subparsers.add_parser(
-        "kernels", help="show whether the compiled B-spline kernels are used; --compile them",
-        description="Show the FUNCNETS_KERNELS mode and whether numba is installed. With --compile, "
-                    "compile the kernels now (about ten seconds once after an install) instead of in "
-                    "the first large fit.",
-    )
-    p.add_argument("--compile", action="store_true", help="compile the kernels now (needs numba)")
-    p.set_defaults(run=_run)

@@ -7,11 +7,7 @@ from ..errors import ParameterError
 from . import check_writable
 from ..files import atomic_write
 from .._figures import save_figure
-
-__all__ = ["register"]
-
-PAPERS = ("iglesias2004",)
-
+from .reproduce_args import PAPERS
 
 def _reproduce(args):
     from ..surface.reproduce import format_table3, format_tables, reproduce
@@ -57,20 +53,3 @@ def write_figures(figures, directory):
         paths.append(os.path.join(directory, f"{figure.name}.png"))
         save_figure(figure.figure, paths[-1], figure.dpi)
     return paths
-
-
-def register(subparsers):
-    """Add the ``reproduce`` command."""
-    p = subparsers.add_parser(
-        "reproduce", help="reproduce a paper's experiment (iglesias2004)",
-        description="Run the experiment of Iglesias, Echevarria & Galvez (2004): Tables 2-10, the best "
-                    "(M, N) of each surface, Table 3 and Figs. 1-3.",
-    )
-    p.add_argument("paper", choices=PAPERS, help="which paper")
-    p.add_argument("--seed", type=int, default=0, help="seed of the eq. (9) noise (default 0)")
-    p.add_argument("--json", metavar="FILE", help="write the tables as JSON")
-    p.add_argument("--figures", metavar="DIR", help="write fig1.png, fig2.png, fig3.png into DIR")
-    p.add_argument("--html", metavar="FILE",
-                   help="write one self-contained HTML page: the tables beside the paper's, "
-                        "Table 3, the figures and the settled ambiguities")
-    p.set_defaults(run=_reproduce)

@@ -33,7 +33,7 @@ import warnings
 import numpy as np
 
 from .._io import atomic_write  # noqa: F401  (the examples write their files with it)
-from .._validation import MAX_PLY_HEADER
+from .._validation import MAX_PLY_HEADER, is_number as _is_number
 from ..errors import DataError, FileFormatError, FuncNetError
 
 __all__ = ["read_points", "open_points", "point_files", "POINT_FORMATS"]
@@ -698,14 +698,6 @@ def _unquote(field):
     if len(field) >= 2 and field[0] == field[-1] and field[0] in "\"'":
         return field[1:-1].strip()
     return field
-
-
-def _is_number(token):
-    try:
-        float(token)
-    except ValueError:
-        return False
-    return True
 
 
 def _is_header(fields):
