@@ -1,9 +1,16 @@
 """Progress bars (tqdm) that can be turned off.
 
 ``progress(iterable, total=..., desc=..., enabled=True)`` wraps ``iterable``
-in a tqdm bar on stderr.  It is silent when ``enabled`` is False, when the
-environment variable ``FUNCNETS_PROGRESS`` is ``"0"``, or when stderr is not
-a terminal (tqdm's own rule), so tests and logs stay clean.
+in a tqdm bar on stderr.  The bar appears once the run has taken
+:data:`DELAY` seconds (a quick fit shows none).  It is silent when
+``enabled`` is False, when the environment variable ``FUNCNETS_PROGRESS`` is
+``"0"`` (the command's ``funcnets --no-progress`` sets it), or when stderr is
+not a terminal (tqdm's own rule), so tests, pipes and logs stay clean.
+
+The bars: the passes over streamed points (:mod:`funcnets.surface.stream`,
+:mod:`funcnets.learn.sources`), the sizes of a surface selection
+(:func:`funcnets.surface.select_surface`), the foot-point rounds of a
+``"plane"`` fit and the combinations of :func:`funcnets.select`.
 
 Examples
 --------
@@ -14,10 +21,12 @@ Examples
 
 import os
 
-__all__ = ["progress", "ENV_VARIABLE"]
+__all__ = ["progress", "ENV_VARIABLE", "DELAY"]
 
 #: Set to "0" to silence every funcnets progress bar.
 ENV_VARIABLE = "FUNCNETS_PROGRESS"
+#: Seconds a run takes before its bar appears.
+DELAY = 1.0
 
 
 def progress(iterable, total=None, desc=None, enabled=True):
@@ -26,4 +35,4 @@ def progress(iterable, total=None, desc=None, enabled=True):
         return iterable
     from tqdm.auto import tqdm  # imported on first use: in a notebook it inspects the widgets
 
-    return tqdm(iterable, total=total, desc=desc, disable=None, leave=False)
+    return tqdm(iterable, total=total, desc=desc, disable=None, leave=False, delay=DELAY)

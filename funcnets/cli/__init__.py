@@ -16,10 +16,12 @@ import argparse
 import contextlib
 import difflib
 import importlib
+import os
 import sys
 import warnings
 from pathlib import Path
 
+from .._progress import ENV_VARIABLE
 from .._validation import is_number
 from ..errors import FuncNetError, FuncNetWarning, ParameterError
 
@@ -34,7 +36,6 @@ def check_writable(path):
     mistyped output path.
     """
     import errno
-    import os
 
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
@@ -206,6 +207,9 @@ def build_parser():
         description="Functional networks: state, simplify, learn and use them.",
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress bars (shown on a terminal for runs that take more than a second; "
+                             f"the environment variable {ENV_VARIABLE}=0 does the same)")
     sub = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=_CommandParser)
     for module in COMMAND_MODULES:
         importlib.import_module(f"{__name__}.{module}").register(sub)
@@ -244,6 +248,23 @@ def _warnings_as_lines(debug):
                 print(f"funcnets: warning: ({count} more {category.__name__} like it)", file=sys.stderr)
 
 
+@contextlib.contextmanager
+def _progress_bars(shown):
+    """``--no-progress``: the library's switch (:data:`funcnets._progress.ENV_VARIABLE`) set while the command runs."""
+    if shown:
+        yield
+        return
+    before = os.environ.get(ENV_VARIABLE)
+    os.environ[ENV_VARIABLE] = "0"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(ENV_VARIABLE, None)
+        else:
+            os.environ[ENV_VARIABLE] = before
+
+
 def main(argv=None):
     """Run the ``funcnets`` command; returns the exit status."""
     parser = build_parser()
@@ -256,7 +277,7 @@ def main(argv=None):
         parser.print_help()
         return 2
     try:
-        with _warnings_as_lines(args.debug):
+        with _warnings_as_lines(args.debug), _progress_bars(not args.no_progress):
             return int(args.run(args) or 0)
     except FuncNetError as err:
         if args.debug:

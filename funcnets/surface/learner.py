@@ -44,6 +44,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from .._blas import blas_threads
+from .._progress import progress
 from .._validation import check_int
 from ..errors import SingularSystemError
 from ..learn.linear_form import LinearForm
@@ -62,7 +64,7 @@ from .problem import (check_enough, check_roughness, check_shape, check_smoothin
 from ..simplify import simplify
 from ..learn import fit
 
-__all__ = ["SurfaceLearner", "surface_network", "learn_control_points", "fit_data", "fit_in_memory",
+__all__ = ["SurfaceLearner", "shared_learner", "surface_network", "learn_control_points", "fit_data", "fit_in_memory",
            "learner_meta"]
 
 #: What the learner reports (``fn.fit``'s diagnostics) that a surface keeps in its metadata.
@@ -135,8 +137,9 @@ class SurfaceLearner:
         values = {"s": data.s, "t": data.t, "P": data.values}
         design = self.block.design(self.form, values)  # built once: for the solve and the errors
         try:
-            sol = self.block.solve(self.form, values, data.weights, self.grid, MAX_CONDITION, design,
-                                   self.smoothing, held, self.energy)
+            with blas_threads(self.M * self.N):
+                sol = self.block.solve(self.form, values, data.weights, self.grid, MAX_CONDITION, design,
+                                       self.smoothing, held, self.energy)
         except SingularSystemError:
             return self._through_fit(data)
         coef = np.asarray(sol.coefficients, dtype=float)
@@ -186,6 +189,23 @@ class SurfaceLearner:
     def _surface(self, P, errors, diagnostics):
         meta = learner_meta(errors, diagnostics, self.smoothing, self.constraints, self.roughness)
         return BSplineSurface._trusted(P, self.knots, self.degree, meta)  # knots checked by the caller
+
+
+def shared_learner(U, V, degree, layout, smoothing=None, roughness="auto"):
+    """The :class:`SurfaceLearner` of these knots and options without constraints, made once.
+
+    A selection fits every size on all the points and on each training fold,
+    and the fits of one size share their knots: they share one learner (its
+    linear form, bases and penalties) too.  A learner keeps nothing of the data
+    it solves, so sharing it changes no result.
+    """
+    return _shared_learner(np.asarray(U, dtype=float).tobytes(), np.asarray(V, dtype=float).tobytes(),
+                           tuple(degree), layout, smoothing, roughness)
+
+
+@lru_cache(maxsize=64)
+def _shared_learner(U, V, degree, layout, smoothing, roughness):
+    return SurfaceLearner(np.frombuffer(U), np.frombuffer(V), degree, layout, smoothing, None, roughness)
 
 
 class _NormalPass:
@@ -283,11 +303,14 @@ def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=Non
     spec_s, spec_t = knot_specs(knots)
     U = resolve_knots(spec_s, M, p, data.s, "s")
     V = resolve_knots(spec_t, N, q, data.t, "t")
-    held = None if curves is None else curve_constraints(curves, U, V, (p, q))
-    learner = SurfaceLearner(U, V, (p, q), data.layout, smoothing, held, roughness)
+    if curves is None:
+        learner = shared_learner(U, V, (p, q), data.layout, smoothing, roughness)
+    else:
+        learner = SurfaceLearner(U, V, (p, q), data.layout, smoothing,
+                                 curve_constraints(curves, U, V, (p, q)), roughness)
     surf = learner(data)
     if data.layout == "scattered" and data.method == "plane":
-        for _ in range(rounds):
+        for _ in progress(range(rounds), total=rounds, desc="foot-point rounds"):
             data = data.foot_pointed(surf)
             surf = learner(data)
         data = replace(data, method=f"plane+foot-point({iterations})")

@@ -46,6 +46,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._blas import blas_threads
+from .._progress import progress as progress_bar
 from .._validation import check_int
 from ..errors import FuncNetError, ParameterError
 from ..learn import kfold_labels
@@ -107,7 +109,7 @@ class SurfaceSelection:
 
 def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uniform",
                    weights=None, test=None, cv=None, tolerance=0.05, seed=0, *, smoothing=None,
-                   roughness="auto"):
+                   roughness="auto", progress=True):
     """Fit every size (and degree) and choose the best one.
 
     Parameters
@@ -132,6 +134,10 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
         Smoothed sizes are fitted one by one through the engine path.
     roughness : {"auto", "thin-plate", "thin-plate-3"}
         The energy ``smoothing`` weighs, as for ``fit_surface``.
+    progress : bool
+        Show a progress bar (tqdm, on stderr) over the sizes once the sweep has
+        taken a second; never when stderr is not a terminal or
+        ``FUNCNETS_PROGRESS=0`` (:mod:`funcnets._progress`).
 
     Returns
     -------
@@ -160,21 +166,22 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
     base = SurfaceData(data.layout, data.values, data.s, data.t, data.weights, "given")
     sweep = SizeSweep(base, knots, folds, smoothing, roughness)
     failures = {}
-    for k, p in enumerate(degrees):
-        for i, M in enumerate(sizes_s):
-            for j, N in enumerate(sizes_t):
-                try:
-                    cell = sweep.fit(M, N, p)
-                    tables["train_mean"][k, i, j] = cell.mean
-                    tables["train_rms"][k, i, j] = cell.rms
-                    if test_data is not None:
-                        e = _distances(cell.surface, test_data)
-                        tables["test_mean"][k, i, j] = np.mean(e)
-                        tables["test_rms"][k, i, j] = np.sqrt(np.mean(e**2))
-                    if cv:
-                        tables["cv_rms"][k, i, j] = sweep.cv_rms(cell)
-                except FuncNetError as err:
-                    failures[(M, N, p)] = str(err)
+    cells = [(k, i, j) for k in range(len(degrees)) for i in range(len(sizes_s)) for j in range(len(sizes_t))]
+    with blas_threads(max(sizes_s) * max(sizes_t)):
+        for k, i, j in progress_bar(cells, total=len(cells), desc="select_surface: sizes", enabled=progress):
+            M, N, p = sizes_s[i], sizes_t[j], degrees[k]
+            try:
+                cell = sweep.fit(M, N, p)
+                tables["train_mean"][k, i, j] = cell.mean
+                tables["train_rms"][k, i, j] = cell.rms
+                if test_data is not None:
+                    e = _distances(cell.surface, test_data)
+                    tables["test_mean"][k, i, j] = np.mean(e)
+                    tables["test_rms"][k, i, j] = np.sqrt(np.mean(e**2))
+                if cv:
+                    tables["cv_rms"][k, i, j] = sweep.cv_rms(cell)
+            except FuncNetError as err:
+                failures[(M, N, p)] = str(err)
     criterion = "test_mean" if test_data is not None else ("cv_rms" if cv else "train_mean")
     best = _parsimonious(tables[criterion], sizes_s, sizes_t, degrees, tolerance)
     if best is None:
