@@ -9,7 +9,7 @@ threads and 0.08 ms with one, and ``funcnets fit-surface --select 4:12`` on
 5000 points 16 s instead of 3.4 s.  :func:`blas_threads` therefore runs
 systems of at most :data:`SMALL_SYSTEM` unknowns on one BLAS thread, and
 leaves larger ones to the library's default (``OPENBLAS_NUM_THREADS`` and its
-kin, as the user set them).  Without threadpoolctl it changes nothing.
+kin, as the user set them).
 
 Examples
 --------
@@ -23,10 +23,7 @@ import contextlib
 
 import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS is loaded before the controller looks for libraries)
 
-try:
-    from threadpoolctl import ThreadpoolController
-except ImportError:  # pragma: no cover  (an optional speed-up: the threads stay as they are)
-    ThreadpoolController = None
+from threadpoolctl import ThreadpoolController
 
 __all__ = ["blas_threads", "SMALL_SYSTEM"]
 
@@ -38,7 +35,7 @@ _controller = []  # the ThreadpoolController, made on first use (it scans the lo
 
 def blas_threads(n_unknowns):
     """A context in which BLAS uses one thread if ``n_unknowns <= SMALL_SYSTEM`` (else its default)."""
-    if ThreadpoolController is None or n_unknowns > SMALL_SYSTEM:
+    if n_unknowns > SMALL_SYSTEM:
         return contextlib.nullcontext()
     if not _controller:
         _controller.append(ThreadpoolController())

@@ -7,6 +7,7 @@ Oracles: threadpoolctl's own report of the BLAS threads, and a learner made afre
 
 import numpy as np
 import pytest
+import threadpoolctl
 
 import funcnets as fn
 import funcnets.surface.select as select_module
@@ -15,7 +16,6 @@ from funcnets.learn.tensor_block import TensorBlock
 from funcnets.surface.learner import SurfaceLearner, shared_learner
 from funcnets.surface.problem import prepare_data
 
-threadpoolctl = pytest.importorskip("threadpoolctl")
 
 
 def _blas_threads():

@@ -53,6 +53,7 @@ def counts(monkeypatch):
     init = linear_form.LinearForm.__init__
     monkeypatch.setattr(linear_form.LinearForm, "__init__", counted("LinearForm", init))
     roughness._CACHE.clear()  # count the builds of this fit (the cache keeps penalties across fits)
+    learner._shared_learner.cache_clear()  # and the learners that fits of the same knots share
     monkeypatch.setattr(roughness, "_build_thin_plate",
                         counted(lambda bs, bt, order: f"penalty order {order}", roughness._build_thin_plate))
     check = counted("points checked", problem.prepare_data)

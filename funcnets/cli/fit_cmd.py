@@ -53,7 +53,7 @@ from .._validation import MAX_COLUMNS
 from ..errors import DataError, FileFormatError, ParameterError
 from ..files import atomic_write, read_points
 from ..surface.pointfiles import _data_lines, _is_header
-from . import gcv_or_weight
+from . import check_writable, gcv_or_weight
 from .fit_args import DEFAULT_BASIS
 from ..bases import Polynomial
 from ..bases import Fourier
@@ -273,8 +273,6 @@ def _method(text):
 
 
 def _fit(args):
-    from . import check_writable
-
     method, penalty = _method(args.method), gcv_or_weight(args.penalty, "--penalty", "fit")
     parsed = parse_bases(args.bases) if args.bases else {}
     if args.output:

@@ -28,6 +28,7 @@ from ..errors import FileFormatError, ParameterError
 from ..files import read_points
 from ..surface import BSplineSurface
 from ..surface.geotiff import RASTER_SUFFIXES, write_geotiff
+from . import check_writable
 from .fit_cmd import check_columns, error_line, read_columns
 from ..learn import FittedNetwork
 from ..files import atomic_write
@@ -50,8 +51,6 @@ def load_fitted(path):
 
 
 def _predict(args):
-    from . import check_writable
-
     if args.output is not None:
         check_writable(args.output)
     if args.data.lower().endswith(RASTER_SUFFIXES):

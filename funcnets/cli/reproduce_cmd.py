@@ -7,11 +7,11 @@ from ..errors import ParameterError
 from . import check_writable
 from ..files import atomic_write
 from .._figures import save_figure
+from ..surface.report_html import html_report, reproduction_figures
+from ..surface.reproduce import format_table3, format_tables, reproduce
 from .reproduce_args import PAPERS
 
 def _reproduce(args):
-    from ..surface.reproduce import format_table3, format_tables, reproduce
-
     if args.paper not in PAPERS:
         raise ParameterError(
             f"The 'paper' argument of reproduce must be one of {', '.join(PAPERS)}. Got {args.paper!r} instead."
@@ -30,16 +30,12 @@ def _reproduce(args):
         for path in write_figures(figures, args.figures):
             print(f"wrote {path}")
     if args.html:
-        from ..surface.report_html import html_report
-
         atomic_write(args.html, html_report(result, figures))
         print(f"wrote {args.html}")
     return 0
 
 
 def _figures(result):
-    from ..surface.report_html import reproduction_figures
-
     return reproduction_figures(result)
 
 

@@ -219,8 +219,6 @@ def _report(args, surface, points):
 
 def _preview(args):
     """About 1e5 of the points of streamed input, evenly from every file, for the picture."""
-    from ..files import point_files
-
     arrays = [np.load(p, mmap_mode="r") for p in point_files(args.input)]
     step = max(1, sum(len(a) for a in arrays) // 100_000)
     return np.vstack([np.asarray(a[::step], dtype=float) for a in arrays])

@@ -61,6 +61,7 @@ from .knots import resolve_knots
 from .fit_check import check_fit_to_points
 from .problem import (check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
                       knot_specs, prepare_data)
+from .. import bases, models
 from ..simplify import simplify
 from ..learn import fit
 
@@ -76,16 +77,12 @@ LEARNER_META = {"penalty": "smoothing", "edf": "edf", "gcv": "gcv", "gcv_curve":
 @lru_cache(maxsize=128)
 def surface_network(M, N):
     """The simplified network of Fig. 2 for ``M x N`` control points (cached)."""
-    from .. import models  # models and simplify load sympy's solvers: on the first surface fit only
-
     return simplify(models.tensor_product_surface(M - 1, N - 1), cache=False)
 
 
 @lru_cache(maxsize=256)
 def _spline_basis(degree, knots):
     """The B-spline basis of ``degree`` on a knot vector (its bytes), made and checked once."""
-    from .. import bases
-
     U = np.frombuffer(knots, dtype=float)
     return bases.BSpline(len(U) - degree - 1, degree=degree, knots=U, domain=(0.0, 1.0))
 
