@@ -59,3 +59,16 @@ def test_unique_prefixes_negative_numbers_and_values_are_not_unknown_options(cap
     assert (args.size, args.smoothing) == ("4x4", "-1")  # argparse's own abbreviation still works
     status, err = run(["fit-surface", "p.csv", "--size", "4x4", "--smoothing", "-1"], capsys)
     assert status == 2 and "--smoothing" in err and "unknown option" not in err  # its own refusal
+
+
+def test_the_global_options_work_after_the_command_too(tmp_path, capsys):
+    """``--debug`` after the command's arguments shows the traceback, as before the command."""
+    import funcnets as fn
+
+    missing = str(tmp_path / "missing.csv")
+    for argv in (["--debug", "fit-surface", missing, "--size", "4x4"],
+                 ["fit-surface", missing, "--size", "4x4", "--debug"]):
+        with pytest.raises(fn.FileFormatError, match="missing.csv"):
+            main(argv)
+    assert main(["fit-surface", missing, "--size", "4x4"]) == 2
+    assert capsys.readouterr().err.startswith("funcnets: error: Cannot read points")

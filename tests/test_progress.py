@@ -70,15 +70,17 @@ def test_the_switch_silences_the_bar(monkeypatch):
     assert _progress.progress(items, total=3, desc="x") is not items  # a bar (tqdm hides it off a terminal)
 
 
-@pytest.mark.parametrize("argv, switch", [(["--no-progress"], "0"), ([], None)], ids=["--no-progress", "default"])
-def test_the_command_switch_holds_while_the_command_runs(argv, switch, monkeypatch, tmp_path, capsys):
+@pytest.mark.parametrize("before, after, switch", [(["--no-progress"], [], "0"), ([], ["--no-progress"], "0"),
+                                                   ([], [], None)],
+                         ids=["--no-progress before the command", "after it", "default"])
+def test_the_command_switch_holds_while_the_command_runs(before, after, switch, monkeypatch, tmp_path, capsys):
     monkeypatch.delenv(_progress.ENV_VARIABLE, raising=False)
     bars = _Bars()
     monkeypatch.setattr(select_module, "progress_bar", bars)
     s, t, z = _heights(400)
     path = tmp_path / "points.csv"
     np.savetxt(path, np.column_stack([s, t, z]), delimiter=",", header="x,y,z", comments="")
-    assert main([*argv, "fit-surface", str(path), "--params", "xy", "--select", "4:5"]) == 0
+    assert main([*before, "fit-surface", str(path), "--params", "xy", "--select", "4:5", *after]) == 0
     assert [b["switch"] for b in bars.bars] == [switch]
     assert _progress.ENV_VARIABLE not in os.environ  # restored after the command
     assert "best (M, N)" in capsys.readouterr().out

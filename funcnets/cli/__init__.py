@@ -181,7 +181,15 @@ class _Parser(argparse.ArgumentParser):
 
 
 class _CommandParser(_Parser):
-    """A command's parser: an unknown option is named before a missing required one."""
+    """A command's parser: an unknown option is named before a missing required one.
+
+    It takes the command's global options too (:func:`_global_options`), so that
+    ``funcnets fit-surface x.csv --size 8x8 --no-progress`` means what it says.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        _global_options(self, argparse.SUPPRESS)  # not given here: the value before the command stands
 
     def parse_known_args(self, args=None, namespace=None):
         self._tokens = list(sys.argv[1:] if args is None else args)
@@ -200,16 +208,21 @@ def _is_known(name, known):
     return name[:2] in known
 
 
+def _global_options(parser, default):
+    """``--debug`` and ``--no-progress``, before the command (``default`` False) or after it (SUPPRESS)."""
+    parser.add_argument("--debug", action="store_true", default=default, help="show tracebacks on errors")
+    parser.add_argument("--no-progress", action="store_true", default=default,
+                        help="no progress bars (shown on a terminal for runs that take more than a second; "
+                             f"the environment variable {ENV_VARIABLE}=0 does the same)")
+
+
 def build_parser():
     """The argument parser of the ``funcnets`` command, with every command registered."""
     parser = _Parser(
         prog="funcnets",
         description="Functional networks: state, simplify, learn and use them.",
     )
-    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
-    parser.add_argument("--no-progress", action="store_true",
-                        help="no progress bars (shown on a terminal for runs that take more than a second; "
-                             f"the environment variable {ENV_VARIABLE}=0 does the same)")
+    _global_options(parser, False)
     sub = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=_CommandParser)
     for module in COMMAND_MODULES:
         importlib.import_module(f"{__name__}.{module}").register(sub)
