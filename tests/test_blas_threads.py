@@ -10,11 +10,13 @@ import pytest
 import threadpoolctl
 
 import funcnets as fn
+import funcnets.surface.learner as learner_module
 import funcnets.surface.select as select_module
 from funcnets._blas import SMALL_SYSTEM, blas_threads
 from funcnets.learn.tensor_block import TensorBlock
 from funcnets.surface.learner import SurfaceLearner, shared_learner
 from funcnets.surface.problem import prepare_data
+from funcnets.surface.stream import fit_surface_streamed
 
 
 
@@ -32,7 +34,7 @@ def test_small_systems_run_on_one_thread_and_large_ones_as_set():
             assert _blas_threads() == before
 
 
-def test_a_selection_and_a_fit_solve_on_one_thread(monkeypatch):
+def test_a_selection_a_fit_and_a_streamed_fit_solve_on_one_thread(monkeypatch):
     seen = []
     fit_cell = select_module.SizeSweep.fit
     monkeypatch.setattr(select_module.SizeSweep, "fit",
@@ -40,6 +42,9 @@ def test_a_selection_and_a_fit_solve_on_one_thread(monkeypatch):
     solve = TensorBlock.solve
     monkeypatch.setattr(TensorBlock, "solve",
                         lambda self, *a: seen.append(("fit", _blas_threads())) or solve(self, *a))
+    streamed = learner_module.solve_tensor_normal
+    monkeypatch.setattr(learner_module, "solve_tensor_normal",
+                        lambda *a, **k: seen.append(("streamed", _blas_threads())) or streamed(*a, **k))
     rng = np.random.default_rng(1)
     s, t = rng.random(300), rng.random(300)
     z = np.sin(3 * s) * t
@@ -47,8 +52,9 @@ def test_a_selection_and_a_fit_solve_on_one_thread(monkeypatch):
         before = _blas_threads()
         fn.surface.select_surface(z, params=(s, t), sizes=range(4, 6), cv=3)
         fn.surface.fit_surface(z, params=(s, t), size=5, smoothing="gcv")
+        fit_surface_streamed(np.column_stack([s, t, z]), params="xy", size=5, chunk_rows=100)
         assert _blas_threads() == before
-    assert {where for where, _ in seen} == {"sweep", "fit"}
+    assert {where for where, _ in seen} == {"sweep", "fit", "streamed"}
     assert all(threads == {1} for _, threads in seen), seen
 
 

@@ -165,9 +165,10 @@ class SurfaceLearner:
         for basis, name in zip(bases, block.inputs):
             if name in sums:  # no penalty nor constraints: every knot span needs points, as in memory
                 basis.check_coverage_counts(sums[name])
-        sol = solve_tensor_normal(sums["normal"], max_condition=MAX_CONDITION, penalty=pen, constraints=con,
-                                  gradient=lambda c: data.source.reduce(_GradientPass(self, c),
-                                                                        desc="points: refine"))
+        with blas_threads(self.M * self.N):
+            sol = solve_tensor_normal(sums["normal"], max_condition=MAX_CONDITION, penalty=pen, constraints=con,
+                                      gradient=lambda c: data.source.reduce(_GradientPass(self, c),
+                                                                            desc="points: refine"))
         C = np.asarray(sol.coefficients, dtype=float).reshape(self.M, self.N, -1)
         if shift is not None:
             C = shift.restore(C)
