@@ -1,8 +1,12 @@
 """The ``funcnets`` command: a thin layer over the library.
 
-Each command lives in its own module, listed in :data:`COMMAND_MODULES`; a
-module defines ``register(subparsers)``, which adds its subparser and sets
-``run`` (a function of the parsed arguments returning an exit status).  User
+Each command has two modules: ``NAME_args`` (listed in :data:`COMMAND_MODULES`)
+defines ``register(subparsers)``, which adds its subparser and sets ``run``
+(:func:`command`: a function of the parsed arguments returning an exit status),
+and ``NAME_cmd`` does the work.  The parsers import no stage of the library, so
+``funcnets --help`` and a usage error answer at once (tests/test_package.py
+times it); the command's module, with the stages it needs, is imported after
+its arguments parse.  User
 errors (:class:`funcnets.FuncNetError`) end the command with a one-line
 message and exit status 2, as do files that cannot be read or written; ``--debug``
 shows the traceback instead.
@@ -12,15 +16,17 @@ import argparse
 import contextlib
 import difflib
 import importlib
+import os
 import sys
 import warnings
 from pathlib import Path
 
+from .._progress import ENV_VARIABLE
+from .._validation import is_number
 from ..errors import FuncNetError, FuncNetWarning, ParameterError
-from ..network import Network
-from ..surface.pointfiles import _is_number
 
-__all__ = ["main", "load_network", "COMMAND_MODULES", "gcv_or_weight", "check_writable", "derived_path"]
+__all__ = ["main", "command", "load_network", "COMMAND_MODULES", "gcv_or_weight", "check_writable",
+           "derived_path"]
 
 
 def check_writable(path):
@@ -30,7 +36,6 @@ def check_writable(path):
     mistyped output path.
     """
     import errno
-    import os
 
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
@@ -77,9 +82,26 @@ def gcv_or_weight(text, option, command):
             f"The '{option}' option of {command} must be 'gcv' or a number >= 0. Got {text!r} instead.")
     return value
 
-COMMAND_MODULES = ("network_cmd", "simplify_cmd", "fit_cmd", "predict_cmd", "surface_cmd",
-                   "reproduce_cmd", "kernels_cmd")
-"""The command modules, in the order ``funcnets --help`` lists them."""
+COMMAND_MODULES = ("network_args", "simplify_args", "fit_args", "predict_args", "surface_args",
+                   "reproduce_args", "kernels_args")
+"""The modules that register the commands' parsers, in the order ``funcnets --help`` lists them."""
+
+
+def command(module, function):
+    """A command's ``run``: ``function`` of ``funcnets.cli.<module>``, imported when the command runs.
+
+    The parsers name the work this way, not by importing it, so that parsing
+    loads no stage (sympy, scipy, networkx: start-up time).
+
+    >>> run = command("simplify_cmd", "_simplify")
+    >>> run.__qualname__
+    'simplify_cmd._simplify'
+    """
+    def run(args):
+        return getattr(importlib.import_module(f"{__name__}.{module}"), function)(args)
+
+    run.__qualname__ = f"{module}.{function}"
+    return run
 
 
 def _parse_model_args(text, spec):
@@ -105,10 +127,10 @@ def load_network(spec):
     ...
     funcnets.errors.ParameterError: Unknown model 'tensor_prodct_surface'. Did you mean 'tensor_product_surface'? Prebuilt models: additive, associative, generalized_associative, parametric_curve, separable, tensor_product_surface; or give a network file ending in .json.
     """
-    from .. import models
+    from .. import models, network  # the network stage (sympy, networkx) loads when a command runs: start-up time
 
     if spec.endswith(".json") or Path(spec).is_file():
-        return Network.load(spec)
+        return network.Network.load(spec)
     name, _, rest = spec.partition(":")
     if name not in models.MODELS:
         close = difflib.get_close_matches(name, list(models.MODELS), n=2)
@@ -152,14 +174,22 @@ class _Parser(argparse.ArgumentParser):
             if token == "--":
                 return
             name = token.partition("=")[0]
-            if not name.startswith("-") or name == "-" or _is_number(name) or _is_known(name, known):
+            if not name.startswith("-") or name == "-" or is_number(name) or _is_known(name, known):
                 continue
             close = difflib.get_close_matches(name, [k for k in known if k.startswith("--")], n=1)
             self.error(f"unknown option {name}" + (f"; did you mean {close[0]}?" if close else ""))
 
 
 class _CommandParser(_Parser):
-    """A command's parser: an unknown option is named before a missing required one."""
+    """A command's parser: an unknown option is named before a missing required one.
+
+    It takes the command's global options too (:func:`_global_options`), so that
+    ``funcnets fit-surface x.csv --size 8x8 --no-progress`` means what it says.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        _global_options(self, argparse.SUPPRESS)  # not given here: the value before the command stands
 
     def parse_known_args(self, args=None, namespace=None):
         self._tokens = list(sys.argv[1:] if args is None else args)
@@ -178,13 +208,21 @@ def _is_known(name, known):
     return name[:2] in known
 
 
+def _global_options(parser, default):
+    """``--debug`` and ``--no-progress``, before the command (``default`` False) or after it (SUPPRESS)."""
+    parser.add_argument("--debug", action="store_true", default=default, help="show tracebacks on errors")
+    parser.add_argument("--no-progress", action="store_true", default=default,
+                        help="no progress bars (shown on a terminal for runs that take more than a second; "
+                             f"the environment variable {ENV_VARIABLE}=0 does the same)")
+
+
 def build_parser():
     """The argument parser of the ``funcnets`` command, with every command registered."""
     parser = _Parser(
         prog="funcnets",
         description="Functional networks: state, simplify, learn and use them.",
     )
-    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    _global_options(parser, False)
     sub = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=_CommandParser)
     for module in COMMAND_MODULES:
         importlib.import_module(f"{__name__}.{module}").register(sub)
@@ -223,6 +261,23 @@ def _warnings_as_lines(debug):
                 print(f"funcnets: warning: ({count} more {category.__name__} like it)", file=sys.stderr)
 
 
+@contextlib.contextmanager
+def _progress_bars(shown):
+    """``--no-progress``: the library's switch (:data:`funcnets._progress.ENV_VARIABLE`) set while the command runs."""
+    if shown:
+        yield
+        return
+    before = os.environ.get(ENV_VARIABLE)
+    os.environ[ENV_VARIABLE] = "0"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(ENV_VARIABLE, None)
+        else:
+            os.environ[ENV_VARIABLE] = before
+
+
 def main(argv=None):
     """Run the ``funcnets`` command; returns the exit status."""
     parser = build_parser()
@@ -235,7 +290,7 @@ def main(argv=None):
         parser.print_help()
         return 2
     try:
-        with _warnings_as_lines(args.debug):
+        with _warnings_as_lines(args.debug), _progress_bars(not args.no_progress):
             return int(args.run(args) or 0)
     except FuncNetError as err:
         if args.debug:

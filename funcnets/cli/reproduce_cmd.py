@@ -7,15 +7,11 @@ from ..errors import ParameterError
 from . import check_writable
 from ..files import atomic_write
 from .._figures import save_figure
-
-__all__ = ["register"]
-
-PAPERS = ("iglesias2004",)
-
+from ..surface.report_html import html_report, reproduction_figures
+from ..surface.reproduce import format_table3, format_tables, reproduce
+from .reproduce_args import PAPERS
 
 def _reproduce(args):
-    from ..surface.reproduce import format_table3, format_tables, reproduce
-
     if args.paper not in PAPERS:
         raise ParameterError(
             f"The 'paper' argument of reproduce must be one of {', '.join(PAPERS)}. Got {args.paper!r} instead."
@@ -34,16 +30,12 @@ def _reproduce(args):
         for path in write_figures(figures, args.figures):
             print(f"wrote {path}")
     if args.html:
-        from ..surface.report_html import html_report
-
         atomic_write(args.html, html_report(result, figures))
         print(f"wrote {args.html}")
     return 0
 
 
 def _figures(result):
-    from ..surface.report_html import reproduction_figures
-
     return reproduction_figures(result)
 
 
@@ -57,20 +49,3 @@ def write_figures(figures, directory):
         paths.append(os.path.join(directory, f"{figure.name}.png"))
         save_figure(figure.figure, paths[-1], figure.dpi)
     return paths
-
-
-def register(subparsers):
-    """Add the ``reproduce`` command."""
-    p = subparsers.add_parser(
-        "reproduce", help="reproduce a paper's experiment (iglesias2004)",
-        description="Run the experiment of Iglesias, Echevarria & Galvez (2004): Tables 2-10, the best "
-                    "(M, N) of each surface, Table 3 and Figs. 1-3.",
-    )
-    p.add_argument("paper", choices=PAPERS, help="which paper")
-    p.add_argument("--seed", type=int, default=0, help="seed of the eq. (9) noise (default 0)")
-    p.add_argument("--json", metavar="FILE", help="write the tables as JSON")
-    p.add_argument("--figures", metavar="DIR", help="write fig1.png, fig2.png, fig3.png into DIR")
-    p.add_argument("--html", metavar="FILE",
-                   help="write one self-contained HTML page: the tables beside the paper's, "
-                        "Table 3, the figures and the settled ambiguities")
-    p.set_defaults(run=_reproduce)
