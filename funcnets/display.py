@@ -52,7 +52,8 @@ import sympy
 from .draw import MAX_MEMBERS, draw
 from .errors import FuncNetError, FuncNetWarning
 from .simplify.tensor import TensorSolutions
-from .simplify.result import _derivation
+from .network.mathtext import MathText
+from .simplify.result import _derivation, _formulas
 from .learn.fitted import _prefix
 
 __all__ = [
@@ -194,7 +195,7 @@ class _Markdown:
         return f"{_markdown_escape(text)}\n"
 
     def item(self, text):
-        return f"- {_markdown_escape(text)}\n"
+        return f"- {_formulas(text, _markdown_escape)}\n"
 
     def math(self, lhs, rhs=None):
         body = sympy.latex(lhs) + ("" if rhs is None else f" = {sympy.latex(rhs)}")
@@ -224,10 +225,14 @@ _MEMBER = re.compile(r"\s*(.+?)_(\d+)\s*")
 def _indexed_condition(text):
     """A condition with every braced list of a large family's members written as the family.
 
+    The formulas of a :class:`~funcnets.network.mathtext.MathText` stay formulas.
+
     >>> _indexed_condition("{f_1, f_0, f_10, f_2, f_3, f_4, f_5, f_6, f_7, f_8, f_9} linearly independent")
-    '{f_k, k = 0..10} linearly independent'
+    '{f_k : k = 0..10} linearly independent'
     >>> _indexed_condition("{f_0, f_1} linearly independent, {a_0, b_0}")
     '{f_0, f_1} linearly independent, {a_0, b_0}'
+    >>> _indexed_condition(MathText("${" + ", ".join(f"g_{i}" for i in range(9)) + "}$ free")).marked
+    '${g_k : k = 0..8}$ free'
     """
     def family(match):
         members = [_MEMBER.fullmatch(part) for part in match.group(1).split(",")]
@@ -236,15 +241,17 @@ def _indexed_condition(text):
         indices = sorted(int(m.group(2)) for m in members)
         if indices != list(range(indices[0], indices[-1] + 1)):
             return match.group(0)
-        return f"{{{members[0].group(1)}_k, k = {indices[0]}..{indices[-1]}}}"
+        return f"{{{members[0].group(1)}_k : k = {indices[0]}..{indices[-1]}}}"
 
+    if isinstance(text, MathText):
+        return MathText(_LISTED.sub(family, text.marked))
     return _LISTED.sub(family, text)
 
 
 def _family_level(result):
     """A view of a :class:`~funcnets.Simplification` with every sum over a family kept as one ``Sum``.
 
-    Its conditions name a large family once (``{f_k, k = 0..79}``), not member by member.
+    Its conditions name a large family once (``{f_k : k = 0..79}``), not member by member.
     """
     steps = tuple(
         replace(step, solution=_family_solution(step.solution),

@@ -19,8 +19,7 @@ import networkx as nx
 import numpy as np
 
 from ._figures import save_figure
-from .network.functions import base_name, is_inverse_name
-from .network.mathtext import latex_head
+from .network.mathtext import latex_name
 
 # matplotlib is imported by the functions that draw, not here: `import funcnets` stays fast.
 # They use matplotlib.figure.Figure, never pyplot, so the user's backend is left alone.
@@ -36,10 +35,7 @@ def label(name):
     >>> label("alpha_0"), label("f*_1"), label("f^-1"), label("P_1_2")
     ('$\\\\alpha_{0}$', '$f^{*}_{1}$', '$f^{-1}$', '$P_{1,2}$')
     """
-    parts = base_name(name).split("_")
-    head, subs = parts[0], [p for p in parts[1:] if p]
-    text = latex_head(head, "-1" if is_inverse_name(name) else "") + (f"_{{{','.join(subs)}}}" if subs else "")
-    return f"${text}$"
+    return f"${latex_name(name)}$"
 
 
 def _default_title(obj, net):

@@ -250,7 +250,10 @@ def test_the_latex_of_large_families_uses_greek_letters_stars_and_indexed_condit
         assert not re.search(r"(?<!\\)\b(alpha|beta)_\{", text) and "f*_{" not in text
         assert "f\\_79" not in text and "f\\_10, f" not in text  # no member written out, none in string order
     conditions = [line for line in result.to_latex().splitlines() if "linearly independent" in line]
-    assert r"\{f\_k, k = 0..79\} linearly independent functions of s" in conditions[-2]
-    assert r"\{f*\_k, k = 0..79\} linearly independent functions of t" in conditions[-1]
+    assert r"$\{f_{k} : k = 0, \ldots, 79\}$ linearly independent functions of $s$" in conditions[-2]
+    assert r"$\{f^{*}_{k} : k = 0, \ldots, 79\}$ linearly independent functions of $t$" in conditions[-1]
+    markdown = [line for line in result._repr_markdown_().splitlines() if "linearly independent" in line]
+    assert markdown[-1] == r"- $\{f^{*}_{k} : k = 0, \ldots, 79\}$ linearly independent functions of $t$"
+    assert "{f*_k : k = 0..79} linearly independent functions of t" in str(result)  # plain text stays plain
     small = fn.simplify(fn.models.tensor_product_surface(2, 2)).to_latex()
-    assert r"\{f\_0, f\_1, f\_2\} linearly independent functions of s" in small  # small families written out
+    assert r"$\{f_{0}, f_{1}, f_{2}\}$ linearly independent functions of $s$" in small  # small families written out

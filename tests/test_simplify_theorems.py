@@ -11,6 +11,8 @@ Every registered theorem must:
 * keep the inputs and outputs of the network (equivalent networks).
 """
 
+import re
+
 import numpy as np
 import pytest
 import sympy
@@ -111,3 +113,29 @@ def test_random_admissible_functions_differ_between_seeds():
     a = verify(result, seed=1)
     b = verify(result, seed=2)
     assert a.ok and b.ok and np.isfinite(a.max_error) and np.isfinite(b.max_error)
+
+
+def _formula_free(prose):
+    """The prose of a condition, without its quoted unit names ('z_1')."""
+    return re.sub(r"'[^']*'", "", prose)
+
+
+@pytest.mark.parametrize("case", EXAMPLES, ids=_id)
+def test_conditions_write_their_formulas_as_math(case):
+    """Every formula of a condition is LaTeX that matplotlib's mathtext reads; the prose has none."""
+    from matplotlib.mathtext import MathTextParser
+
+    from funcnets.network.mathtext import MathText, latex_math
+
+    theorem, _, net = case
+    step = theorem.apply(net, theorem.matches(net))
+    parser = MathTextParser("path")
+    for condition in step.conditions:
+        assert "$" not in condition  # the plain text reads without the marks
+        pieces = condition.pieces() if isinstance(condition, MathText) else [(False, condition)]
+        for formula, part in pieces:
+            if formula:
+                parser.parse(f"${latex_math(part)}$")  # raises ValueError on LaTeX it cannot read
+            else:
+                assert not re.search(r"[=<>^*]|\w_\w", _formula_free(part)), (
+                    f"{theorem.name}: math written as text in {part!r} of {condition.marked!r}")

@@ -35,6 +35,7 @@ import sympy
 
 from ..network import PRODUCT, SUM, Network
 from ..network.families import FamilyRelations, Member, member_name
+from ..network.mathtext import MathText
 from .base import Match, Theorem
 from .bilinear import FamilyForm, bilinear_sites
 from .matching import fresh_name, taken_names
@@ -139,13 +140,13 @@ class AczelBilinear(Theorem):
             solution=solution,
             result=result,
             conditions=(
-                f"{s} and {t} vary independently",
-                f"{pn}_0..{pn}_{r - 1} and {qn}_0..{qn}_{r - 1} linearly independent "
-                f"(a representation of minimal rank {r})",
-                f"the matrix [{pn}_k(s_l)] is invertible at the points "
-                f"{', '.join(point.name for point in plan.points)}",
-                "general solution: F(s) = phi(s) A, G(t) = psi(t) B with A B^T = 0; the "
-                "solution listed for the original functions is one representative",
+                MathText(f"${s}$ and ${t}$ vary independently"),
+                MathText(f"${pn}_0..{pn}_{r - 1}$ and ${qn}_0..{qn}_{r - 1}$ linearly independent "
+                         f"(a representation of minimal rank {r})"),
+                MathText(f"the matrix $[{pn}_k(s_l)]$ is invertible at the points "
+                         f"${', '.join(point.name for point in plan.points)}$"),
+                MathText("general solution: $F(s) = phi(s) A$, $G(t) = psi(t) B$ with $A B^T = 0$; "
+                         "the solution listed for the original functions is one representative"),
             ),
             constraints=DeltaConstraints(pn, plan.points),
             gauge={pt: None for pt in plan.points},

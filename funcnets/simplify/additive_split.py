@@ -20,6 +20,7 @@ Examples
 import sympy
 
 from ..network import SUM, Network
+from ..network.mathtext import MathText
 from .base import Theorem
 from .matching import applied_unknown, independent, two_link_candidates
 from .rebuild import rebuild
@@ -81,8 +82,8 @@ class AdditiveSplit(Theorem):
             match,
             solution=solution,
             result=result,
-            conditions=(f"{variables} vary independently",
-                        f"({names}) unique up to constants that add up to zero: fixed in Step 4"),
+            conditions=(MathText(f"${variables}$ vary independently"),
+                        MathText(f"$({names})$ unique up to constants that add up to zero: fixed in Step 4")),
             network=network,
             note=(f"Both links of '{match.site}' must agree for all {variables}: the function of "
                   f"{len(args)} variables {F} is the sum of {names}, and leaves the network."),

@@ -15,6 +15,7 @@ import sympy
 
 from ..network import Network
 from ..network.functions import inverse_name
+from ..network.mathtext import MathText
 from .base import Match, Theorem
 from .matching import applied_unknown, fresh_invertible, fresh_name, independent, sites, taken_names
 from .rebuild import rebuild
@@ -111,9 +112,9 @@ class Associativity(Theorem):
             solution=solution,
             result=result,
             conditions=(
-                f"{match.data['F']} continuous and strictly monotone in each variable",
-                f"{f_name} continuous and strictly monotone (so {f_name}^-1 exists)",
-                f"{f_name} is unique up to a factor: fix {f_name}({x0}) = {a} with {a} != 0",
+                MathText(f"${match.data['F']}$ continuous and strictly monotone in each variable"),
+                MathText(f"${f_name}$ continuous and strictly monotone (so ${f_name}^-1$ exists)"),
+                MathText(f"${f_name}$ is unique up to a factor: fix ${f_name}({x0}) = {a}$ with ${a} != 0$"),
             ),
             constraints=(sympy.Eq(f(x0), a),),
             gauge={x0: None, a: sympy.Integer(1)},
@@ -209,10 +210,10 @@ class GeneralizedAssociativity(Theorem):
             solution=solution,
             result=result,
             conditions=(
-                f"{F}, {G}, {K}, {N} continuous and strictly monotone in each variable",
-                f"{names['k']}, {names['f']}, {names['n']} continuous and strictly monotone",
-                f"({names['k']}, {names['p']}, {names['q']}, {names['r']}) unique up to an "
-                f"affine change fixed by {u0} != {u1}, {a} != 0",
+                MathText(f"${F}, {G}, {K}, {N}$ continuous and strictly monotone in each variable"),
+                MathText(f"${names['k']}, {names['f']}, {names['n']}$ continuous and strictly monotone"),
+                MathText(f"$({names['k']}, {names['p']}, {names['q']}, {names['r']})$ unique up to an "
+                         f"affine change fixed by ${u0} != {u1}$, ${a} != 0$"),
             ),
             constraints=constraints,
             gauge={u0: None, u1: None, x0: None, y0: None, a: sympy.Integer(1)},

@@ -24,6 +24,7 @@ Lambda((x, y), f^-1(a*f(x) + b*f(y) + c))
 import sympy
 
 from ..network import Network
+from ..network.mathtext import MathText
 from .base import Theorem
 from .matching import (applied_unknown, fresh_invertible, fresh_name, independent, taken_names,
                        two_link_candidates)
@@ -105,12 +106,12 @@ class Bisymmetry(Theorem):
             solution=solution,
             result=result,
             conditions=(
-                f"{x}, {y}, {u}, {v} vary independently over an interval",
-                f"{match.data['F']} continuous and strictly monotone in each variable",
-                f"{f_name} continuous and strictly monotone, {a} != 0, {b} != 0; unique up to an "
-                f"affine change: fix {f_name}({x0}) = 0, {f_name}({x1}) = 1",
-                f"the output fixes ({a}, {b}) up to a common sign (it sees {a}**2, {a}*{b}, "
-                f"{b}**2): the learner takes {a} > 0",
+                MathText(f"${x}, {y}, {u}, {v}$ vary independently over an interval"),
+                MathText(f"${match.data['F']}$ continuous and strictly monotone in each variable"),
+                MathText(f"${f_name}$ continuous and strictly monotone, ${a} != 0$, ${b} != 0$; unique up "
+                         f"to an affine change: fix ${f_name}({x0}) = 0$, ${f_name}({x1}) = 1$"),
+                MathText(f"the output fixes $({a}, {b})$ up to a common sign (it sees ${a}**2, {a}*{b}, "
+                         f"{b}**2$): the learner takes ${a} > 0$"),
             ),
             constraints=(sympy.Eq(f(x0), 0), sympy.Eq(f(x1), 1)),
             gauge={x0: None, x1: None},

@@ -24,6 +24,7 @@ c*x + c*y
 import sympy
 
 from ..network import PRODUCT, SUM, Network
+from ..network.mathtext import MathText
 from .base import Theorem
 from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild
@@ -155,16 +156,17 @@ class _OperationEquation(Theorem):
         if all(w == 1 for w in match.data["weights"]):
             result = _expand(result)  # c*x + c*y; weighted, c*(2*x + 3*y) keeps one weight a link
         network = rebuild(net, {match.site: result}, solution, {})
-        conditions = [f"{names[0]} continuous at a point (or bounded on an interval)"]
+        conditions = [MathText(f"${names[0]}$ continuous at a point (or bounded on an interval)")]
         if self.positive:
-            conditions.append(" and ".join(f"{v} > 0" for v in variables))
-        conditions += list(self.extra_conditions) + list(constants.get("conditions", ()))
+            conditions.append(MathText(" and ".join(f"${v} > 0$" for v in variables)))
+        conditions += [MathText(text.format(f=names[0])) for text in self.extra_conditions]
+        conditions += list(constants.get("conditions", ()))
         weights = match.data["weights"]
         # every weight unknown: c and the weights trade off (c w_i is what the output sees), so
         # Step 4 fixes the scale c = 1 and the weights carry it
         scale = (sympy.Eq(c, 1),) if weights and not any(w.is_number for w in weights) else ()
         if scale:
-            conditions.append(f"{c} = 1: only the products of {c} with the weights are determined")
+            conditions.append(MathText(f"${c} = 1$: only the products of ${c}$ with the weights are determined"))
         return self.make_step(
             match,
             solution=solution,
@@ -179,6 +181,7 @@ class _OperationEquation(Theorem):
             ),
         )
 
+    #: More conditions, with formulas between ``$`` (:class:`MathText`); ``{f}`` is the function's name.
     extra_conditions = ()
 
     @classmethod
@@ -280,9 +283,9 @@ def _identify(names, levels, free, d):
             choice = sorted(found, key=lambda sol: sum(v.could_extract_minus_sign() for v in sol.values()))[0]
             notes = ()
             if len(found) > 1:
-                notes = (f"the other solution{'s' if len(found) > 2 else ''} of the levels: "
-                         + "; ".join(", ".join(f"{k} = {v}" for k, v in sol.items())
-                                     for sol in found if sol is not choice),)
+                notes = (MathText(f"the other solution{'s' if len(found) > 2 else ''} of the levels: "
+                                  + "; ".join("$" + ", ".join(f"{k} = {v}" for k, v in sol.items()) + "$"
+                                              for sol in found if sol is not choice)),)
             return [sympy.simplify(level.xreplace(choice)) for level in levels], \
                 [s for s in free if s not in choice], notes
     return levels, free, ()
@@ -338,7 +341,7 @@ class CauchyExponential(_OperationEquation):
     name = "cauchy_exponential"
     inner, outer, pattern = "+", "*", "same"
     reference = "Aczel (1966)"
-    extra_conditions = ("f not identically zero (f = 0 is the other solution)",)
+    extra_conditions = ("${f}$ not identically zero (${f} = 0$ is the other solution)",)
 
 class CauchyLogarithmic(_OperationEquation):
     """Cauchy's logarithmic equation (Aczel 1966).
@@ -389,7 +392,7 @@ class CauchyPower(_OperationEquation):
     name = "cauchy_power"
     inner, outer, pattern, positive = "*", "*", "same", True
     reference = "Aczel (1966)"
-    extra_conditions = ("f not identically zero (f = 0 is the other solution)",)
+    extra_conditions = ("${f}$ not identically zero (${f} = 0$ is the other solution)",)
 
 class PexiderAdditive(_OperationEquation):
     """Pexider's additive equation (Pexider 1903; Aczel 1966).

@@ -17,6 +17,7 @@ c*(0.5*x + 0.5*y) + d
 import sympy
 
 from ..network import SUM, Network
+from ..network.mathtext import MathText
 from .base import Theorem
 from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild
@@ -68,8 +69,8 @@ class JensenEquation(Theorem):
             match,
             solution=solution,
             result=result,
-            conditions=(f"{match.data['f']} continuous at a point (or bounded on an interval)",
-                        f"{x} and {y} vary independently over an interval"),
+            conditions=(MathText(f"${match.data['f']}$ continuous at a point (or bounded on an interval)"),
+                        MathText(f"${x}$ and ${y}$ vary independently over an interval")),
             network=network,
             note=("The unknown function maps weighted means to the same weighted means of its "
                   "values: it is affine, and its two constants become link weights."),

@@ -20,6 +20,7 @@ exp((s + t)*g(x))
 import sympy
 
 from ..network import PRODUCT, SUM, Network
+from ..network.mathtext import MathText
 from .base import Theorem
 from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild
@@ -77,9 +78,9 @@ class ReproductiveFamily(Theorem):
         F = match.data["F"]
         return self.make_step(
             match, solution=solution, result=result, network=network,
-            conditions=(f"{F} continuous in its parameter and never zero",
-                        f"{s} and {t} vary independently over an interval containing 0, "
-                        f"independently of {x}"),
+            conditions=(MathText(f"${F}$ continuous in its parameter and never zero"),
+                        MathText(f"${s}$ and ${t}$ vary independently over an interval containing 0, "
+                                 f"independently of ${x}$")),
             note=(f"For each {x}, adding the parameters multiplies the values: {F} is an "
                   f"exponential in the parameter whose rate {g.__name__}({x}) is the one "
                   "unknown function left."),

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 import sympy
 
 from .._render import render
+from ..network.mathtext import MathText
 from ..errors import SimplificationError
 from .rebuild import substitute
 from ._verify import verify
@@ -233,6 +234,17 @@ def _escape(text):
     return "".join(_LATEX_SPECIALS.get(c, c) for c in str(text))
 
 
+def _formulas(text, escape):
+    """A condition for LaTeX or Markdown: its formulas (a :class:`MathText`) as ``$`` math, the rest escaped.
+
+    >>> print(_formulas(MathText("fix $f(x_0) = a$ with $a != 0$"), _escape))
+    fix $f(x_{0}) = a$ with $a \\neq 0$
+    >>> print(_formulas("a_b, plain text of a theorem of one's own", _escape))
+    a\\_b, plain text of a theorem of one's own
+    """
+    return text.latex(escape) if isinstance(text, MathText) else escape(text)
+
+
 def _copy(net):
     return None if net is None else net.copy()
 
@@ -269,7 +281,7 @@ class _Latex:
         return _escape(text)
 
     def item(self, text):
-        return f"-- {_escape(text)}"
+        return f"-- {_formulas(text, _escape)}"
 
     def math(self, lhs, rhs=None):
         body = sympy.latex(lhs) + ("" if rhs is None else f" = {sympy.latex(rhs)}")

@@ -27,6 +27,7 @@ import sympy
 from ..network import Network
 from ..network.functions import inverse_name
 from .associativity import _point  # a gauge point named after its variable: x -> x_0
+from ..network.mathtext import MathText
 from .base import Theorem
 from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild
@@ -166,12 +167,12 @@ def sum_inside_k(theorem, net, match, originals, inner, solve, note):
         solution=solution,
         result=result,
         conditions=(
-            f"{', '.join(originals)} continuous and strictly monotone in each variable",
-            f"{', '.join(str(x) for x in args)} vary independently",
-            f"{', '.join(monotone)} continuous and strictly monotone; the intermediate "
-            f"{', '.join(monotone[1:])} are not determined by '{match.site}'",
-            f"({names['k']}, {', '.join(names[f'f{i}'] for i in range(1, n + 1))}) unique up "
-            f"to an affine change fixed by {z0} != {z1}, {a} != 0",
+            MathText(f"${', '.join(originals)}$ continuous and strictly monotone in each variable"),
+            MathText(f"${', '.join(str(x) for x in args)}$ vary independently"),
+            MathText(f"${', '.join(monotone)}$ continuous and strictly monotone; the intermediate "
+                     f"${', '.join(monotone[1:])}$ are not determined by '{match.site}'"),
+            MathText(f"$({names['k']}, {', '.join(names[f'f{i}'] for i in range(1, n + 1))})$ unique "
+                     f"up to an affine change fixed by ${z0} != {z1}$, ${a} != 0$"),
         ),
         constraints=constraints,
         gauge={z0: None, z1: None, **{p: None for p in points}, a: sympy.Integer(1)},

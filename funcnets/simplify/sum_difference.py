@@ -24,6 +24,7 @@ import itertools
 import sympy
 
 from ..network import PRODUCT, SUM, Network
+from ..network.mathtext import MathText
 from .base import Theorem
 from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild, substitute
@@ -134,8 +135,8 @@ class QuadraticEquation(_SumDifference):
         x, y = match.data["args"]
         return self.make_step(
             match, solution=solution, result=result, network=network,
-            conditions=(f"{match.data['f']} continuous (or bounded on an interval)",
-                        f"{x} and {y} vary independently over the real line"),
+            conditions=(MathText(f"${match.data['f']}$ continuous (or bounded on an interval)"),
+                        MathText(f"${x}$ and ${y}$ vary independently over the real line")),
             note=("The values at the sum and the difference add up to twice the values at the "
                   "parts, as squares do (the parallelogram law): the function is a multiple of "
                   f"the square, and {c} becomes a link weight."),
@@ -217,10 +218,10 @@ class DAlembertEquation(_SumDifference):
         f = match.data["f"]
         return self.make_step(
             match, solution=solution, result=result, network=network,
-            conditions=(f"{f} continuous and not identically zero ({f} = 0 also solves it)",
-                        f"{x} and {y} vary independently over the real line",
-                        f"{a} real ({f} = cos({a} t)), or {a} = i b imaginary ({f} = cosh(b t)); "
-                        f"{a} and -{a} give the same {f}"),
+            conditions=(MathText(f"${f}$ continuous and not identically zero (${f} = 0$ also solves it)"),
+                        MathText(f"${x}$ and ${y}$ vary independently over the real line"),
+                        MathText(f"${a}$ real (${f} = cos({a} t)$), or ${a} = i b$ imaginary "
+                                 f"(${f} = cosh(b t)$); ${a}$ and $-{a}$ give the same ${f}$")),
             note=("The values at the sum and the difference add up to twice the product of the "
                   f"values at the parts, as cosines do: the function is cos({a} t), and the "
                   f"frequency {a} is a constant to learn inside the cosine."),

@@ -15,6 +15,7 @@ import sympy
 
 from ..network import PRODUCT, SUM, Network
 from ..network.families import Member, family_sum, member_name, tensor_sum
+from ..network.mathtext import MathText
 from .base import Match, Theorem
 from .bilinear import bilinear_sites
 from .matching import fresh_name, natural_key, taken_names
@@ -146,8 +147,8 @@ class TensorProduct(Theorem):
             solution=TensorSolutions(prefix, (A, C), (D, B), (M, N), (sv, tv)),
             result=tensor_sum(prefix, (D, M), sv, (B, N), tv, i, j),
             conditions=(
-                f"{{{_listed(D, M)}}} linearly independent functions of {s}",
-                f"{{{_listed(B, N)}}} linearly independent functions of {t}",
+                MathText(f"${{{_listed(D, M)}}}$ linearly independent functions of ${s}$"),
+                MathText(f"${{{_listed(B, N)}}}$ linearly independent functions of ${t}$"),
             ),
             network=new,
             note=_note(match.site, M, N),
@@ -181,8 +182,8 @@ class TensorProduct(Theorem):
             solution=solution,
             result=result,
             conditions=(
-                f"{{{', '.join(hs)}}} linearly independent functions of {s}",
-                f"{{{', '.join(gs)}}} linearly independent functions of {t}",
+                MathText(f"${{{', '.join(hs)}}}$ linearly independent functions of ${s}$"),
+                MathText(f"${{{', '.join(gs)}}}$ linearly independent functions of ${t}$"),
             ),
             network=network,
             note=_note(match.site, len(hs), len(gs)),

@@ -21,6 +21,7 @@ Examples
 import sympy
 
 from ..network import SUM, Network
+from ..network.mathtext import MathText
 from .base import Theorem
 from .matching import (applied_unknown, fresh_invertible, fresh_name, independent, taken_names,
                        two_link_candidates)
@@ -79,11 +80,11 @@ class TranslationEquation(Theorem):
             solution=solution,
             result=result,
             conditions=(
-                f"{x}, {s}, {t} vary independently",
-                f"{match.data['F']} continuous, {match.data['F']}({x}, 0) = {x}, strictly "
-                "monotone in its second argument",
-                f"{f_name} continuous and strictly monotone, unique up to an additive constant: "
-                f"fix {f_name}({x0}) = 0",
+                MathText(f"${x}, {s}, {t}$ vary independently"),
+                MathText(f"${match.data['F']}$ continuous, ${match.data['F']}({x}, 0) = {x}$, strictly "
+                         "monotone in its second argument"),
+                MathText(f"${f_name}$ continuous and strictly monotone, unique up to an additive "
+                         f"constant: fix ${f_name}({x0}) = 0$"),
             ),
             constraints=(sympy.Eq(f(x0), 0),),
             gauge={x0: None},

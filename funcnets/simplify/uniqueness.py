@@ -19,6 +19,7 @@ from sympy.core.function import AppliedUndef
 
 from ..network import PRODUCT, SUM, Network
 from ..network.families import family_separable, family_sum, member_kinds, member_name
+from ..network.mathtext import MathText
 from .base import Match, Theorem
 from .matching import (
     applied_known,
@@ -138,7 +139,7 @@ class AdditiveUniqueness(Theorem):
             conditions=(
                 "the arguments vary independently",
                 "the functions are defined up to additive constants summing to zero",
-                f"{last} is left free and carries the constant term",
+                MathText(f"${last}$ is left free and carries the constant term"),
             ),
             constraints=tuple(constraints),
             gauge=gauge,
@@ -302,8 +303,8 @@ class SeparableUniqueness(Theorem):
         return self.make_step(
             match,
             conditions=(
-                f"{{{', '.join(phi)}}} linearly independent functions of {x}",
-                f"{{{', '.join(psi)}}} linearly independent functions of {y}",
+                MathText(f"${{{', '.join(phi)}}}$ linearly independent functions of ${x}$"),
+                MathText(f"${{{', '.join(psi)}}}$ linearly independent functions of ${y}$"),
                 "then the coefficients are unique: no constraint is needed",
             ),
             network=net,
