@@ -15,6 +15,8 @@ Examples
 """
 
 
+from collections import Counter
+
 import networkx as nx
 import numpy as np
 
@@ -27,6 +29,8 @@ from .network.mathtext import latex_name
 __all__ = ["draw", "label", "MAX_MEMBERS"]
 
 _RADIUS = 0.32
+#: Inches per unit of the layout (the distance of two neighbours in a column) in a new figure.
+_INCH = 0.55
 
 
 def label(name):
@@ -117,13 +121,25 @@ def _display_graph(net, max_members):
         for pos, a in enumerate(neuron.args):
             u, v = group[a], group[name]
             if u != v and not g.has_edge(u, v):
-                g.add_edge(u, v, weight=None if weights is None or u != a else str(weights[pos]))
+                g.add_edge(u, v, weight=None if weights is None or u != a else _weight_text(weights[pos]))
     for target, sources in net._links.items():
         for a in sources:
             if not g.has_edge(group[a], group[target]):
                 g.add_edge(group[a], group[target], weight=None)
     g.graph["outputs"] = [group[o] for o in net.output_names]
     return g
+
+
+def _weight_text(weight):
+    """A link weight as it is written on its link: a name, or a number in few digits.
+
+    >>> import sympy
+    >>> _weight_text(sympy.Float(0.5)), _weight_text(sympy.Rational(1, 4)), _weight_text(sympy.Symbol("c"))
+    ('0.5', '1/4', 'c')
+    """
+    if getattr(weight, "is_Float", False) or isinstance(weight, float):
+        return f"{float(weight):.4g}"
+    return str(weight)
 
 
 def _expand_tensor(g, net, neuron, group):
@@ -208,7 +224,7 @@ def _draw_node(ax, g, node, xy, fontsize):
         face = "#f0f0f0" if g.nodes[node]["operator"] else "white"
         radius = _radius(g, node)
         ax.add_patch(Circle(xy, radius, facecolor=face, edgecolor="black", lw=1.2, zorder=3))
-        ax.text(x, y, text, ha="center", va="center", fontsize=fontsize - (2 if ".." in text else 0),
+        ax.text(x, y, text, ha="center", va="center", fontsize=fontsize,
                 zorder=4)
     elif kind == "unit":
         ax.add_patch(Circle(xy, 0.07, color="black", zorder=3))
@@ -323,14 +339,20 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_ME
     g = _display_graph(net, max_members)
     pos, height, last = _layout(g)
     fontsize = 11 if height <= 30 else 9
+    xs = [p[0] for p in pos.values()]
+    ys = [p[1] for p in pos.values()]
+    xlim, ylim = (min(xs) - 0.8, max(xs) + 1.2), (min(ys) - 0.8, max(ys) + 0.8)
     if ax is None:
-        gap = max(2.2, 0.1 * height)
-        width = max(5.0, 0.9 * gap * (last + 1) + 1.5)
-        fig = Figure(figsize=(width, max(3.0, 0.55 * height + 1.2)))
-        ax = fig.subplots()
+        # one scale for every drawing (its circles and labels the same size in each picture), the
+        # figure as wide and as tall as the network, so that no blank margin shrinks it when shown
+        width, depth = _INCH * (xlim[1] - xlim[0]), _INCH * (ylim[1] - ylim[0])
+        fig = Figure(figsize=(max(width, 3.0), depth + 0.4))
+        ax = fig.add_axes((0.5 - width / max(width, 3.0) / 2, 0, width / max(width, 3.0),
+                           depth / (depth + 0.4)))
     else:
         fig = ax.figure
     weights = {(u, v): w for u, v, w in g.edges(data="weight") if w is not None}
+    weighted_out = Counter(u for u, _ in weights)
     for u, v in g.edges:
         bend = _bend(g, pos, u, v)
         curve = _trimmed_curve(pos[u], _control(pos[u], pos[v], bend), pos[v],
@@ -338,17 +360,20 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_ME
         ax.add_patch(FancyArrowPatch(path=Path(curve, [Path.MOVETO, Path.CURVE3, Path.CURVE3]),
                                      arrowstyle="-|>", lw=0.8, color="black", mutation_scale=9,
                                      shrinkA=0, shrinkB=0, zorder=5))
-        if (u, v) in weights:  # on its edge, near the tail, so that it reads as that link's weight
-            x, y = _bezier(pos[u], _control(pos[u], pos[v], bend), pos[v], 0.3)
-            ax.text(x, y, label(weights[(u, v)]), fontsize=fontsize - 2, ha="center", va="center",
+        if (u, v) in weights:  # beside its tail's circle, where the link leaves it (on the link near an
+            # input or a circle with several weighted links), so that it reads as that link's weight
+            if weighted_out[u] == 1 and g.nodes[u]["kind"] == "neuron":
+                (x, y), align = (pos[u][0] + _clearance(g, u) + 0.04, pos[u][1]), ("left", "center")
+            else:  # just above the link, so that a sign does not run into its line
+                (x, y), align = _bezier(pos[u], _control(pos[u], pos[v], bend), pos[v], 0.3), ("center", "bottom")
+                y += 0.06
+            ax.text(x, y, label(weights[(u, v)]), fontsize=fontsize - 1, ha=align[0], va=align[1],
                     color="#222222", zorder=6,
                     bbox=dict(boxstyle="round,pad=0.12", facecolor="white", edgecolor="none", alpha=0.9))
     for node, xy in pos.items():
         _draw_node(ax, g, node, xy, fontsize)
-    xs = [p[0] for p in pos.values()]
-    ys = [p[1] for p in pos.values()]
-    ax.set_xlim(min(xs) - 0.8, max(xs) + 1.2)
-    ax.set_ylim(min(ys) - 0.8, max(ys) + 0.8)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
     ax.set_aspect("equal")
     ax.axis("off")
     ax.set_title(_default_title(network, net) if title is None else title)

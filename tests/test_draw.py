@@ -117,3 +117,38 @@ def test_fig2_is_titled_as_the_simplified_network_and_its_weights_read_level():
     assert len(weights) == 9
     assert all(t.get_rotation() == 0 and t.get_fontsize() >= 9 and t.get_bbox_patch() for t in weights)
     plt.close("all")
+
+
+def test_each_weight_of_fig2_is_written_next_to_the_product_it_weighs():
+    """A reader takes a weight for the product nearest to it: that must be the link's own tail."""
+    net = fn.simplify(fn.models.tensor_product_surface(2, 2))
+    ax = fn.draw(net).axes[0]
+    g = _display_graph(net.network, MAX_MEMBERS)
+    pos, _, _ = _layout(g)
+    tails = {w: u for u, _, w in g.edges(data="weight") if w}
+    for text in ax.texts:
+        if not text.get_text().startswith("$P_"):
+            continue
+        name = next(w for w in tails if label(w) == text.get_text())
+        xy = np.array(text.get_position())
+        nearest = min((n for n in g.nodes if g.nodes[n]["kind"] == "neuron"),
+                      key=lambda n: np.linalg.norm(np.array(pos[n]) - xy))
+        assert nearest == tails[name], f"{name} is written next to {nearest}, not {tails[name]}"
+    plt.close("all")
+
+
+def test_every_new_drawing_has_one_scale_and_no_blank_margin():
+    """Inches per layout unit are the same in Fig. 1 and Fig. 2, and the axes fill the figure's height."""
+    scales = []
+    for obj in (fn.models.tensor_product_surface(2, 2), fn.simplify(fn.models.tensor_product_surface(2, 2)),
+                fn.models.associative()):
+        fig = fn.draw(obj)
+        ax = fig.axes[0]
+        box = ax.get_position()
+        width_in, height_in = fig.get_size_inches()
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        scales.append((box.width * width_in / (x1 - x0), box.height * height_in / (y1 - y0)))
+        assert height_in - box.height * height_in < 0.5  # only the title's room above the network
+    assert np.allclose(scales, scales[0][0], rtol=1e-6), scales
+    plt.close("all")

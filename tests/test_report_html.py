@@ -207,3 +207,24 @@ def test_the_tables_of_a_pair_grow_to_share_the_page(text):
     css = text[text.index("<style>"):text.index("</style>")]
     assert re.search(r"\.pair > table\.paper-table \{ flex: 1 1 \d+em; \}", css)
     assert 'class="pair"><table id="table-2" class="paper-table">' in text.replace("\n", "")
+
+
+def test_fig1_and_fig2_show_at_one_scale_so_their_circles_and_letters_match(text, result):
+    """Each picture is shown at its size in print (96 px an inch): Fig. 1 is not shrunk more than Fig. 2.
+
+    Before, both were squeezed into 560 px of height, which drew the taller Fig. 1 at a smaller
+    scale than Fig. 2 beside it (its letters some 11 px high).
+    """
+    import re
+
+    from funcnets.surface.report_html import reproduction_figures
+
+    dpi = {f.name: f.dpi for f in reproduction_figures(result)}
+    shown = {}
+    for name, src, width in re.findall(r'<figure id="(fig\d)"><img src="([^"]+)" width="(\d+)"', text):
+        png = base64.b64decode(src.partition(",")[2])
+        pixels = int.from_bytes(png[16:20], "big")
+        shown[name] = int(width) / pixels * dpi[name]  # CSS px an inch of the picture
+    assert set(shown) == {"fig1", "fig2", "fig3"}
+    assert all(abs(scale - 96) < 0.5 for scale in shown.values()), shown
+    assert "max-height" not in text[text.index("<style>"):text.index("</style>")]

@@ -145,7 +145,7 @@ def write_pages(directory, pictures=True):
             net = theorem.examples()[0]
             draw(net, directory / "img" / f"{theorem.name}_before.png")
             if theorem.step == 3:
-                draw(simplify(net).network, directory / "img" / f"{theorem.name}_after.png")
+                draw(simplify(net), directory / "img" / f"{theorem.name}_after.png")  # titled "..., simplified"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -99,7 +99,7 @@ ul.legend { list-style: none; padding: 0; display: flex; flex-wrap: wrap; gap: 0
           vertical-align: middle; }
 #settled-ambiguities td, #settled-ambiguities th { text-align: left; vertical-align: top; font-size: 0.95em; }
 figure { margin: 1em 0; } img { max-width: 100%; height: auto; }
-#fig1 img, #fig2 img { max-height: 560px; }
+figcaption { max-width: 40em; }
 """
 _CSS += "".join(f"td.d{k} {{ background: {c}; }}\n" for k, c in enumerate(DEVIATION_COLOURS))
 
@@ -242,16 +242,24 @@ def _ambiguities():
     return "\n".join(rows + ["</table></section>"])
 
 
-def _png_data(figure, dpi):
-    """A Figure as a ``data:`` URI of a PNG picture."""
+def _png_img(figure, dpi, alt):
+    """An ``<img>`` of a Figure (a ``data:`` URI of a PNG) at its size in print, 96 CSS px an inch.
+
+    Every picture then shows at the scale it was drawn at, so that Fig. 1 and
+    Fig. 2 side by side have the same circles and letters (a picture wider
+    than the page shrinks to fit it).
+    """
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
-    return "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")
+    png = buffer.getvalue()
+    width = int.from_bytes(png[16:20], "big")  # the IHDR chunk: width, then height
+    uri = "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+    return f'<img src="{uri}" width="{round(width * 96 / dpi)}" alt="{escape(alt)}">'
 
 
 def _figures(figures):
     """The figures, the networks (all but the last) side by side."""
-    blocks = [f'<figure id="{f.name}"><img src="{_png_data(f.figure, f.dpi)}" alt="{escape(f.caption)}">'
+    blocks = [f'<figure id="{f.name}">{_png_img(f.figure, f.dpi, f.caption)}'
               f"<figcaption>{escape(f.caption)}</figcaption></figure>" for f in figures]
     return ('<section id="figures"><h2>Figures</h2>\n<div class="pair">' + "\n".join(blocks[:-1])
             + "</div>\n" + "\n".join(blocks[-1:]) + "</section>")
