@@ -192,7 +192,7 @@ class _Markdown:
         return f"**{_markdown_escape(text)}**\n"
 
     def text(self, text):
-        return f"{_markdown_escape(text)}\n"
+        return f"{_formulas(text, _markdown_escape)}\n"
 
     def item(self, text):
         return f"- {_formulas(text, _markdown_escape)}\n"

@@ -59,10 +59,13 @@ def test_a_simplification_shows_its_derivation(executed):
     assert {"text/markdown", "text/latex"} <= _displayed(cell)
     markdown = next(o for o in cell.outputs if o.output_type == "execute_result").data["text/markdown"]
     assert "associativity" in markdown and "General solution" in markdown
+    assert r"(so $f^{-1}$ exists)" in markdown and r"with $a \neq 0$" in markdown  # conditions as math
+    assert r"Gauge: $x_{0}$ chosen from the data, $a = 1$." in markdown
 
 
 def test_a_drawing_is_a_picture(executed):
-    assert "image/png" in _displayed(_cell(executed, 'fn.draw(result.network, title="associativity, simplified")'))
+    cell = _cell(executed, "fn.draw(result)")
+    assert "image/png" in _displayed(cell)
 
 
 def test_a_fitted_network_shows_its_summary(executed):

@@ -278,7 +278,7 @@ class _Latex:
         return f"\\subparagraph{{{_escape(text)}}}"
 
     def text(self, text):
-        return _escape(text)
+        return _formulas(text, _escape)
 
     def item(self, text):
         return f"-- {_formulas(text, _escape)}"
@@ -337,9 +337,9 @@ def _derivation(result, fmt):
     lines += ["", fmt.heading("Uniqueness constraints:")]
     lines += [_relation(fmt, rel) for rel in result.constraints] or [fmt.text("  none")]
     if result.gauge:
-        parts = [f"{s} = {v}" if v is not None else f"{s} chosen from the data"
+        parts = [f"${s} = {v}$" if v is not None else f"${s}$ chosen from the data"
                  for s, v in result.gauge.items()]
-        lines.append(fmt.text("Gauge: " + ", ".join(parts) + "."))
+        lines.append(fmt.text(MathText("Gauge: " + ", ".join(parts) + ".")))
     if result.unsolved:
         lines += ["", fmt.heading("Unsolved equations:")]
         lines += [_relation(fmt, eq) for eq in result.unsolved]

@@ -57,20 +57,31 @@ def _drawn_points(X):
     return X[::step]
 
 
+def _dot_size(n):
+    """Marker area (points^2) of ``n`` data dots: about the same ink for any count, so that
+    the dots show on the surface, and a hole in them too, without covering it.
+
+    >>> _dot_size(100), _dot_size(900), _dot_size(1500)
+    (8.0, 6.0, 3.6)
+    """
+    return float(min(8.0, max(2.0, 5400 / n)))
+
+
 def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, title=None):
     from matplotlib.ticker import MaxNLocator
 
     surf3 = surface.as_3d()
     u = np.linspace(0, 1, resolution)
     P = surf3(u, u, grid=True)
-    ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], cmap="viridis", alpha=0.8,
+    ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], cmap="viridis", alpha=0.55,
                     linewidth=0, antialiased=True, rcount=resolution, ccount=resolution)
     if points is not None:
         X = np.asarray(points, dtype=float).reshape(-1, np.shape(points)[-1])
         if X.shape[1] == 3:  # few, small and light enough that the surface and its holes show
             shown = _drawn_points(X)
             what = "data" if len(shown) == len(X) else f"data ({len(shown)} of {len(X)} shown)"
-            ax.scatter(shown[:, 0], shown[:, 1], shown[:, 2], s=3, c="k", alpha=0.45, linewidths=0,
+            ax.scatter(shown[:, 0], shown[:, 1], shown[:, 2], s=_dot_size(len(shown)), c="k", alpha=0.7,
+                       linewidths=0,
                        depthshade=False, label=what)
     if control_net:
         C = surf3.control_points
