@@ -227,3 +227,15 @@ def test_the_numbers_of_a_heat_map_fit_their_cells():
     texts = [t.get_text() for t in ax.texts]
     assert "1.5" in texts and all(len(t) <= 4 for t in texts)  # 0.015 written 1.5 (units of 1e-2)
     np.testing.assert_allclose([float(t) for t in texts], 100 * table.ravel()[:80], rtol=5e-3)
+
+
+def test_the_selection_tables_stand_two_a_row_so_a_page_width_keeps_them_readable(grid):
+    """A row of four heat maps scaled to a 600 px column wrote their numbers some 3 px high."""
+    selection = fn.surface.select_surface(grid, params="uniform", sizes=[4, 5], degrees=3, cv=2)
+    fig = plot_selection(selection)
+    maps = [ax for ax in fig.axes if ax.get_visible() and ax.get_label() != "<colorbar>" and ax.texts]
+    assert len(maps) == len(selection.tables) >= 3
+    columns = {round(ax.get_position().x0, 3) for ax in maps}
+    assert len(columns) == 2 and fig.get_size_inches()[0] < 9
+    numbers = [t for ax in maps for t in ax.texts]
+    assert min(t.get_fontsize() for t in numbers) >= 8

@@ -98,7 +98,7 @@ def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, tit
     ax.set_ylabel("y")
     ax.set_zlabel("z")
     if title:
-        ax.set_title(title, fontsize=10)
+        ax.set_title(title, fontsize=11)
 
 
 def plot_surface(surface, points=None, control_net=True, path=None, title=None, resolution=40):
@@ -162,11 +162,12 @@ def plot_error_table(table, sizes_s, sizes_t, ax=None, title=None, best=None, fm
     ax.set_ylabel("M")
     if best is not None:
         i, j = list(sizes_s).index(best[0]), list(sizes_t).index(best[1])
-        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="cyan", lw=2))
+        # the report's blue outline: it shows on the pale best cell, where cyan did not
+        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="#1f62b4", lw=2.5))
     if title or scale:
         unit = rf" ($\times 10^{{{scale}}}$)" if scale else ""
         ax.set_title(f"{title or ''}{unit}", fontsize=9)
-    heat_map(ax, shown, sizes_s, sizes_t, texts, colours, cmap="magma_r", fontsize=7,
+    heat_map(ax, shown, sizes_s, sizes_t, texts, colours, cmap="magma_r", fontsize=8,
              colorbar={"shrink": 0.8, "label": "log10(error)"})
     return fig
 
@@ -176,9 +177,14 @@ def plot_selection(selection, path=None):
     names = list(selection.tables)
     k = selection.degrees.index(selection.best[2])
     width, height = _table_size(len(selection.sizes_s), len(selection.sizes_t))
-    fig = Figure(figsize=(width * len(names), height + 0.4))
-    axes = fig.subplots(1, len(names), squeeze=False)
-    for ax, name in zip(axes[0], names):
+    # two tables a row: a row of four is too wide to read once a page scales it to its width
+    cols = min(2, len(names))
+    rows = -(-len(names) // cols)
+    fig = Figure(figsize=(width * cols, height * rows + 0.4))
+    axes = fig.subplots(rows, cols, squeeze=False)
+    for ax in axes.ravel()[len(names):]:
+        ax.set_visible(False)
+    for ax, name in zip(axes.ravel(), names):
         plot_error_table(selection.tables[name][k], selection.sizes_s, selection.sizes_t, ax=ax,
                          title=name.replace("_", " "), best=selection.best[:2])
     fig.suptitle(f"Model selection (degree {selection.best[2]}): best (M, N) = "
