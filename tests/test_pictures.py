@@ -239,3 +239,17 @@ def test_the_selection_tables_stand_two_a_row_so_a_page_width_keeps_them_readabl
     assert len(columns) == 2 and fig.get_size_inches()[0] < 9
     numbers = [t for ax in maps for t in ax.texts]
     assert min(t.get_fontsize() for t in numbers) >= 8
+
+
+def test_the_gcv_curve_has_a_log_score_axis_only_when_the_scores_span_a_decade():
+    from types import SimpleNamespace
+
+    from funcnets.surface.plots import plot_gcv
+
+    weights = np.logspace(-8, -1, 15)
+    for scores, scale in ((2.6e-3 + 2e-4 * np.cos(np.log(weights)), "linear"),
+                          (1e-3 * (1 + (np.log10(weights) + 4) ** 2), "log")):
+        fit = SimpleNamespace(metadata={"gcv_curve": {"weights": list(weights), "scores": list(scores)},
+                                        "smoothing": 1e-4, "edf": 12.0})
+        ax = plot_gcv(fit).axes[0]
+        assert ax.get_yscale() == scale and ax.get_xscale() == "log"

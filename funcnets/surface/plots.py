@@ -257,7 +257,9 @@ def plot_gcv(result, path=None, ax=None):
                                     if k != energy and v is not None), ("tab:gray", "tab:olive")):
         ax.axhline(best, color=color, ls=":", lw=1, label=f"best score of {name} (not chosen)")
     ax.set_xscale("log")
-    ax.set_yscale("log")
+    finite = score[np.isfinite(score) & (score > 0)]
+    if finite.size and finite.max() > 10 * finite.min():  # a log axis only when it spans a decade:
+        ax.set_yscale("log")  # over less, its labels read 2.65 x 10^-3, 2.7 x 10^-3, ... at each tick
     ax.set_xlabel("smoothing weight")
     ax.set_ylabel("GCV")
     ax.legend(frameon=False, fontsize=8)
