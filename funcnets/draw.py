@@ -365,8 +365,8 @@ def draw(network, path=None, *, ax=None, title=None, dpi=150, max_members=MAX_ME
             if weighted_out[u] == 1 and g.nodes[u]["kind"] == "neuron":
                 (x, y), align = (pos[u][0] + _clearance(g, u) + 0.04, pos[u][1]), ("left", "center")
             else:  # just above the link, so that a sign does not run into its line
-                (x, y), align = _bezier(pos[u], _control(pos[u], pos[v], bend), pos[v], 0.3), ("center", "bottom")
-                y += 0.06
+                x, y = _bezier(pos[u], _control(pos[u], pos[v], bend), pos[v], 0.3)
+                y, align = y + 0.06, ("center", "bottom")
             ax.text(x, y, label(weights[(u, v)]), fontsize=fontsize - 1, ha=align[0], va=align[1],
                     color="#222222", zorder=6,
                     bbox=dict(boxstyle="round,pad=0.12", facecolor="white", edgecolor="none", alpha=0.9))

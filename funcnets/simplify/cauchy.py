@@ -166,7 +166,8 @@ class _OperationEquation(Theorem):
         # Step 4 fixes the scale c = 1 and the weights carry it
         scale = (sympy.Eq(c, 1),) if weights and not any(w.is_number for w in weights) else ()
         if scale:
-            conditions.append(MathText(f"${c} = 1$: only the products of ${c}$ with the weights are determined"))
+            conditions.append(MathText(f"${c} = 1$: only the products of ${c}$ with the weights "
+                                       "are determined"))
         return self.make_step(
             match,
             solution=solution,

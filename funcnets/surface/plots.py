@@ -73,7 +73,8 @@ def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, tit
     surf3 = surface.as_3d()
     u = np.linspace(0, 1, resolution)
     P = surf3(u, u, grid=True)
-    ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], cmap="viridis", alpha=0.55,
+    # lighter under data, so that the dots (and a hole in them) show; opaque enough alone to read its shape
+    ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], cmap="viridis", alpha=0.8 if points is None else 0.55,
                     linewidth=0, antialiased=True, rcount=resolution, ccount=resolution)
     if points is not None:
         X = np.asarray(points, dtype=float).reshape(-1, np.shape(points)[-1])
