@@ -13,7 +13,7 @@ import sympy
 import funcnets as fn
 from funcnets.network.mathtext import MathText, latex_math, latex_name
 
-a, b, x0, u0, u1, alpha_k = sympy.symbols("a b x_0 u_0 u_1 alpha_k")
+a, b, d, x0, u0, u1, alpha_k = sympy.symbols("a b d x_0 u_0 u_1 alpha_k")
 
 
 @pytest.mark.parametrize("text, expr", [
@@ -22,6 +22,7 @@ a, b, x0, u0, u1, alpha_k = sympy.symbols("a b x_0 u_0 u_1 alpha_k")
     ("u_0 <= u_1", sympy.Le(u0, u1)),
     ("a**2", a**2),
     ("alpha_k", alpha_k),
+    ("a = -sqrt(d)", sympy.Eq(a, -sympy.sqrt(d))),
 ])
 def test_formulas_sympy_can_state_are_written_as_sympy_writes_them(text, expr):
     assert latex_math(text) == sympy.latex(expr)

@@ -77,6 +77,8 @@ def latex_math(text):
     \\{f^{*}_{k} : k = 0, \\ldots, 79\\}
     >>> print(latex_math("a**2, a*b, B^T"))
     a^{2}, a b, B^{T}
+    >>> print(latex_math("a = -sqrt(d)"))
+    a = - \\sqrt{d}
     """
     tokens, pos = [], 0
     while pos < len(text):
@@ -85,11 +87,20 @@ def latex_math(text):
             raise ValueError(f"cannot write {text[pos:]!r} of the formula {text!r} in LaTeX")
         tokens.append((match.lastgroup, match.group()))
         pos = match.end()
-    out, items = [], [t for t in tokens if t[0] != "space"]
+    out, items, parens = [], [t for t in tokens if t[0] != "space"], []
     i = 0
     while i < len(items):
         kind, value = items[i]
-        if kind == "power":
+        if kind == "name" and value == "sqrt" and i + 1 < len(items) and items[i + 1][1] == "(":
+            out.append(r"\sqrt{")  # sqrt(d) as sympy writes it, \sqrt{d}
+            parens.append("}")
+            i += 2
+            continue
+        if value in "()" and kind == "op":
+            if value == "(":
+                parens.append(")")
+            out.append(parens.pop() if value == ")" and parens else value)
+        elif kind == "power":
             sign = ""
             if i + 1 < len(items) and items[i + 1][1] == "-":
                 sign, i = "-", i + 1
