@@ -82,10 +82,10 @@ def _wanted(mime, include, exclude):
     return (not include or mime in include) and not (exclude and mime in exclude)
 
 
-def _picture(fig, fmt):
+def _picture(fig, fmt, dpi=PNG_DPI):
     """The bytes of a matplotlib figure saved as ``fmt`` ('svg' or 'png'), trimmed."""
     buffer = io.BytesIO()
-    fig.savefig(buffer, format=fmt, dpi=PNG_DPI, bbox_inches="tight")
+    fig.savefig(buffer, format=fmt, dpi=dpi, bbox_inches="tight")
     return buffer.getvalue()
 
 
@@ -428,6 +428,8 @@ def fitted_html(fitted):
 
 
 # ---------------------------------------------------------- BSplineSurface
+#: Resolution of a surface's picture: its 8-point tick labels some 11 px high (at 80 dpi, 9 px).
+SURFACE_DPI = 100
 #: Surfaces with more control points a side are pictured without their control net.
 NET_SHOWN = 12
 _SURFACE_ERRORS = (("rms_error", "RMS error"), ("mean_error", "mean error"), ("max_error", "max error"))
@@ -437,8 +439,8 @@ def _surface_png(surface):
     from .surface.plots import plot_surface  # imports matplotlib: only when a picture is asked for
 
     fig = plot_surface(surface, control_net=max(surface.size) <= NET_SHOWN, resolution=24)
-    fig.set_size_inches(4.0, 3.4)
-    return _picture(fig, "png")
+    fig.set_size_inches(4.8, 4.0)
+    return _picture(fig, "png", SURFACE_DPI)
 
 
 def _surface_facts(surface):
