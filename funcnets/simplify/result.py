@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 import sympy
 
 from .._render import render
+from ..network.mathtext import MathText
 from ..errors import SimplificationError
 from .rebuild import substitute
 from ._verify import verify
@@ -233,6 +234,17 @@ def _escape(text):
     return "".join(_LATEX_SPECIALS.get(c, c) for c in str(text))
 
 
+def _formulas(text, escape):
+    """A condition for LaTeX or Markdown: its formulas (a :class:`MathText`) as ``$`` math, the rest escaped.
+
+    >>> print(_formulas(MathText("fix $f(x_0) = a$ with $a != 0$"), _escape))
+    fix $f(x_{0}) = a$ with $a \\neq 0$
+    >>> print(_formulas("a_b, plain text of a theorem of one's own", _escape))
+    a\\_b, plain text of a theorem of one's own
+    """
+    return text.latex(escape) if isinstance(text, MathText) else escape(text)
+
+
 def _copy(net):
     return None if net is None else net.copy()
 
@@ -266,10 +278,10 @@ class _Latex:
         return f"\\subparagraph{{{_escape(text)}}}"
 
     def text(self, text):
-        return _escape(text)
+        return _formulas(text, _escape)
 
     def item(self, text):
-        return f"-- {_escape(text)}"
+        return f"-- {_formulas(text, _escape)}"
 
     def math(self, lhs, rhs=None):
         body = sympy.latex(lhs) + ("" if rhs is None else f" = {sympy.latex(rhs)}")
@@ -325,9 +337,9 @@ def _derivation(result, fmt):
     lines += ["", fmt.heading("Uniqueness constraints:")]
     lines += [_relation(fmt, rel) for rel in result.constraints] or [fmt.text("  none")]
     if result.gauge:
-        parts = [f"{s} = {v}" if v is not None else f"{s} chosen from the data"
+        parts = [f"${s} = {v}$" if v is not None else f"${s}$ chosen from the data"
                  for s, v in result.gauge.items()]
-        lines.append(fmt.text("Gauge: " + ", ".join(parts) + "."))
+        lines.append(fmt.text(MathText("Gauge: " + ", ".join(parts) + ".")))
     if result.unsolved:
         lines += ["", fmt.heading("Unsolved equations:")]
         lines += [_relation(fmt, eq) for eq in result.unsolved]

@@ -57,20 +57,32 @@ def _drawn_points(X):
     return X[::step]
 
 
+def _dot_size(n):
+    """Marker area (points^2) of ``n`` data dots: about the same ink for any count, so that
+    the dots show on the surface, and a hole in them too, without covering it.
+
+    >>> _dot_size(100), _dot_size(900), _dot_size(1500)
+    (8.0, 6.0, 3.6)
+    """
+    return float(min(8.0, max(2.0, 5400 / n)))
+
+
 def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, title=None):
     from matplotlib.ticker import MaxNLocator
 
     surf3 = surface.as_3d()
     u = np.linspace(0, 1, resolution)
     P = surf3(u, u, grid=True)
-    ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], cmap="viridis", alpha=0.8,
+    # lighter under data, so that the dots (and a hole in them) show; opaque enough alone to read its shape
+    ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], cmap="viridis", alpha=0.8 if points is None else 0.55,
                     linewidth=0, antialiased=True, rcount=resolution, ccount=resolution)
     if points is not None:
         X = np.asarray(points, dtype=float).reshape(-1, np.shape(points)[-1])
         if X.shape[1] == 3:  # few, small and light enough that the surface and its holes show
             shown = _drawn_points(X)
             what = "data" if len(shown) == len(X) else f"data ({len(shown)} of {len(X)} shown)"
-            ax.scatter(shown[:, 0], shown[:, 1], shown[:, 2], s=3, c="k", alpha=0.45, linewidths=0,
+            ax.scatter(shown[:, 0], shown[:, 1], shown[:, 2], s=_dot_size(len(shown)), c="k", alpha=0.7,
+                       linewidths=0,
                        depthshade=False, label=what)
     if control_net:
         C = surf3.control_points
@@ -87,7 +99,7 @@ def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, tit
     ax.set_ylabel("y")
     ax.set_zlabel("z")
     if title:
-        ax.set_title(title, fontsize=10)
+        ax.set_title(title, fontsize=11)
 
 
 def plot_surface(surface, points=None, control_net=True, path=None, title=None, resolution=40):
@@ -151,11 +163,12 @@ def plot_error_table(table, sizes_s, sizes_t, ax=None, title=None, best=None, fm
     ax.set_ylabel("M")
     if best is not None:
         i, j = list(sizes_s).index(best[0]), list(sizes_t).index(best[1])
-        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="cyan", lw=2))
+        # the report's blue outline: it shows on the pale best cell, where cyan did not
+        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="#1f62b4", lw=2.5))
     if title or scale:
         unit = rf" ($\times 10^{{{scale}}}$)" if scale else ""
         ax.set_title(f"{title or ''}{unit}", fontsize=9)
-    heat_map(ax, shown, sizes_s, sizes_t, texts, colours, cmap="magma_r", fontsize=7,
+    heat_map(ax, shown, sizes_s, sizes_t, texts, colours, cmap="magma_r", fontsize=8,
              colorbar={"shrink": 0.8, "label": "log10(error)"})
     return fig
 
@@ -165,9 +178,14 @@ def plot_selection(selection, path=None):
     names = list(selection.tables)
     k = selection.degrees.index(selection.best[2])
     width, height = _table_size(len(selection.sizes_s), len(selection.sizes_t))
-    fig = Figure(figsize=(width * len(names), height + 0.4))
-    axes = fig.subplots(1, len(names), squeeze=False)
-    for ax, name in zip(axes[0], names):
+    # two tables a row: a row of four is too wide to read once a page scales it to its width
+    cols = min(2, len(names))
+    rows = -(-len(names) // cols)
+    fig = Figure(figsize=(width * cols, height * rows + 0.4))
+    axes = fig.subplots(rows, cols, squeeze=False)
+    for ax in axes.ravel()[len(names):]:
+        ax.set_visible(False)
+    for ax, name in zip(axes.ravel(), names):
         plot_error_table(selection.tables[name][k], selection.sizes_s, selection.sizes_t, ax=ax,
                          title=name.replace("_", " "), best=selection.best[:2])
     fig.suptitle(f"Model selection (degree {selection.best[2]}): best (M, N) = "
@@ -240,7 +258,9 @@ def plot_gcv(result, path=None, ax=None):
                                     if k != energy and v is not None), ("tab:gray", "tab:olive")):
         ax.axhline(best, color=color, ls=":", lw=1, label=f"best score of {name} (not chosen)")
     ax.set_xscale("log")
-    ax.set_yscale("log")
+    finite = score[np.isfinite(score) & (score > 0)]
+    if finite.size and finite.max() > 10 * finite.min():  # a log axis only when it spans a decade:
+        ax.set_yscale("log")  # over less, its labels read 2.65 x 10^-3, 2.7 x 10^-3, ... at each tick
     ax.set_xlabel("smoothing weight")
     ax.set_ylabel("GCV")
     ax.legend(frameon=False, fontsize=8)
