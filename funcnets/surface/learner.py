@@ -48,14 +48,14 @@ from .._blas import blas_threads
 from .._progress import progress
 from .._validation import check_int
 from ..errors import SingularSystemError
-from ..learn.linear_form import LinearForm
-from ..learn.chunked import WEIGHTS, Sums
-from ..learn.lstsq import MAX_CONDITION
-from ..learn.roughness import roughness_order
-from ..learn.spec import ModelSpec
-from ..learn.system import smoothing_diagnostics
+from ..learn.form.linear_form import LinearForm
+from ..learn.sources.protocol import WEIGHTS, Sums
+from ..learn.solvers.lstsq import MAX_CONDITION
+from ..learn.smoothing._penalty import roughness_order
+from ..learn.form.spec import ModelSpec
+from ..learn.solvers.system import smoothing_diagnostics
 from ..learn.tensor import solve_tensor_normal, tensor_normal_equations
-from ..learn.tensor_block import smoothing_fields
+from ..learn.tensor._block import smoothing_fields
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
 from .fit_check import check_fit_to_points

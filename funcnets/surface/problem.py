@@ -23,8 +23,8 @@ import numpy as np
 
 from .._validation import MAX_BASIS, check_int, check_weights, is_complex
 from ..errors import DataError, ParameterError
-from ..learn.constraints import CoefficientConstraints
-from ..learn.roughness import roughness_order
+from ..learn.form.constraints import CoefficientConstraints
+from ..learn.smoothing._penalty import roughness_order
 from .bspline_surface import _degree_pair
 from .curve_constraints import isocurve_constraints
 from .parameterize import (GRID_METHODS, PlaneFrame, choose_scattered, foot_points, grid_parameters,
