@@ -56,7 +56,12 @@ def picture(surf, g, f, path):
         ax.scatter(U[:, 0], U[:, 1], U[:, 2], color="k", s=18, depthshade=False)
         ax.set_title(title, fontsize=10)
         ax.view_init(elev=28, azim=-60)
-        ax.set_box_aspect((2, 1, 0.6))
+        ax.set_box_aspect((2, 1, 0.75))
+        ax.set_xticks([0, 1, 2])  # few ticks: the short y and z axes of a 3-D box crowd theirs otherwise
+        ax.set_yticks([-0.4, 0, 0.4])
+        ax.set_zticks([-0.2, 0, 0.2])
+        ax.tick_params(labelsize=8, pad=1)
+    fig.subplots_adjust(left=0.0, right=0.95, wspace=0.12)
     fig.text(0.5, 0.14, "blue: g_i(t) at s = s_i;  orange: f_j(s) at t = t_j;  black: u_ij",
              ha="center", fontsize=9)
     save_figure(fig, path, 110)

@@ -46,7 +46,10 @@ def site(tmp_path_factory):
 
 def _public_modules():
     names = ["funcnets"] + [i.name for i in pkgutil.walk_packages(funcnets.__path__, "funcnets.")]
-    modules = [importlib.import_module(n) for n in names if not any(p.startswith("_") for p in n.split("."))]
+    public = [n for n in names if not any(p.startswith("_") for p in n.split("."))]
+    # an old path that names a moved module (funcnets.learn.tensor_block is learn.tensor._block)
+    # is documented where the module now is
+    modules = [m for n in public if (m := importlib.import_module(n)).__name__ == n]
     return [m for m in modules if hasattr(m, "__all__")]
 
 
