@@ -41,3 +41,40 @@ def test_the_module_list_covers_the_learner_packages():
 def test_module_imports_first(name, fresh_funcnets):
     fresh_funcnets()
     importlib.import_module(name)
+
+
+#: The learner's packages from the bottom up: each imports only from those at or below its rank
+#: (docs/design.md, "The learner by idea").  Old flat paths (funcnets.learn.lstsq ...) are for
+#: users; the package's own code names the modules that hold the names.
+LEARN_ORDER = {"solution": 0, "smoothing": 1, "tensor": 2, "sources": 3, "form": 4, "invert": 5,
+               "fitted": 6, "solvers": 7}
+
+
+def _learn_imports(path):
+    """``(line, target)`` of every import of a funcnets.learn module made by the file ``path``."""
+    import ast
+
+    module = ".".join(path.relative_to(ROOT).with_suffix("").parts)
+    package = module.rsplit(".", 1)[0] if path.name != "__init__.py" else module.removesuffix(".__init__")
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = package.split(".")[:len(package.split(".")) - node.level + 1]
+            target = ".".join(base + ([node.module] if node.module else []))
+            if target.startswith("funcnets.learn."):
+                yield node.lineno, target
+
+
+ROOT = __import__("pathlib").Path(funcnets.__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize("package", sorted(set(LEARN_ORDER) - {"solution", "invert", "fitted"}))
+def test_learn_packages_import_downwards_only(package):
+    wrong = []
+    for path in sorted((ROOT / "funcnets" / "learn" / package).glob("*.py")):
+        for line, target in _learn_imports(path):
+            head = target.split(".")[2]
+            if head not in LEARN_ORDER:
+                wrong.append(f"{path.name}:{line} imports the old path {target}")
+            elif LEARN_ORDER[head] > LEARN_ORDER[package]:
+                wrong.append(f"{path.name}:{line} imports {target}, above {package}")
+    assert not wrong, wrong

@@ -128,7 +128,7 @@ def _fit_streamed(args, paths, smoothing=None):
     if not (args.scheduler or args.workers):
         points = arrays[0] if len(arrays) == 1 else point_chunks(arrays)
         return fit_surface_streamed(points, **options)
-    from ..learn.sources.distributed import npy_array
+    from ..learn.sources.blocks import npy_array
 
     with _client(args) as client:
         points = npy_array([os.path.abspath(p) for p in paths], chunk_rows=_CLUSTER_CHUNK)
@@ -138,7 +138,7 @@ def _fit_streamed(args, paths, smoothing=None):
 @contextlib.contextmanager
 def _client(args):
     """A dask.distributed client of the scheduler at ``--scheduler``, or of a local cluster."""
-    from ..learn.sources.distributed import require_dask
+    from ..learn.sources.blocks import require_dask
 
     require_dask()
     try:

@@ -12,9 +12,10 @@ A package per idea, in the order a fit goes through them:
 - :mod:`funcnets.learn.smoothing`: penalties built once per basis and knots, the one
   GCV/REML weight search, one edf;
 - :mod:`funcnets.learn.form`: the model's linear form, what every learner solves
-  (:class:`ModelSpec`, linearization, :class:`LinearForm`, coefficient constraints,
-  the gauge);
-- :mod:`~funcnets.learn.fitted`: :class:`FittedNetwork`, the result;
+  (:class:`ModelSpec`, linearization and known outer functions, :class:`LinearForm`,
+  coefficient constraints);
+- :mod:`~funcnets.learn.fitted`: :class:`FittedNetwork`, the result
+  (:mod:`~funcnets.learn.invert` inverts its monotone learned functions);
 - ``funcnets.learn._fit``: :func:`fit`; ``funcnets.learn._select``: :func:`select`,
   model selection (Step 7); :mod:`~funcnets.learn.estimator`: a
   scikit-learn-compatible estimator; :mod:`~funcnets.learn.catalogue`: what the

@@ -1,6 +1,6 @@
-"""Moved to :mod:`funcnets.learn.sources.distributed`; this path names the same module."""
+"""Moved to :mod:`funcnets.learn.solvers.distributed`; this old path names the same module."""
 import sys
 
-from .sources import distributed
+from .solvers import distributed
 
 sys.modules[__name__] = distributed

@@ -42,9 +42,9 @@ from ..bases import from_dict as basis_from_dict
 from ..errors import DataError, FileFormatError, ParameterError
 from ..network.functions import base_name, inverse_name, is_inverse_name
 from ..network.numeric import lambdify
-from .solvers.invert import MONOTONE_GRID, invert_monotone  # noqa: F401  (MONOTONE_GRID: its old home)
+from .invert import MONOTONE_GRID, invert_monotone  # noqa: F401  (MONOTONE_GRID: its old home)
 from .form.linear_form import CONSTANTS, LinearForm
-from .solvers.lstsq import CHUNK_ROWS
+from .solution import CHUNK_ROWS
 from .form.spec import ModelSpec
 from .._io import parse_json
 from ..network import Network

@@ -1,6 +1,6 @@
-"""Moved to :mod:`funcnets.learn.form.gauge`; this old path is that module (every name, as before)."""
+"""Moved to :mod:`funcnets.learn.solvers.gauge`; this old path names the same module."""
 import sys
 
-from .form import gauge
+from .solvers import gauge
 
 sys.modules[__name__] = gauge

@@ -1,6 +1,6 @@
-"""Moved to :mod:`funcnets.learn.solvers.outer`; this path names the same module."""
+"""Moved to :mod:`funcnets.learn.form.outer`; this old path names the same module."""
 import sys
 
-from .solvers import outer
+from .form import outer
 
 sys.modules[__name__] = outer

@@ -12,24 +12,17 @@ The modules, in the order a model goes through them:
 - :mod:`~funcnets.learn.form.context`: the numeric values of its data terms;
 - :mod:`~funcnets.learn.form.constraints`: :class:`CoefficientConstraints`, linear
   constraints on a tensor block's constants;
-- :mod:`~funcnets.learn.form.gauge`: which uniqueness constraints a fit keeps
-  (:func:`gauge_rows`).
+- :mod:`~funcnets.learn.form.outer`: the known outer functions an output's expression
+  is peeled of (:class:`~funcnets.learn.form.outer.OuterTransform`).
+
+Which uniqueness constraints a fit keeps is the solvers' (:mod:`funcnets.learn.solvers.gauge`).
 
 Each module keeps its old path (``funcnets.learn.spec`` is this package's ``spec``).
 """
 
 from .constraints import CoefficientConstraints
-from .gauge import gauge_rows
+from .linear_form import LinearForm
 from .spec import ModelSpec
 
-__all__ = ["ModelSpec", "LinearForm", "CoefficientConstraints", "gauge_rows"]
+__all__ = ["ModelSpec", "LinearForm", "CoefficientConstraints"]
 
-
-def __getattr__(name):
-    """``LinearForm`` on first use (PEP 562): the linear form holds a tensor block, and the tensor
-    package reads :mod:`~funcnets.learn.form.linearize`, so loading the form's package must not load
-    the tensor package first."""
-    if name == "LinearForm":
-        from .linear_form import LinearForm  # start-up order: see the docstring
-        return LinearForm
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -62,7 +62,7 @@ from ...network.formula import parse_formula
 from ...network.functions import base_name, inverse_name
 from ...network.numeric import lambdify
 from .context import Context, _n_samples
-from ..solvers.lstsq import CHUNK_ROWS
+from ..solution import CHUNK_ROWS
 from .linearize import (CONSTANTS, LinearExpression, OutputForm, Term, _output_form,  # noqa: F401
                         cancel_inverses, linearize)  # (the old home of the symbolic names)
 from .spec import ModelSpec

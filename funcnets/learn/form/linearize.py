@@ -25,14 +25,11 @@ import sympy
 from sympy.core.function import AppliedUndef
 
 from ...errors import FitError
-from ..solvers.outer import peel
+from ..solution import CONSTANTS
+from .outer import peel
 from ...network.functions import base_name, cancel_inverses, inverse_name, is_inverse_name
 
 __all__ = ["Term", "LinearExpression", "OutputForm", "linearize", "cancel_inverses", "CONSTANTS"]
-
-#: Name of the block that holds the unknown constants.
-CONSTANTS = "constants"
-
 
 @dataclass(frozen=True)
 class Term:

@@ -6,10 +6,11 @@
   :mod:`~funcnets.learn.solvers.projection`: the learners;
 * :mod:`~funcnets.learn.solvers.lstsq`, :mod:`~funcnets.learn.solvers.lp`: constrained least
   squares and linear programs; :mod:`~funcnets.learn.solvers.system`: a form's rows and checks;
-* :mod:`~funcnets.learn.solvers.streamed`: a learner's passes over a chunk source;
-* :mod:`~funcnets.learn.solvers.outer`, :mod:`~funcnets.learn.solvers.invert`,
-  :mod:`~funcnets.learn.solvers.nonlinear`: known outer functions, their inverses and the
-  refinement in the outputs' own units.
+* :mod:`~funcnets.learn.solvers.gauge`: which uniqueness constraints a fit keeps;
+* :mod:`~funcnets.learn.solvers.streamed`: a learner's passes over a chunk source, and
+  :mod:`~funcnets.learn.solvers.distributed` (``fit_distributed``) over Dask blocks;
+* :mod:`~funcnets.learn.solvers.nonlinear`: the refinement in the outputs' own units after a
+  known outer function was undone.
 
 The old flat paths (``funcnets.learn.lstsq`` ...) name the same modules.
 """

@@ -13,7 +13,7 @@ the error pass, :func:`funcnets.learn.solvers.streamed.error_sums`).
 import numpy as np
 
 from ...errors import DataError, FitError
-from ..form.gauge import gauge_rows
+from .gauge import gauge_rows
 from ..form.linear_form import CONSTANTS
 
 __all__ = ["FormSystem", "smoothing_diagnostics", "column_labels", "shuffled_outputs", "n_samples", "expand_grid",

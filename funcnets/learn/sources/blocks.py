@@ -1,7 +1,7 @@
 """The Dask source: aligned row blocks of dask arrays, whose passes run as dask tasks.
 
 Each pass of :meth:`DaskSource.reduce` is one task per block and a tree of
-additions of the partial sums (:mod:`funcnets.learn.sources.distributed`).
+additions of the partial sums (:mod:`funcnets.learn.solvers.distributed`).
 Dask is imported only when a dask array is fitted.
 """
 
@@ -15,7 +15,7 @@ from ..._progress import progress
 from ...errors import DataError, ParameterError
 from .protocol import WEIGHTS, ChunkSource, is_dask
 
-__all__ = ["DaskSource", "require_dask", "is_dask"]
+__all__ = ["DaskSource", "require_dask", "is_dask", "npy_array"]
 
 
 def require_dask():
@@ -198,3 +198,42 @@ def _aligned_blocks(columns, weights, chunk_rows):
     names = list(arrays)
     delayed = [arrays[n].to_delayed().ravel() for n in names]
     return [dask.delayed(_block, pure=True)(names, *parts) for parts in zip(*delayed)]
+
+
+def npy_array(paths, chunk_rows=None):
+    """A dask array of the rows of ``.npy`` files, read by the workers (memory-mapped).
+
+    ``paths``: one file or a list of files of equal column counts, each
+    split into blocks of ``chunk_rows`` rows (default: one block per file).
+    Only the headers are read here; the workers open the files, so the files
+    must lie on storage the workers see under the same paths.
+
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> folder = tempfile.mkdtemp()
+    >>> for k in range(3):
+    ...     np.save(os.path.join(folder, f"part{k}.npy"), np.full((4, 3), float(k)))
+    >>> arr = npy_array(sorted(os.path.join(folder, f) for f in os.listdir(folder)), chunk_rows=2)
+    >>> arr.shape, arr.numblocks, float(arr.sum().compute())
+    ((12, 3), (6, 1), 36.0)
+    """
+    dask = require_dask()
+    import dask.array as da
+
+    paths = [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "__fspath__") else list(paths)
+    pieces = []
+    for path in paths:
+        header = np.load(path, mmap_mode="r")
+        n, rest = header.shape[0], header.shape[1:]
+        step = int(chunk_rows or max(n, 1))
+        for lo in range(0, n, step):
+            hi = min(n, lo + step)
+            task = dask.delayed(_npy_rows, pure=True)(str(path), lo, hi)
+            pieces.append(da.from_delayed(task, shape=(hi - lo, *rest), dtype=np.float64))
+    if not pieces:
+        raise DataError(f"The files {paths} hold no rows.")
+    return da.concatenate(pieces, axis=0)
+
+
+def _npy_rows(path, lo, hi):
+    return np.array(np.load(path, mmap_mode="r")[lo:hi], dtype=np.float64)

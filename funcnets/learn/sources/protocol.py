@@ -7,7 +7,7 @@ in one pass (:meth:`ChunkSource.reduce`); the sums are numbers, arrays or the
 The array and iterable sources are in :mod:`funcnets.learn.sources.arrays`;
 :class:`~funcnets.learn.sources.blocks.DaskSource` is the source of dask
 arrays, whose passes run as dask tasks and tree reductions
-(:mod:`funcnets.learn.sources.distributed`).  Dask is imported only when a
+(:mod:`funcnets.learn.solvers.distributed`).  Dask is imported only when a
 dask array is fitted.
 """
 

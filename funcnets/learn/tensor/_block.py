@@ -33,8 +33,7 @@ from sympy.core.function import AppliedUndef
 from ...bases.bspline import BSpline
 from ...bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, evaluate_tensor, kernels
 from ...network.families import Member, TensorWeights
-from ..form.linearize import CONSTANTS
-from ..solvers.lstsq import CHUNK_ROWS, Solution
+from ..solution import CHUNK_ROWS, CONSTANTS, Solution
 from ..smoothing import tensor_penalties
 from ._result import ErrorStats
 from ._solve import solve_tensor_lstsq

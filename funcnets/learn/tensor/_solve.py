@@ -14,7 +14,7 @@ import scipy.sparse as sp
 from ..._validation import check_weights
 from ...bases.bspline_kernels import SplineRows
 from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, warn
-from ..solvers.lstsq import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
+from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
 from ..smoothing import check_penalty, choose_roughness, edf
 from ._normal import TensorNormal, _accumulate, _scatter, face_splitting, scattered_inputs
 from ._result import ErrorStats, TensorSolution, as_matrix, check_values, singular_error

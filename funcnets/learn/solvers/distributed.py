@@ -35,11 +35,8 @@ True
 4
 """
 
-import numpy as np
-
-from ...errors import DataError
-from ..solvers._fit import fit_streamed
-from .blocks import DaskSource, require_dask
+from ._fit import fit_streamed
+from ..sources.blocks import DaskSource, npy_array, require_dask  # noqa: F401  (npy_array: its old home)
 
 __all__ = ["fit_distributed", "DaskSource", "npy_array", "require_dask"]
 
@@ -69,42 +66,3 @@ def fit_distributed(network, data, bases, *, client=None, chunk_rows=None, **opt
     weights = options.pop("weights", None)
     source = data if isinstance(data, DaskSource) else DaskSource(data, weights, chunk_rows, client)
     return fit_streamed(network, source, bases, **options)
-
-
-def npy_array(paths, chunk_rows=None):
-    """A dask array of the rows of ``.npy`` files, read by the workers (memory-mapped).
-
-    ``paths``: one file or a list of files of equal column counts, each
-    split into blocks of ``chunk_rows`` rows (default: one block per file).
-    Only the headers are read here; the workers open the files, so the files
-    must lie on storage the workers see under the same paths.
-
-    >>> import os, tempfile
-    >>> import numpy as np
-    >>> folder = tempfile.mkdtemp()
-    >>> for k in range(3):
-    ...     np.save(os.path.join(folder, f"part{k}.npy"), np.full((4, 3), float(k)))
-    >>> arr = npy_array(sorted(os.path.join(folder, f) for f in os.listdir(folder)), chunk_rows=2)
-    >>> arr.shape, arr.numblocks, float(arr.sum().compute())
-    ((12, 3), (6, 1), 36.0)
-    """
-    dask = require_dask()
-    import dask.array as da
-
-    paths = [paths] if isinstance(paths, (str, bytes)) or hasattr(paths, "__fspath__") else list(paths)
-    pieces = []
-    for path in paths:
-        header = np.load(path, mmap_mode="r")
-        n, rest = header.shape[0], header.shape[1:]
-        step = int(chunk_rows or max(n, 1))
-        for lo in range(0, n, step):
-            hi = min(n, lo + step)
-            task = dask.delayed(_npy_rows, pure=True)(str(path), lo, hi)
-            pieces.append(da.from_delayed(task, shape=(hi - lo, *rest), dtype=np.float64))
-    if not pieces:
-        raise DataError(f"The files {paths} hold no rows.")
-    return da.concatenate(pieces, axis=0)
-
-
-def _npy_rows(path, lo, hi):
-    return np.array(np.load(path, mmap_mode="r")[lo:hi], dtype=np.float64)

@@ -42,7 +42,7 @@ Examples
 
 import numpy as np
 
-from ..solvers.lstsq import MAX_CONDITION, normal_equations
+from .lstsq import MAX_CONDITION, normal_equations
 
 __all__ = ["gauge_rows", "free_directions"]
 
