@@ -2340,6 +2340,7 @@ CLI_ERRORS = [
     (["predict", "fitted.json", "points.csv", "--shape", "4x4"],
      "--shape sets the cells of a raster prediction; points.csv is not a raster (.tif, .tiff)."),
     (["predict", "surface.json", "dem.tif"], "predict on the raster dem.tif writes a GeoTIFF: give -o out.tif."),
+    (["simplify", "f(x) = "], "The equation 'f(x) = ' cannot be read: not a formula"),
 ]
 
 

@@ -50,3 +50,14 @@ def test_simplify_user_error_is_one_line(capsys):
     assert main(["simplify", "asociative"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Did you mean 'associative'" in err
+
+
+def test_simplify_reads_an_equation_and_writes_the_network_it_implies(tmp_path, capsys):
+    out = tmp_path / "quadratic.json"
+    assert main(["simplify", "f(x+y) + f(x-y) = 2*f(x) + 2*f(y)", "--verify", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "quadratic_equation at 'z'" in text
+    assert "f(t) = c*t**2" in text
+    assert "ok  step 1 (quadratic_equation)" in text
+    assert fn.Network.load(out).equations() == []
+

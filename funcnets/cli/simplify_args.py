@@ -20,8 +20,10 @@ def register(subparsers):
             "constraints (Steps 3 and 4 of the method)."
         ),
     )
-    p.add_argument("model", metavar="MODEL|FILE.json",
-                   help="a prebuilt model with its parameters (tensor_product_surface:5,5) or a network file")
+    p.add_argument("model", metavar="MODEL|FILE.json|EQUATION",
+                   help="a prebuilt model with its parameters (tensor_product_surface:5,5), a network file, "
+                        "or a functional equation in quotes ('f(x + y) = f(x) + f(y)'): what it says, "
+                        "its general solution and the network it implies")
     p.add_argument("-o", "--output", metavar="simplified.json", help="write the simplified network")
     p.add_argument("--draw", metavar="fig2.png", help="draw the simplified network (.png, .pdf, .svg)")
     p.add_argument("--latex", action="store_true", help="print the derivation as LaTeX")

@@ -1,7 +1,9 @@
 """``funcnets simplify``: Steps 3 and 4 of the method on the command line.
 
 Prints the derivation (theorems applied, equations, general solutions,
-conditions, references) and the uniqueness constraints; optionally writes
+conditions, references) and the uniqueness constraints of a network, or of
+a functional equation given as text (an argument with ``=``, read as
+:func:`funcnets.simplify` reads one); optionally writes
 the simplified network (``-o``), its picture (``--draw``), LaTeX
 (``--latex``), and checks the result (``--verify``).
 
@@ -12,6 +14,12 @@ Examples
 Simplification of the network 'associative'
 ...
 0
+>>> main(["simplify", "f(x + y) + f(x - y) = 2*f(x) + 2*f(y)"])  # doctest: +ELLIPSIS
+Simplification of the network 'equation'
+<BLANKLINE>
+Step 3.1 (simplification): quadratic_equation at 'z'
+...
+0
 """
 
 from . import check_writable, load_network
@@ -20,7 +28,8 @@ from ..draw import draw
 
 
 def _simplify(args):
-    net = load_network(args.model)
+    # an equation ('f(x + y) = f(x) + f(y)') has '=', a model spec or a file name has not
+    net = args.model if "=" in args.model else load_network(args.model)
     for path in filter(None, (args.output, args.draw)):
         check_writable(path)  # before the work, not after it
     result = simplify(net)
