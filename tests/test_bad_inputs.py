@@ -885,7 +885,7 @@ def _(tmp_path):
 
 
 @case("fit: streamed data for a model learned by variable projection", fn.DataError,
-      ("is learned by variable projection", "needs its data in memory"))
+      ("is learned by variable projection", "left free by its constraints", "needs its data in memory"))
 def _(tmp_path):
     from funcnets.bases import Polynomial
     from funcnets.learn.chunked import ArraySource

@@ -232,7 +232,6 @@ class VariableProjection(Learner):
     """
 
     name = "variable_projection"
-    streams = False
 
     def __init__(self, starts=None, max_nfev=200):
         self.starts, self.max_nfev = starts, max_nfev
@@ -240,20 +239,30 @@ class VariableProjection(Learner):
     def matches(self, problem):
         return projected_constants(problem.spec) is not None
 
-    def learned_as(self, problem):
-        return (f"by variable projection (its constants {', '.join(projected_constants(problem.spec))} "
-                "multiply unknown functions)")
+    def refuse_streamed(self, problem):
+        """A model linear once its pins are substituted streams (weighted Pexider's ``c = 1``);
+        one that keeps projected constants needs its rows (module docstring)."""
+        names = projected_constants(problem.spec)
+        _check_method(problem.spec, names, problem.method, problem.penalty)
+        rest, _ = _pinned_problem(problem, names)
+        left = names if rest is None else projected_constants(rest.spec)
+        if left:
+            raise DataError(
+                f"'{problem.name}' is learned by variable projection (its constants {', '.join(left)} "
+                "multiply unknown functions and are left free by its constraints), which needs its "
+                "data in memory: every trial value of those constants re-solves the linear unknowns "
+                "on all rows. Pass a dict of numpy arrays (read the chunks and concatenate them), or, "
+                f"where their values are known, pin them with constraints (such as '{left[0]} - "
+                "<value>') so that the rest is linear and streams.")
 
     def fit(self, problem, source=None):
         spec, bases, constraints, weights = problem.spec, problem.bases, problem.constraints, problem.weights
         names = projected_constants(spec)
         _check_method(spec, names, problem.method, problem.penalty)
-        pinned, kept = pins(spec, names, constraints)
-        if pinned or kept[0]:  # a constraint fixes a projected constant: substitute it, fit the rest
-            rest = problem.derive(spec=_substituted(spec, tuple(pinned), tuple(pinned.values()), drop=kept[0]),
-                                  constraints=kept[1])
+        rest, pinned = _pinned_problem(problem, names)
+        if rest is not None:  # a constraint fixes a projected constant: substitute it, fit the rest
             learner = VariableProjection() if self.matches(rest) else GeneralLeastSquares()
-            return _with_pinned(learner.fit(rest), spec, pinned)
+            return _with_pinned(learner.fit(rest, source), spec, pinned)
         return self._project(spec, names, problem.data, problem.vector, bases, constraints, weights)
 
     def _project(self, spec, names, checked, vector, bases, constraints, weights):
@@ -330,6 +339,16 @@ def pins(spec, names, constraints):
         pinned[name] = float(solved[0])
         drop.append(rel) if auto else None
     return pinned, (drop, left if user else constraints)
+
+
+def _pinned_problem(problem, names):
+    """``(problem, pinned)``: the problem with the projected constants its constraints pin
+    substituted (:func:`pins`), or ``(None, {})`` when they pin none."""
+    pinned, kept = pins(problem.spec, names, problem.constraints)
+    if not (pinned or kept[0]):
+        return None, pinned
+    spec = _substituted(problem.spec, tuple(pinned), tuple(pinned.values()), drop=kept[0])
+    return problem.derive(spec=spec, constraints=kept[1]), pinned
 
 
 def _with_pinned(fitted, spec, pinned):

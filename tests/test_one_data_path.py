@@ -1,0 +1,135 @@
+"""One data path: in memory is one chunk (issue 25, "Done when").
+
+The same problem in memory, as an ArraySource of small chunks, as a list of
+chunk dicts (IterableSource) and as dask arrays (the threaded scheduler; no
+cluster) gives the same coefficients to 1e-10, with a fixed penalty weight or
+none, over several model kinds: an additive model with a user constraint, a
+tensor-product block (scattered, weighted, with coefficient constraints),
+weighted Pexider (a projected constant that Step 4 pins: the rest streams
+through the general learner) and a user-built network.
+"""
+
+import numpy as np
+import pytest
+
+import funcnets as fn
+from funcnets import bases
+from funcnets.errors import DataError
+from funcnets.learn.form.constraints import CoefficientConstraints
+from funcnets.learn.sources.arrays import ArraySource, IterableSource
+from test_streaming import _user_network
+
+TOL = 1e-10
+N = 3_000
+
+
+def _close(a, b, tol=TOL):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a.shape == b.shape
+    assert np.max(np.abs(a - b)) <= tol * max(1.0, float(np.max(np.abs(b))))
+
+
+def _weighted_pexider():
+    net = fn.Network("weighted pexider")
+    x, y = net.inputs("x", "y")
+    f, g, h = net.function("f"), net.function("g"), net.function("h")
+    net.output("z", net.neuron(f, net.neuron(fn.SUM, x, y, weights=["a", "b"])),
+               net.neuron(fn.SUM, net.neuron(g, x), net.neuron(h, y)))
+    return net
+
+
+def _cases():
+    """(id, model, data, bases, options, coefficient names) of each model kind."""
+    rng = np.random.default_rng(25)
+    x, y = rng.random((2, N))
+    noise = 0.01 * rng.standard_normal(N)
+    spline = bases.BSpline(7, domain=(0.0, 1.0))
+    surface = {"f": bases.BSpline(6, domain=(0.0, 1.0)), "f*": bases.BSpline(5, domain=(0.0, 1.0))}
+    first_row = np.zeros((2, 30))
+    first_row[[0, 1], [0, 29]] = 1.0
+    return [
+        ("additive, constrained", fn.models.additive(2), {"x_1": x, "x_2": y, "z": np.exp(x) + y**2 + noise},
+         spline, {"constraints": ["f_2(0)"]}, ("f_1", "f_2")),
+        ("tensor block", fn.simplify(fn.models.tensor_product_surface(5, 4)),
+         {"s": x, "t": y, "P": np.c_[x, y, np.sin(3 * x) * np.cos(2 * y) + noise]}, surface,
+         {"roughness": "thin-plate"}, ("P",)),
+        ("tensor block, coefficient constraints", fn.simplify(fn.models.tensor_product_surface(5, 4)),
+         {"s": x, "t": y, "P": np.sin(3 * x) * np.cos(2 * y) + noise}, surface,
+         {"constraints": CoefficientConstraints(first_row, [0.5, -0.25])}, ("P",)),
+        ("weighted pexider", _weighted_pexider(), {"x": 2 * x - 1, "y": 2 * y - 1,
+                                                   "z": 2.0 * (0.7 * (2 * x - 1) - 1.3 * (2 * y - 1)) + 0.4 + noise},
+         bases.Polynomial(2), {}, ("a", "b", "c", "d")),
+        ("user network", _user_network(), {"x": x, "y": y, "z": (1 + x**2) * y + y**3 + noise},
+         bases.Polynomial(3), {"constraints": ["g(0) - 1"]}, ("g", "h")),
+    ]
+
+
+CASES = _cases()
+IDS = [case[0] for case in CASES]
+
+
+def _options(options, penalty, kind):
+    if penalty is None:
+        return options
+    if kind == "weighted pexider":  # variable projection takes no penalty (its refusal is a bad-input row)
+        pytest.skip("a model learned by variable projection is fitted without a penalty")
+    return {**options, "penalty": penalty}
+
+
+@pytest.mark.parametrize("penalty", [None, 1e-3], ids=["no penalty", "fixed weight"])
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_in_memory_and_chunked_fits_give_the_same_coefficients(case, penalty):
+    kind, model, data, basis, options, names = case
+    options = _options(options, penalty, kind)
+    weights = np.random.default_rng(3).uniform(0.5, 2.0, N)
+    direct = fn.fit(model, data, basis, weights=weights, **options)
+    assert "streamed" not in direct.diagnostics
+    small = fn.fit(model, ArraySource(data, weights, chunk_rows=701), basis, **options)
+    cuts = [0, 500, 1700, 2900, N]
+    listed = IterableSource([{k: v[a:b] for k, v in data.items()} for a, b in zip(cuts, cuts[1:])],
+                            [weights[a:b] for a, b in zip(cuts, cuts[1:])])
+    chunked = fn.fit(model, listed, basis, **options)
+    for fitted, chunks in ((small, 5), (chunked, 4)):
+        assert fitted.diagnostics["streamed"] and fitted.diagnostics["n_chunks"] == chunks
+        for name in names:
+            _close(fitted.coefficients(name), direct.coefficients(name))
+        for output, errors in direct.training_errors.items():
+            _close(fitted.training_errors[output]["rmse"], errors["rmse"], 1e-8)
+
+
+@pytest.mark.parametrize("penalty", [None, 1e-3], ids=["no penalty", "fixed weight"])
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_dask_fits_give_the_in_memory_coefficients(case, penalty):
+    da = pytest.importorskip("dask.array", reason="dask is not installed")
+    kind, model, data, basis, options, names = case
+    options = _options(options, penalty, kind)
+    weights = np.random.default_rng(4).uniform(0.5, 2.0, N)
+    direct = fn.fit(model, data, basis, weights=weights, **options)
+    lazy = {k: da.from_array(v, chunks=(1_000,) + np.shape(v)[1:]) for k, v in data.items()}
+    blocks = fn.fit(model, lazy, basis, weights=da.from_array(weights, chunks=1_000), **options)
+    assert blocks.diagnostics["n_chunks"] == 3
+    for name in names:
+        _close(blocks.coefficients(name), direct.coefficients(name))
+
+
+def test_weighted_pexider_streams_as_its_pinned_linear_model():
+    """Step 4 pins c = 1; what is left is linear, learned by the general learner from the
+    chunks (its normal equations), and the fit still answers for every constant."""
+    kind, model, data, basis, options, names = CASES[IDS.index("weighted pexider")]
+    fitted = fn.fit(model, ArraySource(data, chunk_rows=500), basis)
+    assert fitted.diagnostics["solver"].startswith("cholesky")
+    assert float(fitted.coefficients("c")) == 1.0
+    # the gauge-invariant truth: c a = 2 * 0.7, c b = 2 * -1.3, d = 0.4 (noise 0.01)
+    np.testing.assert_allclose([float(fitted.coefficients(k)) for k in "abd"], [1.4, -2.6, 0.4], atol=2e-3)
+
+
+def test_projected_constants_left_free_still_need_the_rows():
+    """Bisymmetry's a, b stay projected: the streamed refusal says why and how to stream."""
+    from funcnets.simplify.bisymmetry import Bisymmetry
+
+    rng = np.random.default_rng(0)
+    x, y, u, v = rng.uniform(0.1, 1.0, (4, 300))
+    F = lambda p, q: np.sqrt(0.3 * p**2 + 0.5 * q**2 + 0.1)  # noqa: E731
+    data = {"x": x, "y": y, "u": u, "v": v, "z": F(F(x, y), F(u, v))}
+    with pytest.raises(DataError, match="every trial value of those constants re-solves"):
+        fn.fit(fn.simplify(Bisymmetry.examples()[0]), ArraySource(data), bases.Polynomial(2))
