@@ -133,3 +133,26 @@ def test_projected_constants_left_free_still_need_the_rows():
     data = {"x": x, "y": y, "u": u, "v": v, "z": F(F(x, y), F(u, v))}
     with pytest.raises(DataError, match="every trial value of those constants re-solves"):
         fn.fit(fn.simplify(Bisymmetry.examples()[0]), ArraySource(data), bases.Polynomial(2))
+
+
+@pytest.mark.parametrize("n", [50, 3_000], ids=["design matrices", "compiled kernels"])
+def test_the_refinement_pass_is_the_dense_gradient(n):
+    """A streamed tensor block's refinement pass, ``A^T W (z - A c)`` from the block's own
+    prediction and transpose, against the dense Kronecker design of the chunk."""
+    from funcnets.learn.solution import CONSTANTS
+    from funcnets.learn.solvers.streamed import _Job
+    from funcnets.learn.sources.protocol import WEIGHTS
+
+    kind, model, data, basis, options, names = CASES[IDS.index("tensor block")]
+    chunk = {k: v[:n] for k, v in data.items()}
+    form = fn.fit(model, chunk, basis)._form
+    rng = np.random.default_rng(5)
+    coef = rng.standard_normal((form.n_columns, 3))
+    w = rng.uniform(0.5, 2.0, n)
+    got = _Job(form, None).gradient(coef, {**chunk, WEIGHTS: w})
+    tensor = form.tensor
+    Bs, Bt = (np.asarray(B.toarray() if hasattr(B, "toarray") else B) for B in tensor.design(form, chunk))
+    A = (Bs[:, :, None] * Bt[:, None, :]).reshape(n, -1)  # column i * N + j
+    c = coef[form.block(CONSTANTS).start + tensor.order.ravel()]
+    want = A.T @ (w[:, None] * (chunk["P"] - A @ c))
+    _close(got, want, 1e-12)

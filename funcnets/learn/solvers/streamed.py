@@ -80,10 +80,9 @@ from ..form.linear_form import CONSTANTS, _resolve_bases
 from ..sources.arrays import CHUNK_ROWS, ArraySource, IterableSource, as_source, is_streamed
 from ..sources.protocol import WEIGHTS, ChunkSource, Range, StreamErrors, Sums, _Trailing, is_dask
 from ..tensor import solve_tensor_normal, tensor_normal_equations
-from ..tensor._block import Shift, smoothing_fields
-from ..tensor._normal import _row_supports
+from ..tensor._block import mean_sums
 from .problem import check_names, check_rows
-from .lstsq import MatrixSystem, Solution, _gradient, normal_equations, solve_normal
+from .lstsq import MatrixSystem, _gradient, normal_equations, solve_normal
 from .system import column_labels, fix_gauge, shuffled_outputs, tensor_constraints
 from .system import FormSystem
 
@@ -116,8 +115,8 @@ class Passes:
 
     def solve(self, structured, coverage):
         job, source, scan, form = self.job, self.source, self.scan, self.form
-        if job.tensor_path and job.penalty is not None and scan.get("weight_sum", 0) > 0:
-            job.centre(scan["output_sum"] / scan["weight_sum"])
+        if job.tensor_path and job.penalty is not None:  # the scan's mean, as TensorBlock.centred takes it
+            job.shift = form.tensor.shift(form, scan["output_sum"], scan["weight_sum"])
         sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
         if coverage:
             job.check_coverage(sums["counts"])
@@ -291,9 +290,8 @@ class _Job:
         if sum(out["nonfinite"].values()) == 0:
             out["ranges"] = self._ranges(chunk)
             if self.tensor_path:  # for the output's (weighted) mean, taken out before a penalized solve
-                values = np.asarray(chunk[self.form.tensor.output], dtype=float)
-                w = np.ones(len(values)) if WEIGHTS not in chunk else np.asarray(chunk[WEIGHTS], dtype=float)
-                out["output_sum"], out["weight_sum"] = w @ values.reshape(len(values), -1), float(np.sum(w))
+                out["output_sum"], out["weight_sum"] = mean_sums(chunk[self.form.tensor.output],
+                                                                 chunk.get(WEIGHTS))
         return out
 
     def _ranges(self, chunk):
@@ -320,11 +318,6 @@ class _Job:
             rng = ranges.get(name)
             fitted[name] = basis.fitted(np.zeros(0) if rng is None else np.array([rng.lo, rng.hi]))
         form.attach_bases(fitted, {}, refit=False)
-
-    def centre(self, mean):
-        """Take the tensor output's ``mean`` out of the normal equations (see ``TensorBlock.centred``)."""
-        unit = self.form.tensor.unit(self.form)
-        self.shift = None if unit is None else Shift(unit, np.ravel(mean))
 
     # -- pass 2: normal equations ---------------------------------------------------------
     def normal(self, chunk):
@@ -386,22 +379,15 @@ class _Job:
         solver's natural order ``(M N, d)``.
         """
         form, tensor = self.form, self.form.tensor
-        pen = None if self.penalty is None else (tensor.penalty_matrix(form, self.energy, self.penalty),
-                                                 self.penalty)
         shape = {tensor.output: np.empty((0,) if normal.scalar else (0, normal.h.shape[1]))}
-        con = tensor_constraints(form, self.numeric, shape, False)
-        con = None if con is None else (con[0][:, tensor.order.ravel()], con[1])
+        pen, con = tensor.terms(form, self.penalty, tensor_constraints(form, self.numeric, shape, False),
+                                self.energy)
         if self.shift is not None:
             con = self.shift.constraints(con)
         gradient = None if self.held else (lambda c: refine(self._coef(c)))  # a pass over the chunks
         sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con,
                                   gradient=gradient)
-        c = np.asarray(sol.coefficients, dtype=float).reshape(normal.h.shape)
-        if self.shift is not None:  # the mean back: the errors see the data
-            c = self.shift.restore(c)
-        return Solution(self._coef(c), int(sol.rank), float(sol.condition), form.n_columns,
-                        0 if con is None else int(np.linalg.matrix_rank(con[0])), f"tensor-{sol.method}",
-                        np.asarray(sol.rss, dtype=float), int(sol.n_data), **smoothing_fields(sol.smoothing))
+        return tensor.solution(form, sol, self.shift, con)  # the mean back: the errors see the data
 
     def _coef(self, c):
         """The tensor solver's ``(M N, d)`` coefficients as the form's columns."""
@@ -413,11 +399,10 @@ class _Job:
     # -- pass 3: refinement -------------------------------------------------------------
     def gradient(self, coef, chunk):
         if self.tensor_path:
-            rows = _TensorRows(self.form, chunk)
-            r = rows.residual(coef)
+            r = _tensor_residual(self.form, coef, chunk)
             if WEIGHTS in chunk:
                 r = r * chunk[WEIGHTS][:, None]
-            return rows.transpose_times(r)  # (M N, d), natural order i * N + j
+            return self.form.tensor.transpose_times(self.form, chunk, r)  # (M N, d), natural order i * N + j
         system, weights = self._system(chunk)
         return _gradient(system, coef, weights)
 
@@ -429,7 +414,7 @@ def error_sums(form, fitted, chunk):
     """
     coef = fitted._coef
     if form.tensor is not None:
-        residual = _TensorRows(form, chunk).residual(coef)
+        residual = _tensor_residual(form, coef, chunk)
         w = chunk.get(WEIGHTS)
         rss = np.einsum("rd,rd->d", residual, residual * (1.0 if w is None else w[:, None]))
         return Sums(tensor=StreamErrors.of(residual), rss=rss)
@@ -460,36 +445,10 @@ def summarize_errors(form, errors):
     return residual
 
 
-class _TensorRows:
-    """A chunk's tensor design rows by their supports: ``(p+1)(q+1)`` products per row.
-
-    Predictions and ``A^T r`` without forming the ``(n, N)`` dense matrices
-    :meth:`TensorBlock.predict` builds (memory per chunk stays ``O(n (p+1)(q+1))``).
-    """
-
-    def __init__(self, form, chunk):
-        self.form, self.tensor, self.chunk = form, form.tensor, chunk
-        Bs, Bt = self.tensor.design(form, chunk)
-        idx_s, val_s, _ = _row_supports(Bs)
-        idx_t, val_t, _ = _row_supports(Bt)
-        self.shape = M, N = Bs.shape[1], Bt.shape[1]
-        n = len(idx_s)
-        self.flat = (idx_s[:, :, None] * N + idx_t[:, None, :]).reshape(n, -1)  # unknown i * N + j
-        self.products = (val_s[:, :, None] * val_t[:, None, :]).reshape(n, -1)  # its row entry
-
-    def residual(self, coef):
-        """``values - prediction``, ``(n, d)``."""
-        C = self.tensor.control_net(self.form, coef).reshape(-1, coef.shape[1])  # (M N, d)
-        pred = np.stack([np.einsum("rk,rk->r", self.products, np.take(C[:, k], self.flat))
-                         for k in range(C.shape[1])], axis=1)
-        values = self.chunk[self.tensor.output]
-        return values.reshape(len(values), -1) - pred
-
-    def transpose_times(self, r):
-        """``A^T r`` for ``r`` (n, d), as an ``(M N, d)`` array in the order ``i * N + j``."""
-        K = self.shape[0] * self.shape[1]
-        return np.stack([np.bincount(self.flat.ravel(), (self.products * r[:, k:k + 1]).ravel(), K)
-                         for k in range(r.shape[1])], axis=1)
+def _tensor_residual(form, coef, chunk):
+    """``values - prediction`` of a tensor block on a chunk, ``(n, d)``."""
+    values = np.asarray(chunk[form.tensor.output], dtype=float)
+    return values.reshape(len(values), -1) - form.tensor.predict(form, coef, chunk)
 
 
 def _prediction_errors(fitted, chunk):

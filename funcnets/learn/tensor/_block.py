@@ -38,7 +38,7 @@ from ..smoothing import tensor_penalties
 from ._result import ErrorStats
 from ._solve import solve_tensor_lstsq
 
-__all__ = ["TensorBlock", "TensorDesign", "Shift", "smoothing_fields", "product_pair", "predict_tensor"]
+__all__ = ["TensorBlock", "TensorDesign", "Shift", "mean_sums", "smoothing_fields", "product_pair", "predict_tensor"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,8 +167,7 @@ class TensorBlock:
         constants (``spec.constants`` order), met exactly.
         """
         design = self.design(form, data) if design is None else design
-        pen = None if penalty is None else (self.penalty_matrix(form, energy, penalty), penalty)
-        con = None if constraints is None else (constraints[0][:, self.order.ravel()], constraints[1])
+        pen, con = self.terms(form, penalty, constraints, energy)
         values, shift = data[self.output], None
         if pen is not None:  # GCV and the penalized residual need values near 0 (module docstring)
             values, shift, con = self.centred(form, values, 2 if grid else 1, con, weights)
@@ -176,14 +175,29 @@ class TensorBlock:
         Bs, Bt = design if rows is None else rows  # rows: the compiled kernels build them from the points
         sol = solve_tensor_lstsq(Bs, Bt, values, grid=grid, weights=weights, max_condition=max_condition,
                                  penalty=pen, constraints=con)
-        C = np.asarray(sol.coefficients, dtype=float)
-        C = C[..., None] if C.ndim == 2 else C
+        return self.solution(form, sol, shift, con)
+
+    def terms(self, form, penalty=None, constraints=None, energy=2):
+        """``(penalty, constraints)`` as the structured solvers take them: ``(matrices, weight)``
+        of :meth:`penalty_matrix`, and ``(C, d)`` with ``C``'s columns in the natural order
+        ``i * N + j`` (each None when not given)."""
+        pen = None if penalty is None else (self.penalty_matrix(form, energy, penalty), penalty)
+        con = None if constraints is None else (constraints[0][:, self.order.ravel()], constraints[1])
+        return pen, con
+
+    def solution(self, form, sol, shift=None, constraints=None):
+        """A structured solver's :class:`~funcnets.learn.tensor.TensorSolution` as the form's
+        :class:`~funcnets.learn.solution.Solution`, the mean a :class:`Shift` took out added back.
+
+        ``constraints``: the ``(C, d)`` it met (for the count of independent ones).
+        """
+        C = np.asarray(sol.coefficients, dtype=float).reshape(*self.shape, -1)  # (M, N, d), natural order
         if shift is not None:
             C = shift.restore(C)
         coef = np.zeros((form.n_columns, C.shape[2]))
         coef[form.block(CONSTANTS).start + self.order] = C
         return Solution(coef, int(sol.rank), float(sol.condition), form.n_columns,
-                        0 if con is None else int(np.linalg.matrix_rank(con[0])),
+                        0 if constraints is None else int(np.linalg.matrix_rank(constraints[0])),
                         f"tensor-{sol.method}", np.asarray(sol.rss, dtype=float), int(sol.n_data),
                         errors=None if sol.errors is None else {self.output: sol.errors},
                         **smoothing_fields(sol.smoothing))
@@ -207,18 +221,31 @@ class TensorBlock:
         constraints' right-hand sides move with it.  None (values unchanged)
         where the families cannot make a constant.
         """
-        unit = self.unit(form)
         values = np.asarray(values, dtype=float)
-        if unit is None or values.size == 0:
+        total, weight = mean_sums(values, weights, lead)
+        if weight <= 0:  # no positive weight: the points' own mean
+            total, weight = mean_sums(values, None, lead)
+        shift = self.shift(form, total, weight)
+        if shift is None:
             return values, None, constraints
-        flat = values.reshape(int(np.prod(values.shape[:lead])), -1)
-        w = None if weights is None else np.asarray(weights, dtype=float).reshape(-1)
-        if w is not None and w.shape == flat.shape[:1] and np.sum(w) > 0:
-            mean = (w @ flat) / np.sum(w)
-        else:
-            mean = flat.mean(axis=0)
-        shift = Shift(unit, mean)
         return shift.remove(values, lead), shift, shift.constraints(constraints)
+
+    def shift(self, form, total, weight):
+        """The :class:`Shift` that takes the mean ``total / weight`` (the summed :func:`mean_sums`
+        of the output) out of the block, or None where the families cannot make a constant or
+        there are no data."""
+        unit = self.unit(form)
+        if unit is None or weight <= 0:
+            return None
+        return Shift(unit, np.ravel(total) / weight)
+
+    def transpose_times(self, form, data, r):
+        """``A^T r`` of the block's design ``A`` (rows ``f_i(s) g_j(t)``) on ``data``, for ``r``
+        ``(n, d)``: an ``(M N, d)`` array in the natural order ``i * N + j``."""
+        Bs, Bt = (sparse.csr_array(B) for B in self.design(form, data))
+        r = np.asarray(r, dtype=float).reshape(Bs.shape[0], -1)
+        return np.stack([np.asarray((Bs.T @ (sparse.diags_array(r[:, k]) @ Bt)).todense()).ravel()
+                         for k in range(r.shape[1])], axis=1)
 
     def penalty_matrix(self, form, energy=2, weight="gcv"):
         """``{name: matrix}``: the thin-plate energies of the block's surface that this weight may use.
@@ -370,6 +397,18 @@ class Shift:
         k = np.asarray(k, dtype=float)
         moved = np.asarray(K @ self.unit, dtype=float)
         return K, (k - moved[:, None] * self.mean if k.ndim == 2 else k - moved * self.mean[0])
+
+
+def mean_sums(values, weights=None, lead=1):
+    """``(sum_r w_r v_r, sum_r w_r)`` of the output ``values`` (``lead`` leading sample axes;
+    ``w = 1`` without weights): the sums whose ratio is the mean a penalized solve takes
+    out (:meth:`TensorBlock.centred`), summable over chunks of samples."""
+    values = np.asarray(values, dtype=float)
+    flat = values.reshape(int(np.prod(values.shape[:lead])), -1)
+    w = np.ones(len(flat)) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+    if w.shape != flat.shape[:1]:
+        w = np.ones(len(flat))
+    return w @ flat, float(np.sum(w))
 
 
 def _unit_coefficients(basis):
