@@ -40,8 +40,9 @@ from .lstsq import solve_lstsq
 from .nonlinear import refine
 from ..smoothing._penalty import penalty_matrix
 from .streamed import Passes, error_sums, summarize_errors
+from ..sources.arrays import ArraySource
 from .system import (FormSystem, check_coverage, check_enough_data, diagnostics, expand_grid, fix_gauge,
-                     n_samples, shuffled_outputs, tensor_constraints)
+                     n_samples, resolve_gauge, shuffled_outputs, tensor_constraints)
 
 __all__ = ["Learner", "TensorBlockLeastSquares", "LinearProgram", "GeneralLeastSquares",
            "REFINE_LIMIT", "fit_form", "InMemory"]
@@ -217,6 +218,7 @@ class InMemory:
             # data makes the structured system singular, and the check then names the empty spans
             check_coverage(form, data, grid, None if structured else tensor)
         if not structured:
+            resolve_gauge(form, ArraySource(data, chunk_rows=max(self.n_samples, 1)))  # one chunk
             return _solve_rows(form, data, problem.method, problem.penalty, self.weights,
                                problem.max_condition)
         try:

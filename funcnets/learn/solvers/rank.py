@@ -38,6 +38,8 @@ p_0(s)*q_0(t) + p_1(s)*q_1(t)
 True
 """
 
+import operator
+
 import numpy as np
 import sympy
 from sympy.core.function import AppliedUndef
@@ -48,6 +50,8 @@ from .learners import Learner, TensorBlockLeastSquares
 from .nonlinear import _dense
 from .problem import check_problem, with_uniqueness
 from ..form.spec import ModelSpec
+from ..sources.arrays import ArraySource
+from ..sources.quantile import gauge_point
 
 __all__ = ["fit_rank", "rank_structure", "RankLimited", "RankFittedNetwork", "ALS_TOLERANCE", "ALS_ITERATIONS"]
 
@@ -345,5 +349,6 @@ def _gauge_points(spec, s, values, constraints, r):
         raise ParameterError(
             f"The 'constraints' parameter of fit_rank must map the gauge points {names} to values. "
             f"Got the unknown key(s) {unknown} instead.")
-    return [float(given[n]) if n in given else float(np.quantile(values, (l + 1) / (r + 1)))
+    source = ArraySource({s: values}, chunk_rows=max(len(values), 1))  # in memory: one chunk
+    return [float(given[n]) if n in given else gauge_point(source, operator.itemgetter(s), (l + 1) / (r + 1))
             for l, n in enumerate(names)]

@@ -39,7 +39,8 @@ fit of a small system uses QR; a system whose condition number exceeds
 :data:`~funcnets.learn.lstsq.NORMAL_LIMIT`, which the in-memory fit would
 hand to QR on the whole matrix, is refused with the in-memory message).
 Gauge values left to the learner (quantiles of a function's arguments) are
-found exactly, by histogram passes.  Not streamed: minimax and L1 fits
+found exactly, by histogram passes (:func:`~funcnets.learn.sources.quantile.gauge_point`,
+which places the in-memory fit's too).  Not streamed: minimax and L1 fits
 (linear programs over all rows), gridded data and quantile knots; for
 memory-mapped arrays those fall back to the in-memory fit.
 
@@ -83,7 +84,7 @@ from ..tensor import solve_tensor_normal, tensor_normal_equations
 from ..tensor._block import mean_sums
 from .problem import check_names, check_rows
 from .lstsq import MatrixSystem, _gradient, normal_equations, solve_normal
-from .system import column_labels, fix_gauge, shuffled_outputs, tensor_constraints
+from .system import column_labels, fix_gauge, resolve_gauge, shuffled_outputs, tensor_constraints
 from .system import FormSystem
 
 __all__ = ["Passes", "error_sums", "summarize_errors", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
@@ -123,7 +124,7 @@ class Passes:
         refine = functools.partial(_refinement_pass, job, source)
         if structured:
             return job.solve_tensor(sums["normal"], self.problem.max_condition, refine)
-        _resolve_gauge(job, source, scan)
+        resolve_gauge(form, source, scan["ranges"])
         G, h, bb = sums["G"], sums["h"], sums["bb"]
         homogeneous = not sums["rhs_nonzero"]
         null = _root_system(sums["G_null"]) if homogeneous and "G_null" in sums else None
@@ -163,96 +164,6 @@ def _root_system(G):
     evals, evecs = np.linalg.eigh(G)
     R = np.sqrt(np.maximum(evals, 0.0))[:, None] * evecs.T
     return MatrixSystem(R, np.zeros((len(G), 1)))
-
-
-def _resolve_gauge(job, source, scan):
-    """Gauge values left to the learner: quantiles of the function's arguments, as in memory.
-
-    :meth:`LinearForm.resolved_gauge` puts the k-th of m pending symbols of a
-    function at the ``k / (m + 1)`` quantile of its training arguments; here
-    the quantile is found exactly by narrowing a histogram over the passes.
-    """
-    form = job.form
-    pending = [k for k, v in form.gauge.items() if v is None]
-    owners = form.gauge_owners(pending)
-    for name in pending:
-        func = next((f for f, syms in owners.items() if name in syms), None)
-        if func is None or func not in form.bases:
-            continue  # resolved_gauge names what to pass
-        names = list(dict.fromkeys(owners[func]))
-        values_of = _ArgumentValues(form, func)
-        form.gauge[name] = _quantile(source, values_of, (names.index(name) + 1) / (len(names) + 1),
-                                     scan["ranges"][func])
-
-
-class _ArgumentValues:
-    def __init__(self, form, name):
-        self.form, self.name = form, name
-
-    def __call__(self, chunk):
-        return self.form.argument_values(_data(chunk))[self.name]
-
-
-#: Values gathered at most to finish a streamed quantile; histogram bins per narrowing pass.
-_GATHER, _BINS = 1 << 16, 4096
-
-
-def _quantile(source, values_of, q, bracket):
-    """``np.quantile(values, q)`` (linear interpolation) over all chunks, exactly.
-
-    Each pass counts the values below the bracket and histograms those in it;
-    the bracket narrows to the bins holding the two order statistics needed,
-    until few enough values remain to be gathered and sorted.
-    """
-    lo, hi, below = bracket.lo, bracket.hi, 0
-    while True:
-        part = source.reduce(_Histogram(values_of, lo, hi), desc="gauge quantile")
-        n, counts = part["n"], part["counts"]
-        h = (n - 1) * q
-        k = int(np.floor(h))
-        ranks = np.array([k, min(k + 1, n - 1)]) - below - part["below"]
-        if counts.sum() <= _GATHER or part["inside"].lo == part["inside"].hi:
-            inside = np.sort(source.reduce(_Gather(values_of, lo, hi), desc="gauge quantile")["v"].values)
-            a, b = inside[ranks]
-            return float(a + (b - a) * (h - k))
-        cum = np.cumsum(counts)
-        first, last = np.searchsorted(cum, ranks, side="right")
-        edges = np.linspace(lo, hi, _BINS + 1)
-        below += part["below"] + (int(cum[first - 1]) if first else 0)
-        lo, hi = edges[first], edges[last + 1] if last + 1 < _BINS else hi
-
-
-def _in_bracket(v, lo, hi):
-    return (v >= lo) & (v <= hi)
-
-
-class _Histogram:
-    def __init__(self, values_of, lo, hi):
-        self.values_of, self.lo, self.hi = values_of, lo, hi
-
-    def __call__(self, chunk):
-        v = self.values_of(chunk)
-        inside = v[_in_bracket(v, self.lo, self.hi)]
-        edges = np.linspace(self.lo, self.hi, _BINS + 1)
-        bins = np.clip(np.searchsorted(edges, inside, side="right") - 1, 0, _BINS - 1)
-        return Sums(n=len(v), below=int(np.sum(v < self.lo)), inside=Range.of(inside) if len(inside)
-                    else Range(np.inf, -np.inf), counts=np.bincount(bins, minlength=_BINS))
-
-
-class _Gather(_Histogram):
-    def __call__(self, chunk):
-        v = self.values_of(chunk)
-        return Sums(v=_Values(v[_in_bracket(v, self.lo, self.hi)]))
-
-
-class _Values:
-    """A few values gathered from the chunks; ``+`` concatenates."""
-
-    def __init__(self, values):
-        self.values = np.asarray(values, dtype=float)
-
-    def __add__(self, other):
-        return _Values(np.concatenate([self.values, other.values]))
 
 
 def _refinement_pass(job, source, coef):
