@@ -156,3 +156,36 @@ def test_the_refinement_pass_is_the_dense_gradient(n):
     c = coef[form.block(CONSTANTS).start + tensor.order.ravel()]
     want = A.T @ (w[:, None] * (chunk["P"] - A @ c))
     _close(got, want, 1e-12)
+
+
+@pytest.mark.parametrize("kind", ["additive, constrained", "tensor block"])
+def test_a_knot_span_without_data_is_the_same_basis_error_from_memory_and_chunks(kind):
+    """One coverage check (funcnets.learn.solvers.system.covered) on the counts of the one
+    chunk or of all chunks: the same BasisError, naming the same empty spans."""
+    from funcnets.errors import BasisError
+
+    _, model, data, basis, options, _ = CASES[IDS.index(kind)]
+    linear = lambda n: bases.BSpline(n, degree=1, domain=(0.0, 1.0))  # noqa: E731 (supports of 2 spans)
+    basis = linear(20) if kind.startswith("additive") else {"f": linear(6), "f*": linear(5)}
+    first = "x_1" if "x_1" in data else "s"
+    keep = (data[first] < 0.19) | (data[first] > 0.61)  # the supports of some functions on it
+    data = {k: v[keep] for k, v in data.items()}
+    options = {k: v for k, v in options.items() if k != "roughness"}
+    with pytest.raises(BasisError) as direct:
+        fn.fit(model, data, basis, **options)
+    with pytest.raises(BasisError) as chunked:
+        fn.fit(model, ArraySource(data, chunk_rows=400), basis, **options)
+    assert str(chunked.value) == str(direct.value)
+    assert "has no data in the knot spans" in str(direct.value)
+
+
+def test_a_fitted_tensor_block_in_memory_takes_no_coverage_counts(monkeypatch):
+    """The structured solve of a covered block succeeds without counting its data per span."""
+    _, model, data, basis, _, _ = CASES[IDS.index("tensor block")]
+    calls = []
+    original = bases.BSpline.coverage_counts
+    monkeypatch.setattr(bases.BSpline, "coverage_counts", lambda self, x: calls.append(1) or original(self, x))
+    fn.fit(model, data, basis)
+    assert calls == []
+    fn.fit(model, ArraySource(data, chunk_rows=1000), basis)  # the normal-equations pass counts per chunk
+    assert len(calls) == 2 * 3

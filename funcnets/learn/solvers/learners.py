@@ -30,10 +30,11 @@ constants that multiply unknown functions
 """
 
 import abc
+import functools
 
 import numpy as np
 
-from ...errors import DataError, ParameterError, SingularSystemError
+from ...errors import DataError, ParameterError
 from ..fitted import FittedNetwork
 from .lp import solve_lp
 from .lstsq import solve_lstsq
@@ -41,8 +42,8 @@ from .nonlinear import refine
 from ..smoothing._penalty import penalty_matrix
 from .streamed import Passes, error_sums, summarize_errors
 from ..sources.arrays import ArraySource
-from .system import (FormSystem, check_coverage, check_enough_data, diagnostics, expand_grid, fix_gauge,
-                     n_samples, resolve_gauge, shuffled_outputs, tensor_constraints)
+from .system import (FormSystem, check_enough_data, coverage_counts, covered, diagnostics, expand_grid,
+                     fix_gauge, n_samples, resolve_gauge, shuffled_outputs, tensor_constraints)
 
 __all__ = ["Learner", "TensorBlockLeastSquares", "LinearProgram", "GeneralLeastSquares",
            "REFINE_LIMIT", "fit_form", "InMemory"]
@@ -212,24 +213,21 @@ class InMemory:
         self.n_samples = n_samples(data, self.grid)
 
     def solve(self, structured, coverage):
-        form, data, grid, tensor, problem = self.form, self.data, self.grid, self.form.tensor, self.problem
-        if coverage:
-            # the tensor block's coverage is checked only if its solve fails: a function without
-            # data makes the structured system singular, and the check then names the empty spans
-            check_coverage(form, data, grid, None if structured else tensor)
-        if not structured:
-            resolve_gauge(form, ArraySource(data, chunk_rows=max(self.n_samples, 1)))  # one chunk
-            return _solve_rows(form, data, problem.method, problem.penalty, self.weights,
-                               problem.max_condition)
-        try:
-            self.design = tensor.design(form, data)
-            return tensor.solve(form, data, self.weights, grid, problem.max_condition, self.design,
-                                problem.penalty, tensor_constraints(form, problem.numeric, data, grid),
-                                problem.energy)
-        except SingularSystemError:
-            if coverage:
-                tensor.check_coverage(form, data)  # a BasisError that names the empty knot spans
-            raise  # the block's own dispatch already fell back to QR where that could help
+        counts = functools.partial(coverage_counts, self.form, self.data) if coverage else None
+        return covered(self.form, counts, self._solve_structured if structured else self._solve_rows, structured)
+
+    def _solve_rows(self):
+        problem, form, data = self.problem, self.form, self.data
+        resolve_gauge(form, ArraySource(data, chunk_rows=max(self.n_samples, 1)))  # one chunk
+        return _solve_rows(form, data, problem.method, problem.penalty, self.weights, problem.max_condition)
+
+    def _solve_structured(self):
+        """The block's own dispatch (it falls back to QR where that can help)."""
+        problem, form, data, tensor = self.problem, self.form, self.data, self.form.tensor
+        self.design = tensor.design(form, data)
+        return tensor.solve(form, data, self.weights, self.grid, problem.max_condition, self.design,
+                            problem.penalty, tensor_constraints(form, problem.numeric, data, self.grid),
+                            problem.energy)
 
     def errors(self, solution):
         """The errors at the data: the tensor block's own, or the error pass on the one chunk."""

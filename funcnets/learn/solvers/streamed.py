@@ -84,7 +84,8 @@ from ..tensor import solve_tensor_normal, tensor_normal_equations
 from ..tensor._block import mean_sums
 from .problem import check_names, check_rows
 from .lstsq import MatrixSystem, _gradient, normal_equations, solve_normal
-from .system import column_labels, fix_gauge, resolve_gauge, shuffled_outputs, tensor_constraints
+from .system import (column_labels, coverage_counts, covered, fix_gauge, resolve_gauge, shuffled_outputs,
+                     tensor_constraints)
 from .system import FormSystem
 
 __all__ = ["Passes", "error_sums", "summarize_errors", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
@@ -118,12 +119,19 @@ class Passes:
         job, source, scan, form = self.job, self.source, self.scan, self.form
         if job.tensor_path and job.penalty is not None:  # the scan's mean, as TensorBlock.centred takes it
             job.shift = form.tensor.shift(form, scan["output_sum"], scan["weight_sum"])
+        job.coverage = coverage
         sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
-        if coverage:
-            job.check_coverage(sums["counts"])
+        solve = functools.partial(self._solve_tensor if structured else self._solve_normal, sums)
+        counts = (lambda keys: {k: c for k, c in sums["counts"].items() if k in keys}) if coverage else None
+        return covered(form, counts, solve, structured)
+
+    def _solve_tensor(self, sums):
+        refine = functools.partial(_refinement_pass, self.job, self.source)
+        return self.job.solve_tensor(sums["normal"], self.problem.max_condition, refine)
+
+    def _solve_normal(self, sums):
+        job, source, scan, form = self.job, self.source, self.scan, self.form
         refine = functools.partial(_refinement_pass, job, source)
-        if structured:
-            return job.solve_tensor(sums["normal"], self.problem.max_condition, refine)
         resolve_gauge(form, source, scan["ranges"])
         G, h, bb = sums["G"], sums["h"], sums["bb"]
         homogeneous = not sums["rhs_nonzero"]
@@ -177,9 +185,8 @@ class _Job:
     def __init__(self, form, penalty, numeric=None, energy=2):
         self.form, self.penalty, self.numeric, self.energy = form, penalty, numeric, energy
         self.shift = None  # the tensor output's mean, taken out of a penalized solve (set after the scan)
+        self.coverage = False  # whether the normal-equations pass counts the data under each basis
         self.tensor_path = form.tensor is not None
-        self.held = self.tensor_path and (penalty is not None or numeric is not None
-                                          or bool(form.constraint_relations))
         self.names = list(form.spec.inputs) + list(form.spec.outputs)
 
     # -- pass 1: scan ---------------------------------------------------------------
@@ -232,7 +239,7 @@ class _Job:
 
     # -- pass 2: normal equations ---------------------------------------------------------
     def normal(self, chunk):
-        out = Sums(counts=self._counts(chunk))
+        out = Sums(counts=coverage_counts(self.form, _data(chunk)) if self.coverage else Sums())
         if self.tensor_path:
             tensor = self.form.tensor
             Bs, Bt = tensor.design(self.form, chunk)
@@ -252,27 +259,6 @@ class _Job:
         w = chunk.get(WEIGHTS)
         weights = None if w is None else np.tile(w, len(self.form.spec.outputs))
         return FormSystem(self.form, _data(chunk)), weights
-
-    def _counts(self, chunk):
-        """The coverage counts of every basis that has them (Basis.coverage_counts)."""
-        form, out = self.form, Sums()
-        if self.penalty is not None:
-            return out
-        values = form.argument_values(chunk) if form.functions else {}
-        if form.tensor is not None:
-            values.update(form.given_argument_values(chunk))
-        every = {**form.bases, **form.given_bases}
-        for name, x in values.items():
-            counts = every[name].coverage_counts(x) if name in every else None
-            if counts is not None:
-                out[name] = counts
-        return out
-
-    def check_coverage(self, counts):
-        """The in-memory check (BasisError naming the empty spans), from the span counts."""
-        every = {**self.form.bases, **self.form.given_bases}
-        for name, count in counts.items():
-            every[name].check_coverage_counts(count)
 
     def system(self, n, zero_weights=0):
         """What the solver's messages need to know of the system (``n_data_rows``: the rows
@@ -295,9 +281,8 @@ class _Job:
                                 self.energy)
         if self.shift is not None:
             con = self.shift.constraints(con)
-        gradient = None if self.held else (lambda c: refine(self._coef(c)))  # a pass over the chunks
         sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con,
-                                  gradient=gradient)
+                                  gradient=lambda c: refine(self._coef(c)))  # a pass, if it refines
         return tensor.solution(form, sol, self.shift, con)  # the mean back: the errors see the data
 
     def _coef(self, c):

@@ -12,14 +12,14 @@ the error pass, :func:`funcnets.learn.solvers.streamed.error_sums`).
 
 import numpy as np
 
-from ...errors import DataError, FitError
+from ...errors import DataError, FitError, SingularSystemError
 from .gauge import gauge_rows
 from ..form.linear_form import CONSTANTS
-from ..sources.protocol import WEIGHTS
+from ..sources.protocol import WEIGHTS, Sums
 from ..sources.quantile import gauge_point
 
 __all__ = ["FormSystem", "smoothing_diagnostics", "column_labels", "shuffled_outputs", "n_samples", "expand_grid",
-           "check_enough_data", "check_coverage", "fix_gauge", "resolve_gauge", "tensor_constraints",
+           "check_enough_data", "coverage_counts", "covered", "fix_gauge", "resolve_gauge", "tensor_constraints",
            "diagnostics"]
 
 
@@ -102,12 +102,44 @@ def n_sure_constraints(form):
     return user if user else len(form.automatic)
 
 
-def check_coverage(form, data, grid, tensor):
+def coverage_counts(form, data, keys=None):
+    """Basis key -> :meth:`~funcnets.bases.Basis.coverage_counts` of its arguments' values in
+    ``data`` (one chunk; the counts add up over chunks), for the bases that count and,
+    if given, only for ``keys``."""
     values = form.argument_values(data) if form.functions else {}
-    for name, basis in form.bases.items():
-        basis.check_coverage(values[name])
-    if tensor is not None:
-        tensor.check_coverage(form, data)
+    if form.tensor is not None:
+        values.update(form.given_argument_values(data))
+    every = {**form.bases, **form.given_bases}
+    out = Sums()
+    for name, x in values.items():
+        counts = every[name].coverage_counts(x) if name in every and (keys is None or name in keys) else None
+        if counts is not None:
+            out[name] = counts
+    return out
+
+
+def covered(form, counts, solve, structured):
+    """``solve()`` after the coverage check: a BasisError names the knot spans without data.
+
+    ``counts(keys)``: the summed :func:`coverage_counts` of those basis keys
+    (None: no check, where a penalty or constraints may determine what sees no data).
+    A tensor block solved on its structure is checked only if that solve
+    fails: a family function without data makes the structured system
+    singular, and the check then names the empty spans (so the counts of a
+    large in-memory block are never taken on a fit that succeeds).
+    """
+    if counts is None:
+        return solve()
+    every = {**form.bases, **form.given_bases}
+    later = set(form.tensor.families) if structured else set()
+    for name, count in counts(set(every) - later).items():
+        every[name].check_coverage_counts(count)
+    try:
+        return solve()
+    except SingularSystemError:
+        for name, count in (counts(later) if later else {}).items():
+            every[name].check_coverage_counts(count)
+        raise
 
 
 def resolve_gauge(form, source, ranges=None):

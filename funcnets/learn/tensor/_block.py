@@ -297,10 +297,6 @@ class TensorBlock:
             stats.add(values[rows] - predict_tensor(Bs[rows], Bt[rows], C), overwrite=True)
         return {self.output: stats.summary()}
 
-    def check_coverage(self, form, data):
-        for family, var in zip(self.families, self.inputs):
-            form.given_bases[family].check_coverage(data[var])
-
 
 class TensorDesign:
     """The design matrices of a tensor block on some data, built when first asked for.
