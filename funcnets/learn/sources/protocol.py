@@ -63,9 +63,10 @@ class ChunkSource(abc.ABC):
         """An iterator of chunk dicts (name -> float array), fresh on every call."""
 
     def reduce(self, func, desc="pass"):
-        """``func(chunk_1) + func(chunk_2) + ...`` over one pass."""
+        """``func(chunk_1) + func(chunk_2) + ...`` over one pass (a bar unless there is one chunk:
+        arrays in memory)."""
         total = _EMPTY
-        for chunk in progress(self.chunks(), total=self.n_chunks, desc=desc):
+        for chunk in progress(self.chunks(), total=self.n_chunks, desc=desc, enabled=self.n_chunks != 1):
             part = func(chunk)
             total = part if total is _EMPTY else total + part
         if total is _EMPTY:
