@@ -178,20 +178,28 @@ def check_data(spec, data, grid, tensor):
     if not isinstance(data, dict):
         raise DataError(f"The data for '{spec.name}' must be a dict name -> array. Got {type(data).__name__}.")
     check_names(spec, data)
-    arrays = {}
-    for name in list(spec.inputs) + list(spec.outputs):
-        arr = float_array(data[name], name, copy=False)
-        if not np.all(np.isfinite(arr)):
-            raise DataError(f"The data entry '{name}' has {int(np.sum(~np.isfinite(arr)))} non-finite "
-                            f"value(s) (shape {arr.shape}). Remove or impute them.")
-        arrays[name] = arr
+    arrays = {name: float_array(data[name], name, copy=False) for name in list(spec.inputs) + list(spec.outputs)}
+    check_finite(spec, {name: int(np.sum(~np.isfinite(arr))) for name, arr in arrays.items()},
+                 {name: arr.shape for name, arr in arrays.items()})
     if grid:
         return _check_grid(spec, arrays, tensor)
-    n = check_rows(spec, arrays)
-    vector = {name: arrays[name].ndim == 2 for name in spec.outputs}
+    check_samples(spec, check_rows(spec, arrays))
+    return arrays, {name: arrays[name].ndim == 2 for name in spec.outputs}
+
+
+def check_finite(spec, nonfinite, shapes):
+    """Refuse data with non-finite values: ``nonfinite`` name -> their count (in memory or
+    summed over the chunks of a scan), ``shapes`` name -> the entry's shape, for the message."""
+    for name in list(spec.inputs) + list(spec.outputs):
+        if nonfinite.get(name, 0):
+            raise DataError(f"The data entry '{name}' has {int(nonfinite[name])} non-finite value(s) "
+                            f"(shape {shapes[name]}). Remove or impute them.")
+
+
+def check_samples(spec, n):
+    """Refuse data without samples."""
     if n == 0:
         raise DataError(f"The data for '{spec.name}' have no samples.")
-    return arrays, vector
 
 
 def check_names(spec, data, allowed=()):

@@ -82,7 +82,7 @@ from ..sources.arrays import CHUNK_ROWS, ArraySource, IterableSource, as_source,
 from ..sources.protocol import WEIGHTS, ChunkSource, Range, StreamErrors, Sums, _Trailing, is_dask
 from ..tensor import solve_tensor_normal, tensor_normal_equations
 from ..tensor._block import mean_sums
-from .problem import check_names, check_rows
+from .problem import check_finite, check_names, check_rows, check_samples
 from .lstsq import MatrixSystem, _gradient, normal_equations, solve_normal
 from .system import (column_labels, coverage_counts, covered, fix_gauge, resolve_gauge, shuffled_outputs,
                      tensor_constraints)
@@ -152,13 +152,8 @@ class Passes:
 
 
 def _check_scan(spec, scan):
-    for name in list(spec.inputs) + list(spec.outputs):
-        bad = scan["nonfinite"].get(name, 0)
-        if bad:
-            raise DataError(f"The data entry '{name}' has {int(bad)} non-finite value(s) (shape "
-                            f"{(scan['n'], *scan['trailing'][name].shape)}). Remove or impute them.")
-    if scan["n"] == 0:
-        raise DataError(f"The data for '{spec.name}' have no samples.")
+    check_finite(spec, scan["nonfinite"], {k: (scan["n"], *t.shape) for k, t in scan["trailing"].items()})
+    check_samples(spec, scan["n"])
     if "weights" in scan:
         scan["weights"].check("fit", "sample")
     return {name: bool(scan["trailing"][name].shape) for name in spec.outputs}
