@@ -304,11 +304,8 @@ def error_sums(form, fitted, chunk):
     (:func:`summarize_errors`), as the chunks of a streamed source do.
     """
     coef = fitted._coef
-    if form.tensor is not None:
-        residual = _tensor_residual(form, coef, chunk)
-        w = chunk.get(WEIGHTS)
-        rss = np.einsum("rd,rd->d", residual, residual * (1.0 if w is None else w[:, None]))
-        return Sums(tensor=StreamErrors.of(residual), rss=rss)
+    if form.tensor is not None:  # the block's own errors (its solve always gives the rss)
+        return Sums(tensor=form.tensor.errors(form, coef, chunk, False, stats=StreamErrors()))
     w = chunk.get(WEIGHTS)
     weights = None if w is None else np.tile(w, len(form.spec.outputs))
     n = len(chunk[form.spec.inputs[0]])

@@ -263,7 +263,7 @@ class TensorBlock:
         C = self.control_net(form, coef)
         return _evaluate_rows(design.rows, C) if design.rows is not None else predict_tensor(*design, C)
 
-    def errors(self, form, coef, data, grid, chunk=CHUNK_ROWS, design=None):
+    def errors(self, form, coef, data, grid, chunk=CHUNK_ROWS, design=None, stats=None):
         """Training errors ``{output: {...}}`` from the design matrices, in one pass.
 
         ``rmse``, ``mae``, ``max`` over every coordinate of every sample, and
@@ -271,12 +271,15 @@ class TensorBlock:
         distance between each sample and its prediction (the error of a point
         of a surface).  On a grid the prediction is ``B_s C B_t^T`` per
         coordinate; scattered rows are processed in chunks so that no
-        (n, M N) matrix is formed.
+        (n, M N) matrix is formed.  ``stats``: an :class:`ErrorStats` to add
+        the residuals to, which is then returned instead (a streamed fit's
+        summable one, chunk by chunk).
         """
+        if stats is None:
+            return {self.output: self.errors(form, coef, data, grid, chunk, design, ErrorStats()).summary()}
         C = self.control_net(form, coef)
         design = self.design(form, data) if design is None else design
         values = np.asarray(data[self.output], dtype=float)
-        stats = ErrorStats()
         if grid:
             Bs, Bt = (_dense(B) for B in design)
             d = C.shape[2]
@@ -285,17 +288,17 @@ class TensorBlock:
                 rows = slice(start, start + max(1, chunk // max(Bt.shape[0], 1)))
                 pred = np.einsum("am,mnd,bn->abd", Bs[rows], C, Bt, optimize=True)
                 stats.add((values[rows] - pred).reshape(-1, d))
-            return {self.output: stats.summary()}
+            return stats
         values = values.reshape(values.shape[0], -1)
         rows = getattr(design, "rows", None)
         if rows is not None:
             stats.add(values - _evaluate_rows(rows, C), overwrite=True)
-            return {self.output: stats.summary()}
+            return stats
         Bs, Bt = (sparse.csr_array(B) for B in design)
         for start in range(0, values.shape[0], chunk):
             rows = slice(start, start + chunk)
             stats.add(values[rows] - predict_tensor(Bs[rows], Bt[rows], C), overwrite=True)
-        return {self.output: stats.summary()}
+        return stats
 
 
 class TensorDesign:
