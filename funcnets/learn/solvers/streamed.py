@@ -77,10 +77,10 @@ import numpy as np
 from ..._validation import WeightTally
 from ...errors import DataError, FitError, ParameterError
 from ..fitted import FittedNetwork
-from ..form.linear_form import CONSTANTS, _resolve_bases
+from ..form.linear_form import _resolve_bases
 from ..sources.arrays import CHUNK_ROWS, ArraySource, IterableSource, as_source, is_streamed
 from ..sources.protocol import WEIGHTS, ChunkSource, Range, StreamErrors, Sums, _Trailing, is_dask
-from ..tensor import solve_tensor_normal, tensor_normal_equations
+from ..tensor import tensor_normal_equations
 from ..tensor._block import mean_sums
 from .problem import check_finite, check_names, check_rows, check_samples
 from .lstsq import MatrixSystem, _gradient, normal_equations, solve_normal
@@ -272,20 +272,9 @@ class _Job:
         """
         form, tensor = self.form, self.form.tensor
         shape = {tensor.output: np.empty((0,) if normal.scalar else (0, normal.h.shape[1]))}
-        pen, con = tensor.terms(form, self.penalty, tensor_constraints(form, self.numeric, shape, False),
-                                self.energy)
-        if self.shift is not None:
-            con = self.shift.constraints(con)
-        sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con,
-                                  gradient=lambda c: refine(self._coef(c)))  # a pass, if it refines
-        return tensor.solution(form, sol, self.shift, con)  # the mean back: the errors see the data
-
-    def _coef(self, c):
-        """The tensor solver's ``(M N, d)`` coefficients as the form's columns."""
-        form, tensor = self.form, self.form.tensor
-        coef = np.zeros((form.n_columns, c.shape[1]))
-        coef[form.block(CONSTANTS).start + tensor.order.ravel()] = c
-        return coef
+        return tensor.solve_normal(form, normal, max_condition, self.penalty,
+                                   tensor_constraints(form, self.numeric, shape, False), self.energy, self.shift,
+                                   lambda c: refine(tensor.columns(form, c)))  # a pass, if it refines
 
     # -- pass 3: refinement -------------------------------------------------------------
     def gradient(self, coef, chunk):

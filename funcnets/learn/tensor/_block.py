@@ -36,7 +36,7 @@ from ...network.families import Member, TensorWeights
 from ..solution import CHUNK_ROWS, CONSTANTS, Solution
 from ..smoothing import tensor_penalties
 from ._result import ErrorStats
-from ._solve import solve_tensor_lstsq
+from ._solve import solve_tensor_lstsq, solve_tensor_normal
 
 __all__ = ["TensorBlock", "TensorDesign", "Shift", "mean_sums", "smoothing_fields", "product_pair", "predict_tensor"]
 
@@ -177,6 +177,26 @@ class TensorBlock:
                                  penalty=pen, constraints=con)
         return self.solution(form, sol, shift, con)
 
+    def solve_normal(self, form, normal, max_condition, penalty=None, constraints=None, energy=2, shift=None,
+                     gradient=None):
+        """:meth:`solve` from the block's normal equations summed over chunks (a
+        :class:`~funcnets.learn.tensor.TensorNormal` of the values less ``shift``'s mean, if any),
+        by :func:`~funcnets.learn.tensor.solve_tensor_normal`; ``gradient(c)``: one pass over the
+        data for its refinement step."""
+        pen, con = self.terms(form, penalty, constraints, energy)
+        if shift is not None:
+            con = shift.constraints(con)
+        sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=pen, constraints=con,
+                                  gradient=gradient)
+        return self.solution(form, sol, shift, con)
+
+    def columns(self, form, C):
+        """Coefficients ``(M, N, d)`` or ``(M N, d)`` in the natural order as the form's columns."""
+        C = np.asarray(C, dtype=float).reshape(*self.shape, -1)
+        coef = np.zeros((form.n_columns, C.shape[2]))
+        coef[form.block(CONSTANTS).start + self.order] = C
+        return coef
+
     def terms(self, form, penalty=None, constraints=None, energy=2):
         """``(penalty, constraints)`` as the structured solvers take them: ``(matrices, weight)``
         of :meth:`penalty_matrix`, and ``(C, d)`` with ``C``'s columns in the natural order
@@ -194,9 +214,7 @@ class TensorBlock:
         C = np.asarray(sol.coefficients, dtype=float).reshape(*self.shape, -1)  # (M, N, d), natural order
         if shift is not None:
             C = shift.restore(C)
-        coef = np.zeros((form.n_columns, C.shape[2]))
-        coef[form.block(CONSTANTS).start + self.order] = C
-        return Solution(coef, int(sol.rank), float(sol.condition), form.n_columns,
+        return Solution(self.columns(form, C), int(sol.rank), float(sol.condition), form.n_columns,
                         0 if constraints is None else int(np.linalg.matrix_rank(constraints[0])),
                         f"tensor-{sol.method}", np.asarray(sol.rss, dtype=float), int(sol.n_data),
                         errors=None if sol.errors is None else {self.output: sol.errors},
