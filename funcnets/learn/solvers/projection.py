@@ -228,7 +228,9 @@ class VariableProjection(Learner):
     than least squares and a penalty, naming why.  A constraint that pins a
     projected constant is substituted first; a model left without projected
     constants is then linear and solved by
-    :class:`~funcnets.learn.learners.GeneralLeastSquares` on the same checked data.
+    :class:`~funcnets.learn.learners.GeneralLeastSquares` on the same checked data --
+    or on the same chunk source: such a model streams (weighted Pexider), while
+    projected constants left free need the rows in memory (:meth:`refuse_streamed`).
     """
 
     name = "variable_projection"
