@@ -8,8 +8,8 @@ of the (at most two) order statistics it needs, each pass counts the values
 below a bracket and histograms those in it, and the bracket narrows to the bin
 that holds the order statistic, until few enough values remain to be
 gathered and sorted.  Arrays in memory are one
-chunk, so the in-memory and the streamed fits place their gauge points by the
-same function, to the same value.
+chunk, whose values are sorted at once; the in-memory and the streamed fits place
+their gauge points by the same function, to the same value.
 
 Examples
 --------
@@ -39,16 +39,23 @@ def gauge_point(source, values_of, q, bracket=None):
     ``bracket``: a :class:`~funcnets.learn.sources.protocol.Range` holding
     every value (a scan's), else found in one more pass.
     """
+    if source.n_chunks == 1:  # in memory: every value is at hand, sorted once
+        values = np.sort(source.reduce(_Gather(values_of, -np.inf, np.inf), desc="gauge quantile")["v"].values)
+        return _between(values.__getitem__, len(values), q)
     if bracket is None:
         bracket = source.reduce(_RangeOf(values_of), desc="gauge range")
     part = source.reduce(_Histogram(values_of, bracket.lo, bracket.hi), desc="gauge quantile")
-    h = (part["n"] - 1) * q
+    return _between(lambda rank: _order_statistic(source, values_of, rank, bracket.lo, bracket.hi, part),
+                    part["n"], q)
+
+
+def _between(statistic, n, q):
+    """The ``q`` quantile of ``n`` values from ``statistic(rank)`` (the rank-th smallest, from 0),
+    interpolated linearly between the two order statistics around it, as ``np.quantile``."""
+    h = (n - 1) * q
     k = int(np.floor(h))
-    a = _order_statistic(source, values_of, k, bracket.lo, bracket.hi, part)
-    if h == k:
-        return a
-    b = _order_statistic(source, values_of, k + 1, bracket.lo, bracket.hi, part)
-    return float(a + (b - a) * (h - k))
+    a = float(statistic(k))
+    return a if h == k else float(a + (statistic(k + 1) - a) * (h - k))
 
 
 def _order_statistic(source, values_of, rank, lo, hi, part):
