@@ -704,7 +704,7 @@ def _(tmp_path):
 
 
 def henon_spec():
-    """The Henon model as bare expressions: no Step 4, so its gauge is free."""
+    """The Henon model as bare expressions: no Step 4 of a theorem, so the general one fixes its gauge."""
     from funcnets.learn import ModelSpec
 
     a, b = sympy.symbols("a b")
@@ -712,31 +712,36 @@ def henon_spec():
                                       inputs=["a", "b"], name="henon")
 
 
-@case("fit: gauge freedom makes the system singular", fn.SingularSystemError,
+def coincident_inputs(n):
+    """Henon data with b = a: f + p, g - p fit alike for every p both bases hold (not a gauge:
+    the general Step 4 fixes only what is free on any data, f's level here)."""
+    data = henon_data(n)
+    return with_entry("b", data["a"].copy(), data)
+
+
+@case("fit: coincident inputs leave more free than the gauge", fn.SingularSystemError,
       ("The least-squares system of 'henon' is singular or too ill-conditioned to trust: "
        "condition number ", "The data do not determine the coefficients of f, g",
        "Fix the gauge with constraints", "fn.simplify(net).constraints lists"))
 def _(tmp_path):
-    from funcnets.bases import Polynomial
-
-    fn.fit(henon_spec(), henon_data(100), bases=fn.bases.Polynomial(2))
+    fn.fit(henon_spec(), coincident_inputs(100), bases=fn.bases.Polynomial(2))
 
 
-@case("fit: a fixed penalty on an undetermined gauge", fn.SingularSystemError,
+@case("fit: a fixed penalty on what the data leave free", fn.SingularSystemError,
       ("The data do not determine the coefficients of f, g",
        "A penalty cannot choose among coefficients that give the same fit (a gauge)"))
 def _(tmp_path):
     from funcnets.bases import BSpline
 
-    fn.fit(henon_spec(), henon_data(200), bases=BSpline(8), penalty=1e-3)
+    fn.fit(henon_spec(), coincident_inputs(200), bases=BSpline(8), penalty=1e-3)
 
 
-@case("fit: a GCV penalty on an undetermined gauge", fn.SingularSystemError,
+@case("fit: a GCV penalty on what the data leave free", fn.SingularSystemError,
       "A penalty cannot choose among coefficients that give the same fit (a gauge)")
 def _(tmp_path):
     from funcnets.bases import BSpline
 
-    fn.fit(henon_spec(), henon_data(200), bases=BSpline(8), penalty="gcv")
+    fn.fit(henon_spec(), coincident_inputs(200), bases=BSpline(8), penalty="gcv")
 
 
 def exp_network():
@@ -980,16 +985,15 @@ def _(tmp_path):
     fit_henon(with_entry("a", np.full(50, 0.3), data))
 
 
-@case("fit: homogeneous system without constraints", fn.FitError, "the zero solution fits trivially")
+@case("fit: homogeneous system without a function to scale", fn.FitError, "the zero solution fits trivially")
 def _(tmp_path):
     from funcnets.bases import Polynomial
     from funcnets.learn import ModelSpec
 
-    x, y = np.random.default_rng(0).random((2, 30))
-    f = sympy.Function("f")
-    spec = ModelSpec.from_expressions(
-        {"u": sympy.Function("f^-1")(f(sympy.Symbol("x")) + f(sympy.Symbol("y")))}, inputs=["x", "y"])
-    fn.fit(spec, {"x": x, "y": y, "u": np.hypot(x, y)}, bases=Polynomial(3))
+    x, y = np.random.default_rng(0).random((2, 30))  # z = a x + b y with z = 0: nothing sets a scale
+    spec = ModelSpec.from_expressions({"z": sympy.Symbol("a") * sympy.Symbol("x") + sympy.Symbol("b") * sympy.Symbol("y")},
+                                      inputs=["x", "y"])
+    fn.fit(spec, {"x": x, "y": y, "z": np.zeros(30)}, bases=Polynomial(3))
 
 
 @case("fit: unknown method", fn.ParameterError,

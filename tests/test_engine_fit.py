@@ -98,7 +98,7 @@ def test_select_and_the_estimator_fit_a_plain_network():
     assert est.score(X, data["out"]) > 1 - 1e-12
 
 
-def test_a_model_without_step_4_still_refuses_its_gauge():
+def test_a_model_without_step_4_gets_the_general_one_and_a_penalty_chooses_nothing():
     import sympy
 
     from funcnets.learn import ModelSpec
@@ -107,5 +107,9 @@ def test_a_model_without_step_4_still_refuses_its_gauge():
     spec = ModelSpec.from_expressions({"z": sympy.Function("f")(a) + sympy.Function("g")(b)},
                                       inputs=["a", "b"])
     x, y = np.random.default_rng(3).uniform(0, 1, (2, 200))
-    with pytest.raises(SingularSystemError, match="A penalty cannot choose"):
-        fn.fit(spec, {"a": x, "b": y, "z": x + y}, bases=BSpline(6), penalty="gcv")
+    fitted = fn.fit(spec, {"a": x, "b": y, "z": x + y}, bases=BSpline(6), penalty="gcv")
+    assert [str(r) for r in fitted._form.general_constraints] == ["Eq(f(x_g0), 0)"]  # the general Step 4's
+    assert fitted.training_errors["z"]["max"] < 1e-8
+    with pytest.raises(SingularSystemError, match="A penalty cannot choose"):  # b = a: more than the gauge
+        fn.fit(spec, {"a": x, "b": x, "z": 2 * x}, bases=BSpline(6), penalty="gcv")
+

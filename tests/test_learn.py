@@ -118,19 +118,26 @@ def test_user_built_network_end_to_end():
     assert again.network == fitted.network
 
 
-def test_gauge_freedom_without_constraint_is_a_singular_system():
+def test_gauge_freedom_without_constraint_is_fixed_by_the_general_step_4():
     x, y = rng(4).uniform(-1, 1, (2, 50))
-    data = {"x": x, "y": y, "z": x + y}
+    data = {"x": x, "y": y, "z": x**2 + (x * y) ** 2 + 0.5 * y}
+    fitted = fit(_user_network(), data, bases=Polynomial(2))  # f + k, g - k fit alike
+    assert [str(r) for r in fitted._form.general_constraints] == ["Eq(f(x_g0), 0)"]
+    assert fitted.training_errors["z"]["max"] < 1e-12
     with pytest.raises(SingularSystemError, match=r"condition number .* f.*g|condition number .* g.*f"):
-        fit(_user_network(), data, bases=Polynomial(2))
+        fit(_user_network(), {**data, "y": x}, bases=Polynomial(2))  # y = x: more is free than the gauge
 
 
-def test_homogeneous_residual_without_constraints_is_refused():
+def test_homogeneous_residual_gets_a_scale_where_no_constraint_sets_one():
     x, y = rng(0).random((2, 30))
     spec = ModelSpec.from_expressions({"u": sympy.Function("f^-1")(
         sympy.Function("f")(sympy.Symbol("x")) + sympy.Function("f")(sympy.Symbol("y")))}, inputs=["x", "y"])
-    with pytest.raises(FitError, match="zero solution"):
-        fit(spec, {"x": x, "y": y, "u": np.hypot(x, y)}, bases=Polynomial(3))
+    fitted = fit(spec, {"x": x, "y": y, "u": np.hypot(x, y)}, bases=Polynomial(3))
+    assert [str(r) for r in fitted._form.general_constraints] == ["Eq(-f(x_g0) + f(x_g1), 1)"]
+    assert fitted.training_errors["u"]["max"] < 1e-10
+    zero = ModelSpec.from_expressions({"z": sympy.Symbol("a") * sympy.Symbol("x")}, inputs=["x"])
+    with pytest.raises(FitError, match="zero solution"):  # no function whose scale Step 4 could fix
+        fit(zero, {"x": x, "z": np.zeros(30)}, bases=Polynomial(3))
 
 
 def test_not_monotone_learned_function_cannot_be_inverted():

@@ -196,11 +196,13 @@ def test_implicit_outputs_report_prediction_errors():
 # ---------------------------------------------------------------- errors, as in memory
 def test_singular_general_system_gives_the_same_error(user_data):
     net = _user_network()
+    user_data = {**user_data, "y": user_data["x"]}  # y = x: g + p, h - p x fit alike for many p (g = c x here)
     with pytest.raises(SingularSystemError) as direct:
-        fn.fit(net, user_data, bases.Polynomial(3))
+        fn.fit(net, user_data, {"g": bases.Polynomial(1), "h": bases.Polynomial(3)}, constraints=["g(0) - 1"])
     chunks = [{k: v[i:i + 1000] for k, v in user_data.items()} for i in range(0, 5000, 1000)]
     with pytest.raises(SingularSystemError) as streamed:
-        fit_streamed(net, chunks, bases.Polynomial(3))
+        fit_streamed(net, chunks, {"g": bases.Polynomial(1), "h": bases.Polynomial(3)},
+                     constraints=["g(0) - 1"])
     assert _masked(str(streamed.value)) == _masked(str(direct.value))
     assert "Step 4" not in str(streamed.value) or "Step 4" in str(direct.value)
 

@@ -66,6 +66,7 @@ from ..solution import CHUNK_ROWS
 from .linearize import (CONSTANTS, LinearExpression, OutputForm, Term, _output_form,  # noqa: F401
                         cancel_inverses, linearize)  # (the old home of the symbolic names)
 from .spec import ModelSpec
+from .step4 import GAUGE_PREFIX, complete, data_points, gram, range_points
 from ..tensor._block import TensorBlock, product_pair
 from ...network.families import expand
 
@@ -115,6 +116,7 @@ class LinearForm:
         # the user's own equations always hold.
         self.automatic = (True,) * len(spec.constraints) + (False,) * len(extra)
         self.conventional = {}
+        self.general_constraints = None  # the general Step 4's, once it ran (complete_gauge)
         if self._tensor is not None:
             self.functions = []
         else:
@@ -420,7 +422,17 @@ class LinearForm:
 
     # -- constraints ---------------------------------------------------------------
     def constraint_system(self, data=None):
-        """``(C, d)`` of the Step 4 constraints with gauge values substituted (C may be 0 x p)."""
+        """``(C, d)`` of the Step 4 constraints with gauge values substituted (C may be 0 x p).
+
+        The first call with data in memory runs the general Step 4 first
+        (:meth:`complete_gauge`): the constraints then also fix what no
+        theorem's constraint fixes.
+        """
+        if data is not None and self.general_constraints is None and self._tensor is None:
+            self._complete_in_memory(data)
+        return self._constraint_rows(data)
+
+    def _constraint_rows(self, data):
         gauge = self.resolved_gauge(data)
         rows, rhs = [], []
         for rel in self.constraint_relations:
@@ -442,6 +454,67 @@ class LinearForm:
             rows.append(row)
             rhs.append(-float(lin.offset))
         return np.array(rows).reshape(len(rows), self.n_columns), np.array(rhs, dtype=float)
+
+    # -- the general Step 4 --------------------------------------------------------
+    def complete_gauge(self, G, points, homogeneous=False, G_any=None, data=None):
+        """Add the constraints that fix the gauge no constraint fixes yet: the general Step 4.
+
+        :mod:`funcnets.learn.form.step4` on the normal matrix ``G = A^T A`` of
+        the unconstrained design (in memory, or summed over a streamed
+        source's chunks).  ``points`` maps each learned function to its
+        candidate points (data values at quantiles of its arguments:
+        :func:`~funcnets.learn.form.step4.data_points`); ``G_any``, the normal
+        matrix of the data with every input and output permuted on its own,
+        tells the gauge (free on any data) from what these data happen to
+        leave free (collinear inputs: that stays a SingularSystemError);
+        ``homogeneous`` says every equation reads ``... = 0`` (then a scale
+        row is added where no constraint fixes the scale).  The constraints
+        added, ``f(x_g0) = 0`` at the named points ``x_g0, ...`` (their values
+        in :attr:`gauge`), are automatic: a user's constraints take their
+        place.  Returns them (also :attr:`general_constraints`).
+        """
+        C, d = self._constraint_rows(data)
+        chosen = complete(self, C, d, G, points, homogeneous, G_any)
+        relations = []
+        for candidate in chosen:
+            names = []
+            for point in candidate.points:
+                names.append(_fresh_gauge_name(self.gauge, self.spec, GAUGE_PREFIX))
+                self.gauge[names[-1]] = float(point)
+            relations.append(candidate.relation(names))
+        self.general_constraints = tuple(relations)
+        self.constraint_relations += self.general_constraints
+        self.automatic += (True,) * len(relations)
+        return self.general_constraints
+
+    def complete_streamed(self, G, ranges, homogeneous=False, G_any=None):
+        """:meth:`complete_gauge` for a streamed fit: its summed normal matrix ``G``, the scanned
+        ``ranges`` of the functions' arguments (name -> object with ``lo``, ``hi``; the points are
+        spread over them: :func:`~funcnets.learn.form.step4.range_points`) and ``G_any``, the
+        normal matrix of every chunk :meth:`permuted`.  The streamed learner calls it once,
+        before :func:`~funcnets.learn.solvers.system.fix_gauge`."""
+        if self.general_constraints is not None or self._tensor is not None:
+            return self.general_constraints or ()
+        points = {name: range_points(ranges[name].lo, ranges[name].hi, self.bases[name].n_basis + 2)
+                  for name in self.functions if name in ranges}
+        return self.complete_gauge(G, points, homogeneous, G_any)
+
+    def _complete_in_memory(self, data):
+        """:meth:`complete_gauge` on the design of ``data`` and of ``data`` permuted column by column."""
+        self.general_constraints = ()
+        if not self.blocks:
+            return
+        values = self.argument_values(data) if self.functions else {}
+        points = {name: data_points(values[name], self.bases[name].n_basis + 2) for name in self.functions}
+        self.complete_gauge(gram(self.chunks(data, reuse=False)), points, self.rhs_is_zero(data),
+                            gram(self.chunks(self.permuted(data), reuse=False)), data)
+
+    def permuted(self, data, seed=0):
+        """``data`` with every input and output permuted on its own (the same values, so inside
+        every basis domain): its free directions are those free on any data, the gauge."""
+        rng = np.random.default_rng(seed)
+        n = _n_samples(data, self.spec)
+        return {k: np.asarray(v)[rng.permutation(n)] for k, v in data.items()}
 
     def _check_constraint_functions(self, rel):
         for app in sorted(rel.atoms(AppliedUndef), key=str):
@@ -649,12 +722,12 @@ def _shared_level(outputs, outer, composite):
     return len(ratios) == 1
 
 
-def _fresh_gauge_name(gauge, spec):
+def _fresh_gauge_name(gauge, spec, prefix="x_c"):
     taken = set(gauge) | set(spec.inputs) | set(spec.outputs) | set(spec.constants)
     k = 0
-    while f"x_c{k}" in taken:
+    while f"{prefix}{k}" in taken:
         k += 1
-    return f"x_c{k}"
+    return f"{prefix}{k}"
 
 
 def _composite_bases(form, bases, wanted):

@@ -35,13 +35,12 @@ A user-built network ``z = g(x) * y + h(y)``:
 >>> rng = np.random.default_rng(1)
 >>> data = {"x": rng.random(100), "y": rng.random(100)}
 >>> data["z"] = (1 + data["x"] ** 2) * data["y"] + data["y"] ** 3
->>> fitted = fit(net, data, bases=Polynomial(3))  # doctest: +ELLIPSIS
-Traceback (most recent call last):
-...
-funcnets.errors.SingularSystemError: The least-squares system of 'mine' is singular ...
 
-``g + c`` and ``h - c y`` fit equally well; a constraint fixes the gauge:
+``g + c`` and ``h - c y`` fit equally well and no uniqueness theorem says so; the
+general Step 4 (:mod:`funcnets.learn.form.step4`) fixes that gauge, or a constraint of yours:
 
+>>> fit(net, data, bases=Polynomial(3))._form.general_constraints
+(Eq(g(x_g0), 0),)
 >>> fitted = fit(net, data, bases=Polynomial(3), constraints=["g(0) - 1"])
 >>> fitted.training_errors["z"]["max"] < 1e-12
 True

@@ -28,6 +28,11 @@ f(u) = 0``) has one more freedom, the scale, and trivial solutions (``c =
   counting it would let it stand in for a level row and leave ``f``
   constant.
 
+Where no theorem supplies a constraint, the linear form's general Step 4
+(:mod:`funcnets.learn.form.step4`) adds the ones that fix what is left free;
+the selection here and there is one function,
+:func:`~funcnets.learn.form.step4.select_rows`.
+
 Examples
 --------
 >>> import numpy as np
@@ -42,31 +47,19 @@ Examples
 
 import numpy as np
 
-from .lstsq import MAX_CONDITION, normal_equations
+from .lstsq import normal_equations
+from ..form.step4 import NULL_TOLERANCE, free_directions, select_rows
 
-__all__ = ["gauge_rows", "free_directions"]
-
-#: Relative size of an eigenvalue of ``A^T A`` below which its direction counts as free
-#: (a singular value below 1e-6 of the largest; a gauge direction is zero to rounding).
-NULL_TOLERANCE = 1.0 / MAX_CONDITION
-
-
-def free_directions(G):
-    """An orthonormal basis ``(p, k)`` of the directions ``A^T A = G`` leaves (nearly) free."""
-    evals, evecs = np.linalg.eigh(G)
-    top = max(float(evals[-1]), np.finfo(float).tiny) if len(evals) else 1.0
-    return evecs[:, evals <= top * NULL_TOLERANCE]
-
-
-def _rank(M):
-    if M.size == 0:
-        return 0
-    s = np.linalg.svd(M, compute_uv=False)
-    return int(np.count_nonzero(s > 1e-8 * max(1.0, float(s[0]))))
+__all__ = ["gauge_rows", "free_directions", "NULL_TOLERANCE"]
 
 
 def gauge_rows(system, C, d, automatic, weights=None, homogeneous=False, null_system=None):
     """The constraint rows to solve with: every user row, and the automatic rows that fix freedom.
+
+    The selection is :func:`funcnets.learn.form.step4.select_rows` on the free
+    directions of ``system``'s normal equations
+    (:func:`~funcnets.learn.form.step4.free_directions`), the one the general
+    Step 4 of the linear form uses to choose its constraints.
 
     Parameters
     ----------
@@ -92,21 +85,5 @@ def gauge_rows(system, C, d, automatic, weights=None, homogeneous=False, null_sy
     if not any(automatic):
         return C, d, []
     G, _, _ = normal_equations(system if null_system is None else null_system, weights)
-    N = free_directions(G)
-    keep = [k for k, auto in enumerate(automatic) if not auto]
-    scale = None  # a homogeneous system's scale row: kept, outside the rank test
-    if homogeneous and not np.any(d[keep] != 0):
-        scale = next((k for k, auto in enumerate(automatic) if auto and d[k] != 0), None)
-    rank = _rank(C[keep] @ N)
-    dropped = []
-    for k in (k for k, auto in enumerate(automatic) if auto and k != scale):
-        trial = _rank(C[keep + [k]] @ N)
-        if trial > rank:
-            keep.append(k)
-            rank = trial
-        else:
-            dropped.append(k)
-    if scale is not None:
-        keep.append(scale)
-    keep.sort()
+    keep, dropped = select_rows(C, d, automatic, free_directions(G), homogeneous)
     return C[keep], d[keep], dropped
