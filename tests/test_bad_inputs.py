@@ -985,6 +985,17 @@ def _(tmp_path):
     fit_henon(with_entry("a", np.full(50, 0.3), data))
 
 
+@case("fit: an unknown inverse beside an unknown function", fn.FitError,
+      ("uses f^-1(g(x)) inside its expression", "only where the rest of the output is known and invertible"))
+def _(tmp_path):
+    net = fn.Network("inverse beside an unknown")
+    x, y = net.inputs("x", "y")
+    f, g, h = net.function("f"), net.function("g"), net.function("h")
+    net.output("u", net.neuron(fn.SUM, net.neuron(f.inverse, net.neuron(g, x)), net.neuron(h, y)))
+    xv, yv = np.random.default_rng(0).random((2, 40))
+    fn.fit(net, {"x": xv, "y": yv, "u": xv + yv}, bases=fn.bases.Polynomial(2))
+
+
 @case("fit: homogeneous system without a function to scale", fn.FitError, "the zero solution fits trivially")
 def _(tmp_path):
     from funcnets.bases import Polynomial

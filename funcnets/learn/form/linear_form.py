@@ -218,6 +218,7 @@ class LinearForm:
         self.bases, self.given_bases = _resolve_bases(self, bases)
         if refit and data and self._tensor is None:  # a tensor block has no transformed output
             self._find_signs(data)
+            self._check_around(data)
         if refit:
             values = self.argument_values(data) if self.functions else {}
             self.bases = {n: b.fitted(values[n]) for n, b in self.bases.items()}
@@ -330,11 +331,13 @@ class LinearForm:
         return observed - offset
 
     def apply_outer(self, output, inside, data):
-        """The prediction ``g(inside)`` of an output with a known outer function ``g``."""
-        if output.transform is None:
+        """The prediction ``g(inside)`` of an output with a known outer function ``g`` (``inside``
+        the inverted function's value where ``g`` is around an inverse: ``g(k^-1(S))``)."""
+        transform = output.transform if output.transform is not None else output.around
+        if transform is None:
             return inside
         ctx = Context(self, data, len(inside))
-        return output.transform.apply(inside, ctx.value, self.signs.get(output.name, 1))
+        return transform.apply(inside, ctx.value, self.signs.get(output.name, 1))
 
     def _find_signs(self, data):
         """The sign of each output learned as ``log|z|`` (a layer ``d * exp(E)``)."""
@@ -350,6 +353,13 @@ class LinearForm:
                 f"log|{output.name}| = log|{output.transform.scaled}| + ..., which needs outputs "
                 f"of one sign and never zero. Got {int(np.sum(z > 0))} positive and "
                 f"{int(np.sum(z <= 0))} nonpositive values.")
+
+    def _check_around(self, data):
+        """The outputs of ``g(k^-1(S))`` lie in the range of ``g`` (``k`` is learned at ``g^-1(z)``)."""
+        for output in self.outputs:
+            if output.around is not None:
+                z = np.asarray(data[output.name], dtype=float)
+                output.around.invert(z, Context(self, data, len(z)).value, 1, output.name)
 
     def decode_constant(self, name, value):
         """The value of constant ``name`` from its column (``log|d|`` for a scaled layer)."""

@@ -26,7 +26,7 @@ from sympy.core.function import AppliedUndef
 
 from ...errors import FitError
 from ..solution import CONSTANTS
-from .outer import peel
+from .outer import _Z, SIGN, peel
 from ...network.functions import base_name, cancel_inverses, inverse_name, is_inverse_name
 
 __all__ = ["Term", "LinearExpression", "OutputForm", "linearize", "cancel_inverses", "CONSTANTS"]
@@ -62,7 +62,10 @@ class OutputForm:
     :class:`~funcnets.learn.outer.OuterTransform`: the residual is ``inner - g^-1(output)``).
 
     ``composites`` maps the name of a new unknown function of one variable to the
-    composition it stands for (``"f(h(x))"`` -> ``f(h(x))``).
+    composition it stands for (``"f(h(x))"`` -> ``f(h(x))``).  ``around`` is a known
+    invertible function around the inverse of an implicit output, ``output =
+    g(k^-1(inner))`` (an :class:`~funcnets.learn.outer.OuterTransform`): the residual is
+    ``inner - k(g^-1(output))``, the prediction ``g(k^-1(inner))``.
     """
 
     name: str
@@ -71,6 +74,14 @@ class OutputForm:
     expression: object
     transform: object = None
     composites: tuple = ()
+    around: object = None
+
+    @property
+    def observed(self):
+        """The argument of ``outer`` at the data: the output, or ``g^-1(output)`` (``around``)."""
+        if self.around is None:
+            return sympy.Symbol(self.name)
+        return self.around.inverse.xreplace({_Z: sympy.Symbol(self.name), SIGN: sympy.Integer(1)})
 
     @property
     def explicit(self):
@@ -81,12 +92,14 @@ class OutputForm:
         """Terms of the residual ``inner - output`` or ``inner - outer(output)``."""
         if self.outer is None:
             return self.inner.terms
-        own = Term(self.outer, -1, sympy.Symbol(self.name), sympy.Integer(-1))
+        own = Term(self.outer, -1, self.observed, sympy.Integer(-1))
         return self.inner.terms + (own,)
 
     def __repr__(self):
         if self.transform is not None:
             kind = f"learned as {self.transform.describe(self.name)}"
+        elif self.around is not None:
+            kind = f"implicit in {self.outer} at {self.around.describe(self.name)}"
         else:
             kind = "explicit" if self.outer is None else f"implicit in {self.outer}"
         return f"OutputForm({self.name} = {self.expression}, {kind})"
@@ -133,19 +146,23 @@ def linearize(expr, unknown, constants, where):
 def _output_form(name, expr, unknown, constants, model):
     """The :class:`OutputForm` of output ``name`` = ``expr`` (memoized: refits reuse it)."""
     expr = cancel_inverses(expr, unknown)
-    outer = None
-    if isinstance(expr, AppliedUndef) and is_inverse_name(expr.func.__name__):
-        base = base_name(expr.func.__name__)
-        if base in unknown:
-            outer, expr = base, expr.args[0]
+    original = expr
+    outer, around = None, None
+    if not _is_unknown_inverse(expr, unknown):  # g(k^-1(S)), g known and invertible: k(g^-1(z)) = S
+        peeled = peel(expr, unknown, constants, lambda e: _is_unknown_inverse(e, unknown))
+        if peeled is not None and peeled[0].scaled is None and _is_unknown_inverse(peeled[1], unknown):
+            around, expr = peeled
+    if _is_unknown_inverse(expr, unknown):
+        outer, expr = base_name(expr.func.__name__), expr.args[0]
     inverses = [a for a in expr.atoms(AppliedUndef) if is_inverse_name(a.func.__name__)]
     if inverses:
         raise FitError(
             f"Output '{name}' of '{model}' uses {inverses[0]} inside its expression; the "
-            "learner handles an inverse only as the outermost function (u = k^-1(...)). "
-            "Simplify the network or restructure it."
+            "learner inverts an unknown function only where the rest of the output is known and "
+            "invertible around it (u = g(k^-1(...)), g known: exp, log, powers, constant factors "
+            "and offsets). Simplify the network or restructure it."
         )
-    whole = expr if outer is None else sympy.Function(inverse_name(outer))(expr)
+    whole = original if outer is not None else expr
     expr, composites = reparameterize_composites(expr, unknown, constants)
     unknown = unknown | {c for c, _ in composites}
     transform = None
@@ -164,7 +181,13 @@ def _output_form(name, expr, unknown, constants, model):
                 f"({peeled[0].describe(name)} = {peeled[1]}), but what it wraps is still not linear "
                 "in the unknown functions and constants, so least squares cannot learn it.") from None
         transform = peeled[0]
-    return OutputForm(name, inner, outer, whole, transform, composites)
+    return OutputForm(name, inner, outer, whole, transform, composites, around)
+
+
+def _is_unknown_inverse(expr, unknown):
+    """``k^-1(S)`` with ``k`` a learned function."""
+    return (isinstance(expr, AppliedUndef) and is_inverse_name(expr.func.__name__)
+            and base_name(expr.func.__name__) in unknown)
 
 
 def _is_linear(expr, unknown, constants, name):
