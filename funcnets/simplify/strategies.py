@@ -5,8 +5,12 @@ The algorithm (in the spirit of ``sympy.strategies.exhaust``):
 1. Step 3, simplification: try the Step-3 theorems of the registry in order
    on every place where they match; the first application whose network
    scores no worse than the current one is kept, and the search starts
-   again from the top.  It stops when no theorem applies (or after
-   ``max_steps`` applications).
+   again from the top.  Where none applies but equations are left (what
+   a substitution leaves in a chained system, ``f(x + y) = c x + h(y)``
+   after Cauchy solved ``g``), the theorems run again on each equation with
+   its known terms generalized to unknown functions, and a solution that
+   specializes back is kept (:mod:`funcnets.simplify.generalize`).  It
+   stops when nothing applies (or after ``max_steps`` applications).
 2. Step 4, uniqueness: every Step-4 theorem adds its conditions for each
    output it matches whose functions did not already receive constraints in
    Step 3.
@@ -37,6 +41,7 @@ import sympy
 from .._validation import check_int
 from ..errors import ParameterError, SimplificationError
 from .equation import equation_network
+from .generalize import generalized_step
 from .matching import constrained_functions, memoized
 from .result import Simplification
 from ..network import Network
@@ -143,11 +148,16 @@ def _check_theorems(theorems):
     return theorems
 
 
-def _run(net, theorems, max_steps):
+def _run(net, theorems, max_steps, generalize=True):
     current, steps, rejected = net, [], []
     simplifiers = [t for t in theorems if t.step == 3]
     for _ in range(max_steps):
         step = _first_improvement(current, simplifiers, rejected)
+        if step is None and generalize and current.equations():
+            # what a substitution left may match once its known terms are generalized
+            step = generalized_step(current, lambda n: _run(n, simplifiers, max_steps, generalize=False))
+            if step is not None and score(step.network) > score(current):
+                step = None
         if step is None:
             break
         steps.append(step)
