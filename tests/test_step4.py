@@ -216,9 +216,10 @@ def test_a_model_with_no_freedom_gets_no_general_constraint():
     assert fitted._form.general_constraints == ()
 
 
-@pytest.mark.xfail(strict=True, reason="the streamed fit needs one call, form.complete_streamed(G, "
-                   "scan['ranges'], homogeneous, null G) before fix_gauge in Passes.solve "
-                   "(funcnets/learn/solvers/streamed.py, another worktree's file this round)")
+@pytest.mark.xfail(strict=True, reason="the streamed fit needs two lines in funcnets/learn/solvers/streamed.py "
+                   "(another worktree's file this round): the normal pass also sums G_any, the normal "
+                   "equations of form.permuted(chunk), and Passes.solve calls form.complete_streamed(G, "
+                   "scan['ranges'], homogeneous, G_any) before fix_gauge")
 def test_a_streamed_fit_finds_the_general_constraints_too():
     from funcnets.learn.chunked import fit_streamed
 
@@ -228,3 +229,13 @@ def test_a_streamed_fit_finds_the_general_constraints_too():
     chunks = [{k: v[i:i + 100] for k, v in data.items()} for i in range(0, 400, 100)]
     streamed = fit_streamed(net, chunks, bases=basis)
     assert len(streamed._form.general_constraints) == 1
+
+
+@pytest.mark.parametrize("method", ["minimax", "l1"])
+def test_the_linear_programs_get_the_same_gauge(method):
+    fitted, truth, names = _fit(_fgh)
+    net, _, _, basis = _fgh()
+    inputs, out = _data(truth, names, 300, 0)
+    other = fn.fit(net, {**inputs, "z": out}, bases=basis, method=method)
+    assert [str(r) for r in other._form.general_constraints] == [str(r) for r in fitted._form.general_constraints]
+    assert _held_out(other, truth, names) < 1e-8
