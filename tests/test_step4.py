@@ -172,7 +172,7 @@ def test_the_gram_matrix_alone_gives_the_same_constraints():
     G = sum(A[k:k + 70].T @ A[k:k + 70] for k in range(0, len(A), 70))  # chunk by chunk
     values = form.argument_values(data)
     points = {n: step4.data_points(values[n], form.bases[n].n_basis + 2) for n in form.functions}
-    added = form.complete_gauge(G, points)
+    added = form.complete_gauge(step4.free_directions(G), points)
     assert [str(r) for r in added] == [str(r) for r in memory._form.general_constraints]
 
 
@@ -195,14 +195,28 @@ def test_the_streamed_entry_point_fixes_the_same_freedom_from_ranges():
     assert np.linalg.matrix_rank(A @ Z) == Z.shape[1]
 
 
+def test_an_ill_conditioned_direction_is_not_taken_for_the_gauge():
+    """Polynomial(8) on [0.3, 1.3]: the normal matrix cannot tell its small directions from free
+    ones, the rows can; fixing them would over-constrain the fit (an error of 0.5)."""
+    net, _, names, _ = _ffg()
+    truth = lambda x, y, w: np.log(x) + np.log(y) + w**2
+    inputs, out = _data(truth, names, 400, 0, low=0.3, high=1.3)
+    fitted = fn.fit(net, {**inputs, "z": out}, bases=bases.Polynomial(8))
+    assert len(fitted._form.general_constraints) == 1
+    own = fn.fit(net, {**inputs, "z": out}, bases=bases.Polynomial(8), constraints=["f(1)"])  # the same fit
+    held, _ = _data(truth, names, 200, 1, low=0.4, high=1.2)
+    assert np.max(np.abs(fitted.predict(**held) - own.predict(**held))) < 1e-8
+    assert np.max(np.abs(fitted.predict(**held) - truth(*held.values()))) < 1e-4  # log by degree 8
+
+
 def test_free_directions_do_not_depend_on_column_units():
     rng = np.random.default_rng(1)
     A = rng.standard_normal((50, 4))
     A[:, 3] = A[:, 0] - A[:, 1]  # one free direction
     for scale in (1.0, 1e-7, 1e7):
         B = A * np.array([1.0, 1.0, scale, 1.0])
-        N = step4.free_directions(B.T @ B)
-        assert N.shape == (4, 1) and np.allclose(B @ N, 0, atol=1e-9 * np.abs(B).max())
+        for N in (step4.free_directions(B.T @ B), step4.free_rows(B)):
+            assert N.shape == (4, 1) and np.allclose(B @ N, 0, atol=1e-9 * np.abs(B).max())
 
 
 def test_a_model_with_no_freedom_gets_no_general_constraint():

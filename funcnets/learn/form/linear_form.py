@@ -66,7 +66,7 @@ from ..solution import CHUNK_ROWS
 from .linearize import (CONSTANTS, LinearExpression, OutputForm, Term, _output_form,  # noqa: F401
                         cancel_inverses, linearize)  # (the old home of the symbolic names)
 from .spec import ModelSpec
-from .step4 import GAUGE_PREFIX, complete, data_points, gram, range_points
+from .step4 import GAUGE_PREFIX, complete, data_points, free_directions, free_rows, range_points, triangle
 from ..tensor._block import TensorBlock, product_pair
 from ...network.families import expand
 
@@ -466,25 +466,25 @@ class LinearForm:
         return np.array(rows).reshape(len(rows), self.n_columns), np.array(rhs, dtype=float)
 
     # -- the general Step 4 --------------------------------------------------------
-    def complete_gauge(self, G, points, homogeneous=False, G_any=None, data=None):
+    def complete_gauge(self, N, points, homogeneous=False, data=None):
         """Add the constraints that fix the gauge no constraint fixes yet: the general Step 4.
 
-        :mod:`funcnets.learn.form.step4` on the normal matrix ``G = A^T A`` of
-        the unconstrained design (in memory, or summed over a streamed
-        source's chunks).  ``points`` maps each learned function to its
-        candidate points (data values at quantiles of its arguments:
-        :func:`~funcnets.learn.form.step4.data_points`); ``G_any``, the normal
-        matrix of the data with every input and output permuted on its own,
-        tells the gauge (free on any data) from what these data happen to
-        leave free (collinear inputs: that stays a SingularSystemError);
-        ``homogeneous`` says every equation reads ``... = 0`` (then a scale
-        row is added where no constraint fixes the scale).  The constraints
-        added, ``f(x_g0) = 0`` at the named points ``x_g0, ...`` (their values
-        in :attr:`gauge`), are automatic: a user's constraints take their
-        place.  Returns them (also :attr:`general_constraints`).
+        :mod:`funcnets.learn.form.step4`, given ``N``, an orthonormal basis of
+        the gauge: the directions the unconstrained design leaves free on the
+        data and on the data with every input and output :meth:`permuted` on
+        its own (a gauge is free on any data; what these data happen to leave
+        free, coinciding inputs, stays a SingularSystemError).  ``points``
+        maps each learned function to its candidate points (data values at
+        quantiles of its arguments:
+        :func:`~funcnets.learn.form.step4.data_points`); ``homogeneous`` says
+        every equation reads ``... = 0`` (then a scale row is added where no
+        constraint fixes the scale).  The constraints added, ``f(x_g0) = 0``
+        at the named points ``x_g0, ...`` (their values in :attr:`gauge`), are
+        automatic: a user's constraints take their place.  Returns them (also
+        :attr:`general_constraints`).
         """
         C, d = self._constraint_rows(data)
-        chosen = complete(self, C, d, G, points, homogeneous, G_any)
+        chosen = complete(self, C, d, N, points, homogeneous)
         relations = []
         for candidate in chosen:
             names = []
@@ -498,26 +498,34 @@ class LinearForm:
         return self.general_constraints
 
     def complete_streamed(self, G, ranges, homogeneous=False, G_any=None):
-        """:meth:`complete_gauge` for a streamed fit: its summed normal matrix ``G``, the scanned
-        ``ranges`` of the functions' arguments (name -> object with ``lo``, ``hi``; the points are
-        spread over them: :func:`~funcnets.learn.form.step4.range_points`) and ``G_any``, the
-        normal matrix of every chunk :meth:`permuted`.  The streamed learner calls it once,
-        before :func:`~funcnets.learn.solvers.system.fix_gauge`."""
+        """:meth:`complete_gauge` for a streamed fit: its summed normal matrix ``G``, that of
+        every chunk :meth:`permuted`, ``G_any``, and the scanned ``ranges`` of the functions'
+        arguments (name -> object with ``lo``, ``hi``; the points are spread over them:
+        :func:`~funcnets.learn.form.step4.range_points`).  The streamed learner calls it once,
+        before :func:`~funcnets.learn.solvers.system.fix_gauge`; the normal matrices resolve
+        less than the rows (:func:`~funcnets.learn.form.step4.free_directions`)."""
         if self.general_constraints is not None or self._tensor is not None:
             return self.general_constraints or ()
         points = {name: range_points(ranges[name].lo, ranges[name].hi, self.bases[name].n_basis + 2)
                   for name in self.functions if name in ranges}
-        return self.complete_gauge(G, points, homogeneous, G_any)
+        if G_any is None:
+            N = free_directions(G)
+        else:
+            N = free_directions(G_any if homogeneous else G + G_any)
+        return self.complete_gauge(N, points, homogeneous)
 
     def _complete_in_memory(self, data):
-        """:meth:`complete_gauge` on the design of ``data`` and of ``data`` permuted column by column."""
+        """:meth:`complete_gauge` on the rows of ``data`` and of ``data`` :meth:`permuted`."""
         self.general_constraints = ()
         if not self.blocks:
             return
         values = self.argument_values(data) if self.functions else {}
         points = {name: data_points(values[name], self.bases[name].n_basis + 2) for name in self.functions}
-        self.complete_gauge(gram(self.chunks(data, reuse=False)), points, self.rhs_is_zero(data),
-                            gram(self.chunks(self.permuted(data), reuse=False)), data)
+        homogeneous = self.rhs_is_zero(data)
+        rows = [triangle(self.chunks(self.permuted(data), reuse=False))]
+        if not homogeneous:
+            rows.append(triangle(self.chunks(data, reuse=False)))
+        self.complete_gauge(free_rows(np.vstack(rows)), points, homogeneous, data)
 
     def permuted(self, data, seed=0):
         """``data`` with every input and output permuted on its own (the same values, so inside

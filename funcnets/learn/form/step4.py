@@ -53,7 +53,7 @@ import numpy as np
 import scipy.sparse as sp
 import sympy
 
-__all__ = ["free_directions", "rank", "select_rows", "van_der_corput", "gram", "data_points", "range_points",
+__all__ = ["free_directions", "free_rows", "triangle", "rank", "select_rows", "van_der_corput", "data_points", "range_points",
            "complete", "Candidate", "NULL_TOLERANCE", "RANK_TOLERANCE", "GAUGE_PREFIX"]
 
 #: The names of the general Step 4's points: ``x_g0``, ``x_g1``, ...
@@ -62,6 +62,10 @@ GAUGE_PREFIX = "x_g"
 #: An eigenvalue of the equilibrated normal matrix below this fraction of its largest is a free
 #: direction (a singular value below 1e-6 of the largest; a gauge direction is zero to rounding).
 NULL_TOLERANCE = 1e-12
+
+#: A singular value of the equilibrated design below this fraction of its largest is a free
+#: direction (what the solver, at ``MAX_CONDITION = 1e12``, would refuse as singular).
+ROW_TOLERANCE = 1e-12
 
 #: Relative size of a singular value of ``C N`` below which a row fixes no further direction.
 RANK_TOLERANCE = 1e-8
@@ -91,6 +95,43 @@ def free_directions(G):
     if free.shape[1] == 0:
         return free
     return np.linalg.qr(scale[:, None] * free)[0]
+
+
+def free_rows(R):
+    """An orthonormal basis of the directions the rows ``R`` leave free (``R a = 0``), from their SVD.
+
+    Accurate where :func:`free_directions` is not: a direction is free when
+    its singular value, the columns equilibrated, is below
+    :data:`ROW_TOLERANCE` of the largest -- below what the solver would trust
+    (``MAX_CONDITION``) -- while on the normal matrix the squared condition
+    leaves an ill-conditioned direction indistinguishable from a free one.
+    """
+    R = np.asarray(R, dtype=float)
+    p = R.shape[1]
+    norms = np.sqrt(np.einsum("ij,ij->j", R, R))
+    top = float(np.max(norms, initial=0.0))
+    if top <= 0:
+        return np.eye(p)
+    seen = norms > top * np.finfo(float).eps
+    scale = np.where(seen, 1.0 / np.where(seen, norms, 1.0), 1.0)
+    Rs = R * scale[None, :]
+    Rs[:, ~seen] = 0.0
+    _, sv, vt = np.linalg.svd(Rs, full_matrices=True)
+    sv = np.concatenate([sv, np.zeros(p - len(sv))])
+    free = vt[sv <= sv[0] * ROW_TOLERANCE].T
+    if free.shape[1] == 0:
+        return free
+    return np.linalg.qr(scale[:, None] * free)[0]
+
+
+def triangle(chunks):
+    """The ``(p, p)`` triangle ``R`` with ``R^T R = A^T A``, by QR over ``(rows, A, b)`` chunks
+    (each chunk stacked under the triangle so far: the design is never held whole)."""
+    R = None
+    for _, A, _ in chunks:
+        A = A.toarray() if sp.issparse(A) else np.asarray(A, dtype=float)
+        R = np.linalg.qr(A if R is None else np.vstack([R, A]), mode="r")
+    return R
 
 
 def rank(M):
@@ -144,15 +185,6 @@ def van_der_corput(n):
         out.append(x)
         k += 1
     return out
-
-
-def gram(chunks):
-    """``A^T A`` summed over ``(rows, A, b)`` chunks (dense or sparse ``A``)."""
-    G = None
-    for _, A, _ in chunks:
-        part = (A.T @ A).toarray() if sp.issparse(A) else A.T @ A
-        G = part if G is None else G + part
-    return G
 
 
 def data_points(values, n):
@@ -221,7 +253,7 @@ def _row(form, candidate):
     return row
 
 
-def complete(form, C, d, G, points, homogeneous=False, G_any=None):
+def complete(form, C, d, N, points, homogeneous=False):
     """The candidates that fix what ``C a = d`` (``form.automatic`` flags) leaves free.
 
     Parameters
@@ -230,28 +262,23 @@ def complete(form, C, d, G, points, homogeneous=False, G_any=None):
         With its bases attached.
     C, d : arrays
         Its constraint rows so far (the theorems' and the user's).
-    G : array ``(p, p)``
-        The normal matrix of the design (``A^T A``; weights do not change its null space).
+    N : array ``(p, k)``
+        An orthonormal basis of the gauge: the directions free on these data
+        and on the data with every input and output permuted on its own (a
+        gauge is free on any data); in a homogeneous system, free on the
+        permuted data (on exact data the solution itself is free on the data):
+        :func:`free_rows` of the stacked triangles in memory,
+        :func:`free_directions` of the summed normal matrices when streamed.
     points : dict
         Function name -> candidate points, in order (:func:`data_points`).
     homogeneous : bool
         Every equation reads ``... = 0``: the scale is free too.
-    G_any : array, optional
-        The normal matrix of the design on the data with every input and output
-        permuted on its own: a gauge direction is free on any data, so the
-        directions fixed are those free in ``G`` and ``G_any`` both (in a
-        homogeneous system, free in ``G_any``: on exact data the solution
-        itself is free in ``G``).  Without it, those free in ``G``.
 
     Returns
     -------
     list of Candidate
         Those kept, in order; each fixes one free direction.
     """
-    if G_any is None:
-        N = free_directions(G)
-    else:
-        N = free_directions(G_any if homogeneous else G + G_any)
     C = np.asarray(C, dtype=float).reshape(-1, form.n_columns)
     d = np.asarray(d, dtype=float).reshape(len(C), -1)[:, 0] if len(C) else np.zeros(0)
     automatic = tuple(form.automatic)
