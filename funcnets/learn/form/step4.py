@@ -1,18 +1,21 @@
 """The general Step 4: the directions the data leave free, and the constraints that fix exactly those.
 
 A model linear in its unknowns determines its coefficients only up to the
-null space of its normal equations ``G = A^T A``: ``z = f(x) + f(y) + g(w)``
-leaves ``f + c, g - 2 c`` free, ``z = f(x) + g(y) + h(x + y)`` two levels and
+directions its design ``A`` leaves free: ``z = f(x) + f(y) + g(w)`` leaves
+``f + c, g - 2 c`` free, ``z = f(x) + g(y) + h(x + y)`` two levels and
 ``f + a x, g + a y, h - a (x + y)``.  Where a uniqueness theorem matched
 (:mod:`funcnets.simplify.uniqueness`), its constraints fix that freedom; where
-none did, this module does, for every linear model, from ``G`` alone (so a
-streamed fit, which never holds the rows, can call it on its summed normal
-equations):
+none did, this module does, for every linear model:
 
-1. :func:`free_directions`: an orthonormal basis ``N`` of the null space of
-   ``G``, to a scale-aware tolerance (``G`` equilibrated by its diagonal
-   first, so a column of small norm -- ``x^6`` on ``[0, 0.1]`` -- is not
-   mistaken for a free one);
+1. the gauge, an orthonormal basis ``N`` of the directions free on the data
+   *and* on the data with every input and output permuted on its own (a gauge
+   is free whatever the data; two inputs that happen to coincide leave more
+   free, and that stays a SingularSystemError).  In memory :func:`free_rows`
+   reads it from the SVD of the QR triangles of both designs
+   (:func:`triangle`, chunk by chunk), the columns equilibrated, free below
+   what the solver would trust; a streamed fit, which holds only summed normal
+   matrices, uses :func:`free_directions` (equilibrated too, but the squared
+   condition number resolves less: :data:`NULL_TOLERANCE`);
 2. candidate constraints on named functions at named points: ``f(x_g) = 0``
    with ``x_g`` a data value at a quantile of ``f``'s training arguments
    (``0.5``, then ``0.25``, ``0.75``, ``0.125``, ...: the functions in turn),
@@ -31,7 +34,7 @@ replace the automatic ones row for row.  A point is a data value, so a row
 never fixes a coefficient that no data see (a B-spline span without data):
 that is the coverage check's, or a penalty's, to determine.
 :func:`funcnets.learn.solvers.gauge.gauge_rows` runs the same selection in
-the solver.
+the solver, on the normal matrix.
 
 Examples
 --------
