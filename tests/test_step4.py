@@ -253,3 +253,21 @@ def test_the_linear_programs_get_the_same_gauge(method):
     other = fn.fit(net, {**inputs, "z": out}, bases=basis, method=method)
     assert [str(r) for r in other._form.general_constraints] == [str(r) for r in fitted._form.general_constraints]
     assert _held_out(other, truth, names) < 1e-8
+
+
+def test_many_samples_look_at_a_subsample_first():
+    """Beyond 2 SUBSAMPLE samples the gauge is first looked for on a subsample: where the theorems'
+    constraints fix it there they fix it on all data (additive); else all data are read (f twice)."""
+    from funcnets.learn.form.linear_form import SUBSAMPLE
+
+    n = 2 * SUBSAMPLE + 500
+    net, truth, names, basis = _ffg()
+    inputs, out = _data(truth, names, n, 8)
+    twice = fn.fit(net, {**inputs, "z": out}, bases=basis)
+    assert [str(r) for r in twice._form.general_constraints] == ["Eq(f(x_g0), 0)"]
+    assert _held_out(twice, truth, names) < 1e-8
+    rng = np.random.default_rng(9)
+    x = rng.uniform(0, 1, (3, n))
+    additive = fn.fit(fn.models.additive(3), {"x_1": x[0], "x_2": x[1], "x_3": x[2], "z": x[0] + x[1]**2 + x[2]**3},
+                      bases=bases.Polynomial(3))
+    assert additive._form.general_constraints == () and len(additive.spec.constraints) == 2

@@ -70,7 +70,11 @@ from .step4 import GAUGE_PREFIX, complete, data_points, free_directions, free_ro
 from ..tensor._block import TensorBlock, product_pair
 from ...network.families import expand
 
-__all__ = ["Block", "LinearForm"]
+__all__ = ["Block", "LinearForm", "SUBSAMPLE"]
+
+#: Samples of the subsample on which the general Step 4 first looks for a gauge left free (at
+#: least ten per coefficient); only where one is left does it read all the data.
+SUBSAMPLE = 2000
 
 
 @dataclass
@@ -522,10 +526,22 @@ class LinearForm:
         values = self.argument_values(data) if self.functions else {}
         points = {name: data_points(values[name], self.bases[name].n_basis + 2) for name in self.functions}
         homogeneous = self.rhs_is_zero(data)
+        n, size = _n_samples(data, self.spec), max(SUBSAMPLE, 10 * self.n_columns)
+        if n > 2 * size:  # a subsample leaves free at least what all data do: often nothing to add
+            rows = np.sort(np.random.default_rng(1).choice(n, size, replace=False))
+            sub = {k: np.asarray(v)[rows] for k, v in data.items()}
+            C, d = self._constraint_rows(data)
+            if not complete(self, C, d, self._gauge(sub, homogeneous), points, homogeneous):
+                return
+        self.complete_gauge(self._gauge(data, homogeneous), points, homogeneous, data)
+
+    def _gauge(self, data, homogeneous):
+        """The directions free on ``data`` and on ``data`` :meth:`permuted` (the latter alone
+        for a homogeneous system), from the QR triangles of their designs."""
         rows = [triangle(self.chunks(self.permuted(data), reuse=False))]
         if not homogeneous:
             rows.append(triangle(self.chunks(data, reuse=False)))
-        self.complete_gauge(free_rows(np.vstack(rows)), points, homogeneous, data)
+        return free_rows(np.vstack(rows))
 
     def permuted(self, data, seed=0):
         """``data`` with every input and output permuted on its own (the same values, so inside
