@@ -66,10 +66,15 @@ from ..solution import CHUNK_ROWS
 from .linearize import (CONSTANTS, LinearExpression, OutputForm, Term, _output_form,  # noqa: F401
                         cancel_inverses, linearize)  # (the old home of the symbolic names)
 from .spec import ModelSpec
+from .step4 import GAUGE_PREFIX, complete, data_points, free_directions, free_rows, range_points, triangle
 from ..tensor._block import TensorBlock, product_pair
 from ...network.families import expand
 
-__all__ = ["Block", "LinearForm"]
+__all__ = ["Block", "LinearForm", "SUBSAMPLE"]
+
+#: Samples of the subsample on which the general Step 4 first looks for a gauge left free (at
+#: least ten per coefficient); only where one is left does it read all the data.
+SUBSAMPLE = 2000
 
 
 @dataclass
@@ -115,6 +120,7 @@ class LinearForm:
         # the user's own equations always hold.
         self.automatic = (True,) * len(spec.constraints) + (False,) * len(extra)
         self.conventional = {}
+        self.general_constraints = None  # the general Step 4's, once it ran (complete_gauge)
         if self._tensor is not None:
             self.functions = []
         else:
@@ -216,6 +222,7 @@ class LinearForm:
         self.bases, self.given_bases = _resolve_bases(self, bases)
         if refit and data and self._tensor is None:  # a tensor block has no transformed output
             self._find_signs(data)
+            self._check_around(data)
         if refit:
             values = self.argument_values(data) if self.functions else {}
             self.bases = {n: b.fitted(values[n]) for n, b in self.bases.items()}
@@ -328,11 +335,13 @@ class LinearForm:
         return observed - offset
 
     def apply_outer(self, output, inside, data):
-        """The prediction ``g(inside)`` of an output with a known outer function ``g``."""
-        if output.transform is None:
+        """The prediction ``g(inside)`` of an output with a known outer function ``g`` (``inside``
+        the inverted function's value where ``g`` is around an inverse: ``g(k^-1(S))``)."""
+        transform = output.transform if output.transform is not None else output.around
+        if transform is None:
             return inside
         ctx = Context(self, data, len(inside))
-        return output.transform.apply(inside, ctx.value, self.signs.get(output.name, 1))
+        return transform.apply(inside, ctx.value, self.signs.get(output.name, 1))
 
     def _find_signs(self, data):
         """The sign of each output learned as ``log|z|`` (a layer ``d * exp(E)``)."""
@@ -348,6 +357,13 @@ class LinearForm:
                 f"log|{output.name}| = log|{output.transform.scaled}| + ..., which needs outputs "
                 f"of one sign and never zero. Got {int(np.sum(z > 0))} positive and "
                 f"{int(np.sum(z <= 0))} nonpositive values.")
+
+    def _check_around(self, data):
+        """The outputs of ``g(k^-1(S))`` lie in the range of ``g`` (``k`` is learned at ``g^-1(z)``)."""
+        for output in self.outputs:
+            if output.around is not None:
+                z = np.asarray(data[output.name], dtype=float)
+                output.around.invert(z, Context(self, data, len(z)).value, 1, output.name)
 
     def decode_constant(self, name, value):
         """The value of constant ``name`` from its column (``log|d|`` for a scaled layer)."""
@@ -420,7 +436,17 @@ class LinearForm:
 
     # -- constraints ---------------------------------------------------------------
     def constraint_system(self, data=None):
-        """``(C, d)`` of the Step 4 constraints with gauge values substituted (C may be 0 x p)."""
+        """``(C, d)`` of the Step 4 constraints with gauge values substituted (C may be 0 x p).
+
+        The first call with data in memory runs the general Step 4 first
+        (:meth:`complete_gauge`): the constraints then also fix what no
+        theorem's constraint fixes.
+        """
+        if data is not None and self.general_constraints is None and self._tensor is None:
+            self._complete_in_memory(data)
+        return self._constraint_rows(data)
+
+    def _constraint_rows(self, data):
         gauge = self.resolved_gauge(data)
         rows, rhs = [], []
         for rel in self.constraint_relations:
@@ -442,6 +468,87 @@ class LinearForm:
             rows.append(row)
             rhs.append(-float(lin.offset))
         return np.array(rows).reshape(len(rows), self.n_columns), np.array(rhs, dtype=float)
+
+    # -- the general Step 4 --------------------------------------------------------
+    def complete_gauge(self, N, points, homogeneous=False, data=None):
+        """Add the constraints that fix the gauge no constraint fixes yet: the general Step 4.
+
+        :mod:`funcnets.learn.form.step4`, given ``N``, an orthonormal basis of
+        the gauge: the directions the unconstrained design leaves free on the
+        data and on the data with every input and output :meth:`permuted` on
+        its own (a gauge is free on any data; what these data happen to leave
+        free, coinciding inputs, stays a SingularSystemError).  ``points``
+        maps each learned function to its candidate points (data values at
+        quantiles of its arguments:
+        :func:`~funcnets.learn.form.step4.data_points`); ``homogeneous`` says
+        every equation reads ``... = 0`` (then a scale row is added where no
+        constraint fixes the scale).  The constraints added, ``f(x_g0) = 0``
+        at the named points ``x_g0, ...`` (their values in :attr:`gauge`), are
+        automatic: a user's constraints take their place.  Returns them (also
+        :attr:`general_constraints`).
+        """
+        C, d = self._constraint_rows(data)
+        chosen = complete(self, C, d, N, points, homogeneous)
+        relations = []
+        for candidate in chosen:
+            names = []
+            for point in candidate.points:
+                names.append(_fresh_gauge_name(self.gauge, self.spec, GAUGE_PREFIX))
+                self.gauge[names[-1]] = float(point)
+            relations.append(candidate.relation(names))
+        self.general_constraints = tuple(relations)
+        self.constraint_relations += self.general_constraints
+        self.automatic += (True,) * len(relations)
+        return self.general_constraints
+
+    def complete_streamed(self, G, ranges, homogeneous=False, G_any=None):
+        """:meth:`complete_gauge` for a streamed fit: its summed normal matrix ``G``, that of
+        every chunk :meth:`permuted`, ``G_any``, and the scanned ``ranges`` of the functions'
+        arguments (name -> object with ``lo``, ``hi``; the points are spread over them:
+        :func:`~funcnets.learn.form.step4.range_points`).  The streamed learner calls it once,
+        before :func:`~funcnets.learn.solvers.system.fix_gauge`; the normal matrices resolve
+        less than the rows (:func:`~funcnets.learn.form.step4.free_directions`)."""
+        if self.general_constraints is not None or self._tensor is not None:
+            return self.general_constraints or ()
+        points = {name: range_points(ranges[name].lo, ranges[name].hi, self.bases[name].n_basis + 2)
+                  for name in self.functions if name in ranges}
+        if G_any is None:
+            N = free_directions(G)
+        else:
+            N = free_directions(G_any if homogeneous else G + G_any)
+        return self.complete_gauge(N, points, homogeneous)
+
+    def _complete_in_memory(self, data):
+        """:meth:`complete_gauge` on the rows of ``data`` and of ``data`` :meth:`permuted`."""
+        self.general_constraints = ()
+        if not self.blocks:
+            return
+        values = self.argument_values(data) if self.functions else {}
+        points = {name: data_points(values[name], self.bases[name].n_basis + 2) for name in self.functions}
+        homogeneous = self.rhs_is_zero(data)
+        n, size = _n_samples(data, self.spec), max(SUBSAMPLE, 10 * self.n_columns)
+        if n > 2 * size:  # a subsample leaves free at least what all data do: often nothing to add
+            rows = np.sort(np.random.default_rng(1).choice(n, size, replace=False))
+            sub = {k: np.asarray(v)[rows] for k, v in data.items()}
+            C, d = self._constraint_rows(data)
+            if not complete(self, C, d, self._gauge(sub, homogeneous), points, homogeneous):
+                return
+        self.complete_gauge(self._gauge(data, homogeneous), points, homogeneous, data)
+
+    def _gauge(self, data, homogeneous):
+        """The directions free on ``data`` and on ``data`` :meth:`permuted` (the latter alone
+        for a homogeneous system), from the QR triangles of their designs."""
+        rows = [triangle(self.chunks(self.permuted(data), reuse=False))]
+        if not homogeneous:
+            rows.append(triangle(self.chunks(data, reuse=False)))
+        return free_rows(np.vstack(rows))
+
+    def permuted(self, data, seed=0):
+        """``data`` with every input and output permuted on its own (the same values, so inside
+        every basis domain): its free directions are those free on any data, the gauge."""
+        rng = np.random.default_rng(seed)
+        n = _n_samples(data, self.spec)
+        return {k: np.asarray(v)[rng.permutation(n)] for k, v in data.items()}
 
     def _check_constraint_functions(self, rel):
         for app in sorted(rel.atoms(AppliedUndef), key=str):
@@ -649,12 +756,12 @@ def _shared_level(outputs, outer, composite):
     return len(ratios) == 1
 
 
-def _fresh_gauge_name(gauge, spec):
+def _fresh_gauge_name(gauge, spec, prefix="x_c"):
     taken = set(gauge) | set(spec.inputs) | set(spec.outputs) | set(spec.constants)
     k = 0
-    while f"x_c{k}" in taken:
+    while f"{prefix}{k}" in taken:
         k += 1
-    return f"x_c{k}"
+    return f"{prefix}{k}"
 
 
 def _composite_bases(form, bases, wanted):
