@@ -74,8 +74,11 @@ def test_user_built_network(client):
     again = fn.fit(net, lazy, bases.Polynomial(3), constraints=["g(0) - 1"])
     unweighted = fn.fit(net, data, bases.Polynomial(3), constraints=["g(0) - 1"])
     _close(again.coefficients("g"), unweighted.coefficients("g"))
-    with pytest.raises(SingularSystemError):
-        fit_distributed(net, lazy, bases.Polynomial(3), client=client)
+    # no constraint: the general Step 4 fixes the gauge (g -> g + c, h -> h - c y) as in memory
+    free = fit_distributed(net, lazy, bases.Polynomial(3), weights=w, client=client)
+    assert len(free._form.general_constraints) == 1
+    inputs = {k: data[k] for k in ("x", "y")}
+    np.testing.assert_allclose(free.predict(**inputs), direct.predict(**inputs), atol=1e-8)
 
 
 def test_chunk_files_and_foot_points_on_the_cluster(client, tmp_path):

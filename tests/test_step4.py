@@ -230,10 +230,6 @@ def test_a_model_with_no_freedom_gets_no_general_constraint():
     assert fitted._form.general_constraints == ()
 
 
-@pytest.mark.xfail(strict=True, reason="the streamed fit needs two lines in funcnets/learn/solvers/streamed.py "
-                   "(another worktree's file this round): the normal pass also sums G_any, the normal "
-                   "equations of form.permuted(chunk), and Passes.solve calls form.complete_streamed(G, "
-                   "scan['ranges'], homogeneous, G_any) before fix_gauge")
 def test_a_streamed_fit_finds_the_general_constraints_too():
     from funcnets.learn.chunked import fit_streamed
 
@@ -243,6 +239,8 @@ def test_a_streamed_fit_finds_the_general_constraints_too():
     chunks = [{k: v[i:i + 100] for k, v in data.items()} for i in range(0, 400, 100)]
     streamed = fit_streamed(net, chunks, bases=basis)
     assert len(streamed._form.general_constraints) == 1
+    direct = fn.fit(net, data, bases=basis)  # another gauge point maybe, the same predictions
+    np.testing.assert_allclose(streamed.predict(**inputs), direct.predict(**inputs), atol=1e-8)
 
 
 @pytest.mark.parametrize("method", ["minimax", "l1"])

@@ -136,6 +136,7 @@ class Passes:
         G, h, bb = sums["G"], sums["h"], sums["bb"]
         homogeneous = not sums["rhs_nonzero"]
         null = _root_system(sums["G_null"]) if homogeneous and "G_null" in sums else None
+        form.complete_streamed(G, scan["ranges"], homogeneous, sums["G_any"])
         C, d = fix_gauge(form, *form.constraint_system(None), _root_system(G), None, homogeneous, null)
         system = job.system(scan["n"], scan["weights"]["zero"] if "weights" in scan else 0)
         return solve_normal(system, G, h, bb, C, d, job.penalty, self.problem.max_condition, refine)
@@ -244,6 +245,9 @@ class _Job:
         system, weights = self._system(chunk)
         out["G"], out["h"], out["bb"] = normal_equations(system, weights)
         out["rhs_nonzero"] = not self.form.rhs_is_zero(_data(chunk))
+        # the general Step 4 (funcnets.learn.form.step4): what the chunk with every input and
+        # output permuted on its own leaves free is a gauge, not a coincidence of these data
+        out["G_any"], _, _ = normal_equations(FormSystem(self.form, self.form.permuted(_data(chunk))), weights)
         if not out["rhs_nonzero"] and any(self.form.automatic):
             # a homogeneous system's gauge is what the design with shuffled outputs leaves
             # free (funcnets.learn.gauge); shuffled within the chunk, the same on any worker
