@@ -15,7 +15,7 @@ from funcnets.bases import Polynomial
 from funcnets.simplify import REGISTRY, get
 from funcnets.simplify.equation import equation_network
 
-NEW = ("dalembert_equation", "quadratic_equation", "reproductive_family")
+NEW = ("dalembert_equation", "quadratic_equation", "reproductive_family", "levi_civita_equation")
 
 
 # ----------------------------------------------------------- notation independence
@@ -247,11 +247,3 @@ def test_bracketings_that_are_not_irreducible_are_declined(text):
     assert "bracketed_associativity" not in [s.theorem for s in result.steps]
     if result.simplified:
         assert result.verify(n_points=20).ok
-
-
-def test_levi_civita_with_two_terms_has_no_theorem_yet_and_is_left_unsolved():
-    """f(x + y) = a(x) b(y) + c(x) d(y): exponential polynomials, not registered (issue 26)."""
-    result = fn.simplify("f(x + y) = a(x)*b(y) + c(x)*d(y)")
-    assert not result.applied and "No theorem of the registry applies" in result.message
-    one_term = fn.simplify("f(x + y) = a(x)*b(y)")  # n = 1 is Pexider's exponential equation
-    assert one_term.steps[0].theorem == "pexider_exponential" and one_term.verify().ok

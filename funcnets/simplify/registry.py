@@ -35,6 +35,7 @@ from .cauchy import (
     PexiderPower,
 )
 from .jensen import JensenEquation
+from .levi_civita import LeviCivitaEquation
 from .reproductive import ReproductiveFamily
 from .serial import SerialNetwork
 from .sum_difference import DAlembertEquation, QuadraticEquation
@@ -76,6 +77,7 @@ REGISTRY = (
     QuadraticEquation(),
     DAlembertEquation(),
     ReproductiveFamily(),
+    LeviCivitaEquation(),
     AdditiveUniqueness(),
     SeparableUniqueness(),
 )
