@@ -1643,6 +1643,14 @@ def _(tmp_path):
     fn.simplify("f(x) = 1")
 
 
+@case("simplify: an equation whose given functions are not in it", fn.ParameterError,
+      ("The 'given' parameter of equation_network names 'g'", "the functions are a, alpha_0, b, f_0"))
+def _(tmp_path):
+    from funcnets.simplify.equation import equation_network
+
+    equation_network("a(s)*b(t) = alpha_0(s)*f_0(t)", given=["g"])
+
+
 @case("simplify: an equation no network can state", fn.ParameterError,
       ("cannot be stated by a network", "tan(x)"))
 def _(tmp_path):

@@ -65,7 +65,7 @@ def read_equation(equation):
     return equation
 
 
-def equation_network(equation, name="equation"):
+def equation_network(equation, name="equation", given=()):
     """The network whose output ``z`` has the two sides of ``equation`` as its coincident links.
 
     Parameters
@@ -76,6 +76,11 @@ def equation_network(equation, name="equation"):
         unknown functions (each used with one arity).
     name : str
         The network's name.
+    given : sequence of str
+        Functions that are given rather than unknown (their form is supplied
+        at learning time, as a basis): a name of the equation's functions,
+        or the stem of a family whose members are written ``f_0, f_1, ...``
+        (``given=["f"]``; the basis for ``"f"`` then has one function a member).
 
     Raises
     ------
@@ -84,7 +89,12 @@ def equation_network(equation, name="equation"):
         function, a side without variables, or a function used with two
         arities.
         Also if a side cannot be written with neurons (a function such as
-        tan that the network vocabulary lacks).
+        tan that the network vocabulary lacks), or if ``given`` names no
+        function of the equation.
+
+    >>> net = equation_network("a(s)*b(t) = alpha_0(s)*f_0(t) + alpha_1(s)*f_1(t)", given=["f"])
+    >>> [(f.name, f.is_given, f.family) for f in net.neural_functions.values() if f.is_given]
+    [('f_0', True, 'f'), ('f_1', True, 'f')]
     """
     equation = read_equation(equation)
     variables = sorted((s.name for s in equation.free_symbols), key=natural_key)
@@ -102,7 +112,7 @@ def equation_network(equation, name="equation"):
         raise ParameterError(f"The equation {equation} has the constant side {constant[0]}: each "
                              f"side must depend on the variables to be a link of a network.")
     net = Network(name)
-    builder = _Builder(net, net, {f: a.pop() for f, a in arities.items()})
+    builder = _Builder(net, net, _declared({f: a.pop() for f, a in arities.items()}, given, equation))
     for variable in variables:
         builder.inputs[variable] = net.input(variable)
     output = fresh_name("z", set(variables) | set(arities))
@@ -113,3 +123,24 @@ def equation_network(equation, name="equation"):
                              f"(neurons compute sums, products, powers, exp, log, sin, cos and "
                              f"the unknown functions).") from None
     return net
+
+
+def _declared(arities, given, equation):
+    """Function name -> its declaration for the builder: the arity, or a given function's dict."""
+    if isinstance(given, str):
+        given = [given]
+    out = dict(arities)
+    for stem in given:
+        members = {n: int(n[len(stem) + 1:]) for n in arities
+                   if n.startswith(f"{stem}_") and n[len(stem) + 1:].isdigit()}
+        if stem in arities:
+            out[stem] = {"arity": arities[stem], "known": True}
+        elif members:
+            out.update({n: {"arity": arities[n], "known": True, "family": stem, "index": k}
+                        for n, k in members.items()})
+        else:
+            raise ParameterError(
+                f"The 'given' parameter of equation_network names {stem!r}, which is neither a "
+                f"function of the equation {equation} nor the stem of its functions {stem}_0, "
+                f"{stem}_1, ... . Got {list(given)!r}; the functions are {', '.join(sorted(arities))}.")
+    return out

@@ -13,13 +13,14 @@ pick it up from this tuple.
 Examples
 --------
 >>> [t.name for t in REGISTRY][:3]
-['tensor_product', 'aczel_bilinear', 'associativity']
+['tensor_product', 'aczel_bilinear', 'aczel_partly_given']
 >>> get("cauchy_additive").step
 3
 """
 
 from ..errors import ParameterError
 from .aczel import AczelBilinear
+from .aczel_given import AczelPartlyGiven
 from .additive_split import AdditiveSplit
 from .associativity import Associativity, GeneralizedAssociativity
 from .bisymmetry import Bisymmetry
@@ -54,6 +55,7 @@ __all__ = ["REGISTRY", "get"]
 REGISTRY = (
     TensorProduct(),
     AczelBilinear(),
+    AczelPartlyGiven(),
     Associativity(),
     GeneralizedAssociativity(),
     SerialNetwork(),
