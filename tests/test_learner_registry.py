@@ -28,7 +28,8 @@ ORDER = ["rank_limited", "variable_projection", "tensor_block", "linear_program"
 EXPECTED = {"tensor_product": "tensor_block", "separable_uniqueness": "tensor_block",
             "aczel_bilinear": "rank_limited", "bisymmetry": "variable_projection",
             "dalembert_equation": None,  # cos(a x): no learner takes a constant inside cos yet
-            "levi_civita_equation": None}  # c_k exp(lambda_k u): nor one inside exp
+            "levi_civita_equation": None,  # c_k exp(lambda_k u): nor one inside exp
+            "max_stability": None}  # exp(-n (c + d x)^r): nor one inside a power
 MODELS = {"additive": (fn.models.additive(2), "general_least_squares"),
           "separable": (fn.models.separable(3, 3), "tensor_block"),
           "tensor_product_surface": (fn.models.tensor_product_surface(3, 3), "tensor_block"),
@@ -61,7 +62,7 @@ def test_each_theorem_example_gets_its_learner_and_only_the_specific_learner_mat
     expected = EXPECTED.get(name, "general_least_squares")
     problem = _problem(model)
     if expected is None:
-        with pytest.raises(fn.FitError, match="nonlinear function|multiplies the unknowns"):
+        with pytest.raises(fn.FitError, match="nonlinear function|multiplies the unknowns|still not linear"):
             learner_for(problem)
         return
     assert learner_for(problem).name == expected

@@ -87,6 +87,10 @@ def is_zero(expr):
     expr = sympy.powsimp(expr, force=True)
     if expr == 0:
         return True
+    # common factors inside functions and powers: (c n^-k + d n^-k x)^(-1/k) = n (c + d x)^(-1/k)
+    factored = sympy.powdenest(sympy.expand_power_base(sympy.factor_terms(expr), force=True), force=True)
+    if sympy.powsimp(factored, force=True) == 0:
+        return True
     if sympy.count_ops(expr) > 400:
         return False
     return sympy.simplify(expr) == 0

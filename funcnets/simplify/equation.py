@@ -116,8 +116,9 @@ def equation_network(equation, name="equation", given=()):
     for variable in variables:
         builder.inputs[variable] = net.input(variable)
     output = fresh_name("z", set(variables) | set(arities))
+    sides = [_as_neurons(side, variables) for side in (equation.lhs, equation.rhs)]
     try:
-        net.output(output, builder.unit(equation.lhs), builder.unit(equation.rhs))
+        net.output(output, *(builder.unit(side) for side in sides))
     except SimplificationError as err:
         raise ParameterError(f"The equation {equation} cannot be stated by a network: {err} "
                              f"(neurons compute sums, products, powers, exp, log, sin, cos and "
@@ -144,3 +145,18 @@ def _declared(arities, given, equation):
                 f"function of the equation {equation} nor the stem of its functions {stem}_0, "
                 f"{stem}_1, ... . Got {list(given)!r}; the functions are {', '.join(sorted(arities))}.")
     return out
+
+
+def _as_neurons(side, variables):
+    """``side`` with each power whose exponent holds a variable written exp(exponent log(base)).
+
+    A network raises to a variable power through exp and log neurons
+    (F(x)^n = exp(n log F(x))), as a network built neuron by neuron states it.
+    """
+    names = set(variables)
+
+    def variable_power(e):
+        return isinstance(e, sympy.Pow) and any(s.name in names for s in e.exp.free_symbols)
+
+    return side.replace(variable_power,
+                        lambda e: sympy.exp(sympy.Mul(e.exp, sympy.log(e.base)), evaluate=False))

@@ -39,6 +39,7 @@ from .jensen import JensenEquation
 from .levi_civita import LeviCivitaEquation
 from .reproductive import ReproductiveFamily
 from .serial import SerialNetwork
+from .stability import GumbelStability, MaxStability
 from .sum_difference import DAlembertEquation, QuadraticEquation
 from .repeated import (
     PexiderAdditiveRepeated,
@@ -80,6 +81,8 @@ REGISTRY = (
     DAlembertEquation(),
     ReproductiveFamily(),
     LeviCivitaEquation(),
+    MaxStability(),
+    GumbelStability(),
     AdditiveUniqueness(),
     SeparableUniqueness(),
 )
