@@ -1,10 +1,10 @@
 """Aczel's sum of products with one family given: sum_k a_k(s) b_k(t) = sum_i alpha_i(s) f_i(t).
 
-Between :mod:`.tensor` (a given family on each side) and :mod:`.aczel` (no
-family given) lies the case of one side of unknown products and one side
-whose functions of one variable are given (Castillo et al. 1999): the
-surface has its sections in the span of the given family, and at most the
-rank n of the unknown side.  The site is read by the one bilinear reader,
+Between :mod:`funcnets.simplify.tensor` (a given family on each side)
+and :mod:`funcnets.simplify.aczel` (no family given) lies the case of one
+side of unknown products and one side whose functions of one variable are
+given (Castillo et al. 1999): the surface has its sections in the span of
+the given family, and at most the rank n of the unknown side.  The site is read by the one bilinear reader,
 :func:`funcnets.simplify.bilinear.bilinear_sites`, with the orientation
 "both" on one side and "s" (or "t": the given functions on s) on the other.
 
