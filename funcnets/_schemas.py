@@ -42,6 +42,7 @@ _SPLINE_FILES = {
         "degree": AnyOf(Int(0, MAX_DEGREE), Seq(Int(0, MAX_DEGREE), length=2)),
         "knots": Seq(_KNOTS, length=2),
         "control_points": Numbers((2, 3), max_side=MAX_BASIS),
+        "weights": Numbers(2, max_side=MAX_BASIS),  # a NURBS surface's (funcnets.NURBSSurface)
         "metadata": Record(_SURFACE_METADATA, null=True),
     }, required=("degree", "knots", "control_points")),
     "curve": Record({
@@ -49,6 +50,7 @@ _SPLINE_FILES = {
         "degree": Int(0, MAX_DEGREE),
         "knots": _KNOTS,
         "control_points": Numbers((1, 2), max_side=MAX_BASIS),
+        "weights": Numbers(1, max_side=MAX_BASIS),  # a NURBS curve's (funcnets.NURBSCurve)
         "metadata": Record(_CURVE_METADATA, null=True),
     }, required=("degree", "knots", "control_points")),
 }

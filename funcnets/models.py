@@ -9,7 +9,7 @@ Examples
 >>> fn.models.additive(2).expressions()
 {'z': [f_1(x_1) + f_2(x_2)]}
 >>> sorted(fn.models.MODELS)
-['additive', 'associative', 'generalized_associative', 'parametric_curve', 'separable', 'tensor_product_surface']
+['additive', 'associative', 'generalized_associative', 'parametric_curve', 'rational_curve', 'rational_surface', 'separable', 'tensor_product_surface']
 """
 
 from ._validation import check_int
@@ -18,6 +18,8 @@ from .network import PRODUCT, SUM, Network
 __all__ = [
     "tensor_product_surface",
     "parametric_curve",
+    "rational_surface",
+    "rational_curve",
     "associative",
     "generalized_associative",
     "additive",
@@ -92,6 +94,74 @@ def parametric_curve(m):
     f = net.functions("f", m + 1, known=True)
     weights = [f"P_{i}" for i in range(m + 1)]
     net.output("x", net.neuron(SUM, *(net.neuron(fi, s) for fi in f), weights=weights))
+    return net
+
+
+def coordinate_names(d):
+    """The inputs of a rational model's ``d`` point coordinates: ``x_1 .. x_d``."""
+    return [f"x_{k}" for k in range(1, d + 1)]
+
+
+def rational_surface(m, n, d=3):
+    """A rational tensor-product surface (NURBS) as a network with implicit outputs.
+
+    ``x = N(s, t) / W(s, t)`` with ``W = sum_ij w_ij f_i(s) f*_j(t)`` and, per
+    coordinate ``k``, ``N_k = sum_ij Nk_ij f_i(s) f*_j(t)``, multiplied out::
+
+        r_k = x_k W(s, t) - N_k(s, t) = 0,        k = 1 .. d
+
+    linear in the unknown constants ``w_i_j`` (the weights) and ``Nk_i_j``
+    (the homogeneous control points ``w_ij P_ij``), with the point's
+    coordinates ``x_k`` as inputs and the residual outputs ``r_k`` observed as
+    zero: a homogeneous system, whose scale (a common factor of ``w`` and
+    ``N``) a gauge row fixes (:func:`funcnets.surface.rational` passes
+    ``sum_ij w_ij = (m + 1)(n + 1)``).  The families ``f``, ``f*`` are given,
+    as in Fig. 2; with all ``w_ij = 1`` it is Fig. 2 itself.
+
+    Examples
+    --------
+    >>> import funcnets as fn
+    >>> net = fn.models.rational_surface(1, 1, 1)
+    >>> net.expressions(indexed=True)["r_1"][0]
+    x_1*Sum(f_i(s)*f*_j(t)*w[i, j], (i, 0, 1), (j, 0, 1)) - Sum(f_i(s)*f*_j(t)*N1[i, j], (i, 0, 1), (j, 0, 1))
+    """
+    m = check_int(m, "m", "rational_surface", minimum=0)
+    n = check_int(n, "n", "rational_surface", minimum=0)
+    d = check_int(d, "d", "rational_surface", minimum=1, limit=3)
+    net = Network(f"rational_surface({m}, {n}, {d})")
+    s, t = net.inputs("s", "t")
+    coords = [net.input(name) for name in coordinate_names(d)]
+    rows = [net.neuron(fi, s) for fi in net.functions("f", m + 1, known=True)]
+    cols = [net.neuron(fj, t) for fj in net.functions("f*", n + 1, known=True)]
+    W = net.tensor(rows, cols, constants="w")
+    for k, x in enumerate(coords, start=1):
+        N = net.tensor(rows, cols, constants=f"N{k}")
+        net.output(f"r_{k}", net.neuron(SUM, net.neuron(PRODUCT, x, W), N, weights=[1, -1]))
+    return net
+
+
+def rational_curve(m, d=2):
+    """A rational curve (NURBS) as a network with implicit outputs: the one-parameter rational model.
+
+    ``r_k = x_k sum_i w_i f_i(s) - sum_i Nk_i f_i(s) = 0`` for ``k = 1 .. d``
+    (:func:`rational_surface` with one parameter).
+
+    Examples
+    --------
+    >>> import funcnets as fn
+    >>> fn.models.rational_curve(1, 1).expressions()
+    {'r_1': [-N1_0*f_0(s) - N1_1*f_1(s) + x_1*(w_0*f_0(s) + w_1*f_1(s))]}
+    """
+    m = check_int(m, "m", "rational_curve", minimum=0)
+    d = check_int(d, "d", "rational_curve", minimum=1)
+    net = Network(f"rational_curve({m}, {d})")
+    s = net.input("s")
+    coords = [net.input(name) for name in coordinate_names(d)]
+    f = [net.neuron(fi, s) for fi in net.functions("f", m + 1, known=True)]
+    W = net.neuron(SUM, *f, weights=[f"w_{i}" for i in range(m + 1)])
+    for k, x in enumerate(coords, start=1):
+        N = net.neuron(SUM, *f, weights=[f"N{k}_{i}" for i in range(m + 1)])
+        net.output(f"r_{k}", net.neuron(SUM, net.neuron(PRODUCT, x, W), N, weights=[1, -1]))
     return net
 
 
@@ -184,6 +254,8 @@ def separable(m, n):
 MODELS = {
     "tensor_product_surface": tensor_product_surface,
     "parametric_curve": parametric_curve,
+    "rational_surface": rational_surface,
+    "rational_curve": rational_curve,
     "associative": associative,
     "generalized_associative": generalized_associative,
     "additive": additive,

@@ -2240,6 +2240,90 @@ def _(tmp_path):
     fn.draw(fn.models.associative(), tmp_path / "x.bmpx")
 
 
+# ---------------------------------------------------------------------- NURBS (rational=True)
+
+
+def quarter_arc(n=20):
+    theta = np.linspace(0, np.pi / 2, n)
+    return np.c_[np.cos(theta), np.sin(theta)]
+
+
+def sphere_grid(n=8):
+    a = np.linspace(0, np.pi / 2, n)
+    th, ph = np.meshgrid(a, a, indexing="ij")
+    return np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], axis=-1)
+
+
+@case("NURBS: a rational fit that needs a non-positive weight", fn.FitError,
+      ("The rational fit needs the weight w_", "a NURBS needs positive weights"))
+def _(tmp_path):
+    s = np.linspace(0, 1, 40)
+    X = np.c_[s, np.random.default_rng(0).normal(size=40)]
+    fn.surface.fit_curve(X, size=6, degree=2, params=s, rational=True)
+
+
+@case("NURBS: smoothing with rational=True", fn.ParameterError,
+      "fit_surface(..., rational=True) takes no 'smoothing'")
+def _(tmp_path):
+    fn.surface.fit_surface(sphere_grid(), size=3, degree=2, smoothing=0.1, rational=True)
+
+
+@case("NURBS: prescribed curves with rational=True", fn.ParameterError,
+      "fit_surface(..., rational=True) takes no prescribed 'curves'")
+def _(tmp_path):
+    fn.surface.fit_surface(sphere_grid(), size=3, degree=2, curves={"s": []}, rational=True)
+
+
+@case("NURBS: streamed points with rational=True", fn.ParameterError,
+      "takes points in memory only")
+def _(tmp_path):
+    fn.surface.fit_surface(lambda: [sphere_grid().reshape(-1, 3)], size=3, degree=2, rational=True)
+
+
+@case("NURBS: a non-positive weight in the constructor", fn.DataError,
+      "The weights of a NURBSSurface must be finite and positive: weight (1, 0) is -1.0")
+def _(tmp_path):
+    from funcnets.surface.nurbs import NURBSSurface
+
+    w = np.ones((3, 3))
+    w[1, 0] = -1.0
+    NURBSSurface(np.zeros((3, 3, 3)), w, ([0, 0, 0, 1, 1, 1], [0, 0, 0, 1, 1, 1]), 2)
+
+
+@case("NURBS: weights of the wrong shape", fn.DataError,
+      "The weights of a NURBSCurve must have shape (3,), one per control point. Got shape (2,)")
+def _(tmp_path):
+    fn.surface.NURBSCurve(quarter_arc(3), [1.0, 1.0], [0, 0, 0, 1, 1, 1], 2)
+
+
+@case("NURBS: a JSON file without weights", fn.FileFormatError, "The NURBS file has no 'weights' field")
+def _(tmp_path):
+    data = fn.surface.fit_curve(quarter_arc(), size=3, degree=2, rational=True).to_dict()
+    del data["weights"]
+    fn.surface.NURBSCurve.from_dict(data)
+
+
+@case("NURBS: STEP export of a rational surface", fn.ParameterError,
+      "funcnets' STEP writer writes non-rational B-splines only (it would drop them)")
+def _(tmp_path):
+    fn.surface.fit_surface(sphere_grid(), size=3, degree=2, rational=True).to_step(tmp_path / "s.step")
+
+
+@case("NURBS: a rational curve as a scipy BSpline", fn.ParameterError,
+      "A NURBSCurve is not a scipy BSpline (it has weights)")
+def _(tmp_path):
+    fn.surface.fit_curve(quarter_arc(), size=3, degree=2, rational=True).bspline
+
+
+@case("NURBS: a rational height field lifted to 3-D", fn.DataError,
+      "A rational height field (d = 1) has no exact 3-D NURBS of the same degree")
+def _(tmp_path):
+    s = t = np.linspace(0, 1, 6)
+    S, T = np.meshgrid(s, t, indexing="ij")
+    fn.surface.fit_surface((1 + S * T)[..., None], params=(s, t), size=3, degree=2,
+                           rational=True).to_obj(tmp_path / "h.obj")
+
+
 # ---------------------------------------------------------------------- CLI
 
 
@@ -2257,7 +2341,8 @@ def _(tmp_path):
 
 @case("CLI: unknown model lists the models", fn.ParameterError,
       "Prebuilt models: additive, associative, generalized_associative, parametric_curve, "
-      "separable, tensor_product_surface; or give a network file ending in .json")
+      "rational_curve, rational_surface, separable, tensor_product_surface; or give a network file "
+      "ending in .json")
 def _(tmp_path):
     cli_load("zzz")
 

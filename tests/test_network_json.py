@@ -8,6 +8,8 @@ import funcnets as fn
 MODEL_ARGS = {
     "tensor_product_surface": [(0, 0), (2, 3), (5, 5)],
     "parametric_curve": [(0,), (4,)],
+    "rational_surface": [(1, 1, 1), (2, 2, 3)],
+    "rational_curve": [(2, 2)],
     "associative": [()],
     "generalized_associative": [()],
     "additive": [(1,), (4,)],

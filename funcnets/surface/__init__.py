@@ -14,6 +14,9 @@ learned with B-spline bases.
   network of curves (the paper's Sec. 7, Theorem 3);
 - :func:`fit_curve`, :class:`BSplineCurve` -- B-spline curves from points
   (the one-parameter case of the same network);
+- :class:`NURBSSurface`, :class:`NURBSCurve`, :func:`as_rational` -- rational
+  B-splines (``fit_surface(..., rational=True)``, ``fit_curve(..., rational=True)``;
+  :mod:`funcnets.surface.rational`, docs/nurbs.md);
 - :func:`isocurve_constraints` -- prescribed isoparametric curves as linear
   equality constraints on a control net;
 - :mod:`funcnets.surface.paper` -- the paper's Surfaces I-IV and its experiment;
@@ -25,11 +28,12 @@ See docs/surface.md, docs/gordon.md and docs/reproduction.md.
 
 from .api import fit_surface
 from .bspline_surface import BSplineSurface
-from .curve import BSplineCurve, fit_curve
+from .curve import BSplineCurve, NURBSCurve, fit_curve
 from .curve_constraints import isocurve_constraints
 from .gordon import GordonSurface, coons_patch, gordon_surface
+from .nurbs import NURBSSurface, as_rational
 from .select import SurfaceSelection, select_surface
 
 __all__ = ["fit_surface", "select_surface", "SurfaceSelection", "BSplineSurface",
            "gordon_surface", "coons_patch", "GordonSurface", "fit_curve", "BSplineCurve",
-           "isocurve_constraints"]
+           "isocurve_constraints", "NURBSSurface", "NURBSCurve", "as_rational"]

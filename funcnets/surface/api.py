@@ -46,6 +46,8 @@ import numpy as np
 
 from .learner import _spline_basis, fit_data, fit_in_memory, learn_control_points, surface_network
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
+from .rational_fit import fit_rational_in_memory
+from ..errors import ParameterError
 
 __all__ = ["fit_surface", "SurfaceData", "prepare_data", "surface_network", "learn_control_points"]
 
@@ -56,7 +58,7 @@ _fit, _knot_specs, _check_smoothing, _check_roughness = fit_data, knot_specs, ch
 
 
 def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weights=None,
-                *, smoothing=None, roughness="auto", curves=None, iterations=4):
+                *, smoothing=None, roughness="auto", curves=None, iterations=4, rational=False):
     """Fit a B-spline surface to points by the functional network of Fig. 2.
 
     Parameters
@@ -109,6 +111,16 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         constraints are the network's, solved with the data).  See docs/gordon.md.
     iterations : int, default 4
         Foot-point correction rounds for ``params="plane"`` (0 keeps the projection).
+        With ``rational=True``: 0 keeps every parameterization as it is;
+        otherwise the rational fit moves the parameters itself (at most
+        :data:`funcnets.surface.rational.ROUNDS` steps).
+    rational : bool, default False
+        Fit a NURBS surface (:class:`~funcnets.surface.nurbs.NURBSSurface`):
+        the homogeneous linear fit of :func:`funcnets.models.rational_surface`
+        through the engine, then weights, control points and parameters
+        refined on the distances (:mod:`funcnets.surface.rational`).  Takes
+        every layout, ``params``, ``knots`` and ``weights``; refuses
+        ``smoothing``, ``curves`` and streamed points (docs/nurbs.md).
 
     Returns
     -------
@@ -139,6 +151,12 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     """
     # -- streamed / distributed input (funcnets.surface.stream); a plain array skips the import
     # (stream loads the chunked and Dask learners: start-up time) --
+    if rational:
+        if callable(points) or hasattr(points, "dask") or hasattr(points, "reduce"):
+            raise ParameterError("fit_surface(..., rational=True) takes points in memory only; "
+                                 "streamed points are fitted with rational=False.")
+        return fit_rational_in_memory(points, params, size, degree, knots, weights, smoothing=smoothing,
+                                      curves=curves, iterations=None if iterations else 0)
     if type(points) is not np.ndarray:
         from .stream import fit_surface_streamed, is_streamed_points
 

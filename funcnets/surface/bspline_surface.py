@@ -42,6 +42,7 @@ from .._io import write_json
 from .._io import check_spline_file
 from .._io import read_json_file
 from .cad_occt import read_one, write_cad
+from .export import write_3dm, write_obj, write_stl
 from .geotiff import write_geotiff
 from .view3d import to_pyvista
 
@@ -375,8 +376,6 @@ class BSplineSurface:
 
     def to_3dm(self, path):
         """Write a Rhino ``.3dm`` file with this surface as a NURBS surface (needs rhino3dm)."""
-        from .export import write_3dm
-
         write_3dm(self, path)
 
     def to_step(self, path):
@@ -422,14 +421,10 @@ class BSplineSurface:
 
     def to_obj(self, path, resolution=64):
         """Write a triangulated mesh of the surface as Wavefront OBJ."""
-        from .export import write_obj
-
         write_obj(self, path, resolution)
 
     def to_stl(self, path, resolution=64):
         """Write a triangulated mesh of the surface as binary STL."""
-        from .export import write_stl
-
         write_stl(self, path, resolution)
 
 

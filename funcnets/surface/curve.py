@@ -44,12 +44,15 @@ from .cad_occt import read_one, write_cad
 from .knots import check_knots, resolve_knots
 from .parameterize import GRID_METHODS, grid_parameters
 from ..learn import fit
+from .rational import NO_CAD, check_positive_weights, fit_rational_curve, rational_derivatives, weights_field
 
-__all__ = ["BSplineCurve", "fit_curve", "as_bspline", "common_space", "embedding_matrix",
+__all__ = ["BSplineCurve", "NURBSCurve", "fit_curve", "as_bspline", "common_space", "embedding_matrix",
            "space_difference", "KNOT_TOLERANCE"]
 
 #: The ``format`` field of a curve's JSON file.
 CURVE_FORMAT = "funcnets.BSplineCurve"
+#: The ``format`` field of a rational curve's JSON file.
+NURBS_CURVE_FORMAT = "funcnets.NURBSCurve"
 #: Knots closer than this are the same knot when spaces are compared or merged.
 KNOT_TOLERANCE = 1e-12
 #: Largest residual (relative to the coefficients) accepted when a curve is moved into a superspace.
@@ -133,11 +136,7 @@ class BSplineCurve:
 
     def __call__(self, s):
         """The points at parameters ``s`` in [0, 1]: an ``(len(s), d)`` array."""
-        s = np.atleast_1d(np.asarray(s, dtype=float)).ravel()
-        bad = ~((s >= 0.0) & (s <= 1.0))
-        if np.any(bad):
-            raise DataError(f"{int(bad.sum())} of the {s.size} parameters lie outside [0, 1] (or are "
-                            "not finite). B-spline curves here are defined on [0, 1].")
+        s = check_curve_parameters(s)
         return np.asarray(BSpline.design_matrix(s, self._knots, self._degree) @ self._P)
 
     def __repr__(self):
@@ -204,8 +203,106 @@ class BSplineCurve:
     __hash__ = None
 
 
+class NURBSCurve(BSplineCurve):
+    """A rational B-spline curve on [0, 1]: ``sum_i w_i P_i N_i(s) / sum_i w_i N_i(s)``.
+
+    Parameters
+    ----------
+    control_points : array_like, shape (n, d) or (n,)
+    weights : array_like, shape (n,)
+        Positive weights.
+    knots, degree, metadata
+        As :class:`~funcnets.surface.BSplineCurve`.
+    """
+
+    def __init__(self, control_points, weights, knots, degree, metadata=None):
+        super().__init__(control_points, knots, degree, metadata)
+        w = check_positive_weights(weights, (self.size,), "NURBSCurve")
+        w.setflags(write=False)
+        self._w = w
+
+    @property
+    def weights(self):
+        """The ``(n,)`` positive weights (read-only)."""
+        return self._w
+
+    @property
+    def bspline(self):
+        """Refused: a scipy ``BSpline`` has no weights (use :meth:`homogeneous_bspline`)."""
+        raise ParameterError("A NURBSCurve is not a scipy BSpline (it has weights); use "
+                             "curve.homogeneous_bspline, the (w P, w) curve, and divide by its last "
+                             "coordinate.")
+
+    @property
+    def homogeneous_bspline(self):
+        """The homogeneous curve ``(w P, w)`` as a ``scipy.interpolate.BSpline`` (coefficients ``(n, d + 1)``)."""
+        return BSpline(self._knots, np.c_[self._P * self._w[:, None], self._w], self._degree,
+                       extrapolate=False)
+
+    def derivatives(self, s, order=1):
+        """``[C, C', ..., C^(order)]`` at ``s``: each ``(len(s), d)`` (NURBS Book eq. 4.8)."""
+        s = check_curve_parameters(s)
+        hom = self.homogeneous_bspline
+        H = [[hom(s, k)] for k in range(order + 1)]
+        S = rational_derivatives(H, order, 0)
+        return [row[0] for row in S]
+
+    def __call__(self, s):
+        return self.derivatives(s, 0)[0]
+
+    def __repr__(self):
+        return f"NURBSCurve(size={self.size}, degree={self._degree}, dim={self.dim})"
+
+    def __eq__(self, other):
+        if not isinstance(other, BSplineCurve):
+            return NotImplemented
+        theirs = getattr(other, "_w", np.ones(other.size))
+        return BSplineCurve.__eq__(self, other) and np.array_equal(self._w, theirs)
+
+    __hash__ = None
+
+    def to_dict(self):
+        """A JSON-ready dict (lossless), with the ``weights``."""
+        return {**super().to_dict(), "format": NURBS_CURVE_FORMAT, "weights": self._w.tolist(),
+                "metadata": jsonable(self.metadata)}
+
+    @classmethod
+    def from_dict(cls, data):
+        """Inverse of :meth:`to_dict`; FileFormatError on anything else."""
+        data = check_spline_file(data, NURBS_CURVE_FORMAT, "curve")
+        try:
+            return cls(np.array(data["control_points"], dtype=float), weights_field(data),
+                       np.array(data["knots"], dtype=float), data["degree"], data.get("metadata"))
+        except (ValueError, TypeError, FuncNetError) as err:
+            raise FileFormatError(f"The NURBS curve file is inconsistent: {err}") from err
+
+    @classmethod
+    def from_json(cls, text_or_path):
+        """Read :meth:`to_json` output (text, or a path to a ``.json`` file)."""
+        return cls.from_dict(read_json_file(text_or_path, "The NURBS curve file"))
+
+    def to_step(self, path):
+        """Refused: the STEP writer writes non-rational curves only; use :meth:`to_json`."""
+        raise ParameterError(NO_CAD.format(kind="curve", fmt="STEP"))
+
+    def to_iges(self, path):
+        """Refused, as :meth:`to_step`."""
+        raise ParameterError(NO_CAD.format(kind="curve", fmt="IGES"))
+
+
+
+def check_curve_parameters(s):
+    """``s`` as a flat float array in [0, 1] (DataError counting those outside or not finite)."""
+    s = np.atleast_1d(np.asarray(s, dtype=float)).ravel()
+    bad = ~((s >= 0.0) & (s <= 1.0))
+    if np.any(bad):
+        raise DataError(f"{int(bad.sum())} of the {s.size} parameters lie outside [0, 1] (or are "
+                        "not finite). B-spline curves here are defined on [0, 1].")
+    return s
+
+
 # ---------------------------------------------------------------------- fitting
-def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=None):
+def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=None, *, rational=False):
     """Fit a B-spline curve to ordered points by the curve network (least squares).
 
     Parameters
@@ -227,6 +324,13 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
         a full clamped knot vector or only the interior knots.
     weights : array_like, shape (n,), optional
         Nonnegative weight of each point's squared error.
+    rational : bool, default False
+        Fit a NURBS curve (:class:`~funcnets.surface.nurbs.NURBSCurve`): the
+        homogeneous linear fit of :func:`funcnets.models.rational_curve`, then
+        weights, control points and the points' parameters refined on the
+        distances (:mod:`funcnets.surface.rational`; the errors are at the
+        final parameters, and ``parameterization`` says how many steps moved
+        them; docs/nurbs.md).
 
     Returns
     -------
@@ -266,8 +370,12 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
     if isinstance(knots, str):
         check_choice(knots, "knots", "fit_curve", ("uniform", "averaging"))
     U = resolve_knots(knots, size, degree, s, "s")
-    P = _learn_control_polygon(s, X, U, degree, w)
-    curve = BSplineCurve(P, U, degree)
+    if rational:
+        P, weights, s, steps = fit_rational_curve(X, s, U, degree, w)
+        curve = NURBSCurve(P, weights, U, degree)
+        method = f"{method}+orthogonal({steps})" if steps else method
+    else:
+        curve = BSplineCurve(_learn_control_polygon(s, X, U, degree, w), U, degree)
     dist = np.linalg.norm(curve(s) - X, axis=1)
     curve.metadata = {
         "size": size, "degree": degree, "n_points": len(X), "parameterization": method,

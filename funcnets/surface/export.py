@@ -1,5 +1,7 @@
 """Export of B-spline surfaces: Rhino ``.3dm`` (exact NURBS) and meshes (OBJ, STL).
 
+A :class:`~funcnets.surface.nurbs.NURBSSurface` is written rational, its
+weights with it (openNURBS stores the homogeneous points ``(w x, w y, w z, w)``).
 Rhino's knot convention drops the first and last knot of the textbook
 vector: a direction with ``M`` control points of degree ``p`` stores
 ``M + p - 1`` knots (``U[1:-1]``).  Surfaces of ``d < 3`` are lifted to 3-D
@@ -37,7 +39,7 @@ __all__ = ["write_3dm", "to_rhino", "write_obj", "write_stl", "read_stl", "mesh"
 
 
 def to_rhino(surface):
-    """The surface as a ``rhino3dm.NurbsSurface`` (non-rational, clamped)."""
+    """The surface as a clamped ``rhino3dm.NurbsSurface``: rational with a NURBSSurface's weights."""
     try:
         import rhino3dm
     except ImportError as err:  # pragma: no cover - depends on the environment
@@ -48,7 +50,9 @@ def to_rhino(surface):
     surf3 = surface.as_3d()
     (M, N), (p, q) = surf3.size, surf3.degree
     U, V = surf3.knots
-    nurbs = rhino3dm.NurbsSurface.Create(3, False, p + 1, q + 1, M, N)
+    weights = getattr(surf3, "weights", None)  # a NURBSSurface's; a BSplineSurface has none
+    W = np.ones((M, N)) if weights is None else weights
+    nurbs = rhino3dm.NurbsSurface.Create(3, weights is not None, p + 1, q + 1, M, N)
     for k, value in enumerate(U[1:-1]):
         nurbs.KnotsU[k] = float(value)
     for k, value in enumerate(V[1:-1]):
@@ -56,8 +60,9 @@ def to_rhino(surface):
     P = surf3.control_points
     for i in range(M):
         for j in range(N):
-            x, y, z = (float(c) for c in P[i, j])
-            nurbs.Points[i, j] = rhino3dm.Point4d(x, y, z, 1.0)
+            w = float(W[i, j])  # openNURBS keeps homogeneous control points (w x, w y, w z, w)
+            x, y, z = (float(c) * w for c in P[i, j])
+            nurbs.Points[i, j] = rhino3dm.Point4d(x, y, z, w)
     if not nurbs.IsValid:  # pragma: no cover - guarded by BSplineSurface validation
         raise FuncNetError("rhino3dm rejected the NURBS surface as invalid.")
     return nurbs

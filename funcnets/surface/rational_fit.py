@@ -1,0 +1,76 @@
+"""``fit_surface(..., rational=True)``: a NURBS surface through the engine (:mod:`funcnets.surface.rational`).
+
+The stages are :mod:`funcnets.surface.rational`'s; this module checks the
+points once (:func:`~funcnets.surface.problem.prepare_data`), refuses the
+options a rational fit does not take, and returns a
+:class:`~funcnets.surface.nurbs.NURBSSurface` with the metadata of a fit.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+
+from .fit_check import check_fit_to_points
+from .knots import resolve_knots
+from .learner import spline_family, with_errors
+from .nurbs import NURBSSurface
+from .problem import check_enough, check_shape, knot_specs, prepare_data
+from .rational import (basis_values, check_rational_options, check_weights_positive,
+                       fit_weights_and_parameters, gauges, linear_rational, rational_network, tensor_rows)
+
+__all__ = ["fit_rational_in_memory", "fit_rational_surface"]
+
+
+def fit_rational_in_memory(points, params=None, size=None, degree=3, knots="uniform", weights=None, *,
+                           smoothing=None, curves=None, iterations=None):
+    """:func:`funcnets.surface.fit_surface` with ``rational=True`` on points in memory."""
+    check_rational_options(smoothing, curves)
+    data = prepare_data(points, params, weights)
+    surf, data = fit_rational_surface(data, size, degree, knots, iterations)
+    surf = with_errors(surf, data)
+    surf.metadata["rational"] = True
+    check_fit_to_points(surf, data.values, data.weights)
+    return surf
+
+
+def fit_rational_surface(data, size, degree, knots, iterations=None):
+    """A :class:`NURBSSurface` fitted to checked ``data`` (:class:`~funcnets.surface.problem.SurfaceData`).
+
+    Returns ``(surface, data)`` with the final parameters, as
+    :func:`funcnets.surface.learner.fit_data` does.
+    """
+    (M, N), (p, q) = check_shape(size, degree)
+    check_enough(data, M, N)
+    spec_s, spec_t = knot_specs(knots)
+    U = resolve_knots(spec_s, M, p, data.s, "s")
+    V = resolve_knots(spec_t, N, q, data.t, "t")
+    data = _scattered(data)
+    X, pw = data.values, data.weights
+    inputs = {"s": data.s, "t": data.t, **{f"x_{k + 1}": X[:, k] for k in range(data.dim)}}
+    w, _ = linear_rational(rational_network(M, N, data.dim), inputs, spline_family(U, V, (p, q)),
+                           M * N, pw)
+    w = check_weights_positive(w, (M, N))
+
+    def rows(u):
+        Bs, Bt = basis_values(U, p, u[:, 0]), basis_values(V, q, u[:, 1])
+        dBs, dBt = basis_values(U, p, u[:, 0], 1), basis_values(V, q, u[:, 1], 1)
+        return tensor_rows(Bs, Bt), [tensor_rows(dBs, Bt), tensor_rows(Bs, dBt)]
+
+    u, w, P, steps = fit_weights_and_parameters(rows, X, np.c_[data.s, data.t], w, pw, iterations,
+                                                 gauges((M, N), (p, q)))
+    surf = NURBSSurface._trusted(P.reshape(M, N, -1), (U, V), (p, q), {}, w.reshape(M, N))
+    method = f"{data.method}+orthogonal({steps})" if steps else data.method
+    return surf, replace(data, s=u[:, 0], t=u[:, 1], method=method)
+
+
+def _scattered(data):
+    """A grid's points as scattered points at their grid parameters (the rounds move each one)."""
+    if data.layout != "grid":
+        return data
+    n_s, n_t, d = data.values.shape
+    S, T = np.meshgrid(data.s, data.t, indexing="ij")
+    w = None if data.weights is None else np.asarray(data.weights, dtype=float).ravel()
+    return replace(data, layout="scattered", values=data.values.reshape(-1, d), s=S.ravel(),
+                   t=T.ravel(), weights=w)
+
+
