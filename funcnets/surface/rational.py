@@ -75,8 +75,13 @@ __all__ = ["basis_values", "rational_derivatives", "check_positive_weights", "ra
 
 #: The parameter rounds stop when a round lowers the RMS distance by less than this fraction of it.
 #: Levenberg-Marquardt steps of stage 3 unless ``iterations`` says otherwise (it stops earlier
-#: when a step gains less than 1e-12 of the cost, or the distance is zero to rounding).
-ROUNDS = 100
+#: when a step gains less than GAIN of the cost, or the distance is zero to rounding).
+ROUNDS = 300
+#: A step that lowers the squared distances by less than this fraction of them ends stage 3.
+GAIN = 1e-8
+#: The Levenberg part of the damping (relative to the largest diagonal entry): it keeps the damped
+#: system regular along directions the data leave free.
+FLOOR = 1e-12
 
 
 def basis_values(knots, degree, x, nu=0):
@@ -341,7 +346,7 @@ class _Orthogonal:
             if new < cost:
                 gain = (cost - new) / cost
                 u, z, P, cost, lam, steps = *trial, new, lam / 3, steps + 1
-                if gain < 1e-12:
+                if gain < GAIN:
                     break
             else:
                 lam *= 4
@@ -376,8 +381,9 @@ class _Orthogonal:
         D = np.einsum("ncm,nco->nmo", Tu, Tu)
         bu = np.einsum("ncm,nc->nm", Tu, e)
         diag = np.diagonal(A).copy()
-        A[np.diag_indices(G)] += lam * (diag + 1e-12 * max(diag.max(), 1e-300))
-        D = D + lam * (D * np.eye(m) + 1e-12 * max(float(np.max(D, initial=0.0)), 1e-300) * np.eye(m))
+        A[np.diag_indices(G)] += lam * (diag + FLOOR * max(diag.max(), 1e-300))
+        D = D + lam * (D * np.eye(m) + FLOOR * np.max(D, axis=(1, 2), keepdims=True) * np.eye(m)
+                       + 1e-300)
         if frozen is not None:
             D = D + frozen[:, :, None] * np.eye(m)  # a frozen parameter's block: 1, and no coupling
         Dinv = np.linalg.inv(D) if m > 0 else D                                # (n, m, m): 1 x 1 or 2 x 2 blocks

@@ -1,0 +1,257 @@
+"""NURBS: rational surfaces and curves, their evaluation (oracle: geomdl) and their fits (oracle: the shapes)."""
+
+import numpy as np
+import pytest
+
+import funcnets as fn
+from funcnets.surface import BSplineSurface, NURBSCurve, NURBSSurface, as_rational
+from funcnets.surface.export import read_stl
+from funcnets.surface.knots import uniform_knots
+
+geomdl = pytest.importorskip("geomdl")
+from geomdl import NURBS as geomdl_nurbs  # noqa: E402
+
+R = np.sqrt(0.5)
+
+
+def _random_surface(rng, M=5, N=4, p=3, q=2):
+    return NURBSSurface(rng.normal(size=(M, N, 3)), rng.uniform(0.3, 3.0, (M, N)),
+                        (uniform_knots(M, p), uniform_knots(N, q)), (p, q))
+
+
+def _geomdl_surface(surf):
+    (M, N), (p, q) = surf.size, surf.degree
+    g = geomdl_nurbs.Surface()
+    g.degree_u, g.degree_v = p, q
+    w = surf.weights
+    Pw = np.concatenate([surf.control_points * w[..., None], w[..., None]], axis=-1)
+    g.set_ctrlpts(Pw.reshape(-1, 4).tolist(), M, N)  # geomdl takes weighted points (w x, w y, w z, w)
+    g.knotvector_u, g.knotvector_v = surf.knots[0].tolist(), surf.knots[1].tolist()
+    return g
+
+
+# ---------------------------------------------------------------------- evaluation
+def test_surface_points_and_derivatives_match_geomdl():
+    rng = np.random.default_rng(3)
+    surf = _random_surface(rng)
+    g = _geomdl_surface(surf)
+    uv = rng.random((25, 2))
+    ours = surf(uv[:, 0], uv[:, 1])
+    theirs = np.array(g.evaluate_list(uv.tolist()))
+    np.testing.assert_allclose(ours, theirs, atol=1e-12)
+    partial = surf.partials(uv[:, 0], uv[:, 1], 2, 1)
+    for k, (s, t) in enumerate(uv):
+        d = g.derivatives(s, t, order=2)  # d[a][b] = d^(a+b) S / du^a dv^b
+        for a in range(3):
+            for b in range(2):
+                np.testing.assert_allclose(partial[a][b][k], d[a][b], atol=1e-9 * (1 + np.abs(d[a][b]).max()))
+
+
+def test_grid_evaluation_is_the_scattered_one_and_normals_are_unit_and_normal():
+    rng = np.random.default_rng(4)
+    surf = _random_surface(rng)
+    s, t = np.linspace(0, 1, 7), np.linspace(0, 1, 5)
+    S, T = np.meshgrid(s, t, indexing="ij")
+    np.testing.assert_allclose(surf(s, t, grid=True).reshape(-1, 3), surf(S.ravel(), T.ravel()), atol=1e-13)
+    n = surf.normals(S.ravel(), T.ravel())
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
+    for der in (surf.derivative(1, 0), surf.derivative(0, 1)):
+        assert np.max(np.abs(np.sum(n * der(S.ravel(), T.ravel()), axis=1))) < 1e-10
+
+
+def test_curve_matches_geomdl_with_derivatives():
+    rng = np.random.default_rng(5)
+    P, w = rng.normal(size=(6, 3)), rng.uniform(0.3, 3.0, 6)
+    curve = NURBSCurve(P, w, uniform_knots(6, 3), 3)
+    g = geomdl_nurbs.Curve()
+    g.degree = 3
+    g.ctrlptsw = np.c_[P * w[:, None], w].tolist()  # weighted points (w x, w y, w z, w)
+    g.knotvector = uniform_knots(6, 3).tolist()
+    s = rng.random(20)
+    C, d1, d2 = curve.derivatives(s, 2)
+    for k, sk in enumerate(s):
+        ref = g.derivatives(sk, order=2)
+        np.testing.assert_allclose(C[k], ref[0], atol=1e-12)
+        np.testing.assert_allclose(d1[k], ref[1], atol=1e-9 * (1 + np.abs(ref[1]).max()))
+        np.testing.assert_allclose(d2[k], ref[2], atol=1e-8 * (1 + np.abs(ref[2]).max()))
+
+
+def test_as_rational_is_the_same_surface_and_equal_to_it():
+    rng = np.random.default_rng(6)
+    plain = BSplineSurface(rng.normal(size=(5, 5, 3)), (uniform_knots(5, 3), uniform_knots(5, 3)), 3)
+    rational = as_rational(plain)
+    uv = rng.random((30, 2))
+    np.testing.assert_allclose(rational(uv[:, 0], uv[:, 1]), plain(uv[:, 0], uv[:, 1]), atol=1e-13)
+    np.testing.assert_allclose(rational.derivative(1, 1)(uv[:, 0], uv[:, 1]),
+                               plain.derivative(1, 1)(uv[:, 0], uv[:, 1]), atol=1e-10)
+    assert rational == plain and plain == rational
+    other = NURBSSurface(plain.control_points, np.where(np.eye(5) > 0, 2.0, 1.0), plain.knots, 3)
+    assert other != plain
+
+
+# ---------------------------------------------------------------------- files
+def test_json_round_trip_is_exact():
+    rng = np.random.default_rng(7)
+    surf = _random_surface(rng)
+    back = NURBSSurface.from_json(surf.to_json())
+    assert back == surf and np.array_equal(back.weights, surf.weights)
+    curve = fn.surface.fit_curve(_arc(20), size=3, degree=2, rational=True)
+    again = NURBSCurve.from_json(curve.to_json())
+    assert again == curve and again.metadata == curve.metadata
+
+
+def test_3dm_keeps_knots_weights_and_control_points(tmp_path):
+    rhino3dm = pytest.importorskip("rhino3dm")
+    rng = np.random.default_rng(8)
+    surf = _random_surface(rng)
+    surf.to_3dm(tmp_path / "s.3dm")
+    nurbs = rhino3dm.File3dm.Read(str(tmp_path / "s.3dm")).Objects[0].Geometry
+    if not isinstance(nurbs, rhino3dm.NurbsSurface):
+        nurbs = nurbs.Faces[0].UnderlyingSurface().ToNurbsSurface()
+    assert nurbs.IsRational
+    (M, N), (p, q) = surf.size, surf.degree
+    assert (nurbs.Points.CountU, nurbs.Points.CountV, nurbs.OrderU, nurbs.OrderV) == (M, N, p + 1, q + 1)
+    assert [nurbs.KnotsU[k] for k in range(len(nurbs.KnotsU))] == surf.knots[0][1:-1].tolist()
+    assert [nurbs.KnotsV[k] for k in range(len(nurbs.KnotsV))] == surf.knots[1][1:-1].tolist()
+    W = np.array([[nurbs.Points[i, j].W for j in range(N)] for i in range(M)])
+    P = np.array([[[c.X, c.Y, c.Z] for c in (nurbs.Points.GetPoint(i, j) for j in range(N))] for i in range(M)])
+    np.testing.assert_array_equal(W, surf.weights)
+    np.testing.assert_allclose(P, surf.control_points, rtol=1e-15, atol=1e-15)  # x = (w x) / w: one rounding
+    point = nurbs.PointAt(0.3, 0.6)
+    np.testing.assert_allclose([point.X, point.Y, point.Z], surf([0.3], [0.6])[0], atol=1e-12)
+
+
+def test_meshes_of_a_fitted_sphere_lie_on_the_sphere(tmp_path):
+    surf = fn.surface.fit_surface(_sphere_grid(9), size=3, degree=2, rational=True)
+    surf.to_stl(tmp_path / "s.stl", resolution=9)
+    surf.to_obj(tmp_path / "s.obj", resolution=5)
+    triangles = read_stl(tmp_path / "s.stl").reshape(-1, 3)
+    assert np.max(np.abs(np.linalg.norm(triangles, axis=1) - 1)) < 1e-6  # float32 vertices
+    vertices = np.array([line.split()[1:] for line in open(tmp_path / "s.obj") if line.startswith("v ")],
+                        dtype=float)
+    assert len(vertices) == 25 and np.max(np.abs(np.linalg.norm(vertices, axis=1) - 1)) < 1e-10
+
+
+# ---------------------------------------------------------------------- exact shapes
+def _arc(n, start=0.0, stop=np.pi / 2):
+    theta = np.linspace(start, stop, n)
+    return np.c_[np.cos(theta), np.sin(theta)]
+
+
+def _sphere_grid(n):
+    a = np.linspace(0, np.pi / 2, n)
+    th, ph = np.meshgrid(a, a, indexing="ij")
+    return np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], axis=-1)
+
+
+def _torus(th, ph, a=2.0, b=0.7):
+    return np.stack([(a + b * np.cos(th)) * np.cos(ph), (a + b * np.cos(th)) * np.sin(ph), b * np.sin(th)], -1)
+
+
+def _dense(surf, n=4000):
+    uv = np.random.default_rng(0).random((n, 2))
+    return surf(uv[:, 0], uv[:, 1])
+
+
+def test_quarter_circle_is_recovered_exactly():
+    curve = fn.surface.fit_curve(_arc(30), size=3, degree=2, rational=True)
+    r = np.hypot(*curve(np.linspace(0, 1, 1000)).T)
+    assert np.max(np.abs(r - 1)) <= 1e-10
+    np.testing.assert_allclose(curve.weights / curve.weights[0], [1, R, 1], atol=1e-9)
+    assert curve.metadata["max_error"] <= 1e-10
+    assert curve.metadata["parameterization"].startswith("chord+orthogonal(")
+    polynomial = fn.surface.fit_curve(_arc(30), size=3, degree=2)
+    assert polynomial.metadata["max_error"] > 1e-3  # what the weights buy
+
+
+def test_quarter_cylinder_grid_is_recovered_exactly():
+    th, z = np.meshgrid(np.linspace(0, np.pi / 2, 10), np.linspace(0, 3, 6), indexing="ij")
+    grid = np.stack([2 * np.cos(th), 2 * np.sin(th), z], axis=-1)
+    surf = fn.surface.fit_surface(grid, size=3, degree=2, rational=True)
+    X = _dense(surf)
+    assert np.max(np.abs(np.hypot(X[:, 0], X[:, 1]) - 2)) <= 1e-10
+    assert X[:, 2].min() < 0.01 and X[:, 2].max() > 2.99  # the patch spans the data's heights
+    assert surf.metadata["max_error"] <= 1e-10 and surf.metadata["rational"] is True
+
+
+def test_sphere_octant_grid_is_recovered_exactly():
+    surf = fn.surface.fit_surface(_sphere_grid(12), size=3, degree=2, rational=True)
+    assert isinstance(surf, NURBSSurface)
+    assert np.max(np.abs(np.linalg.norm(_dense(surf), axis=1) - 1)) <= 1e-10
+    assert surf.metadata["max_error"] <= 1e-10
+
+
+def test_torus_patch_grid_is_recovered_exactly():
+    a = np.linspace(0, np.pi / 2, 10)
+    surf = fn.surface.fit_surface(_torus(*np.meshgrid(a, a, indexing="ij")), size=3, degree=2, rational=True)
+    X = _dense(surf)
+    tube = np.hypot(np.hypot(X[:, 0], X[:, 1]) - 2.0, X[:, 2])
+    assert np.max(np.abs(tube - 0.7)) <= 1e-10
+    np.testing.assert_allclose(surf.weights / surf.weights[0, 0], np.outer([1, R, 1], [1, R, 1]), atol=1e-8)
+
+
+def test_torus_patch_scattered_gets_close():
+    """Scattered points inside the patch: stage 3 converges slowly (docs/nurbs.md), still far below polynomial."""
+    rng = np.random.default_rng(1)
+    u = rng.random((150, 2))
+    X = _torus(u[:, 0] * np.pi / 2, u[:, 1] * np.pi / 2)
+    surf = fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=3, degree=2, rational=True)
+    on = surf(*surf.parameters)  # the surface where the data are (its corners beyond them are freer)
+    assert np.max(np.abs(np.hypot(np.hypot(on[:, 0], on[:, 1]) - 2.0, on[:, 2]) - 0.7)) <= 1e-4
+    polynomial = fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=3, degree=2)
+    assert polynomial.metadata["max_error"] > 1e-3
+
+
+def test_point_weights_set_outliers_aside():
+    X = _arc(25)
+    X[7] += [0.3, -0.2]
+    w = np.ones(25)
+    w[7] = 0.0
+    curve = fn.surface.fit_curve(X, size=3, degree=2, rational=True, weights=w)
+    assert np.max(np.abs(np.hypot(*curve(np.linspace(0, 1, 300)).T) - 1)) <= 1e-9
+    unweighted = fn.surface.fit_curve(X, size=3, degree=2, rational=True)
+    assert np.max(np.abs(np.hypot(*unweighted(np.linspace(0, 1, 300)).T) - 1)) > 1e-3
+
+
+def test_iterations_zero_keeps_the_parameters_and_the_weights_still_help():
+    grid = _sphere_grid(10)
+    fixed = fn.surface.fit_surface(grid, size=3, degree=2, rational=True, iterations=0)
+    assert fixed.metadata["parameterization"] == "chord"
+    s, t = fixed.parameters
+    a = np.linspace(0, 1, 10)
+    np.testing.assert_allclose(np.unique(s), fn.surface.parameterize.grid_parameters(grid, "chord")[0])
+    polynomial = fn.surface.fit_surface(grid, size=3, degree=2)
+    assert fixed.metadata["rms_error"] < polynomial.metadata["rms_error"]
+    assert a.shape == (10,)
+
+
+def test_the_linear_stage_is_the_engine_fit_of_the_rational_model():
+    """Stage 1 alone: fn.fit on the simplified rational network, solved exactly where the data allow."""
+    from funcnets.surface.rational import linear_rational, rational_curve_network
+
+    # points of the arc at the parameters of its standard NURBS: the homogeneous system is exact
+    arc = NURBSCurve([[1, 0], [1, 1], [0, 1]], [1, R, 1], [0, 0, 0, 1, 1, 1], 2)
+    s = np.linspace(0, 1, 15)
+    X = arc(s)
+    family = fn.bases.BSpline(3, degree=2, knots=np.r_[0, 0, 0, 1, 1, 1.0], domain=(0.0, 1.0))
+    w, N = linear_rational(rational_curve_network(3, 2), {"s": s, "x_1": X[:, 0], "x_2": X[:, 1]},
+                           {"f": family}, 3)
+    np.testing.assert_allclose(w / w[0], [1, R, 1], atol=1e-12)
+    np.testing.assert_allclose(N / w[:, None], arc.control_points, atol=1e-12)
+    assert abs(w.sum() - 3) < 1e-12  # the gauge
+
+
+def test_noisy_samples_rational_beats_polynomial_of_the_same_size():
+    rng = np.random.default_rng(2)
+    X = _arc(60) + rng.normal(scale=1e-3, size=(60, 2))
+    rational = fn.surface.fit_curve(X, size=4, degree=2, rational=True)
+    polynomial = fn.surface.fit_curve(X, size=4, degree=2)
+    assert rational.metadata["rms_error"] < polynomial.metadata["rms_error"]
+    assert rational.metadata["rms_error"] < 2e-3  # about the noise
+
+
+def test_rational_model_equation_is_stated_by_the_network():
+    net = fn.models.rational_surface(2, 1, 3)
+    assert net.output_names == ("r_1", "r_2", "r_3")
+    simplified = fn.simplify(net)
+    assert simplified.network.constants[:6] == ("w_0_0", "w_0_1", "w_1_0", "w_1_1", "w_2_0", "w_2_1")
