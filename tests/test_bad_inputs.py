@@ -2324,6 +2324,14 @@ def _(tmp_path):
                            rational=True).to_obj(tmp_path / "h.obj")
 
 
+@case("SOM: too few points for a map", fn.DataError,
+      "params='som' needs scattered points of shape (n, 2) or (n, 3) with n >= 4")
+def _(tmp_path):
+    from funcnets.surface.som import som_parameters
+
+    som_parameters(np.eye(3))
+
+
 # ---------------------------------------------------------------------- CLI
 
 

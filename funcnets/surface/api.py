@@ -68,7 +68,9 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         heights together with ``params``; ``d`` in 1, 2, 3.
     params : pair of arrays or str, optional
         ``(s, t)`` in [0, 1], or ``"chord"`` / ``"uniform"`` (grids, default
-        ``"chord"``), ``"plane"`` or ``"xy"`` (scattered x y z heights: x and
+        ``"chord"``), ``"plane"``, ``"som"`` (a Kohonen self-organizing map,
+        :mod:`funcnets.surface.som`, for clouds that fold over every plane;
+        refined by foot-point rounds as ``"plane"``) or ``"xy"`` (scattered x y z heights: x and
         y scaled to [0, 1]; evaluate the result in the data's units with
         :meth:`BSplineSurface.at_xy`).  For scattered points the default is
         ``"plane"``, or ``"xy"`` where the points fold over their best-fit

@@ -59,7 +59,7 @@ from ..learn.tensor._block import smoothing_fields
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
 from .fit_check import check_fit_to_points
-from .problem import (check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
+from .problem import (FOOT_POINT_METHODS, check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
                       knot_specs, prepare_data)
 from .. import bases, models
 from ..simplify import simplify
@@ -307,11 +307,11 @@ def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=Non
         learner = SurfaceLearner(U, V, (p, q), data.layout, smoothing,
                                  curve_constraints(curves, U, V, (p, q)), roughness)
     surf = learner(data)
-    if data.layout == "scattered" and data.method == "plane":
+    if data.layout == "scattered" and data.method in FOOT_POINT_METHODS:
         for _ in progress(range(rounds), total=rounds, desc="foot-point rounds"):
             data = data.foot_pointed(surf)
             surf = learner(data)
-        data = replace(data, method=f"plane+foot-point({iterations})")
+        data = replace(data, method=f"{data.method}+foot-point({iterations})")
     return with_errors(surf, data), data
 
 

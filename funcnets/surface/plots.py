@@ -36,7 +36,7 @@ from matplotlib.patches import Rectangle
 from .._figures import heat_map, save_figure
 from ..errors import ParameterError
 
-__all__ = ["plot_surface", "plot_error_table", "plot_selection", "plot_surfaces", "plot_gcv"]
+__all__ = ["plot_surface", "plot_error_table", "plot_selection", "plot_surfaces", "plot_gcv", "plot_map"]
 
 _DPI = 120
 
@@ -90,8 +90,16 @@ def _draw_surface(ax, surface, points=None, control_net=True, resolution=40, tit
             ax.plot(C[i, :, 0], C[i, :, 1], C[i, :, 2], color="tab:red", lw=0.8)
         for j in range(C.shape[1]):
             ax.plot(C[:, j, 0], C[:, j, 1], C[:, j, 2], color="tab:red", lw=0.8)
-        ax.scatter(C[..., 0].ravel(), C[..., 1].ravel(), C[..., 2].ravel(), s=10,
-                   c="tab:red", depthshade=False, label="control net")
+        weights = getattr(surf3, "weights", None)  # a NURBS: the points coloured and sized by weight
+        if weights is None:
+            ax.scatter(C[..., 0].ravel(), C[..., 1].ravel(), C[..., 2].ravel(), s=10,
+                       c="tab:red", depthshade=False, label="control net")
+        else:
+            w = weights.ravel() / weights.max()
+            dots = ax.scatter(C[..., 0].ravel(), C[..., 1].ravel(), C[..., 2].ravel(), s=10 + 40 * w,
+                              c=w, cmap="plasma", vmin=0, vmax=1, depthshade=False,
+                              label="control net (colour: weight / largest)")
+            ax.figure.colorbar(dots, ax=ax, shrink=0.6, label="weight / largest weight")
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few ticks, so that "-1.00-0.75-0.50" cannot happen
         axis.set_major_locator(MaxNLocator(4))
     ax.tick_params(labelsize=8)
@@ -112,8 +120,9 @@ def plot_surface(surface, points=None, control_net=True, path=None, title=None, 
     fig = Figure(figsize=(6.5, 5.5))
     ax = fig.add_subplot(projection="3d")
     M, N = surface.size
+    kind = "NURBS" if hasattr(surface, "weights") else "B-spline"
     _draw_surface(ax, surface, points, control_net, resolution,
-                  title or f"B-spline surface, {M} x {N} control points")
+                  title or f"{kind} surface, {M} x {N} control points")
     if points is not None or control_net:
         ax.legend(loc="upper left", fontsize=8, frameon=False, markerscale=2)
     return _save(fig, path)
@@ -267,3 +276,23 @@ def plot_gcv(result, path=None, ax=None):
     fig.tight_layout()
     return _save(fig, path)
 
+
+
+def plot_map(points, lattice, path=None, title=None):
+    """A self-organizing map's lattice ``(K_s, K_t, 3)`` (red grid) over its cloud ``points`` (black).
+
+    The lattice is :func:`funcnets.surface.som.train_map`'s (``params="som"``).
+    """
+    fig = Figure(figsize=(6.5, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    X = _drawn_points(np.asarray(points, dtype=float))
+    ax.scatter(X[:, 0], X[:, 1], X[:, 2], s=_dot_size(len(X)), c="k", alpha=0.5, linewidths=0,
+               depthshade=False, label="points")
+    W = np.asarray(lattice, dtype=float)
+    for i in range(W.shape[0]):
+        ax.plot(W[i, :, 0], W[i, :, 1], W[i, :, 2], color="tab:red", lw=0.8)
+    for j in range(W.shape[1]):
+        ax.plot(W[:, j, 0], W[:, j, 1], W[:, j, 2], color="tab:red", lw=0.8)
+    ax.set_title(title or f"self-organizing map, {W.shape[0]} x {W.shape[1]} neurons", fontsize=11)
+    ax.legend(loc="upper left", fontsize=8, frameon=False)
+    return _save(fig, path)

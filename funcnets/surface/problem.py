@@ -7,7 +7,7 @@ trusts what it is given: the foot-point rounds re-solve on new parameters
 without validating the points again.
 
 * :func:`prepare_data`: points (grid, scattered, heights), their parameters
-  (given, ``"chord"`` / ``"uniform"`` grids, ``"plane"``, ``"xy"``) and weights,
+  (given, ``"chord"`` / ``"uniform"`` grids, ``"plane"``, ``"som"``, ``"xy"``) and weights,
   into a :class:`SurfaceData`;
 * :func:`check_shape`: ``size`` and ``degree`` (at least degree + 1 control
   points per direction); :func:`knot_specs`: the knot rule per direction;
@@ -27,10 +27,14 @@ from ..learn.form.constraints import CoefficientConstraints
 from ..learn.smoothing._penalty import roughness_order
 from .bspline_surface import _degree_pair
 from .curve_constraints import isocurve_constraints
+from .som import som_parameters
 from .parameterize import (GRID_METHODS, PlaneFrame, choose_scattered, foot_points, grid_parameters,
                            plane_parameters)
 
-__all__ = ["SurfaceData", "prepare_data", "xy_frame", "check_shape", "knot_specs", "check_smoothing",
+#: Parameterizations of scattered points that foot-point rounds refine (:func:`funcnets.surface.learner.fit_data`).
+FOOT_POINT_METHODS = ("plane", "som")
+
+__all__ = ["SurfaceData", "FOOT_POINT_METHODS", "prepare_data", "xy_frame", "check_shape", "knot_specs", "check_smoothing",
            "check_roughness", "check_enough", "curve_constraints"]
 
 
@@ -162,13 +166,15 @@ def _parameters_by_method(X, layout, method):
                 f"arrays for a grid of points. Got {method!r} instead."
             )
         return grid_parameters(X, method)
-    if method != "plane":
+    if method not in FOOT_POINT_METHODS:
         raise ParameterError(
-            "The 'params' parameter of fit_surface must be 'plane' or a pair of arrays for "
-            f"scattered points. Got {method!r} instead."
+            "The 'params' parameter of fit_surface must be 'plane', 'som', 'xy' or a pair of arrays "
+            f"for scattered points. Got {method!r} instead."
         )
     if X.shape[1] == 1:
         raise DataError("Scattered heights (d = 1) need params=(s, t).")
+    if method == "som":
+        return som_parameters(X)
     s, t, _ = plane_parameters(X)
     return s, t
 

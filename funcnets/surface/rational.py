@@ -78,7 +78,7 @@ __all__ = ["basis_values", "rational_derivatives", "check_positive_weights", "ra
 #: when a step gains less than GAIN of the cost, or the distance is zero to rounding).
 ROUNDS = 300
 #: A step that lowers the squared distances by less than this fraction of them ends stage 3.
-GAIN = 1e-8
+GAIN = 1e-5
 #: The Levenberg part of the damping (relative to the largest diagonal entry): it keeps the damped
 #: system regular along directions the data leave free.
 FLOOR = 1e-12
