@@ -120,7 +120,7 @@ def polynomial_table():
     print("2. polynomial: the smallest size with max distance <= 1e-6 (uniform knots, chord parameters)")
     for name, (make, distance) in SHAPES.items():
         X = make()
-        limit = X.shape[0] if X.ndim == 2 else min(X.shape[:2])
+        limit = X.shape[0] if X.ndim == 2 or X.shape[1] < 10 else min(X.shape[:2])
         cells = []
         for degree in (2, 3):
             found = None

@@ -125,7 +125,7 @@ def load_network(spec):
     >>> load_network("tensor_prodct_surface:1,2")
     Traceback (most recent call last):
     ...
-    funcnets.errors.ParameterError: Unknown model 'tensor_prodct_surface'. Did you mean 'tensor_product_surface'? Prebuilt models: additive, associative, generalized_associative, parametric_curve, separable, tensor_product_surface; or give a network file ending in .json.
+    funcnets.errors.ParameterError: Unknown model 'tensor_prodct_surface'. Did you mean 'tensor_product_surface'? Prebuilt models: additive, associative, generalized_associative, parametric_curve, rational_curve, rational_surface, separable, tensor_product_surface; or give a network file ending in .json.
     """
     from .. import models, network  # the network stage (sympy, networkx) loads when a command runs: start-up time
 

@@ -13,7 +13,8 @@ three stages on the data ``x_k`` at parameters ``(s_k, t_k)``:
    gauge ``sum_ij w_ij = M N`` (a constraint row).  This is the *algebraic*
    error ``|W x - N|``, which weighs points by ``W``.
 2. **Weights on the geometric error** (variable projection, Golub and
-   Pereyra).  For fixed weights the control points are linear least squares
+   Pereyra), from the linear fit's weights and from weights 1 (the
+   polynomial fit; the better end goes on).  For fixed weights the control points are linear least squares
    on the rational basis ``R_ij = w_ij B_ij / W``; the weights are optimized on
    what that leaves, ``sum_k |x_k - S(s_k, t_k)|^2``, by
    ``scipy.optimize.least_squares`` in ``z = log w`` (weights stay positive)
@@ -82,6 +83,8 @@ GAIN = 1e-5
 #: The Levenberg part of the damping (relative to the largest diagonal entry): it keeps the damped
 #: system regular along directions the data leave free.
 FLOOR = 1e-12
+#: A point's own block is kept at least this fraction of the typical one (relative to the median).
+POINT_FLOOR = 1e-8
 
 
 def basis_values(knots, degree, x, nu=0):
@@ -231,6 +234,10 @@ class _Projected:
         P = np.linalg.lstsq(self._rows(R), self._rows(self.X), rcond=None)[0]
         return R, P, self.X - R @ P
 
+    def cost(self, w):
+        """The squared geometric error at weights ``w``."""
+        return float(np.sum(self._rows(self.solve(np.log(w))[2]) ** 2))
+
     def residual(self, z):
         _, _, e = self.solve(z)
         return np.r_[self._rows(e).ravel(), np.mean(z)]
@@ -269,7 +276,10 @@ def tensor_rows(Bs, Bt):
 def fit_weights_and_parameters(rows, X, u, w, point_weights, iterations, gauge):
     """Stages 2 and 3: ``(u, w, P, steps)``; ``rows(u)`` gives the basis rows and their parameter derivatives."""
     root = None if point_weights is None else np.sqrt(np.asarray(point_weights, dtype=float).ravel())
-    w, P = refine_weights(rows(u)[0], X, w, root)
+    B = rows(u)[0]
+    # from the linear fit's weights and from weights 1 (the polynomial fit): the better one goes on
+    w, P = min((refine_weights(B, X, start, root) for start in (w, np.ones_like(w))),
+               key=lambda wP: _Projected(B, X, root).cost(wP[0]))
     limit = ROUNDS if iterations is None else int(iterations)
     return _Orthogonal(rows, X, root, gauge).solve(u, w, P, limit)
 
@@ -369,29 +379,32 @@ class _Orthogonal:
         # global normal equations over (P (K d, ordered j*d + c), z (K))
         A = np.zeros((G, G))
         A[:K * d, :K * d] = np.kron(Jp.T @ Jp, np.eye(d))
-        Apz = np.einsum("nj,ncl->jcl", Jp, Jz).reshape(K * d, K)
+        Jzf = Jz.reshape(n * d, K)
+        Apz = np.tensordot(Jp, Jz, axes=(0, 0)).reshape(K * d, K)
         A[:K * d, K * d:], A[K * d:, :K * d] = Apz, Apz.T
         Gz = self.gauge
-        A[K * d:, K * d:] = np.einsum("ncj,ncl->jl", Jz, Jz) + Gz.T @ Gz
-        b = np.r_[(Jp.T @ e).ravel(), np.einsum("ncj,nc->j", Jz, e) - Gz.T @ (Gz @ z)]
+        A[K * d:, K * d:] = Jzf.T @ Jzf + Gz.T @ Gz
+        b = np.r_[(Jp.T @ e).ravel(), Jzf.T @ e.ravel() - Gz.T @ (Gz @ z)]
         # per point: coupling with the globals, its own m x m block
-        Bp = np.einsum("nj,ncm->njcm", Jp, Tu).reshape(n, K * d, m)
-        Bz = np.einsum("ncj,ncm->njm", Jz, Tu)
+        Bp = (Jp[:, :, None, None] * Tu[:, None, :, :]).reshape(n, K * d, m)
+        Bz = np.matmul(Jz.transpose(0, 2, 1), Tu)
         Bk = np.concatenate([Bp, Bz], axis=1)                                  # (n, G, m)
-        D = np.einsum("ncm,nco->nmo", Tu, Tu)
-        bu = np.einsum("ncm,nc->nm", Tu, e)
+        D = np.matmul(Tu.transpose(0, 2, 1), Tu)
+        bu = np.matmul(Tu.transpose(0, 2, 1), e[:, :, None])[..., 0]
         diag = np.diagonal(A).copy()
         A[np.diag_indices(G)] += lam * (diag + FLOOR * max(diag.max(), 1e-300))
-        D = D + lam * (D * np.eye(m) + FLOOR * np.max(D, axis=(1, 2), keepdims=True) * np.eye(m)
-                       + 1e-300)
+        # a point where S_s or S_t vanishes (a pole, a collapsed edge) leaves its parameter free: the
+        # floor is relative to the typical block, so that its step stays small instead of blowing up
+        typical = float(np.median(np.trace(D, axis1=1, axis2=2))) / m + 1e-300
+        D = D + (lam * D * np.eye(m)) + (POINT_FLOOR * typical) * np.eye(m)
         if frozen is not None:
             D = D + frozen[:, :, None] * np.eye(m)  # a frozen parameter's block: 1, and no coupling
         Dinv = np.linalg.inv(D) if m > 0 else D                                # (n, m, m): 1 x 1 or 2 x 2 blocks
-        BD = np.einsum("ngm,nmo->ngo", Bk, Dinv)
-        S = A - np.einsum("ngm,nhm->gh", BD, Bk)
-        rhs = b - np.einsum("ngm,nm->g", BD, bu)
+        BD = np.matmul(Bk, Dinv).transpose(1, 0, 2).reshape(G, n * m)
+        S = A - BD @ Bk.transpose(1, 0, 2).reshape(G, n * m).T
+        rhs = b - BD @ bu.ravel()
         dg = np.linalg.lstsq(S, rhs, rcond=None)[0]
-        du = np.einsum("nmo,no->nm", Dinv, bu - np.einsum("ngm,g->nm", Bk, dg))
+        du = np.matmul(Dinv, (bu - np.matmul(Bk.transpose(0, 2, 1), dg))[:, :, None])[..., 0]
         return du, dg[K * d:], dg[:K * d].reshape(K, d)
 
 
