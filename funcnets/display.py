@@ -447,6 +447,9 @@ def _surface_facts(surface):
     """``[(label, value)]``: size, degree, dimension, and what ``metadata`` says of the fit."""
     (M, N), (p, q), meta = surface.size, surface.degree, surface.metadata
     facts = [("size", f"{M} x {N} control points"), ("degree", f"({p}, {q})"), ("dimension", str(surface.dim))]
+    weights = getattr(surface, "weights", None)  # a NURBSSurface's
+    if weights is not None:
+        facts.append(("weights", f"{_number(float(weights.min()))} .. {_number(float(weights.max()))}"))
     if "n_points" in meta:
         facts.append(("data points", str(meta["n_points"])))
     if "parameterization" in meta:
@@ -457,8 +460,8 @@ def _surface_facts(surface):
 
 def _surface_html(surface, png):
     """The picture beside the table of :func:`_surface_facts`."""
-    facts = _Table("BSplineSurface", None, [list(fact) for fact in _surface_facts(surface)], "lr")
-    picture = f'<img src="{_data_uri(png, "image/png")}" alt="B-spline surface">'
+    facts = _Table(type(surface).__name__, None, [list(fact) for fact in _surface_facts(surface)], "lr")
+    picture = f'<img src="{_data_uri(png, "image/png")}" alt="{type(surface).__name__}">'
     return f'<div style="display: flex; align-items: center; gap: 1em">{picture}{_html_table(facts)}</div>'
 
 

@@ -255,3 +255,11 @@ def test_rational_model_equation_is_stated_by_the_network():
     assert net.output_names == ("r_1", "r_2", "r_3")
     simplified = fn.simplify(net)
     assert simplified.network.constants[:6] == ("w_0_0", "w_0_1", "w_1_0", "w_1_1", "w_2_0", "w_2_1")
+
+
+def test_rich_display_names_the_class_and_the_weights():
+    surf = fn.surface.fit_surface(_sphere_grid(8), size=3, degree=2, rational=True)
+    bundle = surf._repr_mimebundle_()
+    assert len(bundle["image/png"]) > 1000  # a picture
+    html = bundle["text/html"]
+    assert "<caption>NURBSSurface</caption>" in html and "<th>weights</th>" in html
