@@ -2324,6 +2324,16 @@ def _(tmp_path):
                            rational=True).to_obj(tmp_path / "h.obj")
 
 
+@case("NURBS: a rational curve prescribed on a polynomial surface", fn.DataError,
+      "is rational (a NURBSCurve with unequal weights); prescribed curves and Gordon surfaces")
+def _(tmp_path):
+    arc = fn.surface.fit_curve(np.c_[quarter_arc(20), np.zeros(20)], size=3, degree=2, rational=True)
+    u = np.linspace(0, 1, 8)
+    S, T = np.meshgrid(u, u, indexing="ij")
+    fn.surface.fit_surface(np.stack([S, T, S * T], -1), params=(u, u), size=4, degree=2,
+                           curves={"s": [(0.0, arc)]})
+
+
 @case("SOM: too few points for a map", fn.DataError,
       "params='som' needs scattered points of shape (n, 2) or (n, 3) with n >= 4")
 def _(tmp_path):

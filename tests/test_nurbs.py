@@ -116,6 +116,9 @@ def test_3dm_keeps_knots_weights_and_control_points(tmp_path):
     W = np.array([[nurbs.Points[i, j].W for j in range(N)] for i in range(M)])
     P = np.array([[[c.X, c.Y, c.Z] for c in (nurbs.Points.GetPoint(i, j) for j in range(N))] for i in range(M)])
     np.testing.assert_array_equal(W, surf.weights)
+    homogeneous = np.array([[[nurbs.Points[i, j].X, nurbs.Points[i, j].Y, nurbs.Points[i, j].Z]
+                             for j in range(N)] for i in range(M)])
+    np.testing.assert_array_equal(homogeneous, surf.control_points * surf.weights[..., None])  # as written
     np.testing.assert_allclose(P, surf.control_points, rtol=1e-15, atol=1e-15)  # x = (w x) / w: one rounding
     point = nurbs.PointAt(0.3, 0.6)
     np.testing.assert_allclose([point.X, point.Y, point.Z], surf([0.3], [0.6])[0], atol=1e-12)

@@ -289,6 +289,20 @@ class NURBSCurve(BSplineCurve):
         """Refused, as :meth:`to_step`."""
         raise ParameterError(NO_CAD.format(kind="curve", fmt="IGES"))
 
+    @classmethod
+    def from_step(cls, path, index=None):
+        """The (non-rational) B-spline curve of a STEP file as a NURBS, all weights 1."""
+        return _weights_one(BSplineCurve.from_step(path, index))
+
+    @classmethod
+    def from_iges(cls, path, index=None):
+        """The (non-rational) B-spline curve of an IGES file as a NURBS, all weights 1."""
+        return _weights_one(BSplineCurve.from_iges(path, index))
+
+
+def _weights_one(curve):
+    return NURBSCurve(curve.control_points, np.ones(curve.size), curve.knots, curve.degree, curve.metadata)
+
 
 
 def check_curve_parameters(s):
@@ -457,6 +471,10 @@ def as_bspline(curve, name):
     (coefficients ``(n,)`` or ``(n, d)``); a B-spline must be clamped on [0, 1].
     ``name`` (e.g. ``"g_2"``) is used in the messages.
     """
+    if isinstance(curve, NURBSCurve) and np.ptp(curve.weights) > 0:
+        raise DataError(f"The curve {name} is rational (a NURBSCurve with unequal weights); prescribed "
+                        "curves and Gordon surfaces take polynomial B-spline curves. Fit it with "
+                        "rational=False, or pass it as a callable.")
     if isinstance(curve, BSplineCurve):
         return curve.knots, curve.degree, curve.control_points
     if not isinstance(curve, BSpline):

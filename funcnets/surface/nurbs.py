@@ -194,6 +194,16 @@ class NURBSSurface(BSplineSurface):
         """Refused, as :meth:`to_step`."""
         raise ParameterError(NO_CAD.format(kind="surface", fmt="IGES"))
 
+    @classmethod
+    def from_step(cls, path, index=None):
+        """The (non-rational) B-spline surface of a STEP file as a NURBS, all weights 1."""
+        return as_rational(BSplineSurface.from_step(path, index))
+
+    @classmethod
+    def from_iges(cls, path, index=None):
+        """The (non-rational) B-spline surface of an IGES file as a NURBS, all weights 1."""
+        return as_rational(BSplineSurface.from_iges(path, index))
+
 
 def as_rational(spline):
     """A :class:`BSplineSurface` or :class:`BSplineCurve` as the same NURBS, all weights 1.
