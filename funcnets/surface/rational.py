@@ -336,8 +336,9 @@ class _Orthogonal:
         return R, F, np.stack(T, axis=-1)
 
     def cost(self, u, z, P):
+        """The squared distances, and the gauge rows' squares (the steps solve for both)."""
         _, F, _ = self.evaluate(u, z, P)
-        return float(np.sum((self.root[:, None] * (self.X - F)) ** 2))
+        return float(np.sum((self.root[:, None] * (self.X - F)) ** 2) + np.sum((self.gauge @ z) ** 2))
 
     def solve(self, u, w, P, limit):
         z = np.log(w)
