@@ -266,3 +266,17 @@ def test_rich_display_names_the_class_and_the_weights():
     assert len(bundle["image/png"]) > 1000  # a picture
     html = bundle["text/html"]
     assert "<caption>NURBSSurface</caption>" in html and "<th>weights</th>" in html
+
+
+def test_noisy_cylinder_comes_down_to_the_noise_below_the_polynomial_fit():
+    """A start off the Moebius gauge (a Bezier direction) must not stall stage 3."""
+    rng = np.random.default_rng(0)
+    th, z = np.meshgrid(np.linspace(0, np.pi / 2, 20), np.linspace(0, 3, 6), indexing="ij")
+    grid = np.stack([2 * np.cos(th), 2 * np.sin(th), z], axis=-1) + rng.normal(scale=1e-3, size=(20, 6, 3))
+    rational = fn.surface.fit_surface(grid, size=(4, 3), degree=2, rational=True)
+    polynomial = fn.surface.fit_surface(grid, size=(4, 3), degree=2)
+    X = grid.reshape(-1, 3)
+    s, t = (a.ravel() for a in np.meshgrid(*polynomial.parameters, indexing="ij"))
+    s, t = fn.surface.parameterize.foot_points(polynomial, X, s, t, iterations=20)
+    poly_rms = np.sqrt(np.mean(np.sum((polynomial(s, t) - X) ** 2, axis=1)))
+    assert rational.metadata["rms_error"] < 1.5e-3 < poly_rms

@@ -14,8 +14,8 @@ three stages on the data ``x_k`` at parameters ``(s_k, t_k)``:
    error ``|W x - N|``, which weighs points by ``W``.
 2. **Weights on the geometric error** (variable projection, Golub and
    Pereyra), from the linear fit's weights and from weights 1 (the
-   polynomial fit; the better end goes on).  For fixed weights the control points are linear least squares
-   on the rational basis ``R_ij = w_ij B_ij / W``; the weights are optimized on
+   polynomial fit; the better end goes on).  For fixed weights the control
+   points are linear least squares on the rational basis ``R_ij = w_ij B_ij / W``; the weights are optimized on
    what that leaves, ``sum_k |x_k - S(s_k, t_k)|^2``, by
    ``scipy.optimize.least_squares`` in ``z = log w`` (weights stay positive)
    with Kaufman's Jacobian.
@@ -26,7 +26,13 @@ three stages on the data ``x_k`` at parameters ``(s_k, t_k)``:
    Levenberg-Marquardt then moves the control points, the log-weights and
    every point's parameters together on ``sum_k |x_k - S(u_k)|^2``, the
    parameters eliminated point by point (:class:`_Orthogonal`), for at most
-   ``iterations`` (default :data:`ROUNDS`) steps.  Moving the parameters
+   :data:`ROUNDS` steps (``iterations=0`` skips the stage), until a step
+   gains less than :data:`GAIN` of the cost.  :func:`gauges` fixes the
+   weights' scale and, in a Bezier direction, the Moebius
+   reparameterization.  On points that reach the rim of the patch (grids)
+   it converges in about 10 steps to rounding; on scattered points inside
+   the patch, whose rim the data hold only weakly, it converges slowly
+   (docs/nurbs.md).  Moving the parameters
    alone (foot-point rounds between fits, as ``params="plane"`` does) was
    tried first: on a quarter circle it was still at 1e-3 after 60 rounds.
    A grid's points are parameterized one by one here (the result's
