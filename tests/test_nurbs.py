@@ -200,7 +200,7 @@ def test_torus_patch_scattered_gets_close():
     X = _torus(u[:, 0] * np.pi / 2, u[:, 1] * np.pi / 2)
     surf = fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=3, degree=2, rational=True)
     on = surf(*surf.parameters)  # the surface where the data are (its corners beyond them are freer)
-    assert np.max(np.abs(np.hypot(np.hypot(on[:, 0], on[:, 1]) - 2.0, on[:, 2]) - 0.7)) <= 1e-4
+    assert np.max(np.abs(np.hypot(np.hypot(on[:, 0], on[:, 1]) - 2.0, on[:, 2]) - 0.7)) <= 1e-6
     polynomial = fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=3, degree=2)
     assert polynomial.metadata["max_error"] > 1e-3
 
