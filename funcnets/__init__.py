@@ -38,6 +38,8 @@ from .errors import (
     UnusedInputWarning,
     SmoothingWeightWarning,
     SurfaceFitWarning,
+    ToleranceError,
+    ToleranceWarning,
     VerificationError,
 )
 
@@ -96,6 +98,8 @@ __all__ = [
     "UnusedInputWarning",
     "SmoothingWeightWarning",
     "SurfaceFitWarning",
+    "ToleranceError",
+    "ToleranceWarning",
 ]
 
 

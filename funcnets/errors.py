@@ -33,6 +33,8 @@ __all__ = [
     "UnusedInputWarning",
     "SmoothingWeightWarning",
     "SurfaceFitWarning",
+    "ToleranceError",
+    "ToleranceWarning",
 ]
 
 
@@ -70,6 +72,12 @@ class BasisError(FuncNetError, ValueError):
 
 class FitError(FuncNetError):
     """Learning failed."""
+
+
+class ToleranceError(DataError):
+    """A fit to a tolerance cannot meet it: the tolerance lies below the noise the data show, or
+    meeting it would need more control points than the data determine
+    (:mod:`funcnets.surface.tolerance`)."""
 
 
 class SingularSystemError(FitError):
@@ -148,3 +156,8 @@ class SmoothingWeightWarning(FuncNetWarning):
 class SurfaceFitWarning(FuncNetWarning):
     """A fitted surface strays from its data: a control net far outside their bounding box, or errors
     of the order of their spread (:mod:`funcnets.surface.fit_check`)."""
+
+
+class ToleranceWarning(FuncNetWarning):
+    """A fit to a tolerance stopped at its limit of rounds or of size before meeting the tolerance;
+    the best fit found is returned (:mod:`funcnets.surface.tolerance`)."""

@@ -44,7 +44,9 @@ True
 
 import numpy as np
 
+from ..errors import ParameterError
 from .learner import _spline_basis, fit_data, fit_in_memory, learn_control_points, surface_network
+from .tolerance import fit_to_tolerance
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
 __all__ = ["fit_surface", "SurfaceData", "prepare_data", "surface_network", "learn_control_points"]
@@ -56,7 +58,8 @@ _fit, _knot_specs, _check_smoothing, _check_roughness = fit_data, knot_specs, ch
 
 
 def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weights=None,
-                *, smoothing=None, roughness="auto", curves=None, iterations=4):
+                *, smoothing=None, roughness="auto", curves=None, iterations=4, tolerance=None, norm="rms",
+                max_rounds=None):
     """Fit a B-spline surface to points by the functional network of Fig. 2.
 
     Parameters
@@ -72,7 +75,8 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         ``"plane"``, or ``"xy"`` where the points fold over their best-fit
         plane and not over x, y (docs/surface.md).
     size : (M, N) or int
-        Numbers of control points in s and t (an int means ``M = N``).
+        Numbers of control points in s and t (an int means ``M = N``).  With
+        ``tolerance``, the largest net allowed (optional).
     degree : int or (p, q), default 3
         Polynomial degrees (cubic; the paper's "third order" is degree 2, but
         its experiments are cubic -- see docs/reproduction.md).
@@ -109,6 +113,19 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         constraints are the network's, solved with the data).  See docs/gordon.md.
     iterations : int, default 4
         Foot-point correction rounds for ``params="plane"`` (0 keeps the projection).
+    tolerance : float, optional
+        Fit to a tolerance instead of a size: knots are inserted where the
+        residual is, per knot span and direction (FITPACK's rule), until the
+        error in ``norm`` is at most ``tolerance`` (:mod:`funcnets.surface.tolerance`,
+        docs/tolerance.md).  ``knots`` is then "uniform" (start with no interior
+        knots) or the starting knot vectors.
+    norm : {"rms", "max", "sse"}
+        The error the tolerance bounds: the RMS or the largest distance, or the
+        sum of squared distances (FITPACK's and scipy's ``s``).
+    max_rounds : int, optional
+        Refinement rounds at most (default
+        :data:`funcnets.surface.tolerance.MAX_ROUNDS`); at the limit the best
+        fit is returned with a ``ToleranceWarning``.
 
     Returns
     -------
@@ -132,6 +149,9 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     ------
     DataError
         Bad shapes, parameters outside [0, 1], fewer points than coefficients.
+    ToleranceError
+        A tolerance below the noise the data show, or one that needs more
+        control points than the data determine.
     ParameterError
         Size or degree out of range, unknown knot or parameter rule.
     BasisError, SingularSystemError
@@ -143,9 +163,16 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         from .stream import fit_surface_streamed, is_streamed_points
 
         if is_streamed_points(points):
+            if tolerance is not None:
+                raise ParameterError("fit_surface(tolerance=...) needs the points in memory: it is not "
+                                     "done for streamed or Dask points. Fit a size, or load the points.")
             return fit_surface_streamed(points, params, size, degree, knots, weights,
                                         smoothing=smoothing, roughness=roughness, curves=curves,
                                         iterations=iterations)
     # -- end of streamed input --
+    if tolerance is not None:
+        return fit_to_tolerance(points, params, size, degree, knots, weights, tolerance=tolerance, norm=norm,
+                                max_rounds=max_rounds, smoothing=smoothing, roughness=roughness,
+                                curves=curves, iterations=iterations)
     return fit_in_memory(points, params, size, degree, knots, weights, smoothing=smoothing,
                          roughness=roughness, curves=curves, iterations=iterations)

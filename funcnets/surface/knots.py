@@ -23,6 +23,12 @@ array
     A full knot vector (length ``M + p + 1``, clamped on [0, 1]) or only the
     ``M - p - 1`` interior knots.
 
+Knot insertion (the refinement of :mod:`funcnets.surface.tolerance`):
+:func:`split_point` is where a span is split -- FITPACK's rule (Dierckx 1993,
+Sec. 5.2.1, routine ``fpknot``): at the middle one of the data parameters
+lying strictly inside the span, so that every new span keeps data and a span
+without interior data is never split -- and :func:`insert_knot` puts it in.
+
 Examples
 --------
 >>> from funcnets.surface.knots import uniform_knots, averaging_knots
@@ -39,7 +45,8 @@ import numpy as np
 
 from ..errors import BasisError, ParameterError
 
-__all__ = ["uniform_knots", "averaging_knots", "resolve_knots", "check_knots"]
+__all__ = ["uniform_knots", "averaging_knots", "resolve_knots", "check_knots", "split_point",
+           "insert_knot"]
 
 
 def uniform_knots(n_basis, degree):
@@ -126,3 +133,32 @@ def check_knots(knots, n_basis, degree, direction):
 def _clamp(interior, degree):
     interior = np.asarray(interior, dtype=float)
     return np.concatenate([np.zeros(degree + 1), interior, np.ones(degree + 1)])
+
+
+def split_point(knots, values, span):
+    """Where span ``span`` (an index among the distinct spans) is split, or None where it cannot be.
+
+    ``values`` are the distinct data parameters of this direction, sorted.
+    The new knot is the middle one of those lying strictly inside the span
+    (FITPACK's ``fpknot``); a span without such a parameter is not split.
+
+    >>> split_point([0, 0, 0.5, 1, 1], np.linspace(0, 1, 11), 0)
+    0.2
+    >>> split_point([0, 0, 0.5, 1, 1], np.array([0.0, 0.5, 1.0]), 1) is None
+    True
+    """
+    edges = np.unique(np.asarray(knots, dtype=float))
+    lo, hi = np.searchsorted(values, edges[span], "right"), np.searchsorted(values, edges[span + 1], "left")
+    if hi <= lo:
+        return None
+    return float(values[lo + (hi - lo - 1) // 2])
+
+
+def insert_knot(knots, x):
+    """The knot vector with ``x`` inserted (kept sorted).
+
+    >>> insert_knot(np.array([0.0, 0, 1, 1]), 0.25).tolist()
+    [0.0, 0.0, 0.25, 1.0, 1.0]
+    """
+    knots = np.asarray(knots, dtype=float)
+    return np.insert(knots, np.searchsorted(knots, x), x)

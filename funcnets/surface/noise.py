@@ -1,0 +1,115 @@
+"""The noise the data show: a model-free estimate of the standard deviation of the errors.
+
+A fit to a tolerance (:mod:`funcnets.surface.tolerance`) refuses a tolerance
+far below this level: meeting it would fit the noise.  The estimate is made
+before any fit, from differences of neighbouring points, in the spirit of
+Rice (1984) and Gasser, Sroka and Jennen-Steinmetz (1986):
+
+* along a line of parameters (a grid's rows and columns, a curve), the third
+  divided difference of four neighbours ``sum_j w_j x_j`` annihilates every
+  quadratic, so for smooth data it is noise alone, of variance
+  ``sigma^2 sum_j w_j^2``; the pseudo-residual is ``sum_j w_j x_j / |w|``;
+* for scattered points (every k-th, at most :data:`SAMPLE`), the residual of a point from the local quadratic
+  fitted to its :data:`NEIGHBOURS` nearest neighbours in ``(s, t)`` (the
+  point left out), divided by ``sqrt(1 + h)`` (``h`` the leverage of the
+  point in that local fit).
+
+The variance is the median of the squared pseudo-residuals over
+``0.4549`` (the median of a chi-square with one degree of freedom), per
+coordinate, summed over the coordinates (a distance's noise); the median
+keeps a step or a kink in the data from reading as noise.  A grid takes the
+smaller of its two directions.  The estimate errs high where the data have
+detail at the scale of the point spacing, so the refusal uses it with a
+margin (:data:`funcnets.surface.tolerance.NOISE_FACTOR`).
+
+Examples
+--------
+>>> import numpy as np
+>>> x = np.linspace(0, 1, 2001)
+>>> rng = np.random.default_rng(1)
+>>> y = np.sin(4 * x) + 0.05 * rng.standard_normal(x.size)
+>>> round(line_noise(x, y[:, None]), 2)
+0.05
+>>> line_noise(x, np.sin(4 * x)[:, None]) < 1e-6
+True
+"""
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = ["line_noise", "grid_noise", "scattered_noise", "noise_level"]
+
+#: The median of a chi-square variable with one degree of freedom.
+CHI2_MEDIAN = 0.45493642311957283
+#: Neighbours of each scattered point in its local quadratic fit.
+NEIGHBOURS = 14
+#: Scattered points whose pseudo-residuals are taken at most (every k-th point; their neighbours
+#: come from all the points).
+SAMPLE = 5000
+
+
+def line_noise(u, X):
+    """The noise of values ``X`` (``(n, d)``, or ``(n, m, d)``: ``m`` lines) at sorted parameters ``u``.
+
+    Returns the estimated standard deviation of a distance (0.0 with fewer than 4 distinct parameters).
+    """
+    u = np.asarray(u, dtype=float)
+    X = np.asarray(X, dtype=float)
+    X = X[:, None, :] if X.ndim == 2 else X
+    keep = np.r_[True, np.diff(u) > 0]  # repeated parameters: the first of each
+    u, X = u[keep], X[keep]
+    if len(u) < 4:
+        return 0.0
+    nodes = np.stack([u[j: len(u) - 3 + j] for j in range(4)], axis=1)  # (n - 3, 4)
+    w = np.ones_like(nodes)
+    for j in range(4):
+        for i in range(4):
+            if i != j:
+                w[:, j] /= nodes[:, j] - nodes[:, i]
+    w /= np.linalg.norm(w, axis=1, keepdims=True)
+    e = sum(w[:, j, None, None] * X[j: len(u) - 3 + j] for j in range(4))  # (n - 3, m, d)
+    return _from_pseudo_residuals(e.reshape(-1, X.shape[-1]))
+
+
+def grid_noise(values, s, t):
+    """The noise of a grid ``values`` (``(n_s, n_t, d)``): the smaller of the two directions' estimates."""
+    along_s = line_noise(s, values) if len(s) >= 4 else np.inf
+    along_t = line_noise(t, np.swapaxes(values, 0, 1)) if len(t) >= 4 else np.inf
+    level = min(along_s, along_t)
+    return 0.0 if not np.isfinite(level) else float(level)
+
+
+def scattered_noise(values, s, t):
+    """The noise of scattered ``values`` (``(n, d)``) at ``(s, t)``: local quadratic residuals."""
+    st = np.c_[s, t]
+    n = len(st)
+    k = min(NEIGHBOURS, n - 1)
+    if k < 8:
+        return 0.0
+    step = -(-n // SAMPLE)
+    at = st[::step]
+    _, idx = cKDTree(st).query(at, k + 1)
+    idx, n = idx[:, 1:], len(at)  # the point itself left out
+    d = st[idx] - at[:, None, :]  # (n, k, 2), centred at the point
+    scale = np.maximum(np.abs(d).max(axis=(1, 2)), 1e-300)[:, None, None]
+    d = d / scale
+    A = np.stack([np.ones(d.shape[:2]), d[..., 0], d[..., 1], d[..., 0] ** 2, d[..., 0] * d[..., 1],
+                  d[..., 1] ** 2], axis=-1)  # (n, k, 6)
+    G = A.transpose(0, 2, 1) @ A
+    G += 1e-10 * np.trace(G, axis1=1, axis2=2)[:, None, None] * np.eye(6)
+    coef = np.linalg.solve(G, A.transpose(0, 2, 1) @ values[idx])  # (n, 6, d)
+    h = np.linalg.solve(G, np.eye(6)[None, :, :1].repeat(n, axis=0))[:, 0, 0]  # leverage of (1, 0, ...)
+    e = (values[::step] - coef[:, 0, :]) / np.sqrt(1.0 + h)[:, None]
+    return _from_pseudo_residuals(e)
+
+
+def noise_level(data):
+    """The noise of a :class:`~funcnets.surface.problem.SurfaceData` (a distance's standard deviation)."""
+    if data.layout == "grid":
+        return grid_noise(data.values, data.s, data.t)
+    return scattered_noise(data.values, data.s, data.t)
+
+
+def _from_pseudo_residuals(e):
+    """``sqrt(sum over coordinates of median(e^2) / CHI2_MEDIAN)`` of ``(n, d)`` pseudo-residuals."""
+    return float(np.sqrt(np.sum(np.median(e**2, axis=0)) / CHI2_MEDIAN))

@@ -1,0 +1,407 @@
+"""Surfaces and curves to a tolerance: knots inserted where the residual is, until the error holds.
+
+``fit_surface(points, tolerance=T)`` (and ``fit_curve(points, tolerance=T)``)
+fits with the fewest knots this rule finds such that the error at the data is
+at most ``T``, in one of three norms (``norm=``):
+
+``"rms"``
+    the (weighted) root mean square of the distances ``|S(s, t) - x|``;
+``"max"``
+    the largest distance;
+``"sse"``
+    the (weighted) sum of squared distances -- FITPACK's smoothing condition
+    ``fp <= s`` (scipy's ``splrep(s=...)``, ``make_splrep(s=...)``,
+    ``RectBivariateSpline(s=...)``, ``SmoothBivariateSpline(s=...)``).  Here
+    a weight multiplies the *squared* distance; scipy's ``w`` multiplies the
+    residual before it is squared, so scipy's ``w`` is ``weights=w**2``.
+
+The method (:func:`refine`) is FITPACK's knot placement (Dierckx 1993,
+*Curve and Surface Fitting with Splines*, Sec. 5.2.1 and 5.3 -- routines
+``fpcurf``, ``fpknot``, ``fpregr``), run on the functional network's own
+learner (:class:`~funcnets.surface.learner.SurfaceLearner`, the tensor path:
+each candidate is a linear fit with given knots):
+
+1. start with no interior knots (a polynomial in each direction), or with the
+   ``knots=`` given;
+2. fit; the residual energy ``fp`` is the (weighted) sum of squared
+   distances (for ``norm="max"``, of the squared excesses over the tolerance);
+3. if the error meets the tolerance, stop; otherwise insert ``nplus`` knots
+   where FITPACK would put them: ``nplus`` starts at 1 and follows FITPACK's
+   rule ``nplus = min(2 nplus, max(nplus fpms / (fpold - fp), nplus / 2,
+   1))`` (``fp`` the current energy, ``fpold`` the last one, ``fpms = fp -
+   target``: as many knots as the last round's gain says are needed, at most
+   twice as many as last time);
+4. each knot goes into the knot span, of either direction, where it gains
+   the most residual energy per coefficient it adds (a knot in s adds ``N``
+   control points, one in t adds ``M``; the gain is estimated without a refit,
+   :class:`_Gains`), at the middle of the data parameters inside that span
+   (FITPACK's ``fpknot``, :func:`funcnets.surface.knots.split_point`); the
+   gains of the two halves are computed anew, so one round may split a span
+   twice.  FITPACK ranks spans by their residual sum (``fpint``) and
+   alternates the directions of a grid; the gain tells a residual that a knot
+   cannot reduce (one smooth in that direction) from one that it can.  This is refinement where the error is, as in Lee, Wolberg and
+   Shin (1997, multilevel B-splines), but with the knot vectors non-uniform
+   and separate per direction;
+5. repeat from 2.
+
+For ``params="plane"`` the parameters are corrected once per round (one
+foot-point round, :mod:`funcnets.surface.parameterize`), from the last round's
+parameters, so a 3-D cloud's parameterization improves as its knots do.
+
+What cannot be met is refused (:class:`~funcnets.errors.ToleranceError`): a
+tolerance below :data:`NOISE_FACTOR` times the noise the data show
+(:mod:`funcnets.surface.noise`), and a tolerance that would need more control
+points than the data determine (no span with data left to split, or more
+coefficients than points).  At :data:`MAX_ROUNDS` rounds (``max_rounds=``), or
+at the size cap (``size=`` with a tolerance is the largest net allowed), the
+fit stops with the best surface found and a
+:class:`~funcnets.errors.ToleranceWarning`.
+
+Not done: knot removal (Lyche and Morken 1988) and the optimisation of knot
+positions; streamed and Dask points (a tolerance fit needs the residual of
+every point each round; :func:`funcnets.surface.fit_surface` refuses the
+combination).
+
+Examples
+--------
+>>> import numpy as np
+>>> from funcnets.surface import fit_surface
+>>> s = t = np.linspace(0, 1, 60)
+>>> S, T = np.meshgrid(s, t, indexing="ij")
+>>> z = np.tanh(20 * (S - 0.3)) + T                  # a sharp front across s, linear in t
+>>> surf = fit_surface(z[..., None], params=(s, t), tolerance=1e-3)
+>>> bool(surf.metadata["rms_error"] <= 1e-3), surf.size[1]      # t needs no interior knot
+(True, 4)
+"""
+
+from dataclasses import replace
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+from .._validation import MAX_BASIS, check_choice, check_int
+from ..errors import DataError, FuncNetError, ParameterError, ToleranceError, ToleranceWarning, warn
+from .bspline_surface import _degree_pair
+from .knots import insert_knot, resolve_knots, split_point
+from .fit_check import check_fit_to_points
+from .learner import fit_data, with_errors
+from .noise import noise_level
+from .problem import check_roughness, check_smoothing, knot_specs, prepare_data
+
+__all__ = ["fit_to_tolerance", "refine", "check_tolerance", "NORMS", "NOISE_FACTOR", "MAX_ROUNDS"]
+
+#: The error norms a tolerance is stated in.
+NORMS = ("rms", "max", "sse")
+#: A tolerance (as an RMS distance) below this many times the noise the data show is refused.
+NOISE_FACTOR = 0.5
+#: Refinement rounds at most, by default (each round is one fit).
+MAX_ROUNDS = 60
+
+
+def check_tolerance(tolerance, norm, max_rounds, owner="fit_surface"):
+    """``(tolerance, norm, max_rounds)`` checked: a positive finite number, a norm of :data:`NORMS`."""
+    check_choice(norm, "norm", owner, NORMS)
+    try:
+        value = float(tolerance)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not np.isfinite(value) or value <= 0 or isinstance(tolerance, bool):
+        raise ParameterError(f"The 'tolerance' parameter of {owner} must be a positive finite number "
+                             f"(an error in the units of the points). Got {tolerance!r} instead.")
+    rounds = check_int(MAX_ROUNDS if max_rounds is None else max_rounds, "max_rounds", owner, minimum=1)
+    return value, norm, rounds
+
+
+def fit_to_tolerance(points, params, size, degree, knots, weights, *, tolerance, norm="rms",
+                     max_rounds=None, smoothing=None, roughness="auto", curves=None, iterations=4):
+    """:func:`funcnets.surface.fit_surface` with ``tolerance=``: points in memory, checked once, refined."""
+    tolerance, norm, max_rounds = check_tolerance(tolerance, norm, max_rounds)
+    data = prepare_data(points, params, weights)
+    surf, data = refine(data, tolerance, norm, _degree_pair(degree, "fit_surface"), knots, size,
+                        smoothing=check_smoothing(smoothing), roughness=check_roughness(roughness),
+                        curves=curves, iterations=iterations, max_rounds=max_rounds)
+    check_fit_to_points(surf, data.values, data.weights)
+    return surf
+
+
+class _Measure:
+    """The error of a fit in the tolerance's norm, and the residual energy the knots go after."""
+
+    def __init__(self, tolerance, norm, weights, n_points):
+        self.tolerance, self.norm = tolerance, norm
+        self.w = None if weights is None else np.asarray(weights, dtype=float)
+        total = n_points if self.w is None else float(self.w.sum())
+        self.total = total
+        #: The target of FITPACK's ``fp`` (the energy): the SSE the tolerance allows, 0 for max.
+        self.target = {"rms": tolerance**2 * total, "sse": tolerance, "max": 0.0}[norm]
+
+    def rms_tolerance(self):
+        """The tolerance as an RMS distance (for the comparison with the noise)."""
+        return {"rms": self.tolerance, "max": self.tolerance,
+                "sse": np.sqrt(self.tolerance / self.total)}[self.norm]
+
+    def errors(self, dist):
+        """``(error in the norm, fp)`` of the distances ``dist``: fp is FITPACK's energy."""
+        sq = dist**2 if self.w is None else self.w * dist**2
+        sse = float(sq.sum())
+        if self.norm == "max":
+            excess = np.maximum(dist - self.tolerance, 0.0) ** 2
+            return float(dist.max()), float((excess if self.w is None else self.w * excess).sum())
+        return (sse if self.norm == "sse" else float(np.sqrt(sse / self.total))), sse
+
+    def met(self, error):
+        return error <= self.tolerance
+
+
+def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothing=None,
+           roughness="auto", curves=None, iterations=4, max_rounds=None, refine_t=True):
+    """The surface (and final data) of the fewest knots the rule finds that meet ``tolerance``.
+
+    Parameters
+    ----------
+    data : SurfaceData
+        Checked points in memory (:func:`~funcnets.surface.problem.prepare_data`).
+    tolerance, norm, max_rounds
+        Checked by :func:`check_tolerance`.
+    degree : (p, q)
+    knots : "uniform" or a pair of knot vectors
+        The starting knots: "uniform" starts with none inside; arrays start
+        from them (the spline space of prescribed ``curves`` must lie in it).
+    size : (M_max, N_max), optional
+        The largest net allowed (a limit: the fit stops there with a warning).
+    refine_t : bool
+        False keeps the t knots (a curve is a surface with one t function).
+
+    Returns
+    -------
+    (BSplineSurface, SurfaceData)
+        The surface's metadata hold ``tolerance`` (the value, the norm,
+        whether it was met, the noise estimate, ``knots`` per direction and
+        ``rounds``: per round the size, coefficients and the error in the norm).
+    """
+    (p, q) = degree
+    measure = _Measure(tolerance, norm, data.weights, data.n_points)
+    noise = noise_level(data)
+    if measure.rms_tolerance() < NOISE_FACTOR * noise:
+        raise ToleranceError(
+            f"A tolerance of {tolerance:g} ({norm}) lies below the noise the data show: their "
+            f"point-to-point scatter is about {noise:.3g} (a standard deviation, "
+            "funcnets.surface.noise), and meeting the tolerance would fit the noise. Ask for a "
+            f"tolerance of at least {NOISE_FACTOR * noise:.3g} as an RMS distance, or smooth the data.")
+    U, V = _start_knots(knots, degree, data)
+    cap = _cap(size, degree)
+    distinct = (np.unique(data.s), np.unique(data.t))
+    rounds, best, nplus, fpold = [], None, 0, None
+    method = data.method
+    for _ in range(max_rounds):
+        surf, data = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best)
+        dist = _distances(surf, data)
+        error, fp = measure.errors(dist)
+        M, N = len(U) - p - 1, len(V) - q - 1
+        rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error})
+        if best is None or error < best[2]:
+            best = (surf, data, error, (U, V))
+        if measure.met(error):
+            break
+        nplus = _how_many(nplus, fp, fpold, measure.target)
+        fpold = fp
+        U, V, added, capped = _insert(U, V, degree, data, _weighted(surf, data, measure), distinct, nplus,
+                                      cap, refine_t)
+        if added == 0:
+            _limit(rounds, best, measure, cap, data, "size" if capped else "data")
+            break
+    else:
+        _limit(rounds, best, measure, cap, data, "rounds")
+    surf, data, error, (U, V) = best
+    if method == "plane":
+        data = replace(data, method=f"plane+foot-point({len(rounds)})")
+    result = with_errors(surf, data)
+    result.metadata["tolerance"] = {
+        "value": tolerance, "norm": norm, "met": bool(measure.met(error)), "error": error,
+        "noise": noise, "knots": [np.asarray(U).tolist(), np.asarray(V).tolist()], "rounds": rounds}
+    return result, data
+
+
+def _start_knots(knots, degree, data):
+    """The starting knot vectors: none inside for "uniform", else the arrays given."""
+    spec_s, spec_t = knot_specs(knots)
+    start = []
+    for spec, deg, params, name in ((spec_s, degree[0], data.s, "s"), (spec_t, degree[1], data.t, "t")):
+        if isinstance(spec, str):
+            check_choice(spec, "knots", "fit_surface (with a tolerance)", ("uniform",))
+            start.append(resolve_knots("uniform", deg + 1, deg, params, name))
+        else:
+            arr = np.asarray(spec, dtype=float).ravel()
+            n_basis = len(arr) - deg - 1 if len(arr) >= 2 * (deg + 1) else len(arr) + deg + 1
+            start.append(resolve_knots(arr, n_basis, deg, params, name))
+    return start[0], start[1]
+
+
+def _cap(size, degree):
+    """The largest ``(M, N)``: ``size`` where given, else :data:`MAX_BASIS` per direction."""
+    if size is None:
+        return MAX_BASIS, MAX_BASIS
+    pair = size if isinstance(size, (tuple, list)) else (size, size)
+    if len(pair) != 2:
+        raise ParameterError(f"The 'size' parameter of fit_surface must be an int or a pair (M, N). "
+                             f"Got {size!r} instead.")
+    return tuple(check_int(v, "size", "fit_surface", minimum=d + 1, limit=MAX_BASIS)
+                 for v, d in zip(pair, degree))
+
+
+def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best):
+    """One candidate: the linear fit with knots ``U``, ``V`` (one foot-point round for "plane")."""
+    M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
+    if smoothing is None and curves is None:
+        _check_determined(data, M, N, rounds, best)
+    try:
+        surf, fitted = fit_data(replace(data, method=method), (M, N), degree, (U, V),
+                                iterations=1 if method == "plane" else 0, smoothing=smoothing,
+                                curves=curves, roughness=roughness)
+    except (DataError, FuncNetError) as err:
+        if best is None:
+            raise
+        raise ToleranceError(
+            f"Meeting the tolerance needs more control points than the data determine: the fit "
+            f"with {M} x {N} control points fails ({err}). The best fit had {best[2]:.4g} with "
+            f"{rounds[-1]['size'][0]} x {rounds[-1]['size'][1]}; ask for a larger tolerance, or "
+            "add smoothing= (a penalty lets knot spans go without data).") from None
+    return surf, fitted
+
+
+def _check_determined(data, M, N, rounds, best):
+    n_s, n_t = data.values.shape[:2] if data.layout == "grid" else (data.n_points, data.n_points)
+    if M * N <= data.n_points and M <= n_s and N <= n_t:
+        return
+    error = "" if best is None else f" The best fit had {best[2]:.4g} with {rounds[-1]['size'][0]} x " \
+                                    f"{rounds[-1]['size'][1]} control points."
+    raise ToleranceError(
+        f"Meeting the tolerance needs more control points ({M} x {N}) than the data determine "
+        f"({data.n_points} points).{error} Ask for a larger tolerance, or add smoothing=.")
+
+
+def _distances(surf, data):
+    fit = surf(data.s, data.t, grid=data.layout == "grid")
+    return np.linalg.norm(fit - data.values, axis=-1)
+
+
+def _weighted(surf, data, measure):
+    """The residual vectors the knots go after: ``sqrt(weight)`` times the residual (for ``"max"``,
+    shortened by the tolerance: only the excess counts)."""
+    R = data.values - surf(data.s, data.t, grid=data.layout == "grid")
+    scale = np.ones(R.shape[:-1]) if measure.w is None else np.sqrt(measure.w)
+    if measure.norm == "max":
+        dist = np.linalg.norm(R, axis=-1)
+        scale = scale * np.maximum(dist - measure.tolerance, 0.0) / np.maximum(dist, 1e-300)
+    return R * scale[..., None]
+
+
+def _how_many(nplus, fp, fpold, target):
+    """FITPACK's number of knots to add next (``fpcurf``): 1 first, then from the last gain."""
+    if fpold is None or nplus == 0:
+        return 1
+    npl1 = 2 * nplus
+    if fpold - fp > 1e-3 * max(target, 1e-300):
+        npl1 = int(nplus * (fp - target) / (fpold - fp))
+    return min(2 * nplus, max(npl1, nplus // 2, 1))
+
+
+def _insert(U, V, degree, data, residual, distinct, nplus, cap, refine_t):
+    """Up to ``nplus`` knots where the gain per added coefficient is largest (:class:`_Gains`)."""
+    knots, added, capped = [U, V], 0, False
+    gains = _Gains(data, residual, degree, (U, V), distinct)
+    spans = [gains.spans(0, U), gains.spans(1, V) if refine_t else []]
+    for _ in range(nplus):
+        M, N = (len(k) - d - 1 for k, d in zip(knots, degree))
+        best = None
+        for axis in (0, 1):
+            if spans[axis] and (M, N)[axis] >= cap[axis]:
+                capped = True
+                continue
+            for k, (a, b, x, gain) in enumerate(spans[axis]):
+                score = gain / (N, M)[axis]  # a knot in s adds N control points, one in t adds M
+                if x is not None and gain > 0 and (best is None or score > best[0]):
+                    best = (score, axis, k)
+        if best is None:
+            break
+        _, axis, k = best
+        a, b, x, _ = spans[axis][k]
+        knots[axis] = insert_knot(knots[axis], x)
+        spans[axis][k: k + 1] = [gains.option(axis, a, x), gains.option(axis, x, b)]
+        added += 1
+    return knots[0], knots[1], added, capped
+
+
+class _Gains:
+    """What a knot would gain: the drop of the residual energy its one new basis function allows.
+
+    Inserting a knot ``x`` in s adds one dimension to the s spline space: the
+    function ``g = (I - P_s) b`` left of a new B-spline ``b`` at ``x`` once its
+    projection on the old space (at the data's s) is taken out.  On a grid
+    the residual ``R`` of a least-squares fit is orthogonal to the old tensor
+    space, so the knot lowers the energy by exactly
+    ``|Q_t^T R^T g|^2 / |g|^2`` (``Q_t`` an orthonormal basis of the t
+    splines at the data's t) -- no refit needed.  For scattered points the same
+    ``g`` times the t splines gives the new columns ``G``, and the gain is
+    taken as ``(G^T r)^T (G^T G)^{-1} (G^T r)`` (exact where ``G`` is
+    orthogonal to the old columns, an estimate otherwise).  A residual that the
+    other direction explains already (a surface linear in t: no t knot helps)
+    gains nothing.  Weights and penalties are left out of the estimate (they
+    are in the fit).
+    """
+
+    def __init__(self, data, residual, degree, knots, distinct):
+        self.data, self.residual, self.degree, self.distinct = data, residual, degree, distinct
+        self.knots, self.grid = knots, data.layout == "grid"
+        self.Q, self.B = [], []
+        for axis in (0, 1):
+            B = BSpline.design_matrix((data.s, data.t)[axis], knots[axis], degree[axis]).toarray()
+            self.B.append(B)
+            self.Q.append(np.linalg.qr(B)[0])
+        if self.grid:  # R projected on the other direction's splines: (n_u, N_other, d) per direction
+            self.RQ = [np.einsum("ijk,jl->ilk", residual, self.Q[1]),
+                       np.einsum("jik,jl->ilk", residual, self.Q[0])]
+
+    def spans(self, axis, knots):
+        """``[(a, b, split point or None, gain), ...]`` for every knot span of direction ``axis``."""
+        edges = np.unique(knots)
+        return [self.option(axis, a, b) for a, b in zip(edges[:-1], edges[1:])]
+
+    def option(self, axis, a, b):
+        x = split_point([a, b], self.distinct[axis], 0)
+        return (a, b, x, 0.0 if x is None else self.gain(axis, x))
+
+    def gain(self, axis, x):
+        """The drop of the residual energy a knot at ``x`` in direction ``axis`` allows."""
+        u, p = (self.data.s, self.data.t)[axis], self.degree[axis]
+        new = insert_knot(self.knots[axis], x)
+        j = min(max(int(np.searchsorted(new, x, "left")) - (p + 1) // 2, 0), len(new) - p - 2)
+        b = BSpline.design_matrix(u, new, p)[:, j].toarray().ravel()
+        Q = self.Q[axis]
+        g = b - Q @ (Q.T @ b)
+        gg = float(g @ g)
+        if gg <= 1e-14 * float(b @ b):
+            return 0.0
+        if self.grid:
+            return float(np.sum(np.einsum("i,ilk->lk", g, self.RQ[axis]) ** 2) / gg)
+        G = g[:, None] * self.B[1 - axis]
+        c = G.T @ self.residual
+        return float(np.sum(c * np.linalg.lstsq(G.T @ G, c, rcond=None)[0]))
+
+
+def _limit(rounds, best, measure, cap, data, why):
+    """Stop at a limit (rounds, size or no span left): a warning where it is a limit, else a refusal."""
+    last = rounds[-1]
+    if why == "data":
+        raise ToleranceError(
+            f"Meeting the tolerance of {measure.tolerance:g} ({measure.norm}) needs more control "
+            f"points than the data determine: no knot span with data inside is left to split at "
+            f"{last['size'][0]} x {last['size'][1]} control points ({data.n_points} points), where "
+            f"the error is {best[2]:.4g}. Ask for a larger tolerance.")
+    limit = (f"its limit of {len(rounds)} rounds (max_rounds=)" if why == "rounds"
+             else f"the size limit {cap[0]} x {cap[1]} (size=)")
+    warn(ToleranceWarning(
+        f"The fit to a tolerance of {measure.tolerance:g} ({measure.norm}) stopped at {limit} with "
+        f"an error of {best[2]:.4g} at {last['size'][0]} x {last['size'][1]} control points; this "
+        "best fit is returned. Raise {0} or {1}, or ask for a larger tolerance.",
+        advice=[("max_rounds", None), ("size", None)]))
