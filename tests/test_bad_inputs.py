@@ -2240,6 +2240,52 @@ def _(tmp_path):
     fn.draw(fn.models.associative(), tmp_path / "x.bmpx")
 
 
+@case("surface: a tolerance below the noise the data show", fn.ToleranceError,
+      ("lies below the noise the data show", "Ask for a tolerance of at least"))
+def _(tmp_path):
+    s = t = np.linspace(0, 1, 40)
+    z = np.add.outer(s, t) + 0.05 * np.random.default_rng(0).standard_normal((40, 40))
+    fn.surface.fit_surface(z[..., None], params=(s, t), tolerance=0.005)
+
+
+@case("surface: a tolerance that needs more control points than data", fn.ToleranceError,
+      "needs more control points than the data determine")
+def _(tmp_path):
+    s = t = np.linspace(0, 1, 12)
+    z = np.sin(40 * np.add.outer(s, t**2))  # detail finer than the 12 x 12 grid resolves
+    fn.surface.fit_surface(z[..., None], params=(s, t), tolerance=1e-9)
+
+
+@case("surface: a fit to a tolerance stops at its round limit", fn.ToleranceWarning,
+      ("stopped at its limit of 2 rounds", "best fit is returned"))
+def _(tmp_path):
+    s = t = np.linspace(0, 1, 30)
+    z = np.tanh(20 * (np.add.outer(s, t) - 1))
+    fn.surface.fit_surface(z[..., None], params=(s, t), tolerance=1e-4, max_rounds=2)
+
+
+@case("surface: a bad tolerance", fn.ParameterError, "'tolerance' parameter of fit_surface must be a positive")
+def _(tmp_path):
+    fn.surface.fit_surface(np.zeros((6, 6, 1)), tolerance=-1.0)
+
+
+@case("surface: an unknown norm of a tolerance", fn.ParameterError, "norm")
+def _(tmp_path):
+    fn.surface.fit_surface(np.zeros((6, 6, 1)), tolerance=1.0, norm="l1")
+
+
+@case("curve: neither size nor tolerance", fn.ParameterError, "fit_curve needs size=")
+def _(tmp_path):
+    fn.surface.fit_curve(np.c_[np.arange(10.0), np.arange(10.0)])
+
+
+@case("curve: a tolerance below the noise the data show", fn.ToleranceError, "lies below the noise")
+def _(tmp_path):
+    x = np.linspace(0, 1, 300)
+    fn.surface.fit_curve(np.sin(3 * x) + 0.1 * np.random.default_rng(1).standard_normal(300), params=x,
+                         tolerance=0.01)
+
+
 # ---------------------------------------------------------------------- CLI
 
 

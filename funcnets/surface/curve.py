@@ -52,6 +52,9 @@ __all__ = ["BSplineCurve", "fit_curve", "as_bspline", "common_space", "embedding
 CURVE_FORMAT = "funcnets.BSplineCurve"
 #: Knots closer than this are the same knot when spaces are compared or merged.
 KNOT_TOLERANCE = 1e-12
+#: The refinement to a tolerance, ``[curve_to_tolerance]``: :mod:`funcnets.surface.tolerance` puts it
+#: here when it loads (with the package: it needs the surface learner, which needs this module).
+TO_TOLERANCE = []
 #: Largest residual (relative to the coefficients) accepted when a curve is moved into a superspace.
 EMBED_TOLERANCE = 1e-9
 
@@ -205,7 +208,8 @@ class BSplineCurve:
 
 
 # ---------------------------------------------------------------------- fitting
-def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=None):
+def fit_curve(points, size=None, degree=3, params="chord", knots="uniform", weights=None, *, tolerance=None,
+              norm="rms", max_rounds=None):
     """Fit a B-spline curve to ordered points by the curve network (least squares).
 
     Parameters
@@ -214,7 +218,8 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
         The points in their order along the curve (``d >= 1``; ``(n,)`` is
         read as ``d = 1``).
     size : int
-        Number of control points (at least ``degree + 1``, at most ``n``).
+        Number of control points (at least ``degree + 1``, at most ``n``); with
+        ``tolerance``, the largest number allowed (optional).
     degree : int, default 3
         Polynomial degree.
     params : "chord", "uniform" or array of shape (n,)
@@ -227,13 +232,23 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
         a full clamped knot vector or only the interior knots.
     weights : array_like, shape (n,), optional
         Nonnegative weight of each point's squared error.
+    tolerance : float, optional
+        Fit to a tolerance instead of a size: knots are inserted where the
+        residual is until the error in ``norm`` (``"rms"``, ``"max"`` or
+        ``"sse"``, the sum of squares: scipy's ``make_splrep(s=...)``) is at
+        most ``tolerance`` (:mod:`funcnets.surface.tolerance`, docs/tolerance.md).
+    norm : {"rms", "max", "sse"}
+    max_rounds : int, optional
+        Refinement rounds at most; at the limit, the best fit and a ``ToleranceWarning``.
 
     Returns
     -------
     BSplineCurve
         ``metadata`` holds ``size``, ``degree``, ``n_points``,
         ``parameterization`` and the errors at the data (Euclidean distances
-        ``|x(s_k) - x_k|``): ``rms_error``, ``mean_error``, ``max_error``.
+        ``|x(s_k) - x_k|``): ``rms_error``, ``mean_error``, ``max_error``;
+        with ``tolerance``, also ``tolerance`` (the knots, and the size and
+        error of every round).
 
     Raises
     ------
@@ -255,6 +270,11 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
     """
     X = _curve_points(points)
     degree = check_int(degree, "degree", "fit_curve", minimum=0, limit=MAX_DEGREE)
+    if tolerance is not None:
+        return _curve_to_tolerance(X, size, degree, params, knots, weights, tolerance, norm, max_rounds)
+    if size is None:
+        raise ParameterError("fit_curve needs size= (the number of control points) or tolerance= "
+                             "(an error to meet, knots placed where the data need them).")
     size = check_int(size, "size", "fit_curve", minimum=degree + 1, limit=MAX_BASIS)
     if len(X) < size:
         raise DataError(
@@ -275,6 +295,19 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
         "max_error": float(np.max(dist)),
     }
     return curve
+
+
+def _curve_to_tolerance(X, size, degree, params, knots, weights, tolerance, norm, max_rounds):
+    """:func:`fit_curve` with ``tolerance``: the refinement of :mod:`funcnets.surface.tolerance`."""
+    if size is not None:
+        size = check_int(size, "size", "fit_curve", minimum=degree + 1, limit=MAX_BASIS)
+    s, method = _curve_parameters(X, params)
+    w = check_weights(weights, (len(X),), "fit_curve", per="point")
+    if isinstance(knots, str):
+        check_choice(knots, "knots", "fit_curve (with a tolerance)", ("uniform",))
+    P, U, meta = TO_TOLERANCE[0](X, s, method, degree, knots, w, tolerance=tolerance, norm=norm,
+                                    max_rounds=max_rounds, size=size)
+    return BSplineCurve(P, U, degree, meta)
 
 
 def _curve_points(points):

@@ -5,12 +5,13 @@ far below this level: meeting it would fit the noise.  The estimate is made
 before any fit, from differences of neighbouring points, in the spirit of
 Rice (1984) and Gasser, Sroka and Jennen-Steinmetz (1986):
 
-* along a line of parameters (a grid's rows and columns, a curve), the third
-  divided difference of four neighbours ``sum_j w_j x_j`` annihilates every
-  quadratic, so for smooth data it is noise alone, of variance
+* along a line of parameters (a grid's rows and columns, a curve), the
+  divided difference of :data:`ORDER` + 1 neighbours ``sum_j w_j x_j``
+  annihilates every polynomial of degree below :data:`ORDER` (a quartic
+  spline away from its knots), so for smooth data it is noise alone, of variance
   ``sigma^2 sum_j w_j^2``; the pseudo-residual is ``sum_j w_j x_j / |w|``;
-* for scattered points (every k-th, at most :data:`SAMPLE`), the residual of a point from the local quadratic
-  fitted to its :data:`NEIGHBOURS` nearest neighbours in ``(s, t)`` (the
+* for scattered points (every k-th, at most :data:`SAMPLE`), the residual of a point from the local
+  cubic fitted to its :data:`NEIGHBOURS` nearest neighbours in ``(s, t)`` (the
   point left out), divided by ``sqrt(1 + h)`` (``h`` the leverage of the
   point in that local fit).
 
@@ -41,8 +42,10 @@ __all__ = ["line_noise", "grid_noise", "scattered_noise", "noise_level"]
 
 #: The median of a chi-square variable with one degree of freedom.
 CHI2_MEDIAN = 0.45493642311957283
-#: Neighbours of each scattered point in its local quadratic fit.
-NEIGHBOURS = 14
+#: The order of the differences along a line (they annihilate polynomials of lower degree).
+ORDER = 5
+#: Neighbours of each scattered point in its local cubic fit.
+NEIGHBOURS = 24
 #: Scattered points whose pseudo-residuals are taken at most (every k-th point; their neighbours
 #: come from all the points).
 SAMPLE = 5000
@@ -51,30 +54,32 @@ SAMPLE = 5000
 def line_noise(u, X):
     """The noise of values ``X`` (``(n, d)``, or ``(n, m, d)``: ``m`` lines) at sorted parameters ``u``.
 
-    Returns the estimated standard deviation of a distance (0.0 with fewer than 4 distinct parameters).
+    Returns the estimated standard deviation of a distance (0.0 with at most :data:`ORDER` distinct parameters).
     """
     u = np.asarray(u, dtype=float)
     X = np.asarray(X, dtype=float)
     X = X[:, None, :] if X.ndim == 2 else X
     keep = np.r_[True, np.diff(u) > 0]  # repeated parameters: the first of each
     u, X = u[keep], X[keep]
-    if len(u) < 4:
+    k = ORDER + 1
+    if len(u) < k:
         return 0.0
-    nodes = np.stack([u[j: len(u) - 3 + j] for j in range(4)], axis=1)  # (n - 3, 4)
+    nodes = np.stack([u[j: len(u) - k + 1 + j] for j in range(k)], axis=1)  # (n - k + 1, k)
+    nodes = (nodes - nodes[:, :1]) / (nodes[:, -1:] - nodes[:, :1])  # each window on [0, 1]: no overflow
     w = np.ones_like(nodes)
-    for j in range(4):
-        for i in range(4):
+    for j in range(k):
+        for i in range(k):
             if i != j:
                 w[:, j] /= nodes[:, j] - nodes[:, i]
     w /= np.linalg.norm(w, axis=1, keepdims=True)
-    e = sum(w[:, j, None, None] * X[j: len(u) - 3 + j] for j in range(4))  # (n - 3, m, d)
+    e = sum(w[:, j, None, None] * X[j: len(u) - k + 1 + j] for j in range(k))  # (n - k + 1, m, d)
     return _from_pseudo_residuals(e.reshape(-1, X.shape[-1]))
 
 
 def grid_noise(values, s, t):
     """The noise of a grid ``values`` (``(n_s, n_t, d)``): the smaller of the two directions' estimates."""
-    along_s = line_noise(s, values) if len(s) >= 4 else np.inf
-    along_t = line_noise(t, np.swapaxes(values, 0, 1)) if len(t) >= 4 else np.inf
+    along_s = line_noise(s, values) if len(s) > ORDER else np.inf
+    along_t = line_noise(t, np.swapaxes(values, 0, 1)) if len(t) > ORDER else np.inf
     level = min(along_s, along_t)
     return 0.0 if not np.isfinite(level) else float(level)
 
@@ -84,7 +89,7 @@ def scattered_noise(values, s, t):
     st = np.c_[s, t]
     n = len(st)
     k = min(NEIGHBOURS, n - 1)
-    if k < 8:
+    if k < 12:
         return 0.0
     step = -(-n // SAMPLE)
     at = st[::step]
@@ -93,12 +98,12 @@ def scattered_noise(values, s, t):
     d = st[idx] - at[:, None, :]  # (n, k, 2), centred at the point
     scale = np.maximum(np.abs(d).max(axis=(1, 2)), 1e-300)[:, None, None]
     d = d / scale
-    A = np.stack([np.ones(d.shape[:2]), d[..., 0], d[..., 1], d[..., 0] ** 2, d[..., 0] * d[..., 1],
-                  d[..., 1] ** 2], axis=-1)  # (n, k, 6)
+    A = np.stack([d[..., 0] ** a * d[..., 1] ** b for a in range(4) for b in range(4 - a)], axis=-1)
+    m = A.shape[-1]  # the 10 monomials of a cubic
     G = A.transpose(0, 2, 1) @ A
-    G += 1e-10 * np.trace(G, axis1=1, axis2=2)[:, None, None] * np.eye(6)
-    coef = np.linalg.solve(G, A.transpose(0, 2, 1) @ values[idx])  # (n, 6, d)
-    h = np.linalg.solve(G, np.eye(6)[None, :, :1].repeat(n, axis=0))[:, 0, 0]  # leverage of (1, 0, ...)
+    G += 1e-10 * np.trace(G, axis1=1, axis2=2)[:, None, None] * np.eye(m)
+    coef = np.linalg.solve(G, A.transpose(0, 2, 1) @ values[idx])  # (n, m, d)
+    h = np.linalg.solve(G, np.eye(m)[None, :, :1].repeat(n, axis=0))[:, 0, 0]  # leverage of (1, 0, ...)
     e = (values[::step] - coef[:, 0, :]) / np.sqrt(1.0 + h)[:, None]
     return _from_pseudo_residuals(e)
 

@@ -42,7 +42,9 @@ each candidate is a linear fit with given knots):
    cannot reduce (one smooth in that direction) from one that it can.  This is refinement where the error is, as in Lee, Wolberg and
    Shin (1997, multilevel B-splines), but with the knot vectors non-uniform
    and separate per direction;
-5. repeat from 2.
+5. repeat from 2; once the tolerance holds, the last round's knots are cut
+   to the shortest prefix (in their order of gain) that still meets it, by
+   bisection (rounds marked ``"trim"``): FITPACK's count may overshoot.
 
 For ``params="plane"`` the parameters are corrected once per round (one
 foot-point round, :mod:`funcnets.surface.parameterize`), from the last round's
@@ -81,14 +83,15 @@ from scipy.interpolate import BSpline
 
 from .._validation import MAX_BASIS, check_choice, check_int
 from ..errors import DataError, FuncNetError, ParameterError, ToleranceError, ToleranceWarning, warn
+from . import curve as curve_module
 from .bspline_surface import _degree_pair
 from .knots import insert_knot, resolve_knots, split_point
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
 from .noise import noise_level
-from .problem import check_roughness, check_smoothing, knot_specs, prepare_data
+from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
-__all__ = ["fit_to_tolerance", "refine", "check_tolerance", "NORMS", "NOISE_FACTOR", "MAX_ROUNDS"]
+__all__ = ["fit_to_tolerance", "curve_to_tolerance", "refine", "check_tolerance", "NORMS", "NOISE_FACTOR", "MAX_ROUNDS"]
 
 #: The error norms a tolerance is stated in.
 NORMS = ("rms", "max", "sse")
@@ -122,6 +125,34 @@ def fit_to_tolerance(points, params, size, degree, knots, weights, *, tolerance,
                         curves=curves, iterations=iterations, max_rounds=max_rounds)
     check_fit_to_points(surf, data.values, data.weights)
     return surf
+
+
+def curve_to_tolerance(X, s, method, degree, knots, weights, *, tolerance, norm="rms", max_rounds=None,
+                       size=None):
+    """The control polygon, knots and metadata of :func:`funcnets.surface.fit_curve` with ``tolerance=``.
+
+    A curve is the surface network with one constant function in t (degree
+    0, knots ``[0, 1]``): the same learner, the same refinement, t never
+    refined.  ``X`` ``(n, d)``, ``s`` and ``weights`` are checked already.
+    """
+    tolerance, norm, max_rounds = check_tolerance(tolerance, norm, max_rounds, "fit_curve")
+    data = SurfaceData("grid", X[:, None, :], s, np.array([0.5]),
+                       None if weights is None else weights[:, None], method)
+    start = "uniform" if isinstance(knots, str) else knots
+    surf, _ = refine(data, tolerance, norm, (degree, 0), (start, np.array([0.0, 1.0])),
+                     None if size is None else (size, 1), max_rounds=max_rounds, refine_t=False)
+    meta = dict(surf.metadata)
+    meta["size"] = surf.size[0]
+    meta["degree"] = degree
+    meta["tolerance"]["knots"] = meta["tolerance"]["knots"][:1]
+    for r in meta["tolerance"]["rounds"]:
+        r["size"] = r["size"][0]
+    for key in ("layout", "xy_frame"):
+        meta.pop(key, None)
+    return surf.control_points[:, 0, :], surf.knots[0], meta
+
+
+curve_module.TO_TOLERANCE[:] = [curve_to_tolerance]  # fit_curve(tolerance=) (curve.py cannot import this)
 
 
 class _Measure:
@@ -191,7 +222,7 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     U, V = _start_knots(knots, degree, data)
     cap = _cap(size, degree)
     distinct = (np.unique(data.s), np.unique(data.t))
-    rounds, best, nplus, fpold = [], None, 0, None
+    rounds, best, nplus, fpold, order = [], None, 0, None, []
     method = data.method
     for _ in range(max_rounds):
         surf, data = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best)
@@ -202,12 +233,16 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         if best is None or error < best[2]:
             best = (surf, data, error, (U, V))
         if measure.met(error):
+            if len(order) > 1:  # the round's knots in the order they were chosen: the fewest that do
+                best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
+                               method, rounds)
             break
         nplus = _how_many(nplus, fp, fpold, measure.target)
         fpold = fp
-        U, V, added, capped = _insert(U, V, degree, data, _weighted(surf, data, measure), distinct, nplus,
+        last = (U, V)
+        U, V, order, capped = _insert(U, V, degree, data, _weighted(surf, data, measure), distinct, nplus,
                                       cap, refine_t)
-        if added == 0:
+        if not order:
             _limit(rounds, best, measure, cap, data, "size" if capped else "data")
             break
     else:
@@ -222,9 +257,33 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     return result, data
 
 
+def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves, method, rounds):
+    """The shortest prefix of the last round's knots (bisection) that still meets the tolerance.
+
+    FITPACK's count rule may overshoot in the last round (it doubles); the
+    knots of a round were chosen in order of gain, so a prefix is the natural
+    smaller candidate.  Each try is one more fit, recorded as a round.
+    """
+    lo, hi = 1, len(order)  # hi meets the tolerance
+    while lo < hi:
+        mid = (lo + hi) // 2
+        U, V = last
+        for axis, x in order[:mid]:
+            U, V = (insert_knot(U, x), V) if axis == 0 else (U, insert_knot(V, x))
+        surf, fitted = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best)
+        error, _ = measure.errors(_distances(surf, fitted))
+        M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
+        rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "trim": True})
+        if measure.met(error):
+            hi, best = mid, (surf, fitted, error, (U, V))
+        else:
+            lo = mid + 1
+    return best
+
+
 def _start_knots(knots, degree, data):
     """The starting knot vectors: none inside for "uniform", else the arrays given."""
-    spec_s, spec_t = knot_specs(knots)
+    spec_s, spec_t = knots if isinstance(knots, tuple) and len(knots) == 2 else knot_specs(knots)
     start = []
     for spec, deg, params, name in ((spec_s, degree[0], data.s, "s"), (spec_t, degree[1], data.t, "t")):
         if isinstance(spec, str):
@@ -308,7 +367,7 @@ def _how_many(nplus, fp, fpold, target):
 
 def _insert(U, V, degree, data, residual, distinct, nplus, cap, refine_t):
     """Up to ``nplus`` knots where the gain per added coefficient is largest (:class:`_Gains`)."""
-    knots, added, capped = [U, V], 0, False
+    knots, order, capped = [U, V], [], False
     gains = _Gains(data, residual, degree, (U, V), distinct)
     spans = [gains.spans(0, U), gains.spans(1, V) if refine_t else []]
     for _ in range(nplus):
@@ -328,8 +387,8 @@ def _insert(U, V, degree, data, residual, distinct, nplus, cap, refine_t):
         a, b, x, _ = spans[axis][k]
         knots[axis] = insert_knot(knots[axis], x)
         spans[axis][k: k + 1] = [gains.option(axis, a, x), gains.option(axis, x, b)]
-        added += 1
-    return knots[0], knots[1], added, capped
+        order.append((axis, x))
+    return knots[0], knots[1], order, capped
 
 
 class _Gains:
@@ -341,10 +400,11 @@ class _Gains:
     the residual ``R`` of a least-squares fit is orthogonal to the old tensor
     space, so the knot lowers the energy by exactly
     ``|Q_t^T R^T g|^2 / |g|^2`` (``Q_t`` an orthonormal basis of the t
-    splines at the data's t) -- no refit needed.  For scattered points the same
-    ``g`` times the t splines gives the new columns ``G``, and the gain is
-    taken as ``(G^T r)^T (G^T G)^{-1} (G^T r)`` (exact where ``G`` is
-    orthogonal to the old columns, an estimate otherwise).  A residual that the
+    splines at the data's t) -- no refit needed.  For scattered points the new
+    B-spline times the t splines gives columns ``G`` on its support; ``G^T r``
+    is exact (the old part of ``b`` meets the residual in 0), and the gain is
+    taken as ``(G^T r)^T (G^T G)^{-1} (G^T r)`` (a local estimate: ``G^T G``
+    counts the old part too).  A residual that the
     other direction explains already (a surface linear in t: no t knot helps)
     gains nothing.  Weights and penalties are left out of the estimate (they
     are in the fit).
@@ -357,7 +417,7 @@ class _Gains:
         for axis in (0, 1):
             B = BSpline.design_matrix((data.s, data.t)[axis], knots[axis], degree[axis]).toarray()
             self.B.append(B)
-            self.Q.append(np.linalg.qr(B)[0])
+            self.Q.append(np.linalg.qr(B)[0] if self.grid else None)
         if self.grid:  # R projected on the other direction's splines: (n_u, N_other, d) per direction
             self.RQ = [np.einsum("ijk,jl->ilk", residual, self.Q[1]),
                        np.einsum("jik,jl->ilk", residual, self.Q[0])]
@@ -377,15 +437,16 @@ class _Gains:
         new = insert_knot(self.knots[axis], x)
         j = min(max(int(np.searchsorted(new, x, "left")) - (p + 1) // 2, 0), len(new) - p - 2)
         b = BSpline.design_matrix(u, new, p)[:, j].toarray().ravel()
-        Q = self.Q[axis]
-        g = b - Q @ (Q.T @ b)
-        gg = float(g @ g)
-        if gg <= 1e-14 * float(b @ b):
-            return 0.0
         if self.grid:
+            Q = self.Q[axis]
+            g = b - Q @ (Q.T @ b)
+            gg = float(g @ g)
+            if gg <= 1e-14 * float(b @ b):
+                return 0.0
             return float(np.sum(np.einsum("i,ilk->lk", g, self.RQ[axis]) ** 2) / gg)
-        G = g[:, None] * self.B[1 - axis]
-        c = G.T @ self.residual
+        rows = b != 0  # scattered: the new B-spline itself (its old part meets r in 0), on its support
+        G = b[rows, None] * self.B[1 - axis][rows]
+        c = G.T @ self.residual[rows]
         return float(np.sum(c * np.linalg.lstsq(G.T @ G, c, rcond=None)[0]))
 
 

@@ -1,0 +1,129 @@
+"""Fits to a tolerance beside their peers, in one process (issue 28's "Done when" rows).
+
+Run: ``python benchmarks/bench_tolerance.py [dem] [franke] [feature] [curves] [exact]`` (all by
+default).  Every row prints the coefficients (control points) and the seconds of each method.
+
+* dem: the Jacksboro DEM (344 x 403, index-uniform parameters) at RMS 10, 5 and 2 m:
+  ``fit_surface(tolerance=T)`` vs ``RectBivariateSpline`` with ``s = T^2 n`` (FITPACK meets
+  ``fp <= s``: the same RMS) and vs the smallest uniform square net meeting T (bisection on M).
+* franke: Franke's function at 1e4 scattered points, noise-free and with noise 0.01, vs
+  ``SmoothBivariateSpline`` with ``s = T^2 n``.
+* feature: a narrow ridge; tolerance vs the smallest uniform square net that meets it.
+* curves: ``fit_curve(tolerance=s, norm="sse")`` vs ``make_splrep(s=s)`` on scipy's splrep test
+  data and on a noisy curve with a kink.
+* exact: data from a spline with non-uniform knots, recovered to 1e-10.
+"""
+
+import sys
+import time
+import warnings
+
+import numpy as np
+from matplotlib import cbook
+from scipy.interpolate import BSpline, RectBivariateSpline, SmoothBivariateSpline, make_splrep
+
+from funcnets.errors import FuncNetError
+from funcnets.surface import fit_curve, fit_surface
+
+
+def timed(f, *a, **k):
+    t = time.perf_counter()
+    out = f(*a, **k)
+    return out, time.perf_counter() - t
+
+
+def smallest_uniform(points, params, tol, lo=4, hi=200):
+    """The smallest M with an M x M uniform net whose RMS error is at most tol (bisection)."""
+    def ok(M):
+        return fit_surface(points, params=params, size=M).metadata["rms_error"] <= tol
+    while lo < hi:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if ok(mid) else (mid + 1, hi)
+    return lo
+
+
+def dem():
+    z = np.asarray(cbook.get_sample_data("jacksboro_fault_dem.npz")["elevation"], dtype=float)
+    s, t = np.arange(344) / 343, np.arange(403) / 402
+    fit_surface(z[..., None], params=(s, t), tolerance=20.0)  # warm-up
+    print("DEM 344 x 403: tolerance | ours coef, s, rms | RectBivariateSpline coef, s, rms | uniform M x M")
+    for tol in (10.0, 5.0, 2.0):
+        surf, t_ours = timed(fit_surface, z[..., None], params=(s, t), tolerance=tol)
+        rbs, t_rbs = timed(RectBivariateSpline, s, t, z, s=tol**2 * z.size)
+        tx, ty = rbs.get_knots()
+        rms_rbs = np.sqrt(np.mean((rbs(s, t) - z) ** 2))
+        M = smallest_uniform(z[..., None], (s, t), tol)
+        print(f"  {tol:4.0f} m | {np.prod(surf.size):6d} {t_ours:6.2f} {surf.metadata['rms_error']:.3f} "
+              f"{len(surf.metadata['tolerance']['rounds'])} rounds | {(len(tx) - 4) * (len(ty) - 4):6d} "
+              f"{t_rbs:6.2f} {rms_rbs:.3f} | {M} x {M} = {M * M}")
+
+
+def franke_function(x, y):
+    return (0.75 * np.exp(-((9 * x - 2) ** 2 + (9 * y - 2) ** 2) / 4)
+            + 0.75 * np.exp(-(9 * x + 1) ** 2 / 49 - (9 * y + 1) / 10)
+            + 0.5 * np.exp(-((9 * x - 7) ** 2 + (9 * y - 3) ** 2) / 4)
+            - 0.2 * np.exp(-(9 * x - 4) ** 2 - (9 * y - 7) ** 2))
+
+
+def franke(n=10_000):
+    rng = np.random.default_rng(0)
+    x, y = rng.random((2, n))
+    f = franke_function(x, y)
+    print(f"Franke, {n} points: case, tolerance | ours coef, s, rms | SmoothBivariateSpline coef, s, rms")
+    for name, z, tol in (("noise-free", f, 2e-3), ("noise 0.01", f + 0.01 * rng.standard_normal(n), 0.0105)):
+        surf, t_ours = timed(fit_surface, z, params=(x, y), tolerance=tol)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sbs, t_sbs = timed(SmoothBivariateSpline, x, y, z, s=tol**2 * n, kx=3, ky=3)
+        tx, ty = sbs.get_knots()
+        rms = np.sqrt(np.mean((sbs.ev(x, y) - z) ** 2))
+        print(f"  {name} {tol:g} | {np.prod(surf.size)} {t_ours:.2f} {surf.metadata['rms_error']:.4g} | "
+              f"{(len(tx) - 4) * (len(ty) - 4)} {t_sbs:.2f} {rms:.4g}")
+
+
+def feature():
+    s = t = np.linspace(0, 1, 200)
+    S, T = np.meshgrid(s, t, indexing="ij")
+    z = 0.2 * S + 0.1 * T + np.exp(-((S - 0.5 - 0.1 * T) / 0.02) ** 2)  # a narrow ridge across the square
+    tol = 5e-3
+    surf, t_ours = timed(fit_surface, z[..., None], params=(s, t), tolerance=tol)
+    M = smallest_uniform(z[..., None], (s, t), tol)
+    print(f"ridge 200 x 200, RMS {tol}: ours {surf.size} = {np.prod(surf.size)} coefficients ({t_ours:.2f} s); "
+          f"smallest uniform {M} x {M} = {M * M}")
+
+
+def curves():
+    x = np.linspace(0, 2 * np.pi + 0.1, 71)  # scipy's test_splrep data: sin(x) on [0, 2 pi + 0.1]
+    rng = np.random.default_rng(1)
+    u = np.linspace(0, 1, 400)
+    kink = np.abs(u - 0.4) + 0.3 * np.sin(6 * u) + 0.01 * rng.standard_normal(u.size)
+    print("curves: data, s | make_splrep interior knots, ms | ours interior knots, ms")
+    for name, xs, y, svals in (("splrep sin", x, np.sin(x), (1e-2, 1e-4, 1e-6)),
+                               ("noisy kink", u, kink, (0.1, 0.05, 0.04))):
+        params = (xs - xs[0]) / (xs[-1] - xs[0])
+        fit_curve(y, params=params, tolerance=svals[0], norm="sse")  # warm-up
+        for sv in svals:
+            b, tb = timed(make_splrep, xs, y, s=sv)
+            c, tc = timed(fit_curve, y, params=params, tolerance=sv, norm="sse")
+            print(f"  {name} {sv:g} | {len(b.t) - 8} {tb * 1e3:.1f} | {c.size - 4} {tc * 1e3:.1f}")
+
+
+def exact():
+    s = np.linspace(0, 1, 120)
+    U = np.r_[0, 0, 0, 0, 0.05, 0.1, 0.13, 0.5, 0.9, 1, 1, 1, 1]
+    V = np.r_[0, 0, 0, 0, 0.3, 0.35, 1, 1, 1, 1]
+    C = np.random.default_rng(2).standard_normal((len(U) - 4, len(V) - 4))
+    z = np.einsum("ia,ab,jb->ij", BSpline.design_matrix(s, U, 3).toarray(), C, BSpline.design_matrix(s, V, 3).toarray())
+    try:
+        surf, t_ours = timed(fit_surface, z[..., None], params=(s, s), tolerance=1e-10)
+    except FuncNetError as err:  # the split points are data parameters: the true knots are not found
+        print(f"exact spline {len(U) - 4} x {len(V) - 4}: not recovered: {str(err)[:160]}...")
+        return
+    print(f"exact spline {len(U) - 4} x {len(V) - 4}: recovered {surf.size}, rms {surf.metadata['rms_error']:.2e} "
+          f"({t_ours:.2f} s)")
+
+
+if __name__ == "__main__":
+    chosen = sys.argv[1:] or ["dem", "franke", "feature", "curves", "exact"]
+    for name in chosen:
+        globals()[name]()

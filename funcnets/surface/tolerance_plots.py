@@ -1,0 +1,57 @@
+"""The picture of a fit to a tolerance: its knots over the data, and its error per round.
+
+Examples
+--------
+>>> import numpy as np
+>>> from funcnets.surface import fit_surface
+>>> s = t = np.linspace(0, 1, 40)
+>>> z = np.tanh(15 * (np.add.outer(s, 0 * t) - 0.3))
+>>> fig = plot_refinement(fit_surface(z[..., None], params=(s, t), tolerance=1e-2))
+>>> [ax.get_title() for ax in fig.axes]
+['knots over the data', 'error per round']
+"""
+
+import numpy as np
+from matplotlib.figure import Figure  # no pyplot: the user's backend is left alone
+
+from .._figures import save_figure
+from ..errors import ParameterError
+
+__all__ = ["plot_refinement"]
+
+
+def plot_refinement(result, path=None):
+    """Two panels: the knot lines of each direction over the data's parameters, and the error per round.
+
+    ``result`` is a surface (or curve) from ``fit_surface`` / ``fit_curve`` with ``tolerance=``;
+    the data are drawn where the surface was fitted in this session (``result.parameters``).
+    """
+    meta = getattr(result, "metadata", {}).get("tolerance")
+    if meta is None:
+        raise ParameterError("plot_refinement needs a fit to a tolerance: fit_surface(..., tolerance=T) "
+                             "or fit_curve(..., tolerance=T).")
+    fig = Figure(figsize=(9.0, 3.8))
+    ax, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    params = getattr(result, "parameters", None)
+    if params is not None:
+        s, t = params
+        if len(s) != len(t):  # a grid: its nodes
+            s, t = (a.ravel() for a in np.meshgrid(s, t, indexing="ij"))
+        step = -(-len(s) // 4000)
+        ax.scatter(s[::step], t[::step], s=1, color="0.6", label="data parameters")
+    knots = meta["knots"]
+    for x in np.unique(knots[0]):
+        ax.axvline(x, color="tab:red", lw=0.6)
+    for y in np.unique(knots[1]) if len(knots) > 1 else ():
+        ax.axhline(y, color="tab:blue", lw=0.6)
+    ax.set(xlim=(0, 1), ylim=(0, 1), xlabel="s (red: knots in s)", ylabel="t (blue: knots in t)",
+           title="knots over the data")
+    rounds = [r for r in meta["rounds"]]
+    ax2.semilogy(range(1, len(rounds) + 1), [r["error"] for r in rounds], "o-", ms=3)
+    ax2.axhline(meta["value"], color="tab:red", ls="--", lw=1, label=f"tolerance {meta['value']:g} ({meta['norm']})")
+    ax2.set(xlabel="round (fit)", ylabel=f"error ({meta['norm']})", title="error per round")
+    ax2.legend(frameon=False, fontsize=8)
+    fig.tight_layout()
+    if path is not None:
+        save_figure(fig, path, 120)
+    return fig

@@ -1,0 +1,86 @@
+"""fit_surface / fit_curve with tolerance=: knots inserted where the residual is (surface/tolerance.py)."""
+
+import numpy as np
+import pytest
+from scipy.interpolate import make_lsq_spline, make_splrep
+
+import funcnets as fn
+from funcnets.surface import fit_curve, fit_surface
+from funcnets.surface.noise import grid_noise, line_noise, scattered_noise
+
+
+def front():
+    s = t = np.linspace(0, 1, 60)
+    S, T = np.meshgrid(s, t, indexing="ij")
+    return s, t, np.tanh(20 * (S - 0.3)) + T
+
+
+def test_a_front_across_s_gets_knots_in_s_only_and_beats_a_uniform_net_of_its_size():
+    s, t, z = front()
+    surf = fit_surface(z[..., None], params=(s, t), tolerance=1e-3)
+    meta = surf.metadata["tolerance"]
+    assert surf.metadata["rms_error"] <= 1e-3 and meta["met"]
+    assert surf.size[1] == 4  # linear in t: no t knot gains anything
+    assert np.allclose(meta["knots"][0], surf.knots[0]) and np.allclose(meta["knots"][1], surf.knots[1])
+    assert meta["rounds"][-1]["error"] <= 1e-3 < meta["rounds"][0]["error"]
+    uniform = fit_surface(z[..., None], params=(s, t), size=surf.size)  # the same count, uniform knots
+    assert uniform.metadata["rms_error"] > 1e-3  # uniform knots of that count miss the tolerance
+
+
+def test_the_result_is_the_least_squares_fit_with_its_knots():
+    s, t, z = front()
+    surf = fit_surface(z[..., None], params=(s, t), tolerance=1e-2)
+    again = fit_surface(z[..., None], params=(s, t), size=surf.size, knots=tuple(surf.knots))
+    assert np.allclose(surf.control_points, again.control_points, atol=1e-9)
+
+
+def test_norm_max_bounds_the_largest_error_and_weights_count():
+    s, t, z = front()
+    surf = fit_surface(z[..., None], params=(s, t), tolerance=5e-3, norm="max")
+    assert surf.metadata["max_error"] <= 5e-3
+    w = np.ones(z.shape)
+    w[:, :30] = 4.0
+    weighted = fit_surface(z[..., None], params=(s, t), weights=w, tolerance=2e-3)
+    r = (weighted(s, t, grid=True)[..., 0] - z) ** 2
+    assert np.sqrt(np.sum(w * r) / w.sum()) <= 2e-3
+
+
+def test_scattered_heights_meet_the_tolerance():
+    rng = np.random.default_rng(0)
+    x, y = rng.random((2, 3000))
+    z = np.exp(-((x - 0.5) ** 2 + (y - 0.5) ** 2) / 0.05)
+    surf = fit_surface(z, params=(x, y), tolerance=3e-3)
+    assert surf.metadata["rms_error"] <= 3e-3
+    assert np.sqrt(np.mean((surf(x, y)[:, 0] - z) ** 2)) <= 3e-3  # the true residual, evaluated anew
+
+
+def test_a_curve_to_fitpacks_smoothing_condition_no_more_knots_than_make_splrep():
+    rng = np.random.default_rng(1)
+    u = np.linspace(0, 1, 400)
+    y = np.abs(u - 0.4) + 0.3 * np.sin(6 * u) + 0.01 * rng.standard_normal(u.size)
+    curve = fit_curve(y, params=u, tolerance=0.1, norm="sse")
+    assert np.sum((curve(u)[:, 0] - y) ** 2) <= 0.1
+    scipy_spline = make_splrep(u, y, s=0.1)
+    assert curve.size - 4 <= len(scipy_spline.t) - 8
+    lsq = make_lsq_spline(u, y, curve.knots, 3)  # the oracle: least squares with those knots
+    assert np.allclose(curve.control_points[:, 0], lsq.c, atol=1e-8)
+    assert curve.metadata["tolerance"]["norm"] == "sse" and len(curve.metadata["tolerance"]["knots"]) == 1
+
+
+def test_noise_estimates_recover_a_known_noise_level():
+    rng = np.random.default_rng(2)
+    x = np.linspace(0, 1, 3000)
+    assert line_noise(x, (np.sin(5 * x) + 0.02 * rng.standard_normal(x.size))[:, None]) == pytest.approx(0.02, rel=0.1)
+    s = t = np.linspace(0, 1, 80)
+    z = np.add.outer(np.sin(3 * s), t**2) + 0.05 * rng.standard_normal((80, 80))
+    assert grid_noise(z[..., None], s, t) == pytest.approx(0.05, rel=0.1)
+    a, b = rng.random((2, 20000))
+    assert scattered_noise((np.cos(2 * a) * b + 0.03 * rng.standard_normal(a.size))[:, None], a, b) == \
+        pytest.approx(0.03, rel=0.15)
+
+
+def test_the_size_cap_stops_with_the_best_fit_and_a_warning():
+    s, t, z = front()
+    with pytest.warns(fn.ToleranceWarning, match="size limit 8 x 4"):
+        surf = fit_surface(z[..., None], params=(s, t), tolerance=1e-4, size=(8, 4))
+    assert surf.size == (8, 4) and not surf.metadata["tolerance"]["met"]
