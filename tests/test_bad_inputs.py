@@ -2251,9 +2251,8 @@ def _(tmp_path):
 @case("surface: a tolerance that needs more control points than data", fn.ToleranceError,
       "needs more control points than the data determine")
 def _(tmp_path):
-    s = t = np.linspace(0, 1, 12)
-    z = np.sin(40 * np.add.outer(s, t**2))  # detail finer than the 12 x 12 grid resolves
-    fn.surface.fit_surface(z[..., None], params=(s, t), tolerance=1e-9)
+    u = np.repeat(np.linspace(0, 1, 5), 2)  # two points at each of 5 parameters: no spline meets 0.1
+    fn.surface.fit_curve(np.tile([0.0, 1.0], 5), params=u, tolerance=0.1)
 
 
 @case("surface: a fit to a tolerance stops at its round limit", fn.ToleranceWarning,

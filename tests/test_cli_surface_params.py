@@ -62,3 +62,17 @@ def test_bad_smoothing_option(tmp_path, capsys, bad):
     np.savetxt(path, np.random.default_rng(0).random((50, 3)), delimiter=",")
     assert main(["fit-surface", str(path), "--size", "4x4", "--smoothing", bad]) == 2
     assert "--smoothing" in capsys.readouterr().err
+
+
+def test_tolerance_option_fits_to_an_error_and_says_so(height_field, tmp_path, capsys):
+    out = tmp_path / "surface.json"
+    assert main(["fit-surface", str(height_field), "--params", "xy", "--tolerance", "0.002",
+                 "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "tolerance 0.002 (rms): met after" in text and "interior knots in s" in text
+    from funcnets.surface import BSplineSurface
+
+    saved = BSplineSurface.from_json(out.read_text())
+    assert saved.metadata["rms_error"] <= 0.002 and saved.metadata["tolerance"]["met"]
+    z = np.loadtxt(height_field, delimiter=",", skiprows=1)
+    assert np.sqrt(np.mean((saved.at_xy(z[:, 0], z[:, 1])[:, 2] - z[:, 2]) ** 2)) <= 0.002 * 1.001

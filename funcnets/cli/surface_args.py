@@ -25,6 +25,12 @@ def register(subparsers):
     size = p.add_mutually_exclusive_group(required=True)
     size.add_argument("--size", metavar="MxN", help="numbers of control points, e.g. 8x8")
     size.add_argument("--select", metavar="LO:HI", help="choose M and N in LO..HI by cross-validation")
+    size.add_argument("--tolerance", metavar="T", type=float,
+                      help="insert knots where the residual is until the error is at most T (see --norm; "
+                           "docs/tolerance.md)")
+    p.add_argument("--norm", choices=("rms", "max", "sse"), default="rms",
+                   help="the error --tolerance bounds: RMS or largest distance, or the sum of squared "
+                        "distances (FITPACK's s) (default rms)")
     p.add_argument("--degree", type=int, default=3, help="polynomial degree (default 3, cubic)")
     p.add_argument("--params", choices=("auto", "plane", "xy"), default="auto",
                    help="parameters of the points: 'plane' (projection on the best-fit plane with "

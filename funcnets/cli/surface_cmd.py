@@ -78,6 +78,9 @@ def _fit_surface(args):
     for path in filter(None, (args.output, args.plot, args.rhino, args.obj)):
         check_writable(path)  # before the fit, not after it
     table_png = derived_path(args.plot, "_selection") if args.plot and args.select else None
+    if streamed and args.tolerance is not None:
+        raise ParameterError("--tolerance needs the points in memory: it is not done for .npy (streamed) "
+                             "input. Use --size, or a .csv/.xyz/.ply file.")
     if streamed and not args.select:
         return _report(args, _fit_streamed(args, paths, smoothing), None)
     points = read_points(paths[0]) if len(paths) == 1 else np.vstack([read_points(p) for p in paths])
@@ -98,6 +101,9 @@ def _fit_surface(args):
 
             plot_selection(selection, table_png)
             print(f"wrote {table_png}")
+    elif args.tolerance is not None:
+        surface = fit_surface(points, params=params, tolerance=args.tolerance, norm=args.norm,
+                              degree=args.degree, smoothing=smoothing, roughness=args.roughness)
     else:
         surface = fit_surface(points, params=params, size=_size(args.size), degree=args.degree,
                               smoothing=smoothing, roughness=args.roughness)
@@ -187,6 +193,11 @@ def _report(args, surface, points):
         print(f"parameters chosen: {meta['parameterization_reason']}")
     print(f"distance to the data: rms {meta['rms_error']:.6g}  mean {meta['mean_error']:.6g}  "
           f"max {meta['max_error']:.6g}")
+    if meta.get("tolerance"):
+        tol = meta["tolerance"]
+        print(f"tolerance {tol['value']:g} ({tol['norm']}): {'met' if tol['met'] else 'not met'} after "
+              f"{len(tol['rounds'])} fits, {len(tol['knots'][0]) - 2 * surface.degree[0] - 2} interior knots "
+              f"in s, {len(tol['knots'][1]) - 2 * surface.degree[1] - 2} in t")
     if meta.get("smoothing") is not None:
         how = "chosen by GCV" if "gcv_curve" in meta else "given"
         if meta.get("gcv_weight") is not None:

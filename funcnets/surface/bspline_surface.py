@@ -37,6 +37,7 @@ from .._render import render
 from .._validation import MAX_DEGREE, check_int
 from ..bases.bspline_kernels import MIN_EVAL_POINTS, evaluate_tensor, kernels
 from ..errors import DataError, FileFormatError, FuncNetError, ParameterError
+from .fit_summary import summary_text
 from .knots import check_knots
 from .._io import write_json
 from .._io import check_spline_file
@@ -207,6 +208,10 @@ class BSplineSurface:
                 f"{int(outside.sum())} of the (x, y) points lie outside the fitted rectangle "
                 f"x in [{x0:.6g}, {x0 + sx:.6g}], y in [{y0:.6g}, {y0 + sy:.6g}].")
         return self(np.clip(s, 0, 1), np.clip(t, 0, 1))
+
+    def summary(self):
+        """Size, errors at the data and, for a fit to a tolerance, the knots and the error per round (text)."""
+        return summary_text(self)
 
     def __repr__(self):
         (M, N), (p, q) = self.size, self.degree

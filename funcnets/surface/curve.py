@@ -41,6 +41,7 @@ from .._io import check_spline_file, jsonable, read_json_file, write_json
 from .._validation import MAX_BASIS, MAX_DEGREE, check_choice, check_int, check_weights
 from ..errors import DataError, FileFormatError, FuncNetError, ParameterError
 from .cad_occt import read_one, write_cad
+from .fit_summary import summary_text
 from .knots import check_knots, resolve_knots
 from .parameterize import GRID_METHODS, grid_parameters
 from ..learn import fit
@@ -142,6 +143,10 @@ class BSplineCurve:
             raise DataError(f"{int(bad.sum())} of the {s.size} parameters lie outside [0, 1] (or are "
                             "not finite). B-spline curves here are defined on [0, 1].")
         return np.asarray(BSpline.design_matrix(s, self._knots, self._degree) @ self._P)
+
+    def summary(self):
+        """Size, errors at the data and, for a fit to a tolerance, the knots and the error per round (text)."""
+        return summary_text(self)
 
     def __repr__(self):
         return f"BSplineCurve(size={self.size}, degree={self._degree}, dim={self.dim})"

@@ -35,9 +35,10 @@ each candidate is a linear fit with given knots):
    the most residual energy per coefficient it adds (a knot in s adds ``N``
    control points, one in t adds ``M``; the gain is estimated without a refit,
    :class:`_Gains`), at the middle of the data parameters inside that span
-   (FITPACK's ``fpknot``, :func:`funcnets.surface.knots.split_point`); the
-   gains of the two halves are computed anew, so one round may split a span
-   twice.  FITPACK ranks spans by their residual sum (``fpint``) and
+   (FITPACK's ``fpknot``, :func:`funcnets.surface.knots.split_point`); a
+   span is split at most once a round (the gains are those of the round's
+   residual: a second knot in the same span would count the same residual
+   twice).  FITPACK ranks spans by their residual sum (``fpint``) and
    alternates the directions of a grid; the gain tells a residual that a knot
    cannot reduce (one smooth in that direction) from one that it can.  This is refinement where the error is, as in Lee, Wolberg and
    Shin (1997, multilevel B-splines), but with the knot vectors non-uniform
@@ -386,7 +387,7 @@ def _insert(U, V, degree, data, residual, distinct, nplus, cap, refine_t):
         _, axis, k = best
         a, b, x, _ = spans[axis][k]
         knots[axis] = insert_knot(knots[axis], x)
-        spans[axis][k: k + 1] = [gains.option(axis, a, x), gains.option(axis, x, b)]
+        spans[axis][k: k + 1] = [(a, x, None, 0.0), (x, b, None, 0.0)]  # split once a round
         order.append((axis, x))
     return knots[0], knots[1], order, capped
 
@@ -436,7 +437,7 @@ class _Gains:
         u, p = (self.data.s, self.data.t)[axis], self.degree[axis]
         new = insert_knot(self.knots[axis], x)
         j = min(max(int(np.searchsorted(new, x, "left")) - (p + 1) // 2, 0), len(new) - p - 2)
-        b = BSpline.design_matrix(u, new, p)[:, j].toarray().ravel()
+        b = np.nan_to_num(BSpline.basis_element(new[j: j + p + 2], extrapolate=False)(u))  # 0 off its support
         if self.grid:
             Q = self.Q[axis]
             g = b - Q @ (Q.T @ b)

@@ -7,7 +7,7 @@ Examples
 >>> s = t = np.linspace(0, 1, 40)
 >>> z = np.tanh(15 * (np.add.outer(s, 0 * t) - 0.3))
 >>> fig = plot_refinement(fit_surface(z[..., None], params=(s, t), tolerance=1e-2))
->>> [ax.get_title() for ax in fig.axes]
+>>> [ax.get_title() for ax in fig.axes[:2]]
 ['knots over the data', 'error per round']
 """
 
@@ -24,7 +24,8 @@ def plot_refinement(result, path=None):
     """Two panels: the knot lines of each direction over the data's parameters, and the error per round.
 
     ``result`` is a surface (or curve) from ``fit_surface`` / ``fit_curve`` with ``tolerance=``;
-    the data are drawn where the surface was fitted in this session (``result.parameters``).
+    the data (at their parameters, shaded by their last coordinate) are drawn where the surface was
+    fitted in this session.
     """
     meta = getattr(result, "metadata", {}).get("tolerance")
     if meta is None:
@@ -32,13 +33,15 @@ def plot_refinement(result, path=None):
                              "or fit_curve(..., tolerance=T).")
     fig = Figure(figsize=(9.0, 3.8))
     ax, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
-    params = getattr(result, "parameters", None)
-    if params is not None:
-        s, t = params
-        if len(s) != len(t):  # a grid: its nodes
+    data = getattr(result, "_fit_data", None)  # the points fitted in this session
+    if data is not None:
+        s, t, z = data.s, data.t, data.values[..., -1]
+        if data.layout == "grid":  # its nodes
             s, t = (a.ravel() for a in np.meshgrid(s, t, indexing="ij"))
-        step = -(-len(s) // 4000)
-        ax.scatter(s[::step], t[::step], s=1, color="0.6", label="data parameters")
+        z = z.ravel()
+        step = -(-len(s) // 6000)
+        dots = ax.scatter(s[::step], t[::step], c=z[::step], s=2, cmap="Greys", linewidths=0)
+        fig.colorbar(dots, ax=ax, label="data (last coordinate)")
     knots = meta["knots"]
     for x in np.unique(knots[0]):
         ax.axvline(x, color="tab:red", lw=0.6)
