@@ -11,7 +11,9 @@ default).  Every row prints the coefficients (control points) and the seconds of
 * feature: a narrow ridge; tolerance vs the smallest uniform square net that meets it.
 * curves: ``fit_curve(tolerance=s, norm="sse")`` vs ``make_splrep(s=s)`` on scipy's splrep test
   data and on a noisy curve with a kink.
-* exact: data from a spline with non-uniform knots, recovered to 1e-10.
+* exact: data from a spline with non-uniform knots (60 x 60 grid), to 1e-10, without and with
+  ``refine_positions=True``.
+* franke 100000: ``python benchmarks/bench_tolerance.py franke100k``.
 """
 
 import sys
@@ -109,18 +111,25 @@ def curves():
 
 
 def exact():
-    s = np.linspace(0, 1, 120)
+    s = np.linspace(0, 1, 60)
     U = np.r_[0, 0, 0, 0, 0.05, 0.1, 0.13, 0.5, 0.9, 1, 1, 1, 1]
     V = np.r_[0, 0, 0, 0, 0.3, 0.35, 1, 1, 1, 1]
     C = np.random.default_rng(2).standard_normal((len(U) - 4, len(V) - 4))
     z = np.einsum("ia,ab,jb->ij", BSpline.design_matrix(s, U, 3).toarray(), C, BSpline.design_matrix(s, V, 3).toarray())
-    try:
-        surf, t_ours = timed(fit_surface, z[..., None], params=(s, s), tolerance=1e-10)
-    except FuncNetError as err:  # the split points are data parameters: the true knots are not found
-        print(f"exact spline {len(U) - 4} x {len(V) - 4}: not recovered: {str(err)[:160]}...")
-        return
-    print(f"exact spline {len(U) - 4} x {len(V) - 4}: recovered {surf.size}, rms {surf.metadata['rms_error']:.2e} "
-          f"({t_ours:.2f} s)")
+    for positions in (False, True):
+        try:
+            surf, t_ours = timed(fit_surface, z[..., None], params=(s, s), tolerance=1e-10,
+                                 refine_positions=positions)
+        except FuncNetError as err:  # the split points are data parameters: the true knots are not found
+            print(f"exact spline {len(U) - 4} x {len(V) - 4}, refine_positions={positions}: not recovered: "
+                  f"{str(err)[:120]}...")
+            continue
+        print(f"exact spline {len(U) - 4} x {len(V) - 4}, refine_positions={positions}: {surf.size}, rms "
+              f"{surf.metadata['rms_error']:.2e}, knots off by {max(np.abs(surf.knots[0] - U).max(), np.abs(surf.knots[1] - V).max()) if surf.size == (len(U) - 4, len(V) - 4) else float('nan'):.1e} ({t_ours:.2f} s)")
+
+
+def franke100k():
+    franke(100_000)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,7 @@
 """fit_surface / fit_curve with tolerance=: knots inserted where the residual is (surface/tolerance.py)."""
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.interpolate import make_lsq_spline, make_splrep
@@ -84,3 +86,20 @@ def test_the_size_cap_stops_with_the_best_fit_and_a_warning():
     with pytest.warns(fn.ToleranceWarning, match="size limit 8 x 4"):
         surf = fit_surface(z[..., None], params=(s, t), tolerance=1e-4, size=(8, 4))
     assert surf.size == (8, 4) and not surf.metadata["tolerance"]["met"]
+
+
+def test_exact_data_from_a_spline_with_non_uniform_knots_are_recovered_with_its_knot_count():
+    from scipy.interpolate import BSpline
+
+    s = np.linspace(0, 1, 40)
+    U = np.r_[0, 0, 0, 0, 0.1, 0.13, 0.6, 1, 1, 1, 1]  # knots between the data parameters
+    V = np.r_[0, 0, 0, 0, 0.35, 1, 1, 1, 1]
+    C = np.random.default_rng(2).standard_normal((len(U) - 4, len(V) - 4))
+    z = BSpline.design_matrix(s, U, 3).toarray() @ C @ BSpline.design_matrix(s, V, 3).toarray().T
+    with warnings.catch_warnings():  # knots at data parameters only: stopped at its round limit
+        warnings.simplefilter("ignore", fn.ToleranceWarning)
+        plain = fit_surface(z[..., None], params=(s, s), tolerance=1e-10, max_rounds=8)
+    assert plain.metadata["rms_error"] > 1e-8 or np.prod(plain.size) > C.size
+    surf = fit_surface(z[..., None], params=(s, s), tolerance=1e-10, refine_positions=True)
+    assert surf.size == C.shape and surf.metadata["rms_error"] <= 1e-10
+    assert np.allclose(surf.knots[0], U, atol=1e-6) and np.allclose(surf.knots[1], V, atol=1e-6)

@@ -59,7 +59,7 @@ _fit, _knot_specs, _check_smoothing, _check_roughness = fit_data, knot_specs, ch
 
 def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weights=None,
                 *, smoothing=None, roughness="auto", curves=None, iterations=4, tolerance=None, norm="rms",
-                max_rounds=None):
+                max_rounds=None, refine_positions=False):
     """Fit a B-spline surface to points by the functional network of Fig. 2.
 
     Parameters
@@ -126,6 +126,10 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         Refinement rounds at most (default
         :data:`funcnets.surface.tolerance.MAX_ROUNDS`); at the limit the best
         fit is returned with a ``ToleranceWarning``.
+    refine_positions : bool, default False
+        With ``tolerance``: after each round, move the interior knots to a
+        least-squares optimum (free knots; :mod:`funcnets.surface.knot_positions`),
+        one knot a round.  Slow beyond a few dozen knots.
 
     Returns
     -------
@@ -173,6 +177,6 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     if tolerance is not None:
         return fit_to_tolerance(points, params, size, degree, knots, weights, tolerance=tolerance, norm=norm,
                                 max_rounds=max_rounds, smoothing=smoothing, roughness=roughness,
-                                curves=curves, iterations=iterations)
+                                curves=curves, iterations=iterations, refine_positions=refine_positions)
     return fit_in_memory(points, params, size, degree, knots, weights, smoothing=smoothing,
                          roughness=roughness, curves=curves, iterations=iterations)

@@ -214,7 +214,7 @@ class BSplineCurve:
 
 # ---------------------------------------------------------------------- fitting
 def fit_curve(points, size=None, degree=3, params="chord", knots="uniform", weights=None, *, tolerance=None,
-              norm="rms", max_rounds=None):
+              norm="rms", max_rounds=None, refine_positions=False):
     """Fit a B-spline curve to ordered points by the curve network (least squares).
 
     Parameters
@@ -245,6 +245,8 @@ def fit_curve(points, size=None, degree=3, params="chord", knots="uniform", weig
     norm : {"rms", "max", "sse"}
     max_rounds : int, optional
         Refinement rounds at most; at the limit, the best fit and a ``ToleranceWarning``.
+    refine_positions : bool, default False
+        With ``tolerance``: move the knots to a least-squares optimum after each round (free knots).
 
     Returns
     -------
@@ -276,7 +278,8 @@ def fit_curve(points, size=None, degree=3, params="chord", knots="uniform", weig
     X = _curve_points(points)
     degree = check_int(degree, "degree", "fit_curve", minimum=0, limit=MAX_DEGREE)
     if tolerance is not None:
-        return _curve_to_tolerance(X, size, degree, params, knots, weights, tolerance, norm, max_rounds)
+        return _curve_to_tolerance(X, size, degree, params, knots, weights, tolerance, norm, max_rounds,
+                                   refine_positions)
     if size is None:
         raise ParameterError("fit_curve needs size= (the number of control points) or tolerance= "
                              "(an error to meet, knots placed where the data need them).")
@@ -302,7 +305,7 @@ def fit_curve(points, size=None, degree=3, params="chord", knots="uniform", weig
     return curve
 
 
-def _curve_to_tolerance(X, size, degree, params, knots, weights, tolerance, norm, max_rounds):
+def _curve_to_tolerance(X, size, degree, params, knots, weights, tolerance, norm, max_rounds, refine_positions):
     """:func:`fit_curve` with ``tolerance``: the refinement of :mod:`funcnets.surface.tolerance`."""
     if size is not None:
         size = check_int(size, "size", "fit_curve", minimum=degree + 1, limit=MAX_BASIS)
@@ -311,7 +314,7 @@ def _curve_to_tolerance(X, size, degree, params, knots, weights, tolerance, norm
     if isinstance(knots, str):
         check_choice(knots, "knots", "fit_curve (with a tolerance)", ("uniform",))
     P, U, meta = TO_TOLERANCE[0](X, s, method, degree, knots, w, tolerance=tolerance, norm=norm,
-                                    max_rounds=max_rounds, size=size)
+                                    max_rounds=max_rounds, size=size, refine_positions=refine_positions)
     return BSplineCurve(P, U, degree, meta)
 
 

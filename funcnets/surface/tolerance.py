@@ -60,8 +60,11 @@ at the size cap (``size=`` with a tolerance is the largest net allowed), the
 fit stops with the best surface found and a
 :class:`~funcnets.errors.ToleranceWarning`.
 
-Not done: knot removal (Lyche and Morken 1988) and the optimisation of knot
-positions; streamed and Dask points (a tolerance fit needs the residual of
+``refine_positions=True`` moves the knots of every round to a least-squares
+optimum (:mod:`funcnets.surface.knot_positions`, free knots), one knot a
+round: for small knot counts.
+
+Not done: knot removal (Lyche and Morken 1988); streamed and Dask points (a tolerance fit needs the residual of
 every point each round; :func:`funcnets.surface.fit_surface` refuses the
 combination).
 
@@ -86,6 +89,7 @@ from .._validation import MAX_BASIS, check_choice, check_int
 from ..errors import DataError, FuncNetError, ParameterError, ToleranceError, ToleranceWarning, warn
 from . import curve as curve_module
 from .bspline_surface import _degree_pair
+from .knot_positions import optimize_positions
 from .knots import insert_knot, resolve_knots, split_point
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
@@ -117,19 +121,30 @@ def check_tolerance(tolerance, norm, max_rounds, owner="fit_surface"):
 
 
 def fit_to_tolerance(points, params, size, degree, knots, weights, *, tolerance, norm="rms",
-                     max_rounds=None, smoothing=None, roughness="auto", curves=None, iterations=4):
+                     max_rounds=None, smoothing=None, roughness="auto", curves=None, iterations=4,
+                     refine_positions=False):
     """:func:`funcnets.surface.fit_surface` with ``tolerance=``: points in memory, checked once, refined."""
     tolerance, norm, max_rounds = check_tolerance(tolerance, norm, max_rounds)
     data = prepare_data(points, params, weights)
     surf, data = refine(data, tolerance, norm, _degree_pair(degree, "fit_surface"), knots, size,
                         smoothing=check_smoothing(smoothing), roughness=check_roughness(roughness),
-                        curves=curves, iterations=iterations, max_rounds=max_rounds)
+                        curves=curves, iterations=iterations, max_rounds=max_rounds,
+                        refine_positions=_check_positions(refine_positions, curves))
     check_fit_to_points(surf, data.values, data.weights)
     return surf
 
 
+def _check_positions(refine_positions, curves):
+    if not isinstance(refine_positions, (bool, np.bool_)):
+        raise ParameterError(f"The 'refine_positions' parameter must be True or False. Got {refine_positions!r}.")
+    if refine_positions and curves is not None:
+        raise ParameterError("refine_positions=True moves the knots, and the prescribed curves need the "
+                             "surface's knots to hold their spline spaces: use one or the other.")
+    return bool(refine_positions)
+
+
 def curve_to_tolerance(X, s, method, degree, knots, weights, *, tolerance, norm="rms", max_rounds=None,
-                       size=None):
+                       size=None, refine_positions=False):
     """The control polygon, knots and metadata of :func:`funcnets.surface.fit_curve` with ``tolerance=``.
 
     A curve is the surface network with one constant function in t (degree
@@ -141,7 +156,8 @@ def curve_to_tolerance(X, s, method, degree, knots, weights, *, tolerance, norm=
                        None if weights is None else weights[:, None], method)
     start = "uniform" if isinstance(knots, str) else knots
     surf, _ = refine(data, tolerance, norm, (degree, 0), (start, np.array([0.0, 1.0])),
-                     None if size is None else (size, 1), max_rounds=max_rounds, refine_t=False)
+                     None if size is None else (size, 1), max_rounds=max_rounds, refine_t=False,
+                     refine_positions=_check_positions(refine_positions, None))
     meta = dict(surf.metadata)
     meta["size"] = surf.size[0]
     meta["degree"] = degree
@@ -186,7 +202,8 @@ class _Measure:
 
 
 def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothing=None,
-           roughness="auto", curves=None, iterations=4, max_rounds=None, refine_t=True):
+           roughness="auto", curves=None, iterations=4, max_rounds=None, refine_t=True,
+           refine_positions=False):
     """The surface (and final data) of the fewest knots the rule finds that meet ``tolerance``.
 
     Parameters
@@ -203,6 +220,9 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         The largest net allowed (a limit: the fit stops there with a warning).
     refine_t : bool
         False keeps the t knots (a curve is a surface with one t function).
+    refine_positions : bool
+        Move the interior knots to a least-squares optimum after every round's
+        insertion (:mod:`funcnets.surface.knot_positions`); one knot a round.
 
     Returns
     -------
@@ -238,7 +258,7 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
                 best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
                                method, rounds)
             break
-        nplus = _how_many(nplus, fp, fpold, measure.target)
+        nplus = 1 if refine_positions else _how_many(nplus, fp, fpold, measure.target)
         fpold = fp
         last = (U, V)
         U, V, order, capped = _insert(U, V, degree, data, _weighted(surf, data, measure), distinct, nplus,
@@ -246,6 +266,8 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         if not order:
             _limit(rounds, best, measure, cap, data, "size" if capped else "data")
             break
+        if refine_positions:
+            U, V = optimize_positions(data, U, V, degree, smoothing, roughness, refine_t)
     else:
         _limit(rounds, best, measure, cap, data, "rounds")
     surf, data, error, (U, V) = best
