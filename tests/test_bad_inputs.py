@@ -2381,7 +2381,7 @@ CLI_ERRORS = [
     (["fit-surface", "points.csv", "--size", "4x4", "--degree", "100000"],
      "The 'degree' parameter of fit_surface must be an int <= 32 (a limit of funcnets"),
     (["fit-surface", "points.csv", "--szie", "4x4"], "fit-surface: unknown option --szie; did you mean --size?"),
-    (["fit-surface", "points.csv"], "fit-surface: one of the arguments --size --select is required"),
+    (["fit-surface", "points.csv"], "fit-surface: one of the arguments --size --select --tolerance is required"),
     (["predict", "fitted.json", "points.csv", "--shape", "4x4"],
      "--shape sets the cells of a raster prediction; points.csv is not a raster (.tif, .tiff)."),
     (["predict", "surface.json", "dem.tif"], "predict on the raster dem.tif writes a GeoTIFF: give -o out.tif."),

@@ -50,7 +50,7 @@ def test_an_option_far_from_every_known_one_points_to_help(capsys):
 def test_other_usage_errors_are_one_line_too(capsys):
     status, err = run(["fit-surface", "points.csv"], capsys)
     assert status == 2 and err.count("\n") == 1
-    assert "one of the arguments --size --select is required" in err and "funcnets fit-surface --help" in err
+    assert "one of the arguments --size --select --tolerance is required" in err and "funcnets fit-surface --help" in err
 
 
 def test_unique_prefixes_negative_numbers_and_values_are_not_unknown_options(capsys, tmp_path, monkeypatch):

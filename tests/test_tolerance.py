@@ -103,3 +103,24 @@ def test_exact_data_from_a_spline_with_non_uniform_knots_are_recovered_with_its_
     surf = fit_surface(z[..., None], params=(s, s), tolerance=1e-10, refine_positions=True)
     assert surf.size == C.shape and surf.metadata["rms_error"] <= 1e-10
     assert np.allclose(surf.knots[0], U, atol=1e-6) and np.allclose(surf.knots[1], V, atol=1e-6)
+
+
+def test_a_3d_cloud_with_the_parameterization_loop_meets_the_tolerance():
+    rng = np.random.default_rng(4)
+    u, v = rng.random((2, 3000))
+    turn = np.array([[0.8, 0.6, 0], [-0.6, 0.8, 0], [0, 0, 1]])
+    X = np.c_[u, v, 0.3 * np.sin(3 * u) * np.cos(2 * v)] @ turn + 0.002 * rng.standard_normal((3000, 3))
+    surf = fit_surface(X, params="plane", tolerance=0.004)
+    s, t = surf.parameters
+    assert np.sqrt(np.mean(np.sum((surf(s, t) - X) ** 2, axis=1))) <= 0.004  # evaluated anew
+    assert surf.metadata["parameterization"].startswith("plane+foot-point")
+
+
+def test_a_tolerance_with_a_penalty_fits_every_candidate_with_it():
+    rng = np.random.default_rng(5)
+    s = t = np.linspace(0, 1, 50)
+    z = np.sin(4 * np.add.outer(s, t)) + 0.01 * rng.standard_normal((50, 50))
+    surf = fit_surface(z[..., None], params=(s, t), tolerance=0.0105, smoothing=1e-4)
+    assert surf.metadata["smoothing"] == 1e-4 and surf.metadata["rms_error"] <= 0.0105
+    again = fit_surface(z[..., None], params=(s, t), size=surf.size, knots=tuple(surf.knots), smoothing=1e-4)
+    assert np.allclose(surf.control_points, again.control_points, atol=1e-9)
