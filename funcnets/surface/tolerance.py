@@ -242,7 +242,6 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
             f"tolerance of at least {NOISE_FACTOR * noise:.3g} as an RMS distance, or smooth the data.")
     U, V = _start_knots(knots, degree, data)
     cap = _cap(size, degree)
-    distinct = (np.unique(data.s), np.unique(data.t))
     rounds, best, nplus, fpold, order = [], None, 0, None, []
     method = data.method
     for _ in range(max_rounds):
@@ -259,6 +258,7 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
                                method, rounds)
             break
         nplus = 1 if refine_positions else _how_many(nplus, fp, fpold, measure.target)
+        distinct = (np.unique(data.s), np.unique(data.t))  # of this round's parameters (foot points move them)
         fpold = fp
         last = (U, V)
         U, V, order, capped = _insert(U, V, degree, data, _weighted(surf, data, measure), distinct, nplus,
