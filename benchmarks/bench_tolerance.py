@@ -54,7 +54,7 @@ def dem():
         rbs, t_rbs = timed(RectBivariateSpline, s, t, z, s=tol**2 * z.size)
         tx, ty = rbs.get_knots()
         rms_rbs = np.sqrt(np.mean((rbs(s, t) - z) ** 2))
-        M = smallest_uniform(z[..., None], (s, t), tol)
+        M = smallest_uniform(z[..., None], (s, t), tol, hi=344)
         print(f"  {tol:4.0f} m | {np.prod(surf.size):6d} {t_ours:6.2f} {surf.metadata['rms_error']:.3f} "
               f"{len(surf.metadata['tolerance']['rounds'])} rounds | {(len(tx) - 4) * (len(ty) - 4):6d} "
               f"{t_rbs:6.2f} {rms_rbs:.3f} | {M} x {M} = {M * M}")

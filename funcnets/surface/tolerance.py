@@ -64,9 +64,11 @@ fit stops with the best surface found and a
 optimum (:mod:`funcnets.surface.knot_positions`, free knots), one knot a
 round: for small knot counts.
 
-Not done: knot removal (Lyche and Morken 1988); streamed and Dask points (a tolerance fit needs the residual of
-every point each round; :func:`funcnets.surface.fit_surface` refuses the
-combination).
+Not done: knot removal (Lyche and Morken 1988); streamed and Dask points (a
+tolerance fit needs the residual of every point each round, one more pass a
+round that is not written; :func:`funcnets.surface.fit_surface` refuses the
+combination); reuse of factorizations between rounds (each round builds its
+learner anew: the knots, hence every design matrix, change).
 
 Examples
 --------
@@ -246,8 +248,8 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     method = data.method
     for _ in range(max_rounds):
         surf, data = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best)
-        dist = _distances(surf, data)
-        error, fp = measure.errors(dist)
+        R = data.values - surf(data.s, data.t, grid=data.layout == "grid")
+        error, fp = measure.errors(np.linalg.norm(R, axis=-1))
         M, N = len(U) - p - 1, len(V) - q - 1
         rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error})
         if best is None or error < best[2]:
@@ -261,7 +263,7 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         distinct = (np.unique(data.s), np.unique(data.t))  # of this round's parameters (foot points move them)
         fpold = fp
         last = (U, V)
-        U, V, order, capped = _insert(U, V, degree, data, _weighted(surf, data, measure), distinct, nplus,
+        U, V, order, capped = _insert(U, V, degree, data, _weighted(R, measure), distinct, nplus,
                                       cap, refine_t)
         if not order:
             _limit(rounds, best, measure, cap, data, "size" if capped else "data")
@@ -367,10 +369,9 @@ def _distances(surf, data):
     return np.linalg.norm(fit - data.values, axis=-1)
 
 
-def _weighted(surf, data, measure):
-    """The residual vectors the knots go after: ``sqrt(weight)`` times the residual (for ``"max"``,
+def _weighted(R, measure):
+    """The residual vectors ``R`` the knots go after: ``sqrt(weight)`` times the residual (for ``"max"``,
     shortened by the tolerance: only the excess counts)."""
-    R = data.values - surf(data.s, data.t, grid=data.layout == "grid")
     scale = np.ones(R.shape[:-1]) if measure.w is None else np.sqrt(measure.w)
     if measure.norm == "max":
         dist = np.linalg.norm(R, axis=-1)
@@ -460,17 +461,17 @@ class _Gains:
         new = insert_knot(self.knots[axis], x)
         j = min(max(int(np.searchsorted(new, x, "left")) - (p + 1) // 2, 0), len(new) - p - 2)
         b = np.nan_to_num(BSpline.basis_element(new[j: j + p + 2], extrapolate=False)(u))  # 0 off its support
-        if self.grid:
-            Q = self.Q[axis]
-            g = b - Q @ (Q.T @ b)
-            gg = float(g @ g)
-            if gg <= 1e-14 * float(b @ b):
-                return 0.0
-            return float(np.sum(np.einsum("i,ilk->lk", g, self.RQ[axis]) ** 2) / gg)
-        rows = b != 0  # scattered: the new B-spline itself (its old part meets r in 0), on its support
-        G = b[rows, None] * self.B[1 - axis][rows]
-        c = G.T @ self.residual[rows]
-        return float(np.sum(c * np.linalg.lstsq(G.T @ G, c, rcond=None)[0]))
+        if not self.grid:  # scattered: the new B-spline itself (its old part meets r in 0), on its support
+            rows = b != 0
+            G = b[rows, None] * self.B[1 - axis][rows]
+            c = G.T @ self.residual[rows]
+            return float(np.sum(c * np.linalg.lstsq(G.T @ G, c, rcond=None)[0]))
+        Q = self.Q[axis]
+        g = b - Q @ (Q.T @ b)
+        gg = float(g @ g)
+        if gg <= 1e-14 * float(b @ b):
+            return 0.0
+        return float(np.sum(np.einsum("i,ilk->lk", g, self.RQ[axis]) ** 2) / gg)
 
 
 def _limit(rounds, best, measure, cap, data, why):
