@@ -124,3 +124,15 @@ def test_a_tolerance_with_a_penalty_fits_every_candidate_with_it():
     assert surf.metadata["smoothing"] == 1e-4 and surf.metadata["rms_error"] <= 0.0105
     again = fit_surface(z[..., None], params=(s, t), size=surf.size, knots=tuple(surf.knots), smoothing=1e-4)
     assert np.allclose(surf.control_points, again.control_points, atol=1e-9)
+
+
+def test_a_prescribed_curve_is_interpolated_by_every_candidate():
+    from scipy.interpolate import BSpline
+
+    s = t = np.linspace(0, 1, 40)
+    S, T = np.meshgrid(s, t, indexing="ij")
+    z = np.tanh(10 * (S - 0.5)) + T**2
+    edge = BSpline(np.r_[0, 0, 0, 0, 1, 1, 1, 1], (np.tanh(-5.0) + np.array([0, 0, 1 / 3, 1.0]))[:, None], 3)
+    surf = fit_surface(z[..., None], params=(s, t), tolerance=2e-3, curves={"s": [(0.0, edge)]})
+    assert surf.metadata["rms_error"] <= 2e-3 and surf.metadata["n_curve_constraints"] == 4
+    assert np.allclose(surf(np.zeros(40), t)[:, 0], edge(t)[:, 0], atol=1e-10)  # s = 0 is the curve t^2 + c
