@@ -2363,6 +2363,61 @@ def _(tmp_path):
     from funcnets.surface.som import som_parameters
 
     som_parameters(np.eye(3))
+@case("surface: a tolerance below the noise the data show", fn.ToleranceError,
+      ("lies below the noise the data show", "Ask for a tolerance of at least"))
+def _(tmp_path):
+    s = t = np.linspace(0, 1, 40)
+    z = np.add.outer(s, t) + 0.05 * np.random.default_rng(0).standard_normal((40, 40))
+    fn.surface.fit_surface(z[..., None], params=(s, t), tolerance=0.005)
+
+
+@case("surface: a tolerance that needs more control points than data", fn.ToleranceError,
+      "needs more control points than the data determine")
+def _(tmp_path):
+    u = np.repeat(np.linspace(0, 1, 5), 2)  # two points at each of 5 parameters: no spline meets 0.1
+    fn.surface.fit_curve(np.tile([0.0, 1.0], 5), params=u, tolerance=0.1)
+
+
+@case("surface: a fit to a tolerance stops at its round limit", fn.ToleranceWarning,
+      ("stopped at its limit of 2 rounds", "best fit is returned"))
+def _(tmp_path):
+    s = t = np.linspace(0, 1, 30)
+    z = np.tanh(20 * (np.add.outer(s, t) - 1))
+    fn.surface.fit_surface(z[..., None], params=(s, t), tolerance=1e-4, max_rounds=2)
+
+
+@case("surface: a bad tolerance", fn.ParameterError, "'tolerance' parameter of fit_surface must be a positive")
+def _(tmp_path):
+    fn.surface.fit_surface(np.zeros((6, 6, 1)), tolerance=-1.0)
+
+
+@case("surface: an unknown norm of a tolerance", fn.ParameterError, "norm")
+def _(tmp_path):
+    fn.surface.fit_surface(np.zeros((6, 6, 1)), tolerance=1.0, norm="l1")
+
+
+@case("surface: rational=True with a tolerance", fn.ParameterError,
+      "fit_surface(..., rational=True) takes a size, not a tolerance")
+def _(tmp_path):
+    fn.surface.fit_surface(np.zeros((6, 6, 1)), rational=True, tolerance=1.0)
+
+
+@case("curve: rational=True with a tolerance", fn.ParameterError,
+      "fit_curve(..., rational=True) takes a size, not a tolerance")
+def _(tmp_path):
+    fn.surface.fit_curve(np.c_[np.arange(10.0), np.arange(10.0)], rational=True, tolerance=0.1)
+
+
+@case("curve: neither size nor tolerance", fn.ParameterError, "fit_curve needs size=")
+def _(tmp_path):
+    fn.surface.fit_curve(np.c_[np.arange(10.0), np.arange(10.0)])
+
+
+@case("curve: a tolerance below the noise the data show", fn.ToleranceError, "lies below the noise")
+def _(tmp_path):
+    x = np.linspace(0, 1, 300)
+    fn.surface.fit_curve(np.sin(3 * x) + 0.1 * np.random.default_rng(1).standard_normal(300), params=x,
+                         tolerance=0.01)
 
 
 # ---------------------------------------------------------------------- CLI
@@ -2462,7 +2517,7 @@ CLI_ERRORS = [
     (["fit-surface", "points.csv", "--size", "4x4", "--degree", "100000"],
      "The 'degree' parameter of fit_surface must be an int <= 32 (a limit of funcnets"),
     (["fit-surface", "points.csv", "--szie", "4x4"], "fit-surface: unknown option --szie; did you mean --size?"),
-    (["fit-surface", "points.csv"], "fit-surface: one of the arguments --size --select is required"),
+    (["fit-surface", "points.csv"], "fit-surface: one of the arguments --size --select --tolerance is required"),
     (["predict", "fitted.json", "points.csv", "--shape", "4x4"],
      "--shape sets the cells of a raster prediction; points.csv is not a raster (.tif, .tiff)."),
     (["predict", "surface.json", "dem.tif"], "predict on the raster dem.tif writes a GeoTIFF: give -o out.tif."),

@@ -41,6 +41,7 @@ from .._io import check_spline_file, jsonable, read_json_file, write_json
 from .._validation import MAX_BASIS, MAX_DEGREE, check_choice, check_int, check_weights
 from ..errors import DataError, FileFormatError, FuncNetError, ParameterError
 from .cad_occt import read_one, write_cad
+from .fit_summary import summary_text
 from .knots import check_knots, resolve_knots
 from .parameterize import GRID_METHODS, grid_parameters
 from ..learn import fit
@@ -55,6 +56,9 @@ CURVE_FORMAT = "funcnets.BSplineCurve"
 NURBS_CURVE_FORMAT = "funcnets.NURBSCurve"
 #: Knots closer than this are the same knot when spaces are compared or merged.
 KNOT_TOLERANCE = 1e-12
+#: The refinement to a tolerance, ``[curve_to_tolerance]``: :mod:`funcnets.surface.tolerance` puts it
+#: here when it loads (with the package: it needs the surface learner, which needs this module).
+TO_TOLERANCE = []
 #: Largest residual (relative to the coefficients) accepted when a curve is moved into a superspace.
 EMBED_TOLERANCE = 1e-9
 
@@ -138,6 +142,10 @@ class BSplineCurve:
         """The points at parameters ``s`` in [0, 1]: an ``(len(s), d)`` array."""
         s = check_curve_parameters(s)
         return np.asarray(BSpline.design_matrix(s, self._knots, self._degree) @ self._P)
+
+    def summary(self):
+        """Size, errors at the data and, for a fit to a tolerance, the knots and the error per round (text)."""
+        return summary_text(self)
 
     def __repr__(self):
         return f"BSplineCurve(size={self.size}, degree={self._degree}, dim={self.dim})"
@@ -316,7 +324,8 @@ def check_curve_parameters(s):
 
 
 # ---------------------------------------------------------------------- fitting
-def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=None, *, rational=False):
+def fit_curve(points, size=None, degree=3, params="chord", knots="uniform", weights=None, *, rational=False,
+              tolerance=None, norm="rms", max_rounds=None, refine_positions=False):
     """Fit a B-spline curve to ordered points by the curve network (least squares).
 
     Parameters
@@ -325,7 +334,8 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
         The points in their order along the curve (``d >= 1``; ``(n,)`` is
         read as ``d = 1``).
     size : int
-        Number of control points (at least ``degree + 1``, at most ``n``).
+        Number of control points (at least ``degree + 1``, at most ``n``); with
+        ``tolerance``, the largest number allowed (optional).
     degree : int, default 3
         Polynomial degree.
     params : "chord", "uniform" or array of shape (n,)
@@ -345,13 +355,25 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
         distances (:mod:`funcnets.surface.rational`; the errors are at the
         final parameters, and ``parameterization`` says how many steps moved
         them; docs/nurbs.md).
+    tolerance : float, optional
+        Fit to a tolerance instead of a size: knots are inserted where the
+        residual is until the error in ``norm`` (``"rms"``, ``"max"`` or
+        ``"sse"``, the sum of squares: scipy's ``make_splrep(s=...)``) is at
+        most ``tolerance`` (:mod:`funcnets.surface.tolerance`, docs/tolerance.md).
+    norm : {"rms", "max", "sse"}
+    max_rounds : int, optional
+        Refinement rounds at most; at the limit, the best fit and a ``ToleranceWarning``.
+    refine_positions : bool, default False
+        With ``tolerance``: move the knots to a least-squares optimum after each round (free knots).
 
     Returns
     -------
     BSplineCurve
         ``metadata`` holds ``size``, ``degree``, ``n_points``,
         ``parameterization`` and the errors at the data (Euclidean distances
-        ``|x(s_k) - x_k|``): ``rms_error``, ``mean_error``, ``max_error``.
+        ``|x(s_k) - x_k|``): ``rms_error``, ``mean_error``, ``max_error``;
+        with ``tolerance``, also ``tolerance`` (the knots, and the size and
+        error of every round).
 
     Raises
     ------
@@ -373,6 +395,16 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
     """
     X = _curve_points(points)
     degree = check_int(degree, "degree", "fit_curve", minimum=0, limit=MAX_DEGREE)
+    if tolerance is not None:
+        if rational:
+            raise ParameterError("fit_curve(..., rational=True) takes a size, not a tolerance: the "
+                                 "refinement to a tolerance inserts knots into B-spline curves only. "
+                                 "Fit rational=True with size=, or tolerance= without rational.")
+        return _curve_to_tolerance(X, size, degree, params, knots, weights, tolerance, norm, max_rounds,
+                                   refine_positions)
+    if size is None:
+        raise ParameterError("fit_curve needs size= (the number of control points) or tolerance= "
+                             "(an error to meet, knots placed where the data need them).")
     size = check_int(size, "size", "fit_curve", minimum=degree + 1, limit=MAX_BASIS)
     if len(X) < size:
         raise DataError(
@@ -397,6 +429,19 @@ def fit_curve(points, size, degree=3, params="chord", knots="uniform", weights=N
         "max_error": float(np.max(dist)),
     }
     return curve
+
+
+def _curve_to_tolerance(X, size, degree, params, knots, weights, tolerance, norm, max_rounds, refine_positions):
+    """:func:`fit_curve` with ``tolerance``: the refinement of :mod:`funcnets.surface.tolerance`."""
+    if size is not None:
+        size = check_int(size, "size", "fit_curve", minimum=degree + 1, limit=MAX_BASIS)
+    s, method = _curve_parameters(X, params)
+    w = check_weights(weights, (len(X),), "fit_curve", per="point")
+    if isinstance(knots, str):
+        check_choice(knots, "knots", "fit_curve (with a tolerance)", ("uniform",))
+    P, U, meta = TO_TOLERANCE[0](X, s, method, degree, knots, w, tolerance=tolerance, norm=norm,
+                                    max_rounds=max_rounds, size=size, refine_positions=refine_positions)
+    return BSplineCurve(P, U, degree, meta)
 
 
 def _curve_points(points):
