@@ -9,7 +9,9 @@ threads and 0.08 ms with one, and ``funcnets fit-surface --select 4:12`` on
 5000 points 16 s instead of 3.4 s.  :func:`blas_threads` therefore runs
 systems of at most :data:`SMALL_SYSTEM` unknowns on one BLAS thread, and
 leaves larger ones to the library's default (``OPENBLAS_NUM_THREADS`` and its
-kin, as the user set them).
+kin, as the user set them) -- except banded systems (the tensor-product fits
+above 400 unknowns and the factorizations of a banded GCV search), which run
+on one thread at any size (:func:`one_thread`).
 
 Examples
 --------
@@ -25,7 +27,7 @@ import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS is loaded before the co
 
 from threadpoolctl import ThreadpoolController
 
-__all__ = ["blas_threads", "SMALL_SYSTEM"]
+__all__ = ["blas_threads", "one_thread", "SMALL_SYSTEM"]
 
 #: Unknowns up to which a solve runs on one BLAS thread.
 SMALL_SYSTEM = 1000
@@ -33,10 +35,25 @@ SMALL_SYSTEM = 1000
 _controller = []  # the ThreadpoolController, made on first use (it scans the loaded libraries: about 1 ms)
 
 
-def blas_threads(n_unknowns):
-    """A context in which BLAS uses one thread if ``n_unknowns <= SMALL_SYSTEM`` (else its default)."""
-    if n_unknowns > SMALL_SYSTEM:
+def blas_threads(n_unknowns, banded=False):
+    """A context in which BLAS uses one thread if ``n_unknowns <= SMALL_SYSTEM`` (else its default).
+
+    ``banded``: the large systems are banded (a tensor-product fit: dense up to
+    400 unknowns, banded above), so one thread at any size (:func:`one_thread`).
+    """
+    if n_unknowns > SMALL_SYSTEM and not banded:
         return contextlib.nullcontext()
+    return one_thread()
+
+
+def one_thread():
+    """A context in which BLAS uses one thread, whatever the size.
+
+    The banded factorizations of a GCV search (LAPACK's ``pbtrf`` on blocks of
+    the bandwidth) gain nothing from threads and lose much on a busy machine:
+    the 80 x 80 GCV fit of the Jacksboro DEM took 111 s with OpenBLAS' two
+    threads on the loaded 2-core machine and 7 s with one.
+    """
     if not _controller:
         _controller.append(ThreadpoolController())
     return _controller[0].limit(limits=1, user_api="blas")

@@ -10,7 +10,9 @@ not a terminal (tqdm's own rule), so tests, pipes and logs stay clean.
 The bars: the passes over streamed points (:mod:`funcnets.surface.stream`,
 :mod:`funcnets.learn.sources`), the sizes of a surface selection
 (:func:`funcnets.surface.select_surface`), the foot-point rounds of a
-``"plane"`` fit and the combinations of :func:`funcnets.select`.
+``"plane"`` fit, the combinations of :func:`funcnets.select`, and the
+factorizations of a banded GCV search (:func:`counter`: a count without a
+total, :func:`funcnets.learn.smoothing.choose_weight`).
 
 Examples
 --------
@@ -19,9 +21,10 @@ Examples
 [0, 1, 2]
 """
 
+import contextlib
 import os
 
-__all__ = ["progress", "ENV_VARIABLE", "DELAY"]
+__all__ = ["progress", "counter", "ENV_VARIABLE", "DELAY"]
 
 #: Set to "0" to silence every funcnets progress bar.
 ENV_VARIABLE = "FUNCNETS_PROGRESS"
@@ -36,3 +39,26 @@ def progress(iterable, total=None, desc=None, enabled=True):
     from tqdm.auto import tqdm  # imported on first use: in a notebook it inspects the widgets
 
     return tqdm(iterable, total=total, desc=desc, disable=None, leave=False, delay=DELAY)
+
+
+@contextlib.contextmanager
+def counter(desc, enabled=True):
+    """A context giving ``tick()``, which advances a bar without a total by one step.
+
+    For loops whose length is not known in advance (the trial weights of a
+    search).  The same rules as :func:`progress`: after :data:`DELAY` seconds,
+    silent when disabled, under ``FUNCNETS_PROGRESS=0`` or off a terminal.
+
+    >>> with counter("demo", enabled=False) as tick:
+    ...     tick()
+    """
+    if not enabled or os.environ.get(ENV_VARIABLE, "1") == "0":
+        yield lambda: None
+        return
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=None, desc=desc, disable=None, leave=False, delay=DELAY)
+    try:
+        yield lambda: bar.update(1)
+    finally:
+        bar.close()

@@ -134,7 +134,7 @@ class SurfaceLearner:
         values = {"s": data.s, "t": data.t, "P": data.values}
         design = self.block.design(self.form, values)  # built once: for the solve and the errors
         try:
-            with blas_threads(self.M * self.N):
+            with blas_threads(self.M * self.N, banded=True):
                 sol = self.block.solve(self.form, values, data.weights, self.grid, MAX_CONDITION, design,
                                        self.smoothing, held, self.energy)
         except SingularSystemError:
@@ -165,7 +165,7 @@ class SurfaceLearner:
         for basis, name in zip(bases, block.inputs):
             if name in sums:  # no penalty nor constraints: every knot span needs points, as in memory
                 basis.check_coverage_counts(sums[name])
-        with blas_threads(self.M * self.N):
+        with blas_threads(self.M * self.N, banded=True):
             sol = solve_tensor_normal(sums["normal"], max_condition=MAX_CONDITION, penalty=pen, constraints=con,
                                       gradient=lambda c: data.source.reduce(_GradientPass(self, c),
                                                                             desc="points: refine"))

@@ -167,7 +167,7 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
     sweep = SizeSweep(base, knots, folds, smoothing, roughness)
     failures = {}
     cells = [(k, i, j) for k in range(len(degrees)) for i in range(len(sizes_s)) for j in range(len(sizes_t))]
-    with blas_threads(max(sizes_s) * max(sizes_t)):
+    with blas_threads(max(sizes_s) * max(sizes_t), banded=True):
         for k, i, j in progress_bar(cells, total=len(cells), desc="select_surface: sizes", enabled=progress):
             M, N, p = sizes_s[i], sizes_t[j], degrees[k]
             try:

@@ -64,7 +64,10 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.optimize import minimize_scalar
 
+from ..._blas import one_thread
+from ..._progress import counter
 from ...errors import FitError, ParameterError, SingularSystemError
+from ._kronecker import locate, refine_near
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 from ._solve import check_penalty_matrix
 
@@ -136,11 +139,12 @@ def choose_weight(normal, P, constraints=None, grid=LAMBDA_GRID, criterion="gcv"
     spectrum = _banded(normal, P, criterion) if constraints is None else None
     if spectrum is None:
         spectrum = _spectrum(normal, P, constraints)
+        grid, scores = _searched(spectrum, grid, criterion)
+        L = _minimize(lambda x: spectrum.score(x, criterion), grid, scores, spectrum.exact(grid[-1]))
     else:
-        grid = grid[::4]  # every trial weight is a factorization
-    grid, scores = _searched(spectrum, grid, criterion)
-    L = _minimize(lambda x: spectrum.score(x, criterion), grid, scores, spectrum.exact(grid[-1]),
-                  spectrum.xatol)
+        with one_thread(), counter("GCV weight (factorizations)") as tick:
+            spectrum.tick = tick
+            grid, scores, L = _banded_search(spectrum, grid, P)
     s, (gcv, edf) = spectrum.s, spectrum.gcv(L)
     extra = 0 if constraints is None else np.asarray(constraints[0]).shape[0]
     info = {"weight": float(L * s), "edf": float(edf[0]), "gcv": float(gcv[0]),
@@ -290,6 +294,40 @@ def _searched(spectrum, grid, criterion, decades=4, most=6):
 FLAT_SCORE = 1e-8
 
 
+def _banded_search(curve, grid, P):
+    """``(grid, scores, L)`` of the banded search: the exact curve's minimum near a first guess.
+
+    Every trial weight is a factorization, so the search looks where the
+    minimum is: on gridded data where the Kronecker surrogate's minimum is
+    (:func:`~funcnets.learn.smoothing._kronecker.locate`), else at the best
+    point of every fourth weight of ``grid`` (extended upwards as
+    :func:`_searched` does); from there the exact curve's minimum by
+    successive parabolic interpolation
+    (:func:`~funcnets.learn.smoothing._kronecker.refine_near`, the weight to
+    about 2e-4).  Exact data, flat tails and a start without a bracket are
+    settled by :func:`_minimize` on the grid.  ``grid, scores``: the weights
+    evaluated, ascending, and their scores.
+    """
+    start, model = locate(curve, grid, P) or (None, None)  # found: Gs, Gt and every G + lam P are definite
+    if start is None and np.isnan(curve._at(1.0)[0]):
+        raise _undetermined_null_space(curve.K)
+    if start is None:
+        grid, scores = _searched(curve, grid[::4], "gcv")
+        exact = curve.exact(grid[-1])
+        low = np.nanmin(scores)
+        flat = np.flatnonzero(scores <= low + FLAT_SCORE * abs(low))
+        if exact or len(flat) > 1 or int(np.nanargmin(scores)) in (0, len(grid) - 1):
+            return grid, scores, _minimize(lambda x: curve.gcv(x)[0], grid, scores, exact, curve.xatol)
+        start = float(np.log(grid[int(np.nanargmin(scores))]))
+    found = refine_near(lambda x: curve.gcv(np.exp(x))[0][0], start, model=model)
+    if found is None:
+        grid, scores = _searched(curve, grid[::4], "gcv")
+        return grid, scores, _minimize(lambda x: curve.gcv(x)[0], grid, scores, curve.exact(grid[-1]),
+                                       curve.xatol)
+    weights = np.array(sorted(curve.evaluated()))
+    return weights, curve.gcv(weights)[0], float(np.exp(found[0]))
+
+
 def _minimize(score, grid, scores, exact, xatol=1e-3):
     """The relative weight ``L`` minimizing ``score``: best grid point, refined between its neighbours.
 
@@ -375,17 +413,23 @@ class _BandedCurve(_Curve):
 
     xatol = 1e-2  # a weight to 1 %: the curve is flat at its minimum, and each point costs
 
-    def __init__(self, G, P, h, bb, n, s):
+    def __init__(self, G, P, h, bb, n, s, shape=None):
         b = max(bandwidth(G), bandwidth(P))
         self.G, self.h, self.bb, self.n, self.s = G, np.asarray(h, dtype=float), bb, float(n), s
         self.Gb, self.Pb = upper_band(G, b), upper_band(s * P, b)
-        self.K = G.shape[0]
+        self.K, self.shape = G.shape[0], shape  # shape: (M, N) of a tensor block, or None
         self._points = {}
+        self.tick = lambda: None  # called once per factorization (a progress bar's step)
+
+    def evaluated(self):
+        """The relative weights factorized so far."""
+        return list(self._points)
 
     def _at(self, L):
         """``(rss summed over the columns, edf)`` at the relative weight ``L``; NaN if not definite."""
         key = float(L)
         if key not in self._points:
+            self.tick()
             try:
                 U = sla.cholesky_banded(self.Gb + key * self.Pb, check_finite=False)
             except (np.linalg.LinAlgError, ValueError):
@@ -421,9 +465,8 @@ def _banded(normal, P, criterion):
             "fewer control points.")
     G, P = sp.csr_array(normal.G), sp.csr_array(P, dtype=float)
     s = G.diagonal().sum() / max(P.diagonal().sum(), np.finfo(float).tiny)
-    curve = _BandedCurve(G, P, normal.h, np.asarray(normal.bb, dtype=float).ravel(), normal.n_data, s)
-    if np.isnan(curve._at(1.0)[0]):
-        raise _undetermined_null_space(K)
+    curve = _BandedCurve(G, P, normal.h, np.asarray(normal.bb, dtype=float).ravel(), normal.n_data, s,
+                         getattr(normal, "shape", None))
     return curve
 
 
