@@ -23,7 +23,11 @@ the target, PASS/FAIL and the agreement of the results:
    time <= 1 x, values equal to 1e-12;
 8. ``funcnets fit-surface FILE.npy --params xy --size 43x43`` on 1e7 points against
    the same command on 1e6 (``bench_streaming.py``): time <= 12 x, peak RSS <= file
-   size + 1 GiB.
+   size + 1 GiB;
+9. GCV on the DEM at 80 x 80 (issue 27): ``fit_surface(Z[..., None], params=(s, t),
+   size=(80, 80), smoothing="gcv")`` (6400 unknowns: the banded search, both energies of
+   ``roughness="auto"``), time <= 1 s (the peer column is the target; agreement: the
+   weight, its edf and GCV score).
 
 ``--quick`` skips rows 2, 3 and 8 (a minute of FITPACK and a 240 MB file) and
 runs the others once; ``--rows`` runs only the listed target rows.  ``--clock cpu``
@@ -244,6 +248,19 @@ def dem_rows(repeats):
     return rows
 
 
+def dem_gcv_row(repeats):
+    z, s, t = load_dem()
+    grid = z[..., None]
+    fit_surface(grid, params=(s, t), size=(80, 80))  # the simplification of this size, once
+    surf = fit_surface(grid, params=(s, t), size=(80, 80), smoothing="gcv")
+    ours = median_time(lambda: fit_surface(grid, params=(s, t), size=(80, 80), smoothing="gcv"), repeats)
+    meta = surf.metadata
+    return dict(name="9 DEM 80x80, smoothing='gcv'", ours=ours, peer=1.0, peer_name="target 1 s",
+                kind="time", limit=1.0,
+                agree=f"weight {meta['smoothing']:.6g} ({meta['roughness']}), edf {meta['edf']:.2f}, "
+                      f"GCV {meta['gcv']:.10g}")
+
+
 def evaluation_row(repeats):
     rng = np.random.default_rng(5)
     U = uniform_knots(43, 3)
@@ -311,6 +328,8 @@ def targets(quick, only=None):
         rows.append(evaluation_row(max(repeats, 3)))
     if not quick and want(8):
         rows.append(streaming_row())
+    if want(9):
+        rows.append(dem_gcv_row(repeats))
     return rows
 
 

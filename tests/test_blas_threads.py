@@ -73,3 +73,34 @@ def test_the_fits_of_one_size_share_a_learner_and_its_answers():
         fresh = SurfaceLearner(U, V, (3, 3), "scattered", "gcv", None, "auto")(data)
         np.testing.assert_allclose(shared.control_points, fresh.control_points, rtol=1e-10, atol=1e-12)
         assert shared.metadata["smoothing"] == pytest.approx(fresh.metadata["smoothing"], rel=1e-10)
+
+
+def test_banded_systems_and_the_banded_gcv_search_run_on_one_thread(monkeypatch):
+    """A tensor fit above SMALL_SYSTEM unknowns is banded (one thread); so is every factorization of the
+    banded GCV search, whoever calls it (here the search itself, outside any fit)."""
+    from funcnets.learn.smoothing import _search, choose_weight, thin_plate_penalty
+    from funcnets.learn.tensor import grid_normal_equations
+    from scipy.interpolate import BSpline as ScipyBSpline
+
+    with threadpoolctl.threadpool_limits(2, user_api="blas"):
+        before = _blas_threads()
+        with blas_threads(10 * SMALL_SYSTEM, banded=True):
+            assert _blas_threads() == {1}
+        assert _blas_threads() == before
+        seen = []
+        at = _search._BandedCurve._at
+
+        def factorized(self, L):  # the factorizations, not the points already cached
+            if float(L) not in self._points:
+                seen.append(_blas_threads())
+            return at(self, L)
+
+        monkeypatch.setattr(_search._BandedCurve, "_at", factorized)
+        monkeypatch.setattr(_search, "BANDED_ABOVE", 50)
+        basis = fn.bases.BSpline(9, domain=(0, 1))
+        x = np.linspace(0, 1, 25)
+        B = ScipyBSpline.design_matrix(x, np.asarray(basis.knots), 3).toarray()
+        z = np.sin(3 * x)[:, None] * np.cos(2 * x)[None, :] + 0.05 * np.random.default_rng(0).random((25, 25))
+        choose_weight(grid_normal_equations(B, B, z), thin_plate_penalty(basis, basis, 2))
+        assert seen and all(threads == {1} for threads in seen)
+        assert _blas_threads() == before

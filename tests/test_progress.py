@@ -84,3 +84,42 @@ def test_the_command_switch_holds_while_the_command_runs(before, after, switch, 
     assert [b["switch"] for b in bars.bars] == [switch]
     assert _progress.ENV_VARIABLE not in os.environ  # restored after the command
     assert "best (M, N)" in capsys.readouterr().out
+
+
+def test_a_banded_gcv_search_counts_its_factorizations(monkeypatch):
+    """The banded search ticks a counter once per factorization (the trial weights it evaluated)."""
+    from scipy.interpolate import BSpline as ScipyBSpline
+
+    from funcnets.learn.smoothing import _search, choose_weight, thin_plate_penalty
+    from funcnets.learn.tensor import grid_normal_equations
+
+    counted = []
+
+    class _Counter:
+        def __init__(self, desc, enabled=True):
+            counted.append({"desc": desc, "ticks": 0})
+
+        def __enter__(self):
+            return lambda: counted[-1].__setitem__("ticks", counted[-1]["ticks"] + 1)
+
+        def __exit__(self, *exc):
+            return False
+
+    monkeypatch.setattr(_search, "counter", _Counter)
+    monkeypatch.setattr(_search, "BANDED_ABOVE", 50)
+    basis = fn.bases.BSpline(9, domain=(0, 1))
+    x = np.linspace(0, 1, 25)
+    B = ScipyBSpline.design_matrix(x, np.asarray(basis.knots), 3).toarray()
+    z = np.sin(3 * x)[:, None] * np.cos(2 * x)[None, :] + 0.05 * np.random.default_rng(0).random((25, 25))
+    _, info = choose_weight(grid_normal_equations(B, B, z), thin_plate_penalty(basis, basis, 2))
+    (bar,) = counted
+    assert bar["desc"] and bar["ticks"] == len(info["weights"]) > 0
+
+
+def test_the_switch_silences_the_counter(monkeypatch):
+    monkeypatch.setenv(_progress.ENV_VARIABLE, "0")
+    with _progress.counter("x") as tick:
+        assert tick() is None
+    monkeypatch.setenv(_progress.ENV_VARIABLE, "1")
+    with _progress.counter("x") as tick:
+        tick()  # a bar (tqdm hides it off a terminal)
