@@ -16,7 +16,7 @@ from scipy.interpolate import BSpline as ScipyBSpline
 
 from funcnets.bases import BSpline
 from funcnets.learn.smoothing import LAMBDA_GRID, choose_weight, thin_plate_penalty
-from funcnets.learn.smoothing import _search
+from funcnets.learn.smoothing import _kronecker, _search
 from funcnets.learn.smoothing._kronecker import KroneckerSurrogate, kronecker_factors
 from funcnets.learn.tensor import grid_normal_equations
 
@@ -92,3 +92,23 @@ def test_the_banded_grid_search_finds_the_exact_minimum(banded_grid, monkeypatch
     grid_weight, grid_info = choose_weight(normal, P)
     assert grid_weight == pytest.approx(weight, rel=1e-3)
     assert len(grid_info["weights"]) > len(info["weights"])
+
+
+def test_a_grid_with_an_empty_knot_span_is_searched_on_the_grid(banded_grid, monkeypatch):
+    """Gs singular (no grid line in some knot spans): no surrogate, and the penalty fixes what the data
+    leave free, so the grid search still chooses a weight, the exact minimum of its refinement."""
+    bs, bt = BSpline(13, domain=(0, 1)), BSpline(12, domain=(0, 1))
+    u = np.r_[np.linspace(0, 0.3, 12), np.linspace(0.7, 1, 12)]
+    v = np.linspace(0, 1, 31)
+    Bs = ScipyBSpline.design_matrix(u, np.asarray(bs.knots), 3).toarray()
+    Bt = ScipyBSpline.design_matrix(v, np.asarray(bt.knots), 3).toarray()
+    z = np.sin(1 + 3 * u)[:, None] * np.cos(4 * v)[None, :] + 0.1 * np.random.default_rng(5).standard_normal((24, 31))
+    normal = grid_normal_equations(Bs, Bt, z)
+    assert np.linalg.matrix_rank(Bs.T @ Bs) < 13
+    P = thin_plate_penalty(bs, bt, 2)
+    assert _kronecker.locate(_search._banded(normal, P, "gcv"), LAMBDA_GRID, P) is None
+    weight, info = choose_weight(normal, P)
+    score, edf = _dense_gcv(normal, P, weight)
+    assert info["gcv"] == pytest.approx(score, rel=1e-9) and info["edf"] == pytest.approx(edf, rel=1e-9)
+    for factor in (0.99, 1.01):
+        assert _dense_gcv(normal, P, weight * factor)[0] >= score * (1 - 1e-12)

@@ -51,6 +51,9 @@ __all__ = ["kronecker_factors", "KroneckerSurrogate", "locate", "refine_near"]
 #: Relative distance of ``G`` from ``Gs (x) Gt`` below which it is taken as a Kronecker product.
 KRONECKER_TOL = 1e-12
 
+#: Smallest eigenvalue of Gs and Gt, relative to their largest, for the surrogate to be built.
+DEFINITE = 1e-10
+
 #: Decades of the surrogate's scan beyond the search grid's top (the grid's upward extension).
 SCAN_ABOVE = 24
 
@@ -61,7 +64,7 @@ STEP_DECADES = 0.02
 GOLDEN = 0.381966
 
 #: Relative rise of the exact score across a bracket below which it is flat (rounding of GCV scores).
-FLAT = 1e-11
+FLAT = 1e-9
 
 #: The exact refinement stops when its parabolic step is below this in ``log L`` (the weight to 2e-4).
 XTOL = 2e-4
@@ -142,7 +145,14 @@ def locate(curve, grid, P):
     factors = kronecker_factors(curve.G, getattr(curve, "shape", (0, 0)))
     if factors is None:
         return None
-    surrogate = KroneckerSurrogate(*factors, P, curve.h, curve.bb, curve.n, curve.s)
+    for F in factors:  # Gs, Gt nearly singular (knot spans without grid lines): no basis to work in
+        values = np.linalg.eigvalsh(F)
+        if not values[0] > DEFINITE * values[-1]:
+            return None
+    try:
+        surrogate = KroneckerSurrogate(*factors, P, curve.h, curve.bb, curve.n, curve.s)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
     per_decade = 10
     top = np.log10(grid[-1]) + SCAN_ABOVE
     L = np.logspace(np.log10(grid[0]), top, int((top - np.log10(grid[0])) * per_decade) + 1)

@@ -37,7 +37,10 @@ space).  Up to :data:`BANDED_ABOVE` unknowns the eigenproblem is dense; above
 it (without constraints) each trial weight costs one banded Cholesky
 factorization and the band of its inverse (:mod:`funcnets.learn.smoothing._selected_inverse`:
 ``edf = trace((G + lam P)^-1 G)`` needs only the inverse's entries inside
-``G``'s band), on a coarser grid.  With constraints, and for REML, the search is
+``G``'s band), so the search starts near the minimum -- on gridded data where a
+Kronecker surrogate of the curve puts it (:mod:`funcnets.learn.smoothing._kronecker`),
+else at the best of a coarser grid -- and refines the exact curve from there.
+With constraints, and for REML, the search is
 dense, for up to :data:`DENSE_LIMIT` unknowns.
 
 Examples
@@ -308,22 +311,24 @@ def _banded_search(curve, grid, P):
     settled by :func:`_minimize` on the grid.  ``grid, scores``: the weights
     evaluated, ascending, and their scores.
     """
+    def on_the_grid():
+        searched, scores = _searched(curve, grid[::4], "gcv")  # every trial weight is a factorization
+        return searched, scores, _minimize(lambda x: curve.gcv(x)[0], searched, scores,
+                                           curve.exact(searched[-1]), curve.xatol)
+
     start, model = locate(curve, grid, P) or (None, None)  # found: Gs, Gt and every G + lam P are definite
     if start is None and np.isnan(curve._at(1.0)[0]):
         raise _undetermined_null_space(curve.K)
     if start is None:
-        grid, scores = _searched(curve, grid[::4], "gcv")
-        exact = curve.exact(grid[-1])
+        searched, scores = _searched(curve, grid[::4], "gcv")
         low = np.nanmin(scores)
         flat = np.flatnonzero(scores <= low + FLAT_SCORE * abs(low))
-        if exact or len(flat) > 1 or int(np.nanargmin(scores)) in (0, len(grid) - 1):
-            return grid, scores, _minimize(lambda x: curve.gcv(x)[0], grid, scores, exact, curve.xatol)
-        start = float(np.log(grid[int(np.nanargmin(scores))]))
+        if curve.exact(searched[-1]) or len(flat) > 1 or int(np.nanargmin(scores)) in (0, len(searched) - 1):
+            return on_the_grid()  # (its points are cached)
+        start = float(np.log(searched[int(np.nanargmin(scores))]))
     found = refine_near(lambda x: curve.gcv(np.exp(x))[0][0], start, model=model)
     if found is None:
-        grid, scores = _searched(curve, grid[::4], "gcv")
-        return grid, scores, _minimize(lambda x: curve.gcv(x)[0], grid, scores, curve.exact(grid[-1]),
-                                       curve.xatol)
+        return on_the_grid()
     weights = np.array(sorted(curve.evaluated()))
     return weights, curve.gcv(weights)[0], float(np.exp(found[0]))
 
