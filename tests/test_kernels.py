@@ -129,14 +129,24 @@ CASES = [("cubic", "cubic", 1, False), ("cubic-repeated", "quadratic-repeated", 
          ("linear", "cubic", 1, True), ("quadratic-repeated", "linear", 3, False)]
 
 
+def split_points(monkeypatch, parts):
+    """Make the kernels split the points over ``parts`` threads (1: one serial call)."""
+    from funcnets.learn.tensor import _normal
+
+    monkeypatch.setattr(_normal, "PARALLEL_ROWS", 1 if parts > 1 else 10**12)
+    monkeypatch.setattr(_normal, "_cores", lambda: parts)
+
+
 @pytest.mark.parametrize("names_s, names_t, d, weighted", CASES)
 @pytest.mark.parametrize("source", ["points", "matrices"])
-def test_normal_equations_equal_dense_oracle(use, names_s, names_t, d, weighted, source):
+@pytest.mark.parametrize("parts", [1, 3])
+def test_normal_equations_equal_dense_oracle(use, monkeypatch, names_s, names_t, d, weighted, source, parts):
     (U, p), (V, q) = KNOTS[names_s], KNOTS[names_t]
     s, t, Z, w = scattered(np.random.default_rng(3), 800, U, p, V, q, d, weighted)
     A = kron_rows(s, t, U, p, V, q)
     W = np.ones(len(s)) if w is None else w
     use("numba")
+    split_points(monkeypatch, parts)
     if source == "points":
         normal = tensor_normal_equations(SplineRows(s, U, p), SplineRows(t, V, q), Z, w)
     else:
@@ -174,7 +184,8 @@ def test_scattered_solve_equals_lstsq_and_numpy_path(use, names_s, names_t, d, w
 
 
 @pytest.mark.parametrize("weighted", [False, True])
-def test_residual_pass_gives_rss_errors_and_correction(use, weighted):
+@pytest.mark.parametrize("parts", [1, 3])
+def test_residual_pass_gives_rss_errors_and_correction(use, monkeypatch, weighted, parts):
     """The per-cell A^T W r of the refinement step, summed, equals the dense A^T W (z - A c)."""
     from funcnets.learn.tensor_normal import _accumulate, _scatter, scattered_inputs
 
@@ -184,6 +195,7 @@ def test_residual_pass_gives_rss_errors_and_correction(use, weighted):
     c = np.random.default_rng(6).standard_normal((A.shape[1], 3))  # any coefficients
     W = np.ones(len(s)) if w is None else w
     use("numba")
+    split_points(monkeypatch, parts)  # 3: the residuals R of each part land in their own rows
     normal, cells, local = _accumulate(*scattered_inputs(SplineRows(s, U, p), SplineRows(t, V, q), Z, w))
     stats = ErrorStats()
     rss, corr = cells.residuals(c[local], True, stats)

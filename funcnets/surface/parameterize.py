@@ -190,6 +190,9 @@ class PlaneFrame:
     def __init__(self, origin, axes, lo, span, rotation=None):
         self.origin, self.axes, self.lo, self.span = origin, axes, lo, span
         self.rotation = np.eye(2) if rotation is None else rotation
+        # the x-y frame projects by taking x and y: the same numbers as the product with the
+        # identity's rows, without a matrix product of inner size d (slow for millions of points)
+        self._plain = not np.any(origin) and np.array_equal(axes, np.eye(2, len(origin)))
 
     @classmethod
     def fitted(cls, origin, plane, uv, scatter):
@@ -214,7 +217,8 @@ class PlaneFrame:
 
     def __call__(self, X):
         """The ``(n, 2)`` parameters of points ``X`` (n, d)."""
-        return np.clip(((X - self.origin) @ self.axes.T - self.lo) / self.span, 0.0, 1.0)
+        uv = X[:, :2] if self._plain else (X - self.origin) @ self.axes.T
+        return np.clip((uv - self.lo) / self.span, 0.0, 1.0)
 
     def of_projections(self, uv):
         """The parameters of points whose projections on the unturned plane axes are ``uv``."""

@@ -37,6 +37,8 @@ Examples
 True
 """
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,6 +54,17 @@ __all__ = ["TensorNormal", "tensor_normal_equations", "scattered_inputs", "face_
 _DENSE_ROWS = 400  # unknowns up to which the face-splitting product may be formed outright
 _CHUNK = 8192  # rows per vectorized chunk when cells hold few rows
 _SMALL_ROWS = 2_000_000  # n * K up to which the face-splitting product is formed outright
+#: Rows a thread at least before the compiled kernels split the points over the cores (threads:
+#: the kernels release the GIL); below it, one call, and the sums are the serial ones bit for bit.
+PARALLEL_ROWS = 200_000
+
+
+def _cores():
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # (not on every platform)
+        return os.cpu_count() or 1
 
 
 @dataclass(eq=False)
@@ -391,13 +404,47 @@ class _KernelCells:
         cells_t = (self.n_cells_t,) if self.source == "supports" else ()
         return kernel(*self.rows, *cells_t, self.Z, weights, *args)
 
+    def _parts(self, name, weights, args, kinds):
+        """Call the kernel ``name`` on parts of the rows in threads (the kernels release the GIL).
+
+        ``kinds`` names each of ``args``: ``"sum"`` (each part adds into its own
+        zeroed copy; the copies are added up after), ``"row"`` (one row per
+        point: sliced with the points; an empty array stays as it is) or
+        ``"same"``.  Below :data:`PARALLEL_ROWS` rows a thread there is one
+        part, and the sums are the serial ones bit for bit; otherwise they agree
+        to rounding.
+        """
+        n = len(self.Z)
+        parts = max(1, min(_cores(), n // PARALLEL_ROWS))
+        if parts == 1:
+            return self._call(name, weights, *args)
+        bounds = np.linspace(0, n, parts + 1).astype(int)
+        point = (0, 4) if self.source == "params" else (0, 1, 2, 3)  # the rows' per-point arrays
+        own = [args] + [tuple(np.zeros_like(a) if k == "sum" else a for a, k in zip(args, kinds))
+                        for _ in range(parts - 1)]
+        kernel = getattr(self.compiled, f"{name}_{self.source}")
+        cells_t = (self.n_cells_t,) if self.source == "supports" else ()
+
+        def run(part):
+            lo, hi = bounds[part], bounds[part + 1]
+            rows = tuple(r[lo:hi] if i in point else r for i, r in enumerate(self.rows))
+            mine = tuple(a[lo:hi] if k == "row" and len(a) else a for a, k in zip(own[part], kinds))
+            kernel(*rows, *cells_t, self.Z[lo:hi], weights[lo:hi] if len(weights) else weights, *mine)
+
+        with ThreadPoolExecutor(parts) as pool:
+            list(pool.map(run, range(parts)))
+        for extra in own[1:]:
+            for total, part, kind in zip(args, extra, kinds):
+                if kind == "sum":
+                    total += part
+
     def accumulate(self, scalar):
         """(TensorNormal, these cells, per-cell natural indices), as :func:`_accumulate`."""
         (M, N), (ks, kt) = self.shape, self.support
         kl, d, K = ks * kt, self.Z.shape[1], M * N
         mom = np.zeros((self.n_cells, self.compiled.moments_width(ks, kt)))
         rhs, bb = np.zeros((self.n_cells, kl, d)), np.zeros(d)
-        self._call("accumulate", self.w, mom, rhs, bb)
+        self._parts("accumulate", self.w, (mom, rhs, bb), ("sum", "sum", "sum"))
         G = sp.csr_array(self.compiled.cells_to_csr(mom, M, N, ks, kt), shape=(K, K))
         n_data = _n_weighted(len(self.Z), self.w)
         normal = TensorNormal(G, _scatter(self.local, rhs, K), bb, n_data, self.shape, self.support, scalar)
@@ -410,7 +457,8 @@ class _KernelCells:
         rss = np.zeros(d)
         R = np.empty((n if stats is not None else 0, d))
         corr = np.zeros((self.n_cells if with_correction else 0, kl, d))
-        self._call("residuals", self.sw, np.ascontiguousarray(c_local, dtype=float), rss, R, corr)
+        self._parts("residuals", self.sw, (np.ascontiguousarray(c_local, dtype=float), rss, R, corr),
+                    ("same", "sum", "row", "sum"))
         if stats is not None:
             stats.add(R, overwrite=True)
         return rss, corr if with_correction else None
