@@ -75,9 +75,9 @@ def check_fit(surface, box, spread, rms=None):
     """Warn (:class:`~funcnets.errors.SurfaceFitWarning`) when ``surface`` strays from its data.
 
     ``box`` is the data's :class:`Box`, ``spread`` the RMS distance of the
-    points from their centroid, ``rms`` the RMS distance of the surface to
-    them (default: the metadata's ``rms_error``).  Returns the warning's
-    message, or None.
+    points from their centroid (None for heights, ``d = 1``, which have no
+    spread test), ``rms`` the RMS distance of the surface to them (default:
+    the metadata's ``rms_error``).  Returns the warning's message, or None.
     """
     meta = surface.metadata
     diagonal = float(np.linalg.norm(box.hi - box.lo))
@@ -121,5 +121,6 @@ def check_fit_to_points(surface, values, weights=None):
         used = np.asarray(weights).ravel() > 0
         X = X[used]
         rms = np.sqrt(np.mean(np.sum(surface.residuals.reshape(-1, X.shape[1])[used] ** 2, axis=1)))
-    spread = float(np.sqrt(np.mean(np.sum((X - X.mean(axis=0)) ** 2, axis=1))))
+    # heights (d = 1) have no spread test (check_fit), so no pass over them for it
+    spread = float(np.sqrt(np.mean(np.sum((X - X.mean(axis=0)) ** 2, axis=1)))) if X.shape[1] > 1 else None
     return check_fit(surface, Box.of(X), spread, rms)
