@@ -45,6 +45,7 @@ from ..network.numeric import lambdify
 from .invert import MONOTONE_GRID, invert_monotone  # noqa: F401  (MONOTONE_GRID: its old home)
 from .form.linear_form import CONSTANTS, LinearForm
 from .solution import CHUNK_ROWS
+from .tensor._result import ErrorStats
 from .form.spec import ModelSpec
 from .._io import parse_json
 from ..network import Network
@@ -607,11 +608,13 @@ def _output_signs(signs, spec):
 
 
 def error_summary(residual):
-    """``{"rmse", "mae", "max"}`` of a residual array (all columns together)."""
-    r = np.abs(np.asarray(residual, dtype=float))
-    if r.size == 0:
-        return {"rmse": 0.0, "mae": 0.0, "max": 0.0}
-    return {"rmse": float(np.sqrt(np.mean(r**2))), "mae": float(np.mean(r)), "max": float(np.max(r))}
+    """``{"rmse", "mae", "max"}`` of a residual array (all columns together), by the one error sum
+    of every learner (:class:`~funcnets.learn.tensor.ErrorStats`).
+
+    >>> error_summary(np.array([[3.0, -4.0], [0.0, 0.0]]))
+    {'rmse': 2.5, 'mae': 1.75, 'max': 4.0}
+    """
+    return ErrorStats.of(np.reshape(np.asarray(residual, dtype=float), (-1, 1))).basic()
 
 
 def _indexed_constants(constants, prefix):

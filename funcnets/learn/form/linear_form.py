@@ -69,6 +69,9 @@ from .spec import ModelSpec
 from .step4 import GAUGE_PREFIX, complete, data_points, free_directions, free_rows, range_points, triangle
 from ..tensor._block import TensorBlock, product_pair
 from ...network.families import expand
+from ..sources.arrays import ArraySource
+from ..sources.protocol import WEIGHTS
+from ..sources.quantile import gauge_point
 
 __all__ = ["Block", "LinearForm", "SUBSAMPLE"]
 
@@ -569,24 +572,41 @@ class LinearForm:
                         owners.setdefault(app.func.__name__, []).append(sym.name)
         return owners
 
-    def resolved_gauge(self, data=None):
-        """Gauge symbol name -> value; None values become points of the function's training range."""
-        out = {k: v for k, v in self.gauge.items() if v is not None}
+    def gauge_points(self, source, ranges=None):
+        """Pending gauge symbol -> its point, from the data of ``source`` (a chunk source).
+
+        The k-th of m pending symbols of a function goes to the ``k / (m + 1)``
+        quantile of its training arguments, found by
+        :func:`~funcnets.learn.sources.quantile.gauge_point` over the source's
+        chunks (arrays in memory are one chunk): the in-memory and the streamed
+        fits place their points by the same function.  ``ranges``: function ->
+        :class:`~funcnets.learn.sources.protocol.Range` of its arguments, where a
+        scan has them.  A symbol no function of a basis owns is left out (for
+        :meth:`resolved_gauge` to name).
+        """
         pending = [k for k, v in self.gauge.items() if v is None]
-        if not pending:
-            return out
-        owners = self.gauge_owners(pending)
+        owners = self.gauge_owners(pending) if pending else {}
+        out = {}
         for name in pending:
             func = next((f for f, syms in owners.items() if name in syms), None)
-            if func is None or func not in self.bases or data is None:
+            if func is not None and func in self.bases:
+                names = list(dict.fromkeys(owners[func]))
+                out[name] = gauge_point(source, ArgumentValues(self, func), (names.index(name) + 1) / (len(names) + 1),
+                                        None if ranges is None else ranges[func])
+        return out
+
+    def resolved_gauge(self, data=None):
+        """Gauge symbol name -> value; None values become points of the function's training range
+        (:meth:`gauge_points` on ``data``, one chunk)."""
+        out = {k: v for k, v in self.gauge.items() if v is not None}
+        if len(out) < len(self.gauge) and data is not None:
+            out.update(self.gauge_points(ArraySource(data, chunk_rows=max(_n_samples(data, self.spec), 1))))
+        for name in self.gauge:
+            if name not in out:
                 raise ParameterError(
                     f"The 'constraints' parameter of fit must give a value for the gauge symbol "
                     f"'{name}' (no value was suggested). Pass constraints={{'{name}': value}}."
                 )
-            values = self.argument_values(data)[func]
-            names = list(dict.fromkeys(owners[func]))
-            q = (names.index(name) + 1) / (len(names) + 1)
-            out[name] = float(np.quantile(values, q))
         return out
 
     # -- structure ------------------------------------------------------------------
@@ -773,3 +793,14 @@ def _composite_bases(form, bases, wanted):
     absorbed = {a.func.__name__ for c in composites.values() for a in c.atoms(AppliedUndef)}
     for key in absorbed - set(wanted):
         bases.pop(key, None)
+
+
+class ArgumentValues:
+    """A chunk -> the training values of the arguments of one function of ``form`` (picklable,
+    for Dask workers)."""
+
+    def __init__(self, form, name):
+        self.form, self.name = form, name
+
+    def __call__(self, chunk):
+        return self.form.argument_values({k: v for k, v in chunk.items() if k != WEIGHTS})[self.name]

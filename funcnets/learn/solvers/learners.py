@@ -40,7 +40,7 @@ from .lp import solve_lp
 from .lstsq import solve_lstsq
 from .nonlinear import refine
 from ..smoothing._penalty import penalty_matrix
-from .streamed import Passes, error_sums, summarize_errors
+from .streamed import Passes, error_pass, summarize_errors
 from ..sources.arrays import ArraySource
 from .system import (FormSystem, check_enough_data, coverage_counts, covered, diagnostics, expand_grid,
                      fix_gauge, n_samples, resolve_gauge, shuffled_outputs, tensor_constraints)
@@ -235,8 +235,8 @@ class InMemory:
         if form.tensor is not None:
             return solution.errors or form.tensor.errors(form, coef, self.data, self.grid,
                                                          design=self.design)
-        probe = FittedNetwork(form, coef, {}, self.vector)  # predicts an implicit output's errors
-        return summarize_errors(form, error_sums(form, probe, self.data))
+        errors, _ = error_pass(form, coef, self.vector, ArraySource(self.data, chunk_rows=max(self.n_samples, 1)))
+        return summarize_errors(form, errors)
 
 
 def _refinable(form, coef, data):

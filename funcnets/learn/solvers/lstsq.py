@@ -61,6 +61,7 @@ from ..solution import (CHUNK_ROWS, MAX_CONDITION, NORMAL_LIMIT, QR_FALLBACK_LIM
 from ..smoothing._solve import penalized_solve
 from ..smoothing._penalty import penalty_matrix
 from ..smoothing._search import NormalEquations, choose_weight, reduce_penalized
+from ..tensor._result import qr_lstsq
 
 __all__ = ["Solution", "MatrixSystem", "solve_lstsq", "solve_penalized", "solve_normal", "null_space", "normal_equations",
            "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION", "CHUNK_ROWS"]
@@ -250,18 +251,11 @@ def _qr(system, a_p, Z, n_constraints, weights, max_condition):
         sw = np.sqrt(weights)[:, None]
         A, b = A * sw, b * sw
     M = A if Z is None else A @ Z
-    r = b - A @ a_p
-    Q, R, piv = sla.qr(M, mode="economic", pivoting=True)
-    s = sla.svdvals(R)
+    y, residual, rank, condition, R, piv = qr_lstsq(M, b - A @ a_p)  # the tensor solver's QR too
     n_free = M.shape[1]
-    condition = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
-    rank = int(np.count_nonzero(s > s[0] * max(M.shape) * np.finfo(float).eps))
-    if condition > max_condition:
+    if condition > max_condition or y is None:
         _raise_singular(system, R, Z, condition, rank, n_free, piv=piv)
-    y = np.empty((n_free, r.shape[1]))
-    y[piv] = sla.solve_triangular(R, Q.T @ r)
     coef = _expand(a_p, Z, y)
-    residual = r - M @ y
     return _finish(system, coef, weights, rank, condition, n_free, n_constraints, "qr",
                    np.einsum("ij,ij->j", residual, residual))
 

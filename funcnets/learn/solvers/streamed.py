@@ -88,7 +88,7 @@ from .system import (column_labels, coverage_counts, covered, fix_gauge, resolve
                      tensor_constraints)
 from .system import FormSystem
 
-__all__ = ["Passes", "error_sums", "summarize_errors", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
+__all__ = ["Passes", "error_pass", "error_sums", "summarize_errors", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
            "IterableSource", "Sums", "Range", "StreamErrors", "CHUNK_ROWS", "WEIGHTS"]
 
 
@@ -143,9 +143,7 @@ class Passes:
 
     def errors(self, solution):
         """The training errors from one pass (and the rss where the normal equations lost it)."""
-        probe = FittedNetwork(self.form, solution.coefficients, {}, self.vector)  # predicts for the errors
-        errors = self.source.reduce(functools.partial(error_sums, self.form, probe),
-                                    desc=f"{self.form.spec.name}: errors")
+        errors, probe = error_pass(self.form, solution.coefficients, self.vector, self.source)
         if solution.rss is None:
             solution.rss = errors["rss"]
         self.diagnostics = {**probe.diagnostics, "n_chunks": int(self.scan["chunks"]), "streamed": True}
@@ -289,6 +287,13 @@ class _Job:
             return self.form.tensor.transpose_times(self.form, chunk, r)  # (M N, d), natural order i * N + j
         system, weights = self._system(chunk)
         return _gradient(system, coef, weights)
+
+def error_pass(form, coef, vector, source):
+    """The error pass over ``source`` (arrays in memory: one chunk): the summed :func:`error_sums`
+    and the network of coefficients ``coef`` that predicted them (an implicit output's errors)."""
+    probe = FittedNetwork(form, coef, {}, vector)
+    return source.reduce(functools.partial(error_sums, form, probe), desc=f"{form.spec.name}: errors"), probe
+
 
 def error_sums(form, fitted, chunk):
     """The error pass's partial sums on one chunk: residuals, weighted rss, predictions.

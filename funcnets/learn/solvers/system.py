@@ -15,8 +15,7 @@ import numpy as np
 from ...errors import DataError, FitError, SingularSystemError
 from .gauge import gauge_rows
 from ..form.linear_form import CONSTANTS
-from ..sources.protocol import WEIGHTS, Sums
-from ..sources.quantile import gauge_point
+from ..sources.protocol import Sums
 
 __all__ = ["FormSystem", "smoothing_diagnostics", "column_labels", "shuffled_outputs", "n_samples", "expand_grid",
            "check_enough_data", "coverage_counts", "covered", "fix_gauge", "resolve_gauge", "tensor_constraints",
@@ -143,36 +142,10 @@ def covered(form, counts, solve, structured):
 
 
 def resolve_gauge(form, source, ranges=None):
-    """Place the gauge points left to the learner, from the data of ``source``.
-
-    As :meth:`LinearForm.resolved_gauge` documents: the k-th of m pending
-    symbols of a function goes to the ``k / (m + 1)`` quantile of its training
-    arguments, found by :func:`~funcnets.learn.sources.quantile.gauge_point`
-    over the source's chunks (arrays in memory are one chunk).  ``ranges``:
-    function -> :class:`~funcnets.learn.sources.protocol.Range` of its
-    arguments, where a scan has them.  A symbol no function of a basis owns
-    is left for ``resolved_gauge`` to name.
-    """
-    pending = [k for k, v in form.gauge.items() if v is None]
-    owners = form.gauge_owners(pending) if pending else {}
-    for name in pending:
-        func = next((f for f, syms in owners.items() if name in syms), None)
-        if func is None or func not in form.bases:
-            continue  # resolved_gauge names what to pass
-        names = list(dict.fromkeys(owners[func]))
-        form.gauge[name] = gauge_point(source, _ArgumentValues(form, func),
-                                       (names.index(name) + 1) / (len(names) + 1),
-                                       None if ranges is None else ranges[func])
-
-
-class _ArgumentValues:
-    """A chunk -> the training values of the arguments of one function (picklable)."""
-
-    def __init__(self, form, name):
-        self.form, self.name = form, name
-
-    def __call__(self, chunk):
-        return self.form.argument_values({k: v for k, v in chunk.items() if k != WEIGHTS})[self.name]
+    """Place the gauge points left to the learner, from the data of ``source``
+    (:meth:`LinearForm.gauge_points <funcnets.learn.form.linear_form.LinearForm.gauge_points>`);
+    ``ranges``: the scan's ranges of the functions' arguments, where it has them."""
+    form.gauge.update(form.gauge_points(source, ranges))
 
 
 def fix_gauge(form, C, d, system, weights, homogeneous, null_system=None):

@@ -139,19 +139,9 @@ class _Trailing:
 class StreamErrors(ErrorStats):
     """:class:`~funcnets.learn.tensor.ErrorStats` that add up over chunks (``a + b``)."""
 
-    @classmethod
-    def of(cls, residual):
-        stats = cls()
-        stats.add(np.asarray(residual, dtype=float).reshape(len(residual), -1))
-        return stats
-
     def __add__(self, other):
         out = StreamErrors()
         for key in ("sq", "ab", "dist", "n", "k"):
             setattr(out, key, getattr(self, key) + getattr(other, key))
         out.mx, out.dist_max = max(self.mx, other.mx), max(self.dist_max, other.dist_max)
         return out
-
-    def basic(self):
-        """``{"rmse", "mae", "max"}``, as :func:`funcnets.learn.fitted.error_summary` gives."""
-        return {k: v for k, v in self.summary().items() if k in ("rmse", "mae", "max")}

@@ -1,18 +1,23 @@
-"""What the tensor-product solvers share: their result, error sums, input checks and errors.
+"""What the least-squares solvers share: their result, error sums, input checks and errors, and the
+one pivoted-QR solve.
 
 Used by the modules of :mod:`funcnets.learn.tensor`: the solves
 (``_solve``), the accumulation of normal equations (``_normal``) and the
-block (``_block``).
+block (``_block``); the general solver (:mod:`funcnets.learn.solvers.lstsq`)
+solves its dense systems by the same :func:`qr_lstsq` and sums its errors by
+the same :class:`ErrorStats`.
 """
 
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ...errors import DataError, SingularSystemError
 
-__all__ = ["TensorSolution", "ErrorStats", "as_matrix", "check_values", "singular_error"]
+__all__ = ["TensorSolution", "ErrorStats", "as_matrix", "check_values", "singular_error", "qr_lstsq",
+           "rank_condition"]
 
 
 @dataclass
@@ -76,6 +81,14 @@ class ErrorStats:
         self.sq = self.ab = self.mx = self.dist = self.dist_max = 0.0
         self.n = self.k = 0
 
+    @classmethod
+    def of(cls, residual):
+        """The sums of one residual array: ``(n,)`` or ``(n, d, ...)`` (then ``d ...`` coordinates)."""
+        r = np.asarray(residual, dtype=float)
+        stats = cls()
+        stats.add(r.reshape(-1, 1) if r.ndim < 2 else r.reshape(len(r), -1))
+        return stats
+
     def add(self, r, overwrite=False):
         """Add residuals ``r`` (n, d).  ``overwrite=True`` lets the summary reuse ``r``'s memory.
 
@@ -112,6 +125,10 @@ class ErrorStats:
         return {"rmse": float(np.sqrt(self.sq / n)), "mae": self.ab / n, "max": self.mx,
                 "distance_rms": float(np.sqrt(self.sq / k)), "distance_mean": self.dist / k,
                 "distance_max": self.dist_max}
+
+    def basic(self):
+        """``{"rmse", "mae", "max"}`` over every coordinate (:func:`funcnets.learn.fitted.error_summary`)."""
+        return {k: v for k, v in self.summary().items() if k in ("rmse", "mae", "max")}
 
 
 def as_matrix(B, name):
@@ -168,3 +185,32 @@ def singular_error(empty, shape, condition, limit, n_data):
     )
     error.starved = bool(len(empty))  # no other solver can help: the data do not reach them
     return error
+
+
+def qr_lstsq(A, b):
+    """``min |A y - b|`` by pivoted QR, the accuracy of QR (``cond(A)``, not its square).
+
+    Returns ``(y, residual, rank, condition, R, piv)``: ``y`` ``(p, d)`` and the
+    residual ``b - A y`` are None where ``R`` is exactly singular (the caller
+    refuses the system by its condition number, naming what ``R`` and ``piv``
+    show).
+
+    >>> y, residual, rank, condition, _, _ = qr_lstsq(np.array([[1.0, 0.0], [0.0, 2.0], [0.0, 0.0]]),
+    ...                                               np.array([[1.0], [2.0], [3.0]]))
+    >>> y.ravel().tolist(), residual.ravel().tolist(), rank, condition
+    ([1.0, 1.0], [0.0, 0.0, 3.0], 2, 2.0)
+    """
+    Q, R, piv = sla.qr(A, mode="economic", pivoting=True, check_finite=False)
+    rank, condition = rank_condition(R, A.shape)
+    if not np.isfinite(condition):
+        return None, None, rank, condition, R, piv
+    y = np.empty((A.shape[1], b.shape[1]))
+    y[piv] = sla.solve_triangular(R, Q.T @ b, check_finite=False)
+    return y, b - A @ y, rank, condition, R, piv
+
+
+def rank_condition(R, shape):
+    """The numerical rank and the 2-norm condition number of a QR factorization's ``R`` (of an ``A`` of ``shape``)."""
+    sv = sla.svdvals(R)
+    rank = int(np.count_nonzero(sv > sv[0] * max(shape) * np.finfo(float).eps))
+    return rank, (float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf)

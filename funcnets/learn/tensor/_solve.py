@@ -17,7 +17,7 @@ from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, wa
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
 from ..smoothing import check_penalty, choose_roughness, edf
 from ._normal import TensorNormal, _accumulate, _scatter, face_splitting, scattered_inputs
-from ._result import ErrorStats, TensorSolution, as_matrix, check_values, singular_error
+from ._result import ErrorStats, TensorSolution, as_matrix, check_values, qr_lstsq, rank_condition, singular_error
 
 __all__ = ["solve_tensor_lstsq", "tensor_path", "PATHS", "solve_tensor_normal", "solve_scattered",
            "grid_normal_equations", "GridFactor", "solve_grid_factors", "QR_ROWS_LIMIT"]
@@ -215,25 +215,14 @@ def _scattered_qr(Bs, Bt, values, weights, max_condition):
     if w is not None:
         sw = np.sqrt(w)[:, None]
         A, b = A * sw, Z * sw
-    Q, R, piv = sla.qr(A, mode="economic", pivoting=True, check_finite=False)
-    rank, condition = _rank_condition(R, A.shape)
+    c, residual, rank, condition, _, _ = qr_lstsq(A, b)
     limit = MAX_CONDITION if max_condition is None else float(max_condition)
     n_data = n if w is None else int(np.count_nonzero(w))
     if rank < M * N or condition > limit:
         raise singular_error([], (M, N), condition, limit, n_data)
-    c = np.empty((M * N, b.shape[1]))
-    c[piv] = sla.solve_triangular(R, Q.T @ b, check_finite=False)
-    residual = b - A @ c
     rss = np.einsum("nd,nd->d", residual, residual)
     return _result(c.reshape(M, N, -1), scalar, rank, condition, n_data, rss, "scattered-qr",
                    residual if w is None else None)
-
-
-def _rank_condition(R, shape):
-    """The numerical rank and the 2-norm condition number of a QR factorization's ``R`` (of an ``A`` of ``shape``)."""
-    sv = sla.svdvals(R)
-    rank = int(np.count_nonzero(sv > sv[0] * max(shape) * np.finfo(float).eps))
-    return rank, (float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf)
 
 
 def _result(C, scalar, rank, condition, n_data, rss, method, residual=None, smoothing=None):
@@ -270,7 +259,7 @@ class GridFactor:
     def __init__(self, B):
         self.B = B.toarray() if sp.issparse(B) else np.asarray(B, dtype=float)
         self.Q, self.R = sla.qr(self.B, mode="economic")
-        self.rank, self.condition = _rank_condition(self.R, self.B.shape)
+        self.rank, self.condition = rank_condition(self.R, self.B.shape)
 
     def project(self, Z):
         """``Q^T Z`` for grid values ``Z`` (n_s, n_t, d) or (n_s, n_t * d): ``(M, n_t * d)``."""
