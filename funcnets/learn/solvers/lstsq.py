@@ -61,7 +61,7 @@ from ..solution import (CHUNK_ROWS, MAX_CONDITION, NORMAL_LIMIT, QR_FALLBACK_LIM
 from ..smoothing._solve import penalized_solve
 from ..smoothing._penalty import penalty_matrix
 from ..smoothing._search import NormalEquations, choose_weight, reduce_penalized
-from ..tensor._result import qr_lstsq
+from ..tensor._result import normal_rss, qr_lstsq
 
 __all__ = ["Solution", "MatrixSystem", "solve_lstsq", "solve_penalized", "solve_normal", "null_space", "normal_equations",
            "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION", "CHUNK_ROWS"]
@@ -334,7 +334,7 @@ def _n_rhs(system):
 
 def _reduce(G, h, bb, a_p, Z):
     hp = h - G @ a_p
-    bbr = bb - 2 * np.einsum("ij,ij->j", a_p, h) + np.einsum("ij,ij->j", a_p, G @ a_p)
+    bbr = normal_rss(G, h, bb, a_p)
     if Z is None:
         return G, hp, bbr
     return Z.T @ G @ Z, Z.T @ hp, bbr
@@ -370,7 +370,7 @@ def _gradient(system, coef, weights):
 
 def _normal_rss(G, h, bb, coef):
     """RSS from the normal equations, or None where cancellation makes it unreliable."""
-    rss = bb - 2 * np.einsum("ij,ij->j", coef, h) + np.einsum("ij,ij->j", coef, G @ coef)
+    rss = normal_rss(G, h, bb, coef)
     return rss if np.all(rss > 1e-6 * np.maximum(bb, np.finfo(float).tiny)) else None
 
 

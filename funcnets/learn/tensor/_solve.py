@@ -17,7 +17,8 @@ from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, wa
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
 from ..smoothing import check_penalty, choose_roughness, edf
 from ._normal import TensorNormal, _accumulate, _scatter, face_splitting, scattered_inputs
-from ._result import ErrorStats, TensorSolution, as_matrix, check_values, qr_lstsq, rank_condition, singular_error
+from ._result import (ErrorStats, TensorSolution, as_matrix, check_values, normal_rss, qr_lstsq, rank_condition,
+                      singular_error)
 
 __all__ = ["solve_tensor_lstsq", "tensor_path", "PATHS", "solve_tensor_normal", "solve_scattered",
            "grid_normal_equations", "GridFactor", "solve_grid_factors", "QR_ROWS_LIMIT"]
@@ -418,7 +419,7 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
         coefficient, or the system is too ill-conditioned.
     """
     c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
-    rss = _normal_rss(normal, c)
+    rss = np.maximum(normal_rss(normal.G, normal.h, normal.bb, c), 0.0)
     method = _method(penalty, constraints)
     if gradient is not None and _refines(penalty, constraints, condition):
         c, rss = _refine(normal, solve, c, gradient(c), rss)
@@ -721,9 +722,6 @@ def _condition_estimate(G, solve, K, iterations=12):
     return float(np.sqrt(big * small))
 
 
-def _normal_rss(normal, c):
-    rss = normal.bb - 2 * np.einsum("kd,kd->d", c, normal.h) + np.einsum("kd,kd->d", c, normal.G @ c)
-    return np.maximum(rss, 0.0)
 
 
 def _method(penalty, constraints):
