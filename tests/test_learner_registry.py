@@ -18,6 +18,7 @@ from funcnets.learn import problem as problem_module
 from funcnets.learn.learners import Learner
 from funcnets.learn.problem import check_problem
 from funcnets.learn.registry import REGISTRY, learner_for
+from funcnets.learn.solvers.projection import projected_constants
 from funcnets.learn.spec import ModelSpec
 from funcnets.simplify import REGISTRY as THEOREMS, get, simplify
 
@@ -27,9 +28,10 @@ ORDER = ["rank_limited", "variable_projection", "tensor_block", "linear_program"
 # the learner of each theorem's first example (docs/catalogue.md's last column), by least squares
 EXPECTED = {"tensor_product": "tensor_block", "separable_uniqueness": "tensor_block",
             "aczel_bilinear": "rank_limited", "bisymmetry": "variable_projection",
-            "dalembert_equation": None,  # cos(a x): no learner takes a constant inside cos yet
-            "levi_civita_equation": None,  # c_k exp(lambda_k u): nor one inside exp
-            "max_stability": None}  # exp(-n (c + d x)^r): nor one inside a power
+            # constants inside known functions: projected (what is left is linear, or empty)
+            "dalembert_equation": "variable_projection",  # cos(a (x + y)) + cos(a (x - y))
+            "levi_civita_equation": "variable_projection",  # c_k exp(lambda_k u): the lambda_k
+            "max_stability": "variable_projection"}  # exp(-n (c + d x)^r): r
 MODELS = {"additive": (fn.models.additive(2), "general_least_squares"),
           "separable": (fn.models.separable(3, 3), "tensor_block"),
           "tensor_product_surface": (fn.models.tensor_product_surface(3, 3), "tensor_block"),
@@ -61,10 +63,6 @@ def test_the_registry_order_is_the_documented_one():
 def test_each_theorem_example_gets_its_learner_and_only_the_specific_learner_matches_it(name, model):
     expected = EXPECTED.get(name, "general_least_squares")
     problem = _problem(model)
-    if expected is None:
-        with pytest.raises(fn.FitError, match="nonlinear function|multiplies the unknowns|still not linear"):
-            learner_for(problem)
-        return
     assert learner_for(problem).name == expected
     structural = [learner.name for learner in REGISTRY[:2] if learner.matches(problem)]
     assert structural == ([expected] if expected in ORDER[:2] else [])  # rank, projection: theirs only
@@ -73,6 +71,18 @@ def test_each_theorem_example_gets_its_learner_and_only_the_specific_learner_mat
     # minimax / L1: the linear program, except where variable projection refuses them itself
     lp = learner_for(_problem(model, "l1")).name
     assert lp == ("variable_projection" if expected == "variable_projection" else "linear_program")
+
+
+def test_constants_inside_known_functions_are_projected_only_while_at_most_three_leave_it_linear():
+    x, y = sympy.symbols("x y")
+    a, b, c, d = sympy.symbols("a b c d")
+    three = sympy.cos(a * x) + sympy.cos(b * y) + sympy.cos(c * x * y)
+    spec = ModelSpec.from_expressions({"z": three}, inputs=["x", "y"])
+    assert learner_for(_problem(spec)).name == "variable_projection"
+    assert REGISTRY[1].matches(_problem(spec)) and projected_constants(spec) == ("a", "b", "c")
+    four = ModelSpec.from_expressions({"z": three + sympy.cos(d * (x + y))}, inputs=["x", "y"])
+    with pytest.raises(fn.FitError, match="nonlinear function cos"):
+        learner_for(_problem(four))  # four constants: more than MAX_PROJECTED, refused as before
 
 
 @pytest.mark.parametrize("name", sorted(MODELS))

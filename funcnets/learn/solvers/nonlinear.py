@@ -75,7 +75,21 @@ def refine(fitted, data, weights=None, max_nfev=200):
     C, d = form.constraint_system(data)
     Z = scipy.linalg.null_space(C) if len(C) else np.eye(len(a0))
     parts = [_OutputPart(form, output, data, weights) for output in form.outputs]
+    coef, sol = in_own_units(parts, a0, Z, max_nfev=max_nfev)
+    if not np.all(np.isfinite(sol.x)):
+        raise FitError(f"The refinement of '{form.spec.name}' diverged; keep the linear fit.")
+    diagnostics = {**fitted.diagnostics, "refined": {"nfev": int(sol.nfev), "cost": float(sol.cost),
+                                                    "status": int(sol.status)}}
+    out = FittedNetwork(form, coef[:, None], diagnostics, fitted.vector_outputs)
+    out.inverse_domains = dict(fitted.inverse_domains)
+    out.training_errors = out.errors(data)
+    return out
 
+
+def in_own_units(parts, a0, Z, **options):
+    """``(a, sol)``: the coefficients ``a = a0 + Z y`` that minimize the residuals of ``parts``
+    (one :class:`_OutputPart` per output, in its own units), started at ``a0``; ``options`` go to
+    ``scipy.optimize.least_squares`` (whose result is ``sol``)."""
     def residual(y):
         a = a0 + Z @ y
         return np.concatenate([part.residual(a) for part in parts])
@@ -84,17 +98,8 @@ def refine(fitted, data, weights=None, max_nfev=200):
         a = a0 + Z @ y
         return np.vstack([part.jacobian(a) for part in parts]) @ Z
 
-    start = np.zeros(Z.shape[1])
-    sol = scipy.optimize.least_squares(residual, start, jac=jacobian, max_nfev=max_nfev, x_scale="jac")
-    if not np.all(np.isfinite(sol.x)):
-        raise FitError(f"The refinement of '{form.spec.name}' diverged; keep the linear fit.")
-    coef = a0 + Z @ sol.x
-    diagnostics = {**fitted.diagnostics, "refined": {"nfev": int(sol.nfev), "cost": float(sol.cost),
-                                                    "status": int(sol.status)}}
-    out = FittedNetwork(form, coef[:, None], diagnostics, fitted.vector_outputs)
-    out.inverse_domains = dict(fitted.inverse_domains)
-    out.training_errors = out.errors(data)
-    return out
+    sol = scipy.optimize.least_squares(residual, np.zeros(Z.shape[1]), jac=jacobian, x_scale="jac", **options)
+    return a0 + Z @ sol.x, sol
 
 
 class _OutputPart:

@@ -83,7 +83,8 @@ from ...network.functions import base_name
 from ..fitted import FittedNetwork
 from .learners import GeneralLeastSquares, Learner
 from ..form.linear_form import LinearForm, _merge_gauge
-from .nonlinear import _dense
+from ..form.context import Context
+from .nonlinear import _dense, _OutputPart, in_own_units, refine
 from .problem import check_problem, with_uniqueness
 from ..form.spec import ModelSpec
 
@@ -129,16 +130,9 @@ def projected_constants(model):
 
 
 def _projected_constants(spec):
-    constants = set(spec.constants)
-    if not constants:
+    if not spec.constants:
         return None
-    found, products = set(), []
-    for expr in spec.expressions.values():
-        for mul in _products(sympy.expand(expr)):
-            consts, unknowns = _factors(mul, constants, spec.unknown)
-            if consts and unknowns:
-                found |= set(consts)
-            products.append((consts, unknowns))
+    found, products = _multipliers(spec)
     if not found:
         # no constant multiplies a function, but constants may multiply each other (Pexider
         # with an unknown weight: c (a + w b) + d): project the first one that leaves it linear
@@ -146,8 +140,52 @@ def _projected_constants(spec):
         order = [c for c in reversed(spec.constants) if c in tied] if tied else []
         found = next(({c} for c in order if _linear_without({c}, products)), set())
     if not found or len(found) > MAX_PROJECTED or not _linear_without(found, products):
-        return None
+        return _inside_known_functions(spec)
     return tuple(c for c in spec.constants if c in found)
+
+
+def _multipliers(spec):
+    """``(the constants that multiply an unknown function, every product as (constants, unknowns))``."""
+    found, products = set(), []
+    for expr in spec.expressions.values():
+        for mul in _products(sympy.expand(expr)):
+            consts, unknowns = _factors(mul, set(spec.constants), spec.unknown)
+            if consts and unknowns:
+                found |= set(consts)
+            products.append((consts, unknowns))
+    return found, products
+
+
+def _inside_known_functions(spec):
+    """The fewest constants that sit inside known functions (cos(a x), exp(l u), (c + d x)^r)
+    whose fixing leaves a model the linear path takes, or None.
+
+    Tried by increasing size, in the spec's order, each by building the linear form of the
+    spec with those constants lifted to inputs (as :class:`_Projection` does).
+    """
+    inner = set()
+    for expr in spec.expressions.values():
+        for node in sympy.preorder_traversal(expr):
+            if isinstance(node, sympy.Function) and not isinstance(node, AppliedUndef):
+                inner |= {s.name for s in node.free_symbols}
+    candidates = [c for c in spec.constants if c in inner]
+    if not candidates or _linear(spec):  # the linear path takes it as it is (d exp(c (x + y)))
+        return None
+    for size in range(1, min(len(candidates), MAX_PROJECTED) + 1):
+        for names in itertools.combinations(candidates, size):
+            rest = tuple(c for c in spec.constants if c not in names)
+            if _linear(dataclasses.replace(spec, inputs=tuple(spec.inputs) + names, constants=rest)):
+                return names
+    return None
+
+
+def _linear(spec):
+    """True when the linear path builds a linear form of ``spec``."""
+    try:
+        LinearForm(spec, None)
+    except FitError:
+        return False
+    return True
 
 
 def _linear_without(projected, products):
@@ -288,16 +326,16 @@ class VariableProjection(Learner):
                        "n_constraints": len(projection.rows), "n_equations": projection.n_rows,
                        "rss": [2.0 * projection.cost], "gauge": form.resolved_gauge(checked) if form.gauge else {},
                        "projected": info}
-        fitted = ProjectedFittedNetwork(form, coef[:, None], diagnostics, spec, values)
+        fitted = _refined(ProjectedFittedNetwork(form, coef[:, None], diagnostics, spec, values), checked, weights)
         _check_predictions(fitted, checked, names, best)
         if sign != "determined":  # -P fits as well: the other operator is offered, never hidden
             other_coef, _ = projection.coefficients(-best)
             other_form = LinearForm(_substituted(spec, names, -best), constraints)
             other_form.attach_bases(bases, checked)
             other_info = {**info, "constants": {k: -v for k, v in values.items()}}
-            other = ProjectedFittedNetwork(other_form, other_coef[:, None],
-                                           {**diagnostics, "projected": other_info}, spec,
-                                           other_info["constants"])
+            other = _refined(ProjectedFittedNetwork(other_form, other_coef[:, None],
+                                                    {**diagnostics, "projected": other_info}, spec,
+                                                    other_info["constants"]), checked, weights)
             _check_predictions(other, checked, names, -best)
             fitted.choices = (names[0], [(values[names[0]], fitted), (-values[names[0]], other)])
             info["alternatives"] = [other_info["constants"]]
@@ -401,7 +439,10 @@ class _Projection:
         self.n = len(data[spec.inputs[0]])
         rest = tuple(c for c in spec.constants if c not in names)
         lifted = dataclasses.replace(spec, inputs=tuple(spec.inputs) + names, constants=rest)
-        self.data = {**data, **{p: np.ones(self.n) for p in names}}
+        # the lifted constants at a generic point while the forms are built: Step 4 finds the
+        # gauge on these rows, and at a special one (all 1) c_1 exp(l_1 u) + c_2 exp(l_2 u)
+        # would read as one column twice and get a constraint the model does not have
+        self.data = {**data, **{p: np.full(self.n, v) for p, v in zip(names, _generic(len(names)))}}
         self.form = LinearForm(lifted, constraints)
         self.form.attach_bases(bases, self.data)
         C, d = self.form.constraint_system(self.data)
@@ -417,6 +458,13 @@ class _Projection:
             raise FitError(f"The constraints of '{spec.name}' contradict each other; drop one.")
         self.n_rows = self.n * len(spec.outputs)
         self.root = 1.0 if weights is None else np.sqrt(np.tile(weights, len(spec.outputs)))
+        self.weights = weights
+        # an output learned through its inverted outer function g (exp(-n (c + d x)^r) as
+        # ((-log z) / n)^(1/r) = c + d x): the linearised coordinate shrinks with P (r -> -inf
+        # makes every row 1, a perfect and empty fit), so its rows are weighted by g'(g^-1(z))
+        # (the errors in z's units to first order; exact data fit either way), and the ends
+        # are polished in z's own units (:meth:`_in_own_units`)
+        self.outer = any(o.transform is not None for o in self.form.outputs)
         self.nfev, self.n_starts = 0, 0
         self.table = None
         self.table = _Table.build(self, _degrees(spec, names))
@@ -440,23 +488,75 @@ class _Projection:
     def _system(self, P):
         """``(M, rhs)``: the weighted design on the free directions and its right-hand side."""
         A, b = self._assemble(P)
-        rhs = self.root * (b - A @ self.base)
-        M = (self.root * A.T).T @ self.free if np.ndim(self.root) else A @ self.free
+        root = self._root(P)
+        rhs = root * (b - A @ self.base)
+        M = (root * A.T).T @ self.free if np.ndim(root) else A @ self.free
         return M, rhs
+
+    def _root(self, P):
+        """The row weights at ``P``: the samples' (square roots), times the slope of each output's
+        outer function at the data's own linearised value where it has one."""
+        if not self.outer:
+            return self.root
+        self._lift(P)
+        ctx = Context(self.form, self.data, self.n)
+        slopes = []
+        for output in self.form.outputs:
+            if output.transform is None:
+                slopes.append(np.ones(self.n))
+                continue
+            sign = self.form.signs.get(output.name, 1)
+            z = np.asarray(self.data[output.name], dtype=float)[:, None]
+            inside = output.transform.invert(z, ctx.value, sign, output.name)[:, 0]
+            slopes.append(np.abs(output.transform.derivative(inside, ctx.value, sign)))
+        return self.root * np.concatenate(slopes)
+
+    def _lift(self, P):
+        for name, value in zip(self.names, P):
+            self.data[name] = np.full(self.n, float(value))
 
     def residual(self, P):
         self.nfev += 1
-        with np.errstate(all="ignore"):
-            M, rhs = self._system(P)
+        try:
+            with np.errstate(all="ignore"):
+                M, rhs = self._system(P)
+        except FitError:  # an outer function not invertible at P (exp(log(-log(z)/n)/r) near r = 0)
+            return np.full(self.n_rows, UNDEFINED)
         if not (np.all(np.isfinite(M)) and np.all(np.isfinite(rhs))):
             return np.full(len(rhs), UNDEFINED)  # the model is undefined at P: a wall for the optimizer
-        y = np.linalg.lstsq(M, rhs, rcond=None)[0]
+        # nothing linear left (cos(a (x + y)) + cos(a (x - y))): the residual itself
+        y = np.linalg.lstsq(M, rhs, rcond=None)[0] if M.shape[1] else np.zeros(0)
         return M @ y - rhs
+
+    def _in_own_units(self, P):
+        """The residual in the outputs' own units at ``P``, the linear unknowns refined there
+        from their (weighted) linear solve (:func:`~funcnets.learn.solvers.nonlinear.in_own_units`);
+        a wall where the model is not finite at that start."""
+        try:
+            with np.errstate(all="ignore"):
+                M, rhs = self._system(P)
+            theta = self.base + self.free @ np.linalg.lstsq(M, rhs, rcond=None)[0]
+        except (FitError, np.linalg.LinAlgError, ValueError):
+            return np.full(self.n_rows, UNDEFINED)
+        self._lift(P)
+        with np.errstate(all="ignore"):
+            parts = [_OutputPart(self.form, output, self.data, self.weights) for output in self.form.outputs]
+            start = np.concatenate([part.residual(theta) for part in parts])
+            if not np.all(np.isfinite(start)):
+                return np.full(len(start), UNDEFINED)
+            try:
+                _, sol = in_own_units(parts, theta, self.free, xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=100)
+            except ValueError:  # a slope not finite on the way (scipy's lsq refuses it)
+                return np.full(len(start), UNDEFINED)
+        return sol.fun if np.all(np.isfinite(sol.fun)) else np.full(len(start), UNDEFINED)
 
     def coefficients(self, P):
         """The linear unknowns at ``P`` and the rank of their system on the free directions
         (all of them, or an error); ``condition`` keeps that system's condition number."""
         M, rhs = self._system(P)
+        if M.shape[1] == 0:
+            self.condition = 1.0
+            return self.base, 0
         y, _, rank, sigma = np.linalg.lstsq(M, rhs, rcond=None)
         rank = int(np.count_nonzero(sigma > 1e-10 * max(float(sigma[0]), np.finfo(float).tiny))) \
             if len(sigma) else 0
@@ -472,8 +572,10 @@ class _Projection:
     def solve(self, starts, max_nfev):
         """The best ``P`` over the starts, after the checks of the module docstring."""
         probe = np.linspace(0.73, -0.41, len(self.names))  # a generic point
-        scale = 2.0 * self._cost(probe) or 1.0
-        symmetric = _same(self._cost(-probe), self._cost(probe), scale)
+        costs = [c for c in (self._cost(probe), self._cost(-probe)) if not self._undefined(c)]
+        scale = 2.0 * costs[0] if costs and costs[0] else 1.0
+        # a wall on both sides says nothing of a symmetry ((c + d x)^r with r = +-0.73 and c + d x < 0)
+        symmetric = len(costs) == 2 and _same(costs[0], costs[1], scale)
         if symmetric:  # P and -P fit the same: the starts with a negative first constant repeat
             starts = [p for p in starts if p[0] > 0] or starts
         ends = []
@@ -481,6 +583,9 @@ class _Projection:
             sol = scipy.optimize.least_squares(self.residual, start, max_nfev=max_nfev, xtol=1e-15,
                                                ftol=1e-15, gtol=1e-15, x_scale="jac")
             self.n_starts += 1
+            if self.outer and np.all(np.isfinite(sol.x)):  # polished in the outputs' own units
+                sol = scipy.optimize.least_squares(self._in_own_units, sol.x, max_nfev=max_nfev,
+                                                   xtol=1e-12, ftol=1e-12, gtol=1e-12, x_scale="jac")
             if np.all(np.isfinite(sol.x)) and sol.status > 0:
                 ends.append((float(sol.cost), sol.x))
         if not ends:
@@ -490,7 +595,7 @@ class _Projection:
                 "funcnets.learn.projection.fit_projected.")
         ends.sort(key=lambda e: e[0])
         cost, best = ends[0]
-        if cost >= 0.5 * self.n_rows * UNDEFINED**2 * 1e-3:
+        if self._undefined(cost):
             raise FitError(
                 f"The model '{self.spec.name}' is undefined (not finite) at every point the "
                 f"variable projection reached, e.g. {_point(self.names, best)}; pass starts= to "
@@ -498,6 +603,11 @@ class _Projection:
         symmetric = symmetric and _same(self._cost(-best), cost, scale)
         if symmetric and best[0] < 0:
             best = -best
+        self.permutable = len(best) > 1 and all(
+            _same(self._cost(probe[list(order)]), self._cost(probe), scale)
+            for order in itertools.permutations(range(len(best))))
+        if self.permutable:  # relabelling the constants fits the same: the ascending representative
+            best = np.sort(best)
         self._check_nonzero(best)
         self.coefficients(best)  # the linear unknowns are determined there (else the gauge is open)
         self._check_identifiable(best)
@@ -505,6 +615,10 @@ class _Projection:
         self.cost = cost
         return best, (f"{self.names} and their negatives fit the same; {self.names[0]} > 0 chosen"
                       if symmetric else "determined")
+
+    def _undefined(self, cost):
+        """True for the cost of a point where the model is not finite (the wall of :meth:`residual`)."""
+        return cost >= 0.5 * self.n_rows * UNDEFINED**2 * 1e-3
 
     def _cost(self, P):
         return 0.5 * float(np.sum(self.residual(P) ** 2))
@@ -521,7 +635,7 @@ class _Projection:
             ends = []
             for sign in (1.0, -1.0):
                 A, b = self._assemble(P + sign * step)
-                ends.append(self.root * (A @ theta - b))
+                ends.append(self._root(P + sign * step) * (A @ theta - b))
             columns.append((ends[0] - ends[1]) / (2 * h))
         return np.column_stack(columns)
 
@@ -530,7 +644,7 @@ class _Projection:
         of the projected residual), against what it changes with them held."""
         D = self._unprojected(best)
         M, _ = self._system(best)
-        J = D - M @ np.linalg.lstsq(M, D, rcond=None)[0]
+        J = D - M @ np.linalg.lstsq(M, D, rcond=None)[0] if M.shape[1] else D
         sigma = np.linalg.svd(J, compute_uv=False)
         self.singular_values = sigma.tolist()
         if sigma[-1] <= IDENTIFIABLE * max(float(np.linalg.norm(D, 2)), np.finfo(float).tiny):
@@ -539,7 +653,9 @@ class _Projection:
                 f"'{self.spec.name}' (singular values of the projected Jacobian "
                 f"{np.array2string(sigma, precision=3)} at {_point(self.names, best)}, where moving "
                 f"them alone changes the residual by {np.linalg.norm(D, 2):.3g}): they trade "
-                "off against the scale of the functions they multiply. Fix one with a "
+                "off against the other unknowns (the scale of the functions they multiply, or "
+                "two terms that coincide or vanish, as where the data follow another branch of "
+                "the theorem's solution: one exponential, u exp(l u), cos). Fix one with a "
                 "constraint, or simplify the network first (fn.simplify) so that Step 4 fixes it.")
 
     def _check_unique(self, ends, cost, best, symmetric, scale):
@@ -547,6 +663,8 @@ class _Projection:
             if not _same(other_cost, cost, scale):
                 break
             candidates = (other, -other) if symmetric else (other,)
+            if self.permutable:
+                candidates = tuple(np.sort(c) for c in candidates)
             if not any(np.allclose(c, best, rtol=1e-6, atol=1e-9) for c in candidates):
                 raise FitError(
                     f"The variable projection of '{self.spec.name}' ends at two different "
@@ -555,8 +673,11 @@ class _Projection:
                     "add data over a wider range or use a smaller basis.")
 
     def _check_nonzero(self, best):
+        """A constant that multiplies unknown functions must not be 0; one inside a known function
+        may be (Levi-Civita's c_2 exp(0 u), a constant term)."""
         tiny = 1e-8 * max(1.0, float(np.max(np.abs(best))))
-        zero = [n for n, v in zip(self.names, best) if abs(v) <= tiny]
+        multipliers, _ = _multipliers(self.spec)
+        zero = [n for n, v in zip(self.names, best) if abs(v) <= tiny and n in multipliers]
         if zero:
             raise FitError(
                 f"The fitted constant(s) {', '.join(zero)} of '{self.spec.name}' are 0 "
@@ -593,7 +714,7 @@ class _Table:
         table = cls(nodes, np.stack([A for A, _ in systems]), np.stack([b for _, b in systems]))
         guess = (np.tensordot(table.weights(test), table.A, 1), np.tensordot(table.weights(test), table.b, 1))
         for got, want in zip(guess, exact):
-            if not np.allclose(got, want, rtol=1e-10, atol=1e-10 * max(1.0, float(np.abs(want).max()))):
+            if not np.allclose(got, want, rtol=1e-10, atol=1e-10 * max(1.0, float(np.abs(want).max(initial=0.0)))):
                 return None
         return table
 
@@ -625,6 +746,11 @@ def _degrees(spec, names):
     return [max(degrees[n], 1) for n in names]
 
 
+def _generic(k):
+    """``k`` distinct positive values of the projected constants, none special (0, 1, equal)."""
+    return np.linspace(0.73, 1.37, k)
+
+
 def _same(a, b, scale):
     return abs(a - b) <= 1e-9 * max(abs(a), abs(b)) + 1e-24 * scale
 
@@ -644,6 +770,19 @@ def _substituted(spec, names, values, drop=()):
         solutions={k: s.xreplace(subs) for k, s in spec.solutions.items()},
         constraints=tuple(r for r in spec.constraints if not any(r is d for d in drop)),
     )
+
+
+def _refined(fitted, data, weights):
+    """``fitted`` with its linear unknowns refined in the outputs' own units
+    (:func:`~funcnets.learn.solvers.nonlinear.refine`) where an output was learned through its
+    inverted outer function, as the linear path does; else ``fitted``."""
+    if not any(o.transform is not None for o in fitted._form.outputs):
+        return fitted
+    refined = refine(fitted, data, weights)
+    out = ProjectedFittedNetwork(refined._form, refined._coef, refined.diagnostics, fitted.projected_spec,
+                                 fitted.projected)
+    out.inverse_domains = dict(refined.inverse_domains)
+    return out
 
 
 def _check_predictions(fitted, data, names, best):
