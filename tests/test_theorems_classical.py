@@ -182,14 +182,33 @@ def test_reproductive_family_fit_exact_and_noisy():
     assert np.max(np.abs(noisy.function("g")(grid) - (1 + grid - 0.5 * grid**2))) < 0.05
 
 
-def test_dalembert_simplifies_but_the_learner_cannot_learn_its_frequency_and_says_so():
-    """cos(a x) is not linear in a: no learner of funcnets.learn takes it (issue 26 report)."""
+def test_dalembert_fit_exact_and_noisy_learns_the_frequency():
+    """z = f(x + y) + f(x - y) with f = cos(1.3 u): the frequency a by variable projection (nothing
+    linear is left); a and -a fit the same, a > 0 is reported and the other offered."""
+    def truth(x, y):
+        return np.cos(1.3 * (x + y)) + np.cos(1.3 * (x - y))
+
+    text = "f(x + y) + f(x - y) = 2*f(x)*f(y)"
+    fitted, error = _fit_and_check(text, truth, ("x", "y"), Polynomial(1), noise=0.0)
+    assert error < 1e-8
+    assert abs(float(fitted.coefficients("a")) - 1.3) < 1e-10
+    assert "negatives fit the same" in fitted.diagnostics["projected"]["sign"]
+    grid = np.linspace(-1, 1, 21)
+    assert np.max(np.abs(fitted.function("f")(grid) - np.cos(1.3 * grid))) < 1e-10
+    noisy, error = _fit_and_check(text, truth, ("x", "y"), Polynomial(1), noise=0.02)
+    assert error < 0.02  # one constant from 400 points: inside the noise
+    assert abs(float(noisy.coefficients("a")) - 1.3) < 0.01
+
+
+@pytest.mark.parametrize("branch", [
+    lambda u: np.cosh(0.9 * u),  # the hyperbolic branch (a imaginary): the network states cos only
+    lambda u: np.ones_like(u),   # the constant solution f = 1 (a = 0)
+], ids=["cosh", "constant"])
+def test_dalembert_branches_the_network_does_not_state_are_refused_not_fitted_wrongly(branch):
     result = fn.simplify("f(x + y) + f(x - y) = 2*f(x)*f(y)")
-    rng = np.random.default_rng(0)
-    x, y = rng.uniform(-1, 1, (2, 200))
-    data = {"x": x, "y": y, "z": np.cos(1.3 * (x + y)) + np.cos(1.3 * (x - y))}
-    with pytest.raises(fn.FitError, match="cos"):
-        fn.fit(result, data, bases=Polynomial(1))
+    x, y = np.random.default_rng(1).uniform(-1, 1, (2, 300))
+    with pytest.raises(fn.FitError, match="do not determine the constants a|two different points"):
+        fn.fit(result, {"x": x, "y": y, "z": branch(x + y) + branch(x - y)}, bases=Polynomial(1))
 
 
 def test_the_new_theorems_come_before_the_step_4_theorems():

@@ -67,11 +67,47 @@ def test_lookalikes_are_not_solved_by_levi_civita(text):
         assert result.verify(n_points=20).ok  # another theorem, soundly (Pexider for n = 1)
 
 
-def test_the_simplified_network_is_refused_by_fit_naming_the_exponents():
-    """The exponents stand inside exp: no learner takes them yet (issue 26 report), and fit says so."""
+def _pairs(seed, truth, noise=0.0, n=400):
+    rng = np.random.default_rng(seed)
+    x, y = rng.uniform(-1, 1, (2, n))
+    return {"x": x, "y": y, "z": truth(x + y) + noise * rng.standard_normal(n)}
+
+
+def _two_exponentials(u):
+    return 2 * np.exp(0.5 * u) - np.exp(-u)
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.02])
+def test_two_exponentials_are_fitted_exact_and_noisy_the_exponents_ascending(noise):
     result = fn.simplify("f(x + y) = a(x)*b(y) + c(x)*d(y)")
-    rng = np.random.default_rng(0)
-    x, y = rng.uniform(-1, 1, (2, 100))
-    data = {"x": x, "y": y, "z": 2 * np.exp(0.5 * (x + y)) - np.exp(-(x + y))}
-    with pytest.raises(fn.FitError, match="lambda_1"):
-        fn.fit(result, data, bases=Polynomial(1))
+    fitted = fn.fit(result, _pairs(0, _two_exponentials, noise), bases=Polynomial(1))
+    lam = [float(fitted.coefficients(k)) for k in ("lambda_1", "lambda_2")]
+    c = [float(fitted.coefficients(k)) for k in ("c_1", "c_2")]
+    held = _pairs(1, _two_exponentials, n=300)
+    error = np.max(np.abs(fitted.predict(x=held["x"], y=held["y"]) - held["z"]))
+    u = np.linspace(-2, 2, 41)
+    f_error = np.max(np.abs(fitted.function("f")(u) - _two_exponentials(u)))
+    if noise == 0:  # the pairs (c_k, lambda_k) are unique up to their order: ascending
+        assert np.allclose(lam, [-1.0, 0.5], atol=1e-8) and np.allclose(c, [-1.0, 2.0], atol=1e-8)
+        assert error < 1e-8 and f_error < 1e-8
+    else:
+        assert np.allclose(lam, [-1.0, 0.5], atol=0.02) and np.allclose(c, [-1.0, 2.0], atol=0.02)
+        assert error < 0.02 and f_error < 0.05
+
+
+def test_a_zero_exponent_is_a_constant_term_not_a_degenerate_fit():
+    result = fn.simplify("f(x + y) = a(x)*b(y) + c(x)*d(y)")
+    fitted = fn.fit(result, _pairs(2, lambda u: 2 + np.exp(-u)), bases=Polynomial(1))
+    assert np.allclose([float(fitted.coefficients(k)) for k in ("lambda_1", "lambda_2")], [-1, 0], atol=1e-8)
+    assert np.allclose([float(fitted.coefficients(k)) for k in ("c_1", "c_2")], [1, 2], atol=1e-8)
+
+
+@pytest.mark.parametrize("truth", [
+    lambda u: 2 * np.exp(0.5 * u),              # one exponential: the other pair is free
+    lambda u: (1 + u) * np.exp(0.5 * u),        # coinciding exponents (u exp(l u))
+    lambda u: np.cos(u),                        # complex exponents
+], ids=["one", "polynomial-factor", "cos"])
+def test_branches_the_network_does_not_state_are_refused_not_fitted_wrongly(truth):
+    result = fn.simplify("f(x + y) = a(x)*b(y) + c(x)*d(y)")
+    with pytest.raises(fn.FitError, match="do not determine the constants lambda_1, lambda_2"):
+        fn.fit(result, _pairs(3, truth), bases=Polynomial(1))

@@ -9,6 +9,7 @@ forms that must be declined (one fixed n, constant stability equations).
 
 import numpy as np
 import pytest
+import scipy.optimize
 import sympy
 
 import funcnets as fn
@@ -124,10 +125,39 @@ def test_min_stable_gumbel_fit_from_samples_of_minima():
     assert np.max(np.abs(F(grid) - (1 - np.exp(-np.exp((grid - mu) / sigma))))) < 0.03
 
 
-def test_the_gev_network_is_refused_by_fit_saying_what_is_not_linear():
-    """The exponent r stands inside a power: no learner takes it yet (issue 26 report)."""
+def _frechet(x, n):
+    """The Frechet-type law F(x) = exp(-(0.5 + 0.8 x)^-2) of one draw, to the power n."""
+    return np.exp(-n * (0.5 + 0.8 * x) ** -2.0)
+
+
+def test_gev_fit_from_exact_values():
     result = fn.simplify("F(x)**n = F(a(n)*x + b(n))")
-    x = np.linspace(0.5, 3, 50)
-    n = np.full(50, 3.0)
-    with pytest.raises(fn.FitError, match="still not linear"):
-        fn.fit(result, {"x": x, "n": n, "z": np.exp(-n * (1 + x) ** -2.0)}, bases=Polynomial(1))
+    rng = np.random.default_rng(8)
+    x, n = rng.uniform(0.2, 4, 400), rng.integers(1, 10, 400).astype(float)
+    fitted = fn.fit(result, {"x": x, "n": n, "z": _frechet(x, n)}, bases=Polynomial(1))
+    assert np.allclose([float(fitted.coefficients(k)) for k in "cdr"], [0.5, 0.8, -2.0], atol=1e-8)
+    xt, nt = rng.uniform(0.3, 3.5, 200), rng.integers(1, 10, 200).astype(float)
+    assert np.max(np.abs(fitted.predict(x=xt, n=nt) - _frechet(xt, nt))) < 1e-8
+
+
+def test_gev_fit_from_samples_of_maxima_is_the_least_squares_fit_in_z():
+    """The empirical CDF of maxima of 1, 3 and 9 draws: the fit is the one that minimizes the errors
+    in z itself (scipy's least_squares on the three constants, the oracle), not in the linearised
+    ((-log z) / n)^(1/r), where r -> -inf fits every row (the projection's old end, r ~ -3e6)."""
+    result = fn.simplify("F(x)**n = F(a(n)*x + b(n))")
+    rng = np.random.default_rng(0)
+    xs, ns, zs = [], [], []
+    for k in (1, 3, 9):
+        draws = ((-np.log(rng.uniform(size=(3000, k)))) ** -0.5 - 0.5) / 0.8  # F^-1(u) of one draw
+        xs.append(np.sort(draws.max(axis=1)))
+        ns.append(np.full(3000, float(k)))
+        zs.append((np.arange(3000) + 0.5) / 3000)
+    x, n, z = map(np.concatenate, (xs, ns, zs))
+    fitted = fn.fit(result, {"x": x, "n": n, "z": z}, bases=Polynomial(1))
+    oracle = scipy.optimize.least_squares(lambda p: np.exp(-n * (p[0] + p[1] * x) ** p[2]) - z,
+                                          (0.5, 0.8, -2.0), xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    got = np.array([float(fitted.coefficients(k)) for k in "cdr"])
+    assert np.allclose(got, oracle.x, rtol=1e-5, atol=1e-6)
+    assert np.allclose(got, [0.5, 0.8, -2.0], atol=0.05)
+    xt, nt = rng.uniform(0.3, 3.5, 200), rng.integers(1, 10, 200).astype(float)
+    assert np.max(np.abs(fitted.predict(x=xt, n=nt) - _frechet(xt, nt))) < 0.02  # the CDF's noise

@@ -655,7 +655,7 @@ class _Projection:
                 f"them alone changes the residual by {np.linalg.norm(D, 2):.3g}): they trade "
                 "off against the other unknowns (the scale of the functions they multiply, or "
                 "two terms that coincide or vanish, as where the data follow another branch of "
-                "the theorem's solution: one exponential, u exp(l u), cos). Fix one with a "
+                "the theorem's general solution). Fix one with a "
                 "constraint, or simplify the network first (fn.simplify) so that Step 4 fixes it.")
 
     def _check_unique(self, ends, cost, best, symmetric, scale):
