@@ -73,9 +73,13 @@ class LeviCivitaEquation(Theorem):
 
     Learning
     --------
-    The c_k are linear, the exponents lambda_k stand inside exp: no learner
-    of funcnets.learn takes a constant inside a known function today, so
-    ``fn.fit`` refuses the simplified network with a FitError naming exp.
+    By variable projection (:mod:`funcnets.learn.projection`): the
+    exponents lambda_k, inside exp, are optimized, and for each trial the
+    c_k are linear least squares.  Relabelling the pairs fits the same, so
+    the exponents come back ascending; a zero exponent is a constant term.
+    Data from a branch the network does not state (one exponential,
+    coinciding exponents, cosines) leave the exponents undetermined, and
+    ``fn.fit`` refuses them with a FitError saying so.
     """
 
     name = "levi_civita_equation"

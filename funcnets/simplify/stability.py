@@ -73,9 +73,13 @@ class MaxStability(Theorem):
 
     Learning
     --------
-    Not yet: the exponent r stands inside a power (exp(r log(c + d x))), so no
-    learner of funcnets.learn takes it; ``fn.fit`` refuses the simplified
-    network with a FitError.
+    By variable projection (:mod:`funcnets.learn.projection`) on the
+    exponent r, inside a power (exp(r log(c + d x))): for each trial r, c
+    and d are least squares on the outer function undone,
+    ((-log z) / n)^(1/r) = c + d x, weighted by its slope so that the
+    errors are those in z to first order, and the best ends are polished
+    with the errors in z itself (as ``nonlinear.refine`` measures them).
+    Samples of maxima (an empirical CDF) give the least-squares fit in z.
     """
 
     name = "max_stability"

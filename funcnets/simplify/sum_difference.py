@@ -184,12 +184,11 @@ class DAlembertEquation(_SumDifference):
 
     Learning
     --------
-    Not yet: the frequency a stands inside the cosine, so the output is not
-    linear in it, no known invertible function of the output makes it so,
-    and variable projection (:mod:`funcnets.learn.projection`) needs a
-    system polynomial in the projected constants.  ``fn.fit`` refuses the
-    simplified network with a FitError naming cos; the simplification and
-    ``verify()`` hold.
+    By variable projection (:mod:`funcnets.learn.projection`) on the
+    frequency a, inside the cosine (nothing linear is left).  a and -a fit
+    the same: a > 0 is reported (``diagnostics["projected"]["sign"]``).
+    Data from the branches the network does not state (cosh(b x), f = 1)
+    leave a undetermined, and ``fn.fit`` refuses them with a FitError.
     """
 
     name = "dalembert_equation"
