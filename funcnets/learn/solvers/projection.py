@@ -16,10 +16,27 @@ answers ``coefficients("a")``).  The system is a polynomial in ``P``; it is
 assembled once per node of a small interpolation grid in ``P`` and
 interpolated (exactly) at every evaluation.
 
+Constants inside known functions are projected the same way when none
+multiplies an unknown function (or fixing those leaves the model
+nonlinear): the fewest of them, at most :data:`MAX_PROJECTED`, whose fixing
+leaves a model the linear path takes -- d'Alembert's frequency in
+``cos(a (x + y)) + cos(a (x - y))`` (nothing linear is left), Levi-Civita's
+exponents in ``c_1 exp(l_1 u) + c_2 exp(l_2 u)``, the GEV shape ``r`` in
+``exp(-n (c + d x)^r)``.  Where relabelling the projected constants fits
+the same (Levi-Civita's pairs), the ascending representative is reported.
+The system is then no polynomial in ``P`` and is assembled per evaluation.
+
 The criterion is the one of the linear path for an unknown outer function:
 the residual in the coordinate of ``f`` (``f(z) - ...``), with the gauge of
 ``f`` fixed by the step's constraints; the errors reported are those of the
-predictions ``z`` in the outputs' own units.
+predictions ``z`` in the outputs' own units.  For a known outer function
+``g`` undone (``((-log z) / n)^(1/r) = c + d x``) the linearised
+coordinate depends on ``P`` (every row tends to 1 as r -> -inf, a perfect
+and empty fit), so its rows are weighted by ``g'(g^-1(z))`` (the errors in
+``z`` to first order), each end is polished with the errors in ``z``
+itself (the linear unknowns refined there as
+:func:`~funcnets.learn.solvers.nonlinear.refine` does, a wall where the
+model is not finite), and the fit at the best ``P`` is refined so.
 
 What is checked, so that no wrong answer comes back silently:
 
@@ -251,15 +268,17 @@ def fit_projected(model, data, bases, method="lstsq", penalty=None, constraints=
     spec = ModelSpec.coerce(with_uniqueness(model))
     if projected_constants(spec) is None:
         raise FitError(
-            f"fit_projected needs a model whose unknown constants multiply unknown functions, "
-            f"linear once those constants are fixed (what bisymmetry leaves); '{spec.name}' is "
-            "not of that form. Fit it with fn.fit.")
+            f"fit_projected needs a model whose unknown constants multiply unknown functions or "
+            f"stand inside known functions (at most {MAX_PROJECTED} of them), linear once those "
+            f"constants are fixed (what bisymmetry or d'Alembert's equation leave); '{spec.name}' "
+            "is not of that form. Fit it with fn.fit.")
     problem = check_problem(spec, data, bases, method, penalty, constraints, weights)
     return VariableProjection(starts, max_nfev).fit(problem)
 
 
 class VariableProjection(Learner):
-    """Constants that multiply unknown functions, by variable projection (Golub and Pereyra).
+    """Constants that multiply unknown functions (or stand inside known ones), by variable projection
+    (Golub and Pereyra).
 
     Matches a model with projected constants (:func:`projected_constants`,
     what ``bisymmetry`` and weighted Pexider leave); it refuses other methods
@@ -441,7 +460,7 @@ class _Projection:
         lifted = dataclasses.replace(spec, inputs=tuple(spec.inputs) + names, constants=rest)
         # the lifted constants at a generic point while the forms are built: Step 4 finds the
         # gauge on these rows, and at a special one (all 1) c_1 exp(l_1 u) + c_2 exp(l_2 u)
-        # would read as one column twice and get a constraint the model does not have
+        # would read as one column twice and get a constraint (c_1 = 0) the model does not have
         self.data = {**data, **{p: np.full(self.n, v) for p, v in zip(names, _generic(len(names)))}}
         self.form = LinearForm(lifted, constraints)
         self.form.attach_bases(bases, self.data)
