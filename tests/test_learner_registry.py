@@ -83,6 +83,12 @@ def test_constants_inside_known_functions_are_projected_only_while_at_most_three
     four = ModelSpec.from_expressions({"z": three + sympy.cos(d * (x + y))}, inputs=["x", "y"])
     with pytest.raises(fn.FitError, match="nonlinear function cos"):
         learner_for(_problem(four))  # four constants: more than MAX_PROJECTED, refused as before
+    r = sympy.Symbol("r")
+    power = ModelSpec.from_expressions({"z": x**r + c * y}, inputs=["x", "y"])  # an exponent: r alone
+    assert projected_constants(power) == ("r",)
+    u, v = np.random.default_rng(2).uniform(0.5, 2, (2, 200))
+    fitted = fn.fit(power, {"x": u, "y": v, "z": u**1.7 + 0.3 * v}, bases.Polynomial(1))
+    assert abs(float(fitted.coefficients("r")) - 1.7) < 1e-8 and abs(float(fitted.coefficients("c")) - 0.3) < 1e-8
 
 
 @pytest.mark.parametrize("name", sorted(MODELS))

@@ -174,8 +174,8 @@ def _multipliers(spec):
 
 
 def _inside_known_functions(spec):
-    """The fewest constants that sit inside known functions (cos(a x), exp(l u), (c + d x)^r)
-    whose fixing leaves a model the linear path takes, or None.
+    """The fewest constants that sit inside known functions (cos(a x), exp(l u), (c + d x)^r,
+    x**r) whose fixing leaves a model the linear path takes, or None.
 
     Tried by increasing size, in the spec's order, each by building the linear form of the
     spec with those constants lifted to inputs (as :class:`_Projection` does).
@@ -185,6 +185,8 @@ def _inside_known_functions(spec):
         for node in sympy.preorder_traversal(expr):
             if isinstance(node, sympy.Function) and not isinstance(node, AppliedUndef):
                 inner |= {s.name for s in node.free_symbols}
+            elif isinstance(node, sympy.Pow) and not node.exp.is_number:  # x**r: r
+                inner |= {s.name for s in node.exp.free_symbols}
     candidates = [c for c in spec.constants if c in inner]
     if not candidates or _linear(spec):  # the linear path takes it as it is (d exp(c (x + y)))
         return None
