@@ -67,8 +67,11 @@ def learned(theorem):
         names = ", ".join(projected)
         lifted = dataclasses.replace(spec, inputs=tuple(spec.inputs) + projected,
                                      constants=tuple(c for c in spec.constants if c not in projected))
+        form = LinearForm(lifted)
+        inner = (_describe(form, lifted) if form.functions or lifted.constants else
+                 "nothing linear is left: least_squares fits the residual itself")
         return (f"variable projection (funcnets.learn.projection): least_squares over {names}; "
-                f"for fixed {names}, {_describe(LinearForm(lifted), lifted)}")
+                f"for fixed {names}, {inner}")
     if learner.name == "rank_limited":
         return ("rank-limited separable model (funcnets.learn.rank): full tensor fit, truncated SVD, "
                 "alternating least squares")
