@@ -86,7 +86,7 @@ _DIAGNOSTICS = {
     "method": NAME, "solver": NAME, "rank": _COUNT, "n_free": _COUNT, "n_coefficients": _COUNT,
     "n_constraints": _COUNT, "n_equations": _COUNT, "condition": REAL, "rss": Seq(REAL),
     "penalty": AnyOf(Choice("gcv"), REAL), "gcv": REAL, "edf": REAL, "objective": REAL,
-    "gauge": Map(Number(null=True)), "output_signs": Map(Choice(1, -1)),
+    "gauge": Map(Number(null=True)), "output_signs": Map(Choice(1, -1)), "step4": Seq(Text()),
 }
 
 #: A fitted file's model (ModelSpec.to_dict); srepr.py parses its expressions, constraints, solutions.

@@ -321,9 +321,8 @@ def _diagnostics_table(fitted):
     pairs += [(label, d[key]) for key, label in labels.items() if d.get(key) is not None]
     if d.get("gauge"):
         pairs.append(("Gauge", ", ".join(f"{k} = {_number(v)}" for k, v in d["gauge"].items())))
-    general = getattr(fitted._form, "general_constraints", None)
-    if general:  # the general Step 4's (funcnets.learn.form.step4)
-        pairs.append(("Step 4", ", ".join(f"{r.lhs} = {r.rhs}" for r in general)))
+    if d.get("step4"):  # the general Step 4's constraints (funcnets.learn.form.step4), also from a file
+        pairs.append(("Step 4", ", ".join(d["step4"])))
     cells = [[f"{key}:", _number(value)] for key, value in pairs]
     half = (len(cells) + 1) // 2
     rows = [left + right for left, right in zip(cells[:half], cells[half:] + [["", ""]])]

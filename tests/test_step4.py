@@ -103,6 +103,12 @@ def test_the_constraints_added_are_as_many_as_the_free_directions(model):
     assert not fitted.diagnostics.get("dropped_constraints")
     text = fitted.summary()
     assert "Step 4" in text and str(added[0].lhs) in text
+    assert fitted.diagnostics["step4"] == [f"{rel.lhs} = {rel.rhs}" for rel in added]
+    # a saved fit keeps them: its summary says which constraints fixed the gauge
+    again = type(fitted).from_json(fitted.to_json())
+    assert again.diagnostics["step4"] == fitted.diagnostics["step4"]
+    assert [line for line in again.summary().splitlines() if "Step 4" in line] == \
+        [line for line in text.splitlines() if "Step 4" in line]
 
 
 @pytest.mark.parametrize("model", list(CASES), ids=lambda m: m.__name__)

@@ -214,6 +214,9 @@ def diagnostics(form, sol, method, data):
         "rss": [float(v) for v in np.atleast_1d(sol.rss)],
         "gauge": form.resolved_gauge(data) if form.gauge else {},
     }
+    general = getattr(form, "general_constraints", None)
+    if general:  # the general Step 4's constraints (funcnets.learn.form.step4), as the summary shows them
+        out["step4"] = [f"{rel.lhs} = {rel.rhs}" for rel in general]
     dropped = getattr(form, "dropped_constraints", ())
     if dropped:  # Step-4 constraints that fixed no free direction (the bases or yours did)
         out["dropped_constraints"] = [str(rel) for rel in dropped]
