@@ -216,7 +216,7 @@ class _NormalPass:
         self.form, self.block, self.shift, self.counts = form, block, shift, counts
 
     def __call__(self, chunk):
-        Bs, Bt = self.block.design(self.form, chunk)
+        Bs, Bt = self.block.design(self.form, chunk).scattered
         values = _values(chunk) if self.shift is None else self.shift.remove(_values(chunk))
         out = Sums(normal=tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS)))
         if self.counts:
@@ -237,7 +237,7 @@ class _GradientPass:
                                                learner.degree, {})
 
     def __call__(self, chunk):
-        Bs, Bt = self.block.design(self.form, chunk)
+        Bs, Bt = self.block.design(self.form, chunk).scattered
         residual = _values(chunk) - self.surface(chunk["s"], chunk["t"])
         return tensor_normal_equations(Bs, Bt, residual, chunk.get(WEIGHTS)).h
 

@@ -236,7 +236,7 @@ class _Job:
         out = Sums(counts=coverage_counts(self.form, _data(chunk)) if self.coverage else Sums())
         if self.tensor_path:
             tensor = self.form.tensor
-            Bs, Bt = tensor.design(self.form, chunk)
+            Bs, Bt = tensor.design(self.form, chunk).scattered
             values = chunk[tensor.output] if self.shift is None else self.shift.remove(chunk[tensor.output])
             out["normal"] = tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
             return out

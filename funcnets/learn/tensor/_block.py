@@ -171,8 +171,8 @@ class TensorBlock:
         values, shift = data[self.output], None
         if pen is not None:  # GCV and the penalized residual need values near 0 (module docstring)
             values, shift, con = self.centred(form, values, 2 if grid else 1, con, weights)
-        rows = None if grid else getattr(design, "rows", None)
-        Bs, Bt = design if rows is None else rows  # rows: the compiled kernels build them from the points
+        # scattered: the compiled kernels build the rows from the points where they pay
+        Bs, Bt = design if grid or not isinstance(design, TensorDesign) else design.scattered
         sol = solve_tensor_lstsq(Bs, Bt, values, grid=grid, weights=weights, max_condition=max_condition,
                                  penalty=pen, constraints=con)
         return self.solution(form, sol, shift, con)
@@ -353,6 +353,13 @@ class TensorDesign:
         if not _spline_rows_pay(self.bases, self.values):
             return None
         return tuple(SplineRows.of_basis(b, x) for b, x in zip(self.bases, self.values))
+
+    @property
+    def scattered(self):
+        """The pair :func:`~funcnets.learn.tensor.tensor_normal_equations` takes for scattered
+        points: :attr:`rows` where the compiled kernels pay, else the matrices."""
+        rows = self.rows
+        return self._build() if rows is None else rows
 
     def _build(self):
         if self._matrices is None:
