@@ -22,12 +22,13 @@ Examples
 """
 
 import contextlib
+import os
 
 import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS is loaded before the controller looks for libraries)
 
 from threadpoolctl import ThreadpoolController
 
-__all__ = ["blas_threads", "one_thread", "SMALL_SYSTEM"]
+__all__ = ["blas_threads", "one_thread", "cores", "SMALL_SYSTEM"]
 
 #: Unknowns up to which a solve runs on one BLAS thread.
 SMALL_SYSTEM = 1000
@@ -57,3 +58,11 @@ def one_thread():
     if not _controller:
         _controller.append(ThreadpoolController())
     return _controller[0].limit(limits=1, user_api="blas")
+
+
+def cores():
+    """The cores this process may run on (its affinity where the platform tells it)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # (not on every platform)
+        return os.cpu_count() or 1

@@ -134,7 +134,7 @@ def split_points(monkeypatch, parts):
     from funcnets.learn.tensor import _normal
 
     monkeypatch.setattr(_normal, "PARALLEL_ROWS", 1 if parts > 1 else 10**12)
-    monkeypatch.setattr(_normal, "_cores", lambda: parts)
+    monkeypatch.setattr(_normal, "cores", lambda: parts)
 
 
 @pytest.mark.parametrize("names_s, names_t, d, weighted", CASES)

@@ -209,8 +209,10 @@ def _shared_learner(U, V, degree, layout, smoothing, roughness):
 class _NormalPass:
     """One chunk's share of the block's normal equations (and, where asked, its knot-span counts).
 
-    Picklable: on a Dask cluster it runs on the workers.
+    Picklable: on a Dask cluster it runs on the workers; locally, on the chunks in threads.
     """
+
+    threadsafe = True  # (funcnets.learn.sources.protocol.in_order)
 
     def __init__(self, form, block, shift, counts):
         self.form, self.block, self.shift, self.counts = form, block, shift, counts
@@ -230,6 +232,8 @@ class _GradientPass:
 
     The ``h`` of the residuals' normal equations (one more pass, for an ill-conditioned plain solve).
     """
+
+    threadsafe = True  # (funcnets.learn.sources.protocol.in_order)
 
     def __init__(self, learner, c):
         self.form, self.block = learner.form, learner.block

@@ -203,6 +203,8 @@ class StreamedPoints:
 class _Residuals:
     """:class:`~funcnets.learn.chunked.StreamErrors` of a chunk's points from ``surface``."""
 
+    threadsafe = True  # (funcnets.learn.sources.protocol.in_order)
+
     def __init__(self, surface):
         self.surface = surface
 

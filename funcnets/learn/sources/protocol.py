@@ -12,10 +12,13 @@ dask array is fitted.
 """
 
 import abc
+import collections
 import sys
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from ..._blas import cores, one_thread
 from ..._progress import progress
 from ..._validation import is_complex
 from ...errors import DataError
@@ -64,10 +67,15 @@ class ChunkSource(abc.ABC):
 
     def reduce(self, func, desc="pass"):
         """``func(chunk_1) + func(chunk_2) + ...`` over one pass (a bar unless there is one chunk:
-        arrays in memory)."""
+        arrays in memory).
+
+        A ``func`` whose ``threadsafe`` attribute is true runs on the chunks in
+        threads, one a core (:func:`in_order`); the parts are added in the
+        chunks' order all the same, so the sum is the serial one bit for bit.
+        """
         total = _EMPTY
-        for chunk in progress(self.chunks(), total=self.n_chunks, desc=desc, enabled=self.n_chunks != 1):
-            part = func(chunk)
+        chunks = progress(self.chunks(), total=self.n_chunks, desc=desc, enabled=self.n_chunks != 1)
+        for part in in_order(func, chunks, self.n_chunks != 1 and getattr(func, "threadsafe", False)):
             total = part if total is _EMPTY else total + part
         if total is _EMPTY:
             raise DataError("The streamed data hold no chunks.")
@@ -76,6 +84,29 @@ class ChunkSource(abc.ABC):
     def mapped(self, func):
         """A source whose chunks are ``func(chunk)``."""
         return _MappedSource(self, func)
+
+
+def in_order(func, chunks, threads=True):
+    """``func(chunk)`` for each of ``chunks``, in their order: in threads, one a core, when
+    ``threads`` and there is more than one core.
+
+    At most two chunks a thread are read ahead (a pass over a file stays within
+    a few chunks' memory), and BLAS runs on one thread meanwhile: the chunks are
+    the parallel work.  ``func`` must be safe to call from several threads at
+    once (the compiled kernels and numpy release the GIL, so it pays).
+    """
+    workers = cores() if threads else 1
+    if workers == 1:
+        yield from map(func, chunks)
+        return
+    with one_thread(), ThreadPoolExecutor(workers) as pool:
+        window = collections.deque()
+        for chunk in chunks:
+            window.append(pool.submit(func, chunk))
+            if len(window) >= 2 * workers:
+                yield window.popleft().result()
+        while window:
+            yield window.popleft().result()
 
 
 class _MappedSource(ChunkSource):

@@ -37,13 +37,13 @@ Examples
 True
 """
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
+from ..._blas import cores
 from ..._validation import check_weights
 from ...bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, kernels
 from ...errors import DataError
@@ -57,14 +57,6 @@ _SMALL_ROWS = 2_000_000  # n * K up to which the face-splitting product is forme
 #: Rows a thread at least before the compiled kernels split the points over the cores (threads:
 #: the kernels release the GIL); below it, one call, and the sums are the serial ones bit for bit.
 PARALLEL_ROWS = 200_000
-
-
-def _cores():
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # (not on every platform)
-        return os.cpu_count() or 1
 
 
 @dataclass(eq=False)
@@ -415,7 +407,7 @@ class _KernelCells:
         to rounding.
         """
         n = len(self.Z)
-        parts = max(1, min(_cores(), n // PARALLEL_ROWS))
+        parts = max(1, min(cores(), n // PARALLEL_ROWS))
         if parts == 1:
             return self._call(name, weights, *args)
         bounds = np.linspace(0, n, parts + 1).astype(int)
