@@ -2511,6 +2511,8 @@ CLI_ERRORS = [
     (["fit-surface", "missing.csv", "--size", "4x4"], "Cannot read points from missing.csv"),
     (["fit-surface", "points.csv", "--size", "4"], "The '--size' option of fit-surface must read MxN"),
     (["fit-surface", "points.csv", "--size", "40x40"], "100 points cannot determine 40 x 40"),
+    (["fit-surface", "points.csv", "--rational", "--select", "3:4"],
+     "--rational fits a NURBS surface of one --size to points in memory; it is not done with --select"),
     (["fit-surface", "points.csv", "--size", "4x4", "--degree", "-1"],
      "The 'degree' parameter of fit_surface must be an int >= 0. Got -1 instead."),
     (["draw", "associative", "-o", "x.bmpx"], "Cannot write a picture in the format 'bmpx'"),

@@ -76,3 +76,31 @@ def test_tolerance_option_fits_to_an_error_and_says_so(height_field, tmp_path, c
     assert saved.metadata["rms_error"] <= 0.002 and saved.metadata["tolerance"]["met"]
     z = np.loadtxt(height_field, delimiter=",", skiprows=1)
     assert np.sqrt(np.mean((saved.at_xy(z[:, 0], z[:, 1])[:, 2] - z[:, 2]) ** 2)) <= 0.002 * 1.001
+
+
+def test_rational_option_fits_a_quarter_cylinder_exactly(tmp_path, capsys):
+    """--rational: the NURBS fit of docs/nurbs.md from the command line; the oracle is the cylinder itself."""
+    u, v = np.meshgrid(np.linspace(0, np.pi / 2, 30), np.linspace(0, 1, 8), indexing="ij")
+    path = tmp_path / "cylinder.csv"
+    np.savetxt(path, np.c_[np.cos(u).ravel(), np.sin(u).ravel(), v.ravel()], delimiter=",",
+               header="x,y,z", comments="")
+    out = tmp_path / "cylinder.json"
+    assert main(["fit-surface", str(path), "--size", "3x3", "--degree", "2", "--rational", "--params",
+                 "plane", "-o", str(out)]) == 0
+    assert "NURBS weights from" in capsys.readouterr().out
+    from funcnets.surface.nurbs import NURBSSurface
+
+    surface = NURBSSurface.from_json(out.read_text())
+    s, t = np.random.default_rng(0).random((2, 500))
+    P = surface(s, t)  # anywhere on the patch, not only at the data: on the unit cylinder
+    np.testing.assert_allclose(np.hypot(P[:, 0], P[:, 1]), 1.0, atol=1e-10)
+    assert np.ptp(surface.weights) > 0.1  # rational: a polynomial net of this size cannot be a circle
+
+
+@pytest.mark.parametrize("option", [["--select", "3:4"], ["--tolerance", "0.1"]])
+def test_rational_option_refuses_what_it_does_not_do(tmp_path, capsys, option):
+    path = tmp_path / "pts.csv"
+    np.savetxt(path, np.random.default_rng(0).random((50, 3)), delimiter=",")
+    args = ["fit-surface", str(path), "--rational"] + option
+    assert main(args) == 2
+    assert f"it is not done with {option[0]}" in capsys.readouterr().err

@@ -32,6 +32,9 @@ def register(subparsers):
                    help="the error --tolerance bounds: RMS or largest distance, or the sum of squared "
                         "distances (FITPACK's s) (default rms)")
     p.add_argument("--degree", type=int, default=3, help="polynomial degree (default 3, cubic)")
+    p.add_argument("--rational", action="store_true",
+                   help="fit a NURBS surface (weights learned; exact for circles, cylinders, spheres, "
+                        "tori at degree 2): with --size, points in memory, no --smoothing; docs/nurbs.md")
     p.add_argument("--params", choices=("auto", "plane", "xy"), default="auto",
                    help="parameters of the points: 'plane' (projection on the best-fit plane with "
                         "foot-point correction), 'xy' (x and y scaled to [0, 1]: for height fields "

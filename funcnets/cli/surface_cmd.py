@@ -78,6 +78,10 @@ def _fit_surface(args):
     for path in filter(None, (args.output, args.plot, args.rhino, args.obj)):
         check_writable(path)  # before the fit, not after it
     table_png = derived_path(args.plot, "_selection") if args.plot and args.select else None
+    if args.rational and (args.select or args.tolerance is not None or streamed):
+        what = "--select" if args.select else "--tolerance" if args.tolerance is not None else ".npy (streamed) input"
+        raise ParameterError(f"--rational fits a NURBS surface of one --size to points in memory; it is not "
+                             f"done with {what}. Use --rational --size MxN on a .csv/.xyz/.ply file.")
     if streamed and args.tolerance is not None:
         raise ParameterError("--tolerance needs the points in memory: it is not done for .npy (streamed) "
                              "input. Use --size, or a .csv/.xyz/.ply file.")
@@ -106,7 +110,7 @@ def _fit_surface(args):
                               degree=args.degree, smoothing=smoothing, roughness=args.roughness)
     else:
         surface = fit_surface(points, params=params, size=_size(args.size), degree=args.degree,
-                              smoothing=smoothing, roughness=args.roughness)
+                              smoothing=smoothing, roughness=args.roughness, rational=args.rational)
     return _report(args, surface, points)
 
 
@@ -189,6 +193,9 @@ def _report(args, surface, points):
     meta = surface.metadata
     print(f"{meta['n_points']} points, {surface.size[0]} x {surface.size[1]} control points, degree "
           f"{surface.degree[0]}, parameters: {meta['parameterization']}")
+    weights = getattr(surface, "weights", None)
+    if weights is not None:  # --rational: a NURBS surface
+        print(f"NURBS weights from {np.min(weights):.6g} to {np.max(weights):.6g}")
     if meta.get("parameterization_reason"):  # --params auto: which rule chose them
         print(f"parameters chosen: {meta['parameterization_reason']}")
     print(f"distance to the data: rms {meta['rms_error']:.6g}  mean {meta['mean_error']:.6g}  "
