@@ -95,3 +95,23 @@ def test_fit_surface_chooses_the_weight_and_edf_of_the_general_path(seed):
     general = solve_lstsq(MatrixSystem(A, b), weights=w, penalty="gcv", penalty_matrix=P)
     assert surf.metadata["smoothing"] == pytest.approx(general.penalty, rel=1e-6)
     assert surf.metadata["edf"] == pytest.approx(general.edf, rel=1e-8)
+
+
+@pytest.mark.parametrize("size", [12, 48])  # the dense eigenproblem, and the banded search (K > 2000)
+def test_the_energies_searched_side_by_side_choose_as_one_after_the_other(monkeypatch, size):
+    """roughness='auto' searches its energies in threads above PARALLEL_UNKNOWNS: the same choice, exactly."""
+    from funcnets.learn.smoothing import _search
+
+    rng = np.random.default_rng(size)
+    u, v = rng.random((2, 4000))
+    X = np.c_[u, v, np.sin(3 * u) * np.cos(2 * v) + 0.05 * rng.standard_normal(4000)]
+    results = {}
+    for mode, unknowns in (("serial", 10**9), ("threads", 1)):
+        monkeypatch.setattr(_search, "PARALLEL_UNKNOWNS", unknowns)
+        monkeypatch.setattr(_search, "cores", lambda: 2)
+        surf = fit_surface(X, params="xy", size=size, smoothing="gcv")
+        results[mode] = surf.metadata, surf.control_points
+    (serial, P1), (threads, P2) = results["serial"], results["threads"]
+    for key in ("smoothing", "roughness", "edf", "gcv", "roughness_gcv"):
+        assert threads[key] == serial[key], key
+    np.testing.assert_array_equal(P2, P1)

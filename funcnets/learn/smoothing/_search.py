@@ -60,6 +60,7 @@ Examples
 (True, True)
 """
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,7 +68,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.optimize import minimize_scalar
 
-from ..._blas import one_thread
+from ..._blas import cores, one_thread
 from ..._progress import counter
 from ...errors import FitError, ParameterError, SingularSystemError
 from ._kronecker import locate, refine_near
@@ -222,9 +223,9 @@ def choose_roughness(normal, candidates, constraints=None, grid=LAMBDA_GRID, sol
             f"Got {type(candidates).__name__} {candidates!r:.60} instead.")
     tol = score_tolerance(normal)
     best, scores, errors = None, {}, []
-    for name, P in candidates.items():
+    for (name, P), searched in zip(candidates.items(), _searches(normal, candidates, constraints, grid)):
         try:
-            weight, info = choose_weight(normal, P, constraints, grid)
+            weight, info = searched()
             if solve is not None:
                 info = solve(P, weight, info)
         except SingularSystemError as err:
@@ -238,6 +239,39 @@ def choose_roughness(normal, candidates, constraints=None, grid=LAMBDA_GRID, sol
         raise errors[0]
     best[3].update(roughness=best[0], roughness_gcv=scores)
     return best
+
+
+#: Unknowns from which the candidates' weight searches run side by side, one thread each.
+PARALLEL_UNKNOWNS = 400
+
+
+def _searches(normal, candidates, constraints, grid):
+    """Each candidate's :func:`choose_weight`, as a function returning its result or raising its error.
+
+    With several candidates, at least :data:`PARALLEL_UNKNOWNS` unknowns and more
+    than one core, the searches run in threads, one a candidate (LAPACK releases
+    the GIL), with BLAS on one thread each; every search is what it would be
+    alone, so the choice is the serial one.
+    """
+    def search(P):
+        try:
+            result = choose_weight(normal, P, constraints, grid)
+        except SingularSystemError as err:
+            return err
+        return result
+
+    def outcome(result):
+        def get():
+            if isinstance(result, SingularSystemError):
+                raise result
+            return result
+        return get
+
+    penalties = list(candidates.values())
+    if len(penalties) < 2 or normal.G.shape[0] < PARALLEL_UNKNOWNS or cores() < 2:
+        return [lambda P=P: choose_weight(normal, P, constraints, grid) for P in penalties]
+    with one_thread(), ThreadPoolExecutor(min(len(penalties), cores())) as pool:
+        return [outcome(r) for r in pool.map(search, penalties)]
 
 
 def score_tolerance(normal):
