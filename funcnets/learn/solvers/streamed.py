@@ -78,6 +78,7 @@ from ..._validation import WeightTally
 from ...errors import DataError, FitError, ParameterError
 from ..fitted import FittedNetwork
 from ..form.linear_form import _resolve_bases
+from ..form.step4 import free_directions, rank
 from ..sources.arrays import CHUNK_ROWS, ArraySource, IterableSource, as_source, is_streamed
 from ..sources.protocol import WEIGHTS, ChunkSource, Range, StreamErrors, Sums, _Trailing, is_dask
 from ..tensor import tensor_normal_equations
@@ -136,10 +137,29 @@ class Passes:
         G, h, bb = sums["G"], sums["h"], sums["bb"]
         homogeneous = not sums["rhs_nonzero"]
         null = _root_system(sums["G_null"]) if homogeneous and "G_null" in sums else None
-        form.complete_streamed(G, scan["ranges"], homogeneous, sums["G_any"])
+        self._complete_gauge(G, homogeneous)
         C, d = fix_gauge(form, *form.constraint_system(None), _root_system(G), None, homogeneous, null)
         system = job.system(scan["n"], scan["weights"]["zero"] if "weights" in scan else 0)
         return solve_normal(system, G, h, bb, C, d, job.penalty, self.problem.max_condition, refine)
+
+    def _complete_gauge(self, G, homogeneous):
+        """The general Step 4 on the summed normal matrix ``G``, before ``fix_gauge``.
+
+        Where the constraints so far fix every direction the data leave free (a
+        theorem's model), there is nothing to add, and no pass; else one more
+        pass sums the normal matrices of the chunks permuted (``G_any``), which
+        tell the gauge from what these data happen to leave free.
+        """
+        form = self.form
+        if form.general_constraints is not None:
+            return
+        if not homogeneous:
+            N = free_directions(G)
+            if rank(form.constraint_system(None)[0] @ N) >= N.shape[1]:
+                form.complete_streamed(G, self.scan["ranges"], homogeneous)  # fixed: adds nothing
+                return
+        G_any = self.source.reduce(self.job.permuted_normal, desc=f"{form.spec.name}: gauge (Step 4)")
+        form.complete_streamed(G, self.scan["ranges"], homogeneous, G_any)
 
     def errors(self, solution):
         """The training errors from one pass (and the rss where the normal equations lost it)."""
@@ -243,14 +263,18 @@ class _Job:
         system, weights = self._system(chunk)
         out["G"], out["h"], out["bb"] = normal_equations(system, weights)
         out["rhs_nonzero"] = not self.form.rhs_is_zero(_data(chunk))
-        # the general Step 4 (funcnets.learn.form.step4): what the chunk with every input and
-        # output permuted on its own leaves free is a gauge, not a coincidence of these data
-        out["G_any"], _, _ = normal_equations(FormSystem(self.form, self.form.permuted(_data(chunk))), weights)
         if not out["rhs_nonzero"] and any(self.form.automatic):
             # a homogeneous system's gauge is what the design with shuffled outputs leaves
             # free (funcnets.learn.gauge); shuffled within the chunk, the same on any worker
             out["G_null"], _, _ = normal_equations(shuffled_outputs(self.form, _data(chunk)), weights)
         return out
+
+    def permuted_normal(self, chunk):
+        """The normal matrix of the chunk with every input and output permuted on its own: what
+        it leaves free is a gauge, not a coincidence of these data (the general Step 4,
+        :mod:`funcnets.learn.form.step4`)."""
+        system, weights = self._system(chunk)
+        return normal_equations(FormSystem(self.form, self.form.permuted(_data(chunk))), weights)[0]
 
     def _system(self, chunk):
         w = chunk.get(WEIGHTS)
