@@ -157,6 +157,8 @@ def _specialize(solutions, known):
     try:
         found = sympy.solve(equations, sorted(free, key=str), dict=True) if free else [{}]
     except (NotImplementedError, TypeError, ValueError):
+        # sympy cannot solve these identities for the constants (its NotImplementedError says so):
+        # no specialization is found, and the caller leaves the equation unsolved, saying so
         return None
     for fixed in found:
         if all(sympy.simplify(e.xreplace(fixed)) == 0 for e in identities):
