@@ -99,7 +99,7 @@ def test_fit_surface_chooses_the_weight_and_edf_of_the_general_path(seed):
 
 @pytest.mark.parametrize("size", [12, 48])  # the dense eigenproblem, and the banded search (K > 2000)
 def test_the_energies_searched_side_by_side_choose_as_one_after_the_other(monkeypatch, size):
-    """roughness='auto' searches its energies in threads above PARALLEL_UNKNOWNS: the same choice, exactly."""
+    """roughness='auto' searches its energies in threads above PARALLEL_UNKNOWNS: the same choice."""
     from funcnets.learn.smoothing import _search
 
     rng = np.random.default_rng(size)
@@ -112,6 +112,9 @@ def test_the_energies_searched_side_by_side_choose_as_one_after_the_other(monkey
         surf = fit_surface(X, params="xy", size=size, smoothing="gcv")
         results[mode] = surf.metadata, surf.control_points
     (serial, P1), (threads, P2) = results["serial"], results["threads"]
-    for key in ("smoothing", "roughness", "edf", "gcv", "roughness_gcv"):
-        assert threads[key] == serial[key], key
-    np.testing.assert_array_equal(P2, P1)
+    assert threads["roughness"] == serial["roughness"]
+    for key in ("smoothing", "edf", "gcv"):  # to rounding: BLAS may run on other threads serially
+        assert threads[key] == pytest.approx(serial[key], rel=1e-9), key
+    for name, score in serial["roughness_gcv"].items():
+        assert threads["roughness_gcv"][name] == pytest.approx(score, rel=1e-9), name
+    np.testing.assert_allclose(P2, P1, rtol=0, atol=1e-9 * np.max(np.abs(P1)))

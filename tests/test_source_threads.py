@@ -21,7 +21,8 @@ class _Moments:
     def __call__(self, chunk):
         self.threads.add(threading.get_ident())
         x = chunk["x"].reshape(-1, 3)
-        return protocol.Sums(gram=x.T @ x, total=float(np.sum(x)), n=len(x))
+        # einsum, not BLAS: the same numbers whatever threads a BLAS would use
+        return protocol.Sums(gram=np.einsum("ri,rj->ij", x, x), total=float(np.sum(x)), n=len(x))
 
 
 def _chunks(seed=0, n_chunks=23):
