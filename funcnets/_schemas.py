@@ -87,6 +87,9 @@ _DIAGNOSTICS = {
     "n_constraints": _COUNT, "n_equations": _COUNT, "condition": REAL, "rss": Seq(REAL),
     "penalty": AnyOf(Choice("gcv"), REAL), "gcv": REAL, "edf": REAL, "objective": REAL,
     "gauge": Map(Number(null=True)), "output_signs": Map(Choice(1, -1)), "step4": Seq(Text()),
+    "branch": Record({"chosen": NAME, "rule": Text(), "scores": Map(Record({
+        "bic": REAL, "rss": Number(lo=0), "parameters": _COUNT, "n": _COUNT, "error": Text()}))},
+        required=("chosen", "rule", "scores")),
 }
 
 #: A fitted file's model (ModelSpec.to_dict); srepr.py parses its expressions, constraints, solutions.
@@ -100,7 +103,9 @@ _SPEC = Record({
 }, required=_SPEC_FIELDS)
 
 FITTED_FILE = Record({
-    "version": VERSION, "spec": _SPEC, "coefficients": Numbers(2),
+    "version": VERSION, "spec": _SPEC,
+    # no rows: a model with nothing linear left to learn (d'Alembert's cos(a x), its a projected)
+    "coefficients": AnyOf(Seq(REAL, length=0), Numbers(2)),
     "bases": Map(BASIS), "given_bases": Map(BASIS),
     "vector_outputs": Map(Flag()),
     "diagnostics": Record(_DIAGNOSTICS),

@@ -323,6 +323,8 @@ def _diagnostics_table(fitted):
         pairs.append(("Gauge", ", ".join(f"{k} = {_number(v)}" for k, v in d["gauge"].items())))
     if d.get("step4"):  # the general Step 4's constraints (funcnets.learn.form.step4), also from a file
         pairs.append(("Step 4", ", ".join(d["step4"])))
+    if d.get("branch"):  # the branch of the general solution the data chose (learn.solvers.branches)
+        pairs.append(("Branch", d["branch"]["chosen"]))
     cells = [[f"{key}:", _number(value)] for key, value in pairs]
     half = (len(cells) + 1) // 2
     rows = [left + right for left, right in zip(cells[:half], cells[half:] + [["", ""]])]
@@ -365,9 +367,27 @@ def _errors_table(fitted):
     return _Table("Training errors", ["output"] + keys, rows, "l" + "r" * len(keys))
 
 
+def _branch_tables(fitted):
+    """Every branch of the general solution with its score, the chosen one marked (none or one table)."""
+    choice = fitted.diagnostics.get("branch")
+    if not choice:
+        return []
+    rows = []
+    for name, s in choice["scores"].items():
+        mark = "chosen" if name == choice["chosen"] else ""
+        if "bic" in s:
+            rows.append([name, str(s["parameters"]), _number(float(s["rss"])), f"{s['bic']:.1f}", mark])
+        else:  # the first sentence of why it could not be fitted
+            reason = s["error"].split(": ", 1)[0].split(". ", 1)[0]
+            rows.append([name, "", "", "", "not fitted: " + (reason[:44] + "..." if len(reason) > 44 else reason)])
+    return [_Table("Branches of the general solution (BIC; a near tie to the fewest constants)",
+                   ["branch", "constants", "RSS", "BIC", ""], rows, "lrrrl")]
+
+
 def _fitted_tables(fitted):
-    """The tables of a summary: diagnostics, coefficients, training errors."""
-    return [_diagnostics_table(fitted), *_coefficient_tables(fitted), _errors_table(fitted)]
+    """The tables of a summary: diagnostics, branches chosen among, coefficients, training errors."""
+    return [_diagnostics_table(fitted), *_branch_tables(fitted), *_coefficient_tables(fitted),
+            _errors_table(fitted)]
 
 
 def _text_lines(table):

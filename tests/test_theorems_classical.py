@@ -200,15 +200,7 @@ def test_dalembert_fit_exact_and_noisy_learns_the_frequency():
     assert abs(float(noisy.coefficients("a")) - 1.3) < 0.01
 
 
-@pytest.mark.parametrize("branch", [
-    lambda u: np.cosh(0.9 * u),  # the hyperbolic branch (a imaginary): the network states cos only
-    lambda u: np.ones_like(u),   # the constant solution f = 1 (a = 0)
-], ids=["cosh", "constant"])
-def test_dalembert_branches_the_network_does_not_state_are_refused_not_fitted_wrongly(branch):
-    result = fn.simplify("f(x + y) + f(x - y) = 2*f(x)*f(y)")
-    x, y = np.random.default_rng(1).uniform(-1, 1, (2, 300))
-    with pytest.raises(fn.FitError, match="do not determine the constants a|two different points"):
-        fn.fit(result, {"x": x, "y": y, "z": branch(x + y) + branch(x - y)}, bases=Polynomial(1))
+# d'Alembert's other branches (cosh, 1, 0) are fitted and chosen by the data: tests/test_branches.py.
 
 
 def test_the_new_theorems_come_before_the_step_4_theorems():

@@ -1,9 +1,9 @@
 """The Levi-Civita equation f(s + t) = sum_k a_k(s) b_k(t) (issue 26, part 3).
 
 Its solutions are exponential polynomials; the network states the branch of n
-distinct real exponents.  Checked by sympy substitution, by the exponential
-polynomials the network leaves out (polynomial factors, cosines), and by the
-lookalikes it must decline.
+distinct real exponents (the others are branches of the step, fitted in
+tests/test_branches.py).  Checked by sympy substitution, by the exponential
+polynomials of the other branches, and by the lookalikes it must decline.
 """
 
 import numpy as np
@@ -102,12 +102,5 @@ def test_a_zero_exponent_is_a_constant_term_not_a_degenerate_fit():
     assert np.allclose([float(fitted.coefficients(k)) for k in ("c_1", "c_2")], [1, 2], atol=1e-8)
 
 
-@pytest.mark.parametrize("truth", [
-    lambda u: 2 * np.exp(0.5 * u),              # one exponential: the other pair is free
-    lambda u: (1 + u) * np.exp(0.5 * u),        # coinciding exponents (u exp(l u))
-    lambda u: np.cos(u),                        # complex exponents
-], ids=["one", "polynomial-factor", "cos"])
-def test_branches_the_network_does_not_state_are_refused_not_fitted_wrongly(truth):
-    result = fn.simplify("f(x + y) = a(x)*b(y) + c(x)*d(y)")
-    with pytest.raises(fn.FitError, match="do not determine the constants lambda_1, lambda_2"):
-        fn.fit(result, _pairs(3, truth), bases=Polynomial(1))
+# The branches the network does not state (one exponential, polynomial factors, cosines) are
+# fitted and chosen by the data: tests/test_branches.py.

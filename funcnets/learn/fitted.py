@@ -343,7 +343,8 @@ class FittedNetwork:
                     raise FileFormatError(f"The fitted-network JSON's basis of {n!r} is invalid: {err}") from None
             form.signs = _output_signs(data["diagnostics"].get("output_signs", {}), spec)
             form.attach_bases(bases, None, refit=False)
-            coef = np.array(data["coefficients"], dtype=float)  # rows of finite numbers (FITTED_FILE)
+            coef = np.array(data["coefficients"], dtype=float).reshape(len(data["coefficients"]), -1) \
+                if data["coefficients"] else np.zeros((0, 1))  # rows of finite numbers (FITTED_FILE), or none
             if coef.shape[1] != 1 and not any(data["vector_outputs"].values()):
                 raise FileFormatError(
                     f"The fitted-network JSON's 'coefficients' have {coef.shape[1]} columns, but its "

@@ -3,7 +3,9 @@
 Symbolic check (per Step-3 step): substitute the general solution into both
 sides of the matched equation, cancel ``f(f^-1(u)) = u``, expand (logs and
 powers with positive arguments) and require zero; likewise the first side
-against the expression that replaced the links.
+against the expression that replaced the links.  Where the last step states
+several branches of its general solution (:mod:`funcnets.simplify.branches`),
+each is checked the same way.
 
 Numeric check (independent of the symbolic one): draw random admissible
 functions for the functions of the simplified network (random invertible
@@ -272,6 +274,13 @@ def verify(result, n_points=64, seed=0, tolerance=1e-8):
     report.unsolved_sites = _coincident_units(result.network) if result.unsolved else []
     _symbolic(result, report)
     _numeric(result, report, n_points, np.random.default_rng(seed))
+    for name, branch in list(result.branches.items())[1:]:  # the other families of the last step
+        other = VerificationReport(n_points=n_points, unsolved_sites=report.unsolved_sites)
+        _symbolic(branch, other)
+        _numeric(branch, other, n_points, np.random.default_rng(seed))
+        report.symbolic += [(f"branch {name}: {label}", ok) for label, ok in other.symbolic[-2:]]
+        report.max_error = max(report.max_error, other.max_error)
+        report.max_disagreement = max(report.max_disagreement, other.max_disagreement)
     failed = [label for label, ok in report.symbolic if not ok]
     if failed or report.max_error > tolerance or report.max_disagreement > tolerance:
         raise VerificationError(

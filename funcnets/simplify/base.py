@@ -94,6 +94,10 @@ class Step:
     admissible : dict
         New function name -> "monotone" when the solution uses its inverse
         (verification then draws random invertible functions for it).
+    branches : tuple of Branch
+        Every family of the general solution the theorem states
+        (:mod:`funcnets.simplify.branches`), the one of ``solution`` first;
+        empty when the solution is one family.
     """
 
     theorem: str
@@ -109,6 +113,7 @@ class Step:
     note: str = ""
     step: int = 3
     admissible: dict = field(default_factory=dict)
+    branches: tuple = field(default=(), compare=False)
 
 
 class Theorem(abc.ABC):

@@ -23,12 +23,15 @@ import sympy
 from ..network import PRODUCT, SUM, Network
 from ..network.mathtext import MathText
 from .base import Theorem
-from .matching import applied_unknown, fresh_name, independent, product_pairs, taken_names, two_link_candidates
-from .rebuild import rebuild, substitute
+from .branches import Branch, make_branch
+from .exponential_polynomials import branch_solution, structures
+from .matching import applied_unknown, independent, product_pairs, taken_names, two_link_candidates
+from .rebuild import substitute
 
 __all__ = ["LeviCivitaEquation"]
 
-_u = sympy.Symbol("u")
+def _order(blocks):
+    return sum(m if kind == "R" else 2 * m for kind, m in blocks)
 
 
 class LeviCivitaEquation(Theorem):
@@ -54,11 +57,12 @@ class LeviCivitaEquation(Theorem):
     Conditions
     ----------
     f continuous (or measurable); s and t vary independently over the real
-    line (or intervals).  Other branches of the general solution, not stated
-    by the network: coinciding exponents give polynomial factors
-    (u exp(lambda u)); complex pairs give exp(alpha u) cos(beta u) and
-    exp(alpha u) sin(beta u); fewer than n terms when some c_k = 0.  The
-    pairs (c_k, lambda_k) are unique up to their order; (a, b) only up to
+    line (or intervals).  The other branches of the general solution are
+    stated too (``step.branches``, :mod:`~funcnets.simplify.exponential_polynomials`):
+    coinciding exponents give polynomial factors (c_1 + c_2 u) exp(lambda u),
+    complex pairs exp(alpha u) (c_1 cos(beta u) + c_2 sin(beta u)), and
+    lower orders fewer terms (their other pairs a_k = b_k = 0).  The pairs
+    (c_k, lambda_k) are unique up to their order; (a, b) only up to
     a -> a M, b -> b M^-1 (M invertible): the output does not determine
     them.
 
@@ -77,9 +81,11 @@ class LeviCivitaEquation(Theorem):
     exponents lambda_k, inside exp, are optimized, and for each trial the
     c_k are linear least squares.  Relabelling the pairs fits the same, so
     the exponents come back ascending; a zero exponent is a constant term.
-    Data from a branch the network does not state (one exponential,
-    coinciding exponents, cosines) leave the exponents undetermined, and
-    ``fn.fit`` refuses them with a FitError saying so.
+    ``fn.fit`` fits every branch so (beta and -beta fit the same: beta > 0)
+    and keeps the one the data choose by BIC
+    (:mod:`funcnets.learn.solvers.branches`); a branch whose exponents the
+    data do not determine (distinct exponents on data from one
+    exponential) drops out.
     """
 
     name = "levi_civita_equation"
@@ -90,31 +96,36 @@ class LeviCivitaEquation(Theorem):
         return two_link_candidates(self, net, _match)
 
     def apply(self, net, match):
-        taken = taken_names(net)
         pairs, (w1, w2) = match.data["pairs"], match.data["weights"]
         n = len(pairs)
-        c = [sympy.Symbol(fresh_name(f"c_{k}", taken)) for k in range(1, n + 1)]
-        lam = [sympy.Symbol(fresh_name(f"lambda_{k}", taken)) for k in range(1, n + 1)]
         s, t = match.data["args"]
         sv = s if isinstance(s, sympy.Symbol) else sympy.Symbol("s")
         tv = t if isinstance(t, sympy.Symbol) else sympy.Symbol("t")
-        solution = {match.data["f"]: sympy.Lambda(_u, sympy.Add(*[ck * sympy.exp(lk * _u)
-                                                                   for ck, lk in zip(c, lam)]))}
-        for (a, b), ck, lk in zip(pairs, c, lam):
-            solution[a] = sympy.Lambda(sv, ck * sympy.exp(lk * w1 * sv))
-            solution[b] = sympy.Lambda(tv, sympy.exp(lk * w2 * tv))
-        result = substitute(match.equation.lhs, solution)
-        network = rebuild(net, {match.site: result}, solution, {})
         f = match.data["f"]
+        common = (MathText(f"${f}$ continuous"), MathText(f"${s}$ and ${t}$ vary independently over the real line"))
+        branches = []
+        for name, blocks in structures(n):
+            _, shape, factors, constants = branch_solution(blocks, pairs, sv, tv, w1, w2, taken_names(net))
+            solution = {f: shape, **factors}
+            result = substitute(match.equation.lhs, solution)
+            conditions = common + (MathText(f"the branch {name} of order {_order(blocks)}"
+                                            f" (constants ${', '.join(constants)}$)"),)
+            note = (f"The translates of {f} separate into {n} products, so {f} is an exponential "
+                    f"polynomial of order at most {n}; this branch is {name}.")
+            branches.append(make_branch(net, match, name, solution, result, conditions, note))
+        stated = branches[0]
+        lam = [c for c in stated.parameters if c.startswith("lambda")]
+        conditions = common + (
+            MathText(f"the branch of {n} distinct real exponents ${', '.join(lam)}$; coinciding exponents "
+                     "(polynomial factors), complex ones (cosines and sines) and fewer terms are "
+                     "stated as branches of their own"),
+            MathText("the pairs $(c_k, lambda_k)$ unique up to their order; "
+                     f"the factors of the {n} products only up to an invertible matrix"))
+        branches[0] = Branch(stated.name, stated.solution, stated.result, stated.network, conditions,
+                             stated.parameters, stated.note)
         return self.make_step(
-            match, solution=solution, result=result, network=network,
-            conditions=(MathText(f"${f}$ continuous"),
-                        MathText(f"${s}$ and ${t}$ vary independently over the real line"),
-                        MathText(f"the branch of {n} distinct real exponents "
-                                 f"${', '.join(map(str, lam))}$: coinciding exponents give polynomial "
-                                 "factors, complex ones cosines and sines"),
-                        MathText(f"the pairs $({c[0]}, {lam[0]})$, ... unique up to their order; "
-                                 f"the factors of the {n} products only up to an invertible matrix")),
+            match, solution=stated.solution, result=stated.result, network=stated.network,
+            conditions=conditions, branches=tuple(branches),
             note=(f"The translates of {f} separate into {n} products, so {f} is an exponential "
                   f"polynomial of order {n}: {n} exponents to learn inside exp and {n} "
                   "coefficients in front of them."),

@@ -16,7 +16,9 @@ theorem builds networks the same way:
 * a product is a :data:`~funcnets.PRODUCT` neuron; an integer power a
   product of repeated links; ``a**c`` with a constant ``c`` is
   ``exp(c*log(a))``;
-* ``exp``, ``log``, ``sqrt``, ``sin``, ``cos`` are concrete functions.
+* ``exp``, ``log``, ``sqrt``, ``sin``, ``cos``, ``cosh`` are concrete functions; a number
+  alone is a weighted link from ``one`` (and links of weight 0 from ``one`` of the other
+  inputs, which stay linked).
 
 Equal subexpressions become one neuron.  Unevaluated sums and products
 (``sympy.Add(..., evaluate=False)``) keep their order, which is how the
@@ -51,6 +53,7 @@ CONCRETE = {
     sympy.log: ("log", sympy.Lambda(_t, sympy.log(_t))),
     sympy.sin: ("sin", sympy.Lambda(_t, sympy.sin(_t))),
     sympy.cos: ("cos", sympy.Lambda(_t, sympy.cos(_t))),
+    sympy.cosh: ("cosh", sympy.Lambda(_t, sympy.cosh(_t))),
 }
 """sympy function -> (name, Lambda) of the concrete neural functions the rebuild may add."""
 
@@ -157,6 +160,12 @@ class _Builder:
             return self.net.neuron(PRODUCT, *(self.unit(f) for f in rest))
         if isinstance(expr, sympy.Pow):
             return self._power(expr)
+        if expr.is_number:  # a constant output (d'Alembert's f = 1): the number times one(x), and
+            # one(y), ... of weight 0, so that every input stays linked (the network is a constant
+            # function of them, not a network with unused inputs)
+            one = self.concrete(*ONE)
+            links = [self.net.neuron(one, handle) for handle in self.inputs.values()]
+            return self.net.neuron(SUM, *links, weights=[_weight(expr)] + [0] * (len(links) - 1))
         raise SimplificationError(
             f"The simplified network cannot represent the expression {expr} with neurons."
         )

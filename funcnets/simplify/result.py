@@ -151,6 +151,29 @@ class Simplification:
         return composed
 
     @property
+    def branches(self):
+        """Branch name -> the simplification with that branch of the last step's general solution.
+
+        Empty unless the last step states several families of solutions
+        (:mod:`funcnets.simplify.branches`: d'Alembert's cos, cosh, 1, 0);
+        then the first entry is this simplification's own branch.  Each
+        entry is a Simplification with one family (no branches of its own),
+        which ``fn.fit`` fits as it is.
+        """
+        last = self.steps[-1] if self.steps else None
+        if last is None or not last.branches:
+            return {}
+        if "branches" not in self._cache:
+            out = {}
+            for branch in last.branches:
+                step = replace(last, solution=branch.solution, result=branch.result, network=branch.network,
+                               conditions=branch.conditions, note=branch.note or last.note, branches=())
+                out[branch.name] = Simplification(branch.network, self.original, self.steps[:-1] + (step,),
+                                                  self.unsolved, self.rejected)
+            self._cache["branches"] = out
+        return dict(self._cache["branches"])
+
+    @property
     def message(self):
         """One paragraph saying what happened."""
         net = self.original

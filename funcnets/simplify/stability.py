@@ -26,6 +26,7 @@ import sympy
 from ..network import PRODUCT, SUM, Network
 from ..network.mathtext import MathText
 from .base import Theorem
+from .branches import Branch, make_branch
 from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild
 
@@ -48,8 +49,10 @@ class MaxStability(Theorem):
     the branch of shape kappa != 0, with the exponent r = -1/kappa:
     F(u) = exp(-(c + d u)^r), a(n) = n^(1/r), b(n) = (c / d) (n^(1/r) - 1),
     so the output becomes z = exp(-n (c + d x)^r) (the CDF of the maximum of
-    n draws).  The branch kappa = 0 (Gumbel) is F(u) = exp(-exp(-(u - m) / s)),
-    a(n) = 1, b(n) = s log(n).  Min-stability: 1 - F is the same function.
+    n draws).  The branch kappa = 0 (Gumbel) is F(u) = exp(-exp(c u + d)),
+    a(n) = 1, b(n) = log(n) / c (location -d/c, scale -1/c), the output
+    z = exp(-n exp(c x + d)); it is stated too (``step.branches``: "gev",
+    "gumbel").  Min-stability: 1 - F is the same function.
 
     Conditions
     ----------
@@ -80,6 +83,10 @@ class MaxStability(Theorem):
     errors are those in z to first order, and the best ends are polished
     with the errors in z itself (as ``nonlinear.refine`` measures them).
     Samples of maxima (an empirical CDF) give the least-squares fit in z.
+    ``fn.fit`` fits the Gumbel branch too (linear in c, d once log(-log z / n)
+    is taken) and keeps the branch the data choose by BIC
+    (:mod:`funcnets.learn.solvers.branches`): the GEV's shape must earn its
+    constant.
     """
 
     name = "max_stability"
@@ -103,8 +110,18 @@ class MaxStability(Theorem):
         if self.scaled:
             solution[data["a"]] = sympy.Lambda(n_var, n_var ** (1 / r))
         network = rebuild(net, {match.site: result}, solution, {})
+        conditions, note = self._conditions(data, c, d, r), self._note(data, c, d, r)
+        branches = ()
+        if self.scaled:  # the shape 0: Gumbel, a(n) = 1 (GumbelStability's solution)
+            solved, shift, limit = GumbelStability._solved(c, d, None, n_var, x, n)
+            gumbel = {data["F"]: sympy.Lambda(_u, 1 - solved if data["minimum"] else solved),
+                      data["b"]: sympy.Lambda(n_var, shift), data["a"]: sympy.Lambda(n_var, sympy.Integer(1))}
+            branches = (Branch("gev", solution, result, network, conditions, tuple(network.constants), note),
+                        make_branch(net, match, "gumbel", gumbel, limit,
+                                    GumbelStability._conditions(data, c, d, None),
+                                    GumbelStability._note(data, c, d, None)))
         return self.make_step(match, solution=solution, result=result, network=network,
-                              conditions=self._conditions(data, c, d, r), note=self._note(data, c, d, r))
+                              conditions=conditions, note=note, branches=branches)
 
     @staticmethod
     def _solved(c, d, r, n_var, x, n):
@@ -116,7 +133,7 @@ class MaxStability(Theorem):
     def _conditions(data, c, d, r):
         return (_every_n(data, f", with ${data['a']}({data['n']}) > 0$"),
                 MathText(f"the shape $kappa = -1/{r}$ nonzero, with ${c} + {d} u > 0$ on the support; "
-                         "the shape 0 is the Gumbel distribution, not stated here"))
+                         "the shape 0 (Gumbel) is stated as a branch of its own"))
 
     @staticmethod
     def _note(data, c, d, r):

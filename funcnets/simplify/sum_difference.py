@@ -26,6 +26,7 @@ import sympy
 from ..network import PRODUCT, SUM, Network
 from ..network.mathtext import MathText
 from .base import Theorem
+from .branches import Branch, make_branch
 from .matching import applied_unknown, fresh_name, independent, taken_names, two_link_candidates
 from .rebuild import rebuild, substitute
 
@@ -169,10 +170,12 @@ class DAlembertEquation(_SumDifference):
 
     Conditions
     ----------
-    f continuous and not identically zero; x and y vary independently over
-    the real line.  a and -a give the same f (a is unique up to its sign);
-    the network states the real branch, cos(a x); data from cosh(b x) need
-    a = i b, which no real constant gives.
+    f continuous; x and y vary independently over the real line.  The
+    general solution has four branches, each stated
+    (``step.branches``): cos(a x) with a real and nonzero (a and -a give the
+    same f: a is unique up to its sign), cosh(b x) with b real and nonzero
+    (a = i b), f = 1 (a = 0) and f = 0.  The network of the step computes
+    the first.
 
     Reference
     ---------
@@ -184,11 +187,11 @@ class DAlembertEquation(_SumDifference):
 
     Learning
     --------
-    By variable projection (:mod:`funcnets.learn.projection`) on the
-    frequency a, inside the cosine (nothing linear is left).  a and -a fit
-    the same: a > 0 is reported (``diagnostics["projected"]["sign"]``).
-    Data from the branches the network does not state (cosh(b x), f = 1)
-    leave a undetermined, and ``fn.fit`` refuses them with a FitError.
+    ``fn.fit`` fits every branch (cos and cosh by variable projection,
+    :mod:`funcnets.learn.projection`, on the frequency inside the function;
+    a and -a fit the same, a > 0 is reported) and keeps the one the data
+    choose by BIC (:mod:`funcnets.learn.solvers.branches`); a branch whose
+    frequency the data do not determine (cos on data from f = 1) drops out.
     """
 
     name = "dalembert_equation"
@@ -215,16 +218,26 @@ class DAlembertEquation(_SumDifference):
         solution, result, network, a = self._solved(net, match, lambda t, a: sympy.cos(a * t), "a")
         x, y = match.data["args"]
         f = match.data["f"]
-        return self.make_step(
-            match, solution=solution, result=result, network=network,
-            conditions=(MathText(f"${f}$ continuous and not identically zero (${f} = 0$ also solves it)"),
-                        MathText(f"${x}$ and ${y}$ vary independently over the real line"),
-                        MathText(f"${a}$ real (${f} = cos({a} t)$), or ${a} = i b$ imaginary "
-                                 f"(${f} = cosh(b t)$); ${a}$ and $-{a}$ give the same ${f}$")),
-            note=("The values at the sum and the difference add up to twice the product of the "
-                  f"values at the parts, as cosines do: the function is cos({a} t), and the "
-                  f"frequency {a} is a constant to learn inside the cosine."),
-        )
+        common = (MathText(f"${f}$ continuous"), MathText(f"${x}$ and ${y}$ vary independently over the real line"))
+        conditions = common + (MathText(f"${a}$ real and nonzero; ${a}$ and $-{a}$ give the same ${f}$ "
+                                        f"(the branches cosh, 1 and 0 are stated besides)"),)
+        note = ("The values at the sum and the difference add up to twice the product of the "
+                f"values at the parts, as cosines do: the function is cos({a} t), and the "
+                f"frequency {a} is a constant to learn inside the cosine.")
+        b = sympy.Symbol(fresh_name("b", taken_names(net) | {a.name}))
+        branches = [Branch("cos", solution, result, network, conditions, (a.name,), note)]
+        for name, shape, extra, text in (
+                ("cosh", sympy.cosh(b * _t), f"${b}$ real and nonzero (${a} = i {b}$ imaginary)",
+                 f"as hyperbolic cosines do: the function is cosh({b} t)"),
+                ("one", sympy.Integer(1), f"${f} = 1$ (${a} = 0$)", "as the constant 1 does"),
+                ("zero", sympy.Integer(0), f"${f} = 0$", "as 0 does")):
+            other = {f: sympy.Lambda(_t, shape)}
+            branches.append(make_branch(net, match, name, other, substitute(match.equation.lhs, other),
+                                        common + (MathText(extra),),
+                                        "The values at the sum and the difference add up to twice the "
+                                        f"product of the values at the parts, {text}."))
+        return self.make_step(match, solution=solution, result=result, network=network,
+                              conditions=conditions, note=note, branches=tuple(branches))
 
     @classmethod
     def examples(cls):

@@ -68,6 +68,10 @@ class ModelSpec:
         Original function name -> sympy Lambda in the learned functions.
     network, original : Network or None
         The simplified and the user's network, when known (not serialized).
+    branches : dict
+        Branch name -> Simplification, where the last step states several
+        families of solutions (:mod:`funcnets.simplify.branches`; ``fn.fit``
+        chooses among them); empty otherwise (not serialized).
     """
 
     name: str
@@ -82,6 +86,7 @@ class ModelSpec:
     solutions: dict = field(default_factory=dict)
     network: object = field(default=None, repr=False, compare=False)
     original: object = field(default=None, repr=False, compare=False)
+    branches: dict = field(default_factory=dict, repr=False, compare=False)
     _families: tuple = field(default=None, init=False, repr=False, compare=False)
 
     # -- constructors ---------------------------------------------------------
@@ -145,7 +150,7 @@ class ModelSpec:
         expressions = {out: links[0] for out, links in simp.network.expressions(indexed="tensors").items()}
         return cls._from_parts(simp.network, simp.original, expressions,
                                constraints=tuple(simp.constraints), gauge=gauge,
-                               solutions=simp.solutions)
+                               solutions=simp.solutions, branches=simp.branches)
 
     @classmethod
     def _from_parts(cls, net, original, expressions, **extra):

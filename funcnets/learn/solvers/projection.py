@@ -49,6 +49,10 @@ What is checked, so that no wrong answer comes back silently:
   function that differs between them (bisymmetry's operator) is one of the
   fit's :attr:`~funcnets.learn.fitted.FittedNetwork.choices`: ``function``
   refuses it, listing both, until ``values={"a": v}`` picks one;
+- *one sign*: when changing the sign of one projected constant alone leaves
+  the residual (the frequency beta of exp(alpha u) (c cos(beta u) + d sin(beta u)),
+  whose d changes sign with it), the positive one is reported and
+  ``diagnostics["projected"]["signs"]`` says so: the function is the same;
 - *pins*: a constraint that fixes a projected constant to a number
   (``c - 1``; weighted Pexider's Step 4 ``c = 1``) is substituted before the
   fit (:func:`pins`), and what is left is fitted by the general least-squares
@@ -341,6 +345,9 @@ class VariableProjection(Learner):
         values = dict(zip(names, map(float, best)))
         info = {"constants": values, "sign": sign, "starts": projection.n_starts, "nfev": projection.nfev,
                 "cost": projection.cost, "singular_values": projection.singular_values}
+        if projection.flips:  # each alone: no other operator to offer (the function is the same)
+            flipped = [names[i] for i in projection.flips]
+            info["signs"] = f"{', '.join(flipped)} and the negative of each alone fit the same; > 0 chosen"
         diagnostics = {"method": "lstsq", "solver": "variable projection", "rank": rank,
                        "condition": projection.condition,
                        "n_coefficients": form.n_columns, "n_free": projection.free.shape[1],
@@ -599,6 +606,12 @@ class _Projection:
         symmetric = len(costs) == 2 and _same(costs[0], costs[1], scale)
         if symmetric:  # P and -P fit the same: the starts with a negative first constant repeat
             starts = [p for p in starts if p[0] > 0] or starts
+        # a constant whose sign alone changes nothing (beta in exp(alpha u) (c cos(beta u) + d sin(beta u)),
+        # d changing sign): its positive representative, only starts with that sign
+        self.flips = [] if symmetric or len(probe) < 2 else [
+            i for i in range(len(probe)) if costs and _same(self._cost(_flipped(probe, [i])), costs[0], scale)]
+        if self.flips:
+            starts = [p for p in starts if all(p[i] > 0 for i in self.flips)] or starts
         ends = []
         for start in starts:
             sol = scipy.optimize.least_squares(self.residual, start, max_nfev=max_nfev, xtol=1e-15,
@@ -624,6 +637,8 @@ class _Projection:
         symmetric = symmetric and _same(self._cost(-best), cost, scale)
         if symmetric and best[0] < 0:
             best = -best
+        self.flips = [i for i in self.flips if _same(self._cost(_flipped(best, [i])), cost, scale)]
+        best = self._folded(best)
         self.permutable = len(best) > 1 and all(
             _same(self._cost(probe[list(order)]), self._cost(probe), scale)
             for order in itertools.permutations(range(len(best))))
@@ -636,6 +651,10 @@ class _Projection:
         self.cost = cost
         return best, (f"{self.names} and their negatives fit the same; {self.names[0]} > 0 chosen"
                       if symmetric else "determined")
+
+    def _folded(self, P):
+        """``P`` with the constants of :attr:`flips` (whose sign alone fits the same) made positive."""
+        return _flipped(P, [i for i in self.flips if P[i] < 0])
 
     def _undefined(self, cost):
         """True for the cost of a point where the model is not finite (the wall of :meth:`residual`)."""
@@ -684,6 +703,7 @@ class _Projection:
             if not _same(other_cost, cost, scale):
                 break
             candidates = (other, -other) if symmetric else (other,)
+            candidates = tuple(self._folded(c) for c in candidates)
             if self.permutable:
                 candidates = tuple(np.sort(c) for c in candidates)
             if not any(np.allclose(c, best, rtol=1e-6, atol=1e-9) for c in candidates):
@@ -770,6 +790,13 @@ def _degrees(spec, names):
 def _generic(k):
     """``k`` distinct positive values of the projected constants, none special (0, 1, equal)."""
     return np.linspace(0.73, 1.37, k)
+
+
+def _flipped(P, indices):
+    """``P`` with the signs of the constants at ``indices`` changed."""
+    out = np.array(P, dtype=float)
+    out[list(indices)] *= -1
+    return out
 
 
 def _same(a, b, scale):

@@ -31,6 +31,7 @@ Examples
 ['rank_limited', 'variable_projection', 'tensor_block', 'linear_program', 'general_least_squares']
 """
 
+from .branches import fit_branches
 from .learners import GeneralLeastSquares, LinearProgram, TensorBlockLeastSquares
 from .projection import VariableProjection
 from .rank import RankLimited
@@ -63,8 +64,13 @@ def learn(problem, source=None):
     """Fit a checked problem with the learner :func:`learner_for` chooses.
 
     ``source``: None for the problem's arrays in memory, or the chunk source
-    of streamed data, which a learner that needs its rows refuses.
+    of streamed data, which a learner that needs its rows refuses.  A model
+    whose general solution has several branches (``spec.branches``:
+    d'Alembert's cos, cosh, 1, 0) has each fitted here and the data choose
+    one (:func:`~funcnets.learn.solvers.branches.fit_branches`, by BIC).
     """
+    if len(problem.spec.branches) > 1:
+        return fit_branches(problem, learn, source)
     learner = learner_for(problem)
     if source is not None:
         learner.refuse_streamed(problem)
