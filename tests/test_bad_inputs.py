@@ -909,6 +909,24 @@ def _(tmp_path):
     fn.fit(AczelBilinear.examples()[0], ArraySource({"s": s, "t": t, "P": s * t}), bases=fn.bases.Polynomial(2))
 
 
+@case("fit: streamed data for a model whose general solution has branches", fn.DataError,
+      ("states 4 branches of its general solution (cos, cosh, one, zero)", "stream one branch"))
+def _(tmp_path):
+    from funcnets.learn.chunked import ArraySource
+
+    x, y = np.random.default_rng(0).uniform(-1, 1, (2, 60))
+    fn.fit(fn.simplify("f(x + y) + f(x - y) = 2*f(x)*f(y)"),
+           ArraySource({"x": x, "y": y, "z": np.cos(x + y) + np.cos(x - y)}), bases=fn.bases.Polynomial(1))
+
+
+@case("fit: data that no branch of the general solution can be fitted to", fn.FitError,
+      ("No branch of the general solution of", "(gev, gumbel)", "[gev]", "[gumbel]"))
+def _(tmp_path):
+    x, n = np.random.default_rng(0).uniform(0.5, 2, (2, 60))
+    fn.fit(fn.simplify("F(x)**n = F(a(n)*x + b(n))"), {"x": x, "n": n, "z": 1 + x},  # no CDF: z > 1
+           bases=fn.bases.Polynomial(1))
+
+
 @case("fit_projected: a model without constants times unknown functions", fn.FitError,
       ("fit_projected needs a model whose unknown constants multiply unknown functions",
        "Fit it with fn.fit"))
