@@ -78,6 +78,7 @@ def render_page(theorem):
             continue
         lines += ["", f"## {section}", ""]
         lines.append(_text_block(body) if section in ("Equation", "General solution") else body)
+    lines += _branch_lines(result)
     lines += [
         "",
         "## Example",
@@ -113,6 +114,23 @@ def render_page(theorem):
     else:
         lines += ["The theorem leaves the network as it is; it only adds the conditions above.", ""]
     return "\n".join(lines)
+
+
+def _branch_lines(result):
+    """The section "Branches" where the example's step states several families of solutions."""
+    if not result.branches:
+        return []
+    lines = ["", "## Branches", "",
+             "The step states every branch of the general solution (`result.branches`); `fn.fit` fits "
+             "each and keeps the one the data choose (`funcnets.learn.solvers.branches`, by BIC).", "",
+             "| branch | solution | output | constants |", "| --- | --- | --- | --- |"]
+    for name, branch in result.branches.items():
+        solution = "; ".join(f"{k} = {sympy.sstr(v.expr)}" for k, v in branch.steps[-1].solution.items()
+                             if v is not None and v.expr != 0 or len(branch.steps[-1].solution) == 1)
+        output = "; ".join(f"{k} = {sympy.sstr(v)}" for k, v in branch.expressions.items())
+        constants = ", ".join(branch.network.constants) or "none"
+        lines.append(f"| {name} | `{solution}` | `{output}` | {constants} |")
+    return lines
 
 
 def render_index():

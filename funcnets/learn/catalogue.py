@@ -1,7 +1,8 @@
 """docs/catalogue.md: every registered theorem with what ``fn.fit`` learns after it.
 
 One row per theorem of :data:`funcnets.simplify.REGISTRY`: its equation,
-general solution and conditions (from the class docstring) and its reference, the learner that
+general solution, the branches its step states (:mod:`funcnets.simplify.branches`)
+and conditions (from the class docstring) and its reference, the learner that
 :func:`funcnets.learn.registry.learner_for` chooses for the simplified first
 example (asked of the registry, so the table names the learner ``fn.fit``
 runs), and what that learner solves, found by building the example's linear
@@ -33,7 +34,7 @@ from .solvers.problem import check_problem
 from .solvers.projection import projected_constants
 from .solvers.registry import learner_for
 
-__all__ = ["render_catalogue", "learned", "learner_of"]
+__all__ = ["render_catalogue", "learned", "learner_of", "branches_of"]
 
 
 def _one_line(text):
@@ -80,6 +81,21 @@ def learned(theorem):
     return _describe(problem.form, spec)
 
 
+def branches_of(theorem):
+    """The branches of the general solution that the first example's step states, in words.
+
+    >>> from funcnets.simplify import get
+    >>> branches_of(get("dalembert_equation"))
+    'cos, cosh, one, zero (fn.fit fits each and keeps the one of smallest BIC)'
+    >>> branches_of(get("cauchy_additive"))
+    'one family'
+    """
+    names = list(simplify(theorem.examples()[0]).branches)
+    if not names:
+        return "one family"
+    return f"{', '.join(names)} (fn.fit fits each and keeps the one of smallest BIC)"
+
+
 def _describe(form, spec):
     """The linear problem of each output of ``form``, in words."""
     parts = []
@@ -108,18 +124,22 @@ def render_catalogue():
         "docs/catalogue.md`; the last two columns are the learner `fn.fit` runs on the "
         "simplified first example of each theorem (`funcnets.simplify.get(name).examples()[0]`), "
         "as `funcnets.learn.registry.learner_for` chooses it, and what that learner solves, found "
-        "by building the example's linear form. The conditions and references are the theorem's own "
-        "(its docstring); each theorem has a worked page in [theory/](theory/index.md).",
+        "by building the example's linear form (for a theorem with branches, of its first branch). "
+        "The branches are the families of the general solution the theorem states; `fn.fit` fits "
+        "each and chooses by the data (`funcnets.learn.solvers.branches`). The conditions and "
+        "references are the theorem's own (its docstring); each theorem has a worked page in "
+        "[theory/](theory/index.md).",
         "",
-        "| theorem | step | equation | general solution | conditions | reference | learner | what fit learns |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| theorem | step | equation | general solution | branches | conditions | reference | learner | "
+        "what fit learns |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for theorem in REGISTRY:
         equation = _one_line(theorem.section("Equation"))
         solution = _one_line(theorem.section("General solution").split("\n\n")[0])
         conditions = _one_line(theorem.section("Conditions"))
         lines.append(f"| [`{theorem.name}`](theory/{theorem.name}.md) | {theorem.step} | {equation} | "
-                     f"{solution} | {conditions} | {_one_line(theorem.reference)} | "
+                     f"{solution} | {branches_of(theorem)} | {conditions} | {_one_line(theorem.reference)} | "
                      f"`{learner_of(theorem)}` | {_one_line(learned(theorem))} |")
     return "\n".join(lines) + "\n"
 

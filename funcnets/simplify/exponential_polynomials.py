@@ -23,7 +23,7 @@ Examples
 >>> name, f, pairs, constants = branch_solution((("R", 2),), (("a_1", "b_1"), ("a_2", "b_2")),
 ...                                             s, t, 1, 1, set())
 >>> f
-Lambda(u, (c_1 + c_2*u)*exp(lambda_1*u))
+Lambda(u, c_1*exp(lambda_1*u) + c_2*u*exp(lambda_1*u))
 >>> pairs["a_2"], pairs["b_2"]
 (Lambda(s, c_2*exp(lambda_1*s)), Lambda(t, t*exp(lambda_1*t)))
 """

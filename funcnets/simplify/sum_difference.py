@@ -164,9 +164,10 @@ class DAlembertEquation(_SumDifference):
 
     General solution
     ----------------
-    f(x) = cos(a x) with a constant a that is real (f = cos(a x)), zero
-    (f = 1) or imaginary, a = i b (f = cosh(b x)); besides, f = 0.  The
-    output becomes z = cos(a (x + y)) + cos(a (x - y)) (= 2 cos(a x) cos(a y)).
+    Four branches: f(x) = cos(a x) (a real, nonzero), f(x) = cosh(b x)
+    (b real, nonzero: a = i b imaginary), f = 1 (a = 0) and f = 0.  The
+    output becomes z = cos(a (x + y)) + cos(a (x - y)) (= 2 cos(a x) cos(a y)),
+    z = cosh(b (x + y)) + cosh(b (x - y)), z = 2 or z = 0.
 
     Conditions
     ----------
