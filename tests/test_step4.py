@@ -275,3 +275,33 @@ def test_many_samples_look_at_a_subsample_first():
     additive = fn.fit(fn.models.additive(3), {"x_1": x[0], "x_2": x[1], "x_3": x[2], "z": x[0] + x[1]**2 + x[2]**3},
                       bases=bases.Polynomial(3))
     assert additive._form.general_constraints == () and len(additive.spec.constraints) == 2
+
+
+def _switched():
+    """z = f(x) + s g(y): g is seen only where the switch s is 1."""
+    net = fn.Network("switched")
+    x, y, s = net.inputs("x", "y", "s")
+    f, g = net.function("f"), net.function("g")
+    net.output("z", net.neuron(fn.SUM, net.neuron(f, x), net.neuron(fn.PRODUCT, s, net.neuron(g, y))))
+    rng = np.random.default_rng(4)
+    x_, y_ = rng.uniform(-1, 1, (2, 300))
+    s_ = (np.arange(300) % 3 == 0).astype(float)
+    return net, {"x": x_, "y": y_, "s": s_, "z": x_**2 - x_ + s_ * (1 + y_)}
+
+
+@pytest.mark.parametrize("how", ["lstsq", "minimax"])
+def test_rows_of_weight_zero_are_no_data_for_the_general_step_4(how):
+    """The rows with s = 1, the only ones that pin g, weigh 0: g is then free as on the other rows
+    alone, and fixed as an unweighted fit of those rows fixes it (it raised SingularSystemError)."""
+    net, data = _switched()
+    kept = data["s"] == 0
+    weights = np.where(kept, np.random.default_rng(5).uniform(0.5, 2.0, 300), 0.0)
+    weighted = fn.fit(net, data, bases=bases.Polynomial(2), weights=weights, method=how)
+    alone = fn.fit(net, {k: v[kept] for k, v in data.items()}, bases=bases.Polynomial(2), method=how)
+    assert weighted.diagnostics["step4"] == alone.diagnostics["step4"]
+    assert len(weighted.diagnostics["step4"]) == 3  # g's three coefficients (data values of y)
+    grid = np.linspace(-1, 1, 21)
+    assert np.max(np.abs(weighted.function("f")(grid) - (grid**2 - grid))) < 1e-10  # the true f
+    assert np.max(np.abs(weighted.function("g")(grid))) < 1e-10  # what no data determine: the gauge
+    probe = {"x": grid, "y": grid, "s": np.zeros(21)}
+    assert np.allclose(weighted.predict(**probe), alone.predict(**probe), rtol=1e-10, atol=1e-10)

@@ -438,15 +438,17 @@ class LinearForm:
         return sp.hstack([pieces[b.name] for b in self.blocks], format="csr")
 
     # -- constraints ---------------------------------------------------------------
-    def constraint_system(self, data=None):
+    def constraint_system(self, data=None, weights=None):
         """``(C, d)`` of the Step 4 constraints with gauge values substituted (C may be 0 x p).
 
         The first call with data in memory runs the general Step 4 first
         (:meth:`complete_gauge`): the constraints then also fix what no
-        theorem's constraint fixes.
+        theorem's constraint fixes.  ``weights`` (one a sample): the samples of
+        weight 0 are no data there, so what only they determine is fixed as
+        free (the weighted design's free directions, those of the other rows).
         """
         if data is not None and self.general_constraints is None and self._tensor is None:
-            self._complete_in_memory(data)
+            self._complete_in_memory(data, weights)
         return self._constraint_rows(data)
 
     def _constraint_rows(self, data):
@@ -521,22 +523,23 @@ class LinearForm:
             N = free_directions(G_any if homogeneous else G + G_any)
         return self.complete_gauge(N, points, homogeneous)
 
-    def _complete_in_memory(self, data):
-        """:meth:`complete_gauge` on the rows of ``data`` and of ``data`` :meth:`permuted`."""
+    def _complete_in_memory(self, data, weights=None):
+        """:meth:`complete_gauge` on the rows of ``data`` and of ``data`` :meth:`permuted`; with
+        ``weights``, on the samples of positive weight only (their points too)."""
         self.general_constraints = ()
         if not self.blocks:
             return
-        values = self.argument_values(data) if self.functions else {}
+        seen = data if weights is None else _rows(data, np.flatnonzero(np.asarray(weights) > 0))
+        values = self.argument_values(seen) if self.functions else {}
         points = {name: data_points(values[name], self.bases[name].n_basis + 2) for name in self.functions}
         homogeneous = self.rhs_is_zero(data)
-        n, size = _n_samples(data, self.spec), max(SUBSAMPLE, 10 * self.n_columns)
+        n, size = _n_samples(seen, self.spec), max(SUBSAMPLE, 10 * self.n_columns)
         if n > 2 * size:  # a subsample leaves free at least what all data do: often nothing to add
-            rows = np.sort(np.random.default_rng(1).choice(n, size, replace=False))
-            sub = {k: np.asarray(v)[rows] for k, v in data.items()}
+            sub = _rows(seen, np.sort(np.random.default_rng(1).choice(n, size, replace=False)))
             C, d = self._constraint_rows(data)
             if not complete(self, C, d, self._gauge(sub, homogeneous), points, homogeneous):
                 return
-        self.complete_gauge(self._gauge(data, homogeneous), points, homogeneous, data)
+        self.complete_gauge(self._gauge(seen, homogeneous), points, homogeneous, data)
 
     def _gauge(self, data, homogeneous):
         """The directions free on ``data`` and on ``data`` :meth:`permuted` (the latter alone
@@ -632,6 +635,11 @@ class LinearForm:
                 return None
             found[pair] = term.column
         return TensorBlock.from_terms(self.spec, out.name, found)
+
+
+def _rows(data, rows):
+    """``data`` at the sample indices ``rows``."""
+    return {k: np.asarray(v)[rows] for k, v in data.items()}
 
 
 def _written_out(expr):

@@ -251,7 +251,7 @@ def _solve_rows(form, data, method, penalty, weights, max_condition):
     system = FormSystem(form, data)
     row_weights = None if weights is None else np.tile(weights, len(form.spec.outputs))
     homogeneous = form.n_columns > 0 and form.rhs_is_zero(data)  # nothing to learn: z = 2 on z = 2 fits
-    C, d = fix_gauge(form, *form.constraint_system(data), system, row_weights, homogeneous,
+    C, d = fix_gauge(form, *form.constraint_system(data, weights), system, row_weights, homogeneous,
                      shuffled_outputs(form, data) if homogeneous else None)
     if method != "lstsq":
         A, b = system.full()

@@ -473,7 +473,7 @@ class _Projection:
         self.data = {**data, **{p: np.full(self.n, v) for p, v in zip(names, _generic(len(names)))}}
         self.form = LinearForm(lifted, constraints)
         self.form.attach_bases(bases, self.data)
-        C, d = self.form.constraint_system(self.data)
+        C, d = self.form.constraint_system(self.data, weights)
         C, d = np.asarray(_dense(C), dtype=float), np.asarray(d, dtype=float).ravel()
         # the user's constraints replace Step 4's (they fix the same freedom); else Step 4's all
         user = [k for k, auto in enumerate(self.form.automatic) if not auto]
