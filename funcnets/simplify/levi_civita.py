@@ -18,17 +18,20 @@ Examples
 c_1*exp(lambda_1*(s + t)) + c_2*exp(lambda_2*(s + t))
 """
 
+import dataclasses
+
 import sympy
 
 from ..network import PRODUCT, SUM, Network
 from ..network.mathtext import MathText
 from .base import Theorem
-from .branches import Branch, make_branch
+from .branches import make_branch
 from .exponential_polynomials import branch_solution, structures
 from .matching import applied_unknown, independent, product_pairs, taken_names, two_link_candidates
 from .rebuild import substitute
 
 __all__ = ["LeviCivitaEquation"]
+
 
 def _order(blocks):
     return sum(m if kind == "R" else 2 * m for kind, m in blocks)
@@ -121,8 +124,7 @@ class LeviCivitaEquation(Theorem):
                      "stated as branches of their own"),
             MathText("the pairs $(c_k, lambda_k)$ unique up to their order; "
                      f"the factors of the {n} products only up to an invertible matrix"))
-        branches[0] = Branch(stated.name, stated.solution, stated.result, stated.network, conditions,
-                             stated.parameters, stated.note)
+        branches[0] = dataclasses.replace(stated, conditions=conditions)
         return self.make_step(
             match, solution=stated.solution, result=stated.result, network=stated.network,
             conditions=conditions, branches=tuple(branches),
