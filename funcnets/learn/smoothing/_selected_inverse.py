@@ -34,7 +34,14 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from ._takahashi import compiled
+
 __all__ = ["bandwidth", "upper_band", "inverse_band", "trace_of_product"]
+
+
+#: Rows a block of the compiled recurrence (its products are BLAS, its triangular solves loops: on the
+#: 80 x 80 DEM's band, 243, blocks of 24 to 48 rows are the fastest, 128 takes 1.6x as long).
+COMPILED_BLOCK = 32
 
 
 def bandwidth(A):
@@ -69,9 +76,18 @@ def inverse_band(U, block=None):
     between 16 and 128), so that each step is a few dense products: for the rows
     ``I`` and the ``b`` rows ``J`` after them, ``Z[I, J] = -U[I, I]^-1 U[I, J] Z[J, J]``
     and ``Z[I, I] = U[I, I]^-1 (U[I, I]^-T - U[I, J] Z[J, I])``.
+
+    With numba (the ``fast`` extra) and from
+    :data:`~funcnets.learn.smoothing._takahashi.MIN_UNKNOWNS` unknowns the
+    same recurrence runs compiled and without the GIL
+    (:mod:`funcnets.learn.smoothing._takahashi`, ``block`` default
+    :data:`COMPILED_BLOCK`), with the same results to rounding.
     """
     b1, K = U.shape
     b = b1 - 1
+    kernel = compiled(K)
+    if kernel is not None:
+        return kernel(np.asfortranarray(U, dtype=float).T, COMPILED_BLOCK if block is None else int(block)).T
     block = int(np.clip(b, 16, 128)) if block is None else int(block)
     R = np.zeros((K, b + 1))  # R[k, d] = Z[k, k + d]
     offsets = np.arange(b + 1)
