@@ -470,7 +470,7 @@ class _BandedCurve(_Curve):
         if key not in self._points:
             self.tick()
             try:
-                U = sla.cholesky_banded(self.Gb + key * self.Pb, check_finite=False)
+                U = sla.cholesky_banded(self.Gb + key * self.Pb, overwrite_ab=True, check_finite=False)
             except (np.linalg.LinAlgError, ValueError):
                 self._points[key] = (np.nan, np.nan)
                 return self._points[key]

@@ -88,35 +88,51 @@ def inverse_band(U, block=None):
     kernel = compiled(K)
     if kernel is not None:
         return kernel(np.asfortranarray(U, dtype=float).T, COMPILED_BLOCK if block is None else int(block)).T
-    block = int(np.clip(b, 16, 128)) if block is None else int(block)
-    R = np.zeros((K, b + 1))  # R[k, d] = Z[k, k + d]
-    offsets = np.arange(b + 1)
+    return _numpy_recurrence(U, int(np.clip(b, 16, 128)) if block is None else int(block))
+
+
+def _numpy_recurrence(U, block):
+    """:func:`inverse_band` on numpy and LAPACK: a block's rows in dense ``(m, m + b + 1)`` arrays.
+
+    Row ``p`` of a block holds the columns ``p .. p + b`` of its band, so the
+    band's rows go in and out of the dense arrays through a skewed view
+    (:func:`_skewed`), without index arrays.
+    """
+    b1, K = U.shape
+    b = b1 - 1
+    RU = np.zeros((K, b1))  # RU[k, d] = U[k, k + d] (0 past K)
+    for d in range(b1):
+        RU[:K - d, d] = U[b - d, d:]
+    R = np.zeros((K, b1))  # R[k, d] = Z[k, k + d]
     end = K
     while end > 0:
         start = max(0, end - block)
         m, nj = end - start, min(end + b, K) - end
-        rows = np.broadcast_to(np.arange(m)[:, None], (m, b + 1))
-        cols = rows + offsets  # row p of the block holds columns p .. p + b of its band
-        inside = start + cols < end + nj
-        dense = np.zeros((m, m + b + 1 + nj))
-        dense[rows[inside], cols[inside]] = U[(b - offsets + 0 * rows)[inside], (start + cols)[inside]]
+        dense = np.zeros((m, m + b1))
+        _skewed(dense, b1)[:] = RU[start:end]
         Uii, Uij = dense[:, :m], dense[:, m:m + nj]
         Zij = np.zeros((m, nj))
         if nj:
-            a, c = np.triu_indices(nj)
-            Zjj = np.zeros((nj, nj))
-            Zjj[a, c] = Zjj[c, a] = R[end + a, c - a]
+            upper = np.zeros((nj, nj + b1))
+            _skewed(upper, b1)[:] = R[end:end + nj]
+            Zjj = upper[:, :nj] + np.triu(upper[:, :nj], 1).T
             Zij = -sla.solve_triangular(Uii, Uij @ Zjj, check_finite=False)
         inv_t = sla.solve_triangular(Uii, np.eye(m), trans="T", check_finite=False)
         Zii = sla.solve_triangular(Uii, inv_t - Uij @ Zij.T, check_finite=False)
-        dense[:, :m], dense[:, m:m + nj] = 0.5 * (Zii + Zii.T), Zij
-        dense[:, m + nj:] = 0.0
-        R[start:end] = dense[rows, cols]
+        out = np.zeros((m, m + b1))
+        out[:, :m], out[:, m:m + nj] = Zii, Zij
+        R[start:end] = _skewed(out, b1)
         end = start
     Z = np.zeros_like(U)
-    for d in range(b + 1):
+    for d in range(b1):
         Z[b - d, d:] = R[:K - d, d]
     return Z
+
+
+def _skewed(dense, width):
+    """The view ``V[p, d] = dense[p, p + d]`` (``d < width``) of a C-contiguous 2-D array, writable."""
+    step = dense.strides[1]
+    return np.lib.stride_tricks.as_strided(dense, shape=(dense.shape[0], width), strides=(dense.strides[0] + step, step))
 
 
 def trace_of_product(Z, B):
