@@ -223,11 +223,9 @@ def choose_roughness(normal, candidates, constraints=None, grid=LAMBDA_GRID, sol
             f"Got {type(candidates).__name__} {candidates!r:.60} instead.")
     tol = score_tolerance(normal)
     best, scores, errors = None, {}, []
-    for (name, P), searched in zip(candidates.items(), _searches(normal, candidates, constraints, grid)):
+    for (name, P), searched in zip(candidates.items(), _searches(normal, candidates, constraints, grid, solve)):
         try:
             weight, info = searched()
-            if solve is not None:
-                info = solve(P, weight, info)
         except SingularSystemError as err:
             scores[name] = None
             errors.append(err)
@@ -245,17 +243,23 @@ def choose_roughness(normal, candidates, constraints=None, grid=LAMBDA_GRID, sol
 PARALLEL_UNKNOWNS = 400
 
 
-def _searches(normal, candidates, constraints, grid):
-    """Each candidate's :func:`choose_weight`, as a function returning its result or raising its error.
+def _searches(normal, candidates, constraints, grid, solve=None):
+    """Each candidate's :func:`choose_weight` (and ``solve``), as a function returning its result or raising its error.
 
-    With several candidates, at least :data:`PARALLEL_UNKNOWNS` unknowns and more
-    than one core, the searches run in threads, one a candidate (LAPACK releases
-    the GIL), with BLAS on one thread each; every search is what it would be
-    alone, so the choice is the serial one.
+    The result is ``(weight, info)``, ``info`` as ``solve(P, weight, info)``
+    returns it where ``solve`` is given.  With several candidates, at least
+    :data:`PARALLEL_UNKNOWNS` unknowns and more than one core, the searches and
+    their solves run in threads, one a candidate (LAPACK and the compiled band
+    of the inverse release the GIL), with BLAS on one thread each; every
+    search is what it would be alone, so the choice is the serial one.
     """
+    def searched(P):
+        weight, info = choose_weight(normal, P, constraints, grid)
+        return weight, (info if solve is None else solve(P, weight, info))
+
     def search(P):
         try:
-            result = choose_weight(normal, P, constraints, grid)
+            result = searched(P)
         except SingularSystemError as err:
             return err
         return result
@@ -269,7 +273,7 @@ def _searches(normal, candidates, constraints, grid):
 
     penalties = list(candidates.values())
     if len(penalties) < 2 or normal.G.shape[0] < PARALLEL_UNKNOWNS or cores() < 2:
-        return [lambda P=P: choose_weight(normal, P, constraints, grid) for P in penalties]
+        return [lambda P=P: searched(P) for P in penalties]
     with one_thread(), ThreadPoolExecutor(min(len(penalties), cores())) as pool:
         return [outcome(r) for r in pool.map(search, penalties)]
 
