@@ -5,7 +5,8 @@ on their first use after an install, about ten seconds that otherwise land in
 the first large fit.  ``funcnets kernels --compile`` pays them up front (in a
 container build, say): it runs a small scattered fit and an evaluation with
 ``FUNCNETS_KERNELS=numba``, which compiles every kernel those paths use into
-numba's on-disk cache, and prints how long that took.
+numba's on-disk cache, and the band of the inverse of the large GCV searches
+(:mod:`funcnets.learn.smoothing._takahashi`), and prints how long that took.
 """
 
 import os
@@ -14,6 +15,7 @@ import time
 import numpy as np
 from scipy.interpolate import BSpline
 from ..bases import bspline_kernels as bk
+from ..learn.smoothing import inverse_band
 from ..learn.tensor import solve_tensor_lstsq
 from ..surface import fit_surface
 
@@ -55,6 +57,7 @@ def compile_kernels():
         fit_surface(np.c_[s, t, z], params=(s, t), size=(6, 6), weights=np.ones(400))
         (U, V), (p, q) = surf.knots, surf.degree
         solve_tensor_lstsq(BSpline.design_matrix(s, U, p), BSpline.design_matrix(t, V, q), z)  # supports
+        inverse_band(np.ones((2, 3)))  # the GCV search's band of the inverse (funcnets.learn.smoothing._takahashi)
         return time.perf_counter() - start
     finally:
         if before is None:
