@@ -459,7 +459,8 @@ class _BandedCurve(_Curve):
     def __init__(self, G, P, h, bb, n, s, shape=None):
         b = max(bandwidth(G), bandwidth(P))
         self.G, self.h, self.bb, self.n, self.s = G, np.asarray(h, dtype=float), bb, float(n), s
-        self.Gb, self.Pb = upper_band(G, b), upper_band(s * P, b)
+        # Fortran order: LAPACK's and the compiled band of the inverse's, so nothing is copied per weight
+        self.Gb, self.Pb = np.asfortranarray(upper_band(G, b)), np.asfortranarray(upper_band(s * P, b))
         self.K, self.shape = G.shape[0], shape  # shape: (M, N) of a tensor block, or None
         self._points = {}
         self.tick = lambda: None  # called once per factorization (a progress bar's step)

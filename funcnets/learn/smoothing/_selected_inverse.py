@@ -40,8 +40,8 @@ __all__ = ["bandwidth", "upper_band", "inverse_band", "trace_of_product"]
 
 
 #: Rows a block of the compiled recurrence (its products are BLAS, its triangular solves loops: on the
-#: 80 x 80 DEM's band, 243, blocks of 24 to 48 rows are the fastest, 128 takes 1.6x as long).
-COMPILED_BLOCK = 32
+#: 80 x 80 DEM's band, 243, blocks of 32 to 48 rows are the fastest, 128 takes 1.6x as long).
+COMPILED_BLOCK = 48
 
 
 def bandwidth(A):
@@ -137,5 +137,5 @@ def _skewed(dense, width):
 
 def trace_of_product(Z, B):
     """``trace(Z B)`` for symmetric ``Z`` and ``B`` in the same upper band storage."""
-    b = Z.shape[0] - 1
-    return float(np.sum(Z[b] * B[b]) + 2.0 * np.sum(Z[:b] * B[:b]))
+    b = Z.shape[0] - 1  # (no temporaries; fastest where Z and B share their memory layout)
+    return float(np.dot(Z[b], B[b]) + 2.0 * np.einsum("ij,ij->", Z[:b], B[:b]))

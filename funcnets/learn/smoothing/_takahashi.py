@@ -5,7 +5,9 @@ numpy path -- the rows ``I`` of a block and the ``b`` rows ``J`` after them,
 ``Z[I, J] = -U[I, I]^-1 U[I, J] Z[J, J]`` and
 ``Z[I, I] = U[I, I]^-1 (U[I, I]^-T - U[I, J] Z[J, I])`` -- as one loop nest:
 the two products a block are BLAS (``np.dot``), the triangular solves are
-row recurrences, and the whole runs without the GIL (``nogil``), so that the
+row recurrences, ``Z[J, J]`` is carried from block to block as a dense
+window (not gathered from the band again), and the whole runs without the
+GIL (``nogil``), so that the
 weight searches of ``roughness="auto"``'s energies, one thread each, run on
 two cores side by side where the numpy path's many small calls keep them
 waiting on each other.
@@ -47,6 +49,7 @@ def band_recurrence(Ut, block):
     K, b1 = Ut.shape
     b = b1 - 1
     Zt = np.zeros((K, b1))
+    W = np.zeros((0, 0))  # Z[J, J] of the next block, from the blocks after it (window)
     end = K
     while end > 0:
         start = max(0, end - block)
@@ -64,18 +67,14 @@ def band_recurrence(Ut, block):
         Zij = np.zeros((m, nj))
         S = np.zeros((m, m))
         if nj > 0:
-            Zjj = np.zeros((nj, nj))
-            for a in range(nj):
-                for d in range(min(b1, nj - a)):
-                    Zjj[a, a + d] = Zjj[a + d, a] = Zt[end + a + d, b - d]
-            Zij = np.dot(Uij, Zjj)
+            Zij = np.dot(Uij, W)
             row = np.zeros(nj)
-            for p in range(m - 1, -1, -1):  # Zij = -Uii^-1 (Uij Zjj), a row at a time from the last
+            for p in range(m - 1, -1, -1):  # Zij = -Uii^-1 (Uij W), a row at a time from the last
                 row[:] = Zij[p]
                 for q in range(p + 1, m):
                     u = Uii[p, q]
                     for c in range(nj):
-                        row[c] += u * Zij[q, c]  # (Zij[q] is already -Y[q] of Uii Y = Uij Zjj)
+                        row[c] += u * Zij[q, c]  # (Zij[q] is already -Y[q] of Uii Y = Uij W)
                 inv = -1.0 / Uii[p, p]
                 for c in range(nj):
                     Zij[p, c] = inv * row[c]
@@ -100,6 +99,20 @@ def band_recurrence(Ut, block):
             i = start + p
             for d in range(min(b1, K - i)):
                 Zt[i + d, b - d] = Zii[p, p + d] if p + d < m else Zij[p, p + d - m]
+        n = min(start + b, K) - start  # the next block's window Z[J', J']: this block's rows, then W's
+        Wn = np.empty((n, n))
+        for x in range(n):
+            if x < m:
+                for y in range(min(m, n)):
+                    Wn[x, y] = Zii[x, y]
+                for y in range(m, n):
+                    Wn[x, y] = Zij[x, y - m]
+            else:
+                for y in range(m):
+                    Wn[x, y] = Zij[y, x - m]
+                for y in range(m, n):
+                    Wn[x, y] = W[x - m, y - m]
+        W = Wn
         end = start
     return Zt
 
