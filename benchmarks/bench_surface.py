@@ -253,12 +253,14 @@ def dem_gcv_row(repeats):
     grid = z[..., None]
     fit_surface(grid, params=(s, t), size=(80, 80))  # the simplification of this size, once
     surf = fit_surface(grid, params=(s, t), size=(80, 80), smoothing="gcv")
+    cpu0 = time.process_time()
     ours = median_time(lambda: fit_surface(grid, params=(s, t), size=(80, 80), smoothing="gcv"), repeats)
+    cpu = (time.process_time() - cpu0) / repeats  # both threads' (the energies run side by side)
     meta = surf.metadata
     return dict(name="9 DEM 80x80, smoothing='gcv'", ours=ours, peer=1.0, peer_name="target 1 s",
                 kind="time", limit=1.0,
                 agree=f"weight {meta['smoothing']:.6g} ({meta['roughness']}), edf {meta['edf']:.2f}, "
-                      f"GCV {meta['gcv']:.10g}")
+                      f"GCV {meta['gcv']:.10g}; CPU {cpu:.3f} s a fit, load {os.getloadavg()[0]:.1f}")
 
 
 def evaluation_row(repeats):
