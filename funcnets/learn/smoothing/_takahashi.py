@@ -14,8 +14,8 @@ waiting on each other.
 
 numba is the optional ``fast`` extra; it is imported on the first call of
 :func:`compiled`, never by ``import funcnets``, and the compiled function
-goes to numba's on-disk cache (a few seconds once after an install, a few
-hundredths of a second a process later).  ``FUNCNETS_KERNELS``
+goes to numba's on-disk cache (about 6 s once after an install; loading it,
+with numba itself, about a third of a second once a process).  ``FUNCNETS_KERNELS``
 (:mod:`funcnets.bases.bspline_kernels`) chooses as it does for the B-spline
 kernels: ``numpy`` never compiles, ``numba`` always does (an error without
 numba), ``auto`` from :data:`MIN_UNKNOWNS` unknowns when numba is installed.
