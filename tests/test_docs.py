@@ -1,11 +1,13 @@
 """The docs' code runs: every ```python block of README.md and docs/**/*.md, and the docstring examples.
 
 Also: every funcnets path the theory pages name (``funcnets.simplify.aczel.AczelBilinear``)
-imports.
+imports, and every funcnets path and file that the layout pages (design.md, surface.md,
+reproduction.md) name exists.
 """
 
 import doctest
 import importlib
+import importlib.util
 import pkgutil
 import re
 from pathlib import Path
@@ -97,6 +99,37 @@ def _resolve(path):
             obj = getattr(obj, attribute)
         return obj
     raise ModuleNotFoundError(path)
+
+
+#: The pages that describe the layout: every funcnets path and every file they name exists.
+LAYOUT_PAGES = [DOCS / name for name in ("design.md", "surface.md", "reproduction.md")]
+#: A file a page names (``learn/tensor/_solve.py``, ``scipy/interpolate/_bsplines.py``); a name
+#: that continues a path or a pattern (``../tools/x.py``, ``cli/*_args.py``) is not one.
+FILE_PATH = re.compile(r"(?<![\w/.*])((?:[\w-]+/)*[\w-]+\.py)\b")
+
+
+def _file_exists(path, files):
+    """``path`` is a file of the checkout (or ends one), or one of an installed package it starts with."""
+    if any(f == path or f.endswith(f"/{path}") for f in files):
+        return True
+    head, _, rest = path.partition("/")
+    spec = importlib.util.find_spec(head) if rest and head.isidentifier() and head != "funcnets" else None
+    return bool(spec and spec.submodule_search_locations
+                and any((Path(d) / rest).is_file() for d in spec.submodule_search_locations))
+
+
+@pytest.mark.parametrize("page", LAYOUT_PAGES, ids=[p.name for p in LAYOUT_PAGES])
+def test_layout_pages_name_paths_that_exist(page):
+    text = page.read_text(encoding="utf-8")
+    files = {p.relative_to(DOCS.parent).as_posix() for p in DOCS.parent.rglob("*.py")}
+    wrong = []
+    for path in sorted(set(DOTTED.findall(text))):
+        try:
+            _resolve(path)
+        except (ImportError, AttributeError):
+            wrong.append(path)
+    wrong += [path for path in sorted(set(FILE_PATH.findall(text))) if not _file_exists(path, files)]
+    assert not wrong, f"{page.name} names paths that do not exist: {wrong}"
 
 
 @pytest.mark.parametrize("page", THEORY_PAGES, ids=[p.name for p in THEORY_PAGES])
