@@ -127,13 +127,16 @@ def package_of(module, files=None):
 def package_graph():
     """The imports between the boxes: a :class:`networkx.DiGraph` whose edges hold ``count``.
 
+    Each node (box) holds ``modules``, the number of files it stands for.
     An edge ``a -> b`` with ``count`` k: k imports (module pairs) from a module of
     ``a`` to a module of ``b``.  A package's ``__init__`` re-exporting its own
     members is not an edge (every other import of it is).
     """
     files = _files()
     graph = nx.DiGraph()
-    graph.add_nodes_from(package_of(m, files) for m in files)
+    for module in files:
+        box = package_of(module, files)
+        graph.add_node(box, modules=graph.nodes[box]["modules"] + 1 if box in graph else 1)
     for module, imported in module_imports().items():
         a = package_of(module, files)
         for other in imported:
@@ -192,13 +195,14 @@ def draw_packages(graph):
                  edgecolor="#9a8a50")
             ax.text(x + width / 2, top + 0.22, "learn", ha="center", fontsize=11, weight="bold")
             for k, box in enumerate(inside):
-                patches[box] = _box(ax, (x, k * (height + gap)), (width, height), box.split(".", 1)[1],
-                                    facecolor="white", edgecolor="#9a8a50")
+                patches[box] = _box(ax, (x, k * (height + gap)), (width, height),
+                                    _label(graph, box.split(".", 1)[1], box), facecolor="white",
+                                    edgecolor="#9a8a50")
             continue
         shown = [b for b in boxes if b in graph]
         y0 = top / 2 - len(shown) * (height + gap) / 2
         for k, box in enumerate(shown):
-            patches[box] = _box(ax, (x, y0 + k * (height + gap)), (width, height), box,
+            patches[box] = _box(ax, (x, y0 + k * (height + gap)), (width, height), _label(graph, box, box),
                                 facecolor="#e4ecf7", edgecolor="#4a6fa5")
         ax.text(x + width / 2, top + 0.22, name, ha="center", fontsize=11, color="#4a6fa5")
     upward = set(upward_edges(graph))
@@ -213,14 +217,20 @@ def draw_packages(graph):
         arrow.set_gid(f"{a}->{b}")
         ax.add_patch(arrow)
     n = sum(count for _, _, count in graph.edges(data="count"))
-    ax.text(0, -0.45, f"An arrow: modules of one box import modules of the other ({n} imports between "
-            f"{len(graph)} boxes, width growing with their number); {len(upward)} run up the layers "
-            "(they would be red).  Computed from funcnets' own imports by docs/design_pictures.py.",
-            fontsize=9, va="top")
+    caption = (f"A box: a package or module (in brackets: its number of files).  An arrow: modules of one box "
+               f"import modules of the other ({n} imports between {len(graph)} boxes, the width growing with "
+               f"their number); {len(upward)} run up the layers (they would be red).  Computed from "
+               "funcnets' own imports by docs/design_pictures.py.")
+    ax.text(0, -0.3, textwrap.fill(caption, 170), fontsize=9, va="top")
     ax.set_xlim(-0.4, len(LAYERS) * (width + 0.45))
-    ax.set_ylim(-0.8, top + 0.6)
+    ax.set_ylim(-0.9, top + 0.6)
     ax.axis("off")
     return fig
+
+
+def _label(graph, text, box):
+    count = graph.nodes[box].get("modules", 1)
+    return text if count == 1 else f"{text} ({count})"
 
 
 def _centre(patch):
