@@ -23,6 +23,7 @@ import sys
 import textwrap
 import warnings
 from collections import namedtuple
+from functools import lru_cache
 from pathlib import Path
 
 import networkx as nx
@@ -33,12 +34,13 @@ from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 import funcnets
 from funcnets._figures import save_figure
 
-__all__ = ["LAYERS", "LEARN_ORDER", "STAGES", "module_imports", "package_of", "package_graph",
-           "draw_packages", "trace_fit_surface", "stage_path", "draw_path", "write_pictures"]
+__all__ = ["LAYERS", "LEARN_ORDER", "STAGES", "STAGE_NAMES", "module_imports", "package_of", "package_graph",
+           "upward_edges", "draw_packages", "cloud", "trace_fit_surface", "stage_path", "draw_path",
+           "write_pictures"]
 
 PACKAGE = Path(funcnets.__file__).resolve().parent
 
-#: The layers of docs/design.md from the bottom up, each with its boxes (:func:`package_of`;
+#: The layers of docs/design.md from the first to the last (left to right), each with its boxes (:func:`package_of`;
 #: ``"learn"`` holds every box of :data:`LEARN_ORDER`).
 LAYERS = (("helpers", ("helpers",)),
           ("network", ("network", "models", "draw")),
@@ -60,8 +62,9 @@ def _module_name(path):
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
+@lru_cache(maxsize=1)
 def _files():
-    """``{module name: path}`` of every file of the package."""
+    """``{module name: path}`` of every file of the package (read once)."""
     return {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
 
 
@@ -137,9 +140,9 @@ def package_graph():
     for module in files:
         box = package_of(module, files)
         graph.add_node(box, modules=graph.nodes[box]["modules"] + 1 if box in graph else 1)
-    for module, imported in module_imports().items():
+    for module, imported in sorted(module_imports().items()):  # sorted: the same picture every run
         a = package_of(module, files)
-        for other in imported:
+        for other in sorted(imported):
             b = package_of(other, files)
             if a == b or (files[module].name == "__init__.py" and other.startswith(f"{module}.")):
                 continue
@@ -238,8 +241,8 @@ def _centre(patch):
 
 
 #: A rule of the path picture: calls of ``module`` (a dotted prefix) -- of ``functions`` only (the
-#: beginnings of their qualified names), where given -- belong to ``stage``; a call made inside it belongs to it too,
-#: unless another rule gives that call one of the stages ``nests``.
+#: beginnings of their qualified names), where given -- belong to ``stage``; a call made inside
+#: it belongs to it too, unless another rule gives that call one of the stages ``nests``.
 Rule = namedtuple("Rule", "stage module functions nests", defaults=(None, ()))
 
 _FORM, _BLOCK, _SOLVE = "linear form, bases, penalties", "tensor block accumulation", "solve"
@@ -263,7 +266,7 @@ STAGES = (
     Rule(_BLOCK, "funcnets.learn.tensor._normal"),
     Rule(_BLOCK, "funcnets.learn.sources"),
     Rule(_SOLVE, "funcnets.learn.tensor", nests=(_BLOCK,)),
-    Rule(_SOLVE, "funcnets.learn.solvers", nests=(_REGISTRY, _FORM, _BLOCK)),  # fn.fit: a learner chosen
+    Rule(_SOLVE, "funcnets.learn.solvers", nests=(_REGISTRY, _FORM, _BLOCK)),  # fn.fit's own stages
     Rule(_SOLVE, "funcnets.learn.smoothing"),
     Rule(_SOLVE, "funcnets.learn.solution"),
     Rule("fitted surface", "funcnets.surface.learner", ("SurfaceLearner._surface", "_diagnostics", "with_errors")),
@@ -276,7 +279,7 @@ STAGE_NAMES = tuple(dict.fromkeys(rule.stage for rule in STAGES))
 #: One traced call: the module and qualified name of the function entered, its stage (None: the driver).
 Call = namedtuple("Call", "module function stage")
 
-#: One stage of the path: the modules it entered (in order), and how many times it ran in a row.
+#: One stage of the path: its name and the modules it entered, in the order entered.
 Step = namedtuple("Step", "stage modules")
 
 
@@ -336,13 +339,14 @@ def trace_fit_surface(points=None, size=(5, 5)):
 
 
 def stage_path(calls):
-    """The stages of ``calls`` (:func:`trace_fit_surface`) in the order they run, as two lists.
+    """The stages of ``calls`` (:func:`trace_fit_surface`) in the order they run.
 
-    The calls up to the first foot-point round are the first fit; each round
-    (a foot-point round and what follows it up to the next) repeats what it
-    re-uses.  Returns ``(first, rounds, n_rounds)``: ``first`` and ``rounds``
-    are lists of :class:`Step` (each stage once, at its first call; its modules
-    in the order entered, over every round) and ``n_rounds`` the number of rounds.
+    Returns ``(first, rounds, n_rounds)``.  ``first``: the stages of the calls
+    before the first foot-point round; ``rounds``: those of one round (from its
+    first call to the next round's), which every round must run alike (else
+    ValueError); both lists of :class:`Step`, each stage at its first call with
+    the modules it entered (over every round; those its rules name first).  ``n_rounds``: how many rounds
+    ran.  The driver's own calls (stage None) are left out.
     """
     segments = [[]]
     for call in calls:
@@ -365,18 +369,25 @@ def _first_calls(segment):
 
 
 def _steps(segment):
+    """One :class:`Step` a stage of ``segment``: the modules its rules name first, then the others."""
     modules = {}
     for call in segment:
-        entered = modules.setdefault(call.stage, [])
-        if call.module not in entered:
-            entered.append(call.module)
-    return [Step(stage, tuple(m)) for stage, m in modules.items()]
+        entered = modules.setdefault(call.stage, {})
+        rule = _rule(call.module, call.function)
+        named = rule is not None and rule.stage == call.stage
+        entered[call.module] = entered.get(call.module, False) or named
+    return [Step(stage, tuple(sorted(m, key=lambda module: not m[module]))) for stage, m in modules.items()]
+
+
+def _path(module):
+    """The file of ``module`` inside the package: ``learn/tensor/_solve.py``."""
+    return _files()[module].relative_to(PACKAGE).as_posix()
 
 
 def _shown(modules, most=6):
     """The lines that name ``modules`` in a box: file paths, the helpers left out, the modules of a
     folder that has more than four as one line."""
-    paths = [m.split(".", 1)[1].replace(".", "/") + ".py" for m in modules if package_of(m) != "helpers"]
+    paths = [_path(m) for m in modules if package_of(m) != "helpers"]
     folder = {p: p.rpartition("/")[0] for p in paths}
     lines = []
     for path in paths:
@@ -440,8 +451,7 @@ def draw_path(calls, points_shape=(200, 3)):
         _arrow(ax, (end, 1.2), (end + 0.45, 1.2))
         ax.text(end + 0.5, 1.2, "BSplineSurface", va="center", fontsize=10)
     counts = {name: sum(c.function == name for c in calls) for name in ("prepare_data", "LinearForm.__init__")}
-    driver = sorted({c.module.split(".", 1)[1].replace(".", "/") + ".py" for c in calls
-                     if c.stage is None and package_of(c.module) != "helpers"})
+    driver = sorted({_path(c.module) for c in calls if c.stage is None and package_of(c.module) != "helpers"})
     ax.text(0, 4.05, f"One fit_surface of {points_shape[0]} scattered points, traced: the points checked "
             f"{_times(counts['prepare_data'])}, the linear form built {_times(counts['LinearForm.__init__'])}; "
             f"driven by {', '.join(driver)}.  Drawn by docs/design_pictures.py.", fontsize=9)
