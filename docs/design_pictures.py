@@ -19,6 +19,7 @@ documentation, which no user of the library needs, so it is not in the package.
 """
 
 import ast
+import json
 import sys
 import textwrap
 import warnings
@@ -36,7 +37,7 @@ from funcnets._figures import save_figure
 
 __all__ = ["LAYERS", "LEARN_ORDER", "STAGES", "STAGE_NAMES", "module_imports", "package_of", "package_graph",
            "upward_edges", "draw_packages", "cloud", "trace_fit_surface", "stage_path", "draw_path",
-           "write_pictures"]
+           "drawn_data", "write_pictures"]
 
 PACKAGE = Path(funcnets.__file__).resolve().parent
 
@@ -461,12 +462,34 @@ def draw_path(calls, points_shape=(200, 3)):
     return fig
 
 
+def drawn_data(graph=None, calls=None):
+    """What the pictures show, as the text each PNG keeps (its ``"Description"``).
+
+    ``{"design_packages.png": ..., "design_fit_surface.png": ...}`` for the
+    pictures of ``graph`` (the boxes' arrows) and of ``calls`` (the stages of
+    the first fit, of a round, and the number of rounds), each a JSON text:
+    tests/test_design_pictures.py compares it with the code's, so a picture
+    that no longer shows the code fails a test without comparing pixels.
+    """
+    data = {}
+    if graph is not None:
+        data["design_packages.png"] = json.dumps(sorted(f"{a}->{b}" for a, b in graph.edges))
+    if calls is not None:
+        first, rounds, n_rounds = stage_path(calls)
+        data["design_fit_surface.png"] = json.dumps(
+            {"first": [s.stage for s in first], "rounds": [s.stage for s in rounds], "n_rounds": n_rounds})
+    return data
+
+
 def write_pictures(directory, dpi=100):
     """Write ``design_packages.png`` and ``design_fit_surface.png`` into ``directory``."""
     directory = Path(directory)
-    save_figure(draw_packages(package_graph()), directory / "design_packages.png", dpi)
-    points = cloud()
-    save_figure(draw_path(trace_fit_surface(points), points.shape), directory / "design_fit_surface.png", dpi)
+    graph, points = package_graph(), cloud()
+    calls = trace_fit_surface(points)
+    data = drawn_data(graph, calls)
+    for name, fig in (("design_packages.png", draw_packages(graph)),
+                      ("design_fit_surface.png", draw_path(calls, points.shape))):
+        save_figure(fig, directory / name, dpi, metadata={"Description": data[name]})
 
 
 if __name__ == "__main__":  # pragma: no cover

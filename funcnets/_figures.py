@@ -95,7 +95,7 @@ def picture_format(path):
     return fmt
 
 
-def save_figure(fig, path, dpi):
+def save_figure(fig, path, dpi, metadata=None):
     """Save the matplotlib figure ``fig`` to ``path`` atomically, in the format of its suffix.
 
     Parameters
@@ -107,6 +107,9 @@ def save_figure(fig, path, dpi):
         name without a suffix holds a PNG picture).
     dpi : float
         Resolution of raster formats.
+    metadata : dict of str, optional
+        Text the file keeps beside the picture (matplotlib's ``savefig(metadata=)``:
+        a PNG's text chunks, such as ``"Description"``).
 
     Raises
     ------
@@ -115,4 +118,4 @@ def save_figure(fig, path, dpi):
     """
     fmt = picture_format(path)
     with atomic_open(path, "wb") as handle:
-        fig.savefig(handle, format=fmt, dpi=dpi, bbox_inches="tight")
+        fig.savefig(handle, format=fmt, dpi=dpi, bbox_inches="tight", metadata=metadata)

@@ -4,6 +4,8 @@ Oracles: the compiled bytecode of every file (its ``IMPORT_NAME`` instructions, 
 :mod:`dis`, independently of the generator's :mod:`ast` walk) for the import graph; the
 layer orders of tests/test_import_order.py and tests/test_package.py for the arrows that
 must not exist; a real ``fit_surface`` traced for the path, whose stages docs/design.md lists.
+The committed pictures keep, as PNG text, what they show (``drawn_data``), compared here
+with what the code gives now.
 Regenerate the pictures with ``python docs/design_pictures.py docs/img``.
 """
 
@@ -110,6 +112,7 @@ def test_no_arrow_runs_up_the_layers_the_tests_hold(graph):
 
 def test_every_box_has_its_place_in_the_layers(graph):
     pictures.draw_packages(graph)  # raises naming a box no layer holds
+    graph = graph.copy()
     graph.add_edge("learn.new_idea", "learn.tensor", count=1)
     with pytest.raises(ValueError, match="new_idea"):
         pictures.draw_packages(graph)
@@ -151,8 +154,13 @@ def test_every_rule_names_a_module_of_the_package():
         assert importlib.util.find_spec(rule.module) is not None, f"{rule} names no module; {HINT}"
 
 
-@pytest.mark.parametrize("name", ["design_packages.png", "design_fit_surface.png"])
-def test_the_pictures_are_committed_and_shown(name):
-    path = ROOT / "docs" / "img" / name
-    assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f"{name} is missing; {HINT}"
-    assert f"(img/{name})" in DESIGN.read_text(encoding="utf-8")
+def test_the_committed_pictures_show_the_code_and_design_md_shows_them(graph, calls):
+    from PIL import Image
+
+    for name, data in pictures.drawn_data(graph, calls).items():
+        path = ROOT / "docs" / "img" / name
+        assert path.is_file(), f"{name} is missing; {HINT}"
+        with Image.open(path) as image:
+            assert image.format == "PNG"
+            assert image.text.get("Description") == data, f"{name} shows other imports or stages; {HINT}"
+        assert f"(img/{name})" in DESIGN.read_text(encoding="utf-8")
