@@ -10,7 +10,6 @@ import pytest
 import threadpoolctl
 
 import funcnets as fn
-import funcnets.surface.learner as learner_module
 import funcnets.surface.select as select_module
 from funcnets._blas import SMALL_SYSTEM, blas_threads
 from funcnets.learn.tensor_block import TensorBlock
@@ -42,8 +41,8 @@ def test_a_selection_a_fit_and_a_streamed_fit_solve_on_one_thread(monkeypatch):
     solve = TensorBlock.solve
     monkeypatch.setattr(TensorBlock, "solve",
                         lambda self, *a: seen.append(("fit", _blas_threads())) or solve(self, *a))
-    streamed = learner_module.solve_tensor_normal
-    monkeypatch.setattr(learner_module, "solve_tensor_normal",
+    streamed = TensorBlock.solve_normal
+    monkeypatch.setattr(TensorBlock, "solve_normal",
                         lambda *a, **k: seen.append(("streamed", _blas_threads())) or streamed(*a, **k))
     rng = np.random.default_rng(1)
     s, t = rng.random(300), rng.random(300)

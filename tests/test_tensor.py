@@ -6,7 +6,7 @@ import scipy.sparse as sp
 from scipy.interpolate import BSpline, LSQBivariateSpline
 
 import funcnets.learn.tensor._normal as tensor_normal
-import funcnets.learn.tensor._solve as tensor_solve
+import funcnets.learn.tensor._equations as tensor_equations
 from funcnets.errors import DataError, SingularSystemError
 from funcnets.learn.tensor import solve_tensor_lstsq
 
@@ -123,7 +123,7 @@ class TestScattered:
 
     @pytest.mark.parametrize("M,N", [(30, 30), (5, 40), (40, 5)])
     def test_banded_path_and_refinement(self, rng, monkeypatch, M, N):
-        monkeypatch.setattr(tensor_solve, "_DENSE_LIMIT", 10)  # force the banded Cholesky
+        monkeypatch.setattr(tensor_equations, "DENSE_LIMIT", 10)  # force the banded Cholesky
         n = 4000
         u, v = rng.random(n), rng.random(n)
         z = np.cos(5 * u + 2 * v)

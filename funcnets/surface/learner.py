@@ -22,7 +22,7 @@ or solves by QR where the system allows it (as for any tensor fit).  Streamed
 points (:class:`funcnets.surface.stream.StreamedPoints`) are the same calls on
 another source: each sums the block's normal equations over one pass
 (:func:`~funcnets.learn.tensor.tensor_normal_equations`) and solves them
-(:func:`~funcnets.learn.tensor.solve_tensor_normal`).
+(:meth:`~funcnets.learn.tensor.TensorBlock.solve_normal`, as the streamed ``fn.fit`` does).
 
 Examples
 --------
@@ -38,7 +38,6 @@ Examples
 ((5, 5, 1), True)
 """
 
-import types
 from dataclasses import replace
 from functools import lru_cache
 
@@ -54,8 +53,7 @@ from ..learn.solvers.lstsq import MAX_CONDITION
 from ..learn.smoothing._penalty import roughness_order
 from ..learn.form.spec import ModelSpec
 from ..learn.solvers.system import smoothing_diagnostics
-from ..learn.tensor import solve_tensor_normal, tensor_normal_equations
-from ..learn.tensor._block import smoothing_fields
+from ..learn.tensor import tensor_normal_equations
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
 from .fit_check import check_fit_to_points
@@ -153,28 +151,18 @@ class SurfaceLearner:
         the points are left to the caller (one more pass, for the final surface only).
         """
         form, block = self.form, self.block
-        pen = None if self.smoothing is None else (block.penalty_matrix(form, self.energy, self.smoothing),
-                                                   self.smoothing)
-        con = None if held is None else (held[0][:, block.order.ravel()], held[1])
         shift = None
-        if pen is not None:  # the scan's (weighted) mean, as the one row whose mean it is
-            _, shift, con = block.centred(form, np.asarray(data.mean, dtype=float)[None], 1, con)
-        bases = [form.given_bases[f] for f in block.families]
-        sums = data.source.reduce(_NormalPass(form, block, shift, pen is None and con is None),
+        if self.smoothing is not None:  # the scan's (weighted) mean, as TensorBlock.centred takes it
+            shift = block.shift(form, np.asarray(data.mean, dtype=float), 1.0)
+        sums = data.source.reduce(_NormalPass(form, block, shift, self.smoothing is None and held is None),
                                   desc="points: normal equations")
-        for basis, name in zip(bases, block.inputs):
+        for family, name in zip(block.families, block.inputs):
             if name in sums:  # no penalty nor constraints: every knot span needs points, as in memory
-                basis.check_coverage_counts(sums[name])
+                form.given_bases[family].check_coverage_counts(sums[name])
         with blas_threads(self.M * self.N, banded=True):
-            sol = solve_tensor_normal(sums["normal"], max_condition=MAX_CONDITION, penalty=pen, constraints=con,
-                                      gradient=lambda c: data.source.reduce(_GradientPass(self, c),
-                                                                            desc="points: refine"))
-        C = np.asarray(sol.coefficients, dtype=float).reshape(self.M, self.N, -1)
-        if shift is not None:
-            C = shift.restore(C)
-        diagnostics = {**smoothing_diagnostics(types.SimpleNamespace(**smoothing_fields(sol.smoothing))),
-                       "n_constraints": 0 if con is None else int(np.linalg.matrix_rank(con[0]))}
-        return self._surface(C, {}, diagnostics)
+            sol = block.solve_normal(form, sums["normal"], MAX_CONDITION, self.smoothing, held, self.energy, shift,
+                                     lambda c: data.source.reduce(_GradientPass(self, c), desc="points: refine"))
+        return self._surface(block.control_net(form, sol.coefficients), {}, _diagnostics(sol))
 
     def _through_fit(self, data):
         """``fn.fit`` on the same data: its coverage check names empty knot spans, or it solves by QR."""

@@ -49,22 +49,21 @@ With the constraint ``a_0 = a_1``:
 array([1.5, 1.5])
 """
 
-import functools
-
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
-from ...errors import FitError, SingularSystemError
+from ...errors import FitError
 from ..solution import (CHUNK_ROWS, MAX_CONDITION, NORMAL_LIMIT, QR_FALLBACK_LIMIT, QR_LIMIT,  # noqa: F401
                         REFINE_ABOVE, Solution)
-from ..smoothing._solve import penalized_solve
 from ..smoothing._penalty import penalty_matrix
-from ..smoothing._search import NormalEquations, choose_weight, reduce_penalized
-from ..tensor._result import normal_rss, qr_lstsq
+from ..smoothing._search import NormalEquations, choose_weight
+from ..smoothing._solve import edf
+from ..tensor._equations import NullSpace, Solved, factorize, null_space, refine
+from ..tensor._result import normal_rss, qr_lstsq, undetermined
 
 __all__ = ["Solution", "MatrixSystem", "solve_lstsq", "solve_penalized", "solve_normal", "null_space", "normal_equations",
-           "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION", "CHUNK_ROWS"]
+           "weighted_residuals", "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION",
+           "CHUNK_ROWS"]
 
 class MatrixSystem:
     """A residual system ``A a = b`` held in memory (dense or scipy.sparse ``A``).
@@ -91,34 +90,6 @@ class MatrixSystem:
         for lo in range(0, self.n_rows, self.chunk_rows):
             rows = slice(lo, min(lo + self.chunk_rows, self.n_rows))
             yield rows, self.A[rows], self.b[rows]
-
-
-def null_space(C, d, n_columns, n_rhs):
-    """Particular solution ``(p, n_rhs)``, null-space basis ``Z (p, q)`` and rank of ``C``.
-
-    >>> import numpy as np
-    >>> a_p, Z, rank = null_space(np.array([[1.0, 1.0]]), np.array([2.0]), 2, 1)
-    >>> np.round(a_p.ravel(), 12), Z.shape, rank
-    (array([1., 1.]), (2, 1), 1)
-    """
-    if C is None or len(C) == 0:
-        return np.zeros((n_columns, n_rhs)), None, 0
-    C = np.asarray(C, dtype=float)
-    d = np.asarray(d, dtype=float).reshape(len(C), -1)
-    d = np.broadcast_to(d, (len(C), n_rhs))
-    Q, R, piv = sla.qr(C.T, pivoting=True)
-    diag = np.abs(np.diag(R))
-    tol = max(C.shape) * np.finfo(float).eps * (diag[0] if diag.size else 0.0)
-    rank = int(np.count_nonzero(diag > tol))
-    w = sla.solve_triangular(R[:rank, :rank], d[piv[:rank]], trans="T", lower=False)
-    a_p = Q[:, :rank] @ w
-    mismatch = np.max(np.abs(C @ a_p - d), initial=0.0)
-    if mismatch > 1e-8 * max(1.0, np.max(np.abs(d), initial=0.0)):
-        raise FitError(
-            f"The {len(C)} constraints are inconsistent (they cannot all hold; the closest "
-            f"solution misses by {mismatch:.3g}). Remove a constraint or change the gauge values."
-        )
-    return a_p, Q[:, rank:], rank
 
 
 def normal_equations(system, weights=None):
@@ -163,24 +134,24 @@ def solve_lstsq(system, C=None, d=None, weights=None, penalty=None, penalty_matr
     method : "auto", "qr" or "cholesky"
         Force a path (mainly for tests); "auto" picks as described in the module docstring.
     """
-    n_rhs = _n_rhs(system)
-    a_p, Z, n_constraints = null_space(C, d, system.n_columns, n_rhs)
-    n_free = system.n_columns - n_constraints
-    if n_free == 0:
-        return _finish(system, a_p, weights, 0, 1.0, 0, n_constraints, "constraints")
+    reduction = null_space(C, d, system.n_columns, _n_rhs(system))
+    if system.n_columns == reduction[2]:
+        return _finish(system, reduction[0], weights, 0, 1.0, 0, reduction[2], "constraints")
     if weights is not None:
         weights = np.asarray(weights, dtype=float)
     if penalty is not None:
-        return _penalized(system, a_p, Z, n_constraints, weights, penalty, penalty_matrix, max_condition)
-    small = system.n_rows * system.n_columns <= QR_LIMIT
-    if method == "qr" or (method == "auto" and small):
-        return _qr(system, a_p, Z, n_constraints, weights, max_condition)
+        n_data = system.n_rows if weights is None else int(np.count_nonzero(weights))  # weight 0: not data
+        return solve_penalized(system, *normal_equations(system, weights), *reduction, penalty, penalty_matrix,
+                               max_condition, n_data,
+                               data_rss=lambda coef: _finish(system, coef, weights, 0, 1.0, 0, 0, "").rss)
+    if method == "qr" or (method == "auto" and system.n_rows * system.n_columns <= QR_LIMIT):
+        return _qr(system, reduction, weights, max_condition)
     G, h, bb = normal_equations(system, weights)
-    fallback = None
+    rows = None
     if method == "auto":  # beyond NORMAL_LIMIT the normal equations lose too many digits: QR
-        fallback = functools.partial(_qr_fallback, system, a_p, Z, n_constraints, weights, max_condition)
-    sol = _cholesky(system, G, h, bb, a_p, Z, n_constraints, max_condition,
-                    lambda coef: _gradient(system, coef, weights), fallback)
+        rows = lambda factor, Gr: _qr_fallback(system, reduction, weights, max_condition, factor, Gr)  # noqa: E731
+    sol = _cholesky(system, G, h, bb, reduction, min(max_condition, NORMAL_LIMIT) if rows else max_condition,
+                    lambda coef: _gradient(system, coef, weights), rows)
     if sol.rss is None:
         sol.rss = _finish(system, sol.coefficients, weights, 0, 1.0, 0, 0, "").rss
     return sol
@@ -199,52 +170,43 @@ def solve_normal(system, G, h, bb, C=None, d=None, penalty=None, max_condition=M
     for the refinement step of an ill-conditioned system.  The returned
     Solution's ``rss`` is None where the normal equations cannot give it reliably.
     """
-    p, n_rhs = G.shape[0], h.shape[1]
-    a_p, Z, n_constraints = null_space(C, d, p, n_rhs)
-    if p == n_constraints:
-        return Solution(a_p, 0, 1.0, 0, n_constraints, "constraints", _normal_rss(G, h, bb, a_p),
-                        system.n_rows)
+    reduction = null_space(C, d, G.shape[0], h.shape[1])
+    if G.shape[0] == reduction[2]:
+        return Solution(reduction[0], 0, 1.0, 0, reduction[2], "constraints",
+                        _normal_rss(G, h, bb, reduction[0]), system.n_rows)
     if penalty is not None:
         P = penalty_matrix(system.blocks, system.n_columns)
-        return solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_condition,
-                               system.n_data_rows)
-    return _cholesky(system, G, h, bb, a_p, Z, n_constraints, min(max_condition, NORMAL_LIMIT), refine)
+        return solve_penalized(system, G, h, bb, *reduction, penalty, P, max_condition, system.n_data_rows)
+    return _cholesky(system, G, h, bb, reduction, min(max_condition, NORMAL_LIMIT), refine)
 
 
-def _cholesky(system, G, h, bb, a_p, Z, n_constraints, limit, refine, fallback=None):
-    """Cholesky on the normal equations reduced to the constraints' null space, refined once
-    above :data:`REFINE_ABOVE`; ``fallback(condition, rank, Gr)`` takes a system beyond
-    :data:`NORMAL_LIMIT` (in memory: QR), else one beyond ``limit`` is refused."""
-    Gr, hr, _ = _reduce(G, h, bb, a_p, Z)
-    condition, rank = _normal_condition(Gr)
-    n_free = Gr.shape[0]
-    if fallback is not None and condition > NORMAL_LIMIT:
-        return fallback(condition, rank, Gr)
-    if condition > limit:
-        _raise_singular(system, Gr, Z, condition, rank, n_free)
-    try:
-        factor = sla.cho_factor(Gr)
-    except np.linalg.LinAlgError:
-        _raise_singular(system, Gr, Z, np.inf, rank, n_free)
-    coef = _expand(a_p, Z, sla.cho_solve(factor, hr))
-    name = "cholesky"
-    if condition > REFINE_ABOVE and refine is not None:
-        correction = sla.cho_solve(factor, _project(Z, refine(coef)))
-        coef = coef + _expand(np.zeros_like(a_p), Z, correction)
+def _cholesky(system, G, h, bb, reduction, limit, gradient, rows=None):
+    """The null-space back-end of the one solve (:class:`~funcnets.learn.tensor._equations.NullSpace`),
+    refined once above :data:`REFINE_ABOVE` (``gradient(coef)``: ``A^T W (b - A coef)``); a system beyond
+    ``limit`` goes to ``rows(factor, Gr)`` (in memory: QR), else is refused."""
+    problem = NullSpace(G, h, bb, reduction)
+    solved = problem.solve(limit=limit, rows=rows, refuse=lambda factor, Gr: _singular(
+        system, Gr, problem.Z, factor.condition, factor.rank, problem.n_free))
+    if not isinstance(solved, Solved):
+        return solved
+    coef, factor, name = solved.coefficients, solved.factor, "cholesky"
+    if factor.condition > REFINE_ABOVE and gradient is not None:
+        coef, _ = refine(solved, G, gradient(coef))
         name = "cholesky+refined"
-    return Solution(coef, rank, condition, n_free, n_constraints, name, _normal_rss(G, h, bb, coef),
-                    system.n_rows)
+    return Solution(coef, factor.rank, factor.condition, problem.n_free, problem.n_constraints, name,
+                    _normal_rss(G, h, bb, coef), system.n_rows)
 
 
-def _qr_fallback(system, a_p, Z, n_constraints, weights, max_condition, condition, rank, Gr):
+def _qr_fallback(system, reduction, weights, max_condition, factor, Gr):
     if system.n_rows * system.n_columns > QR_FALLBACK_LIMIT:
-        _raise_singular(system, Gr, Z, condition, rank, Gr.shape[0],
+        raise _singular(system, Gr, reduction[1], factor.condition, factor.rank, Gr.shape[0],
                         advice="(The system is too large to fall back to QR.) ")
-    return _qr(system, a_p, Z, n_constraints, weights, max_condition)
+    return _qr(system, reduction, weights, max_condition)
 
 
 # -- paths ---------------------------------------------------------------------------
-def _qr(system, a_p, Z, n_constraints, weights, max_condition):
+def _qr(system, reduction, weights, max_condition):
+    a_p, Z, n_constraints = reduction
     A, b = system.full()
     A = A.toarray() if sp.issparse(A) else np.asarray(A, dtype=float)
     if weights is not None:
@@ -254,17 +216,10 @@ def _qr(system, a_p, Z, n_constraints, weights, max_condition):
     y, residual, rank, condition, R, piv = qr_lstsq(M, b - A @ a_p)  # the tensor solver's QR too
     n_free = M.shape[1]
     if condition > max_condition or y is None:
-        _raise_singular(system, R, Z, condition, rank, n_free, piv=piv)
-    coef = _expand(a_p, Z, y)
+        raise _singular(system, R, Z, condition, rank, n_free, piv=piv)
+    coef = a_p + (y if Z is None else Z @ y)
     return _finish(system, coef, weights, rank, condition, n_free, n_constraints, "qr",
                    np.einsum("ij,ij->j", residual, residual))
-
-
-def _penalized(system, a_p, Z, n_constraints, weights, penalty, P, max_condition):
-    G, h, bb = normal_equations(system, weights)
-    n_data = system.n_rows if weights is None else int(np.count_nonzero(weights))  # weight 0: not data
-    return solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_condition, n_data,
-                           data_rss=lambda coef: _finish(system, coef, weights, 0, 1.0, 0, 0, "").rss)
 
 
 def solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_condition, n_data,
@@ -283,27 +238,23 @@ def solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_con
     weight, its edf ``trace((G + lam P)^-1 G)`` and the GCV score of the
     fit returned.
     """
-    Gr, hr, bbr, Pr, a_p = reduce_penalized(G, h, bb, P, a_p, Z)
+    problem = NullSpace(G, h, bb, (a_p, Z, n_constraints), P)
+    Gr, Pr = problem.G, problem.P
     _check_penalty_reaches(system, Gr, Pr, Z)
     if penalty == "gcv":
-        lam, _ = choose_weight(NormalEquations(Gr, hr, bbr, n_data), Pr)
+        lam, _ = choose_weight(NormalEquations(Gr, problem.h, problem.bb, n_data), Pr)
     else:
         lam = float(penalty)
-    condition, rank = _normal_condition(Gr + lam * Pr)
-    if condition > max_condition or rank < Gr.shape[0]:
-        _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0],
-                        advice=_PENALTY_ADVICE)
-    try:
-        y, reduced_rss, edf = penalized_solve(Gr, hr, bbr, Pr, lam)
-    except (np.linalg.LinAlgError, sla.LinAlgError):
-        _raise_singular(system, Gr + lam * Pr, Z, condition, rank, Gr.shape[0], advice=_PENALTY_ADVICE)
-    coef = _expand(a_p, Z, y)
+    solved = problem.solve(lam, max_condition, refuse=lambda factor, A: _singular(
+        system, A, Z, factor.condition, factor.rank, Gr.shape[0], advice=_PENALTY_ADVICE))
+    coef, factor = solved.coefficients, solved.factor
+    dof = edf(Gr, None, factor.solve)
     rss = _normal_rss(G, h, bb, coef)
     if rss is None:
-        rss = data_rss(coef) if data_rss is not None else reduced_rss
-    sol = Solution(coef, rank, condition, Gr.shape[0], n_constraints, "penalized-cholesky", rss,
-                   system.n_rows, penalty=lam, edf=float(edf))
-    sol.gcv = float(n_data * np.sum(rss) / max(n_data - edf, 1e-300) ** 2)
+        rss = data_rss(coef) if data_rss is not None else np.maximum(normal_rss(G, h, bb, coef), 0.0)
+    sol = Solution(coef, factor.rank, factor.condition, Gr.shape[0], n_constraints, "penalized-cholesky", rss,
+                   system.n_rows, penalty=lam, edf=float(dof))
+    sol.gcv = float(n_data * np.sum(rss) / max(n_data - dof, 1e-300) ** 2)
     return sol
 
 
@@ -318,9 +269,9 @@ def _check_penalty_reaches(system, Gr, Pr, Z):
     is left to rounding; so is a gauge that both see only through the penalty
     weight.  Either way the fit would be arbitrary there, so it is refused.
     """
-    condition, rank = _normal_condition(Gr + Pr * (np.trace(Gr) / max(np.trace(Pr), 1e-300)))
-    if rank < Gr.shape[0]:
-        _raise_singular(system, Gr + Pr, Z, condition, rank, Gr.shape[0], advice=_PENALTY_ADVICE)
+    factor = factorize(Gr + Pr * (np.trace(Gr) / max(np.trace(Pr), 1e-300)), exact=True)
+    if factor.rank < Gr.shape[0]:
+        raise _singular(system, Gr + Pr, Z, factor.condition, factor.rank, Gr.shape[0], advice=_PENALTY_ADVICE)
 
 
 # -- helpers -------------------------------------------------------------------------
@@ -330,32 +281,6 @@ def _n_rhs(system):
     for _, _, b in system.chunks():
         return b.shape[1]
     raise FitError(f"The system '{getattr(system, 'name', 'system')}' has no equations (no data rows).")
-
-
-def _reduce(G, h, bb, a_p, Z):
-    hp = h - G @ a_p
-    bbr = normal_rss(G, h, bb, a_p)
-    if Z is None:
-        return G, hp, bbr
-    return Z.T @ G @ Z, Z.T @ hp, bbr
-
-
-def _normal_condition(Gr):
-    evals = np.linalg.eigvalsh(Gr)
-    top = evals[-1]
-    if top <= 0:
-        return float("inf"), 0
-    rank = int(np.count_nonzero(evals > top * Gr.shape[0] * np.finfo(float).eps))
-    condition = float(np.sqrt(top / evals[0])) if evals[0] > 0 else float("inf")
-    return condition, rank
-
-
-def _expand(a_p, Z, y):
-    return a_p + y if Z is None else a_p + Z @ y
-
-
-def _project(Z, g):
-    return g if Z is None else Z.T @ g
 
 
 def _gradient(system, coef, weights):
@@ -374,18 +299,22 @@ def _normal_rss(G, h, bb, coef):
     return rss if np.all(rss > 1e-6 * np.maximum(bb, np.finfo(float).tiny)) else None
 
 
-def _finish(system, coef, weights, rank, condition, n_free, n_constraints, method, rss=None):
-    if rss is not None:
-        return Solution(coef, rank, condition, n_free, n_constraints, method, rss, system.n_rows)
-    rss = np.zeros(coef.shape[1])
+def weighted_residuals(system, coef, weights=None):
+    """``(rows, residual, weighted rss)`` of each chunk of ``system`` for coefficients ``coef``:
+    the one residual pass of the general learner's rss and of its streamed errors."""
     for rows, A, b in system.chunks():
         r = b - A @ coef
-        rss += np.einsum("ij,ij->j", r, r * (weights[rows][:, None] if weights is not None else 1.0))
+        yield rows, r, np.einsum("ij,ij->j", r, r * (weights[rows][:, None] if weights is not None else 1.0))
+
+
+def _finish(system, coef, weights, rank, condition, n_free, n_constraints, method, rss=None):
+    if rss is None:
+        rss = sum((part for _, _, part in weighted_residuals(system, coef, weights)), np.zeros(coef.shape[1]))
     return Solution(coef, rank, condition, n_free, n_constraints, method, rss, system.n_rows)
 
 
-def _raise_singular(system, R, Z, condition, rank, n_free, piv=None, advice=""):
-    """SingularSystemError naming the blocks the data leave undetermined."""
+def _singular(system, R, Z, condition, rank, n_free, piv=None, advice=""):
+    """The SingularSystemError naming the blocks the data leave undetermined."""
     _, _, vt = np.linalg.svd(R)
     v = vt[-1]
     if piv is not None:
@@ -397,12 +326,8 @@ def _raise_singular(system, R, Z, condition, rank, n_free, piv=None, advice=""):
     big = np.flatnonzero(np.abs(v) > 0.2 * np.max(np.abs(v)))
     owners = list(dict.fromkeys(labels[j].split("[")[0] for j in big))
     example = next((o for o in owners if o != "constants"), "f")  # a function the data leave free
-    raise SingularSystemError(
+    return undetermined(
         f"The least-squares system of '{getattr(system, 'name', 'system')}' is singular or too "
         f"ill-conditioned to trust: condition number {condition:.3g} (numerical rank {rank} of "
         f"{n_free} free coefficients). The data do not determine the coefficients of "
-        f"{', '.join(owners)} (e.g. {', '.join(labels[j] for j in big[:4])}). {advice}Fix the gauge with "
-        f"constraints (e.g. {example}(x0) = 1; fn.simplify(net).constraints lists the network's uniqueness "
-        "constraints), use fewer basis functions, or add data where they are missing; once the gauge "
-        "is fixed, penalty='gcv' can determine coefficients that see no data."
-    )
+        f"{', '.join(owners)} (e.g. {', '.join(labels[j] for j in big[:4])})", advice, example)

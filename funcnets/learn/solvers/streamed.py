@@ -84,7 +84,7 @@ from ..sources.protocol import WEIGHTS, ChunkSource, Range, StreamErrors, Sums, 
 from ..tensor import tensor_normal_equations
 from ..tensor._block import mean_sums
 from .problem import check_finite, check_names, check_rows, check_samples
-from .lstsq import MatrixSystem, _gradient, normal_equations, solve_normal
+from .lstsq import MatrixSystem, _gradient, normal_equations, solve_normal, weighted_residuals
 from .system import (column_labels, coverage_counts, covered, fix_gauge, resolve_gauge, shuffled_outputs,
                      tensor_constraints)
 from .system import FormSystem
@@ -332,11 +332,10 @@ def error_sums(form, fitted, chunk):
     weights = None if w is None else np.tile(w, len(form.spec.outputs))
     n = len(chunk[form.spec.inputs[0]])
     out = Sums(rss=0.0, residual=Sums())
-    for rows, A, b in FormSystem(form, _data(chunk)).chunks():
-        r = b - A @ coef
+    for rows, r, rss in weighted_residuals(FormSystem(form, _data(chunk)), coef, weights):
         name = form.outputs[rows.start // n].name
         out["residual"] = out["residual"] + Sums({name: StreamErrors.of(r.ravel()[:, None])})
-        out["rss"] = out["rss"] + np.einsum("ij,ij->j", r, r * (1.0 if weights is None else weights[rows][:, None]))
+        out["rss"] = out["rss"] + rss
     if not all(o.explicit for o in form.outputs):
         out["prediction"] = _prediction_errors(fitted, chunk)
     return out

@@ -16,7 +16,7 @@ import scipy.sparse as sp
 
 from ...errors import DataError, SingularSystemError
 
-__all__ = ["TensorSolution", "ErrorStats", "as_matrix", "check_values", "singular_error", "qr_lstsq",
+__all__ = ["TensorSolution", "ErrorStats", "as_matrix", "check_values", "singular_error", "undetermined", "qr_lstsq",
            "rank_condition", "normal_rss"]
 
 
@@ -161,6 +161,26 @@ def check_values(values, n_rows, what):
     return (values[..., None] if scalar else values), scalar
 
 
+def undetermined(what, advice="", gauge=None):
+    """The one :class:`~funcnets.errors.SingularSystemError` of the solvers, general and tensor.
+
+    ``what`` says what the data leave undetermined; ``advice`` (a sentence or
+    more, ending in a space) what is special to this system; ``gauge``, a
+    function of a model whose gauge may be free, for the advice to fix it.
+
+    >>> str(undetermined("Cannot solve for 2 coefficients"))[:60]
+    'Cannot solve for 2 coefficients. Add data where they are mis'
+    """
+    fix = "" if gauge is None else (
+        f"Fix the gauge with constraints (e.g. {gauge}(x0) = 1; fn.simplify(net).constraints lists the "
+        "network's uniqueness constraints). ")
+    return SingularSystemError(
+        f"{what}. {advice}{fix}Add data where they are missing (in the unsupported knot intervals), "
+        "use fewer basis functions (remove or move knots, lower the degree, or shrink the fitting "
+        "domain); or smooth (fn.fit(..., penalty='gcv'), fit_surface(..., smoothing='gcv')), which "
+        "determines the coefficients that see no data once the gauge is fixed.")
+
+
 def singular_error(empty, shape, condition, limit, n_data):
     """The SingularSystemError of an M x N tensor system: starved functions ``empty`` or a bad condition."""
     M, N = shape
@@ -176,13 +196,7 @@ def singular_error(empty, shape, condition, limit, n_data):
             f"the {M} x {N} tensor system is too ill-conditioned to trust "
             f"(condition number {condition:.3g} > {limit:.3g})"
         )
-    error = SingularSystemError(
-        f"Cannot solve for {M} x {N} coefficients from {n_data} data: {what}. "
-        "Add data points in the unsupported knot intervals, remove or move knots, "
-        "use fewer basis functions or a lower degree, or shrink the fitting domain; or "
-        "smooth (fit_surface(..., smoothing='gcv'), fn.fit(..., penalty='gcv')), which "
-        "determines the functions that see no data."
-    )
+    error = undetermined(f"Cannot solve for {M} x {N} coefficients from {n_data} data: {what}")
     error.starved = bool(len(empty))  # no other solver can help: the data do not reach them
     return error
 

@@ -16,14 +16,13 @@ from ...bases.bspline_kernels import SplineRows
 from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, warn
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
 from ..smoothing import check_penalty, choose_roughness, edf
+from ._equations import DENSE_LIMIT as _DENSE_LIMIT, Augmented, Solved, factorize, refine  # noqa: F401 (its old home)
 from ._normal import TensorNormal, _accumulate, _scatter, face_splitting, scattered_inputs
 from ._result import (ErrorStats, TensorSolution, as_matrix, check_values, normal_rss, qr_lstsq, rank_condition,
-                      singular_error)
+                      singular_error, undetermined)
 
 __all__ = ["solve_tensor_lstsq", "tensor_path", "PATHS", "solve_tensor_normal", "solve_scattered",
            "grid_normal_equations", "GridFactor", "solve_grid_factors", "QR_ROWS_LIMIT"]
-
-_DENSE_LIMIT = 400  # unknowns up to which G is factorized dense (then banded)
 
 _SCATTERED = ("scattered-cholesky", "scattered-cholesky+refined", "scattered-qr", "scattered-cholesky+penalty",
               "scattered-cholesky+constraints", "scattered-cholesky+penalty+constraints")
@@ -209,7 +208,11 @@ def _grid_as_scattered(Bs, Bt, values, weights):
 
 
 def _scattered_qr(Bs, Bt, values, weights, max_condition):
-    """Pivoted QR of the dense row-wise Kronecker design: the accuracy of QR, ``cond(A)`` not its square."""
+    """Pivoted QR of the dense row-wise Kronecker design: the accuracy of QR, ``cond(A)`` not its square
+    (None where it has more than :data:`QR_ROWS_LIMIT` entries)."""
+    Bs, Bt = (B.matrix() if isinstance(B, SplineRows) else B for B in (Bs, Bt))
+    if Bs.shape[0] * Bs.shape[1] * Bt.shape[1] > QR_ROWS_LIMIT:
+        return None
     Bs, Bt, Z, w, scalar = scattered_inputs(Bs, Bt, values, weights)
     (n, M), N = Bs.shape, Bt.shape[1]
     A, b = face_splitting(Bs, Bt), Z
@@ -304,11 +307,8 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
         empty = [(i, j) for i in empty_s for j in range(N)]
         empty += [(i, j) for j in empty_t for i in range(M) if i not in set(empty_s)]
         if not empty:
-            raise SingularSystemError(
-                f"A {n_s} x {n_t} grid cannot determine {M} x {N} coefficients: each "
-                "direction needs at least as many grid lines as basis functions. "
-                "Use fewer basis functions or more data."
-            )
+            raise undetermined(f"A {n_s} x {n_t} grid cannot determine {M} x {N} coefficients: each "
+                               "direction needs at least as many grid lines as basis functions")
         raise singular_error(sorted(empty), (M, N), np.inf, limit, n_s * n_t)
     fast = _grid_cholesky(Bs_sparse, Bt_sparse, Z, scalar, weights is None)
     if fast is not None:
@@ -333,16 +333,15 @@ def _grid_cholesky(Bs, Bt, Z, scalar, unweighted):
     keeps the accuracy of QR.
     """
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
-    (fs, cs), (ft, ct) = (_cholesky((B.T @ B).toarray()) for B in (Bs, Bt))
-    condition = cs * ct
+    fs, ft = (factorize((B.T @ B).toarray()) for B in (Bs, Bt))  # dense: M, N <= DENSE_LIMIT
+    condition = fs.condition * ft.condition
     if not condition <= REFINE_ABOVE:  # also a factorization that failed (inf)
         return None
-    factors = fs, ft
     d = Z.shape[2]
     H = Bs.T @ Z.reshape(n_s, n_t * d)  # (M, n_t d)
     H = (Bt.T @ H.reshape(M, n_t, d).transpose(1, 0, 2).reshape(n_t, M * d))  # (N, M d)
-    C = sla.cho_solve(factors[1], H, check_finite=False).reshape(N, M, d).transpose(1, 0, 2)
-    C = sla.cho_solve(factors[0], np.ascontiguousarray(C).reshape(M, N * d), check_finite=False)
+    C = ft.solve(H).reshape(N, M, d).transpose(1, 0, 2)
+    C = fs.solve(np.ascontiguousarray(C).reshape(M, N * d))
     C = C.reshape(M, N, d)
     left = Bs @ C.reshape(M, N * d)  # (n_s, N d)
     X = np.ascontiguousarray(left.reshape(n_s, N, d).transpose(1, 0, 2)).reshape(N, n_s * d)
@@ -418,11 +417,12 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
         Data, penalty and constraints together do not determine every
         coefficient, or the system is too ill-conditioned.
     """
-    c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
+    solved, smoothing = _solve(normal, max_condition, penalty, constraints)
+    c, condition = solved.coefficients, solved.factor.condition
     rss = np.maximum(normal_rss(normal.G, normal.h, normal.bb, c), 0.0)
     method = _method(penalty, constraints)
     if gradient is not None and _refines(penalty, constraints, condition):
-        c, rss = _refine(normal, solve, c, gradient(c), rss)
+        c, rss = refine(solved, normal.G, gradient(c), rss)
         method += "+refined"
     return _solution(normal, c, condition, rss, method, smoothing)
 
@@ -431,22 +431,21 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     """The scattered path: normal equations, then exact residuals (and refinement); a plain system too
     ill-conditioned for the normal equations by QR (:func:`tensor_path`)."""
     normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
-    try:
-        c, solve, condition, smoothing = _solve(normal, max_condition, penalty, constraints)
-    except SingularSystemError as err:
-        if penalty is not None or constraints is not None or getattr(err, "starved", False):
-            raise
-        matrices = [B.matrix() if isinstance(B, SplineRows) else B for B in (Bs, Bt)]
-        if matrices[0].shape[0] * matrices[0].shape[1] * matrices[1].shape[1] > QR_ROWS_LIMIT:
-            raise
-        return _scattered_qr(*matrices, values, weights, max_condition)
-    refine = _refines(penalty, constraints, condition)
+    rows = None
+    if penalty is None and constraints is None:
+        rows = lambda *_: _scattered_qr(Bs, Bt, values, weights, max_condition)  # noqa: E731
+    out = _solve(normal, max_condition, penalty, constraints, rows)
+    if isinstance(out, TensorSolution):
+        return out
+    solved, smoothing = out
+    c, condition = solved.coefficients, solved.factor.condition
+    refines = _refines(penalty, constraints, condition)
     # unweighted and final: the residual pass also gives the errors at the data (no second pass)
-    stats = ErrorStats() if weights is None and not refine else None
-    rss, corr = blocks.residuals(c[local], refine, stats)
+    stats = ErrorStats() if weights is None and not refines else None
+    rss, corr = blocks.residuals(c[local], refines, stats)
     method = _method(penalty, constraints)
-    if refine:
-        c, rss = _refine(normal, solve, c, _scatter(local, corr, c.shape[0]), rss)
+    if refines:
+        c, rss = refine(solved, normal.G, _scatter(local, corr, c.shape[0]), rss)
         method += "+refined"
     sol = _solution(normal, c, condition, rss, method, smoothing)
     sol.errors = None if stats is None else stats.summary()
@@ -458,24 +457,18 @@ def _refines(penalty, constraints, condition):
     return penalty is None and constraints is None and condition > REFINE_ABOVE
 
 
-def _refine(normal, solve, c, g, rss):
-    """One step of refinement ``c + G^-1 g`` (``g = A^T W r``) and its residual sum of squares."""
-    dc = solve(g)
-    rss = np.maximum(rss - 2 * np.sum(dc * g, axis=0) + np.sum(dc * (normal.G @ dc), axis=0), 0.0)
-    return c + dc, rss
-
-
 # -------------------------------------------------------------------------------- solve
 
 
-def _solve(normal, max_condition, penalty, constraints):
-    """(c (K, d), solve, condition, smoothing info) for the summed normal equations."""
+def _solve(normal, max_condition, penalty, constraints, rows=None):
+    """``(Solved, smoothing info)`` for the summed normal equations (``rows``: :meth:`BackEnd.solve`'s,
+    for a plain system: then its TensorSolution where it solved)."""
     M, N = normal.shape
     limit = min(NORMAL_LIMIT, MAX_CONDITION if max_condition is None else float(max_condition))
     if normal.n_data <= 0:
         raise DataError(f"No data were accumulated for the {M} x {N} tensor fit.")
     if penalty is None:
-        return _solve_with(normal, limit, None, constraints)
+        return _solve_with(normal, limit, None, constraints, rows=rows)
     P, weight = check_penalty(penalty, M * N)
     candidates = P if isinstance(P, dict) else {None: P}
     if isinstance(weight, str):
@@ -505,7 +498,7 @@ def _solve_choosing(normal, limit, candidates, constraints, penalty):
             if out is None:
                 raise err from None
         solved[id(P)] = out
-        return out[3]
+        return out[1]
 
     name, P, _, info = choose_roughness(normal, candidates, constraints, solve=solve)
     if name is None:  # one unnamed matrix: nothing was compared
@@ -544,79 +537,34 @@ def _trusted_heavier(normal, limit, P, info, constraints, penalty):
     return None
 
 
-def _solve_with(normal, limit, weighted, constraints, penalty=None):
-    """:func:`_solve` for a chosen ``(P, weight, smoothing info)`` (or None: no penalty)."""
+def _solve_with(normal, limit, weighted, constraints, penalty=None, rows=None):
+    """:func:`_solve` for a chosen ``(P, weight, smoothing info)`` (or None: no penalty), by the
+    augmented back-end of the one solve (:class:`~funcnets.learn.tensor._equations.Augmented`)."""
+    P, weight, smoothing = (None, 0.0, None) if weighted is None else weighted
+    system = Augmented(normal.G, normal.h, constraints, P, (normal.support, normal.shape))
+    constraints = constraints if system.Kc is not None else None
+    solved = system.solve(weight, limit, rows=rows, check=lambda A: _starved(normal, A, limit),
+                          refuse=lambda factor, _: _refusal(normal, factor.condition, limit, penalty,
+                                                                 constraints))
+    if not isinstance(solved, Solved):  # the rows solved it
+        return solved
+    if smoothing is not None and "edf" not in smoothing:
+        dof = edf(normal.G, solved.matrix, solved.factor.solve, constraints)
+        if dof is not None:
+            smoothing["edf"] = dof
+    return solved, smoothing
+
+
+def _starved(normal, A, limit):
+    """Refuse a system in which some basis functions see neither data, penalty nor constraints."""
     M, N = normal.shape
-    K, d = M * N, normal.h.shape[1]
-    A, b, smoothing = normal.G, normal.h, None
-    if weighted is not None:
-        P, weight, smoothing = weighted
-        A = A + weight * P
-    if constraints is not None:
-        Kc, kc = _check_constraints(constraints, K, d)
-        constraints = constraints if len(Kc) else None
-    if constraints is not None:
-        rho = A.diagonal().sum() / max(float(np.sum(Kc * Kc)), np.finfo(float).tiny)
-        A = A + rho * sp.csr_array(Kc.T @ Kc)  # exact for every feasible c; makes A definite
-        b = b + rho * (Kc.T @ kc)
     diag = A.diagonal()
     if np.any(diag <= 0):
         empty = [(int(q // N), int(q % N)) for q in np.flatnonzero(diag <= 0)]
         raise singular_error(sorted(empty), (M, N), np.inf, limit, normal.n_data)
-    solve, condition = _factor(A, normal)
-    if solve is None or not np.isfinite(condition) or condition > limit:
-        raise _undetermined(normal, condition, limit, penalty, constraints)
-    c = solve(b)
-    if constraints is not None:
-        c = _meet(c, solve, Kc, kc)
-    if smoothing is not None and "edf" not in smoothing:
-        dof = edf(normal.G, A, solve, constraints)
-        if dof is not None:
-            smoothing["edf"] = dof
-    return c, solve, condition, smoothing
 
 
-def _meet(c, solve, Kc, kc):
-    """Project the minimizer onto ``Kc c = kc`` through the Schur complement (A-inner product)."""
-    Y = solve(Kc.T)  # A^-1 K^T, (K, m)
-    S = Kc @ Y
-    mult = np.linalg.lstsq(S, Kc @ c - kc, rcond=None)[0]
-    c = c - Y @ mult
-    miss = np.max(np.abs(Kc @ c - kc), initial=0.0)
-    scale = max(np.max(np.abs(kc), initial=0.0), np.max(np.abs(c), initial=0.0), 1.0)
-    if miss > 1e-8 * scale:
-        raise DataError(
-            f"The {Kc.shape[0]} equality constraints are inconsistent: the best coefficients miss "
-            f"them by {miss:.3g}. Check that the prescribed values agree where constraints meet "
-            "(for curves: where they cross)."
-        )
-    return c
-
-
-def _check_constraints(constraints, K, d):
-    try:
-        Kc, kc = constraints
-    except (TypeError, ValueError):
-        raise DataError("constraints must be a pair (K, k): a (m, M*N) matrix and (m,) or (m, d) values.") from None
-    Kc = Kc.toarray() if sp.issparse(Kc) else np.asarray(Kc, dtype=float)
-    kc = np.asarray(kc, dtype=float)
-    kc = kc[:, None] if kc.ndim == 1 else kc
-    if Kc.ndim != 2 or Kc.shape[1] != K or kc.shape != (Kc.shape[0], d):
-        raise DataError(
-            f"constraints must be K of shape (m, {K}) and k of shape (m,) or (m, {d}). "
-            f"Got {Kc.shape} and {kc.shape}."
-        )
-    if not (np.all(np.isfinite(Kc)) and np.all(np.isfinite(kc))):
-        raise DataError("The equality constraints contain non-finite numbers.")
-    empty = ~np.any(Kc != 0, axis=1)
-    if np.any(empty & np.any(kc != 0, axis=1)):
-        raise DataError(
-            f"{int(np.sum(empty & np.any(kc != 0, axis=1)))} equality constraints read 0 = (nonzero "
-            "value): they involve no coefficient. Check the constraint matrix.")
-    return Kc[~empty], kc[~empty]
-
-
-def _undetermined(normal, condition, limit, penalty, constraints):
+def _refusal(normal, condition, limit, penalty, constraints):
     if penalty is None and constraints is None:
         return singular_error([], normal.shape, condition, limit, normal.n_data)
     M, N = normal.shape
@@ -629,14 +577,12 @@ def _undetermined(normal, condition, limit, penalty, constraints):
             "where the fit has become the penalty's null-space fit (a plane, for the thin-plate "
             "energy) a larger one changes nothing; use a smaller weight or 'gcv'.")
     parts = [p for p, on in (("the penalty", penalty is not None), ("the constraints", constraints is not None)) if on]
-    return SingularSystemError(
+    return undetermined(
         f"The data and {' and '.join(parts)} do not determine all {M} x {N} coefficients "
         f"(condition number {condition:.3g} > {limit:.3g}): some combination of coefficients is "
-        "seen by neither. A roughness penalty leaves its null space to the data: for the "
+        "seen by neither", "A roughness penalty leaves its null space to the data: for the "
         "thin-plate energy a plane (at least three points not on a line), for the third-order "
-        "energy a quadratic (six points not on a conic). Add data, constraints, or use fewer "
-        "basis functions."
-    )
+        "energy a quadratic (six points not on a conic). ")
 
 
 def _too_heavy(normal, penalty, limit):
@@ -648,80 +594,8 @@ def _too_heavy(normal, penalty, limit):
     moderate = normal.G.diagonal().sum() / max(P.diagonal().sum(), np.finfo(float).tiny)
     if not weight > moderate:
         return None
-    solve, condition = _factor(normal.G + moderate * P, normal)
-    return (float(weight), float(moderate)) if solve is not None and condition <= limit else None
-
-
-def _factor(A, normal):
-    """Factorize the SPD ``A`` (natural order) with the narrower band; return (solve, condition)."""
-    M, N = normal.shape
-    K = M * N
-    ks, kt = normal.support
-    if (ks - 1) * N + kt <= (kt - 1) * M + ks:
-        return _factorize(A, K)
-    perm = np.arange(K).reshape(M, N).T.ravel()  # t-major position -> natural index
-    solve_p, condition = _factorize(sp.csr_array(A)[perm][:, perm], K)
-    if solve_p is None:
-        return None, condition
-
-    def solve(b):
-        out = np.empty_like(b, dtype=float)
-        out[perm] = solve_p(b[perm])
-        return out
-
-    return solve, condition
-
-
-def _factorize(G, K):
-    """Cholesky-factorize the SPD ``G``; return (solve, condition of A)."""
-    if K <= _DENSE_LIMIT:
-        factor, condition = _cholesky(G.toarray())
-        if factor is None:
-            return None, np.inf
-        return (lambda b: sla.cho_solve(factor, b, check_finite=False)), condition
-    lower = sp.tril(G, format="coo")
-    bw = int(np.max(lower.row - lower.col, initial=0))
-    ab = np.zeros((bw + 1, K))
-    ab[lower.row - lower.col, lower.col] = lower.data
-    try:
-        cb = sla.cholesky_banded(ab, lower=True, check_finite=False)
-    except np.linalg.LinAlgError:
-        return None, np.inf
-
-    def solve(b):
-        return sla.cho_solve_banded((cb, True), b, check_finite=False)
-
-    return solve, _condition_estimate(G, solve, K)
-
-
-def _cholesky(G):
-    """``(factor, condition)``: the dense Cholesky factor of the SPD ``G`` and ``sqrt(cond(G))``, the
-    condition number of the design it comes from (LAPACK's ``pocon`` estimate); ``(None, inf)`` if
-    ``G`` is not definite."""
-    try:
-        factor = sla.cho_factor(G, lower=True, check_finite=False)
-    except np.linalg.LinAlgError:
-        return None, np.inf
-    rcond, _ = sla.lapack.dpocon(factor[0], np.max(np.sum(np.abs(G), axis=0)), uplo="L")
-    return (factor, np.sqrt(1.0 / rcond)) if rcond > 0 else (None, np.inf)
-
-
-def _condition_estimate(G, solve, K, iterations=12):
-    """Power / inverse-power estimate of sqrt(cond(G)) = cond(A) (a lower bound)."""
-    rng = np.random.default_rng(0)
-    x = rng.standard_normal(K)
-    y = x.copy()
-    big = small = 1.0
-    for _ in range(iterations):
-        x = G @ x
-        big = np.linalg.norm(x)
-        x /= big
-        y = solve(y)
-        small = np.linalg.norm(y)
-        y /= small
-    return float(np.sqrt(big * small))
-
-
+    factor = factorize(normal.G + moderate * P, (normal.support, normal.shape))
+    return (float(weight), float(moderate)) if factor.solve is not None and factor.condition <= limit else None
 
 
 def _method(penalty, constraints):

@@ -1,0 +1,362 @@
+"""The one solve of penalized, constrained normal equations, for every learner.
+
+Solves ::
+
+    minimize  |W^(1/2) (A c - b)|^2 + lam * c^T P c   subject to  C c = d
+
+from the normal equations alone -- ``G = A^T W A``, ``h = A^T W b`` (one
+column per right-hand side), summed over the chunks of any source -- by
+:meth:`BackEnd.solve`, with one of two back-ends:
+
+``"null-space"`` (:class:`NullSpace`: a dense ``G``, the general learner)
+    The constraints by their null space (:func:`null_space`: pivoted QR of
+    ``C^T``, ``c = c0 + Z y``), the reduced ``Z^T (G + lam P) Z`` by dense
+    Cholesky, its exact 2-norm condition number and rank from its
+    eigenvalues (the messages name what the data leave free).
+``"augmented"`` (:class:`Augmented`: the sparse ``G`` of a tensor block)
+    The constraints by the augmented system ``G + lam P + rho C^T C``
+    (exact for every feasible ``c``) and a Schur-complement projection onto
+    ``C c = d``; dense Cholesky up to :data:`DENSE_LIMIT` unknowns (LAPACK's
+    condition estimate), banded beyond in the narrower of a block's two
+    orders (a power-iteration estimate).
+
+Both share :func:`factorize`, the trust limit of the normal equations
+(:data:`~funcnets.learn.solution.NORMAL_LIMIT`), and the one step of
+iterative refinement :func:`refine` above
+:data:`~funcnets.learn.solution.REFINE_ABOVE`.  A plain system the normal
+equations cannot be trusted with is solved by pivoted QR of its rows
+(:func:`~funcnets.learn.tensor._result.qr_lstsq`) where the caller holds
+them and they fit (the ``rows`` argument of :meth:`BackEnd.solve`).
+
+>>> import numpy as np
+>>> A = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+>>> G, h = A.T @ A, A.T @ np.array([[1.0], [2.0], [3.0]])
+>>> np.round(NullSpace(G, h).solve().coefficients.ravel(), 12)
+array([1., 2.])
+>>> np.round(Augmented(G, h, constraints=(np.array([[1.0, -1.0]]), np.zeros(1))).solve().coefficients.ravel(), 12)
+array([1.5, 1.5])
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from ...errors import DataError, FitError
+from ..solution import MAX_CONDITION
+from ..smoothing import reduce_penalized
+from ._result import normal_rss
+
+__all__ = ["BackEnd", "NullSpace", "Augmented", "Factor", "Solved", "factorize", "null_space", "refine",
+           "DENSE_LIMIT"]
+
+#: Unknowns up to which :func:`factorize` factorizes dense (then banded, for a sparse matrix).
+DENSE_LIMIT = 400
+
+
+@dataclass
+class Factor:
+    """A Cholesky factorization: ``solve(b) = A^-1 b`` (None where ``A`` is not definite), the
+    condition number of the design ``A`` comes from (``sqrt(cond(A))``) and, where exact, the rank."""
+
+    solve: object
+    condition: float
+    rank: int | None = None
+
+
+@dataclass
+class Solved:
+    """The coefficients ``(p, d)`` of a solve, its factor, ``step(g)``: the correction
+    ``c += step(g)`` of one refinement step for ``g = A^T W (b - A c)`` (:func:`refine`), and the
+    matrix factorized."""
+
+    coefficients: np.ndarray
+    factor: Factor
+    step: object
+    matrix: object = None
+
+
+def factorize(A, support=None, exact=False):
+    """The :class:`Factor` of the symmetric positive definite ``A`` (dense or sparse).
+
+    ``exact``: the condition number and rank from ``A``'s eigenvalues (dense
+    ``A``).  Else LAPACK's ``pocon`` estimate for a dense ``A`` or up to
+    :data:`DENSE_LIMIT` unknowns, and beyond a banded Cholesky (``support``: ``((ks, kt), (M, N))``
+    of a tensor block, whose unknowns ``i * N + j`` are reordered t-major
+    where that band is narrower) with a power / inverse-power estimate.
+    """
+    K = A.shape[0]
+    if exact:
+        return _exact(np.asarray(A, dtype=float))
+    if support is not None:
+        (ks, kt), (M, N) = support
+        if (ks - 1) * N + kt > (kt - 1) * M + ks:
+            return _permuted(A, np.arange(K).reshape(M, N).T.ravel())  # t-major position -> natural index
+    if not sp.issparse(A):
+        return _dense(A)
+    return _dense(A.toarray()) if K <= DENSE_LIMIT else _banded(A, K)
+
+
+def _exact(A):
+    evals = np.linalg.eigvalsh(A)
+    top = evals[-1]
+    if top <= 0:
+        return Factor(None, np.inf, 0)
+    rank = int(np.count_nonzero(evals > top * A.shape[0] * np.finfo(float).eps))
+    condition = float(np.sqrt(top / evals[0])) if evals[0] > 0 else np.inf
+    try:
+        factor = sla.cho_factor(A, check_finite=False)
+    except np.linalg.LinAlgError:
+        return Factor(None, np.inf, rank)
+    return Factor(lambda b: sla.cho_solve(factor, b, check_finite=False), condition, rank)
+
+
+def _permuted(A, perm):
+    inner = factorize(sp.csr_array(A)[perm][:, perm])
+    if inner.solve is None:
+        return inner
+
+    def solve(b):
+        out = np.empty_like(b, dtype=float)
+        out[perm] = inner.solve(b[perm])
+        return out
+
+    return Factor(solve, inner.condition)
+
+
+def _dense(G):
+    try:
+        factor = sla.cho_factor(G, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return Factor(None, np.inf)
+    rcond, _ = sla.lapack.dpocon(factor[0], np.max(np.sum(np.abs(G), axis=0)), uplo="L")
+    if not rcond > 0:
+        return Factor(None, np.inf)
+    return Factor(lambda b: sla.cho_solve(factor, b, check_finite=False), float(np.sqrt(1.0 / rcond)))
+
+
+def _banded(G, K):
+    lower = sp.tril(G, format="coo")
+    bw = int(np.max(lower.row - lower.col, initial=0))
+    ab = np.zeros((bw + 1, K))
+    ab[lower.row - lower.col, lower.col] = lower.data
+    try:
+        cb = sla.cholesky_banded(ab, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return Factor(None, np.inf)
+
+    def solve(b):
+        return sla.cho_solve_banded((cb, True), b, check_finite=False)
+
+    return Factor(solve, _condition_estimate(G, solve, K))
+
+
+def _condition_estimate(G, solve, K, iterations=12):
+    """Power / inverse-power estimate of sqrt(cond(G)) = cond(A) (a lower bound)."""
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal(K)
+    y = x.copy()
+    big = small = 1.0
+    for _ in range(iterations):
+        x = G @ x
+        big = np.linalg.norm(x)
+        x /= big
+        y = solve(y)
+        small = np.linalg.norm(y)
+        y /= small
+    return float(np.sqrt(big * small))
+
+
+def refine(solved, G, g, rss=None):
+    """One step of iterative refinement: ``(c + dc, rss)`` with ``dc = step(g)``.
+
+    ``g = A^T W (b - A c)`` from a pass over the data; ``rss``, where given (the
+    exact residual's), is updated to the refined coefficients'.
+    """
+    dc = solved.step(g)
+    if rss is not None:
+        rss = np.maximum(rss - 2 * np.sum(dc * g, axis=0) + np.sum(dc * (G @ dc), axis=0), 0.0)
+    return solved.coefficients + dc, rss
+
+
+class BackEnd:
+    """Summed normal equations ``(G, h)`` with constraints and a penalty ``P``: one back-end.
+
+    :meth:`solve` is the one solve of every learner; a back-end says how it
+    forms the system at a weight (:meth:`system`), factorizes it
+    (:meth:`factorize`), meets the constraints (:meth:`coefficients`) and
+    corrects a refinement step (:meth:`correction`).
+    """
+
+    def solve(self, weight=0.0, limit=MAX_CONDITION, refuse=None, rows=None, check=None):
+        """The :class:`Solved` system at penalty weight ``weight``.
+
+        ``check(A)``, where given, sees the system before it is factorized (and
+        may refuse it).  A system whose factorization fails, whose condition
+        number exceeds ``limit`` or whose exact rank is below its size is solved
+        by ``rows(factor, A)`` where given (pivoted QR of the rows in memory;
+        None where they do not fit), else refused: ``refuse(factor, A)``
+        returns the error to raise.
+        """
+        A, b = self.system(weight)
+        if check is not None:
+            check(A)
+        factor = self.factorize(A)
+        deficient = factor.rank is not None and factor.rank < A.shape[0]
+        if factor.solve is None or not factor.condition <= limit or deficient:
+            out = None if rows is None else rows(factor, A)
+            if out is not None:
+                return out
+            raise (refuse or _refused)(factor, A)
+        return Solved(self.coefficients(factor, b), factor, lambda g: self.correction(factor, g), A)
+
+
+def _refused(factor, A):
+    return FitError(f"The normal equations ({A.shape[0]} unknowns) are singular or too ill-conditioned "
+                    f"to trust (condition number {factor.condition:.3g}).")
+
+
+class NullSpace(BackEnd):
+    """The dense back-end: the constraints' null space, ``c = c0 + Z y`` (module docstring).
+
+    ``constraints``: ``(C, d)``, or the ``(c0, Z, rank)`` of :func:`null_space`
+    already computed; ``bb = diag(b^T W b)`` for the reduced residual sum of
+    squares :attr:`bb`; with ``P``, ``c0`` is taken P-orthogonal to the null
+    space (:func:`~funcnets.learn.smoothing.reduce_penalized`), so that the
+    reduced problem is the penalized fit at every weight.
+    """
+
+    def __init__(self, G, h, bb=None, constraints=None, P=None):
+        p, d = G.shape[0], h.shape[1]
+        bb = np.zeros(d) if bb is None else bb
+        if constraints is None or len(constraints) == 2:
+            constraints = null_space(*(constraints or (None, None)), p, d)
+        c0, self.Z, self.n_constraints = constraints
+        if P is not None:
+            self.G, self.h, self.bb, self.P, self.c0 = reduce_penalized(G, h, bb, P, c0, self.Z)
+        else:
+            self.c0, self.P, self.bb = c0, None, normal_rss(G, h, bb, c0)
+            hp = h - G @ c0
+            self.G, self.h = (G, hp) if self.Z is None else (self.Z.T @ G @ self.Z, self.Z.T @ hp)
+        self.n_free = self.G.shape[0]
+
+    def system(self, weight=0.0):
+        return (self.G if self.P is None else self.G + weight * self.P), self.h
+
+    def factorize(self, A):
+        return factorize(A, exact=True)
+
+    def coefficients(self, factor, b):
+        return self.expand(factor.solve(b))
+
+    def correction(self, factor, g):
+        y = factor.solve(g if self.Z is None else self.Z.T @ g)
+        return y if self.Z is None else self.Z @ y
+
+    def expand(self, y):
+        """The coefficients ``c0 + Z y`` of reduced ones ``y``."""
+        return self.c0 + y if self.Z is None else self.c0 + self.Z @ y
+
+
+class Augmented(BackEnd):
+    """The sparse back-end: constraints by augmentation and projection (module docstring).
+
+    ``support``: ``((ks, kt), (M, N))`` of a tensor block, for the narrower band.
+    """
+
+    def __init__(self, G, h, constraints=None, P=None, support=None):
+        self.G, self.h, self.P, self.support = G, h, P, support
+        self.Kc = None
+        if constraints is not None:
+            Kc, kc = check_constraints(constraints, G.shape[0], h.shape[1])
+            self.Kc, self.kc = (Kc, kc) if len(Kc) else (None, None)
+
+    def system(self, weight=0.0):
+        A, b = self.G, self.h
+        if self.P is not None:
+            A = A + weight * self.P
+        if self.Kc is not None:
+            rho = A.diagonal().sum() / max(float(np.sum(self.Kc * self.Kc)), np.finfo(float).tiny)
+            A = A + rho * sp.csr_array(self.Kc.T @ self.Kc)  # exact for every feasible c; makes A definite
+            b = b + rho * (self.Kc.T @ self.kc)
+        return A, b
+
+    def factorize(self, A):
+        return factorize(A, self.support)
+
+    def coefficients(self, factor, b):
+        c = factor.solve(b)
+        return c if self.Kc is None else _meet(c, factor.solve, self.Kc, self.kc)
+
+    def correction(self, factor, g):
+        return factor.solve(g)
+
+
+def null_space(C, d, n_columns, n_rhs):
+    """Particular solution ``(p, n_rhs)``, null-space basis ``Z (p, q)`` and rank of ``C``.
+
+    >>> import numpy as np
+    >>> a_p, Z, rank = null_space(np.array([[1.0, 1.0]]), np.array([2.0]), 2, 1)
+    >>> np.round(a_p.ravel(), 12), Z.shape, rank
+    (array([1., 1.]), (2, 1), 1)
+    """
+    if C is None or len(C) == 0:
+        return np.zeros((n_columns, n_rhs)), None, 0
+    C = np.asarray(C, dtype=float)
+    d = np.asarray(d, dtype=float).reshape(len(C), -1)
+    d = np.broadcast_to(d, (len(C), n_rhs))
+    Q, R, piv = sla.qr(C.T, pivoting=True)
+    diag = np.abs(np.diag(R))
+    tol = max(C.shape) * np.finfo(float).eps * (diag[0] if diag.size else 0.0)
+    rank = int(np.count_nonzero(diag > tol))
+    w = sla.solve_triangular(R[:rank, :rank], d[piv[:rank]], trans="T", lower=False)
+    a_p = Q[:, :rank] @ w
+    mismatch = np.max(np.abs(C @ a_p - d), initial=0.0)
+    if mismatch > 1e-8 * max(1.0, np.max(np.abs(d), initial=0.0)):
+        raise FitError(
+            f"The {len(C)} constraints are inconsistent (they cannot all hold; the closest "
+            f"solution misses by {mismatch:.3g}). Remove a constraint or change the gauge values."
+        )
+    return a_p, Q[:, rank:], rank
+
+
+def _meet(c, solve, Kc, kc):
+    """Project the minimizer onto ``Kc c = kc`` through the Schur complement (A-inner product)."""
+    Y = solve(Kc.T)  # A^-1 K^T, (K, m)
+    S = Kc @ Y
+    mult = np.linalg.lstsq(S, Kc @ c - kc, rcond=None)[0]
+    c = c - Y @ mult
+    miss = np.max(np.abs(Kc @ c - kc), initial=0.0)
+    scale = max(np.max(np.abs(kc), initial=0.0), np.max(np.abs(c), initial=0.0), 1.0)
+    if miss > 1e-8 * scale:
+        raise DataError(
+            f"The {Kc.shape[0]} equality constraints are inconsistent: the best coefficients miss "
+            f"them by {miss:.3g}. Check that the prescribed values agree where constraints meet "
+            "(for curves: where they cross)."
+        )
+    return c
+
+
+def check_constraints(constraints, K, d):
+    """``(K, k)`` checked (shapes, finite, no ``0 = nonzero`` row) without its empty rows."""
+    try:
+        Kc, kc = constraints
+    except (TypeError, ValueError):
+        raise DataError("constraints must be a pair (K, k): a (m, M*N) matrix and (m,) or (m, d) values.") from None
+    Kc = Kc.toarray() if sp.issparse(Kc) else np.asarray(Kc, dtype=float)
+    kc = np.asarray(kc, dtype=float)
+    kc = kc[:, None] if kc.ndim == 1 else kc
+    if Kc.ndim != 2 or Kc.shape[1] != K or kc.shape != (Kc.shape[0], d):
+        raise DataError(
+            f"constraints must be K of shape (m, {K}) and k of shape (m,) or (m, {d}). "
+            f"Got {Kc.shape} and {kc.shape}."
+        )
+    if not (np.all(np.isfinite(Kc)) and np.all(np.isfinite(kc))):
+        raise DataError("The equality constraints contain non-finite numbers.")
+    empty = ~np.any(Kc != 0, axis=1)
+    if np.any(empty & np.any(kc != 0, axis=1)):
+        raise DataError(
+            f"{int(np.sum(empty & np.any(kc != 0, axis=1)))} equality constraints read 0 = (nonzero "
+            "value): they involve no coefficient. Check the constraint matrix.")
+    return Kc[~empty], kc[~empty]

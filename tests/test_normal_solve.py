@@ -1,0 +1,151 @@
+"""The one solve of penalized, constrained normal equations (funcnets.learn.tensor._equations).
+
+Oracle: scipy.linalg.lstsq on the stacked system ``[A; sqrt(lam) L] c = [b; 0]``
+with the constraints ``C c = d`` eliminated by an explicit null space
+(``c = c0 + Z y``, ``Z = scipy.linalg.null_space(C)``), which shares no code
+with either back-end.  The back-ends are compared with it and with each other,
+directly and through their callers: the general learner (``solve_lstsq``,
+``solve_normal``) and the tensor block (``solve_tensor_normal``).
+"""
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.sparse as sp
+from scipy.interpolate import BSpline
+
+import funcnets.learn.tensor._equations as equations
+from funcnets.errors import SingularSystemError
+from funcnets.learn.lstsq import MatrixSystem, solve_lstsq, solve_normal
+from funcnets.learn.solvers.lstsq import normal_equations, weighted_residuals
+from funcnets.learn.tensor import solve_tensor_normal, tensor_normal_equations
+from funcnets.learn.tensor._equations import Augmented, NullSpace, refine
+from funcnets.learn.tensor._normal import face_splitting
+
+
+def _oracle(A, b, L, lam, C, d):
+    """Stacked least squares in the explicit null space of ``C`` (scipy.linalg.lstsq)."""
+    c0 = np.linalg.lstsq(C, d, rcond=None)[0] if C is not None else np.zeros((A.shape[1], b.shape[1]))
+    Z = sla.null_space(C) if C is not None else np.eye(A.shape[1])
+    M = np.vstack([A @ Z, np.sqrt(lam) * L @ Z])
+    rhs = np.vstack([b - A @ c0, -np.sqrt(lam) * L @ c0])
+    return c0 + Z @ sla.lstsq(M, rhs)[0]
+
+
+def _problem(seed, n=80, p=12, m=3, d=2):
+    rng = np.random.default_rng(seed)
+    A, b = rng.standard_normal((n, p)), rng.standard_normal((n, d))
+    L = np.diff(np.eye(p), 2, axis=0)  # a second-difference penalty: P = L^T L, null space of dimension 2
+    C, dv = rng.standard_normal((m, p)), rng.standard_normal((m, d))
+    return A, b, L, 10.0 ** rng.uniform(-3, 1), C, dv
+
+
+@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("constrained", [False, True])
+def test_both_back_ends_equal_the_stacked_oracle(seed, constrained):
+    A, b, L, lam, C, d = _problem(seed)
+    C, d = (C, d) if constrained else (None, None)
+    ref = _oracle(A, b, L, lam, C, d)
+    G, h, bb = A.T @ A, A.T @ b, np.sum(b * b, axis=0)
+    P = L.T @ L
+    dense = NullSpace(G, h, bb, None if C is None else (C, d), P).solve(lam).coefficients
+    augmented = Augmented(sp.csr_array(G), h, None if C is None else (C, d), sp.csr_array(P)).solve(lam).coefficients
+    np.testing.assert_allclose(dense, ref, atol=1e-9)
+    np.testing.assert_allclose(augmented, ref, atol=1e-9)
+    np.testing.assert_allclose(dense, augmented, atol=1e-9)
+    if constrained:
+        np.testing.assert_allclose(C @ dense, d, atol=1e-10)
+        np.testing.assert_allclose(C @ augmented, d, atol=1e-10)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_general_learner_solves_through_the_null_space_back_end(seed):
+    A, b, L, lam, C, d = _problem(seed)
+    ref = _oracle(A, b, L, lam, C, d)
+    sol = solve_lstsq(MatrixSystem(A, b, chunk_rows=17), C, d, penalty=lam, penalty_matrix=L.T @ L)
+    np.testing.assert_allclose(sol.coefficients, ref, atol=1e-9)
+    assert sol.method == "penalized-cholesky" and sol.n_constraints == 3
+    # edf = trace of the hat matrix of the reduced, penalized fit (explicit, in the oracle's null space)
+    Z = sla.null_space(C)
+    AZ, LZ = A @ Z, L @ Z
+    hat = AZ @ np.linalg.solve(AZ.T @ AZ + lam * LZ.T @ LZ, AZ.T)
+    assert sol.edf == pytest.approx(np.trace(hat), rel=1e-9)
+    np.testing.assert_allclose(sol.rss, np.sum((b - A @ ref) ** 2, axis=0), rtol=1e-9)
+
+
+def _tensor_problem(seed, M=6, N=5, n=400, d=1):
+    rng = np.random.default_rng(seed)
+    u, v = rng.random(n), rng.random(n)
+    ks = np.r_[0, 0, 0, np.linspace(0, 1, M - 1), 1, 1, 1]
+    kt = np.r_[0, 0, 0, np.linspace(0, 1, N - 1), 1, 1, 1]
+    Bs, Bt = BSpline.design_matrix(u, ks, 3), BSpline.design_matrix(v, kt, 3)
+    z = np.sin(3 * u)[:, None] * np.cos(2 * v)[:, None] + 0.05 * rng.standard_normal((n, d))
+    return Bs, Bt, z, rng
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("dense_limit", [400, 4])
+def test_the_tensor_block_equals_the_oracle_dense_and_banded(seed, dense_limit, monkeypatch):
+    monkeypatch.setattr(equations, "DENSE_LIMIT", dense_limit)  # 4: the banded Cholesky
+    Bs, Bt, z, rng = _tensor_problem(seed)
+    M, N = Bs.shape[1], Bt.shape[1]
+    A = face_splitting(Bs.toarray(), Bt.toarray())
+    L = np.vstack([np.kron(np.diff(np.eye(M), 2, axis=0), np.eye(N)), np.kron(np.eye(M), np.diff(np.eye(N), 2, axis=0))])
+    C, d = rng.standard_normal((2, M * N)), rng.standard_normal(2)
+    lam = 10.0 ** rng.uniform(-4, -1)
+    sol = solve_tensor_normal(tensor_normal_equations(Bs, Bt, z), penalty=(sp.csr_array(L.T @ L), lam),
+                              constraints=(C, d))
+    ref = _oracle(A, z, L, lam, C, d[:, None])
+    np.testing.assert_allclose(np.ravel(sol.coefficients), ref.ravel(), atol=1e-8)
+    assert sol.method == "scattered-cholesky+penalty+constraints"
+
+
+def test_refinement_is_one_step_for_both_back_ends():
+    """An ill-conditioned plain system: one step with the exact residual's gradient moves both
+    back-ends' Cholesky solutions to the QR answer, by the same :func:`refine`."""
+    x = np.linspace(0, 1, 300)
+    A = np.vander(x, 8, increasing=True)  # cond ~ 1e5: the normal equations lose ~10 digits
+    c_true = np.arange(1.0, 9.0)[:, None]
+    b = A @ c_true
+    G, h = A.T @ A, A.T @ b
+    for back_end in (NullSpace(G, h), Augmented(sp.csr_array(G), h)):
+        solved = back_end.solve()
+        before = np.max(np.abs(solved.coefficients - c_true))
+        after, rss = refine(solved, G, A.T @ (b - A @ solved.coefficients), np.zeros(1))
+        assert np.max(np.abs(after - c_true)) < min(before, 1e-7)
+        assert rss.shape == (1,) and rss[0] >= 0
+
+
+def test_summed_normal_equations_solve_as_the_rows_do():
+    A, b, _, _, C, d = _problem(3)
+    system = MatrixSystem(A, b, chunk_rows=11)
+    G, h, bb = normal_equations(system)
+    streamed = solve_normal(system, G, h, bb, C, d)
+    np.testing.assert_allclose(streamed.coefficients, solve_lstsq(system, C, d, method="qr").coefficients,
+                               atol=1e-10)
+    np.testing.assert_allclose(streamed.coefficients, _oracle(A, b, np.zeros((0, 12)), 0.0, C, d), atol=1e-10)
+
+
+def test_the_residual_pass_sums_the_weighted_rss():
+    A, b, *_ = _problem(5)
+    w = np.random.default_rng(0).random(len(A))
+    coef = np.ones((A.shape[1], b.shape[1]))
+    parts = list(weighted_residuals(MatrixSystem(A, b, chunk_rows=9), coef, w))
+    np.testing.assert_allclose(sum(rss for *_, rss in parts), np.sum(w[:, None] * (b - A @ coef) ** 2, axis=0),
+                               rtol=1e-12)
+    np.testing.assert_allclose(np.vstack([r for _, r, _ in parts]), b - A @ coef)
+
+
+def test_one_advice_for_the_general_and_the_tensor_refusals():
+    A = np.ones((10, 2))  # two equal columns: singular
+    with pytest.raises(SingularSystemError) as general:
+        solve_lstsq(MatrixSystem(A, np.arange(10.0)), method="cholesky")
+    Bs, Bt, z, _ = _tensor_problem(0)
+    keep = Bs.toarray()[:, -1] == 0  # the last s-function sees no data
+    with pytest.raises(SingularSystemError) as tensor:
+        solve_tensor_normal(tensor_normal_equations(Bs[keep], Bt[keep], z[keep]))
+    tail = "Add data where they are missing (in the unsupported knot intervals)"
+    general, tensor = str(general.value), str(tensor.value)
+    assert tail in general and tail in tensor
+    assert general[general.index(tail):] == tensor[tensor.index(tail):]
+    assert "Fix the gauge with constraints" in general and "Fix the gauge" not in tensor
