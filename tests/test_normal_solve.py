@@ -23,6 +23,10 @@ from funcnets.learn.tensor._equations import Augmented, NullSpace, refine
 from funcnets.learn.tensor._normal import face_splitting
 
 
+def _refuse(factor, A):
+    return AssertionError(f"refused: condition {factor.condition:.3g}")
+
+
 def _oracle(A, b, L, lam, C, d):
     """Stacked least squares in the explicit null space of ``C`` (scipy.linalg.lstsq)."""
     c0 = np.linalg.lstsq(C, d, rcond=None)[0] if C is not None else np.zeros((A.shape[1], b.shape[1]))
@@ -48,8 +52,9 @@ def test_both_back_ends_equal_the_stacked_oracle(seed, constrained):
     ref = _oracle(A, b, L, lam, C, d)
     G, h, bb = A.T @ A, A.T @ b, np.sum(b * b, axis=0)
     P = L.T @ L
-    dense = NullSpace(G, h, bb, None if C is None else (C, d), P).solve(lam).coefficients
-    augmented = Augmented(sp.csr_array(G), h, None if C is None else (C, d), sp.csr_array(P)).solve(lam).coefficients
+    constraints = None if C is None else (C, d)
+    dense = NullSpace(G, h, bb, constraints, P).solve(lam, 1e12, _refuse).coefficients
+    augmented = Augmented(sp.csr_array(G), h, constraints, sp.csr_array(P)).solve(lam, 1e12, _refuse).coefficients
     np.testing.assert_allclose(dense, ref, atol=1e-9)
     np.testing.assert_allclose(augmented, ref, atol=1e-9)
     np.testing.assert_allclose(dense, augmented, atol=1e-9)
@@ -109,7 +114,7 @@ def test_refinement_is_one_step_for_both_back_ends():
     b = A @ c_true
     G, h = A.T @ A, A.T @ b
     for back_end in (NullSpace(G, h), Augmented(sp.csr_array(G), h)):
-        solved = back_end.solve()
+        solved = back_end.solve(0.0, 1e6, _refuse)
         before = np.max(np.abs(solved.coefficients - c_true))
         after, rss = refine(solved, G, A.T @ (b - A @ solved.coefficients), np.zeros(1))
         assert np.max(np.abs(after - c_true)) < min(before, 1e-7)

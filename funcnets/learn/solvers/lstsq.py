@@ -7,24 +7,23 @@ Solves ::
 for one or several right-hand sides ``b`` (columns share every factorization:
 the x, y, z coordinates of surface points cost one solve).
 
-**Constraints: null-space method.**  A pivoted QR factorization of ``C^T``
-gives an orthonormal basis ``Z`` of the null space of ``C`` and a particular
-solution ``a_p`` (triangular solves), so ``a = a_p + Z y`` satisfies the
-constraints for every ``y`` and the problem becomes an unconstrained one in
-``y`` with matrix ``A Z``.  Dependent constraints are detected (rank of
-``C``); inconsistent ones raise :class:`~funcnets.errors.FitError`.
+**Constraints: null-space method.**  ``a = a_p + Z y`` with ``Z`` an
+orthonormal basis of the null space of ``C`` and ``a_p`` a particular
+solution (:func:`null_space`); dependent constraints are detected (rank of
+``C``), inconsistent ones raise :class:`~funcnets.errors.FitError`.
 
 **The reduced problem** is solved by
 
 - ``"qr"``: pivoted QR of ``A Z`` (accurate to ``cond(A) * eps``), used when
   the system is small enough to hold densely (at most ``QR_LIMIT`` entries); or
-- ``"cholesky"``: the normal equations ``Z^T A^T A Z y = Z^T A^T (b - A a_p)``
-  accumulated over row chunks (the design matrix is never held whole),
-  factorized by Cholesky (``cho_factor``) and followed by one step of
-  iterative refinement on the residual when ``cond(A Z) > REFINE_ABOVE``.
-  The conditioning guard: when ``cond(A Z)`` exceeds ``NORMAL_LIMIT`` (the
-  normal equations would lose too many digits) the solver falls back to QR
-  (for design matrices up to ``QR_FALLBACK_LIMIT`` entries; beyond, it refuses).
+- ``"cholesky"``: the normal equations accumulated over row chunks (the
+  design matrix is never held whole) and solved by the one solve of
+  penalized, constrained normal equations
+  (:mod:`funcnets.learn.tensor._equations`, its null-space back-end: the
+  tensor block's solve is its augmented one), refined once on the residual
+  when ``cond(A Z) > REFINE_ABOVE``.  Beyond ``NORMAL_LIMIT`` the normal
+  equations lose too many digits and the solver falls back to QR (for design
+  matrices up to ``QR_FALLBACK_LIMIT`` entries; beyond, it refuses).
 
 Rank and 2-norm condition number of ``A Z`` are reported (singular values of
 the QR factor ``R``, or square roots of the eigenvalues of the normal
@@ -139,21 +138,18 @@ def solve_lstsq(system, C=None, d=None, weights=None, penalty=None, penalty_matr
         return _finish(system, reduction[0], weights, 0, 1.0, 0, reduction[2], "constraints")
     if weights is not None:
         weights = np.asarray(weights, dtype=float)
-    if penalty is not None:
-        n_data = system.n_rows if weights is None else int(np.count_nonzero(weights))  # weight 0: not data
-        return solve_penalized(system, *normal_equations(system, weights), *reduction, penalty, penalty_matrix,
-                               max_condition, n_data,
-                               data_rss=lambda coef: _finish(system, coef, weights, 0, 1.0, 0, 0, "").rss)
-    if method == "qr" or (method == "auto" and system.n_rows * system.n_columns <= QR_LIMIT):
+    if penalty is None and (method == "qr" or (method == "auto" and system.n_rows * system.n_columns <= QR_LIMIT)):
         return _qr(system, reduction, weights, max_condition)
     G, h, bb = normal_equations(system, weights)
     rows = None
     if method == "auto":  # beyond NORMAL_LIMIT the normal equations lose too many digits: QR
         rows = lambda factor, Gr: _qr_fallback(system, reduction, weights, max_condition, factor, Gr)  # noqa: E731
-    sol = _cholesky(system, G, h, bb, reduction, min(max_condition, NORMAL_LIMIT) if rows else max_condition,
-                    lambda coef: _gradient(system, coef, weights), rows)
+    n_data = system.n_rows if weights is None else int(np.count_nonzero(weights))  # weight 0: not data
+    data_rss = (lambda coef: _finish(system, coef, weights, 0, 1.0, 0, 0, "").rss)  # noqa: E731
+    sol = _summed(system, G, h, bb, reduction, penalty, penalty_matrix, max_condition, n_data,
+                  lambda coef: _gradient(system, coef, weights), rows, data_rss)
     if sol.rss is None:
-        sol.rss = _finish(system, sol.coefficients, weights, 0, 1.0, 0, 0, "").rss
+        sol.rss = data_rss(sol.coefficients)
     return sol
 
 
@@ -174,10 +170,16 @@ def solve_normal(system, G, h, bb, C=None, d=None, penalty=None, max_condition=M
     if G.shape[0] == reduction[2]:
         return Solution(reduction[0], 0, 1.0, 0, reduction[2], "constraints",
                         _normal_rss(G, h, bb, reduction[0]), system.n_rows)
+    P = None if penalty is None else penalty_matrix(system.blocks, system.n_columns)
+    return _summed(system, G, h, bb, reduction, penalty, P, max_condition, getattr(system, "n_data_rows", None),
+                   refine)
+
+
+def _summed(system, G, h, bb, reduction, penalty, P, max_condition, n_data, gradient, rows=None, data_rss=None):
+    """The summed normal equations solved, penalized (:func:`solve_penalized`) or not (:func:`_cholesky`)."""
     if penalty is not None:
-        P = penalty_matrix(system.blocks, system.n_columns)
-        return solve_penalized(system, G, h, bb, *reduction, penalty, P, max_condition, system.n_data_rows)
-    return _cholesky(system, G, h, bb, reduction, min(max_condition, NORMAL_LIMIT), refine)
+        return solve_penalized(system, G, h, bb, *reduction, penalty, P, max_condition, n_data, data_rss)
+    return _cholesky(system, G, h, bb, reduction, min(max_condition, NORMAL_LIMIT), gradient, rows)
 
 
 def _cholesky(system, G, h, bb, reduction, limit, gradient, rows=None):
@@ -185,8 +187,8 @@ def _cholesky(system, G, h, bb, reduction, limit, gradient, rows=None):
     refined once above :data:`REFINE_ABOVE` (``gradient(coef)``: ``A^T W (b - A coef)``); a system beyond
     ``limit`` goes to ``rows(factor, Gr)`` (in memory: QR), else is refused."""
     problem = NullSpace(G, h, bb, reduction)
-    solved = problem.solve(limit=limit, rows=rows, refuse=lambda factor, Gr: _singular(
-        system, Gr, problem.Z, factor.condition, factor.rank, problem.n_free))
+    solved = problem.solve(0.0, limit, lambda factor, Gr: _singular(
+        system, Gr, problem.Z, factor.condition, factor.rank, problem.n_free), rows)
     if not isinstance(solved, Solved):
         return solved
     coef, factor, name = solved.coefficients, solved.factor, "cholesky"
@@ -245,7 +247,7 @@ def solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_con
         lam, _ = choose_weight(NormalEquations(Gr, problem.h, problem.bb, n_data), Pr)
     else:
         lam = float(penalty)
-    solved = problem.solve(lam, max_condition, refuse=lambda factor, A: _singular(
+    solved = problem.solve(lam, max_condition, lambda factor, A: _singular(
         system, A, Z, factor.condition, factor.rank, Gr.shape[0], advice=_PENALTY_ADVICE))
     coef, factor = solved.coefficients, solved.factor
     dof = edf(Gr, None, factor.solve)

@@ -50,6 +50,11 @@ Layout
     equations, scattered normal equations with dense or banded Cholesky and
     refinement, QR of ill-conditioned scattered systems) and
     :func:`solve_tensor_normal` for summed normal equations.
+``_equations``
+    The one solve of penalized, constrained normal equations, for the
+    tensor block (its augmented, banded back-end) and the general learner
+    (:mod:`funcnets.learn.solvers.lstsq`, its null-space back-end): one
+    factorization, one refinement step, one refusal.
 ``_normal``
     The accumulation of the scattered normal equations cell by cell
     (:class:`TensorNormal`, :func:`tensor_normal_equations`), by the compiled

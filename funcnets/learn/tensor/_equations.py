@@ -31,10 +31,10 @@ them and they fit (the ``rows`` argument of :meth:`BackEnd.solve`).
 >>> import numpy as np
 >>> A = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
 >>> G, h = A.T @ A, A.T @ np.array([[1.0], [2.0], [3.0]])
->>> np.round(NullSpace(G, h).solve().coefficients.ravel(), 12)
-array([1., 2.])
->>> np.round(Augmented(G, h, constraints=(np.array([[1.0, -1.0]]), np.zeros(1))).solve().coefficients.ravel(), 12)
-array([1.5, 1.5])
+>>> refuse, equal = (lambda factor, A: ValueError("singular")), (np.array([[1.0, -1.0]]), np.zeros(1))
+>>> [np.round(back_end.solve(0.0, 1e6, refuse).coefficients.ravel(), 12) for back_end in
+...  (NullSpace(G, h), NullSpace(G, h, None, equal), Augmented(G, h, equal))]
+[array([1., 2.]), array([1.5, 1.5]), array([1.5, 1.5])]
 """
 
 from dataclasses import dataclass
@@ -44,7 +44,6 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ...errors import DataError, FitError
-from ..solution import MAX_CONDITION
 from ..smoothing import reduce_penalized
 from ._result import normal_rss
 
@@ -184,12 +183,14 @@ class BackEnd:
     """Summed normal equations ``(G, h)`` with constraints and a penalty ``P``: one back-end.
 
     :meth:`solve` is the one solve of every learner; a back-end says how it
-    forms the system at a weight (:meth:`system`), factorizes it
-    (:meth:`factorize`), meets the constraints (:meth:`coefficients`) and
-    corrects a refinement step (:meth:`correction`).
+    forms the system at a weight (:meth:`system`), meets the constraints
+    (:meth:`coefficients`) and corrects a refinement step (:meth:`correction`);
+    ``support`` and ``exact`` are :func:`factorize`'s.
     """
 
-    def solve(self, weight=0.0, limit=MAX_CONDITION, refuse=None, rows=None, check=None):
+    support, exact = None, False
+
+    def solve(self, weight, limit, refuse, rows=None, check=None):
         """The :class:`Solved` system at penalty weight ``weight``.
 
         ``check(A)``, where given, sees the system before it is factorized (and
@@ -202,19 +203,14 @@ class BackEnd:
         A, b = self.system(weight)
         if check is not None:
             check(A)
-        factor = self.factorize(A)
+        factor = factorize(A, self.support, self.exact)
         deficient = factor.rank is not None and factor.rank < A.shape[0]
         if factor.solve is None or not factor.condition <= limit or deficient:
             out = None if rows is None else rows(factor, A)
             if out is not None:
                 return out
-            raise (refuse or _refused)(factor, A)
+            raise refuse(factor, A)
         return Solved(self.coefficients(factor, b), factor, lambda g: self.correction(factor, g), A)
-
-
-def _refused(factor, A):
-    return FitError(f"The normal equations ({A.shape[0]} unknowns) are singular or too ill-conditioned "
-                    f"to trust (condition number {factor.condition:.3g}).")
 
 
 class NullSpace(BackEnd):
@@ -226,6 +222,8 @@ class NullSpace(BackEnd):
     space (:func:`~funcnets.learn.smoothing.reduce_penalized`), so that the
     reduced problem is the penalized fit at every weight.
     """
+
+    exact = True
 
     def __init__(self, G, h, bb=None, constraints=None, P=None):
         p, d = G.shape[0], h.shape[1]
@@ -243,9 +241,6 @@ class NullSpace(BackEnd):
 
     def system(self, weight=0.0):
         return (self.G if self.P is None else self.G + weight * self.P), self.h
-
-    def factorize(self, A):
-        return factorize(A, exact=True)
 
     def coefficients(self, factor, b):
         return self.expand(factor.solve(b))
@@ -281,9 +276,6 @@ class Augmented(BackEnd):
             A = A + rho * sp.csr_array(self.Kc.T @ self.Kc)  # exact for every feasible c; makes A definite
             b = b + rho * (self.Kc.T @ self.kc)
         return A, b
-
-    def factorize(self, A):
-        return factorize(A, self.support)
 
     def coefficients(self, factor, b):
         c = factor.solve(b)

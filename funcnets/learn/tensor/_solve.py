@@ -543,9 +543,8 @@ def _solve_with(normal, limit, weighted, constraints, penalty=None, rows=None):
     P, weight, smoothing = (None, 0.0, None) if weighted is None else weighted
     system = Augmented(normal.G, normal.h, constraints, P, (normal.support, normal.shape))
     constraints = constraints if system.Kc is not None else None
-    solved = system.solve(weight, limit, rows=rows, check=lambda A: _starved(normal, A, limit),
-                          refuse=lambda factor, _: _refusal(normal, factor.condition, limit, penalty,
-                                                                 constraints))
+    solved = system.solve(weight, limit, lambda factor, _: _refusal(normal, factor.condition, limit, penalty, constraints),
+                          rows, check=lambda A: _starved(normal, A, limit))
     if not isinstance(solved, Solved):  # the rows solved it
         return solved
     if smoothing is not None and "edf" not in smoothing:
