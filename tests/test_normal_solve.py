@@ -95,7 +95,8 @@ def test_the_tensor_block_equals_the_oracle_dense_and_banded(seed, dense_limit, 
     Bs, Bt, z, rng = _tensor_problem(seed)
     M, N = Bs.shape[1], Bt.shape[1]
     A = face_splitting(Bs.toarray(), Bt.toarray())
-    L = np.vstack([np.kron(np.diff(np.eye(M), 2, axis=0), np.eye(N)), np.kron(np.eye(M), np.diff(np.eye(N), 2, axis=0))])
+    Ds, Dt = np.diff(np.eye(M), 2, axis=0), np.diff(np.eye(N), 2, axis=0)
+    L = np.vstack([np.kron(Ds, np.eye(N)), np.kron(np.eye(M), Dt)])
     C, d = rng.standard_normal((2, M * N)), rng.standard_normal(2)
     lam = 10.0 ** rng.uniform(-4, -1)
     sol = solve_tensor_normal(tensor_normal_equations(Bs, Bt, z), penalty=(sp.csr_array(L.T @ L), lam),
@@ -154,3 +155,34 @@ def test_one_advice_for_the_general_and_the_tensor_refusals():
     assert tail in general and tail in tensor
     assert general[general.index(tail):] == tensor[tensor.index(tail):]
     assert "Fix the gauge with constraints" in general and "Fix the gauge" not in tensor
+
+
+@pytest.mark.parametrize("ill", [False, True])
+def test_the_general_and_the_tensor_solves_agree_on_a_weighted_tensor_problem(ill, monkeypatch):
+    """The same weighted problem as a general system and as a tensor block: Cholesky on both sides
+    when well conditioned, QR of the rows on both sides when the normal equations cannot be
+    trusted (the first s-function seen only where it is about 1e-6)."""
+    from funcnets.learn.solvers import lstsq
+    from funcnets.learn.tensor import solve_tensor_lstsq
+
+    monkeypatch.setattr(lstsq, "QR_LIMIT", 10)  # the general learner starts from its normal equations too
+    Bs, Bt, z, rng = _tensor_problem(1, n=1500)
+    if ill:
+        s = rng.random(4000)
+        s, v = s[s > 0.244], rng.random(int(np.sum(s > 0.244)))
+        knots = np.r_[0, 0, 0, np.linspace(0, 1, 5), 1, 1, 1]
+        Bs, Bt = BSpline.design_matrix(s, knots, 3), BSpline.design_matrix(v, knots, 3)
+        z = (np.cos(2 * s) * v)[:, None] + 1e-3 * rng.standard_normal((len(s), 1))
+    w = rng.random(Bs.shape[0]) + 0.5
+    A = face_splitting(Bs.toarray(), Bt.toarray())
+    general = solve_lstsq(MatrixSystem(A, z), weights=w)
+    tensor = solve_tensor_lstsq(Bs, Bt, z[:, 0], weights=w)
+    oracle = sla.lstsq(A * np.sqrt(w)[:, None], z * np.sqrt(w)[:, None])[0]
+    if ill:
+        assert np.linalg.cond(A * np.sqrt(w)[:, None]) > 1e7  # the premise: past NORMAL_LIMIT
+        assert (general.method, tensor.method) == ("qr", "scattered-qr")
+    else:
+        assert general.method.startswith("cholesky") and tensor.method.startswith("scattered-cholesky")
+    for sol in (general, tensor):
+        np.testing.assert_allclose(A @ np.ravel(sol.coefficients), (A @ oracle)[:, 0], atol=1e-9)
+    np.testing.assert_allclose(general.rss, tensor.rss, rtol=1e-8)

@@ -135,7 +135,8 @@ def solve_lstsq(system, C=None, d=None, weights=None, penalty=None, penalty_matr
     """
     reduction = null_space(C, d, system.n_columns, _n_rhs(system))
     if system.n_columns == reduction[2]:
-        return _finish(system, reduction[0], weights, 0, 1.0, 0, reduction[2], "constraints")
+        return Solution(reduction[0], 0, 1.0, 0, reduction[2], "constraints",
+                        _data_rss(system, reduction[0], weights), system.n_rows)
     if weights is not None:
         weights = np.asarray(weights, dtype=float)
     if penalty is None and (method == "qr" or (method == "auto" and system.n_rows * system.n_columns <= QR_LIMIT)):
@@ -145,7 +146,7 @@ def solve_lstsq(system, C=None, d=None, weights=None, penalty=None, penalty_matr
     if method == "auto":  # beyond NORMAL_LIMIT the normal equations lose too many digits: QR
         rows = lambda factor, Gr: _qr_fallback(system, reduction, weights, max_condition, factor, Gr)  # noqa: E731
     n_data = system.n_rows if weights is None else int(np.count_nonzero(weights))  # weight 0: not data
-    data_rss = (lambda coef: _finish(system, coef, weights, 0, 1.0, 0, 0, "").rss)  # noqa: E731
+    data_rss = (lambda coef: _data_rss(system, coef, weights))  # noqa: E731
     sol = _summed(system, G, h, bb, reduction, penalty, penalty_matrix, max_condition, n_data,
                   lambda coef: _gradient(system, coef, weights), rows, data_rss)
     if sol.rss is None:
@@ -211,17 +212,13 @@ def _qr(system, reduction, weights, max_condition):
     a_p, Z, n_constraints = reduction
     A, b = system.full()
     A = A.toarray() if sp.issparse(A) else np.asarray(A, dtype=float)
-    if weights is not None:
-        sw = np.sqrt(weights)[:, None]
-        A, b = A * sw, b * sw
-    M = A if Z is None else A @ Z
-    y, residual, rank, condition, R, piv = qr_lstsq(M, b - A @ a_p)  # the tensor solver's QR too
-    n_free = M.shape[1]
+    y, residual, rank, condition, R, piv = qr_lstsq(A if Z is None else A @ Z, b - A @ a_p, weights)  # the tensor's
+    n_free = system.n_columns - n_constraints
     if condition > max_condition or y is None:
         raise _singular(system, R, Z, condition, rank, n_free, piv=piv)
     coef = a_p + (y if Z is None else Z @ y)
-    return _finish(system, coef, weights, rank, condition, n_free, n_constraints, "qr",
-                   np.einsum("ij,ij->j", residual, residual))
+    return Solution(coef, rank, condition, n_free, n_constraints, "qr", np.einsum("ij,ij->j", residual, residual),
+                    system.n_rows)
 
 
 def solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_condition, n_data,
@@ -309,10 +306,9 @@ def weighted_residuals(system, coef, weights=None):
         yield rows, r, np.einsum("ij,ij->j", r, r * (weights[rows][:, None] if weights is not None else 1.0))
 
 
-def _finish(system, coef, weights, rank, condition, n_free, n_constraints, method, rss=None):
-    if rss is None:
-        rss = sum((part for _, _, part in weighted_residuals(system, coef, weights)), np.zeros(coef.shape[1]))
-    return Solution(coef, rank, condition, n_free, n_constraints, method, rss, system.n_rows)
+def _data_rss(system, coef, weights):
+    """The weighted residual sum of squares of ``coef``, from a pass over the rows."""
+    return sum((part for *_, part in weighted_residuals(system, coef, weights)), np.zeros(coef.shape[1]))
 
 
 def _singular(system, R, Z, condition, rank, n_free, piv=None, advice=""):

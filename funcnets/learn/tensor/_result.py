@@ -201,19 +201,22 @@ def singular_error(empty, shape, condition, limit, n_data):
     return error
 
 
-def qr_lstsq(A, b):
-    """``min |A y - b|`` by pivoted QR, the accuracy of QR (``cond(A)``, not its square).
+def qr_lstsq(A, b, weights=None):
+    """``min |W^(1/2) (A y - b)|`` by pivoted QR, the accuracy of QR (``cond(A)``, not its square).
 
     Returns ``(y, residual, rank, condition, R, piv)``: ``y`` ``(p, d)`` and the
-    residual ``b - A y`` are None where ``R`` is exactly singular (the caller
-    refuses the system by its condition number, naming what ``R`` and ``piv``
-    show).
+    (weighted) residual ``W^(1/2) (b - A y)`` are None where ``R`` is exactly
+    singular (the caller refuses the system by its condition number, naming
+    what ``R`` and ``piv`` show).
 
     >>> y, residual, rank, condition, _, _ = qr_lstsq(np.array([[1.0, 0.0], [0.0, 2.0], [0.0, 0.0]]),
     ...                                               np.array([[1.0], [2.0], [3.0]]))
     >>> y.ravel().tolist(), residual.ravel().tolist(), rank, condition
     ([1.0, 1.0], [0.0, 0.0, 3.0], 2, 2.0)
     """
+    if weights is not None:
+        sw = np.sqrt(weights)[:, None]
+        A, b = A * sw, b * sw
     Q, R, piv = sla.qr(A, mode="economic", pivoting=True, check_finite=False)
     rank, condition = rank_condition(R, A.shape)
     if not np.isfinite(condition):

@@ -215,11 +215,7 @@ def _scattered_qr(Bs, Bt, values, weights, max_condition):
         return None
     Bs, Bt, Z, w, scalar = scattered_inputs(Bs, Bt, values, weights)
     (n, M), N = Bs.shape, Bt.shape[1]
-    A, b = face_splitting(Bs, Bt), Z
-    if w is not None:
-        sw = np.sqrt(w)[:, None]
-        A, b = A * sw, Z * sw
-    c, residual, rank, condition, _, _ = qr_lstsq(A, b)
+    c, residual, rank, condition, _, _ = qr_lstsq(face_splitting(Bs, Bt), Z, w)
     limit = MAX_CONDITION if max_condition is None else float(max_condition)
     n_data = n if w is None else int(np.count_nonzero(w))
     if rank < M * N or condition > limit:
@@ -543,8 +539,8 @@ def _solve_with(normal, limit, weighted, constraints, penalty=None, rows=None):
     P, weight, smoothing = (None, 0.0, None) if weighted is None else weighted
     system = Augmented(normal.G, normal.h, constraints, P, (normal.support, normal.shape))
     constraints = constraints if system.Kc is not None else None
-    solved = system.solve(weight, limit, lambda factor, _: _refusal(normal, factor.condition, limit, penalty, constraints),
-                          rows, check=lambda A: _starved(normal, A, limit))
+    refuse = lambda factor, _: _refusal(normal, factor.condition, limit, penalty, constraints)  # noqa: E731
+    solved = system.solve(weight, limit, refuse, rows, check=lambda A: _starved(normal, A, limit))
     if not isinstance(solved, Solved):  # the rows solved it
         return solved
     if smoothing is not None and "edf" not in smoothing:
