@@ -243,15 +243,11 @@ class NullSpace(BackEnd):
         return (self.G if self.P is None else self.G + weight * self.P), self.h
 
     def coefficients(self, factor, b):
-        return self.expand(factor.solve(b))
+        return self.c0 + self.correction(factor, b, reduced=True)
 
-    def correction(self, factor, g):
-        y = factor.solve(g if self.Z is None else self.Z.T @ g)
+    def correction(self, factor, g, reduced=False):
+        y = factor.solve(g if self.Z is None or reduced else self.Z.T @ g)
         return y if self.Z is None else self.Z @ y
-
-    def expand(self, y):
-        """The coefficients ``c0 + Z y`` of reduced ones ``y``."""
-        return self.c0 + y if self.Z is None else self.c0 + self.Z @ y
 
 
 class Augmented(BackEnd):
