@@ -59,20 +59,20 @@ def line_noise(u, X):
     u = np.asarray(u, dtype=float)
     X = np.asarray(X, dtype=float)
     X = X[:, None, :] if X.ndim == 2 else X
-    keep = np.r_[True, np.diff(u) > 0]  # repeated parameters: the first of each
+    keep = np.ones(len(u), dtype=bool)
+    np.greater(u[1:], u[:-1], out=keep[1:])  # repeated parameters: the first of each
     u, X = u[keep], X[keep]
     k = ORDER + 1
     if len(u) < k:
         return 0.0
-    nodes = np.stack([u[j: len(u) - k + 1 + j] for j in range(k)], axis=1)  # (n - k + 1, k)
+    L = len(u) - k + 1
+    nodes = np.stack([u[j: L + j] for j in range(k)], axis=1)  # (n - k + 1, k)
     nodes = (nodes - nodes[:, :1]) / (nodes[:, -1:] - nodes[:, :1])  # each window on [0, 1]: no overflow
-    w = np.ones_like(nodes)
-    for j in range(k):
-        for i in range(k):
-            if i != j:
-                w[:, j] /= nodes[:, j] - nodes[:, i]
+    gaps = nodes[:, :, None] - nodes[:, None, :]  # (n - k + 1, k, k): node j minus node i
+    gaps[:, np.arange(k), np.arange(k)] = 1.0
+    w = 1.0 / gaps.prod(axis=2)  # the divided difference's weights, 1 / prod_{i != j} (u_j - u_i)
     w /= np.linalg.norm(w, axis=1, keepdims=True)
-    e = sum(w[:, j, None, None] * X[j: len(u) - k + 1 + j] for j in range(k))  # (n - k + 1, m, d)
+    e = sum(w[:, j, None, None] * X[j: L + j] for j in range(k))  # (n - k + 1, m, d)
     return _from_pseudo_residuals(e.reshape(-1, X.shape[-1]))
 
 

@@ -91,11 +91,12 @@ from .._validation import MAX_BASIS, check_choice, check_int
 from ..errors import DataError, FuncNetError, ParameterError, ToleranceError, ToleranceWarning, warn
 from . import curve as curve_module
 from .bspline_surface import _degree_pair
+from .curve_refine import BandedCurveFit, distinct_knots, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
 from .knots import insert_knot, resolve_knots, split_point
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
-from .noise import noise_level
+from .noise import line_noise, noise_level
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
 __all__ = ["fit_to_tolerance", "curve_to_tolerance", "refine", "check_tolerance", "NORMS", "NOISE_FACTOR", "MAX_ROUNDS"]
@@ -149,17 +150,85 @@ def curve_to_tolerance(X, s, method, degree, knots, weights, *, tolerance, norm=
                        size=None, refine_positions=False):
     """The control polygon, knots and metadata of :func:`funcnets.surface.fit_curve` with ``tolerance=``.
 
-    A curve is the surface network with one constant function in t (degree
-    0, knots ``[0, 1]``): the same learner, the same refinement, t never
-    refined.  ``X`` ``(n, d)``, ``s`` and ``weights`` are checked already.
+    ``X`` ``(n, d)``, ``s`` and ``weights`` are checked already.  The rounds
+    run on one banded least-squares solve each, with FITPACK's knots
+    (:mod:`funcnets.surface.curve_refine`); with ``refine_positions=True`` the
+    curve is the surface network with one constant function in t (degree 0,
+    knots ``[0, 1]``) and runs through :func:`refine`, t never refined.
     """
     tolerance, norm, max_rounds = check_tolerance(tolerance, norm, max_rounds, "fit_curve")
+    if _check_positions(refine_positions, None):
+        return _curve_on_surface_path(X, s, method, degree, knots, weights, tolerance, norm, max_rounds, size)
+    measure = _Measure(tolerance, norm, weights, len(X))
+    noise = line_noise(s, X)
+    _check_noise(measure, noise)
+    U = _start_vector("uniform" if isinstance(knots, str) else knots, degree, s, "s")
+    cap = _cap(None if size is None else (size, 1), (degree, 0))
+    fit, distinct = BandedCurveFit(s, X, weights, degree), np.unique(s)
+    rounds, best, nplus, fpold, order = [], None, 0, None, []
+
+    def attempt(U, trim=False):
+        candidate = _curve_round(fit, U, degree, measure, distinct, rounds, best)
+        rounds.append({"size": candidate[1], "n_coefficients": candidate[1], "error": candidate[0]}
+                      | ({"trim": True} if trim else {}))
+        return measure.met(candidate[0]), candidate
+
+    for _ in range(max_rounds):
+        met, candidate = attempt(U)
+        error, M, _, _, _, fp, energy = candidate
+        if best is None or error < best[0]:
+            best = candidate
+        if met:
+            if len(order) > 1:  # the round's knots in their order: the fewest that still meet it
+                best = _shortest_prefix(len(order), lambda m: attempt(np.sort(np.concatenate([last, order[:m]])), True),
+                                        best)
+            break
+        nplus = _how_many(nplus, fp, fpold, measure.target)
+        fpold, last, edges = fp, U, distinct_knots(U)
+        order = fitpack_knots(edges, distinct, span_energies(s, energy, edges), nplus,
+                              min(cap[0], len(distinct)) - M)
+        if not order:
+            _limit(rounds, best[0], measure, cap[:1], len(X), "size" if M >= cap[0] else "data")
+            break
+        U = np.sort(np.concatenate([U, order]))
+    else:
+        _limit(rounds, best[0], measure, cap[:1], len(X), "rounds")
+    error, M, U, P, fitted, _, _ = best
+    dist = np.linalg.norm(fitted - X, axis=1)
+    meta = {"size": M, "degree": degree, "n_points": len(X), "parameterization": method,
+            "rms_error": float(np.sqrt(np.mean(dist**2))), "mean_error": float(np.mean(dist)),
+            "max_error": float(np.max(dist)),
+            "tolerance": {"value": tolerance, "norm": norm, "met": bool(measure.met(error)), "error": error,
+                          "noise": noise, "knots": [U.tolist()], "rounds": rounds}}
+    return P, U, meta
+
+
+def _curve_round(fit, U, degree, measure, distinct, rounds, best):
+    """``(error, M, U, P, fitted, fp, energy per point)`` of the least-squares curve with knots ``U``."""
+    M = len(U) - degree - 1
+    try:
+        if M > len(distinct):
+            raise np.linalg.LinAlgError("more control points than distinct parameters")
+        P, fitted = fit(U)
+    except np.linalg.LinAlgError:
+        done = "" if best is None else f" The best fit had {best[0]:.4g} with {best[1]} control points."
+        raise ToleranceError(
+            f"Meeting the tolerance needs more control points than the data determine: {M} control "
+            f"points on {len(distinct)} distinct parameters leave a basis function without data.{done} "
+            "Ask for a larger tolerance.") from None
+    dist = np.sqrt(np.square(fitted - fit.X).sum(axis=1))
+    error, fp = measure.errors(dist)
+    return error, M, U, P, fitted, fp, measure.energy(dist)
+
+
+def _curve_on_surface_path(X, s, method, degree, knots, weights, tolerance, norm, max_rounds, size):
+    """A curve as the surface network with one constant t function, refined by :func:`refine`."""
     data = SurfaceData("grid", X[:, None, :], s, np.array([0.5]),
                        None if weights is None else weights[:, None], method)
     start = "uniform" if isinstance(knots, str) else knots
     surf, _ = refine(data, tolerance, norm, (degree, 0), (start, np.array([0.0, 1.0])),
                      None if size is None else (size, 1), max_rounds=max_rounds, refine_t=False,
-                     refine_positions=_check_positions(refine_positions, None))
+                     refine_positions=True)
     meta = dict(surf.metadata)
     meta["size"] = surf.size[0]
     meta["degree"] = degree
@@ -190,14 +259,17 @@ class _Measure:
         return {"rms": self.tolerance, "max": self.tolerance,
                 "sse": np.sqrt(self.tolerance / self.total)}[self.norm]
 
+    def energy(self, dist):
+        """The residual energy of each point: its weighted squared distance (for max, squared excess)."""
+        e = np.maximum(dist - self.tolerance, 0.0) if self.norm == "max" else dist
+        return e**2 if self.w is None else self.w * e**2
+
     def errors(self, dist):
         """``(error in the norm, fp)`` of the distances ``dist``: fp is FITPACK's energy."""
-        sq = dist**2 if self.w is None else self.w * dist**2
-        sse = float(sq.sum())
+        fp = float(self.energy(dist).sum())
         if self.norm == "max":
-            excess = np.maximum(dist - self.tolerance, 0.0) ** 2
-            return float(dist.max()), float((excess if self.w is None else self.w * excess).sum())
-        return (sse if self.norm == "sse" else float(np.sqrt(sse / self.total))), sse
+            return float(dist.max()), fp
+        return (fp if self.norm == "sse" else float(np.sqrt(fp / self.total))), fp
 
     def met(self, error):
         return error <= self.tolerance
@@ -236,12 +308,7 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     (p, q) = degree
     measure = _Measure(tolerance, norm, data.weights, data.n_points)
     noise = noise_level(data)
-    if measure.rms_tolerance() < NOISE_FACTOR * noise:
-        raise ToleranceError(
-            f"A tolerance of {tolerance:g} ({norm}) lies below the noise the data show: their "
-            f"point-to-point scatter is about {noise:.3g} (a standard deviation, "
-            "funcnets.surface.noise), and meeting the tolerance would fit the noise. Ask for a "
-            f"tolerance of at least {NOISE_FACTOR * noise:.3g} as an RMS distance, or smooth the data.")
+    _check_noise(measure, noise)
     U, V = _start_knots(knots, degree, data)
     cap = _cap(size, degree)
     rounds, best, nplus, fpold, order = [], None, 0, None, []
@@ -266,12 +333,12 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         U, V, order, capped = _insert(U, V, degree, data, _weighted(R, measure), distinct, nplus,
                                       cap, refine_t)
         if not order:
-            _limit(rounds, best, measure, cap, data, "size" if capped else "data")
+            _limit(rounds, best[2], measure, cap, data.n_points, "size" if capped else "data")
             break
         if refine_positions:
             U, V = optimize_positions(data, U, V, degree, smoothing, roughness, refine_t)
     else:
-        _limit(rounds, best, measure, cap, data, "rounds")
+        _limit(rounds, best[2], measure, cap, data.n_points, "rounds")
     surf, data, error, (U, V) = best
     if method == "plane":
         data = replace(data, method=f"plane+foot-point({len(rounds)})")
@@ -282,6 +349,33 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     return result, data
 
 
+def _check_noise(measure, noise):
+    """Refuse a tolerance below :data:`NOISE_FACTOR` times the ``noise`` the data show."""
+    if measure.rms_tolerance() < NOISE_FACTOR * noise:
+        raise ToleranceError(
+            f"A tolerance of {measure.tolerance:g} ({measure.norm}) lies below the noise the data show: "
+            f"their point-to-point scatter is about {noise:.3g} (a standard deviation, "
+            "funcnets.surface.noise), and meeting the tolerance would fit the noise. Ask for a "
+            f"tolerance of at least {NOISE_FACTOR * noise:.3g} as an RMS distance, or smooth the data.")
+
+
+def _shortest_prefix(n, attempt, best):
+    """The candidate of the shortest prefix ``m < n`` of a round's knots that meets, by bisection.
+
+    ``attempt(m)`` fits with the first ``m`` knots and returns ``(met, candidate)``;
+    ``n`` knots meet (``best``).
+    """
+    lo, hi = 1, n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        met, candidate = attempt(mid)
+        if met:
+            hi, best = mid, candidate
+        else:
+            lo = mid + 1
+    return best
+
+
 def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves, method, rounds):
     """The shortest prefix of the last round's knots (bisection) that still meets the tolerance.
 
@@ -289,36 +383,33 @@ def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curv
     knots of a round were chosen in order of gain, so a prefix is the natural
     smaller candidate.  Each try is one more fit, recorded as a round.
     """
-    lo, hi = 1, len(order)  # hi meets the tolerance
-    while lo < hi:
-        mid = (lo + hi) // 2
+    def attempt(m):
         U, V = last
-        for axis, x in order[:mid]:
+        for axis, x in order[:m]:
             U, V = (insert_knot(U, x), V) if axis == 0 else (U, insert_knot(V, x))
         surf, fitted = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best)
         error, _ = measure.errors(_distances(surf, fitted))
         M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
         rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "trim": True})
-        if measure.met(error):
-            hi, best = mid, (surf, fitted, error, (U, V))
-        else:
-            lo = mid + 1
-    return best
+        return measure.met(error), (surf, fitted, error, (U, V))
+
+    return _shortest_prefix(len(order), attempt, best)
 
 
 def _start_knots(knots, degree, data):
     """The starting knot vectors: none inside for "uniform", else the arrays given."""
     spec_s, spec_t = knots if isinstance(knots, tuple) and len(knots) == 2 else knot_specs(knots)
-    start = []
-    for spec, deg, params, name in ((spec_s, degree[0], data.s, "s"), (spec_t, degree[1], data.t, "t")):
-        if isinstance(spec, str):
-            check_choice(spec, "knots", "fit_surface (with a tolerance)", ("uniform",))
-            start.append(resolve_knots("uniform", deg + 1, deg, params, name))
-        else:
-            arr = np.asarray(spec, dtype=float).ravel()
-            n_basis = len(arr) - deg - 1 if len(arr) >= 2 * (deg + 1) else len(arr) + deg + 1
-            start.append(resolve_knots(arr, n_basis, deg, params, name))
-    return start[0], start[1]
+    return _start_vector(spec_s, degree[0], data.s, "s"), _start_vector(spec_t, degree[1], data.t, "t")
+
+
+def _start_vector(spec, degree, params, name):
+    """One direction's starting knots: none inside for "uniform", else the array given (checked)."""
+    if isinstance(spec, str):
+        check_choice(spec, "knots", "fit_surface (with a tolerance)", ("uniform",))
+        return resolve_knots("uniform", degree + 1, degree, params, name)
+    arr = np.asarray(spec, dtype=float).ravel()
+    n_basis = len(arr) - degree - 1 if len(arr) >= 2 * (degree + 1) else len(arr) + degree + 1
+    return resolve_knots(arr, n_basis, degree, params, name)
 
 
 def _cap(size, degree):
@@ -474,19 +565,22 @@ class _Gains:
         return float(np.sum(np.einsum("i,ilk->lk", g, self.RQ[axis]) ** 2) / gg)
 
 
-def _limit(rounds, best, measure, cap, data, why):
-    """Stop at a limit (rounds, size or no span left): a warning where it is a limit, else a refusal."""
-    last = rounds[-1]
+def _limit(rounds, error, measure, cap, n_points, why):
+    """Stop at a limit (rounds, size or no span left): a warning where it is a limit, else a refusal.
+
+    ``cap`` the size limit, ``(M, N)`` of a surface or ``(M,)`` of a curve.
+    """
+    size = " x ".join(str(v) for v in np.atleast_1d(rounds[-1]["size"]))
     if why == "data":
         raise ToleranceError(
             f"Meeting the tolerance of {measure.tolerance:g} ({measure.norm}) needs more control "
             f"points than the data determine: no knot span with data inside is left to split at "
-            f"{last['size'][0]} x {last['size'][1]} control points ({data.n_points} points), where "
-            f"the error is {best[2]:.4g}. Ask for a larger tolerance.")
+            f"{size} control points ({n_points} points), where the error is {error:.4g}. Ask for a "
+            "larger tolerance.")
     limit = (f"its limit of {len(rounds)} rounds (max_rounds=)" if why == "rounds"
-             else f"the size limit {cap[0]} x {cap[1]} (size=)")
+             else f"the size limit {' x '.join(str(v) for v in cap)} (size=)")
     warn(ToleranceWarning(
         f"The fit to a tolerance of {measure.tolerance:g} ({measure.norm}) stopped at {limit} with "
-        f"an error of {best[2]:.4g} at {last['size'][0]} x {last['size'][1]} control points; this "
-        "best fit is returned. Raise {0} or {1}, or ask for a larger tolerance.",
+        f"an error of {error:.4g} at {size} control points; this best fit is returned. Raise {{0}} "
+        "or {1}, or ask for a larger tolerance.",
         advice=[("max_rounds", None), ("size", None)]))

@@ -1,0 +1,165 @@
+"""A curve to a tolerance: FITPACK's knot placement on one banded least-squares solve a round.
+
+:func:`funcnets.surface.fit_curve` with ``tolerance=`` (and without
+``refine_positions``) runs here.  The points, parameters and weights are
+checked once, by ``fit_curve``; every round then re-runs only the curve
+learner's solve on the new knot vector (the learner of
+:func:`funcnets.models.parametric_curve` with a B-spline family is linear least
+squares in the control points), not the public fit:
+
+1. the design is banded: each point meets ``degree + 1`` B-splines
+   (:func:`funcnets.bases.bspline_kernels.basis_rows`), so the normal
+   equations ``B^T W B P = B^T W X`` have ``degree`` bands above the diagonal;
+   they are summed in band storage and solved by a banded Cholesky
+   factorization (LAPACK ``pbsv`` through :func:`scipy.linalg.solveh_banded`),
+   one per round, all coordinates at once;
+2. the knots are FITPACK's (Dierckx 1993, *Curve and Surface Fitting with
+   Splines*, Sec. 5.2.1; routines ``fpcurf`` and ``fpknot`` of ``curfit``,
+   which scipy's ``splrep``/``make_splrep`` run): the residual energy of each
+   point (its weighted squared distance; for ``norm="max"`` its squared excess
+   over the tolerance) is summed per knot span (``fpint``; a point on a knot
+   gives half to each side), and each new knot goes into the span of the
+   largest sum that has data parameters strictly inside, at the middle one of
+   them (the upper middle of an even count, as ``fpknot``); the split span's
+   sum is shared between its halves in proportion to the parameters each
+   keeps, so the next knot of the same round may split a half again;
+3. ``nplus`` knots a round, by FITPACK's rule
+   (:func:`funcnets.surface.tolerance.how_many`); once the tolerance holds,
+   the last round's knots are cut to the shortest prefix, in their order of
+   insertion, that still meets it (bisection, rounds marked ``"trim"``).
+
+The result is the least-squares spline with its knots: scipy's
+``make_lsq_spline(s, x, knots, degree, w=weights)`` gives the same control
+points to rounding (the tests check it).  Unlike ``make_splrep``, no
+smoothing parameter is sought once the knots are found: the fit keeps its
+least-squares residual, at most the tolerance.
+
+Examples
+--------
+>>> import numpy as np
+>>> from funcnets.surface import fit_curve
+>>> x = np.linspace(0, 1, 200)
+>>> curve = fit_curve(np.abs(x - 0.37), params=x, tolerance=1e-4)     # a kink at 0.37
+>>> bool(curve.metadata["rms_error"] <= 1e-4), curve.size < 20
+(True, True)
+"""
+
+import numpy as np
+from scipy.linalg import lapack
+
+from ..bases.bspline_kernels import basis_rows, kernels
+
+__all__ = ["BandedCurveFit", "span_energies", "fitpack_knots", "distinct_knots"]
+
+#: LAPACK's banded Cholesky solve (``pbsv``; :func:`scipy.linalg.solveh_banded` calls it after
+#: checks the rounds do not need: the band is built here, finite and of the right shape).
+_PBSV = lapack.get_lapack_funcs("pbsv", (np.empty(1),))
+
+
+class BandedCurveFit:
+    """The least-squares curve through points ``X`` at parameters ``s`` for a given knot vector.
+
+    ``s`` ``(n,)`` in [0, 1], ``X`` ``(n, d)`` and ``weights`` ``(n,)`` (or None)
+    are trusted (checked by ``fit_curve``).  Calling it with a clamped knot
+    vector returns ``(P, fitted)``: the control points ``(M, d)`` and the
+    curve at the data ``(n, d)``; it raises :class:`numpy.linalg.LinAlgError`
+    where the normal matrix is not positive definite (a basis function
+    without data, weights zero where it lives).
+
+    >>> import numpy as np
+    >>> s = np.linspace(0, 1, 50)
+    >>> P, fitted = BandedCurveFit(s, np.c_[s**3], None, 3)(np.r_[0, 0, 0, 0, 0.5, 1, 1, 1, 1])
+    >>> bool(np.allclose(fitted[:, 0], s**3))
+    True
+    """
+
+    def __init__(self, s, X, weights, degree):
+        self.s, self.X, self.w, self.degree = np.ascontiguousarray(s, dtype=float), X, weights, int(degree)
+        k = self.degree
+        pairs = [(a, a + d) for d in range(k + 1) for a in range(k + 1 - d)]
+        self._a = np.array([a for a, _ in pairs])
+        self._b = np.array([b for _, b in pairs])
+        self._band = k - (self._b - self._a)  # the row of LAPACK's upper band storage
+        self._columns = np.arange(k + 1)
+        self._kernels = kernels()  # looked up once: the rounds call the compiled rows directly
+
+    def _rows(self, knots):
+        """:func:`~funcnets.bases.bspline_kernels.basis_rows` of the points for ``knots``."""
+        if self._kernels is None:
+            return basis_rows(self.s, knots, self.degree)
+        first, values = np.empty(len(self.s), dtype=np.int64), np.empty((len(self.s), self.degree + 1))
+        self._kernels.basis_rows(self.s, knots, self.degree, len(knots) - self.degree - 1, first, values)
+        return first, values
+
+    def __call__(self, knots):
+        k, d = self.degree, self.X.shape[1]
+        M = len(knots) - k - 1
+        first, B = self._rows(knots)
+        wB = B if self.w is None else B * self.w[:, None]
+        at = first[:, None] + self._columns  # the columns of each row's nonzero B-splines
+        where = (self._band * M + self._b + first[:, None]).ravel()  # (band row, column) of each product
+        band = np.bincount(where, (wB[:, self._a] * B[:, self._b]).ravel(), minlength=(k + 1) * M)
+        flat, rhs = at.ravel(), np.empty((M, d))
+        for j in range(d):
+            rhs[:, j] = np.bincount(flat, (wB * self.X[:, j, None]).ravel(), minlength=M)
+        _, P, info = _PBSV(band.reshape(k + 1, M), rhs, lower=0, overwrite_ab=1, overwrite_b=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"the normal matrix is not positive definite (LAPACK pbsv info {info})")
+        return P, np.einsum("ij,ijk->ik", B, P[at])
+
+
+def span_energies(s, energy, edges):
+    """FITPACK's ``fpint``: the sum of ``energy`` (per point) over each span ``[edges[j], edges[j+1]]``.
+
+    ``s`` sorted.  A point exactly on an interior edge gives half its energy to each side.
+
+    >>> span_energies(np.array([0.0, 0.5, 1.0]), np.array([1.0, 2.0, 4.0]), np.array([0.0, 0.5, 1.0])).tolist()
+    [2.0, 5.0]
+    """
+    total = np.concatenate([[0.0], np.cumsum(energy)])
+    below, upto = np.searchsorted(s, edges, "left"), np.searchsorted(s, edges, "right")
+    on = total[upto] - total[below]  # the energy of the points on each edge
+    on[0] *= 2.0
+    on[-1] *= 2.0  # the ends' points belong to their one span in full
+    return total[below[1:]] - total[upto[:-1]] + 0.5 * (on[:-1] + on[1:])
+
+
+def fitpack_knots(edges, distinct, fpint, nplus, limit):
+    """Up to ``nplus`` new knots by FITPACK's ``fpknot``, in their order of insertion.
+
+    ``edges`` the distinct knots (the spans' ends), ``distinct`` the sorted
+    distinct data parameters, ``fpint`` the energy per span
+    (:func:`span_energies`), ``limit`` how many knots may be added at most.
+    Each knot goes into the span of largest positive ``fpint`` with
+    parameters strictly inside, at the upper middle one; the span's energy is
+    then shared by its halves in proportion to the parameters each keeps.
+
+    >>> fitpack_knots(np.r_[0, 1.0], np.arange(11) / 10, np.array([1.0]), 2, 5)
+    [0.5, 0.3]
+    """
+    lo = np.searchsorted(distinct, edges[:-1], "right").tolist()  # first parameter strictly inside
+    count = (np.searchsorted(distinct, edges[1:], "left") - np.asarray(lo)).tolist()
+    energy = np.asarray(fpint, dtype=float).tolist()
+    new = []
+    for _ in range(min(nplus, limit)):
+        open_ = [j for j in range(len(count)) if count[j] > 0 and energy[j] > 0]
+        if not open_:
+            break
+        j = max(open_, key=lambda i: (energy[i], -i))  # the first of the largest, as fpknot
+        half, total, e = count[j] // 2, count[j], energy[j]
+        new.append(float(distinct[lo[j] + half]))
+        lo[j: j + 1] = [lo[j], lo[j] + half + 1]
+        count[j: j + 1] = [half, total - half - 1]
+        energy[j: j + 1] = [e * half / total, e * (total - half - 1) / total]
+    return new
+
+
+def distinct_knots(knots):
+    """The distinct entries of a sorted knot vector (the ends of its spans).
+
+    >>> distinct_knots(np.r_[0, 0, 0.5, 0.5, 1, 1.0]).tolist()
+    [0.0, 0.5, 1.0]
+    """
+    keep = np.ones(len(knots), dtype=bool)
+    np.greater(knots[1:], knots[:-1], out=keep[1:])
+    return knots[keep]
