@@ -66,13 +66,13 @@ def line_noise(u, X):
     if len(u) < k:
         return 0.0
     L = len(u) - k + 1
-    nodes = np.stack([u[j: L + j] for j in range(k)], axis=1)  # (n - k + 1, k)
-    nodes = (nodes - nodes[:, :1]) / (nodes[:, -1:] - nodes[:, :1])  # each window on [0, 1]: no overflow
-    gaps = nodes[:, :, None] - nodes[:, None, :]  # (n - k + 1, k, k): node j minus node i
-    gaps[:, np.arange(k), np.arange(k)] = 1.0
-    w = 1.0 / gaps.prod(axis=2)  # the divided difference's weights, 1 / prod_{i != j} (u_j - u_i)
-    w /= np.linalg.norm(w, axis=1, keepdims=True)
-    e = sum(w[:, j, None, None] * X[j: L + j] for j in range(k))  # (n - k + 1, m, d)
+    nodes = np.stack([u[j: L + j] for j in range(k)])  # (k, n - k + 1): the windows, one a column
+    nodes = (nodes - nodes[0]) / (nodes[-1] - nodes[0])  # each window on [0, 1]: no overflow
+    gaps = nodes[:, None, :] - nodes[None, :, :]  # (k, k, n - k + 1): node j minus node i
+    gaps[np.arange(k), np.arange(k)] = 1.0
+    w = 1.0 / gaps.prod(axis=1)  # the divided difference's weights, 1 / prod_{i != j} (u_j - u_i)
+    w /= np.sqrt(np.einsum("jr,jr->r", w, w))
+    e = sum(w[j, :, None, None] * X[j: L + j] for j in range(k))  # (n - k + 1, m, d)
     return _from_pseudo_residuals(e.reshape(-1, X.shape[-1]))
 
 
