@@ -137,20 +137,20 @@ def fitpack_knots(edges, distinct, fpint, nplus, limit):
     >>> fitpack_knots(np.r_[0, 1.0], np.arange(11) / 10, np.array([1.0]), 2, 5)
     [0.5, 0.3]
     """
-    lo = np.searchsorted(distinct, edges[:-1], "right").tolist()  # first parameter strictly inside
-    count = (np.searchsorted(distinct, edges[1:], "left") - np.asarray(lo)).tolist()
-    energy = np.asarray(fpint, dtype=float).tolist()
-    new = []
+    lo = np.searchsorted(distinct, edges[:-1], "right")  # first parameter strictly inside
+    count = np.searchsorted(distinct, edges[1:], "left") - lo
+    energy = np.where(count > 0, fpint, -1.0).tolist()  # -1: no parameter inside, never split
+    lo, count, new = lo.tolist(), count.tolist(), []
     for _ in range(min(nplus, limit)):
-        open_ = [j for j in range(len(count)) if count[j] > 0 and energy[j] > 0]
-        if not open_:
+        j = max(range(len(energy)), key=energy.__getitem__)  # the first of the largest, as fpknot
+        if energy[j] <= 0:
             break
-        j = max(open_, key=lambda i: (energy[i], -i))  # the first of the largest, as fpknot
         half, total, e = count[j] // 2, count[j], energy[j]
+        rest = total - half - 1
         new.append(float(distinct[lo[j] + half]))
         lo[j: j + 1] = [lo[j], lo[j] + half + 1]
-        count[j: j + 1] = [half, total - half - 1]
-        energy[j: j + 1] = [e * half / total, e * (total - half - 1) / total]
+        count[j: j + 1] = [half, rest]
+        energy[j: j + 1] = [e * half / total if half else -1.0, e * rest / total if rest else -1.0]
     return new
 
 

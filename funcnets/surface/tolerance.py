@@ -217,8 +217,9 @@ def _curve_round(fit, U, degree, measure, distinct, rounds, best):
             f"points on {len(distinct)} distinct parameters leave a basis function without data.{done} "
             "Ask for a larger tolerance.") from None
     dist = np.sqrt(np.square(fitted - fit.X).sum(axis=1))
-    error, fp = measure.errors(dist)
-    return error, M, U, P, fitted, fp, measure.energy(dist)
+    energy = measure.energy(dist)
+    error, fp = measure.errors(dist, energy)
+    return error, M, U, P, fitted, fp, energy
 
 
 def _curve_on_surface_path(X, s, method, degree, knots, weights, tolerance, norm, max_rounds, size):
@@ -264,9 +265,10 @@ class _Measure:
         e = np.maximum(dist - self.tolerance, 0.0) if self.norm == "max" else dist
         return e**2 if self.w is None else self.w * e**2
 
-    def errors(self, dist):
-        """``(error in the norm, fp)`` of the distances ``dist``: fp is FITPACK's energy."""
-        fp = float(self.energy(dist).sum())
+    def errors(self, dist, energy=None):
+        """``(error in the norm, fp)`` of the distances ``dist``: fp is FITPACK's energy (the sum of
+        :meth:`energy`, given or computed)."""
+        fp = float((self.energy(dist) if energy is None else energy).sum())
         if self.norm == "max":
             return float(dist.max()), fp
         return (fp if self.norm == "sse" else float(np.sqrt(fp / self.total))), fp
