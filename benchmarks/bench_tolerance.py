@@ -10,8 +10,8 @@ default).  Every row prints the coefficients (control points) and the seconds of
   ``SmoothBivariateSpline`` with ``s = T^2 n``.
 * feature: a narrow ridge; tolerance vs the smallest uniform square net that meets it.
 * curves: ``fit_curve(tolerance=s, norm="sse")`` vs ``make_splrep(s=s)`` on scipy's splrep test
-  data and on a noisy curve with a kink: knots, residual sums, median milliseconds of 41 calls
-  in turn, and the oracle (``make_lsq_spline`` on our knots: the same residual to rounding).
+  data and on a noisy curve with a kink: knots, residual sums, median milliseconds of 101 calls
+  in turn and the median ratio of the pairs, and the oracle (``make_lsq_spline`` on our knots: the same residual to rounding).
 * exact: data from a spline with non-uniform knots (60 x 60 grid), to 1e-10, without and with
   ``refine_positions=True``.
 * franke 100000: ``python benchmarks/bench_tolerance.py franke100k``.
@@ -95,13 +95,15 @@ def feature():
           f"smallest uniform {M} x {M} = {M * M}")
 
 
-def alternate(a, b, repeats=41):
-    """Median seconds of ``a()`` and of ``b()``, called in turn ``repeats`` times (same process)."""
+def alternate(a, b, repeats=101):
+    """Median seconds of ``a()`` and of ``b()``, called in turn ``repeats`` times (same process), and the
+    median of the pairs' ratios ``b / a`` (each pair ran under about the same load)."""
     ta, tb = [], []
     for _ in range(repeats):
         ta.append(timed(a)[1])
         tb.append(timed(b)[1])
-    return float(np.median(ta)), float(np.median(tb))
+    ta, tb = np.array(ta), np.array(tb)
+    return float(np.median(ta)), float(np.median(tb)), float(np.median(tb / ta))
 
 
 def curves():
@@ -110,6 +112,7 @@ def curves():
     u = np.linspace(0, 1, 400)
     kink = np.abs(u - 0.4) + 0.3 * np.sin(6 * u) + 0.01 * rng.standard_normal(u.size)
     print("curves: data, s | make_splrep interior knots, fp, ms | ours interior knots, fp, ms | time ours/scipy"
+          " (median of 101 pairs)"
           " | |fp - fp of make_lsq_spline on our knots|")
     for name, xs, y, svals in (("splrep sin", x, np.sin(x), (1e-2, 1e-4, 1e-6)),
                                ("noisy kink", u, kink, (0.1, 0.05, 0.04))):
@@ -118,13 +121,13 @@ def curves():
         for sv in svals:
             b = make_splrep(xs, y, s=sv)
             c = fit_curve(y, params=params, tolerance=sv, norm="sse")
-            tb, tc = alternate(lambda: make_splrep(xs, y, s=sv),
-                               lambda: fit_curve(y, params=params, tolerance=sv, norm="sse"))
+            tb, tc, ratio = alternate(lambda: make_splrep(xs, y, s=sv),
+                                      lambda: fit_curve(y, params=params, tolerance=sv, norm="sse"))
             fp_b, fp_c = np.sum((b(xs) - y) ** 2), np.sum((c(params)[:, 0] - y) ** 2)
             oracle = make_lsq_spline(params, y, c.knots, 3)
             gap = abs(np.sum((oracle(params) - y) ** 2) - fp_c)
             print(f"  {name} {sv:g} | {len(b.t) - 8} {fp_b:.4g} {tb * 1e3:.2f} | {c.size - 4} {fp_c:.4g} "
-                  f"{tc * 1e3:.2f} | {tc / tb:.2f} | {gap:.1e}")
+                  f"{tc * 1e3:.2f} | {ratio:.2f} | {gap:.1e}")
 
 
 def exact():

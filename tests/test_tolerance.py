@@ -136,3 +136,22 @@ def test_a_prescribed_curve_is_interpolated_by_every_candidate():
     surf = fit_surface(z[..., None], params=(s, t), tolerance=2e-3, curves={"s": [(0.0, edge)]})
     assert surf.metadata["rms_error"] <= 2e-3 and surf.metadata["n_curve_constraints"] == 4
     assert np.allclose(surf(np.zeros(40), t)[:, 0], edge(t)[:, 0], atol=1e-10)  # s = 0 is the curve t^2 + c
+
+
+def test_the_rounds_of_a_plain_fit_build_one_learner_for_the_chosen_knots_only(monkeypatch):
+    from funcnets.surface import learner
+
+    built = []
+
+    class Counting(learner.SurfaceLearner):
+        def __init__(self, U, V, *args, **kwargs):
+            built.append((len(U), len(V)))
+            super().__init__(U, V, *args, **kwargs)
+
+    monkeypatch.setattr(learner, "SurfaceLearner", Counting)
+    learner._shared_learner.cache_clear()
+    s, t, z = front()
+    surf = fit_surface(z[..., None], params=(s, t), tolerance=1e-3)
+    learner._shared_learner.cache_clear()
+    assert len(surf.metadata["tolerance"]["rounds"]) > 3
+    assert built == [(len(surf.knots[0]), len(surf.knots[1]))]  # the rounds ran the tensor solve alone

@@ -87,10 +87,14 @@ from dataclasses import replace
 import numpy as np
 from scipy.interpolate import BSpline
 
+from .._blas import blas_threads
 from .._validation import MAX_BASIS, check_choice, check_int
-from ..errors import DataError, FuncNetError, ParameterError, ToleranceError, ToleranceWarning, warn
+from ..bases.bspline_kernels import SplineRows
+from ..errors import (DataError, FuncNetError, ParameterError, SingularSystemError, ToleranceError,
+                      ToleranceWarning, warn)
+from ..learn.tensor import solve_tensor_lstsq
 from . import curve as curve_module
-from .bspline_surface import _degree_pair
+from .bspline_surface import BSplineSurface, _degree_pair
 from .curve_refine import BandedCurveFit, distinct_knots, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
 from .knots import insert_knot, resolve_knots, split_point
@@ -344,6 +348,8 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     surf, data, error, (U, V) = best
     if method == "plane":
         data = replace(data, method=f"plane+foot-point({len(rounds)})")
+    else:  # the learner's fit of the chosen knots, once: its metadata, as a fit of that size has
+        surf, data = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, False)
     result = with_errors(surf, data)
     result.metadata["tolerance"] = {
         "value": tolerance, "norm": norm, "met": bool(measure.met(error)), "error": error,
@@ -426,11 +432,20 @@ def _cap(size, degree):
                  for v, d in zip(pair, degree))
 
 
-def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best):
-    """One candidate: the linear fit with knots ``U``, ``V`` (one foot-point round for "plane")."""
+def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True):
+    """One candidate: the linear fit with knots ``U``, ``V`` (one foot-point round for "plane").
+
+    Without a penalty, prescribed curves or foot-point rounds (``plain``), the
+    round is the tensor path's least-squares solve alone (:func:`_plain_round`);
+    else, or where that solve is singular, the learner's fit, which names why.
+    """
     M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
     if smoothing is None and curves is None:
         _check_determined(data, M, N, rounds, best)
+        if plain and method != "plane":
+            surf = _plain_round(data, U, V, degree)
+            if surf is not None:
+                return surf, data
     try:
         surf, fitted = fit_data(replace(data, method=method), (M, N), degree, (U, V),
                                 iterations=1 if method == "plane" else 0, smoothing=smoothing,
@@ -444,6 +459,26 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
             f"{rounds[-1]['size'][0]} x {rounds[-1]['size'][1]}; ask for a larger tolerance, or "
             "add smoothing= (a penalty lets knot spans go without data).") from None
     return surf, fitted
+
+
+def _plain_round(data, U, V, degree):
+    """The least-squares surface with knots ``U``, ``V`` from the tensor solve alone, or None where singular.
+
+    The learner of a round's knots would build the network of ``M N``
+    control points anew (the knots change every round); the solve it runs is
+    :func:`~funcnets.learn.tensor.solve_tensor_lstsq` on the B-spline design
+    matrices, called here directly on the checked data.
+    """
+    rows = SplineRows(data.s, U, degree[0]), SplineRows(data.t, V, degree[1])
+    grid = data.layout == "grid"
+    try:
+        with blas_threads((len(U) - degree[0] - 1) * (len(V) - degree[1] - 1), banded=True):  # as the learner
+            sol = solve_tensor_lstsq(*((r.matrix() for r in rows) if grid else rows), data.values, grid=grid,
+                                     weights=data.weights)
+    except SingularSystemError:
+        return None
+    C = np.asarray(sol.coefficients, dtype=float).reshape(len(U) - degree[0] - 1, len(V) - degree[1] - 1, -1)
+    return BSplineSurface._trusted(C, (U, V), degree)
 
 
 def _check_determined(data, M, N, rounds, best):
