@@ -7,7 +7,7 @@ Examples
 >>> from funcnets.surface import fit_curve
 >>> u = np.linspace(0, 1, 200)
 >>> print(fit_curve(np.abs(u - 0.4), params=u, tolerance=1e-3).summary().splitlines()[0])
-BSplineCurve: 16 control points, degree 3, 200 points
+BSplineCurve: 10 control points, degree 3, 200 points
 """
 
 import numpy as np

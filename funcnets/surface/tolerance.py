@@ -18,8 +18,14 @@ at most ``T``, in one of three norms (``norm=``):
 The method (:func:`refine`) is FITPACK's knot placement (Dierckx 1993,
 *Curve and Surface Fitting with Splines*, Sec. 5.2.1 and 5.3 -- routines
 ``fpcurf``, ``fpknot``, ``fpregr``), run on the functional network's own
-learner (:class:`~funcnets.surface.learner.SurfaceLearner`, the tensor path:
-each candidate is a linear fit with given knots):
+solve (each candidate is a linear fit with given knots): a plain round (no
+penalty, prescribed curves or foot points) is the tensor path's least-squares
+solve alone (:func:`~funcnets.learn.tensor.solve_tensor_lstsq`), and the
+learner (:class:`~funcnets.surface.learner.SurfaceLearner`) fits the chosen
+knots once at the end, for the metadata of a fit of that size; other rounds
+run the learner.  A curve runs FITPACK's curve rule itself
+(:func:`curve_to_tolerance`, :mod:`funcnets.surface.curve_refine`: one banded
+least-squares solve a round and ``fpknot``'s spans):
 
 1. start with no interior knots (a polynomial in each direction), or with the
    ``knots=`` given;
@@ -67,8 +73,9 @@ round: for small knot counts.
 Not done: knot removal (Lyche and Morken 1988); streamed and Dask points (a
 tolerance fit needs the residual of every point each round, one more pass a
 round that is not written; :func:`funcnets.surface.fit_surface` refuses the
-combination); reuse of factorizations between rounds (each round builds its
-learner anew: the knots, hence every design matrix, change).
+combination); reuse of factorizations between rounds (the knots, hence every
+design matrix, change); FITPACK's alternation of the directions of a grid
+(``fpregr``) in place of the gains (about half of a DEM fit's time under a profiler).
 
 Examples
 --------
