@@ -99,9 +99,12 @@ def alternate(a, b, repeats=101):
     """Median seconds of ``a()`` and of ``b()``, called in turn ``repeats`` times (same process), and the
     median of the pairs' ratios ``b / a`` (each pair ran under about the same load)."""
     ta, tb = [], []
-    for _ in range(repeats):
+    for k in range(repeats):  # a first in even pairs, b first in odd ones: no order favoured
+        if k % 2:
+            tb.append(timed(b)[1])
         ta.append(timed(a)[1])
-        tb.append(timed(b)[1])
+        if not k % 2:
+            tb.append(timed(b)[1])
     ta, tb = np.array(ta), np.array(tb)
     return float(np.median(ta)), float(np.median(tb)), float(np.median(tb / ta))
 
