@@ -2413,6 +2413,14 @@ def _(tmp_path):
     fn.surface.fit_curve(np.c_[np.arange(10.0), np.arange(10.0)])
 
 
+@case("curve: a tolerance whose knots leave a basis function with weights 0 only", fn.ToleranceError,
+      ("leave a basis function without data (or with weights 0 only)", "give those points positive weights"))
+def _(tmp_path):
+    u = np.linspace(0, 1, 200)
+    fn.surface.fit_curve(np.abs(u - 0.3) + np.where(u > 0.5, np.sin(40 * u), 0.0), params=u,
+                         weights=np.where(u > 0.5, 0.0, 1.0), tolerance=1e-4)
+
+
 @case("curve: a tolerance below the noise the data show", fn.ToleranceError, "lies below the noise")
 def _(tmp_path):
     x = np.linspace(0, 1, 300)

@@ -225,8 +225,8 @@ def _curve_round(fit, U, degree, measure, distinct, rounds, best):
         done = "" if best is None else f" The best fit had {best[0]:.4g} with {best[1]} control points."
         raise ToleranceError(
             f"Meeting the tolerance needs more control points than the data determine: {M} control "
-            f"points on {len(distinct)} distinct parameters leave a basis function without data.{done} "
-            "Ask for a larger tolerance.") from None
+            f"points on {len(distinct)} distinct parameters leave a basis function without data (or with "
+            f"weights 0 only).{done} Ask for a larger tolerance, or give those points positive weights.") from None
     dist = np.sqrt(np.square(fitted - fit.X).sum(axis=1))
     energy = measure.energy(dist)
     error, fp = measure.errors(dist, energy)
