@@ -259,7 +259,10 @@ STAGES = (
     Rule("validation", "funcnets.surface.knots", ("resolve_knots",)),
     Rule("parameterization", "funcnets.surface.parameterize"),
     Rule("network simplification (cached)", "funcnets.surface.learner", ("surface_network",)),
+    Rule(_REGISTRY, "funcnets.learn.solvers.registry", ("learner_for",), nests=()),  # the choice, with what it asks
     Rule(_REGISTRY, "funcnets.learn.solvers.registry", nests=(_FORM, _BLOCK, _SOLVE)),
+    Rule(_REGISTRY, "funcnets.learn.solvers.problem", ("check_problem",), nests=()),
+    Rule(_BLOCK, "funcnets.learn.solvers.learners", ("TensorBlockLeastSquares.solve",), nests=(_SOLVE,)),
     Rule(_FORM, "funcnets.learn.form"),
     Rule(_FORM, "funcnets.learn.smoothing._penalty"),
     Rule(_FORM, "funcnets.bases"),

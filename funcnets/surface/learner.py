@@ -5,15 +5,18 @@ the network of Fig. 1 (:func:`funcnets.models.tensor_product_surface`) is
 simplified to Fig. 2 (:func:`funcnets.simplify`, Theorem 1 -- a tensor product;
 :func:`surface_network`, cached per size); its
 :class:`~funcnets.learn.linear_form.LinearForm` recognizes the one
-tensor-product block ``sum_ij P_ij f_i(s) f*_j(t)``, and that block's solve
-(:meth:`~funcnets.learn.tensor_block.TensorBlock.solve`, the structured
-least squares of :mod:`funcnets.learn.tensor`, which ``fn.fit`` also runs for
-this model) learns the constants ``P_i_j`` -- the control points -- with
-B-spline bases for ``f`` and ``f*``.
+tensor-product block ``sum_ij P_ij f_i(s) f*_j(t)``.  The learner registry
+(:func:`funcnets.learn.registry.learner_for`, asked once per learner with the
+checked problem less its data) chooses the tensor-block learner for it, as
+``fn.fit`` does, and that learner's solve
+(:meth:`~funcnets.learn.learners.TensorBlockLeastSquares.solve`, the
+structured least squares of :mod:`funcnets.learn.tensor`) learns the
+constants ``P_i_j`` -- the control points -- with B-spline bases for ``f``
+and ``f*``.
 
 :class:`SurfaceLearner` builds the network's linear form, the bases and the
 roughness penalties once; each call builds only the design matrices for the
-current ``(s, t)`` and solves.  The foot-point rounds of a ``"plane"`` fit
+current ``(s, t)`` and runs the chosen learner's solve again.  The foot-point rounds of a ``"plane"`` fit
 (:func:`fit_data`) are such calls: one linear form, one penalty per energy and
 one check of the points (:mod:`funcnets.surface.problem`), however many
 rounds.  Where the structured solve finds the system singular, that call goes
@@ -47,11 +50,10 @@ from .._blas import blas_threads
 from .._progress import progress
 from .._validation import check_int
 from ..errors import SingularSystemError
-from ..learn.form.linear_form import LinearForm
 from ..learn.sources.protocol import WEIGHTS, Sums
 from ..learn.solvers.lstsq import MAX_CONDITION
-from ..learn.smoothing._penalty import roughness_order
-from ..learn.form.spec import ModelSpec
+from ..learn.solvers.problem import check_problem
+from ..learn.solvers.registry import learner_for
 from ..learn.solvers.system import smoothing_diagnostics
 from ..learn.tensor import tensor_normal_equations
 from .bspline_surface import BSplineSurface
@@ -119,10 +121,16 @@ class SurfaceLearner:
         self.M, self.N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
         self.network = surface_network(self.M, self.N)
         self.family = spline_family(U, V, degree)
-        self.form = LinearForm(ModelSpec.coerce(self.network), None)
+        # the problem without its data (each call brings new (s, t)), and the registry's one choice for it
+        self.problem = check_problem(self.network, None, self.family, penalty=smoothing, constraints=constraints,
+                                     grid=self.grid, roughness=roughness, streamed=True)
+        self.learner = learner_for(self.problem)
+        if self.learner.name != "tensor_block":  # Fig. 2 is one tensor-product block, whatever the options
+            raise AssertionError(f"the surface network was given to the {self.learner.name!r} learner")
+        self.form = self.problem.form
         self.form.attach_bases(self.family, {}, refit=False)  # B-splines on given knots: fitted
         self.block = self.form.tensor  # its penalties come from roughness.py's cache, built once per knots
-        self.energy = roughness_order(roughness)
+        self.energy = self.problem.energy
 
     def __call__(self, data):
         held = None if self.constraints is None else self.constraints.over(self.form.spec.constants,
@@ -133,8 +141,7 @@ class SurfaceLearner:
         design = self.block.design(self.form, values)  # built once: for the solve and the errors
         try:
             with blas_threads(self.M * self.N, banded=True):
-                sol = self.block.solve(self.form, values, data.weights, self.grid, MAX_CONDITION, design,
-                                       self.smoothing, held, self.energy)
+                sol = self.learner.solve(self.problem, values, data.weights, design, held)
         except SingularSystemError:
             return self._through_fit(data)
         coef = np.asarray(sol.coefficients, dtype=float)

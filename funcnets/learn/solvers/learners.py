@@ -120,6 +120,20 @@ class TensorBlockLeastSquares(Learner):
     def fit(self, problem, source=None):
         return fit_form(problem, source, structured=True)
 
+    @staticmethod
+    def solve(problem, data, weights=None, design=None, constraints=None):
+        """The block's least squares on ``data`` for the checked ``problem``: the step :meth:`fit` runs.
+
+        An iteration that keeps the problem and changes its data (the
+        foot-point rounds of :mod:`funcnets.surface.learner`, on new ``(s, t)``)
+        calls this again instead of ``fn.fit``.  ``design``: the block's
+        matrices on ``data`` when already built; ``constraints``: ``(C, d)`` on
+        the constants.
+        """
+        form = problem.form
+        return form.tensor.solve(form, data, weights, problem.grid, problem.max_condition, design,
+                                 problem.penalty, constraints, problem.energy)
+
 
 class LinearProgram(Learner):
     """Minimax (Chebyshev) or least absolute deviations, by linear programming.
@@ -223,11 +237,10 @@ class InMemory:
 
     def _solve_structured(self):
         """The block's own dispatch (it falls back to QR where that can help)."""
-        problem, form, data, tensor = self.problem, self.form, self.data, self.form.tensor
-        self.design = tensor.design(form, data)
-        return tensor.solve(form, data, self.weights, self.grid, problem.max_condition, self.design,
-                            problem.penalty, tensor_constraints(form, problem.numeric, data, self.grid),
-                            problem.energy)
+        problem, form, data = self.problem, self.form, self.data
+        self.design = form.tensor.design(form, data)
+        return TensorBlockLeastSquares.solve(problem, data, self.weights, self.design,
+                                             tensor_constraints(form, problem.numeric, data, self.grid))
 
     def errors(self, solution):
         """The errors at the data: the tensor block's own, or the error pass on the one chunk."""
