@@ -305,3 +305,21 @@ def test_rows_of_weight_zero_are_no_data_for_the_general_step_4(how):
     assert np.max(np.abs(weighted.function("g")(grid))) < 1e-10  # what no data determine: the gauge
     probe = {"x": grid, "y": grid, "s": np.zeros(21)}
     assert np.allclose(weighted.predict(**probe), alone.predict(**probe), rtol=1e-10, atol=1e-10)
+
+
+def test_a_streamed_weighted_fit_sees_the_rows_of_weight_zero_as_no_data():
+    """The streamed Step 4 reads the free directions of the rows of positive weight, as the
+    in-memory fit does: the permuted chunks' normal matrices leave out rows of weight 0
+    (they raised SingularSystemError: the permuted rows took the weights of others)."""
+    from funcnets.learn.chunked import fit_streamed
+
+    net, data = _switched()
+    kept = data["s"] == 0
+    weights = np.where(kept, np.random.default_rng(5).uniform(0.5, 2.0, 300), 0.0)
+    chunks = [{k: v[i:i + 100] for k, v in data.items()} for i in range(0, 300, 100)]
+    streamed = fit_streamed(net, chunks, bases=bases.Polynomial(2), weights=[weights[i:i + 100] for i in (0, 100, 200)])
+    grid = np.linspace(-1, 1, 21)
+    assert np.max(np.abs(streamed.function("f")(grid) - (grid**2 - grid))) < 1e-8  # the true f
+    alone = fn.fit(net, {k: v[kept] for k, v in data.items()}, bases=bases.Polynomial(2))
+    probe = {"x": grid, "y": grid, "s": np.zeros(21)}
+    np.testing.assert_allclose(streamed.predict(**probe), alone.predict(**probe), atol=1e-8)

@@ -272,9 +272,13 @@ class _Job:
     def permuted_normal(self, chunk):
         """The normal matrix of the chunk with every input and output permuted on its own: what
         it leaves free is a gauge, not a coincidence of these data (the general Step 4,
-        :mod:`funcnets.learn.form.step4`)."""
-        system, weights = self._system(chunk)
-        return normal_equations(FormSystem(self.form, self.form.permuted(_data(chunk))), weights)[0]
+        :mod:`funcnets.learn.form.step4`).  Rows of weight 0 are no data, as in memory: they are
+        left out before the permutation (which would give their weights to other rows)."""
+        data, w = _data(chunk), chunk.get(WEIGHTS)
+        if w is not None:
+            kept = np.flatnonzero(np.asarray(w) > 0)
+            data = {name: np.asarray(v)[kept] for name, v in data.items()}
+        return normal_equations(FormSystem(self.form, self.form.permuted(data)))[0]
 
     def _system(self, chunk):
         w = chunk.get(WEIGHTS)
