@@ -8,8 +8,10 @@ from funcnets.surface import BSplineSurface, NURBSCurve, NURBSSurface, as_ration
 from funcnets.surface.export import read_stl
 from funcnets.surface.knots import uniform_knots
 
-geomdl = pytest.importorskip("geomdl")
-from geomdl import NURBS as geomdl_nurbs  # noqa: E402
+
+def _geomdl():
+    """geomdl's NURBS module (the evaluation oracle); its tests skip without it, the others run."""
+    return pytest.importorskip("geomdl.NURBS")
 
 R = np.sqrt(0.5)
 
@@ -21,7 +23,7 @@ def _random_surface(rng, M=5, N=4, p=3, q=2):
 
 def _geomdl_surface(surf):
     (M, N), (p, q) = surf.size, surf.degree
-    g = geomdl_nurbs.Surface()
+    g = _geomdl().Surface()
     g.degree_u, g.degree_v = p, q
     w = surf.weights
     Pw = np.concatenate([surf.control_points * w[..., None], w[..., None]], axis=-1)
@@ -63,7 +65,7 @@ def test_curve_matches_geomdl_with_derivatives():
     rng = np.random.default_rng(5)
     P, w = rng.normal(size=(6, 3)), rng.uniform(0.3, 3.0, 6)
     curve = NURBSCurve(P, w, uniform_knots(6, 3), 3)
-    g = geomdl_nurbs.Curve()
+    g = _geomdl().Curve()
     g.degree = 3
     g.ctrlptsw = np.c_[P * w[:, None], w].tolist()  # weighted points (w x, w y, w z, w)
     g.knotvector = uniform_knots(6, 3).tolist()

@@ -9,14 +9,15 @@ options a rational fit does not take, and returns a
 from dataclasses import replace
 
 import numpy as np
+from scipy.interpolate import BSpline
 
 from .fit_check import check_fit_to_points
 from .knots import resolve_knots
-from .learner import spline_family, with_errors
+from .learner import with_errors
 from .nurbs import NURBSSurface
 from .problem import check_enough, check_shape, knot_specs, prepare_data
-from .rational import (basis_values, check_rational_options, check_weights_positive,
-                       fit_weights_and_parameters, gauges, linear_rational, rational_network, tensor_rows)
+from .rational import (basis_and_slope, check_rational_options, check_weights_positive,
+                       fit_weights_and_parameters, homogeneous_fit, tensor_rows)
 
 __all__ = ["fit_rational_in_memory", "fit_rational_surface"]
 
@@ -46,18 +47,15 @@ def fit_rational_surface(data, size, degree, knots, iterations=None):
     V = resolve_knots(spec_t, N, q, data.t, "t")
     data = _scattered(data)
     X, pw = data.values, data.weights
-    inputs = {"s": data.s, "t": data.t, **{f"x_{k + 1}": X[:, k] for k in range(data.dim)}}
-    w, _ = linear_rational(rational_network(M, N, data.dim), inputs, spline_family(U, V, (p, q)),
-                           M * N, pw)
+    w, Nw = homogeneous_fit(BSpline.design_matrix(data.s, U, p), BSpline.design_matrix(data.t, V, q), X, pw)
     w = check_weights_positive(w, (M, N))
 
     def rows(u):
-        Bs, Bt = basis_values(U, p, u[:, 0]), basis_values(V, q, u[:, 1])
-        dBs, dBt = basis_values(U, p, u[:, 0], 1), basis_values(V, q, u[:, 1], 1)
+        (Bs, dBs), (Bt, dBt) = basis_and_slope(U, p, u[:, 0]), basis_and_slope(V, q, u[:, 1])
         return tensor_rows(Bs, Bt), [tensor_rows(dBs, Bt), tensor_rows(Bs, dBt)]
 
-    u, w, P, steps = fit_weights_and_parameters(rows, X, np.c_[data.s, data.t], w, pw, iterations,
-                                                 gauges((M, N), (p, q)))
+    u, w, P, steps = fit_weights_and_parameters(rows, X, np.c_[data.s, data.t], w, Nw, pw, iterations,
+                                                 (M, N), (p, q))
     surf = NURBSSurface._trusted(P.reshape(M, N, -1), (U, V), (p, q), {}, w.reshape(M, N))
     method = f"{data.method}+orthogonal({steps})" if steps else data.method
     return surf, replace(data, s=u[:, 0], t=u[:, 1], method=method)
