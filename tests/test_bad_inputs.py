@@ -2319,7 +2319,7 @@ def _(tmp_path):
     fn.surface.NURBSCurve(quarter_arc(3), [1.0, 1.0], [0, 0, 0, 1, 1, 1], 2)
 
 
-@case("NURBS: a JSON file without weights", fn.FileFormatError, "The NURBS file has no 'weights' field")
+@case("NURBS: a JSON file without weights", fn.FileFormatError, "The NURBS curve file has no 'weights' field")
 def _(tmp_path):
     data = fn.surface.fit_curve(quarter_arc(), size=3, degree=2, rational=True).to_dict()
     del data["weights"]

@@ -282,3 +282,81 @@ def test_noisy_cylinder_comes_down_to_the_noise_below_the_polynomial_fit():
     s, t = fn.surface.parameterize.foot_points(polynomial, X, s, t, iterations=20)
     poly_rms = np.sqrt(np.mean(np.sum((polynomial(s, t) - X) ** 2, axis=1)))
     assert rational.metadata["rms_error"] < 1.5e-3 < poly_rms
+
+
+# ---------------------------------------------------------------------- the fast path
+def test_the_tensor_homogeneous_fit_is_the_engine_fit():
+    """Stage 1 on the tensor path solves the engine's least squares (oracle: fn.fit on the rational network)."""
+    from funcnets.surface.rational import homogeneous_fit, linear_rational, rational_network
+    from scipy.interpolate import BSpline
+
+    rng = np.random.default_rng(3)
+    uv = rng.random((300, 2))
+    X = _torus(uv[:, 0] * np.pi / 2, uv[:, 1] * np.pi / 2) + rng.normal(scale=1e-3, size=(300, 3))
+    pw = rng.uniform(0.5, 2.0, 300)
+    U, V = np.r_[0, 0, 0, 0.5, 1, 1, 1.0], np.r_[0, 0, 0, 1, 1, 1.0]
+    family = {"f": fn.bases.BSpline(4, degree=2, knots=U, domain=(0.0, 1.0)),
+              "f*": fn.bases.BSpline(3, degree=2, knots=V, domain=(0.0, 1.0))}
+    inputs = {"s": uv[:, 0], "t": uv[:, 1], **{f"x_{k + 1}": X[:, k] for k in range(3)}}
+    w_engine, N_engine = linear_rational(rational_network(4, 3, 3), inputs, family, 12, pw)
+    w, N = homogeneous_fit(BSpline.design_matrix(uv[:, 0], U, 2), BSpline.design_matrix(uv[:, 1], V, 2), X, pw)
+    np.testing.assert_allclose(w, w_engine, rtol=1e-7)
+    np.testing.assert_allclose(N, N_engine, rtol=1e-7, atol=1e-9)
+    assert abs(w.sum() - 12) < 1e-9  # the gauge
+
+
+def test_the_tensor_homogeneous_fit_leaves_weights_one_where_a_polynomial_fits():
+    from funcnets.surface.rational import homogeneous_fit
+    from scipy.interpolate import BSpline
+
+    s = np.linspace(0, 1, 40)
+    X = np.c_[s, 1 - 2 * s]  # a line: W x is quadratic for every linear W, the weights are free
+    w, N = homogeneous_fit(BSpline.design_matrix(s, np.r_[0, 0, 0, 1, 1, 1.0], 2), np.ones((40, 1)), X)
+    assert N is None and np.array_equal(w, np.ones(3))
+
+
+def test_basis_and_slope_are_scipys_values_and_derivatives():
+    """The vectorized Cox-de Boor rows against scipy's BSpline (oracle), at knots and ends too."""
+    from funcnets.surface.rational import basis_and_slope
+    from scipy.interpolate import BSpline
+
+    rng = np.random.default_rng(4)
+    for degree in (1, 2, 3):
+        inner = np.sort(rng.random(4))
+        inner[2] = inner[1]  # a double knot
+        knots = np.r_[[0.0] * (degree + 1), inner, [1.0] * (degree + 1)]
+        n = len(knots) - degree - 1
+        x = np.r_[rng.random(200), 0.0, 1.0, inner]
+        B, dB = basis_and_slope(knots, degree, x)
+        spline = BSpline(knots, np.eye(n), degree)
+        np.testing.assert_allclose(B, spline(x), atol=1e-13)
+        np.testing.assert_allclose(dB, spline(x, 1), atol=1e-10)
+
+
+def test_points_on_a_nurbs_at_its_parameters_need_no_refinement(monkeypatch):
+    """The homogeneous fit is exact there: the Levenberg-Marquardt stage does not run."""
+    from funcnets.surface import rational
+
+    def refused(*args, **kwargs):
+        raise AssertionError("the refinement ran on points the linear fit already fits exactly")
+
+    monkeypatch.setattr(rational._Orthogonal, "solve", refused)
+    arc = NURBSCurve([[1, 0], [1, 1], [0, 1]], [1, R, 1], [0, 0, 0, 1, 1, 1], 2)
+    s = np.linspace(0, 1, 25)
+    curve = fn.surface.fit_curve(arc(s), params=s, size=3, degree=2, rational=True)
+    assert curve.metadata["parameterization"] == "given"
+    assert np.max(np.abs(np.hypot(*curve(np.linspace(0, 1, 500)).T) - 1)) <= 1e-12
+
+
+def test_one_reader_names_the_kind_of_nurbs_file():
+    surface = _random_surface(np.random.default_rng(9))
+    curve = NURBSCurve([[1, 0], [1, 1], [0, 1]], [1, R, 1], [0, 0, 0, 1, 1, 1], 2)
+    for spline, kind in ((surface, "surface"), (curve, "curve")):
+        data = spline.to_dict()
+        del data["weights"]
+        with pytest.raises(fn.FileFormatError, match=f"The NURBS {kind} file has no 'weights' field"):
+            type(spline).from_dict(data)
+        data = spline.to_dict()
+        data["weights"] = np.asarray(data["weights"])[..., :1].tolist()
+        with pytest.raises(fn.FileFormatError, match=f"The NURBS {kind} file is inconsistent"):
+            type(spline).from_dict(data)

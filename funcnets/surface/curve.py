@@ -45,7 +45,7 @@ from .fit_summary import summary_text
 from .knots import check_knots, resolve_knots
 from .parameterize import GRID_METHODS, grid_parameters
 from ..learn import fit
-from .rational import NO_CAD, check_positive_weights, fit_rational_curve, rational_derivatives, weights_field
+from .rational import NO_CAD, check_positive_weights, fit_rational_curve, rational_derivatives, read_nurbs
 
 __all__ = ["BSplineCurve", "NURBSCurve", "fit_curve", "as_bspline", "common_space", "embedding_matrix",
            "space_difference", "KNOT_TOLERANCE"]
@@ -276,13 +276,8 @@ class NURBSCurve(BSplineCurve):
 
     @classmethod
     def from_dict(cls, data):
-        """Inverse of :meth:`to_dict`; FileFormatError on anything else."""
-        data = check_spline_file(data, NURBS_CURVE_FORMAT, "curve")
-        try:
-            return cls(np.array(data["control_points"], dtype=float), weights_field(data),
-                       np.array(data["knots"], dtype=float), data["degree"], data.get("metadata"))
-        except (ValueError, TypeError, FuncNetError) as err:
-            raise FileFormatError(f"The NURBS curve file is inconsistent: {err}") from err
+        """Inverse of :meth:`to_dict`; FileFormatError on anything else (:func:`~funcnets.surface.rational.read_nurbs`)."""
+        return read_nurbs(cls, data, NURBS_CURVE_FORMAT, "curve")
 
     @classmethod
     def from_json(cls, text_or_path):

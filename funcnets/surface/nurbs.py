@@ -29,13 +29,12 @@ True
 
 import numpy as np
 
-from ..errors import DataError, FileFormatError, FuncNetError, ParameterError
+from ..errors import DataError, ParameterError
 from .bspline_surface import BSplineSurface, _params
 from .curve import BSplineCurve, NURBSCurve
-from .._io import check_spline_file, read_json_file
+from .._io import read_json_file
 from .._validation import check_int
-from .rational import (NO_CAD, basis_values, check_positive_weights, rational_derivatives,
-                       weights_field)
+from .rational import NO_CAD, basis_values, check_positive_weights, rational_derivatives, read_nurbs
 
 __all__ = ["NURBSSurface", "NURBSCurve", "as_rational"]
 
@@ -172,14 +171,8 @@ class NURBSSurface(BSplineSurface):
 
     @classmethod
     def from_dict(cls, data):
-        """Inverse of :meth:`to_dict`; FileFormatError on anything else."""
-        data = check_spline_file(data, SURFACE_FORMAT, "surface")
-        try:
-            return cls(np.array(data["control_points"], dtype=float), weights_field(data),
-                       tuple(np.array(k, dtype=float) for k in data["knots"]), data["degree"],
-                       data.get("metadata"))
-        except FuncNetError as err:
-            raise FileFormatError(f"The NURBS surface file is inconsistent: {err}") from err
+        """Inverse of :meth:`to_dict`; FileFormatError on anything else (:func:`~funcnets.surface.rational.read_nurbs`)."""
+        return read_nurbs(cls, data, SURFACE_FORMAT, "surface")
 
     @classmethod
     def from_json(cls, text_or_path):

@@ -70,7 +70,8 @@ import scipy.linalg
 from scipy.interpolate import BSpline
 
 from .._progress import progress
-from ..errors import DataError, FileFormatError, FitError, ParameterError, SingularSystemError
+from .._io import check_spline_file
+from ..errors import DataError, FileFormatError, FitError, FuncNetError, ParameterError, SingularSystemError
 from .. import bases, models
 from ..learn import fit
 from ..learn.tensor import tensor_normal_equations
@@ -79,7 +80,7 @@ from ..simplify import simplify
 __all__ = ["basis_values", "basis_and_slope", "rational_derivatives", "check_positive_weights", "rational_network",
            "rational_curve_network", "linear_rational", "homogeneous_fit", "check_weights_positive",
            "gauges", "standard_form", "fit_weights_and_parameters", "tensor_rows", "fit_rational_curve",
-           "check_rational_options", "ROUNDS"]
+           "check_rational_options", "read_nurbs", "ROUNDS"]
 
 #: The parameter rounds stop when a round lowers the RMS distance by less than this fraction of it.
 #: Levenberg-Marquardt steps of stage 3 unless ``iterations`` says otherwise (it stops earlier
@@ -197,15 +198,37 @@ NO_CAD = ("A NURBS {kind} has weights, and funcnets' {fmt} writer writes non-rat
            "only (it would drop them); write it with to_3dm (Rhino keeps the weights) or to_json.")
 
 
-def weights_field(data):
-    if "weights" not in data:
-        raise FileFormatError("The NURBS file has no 'weights' field; a NURBS needs one weight per "
-                              "control point.")
-    try:
-        return np.array(data["weights"], dtype=float)
-    except (TypeError, ValueError) as err:
-        raise FileFormatError(f"The NURBS file's 'weights' are not numbers ({err}).") from None
+def read_nurbs(cls, data, fmt, kind):
+    """The one JSON reader of :class:`NURBSSurface` and :class:`NURBSCurve`: ``cls`` from the dict ``data``.
 
+    ``fmt`` is the file's ``format`` field and ``kind`` ``"surface"`` (a pair
+    of knot vectors) or ``"curve"`` (one).  The fields are checked by
+    :func:`funcnets._io.check_spline_file`; a file without weights, with
+    weights that are not numbers or that do not fit the net is a
+    FileFormatError naming the field.
+
+    >>> from funcnets.surface import NURBSCurve
+    >>> text = {"format": "funcnets.NURBSCurve", "degree": 1, "knots": [0, 0, 1, 1],
+    ...         "control_points": [[0, 0], [1, 1]], "weights": [1, 2]}
+    >>> read_nurbs(NURBSCurve, text, "funcnets.NURBSCurve", "curve").weights.tolist()
+    [1.0, 2.0]
+    """
+    data = check_spline_file(data, fmt, kind)
+    if "weights" not in data:
+        raise FileFormatError(f"The NURBS {kind} file has no 'weights' field; a NURBS needs one weight "
+                              "per control point.")
+    try:
+        weights = np.array(data["weights"], dtype=float)
+    except (TypeError, ValueError) as err:
+        raise FileFormatError(f"The NURBS {kind} file's 'weights' are not numbers ({err}).") from None
+    try:
+        knots = data["knots"]
+        knots = (tuple(np.array(k, dtype=float) for k in knots) if kind == "surface"
+                 else np.array(knots, dtype=float))
+        return cls(np.array(data["control_points"], dtype=float), weights, knots, data["degree"],
+                   data.get("metadata"))
+    except (ValueError, TypeError, FuncNetError) as err:
+        raise FileFormatError(f"The NURBS {kind} file is inconsistent: {err}") from err
 
 
 @lru_cache(maxsize=64)
@@ -483,10 +506,12 @@ class _Orthogonal:
             if np.any(out):  # held at an end of [0, 1]: the step without them
                 held = held | out
                 step = self._step(state, lam, held)
-            trial = self.state(np.clip(u + step[0], 0.0, 1.0), state.z + step[1], state.P + step[2])
+            moved = u + step[0]
+            trial = self.state(np.clip(moved, 0.0, 1.0), state.z + step[1], state.P + step[2])
             if trial.cost < state.cost:
                 gain = (state.cost - trial.cost) / state.cost
                 state, lam, steps = trial, lam / 3, steps + 1
+                held = held | (moved < 0.0) | (moved > 1.0)  # clipped: held until they point back in
                 if gain < GAIN:
                     break
             else:
