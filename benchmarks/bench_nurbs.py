@@ -1,8 +1,8 @@
 """NURBS fits (``rational=True``) against polynomial fits of the same points, one process.
 
-    python benchmarks/bench_nurbs.py [--noise 1e-3] [--repeats 3] [--only exact|polynomial|noisy|som]
+    python benchmarks/bench_nurbs.py [--noise 1e-3] [--repeats 7] [--only exact|polynomial|noisy|som|scattered]
 
-Four tables, on a quarter circle (200 points, chord parameters), a quarter
+Five tables, on a quarter circle (200 points, chord parameters), a quarter
 cylinder (radius 2, height 3, a 40 x 6 grid), a sphere octant (40 x 40 grid,
 uniform in the two angles) and a torus patch (radii 2 and 0.7, 40 x 40
 grid), every fit of degree 2, parameters ``"chord"``, one BLAS thread:
@@ -20,12 +20,20 @@ grid), every fit of degree 2, parameters ``"chord"``, one BLAS thread:
    direction), the RMS of the data's distances from each surface (their foot
    points: 20 Gauss-Newton steps from the fitted parameters, for both; curves:
    the nearest of 200001 points along the curve), the
-   largest distance from the shape, and the time of each (median of
-   ``--repeats``; the ratio rational / polynomial; the issue asks <= 10);
+   largest distance from the shape, the rational fit's Levenberg-Marquardt
+   steps, and the time of each: the two fits run in turns ``--repeats``
+   times (after one warm run each), medians of the CPU (process) time and of
+   the wall time, and their ratios rational / polynomial (the issue asks
+   <= 10).  On a machine shared with other jobs the CPU time is the steadier
+   figure: the wall time of a few milliseconds swings with the load;
 4. **SOM**: clouds that fold over every plane -- three quarters
    of a cylinder seen edge-on, a saddle, a helicoid strip -- fitted with
    ``params="plane"`` without and with foot-point rounds and ``params="som"``
-   (with the same rounds), 8 x 8 cubic; the RMS of the foot-point distances.
+   (with the same rounds), 8 x 8 cubic; the RMS of the foot-point distances;
+5. **scattered**: 150 points of each shape at random angles inside the patch
+   (none on its rim; the circle: 150 angles), the angles as parameters, the
+   minimal rational net; the largest distance from the shape at the data's
+   final parameters, and the Levenberg-Marquardt steps.
 """
 
 import argparse
@@ -97,19 +105,34 @@ def dense(spline, curve):
 
 
 def timed(points, size, degree, rational, repeats):
-    times, result = [], None
+    """The fit, and the medians of its wall and CPU (process) times over ``repeats`` runs."""
+    wall, cpu, result = [], [], None
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         result = fit(points, size, degree, rational)
-        times.append(time.perf_counter() - start)
-    return result, float(np.median(times))
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    return result, float(np.median(wall)), float(np.median(cpu))
+
+
+def alternated(points, size, degree, repeats):
+    """The rational and the polynomial fit, timed in turns (pair by pair, so that load hits both alike)."""
+    runs = {True: ([], []), False: ([], [])}
+    fits = {}
+    for _ in range(repeats):
+        for rational in (True, False):
+            fits[rational], wall, cpu = timed(points, size, degree, rational, 1)
+            runs[rational][0].append(wall)
+            runs[rational][1].append(cpu)
+    medians = {k: (float(np.median(w)), float(np.median(c))) for k, (w, c) in runs.items()}
+    return fits[True], fits[False], medians[True], medians[False]
 
 
 def exact_table():
     print("1. exact: the minimal rational net, degree 2")
     for name, (make, distance) in SHAPES.items():
         X = make()
-        spline, seconds = timed(X, 3, 2, True, 1)
+        spline, seconds, _ = timed(X, 3, 2, True, 1)
         err = float(np.max(distance(dense(spline, X.ndim == 2))))
         print(f"   {name:17s} size 3  max distance from the shape {err:.2e}  "
               f"(at the data {spline.metadata['max_error']:.2e}; {spline.metadata['parameterization']}; "
@@ -136,20 +159,57 @@ def polynomial_table():
 
 
 def noisy_table(noise, repeats):
-    print(f"3. noisy (sigma = {noise:g} per coordinate): same size, degree 2; times are medians of {repeats}")
+    print(f"3. noisy (sigma = {noise:g} per coordinate): same size, degree 2; times are medians of {repeats} "
+          "runs in turns, CPU (process) time and wall time")
     rng = np.random.default_rng(0)
     for name, (make, distance) in SHAPES.items():
         clean = make()
         X = clean + rng.normal(scale=noise, size=clean.shape)
         for size in (3, 4):
-            rat, t_rat = timed(X, size, 2, True, repeats)
-            pol, t_pol = timed(X, size, 2, False, repeats)
+            fit(X, size, 2, True), fit(X, size, 2, False)  # warm (caches, the kernels' first call)
+            rat, pol, (w_rat, c_rat), (w_pol, c_pol) = alternated(X, size, 2, repeats)
             curve = X.ndim == 2
             rr, rp = foot_rms(rat, X), foot_rms(pol, X)
-            print(f"   {name:17s} size {size}  RMS distance: rational {rr:.2e}  "
-                  f"polynomial {rp:.2e}  | from the shape (max): "
+            print(f"   {name:17s} size {size}  RMS distance: rational {rr:.3g}  "
+                  f"polynomial {rp:.3g}  | from the shape (max): "
                   f"{np.max(distance(dense(rat, curve))):.1e} / {np.max(distance(dense(pol, curve))):.1e}  "
-                  f"| time {t_rat:.3f} s / {t_pol:.4f} s = {t_rat / t_pol:.0f}x")
+                  f"| {rat.metadata['parameterization']} | CPU {c_rat * 1e3:.1f} / {c_pol * 1e3:.1f} ms = "
+                  f"{c_rat / c_pol:.1f}x, wall {w_rat * 1e3:.1f} / {w_pol * 1e3:.1f} ms = {w_rat / w_pol:.1f}x")
+
+
+#: name -> (points at angles a, b in [0, pi/2] (b unused by the curve), curve?) for table 5
+ANGLES = {
+    "quarter circle": (lambda a, b: np.c_[np.cos(a), np.sin(a)], True),
+    "quarter cylinder": (lambda a, b: np.c_[2 * np.cos(a), 2 * np.sin(a), 3 * b / (np.pi / 2)], False),
+    "sphere octant": (lambda a, b: np.c_[np.sin(a) * np.cos(b), np.sin(a) * np.sin(b), np.cos(a)], False),
+    "torus patch": (lambda a, b: np.c_[(2 + 0.7 * np.cos(a)) * np.cos(b), (2 + 0.7 * np.cos(a)) * np.sin(b),
+                                       0.7 * np.sin(a)], False),
+}
+
+
+def scattered_table(n=150):
+    print(f"5. scattered: {n} points at random angles inside the patch (none on its rim), the angles / (pi/2) "
+          "as parameters, the minimal rational net, degree 2")
+    rng = np.random.default_rng(1)
+    for name, (make, curve) in ANGLES.items():
+        u = rng.random((n, 2))
+        u[:, 0] = np.sort(u[:, 0]) if curve else u[:, 0]  # a curve's points in order along it
+        X = make(u[:, 0] * np.pi / 2, u[:, 1] * np.pi / 2)
+        start_cpu = time.process_time()
+        if curve:
+            spline = fn.surface.fit_curve(X, params=u[:, 0], size=3, degree=2, rational=True)
+            at_data = spline(np.linspace(0, 1, 2001))  # the whole arc (a curve keeps no parameters)
+        else:
+            size, degree = ((3, 2), (2, 1)) if name == "quarter cylinder" else (3, 2)  # straight along z
+            spline = fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=size, degree=degree,
+                                            rational=True)
+            at_data = spline(*spline.parameters)
+        seconds = time.process_time() - start_cpu
+        distance = SHAPES[name][1]
+        print(f"   {name:17s} max distance from the shape {'along the arc' if curve else 'at the data'} "
+              f"{np.max(distance(at_data)):.1e} "
+              f"(the fit's own: {spline.metadata['max_error']:.1e}; {spline.metadata['parameterization']}; "
+              f"{seconds:.2f} s CPU)")
 
 
 def folded_clouds(n=3000, seed=0):
@@ -189,12 +249,13 @@ def som_table():
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--noise", type=float, default=1e-3)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--only", choices=("exact", "polynomial", "noisy", "som"))
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--only", choices=("exact", "polynomial", "noisy", "som", "scattered"))
     args = parser.parse_args()
     with threadpool_limits(1):
         for table, run in (("exact", exact_table), ("polynomial", polynomial_table),
-                           ("noisy", lambda: noisy_table(args.noise, args.repeats)), ("som", som_table)):
+                           ("noisy", lambda: noisy_table(args.noise, args.repeats)), ("som", som_table),
+                           ("scattered", scattered_table)):
             if args.only in (None, table):
                 run()
 

@@ -360,3 +360,33 @@ def test_one_reader_names_the_kind_of_nurbs_file():
         data["weights"] = np.asarray(data["weights"])[..., :1].tolist()
         with pytest.raises(fn.FileFormatError, match=f"The NURBS {kind} file is inconsistent"):
             type(spline).from_dict(data)
+
+
+def test_the_levenberg_marquardt_step_solves_the_finite_difference_normal_equations():
+    """Oracle: the Jacobian by central differences of the geometric residual, formed densely."""
+    from funcnets.surface import rational
+
+    rng = np.random.default_rng(6)
+    n, knots = 30, np.r_[0, 0, 0, 1, 1, 1.0]
+    u = rng.random((n, 2)) * 0.8 + 0.1
+    X = _torus(u[:, 0] * np.pi / 2, u[:, 1] * np.pi / 2)
+
+    def rows(u):
+        (Bs, dBs), (Bt, dBt) = (rational.basis_and_slope(knots, 2, u[:, k]) for k in (0, 1))
+        return rational.tensor_rows(Bs, Bt), [rational.tensor_rows(dBs, Bt), rational.tensor_rows(Bs, dBt)]
+
+    gauge = rational.gauges((3, 3), (2, 2))
+    solver = rational._Orthogonal(rows, X, rng.uniform(0.5, 2.0, n), gauge)
+    corners = np.meshgrid([0, 0.8, 1.6], [0, 0.8, 1.6], indexing="ij")
+    z, P = 0.1 * rng.normal(size=9), _torus(*corners).reshape(9, 3) + 0.05 * rng.normal(size=(9, 3))
+    start = np.r_[(u + 0.01).ravel(), z, P.ravel()]
+
+    def residual(x):
+        state = solver.state(x[:2 * n].reshape(n, 2), x[2 * n:2 * n + 9], x[2 * n + 9:].reshape(9, 3))
+        return np.r_[state.e.ravel(), -(gauge @ x[2 * n:2 * n + 9])]
+
+    J = np.column_stack([(residual(start - h) - residual(start + h)) / 2e-6
+                         for h in np.eye(len(start)) * 1e-6])  # d(fit) / dx = -d(residual) / dx
+    du, dz, dP = solver._step(solver.state((u + 0.01), z, P), 1e-14)
+    step, r = np.r_[du.ravel(), dz, dP.ravel()], residual(start)
+    assert np.linalg.norm(J.T @ (J @ step - r)) <= 1e-7 * np.linalg.norm(J.T @ r)

@@ -1,42 +1,49 @@
-"""Rational (NURBS) fitting: the homogeneous linear fit through the engine, then the weights refined.
+"""Rational (NURBS) fitting: the homogeneous linear fit of the engine's model, then Levenberg-Marquardt.
 
 ``fit_surface(..., rational=True)`` and ``fit_curve(..., rational=True)`` run
-three stages on the data ``x_k`` at parameters ``(s_k, t_k)``:
+two stages on the data ``x_k`` at parameters ``(s_k, t_k)``:
 
-1. **Linear, through the engine.**  The network
+1. **Linear: the homogeneous model.**  The network
    :func:`funcnets.models.rational_surface` (or ``rational_curve``) states
    ``x W(s, t) - N(s, t) = 0`` with ``W`` and each coordinate of ``N`` tensor
    products of the B-spline families, linear in the weights ``w_ij`` and the
    homogeneous control points ``N_ij = w_ij P_ij``.  :func:`funcnets.simplify`
    returns it unchanged (no functional equation: it is already Fig. 2's form)
-   and :func:`funcnets.fit` solves the homogeneous least squares with the scale
-   gauge ``sum_ij w_ij = M N`` (a constraint row).  This is the *algebraic*
-   error ``|W x - N|``, which weighs points by ``W``.
-2. **Weights on the geometric error** (variable projection, Golub and
-   Pereyra), from the linear fit's weights and from weights 1 (the
-   polynomial fit; the better end goes on).  For fixed weights the control
-   points are linear least squares on the rational basis ``R_ij = w_ij B_ij / W``; the weights are optimized on
-   what that leaves, ``sum_k |x_k - S(s_k, t_k)|^2``, by
-   ``scipy.optimize.least_squares`` in ``z = log w`` (weights stay positive)
-   with Kaufman's Jacobian.
-3. **Parameters with the net** (orthogonal distance regression).  The
-   chord or plane parameters of the data are not those of a rational shape
-   (the angle of a circle is not a rational function of the NURBS
-   parameter), so the weights alone cannot reach the exact shape.
-   Levenberg-Marquardt then moves the control points, the log-weights and
-   every point's parameters together on ``sum_k |x_k - S(u_k)|^2``, the
-   parameters eliminated point by point (:class:`_Orthogonal`), for at most
-   :data:`ROUNDS` steps (``iterations=0`` skips the stage), until a step
-   gains less than :data:`GAIN` of the cost.  :func:`gauges` fixes the
-   weights' scale and, in a Bezier direction, the Moebius
-   reparameterization.  On points that reach the rim of the patch (grids)
-   it converges in about 10 steps to rounding; on scattered points inside
-   the patch, whose rim the data hold only weakly, it converges slowly
-   (docs/nurbs.md).  Moving the parameters
-   alone (foot-point rounds between fits, as ``params="plane"`` does) was
-   tried first: on a quarter circle it was still at 1e-3 after 60 rounds.
-   A grid's points are parameterized one by one here (the result's
-   ``parameters`` are per point).
+   and :func:`funcnets.fit` solves its homogeneous least squares with the
+   scale gauge ``sum_ij w_ij = M N`` (a constraint row): :func:`linear_rational`.
+   The fits solve the same least squares on the tensor path instead
+   (:func:`homogeneous_fit`: the normal equations of the scattered tensor fit,
+   with the compiled kernels where they pay, as the polynomial surface fit
+   builds them; ``N`` eliminated, the gauge by a KKT row), which is the
+   engine's answer to rounding (``tests/test_nurbs.py``) in a fraction of its
+   time.  This is the *algebraic* error ``|W x - N|``, which weighs points by
+   ``W``.
+2. **The geometric error, parameters with the net** (orthogonal distance
+   regression).  The chord or plane parameters of the data are not those of
+   a rational shape (the angle of a circle is not a rational function of the
+   NURBS parameter), so the weights alone cannot reach the exact shape.
+   Levenberg-Marquardt (:class:`_Orthogonal`) starts from the linear fit's
+   weights and control points ``P = N / w`` and moves the control points, the
+   log-weights (so the weights stay positive) and every point's parameters
+   together on ``sum_k |x_k - S(u_k)|^2``, with the analytic Jacobian, the
+   parameters eliminated point by point and the reduced system built from
+   Kronecker blocks (no Jacobian of the size of the data is formed).  It
+   stops when a step gains less than :data:`GAIN` of the squared distances,
+   at :data:`ROUNDS` steps, or at rounding; it does not run where the linear
+   fit is already within :data:`EXACT` of the points (they lie on a NURBS at
+   their parameters).  ``iterations=0`` holds the parameters (the net and
+   the weights still move).  Parameters that start at an end of [0, 1] (a
+   grid's rim, a curve's end points) stay there: the data's rim is the
+   patch's, or a larger patch of the same shape would fit as well.
+   :func:`gauges` fixes the weights' scale and, in a Bezier direction, the
+   Moebius reparameterization, and :func:`standard_form` puts the result in
+   that form exactly.  On grids it converges in about 10 steps to rounding;
+   on scattered points inside the patch, which hold its rim only weakly, it
+   stalls near 1e-8 (docs/nurbs.md says why).  Moving the parameters alone
+   (foot-point rounds between fits, as ``params="plane"`` does) was tried
+   first: on a quarter circle it was still at 1e-3 after 60 rounds.  A grid's
+   points are parameterized one by one here (the result's ``parameters``
+   are per point).
 
 Weights must be positive: a linear fit that leaves a weight ``<= 0`` (the
 denominator would vanish or change sign inside the patch) is refused by name
@@ -82,11 +89,11 @@ __all__ = ["basis_values", "basis_and_slope", "rational_derivatives", "check_pos
            "gauges", "standard_form", "fit_weights_and_parameters", "tensor_rows", "fit_rational_curve",
            "check_rational_options", "read_nurbs", "ROUNDS"]
 
-#: The parameter rounds stop when a round lowers the RMS distance by less than this fraction of it.
-#: Levenberg-Marquardt steps of stage 3 unless ``iterations`` says otherwise (it stops earlier
-#: when a step gains less than GAIN of the cost, or the distance is zero to rounding).
+#: Levenberg-Marquardt steps of stage 2 at most, unless ``iterations`` says otherwise (it stops
+#: earlier when a step gains less than GAIN of the cost, or the distance is zero to rounding).
 ROUNDS = 300
-#: A step that lowers the squared distances by less than this fraction of them ends stage 3.
+#: A step that lowers the squared distances by less than this fraction of them (the RMS distance by
+#: less than half of it) ends stage 2.
 GAIN = 1e-3
 #: The Levenberg part of the damping (relative to the largest diagonal entry): it keeps the damped
 #: system regular along directions the data leave free.
