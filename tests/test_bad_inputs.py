@@ -2285,6 +2285,15 @@ def _(tmp_path):
     fn.surface.fit_curve(X, size=6, degree=2, params=s, rational=True)
 
 
+@case("NURBS: a knot cell without points in a rational fit", fn.SingularSystemError,
+      "a knot cell, a span in s times a span in t, holds no points")
+def _(tmp_path):
+    u = np.random.default_rng(0).random((400, 2)) * 0.5
+    u[200:] += 0.5  # two diagonal cells of the 2 x 2 knot spans hold the points, two hold none
+    X = np.c_[u, np.sin(u[:, 0]) * np.cos(u[:, 1])]
+    fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=4, degree=2, rational=True)
+
+
 @case("NURBS: smoothing with rational=True", fn.ParameterError,
       "fit_surface(..., rational=True) takes no 'smoothing'")
 def _(tmp_path):

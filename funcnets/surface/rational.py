@@ -337,8 +337,10 @@ def homogeneous_fit(Bs, Bt, X, weights=None):
     try:
         factor = scipy.linalg.cho_factor(G0)
     except np.linalg.LinAlgError:
-        raise SingularSystemError("The rational fit's normal equations are singular: a knot span "
-                                  "has no points. Use fewer control points or other knots.") from None
+        raise SingularSystemError(
+            "The rational fit's normal equations are singular: a control point's functions are zero "
+            "at every point (a knot cell, a span in s times a span in t, holds no points). Add points "
+            "there, or use fewer control points or other knots.") from None
     K = G0.shape[0]
     A, G1 = np.zeros((K, K)), []
     for c in range(d):

@@ -13,7 +13,7 @@ from scipy.interpolate import BSpline
 
 from .fit_check import check_fit_to_points
 from .knots import resolve_knots
-from .learner import with_errors
+from .learner import spline_family, with_errors
 from .nurbs import NURBSSurface
 from .problem import check_enough, check_shape, knot_specs, prepare_data
 from .rational import (basis_and_slope, check_rational_options, check_weights_positive,
@@ -45,6 +45,8 @@ def fit_rational_surface(data, size, degree, knots, iterations=None):
     spec_s, spec_t = knot_specs(knots)
     U = resolve_knots(spec_s, M, p, data.s, "s")
     V = resolve_knots(spec_t, N, q, data.t, "t")
+    for family, x in zip(spline_family(U, V, (p, q)).values(), (data.s, data.t)):
+        family.check_coverage(x)  # an empty knot span, by name (as the polynomial fit says it)
     data = _scattered(data)
     X, pw = data.values, data.weights
     w, Nw = homogeneous_fit(BSpline.design_matrix(data.s, U, p), BSpline.design_matrix(data.t, V, q), X, pw)
