@@ -8,8 +8,10 @@ from funcnets.surface import BSplineSurface, NURBSCurve, NURBSSurface, as_ration
 from funcnets.surface.export import read_stl
 from funcnets.surface.knots import uniform_knots
 
-geomdl = pytest.importorskip("geomdl")
-from geomdl import NURBS as geomdl_nurbs  # noqa: E402
+
+def _geomdl():
+    """geomdl's NURBS module (the evaluation oracle); its tests skip without it, the others run."""
+    return pytest.importorskip("geomdl.NURBS")
 
 R = np.sqrt(0.5)
 
@@ -21,7 +23,7 @@ def _random_surface(rng, M=5, N=4, p=3, q=2):
 
 def _geomdl_surface(surf):
     (M, N), (p, q) = surf.size, surf.degree
-    g = geomdl_nurbs.Surface()
+    g = _geomdl().Surface()
     g.degree_u, g.degree_v = p, q
     w = surf.weights
     Pw = np.concatenate([surf.control_points * w[..., None], w[..., None]], axis=-1)
@@ -63,7 +65,7 @@ def test_curve_matches_geomdl_with_derivatives():
     rng = np.random.default_rng(5)
     P, w = rng.normal(size=(6, 3)), rng.uniform(0.3, 3.0, 6)
     curve = NURBSCurve(P, w, uniform_knots(6, 3), 3)
-    g = geomdl_nurbs.Curve()
+    g = _geomdl().Curve()
     g.degree = 3
     g.ctrlptsw = np.c_[P * w[:, None], w].tolist()  # weighted points (w x, w y, w z, w)
     g.knotvector = uniform_knots(6, 3).tolist()
@@ -280,3 +282,111 @@ def test_noisy_cylinder_comes_down_to_the_noise_below_the_polynomial_fit():
     s, t = fn.surface.parameterize.foot_points(polynomial, X, s, t, iterations=20)
     poly_rms = np.sqrt(np.mean(np.sum((polynomial(s, t) - X) ** 2, axis=1)))
     assert rational.metadata["rms_error"] < 1.5e-3 < poly_rms
+
+
+# ---------------------------------------------------------------------- the fast path
+def test_the_tensor_homogeneous_fit_is_the_engine_fit():
+    """Stage 1 on the tensor path solves the engine's least squares (oracle: fn.fit on the rational network)."""
+    from funcnets.surface.rational import homogeneous_fit, linear_rational, rational_network
+    from scipy.interpolate import BSpline
+
+    rng = np.random.default_rng(3)
+    uv = rng.random((300, 2))
+    X = _torus(uv[:, 0] * np.pi / 2, uv[:, 1] * np.pi / 2) + rng.normal(scale=1e-3, size=(300, 3))
+    pw = rng.uniform(0.5, 2.0, 300)
+    U, V = np.r_[0, 0, 0, 0.5, 1, 1, 1.0], np.r_[0, 0, 0, 1, 1, 1.0]
+    family = {"f": fn.bases.BSpline(4, degree=2, knots=U, domain=(0.0, 1.0)),
+              "f*": fn.bases.BSpline(3, degree=2, knots=V, domain=(0.0, 1.0))}
+    inputs = {"s": uv[:, 0], "t": uv[:, 1], **{f"x_{k + 1}": X[:, k] for k in range(3)}}
+    w_engine, N_engine = linear_rational(rational_network(4, 3, 3), inputs, family, 12, pw)
+    w, N = homogeneous_fit(BSpline.design_matrix(uv[:, 0], U, 2), BSpline.design_matrix(uv[:, 1], V, 2), X, pw)
+    np.testing.assert_allclose(w, w_engine, rtol=1e-7)
+    np.testing.assert_allclose(N, N_engine, rtol=1e-7, atol=1e-9)
+    assert abs(w.sum() - 12) < 1e-9  # the gauge
+
+
+def test_the_tensor_homogeneous_fit_leaves_weights_one_where_a_polynomial_fits():
+    from funcnets.surface.rational import homogeneous_fit
+    from scipy.interpolate import BSpline
+
+    s = np.linspace(0, 1, 40)
+    X = np.c_[s, 1 - 2 * s]  # a line: W x is quadratic for every linear W, the weights are free
+    w, N = homogeneous_fit(BSpline.design_matrix(s, np.r_[0, 0, 0, 1, 1, 1.0], 2), np.ones((40, 1)), X)
+    assert N is None and np.array_equal(w, np.ones(3))
+
+
+def test_basis_and_slope_are_scipys_values_and_derivatives():
+    """The vectorized Cox-de Boor rows against scipy's BSpline (oracle), at knots and ends too."""
+    from funcnets.surface.rational import basis_and_slope
+    from scipy.interpolate import BSpline
+
+    rng = np.random.default_rng(4)
+    for degree in (1, 2, 3):
+        inner = np.sort(rng.random(4))
+        inner[2] = inner[1]  # a double knot
+        knots = np.r_[[0.0] * (degree + 1), inner, [1.0] * (degree + 1)]
+        n = len(knots) - degree - 1
+        x = np.r_[rng.random(200), 0.0, 1.0, inner]
+        B, dB = basis_and_slope(knots, degree, x)
+        spline = BSpline(knots, np.eye(n), degree)
+        np.testing.assert_allclose(B, spline(x), atol=1e-13)
+        np.testing.assert_allclose(dB, spline(x, 1), atol=1e-10)
+
+
+def test_points_on_a_nurbs_at_its_parameters_need_no_refinement(monkeypatch):
+    """The homogeneous fit is exact there: the Levenberg-Marquardt stage does not run."""
+    from funcnets.surface import rational
+
+    def refused(*args, **kwargs):
+        raise AssertionError("the refinement ran on points the linear fit already fits exactly")
+
+    monkeypatch.setattr(rational._Orthogonal, "solve", refused)
+    arc = NURBSCurve([[1, 0], [1, 1], [0, 1]], [1, R, 1], [0, 0, 0, 1, 1, 1], 2)
+    s = np.linspace(0, 1, 25)
+    curve = fn.surface.fit_curve(arc(s), params=s, size=3, degree=2, rational=True)
+    assert curve.metadata["parameterization"] == "given"
+    assert np.max(np.abs(np.hypot(*curve(np.linspace(0, 1, 500)).T) - 1)) <= 1e-12
+
+
+def test_one_reader_names_the_kind_of_nurbs_file():
+    surface = _random_surface(np.random.default_rng(9))
+    curve = NURBSCurve([[1, 0], [1, 1], [0, 1]], [1, R, 1], [0, 0, 0, 1, 1, 1], 2)
+    for spline, kind in ((surface, "surface"), (curve, "curve")):
+        data = spline.to_dict()
+        del data["weights"]
+        with pytest.raises(fn.FileFormatError, match=f"The NURBS {kind} file has no 'weights' field"):
+            type(spline).from_dict(data)
+        data = spline.to_dict()
+        data["weights"] = np.asarray(data["weights"])[..., :1].tolist()
+        with pytest.raises(fn.FileFormatError, match=f"The NURBS {kind} file is inconsistent"):
+            type(spline).from_dict(data)
+
+
+def test_the_levenberg_marquardt_step_solves_the_finite_difference_normal_equations():
+    """Oracle: the Jacobian by central differences of the geometric residual, formed densely."""
+    from funcnets.surface import rational
+
+    rng = np.random.default_rng(6)
+    n, knots = 30, np.r_[0, 0, 0, 1, 1, 1.0]
+    u = rng.random((n, 2)) * 0.8 + 0.1
+    X = _torus(u[:, 0] * np.pi / 2, u[:, 1] * np.pi / 2)
+
+    def rows(u):
+        (Bs, dBs), (Bt, dBt) = (rational.basis_and_slope(knots, 2, u[:, k]) for k in (0, 1))
+        return rational.tensor_rows(Bs, Bt), [rational.tensor_rows(dBs, Bt), rational.tensor_rows(Bs, dBt)]
+
+    gauge = rational.gauges((3, 3), (2, 2))
+    solver = rational._Orthogonal(rows, X, rng.uniform(0.5, 2.0, n), gauge)
+    corners = np.meshgrid([0, 0.8, 1.6], [0, 0.8, 1.6], indexing="ij")
+    z, P = 0.1 * rng.normal(size=9), _torus(*corners).reshape(9, 3) + 0.05 * rng.normal(size=(9, 3))
+    start = np.r_[(u + 0.01).ravel(), z, P.ravel()]
+
+    def residual(x):
+        state = solver.state(x[:2 * n].reshape(n, 2), x[2 * n:2 * n + 9], x[2 * n + 9:].reshape(9, 3))
+        return np.r_[state.e.ravel(), -(gauge @ x[2 * n:2 * n + 9])]
+
+    J = np.column_stack([(residual(start - h) - residual(start + h)) / 2e-6
+                         for h in np.eye(len(start)) * 1e-6])  # d(fit) / dx = -d(residual) / dx
+    du, dz, dP = solver._step(solver.state((u + 0.01), z, P), 1e-14)
+    step, r = np.r_[du.ravel(), dz, dP.ravel()], residual(start)
+    assert np.linalg.norm(J.T @ (J @ step - r)) <= 1e-7 * np.linalg.norm(J.T @ r)
