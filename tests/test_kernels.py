@@ -30,6 +30,7 @@ KNOTS = {
     "quadratic-repeated": (np.r_[0, 0, 0, 0.2, 0.5, 0.5, 0.9, 1, 1, 1], 2),
     "linear": (np.r_[0, 0, 0.1, 0.4, 0.4, 0.7, 1, 1], 1),
     "constant": (np.r_[0, 0.5, 1], 0),
+    "cubic-one-cell": (np.r_[0, 0, 0, 0, 1, 1, 1, 1], 3),  # no interior knot: every row in one cell
 }
 
 
@@ -63,6 +64,47 @@ def test_basis_rows_equal_design_matrix(use, name):
     f2, v2 = basis_rows(x, knots, p)
     np.testing.assert_array_equal(f2, first)
     np.testing.assert_allclose(v2, values, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("degree", [1, 2, 3, 4, 5])
+def test_basis_rows_where_bins_hold_several_knots(use, degree):
+    """Knots bunched into one bin of the span guide (its guesses fail there and the chunk searches),
+    uniform ones elsewhere; several chunks of points, knots, points just below them and the ends."""
+    inner = np.r_[0.1, 0.2, 0.5, 0.5001, 0.5002, 0.5003, 0.5003, 0.7, 0.9]
+    knots = np.r_[np.zeros(degree + 1), inner, np.ones(degree + 1)]
+    rng = np.random.default_rng(12)
+    x = np.r_[points(knots, 3000, rng), np.nextafter(inner, 0), 0.5 + 0.0004 * rng.random(500)]
+    use("numba")
+    first, values = basis_rows(x, knots, degree)
+    oracle = BSpline.design_matrix(x, knots, degree).toarray()
+    np.testing.assert_allclose(dense_rows(first, values, oracle.shape[1]), oracle, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("weighted", [False, True])
+def test_bicubic_kernels_sum_as_the_general_ones(weighted):
+    """The unrolled bicubic accumulation and residuals give the general loops' sums bit for bit."""
+    from funcnets.bases import _bspline_numba as kernels
+
+    U, p = KNOTS["cubic-repeated"]
+    s, t, Z, w = scattered(np.random.default_rng(13), 900, U, p, U, p, 3, weighted)
+    rows = (*basis_rows(s, U, p), *basis_rows(t, U, p))
+    n_t = len(U) - 2 * p - 1
+    width, cells = kernels.moments_width(4, 4), n_t * n_t
+    w = np.zeros(0) if w is None else w
+    sums = []
+    for accumulate in (kernels._accumulate_bicubic, kernels._accumulate_general):
+        mom, rhs, bb = np.zeros((cells, width)), np.zeros((cells, 16, 3)), np.zeros(3)
+        accumulate(*rows, n_t, Z, w, 0, mom, rhs, bb)
+        sums.append((mom, rhs, bb))
+    c_local = np.random.default_rng(14).standard_normal((cells, 16, 3))
+    for residuals in (kernels._residual_bicubic, kernels._residual_general):
+        rss, R, corr = np.zeros(3), np.zeros_like(Z), np.zeros((cells, 16, 3))
+        residuals(*rows, n_t, Z, np.sqrt(w), 0, c_local, rss, R, corr)
+        sums.append((rss, R, corr))
+    for fast, general in (sums[:2], sums[2:]):
+        for a, b in zip(fast, general):
+            np.testing.assert_array_equal(a, b)
+    assert np.any(sums[0][0]) and np.any(sums[2][2])
 
 
 @pytest.mark.parametrize("pair", [("cubic", "cubic"), ("cubic-repeated", "quadratic-repeated"),
@@ -126,7 +168,8 @@ def kron_rows(s, t, U, p, V, q):
 
 
 CASES = [("cubic", "cubic", 1, False), ("cubic-repeated", "quadratic-repeated", 3, True),
-         ("linear", "cubic", 1, True), ("quadratic-repeated", "linear", 3, False)]
+         ("linear", "cubic", 1, True), ("quadratic-repeated", "linear", 3, False),
+         ("cubic", "cubic-repeated", 3, True), ("cubic-one-cell", "cubic-one-cell", 2, True)]
 
 
 def split_points(monkeypatch, parts):

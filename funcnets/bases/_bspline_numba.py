@@ -53,11 +53,32 @@ def _span_table(knots, degree, n_basis):
 
 
 @_jit
+def _reciprocals(knots, degree, n_basis):
+    """``inv[i, u]``: the reciprocals of the knot differences that :func:`_basis` divides by in span ``i``.
+
+    ``u = j (j - 1) / 2 + r`` for the step ``j`` in ``1..degree`` and ``r < j``:
+    ``1 / (knots[i + r + 1] - knots[i + 1 - j + r])`` (0 for an empty span's,
+    which no point uses).  Multiplying by them instead of dividing makes the
+    basis values of a point several times cheaper (they differ by rounding).
+    """
+    inv = np.zeros((n_basis, max(degree * (degree + 1) // 2, 1)))
+    for i in range(degree, n_basis):
+        u = 0
+        for j in range(1, degree + 1):
+            for r in range(j):
+                gap = knots[i + r + 1] - knots[i + 1 - j + r]
+                inv[i, u] = 1.0 / gap if gap > 0 else 0.0
+                u += 1
+    return inv
+
+
+@_jit
 def _span(knots, degree, n_basis, x, table, lo, scale):
     """The span ``i`` in ``[degree, n_basis - 1]`` with ``knots[i] <= x < knots[i + 1]``.
 
     ``(table, lo, scale)`` from :func:`_span_table`.  The right end of the
-    domain belongs to the last non-empty span.
+    domain belongs to the last non-empty span.  (:func:`_rows` guesses the
+    spans of a chunk without branches and calls this only where a guess fails.)
     """
     if x >= knots[n_basis]:
         i = n_basis - 1
@@ -74,60 +95,117 @@ def _span(knots, degree, n_basis, x, table, lo, scale):
 
 
 @_jit
-def _basis(knots, degree, span, x, out, row):
+def _basis(knots, degree, span, x, inv, out, row):
     """The ``degree + 1`` nonzero B-splines at ``x`` into ``out[row]`` (NURBS Book, A2.2).
 
-    The differences ``x - knots[.]`` are formed where they are used rather
-    than kept in buffers (a third faster).
+    ``inv`` from :func:`_reciprocals`; :func:`_rows` takes :func:`_cubic` for cubics.
     """
     out[row, 0] = 1.0
+    u = 0
     for j in range(1, degree + 1):
         saved = 0.0
         for r in range(j):
-            k_right, k_left = knots[span + r + 1], knots[span + 1 - j + r]
-            temp = out[row, r] / (k_right - k_left)
-            out[row, r] = saved + (k_right - x) * temp
-            saved = (x - k_left) * temp
+            temp = out[row, r] * inv[span, u]
+            u += 1
+            out[row, r] = saved + (knots[span + r + 1] - x) * temp
+            saved = (x - knots[span + 1 - j + r]) * temp
         out[row, j] = saved
 
 
 @_jit
-def _rows(x, knots, degree, n_basis, table, lo, scale, start, stop, first, values):
-    """Rows ``start:stop`` of the design matrix at ``x`` into ``first[:stop - start]``, ``values``."""
+def _cubic(knots, i, x, inv):
+    """:func:`_basis` of degree 3 at ``x`` in span ``i``: the four values, the same steps unrolled in registers."""
+    l1, l2, l3 = x - knots[i], x - knots[i - 1], x - knots[i - 2]
+    r1, r2, r3 = knots[i + 1] - x, knots[i + 2] - x, knots[i + 3] - x
+    temp = inv[i, 0]  # step 1: (1.0 * inv)
+    a0, a1 = r1 * temp, l1 * temp
+    temp = a0 * inv[i, 1]  # step 2
+    b0, saved = r1 * temp, l2 * temp
+    temp = a1 * inv[i, 2]
+    b1, b2 = saved + r2 * temp, l1 * temp
+    temp = b0 * inv[i, 3]  # step 3
+    c0, saved = r1 * temp, l3 * temp
+    temp = b1 * inv[i, 4]
+    c1, saved = saved + r2 * temp, l2 * temp
+    temp = b2 * inv[i, 5]
+    return c0, c1, saved + r3 * temp, l1 * temp
+
+
+@_jit
+def _rows(x, knots, degree, n_basis, guide, start, stop, first, values):
+    """Rows ``start:stop`` of the design matrix at ``x`` into ``first[:stop - start]``, ``values``.
+
+    ``guide`` = ``(table, lo, scale, inv)`` (:func:`_guide`).  Each span is
+    guessed from the table without a branch (its bin's span or the next) and
+    the guesses checked together; a chunk with a wrong guess (several knots in
+    a bin, the right end of the domain) searches its spans one by one.  A
+    branch per point that the predictor cannot learn cost more than the basis.
+    """
+    table, lo, scale, inv = guide
+    last, wrong = table.shape[0] - 1, 0
     for r in range(start, stop):
-        i = _span(knots, degree, n_basis, x[r], table, lo, scale)
-        _basis(knots, degree, i, x[r], values, r - start)
-        first[r - start] = i - degree
+        xr = x[r]
+        i = table[min(max(int((xr - lo) * scale), 0), last)]
+        i = min(i + np.int64(knots[i + 1] <= xr), n_basis - 1)
+        wrong |= np.int64(knots[i] > xr) | np.int64(xr >= knots[i + 1])
+        first[r - start] = i
+    if wrong:
+        for r in range(start, stop):
+            first[r - start] = _span(knots, degree, n_basis, x[r], table, lo, scale)
+    if degree == 3:  # (the test outside the loop: inside, it costs the unrolled cubic its speed)
+        for r in range(start, stop):
+            i = first[r - start]
+            values[r - start, 0], values[r - start, 1], values[r - start, 2], values[r - start, 3] = \
+                _cubic(knots, i, x[r], inv)
+            first[r - start] = i - degree
+    else:
+        for r in range(start, stop):
+            i = first[r - start]
+            _basis(knots, degree, i, x[r], inv, values, r - start)
+            first[r - start] = i - degree
+
+
+@_jit
+def _guide(knots, degree, n_basis):
+    """``(table, lo, scale, inv)``: what :func:`_rows` needs of a knot vector, once per call."""
+    table, lo, scale = _span_table(knots, degree, n_basis)
+    return table, lo, scale, _reciprocals(knots, degree, n_basis)
+
+
+_CHUNK = 1024  # points whose basis values are computed before they are used
 
 
 @_jit
 def basis_rows(x, knots, degree, n_basis, first, values):
     """Each point's first nonzero function into ``first`` (n,) and the values into ``values`` (n, degree + 1)."""
-    table, lo, scale = _span_table(knots, degree, n_basis)
-    _rows(x, knots, degree, n_basis, table, lo, scale, 0, x.shape[0], first, values)
+    guide = _guide(knots, degree, n_basis)
+    for start in range(0, x.shape[0], _CHUNK):
+        stop = min(start + _CHUNK, x.shape[0])
+        _rows(x, knots, degree, n_basis, guide, start, stop, first[start:stop], values[start:stop])
 
 
 @_jit
 def evaluate(s, t, U, p, V, q, P, out):
     """``out[r] = sum_ab Bs_a(s_r) Bt_b(t_r) P[i - p + a, j - q + b]`` for control points ``P`` (M, N, d)."""
     M, N, d = P.shape
-    table_s, lo_s, scale_s = _span_table(U, p, M)
-    table_t, lo_t, scale_t = _span_table(V, q, N)
-    bs, bt = np.empty((1, p + 1)), np.empty((1, q + 1))
+    guide_s, guide_t = _guide(U, p, M), _guide(V, q, N)
+    first_s, first_t = np.empty(_CHUNK, dtype=np.int64), np.empty(_CHUNK, dtype=np.int64)
+    bs, bt = np.empty((_CHUNK, p + 1)), np.empty((_CHUNK, q + 1))
     acc = np.empty(d)
-    for r in range(s.shape[0]):
-        i = _span(U, p, M, s[r], table_s, lo_s, scale_s)
-        _basis(U, p, i, s[r], bs, 0)
-        j = _span(V, q, N, t[r], table_t, lo_t, scale_t)
-        _basis(V, q, j, t[r], bt, 0)
-        acc[:] = 0.0
-        for a in range(p + 1):
-            for b in range(q + 1):
-                w = bs[0, a] * bt[0, b]
-                for k in range(d):
-                    acc[k] += w * P[i - p + a, j - q + b, k]
-        for k in range(d):
-            out[r, k] = acc[k]
+    for start in range(0, s.shape[0], _CHUNK):
+        stop = min(start + _CHUNK, s.shape[0])
+        _rows(s, U, p, M, guide_s, start, stop, first_s, bs)
+        _rows(t, V, q, N, guide_t, start, stop, first_t, bt)
+        for r in range(stop - start):
+            i, j = first_s[r], first_t[r]
+            acc[:] = 0.0
+            for a in range(p + 1):
+                for b in range(q + 1):
+                    w = bs[r, a] * bt[r, b]
+                    for k in range(d):
+                        acc[k] += w * P[i + a, j + b, k]
+            for k in range(d):
+                out[start + r, k] = acc[k]
 
 
 @_jit
@@ -157,7 +235,47 @@ def _accumulate_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom
     kept as those ``ks (ks + 1) / 2 x kt (kt + 1) / 2`` sums (``mom``; 100
     for bicubics, against 256 entries), which :func:`cells_to_csr` expands.
     Fewer multiplications, and blocks small enough to stay in cache.
+    Bicubic rows take :func:`_accumulate_bicubic` (the same sums, bit for bit).
     """
+    if val_s.shape[1] == 4 and val_t.shape[1] == 4:
+        _accumulate_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom, rhs, bb)
+    else:
+        _accumulate_general(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom, rhs, bb)
+
+
+@_jit
+def _accumulate_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom, rhs, bb):
+    """:func:`_accumulate_general` for ``ks = kt = 4``, unrolled: the factors' entries in registers and
+    loops of known length, which the compiler turns into vector instructions (2.5x faster)."""
+    weighted = w.shape[0] > 0
+    for r in range(first_s.shape[0]):
+        wr = w[start + r] if weighted else 1.0
+        cell = first_s[r] * n_cells_t + first_t[r]
+        s0, s1, s2, s3 = val_s[r, 0], val_s[r, 1], val_s[r, 2], val_s[r, 3]
+        t0, t1, t2, t3 = val_t[r, 0], val_t[r, 1], val_t[r, 2], val_t[r, 3]
+        w0, w1, w2, w3 = wr * s0, wr * s1, wr * s2, wr * s3
+        S = (w0 * s0, w0 * s1, w0 * s2, w0 * s3, w1 * s1, w1 * s2, w1 * s3, w2 * s2, w2 * s3, w3 * s3)
+        T = (t0 * t0, t0 * t1, t0 * t2, t0 * t3, t1 * t1, t1 * t2, t1 * t3, t2 * t2, t2 * t3, t3 * t3)
+        block = mom[cell]
+        for u in range(10):
+            su = S[u]
+            for v in range(10):
+                block[u * 10 + v] += su * T[v]
+        side = rhs[cell]
+        for j in range(Z.shape[1]):
+            wz = wr * Z[start + r, j]
+            bb[j] += wz * Z[start + r, j]
+            for a in range(4):
+                x = wz * val_s[r, a]
+                side[4 * a, j] += x * t0
+                side[4 * a + 1, j] += x * t1
+                side[4 * a + 2, j] += x * t2
+                side[4 * a + 3, j] += x * t3
+
+
+@_jit
+def _accumulate_general(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom, rhs, bb):
+    """:func:`_accumulate_rows` for any row supports."""
     ks, kt, d = val_s.shape[1], val_t.shape[1], Z.shape[1]
     ps, pt = ks * (ks + 1) // 2, kt * (kt + 1) // 2
     S, T = np.empty(ps), np.empty(pt)
@@ -191,15 +309,55 @@ def _accumulate_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom
 
 @_jit
 def _residual_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_local, rss, R, corr):
-    """Residuals of rows ``start + r`` (see :func:`residuals_params`)."""
+    """Residuals of rows ``start + r`` (see :func:`residuals_params`); bicubic rows by
+    :func:`_residual_bicubic` (the same sums, bit for bit)."""
+    if val_s.shape[1] == 4 and val_t.shape[1] == 4:
+        _residual_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_local, rss, R, corr)
+    else:
+        _residual_general(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_local, rss, R, corr)
+
+
+@_jit
+def _residual_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_local, rss, R, corr):
+    """:func:`_residual_general` for ``ks = kt = 4``, the row's 16 products in registers."""
+    d = Z.shape[1]
+    for r in range(first_s.shape[0]):
+        scale = sw[start + r] if sw.shape[0] > 0 else 1.0
+        cell = first_s[r] * n_cells_t + first_t[r]
+        x0, x1, x2, x3 = scale * val_s[r, 0], scale * val_s[r, 1], scale * val_s[r, 2], scale * val_s[r, 3]
+        t0, t1, t2, t3 = val_t[r, 0], val_t[r, 1], val_t[r, 2], val_t[r, 3]
+        v = (x0 * t0, x0 * t1, x0 * t2, x0 * t3, x1 * t0, x1 * t1, x1 * t2, x1 * t3,
+             x2 * t0, x2 * t1, x2 * t2, x2 * t3, x3 * t0, x3 * t1, x3 * t2, x3 * t3)
+        c = c_local[cell]
+        for k in range(d):
+            acc = 0.0
+            for a in range(4):
+                inner = t0 * c[4 * a, k] + t1 * c[4 * a + 1, k] + t2 * c[4 * a + 2, k] + t3 * c[4 * a + 3, k]
+                acc += scale * val_s[r, a] * inner
+            res = scale * Z[start + r, k] - acc
+            rss[k] += res * res
+            if R.shape[0] > 0:
+                R[start + r, k] = res
+            if corr.shape[0] > 0:
+                for a in range(16):
+                    corr[cell, a, k] += v[a] * res
+
+
+@_jit
+def _residual_general(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_local, rss, R, corr):
+    """:func:`_residual_rows` for any row supports."""
     kl, d = val_s.shape[1] * val_t.shape[1], Z.shape[1]
     v, res = np.empty(kl), np.empty(d)
     for r in range(first_s.shape[0]):
         cell, scale = _row(first_s, val_s, first_t, val_t, n_cells_t, sw, start, r, v)
+        ks, kt = val_s.shape[1], val_t.shape[1]
         for k in range(d):
-            acc = 0.0
-            for a in range(kl):
-                acc += v[a] * c_local[cell, a, k]
+            acc = 0.0  # sum_a scale bs_a (sum_b bt_b c_ab): independent inner sums, fewer products
+            for a in range(ks):
+                inner = 0.0
+                for b in range(kt):
+                    inner += val_t[r, b] * c_local[cell, a * kt + b, k]
+                acc += scale * val_s[r, a] * inner
             res[k] = scale * Z[start + r, k] - acc
             rss[k] += res[k] * res[k]
         if R.shape[0] > 0:
@@ -211,24 +369,20 @@ def _residual_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_lo
                     corr[cell, a, k] += v[a] * res[k]
 
 
-_CHUNK = 1024  # points whose basis values are computed before they are accumulated
-
-
 @_jit
 def _by_chunks(s, U, p, M, t, V, q, N, Z, weights, c_local, mom, rhs, bb, R, corr):
     """The rows of two B-spline bases computed chunk by chunk from the points, then accumulated
     (``c_local`` None; ``weights`` the weights) or their residuals taken (``weights`` their roots;
     ``mom`` and ``rhs`` unused)."""
-    table_s, lo_s, scale_s = _span_table(U, p, M)
-    table_t, lo_t, scale_t = _span_table(V, q, N)
+    guide_s, guide_t = _guide(U, p, M), _guide(V, q, N)
     n = s.shape[0]
     first_s, first_t = np.empty(_CHUNK, dtype=np.int64), np.empty(_CHUNK, dtype=np.int64)
     val_s, val_t = np.empty((_CHUNK, p + 1)), np.empty((_CHUNK, q + 1))
     for start in range(0, n, _CHUNK):
         stop = min(start + _CHUNK, n)
         m = stop - start
-        _rows(s, U, p, M, table_s, lo_s, scale_s, start, stop, first_s, val_s)
-        _rows(t, V, q, N, table_t, lo_t, scale_t, start, stop, first_t, val_t)
+        _rows(s, U, p, M, guide_s, start, stop, first_s, val_s)
+        _rows(t, V, q, N, guide_t, start, stop, first_t, val_t)
         if c_local is None:  # (accumulating: numba compiles only this branch)
             _accumulate_rows(first_s[:m], val_s[:m], first_t[:m], val_t[:m], N - q, Z, weights, start,
                              mom, rhs, bb)
