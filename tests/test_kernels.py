@@ -252,6 +252,36 @@ def test_residual_pass_gives_rss_errors_and_correction(use, monkeypatch, weighte
         assert stats.summary()[key] == pytest.approx(value, rel=1e-12)
 
 
+@pytest.mark.parametrize("names_s, names_t, d, weighted", CASES)
+def test_accumulation_cell_by_cell_equals_dense_oracle(names_s, names_t, d, weighted):
+    """The accumulation in the order of the cells (large nets: their sums beyond a cache) gives the
+    dense normal equations, and the point-order accumulation's sums to rounding."""
+    from funcnets.bases import _bspline_numba as kernels
+
+    (U, p), (V, q) = KNOTS[names_s], KNOTS[names_t]
+    s, t, Z, w = scattered(np.random.default_rng(15), 2500, U, p, V, q, d, weighted)
+    A = kron_rows(s, t, U, p, V, q)
+    W = np.ones(len(s)) if w is None else w
+    M, N = len(U) - p - 1, len(V) - q - 1
+    cells = (M - p) * (N - q)
+    w = np.zeros(0) if w is None else w
+    sums = []
+    for by_cells in (True, False):
+        mom = np.zeros((cells, kernels.moments_width(p + 1, q + 1)))
+        rhs, bb = np.zeros((cells, (p + 1) * (q + 1), d)), np.zeros(d)
+        args = (s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb)
+        kernels._by_cells(*args) if by_cells else kernels._by_chunks(*args[:10], None, *args[10:], None, None)
+        sums.append((mom, rhs, bb))
+    data, indices, indptr = kernels.cells_to_csr(sums[0][0], M, N, p + 1, q + 1)
+    G = np.zeros((M * N, M * N))
+    for row in range(M * N):
+        G[row, indices[indptr[row]:indptr[row + 1]]] = data[indptr[row]:indptr[row + 1]]
+    oracle = A.T @ (W[:, None] * A)
+    np.testing.assert_allclose(G, oracle, rtol=0, atol=1e-12 * np.max(np.abs(oracle)))
+    for ordered, plain in zip(*sums):
+        np.testing.assert_allclose(ordered, plain, rtol=0, atol=1e-12 * np.max(np.abs(plain)))
+
+
 def test_singular_systems_raise_the_same_errors(use):
     U, p = KNOTS["cubic"]
     rng = np.random.default_rng(8)

@@ -132,16 +132,9 @@ def _cubic(knots, i, x, inv):
 
 
 @_jit
-def _rows(x, knots, degree, n_basis, guide, start, stop, first, values):
-    """Rows ``start:stop`` of the design matrix at ``x`` into ``first[:stop - start]``, ``values``.
-
-    ``guide`` = ``(table, lo, scale, inv)`` (:func:`_guide`).  Each span is
-    guessed from the table without a branch (its bin's span or the next) and
-    the guesses checked together; a chunk with a wrong guess (several knots in
-    a bin, the right end of the domain) searches its spans one by one.  A
-    branch per point that the predictor cannot learn cost more than the basis.
-    """
-    table, lo, scale, inv = guide
+def _spans(x, knots, degree, n_basis, guide, start, stop, first):
+    """The spans of ``x[start:stop]`` into ``first[:stop - start]`` (see :func:`_rows`)."""
+    table, lo, scale = guide[0], guide[1], guide[2]
     last, wrong = table.shape[0] - 1, 0
     for r in range(start, stop):
         xr = x[r]
@@ -152,6 +145,21 @@ def _rows(x, knots, degree, n_basis, guide, start, stop, first, values):
     if wrong:
         for r in range(start, stop):
             first[r - start] = _span(knots, degree, n_basis, x[r], table, lo, scale)
+
+
+@_jit
+def _rows(x, knots, degree, n_basis, guide, start, stop, first, values):
+    """Rows ``start:stop`` of the design matrix at ``x`` into ``first[:stop - start]``, ``values``.
+
+    ``guide`` = ``(table, lo, scale, inv)`` (:func:`_guide`).  Each span is
+    guessed from the table without a branch (its bin's span or the next) and
+    the guesses checked together (:func:`_spans`); a chunk with a wrong guess
+    (several knots in a bin, the right end of the domain) searches its spans
+    one by one.  A branch per point that the predictor cannot learn cost more
+    than the basis.
+    """
+    inv = guide[3]
+    _spans(x, knots, degree, n_basis, guide, start, stop, first)
     if degree == 3:  # (the test outside the loop: inside, it costs the unrolled cubic its speed)
         for r in range(start, stop):
             i = first[r - start]
@@ -391,15 +399,65 @@ def _by_chunks(s, U, p, M, t, V, q, N, Z, weights, c_local, mom, rhs, bb, R, cor
                            c_local, bb, R, corr)
 
 
+#: Bytes of per-cell sums above which the accumulation visits the points cell by cell (they no
+#: longer stay in a core's cache: 1e6 points at 104 x 104, 9 MB of sums, 0.22 -> 0.1 s).
+SORT_BYTES = 2 << 20
+
+
+@_jit
+def _by_cells(s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb):
+    """:func:`_by_chunks` accumulating in the order of the points' cells (a counting sort), so that
+    each cell's sums are added up while in cache.  The same sums in another order (equal to rounding)."""
+    guide_s, guide_t = _guide(U, p, M), _guide(V, q, N)
+    n, d, n_cells_t = s.shape[0], Z.shape[1], N - q
+    weighted = w.shape[0] > 0
+    first_s, first_t = np.empty(_CHUNK, dtype=np.int64), np.empty(_CHUNK, dtype=np.int64)
+    cell = np.empty(n, dtype=np.int32)
+    for start in range(0, n, _CHUNK):
+        stop = min(start + _CHUNK, n)
+        _spans(s, U, p, M, guide_s, start, stop, first_s)
+        _spans(t, V, q, N, guide_t, start, stop, first_t)
+        for r in range(stop - start):
+            cell[start + r] = (first_s[r] - p) * n_cells_t + first_t[r] - q
+    begin = np.zeros(mom.shape[0] + 1, dtype=np.int64)
+    for r in range(n):
+        begin[cell[r] + 1] += 1
+    for c in range(mom.shape[0]):
+        begin[c + 1] += begin[c]
+    order = np.empty(n, dtype=np.int32)
+    for r in range(n):
+        order[begin[cell[r]]] = r
+        begin[cell[r]] += 1
+    xs, xt = np.empty(_CHUNK), np.empty(_CHUNK)
+    zc, wc = np.empty((_CHUNK, d)), np.empty(_CHUNK if weighted else 0)
+    val_s, val_t = np.empty((_CHUNK, p + 1)), np.empty((_CHUNK, q + 1))
+    for start in range(0, n, _CHUNK):
+        m = min(start + _CHUNK, n) - start
+        for r in range(m):
+            o = order[start + r]
+            xs[r], xt[r] = s[o], t[o]
+            for j in range(d):
+                zc[r, j] = Z[o, j]
+            if weighted:
+                wc[r] = w[o]
+        _rows(xs, U, p, M, guide_s, 0, m, first_s, val_s)
+        _rows(xt, V, q, N, guide_t, 0, m, first_t, val_t)
+        _accumulate_rows(first_s[:m], val_s[:m], first_t[:m], val_t[:m], n_cells_t, zc, wc, 0, mom, rhs, bb)
+
+
 @_jit
 def accumulate_params(s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb):
     """Per-cell ``A^T W A`` and ``A^T W Z`` of a B-spline tensor basis, the basis from the points.
 
     ``w``: the weights, or an empty array (unweighted).  Adds to ``mom``
     (n_cells, :func:`moments_width`; see :func:`_accumulate_rows`), ``rhs``
-    (n_cells, kl, d) and ``bb`` (d,).
+    (n_cells, kl, d) and ``bb`` (d,).  Above :data:`SORT_BYTES` of sums, in
+    the order of the cells (:func:`_by_cells`).
     """
-    _by_chunks(s, U, p, M, t, V, q, N, Z, w, None, mom, rhs, bb, None, None)
+    if (mom.shape[1] + rhs.shape[1] * rhs.shape[2]) * mom.shape[0] * 8 > SORT_BYTES:
+        _by_cells(s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb)
+    else:
+        _by_chunks(s, U, p, M, t, V, q, N, Z, w, None, mom, rhs, bb, None, None)
 
 
 @_jit
