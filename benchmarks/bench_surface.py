@@ -9,7 +9,8 @@ the target, PASS/FAIL and the agreement of the results:
 
 1. 3e5 scattered heights, cubic, 40 x 40 interior knots: speed-up over
    ``LSQBivariateSpline`` >= 25 (agreement: max |values| difference at the data);
-2. 1e6 scattered, 40 x 40 interior knots: speed-up >= 40, values equal to 1e-9;
+2. 1e6 scattered, 40 x 40 interior knots: speed-up >= 150 (issue 27; 40 in issue 11), values
+   equal to 1e-9; the compiled kernels use both cores of the 2-core machine, FITPACK one;
 3. 1e6 scattered, 100 x 100 interior knots: time <= 2 x the 40 x 40 fit (row 2);
 4. 1e3 scattered, 8 x 8 control points: speed-up >= 1;
 5. the Jacksboro DEM (344 x 403 heights), 80 x 80, warm ``fit_surface`` against
@@ -311,7 +312,7 @@ def targets(quick, only=None):
         ours40, peer, diff = scattered_target(1_000_000, 40, repeats, peer_repeats=1 if want(2) else 0)
         if want(2):
             rows.append(dict(name="2 scattered 1e6, 40x40 interior knots", ours=ours40, peer=peer,
-                             peer_name="LSQBivariateSpline", kind="speedup", limit=40.0,
+                             peer_name="LSQBivariateSpline", kind="speedup", limit=150.0,
                              agree=f"max |value difference| {diff:.2g} (target 1e-9)"))
         if want(3):
             ours100, _, _ = scattered_target(1_000_000, 100, repeats, peer_repeats=0)
