@@ -4,14 +4,17 @@ An optional accelerator of the scattered tensor-product path.  With numba
 installed (``pip install "funcnets[fast]"``, wheels for every supported
 Python, nothing to build) these loops replace, point by point:
 
-* scipy's ``BSpline.design_matrix`` (a knot span by binary search and the
-  ``degree + 1`` nonzero basis values by the Cox-de Boor recursion, into
+* scipy's ``BSpline.design_matrix`` (a knot span guessed from a table of
+  equal bins and checked, and the ``degree + 1`` nonzero basis values by the
+  Cox-de Boor recursion with the knot differences' reciprocals, into
   preallocated buffers);
 * scipy's ``NdBSpline`` for :class:`~funcnets.surface.BSplineSurface` values
   at scattered points (derivatives and normals follow: they are surfaces too);
 * the sort of the scattered rows into knot cells: each row's products are
   added straight into the block of its cell ``(span_s, span_t)`` of the
-  normal equations (:mod:`funcnets.learn.tensor_normal`), and the residual
+  normal equations (:mod:`funcnets.learn.tensor_normal`; on nets whose
+  per-cell sums outgrow a core's cache, in the order of the cells, by a
+  counting sort of the points), and the residual
   pass (residual sum of squares, errors at the data, per-cell ``A^T r`` for
   iterative refinement) walks the rows the same way.
 
