@@ -424,7 +424,7 @@ def _by_cells(s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb):
         begin[cell[r] + 1] += 1
     for c in range(mom.shape[0]):
         begin[c + 1] += begin[c]
-    order = np.empty(n, dtype=np.int32)
+    order = np.empty(n, dtype=np.int64)  # (point numbers: n may pass 2^31 where cells do not)
     for r in range(n):
         order[begin[cell[r]]] = r
         begin[cell[r]] += 1
