@@ -58,8 +58,10 @@ i.e. the engine's numerical work without its per-call symbolic set-up.
 
 FITPACK and geomdl run on one core, so by default BLAS is limited to one thread too
 (``OPENBLAS_NUM_THREADS`` etc. = 1, set before numpy is imported); set those variables
-yourself to measure with more threads.  On a busy 2-core machine multithreaded BLAS
-can be many times slower than single-threaded BLAS.
+yourself to measure with more threads, or pass ``--user-threads`` to leave them as a
+user's environment has them (the issue's "no special environment variables": funcnets
+then chooses its own BLAS threads per system, :mod:`funcnets._blas`).  On a busy 2-core
+machine multithreaded BLAS can be many times slower than single-threaded BLAS.
 """
 
 import argparse
@@ -69,8 +71,9 @@ import sys
 import tempfile
 import time
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+if "--user-threads" not in sys.argv:  # read before numpy is imported, which fixes the threads
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
 
 import numpy as np
 from scipy.interpolate import BSpline, LSQBivariateSpline, NdBSpline, RectBivariateSpline, make_lsq_spline
@@ -348,7 +351,7 @@ def verdict(r):
 def print_targets(rows):
     name = "cpu" if clock is time.process_time else "wall"
     print(f"\nissue 11 targets; median {name} seconds; BLAS threads "
-          f"{os.environ['OPENBLAS_NUM_THREADS']}; {kernels_used()}")
+          f"{os.environ.get('OPENBLAS_NUM_THREADS', 'as the environment has them')}; {kernels_used()}")
     head = f"{'row':<42} {'funcnets s':>10}  {'peer':<24} {'peer s':>8}  {'measured':>17} {'target':>7}  result"
     print(head)
     print("-" * len(head))
@@ -367,6 +370,8 @@ def main(argv=None):
     parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
                         help="time with the wall clock (default) or this process' CPU time")
     parser.add_argument("--rows", help="target rows to run, e.g. 1,2,7 (default: all)")
+    parser.add_argument("--user-threads", action="store_true",
+                        help="leave the BLAS thread variables as they are (default: 1 thread)")
     args = parser.parse_args(argv)
     global clock
     clock = {"wall": time.perf_counter, "cpu": time.process_time}[args.clock]
