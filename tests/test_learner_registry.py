@@ -23,7 +23,8 @@ from funcnets.learn.spec import ModelSpec
 from funcnets.simplify import REGISTRY as THEOREMS, get, simplify
 
 ROOT = Path(__file__).resolve().parents[1]
-ORDER = ["rank_limited", "variable_projection", "tensor_block", "linear_program", "general_least_squares"]
+ORDER = ["rank_limited", "variable_projection", "tensor_block", "homogeneous_tensor", "linear_program",
+         "general_least_squares"]
 
 # the learner of each theorem's first example (docs/catalogue.md's last column), by least squares
 EXPECTED = {"tensor_product": "tensor_block", "separable_uniqueness": "tensor_block",

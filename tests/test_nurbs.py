@@ -285,10 +285,10 @@ def test_noisy_cylinder_comes_down_to_the_noise_below_the_polynomial_fit():
 
 
 # ---------------------------------------------------------------------- the fast path
-def test_the_tensor_homogeneous_fit_is_the_engine_fit():
-    """Stage 1 on the tensor path solves the engine's least squares (oracle: fn.fit on the rational network)."""
-    from funcnets.surface.rational import homogeneous_fit, linear_rational, rational_network
-    from scipy.interpolate import BSpline
+def _torus_problem(constraints=None):
+    """Noisy weighted torus points, the simplified rational network's checked problem and its family."""
+    from funcnets.learn.solvers.problem import check_problem
+    from funcnets.surface.rational import rational_network
 
     rng = np.random.default_rng(3)
     uv = rng.random((300, 2))
@@ -297,12 +297,86 @@ def test_the_tensor_homogeneous_fit_is_the_engine_fit():
     U, V = np.r_[0, 0, 0, 0.5, 1, 1, 1.0], np.r_[0, 0, 0, 1, 1, 1.0]
     family = {"f": fn.bases.BSpline(4, degree=2, knots=U, domain=(0.0, 1.0)),
               "f*": fn.bases.BSpline(3, degree=2, knots=V, domain=(0.0, 1.0))}
-    inputs = {"s": uv[:, 0], "t": uv[:, 1], **{f"x_{k + 1}": X[:, k] for k in range(3)}}
-    w_engine, N_engine = linear_rational(rational_network(4, 3, 3), inputs, family, 12, pw)
+    net = rational_network(4, 3, 3)
+    gauge = " + ".join(c for c in net.network.constants if c.startswith("w_")) + " - 12"
+    data = {"s": uv[:, 0], "t": uv[:, 1], **{f"x_{k + 1}": X[:, k] for k in range(3)},
+            **{f"r_{k}": np.zeros(300) for k in (1, 2, 3)}}
+    problem = check_problem(net, data, family, constraints=constraints or [gauge], weights=pw)
+    return net, problem, (uv, X, pw, U, V)
+
+
+def test_the_homogeneous_learner_is_the_general_least_squares():
+    """fn.fit on the rational network goes to homogeneous_tensor; oracle: the general least squares on its rows."""
+    from funcnets.learn.solvers.learners import GeneralLeastSquares
+    from funcnets.learn.solvers.registry import learner_for
+
+    net, problem, _ = _torus_problem()
+    assert learner_for(problem).name == "homogeneous_tensor"
+    fitted = fn.fit(net, dict(problem.data), bases=problem.bases, constraints=list(problem.constraints),
+                    weights=problem.weights)
+    assert fitted.diagnostics["solver"] == "homogeneous-tensor"
+    _, oracle_problem, _ = _torus_problem()
+    oracle = GeneralLeastSquares().fit(oracle_problem)  # the assembled n d x K (d + 1) rows, by QR
+    names = net.network.constants
+    got = np.array([float(fitted.coefficients(c)) for c in names])
+    want = np.array([float(oracle.coefficients(c)) for c in names])
+    np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-9)
+    assert abs(got[:12].sum() - 12) < 1e-9  # the gauge
+    for k in (1, 2, 3):  # the errors at the data, as the general learner reports them
+        for key, value in oracle.training_errors[f"r_{k}"].items():
+            assert abs(fitted.training_errors[f"r_{k}"][key] - value) < 1e-9
+
+
+def test_what_the_homogeneous_learner_does_not_take_goes_to_the_general_learner():
+    from funcnets.learn.solvers.problem import check_problem
+    from funcnets.learn.solvers.registry import learner_for
+
+    net, problem, _ = _torus_problem()
+    names = [c for c in net.network.constants if c.startswith("w_")]
+    two = [" + ".join(names) + " - 12", "w_0_0 - 1"]  # a second constraint: not the scale gauge alone
+    assert learner_for(_torus_problem(two)[1]).name == "general_least_squares"
+    on_numerators = ["N1_0_0 + " + " + ".join(names) + " - 12"]  # a constraint that is not on the weights
+    assert learner_for(_torus_problem(on_numerators)[1]).name == "general_least_squares"
+    no_scale = [" + ".join(names)]  # sum w = 0 fixes no scale
+    assert learner_for(_torus_problem(no_scale)[1]).name == "general_least_squares"
+    observed = dict(problem.data, r_1=np.ones(len(problem.data["s"])))  # not homogeneous
+    nonzero = check_problem(net, observed, problem.bases, constraints=list(problem.constraints))
+    assert learner_for(nonzero).name == "general_least_squares"
+    penalized = check_problem(net, dict(problem.data), problem.bases, constraints=list(problem.constraints),
+                              penalty=0.1)
+    assert learner_for(penalized).name == "general_least_squares"
+    assert learner_for(check_problem(fn.models.rational_surface(1, 1, 2), None, problem.bases,
+                                     streamed=True)).name == "general_least_squares"  # no gauge
+
+
+def test_the_fits_run_stage_one_through_the_registry(monkeypatch):
+    """fit_surface and fit_curve (rational) ask learner_for once and run the chosen learner's solve."""
+    from funcnets.learn.solvers import homogeneous
+    from funcnets.surface import rational
+
+    calls, chosen = [], []
+    solve = homogeneous.HomogeneousTensor.solve
+    choose = rational.learner_for
+    monkeypatch.setattr(homogeneous.HomogeneousTensor, "solve",
+                        staticmethod(lambda *a, **k: calls.append(1) or solve(*a, **k)))
+    monkeypatch.setattr(rational, "learner_for", lambda p: chosen.append(choose(p).name) or choose(p))
+    fn.surface.fit_surface(_sphere_grid(8), size=3, degree=2, rational=True)
+    fn.surface.fit_curve(_arc(30), size=3, degree=2, rational=True)
+    assert chosen == ["homogeneous_tensor"] * 2 and len(calls) == 2
+
+
+def test_the_tensor_homogeneous_fit_is_the_engine_fit():
+    """homogeneous_fit on design matrices is fn.fit's answer (the general least squares' to rounding)."""
+    from funcnets.surface.rational import homogeneous_fit
+    from scipy.interpolate import BSpline
+
+    net, problem, (uv, X, pw, U, V) = _torus_problem()
+    fitted = fn.fit(net, dict(problem.data), bases=problem.bases, constraints=list(problem.constraints),
+                    weights=pw)
+    w_engine = np.array([float(fitted.coefficients(c)) for c in net.network.constants[:12]])
     w, N = homogeneous_fit(BSpline.design_matrix(uv[:, 0], U, 2), BSpline.design_matrix(uv[:, 1], V, 2), X, pw)
     np.testing.assert_allclose(w, w_engine, rtol=1e-7)
-    np.testing.assert_allclose(N, N_engine, rtol=1e-7, atol=1e-9)
-    assert abs(w.sum() - 12) < 1e-9  # the gauge
+    assert N.shape == (12, 3) and abs(w.sum() - 12) < 1e-9  # the gauge
 
 
 def test_the_tensor_homogeneous_fit_leaves_weights_one_where_a_polynomial_fits():

@@ -11,13 +11,14 @@ two stages on the data ``x_k`` at parameters ``(s_k, t_k)``:
    returns it unchanged (no functional equation: it is already Fig. 2's form)
    and :func:`funcnets.fit` solves its homogeneous least squares with the
    scale gauge ``sum_ij w_ij = M N`` (a constraint row): :func:`linear_rational`.
-   The fits solve the same least squares on the tensor path instead
-   (:func:`homogeneous_fit`: the normal equations of the scattered tensor fit,
-   with the compiled kernels where they pay, as the polynomial surface fit
-   builds them; ``N`` eliminated, the gauge by a KKT row), which is the
-   engine's answer to rounding (``tests/test_nurbs.py``) in a fraction of its
-   time.  This is the *algebraic* error ``|W x - N|``, which weighs points by
-   ``W``.
+   The learner registry gives it to its homogeneous tensor learner
+   (:class:`~funcnets.learn.solvers.homogeneous.HomogeneousTensor`: the normal
+   equations of the scattered tensor fit, with the compiled kernels where
+   they pay, as the polynomial surface fit builds them; ``N`` eliminated, the
+   gauge by a KKT row).  The fits make the problem less its data and the
+   registry's choice once and run that learner's solve on the points
+   (:func:`linear_stage`), as the polynomial surface fit does.  This is the
+   *algebraic* error ``|W x - N|``, which weighs points by ``W``.
 2. **The geometric error, parameters with the net** (orthogonal distance
    regression).  The chord or plane parameters of the data are not those of
    a rational shape (the angle of a circle is not a rational function of the
@@ -81,11 +82,13 @@ from .._io import check_spline_file
 from ..errors import DataError, FileFormatError, FitError, FuncNetError, ParameterError, SingularSystemError
 from .. import bases, models
 from ..learn import fit
-from ..learn.tensor import tensor_normal_equations
+from ..learn.solvers.homogeneous import solve_homogeneous
+from ..learn.solvers.problem import check_problem
+from ..learn.solvers.registry import learner_for
 from ..simplify import simplify
 
 __all__ = ["basis_values", "basis_and_slope", "rational_derivatives", "check_positive_weights", "rational_network",
-           "rational_curve_network", "linear_rational", "homogeneous_fit", "check_weights_positive",
+           "rational_curve_network", "linear_rational", "homogeneous_fit", "linear_stage", "check_weights_positive",
            "gauges", "standard_form", "fit_weights_and_parameters", "tensor_rows", "fit_rational_curve",
            "check_rational_options", "read_nurbs", "ROUNDS"]
 
@@ -100,9 +103,6 @@ GAIN = 1e-3
 FLOOR = 1e-12
 #: A point's own block is kept at least this fraction of the typical one (relative to the median).
 POINT_FLOOR = 1e-8
-#: The homogeneous fit's weights are free (a polynomial fits the points) where its second smallest
-#: eigenvalue is below this fraction of the largest.
-SINGULAR = 1e-12
 #: Stage 2 does not run where the homogeneous fit is within this fraction of the points' extent of
 #: every point (the points lie on a NURBS at their parameters).
 EXACT = 1e-12
@@ -309,52 +309,43 @@ def tensor_rows(Bs, Bt):
 
 
 def homogeneous_fit(Bs, Bt, X, weights=None):
-    """Stage 1 on the tensor path: ``(w (K,), N (K, d))`` of the engine's homogeneous fit, or ``(1, None)``.
+    """``(w (K,), N (K, d))`` of stage 1 from the design matrices, or ``(1, None)`` where a polynomial fits.
 
-    The same least squares as :func:`linear_rational` -- ``sum_k pw_k |x_k W_k
-    - N_k|^2`` with the gauge ``sum w = K`` -- from the normal equations of
-    the scattered tensor path (:func:`~funcnets.learn.tensor.tensor_normal_equations`,
-    the compiled kernels where they pay), as the polynomial surface fit builds
-    them: ``G0 = B^T P B`` and, per coordinate shifted to ``y >= 0``, ``G1 =
-    B^T P diag(y) B`` and ``G2 = B^T P diag(y^2) B`` (the shift leaves the
-    fit unchanged: ``N`` takes ``low * W``).  ``N`` is eliminated, ``N = G0^-1
-    G1 w``, and the weights minimize ``w^T A w``, ``A = sum (G2 - G1 G0^-1
-    G1)``, on the gauge.  ``Bs`` ``(n, M)`` and ``Bt`` ``(n, N)`` are the
-    design matrices at the points (a curve: ``Bt`` one column of ones).
-    Where ``A`` leaves more than one direction free (the points of a
-    polynomial surface, which ``W`` times any spline factor fits), the
-    weights are 1 and ``N`` is None, as :func:`linear_rational` does.
+    The numerical step of the engine's learner of the rational network
+    (:func:`~funcnets.learn.solvers.homogeneous.solve_homogeneous`, the gauge
+    ``sum w = K``), for callers that hold the matrices ``Bs`` ``(n, M)`` and
+    ``Bt`` ``(n, N)`` (a curve: one column of ones); the fits go through
+    :func:`linear_stage` instead.
     """
-    n, d = X.shape
-    low = X.min(axis=0)
-    pw = np.ones(n) if weights is None else np.asarray(weights, dtype=float).ravel()
-    zero = np.zeros(n)
+    solution = solve_homogeneous(Bs, Bt, X, weights)
+    return solution.w, solution.N
 
-    def gram(f):
-        return tensor_normal_equations(Bs, Bt, zero, pw * f).G.toarray()
 
-    G0 = gram(np.ones(n))
-    try:
-        factor = scipy.linalg.cho_factor(G0)
-    except np.linalg.LinAlgError:
-        raise SingularSystemError(
-            "The rational fit's normal equations are singular: a control point's functions are zero "
-            "at every point (a knot cell, a span in s times a span in t, holds no points). Add points "
-            "there, or use fewer control points or other knots.") from None
-    K = G0.shape[0]
-    A, G1 = np.zeros((K, K)), []
-    for c in range(d):
-        y = X[:, c] - low[c]
-        G1.append(gram(y))
-        A += gram(y * y) - G1[-1] @ scipy.linalg.cho_solve(factor, G1[-1])
-    A = (A + A.T) / 2
-    ev = np.linalg.eigvalsh(A)
-    if K > 1 and ev[1] <= SINGULAR * max(ev[-1], 1e-300):  # two free directions: a polynomial fits
-        return np.ones(K), None
-    kkt = np.block([[A, np.ones((K, 1))], [np.ones((1, K)), np.zeros((1, 1))]])
-    w = np.linalg.solve(kkt, np.r_[np.zeros(K), float(K)])[:K]
-    N = np.column_stack([scipy.linalg.cho_solve(factor, g @ w) + low[c] * w for c, g in enumerate(G1)])
-    return w, N
+def linear_stage(network, family, weights=None):
+    """Stage 1 through the engine: ``(w (K,), N (K, d))`` of ``network`` on ``family``, or ``(1, None)``.
+
+    ``network`` is :func:`rational_network` or :func:`rational_curve_network`
+    (cached), ``family`` its given bases (fitted).  The checked problem less its
+    data, with the gauge ``sum w = K``, and the registry's learner for it
+    (:func:`~funcnets.learn.solvers.registry.learner_for`: the homogeneous
+    tensor learner) are made once, as :class:`~funcnets.surface.learner.SurfaceLearner`
+    makes them; the returned function runs that learner's solve on the data
+    ``(inputs, X (n, d), point weights)`` -- ``inputs`` ``{"s": ...[, "t": ...]}``.
+    """
+    names = [c for c in network.network.constants if c.startswith("w_")]
+    gauge = " + ".join(names) + f" - {len(names)}"
+    problem = check_problem(network, None, family, constraints=[gauge], streamed=True)
+    learner = learner_for(problem)
+    if learner.name != "homogeneous_tensor":  # x W - N = 0 with the scale gauge, whatever the size
+        raise AssertionError(f"the rational network was given to the {learner.name!r} learner")
+    problem.form.attach_bases(family, {}, refit=False)  # B-splines on given knots: fitted
+
+    def solve(inputs, X, point_weights=None):
+        data = {**inputs, **dict(zip(models.coordinate_names(X.shape[1]), X.T))}
+        solution = learner.solve(problem, data, point_weights)
+        return solution.w, solution.N
+
+    return solve
 
 
 def fit_weights_and_parameters(rows, X, u, w, N, point_weights, iterations, shape, degree):
@@ -608,8 +599,7 @@ def fit_rational_curve(X, s, U, degree, weights=None, iterations=None):
     """``(P (M, d), w (M,), final parameters, steps)`` of a rational curve fit to ``X`` at ``s``."""
     M = len(U) - degree - 1
     family = bases.BSpline(M, degree=degree, knots=np.asarray(U), domain=(0.0, 1.0))
-    family.check_coverage(s)
-    w, N = homogeneous_fit(BSpline.design_matrix(s, U, degree), np.ones((len(s), 1)), X, weights)
+    w, N = linear_stage(rational_curve_network(M, X.shape[1]), {"f": family})({"s": s}, X, weights)
     w = check_weights_positive(w, (M,))
 
     def rows(u):

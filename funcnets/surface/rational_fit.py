@@ -9,7 +9,6 @@ options a rational fit does not take, and returns a
 from dataclasses import replace
 
 import numpy as np
-from scipy.interpolate import BSpline
 
 from .fit_check import check_fit_to_points
 from .knots import resolve_knots
@@ -17,7 +16,7 @@ from .learner import spline_family, with_errors
 from .nurbs import NURBSSurface
 from .problem import check_enough, check_shape, knot_specs, prepare_data
 from .rational import (basis_and_slope, check_rational_options, check_weights_positive,
-                       fit_weights_and_parameters, homogeneous_fit, tensor_rows)
+                       fit_weights_and_parameters, linear_stage, rational_network, tensor_rows)
 
 __all__ = ["fit_rational_in_memory", "fit_rational_surface"]
 
@@ -45,11 +44,10 @@ def fit_rational_surface(data, size, degree, knots, iterations=None):
     spec_s, spec_t = knot_specs(knots)
     U = resolve_knots(spec_s, M, p, data.s, "s")
     V = resolve_knots(spec_t, N, q, data.t, "t")
-    for family, x in zip(spline_family(U, V, (p, q)).values(), (data.s, data.t)):
-        family.check_coverage(x)  # an empty knot span, by name (as the polynomial fit says it)
     data = _scattered(data)
     X, pw = data.values, data.weights
-    w, Nw = homogeneous_fit(BSpline.design_matrix(data.s, U, p), BSpline.design_matrix(data.t, V, q), X, pw)
+    stage = linear_stage(rational_network(M, N, X.shape[1]), spline_family(U, V, (p, q)))
+    w, Nw = stage({"s": data.s, "t": data.t}, X, pw)  # an empty knot span is named there
     w = check_weights_positive(w, (M, N))
 
     def rows(u):

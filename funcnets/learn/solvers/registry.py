@@ -12,9 +12,12 @@ learners come first:
    constants that multiply unknown functions (bisymmetry, weighted Pexider);
 3. ``tensor_block`` (:class:`~funcnets.learn.learners.TensorBlockLeastSquares`):
    least squares on a single tensor-product block;
-4. ``linear_program`` (:class:`~funcnets.learn.learners.LinearProgram`):
+4. ``homogeneous_tensor`` (:class:`~funcnets.learn.solvers.homogeneous.HomogeneousTensor`):
+   homogeneous least squares ``x_k W - N_k = 0`` on tensor-product blocks with
+   a scale gauge (the simplified rational network), by normal equations;
+5. ``linear_program`` (:class:`~funcnets.learn.learners.LinearProgram`):
    minimax and L1 on any linear form;
-5. ``general_least_squares`` (:class:`~funcnets.learn.learners.GeneralLeastSquares`):
+6. ``general_least_squares`` (:class:`~funcnets.learn.learners.GeneralLeastSquares`):
    least squares on any linear form.
 
 A fit of streamed data is the same call with a chunk source
@@ -28,10 +31,12 @@ and add an instance here, before the learners whose problems it takes over.
 Examples
 --------
 >>> [learner.name for learner in REGISTRY]
-['rank_limited', 'variable_projection', 'tensor_block', 'linear_program', 'general_least_squares']
+['rank_limited', 'variable_projection', 'tensor_block', 'homogeneous_tensor', 'linear_program',
+ 'general_least_squares']
 """
 
 from .branches import fit_branches
+from .homogeneous import HomogeneousTensor
 from .learners import GeneralLeastSquares, LinearProgram, TensorBlockLeastSquares
 from .projection import VariableProjection
 from .rank import RankLimited
@@ -43,6 +48,7 @@ REGISTRY = (
     RankLimited(),
     VariableProjection(),
     TensorBlockLeastSquares(),
+    HomogeneousTensor(),
     LinearProgram(),
     GeneralLeastSquares(),
 )
