@@ -2312,6 +2312,17 @@ def _(tmp_path):
     fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=4, degree=2, rational=True)
 
 
+@case("fn.fit: the rational network on points a polynomial fits (the weights are free)", fn.SingularSystemError,
+      ("leaves its weights free", "Fit the polynomial model"))
+def _(tmp_path):
+    from funcnets.surface.rational import rational_curve_network
+
+    s = np.linspace(0, 1, 40)
+    data = {"s": s, "x_1": s, "x_2": 1 - 2 * s, "r_1": np.zeros(40), "r_2": np.zeros(40)}  # a line
+    family = fn.bases.BSpline(3, degree=2, knots=np.r_[0, 0, 0, 1, 1, 1.0], domain=(0.0, 1.0))
+    fn.fit(rational_curve_network(3, 2), data, bases={"f": family}, constraints=["w_0 + w_1 + w_2 - 3"])
+
+
 @case("NURBS: smoothing with rational=True", fn.ParameterError,
       "fit_surface(..., rational=True) takes no 'smoothing'")
 def _(tmp_path):

@@ -350,7 +350,7 @@ def test_what_the_homogeneous_learner_does_not_take_goes_to_the_general_learner(
 
 
 def test_the_fits_run_stage_one_through_the_registry(monkeypatch):
-    """fit_surface and fit_curve (rational) ask learner_for once and run the chosen learner's solve."""
+    """fit_surface and fit_curve (rational) ask learner_for once per size and run the chosen learner's solve."""
     from funcnets.learn.solvers import homogeneous
     from funcnets.surface import rational
 
@@ -360,9 +360,12 @@ def test_the_fits_run_stage_one_through_the_registry(monkeypatch):
     monkeypatch.setattr(homogeneous.HomogeneousTensor, "solve",
                         staticmethod(lambda *a, **k: calls.append(1) or solve(*a, **k)))
     monkeypatch.setattr(rational, "learner_for", lambda p: chosen.append(choose(p).name) or choose(p))
-    fn.surface.fit_surface(_sphere_grid(8), size=3, degree=2, rational=True)
-    fn.surface.fit_curve(_arc(30), size=3, degree=2, rational=True)
-    assert chosen == ["homogeneous_tensor"] * 2 and len(calls) == 2
+    rational.linear_stage.cache_clear()
+    for _ in range(2):
+        fn.surface.fit_surface(_sphere_grid(8), size=3, degree=2, rational=True)
+        fn.surface.fit_curve(_arc(30), size=3, degree=2, rational=True)
+    rational.linear_stage.cache_clear()  # the other tests' stages are made by the real learner_for
+    assert chosen == ["homogeneous_tensor"] * 2 and len(calls) == 4
 
 
 def test_the_tensor_homogeneous_fit_is_the_engine_fit():

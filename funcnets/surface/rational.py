@@ -16,8 +16,8 @@ two stages on the data ``x_k`` at parameters ``(s_k, t_k)``:
    equations of the scattered tensor fit, with the compiled kernels where
    they pay, as the polynomial surface fit builds them; ``N`` eliminated, the
    gauge by a KKT row).  The fits make the problem less its data and the
-   registry's choice once and run that learner's solve on the points
-   (:func:`linear_stage`), as the polynomial surface fit does.  This is the
+   registry's choice once per size and run that learner's solve on the
+   points (:func:`linear_stage`), as the polynomial surface fit does.  This is the
    *algebraic* error ``|W x - N|``, which weighs points by ``W``.
 2. **The geometric error, parameters with the net** (orthogonal distance
    regression).  The chord or plane parameters of the data are not those of
@@ -88,7 +88,7 @@ from ..learn.solvers.registry import learner_for
 from ..simplify import simplify
 
 __all__ = ["basis_values", "basis_and_slope", "rational_derivatives", "check_positive_weights", "rational_network",
-           "rational_curve_network", "linear_rational", "homogeneous_fit", "linear_stage", "check_weights_positive",
+           "rational_curve_network", "linear_rational", "homogeneous_fit", "LinearStage", "linear_stage", "check_weights_positive",
            "gauges", "standard_form", "fit_weights_and_parameters", "tensor_rows", "fit_rational_curve",
            "check_rational_options", "read_nurbs", "ROUNDS"]
 
@@ -321,31 +321,40 @@ def homogeneous_fit(Bs, Bt, X, weights=None):
     return solution.w, solution.N
 
 
-def linear_stage(network, family, weights=None):
-    """Stage 1 through the engine: ``(w (K,), N (K, d))`` of ``network`` on ``family``, or ``(1, None)``.
+class LinearStage:
+    """Stage 1 through the engine for one rational network: its problem less the data, and its learner.
 
-    ``network`` is :func:`rational_network` or :func:`rational_curve_network`
-    (cached), ``family`` its given bases (fitted).  The checked problem less its
-    data, with the gauge ``sum w = K``, and the registry's learner for it
-    (:func:`~funcnets.learn.solvers.registry.learner_for`: the homogeneous
-    tensor learner) are made once, as :class:`~funcnets.surface.learner.SurfaceLearner`
-    makes them; the returned function runs that learner's solve on the data
-    ``(inputs, X (n, d), point weights)`` -- ``inputs`` ``{"s": ...[, "t": ...]}``.
+    ``network`` is :func:`rational_network` or :func:`rational_curve_network`.
+    The checked problem without data, with the gauge ``sum w = K``, and the
+    registry's learner for it (:func:`~funcnets.learn.solvers.registry.learner_for`:
+    the homogeneous tensor learner) are made once, as
+    :class:`~funcnets.surface.learner.SurfaceLearner` makes them, and shared
+    by every fit of that size (:func:`linear_stage`: the learner keeps nothing
+    of the data it solves).  Calling it runs that learner's solve on a fit's
+    design ``(Bs, Bt)`` (the matrices or their spline rows at the points; a
+    curve: ``Bt`` a column of ones), coordinates ``X`` ``(n, d)`` and point
+    weights: ``(w (K,), N (K, d))``, or ``(1, None)`` where a polynomial fits.
     """
-    names = [c for c in network.network.constants if c.startswith("w_")]
-    gauge = " + ".join(names) + f" - {len(names)}"
-    problem = check_problem(network, None, family, constraints=[gauge], streamed=True)
-    learner = learner_for(problem)
-    if learner.name != "homogeneous_tensor":  # x W - N = 0 with the scale gauge, whatever the size
-        raise AssertionError(f"the rational network was given to the {learner.name!r} learner")
-    problem.form.attach_bases(family, {}, refit=False)  # B-splines on given knots: fitted
 
-    def solve(inputs, X, point_weights=None):
-        data = {**inputs, **dict(zip(models.coordinate_names(X.shape[1]), X.T))}
-        solution = learner.solve(problem, data, point_weights)
+    def __init__(self, network):
+        names = [c for c in network.network.constants if c.startswith("w_")]
+        gauge = " + ".join(names) + f" - {len(names)}"
+        self.problem = check_problem(network, None, None, constraints=[gauge], streamed=True)
+        self.learner = learner_for(self.problem)
+        if self.learner.name != "homogeneous_tensor":  # x W - N = 0 with the scale gauge, whatever the size
+            raise AssertionError(f"the rational network was given to the {self.learner.name!r} learner")
+
+    def __call__(self, design, X, point_weights=None):
+        data = dict(zip(models.coordinate_names(X.shape[1]), X.T))
+        solution = self.learner.solve(self.problem, data, point_weights, design)
         return solution.w, solution.N
 
-    return solve
+
+@lru_cache(maxsize=64)
+def linear_stage(shape, d):
+    """The :class:`LinearStage` of the rational surface (``shape = (M, N)``) or curve (``(M,)``) in ``d`` dimensions."""
+    network = rational_network(*shape, d) if len(shape) == 2 else rational_curve_network(*shape, d)
+    return LinearStage(network)
 
 
 def fit_weights_and_parameters(rows, X, u, w, N, point_weights, iterations, shape, degree):
@@ -599,7 +608,9 @@ def fit_rational_curve(X, s, U, degree, weights=None, iterations=None):
     """``(P (M, d), w (M,), final parameters, steps)`` of a rational curve fit to ``X`` at ``s``."""
     M = len(U) - degree - 1
     family = bases.BSpline(M, degree=degree, knots=np.asarray(U), domain=(0.0, 1.0))
-    w, N = linear_stage(rational_curve_network(M, X.shape[1]), {"f": family})({"s": s}, X, weights)
+    family.check_coverage(s)
+    design = family.design_matrix(s), np.ones((len(s), 1))
+    w, N = linear_stage((M,), X.shape[1])(design, X, weights)
     w = check_weights_positive(w, (M,))
 
     def rows(u):

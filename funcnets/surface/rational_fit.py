@@ -10,13 +10,14 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..learn.tensor._block import TensorDesign
 from .fit_check import check_fit_to_points
 from .knots import resolve_knots
 from .learner import spline_family, with_errors
 from .nurbs import NURBSSurface
 from .problem import check_enough, check_shape, knot_specs, prepare_data
 from .rational import (basis_and_slope, check_rational_options, check_weights_positive,
-                       fit_weights_and_parameters, linear_stage, rational_network, tensor_rows)
+                       fit_weights_and_parameters, linear_stage, tensor_rows)
 
 __all__ = ["fit_rational_in_memory", "fit_rational_surface"]
 
@@ -44,10 +45,13 @@ def fit_rational_surface(data, size, degree, knots, iterations=None):
     spec_s, spec_t = knot_specs(knots)
     U = resolve_knots(spec_s, M, p, data.s, "s")
     V = resolve_knots(spec_t, N, q, data.t, "t")
+    family = tuple(spline_family(U, V, (p, q)).values())
+    for basis, x in zip(family, (data.s, data.t)):
+        basis.check_coverage(x)  # an empty knot span, by name (as the polynomial fit says it)
     data = _scattered(data)
     X, pw = data.values, data.weights
-    stage = linear_stage(rational_network(M, N, X.shape[1]), spline_family(U, V, (p, q)))
-    w, Nw = stage({"s": data.s, "t": data.t}, X, pw)  # an empty knot span is named there
+    design = TensorDesign(family, (data.s, data.t)).scattered  # the compiled kernels' rows where they pay
+    w, Nw = linear_stage((M, N), X.shape[1])(design, X, pw)
     w = check_weights_positive(w, (M, N))
 
     def rows(u):

@@ -68,6 +68,7 @@ from .linearize import (CONSTANTS, LinearExpression, OutputForm, Term, _output_f
 from .spec import ModelSpec
 from .step4 import GAUGE_PREFIX, complete, data_points, free_directions, free_rows, range_points, triangle
 from ..tensor._block import TensorBlock, product_pair
+from ..tensor._homogeneous import find_indexed, from_outputs
 from ...network.families import expand
 from ..sources.arrays import ArraySource
 from ..sources.protocol import WEIGHTS
@@ -116,6 +117,9 @@ class LinearForm:
                 )
         self._outputs = None
         self._tensor = TensorBlock.find(spec)  # an indexed tensor product: no term per coefficient
+        # indexed blocks x_k W - N_k (the rational network): no term per coefficient either
+        self._homogeneous = None if self._tensor is not None else find_indexed(spec)
+        self._homogeneous_found = self._homogeneous is not None
         self.gauge, extra = _merge_gauge(spec, constraints)
         self.constraint_relations = tuple(spec.constraints) + tuple(extra)
         # Step 4's uniqueness constraints (and the composite gauge) are automatic: the solver
@@ -124,7 +128,7 @@ class LinearForm:
         self.automatic = (True,) * len(spec.constraints) + (False,) * len(extra)
         self.conventional = {}
         self.general_constraints = None  # the general Step 4's, once it ran (complete_gauge)
-        if self._tensor is not None:
+        if self._tensor is not None or self._homogeneous is not None:
             self.functions = []
         else:
             used = [t.block for o in self.outputs for t in o.residual_terms() if t.block != CONSTANTS]
@@ -621,6 +625,20 @@ class LinearForm:
         Found once, when the form is built.
         """
         return self._tensor
+
+    @property
+    def homogeneous(self):
+        """The :class:`~funcnets.learn.tensor._homogeneous.HomogeneousStructure` of outputs
+        ``x_k W(s, t) - N_k(s, t)`` on tensor-product blocks (the rational network), else None.
+
+        Indexed sums are recognized when the form is built (their terms are
+        never written out); written-out outputs on first use.
+        """
+        if not self._homogeneous_found:
+            self._homogeneous_found = True
+            if self._tensor is None and not self.functions and self.spec.constants:
+                self._homogeneous = from_outputs(self.spec, self.outputs)
+        return self._homogeneous
 
     def _find_tensor(self):
         if len(self.spec.outputs) != 1 or self.functions or not self.spec.constants:

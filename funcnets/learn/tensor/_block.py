@@ -38,7 +38,8 @@ from ..smoothing import tensor_penalties
 from ._result import ErrorStats
 from ._solve import solve_tensor_lstsq, solve_tensor_normal
 
-__all__ = ["TensorBlock", "TensorDesign", "Shift", "mean_sums", "smoothing_fields", "product_pair", "predict_tensor"]
+__all__ = ["TensorBlock", "TensorDesign", "Shift", "mean_sums", "smoothing_fields", "product_pair", "predict_tensor",
+           "indexed_block", "block_columns"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,42 +89,18 @@ class TensorBlock:
 
     @classmethod
     def _from_indexed(cls, spec, out, expr):
-        body, limits = expr.function, expr.limits
-        if len(limits) != 2 or not isinstance(body, sympy.Mul):
+        found = indexed_block(spec, expr)
+        if found is None:
             return None
-        members = [f for f in body.args if isinstance(f, Member)]
-        coefs = [f for f in body.args if isinstance(f, sympy.Indexed)]
-        if len(members) != 2 or len(coefs) != 1 or len(body.args) != 3:
-            return None
-        (i, i0, i1), (j, j0, j1) = limits
-        if (i0, j0) != (0, 0) or tuple(coefs[0].indices) != (i, j):
-            return None
-        by_index = {m.index: m for m in members}
-        if set(by_index) != {i, j}:
-            return None
-        rows, cols = by_index[i], by_index[j]
-        sides = []
-        for member in (rows, cols):
-            arg = member.arguments
-            if len(arg) != 1 or not isinstance(arg[0], sympy.Symbol) or arg[0].name not in spec.inputs:
-                return None
-            sides.append((member.family, arg[0].name))
-        (fs, s), (ft, t) = sides
-        families = spec.families()
-        M, N = int(i1) + 1, int(j1) + 1
-        if s == t or len(families.get(fs, ())) != M or len(families.get(ft, ())) != N:
-            return None
-        prefix = coefs[0].base.label.name
+        (s, t), (fs, ft), (M, N), prefix = found
         constants = spec.constants
         if len(constants) != M * N:
             return None
         if tuple(constants) == TensorWeights(prefix, (M, N)).names:
             order = np.arange(M * N).reshape(M, N)  # the row-major names of a tensor neuron
         else:
-            position = {name: k for k, name in enumerate(constants)}
-            try:
-                order = np.array([[position[f"{prefix}_{a}_{b}"] for b in range(N)] for a in range(M)])
-            except KeyError:
+            order = block_columns(spec, prefix, (M, N))
+            if order is None:
                 return None
         return cls(out, (s, t), (fs, ft), order)
 
@@ -481,3 +458,47 @@ def product_pair(factor, spec):
     if members[0][0] == members[1][0]:
         return None
     return tuple(members)
+
+
+def indexed_block(spec, expr):
+    """``((s, t), (fam_s, fam_t), (M, N), prefix)`` of an indexed ``Sum(f_i(s) f*_j(t) P[i, j])``, else None.
+
+    The families must be the spec's, with ``M`` and ``N`` members, over two
+    distinct inputs; ``prefix`` is the coefficients' name (``P``).
+    """
+    if not isinstance(expr, sympy.Sum):
+        return None
+    body, limits = expr.function, expr.limits
+    if len(limits) != 2 or not isinstance(body, sympy.Mul):
+        return None
+    members = [f for f in body.args if isinstance(f, Member)]
+    coefs = [f for f in body.args if isinstance(f, sympy.Indexed)]
+    if len(members) != 2 or len(coefs) != 1 or len(body.args) != 3:
+        return None
+    (i, i0, i1), (j, j0, j1) = limits
+    if (i0, j0) != (0, 0) or tuple(coefs[0].indices) != (i, j):
+        return None
+    by_index = {m.index: m for m in members}
+    if set(by_index) != {i, j}:
+        return None
+    sides = []
+    for member in (by_index[i], by_index[j]):
+        arg = member.arguments
+        if len(arg) != 1 or not isinstance(arg[0], sympy.Symbol) or arg[0].name not in spec.inputs:
+            return None
+        sides.append((member.family, arg[0].name))
+    (fs, s), (ft, t) = sides
+    families = spec.families()
+    M, N = int(i1) + 1, int(j1) + 1
+    if s == t or len(families.get(fs, ())) != M or len(families.get(ft, ())) != N:
+        return None
+    return (s, t), (fs, ft), (M, N), coefs[0].base.label.name
+
+
+def block_columns(spec, prefix, shape):
+    """The ``(M, N)`` positions in ``spec.constants`` of ``prefix_a_b``, or None where one is missing."""
+    position = {name: k for k, name in enumerate(spec.constants)}
+    try:
+        return np.array([[position[f"{prefix}_{a}_{b}"] for b in range(shape[1])] for a in range(shape[0])])
+    except KeyError:
+        return None
