@@ -349,6 +349,27 @@ def test_what_the_homogeneous_learner_does_not_take_goes_to_the_general_learner(
                                      streamed=True)).name == "general_least_squares"  # no gauge
 
 
+def test_the_indexed_structure_is_the_written_out_one():
+    """The x_k W - N_k blocks read from the indexed sums, against those read from the linearized terms."""
+    from funcnets.learn.form.linear_form import LinearForm
+    from funcnets.learn.solvers.problem import check_problem
+    from funcnets.learn.tensor._homogeneous import find_indexed, from_outputs
+    from funcnets.surface.rational import rational_network
+
+    spec = check_problem(rational_network(4, 3, 2), None, None, streamed=True).spec  # the simplified model
+    indexed = find_indexed(spec)
+    written = from_outputs(spec, LinearForm(spec).outputs)
+    assert indexed is not None and written is not None
+    assert (indexed.inputs, indexed.families, indexed.shape, indexed.coordinates) == (
+        written.inputs, written.families, written.shape, written.coordinates) == (("s", "t"), ("f", "f*"), (4, 3),
+                                                                                  ("x_1", "x_2"))
+    np.testing.assert_array_equal(indexed.weights, written.weights)
+    np.testing.assert_array_equal(indexed.numerators, written.numerators)
+    names = np.array(spec.constants)
+    assert names[indexed.weights[:2]].tolist() == ["w_0_0", "w_0_1"] and names[indexed.numerators[1, 3]] == "N2_1_0"
+    assert find_indexed(check_problem(fn.models.tensor_product_surface(2, 2), None, None, streamed=True).spec) is None
+
+
 def test_the_fits_run_stage_one_through_the_registry(monkeypatch):
     """fit_surface and fit_curve (rational) ask learner_for once per size and run the chosen learner's solve."""
     from funcnets.learn.solvers import homogeneous
