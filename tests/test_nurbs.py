@@ -366,8 +366,10 @@ def test_the_indexed_structure_is_the_written_out_one():
     np.testing.assert_array_equal(indexed.weights, written.weights)
     np.testing.assert_array_equal(indexed.numerators, written.numerators)
     names = np.array(spec.constants)
-    assert names[indexed.weights[:2]].tolist() == ["w_0_0", "w_0_1"] and names[indexed.numerators[1, 3]] == "N2_1_0"
-    assert find_indexed(check_problem(fn.models.tensor_product_surface(2, 2), None, None, streamed=True).spec) is None
+    assert names[indexed.weights[:2]].tolist() == ["w_0_0", "w_0_1"]
+    assert names[indexed.numerators[1, 3]] == "N2_1_0"
+    polynomial = check_problem(fn.models.tensor_product_surface(2, 2), None, None, streamed=True).spec
+    assert find_indexed(polynomial) is None
 
 
 def test_the_fits_run_stage_one_through_the_registry(monkeypatch):

@@ -88,7 +88,8 @@ from ..learn.solvers.registry import learner_for
 from ..simplify import simplify
 
 __all__ = ["basis_values", "basis_and_slope", "rational_derivatives", "check_positive_weights", "rational_network",
-           "rational_curve_network", "linear_rational", "homogeneous_fit", "LinearStage", "linear_stage", "check_weights_positive",
+           "rational_curve_network", "linear_rational", "homogeneous_fit", "LinearStage", "linear_stage",
+           "check_weights_positive",
            "gauges", "standard_form", "fit_weights_and_parameters", "tensor_rows", "fit_rational_curve",
            "check_rational_options", "read_nurbs", "ROUNDS"]
 
@@ -352,7 +353,7 @@ class LinearStage:
 
 @lru_cache(maxsize=64)
 def linear_stage(shape, d):
-    """The :class:`LinearStage` of the rational surface (``shape = (M, N)``) or curve (``(M,)``) in ``d`` dimensions."""
+    """The shared :class:`LinearStage` of a rational surface (``shape = (M, N)``) or curve (``(M,)``)."""
     network = rational_network(*shape, d) if len(shape) == 2 else rational_curve_network(*shape, d)
     return LinearStage(network)
 

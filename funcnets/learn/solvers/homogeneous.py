@@ -120,9 +120,8 @@ class HomogeneousTensor(Learner):
         for k, columns in enumerate(found.numerators):
             coef[start + columns, 0] = sol.N[:, k]
         n, d = len(data[found.inputs[0]]), len(found.coordinates)
-        K = sol.w.size
-        solution = Solution(coef, K * (d + 1) - 1, sol.condition, K * (d + 1), 1, "homogeneous-tensor",
-                            np.array([sol.rss]), n * d)
+        free = sol.w.size * (d + 1) - 1  # the columns less the gauge, all determined
+        solution = Solution(coef, free, sol.condition, free, 1, "homogeneous-tensor", np.array([sol.rss]), n * d)
         errors, _ = error_pass(form, coef, problem.vector, ArraySource(data, chunk_rows=max(n, 1)))
         return FittedNetwork(form, coef, diagnostics(form, solution, problem.method, data), problem.vector,
                              training_errors=summarize_errors(form, errors))

@@ -155,7 +155,7 @@ def find_indexed(spec):
 
 
 def _indexed_output(spec, expr):
-    """``(x, block of W, block of N)`` of ``x * Sum(..) - Sum(..)`` (blocks as :func:`indexed_block` gives them)."""
+    """``(x, W, N)`` of ``x * Sum(..) - Sum(..)``, the blocks as :func:`indexed_block` gives them; else None."""
     if not isinstance(expr, sympy.Add) or len(expr.args) != 2:
         return None
     W = N = x = None
@@ -199,7 +199,11 @@ def _find_indexed(spec):
 
 @dataclass(frozen=True)
 class HomogeneousSolution:
-    """``w`` (K,), ``N`` (K, d) (None: the data leave the weights free), the weighted RSS, the condition."""
+    """``w`` (K,), ``N`` (K, d) (None: the data leave the weights free), the weighted RSS, the condition.
+
+    ``condition`` is the 2-norm condition number of the weights' KKT matrix
+    (the reduced ``A`` bordered by the gauge row), not that of the assembled rows.
+    """
 
     w: np.ndarray
     N: np.ndarray
