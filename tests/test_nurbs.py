@@ -490,3 +490,23 @@ def test_the_levenberg_marquardt_step_solves_the_finite_difference_normal_equati
     du, dz, dP = solver._step(solver.state((u + 0.01), z, P), 1e-14)
     step, r = np.r_[du.ravel(), dz, dP.ravel()], residual(start)
     assert np.linalg.norm(J.T @ (J @ step - r)) <= 1e-7 * np.linalg.norm(J.T @ r)
+
+
+@pytest.mark.parametrize("fmt", ["step", "iges"])
+def test_cad_files_refuse_weights_and_read_back_as_weights_one(tmp_path, fmt):
+    """STEP and IGES hold non-rational B-splines: a NURBS refuses to write them (its weights would be
+    lost), and reading one gives the same spline as a NURBS with all weights 1, curve and surface."""
+    pytest.importorskip("OCP", reason="STEP/IGES need the optional extra (cadquery-ocp)")
+    rng = np.random.default_rng(3)
+    plain = BSplineSurface(rng.normal(size=(5, 4, 3)), (uniform_knots(5, 3), uniform_knots(4, 2)), (3, 2))
+    curve = fn.surface.BSplineCurve(rng.normal(size=(6, 3)), uniform_knots(6, 3), 3)
+    for spline, nurbs_class in ((plain, NURBSSurface), (curve, NURBSCurve)):
+        path = tmp_path / f"{nurbs_class.kind}.{fmt}"
+        getattr(spline, f"to_{fmt}")(path)
+        back = getattr(nurbs_class, f"from_{fmt}")(path)
+        assert type(back) is nurbs_class and np.all(back.weights == 1.0)
+        u = np.linspace(0, 1, 7)
+        args = (u,) if nurbs_class is NURBSCurve else (u, u[::-1])
+        np.testing.assert_allclose(back(*args), spline(*args), atol=1e-9)
+        with pytest.raises(fn.errors.ParameterError, match=f"{fmt.upper()} writer writes non-rational"):
+            getattr(back, f"to_{fmt}")(tmp_path / f"again.{fmt}")

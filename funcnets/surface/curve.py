@@ -45,7 +45,7 @@ from .fit_summary import summary_text
 from .knots import check_knots, resolve_knots
 from .parameterize import GRID_METHODS, grid_parameters
 from ..learn import fit
-from .rational import NO_CAD, check_positive_weights, fit_rational_curve, rational_derivatives, read_nurbs
+from .rational import RationalFiles, check_positive_weights, fit_rational_curve, rational_derivatives, read_nurbs
 
 __all__ = ["BSplineCurve", "NURBSCurve", "fit_curve", "as_bspline", "common_space", "embedding_matrix",
            "space_difference", "KNOT_TOLERANCE"]
@@ -211,7 +211,7 @@ class BSplineCurve:
     __hash__ = None
 
 
-class NURBSCurve(BSplineCurve):
+class NURBSCurve(RationalFiles, BSplineCurve):
     """A rational B-spline curve on [0, 1]: ``sum_i w_i P_i N_i(s) / sum_i w_i N_i(s)``.
 
     Parameters
@@ -268,6 +268,7 @@ class NURBSCurve(BSplineCurve):
         return BSplineCurve.__eq__(self, other) and np.array_equal(self._w, theirs)
 
     __hash__ = None
+    kind, plain = "curve", BSplineCurve  # (RationalFiles: the STEP and IGES files)
 
     def to_dict(self):
         """A JSON-ready dict (lossless), with the ``weights``."""
@@ -283,29 +284,6 @@ class NURBSCurve(BSplineCurve):
     def from_json(cls, text_or_path):
         """Read :meth:`to_json` output (text, or a path to a ``.json`` file)."""
         return cls.from_dict(read_json_file(text_or_path, "The NURBS curve file"))
-
-    def to_step(self, path):
-        """Refused: the STEP writer writes non-rational curves only; use :meth:`to_json`."""
-        raise ParameterError(NO_CAD.format(kind="curve", fmt="STEP"))
-
-    def to_iges(self, path):
-        """Refused, as :meth:`to_step`."""
-        raise ParameterError(NO_CAD.format(kind="curve", fmt="IGES"))
-
-    @classmethod
-    def from_step(cls, path, index=None):
-        """The (non-rational) B-spline curve of a STEP file as a NURBS, all weights 1."""
-        return _weights_one(BSplineCurve.from_step(path, index))
-
-    @classmethod
-    def from_iges(cls, path, index=None):
-        """The (non-rational) B-spline curve of an IGES file as a NURBS, all weights 1."""
-        return _weights_one(BSplineCurve.from_iges(path, index))
-
-
-def _weights_one(curve):
-    return NURBSCurve(curve.control_points, np.ones(curve.size), curve.knots, curve.degree, curve.metadata)
-
 
 
 def check_curve_parameters(s):

@@ -34,7 +34,7 @@ from .bspline_surface import BSplineSurface, _params
 from .curve import BSplineCurve, NURBSCurve
 from .._io import read_json_file
 from .._validation import check_int
-from .rational import NO_CAD, basis_values, check_positive_weights, rational_derivatives, read_nurbs
+from .rational import RationalFiles, basis_values, check_positive_weights, rational_derivatives, read_nurbs
 
 __all__ = ["NURBSSurface", "NURBSCurve", "as_rational"]
 
@@ -51,7 +51,7 @@ class _Partial:
         return self.surface.partials(s, t, self.ds, self.dt, grid)[self.ds][self.dt]
 
 
-class NURBSSurface(BSplineSurface):
+class NURBSSurface(RationalFiles, BSplineSurface):
     """A rational tensor-product B-spline surface on [0, 1] x [0, 1].
 
     Parameters
@@ -120,6 +120,7 @@ class NURBSSurface(BSplineSurface):
         return BSplineSurface.__eq__(self, other) and np.array_equal(mine, theirs)
 
     __hash__ = None
+    kind, plain = "surface", BSplineSurface  # (RationalFiles: the STEP and IGES files)
 
     # ------------------------------------------------------------------ evaluation
     def partials(self, s, t, ds=0, dt=0, grid=False):
@@ -179,24 +180,6 @@ class NURBSSurface(BSplineSurface):
         """Read :meth:`to_json` output (text, or a path to a ``.json`` file)."""
         return cls.from_dict(read_json_file(text_or_path, "The NURBS surface file"))
 
-    def to_step(self, path):
-        """Refused: the STEP writer (OpenCASCADE) writes non-rational surfaces only; use :meth:`to_3dm`."""
-        raise ParameterError(NO_CAD.format(kind="surface", fmt="STEP"))
-
-    def to_iges(self, path):
-        """Refused, as :meth:`to_step`."""
-        raise ParameterError(NO_CAD.format(kind="surface", fmt="IGES"))
-
-    @classmethod
-    def from_step(cls, path, index=None):
-        """The (non-rational) B-spline surface of a STEP file as a NURBS, all weights 1."""
-        return as_rational(BSplineSurface.from_step(path, index))
-
-    @classmethod
-    def from_iges(cls, path, index=None):
-        """The (non-rational) B-spline surface of an IGES file as a NURBS, all weights 1."""
-        return as_rational(BSplineSurface.from_iges(path, index))
-
 
 def as_rational(spline):
     """A :class:`BSplineSurface` or :class:`BSplineCurve` as the same NURBS, all weights 1.
@@ -210,10 +193,8 @@ def as_rational(spline):
     if isinstance(spline, (NURBSSurface, NURBSCurve)):
         return spline
     if isinstance(spline, BSplineSurface):
-        return NURBSSurface(spline.control_points, np.ones(spline.size), spline.knots, spline.degree,
-                            spline.metadata)
+        return NURBSSurface.of_plain(spline)
     if isinstance(spline, BSplineCurve):
-        return NURBSCurve(spline.control_points, np.ones(spline.size), spline.knots, spline.degree,
-                          spline.metadata)
+        return NURBSCurve.of_plain(spline)
     raise ParameterError(f"as_rational takes a BSplineSurface or a BSplineCurve. Got "
                          f"{type(spline).__name__} instead.")

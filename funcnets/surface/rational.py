@@ -87,7 +87,7 @@ from ..learn.solvers.problem import check_problem
 from ..learn.solvers.registry import learner_for
 from ..simplify import simplify
 
-__all__ = ["basis_values", "basis_and_slope", "rational_derivatives", "check_positive_weights", "rational_network",
+__all__ = ["RationalFiles", "basis_values", "basis_and_slope", "rational_derivatives", "check_positive_weights", "rational_network",
            "rational_curve_network", "linear_rational", "homogeneous_fit", "LinearStage", "linear_stage",
            "check_weights_positive",
            "gauges", "standard_form", "fit_weights_and_parameters", "tensor_rows", "fit_rational_curve",
@@ -204,6 +204,41 @@ def rational_derivatives(H, ds, dt):
 
 NO_CAD = ("A NURBS {kind} has weights, and funcnets' {fmt} writer writes non-rational B-splines "
            "only (it would drop them); write it with to_3dm (Rhino keeps the weights) or to_json.")
+
+
+class RationalFiles:
+    """The STEP and IGES files of a NURBS class (:class:`~funcnets.surface.NURBSCurve`, ``NURBSSurface``).
+
+    funcnets' STEP and IGES writers write non-rational B-splines, so a NURBS
+    refuses them (:data:`NO_CAD`); reading one gives its B-spline as a NURBS
+    with all weights 1 (:meth:`of_plain`).  A subclass sets ``kind`` and
+    ``plain`` (its non-rational class) and lists this mixin first.
+    """
+
+    kind, plain = None, None
+
+    @classmethod
+    def of_plain(cls, spline):
+        """The non-rational ``spline`` as this NURBS class, all weights 1."""
+        return cls(spline.control_points, np.ones(spline.size), spline.knots, spline.degree, spline.metadata)
+
+    def to_step(self, path):
+        """Refused: the STEP writer writes non-rational B-splines only; use ``to_3dm`` or ``to_json``."""
+        raise ParameterError(NO_CAD.format(kind=self.kind, fmt="STEP"))
+
+    def to_iges(self, path):
+        """Refused, as :meth:`to_step`."""
+        raise ParameterError(NO_CAD.format(kind=self.kind, fmt="IGES"))
+
+    @classmethod
+    def from_step(cls, path, index=None):
+        """The (non-rational) B-spline of a STEP file as a NURBS, all weights 1."""
+        return cls.of_plain(cls.plain.from_step(path, index))
+
+    @classmethod
+    def from_iges(cls, path, index=None):
+        """The (non-rational) B-spline of an IGES file as a NURBS, all weights 1."""
+        return cls.of_plain(cls.plain.from_iges(path, index))
 
 
 def read_nurbs(cls, data, fmt, kind):
