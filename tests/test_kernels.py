@@ -82,7 +82,11 @@ def test_basis_rows_where_bins_hold_several_knots(use, degree):
 
 @pytest.mark.parametrize("weighted", [False, True])
 def test_bicubic_kernels_sum_as_the_general_ones(weighted):
-    """The unrolled bicubic accumulation and residuals give the general loops' sums bit for bit."""
+    """The unrolled bicubic accumulation and residuals give the general loops' sums.
+
+    They add in the same order, so here they agree bit for bit; the test allows a few units in the
+    last place, so that a compiler or CPU that contracts a product and a sum into one FMA in one loop
+    and not the other still passes (a wrong term would be off by far more)."""
     from funcnets.bases import _bspline_numba as kernels
 
     U, p = KNOTS["cubic-repeated"]
@@ -103,7 +107,7 @@ def test_bicubic_kernels_sum_as_the_general_ones(weighted):
         sums.append((rss, R, corr))
     for fast, general in (sums[:2], sums[2:]):
         for a, b in zip(fast, general):
-            np.testing.assert_array_equal(a, b)
+            np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13 * max(float(np.max(np.abs(b))), 1.0))
     assert np.any(sums[0][0]) and np.any(sums[2][2])
 
 
