@@ -140,7 +140,7 @@ def test_the_refinement_pass_is_the_dense_gradient(n):
     """A streamed tensor block's refinement pass, ``A^T W (z - A c)`` from the block's own
     prediction and transpose, against the dense Kronecker design of the chunk."""
     from funcnets.learn.solution import CONSTANTS
-    from funcnets.learn.solvers.streamed import _Job
+    from funcnets.learn.solvers.streamed import ChunkJob
     from funcnets.learn.sources.protocol import WEIGHTS
 
     kind, model, data, basis, options, names = CASES[IDS.index("tensor block")]
@@ -149,7 +149,7 @@ def test_the_refinement_pass_is_the_dense_gradient(n):
     rng = np.random.default_rng(5)
     coef = rng.standard_normal((form.n_columns, 3))
     w = rng.uniform(0.5, 2.0, n)
-    got = _Job(form, None).gradient(coef, {**chunk, WEIGHTS: w})
+    got = ChunkJob(form, None).gradient(coef, {**chunk, WEIGHTS: w})
     tensor = form.tensor
     Bs, Bt = (np.asarray(B.toarray() if hasattr(B, "toarray") else B) for B in tensor.design(form, chunk))
     A = (Bs[:, :, None] * Bt[:, None, :]).reshape(n, -1)  # column i * N + j

@@ -23,9 +23,10 @@ rounds.  Where the structured solve finds the system singular, that call goes
 through ``fn.fit`` on the same data, which names the knot spans without data
 or solves by QR where the system allows it (as for any tensor fit).  Streamed
 points (:class:`funcnets.surface.stream.StreamedPoints`) are the same calls on
-another source: each sums the block's normal equations over one pass
-(:func:`~funcnets.learn.tensor.tensor_normal_equations`) and solves them
-(:meth:`~funcnets.learn.tensor.TensorBlock.solve_normal`, as the streamed ``fn.fit`` does).
+another source, solved by the streamed ``fn.fit``'s own passes
+(:func:`funcnets.learn.solvers.streamed.solve_block`): one pass sums the
+block's normal equations, chunk by chunk or block by block on Dask, and
+:meth:`~funcnets.learn.tensor.TensorBlock.solve_normal` solves them.
 
 Examples
 --------
@@ -50,12 +51,10 @@ from .._blas import blas_threads
 from .._progress import progress
 from .._validation import check_int
 from ..errors import SingularSystemError
-from ..learn.sources.protocol import WEIGHTS, Sums
-from ..learn.solvers.lstsq import MAX_CONDITION
 from ..learn.solvers.problem import check_problem
 from ..learn.solvers.registry import learner_for
+from ..learn.solvers.streamed import ChunkJob, solve_block
 from ..learn.solvers.system import smoothing_diagnostics
-from ..learn.tensor import tensor_normal_equations
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
 from .fit_check import check_fit_to_points
@@ -133,10 +132,10 @@ class SurfaceLearner:
         self.energy = self.problem.energy
 
     def __call__(self, data):
+        if data.source is not None:
+            return self._from_source(data)
         held = None if self.constraints is None else self.constraints.over(self.form.spec.constants,
                                                                             data.dim)
-        if data.source is not None:
-            return self._from_source(data, held)
         values = {"s": data.s, "t": data.t, "P": data.values}
         design = self.block.design(self.form, values)  # built once: for the solve and the errors
         try:
@@ -148,28 +147,22 @@ class SurfaceLearner:
         errors = sol.errors or self.block.errors(self.form, coef, values, self.grid, design=design)
         return self._surface(self.block.control_net(self.form, coef), errors["P"], _diagnostics(sol))
 
-    def _from_source(self, data, held):
-        """The surface for streamed points: the block's normal equations summed in one pass, solved.
+    def _from_source(self, data):
+        """The surface for streamed points: the streamed ``fn.fit``'s solve of the block
+        (:func:`~funcnets.learn.solvers.streamed.solve_block`, one pass of normal equations).
 
         ``data.source`` yields chunks ``{"X", "s", "t"}`` (and weights); the
         penalty, the constraints and the mean taken out of a penalized solve
-        (``data.mean``, from the scan) are the in-memory solve's
-        (:meth:`~funcnets.learn.tensor_block.TensorBlock.solve`).  Errors at
+        (``data.mean``, from the scan) are the in-memory solve's.  Errors at
         the points are left to the caller (one more pass, for the final surface only).
         """
-        form, block = self.form, self.block
-        shift = None
-        if self.smoothing is not None:  # the scan's (weighted) mean, as TensorBlock.centred takes it
-            shift = block.shift(form, np.asarray(data.mean, dtype=float), 1.0)
-        sums = data.source.reduce(_NormalPass(form, block, shift, self.smoothing is None and held is None),
-                                  desc="points: normal equations")
-        for family, name in zip(block.families, block.inputs):
-            if name in sums:  # no penalty nor constraints: every knot span needs points, as in memory
-                form.given_bases[family].check_coverage_counts(sums[name])
+        problem = self.problem
+        job = ChunkJob(self.form, problem.penalty, problem.numeric, problem.energy, output="X", label="points")
+        coverage = self.smoothing is None and self.constraints is None
         with blas_threads(self.M * self.N, banded=True):
-            sol = block.solve_normal(form, sums["normal"], MAX_CONDITION, self.smoothing, held, self.energy, shift,
-                                     lambda c: data.source.reduce(_GradientPass(self, c), desc="points: refine"))
-        return self._surface(block.control_net(form, sol.coefficients), {}, _diagnostics(sol))
+            sol = solve_block(job, data.source, problem.max_condition, (np.asarray(data.mean, dtype=float), 1.0),
+                              coverage)
+        return self._surface(self.block.control_net(self.form, sol.coefficients), {}, _diagnostics(sol))
 
     def _through_fit(self, data):
         """``fn.fit`` on the same data: its coverage check names empty knot spans, or it solves by QR."""
@@ -199,52 +192,6 @@ def shared_learner(U, V, degree, layout, smoothing=None, roughness="auto"):
 @lru_cache(maxsize=64)
 def _shared_learner(U, V, degree, layout, smoothing, roughness):
     return SurfaceLearner(np.frombuffer(U), np.frombuffer(V), degree, layout, smoothing, None, roughness)
-
-
-class _NormalPass:
-    """One chunk's share of the block's normal equations (and, where asked, its knot-span counts).
-
-    Picklable: on a Dask cluster it runs on the workers; locally, on the chunks in threads.
-    """
-
-    threadsafe = True  # (funcnets.learn.sources.protocol.in_order)
-
-    def __init__(self, form, block, shift, counts):
-        self.form, self.block, self.shift, self.counts = form, block, shift, counts
-
-    def __call__(self, chunk):
-        Bs, Bt = self.block.design(self.form, chunk).scattered
-        values = _values(chunk) if self.shift is None else self.shift.remove(_values(chunk))
-        out = Sums(normal=tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS)))
-        if self.counts:
-            for family, name in zip(self.block.families, self.block.inputs):
-                out[name] = self.form.given_bases[family].coverage_counts(chunk[name])
-        return out
-
-
-class _GradientPass:
-    """``A^T W (z - A c)`` of one chunk, ``(M N, d)`` in natural order: the refinement step's residual.
-
-    The ``h`` of the residuals' normal equations (one more pass, for an ill-conditioned plain solve).
-    """
-
-    threadsafe = True  # (funcnets.learn.sources.protocol.in_order)
-
-    def __init__(self, learner, c):
-        self.form, self.block = learner.form, learner.block
-        self.surface = BSplineSurface._trusted(c.reshape(learner.M, learner.N, -1), learner.knots,
-                                               learner.degree, {})
-
-    def __call__(self, chunk):
-        Bs, Bt = self.block.design(self.form, chunk).scattered
-        residual = _values(chunk) - self.surface(chunk["s"], chunk["t"])
-        return tensor_normal_equations(Bs, Bt, residual, chunk.get(WEIGHTS)).h
-
-
-def _values(chunk):
-    """A chunk's points as ``(n, d)``."""
-    X = np.asarray(chunk["X"], dtype=float)
-    return X[:, None] if X.ndim == 1 else X
 
 
 def _diagnostics(sol):

@@ -89,7 +89,7 @@ from .system import (column_labels, coverage_counts, covered, fix_gauge, resolve
                      tensor_constraints)
 from .system import FormSystem
 
-__all__ = ["Passes", "error_pass", "error_sums", "summarize_errors", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
+__all__ = ["Passes", "ChunkJob", "solve_block", "error_pass", "error_sums", "summarize_errors", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
            "IterableSource", "Sums", "Range", "StreamErrors", "CHUNK_ROWS", "WEIGHTS"]
 
 
@@ -106,7 +106,7 @@ class Passes:
 
     def __init__(self, problem, source):
         self.problem, self.source, self.form = problem, source, problem.form
-        self.job = _Job(problem.form, problem.penalty, problem.numeric, problem.energy)
+        self.job = ChunkJob(problem.form, problem.penalty, problem.numeric, problem.energy)
         self.data = None
 
     def attach(self):
@@ -118,17 +118,13 @@ class Passes:
 
     def solve(self, structured, coverage):
         job, source, scan, form = self.job, self.source, self.scan, self.form
-        if job.tensor_path and job.penalty is not None:  # the scan's mean, as TensorBlock.centred takes it
-            job.shift = form.tensor.shift(form, scan["output_sum"], scan["weight_sum"])
+        if structured:
+            return solve_block(job, source, self.problem.max_condition, (scan["output_sum"], scan["weight_sum"]),
+                               coverage)
         job.coverage = coverage
         sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
-        solve = functools.partial(self._solve_tensor if structured else self._solve_normal, sums)
         counts = (lambda keys: {k: c for k, c in sums["counts"].items() if k in keys}) if coverage else None
-        return covered(form, counts, solve, structured)
-
-    def _solve_tensor(self, sums):
-        refine = functools.partial(_refinement_pass, self.job, self.source)
-        return self.job.solve_tensor(sums["normal"], self.problem.max_condition, refine)
+        return covered(form, counts, functools.partial(self._solve_normal, sums), structured)
 
     def _solve_normal(self, sums):
         job, source, scan, form = self.job, self.source, self.scan, self.form
@@ -189,19 +185,56 @@ def _root_system(G):
 
 
 def _refinement_pass(job, source, coef):
-    return source.reduce(functools.partial(job.gradient, coef), desc=f"{job.form.spec.name}: refine")
+    return source.reduce(_threaded(job.gradient, coef, threads=job.tensor_path), desc=f"{job.label}: refine")
+
+
+def solve_block(job, source, max_condition, mean=None, coverage=False):
+    """A tensor block learned from ``source`` in one pass: its normal equations summed over the chunks, solved.
+
+    The one streamed solve of a tensor block, for ``fn.fit`` on a streamed
+    source (:class:`Passes`) and for every solve of a surface fit on streamed
+    points (:class:`funcnets.surface.learner.SurfaceLearner`, each foot-point
+    round).  ``job`` is the block's :class:`ChunkJob` (its penalty, coefficient
+    constraints, energy and output column); ``mean``: the summed
+    :func:`~funcnets.learn.tensor.mean_sums` ``(total, weight)`` of the
+    output, taken out of a penalized solve as in memory
+    (:meth:`~funcnets.learn.tensor.TensorBlock.centred`); ``coverage``: count
+    the points under each basis function, for the check that names empty knot
+    spans should the solve find the system singular
+    (:func:`~funcnets.learn.solvers.system.covered`).  An ill-conditioned
+    plain solve refines once, one more pass (``A^T W r``).  The passes run on
+    the chunks in threads (:func:`~funcnets.learn.sources.protocol.in_order`),
+    summed in the chunks' order.
+    """
+    form, tensor = job.form, job.form.tensor
+    job.shift = None if job.penalty is None or mean is None else tensor.shift(form, *mean)
+    job.coverage = coverage
+    sums = source.reduce(_threaded(job.normal), desc=f"{job.label}: normal equations")
+    counts = (lambda keys: {k: c for k, c in sums["counts"].items() if k in keys}) if coverage else None
+    refine = functools.partial(_refinement_pass, job, source)
+    return covered(form, counts, lambda: job.solve_tensor(sums["normal"], max_condition, refine), True)
+
+
+def _threaded(step, *args, threads=True):
+    """``step(*args, chunk)`` as one pass's function; ``threads``: safe to run on the chunks in threads."""
+    func = functools.partial(step, *args)
+    func.threadsafe = threads  # (funcnets.learn.sources.protocol.in_order)
+    return func
 
 
 # ------------------------------------------------------------- per-chunk work
-class _Job:
+class ChunkJob:
     """What every pass computes on one chunk; picklable, so that it runs on Dask workers too."""
 
-    def __init__(self, form, penalty, numeric=None, energy=2):
+    def __init__(self, form, penalty, numeric=None, energy=2, output=None, label=None):
         self.form, self.penalty, self.numeric, self.energy = form, penalty, numeric, energy
         self.shift = None  # the tensor output's mean, taken out of a penalized solve (set after the scan)
         self.coverage = False  # whether the normal-equations pass counts the data under each basis
         self.tensor_path = form.tensor is not None
         self.names = list(form.spec.inputs) + list(form.spec.outputs)
+        # the chunks' column of the tensor output ("X": a surface's points), and the progress bars' name
+        self.output = output or (form.tensor.output if self.tensor_path else None)
+        self.label = label or form.spec.name
 
     # -- pass 1: scan ---------------------------------------------------------------
     def scan(self, chunk):
@@ -255,10 +288,8 @@ class _Job:
     def normal(self, chunk):
         out = Sums(counts=coverage_counts(self.form, _data(chunk)) if self.coverage else Sums())
         if self.tensor_path:
-            tensor = self.form.tensor
-            Bs, Bt = tensor.design(self.form, chunk).scattered
-            values = chunk[tensor.output] if self.shift is None else self.shift.remove(chunk[tensor.output])
-            out["normal"] = tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
+            values = chunk[self.output] if self.shift is None else self.shift.remove(chunk[self.output])
+            out["normal"] = self._tensor_sums(chunk, values)
             return out
         system, weights = self._system(chunk)
         out["G"], out["h"], out["bb"] = normal_equations(system, weights)
@@ -308,13 +339,17 @@ class _Job:
 
     # -- pass 3: refinement -------------------------------------------------------------
     def gradient(self, coef, chunk):
-        if self.tensor_path:
-            r = _tensor_residual(self.form, coef, chunk)
-            if WEIGHTS in chunk:
-                r = r * chunk[WEIGHTS][:, None]
-            return self.form.tensor.transpose_times(self.form, chunk, r)  # (M N, d), natural order i * N + j
+        if self.tensor_path:  # (M N, d), natural order i * N + j
+            values = np.asarray(chunk[self.output], dtype=float)
+            residual = values.reshape(len(values), -1) - self.form.tensor.predict(self.form, coef, chunk)
+            return self._tensor_sums(chunk, residual).h
         system, weights = self._system(chunk)
         return _gradient(system, coef, weights)
+
+    def _tensor_sums(self, chunk, values):
+        """The block's :class:`~funcnets.learn.tensor.TensorNormal` of ``values`` on the chunk's points."""
+        Bs, Bt = self.form.tensor.design(self.form, chunk).scattered
+        return tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
 
 def error_pass(form, coef, vector, source):
     """The error pass over ``source`` (arrays in memory: one chunk): the summed :func:`error_sums`
@@ -356,12 +391,6 @@ def summarize_errors(form, errors):
     if prediction is not None:  # an implicit output whose function could not be inverted
         residual = {name: {**stats, "residual": True} for name, stats in residual.items()}
     return residual
-
-
-def _tensor_residual(form, coef, chunk):
-    """``values - prediction`` of a tensor block on a chunk, ``(n, d)``."""
-    values = np.asarray(chunk[form.tensor.output], dtype=float)
-    return values.reshape(len(values), -1) - form.tensor.predict(form, coef, chunk)
 
 
 def _prediction_errors(fitted, chunk):

@@ -234,14 +234,6 @@ class TensorBlock:
             return None
         return Shift(unit, np.ravel(total) / weight)
 
-    def transpose_times(self, form, data, r):
-        """``A^T r`` of the block's design ``A`` (rows ``f_i(s) g_j(t)``) on ``data``, for ``r``
-        ``(n, d)``: an ``(M N, d)`` array in the natural order ``i * N + j``."""
-        Bs, Bt = (sparse.csr_array(B) for B in self.design(form, data))
-        r = np.asarray(r, dtype=float).reshape(Bs.shape[0], -1)
-        return np.stack([np.asarray((Bs.T @ (sparse.diags_array(r[:, k]) @ Bt)).todense()).ravel()
-                         for k in range(r.shape[1])], axis=1)
-
     def penalty_matrix(self, form, energy=2, weight="gcv"):
         """``{name: matrix}``: the thin-plate energies of the block's surface that this weight may use.
 
