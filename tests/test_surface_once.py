@@ -143,3 +143,27 @@ def test_the_streamed_rounds_give_the_in_memory_surface(cloud):
     for key in ("rms_error", "mean_error", "max_error"):
         assert streamed.metadata[key] == pytest.approx(memory.metadata[key], rel=1e-8)
     assert streamed.parameters is None and memory.parameters is not None  # streamed: the points not kept
+
+
+def test_a_streamed_surface_is_solved_by_the_streamed_fits_passes(cloud, monkeypatch):
+    """Every solve of a streamed surface fit (the first and each foot-point round) is the streamed
+    ``fn.fit``'s :func:`~funcnets.learn.solvers.streamed.solve_block` over the points; the
+    control net of the final round equals ``fn.fit`` on an ArraySource at those parameters."""
+    from funcnets.learn.solvers import streamed
+
+    solved = []  # the points and their parameters at each solve
+
+    def solve_block(job, source, *args):
+        chunks = list(source.chunks())
+        solved.append({k: np.concatenate([c[col] for c in chunks]) for k, col in (("s", "s"), ("t", "t"), ("P", "X"))})
+        return streamed.solve_block(job, source, *args)
+
+    monkeypatch.setattr(learner, "solve_block", solve_block)
+    source = _CountedPasses(cloud)
+    surf = fn.surface.fit_surface(source, params="plane", size=(8, 7), smoothing=1e-4, iterations=ROUNDS)
+    assert len(solved) == 1 + ROUNDS
+    data = solved[-1]
+    family = learner.spline_family(*surf.knots, surf.degree)
+    fitted = fn.fit(surface_network(8, 7), ArraySource(data, chunk_rows=1000), family, penalty=1e-4)
+    P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(8, 7, 3)
+    np.testing.assert_allclose(surf.control_points, P, rtol=0, atol=1e-10)
