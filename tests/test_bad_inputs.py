@@ -1076,6 +1076,15 @@ def _(tmp_path):
     fn.fit(henon_spec(), chunks, bases=fn.bases.Polynomial(2), weights=[w[:25], w[25:]])
 
 
+@case("fit, streamed: a chunk's weights of the wrong shape", fn.DataError,
+      "The 'weights' parameter of fit must be one number per sample: a chunk of 25 samples got weights of "
+      "shape (24,).")
+def _(tmp_path):
+    data, w = henon_data(), np.ones(50)
+    chunks = [{k: v[:25] for k, v in data.items()}, {k: v[25:] for k, v in data.items()}]
+    fn.fit(henon_spec(), chunks, bases=fn.bases.Polynomial(2), weights=[w[:25], w[26:]])
+
+
 @case("fit: training values beyond a B-spline's given domain", fn.DataError,
       "is defined on [0, 1] but the training values reach [-0.99")
 def _(tmp_path):
@@ -1877,6 +1886,14 @@ def _(tmp_path):
 def _(tmp_path):
     X, w = np.random.default_rng(0).random((100, 3)), np.where(np.arange(100) == 60, -3.0, 1.0)
     fit_surface(lambda: iter([X[:50], X[50:]]), params="xy", size=4, weights=lambda: iter([w[:50], w[50:]]))
+
+
+@case("surface, streamed: a chunk's weights of the wrong shape", fn.DataError,
+      "The 'weights' parameter of fit_surface must be one number per point: a chunk of 50 points got "
+      "weights of shape (49,).")
+def _(tmp_path):
+    X, w = np.random.default_rng(0).random((100, 3)), np.ones(100)
+    fit_surface(lambda: iter([X[:50], X[50:]]), params="xy", size=4, weights=lambda: iter([w[:49], w[50:]]))
 
 
 @case("surface: all weights zero", fn.DataError,

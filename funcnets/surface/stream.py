@@ -73,11 +73,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .._progress import progress
-from .._validation import WeightTally, check_int
+from .._validation import check_int
 from ..errors import DataError, ParameterError
 from ..learn.chunked import (CHUNK_ROWS, WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, StreamErrors,
                              Sums, is_dask)
 from ..learn.sources import DaskSource  # (imports dask only when a dask array is fitted)
+from ..learn.sources.protocol import chunk_weights
 from .fit_check import Box, check_fit
 from .learner import fit_data, fit_in_memory
 from .parameterize import (Moments, PlaneFrame, choose_scattered, foot_points, hull_vertices, plane_axes,
@@ -297,10 +298,7 @@ def _scan(chunk):
     out["moments"], out["box"] = Moments.of(X), Box.of(X)
     if WEIGHTS in chunk:
         w = chunk[WEIGHTS]
-        if w.shape != (len(X),):
-            raise DataError(f"The 'weights' parameter of fit_surface must be one number per point: a "
-                            f"chunk of {len(X)} points got weights of shape {w.shape}.")
-        out["weights"] = WeightTally.of(w)
+        out["weights"] = chunk_weights(chunk, len(X), "fit_surface", "point")
         out["weight_sum"], out["weighted_sum"] = float(np.sum(w)), w @ X  # the weighted mean
     return out
 

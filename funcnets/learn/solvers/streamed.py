@@ -74,13 +74,12 @@ import types
 
 import numpy as np
 
-from ..._validation import WeightTally
 from ...errors import DataError, FitError, ParameterError
 from ..fitted import FittedNetwork
 from ..form.linear_form import _resolve_bases
 from ..form.step4 import free_directions, rank
 from ..sources.arrays import CHUNK_ROWS, ArraySource, IterableSource, as_source, is_streamed
-from ..sources.protocol import WEIGHTS, ChunkSource, Range, StreamErrors, Sums, _Trailing, is_dask
+from ..sources.protocol import WEIGHTS, ChunkSource, chunk_weights, Range, StreamErrors, Sums, _Trailing, is_dask
 from ..tensor import tensor_normal_equations
 from ..tensor._block import mean_sums
 from .problem import check_finite, check_names, check_rows, check_samples
@@ -246,12 +245,7 @@ class ChunkJob:
             out["nonfinite"][name] = int(np.sum(~np.isfinite(chunk[name])))
             out["trailing"][name] = _Trailing(name, chunk[name].shape[1:])
         if WEIGHTS in chunk:
-            w = chunk[WEIGHTS]
-            if w.shape != (n,):
-                raise DataError(
-                    f"The 'weights' parameter of fit must be one number per sample: a chunk of "
-                    f"{n} samples got weights of shape {w.shape}.")
-            out["weights"] = WeightTally.of(w)
+            out["weights"] = chunk_weights(chunk, n, "fit", "sample")
         if sum(out["nonfinite"].values()) == 0:
             out["ranges"] = self._ranges(chunk)
             if self.tensor_path:  # for the output's (weighted) mean, taken out before a penalized solve

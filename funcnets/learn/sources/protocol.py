@@ -20,11 +20,11 @@ import numpy as np
 
 from ..._blas import cores, one_thread
 from ..._progress import progress
-from ..._validation import is_complex
+from ..._validation import WeightTally, is_complex
 from ...errors import DataError
 from ..tensor import ErrorStats
 
-__all__ = ["ChunkSource", "WEIGHTS", "is_dask", "float_array", "Sums", "Range", "StreamErrors"]
+__all__ = ["ChunkSource", "WEIGHTS", "is_dask", "float_array", "chunk_weights", "Sums", "Range", "StreamErrors"]
 
 #: The key under which a chunk carries its samples' weights.
 WEIGHTS = "(weights)"
@@ -47,6 +47,16 @@ def float_array(value, name, copy=True):
     except (TypeError, ValueError) as err:
         raise DataError(f"The data entry '{name}' must be a numeric array of equal-length rows "
                         f"({err}).") from None
+
+
+def chunk_weights(chunk, n, owner, per):
+    """The :class:`~funcnets._validation.WeightTally` of a chunk's weights, one for each of its
+    ``n`` samples (else a DataError): the scans of ``fit`` and ``fit_surface`` check them so."""
+    w = chunk[WEIGHTS]
+    if w.shape != (n,):
+        raise DataError(f"The 'weights' parameter of {owner} must be one number per {per}: a chunk of {n} "
+                        f"{per}s got weights of shape {w.shape}.")
+    return WeightTally.of(w)
 
 
 class ChunkSource(abc.ABC):
