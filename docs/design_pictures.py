@@ -263,6 +263,7 @@ STAGES = (
     Rule(_REGISTRY, "funcnets.learn.solvers.registry", nests=(_FORM, _BLOCK, _SOLVE)),
     Rule(_REGISTRY, "funcnets.learn.solvers.problem", ("check_problem",), nests=()),
     Rule(_BLOCK, "funcnets.learn.solvers.learners", ("TensorBlockLeastSquares.solve",), nests=(_SOLVE,)),
+    Rule(_BLOCK, "funcnets.learn.solvers.system", ("covered",), nests=(_SOLVE,)),  # the block's solve, checked
     Rule(_FORM, "funcnets.learn.form"),
     Rule(_FORM, "funcnets.learn.smoothing._penalty"),
     Rule(_FORM, "funcnets.bases"),

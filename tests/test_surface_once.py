@@ -167,3 +167,20 @@ def test_a_streamed_surface_is_solved_by_the_streamed_fits_passes(cloud, monkeyp
     fitted = fn.fit(surface_network(8, 7), ArraySource(data, chunk_rows=1000), family, penalty=1e-4)
     P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(8, 7, 3)
     np.testing.assert_allclose(surf.control_points, P, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("streamed", [False, True], ids=["in memory", "streamed"])
+def test_a_surface_without_data_in_some_knot_spans_is_refused_by_the_one_coverage_check(cloud, counts, streamed):
+    """A singular solve names the empty knot spans by fn.fit's coverage check (system.covered),
+    without a second check of the points or a second linear form (no fall-back to ``fn.fit``)."""
+    rng = np.random.default_rng(1)
+    s, t = 0.55 * rng.random(len(cloud)), rng.random(len(cloud))  # no point at s > 0.55
+    if streamed:
+        halves = lambda v: lambda: iter([v[:1500], v[1500:]])  # noqa: E731
+        points, params = halves(cloud), (halves(s), halves(t))
+    else:
+        points, params = cloud, (s, t)
+    with pytest.raises(fn.BasisError, match="has no data in the knot spans") as refused:
+        fn.surface.fit_surface(points, params=params, size=(10, 4), iterations=0)
+    assert "knot spans [0.5714, 0.7143), [0.7143, 0.8571), [0.8571, 1) of the domain [0, 1]" in str(refused.value)
+    assert counts == ({"LinearForm": 1, "chunks checked": 2} if streamed else {"LinearForm": 1, "points checked": 1})

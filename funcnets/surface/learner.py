@@ -19,9 +19,9 @@ roughness penalties once; each call builds only the design matrices for the
 current ``(s, t)`` and runs the chosen learner's solve again.  The foot-point rounds of a ``"plane"`` fit
 (:func:`fit_data`) are such calls: one linear form, one penalty per energy and
 one check of the points (:mod:`funcnets.surface.problem`), however many
-rounds.  Where the structured solve finds the system singular, that call goes
-through ``fn.fit`` on the same data, which names the knot spans without data
-or solves by QR where the system allows it (as for any tensor fit).  Streamed
+rounds.  Where the structured solve finds the system singular, the coverage
+check of ``fn.fit`` (:func:`funcnets.learn.solvers.system.covered`) names the
+knot spans without data, as for any tensor fit.  Streamed
 points (:class:`funcnets.surface.stream.StreamedPoints`) are the same calls on
 another source, solved by the streamed ``fn.fit``'s own passes
 (:func:`funcnets.learn.solvers.streamed.solve_block`): one pass sums the
@@ -42,6 +42,7 @@ Examples
 ((5, 5, 1), True)
 """
 
+import functools
 from dataclasses import replace
 from functools import lru_cache
 
@@ -50,11 +51,10 @@ import numpy as np
 from .._blas import blas_threads
 from .._progress import progress
 from .._validation import check_int
-from ..errors import SingularSystemError
 from ..learn.solvers.problem import check_problem
 from ..learn.solvers.registry import learner_for
 from ..learn.solvers.streamed import ChunkJob, solve_block
-from ..learn.solvers.system import smoothing_diagnostics
+from ..learn.solvers.system import coverage_counts, covered, smoothing_diagnostics
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
 from .fit_check import check_fit_to_points
@@ -62,7 +62,6 @@ from .problem import (FOOT_POINT_METHODS, check_enough, check_roughness, check_s
                       knot_specs, prepare_data)
 from .. import bases, models
 from ..simplify import simplify
-from ..learn import fit
 
 __all__ = ["SurfaceLearner", "shared_learner", "surface_network", "learn_control_points", "fit_data", "fit_in_memory",
            "learner_meta"]
@@ -130,6 +129,8 @@ class SurfaceLearner:
         self.form.attach_bases(self.family, {}, refit=False)  # B-splines on given knots: fitted
         self.block = self.form.tensor  # its penalties come from roughness.py's cache, built once per knots
         self.energy = self.problem.energy
+        # no penalty nor constraints: a singular solve names the knot spans without data, as fn.fit's
+        self.coverage = smoothing is None and constraints is None
 
     def __call__(self, data):
         if data.source is not None:
@@ -138,11 +139,10 @@ class SurfaceLearner:
                                                                             data.dim)
         values = {"s": data.s, "t": data.t, "P": data.values}
         design = self.block.design(self.form, values)  # built once: for the solve and the errors
-        try:
-            with blas_threads(self.M * self.N, banded=True):
-                sol = self.learner.solve(self.problem, values, data.weights, design, held)
-        except SingularSystemError:
-            return self._through_fit(data)
+        counts = functools.partial(coverage_counts, self.form, values) if self.coverage else None
+        with blas_threads(self.M * self.N, banded=True):
+            sol = covered(self.form, counts,
+                          lambda: self.learner.solve(self.problem, values, data.weights, design, held), True)
         coef = np.asarray(sol.coefficients, dtype=float)
         errors = sol.errors or self.block.errors(self.form, coef, values, self.grid, design=design)
         return self._surface(self.block.control_net(self.form, coef), errors["P"], _diagnostics(sol))
@@ -158,19 +158,10 @@ class SurfaceLearner:
         """
         problem = self.problem
         job = ChunkJob(self.form, problem.penalty, problem.numeric, problem.energy, output="X", label="points")
-        coverage = self.smoothing is None and self.constraints is None
         with blas_threads(self.M * self.N, banded=True):
             sol = solve_block(job, data.source, problem.max_condition, (np.asarray(data.mean, dtype=float), 1.0),
-                              coverage)
+                              self.coverage)
         return self._surface(self.block.control_net(self.form, sol.coefficients), {}, _diagnostics(sol))
-
-    def _through_fit(self, data):
-        """``fn.fit`` on the same data: its coverage check names empty knot spans, or it solves by QR."""
-        fitted = fit(self.network, data={"s": data.s, "t": data.t, "P": data.values},
-                     bases=self.family, weights=data.weights, grid=self.grid,
-                     penalty=self.smoothing, constraints=self.constraints, roughness=self.roughness)
-        P = np.asarray(fitted.coefficients("P"), dtype=float).reshape(self.M, self.N, data.dim)
-        return self._surface(P, fitted.training_errors.get("P", {}), fitted.diagnostics)
 
     def _surface(self, P, errors, diagnostics):
         meta = learner_meta(errors, diagnostics, self.smoothing, self.constraints, self.roughness)

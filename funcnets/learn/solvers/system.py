@@ -131,7 +131,7 @@ def covered(form, counts, solve, structured):
         return solve()
     every = {**form.bases, **form.given_bases}
     later = set(form.tensor.families) if structured else set()
-    for name, count in counts(set(every) - later).items():
+    for name, count in (counts(set(every) - later) if set(every) - later else {}).items():
         every[name].check_coverage_counts(count)
     try:
         return solve()
