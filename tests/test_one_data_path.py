@@ -189,3 +189,34 @@ def test_a_fitted_tensor_block_in_memory_takes_no_coverage_counts(monkeypatch):
     assert calls == []
     fn.fit(model, ArraySource(data, chunk_rows=1000), basis)  # the normal-equations pass counts per chunk
     assert len(calls) == 2 * 3
+
+
+def test_a_gridded_block_by_a_linear_program_is_its_scattered_rows():
+    """minimax and L1 read every row at once: a grid goes to the linear program as its n_s n_t
+    scattered rows (system.expand_grid).  Oracle: scipy's linprog on the Kronecker design,
+    for the optimal objective (the coefficients of an LP optimum need not be unique)."""
+    from scipy.optimize import linprog
+
+    s, t = np.linspace(0, 1, 9), np.linspace(0, 1, 7)
+    S, T = np.meshgrid(s, t, indexing="ij")
+    Z = np.sin(2 * S) + T**2
+    model = fn.simplify(fn.models.tensor_product_surface(3, 3))
+    family = {"f": bases.BSpline(4, domain=(0.0, 1.0)), "f*": bases.BSpline(4, domain=(0.0, 1.0))}
+    A = np.kron(family["f"].dense_design_matrix(s), family["f*"].dense_design_matrix(t))  # row a * 7 + b
+    z = Z.ravel()
+    for method in ("minimax", "l1"):
+        fitted = fn.fit(model, {"s": s, "t": t, "P": Z}, family, grid=True, method=method)
+        residual = z - fitted.predict(s=S.ravel(), t=T.ravel())
+        n, p = A.shape
+        if method == "minimax":  # min e subject to |A c - z| <= e
+            cost = np.r_[np.zeros(p), 1.0]
+            bound = np.block([[A, -np.ones((n, 1))], [-A, -np.ones((n, 1))]])
+            achieved = np.max(np.abs(residual))
+        else:  # min sum e subject to |A c - z| <= e
+            cost = np.r_[np.zeros(p), np.ones(n)]
+            bound = np.block([[A, -np.eye(n)], [-A, -np.eye(n)]])
+            achieved = np.sum(np.abs(residual))
+        oracle = linprog(cost, A_ub=bound, b_ub=np.r_[z, -z], bounds=[(None, None)] * p + [(0, None)] * (len(cost) - p))
+        assert oracle.status == 0
+        assert achieved == pytest.approx(oracle.fun, rel=1e-7, abs=1e-12)
+        assert fitted.diagnostics["objective"][0] == pytest.approx(oracle.fun, rel=1e-7)

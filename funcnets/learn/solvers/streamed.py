@@ -88,7 +88,8 @@ from .system import (column_labels, coverage_counts, covered, fix_gauge, resolve
                      tensor_constraints)
 from .system import FormSystem
 
-__all__ = ["Passes", "ChunkJob", "solve_block", "error_pass", "error_sums", "summarize_errors", "solve_normal", "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
+__all__ = ["Passes", "ChunkJob", "solve_block", "error_pass", "error_sums", "summarize_errors", "solve_normal",
+           "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
            "IterableSource", "Sums", "Range", "StreamErrors", "CHUNK_ROWS", "WEIGHTS"]
 
 

@@ -291,8 +291,7 @@ class TensorBlock:
 class TensorDesign:
     """The design matrices of a tensor block on some data, built when first asked for.
 
-    ``Bs, Bt = design`` (or ``design[0]``, ``design[1]``) gives the two
-    matrices, built once from the bases' ``design_matrix``.  :attr:`rows`
+    ``Bs, Bt = design`` gives the two matrices, built once from the bases' ``design_matrix``.  :attr:`rows`
     is the pair of :class:`~funcnets.bases.bspline_kernels.SplineRows` (the
     points, checked against the bases' domains) from which the compiled
     kernels compute the basis values, so that a scattered fit never builds
@@ -337,9 +336,6 @@ class TensorDesign:
 
     def __iter__(self):
         return iter(self._build())
-
-    def __getitem__(self, k):
-        return self._build()[k]
 
     def __len__(self):
         return 2
@@ -399,8 +395,6 @@ def mean_sums(values, weights=None, lead=1):
     values = np.asarray(values, dtype=float)
     flat = values.reshape(int(np.prod(values.shape[:lead])), -1)
     w = np.ones(len(flat)) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
-    if w.shape != flat.shape[:1]:
-        w = np.ones(len(flat))
     return w @ flat, float(np.sum(w))
 
 
