@@ -1923,6 +1923,18 @@ def _(tmp_path):
     fit_surface(np.sin(x[disk]) * y[disk], params=(x[disk], y[disk]), size=12)
 
 
+@case("surface: a negative smoothing weight", fn.ParameterError,
+      "The 'smoothing' parameter of fit_surface must be None, a float >= 0 or 'gcv'. Got -0.5 instead.")
+def _(tmp_path):
+    fit_surface(np.random.default_rng(0).random((100, 3)), params="xy", size=4, smoothing=-0.5)
+
+
+@case("select_surface: a smoothing weight that is no number", fn.ParameterError,
+      "The 'smoothing' parameter of select_surface must be None, a float >= 0 or 'gcv'. Got 'auto' instead.")
+def _(tmp_path):
+    fn.surface.select_surface(np.random.default_rng(0).random((100, 3)), params="xy", smoothing="auto")
+
+
 @case("surface: a smoothing weight that overflows", fn.DataError,
       "The penalty weight 1e+308 is too large: weight times the penalty's entries")
 def _(tmp_path):

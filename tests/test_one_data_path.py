@@ -220,3 +220,13 @@ def test_a_gridded_block_by_a_linear_program_is_its_scattered_rows():
         assert oracle.status == 0
         assert achieved == pytest.approx(oracle.fun, rel=1e-7, abs=1e-12)
         assert fitted.diagnostics["objective"][0] == pytest.approx(oracle.fun, rel=1e-7)
+
+
+def test_a_zero_dimensional_array_is_a_penalty_weight_as_for_fit_surface():
+    """One check of a smoothing weight (solvers.problem.check_smoothing_weight) for fit's ``penalty``
+    and fit_surface's ``smoothing``: a 0-d array is its number in both."""
+    kind, model, data, basis, options, names = CASES[IDS.index("additive, constrained")]
+    by_array = fn.fit(model, data, basis, penalty=np.array(1e-3), **options)
+    by_float = fn.fit(model, data, basis, penalty=1e-3, **options)
+    assert by_array.diagnostics["penalty"] == by_float.diagnostics["penalty"] == 1e-3
+    _close(by_array.coefficients("f_1"), by_float.coefficients("f_1"), 0.0)

@@ -16,7 +16,6 @@ without validating the points again.
 * :func:`curve_constraints`: isoparametric curves as constraints on the net.
 """
 
-import numbers
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -25,6 +24,7 @@ from .._validation import MAX_BASIS, check_int, check_weights, is_complex
 from ..errors import DataError, ParameterError
 from ..learn.form.constraints import CoefficientConstraints
 from ..learn.smoothing._penalty import roughness_order
+from ..learn.solvers.problem import check_smoothing_weight
 from .bspline_surface import _degree_pair
 from .curve_constraints import isocurve_constraints
 from .som import som_parameters
@@ -225,17 +225,8 @@ def check_unit_interval(name, n_outside):
 
 
 def check_smoothing(smoothing, owner="fit_surface"):
-    """``smoothing`` checked: None, a finite float >= 0 or ``"gcv"``."""
-    if smoothing is None or (isinstance(smoothing, str) and smoothing == "gcv"):
-        return smoothing
-    if isinstance(smoothing, np.ndarray) and smoothing.ndim == 0 and smoothing.dtype.kind in "iuf":
-        smoothing = smoothing.item()  # a 0-d array: its number
-    ok = isinstance(smoothing, numbers.Real) and not isinstance(smoothing, bool)
-    if not ok or not np.isfinite(smoothing) or smoothing < 0:
-        raise ParameterError(
-            f"The 'smoothing' parameter of {owner} must be None, a number >= 0 or 'gcv'. "
-            f"Got {smoothing!r} instead.")
-    return float(smoothing)
+    """``smoothing`` checked: None, a finite float >= 0 or ``"gcv"`` (as ``fit``'s ``penalty``)."""
+    return check_smoothing_weight(smoothing, "smoothing", owner)
 
 
 def check_roughness(roughness, owner="fit_surface"):

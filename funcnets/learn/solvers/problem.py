@@ -47,7 +47,7 @@ from ..form.spec import ModelSpec
 from ...network import Network
 from ...simplify import simplify
 
-__all__ = ["Problem", "check_problem", "with_uniqueness", "check_data", "check_penalty",
+__all__ = ["Problem", "check_problem", "with_uniqueness", "check_data", "check_penalty", "check_smoothing_weight",
            "check_sample_weights", "check_names", "check_rows", "METHODS"]
 
 #: The solvers, by ``method=`` name.
@@ -156,16 +156,25 @@ def with_uniqueness(model):
     return simplify(model)
 
 
+def check_smoothing_weight(weight, name="penalty", owner="fit"):
+    """A roughness penalty's weight, checked: None, a finite number >= 0 (a float; a 0-d array
+    gives its number) or ``"gcv"``; the one check of ``fit(penalty=)`` and ``fit_surface(smoothing=)``."""
+    if weight is None or (isinstance(weight, str) and weight == "gcv"):
+        return weight
+    if isinstance(weight, np.ndarray) and weight.ndim == 0 and weight.dtype.kind in "iuf":
+        weight = weight.item()
+    if not (isinstance(weight, numbers.Real) and not isinstance(weight, bool) and np.isfinite(weight)
+            and weight >= 0):
+        raise ParameterError(
+            f"The '{name}' parameter of {owner} must be None, a float >= 0 or 'gcv'. Got {weight!r} instead.")
+    return float(weight)
+
+
 def check_penalty(penalty, method):
-    """``penalty=`` of fit: None, a float >= 0 or ``"gcv"``, least squares only."""
+    """``penalty=`` of fit: :func:`check_smoothing_weight`, least squares only."""
+    penalty = check_smoothing_weight(penalty)
     if penalty is None:
         return None
-    ok = penalty == "gcv" if isinstance(penalty, str) else (
-        isinstance(penalty, numbers.Real) and not isinstance(penalty, bool) and np.isfinite(penalty)
-        and penalty >= 0)
-    if not ok:
-        raise ParameterError(
-            f"The 'penalty' parameter of fit must be None, a float >= 0 or 'gcv'. Got {penalty!r} instead.")
     if method != "lstsq":
         raise ParameterError(
             f"The 'penalty' parameter of fit must be None with method={method!r} (penalties apply "
