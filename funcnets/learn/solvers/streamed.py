@@ -123,8 +123,7 @@ class Passes:
                                coverage)
         job.coverage = coverage
         sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
-        counts = (lambda keys: {k: c for k, c in sums["counts"].items() if k in keys}) if coverage else None
-        return covered(form, counts, functools.partial(self._solve_normal, sums), structured)
+        return covered(form, _counts(sums, coverage), functools.partial(self._solve_normal, sums), structured)
 
     def _solve_normal(self, sums):
         job, source, scan, form = self.job, self.source, self.scan, self.form
@@ -189,30 +188,26 @@ def _refinement_pass(job, source, coef):
 
 
 def solve_block(job, source, max_condition, mean=None, coverage=False):
-    """A tensor block learned from ``source`` in one pass: its normal equations summed over the chunks, solved.
+    """A tensor block from one pass over ``source`` (its normal equations summed over the chunks,
+    in threads), solved: the streamed ``fn.fit``'s (:class:`Passes`) and every solve of a surface
+    on streamed points (:class:`funcnets.surface.learner.SurfaceLearner`).
 
-    The one streamed solve of a tensor block, for ``fn.fit`` on a streamed
-    source (:class:`Passes`) and for every solve of a surface fit on streamed
-    points (:class:`funcnets.surface.learner.SurfaceLearner`, each foot-point
-    round).  ``job`` is the block's :class:`ChunkJob` (its penalty, coefficient
-    constraints, energy and output column); ``mean``: the summed
-    :func:`~funcnets.learn.tensor.mean_sums` ``(total, weight)`` of the
-    output, taken out of a penalized solve as in memory
-    (:meth:`~funcnets.learn.tensor.TensorBlock.centred`); ``coverage``: count
-    the points under each basis function, for the check that names empty knot
-    spans should the solve find the system singular
-    (:func:`~funcnets.learn.solvers.system.covered`).  An ill-conditioned
-    plain solve refines once, one more pass (``A^T W r``).  The passes run on
-    the chunks in threads (:func:`~funcnets.learn.sources.protocol.in_order`),
-    summed in the chunks' order.
+    ``job``: the block's :class:`ChunkJob`; ``mean``: the output's summed ``(total, weight)``,
+    taken out of a penalized solve as in memory (:meth:`~funcnets.learn.tensor.TensorBlock.centred`);
+    ``coverage``: count the points per knot span, for :func:`~funcnets.learn.solvers.system.covered`.
     """
     form, tensor = job.form, job.form.tensor
     job.shift = None if job.penalty is None or mean is None else tensor.shift(form, *mean)
     job.coverage = coverage
     sums = source.reduce(_threaded(job.normal), desc=f"{job.label}: normal equations")
-    counts = (lambda keys: {k: c for k, c in sums["counts"].items() if k in keys}) if coverage else None
     refine = functools.partial(_refinement_pass, job, source)
-    return covered(form, counts, lambda: job.solve_tensor(sums["normal"], max_condition, refine), True)
+    return covered(form, _counts(sums, coverage), lambda: job.solve_tensor(sums["normal"], max_condition, refine),
+                   True)
+
+
+def _counts(sums, coverage):
+    """The summed span counts of a normal-equations pass as :func:`covered` asks for them (None: no check)."""
+    return (lambda keys: {k: c for k, c in sums["counts"].items() if k in keys}) if coverage else None
 
 
 def _threaded(step, *args, threads=True):
