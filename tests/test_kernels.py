@@ -100,10 +100,10 @@ def test_bicubic_kernels_sum_as_the_general_ones(weighted):
         mom, rhs, bb = np.zeros((cells, width)), np.zeros((cells, 16, 3)), np.zeros(3)
         accumulate(*rows, n_t, Z, w, 0, mom, rhs, bb)
         sums.append((mom, rhs, bb))
-    c_local = np.random.default_rng(14).standard_normal((cells, 16, 3))
+    C = np.random.default_rng(14).standard_normal((len(U) - p - 1, len(U) - p - 1, 3))
     for residuals in (kernels._residual_bicubic, kernels._residual_general):
         rss, R, corr = np.zeros(3), np.zeros_like(Z), np.zeros((cells, 16, 3))
-        residuals(*rows, n_t, Z, np.sqrt(w), 0, c_local, rss, R, corr)
+        residuals(*rows, n_t, Z, np.sqrt(w), 0, C, rss, R, corr)
         sums.append((rss, R, corr))
     for fast, general in (sums[:2], sums[2:]):
         for a, b in zip(fast, general):
@@ -245,7 +245,7 @@ def test_residual_pass_gives_rss_errors_and_correction(use, monkeypatch, weighte
     split_points(monkeypatch, parts)  # 3: the residuals R of each part land in their own rows
     normal, cells, local = _accumulate(*scattered_inputs(SplineRows(s, U, p), SplineRows(t, V, q), Z, w))
     stats = ErrorStats()
-    rss, corr = cells.residuals(c[local], True, stats)
+    rss, corr = cells.residuals(c, True, stats)
     r = Z - A @ c
     np.testing.assert_allclose(rss, np.sum(W[:, None] * r * r, axis=0), rtol=1e-12)
     np.testing.assert_allclose(_scatter(local, corr, A.shape[1]), A.T @ (W[:, None] * r), rtol=0,
@@ -257,9 +257,9 @@ def test_residual_pass_gives_rss_errors_and_correction(use, monkeypatch, weighte
 
 
 @pytest.mark.parametrize("names_s, names_t, d, weighted", CASES)
-def test_accumulation_cell_by_cell_equals_dense_oracle(names_s, names_t, d, weighted):
-    """The accumulation in the order of the cells (large nets: their sums beyond a cache) gives the
-    dense normal equations, and the point-order accumulation's sums to rounding."""
+def test_accumulation_strip_by_strip_equals_dense_oracle(names_s, names_t, d, weighted):
+    """The accumulation strip by strip (large nets: their sums beyond a cache) gives the dense normal
+    equations, and the point-order accumulation's sums (each cell adds its points in their order)."""
     from funcnets.bases import _bspline_numba as kernels
 
     (U, p), (V, q) = KNOTS[names_s], KNOTS[names_t]
@@ -270,11 +270,11 @@ def test_accumulation_cell_by_cell_equals_dense_oracle(names_s, names_t, d, weig
     cells = (M - p) * (N - q)
     w = np.zeros(0) if w is None else w
     sums = []
-    for by_cells in (True, False):
+    for by_strips in (True, False):
         mom = np.zeros((cells, kernels.moments_width(p + 1, q + 1)))
         rhs, bb = np.zeros((cells, (p + 1) * (q + 1), d)), np.zeros(d)
         args = (s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb)
-        kernels._by_cells(*args) if by_cells else kernels._by_chunks(*args[:10], None, *args[10:], None, None)
+        kernels._by_strips(*args) if by_strips else kernels._by_chunks(*args[:10], None, *args[10:], None, None)
         sums.append((mom, rhs, bb))
     data, indices, indptr = kernels.cells_to_csr(sums[0][0], M, N, p + 1, q + 1)
     G = np.zeros((M * N, M * N))

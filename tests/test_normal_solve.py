@@ -186,3 +186,46 @@ def test_the_general_and_the_tensor_solves_agree_on_a_weighted_tensor_problem(il
     for sol in (general, tensor):
         np.testing.assert_allclose(A @ np.ravel(sol.coefficients), (A @ oracle)[:, 0], atol=1e-9)
     np.testing.assert_allclose(general.rss, tensor.rss, rtol=1e-8)
+
+
+def _tensor_gram(rng, M, N, n, squeeze):
+    """The Gram matrix of a cubic tensor fit to ``n`` random points, crowded toward s = 0 by ``squeeze``."""
+    knots = [np.r_[np.zeros(3), np.linspace(0, 1, K - 2), np.ones(3)] for K in (M, N)]
+    s, t = rng.random(n) ** squeeze, rng.random(n)
+    Bs, Bt = BSpline.design_matrix(s, knots[0], 3), BSpline.design_matrix(t, knots[1], 3)
+    return tensor_normal_equations(Bs, Bt, rng.random(n)).G
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_banded_condition_estimate_is_lapacks_one_norm_estimate(seed):
+    """The banded factorization's condition is ``sqrt`` of LAPACK's ``pocon`` estimate of ``cond_1(G)``
+    (the dense path's, from the same algorithm), a lower bound within a factor 3 of the exact
+    1-norm condition number (numpy), in at most 11 solves with the band."""
+    rng = np.random.default_rng(seed)
+    M, N = rng.integers(6, 18, 2)
+    G = _tensor_gram(rng, M, N, int(rng.integers(4, 20) * M * N), rng.uniform(0.5, 2.5))
+    dense = G.toarray()
+    factor = equations._banded(sp.csr_array(G))
+    lower, info = sla.lapack.dpotrf(dense, lower=1)
+    assert info == 0
+    rcond, _ = sla.lapack.dpocon(lower, np.max(np.abs(dense).sum(axis=0)), uplo="L")
+    assert factor.condition == pytest.approx(np.sqrt(1 / rcond), rel=1e-6)  # (rounding x cond(G))
+    exact = np.sqrt(np.linalg.cond(dense, 1))
+    assert exact / 3 <= factor.condition <= exact * (1 + 1e-6)
+    solves = []
+    equations.inverse_norm(lambda b: solves.append(1) or factor.solve(b), G.shape[0])
+    assert len(solves) <= 11
+
+
+def test_the_banded_factor_solves_in_the_narrower_order(monkeypatch):
+    """Reordered t-major (the narrower band) or not, the banded factor solves ``G`` and reports the
+    same condition as the dense path on the same matrix (``pocon``, 1-norm)."""
+    rng = np.random.default_rng(4)
+    G = _tensor_gram(rng, 30, 8, 4000, 1.0)  # M N = 240 unknowns: t-major is the narrower band
+    b = rng.standard_normal((240, 2))
+    monkeypatch.setattr(equations, "DENSE_LIMIT", 4)
+    banded = equations.factorize(G, ((4, 4), (30, 8)))
+    monkeypatch.setattr(equations, "DENSE_LIMIT", 400)
+    dense = equations.factorize(G, ((4, 4), (30, 8)))
+    np.testing.assert_allclose(banded.solve(b), np.linalg.solve(G.toarray(), b), rtol=1e-9)
+    assert banded.condition == pytest.approx(dense.condition, rel=1e-8)

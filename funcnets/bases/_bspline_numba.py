@@ -316,31 +316,32 @@ def _accumulate_general(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, 
 
 
 @_jit
-def _residual_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_local, rss, R, corr):
+def _residual_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, C, rss, R, corr):
     """Residuals of rows ``start + r`` (see :func:`residuals_params`); bicubic rows by
     :func:`_residual_bicubic` (the same sums, bit for bit)."""
     if val_s.shape[1] == 4 and val_t.shape[1] == 4:
-        _residual_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_local, rss, R, corr)
+        _residual_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, C, rss, R, corr)
     else:
-        _residual_general(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_local, rss, R, corr)
+        _residual_general(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, C, rss, R, corr)
 
 
 @_jit
-def _residual_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_local, rss, R, corr):
+def _residual_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, C, rss, R, corr):
     """:func:`_residual_general` for ``ks = kt = 4``, the row's 16 products in registers."""
     d = Z.shape[1]
     for r in range(first_s.shape[0]):
         scale = sw[start + r] if sw.shape[0] > 0 else 1.0
-        cell = first_s[r] * n_cells_t + first_t[r]
+        i, j = first_s[r], first_t[r]
+        cell = i * n_cells_t + j
         x0, x1, x2, x3 = scale * val_s[r, 0], scale * val_s[r, 1], scale * val_s[r, 2], scale * val_s[r, 3]
         t0, t1, t2, t3 = val_t[r, 0], val_t[r, 1], val_t[r, 2], val_t[r, 3]
         v = (x0 * t0, x0 * t1, x0 * t2, x0 * t3, x1 * t0, x1 * t1, x1 * t2, x1 * t3,
              x2 * t0, x2 * t1, x2 * t2, x2 * t3, x3 * t0, x3 * t1, x3 * t2, x3 * t3)
-        c = c_local[cell]
         for k in range(d):
             acc = 0.0
             for a in range(4):
-                inner = t0 * c[4 * a, k] + t1 * c[4 * a + 1, k] + t2 * c[4 * a + 2, k] + t3 * c[4 * a + 3, k]
+                ia = i + a
+                inner = t0 * C[ia, j, k] + t1 * C[ia, j + 1, k] + t2 * C[ia, j + 2, k] + t3 * C[ia, j + 3, k]
                 acc += scale * val_s[r, a] * inner
             res = scale * Z[start + r, k] - acc
             rss[k] += res * res
@@ -352,7 +353,7 @@ def _residual_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c
 
 
 @_jit
-def _residual_general(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c_local, rss, R, corr):
+def _residual_general(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, C, rss, R, corr):
     """:func:`_residual_rows` for any row supports."""
     kl, d = val_s.shape[1] * val_t.shape[1], Z.shape[1]
     v, res = np.empty(kl), np.empty(d)
@@ -364,7 +365,7 @@ def _residual_general(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c
             for a in range(ks):
                 inner = 0.0
                 for b in range(kt):
-                    inner += val_t[r, b] * c_local[cell, a * kt + b, k]
+                    inner += val_t[r, b] * C[first_s[r] + a, first_t[r] + b, k]
                 acc += scale * val_s[r, a] * inner
             res[k] = scale * Z[start + r, k] - acc
             rss[k] += res[k] * res[k]
@@ -378,10 +379,10 @@ def _residual_general(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, start, c
 
 
 @_jit
-def _by_chunks(s, U, p, M, t, V, q, N, Z, weights, c_local, mom, rhs, bb, R, corr):
+def _by_chunks(s, U, p, M, t, V, q, N, Z, weights, C, mom, rhs, bb, R, corr):
     """The rows of two B-spline bases computed chunk by chunk from the points, then accumulated
-    (``c_local`` None; ``weights`` the weights) or their residuals taken (``weights`` their roots;
-    ``mom`` and ``rhs`` unused)."""
+    (``C`` None; ``weights`` the weights) or their residuals taken for the coefficients ``C``
+    (``weights`` their roots; ``mom`` and ``rhs`` unused)."""
     guide_s, guide_t = _guide(U, p, M), _guide(V, q, N)
     n = s.shape[0]
     first_s, first_t = np.empty(_CHUNK, dtype=np.int64), np.empty(_CHUNK, dtype=np.int64)
@@ -391,58 +392,52 @@ def _by_chunks(s, U, p, M, t, V, q, N, Z, weights, c_local, mom, rhs, bb, R, cor
         m = stop - start
         _rows(s, U, p, M, guide_s, start, stop, first_s, val_s)
         _rows(t, V, q, N, guide_t, start, stop, first_t, val_t)
-        if c_local is None:  # (accumulating: numba compiles only this branch)
+        if C is None:  # (accumulating: numba compiles only this branch)
             _accumulate_rows(first_s[:m], val_s[:m], first_t[:m], val_t[:m], N - q, Z, weights, start,
                              mom, rhs, bb)
         else:
             _residual_rows(first_s[:m], val_s[:m], first_t[:m], val_t[:m], N - q, Z, weights, start,
-                           c_local, bb, R, corr)
+                           C, bb, R, corr)
 
 
-#: Bytes of per-cell sums above which the accumulation visits the points cell by cell (they no
-#: longer stay in a core's cache: 1e6 points at 104 x 104, 9 MB of sums, 0.22 -> 0.1 s).
+#: Bytes of per-cell sums above which the accumulation visits the points strip by strip (they no
+#: longer stay in a core's cache: 1e6 points at 104 x 104, 9 MB of sums).
 SORT_BYTES = 2 << 20
 
 
 @_jit
-def _by_cells(s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb):
-    """:func:`_by_chunks` accumulating in the order of the points' cells (a counting sort), so that
-    each cell's sums are added up while in cache.  The same sums in another order (equal to rounding)."""
-    guide_s, guide_t = _guide(U, p, M), _guide(V, q, N)
-    n, d, n_cells_t = s.shape[0], Z.shape[1], N - q
+def _by_strips(s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb):
+    """:func:`_by_chunks` accumulating the points strip by strip: the strips are the s-spans, whose
+    cells' sums (one row of cells: 94 kB at 104 x 104) stay in cache while the strip is added up.
+
+    The points are copied into their strips in one sequential pass (a stable counting sort: no
+    random reads), so each cell still adds its points in their given order, and ``mom`` and
+    ``rhs`` are :func:`_by_chunks`' sums bit for bit (``bb`` is summed in the strips' order).
+    """
+    guide_s = _guide(U, p, M)
+    n, d, n_strips = s.shape[0], Z.shape[1], M - p
     weighted = w.shape[0] > 0
-    first_s, first_t = np.empty(_CHUNK, dtype=np.int64), np.empty(_CHUNK, dtype=np.int64)
-    cell = np.empty(n, dtype=np.int32)
+    first = np.empty(_CHUNK, dtype=np.int64)
+    strip = np.empty(n, dtype=np.int32)
+    begin = np.zeros(n_strips + 1, dtype=np.int64)
     for start in range(0, n, _CHUNK):
         stop = min(start + _CHUNK, n)
-        _spans(s, U, p, M, guide_s, start, stop, first_s)
-        _spans(t, V, q, N, guide_t, start, stop, first_t)
+        _spans(s, U, p, M, guide_s, start, stop, first)
         for r in range(stop - start):
-            cell[start + r] = (first_s[r] - p) * n_cells_t + first_t[r] - q
-    begin = np.zeros(mom.shape[0] + 1, dtype=np.int64)
+            strip[start + r] = first[r] - p
+            begin[first[r] - p + 1] += 1
+    for k in range(n_strips):
+        begin[k + 1] += begin[k]
+    xs, xt, zs, ws = np.empty(n), np.empty(n), np.empty((n, d)), np.empty(n if weighted else 0)
     for r in range(n):
-        begin[cell[r] + 1] += 1
-    for c in range(mom.shape[0]):
-        begin[c + 1] += begin[c]
-    order = np.empty(n, dtype=np.int64)  # (point numbers: n may pass 2^31 where cells do not)
-    for r in range(n):
-        order[begin[cell[r]]] = r
-        begin[cell[r]] += 1
-    xs, xt = np.empty(_CHUNK), np.empty(_CHUNK)
-    zc, wc = np.empty((_CHUNK, d)), np.empty(_CHUNK if weighted else 0)
-    val_s, val_t = np.empty((_CHUNK, p + 1)), np.empty((_CHUNK, q + 1))
-    for start in range(0, n, _CHUNK):
-        m = min(start + _CHUNK, n) - start
-        for r in range(m):
-            o = order[start + r]
-            xs[r], xt[r] = s[o], t[o]
-            for j in range(d):
-                zc[r, j] = Z[o, j]
-            if weighted:
-                wc[r] = w[o]
-        _rows(xs, U, p, M, guide_s, 0, m, first_s, val_s)
-        _rows(xt, V, q, N, guide_t, 0, m, first_t, val_t)
-        _accumulate_rows(first_s[:m], val_s[:m], first_t[:m], val_t[:m], n_cells_t, zc, wc, 0, mom, rhs, bb)
+        k = begin[strip[r]]
+        begin[strip[r]] = k + 1
+        xs[k], xt[k] = s[r], t[r]
+        for j in range(d):
+            zs[k, j] = Z[r, j]
+        if weighted:
+            ws[k] = w[r]
+    _by_chunks(xs, U, p, M, xt, V, q, N, zs, ws, None, mom, rhs, bb, None, None)
 
 
 @_jit
@@ -451,11 +446,11 @@ def accumulate_params(s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb):
 
     ``w``: the weights, or an empty array (unweighted).  Adds to ``mom``
     (n_cells, :func:`moments_width`; see :func:`_accumulate_rows`), ``rhs``
-    (n_cells, kl, d) and ``bb`` (d,).  Above :data:`SORT_BYTES` of sums, in
-    the order of the cells (:func:`_by_cells`).
+    (n_cells, kl, d) and ``bb`` (d,).  Above :data:`SORT_BYTES` of sums, strip
+    by strip (:func:`_by_strips`).
     """
     if (mom.shape[1] + rhs.shape[1] * rhs.shape[2]) * mom.shape[0] * 8 > SORT_BYTES:
-        _by_cells(s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb)
+        _by_strips(s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb)
     else:
         _by_chunks(s, U, p, M, t, V, q, N, Z, w, None, mom, rhs, bb, None, None)
 
@@ -467,21 +462,22 @@ def accumulate_supports(first_s, val_s, first_t, val_t, n_cells_t, Z, w, mom, rh
 
 
 @_jit
-def residuals_params(s, U, p, M, t, V, q, N, Z, sw, c_local, rss, R, corr):
+def residuals_params(s, U, p, M, t, V, q, N, Z, sw, C, rss, R, corr):
     """Residuals ``sqrt(w) (z - A c)`` of the rows of :func:`accumulate_params`.
 
-    ``c_local`` (n_cells, kl, d): each cell's coefficients.  Adds the squared
+    ``C`` (M, N, d): the coefficients (a row reads its ``ks x kt`` block; the
+    net is small enough to stay in cache where per-cell copies were not).  Adds the squared
     residuals to ``rss`` (d,); writes them to ``R`` (n, d) when ``R`` has rows;
     adds the per-cell ``A^T W r`` to ``corr`` (n_cells, kl, d) when it has cells.
     """
     none = np.empty((0, 0))
-    _by_chunks(s, U, p, M, t, V, q, N, Z, sw, c_local, none, none[:, :, None], rss, R, corr)
+    _by_chunks(s, U, p, M, t, V, q, N, Z, sw, C, none, none[:, :, None], rss, R, corr)
 
 
 @_jit
-def residuals_supports(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, c_local, rss, R, corr):
+def residuals_supports(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, C, rss, R, corr):
     """:func:`residuals_params` from design-matrix rows (as :func:`accumulate_supports`)."""
-    _residual_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, 0, c_local, rss, R, corr)
+    _residual_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, sw, 0, C, rss, R, corr)
 
 
 def moments_width(ks, kt):

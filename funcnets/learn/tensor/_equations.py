@@ -16,9 +16,10 @@ column per right-hand side), summed over the chunks of any source -- by
 ``"augmented"`` (:class:`Augmented`: the sparse ``G`` of a tensor block)
     The constraints by the augmented system ``G + lam P + rho C^T C``
     (exact for every feasible ``c``) and a Schur-complement projection onto
-    ``C c = d``; dense Cholesky up to :data:`DENSE_LIMIT` unknowns (LAPACK's
-    condition estimate), banded beyond in the narrower of a block's two
-    orders (a power-iteration estimate).
+    ``C c = d``; dense Cholesky up to :data:`DENSE_LIMIT` unknowns, banded
+    beyond in the narrower of a block's two orders; both with LAPACK's 1-norm
+    condition estimate (``pocon``; for the band :func:`inverse_norm`, its
+    algorithm, as scipy has no ``pbcon``).
 
 Both share :func:`factorize`, the trust limit of the normal equations
 (:data:`~funcnets.learn.solution.NORMAL_LIMIT`), and the one step of
@@ -47,8 +48,8 @@ from ...errors import DataError, FitError
 from ..smoothing import reduce_penalized
 from ._result import normal_rss
 
-__all__ = ["BackEnd", "NullSpace", "Augmented", "Factor", "Solved", "factorize", "null_space", "refine",
-           "DENSE_LIMIT"]
+__all__ = ["BackEnd", "NullSpace", "Augmented", "Factor", "Solved", "factorize", "inverse_norm", "null_space",
+           "refine", "DENSE_LIMIT"]
 
 #: Unknowns up to which :func:`factorize` factorizes dense (then banded, for a sparse matrix).
 DENSE_LIMIT = 400
@@ -83,18 +84,23 @@ def factorize(A, support=None, exact=False):
     ``A``).  Else LAPACK's ``pocon`` estimate for a dense ``A`` or up to
     :data:`DENSE_LIMIT` unknowns, and beyond a banded Cholesky (``support``: ``((ks, kt), (M, N))``
     of a tensor block, whose unknowns ``i * N + j`` are reordered t-major
-    where that band is narrower) with a power / inverse-power estimate.
+    where that band is narrower) with the same estimate from the band
+    (:func:`inverse_norm`, the algorithm of ``pocon``: a few solves).
     """
     K = A.shape[0]
     if exact:
         return _exact(np.asarray(A, dtype=float))
+    order = None
     if support is not None:
         (ks, kt), (M, N) = support
         if (ks - 1) * N + kt > (kt - 1) * M + ks:
-            return _permuted(A, np.arange(K).reshape(M, N).T.ravel())  # t-major position -> natural index
-    if not sp.issparse(A):
+            order = np.arange(K).reshape(M, N).T.ravel()  # t-major position -> natural index
+    if order is None and not sp.issparse(A):
         return _dense(A)
-    return _dense(A.toarray()) if K <= DENSE_LIMIT else _banded(A, K)
+    if K > DENSE_LIMIT:
+        return _banded(sp.csr_array(A), order)
+    A = A.toarray() if sp.issparse(A) else np.asarray(A)
+    return _dense(A) if order is None else _reordered(_dense(A[np.ix_(order, order)]), order)
 
 
 def _exact(A):
@@ -111,14 +117,14 @@ def _exact(A):
     return Factor(lambda b: sla.cho_solve(factor, b, check_finite=False), condition, rank)
 
 
-def _permuted(A, perm):
-    inner = factorize(sp.csr_array(A)[perm][:, perm])
+def _reordered(inner, order):
+    """The factor of ``A`` from ``inner``, that of ``A[order][:, order]``."""
     if inner.solve is None:
         return inner
 
     def solve(b):
         out = np.empty_like(b, dtype=float)
-        out[perm] = inner.solve(b[perm])
+        out[order] = inner.solve(b[order])
         return out
 
     return Factor(solve, inner.condition)
@@ -135,36 +141,68 @@ def _dense(G):
     return Factor(lambda b: sla.cho_solve(factor, b, check_finite=False), float(np.sqrt(1.0 / rcond)))
 
 
-def _banded(G, K):
-    lower = sp.tril(G, format="coo")
-    bw = int(np.max(lower.row - lower.col, initial=0))
-    ab = np.zeros((bw + 1, K))
-    ab[lower.row - lower.col, lower.col] = lower.data
-    try:
-        cb = sla.cholesky_banded(ab, lower=True, check_finite=False)
-    except np.linalg.LinAlgError:
+def _banded(G, order=None):
+    """Banded Cholesky of the sparse ``G`` (CSR), its unknowns in ``order`` (None: as they are).
+
+    The lower band is filled straight from ``G``'s entries in LAPACK's
+    column-major layout, and factorized in place (no copy of the band).
+    """
+    K = G.shape[0]
+    position = np.arange(K) if order is None else np.argsort(order)
+    rows = np.repeat(position, np.diff(G.indptr))
+    cols = position[G.indices]
+    offset = rows - cols
+    lower = offset >= 0
+    ab = np.zeros((int(np.max(offset, initial=0)) + 1, K), order="F")
+    ab[offset[lower], cols[lower]] = G.data[lower]
+    cb, info = sla.lapack.dpbtrf(ab, lower=1, overwrite_ab=1)
+    if info != 0:
         return Factor(None, np.inf)
 
     def solve(b):
         return sla.cho_solve_banded((cb, True), b, check_finite=False)
 
-    return Factor(solve, _condition_estimate(G, solve, K))
+    norm = float(np.max(abs(G).sum(axis=1), initial=0.0))  # ||G||_1 (symmetric: rows = columns)
+    inverse = inverse_norm(solve, K)
+    condition = float(np.sqrt(norm * inverse)) if np.isfinite(inverse) and inverse > 0 else np.inf
+    factor = Factor(solve, condition)
+    return factor if order is None else _reordered(factor, order)
 
 
-def _condition_estimate(G, solve, K, iterations=12):
-    """Power / inverse-power estimate of sqrt(cond(G)) = cond(A) (a lower bound)."""
-    rng = np.random.default_rng(0)
-    x = rng.standard_normal(K)
-    y = x.copy()
-    big = small = 1.0
-    for _ in range(iterations):
-        x = G @ x
-        big = np.linalg.norm(x)
-        x /= big
-        y = solve(y)
-        small = np.linalg.norm(y)
-        y /= small
-    return float(np.sqrt(big * small))
+def inverse_norm(solve, K, max_steps=5):
+    """Hager and Higham's estimate of ``||A^-1||_1`` for a symmetric ``A``, from ``solve(b) = A^-1 b``.
+
+    The algorithm of LAPACK's ``dlacn2`` (which ``pocon`` uses, Higham 1988,
+    "FORTRAN codes for estimating the one-norm of a real or complex matrix"),
+    with ``A^-T = A^-1``: a lower bound, nearly always within a factor 3 of
+    the norm, from 4 to ``2 max_steps + 1`` solves (usually 5 or 7).
+
+    >>> import numpy as np
+    >>> A = np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]])
+    >>> est = inverse_norm(lambda b: np.linalg.solve(A, b), 3)
+    >>> bool(np.isclose(est, np.linalg.norm(np.linalg.inv(A), 1)))
+    True
+    """
+    y = solve(np.full(K, 1.0 / K))
+    if K == 1:
+        return float(abs(y[0]))
+    est = float(np.sum(np.abs(y)))
+    signs = np.where(y >= 0, 1.0, -1.0)
+    j = int(np.argmax(np.abs(solve(signs))))
+    for step in range(2, max_steps + 1):
+        y = solve(np.eye(1, K, j).ravel())  # column j of A^-1
+        previous, est = est, float(np.sum(np.abs(y)))
+        new = np.where(y >= 0, 1.0, -1.0)
+        if np.array_equal(new, signs) or est <= previous:  # converged, or cycling
+            est = max(est, previous)
+            break
+        signs = new
+        x = solve(signs)
+        last, j = j, int(np.argmax(np.abs(x)))
+        if x[last] == abs(x[j]):
+            break
+    alternating = np.where(np.arange(K) % 2 == 0, 1.0, -1.0) * (1.0 + np.arange(K) / (K - 1))
+    return max(est, 2.0 * float(np.sum(np.abs(solve(alternating)))) / (3.0 * K))
 
 
 def refine(solved, G, g, rss=None):

@@ -204,7 +204,7 @@ def _accumulate(Bs, Bt, Z, w, scalar):
         sw = np.sqrt(w[order])
         V *= sw[:, None]
         Zs = Zs * sw[:, None]
-    blocks = _CellBlocks(V, Zs, bounds)
+    blocks = _CellBlocks(V, Zs, bounds, local)
     gram_cells, rhs_cells = blocks.normal_equations()
     rows = np.broadcast_to(local[:, :, None], gram_cells.shape).ravel()
     cols = np.broadcast_to(local[:, None, :], gram_cells.shape).ravel()
@@ -232,12 +232,12 @@ def _accumulate_dense(Bs, Bt, Z, w, scalar):
         sw = np.sqrt(w)
         V *= sw[:, None]
         Zs = Z * sw[:, None]
-    blocks = _CellBlocks(V, Zs, np.array([0, n]))
+    blocks = _CellBlocks(V, Zs, np.array([0, n]), np.arange(K)[None, :])
     blocks.per_cell = True
     gram, rhs = blocks.normal_equations()
     bb = np.einsum("rd,rd->d", Zs, Zs)
     normal = TensorNormal(_dense_csr(gram[0]), rhs[0], bb, _n_weighted(n, w), (M, N), support, scalar)
-    return normal, blocks, np.arange(K)[None, :]
+    return normal, blocks, blocks.local
 
 
 def face_splitting(Bs, Bt):
@@ -297,8 +297,8 @@ class _CellBlocks:
     rows each, chunks of rows are reduced with ``np.add.reduceat`` instead.
     """
 
-    def __init__(self, V, Z, bounds):
-        self.V, self.Z, self.bounds = V, Z, bounds
+    def __init__(self, V, Z, bounds, local):
+        self.V, self.Z, self.bounds, self.local = V, Z, bounds, local
         self.n_cells = len(bounds) - 1
         self.per_cell = len(V) >= 48 * self.n_cells
 
@@ -332,13 +332,15 @@ class _CellBlocks:
             rhs[c0:c1] = np.add.reduceat(Vc[:, :, None] * Z[lo:hi, None, :], at, axis=0)
         return gram, rhs
 
-    def residuals(self, c_local, with_correction, stats=None):
-        """rss (d,) and, optionally, per-cell A^T r blocks for refinement.
+    def residuals(self, coefficients, with_correction, stats=None):
+        """rss (d,) and, optionally, per-cell A^T r blocks for refinement, for the coefficients
+        (M N, d) in natural order.
 
         ``stats`` (an :class:`~funcnets.learn.tensor_result.ErrorStats`), when
         given, receives the residuals (meaningful for unweighted rows).
         """
         V, Z = self.V, self.Z
+        c_local = coefficients[self.local]
         d = Z.shape[1]
         rss = np.zeros(d)
         corr = np.zeros((self.n_cells, V.shape[1], d)) if with_correction else None
@@ -442,14 +444,15 @@ class _KernelCells:
         normal = TensorNormal(G, _scatter(self.local, rhs, K), bb, n_data, self.shape, self.support, scalar)
         return normal, self, self.local
 
-    def residuals(self, c_local, with_correction, stats=None):
-        """As :meth:`_CellBlocks.residuals`."""
+    def residuals(self, coefficients, with_correction, stats=None):
+        """As :meth:`_CellBlocks.residuals` (the kernels read the coefficients as the net ``(M, N, d)``)."""
         n, d = self.Z.shape
         kl = self.support[0] * self.support[1]
         rss = np.zeros(d)
         R = np.empty((n if stats is not None else 0, d))
         corr = np.zeros((self.n_cells if with_correction else 0, kl, d))
-        self._parts("residuals", self.sw, (np.ascontiguousarray(c_local, dtype=float), rss, R, corr),
+        C = np.ascontiguousarray(coefficients, dtype=float).reshape(*self.shape, d)
+        self._parts("residuals", self.sw, (C, rss, R, corr),
                     ("same", "sum", "row", "sum"))
         if stats is not None:
             stats.add(R, overwrite=True)

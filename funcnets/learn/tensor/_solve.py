@@ -438,7 +438,7 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     refines = _refines(penalty, constraints, condition)
     # unweighted and final: the residual pass also gives the errors at the data (no second pass)
     stats = ErrorStats() if weights is None and not refines else None
-    rss, corr = blocks.residuals(c[local], refines, stats)
+    rss, corr = blocks.residuals(c, refines, stats)
     method = _method(penalty, constraints)
     if refines:
         c, rss = refine(solved, normal.G, _scatter(local, corr, c.shape[0]), rss)
