@@ -148,6 +148,7 @@ def _banded(G, order=None):
     column-major layout, and factorized in place (no copy of the band).
     """
     K = G.shape[0]
+    G.sum_duplicates()  # (one entry per position: the band takes each once)
     position = np.arange(K) if order is None else np.argsort(order)
     rows = np.repeat(position, np.diff(G.indptr))
     cols = position[G.indices]
@@ -175,7 +176,9 @@ def inverse_norm(solve, K, max_steps=5):
     The algorithm of LAPACK's ``dlacn2`` (which ``pocon`` uses, Higham 1988,
     "FORTRAN codes for estimating the one-norm of a real or complex matrix"),
     with ``A^-T = A^-1``: a lower bound, nearly always within a factor 3 of
-    the norm, from 4 to ``2 max_steps + 1`` solves (usually 5 or 7).
+    the norm, from 4 to ``2 max_steps + 1`` solves (usually 5 or 6).  Where
+    LAPACK's test for cycling stops the search, the larger of the last two
+    estimates is kept (both are lower bounds).
 
     >>> import numpy as np
     >>> A = np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]])
@@ -189,7 +192,7 @@ def inverse_norm(solve, K, max_steps=5):
     est = float(np.sum(np.abs(y)))
     signs = np.where(y >= 0, 1.0, -1.0)
     j = int(np.argmax(np.abs(solve(signs))))
-    for step in range(2, max_steps + 1):
+    for _ in range(max_steps - 1):
         y = solve(np.eye(1, K, j).ravel())  # column j of A^-1
         previous, est = est, float(np.sum(np.abs(y)))
         new = np.where(y >= 0, 1.0, -1.0)

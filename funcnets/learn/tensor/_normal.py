@@ -37,6 +37,7 @@ Examples
 True
 """
 
+import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -425,8 +426,10 @@ class _KernelCells:
             mine = tuple(a[lo:hi] if k == "row" and len(a) else a for a, k in zip(own[part], kinds))
             kernel(*rows, *cells_t, self.Z[lo:hi], weights[lo:hi] if len(weights) else weights, *mine)
 
-        with ThreadPoolExecutor(parts) as pool:
-            list(pool.map(run, range(parts)))
+        others = [_workers().submit(run, part) for part in range(1, parts)]
+        run(0)  # (this thread takes a part: no wait for a thread to start, which a busy machine makes long)
+        for done in others:
+            done.result()
         for extra in own[1:]:
             for total, part, kind in zip(args, extra, kinds):
                 if kind == "sum":
@@ -457,6 +460,17 @@ class _KernelCells:
         if stats is not None:
             stats.add(R, overwrite=True)
         return rss, corr if with_correction else None
+
+
+_POOL = {}  # process id -> the worker threads of _KernelCells._parts (a forked child makes its own)
+
+
+def _workers():
+    """The threads that run the kernels' parts beside the calling thread: made once per process."""
+    pool = _POOL.get(os.getpid())
+    if pool is None:
+        pool = _POOL[os.getpid()] = ThreadPoolExecutor(max(cores() - 1, 1), thread_name_prefix="funcnets-kernels")
+    return pool
 
 
 def _scatter(local, blocks, K):
