@@ -11,7 +11,8 @@ the target, PASS/FAIL and the agreement of the results:
    ``LSQBivariateSpline`` >= 25 (agreement: max |values| difference at the data);
 2. 1e6 scattered, 40 x 40 interior knots: speed-up >= 150 (issue 27; 40 in issue 11), values
    equal to 1e-9; the compiled kernels use both cores of the 2-core machine, FITPACK one;
-3. 1e6 scattered, 100 x 100 interior knots: time <= 2 x the 40 x 40 fit (row 2);
+3. 1e6 scattered, 100 x 100 interior knots: time <= 2 x the 40 x 40 fit (row 2; the two
+   fits timed in turn, at least 5 of each, so that both see the same load);
 4. 1e3 scattered, 8 x 8 control points: speed-up >= 1;
 5. the Jacksboro DEM (344 x 403 heights), 80 x 80, warm ``fit_surface`` against
    scipy's separable least squares (``make_lsq_spline`` along s, then along t):
@@ -101,6 +102,16 @@ def median_time(fn, repeats):
     return float(np.median(times))
 
 
+def alternating(fns, repeats):
+    """The median times of ``fns``, run in turn ``repeats`` times (A B A B ...): on a shared machine
+    all of them see the same load, so their ratio means something."""
+    times = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, runs in zip(fns, times):
+            runs.append(median_time(fn, 1))
+    return [float(np.median(runs)) for runs in times]
+
+
 def kernels_used():
     """Which numerics ran: the compiled kernels (numba) or the numpy path."""
     from funcnets.bases import bspline_kernels
@@ -179,21 +190,46 @@ def heights(n, seed=0):
 
 
 def scattered_target(n, interior, repeats, peer_repeats=1):
-    """(funcnets s, LSQBivariateSpline s or None, max |value difference| at the data or None)."""
+    """(funcnets s, LSQBivariateSpline s, max |value difference| at the data)."""
     s, t, z = heights(n)
     M = interior + 4
-    U = uniform_knots(M, 3)
-    surf = fit_surface(z, params=(s, t), size=(M, M))  # (the simplification of this size, once)
+    fit_surface(z, params=(s, t), size=(M, M))  # (the simplification of this size, once)
     ours = median_time(lambda: fit_surface(z, params=(s, t), size=(M, M)), repeats)
-    if not peer_repeats:
-        return ours, None, None
+    return (ours,) + scattered_peer(s, t, z, M, peer_repeats)
+
+
+def scattered_peer(s, t, z, M, repeats):
+    """(LSQBivariateSpline s, max |value difference| from fit_surface at the data) at M x M."""
+    U = uniform_knots(M, 3)
 
     def peer():
         return LSQBivariateSpline(s, t, z, U[4:-4], U[4:-4], bbox=[0, 1, 0, 1], kx=3, ky=3)
 
-    lsq = peer()
+    lsq, surf = peer(), fit_surface(z, params=(s, t), size=(M, M))
     diff = float(np.max(np.abs(surf(s, t)[:, 0] - lsq(s, t, grid=False))))
-    return ours, median_time(peer, peer_repeats), diff
+    return median_time(peer, repeats), diff
+
+
+def million_rows(want, repeats):
+    """Rows 2 and 3: the 1e6-point fits at 40 x 40 and 100 x 100 interior knots timed in turn
+    (row 3's target is a ratio to row 2), then row 2's peer."""
+    s, t, z = heights(1_000_000)
+    sizes = (44,) + ((104,) if want(3) else ())
+    for M in sizes:
+        fit_surface(z, params=(s, t), size=(M, M))  # (the simplification of this size, once)
+    times = alternating([lambda M=M: fit_surface(z, params=(s, t), size=(M, M)) for M in sizes],
+                        max(repeats, 5) if want(3) else repeats)
+    rows = []
+    if want(2):
+        peer, diff = scattered_peer(s, t, z, 44, 1)
+        rows.append(dict(name="2 scattered 1e6, 40x40 interior knots", ours=times[0], peer=peer,
+                         peer_name="LSQBivariateSpline", kind="speedup", limit=150.0,
+                         agree=f"max |value difference| {diff:.2g} (target 1e-9)"))
+    if want(3):
+        rows.append(dict(name="3 scattered 1e6, 100x100 interior knots", ours=times[1], peer=times[0],
+                         peer_name="funcnets 40x40 (row 2)", kind="time", limit=2.0,
+                         agree=f"the two fits in turn, {max(repeats, 5)} each"))
+    return rows
 
 
 def load_dem():
@@ -230,11 +266,8 @@ def dem_rows(repeats):
     surf = fit_surface(grid, params=(s, t), size=(80, 80))
     U, V = surf.knots
     # a millisecond row: 41 runs per contender, alternating, so that both see the same machine
-    ours_runs, peer_runs = [], []
-    for _ in range(41):
-        ours_runs.append(median_time(lambda: fit_surface(grid, params=(s, t), size=(80, 80)), 1))
-        peer_runs.append(median_time(lambda: separable_lsq(s, t, z, U, V), 1))
-    ours, peer = float(np.median(ours_runs)), float(np.median(peer_runs))
+    ours, peer = alternating([lambda: fit_surface(grid, params=(s, t), size=(80, 80)),
+                              lambda: separable_lsq(s, t, z, U, V)], 41)
     diff = float(np.max(np.abs(surf.control_points[..., 0] - separable_lsq(s, t, z, U, V))))
     rows = [dict(name="5 DEM 344x403, 80x80, warm", ours=ours, peer=peer, peer_name="make_lsq_spline x2",
                  kind="time", limit=1.0, agree=f"control nets differ by {diff:.2g} m")]
@@ -314,15 +347,7 @@ def targets(quick, only=None):
                          peer_name="LSQBivariateSpline", kind="speedup", limit=25.0,
                          agree=f"max |value difference| {diff:.2g}"))
     if not quick and (want(2) or want(3)):
-        ours40, peer, diff = scattered_target(1_000_000, 40, repeats, peer_repeats=1 if want(2) else 0)
-        if want(2):
-            rows.append(dict(name="2 scattered 1e6, 40x40 interior knots", ours=ours40, peer=peer,
-                             peer_name="LSQBivariateSpline", kind="speedup", limit=150.0,
-                             agree=f"max |value difference| {diff:.2g} (target 1e-9)"))
-        if want(3):
-            ours100, _, _ = scattered_target(1_000_000, 100, repeats, peer_repeats=0)
-            rows.append(dict(name="3 scattered 1e6, 100x100 interior knots", ours=ours100, peer=ours40,
-                             peer_name="funcnets 40x40 (row 2)", kind="time", limit=2.0, agree=""))
+        rows += million_rows(want, repeats)
     if want(4):
         ours, peer, diff = scattered_target(1_000, 4, 41, peer_repeats=41)
         rows.append(dict(name="4 scattered 1e3, 8x8 control points", ours=ours, peer=peer,
