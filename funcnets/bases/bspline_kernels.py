@@ -13,8 +13,8 @@ Python, nothing to build) these loops replace, point by point:
 * the sort of the scattered rows into knot cells: each row's products are
   added straight into the block of its cell ``(span_s, span_t)`` of the
   normal equations (:mod:`funcnets.learn.tensor_normal`; on nets whose
-  per-cell sums outgrow a core's cache, in the order of the cells, by a
-  counting sort of the points), and the residual
+  per-cell sums outgrow a core's cache, strip by strip of cells, one strip
+  per knot span in s, by a counting sort of the points), and the residual
   pass (residual sum of squares, errors at the data, per-cell ``A^T r`` for
   iterative refinement) walks the rows the same way.
 
