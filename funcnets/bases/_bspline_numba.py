@@ -253,32 +253,33 @@ def _accumulate_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom
 
 @_jit
 def _accumulate_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom, rhs, bb):
-    """:func:`_accumulate_general` for ``ks = kt = 4``, unrolled: the factors' entries in registers and
+    """:func:`_accumulate_general` for ``ks = kt = 4``, unrolled: the factors' entries computed at once and
     loops of known length, which the compiler turns into vector instructions (2.5x faster)."""
     weighted = w.shape[0] > 0
+    S, T = np.empty(10), np.empty(10)  # (arrays, not tuples, and no per-row views: 10-20% faster)
     for r in range(first_s.shape[0]):
         wr = w[start + r] if weighted else 1.0
         cell = first_s[r] * n_cells_t + first_t[r]
         s0, s1, s2, s3 = val_s[r, 0], val_s[r, 1], val_s[r, 2], val_s[r, 3]
         t0, t1, t2, t3 = val_t[r, 0], val_t[r, 1], val_t[r, 2], val_t[r, 3]
         w0, w1, w2, w3 = wr * s0, wr * s1, wr * s2, wr * s3
-        S = (w0 * s0, w0 * s1, w0 * s2, w0 * s3, w1 * s1, w1 * s2, w1 * s3, w2 * s2, w2 * s3, w3 * s3)
-        T = (t0 * t0, t0 * t1, t0 * t2, t0 * t3, t1 * t1, t1 * t2, t1 * t3, t2 * t2, t2 * t3, t3 * t3)
-        block = mom[cell]
+        S[0], S[1], S[2], S[3], S[4] = w0 * s0, w0 * s1, w0 * s2, w0 * s3, w1 * s1
+        S[5], S[6], S[7], S[8], S[9] = w1 * s2, w1 * s3, w2 * s2, w2 * s3, w3 * s3
+        T[0], T[1], T[2], T[3], T[4] = t0 * t0, t0 * t1, t0 * t2, t0 * t3, t1 * t1
+        T[5], T[6], T[7], T[8], T[9] = t1 * t2, t1 * t3, t2 * t2, t2 * t3, t3 * t3
         for u in range(10):
-            su = S[u]
+            su, base = S[u], u * 10
             for v in range(10):
-                block[u * 10 + v] += su * T[v]
-        side = rhs[cell]
+                mom[cell, base + v] += su * T[v]
         for j in range(Z.shape[1]):
             wz = wr * Z[start + r, j]
             bb[j] += wz * Z[start + r, j]
             for a in range(4):
                 x = wz * val_s[r, a]
-                side[4 * a, j] += x * t0
-                side[4 * a + 1, j] += x * t1
-                side[4 * a + 2, j] += x * t2
-                side[4 * a + 3, j] += x * t3
+                rhs[cell, 4 * a, j] += x * t0
+                rhs[cell, 4 * a + 1, j] += x * t1
+                rhs[cell, 4 * a + 2, j] += x * t2
+                rhs[cell, 4 * a + 3, j] += x * t3
 
 
 @_jit
