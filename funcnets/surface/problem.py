@@ -202,6 +202,8 @@ def _given_parameters(params, X, layout):
             f"Got lengths ({len(s)}, {len(t)}) instead."
         )
     for name, p in (("s", s), ("t", t)):
+        if p.size and 0.0 <= p.min() and p.max() <= 1.0:
+            continue  # one pass each for the common case; NaN fails the comparisons
         missing = ~np.isfinite(p)
         if np.any(missing):
             raise DataError(f"{int(missing.sum())} of the '{name}' parameters are not finite "

@@ -76,9 +76,9 @@ may carry a trailing axis of ``d`` outputs (x, y, z of a surface); the
 factorization is shared and the coefficients come back ``(M, N, d)``.
 ``weights`` multiply the squared residuals.  ``condition`` is the 2-norm
 condition number of the (weighted) design matrix ``A`` -- exact on the grid
-path and for up to 2000 unknowns on the scattered path (from LAPACK's
-``pocon`` estimate of ``cond(G) = cond(A)**2``), and a power/inverse-power
-estimate beyond.
+path; on the scattered path the square root of a 1-norm estimate of
+``cond(G) = cond(A)**2``: LAPACK's ``pocon`` for up to 2000 unknowns, and the
+same Hager-Higham estimate on the banded factor beyond.
 
 Examples
 --------
