@@ -417,7 +417,7 @@ def test_the_tensor_homogeneous_fit_leaves_weights_one_where_a_polynomial_fits()
 
 def test_basis_and_slope_are_scipys_values_and_derivatives():
     """The vectorized Cox-de Boor rows against scipy's BSpline (oracle), at knots and ends too."""
-    from funcnets.surface.rational import basis_and_slope
+    from funcnets.surface.rational_refine import basis_and_slope
     from scipy.interpolate import BSpline
 
     rng = np.random.default_rng(4)
@@ -435,7 +435,7 @@ def test_basis_and_slope_are_scipys_values_and_derivatives():
 
 def test_points_on_a_nurbs_at_its_parameters_need_no_refinement(monkeypatch):
     """The homogeneous fit is exact there: the Levenberg-Marquardt stage does not run."""
-    from funcnets.surface import rational
+    from funcnets.surface import rational_refine as rational
 
     def refused(*args, **kwargs):
         raise AssertionError("the refinement ran on points the linear fit already fits exactly")
@@ -464,7 +464,7 @@ def test_one_reader_names_the_kind_of_nurbs_file():
 
 def test_the_levenberg_marquardt_step_solves_the_finite_difference_normal_equations():
     """Oracle: the Jacobian by central differences of the geometric residual, formed densely."""
-    from funcnets.surface import rational
+    from funcnets.surface import rational_refine as rational
 
     rng = np.random.default_rng(6)
     n, knots = 30, np.r_[0, 0, 0, 1, 1, 1.0]
@@ -487,7 +487,7 @@ def test_the_levenberg_marquardt_step_solves_the_finite_difference_normal_equati
 
     J = np.column_stack([(residual(start - h) - residual(start + h)) / 2e-6
                          for h in np.eye(len(start)) * 1e-6])  # d(fit) / dx = -d(residual) / dx
-    du, dz, dP = solver._step(solver.state((u + 0.01), z, P), 1e-14)
+    du, dz, dP, _ = solver._step(solver.state((u + 0.01), z, P), 1e-14)
     step, r = np.r_[du.ravel(), dz, dP.ravel()], residual(start)
     assert np.linalg.norm(J.T @ (J @ step - r)) <= 1e-7 * np.linalg.norm(J.T @ r)
 

@@ -390,7 +390,7 @@ def fit_curve(points, size=None, degree=3, params="chord", knots="uniform", weig
         check_choice(knots, "knots", "fit_curve", ("uniform", "averaging"))
     U = resolve_knots(knots, size, degree, s, "s")
     if rational:
-        P, weights, s, steps = fit_rational_curve(X, s, U, degree, w)
+        P, weights, s, U, steps = fit_rational_curve(X, s, U, degree, w)
         curve = NURBSCurve(P, weights, U, degree)
         method = f"{method}+orthogonal({steps})" if steps else method
     else:

@@ -16,8 +16,8 @@ from .knots import resolve_knots
 from .learner import spline_family, with_errors
 from .nurbs import NURBSSurface
 from .problem import check_enough, check_shape, knot_specs, prepare_data
-from .rational import (basis_and_slope, check_rational_options, check_weights_positive,
-                       fit_weights_and_parameters, linear_stage, tensor_rows)
+from .rational import check_rational_options, check_weights_positive, linear_stage
+from .rational_refine import refine
 
 __all__ = ["fit_rational_in_memory", "fit_rational_surface"]
 
@@ -53,15 +53,16 @@ def fit_rational_surface(data, size, degree, knots, iterations=None):
     design = TensorDesign(family, (data.s, data.t)).scattered  # the compiled kernels' rows where they pay
     w, Nw = linear_stage((M, N), X.shape[1])(design, X, pw)
     w = check_weights_positive(w, (M, N))
-
-    def rows(u):
-        (Bs, dBs), (Bt, dBt) = basis_and_slope(U, p, u[:, 0]), basis_and_slope(V, q, u[:, 1])
-        return tensor_rows(Bs, Bt), [tensor_rows(dBs, Bt), tensor_rows(Bs, dBt)]
-
-    u, w, P, steps = fit_weights_and_parameters(rows, X, np.c_[data.s, data.t], w, Nw, pw, iterations,
-                                                 (M, N), (p, q))
-    surf = NURBSSurface._trusted(P.reshape(M, N, -1), (U, V), (p, q), {}, w.reshape(M, N))
-    method = f"{data.method}+orthogonal({steps})" if steps else data.method
+    done = refine((U, V), (p, q), X, np.c_[data.s, data.t], w, Nw, pw, iterations)
+    # the errors at the data from the refinement's last points (with_errors takes them, as it takes the
+    # polynomial learner's): the surface at the final parameters, not evaluated again
+    dist = np.linalg.norm(done.fitted - X, axis=1)
+    errors = {"distance_rms": float(np.sqrt(np.mean(dist ** 2))), "distance_mean": float(np.mean(dist)),
+              "distance_max": float(np.max(dist))}
+    surf = NURBSSurface._trusted(done.control_points.reshape(M, N, -1), tuple(done.knots), (p, q), errors,
+                                 done.weights.reshape(M, N))
+    method = f"{data.method}+orthogonal({done.steps})" if done.steps else data.method
+    u = done.parameters
     return surf, replace(data, s=u[:, 0], t=u[:, 1], method=method)
 
 
