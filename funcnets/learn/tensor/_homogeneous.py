@@ -25,10 +25,11 @@ import scipy.linalg
 import sympy
 from sympy.core.function import AppliedUndef
 
+from ...bases.bspline_kernels import SplineRows
 from ...errors import SingularSystemError
 from ..solution import CONSTANTS
 from ._block import block_columns, indexed_block
-from ._normal import tensor_normal_equations
+from ._normal import scattered_inputs, tensor_normal_equations
 
 __all__ = ["HomogeneousStructure", "HomogeneousSolution", "find_indexed", "from_outputs", "solve_homogeneous",
            "SINGULAR"]
@@ -36,6 +37,9 @@ __all__ = ["HomogeneousStructure", "HomogeneousSolution", "find_indexed", "from_
 #: The weights are free (a polynomial fits the points) where the second smallest eigenvalue of the
 #: reduced matrix is below this fraction of the largest.
 SINGULAR = 1e-12
+#: Nets of at most this many control points form their 1 + 2 d normal matrices in one dense product
+#: of the rows (the small nets of a NURBS fit: there the scattered path's cost per call dominates).
+DENSE = 25
 
 
 @dataclass(frozen=True)
@@ -232,12 +236,10 @@ def solve_homogeneous(Bs, Bt, X, weights=None, gauge=None):
     n, d = X.shape
     low = X.min(axis=0)
     pw = np.ones(n) if weights is None else np.asarray(weights, dtype=float).ravel()
-    zero = np.zeros(n)
-
-    def gram(f):
-        return tensor_normal_equations(Bs, Bt, zero, pw * f).G.toarray()
-
-    G0 = gram(np.ones(n))
+    factors = np.column_stack([np.ones(n)] + [f for k in range(d) for f in (X[:, k] - low[k],
+                                                                           (X[:, k] - low[k]) ** 2)])
+    grams = _grams(Bs, Bt, pw[:, None] * factors)
+    G0 = grams[0]
     try:
         factor = scipy.linalg.cho_factor(G0)
     except np.linalg.LinAlgError:
@@ -247,11 +249,9 @@ def solve_homogeneous(Bs, Bt, X, weights=None, gauge=None):
             "there, or use fewer control points or other knots.") from None
     K = G0.shape[0]
     c, g = (np.ones(K), float(K)) if gauge is None else (np.asarray(gauge[0], dtype=float), float(gauge[1]))
-    A, G1 = np.zeros((K, K)), []
+    A, G1 = np.zeros((K, K)), grams[1::2]
     for k in range(d):
-        y = X[:, k] - low[k]
-        G1.append(gram(y))
-        A += gram(y * y) - G1[-1] @ scipy.linalg.cho_solve(factor, G1[-1])
+        A += grams[2 + 2 * k] - G1[k] @ scipy.linalg.cho_solve(factor, G1[k])
     A = (A + A.T) / 2
     ev = np.linalg.eigvalsh(A)
     if K > 1 and ev[1] <= SINGULAR * max(ev[-1], 1e-300):  # two free directions: a polynomial fits
@@ -260,3 +260,27 @@ def solve_homogeneous(Bs, Bt, X, weights=None, gauge=None):
     w = np.linalg.solve(kkt, np.r_[np.zeros(K), g])[:K]
     N = np.column_stack([scipy.linalg.cho_solve(factor, G @ w) + low[k] * w for k, G in enumerate(G1)])
     return HomogeneousSolution(w, N, float(max(w @ A @ w, 0.0)), float(np.linalg.cond(kkt)))
+
+
+def _grams(Bs, Bt, F):
+    """The normal matrices ``B^T diag(F[:, r]) B`` ``(R, K, K)`` of the tensor rows, one per column of ``F >= 0``.
+
+    Nets of at most :data:`DENSE` control points: one product of the dense
+    rows with all the columns at once; larger ones: the scattered tensor
+    path (:func:`~funcnets.learn.tensor._normal.tensor_normal_equations`, its
+    compiled kernels where they pay), one call per column.
+    """
+    n = len(F)
+    M, N = (B.n_basis if isinstance(B, SplineRows) else B.shape[1] for B in (Bs, Bt))
+    if M * N > DENSE:
+        return [tensor_normal_equations(Bs, Bt, np.zeros(n), f).G.toarray() for f in F.T]
+    Bs, Bt = (_dense(B) for B in scattered_inputs(Bs, Bt, np.zeros(n), F[:, 0])[:2])  # checked as there
+    B = (Bs[:, :, None] * Bt[:, None, :]).reshape(n, -1)
+    G = (B.T @ (B[:, :, None] * F[:, None, :]).reshape(n, -1)).reshape(M * N, M * N, -1)
+    return list(np.moveaxis(G, -1, 0))
+
+
+def _dense(B):
+    """A design matrix ``(n, M)`` as a dense array (from rows, a sparse or a dense matrix)."""
+    B = B.matrix() if isinstance(B, SplineRows) else B
+    return B.toarray() if hasattr(B, "toarray") else np.asarray(B, dtype=float)
