@@ -195,16 +195,62 @@ def test_torus_patch_grid_is_recovered_exactly():
     np.testing.assert_allclose(surf.weights / surf.weights[0, 0], np.outer([1, R, 1], [1, R, 1]), atol=1e-8)
 
 
-def test_torus_patch_scattered_gets_close():
-    """Scattered points inside the patch: stage 3 converges slowly (docs/nurbs.md), still far below polynomial."""
-    rng = np.random.default_rng(1)
-    u = rng.random((150, 2))
-    X = _torus(u[:, 0] * np.pi / 2, u[:, 1] * np.pi / 2)
-    surf = fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=3, degree=2, rational=True)
-    on = surf(*surf.parameters)  # the surface where the data are (its corners beyond them are freer)
-    assert np.max(np.abs(np.hypot(np.hypot(on[:, 0], on[:, 1]) - 2.0, on[:, 2]) - 0.7)) <= 1e-6
+def _scattered_exact(make, size, degree, seed=1, n=150):
+    """A fit of ``n`` exact points at random angles inside the patch (none on its rim), the angles as parameters."""
+    u = np.random.default_rng(seed).random((n, 2))
+    X = make(u[:, 0] * np.pi / 2, u[:, 1] * np.pi / 2)
+    return X, fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=size, degree=degree, rational=True)
+
+
+def test_scattered_quarter_cylinder_is_recovered_exactly():
+    """No point holds the rim: the parameters move beyond [0, 1] and the patch is stretched over them.
+
+    Oracle: the distance from the true cylinder (radius 2) of the surface at the data's final
+    parameters, and of the whole patch (it must still be the cylinder beyond the data).
+    """
+    def cylinder(a, b):
+        return np.c_[2 * np.cos(a), 2 * np.sin(a), 3 * b / (np.pi / 2)]
+
+    X, surf = _scattered_exact(cylinder, (3, 2), (2, 1))
+    s, t = surf.parameters
+    assert np.all((s >= 0) & (s <= 1) & (t >= 0) & (t <= 1))
+    on = surf(s, t)
+    assert np.max(np.abs(np.hypot(on[:, 0], on[:, 1]) - 2.0)) <= 1e-10
+    assert np.max(np.linalg.norm(on - X, axis=1)) <= 1e-10
+    whole = _dense(surf)
+    assert np.max(np.abs(np.hypot(whole[:, 0], whole[:, 1]) - 2.0)) <= 1e-10
+
+
+def test_torus_patch_scattered_comes_close():
+    """Scattered torus points: 1e-10 is not reached on every sample yet (docs/nurbs.md; this one: 1.7e-10).
+
+    Oracle: the distance from the true torus (radii 2 and 0.7) at the data's final parameters.
+    """
+    X, surf = _scattered_exact(_torus, 3, 2, seed=2)
+    on = surf(*surf.parameters)
+    assert np.max(np.abs(np.hypot(np.hypot(on[:, 0], on[:, 1]) - 2.0, on[:, 2]) - 0.7)) <= 1e-9
+    u = np.random.default_rng(2).random((150, 2))
     polynomial = fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=3, degree=2)
     assert polynomial.metadata["max_error"] > 1e-3
+
+
+def test_stretch_keeps_the_surface_and_covers_the_parameters():
+    """Oracle: the NURBS before the stretch, evaluated beyond [0, 1] (its end pieces continued)."""
+    from funcnets.surface import rational_refine
+
+    rng = np.random.default_rng(4)
+    knots = [np.r_[0, 0, 0, 0.4, 1, 1, 1.0], np.r_[0, 0, 1, 1.0]]
+    P, w = rng.normal(size=(8, 3)), rng.uniform(0.8, 1.2, 8)
+    u = np.c_[rng.uniform(-0.05, 1.03, 50), rng.uniform(0.1, 0.9, 50)]
+    rows = rational_refine.tensor_basis(knots, (2, 1))
+    before = (rows(u)[0] * w) @ P / (rows(u)[0] @ w)[:, None]
+    u2, P2, w2, knots2 = rational_refine.stretch(u, P, w, knots, (2, 1))
+    assert u2[:, 0].min() == 0.0 and u2[:, 0].max() == 1.0 and np.array_equal(u2[:, 1], u[:, 1])
+    np.testing.assert_array_equal(knots2[1], knots[1])  # the direction inside [0, 1] is left alone
+    B = rational_refine.tensor_basis(knots2, (2, 1))(u2)[0]
+    np.testing.assert_allclose((B * w2) @ P2 / (B @ w2)[:, None], before, atol=1e-12)
+    surf = NURBSSurface(P2.reshape(4, 2, 3), w2.reshape(4, 2), tuple(knots2), (2, 1))
+    np.testing.assert_allclose(surf(u2[:, 0], u2[:, 1]), before, atol=1e-12)
 
 
 def test_point_weights_set_outliers_aside():
@@ -325,6 +371,30 @@ def test_the_homogeneous_learner_is_the_general_least_squares():
     for k in (1, 2, 3):  # the errors at the data, as the general learner reports them
         for key, value in oracle.training_errors[f"r_{k}"].items():
             assert abs(fitted.training_errors[f"r_{k}"][key] - value) < 1e-9
+
+
+@pytest.mark.parametrize("shape", [(4, 3), (6, 5)])
+def test_the_normal_matrices_of_the_homogeneous_fit_are_the_weighted_products(shape):
+    """Both ways of forming them (one dense product for a small net, the scattered path for a larger one).
+
+    Oracle: ``B^T diag(f) B`` from scipy's design matrices, written out.
+    """
+    from scipy.interpolate import BSpline
+
+    from funcnets.bases.bspline_kernels import SplineRows
+    from funcnets.learn.tensor._homogeneous import DENSE, _grams
+
+    rng = np.random.default_rng(8)
+    n, (M, N) = 400, shape
+    s, t = rng.random(n), rng.random(n)
+    U, V = uniform_knots(M, 2), uniform_knots(N, 2)
+    F = rng.uniform(0.0, 2.0, (n, 3))
+    Bs, Bt = (BSpline.design_matrix(x, k, 2).toarray() for x, k in ((s, U), (t, V)))
+    B = (Bs[:, :, None] * Bt[:, None, :]).reshape(n, -1)
+    assert (M * N <= DENSE) == (shape == (4, 3))
+    for design in ((Bs, Bt), (SplineRows(s, U, 2), SplineRows(t, V, 2))):
+        for G, f in zip(_grams(*design, F), F.T):
+            np.testing.assert_allclose(G, B.T @ (f[:, None] * B), rtol=1e-12, atol=1e-12)
 
 
 def test_what_the_homogeneous_learner_does_not_take_goes_to_the_general_learner():
