@@ -132,8 +132,8 @@ def test_meshes_of_a_fitted_sphere_lie_on_the_sphere(tmp_path):
     surf.to_obj(tmp_path / "s.obj", resolution=5)
     triangles = read_stl(tmp_path / "s.stl").reshape(-1, 3)
     assert np.max(np.abs(np.linalg.norm(triangles, axis=1) - 1)) < 1e-6  # float32 vertices
-    vertices = np.array([line.split()[1:] for line in open(tmp_path / "s.obj") if line.startswith("v ")],
-                        dtype=float)
+    lines = (tmp_path / "s.obj").read_text().splitlines()
+    vertices = np.array([line.split()[1:] for line in lines if line.startswith("v ")], dtype=float)
     assert len(vertices) == 25 and np.max(np.abs(np.linalg.norm(vertices, axis=1) - 1)) < 1e-10
 
 
@@ -244,13 +244,25 @@ def test_stretch_keeps_the_surface_and_covers_the_parameters():
     u = np.c_[rng.uniform(-0.05, 1.03, 50), rng.uniform(0.1, 0.9, 50)]
     rows = rational_refine.tensor_basis(knots, (2, 1))
     before = (rows(u)[0] * w) @ P / (rows(u)[0] @ w)[:, None]
-    u2, P2, w2, knots2 = rational_refine.stretch(u, P, w, knots, (2, 1))
-    assert u2[:, 0].min() == 0.0 and u2[:, 0].max() == 1.0 and np.array_equal(u2[:, 1], u[:, 1])
+    u2, P2, w2, knots2, clipped = rational_refine.stretch(u, P, w, knots, (2, 1))
+    assert not clipped and u2[:, 0].min() == 0.0 and u2[:, 0].max() == 1.0 and np.array_equal(u2[:, 1], u[:, 1])
     np.testing.assert_array_equal(knots2[1], knots[1])  # the direction inside [0, 1] is left alone
     B = rational_refine.tensor_basis(knots2, (2, 1))(u2)[0]
     np.testing.assert_allclose((B * w2) @ P2 / (B @ w2)[:, None], before, atol=1e-12)
     surf = NURBSSurface(P2.reshape(4, 2, 3), w2.reshape(4, 2), tuple(knots2), (2, 1))
     np.testing.assert_allclose(surf(u2[:, 0], u2[:, 1]), before, atol=1e-12)
+
+
+def test_stretch_clips_where_the_continued_denominator_would_vanish():
+    """A line with weights 1 and 0.1: its denominator (1 - u) + 0.1 u is negative at u = 1.5."""
+    from funcnets.surface import rational_refine
+
+    knots, P, w = [np.r_[0, 0, 1, 1.0]], np.array([[0.0], [1.0]]), np.array([1.0, 0.1])
+    u, P2, w2, knots2, clipped = rational_refine.stretch(np.array([[0.2], [1.5]]), P, w, knots, (1,))
+    assert clipped and u.ravel().tolist() == [0.2, 1.0]
+    np.testing.assert_array_equal(knots2[0], knots[0])
+    np.testing.assert_array_equal(P2, P)
+    np.testing.assert_allclose(w2, w)
 
 
 def test_point_weights_set_outliers_aside():

@@ -186,13 +186,17 @@ def refine(knots, degree, X, u, w, N, point_weights=None, iterations=None):
     u, z, P = state.u, state.z, state.P
     if hold:  # the parameters are the given ones: no orthogonal steps to report
         return Refined(u, np.exp(z - z.max()), P, knots, 0, state.F)
-    u, P, w, knots = stretch(u, P, np.exp(z), knots, degree)
+    u, P, w, knots, clipped = stretch(u, P, np.exp(z), knots, degree)
+    fitted = state.F
+    if clipped:  # some parameters moved to an end of [0, 1]: the surface there, not where they were
+        B = solver.rows(u)[0]
+        fitted = (B * w) @ P / (B @ w)[:, None]
     u, z = standard_form(u, np.log(w), shape, degree)
-    return Refined(u, np.exp(z - z.max()), P, knots, steps, state.F)
+    return Refined(u, np.exp(z - z.max()), P, knots, steps, fitted)
 
 
 def stretch(u, P, w, knots, degree):
-    """``(u, P, w, knots)``: the same NURBS on a domain that covers the parameters ``u``, mapped to [0, 1].
+    """``(u, P, w, knots, clipped)``: the same NURBS on a domain that covers the parameters ``u``, mapped to [0, 1].
 
     In a direction where some parameters lie outside [0, 1] (the refinement
     leaves them free where no point holds the rim), the clamped end knots
@@ -202,14 +206,15 @@ def stretch(u, P, w, knots, degree):
     their Greville points; then knots and parameters are mapped from
     ``[a, b]`` to [0, 1].  Where that would leave a weight ``<= 0`` (the
     continued denominator vanishes), the parameters are clipped to [0, 1]
-    instead.  ``P`` ``(K, d)`` and ``w`` ``(K,)`` are flat in C order.
+    instead (``clipped`` says so).  ``P`` ``(K, d)`` and ``w`` ``(K,)`` are
+    flat in C order.
 
     >>> knots, u = [np.r_[0, 0, 1, 1.0]], np.array([[-0.5], [1.0]])
-    >>> u2, P2, w2, (U2,) = stretch(u, np.array([[0.0], [2.0]]), np.ones(2), knots, (1,))
-    >>> u2.ravel().tolist(), P2.ravel().tolist(), U2.tolist()
-    ([0.0, 1.0], [-1.0, 2.0], [0.0, 0.0, 1.0, 1.0])
+    >>> u2, P2, w2, (U2,), clipped = stretch(u, np.array([[0.0], [2.0]]), np.ones(2), knots, (1,))
+    >>> u2.ravel().tolist(), P2.ravel().tolist(), U2.tolist(), clipped
+    ([0.0, 1.0], [-1.0, 2.0], [0.0, 0.0, 1.0, 1.0], False)
     """
-    u, knots = np.array(u, dtype=float), list(knots)
+    u, knots, clipped = np.array(u, dtype=float), list(knots), False
     shape = tuple(len(U) - p - 1 for U, p in zip(knots, degree))
     H = np.concatenate([P * w[:, None], w[:, None]], axis=1).reshape(*shape, -1)
     for axis, (U, p) in enumerate(zip(knots, degree)):
@@ -222,12 +227,12 @@ def stretch(u, P, w, knots, degree):
         change = np.linalg.solve(basis_and_slope(wide, p, greville)[0], basis_and_slope(U, p, greville)[0])
         moved = np.moveaxis(np.tensordot(change, np.moveaxis(H, axis, 0), axes=1), 0, axis)
         if np.any(moved[..., -1] <= 0):
-            u[:, axis] = np.clip(u[:, axis], 0.0, 1.0)
+            u[:, axis], clipped = np.clip(u[:, axis], 0.0, 1.0), True
             continue
         H, knots[axis] = moved, (wide - a) / (b - a)
         u[:, axis] = (u[:, axis] - a) / (b - a)
     H = H.reshape(-1, H.shape[-1])
-    return u, H[:, :-1] / H[:, -1:], H[:, -1], knots
+    return u, H[:, :-1] / H[:, -1:], H[:, -1], knots, clipped
 
 
 def standard_form(u, z, shape, degree):
