@@ -24,9 +24,8 @@ two stages on the data ``x_k`` at parameters ``(s_k, t_k)``:
    and every point's parameters from the linear fit
    (:func:`funcnets.surface.rational_refine.refine`, which says how it
    stops, what it holds and what it leaves free).  On exact conic shapes it
-   converges to rounding on grids; on scattered points inside the patch to
-   rounding on the cylinder and the octant and to a few 1e-10 on the torus
-   (docs/nurbs.md).  A grid's points are parameterized one by one here (the
+   converges to rounding on grids, and on scattered points inside the patch
+   to 1e-12 or less (docs/nurbs.md).  A grid's points are parameterized one by one here (the
    result's ``parameters`` are per point).
 
 Weights must be positive: a linear fit that leaves a weight ``<= 0`` (the

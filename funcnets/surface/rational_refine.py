@@ -37,6 +37,11 @@ data is formed).
   poor), and not at all once ``lam`` has fallen (a floor of
   :data:`POINT_FLOOR`): a fixed floor of 1e-8 damped the directions that the
   data determine only weakly for ever, and the fit crept.
+- Where a direction's rim is free, the minimum is a curved family of
+  patches, and the steps gain about half what the linear model predicts:
+  there each step takes Transtrum and Sethna's geodesic acceleration
+  (:meth:`_Orthogonal._accelerated`), and the torus reaches 1e-12 instead of
+  creeping at 1e-10.
 - :func:`gauges` fixes the weights' scale and, in a Bezier direction, the
   Moebius reparameterization, and :func:`standard_form` puts the result in
   that form exactly.
@@ -46,6 +51,7 @@ Moving the parameters alone (foot-point rounds between fits, as
 1e-3 after 60 rounds.
 """
 
+import copy
 from typing import NamedTuple
 
 import numpy as np
@@ -64,6 +70,8 @@ ROUNDS = 300
 GAIN = 1e-2
 #: The damping of the first step (relative to the diagonal of the normal equations).
 LAM0 = 1e-5
+#: A geodesic acceleration larger than this fraction of twice the step refuses the step.
+ALPHA = 0.75
 #: The Levenberg part of the damping (relative to the largest diagonal entry): it keeps the damped
 #: system regular along directions the data leave free.
 FLOOR = 1e-12
@@ -351,6 +359,9 @@ class _Orthogonal:
         bounded = np.any(rim, axis=0)
         lo, hi = np.where(bounded, 0.0, -np.inf), np.where(bounded, 1.0, np.inf)
         held = rim
+        # where no point holds a direction's rim, the minimum is a curved family of patches: the steps
+        # follow its curvature (geodesic acceleration), or they gain half what the model predicts
+        accelerate = not np.all(bounded)
         for _ in progress(range(limit), total=limit, desc="rational: orthogonal distance"):
             if state.cost <= 1e-28 * scale:
                 break
@@ -359,14 +370,20 @@ class _Orthogonal:
             # and released where the descent direction points back into [0, 1]
             g = np.einsum("ndm,nd->nm", state.tangents(), state.e)
             held = rim | (held & (((u <= lo) & (g <= 0)) | ((u >= hi) & (g >= 0))))
-            *step, model = self._step(state, lam, held if np.any(held) else None)
+            frozen = held if np.any(held) else None
+            *step, model = self._step(state, lam, frozen)
             out = ~held & (((u <= lo) & (step[0] < 0)) | ((u >= hi) & (step[0] > 0)))
             if np.any(out):  # held at an end of [0, 1]: the step without them
-                held = held | out
-                *step, model = self._step(state, lam, held)
+                held = frozen = held | out
+                *step, model = self._step(state, lam, frozen)
             predicted = state.cost - model
             if predicted <= GAIN * state.cost and lam <= LAM0:  # the model itself gains too little
                 break
+            if accelerate:
+                step = self._accelerated(state, step, lam, frozen)
+                if step is None:  # the path bends too much for this damping
+                    lam, grow = lam * grow, grow * 2
+                    continue
             moved = u + step[0]
             trial = self.state(np.clip(moved, lo, hi), state.z + step[1], state.P + step[2])
             ratio = (state.cost - trial.cost) / max(predicted, 1e-300)
@@ -382,6 +399,26 @@ class _Orthogonal:
                 if lam > 1e12:
                     break
         return state, steps
+
+    def _accelerated(self, state, step, lam, frozen):
+        """``step`` with Transtrum and Sethna's geodesic acceleration, or None where it is too large.
+
+        The second derivative of the points along the step, ``S_vv``, by
+        central differences (a tenth of the step each way), and the
+        acceleration ``a`` from the same damped system with ``S_vv`` for the
+        residual; the step is ``v + a / 2``, refused where ``2 |a| > ALPHA |v|``.
+        """
+        h = 0.1
+        plus, minus = (self.state(state.u + c * step[0], state.z + c * step[1], state.P + c * step[2])
+                       for c in (h, -h))
+        probe = copy.copy(state)  # the same point blocks; the residual S_vv, no gauge residual
+        probe.e = self.root[:, None] * (plus.F - 2 * state.F + minus.F) / h ** 2
+        probe.z = np.zeros_like(state.z)
+        accel = [-a for a in self._step(probe, lam, frozen)[:3]]
+        size = np.sqrt(sum(float(np.sum(v ** 2)) for v in step))
+        if 2 * np.sqrt(sum(float(np.sum(a ** 2)) for a in accel)) > ALPHA * size:
+            return None
+        return [v + a / 2 for v, a in zip(step, accel)]
 
     def _step(self, state, lam, frozen=None):
         """``(du (n, m), dz (K,), dP (K, d))``: one damped Gauss-Newton step, the parameters eliminated.
