@@ -132,8 +132,8 @@ def test_meshes_of_a_fitted_sphere_lie_on_the_sphere(tmp_path):
     surf.to_obj(tmp_path / "s.obj", resolution=5)
     triangles = read_stl(tmp_path / "s.stl").reshape(-1, 3)
     assert np.max(np.abs(np.linalg.norm(triangles, axis=1) - 1)) < 1e-6  # float32 vertices
-    vertices = np.array([line.split()[1:] for line in open(tmp_path / "s.obj") if line.startswith("v ")],
-                        dtype=float)
+    lines = (tmp_path / "s.obj").read_text().splitlines()
+    vertices = np.array([line.split()[1:] for line in lines if line.startswith("v ")], dtype=float)
     assert len(vertices) == 25 and np.max(np.abs(np.linalg.norm(vertices, axis=1) - 1)) < 1e-10
 
 
@@ -195,16 +195,76 @@ def test_torus_patch_grid_is_recovered_exactly():
     np.testing.assert_allclose(surf.weights / surf.weights[0, 0], np.outer([1, R, 1], [1, R, 1]), atol=1e-8)
 
 
-def test_torus_patch_scattered_gets_close():
-    """Scattered points inside the patch: stage 3 converges slowly (docs/nurbs.md), still far below polynomial."""
-    rng = np.random.default_rng(1)
-    u = rng.random((150, 2))
-    X = _torus(u[:, 0] * np.pi / 2, u[:, 1] * np.pi / 2)
-    surf = fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=3, degree=2, rational=True)
-    on = surf(*surf.parameters)  # the surface where the data are (its corners beyond them are freer)
-    assert np.max(np.abs(np.hypot(np.hypot(on[:, 0], on[:, 1]) - 2.0, on[:, 2]) - 0.7)) <= 1e-6
+def _scattered_exact(make, size, degree, seed=1, n=150):
+    """A fit of ``n`` exact points at random angles inside the patch (none on its rim), the angles as parameters."""
+    u = np.random.default_rng(seed).random((n, 2))
+    X = make(u[:, 0] * np.pi / 2, u[:, 1] * np.pi / 2)
+    return X, fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=size, degree=degree, rational=True)
+
+
+def test_scattered_quarter_cylinder_is_recovered_exactly():
+    """No point holds the rim: the parameters move beyond [0, 1] and the patch is stretched over them.
+
+    Oracle: the distance from the true cylinder (radius 2) of the surface at the data's final
+    parameters, and of the whole patch (it must still be the cylinder beyond the data).
+    """
+    def cylinder(a, b):
+        return np.c_[2 * np.cos(a), 2 * np.sin(a), 3 * b / (np.pi / 2)]
+
+    X, surf = _scattered_exact(cylinder, (3, 2), (2, 1))
+    s, t = surf.parameters
+    assert np.all((s >= 0) & (s <= 1) & (t >= 0) & (t <= 1))
+    on = surf(s, t)
+    assert np.max(np.abs(np.hypot(on[:, 0], on[:, 1]) - 2.0)) <= 1e-10
+    assert np.max(np.linalg.norm(on - X, axis=1)) <= 1e-10
+    whole = _dense(surf)
+    assert np.max(np.abs(np.hypot(whole[:, 0], whole[:, 1]) - 2.0)) <= 1e-10
+
+
+def test_scattered_torus_patch_is_recovered_exactly():
+    """The family of torus patches that fit is curved: without the geodesic acceleration this sample
+    crept to 2.6e-10 in 300 steps (docs/nurbs.md).
+
+    Oracle: the distance from the true torus (radii 2 and 0.7) at the data's final parameters.
+    """
+    X, surf = _scattered_exact(_torus, 3, 2, seed=3)
+    on = surf(*surf.parameters)
+    assert np.max(np.abs(np.hypot(np.hypot(on[:, 0], on[:, 1]) - 2.0, on[:, 2]) - 0.7)) <= 1e-10
+    assert np.max(np.linalg.norm(on - X, axis=1)) <= 1e-10
+    u = np.random.default_rng(3).random((150, 2))
     polynomial = fn.surface.fit_surface(X, params=(u[:, 0], u[:, 1]), size=3, degree=2)
     assert polynomial.metadata["max_error"] > 1e-3
+
+
+def test_stretch_keeps_the_surface_and_covers_the_parameters():
+    """Oracle: the NURBS before the stretch, evaluated beyond [0, 1] (its end pieces continued)."""
+    from funcnets.surface import rational_refine
+
+    rng = np.random.default_rng(4)
+    knots = [np.r_[0, 0, 0, 0.4, 1, 1, 1.0], np.r_[0, 0, 1, 1.0]]
+    P, w = rng.normal(size=(8, 3)), rng.uniform(0.8, 1.2, 8)
+    u = np.c_[rng.uniform(-0.05, 1.03, 50), rng.uniform(0.1, 0.9, 50)]
+    rows = rational_refine.tensor_basis(knots, (2, 1))
+    before = (rows(u)[0] * w) @ P / (rows(u)[0] @ w)[:, None]
+    u2, P2, w2, knots2, clipped = rational_refine.stretch(u, P, w, knots, (2, 1))
+    assert not clipped and u2[:, 0].min() == 0.0 and u2[:, 0].max() == 1.0 and np.array_equal(u2[:, 1], u[:, 1])
+    np.testing.assert_array_equal(knots2[1], knots[1])  # the direction inside [0, 1] is left alone
+    B = rational_refine.tensor_basis(knots2, (2, 1))(u2)[0]
+    np.testing.assert_allclose((B * w2) @ P2 / (B @ w2)[:, None], before, atol=1e-12)
+    surf = NURBSSurface(P2.reshape(4, 2, 3), w2.reshape(4, 2), tuple(knots2), (2, 1))
+    np.testing.assert_allclose(surf(u2[:, 0], u2[:, 1]), before, atol=1e-12)
+
+
+def test_stretch_clips_where_the_continued_denominator_would_vanish():
+    """A line with weights 1 and 0.1: its denominator (1 - u) + 0.1 u is negative at u = 1.5."""
+    from funcnets.surface import rational_refine
+
+    knots, P, w = [np.r_[0, 0, 1, 1.0]], np.array([[0.0], [1.0]]), np.array([1.0, 0.1])
+    u, P2, w2, knots2, clipped = rational_refine.stretch(np.array([[0.2], [1.5]]), P, w, knots, (1,))
+    assert clipped and u.ravel().tolist() == [0.2, 1.0]
+    np.testing.assert_array_equal(knots2[0], knots[0])
+    np.testing.assert_array_equal(P2, P)
+    np.testing.assert_allclose(w2, w)
 
 
 def test_point_weights_set_outliers_aside():
@@ -327,6 +387,30 @@ def test_the_homogeneous_learner_is_the_general_least_squares():
             assert abs(fitted.training_errors[f"r_{k}"][key] - value) < 1e-9
 
 
+@pytest.mark.parametrize("shape", [(4, 3), (6, 5)])
+def test_the_normal_matrices_of_the_homogeneous_fit_are_the_weighted_products(shape):
+    """Both ways of forming them (one dense product for a small net, the scattered path for a larger one).
+
+    Oracle: ``B^T diag(f) B`` from scipy's design matrices, written out.
+    """
+    from scipy.interpolate import BSpline
+
+    from funcnets.bases.bspline_kernels import SplineRows
+    from funcnets.learn.tensor._homogeneous import DENSE, _grams
+
+    rng = np.random.default_rng(8)
+    n, (M, N) = 400, shape
+    s, t = rng.random(n), rng.random(n)
+    U, V = uniform_knots(M, 2), uniform_knots(N, 2)
+    F = rng.uniform(0.0, 2.0, (n, 3))
+    Bs, Bt = (BSpline.design_matrix(x, k, 2).toarray() for x, k in ((s, U), (t, V)))
+    B = (Bs[:, :, None] * Bt[:, None, :]).reshape(n, -1)
+    assert (M * N <= DENSE) == (shape == (4, 3))
+    for design in ((Bs, Bt), (SplineRows(s, U, 2), SplineRows(t, V, 2))):
+        for G, f in zip(_grams(*design, F), F.T):
+            np.testing.assert_allclose(G, B.T @ (f[:, None] * B), rtol=1e-12, atol=1e-12)
+
+
 def test_what_the_homogeneous_learner_does_not_take_goes_to_the_general_learner():
     from funcnets.learn.solvers.problem import check_problem
     from funcnets.learn.solvers.registry import learner_for
@@ -417,7 +501,7 @@ def test_the_tensor_homogeneous_fit_leaves_weights_one_where_a_polynomial_fits()
 
 def test_basis_and_slope_are_scipys_values_and_derivatives():
     """The vectorized Cox-de Boor rows against scipy's BSpline (oracle), at knots and ends too."""
-    from funcnets.surface.rational import basis_and_slope
+    from funcnets.surface.rational_refine import basis_and_slope
     from scipy.interpolate import BSpline
 
     rng = np.random.default_rng(4)
@@ -435,7 +519,7 @@ def test_basis_and_slope_are_scipys_values_and_derivatives():
 
 def test_points_on_a_nurbs_at_its_parameters_need_no_refinement(monkeypatch):
     """The homogeneous fit is exact there: the Levenberg-Marquardt stage does not run."""
-    from funcnets.surface import rational
+    from funcnets.surface import rational_refine as rational
 
     def refused(*args, **kwargs):
         raise AssertionError("the refinement ran on points the linear fit already fits exactly")
@@ -464,7 +548,7 @@ def test_one_reader_names_the_kind_of_nurbs_file():
 
 def test_the_levenberg_marquardt_step_solves_the_finite_difference_normal_equations():
     """Oracle: the Jacobian by central differences of the geometric residual, formed densely."""
-    from funcnets.surface import rational
+    from funcnets.surface import rational_refine as rational
 
     rng = np.random.default_rng(6)
     n, knots = 30, np.r_[0, 0, 0, 1, 1, 1.0]
@@ -487,7 +571,7 @@ def test_the_levenberg_marquardt_step_solves_the_finite_difference_normal_equati
 
     J = np.column_stack([(residual(start - h) - residual(start + h)) / 2e-6
                          for h in np.eye(len(start)) * 1e-6])  # d(fit) / dx = -d(residual) / dx
-    du, dz, dP = solver._step(solver.state((u + 0.01), z, P), 1e-14)
+    du, dz, dP, _ = solver._step(solver.state((u + 0.01), z, P), 1e-14)
     step, r = np.r_[du.ravel(), dz, dP.ravel()], residual(start)
     assert np.linalg.norm(J.T @ (J @ step - r)) <= 1e-7 * np.linalg.norm(J.T @ r)
 
