@@ -49,7 +49,7 @@ from scipy.linalg import lapack
 
 from ..bases.bspline_kernels import basis_rows, kernels
 
-__all__ = ["BandedCurveFit", "span_energies", "fitpack_knots", "distinct_knots"]
+__all__ = ["BandedCurveFit", "GramBand", "span_energies", "fitpack_knots", "distinct_knots"]
 
 #: LAPACK's banded Cholesky solve (``pbsv``; :func:`scipy.linalg.solveh_banded` calls it after
 #: checks the rounds do not need: the band is built here, finite and of the right shape).
@@ -75,12 +75,8 @@ class BandedCurveFit:
 
     def __init__(self, s, X, weights, degree):
         self.s, self.X, self.w, self.degree = np.ascontiguousarray(s, dtype=float), X, weights, int(degree)
-        k = self.degree
-        pairs = [(a, a + d) for d in range(k + 1) for a in range(k + 1 - d)]
-        self._a = np.array([a for a, _ in pairs])
-        self._b = np.array([b for _, b in pairs])
-        self._band = k - (self._b - self._a)  # the row of LAPACK's upper band storage
-        self._columns = np.arange(k + 1)
+        self._gram = GramBand(self.degree)
+        self._columns = np.arange(self.degree + 1)
         self._kernels = kernels()  # looked up once: the rounds call the compiled rows directly
 
     def _rows(self, knots):
@@ -97,15 +93,42 @@ class BandedCurveFit:
         first, B = self._rows(knots)
         wB = B if self.w is None else B * self.w[:, None]
         at = first[:, None] + self._columns  # the columns of each row's nonzero B-splines
-        where = (self._band * M + self._b + first[:, None]).ravel()  # (band row, column) of each product
-        band = np.bincount(where, (wB[:, self._a] * B[:, self._b]).ravel(), minlength=(k + 1) * M)
+        band = self._gram(first, B, M, wB)
         flat, rhs = at.ravel(), np.empty((M, d))
         for j in range(d):
             rhs[:, j] = np.bincount(flat, (wB * self.X[:, j, None]).ravel(), minlength=M)
-        _, P, info = _PBSV(band.reshape(k + 1, M), rhs, lower=0, overwrite_ab=1, overwrite_b=1)
+        _, P, info = _PBSV(band, rhs, lower=0, overwrite_ab=1, overwrite_b=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"the normal matrix is not positive definite (LAPACK pbsv info {info})")
         return P, np.einsum("ij,ijk->ik", B, P[at])
+
+
+class GramBand:
+    """``B^T W B`` of a spline design in LAPACK's upper band storage ``(degree + 1, M)``, from its rows.
+
+    ``first`` ``(n,)`` and ``B`` ``(n, degree + 1)``: each row's first column and
+    its nonzero values (:func:`~funcnets.bases.bspline_kernels.basis_rows`);
+    ``wB`` the rows times their weights (``B`` unweighted).
+
+    >>> B = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
+    >>> GramBand(1)(np.array([0, 0, 0]), B, 2).tolist()      # [[., G01], [G00, G11]]
+    [[0.0, 0.25], [1.25, 1.25]]
+    """
+
+    def __init__(self, degree):
+        k = int(degree)
+        pairs = [(a, a + d) for d in range(k + 1) for a in range(k + 1 - d)]
+        self._a = np.array([a for a, _ in pairs])
+        self._b = np.array([b for _, b in pairs])
+        self._band = k - (self._b - self._a)  # the row of LAPACK's upper band storage
+        self.degree = k
+
+    def __call__(self, first, B, M, wB=None):
+        k = self.degree
+        wB = B if wB is None else wB
+        where = (self._band * M + self._b + first[:, None]).ravel()  # (band row, column) of each product
+        band = np.bincount(where, (wB[:, self._a] * B[:, self._b]).ravel(), minlength=(k + 1) * M)
+        return band.reshape(k + 1, M)
 
 
 def span_energies(s, energy, edges):

@@ -108,6 +108,7 @@ from .knots import insert_knot, resolve_knots, split_point
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
 from .noise import line_noise, noise_level
+from .tolerance_grid import REDUCIBLE, USEFUL, GridRounds, GridRule
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
 __all__ = ["fit_to_tolerance", "curve_to_tolerance", "refine", "check_tolerance", "NORMS", "NOISE_FACTOR", "MAX_ROUNDS"]
@@ -284,6 +285,17 @@ class _Measure:
             return float(dist.max()), fp
         return (fp if self.norm == "sse" else float(np.sqrt(fp / self.total))), fp
 
+    def of_residual(self, R):
+        """``(error in the norm, fp, energy per point)`` of residual vectors ``R`` (last axis the coordinates)."""
+        sq = np.einsum("...k,...k->...", R, R)
+        if self.norm == "max":
+            dist = np.sqrt(sq)
+            energy = self.energy(dist)
+            return float(dist.max()), float(energy.sum()), energy
+        energy = sq if self.w is None else self.w * sq
+        fp = float(energy.sum())
+        return (fp if self.norm == "sse" else float(np.sqrt(fp / self.total))), fp, energy
+
     def met(self, error):
         return error <= self.tolerance
 
@@ -326,10 +338,12 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     cap = _cap(size, degree)
     rounds, best, nplus, fpold, order = [], None, 0, None, []
     method = data.method
+    grid = GridRounds(data, degree) if data.layout == "grid" and not refine_positions and method != "plane" else None
+    rule = GridRule(measure.target)
     for _ in range(max_rounds):
-        surf, data = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best)
-        R = data.values - surf(data.s, data.t, grid=data.layout == "grid")
-        error, fp = measure.errors(np.linalg.norm(R, axis=-1))
+        surf, data, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
+                                   grid=grid)
+        error, fp, energy = measure.of_residual(R)
         M, N = len(U) - p - 1, len(V) - q - 1
         rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error})
         if best is None or error < best[2]:
@@ -337,14 +351,18 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         if measure.met(error):
             if len(order) > 1:  # the round's knots in the order they were chosen: the fewest that do
                 best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
-                               method, rounds)
+                               method, rounds, grid)
             break
-        nplus = 1 if refine_positions else _how_many(nplus, fp, fpold, measure.target)
         distinct = (np.unique(data.s), np.unique(data.t))  # of this round's parameters (foot points move them)
-        fpold = fp
         last = (U, V)
-        U, V, order, capped = _insert(U, V, degree, data, _weighted(R, measure), distinct, nplus,
-                                      cap, refine_t)
+        if grid is not None:  # FITPACK's grid rule (fpregr): one direction a round
+            U, V, order, capped = _grid_insert(grid, rule, U, V, degree, data, R, measure, fp, energy,
+                                               distinct, cap, refine_t)
+        else:
+            nplus = 1 if refine_positions else _how_many(nplus, fp, fpold, measure.target)
+            fpold = fp
+            U, V, order, capped = _insert(U, V, degree, data, _weighted(R, measure), distinct, nplus,
+                                          cap, refine_t)
         if not order:
             _limit(rounds, best[2], measure, cap, data.n_points, "size" if capped else "data")
             break
@@ -355,9 +373,10 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     surf, data, error, (U, V) = best
     if method == "plane":
         data = replace(data, method=f"plane+foot-point({len(rounds)})")
-    else:  # the learner's fit of the chosen knots, once: its metadata, as a fit of that size has
-        surf, data = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, False)
-    result = with_errors(surf, data)
+        result = with_errors(surf, data)
+    else:  # the learner's fit of the chosen knots, once: its metadata (and errors), as a fit of that size has
+        result, data, _ = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
+                                     False)
     result.metadata["tolerance"] = {
         "value": tolerance, "norm": norm, "met": bool(measure.met(error)), "error": error,
         "noise": noise, "knots": [np.asarray(U).tolist(), np.asarray(V).tolist()], "rounds": rounds}
@@ -391,7 +410,7 @@ def _shortest_prefix(n, attempt, best):
     return best
 
 
-def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves, method, rounds):
+def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves, method, rounds, grid=None):
     """The shortest prefix of the last round's knots (bisection) that still meets the tolerance.
 
     FITPACK's count rule may overshoot in the last round (it doubles); the
@@ -402,8 +421,9 @@ def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curv
         U, V = last
         for axis, x in order[:m]:
             U, V = (insert_knot(U, x), V) if axis == 0 else (U, insert_knot(V, x))
-        surf, fitted = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best)
-        error, _ = measure.errors(_distances(surf, fitted))
+        surf, fitted, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
+                                     grid=grid)
+        error = measure.of_residual(R)[0]
         M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
         rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "trim": True})
         return measure.met(error), (surf, fitted, error, (U, V))
@@ -439,20 +459,28 @@ def _cap(size, degree):
                  for v, d in zip(pair, degree))
 
 
-def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True):
-    """One candidate: the linear fit with knots ``U``, ``V`` (one foot-point round for "plane").
+def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True, grid=None):
+    """One candidate ``(surface, data, residual at the data)``: the linear fit with knots ``U``, ``V``
+    (one foot-point round for "plane"); not ``plain``, the learner's fit with its metadata and errors
+    (:func:`~funcnets.surface.learner.fit_data`) and no residual.
 
     Without a penalty, prescribed curves or foot-point rounds (``plain``), the
-    round is the tensor path's least-squares solve alone (:func:`_plain_round`);
-    else, or where that solve is singular, the learner's fit, which names why.
+    round is the tensor path's least-squares solve alone: on an unweighted grid
+    the separable solve of :class:`~funcnets.surface.tolerance_grid.GridRounds`
+    (``grid``), which keeps each direction's factor between rounds, else
+    :func:`_plain_round`; otherwise, or where that solve is singular, the
+    learner's fit, which names why.
     """
     M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
     if smoothing is None and curves is None:
         _check_determined(data, M, N, rounds, best)
         if plain and method != "plane":
+            solved = grid.fit(U, V) if grid is not None and data.weights is None else None
+            if solved is not None:
+                return BSplineSurface._trusted(solved[0], (U, V), degree), data, solved[1]
             surf = _plain_round(data, U, V, degree)
             if surf is not None:
-                return surf, data
+                return surf, data, _residual(surf, data)
     try:
         surf, fitted = fit_data(replace(data, method=method), (M, N), degree, (U, V),
                                 iterations=1 if method == "plane" else 0, smoothing=smoothing,
@@ -465,7 +493,7 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
             f"with {M} x {N} control points fails ({err}). The best fit had {best[2]:.4g} with "
             f"{rounds[-1]['size'][0]} x {rounds[-1]['size'][1]}; ask for a larger tolerance, or "
             "add smoothing= (a penalty lets knot spans go without data).") from None
-    return surf, fitted
+    return surf, fitted, _residual(surf, fitted) if plain else None
 
 
 def _plain_round(data, U, V, degree):
@@ -499,9 +527,30 @@ def _check_determined(data, M, N, rounds, best):
         f"({data.n_points} points).{error} Ask for a larger tolerance, or add smoothing=.")
 
 
-def _distances(surf, data):
-    fit = surf(data.s, data.t, grid=data.layout == "grid")
-    return np.linalg.norm(fit - data.values, axis=-1)
+def _residual(surf, data):
+    """The data less the surface at their parameters (a grid's shape, or ``(n, d)``)."""
+    return data.values - surf(data.s, data.t, grid=data.layout == "grid")
+
+
+def _grid_insert(grid, rule, U, V, degree, data, R, measure, fp, energy, distinct, cap, refine_t):
+    """FITPACK's knots of a grid round (:class:`~funcnets.surface.tolerance_grid.GridRule`), in one direction."""
+    knots = [U, V]
+    sizes = [len(k) - d - 1 for k, d in zip(knots, degree)]
+    room = [min(cap[a], len(distinct[a])) - sizes[a] for a in (0, 1)]
+    if not refine_t:
+        room[1] = 0
+    def open_(axis):  # can a knot in this direction lower the energy at all? (once it clearly can: yes)
+        if rule.useful[axis]:
+            return True
+        share = grid.reducible(axis, (U, V), _weighted(R, measure)) / max(fp, 1e-300)
+        rule.useful[axis] = share > USEFUL
+        return share > REDUCIBLE
+
+    axis, new = rule.insert(knots, fp, energy, (data.s, data.t), distinct, room, open_)
+    if axis is not None:
+        knots[axis] = np.sort(np.concatenate([knots[axis], new]))
+    capped = any(sizes[a] >= cap[a] for a in (0, 1) if a == 0 or refine_t)
+    return knots[0], knots[1], [(axis, x) for x in new], capped
 
 
 def _weighted(R, measure):

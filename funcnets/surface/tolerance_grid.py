@@ -1,0 +1,235 @@
+"""A gridded surface to a tolerance: FITPACK's grid rule, on one separable solve a round.
+
+:func:`funcnets.surface.tolerance.refine` runs its rounds on a grid with the
+two pieces here:
+
+:class:`GridRounds`
+    The least-squares surface of given knots on the grid.  On a grid the
+    tensor design is the Kronecker product ``Bs (x) Bt``, and the solution is
+    separable, ``C = Gs^-1 Bs^T Z Bt Gt^-1`` with ``Gs = Bs^T Bs`` and
+    ``Gt = Bt^T Bt`` (the ``"grid-cholesky"`` path of
+    :func:`~funcnets.learn.tensor.solve_tensor_lstsq`, every product with a
+    design matrix sparse, each ``G`` banded).  A round changes the knots of one
+    direction only (:class:`GridRule`), so each direction's design matrix and
+    banded Cholesky factor (LAPACK ``pbtrf``) are kept per knot vector, and so
+    is ``Z Bt`` (``Bs^T Z``) while the t (s) knots stay: a round factorizes one
+    direction and multiplies the data once.  The residual at the grid is
+    formed from the same products.
+:class:`GridRule`
+    FITPACK's choice of knots on a grid (Dierckx 1993, *Curve and Surface
+    Fitting with Splines*, Sec. 5.3; routine ``fpregr`` of ``regrid``, which
+    scipy's ``RectBivariateSpline(s=...)`` runs): every round adds knots in one
+    direction only.  Each direction keeps the number of knots it added last
+    (``nplus``) and the drop of the residual energy that round gave; the next
+    count of a direction is FITPACK's ``min(2 nplus, max(nplus fpms / drop,
+    nplus / 2, 1))`` (1 while it has no interior knot), and the direction with
+    the smaller count gets the knots (a tie: the direction not refined last).
+    The knots go where the residual energy per knot span, summed over the
+    other direction, is largest (``fpint``, ``fpknot``:
+    :func:`~funcnets.surface.curve_refine.fitpack_knots`).  One addition to
+    FITPACK: a direction where no knot can lower the energy (the residual lies
+    in the other direction's spline space, e.g. data linear in t fitted by a
+    cubic in t) is passed over; FITPACK would add knots there too.
+
+Each round's knots are thus FITPACK's, and the fit of given knots is the same
+least-squares spline, so the counts are FITPACK's before
+:func:`~funcnets.surface.tolerance.refine` trims the last round.
+
+>>> import numpy as np
+>>> from funcnets.surface.problem import prepare_data
+>>> s = t = np.linspace(0, 1, 30)
+>>> data = prepare_data(np.add.outer(s**3, t)[..., None], params=(s, t))
+>>> C, R = GridRounds(data, (3, 3)).fit(np.r_[0, 0, 0, 0, 1, 1, 1, 1.0], np.r_[0, 0, 0, 0, 1, 1, 1, 1.0])
+>>> C.shape, bool(np.abs(R).max() < 1e-12)          # a cubic in s, linear in t: exact
+((4, 4, 1), True)
+"""
+
+import numpy as np
+
+import scipy.sparse as sp
+from scipy.linalg import lapack
+
+from ..bases.bspline_kernels import basis_rows
+from ..learn.solution import NORMAL_LIMIT
+from .curve_refine import GramBand, distinct_knots, fitpack_knots, span_energies
+
+__all__ = ["GridRounds", "GridRule", "REDUCIBLE", "USEFUL"]
+
+_PBTRF, _PBTRS = lapack.get_lapack_funcs(("pbtrf", "pbtrs"), (np.empty(1),))
+
+#: A direction whose knots could lower the residual energy by at most this fraction of it gets none.
+REDUCIBLE = 1e-9
+#: Once its knots could lower the energy by this fraction, a direction is not asked again.
+USEFUL = 1e-3
+
+
+class _Direction:
+    """One direction of the grid: its design matrix ``B`` (sparse), ``B^T``, the banded Cholesky factor
+    of ``B^T B`` (LAPACK ``pbtrf``, ``degree`` bands) and an estimate of ``cond(B)``."""
+
+    def __init__(self, params, knots, degree):
+        first, values = basis_rows(params, knots, degree)
+        n, k, M = len(first), degree + 1, len(knots) - degree - 1
+        columns = (first[:, None] + np.arange(k)).ravel()
+        self.B = sp.csr_array((values.ravel(), columns, np.arange(0, n * k + 1, k)), shape=(n, M))
+        self.BT = self.B.T  # CSC: products with it run in compiled code as CSR ones do
+        self.band, info = _PBTRF(GramBand(degree)(first, values, M))
+        self.condition = self._condition(values, columns, M) if info == 0 else np.inf
+
+    def solve(self, rhs):
+        """``(B^T B)^-1 rhs`` for ``rhs`` ``(M, r)``."""
+        out, _ = _PBTRS(self.band, rhs)
+        return out
+
+    def _condition(self, values, columns, M, iterations=4):
+        """``cond(B)``, ``sqrt(lambda_max / lambda_min)`` of ``B^T B``: ``lambda_max`` bounded by its
+        largest row sum (Gershgorin; B is nonnegative, its rows sum to 1), ``lambda_min`` by inverse
+        iteration (a lower estimate of the condition)."""
+        top = float(np.bincount(columns, values.ravel(), minlength=M).max())
+        x = np.random.default_rng(0).standard_normal((M, 1))
+        for _ in range(iterations):
+            x = self.solve(x)
+            small = float(np.linalg.norm(x))
+            x /= small
+        return float(np.sqrt(top * small))
+
+
+class GridRounds:
+    """The least-squares surfaces of a grid for the knot vectors of the rounds (module docstring).
+
+    ``data`` a checked grid (:class:`~funcnets.surface.problem.SurfaceData`),
+    unweighted.  :meth:`fit` returns ``(C, R)``: the control points ``(M, N, d)``
+    and the residual ``Z - S`` at the grid ``(n_s, n_t, d)``, or None where
+    ``cond(Bs) cond(Bt)`` is above :data:`~funcnets.learn.solution.NORMAL_LIMIT`
+    (the normal equations are not trusted: the caller solves by QR).  Below
+    it no step of iterative refinement is taken, unlike the tensor path's
+    solves: a round needs the residual, not the coefficients, and an error
+    ``dC`` in the coefficients raises the residual energy by ``|A dC|^2`` only
+    (the least-squares residual is orthogonal to the design), second order
+    and never below the true energy -- a round never counts a tolerance met
+    that its exact fit misses.  The chosen knots are fitted once more by the
+    learner (:func:`~funcnets.surface.tolerance.refine`).
+    :meth:`reducible` bounds what knots in a direction can gain.
+    """
+
+    def __init__(self, data, degree):
+        self.Z = data.values
+        self.params, self.degree = (data.s, data.t), degree
+        self._factors = ({}, {})  # per direction: knot vector (bytes) -> _Direction
+        self._products = ({}, {})  # per direction: its knots -> Z times that direction's design
+
+    def direction(self, axis, knots):
+        """The :class:`_Direction` of ``knots`` in direction ``axis`` (kept per knot vector)."""
+        cache, key = self._factors[axis], np.asarray(knots).tobytes()
+        if key not in cache:
+            if len(cache) > 8:  # the rounds move forward: old knot vectors are not asked again
+                cache.pop(next(iter(cache)))
+            cache[key] = _Direction(self.params[axis], knots, self.degree[axis])
+        return cache[key]
+
+    def _product(self, axis, knots):
+        """``Gs^-1 Bs^T Z`` ``(M, n_t, d)`` (axis 0) or ``Z Bt Gt^-1`` ``(n_s, N, d)`` (axis 1): the data
+        solved in one direction, kept while that direction's knots stay."""
+        cache, key = self._products[axis], np.asarray(knots).tobytes()
+        if key not in cache:
+            cache.clear()  # one per direction: the other direction's rounds reuse it
+            f = self.direction(axis, knots)
+            cache[key] = _solve_s(f, _times_s(f.BT, self.Z)) if axis == 0 else _solve_t(_times_t(self.Z, f.BT), f)
+        return cache[key]
+
+    def fit(self, U, V):
+        fs, ft = self.direction(0, U), self.direction(1, V)
+        if not fs.condition * ft.condition <= NORMAL_LIMIT:
+            return None
+        if np.asarray(V).tobytes() in self._products[1]:  # the t knots stayed: Gs^-1 Bs^T (Z Bt Gt^-1)
+            C = _solve_s(fs, _times_s(fs.BT, self._product(1, V)))
+        else:  # the s knots stayed (or neither is known): (Gs^-1 Bs^T Z) Bt Gt^-1
+            C = _solve_t(_times_t(self._product(0, U), ft.BT), ft)
+        return C, self.Z - _times_t(_times_s(fs.B, C), ft.B)
+
+    def reducible(self, axis, knots, R):
+        """The most residual energy new knots in direction ``axis`` can remove from the residual ``R``
+        ``(n_s, n_t, d)`` of the surface with ``knots`` (a pair): the part of ``R`` in the other
+        direction's spline space and outside this direction's, ``|P_t R|^2 - |P_s P_t R|^2`` for s knots
+        (``P`` the projections on a direction's splines at the grid), ``|P_s R|^2 - |P_s P_t R|^2`` for t."""
+        fs, ft = self.direction(0, knots[0]), self.direction(1, knots[1])
+        if axis == 0:  # along t first
+            Y = _times_t(R, ft.BT)
+            inside, A = np.sum(Y * _solve_t(Y, ft)), _times_s(fs.BT, Y)
+        else:
+            Y = _times_s(fs.BT, R)
+            inside, A = np.sum(Y * _solve_s(fs, Y)), _times_t(Y, ft.BT)
+        return float(inside - np.sum(A * _solve_t(_solve_s(fs, A), ft)))
+
+
+def _times_s(A, X):
+    """``A @ X`` along the first axis of ``X`` ``(r, c, d)``: ``(A.shape[0], c, d)``."""
+    r, c, d = X.shape
+    return (A @ X.reshape(r, c * d)).reshape(-1, c, d)
+
+
+def _times_t(X, A):
+    """``X`` ``(r, c, d)`` times ``A^T`` along its second axis, ``A`` ``(c', c)``: ``(r, c', d)``."""
+    r, c, d = X.shape
+    out = A @ np.ascontiguousarray(X.transpose(1, 0, 2)).reshape(c, r * d)
+    return out.reshape(-1, r, d).transpose(1, 0, 2)
+
+
+def _solve_s(f, H):
+    """``G^-1 H`` along the first axis of ``H`` ``(M, c, d)``."""
+    M, c, d = H.shape
+    return f.solve(np.ascontiguousarray(H).reshape(M, c * d)).reshape(M, c, d)
+
+
+def _solve_t(H, f):
+    """``H G^-1`` along the second axis of ``H`` ``(r, N, d)`` (``G`` symmetric)."""
+    r, N, d = H.shape
+    out = f.solve(np.ascontiguousarray(H.transpose(1, 0, 2)).reshape(N, r * d))
+    return np.ascontiguousarray(out.reshape(N, r, d).transpose(1, 0, 2))
+
+
+class GridRule:
+    """FITPACK's knots on a grid (``fpregr``): a round's knots in one direction, as many as its
+    last gain says (module docstring).  :meth:`insert` is called once a round."""
+
+    def __init__(self, target):
+        self.target = target  # FITPACK's s: the energy the tolerance allows
+        self.nplus, self.drop, self.last, self.fpold = [0, 0], [0.0, 0.0], None, None
+        self.useful = [False, False]  # per direction: shown able to lower the energy (by the caller)
+
+    def _count(self, axis, fp):
+        nplus, drop = self.nplus[axis], self.drop[axis]
+        if nplus == 0:
+            return 1
+        npl1 = 2 * nplus
+        if drop > 1e-3 * max(self.target, 1e-300):
+            npl1 = int(nplus * (fp - self.target) / drop)
+        return min(2 * nplus, max(npl1, nplus // 2, 1))
+
+    def insert(self, knots, fp, energy, params, distinct, room, open_):
+        """``(axis, new knots in their order)`` of this round, or ``(None, [])`` where none can go in.
+
+        ``knots`` the pair of knot vectors, ``fp`` the energy, ``energy`` the energy per grid point
+        ``(n_s, n_t)``, ``params`` the grid's parameters and ``distinct`` their distinct values, per
+        direction; ``room[axis]`` how many knots a direction may still take, ``open_(axis)`` whether
+        a knot there can lower the energy at all (a callable, asked only for the direction tried).
+        """
+        if self.last is not None:
+            self.drop[self.last] = self.fpold - fp
+        self.fpold = fp
+        counts = [self._count(axis, fp) for axis in (0, 1)]
+        if counts[0] != counts[1]:
+            order = (0, 1) if counts[0] < counts[1] else (1, 0)
+        else:
+            order = (1, 0) if self.last == 0 else (0, 1)
+        for axis in order:
+            if room[axis] <= 0 or not open_(axis):
+                continue
+            edges, sort = distinct_knots(knots[axis]), np.argsort(params[axis], kind="stable")
+            per_line = energy.sum(axis=1 - axis)[sort]
+            new = fitpack_knots(edges, distinct[axis], span_energies(params[axis][sort], per_line, edges),
+                                counts[axis], room[axis])
+            if new:
+                self.last, self.nplus[axis] = axis, counts[axis]
+                return axis, new
+        return None, []
