@@ -47,8 +47,10 @@ ORDER = 5
 #: Neighbours of each scattered point in its local cubic fit.
 NEIGHBOURS = 24
 #: Scattered points whose pseudo-residuals are taken at most (every k-th point; their neighbours
-#: come from all the points).
-SAMPLE = 5000
+#: come from all the points).  The median of 1000 squared pseudo-residuals puts the noise within
+#: about 4 % (one standard deviation), well inside the margin of the refusal
+#: (:data:`funcnets.surface.tolerance.NOISE_FACTOR`); 5000 cost half the time of a fit of 1e4 points.
+SAMPLE = 1000
 
 
 def line_noise(u, X):
@@ -93,7 +95,7 @@ def scattered_noise(values, s, t):
         return 0.0
     step = -(-n // SAMPLE)
     at = st[::step]
-    _, idx = cKDTree(st).query(at, k + 1)
+    _, idx = cKDTree(st, balanced_tree=False, compact_nodes=False).query(at, k + 1)  # quicker to build
     idx, n = idx[:, 1:], len(at)  # the point itself left out
     d = st[idx] - at[:, None, :]  # (n, k, 2), centred at the point
     scale = np.maximum(np.abs(d).max(axis=(1, 2)), 1e-300)[:, None, None]

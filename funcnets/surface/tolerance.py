@@ -109,6 +109,7 @@ from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
 from .noise import line_noise, noise_level
 from .tolerance_grid import REDUCIBLE, USEFUL, GridRounds, GridRule
+from .tolerance_scattered import PanelKnots
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
 __all__ = ["fit_to_tolerance", "curve_to_tolerance", "refine", "check_tolerance", "NORMS", "NOISE_FACTOR", "MAX_ROUNDS"]
@@ -338,8 +339,11 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     cap = _cap(size, degree)
     rounds, best, nplus, fpold, order = [], None, 0, None, []
     method = data.method
-    grid = GridRounds(data, degree) if data.layout == "grid" and not refine_positions and method != "plane" else None
-    rule = GridRule(measure.target)
+    fixed = not refine_positions and method != "plane"  # the parameters stay: FITPACK's rules, set up once
+    grid = GridRounds(data, degree) if fixed and data.layout == "grid" else None
+    rule = GridRule(measure.target) if grid is not None else None
+    panels = PanelKnots((data.s, data.t)) if fixed and data.layout == "scattered" else None
+    distinct = (np.unique(data.s), np.unique(data.t))
     for _ in range(max_rounds):
         surf, data, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
                                    grid=grid)
@@ -353,7 +357,8 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
                 best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
                                method, rounds, grid)
             break
-        distinct = (np.unique(data.s), np.unique(data.t))  # of this round's parameters (foot points move them)
+        if method == "plane":  # of this round's parameters (foot points move them)
+            distinct = (np.unique(data.s), np.unique(data.t))
         last = (U, V)
         if grid is not None:  # FITPACK's grid rule (fpregr): one direction a round
             U, V, order, capped = _grid_insert(grid, rule, U, V, degree, data, R, measure, fp, energy,
@@ -361,8 +366,11 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         else:
             nplus = 1 if refine_positions else _how_many(nplus, fp, fpold, measure.target)
             fpold = fp
-            U, V, order, capped = _insert(U, V, degree, data, _weighted(R, measure), distinct, nplus,
-                                          cap, refine_t)
+            if panels is None:
+                U, V, order, capped = _insert(U, V, degree, data, _weighted(R, measure), distinct, nplus,
+                                              cap, refine_t)
+            else:  # FITPACK's rule for scattered points (fpsurf)
+                U, V, order, capped = _scattered_insert(panels, U, V, degree, energy, nplus, cap, refine_t)
         if not order:
             _limit(rounds, best[2], measure, cap, data.n_points, "size" if capped else "data")
             break
@@ -561,6 +569,18 @@ def _weighted(R, measure):
         dist = np.linalg.norm(R, axis=-1)
         scale = scale * np.maximum(dist - measure.tolerance, 0.0) / np.maximum(dist, 1e-300)
     return R * scale[..., None]
+
+
+def _scattered_insert(panels, U, V, degree, energy, nplus, cap, refine_t):
+    """FITPACK's knots of a scattered round (:class:`~funcnets.surface.tolerance_scattered.PanelKnots`)."""
+    knots = [U, V]
+    sizes = [len(k) - d - 1 for k, d in zip(knots, degree)]
+    room = [cap[0] - sizes[0], cap[1] - sizes[1] if refine_t else 0]
+    order = panels(knots, energy, nplus, room)
+    for axis, x in order:
+        knots[axis] = insert_knot(knots[axis], x)
+    capped = any(sizes[a] >= cap[a] for a in (0, 1) if a == 0 or refine_t)
+    return knots[0], knots[1], order, capped
 
 
 def _how_many(nplus, fp, fpold, target):

@@ -1,0 +1,82 @@
+"""Scattered points to a tolerance: FITPACK's knots for scattered data (``fpsurf``).
+
+:func:`funcnets.surface.tolerance.refine` places the knots of scattered points
+(heights, or a 3-D cloud's points at their parameters) as FITPACK's
+``surfit`` does (Dierckx 1993, *Curve and Surface Fitting with Splines*,
+Sec. 5.2.2; routine ``fpsurf``, which scipy's ``SmoothBivariateSpline`` runs):
+
+1. the residual energy of each point (its weighted squared distance; for
+   ``norm="max"`` its squared excess) is summed per knot span of each
+   direction, over the points whose parameter in that direction lies in the
+   span (``fpint``), and so is the energy times the parameter (``coord``);
+2. the span of largest energy, of either direction, gets a knot at the
+   energy's centre ``coord / fpint`` -- unless that splits the span more
+   unevenly than 1 : :data:`SKEW` (then the next span is tried, as FITPACK
+   does) or leaves one side without a data parameter;
+3. FITPACK adds one knot a fit; here a round adds up to ``nplus`` (the
+   count rule of :func:`funcnets.surface.tolerance.refine`), each in a
+   different span, in the order of their energies, so that the rounds are
+   few; the last round is cut to its shortest prefix that still meets the
+   tolerance.
+
+>>> import numpy as np
+>>> s = np.linspace(0, 1, 11)
+>>> knots = (np.r_[0, 0, 1, 1.0], np.r_[0, 0, 1, 1.0])
+>>> PanelKnots((s, np.full(11, 0.5)))(knots, np.where(s > 0.6, 1.0, 0.0), 1, (5, 0))
+[(0, 0.8)]
+"""
+
+import numpy as np
+
+from .curve_refine import distinct_knots
+
+__all__ = ["PanelKnots", "SKEW"]
+
+#: A knot splits its span at most this unevenly (FITPACK's factor 10).
+SKEW = 10.0
+
+
+class PanelKnots:
+    """FITPACK's new knots for the points at ``params`` (a pair, one array per direction): calling it
+    with the knot vectors, the energy per point, ``nplus`` and the room per direction returns up to
+    ``nplus`` knots ``[(axis, x), ...]`` in their order (module docstring).
+
+    The points are sorted once per direction; a round then sums the energy per
+    span by cumulative sums over that order (no search per point).
+    """
+
+    def __init__(self, params):
+        self.order = [np.argsort(u, kind="stable") for u in params]
+        self.sorted = [u[o] for u, o in zip(params, self.order)]
+
+    def _spans(self, axis, knots, energy):
+        """Per span of direction ``axis``: its ends, fpint, coord and the sorted parameters inside."""
+        u, edges = self.sorted[axis], distinct_knots(knots)
+        e = energy[self.order[axis]]
+        cut = np.searchsorted(u, edges[1:-1], "left")  # a point on a knot belongs to the span above it
+        bounds = np.concatenate([[0], cut, [len(u)]])
+        total = np.concatenate([[0.0], np.cumsum(e)])
+        moment = np.concatenate([[0.0], np.cumsum(e * u)])
+        return edges, bounds, np.diff(total[bounds]), np.diff(moment[bounds])
+
+    def __call__(self, knots, energy, nplus, room):
+        spans = []
+        for axis in (0, 1):
+            if room[axis] > 0:
+                edges, bounds, fpint, coord = self._spans(axis, knots[axis], energy)
+                spans += [(fpint[j], axis, j, coord[j], edges, bounds) for j in np.flatnonzero(fpint > 0)]
+        top = max((span[0] for span in spans), default=1.0)
+        spans.sort(key=lambda span: (-round(span[0] / top, 12), span[1], span[2]))  # ties: s first, as FITPACK
+        new, taken = [], [0, 0]
+        for fpint, axis, j, coord, edges, bounds in spans:
+            if len(new) >= nplus:
+                break
+            a, b, x = edges[j], edges[j + 1], float(coord / fpint)
+            if taken[axis] >= room[axis] or not a < x < b or (b - x) > SKEW * (x - a) or (x - a) > SKEW * (b - x):
+                continue
+            inside = self.sorted[axis][bounds[j]: bounds[j + 1]]
+            if not (np.any((inside > a) & (inside < x)) and np.any(inside > x)):  # data on either side
+                continue
+            new.append((axis, x))
+            taken[axis] += 1
+        return new
