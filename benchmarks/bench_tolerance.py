@@ -72,6 +72,7 @@ def franke(n=10_000):
     rng = np.random.default_rng(0)
     x, y = rng.random((2, n))
     f = franke_function(x, y)
+    fit_surface(f[:500], params=(x[:500], y[:500]), tolerance=1e-2)  # warm-up (the compiled kernels load)
     print(f"Franke, {n} points: case, tolerance | ours coef, s, rms | SmoothBivariateSpline coef, s, rms")
     for name, z, tol in (("noise-free", f, 2e-3), ("noise 0.01", f + 0.01 * rng.standard_normal(n), 0.0105)):
         surf, t_ours = timed(fit_surface, z, params=(x, y), tolerance=tol)

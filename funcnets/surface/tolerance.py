@@ -16,42 +16,54 @@ at most ``T``, in one of three norms (``norm=``):
     residual before it is squared, so scipy's ``w`` is ``weights=w**2``.
 
 The method (:func:`refine`) is FITPACK's knot placement (Dierckx 1993,
-*Curve and Surface Fitting with Splines*, Sec. 5.2.1 and 5.3 -- routines
-``fpcurf``, ``fpknot``, ``fpregr``), run on the functional network's own
-solve (each candidate is a linear fit with given knots): a plain round (no
-penalty, prescribed curves or foot points) is the tensor path's least-squares
-solve alone (:func:`~funcnets.learn.tensor.solve_tensor_lstsq`), and the
-learner (:class:`~funcnets.surface.learner.SurfaceLearner`) fits the chosen
-knots once at the end, for the metadata of a fit of that size; other rounds
-run the learner.  A curve runs FITPACK's curve rule itself
-(:func:`curve_to_tolerance`, :mod:`funcnets.surface.curve_refine`: one banded
-least-squares solve a round and ``fpknot``'s spans):
+*Curve and Surface Fitting with Splines*, Sec. 5.2 and 5.3 -- routines
+``fpcurf``, ``fpknot``, ``fpregr``, ``fpsurf``), run on the functional
+network's own solve (each candidate is a linear fit with given knots): a plain
+round (no penalty, prescribed curves or foot points) is the tensor path's
+least-squares solve alone -- on an unweighted grid the separable solve of
+:class:`~funcnets.surface.tolerance_grid.GridRounds`, which keeps each
+direction's banded factor between rounds, else
+:func:`~funcnets.learn.tensor.solve_tensor_lstsq` -- and the learner
+(:class:`~funcnets.surface.learner.SurfaceLearner`) fits the chosen knots
+once at the end, for the metadata of a fit of that size; other rounds run the
+learner.  A curve runs FITPACK's curve rule itself (:func:`curve_to_tolerance`,
+:mod:`funcnets.surface.curve_refine`: one banded least-squares solve a round
+and ``fpknot``'s spans):
 
 1. start with no interior knots (a polynomial in each direction), or with the
    ``knots=`` given;
 2. fit; the residual energy ``fp`` is the (weighted) sum of squared
    distances (for ``norm="max"``, of the squared excesses over the tolerance);
-3. if the error meets the tolerance, stop; otherwise insert ``nplus`` knots
-   where FITPACK would put them: ``nplus`` starts at 1 and follows FITPACK's
-   rule ``nplus = min(2 nplus, max(nplus fpms / (fpold - fp), nplus / 2,
-   1))`` (``fp`` the current energy, ``fpold`` the last one, ``fpms = fp -
-   target``: as many knots as the last round's gain says are needed, at most
-   twice as many as last time);
-4. each knot goes into the knot span, of either direction, where it gains
-   the most residual energy per coefficient it adds (a knot in s adds ``N``
-   control points, one in t adds ``M``; the gain is estimated without a refit,
-   :class:`_Gains`), at the middle of the data parameters inside that span
-   (FITPACK's ``fpknot``, :func:`funcnets.surface.knots.split_point`); a
-   span is split at most once a round (the gains are those of the round's
-   residual: a second knot in the same span would count the same residual
-   twice).  FITPACK ranks spans by their residual sum (``fpint``) and
-   alternates the directions of a grid; the gain tells a residual that a knot
-   cannot reduce (one smooth in that direction) from one that it can.  This is refinement where the error is, as in Lee, Wolberg and
-   Shin (1997, multilevel B-splines), but with the knot vectors non-uniform
-   and separate per direction;
-5. repeat from 2; once the tolerance holds, the last round's knots are cut
-   to the shortest prefix (in their order of gain) that still meets it, by
-   bisection (rounds marked ``"trim"``): FITPACK's count may overshoot.
+3. if the error meets the tolerance, stop; otherwise insert knots where
+   FITPACK would put them, as many as FITPACK's count ``nplus = min(2 nplus,
+   max(nplus fpms / (fpold - fp), nplus / 2, 1))`` says (``fp`` the current
+   energy, ``fpold`` the last one, ``fpms = fp - target``: as many knots as
+   the last gain says are needed, at most twice as many as last time):
+
+   * a grid (:class:`~funcnets.surface.tolerance_grid.GridRule`,
+     ``fpregr``): the round's knots go into one direction, the one whose
+     count is smaller (each direction keeps its own count and gain), into
+     the spans of largest energy summed over the other direction, at the
+     middle grid line inside (``fpknot``); a direction where no knot can
+     lower the energy (data linear in t, say) is passed over, which FITPACK
+     does not do;
+   * scattered points (:class:`~funcnets.surface.tolerance_scattered.PanelKnots`,
+     ``fpsurf``): each knot goes into the span, of either direction, of
+     largest energy, at the energy's centre; FITPACK adds one knot a fit;
+   * where the parameters move between rounds (``refine_positions=True``,
+     which moves the knots too and takes one knot a round, and
+     ``params="plane"``, whose foot points move): each knot goes into the span
+     where it gains most per coefficient it adds (the gain estimated without
+     a refit, :class:`_Gains`), at its middle data parameter;
+
+4. repeat from 2; once the tolerance holds, the last round's knots are cut
+   to the shortest prefix (in their order) that still meets it, by bisection
+   (rounds marked ``"trim"``): FITPACK's count may overshoot.  So a grid
+   gets at most FITPACK's coefficients (its knots are ``regrid``'s up to the
+   trim), and scattered points, whose rounds take several knots at once,
+   usually fewer than ``surfit``'s.  This is refinement where the error is,
+   as in Lee, Wolberg and Shin (1997, multilevel B-splines), but with the
+   knot vectors non-uniform and separate per direction.
 
 For ``params="plane"`` the parameters are corrected once per round (one
 foot-point round, :mod:`funcnets.surface.parameterize`), from the last round's
@@ -73,9 +85,8 @@ round: for small knot counts.
 Not done: knot removal (Lyche and Morken 1988); streamed and Dask points (a
 tolerance fit needs the residual of every point each round, one more pass a
 round that is not written; :func:`funcnets.surface.fit_surface` refuses the
-combination); reuse of factorizations between rounds (the knots, hence every
-design matrix, change); FITPACK's alternation of the directions of a grid
-(``fpregr``) in place of the gains (about half of a DEM fit's time under a profiler).
+combination); reuse of factorizations between the rounds of scattered points
+(their knots change in both directions).
 
 Examples
 --------
