@@ -24,7 +24,7 @@ squares in the control points), not the public fit:
    sum is shared between its halves in proportion to the parameters each
    keeps, so the next knot of the same round may split a half again;
 3. ``nplus`` knots a round, by FITPACK's rule
-   (:func:`funcnets.surface.tolerance.how_many`); once the tolerance holds,
+   (:func:`fitpack_count`); once the tolerance holds,
    the last round's knots are cut to the shortest prefix, in their order of
    insertion, that still meets it (bisection, rounds marked ``"trim"``).
 
@@ -49,7 +49,7 @@ from scipy.linalg import lapack
 
 from ..bases.bspline_kernels import basis_rows, kernels
 
-__all__ = ["BandedCurveFit", "GramBand", "span_energies", "fitpack_knots", "distinct_knots"]
+__all__ = ["BandedCurveFit", "GramBand", "span_energies", "fitpack_knots", "fitpack_count", "distinct_knots"]
 
 #: LAPACK's banded Cholesky solve (``pbsv``; :func:`scipy.linalg.solveh_banded` calls it after
 #: checks the rounds do not need: the band is built here, finite and of the right shape).
@@ -175,6 +175,22 @@ def fitpack_knots(edges, distinct, fpint, nplus, limit):
         count[j: j + 1] = [half, rest]
         energy[j: j + 1] = [e * half / total if half else -1.0, e * rest / total if rest else -1.0]
     return new
+
+
+def fitpack_count(nplus, fp, drop, target):
+    """FITPACK's number of knots to add next (``fpcurf``, ``fpregr``): 1 while none was added, then
+    ``min(2 nplus, max(nplus (fp - target) / drop, nplus / 2, 1))``, ``drop`` the energy the last
+    ``nplus`` knots took away (twice as many where it is negligible).
+
+    >>> fitpack_count(0, 1.0, 0.0, 0.1), fitpack_count(2, 1.0, 0.5, 0.1), fitpack_count(4, 1.0, 0.0, 0.1)
+    (1, 3, 8)
+    """
+    if nplus == 0:
+        return 1
+    npl1 = 2 * nplus
+    if drop > 1e-3 * max(target, 1e-300):
+        npl1 = int(nplus * (fp - target) / drop)
+    return min(2 * nplus, max(npl1, nplus // 2, 1))
 
 
 def distinct_knots(knots):

@@ -113,7 +113,7 @@ from ..errors import (DataError, FuncNetError, ParameterError, SingularSystemErr
 from ..learn.tensor import solve_tensor_lstsq
 from . import curve as curve_module
 from .bspline_surface import BSplineSurface, _degree_pair
-from .curve_refine import BandedCurveFit, distinct_knots, fitpack_knots, span_energies
+from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
 from .knots import insert_knot, resolve_knots, split_point
 from .fit_check import check_fit_to_points
@@ -596,12 +596,7 @@ def _scattered_insert(panels, U, V, degree, energy, nplus, cap, refine_t):
 
 def _how_many(nplus, fp, fpold, target):
     """FITPACK's number of knots to add next (``fpcurf``): 1 first, then from the last gain."""
-    if fpold is None or nplus == 0:
-        return 1
-    npl1 = 2 * nplus
-    if fpold - fp > 1e-3 * max(target, 1e-300):
-        npl1 = int(nplus * (fp - target) / (fpold - fp))
-    return min(2 * nplus, max(npl1, nplus // 2, 1))
+    return 1 if fpold is None else fitpack_count(nplus, fp, fpold - fp, target)
 
 
 def _insert(U, V, degree, data, residual, distinct, nplus, cap, refine_t):

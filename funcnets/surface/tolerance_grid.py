@@ -12,15 +12,16 @@ two pieces here:
     design matrix sparse, each ``G`` banded).  A round changes the knots of one
     direction only (:class:`GridRule`), so each direction's design matrix and
     banded Cholesky factor (LAPACK ``pbtrf``) are kept per knot vector, and so
-    is ``Z Bt`` (``Bs^T Z``) while the t (s) knots stay: a round factorizes one
-    direction and multiplies the data once.  The residual at the grid is
-    formed from the same products.
+    are the data solved in one direction, ``Z Bt Gt^-1`` (``Gs^-1 Bs^T Z``),
+    while the t (s) knots stay: a round factorizes one direction and takes one
+    banded solve, two where the refined direction switches.  The residual at
+    the grid is formed from the same products.
 :class:`GridRule`
     FITPACK's choice of knots on a grid (Dierckx 1993, *Curve and Surface
     Fitting with Splines*, Sec. 5.3; routine ``fpregr`` of ``regrid``, which
     scipy's ``RectBivariateSpline(s=...)`` runs): every round adds knots in one
-    direction only.  Each direction keeps the number of knots it added last
-    (``nplus``) and the drop of the residual energy that round gave; the next
+    direction only.  Each direction keeps the number of knots it was given
+    last (``nplus``) and the drop of the residual energy that round gave; the next
     count of a direction is FITPACK's ``min(2 nplus, max(nplus fpms / drop,
     nplus / 2, 1))`` (1 while it has no interior knot), and the direction with
     the smaller count gets the knots (a tie: the direction not refined last).
@@ -31,9 +32,11 @@ two pieces here:
     in the other direction's spline space, e.g. data linear in t fitted by a
     cubic in t) is passed over; FITPACK would add knots there too.
 
-Each round's knots are thus FITPACK's, and the fit of given knots is the same
-least-squares spline, so the counts are FITPACK's before
-:func:`~funcnets.surface.tolerance.refine` trims the last round.
+Each round's knots are thus FITPACK's (where no direction is passed over),
+and the fit of given knots is the same least-squares spline, so the counts are
+FITPACK's before :func:`~funcnets.surface.tolerance.refine` trims the last
+round (``tests/test_tolerance_fitpack.py`` checks the knots against
+``RectBivariateSpline``'s).
 
 >>> import numpy as np
 >>> from funcnets.surface.problem import prepare_data
@@ -45,13 +48,12 @@ least-squares spline, so the counts are FITPACK's before
 """
 
 import numpy as np
-
 import scipy.sparse as sp
 from scipy.linalg import lapack
 
 from ..bases.bspline_kernels import basis_rows
 from ..learn.solution import NORMAL_LIMIT
-from .curve_refine import GramBand, distinct_knots, fitpack_knots, span_energies
+from .curve_refine import GramBand, distinct_knots, fitpack_count, fitpack_knots, span_energies
 
 __all__ = ["GridRounds", "GridRule", "REDUCIBLE", "USEFUL"]
 
@@ -116,7 +118,7 @@ class GridRounds:
         self.Z = data.values
         self.params, self.degree = (data.s, data.t), degree
         self._factors = ({}, {})  # per direction: knot vector (bytes) -> _Direction
-        self._products = ({}, {})  # per direction: its knots -> Z times that direction's design
+        self._products = ({}, {})  # per direction: its knots -> the data solved in that direction
 
     def direction(self, axis, knots):
         """The :class:`_Direction` of ``knots`` in direction ``axis`` (kept per knot vector)."""
@@ -197,15 +199,6 @@ class GridRule:
         self.nplus, self.drop, self.last, self.fpold = [0, 0], [0.0, 0.0], None, None
         self.useful = [False, False]  # per direction: shown able to lower the energy (by the caller)
 
-    def _count(self, axis, fp):
-        nplus, drop = self.nplus[axis], self.drop[axis]
-        if nplus == 0:
-            return 1
-        npl1 = 2 * nplus
-        if drop > 1e-3 * max(self.target, 1e-300):
-            npl1 = int(nplus * (fp - self.target) / drop)
-        return min(2 * nplus, max(npl1, nplus // 2, 1))
-
     def insert(self, knots, fp, energy, params, distinct, room, open_):
         """``(axis, new knots in their order)`` of this round, or ``(None, [])`` where none can go in.
 
@@ -217,7 +210,7 @@ class GridRule:
         if self.last is not None:
             self.drop[self.last] = self.fpold - fp
         self.fpold = fp
-        counts = [self._count(axis, fp) for axis in (0, 1)]
+        counts = [fitpack_count(self.nplus[a], fp, self.drop[a], self.target) for a in (0, 1)]
         if counts[0] != counts[1]:
             order = (0, 1) if counts[0] < counts[1] else (1, 0)
         else:
