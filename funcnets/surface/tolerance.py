@@ -16,42 +16,54 @@ at most ``T``, in one of three norms (``norm=``):
     residual before it is squared, so scipy's ``w`` is ``weights=w**2``.
 
 The method (:func:`refine`) is FITPACK's knot placement (Dierckx 1993,
-*Curve and Surface Fitting with Splines*, Sec. 5.2.1 and 5.3 -- routines
-``fpcurf``, ``fpknot``, ``fpregr``), run on the functional network's own
-solve (each candidate is a linear fit with given knots): a plain round (no
-penalty, prescribed curves or foot points) is the tensor path's least-squares
-solve alone (:func:`~funcnets.learn.tensor.solve_tensor_lstsq`), and the
-learner (:class:`~funcnets.surface.learner.SurfaceLearner`) fits the chosen
-knots once at the end, for the metadata of a fit of that size; other rounds
-run the learner.  A curve runs FITPACK's curve rule itself
-(:func:`curve_to_tolerance`, :mod:`funcnets.surface.curve_refine`: one banded
-least-squares solve a round and ``fpknot``'s spans):
+*Curve and Surface Fitting with Splines*, Sec. 5.2 and 5.3 -- routines
+``fpcurf``, ``fpknot``, ``fpregr``, ``fpsurf``), run on the functional
+network's own solve (each candidate is a linear fit with given knots): a plain
+round (no penalty, prescribed curves or foot points) is the tensor path's
+least-squares solve alone -- on an unweighted grid the separable solve of
+:class:`~funcnets.surface.tolerance_grid.GridRounds`, which keeps each
+direction's banded factor between rounds, else
+:func:`~funcnets.learn.tensor.solve_tensor_lstsq` -- and the learner
+(:class:`~funcnets.surface.learner.SurfaceLearner`) fits the chosen knots
+once at the end, for the metadata of a fit of that size; other rounds run the
+learner.  A curve runs FITPACK's curve rule itself (:func:`curve_to_tolerance`,
+:mod:`funcnets.surface.curve_refine`: one banded least-squares solve a round
+and ``fpknot``'s spans):
 
 1. start with no interior knots (a polynomial in each direction), or with the
    ``knots=`` given;
 2. fit; the residual energy ``fp`` is the (weighted) sum of squared
    distances (for ``norm="max"``, of the squared excesses over the tolerance);
-3. if the error meets the tolerance, stop; otherwise insert ``nplus`` knots
-   where FITPACK would put them: ``nplus`` starts at 1 and follows FITPACK's
-   rule ``nplus = min(2 nplus, max(nplus fpms / (fpold - fp), nplus / 2,
-   1))`` (``fp`` the current energy, ``fpold`` the last one, ``fpms = fp -
-   target``: as many knots as the last round's gain says are needed, at most
-   twice as many as last time);
-4. each knot goes into the knot span, of either direction, where it gains
-   the most residual energy per coefficient it adds (a knot in s adds ``N``
-   control points, one in t adds ``M``; the gain is estimated without a refit,
-   :class:`_Gains`), at the middle of the data parameters inside that span
-   (FITPACK's ``fpknot``, :func:`funcnets.surface.knots.split_point`); a
-   span is split at most once a round (the gains are those of the round's
-   residual: a second knot in the same span would count the same residual
-   twice).  FITPACK ranks spans by their residual sum (``fpint``) and
-   alternates the directions of a grid; the gain tells a residual that a knot
-   cannot reduce (one smooth in that direction) from one that it can.  This is refinement where the error is, as in Lee, Wolberg and
-   Shin (1997, multilevel B-splines), but with the knot vectors non-uniform
-   and separate per direction;
-5. repeat from 2; once the tolerance holds, the last round's knots are cut
-   to the shortest prefix (in their order of gain) that still meets it, by
-   bisection (rounds marked ``"trim"``): FITPACK's count may overshoot.
+3. if the error meets the tolerance, stop; otherwise insert knots where
+   FITPACK would put them, as many as FITPACK's count ``nplus = min(2 nplus,
+   max(nplus fpms / (fpold - fp), nplus / 2, 1))`` says (``fp`` the current
+   energy, ``fpold`` the last one, ``fpms = fp - target``: as many knots as
+   the last gain says are needed, at most twice as many as last time):
+
+   * a grid (:class:`~funcnets.surface.tolerance_grid.GridRule`,
+     ``fpregr``): the round's knots go into one direction, the one whose
+     count is smaller (each direction keeps its own count and gain), into
+     the spans of largest energy summed over the other direction, at the
+     middle grid line inside (``fpknot``); a direction where no knot can
+     lower the energy (data linear in t, say) is passed over, which FITPACK
+     does not do;
+   * scattered points (:class:`~funcnets.surface.tolerance_scattered.PanelKnots`,
+     ``fpsurf``): each knot goes into the span, of either direction, of
+     largest energy, at the energy's centre; FITPACK adds one knot a fit;
+   * where the parameters move between rounds (``refine_positions=True``,
+     which moves the knots too and takes one knot a round, and
+     ``params="plane"``, whose foot points move): each knot goes into the span
+     where it gains most per coefficient it adds (the gain estimated without
+     a refit, :class:`_Gains`), at its middle data parameter;
+
+4. repeat from 2; once the tolerance holds, the last round's knots are cut
+   to the shortest prefix (in their order) that still meets it, by bisection
+   (rounds marked ``"trim"``): FITPACK's count may overshoot.  So a grid
+   gets at most FITPACK's coefficients (its knots are ``regrid``'s up to the
+   trim), and scattered points, whose rounds take several knots at once,
+   usually fewer than ``surfit``'s.  This is refinement where the error is,
+   as in Lee, Wolberg and Shin (1997, multilevel B-splines), but with the
+   knot vectors non-uniform and separate per direction.
 
 For ``params="plane"`` the parameters are corrected once per round (one
 foot-point round, :mod:`funcnets.surface.parameterize`), from the last round's
@@ -73,9 +85,8 @@ round: for small knot counts.
 Not done: knot removal (Lyche and Morken 1988); streamed and Dask points (a
 tolerance fit needs the residual of every point each round, one more pass a
 round that is not written; :func:`funcnets.surface.fit_surface` refuses the
-combination); reuse of factorizations between rounds (the knots, hence every
-design matrix, change); FITPACK's alternation of the directions of a grid
-(``fpregr``) in place of the gains (about half of a DEM fit's time under a profiler).
+combination); reuse of factorizations between the rounds of scattered points
+(their knots change in both directions).
 
 Examples
 --------
@@ -102,12 +113,14 @@ from ..errors import (DataError, FuncNetError, ParameterError, SingularSystemErr
 from ..learn.tensor import solve_tensor_lstsq
 from . import curve as curve_module
 from .bspline_surface import BSplineSurface, _degree_pair
-from .curve_refine import BandedCurveFit, distinct_knots, fitpack_knots, span_energies
+from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
 from .knots import insert_knot, resolve_knots, split_point
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
 from .noise import line_noise, noise_level
+from .tolerance_grid import REDUCIBLE, USEFUL, GridRounds, GridRule
+from .tolerance_scattered import PanelKnots
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
 __all__ = ["fit_to_tolerance", "curve_to_tolerance", "refine", "check_tolerance", "NORMS", "NOISE_FACTOR", "MAX_ROUNDS"]
@@ -284,6 +297,17 @@ class _Measure:
             return float(dist.max()), fp
         return (fp if self.norm == "sse" else float(np.sqrt(fp / self.total))), fp
 
+    def of_residual(self, R):
+        """``(error in the norm, fp, energy per point)`` of residual vectors ``R`` (last axis the coordinates)."""
+        sq = np.einsum("...k,...k->...", R, R)
+        if self.norm == "max":
+            dist = np.sqrt(sq)
+            energy = self.energy(dist)
+            return float(dist.max()), float(energy.sum()), energy
+        energy = sq if self.w is None else self.w * sq
+        fp = float(energy.sum())
+        return (fp if self.norm == "sse" else float(np.sqrt(fp / self.total))), fp, energy
+
     def met(self, error):
         return error <= self.tolerance
 
@@ -326,10 +350,15 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     cap = _cap(size, degree)
     rounds, best, nplus, fpold, order = [], None, 0, None, []
     method = data.method
+    fixed = not refine_positions and method != "plane"  # the parameters stay: FITPACK's rules, set up once
+    grid = GridRounds(data, degree) if fixed and data.layout == "grid" else None
+    rule = GridRule(measure.target) if grid is not None else None
+    panels = PanelKnots((data.s, data.t)) if fixed and data.layout == "scattered" else None
+    distinct = (np.unique(data.s), np.unique(data.t))
     for _ in range(max_rounds):
-        surf, data = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best)
-        R = data.values - surf(data.s, data.t, grid=data.layout == "grid")
-        error, fp = measure.errors(np.linalg.norm(R, axis=-1))
+        surf, data, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
+                                   grid=grid)
+        error, fp, energy = measure.of_residual(R)
         M, N = len(U) - p - 1, len(V) - q - 1
         rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error})
         if best is None or error < best[2]:
@@ -337,14 +366,22 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         if measure.met(error):
             if len(order) > 1:  # the round's knots in the order they were chosen: the fewest that do
                 best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
-                               method, rounds)
+                               method, rounds, grid)
             break
-        nplus = 1 if refine_positions else _how_many(nplus, fp, fpold, measure.target)
-        distinct = (np.unique(data.s), np.unique(data.t))  # of this round's parameters (foot points move them)
-        fpold = fp
+        if method == "plane":  # of this round's parameters (foot points move them)
+            distinct = (np.unique(data.s), np.unique(data.t))
         last = (U, V)
-        U, V, order, capped = _insert(U, V, degree, data, _weighted(R, measure), distinct, nplus,
-                                      cap, refine_t)
+        if grid is not None:  # FITPACK's grid rule (fpregr): one direction a round
+            U, V, order, capped = _grid_insert(grid, rule, U, V, degree, data, R, measure, fp, energy,
+                                               distinct, cap, refine_t)
+        else:
+            nplus = 1 if refine_positions else _how_many(nplus, fp, fpold, measure.target)
+            fpold = fp
+            if panels is None:
+                U, V, order, capped = _insert(U, V, degree, data, _weighted(R, measure), distinct, nplus,
+                                              cap, refine_t)
+            else:  # FITPACK's rule for scattered points (fpsurf)
+                U, V, order, capped = _scattered_insert(panels, U, V, degree, energy, nplus, cap, refine_t)
         if not order:
             _limit(rounds, best[2], measure, cap, data.n_points, "size" if capped else "data")
             break
@@ -355,9 +392,10 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     surf, data, error, (U, V) = best
     if method == "plane":
         data = replace(data, method=f"plane+foot-point({len(rounds)})")
-    else:  # the learner's fit of the chosen knots, once: its metadata, as a fit of that size has
-        surf, data = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, False)
-    result = with_errors(surf, data)
+        result = with_errors(surf, data)
+    else:  # the learner's fit of the chosen knots, once: its metadata (and errors), as a fit of that size has
+        result, data, _ = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
+                                     False)
     result.metadata["tolerance"] = {
         "value": tolerance, "norm": norm, "met": bool(measure.met(error)), "error": error,
         "noise": noise, "knots": [np.asarray(U).tolist(), np.asarray(V).tolist()], "rounds": rounds}
@@ -391,7 +429,7 @@ def _shortest_prefix(n, attempt, best):
     return best
 
 
-def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves, method, rounds):
+def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves, method, rounds, grid=None):
     """The shortest prefix of the last round's knots (bisection) that still meets the tolerance.
 
     FITPACK's count rule may overshoot in the last round (it doubles); the
@@ -402,8 +440,9 @@ def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curv
         U, V = last
         for axis, x in order[:m]:
             U, V = (insert_knot(U, x), V) if axis == 0 else (U, insert_knot(V, x))
-        surf, fitted = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best)
-        error, _ = measure.errors(_distances(surf, fitted))
+        surf, fitted, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
+                                     grid=grid)
+        error = measure.of_residual(R)[0]
         M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
         rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "trim": True})
         return measure.met(error), (surf, fitted, error, (U, V))
@@ -439,20 +478,28 @@ def _cap(size, degree):
                  for v, d in zip(pair, degree))
 
 
-def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True):
-    """One candidate: the linear fit with knots ``U``, ``V`` (one foot-point round for "plane").
+def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True, grid=None):
+    """One candidate ``(surface, data, residual at the data)``: the linear fit with knots ``U``, ``V``
+    (one foot-point round for "plane"); not ``plain``, the learner's fit with its metadata and errors
+    (:func:`~funcnets.surface.learner.fit_data`) and no residual.
 
     Without a penalty, prescribed curves or foot-point rounds (``plain``), the
-    round is the tensor path's least-squares solve alone (:func:`_plain_round`);
-    else, or where that solve is singular, the learner's fit, which names why.
+    round is the tensor path's least-squares solve alone: on an unweighted grid
+    the separable solve of :class:`~funcnets.surface.tolerance_grid.GridRounds`
+    (``grid``), which keeps each direction's factor between rounds, else
+    :func:`_plain_round`; otherwise, or where that solve is singular, the
+    learner's fit, which names why.
     """
     M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
     if smoothing is None and curves is None:
         _check_determined(data, M, N, rounds, best)
         if plain and method != "plane":
+            solved = grid.fit(U, V) if grid is not None and data.weights is None else None
+            if solved is not None:
+                return BSplineSurface._trusted(solved[0], (U, V), degree), data, solved[1]
             surf = _plain_round(data, U, V, degree)
             if surf is not None:
-                return surf, data
+                return surf, data, _residual(surf, data)
     try:
         surf, fitted = fit_data(replace(data, method=method), (M, N), degree, (U, V),
                                 iterations=1 if method == "plane" else 0, smoothing=smoothing,
@@ -465,7 +512,7 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
             f"with {M} x {N} control points fails ({err}). The best fit had {best[2]:.4g} with "
             f"{rounds[-1]['size'][0]} x {rounds[-1]['size'][1]}; ask for a larger tolerance, or "
             "add smoothing= (a penalty lets knot spans go without data).") from None
-    return surf, fitted
+    return surf, fitted, _residual(surf, fitted) if plain else None
 
 
 def _plain_round(data, U, V, degree):
@@ -499,9 +546,30 @@ def _check_determined(data, M, N, rounds, best):
         f"({data.n_points} points).{error} Ask for a larger tolerance, or add smoothing=.")
 
 
-def _distances(surf, data):
-    fit = surf(data.s, data.t, grid=data.layout == "grid")
-    return np.linalg.norm(fit - data.values, axis=-1)
+def _residual(surf, data):
+    """The data less the surface at their parameters (a grid's shape, or ``(n, d)``)."""
+    return data.values - surf(data.s, data.t, grid=data.layout == "grid")
+
+
+def _grid_insert(grid, rule, U, V, degree, data, R, measure, fp, energy, distinct, cap, refine_t):
+    """FITPACK's knots of a grid round (:class:`~funcnets.surface.tolerance_grid.GridRule`), in one direction."""
+    knots = [U, V]
+    sizes = [len(k) - d - 1 for k, d in zip(knots, degree)]
+    room = [min(cap[a], len(distinct[a])) - sizes[a] for a in (0, 1)]
+    if not refine_t:
+        room[1] = 0
+    def open_(axis):  # can a knot in this direction lower the energy at all? (once it clearly can: yes)
+        if rule.useful[axis]:
+            return True
+        share = grid.reducible(axis, (U, V), _weighted(R, measure)) / max(fp, 1e-300)
+        rule.useful[axis] = share > USEFUL
+        return share > REDUCIBLE
+
+    axis, new = rule.insert(knots, fp, energy, (data.s, data.t), distinct, room, open_)
+    if axis is not None:
+        knots[axis] = np.sort(np.concatenate([knots[axis], new]))
+    capped = any(sizes[a] >= cap[a] for a in (0, 1) if a == 0 or refine_t)
+    return knots[0], knots[1], [(axis, x) for x in new], capped
 
 
 def _weighted(R, measure):
@@ -514,14 +582,21 @@ def _weighted(R, measure):
     return R * scale[..., None]
 
 
+def _scattered_insert(panels, U, V, degree, energy, nplus, cap, refine_t):
+    """FITPACK's knots of a scattered round (:class:`~funcnets.surface.tolerance_scattered.PanelKnots`)."""
+    knots = [U, V]
+    sizes = [len(k) - d - 1 for k, d in zip(knots, degree)]
+    room = [cap[0] - sizes[0], cap[1] - sizes[1] if refine_t else 0]
+    order = panels(knots, energy, nplus, room)
+    for axis, x in order:
+        knots[axis] = insert_knot(knots[axis], x)
+    capped = any(sizes[a] >= cap[a] for a in (0, 1) if a == 0 or refine_t)
+    return knots[0], knots[1], order, capped
+
+
 def _how_many(nplus, fp, fpold, target):
     """FITPACK's number of knots to add next (``fpcurf``): 1 first, then from the last gain."""
-    if fpold is None or nplus == 0:
-        return 1
-    npl1 = 2 * nplus
-    if fpold - fp > 1e-3 * max(target, 1e-300):
-        npl1 = int(nplus * (fp - target) / (fpold - fp))
-    return min(2 * nplus, max(npl1, nplus // 2, 1))
+    return 1 if fpold is None else fitpack_count(nplus, fp, fpold - fp, target)
 
 
 def _insert(U, V, degree, data, residual, distinct, nplus, cap, refine_t):
