@@ -113,6 +113,10 @@ class NormalEquations:
 def choose_weight(normal, P, constraints=None, grid=LAMBDA_GRID, criterion="gcv"):
     """``(weight, info)`` minimizing GCV (or REML) for the summed normal equations ``normal``.
 
+    The search of :func:`choose_roughness` with one candidate penalty: the
+    general learner (``solve_lstsq``, ``solve_normal``) and the tensor learner
+    choose the same weight on the same problem.
+
     Parameters
     ----------
     normal : NormalEquations or funcnets.learn.tensor.TensorNormal
@@ -135,47 +139,30 @@ def choose_weight(normal, P, constraints=None, grid=LAMBDA_GRID, criterion="gcv"
         ``scores`` (of the criterion; NaN where ``n - edf <= 0.5``), and
         ``reml`` with ``criterion="reml"``.
     """
-    if criterion not in CRITERIA:
-        raise ParameterError(
-            f"The 'criterion' parameter of choose_weight must be 'gcv' or 'reml'. Got {criterion!r} instead.")
-    check_penalty_matrix(P, normal.G.shape[0])
-    grid = np.asarray(grid, dtype=float)
-    spectrum = _banded(normal, P, criterion) if constraints is None else None
-    if spectrum is None:
-        spectrum = _spectrum(normal, P, constraints)
-        grid, scores = _searched(spectrum, grid, criterion)
-        L = _minimize(lambda x: spectrum.score(x, criterion), grid, scores, spectrum.exact(grid[-1]))
-    else:
-        with one_thread(), counter("GCV weight (factorizations)") as tick:
-            spectrum.tick = tick
-            grid, scores, L = _banded_search(spectrum, grid, P)
-    s, (gcv, edf) = spectrum.s, spectrum.gcv(L)
-    extra = 0 if constraints is None else np.asarray(constraints[0]).shape[0]
-    info = {"weight": float(L * s), "edf": float(edf[0]), "gcv": float(gcv[0]),
-            "criterion": criterion, "weights": grid * s, "scores": scores, "constraints": int(extra)}
-    if criterion == "reml":
-        info["reml"] = float(spectrum.score(L, "reml")[0])
-    return float(L * s), info
+    _, _, weight, info = _choose(normal, {None: P}, constraints, grid, None, criterion, "choose_weight")
+    del info["roughness"], info["roughness_gcv"]
+    return weight, info
 
 
-def choose_roughness(normal, candidates, constraints=None, grid=LAMBDA_GRID, solve=None):
+def choose_roughness(normal, candidates, constraints=None, grid=LAMBDA_GRID, solve=None, criterion="gcv"):
     """``(name, P, weight, info)``: the candidate penalty with the lowest GCV score at its best weight.
 
     GCV estimates the prediction error of any linear smoother, so the scores of
-    different penalties, each at the weight :func:`choose_weight` picks for it,
-    compare directly: this is the choice of ``roughness="auto"``
+    different penalties, each at the weight its own search picks (by
+    ``criterion``), compare directly: this is the choice of ``roughness="auto"``
     (:mod:`funcnets.learn.smoothing._penalty`).  A candidate whose null space the data
     do not determine (a :class:`~funcnets.errors.SingularSystemError`) drops
     out.  Scores closer than rounding at the scale of the data
     (:func:`score_tolerance`) are equal, and equal scores go to the earlier
     candidate: exact data in every null space score about 0 with all of them.
+    One candidate is :func:`choose_weight`.
 
     Parameters
     ----------
-    normal : funcnets.learn.tensor.TensorNormal
+    normal : NormalEquations or funcnets.learn.tensor.TensorNormal
     candidates : dict
         ``{name: (K, K) penalty}`` in order of preference.
-    constraints, grid
+    constraints, grid, criterion
         As for :func:`choose_weight`.
     solve : callable, optional
         ``solve(P, weight, info) -> info``: the candidate's solve at its weight,
@@ -221,15 +208,25 @@ def choose_roughness(normal, candidates, constraints=None, grid=LAMBDA_GRID, sol
         raise ParameterError(
             "choose_roughness needs at least one candidate penalty, as a dict {name: matrix}. "
             f"Got {type(candidates).__name__} {candidates!r:.60} instead.")
+    return _choose(normal, candidates, constraints, grid, solve, criterion, "choose_roughness")
+
+
+def _choose(normal, candidates, constraints, grid, solve, criterion, caller):
+    """The one search of :func:`choose_roughness` (``caller`` names the entry point in errors)."""
+    if criterion not in CRITERIA:
+        raise ParameterError(
+            f"The 'criterion' parameter of {caller} must be 'gcv' or 'reml'. Got {criterion!r} instead.")
     tol = score_tolerance(normal)
     best, scores, errors = None, {}, []
-    for (name, P), searched in zip(candidates.items(), _searches(normal, candidates, constraints, grid, solve)):
-        try:
-            weight, info = searched()
-        except SingularSystemError as err:
+    for P in candidates.values():
+        check_penalty_matrix(P, normal.G.shape[0])
+    for (name, P), result in zip(candidates.items(), _searches(normal, candidates, constraints, grid, solve,
+                                                               criterion)):
+        if isinstance(result, SingularSystemError):
             scores[name] = None
-            errors.append(err)
+            errors.append(result)
             continue
+        info = result[1]
         scores[name] = info["gcv"]
         if best is None or _beats(info["gcv"], best[3]["gcv"], tol):
             best = (name, P, float(info["weight"]), info)
@@ -243,39 +240,51 @@ def choose_roughness(normal, candidates, constraints=None, grid=LAMBDA_GRID, sol
 PARALLEL_UNKNOWNS = 400
 
 
-def _searches(normal, candidates, constraints, grid, solve=None):
-    """Each candidate's :func:`choose_weight` (and ``solve``), as a function returning its result or raising its error.
+def _searches(normal, candidates, constraints, grid, solve, criterion):
+    """Each candidate's weight search (:func:`_search`, then ``solve``): ``(weight, info)``, or the
+    SingularSystemError that drops it out.
 
-    The result is ``(weight, info)``, ``info`` as ``solve(P, weight, info)``
-    returns it where ``solve`` is given.  With several candidates, at least
-    :data:`PARALLEL_UNKNOWNS` unknowns and more than one core, the searches and
-    their solves run in threads, one a candidate (LAPACK and the compiled band
-    of the inverse release the GIL), with BLAS on one thread each; every
-    search is what it would be alone, so the choice is the serial one.
+    ``info`` is as ``solve(P, weight, info)`` returns it where ``solve`` is
+    given.  With several candidates, at least :data:`PARALLEL_UNKNOWNS`
+    unknowns and more than one core, the searches and their solves run in
+    threads, one a candidate (LAPACK and the compiled band of the inverse
+    release the GIL), with BLAS on one thread each; every search is what it
+    would be alone, so the choice is the serial one.
     """
-    def searched(P):
-        weight, info = choose_weight(normal, P, constraints, grid)
-        return weight, (info if solve is None else solve(P, weight, info))
-
     def search(P):
         try:
-            result = searched(P)
+            weight, info = _search(normal, P, constraints, grid, criterion)
+            return weight, (info if solve is None else solve(P, weight, info))
         except SingularSystemError as err:
             return err
-        return result
-
-    def outcome(result):
-        def get():
-            if isinstance(result, SingularSystemError):
-                raise result
-            return result
-        return get
 
     penalties = list(candidates.values())
     if len(penalties) < 2 or normal.G.shape[0] < PARALLEL_UNKNOWNS or cores() < 2:
-        return [lambda P=P: searched(P) for P in penalties]
+        return map(search, penalties)  # lazily: each candidate's search after the last one's choice
     with one_thread(), ThreadPoolExecutor(min(len(penalties), cores())) as pool:
-        return [outcome(r) for r in pool.map(search, penalties)]
+        return list(pool.map(search, penalties))
+
+
+def _search(normal, P, constraints, grid, criterion):
+    """``(weight, info)`` of one penalty (:func:`choose_weight`'s result): the back-end's curve
+    (banded, or the dense spectrum), searched."""
+    grid = np.asarray(grid, dtype=float)
+    spectrum = _banded(normal, P, criterion) if constraints is None else None
+    if spectrum is None:
+        spectrum = _spectrum(normal, P, constraints)
+        grid, scores = _searched(spectrum, grid, criterion)
+        L = _minimize(lambda x: spectrum.score(x, criterion), grid, scores, spectrum.exact(grid[-1]))
+    else:
+        with one_thread(), counter("GCV weight (factorizations)") as tick:
+            spectrum.tick = tick
+            grid, scores, L = _banded_search(spectrum, grid, P)
+    s, (gcv, edf) = spectrum.s, spectrum.gcv(L)
+    extra = 0 if constraints is None else np.asarray(constraints[0]).shape[0]
+    info = {"weight": float(L * s), "edf": float(edf[0]), "gcv": float(gcv[0]),
+            "criterion": criterion, "weights": grid * s, "scores": scores, "constraints": int(extra)}
+    if criterion == "reml":
+        info["reml"] = float(spectrum.score(L, "reml")[0])
+    return float(L * s), info
 
 
 def score_tolerance(normal):

@@ -1,16 +1,36 @@
-"""Refine a fit whose outputs were learned through an inverted outer function.
+"""The one nonlinear least-squares core of the learners whose unknowns enter nonlinearly.
 
-:mod:`funcnets.learn.outer` makes ``z = g(S)`` linear by fitting
-``g^-1(z) = S``; on exact data that is the solution, on noisy data it weighs
-the errors by ``1 / g'``.  :func:`refine` then minimizes the errors in the
-outputs' own units, ``sum (g(S(a)) - z)^2``, with
-``scipy.optimize.least_squares`` started from the linear solution, keeping
-the uniqueness constraints ``C a = d`` (the coefficients move in the null
-space of ``C``).  ``fn.fit`` (least squares, no penalty) calls it itself
-when the dense Jacobian has at most ``funcnets.learn.learners.REFINE_LIMIT``
-entries; ``diagnostics["refined"]`` then says so.  The one-parameter families of Cauchy's and Pexider's
-exponential and power equations (``exp(c (x + y))``, ``d (x y)^c``) are the
-typical case: linearized by the logarithm, refined in the original space.
+Three learners minimize a sum of squares that is not linear in their unknowns,
+and all three run the loop here, :func:`minimize` (scipy's trust-region
+Levenberg-Marquardt, ``scipy.optimize.least_squares``, its steps scaled by the
+Jacobian's columns, stopped when the cost, the step or the gradient moves by
+less than ``tolerance`` relative, or after ``max_nfev`` residuals; its
+:class:`Report` is the convergence report every learner keeps).  Each learner
+supplies its residual, and where part of its unknowns enter linearly, that
+linear part (*variable projection*, Golub and Pereyra): for the nonlinear
+unknowns ``P`` the residual is ``M(P) y - rhs(P)`` at the least-squares ``y``
+(:func:`eliminate`), and what moving ``P`` changes once ``y`` has adapted is
+Kaufman's Jacobian (:func:`projected_jacobian`).
+
+- :func:`refine` (here): an output learned through its inverted outer function.
+  :mod:`funcnets.learn.outer` makes ``z = g(S)`` linear by fitting
+  ``g^-1(z) = S``; on exact data that is the solution, on noisy data it weighs
+  the errors by ``1 / g'``.  :func:`refine` then minimizes the errors in the
+  outputs' own units, ``sum (g(S(a)) - z)^2``, started from the linear
+  solution, keeping the uniqueness constraints ``C a = d`` (the coefficients
+  move in the null space of ``C``, :func:`in_own_units`).  ``fn.fit`` (least
+  squares, no penalty) calls it itself when the dense Jacobian has at most
+  ``funcnets.learn.learners.REFINE_LIMIT`` entries; ``diagnostics["refined"]``
+  then says so.  The one-parameter families of Cauchy's and Pexider's
+  exponential and power equations (``exp(c (x + y))``, ``d (x y)^c``) are the
+  typical case: linearized by the logarithm, refined in the original space.
+- :mod:`~funcnets.learn.solvers.projection`: constants that multiply unknown
+  functions (bisymmetry), projected out of the linear unknowns.
+- :mod:`~funcnets.learn.solvers.rank`: a rank-limited sum of products, the
+  ``q_k`` projected out of the ``p_k``.
+
+A residual that is not finite (a model undefined at the trial point) is a
+wall for the loop, :data:`UNDEFINED` in every row (:func:`walled`).
 
 Examples
 --------
@@ -31,6 +51,8 @@ True
 True
 """
 
+import dataclasses
+
 import numpy as np
 import scipy.linalg
 import scipy.optimize
@@ -40,7 +62,76 @@ from ...errors import FitError, ParameterError
 from ..fitted import FittedNetwork
 from ..form.context import Context
 
-__all__ = ["refine"]
+__all__ = ["refine", "minimize", "Report", "eliminate", "projected_jacobian", "walled", "in_own_units",
+           "UNDEFINED"]
+
+#: Residual reported where the model is not finite at a trial point (a wall for the loop).
+UNDEFINED = 1e100
+
+
+@dataclasses.dataclass(frozen=True)
+class Report:
+    """How one run of :func:`minimize` ended: the point ``x``, its residual ``fun`` and
+    ``cost`` (half the sum of squares), the residual evaluations ``nfev`` and scipy's
+    ``status`` (> 0: a tolerance was met; 0: ``max_nfev`` ran out)."""
+
+    x: np.ndarray
+    fun: np.ndarray
+    cost: float
+    nfev: int
+    status: int
+
+    @property
+    def converged(self):
+        """Whether the loop met its tolerance at a finite point."""
+        return self.status > 0 and bool(np.all(np.isfinite(self.x)))
+
+    def summary(self):
+        """``{"nfev", "cost", "status"}``, as the fits' diagnostics keep it."""
+        return {"nfev": self.nfev, "cost": self.cost, "status": self.status}
+
+
+def minimize(residual, x0, jacobian="2-point", tolerance=1e-8, max_nfev=200):
+    """The one loop: ``x`` minimizing ``|residual(x)|^2`` from ``x0``, as a :class:`Report`.
+
+    ``jacobian(x)`` is the residual's Jacobian (default: forward differences);
+    the loop stops when the cost, the step or the gradient changes by less than
+    ``tolerance`` (relative), or after ``max_nfev`` residuals.
+    """
+    sol = scipy.optimize.least_squares(residual, np.asarray(x0, dtype=float), jac=jacobian, x_scale="jac",
+                                       xtol=tolerance, ftol=tolerance, gtol=tolerance, max_nfev=max_nfev)
+    return Report(sol.x, sol.fun, float(sol.cost), int(sol.nfev), int(sol.status))
+
+
+def walled(residual, rows):
+    """``residual`` with its wall: :data:`UNDEFINED` in each of ``rows`` rows where the residual
+    is not finite, or where evaluating it fails (a model not invertible or not finite there)."""
+    def guarded(x):
+        try:
+            with np.errstate(all="ignore"):
+                r = residual(x)
+        except (FitError, np.linalg.LinAlgError, ValueError):
+            return np.full(rows, UNDEFINED)
+        return r if np.all(np.isfinite(r)) else np.full(len(r), UNDEFINED)
+    return guarded
+
+
+def eliminate(M, rhs):
+    """``(y, rank, sigma)``: the least-squares ``y`` of ``M y = rhs`` (the linear unknowns of a
+    variable projection), the numerical rank of ``M`` (singular values above 1e-10 of the
+    largest) and its singular values."""
+    if M.shape[1] == 0:
+        return np.zeros(0), 0, np.zeros(0)
+    y, _, _, sigma = np.linalg.lstsq(M, rhs, rcond=None)
+    rank = int(np.count_nonzero(sigma > 1e-10 * max(float(sigma[0]), np.finfo(float).tiny))) if len(sigma) else 0
+    return y, rank, sigma
+
+
+def projected_jacobian(M, moved):
+    """Kaufman's Jacobian of the projected residual: ``moved`` (what the nonlinear unknowns
+    change with the linear ones held, ``d(M y - rhs)/dP``) less what the columns of ``M``
+    take back once the linear unknowns adapt."""
+    return moved - M @ np.linalg.lstsq(M, moved, rcond=None)[0] if M.shape[1] else moved
 
 
 def refine(fitted, data, weights=None, max_nfev=200):
@@ -75,11 +166,10 @@ def refine(fitted, data, weights=None, max_nfev=200):
     C, d = form.constraint_system(data)
     Z = scipy.linalg.null_space(C) if len(C) else np.eye(len(a0))
     parts = [_OutputPart(form, output, data, weights) for output in form.outputs]
-    coef, sol = in_own_units(parts, a0, Z, max_nfev=max_nfev)
-    if not np.all(np.isfinite(sol.x)):
+    coef, report = in_own_units(parts, a0, Z, max_nfev=max_nfev)
+    if not np.all(np.isfinite(report.x)):
         raise FitError(f"The refinement of '{form.spec.name}' diverged; keep the linear fit.")
-    diagnostics = {**fitted.diagnostics, "refined": {"nfev": int(sol.nfev), "cost": float(sol.cost),
-                                                    "status": int(sol.status)}}
+    diagnostics = {**fitted.diagnostics, "refined": report.summary()}
     out = FittedNetwork(form, coef[:, None], diagnostics, fitted.vector_outputs)
     out.inverse_domains = dict(fitted.inverse_domains)
     out.training_errors = out.errors(data)
@@ -87,9 +177,9 @@ def refine(fitted, data, weights=None, max_nfev=200):
 
 
 def in_own_units(parts, a0, Z, **options):
-    """``(a, sol)``: the coefficients ``a = a0 + Z y`` that minimize the residuals of ``parts``
-    (one :class:`_OutputPart` per output, in its own units), started at ``a0``; ``options`` go to
-    ``scipy.optimize.least_squares`` (whose result is ``sol``)."""
+    """``(a, report)``: the coefficients ``a = a0 + Z y`` that minimize the residuals of ``parts``
+    (one :class:`_OutputPart` per output, in its own units), started at ``a0``; ``options``
+    (``tolerance``, ``max_nfev``) go to :func:`minimize` (whose :class:`Report` is ``report``)."""
     def residual(y):
         a = a0 + Z @ y
         return np.concatenate([part.residual(a) for part in parts])
@@ -98,8 +188,8 @@ def in_own_units(parts, a0, Z, **options):
         a = a0 + Z @ y
         return np.vstack([part.jacobian(a) for part in parts]) @ Z
 
-    sol = scipy.optimize.least_squares(residual, np.zeros(Z.shape[1]), jac=jacobian, x_scale="jac", **options)
-    return a0 + Z @ sol.x, sol
+    report = minimize(residual, np.zeros(Z.shape[1]), jacobian, **options)
+    return a0 + Z @ report.x, report
 
 
 class _OutputPart:

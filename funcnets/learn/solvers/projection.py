@@ -7,8 +7,9 @@ is not linear in the unknowns.  For *fixed* ``(a, b)`` it is: the remaining
 unknowns (the coefficients of ``f`` and the constant ``c``) solve a linear
 least-squares problem under the Step-4 constraints ``C theta = d``.
 :func:`fit_projected` optimizes the projected constants ``P`` (here
-``(a, b)``) by ``scipy.optimize.least_squares`` on the residual that the
-linear solve leaves (the *variable projection* of Golub and Pereyra), from
+``(a, b)``) on the residual that the linear solve leaves (the *variable
+projection* of Golub and Pereyra, on the loop of
+:mod:`~funcnets.learn.solvers.nonlinear` that every nonlinear learner runs), from
 several starting points, and keeps the linear unknowns of the best ``P``:
 the result is an ordinary :class:`~funcnets.learn.fitted.FittedNetwork` of
 the model with ``P`` substituted (:class:`ProjectedFittedNetwork` also
@@ -95,7 +96,6 @@ import itertools
 
 import numpy as np
 import scipy.linalg
-import scipy.optimize
 import sympy
 from sympy.core.function import AppliedUndef
 
@@ -105,7 +105,8 @@ from ..fitted import FittedNetwork
 from .learners import GeneralLeastSquares, Learner
 from ..form.linear_form import LinearForm, _merge_gauge
 from ..form.context import Context
-from .nonlinear import _dense, _OutputPart, in_own_units, refine
+from .nonlinear import UNDEFINED, _dense, _OutputPart, eliminate, in_own_units, minimize, projected_jacobian, \
+    refine, walled
 from .problem import check_problem, with_uniqueness
 from ..form.spec import ModelSpec
 
@@ -117,8 +118,6 @@ STARTS = (-1.5, -0.5, 0.5, 1.5)
 MAX_PROJECTED = 3
 #: Relative singular value of the projected Jacobian below which P is not determined.
 IDENTIFIABLE = 1e-8
-#: Residual reported where the model is not finite for the projected constants (a wall).
-UNDEFINED = 1e100
 #: Largest interpolation table of the system in P (entries); larger problems assemble per evaluation.
 TABLE_LIMIT = 50_000_000
 
@@ -544,50 +543,32 @@ class _Projection:
             self.data[name] = np.full(self.n, float(value))
 
     def residual(self, P):
+        """The residual the linear unknowns leave at ``P`` (a wall where the model is not finite
+        there, or an outer function not invertible: exp(log(-log(z)/n)/r) near r = 0)."""
         self.nfev += 1
-        try:
-            with np.errstate(all="ignore"):
-                M, rhs = self._system(P)
-        except FitError:  # an outer function not invertible at P (exp(log(-log(z)/n)/r) near r = 0)
-            return np.full(self.n_rows, UNDEFINED)
-        if not (np.all(np.isfinite(M)) and np.all(np.isfinite(rhs))):
-            return np.full(len(rhs), UNDEFINED)  # the model is undefined at P: a wall for the optimizer
-        # nothing linear left (cos(a (x + y)) + cos(a (x - y))): the residual itself
-        y = np.linalg.lstsq(M, rhs, rcond=None)[0] if M.shape[1] else np.zeros(0)
-        return M @ y - rhs
+        return walled(self._projected, self.n_rows)(P)
+
+    def _projected(self, P):
+        M, rhs = self._system(P)  # nothing linear left (cos(a (x + y)) + cos(a (x - y))): rhs itself
+        return M @ eliminate(M, rhs)[0] - rhs
 
     def _in_own_units(self, P):
         """The residual in the outputs' own units at ``P``, the linear unknowns refined there
         from their (weighted) linear solve (:func:`~funcnets.learn.solvers.nonlinear.in_own_units`);
-        a wall where the model is not finite at that start."""
-        try:
-            with np.errstate(all="ignore"):
-                M, rhs = self._system(P)
-            theta = self.base + self.free @ np.linalg.lstsq(M, rhs, rcond=None)[0]
-        except (FitError, np.linalg.LinAlgError, ValueError):
-            return np.full(self.n_rows, UNDEFINED)
-        self._lift(P)
-        with np.errstate(all="ignore"):
+        a wall where the model is not finite at that start (or a slope on the way)."""
+        def own(P):
+            M, rhs = self._system(P)
+            theta = self.base + self.free @ eliminate(M, rhs)[0]
+            self._lift(P)
             parts = [_OutputPart(self.form, output, self.data, self.weights) for output in self.form.outputs]
-            start = np.concatenate([part.residual(theta) for part in parts])
-            if not np.all(np.isfinite(start)):
-                return np.full(len(start), UNDEFINED)
-            try:
-                _, sol = in_own_units(parts, theta, self.free, xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=100)
-            except ValueError:  # a slope not finite on the way (scipy's lsq refuses it)
-                return np.full(len(start), UNDEFINED)
-        return sol.fun if np.all(np.isfinite(sol.fun)) else np.full(len(start), UNDEFINED)
+            return in_own_units(parts, theta, self.free, tolerance=1e-12, max_nfev=100)[1].fun
+        return walled(own, self.n_rows)(P)
 
     def coefficients(self, P):
         """The linear unknowns at ``P`` and the rank of their system on the free directions
         (all of them, or an error); ``condition`` keeps that system's condition number."""
         M, rhs = self._system(P)
-        if M.shape[1] == 0:
-            self.condition = 1.0
-            return self.base, 0
-        y, _, rank, sigma = np.linalg.lstsq(M, rhs, rcond=None)
-        rank = int(np.count_nonzero(sigma > 1e-10 * max(float(sigma[0]), np.finfo(float).tiny))) \
-            if len(sigma) else 0
+        y, rank, sigma = eliminate(M, rhs)
         if rank < M.shape[1]:
             raise SingularSystemError(
                 f"With {_point(self.names, P)} fixed, the linear unknowns of '{self.spec.name}' are "
@@ -614,14 +595,12 @@ class _Projection:
             starts = [p for p in starts if all(p[i] > 0 for i in self.flips)] or starts
         ends = []
         for start in starts:
-            sol = scipy.optimize.least_squares(self.residual, start, max_nfev=max_nfev, xtol=1e-15,
-                                               ftol=1e-15, gtol=1e-15, x_scale="jac")
+            report = minimize(self.residual, start, tolerance=1e-15, max_nfev=max_nfev)
             self.n_starts += 1
-            if self.outer and np.all(np.isfinite(sol.x)):  # polished in the outputs' own units
-                sol = scipy.optimize.least_squares(self._in_own_units, sol.x, max_nfev=max_nfev,
-                                                   xtol=1e-12, ftol=1e-12, gtol=1e-12, x_scale="jac")
-            if np.all(np.isfinite(sol.x)) and sol.status > 0:
-                ends.append((float(sol.cost), sol.x))
+            if self.outer and np.all(np.isfinite(report.x)):  # polished in the outputs' own units
+                report = minimize(self._in_own_units, report.x, tolerance=1e-12, max_nfev=max_nfev)
+            if report.converged:
+                ends.append((report.cost, report.x))
         if not ends:
             raise FitError(
                 f"The variable projection of '{self.spec.name}' did not converge from any of "
@@ -683,9 +662,7 @@ class _Projection:
         """What moving ``P`` changes once the linear unknowns have adapted (Kaufman's Jacobian
         of the projected residual), against what it changes with them held."""
         D = self._unprojected(best)
-        M, _ = self._system(best)
-        J = D - M @ np.linalg.lstsq(M, D, rcond=None)[0] if M.shape[1] else D
-        sigma = np.linalg.svd(J, compute_uv=False)
+        sigma = np.linalg.svd(projected_jacobian(self._system(best)[0], D), compute_uv=False)
         self.singular_values = sigma.tolist()
         if sigma[-1] <= IDENTIFIABLE * max(float(np.linalg.norm(D, 2)), np.finfo(float).tiny):
             raise FitError(
