@@ -959,6 +959,40 @@ def _(tmp_path):
     fit_rank(AczelBilinear.examples()[0], {"s": s, "t": t, "P": s * t}, bases=fn.bases.Polynomial(2))
 
 
+def _rank_fit(**options):
+    from funcnets.learn.rank import fit_rank
+    from funcnets.simplify.aczel import AczelBilinear
+
+    s, t = np.random.default_rng(0).uniform(0, 1, (2, 60))
+    fit_rank(AczelBilinear.examples()[0], {"s": s, "t": t, "P": (1 + s) * t**2 + s**2 * (1 - t)}, **options)
+
+
+@case("fit_rank: a dict of bases missing a function", fn.ParameterError,
+      "must give a basis for every function q_0, q_1. Missing: q_1.")
+def _(tmp_path):
+    P2 = fn.bases.Polynomial(2)
+    _rank_fit(bases={"p_0": P2, "p_1": P2, "q_0": P2})
+
+
+@case("fit_rank: two bases on one side", fn.ParameterError,
+      "must give the same basis to p_0, p_1 (the p side of the rank-limited model shares one basis)")
+def _(tmp_path):
+    P2, P3 = fn.bases.Polynomial(2), fn.bases.Polynomial(3)
+    _rank_fit(bases={"p_0": P2, "p_1": P3, "q_0": P2, "q_1": P2})
+
+
+@case("fit: a list of constraints for a rank-limited model", fn.ParameterError,
+      "must be None or a dict of gauge points (s_0, s_1) for a rank-limited model")
+def _(tmp_path):
+    _rank_fit(bases=fn.bases.Polynomial(2), constraints=["p_0(0) - 1"])
+
+
+@case("fit_rank: an unknown gauge point", fn.ParameterError,
+      "must map the gauge points ['s_0', 's_1'] to values. Got the unknown key(s) ['x_9'] instead.")
+def _(tmp_path):
+    _rank_fit(bases=fn.bases.Polynomial(2), constraints={"x_9": 0.3})
+
+
 @case("fit_rank: not a sum of products", fn.FitError, "fit_rank needs a model whose one output is")
 def _(tmp_path):
     from funcnets.bases import Polynomial
