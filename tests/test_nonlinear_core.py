@@ -66,7 +66,6 @@ def test_the_variable_projection_finds_the_full_problems_minimum():
     oracle = scipy.optimize.least_squares(full, np.r_[report.x, y] + 0.05, xtol=1e-15, ftol=1e-15, gtol=1e-15)
     assert report.cost == pytest.approx(oracle.cost, rel=1e-9)
     np.testing.assert_allclose(np.r_[report.x, y], oracle.x, rtol=1e-6)
-    assert report.summary() == {"nfev": report.nfev, "cost": report.cost, "status": report.status}
 
 
 def test_a_residual_that_fails_or_is_not_finite_is_a_wall():

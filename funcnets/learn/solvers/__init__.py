@@ -9,8 +9,9 @@
 * :mod:`~funcnets.learn.solvers.gauge`: which uniqueness constraints a fit keeps;
 * :mod:`~funcnets.learn.solvers.streamed`: a learner's passes over a chunk source, and
   :mod:`~funcnets.learn.solvers.distributed` (``fit_distributed``) over Dask blocks;
-* :mod:`~funcnets.learn.solvers.nonlinear`: the refinement in the outputs' own units after a
-  known outer function was undone.
+* :mod:`~funcnets.learn.solvers.nonlinear`: the one nonlinear least-squares loop (the
+  refinement in the outputs' own units after a known outer function was undone, and the
+  variable projections of ``projection`` and ``rank``).
 
 The old flat paths (``funcnets.learn.lstsq`` ...) name the same modules.
 """

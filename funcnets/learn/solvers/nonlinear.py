@@ -5,7 +5,7 @@ and all three run the loop here, :func:`minimize` (scipy's trust-region
 Levenberg-Marquardt, ``scipy.optimize.least_squares``, its steps scaled by the
 Jacobian's columns, stopped when the cost, the step or the gradient moves by
 less than ``tolerance`` relative, or after ``max_nfev`` residuals; its
-:class:`Report` is the convergence report every learner keeps).  Each learner
+result is the convergence report every learner keeps).  Each learner
 supplies its residual, and where part of its unknowns enter linearly, that
 linear part (*variable projection*, Golub and Pereyra): for the nonlinear
 unknowns ``P`` the residual is ``M(P) y - rhs(P)`` at the least-squares ``y``
@@ -51,56 +51,37 @@ True
 True
 """
 
-import dataclasses
-
 import numpy as np
-import scipy.linalg
 import scipy.optimize
 import scipy.sparse as sp
 
 from ...errors import FitError, ParameterError
 from ..fitted import FittedNetwork
 from ..form.context import Context
+from ..tensor._equations import null_space
 
-__all__ = ["refine", "minimize", "Report", "eliminate", "projected_jacobian", "walled", "in_own_units",
+__all__ = ["refine", "minimize", "eliminate", "projected_jacobian", "walled", "in_own_units",
            "UNDEFINED"]
 
 #: Residual reported where the model is not finite at a trial point (a wall for the loop).
 UNDEFINED = 1e100
 
 
-@dataclasses.dataclass(frozen=True)
-class Report:
-    """How one run of :func:`minimize` ended: the point ``x``, its residual ``fun`` and
-    ``cost`` (half the sum of squares), the residual evaluations ``nfev`` and scipy's
-    ``status`` (> 0: a tolerance was met; 0: ``max_nfev`` ran out)."""
-
-    x: np.ndarray
-    fun: np.ndarray
-    cost: float
-    nfev: int
-    status: int
-
-    @property
-    def converged(self):
-        """Whether the loop met its tolerance at a finite point."""
-        return self.status > 0 and bool(np.all(np.isfinite(self.x)))
-
-    def summary(self):
-        """``{"nfev", "cost", "status"}``, as the fits' diagnostics keep it."""
-        return {"nfev": self.nfev, "cost": self.cost, "status": self.status}
-
-
 def minimize(residual, x0, jacobian="2-point", tolerance=1e-8, max_nfev=200):
-    """The one loop: ``x`` minimizing ``|residual(x)|^2`` from ``x0``, as a :class:`Report`.
+    """The one loop: ``x`` minimizing ``|residual(x)|^2`` from ``x0``.
 
     ``jacobian(x)`` is the residual's Jacobian (default: forward differences);
     the loop stops when the cost, the step or the gradient changes by less than
-    ``tolerance`` (relative), or after ``max_nfev`` residuals.
+    ``tolerance`` (relative), or after ``max_nfev`` residuals.  Returns scipy's
+    ``OptimizeResult`` (``x``, ``fun``, ``cost`` = half the sum of squares,
+    ``nfev``, ``status``: > 0 a tolerance was met, 0 ``max_nfev`` ran out),
+    the convergence report every learner keeps, with ``converged``: a
+    tolerance met at a finite point.
     """
     sol = scipy.optimize.least_squares(residual, np.asarray(x0, dtype=float), jac=jacobian, x_scale="jac",
                                        xtol=tolerance, ftol=tolerance, gtol=tolerance, max_nfev=max_nfev)
-    return Report(sol.x, sol.fun, float(sol.cost), int(sol.nfev), int(sol.status))
+    sol.converged = sol.status > 0 and bool(np.all(np.isfinite(sol.x)))
+    return sol
 
 
 def walled(residual, rows):
@@ -164,12 +145,14 @@ def refine(fitted, data, weights=None, max_nfev=200):
                              f"Got {fitted._coef.shape[1]} columns instead.")
     a0 = fitted._coef[:, 0]
     C, d = form.constraint_system(data)
-    Z = scipy.linalg.null_space(C) if len(C) else np.eye(len(a0))
+    _, Z, _ = null_space(_dense(C), d, len(a0), 1)
+    Z = np.eye(len(a0)) if Z is None else Z
     parts = [_OutputPart(form, output, data, weights) for output in form.outputs]
     coef, report = in_own_units(parts, a0, Z, max_nfev=max_nfev)
     if not np.all(np.isfinite(report.x)):
         raise FitError(f"The refinement of '{form.spec.name}' diverged; keep the linear fit.")
-    diagnostics = {**fitted.diagnostics, "refined": report.summary()}
+    diagnostics = {**fitted.diagnostics, "refined": {"nfev": int(report.nfev), "cost": float(report.cost),
+                                                    "status": int(report.status)}}
     out = FittedNetwork(form, coef[:, None], diagnostics, fitted.vector_outputs)
     out.inverse_domains = dict(fitted.inverse_domains)
     out.training_errors = out.errors(data)
@@ -179,7 +162,7 @@ def refine(fitted, data, weights=None, max_nfev=200):
 def in_own_units(parts, a0, Z, **options):
     """``(a, report)``: the coefficients ``a = a0 + Z y`` that minimize the residuals of ``parts``
     (one :class:`_OutputPart` per output, in its own units), started at ``a0``; ``options``
-    (``tolerance``, ``max_nfev``) go to :func:`minimize` (whose :class:`Report` is ``report``)."""
+    (``tolerance``, ``max_nfev``) go to :func:`minimize` (whose result is ``report``)."""
     def residual(y):
         a = a0 + Z @ y
         return np.concatenate([part.residual(a) for part in parts])

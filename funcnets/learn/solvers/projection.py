@@ -95,7 +95,6 @@ import dataclasses
 import itertools
 
 import numpy as np
-import scipy.linalg
 import sympy
 from sympy.core.function import AppliedUndef
 
@@ -109,6 +108,7 @@ from .nonlinear import UNDEFINED, _dense, _OutputPart, eliminate, in_own_units, 
     refine, walled
 from .problem import check_problem, with_uniqueness
 from ..form.spec import ModelSpec
+from ..tensor._equations import null_space
 
 __all__ = ["VariableProjection", "projected_constants", "fit_projected", "ProjectedFittedNetwork", "STARTS"]
 
@@ -478,11 +478,8 @@ class _Projection:
         user = [k for k, auto in enumerate(self.form.automatic) if not auto]
         self.rows = user or list(range(len(C)))
         C, d = C[self.rows], d[self.rows]
-        p = self.form.n_columns
-        self.base = np.linalg.lstsq(C, d, rcond=None)[0] if len(C) else np.zeros(p)
-        self.free = scipy.linalg.null_space(C) if len(C) else np.eye(p)
-        if len(C) and not np.allclose(C @ self.base, d, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(d).max())):
-            raise FitError(f"The constraints of '{spec.name}' contradict each other; drop one.")
+        base, free, _ = null_space(C, d, self.form.n_columns, 1)  # FitError where they contradict
+        self.base, self.free = base[:, 0], np.eye(self.form.n_columns) if free is None else free
         self.n_rows = self.n * len(spec.outputs)
         self.root = 1.0 if weights is None else np.sqrt(np.tile(weights, len(spec.outputs)))
         self.weights = weights
@@ -600,7 +597,7 @@ class _Projection:
             if self.outer and np.all(np.isfinite(report.x)):  # polished in the outputs' own units
                 report = minimize(self._in_own_units, report.x, tolerance=1e-12, max_nfev=max_nfev)
             if report.converged:
-                ends.append((report.cost, report.x))
+                ends.append((float(report.cost), report.x))
         if not ends:
             raise FitError(
                 f"The variable projection of '{self.spec.name}' did not converge from any of "

@@ -184,7 +184,7 @@ def project(Phi, Psi, z, w, B, D):
     start = float(np.sum((design(D.ravel()) @ B.ravel() - rhs) ** 2))
     report = minimize(residual, D.ravel(), jacobian, tolerance=TOLERANCE, max_nfev=MAX_NFEV)
     D = report.x.reshape(N, r)
-    return eliminate(design(report.x), rhs)[0].reshape(M, r), D, start, 2.0 * report.cost, report
+    return eliminate(design(report.x), rhs)[0].reshape(M, r), D, start, 2.0 * float(report.cost), report
 
 
 def _side_basis(bases, names, side):
@@ -262,7 +262,7 @@ class RankFittedNetwork(FittedNetwork):
         self.diagnostics["rank_limited"] = {"rank": r, "singular_values": sigma.tolist(),
                                             "gauge_points": list(points),
                                             "rss_truncated": rss_truncated, "rss": rss,
-                                            "nfev": report.nfev, "status": report.status}
+                                            "nfev": int(report.nfev), "status": int(report.status)}
         self.training_errors = self.errors(data)
 
     @property
