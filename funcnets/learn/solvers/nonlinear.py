@@ -51,12 +51,13 @@ True
 True
 """
 
+import copy
+
 import numpy as np
 import scipy.optimize
 import scipy.sparse as sp
 
 from ...errors import FitError, ParameterError
-from ..fitted import FittedNetwork
 from ..form.context import Context
 from ..tensor._equations import null_space
 
@@ -133,9 +134,10 @@ def refine(fitted, data, weights=None, max_nfev=200):
     Returns
     -------
     FittedNetwork
-        A new fitted network; ``diagnostics["refined"]`` holds the optimizer's
-        ``nfev``, ``cost`` and ``status``.  A model without outer function
-        comes back unchanged.
+        A new fitted network of the same kind (a fit by variable projection
+        stays one); ``diagnostics["refined"]`` holds the optimizer's ``nfev``,
+        ``cost`` and ``status``.  A model without outer function comes back
+        unchanged.
     """
     form = fitted._form
     if not any(o.transform is not None for o in form.outputs):
@@ -151,9 +153,10 @@ def refine(fitted, data, weights=None, max_nfev=200):
     coef, report = in_own_units(parts, a0, Z, max_nfev=max_nfev)
     if not np.all(np.isfinite(report.x)):
         raise FitError(f"The refinement of '{form.spec.name}' diverged; keep the linear fit.")
-    diagnostics = {**fitted.diagnostics, "refined": {"nfev": int(report.nfev), "cost": float(report.cost),
-                                                    "status": int(report.status)}}
-    out = FittedNetwork(form, coef[:, None], diagnostics, fitted.vector_outputs)
+    out = copy.copy(fitted)  # its kind and views kept, its coefficients and errors new
+    out._coef = coef[:, None]
+    out.diagnostics = {**fitted.diagnostics, "refined": {"nfev": int(report.nfev), "cost": float(report.cost),
+                                                        "status": int(report.status)}}
     out.inverse_domains = dict(fitted.inverse_domains)
     out.training_errors = out.errors(data)
     return out

@@ -353,16 +353,16 @@ class VariableProjection(Learner):
                        "n_constraints": len(projection.rows), "n_equations": projection.n_rows,
                        "rss": [2.0 * projection.cost], "gauge": form.resolved_gauge(checked) if form.gauge else {},
                        "projected": info}
-        fitted = _refined(ProjectedFittedNetwork(form, coef[:, None], diagnostics, spec, values), checked, weights)
+        fitted = refine(ProjectedFittedNetwork(form, coef[:, None], diagnostics, spec, values), checked, weights)
         _check_predictions(fitted, checked, names, best)
         if sign != "determined":  # -P fits as well: the other operator is offered, never hidden
             other_coef, _ = projection.coefficients(-best)
             other_form = LinearForm(_substituted(spec, names, -best), constraints)
             other_form.attach_bases(bases, checked)
             other_info = {**info, "constants": {k: -v for k, v in values.items()}}
-            other = _refined(ProjectedFittedNetwork(other_form, other_coef[:, None],
-                                                    {**diagnostics, "projected": other_info}, spec,
-                                                    other_info["constants"]), checked, weights)
+            other = refine(ProjectedFittedNetwork(other_form, other_coef[:, None],
+                                                  {**diagnostics, "projected": other_info}, spec,
+                                                  other_info["constants"]), checked, weights)
             _check_predictions(other, checked, names, -best)
             fitted.choices = (names[0], [(values[names[0]], fitted), (-values[names[0]], other)])
             info["alternatives"] = [other_info["constants"]]
@@ -792,19 +792,6 @@ def _substituted(spec, names, values, drop=()):
         solutions={k: s.xreplace(subs) for k, s in spec.solutions.items()},
         constraints=tuple(r for r in spec.constraints if not any(r is d for d in drop)),
     )
-
-
-def _refined(fitted, data, weights):
-    """``fitted`` with its linear unknowns refined in the outputs' own units
-    (:func:`~funcnets.learn.solvers.nonlinear.refine`) where an output was learned through its
-    inverted outer function, as the linear path does; else ``fitted``."""
-    if not any(o.transform is not None for o in fitted._form.outputs):
-        return fitted
-    refined = refine(fitted, data, weights)
-    out = ProjectedFittedNetwork(refined._form, refined._coef, refined.diagnostics, fitted.projected_spec,
-                                 fitted.projected)
-    out.inverse_domains = dict(refined.inverse_domains)
-    return out
 
 
 def _check_predictions(fitted, data, names, best):
