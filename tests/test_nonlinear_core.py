@@ -16,7 +16,7 @@ from funcnets.bases import Polynomial
 from funcnets.learn.form.spec import ModelSpec
 from funcnets.learn.rank import fit_rank
 from funcnets.learn.solvers.nonlinear import (UNDEFINED, eliminate, minimize, projected_jacobian,
-                                              separable, walled)
+                                              walled)
 from funcnets.simplify.aczel import AczelBilinear
 
 T = np.linspace(0.0, 3.0, 60)
@@ -66,15 +66,6 @@ def test_the_variable_projection_finds_the_full_problems_minimum():
     oracle = scipy.optimize.least_squares(full, np.r_[report.x, y] + 0.05, xtol=1e-15, ftol=1e-15, gtol=1e-15)
     assert report.cost == pytest.approx(oracle.cost, rel=1e-9)
     np.testing.assert_allclose(np.r_[report.x, y], oracle.x, rtol=1e-6)
-
-
-def test_separable_by_normal_equations_is_the_projection_by_lstsq():
-    rhs = _system([0.7, 2.1]) @ np.array([1.5, -0.4]) + 0.01 * np.random.default_rng(1).standard_normal(len(T))
-    residual, jacobian = separable(lambda p: (_system(p), rhs), _moved)
-    by_lstsq, kaufman = _projected(rhs)
-    for p in ([0.5, 3.0], [0.9, 1.7]):
-        np.testing.assert_allclose(residual(p), by_lstsq(p), atol=1e-10)
-        np.testing.assert_allclose(jacobian(p), kaufman(p), atol=1e-8)
 
 
 def test_a_residual_that_fails_or_is_not_finite_is_a_wall():

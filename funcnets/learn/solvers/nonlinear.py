@@ -61,7 +61,7 @@ from ...errors import FitError, ParameterError
 from ..form.context import Context
 from ..tensor._equations import null_space
 
-__all__ = ["refine", "minimize", "eliminate", "separable", "projected_jacobian", "walled", "in_own_units",
+__all__ = ["refine", "minimize", "eliminate", "projected_jacobian", "walled", "in_own_units",
            "UNDEFINED"]
 
 #: Residual reported where the model is not finite at a trial point (a wall for the loop).
@@ -107,30 +107,6 @@ def eliminate(M, rhs):
     y, _, _, sigma = np.linalg.lstsq(M, rhs, rcond=None)
     rank = int(np.count_nonzero(sigma > 1e-10 * max(float(sigma[0]), np.finfo(float).tiny))) if len(sigma) else 0
     return y, rank, sigma
-
-
-def separable(system, moved):
-    """``(residual, jacobian)`` of a variable projection, for :func:`minimize`: ``system(P)`` is
-    ``(M, rhs)``, the linear unknowns' design and right-hand side at ``P``, and ``moved(P, y)``
-    what ``P`` changes with them held (:func:`projected_jacobian`).  The linear unknowns solve
-    the normal equations ``M^T M y = M^T rhs`` (one small system per point, a tall QR costs
-    more), kept for the Jacobian at the same point (the loop asks for both)."""
-    last = {}
-
-    def at(P):
-        key = np.asarray(P, dtype=float).tobytes()
-        if last.get("key") != key:
-            M, rhs = system(P)
-            G = M.T @ M
-            y = np.linalg.lstsq(G, M.T @ rhs, rcond=None)[0]
-            last.update(key=key, M=M, G=G, y=y, r=M @ y - rhs)
-        return last
-
-    def jacobian(P):
-        D = moved(P, at(P)["y"])
-        return D - last["M"] @ np.linalg.lstsq(last["G"], last["M"].T @ D, rcond=None)[0]
-
-    return (lambda P: at(P)["r"]), jacobian
 
 
 def projected_jacobian(M, moved):

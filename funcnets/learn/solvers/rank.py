@@ -48,7 +48,7 @@ from sympy.core.function import AppliedUndef
 from ...errors import FitError, ParameterError
 from ..fitted import FittedNetwork, _broadcast_arguments, _squeeze, _vector
 from .learners import Learner, TensorBlockLeastSquares
-from .nonlinear import _dense, eliminate, minimize, separable
+from .nonlinear import _dense, eliminate, minimize, projected_jacobian
 from .problem import check_problem, with_uniqueness
 from ..form.spec import ModelSpec
 from ..sources.arrays import ArraySource
@@ -161,11 +161,9 @@ def project(Phi, Psi, z, w, B, D):
 
     ``Phi`` (n, M) and ``Psi`` (n, N) are the two bases at the data, ``B``
     (M, r) and ``D`` (N, r) the start, ``w`` (n,) weights or None.  ``B`` is
-    linear for fixed ``D``: eliminated (columns ``i r + k``, by
-    :func:`~funcnets.learn.solvers.nonlinear.separable`), while ``D`` moves
-    (its gauge ``D -> D A`` is a flat direction, which the damped loop
-    tolerates).  Returns ``(B, D, rss_start, rss, report)``, ``rss_start``
-    that of ``(B, D)`` as given.
+    linear for fixed ``D``: eliminated (columns ``i r + k``), while ``D``
+    moves.  Returns ``(B, D, rss_start, rss, report)``, ``rss_start`` that of
+    ``(B, D)`` as given.
     """
     (n, M), (N, r) = Phi.shape, D.shape
     root = np.ones(n) if w is None else np.sqrt(np.asarray(w, dtype=float))
@@ -174,10 +172,15 @@ def project(Phi, Psi, z, w, B, D):
     def design(d):
         return (Phi[:, :, None] * (Psi @ d.reshape(N, r))[:, None, :]).reshape(n, M * r) * root[:, None]
 
-    def moved(d, y):  # d(A y)/d D_jk with y held: root Psi_j (Phi B)_k
-        return (root[:, None, None] * Psi[:, :, None] * (Phi @ y.reshape(M, r))[:, None, :]).reshape(n, -1)
+    def residual(d):
+        A = design(d)
+        return A @ eliminate(A, rhs)[0] - rhs
 
-    residual, jacobian = separable(lambda d: (design(d), rhs), moved)
+    def jacobian(d):  # d(A y)/d D_jk with y held: root Psi_j (Phi B)_k
+        A = design(d)
+        B = eliminate(A, rhs)[0].reshape(M, r)
+        return projected_jacobian(A, (root[:, None, None] * Psi[:, :, None] * (Phi @ B)[:, None, :]).reshape(n, -1))
+
     start = float(np.sum((design(D.ravel()) @ B.ravel() - rhs) ** 2))
     report = minimize(residual, D.ravel(), jacobian, tolerance=TOLERANCE, max_nfev=MAX_NFEV)
     D = report.x.reshape(N, r)
