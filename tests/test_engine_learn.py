@@ -278,7 +278,7 @@ def test_a_storing_unit_fed_to_a_known_doubling_is_learned():
 
 
 def test_a_noisy_rank_limited_fit_minimizes_the_data_error():
-    """On noisy data the truncated SVD is refined by variable projection: its residual
+    """On noisy data the truncated SVD is refined by alternating least squares: its residual
     equals that of a general optimizer over the rank-2 factors (an independent oracle)."""
     import scipy.optimize
 
@@ -292,7 +292,7 @@ def test_a_noisy_rank_limited_fit_minimizes_the_data_error():
     weights = r.integers(1, 4, 400).astype(float)
     fitted = fit_rank(result, {"u": u, "v": v, "Q": Q}, bases=Polynomial(3), weights=weights)
     info = fitted.diagnostics["rank_limited"]
-    assert info["rss"] < info["rss_truncated"] and info["nfev"] >= 1 and info["status"] > 0
+    assert info["rss"] < info["rss_truncated"] and info["als_rounds"] >= 1
     residual = Q - fitted.predict(u=u, v=v)
     assert np.sum(weights * residual**2) == pytest.approx(info["rss"], rel=1e-9)
     # the oracle: least_squares over the factors (p on the first input, v), from the fit's own start

@@ -75,7 +75,7 @@ def learned(theorem):
                 f"for fixed {names}, {inner}")
     if learner.name == "rank_limited":
         return ("rank-limited separable model (funcnets.learn.rank): full tensor fit, truncated SVD, "
-                "variable projection of the q side")
+                "alternating least squares")
     if learner.name == "tensor_block":
         return "linear least squares on the tensor-product constants (structured solver)"
     return _describe(problem.form, spec)

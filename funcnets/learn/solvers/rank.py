@@ -10,11 +10,10 @@ squares (the structured tensor solver) and keeps the ``r`` leading singular
 triples of ``C`` (exact on exact data: ``C`` then has rank ``r``).  On noisy
 data that truncation is the best rank-``r`` approximation of ``C`` in the
 Frobenius norm of the coefficients, not of the data errors, so it is only the
-start of a variable projection on the data: with the ``q_k`` fixed the ``p_k``
-are a linear least-squares problem, so they are eliminated and the ``q_k``
-move in the loop of :mod:`~funcnets.learn.solvers.nonlinear` (Kaufman's
-Jacobian), which lowers the (weighted) residual sum of squares until it changes
-by less than :data:`TOLERANCE` (at most :data:`MAX_NFEV` residuals).  The gauge
+start of alternating least squares on the data: with the ``q_k`` fixed the
+``p_k`` are a linear least-squares problem, and the other way round; each half
+step lowers the (weighted) residual sum of squares, until it changes by less
+than :data:`ALS_TOLERANCE` (at most :data:`ALS_ITERATIONS` rounds).  The gauge
 ``p -> p A``, ``q -> q A^-T`` is then fixed by the step's constraints
 ``p_k(s_l) = delta_kl``.  ``fn.fit`` hands such a model (least squares, no
 penalty) to the learner :class:`RankLimited`, as :func:`fit_rank` does; a
@@ -48,18 +47,20 @@ from sympy.core.function import AppliedUndef
 from ...errors import FitError, ParameterError
 from ..fitted import FittedNetwork, _broadcast_arguments, _squeeze, _vector
 from .learners import Learner, TensorBlockLeastSquares
-from .nonlinear import _dense, eliminate, minimize, projected_jacobian
+from .nonlinear import _dense
 from .problem import check_problem, with_uniqueness
 from ..form.spec import ModelSpec
 from ..sources.arrays import ArraySource
 from ..sources.quantile import gauge_point
 
-__all__ = ["fit_rank", "rank_structure", "RankLimited", "RankFittedNetwork", "TOLERANCE", "MAX_NFEV"]
+__all__ = ["fit_rank", "rank_structure", "RankLimited", "RankFittedNetwork", "ALS_TOLERANCE", "ALS_ITERATIONS"]
 
-#: Relative change of the residual sum of squares (or of the step) below which the projection stops.
-TOLERANCE = 1e-15
-#: Most residual evaluations of the projection.
-MAX_NFEV = 200
+#: Relative decrease of the residual sum of squares below which the alternation stops.
+ALS_TOLERANCE = 1e-12
+#: Most rounds (a p half step and a q half step each) of the alternation.
+ALS_ITERATIONS = 200
+#: Rows per block when the half steps' normal equations are summed (bounded memory).
+_ALS_BLOCK = 20_000
 
 
 def rank_structure(spec):
@@ -128,7 +129,7 @@ class RankLimited(Learner):
     ``sum_k p_k(s) q_k(t)`` with every function unknown
     (:func:`rank_structure`).  Its full tensor product is solved by
     :class:`~funcnets.learn.learners.TensorBlockLeastSquares` on the same
-    checked data, then truncated and refined by variable projection.
+    checked data, then truncated and refined by alternating least squares.
     """
 
     name = "rank_limited"
@@ -156,35 +157,46 @@ class RankLimited(Learner):
 
 
 
-def project(Phi, Psi, z, w, B, D):
-    """The rank-``r`` factors of ``z ~ sum_k (Phi B)[:, k] (Psi D)[:, k]`` by variable projection.
+def alternate(Phi, Psi, z, w, B, D, iterations=None, tolerance=None):
+    """Alternating least squares for ``z ~ sum_k (Phi B)[:, k] (Psi D)[:, k]``.
 
     ``Phi`` (n, M) and ``Psi`` (n, N) are the two bases at the data, ``B``
-    (M, r) and ``D`` (N, r) the start, ``w`` (n,) weights or None.  ``B`` is
-    linear for fixed ``D``: eliminated (columns ``i r + k``), while ``D``
-    moves.  Returns ``(B, D, rss_start, rss, report)``, ``rss_start`` that of
-    ``(B, D)`` as given.
+    (M, r) and ``D`` (N, r) the start, ``w`` (n,) weights or None.  Returns
+    ``(B, D, rss_start, rss, rounds)``.
     """
-    (n, M), (N, r) = Phi.shape, D.shape
-    root = np.ones(n) if w is None else np.sqrt(np.asarray(w, dtype=float))
-    rhs = root * z
+    iterations = ALS_ITERATIONS if iterations is None else iterations
+    tolerance = ALS_TOLERANCE if tolerance is None else tolerance
+    w = np.ones(len(z)) if w is None else np.asarray(w, dtype=float)
+    start = current = _rss(Phi, Psi, z, w, B, D)
+    rounds = 0
+    while rounds < iterations and current > 1e-28 * max(float(np.sum(w * z * z)), 1e-300):
+        B = _half_step(Phi, Psi @ D, z, w)
+        D = _half_step(Psi, Phi @ B, z, w)
+        rounds += 1
+        new = _rss(Phi, Psi, z, w, B, D)
+        done = current - new <= tolerance * current
+        current = min(current, new)
+        if done:
+            break
+    return B, D, start, current, rounds
 
-    def design(d):
-        return (Phi[:, :, None] * (Psi @ d.reshape(N, r))[:, None, :]).reshape(n, M * r) * root[:, None]
 
-    def residual(d):
-        A = design(d)
-        return A @ eliminate(A, rhs)[0] - rhs
+def _rss(Phi, Psi, z, w, B, D):
+    r = z - np.sum((Phi @ B) * (Psi @ D), axis=1)
+    return float(np.sum(w * r * r))
 
-    def jacobian(d):  # d(A y)/d D_jk with y held: root Psi_j (Phi B)_k
-        A = design(d)
-        B = eliminate(A, rhs)[0].reshape(M, r)
-        return projected_jacobian(A, (root[:, None, None] * Psi[:, :, None] * (Phi @ B)[:, None, :]).reshape(n, -1))
 
-    start = float(np.sum((design(D.ravel()) @ B.ravel() - rhs) ** 2))
-    report = minimize(residual, D.ravel(), jacobian, tolerance=TOLERANCE, max_nfev=MAX_NFEV)
-    D = report.x.reshape(N, r)
-    return eliminate(design(report.x), rhs)[0].reshape(M, r), D, start, 2.0 * float(report.cost), report
+def _half_step(X, other, z, w):
+    """The least-squares ``B`` (M, r) of ``z ~ sum_k (X B)[:, k] other[:, k]``, other side fixed."""
+    M, r = X.shape[1], other.shape[1]
+    G, h = np.zeros((M * r, M * r)), np.zeros(M * r)
+    for a in range(0, len(z), _ALS_BLOCK):
+        rows = slice(a, a + _ALS_BLOCK)
+        A = (X[rows, :, None] * other[rows, None, :]).reshape(-1, M * r)  # column i r + k
+        Aw = A * w[rows, None]
+        G += A.T @ Aw
+        h += Aw.T @ z[rows]
+    return np.linalg.lstsq(G, h, rcond=None)[0].reshape(M, r)
 
 
 def _side_basis(bases, names, side):
@@ -245,7 +257,7 @@ class RankFittedNetwork(FittedNetwork):
         basis_s, basis_t = self._form.given_bases["rows"], self._form.given_bases["cols"]
         S, T = _vector(data[s]), _vector(data[t])
         Phi, Psi = np.asarray(_dense(basis_s.design_matrix(S))), np.asarray(_dense(basis_t.design_matrix(T)))
-        B, D, rss_truncated, rss, report = project(Phi, Psi, _vector(data[out]), weights, B, D)
+        B, D, rss_truncated, rss, rounds = alternate(Phi, Psi, _vector(data[out]), weights, B, D)
         points = _gauge_points(spec, s, data[s], constraints, r)
         Pm = np.asarray(_dense(basis_s.design_matrix(np.array(points))) @ B)  # [l, k] = p_k(s_l)
         if np.linalg.cond(Pm) > 1e12:
@@ -262,7 +274,7 @@ class RankFittedNetwork(FittedNetwork):
         self.diagnostics["rank_limited"] = {"rank": r, "singular_values": sigma.tolist(),
                                             "gauge_points": list(points),
                                             "rss_truncated": rss_truncated, "rss": rss,
-                                            "nfev": int(report.nfev), "status": int(report.status)}
+                                            "als_rounds": rounds}
         self.training_errors = self.errors(data)
 
     @property
