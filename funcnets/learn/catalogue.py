@@ -22,7 +22,7 @@ Examples
 """
 
 import dataclasses
-import sys
+import argparse
 
 import sympy
 
@@ -145,4 +145,7 @@ def render_catalogue():
 
 
 if __name__ == "__main__":  # pragma: no cover
-    atomic_write(sys.argv[1] if len(sys.argv) > 1 else "docs/catalogue.md", render_catalogue())
+    parser = argparse.ArgumentParser(prog="python -m funcnets.learn.catalogue",
+                                     description="Write the theorem catalogue (docs/catalogue.md) as Markdown.")
+    parser.add_argument("path", nargs="?", default="docs/catalogue.md", help="where to write it")
+    atomic_write(parser.parse_args().path, render_catalogue())
