@@ -155,3 +155,32 @@ def test_the_rounds_of_a_plain_fit_build_one_learner_for_the_chosen_knots_only(m
     learner._shared_learner.cache_clear()
     assert len(surf.metadata["tolerance"]["rounds"]) > 3
     assert built == [(len(surf.knots[0]), len(surf.knots[1]))]  # the rounds ran the tensor solve alone
+
+
+def test_a_scattered_round_takes_its_residual_from_the_solves_own_pass(monkeypatch):
+    from scipy.interpolate import BSpline
+
+    from funcnets.bases.bspline_kernels import SplineRows
+    from funcnets.learn.tensor import solve_scattered
+    from funcnets.surface import bspline_surface
+
+    rng = np.random.default_rng(3)
+    x, y = rng.random((2, 4000))
+    z = np.c_[np.sin(3 * x) * y, x * y**2]
+    U = np.r_[0, 0, 0, 0, 0.2, 0.7, 1, 1, 1, 1]
+    V = np.r_[0, 0, 0, 0, 0.5, 1, 1, 1, 1]
+    sol = solve_scattered(SplineRows(x, U, 3), SplineRows(y, V, 3), z, residual=True)
+    Bs, Bt = (BSpline.design_matrix(u, k, 3).toarray() for u, k in ((x, U), (y, V)))  # scipy's rows: the oracle
+    C = np.asarray(sol.coefficients).reshape(Bs.shape[1], Bt.shape[1], 2)
+    assert np.allclose(sol.residual, z - np.einsum("ri,ijd,rj->rd", Bs, C, Bt), atol=1e-12)
+    weighted = solve_scattered(SplineRows(x, U, 3), SplineRows(y, V, 3), z, np.full(4000, 2.0), residual=True)
+    assert weighted.residual is None  # that pass holds sqrt(w) r: the caller evaluates
+
+    calls = []  # the rounds of an unweighted scattered fit evaluate no surface at the points
+    real = bspline_surface.BSplineSurface.__call__
+    monkeypatch.setattr(bspline_surface.BSplineSurface, "__call__",
+                        lambda self, *a, **k: calls.append(len(self.knots[0])) or real(self, *a, **k))
+    f = np.exp(-((x - 0.5) ** 2 + (y - 0.5) ** 2) / 0.05)[:, None]
+    surf = fit_surface(f, params=(x, y), tolerance=3e-3)
+    assert len(surf.metadata["tolerance"]["rounds"]) > 3 and len(calls) <= 2  # the final fit's errors only
+    assert np.sqrt(np.mean((real(surf, x, y) - f) ** 2)) <= 3e-3

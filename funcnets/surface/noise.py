@@ -97,16 +97,19 @@ def scattered_noise(values, s, t):
     at = st[::step]
     _, idx = cKDTree(st, balanced_tree=False, compact_nodes=False).query(at, k + 1)  # quicker to build
     idx, n = idx[:, 1:], len(at)  # the point itself left out
-    d = st[idx] - at[:, None, :]  # (n, k, 2), centred at the point
-    scale = np.maximum(np.abs(d).max(axis=(1, 2)), 1e-300)[:, None, None]
-    d = d / scale
-    A = np.stack([d[..., 0] ** a * d[..., 1] ** b for a in range(4) for b in range(4 - a)], axis=-1)
-    m = A.shape[-1]  # the 10 monomials of a cubic
-    G = A.transpose(0, 2, 1) @ A
+    ds, dt = (st[idx, axis] - at[:, axis, None] for axis in (0, 1))  # (n, k) each, centred at the point
+    scale = np.maximum(np.maximum(np.abs(ds).max(axis=1), np.abs(dt).max(axis=1)), 1e-300)[:, None]
+    ds, dt = ds / scale, dt / scale
+    ps, pt = [np.ones_like(ds), ds, ds * ds], [np.ones_like(dt), dt, dt * dt]
+    ps.append(ps[2] * ds)
+    pt.append(pt[2] * dt)
+    AT = np.stack([ps[a] * pt[b] for a in range(4) for b in range(4 - a)], axis=1)  # (n, m, k)
+    m, d = AT.shape[1], values.shape[1]  # the 10 monomials of a cubic
+    G = AT @ AT.transpose(0, 2, 1)
     G += 1e-10 * np.trace(G, axis1=1, axis2=2)[:, None, None] * np.eye(m)
-    coef = np.linalg.solve(G, A.transpose(0, 2, 1) @ values[idx])  # (n, m, d)
-    h = np.linalg.solve(G, np.eye(m)[None, :, :1].repeat(n, axis=0))[:, 0, 0]  # leverage of (1, 0, ...)
-    e = (values[::step] - coef[:, 0, :]) / np.sqrt(1.0 + h)[:, None]
+    rhs = np.concatenate([AT @ values[idx], np.broadcast_to(np.eye(m)[:, :1], (n, m, 1))], axis=2)
+    sol = np.linalg.solve(G, rhs)  # the local fit (n, m, d) and, last, G^-1 e_1 (leverage of (1, 0, ...))
+    e = (values[::step] - sol[:, 0, :d]) / np.sqrt(1.0 + sol[:, 0, d])[:, None]
     return _from_pseudo_residuals(e)
 
 

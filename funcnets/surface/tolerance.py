@@ -110,7 +110,7 @@ from .._validation import MAX_BASIS, check_choice, check_int
 from ..bases.bspline_kernels import SplineRows
 from ..errors import (DataError, FuncNetError, ParameterError, SingularSystemError, ToleranceError,
                       ToleranceWarning, warn)
-from ..learn.tensor import solve_tensor_lstsq
+from ..learn.tensor import solve_scattered, solve_tensor_lstsq
 from . import curve as curve_module
 from .bspline_surface import BSplineSurface, _degree_pair
 from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
@@ -497,9 +497,9 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
             solved = grid.fit(U, V) if grid is not None and data.weights is None else None
             if solved is not None:
                 return BSplineSurface._trusted(solved[0], (U, V), degree), data, solved[1]
-            surf = _plain_round(data, U, V, degree)
+            surf, R = _plain_round(data, U, V, degree)
             if surf is not None:
-                return surf, data, _residual(surf, data)
+                return surf, data, _residual(surf, data) if R is None else R
     try:
         surf, fitted = fit_data(replace(data, method=method), (M, N), degree, (U, V),
                                 iterations=1 if method == "plane" else 0, smoothing=smoothing,
@@ -516,23 +516,30 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
 
 
 def _plain_round(data, U, V, degree):
-    """The least-squares surface with knots ``U``, ``V`` from the tensor solve alone, or None where singular.
+    """``(surface, residual or None)``: the least-squares surface with knots ``U``, ``V`` from the tensor
+    solve alone, or ``(None, None)`` where singular.
 
     The learner of a round's knots would build the network of ``M N``
     control points anew (the knots change every round); the solve it runs is
     :func:`~funcnets.learn.tensor.solve_tensor_lstsq` on the B-spline design
-    matrices, called here directly on the checked data.
+    matrices, called here directly on the checked data.  Scattered points run
+    its scattered path with ``residual=True``: the solve's own pass over the
+    points for the residual sum keeps the residual at every point, so the round
+    needs no evaluation of the surface (None where that pass is not the final
+    one: weights, or a refined solve).
     """
     rows = SplineRows(data.s, U, degree[0]), SplineRows(data.t, V, degree[1])
     grid = data.layout == "grid"
     try:
         with blas_threads((len(U) - degree[0] - 1) * (len(V) - degree[1] - 1), banded=True):  # as the learner
-            sol = solve_tensor_lstsq(*((r.matrix() for r in rows) if grid else rows), data.values, grid=grid,
-                                     weights=data.weights)
+            if grid:
+                sol = solve_tensor_lstsq(*(r.matrix() for r in rows), data.values, grid=True, weights=data.weights)
+            else:
+                sol = solve_scattered(*rows, data.values, data.weights, residual=True)
     except SingularSystemError:
-        return None
+        return None, None
     C = np.asarray(sol.coefficients, dtype=float).reshape(len(U) - degree[0] - 1, len(V) - degree[1] - 1, -1)
-    return BSplineSurface._trusted(C, (U, V), degree)
+    return BSplineSurface._trusted(C, (U, V), degree), getattr(sol, "residual", None)
 
 
 def _check_determined(data, M, N, rounds, best):

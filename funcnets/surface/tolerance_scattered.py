@@ -41,23 +41,39 @@ class PanelKnots:
     with the knot vectors, the energy per point, ``nplus`` and the room per direction returns up to
     ``nplus`` knots ``[(axis, x), ...]`` in their order (module docstring).
 
-    The points are sorted once per direction; a round then sums the energy per
-    span by cumulative sums over that order (no search per point).
+    A round sums the energy per span by ``np.bincount`` over each point's span
+    index, which is kept between rounds; the sorted parameters (sorted once)
+    tell which spans have data on either side of a new knot.
     """
 
     def __init__(self, params):
-        self.order = [np.argsort(u, kind="stable") for u in params]
-        self.sorted = [u[o] for u, o in zip(params, self.order)]
+        self.params = [np.asarray(u, dtype=float) for u in params]
+        self.sorted = [np.sort(u) for u in self.params]
+        self._spans_of = [(np.empty(0), np.zeros(len(u), dtype=np.intp)) for u in self.params]
+
+    def _span_index(self, axis, inner):
+        """Each point's knot span in direction ``axis`` (``inner`` the distinct interior knots): the
+        number of those at or below its parameter.  Kept between rounds; a round whose knots add to
+        the last ones adds 1 past each new knot (no search per point)."""
+        u, (known, span) = self.params[axis], self._spans_of[axis]
+        new = np.setdiff1d(inner, known, assume_unique=True)
+        if len(known) + len(new) != len(inner):  # a knot went away: search anew
+            span = np.searchsorted(inner, u, "right")
+        else:
+            span = span.copy()
+            for x in new:
+                span += u >= x
+        self._spans_of[axis] = (inner, span)
+        return span
 
     def _spans(self, axis, knots, energy):
-        """Per span of direction ``axis``: its ends, fpint, coord and the sorted parameters inside."""
-        u, edges = self.sorted[axis], distinct_knots(knots)
-        e = energy[self.order[axis]]
-        cut = np.searchsorted(u, edges[1:-1], "left")  # a point on a knot belongs to the span above it
+        """Per span of direction ``axis``: its ends, the bounds of its sorted parameters, fpint and coord."""
+        u, edges = self.params[axis], distinct_knots(knots)
+        span = self._span_index(axis, edges[1:-1])  # a point on a knot belongs to the span above it
+        cut = np.searchsorted(self.sorted[axis], edges[1:-1], "left")
         bounds = np.concatenate([[0], cut, [len(u)]])
-        total = np.concatenate([[0.0], np.cumsum(e)])
-        moment = np.concatenate([[0.0], np.cumsum(e * u)])
-        return edges, bounds, np.diff(total[bounds]), np.diff(moment[bounds])
+        fpint = np.bincount(span, energy, minlength=len(edges) - 1)
+        return edges, bounds, fpint, np.bincount(span, energy * u, minlength=len(edges) - 1)
 
     def __call__(self, knots, energy, nplus, room):
         spans = []

@@ -423,9 +423,15 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
     return _solution(normal, c, condition, rss, method, smoothing)
 
 
-def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None):
+def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None,
+                    residual=False):
     """The scattered path: normal equations, then exact residuals (and refinement); a plain system too
-    ill-conditioned for the normal equations by QR (:func:`tensor_path`)."""
+    ill-conditioned for the normal equations by QR (:func:`tensor_path`).
+
+    ``residual=True`` keeps the residual pass's rows ``z - A c`` (n, d) as the
+    solution's ``residual`` where that pass is of the final coefficients
+    (unweighted, not refined); else ``residual`` is None.
+    """
     normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
     rows = None
     if penalty is None and constraints is None:
@@ -437,7 +443,7 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     c, condition = solved.coefficients, solved.factor.condition
     refines = _refines(penalty, constraints, condition)
     # unweighted and final: the residual pass also gives the errors at the data (no second pass)
-    stats = ErrorStats() if weights is None and not refines else None
+    stats = (_KeptResidual() if residual else ErrorStats()) if weights is None and not refines else None
     rss, corr = blocks.residuals(c, refines, stats)
     method = _method(penalty, constraints)
     if refines:
@@ -445,7 +451,18 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
         method += "+refined"
     sol = _solution(normal, c, condition, rss, method, smoothing)
     sol.errors = None if stats is None else stats.summary()
+    sol.residual = getattr(stats, "residual", None)
     return sol
+
+
+class _KeptResidual(ErrorStats):
+    """:class:`ErrorStats` that keeps (a copy of) the residual rows it sums: ``solve_scattered(residual=True)``."""
+
+    residual = None
+
+    def add(self, r, overwrite=False):
+        self.residual = np.array(r, dtype=float)
+        super().add(r, overwrite)
 
 
 def _refines(penalty, constraints, condition):
