@@ -73,16 +73,22 @@ def franke(n=10_000):
     x, y = rng.random((2, n))
     f = franke_function(x, y)
     fit_surface(f[:500], params=(x[:500], y[:500]), tolerance=1e-2)  # warm-up (the compiled kernels load)
-    print(f"Franke, {n} points: case, tolerance | ours coef, s, rms | SmoothBivariateSpline coef, s, rms")
+    print(f"Franke, {n} points: case, tolerance | ours coef, s, rms | SmoothBivariateSpline coef, s, rms | "
+          "time SmoothBivariateSpline / ours (median seconds of 3 calls each, in turn)")
     for name, z, tol in (("noise-free", f, 2e-3), ("noise 0.01", f + 0.01 * rng.standard_normal(n), 0.0105)):
-        surf, t_ours = timed(fit_surface, z, params=(x, y), tolerance=tol)
+        t_ours, t_sbs = [], []
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            sbs, t_sbs = timed(SmoothBivariateSpline, x, y, z, s=tol**2 * n, kx=3, ky=3)
+            for _ in range(3):
+                surf, t = timed(fit_surface, z, params=(x, y), tolerance=tol)
+                t_ours.append(t)
+                sbs, t = timed(SmoothBivariateSpline, x, y, z, s=tol**2 * n, kx=3, ky=3)
+                t_sbs.append(t)
+        t_ours, t_sbs = float(np.median(t_ours)), float(np.median(t_sbs))
         tx, ty = sbs.get_knots()
         rms = np.sqrt(np.mean((sbs.ev(x, y) - z) ** 2))
-        print(f"  {name} {tol:g} | {np.prod(surf.size)} {t_ours:.2f} {surf.metadata['rms_error']:.4g} | "
-              f"{(len(tx) - 4) * (len(ty) - 4)} {t_sbs:.2f} {rms:.4g}")
+        print(f"  {name} {tol:g} | {np.prod(surf.size)} {t_ours:.3f} {surf.metadata['rms_error']:.4g} | "
+              f"{(len(tx) - 4) * (len(ty) - 4)} {t_sbs:.3f} {rms:.4g} | {t_sbs / t_ours:.1f}x")
 
 
 def feature():

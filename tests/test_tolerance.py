@@ -184,3 +184,26 @@ def test_a_scattered_round_takes_its_residual_from_the_solves_own_pass(monkeypat
     surf = fit_surface(f, params=(x, y), tolerance=3e-3)
     assert len(surf.metadata["tolerance"]["rounds"]) > 3 and len(calls) <= 2  # the final fit's errors only
     assert np.sqrt(np.mean((real(surf, x, y) - f) ** 2)) <= 3e-3
+
+
+def test_held_rows_give_the_least_squares_spline_of_scipys_rows():
+    from scipy.interpolate import BSpline
+
+    from funcnets.learn.tensor import solve_scattered
+    from funcnets.surface.tolerance_scattered import HeldRows
+
+    rng = np.random.default_rng(4)
+    x, y = rng.random((2, 3000))
+    z = np.exp(x - y)[:, None] + 0.1 * np.sin(9 * x * y)[:, None]
+    U = np.r_[0, 0, 0, 0, 0.15, 0.4, 0.45, 1, 1, 1, 1]
+    V = np.r_[0, 0, 0, 0, 0.6, 1, 1, 1, 1]
+    held = HeldRows((x, y), (3, 3))
+    rows = held.rows(0, U), held.rows(1, V)
+    assert rows[0].held_rows is not None and held.rows(1, V) is rows[1]  # kept while the knots stay
+    sol = solve_scattered(*rows, z, residual=True)
+    Bs, Bt = (BSpline.design_matrix(u, k, 3).toarray() for u, k in ((x, U), (y, V)))
+    A = (Bs[:, :, None] * Bt[:, None, :]).reshape(len(x), -1)  # scipy's tensor rows: the oracle
+    c = np.linalg.lstsq(A, z, rcond=None)[0]
+    assert np.allclose(np.asarray(sol.coefficients).reshape(-1, 1), c, atol=1e-10)
+    assert np.allclose(sol.residual, z - A @ c, atol=1e-10)
+    assert held.rows(0, np.r_[U[:5], 0.3, U[5:]]) is not rows[0]  # a new knot: the rows anew

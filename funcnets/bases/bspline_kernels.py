@@ -156,6 +156,23 @@ class SplineRows:
         self.degree = int(degree)
         self.n_basis = len(self.knots) - self.degree - 1
         self._matrix = None
+        self._rows = None
+
+    def hold_rows(self):
+        """Compute every point's row once, by the kernel, and hold it: ``(first, values)`` as
+        :func:`basis_rows` (or None without the kernels).  The tensor solves then read the held rows
+        (``accumulate_supports``) instead of computing them from the points on each pass."""
+        K = kernels()
+        if K is not None and self._rows is None:
+            first, values = np.empty(len(self.x), dtype=np.int64), np.empty((len(self.x), self.degree + 1))
+            K.basis_rows(*self.kernel_args(), first, values)
+            self._rows = first, values
+        return self._rows
+
+    @property
+    def held_rows(self):
+        """The rows :meth:`hold_rows` computed, or None."""
+        return self._rows
 
     @classmethod
     def of_basis(cls, basis, x):

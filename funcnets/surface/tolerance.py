@@ -120,7 +120,7 @@ from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
 from .noise import line_noise, noise_level
 from .tolerance_grid import REDUCIBLE, USEFUL, GridRounds, GridRule
-from .tolerance_scattered import PanelKnots
+from .tolerance_scattered import HeldRows, PanelKnots
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
 __all__ = ["fit_to_tolerance", "curve_to_tolerance", "refine", "check_tolerance", "NORMS", "NOISE_FACTOR", "MAX_ROUNDS"]
@@ -354,10 +354,11 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     grid = GridRounds(data, degree) if fixed and data.layout == "grid" else None
     rule = GridRule(measure.target) if grid is not None else None
     panels = PanelKnots((data.s, data.t)) if fixed and data.layout == "scattered" else None
+    held = HeldRows((data.s, data.t), degree) if panels is not None else None
     distinct = (np.unique(data.s), np.unique(data.t))
     for _ in range(max_rounds):
         surf, data, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
-                                   grid=grid)
+                                   grid=grid, rows=held)
         error, fp, energy = measure.of_residual(R)
         M, N = len(U) - p - 1, len(V) - q - 1
         rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error})
@@ -366,7 +367,7 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         if measure.met(error):
             if len(order) > 1:  # the round's knots in the order they were chosen: the fewest that do
                 best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
-                               method, rounds, grid)
+                               method, rounds, grid, held)
             break
         if method == "plane":  # of this round's parameters (foot points move them)
             distinct = (np.unique(data.s), np.unique(data.t))
@@ -429,7 +430,8 @@ def _shortest_prefix(n, attempt, best):
     return best
 
 
-def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves, method, rounds, grid=None):
+def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves, method, rounds, grid=None,
+            held=None):
     """The shortest prefix of the last round's knots (bisection) that still meets the tolerance.
 
     FITPACK's count rule may overshoot in the last round (it doubles); the
@@ -441,7 +443,7 @@ def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curv
         for axis, x in order[:m]:
             U, V = (insert_knot(U, x), V) if axis == 0 else (U, insert_knot(V, x))
         surf, fitted, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
-                                     grid=grid)
+                                     grid=grid, rows=held)
         error = measure.of_residual(R)[0]
         M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
         rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "trim": True})
@@ -478,7 +480,8 @@ def _cap(size, degree):
                  for v, d in zip(pair, degree))
 
 
-def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True, grid=None):
+def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True, grid=None,
+               rows=None):
     """One candidate ``(surface, data, residual at the data)``: the linear fit with knots ``U``, ``V``
     (one foot-point round for "plane"); not ``plain``, the learner's fit with its metadata and errors
     (:func:`~funcnets.surface.learner.fit_data`) and no residual.
@@ -487,7 +490,8 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
     round is the tensor path's least-squares solve alone: on an unweighted grid
     the separable solve of :class:`~funcnets.surface.tolerance_grid.GridRounds`
     (``grid``), which keeps each direction's factor between rounds, else
-    :func:`_plain_round`; otherwise, or where that solve is singular, the
+    :func:`_plain_round` (scattered points: on the rows ``rows``, a
+    :class:`~funcnets.surface.tolerance_scattered.HeldRows`, holds); otherwise, or where that solve is singular, the
     learner's fit, which names why.
     """
     M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
@@ -497,7 +501,7 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
             solved = grid.fit(U, V) if grid is not None and data.weights is None else None
             if solved is not None:
                 return BSplineSurface._trusted(solved[0], (U, V), degree), data, solved[1]
-            surf, R = _plain_round(data, U, V, degree)
+            surf, R = _plain_round(data, U, V, degree, rows)
             if surf is not None:
                 return surf, data, _residual(surf, data) if R is None else R
     try:
@@ -515,7 +519,7 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
     return surf, fitted, _residual(surf, fitted) if plain else None
 
 
-def _plain_round(data, U, V, degree):
+def _plain_round(data, U, V, degree, held=None):
     """``(surface, residual or None)``: the least-squares surface with knots ``U``, ``V`` from the tensor
     solve alone, or ``(None, None)`` where singular.
 
@@ -528,8 +532,11 @@ def _plain_round(data, U, V, degree):
     needs no evaluation of the surface (None where that pass is not the final
     one: weights, or a refined solve).
     """
-    rows = SplineRows(data.s, U, degree[0]), SplineRows(data.t, V, degree[1])
     grid = data.layout == "grid"
+    if held is not None and not grid:
+        rows = held.rows(0, U), held.rows(1, V)
+    else:
+        rows = SplineRows(data.s, U, degree[0]), SplineRows(data.t, V, degree[1])
     try:
         with blas_threads((len(U) - degree[0] - 1) * (len(V) - degree[1] - 1), banded=True):  # as the learner
             if grid:

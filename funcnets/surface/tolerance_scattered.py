@@ -28,9 +28,10 @@ Sec. 5.2.2; routine ``fpsurf``, which scipy's ``SmoothBivariateSpline`` runs):
 
 import numpy as np
 
+from ..bases.bspline_kernels import SplineRows
 from .curve_refine import distinct_knots
 
-__all__ = ["PanelKnots", "SKEW"]
+__all__ = ["PanelKnots", "HeldRows", "SKEW"]
 
 #: A knot splits its span at most this unevenly (FITPACK's factor 10).
 SKEW = 10.0
@@ -96,3 +97,27 @@ class PanelKnots:
             new.append((axis, x))
             taken[axis] += 1
         return new
+
+
+class HeldRows:
+    """Each direction's B-spline rows at the points, held for the knot vector of the last round.
+
+    ``rows(axis, knots)`` is a :class:`~funcnets.bases.bspline_kernels.SplineRows`
+    whose rows the kernel computed once (:meth:`~funcnets.bases.bspline_kernels.SplineRows.hold_rows`):
+    a round's solve reads them on both its passes (the normal equations and the
+    residual), and a round that inserts knots in one direction only computes
+    that direction's rows alone (the other's knots, and so its rows, stay).
+    """
+
+    def __init__(self, params, degree):
+        self.params, self.degree = params, degree
+        self.held = [None, None]
+
+    def rows(self, axis, knots):
+        knots = np.asarray(knots, dtype=float)
+        held = self.held[axis]
+        if held is None or not np.array_equal(held.knots, knots):
+            held = SplineRows(self.params[axis], knots, self.degree[axis])
+            held.hold_rows()
+            self.held[axis] = held
+        return held

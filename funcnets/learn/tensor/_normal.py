@@ -174,8 +174,10 @@ def _accumulate(Bs, Bt, Z, w, scalar):
     compiled = kernels(n, MIN_FIT_ROWS)
     if isinstance(Bs, SplineRows):
         if compiled is not None:
-            rows = Bs.kernel_args() + Bt.kernel_args()
-            cells = _KernelCells(compiled, "params", rows, Z, w, (M, N), (Bs.degree + 1, Bt.degree + 1))
+            held = Bs.held_rows, Bt.held_rows
+            source, rows = ("params", Bs.kernel_args() + Bt.kernel_args()) if None in held else \
+                ("supports", held[0] + held[1])  # rows held (SplineRows.hold_rows): read, not recomputed
+            cells = _KernelCells(compiled, source, rows, Z, w, (M, N), (Bs.degree + 1, Bt.degree + 1))
             return cells.accumulate(scalar)
         Bs, Bt = Bs.matrix(), Bt.matrix()
     if compiled is None and K <= _DENSE_ROWS and n * K <= _SMALL_ROWS:
