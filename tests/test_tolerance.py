@@ -160,7 +160,7 @@ def test_the_rounds_of_a_plain_fit_build_one_learner_for_the_chosen_knots_only(m
 def test_a_scattered_round_takes_its_residual_from_the_solves_own_pass(monkeypatch):
     from scipy.interpolate import BSpline
 
-    from funcnets.bases.bspline_kernels import SplineRows
+    from funcnets.bases.bspline_kernels import SplineRows, kernels
     from funcnets.learn.tensor import solve_scattered
     from funcnets.surface import bspline_surface
 
@@ -170,6 +170,9 @@ def test_a_scattered_round_takes_its_residual_from_the_solves_own_pass(monkeypat
     U = np.r_[0, 0, 0, 0, 0.2, 0.7, 1, 1, 1, 1]
     V = np.r_[0, 0, 0, 0, 0.5, 1, 1, 1, 1]
     sol = solve_scattered(SplineRows(x, U, 3), SplineRows(y, V, 3), z, residual=True)
+    if kernels() is None:  # FUNCNETS_KERNELS=numpy: the numpy passes keep nothing, the rounds evaluate
+        assert sol.residual is None
+        return
     Bs, Bt = (BSpline.design_matrix(u, k, 3).toarray() for u, k in ((x, U), (y, V)))  # scipy's rows: the oracle
     C = np.asarray(sol.coefficients).reshape(Bs.shape[1], Bt.shape[1], 2)
     assert np.allclose(sol.residual, z - np.einsum("ri,ijd,rj->rd", Bs, C, Bt), atol=1e-12)
@@ -189,6 +192,7 @@ def test_a_scattered_round_takes_its_residual_from_the_solves_own_pass(monkeypat
 def test_held_rows_give_the_least_squares_spline_of_scipys_rows():
     from scipy.interpolate import BSpline
 
+    from funcnets.bases.bspline_kernels import kernels
     from funcnets.learn.tensor import solve_scattered
     from funcnets.surface.tolerance_scattered import HeldRows
 
@@ -199,11 +203,12 @@ def test_held_rows_give_the_least_squares_spline_of_scipys_rows():
     V = np.r_[0, 0, 0, 0, 0.6, 1, 1, 1, 1]
     held = HeldRows((x, y), (3, 3))
     rows = held.rows(0, U), held.rows(1, V)
-    assert rows[0].held_rows is not None and held.rows(1, V) is rows[1]  # kept while the knots stay
+    assert (rows[0].held_rows is not None) == (kernels() is not None)  # the kernel computes them (none without)
+    assert held.rows(1, V) is rows[1]  # kept while the knots stay
     sol = solve_scattered(*rows, z, residual=True)
     Bs, Bt = (BSpline.design_matrix(u, k, 3).toarray() for u, k in ((x, U), (y, V)))
     A = (Bs[:, :, None] * Bt[:, None, :]).reshape(len(x), -1)  # scipy's tensor rows: the oracle
     c = np.linalg.lstsq(A, z, rcond=None)[0]
     assert np.allclose(np.asarray(sol.coefficients).reshape(-1, 1), c, atol=1e-10)
-    assert np.allclose(sol.residual, z - A @ c, atol=1e-10)
+    assert kernels() is None or np.allclose(sol.residual, z - A @ c, atol=1e-10)
     assert held.rows(0, np.r_[U[:5], 0.3, U[5:]]) is not rows[0]  # a new knot: the rows anew

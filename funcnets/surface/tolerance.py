@@ -22,7 +22,10 @@ network's own solve (each candidate is a linear fit with given knots): a plain
 round (no penalty, prescribed curves or foot points) is the tensor path's
 least-squares solve alone -- on an unweighted grid the separable solve of
 :class:`~funcnets.surface.tolerance_grid.GridRounds`, which keeps each
-direction's banded factor between rounds, else
+direction's banded factor between rounds, for scattered points
+:func:`~funcnets.learn.tensor.solve_scattered` with ``residual=True`` (its
+residual pass gives every point's residual: no evaluation of the surface a
+round) on rows held per direction, else
 :func:`~funcnets.learn.tensor.solve_tensor_lstsq` -- and the learner
 (:class:`~funcnets.surface.learner.SurfaceLearner`) fits the chosen knots
 once at the end, for the metadata of a fit of that size; other rounds run the
@@ -86,7 +89,10 @@ Not done: knot removal (Lyche and Morken 1988); streamed and Dask points (a
 tolerance fit needs the residual of every point each round, one more pass a
 round that is not written; :func:`funcnets.surface.fit_surface` refuses the
 combination); reuse of factorizations between the rounds of scattered points
-(their knots change in both directions).
+(their knots change in both directions; what a round reuses is each
+direction's B-spline rows while its knots stay, and its residual comes from
+the solve's own pass over the points,
+:class:`~funcnets.surface.tolerance_scattered.HeldRows`).
 
 Examples
 --------

@@ -17,7 +17,7 @@ from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, wa
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
 from ..smoothing import check_penalty, choose_roughness, edf
 from ._equations import DENSE_LIMIT as _DENSE_LIMIT, Augmented, Solved, factorize, refine  # noqa: F401 (its old home)
-from ._normal import TensorNormal, _accumulate, _scatter, face_splitting, scattered_inputs
+from ._normal import TensorNormal, _KernelCells, _accumulate, _scatter, face_splitting, scattered_inputs
 from ._result import (ErrorStats, TensorSolution, as_matrix, check_values, normal_rss, qr_lstsq, rank_condition,
                       singular_error, undetermined)
 
@@ -430,7 +430,8 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
 
     ``residual=True`` keeps the residual pass's rows ``z - A c`` (n, d) as the
     solution's ``residual`` where that pass is of the final coefficients
-    (unweighted, not refined); else ``residual`` is None.
+    (unweighted, not refined) and by the compiled kernels (the rows in the
+    points' order); else ``residual`` is None.
     """
     normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
     rows = None
@@ -443,7 +444,8 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     c, condition = solved.coefficients, solved.factor.condition
     refines = _refines(penalty, constraints, condition)
     # unweighted and final: the residual pass also gives the errors at the data (no second pass)
-    stats = (_KeptResidual() if residual else ErrorStats()) if weights is None and not refines else None
+    keep = residual and isinstance(blocks, _KernelCells)  # (the kernels' residual rows are in the points' order)
+    stats = (_KeptResidual() if keep else ErrorStats()) if weights is None and not refines else None
     rss, corr = blocks.residuals(c, refines, stats)
     method = _method(penalty, constraints)
     if refines:
