@@ -7,7 +7,8 @@ default).  Every row prints the coefficients (control points) and the seconds of
   ``fit_surface(tolerance=T)`` vs ``RectBivariateSpline`` with ``s = T^2 n`` (FITPACK meets
   ``fp <= s``: the same RMS) and vs the smallest uniform square net meeting T (bisection on M).
 * franke: Franke's function at 1e4 scattered points, noise-free and with noise 0.01, vs
-  ``SmoothBivariateSpline`` with ``s = T^2 n``.
+  ``SmoothBivariateSpline`` with ``s = T^2 n``: the median seconds of 3 calls of each, in turn, and
+  the ratio of the medians.
 * feature: a narrow ridge; tolerance vs the smallest uniform square net that meets it.
 * curves: ``fit_curve(tolerance=s, norm="sse")`` vs ``make_splrep(s=s)`` on scipy's splrep test
   data and on a noisy curve with a kink: knots, residual sums, median milliseconds of 101 calls
