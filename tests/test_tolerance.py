@@ -212,3 +212,21 @@ def test_held_rows_give_the_least_squares_spline_of_scipys_rows():
     assert np.allclose(np.asarray(sol.coefficients).reshape(-1, 1), c, atol=1e-10)
     assert kernels() is None or np.allclose(sol.residual, z - A @ c, atol=1e-10)
     assert held.rows(0, np.r_[U[:5], 0.3, U[5:]]) is not rows[0]  # a new knot: the rows anew
+
+
+def test_the_span_energies_kept_between_rounds_are_the_naive_sums():
+    from funcnets.surface.tolerance_scattered import PanelKnots
+
+    rng = np.random.default_rng(5)
+    x, y = rng.random((2, 2000))
+    x[:50] = 0.5  # points on a knot belong to the span above it
+    energy = rng.random(2000)
+    kept = PanelKnots((x, y))
+    U = np.r_[0, 0, 0, 0, 1, 1, 1, 1.0]
+    for inner in ([0.5], [0.2, 0.5], [0.2, 0.5, 0.7, 0.9], [0.5, 0.9]):  # knots added, then some taken away
+        U = np.r_[[0.0] * 4, inner, [1.0] * 4]
+        edges, _, fpint, coord = kept._spans(0, U, energy)
+        span = np.searchsorted(np.r_[inner], x, "right")  # the naive span of every point
+        for j in range(len(edges) - 1):
+            assert np.isclose(fpint[j], energy[span == j].sum(), rtol=1e-12)
+            assert np.isclose(coord[j], (energy * x)[span == j].sum(), rtol=1e-12)
