@@ -155,3 +155,78 @@ def test_the_rounds_of_a_plain_fit_build_one_learner_for_the_chosen_knots_only(m
     learner._shared_learner.cache_clear()
     assert len(surf.metadata["tolerance"]["rounds"]) > 3
     assert built == [(len(surf.knots[0]), len(surf.knots[1]))]  # the rounds ran the tensor solve alone
+
+
+def test_a_scattered_round_takes_its_residual_from_the_solves_own_pass(monkeypatch):
+    from scipy.interpolate import BSpline
+
+    from funcnets.bases.bspline_kernels import SplineRows, kernels
+    from funcnets.learn.tensor import solve_scattered
+    from funcnets.surface import bspline_surface
+
+    rng = np.random.default_rng(3)
+    x, y = rng.random((2, 4000))
+    z = np.c_[np.sin(3 * x) * y, x * y**2]
+    U = np.r_[0, 0, 0, 0, 0.2, 0.7, 1, 1, 1, 1]
+    V = np.r_[0, 0, 0, 0, 0.5, 1, 1, 1, 1]
+    sol = solve_scattered(SplineRows(x, U, 3), SplineRows(y, V, 3), z, residual=True)
+    if kernels() is None:  # FUNCNETS_KERNELS=numpy: the numpy passes keep nothing, the rounds evaluate
+        assert sol.residual is None
+        return
+    Bs, Bt = (BSpline.design_matrix(u, k, 3).toarray() for u, k in ((x, U), (y, V)))  # scipy's rows: the oracle
+    C = np.asarray(sol.coefficients).reshape(Bs.shape[1], Bt.shape[1], 2)
+    assert np.allclose(sol.residual, z - np.einsum("ri,ijd,rj->rd", Bs, C, Bt), atol=1e-12)
+    weighted = solve_scattered(SplineRows(x, U, 3), SplineRows(y, V, 3), z, np.full(4000, 2.0), residual=True)
+    assert weighted.residual is None  # that pass holds sqrt(w) r: the caller evaluates
+
+    calls = []  # the rounds of an unweighted scattered fit evaluate no surface at the points
+    real = bspline_surface.BSplineSurface.__call__
+    monkeypatch.setattr(bspline_surface.BSplineSurface, "__call__",
+                        lambda self, *a, **k: calls.append(len(self.knots[0])) or real(self, *a, **k))
+    f = np.exp(-((x - 0.5) ** 2 + (y - 0.5) ** 2) / 0.05)[:, None]
+    surf = fit_surface(f, params=(x, y), tolerance=3e-3)
+    assert len(surf.metadata["tolerance"]["rounds"]) > 3 and len(calls) <= 2  # the final fit's errors only
+    assert np.sqrt(np.mean((real(surf, x, y) - f) ** 2)) <= 3e-3
+
+
+def test_held_rows_give_the_least_squares_spline_of_scipys_rows():
+    from scipy.interpolate import BSpline
+
+    from funcnets.bases.bspline_kernels import kernels
+    from funcnets.learn.tensor import solve_scattered
+    from funcnets.surface.tolerance_scattered import HeldRows
+
+    rng = np.random.default_rng(4)
+    x, y = rng.random((2, 3000))
+    z = np.exp(x - y)[:, None] + 0.1 * np.sin(9 * x * y)[:, None]
+    U = np.r_[0, 0, 0, 0, 0.15, 0.4, 0.45, 1, 1, 1, 1]
+    V = np.r_[0, 0, 0, 0, 0.6, 1, 1, 1, 1]
+    held = HeldRows((x, y), (3, 3))
+    rows = held.rows(0, U), held.rows(1, V)
+    assert (rows[0].held_rows is not None) == (kernels() is not None)  # the kernel computes them (none without)
+    assert held.rows(1, V) is rows[1]  # kept while the knots stay
+    sol = solve_scattered(*rows, z, residual=True)
+    Bs, Bt = (BSpline.design_matrix(u, k, 3).toarray() for u, k in ((x, U), (y, V)))
+    A = (Bs[:, :, None] * Bt[:, None, :]).reshape(len(x), -1)  # scipy's tensor rows: the oracle
+    c = np.linalg.lstsq(A, z, rcond=None)[0]
+    assert np.allclose(np.asarray(sol.coefficients).reshape(-1, 1), c, atol=1e-10)
+    assert kernels() is None or np.allclose(sol.residual, z - A @ c, atol=1e-10)
+    assert held.rows(0, np.r_[U[:5], 0.3, U[5:]]) is not rows[0]  # a new knot: the rows anew
+
+
+def test_the_span_energies_kept_between_rounds_are_the_naive_sums():
+    from funcnets.surface.tolerance_scattered import PanelKnots
+
+    rng = np.random.default_rng(5)
+    x, y = rng.random((2, 2000))
+    x[:50] = 0.5  # points on a knot belong to the span above it
+    energy = rng.random(2000)
+    kept = PanelKnots((x, y))
+    U = np.r_[0, 0, 0, 0, 1, 1, 1, 1.0]
+    for inner in ([0.5], [0.2, 0.5], [0.2, 0.5, 0.7, 0.9], [0.5, 0.9]):  # knots added, then some taken away
+        U = np.r_[[0.0] * 4, inner, [1.0] * 4]
+        edges, _, fpint, coord = kept._spans(0, U, energy)
+        span = np.searchsorted(np.r_[inner], x, "right")  # the naive span of every point
+        for j in range(len(edges) - 1):
+            assert np.isclose(fpint[j], energy[span == j].sum(), rtol=1e-12)
+            assert np.isclose(coord[j], (energy * x)[span == j].sum(), rtol=1e-12)

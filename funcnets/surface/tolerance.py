@@ -22,7 +22,10 @@ network's own solve (each candidate is a linear fit with given knots): a plain
 round (no penalty, prescribed curves or foot points) is the tensor path's
 least-squares solve alone -- on an unweighted grid the separable solve of
 :class:`~funcnets.surface.tolerance_grid.GridRounds`, which keeps each
-direction's banded factor between rounds, else
+direction's banded factor between rounds, for scattered points
+:func:`~funcnets.learn.tensor.solve_scattered` with ``residual=True`` (its
+residual pass gives every point's residual: no evaluation of the surface a
+round) on rows held per direction, else
 :func:`~funcnets.learn.tensor.solve_tensor_lstsq` -- and the learner
 (:class:`~funcnets.surface.learner.SurfaceLearner`) fits the chosen knots
 once at the end, for the metadata of a fit of that size; other rounds run the
@@ -86,7 +89,10 @@ Not done: knot removal (Lyche and Morken 1988); streamed and Dask points (a
 tolerance fit needs the residual of every point each round, one more pass a
 round that is not written; :func:`funcnets.surface.fit_surface` refuses the
 combination); reuse of factorizations between the rounds of scattered points
-(their knots change in both directions).
+(their knots change in both directions; what a round reuses is each
+direction's B-spline rows while its knots stay, and its residual comes from
+the solve's own pass over the points,
+:class:`~funcnets.surface.tolerance_scattered.HeldRows`).
 
 Examples
 --------
@@ -110,7 +116,7 @@ from .._validation import MAX_BASIS, check_choice, check_int
 from ..bases.bspline_kernels import SplineRows
 from ..errors import (DataError, FuncNetError, ParameterError, SingularSystemError, ToleranceError,
                       ToleranceWarning, warn)
-from ..learn.tensor import solve_tensor_lstsq
+from ..learn.tensor import solve_scattered, solve_tensor_lstsq
 from . import curve as curve_module
 from .bspline_surface import BSplineSurface, _degree_pair
 from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
@@ -120,7 +126,7 @@ from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
 from .noise import line_noise, noise_level
 from .tolerance_grid import REDUCIBLE, USEFUL, GridRounds, GridRule
-from .tolerance_scattered import PanelKnots
+from .tolerance_scattered import HeldRows, PanelKnots
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
 __all__ = ["fit_to_tolerance", "curve_to_tolerance", "refine", "check_tolerance", "NORMS", "NOISE_FACTOR", "MAX_ROUNDS"]
@@ -354,10 +360,11 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     grid = GridRounds(data, degree) if fixed and data.layout == "grid" else None
     rule = GridRule(measure.target) if grid is not None else None
     panels = PanelKnots((data.s, data.t)) if fixed and data.layout == "scattered" else None
+    held = HeldRows((data.s, data.t), degree) if panels is not None else None
     distinct = (np.unique(data.s), np.unique(data.t))
     for _ in range(max_rounds):
         surf, data, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
-                                   grid=grid)
+                                   grid=grid, rows=held)
         error, fp, energy = measure.of_residual(R)
         M, N = len(U) - p - 1, len(V) - q - 1
         rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error})
@@ -366,7 +373,7 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         if measure.met(error):
             if len(order) > 1:  # the round's knots in the order they were chosen: the fewest that do
                 best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
-                               method, rounds, grid)
+                               method, rounds, grid, held)
             break
         if method == "plane":  # of this round's parameters (foot points move them)
             distinct = (np.unique(data.s), np.unique(data.t))
@@ -429,7 +436,8 @@ def _shortest_prefix(n, attempt, best):
     return best
 
 
-def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves, method, rounds, grid=None):
+def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves, method, rounds, grid=None,
+            held=None):
     """The shortest prefix of the last round's knots (bisection) that still meets the tolerance.
 
     FITPACK's count rule may overshoot in the last round (it doubles); the
@@ -441,7 +449,7 @@ def _fewest(last, order, measure, best, data, degree, smoothing, roughness, curv
         for axis, x in order[:m]:
             U, V = (insert_knot(U, x), V) if axis == 0 else (U, insert_knot(V, x))
         surf, fitted, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
-                                     grid=grid)
+                                     grid=grid, rows=held)
         error = measure.of_residual(R)[0]
         M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
         rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "trim": True})
@@ -478,7 +486,8 @@ def _cap(size, degree):
                  for v, d in zip(pair, degree))
 
 
-def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True, grid=None):
+def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True, grid=None,
+               rows=None):
     """One candidate ``(surface, data, residual at the data)``: the linear fit with knots ``U``, ``V``
     (one foot-point round for "plane"); not ``plain``, the learner's fit with its metadata and errors
     (:func:`~funcnets.surface.learner.fit_data`) and no residual.
@@ -487,7 +496,8 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
     round is the tensor path's least-squares solve alone: on an unweighted grid
     the separable solve of :class:`~funcnets.surface.tolerance_grid.GridRounds`
     (``grid``), which keeps each direction's factor between rounds, else
-    :func:`_plain_round`; otherwise, or where that solve is singular, the
+    :func:`_plain_round` (scattered points: on the rows ``rows``, a
+    :class:`~funcnets.surface.tolerance_scattered.HeldRows`, holds); otherwise, or where that solve is singular, the
     learner's fit, which names why.
     """
     M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
@@ -497,9 +507,9 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
             solved = grid.fit(U, V) if grid is not None and data.weights is None else None
             if solved is not None:
                 return BSplineSurface._trusted(solved[0], (U, V), degree), data, solved[1]
-            surf = _plain_round(data, U, V, degree)
+            surf, R = _plain_round(data, U, V, degree, rows)
             if surf is not None:
-                return surf, data, _residual(surf, data)
+                return surf, data, _residual(surf, data) if R is None else R
     try:
         surf, fitted = fit_data(replace(data, method=method), (M, N), degree, (U, V),
                                 iterations=1 if method == "plane" else 0, smoothing=smoothing,
@@ -515,24 +525,34 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
     return surf, fitted, _residual(surf, fitted) if plain else None
 
 
-def _plain_round(data, U, V, degree):
-    """The least-squares surface with knots ``U``, ``V`` from the tensor solve alone, or None where singular.
+def _plain_round(data, U, V, degree, held=None):
+    """``(surface, residual or None)``: the least-squares surface with knots ``U``, ``V`` from the tensor
+    solve alone, or ``(None, None)`` where singular.
 
     The learner of a round's knots would build the network of ``M N``
     control points anew (the knots change every round); the solve it runs is
     :func:`~funcnets.learn.tensor.solve_tensor_lstsq` on the B-spline design
-    matrices, called here directly on the checked data.
+    matrices, called here directly on the checked data.  Scattered points run
+    its scattered path with ``residual=True``: the solve's own pass over the
+    points for the residual sum keeps the residual at every point, so the round
+    needs no evaluation of the surface (None where that pass is not the final
+    one: weights, or a refined solve).
     """
-    rows = SplineRows(data.s, U, degree[0]), SplineRows(data.t, V, degree[1])
     grid = data.layout == "grid"
+    if held is not None and not grid:
+        rows = held.rows(0, U), held.rows(1, V)
+    else:
+        rows = SplineRows(data.s, U, degree[0]), SplineRows(data.t, V, degree[1])
     try:
         with blas_threads((len(U) - degree[0] - 1) * (len(V) - degree[1] - 1), banded=True):  # as the learner
-            sol = solve_tensor_lstsq(*((r.matrix() for r in rows) if grid else rows), data.values, grid=grid,
-                                     weights=data.weights)
+            if grid:
+                sol = solve_tensor_lstsq(*(r.matrix() for r in rows), data.values, grid=True, weights=data.weights)
+            else:
+                sol = solve_scattered(*rows, data.values, data.weights, residual=True)
     except SingularSystemError:
-        return None
+        return None, None
     C = np.asarray(sol.coefficients, dtype=float).reshape(len(U) - degree[0] - 1, len(V) - degree[1] - 1, -1)
-    return BSplineSurface._trusted(C, (U, V), degree)
+    return BSplineSurface._trusted(C, (U, V), degree), getattr(sol, "residual", None)
 
 
 def _check_determined(data, M, N, rounds, best):

@@ -17,7 +17,7 @@ from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, wa
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
 from ..smoothing import check_penalty, choose_roughness, edf
 from ._equations import DENSE_LIMIT as _DENSE_LIMIT, Augmented, Solved, factorize, refine  # noqa: F401 (its old home)
-from ._normal import TensorNormal, _accumulate, _scatter, face_splitting, scattered_inputs
+from ._normal import TensorNormal, _KernelCells, _accumulate, _scatter, face_splitting, scattered_inputs
 from ._result import (ErrorStats, TensorSolution, as_matrix, check_values, normal_rss, qr_lstsq, rank_condition,
                       singular_error, undetermined)
 
@@ -423,9 +423,16 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
     return _solution(normal, c, condition, rss, method, smoothing)
 
 
-def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None):
+def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None,
+                    residual=False):
     """The scattered path: normal equations, then exact residuals (and refinement); a plain system too
-    ill-conditioned for the normal equations by QR (:func:`tensor_path`)."""
+    ill-conditioned for the normal equations by QR (:func:`tensor_path`).
+
+    ``residual=True`` keeps the residual pass's rows ``z - A c`` (n, d) as the
+    solution's ``residual`` where that pass is of the final coefficients
+    (unweighted, not refined) and by the compiled kernels (the rows in the
+    points' order); else ``residual`` is None.
+    """
     normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
     rows = None
     if penalty is None and constraints is None:
@@ -437,7 +444,8 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     c, condition = solved.coefficients, solved.factor.condition
     refines = _refines(penalty, constraints, condition)
     # unweighted and final: the residual pass also gives the errors at the data (no second pass)
-    stats = ErrorStats() if weights is None and not refines else None
+    keep = residual and isinstance(blocks, _KernelCells)  # (the kernels' residual rows are in the points' order)
+    stats = (_KeptResidual() if keep else ErrorStats()) if weights is None and not refines else None
     rss, corr = blocks.residuals(c, refines, stats)
     method = _method(penalty, constraints)
     if refines:
@@ -445,7 +453,18 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
         method += "+refined"
     sol = _solution(normal, c, condition, rss, method, smoothing)
     sol.errors = None if stats is None else stats.summary()
+    sol.residual = getattr(stats, "residual", None)
     return sol
+
+
+class _KeptResidual(ErrorStats):
+    """:class:`ErrorStats` that keeps (a copy of) the residual rows it sums: ``solve_scattered(residual=True)``."""
+
+    residual = None
+
+    def add(self, r, overwrite=False):
+        self.residual = np.array(r, dtype=float)
+        super().add(r, overwrite)
 
 
 def _refines(penalty, constraints, condition):
