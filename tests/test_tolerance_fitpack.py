@@ -9,7 +9,7 @@ from scipy.interpolate import BSpline, RectBivariateSpline, SmoothBivariateSplin
 
 from funcnets.surface import fit_surface
 from funcnets.surface.problem import prepare_data
-from funcnets.surface.tolerance_grid import GridRounds
+from funcnets.surface.tolerance_grid import GridRounds, _Direction
 from funcnets.surface.tolerance_scattered import PanelKnots
 
 
@@ -75,3 +75,15 @@ def test_scattered_points_need_fewer_coefficients_than_smoothbivariatespline(n, 
     tx, ty = sbs.get_knots()
     assert surf.metadata["rms_error"] <= tol
     assert np.prod(surf.size) < (len(tx) - 4) * (len(ty) - 4)
+
+
+@pytest.mark.parametrize("interior", [0, 5, 30])
+def test_a_grid_direction_condition_is_the_tensor_paths_estimate(interior):
+    """The grid rounds' cond(B) is sqrt of the 1-norm condition of B^T B (the tensor path's estimate),
+    within the estimate's factor 3 of numpy's exact value and never above it."""
+    p = np.sort(np.random.default_rng(interior).uniform(0, 1, 200))
+    knots = np.r_[[0.0] * 4, np.linspace(0, 1, interior + 2)[1:-1], [1.0] * 4]
+    direction = _Direction(p, knots, 3)
+    B = direction.B.toarray()
+    exact = np.sqrt(np.linalg.cond(B.T @ B, 1))
+    assert exact / np.sqrt(3) <= direction.condition <= exact * (1 + 1e-9)

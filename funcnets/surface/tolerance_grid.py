@@ -53,6 +53,7 @@ from scipy.linalg import lapack
 
 from ..bases.bspline_kernels import basis_rows
 from ..learn.solution import NORMAL_LIMIT
+from ..learn.tensor._equations import inverse_norm
 from .curve_refine import GramBand, distinct_knots, fitpack_count, fitpack_knots, span_energies
 
 __all__ = ["GridRounds", "GridRule", "REDUCIBLE", "USEFUL"]
@@ -83,17 +84,12 @@ class _Direction:
         out, _ = _PBTRS(self.band, rhs)
         return out
 
-    def _condition(self, values, columns, M, iterations=4):
-        """``cond(B)``, ``sqrt(lambda_max / lambda_min)`` of ``B^T B``: ``lambda_max`` bounded by its
-        largest row sum (Gershgorin; B is nonnegative, its rows sum to 1), ``lambda_min`` by inverse
-        iteration (a lower estimate of the condition)."""
+    def _condition(self, values, columns, M):
+        """``cond(B)`` as ``sqrt(cond_1(B^T B))``: ``||B^T B||_1`` its largest column sum (B is
+        nonnegative and its rows sum to 1, so the column sums of ``B``), ``||(B^T B)^-1||_1`` by the
+        tensor path's estimate (:func:`~funcnets.learn.tensor._equations.inverse_norm`)."""
         top = float(np.bincount(columns, values.ravel(), minlength=M).max())
-        x = np.random.default_rng(0).standard_normal((M, 1))
-        for _ in range(iterations):
-            x = self.solve(x)
-            small = float(np.linalg.norm(x))
-            x /= small
-        return float(np.sqrt(top * small))
+        return float(np.sqrt(top * inverse_norm(lambda b: self.solve(b[:, None])[:, 0], M)))
 
 
 class GridRounds:
