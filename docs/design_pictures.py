@@ -54,7 +54,7 @@ LAYERS = (("helpers", ("helpers",)),
 
 #: The boxes inside ``learn`` from the bottom up (tests/test_import_order.py holds the packages
 #: to this order); ``old paths`` are the modules that only re-export a moved module's names.
-LEARN_ORDER = ("solution", "smoothing", "tensor", "sources", "form", "invert", "fitted", "solvers",
+LEARN_ORDER = ("solution", "_null_space", "smoothing", "tensor", "sources", "form", "invert", "fitted", "solvers",
                "_select", "estimator", "catalogue", "old paths", "__init__")
 
 

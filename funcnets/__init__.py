@@ -24,6 +24,7 @@ import importlib
 
 from .errors import (
     BasisError,
+    ConstraintError,
     DataError,
     FileFormatError,
     FitError,
@@ -91,6 +92,7 @@ __all__ = [
     "BasisError",
     "FitError",
     "SingularSystemError",
+    "ConstraintError",
     "NotFittedError",
     "NotMonotoneError",
     "FileFormatError",

@@ -26,6 +26,7 @@ __all__ = [
     "BasisError",
     "FitError",
     "SingularSystemError",
+    "ConstraintError",
     "NotFittedError",
     "NotMonotoneError",
     "FileFormatError",
@@ -82,6 +83,11 @@ class ToleranceError(DataError):
 
 class SingularSystemError(FitError):
     """The learning system is singular or too ill-conditioned to trust."""
+
+
+class ConstraintError(DataError, FitError):
+    """Equality constraints on the coefficients cannot all hold (they contradict each other):
+    bad data, and a fit that fails, so both a :class:`DataError` and a :class:`FitError`."""
 
 
 class NotFittedError(FuncNetError, AttributeError):

@@ -787,6 +787,12 @@ def _(tmp_path):
     fn.fit(PexiderExponential.examples()[0], {"x": x, "y": y, "z": x + y}, bases=Polynomial(1))
 
 
+@case("fit: constraints that contradict each other, penalized or not", fn.ConstraintError,
+      "The 2 equality constraints are inconsistent: they cannot all hold")
+def _(tmp_path):
+    fit_henon(constraints=("g(0)", "g(0) - 1"), penalty="gcv")
+
+
 @case("fit: a constraint whose constant part holds a symbol that is no gauge symbol", fn.FitError,
       "The constraint -b + f_1(0) still has the free symbols ['b'] after the gauge values were "
       "substituted. Pass their values in constraints={...}.")

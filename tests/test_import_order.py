@@ -46,7 +46,7 @@ def test_module_imports_first(name, fresh_funcnets):
 #: The learner's packages from the bottom up: each imports only from those at or below its rank
 #: (docs/design.md, "The learner by idea").  Old flat paths (funcnets.learn.lstsq ...) are for
 #: users; the package's own code names the modules that hold the names.
-LEARN_ORDER = {"solution": 0, "smoothing": 1, "tensor": 2, "sources": 3, "form": 4, "invert": 5,
+LEARN_ORDER = {"solution": 0, "_null_space": 0, "smoothing": 1, "tensor": 2, "sources": 3, "form": 4, "invert": 5,
                "fitted": 6, "solvers": 7}
 
 

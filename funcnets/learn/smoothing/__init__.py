@@ -11,16 +11,21 @@
   weight, the one :func:`edf` and the one check of a penalty;
 - :mod:`~funcnets.learn.smoothing._selected_inverse`: the band of an inverse.
 
+Constraints are eliminated by the learner's one reduction
+(:mod:`funcnets.learn._null_space`: :func:`reduce_penalized` is exported here
+too), so that the search refuses inconsistent constraints as every solve does.
+
 The general learner (:mod:`funcnets.learn.lstsq`) and the tensor learner
 (:mod:`funcnets.learn.tensor`) search with the same code, so they choose the
 same weight on the same problem.  The old paths ``funcnets.learn.tensor_gcv``,
 ``roughness``, ``penalty`` and ``selected_inverse`` re-export these names.
 """
 
+from .._null_space import reduce_penalized
 from ._penalty import (AUTO, AUTO_ORDERS, ROUGHNESS, check_tensor_roughness, penalty_matrix, roughness_order,
                        tensor_penalties, thin_plate_penalty)
 from ._search import (BANDED_ABOVE, CRITERIA, DENSE_LIMIT, LAMBDA_GRID, NormalEquations, choose_penalty,
-                      choose_roughness, choose_weight, reduce_penalized, score_tolerance)
+                      choose_roughness, choose_weight, score_tolerance)
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 from ._solve import EDF_LIMIT, check_penalty, check_penalty_matrix, edf, penalized_solve
 

@@ -71,11 +71,12 @@ from scipy.optimize import minimize_scalar
 from ..._blas import cores, one_thread
 from ..._progress import counter
 from ...errors import FitError, ParameterError, SingularSystemError
+from .._null_space import check_constraints, null_space, reduce_penalized
 from ._kronecker import locate, refine_near
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 from ._solve import check_penalty_matrix
 
-__all__ = ["choose_weight", "choose_roughness", "choose_penalty", "reduce_penalized", "score_tolerance",
+__all__ = ["choose_weight", "choose_roughness", "choose_penalty", "score_tolerance",
            "NormalEquations", "CRITERIA", "DENSE_LIMIT", "BANDED_ABOVE", "LAMBDA_GRID"]
 
 #: Trial weights, relative to trace(G) / trace(P).
@@ -279,7 +280,7 @@ def _search(normal, P, constraints, grid, criterion):
             spectrum.tick = tick
             grid, scores, L = _banded_search(spectrum, grid, P)
     s, (gcv, edf) = spectrum.s, spectrum.gcv(L)
-    extra = 0 if constraints is None else np.asarray(constraints[0]).shape[0]
+    extra = normal.G.shape[0] - spectrum.K  # the rank of the constraints (0: none)
     info = {"weight": float(L * s), "edf": float(edf[0]), "gcv": float(gcv[0]),
             "criterion": criterion, "weights": grid * s, "scores": scores, "constraints": int(extra)}
     if criterion == "reml":
@@ -558,34 +559,9 @@ def _reduced(normal, P, constraints):
     h, bb = normal.h, np.asarray(normal.bb, dtype=float).ravel()
     if constraints is None:
         return G, h, bb, P
-    C, k = constraints
-    C = C.toarray() if sp.issparse(C) else np.asarray(C, dtype=float)
-    k = np.asarray(k, dtype=float).reshape(C.shape[0], -1)
-    c0 = np.linalg.lstsq(C, k, rcond=None)[0]  # a particular solution
-    Gr, hr, bb_r, Pr, _ = reduce_penalized(G, h, bb, P, c0, sla.null_space(C))
-    return Gr, hr, bb_r, Pr
-
-
-def reduce_penalized(G, h, bb, P, c0, Z):
-    """A penalized problem with constraints as one without: ``(Gr, hr, bbr, Pr, c0)`` in ``c = c0 + Z y``.
-
-    ``c0`` is a particular solution of the constraints and ``Z`` an
-    orthonormal basis of their null space (None: no constraints).  Substituting
-    ``c = c0 + Z y`` in ``|W^(1/2)(A c - b)|^2 + lam c^T P c`` costs
-    ``lam (Z^T P c0)`` in ``y``'s normal equations, a right-hand side that
-    moves with the weight; the particular solution is therefore first taken
-    P-orthogonal to the null space (``Z^T P c0 = 0``, which keeps ``C c0 = d``),
-    so that the reduced problem ``(Gr + lam Pr) y = hr`` *is* the penalized
-    fit at every weight, and GCV searches and scores the fit it returns.  The
-    returned ``c0`` is that particular solution.
-    """
-    if Z is None:
-        return G, h, bb, P, c0
-    PZ = P @ Z
-    c0 = c0 - Z @ np.linalg.lstsq(Z.T @ PZ, PZ.T @ c0, rcond=None)[0]
-    r = h - G @ c0
-    bb_r = bb - 2 * np.sum(c0 * h, axis=0) + np.sum(c0 * (G @ c0), axis=0)
-    return Z.T @ G @ Z, Z.T @ r, bb_r, Z.T @ P @ Z, c0
+    # the learner's one reduction: dependent constraints count once, inconsistent ones are refused
+    c0, Z, _ = null_space(*check_constraints(constraints, *h.shape), *h.shape)
+    return reduce_penalized(G, h, bb, P, c0, Z)[:4]
 
 
 def choose_penalty(G, h, bb, P, n, grid=LAMBDA_GRID):

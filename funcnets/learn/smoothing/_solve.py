@@ -38,6 +38,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ...errors import DataError, ParameterError
+from .._null_space import null_space
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 
 __all__ = ["penalized_solve", "edf", "check_penalty", "check_penalty_matrix", "EDF_LIMIT"]
@@ -74,7 +75,8 @@ def edf(G, A, solve=None, constraints=None):
     if constraints is not None:
         if K > DENSE_EDF:
             return None
-        Z = sla.null_space(dense(constraints[0]))
+        C = dense(constraints[0])
+        Z = null_space(C, np.zeros(len(C)), K, 1)[1]  # the learner's one reduction (the values do not matter)
         Gd = dense(G)
         return float(np.trace(sla.solve(Z.T @ np.asarray(A @ Z), Z.T @ (Gd @ Z), assume_a="pos")))
     if K <= DENSE_EDF or A is None:

@@ -30,7 +30,8 @@ import scipy.optimize
 import scipy.sparse as sp
 
 from ...errors import FitError
-from .lstsq import Solution, null_space
+from .._null_space import null_space
+from .lstsq import Solution
 
 __all__ = ["solve_lp"]
 

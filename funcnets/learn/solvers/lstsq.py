@@ -9,8 +9,8 @@ the x, y, z coordinates of surface points cost one solve).
 
 **Constraints: null-space method.**  ``a = a_p + Z y`` with ``Z`` an
 orthonormal basis of the null space of ``C`` and ``a_p`` a particular
-solution (:func:`null_space`); dependent constraints are detected (rank of
-``C``), inconsistent ones raise :class:`~funcnets.errors.FitError`.
+solution (:func:`null_space`, the learner's one reduction); dependent constraints are detected
+(rank of ``C``), inconsistent ones raise :class:`~funcnets.errors.ConstraintError`.
 
 **The reduced problem** is solved by
 
@@ -52,12 +52,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from ...errors import FitError
+from .._null_space import null_space
 from ..solution import (CHUNK_ROWS, MAX_CONDITION, NORMAL_LIMIT, QR_FALLBACK_LIMIT, QR_LIMIT,  # noqa: F401
                         REFINE_ABOVE, Solution)
 from ..smoothing._penalty import penalty_matrix
 from ..smoothing._search import NormalEquations, choose_weight
 from ..smoothing._solve import edf
-from ..tensor._equations import NullSpace, Solved, factorize, null_space, refine
+from ..tensor._equations import NullSpace, Solved, factorize, refine
 from ..tensor._result import normal_rss, qr_lstsq, undetermined
 
 __all__ = ["Solution", "MatrixSystem", "solve_lstsq", "solve_penalized", "solve_normal", "null_space", "normal_equations",

@@ -58,8 +58,8 @@ import scipy.optimize
 import scipy.sparse as sp
 
 from ...errors import FitError, ParameterError
+from .._null_space import null_space
 from ..form.context import Context
-from ..tensor._equations import null_space
 
 __all__ = ["refine", "minimize", "eliminate", "projected_jacobian", "walled", "in_own_units",
            "UNDEFINED"]

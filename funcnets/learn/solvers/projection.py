@@ -108,7 +108,7 @@ from .nonlinear import UNDEFINED, _dense, _OutputPart, eliminate, in_own_units, 
     refine, walled
 from .problem import check_problem, with_uniqueness
 from ..form.spec import ModelSpec
-from ..tensor._equations import null_space
+from .._null_space import null_space
 
 __all__ = ["VariableProjection", "projected_constants", "fit_projected", "ProjectedFittedNetwork", "STARTS"]
 
@@ -478,7 +478,7 @@ class _Projection:
         user = [k for k, auto in enumerate(self.form.automatic) if not auto]
         self.rows = user or list(range(len(C)))
         C, d = C[self.rows], d[self.rows]
-        base, free, _ = null_space(C, d, self.form.n_columns, 1)  # FitError where they contradict
+        base, free, _ = null_space(C, d, self.form.n_columns, 1)  # ConstraintError where they contradict
         self.base, self.free = base[:, 0], np.eye(self.form.n_columns) if free is None else free
         self.n_rows = self.n * len(spec.outputs)
         self.root = 1.0 if weights is None else np.sqrt(np.tile(weights, len(spec.outputs)))

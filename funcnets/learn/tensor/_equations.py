@@ -9,8 +9,8 @@ column per right-hand side), summed over the chunks of any source -- by
 :meth:`BackEnd.solve`, with one of two back-ends:
 
 ``"null-space"`` (:class:`NullSpace`: a dense ``G``, the general learner)
-    The constraints by their null space (:func:`null_space`: pivoted QR of
-    ``C^T``, ``c = c0 + Z y``), the reduced ``Z^T (G + lam P) Z`` by dense
+    The constraints by their null space (:func:`null_space`, the learner's
+    one reduction: pivoted QR of ``C^T``, ``c = c0 + Z y``), the reduced ``Z^T (G + lam P) Z`` by dense
     Cholesky, its exact 2-norm condition number and rank from its
     eigenvalues (the messages name what the data leave free).
 ``"augmented"`` (:class:`Augmented`: the sparse ``G`` of a tensor block)
@@ -44,9 +44,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from ...errors import DataError, FitError
-from ..smoothing import reduce_penalized
-from ._result import normal_rss
+from .._null_space import check_constraints, inconsistent, null_space, reduce_penalized
 
 __all__ = ["BackEnd", "NullSpace", "Augmented", "Factor", "Solved", "factorize", "inverse_norm", "null_space",
            "refine", "DENSE_LIMIT"]
@@ -260,7 +258,7 @@ class NullSpace(BackEnd):
     ``constraints``: ``(C, d)``, or the ``(c0, Z, rank)`` of :func:`null_space`
     already computed; ``bb = diag(b^T W b)`` for the reduced residual sum of
     squares :attr:`bb`; with ``P``, ``c0`` is taken P-orthogonal to the null
-    space (:func:`~funcnets.learn.smoothing.reduce_penalized`), so that the
+    space (:func:`~funcnets.learn._null_space.reduce_penalized`), so that the
     reduced problem is the penalized fit at every weight.
     """
 
@@ -272,12 +270,7 @@ class NullSpace(BackEnd):
         if constraints is None or len(constraints) == 2:
             constraints = null_space(*(constraints or (None, None)), p, d)
         c0, self.Z, self.n_constraints = constraints
-        if P is not None:
-            self.G, self.h, self.bb, self.P, self.c0 = reduce_penalized(G, h, bb, P, c0, self.Z)
-        else:
-            self.c0, self.P, self.bb = c0, None, normal_rss(G, h, bb, c0)
-            hp = h - G @ c0
-            self.G, self.h = (G, hp) if self.Z is None else (self.Z.T @ G @ self.Z, self.Z.T @ hp)
+        self.G, self.h, self.bb, self.P, self.c0 = reduce_penalized(G, h, bb, P, c0, self.Z)
         self.n_free = self.G.shape[0]
 
     def system(self, weight=0.0):
@@ -322,34 +315,6 @@ class Augmented(BackEnd):
         return factor.solve(g)
 
 
-def null_space(C, d, n_columns, n_rhs):
-    """Particular solution ``(p, n_rhs)``, null-space basis ``Z (p, q)`` and rank of ``C``.
-
-    >>> import numpy as np
-    >>> a_p, Z, rank = null_space(np.array([[1.0, 1.0]]), np.array([2.0]), 2, 1)
-    >>> np.round(a_p.ravel(), 12), Z.shape, rank
-    (array([1., 1.]), (2, 1), 1)
-    """
-    if C is None or len(C) == 0:
-        return np.zeros((n_columns, n_rhs)), None, 0
-    C = np.asarray(C, dtype=float)
-    d = np.asarray(d, dtype=float).reshape(len(C), -1)
-    d = np.broadcast_to(d, (len(C), n_rhs))
-    Q, R, piv = sla.qr(C.T, pivoting=True)
-    diag = np.abs(np.diag(R))
-    tol = max(C.shape) * np.finfo(float).eps * (diag[0] if diag.size else 0.0)
-    rank = int(np.count_nonzero(diag > tol))
-    w = sla.solve_triangular(R[:rank, :rank], d[piv[:rank]], trans="T", lower=False)
-    a_p = Q[:, :rank] @ w
-    mismatch = np.max(np.abs(C @ a_p - d), initial=0.0)
-    if mismatch > 1e-8 * max(1.0, np.max(np.abs(d), initial=0.0)):
-        raise FitError(
-            f"The {len(C)} constraints are inconsistent (they cannot all hold; the closest "
-            f"solution misses by {mismatch:.3g}). Remove a constraint or change the gauge values."
-        )
-    return a_p, Q[:, rank:], rank
-
-
 def _meet(c, solve, Kc, kc):
     """Project the minimizer onto ``Kc c = kc`` through the Schur complement (A-inner product)."""
     Y = solve(Kc.T)  # A^-1 K^T, (K, m)
@@ -358,34 +323,7 @@ def _meet(c, solve, Kc, kc):
     c = c - Y @ mult
     miss = np.max(np.abs(Kc @ c - kc), initial=0.0)
     scale = max(np.max(np.abs(kc), initial=0.0), np.max(np.abs(c), initial=0.0), 1.0)
-    if miss > 1e-8 * scale:
-        raise DataError(
-            f"The {Kc.shape[0]} equality constraints are inconsistent: the best coefficients miss "
-            f"them by {miss:.3g}. Check that the prescribed values agree where constraints meet "
-            "(for curves: where they cross)."
-        )
+    if miss > 1e-8 * scale:  # refused by the one reduction, with its distance (as a search refuses them)
+        null_space(Kc, kc, Kc.shape[1], kc.shape[1])
+        raise inconsistent(Kc.shape[0], miss)
     return c
-
-
-def check_constraints(constraints, K, d):
-    """``(K, k)`` checked (shapes, finite, no ``0 = nonzero`` row) without its empty rows."""
-    try:
-        Kc, kc = constraints
-    except (TypeError, ValueError):
-        raise DataError("constraints must be a pair (K, k): a (m, M*N) matrix and (m,) or (m, d) values.") from None
-    Kc = Kc.toarray() if sp.issparse(Kc) else np.asarray(Kc, dtype=float)
-    kc = np.asarray(kc, dtype=float)
-    kc = kc[:, None] if kc.ndim == 1 else kc
-    if Kc.ndim != 2 or Kc.shape[1] != K or kc.shape != (Kc.shape[0], d):
-        raise DataError(
-            f"constraints must be K of shape (m, {K}) and k of shape (m,) or (m, {d}). "
-            f"Got {Kc.shape} and {kc.shape}."
-        )
-    if not (np.all(np.isfinite(Kc)) and np.all(np.isfinite(kc))):
-        raise DataError("The equality constraints contain non-finite numbers.")
-    empty = ~np.any(Kc != 0, axis=1)
-    if np.any(empty & np.any(kc != 0, axis=1)):
-        raise DataError(
-            f"{int(np.sum(empty & np.any(kc != 0, axis=1)))} equality constraints read 0 = (nonzero "
-            "value): they involve no coefficient. Check the constraint matrix.")
-    return Kc[~empty], kc[~empty]
