@@ -1,8 +1,9 @@
 """The two pictures of docs/design.md, computed from the code: its packages and the path of a point.
 
 ``docs/img/design_packages.png``: every import statement of ``funcnets/**/*.py``
-(read with :mod:`ast`, at module level or inside a function, as the code can run
-it), aggregated per package (:func:`package_of`) and drawn in the layers of
+(:func:`module_imports`, the one reading of the package's imports, which
+tests/test_package.py and tests/test_import_order.py use too: ``tests/package_imports.py``,
+at module level or inside a function, as the code can run it), aggregated per package (:func:`package_of`) and drawn in the layers of
 docs/design.md (:data:`LAYERS`), the packages of ``funcnets.learn`` as boxes
 inside it; an arrow runs from the importing package to the imported one, red
 where it runs up the layers.  ``docs/img/design_fit_surface.png``: the funcnets
@@ -24,7 +25,6 @@ import sys
 import textwrap
 import warnings
 from collections import namedtuple
-from functools import lru_cache
 from pathlib import Path
 
 import networkx as nx
@@ -32,14 +32,14 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
-import funcnets
 from funcnets._figures import save_figure
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))  # run as a script, as in the tests
+from package_imports import PACKAGE, module_files, module_imports  # noqa: E402  (the one reading of imports)
 
 __all__ = ["LAYERS", "LEARN_ORDER", "STAGES", "STAGE_NAMES", "module_imports", "package_of", "package_graph",
            "upward_edges", "draw_packages", "cloud", "trace_fit_surface", "stage_path", "draw_path",
            "drawn_data", "write_pictures"]
-
-PACKAGE = Path(funcnets.__file__).resolve().parent
 
 #: The layers of docs/design.md from the first to the last (left to right), each with its boxes (:func:`package_of`;
 #: ``"learn"`` holds every box of :data:`LEARN_ORDER`).
@@ -58,47 +58,6 @@ LEARN_ORDER = ("solution", "_null_space", "smoothing", "tensor", "sources", "for
                "_select", "estimator", "catalogue", "old paths", "__init__")
 
 
-def _module_name(path):
-    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-@lru_cache(maxsize=1)
-def _files():
-    """``{module name: path}`` of every file of the package (read once)."""
-    return {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
-
-
-def _target(name, files):
-    """The module of ``files`` that the dotted ``name`` (a module or a name in one) is."""
-    while name and name not in files:
-        name = name.rpartition(".")[0]
-    return name or None
-
-
-def module_imports():
-    """The import graph of the package's modules: ``{module: {imported module, ...}}``.
-
-    Every ``import`` and ``from ... import`` of a funcnets module, anywhere in a
-    file; ``from .pkg import name`` imports ``pkg.name`` where that is a module,
-    else ``pkg``.  A module importing itself is left out.
-    """
-    files = _files()
-    graph = {}
-    for module, path in files.items():
-        here = module if path.name == "__init__.py" else module.rpartition(".")[0]
-        found = set()
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.Import):
-                found |= {_target(a.name, files) for a in node.names}
-            elif isinstance(node, ast.ImportFrom):
-                base = here.split(".")[:len(here.split(".")) - node.level + 1] if node.level else []
-                source = ".".join(base + ([node.module] if node.module else []))
-                found |= {_target(f"{source}.{a.name}", files) for a in node.names}
-        graph[module] = found - {None, module}
-    return graph
-
-
 def _re_exports(path):
     """Whether the file defines nothing of its own (no function, no class): an old path."""
     return not any(isinstance(node, (ast.FunctionDef, ast.ClassDef))
@@ -114,7 +73,7 @@ def package_of(module, files=None):
     own (:data:`LEARN_ORDER`) and the modules that only re-export a moved
     module are one box, ``learn.old paths``.
     """
-    files = _files() if files is None else files
+    files = module_files() if files is None else files
     parts = module.split(".")[1:] or ["__init__"]
     if len(parts) == 1 and (parts[0] == "errors" or parts[0].startswith("_")) and not parts[0].endswith("__"):
         return "helpers"
@@ -136,7 +95,7 @@ def package_graph():
     ``a`` to a module of ``b``.  A package's ``__init__`` re-exporting its own
     members is not an edge (every other import of it is).
     """
-    files = _files()
+    files = module_files()
     graph = nx.DiGraph()
     for module in files:
         box = package_of(module, files)
@@ -386,7 +345,7 @@ def _steps(segment):
 
 def _path(module):
     """The file of ``module`` inside the package: ``learn/tensor/_solve.py``."""
-    return _files()[module].relative_to(PACKAGE).as_posix()
+    return module_files()[module].relative_to(PACKAGE).as_posix()
 
 
 def _shown(modules, most=6):

@@ -11,6 +11,7 @@ import pkgutil
 import sys
 
 import pytest
+from package_imports import file_imports, module_files  # the one reading of the package's imports
 
 import funcnets
 
@@ -50,31 +51,17 @@ LEARN_ORDER = {"solution": 0, "_null_space": 0, "smoothing": 1, "tensor": 2, "so
                "fitted": 6, "solvers": 7}
 
 
-def _learn_imports(path):
-    """``(line, target)`` of every import of a funcnets.learn module made by the file ``path``."""
-    import ast
-
-    module = ".".join(path.relative_to(ROOT).with_suffix("").parts)
-    package = module.rsplit(".", 1)[0] if path.name != "__init__.py" else module.removesuffix(".__init__")
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.ImportFrom) and node.level:
-            base = package.split(".")[:len(package.split(".")) - node.level + 1]
-            target = ".".join(base + ([node.module] if node.module else []))
-            if target.startswith("funcnets.learn."):
-                yield node.lineno, target
-
-
-ROOT = __import__("pathlib").Path(funcnets.__file__).resolve().parent.parent
-
-
 @pytest.mark.parametrize("package", sorted(set(LEARN_ORDER) - {"solution", "invert", "fitted"}))
 def test_learn_packages_import_downwards_only(package):
     wrong = []
-    for path in sorted((ROOT / "funcnets" / "learn" / package).glob("*.py")):
-        for line, target in _learn_imports(path):
-            head = target.split(".")[2]
+    inside = [m for m in module_files() if m == f"funcnets.learn.{package}" or m.startswith(f"funcnets.learn.{package}.")]
+    for module in inside:
+        for line, target in file_imports(module):
+            if target != "funcnets.learn" and not target.startswith("funcnets.learn."):
+                continue
+            head = (target.split(".") + ["__init__"])[2]
             if head not in LEARN_ORDER:
-                wrong.append(f"{path.name}:{line} imports the old path {target}")
+                wrong.append(f"{module}:{line} imports {target}, an old path (or funcnets.learn itself)")
             elif LEARN_ORDER[head] > LEARN_ORDER[package]:
-                wrong.append(f"{path.name}:{line} imports {target}, above {package}")
+                wrong.append(f"{module}:{line} imports {target}, above {package}")
     assert not wrong, wrong

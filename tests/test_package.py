@@ -13,6 +13,7 @@ import sys
 import textwrap
 
 import pytest
+from package_imports import module_imports  # the one reading of the package's imports
 
 import funcnets as fn
 
@@ -65,30 +66,11 @@ def test_a_stage_imports_no_later_stage(stage):
     assert not imported & set(STAGES[stage]), f"funcnets.{stage} imports {sorted(imported & set(STAGES[stage]))}"
 
 
-def _imported_modules(path):
-    """The funcnets modules that the source of ``path`` imports, anywhere in the file (absolute names)."""
-    import ast
-
-    rel = os.path.relpath(path, ROOT)[:-3].replace(os.sep, ".")
-    here = rel[:-len(".__init__")] if rel.endswith(".__init__") else rel.rpartition(".")[0]
-    found = set()
-    for node in ast.walk(ast.parse(open(path).read())):
-        if isinstance(node, ast.ImportFrom):
-            base = here
-            for _ in range(node.level - 1):
-                base = base.rpartition(".")[0]
-            module = (f"{base}.{node.module}" if node.module else base) if node.level else node.module or ""
-            found |= {module} | {f"{module}.{a.name}" for a in node.names}
-        elif isinstance(node, ast.Import):
-            found |= {a.name for a in node.names}
-    return {m for m in found if m.startswith("funcnets")}
-
-
 def test_no_core_module_imports_display():
     """The render protocol: core objects reach funcnets.display only through funcnets._render."""
-    core = [os.path.join(d, f) for sub in ("network", "simplify", "bases", "learn", "surface")
-            for d, _, files in os.walk(os.path.join(ROOT, "funcnets", sub)) for f in files if f.endswith(".py")]
-    offenders = sorted(os.path.relpath(p, ROOT) for p in core if "funcnets.display" in _imported_modules(p))
+    core = ("network", "simplify", "bases", "learn", "surface")
+    offenders = sorted(module for module, imported in module_imports().items()
+                       if module.partition(".")[2].split(".")[0] in core and "funcnets.display" in imported)
     assert not offenders, f"these core modules import funcnets.display (use funcnets._render.render): {offenders}"
 
 
