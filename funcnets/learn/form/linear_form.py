@@ -171,7 +171,7 @@ class LinearForm:
                 continue
             swap = {}
             for app in apps:
-                point = sympy.Symbol(_fresh_gauge_name(self.gauge, self.spec))
+                point = sympy.Symbol(fresh_gauge_name(self.gauge, self.spec))
                 self.gauge[point.name] = None  # chosen in the composite's training range
                 swap[app] = sympy.Function(absorbed[app.func.__name__])(point)
             relations[k] = rel.xreplace(swap)
@@ -195,7 +195,7 @@ class LinearForm:
             for name, composition in output.composites:
                 outer = composition.func.__name__
                 if outer in self.functions and _shared_level(self._outputs, outer, name):
-                    point = sympy.Symbol(_fresh_gauge_name(self.gauge, self.spec))
+                    point = sympy.Symbol(fresh_gauge_name(self.gauge, self.spec))
                     self.gauge[point.name] = None
                     rel = sympy.Eq(sympy.Function(outer)(point), 0)
                     self.constraint_relations += (rel,)
@@ -502,7 +502,7 @@ class LinearForm:
         for candidate in chosen:
             names = []
             for point in candidate.points:
-                names.append(_fresh_gauge_name(self.gauge, self.spec, GAUGE_PREFIX))
+                names.append(fresh_gauge_name(self.gauge, self.spec, GAUGE_PREFIX))
                 self.gauge[names[-1]] = float(point)
             relations.append(candidate.relation(names))
         self.general_constraints = tuple(relations)
@@ -802,8 +802,10 @@ def _shared_level(outputs, outer, composite):
     return len(ratios) == 1
 
 
-def _fresh_gauge_name(gauge, spec, prefix="x_c"):
-    taken = set(gauge) | set(spec.inputs) | set(spec.outputs) | set(spec.constants)
+def fresh_gauge_name(gauge, spec, prefix="x_c"):
+    """The first ``prefix + k`` (``k = 0, 1, ...``) that names no gauge symbol of ``gauge`` (names)
+    and nothing of ``spec``: the one naming of new gauge points (Step 4's, the rank learner's)."""
+    taken = set(gauge) | set(spec.inputs) | set(spec.outputs) | set(spec.constants) | set(spec.unknown)
     k = 0
     while f"{prefix}{k}" in taken:
         k += 1

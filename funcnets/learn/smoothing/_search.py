@@ -519,9 +519,8 @@ def _banded(normal, P, criterion):
             "fewer control points.")
     G, P = sp.csr_array(normal.G), sp.csr_array(P, dtype=float)
     s = G.diagonal().sum() / max(P.diagonal().sum(), np.finfo(float).tiny)
-    curve = _BandedCurve(G, P, normal.h, np.asarray(normal.bb, dtype=float).ravel(), normal.n_data, s,
-                         getattr(normal, "shape", None))
-    return curve
+    return _BandedCurve(G, P, normal.h, np.asarray(normal.bb, dtype=float).ravel(), normal.n_data, s,
+                        getattr(normal, "shape", None))
 
 
 def _undetermined_null_space(K):

@@ -504,8 +504,7 @@ class _Projection:
         if self.table is not None:
             weights = self.table.weights(P)
             return np.tensordot(weights, self.table.A, 1), np.tensordot(weights, self.table.b, 1)
-        for name, value in zip(self.names, P):
-            self.data[name] = np.full(self.n, float(value))
+        self._lift(P)
         A, b = self.form.assemble(self.data)
         return np.asarray(_dense(A), dtype=float), np.asarray(b, dtype=float)[:, 0]
 

@@ -49,6 +49,7 @@ from ..fitted import FittedNetwork, _broadcast_arguments, _squeeze, _vector
 from .learners import Learner, TensorBlockLeastSquares
 from .nonlinear import _dense
 from .problem import check_problem, with_uniqueness
+from ..form.linear_form import fresh_gauge_name
 from ..form.spec import ModelSpec
 from ..sources.arrays import ArraySource
 from ..sources.quantile import gauge_point
@@ -327,12 +328,8 @@ def gauge_names(spec, s, r):
     simplification's (``aczel_bilinear``), else fresh ones after ``s`` (a sum of products
     built directly has no equation, so no Step 4 of its own: the gauge is the learner's)."""
     names = sorted((str(k) for k in spec.gauge), key=str)[:r]
-    taken = set(names) | set(spec.inputs) | set(spec.constants) | set(spec.unknown)
-    l = 0
     while len(names) < r:
-        if f"{s}_{l}" not in taken:
-            names.append(f"{s}_{l}")
-        l += 1
+        names.append(fresh_gauge_name(names, spec, f"{s}_"))
     return names
 
 
