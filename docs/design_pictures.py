@@ -1,11 +1,11 @@
 """The two pictures of docs/design.md, computed from the code: its packages and the path of a point.
 
 ``docs/img/design_packages.png``: every import statement of ``funcnets/**/*.py``
-(:func:`module_imports`, the one reading of the package's imports, which
-tests/test_package.py and tests/test_import_order.py use too: ``tests/package_imports.py``,
-at module level or inside a function, as the code can run it), aggregated per package (:func:`package_of`) and drawn in the layers of
-docs/design.md (:data:`LAYERS`), the packages of ``funcnets.learn`` as boxes
-inside it; an arrow runs from the importing package to the imported one, red
+(at module level or inside a function, as the code can run it; :func:`module_imports`
+of ``tests/package_imports.py``, the one reading of the package's imports, which
+tests/test_package.py and tests/test_import_order.py use too), aggregated per package
+(:func:`package_of`) and drawn in the layers of docs/design.md (:data:`LAYERS`), the
+packages of ``funcnets.learn`` as boxes inside it; an arrow runs from the importing package to the imported one, red
 where it runs up the layers.  ``docs/img/design_fit_surface.png``: the funcnets
 functions that one real ``fit_surface`` of a small cloud enters
 (:func:`sys.setprofile`), each given the stage of :data:`STAGES` that names its

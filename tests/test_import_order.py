@@ -54,7 +54,8 @@ LEARN_ORDER = {"solution": 0, "_null_space": 0, "smoothing": 1, "tensor": 2, "so
 @pytest.mark.parametrize("package", sorted(set(LEARN_ORDER) - {"solution", "invert", "fitted"}))
 def test_learn_packages_import_downwards_only(package):
     wrong = []
-    inside = [m for m in module_files() if m == f"funcnets.learn.{package}" or m.startswith(f"funcnets.learn.{package}.")]
+    name = f"funcnets.learn.{package}"
+    inside = [m for m in module_files() if m == name or m.startswith(f"{name}.")]
     for module in inside:
         for line, target in file_imports(module):
             if target != "funcnets.learn" and not target.startswith("funcnets.learn."):

@@ -25,12 +25,12 @@ from .._null_space import reduce_penalized
 from ._penalty import (AUTO, AUTO_ORDERS, ROUGHNESS, check_tensor_roughness, penalty_matrix, roughness_order,
                        tensor_penalties, thin_plate_penalty)
 from ._search import (BANDED_ABOVE, CRITERIA, DENSE_LIMIT, LAMBDA_GRID, NormalEquations, choose_penalty,
-                      choose_roughness, choose_weight, score_tolerance)
+                      choose_roughness, choose_weight, score_tolerance, weight_scale)
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 from ._solve import EDF_LIMIT, check_penalty, check_penalty_matrix, edf, penalized_solve
 
 __all__ = ["thin_plate_penalty", "tensor_penalties", "penalty_matrix", "roughness_order", "check_tensor_roughness",
            "ROUGHNESS", "AUTO", "AUTO_ORDERS", "choose_weight", "choose_roughness", "choose_penalty",
-           "reduce_penalized", "score_tolerance", "NormalEquations", "CRITERIA", "DENSE_LIMIT", "BANDED_ABOVE",
-           "LAMBDA_GRID", "penalized_solve", "edf", "check_penalty", "check_penalty_matrix", "EDF_LIMIT",
-           "bandwidth", "upper_band", "inverse_band", "trace_of_product"]
+           "reduce_penalized", "score_tolerance", "weight_scale", "NormalEquations", "CRITERIA", "DENSE_LIMIT",
+           "BANDED_ABOVE", "LAMBDA_GRID", "penalized_solve", "edf", "check_penalty", "check_penalty_matrix",
+           "EDF_LIMIT", "bandwidth", "upper_band", "inverse_band", "trace_of_product"]

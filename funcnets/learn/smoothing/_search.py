@@ -76,7 +76,7 @@ from ._kronecker import locate, refine_near
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 from ._solve import check_penalty_matrix
 
-__all__ = ["choose_weight", "choose_roughness", "choose_penalty", "score_tolerance",
+__all__ = ["choose_weight", "choose_roughness", "choose_penalty", "score_tolerance", "weight_scale",
            "NormalEquations", "CRITERIA", "DENSE_LIMIT", "BANDED_ABOVE", "LAMBDA_GRID"]
 
 #: Trial weights, relative to trace(G) / trace(P).
@@ -286,6 +286,16 @@ def _search(normal, P, constraints, grid, criterion):
     if criterion == "reml":
         info["reml"] = float(spectrum.score(L, "reml")[0])
     return float(L * s), info
+
+
+def weight_scale(G, P):
+    """``s = trace(G) / trace(P)`` (dense or sparse), the unit of the trial weights (:data:`LAMBDA_GRID`):
+    at weight ``s`` the penalty weighs about as much as the data.
+
+    >>> float(weight_scale(np.eye(3) * 4.0, np.diag([0.0, 1.0, 1.0])))
+    6.0
+    """
+    return G.diagonal().sum() / max(P.diagonal().sum(), np.finfo(float).tiny)
 
 
 def score_tolerance(normal):
@@ -518,7 +528,7 @@ def _banded(normal, P, criterion):
             f"coefficients; this fit has {K}. Use criterion 'gcv', pass a fixed weight, or use "
             "fewer control points.")
     G, P = sp.csr_array(normal.G), sp.csr_array(P, dtype=float)
-    s = G.diagonal().sum() / max(P.diagonal().sum(), np.finfo(float).tiny)
+    s = weight_scale(G, P)
     return _BandedCurve(G, P, normal.h, np.asarray(normal.bb, dtype=float).ravel(), normal.n_data, s,
                         getattr(normal, "shape", None))
 
@@ -543,7 +553,7 @@ def _spectrum(normal, P, constraints):
             f"coefficients; this fit has {K} after eliminating them. Pass a fixed weight "
             "(smoothing=VALUE), or use fewer control points."
         )
-    s = np.trace(G) / max(np.trace(P), np.finfo(float).tiny)
+    s = weight_scale(G, P)
     try:
         mu, V = sla.eigh(s * P, G + s * P, driver="gvd", check_finite=False)
     except (np.linalg.LinAlgError, ValueError):

@@ -56,7 +56,7 @@ from .._null_space import null_space
 from ..solution import (CHUNK_ROWS, MAX_CONDITION, NORMAL_LIMIT, QR_FALLBACK_LIMIT, QR_LIMIT,  # noqa: F401
                         REFINE_ABOVE, Solution)
 from ..smoothing._penalty import penalty_matrix
-from ..smoothing._search import NormalEquations, choose_weight
+from ..smoothing._search import NormalEquations, choose_weight, weight_scale
 from ..smoothing._solve import edf
 from ..tensor._equations import NullSpace, Solved, factorize, refine
 from ..tensor._result import normal_rss, qr_lstsq, undetermined
@@ -269,7 +269,7 @@ def _check_penalty_reaches(system, Gr, Pr, Z):
     is left to rounding; so is a gauge that both see only through the penalty
     weight.  Either way the fit would be arbitrary there, so it is refused.
     """
-    factor = factorize(Gr + Pr * (np.trace(Gr) / max(np.trace(Pr), 1e-300)), exact=True)
+    factor = factorize(Gr + Pr * weight_scale(Gr, Pr), exact=True)
     if factor.rank < Gr.shape[0]:
         raise _singular(system, Gr + Pr, Z, factor.condition, factor.rank, Gr.shape[0], advice=_PENALTY_ADVICE)
 
