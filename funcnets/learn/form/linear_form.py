@@ -171,8 +171,7 @@ class LinearForm:
                 continue
             swap = {}
             for app in apps:
-                point = sympy.Symbol(fresh_gauge_name(self.gauge, self.spec))
-                self.gauge[point.name] = None  # chosen in the composite's training range
+                point = self._new_point()  # chosen in the composite's training range
                 swap[app] = sympy.Function(absorbed[app.func.__name__])(point)
             relations[k] = rel.xreplace(swap)
             for sym in {s for a in apps for s in a.free_symbols}:  # the old points, if now unused
@@ -195,12 +194,17 @@ class LinearForm:
             for name, composition in output.composites:
                 outer = composition.func.__name__
                 if outer in self.functions and _shared_level(self._outputs, outer, name):
-                    point = sympy.Symbol(fresh_gauge_name(self.gauge, self.spec))
-                    self.gauge[point.name] = None
-                    rel = sympy.Eq(sympy.Function(outer)(point), 0)
+                    rel = sympy.Eq(sympy.Function(outer)(self._new_point()), 0)
                     self.constraint_relations += (rel,)
                     self.automatic += (True,)
                     self.conventional[outer] = (rel, name)
+
+    def _new_point(self, value=None, prefix="x_c"):
+        """A new gauge point, named by :func:`fresh_gauge_name` and kept in :attr:`gauge` with
+        ``value`` (None: placed later in its function's training range): its Symbol."""
+        name = fresh_gauge_name(self.gauge, self.spec, prefix)
+        self.gauge[name] = value
+        return sympy.Symbol(name)
 
     @property
     def outputs(self):
@@ -500,10 +504,7 @@ class LinearForm:
         chosen = complete(self, C, d, N, points, homogeneous)
         relations = []
         for candidate in chosen:
-            names = []
-            for point in candidate.points:
-                names.append(fresh_gauge_name(self.gauge, self.spec, GAUGE_PREFIX))
-                self.gauge[names[-1]] = float(point)
+            names = [self._new_point(float(point), GAUGE_PREFIX).name for point in candidate.points]
             relations.append(candidate.relation(names))
         self.general_constraints = tuple(relations)
         self.constraint_relations += self.general_constraints
