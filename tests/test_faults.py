@@ -1,38 +1,54 @@
 """Fault tests: a process killed while it writes leaves the previous file intact.
 
 Each test starts a child Python process that writes through
-funcnets.files (directly, or as the ``funcnets draw`` command), makes it stop at a chosen point (between writing the
-temporary file and the rename, or in the middle of streaming the content), kills
-it with SIGKILL, and checks what is left in the folder: the target holds the
-previous content byte for byte, and the only other entry is the hidden
-temporary file (a killed process cannot remove it; it never has the target's
-name).
+funcnets.files (directly, or as a ``funcnets`` command), makes it stop at a
+chosen point (between writing the temporary file and the rename, or in the
+middle of streaming the content), kills it with SIGKILL, and checks what is
+left in the folder: the target holds the previous content byte for byte, and
+the only new entry is the hidden temporary file (a killed process cannot
+remove it; it never has the target's name).
+
+The test and the child meet at the stall point by a message, never by a
+sleep: the child prints ``READY`` there and then blocks until it is killed (or
+until the test's end closes its stdin, when it exits without writing on), and
+a thread reads the child's lines as they come, so the test sees ``READY`` as
+soon as it is printed, however the child's output is buffered and however
+late the test gets the processor.
 """
 
 import json
 import os
-import select
+import queue
 import signal
 import subprocess
 import sys
+import tempfile
 import textwrap
+import threading
+import time
 
 import pytest
 
 pytestmark = pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL")
 
-#: Installed in the child before it writes: ``os.replace`` onto the target
-#: announces READY (with the temporary file's name) and sleeps until killed.
+#: Installed in the child before it writes.  ``_stall(*words)`` prints READY and the words, then
+#: blocks on stdin: the test kills the child there; should the test end first (stdin closes), the
+#: child exits at once, so it never goes on to finish the write behind the test's back.
+#: ``os.replace`` onto the target stalls, announcing the temporary file's name.
 STALL_REPLACE = textwrap.dedent(
     """
-    import os, sys, time
+    import os, sys
     _target = os.path.realpath(sys.argv[1])
     _real_replace = os.replace
 
+    def _stall(*words):
+        print("READY", *words, flush=True)
+        sys.stdin.read()
+        os._exit(3)
+
     def _stalled_replace(source, destination, *args, **kwargs):
         if os.path.realpath(destination) == _target:
-            print("READY", source, flush=True)
-            time.sleep(120)
+            _stall(source)
         return _real_replace(source, destination, *args, **kwargs)
 
     os.replace = _stalled_replace
@@ -66,43 +82,73 @@ def start_child(body, target, *args, light=False):
     """Start ``python -c STALL_REPLACE + body`` with sys.argv[1] = target.
 
     ``light=True`` for bodies that import only funcnets._io (see LIGHT_IMPORT).
+    The child's stdout lines go to the queue ``child.lines`` (None at its
+    end), read by a thread; its stderr to a file (``child.errors``), so that
+    no pipe the test does not read can fill and block it.
     """
     code = STALL_REPLACE + (LIGHT_IMPORT if light else "") + textwrap.dedent(body)
-    return subprocess.Popen(
+    errors = tempfile.TemporaryFile()
+    child = subprocess.Popen(
         [sys.executable, "-c", code, str(target), *map(str, args)],
+        stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+        stderr=errors,
         text=True,
         env=child_environment(),
     )
+    child.errors, child.lines = errors, queue.Queue()
+    child.reader = threading.Thread(target=_forward_lines, args=(child.stdout, child.lines), daemon=True)
+    child.reader.start()
+    return child
+
+
+def _forward_lines(stream, lines):
+    for line in stream:
+        lines.put(line)
+    lines.put(None)
 
 
 def wait_ready(child, timeout=180):
-    """Return the words after READY on the child's stdout, or fail with its stderr.
+    """Return the words after READY on the child's stdout, or fail with its output.
 
     Other lines the child prints (the CLI's own output) are skipped.
     """
-    seen = []
+    seen, deadline = [], time.monotonic() + timeout
     while True:
-        ready, _, _ = select.select([child.stdout], [], [], timeout)
-        if not ready:
-            child.kill()
-            pytest.fail(f"the child never got to the stall point: {seen} {child.stderr.read()}")
-        line = child.stdout.readline()
+        try:
+            line = child.lines.get(timeout=max(0.0, deadline - time.monotonic()))
+        except queue.Empty:
+            end(child, kill_it=True)
+            pytest.fail(f"the child printed no READY in {timeout} s: {seen} {stderr_of(child)}")
+        if line is None:
+            end(child)
+            pytest.fail(f"the child ended without stalling where it renames a file onto its target "
+                        f"(it wrote the target some other way): {seen} {stderr_of(child)}")
         if line.startswith("READY"):
             return line.split()[1:]
-        if not line:
-            child.kill()
-            child.wait()
-            pytest.fail(f"the child ended before the stall point: {seen} {child.stderr.read()}")
         seen.append(line)
 
 
-def kill(child):
-    child.send_signal(signal.SIGKILL)
-    child.wait(timeout=30)
+def end(child, kill_it=False):
+    """Wait for ``child`` (killed first with ``kill_it``) and release its pipes and reader."""
+    if kill_it:
+        child.send_signal(signal.SIGKILL)
+    child.wait(timeout=60)
+    child.reader.join(timeout=60)
+    child.stdin.close()
     child.stdout.close()
-    child.stderr.close()
+
+
+def stderr_of(child):
+    child.errors.seek(0)
+    text = child.errors.read().decode("utf-8", "replace")
+    child.errors.close()
+    return text
+
+
+def kill(child):
+    end(child, kill_it=True)
+    child.errors.close()
     assert child.returncode == -signal.SIGKILL
 
 
@@ -146,13 +192,11 @@ def test_kill_while_streaming_keeps_previous_file(tmp_path):
     atomic_write(target, previous)
     child = start_child(
         """
-        import time
         from funcnets._io import atomic_open
         with atomic_open(sys.argv[1]) as handle:
             handle.write("x y\\n0 0\\n1 1\\n")
             handle.flush()
-            print("READY", handle.name, flush=True)
-            time.sleep(120)
+            _stall(handle.name)
             handle.write("never written\\n")
         """,
         target,
@@ -196,21 +240,100 @@ def test_a_completed_child_replaces_the_file(tmp_path):
         target,
         light=True,
     )
-    wait_ready(child)
-    child.wait(timeout=30)
-    child.stdout.close()
-    child.stderr.close()
+    assert wait_ready(child) == ["done"]
+    end(child)
+    assert stderr_of(child) == ""
     assert child.returncode == 0
     assert target.read_text() == "new"
     assert os.listdir(tmp_path) == ["surface.json"]
 
 
-#: CLI runs that write one file: (argv with TARGET for the output, output name, magic bytes).
+def test_a_child_that_never_stalls_is_reported(tmp_path):
+    """The check the CLI cases rely on: a writer that does not rename onto the target fails the wait."""
+    target = tmp_path / "table.txt"
+    child = start_child("open(sys.argv[1], 'w').write('in place')", target, light=True)
+    with pytest.raises(pytest.fail.Exception, match="without stalling where it renames"):
+        wait_ready(child)
+    assert child.returncode == 0
+
+
+# ------------------------------------------------------------------ the commands
+def _png(path):
+    with open(path, "rb") as handle:
+        data = handle.read()
+    assert data.startswith(b"\x89PNG\r\n\x1a\n") and data.endswith(b"IEND\xaeB`\x82")  # the end chunk
+
+
+def _json(path):
+    with open(path, encoding="utf-8") as handle:
+        json.load(handle)  # half a file is not JSON
+
+
+def _surface(path):
+    from funcnets.surface import BSplineSurface
+
+    assert BSplineSurface.from_json(os.fspath(path)).size == (4, 4)
+
+
+def _lines(count, prefix=""):
+    def check(path):
+        with open(path, encoding="utf-8") as handle:
+            text = handle.read()
+        assert text.endswith("\n")
+        assert sum(line.startswith(prefix) for line in text.splitlines()) == count
+    return check
+
+
+def _step(path):
+    with open(path, "rb") as handle:
+        assert handle.read().rstrip().endswith(b"END-ISO-10303-21;")
+
+
+def _rhino(path):
+    import rhino3dm
+
+    assert len(rhino3dm.File3dm.Read(os.fspath(path)).Objects) == 1
+
+
+#: The commands' writes: (argv with TARGET for the output, output name, check of the complete
+#: new file, optional module the command needs).  Inputs in the folder: points.csv (an 8 x 8 grid
+#: of z = s t), add.json (models.additive(2)), train.csv (its 60 rows) and fitted.json (fit of it).
 CLI_WRITERS = {
-    "draw": (["draw", "associative", "-o", "TARGET"], "net.png", b"\x89PNG\r\n\x1a\n"),
+    "draw": (["draw", "associative", "-o", "TARGET"], "net.png", _png, None),
+    "simplify": (["simplify", "associative", "-o", "TARGET"], "simplified.json", _json, None),
+    "fit": (["fit", "add.json", "train.csv", "--bases", "poly:2", "-o", "TARGET"], "fitted2.json", _json, None),
+    "predict": (["predict", "fitted.json", "train.csv", "-o", "TARGET"], "out.csv", _lines(61), None),
     "fit-surface": (["fit-surface", "points.csv", "--size", "4x4", "-o", "TARGET"], "surface.json",
-                    b'{"format"'),
+                    _surface, None),
+    "fit-surface-step": (["fit-surface", "points.csv", "--size", "4x4", "-o", "TARGET"], "surface.step",
+                         _step, "OCP"),
+    "fit-surface-3dm": (["fit-surface", "points.csv", "--size", "4x4", "--3dm", "TARGET"], "surface.3dm",
+                        _rhino, "rhino3dm"),
+    "fit-surface-obj": (["fit-surface", "points.csv", "--size", "4x4", "--obj", "TARGET"], "mesh.obj",
+                        _lines(2 * 63 * 63, "f "), None),
+    "fit-surface-plot": (["fit-surface", "points.csv", "--size", "4x4", "--plot", "TARGET"], "surface.png",
+                         _png, None),
 }
+
+
+def write_inputs(folder, fitted=False):
+    """The input files of :data:`CLI_WRITERS` in ``folder`` (fitted.json with ``fitted``)."""
+    import numpy as np
+
+    import funcnets as fn
+    from funcnets.cli import main
+    from funcnets.files import atomic_write
+
+    s, t = np.meshgrid(np.linspace(0, 1, 8), np.linspace(0, 1, 8))
+    np.savetxt(folder / "points.csv", np.column_stack([s.ravel(), t.ravel(), (s * t).ravel()]),
+               delimiter=",", header="x,y,z", comments="")
+    fn.models.additive(2).save(folder / "add.json")
+    x1, x2 = np.random.default_rng(3).random((2, 60))
+    atomic_write(folder / "train.csv",
+                 "x_1,x_2,z\n" + "".join(f"{a:.17g},{b:.17g},{a * a + 3 * b:.17g}\n" for a, b in zip(x1, x2)))
+    if fitted:
+        assert main(["fit", str(folder / "add.json"), str(folder / "train.csv"), "--bases", "poly:2",
+                     "-o", str(folder / "fitted.json")]) == 0
 
 
 def run_cli_child(argv, target):
@@ -222,7 +345,7 @@ def run_cli_child(argv, target):
         os.chdir(os.path.dirname(sys.argv[1]))
         argv = [sys.argv[1] if a == "TARGET" else a for a in json.loads(sys.argv[2])]
         status = main(argv)
-        print("READY", status, flush=True)
+        print("ended with status", status, flush=True)
         """
     )
     return start_child(body, target, json.dumps(argv))
@@ -230,19 +353,19 @@ def run_cli_child(argv, target):
 
 @pytest.mark.parametrize("command", sorted(CLI_WRITERS))
 def test_cli_killed_while_writing_keeps_the_previous_output(tmp_path, command):
-    import numpy as np
-
-    argv, name, magic = CLI_WRITERS[command]
-    s, t = np.meshgrid(np.linspace(0, 1, 8), np.linspace(0, 1, 8))
-    np.savetxt(tmp_path / "points.csv", np.column_stack([s.ravel(), t.ravel(), (s * t).ravel()]),
-               delimiter=",", header="x,y,z", comments="")
+    argv, name, complete, needs = CLI_WRITERS[command]
+    if needs:
+        pytest.importorskip(needs)
+    write_inputs(tmp_path, fitted="fitted.json" in argv)
     target = tmp_path / name
-    previous = magic + b" the output of an earlier run"
+    previous = b"the output of an earlier run"
     target.write_bytes(previous)
+    before = set(os.listdir(tmp_path))
     second = run_cli_child(argv, target)
     (temporary,) = wait_ready(second)
-    with open(temporary, "rb") as handle:
-        assert handle.read().startswith(magic)  # the new output was complete, not yet renamed
+    complete(temporary)  # the new output was complete, not yet renamed
+    assert target.read_bytes() == previous
     kill(second)
     assert target.read_bytes() == previous
-    assert_only_target_and_hidden_temporary(tmp_path, name, also=("points.csv",))
+    assert_only_target_and_hidden_temporary(tmp_path, name, also=before)
+
