@@ -8,6 +8,7 @@ is :mod:`funcnets.files`, which also has the point readers.
 
 import contextlib
 import errno
+import io
 import os
 
 from ._validation import check_choice
@@ -106,19 +107,18 @@ def atomic_open(path, mode="w", encoding="utf-8"):
         fd, temporary = _create_temporary(target)
     except OSError as err:  # name the file the caller asked for, not the temporary one
         raise type(err)(err.errno, err.strerror, os.fspath(path)) from None
+    binary = None
     try:
-        if mode == "wb":
-            handle = os.fdopen(fd, "wb")
-        else:
-            handle = os.fdopen(fd, "w", encoding=encoding, newline="")
+        binary = os.fdopen(fd, "wb")  # from here on the file object owns (and closes) the descriptor
+        handle = binary if mode == "wb" else io.TextIOWrapper(binary, encoding=encoding, newline="")
         with handle:
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(temporary, target)
     except BaseException:
-        with contextlib.suppress(OSError):
-            os.close(fd)
+        with contextlib.suppress(OSError):  # once the file object has it, never os.close(fd): closed,
+            binary.close() if binary else os.close(fd)  # the number may be a file another thread opened since
         with contextlib.suppress(FileNotFoundError):
             os.unlink(temporary)
         raise

@@ -369,3 +369,26 @@ def test_cli_killed_while_writing_keeps_the_previous_output(tmp_path, command):
     assert target.read_bytes() == previous
     assert_only_target_and_hidden_temporary(tmp_path, name, also=before)
 
+
+# ------------------------------------------------------------------ in-process faults
+def test_a_failed_write_closes_its_own_file_only(tmp_path):
+    """When the block raises, atomic_open closes its temporary file, never a descriptor reused since.
+
+    The block closes its handle and opens another file, which gets the freed
+    descriptor number: what another thread may do between the handle's close
+    and atomic_open's clean-up.  That file must stay open.
+    """
+    from funcnets.files import atomic_open
+
+    with pytest.raises(RuntimeError, match="interrupted"):
+        with atomic_open(tmp_path / "a.txt") as handle:
+            number = handle.fileno()
+            handle.close()
+            other = open(tmp_path / "other.txt", "w", encoding="utf-8")
+            assert other.fileno() == number  # the lowest free number: the scenario holds
+            raise RuntimeError("interrupted")
+    other.write("still open")
+    other.close()  # flushes: EBADF if atomic_open closed the number
+    assert (tmp_path / "other.txt").read_text(encoding="utf-8") == "still open"
+    assert sorted(os.listdir(tmp_path)) == ["other.txt"]
+
