@@ -289,15 +289,27 @@ def _step(path):
         assert handle.read().rstrip().endswith(b"END-ISO-10303-21;")
 
 
+def _html(path):
+    with open(path, encoding="utf-8") as handle:
+        assert handle.read().rstrip().endswith("</html>")
+
+
+def _geotiff(path):
+    import rasterio
+
+    with rasterio.open(path) as raster:
+        assert raster.read(1).shape == (12, 12)
+
+
 def _rhino(path):
     import rhino3dm
 
     assert len(rhino3dm.File3dm.Read(os.fspath(path)).Objects) == 1
 
 
-#: The commands' writes: (argv with TARGET for the output, output name, check of the complete
-#: new file, optional module the command needs).  Inputs in the folder: points.csv (an 8 x 8 grid
-#: of z = s t), add.json (models.additive(2)), train.csv (its 60 rows) and fitted.json (fit of it).
+#: Every output of the commands: (argv with TARGET for the output, output name, check of the complete
+#: new file, optional module the command needs); the command runs in the output's folder, where
+#: write_inputs puts what it reads.
 CLI_WRITERS = {
     "draw": (["draw", "associative", "-o", "TARGET"], "net.png", _png, None),
     "simplify": (["simplify", "associative", "-o", "TARGET"], "simplified.json", _json, None),
@@ -313,11 +325,15 @@ CLI_WRITERS = {
                         _lines(2 * 63 * 63, "f "), None),
     "fit-surface-plot": (["fit-surface", "points.csv", "--size", "4x4", "--plot", "TARGET"], "surface.png",
                          _png, None),
+    "predict-raster": (["predict", "dem.json", "dem.tif", "-o", "TARGET"], "heights.tif", _geotiff, "rasterio"),
+    "reproduce-json": (["reproduce", "iglesias2004", "--json", "TARGET"], "tables.json", _json, None),
+    "reproduce-html": (["reproduce", "iglesias2004", "--html", "TARGET"], "report.html", _html, None),
+    "reproduce-figures": (["reproduce", "iglesias2004", "--figures", "."], "fig1.png", _png, None),
 }
 
 
-def write_inputs(folder, fitted=False):
-    """The input files of :data:`CLI_WRITERS` in ``folder`` (fitted.json with ``fitted``)."""
+def write_inputs(folder, argv):
+    """The input files of :data:`CLI_WRITERS` in ``folder``, and those the command ``argv`` reads."""
     import numpy as np
 
     import funcnets as fn
@@ -331,9 +347,18 @@ def write_inputs(folder, fitted=False):
     x1, x2 = np.random.default_rng(3).random((2, 60))
     atomic_write(folder / "train.csv",
                  "x_1,x_2,z\n" + "".join(f"{a:.17g},{b:.17g},{a * a + 3 * b:.17g}\n" for a, b in zip(x1, x2)))
-    if fitted:
+    if "fitted.json" in argv:
         assert main(["fit", str(folder / "add.json"), str(folder / "train.csv"), "--bases", "poly:2",
                      "-o", str(folder / "fitted.json")]) == 0
+    if "dem.tif" in argv:  # a 12 x 12 DEM of z = row + column (10 m cells) and the surface fitted to it
+        import rasterio
+
+        cells = rasterio.Affine(10.0, 0.0, 0.0, 0.0, -10.0, 120.0)
+        with rasterio.open(folder / "dem.tif", "w", driver="GTiff", height=12, width=12, count=1,
+                           dtype="float32", crs="EPSG:32633", transform=cells) as dem:
+            dem.write(np.add.outer(np.arange(12.0), np.arange(12.0)).astype("float32"), 1)
+        assert main(["fit-surface", str(folder / "dem.tif"), "--size", "4x4",
+                     "-o", str(folder / "dem.json")]) == 0
 
 
 def run_cli_child(argv, target):
@@ -356,7 +381,7 @@ def test_cli_killed_while_writing_keeps_the_previous_output(tmp_path, command):
     argv, name, complete, needs = CLI_WRITERS[command]
     if needs:
         pytest.importorskip(needs)
-    write_inputs(tmp_path, fitted="fitted.json" in argv)
+    write_inputs(tmp_path, argv)
     target = tmp_path / name
     previous = b"the output of an earlier run"
     target.write_bytes(previous)
