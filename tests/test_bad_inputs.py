@@ -1633,7 +1633,7 @@ def select_henon(grid=None, data=None, **kwargs):
 
 
 @case("select: folds out of range", fn.ParameterError,
-      "The 'cv' parameter of select must be an int in [2, 50] or None. Got 1 instead.")
+      "The 'cv' parameter of select must be an int in [2, 50]. Got 1 instead.")
 def _(tmp_path):
     select_henon(cv=1)
 
@@ -1657,11 +1657,19 @@ def _(tmp_path):
 
 
 @case("select_surface: folds out of range", fn.ParameterError,
-      "The 'cv' parameter of select_surface must be an int >= 2. Got 1 instead.")
+      "The 'cv' parameter of select_surface must be an int in [2, 120]. Got 1 instead.")
 def _(tmp_path):
     from funcnets.surface import select_surface
 
     select_surface(grid_points(), sizes=range(4, 6), cv=1)
+
+
+@case("select_surface: more folds than points", fn.ParameterError,
+      "The 'cv' parameter of select_surface must be an int in [2, 120]. Got 121 instead.")
+def _(tmp_path):
+    from funcnets.surface import select_surface
+
+    select_surface(grid_points(), sizes=range(4, 6), cv=121)
 
 
 @case("select_surface: no size can be fitted", fn.ParameterError,

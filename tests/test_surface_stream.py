@@ -124,3 +124,51 @@ def test_the_collinear_threshold_is_relative_to_the_cloud():
         halves = Moments.of(line[:1000]) + Moments.of(line[1000:])  # the streamed sum of chunks
         with pytest.raises(DataError, match="collinear"):
             plane_axes(halves)
+
+
+@pytest.mark.parametrize("given", [False, True], ids=["points", "heights"])
+def test_streamed_errors_are_the_streamed_fits_error_pass(monkeypatch, heights, given):
+    """The errors of a streamed surface are ``fn.fit``'s error pass (error_pass, chunk by chunk,
+    in threads), one pass for the final surface, equal to the distances computed in memory."""
+    from funcnets.learn.solvers import streamed
+    from funcnets.surface import learner
+
+    X, st, _ = heights
+    passes = []
+    monkeypatch.setattr(learner, "error_pass", lambda *a, **k: passes.append(k) or streamed.error_pass(*a, **k))
+    points = X[:, 2] if given else X
+    surf = fit_surface_streamed(points, params=(st[:, 0], st[:, 1]) if given else "plane", size=(7, 6),
+                                smoothing=None if given else 1e-3, iterations=2, chunk_rows=1500)
+    assert [k["output"] for k in passes] == ["X"]
+    s, t = (st[:, 0], st[:, 1]) if given else _parameters_of(surf, X)
+    dist = np.linalg.norm(surf(s, t) - points.reshape(len(points), -1), axis=1)
+    naive = np.sqrt(np.mean(dist**2)), np.mean(dist), np.max(dist)
+    got = [surf.metadata[k] for k in ("rms_error", "mean_error", "max_error")]
+    np.testing.assert_allclose(got, naive, rtol=1e-12, atol=0)
+
+
+def _parameters_of(surf, X):
+    """The parameters a streamed "plane" fit ended with: the in-memory fit's (same plane, same
+    foot-point rounds, to rounding), read from its fitted data."""
+    memory = fn.surface.fit_surface(X, params="plane", size=(7, 6), smoothing=1e-3, iterations=2)
+    assert np.abs(memory.control_points - surf.control_points).max() <= 1e-9
+    data = memory._fit_data
+    return data.s, data.t
+
+
+def test_the_streamed_mean_is_the_weighted_mean_by_mean_sums(monkeypatch, heights):
+    """The surface's scan sums its (weighted) mean by mean_sums, as fn.fit's streamed scan does:
+    the mean a penalized solve takes out is numpy's weighted average, chunk by chunk."""
+    from funcnets.learn.tensor._block import mean_sums
+    from funcnets.surface import learner, stream
+
+    X, _, w = heights
+    calls, means = [], []
+    monkeypatch.setattr(stream, "mean_sums", lambda *a: calls.append(len(a[0])) or mean_sums(*a))
+    solve = learner.solve_block
+    monkeypatch.setattr(learner, "solve_block", lambda job, source, limit, mean, *a: means.append(mean)
+                        or solve(job, source, limit, mean, *a))
+    fit_surface_streamed(X, params="xy", size=(8, 8), smoothing=1e-3, weights=w, chunk_rows=1500)
+    assert calls == [1500] * 5 + [500]
+    total, weight = means[0]
+    np.testing.assert_allclose(total / weight, np.average(X, axis=0, weights=w), rtol=1e-12)

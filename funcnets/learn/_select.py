@@ -44,7 +44,7 @@ import numpy as np
 
 from .._progress import progress as progress_bar
 from ..errors import FuncNetError, ParameterError
-from .._validation import check_choice
+from .._validation import check_choice, check_int
 from .solvers._fit import fit
 from .fitted import error_summary
 from ..errors import DataError
@@ -53,7 +53,7 @@ from .form.spec import ModelSpec
 from ..bases import Basis
 from .._figures import heat_map
 
-__all__ = ["select", "Selection", "CRITERIA", "kfold_labels"]
+__all__ = ["select", "Selection", "CRITERIA", "kfold_labels", "fold_labels", "nearly_best"]
 
 #: Table columns that can be used as the selection criterion.
 CRITERIA = ("test_rmse", "test_mae", "test_max", "cv_rmse", "mdl", "train_rmse", "train_mae", "train_max")
@@ -192,13 +192,11 @@ def select(model, data, grid, *, bases, test=None, cv=None, criterion=None, prog
     for values in progress_bar(combos, total=len(combos), desc="select", enabled=progress):
         params = dict(zip(names, values))
         table.append(_evaluate(params, model, bases, data, test, folds, fit_kwargs))
-    scores = [row.get(criterion) for row in table]
-    finite = [k for k, v in enumerate(scores) if v is not None and math.isfinite(v)]
-    if not finite:
+    chosen = nearly_best([row.get(criterion) for row in table])
+    if chosen is None:
         errors = "; ".join(sorted({row["error"] for row in table if row["error"]}))
         raise ParameterError(f"No candidate of the grid could be fitted ({errors}).")
-    best_row = table[min(finite, key=lambda k: scores[k])]
-    best = {p: best_row[p] for p in names}
+    best = {p: table[chosen][p] for p in names}
     best_fitted = fit(_call(model, best), data, bases=_call(bases, best), **fit_kwargs)
     return Selection(table, names, criterion, best, best_fitted)
 
@@ -288,11 +286,14 @@ def _folds(data, cv, random_state, grid):
     if grid:
         raise ParameterError("The 'cv' parameter of select must be None for gridded data (grid=True). "
                              f"Got {cv!r} instead.")
-    n = len(next(iter(data.values())))
-    if not isinstance(cv, int) or isinstance(cv, bool) or not 2 <= cv <= n:
-        raise ParameterError(f"The 'cv' parameter of select must be an int in [2, {n}] or None. "
-                             f"Got {cv!r} instead.")
-    return kfold_labels(n, cv, random_state)
+    return fold_labels(len(next(iter(data.values()))), cv, random_state, "select")
+
+
+def fold_labels(n, cv, seed, owner):
+    """:func:`kfold_labels` of ``n`` samples, ``cv`` checked first (an int in ``[2, n]``, else a
+    ParameterError naming ``owner``): the folds of :func:`select` and of
+    :func:`funcnets.surface.select_surface`."""
+    return kfold_labels(n, check_int(cv, "cv", owner, minimum=2, maximum=n), seed)
 
 
 def kfold_labels(n, cv, seed=0):
@@ -306,6 +307,25 @@ def kfold_labels(n, cv, seed=0):
     [0, 0, 0, 1, 1, 2, 2]
     """
     return np.random.default_rng(seed).permutation(np.arange(n) % cv)
+
+
+def nearly_best(scores, tolerance=0.0, key=None):
+    """The index of the chosen one of ``scores`` (NaN or None: not fitted); None where none was fitted.
+
+    The scores within ``tolerance`` (relative) of the least are nearly best; the chosen one is
+    the least of them by ``key(index)``, by default the first.  :func:`select` takes the first
+    least score (``tolerance`` 0), :func:`funcnets.surface.select_surface` the nearly best size
+    with the fewest control points.
+
+    >>> nearly_best([3.0, None, 1.0, 1.02]), nearly_best([3.0, None, 1.0, 1.02], 0.05, key=lambda k: -k)
+    (2, 3)
+    """
+    scores = np.asarray(scores, dtype=float).ravel()
+    fitted = np.isfinite(scores)
+    if not fitted.any():
+        return None
+    near = np.flatnonzero(fitted & (scores <= np.min(scores[fitted]) * (1 + tolerance)))
+    return int(near[0] if key is None else min(near, key=key))
 
 
 def _call(obj, params):

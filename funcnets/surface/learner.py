@@ -53,7 +53,7 @@ from .._progress import progress
 from .._validation import check_int
 from ..learn.solvers.problem import check_problem
 from ..learn.solvers.registry import learner_for
-from ..learn.solvers.streamed import ChunkJob, solve_block
+from ..learn.solvers.streamed import ChunkJob, error_pass, solve_block
 from ..learn.solvers.system import coverage_counts, covered, smoothing_diagnostics
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
@@ -154,7 +154,7 @@ class SurfaceLearner:
         ``data.source`` yields chunks ``{"X", "s", "t"}`` (and weights); the
         penalty, the constraints and the mean taken out of a penalized solve
         (``data.mean``, from the scan) are the in-memory solve's.  Errors at
-        the points are left to the caller (one more pass, for the final surface only).
+        the points are :meth:`errors`' (one more pass, for the final surface only).
         """
         problem = self.problem
         job = ChunkJob(self.form, problem.penalty, problem.numeric, problem.energy, output="X", label="points")
@@ -162,6 +162,13 @@ class SurfaceLearner:
             sol = solve_block(job, data.source, problem.max_condition, (np.asarray(data.mean, dtype=float), 1.0),
                               self.coverage)
         return self._surface(self.block.control_net(self.form, sol.coefficients), {}, _diagnostics(sol))
+
+    def errors(self, surface, source):
+        """``surface`` with its errors at streamed points in its metadata: the streamed ``fn.fit``'s
+        error pass over ``source`` (:func:`~funcnets.learn.solvers.streamed.error_pass`)."""
+        coef = self.block.columns(self.form, surface.control_points)
+        errors, _ = error_pass(self.form, coef, {}, source, output="X", label="points")
+        return surface.with_metadata({**surface.metadata, **errors["tensor"].summary()})
 
     def _surface(self, P, errors, diagnostics):
         meta = learner_meta(errors, diagnostics, self.smoothing, self.constraints, self.roughness)
@@ -249,6 +256,8 @@ def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=Non
             data = data.foot_pointed(surf)
             surf = learner(data)
         data = replace(data, method=f"{data.method}+foot-point({iterations})")
+    if data.source is not None:  # streamed points: the final surface's errors, one pass
+        surf = learner.errors(surf, data.source)
     return with_errors(surf, data), data
 
 
@@ -265,8 +274,8 @@ def fit_in_memory(points, params=None, size=None, degree=3, knots="uniform", wei
 def with_errors(surf, data):
     """The fitted surface with the metadata of a fit: size, layout, parameterization, errors.
 
-    The errors come from the learner where its solve computed them, else from
-    ``data.distances`` (streamed points: one pass).
+    The errors come from the learner where it computed them (its solve, or its
+    error pass over streamed points), else from ``data.distances``.
     """
     known = surf.metadata
     if "distance_rms" in known:  # computed by the learner from its design matrices

@@ -42,15 +42,15 @@ Examples
 (4, 4)
 """
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .._blas import blas_threads
 from .._progress import progress as progress_bar
-from .._validation import check_int
 from ..errors import FuncNetError, ParameterError
-from ..learn import kfold_labels
+from ..learn._select import fold_labels, nearly_best
 from .fit_check import check_fit_to_points
 from .learner import fit_data
 from .problem import SurfaceData, check_roughness, check_smoothing, prepare_data
@@ -150,8 +150,7 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
     degrees = tuple(int(d) for d in np.atleast_1d(degrees))
     for d in degrees:
         _degree_pair(d, "select_surface")
-    if cv is not None:
-        cv = check_int(cv, "cv", "select_surface", minimum=2)
+    folds = None if cv is None else fold_labels(data.n_points, cv, seed, "select_surface")
     test_data = prepare_data(*test) if test is not None else None
     if not (isinstance(tolerance, (int, float)) and tolerance >= 0):
         raise ParameterError(
@@ -160,9 +159,8 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
     shape = (len(degrees), len(sizes_s), len(sizes_t))
     names = ["train_mean", "train_rms"]
     names += ["test_mean", "test_rms"] if test_data is not None else []
-    names += ["cv_rms"] if cv else []
+    names += ["cv_rms"] if folds is not None else []
     tables = {name: np.full(shape, np.nan) for name in names}
-    folds = _folds(data, cv, seed) if cv else None
     base = SurfaceData(data.layout, data.values, data.s, data.t, data.weights, "given")
     sweep = SizeSweep(base, knots, folds, smoothing, roughness)
     failures = {}
@@ -175,14 +173,13 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
                 tables["train_mean"][k, i, j] = cell.mean
                 tables["train_rms"][k, i, j] = cell.rms
                 if test_data is not None:
-                    e = _distances(cell.surface, test_data)
-                    tables["test_mean"][k, i, j] = np.mean(e)
-                    tables["test_rms"][k, i, j] = np.sqrt(np.mean(e**2))
-                if cv:
+                    rms, mean, _ = test_data.distances(cell.surface)
+                    tables["test_mean"][k, i, j], tables["test_rms"][k, i, j] = mean, rms
+                if folds is not None:
                     tables["cv_rms"][k, i, j] = sweep.cv_rms(cell)
             except FuncNetError as err:
                 failures[(M, N, p)] = str(err)
-    criterion = "test_mean" if test_data is not None else ("cv_rms" if cv else "train_mean")
+    criterion = "test_mean" if test_data is not None else ("cv_rms" if folds is not None else "train_mean")
     best = _parsimonious(tables[criterion], sizes_s, sizes_t, degrees, tolerance)
     if best is None:
         raise ParameterError(
@@ -210,21 +207,10 @@ def _size_lists(sizes):
     return a, b
 
 
-def _distances(surf, data):
-    fit = surf(data.s, data.t, grid=True) if data.layout == "grid" else surf(data.s, data.t)
-    return np.linalg.norm(fit - data.values, axis=-1).ravel()
-
-
-def _folds(data, cv, seed):
-    return kfold_labels(data.n_points, cv, seed)
-
-
 def _parsimonious(table, sizes_s, sizes_t, degrees, tolerance):
-    if not np.any(np.isfinite(table)):
-        return None
-    best = np.nanmin(table)
-    cands = []
-    for k, i, j in zip(*np.nonzero(table <= best * (1 + tolerance))):
-        M, N, p = sizes_s[i], sizes_t[j], degrees[k]
-        cands.append((M * N, p, table[k, i, j], (M, N, p)))
-    return min(cands)[3]
+    """``(M, N, degree)`` of the most parsimonious nearly best cell of ``table`` (the module
+    docstring's rule, by :func:`~funcnets.learn.nearly_best`), or None where none was fitted."""
+    cells = [(M, N, p) for p, M, N in itertools.product(degrees, sizes_s, sizes_t)]
+    values = np.asarray(table, dtype=float).ravel()
+    chosen = nearly_best(values, tolerance, key=lambda c: (cells[c][0] * cells[c][1], cells[c][2], values[c], cells[c]))
+    return None if chosen is None else cells[chosen]

@@ -75,10 +75,11 @@ import numpy as np
 from .._progress import progress
 from .._validation import check_int
 from ..errors import DataError, ParameterError
-from ..learn.chunked import (CHUNK_ROWS, WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, StreamErrors,
-                             Sums, is_dask)
+from ..learn.chunked import (CHUNK_ROWS, WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, Sums,
+                             is_dask)
 from ..learn.sources import DaskSource  # (imports dask only when a dask array is fitted)
 from ..learn.sources.protocol import chunk_weights
+from ..learn.tensor._block import mean_sums
 from .fit_check import Box, check_fit
 from .learner import fit_data, fit_in_memory
 from .parameterize import (Moments, PlaneFrame, choose_scattered, foot_points, hull_vertices, plane_axes,
@@ -174,8 +175,8 @@ class StreamedPoints:
     parameters; ``mean`` is the points' (weighted) mean, from the scan, which
     a penalized solve takes out.  :func:`~funcnets.surface.learner.fit_data`
     fits it as it fits points in memory: :meth:`foot_pointed` moves the
-    parameters one foot-point round (a pass), :meth:`distances` measures a
-    surface against the points (a pass).
+    parameters one foot-point round (a pass); the learner measures the final
+    surface against the points (:meth:`~funcnets.surface.learner.SurfaceLearner.errors`, a pass).
     """
 
     source: object
@@ -194,24 +195,6 @@ class StreamedPoints:
         """These points with every parameter moved to its foot point on ``surface``."""
         self.stored.advance(_FootStep(surface))
         return replace(self, source=self.stored.source)
-
-    def distances(self, surface):
-        """``(rms, mean, max)`` of the distances ``|S(s, t) - x|`` of the points from ``surface``."""
-        stats = self.source.reduce(_Residuals(surface), desc="points: errors").summary()
-        return stats["distance_rms"], stats["distance_mean"], stats["distance_max"]
-
-
-class _Residuals:
-    """:class:`~funcnets.learn.chunked.StreamErrors` of a chunk's points from ``surface``."""
-
-    threadsafe = True  # (funcnets.learn.sources.protocol.in_order)
-
-    def __init__(self, surface):
-        self.surface = surface
-
-    def __call__(self, chunk):
-        X = chunk["X"]
-        return StreamErrors.of((X[:, None] if X.ndim == 1 else X) - self.surface(chunk["s"], chunk["t"]))
 
 
 def _needs_memory(points, params, knots):
@@ -296,10 +279,9 @@ def _scan(chunk):
         out["x"], out["y"] = Range.of(X[:, 0]), Range.of(X[:, 1])
         out["sample"] = _Sample(X)
     out["moments"], out["box"] = Moments.of(X), Box.of(X)
-    if WEIGHTS in chunk:
-        w = chunk[WEIGHTS]
+    if WEIGHTS in chunk:  # the sums of the (weighted) mean, as the streamed fn.fit's scan sums them
         out["weights"] = chunk_weights(chunk, len(X), "fit_surface", "point")
-        out["weight_sum"], out["weighted_sum"] = float(np.sum(w)), w @ X  # the weighted mean
+        out["weighted_sum"], out["weight_sum"] = mean_sums(X, chunk[WEIGHTS])
     return out
 
 

@@ -341,22 +341,31 @@ class ChunkJob:
         Bs, Bt = self.form.tensor.design(self.form, chunk).scattered
         return tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
 
-def error_pass(form, coef, vector, source):
+def error_pass(form, coef, vector, source, output=None, label=None):
     """The error pass over ``source`` (arrays in memory: one chunk): the summed :func:`error_sums`
-    and the network of coefficients ``coef`` that predicted them (an implicit output's errors)."""
+    and the network of coefficients ``coef`` that predicted them (an implicit output's errors).
+
+    ``output``, ``label``: a tensor block's column and progress bar name, as :class:`ChunkJob`'s
+    (a surface's points ``"X"``: the errors of a surface fitted to streamed points).  A tensor
+    block's pass runs on the chunks in threads.
+    """
     probe = FittedNetwork(form, coef, {}, vector)
-    return source.reduce(functools.partial(error_sums, form, probe), desc=f"{form.spec.name}: errors"), probe
+    sums = functools.partial(error_sums, form, probe, output=output)
+    sums.threadsafe = form.tensor is not None  # (funcnets.learn.sources.protocol.in_order)
+    return source.reduce(sums, desc=f"{label or form.spec.name}: errors"), probe
 
 
-def error_sums(form, fitted, chunk):
+def error_sums(form, fitted, chunk, output=None):
     """The error pass's partial sums on one chunk: residuals, weighted rss, predictions.
 
     One chunk in memory gives the in-memory fit its training errors
     (:func:`summarize_errors`), as the chunks of a streamed source do.
+    ``output``: the chunks' column of a tensor block's output, where not its name.
     """
     coef = fitted._coef
     if form.tensor is not None:  # the block's own errors (its solve always gives the rss)
-        return Sums(tensor=form.tensor.errors(form, coef, chunk, False, stats=StreamErrors()))
+        data = chunk if output is None else {**chunk, form.tensor.output: chunk[output]}
+        return Sums(tensor=form.tensor.errors(form, coef, data, False, stats=StreamErrors()))
     w = chunk.get(WEIGHTS)
     weights = None if w is None else np.tile(w, len(form.spec.outputs))
     n = len(chunk[form.spec.inputs[0]])
