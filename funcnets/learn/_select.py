@@ -187,7 +187,10 @@ def select(model, data, grid, *, bases, test=None, cv=None, criterion=None, prog
     combos = list(itertools.product(*grid.values()))
     if test is not None:
         _check_test(test, _call(model, dict(zip(names, combos[0]))), fit_kwargs.get("grid", False))
-    folds = _folds(data, cv, random_state, fit_kwargs.get("grid", False)) if cv else None
+    if cv and fit_kwargs.get("grid", False):
+        raise ParameterError("The 'cv' parameter of select must be None for gridded data (grid=True). "
+                             f"Got {cv!r} instead.")
+    folds = fold_labels(len(next(iter(data.values()))), cv, random_state, "select") if cv else None
     table = []
     for values in progress_bar(combos, total=len(combos), desc="select", enabled=progress):
         params = dict(zip(names, values))
@@ -282,17 +285,8 @@ def _cv_rmse(params, model, bases, data, folds, fit_kwargs):
     return math.sqrt(squares / count)
 
 
-def _folds(data, cv, random_state, grid):
-    if grid:
-        raise ParameterError("The 'cv' parameter of select must be None for gridded data (grid=True). "
-                             f"Got {cv!r} instead.")
-    return fold_labels(len(next(iter(data.values()))), cv, random_state, "select")
-
-
 def fold_labels(n, cv, seed, owner):
-    """:func:`kfold_labels` of ``n`` samples, ``cv`` checked first (an int in ``[2, n]``, else a
-    ParameterError naming ``owner``): the folds of :func:`select` and of
-    :func:`funcnets.surface.select_surface`."""
+    """:func:`kfold_labels`, ``cv`` checked first (an int in ``[2, n]``; ``owner``: who asks)."""
     return kfold_labels(n, check_int(cv, "cv", owner, minimum=2, maximum=n), seed)
 
 
@@ -310,12 +304,8 @@ def kfold_labels(n, cv, seed=0):
 
 
 def nearly_best(scores, tolerance=0.0, key=None):
-    """The index of the chosen one of ``scores`` (NaN or None: not fitted); None where none was fitted.
-
-    The scores within ``tolerance`` (relative) of the least are nearly best; the chosen one is
-    the least of them by ``key(index)``, by default the first.  :func:`select` takes the first
-    least score (``tolerance`` 0), :func:`funcnets.surface.select_surface` the nearly best size
-    with the fewest control points.
+    """The index of the least of the nearly best ``scores`` (within ``tolerance`` of the least) by
+    ``key(index)``, by default the first; None where none is finite (NaN, None: not fitted).
 
     >>> nearly_best([3.0, None, 1.0, 1.02]), nearly_best([3.0, None, 1.0, 1.02], 0.05, key=lambda k: -k)
     (2, 3)

@@ -25,6 +25,7 @@ from ..errors import DataError, ParameterError
 from ..learn.form.constraints import CoefficientConstraints
 from ..learn.smoothing._penalty import roughness_order
 from ..learn.solvers.problem import check_smoothing_weight
+from ..learn.tensor import ErrorStats
 from .bspline_surface import _degree_pair
 from .curve_constraints import isocurve_constraints
 from .som import som_parameters
@@ -77,9 +78,9 @@ class SurfaceData:
 
     def distances(self, surface):
         """``(rms, mean, max)`` of the distances ``|S(s, t) - x|`` of the points from ``surface``."""
-        fit = surface(self.s, self.t, grid=self.layout == "grid")
-        dist = np.linalg.norm(fit - self.values, axis=-1).ravel()
-        return float(np.sqrt(np.mean(dist**2))), float(np.mean(dist)), float(np.max(dist))
+        residual = surface(self.s, self.t, grid=self.layout == "grid") - self.values
+        errors = ErrorStats.of(residual.reshape(-1, self.dim)).summary()  # as the learner's, from its design
+        return errors["distance_rms"], errors["distance_mean"], errors["distance_max"]
 
 
 def prepare_data(points, params=None, weights=None):

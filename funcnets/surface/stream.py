@@ -66,6 +66,7 @@ True
 """
 
 import contextlib
+import functools
 import os
 import tempfile
 from dataclasses import dataclass, replace
@@ -193,7 +194,7 @@ class StreamedPoints:
 
     def foot_pointed(self, surface):
         """These points with every parameter moved to its foot point on ``surface``."""
-        self.stored.advance(_FootStep(surface))
+        self.stored.advance(functools.partial(_foot_step, surface))
         return replace(self, source=self.stored.source)
 
 
@@ -279,9 +280,10 @@ def _scan(chunk):
         out["x"], out["y"] = Range.of(X[:, 0]), Range.of(X[:, 1])
         out["sample"] = _Sample(X)
     out["moments"], out["box"] = Moments.of(X), Box.of(X)
-    if WEIGHTS in chunk:  # the sums of the (weighted) mean, as the streamed fn.fit's scan sums them
+    if WEIGHTS in chunk:
         out["weights"] = chunk_weights(chunk, len(X), "fit_surface", "point")
-        out["weighted_sum"], out["weight_sum"] = mean_sums(X, chunk[WEIGHTS])
+    # the sums of the (weighted) mean, as fn.fit's streamed scan and the in-memory solve's centring sum them
+    out["weighted_sum"], out["weight_sum"] = mean_sums(X, chunk.get(WEIGHTS))
     return out
 
 
@@ -294,8 +296,7 @@ def _streamed_points(source, params, scan):
     if "weights" in scan:
         scan["weights"].check("fit_surface", "point")
     d, n, moments = next(iter(scan["d"])), scan["n"], scan["moments"]
-    weighted = scan.get("weight_sum", 0) > 0
-    mean = scan["weighted_sum"] / scan["weight_sum"] if weighted else moments.mean
+    mean = scan["weighted_sum"] / scan["weight_sum"]  # (the weights' check refuses an all-zero sum)
     method, frame, reason = _method(params, scan, d)
     if method == "given":
         step = _given
@@ -368,20 +369,13 @@ def _plane_frame(source, moments):
     :class:`~funcnets.surface.parameterize.PlaneFrame`, from the summed moments
     and the hull of the chunks' projections."""
     axes, _ = plane_axes(moments)
-    hull = source.reduce(_HullOf(moments.mean, axes), desc="points: plane")
+    hull = source.reduce(functools.partial(_hull_of, moments.mean, axes), desc="points: plane")
     return _Affine(PlaneFrame.fitted(moments.mean, axes, hull.uv, moments.scatter))
 
 
-class _HullOf:
+def _hull_of(origin, axes, chunk):
     """The hull of a chunk's projections onto the plane through ``origin`` along ``axes``."""
-
-    def __init__(self, origin, axes):
-        self.origin, self.axes = origin, axes
-
-    def __call__(self, chunk):
-        X = chunk["X"]
-        uv = (X - self.origin) @ self.axes.T
-        return _Hull(uv)
+    return _Hull((chunk["X"] - origin) @ axes.T)
 
 
 class _Parameters:
@@ -440,12 +434,7 @@ class _StoredParameters(ChunkSource):
             lo = hi
 
 
-class _FootStep:
-    """One round of foot-point correction of every chunk's parameters against ``surface``."""
-
-    def __init__(self, surface):
-        self.surface = surface
-
-    def __call__(self, chunk):
-        s, t = foot_points(self.surface, chunk["X"], chunk["s"], chunk["t"])
-        return {**chunk, "s": s, "t": t}
+def _foot_step(surface, chunk):
+    """One round of foot-point correction of a chunk's parameters against ``surface``."""
+    s, t = foot_points(surface, chunk["X"], chunk["s"], chunk["t"])
+    return {**chunk, "s": s, "t": t}

@@ -345,13 +345,11 @@ def error_pass(form, coef, vector, source, output=None, label=None):
     """The error pass over ``source`` (arrays in memory: one chunk): the summed :func:`error_sums`
     and the network of coefficients ``coef`` that predicted them (an implicit output's errors).
 
-    ``output``, ``label``: a tensor block's column and progress bar name, as :class:`ChunkJob`'s
-    (a surface's points ``"X"``: the errors of a surface fitted to streamed points).  A tensor
-    block's pass runs on the chunks in threads.
+    ``output``, ``label``: as :class:`ChunkJob`'s (a surface's points: ``"X"``).
     """
     probe = FittedNetwork(form, coef, {}, vector)
     sums = functools.partial(error_sums, form, probe, output=output)
-    sums.threadsafe = form.tensor is not None  # (funcnets.learn.sources.protocol.in_order)
+    sums.threadsafe = form.tensor is not None  # a tensor block's, in threads (protocol.in_order)
     return source.reduce(sums, desc=f"{label or form.spec.name}: errors"), probe
 
 
@@ -360,7 +358,6 @@ def error_sums(form, fitted, chunk, output=None):
 
     One chunk in memory gives the in-memory fit its training errors
     (:func:`summarize_errors`), as the chunks of a streamed source do.
-    ``output``: the chunks' column of a tensor block's output, where not its name.
     """
     coef = fitted._coef
     if form.tensor is not None:  # the block's own errors (its solve always gives the rss)
