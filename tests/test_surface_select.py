@@ -62,7 +62,7 @@ def _naive_parsimonious(table, sizes_s, sizes_t, degrees, tolerance):
 
 
 def test_the_parsimony_rule_and_selects_choice_are_one_nearly_best():
-    from funcnets.learn._select import nearly_best
+    from funcnets.learn import nearly_best
 
     rng = np.random.default_rng(0)
     for _ in range(200):

@@ -50,7 +50,7 @@ import numpy as np
 from .._blas import blas_threads
 from .._progress import progress as progress_bar
 from ..errors import FuncNetError, ParameterError
-from ..learn._select import fold_labels, nearly_best
+from ..learn import fold_labels, nearly_best
 from .fit_check import check_fit_to_points
 from .learner import fit_data
 from .problem import SurfaceData, check_roughness, check_smoothing, prepare_data
