@@ -1638,6 +1638,14 @@ def _(tmp_path):
     select_henon(cv=1)
 
 
+@case("kfold_labels: more folds than samples", fn.ParameterError,
+      "The 'cv' parameter of kfold_labels must be an int in [2, 7]. Got 8 instead.")
+def _(tmp_path):
+    from funcnets.learn import kfold_labels
+
+    kfold_labels(7, 8)
+
+
 @case("select: a grid parameter nothing takes", fn.ParameterError,
       "The 'grid' parameter of select names ['degre'], which neither 'model' nor 'bases' accepts")
 def _(tmp_path):

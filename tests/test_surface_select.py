@@ -88,8 +88,8 @@ def test_a_selection_is_its_cells_fitted_one_by_one(monkeypatch):
     ts, tt = rng.random(80), rng.random(80)
     zt = np.sin(3 * ts) * tt
     labels = []
-    folds = select_module.fold_labels
-    monkeypatch.setattr(select_module, "fold_labels", lambda *a: labels.append(a) or folds(*a))
+    folds = select_module.kfold_labels
+    monkeypatch.setattr(select_module, "kfold_labels", lambda *a: labels.append(a) or folds(*a))
     sel = select_surface(z, params=(s, t), sizes=((4, 5), (4, 6)), degrees=(2, 3), cv=3, seed=2,
                          test=(zt, (ts, tt)), progress=False)
     assert labels == [(240, 3, 2, "select_surface")]

@@ -31,7 +31,7 @@ from .estimator import FunctionalNetworkRegressor
 from .solvers._fit import METHODS, FormSystem, fit, with_uniqueness
 from .fitted import FittedNetwork
 from .form.linear_form import LinearForm
-from ._select import CRITERIA, Selection, fold_labels, kfold_labels, nearly_best, select
+from ._select import CRITERIA, Selection, kfold_labels, nearly_best, select
 from .form.spec import ModelSpec
 
 __all__ = ["fit", "FittedNetwork", "select", "Selection", "ModelSpec", "LinearForm",

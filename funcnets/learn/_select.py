@@ -53,7 +53,7 @@ from .form.spec import ModelSpec
 from ..bases import Basis
 from .._figures import heat_map
 
-__all__ = ["select", "Selection", "CRITERIA", "kfold_labels", "fold_labels", "nearly_best"]
+__all__ = ["select", "Selection", "CRITERIA", "kfold_labels", "nearly_best"]
 
 #: Table columns that can be used as the selection criterion.
 CRITERIA = ("test_rmse", "test_mae", "test_max", "cv_rmse", "mdl", "train_rmse", "train_mae", "train_max")
@@ -190,7 +190,7 @@ def select(model, data, grid, *, bases, test=None, cv=None, criterion=None, prog
     if cv and fit_kwargs.get("grid", False):
         raise ParameterError("The 'cv' parameter of select must be None for gridded data (grid=True). "
                              f"Got {cv!r} instead.")
-    folds = fold_labels(len(next(iter(data.values()))), cv, random_state, "select") if cv else None
+    folds = kfold_labels(len(next(iter(data.values()))), cv, random_state, "select") if cv else None
     table = []
     for values in progress_bar(combos, total=len(combos), desc="select", enabled=progress):
         params = dict(zip(names, values))
@@ -285,27 +285,24 @@ def _cv_rmse(params, model, bases, data, folds, fit_kwargs):
     return math.sqrt(squares / count)
 
 
-def fold_labels(n, cv, seed, owner):
-    """:func:`kfold_labels`, ``cv`` checked first (an int in ``[2, n]``; ``owner``: who asks)."""
-    return kfold_labels(n, check_int(cv, "cv", owner, minimum=2, maximum=n), seed)
-
-
-def kfold_labels(n, cv, seed=0):
+def kfold_labels(n, cv, seed=0, owner="kfold_labels"):
     """The fold ``0 .. cv - 1`` of each of ``n`` samples: as balanced as ``n`` allows, in random order.
 
     The one k-fold splitter: :func:`select` and :func:`funcnets.surface.select_surface` draw
-    their folds with it, so the same seed gives the same folds.
+    their folds with it, so the same seed gives the same folds.  ``cv`` must be an int in
+    ``[2, n]`` (else a ParameterError naming ``owner``, the function asking).
 
     >>> labels = kfold_labels(7, 3, seed=0)
     >>> sorted(labels.tolist())
     [0, 0, 0, 1, 1, 2, 2]
     """
+    cv = check_int(cv, "cv", owner, minimum=2, maximum=n)
     return np.random.default_rng(seed).permutation(np.arange(n) % cv)
 
 
 def nearly_best(scores, tolerance=0.0, key=None):
-    """The index of the least of the nearly best ``scores`` (within ``tolerance`` of the least) by
-    ``key(index)``, by default the first; None where none is finite (NaN, None: not fitted).
+    """The first (or least by ``key(index)``) of the ``scores`` within ``tolerance`` of the least;
+    None where none is finite (NaN, None: not fitted).
 
     >>> nearly_best([3.0, None, 1.0, 1.02]), nearly_best([3.0, None, 1.0, 1.02], 0.05, key=lambda k: -k)
     (2, 3)

@@ -50,7 +50,7 @@ import numpy as np
 from .._blas import blas_threads
 from .._progress import progress as progress_bar
 from ..errors import FuncNetError, ParameterError
-from ..learn import fold_labels, nearly_best
+from ..learn import kfold_labels, nearly_best
 from .fit_check import check_fit_to_points
 from .learner import fit_data
 from .problem import SurfaceData, check_roughness, check_smoothing, prepare_data
@@ -150,7 +150,7 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
     degrees = tuple(int(d) for d in np.atleast_1d(degrees))
     for d in degrees:
         _degree_pair(d, "select_surface")
-    folds = None if cv is None else fold_labels(data.n_points, cv, seed, "select_surface")
+    folds = None if cv is None else kfold_labels(data.n_points, cv, seed, "select_surface")
     test_data = prepare_data(*test) if test is not None else None
     if not (isinstance(tolerance, (int, float)) and tolerance >= 0):
         raise ParameterError(

@@ -281,7 +281,7 @@ class ChunkJob:
             values = chunk[self.output] if self.shift is None else self.shift.remove(chunk[self.output])
             out["normal"] = self._tensor_sums(chunk, values)
             return out
-        system, weights = self._system(chunk)
+        system, weights = _form_system(self.form, chunk)
         out["G"], out["h"], out["bb"] = normal_equations(system, weights)
         out["rhs_nonzero"] = not self.form.rhs_is_zero(_data(chunk))
         if not out["rhs_nonzero"] and any(self.form.automatic):
@@ -300,11 +300,6 @@ class ChunkJob:
             kept = np.flatnonzero(np.asarray(w) > 0)
             data = {name: np.asarray(v)[kept] for name, v in data.items()}
         return normal_equations(FormSystem(self.form, self.form.permuted(data)))[0]
-
-    def _system(self, chunk):
-        w = chunk.get(WEIGHTS)
-        weights = None if w is None else np.tile(w, len(self.form.spec.outputs))
-        return FormSystem(self.form, _data(chunk)), weights
 
     def system(self, n, zero_weights=0):
         """What the solver's messages need to know of the system (``n_data_rows``: the rows
@@ -333,7 +328,7 @@ class ChunkJob:
             values = np.asarray(chunk[self.output], dtype=float)
             residual = values.reshape(len(values), -1) - self.form.tensor.predict(self.form, coef, chunk)
             return self._tensor_sums(chunk, residual).h
-        system, weights = self._system(chunk)
+        system, weights = _form_system(self.form, chunk)
         return _gradient(system, coef, weights)
 
     def _tensor_sums(self, chunk, values):
@@ -343,10 +338,8 @@ class ChunkJob:
 
 def error_pass(form, coef, vector, source, output=None, label=None):
     """The error pass over ``source`` (arrays in memory: one chunk): the summed :func:`error_sums`
-    and the network of coefficients ``coef`` that predicted them (an implicit output's errors).
-
-    ``output``, ``label``: as :class:`ChunkJob`'s (a surface's points: ``"X"``).
-    """
+    and the network of coefficients ``coef`` that predicted them (an implicit output's errors);
+    ``output``, ``label``: as :class:`ChunkJob`'s (a surface's points: ``"X"``)."""
     probe = FittedNetwork(form, coef, {}, vector)
     sums = functools.partial(error_sums, form, probe, output=output)
     sums.threadsafe = form.tensor is not None  # a tensor block's, in threads (protocol.in_order)
@@ -363,11 +356,10 @@ def error_sums(form, fitted, chunk, output=None):
     if form.tensor is not None:  # the block's own errors (its solve always gives the rss)
         data = chunk if output is None else {**chunk, form.tensor.output: chunk[output]}
         return Sums(tensor=form.tensor.errors(form, coef, data, False, stats=StreamErrors()))
-    w = chunk.get(WEIGHTS)
-    weights = None if w is None else np.tile(w, len(form.spec.outputs))
     n = len(chunk[form.spec.inputs[0]])
     out = Sums(rss=0.0, residual=Sums())
-    for rows, r, rss in weighted_residuals(FormSystem(form, _data(chunk)), coef, weights):
+    system, weights = _form_system(form, chunk)
+    for rows, r, rss in weighted_residuals(system, coef, weights):
         name = form.outputs[rows.start // n].name
         out["residual"] = out["residual"] + Sums({name: StreamErrors.of(r.ravel()[:, None])})
         out["rss"] = out["rss"] + rss
@@ -396,6 +388,12 @@ def _prediction_errors(fitted, chunk):
         return Sums(failed=1)
     pred = pred if isinstance(pred, dict) else {fitted.output_names[0]: pred}
     return Sums({name: StreamErrors.of(np.ravel(chunk[name] - p)[:, None]) for name, p in pred.items()})
+
+
+def _form_system(form, chunk):
+    """The chunk's rows of the general system and their weights (one a sample and output)."""
+    w = chunk.get(WEIGHTS)
+    return FormSystem(form, _data(chunk)), None if w is None else np.tile(w, len(form.spec.outputs))
 
 
 def _data(chunk):
