@@ -44,7 +44,7 @@ import numpy as np
 
 from .._progress import progress as progress_bar
 from ..errors import FuncNetError, ParameterError
-from .._validation import check_choice
+from .._validation import check_choice, check_int
 from .solvers._fit import fit
 from .fitted import error_summary
 from ..errors import DataError
@@ -53,7 +53,7 @@ from .form.spec import ModelSpec
 from ..bases import Basis
 from .._figures import heat_map
 
-__all__ = ["select", "Selection", "CRITERIA", "kfold_labels"]
+__all__ = ["select", "Selection", "CRITERIA", "kfold_labels", "nearly_best"]
 
 #: Table columns that can be used as the selection criterion.
 CRITERIA = ("test_rmse", "test_mae", "test_max", "cv_rmse", "mdl", "train_rmse", "train_mae", "train_max")
@@ -187,18 +187,19 @@ def select(model, data, grid, *, bases, test=None, cv=None, criterion=None, prog
     combos = list(itertools.product(*grid.values()))
     if test is not None:
         _check_test(test, _call(model, dict(zip(names, combos[0]))), fit_kwargs.get("grid", False))
-    folds = _folds(data, cv, random_state, fit_kwargs.get("grid", False)) if cv else None
+    if cv and fit_kwargs.get("grid", False):
+        raise ParameterError("The 'cv' parameter of select must be None for gridded data (grid=True). "
+                             f"Got {cv!r} instead.")
+    folds = kfold_labels(len(next(iter(data.values()))), cv, random_state, "select") if cv else None
     table = []
     for values in progress_bar(combos, total=len(combos), desc="select", enabled=progress):
         params = dict(zip(names, values))
         table.append(_evaluate(params, model, bases, data, test, folds, fit_kwargs))
-    scores = [row.get(criterion) for row in table]
-    finite = [k for k, v in enumerate(scores) if v is not None and math.isfinite(v)]
-    if not finite:
+    chosen = nearly_best([row.get(criterion) for row in table])
+    if chosen is None:
         errors = "; ".join(sorted({row["error"] for row in table if row["error"]}))
         raise ParameterError(f"No candidate of the grid could be fitted ({errors}).")
-    best_row = table[min(finite, key=lambda k: scores[k])]
-    best = {p: best_row[p] for p in names}
+    best = {p: table[chosen][p] for p in names}
     best_fitted = fit(_call(model, best), data, bases=_call(bases, best), **fit_kwargs)
     return Selection(table, names, criterion, best, best_fitted)
 
@@ -284,28 +285,34 @@ def _cv_rmse(params, model, bases, data, folds, fit_kwargs):
     return math.sqrt(squares / count)
 
 
-def _folds(data, cv, random_state, grid):
-    if grid:
-        raise ParameterError("The 'cv' parameter of select must be None for gridded data (grid=True). "
-                             f"Got {cv!r} instead.")
-    n = len(next(iter(data.values())))
-    if not isinstance(cv, int) or isinstance(cv, bool) or not 2 <= cv <= n:
-        raise ParameterError(f"The 'cv' parameter of select must be an int in [2, {n}] or None. "
-                             f"Got {cv!r} instead.")
-    return kfold_labels(n, cv, random_state)
-
-
-def kfold_labels(n, cv, seed=0):
+def kfold_labels(n, cv, seed=0, owner="kfold_labels"):
     """The fold ``0 .. cv - 1`` of each of ``n`` samples: as balanced as ``n`` allows, in random order.
 
     The one k-fold splitter: :func:`select` and :func:`funcnets.surface.select_surface` draw
-    their folds with it, so the same seed gives the same folds.
+    their folds with it, so the same seed gives the same folds.  ``cv`` must be an int in
+    ``[2, n]`` (else a ParameterError naming ``owner``, the function asking).
 
     >>> labels = kfold_labels(7, 3, seed=0)
     >>> sorted(labels.tolist())
     [0, 0, 0, 1, 1, 2, 2]
     """
+    cv = check_int(cv, "cv", owner, minimum=2, maximum=n)
     return np.random.default_rng(seed).permutation(np.arange(n) % cv)
+
+
+def nearly_best(scores, tolerance=0.0, key=None):
+    """The first (or least by ``key(index)``) of the ``scores`` within ``tolerance`` of the least;
+    None where none is finite (NaN, None: not fitted).
+
+    >>> nearly_best([3.0, None, 1.0, 1.02]), nearly_best([3.0, None, 1.0, 1.02], 0.05, key=lambda k: -k)
+    (2, 3)
+    """
+    scores = np.asarray(scores, dtype=float).ravel()
+    fitted = np.isfinite(scores)
+    if not fitted.any():
+        return None
+    near = np.flatnonzero(fitted & (scores <= np.min(scores[fitted]) * (1 + tolerance)))
+    return int(near[0] if key is None else min(near, key=key))
 
 
 def _call(obj, params):

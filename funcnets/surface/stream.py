@@ -66,6 +66,7 @@ True
 """
 
 import contextlib
+import functools
 import os
 import tempfile
 from dataclasses import dataclass, replace
@@ -75,10 +76,11 @@ import numpy as np
 from .._progress import progress
 from .._validation import check_int
 from ..errors import DataError, ParameterError
-from ..learn.chunked import (CHUNK_ROWS, WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, StreamErrors,
-                             Sums, is_dask)
+from ..learn.chunked import (CHUNK_ROWS, WEIGHTS, ArraySource, ChunkSource, IterableSource, Range, Sums,
+                             is_dask)
 from ..learn.sources import DaskSource  # (imports dask only when a dask array is fitted)
 from ..learn.sources.protocol import chunk_weights
+from ..learn.tensor._block import mean_sums
 from .fit_check import Box, check_fit
 from .learner import fit_data, fit_in_memory
 from .parameterize import (Moments, PlaneFrame, choose_scattered, foot_points, hull_vertices, plane_axes,
@@ -174,8 +176,8 @@ class StreamedPoints:
     parameters; ``mean`` is the points' (weighted) mean, from the scan, which
     a penalized solve takes out.  :func:`~funcnets.surface.learner.fit_data`
     fits it as it fits points in memory: :meth:`foot_pointed` moves the
-    parameters one foot-point round (a pass), :meth:`distances` measures a
-    surface against the points (a pass).
+    parameters one foot-point round (a pass); the learner measures the final
+    surface against the points (:meth:`~funcnets.surface.learner.SurfaceLearner.errors`, a pass).
     """
 
     source: object
@@ -192,26 +194,8 @@ class StreamedPoints:
 
     def foot_pointed(self, surface):
         """These points with every parameter moved to its foot point on ``surface``."""
-        self.stored.advance(_FootStep(surface))
+        self.stored.advance(functools.partial(_foot_step, surface))
         return replace(self, source=self.stored.source)
-
-    def distances(self, surface):
-        """``(rms, mean, max)`` of the distances ``|S(s, t) - x|`` of the points from ``surface``."""
-        stats = self.source.reduce(_Residuals(surface), desc="points: errors").summary()
-        return stats["distance_rms"], stats["distance_mean"], stats["distance_max"]
-
-
-class _Residuals:
-    """:class:`~funcnets.learn.chunked.StreamErrors` of a chunk's points from ``surface``."""
-
-    threadsafe = True  # (funcnets.learn.sources.protocol.in_order)
-
-    def __init__(self, surface):
-        self.surface = surface
-
-    def __call__(self, chunk):
-        X = chunk["X"]
-        return StreamErrors.of((X[:, None] if X.ndim == 1 else X) - self.surface(chunk["s"], chunk["t"]))
 
 
 def _needs_memory(points, params, knots):
@@ -297,9 +281,9 @@ def _scan(chunk):
         out["sample"] = _Sample(X)
     out["moments"], out["box"] = Moments.of(X), Box.of(X)
     if WEIGHTS in chunk:
-        w = chunk[WEIGHTS]
         out["weights"] = chunk_weights(chunk, len(X), "fit_surface", "point")
-        out["weight_sum"], out["weighted_sum"] = float(np.sum(w)), w @ X  # the weighted mean
+    # the sums of the (weighted) mean, as fn.fit's streamed scan and the in-memory solve's centring sum them
+    out["weighted_sum"], out["weight_sum"] = mean_sums(X, chunk.get(WEIGHTS))
     return out
 
 
@@ -312,8 +296,7 @@ def _streamed_points(source, params, scan):
     if "weights" in scan:
         scan["weights"].check("fit_surface", "point")
     d, n, moments = next(iter(scan["d"])), scan["n"], scan["moments"]
-    weighted = scan.get("weight_sum", 0) > 0
-    mean = scan["weighted_sum"] / scan["weight_sum"] if weighted else moments.mean
+    mean = scan["weighted_sum"] / scan["weight_sum"]  # (the weights' check refuses an all-zero sum)
     method, frame, reason = _method(params, scan, d)
     if method == "given":
         step = _given
@@ -386,20 +369,13 @@ def _plane_frame(source, moments):
     :class:`~funcnets.surface.parameterize.PlaneFrame`, from the summed moments
     and the hull of the chunks' projections."""
     axes, _ = plane_axes(moments)
-    hull = source.reduce(_HullOf(moments.mean, axes), desc="points: plane")
+    hull = source.reduce(functools.partial(_hull_of, moments.mean, axes), desc="points: plane")
     return _Affine(PlaneFrame.fitted(moments.mean, axes, hull.uv, moments.scatter))
 
 
-class _HullOf:
+def _hull_of(origin, axes, chunk):
     """The hull of a chunk's projections onto the plane through ``origin`` along ``axes``."""
-
-    def __init__(self, origin, axes):
-        self.origin, self.axes = origin, axes
-
-    def __call__(self, chunk):
-        X = chunk["X"]
-        uv = (X - self.origin) @ self.axes.T
-        return _Hull(uv)
+    return _Hull((chunk["X"] - origin) @ axes.T)
 
 
 class _Parameters:
@@ -458,12 +434,7 @@ class _StoredParameters(ChunkSource):
             lo = hi
 
 
-class _FootStep:
-    """One round of foot-point correction of every chunk's parameters against ``surface``."""
-
-    def __init__(self, surface):
-        self.surface = surface
-
-    def __call__(self, chunk):
-        s, t = foot_points(self.surface, chunk["X"], chunk["s"], chunk["t"])
-        return {**chunk, "s": s, "t": t}
+def _foot_step(surface, chunk):
+    """One round of foot-point correction of a chunk's parameters against ``surface``."""
+    s, t = foot_points(surface, chunk["X"], chunk["s"], chunk["t"])
+    return {**chunk, "s": s, "t": t}
