@@ -95,14 +95,39 @@ def test_the_banded_solve_is_the_dense_least_squares_solution():
     assert np.allclose(P, dense, rtol=0, atol=1e-10) and np.allclose(fitted, B @ dense, rtol=0, atol=1e-10)
 
 
-def test_span_energies_and_fitpacks_split_against_a_naive_count():
+def fpcurf_fpint(x, energy, edges):
+    """fpint as FITPACK's fpcurf (and fpgrre, per grid line) sums it, point by point: the first point at or
+    past each interior knot gives half its energy to the span below (transcribed loop, the oracle)."""
+    inner, l, fpart, fpint = list(edges[1:-1]), 0, 0.0, []
+    for xi, term in zip(x, energy):
+        new = l < len(inner) and xi >= inner[l]
+        l += new
+        fpart += term
+        if new:
+            fpint.append(fpart - term / 2)
+            fpart = term / 2
+    return fpint + [fpart]
+
+
+def fpsurf_fpint(x, energy, edges):
+    """fpint as FITPACK's fpsurf sums it: each point in the span fporde puts it in (a point on a knot above)."""
+    fpint = [0.0] * (len(edges) - 1)
+    for xi, term in zip(x, energy):
+        fpint[sum(xi >= knot for knot in edges[1:-1])] += term
+    return fpint
+
+
+def test_span_energies_are_fitpacks_fpint_against_its_loops():
     rng = np.random.default_rng(4)
-    s = np.sort(np.r_[0.0, rng.random(50), 0.25, 0.25, 1.0])
+    s = np.sort(np.r_[0.0, rng.random(50), 0.25, 0.25, 1.0])  # two points on the knot 0.25; 0.6 between points
     e = rng.random(s.size)
     edges = np.array([0.0, 0.25, 0.6, 1.0])
-    naive = [sum(e[i] * (0.5 if (x == a and a > 0) or (x == b and b < 1) else 1.0)
-                 for i, x in enumerate(s) if a <= x <= b) for a, b in zip(edges[:-1], edges[1:])]
-    assert np.allclose(span_energies(s, e, edges), naive, rtol=0, atol=1e-12)
+    assert np.allclose(span_energies(s, e, edges), fpcurf_fpint(s, e, edges), rtol=0, atol=1e-12)
+    assert np.allclose(span_energies(s, e, edges, split=False), fpsurf_fpint(s, e, edges), rtol=0, atol=1e-12)
+    shuffled = rng.permutation(s.size)  # the scattered rule's points come in any order
+    assert np.allclose(span_energies(s[shuffled], e[shuffled], edges, split=False), fpsurf_fpint(s, e, edges),
+                       rtol=0, atol=1e-12)
+    assert np.isclose(sum(span_energies(s, e, edges)), e.sum())  # every point's energy counted once
     distinct = np.unique(s)
     new = fitpack_knots(edges, distinct, np.array([0.0, 5.0, 1.0]), 1, 10)
     inside = distinct[(distinct > 0.25) & (distinct < 0.6)]

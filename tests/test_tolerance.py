@@ -81,6 +81,26 @@ def test_noise_estimates_recover_a_known_noise_level():
         pytest.approx(0.03, rel=0.15)
 
 
+def test_the_scattered_noise_estimate_spreads_as_its_sample_size_says():
+    """Over 40 data sets of known noise: unbiased to a few percent, and spread as the median of SAMPLE
+    chi-square variables says (1.17 / sqrt(SAMPLE) relative, funcnets.surface.noise); beyond
+    NEIGHBOURHOOD points the neighbours come from every k-th point and the level is still found."""
+    from funcnets.surface import noise
+
+    found = []
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        a, b = rng.random((2, 5000))
+        found.append(scattered_noise((np.cos(2 * a) * b + 0.02 * rng.standard_normal(a.size))[:, None], a, b) / 0.02)
+    spread = 1.17 / np.sqrt(noise.SAMPLE)
+    assert abs(np.mean(found) - 1) < 3 * spread / np.sqrt(40) + 0.01
+    assert 0.5 * spread < np.std(found, ddof=1) < 1.5 * spread
+    rng = np.random.default_rng(0)
+    a, b = rng.random((2, 3 * noise.NEIGHBOURHOOD))
+    z = np.cos(2 * a) * b + 0.01 * rng.standard_normal(a.size)
+    assert scattered_noise(z[:, None], a, b) == pytest.approx(0.01, rel=4 * spread)
+
+
 def test_the_size_cap_stops_with_the_best_fit_and_a_warning():
     s, t, z = front()
     with pytest.warns(fn.ToleranceWarning, match="size limit 8 x 4"):
@@ -225,7 +245,7 @@ def test_the_span_energies_kept_between_rounds_are_the_naive_sums():
     U = np.r_[0, 0, 0, 0, 1, 1, 1, 1.0]
     for inner in ([0.5], [0.2, 0.5], [0.2, 0.5, 0.7, 0.9], [0.5, 0.9]):  # knots added, then some taken away
         U = np.r_[[0.0] * 4, inner, [1.0] * 4]
-        edges, _, fpint, coord = kept._spans(0, U, energy)
+        edges, fpint, coord = kept._spans(0, U, energy)
         span = np.searchsorted(np.r_[inner], x, "right")  # the naive span of every point
         for j in range(len(edges) - 1):
             assert np.isclose(fpint[j], energy[span == j].sum(), rtol=1e-12)

@@ -17,8 +17,8 @@ squares in the control points), not the public fit:
    Splines*, Sec. 5.2.1; routines ``fpcurf`` and ``fpknot`` of ``curfit``,
    which scipy's ``splrep``/``make_splrep`` run): the residual energy of each
    point (its weighted squared distance; for ``norm="max"`` its squared excess
-   over the tolerance) is summed per knot span (``fpint``; a point on a knot
-   gives half to each side), and each new knot goes into the span of the
+   over the tolerance) is summed per knot span (``fpint``, :func:`span_energies`:
+   the first point of a span gives half to the span below), and each new knot goes into the span of the
    largest sum that has data parameters strictly inside, at the middle one of
    them (the upper middle of an even count, as ``fpknot``); the split span's
    sum is shared between its halves in proportion to the parameters each
@@ -131,20 +131,44 @@ class GramBand:
         return band.reshape(k + 1, M)
 
 
-def span_energies(s, energy, edges):
-    """FITPACK's ``fpint``: the sum of ``energy`` (per point) over each span ``[edges[j], edges[j+1]]``.
+def span_energies(u, energy, edges, span=None, split=True):
+    """FITPACK's ``fpint``: the sum of ``energy`` (per point) over the points of each knot span.
 
-    ``s`` sorted.  A point exactly on an interior edge gives half its energy to each side.
+    ``edges`` the distinct knots (the spans' ends).  A point belongs to the
+    span ``edges[j] <= u < edges[j + 1]`` (the last span closed): a point on an
+    interior knot to the span above, as FITPACK puts it -- ``fporde`` for
+    ``surfit`` (scipy's ``SmoothBivariateSpline``), the loops over the points
+    in ``fpcurf`` (``curfit``: ``splrep``, ``make_splrep``) and ``fpgrre``
+    (``regrid``: ``RectBivariateSpline``).  With ``split`` (``fpcurf`` and
+    ``fpgrre``, whose knots are data parameters), the first point at or past
+    each interior knot gives half its energy to the span below (the point on
+    the knot is shared by its two spans); without (``fpsurf``, whose knots lie
+    between the points), none is shared.  ``u`` is sorted where ``split``
+    (a curve's parameters, a grid's lines); ``span``, each point's span where
+    it is known already (:class:`~funcnets.surface.tolerance_scattered.PanelKnots`
+    keeps it between rounds).  All of ``fpcurf``, ``fpgrre`` and ``fpsurf``
+    assume every span has data; here a span without any gets 0 and takes no
+    half from the span above.
 
     >>> span_energies(np.array([0.0, 0.5, 1.0]), np.array([1.0, 2.0, 4.0]), np.array([0.0, 0.5, 1.0])).tolist()
     [2.0, 5.0]
+    >>> span_energies(np.array([0.0, 0.5, 1.0]), np.array([1.0, 2.0, 4.0]), np.array([0.0, 0.5, 1.0]),
+    ...               split=False).tolist()
+    [1.0, 6.0]
     """
-    total = np.concatenate([[0.0], np.cumsum(energy)])
-    below, upto = np.searchsorted(s, edges, "left"), np.searchsorted(s, edges, "right")
-    on = total[upto] - total[below]  # the energy of the points on each edge
-    on[0] *= 2.0
-    on[-1] *= 2.0  # the ends' points belong to their one span in full
-    return total[below[1:]] - total[upto[:-1]] + 0.5 * (on[:-1] + on[1:])
+    inner = edges[1:-1]
+    if span is None:
+        span = np.searchsorted(inner, u, "right")
+    fpint = np.bincount(span, energy, minlength=len(edges) - 1)
+    if split and len(inner):
+        first = np.searchsorted(u, inner, "left")  # the first point at or past each interior knot
+        ok = first < len(u)
+        j, first = np.flatnonzero(ok) + 1, first[ok]
+        own = span[first] == j  # in the span above that knot (else that span has no data)
+        half = 0.5 * energy[first[own]]
+        np.subtract.at(fpint, j[own], half)
+        np.add.at(fpint, j[own] - 1, half)
+    return fpint
 
 
 def fitpack_knots(edges, distinct, fpint, nplus, limit):

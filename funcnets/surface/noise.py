@@ -13,7 +13,9 @@ Rice (1984) and Gasser, Sroka and Jennen-Steinmetz (1986):
 * for scattered points (every k-th, at most :data:`SAMPLE`), the residual of a point from the local
   cubic fitted to its :data:`NEIGHBOURS` nearest neighbours in ``(s, t)`` (the
   point left out), divided by ``sqrt(1 + h)`` (``h`` the leverage of the
-  point in that local fit).
+  point in that local fit); the neighbours come from all the points up to
+  :data:`NEIGHBOURHOOD` of them, beyond that from every k-th point (the local
+  fits then span about the same area as at :data:`NEIGHBOURHOOD` points).
 
 The variance is the median of the squared pseudo-residuals over
 ``0.4549`` (the median of a chi-square with one degree of freedom), per
@@ -46,11 +48,17 @@ CHI2_MEDIAN = 0.45493642311957283
 ORDER = 5
 #: Neighbours of each scattered point in its local cubic fit.
 NEIGHBOURS = 24
-#: Scattered points whose pseudo-residuals are taken at most (every k-th point; their neighbours
-#: come from all the points).  The median of 1000 squared pseudo-residuals puts the noise within
-#: about 4 % (one standard deviation), well inside the margin of the refusal
-#: (:data:`funcnets.surface.tolerance.NOISE_FACTOR`); 5000 cost half the time of a fit of 1e4 points.
-SAMPLE = 1000
+#: Scattered points whose pseudo-residuals are taken at most (every k-th point).  The median of
+#: ``m`` squared pseudo-residuals (each ``sigma^2`` times a chi-square with one degree of freedom
+#: where the noise is Gaussian) has the asymptotic standard deviation ``1 / (2 sqrt(m) f)``, ``f =
+#: 0.4711`` the chi-square density at its median :data:`CHI2_MEDIAN`: relative to the median that
+#: is ``2.33 / sqrt(m)``, so the estimated standard deviation ``sigma`` is within ``1.17 / sqrt(m)``,
+#: 6.7 % at 300 (one standard deviation; three are 20 %, well inside the factor 2 of the refusal,
+#: :data:`funcnets.surface.tolerance.NOISE_FACTOR`).  1000 took a third of a fit of 1e4 points.
+SAMPLE = 300
+#: Scattered points the neighbours are looked up among at most (every k-th beyond: the k-d tree of
+#: 1e5 points took longer than the rest of the estimate).
+NEIGHBOURHOOD = 20000
 
 
 def line_noise(u, X):
@@ -89,6 +97,8 @@ def grid_noise(values, s, t):
 def scattered_noise(values, s, t):
     """The noise of scattered ``values`` (``(n, d)``) at ``(s, t)``: local quadratic residuals."""
     st = np.c_[s, t]
+    among = -(-len(st) // NEIGHBOURHOOD)
+    st, values = st[::among], values[::among]
     n = len(st)
     k = min(NEIGHBOURS, n - 1)
     if k < 12:

@@ -121,6 +121,7 @@ from . import curve as curve_module
 from .bspline_surface import BSplineSurface, _degree_pair
 from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
+from .knot_removal import remove_knots
 from .knots import insert_knot, resolve_knots, split_point
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
@@ -137,6 +138,12 @@ NORMS = ("rms", "max", "sse")
 NOISE_FACTOR = 0.5
 #: Refinement rounds at most, by default (each round is one fit).
 MAX_ROUNDS = 60
+#: Scattered points the first rounds run on at most (every k-th point: :func:`_coarse_rounds`) ...
+COARSE_POINTS = 5000
+#: ... while their RMS error is above this many times the tolerance (an RMS distance), and
+COARSE_ABOVE = 2.0
+#: ... while they are at least this many to a coefficient.
+COARSE_PER_COEFFICIENT = 10
 
 
 def check_tolerance(tolerance, norm, max_rounds, owner="fit_surface"):
@@ -362,7 +369,9 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     panels = PanelKnots((data.s, data.t)) if fixed and data.layout == "scattered" else None
     held = HeldRows((data.s, data.t), degree) if panels is not None else None
     distinct = (np.unique(data.s), np.unique(data.t))
-    for _ in range(max_rounds):
+    if panels is not None and norm != "max":
+        U, V, nplus, fpold = _coarse_rounds(data, U, V, degree, measure, cap, refine_t, max_rounds - 1, rounds)
+    for _ in range(max_rounds - len(rounds)):
         surf, data, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
                                    grid=grid, rows=held)
         error, fp, energy = measure.of_residual(R)
@@ -397,6 +406,8 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     else:
         _limit(rounds, best[2], measure, cap, data.n_points, "rounds")
     surf, data, error, (U, V) = best
+    if panels is not None and norm != "max" and smoothing is None and curves is None and measure.met(error):
+        U, V, error = _removal(held, data, surf, measure, error, rounds, refine_t)
     if method == "plane":
         data = replace(data, method=f"plane+foot-point({len(rounds)})")
         result = with_errors(surf, data)
@@ -407,6 +418,64 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         "value": tolerance, "norm": norm, "met": bool(measure.met(error)), "error": error,
         "noise": noise, "knots": [np.asarray(U).tolist(), np.asarray(V).tolist()], "rounds": rounds}
     return result, data
+
+
+def _coarse_rounds(data, U, V, degree, measure, cap, refine_t, max_rounds, rounds):
+    """The first rounds of scattered points, on every k-th point: ``(U, V, nplus, fpold)`` to go on from.
+
+    While the error is far above the tolerance, where the next knots go is
+    decided by the energy of broad spans, which every k-th point (at most
+    :data:`COARSE_POINTS` of them) tells as well as all do, at a k-th of the
+    cost of a round.  So FITPACK's rounds (:class:`~funcnets.surface.tolerance_scattered.PanelKnots`
+    and the count rule) run on that subsample, with the tolerance as an RMS
+    distance, until its RMS error is within :data:`COARSE_ABOVE` times the
+    tolerance, a round fails (a span without enough points) or the points
+    are fewer than :data:`COARSE_PER_COEFFICIENT` a coefficient; the rounds
+    on all points then go on from those knots, with FITPACK's count rule fed
+    the last coarse energy scaled to all points (``fpold``).  Only the rounds
+    on all points can meet the tolerance or be returned: a coarse round
+    chooses knots, nothing else.  Each is recorded as a round with its
+    ``"points"`` and the subsample's error.
+    """
+    step = -(-data.n_points // COARSE_POINTS)
+    if step < 2:
+        return U, V, 0, None
+    w = None if data.weights is None else data.weights[::step]
+    sub = replace(data, values=data.values[::step], s=data.s[::step], t=data.t[::step], weights=w)
+    coarse = _Measure(measure.rms_tolerance(), "rms", w, sub.n_points)
+    panels, held = PanelKnots((sub.s, sub.t)), HeldRows((sub.s, sub.t), degree)
+    nplus, fpold = 0, None
+    for _ in range(max_rounds):
+        M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
+        if M * N * COARSE_PER_COEFFICIENT > sub.n_points:
+            break
+        surf, R = _plain_round(sub, U, V, degree, held)
+        if surf is None:
+            break
+        error, fp, energy = coarse.of_residual(_residual(surf, sub) if R is None else R)
+        if error <= COARSE_ABOVE * coarse.tolerance:
+            break
+        rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "points": sub.n_points})
+        nplus, fpold = _how_many(nplus, fp, fpold, coarse.target), fp
+        U2, V2, order, _ = _scattered_insert(panels, U, V, degree, energy, nplus, cap, refine_t)
+        if not order:
+            break
+        U, V = U2, V2
+    return U, V, nplus, None if fpold is None else fpold * measure.total / coarse.total
+
+
+def _removal(held, data, surf, measure, error, rounds, refine_t):
+    """``(U, V, error)`` after knot removal (:mod:`funcnets.surface.knot_removal`), recorded as a round."""
+    U, V = surf.knots
+    fp = error if measure.norm == "sse" else error**2 * measure.total
+    U2, V2, fp2, removed = remove_knots((held.rows(0, U), held.rows(1, V)), data.values, data.weights, (U, V),
+                                        surf.degree, surf.control_points, fp, measure.target, refine_t)
+    if not removed:
+        return U, V, error
+    error = fp2 if measure.norm == "sse" else float(np.sqrt(fp2 / measure.total))
+    M, N = len(U2) - surf.degree[0] - 1, len(V2) - surf.degree[1] - 1
+    rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "removed": removed})
+    return U2, V2, error
 
 
 def _check_noise(measure, noise):

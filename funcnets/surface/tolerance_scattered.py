@@ -29,7 +29,7 @@ Sec. 5.2.2; routine ``fpsurf``, which scipy's ``SmoothBivariateSpline`` runs):
 import numpy as np
 
 from ..bases.bspline_kernels import SplineRows
-from .curve_refine import distinct_knots
+from .curve_refine import distinct_knots, span_energies
 
 __all__ = ["PanelKnots", "HeldRows", "SKEW"]
 
@@ -68,35 +68,41 @@ class PanelKnots:
         return span
 
     def _spans(self, axis, knots, energy):
-        """Per span of direction ``axis``: its ends, the bounds of its sorted parameters, fpint and coord."""
+        """Per span of direction ``axis``: its ends, fpint and coord (:func:`~funcnets.surface.curve_refine.span_energies`
+        as ``fpsurf``: a point on a knot belongs to the span above it, nothing shared)."""
         u, edges = self.params[axis], distinct_knots(knots)
-        span = self._span_index(axis, edges[1:-1])  # a point on a knot belongs to the span above it
-        cut = np.searchsorted(self.sorted[axis], edges[1:-1], "left")
-        bounds = np.concatenate([[0], cut, [len(u)]])
-        fpint = np.bincount(span, energy, minlength=len(edges) - 1)
-        return edges, bounds, fpint, np.bincount(span, energy * u, minlength=len(edges) - 1)
+        span = self._span_index(axis, edges[1:-1])
+        return (edges, span_energies(u, energy, edges, span, split=False),
+                span_energies(u, energy * u, edges, span, split=False))
 
     def __call__(self, knots, energy, nplus, room):
         spans = []
         for axis in (0, 1):
             if room[axis] > 0:
-                edges, bounds, fpint, coord = self._spans(axis, knots[axis], energy)
-                spans += [(fpint[j], axis, j, coord[j], edges, bounds) for j in np.flatnonzero(fpint > 0)]
+                edges, fpint, coord = self._spans(axis, knots[axis], energy)
+                j = np.flatnonzero(fpint > 0)
+                spans += zip(fpint[j].tolist(), [axis] * len(j), j.tolist(), (coord[j] / fpint[j]).tolist(),
+                             edges[j].tolist(), edges[j + 1].tolist(), (j == len(edges) - 2).tolist())
         top = max((span[0] for span in spans), default=1.0)
         spans.sort(key=lambda span: (-round(span[0] / top, 12), span[1], span[2]))  # ties: s first, as FITPACK
         new, taken = [], [0, 0]
-        for fpint, axis, j, coord, edges, bounds in spans:
+        for _, axis, _, x, a, b, last in spans:
             if len(new) >= nplus:
                 break
-            a, b, x = edges[j], edges[j + 1], float(coord / fpint)
             if taken[axis] >= room[axis] or not a < x < b or (b - x) > SKEW * (x - a) or (x - a) > SKEW * (b - x):
                 continue
-            inside = self.sorted[axis][bounds[j]: bounds[j + 1]]
-            if not (np.any((inside > a) & (inside < x)) and np.any(inside > x)):  # data on either side
+            if not self._either_side(axis, a, x, b, last):
                 continue
             new.append((axis, x))
             taken[axis] += 1
         return new
+
+    def _either_side(self, axis, a, x, b, last):
+        """Whether the span ``[a, b)`` (``[a, b]`` the ``last``) has data parameters in ``(a, x)`` and past ``x``."""
+        srt = self.sorted[axis]
+        after_a, after_x = np.searchsorted(srt, (a, x), "right")
+        return bool(np.searchsorted(srt, x, "left") > after_a
+                    and np.searchsorted(srt, b, "right" if last else "left") > after_x)
 
 
 class HeldRows:

@@ -1,0 +1,97 @@
+"""Knot removal after the rounds (surface/knot_removal.py) and the coarse first rounds of scattered points
+(surface/tolerance.py): scipy's design matrices and least-squares splines as the oracles."""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.interpolate import BSpline, LSQBivariateSpline, SmoothBivariateSpline
+
+from funcnets.bases.bspline_kernels import SplineRows
+from funcnets.surface import fit_surface, knot_removal, tolerance
+from funcnets.surface.knot_removal import insertion_matrix, remove_knots
+
+
+def franke(x, y):
+    return (0.75 * np.exp(-((9 * x - 2) ** 2 + (9 * y - 2) ** 2) / 4)
+            + 0.75 * np.exp(-(9 * x + 1) ** 2 / 49 - (9 * y + 1) / 10)
+            + 0.5 * np.exp(-((9 * x - 7) ** 2 + (9 * y - 3) ** 2) / 4)
+            - 0.2 * np.exp(-(9 * x - 4) ** 2 - (9 * y - 7) ** 2))
+
+
+def lsq_energy(x, y, z, U, V):
+    """The residual sum of squares of scipy's least-squares spline with the knots U, V (the oracle)."""
+    spline = LSQBivariateSpline(x, y, z, U[4:-4], V[4:-4], kx=3, ky=3)
+    return float(np.sum((spline.ev(x, y) - z) ** 2))
+
+
+@pytest.mark.parametrize("coarse", [[], [0.3], [0.3, 0.8], [0.1, 0.3, 0.55, 0.8], [0.3, 0.3, 0.8]])
+def test_the_insertion_matrix_maps_the_coarse_b_splines_onto_the_fine_ones(coarse):
+    fine = np.r_[[0.0] * 4, 0.1, 0.3, 0.3, 0.55, 0.8, [1.0] * 4]
+    coarse = np.r_[[0.0] * 4, coarse, [1.0] * 4]
+    T = insertion_matrix(coarse, fine, 3)
+    x = np.linspace(0, 1, 201)
+    assert np.allclose(BSpline.design_matrix(x, fine, 3).toarray() @ T,
+                       BSpline.design_matrix(x, coarse, 3).toarray(), rtol=0, atol=1e-13)
+
+
+def scattered(n=3000, seed=0, noise=0.01):
+    rng = np.random.default_rng(seed)
+    x, y = rng.random((2, n))
+    return x, y, franke(x, y) + noise * rng.standard_normal(n)
+
+
+def test_each_removal_is_priced_at_the_energy_of_its_least_squares_refit():
+    x, y, z = scattered()
+    U = np.r_[[0.0] * 4, 0.2, 0.4, 0.5, 0.75, [1.0] * 4]
+    V = np.r_[[0.0] * 4, 0.3, 0.35, 0.7, [1.0] * 4]
+    B = np.einsum("ri,rj->rij", BSpline.design_matrix(x, U, 3).toarray(),
+                  BSpline.design_matrix(y, V, 3).toarray()).reshape(len(x), -1)  # scipy's rows, C order
+    G, C = B.T @ B, np.linalg.lstsq(B, z, rcond=None)[0].reshape(len(U) - 4, len(V) - 4, 1)
+    fp = lsq_energy(x, y, z, U, V)
+    rows = SplineRows(x, U, 3), SplineRows(y, V, 3)
+    singles = knot_removal._single_costs(G, C, (U, V), (3, 3), True)
+    assert len(singles) == 4 + 3
+    for axis, x0, cost in singles:  # each against scipy's refit without that knot
+        W = [U, V]
+        W[axis] = np.delete(W[axis], np.searchsorted(W[axis], x0))
+        assert cost == pytest.approx(lsq_energy(x, y, z, *W) - fp, rel=1e-6, abs=1e-10)
+    for slack in (0.01, 0.05, 0.3):  # the greedy removals: within the target, at scipy's energy of their knots
+        U2, V2, fp2, removed = remove_knots(rows, z[:, None], None, (U, V), (3, 3), C, fp, fp * (1 + slack))
+        assert removed == (len(U) - len(U2)) + (len(V) - len(V2))
+        assert fp2 == pytest.approx(lsq_energy(x, y, z, U2, V2), rel=1e-8) and fp2 <= fp * (1 + slack)
+        assert set(U2) <= set(U) and set(V2) <= set(V)
+    assert remove_knots(rows, z[:, None], None, (U, V), (3, 3), C, fp, fp)[3] == 0  # no slack: nothing goes
+
+
+@pytest.mark.parametrize("n, noise, tol", [(10_000, 0.01, 0.0105), (10_000, 0.0, 2e-3)])
+def test_franke_after_removal_has_fewer_coefficients_than_the_rounds_and_than_surfit(n, noise, tol, monkeypatch):
+    x, y, z = scattered(n, 0, noise)
+    surf = fit_surface(z, params=(x, y), tolerance=tol)
+    rounds = surf.metadata["tolerance"]["rounds"]
+    assert rounds[-1].get("removed", 0) >= 1 and rounds[-1]["n_coefficients"] == np.prod(surf.size)
+    assert np.sqrt(lsq_energy(x, y, z, *surf.knots) / n) <= tol  # scipy's fit of the knots meets it
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sbs = SmoothBivariateSpline(x, y, z, s=tol**2 * n, kx=3, ky=3)
+    tx, ty = sbs.get_knots()
+    assert np.prod(surf.size) < (len(tx) - 4) * (len(ty) - 4)
+    monkeypatch.setattr(knot_removal, "REMOVAL_LIMIT", 0)  # the same fit without removal: more coefficients
+    assert np.prod(fit_surface(z, params=(x, y), tolerance=tol).size) > np.prod(surf.size)
+
+
+def test_the_first_rounds_of_many_points_run_on_every_kth_and_the_rest_on_all():
+    x, y, z = scattered(12_000, 3, 0.01)
+    tol = 0.0105
+    surf = fit_surface(z, params=(x, y), tolerance=tol)
+    rounds = surf.metadata["tolerance"]["rounds"]
+    coarse = [r for r in rounds if "points" in r]
+    assert coarse and rounds[:len(coarse)] == coarse  # first, then the rounds on all the points
+    assert all(r["points"] == 4000 and r["error"] > tolerance.COARSE_ABOVE * tol for r in coarse)
+    assert len(rounds) > len(coarse) + 1 and surf.metadata["rms_error"] <= tol
+    assert np.sqrt(lsq_energy(x, y, z, *surf.knots) / len(x)) == pytest.approx(surf.metadata["rms_error"], rel=1e-8)
+    few = fit_surface(z[:3000], params=(x[:3000], y[:3000]), tolerance=tol)  # up to COARSE_POINTS: none
+    assert not any("points" in r for r in few.metadata["tolerance"]["rounds"])
+    weighted = fit_surface(z, params=(x, y), tolerance=tol, weights=np.full(len(x), 2.0))  # weights subsampled
+    assert any("points" in r for r in weighted.metadata["tolerance"]["rounds"])
+    assert weighted.metadata["tolerance"]["met"] and np.prod(weighted.size) == np.prod(surf.size)
