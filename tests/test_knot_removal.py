@@ -50,7 +50,7 @@ def test_each_removal_is_priced_at_the_energy_of_its_least_squares_refit():
     G, C = B.T @ B, np.linalg.lstsq(B, z, rcond=None)[0].reshape(len(U) - 4, len(V) - 4, 1)
     fp = lsq_energy(x, y, z, U, V)
     rows = SplineRows(x, U, 3), SplineRows(y, V, 3)
-    singles = knot_removal._single_costs(G, C, (U, V), (3, 3), True)
+    singles = knot_removal._single_costs(G, G @ C.reshape(-1, 1), (U, V), (3, 3), True, {})
     assert len(singles) == 4 + 3
     for axis, x0, cost in singles:  # each against scipy's refit without that knot
         W = [U, V]
@@ -87,11 +87,25 @@ def test_the_first_rounds_of_many_points_run_on_every_kth_and_the_rest_on_all():
     rounds = surf.metadata["tolerance"]["rounds"]
     coarse = [r for r in rounds if "points" in r]
     assert coarse and rounds[:len(coarse)] == coarse  # first, then the rounds on all the points
-    assert all(r["points"] == 4000 and r["error"] > tolerance.COARSE_ABOVE * tol for r in coarse)
+    every = len(x[::-(-len(x) // tolerance.COARSE_POINTS)])
+    assert all(r["points"] == every and r["error"] > tolerance.COARSE_ABOVE * tol for r in coarse)
     assert len(rounds) > len(coarse) + 1 and surf.metadata["rms_error"] <= tol
     assert np.sqrt(lsq_energy(x, y, z, *surf.knots) / len(x)) == pytest.approx(surf.metadata["rms_error"], rel=1e-8)
-    few = fit_surface(z[:3000], params=(x[:3000], y[:3000]), tolerance=tol)  # up to COARSE_POINTS: none
+    k = tolerance.COARSE_POINTS  # up to COARSE_POINTS: no coarse round
+    few = fit_surface(z[:k], params=(x[:k], y[:k]), tolerance=tol)
     assert not any("points" in r for r in few.metadata["tolerance"]["rounds"])
     weighted = fit_surface(z, params=(x, y), tolerance=tol, weights=np.full(len(x), 2.0))  # weights subsampled
     assert any("points" in r for r in weighted.metadata["tolerance"]["rounds"])
     assert weighted.metadata["tolerance"]["met"] and np.prod(weighted.size) == np.prod(surf.size)
+
+
+def test_each_null_vector_vanishes_exactly_on_the_splines_without_its_knot():
+    fine = np.r_[[0.0] * 4, 0.1, 0.3, 0.3, 0.55, 0.8, 0.81, [1.0] * 4]  # simple knots and a double one
+    xs, A = knot_removal._null_vectors(fine, 3)
+    x = np.linspace(0, 1, 301)
+    Bf = BSpline.design_matrix(x, fine, 3).toarray()
+    for col, x0 in enumerate(xs):
+        coarse = np.delete(fine, np.searchsorted(fine, x0))
+        # scipy's coarse B-splines in the fine basis (least squares, exact): a^T of each is 0, and a is not 0
+        T = np.linalg.lstsq(Bf, BSpline.design_matrix(x, coarse, 3).toarray(), rcond=None)[0]
+        assert np.abs(A[:, col] @ T).max() < 1e-12 * np.abs(A[:, col]).max() and np.abs(A[:, col]).max() > 0

@@ -37,7 +37,7 @@ from scipy.linalg import cho_factor, cho_solve, LinAlgError
 from .._blas import one_thread
 from ..learn.tensor import tensor_normal_equations
 
-__all__ = ["remove_knots", "insertion_matrix", "REMOVAL_LIMIT", "MARGIN"]
+__all__ = ["remove_knots", "removable", "insertion_matrix", "REMOVAL_LIMIT", "MARGIN"]
 
 #: Nets of more coefficients are not tried for removal.
 REMOVAL_LIMIT = 400
@@ -75,6 +75,11 @@ def insertion_matrix(coarse, fine, degree):
     return T
 
 
+def removable(n_coefficients):
+    """Whether a net of ``n_coefficients`` is tried for removal (at most :data:`REMOVAL_LIMIT`)."""
+    return n_coefficients <= REMOVAL_LIMIT
+
+
 def remove_knots(rows, values, weights, knots, degree, coefficients, fp, target, refine_t=True):
     """``(U, V, fp, removed)``: ``knots`` with knots taken away while the residual energy stays within ``target``.
 
@@ -83,81 +88,104 @@ def remove_knots(rows, values, weights, knots, degree, coefficients, fp, target,
     fit with them and ``fp`` its residual energy (weighted like ``weights``).
     """
     (U, V), (M, N) = knots, coefficients.shape[:2]
-    if M * N > REMOVAL_LIMIT:
+    if not removable(M * N):
         return U, V, fp, 0
     with one_thread():  # small dense products: threads only wait on each other
         G = tensor_normal_equations(rows[0], rows[1], values, weights).G.toarray()
-        return _greedy(G, coefficients.reshape(M * N, -1), knots, degree, fp, target, refine_t)
+        return _greedy(G, coefficients.reshape(M * N, -1), (U, V), degree, fp, target, refine_t)
 
 
 def _greedy(G, c, knots, degree, fp, target, refine_t):
-    """The removals of :func:`remove_knots`, from the normal matrix ``G`` and the fit ``c`` ``(M N, d)``."""
-    (U, V), Gc = knots, G @ c
-    M, N = (len(k) - p - 1 for k, p in zip(knots, degree))
-    allowed = (1 - MARGIN) * target - fp
-    hopeful = _hopeful(G, c.reshape(M, N, -1), knots, degree, allowed, refine_t)
-    current, maps, cost, removed = [U, V], [np.eye(M), np.eye(N)], 0.0, 0
-    while True:
-        best = None
-        for axis, candidate in ((a, k) for a, x in hopeful for k in _without(current[a], x)):
-            T1 = insertion_matrix(candidate, knots[axis], degree[axis])
-            T = np.kron(T1, maps[1]) if axis == 0 else np.kron(maps[0], T1)
-            extra = _extra_energy(G, Gc, c, T)
-            gone = maps[1 - axis].shape[1]  # one row (s) or column (t) of the net
-            if extra is not None and extra <= allowed and (best is None or (-gone, extra) < (-best[0], best[1])):
-                best = (gone, extra, axis, candidate, T1)
-        if best is None:
-            return current[0], current[1], fp + cost, removed
-        _, cost, axis, current[axis], maps[axis] = best
-        removed += 1
+    """The removals of :func:`remove_knots`, from the normal matrix ``G`` and the fit ``c`` ``(M N, d)``.
 
-
-def _hopeful(G, C, knots, degree, allowed, refine_t):
-    """``[(axis, x), ...]``: the knots whose removal alone costs at most ``allowed`` (:func:`_single_costs`);
-    with other knots gone too a removal can only cost more, so no other knot is ever tried."""
-    return [(axis, x) for axis, x, cost in _single_costs(G, C, knots, degree, refine_t) if cost <= allowed]
-
-
-def _single_costs(G, C, knots, degree, refine_t):
-    """``[(axis, x, extra energy), ...]`` of taking each interior knot away alone (``C`` ``(M, N, d)``).
-
-    Alone, taking ``x`` away constrains the fine coefficients by ``a^T C = 0``
-    along its direction (``a`` spans the left null space of the insertion
-    matrix), which costs ``v^T S^{-1} v`` with ``v = a^T C`` and ``S`` the
-    constraint's block of ``G^{-1}`` (all candidates of a direction at once).
+    Each step prices every single removal from the current knots at once
+    (:func:`_single_costs`), takes the best, and carries the normal equations
+    into the smaller space (``T^T G T``, ``T^T h``): the fit there is again a
+    least-squares fit, so the next step's prices are exact too.
     """
+    current, h, removed, nulls = list(knots), G @ c, 0, {}
+    while True:
+        shape = tuple(len(k) - p - 1 for k, p in zip(current, degree))
+        best = None
+        for axis, x, cost in _single_costs(G, h, current, degree, refine_t, nulls):
+            gone = shape[1 - axis]  # one row (s) or column (t) of the net
+            if fp + cost <= (1 - MARGIN) * target and (best is None or (-gone, cost) < (-best[0], best[1])):
+                best = (gone, cost, axis, x)
+        if best is None:
+            return current[0], current[1], fp, removed
+        _, cost, axis, x = best
+        (smaller,) = _without(current[axis], x)
+        T1 = insertion_matrix(smaller, current[axis], degree[axis])
+        T = np.kron(T1, np.eye(shape[1])) if axis == 0 else np.kron(np.eye(shape[0]), T1)
+        G, h, fp, removed = T.T @ G @ T, T.T @ h, fp + cost, removed + 1
+        current[axis] = smaller
+
+
+def _single_costs(G, h, knots, degree, refine_t, nulls):
+    """``[(axis, x, extra energy), ...]`` of taking each interior knot away alone, from the normal
+    equations ``G c = h`` of the least-squares fit with ``knots``.
+
+    Taking ``x`` away constrains the coefficients ``C`` ``(M, N, d)`` by
+    ``a^T C = 0`` along its direction (``a`` spans the left null space of the
+    insertion matrix): the least-squares fit under it costs ``v^T S^{-1} v``
+    more, ``v = a^T C`` and ``S`` the constraint's block of ``G^{-1}`` (all
+    candidates of a direction at once).
+    """
+    M, N = (len(k) - p - 1 for k, p in zip(knots, degree))
     try:
-        H = cho_solve(cho_factor(G), np.eye(len(G))).reshape(C.shape[0], C.shape[1], C.shape[0], C.shape[1])
+        factor = cho_factor(G)
     except LinAlgError:
         return []
+    C = cho_solve(factor, h).reshape(M, N, -1)
+    H = cho_solve(factor, np.eye(len(G))).reshape(M, N, M, N)
     out = []
     for axis in (0, 1) if refine_t else (0,):
-        xs = np.unique(knots[axis][degree[axis] + 1: len(knots[axis]) - degree[axis] - 1])
+        key = (axis, knots[axis].tobytes())  # ``nulls``: a direction whose knots stayed keeps its vectors
+        if key not in nulls:
+            nulls[key] = _null_vectors(knots[axis], degree[axis])
+        xs, A = nulls[key]
         if not len(xs):
             continue
-        T = np.stack([insertion_matrix(k, knots[axis], degree[axis]) for x in xs for k in _without(knots[axis], x)])
-        A = np.linalg.svd(T)[0][:, :, -1].T  # (M or N, candidates): each removal's one null vector
-        if axis == 0:
-            v, S = np.einsum("ia,ijd->ajd", A, C), np.einsum("ia,ijkl,ka->ajl", A, H, A)
+        pairs = (A.T[:, :, None] * A.T[:, None, :]).reshape(len(xs), -1)  # a_i a_k of each candidate
+        if axis == 0:  # S_a = sum_ik a_i a_k H[i, :, k, :]
+            v, S = np.einsum("ia,ijd->ajd", A, C), pairs @ H.transpose(0, 2, 1, 3).reshape(M * M, N * N)
         else:
-            v, S = np.einsum("ja,ijd->aid", A, C), np.einsum("ja,ijkl,la->aik", A, H, A)
-        cost = np.einsum("ajd,ajd->a", v, np.linalg.solve(S, v))
+            v, S = np.einsum("ja,ijd->aid", A, C), pairs @ H.transpose(1, 3, 0, 2).reshape(N * N, M * M)
+        n = v.shape[1]
+        cost = np.einsum("ajd,ajd->a", v, np.linalg.solve(S.reshape(len(xs), n, n), v))
         out += [(axis, x, extra) for x, extra in zip(xs.tolist(), cost.tolist())]
     return out
+
+
+def _null_vectors(knots, degree):
+    """``(xs, A)``: the distinct interior knots and, per column, the vector ``a`` whose constraint
+    ``a^T c = 0`` takes that knot away (the left null space of its insertion matrix).
+
+    For a simple knot ``x = t[r]``, ``a^T c`` is the jump of the spline's
+    ``degree``-th derivative at ``x`` (zero exactly where the knot can go): the
+    ``B_i``, ``r - degree - 1 <= i <= r``, jump by ``(t[i + degree + 1] - t[i]) /
+    prod_j (x - t[j])`` (``j`` over ``B_i``'s other knots, up to a common
+    factor), the divided-difference form of a B-spline; a knot of higher
+    multiplicity takes the null vector of its insertion matrix (an SVD).
+    """
+    p, t = degree, np.asarray(knots, dtype=float)
+    xs = np.unique(t[p + 1: len(t) - p - 1])
+    A = np.zeros((len(t) - p - 1, len(xs)))
+    for col, x in enumerate(xs):
+        r, count = int(np.searchsorted(t, x, "left")), int(np.count_nonzero(t == x))
+        if count == 1:
+            i = np.arange(r - p - 1, r + 1)
+            gaps = x - t[i[:, None] + np.arange(p + 2)]
+            gaps[gaps == 0.0] = 1.0  # B_i's own knot x left out of the product
+            a = (t[i + p + 1] - t[i]) / gaps.prod(axis=1)
+            A[i, col] = a / np.abs(a).max()
+        else:
+            (smaller,) = _without(t, x)
+            A[:, col] = np.linalg.svd(insertion_matrix(smaller, t, p))[0][:, -1]
+    return xs, A
 
 
 def _without(knots, x):
     """The knot vector with one copy of ``x`` taken away (none where ``x`` is not in it)."""
     at = int(np.searchsorted(knots, x, "left"))
     return [np.delete(knots, at)] if at < len(knots) and knots[at] == x else []
-
-
-def _extra_energy(G, Gc, c, T):
-    """``min_c' (c - T c')^T G (c - T c')`` (None where ``T^T G T`` is not positive definite)."""
-    GT = G @ T
-    try:
-        factor = cho_factor(T.T @ GT)
-    except LinAlgError:
-        return None
-    d = c - T @ cho_solve(factor, T.T @ Gc)
-    return float(np.sum(d * (G @ d)))

@@ -106,12 +106,13 @@ Examples
 (True, 4)
 """
 
+import contextlib
 from dataclasses import replace
 
 import numpy as np
 from scipy.interpolate import BSpline
 
-from .._blas import blas_threads
+from .._blas import blas_threads, one_thread
 from .._validation import MAX_BASIS, check_choice, check_int
 from ..bases.bspline_kernels import SplineRows
 from ..errors import (DataError, FuncNetError, ParameterError, SingularSystemError, ToleranceError,
@@ -121,7 +122,7 @@ from . import curve as curve_module
 from .bspline_surface import BSplineSurface, _degree_pair
 from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
-from .knot_removal import remove_knots
+from .knot_removal import removable, remove_knots
 from .knots import insert_knot, resolve_knots, split_point
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
@@ -139,7 +140,7 @@ NOISE_FACTOR = 0.5
 #: Refinement rounds at most, by default (each round is one fit).
 MAX_ROUNDS = 60
 #: Scattered points the first rounds run on at most (every k-th point: :func:`_coarse_rounds`) ...
-COARSE_POINTS = 5000
+COARSE_POINTS = 2000
 #: ... while their RMS error is above this many times the tolerance (an RMS distance), and
 COARSE_ABOVE = 2.0
 #: ... while they are at least this many to a coefficient.
@@ -369,45 +370,52 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     panels = PanelKnots((data.s, data.t)) if fixed and data.layout == "scattered" else None
     held = HeldRows((data.s, data.t), degree) if panels is not None else None
     distinct = (np.unique(data.s), np.unique(data.t))
-    if panels is not None and norm != "max":
-        U, V, nplus, fpold = _coarse_rounds(data, U, V, degree, measure, cap, refine_t, max_rounds - 1, rounds)
-    for _ in range(max_rounds - len(rounds)):
-        surf, data, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
-                                   grid=grid, rows=held)
-        error, fp, energy = measure.of_residual(R)
-        M, N = len(U) - p - 1, len(V) - q - 1
-        rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error})
-        if best is None or error < best[2]:
-            best = (surf, data, error, (U, V))
-        if measure.met(error):
-            if len(order) > 1:  # the round's knots in the order they were chosen: the fewest that do
-                best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
-                               method, rounds, grid, held)
-            break
-        if method == "plane":  # of this round's parameters (foot points move them)
-            distinct = (np.unique(data.s), np.unique(data.t))
-        last = (U, V)
-        if grid is not None:  # FITPACK's grid rule (fpregr): one direction a round
-            U, V, order, capped = _grid_insert(grid, rule, U, V, degree, data, R, measure, fp, energy,
-                                               distinct, cap, refine_t)
+    removes = panels is not None and norm != "max" and smoothing is None and curves is None
+    threads = contextlib.ExitStack()
+    if held is not None:  # the scattered rounds' small solves in one BLAS thread, set once (not a round)
+        threads.enter_context(one_thread())
+    with threads:
+        if panels is not None and norm != "max":
+            U, V, nplus, fpold = _coarse_rounds(data, U, V, degree, measure, cap, refine_t, max_rounds - 1, rounds)
+        for _ in range(max_rounds - len(rounds)):
+            surf, data, R = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
+                                       grid=grid, rows=held)
+            error, fp, energy = measure.of_residual(R)
+            M, N = len(U) - p - 1, len(V) - q - 1
+            rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error})
+            if best is None or error < best[2]:
+                best = (surf, data, error, (U, V))
+            if measure.met(error):
+                # the fewest of the round's knots that still meet it, by refits (knot removal, where it follows,
+                # prices every knot from one pass instead)
+                if len(order) > 1 and not (removes and removable(M * N)):
+                    best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
+                                   method, rounds, grid, held)
+                break
+            if method == "plane":  # of this round's parameters (foot points move them)
+                distinct = (np.unique(data.s), np.unique(data.t))
+            last = (U, V)
+            if grid is not None:  # FITPACK's grid rule (fpregr): one direction a round
+                U, V, order, capped = _grid_insert(grid, rule, U, V, degree, data, R, measure, fp, energy,
+                                                   distinct, cap, refine_t)
+            else:
+                nplus = 1 if refine_positions else _how_many(nplus, fp, fpold, measure.target)
+                fpold = fp
+                if panels is None:
+                    U, V, order, capped = _insert(U, V, degree, data, _weighted(R, measure), distinct, nplus,
+                                                  cap, refine_t)
+                else:  # FITPACK's rule for scattered points (fpsurf)
+                    U, V, order, capped = _scattered_insert(panels, U, V, degree, energy, nplus, cap, refine_t)
+            if not order:
+                _limit(rounds, best[2], measure, cap, data.n_points, "size" if capped else "data")
+                break
+            if refine_positions:
+                U, V = optimize_positions(data, U, V, degree, smoothing, roughness, refine_t)
         else:
-            nplus = 1 if refine_positions else _how_many(nplus, fp, fpold, measure.target)
-            fpold = fp
-            if panels is None:
-                U, V, order, capped = _insert(U, V, degree, data, _weighted(R, measure), distinct, nplus,
-                                              cap, refine_t)
-            else:  # FITPACK's rule for scattered points (fpsurf)
-                U, V, order, capped = _scattered_insert(panels, U, V, degree, energy, nplus, cap, refine_t)
-        if not order:
-            _limit(rounds, best[2], measure, cap, data.n_points, "size" if capped else "data")
-            break
-        if refine_positions:
-            U, V = optimize_positions(data, U, V, degree, smoothing, roughness, refine_t)
-    else:
-        _limit(rounds, best[2], measure, cap, data.n_points, "rounds")
-    surf, data, error, (U, V) = best
-    if panels is not None and norm != "max" and smoothing is None and curves is None and measure.met(error):
-        U, V, error = _removal(held, data, surf, measure, error, rounds, refine_t)
+            _limit(rounds, best[2], measure, cap, data.n_points, "rounds")
+        surf, data, error, (U, V) = best
+        if removes and measure.met(error):
+            U, V, error = _removal(held, data, surf, measure, error, rounds, refine_t)
     if method == "plane":
         data = replace(data, method=f"plane+foot-point({len(rounds)})")
         result = with_errors(surf, data)
@@ -612,8 +620,9 @@ def _plain_round(data, U, V, degree, held=None):
         rows = held.rows(0, U), held.rows(1, V)
     else:
         rows = SplineRows(data.s, U, degree[0]), SplineRows(data.t, V, degree[1])
+    threads = blas_threads((len(U) - degree[0] - 1) * (len(V) - degree[1] - 1), banded=True)  # as the learner
     try:
-        with blas_threads((len(U) - degree[0] - 1) * (len(V) - degree[1] - 1), banded=True):  # as the learner
+        with contextlib.nullcontext() if held is not None and not grid else threads:  # (refine holds one)
             if grid:
                 sol = solve_tensor_lstsq(*(r.matrix() for r in rows), data.values, grid=True, weights=data.weights)
             else:
