@@ -109,3 +109,9 @@ def test_each_null_vector_vanishes_exactly_on_the_splines_without_its_knot():
         # scipy's coarse B-splines in the fine basis (least squares, exact): a^T of each is 0, and a is not 0
         T = np.linalg.lstsq(Bf, BSpline.design_matrix(x, coarse, 3).toarray(), rcond=None)[0]
         assert np.abs(A[:, col] @ T).max() < 1e-12 * np.abs(A[:, col]).max() and np.abs(A[:, col]).max() > 0
+
+
+def test_the_summary_names_the_coarse_rounds_and_the_removal():
+    x, y, z = scattered(10_000, 0, 0.01)  # the case above: coarse rounds, then a removal
+    text = str(fit_surface(z, params=(x, y), tolerance=0.0105).summary())
+    assert "(on every k-th point: 2000)" in text and "knots removed)" in text
