@@ -165,9 +165,9 @@ def span_energies(u, energy, edges, span=None, split=True):
         ok = first < len(u)
         j, first = np.flatnonzero(ok) + 1, first[ok]
         own = span[first] == j  # in the span above that knot (else that span has no data)
-        half = 0.5 * energy[first[own]]
-        np.subtract.at(fpint, j[own], half)
-        np.add.at(fpint, j[own] - 1, half)
+        j, half = j[own], 0.5 * energy[first[own]]
+        fpint[j] -= half  # (each knot once: no repeated index)
+        fpint[j - 1] += half
     return fpint
 
 

@@ -61,7 +61,12 @@ and ``fpknot``'s spans):
 
 4. repeat from 2; once the tolerance holds, the last round's knots are cut
    to the shortest prefix (in their order) that still meets it, by bisection
-   (rounds marked ``"trim"``): FITPACK's count may overshoot.  So a grid
+   (rounds marked ``"trim"``): FITPACK's count may overshoot.  Scattered
+   points (least squares in the ``"rms"`` or ``"sse"`` norm) instead have
+   knots taken away again, any of them, each priced exactly from one pass
+   over the points (:mod:`funcnets.surface.knot_removal`; a round marked
+   ``"removed"``), and their first rounds run on every k-th point
+   (:func:`_coarse_rounds`; rounds marked ``"points"``).  So a grid
    gets at most FITPACK's coefficients (its knots are ``regrid``'s up to the
    trim), and scattered points, whose rounds take several knots at once,
    usually fewer than ``surfit``'s.  This is refinement where the error is,
@@ -85,7 +90,7 @@ fit stops with the best surface found and a
 optimum (:mod:`funcnets.surface.knot_positions`, free knots), one knot a
 round: for small knot counts.
 
-Not done: knot removal (Lyche and Morken 1988); streamed and Dask points (a
+Not done: knot removal on grids and for ``norm="max"``; streamed and Dask points (a
 tolerance fit needs the residual of every point each round, one more pass a
 round that is not written; :func:`funcnets.surface.fit_surface` refuses the
 combination); reuse of factorizations between the rounds of scattered points
