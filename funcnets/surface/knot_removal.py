@@ -1,0 +1,191 @@
+"""Knots taken away again after the rounds: fewer coefficients that still meet the tolerance.
+
+FITPACK only ever adds knots.  Once the rounds of a scattered fit to a
+tolerance meet it (:func:`funcnets.surface.tolerance.refine`), each interior
+knot is tried for removal (knot removal, Lyche and Morken 1988, who remove
+knots where the spline hardly changes; here the test is the exact residual).
+The spline space without a knot is a subspace of the space with it: its
+B-splines are the finer ones times the knot-insertion matrix ``T``
+(Boehm 1980; ``B_coarse = B_fine T``).  The least-squares fit ``c`` with the
+knots found has a residual orthogonal to its design ``A``, so the
+least-squares fit in the coarser space has the residual energy
+
+    ``fp' = fp + min_c' (c - T c')^T G (c - T c')``,  ``G = A^T W A``,
+
+exactly, with ``c' = (T^T G T)^{-1} T^T G c``.  One pass over the points for
+``G`` (:func:`funcnets.learn.tensor.tensor_normal_equations`, on the rows the
+rounds hold) prices every candidate with a small dense solve, no refit.  The
+knot that takes away the most coefficients (a knot in s takes one row of the
+net, ``N`` coefficients) while ``fp'`` stays within the target goes, the one
+of least ``fp'`` among equals; then the next, from the same ``G`` (every
+coarser space is a subspace of the first), until none can go.  The learner
+fits the knots left once, as it fits the rounds' knots.
+
+Only nets of at most :data:`REMOVAL_LIMIT` coefficients are tried (a
+candidate costs a dense Cholesky of the net's size).
+
+>>> import numpy as np
+>>> U = np.r_[0, 0, 0, 0, 0.5, 1, 1, 1, 1]
+>>> T = insertion_matrix(np.r_[0, 0, 0, 0, 1, 1, 1, 1.0], U, 3)   # the cubics in the cubic splines
+>>> T.shape, bool(np.allclose(T.sum(axis=1), 1.0))                 # partition of unity kept
+((5, 4), True)
+"""
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve, LinAlgError
+
+from .._blas import one_thread
+from ..learn.tensor import tensor_normal_equations
+
+__all__ = ["remove_knots", "removable", "insertion_matrix", "REMOVAL_LIMIT", "MARGIN"]
+
+#: Nets of more coefficients are not tried for removal.
+REMOVAL_LIMIT = 400
+#: A removal keeps ``fp'`` below ``(1 - MARGIN)`` times the target (rounding in ``G``).
+MARGIN = 1e-9
+
+
+def insertion_matrix(coarse, fine, degree):
+    """``T`` with ``B_coarse = B_fine T`` (``(M_fine, M_coarse)``): ``fine`` holds every knot of ``coarse``.
+
+    The product of one Boehm insertion (Boehm 1980) per knot of ``fine`` not in
+    ``coarse``: inserting ``x`` into ``t`` (``t[k] <= x < t[k + 1]``) keeps the
+    coefficients up to ``k - degree``, shifts those from ``k + 1`` on, and
+    mixes the ones between as ``a Q_i + (1 - a) Q_{i-1}``, ``a = (x - t[i]) /
+    (t[i + degree] - t[i])``.
+    """
+    t = np.asarray(coarse, dtype=float)
+    T = np.eye(len(t) - degree - 1)
+    extra = list(fine)
+    for x in t:
+        extra.remove(x)
+    for x in extra:
+        k = int(np.searchsorted(t, x, "right")) - 1
+        step = np.zeros((len(t) - degree, len(t) - degree - 1))
+        i = np.arange(len(t) - degree)
+        keep, mix = i <= k - degree, (i > k - degree) & (i <= k)
+        step[i[keep], i[keep]] = 1.0
+        step[i[i > k], i[i > k] - 1] = 1.0
+        j = i[mix]
+        a = (x - t[j]) / (t[j + degree] - t[j])
+        step[j, j] = a
+        step[j, j - 1] = 1.0 - a
+        T = step @ T
+        t = np.insert(t, k + 1, x)
+    return T
+
+
+def removable(n_coefficients):
+    """Whether a net of ``n_coefficients`` is tried for removal (at most :data:`REMOVAL_LIMIT`)."""
+    return n_coefficients <= REMOVAL_LIMIT
+
+
+def remove_knots(rows, values, weights, knots, degree, coefficients, fp, target, refine_t=True):
+    """``(U, V, fp, removed)``: ``knots`` with knots taken away while the residual energy stays within ``target``.
+
+    ``rows`` the two directions' :class:`~funcnets.bases.bspline_kernels.SplineRows`
+    for ``knots`` at the points, ``coefficients`` ``(M, N, d)`` the least-squares
+    fit with them and ``fp`` its residual energy (weighted like ``weights``).
+    """
+    (U, V), (M, N) = knots, coefficients.shape[:2]
+    if not removable(M * N):
+        return U, V, fp, 0
+    with one_thread():  # small dense products: threads only wait on each other
+        G = tensor_normal_equations(rows[0], rows[1], values, weights).G.toarray()
+        return _greedy(G, coefficients.reshape(M * N, -1), (U, V), degree, fp, target, refine_t)
+
+
+def _greedy(G, c, knots, degree, fp, target, refine_t):
+    """The removals of :func:`remove_knots`, from the normal matrix ``G`` and the fit ``c`` ``(M N, d)``.
+
+    Each step prices every single removal from the current knots at once
+    (:func:`_single_costs`), takes the best, and carries the normal equations
+    into the smaller space (``T^T G T``, ``T^T h``): the fit there is again a
+    least-squares fit, so the next step's prices are exact too.
+    """
+    current, h, removed, nulls = list(knots), G @ c, 0, {}
+    while True:
+        shape = tuple(len(k) - p - 1 for k, p in zip(current, degree))
+        best = None
+        for axis, x, cost in _single_costs(G, h, current, degree, refine_t, nulls):
+            gone = shape[1 - axis]  # one row (s) or column (t) of the net
+            if fp + cost <= (1 - MARGIN) * target and (best is None or (-gone, cost) < (-best[0], best[1])):
+                best = (gone, cost, axis, x)
+        if best is None:
+            return current[0], current[1], fp, removed
+        _, cost, axis, x = best
+        (smaller,) = _without(current[axis], x)
+        T1 = insertion_matrix(smaller, current[axis], degree[axis])
+        T = np.kron(T1, np.eye(shape[1])) if axis == 0 else np.kron(np.eye(shape[0]), T1)
+        G, h, fp, removed = T.T @ G @ T, T.T @ h, fp + cost, removed + 1
+        current[axis] = smaller
+
+
+def _single_costs(G, h, knots, degree, refine_t, nulls):
+    """``[(axis, x, extra energy), ...]`` of taking each interior knot away alone, from the normal
+    equations ``G c = h`` of the least-squares fit with ``knots``.
+
+    Taking ``x`` away constrains the coefficients ``C`` ``(M, N, d)`` by
+    ``a^T C = 0`` along its direction (``a`` spans the left null space of the
+    insertion matrix): the least-squares fit under it costs ``v^T S^{-1} v``
+    more, ``v = a^T C`` and ``S`` the constraint's block of ``G^{-1}`` (all
+    candidates of a direction at once).
+    """
+    M, N = (len(k) - p - 1 for k, p in zip(knots, degree))
+    try:
+        factor = cho_factor(G)
+    except LinAlgError:
+        return []
+    C = cho_solve(factor, h).reshape(M, N, -1)
+    H = cho_solve(factor, np.eye(len(G))).reshape(M, N, M, N)
+    out = []
+    for axis in (0, 1) if refine_t else (0,):
+        key = (axis, knots[axis].tobytes())  # ``nulls``: a direction whose knots stayed keeps its vectors
+        if key not in nulls:
+            nulls[key] = _null_vectors(knots[axis], degree[axis])
+        xs, A = nulls[key]
+        if not len(xs):
+            continue
+        pairs = (A.T[:, :, None] * A.T[:, None, :]).reshape(len(xs), -1)  # a_i a_k of each candidate
+        if axis == 0:  # S_a = sum_ik a_i a_k H[i, :, k, :]
+            v, S = np.einsum("ia,ijd->ajd", A, C), pairs @ H.transpose(0, 2, 1, 3).reshape(M * M, N * N)
+        else:
+            v, S = np.einsum("ja,ijd->aid", A, C), pairs @ H.transpose(1, 3, 0, 2).reshape(N * N, M * M)
+        n = v.shape[1]
+        cost = np.einsum("ajd,ajd->a", v, np.linalg.solve(S.reshape(len(xs), n, n), v))
+        out += [(axis, x, extra) for x, extra in zip(xs.tolist(), cost.tolist())]
+    return out
+
+
+def _null_vectors(knots, degree):
+    """``(xs, A)``: the distinct interior knots and, per column, the vector ``a`` whose constraint
+    ``a^T c = 0`` takes that knot away (the left null space of its insertion matrix).
+
+    For a simple knot ``x = t[r]``, ``a^T c`` is the jump of the spline's
+    ``degree``-th derivative at ``x`` (zero exactly where the knot can go): the
+    ``B_i``, ``r - degree - 1 <= i <= r``, jump by ``(t[i + degree + 1] - t[i]) /
+    prod_j (x - t[j])`` (``j`` over ``B_i``'s other knots, up to a common
+    factor), the divided-difference form of a B-spline; a knot of higher
+    multiplicity takes the null vector of its insertion matrix (an SVD).
+    """
+    p, t = degree, np.asarray(knots, dtype=float)
+    xs = np.unique(t[p + 1: len(t) - p - 1])
+    A = np.zeros((len(t) - p - 1, len(xs)))
+    for col, x in enumerate(xs):
+        r, count = int(np.searchsorted(t, x, "left")), int(np.count_nonzero(t == x))
+        if count == 1:
+            i = np.arange(r - p - 1, r + 1)
+            gaps = x - t[i[:, None] + np.arange(p + 2)]
+            gaps[gaps == 0.0] = 1.0  # B_i's own knot x left out of the product
+            a = (t[i + p + 1] - t[i]) / gaps.prod(axis=1)
+            A[i, col] = a / np.abs(a).max()
+        else:
+            (smaller,) = _without(t, x)
+            A[:, col] = np.linalg.svd(insertion_matrix(smaller, t, p))[0][:, -1]
+    return xs, A
+
+
+def _without(knots, x):
+    """The knot vector with one copy of ``x`` taken away (none where ``x`` is not in it)."""
+    at = int(np.searchsorted(knots, x, "left"))
+    return [np.delete(knots, at)] if at < len(knots) and knots[at] == x else []
