@@ -31,12 +31,14 @@ def rng():
 
 
 class TestGrid:
-    @pytest.mark.parametrize("path", ["qr", "cholesky"])
+    @pytest.mark.parametrize("path", ["qr", "cholesky", "cholesky+refined"])
     def test_equals_dense_kronecker_lstsq(self, rng, monkeypatch, path):
-        # the Cholesky path is taken for well-conditioned directions (cond(Bs) cond(Bt) <= REFINE_ABOVE)
-        import funcnets.learn.tensor._solve as tensor
+        # the normal equations for well-conditioned directions (cond(Bs) cond(Bt) <= REFINE_ABOVE),
+        # refined up to NORMAL_LIMIT, QR beyond: each path forced by its thresholds
+        import funcnets.learn.tensor._grid as grid
 
-        monkeypatch.setattr(tensor, "REFINE_ABOVE", 0.0 if path == "qr" else np.inf)
+        monkeypatch.setattr(grid, "REFINE_ABOVE", np.inf if path == "cholesky" else 0.0)
+        monkeypatch.setattr(grid, "NORMAL_LIMIT", 0.0 if path == "qr" else np.inf)
         s, t = np.sort(rng.random(23)), np.sort(rng.random(17))
         Bs, Bt = dm(s, 7), dm(t, 5, p=2)
         Z = rng.standard_normal((23, 17))

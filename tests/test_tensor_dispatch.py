@@ -74,14 +74,21 @@ def test_grid_unweighted_takes_the_separable_path_and_gives_dense_lstsq():
     np.testing.assert_allclose(_coefficients(sol), oracle, atol=1e-9)
 
 
-def test_an_ill_conditioned_grid_goes_to_grid_qr_with_the_lstsq_answer():
+@pytest.mark.parametrize("normal_limit", [None, 1e3])
+def test_an_ill_conditioned_grid_is_refined_or_goes_to_grid_qr_with_the_lstsq_answer(monkeypatch, normal_limit):
+    """cond(Bs) cond(Bt) about 5e4: above REFINE_ABOVE the normal equations take one refinement step
+    on the exact residual; above NORMAL_LIMIT (lowered here to force it) one QR per direction."""
+    import funcnets.learn.tensor._grid as grid
+
+    if normal_limit is not None:
+        monkeypatch.setattr(grid, "NORMAL_LIMIT", normal_limit)
     rng = np.random.default_rng(2)
     s = np.r_[rng.random(30) * 0.3, 0.99, 1.0]  # the last span sees two grid lines: cond(Bs) is large
     t = np.linspace(0, 1, 15)
     Bs, Bt = _design(np.sort(s)), _design(t)
     Z = rng.standard_normal((len(s), len(t)))
     sol = solve_tensor_lstsq(Bs, Bt, Z, grid=True)
-    assert sol.method == "grid-qr"
+    assert sol.method == ("grid-cholesky+refined" if normal_limit is None else "grid-qr")
     oracle = _lstsq(_grid_design(Bs, Bt), Z.ravel())
     np.testing.assert_allclose(_coefficients(sol)[:, 0], oracle, rtol=1e-7, atol=1e-7 * np.max(np.abs(oracle)))
 

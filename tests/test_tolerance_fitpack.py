@@ -9,7 +9,7 @@ from scipy.interpolate import BSpline, RectBivariateSpline, SmoothBivariateSplin
 
 from funcnets.surface import fit_surface
 from funcnets.surface.problem import prepare_data
-from funcnets.surface.tolerance_grid import GridRounds, _Direction
+from funcnets.surface.tolerance_grid import GridRounds, _factor
 from funcnets.surface.tolerance_scattered import PanelKnots
 
 
@@ -83,7 +83,7 @@ def test_a_grid_direction_condition_is_the_tensor_paths_estimate(interior):
     within the estimate's factor 3 of numpy's exact value and never above it."""
     p = np.sort(np.random.default_rng(interior).uniform(0, 1, 200))
     knots = np.r_[[0.0] * 4, np.linspace(0, 1, interior + 2)[1:-1], [1.0] * 4]
-    direction = _Direction(p, knots, 3)
+    direction = _factor(p, knots, 3)
     B = direction.B.toarray()
     exact = np.sqrt(np.linalg.cond(B.T @ B, 1))
     assert exact / np.sqrt(3) <= direction.condition <= exact * (1 + 1e-9)

@@ -8,13 +8,13 @@ a sweep does each half once per size instead of once per cell:
 - **design matrices**: ``B_M(s)`` once per M, ``B_N(t)`` once per N (and the
   rows of every cross-validation fold cut from them once);
 - **grids** (unweighted): the least-squares solution is separable,
-  ``C = R_M^-1 (Q_M^T Z Q_N) R_N^-T`` with the thin QR factorizations
-  ``B_M = Q_M R_M`` and ``B_N = Q_N R_N`` (the ``"grid-qr"`` path of
+  ``C = G_M^-1 B_M^T Z B_N G_N^-1`` with ``G = B^T B`` (the ``"grid"`` path of
   :mod:`funcnets.learn.tensor`, whose :class:`~funcnets.learn.tensor.GridFactor`
-  and :func:`~funcnets.learn.tensor.solve_grid_factors` the sweep uses).  The
-  sweep factorizes each ``B_M`` and ``B_N`` once and projects the data once
-  per M (``Q_M^T Z``); a cell is then one product with ``Q_N``, two
-  triangular solves and its residual:
+  and one separable solve, :func:`~funcnets.learn.tensor._grid.solve_grid`, the
+  sweep uses: refined or by QR where the engine's solve is).  The sweep
+  factorizes each ``B_M`` and ``B_N`` once and solves the data in s once per M
+  (``G_M^-1 B_M^T Z``, :meth:`~funcnets.learn.tensor.GridFactor.half`); a cell
+  is then one product with ``B_N``, one solve with ``G_N`` and its residual:
   ``M + N`` one-dimensional problems for the whole ``M x N`` table, not
   ``M x N`` two-dimensional ones;
 - **cross-validation** (and scattered or weighted data): the normal
@@ -50,8 +50,8 @@ import scipy.sparse as sp
 
 from .. import bases
 from ..errors import FuncNetError, SingularSystemError
-from ..learn.tensor import (ErrorStats, GridFactor, predict_tensor, solve_grid_factors, solve_tensor_normal,
-                            tensor_normal_equations)
+from ..learn.tensor import ErrorStats, GridFactor, predict_tensor, solve_tensor_normal, tensor_normal_equations
+from ..learn.tensor._grid import solve_grid
 from .api import SurfaceData, _fit, _knot_specs
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
@@ -81,7 +81,7 @@ class Cell:
 
 
 class _Side:
-    """One direction at one size: knots, basis, design matrix (and its QR, made when needed).
+    """One direction at one size: knots, basis, design matrix (and its factor, made when needed).
 
     ``problem`` says why the engine would raise for this direction alone (fewer
     control points than the degree needs, knots it cannot resolve, a basis
@@ -89,8 +89,8 @@ class _Side:
     """
 
     def __init__(self, params, spec, n_basis, degree, direction):
-        self.n_basis, self.problem, self._qr = n_basis, None, None
-        self.projection, self.parts = None, {}  # made by the sweep when it needs them
+        self.n_basis, self.problem, self._factor = n_basis, None, None
+        self.half, self.parts = None, {}  # made by the sweep when it needs them
         if n_basis < degree + 1:
             self.problem = "too few control points for the degree"  # the engine's ParameterError
             return
@@ -103,9 +103,10 @@ class _Side:
             self.problem = err
 
     def nbytes(self):
-        """Memory held by the side's matrices (design matrices, their parts, the QR)."""
-        factor = () if self._qr is None else (self._qr.B, self._qr.Q, self._qr.R)
-        arrays = [getattr(self, "B", None), self.projection, *self.parts.values(), *factor]
+        """Memory held by the side's matrices (design matrices, their parts, the factor's design and QR)."""
+        f = self._factor
+        factor = () if f is None else (f.B, *(() if f._qr is None else f._qr[:2]))
+        arrays = [getattr(self, "B", None), self.half, *self.parts.values(), *factor]
         total = 0
         for a in arrays:
             if sp.issparse(a):
@@ -114,11 +115,11 @@ class _Side:
                 total += a.nbytes
         return total
 
-    def qr(self):
+    def factor(self):
         """The direction's :class:`~funcnets.learn.tensor.GridFactor`, made once."""
-        if self._qr is None:
-            self._qr = GridFactor(self.B)
-        return self._qr
+        if self._factor is None:
+            self._factor = GridFactor(self.B)
+        return self._factor
 
 
 class SizeSweep:
@@ -155,7 +156,7 @@ class SizeSweep:
         for f in range(self._n_folds):
             self._rows["fold", f] = np.flatnonzero(folds == f)
             self._rows["train", f] = np.flatnonzero(folds != f)
-        self._normals, self._buffers = {}, None
+        self._normals = {}
 
     # -- the two directions, once per size --------------------------------------------------
     def side(self, direction, n_basis, degree):
@@ -228,41 +229,24 @@ class SizeSweep:
 
     def _grid_cell(self, M, N, degree, side_s, side_t):
         """The separable grid solve (as the engine's grid solver), from the shared halves."""
-        C = solve_grid_factors(side_s.qr(), side_t.qr(), self.data.values, projected=self._projection(side_s))
-        if C is None:
+        sol = solve_grid(side_s.factor(), side_t.factor(), self.data.values, half=(0, lambda: self._half(side_s)))
+        if sol is None:
             return None
-        mean, rms = self._grid_errors(side_s.B, side_t.B, C)
+        C = sol.coefficients
+        mean, rms = self._grid_errors(sol.residual)
         return Cell((M, N), degree, mean, rms, coefficients=C, knots=(side_s.knots, side_t.knots))
 
-    def _grid_errors(self, Bs, Bt, C):
-        """Mean and RMS distance of the grid from ``Bs C Bt^T`` (sparse products, per coordinate).
+    def _grid_errors(self, R):
+        """Mean and RMS distance of the grid from the surface, from its residual ``R`` (n_s, n_t, d)."""
+        squares = np.square(R[..., 0]) if R.shape[2] == 1 else np.einsum("abd,abd->ab", R, R)
+        n = squares.size
+        return float(np.sum(np.sqrt(squares)) / n), float(np.sqrt(np.sum(squares) / n))
 
-        The residuals go into arrays kept by the sweep: a fresh (n_s, n_t) array per cell and
-        operation would cost more in page faults than the arithmetic on it."""
-        Z = self.data.values
-        n_s, n_t, d = Z.shape
-        if self._buffers is None:
-            self._buffers = np.empty((2, n_s, n_t))
-        r, squares = self._buffers
-        for k in range(d):
-            np.subtract(Z[:, :, k], (Bt @ (Bs @ C[:, :, k]).T).T, out=r)
-            if k == 0:
-                np.multiply(r, r, out=squares)
-            else:
-                squares += r * r
-        n = n_s * n_t
-        total = float(np.sum(squares))
-        if d == 1:
-            dist = np.abs(r, out=r)
-        else:
-            dist = np.sqrt(squares, out=r)
-        return float(np.sum(dist) / n), float(np.sqrt(total / n))
-
-    def _projection(self, side_s):
-        """``Q_M^T Z`` (M, n_t * d), once per size in s."""
-        if side_s.projection is None:
-            side_s.projection = side_s.qr().project(self.data.values)
-        return side_s.projection
+    def _half(self, side_s):
+        """``G_M^-1 B_M^T Z`` (M, n_t, d), once per size in s."""
+        if side_s.half is None:
+            side_s.half = side_s.factor().half(self.data.values, 0)
+        return side_s.half
 
     def _normal_cell(self, M, N, degree, side_s, side_t):
         """Scattered (or weighted grid) data: the normal equations, summed over the folds."""

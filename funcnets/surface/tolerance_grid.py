@@ -4,18 +4,17 @@
 two pieces here:
 
 :class:`GridRounds`
-    The least-squares surface of given knots on the grid.  On a grid the
-    tensor design is the Kronecker product ``Bs (x) Bt``, and the solution is
-    separable, ``C = Gs^-1 Bs^T Z Bt Gt^-1`` with ``Gs = Bs^T Bs`` and
-    ``Gt = Bt^T Bt`` (the ``"grid-cholesky"`` path of
-    :func:`~funcnets.learn.tensor.solve_tensor_lstsq`, every product with a
-    design matrix sparse, each ``G`` banded).  A round changes the knots of one
-    direction only (:class:`GridRule`), so each direction's design matrix and
-    banded Cholesky factor (LAPACK ``pbtrf``) are kept per knot vector, and so
-    are the data solved in one direction, ``Z Bt Gt^-1`` (``Gs^-1 Bs^T Z``),
-    while the t (s) knots stay: a round factorizes one direction and takes one
-    banded solve, two where the refined direction switches.  The residual at
-    the grid is formed from the same products.
+    The least-squares surface of given knots on the grid, by the tensor
+    path's one separable solve (:func:`~funcnets.learn.tensor._grid.solve_grid`
+    on one :class:`~funcnets.learn.tensor.GridFactor` per direction:
+    ``C = Gs^-1 Bs^T Z Bt Gt^-1`` with ``Gs = Bs^T Bs`` and ``Gt = Bt^T Bt``,
+    every product with a design matrix sparse).  A round changes the knots of
+    one direction only (:class:`GridRule`), so each direction's factor is kept
+    per knot vector, and so are the data solved in one direction,
+    ``Z Bt Gt^-1`` (``Gs^-1 Bs^T Z``), while the t (s) knots stay: a round
+    factorizes one direction and takes one solve, two where the refined
+    direction switches.  The residual at the grid is formed from the same
+    products.
 :class:`GridRule`
     FITPACK's choice of knots on a grid (Dierckx 1993, *Curve and Surface
     Fitting with Splines*, Sec. 5.3; routine ``fpregr`` of ``regrid``, which
@@ -49,16 +48,13 @@ round (``tests/test_tolerance_fitpack.py`` checks the knots against
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import lapack
 
 from ..bases.bspline_kernels import basis_rows
-from ..learn.solution import NORMAL_LIMIT
-from ..learn.tensor._equations import inverse_norm
-from .curve_refine import GramBand, distinct_knots, fitpack_count, fitpack_knots, span_energies
+from ..learn.tensor import GridFactor
+from ..learn.tensor._grid import solve_grid, solve_s, solve_t, times_s, times_t
+from .curve_refine import distinct_knots, fitpack_count, fitpack_knots, span_energies
 
 __all__ = ["GridRounds", "GridRule", "REDUCIBLE", "USEFUL"]
-
-_PBTRF, _PBTRS = lapack.get_lapack_funcs(("pbtrf", "pbtrs"), (np.empty(1),))
 
 #: A direction whose knots could lower the residual energy by at most this fraction of it gets none.
 REDUCIBLE = 1e-9
@@ -66,30 +62,12 @@ REDUCIBLE = 1e-9
 USEFUL = 1e-3
 
 
-class _Direction:
-    """One direction of the grid: its design matrix ``B`` (sparse), ``B^T``, the banded Cholesky factor
-    of ``B^T B`` (LAPACK ``pbtrf``, ``degree`` bands) and an estimate of ``cond(B)``."""
-
-    def __init__(self, params, knots, degree):
-        first, values = basis_rows(params, knots, degree)
-        n, k, M = len(first), degree + 1, len(knots) - degree - 1
-        columns = (first[:, None] + np.arange(k)).ravel()
-        self.B = sp.csr_array((values.ravel(), columns, np.arange(0, n * k + 1, k)), shape=(n, M))
-        self.BT = self.B.T  # CSC: products with it run in compiled code as CSR ones do
-        self.band, info = _PBTRF(GramBand(degree)(first, values, M))
-        self.condition = self._condition(values, columns, M) if info == 0 else np.inf
-
-    def solve(self, rhs):
-        """``(B^T B)^-1 rhs`` for ``rhs`` ``(M, r)``."""
-        out, _ = _PBTRS(self.band, rhs)
-        return out
-
-    def _condition(self, values, columns, M):
-        """``cond(B)`` as ``sqrt(cond_1(B^T B))``: ``||B^T B||_1`` its largest column sum (B is
-        nonnegative and its rows sum to 1, so the column sums of ``B``), ``||(B^T B)^-1||_1`` by the
-        tensor path's estimate (:func:`~funcnets.learn.tensor._equations.inverse_norm`)."""
-        top = float(np.bincount(columns, values.ravel(), minlength=M).max())
-        return float(np.sqrt(top * inverse_norm(lambda b: self.solve(b[:, None])[:, 0], M)))
+def _factor(params, knots, degree):
+    """The tensor path's :class:`~funcnets.learn.tensor.GridFactor` of one direction's knots."""
+    first, values = basis_rows(params, knots, degree)
+    n, k, M = len(first), degree + 1, len(knots) - degree - 1
+    columns = (first[:, None] + np.arange(k)).ravel()
+    return GridFactor(sp.csr_array((values.ravel(), columns, np.arange(0, n * k + 1, k)), shape=(n, M)))
 
 
 class GridRounds:
@@ -113,37 +91,33 @@ class GridRounds:
     def __init__(self, data, degree):
         self.Z = data.values
         self.params, self.degree = (data.s, data.t), degree
-        self._factors = ({}, {})  # per direction: knot vector (bytes) -> _Direction
+        self._factors = ({}, {})  # per direction: knot vector (bytes) -> GridFactor
         self._products = ({}, {})  # per direction: its knots -> the data solved in that direction
 
     def direction(self, axis, knots):
-        """The :class:`_Direction` of ``knots`` in direction ``axis`` (kept per knot vector)."""
+        """The :class:`~funcnets.learn.tensor.GridFactor` of ``knots`` in direction ``axis`` (kept per
+        knot vector)."""
         cache, key = self._factors[axis], np.asarray(knots).tobytes()
         if key not in cache:
             if len(cache) > 8:  # the rounds move forward: old knot vectors are not asked again
                 cache.pop(next(iter(cache)))
-            cache[key] = _Direction(self.params[axis], knots, self.degree[axis])
+            cache[key] = _factor(self.params[axis], knots, self.degree[axis])
         return cache[key]
 
-    def _product(self, axis, knots):
-        """``Gs^-1 Bs^T Z`` ``(M, n_t, d)`` (axis 0) or ``Z Bt Gt^-1`` ``(n_s, N, d)`` (axis 1): the data
-        solved in one direction, kept while that direction's knots stay."""
+    def _half(self, axis, knots):
+        """``Gs^-1 Bs^T Z`` (axis 0) or ``Z Bt Gt^-1`` (axis 1): the data solved in one
+        direction (:meth:`~funcnets.learn.tensor.GridFactor.half`), kept while that direction's knots stay."""
         cache, key = self._products[axis], np.asarray(knots).tobytes()
         if key not in cache:
             cache.clear()  # one per direction: the other direction's rounds reuse it
-            f = self.direction(axis, knots)
-            cache[key] = _solve_s(f, _times_s(f.BT, self.Z)) if axis == 0 else _solve_t(_times_t(self.Z, f.BT), f)
+            cache[key] = self.direction(axis, knots).half(self.Z, axis)
         return cache[key]
 
     def fit(self, U, V):
         fs, ft = self.direction(0, U), self.direction(1, V)
-        if not fs.condition * ft.condition <= NORMAL_LIMIT:
-            return None
-        if np.asarray(V).tobytes() in self._products[1]:  # the t knots stayed: Gs^-1 Bs^T (Z Bt Gt^-1)
-            C = _solve_s(fs, _times_s(fs.BT, self._product(1, V)))
-        else:  # the s knots stayed (or neither is known): (Gs^-1 Bs^T Z) Bt Gt^-1
-            C = _solve_t(_times_t(self._product(0, U), ft.BT), ft)
-        return C, self.Z - _times_t(_times_s(fs.B, C), ft.B)
+        stayed = 1 if np.asarray(V).tobytes() in self._products[1] else 0  # the t knots stayed, or the s knots
+        sol = solve_grid(fs, ft, self.Z, refine=False, half=(stayed, lambda: self._half(stayed, V if stayed else U)))
+        return None if sol is None else (sol.coefficients, sol.residual)
 
     def reducible(self, axis, knots, R):
         """The most residual energy new knots in direction ``axis`` can remove from the residual ``R``
@@ -152,38 +126,12 @@ class GridRounds:
         (``P`` the projections on a direction's splines at the grid), ``|P_s R|^2 - |P_s P_t R|^2`` for t."""
         fs, ft = self.direction(0, knots[0]), self.direction(1, knots[1])
         if axis == 0:  # along t first
-            Y = _times_t(R, ft.BT)
-            inside, A = np.sum(Y * _solve_t(Y, ft)), _times_s(fs.BT, Y)
+            Y = times_t(R, ft.BT)
+            inside, A = np.sum(Y * solve_t(Y, ft)), times_s(fs.BT, Y)
         else:
-            Y = _times_s(fs.BT, R)
-            inside, A = np.sum(Y * _solve_s(fs, Y)), _times_t(Y, ft.BT)
-        return float(inside - np.sum(A * _solve_t(_solve_s(fs, A), ft)))
-
-
-def _times_s(A, X):
-    """``A @ X`` along the first axis of ``X`` ``(r, c, d)``: ``(A.shape[0], c, d)``."""
-    r, c, d = X.shape
-    return (A @ X.reshape(r, c * d)).reshape(-1, c, d)
-
-
-def _times_t(X, A):
-    """``X`` ``(r, c, d)`` times ``A^T`` along its second axis, ``A`` ``(c', c)``: ``(r, c', d)``."""
-    r, c, d = X.shape
-    out = A @ np.ascontiguousarray(X.transpose(1, 0, 2)).reshape(c, r * d)
-    return out.reshape(-1, r, d).transpose(1, 0, 2)
-
-
-def _solve_s(f, H):
-    """``G^-1 H`` along the first axis of ``H`` ``(M, c, d)``."""
-    M, c, d = H.shape
-    return f.solve(np.ascontiguousarray(H).reshape(M, c * d)).reshape(M, c, d)
-
-
-def _solve_t(H, f):
-    """``H G^-1`` along the second axis of ``H`` ``(r, N, d)`` (``G`` symmetric)."""
-    r, N, d = H.shape
-    out = f.solve(np.ascontiguousarray(H.transpose(1, 0, 2)).reshape(N, r * d))
-    return np.ascontiguousarray(out.reshape(N, r, d).transpose(1, 0, 2))
+            Y = times_s(fs.BT, R)
+            inside, A = np.sum(Y * solve_s(fs, Y)), times_t(Y, ft.BT)
+        return float(inside - np.sum(A * solve_t(solve_s(fs, A), ft)))
 
 
 class GridRule:

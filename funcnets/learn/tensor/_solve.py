@@ -8,7 +8,6 @@ their conventions.
 """
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..._validation import check_weights
@@ -17,9 +16,10 @@ from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, wa
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
 from ..smoothing import check_penalty, choose_roughness, edf
 from ._equations import DENSE_LIMIT as _DENSE_LIMIT, Augmented, Solved, factorize, refine  # noqa: F401 (its old home)
+from ._grid import GridFactor, solve_grid, times_s, times_t
 from ._normal import TensorNormal, _KernelCells, _accumulate, _scatter, face_splitting, scattered_inputs
-from ._result import (ErrorStats, TensorSolution, as_matrix, check_values, normal_rss, qr_lstsq, rank_condition,
-                      singular_error, undetermined)
+from ._result import (ErrorStats, TensorSolution, as_matrix, check_values, normal_rss, qr_lstsq, singular_error,
+                      undetermined)
 
 __all__ = ["solve_tensor_lstsq", "tensor_path", "PATHS", "solve_tensor_normal", "solve_scattered",
            "grid_normal_equations", "GridFactor", "solve_grid_factors", "QR_ROWS_LIMIT"]
@@ -29,7 +29,7 @@ _SCATTERED = ("scattered-cholesky", "scattered-cholesky+refined", "scattered-qr"
 
 #: The paths of :func:`tensor_path`, each with the ``method`` names its solutions report.
 PATHS = {
-    "grid": ("grid-cholesky", "grid-qr"),
+    "grid": ("grid-cholesky", "grid-cholesky+refined", "grid-qr"),
     "grid-normal": ("grid-normal-cholesky+penalty", "grid-normal-cholesky+constraints",
                     "grid-normal-cholesky+penalty+constraints"),
     "grid-rows": _SCATTERED,
@@ -49,9 +49,12 @@ def tensor_path(grid, weights=None, penalty=None, constraints=None):
     ``"grid"``
         Gridded, unpenalized, unconstrained, unweighted or weighted per grid
         row and column (a pair ``(ws, wt)``): the separable solve
-        ``C = Bs^+ Z Bt^+T``, by one Cholesky factorization per direction when
-        ``cond(Bs) cond(Bt) <= REFINE_ABOVE`` (``"grid-cholesky"``), else by
-        one thin QR per direction (``"grid-qr"``, :class:`GridFactor`).
+        ``C = Bs^+ Z Bt^+T`` on one :class:`GridFactor` per direction
+        (:mod:`~funcnets.learn.tensor._grid`): by the Cholesky factor of
+        each ``B^T B`` when ``cond(Bs) cond(Bt) <= REFINE_ABOVE``
+        (``"grid-cholesky"``), with one step of refinement on the exact
+        residual up to ``NORMAL_LIMIT`` (``"grid-cholesky+refined"``, as the
+        scattered path), else by one thin QR per direction (``"grid-qr"``).
     ``"grid-normal"``
         Gridded with a penalty or constraints: the Kronecker normal
         equations ``Gs (x) Gt`` (:func:`grid_normal_equations`), solved as the
@@ -183,7 +186,7 @@ def grid_normal_equations(Bs, Bt, values, weights=None):
     Gs, Gt = Bs.T @ (Bs * ws[:, None]), Bt.T @ (Bt * wt[:, None])
     d = Z.shape[2]
     Zw = Z * ws[:, None, None] * wt[None, :, None]
-    H = _right((Bs.T @ Zw.reshape(n_s, n_t * d)), Bt, d)  # Bs^T W Z W Bt -> (M, N * d)
+    H = times_t(times_s(Bs.T, Zw), Bt.T)  # Bs^T W Z W Bt (M, N, d)
     bb = np.sum(Z * Zw, axis=(0, 1))
     support = (int(np.max(np.sum(Bs != 0, axis=1), initial=1)), int(np.max(np.sum(Bt != 0, axis=1), initial=1)))
     G = sp.csr_array(sp.kron(sp.csr_array(Gs), sp.csr_array(Gt)))
@@ -241,64 +244,30 @@ def _result(C, scalar, rank, condition, n_data, rss, method, residual=None, smoo
 # ------------------------------------------------------------------------------ grid
 
 
-class GridFactor:
-    """One direction of a grid solve: its design matrix (dense), thin QR, rank and condition.
-
-    The grid's least-squares solution is separable (module docstring), so a
-    factor depends on one direction alone: the size sweeps of
-    :mod:`funcnets.surface.sweep` keep one per direction and size and combine
-    them with :func:`solve_grid_factors`, as :func:`solve_tensor_lstsq`'s
-    ``"grid-qr"`` path does.
-
-    >>> import numpy as np
-    >>> f = GridFactor(np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]))
-    >>> f.rank, round(f.condition, 6)
-    (2, 1.224745)
-    """
-
-    def __init__(self, B):
-        self.B = B.toarray() if sp.issparse(B) else np.asarray(B, dtype=float)
-        self.Q, self.R = sla.qr(self.B, mode="economic")
-        self.rank, self.condition = rank_condition(self.R, self.B.shape)
-
-    def project(self, Z):
-        """``Q^T Z`` for grid values ``Z`` (n_s, n_t, d) or (n_s, n_t * d): ``(M, n_t * d)``."""
-        return self.Q.T @ Z.reshape(Z.shape[0], -1)
-
-
 def solve_grid_factors(fs, ft, Z, limit=MAX_CONDITION, projected=None):
-    """The grid coefficients ``(M, N, d)`` ``R_s^-1 (Q_s^T Z Q_t) R_t^-T`` from two :class:`GridFactor`.
+    """The grid coefficients ``(M, N, d)`` of ``Z`` ``(n_s, n_t, d)`` from two :class:`GridFactor`,
+    by the one separable solve (:func:`~funcnets.learn.tensor._grid.solve_grid`), or None where
+    the factors do not determine them (rank below ``M N`` or condition above ``limit``).
 
-    ``Z`` is ``(n_s, n_t, d)``; ``projected``: ``fs.project(Z)`` when already
-    computed (a sweep does it once per size in s).  Returns None where the
-    factors do not determine the coefficients (rank below ``M N`` or condition
-    above ``limit``): the caller decides what that means.
+    ``projected`` (``fs.project(Z)`` for the QR solve this once was) is accepted and not
+    needed: a caller that keeps one direction passes ``solve_grid`` its ``half``.
     """
-    M, N = fs.R.shape[0], ft.R.shape[0]
-    if fs.rank * ft.rank < M * N or fs.condition * ft.condition > limit:
-        return None
-    d = Z.shape[2]
-    Ys = fs.project(Z) if projected is None else projected
-    Y = Ys @ ft.Q if d == 1 else _right(Ys, ft.Q, d)  # Qs^T Z Qt -> (M, N * d)
-    C = sla.solve_triangular(fs.R, Y).reshape(M, N, d)
-    C = sla.solve_triangular(ft.R, C.transpose(1, 0, 2).reshape(N, M * d))
-    return np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
+    sol = solve_grid(fs, ft, Z, limit)
+    return None if sol is None else sol.coefficients
 
 
 def _solve_grid(Bs, Bt, values, weights, max_condition):
-    Bs_sparse, Bt_sparse = (B if isinstance(B, sp.csr_array) else sp.csr_array(B) for B in (Bs, Bt))
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
     Z, scalar = check_values(values, (n_s, n_t), f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
+    Bs, Bt = (B if isinstance(B, sp.csr_array) else sp.csr_array(B, dtype=float) for B in (Bs, Bt))
     if weights is not None:
         ws = np.sqrt(check_weights(weights[0], (n_s,), "solve_tensor_lstsq", per="grid row"))
         wt = np.sqrt(check_weights(weights[1], (n_t,), "solve_tensor_lstsq", per="grid column"))
-        Bs_sparse = sp.csr_array(sp.diags_array(ws) @ Bs_sparse)
-        Bt_sparse = sp.csr_array(sp.diags_array(wt) @ Bt_sparse)
-        Bs, Bt = Bs_sparse, Bt_sparse
+        Bs, Bt = sp.csr_array(sp.diags_array(ws) @ Bs), sp.csr_array(sp.diags_array(wt) @ Bt)
         Z = Z * ws[:, None, None] * wt[None, :, None]
     limit = MAX_CONDITION if max_condition is None else float(max_condition)
-    empty_s = np.flatnonzero(np.bincount(Bs_sparse.indices[Bs_sparse.data != 0], minlength=M) == 0)
-    empty_t = np.flatnonzero(np.bincount(Bt_sparse.indices[Bt_sparse.data != 0], minlength=N) == 0)
+    empty_s = np.flatnonzero(np.bincount(Bs.indices[Bs.data != 0], minlength=M) == 0)
+    empty_t = np.flatnonzero(np.bincount(Bt.indices[Bt.data != 0], minlength=N) == 0)
     if len(empty_s) or len(empty_t) or n_s < M or n_t < N:
         empty = [(i, j) for i in empty_s for j in range(N)]
         empty += [(i, j) for j in empty_t for i in range(M) if i not in set(empty_s)]
@@ -306,64 +275,15 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
             raise undetermined(f"A {n_s} x {n_t} grid cannot determine {M} x {N} coefficients: each "
                                "direction needs at least as many grid lines as basis functions")
         raise singular_error(sorted(empty), (M, N), np.inf, limit, n_s * n_t)
-    fast = _grid_cholesky(Bs_sparse, Bt_sparse, Z, scalar, weights is None)
-    if fast is not None:
-        return fast
     fs, ft = GridFactor(Bs), GridFactor(Bt)
-    C = solve_grid_factors(fs, ft, Z, limit)
-    if C is None:
-        raise singular_error([], (M, N), fs.condition * ft.condition, limit, n_s * n_t)
-    d = Z.shape[2]
-    residual = Z - _right(fs.B @ C.reshape(M, N * d), ft.B.T, d).reshape(n_s, n_t, d)  # Z - Bs C Bt^T
-    return _grid_solution(C, residual, scalar, fs.rank * ft.rank, fs.condition * ft.condition, "grid-qr",
-                          weights is None)
-
-
-def _grid_cholesky(Bs, Bt, Z, scalar, unweighted):
-    """The grid solve by one small Cholesky factorization per direction, or None.
-
-    ``C = Gs^-1 (Bs^T Z Bt) Gt^-1`` with ``Gs = Bs^T Bs``, ``Gt = Bt^T Bt``, every
-    product with a design matrix sparse.  It squares each direction's condition
-    number, so it is taken only when ``cond(Bs) cond(Bt) <= REFINE_ABOVE`` (the
-    usual case for B-splines on well-spread grid lines); otherwise the QR path
-    keeps the accuracy of QR.
-    """
-    (n_s, M), (n_t, N) = Bs.shape, Bt.shape
-    fs, ft = (factorize((B.T @ B).toarray()) for B in (Bs, Bt))  # dense: M, N <= DENSE_LIMIT
-    condition = fs.condition * ft.condition
-    if not condition <= REFINE_ABOVE:  # also a factorization that failed (inf)
-        return None
-    d = Z.shape[2]
-    H = Bs.T @ Z.reshape(n_s, n_t * d)  # (M, n_t d)
-    H = (Bt.T @ H.reshape(M, n_t, d).transpose(1, 0, 2).reshape(n_t, M * d))  # (N, M d)
-    C = ft.solve(H).reshape(N, M, d).transpose(1, 0, 2)
-    C = fs.solve(np.ascontiguousarray(C).reshape(M, N * d))
-    C = C.reshape(M, N, d)
-    left = Bs @ C.reshape(M, N * d)  # (n_s, N d)
-    X = np.ascontiguousarray(left.reshape(n_s, N, d).transpose(1, 0, 2)).reshape(N, n_s * d)
-    pred = Bt @ X  # (n_t, n_s d): the prediction, transposed
-    # residual^T written over the prediction: one array of the data's size, no other
-    residual_t = pred.reshape(n_t, n_s, d)
-    np.subtract(Z.transpose(1, 0, 2), residual_t, out=residual_t)
-    return _grid_solution(C, residual_t, scalar, M * N, condition, "grid-cholesky", unweighted)
-
-
-def _grid_solution(C, residual, scalar, rank, condition, method, unweighted):
-    """The TensorSolution of a grid solve from its ``(M, N, d)`` coefficients and residual.
-
-    ``residual`` is ``(n_s, n_t, d)`` or its transpose ``(n_t, n_s, d)`` (only its rows
-    are summarized); it is overwritten.  Unweighted, the residual is the error at the data.
-    """
-    rows = residual.reshape(-1, residual.shape[2])
+    sol = solve_grid(fs, ft, Z, limit)
+    if sol is None:
+        raise singular_error([], (M, N), fs.qr()[3] * ft.qr()[3], limit, n_s * n_t)
+    # the residual's rows are summarized (and overwritten): unweighted, the error at the data
+    rows = sol.residual.reshape(-1, Z.shape[2])
     rss = np.einsum("nd,nd->d", rows, rows)
-    return _result(C, scalar, rank, condition, len(rows), rss, method, rows if unweighted else None)
-
-
-def _right(A, B, d):
-    """``A`` (r, k * d) read as (r, k, d), times ``B`` (k, c) along k: (r, c * d), one 2-D product."""
-    r, k = A.shape[0], B.shape[0]
-    AB = A.reshape(r, k, d).transpose(0, 2, 1).reshape(r * d, k) @ B  # (r * d, c)
-    return AB.reshape(r, d, -1).transpose(0, 2, 1).reshape(r, -1)
+    return _result(sol.coefficients, scalar, sol.rank, sol.condition, len(rows), rss, sol.method,
+                   rows if weights is None else None)
 
 
 # ------------------------------------------------------------------- normal equations

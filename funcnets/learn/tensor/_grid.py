@@ -1,0 +1,197 @@
+"""The separable solve of gridded data: one factor per direction and one solve on two of them.
+
+On a grid the tensor design is the Kronecker product ``Bs (x) Bt`` and the
+least-squares coefficients separate, ``C = Bs^+ Z Bt^+T``.  A direction's
+work depends on that direction alone, so it is held by one
+:class:`GridFactor` (its sparse design, the Cholesky factor of ``B^T B`` with
+one condition estimate, and a thin QR made only when asked for), and
+:func:`solve_grid` combines two.  Every separable grid solve runs here:
+:func:`~funcnets.learn.tensor.solve_tensor_lstsq`'s ``"grid"`` path, the size
+sweeps of :mod:`funcnets.surface.sweep` (a factor per direction and size) and
+the rounds of a fit to a tolerance (:mod:`funcnets.surface.tolerance_grid`,
+a factor per knot vector); the callers keep what they reuse -- factors and
+the data solved in one direction, :meth:`GridFactor.half` -- and pass it in.
+
+:func:`solve_grid` chooses by ``cond(Bs) cond(Bt)`` (the product of the two
+estimates), as the scattered path does with ``cond(A)``: up to
+:data:`~funcnets.learn.solution.REFINE_ABOVE` the normal equations alone
+(``"grid-cholesky"``); up to :data:`~funcnets.learn.solution.NORMAL_LIMIT`
+the normal equations and one step of iterative refinement on the exact
+residual (``"grid-cholesky+refined"``, the corrected semi-normal equations:
+the error of QR for a condition below ``eps^-1/2``); beyond, one thin QR per
+direction (``"grid-qr"``: the accuracy of QR, ``cond`` not its square, and
+the exact condition from ``R``).
+
+>>> import numpy as np
+>>> B = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
+>>> f = GridFactor(B)
+>>> sol = solve_grid(f, f, np.ones((3, 3, 1)))
+>>> np.round(sol.coefficients[..., 0], 12).tolist(), sol.method
+([[1.0, 1.0], [1.0, 1.0]], 'grid-cholesky')
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE
+from ._equations import factorize
+from ._result import rank_condition
+
+__all__ = ["GridFactor", "GridSolve", "solve_grid", "times_s", "times_t", "solve_s", "solve_t"]
+
+
+class GridFactor:
+    """One direction of a grid solve: its design ``B`` (sparse CSR) and ``B^T``, the Cholesky
+    factor of ``B^T B`` and an estimate of ``cond(B)``, and a thin QR made when first asked for.
+
+    The factor of ``G = B^T B`` is :func:`~funcnets.learn.tensor._equations.factorize`'s: dense
+    up to its ``DENSE_LIMIT`` basis functions (one LAPACK product solves every right-hand side
+    at once), banded beyond; ``condition`` is ``sqrt`` of its 1-norm estimate of ``cond(G)``
+    (LAPACK's ``pocon``, or the same Hager-Higham estimate on the band), ``inf`` where ``G`` is
+    not definite.  :meth:`qr` gives the QR (``Q``, ``R``, ``rank``, and the exact
+    2-norm ``cond(B)`` from ``R``).
+
+    >>> f = GridFactor(np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]))
+    >>> f.rank, round(f.condition, 6), round(f.qr()[3], 6)
+    (2, 1.224745, 1.224745)
+    """
+
+    def __init__(self, B):
+        self.B = B if isinstance(B, sp.csr_array) else sp.csr_array(B, dtype=float)
+        self.BT = self.B.T  # CSC: products with it run in compiled code as CSR ones do
+        self._factor = factorize(sp.csr_array(self.BT @ self.B))
+        self.condition = float(self._factor.condition)
+        self._qr = None
+
+    @property
+    def shape(self):
+        return self.B.shape
+
+    def solve(self, rhs):
+        """``(B^T B)^-1 rhs`` for ``rhs`` ``(M, r)`` (a definite ``B^T B``: finite ``condition``)."""
+        return self._factor.solve(rhs)
+
+    def half(self, Z, axis):
+        """The data solved in this direction: ``G^-1 B^T Z`` along the first axis of ``Z``
+        ``(n, c, d)`` (``axis=0``: ``(M, c, d)``), or ``Z B G^-1`` along its second
+        (``axis=1``: ``(r, M, d)``).  A caller that keeps one direction's knots keeps it."""
+        if axis == 0:
+            return solve_s(self, times_s(self.BT, Z))
+        return solve_t(times_t(Z, self.BT), self)
+
+    def qr(self):
+        """``(Q, R, rank, condition)``: the thin QR of the dense ``B``, its numerical rank and exact
+        2-norm condition number (made once)."""
+        if self._qr is None:
+            B = self.B.toarray()
+            Q, R = sla.qr(B, mode="economic", check_finite=False)
+            self._qr = (Q, R, *rank_condition(R, B.shape))
+        return self._qr
+
+    @property
+    def rank(self):
+        """The numerical rank of ``B``: its number of columns where ``B^T B`` factorized, else QR's."""
+        return self.B.shape[1] if np.isfinite(self.condition) else self.qr()[2]
+
+    @property
+    def Q(self):  # noqa: N802 (the QR's names)
+        return self.qr()[0]
+
+    @property
+    def R(self):  # noqa: N802
+        return self.qr()[1]
+
+    def project(self, Z):
+        """``Q^T Z`` for grid values ``Z`` (n_s, n_t, d) or (n_s, n_t * d): ``(M, n_t * d)``."""
+        return self.Q.T @ Z.reshape(Z.shape[0], -1)
+
+
+@dataclass
+class GridSolve:
+    """A separable solve: ``coefficients`` ``(M, N, d)``, ``residual`` ``Z - Bs C Bt^T``
+    ``(n_s, n_t, d)``, its ``rank``, ``condition`` (of ``Bs (x) Bt``) and ``method``."""
+
+    coefficients: np.ndarray
+    residual: np.ndarray
+    rank: int
+    condition: float
+    method: str
+
+
+def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None):
+    """The least-squares coefficients of the grid values ``Z`` ``(n_s, n_t, d)`` from the factors
+    ``fs`` and ``ft`` of its two directions (module docstring): a :class:`GridSolve`, or None.
+
+    ``refine=True`` (a fit): above ``REFINE_ABOVE`` one refinement step, above
+    ``NORMAL_LIMIT`` or ``limit`` QR; None where QR finds the design's rank below ``M N`` or
+    its condition above ``limit``.  ``refine=False`` (a round of knots, which needs the residual and
+    not the last digits of the coefficients: an error ``dC`` only raises the residual
+    energy, by ``|A dC|^2``): the normal equations alone up to ``NORMAL_LIMIT`` and None
+    beyond.  ``half``: ``(0, get)`` or ``(1, get)``, ``get()`` the data solved in a
+    direction whose factor the caller keeps (``fs.half(Z, 0)`` or ``ft.half(Z, 1)``),
+    asked for only where the normal equations are used.
+    """
+    condition = fs.condition * ft.condition
+    if condition <= NORMAL_LIMIT and (condition <= limit or not refine):  # (inf: a factor failed)
+        C = _normal(fs, ft, Z, half)
+        residual = Z - _product(fs, C, ft)
+        method = "grid-cholesky"
+        if refine and condition > REFINE_ABOVE:
+            C = C + _normal(fs, ft, residual, None)
+            residual = Z - _product(fs, C, ft)
+            method += "+refined"
+        return GridSolve(C, residual, fs.shape[1] * ft.shape[1], condition, method)
+    if not refine:
+        return None
+    (Qs, Rs, rank_s, cond_s), (Qt, Rt, rank_t, cond_t) = fs.qr(), ft.qr()
+    M, N = Rs.shape[0], Rt.shape[0]
+    if rank_s * rank_t < M * N or cond_s * cond_t > limit:
+        return None
+    d = Z.shape[2]
+    Y = times_t(times_s(Qs.T, Z), Qt.T)  # Qs^T Z Qt (M, N, d)
+    C = sla.solve_triangular(Rs, Y.reshape(M, N * d)).reshape(M, N, d)
+    C = sla.solve_triangular(Rt, np.ascontiguousarray(C.transpose(1, 0, 2)).reshape(N, M * d))
+    C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
+    return GridSolve(C, Z - _product(fs, C, ft), M * N, cond_s * cond_t, "grid-qr")
+
+
+def _normal(fs, ft, Z, half):
+    """``Gs^-1 Bs^T Z Bt Gt^-1`` (M, N, d), from the kept half where given."""
+    if half is not None and half[0] == 1:
+        return solve_s(fs, times_s(fs.BT, half[1]()))
+    left = fs.half(Z, 0) if half is None else half[1]()
+    return solve_t(times_t(left, ft.BT), ft)
+
+
+def _product(fs, C, ft):
+    """``Bs C Bt^T`` at the grid (n_s, n_t, d)."""
+    return times_t(times_s(fs.B, C), ft.B)
+
+
+def times_s(A, X):
+    """``A @ X`` along the first axis of ``X`` ``(r, c, d)``: ``(A.shape[0], c, d)``."""
+    r, c, d = X.shape
+    return (A @ X.reshape(r, c * d)).reshape(-1, c, d)
+
+
+def times_t(X, A):
+    """``X`` ``(r, c, d)`` times ``A^T`` along its second axis, ``A`` ``(c', c)``: ``(r, c', d)``."""
+    r, c, d = X.shape
+    out = A @ np.ascontiguousarray(X.transpose(1, 0, 2)).reshape(c, r * d)
+    return out.reshape(-1, r, d).transpose(1, 0, 2)
+
+
+def solve_s(f, H):
+    """``G^-1 H`` along the first axis of ``H`` ``(M, c, d)``."""
+    M, c, d = H.shape
+    return f.solve(np.ascontiguousarray(H).reshape(M, c * d)).reshape(M, c, d)
+
+
+def solve_t(H, f):
+    """``H G^-1`` along the second axis of ``H`` ``(r, N, d)`` (``G`` symmetric)."""
+    r, N, d = H.shape
+    out = f.solve(np.ascontiguousarray(H.transpose(1, 0, 2)).reshape(N, r * d))
+    return np.ascontiguousarray(out.reshape(N, r, d).transpose(1, 0, 2))
