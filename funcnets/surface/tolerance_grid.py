@@ -49,6 +49,7 @@ round (``tests/test_tolerance_fitpack.py`` checks the knots against
 import numpy as np
 import scipy.sparse as sp
 
+from .._blas import one_thread
 from ..bases.bspline_kernels import basis_rows
 from ..learn.tensor import GridFactor
 from ..learn.tensor._grid import solve_grid, solve_s, solve_t, times_s, times_t
@@ -93,6 +94,7 @@ class GridRounds:
         self.params, self.degree = (data.s, data.t), degree
         self._factors = ({}, {})  # per direction: knot vector (bytes) -> GridFactor
         self._products = ({}, {})  # per direction: its knots -> the data solved in that direction
+        self._last = (None, None)  # the knot vectors (bytes) of the last fit
 
     def direction(self, axis, knots):
         """The :class:`~funcnets.learn.tensor.GridFactor` of ``knots`` in direction ``axis`` (kept per
@@ -114,9 +116,16 @@ class GridRounds:
         return cache[key]
 
     def fit(self, U, V):
-        fs, ft = self.direction(0, U), self.direction(1, V)
-        stayed = 1 if np.asarray(V).tobytes() in self._products[1] else 0  # the t knots stayed, or the s knots
-        sol = solve_grid(fs, ft, self.Z, refine=False, half=(stayed, lambda: self._half(stayed, V if stayed else U)))
+        with one_thread():
+            fs, ft = self.direction(0, U), self.direction(1, V)
+        keys = np.asarray(U).tobytes(), np.asarray(V).tobytes()
+        if keys[0] in self._products[0] or keys[1] in self._products[1]:  # a kept half: the other direction moved
+            stayed = 0 if keys[0] in self._products[0] else 1
+        else:  # the half of the direction just refined: FITPACK's rule mostly turns to the other one next
+            stayed = 0 if keys[0] != self._last[0] else 1
+        self._last = keys
+        with one_thread():  # small systems, solved many times (funcnets._blas)
+            sol = solve_grid(fs, ft, self.Z, refine=False, half=(stayed, lambda: self._half(stayed, V if stayed else U)))
         return None if sol is None else (sol.coefficients, sol.residual)
 
     def reducible(self, axis, knots, R):

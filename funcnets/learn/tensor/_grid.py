@@ -37,10 +37,15 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE
-from ._equations import factorize
+from ._equations import inverse_norm
 from ._result import rank_condition
 
-__all__ = ["GridFactor", "GridSolve", "solve_grid", "times_s", "times_t", "solve_s", "solve_t"]
+_PBTRF, _PBTRS, _TRTRI = sla.lapack.get_lapack_funcs(("pbtrf", "pbtrs", "trtri"), (np.empty(1),))
+
+#: Rows of the blocks by which :class:`BandCholesky` solves many right-hand sides at once.
+BLOCK = 64
+
+__all__ = ["GridFactor", "BandCholesky", "GridSolve", "solve_grid", "times_s", "times_t", "solve_s", "solve_t"]
 
 
 class GridFactor:
@@ -62,8 +67,8 @@ class GridFactor:
     def __init__(self, B):
         self.B = B if isinstance(B, sp.csr_array) else sp.csr_array(B, dtype=float)
         self.BT = self.B.T  # CSC: products with it run in compiled code as CSR ones do
-        self._factor = factorize(sp.csr_array(self.BT @ self.B))
-        self.condition = float(self._factor.condition)
+        self._factor = BandCholesky(self.BT @ self.B)
+        self.condition = self._factor.condition
         self._qr = None
 
     @property
@@ -107,6 +112,79 @@ class GridFactor:
     def project(self, Z):
         """``Q^T Z`` for grid values ``Z`` (n_s, n_t, d) or (n_s, n_t * d): ``(M, n_t * d)``."""
         return self.Q.T @ Z.reshape(Z.shape[0], -1)
+
+
+class BandCholesky:
+    """The Cholesky factor ``L`` of a symmetric positive definite banded ``G`` (sparse), and
+    ``condition``: ``sqrt`` of an estimate of its 1-norm condition number (``inf`` where ``G`` is
+    not definite).
+
+    LAPACK's ``pbtrf`` factorizes the band (``k`` sub-diagonals: ``M k^2`` operations).  Its
+    ``pbtrs`` solves one right-hand side at a time, so :meth:`solve` takes many at once by blocks
+    of :data:`BLOCK` rows: each diagonal block of ``L`` is inverted once (``trtri``), and a pass
+    is one product with it and one with the ``k`` columns left of it per block -- ``2 BLOCK M r``
+    operations in a few matrix products, not the ``M^2 r`` of a dense solve.  The condition is
+    Hager and Higham's estimate of ``||G^-1||_1`` (:func:`~funcnets.learn.tensor._equations.
+    inverse_norm`, LAPACK's ``pocon`` algorithm) on ``pbtrs``, times ``||G||_1``.
+
+    >>> G = sp.csr_array(np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]]))
+    >>> f = BandCholesky(G)
+    >>> bool(np.allclose(f.solve(np.eye(3)), np.linalg.inv(G.toarray())))
+    True
+    """
+
+    def __init__(self, G):
+        G = G if isinstance(G, sp.csr_array) else sp.csr_array(G)
+        M = G.shape[0]
+        rows = np.repeat(np.arange(M), np.diff(G.indptr))
+        offset = rows - G.indices
+        lower = offset >= 0
+        k = int(np.max(offset, initial=0))
+        ab = np.zeros((k + 1, M), order="F")  # LAPACK's lower band: ab[o, j] = G[j + o, j]
+        np.add.at(ab, (offset[lower], G.indices[lower]), G.data[lower])  # (duplicate entries add up)
+        norm = np.abs(ab).sum(axis=0)  # ||G||_1 (symmetric): column sums, below and above the diagonal
+        for o in range(1, k + 1):
+            norm[o:] += np.abs(ab[o, :M - o])
+        band, info = _PBTRF(ab, lower=1, overwrite_ab=1)
+        self.condition, self._blocks = np.inf, None
+        if info != 0:
+            return
+        self._band, self.k = band, k
+        inverse = inverse_norm(lambda b: _PBTRS(band, b, lower=1)[0], M)
+        if np.isfinite(inverse) and inverse > 0:
+            self.condition = float(np.sqrt(float(norm.max()) * inverse))
+        self._blocks = self._split(band, k, M)
+
+    @staticmethod
+    def _split(band, k, M):
+        """``[(j0, j1, inverse of L[j0:j1, j0:j1], L[j0:j1, j0 - k:j0])]`` from the band, per block."""
+        n = -(-M // BLOCK)
+        W = np.zeros((n, BLOCK, k + BLOCK))  # block b: L[j0:j0 + BLOCK, j0 - k:j0 + BLOCK], j0 = b BLOCK
+        rows = np.arange(n * BLOCK).reshape(n, BLOCK)
+        for o in range(k + 1):  # L[i, i - o] = band[o, i - o]
+            b, r = np.nonzero((rows - o >= 0) & (rows < M))
+            W[b, r, r - o + k] = band[o, rows[b, r] - o]
+        blocks = []
+        for b in range(n):
+            j0, j1 = b * BLOCK, min((b + 1) * BLOCK, M)
+            inv, _ = _TRTRI(W[b, :j1 - j0, k:k + j1 - j0], lower=1)
+            blocks.append((j0, j1, inv, W[b, :j1 - j0, :k]))  # (trtri keeps the zero upper triangle)
+        return blocks
+
+    def solve(self, rhs):
+        """``G^-1 rhs`` for ``rhs`` ``(M, r)``: ``L^-T L^-1 rhs`` by blocks."""
+        Y = np.array(rhs, dtype=float, order="C")
+        k, blocks = self.k, self._blocks
+        for j0, j1, inv, left in blocks:  # L y = rhs
+            if j0 and k:
+                Y[j0:j1] -= left @ Y[j0 - k:j0]
+            Y[j0:j1] = inv @ Y[j0:j1]
+        for n in range(len(blocks) - 1, -1, -1):  # L^T x = y
+            j0, j1, inv, _ = blocks[n]
+            if n + 1 < len(blocks) and k:
+                Y[j1 - k:j1] -= blocks[n + 1][3].T @ Y[j1:blocks[n + 1][1]]
+            Y[j0:j1] = inv.T @ Y[j0:j1]
+        return Y
 
 
 @dataclass
