@@ -13,11 +13,14 @@ bases.  Two layouts of data are handled without ever forming the dense
 
 * **grid** (``grid=True``): ``Bs`` is ``(n_s, M)``, ``Bt`` is ``(n_t, N)`` and
   ``values[a, b]`` is observed at ``(s_a, t_b)``.  The design matrix is the
-  Kronecker product ``Bs (x) Bt``, whose least-squares solution factorizes:
-  with the thin QR decompositions ``Bs = Qs Rs`` and ``Bt = Qt Rt``,
-  ``C = Rs^-1 (Qs^T Z Qt) Rt^-T`` -- two small QR factorizations and two
-  triangular solves (no inverse is ever formed).  Accuracy is that of QR:
-  the error grows with ``cond(Bs) * cond(Bt)``, not with its square.
+  Kronecker product ``Bs (x) Bt``, whose least-squares solution separates,
+  ``C = Gs^-1 Bs^T Z Bt Gt^-1`` with ``G = B^T B``: one banded Cholesky
+  factor per direction (:class:`GridFactor`), sparse products and solves of
+  many right-hand sides at once (no inverse of a whole ``G`` is formed).
+  Above ``cond(Bs) cond(Bt) = REFINE_ABOVE`` the solution takes one step of
+  iterative refinement on the exact residual, and beyond ``NORMAL_LIMIT``
+  each direction is factorized by a thin QR instead, ``C = Rs^-1 (Qs^T Z Qt)
+  Rt^-T``: the error then grows with ``cond(Bs) cond(Bt)``, not its square.
 * **scattered** (``grid=False``): ``Bs`` is ``(n, M)`` and ``Bt`` is ``(n, N)``
   evaluated at the same ``n`` points.  The design matrix is their row-wise
   Kronecker ("face-splitting") product; a B-spline row has only
@@ -37,8 +40,10 @@ within a path (dense or banded Cholesky, Cholesky or QR).  Every solve of a
 tensor block goes through it -- ``fn.fit`` and ``fit_surface``
 (:meth:`TensorBlock.solve`), the streamed fit
 (:func:`solve_tensor_normal` on the summed chunks, refined by a pass over
-them) and the size sweeps of :mod:`funcnets.surface.sweep` (which keep one
-:class:`GridFactor` per direction and size and call :func:`solve_grid_factors`).
+them), the size sweeps of :mod:`funcnets.surface.sweep` and the rounds of a
+fit to a tolerance (:mod:`funcnets.surface.tolerance_grid`), which keep one
+:class:`GridFactor` per direction and size or knot vector and call the one
+separable solve (``_grid.solve_grid``; :func:`solve_grid_factors` wraps it).
 Whether the compiled kernels (:mod:`funcnets.bases.bspline_kernels`) or numpy
 build the scattered normal equations is an implementation detail below it.
 
@@ -46,10 +51,14 @@ Layout
 ------
 ``_solve``
     The one module that solves a tensor block: :func:`tensor_path` and
-    :func:`solve_tensor_lstsq` (grid Cholesky or QR, the grid's normal
+    :func:`solve_tensor_lstsq` (the grid's normal
     equations, scattered normal equations with dense or banded Cholesky and
     refinement, QR of ill-conditioned scattered systems) and
     :func:`solve_tensor_normal` for summed normal equations.
+``_grid``
+    The one separable grid solve: a direction's :class:`GridFactor` (its
+    sparse design, banded Cholesky factor with one condition estimate, QR on
+    demand) and ``solve_grid`` on two of them.
 ``_equations``
     The one solve of penalized, constrained normal equations, for the
     tensor block (its augmented, banded back-end) and the general learner
@@ -75,10 +84,11 @@ and ``j`` the t-basis; flattened unknowns are ``i * N + j`` (C order).  Values
 may carry a trailing axis of ``d`` outputs (x, y, z of a surface); the
 factorization is shared and the coefficients come back ``(M, N, d)``.
 ``weights`` multiply the squared residuals.  ``condition`` is the 2-norm
-condition number of the (weighted) design matrix ``A`` -- exact on the grid
-path; on the scattered path the square root of a 1-norm estimate of
-``cond(G) = cond(A)**2``: LAPACK's ``pocon`` for up to 2000 unknowns, and the
-same Hager-Higham estimate on the banded factor beyond.
+condition number of the (weighted) design matrix ``A`` -- exact on the
+``"grid-qr"`` path; elsewhere the square root of a 1-norm estimate of
+``cond(G) = cond(A)**2`` (on the grid, the product of the two directions'):
+LAPACK's ``pocon`` for dense factors, and the same Hager-Higham estimate on a
+banded factor.
 
 Examples
 --------

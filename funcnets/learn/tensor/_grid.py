@@ -3,8 +3,9 @@
 On a grid the tensor design is the Kronecker product ``Bs (x) Bt`` and the
 least-squares coefficients separate, ``C = Bs^+ Z Bt^+T``.  A direction's
 work depends on that direction alone, so it is held by one
-:class:`GridFactor` (its sparse design, the Cholesky factor of ``B^T B`` with
-one condition estimate, and a thin QR made only when asked for), and
+:class:`GridFactor` (its sparse design, the banded Cholesky factor of
+``B^T B`` with one condition estimate, :class:`BandCholesky`, and a thin QR
+made only when asked for), and
 :func:`solve_grid` combines two.  Every separable grid solve runs here:
 :func:`~funcnets.learn.tensor.solve_tensor_lstsq`'s ``"grid"`` path, the size
 sweeps of :mod:`funcnets.surface.sweep` (a factor per direction and size) and
@@ -50,14 +51,14 @@ __all__ = ["GridFactor", "BandCholesky", "GridSolve", "solve_grid", "times_s", "
 
 class GridFactor:
     """One direction of a grid solve: its design ``B`` (sparse CSR) and ``B^T``, the Cholesky
-    factor of ``B^T B`` and an estimate of ``cond(B)``, and a thin QR made when first asked for.
+    factor of ``B^T B`` with an estimate of ``cond(B)``, and a thin QR made when first asked for.
 
-    The factor of ``G = B^T B`` is :func:`~funcnets.learn.tensor._equations.factorize`'s: dense
-    up to its ``DENSE_LIMIT`` basis functions (one LAPACK product solves every right-hand side
-    at once), banded beyond; ``condition`` is ``sqrt`` of its 1-norm estimate of ``cond(G)``
-    (LAPACK's ``pocon``, or the same Hager-Higham estimate on the band), ``inf`` where ``G`` is
-    not definite.  :meth:`qr` gives the QR (``Q``, ``R``, ``rank``, and the exact
-    2-norm ``cond(B)`` from ``R``).
+    The factor is a :class:`BandCholesky` (a B-spline direction's ``B^T B`` is banded):
+    LAPACK's band factorization, and solves of many right-hand sides by blocks of dense
+    products, which at one block is a dense solve; ``condition`` is ``sqrt`` of its 1-norm
+    estimate of ``cond(B^T B)`` (the algorithm of LAPACK's ``pocon``), ``inf`` where ``B^T B``
+    is not definite.  :meth:`qr` gives the QR (``Q``, ``R``, ``rank``, and the exact 2-norm
+    ``cond(B)`` from ``R``).
 
     >>> f = GridFactor(np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]))
     >>> f.rank, round(f.condition, 6), round(f.qr()[3], 6)
