@@ -156,7 +156,7 @@ class SizeSweep:
         for f in range(self._n_folds):
             self._rows["fold", f] = np.flatnonzero(folds == f)
             self._rows["train", f] = np.flatnonzero(folds != f)
-        self._normals = {}
+        self._normals, self._buffers = {}, None
 
     # -- the two directions, once per size --------------------------------------------------
     def side(self, direction, n_basis, degree):
@@ -229,7 +229,11 @@ class SizeSweep:
 
     def _grid_cell(self, M, N, degree, side_s, side_t):
         """The separable grid solve (as the engine's grid solver), from the shared halves."""
-        sol = solve_grid(side_s.factor(), side_t.factor(), self.data.values, half=(0, lambda: self._half(side_s)))
+        if self._buffers is None:
+            n_s, n_t, d = self.data.values.shape
+            self._buffers = np.empty((n_s, n_t, d)), np.empty((n_s, n_t)), np.empty((n_s, n_t))
+        sol = solve_grid(side_s.factor(), side_t.factor(), self.data.values, half=(0, lambda: self._half(side_s)),
+                         out=self._buffers[0])
         if sol is None:
             return None
         C = sol.coefficients
@@ -237,10 +241,21 @@ class SizeSweep:
         return Cell((M, N), degree, mean, rms, coefficients=C, knots=(side_s.knots, side_t.knots))
 
     def _grid_errors(self, R):
-        """Mean and RMS distance of the grid from the surface, from its residual ``R`` (n_s, n_t, d)."""
-        squares = np.square(R[..., 0]) if R.shape[2] == 1 else np.einsum("abd,abd->ab", R, R)
-        n = squares.size
-        return float(np.sum(np.sqrt(squares)) / n), float(np.sqrt(np.sum(squares) / n))
+        """Mean and RMS distance of the grid from the surface, from its residual ``R`` (n_s, n_t, d).
+
+        The work goes into arrays kept by the sweep: a fresh (n_s, n_t) array per cell and
+        operation would cost more in page faults than the arithmetic on it."""
+        n_s, n_t, d = R.shape
+        dist, squares = self._buffers[1:]
+        if d == 1:
+            r = R[..., 0]
+            total = float(np.vdot(r, r))
+            np.abs(r, out=dist)
+        else:
+            np.einsum("abd,abd->ab", R, R, out=squares)
+            total = float(np.sum(squares))
+            np.sqrt(squares, out=dist)
+        return float(np.sum(dist) / (n_s * n_t)), float(np.sqrt(total / (n_s * n_t)))
 
     def _half(self, side_s):
         """``G_M^-1 B_M^T Z`` (M, n_t, d), once per size in s."""

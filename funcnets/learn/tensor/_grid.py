@@ -191,7 +191,8 @@ class BandCholesky:
 @dataclass
 class GridSolve:
     """A separable solve: ``coefficients`` ``(M, N, d)``, ``residual`` ``Z - Bs C Bt^T``
-    ``(n_s, n_t, d)``, its ``rank``, ``condition`` (of ``Bs (x) Bt``) and ``method``."""
+    ``(n_s, n_t, d)`` (the array given as ``out``, else a transposed view), its ``rank``,
+    ``condition`` (of ``Bs (x) Bt``) and ``method``."""
 
     coefficients: np.ndarray
     residual: np.ndarray
@@ -200,7 +201,7 @@ class GridSolve:
     method: str
 
 
-def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None):
+def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None):
     """The least-squares coefficients of the grid values ``Z`` ``(n_s, n_t, d)`` from the factors
     ``fs`` and ``ft`` of its two directions (module docstring): a :class:`GridSolve`, or None.
 
@@ -211,16 +212,18 @@ def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None):
     energy, by ``|A dC|^2``): the normal equations alone up to ``NORMAL_LIMIT`` and None
     beyond.  ``half``: ``(0, get)`` or ``(1, get)``, ``get()`` the data solved in a
     direction whose factor the caller keeps (``fs.half(Z, 0)`` or ``ft.half(Z, 1)``),
-    asked for only where the normal equations are used.
+    asked for only where the normal equations are used.  ``out``: an array ``(n_s, n_t, d)``
+    the residual is written into (a caller that solves many sizes keeps one: a fresh array
+    of the data's size a solve costs more in page faults than the arithmetic on it).
     """
     condition = fs.condition * ft.condition
     if condition <= NORMAL_LIMIT and (condition <= limit or not refine):  # (inf: a factor failed)
         C = _normal(fs, ft, Z, half)
-        residual = Z - _product(fs, C, ft)
+        residual = _residual(fs, C, ft, Z, out)
         method = "grid-cholesky"
         if refine and condition > REFINE_ABOVE:
             C = C + _normal(fs, ft, residual, None)
-            residual = Z - _product(fs, C, ft)
+            residual = _residual(fs, C, ft, Z, out)
             method += "+refined"
         return GridSolve(C, residual, fs.shape[1] * ft.shape[1], condition, method)
     if not refine:
@@ -234,20 +237,24 @@ def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None):
     C = sla.solve_triangular(Rs, Y.reshape(M, N * d)).reshape(M, N, d)
     C = sla.solve_triangular(Rt, np.ascontiguousarray(C.transpose(1, 0, 2)).reshape(N, M * d))
     C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
-    return GridSolve(C, Z - _product(fs, C, ft), M * N, cond_s * cond_t, "grid-qr")
+    return GridSolve(C, _residual(fs, C, ft, Z, out), M * N, cond_s * cond_t, "grid-qr")
 
 
 def _normal(fs, ft, Z, half):
-    """``Gs^-1 Bs^T Z Bt Gt^-1`` (M, N, d), from the kept half where given."""
-    if half is not None and half[0] == 1:
+    """``Gs^-1 Bs^T Z Bt Gt^-1`` (M, N, d), from the kept half where given (else both products
+    with the designs first: the solves then have ``M`` and ``N`` right-hand sides per output)."""
+    if half is None:
+        return solve_s(fs, solve_t(times_t(times_s(fs.BT, Z), ft.BT), ft))
+    if half[0] == 1:
         return solve_s(fs, times_s(fs.BT, half[1]()))
-    left = fs.half(Z, 0) if half is None else half[1]()
-    return solve_t(times_t(left, ft.BT), ft)
+    return solve_t(times_t(half[1](), ft.BT), ft)
 
 
-def _product(fs, C, ft):
-    """``Bs C Bt^T`` at the grid (n_s, n_t, d)."""
-    return times_t(times_s(fs.B, C), ft.B)
+def _residual(fs, C, ft, Z, out=None):
+    """``Z - Bs C Bt^T`` at the grid (n_s, n_t, d): into ``out`` where given, else over the product
+    (a transposed view of an (n_t, n_s, d) array: one array of the data's size)."""
+    P = times_t(times_s(fs.B, C), ft.B)
+    return np.subtract(Z, P, out=P if out is None else out)
 
 
 def times_s(A, X):

@@ -279,8 +279,9 @@ def _solve_grid(Bs, Bt, values, weights, max_condition):
     sol = solve_grid(fs, ft, Z, limit)
     if sol is None:
         raise singular_error([], (M, N), fs.qr()[3] * ft.qr()[3], limit, n_s * n_t)
-    # the residual's rows are summarized (and overwritten): unweighted, the error at the data
-    rows = sol.residual.reshape(-1, Z.shape[2])
+    # the residual's rows (in either order: no copy) are summarized and overwritten: unweighted, the error at the data
+    residual = sol.residual if sol.residual.flags.c_contiguous else sol.residual.transpose(1, 0, 2)
+    rows = residual.reshape(-1, Z.shape[2])
     rss = np.einsum("nd,nd->d", rows, rows)
     return _result(sol.coefficients, scalar, sol.rank, sol.condition, len(rows), rss, sol.method,
                    rows if weights is None else None)
