@@ -8,13 +8,14 @@ a sweep does each half once per size instead of once per cell:
 - **design matrices**: ``B_M(s)`` once per M, ``B_N(t)`` once per N (and the
   rows of every cross-validation fold cut from them once);
 - **grids** (unweighted): the least-squares solution is separable,
-  ``C = G_M^-1 B_M^T Z B_N G_N^-1`` with ``G = B^T B`` (the ``"grid"`` path of
-  :mod:`funcnets.learn.tensor`, whose :class:`~funcnets.learn.tensor.GridFactor`
-  and one separable solve, :func:`~funcnets.learn.tensor._grid.solve_grid`, the
-  sweep uses: refined or by QR where the engine's solve is).  The sweep
-  factorizes each ``B_M`` and ``B_N`` once and solves the data in s once per M
-  (``G_M^-1 B_M^T Z``, :meth:`~funcnets.learn.tensor.GridFactor.half`); a cell
-  is then one product with ``B_N``, one solve with ``G_N`` and its residual:
+  ``C = R_M^-1 (Q_M^T Z Q_N) R_N^-T`` with the thin QR factorizations
+  ``B_M = Q_M R_M`` and ``B_N = Q_N R_N``: the one separable solve of
+  :mod:`funcnets.learn.tensor` (``_grid.solve_grid`` on one
+  :class:`~funcnets.learn.tensor.GridFactor` per direction and size) by QR,
+  the accuracy of QR for every cell of a table whatever its conditioning.  The
+  sweep factorizes each ``B_M`` and ``B_N`` once and projects the data once
+  per M (``Q_M^T Z``); a cell is then one product with ``Q_N``, two
+  triangular solves and its residual:
   ``M + N`` one-dimensional problems for the whole ``M x N`` table, not
   ``M x N`` two-dimensional ones;
 - **cross-validation** (and scattered or weighted data): the normal
@@ -90,7 +91,7 @@ class _Side:
 
     def __init__(self, params, spec, n_basis, degree, direction):
         self.n_basis, self.problem, self._factor = n_basis, None, None
-        self.half, self.parts = None, {}  # made by the sweep when it needs them
+        self.projection, self.parts = None, {}  # made by the sweep when it needs them
         if n_basis < degree + 1:
             self.problem = "too few control points for the degree"  # the engine's ParameterError
             return
@@ -106,7 +107,7 @@ class _Side:
         """Memory held by the side's matrices (design matrices, their parts, the factor's design and QR)."""
         f = self._factor
         factor = () if f is None else (f.B, *(() if f._qr is None else f._qr[:2]))
-        arrays = [getattr(self, "B", None), self.half, *self.parts.values(), *factor]
+        arrays = [getattr(self, "B", None), self.projection, *self.parts.values(), *factor]
         total = 0
         for a in arrays:
             if sp.issparse(a):
@@ -232,8 +233,8 @@ class SizeSweep:
         if self._buffers is None:
             n_s, n_t, d = self.data.values.shape
             self._buffers = np.empty((n_s, n_t, d)), np.empty((n_s, n_t)), np.empty((n_s, n_t))
-        sol = solve_grid(side_s.factor(), side_t.factor(), self.data.values, half=(0, lambda: self._half(side_s)),
-                         out=self._buffers[0])
+        sol = solve_grid(side_s.factor(), side_t.factor(), self.data.values, half=(0, lambda: self._projection(side_s)),
+                         out=self._buffers[0], qr=True)
         if sol is None:
             return None
         C = sol.coefficients
@@ -247,21 +248,24 @@ class SizeSweep:
         operation would cost more in page faults than the arithmetic on it."""
         n_s, n_t, d = R.shape
         dist, squares = self._buffers[1:]
+        for k in range(d):
+            r = R[:, :, k]
+            if k == 0:
+                np.multiply(r, r, out=squares)
+            else:
+                squares += r * r
+        total = float(np.sum(squares))
         if d == 1:
-            r = R[..., 0]
-            total = float(np.vdot(r, r))
-            np.abs(r, out=dist)
+            np.abs(R[:, :, 0], out=dist)
         else:
-            np.einsum("abd,abd->ab", R, R, out=squares)
-            total = float(np.sum(squares))
             np.sqrt(squares, out=dist)
         return float(np.sum(dist) / (n_s * n_t)), float(np.sqrt(total / (n_s * n_t)))
 
-    def _half(self, side_s):
-        """``G_M^-1 B_M^T Z`` (M, n_t, d), once per size in s."""
-        if side_s.half is None:
-            side_s.half = side_s.factor().half(self.data.values, 0)
-        return side_s.half
+    def _projection(self, side_s):
+        """``Q_M^T Z`` (M, n_t * d), once per size in s."""
+        if side_s.projection is None:
+            side_s.projection = side_s.factor().project(self.data.values)
+        return side_s.projection
 
     def _normal_cell(self, M, N, degree, side_s, side_t):
         """Scattered (or weighted grid) data: the normal equations, summed over the folds."""

@@ -13,15 +13,8 @@ the rounds of a fit to a tolerance (:mod:`funcnets.surface.tolerance_grid`,
 a factor per knot vector); the callers keep what they reuse -- factors and
 the data solved in one direction, :meth:`GridFactor.half` -- and pass it in.
 
-:func:`solve_grid` chooses by ``cond(Bs) cond(Bt)`` (the product of the two
-estimates), as the scattered path does with ``cond(A)``: up to
-:data:`~funcnets.learn.solution.REFINE_ABOVE` the normal equations alone
-(``"grid-cholesky"``); up to :data:`~funcnets.learn.solution.NORMAL_LIMIT`
-the normal equations and one step of iterative refinement on the exact
-residual (``"grid-cholesky+refined"``, the corrected semi-normal equations:
-the error of QR for a condition below ``eps^-1/2``); beyond, one thin QR per
-direction (``"grid-qr"``: the accuracy of QR, ``cond`` not its square, and
-the exact condition from ``R``).
+:func:`solve_grid` chooses the normal equations, refined, or QR by
+``cond(Bs) cond(Bt)``, as the scattered path chooses by ``cond(A)``.
 
 >>> import numpy as np
 >>> B = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
@@ -38,7 +31,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE
-from ._equations import inverse_norm
+from ._equations import factorize, inverse_norm
 from ._result import rank_condition
 
 _PBTRF, _PBTRS, _TRTRI = sla.lapack.get_lapack_funcs(("pbtrf", "pbtrs", "trtri"), (np.empty(1),))
@@ -53,12 +46,13 @@ class GridFactor:
     """One direction of a grid solve: its design ``B`` (sparse CSR) and ``B^T``, the Cholesky
     factor of ``B^T B`` with an estimate of ``cond(B)``, and a thin QR made when first asked for.
 
-    The factor is a :class:`BandCholesky` (a B-spline direction's ``B^T B`` is banded):
-    LAPACK's band factorization, and solves of many right-hand sides by blocks of dense
-    products, which at one block is a dense solve; ``condition`` is ``sqrt`` of its 1-norm
-    estimate of ``cond(B^T B)`` (the algorithm of LAPACK's ``pocon``), ``inf`` where ``B^T B``
+    Up to :data:`BLOCK` basis functions the factor is dense (:func:`~funcnets.learn.tensor.
+    _equations.factorize`: LAPACK's ``potrf`` and ``pocon``), beyond a :class:`BandCholesky`
+    (a B-spline direction's ``B^T B`` is banded: the band factorization, and solves of many
+    right-hand sides by blocks of dense products); ``condition`` is ``sqrt`` of the 1-norm
+    estimate of ``cond(B^T B)`` (``pocon``'s algorithm on either), ``inf`` where ``B^T B``
     is not definite.  :meth:`qr` gives the QR (``Q``, ``R``, ``rank``, and the exact 2-norm
-    ``cond(B)`` from ``R``).
+    ``cond(B)`` from ``R``), :meth:`project` ``Q^T Z``.
 
     >>> f = GridFactor(np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]))
     >>> f.rank, round(f.condition, 6), round(f.qr()[3], 6)
@@ -68,8 +62,9 @@ class GridFactor:
     def __init__(self, B):
         self.B = B if isinstance(B, sp.csr_array) else sp.csr_array(B, dtype=float)
         self.BT = self.B.T  # CSC: products with it run in compiled code as CSR ones do
-        self._factor = BandCholesky(self.BT @ self.B)
-        self.condition = self._factor.condition
+        G = self.BT @ self.B
+        self._factor = factorize(G.toarray()) if G.shape[0] <= BLOCK else BandCholesky(G)
+        self.condition = float(self._factor.condition)
         self._qr = None
 
     @property
@@ -97,22 +92,14 @@ class GridFactor:
             self._qr = (Q, R, *rank_condition(R, B.shape))
         return self._qr
 
+    def project(self, Z):
+        """``Q^T Z`` for grid values ``Z`` (n_s, n_t, d): ``(M, n_t * d)``."""
+        return self.qr()[0].T @ Z.reshape(Z.shape[0], -1)
+
     @property
     def rank(self):
         """The numerical rank of ``B``: its number of columns where ``B^T B`` factorized, else QR's."""
         return self.B.shape[1] if np.isfinite(self.condition) else self.qr()[2]
-
-    @property
-    def Q(self):  # noqa: N802 (the QR's names)
-        return self.qr()[0]
-
-    @property
-    def R(self):  # noqa: N802
-        return self.qr()[1]
-
-    def project(self, Z):
-        """``Q^T Z`` for grid values ``Z`` (n_s, n_t, d) or (n_s, n_t * d): ``(M, n_t * d)``."""
-        return self.Q.T @ Z.reshape(Z.shape[0], -1)
 
 
 class BandCholesky:
@@ -201,7 +188,7 @@ class GridSolve:
     method: str
 
 
-def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None):
+def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None, qr=False):
     """The least-squares coefficients of the grid values ``Z`` ``(n_s, n_t, d)`` from the factors
     ``fs`` and ``ft`` of its two directions (module docstring): a :class:`GridSolve`, or None.
 
@@ -215,9 +202,11 @@ def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None)
     asked for only where the normal equations are used.  ``out``: an array ``(n_s, n_t, d)``
     the residual is written into (a caller that solves many sizes keeps one: a fresh array
     of the data's size a solve costs more in page faults than the arithmetic on it).
+    ``qr=True``: by QR whatever the condition (``half``: ``(0, get)``, ``get()`` is
+    ``fs.project(Z)``), the size sweeps' tables.
     """
     condition = fs.condition * ft.condition
-    if condition <= NORMAL_LIMIT and (condition <= limit or not refine):  # (inf: a factor failed)
+    if not qr and condition <= NORMAL_LIMIT and (condition <= limit or not refine):  # (inf: a factor failed)
         C = _normal(fs, ft, Z, half)
         residual = _residual(fs, C, ft, Z, out)
         method = "grid-cholesky"
@@ -233,8 +222,9 @@ def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None)
     if rank_s * rank_t < M * N or cond_s * cond_t > limit:
         return None
     d = Z.shape[2]
-    Y = times_t(times_s(Qs.T, Z), Qt.T)  # Qs^T Z Qt (M, N, d)
-    C = sla.solve_triangular(Rs, Y.reshape(M, N * d)).reshape(M, N, d)
+    Ys = fs.project(Z) if half is None else half[1]()  # Qs^T Z (M, n_t d)
+    Y = Ys @ Qt if d == 1 else _right(Ys, Qt, d)  # Qs^T Z Qt (M, N d)
+    C = sla.solve_triangular(Rs, Y).reshape(M, N, d)
     C = sla.solve_triangular(Rt, np.ascontiguousarray(C.transpose(1, 0, 2)).reshape(N, M * d))
     C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
     return GridSolve(C, _residual(fs, C, ft, Z, out), M * N, cond_s * cond_t, "grid-qr")
@@ -255,6 +245,13 @@ def _residual(fs, C, ft, Z, out=None):
     (a transposed view of an (n_t, n_s, d) array: one array of the data's size)."""
     P = times_t(times_s(fs.B, C), ft.B)
     return np.subtract(Z, P, out=P if out is None else out)
+
+
+def _right(A, B, d):
+    """``A`` (r, k * d) read as (r, k, d), times ``B`` (k, c) along k: (r, c * d), one 2-D product."""
+    r, k = A.shape[0], B.shape[0]
+    AB = A.reshape(r, k, d).transpose(0, 2, 1).reshape(r * d, k) @ B  # (r * d, c)
+    return AB.reshape(r, d, -1).transpose(0, 2, 1).reshape(r, -1)
 
 
 def times_s(A, X):

@@ -249,8 +249,8 @@ def solve_grid_factors(fs, ft, Z, limit=MAX_CONDITION, projected=None):
     by the one separable solve (:func:`~funcnets.learn.tensor._grid.solve_grid`), or None where
     the factors do not determine them (rank below ``M N`` or condition above ``limit``).
 
-    ``projected`` (``fs.project(Z)`` for the QR solve this once was) is accepted and not
-    needed: a caller that keeps one direction passes ``solve_grid`` its ``half``.
+    ``projected`` (``Q_s^T Z`` for the QR solve this once was) is accepted and not needed: a
+    caller that keeps one direction passes ``solve_grid`` its ``half``.
     """
     sol = solve_grid(fs, ft, Z, limit)
     return None if sol is None else sol.coefficients
