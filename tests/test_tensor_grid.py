@@ -8,7 +8,7 @@ import scipy.sparse as sp
 from scipy.interpolate import BSpline
 
 from funcnets.learn.tensor import GridFactor, solve_tensor_lstsq
-from funcnets.learn.tensor._grid import BLOCK, BandCholesky, solve_grid
+from funcnets.learn.tensor._grid import BLOCK, DENSE_BASES, BandCholesky, solve_grid
 from funcnets.surface.problem import prepare_data
 from funcnets.surface.tolerance_grid import GridRounds
 
@@ -27,10 +27,11 @@ def _kron_lstsq(Bs, Bt, Z):
     return C.reshape(Bs.shape[1], Bt.shape[1], d)
 
 
-@pytest.mark.parametrize("M, degree", [(6, 3), (BLOCK, 3), (BLOCK + 1, 2), (3 * BLOCK + 7, 3), (150, 5)])
+@pytest.mark.parametrize("M, degree", [(6, 3), (DENSE_BASES, 3), (DENSE_BASES + 1, 2), (3 * BLOCK + 7, 3),
+                                       (DENSE_BASES + 22, 5)])
 def test_a_direction_factor_solves_and_estimates_as_numpy(M, degree):
-    """One block (the dense side) and several (the banded side): G^-1 rhs as numpy's solve, and the
-    condition between a third of numpy's exact sqrt(cond_1(B^T B)) and that value."""
+    """The dense side and the banded one (several blocks, a short last one): G^-1 rhs as numpy's
+    solve, and the condition between a third of numpy's exact sqrt(cond_1(B^T B)) and that value."""
     rng = np.random.default_rng(M)
     x = np.sort(rng.uniform(0, 1, 3 * M))
     x[0], x[-1] = 0.0, 1.0
@@ -46,6 +47,20 @@ def test_a_direction_factor_solves_and_estimates_as_numpy(M, degree):
     Q, R, rank, qr_condition = f.qr()
     assert rank == M and qr_condition == pytest.approx(np.linalg.cond(B), rel=1e-8)
     assert np.allclose(Q @ R, B)
+
+
+@pytest.mark.parametrize("M", [3, BLOCK - 1, BLOCK, BLOCK + 1, 2 * BLOCK + 5])
+def test_the_band_solve_by_blocks_is_numpys_solve(M):
+    """BandCholesky alone (below DENSE_BASES the grid factor is dense): one block, exactly one, a
+    one-row last block, several; a pentadiagonal G."""
+    rng = np.random.default_rng(M)
+    G = np.diag(rng.uniform(4, 5, M)) + sum(np.diag(rng.uniform(-1, 1, M - o), o) * 0.5 for o in (1, 2))
+    G = np.triu(G) + np.triu(G, 1).T
+    rhs = rng.standard_normal((M, 9))
+    f = BandCholesky(sp.csr_array(G))
+    assert np.allclose(f.solve(rhs), np.linalg.solve(G, rhs), rtol=1e-12, atol=1e-12)
+    cond = np.sqrt(np.linalg.cond(G, 1))
+    assert cond / np.sqrt(3) <= f.condition <= cond * (1 + 1e-9)
 
 
 def test_a_band_with_duplicate_entries_adds_them():

@@ -38,6 +38,9 @@ _PBTRF, _PBTRS, _TRTRI = sla.lapack.get_lapack_funcs(("pbtrf", "pbtrs", "trtri")
 
 #: Rows of the blocks by which :class:`BandCholesky` solves many right-hand sides at once.
 BLOCK = 64
+#: Basis functions up to which a direction's factor is dense (one core: a dense factor and solve
+#: beat the band's below about 130-160 functions, for M or 400 right-hand sides).
+DENSE_BASES = 128
 
 __all__ = ["GridFactor", "BandCholesky", "GridSolve", "solve_grid", "times_s", "times_t", "solve_s", "solve_t"]
 
@@ -46,7 +49,7 @@ class GridFactor:
     """One direction of a grid solve: its design ``B`` (sparse CSR) and ``B^T``, the Cholesky
     factor of ``B^T B`` with an estimate of ``cond(B)``, and a thin QR made when first asked for.
 
-    Up to :data:`BLOCK` basis functions the factor is dense (:func:`~funcnets.learn.tensor.
+    Up to :data:`DENSE_BASES` basis functions the factor is dense (:func:`~funcnets.learn.tensor.
     _equations.factorize`: LAPACK's ``potrf`` and ``pocon``), beyond a :class:`BandCholesky`
     (a B-spline direction's ``B^T B`` is banded: the band factorization, and solves of many
     right-hand sides by blocks of dense products); ``condition`` is ``sqrt`` of the 1-norm
@@ -63,7 +66,7 @@ class GridFactor:
         self.B = B if isinstance(B, sp.csr_array) else sp.csr_array(B, dtype=float)
         self.BT = self.B.T  # CSC: products with it run in compiled code as CSR ones do
         G = self.BT @ self.B
-        self._factor = factorize(G.toarray()) if G.shape[0] <= BLOCK else BandCholesky(G)
+        self._factor = factorize(G.toarray()) if G.shape[0] <= DENSE_BASES else BandCholesky(G)
         self.condition = float(self._factor.condition)
         self._qr = None
 
