@@ -116,16 +116,18 @@ class GridRounds:
         return cache[key]
 
     def fit(self, U, V):
-        with one_thread():
-            fs, ft = self.direction(0, U), self.direction(1, V)
+        with one_thread():  # small systems, solved many times (funcnets._blas)
+            return self._fit(U, V)
+
+    def _fit(self, U, V):
+        fs, ft = self.direction(0, U), self.direction(1, V)
         keys = np.asarray(U).tobytes(), np.asarray(V).tobytes()
         if keys[0] in self._products[0] or keys[1] in self._products[1]:  # a kept half: the other direction moved
             stayed = 0 if keys[0] in self._products[0] else 1
         else:  # the half of the direction just refined: FITPACK's rule mostly turns to the other one next
             stayed = 0 if keys[0] != self._last[0] else 1
         self._last = keys
-        with one_thread():  # small systems, solved many times (funcnets._blas)
-            sol = solve_grid(fs, ft, self.Z, refine=False, half=(stayed, lambda: self._half(stayed, V if stayed else U)))
+        sol = solve_grid(fs, ft, self.Z, refine=False, half=(stayed, lambda: self._half(stayed, V if stayed else U)))
         return None if sol is None else (sol.coefficients, sol.residual)
 
     def reducible(self, axis, knots, R):
