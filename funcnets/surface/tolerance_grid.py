@@ -135,6 +135,10 @@ class GridRounds:
         ``(n_s, n_t, d)`` of the surface with ``knots`` (a pair): the part of ``R`` in the other
         direction's spline space and outside this direction's, ``|P_t R|^2 - |P_s P_t R|^2`` for s knots
         (``P`` the projections on a direction's splines at the grid), ``|P_s R|^2 - |P_s P_t R|^2`` for t."""
+        with one_thread():
+            return self._reducible(axis, knots, R)
+
+    def _reducible(self, axis, knots, R):
         fs, ft = self.direction(0, knots[0]), self.direction(1, knots[1])
         if axis == 0:  # along t first
             Y = times_t(R, ft.BT)
