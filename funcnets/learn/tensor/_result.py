@@ -42,8 +42,8 @@ class TensorSolution:
         The path taken (:data:`funcnets.learn.tensor.PATHS`):
         ``"grid-cholesky"`` (well-conditioned grids), ``"grid-qr"``,
         ``"grid-normal-cholesky"`` (grids with a penalty or constraints),
-        ``"scattered-cholesky"`` (``"+refined"`` when one step of
-        iterative refinement was applied) or ``"scattered-qr"``; with
+        ``"scattered-cholesky"`` (both Cholesky paths ``"+refined"`` when
+        one step of iterative refinement was applied) or ``"scattered-qr"``; with
         ``"+penalty"`` and ``"+constraints"`` where they apply.
     shape : tuple
         ``(M, N)``, the numbers of basis functions in s and t.

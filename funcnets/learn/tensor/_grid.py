@@ -1,0 +1,283 @@
+"""The separable solve of gridded data: one factor per direction and one solve on two of them.
+
+On a grid the tensor design is the Kronecker product ``Bs (x) Bt`` and the
+least-squares coefficients separate, ``C = Bs^+ Z Bt^+T``.  A direction's
+work depends on that direction alone, so it is held by one
+:class:`GridFactor` (its sparse design, the banded Cholesky factor of
+``B^T B`` with one condition estimate, :class:`BandCholesky`, and a thin QR
+made only when asked for), and
+:func:`solve_grid` combines two.  Every separable grid solve runs here:
+:func:`~funcnets.learn.tensor.solve_tensor_lstsq`'s ``"grid"`` path, the size
+sweeps of :mod:`funcnets.surface.sweep` (a factor per direction and size) and
+the rounds of a fit to a tolerance (:mod:`funcnets.surface.tolerance_grid`,
+a factor per knot vector); the callers keep what they reuse -- factors and
+the data solved in one direction, :meth:`GridFactor.half` -- and pass it in.
+
+:func:`solve_grid` chooses the normal equations, refined, or QR by
+``cond(Bs) cond(Bt)``, as the scattered path chooses by ``cond(A)``.
+
+>>> import numpy as np
+>>> B = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
+>>> f = GridFactor(B)
+>>> sol = solve_grid(f, f, np.ones((3, 3, 1)))
+>>> np.round(sol.coefficients[..., 0], 12).tolist(), sol.method
+([[1.0, 1.0], [1.0, 1.0]], 'grid-cholesky')
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE
+from ._equations import factorize, inverse_norm
+from ._result import rank_condition
+
+_PBTRF, _PBTRS, _TRTRI = sla.lapack.get_lapack_funcs(("pbtrf", "pbtrs", "trtri"), (np.empty(1),))
+
+#: Rows of the blocks by which :class:`BandCholesky` solves many right-hand sides at once.
+BLOCK = 64
+#: Basis functions up to which a direction's factor is dense (one core: a dense factor and solve
+#: beat the band's below about 130-160 functions, for M or 400 right-hand sides).
+DENSE_BASES = 128
+
+__all__ = ["GridFactor", "BandCholesky", "GridSolve", "solve_grid", "times_s", "times_t", "solve_s", "solve_t"]
+
+
+class GridFactor:
+    """One direction of a grid solve: its design ``B`` (sparse CSR) and ``B^T``, the Cholesky
+    factor of ``B^T B`` with an estimate of ``cond(B)``, and a thin QR made when first asked for.
+
+    Up to :data:`DENSE_BASES` basis functions the factor is dense (:func:`~funcnets.learn.tensor.
+    _equations.factorize`: LAPACK's ``potrf`` and ``pocon``), beyond a :class:`BandCholesky`
+    (a B-spline direction's ``B^T B`` is banded: the band factorization, and solves of many
+    right-hand sides by blocks of dense products); ``condition`` is ``sqrt`` of the 1-norm
+    estimate of ``cond(B^T B)`` (``pocon``'s algorithm on either), ``inf`` where ``B^T B``
+    is not definite.  :meth:`qr` gives the QR (``Q``, ``R``, ``rank``, and the exact 2-norm
+    ``cond(B)`` from ``R``), :meth:`project` ``Q^T Z``.
+
+    >>> f = GridFactor(np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]))
+    >>> f.rank, round(f.condition, 6), round(f.qr()[3], 6)
+    (2, 1.224745, 1.224745)
+    """
+
+    def __init__(self, B):
+        self.B = B if isinstance(B, sp.csr_array) else sp.csr_array(B, dtype=float)
+        self.BT = self.B.T  # CSC: products with it run in compiled code as CSR ones do
+        G = self.BT @ self.B
+        self._factor = factorize(G.toarray()) if G.shape[0] <= DENSE_BASES else BandCholesky(G)
+        self.condition = float(self._factor.condition)
+        self._qr = None
+
+    @property
+    def shape(self):
+        return self.B.shape
+
+    def solve(self, rhs):
+        """``(B^T B)^-1 rhs`` for ``rhs`` ``(M, r)`` (a definite ``B^T B``: finite ``condition``)."""
+        return self._factor.solve(rhs)
+
+    def half(self, Z, axis):
+        """The data solved in this direction: ``G^-1 B^T Z`` along the first axis of ``Z``
+        ``(n, c, d)`` (``axis=0``: ``(M, c, d)``), or ``Z B G^-1`` along its second
+        (``axis=1``: ``(r, M, d)``).  A caller that keeps one direction's knots keeps it."""
+        if axis == 0:
+            return solve_s(self, times_s(self.BT, Z))
+        return solve_t(times_t(Z, self.BT), self)
+
+    def qr(self):
+        """``(Q, R, rank, condition)``: the thin QR of the dense ``B``, its numerical rank and exact
+        2-norm condition number (made once)."""
+        if self._qr is None:
+            B = self.B.toarray()
+            Q, R = sla.qr(B, mode="economic", check_finite=False)
+            self._qr = (Q, R, *rank_condition(R, B.shape))
+        return self._qr
+
+    def project(self, Z):
+        """``Q^T Z`` for grid values ``Z`` (n_s, n_t, d): ``(M, n_t * d)``."""
+        return self.qr()[0].T @ Z.reshape(Z.shape[0], -1)
+
+    @property
+    def rank(self):
+        """The numerical rank of ``B``: its number of columns where ``B^T B`` factorized, else QR's."""
+        return self.B.shape[1] if np.isfinite(self.condition) else self.qr()[2]
+
+
+class BandCholesky:
+    """The Cholesky factor ``L`` of a symmetric positive definite banded ``G`` (sparse), and
+    ``condition``: ``sqrt`` of an estimate of its 1-norm condition number (``inf`` where ``G`` is
+    not definite).
+
+    LAPACK's ``pbtrf`` factorizes the band (``k`` sub-diagonals: ``M k^2`` operations).  Its
+    ``pbtrs`` solves one right-hand side at a time, so :meth:`solve` takes many at once by blocks
+    of :data:`BLOCK` rows: each diagonal block of ``L`` is inverted once (``trtri``), and a pass
+    is one product with it and one with the ``k`` columns left of it per block -- ``2 BLOCK M r``
+    operations in a few matrix products, not the ``M^2 r`` of a dense solve.  The condition is
+    Hager and Higham's estimate of ``||G^-1||_1`` (:func:`~funcnets.learn.tensor._equations.
+    inverse_norm`, LAPACK's ``pocon`` algorithm) on ``pbtrs``, times ``||G||_1``.
+
+    >>> G = sp.csr_array(np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]]))
+    >>> f = BandCholesky(G)
+    >>> bool(np.allclose(f.solve(np.eye(3)), np.linalg.inv(G.toarray())))
+    True
+    """
+
+    def __init__(self, G):
+        G = G if isinstance(G, sp.csr_array) else sp.csr_array(G)
+        M = G.shape[0]
+        rows = np.repeat(np.arange(M), np.diff(G.indptr))
+        offset = rows - G.indices
+        lower = offset >= 0
+        k = int(np.max(offset, initial=0))
+        ab = np.zeros((k + 1, M), order="F")  # LAPACK's lower band: ab[o, j] = G[j + o, j]
+        np.add.at(ab, (offset[lower], G.indices[lower]), G.data[lower])  # (duplicate entries add up)
+        norm = np.abs(ab).sum(axis=0)  # ||G||_1 (symmetric): column sums, below and above the diagonal
+        for o in range(1, k + 1):
+            norm[o:] += np.abs(ab[o, :M - o])
+        band, info = _PBTRF(ab, lower=1, overwrite_ab=1)
+        self.condition, self._blocks = np.inf, None
+        if info != 0:
+            return
+        self._band, self.k = band, k
+        inverse = inverse_norm(lambda b: _PBTRS(band, b, lower=1)[0], M)
+        if np.isfinite(inverse) and inverse > 0:
+            self.condition = float(np.sqrt(float(norm.max()) * inverse))
+        self._blocks = self._split(band, k, M)
+
+    @staticmethod
+    def _split(band, k, M):
+        """``[(j0, j1, inverse of L[j0:j1, j0:j1], L[j0:j1, j0 - k:j0])]`` from the band, per block."""
+        n = -(-M // BLOCK)
+        W = np.zeros((n, BLOCK, k + BLOCK))  # block b: L[j0:j0 + BLOCK, j0 - k:j0 + BLOCK], j0 = b BLOCK
+        rows = np.arange(n * BLOCK).reshape(n, BLOCK)
+        for o in range(k + 1):  # L[i, i - o] = band[o, i - o]
+            b, r = np.nonzero((rows - o >= 0) & (rows < M))
+            W[b, r, r - o + k] = band[o, rows[b, r] - o]
+        blocks = []
+        for b in range(n):
+            j0, j1 = b * BLOCK, min((b + 1) * BLOCK, M)
+            inv, _ = _TRTRI(W[b, :j1 - j0, k:k + j1 - j0], lower=1)
+            blocks.append((j0, j1, inv, W[b, :j1 - j0, :k]))  # (trtri keeps the zero upper triangle)
+        return blocks
+
+    def solve(self, rhs):
+        """``G^-1 rhs`` for ``rhs`` ``(M, r)``: ``L^-T L^-1 rhs`` by blocks."""
+        Y = np.array(rhs, dtype=float, order="C")
+        k, blocks = self.k, self._blocks
+        for j0, j1, inv, left in blocks:  # L y = rhs
+            if j0 and k:
+                Y[j0:j1] -= left @ Y[j0 - k:j0]
+            Y[j0:j1] = inv @ Y[j0:j1]
+        for n in range(len(blocks) - 1, -1, -1):  # L^T x = y
+            j0, j1, inv, _ = blocks[n]
+            if n + 1 < len(blocks) and k:
+                Y[j1 - k:j1] -= blocks[n + 1][3].T @ Y[j1:blocks[n + 1][1]]
+            Y[j0:j1] = inv.T @ Y[j0:j1]
+        return Y
+
+
+@dataclass
+class GridSolve:
+    """A separable solve: ``coefficients`` ``(M, N, d)``, ``residual`` ``Z - Bs C Bt^T``
+    ``(n_s, n_t, d)`` (the array given as ``out``, else a transposed view), its ``rank``,
+    ``condition`` (of ``Bs (x) Bt``) and ``method``."""
+
+    coefficients: np.ndarray
+    residual: np.ndarray
+    rank: int
+    condition: float
+    method: str
+
+
+def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None, qr=False):
+    """The least-squares coefficients of the grid values ``Z`` ``(n_s, n_t, d)`` from the factors
+    ``fs`` and ``ft`` of its two directions (module docstring): a :class:`GridSolve`, or None.
+
+    ``refine=True`` (a fit): above ``REFINE_ABOVE`` one refinement step, above
+    ``NORMAL_LIMIT`` or ``limit`` QR; None where QR finds the design's rank below ``M N`` or
+    its condition above ``limit``.  ``refine=False`` (a round of knots, which needs the residual and
+    not the last digits of the coefficients: an error ``dC`` only raises the residual
+    energy, by ``|A dC|^2``): the normal equations alone up to ``NORMAL_LIMIT`` and None
+    beyond.  ``half``: ``(0, get)`` or ``(1, get)``, ``get()`` the data solved in a
+    direction whose factor the caller keeps (``fs.half(Z, 0)`` or ``ft.half(Z, 1)``),
+    asked for only where the normal equations are used.  ``out``: an array ``(n_s, n_t, d)``
+    the residual is written into (a caller that solves many sizes keeps one: a fresh array
+    of the data's size a solve costs more in page faults than the arithmetic on it).
+    ``qr=True``: by QR whatever the condition (``half``: ``(0, get)``, ``get()`` is
+    ``fs.project(Z)``), the size sweeps' tables.
+    """
+    condition = fs.condition * ft.condition
+    if not qr and condition <= NORMAL_LIMIT and (condition <= limit or not refine):  # (inf: a factor failed)
+        C = _normal(fs, ft, Z, half)
+        residual = _residual(fs, C, ft, Z, out)
+        method = "grid-cholesky"
+        if refine and condition > REFINE_ABOVE:
+            C = C + _normal(fs, ft, residual, None)
+            residual = _residual(fs, C, ft, Z, out)
+            method += "+refined"
+        return GridSolve(C, residual, fs.shape[1] * ft.shape[1], condition, method)
+    if not refine:
+        return None
+    (Qs, Rs, rank_s, cond_s), (Qt, Rt, rank_t, cond_t) = fs.qr(), ft.qr()
+    M, N = Rs.shape[0], Rt.shape[0]
+    if rank_s * rank_t < M * N or cond_s * cond_t > limit:
+        return None
+    d = Z.shape[2]
+    Ys = fs.project(Z) if half is None else half[1]()  # Qs^T Z (M, n_t d)
+    Y = Ys @ Qt if d == 1 else _right(Ys, Qt, d)  # Qs^T Z Qt (M, N d)
+    C = sla.solve_triangular(Rs, Y).reshape(M, N, d)
+    C = sla.solve_triangular(Rt, np.ascontiguousarray(C.transpose(1, 0, 2)).reshape(N, M * d))
+    C = np.ascontiguousarray(C.reshape(N, M, d).transpose(1, 0, 2))
+    return GridSolve(C, _residual(fs, C, ft, Z, out), M * N, cond_s * cond_t, "grid-qr")
+
+
+def _normal(fs, ft, Z, half):
+    """``Gs^-1 Bs^T Z Bt Gt^-1`` (M, N, d), from the kept half where given (else both products
+    with the designs first: the solves then have ``M`` and ``N`` right-hand sides per output)."""
+    if half is None:
+        return solve_s(fs, solve_t(times_t(times_s(fs.BT, Z), ft.BT), ft))
+    if half[0] == 1:
+        return solve_s(fs, times_s(fs.BT, half[1]()))
+    return solve_t(times_t(half[1](), ft.BT), ft)
+
+
+def _residual(fs, C, ft, Z, out=None):
+    """``Z - Bs C Bt^T`` at the grid (n_s, n_t, d): into ``out`` where given, else over the product
+    (a transposed view of an (n_t, n_s, d) array: one array of the data's size)."""
+    P = times_t(times_s(fs.B, C), ft.B)
+    return np.subtract(Z, P, out=P if out is None else out)
+
+
+def _right(A, B, d):
+    """``A`` (r, k * d) read as (r, k, d), times ``B`` (k, c) along k: (r, c * d), one 2-D product."""
+    r, k = A.shape[0], B.shape[0]
+    AB = A.reshape(r, k, d).transpose(0, 2, 1).reshape(r * d, k) @ B  # (r * d, c)
+    return AB.reshape(r, d, -1).transpose(0, 2, 1).reshape(r, -1)
+
+
+def times_s(A, X):
+    """``A @ X`` along the first axis of ``X`` ``(r, c, d)``: ``(A.shape[0], c, d)``."""
+    r, c, d = X.shape
+    return (A @ X.reshape(r, c * d)).reshape(-1, c, d)
+
+
+def times_t(X, A):
+    """``X`` ``(r, c, d)`` times ``A^T`` along its second axis, ``A`` ``(c', c)``: ``(r, c', d)``."""
+    r, c, d = X.shape
+    out = A @ np.ascontiguousarray(X.transpose(1, 0, 2)).reshape(c, r * d)
+    return out.reshape(-1, r, d).transpose(1, 0, 2)
+
+
+def solve_s(f, H):
+    """``G^-1 H`` along the first axis of ``H`` ``(M, c, d)``."""
+    M, c, d = H.shape
+    return f.solve(np.ascontiguousarray(H).reshape(M, c * d)).reshape(M, c, d)
+
+
+def solve_t(H, f):
+    """``H G^-1`` along the second axis of ``H`` ``(r, N, d)`` (``G`` symmetric)."""
+    r, N, d = H.shape
+    out = f.solve(np.ascontiguousarray(H.transpose(1, 0, 2)).reshape(N, r * d))
+    return np.ascontiguousarray(out.reshape(N, r, d).transpose(1, 0, 2))
