@@ -32,7 +32,7 @@ candidate costs a dense Cholesky of the net's size).
 """
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, LinAlgError
+from scipy.linalg import lapack
 
 from .._blas import one_thread
 from ..learn.tensor import tensor_normal_equations
@@ -115,10 +115,24 @@ def _greedy(G, c, knots, degree, fp, target, refine_t):
             return current[0], current[1], fp, removed
         _, cost, axis, x = best
         (smaller,) = _without(current[axis], x)
-        T1 = insertion_matrix(smaller, current[axis], degree[axis])
-        T = np.kron(T1, np.eye(shape[1])) if axis == 0 else np.kron(np.eye(shape[0]), T1)
-        G, h, fp, removed = T.T @ G @ T, T.T @ h, fp + cost, removed + 1
+        G, h = _coarser(G, h, insertion_matrix(smaller, current[axis], degree[axis]), shape, axis)
+        fp, removed = fp + cost, removed + 1
         current[axis] = smaller
+
+
+def _coarser(G, h, T1, shape, axis):
+    """``(T^T G T, T^T h)`` for ``T`` the insertion matrix ``T1`` along ``axis`` of the net ``shape``
+    (``kron(T1, I)`` or ``kron(I, T1)``), applied along that axis alone (no Kronecker product formed)."""
+    M, N = shape
+    G4, h3 = G.reshape(M, N, M, N), h.reshape(M, N, -1)
+    if axis == 0:
+        G4 = np.einsum("ia,ijkl,kb->ajbl", T1, G4, T1, optimize=True)
+        h3 = np.einsum("ia,ijd->ajd", T1, h3)
+    else:
+        G4 = np.einsum("ja,ijkl,lb->iakb", T1, G4, T1, optimize=True)
+        h3 = np.einsum("ja,ijd->iad", T1, h3)
+    size = G4.shape[0] * G4.shape[1]
+    return G4.reshape(size, size), h3.reshape(size, -1)
 
 
 def _single_costs(G, h, knots, degree, refine_t, nulls):
@@ -132,12 +146,10 @@ def _single_costs(G, h, knots, degree, refine_t, nulls):
     candidates of a direction at once).
     """
     M, N = (len(k) - p - 1 for k, p in zip(knots, degree))
-    try:
-        factor = cho_factor(G)
-    except LinAlgError:
+    solved = _solve_and_invert(G, h)
+    if solved is None:
         return []
-    C = cho_solve(factor, h).reshape(M, N, -1)
-    H = cho_solve(factor, np.eye(len(G))).reshape(M, N, M, N)
+    C, H = solved[0].reshape(M, N, -1), solved[1].reshape(M, N, M, N)
     out = []
     for axis in (0, 1) if refine_t else (0,):
         key = (axis, knots[axis].tobytes())  # ``nulls``: a direction whose knots stayed keeps its vectors
@@ -157,6 +169,20 @@ def _single_costs(G, h, knots, degree, refine_t, nulls):
     return out
 
 
+def _solve_and_invert(G, h):
+    """``(G^{-1} h, G^{-1})`` of the symmetric positive definite ``G`` from one Cholesky factor (LAPACK
+    ``potrf``, ``potrs``, ``potri``: the inverse at half the work of solving for the identity), or None
+    where ``G`` is not positive definite."""
+    L, info = lapack.dpotrf(G, lower=True, clean=False)
+    if info != 0:
+        return None
+    c, _ = lapack.dpotrs(L, h, lower=True)
+    H, info = lapack.dpotri(L, lower=True)
+    if info != 0:
+        return None
+    return c, np.tril(H) + np.tril(H, -1).T
+
+
 def _null_vectors(knots, degree):
     """``(xs, A)``: the distinct interior knots and, per column, the vector ``a`` whose constraint
     ``a^T c = 0`` takes that knot away (the left null space of its insertion matrix).
@@ -171,17 +197,17 @@ def _null_vectors(knots, degree):
     p, t = degree, np.asarray(knots, dtype=float)
     xs = np.unique(t[p + 1: len(t) - p - 1])
     A = np.zeros((len(t) - p - 1, len(xs)))
-    for col, x in enumerate(xs):
-        r, count = int(np.searchsorted(t, x, "left")), int(np.count_nonzero(t == x))
-        if count == 1:
-            i = np.arange(r - p - 1, r + 1)
-            gaps = x - t[i[:, None] + np.arange(p + 2)]
-            gaps[gaps == 0.0] = 1.0  # B_i's own knot x left out of the product
-            a = (t[i + p + 1] - t[i]) / gaps.prod(axis=1)
-            A[i, col] = a / np.abs(a).max()
-        else:
-            (smaller,) = _without(t, x)
-            A[:, col] = np.linalg.svd(insertion_matrix(smaller, t, p))[0][:, -1]
+    r = np.searchsorted(t, xs, "left")
+    simple = np.searchsorted(t, xs, "right") - r == 1
+    cols, at = np.flatnonzero(simple), r[simple]
+    i = at[:, None] + np.arange(-p - 1, 1)  # (simple knots, p + 2): the B_i whose support holds x
+    gaps = xs[cols, None, None] - t[i[:, :, None] + np.arange(p + 2)]
+    gaps[gaps == 0.0] = 1.0  # B_i's own knot x left out of the product
+    a = (t[i + p + 1] - t[i]) / gaps.prod(axis=2)
+    A[i, cols[:, None]] = a / np.abs(a).max(axis=1, keepdims=True)
+    for col in np.flatnonzero(~simple):
+        (smaller,) = _without(t, xs[col])
+        A[:, col] = np.linalg.svd(insertion_matrix(smaller, t, p))[0][:, -1]
     return xs, A
 
 
