@@ -115,3 +115,31 @@ def test_the_summary_names_the_coarse_rounds_and_the_removal():
     x, y, z = scattered(10_000, 0, 0.01)  # the case above: coarse rounds, then a removal
     text = str(fit_surface(z, params=(x, y), tolerance=0.0105).summary())
     assert "(on every k-th point: 2000)" in text and "knots removed)" in text
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_the_coarser_normal_equations_are_the_kronecker_products_of_the_insertion_matrix(axis):
+    rng = np.random.default_rng(5)
+    M, N = 6, 5
+    A = rng.standard_normal((80, M * N))
+    G, h = A.T @ A, A.T @ rng.standard_normal((80, 2))
+    fine = np.r_[[0.0] * 4, 0.3, 0.6, [1.0] * 4] if axis == 0 else np.r_[[0.0] * 4, 0.45, [1.0] * 4]
+    T1 = insertion_matrix(np.r_[[0.0] * 4, 0.3, [1.0] * 4] if axis == 0 else np.r_[[0.0] * 4, [1.0] * 4], fine, 3)
+    T = np.kron(T1, np.eye(N)) if axis == 0 else np.kron(np.eye(M), T1)  # the net in C order, as the rows
+    G2, h2 = knot_removal._coarser(G, h, T1, (M, N), axis)
+    assert np.allclose(G2, T.T @ G @ T, rtol=1e-12, atol=1e-10) and np.allclose(h2, T.T @ h, rtol=1e-12, atol=1e-10)
+
+
+def test_one_cholesky_factor_gives_the_fit_and_the_inverse_and_a_singular_matrix_prices_nothing():
+    rng = np.random.default_rng(6)
+    A = rng.standard_normal((50, 12))
+    G, h = A.T @ A, rng.standard_normal((12, 3))
+    c, H = knot_removal._solve_and_invert(G, h)
+    assert np.allclose(H, np.linalg.inv(G), rtol=1e-9, atol=1e-12) and np.allclose(H, H.T, rtol=0, atol=0)
+    assert np.allclose(c, np.linalg.solve(G, h), rtol=1e-9, atol=1e-12)
+    G[0], G[:, 0] = 0.0, 0.0  # a basis function without data: not positive definite
+    assert knot_removal._solve_and_invert(G, h) is None
+    U = V = np.r_[[0.0] * 4, 0.5, [1.0] * 4]  # a 5 x 5 net with such a function: no candidate priced
+    S = rng.standard_normal((40, 25))
+    S[:, 7] = 0.0
+    assert knot_removal._single_costs(S.T @ S, np.zeros((25, 1)), (U, V), (3, 3), True, {}) == []
