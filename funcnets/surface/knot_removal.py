@@ -124,15 +124,14 @@ def _coarser(G, h, T1, shape, axis):
     """``(T^T G T, T^T h)`` for ``T`` the insertion matrix ``T1`` along ``axis`` of the net ``shape``
     (``kron(T1, I)`` or ``kron(I, T1)``), applied along that axis alone (no Kronecker product formed)."""
     M, N = shape
-    G4, h3 = G.reshape(M, N, M, N), h.reshape(M, N, -1)
-    if axis == 0:
-        G4 = np.einsum("ia,ijkl,kb->ajbl", T1, G4, T1, optimize=True)
-        h3 = np.einsum("ia,ijd->ajd", T1, h3)
-    else:
-        G4 = np.einsum("ja,ijkl,lb->iakb", T1, G4, T1, optimize=True)
-        h3 = np.einsum("ja,ijd->iad", T1, h3)
-    size = G4.shape[0] * G4.shape[1]
-    return G4.reshape(size, size), h3.reshape(size, -1)
+    m = T1.shape[1]
+    if axis == 0:  # G[i, j, k, l] (rows (i, j), columns (k, l)): T1 on i and on k
+        X = (T1.T @ G.reshape(M, -1)).reshape(m * N, M, N)  # [a, j, k, l] as ((a, j), k, l)
+        X = (X.transpose(0, 2, 1) @ T1).transpose(0, 2, 1)  # ((a, j), b, l)
+        return X.reshape(m * N, m * N), (T1.T @ h.reshape(M, -1)).reshape(m * N, -1)
+    X = (G.reshape(-1, N) @ T1).reshape(M, N, M, m)  # T1 on l and on j: [i, j, k, b]
+    X = (X.transpose(0, 2, 3, 1) @ T1).transpose(0, 3, 1, 2)  # [i, k, b, a] -> [i, a, k, b]
+    return X.reshape(M * m, M * m), (h.reshape(M, N, -1).transpose(0, 2, 1) @ T1).transpose(0, 2, 1).reshape(M * m, -1)
 
 
 def _single_costs(G, h, knots, degree, refine_t, nulls):
@@ -173,14 +172,16 @@ def _solve_and_invert(G, h):
     """``(G^{-1} h, G^{-1})`` of the symmetric positive definite ``G`` from one Cholesky factor (LAPACK
     ``potrf``, ``potrs``, ``potri``: the inverse at half the work of solving for the identity), or None
     where ``G`` is not positive definite."""
-    L, info = lapack.dpotrf(G, lower=True, clean=False)
+    L, info = lapack.dpotrf(G, lower=True, clean=True)  # (its upper triangle zero, and so potri's)
     if info != 0:
         return None
     c, _ = lapack.dpotrs(L, h, lower=True)
     H, info = lapack.dpotri(L, lower=True)
     if info != 0:
         return None
-    return c, np.tril(H) + np.tril(H, -1).T
+    full = H + H.T
+    np.fill_diagonal(full, np.diagonal(H))
+    return c, full
 
 
 def _null_vectors(knots, degree):
