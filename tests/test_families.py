@@ -256,3 +256,14 @@ def test_a_cached_result_changed_by_its_first_caller_is_not_handed_out_again():
     first.network.input("extra")  # the first caller changes the network it got
     again = fn.simplify(fn.models.tensor_product_surface(2, 2))
     assert "extra" not in again.network.input_names and again.network == reference.network
+
+
+@pytest.mark.parametrize("prefix, M, N", [("P", 1, 1), ("P", 3, 12), ("Q2", 11, 4), ("P", 247, 280)])
+def test_tensor_weight_names_are_the_written_out_ones(prefix, M, N):
+    """The names of a tensor neuron's constants (built row by row from stems) are the naive
+    ``f"{prefix}_{i}_{j}"``, row-major, and one shared tuple per prefix and shape."""
+    from funcnets.network.families import TensorWeights
+
+    names = TensorWeights(prefix, (M, N)).names
+    assert names == tuple(f"{prefix}_{i}_{j}" for i in range(M) for j in range(N))
+    assert TensorWeights(prefix, (M, N)).names is names

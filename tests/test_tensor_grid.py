@@ -136,3 +136,35 @@ def test_grid_rounds_reuse_their_halves_and_stay_the_least_squares_spline():
         oracle = _kron_lstsq(Bs, Bt, z)
         assert np.abs(C - oracle).max() <= 1e-10 * np.abs(oracle).max()
         assert np.allclose(R, z - np.einsum("ai,ijd,bj->abd", Bs, oracle, Bt), atol=1e-10)
+
+
+@pytest.mark.parametrize("M, degree", [(7, 3), (DENSE_BASES + 40, 3), (DENSE_BASES + 9, 2)])
+def test_a_factor_from_basis_rows_is_the_factor_of_the_sparse_design(M, degree):
+    """GridFactor.from_rows sums B^T B's band from the rows (band_gram): the band is scipy's B^T B,
+    and the factor (dense and banded) solves and estimates as the one made from the design matrix."""
+    from funcnets.bases.bspline_kernels import basis_rows
+    from funcnets.learn.tensor._grid import band_gram
+
+    x = np.linspace(0, 1, 3 * M)
+    knots = _knots(np.linspace(0, 1, M - degree + 1)[1:-1], degree)
+    first, values = basis_rows(x, knots, degree)
+    G = _design(x, knots, degree)
+    G = G.T @ G
+    band = band_gram(first, values, M)
+    for o in range(degree + 1):
+        np.testing.assert_allclose(band[o, :M - o], np.diag(G, -o), rtol=1e-12, atol=1e-15)
+    ours, oracle = GridFactor.from_rows(first, values, M), GridFactor(sp.csr_array(_design(x, knots, degree)))
+    rhs = np.random.default_rng(M).standard_normal((M, 3))
+    np.testing.assert_allclose(ours.solve(rhs), oracle.solve(rhs), rtol=1e-10)
+    assert ours.condition == pytest.approx(oracle.condition, rel=1e-10)
+    np.testing.assert_allclose(ours.B.toarray(), oracle.B.toarray(), atol=0)
+
+
+def test_a_band_factor_leaves_the_callers_band_alone():
+    """BandCholesky.of_band factorizes a copy (LAPACK's pbtrf overwrites its argument)."""
+    G = sp.csr_array(np.diag(np.full(5, 4.0)) + np.diag(np.ones(4), 1) + np.diag(np.ones(4), -1))
+    ab = np.asfortranarray([np.full(5, 4.0), np.r_[np.ones(4), 0.0]])
+    kept = ab.copy()
+    f = BandCholesky.of_band(ab)
+    np.testing.assert_array_equal(ab, kept)
+    np.testing.assert_allclose(f.solve(np.eye(5)), np.linalg.inv(G.toarray()), rtol=1e-12)

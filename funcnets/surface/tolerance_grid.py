@@ -47,7 +47,6 @@ round (``tests/test_tolerance_fitpack.py`` checks the knots against
 """
 
 import numpy as np
-import scipy.sparse as sp
 
 from .._blas import one_thread
 from ..bases.bspline_kernels import basis_rows
@@ -66,9 +65,7 @@ USEFUL = 1e-3
 def _factor(params, knots, degree):
     """The tensor path's :class:`~funcnets.learn.tensor.GridFactor` of one direction's knots."""
     first, values = basis_rows(params, knots, degree)
-    n, k, M = len(first), degree + 1, len(knots) - degree - 1
-    columns = (first[:, None] + np.arange(k)).ravel()
-    return GridFactor(sp.csr_array((values.ravel(), columns, np.arange(0, n * k + 1, k)), shape=(n, M)))
+    return GridFactor.from_rows(first, values, len(knots) - degree - 1)
 
 
 class GridRounds:

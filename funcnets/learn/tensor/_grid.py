@@ -55,20 +55,36 @@ class GridFactor:
     right-hand sides by blocks of dense products); ``condition`` is ``sqrt`` of the 1-norm
     estimate of ``cond(B^T B)`` (``pocon``'s algorithm on either), ``inf`` where ``B^T B``
     is not definite.  :meth:`qr` gives the QR (``Q``, ``R``, ``rank``, and the exact 2-norm
-    ``cond(B)`` from ``R``), :meth:`project` ``Q^T Z``.
+    ``cond(B)`` from ``R``), :meth:`project` ``Q^T Z``.  ``band``: the lower band of ``B^T B``
+    (:func:`band_gram`) where the caller has it, :meth:`from_rows`; else the sparse product.
 
     >>> f = GridFactor(np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]))
     >>> f.rank, round(f.condition, 6), round(f.qr()[3], 6)
     (2, 1.224745, 1.224745)
     """
 
-    def __init__(self, B):
+    def __init__(self, B, band=None):
         self.B = B if isinstance(B, sp.csr_array) else sp.csr_array(B, dtype=float)
         self.BT = self.B.T  # CSC: products with it run in compiled code as CSR ones do
-        G = self.BT @ self.B
-        self._factor = factorize(G.toarray()) if G.shape[0] <= DENSE_BASES else BandCholesky(G)
+        if band is None:
+            G = self.BT @ self.B
+            self._factor = factorize(G.toarray()) if G.shape[0] <= DENSE_BASES else BandCholesky(G)
+        elif band.shape[1] <= DENSE_BASES:
+            self._factor = factorize(dense_of_band(band))
+        else:
+            self._factor = BandCholesky.of_band(band)
         self.condition = float(self._factor.condition)
         self._qr = None
+
+    @classmethod
+    def from_rows(cls, first, values, M):
+        """The factor of the B-spline design whose row ``i`` holds ``values[i]`` (``(n, k)``) in the
+        columns ``first[i]`` to ``first[i] + k - 1`` of ``M`` (:func:`~funcnets.bases.bspline_kernels.
+        basis_rows`): ``B^T B``'s band summed from the rows (:func:`band_gram`), not by a sparse product."""
+        n, k = values.shape
+        columns = (first[:, None] + np.arange(k)).ravel()
+        B = sp.csr_array((values.ravel(), columns, np.arange(0, n * k + 1, k)), shape=(n, M))
+        return cls(B, band_gram(first, values, M))
 
     @property
     def shape(self):
@@ -125,14 +141,17 @@ class BandCholesky:
     """
 
     def __init__(self, G):
-        G = G if isinstance(G, sp.csr_array) else sp.csr_array(G)
-        M = G.shape[0]
-        rows = np.repeat(np.arange(M), np.diff(G.indptr))
-        offset = rows - G.indices
-        lower = offset >= 0
-        k = int(np.max(offset, initial=0))
-        ab = np.zeros((k + 1, M), order="F")  # LAPACK's lower band: ab[o, j] = G[j + o, j]
-        np.add.at(ab, (offset[lower], G.indices[lower]), G.data[lower])  # (duplicate entries add up)
+        self._from_band(lower_band(G))
+
+    @classmethod
+    def of_band(cls, ab):
+        """The factor of the matrix whose lower band (LAPACK's: ``ab[o, j] = G[j + o, j]``) is ``ab``."""
+        self = cls.__new__(cls)
+        self._from_band(np.array(ab, dtype=float, order="F"))  # (pbtrf overwrites its copy)
+        return self
+
+    def _from_band(self, ab):
+        k, M = ab.shape[0] - 1, ab.shape[1]
         norm = np.abs(ab).sum(axis=0)  # ||G||_1 (symmetric): column sums, below and above the diagonal
         for o in range(1, k + 1):
             norm[o:] += np.abs(ab[o, :M - o])
@@ -176,6 +195,51 @@ class BandCholesky:
                 Y[j1 - k:j1] -= blocks[n + 1][3].T @ Y[j1:blocks[n + 1][1]]
             Y[j0:j1] = inv.T @ Y[j0:j1]
         return Y
+
+
+def lower_band(G):
+    """LAPACK's lower band ``ab`` (``ab[o, j] = G[j + o, j]``, ``o`` up to the widest offset stored) of a
+    symmetric sparse ``G``; duplicate entries add up."""
+    G = G if isinstance(G, sp.csr_array) else sp.csr_array(G)
+    M = G.shape[0]
+    rows = np.repeat(np.arange(M), np.diff(G.indptr))
+    offset = rows - G.indices
+    lower = offset >= 0
+    ab = np.zeros((int(np.max(offset, initial=0)) + 1, M), order="F")
+    np.add.at(ab, (offset[lower], G.indices[lower]), G.data[lower])
+    return ab
+
+
+def band_gram(first, values, M):
+    """The lower band ``ab`` (``(k, M)``, LAPACK's) of ``B^T B`` for the design of :meth:`GridFactor.from_rows`.
+
+    ``ab[o, j] = sum_i B[i, j + o] B[i, j]`` is one weighted count: row ``i``
+    adds ``values[i, a] values[i, a + o]`` at ``j = first[i] + a``.  The terms of
+    an entry are added in the order of the rows where ``first`` does not
+    decrease (sorted parameters), as the sparse product ``B^T B`` adds them.
+
+    >>> first, values = np.array([0, 0, 0]), np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
+    >>> band_gram(first, values, 2).tolist()            # [[G00, G11], [G10, 0]]
+    [[1.25, 1.25], [0.25, 0.0]]
+    """
+    k = values.shape[1]
+    at, terms = [], []
+    for o in range(k):
+        for a in range(k - 1 - o, -1, -1):  # a larger: the earlier rows of an entry
+            at.append(o * M + first + a)
+            terms.append(values[:, a] * values[:, a + o])
+    ab = np.bincount(np.concatenate(at), np.concatenate(terms), minlength=k * M).reshape(k, M)
+    return np.asfortranarray(ab)
+
+
+def dense_of_band(ab):
+    """The symmetric dense matrix of the lower band ``ab``."""
+    M = ab.shape[1]
+    G = np.zeros((M, M))
+    for o in range(ab.shape[0]):
+        j = np.arange(M - o)
+        G[j + o, j] = G[j, j + o] = ab[o, :M - o]
+    return G
 
 
 @dataclass
