@@ -71,7 +71,8 @@ def line_noise(u, X):
     X = X[:, None, :] if X.ndim == 2 else X
     keep = np.ones(len(u), dtype=bool)
     np.greater(u[1:], u[:-1], out=keep[1:])  # repeated parameters: the first of each
-    u, X = u[keep], X[keep]
+    if not keep.all():  # (no copy of the values where every parameter is distinct)
+        u, X = u[keep], X[keep]
     k = ORDER + 1
     if len(u) < k:
         return 0.0
@@ -82,7 +83,9 @@ def line_noise(u, X):
     gaps[np.arange(k), np.arange(k)] = 1.0
     w = 1.0 / gaps.prod(axis=1)  # the divided difference's weights, 1 / prod_{i != j} (u_j - u_i)
     w /= np.sqrt(np.einsum("jr,jr->r", w, w))
-    e = sum(w[j, :, None, None] * X[j: L + j] for j in range(k))  # (n - k + 1, m, d)
+    e, term = w[0, :, None, None] * X[:L], np.empty((L, *X.shape[1:]))  # e: (n - k + 1, m, d)
+    for j in range(1, k):  # in place: the data's size is allocated twice, not 2 k times
+        e += np.multiply(w[j, :, None, None], X[j: L + j], out=term)
     return _from_pseudo_residuals(e.reshape(-1, X.shape[-1]))
 
 
@@ -131,5 +134,7 @@ def noise_level(data):
 
 
 def _from_pseudo_residuals(e):
-    """``sqrt(sum over coordinates of median(e^2) / CHI2_MEDIAN)`` of ``(n, d)`` pseudo-residuals."""
-    return float(np.sqrt(np.sum(np.median(e**2, axis=0)) / CHI2_MEDIAN))
+    """``sqrt(sum over coordinates of median(e^2) / CHI2_MEDIAN)`` of ``(n, d)`` pseudo-residuals
+    (squared and partitioned in place: ``e`` is overwritten)."""
+    median = np.median(np.square(e, out=e), axis=0, overwrite_input=True)  # (e is the caller's scratch)
+    return float(np.sqrt(np.sum(median) / CHI2_MEDIAN))
