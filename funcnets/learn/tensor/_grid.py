@@ -36,8 +36,10 @@ from ._result import rank_condition
 
 _PBTRF, _PBTRS, _TRTRI = sla.lapack.get_lapack_funcs(("pbtrf", "pbtrs", "trtri"), (np.empty(1),))
 
-#: Rows of the blocks by which :class:`BandCholesky` solves many right-hand sides at once.
-BLOCK = 64
+#: Rows of the blocks by which :class:`BandCholesky` solves many right-hand sides at once (one core:
+#: 32 solves 247 or 600 functions for 280 to 1000 right-hand sides in 0.6 of the time 64 takes; the
+#: products with the blocks' inverses, ``2 BLOCK M r`` operations, dominate).
+BLOCK = 32
 #: Basis functions up to which a direction's factor is dense (one core: a dense factor and solve
 #: beat the band's below about 130-160 functions, for M or 400 right-hand sides).
 DENSE_BASES = 128
