@@ -18,6 +18,7 @@ default).  Every row prints the coefficients (control points) and the seconds of
 * franke 100000: ``python benchmarks/bench_tolerance.py franke100k``.
 """
 
+import gc
 import sys
 import time
 import warnings
@@ -31,6 +32,10 @@ from funcnets.surface import fit_curve, fit_surface
 
 
 def timed(f, *a, **k):
+    """``(f(*a, **k), seconds)``, after a full garbage collection: the uniform-net bisections before a
+    row leave thousands of cached objects, and a collection of them (about 0.2 s on the DEM) would
+    otherwise land in whichever timed call happens to cross the threshold, ours or the peer's."""
+    gc.collect()
     t = time.perf_counter()
     out = f(*a, **k)
     return out, time.perf_counter() - t
