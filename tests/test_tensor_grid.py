@@ -160,6 +160,28 @@ def test_a_factor_from_basis_rows_is_the_factor_of_the_sparse_design(M, degree):
     np.testing.assert_allclose(ours.B.toarray(), oracle.B.toarray(), atol=0)
 
 
+@pytest.mark.parametrize("degree", [1, 2, 3])
+def test_the_weighted_band_is_b_transpose_w_b_in_both_storages(degree):
+    """One Gram band for grids and curves: band_gram with weights is the lower band of scipy's
+    B^T W B, and the curve rounds' GramBand stores the same entries as LAPACK's upper band."""
+    from funcnets.bases.bspline_kernels import basis_rows
+    from funcnets.learn.tensor._grid import band_gram
+    from funcnets.surface.curve_refine import GramBand
+
+    rng = np.random.default_rng(degree)
+    x, M = np.sort(rng.random(60)), 9
+    knots = _knots(np.sort(rng.uniform(0.05, 0.95, M - degree - 1)), degree)
+    first, values = basis_rows(x, knots, degree)
+    w = rng.uniform(0.2, 3.0, len(x))
+    B = _design(x, knots, degree)
+    G = B.T @ (w[:, None] * B)
+    lower = band_gram(first, values, M, values * w[:, None])
+    upper = GramBand(degree)(first, values, M, values * w[:, None])
+    for o in range(degree + 1):
+        np.testing.assert_allclose(lower[o, :M - o], np.diag(G, -o), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(upper[degree - o, o:], np.diag(G, o), rtol=1e-12, atol=1e-15)
+
+
 def test_a_band_factor_leaves_the_callers_band_alone():
     """BandCholesky.of_band factorizes a copy (LAPACK's pbtrf overwrites its argument)."""
     G = sp.csr_array(np.diag(np.full(5, 4.0)) + np.diag(np.ones(4), 1) + np.diag(np.ones(4), -1))

@@ -48,6 +48,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from ..bases.bspline_kernels import basis_rows, kernels
+from ..learn.tensor._grid import band_gram
 
 __all__ = ["BandedCurveFit", "GramBand", "span_energies", "fitpack_knots", "fitpack_count", "distinct_knots"]
 
@@ -75,7 +76,6 @@ class BandedCurveFit:
 
     def __init__(self, s, X, weights, degree):
         self.s, self.X, self.w, self.degree = np.ascontiguousarray(s, dtype=float), X, weights, int(degree)
-        self._gram = GramBand(self.degree)
         self._columns = np.arange(self.degree + 1)
         self._kernels = kernels()  # looked up once: the rounds call the compiled rows directly
 
@@ -93,18 +93,19 @@ class BandedCurveFit:
         first, B = self._rows(knots)
         wB = B if self.w is None else B * self.w[:, None]
         at = first[:, None] + self._columns  # the columns of each row's nonzero B-splines
-        band = self._gram(first, B, M, wB)
+        band = band_gram(first, B, M, None if self.w is None else wB)
         flat, rhs = at.ravel(), np.empty((M, d))
         for j in range(d):
             rhs[:, j] = np.bincount(flat, (wB * self.X[:, j, None]).ravel(), minlength=M)
-        _, P, info = _PBSV(band, rhs, lower=0, overwrite_ab=1, overwrite_b=1)
+        _, P, info = _PBSV(band, rhs, lower=1, overwrite_ab=1, overwrite_b=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"the normal matrix is not positive definite (LAPACK pbsv info {info})")
         return P, np.einsum("ij,ijk->ik", B, P[at])
 
 
 class GramBand:
-    """``B^T W B`` of a spline design in LAPACK's upper band storage ``(degree + 1, M)``, from its rows.
+    """``B^T W B`` of a spline design in LAPACK's upper band storage ``(degree + 1, M)``, from its rows:
+    :func:`~funcnets.learn.tensor._grid.band_gram`'s lower band, stored the other way.
 
     ``first`` ``(n,)`` and ``B`` ``(n, degree + 1)``: each row's first column and
     its nonzero values (:func:`~funcnets.bases.bspline_kernels.basis_rows`);
@@ -116,19 +117,14 @@ class GramBand:
     """
 
     def __init__(self, degree):
-        k = int(degree)
-        pairs = [(a, a + d) for d in range(k + 1) for a in range(k + 1 - d)]
-        self._a = np.array([a for a, _ in pairs])
-        self._b = np.array([b for _, b in pairs])
-        self._band = k - (self._b - self._a)  # the row of LAPACK's upper band storage
-        self.degree = k
+        self.degree = int(degree)
 
     def __call__(self, first, B, M, wB=None):
-        k = self.degree
-        wB = B if wB is None else wB
-        where = (self._band * M + self._b + first[:, None]).ravel()  # (band row, column) of each product
-        band = np.bincount(where, (wB[:, self._a] * B[:, self._b]).ravel(), minlength=(k + 1) * M)
-        return band.reshape(k + 1, M)
+        lower, k = band_gram(first, B, M, wB), self.degree
+        upper = np.zeros_like(lower)
+        for o in range(k + 1):
+            upper[k - o, o:] = lower[o, :M - o]
+        return upper
 
 
 def span_energies(u, energy, edges, span=None, split=True):

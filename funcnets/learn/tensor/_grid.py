@@ -24,6 +24,7 @@ the data solved in one direction, :meth:`GridFactor.half` -- and pass it in.
 ([[1.0, 1.0], [1.0, 1.0]], 'grid-cholesky')
 """
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -212,26 +213,36 @@ def lower_band(G):
     return ab
 
 
-def band_gram(first, values, M):
-    """The lower band ``ab`` (``(k, M)``, LAPACK's) of ``B^T B`` for the design of :meth:`GridFactor.from_rows`.
+def band_gram(first, values, M, weighted=None):
+    """The lower band ``ab`` (``(k, M)``, LAPACK's) of ``B^T B`` (or ``B^T W B``) from a spline design's rows.
 
-    ``ab[o, j] = sum_i B[i, j + o] B[i, j]`` is one weighted count: row ``i``
-    adds ``values[i, a] values[i, a + o]`` at ``j = first[i] + a``.  The terms of
+    ``first`` ``(n,)`` and ``values`` ``(n, k)``: each row's first column and
+    its nonzero values (:func:`~funcnets.bases.bspline_kernels.basis_rows`);
+    ``weighted`` the rows times their weights (None: unweighted).
+    ``ab[o, j] = sum_i w_i B[i, j + o] B[i, j]`` is one weighted count: row ``i``
+    adds ``w_i values[i, a] values[i, a + o]`` at ``j = first[i] + a``.  The terms of
     an entry are added in the order of the rows where ``first`` does not
     decrease (sorted parameters), as the sparse product ``B^T B`` adds them.
+    The one band of a spline's Gram matrix: :meth:`GridFactor.from_rows` and
+    the curve rounds (:class:`~funcnets.surface.curve_refine.BandedCurveFit`).
 
     >>> first, values = np.array([0, 0, 0]), np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
     >>> band_gram(first, values, 2).tolist()            # [[G00, G11], [G10, 0]]
     [[1.25, 1.25], [0.25, 0.0]]
     """
     k = values.shape[1]
-    at, terms = [], []
-    for o in range(k):
-        for a in range(k - 1 - o, -1, -1):  # a larger: the earlier rows of an entry
-            at.append(o * M + first + a)
-            terms.append(values[:, a] * values[:, a + o])
-    ab = np.bincount(np.concatenate(at), np.concatenate(terms), minlength=k * M).reshape(k, M)
+    left = values if weighted is None else weighted
+    o, a = _band_pairs(k)
+    where = (o * M + a + first[:, None]).ravel()  # row by row: each entry's terms in the order of the rows
+    ab = np.bincount(where, (left[:, a] * values[:, a + o]).ravel(), minlength=k * M).reshape(k, M)
     return np.asfortranarray(ab)
+
+
+@functools.lru_cache(maxsize=None)
+def _band_pairs(k):
+    """``(o, a)``: the offsets and first columns of the ``k (k + 1) / 2`` products of a row's values."""
+    pairs = [(o, a) for o in range(k) for a in range(k - o)]
+    return np.array([o for o, _ in pairs]), np.array([a for _, a in pairs])
 
 
 def dense_of_band(ab):
