@@ -497,16 +497,26 @@ def cells_to_csr(mom, M, N, ks, kt):
     """
     n_cells_t = N - kt + 1
     pt = kt * (kt + 1) // 2
-    band = np.zeros((M, N, 2 * ks - 1, 2 * kt - 1))  # [i, j, di + ks - 1, dj + kt - 1] = G[(i, j), (i + di, j + dj)]
+    wi, wj = 2 * ks - 1, 2 * kt - 1
+    band = np.zeros(M * N * wi * wj)  # [i, j, di + ks - 1, dj + kt - 1] = G[(i, j), (i + di, j + dj)], flat
+    # a cell's products, in the order the loops always took them: where each goes in the band (from
+    # the cell's first entry) and which moment it is
+    n_pairs = ks * kt * ks * kt
+    into, moment = np.empty(n_pairs, dtype=np.int64), np.empty(n_pairs, dtype=np.int64)
+    k = 0
+    for a1 in range(ks):
+        for a2 in range(ks):
+            u = _pair(min(a1, a2), max(a1, a2), ks) * pt
+            for b1 in range(kt):
+                for b2 in range(kt):
+                    into[k] = ((a1 * N + b1) * wi + a2 - a1 + ks - 1) * wj + b2 - b1 + kt - 1
+                    moment[k] = u + _pair(min(b1, b2), max(b1, b2), kt)
+                    k += 1
     for c in range(mom.shape[0]):
-        ci, cj = c // n_cells_t, c % n_cells_t
-        for a1 in range(ks):
-            for a2 in range(ks):
-                u = _pair(min(a1, a2), max(a1, a2), ks) * pt
-                for b1 in range(kt):
-                    row = band[ci + a1, cj + b1, a2 - a1 + ks - 1]
-                    for b2 in range(kt):
-                        row[b2 - b1 + kt - 1] += mom[c, u + _pair(min(b1, b2), max(b1, b2), kt)]
+        first = ((c // n_cells_t) * N + c % n_cells_t) * wi * wj
+        for k in range(n_pairs):
+            band[first + into[k]] += mom[c, moment[k]]
+    band = band.reshape(M, N, wi, wj)
     indptr = np.zeros(M * N + 1, dtype=np.int64)
     for i in range(M):
         ni = min(i + ks, M) - max(i - ks + 1, 0)

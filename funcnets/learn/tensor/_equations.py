@@ -143,17 +143,22 @@ def _banded(G, order=None):
     """Banded Cholesky of the sparse ``G`` (CSR), its unknowns in ``order`` (None: as they are).
 
     The lower band is filled straight from ``G``'s entries in LAPACK's
-    column-major layout, and factorized in place (no copy of the band).
+    column-major layout (one scatter by flat position, in ``G``'s row order),
+    and factorized in place (no copy of the band); ``||G||_1`` comes from the
+    same entries, summed by row (no copy of ``G``).
     """
     K = G.shape[0]
     G.sum_duplicates()  # (one entry per position: the band takes each once)
-    position = np.arange(K) if order is None else np.argsort(order)
-    rows = np.repeat(position, np.diff(G.indptr))
-    cols = position[G.indices]
+    if order is None:
+        rows, cols = np.repeat(np.arange(K), np.diff(G.indptr)), G.indices
+    else:
+        position = np.argsort(order)
+        rows, cols = np.repeat(position, np.diff(G.indptr)), position[G.indices]
     offset = rows - cols
     lower = offset >= 0
-    ab = np.zeros((int(np.max(offset, initial=0)) + 1, K), order="F")
-    ab[offset[lower], cols[lower]] = G.data[lower]
+    width = int(np.max(offset, initial=0)) + 1
+    ab = np.zeros((width, K), order="F")
+    ab.reshape(-1, order="F")[(cols * width + offset)[lower]] = G.data[lower]  # ab[offset, col]: a view
     cb, info = sla.lapack.dpbtrf(ab, lower=1, overwrite_ab=1)
     if info != 0:
         return Factor(None, np.inf)
@@ -161,14 +166,22 @@ def _banded(G, order=None):
     def solve(b):
         return sla.cho_solve_banded((cb, True), b, check_finite=False)
 
-    norm = float(np.max(abs(G).sum(axis=1), initial=0.0))  # ||G||_1 (symmetric: rows = columns)
-    inverse = inverse_norm(solve, K)
+    def column(j):  # A^-1 e_j: L^-1 e_j is zero above j, so the forward pass starts there
+        y = np.zeros((K, 1))
+        y[j] = 1.0
+        y[j:] = sla.lapack.dtbtrs(cb[:, j:], y[j:], uplo="L")[0]
+        return sla.lapack.dtbtrs(cb, y, uplo="L", trans="T", overwrite_b=1)[0][:, 0]
+
+    # ||G||_1 (symmetric: rows = columns), summed row by row as scipy's abs(G).sum(axis=1) (every row
+    # holds its diagonal: a factor exists)
+    norm = float(np.max(np.add.reduceat(np.abs(G.data), G.indptr[:-1])))
+    inverse = inverse_norm(solve, K, column=column)
     condition = float(np.sqrt(norm * inverse)) if np.isfinite(inverse) and inverse > 0 else np.inf
     factor = Factor(solve, condition)
     return factor if order is None else _reordered(factor, order)
 
 
-def inverse_norm(solve, K, max_steps=5):
+def inverse_norm(solve, K, max_steps=5, column=None):
     """Hager and Higham's estimate of ``||A^-1||_1`` for a symmetric ``A``, from ``solve(b) = A^-1 b``.
 
     The algorithm of LAPACK's ``dlacn2`` (which ``pocon`` uses, Higham 1988,
@@ -176,7 +189,8 @@ def inverse_norm(solve, K, max_steps=5):
     with ``A^-T = A^-1``: a lower bound, nearly always within a factor 3 of
     the norm, from 4 to ``2 max_steps + 1`` solves (usually 5 or 6).  Where
     LAPACK's test for cycling stops the search, the larger of the last two
-    estimates is kept (both are lower bounds).
+    estimates is kept (both are lower bounds).  ``column(j)``, where given,
+    is ``solve(e_j)`` done more cheaply (a band's forward pass from ``j``).
 
     >>> import numpy as np
     >>> A = np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]])
@@ -191,7 +205,7 @@ def inverse_norm(solve, K, max_steps=5):
     signs = np.where(y >= 0, 1.0, -1.0)
     j = int(np.argmax(np.abs(solve(signs))))
     for _ in range(max_steps - 1):
-        y = solve(np.eye(1, K, j).ravel())  # column j of A^-1
+        y = solve(np.eye(1, K, j).ravel()) if column is None else column(j)  # column j of A^-1
         previous, est = est, float(np.sum(np.abs(y)))
         new = np.where(y >= 0, 1.0, -1.0)
         if np.array_equal(new, signs) or est <= previous:  # converged, or cycling
