@@ -430,14 +430,22 @@ def _by_strips(s, U, p, M, t, V, q, N, Z, w, mom, rhs, bb):
     for k in range(n_strips):
         begin[k + 1] += begin[k]
     xs, xt, zs, ws = np.empty(n), np.empty(n), np.empty((n, d)), np.empty(n if weighted else 0)
-    for r in range(n):
-        k = begin[strip[r]]
-        begin[strip[r]] = k + 1
-        xs[k], xt[k] = s[r], t[r]
-        for j in range(d):
-            zs[k, j] = Z[r, j]
-        if weighted:
-            ws[k] = w[r]
+    if d == 1 and not weighted:  # (the common case without its inner loops: half the time of the copy)
+        z, z_sorted = Z[:, 0], zs[:, 0]
+        for r in range(n):
+            b = strip[r]
+            k = begin[b]
+            begin[b] = k + 1
+            xs[k], xt[k], z_sorted[k] = s[r], t[r], z[r]
+    else:
+        for r in range(n):
+            k = begin[strip[r]]
+            begin[strip[r]] = k + 1
+            xs[k], xt[k] = s[r], t[r]
+            for j in range(d):
+                zs[k, j] = Z[r, j]
+            if weighted:
+                ws[k] = w[r]
     _by_chunks(xs, U, p, M, xt, V, q, N, zs, ws, None, mom, rhs, bb, None, None)
 
 
