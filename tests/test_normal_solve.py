@@ -217,6 +217,29 @@ def test_the_banded_condition_estimate_is_lapacks_one_norm_estimate(seed):
     assert len(solves) <= 11
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_the_condition_estimate_takes_the_columns_of_the_inverse_from_the_band(seed, monkeypatch):
+    """The estimate's columns ``G^-1 e_j`` come from the band's forward pass begun at ``j``: each is
+    numpy's column of the inverse, and the condition is the one that full solves give."""
+    rng = np.random.default_rng(seed)
+    M, N = rng.integers(6, 14, 2)
+    G = _tensor_gram(rng, M, N, int(rng.integers(4, 20) * M * N), rng.uniform(0.5, 2.5))
+    K, dense = G.shape[0], G.toarray()
+    real, caught = equations.inverse_norm, {}
+
+    def spy(solve, K, max_steps=5, column=None):
+        caught["column"] = column
+        return real(solve, K, max_steps, column)
+
+    monkeypatch.setattr(equations, "inverse_norm", spy)
+    factor = equations._banded(sp.csr_array(G))
+    inverse = np.linalg.inv(dense)
+    for j in (0, 1, K // 2, K - 1):
+        np.testing.assert_allclose(caught["column"](j), inverse[:, j], rtol=0, atol=1e-10 * np.max(np.abs(inverse)))
+    full = np.sqrt(np.max(np.abs(dense).sum(axis=0)) * real(factor.solve, K))  # every solve a full one
+    assert factor.condition == pytest.approx(full, rel=1e-10)
+
+
 def test_the_banded_factor_solves_in_the_narrower_order(monkeypatch):
     """Reordered t-major (the narrower band) or not, the banded factor solves ``G`` and reports the
     same condition as the dense path on the same matrix (``pocon``, 1-norm)."""
