@@ -27,7 +27,7 @@ import scipy.sparse as sp
 
 from ..errors import ConstraintError, DataError
 
-__all__ = ["check_constraints", "null_space", "reduce_penalized", "inconsistent"]
+__all__ = ["check_constraints", "null_space", "reduce_penalized", "inconsistent", "normal_rss"]
 
 
 def null_space(C, d, n_columns, n_rhs):
@@ -115,3 +115,10 @@ def check_constraints(constraints, K, d):
             f"{int(np.sum(empty & np.any(kc != 0, axis=1)))} equality constraints read 0 = (nonzero "
             "value): they involve no coefficient. Check the constraint matrix.")
     return Kc[~empty], kc[~empty]
+
+
+def normal_rss(G, h, bb, c):
+    """``|W^1/2 (b - A c)|^2`` per right-hand side from the normal equations ``G = A^T W A``,
+    ``h = A^T W b``, ``bb = diag(b^T W b)`` (dense or sparse ``G``); cancellation loses digits
+    where the fit is close, and each caller says what it then trusts."""
+    return bb - 2 * np.einsum("kd,kd->d", c, h) + np.einsum("kd,kd->d", c, G @ c)

@@ -71,7 +71,7 @@ from scipy.optimize import minimize_scalar
 from ..._blas import cores, one_thread
 from ..._progress import counter
 from ...errors import FitError, ParameterError, SingularSystemError
-from .._null_space import check_constraints, null_space, reduce_penalized
+from .._null_space import check_constraints, normal_rss, null_space, reduce_penalized
 from ._kronecker import locate, refine_near
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 from ._solve import check_penalty_matrix
@@ -500,7 +500,7 @@ class _BandedCurve(_Curve):
                 self._points[key] = (np.nan, np.nan)
                 return self._points[key]
             c = sla.cho_solve_banded((U, False), self.h, check_finite=False)
-            rss = np.sum(self.bb) - 2 * np.sum(c * self.h) + np.sum(c * (self.G @ c))
+            rss = np.sum(normal_rss(self.G, self.h, self.bb, c))
             self._points[key] = (max(float(rss), 0.0), trace_of_product(inverse_band(U), self.Gb))
         return self._points[key]
 

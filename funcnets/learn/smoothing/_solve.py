@@ -38,7 +38,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ...errors import DataError, ParameterError
-from .._null_space import null_space
+from .._null_space import normal_rss, null_space
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 
 __all__ = ["penalized_solve", "edf", "check_penalty", "check_penalty_matrix", "EDF_LIMIT"]
@@ -55,8 +55,7 @@ def penalized_solve(G, h, bb, P, lam):
     """Coefficients, residual sum of squares (per column) and edf for weight ``lam``."""
     factor = sla.cho_factor(G + lam * P)
     y = sla.cho_solve(factor, h)
-    rss = bb - 2 * np.einsum("ij,ij->j", y, h) + np.einsum("ij,ij->j", y, G @ y)
-    return y, np.maximum(rss, 0.0), edf(G, None, lambda b: sla.cho_solve(factor, b))
+    return y, np.maximum(normal_rss(G, h, bb, y), 0.0), edf(G, None, lambda b: sla.cho_solve(factor, b))
 
 
 def edf(G, A, solve=None, constraints=None):

@@ -52,14 +52,14 @@ import numpy as np
 import scipy.sparse as sp
 
 from ...errors import FitError
-from .._null_space import null_space
+from .._null_space import normal_rss, null_space
 from ..solution import (CHUNK_ROWS, MAX_CONDITION, NORMAL_LIMIT, QR_FALLBACK_LIMIT, QR_LIMIT,  # noqa: F401
                         REFINE_ABOVE, Solution)
 from ..smoothing._penalty import penalty_matrix
 from ..smoothing._search import NormalEquations, choose_weight, weight_scale
 from ..smoothing._solve import edf
 from ..tensor._equations import NullSpace, Solved, factorize, refine
-from ..tensor._result import normal_rss, qr_lstsq, undetermined
+from ..tensor._result import qr_lstsq, undetermined
 
 __all__ = ["Solution", "MatrixSystem", "solve_lstsq", "solve_penalized", "solve_normal", "null_space", "normal_equations",
            "weighted_residuals", "QR_LIMIT", "QR_FALLBACK_LIMIT", "NORMAL_LIMIT", "REFINE_ABOVE", "MAX_CONDITION",

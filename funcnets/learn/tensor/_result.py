@@ -15,6 +15,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ...errors import DataError, SingularSystemError
+from .._null_space import normal_rss  # noqa: F401 (exported here too)
 
 __all__ = ["TensorSolution", "ErrorStats", "as_matrix", "check_values", "singular_error", "undetermined", "qr_lstsq",
            "rank_condition", "normal_rss"]
@@ -232,9 +233,3 @@ def rank_condition(R, shape):
     rank = int(np.count_nonzero(sv > sv[0] * max(shape) * np.finfo(float).eps))
     return rank, (float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf)
 
-
-def normal_rss(G, h, bb, c):
-    """``|W^1/2 (b - A c)|^2`` per right-hand side from the normal equations ``G = A^T W A``,
-    ``h = A^T W b``, ``bb = diag(b^T W b)`` (dense or sparse ``G``); cancellation loses digits
-    where the fit is close, and each caller says what it then trusts."""
-    return bb - 2 * np.einsum("kd,kd->d", c, h) + np.einsum("kd,kd->d", c, G @ c)

@@ -13,13 +13,13 @@ import scipy.sparse as sp
 from ..._validation import check_weights
 from ...bases.bspline_kernels import SplineRows
 from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, warn
+from .._null_space import normal_rss
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
-from ..smoothing import check_penalty, choose_roughness, edf
+from ..smoothing import check_penalty, choose_roughness, edf, weight_scale
 from ._equations import DENSE_LIMIT as _DENSE_LIMIT, Augmented, Solved, factorize, refine  # noqa: F401 (its old home)
 from ._grid import GridFactor, solve_grid, times_s, times_t
 from ._normal import TensorNormal, _KernelCells, _accumulate, _scatter, face_splitting, scattered_inputs
-from ._result import (ErrorStats, TensorSolution, as_matrix, check_values, normal_rss, qr_lstsq, singular_error,
-                      undetermined)
+from ._result import ErrorStats, TensorSolution, as_matrix, check_values, qr_lstsq, singular_error, undetermined
 
 __all__ = ["solve_tensor_lstsq", "tensor_path", "PATHS", "solve_tensor_normal", "solve_scattered",
            "grid_normal_equations", "GridFactor", "solve_grid_factors", "QR_ROWS_LIMIT"]
@@ -526,7 +526,7 @@ def _too_heavy(normal, penalty, limit):
     if isinstance(weight, str):
         return None
     P = sp.csr_array(next(iter(P.values())) if isinstance(P, dict) else P, dtype=float)  # one, if fixed
-    moderate = normal.G.diagonal().sum() / max(P.diagonal().sum(), np.finfo(float).tiny)
+    moderate = weight_scale(normal.G, P)  # the smoothing search's unit: the penalty weighs as the data
     if not weight > moderate:
         return None
     factor = factorize(normal.G + moderate * P, (normal.support, normal.shape))
