@@ -27,7 +27,7 @@ import scipy.sparse as sp
 
 from ..errors import ConstraintError, DataError
 
-__all__ = ["check_constraints", "null_space", "reduce_penalized", "inconsistent", "normal_rss"]
+__all__ = ["check_constraints", "null_space", "reduce_penalized", "inconsistent", "normal_rss", "dense"]
 
 
 def null_space(C, d, n_columns, n_rhs):
@@ -99,7 +99,7 @@ def check_constraints(constraints, K, d):
         Kc, kc = constraints
     except (TypeError, ValueError):
         raise DataError("constraints must be a pair (K, k): a (m, M*N) matrix and (m,) or (m, d) values.") from None
-    Kc = Kc.toarray() if sp.issparse(Kc) else np.asarray(Kc, dtype=float)
+    Kc = dense(Kc)
     kc = np.asarray(kc, dtype=float)
     kc = kc[:, None] if kc.ndim == 1 else kc
     if Kc.ndim != 2 or Kc.shape[1] != K or kc.shape != (Kc.shape[0], d):
@@ -122,3 +122,8 @@ def normal_rss(G, h, bb, c):
     ``h = A^T W b``, ``bb = diag(b^T W b)`` (dense or sparse ``G``); cancellation loses digits
     where the fit is close, and each caller says what it then trusts."""
     return bb - 2 * np.einsum("kd,kd->d", c, h) + np.einsum("kd,kd->d", c, G @ c)
+
+
+def dense(M):
+    """A matrix (dense, sparse or array-like) as a dense float array: the learner's one conversion."""
+    return M.toarray() if sp.issparse(M) else np.asarray(M, dtype=float)

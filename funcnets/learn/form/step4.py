@@ -53,8 +53,9 @@ Examples
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 import sympy
+
+from .._null_space import dense
 
 __all__ = ["free_directions", "free_rows", "triangle", "rank", "select_rows", "van_der_corput", "data_points", "range_points",
            "complete", "Candidate", "NULL_TOLERANCE", "RANK_TOLERANCE", "GAUGE_PREFIX"]
@@ -132,7 +133,7 @@ def triangle(chunks):
     (each chunk stacked under the triangle so far: the design is never held whole)."""
     R = None
     for _, A, _ in chunks:
-        A = A.toarray() if sp.issparse(A) else np.asarray(A, dtype=float)
+        A = dense(A)
         R = np.linalg.qr(A if R is None else np.vstack([R, A]), mode="r")
     return R
 

@@ -71,7 +71,7 @@ from scipy.optimize import minimize_scalar
 from ..._blas import cores, one_thread
 from ..._progress import counter
 from ...errors import FitError, ParameterError, SingularSystemError
-from .._null_space import check_constraints, normal_rss, null_space, reduce_penalized
+from .._null_space import check_constraints, dense, normal_rss, null_space, reduce_penalized
 from ._kronecker import locate, refine_near
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 from ._solve import check_penalty_matrix
@@ -563,8 +563,7 @@ def _spectrum(normal, P, constraints):
 
 def _reduced(normal, P, constraints):
     """Dense ``(G, h, bb, P)`` of the problem, in the null space of the constraints if any."""
-    G = normal.G.toarray() if sp.issparse(normal.G) else np.asarray(normal.G)
-    P = P.toarray() if sp.issparse(P) else np.asarray(P, dtype=float)
+    G, P = dense(normal.G), dense(P)
     h, bb = normal.h, np.asarray(normal.bb, dtype=float).ravel()
     if constraints is None:
         return G, h, bb, P

@@ -38,7 +38,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ...errors import DataError, ParameterError
-from .._null_space import normal_rss, null_space
+from .._null_space import dense, normal_rss, null_space
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 
 __all__ = ["penalized_solve", "edf", "check_penalty", "check_penalty_matrix", "EDF_LIMIT"]
@@ -69,7 +69,6 @@ def edf(G, A, solve=None, constraints=None):
     ``K^T K`` vanishes in their null space ``Z``), the hat matrix of the fit in
     that null space, ``trace((Z^T A Z)^-1 Z^T G Z)``, densely.
     """
-    dense = (lambda M: M.toarray() if sp.issparse(M) else np.asarray(M, dtype=float))
     K = G.shape[0]
     if constraints is not None:
         if K > DENSE_EDF:

@@ -52,7 +52,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ...errors import FitError
-from .._null_space import normal_rss, null_space
+from .._null_space import dense, normal_rss, null_space
 from ..solution import (CHUNK_ROWS, MAX_CONDITION, NORMAL_LIMIT, QR_FALLBACK_LIMIT, QR_LIMIT,  # noqa: F401
                         REFINE_ABOVE, Solution)
 from ..smoothing._penalty import penalty_matrix
@@ -212,7 +212,7 @@ def _qr_fallback(system, reduction, weights, max_condition, factor, Gr):
 def _qr(system, reduction, weights, max_condition):
     a_p, Z, n_constraints = reduction
     A, b = system.full()
-    A = A.toarray() if sp.issparse(A) else np.asarray(A, dtype=float)
+    A = dense(A)
     y, residual, rank, condition, R, piv = qr_lstsq(A if Z is None else A @ Z, b - A @ a_p, weights)  # the tensor's
     n_free = system.n_columns - n_constraints
     if condition > max_condition or y is None:

@@ -55,10 +55,9 @@ import copy
 
 import numpy as np
 import scipy.optimize
-import scipy.sparse as sp
 
 from ...errors import FitError, ParameterError
-from .._null_space import null_space
+from .._null_space import dense as _dense, null_space  # (_dense: projection and rank import it here)
 from ..form.context import Context
 
 __all__ = ["refine", "minimize", "eliminate", "projected_jacobian", "walled", "in_own_units",
@@ -210,7 +209,3 @@ class _OutputPart:
         ctx = Context(self.form, self.data, len(inside))
         sign = self.form.signs.get(self.output.name, 1)
         return self.output.transform.derivative(inside, ctx.value, sign)
-
-
-def _dense(A):
-    return A.toarray() if sp.issparse(A) else np.asarray(A)

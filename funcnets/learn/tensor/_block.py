@@ -33,6 +33,7 @@ from sympy.core.function import AppliedUndef
 from ...bases.bspline import BSpline
 from ...bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, evaluate_tensor, kernels
 from ...network.families import Member, TensorWeights
+from .._null_space import dense
 from ..solution import CHUNK_ROWS, CONSTANTS, Solution
 from ..smoothing import tensor_penalties
 from ._result import ErrorStats
@@ -268,7 +269,7 @@ class TensorBlock:
         design = self.design(form, data) if design is None else design
         values = np.asarray(data[self.output], dtype=float)
         if grid:
-            Bs, Bt = (_dense(B) for B in design)
+            Bs, Bt = (dense(B) for B in design)
             d = C.shape[2]
             values = values.reshape(Bs.shape[0], Bt.shape[0], d)
             for start in range(0, Bs.shape[0], max(1, chunk // max(Bt.shape[0], 1))):
@@ -353,7 +354,7 @@ def predict_tensor(Bs, Bt, C):
     """``sum_ij C[i, j] Bs[r, i] Bt[r, j]`` from the design matrices, ``(n, d)``."""
     M, N, d = C.shape
     left = np.asarray(Bs @ C.reshape(M, N * d)).reshape(-1, N, d)
-    return np.einsum("rnd,rn->rd", left, _dense(Bt))
+    return np.einsum("rnd,rn->rd", left, dense(Bt))
 
 
 def _evaluate_rows(rows, C):
@@ -422,10 +423,6 @@ def _curve(info):
         return None
     scores = [None if not np.isfinite(v) else float(v) for v in info["scores"]]
     return {"weights": [float(v) for v in info["weights"]], "scores": scores}
-
-
-def _dense(matrix):
-    return matrix.toarray() if sparse.issparse(matrix) else np.asarray(matrix, dtype=float)
 
 
 def product_pair(factor, spec):

@@ -27,6 +27,7 @@ from sympy.core.function import AppliedUndef
 
 from ...bases.bspline_kernels import SplineRows
 from ...errors import SingularSystemError
+from .._null_space import dense
 from ..solution import CONSTANTS
 from ._block import block_columns, indexed_block
 from ._normal import scattered_inputs, tensor_normal_equations
@@ -283,4 +284,4 @@ def _grams(Bs, Bt, F):
 def _dense(B):
     """A design matrix ``(n, M)`` as a dense array (from rows, a sparse or a dense matrix)."""
     B = B.matrix() if isinstance(B, SplineRows) else B
-    return B.toarray() if hasattr(B, "toarray") else np.asarray(B, dtype=float)
+    return dense(B)

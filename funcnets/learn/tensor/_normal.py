@@ -48,6 +48,7 @@ from ..._blas import cores
 from ..._validation import check_weights
 from ...bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, kernels
 from ...errors import DataError
+from .._null_space import dense
 from ._result import as_matrix, check_values
 
 __all__ = ["TensorNormal", "tensor_normal_equations", "scattered_inputs", "face_splitting"]
@@ -225,8 +226,7 @@ def _n_weighted(n, w):
 def _accumulate_dense(Bs, Bt, Z, w, scalar):
     """Small problems: the face-splitting product formed outright, one BLAS product (one "cell")."""
     support = (_widest_row(Bs), _widest_row(Bt))
-    Bs = Bs.toarray() if sp.issparse(Bs) else np.asarray(Bs)
-    Bt = Bt.toarray() if sp.issparse(Bt) else np.asarray(Bt)
+    Bs, Bt = dense(Bs), dense(Bt)
     (n, M), N = Bs.shape, Bt.shape[1]
     K = M * N
     V = face_splitting(Bs, Bt)
@@ -246,8 +246,7 @@ def _accumulate_dense(Bs, Bt, Z, w, scalar):
 def face_splitting(Bs, Bt):
     """The dense row-wise Kronecker product of ``Bs`` (n, M) and ``Bt`` (n, N): row r is
     ``Bs[r] (x) Bt[r]``, column ``i * N + j``."""
-    Bs = Bs.toarray() if sp.issparse(Bs) else np.asarray(Bs, dtype=float)
-    Bt = Bt.toarray() if sp.issparse(Bt) else np.asarray(Bt, dtype=float)
+    Bs, Bt = dense(Bs), dense(Bt)
     return np.repeat(Bs, Bt.shape[1], axis=1) * np.tile(Bt, (1, Bs.shape[1]))
 
 

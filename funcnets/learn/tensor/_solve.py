@@ -13,7 +13,7 @@ import scipy.sparse as sp
 from ..._validation import check_weights
 from ...bases.bspline_kernels import SplineRows
 from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, warn
-from .._null_space import normal_rss
+from .._null_space import dense, normal_rss
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
 from ..smoothing import check_penalty, choose_roughness, edf, weight_scale
 from ._equations import DENSE_LIMIT as _DENSE_LIMIT, Augmented, Solved, factorize, refine  # noqa: F401 (its old home)
@@ -174,8 +174,7 @@ def grid_normal_equations(Bs, Bt, values, weights=None):
     ((2, 2), 9)
     """
     Bs, Bt = as_matrix(Bs, "Bs"), as_matrix(Bt, "Bt")
-    Bs = Bs.toarray() if sp.issparse(Bs) else Bs
-    Bt = Bt.toarray() if sp.issparse(Bt) else Bt
+    Bs, Bt = dense(Bs), dense(Bt)
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
     Z, scalar = check_values(np.asarray(values, dtype=float), (n_s, n_t),
                              f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
