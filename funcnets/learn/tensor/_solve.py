@@ -334,13 +334,8 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
         coefficient, or the system is too ill-conditioned.
     """
     solved, smoothing = _solve(normal, max_condition, penalty, constraints)
-    c, condition = solved.coefficients, solved.factor.condition
-    rss = np.maximum(normal_rss(normal.G, normal.h, normal.bb, c), 0.0)
-    method = _method(penalty, constraints)
-    if gradient is not None and _refines(penalty, constraints, condition):
-        c, rss = refine(solved, normal.G, gradient(c), rss)
-        method += "+refined"
-    return _solution(normal, c, condition, rss, method, smoothing)
+    rss = np.maximum(normal_rss(normal.G, normal.h, normal.bb, solved.coefficients), 0.0)
+    return _solution(normal, solved, smoothing, penalty, constraints, rss, gradient)
 
 
 def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None,
@@ -361,17 +356,12 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     if isinstance(out, TensorSolution):
         return out
     solved, smoothing = out
-    c, condition = solved.coefficients, solved.factor.condition
-    refines = _refines(penalty, constraints, condition)
+    refines = _refines(penalty, constraints, solved.factor.condition)
     # unweighted and final: the residual pass also gives the errors at the data (no second pass)
     keep = residual and isinstance(blocks, _KernelCells)  # (the kernels' residual rows are in the points' order)
     stats = (_KeptResidual() if keep else ErrorStats()) if weights is None and not refines else None
-    rss, corr = blocks.residuals(c, refines, stats)
-    method = _method(penalty, constraints)
-    if refines:
-        c, rss = refine(solved, normal.G, _scatter(local, corr, c.shape[0]), rss)
-        method += "+refined"
-    sol = _solution(normal, c, condition, rss, method, smoothing)
+    rss, corr = blocks.residuals(solved.coefficients, refines, stats)
+    sol = _solution(normal, solved, smoothing, penalty, constraints, rss, lambda c: _scatter(local, corr, c.shape[0]))
     sol.errors = None if stats is None else stats.summary()
     sol.residual = getattr(stats, "residual", None)
     return sol
@@ -532,16 +522,17 @@ def _too_heavy(normal, penalty, limit):
     return (float(weight), float(moderate)) if factor.solve is not None and factor.condition <= limit else None
 
 
-def _method(penalty, constraints):
+def _solution(normal, solved, smoothing, penalty, constraints, rss, gradient=None):
+    """The TensorSolution of the summed normal equations' ``solved``, refined once by ``gradient(c)``
+    (``A^T W (z - A c)``) where :func:`_refines` says so: the one ending of both normal-equation paths."""
+    c, condition, (M, N) = solved.coefficients, solved.factor.condition, normal.shape
     method = "scattered-cholesky"
     if penalty is not None:
         method += "+penalty"
     if constraints is not None:
         method += "+constraints"
-    return method
-
-
-def _solution(normal, c, condition, rss, method, smoothing):
-    M, N = normal.shape
+    if gradient is not None and _refines(penalty, constraints, condition):
+        c, rss = refine(solved, normal.G, gradient(c), rss)
+        method += "+refined"
     return _result(c.reshape(M, N, -1), normal.scalar, M * N, condition, normal.n_data, rss, method,
                    smoothing=smoothing)
