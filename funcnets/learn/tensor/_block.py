@@ -427,20 +427,35 @@ def _curve(info):
 
 def product_pair(factor, spec):
     """``((fam_s, i, s), (fam_t, j, t))`` for a written-out term ``f_i(s) g_j(t)``, else None."""
-    if not isinstance(factor, sympy.Mul) or len(factor.args) != 2:
+    found = term_members(factor, spec)
+    return found[2] if found is not None and found[:2] == (1, None) and len(found[2]) == 2 else None
+
+
+def term_members(factor, spec):
+    """``(sign, x, key)`` of a term ``+-[x] f_i(s) [f*_j(t)]``, ``key`` its members ``(family, index, input)``
+    by input, of distinct families and inputs; else None."""
+    coeff, args = factor.as_coeff_mul()
+    members, others = [], []
+    for arg in args:
+        if isinstance(arg, AppliedUndef) and arg.func.__name__ in spec.given:
+            family, index = spec.given[arg.func.__name__]
+            a = arg.args[0] if len(arg.args) == 1 else None
+            if family is None or not isinstance(a, sympy.Symbol) or a.name not in spec.inputs:
+                return None
+            members.append((family, index, a.name))
+        else:
+            others.append(arg)
+    if coeff not in (1, -1) or not 1 <= len(members) <= 2 or len(others) > 1:
         return None
-    members = []
-    for arg in factor.args:
-        if not (isinstance(arg, AppliedUndef) and arg.func.__name__ in spec.given):
+    x = None
+    if others:
+        if not (isinstance(others[0], sympy.Symbol) and others[0].name in spec.inputs):
             return None
-        family, index = spec.given[arg.func.__name__]
-        if family is None or not isinstance(arg.args[0], sympy.Symbol) or arg.args[0].name not in spec.inputs:
-            return None
-        members.append((family, index, arg.args[0].name))
+        x = others[0].name
     members.sort(key=lambda m: spec.inputs.index(m[2]))
-    if members[0][0] == members[1][0]:
+    if len({m[0] for m in members}) != len(members) or len({m[2] for m in members}) != len(members):
         return None
-    return tuple(members)
+    return int(coeff), x, tuple(members)
 
 
 def indexed_block(spec, expr):

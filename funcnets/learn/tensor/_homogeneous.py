@@ -23,13 +23,12 @@ from itertools import product
 import numpy as np
 import scipy.linalg
 import sympy
-from sympy.core.function import AppliedUndef
 
 from ...bases.bspline_kernels import SplineRows
 from ...errors import SingularSystemError
 from .._null_space import dense
 from ..solution import CONSTANTS
-from ._block import block_columns, indexed_block
+from ._block import block_columns, indexed_block, term_members
 from ._normal import scattered_inputs, tensor_normal_equations
 
 __all__ = ["HomogeneousStructure", "HomogeneousSolution", "find_indexed", "from_outputs", "solve_homogeneous",
@@ -65,32 +64,6 @@ class HomogeneousStructure:
     gauge: tuple = None
 
 
-def _members(factor, spec):
-    """``(sign, x, key)`` of a term ``+-[x] f_i(s) [f*_j(t)]``, ``key`` the members by input; else None."""
-    coeff, args = factor.as_coeff_mul()
-    members, others = [], []
-    for arg in args:
-        if isinstance(arg, AppliedUndef) and arg.func.__name__ in spec.given:
-            family, index = spec.given[arg.func.__name__]
-            a = arg.args[0] if len(arg.args) == 1 else None
-            if family is None or not isinstance(a, sympy.Symbol) or a.name not in spec.inputs:
-                return None
-            members.append((family, index, a.name))
-        else:
-            others.append(arg)
-    if coeff not in (1, -1) or not 1 <= len(members) <= 2 or len(others) > 1:
-        return None
-    x = None
-    if others:
-        if not (isinstance(others[0], sympy.Symbol) and others[0].name in spec.inputs):
-            return None
-        x = others[0].name
-    members.sort(key=lambda m: spec.inputs.index(m[2]))
-    if len({m[0] for m in members}) != len(members) or len({m[2] for m in members}) != len(members):
-        return None
-    return int(coeff), x, tuple(members)
-
-
 def _output_blocks(output, spec):
     """``(x, {key: column} of W, {key: column} of N)`` of one output ``x W - N``, else None."""
     inner = output.inner
@@ -99,7 +72,7 @@ def _output_blocks(output, spec):
         return None
     W, N, coords = {}, {}, set()
     for term in inner.terms:
-        found = _members(term.factor, spec) if term.block == CONSTANTS else None
+        found = term_members(term.factor, spec) if term.block == CONSTANTS else None
         if found is None:
             return None
         sign, x, key = found
