@@ -26,10 +26,9 @@ import sympy
 
 from ...bases.bspline_kernels import SplineRows
 from ...errors import SingularSystemError
-from .._null_space import dense
 from ..solution import CONSTANTS
 from ._block import block_columns, indexed_block, term_members
-from ._normal import scattered_inputs, tensor_normal_equations
+from ._normal import face_splitting, scattered_inputs, tensor_normal_equations
 
 __all__ = ["HomogeneousStructure", "HomogeneousSolution", "find_indexed", "from_outputs", "solve_homogeneous",
            "SINGULAR"]
@@ -248,13 +247,7 @@ def _grams(Bs, Bt, F):
     M, N = (B.n_basis if isinstance(B, SplineRows) else B.shape[1] for B in (Bs, Bt))
     if M * N > DENSE:
         return [tensor_normal_equations(Bs, Bt, np.zeros(n), f).G.toarray() for f in F.T]
-    Bs, Bt = (_dense(B) for B in scattered_inputs(Bs, Bt, np.zeros(n), F[:, 0])[:2])  # checked as there
-    B = (Bs[:, :, None] * Bt[:, None, :]).reshape(n, -1)
+    Bs, Bt = scattered_inputs(Bs, Bt, np.zeros(n), F[:, 0])[:2]  # checked as there
+    B = face_splitting(*(B.matrix() if isinstance(B, SplineRows) else B for B in (Bs, Bt)))
     G = (B.T @ (B[:, :, None] * F[:, None, :]).reshape(n, -1)).reshape(M * N, M * N, -1)
     return list(np.moveaxis(G, -1, 0))
-
-
-def _dense(B):
-    """A design matrix ``(n, M)`` as a dense array (from rows, a sparse or a dense matrix)."""
-    B = B.matrix() if isinstance(B, SplineRows) else B
-    return dense(B)
