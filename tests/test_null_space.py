@@ -104,3 +104,21 @@ def test_the_refusal_is_a_data_error_and_a_fit_error():
     normal = NormalEquations(np.eye(2), np.ones((2, 1)), np.array([2.0]), 10)
     with pytest.raises(fn.DataError, match="cannot all hold"):
         choose_weight(normal, np.diag([0.0, 1.0]), constraints=(C, np.array([0.0, 1.0])))
+
+
+def test_normal_rss_is_the_residual_sum_of_squares_of_every_learner():
+    """The one rss from normal equations (``_null_space.normal_rss``), which the smoothing solve,
+    the banded GCV curve, lstsq and the tensor solve all call, against the residual rows."""
+    from funcnets.learn._null_space import normal_rss
+    from funcnets.learn.smoothing import penalized_solve
+
+    rng = np.random.default_rng(3)
+    A, b, w = rng.standard_normal((40, 6)), rng.standard_normal((40, 2)), rng.random(40)
+    c = rng.standard_normal((6, 2))
+    G, h, bb = A.T @ (A * w[:, None]), A.T @ (b * w[:, None]), np.einsum("nd,nd->d", b, b * w[:, None])
+    direct = np.einsum("nd,nd->d", b - A @ c, (b - A @ c) * w[:, None])
+    assert np.allclose(normal_rss(G, h, bb, c), direct, rtol=1e-10)
+    P = np.diag(np.r_[0.0, 0.0, np.ones(4)])
+    y, rss, _ = penalized_solve(G, h, bb, P, 0.1)
+    assert np.allclose(y, sla.solve(G + 0.1 * P, h), rtol=1e-10)
+    assert np.allclose(rss, np.einsum("nd,nd->d", b - A @ y, (b - A @ y) * w[:, None]), rtol=1e-10)
