@@ -13,7 +13,9 @@ A leaf of the learner, below :mod:`funcnets.learn.smoothing` and
 solve and the general solvers (least squares, LP, variable projection, the
 nonlinear core) share it.  :mod:`funcnets.learn.tensor._equations`,
 :mod:`funcnets.learn.solvers.lstsq` (``null_space``) and
-:mod:`funcnets.learn.smoothing` (``reduce_penalized``) export them too.
+:mod:`funcnets.learn.smoothing` (``reduce_penalized``) export them too.  Two more
+leaves every learner shares live here: :func:`normal_rss`, the residual sum of
+squares from normal equations, and :func:`dense`, the one dense conversion.
 
 >>> import numpy as np
 >>> c0, Z, rank = null_space(np.array([[1.0, 1.0], [2.0, 2.0]]), np.array([2.0, 4.0]), 2, 1)
