@@ -13,7 +13,9 @@ A leaf of the learner, below :mod:`funcnets.learn.smoothing` and
 solve and the general solvers (least squares, LP, variable projection, the
 nonlinear core) share it.  :mod:`funcnets.learn.tensor._equations`,
 :mod:`funcnets.learn.solvers.lstsq` (``null_space``) and
-:mod:`funcnets.learn.smoothing` (``reduce_penalized``) export them too.
+:mod:`funcnets.learn.smoothing` (``reduce_penalized``) export them too.  Two more
+leaves every learner shares live here: :func:`normal_rss`, the residual sum of
+squares from normal equations, and :func:`dense`, the one dense conversion.
 
 >>> import numpy as np
 >>> c0, Z, rank = null_space(np.array([[1.0, 1.0], [2.0, 2.0]]), np.array([2.0, 4.0]), 2, 1)
@@ -27,7 +29,7 @@ import scipy.sparse as sp
 
 from ..errors import ConstraintError, DataError
 
-__all__ = ["check_constraints", "null_space", "reduce_penalized", "inconsistent"]
+__all__ = ["check_constraints", "null_space", "reduce_penalized", "inconsistent", "normal_rss", "dense"]
 
 
 def null_space(C, d, n_columns, n_rhs):
@@ -99,7 +101,7 @@ def check_constraints(constraints, K, d):
         Kc, kc = constraints
     except (TypeError, ValueError):
         raise DataError("constraints must be a pair (K, k): a (m, M*N) matrix and (m,) or (m, d) values.") from None
-    Kc = Kc.toarray() if sp.issparse(Kc) else np.asarray(Kc, dtype=float)
+    Kc = dense(Kc)
     kc = np.asarray(kc, dtype=float)
     kc = kc[:, None] if kc.ndim == 1 else kc
     if Kc.ndim != 2 or Kc.shape[1] != K or kc.shape != (Kc.shape[0], d):
@@ -115,3 +117,15 @@ def check_constraints(constraints, K, d):
             f"{int(np.sum(empty & np.any(kc != 0, axis=1)))} equality constraints read 0 = (nonzero "
             "value): they involve no coefficient. Check the constraint matrix.")
     return Kc[~empty], kc[~empty]
+
+
+def normal_rss(G, h, bb, c):
+    """``|W^1/2 (b - A c)|^2`` per right-hand side from the normal equations ``G = A^T W A``,
+    ``h = A^T W b``, ``bb = diag(b^T W b)`` (dense or sparse ``G``); cancellation loses digits
+    where the fit is close, and each caller says what it then trusts."""
+    return bb - 2 * np.einsum("kd,kd->d", c, h) + np.einsum("kd,kd->d", c, G @ c)
+
+
+def dense(M):
+    """A matrix (dense, sparse or array-like) as a dense float array: the learner's one conversion."""
+    return M.toarray() if sp.issparse(M) else np.asarray(M, dtype=float)

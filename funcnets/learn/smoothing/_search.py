@@ -71,7 +71,7 @@ from scipy.optimize import minimize_scalar
 from ..._blas import cores, one_thread
 from ..._progress import counter
 from ...errors import FitError, ParameterError, SingularSystemError
-from .._null_space import check_constraints, null_space, reduce_penalized
+from .._null_space import check_constraints, dense, normal_rss, null_space, reduce_penalized
 from ._kronecker import locate, refine_near
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 from ._solve import check_penalty_matrix
@@ -500,7 +500,7 @@ class _BandedCurve(_Curve):
                 self._points[key] = (np.nan, np.nan)
                 return self._points[key]
             c = sla.cho_solve_banded((U, False), self.h, check_finite=False)
-            rss = np.sum(self.bb) - 2 * np.sum(c * self.h) + np.sum(c * (self.G @ c))
+            rss = np.sum(normal_rss(self.G, self.h, self.bb, c))
             self._points[key] = (max(float(rss), 0.0), trace_of_product(inverse_band(U), self.Gb))
         return self._points[key]
 
@@ -563,8 +563,7 @@ def _spectrum(normal, P, constraints):
 
 def _reduced(normal, P, constraints):
     """Dense ``(G, h, bb, P)`` of the problem, in the null space of the constraints if any."""
-    G = normal.G.toarray() if sp.issparse(normal.G) else np.asarray(normal.G)
-    P = P.toarray() if sp.issparse(P) else np.asarray(P, dtype=float)
+    G, P = dense(normal.G), dense(P)
     h, bb = normal.h, np.asarray(normal.bb, dtype=float).ravel()
     if constraints is None:
         return G, h, bb, P

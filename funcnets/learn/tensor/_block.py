@@ -33,6 +33,7 @@ from sympy.core.function import AppliedUndef
 from ...bases.bspline import BSpline
 from ...bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, evaluate_tensor, kernels
 from ...network.families import Member, TensorWeights
+from .._null_space import dense
 from ..solution import CHUNK_ROWS, CONSTANTS, Solution
 from ..smoothing import tensor_penalties
 from ._result import ErrorStats
@@ -268,7 +269,7 @@ class TensorBlock:
         design = self.design(form, data) if design is None else design
         values = np.asarray(data[self.output], dtype=float)
         if grid:
-            Bs, Bt = (_dense(B) for B in design)
+            Bs, Bt = (dense(B) for B in design)
             d = C.shape[2]
             values = values.reshape(Bs.shape[0], Bt.shape[0], d)
             for start in range(0, Bs.shape[0], max(1, chunk // max(Bt.shape[0], 1))):
@@ -353,7 +354,7 @@ def predict_tensor(Bs, Bt, C):
     """``sum_ij C[i, j] Bs[r, i] Bt[r, j]`` from the design matrices, ``(n, d)``."""
     M, N, d = C.shape
     left = np.asarray(Bs @ C.reshape(M, N * d)).reshape(-1, N, d)
-    return np.einsum("rnd,rn->rd", left, _dense(Bt))
+    return np.einsum("rnd,rn->rd", left, dense(Bt))
 
 
 def _evaluate_rows(rows, C):
@@ -424,26 +425,37 @@ def _curve(info):
     return {"weights": [float(v) for v in info["weights"]], "scores": scores}
 
 
-def _dense(matrix):
-    return matrix.toarray() if sparse.issparse(matrix) else np.asarray(matrix, dtype=float)
-
-
 def product_pair(factor, spec):
     """``((fam_s, i, s), (fam_t, j, t))`` for a written-out term ``f_i(s) g_j(t)``, else None."""
-    if not isinstance(factor, sympy.Mul) or len(factor.args) != 2:
+    found = term_members(factor, spec)
+    return found[2] if found is not None and found[:2] == (1, None) and len(found[2]) == 2 else None
+
+
+def term_members(factor, spec):
+    """``(sign, x, key)`` of a term ``+-[x] f_i(s) [f*_j(t)]``, ``key`` its members ``(family, index, input)``
+    by input, of distinct families and inputs; else None."""
+    coeff, args = factor.as_coeff_mul()
+    members, others = [], []
+    for arg in args:
+        if isinstance(arg, AppliedUndef) and arg.func.__name__ in spec.given:
+            family, index = spec.given[arg.func.__name__]
+            a = arg.args[0] if len(arg.args) == 1 else None
+            if family is None or not isinstance(a, sympy.Symbol) or a.name not in spec.inputs:
+                return None
+            members.append((family, index, a.name))
+        else:
+            others.append(arg)
+    if coeff not in (1, -1) or not 1 <= len(members) <= 2 or len(others) > 1:
         return None
-    members = []
-    for arg in factor.args:
-        if not (isinstance(arg, AppliedUndef) and arg.func.__name__ in spec.given):
+    x = None
+    if others:
+        if not (isinstance(others[0], sympy.Symbol) and others[0].name in spec.inputs):
             return None
-        family, index = spec.given[arg.func.__name__]
-        if family is None or not isinstance(arg.args[0], sympy.Symbol) or arg.args[0].name not in spec.inputs:
-            return None
-        members.append((family, index, arg.args[0].name))
+        x = others[0].name
     members.sort(key=lambda m: spec.inputs.index(m[2]))
-    if members[0][0] == members[1][0]:
+    if len({m[0] for m in members}) != len(members) or len({m[2] for m in members}) != len(members):
         return None
-    return tuple(members)
+    return int(coeff), x, tuple(members)
 
 
 def indexed_block(spec, expr):

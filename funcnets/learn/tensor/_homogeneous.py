@@ -23,13 +23,12 @@ from itertools import product
 import numpy as np
 import scipy.linalg
 import sympy
-from sympy.core.function import AppliedUndef
 
 from ...bases.bspline_kernels import SplineRows
 from ...errors import SingularSystemError
 from ..solution import CONSTANTS
-from ._block import block_columns, indexed_block
-from ._normal import scattered_inputs, tensor_normal_equations
+from ._block import block_columns, indexed_block, term_members
+from ._normal import face_splitting, scattered_inputs, tensor_normal_equations
 
 __all__ = ["HomogeneousStructure", "HomogeneousSolution", "find_indexed", "from_outputs", "solve_homogeneous",
            "SINGULAR"]
@@ -64,32 +63,6 @@ class HomogeneousStructure:
     gauge: tuple = None
 
 
-def _members(factor, spec):
-    """``(sign, x, key)`` of a term ``+-[x] f_i(s) [f*_j(t)]``, ``key`` the members by input; else None."""
-    coeff, args = factor.as_coeff_mul()
-    members, others = [], []
-    for arg in args:
-        if isinstance(arg, AppliedUndef) and arg.func.__name__ in spec.given:
-            family, index = spec.given[arg.func.__name__]
-            a = arg.args[0] if len(arg.args) == 1 else None
-            if family is None or not isinstance(a, sympy.Symbol) or a.name not in spec.inputs:
-                return None
-            members.append((family, index, a.name))
-        else:
-            others.append(arg)
-    if coeff not in (1, -1) or not 1 <= len(members) <= 2 or len(others) > 1:
-        return None
-    x = None
-    if others:
-        if not (isinstance(others[0], sympy.Symbol) and others[0].name in spec.inputs):
-            return None
-        x = others[0].name
-    members.sort(key=lambda m: spec.inputs.index(m[2]))
-    if len({m[0] for m in members}) != len(members) or len({m[2] for m in members}) != len(members):
-        return None
-    return int(coeff), x, tuple(members)
-
-
 def _output_blocks(output, spec):
     """``(x, {key: column} of W, {key: column} of N)`` of one output ``x W - N``, else None."""
     inner = output.inner
@@ -98,7 +71,7 @@ def _output_blocks(output, spec):
         return None
     W, N, coords = {}, {}, set()
     for term in inner.terms:
-        found = _members(term.factor, spec) if term.block == CONSTANTS else None
+        found = term_members(term.factor, spec) if term.block == CONSTANTS else None
         if found is None:
             return None
         sign, x, key = found
@@ -274,13 +247,7 @@ def _grams(Bs, Bt, F):
     M, N = (B.n_basis if isinstance(B, SplineRows) else B.shape[1] for B in (Bs, Bt))
     if M * N > DENSE:
         return [tensor_normal_equations(Bs, Bt, np.zeros(n), f).G.toarray() for f in F.T]
-    Bs, Bt = (_dense(B) for B in scattered_inputs(Bs, Bt, np.zeros(n), F[:, 0])[:2])  # checked as there
-    B = (Bs[:, :, None] * Bt[:, None, :]).reshape(n, -1)
+    Bs, Bt = scattered_inputs(Bs, Bt, np.zeros(n), F[:, 0])[:2]  # checked as there
+    B = face_splitting(*(B.matrix() if isinstance(B, SplineRows) else B for B in (Bs, Bt)))
     G = (B.T @ (B[:, :, None] * F[:, None, :]).reshape(n, -1)).reshape(M * N, M * N, -1)
     return list(np.moveaxis(G, -1, 0))
-
-
-def _dense(B):
-    """A design matrix ``(n, M)`` as a dense array (from rows, a sparse or a dense matrix)."""
-    B = B.matrix() if isinstance(B, SplineRows) else B
-    return B.toarray() if hasattr(B, "toarray") else np.asarray(B, dtype=float)

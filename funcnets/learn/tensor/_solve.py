@@ -13,13 +13,13 @@ import scipy.sparse as sp
 from ..._validation import check_weights
 from ...bases.bspline_kernels import SplineRows
 from ...errors import DataError, SingularSystemError, SmoothingWeightWarning, warn
+from .._null_space import dense, normal_rss
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE  # the solvers' one set of tolerances
-from ..smoothing import check_penalty, choose_roughness, edf
+from ..smoothing import check_penalty, choose_roughness, edf, weight_scale
 from ._equations import DENSE_LIMIT as _DENSE_LIMIT, Augmented, Solved, factorize, refine  # noqa: F401 (its old home)
 from ._grid import GridFactor, solve_grid, times_s, times_t
 from ._normal import TensorNormal, _KernelCells, _accumulate, _scatter, face_splitting, scattered_inputs
-from ._result import (ErrorStats, TensorSolution, as_matrix, check_values, normal_rss, qr_lstsq, singular_error,
-                      undetermined)
+from ._result import ErrorStats, TensorSolution, as_matrix, check_values, qr_lstsq, singular_error, undetermined
 
 __all__ = ["solve_tensor_lstsq", "tensor_path", "PATHS", "solve_tensor_normal", "solve_scattered",
            "grid_normal_equations", "GridFactor", "solve_grid_factors", "QR_ROWS_LIMIT"]
@@ -174,8 +174,7 @@ def grid_normal_equations(Bs, Bt, values, weights=None):
     ((2, 2), 9)
     """
     Bs, Bt = as_matrix(Bs, "Bs"), as_matrix(Bt, "Bt")
-    Bs = Bs.toarray() if sp.issparse(Bs) else Bs
-    Bt = Bt.toarray() if sp.issparse(Bt) else Bt
+    Bs, Bt = dense(Bs), dense(Bt)
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
     Z, scalar = check_values(np.asarray(values, dtype=float), (n_s, n_t),
                              f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
@@ -335,13 +334,8 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
         coefficient, or the system is too ill-conditioned.
     """
     solved, smoothing = _solve(normal, max_condition, penalty, constraints)
-    c, condition = solved.coefficients, solved.factor.condition
-    rss = np.maximum(normal_rss(normal.G, normal.h, normal.bb, c), 0.0)
-    method = _method(penalty, constraints)
-    if gradient is not None and _refines(penalty, constraints, condition):
-        c, rss = refine(solved, normal.G, gradient(c), rss)
-        method += "+refined"
-    return _solution(normal, c, condition, rss, method, smoothing)
+    rss = np.maximum(normal_rss(normal.G, normal.h, normal.bb, solved.coefficients), 0.0)
+    return _solution(normal, solved, smoothing, penalty, constraints, rss, gradient)
 
 
 def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None,
@@ -362,17 +356,12 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     if isinstance(out, TensorSolution):
         return out
     solved, smoothing = out
-    c, condition = solved.coefficients, solved.factor.condition
-    refines = _refines(penalty, constraints, condition)
+    refines = _refines(penalty, constraints, solved.factor.condition)
     # unweighted and final: the residual pass also gives the errors at the data (no second pass)
     keep = residual and isinstance(blocks, _KernelCells)  # (the kernels' residual rows are in the points' order)
     stats = (_KeptResidual() if keep else ErrorStats()) if weights is None and not refines else None
-    rss, corr = blocks.residuals(c, refines, stats)
-    method = _method(penalty, constraints)
-    if refines:
-        c, rss = refine(solved, normal.G, _scatter(local, corr, c.shape[0]), rss)
-        method += "+refined"
-    sol = _solution(normal, c, condition, rss, method, smoothing)
+    rss, corr = blocks.residuals(solved.coefficients, refines, stats)
+    sol = _solution(normal, solved, smoothing, penalty, constraints, rss, lambda c: _scatter(local, corr, c.shape[0]))
     sol.errors = None if stats is None else stats.summary()
     sol.residual = getattr(stats, "residual", None)
     return sol
@@ -526,23 +515,24 @@ def _too_heavy(normal, penalty, limit):
     if isinstance(weight, str):
         return None
     P = sp.csr_array(next(iter(P.values())) if isinstance(P, dict) else P, dtype=float)  # one, if fixed
-    moderate = normal.G.diagonal().sum() / max(P.diagonal().sum(), np.finfo(float).tiny)
+    moderate = weight_scale(normal.G, P)  # the smoothing search's unit: the penalty weighs as the data
     if not weight > moderate:
         return None
     factor = factorize(normal.G + moderate * P, (normal.support, normal.shape))
     return (float(weight), float(moderate)) if factor.solve is not None and factor.condition <= limit else None
 
 
-def _method(penalty, constraints):
+def _solution(normal, solved, smoothing, penalty, constraints, rss, gradient=None):
+    """The TensorSolution of the summed normal equations' ``solved``, refined once by ``gradient(c)``
+    (``A^T W (z - A c)``) where :func:`_refines` says so: the one ending of both normal-equation paths."""
+    c, condition, (M, N) = solved.coefficients, solved.factor.condition, normal.shape
     method = "scattered-cholesky"
     if penalty is not None:
         method += "+penalty"
     if constraints is not None:
         method += "+constraints"
-    return method
-
-
-def _solution(normal, c, condition, rss, method, smoothing):
-    M, N = normal.shape
+    if gradient is not None and _refines(penalty, constraints, condition):
+        c, rss = refine(solved, normal.G, gradient(c), rss)
+        method += "+refined"
     return _result(c.reshape(M, N, -1), normal.scalar, M * N, condition, normal.n_data, rss, method,
                    smoothing=smoothing)
