@@ -85,3 +85,23 @@ def test_grid_parameters_must_be_used_and_criteria_need_their_data():
     with pytest.raises(ParameterError, match="needs test data"):
         select(_separable, data, {"degree": [1]}, bases=lambda degree: Polynomial(degree),
                criterion="test_rmse", progress=False)
+
+
+def test_cross_validated_rmse_equals_refits_on_each_training_fold():
+    """cv_rmse (select's folds summed by learn.cross_validated) against fit on the other folds'
+    samples and the residuals at the fold, on the folds of kfold_labels."""
+    from funcnets.learn import kfold_labels
+
+    rng = np.random.default_rng(11)
+    x, y = rng.random((2, 60))
+    train = {"x": x, "y": y, "z": (1 + x**2) * (2 - y) + 1e-2 * rng.standard_normal(60)}
+    sel = select(_separable, train, {"degree": [1, 2]}, bases=lambda degree: Polynomial(degree), cv=4,
+                 random_state=5, progress=False)
+    folds = kfold_labels(60, 4, 5)
+    for row in sel.table:
+        residual = []
+        for k in range(4):
+            part = {name: v[folds != k] for name, v in train.items()}
+            fitted = fit(_separable(row["degree"]), part, bases=Polynomial(row["degree"]))
+            residual.append(fitted.predict(x=x[folds == k], y=y[folds == k]) - train["z"][folds == k])
+        assert row["cv_rmse"] == pytest.approx(np.sqrt(np.mean(np.concatenate(residual) ** 2)), rel=1e-9)

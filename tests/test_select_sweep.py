@@ -132,3 +132,63 @@ def test_a_sweep_that_keeps_few_design_matrices_gives_the_same_tables(monkeypatc
     for M in range(4, 9):
         sweep.fit(M, M, 3)
     assert len(sweep._sides) == 2
+
+
+def test_the_refinement_pass_is_the_dense_gradient_at_the_points_of_a_part():
+    """A^T W (z - A c) of the sweep's refinement (the streamed fit's ChunkJob.gradient on the part)
+    against the dense row-wise Kronecker design, at coefficients that are no solution."""
+    from funcnets.surface.api import SurfaceData
+
+    rng = np.random.default_rng(7)
+    s, t, w = rng.random(300), rng.random(300), rng.random(300) + 0.2
+    values = np.c_[np.sin(3 * s) * t, np.cos(2 * t) + s]
+    folds = np.random.default_rng(0).permutation(300) % 3
+    sweep = SizeSweep(SurfaceData("scattered", values, s, t, w), "uniform", folds)
+    M, N = 6, 5
+    side_s, side_t = sweep.side("s", M, 3), sweep.side("t", N, 3)
+    for part, rows in (("all", np.arange(300)), (("train", 1), np.flatnonzero(folds != 1))):
+        c = rng.standard_normal((M * N, 2))
+        Bs, Bt = side_s.B.toarray()[rows], side_t.B.toarray()[rows]
+        A = np.einsum("ri,rj->rij", Bs, Bt).reshape(len(rows), M * N)
+        expected = A.T @ (w[rows, None] * (values[rows] - A @ c))
+        np.testing.assert_allclose(sweep._gradient(side_s, side_t, part, c), expected, rtol=1e-10, atol=1e-12)
+
+
+def test_a_grid_cells_errors_are_the_distances_at_its_points():
+    """The grid cells' training errors (the residual of the separable solve summed in place) against
+    the distances of the cell's surface from every point, for one and three coordinates."""
+    from funcnets.surface.api import prepare_data
+
+    rng = np.random.default_rng(8)
+    s, t = np.linspace(0, 1, 23), np.linspace(0, 1, 19)
+    S, T = np.meshgrid(s, t, indexing="ij")
+    for grid in ((np.sin(3 * S) * T)[..., None], np.stack([S, T, np.exp(S) * T], axis=-1)):
+        grid = grid + 0.01 * rng.standard_normal(grid.shape)
+        sweep = SizeSweep(prepare_data(grid, params=(s, t)), "uniform")
+        for M, N in ((4, 7), (9, 5)):
+            cell = sweep.fit(M, N, 3)
+            distance = np.linalg.norm(cell.surface(s, t, grid=True) - grid, axis=-1)
+            assert cell.mean == pytest.approx(np.mean(distance), rel=1e-10)
+            assert cell.rms == pytest.approx(np.sqrt(np.mean(distance**2)), rel=1e-10)
+
+
+def test_grid_cross_validation_equals_refits_on_the_training_points():
+    """cv_rms of a grid (its points split one by one) against fit_surface on each training fold's
+    own points, scattered, and the distances at the held-out points."""
+    from funcnets.learn import kfold_labels
+
+    rng = np.random.default_rng(9)
+    s, t = np.linspace(0, 1, 15), np.linspace(0, 1, 13)
+    S, T = np.meshgrid(s, t, indexing="ij")
+    grid = np.stack([S, T, np.sin(3 * S) * T + 0.01 * rng.standard_normal(S.shape)], axis=-1)
+    sel = select_surface(grid, params=(s, t), sizes=(4, 6), cv=4, seed=3, progress=False)
+    points, fs, ft = grid.reshape(-1, 3), S.ravel(), T.ravel()
+    folds = kfold_labels(len(points), 4, 3)
+    for i, M in enumerate((4, 6)):
+        for j, N in enumerate((4, 6)):
+            squares = 0.0
+            for f in range(4):
+                train, held = folds != f, folds == f
+                surf = fit_surface(points[train], params=(fs[train], ft[train]), size=(M, N))
+                squares += np.sum((surf(fs[held], ft[held]) - points[held]) ** 2)
+            assert sel.tables["cv_rms"][0, i, j] == pytest.approx(np.sqrt(squares / len(points)), rel=1e-9)

@@ -47,13 +47,14 @@ from ..errors import FuncNetError, ParameterError
 from .._validation import check_choice, check_int
 from .solvers._fit import fit
 from .fitted import error_summary
+from .tensor import ErrorStats
 from ..errors import DataError
 from .solvers.problem import check_data, with_uniqueness
 from .form.spec import ModelSpec
 from ..bases import Basis
 from .._figures import heat_map
 
-__all__ = ["select", "Selection", "CRITERIA", "kfold_labels", "nearly_best"]
+__all__ = ["select", "Selection", "CRITERIA", "kfold_labels", "cross_validated", "nearly_best"]
 
 #: Table columns that can be used as the selection criterion.
 CRITERIA = ("test_rmse", "test_mae", "test_max", "cv_rmse", "mdl", "train_rmse", "train_mae", "train_max")
@@ -274,15 +275,36 @@ def _summary(prefix, residual):
 
 
 def _cv_rmse(params, model, bases, data, folds, fit_kwargs):
-    squares, count = 0.0, 0
-    for k in range(folds.max() + 1):
+    def held_out(k):
         train = {name: np.asarray(v)[folds != k] for name, v in data.items()}
         held = {name: np.asarray(v)[folds == k] for name, v in data.items()}
         fitted = fit(_call(model, params), train, bases=_call(bases, params), **fit_kwargs)
-        r = _residual(fitted, held, False)
-        squares += float(np.sum(r**2))
-        count += r.size
-    return math.sqrt(squares / count)
+        return _residual(fitted, held, False)
+
+    return cross_validated(folds, held_out).summary()["rmse"]
+
+
+def cross_validated(folds, held_out):
+    """The errors of k-fold cross-validation, summed over the folds: the one cross-validation loop.
+
+    ``folds`` holds the fold of every sample (:func:`kfold_labels`); ``held_out(k)``
+    returns the residuals at the samples of fold ``k`` of the fit to the other folds,
+    ``(n_k,)`` or ``(n_k, d)`` (a row per sample).  Returns their
+    :class:`~funcnets.learn.tensor.ErrorStats` (the one error sum of the learners):
+    ``summary()["rmse"]`` is the RMS of every residual value (:func:`select`'s
+    ``cv_rmse``), ``summary()["distance_rms"]`` the RMS of each sample's residual length
+    (:func:`funcnets.surface.select_surface`'s ``cv_rms``, the distance of a point).
+
+    >>> folds = kfold_labels(6, 3)
+    >>> stats = cross_validated(folds, lambda k: np.full((np.sum(folds == k), 2), 0.5 * k))
+    >>> round(stats.summary()["distance_rms"], 6), round(stats.summary()["rmse"], 6)
+    (0.912871, 0.645497)
+    """
+    stats = ErrorStats()
+    for k in range(int(np.max(folds)) + 1):
+        r = np.asarray(held_out(k), dtype=float)
+        stats.add(r.reshape(len(r), -1))
+    return stats
 
 
 def kfold_labels(n, cv, seed=0, owner="kfold_labels"):

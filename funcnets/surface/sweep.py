@@ -49,13 +49,16 @@ from dataclasses import replace
 import numpy as np
 import scipy.sparse as sp
 
-from .. import bases
-from ..errors import FuncNetError, SingularSystemError
+from ..errors import DataError, FuncNetError, SingularSystemError
+from ..learn._select import cross_validated
+from ..learn.solvers.streamed import ChunkJob
+from ..learn.sources.protocol import WEIGHTS
 from ..learn.tensor import ErrorStats, GridFactor, predict_tensor, solve_tensor_normal, tensor_normal_equations
 from ..learn.tensor._grid import solve_grid
-from .api import SurfaceData, _fit, _knot_specs
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
+from .learner import _spline_basis, fit_data, shared_learner
+from .problem import SurfaceData, check_enough, knot_specs
 
 __all__ = ["SizeSweep", "Cell"]
 
@@ -90,14 +93,14 @@ class _Side:
     """
 
     def __init__(self, params, spec, n_basis, degree, direction):
-        self.n_basis, self.problem, self._factor = n_basis, None, None
+        self.n_basis, self.degree, self.problem, self._factor = n_basis, degree, None, None
         self.projection, self.parts = None, {}  # made by the sweep when it needs them
         if n_basis < degree + 1:
             self.problem = "too few control points for the degree"  # the engine's ParameterError
             return
         try:
             self.knots = resolve_knots(spec, n_basis, degree, params, direction)
-            basis = bases.BSpline(n_basis, degree=degree, knots=np.asarray(self.knots), domain=(0.0, 1.0))
+            basis = _spline_basis(degree, np.asarray(self.knots, dtype=float).tobytes())  # the engine's, cached
             basis.check_coverage(params)
             self.B = basis.design_matrix(params)
         except FuncNetError as err:
@@ -146,7 +149,7 @@ class SizeSweep:
     def __init__(self, data, knots, folds=None, smoothing=None, roughness="auto"):
         self.data, self.knots, self.folds, self.smoothing = data, knots, folds, smoothing
         self.roughness = roughness
-        self._specs = _knot_specs(knots)
+        self._specs = knot_specs(knots)
         self._sides = OrderedDict()
         self.separable = data.layout == "grid" and data.weights is None
         self.flat = _flatten(data)
@@ -157,7 +160,7 @@ class SizeSweep:
         for f in range(self._n_folds):
             self._rows["fold", f] = np.flatnonzero(folds == f)
             self._rows["train", f] = np.flatnonzero(folds != f)
-        self._normals, self._buffers = {}, None
+        self._normals, self._buffer = {}, None
 
     # -- the two directions, once per size --------------------------------------------------
     def side(self, direction, n_basis, degree):
@@ -219,47 +222,29 @@ class SizeSweep:
         """Whether the engine's checks before its solve pass (else the engine says why not)."""
         if any(side.problem is not None for side in sides):
             return False
-        if self.data.layout == "grid":
-            n_s, n_t = self.data.values.shape[:2]
-            return n_s >= M and n_t >= N
-        return self.data.n_points >= M * N
+        try:
+            check_enough(self.data, M, N)
+        except DataError:
+            return False
+        return True
 
     def _engine_cell(self, data, M, N, degree):
-        surf, _ = _fit(data, (M, N), degree, self.knots, smoothing=self.smoothing, roughness=self.roughness)
+        surf, _ = fit_data(data, (M, N), degree, self.knots, smoothing=self.smoothing, roughness=self.roughness)
         return Cell((M, N), degree, surf.metadata["mean_error"], surf.metadata["rms_error"], surface=surf)
 
     def _grid_cell(self, M, N, degree, side_s, side_t):
-        """The separable grid solve (as the engine's grid solver), from the shared halves."""
-        if self._buffers is None:
-            n_s, n_t, d = self.data.values.shape
-            self._buffers = np.empty((n_s, n_t, d)), np.empty((n_s, n_t)), np.empty((n_s, n_t))
+        """The separable grid solve (as the engine's grid solver), from the shared halves.
+
+        The residual goes into an array kept by the sweep (and its errors are summed in
+        place): a fresh array of the grid's size per cell would cost more in page faults
+        than the arithmetic on it."""
+        if self._buffer is None:
+            self._buffer = np.empty(self.data.values.shape)
         sol = solve_grid(side_s.factor(), side_t.factor(), self.data.values, half=(0, lambda: self._projection(side_s)),
-                         out=self._buffers[0], qr=True)
+                         out=self._buffer, qr=True)
         if sol is None:
             return None
-        C = sol.coefficients
-        mean, rms = self._grid_errors(sol.residual)
-        return Cell((M, N), degree, mean, rms, coefficients=C, knots=(side_s.knots, side_t.knots))
-
-    def _grid_errors(self, R):
-        """Mean and RMS distance of the grid from the surface, from its residual ``R`` (n_s, n_t, d).
-
-        The work goes into arrays kept by the sweep: a fresh (n_s, n_t) array per cell and
-        operation would cost more in page faults than the arithmetic on it."""
-        n_s, n_t, d = R.shape
-        dist, squares = self._buffers[1:]
-        for k in range(d):
-            r = R[:, :, k]
-            if k == 0:
-                np.multiply(r, r, out=squares)
-            else:
-                squares += r * r
-        total = float(np.sum(squares))
-        if d == 1:
-            np.abs(R[:, :, 0], out=dist)
-        else:
-            np.sqrt(squares, out=dist)
-        return float(np.sum(dist) / (n_s * n_t)), float(np.sqrt(total / (n_s * n_t)))
+        return self._cell(M, N, degree, side_s, side_t, sol.coefficients, self._buffer.reshape(-1, self.data.dim))
 
     def _projection(self, side_s):
         """``Q_M^T Z`` (M, n_t * d), once per size in s."""
@@ -280,22 +265,25 @@ class SizeSweep:
         """The coefficients (M, N, d) from summed normal equations of the points ``part``, as the
         engine's scattered solver finds them (one step of refinement on the exact residual above
         its threshold); None where the engine must decide (a singular or ill-conditioned system)."""
-        M, N = normal.shape
-
-        def gradient(c):  # A^T W r at the points of the part
-            C = c.reshape(M, N, -1)
-            r = self._part(self.flat.values, part) - self._predict(side_s, side_t, C, part)
-            r *= self._part(self._w, part)[:, None]
-            Bs, Bt = self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True)
-            return np.stack([Bs.T @ (Bt * r[:, [k]]) for k in range(r.shape[1])], axis=-1).reshape(M * N, -1)
-
         try:
-            solution = solve_tensor_normal(normal, gradient=gradient)
+            solution = solve_tensor_normal(normal, gradient=lambda c: self._gradient(side_s, side_t, part, c))
         except SingularSystemError:
             return None
-        return solution.coefficients.reshape(M, N, -1)
+        return solution.coefficients.reshape(*normal.shape, -1)
+
+    def _gradient(self, side_s, side_t, part, c):
+        """``A^T W r`` (M N, d) at the points of ``part`` for coefficients ``c`` (M N, d): the
+        refinement pass of the streamed fit (:meth:`~funcnets.learn.solvers.streamed.ChunkJob.gradient`)
+        on the part as one chunk, with the engine's learner of this size (made only here: few
+        cells refine)."""
+        learner = shared_learner(side_s.knots, side_t.knots, (side_s.degree, side_t.degree), "scattered")
+        flat = self.flat
+        chunk = {"s": self._part(flat.s, part), "t": self._part(flat.t, part), "X": self._part(flat.values, part),
+                 WEIGHTS: self._part(self._w, part)}
+        return ChunkJob(learner.form, None, output="X").gradient(learner.block.columns(learner.form, c), chunk)
 
     def _cell(self, M, N, degree, side_s, side_t, C, residual):
+        """The :class:`Cell` of coefficients ``C`` and the ``residual`` (n, d) at the data (summed in place)."""
         stats = ErrorStats()
         stats.add(residual, overwrite=True)
         e = stats.summary()
@@ -304,23 +292,22 @@ class SizeSweep:
 
     # -- cross-validation -------------------------------------------------------------------
     def cv_rms(self, cell):
-        """Root mean squared prediction error of ``cell``'s size over the folds."""
+        """Root mean squared distance of the points from the fits of ``cell``'s size to the other
+        folds (:func:`funcnets.learn.cross_validated`, the one cross-validation loop)."""
         (M, N), degree = cell.size, cell.degree
         sides = None if self.smoothing is not None else (self.side("s", M, degree), self.side("t", N, degree))
         folds = self._folds(*sides) if sides and self._determined(M, N, degree, sides) else None
-        sq, count = 0.0, 0
-        for f in range(self._n_folds):
+
+        def held_out(f):
             C = None if folds is None else self._solve(folds.training(f), *sides, ("train", f))
-            if C is not None:
-                e = np.linalg.norm(self._predict(*sides, C, ("fold", f)) - self._part(self.flat.values, ("fold", f)),
-                                   axis=1)
-            else:
-                e = self._engine_fold(f, M, N, degree)
-            sq, count = sq + np.sum(e**2), count + len(e)
-        return np.sqrt(sq / count)
+            if C is None:
+                return self._engine_fold(f, M, N, degree)
+            return self._part(self.flat.values, ("fold", f)) - self._predict(*sides, C, ("fold", f))
+
+        return cross_validated(self.folds, held_out).summary()["distance_rms"]
 
     def _engine_fold(self, f, M, N, degree):
-        """The distances at fold ``f`` of the engine's fit to the other folds: a smoothed size on their
+        """The residual at fold ``f`` of the engine's fit to the other folds: a smoothed size on their
         own points (GCV sees only them), else all points with zero weights on the fold."""
         flat, held = self.flat, self.folds == f
         if self.smoothing is not None:
@@ -329,7 +316,7 @@ class SizeSweep:
         else:
             part = SurfaceData("scattered", flat.values, flat.s, flat.t, np.where(held, 0.0, self._w), "given")
         surf = self._engine_cell(part, M, N, degree).surface
-        return np.linalg.norm(surf(flat.s[held], flat.t[held]) - flat.values[held], axis=1)
+        return flat.values[held] - surf(flat.s[held], flat.t[held])
 
     def _folds(self, side_s, side_t):
         """The :class:`_FoldSystems` of one cell (kept for the cell last asked for)."""
