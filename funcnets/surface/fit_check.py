@@ -41,6 +41,7 @@ Examples
 import numpy as np
 
 from ..errors import SurfaceFitWarning, warn
+from ..learn.tensor import ErrorStats
 
 __all__ = ["Box", "check_fit", "check_fit_to_points", "NET_REACH", "ERROR_SPREAD"]
 
@@ -120,7 +121,12 @@ def check_fit_to_points(surface, values, weights=None):
     if weights is not None and np.any(np.asarray(weights) == 0):
         used = np.asarray(weights).ravel() > 0
         X = X[used]
-        rms = np.sqrt(np.mean(np.sum(surface.residuals.reshape(-1, X.shape[1])[used] ** 2, axis=1)))
+        rms = _rms_distance(surface.residuals.reshape(-1, X.shape[1])[used])
     # heights (d = 1) have no spread test (check_fit), so no pass over them for it
-    spread = float(np.sqrt(np.mean(np.sum((X - X.mean(axis=0)) ** 2, axis=1)))) if X.shape[1] > 1 else None
+    spread = _rms_distance(X - X.mean(axis=0)) if X.shape[1] > 1 else None
     return check_fit(surface, Box.of(X), spread, rms)
+
+
+def _rms_distance(rows):
+    """The RMS length of the rows ``(n, d)``, by the learners' one error sum."""
+    return ErrorStats.of(rows).summary()["distance_rms"]

@@ -337,32 +337,22 @@ class SizeSweep:
 
 class _FoldSystems:
     """The normal equations of every fold of a cell, their sum (all data, ``total``), and the
-    training systems ``total - fold``.  Small systems are combined as dense matrices, which
-    costs a fraction of sparse sums and differences."""
+    training systems ``total - fold``, by :class:`~funcnets.learn.tensor.TensorNormal`'s own
+    ``+`` and ``-``.  Small systems are combined as dense matrices, which costs a fraction of
+    sparse sums and differences."""
 
     def __init__(self, parts):
-        self.parts = parts
         self.dense = parts[0].G.shape[0] <= _DENSE_SYSTEM
-        if self.dense:
-            self._G = [p.G.toarray() for p in parts]
-            self._G_total = np.sum(self._G, axis=0)
-            self.total = self._with(self._G_total, sum(p.h for p in parts), sum(p.bb for p in parts),
-                                    sum(p.n_data for p in parts))
-        else:
-            self.total = sum(parts)
+        self.parts = [replace(p, G=p.G.toarray()) for p in parts] if self.dense else parts
+        self._sum = sum(self.parts)
+        self.total = self._system(self._sum)
 
-    def _with(self, G, h, bb, n_data):
-        support = tuple(max(p.support[k] for p in self.parts) for k in (0, 1))
-        first = self.parts[0]
-        return replace(first, G=sp.csr_array(G), h=h, bb=bb, n_data=n_data, support=support)
+    def _system(self, normal):
+        return replace(normal, G=sp.csr_array(normal.G)) if self.dense else normal
 
     def training(self, f):
         """The system of every fold but ``f``."""
-        if not self.dense:
-            return self.total - self.parts[f]
-        part, total = self.parts[f], self.total
-        return self._with(self._G_total - self._G[f], total.h - part.h, total.bb - part.bb,
-                          total.n_data - part.n_data)
+        return self._system(self._sum - self.parts[f])
 
 
 def _flatten(data):
