@@ -244,7 +244,7 @@ class SizeSweep:
                          out=self._buffer, qr=True)
         if sol is None:
             return None
-        return self._cell(M, N, degree, side_s, side_t, sol.coefficients, self._buffer.reshape(-1, self.data.dim))
+        return self._cell(M, N, degree, side_s, side_t, sol.coefficients, sol.residual.reshape(-1, self.data.dim))
 
     def _projection(self, side_s):
         """``Q_M^T Z`` (M, n_t * d), once per size in s."""
@@ -293,7 +293,7 @@ class SizeSweep:
     # -- cross-validation -------------------------------------------------------------------
     def cv_rms(self, cell):
         """Root mean squared distance of the points from the fits of ``cell``'s size to the other
-        folds (:func:`funcnets.learn.cross_validated`, the one cross-validation loop)."""
+        folds (:func:`funcnets.learn._select.cross_validated`, the one cross-validation loop)."""
         (M, N), degree = cell.size, cell.degree
         sides = None if self.smoothing is not None else (self.side("s", M, degree), self.side("t", N, degree))
         folds = self._folds(*sides) if sides and self._determined(M, N, degree, sides) else None
