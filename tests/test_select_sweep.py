@@ -135,9 +135,13 @@ def test_a_sweep_that_keeps_few_design_matrices_gives_the_same_tables(monkeypatc
 
 
 def test_the_refinement_pass_is_the_dense_gradient_at_the_points_of_a_part():
-    """A^T W (z - A c) of the sweep's refinement (the streamed fit's ChunkJob.gradient on the part)
-    against the dense row-wise Kronecker design, at coefficients that are no solution."""
+    """A^T W (z - A c) of the sweep's refinement against the dense row-wise Kronecker design, and
+    against the streamed fit's refinement pass (ChunkJob.gradient) on the part as one chunk, at
+    coefficients that are no solution."""
+    from funcnets.learn.solvers.streamed import ChunkJob
+    from funcnets.learn.sources.protocol import WEIGHTS
     from funcnets.surface.api import SurfaceData
+    from funcnets.surface.learner import shared_learner
 
     rng = np.random.default_rng(7)
     s, t, w = rng.random(300), rng.random(300), rng.random(300) + 0.2
@@ -146,12 +150,17 @@ def test_the_refinement_pass_is_the_dense_gradient_at_the_points_of_a_part():
     sweep = SizeSweep(SurfaceData("scattered", values, s, t, w), "uniform", folds)
     M, N = 6, 5
     side_s, side_t = sweep.side("s", M, 3), sweep.side("t", N, 3)
+    learner = shared_learner(side_s.knots, side_t.knots, (3, 3), "scattered")
     for part, rows in (("all", np.arange(300)), (("train", 1), np.flatnonzero(folds != 1))):
         c = rng.standard_normal((M * N, 2))
         Bs, Bt = side_s.B.toarray()[rows], side_t.B.toarray()[rows]
         A = np.einsum("ri,rj->rij", Bs, Bt).reshape(len(rows), M * N)
         expected = A.T @ (w[rows, None] * (values[rows] - A @ c))
-        np.testing.assert_allclose(sweep._gradient(side_s, side_t, part, c), expected, rtol=1e-10, atol=1e-12)
+        gradient = sweep._gradient(side_s, side_t, part, c)
+        np.testing.assert_allclose(gradient, expected, rtol=1e-10, atol=1e-12)
+        chunk = {"s": s[rows], "t": t[rows], "X": values[rows], WEIGHTS: w[rows]}
+        streamed = ChunkJob(learner.form, None, output="X").gradient(learner.block.columns(learner.form, c), chunk)
+        np.testing.assert_allclose(gradient, streamed, rtol=1e-10, atol=1e-12)
 
 
 def test_a_grid_cells_errors_are_the_distances_at_its_points():

@@ -51,13 +51,11 @@ import scipy.sparse as sp
 
 from ..errors import DataError, FuncNetError, SingularSystemError
 from ..learn._select import cross_validated
-from ..learn.solvers.streamed import ChunkJob
-from ..learn.sources.protocol import WEIGHTS
 from ..learn.tensor import ErrorStats, GridFactor, predict_tensor, solve_tensor_normal, tensor_normal_equations
 from ..learn.tensor._grid import solve_grid
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
-from .learner import _spline_basis, fit_data, shared_learner
+from .learner import _spline_basis, fit_data
 from .problem import SurfaceData, check_enough, knot_specs
 
 __all__ = ["SizeSweep", "Cell"]
@@ -93,7 +91,7 @@ class _Side:
     """
 
     def __init__(self, params, spec, n_basis, degree, direction):
-        self.n_basis, self.degree, self.problem, self._factor = n_basis, degree, None, None
+        self.n_basis, self.problem, self._factor = n_basis, None, None
         self.projection, self.parts = None, {}  # made by the sweep when it needs them
         if n_basis < degree + 1:
             self.problem = "too few control points for the degree"  # the engine's ParameterError
@@ -272,15 +270,16 @@ class SizeSweep:
         return solution.coefficients.reshape(*normal.shape, -1)
 
     def _gradient(self, side_s, side_t, part, c):
-        """``A^T W r`` (M N, d) at the points of ``part`` for coefficients ``c`` (M N, d): the
-        refinement pass of the streamed fit (:meth:`~funcnets.learn.solvers.streamed.ChunkJob.gradient`)
-        on the part as one chunk, with the engine's learner of this size (made only here: few
-        cells refine)."""
-        learner = shared_learner(side_s.knots, side_t.knots, (side_s.degree, side_t.degree), "scattered")
-        flat = self.flat
-        chunk = {"s": self._part(flat.s, part), "t": self._part(flat.t, part), "X": self._part(flat.values, part),
-                 WEIGHTS: self._part(self._w, part)}
-        return ChunkJob(learner.form, None, output="X").gradient(learner.block.columns(learner.form, c), chunk)
+        """``A^T W r`` (M N, d) at the points of ``part`` for coefficients ``c`` (M N, d), from the
+        sweep's kept design matrices of the part.  (The streamed fit's refinement pass,
+        :meth:`~funcnets.learn.solvers.streamed.ChunkJob.gradient`, computes the same from a
+        learner's form, building the part's design matrices twice a call: on a selection that
+        costs more than the solves it refines.)"""
+        C = c.reshape(side_s.n_basis, side_t.n_basis, -1)
+        r = self._part(self.flat.values, part) - self._predict(side_s, side_t, C, part)
+        r *= self._part(self._w, part)[:, None]
+        Bs, Bt = self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True)
+        return np.stack([Bs.T @ (Bt * r[:, [k]]) for k in range(r.shape[1])], axis=-1).reshape(len(c), -1)
 
     def _cell(self, M, N, degree, side_s, side_t, C, residual):
         """The :class:`Cell` of coefficients ``C`` and the ``residual`` (n, d) at the data (summed in place)."""
