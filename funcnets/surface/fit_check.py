@@ -121,12 +121,7 @@ def check_fit_to_points(surface, values, weights=None):
     if weights is not None and np.any(np.asarray(weights) == 0):
         used = np.asarray(weights).ravel() > 0
         X = X[used]
-        rms = _rms_distance(surface.residuals.reshape(-1, X.shape[1])[used])
+        rms = ErrorStats.of(surface.residuals.reshape(-1, X.shape[1])[used]).summary()["distance_rms"]
     # heights (d = 1) have no spread test (check_fit), so no pass over them for it
-    spread = _rms_distance(X - X.mean(axis=0)) if X.shape[1] > 1 else None
+    spread = ErrorStats.of(X - X.mean(axis=0)).summary()["distance_rms"] if X.shape[1] > 1 else None
     return check_fit(surface, Box.of(X), spread, rms)
-
-
-def _rms_distance(rows):
-    """The RMS length of the rows ``(n, d)``, by the learners' one error sum."""
-    return ErrorStats.of(rows).summary()["distance_rms"]
