@@ -625,9 +625,10 @@ def _plain_round(data, U, V, degree, held=None):
         rows = held.rows(0, U), held.rows(1, V)
     else:
         rows = SplineRows(data.s, U, degree[0]), SplineRows(data.t, V, degree[1])
-    threads = blas_threads((len(U) - degree[0] - 1) * (len(V) - degree[1] - 1), banded=True)  # as the learner
+    threads = (contextlib.nullcontext() if held is not None and not grid  # (refine holds one thread)
+               else blas_threads((len(U) - degree[0] - 1) * (len(V) - degree[1] - 1), banded=True))  # as the learner
     try:
-        with contextlib.nullcontext() if held is not None and not grid else threads:  # (refine holds one)
+        with threads:
             if grid:
                 sol = solve_tensor_lstsq(*(r.matrix() for r in rows), data.values, grid=True, weights=data.weights)
             else:
