@@ -57,12 +57,12 @@ class PanelKnots:
         number of those at or below its parameter.  Kept between rounds; a round whose knots add to
         the last ones adds 1 past each new knot (no search per point)."""
         u, (known, span) = self.params[axis], self._spans_of[axis]
-        at = np.searchsorted(inner, known)  # (both sorted: the last knots are all kept where they sit in inner)
-        if len(known) > len(inner) or not np.array_equal(inner[np.minimum(at, len(inner) - 1)], known):
-            span = np.searchsorted(inner, u, "right")  # a knot went away: search anew
+        new = np.setdiff1d(inner, known, assume_unique=True)
+        if len(known) + len(new) != len(inner):  # a knot went away: search anew
+            span = np.searchsorted(inner, u, "right")
         else:
             span = span.copy()
-            for x in np.delete(inner, at):
+            for x in new:
                 span += u >= x
         self._spans_of[axis] = (inner, span)
         return span
@@ -76,37 +76,33 @@ class PanelKnots:
                 span_energies(u, energy * u, edges, span, split=False))
 
     def __call__(self, knots, energy, nplus, room):
-        spans = [self._candidates(axis, knots[axis], energy) for axis in (0, 1) if room[axis] > 0]
-        if not spans or not max(span[0] for span in spans) > 0:
-            return []
-        top = max(span[0] for span in spans)  # the largest energy of any span (the scale of the ties)
-        fpint, axis, j, x = (np.concatenate(column) for column in zip(*(span[1:] for span in spans)))
-        order = np.lexsort((j, axis, -np.round(fpint / top, 12)))  # largest first; ties: s first, as FITPACK
+        spans = []
+        for axis in (0, 1):
+            if room[axis] > 0:
+                edges, fpint, coord = self._spans(axis, knots[axis], energy)
+                j = np.flatnonzero(fpint > 0)
+                spans += zip(fpint[j].tolist(), [axis] * len(j), j.tolist(), (coord[j] / fpint[j]).tolist(),
+                             edges[j].tolist(), edges[j + 1].tolist(), (j == len(edges) - 2).tolist())
+        top = max((span[0] for span in spans), default=1.0)
+        spans.sort(key=lambda span: (-round(span[0] / top, 12), span[1], span[2]))  # ties: s first, as FITPACK
         new, taken = [], [0, 0]
-        for a, x0 in zip(axis[order].tolist(), x[order].tolist()):
+        for _, axis, _, x, a, b, last in spans:
             if len(new) >= nplus:
                 break
-            if taken[a] < room[a]:
-                new.append((a, x0))
-                taken[a] += 1
+            if taken[axis] >= room[axis] or not a < x < b or (b - x) > SKEW * (x - a) or (x - a) > SKEW * (b - x):
+                continue
+            if not self._either_side(axis, a, x, b, last):
+                continue
+            new.append((axis, x))
+            taken[axis] += 1
         return new
 
-    def _candidates(self, axis, knots, energy):
-        """``(largest fpint, fpint, axis, span, x)``: the largest energy of a span of direction ``axis``,
-        and those of its spans ``[a, b)`` whose energy's centre ``x`` may take a knot -- energy in the
-        span, ``x`` inside it no more unevenly than 1 : :data:`SKEW`, data parameters in ``(a, x)``
-        and past ``x`` (up to ``b``, the last span's ``b`` included) -- all at once."""
-        edges, fpint, coord = self._spans(axis, knots, energy)
-        j = np.flatnonzero(fpint > 0)
-        f, a, b = fpint[j], edges[j], edges[j + 1]
-        x = coord[j] / f
+    def _either_side(self, axis, a, x, b, last):
+        """Whether the span ``[a, b)`` (``[a, b]`` the ``last``) has data parameters in ``(a, x)`` and past ``x``."""
         srt = self.sorted[axis]
-        after_a, after_x, before_x = (np.searchsorted(srt, v, side) for v, side in ((a, "right"), (x, "right"),
-                                                                                    (x, "left")))
-        before_b = np.where(j == len(edges) - 2, np.searchsorted(srt, b, "right"), np.searchsorted(srt, b, "left"))
-        ok = ((a < x) & (x < b) & ((b - x) <= SKEW * (x - a)) & ((x - a) <= SKEW * (b - x))
-              & (before_x > after_a) & (before_b > after_x))
-        return fpint.max(initial=0.0), f[ok], np.full(int(ok.sum()), axis), j[ok], x[ok]
+        after_a, after_x = np.searchsorted(srt, (a, x), "right")
+        return bool(np.searchsorted(srt, x, "left") > after_a
+                    and np.searchsorted(srt, b, "right" if last else "left") > after_x)
 
 
 class HeldRows:
