@@ -50,9 +50,10 @@ def test_each_removal_is_priced_at_the_energy_of_its_least_squares_refit():
     G, C = B.T @ B, np.linalg.lstsq(B, z, rcond=None)[0].reshape(len(U) - 4, len(V) - 4, 1)
     fp = lsq_energy(x, y, z, U, V)
     rows = SplineRows(x, U, 3), SplineRows(y, V, 3)
-    singles = knot_removal._single_costs(G, G @ C.reshape(-1, 1), (U, V), (3, 3), True, {})
+    singles = knot_removal._single_costs(*knot_removal._solve_and_invert(G, G @ C.reshape(-1, 1)), (U, V), (3, 3),
+                                         True, {})
     assert len(singles) == 4 + 3
-    for axis, x0, cost in singles:  # each against scipy's refit without that knot
+    for axis, x0, cost, _ in singles:  # each against scipy's refit without that knot
         W = [U, V]
         W[axis] = np.delete(W[axis], np.searchsorted(W[axis], x0))
         assert cost == pytest.approx(lsq_energy(x, y, z, *W) - fp, rel=1e-6, abs=1e-10)
@@ -130,6 +131,25 @@ def test_the_coarser_normal_equations_are_the_kronecker_products_of_the_insertio
     assert np.allclose(G2, T.T @ G @ T, rtol=1e-12, atol=1e-10) and np.allclose(h2, T.T @ h, rtol=1e-12, atol=1e-10)
 
 
+@pytest.mark.parametrize("axis", [0, 1])
+def test_the_constrained_fit_carried_into_the_coarser_space_is_its_least_squares_fit_and_inverse(axis):
+    rng = np.random.default_rng(7)
+    U, V = np.r_[[0.0] * 4, 0.3, 0.6, [1.0] * 4], np.r_[[0.0] * 4, 0.45, 0.7, [1.0] * 4]
+    M, N = 6, 6
+    A = rng.standard_normal((90, M * N))
+    G, h = A.T @ A, A.T @ rng.standard_normal((90, 2))
+    c, H = knot_removal._solve_and_invert(G, h)
+    knots = [U, V]
+    xs, nulls = knot_removal._null_vectors(knots[axis], 3)
+    (smaller,) = knot_removal._without(knots[axis], xs[0])
+    T1 = insertion_matrix(smaller, knots[axis], 3)
+    H2, c2 = knot_removal._coarser(*knot_removal._constrain(c, H, nulls[:, 0], (M, N), axis),
+                                   np.linalg.solve(T1.T @ T1, T1.T).T, (M, N), axis)
+    T = np.kron(T1, np.eye(N)) if axis == 0 else np.kron(np.eye(M), T1)  # the oracle: T^T G T solved anew
+    assert np.allclose(c2, np.linalg.solve(T.T @ G @ T, T.T @ h), rtol=1e-9, atol=1e-12)
+    assert np.allclose(H2, np.linalg.inv(T.T @ G @ T), rtol=1e-8, atol=1e-12)
+
+
 def test_one_cholesky_factor_gives_the_fit_and_the_inverse_and_a_singular_matrix_prices_nothing():
     rng = np.random.default_rng(6)
     A = rng.standard_normal((50, 12))
@@ -142,4 +162,4 @@ def test_one_cholesky_factor_gives_the_fit_and_the_inverse_and_a_singular_matrix
     U = V = np.r_[[0.0] * 4, 0.5, [1.0] * 4]  # a 5 x 5 net with such a function: no candidate priced
     S = rng.standard_normal((40, 25))
     S[:, 7] = 0.0
-    assert knot_removal._single_costs(S.T @ S, np.zeros((25, 1)), (U, V), (3, 3), True, {}) == []
+    assert knot_removal._greedy(S.T @ S, np.zeros((25, 1)), (U, V), (3, 3), 0.0, 1.0, True)[3] == 0

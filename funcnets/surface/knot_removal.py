@@ -21,8 +21,9 @@ of least ``fp'`` among equals; then the next, from the same ``G`` (every
 coarser space is a subspace of the first), until none can go.  The learner
 fits the knots left once, as it fits the rounds' knots.
 
-Only nets of at most :data:`REMOVAL_LIMIT` coefficients are tried (a
-candidate costs a dense Cholesky of the net's size).
+Only nets of at most :data:`REMOVAL_LIMIT` coefficients are tried (the
+removal starts from a dense Cholesky factor and inverse of ``G``; each step
+after costs products of ``G``'s size, a rank update and a projection).
 
 >>> import numpy as np
 >>> U = np.r_[0, 0, 0, 0, 0.5, 1, 1, 1, 1]
@@ -98,31 +99,59 @@ def remove_knots(rows, values, weights, knots, degree, coefficients, fp, target,
 def _greedy(G, c, knots, degree, fp, target, refine_t):
     """The removals of :func:`remove_knots`, from the normal matrix ``G`` and the fit ``c`` ``(M N, d)``.
 
-    Each step prices every single removal from the current knots at once
-    (:func:`_single_costs`), takes the best, and carries the normal equations
-    into the smaller space (``T^T G T``, ``T^T h``): the fit there is again a
-    least-squares fit, so the next step's prices are exact too.
+    One Cholesky factor of ``G`` gives the fit and ``H = G^{-1}``
+    (:func:`_solve_and_invert`).  Each step prices every single removal from
+    the current knots at once (:func:`_single_costs`, from the fit and ``H``),
+    takes the best, and carries the fit and ``H`` into the smaller space
+    without a factorization (:func:`_constrain`, then :func:`_coarser`): the
+    fit there is again the least-squares fit and ``H`` the inverse of its
+    normal matrix ``T^T G T``, so the next step's prices are exact too.
     """
-    current, h, removed, nulls = list(knots), G @ c, 0, {}
+    solved = _solve_and_invert(G, G @ c)
+    if solved is None:
+        return knots[0], knots[1], fp, 0
+    (c, H), current, removed, nulls = solved, list(knots), 0, {}
     while True:
         shape = tuple(len(k) - p - 1 for k, p in zip(current, degree))
         best = None
-        for axis, x, cost in _single_costs(G, h, current, degree, refine_t, nulls):
+        for axis, x, cost, a in _single_costs(c, H, current, degree, refine_t, nulls):
             gone = shape[1 - axis]  # one row (s) or column (t) of the net
             if fp + cost <= (1 - MARGIN) * target and (best is None or (-gone, cost) < (-best[0], best[1])):
-                best = (gone, cost, axis, x)
+                best = (gone, cost, axis, x, a)
         if best is None:
             return current[0], current[1], fp, removed
-        _, cost, axis, x = best
+        _, cost, axis, x, a = best
         (smaller,) = _without(current[axis], x)
-        G, h = _coarser(G, h, insertion_matrix(smaller, current[axis], degree[axis]), shape, axis)
+        T1 = insertion_matrix(smaller, current[axis], degree[axis])
+        H, c = _coarser(*_constrain(c, H, a, shape, axis), np.linalg.solve(T1.T @ T1, T1.T).T, shape, axis)
         fp, removed = fp + cost, removed + 1
         current[axis] = smaller
 
 
+def _constrain(c, H, a, shape, axis):
+    """``(H', c')``: the inverse normal matrix ``H`` and the fit ``c`` of the net ``shape`` under the
+    constraints ``a^T C = 0`` along ``axis`` (``K = kron(a, I)`` or ``kron(I, a)``): ``c' = c - H K
+    S^{-1} K^T c`` and ``H' = H - H K S^{-1} K^T H``, ``S = K^T H K`` -- the constrained least-squares fit
+    and its covariance, which live in the coarser space (``T (T^T G T)^{-1} T^T`` for ``H'``)."""
+    M, N = shape
+    if axis == 0:
+        HK = np.tensordot(H.reshape(M * N, M, N), a, axes=(1, 0))  # (M N, N)
+        S, v = np.tensordot(a, HK.reshape(M, N, N), axes=(0, 0)), np.tensordot(a, c.reshape(M, N, -1), axes=(0, 0))
+    else:
+        HK = H.reshape(M * N, M, N) @ a  # (M N, M)
+        S, v = HK.reshape(M, N, M).transpose(0, 2, 1) @ a, c.reshape(M, N, -1).transpose(0, 2, 1) @ a
+    X = np.linalg.solve(S, np.concatenate([v, HK.T], axis=1))
+    d = c.shape[1]
+    return H - HK @ X[:, d:], c - HK @ X[:, :d]
+
+
 def _coarser(G, h, T1, shape, axis):
-    """``(T^T G T, T^T h)`` for ``T`` the insertion matrix ``T1`` along ``axis`` of the net ``shape``
-    (``kron(T1, I)`` or ``kron(I, T1)``), applied along that axis alone (no Kronecker product formed)."""
+    """``(T^T G T, T^T h)`` for ``T`` the matrix ``T1`` along ``axis`` of the net ``shape``
+    (``kron(T1, I)`` or ``kron(I, T1)``), applied along that axis alone (no Kronecker product formed).
+
+    :func:`_greedy` applies it to ``H'`` and ``c'`` with ``T1 = W = T (T^T T)^{-1}`` (``T`` the
+    insertion matrix, ``W^T T = I``): the constrained fit ``c' = T c_coarse`` gives ``W^T c' =
+    c_coarse``, and ``H' = T (T^T G T)^{-1} T^T`` gives ``(T^T G T)^{-1}``."""
     M, N = shape
     m = T1.shape[1]
     if axis == 0:  # G[i, j, k, l] (rows (i, j), columns (k, l)): T1 on i and on k
@@ -134,21 +163,18 @@ def _coarser(G, h, T1, shape, axis):
     return X.reshape(M * m, M * m), (h.reshape(M, N, -1).transpose(0, 2, 1) @ T1).transpose(0, 2, 1).reshape(M * m, -1)
 
 
-def _single_costs(G, h, knots, degree, refine_t, nulls):
-    """``[(axis, x, extra energy), ...]`` of taking each interior knot away alone, from the normal
-    equations ``G c = h`` of the least-squares fit with ``knots``.
+def _single_costs(c, H, knots, degree, refine_t, nulls):
+    """``[(axis, x, extra energy, a), ...]`` of taking each interior knot away alone, from the
+    least-squares fit ``c`` ``(M N, d)`` with ``knots`` and the inverse ``H`` of its normal matrix.
 
     Taking ``x`` away constrains the coefficients ``C`` ``(M, N, d)`` by
     ``a^T C = 0`` along its direction (``a`` spans the left null space of the
     insertion matrix): the least-squares fit under it costs ``v^T S^{-1} v``
-    more, ``v = a^T C`` and ``S`` the constraint's block of ``G^{-1}`` (all
+    more, ``v = a^T C`` and ``S`` the constraint's block of ``H = G^{-1}`` (all
     candidates of a direction at once).
     """
     M, N = (len(k) - p - 1 for k, p in zip(knots, degree))
-    solved = _solve_and_invert(G, h)
-    if solved is None:
-        return []
-    C, H = solved[0].reshape(M, N, -1), solved[1].reshape(M, N, M, N)
+    C, H = c.reshape(M, N, -1), H.reshape(M, N, M, N)
     out = []
     for axis in (0, 1) if refine_t else (0,):
         key = (axis, knots[axis].tobytes())  # ``nulls``: a direction whose knots stayed keeps its vectors
@@ -164,7 +190,7 @@ def _single_costs(G, h, knots, degree, refine_t, nulls):
             v, S = np.einsum("ja,ijd->aid", A, C), pairs @ H.transpose(1, 3, 0, 2).reshape(N * N, M * M)
         n = v.shape[1]
         cost = np.einsum("ajd,ajd->a", v, np.linalg.solve(S.reshape(len(xs), n, n), v))
-        out += [(axis, x, extra) for x, extra in zip(xs.tolist(), cost.tolist())]
+        out += [(axis, x, extra, A[:, k]) for k, (x, extra) in enumerate(zip(xs.tolist(), cost.tolist()))]
     return out
 
 
