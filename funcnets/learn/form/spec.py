@@ -88,6 +88,7 @@ class ModelSpec:
     original: object = field(default=None, repr=False, compare=False)
     branches: dict = field(default_factory=dict, repr=False, compare=False)
     _families: tuple = field(default=None, init=False, repr=False, compare=False)
+    _constant_set: tuple = field(default=None, init=False, repr=False, compare=False)
 
     # -- constructors ---------------------------------------------------------
     @classmethod
@@ -185,6 +186,19 @@ class ModelSpec:
     def families(self):
         """Family name -> list of member names ordered by index (computed once per ``given``)."""
         return {fam: list(names) for fam, names in self._given_index()[0].items()}
+
+    def is_constant(self, name):
+        """Whether ``name`` is one of ``constants``: by a set made on the first question, once per
+        ``constants`` (a tensor model has ``M N`` names, whose indexed expressions never ask: the
+        247 x 280 of a DEM fit take several ms to hash).
+
+        >>> spec = ModelSpec.from_expressions({"z": sympy.Symbol("a") * sympy.Symbol("x")}, inputs=["x"])
+        >>> spec.is_constant("a"), spec.is_constant("x")
+        (True, False)
+        """
+        if self._constant_set is None or self._constant_set[0] is not self.constants:
+            self._constant_set = (self.constants, frozenset(self.constants))
+        return name in self._constant_set[1]
 
     def given_key(self, name):
         """The basis key of given function ``name``: its family, or itself outside a family."""

@@ -169,7 +169,7 @@ def _multipliers(spec):
     found, products = set(), []
     for expr in spec.expressions.values():
         for mul in _products(sympy.expand(expr)):
-            consts, unknowns = _factors(mul, set(spec.constants), spec.unknown)
+            consts, unknowns = _factors(mul, spec.is_constant, spec.unknown)
             if consts and unknowns:
                 found |= set(consts)
             products.append((consts, unknowns))
@@ -190,7 +190,7 @@ def _inside_known_functions(spec):
                 inner |= {s.name for s in node.free_symbols}
             elif isinstance(node, sympy.Pow) and not node.exp.is_number:  # x**r: r
                 inner |= {s.name for s in node.exp.free_symbols}
-    candidates = [c for c in spec.constants if c in inner]
+    candidates = [c for c in spec.constants if c in inner] if inner else []  # (a tensor's M N names: none)
     if not candidates or _linear(spec):  # the linear path takes it as it is (d exp(c (x + y)))
         return None
     for size in range(1, min(len(candidates), MAX_PROJECTED) + 1):
@@ -227,12 +227,13 @@ def _products(expr):
                     yield sympy.Mul(term, evaluate=False)
 
 
-def _factors(mul, constants, unknown):
-    """``(constant names with multiplicity, unknown applications)`` among the factors of ``mul``."""
+def _factors(mul, is_constant, unknown):
+    """``(constant names with multiplicity, unknown applications)`` among the factors of ``mul``;
+    ``is_constant(name)`` tells a constant's name (asked only of symbols that are factors)."""
     consts, unknowns = [], []
     for factor in mul.args if isinstance(mul, sympy.Mul) else (mul,):
         base, power = factor.as_base_exp()
-        if isinstance(base, sympy.Symbol) and base.name in constants:
+        if isinstance(base, sympy.Symbol) and is_constant(base.name):
             consts += [base.name] * (int(power) if power.is_Integer and power > 0 else 2)
         elif isinstance(base, AppliedUndef) and base_name(base.func.__name__) in unknown:
             unknowns.append(base)
@@ -754,7 +755,7 @@ def _degrees(spec, names):
     degrees = dict.fromkeys(names, 0)
     for expr in spec.expressions.values():
         for mul in _products(sympy.expand(expr)):
-            consts, _ = _factors(mul, set(names), spec.unknown)
+            consts, _ = _factors(mul, set(names).__contains__, spec.unknown)
             for name in names:
                 degrees[name] = max(degrees[name], consts.count(name))
     return [max(degrees[n], 1) for n in names]

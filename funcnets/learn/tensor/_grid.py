@@ -321,9 +321,11 @@ def _normal(fs, ft, Z, half):
 
 
 def _residual(fs, C, ft, Z, out=None):
-    """``Z - Bs C Bt^T`` at the grid (n_s, n_t, d): into ``out`` where given, else over the product
-    (a transposed view of an (n_t, n_s, d) array: one array of the data's size)."""
-    P = times_t(times_s(fs.B, C), ft.B)
+    """``Z - Bs (C Bt^T)`` at the grid (n_s, n_t, d): into ``out`` where given, else over the product
+    (one array of the data's size, in the data's order: the product with ``Bs`` comes last, so the
+    copy between the two is of ``C Bt^T`` (M, n_t, d), not of an array of the data's size, and the
+    subtraction and the energies summed from it run on contiguous memory)."""
+    P = times_s(fs.B, np.ascontiguousarray(times_t(C, ft.B)))
     return np.subtract(Z, P, out=P if out is None else out)
 
 
