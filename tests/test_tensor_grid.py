@@ -8,9 +8,28 @@ import scipy.sparse as sp
 from scipy.interpolate import BSpline
 
 from funcnets.learn.tensor import GridFactor, solve_tensor_lstsq
-from funcnets.learn.tensor._grid import BLOCK, DENSE_BASES, BandCholesky, solve_grid
+from funcnets.bases.bspline_kernels import ENV_VAR
+from funcnets.learn.tensor._band_solve import band_solve
+from funcnets.learn.tensor._grid import (BLOCK, COMPILED_DENSE_BASES, DENSE_BASES, BandCholesky, compiled_band_solve,
+                                         solve_grid)
 from funcnets.surface.problem import prepare_data
 from funcnets.surface.tolerance_grid import GridRounds
+
+
+try:
+    import numba  # noqa: F401
+    MODES = ["numpy", "numba"]
+except ImportError:
+    MODES = ["numpy"]
+
+
+@pytest.fixture(params=MODES)
+def kernels_mode(request, monkeypatch):
+    """Each test twice: the band solved by blocks (FUNCNETS_KERNELS=numpy) and by the compiled
+    substitutions (numba, where it imports)."""
+    monkeypatch.setenv(ENV_VAR, request.param)
+    assert (compiled_band_solve() is None) == (request.param == "numpy")
+    return request.param
 
 
 def _knots(interior, degree=3):
@@ -27,9 +46,9 @@ def _kron_lstsq(Bs, Bt, Z):
     return C.reshape(Bs.shape[1], Bt.shape[1], d)
 
 
-@pytest.mark.parametrize("M, degree", [(6, 3), (DENSE_BASES, 3), (DENSE_BASES + 1, 2), (3 * BLOCK + 7, 3),
-                                       (DENSE_BASES + 22, 5)])
-def test_a_direction_factor_solves_and_estimates_as_numpy(M, degree):
+@pytest.mark.parametrize("M, degree", [(6, 3), (COMPILED_DENSE_BASES + 1, 3), (DENSE_BASES, 3), (DENSE_BASES + 1, 2),
+                                       (3 * BLOCK + 7, 3), (DENSE_BASES + 22, 5)])
+def test_a_direction_factor_solves_and_estimates_as_numpy(M, degree, kernels_mode):
     """The dense side and the banded one (several blocks, a short last one): G^-1 rhs as numpy's
     solve, and the condition between a third of numpy's exact sqrt(cond_1(B^T B)) and that value."""
     rng = np.random.default_rng(M)
@@ -50,9 +69,9 @@ def test_a_direction_factor_solves_and_estimates_as_numpy(M, degree):
 
 
 @pytest.mark.parametrize("M", [3, BLOCK - 1, BLOCK, BLOCK + 1, 2 * BLOCK + 5])
-def test_the_band_solve_by_blocks_is_numpys_solve(M):
+def test_the_band_solve_by_blocks_is_numpys_solve(M, kernels_mode):
     """BandCholesky alone (below DENSE_BASES the grid factor is dense): one block, exactly one, a
-    one-row last block, several; a pentadiagonal G."""
+    one-row last block, several; a pentadiagonal G; by blocks and compiled."""
     rng = np.random.default_rng(M)
     G = np.diag(rng.uniform(4, 5, M)) + sum(np.diag(rng.uniform(-1, 1, M - o), o) * 0.5 for o in (1, 2))
     G = np.triu(G) + np.triu(G, 1).T
@@ -61,6 +80,22 @@ def test_the_band_solve_by_blocks_is_numpys_solve(M):
     assert np.allclose(f.solve(rhs), np.linalg.solve(G, rhs), rtol=1e-12, atol=1e-12)
     cond = np.sqrt(np.linalg.cond(G, 1))
     assert cond / np.sqrt(3) <= f.condition <= cond * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("M, k", [(1, 0), (2, 3), (9, 1), (40, 3)])
+def test_the_band_substitutions_uncompiled_are_numpys_solve(M, k):
+    """The loops numba compiles (run as Python): (L L^T)^-1 Y from pbtrf's band, for a band as wide as
+    the matrix or wider, a tridiagonal and a cubic spline's; Y overwritten in place."""
+    rng = np.random.default_rng(M + k)
+    L = np.tril(rng.uniform(0.1, 1.0, (M, M))) * (np.subtract.outer(np.arange(M), np.arange(M)) <= k)
+    L[np.diag_indices(M)] += 1.0
+    band = np.zeros((k + 1, M))
+    for o in range(min(k, M - 1) + 1):
+        band[o, :M - o] = np.diag(L, -o)
+    Y = rng.standard_normal((M, 5))
+    exact = np.linalg.solve(L @ L.T, Y)
+    out = band_solve(band, Y)
+    assert out is Y and np.allclose(Y, exact, rtol=1e-12, atol=1e-12)
 
 
 def test_a_band_with_duplicate_entries_adds_them():

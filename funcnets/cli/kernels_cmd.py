@@ -5,8 +5,9 @@ on their first use after an install, about ten seconds that otherwise land in
 the first large fit.  ``funcnets kernels --compile`` pays them up front (in a
 container build, say): it runs a small scattered fit and an evaluation with
 ``FUNCNETS_KERNELS=numba``, which compiles every kernel those paths use into
-numba's on-disk cache, and the band of the inverse of the large GCV searches
-(:mod:`funcnets.learn.smoothing._takahashi`), and prints how long that took.
+numba's on-disk cache, the band of the inverse of the large GCV searches
+(:mod:`funcnets.learn.smoothing._takahashi`) and the band substitutions of the
+grid solves (:mod:`funcnets.learn.tensor._band_solve`), and prints how long that took.
 """
 
 import os
@@ -17,6 +18,7 @@ from scipy.interpolate import BSpline
 from ..bases import bspline_kernels as bk
 from ..learn.smoothing import inverse_band
 from ..learn.tensor import solve_tensor_lstsq
+from ..learn.tensor._grid import BandCholesky
 from ..surface import fit_surface
 
 __all__ = ["status", "compile_kernels"]
@@ -58,6 +60,7 @@ def compile_kernels():
         (U, V), (p, q) = surf.knots, surf.degree
         solve_tensor_lstsq(BSpline.design_matrix(s, U, p), BSpline.design_matrix(t, V, q), z)  # supports
         inverse_band(np.ones((2, 3)))  # the GCV search's band of the inverse (funcnets.learn.smoothing._takahashi)
+        BandCholesky(4 * np.eye(3) + np.eye(3, k=1) + np.eye(3, k=-1)).solve(np.ones((3, 2)))  # grid solves
         return time.perf_counter() - start
     finally:
         if before is None:

@@ -27,6 +27,7 @@ True
 """
 
 import abc
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -463,8 +464,6 @@ def tensor_sum(prefix, rows, s, cols, t, i, j):
 
 def _written_sum(total):
     """A Sum as the plain sum of its terms, one per index value (nothing else is expanded)."""
-    import itertools
-
     indices = [limit[0] for limit in total.limits]
     ranges = [range(int(limit[1]), int(limit[2]) + 1) for limit in total.limits]
     return sympy.Add(*(total.function.xreplace(dict(zip(indices, map(sympy.Integer, values))))

@@ -31,7 +31,9 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from ...bases.bspline_kernels import kernels
 from ..solution import MAX_CONDITION, NORMAL_LIMIT, REFINE_ABOVE
+from ._band_solve import compiled
 from ._equations import factorize, inverse_norm
 from ._result import rank_condition
 
@@ -42,8 +44,12 @@ _PBTRF, _PBTRS, _TRTRI = sla.lapack.get_lapack_funcs(("pbtrf", "pbtrs", "trtri")
 #: products with the blocks' inverses, ``2 BLOCK M r`` operations, dominate).
 BLOCK = 32
 #: Basis functions up to which a direction's factor is dense (one core: a dense factor and solve
-#: beat the band's below about 130-160 functions, for M or 400 right-hand sides).
+#: beat the band's by blocks below about 130-160 functions, for M or 400 right-hand sides).
 DENSE_BASES = 128
+#: The same with the compiled band solve (:func:`compiled_band_solve`; one core, a factor and one
+#: solve of 344 right-hand sides: the band's 0.06-0.19 ms against the dense 0.15-0.83 ms from 32 to
+#: 128 functions, even at 16).
+COMPILED_DENSE_BASES = 16
 
 __all__ = ["GridFactor", "BandCholesky", "GridSolve", "solve_grid", "times_s", "times_t", "solve_s", "solve_t"]
 
@@ -52,7 +58,8 @@ class GridFactor:
     """One direction of a grid solve: its design ``B`` (sparse CSR) and ``B^T``, the Cholesky
     factor of ``B^T B`` with an estimate of ``cond(B)``, and a thin QR made when first asked for.
 
-    Up to :data:`DENSE_BASES` basis functions the factor is dense (:func:`~funcnets.learn.tensor.
+    Up to :data:`DENSE_BASES` basis functions (:data:`COMPILED_DENSE_BASES` where the band solve is
+    compiled, :func:`compiled_band_solve`) the factor is dense (:func:`~funcnets.learn.tensor.
     _equations.factorize`: LAPACK's ``potrf`` and ``pocon``), beyond a :class:`BandCholesky`
     (a B-spline direction's ``B^T B`` is banded: the band factorization, and solves of many
     right-hand sides by blocks of dense products); ``condition`` is ``sqrt`` of the 1-norm
@@ -69,10 +76,11 @@ class GridFactor:
     def __init__(self, B, band=None):
         self.B = B if isinstance(B, sp.csr_array) else sp.csr_array(B, dtype=float)
         self.BT = self.B.T  # CSC: products with it run in compiled code as CSR ones do
+        dense = DENSE_BASES if compiled_band_solve() is None else COMPILED_DENSE_BASES
         if band is None:
             G = self.BT @ self.B
-            self._factor = factorize(G.toarray()) if G.shape[0] <= DENSE_BASES else BandCholesky(G)
-        elif band.shape[1] <= DENSE_BASES:
+            self._factor = factorize(G.toarray()) if G.shape[0] <= dense else BandCholesky(G)
+        elif band.shape[1] <= dense:
             self._factor = factorize(dense_of_band(band))
         else:
             self._factor = BandCholesky.of_band(band)
@@ -130,8 +138,9 @@ class BandCholesky:
     not definite).
 
     LAPACK's ``pbtrf`` factorizes the band (``k`` sub-diagonals: ``M k^2`` operations).  Its
-    ``pbtrs`` solves one right-hand side at a time, so :meth:`solve` takes many at once by blocks
-    of :data:`BLOCK` rows: each diagonal block of ``L`` is inverted once (``trtri``), and a pass
+    ``pbtrs`` solves one right-hand side at a time, so :meth:`solve` takes many at once: compiled
+    (:func:`compiled_band_solve`: the two substitutions row by row, ``4 k M r`` operations; a
+    244 x 280 solve in 0.08 ms against the blocks' 0.45), else by blocks of :data:`BLOCK` rows: each diagonal block of ``L`` is inverted once (``trtri``), and a pass
     is one product with it and one with the ``k`` columns left of it per block -- ``2 BLOCK M r``
     operations in a few matrix products, not the ``M^2 r`` of a dense solve.  The condition is
     Hager and Higham's estimate of ``||G^-1||_1`` (:func:`~funcnets.learn.tensor._equations.
@@ -166,7 +175,6 @@ class BandCholesky:
         inverse = inverse_norm(lambda b: _PBTRS(band, b, lower=1)[0], M)
         if np.isfinite(inverse) and inverse > 0:
             self.condition = float(np.sqrt(float(norm.max()) * inverse))
-        self._blocks = self._split(band, k, M)
 
     @staticmethod
     def _split(band, k, M):
@@ -185,8 +193,14 @@ class BandCholesky:
         return blocks
 
     def solve(self, rhs):
-        """``G^-1 rhs`` for ``rhs`` ``(M, r)``: ``L^-T L^-1 rhs`` by blocks."""
+        """``G^-1 rhs`` for ``rhs`` ``(M, r)``: ``L^-T L^-1 rhs``, by the compiled substitutions
+        (:func:`compiled_band_solve`) or by blocks (made on the first solve without them)."""
         Y = np.array(rhs, dtype=float, order="C")
+        compiled = compiled_band_solve()
+        if compiled is not None:
+            return compiled(self._band, Y)
+        if self._blocks is None:
+            self._blocks = self._split(self._band, self.k, self._band.shape[1])
         k, blocks = self.k, self._blocks
         for j0, j1, inv, left in blocks:  # L y = rhs
             if j0 and k:
@@ -198,6 +212,15 @@ class BandCholesky:
                 Y[j1 - k:j1] -= blocks[n + 1][3].T @ Y[j1:blocks[n + 1][1]]
             Y[j0:j1] = inv.T @ Y[j0:j1]
         return Y
+
+
+def compiled_band_solve():
+    """The compiled substitutions of :meth:`BandCholesky.solve` (:func:`~funcnets.learn.tensor.
+    _band_solve.band_solve`), or None where the compiled kernels are off or numba is missing
+    (:func:`~funcnets.bases.bspline_kernels.kernels`, which chooses for the B-spline kernels that
+    build the same designs: ``FUNCNETS_KERNELS``); the results agree to rounding."""
+    K = kernels()
+    return None if K is None else compiled(K)
 
 
 def lower_band(G):
