@@ -139,8 +139,9 @@ class BandCholesky:
 
     LAPACK's ``pbtrf`` factorizes the band (``k`` sub-diagonals: ``M k^2`` operations).  Its
     ``pbtrs`` solves one right-hand side at a time, so :meth:`solve` takes many at once: compiled
-    (:func:`compiled_band_solve`: the two substitutions row by row, ``4 k M r`` operations; a
-    244 x 280 solve in 0.08 ms against the blocks' 0.45), else by blocks of :data:`BLOCK` rows: each diagonal block of ``L`` is inverted once (``trtri``), and a pass
+    (:func:`compiled_band_solve`: the two substitutions row by row, ``4 k M r`` operations; 280
+    functions and 247 right-hand sides in 0.08 ms against the blocks' 0.45), else by blocks of
+    :data:`BLOCK` rows: each diagonal block of ``L`` is inverted once (``trtri``), and a pass
     is one product with it and one with the ``k`` columns left of it per block -- ``2 BLOCK M r``
     operations in a few matrix products, not the ``M^2 r`` of a dense solve.  The condition is
     Hager and Higham's estimate of ``||G^-1||_1`` (:func:`~funcnets.learn.tensor._equations.
