@@ -109,7 +109,9 @@ class GridRounds:
         cache, key = self._products[axis], np.asarray(knots).tobytes()
         if key not in cache:
             cache.clear()  # one per direction: the other direction's rounds reuse it
-            cache[key] = self.direction(axis, knots).half(self.Z, axis)
+            H = self.direction(axis, knots).half(self.Z, axis)
+            # s: kept as the transposed view of its (n_t, M, d) copy, the layout of its product with Bt
+            cache[key] = np.ascontiguousarray(H.transpose(1, 0, 2)).transpose(1, 0, 2) if axis == 0 else H
         return cache[key]
 
     def fit(self, U, V):

@@ -313,6 +313,7 @@ def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None,
     if not qr and condition <= NORMAL_LIMIT and (condition <= limit or not refine):  # (inf: a factor failed)
         C = _normal(fs, ft, Z, half)
         residual = _residual(fs, C, ft, Z, out)
+        C = np.ascontiguousarray(C)  # (after the residual: its product takes C's transpose)
         method = "grid-cholesky"
         if refine and condition > REFINE_ABOVE:
             C = C + _normal(fs, ft, residual, None)
@@ -336,12 +337,13 @@ def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None,
 
 def _normal(fs, ft, Z, half):
     """``Gs^-1 Bs^T Z Bt Gt^-1`` (M, N, d), from the kept half where given (else both products
-    with the designs first: the solves then have ``M`` and ``N`` right-hand sides per output)."""
+    with the designs first: the solves then have ``M`` and ``N`` right-hand sides per output);
+    solved along t last, a transposed view of the ``(N, M, d)`` solution (not copied)."""
     if half is None:
         return solve_s(fs, solve_t(times_t(times_s(fs.BT, Z), ft.BT), ft))
     if half[0] == 1:
         return solve_s(fs, times_s(fs.BT, half[1]()))
-    return solve_t(times_t(half[1](), ft.BT), ft)
+    return solve_t(times_t(half[1](), ft.BT), ft, contiguous=False)
 
 
 def _residual(fs, C, ft, Z, out=None):
@@ -379,8 +381,9 @@ def solve_s(f, H):
     return f.solve(np.ascontiguousarray(H).reshape(M, c * d)).reshape(M, c, d)
 
 
-def solve_t(H, f):
-    """``H G^-1`` along the second axis of ``H`` ``(r, N, d)`` (``G`` symmetric)."""
+def solve_t(H, f, contiguous=True):
+    """``H G^-1`` along the second axis of ``H`` ``(r, N, d)`` (``G`` symmetric); not ``contiguous``:
+    a transposed view of the ``(N, r, d)`` solution."""
     r, N, d = H.shape
-    out = f.solve(np.ascontiguousarray(H.transpose(1, 0, 2)).reshape(N, r * d))
-    return np.ascontiguousarray(out.reshape(N, r, d).transpose(1, 0, 2))
+    out = f.solve(np.ascontiguousarray(H.transpose(1, 0, 2)).reshape(N, r * d)).reshape(N, r, d).transpose(1, 0, 2)
+    return np.ascontiguousarray(out) if contiguous else out
