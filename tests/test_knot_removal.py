@@ -8,6 +8,7 @@ import pytest
 from scipy.interpolate import BSpline, LSQBivariateSpline, SmoothBivariateSpline
 
 from funcnets.bases.bspline_kernels import SplineRows
+from funcnets.learn.tensor import solve_scattered
 from funcnets.surface import fit_surface, knot_removal, tolerance
 from funcnets.surface.knot_removal import insertion_matrix, remove_knots
 
@@ -163,3 +164,44 @@ def test_one_cholesky_factor_gives_the_fit_and_the_inverse_and_a_singular_matrix
     S = rng.standard_normal((40, 25))
     S[:, 7] = 0.0
     assert knot_removal._greedy(S.T @ S, np.zeros((25, 1)), (U, V), (3, 3), 0.0, 1.0, True)[3] == 0
+
+
+def test_the_solve_keeps_the_normal_equations_it_solved_and_removal_reads_them():
+    x, y, z = scattered(2500, 4, 0.01)
+    U = np.r_[[0.0] * 4, 0.2, 0.4, 0.5, 0.75, [1.0] * 4]
+    V = np.r_[[0.0] * 4, 0.3, 0.35, 0.7, [1.0] * 4]
+    B = np.einsum("ri,rj->rij", BSpline.design_matrix(x, U, 3).toarray(),
+                  BSpline.design_matrix(y, V, 3).toarray()).reshape(len(x), -1)  # scipy's rows: the oracle
+    w = np.random.default_rng(5).uniform(0.5, 2.0, len(x))
+    rows = SplineRows(x, U, 3), SplineRows(y, V, 3)
+    for weights in (None, w):
+        sol = solve_scattered(*rows, z, weights, residual=True, keep_normal=True)
+        Bw = B if weights is None else B * weights[:, None]
+        assert np.allclose(sol.normal.G.toarray(), B.T @ Bw, rtol=1e-12, atol=1e-12)
+        assert np.allclose(sol.normal.h[:, 0], Bw.T @ z, rtol=1e-12, atol=1e-12)
+        assert sol.normal.n_data == len(x)
+    assert solve_scattered(*rows, z).normal is None  # only where asked for
+    C = solve_scattered(*rows, z[:, None]).coefficients
+    fp = lsq_energy(x, y, z, U, V)
+    kept = solve_scattered(*rows, z[:, None], keep_normal=True).normal.G
+    given = remove_knots(rows, z[:, None], None, (U, V), (3, 3), C, fp, fp * 1.3, G=kept)
+    dense = remove_knots(rows, z[:, None], None, (U, V), (3, 3), C, fp, fp * 1.3, G=B.T @ B)
+    again = remove_knots(rows, z[:, None], None, (U, V), (3, 3), C, fp, fp * 1.3)
+    assert given[3] >= 1 and given[3] == dense[3] == again[3]
+    for a, b in zip(given[:2] + dense[:2], again[:2] * 2):
+        assert np.array_equal(a, b)
+    assert given[2] == pytest.approx(again[2], rel=1e-10) and dense[2] == pytest.approx(again[2], rel=1e-10)
+
+
+def test_removal_after_the_rounds_reads_the_last_rounds_normal_matrix_not_a_second_pass(monkeypatch):
+    x, y, z = scattered(10_000, 0, 0.01)
+    surf = fit_surface(z, params=(x, y), tolerance=0.0105)
+
+    def no_second_pass(*args, **kwargs):
+        raise AssertionError("knot removal accumulated G again")
+
+    monkeypatch.setattr(knot_removal, "tensor_normal_equations", no_second_pass)
+    again = fit_surface(z, params=(x, y), tolerance=0.0105)
+    assert again.metadata["tolerance"]["rounds"][-1].get("removed", 0) >= 1
+    assert again.metadata["tolerance"]["rounds"] == surf.metadata["tolerance"]["rounds"]
+    assert [np.array_equal(a, b) for a, b in zip(again.knots, surf.knots)] == [True, True]

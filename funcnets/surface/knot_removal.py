@@ -14,7 +14,9 @@ least-squares fit in the coarser space has the residual energy
 
 exactly, with ``c' = (T^T G T)^{-1} T^T G c``.  One pass over the points for
 ``G`` (:func:`funcnets.learn.tensor.tensor_normal_equations`, on the rows the
-rounds hold) prices every candidate with a small dense solve, no refit.  The
+rounds hold; no pass at all where the rounds kept the ``G`` of their last solve,
+``solve_scattered(keep_normal=True)``) prices every candidate with a small dense
+solve, no refit.  The
 knot that takes away the most coefficients (a knot in s takes one row of the
 net, ``N`` coefficients) while ``fp'`` stays within the target goes, the one
 of least ``fp'`` among equals; then the next, from the same ``G`` (every
@@ -33,6 +35,7 @@ after costs products of ``G``'s size, a rank update and a projection).
 """
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.linalg import lapack
 
 from .._blas import one_thread
@@ -81,18 +84,23 @@ def removable(n_coefficients):
     return n_coefficients <= REMOVAL_LIMIT
 
 
-def remove_knots(rows, values, weights, knots, degree, coefficients, fp, target, refine_t=True):
+def remove_knots(rows, values, weights, knots, degree, coefficients, fp, target, refine_t=True, G=None):
     """``(U, V, fp, removed)``: ``knots`` with knots taken away while the residual energy stays within ``target``.
 
     ``rows`` the two directions' :class:`~funcnets.bases.bspline_kernels.SplineRows`
     for ``knots`` at the points, ``coefficients`` ``(M, N, d)`` the least-squares
     fit with them and ``fp`` its residual energy (weighted like ``weights``).
+    ``G``, where given, is the normal matrix of those rows (sparse or dense;
+    ``solve_scattered(keep_normal=True)`` keeps the fit's): it is used as it is
+    instead of accumulated again.
     """
     (U, V), (M, N) = knots, coefficients.shape[:2]
     if not removable(M * N):
         return U, V, fp, 0
     with one_thread():  # small dense products: threads only wait on each other
-        G = tensor_normal_equations(rows[0], rows[1], values, weights).G.toarray()
+        if G is None:
+            G = tensor_normal_equations(rows[0], rows[1], values, weights).G
+        G = G.toarray() if sp.issparse(G) else np.array(G, dtype=float)
         return _greedy(G, coefficients.reshape(M * N, -1), (U, V), degree, fp, target, refine_t)
 
 

@@ -25,7 +25,7 @@ least-squares solve alone -- on an unweighted grid the separable solve of
 direction's banded factor between rounds, for scattered points
 :func:`~funcnets.learn.tensor.solve_scattered` with ``residual=True`` (its
 residual pass gives every point's residual: no evaluation of the surface a
-round) on rows held per direction, else
+round; ``keep_normal=True``, so that knot removal reads the last round's ``G``) on rows held per direction, else
 :func:`~funcnets.learn.tensor.solve_tensor_lstsq` -- and the learner
 (:class:`~funcnets.surface.learner.SurfaceLearner`) fits the chosen knots
 once at the end, for the metadata of a fit of that size; other rounds run the
@@ -482,7 +482,8 @@ def _removal(held, data, surf, measure, error, rounds, refine_t):
     U, V = surf.knots
     fp = error if measure.norm == "sse" else error**2 * measure.total
     U2, V2, fp2, removed = remove_knots((held.rows(0, U), held.rows(1, V)), data.values, data.weights, (U, V),
-                                        surf.degree, surf.control_points, fp, measure.target, refine_t)
+                                        surf.degree, surf.control_points, fp, measure.target, refine_t,
+                                        G=held.normal_of((U, V)))
     if not removed:
         return U, V, error
     error = fp2 if measure.norm == "sse" else float(np.sqrt(fp2 / measure.total))
@@ -632,9 +633,11 @@ def _plain_round(data, U, V, degree, held=None):
             if grid:
                 sol = solve_tensor_lstsq(*(r.matrix() for r in rows), data.values, grid=True, weights=data.weights)
             else:
-                sol = solve_scattered(*rows, data.values, data.weights, residual=True)
+                sol = solve_scattered(*rows, data.values, data.weights, residual=True, keep_normal=held is not None)
     except SingularSystemError:
         return None, None
+    if held is not None and not grid:  # (knot removal after the rounds reads the last G)
+        held.keep_normal((U, V), None if sol.normal is None else sol.normal.G)
     C = np.asarray(sol.coefficients, dtype=float).reshape(len(U) - degree[0] - 1, len(V) - degree[1] - 1, -1)
     return BSplineSurface._trusted(C, (U, V), degree), getattr(sol, "residual", None)
 

@@ -113,11 +113,28 @@ class HeldRows:
     a round's solve reads them on both its passes (the normal equations and the
     residual), and a round that inserts knots in one direction only computes
     that direction's rows alone (the other's knots, and so its rows, stay).
+
+    The normal matrix ``G`` of the last solve on the held rows is kept with its
+    knots (:meth:`keep_normal`): knot removal after the rounds reads it
+    (:meth:`normal_of`) instead of accumulating it again.
     """
 
     def __init__(self, params, degree):
         self.params, self.degree = params, degree
         self.held = [None, None]
+        self._normal = None
+
+    def keep_normal(self, knots, G):
+        """Keep ``G``, the normal matrix of the last solve on the rows of ``knots`` (a pair)."""
+        self._normal = None if G is None else ([np.array(k, dtype=float) for k in knots], G)
+
+    def normal_of(self, knots):
+        """The kept normal matrix where it is that of ``knots`` (the same vectors), else None."""
+        if self._normal is None:
+            return None
+        kept, G = self._normal
+        same = all(np.array_equal(a, np.asarray(b, dtype=float)) for a, b in zip(kept, knots))
+        return G if same else None
 
     def rows(self, axis, knots):
         knots = np.asarray(knots, dtype=float)

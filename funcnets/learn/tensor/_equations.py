@@ -129,14 +129,23 @@ def _reordered(inner, order):
 
 
 def _dense(G):
-    try:
-        factor = sla.cho_factor(G, lower=True, check_finite=False)
-    except np.linalg.LinAlgError:
+    """Dense Cholesky by LAPACK directly (``potrf``, ``potrs``: what ``cho_factor`` and ``cho_solve`` run,
+    without their wrappers' checks and copies, which cost more than a small system's factorization)."""
+    L, info = sla.lapack.dpotrf(G, lower=1, clean=0)
+    if info != 0:
         return Factor(None, np.inf)
-    rcond, _ = sla.lapack.dpocon(factor[0], np.max(np.sum(np.abs(G), axis=0)), uplo="L")
+    rcond, _ = sla.lapack.dpocon(L, np.max(np.sum(np.abs(G), axis=0)), uplo="L")
     if not rcond > 0:
         return Factor(None, np.inf)
-    return Factor(lambda b: sla.cho_solve(factor, b, check_finite=False), float(np.sqrt(1.0 / rcond)))
+    return Factor(lambda b: _potrs(L, b), float(np.sqrt(1.0 / rcond)))
+
+
+def _potrs(L, b):
+    """``A^-1 b`` from the lower Cholesky factor ``L`` of ``A`` (``b`` a vector or columns)."""
+    x, info = sla.lapack.dpotrs(L, b, lower=1)
+    if info != 0:
+        raise ValueError(f"LAPACK potrs refused argument {-info}")  # a programming error: shapes disagree
+    return x
 
 
 def _banded(G, order=None):

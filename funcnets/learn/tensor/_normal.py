@@ -37,6 +37,7 @@ Examples
 True
 """
 
+import functools
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -391,9 +392,7 @@ class _KernelCells:
         (M, N), (ks, kt) = shape, support
         self.n_cells_t = N - kt + 1
         self.n_cells = (M - ks + 1) * self.n_cells_t
-        ci, cj = np.divmod(np.arange(self.n_cells), self.n_cells_t)
-        a, b = np.divmod(np.arange(ks * kt), kt)
-        self.local = (ci[:, None] + a) * N + (cj[:, None] + b)  # (n_cells, ks kt) natural indices
+        self.local = _cell_indices(M, N, ks, kt)
 
     def _call(self, name, weights, *args):
         kernel = getattr(self.compiled, f"{name}_{self.source}")
@@ -461,6 +460,17 @@ class _KernelCells:
         if stats is not None:
             stats.add(R, overwrite=True)
         return rss, corr if with_correction else None
+
+
+@functools.lru_cache(maxsize=64)
+def _cell_indices(M, N, ks, kt):
+    """(n_cells, ks kt) natural indices of every cell's unknowns (read-only: kept for the next solve of
+    the net, as the tolerance rounds and knot removal solve the same nets again)."""
+    ci, cj = np.divmod(np.arange((M - ks + 1) * (N - kt + 1)), N - kt + 1)
+    a, b = np.divmod(np.arange(ks * kt), kt)
+    local = (ci[:, None] + a) * N + (cj[:, None] + b)
+    local.flags.writeable = False
+    return local
 
 
 _POOL = {}  # process id -> the worker threads of _KernelCells._parts (a forked child makes its own)

@@ -339,7 +339,7 @@ def solve_tensor_normal(normal, *, max_condition=None, penalty=None, constraints
 
 
 def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=None, constraints=None,
-                    residual=False):
+                    residual=False, keep_normal=False):
     """The scattered path: normal equations, then exact residuals (and refinement); a plain system too
     ill-conditioned for the normal equations by QR (:func:`tensor_path`).
 
@@ -347,6 +347,13 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     solution's ``residual`` where that pass is of the final coefficients
     (unweighted, not refined) and by the compiled kernels (the rows in the
     points' order); else ``residual`` is None.
+
+    ``keep_normal=True`` keeps the :class:`TensorNormal` the solve accumulated
+    (``G = A^T W A``, ``h``, ``bb``: that of
+    :func:`~funcnets.learn.tensor.tensor_normal_equations` on the same rows) as
+    the solution's ``normal``, for a caller that works on the same system again
+    (knot removal prices every knot from ``G``); None where the solve was by
+    QR, and without the keyword.
     """
     normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
     rows = None
@@ -354,6 +361,7 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
         rows = lambda *_: _scattered_qr(Bs, Bt, values, weights, max_condition)  # noqa: E731
     out = _solve(normal, max_condition, penalty, constraints, rows)
     if isinstance(out, TensorSolution):
+        out.normal = None
         return out
     solved, smoothing = out
     refines = _refines(penalty, constraints, solved.factor.condition)
@@ -364,6 +372,7 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     sol = _solution(normal, solved, smoothing, penalty, constraints, rss, lambda c: _scatter(local, corr, c.shape[0]))
     sol.errors = None if stats is None else stats.summary()
     sol.residual = getattr(stats, "residual", None)
+    sol.normal = normal if keep_normal else None
     return sol
 
 
