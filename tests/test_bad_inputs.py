@@ -2030,6 +2030,18 @@ def _(tmp_path):
     solve_scattered(b.design_matrix(s), b.design_matrix(t), s * t, penalty=(tensor_penalties(b, b, AUTO_ORDERS), 0.1))
 
 
+@case("remove_knots: a normal matrix G of the wrong shape", fn.ParameterError,
+      "The normal matrix G given to remove_knots must have shape (25, 25) for the 5 x 5 net")
+def _(tmp_path):
+    from funcnets.bases.bspline_kernels import SplineRows
+    from funcnets.surface.knot_removal import remove_knots
+
+    s, t = np.random.default_rng(0).random((2, 300))
+    U = np.r_[[0.0] * 4, 0.5, [1.0] * 4]
+    remove_knots((SplineRows(s, U, 3), SplineRows(t, U, 3)), (s * t)[:, None], None, (U, U), (3, 3),
+                 np.zeros((5, 5, 1)), 1.0, 2.0, G=np.eye(16))
+
+
 @case("choose_weight: a penalty matrix of the wrong shape", fn.ParameterError,
       "A penalty matrix for these normal equations must have shape (25, 25). Got (3, 3) instead.")
 def _(tmp_path):

@@ -39,6 +39,7 @@ import scipy.sparse as sp
 from scipy.linalg import lapack
 
 from .._blas import one_thread
+from ..errors import ParameterError
 from ..learn.tensor import tensor_normal_equations
 
 __all__ = ["remove_knots", "removable", "insertion_matrix", "REMOVAL_LIMIT", "MARGIN"]
@@ -101,6 +102,10 @@ def remove_knots(rows, values, weights, knots, degree, coefficients, fp, target,
         if G is None:
             G = tensor_normal_equations(rows[0], rows[1], values, weights).G
         G = G.toarray() if sp.issparse(G) else np.array(G, dtype=float)
+        if G.shape != (M * N, M * N):
+            raise ParameterError(f"The normal matrix G given to remove_knots must have shape ({M * N}, {M * N}) "
+                                 f"for the {M} x {N} net of the knots. Got {G.shape} instead; pass G=None "
+                                 "to accumulate it from the rows.")
         return _greedy(G, coefficients.reshape(M * N, -1), (U, V), degree, fp, target, refine_t)
 
 
