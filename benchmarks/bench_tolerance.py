@@ -31,11 +31,15 @@ from funcnets.errors import FuncNetError
 from funcnets.surface import fit_curve, fit_surface
 
 
-def timed(f, *a, **k):
-    """``(f(*a, **k), seconds)``, after a full garbage collection: the uniform-net bisections before a
-    row leave thousands of cached objects, and a collection of them (about 0.2 s on the DEM) would
-    otherwise land in whichever timed call happens to cross the threshold, ours or the peer's."""
-    gc.collect()
+def timed(f, *a, collect=True, **k):
+    """``(f(*a, **k), seconds)``, after a full garbage collection (``collect``): the uniform-net
+    bisections before a row leave thousands of cached objects, and a collection of them (about 0.2 s
+    on the DEM) would otherwise land in whichever timed call happens to cross the threshold, ours or
+    the peer's.  :func:`alternate` collects once before its loop instead: a full collection before
+    each millisecond call leaves the caches cold, which a user's loop of calls never sees (it made
+    the curves rows read 1.0-1.15 of make_splrep's time instead of 0.8-0.98)."""
+    if collect:
+        gc.collect()
     t = time.perf_counter()
     out = f(*a, **k)
     return out, time.perf_counter() - t
@@ -112,12 +116,13 @@ def alternate(a, b, repeats=101):
     """Median seconds of ``a()`` and of ``b()``, called in turn ``repeats`` times (same process), and the
     median of the pairs' ratios ``b / a`` (each pair ran under about the same load)."""
     ta, tb = [], []
+    gc.collect()
     for k in range(repeats):  # a first in even pairs, b first in odd ones: no order favoured
         if k % 2:
-            tb.append(timed(b)[1])
-        ta.append(timed(a)[1])
+            tb.append(timed(b, collect=False)[1])
+        ta.append(timed(a, collect=False)[1])
         if not k % 2:
-            tb.append(timed(b)[1])
+            tb.append(timed(b, collect=False)[1])
     ta, tb = np.array(ta), np.array(tb)
     return float(np.median(ta)), float(np.median(tb)), float(np.median(tb / ta))
 
