@@ -105,3 +105,35 @@ def test_the_streamed_general_solve_is_the_in_memory_one():
     assert streamed.penalty == pytest.approx(memory.penalty, rel=1e-10)
     assert streamed.edf == pytest.approx(memory.edf, rel=1e-10)
     np.testing.assert_allclose(streamed.coefficients, memory.coefficients, rtol=1e-10, atol=1e-12)
+
+
+
+@pytest.mark.parametrize("n", [200, 38, 36])
+def test_the_search_and_a_fixed_weight_fit_score_with_one_gcv_formula(n):
+    """The search's curve (:func:`choose_weight`'s trial scores) and a fit at one of its trial
+    weights report the GCV score of one function (:func:`funcnets.learn.smoothing.gcv_score`):
+    equal where ``n - edf > 0.5``; where the fit (nearly) interpolates (36 coefficients) the
+    curve holds NaN and the fit reports ``None`` (before: a huge number, or inf)."""
+    from funcnets.learn.smoothing import NormalEquations, choose_weight, gcv_score
+
+    rng = np.random.default_rng(n)
+    u, v = rng.random((2, n))
+    knots = np.r_[[0.0] * 3, np.linspace(0, 1, 4), [1.0] * 3]  # 6 x 6 coefficients
+    Bs, Bt = (BSpline.design_matrix(x, knots, 3).toarray() for x in (u, v))
+    A = np.einsum("ri,rj->rij", Bs, Bt).reshape(n, 36)
+    z = np.sin(3 * u) * np.cos(2 * v) + 0.05 * rng.standard_normal(n)
+    D = np.diff(np.eye(6), 2, axis=0)
+    P = np.kron(D.T @ D, np.eye(6)) + np.kron(np.eye(6), D.T @ D)
+    _, info = choose_weight(NormalEquations(A.T @ A, A.T @ z[:, None], np.array([z @ z]), n), P)
+    undefined = 0
+    for k in (0, 10, len(info["weights"]) // 2, len(info["weights"]) - 1):
+        weight, score = info["weights"][k], info["scores"][k]
+        sol = solve_lstsq(MatrixSystem(A, z), penalty=float(weight), penalty_matrix=P)
+        if np.isnan(score):
+            undefined += 1
+            assert n - sol.edf <= 0.5 and sol.gcv is None
+        elif n - sol.edf > 5:  # (nearer interpolation the curve's rss, from its spectrum, cancels)
+            assert sol.gcv == pytest.approx(score, rel=1e-6)
+        if sol.gcv is not None:
+            assert sol.gcv == pytest.approx(float(gcv_score(n, np.sum(sol.rss), sol.edf)), rel=1e-12)
+    assert undefined == (1 if n == 36 else 0)

@@ -65,7 +65,9 @@ class Solution:
     penalty : float or None
         Smoothing weight used.
     gcv : float or None
-        Generalized cross-validation score at that weight.
+        Generalized cross-validation score at that weight
+        (:func:`funcnets.learn.smoothing.gcv_score`); ``None`` where it is not
+        defined (``n - edf <= 0.5``: the fit interpolates).
     edf : float or None
         Effective degrees of freedom (trace of the hat matrix).
     objective : ndarray or None

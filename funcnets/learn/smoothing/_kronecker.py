@@ -46,6 +46,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from ._solve import gcv_score
+
 __all__ = ["kronecker_factors", "KroneckerSurrogate", "locate", "refine_near"]
 
 #: Relative distance of ``G`` from ``Gs (x) Gt`` below which it is taken as a Kronecker product.
@@ -120,8 +122,7 @@ class KroneckerSurrogate:
             edf[k:k + chunk] = inv.sum(1)
             rss[k:k + chunk] = self.bb - 2 * (self.h2 * inv).sum(1) + (self.h2 * inv**2).sum(1)
         rss = np.maximum(rss, 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(self.n - edf > 0.5, self.n * rss / (self.n - edf) ** 2, np.nan), rss, edf
+        return gcv_score(self.n, rss, edf), rss, edf
 
 
 def _diagonal(ra, rb, ca, cb, values, Vs, Vt):

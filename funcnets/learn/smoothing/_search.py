@@ -74,7 +74,7 @@ from ...errors import FitError, ParameterError, SingularSystemError
 from .._null_space import check_constraints, dense, normal_rss, null_space, reduce_penalized
 from ._kronecker import locate, refine_near
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
-from ._solve import check_penalty_matrix
+from ._solve import check_penalty_matrix, gcv_score, reported_gcv
 
 __all__ = ["choose_weight", "choose_roughness", "choose_penalty", "score_tolerance", "weight_scale",
            "NormalEquations", "CRITERIA", "DENSE_LIMIT", "BANDED_ABOVE", "LAMBDA_GRID"]
@@ -281,7 +281,7 @@ def _search(normal, P, constraints, grid, criterion):
             grid, scores, L = _banded_search(spectrum, grid, P)
     s, (gcv, edf) = spectrum.s, spectrum.gcv(L)
     extra = normal.G.shape[0] - spectrum.K  # the rank of the constraints (0: none)
-    info = {"weight": float(L * s), "edf": float(edf[0]), "gcv": float(gcv[0]),
+    info = {"weight": float(L * s), "edf": float(edf[0]), "gcv": reported_gcv(gcv),
             "criterion": criterion, "weights": grid * s, "scores": scores, "constraints": int(extra)}
     if criterion == "reml":
         info["reml"] = float(spectrum.score(L, "reml")[0])
@@ -423,8 +423,7 @@ class _Curve:
     def gcv(self, L):
         """``(GCV score, edf)`` at the relative weights ``L``."""
         rss, edf = self._rss_edf(L)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(self.n - edf > 0.5, self.n * rss / (self.n - edf) ** 2, np.nan), edf
+        return gcv_score(self.n, rss, edf), edf
 
     def score(self, L, criterion):
         return self.gcv(L)[0] if criterion == "gcv" else self.reml(L)

@@ -41,7 +41,7 @@ from ...errors import DataError, ParameterError
 from .._null_space import dense, normal_rss, null_space
 from ._selected_inverse import bandwidth, inverse_band, trace_of_product, upper_band
 
-__all__ = ["penalized_solve", "edf", "check_penalty", "check_penalty_matrix", "EDF_LIMIT"]
+__all__ = ["penalized_solve", "edf", "gcv_score", "reported_gcv", "check_penalty", "check_penalty_matrix", "EDF_LIMIT"]
 
 #: Unknowns up to which :func:`edf` inverts densely (then from the band of the inverse).
 DENSE_EDF = 400
@@ -49,6 +49,31 @@ DENSE_EDF = 400
 #: Most unknowns for which :func:`edf` is computed (the band of the inverse above
 #: :data:`DENSE_EDF`; the GCV search reports it at any size).
 EDF_LIMIT = 2000
+
+
+def gcv_score(n, rss, edf):
+    """The GCV score ``n * rss / (n - edf)^2`` (arrays broadcast), NaN where ``n - edf <= 0.5``.
+
+    ``rss`` is the weighted residual sum of squares summed over the
+    right-hand sides, ``edf`` the effective degrees of freedom and ``n`` the
+    number of rows of positive weight.  Where ``n - edf <= 0.5`` the fit has
+    (nearly) as many degrees of freedom as data rows: it interpolates, the
+    denominator vanishes and the score says nothing, so it is not defined
+    (NaN; the search never chooses such a weight, and a reported score is
+    ``None``: :func:`reported_gcv`).
+
+    >>> gcv_score(10.0, 2.0, [4.0, 9.6])
+    array([0.55555556,        nan])
+    """
+    n, rss, edf = float(n), np.asarray(rss, dtype=float), np.asarray(edf, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(n - edf > 0.5, n * rss / (n - edf) ** 2, np.nan)
+
+
+def reported_gcv(score):
+    """The GCV score (of :func:`gcv_score`) a solution reports: a float, ``None`` where not defined."""
+    score = float(np.asarray(score).reshape(-1)[0])
+    return score if np.isfinite(score) else None
 
 
 def penalized_solve(G, h, bb, P, lam):

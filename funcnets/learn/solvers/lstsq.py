@@ -57,7 +57,7 @@ from ..solution import (CHUNK_ROWS, MAX_CONDITION, NORMAL_LIMIT, QR_FALLBACK_LIM
                         REFINE_ABOVE, Solution)
 from ..smoothing._penalty import penalty_matrix
 from ..smoothing._search import NormalEquations, choose_weight, weight_scale
-from ..smoothing._solve import edf
+from ..smoothing._solve import edf, gcv_score, reported_gcv
 from ..tensor._equations import NullSpace, Solved, factorize, refine
 from ..tensor._result import qr_lstsq, undetermined
 
@@ -254,7 +254,7 @@ def solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_con
         rss = data_rss(coef) if data_rss is not None else np.maximum(normal_rss(G, h, bb, coef), 0.0)
     sol = Solution(coef, factor.rank, factor.condition, Gr.shape[0], n_constraints, "penalized-cholesky", rss,
                    system.n_rows, penalty=lam, edf=float(dof))
-    sol.gcv = float(n_data * np.sum(rss) / max(n_data - dof, 1e-300) ** 2)
+    sol.gcv = reported_gcv(gcv_score(n_data, np.sum(rss), dof))
     return sol
 
 
