@@ -17,7 +17,7 @@ from scipy.interpolate import BSpline
 import funcnets.learn.tensor._equations as equations
 from funcnets.errors import SingularSystemError
 from funcnets.learn.lstsq import MatrixSystem, solve_lstsq, solve_normal
-from funcnets.learn.solvers.lstsq import normal_equations, weighted_residuals
+from funcnets.learn.solvers.lstsq import _gradient, normal_equations, weighted_residuals
 from funcnets.learn.tensor import solve_tensor_normal, tensor_normal_equations
 from funcnets.learn.tensor._equations import Augmented, NullSpace, refine
 from funcnets.learn.tensor._normal import face_splitting
@@ -140,6 +140,20 @@ def test_the_residual_pass_sums_the_weighted_rss():
     np.testing.assert_allclose(sum(rss for *_, rss in parts), np.sum(w[:, None] * (b - A @ coef) ** 2, axis=0),
                                rtol=1e-12)
     np.testing.assert_allclose(np.vstack([r for _, r, _ in parts]), b - A @ coef)
+
+
+def test_the_refinement_gradient_is_the_residual_pass_weighted():
+    """The refinement's gradient and the error pass's residuals come from one pass over the
+    chunks: the gradient is ``A^T W r`` of the residuals :func:`weighted_residuals` yields."""
+    A, b, *_ = _problem(5)
+    w = np.random.default_rng(1).random(len(A))
+    coef = np.random.default_rng(2).standard_normal((A.shape[1], b.shape[1]))
+    system = MatrixSystem(A, b, chunk_rows=9)
+    r = np.vstack([r for _, r, _ in weighted_residuals(system, coef, w)])
+    for weights, W in ((w, w), (None, np.ones(len(A)))):
+        expected = A.T @ (W[:, None] * (b - A @ coef))  # the dense oracle
+        np.testing.assert_allclose(_gradient(system, coef, weights), expected, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(A.T @ (W[:, None] * r), expected, rtol=1e-12, atol=1e-12)
 
 
 def test_one_advice_for_the_general_and_the_tensor_refusals():

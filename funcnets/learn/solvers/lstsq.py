@@ -283,14 +283,17 @@ def _n_rhs(system):
     raise FitError(f"The system '{getattr(system, 'name', 'system')}' has no equations (no data rows).")
 
 
-def _gradient(system, coef, weights):
-    g = np.zeros_like(coef)
+def _residual_pass(system, coef, weights):
+    """``(rows, A, r, W r)`` of each chunk of ``system``, ``r = b - A coef``: the one pass over the
+    rows of the refinement's gradient and of :func:`weighted_residuals`."""
     for rows, A, b in system.chunks():
         r = b - A @ coef
-        if weights is not None:
-            r = r * weights[rows][:, None]
-        g += np.asarray(A.T @ r)
-    return g
+        yield rows, A, r, (r if weights is None else r * weights[rows][:, None])
+
+
+def _gradient(system, coef, weights):
+    """``A^T W (b - A coef)``, a pass over the rows (the refinement's right-hand side)."""
+    return sum((np.asarray(A.T @ wr) for _, A, _, wr in _residual_pass(system, coef, weights)), np.zeros_like(coef))
 
 
 def _normal_rss(G, h, bb, coef):
@@ -302,9 +305,8 @@ def _normal_rss(G, h, bb, coef):
 def weighted_residuals(system, coef, weights=None):
     """``(rows, residual, weighted rss)`` of each chunk of ``system`` for coefficients ``coef``:
     the one residual pass of the general learner's rss and of its streamed errors."""
-    for rows, A, b in system.chunks():
-        r = b - A @ coef
-        yield rows, r, np.einsum("ij,ij->j", r, r * (weights[rows][:, None] if weights is not None else 1.0))
+    for rows, _, r, wr in _residual_pass(system, coef, weights):
+        yield rows, r, np.einsum("ij,ij->j", r, wr)
 
 
 def _data_rss(system, coef, weights):
