@@ -105,3 +105,27 @@ def test_cross_validated_rmse_equals_refits_on_each_training_fold():
             fitted = fit(_separable(row["degree"]), part, bases=Polynomial(row["degree"]))
             residual.append(fitted.predict(x=x[folds == k], y=y[folds == k]) - train["z"][folds == k])
         assert row["cv_rmse"] == pytest.approx(np.sqrt(np.mean(np.concatenate(residual) ** 2)), rel=1e-9)
+
+
+
+def test_a_candidate_fitted_on_a_grid_is_scored_at_the_grid_points_in_their_order():
+    """A candidate fitted with ``grid=True`` is scored after the one flattening of the learner
+    (:func:`funcnets.learn.solvers.system.expand_grid`): its training errors are those of the
+    same fit predicted at every grid point, looped over naively (a non-square grid, so that
+    another order would show).  (``select`` itself cannot pass ``grid=True`` to ``fit``: its
+    third parameter is named ``grid``; the candidate's evaluation is called directly.)"""
+    from funcnets.learn._select import _evaluate
+
+    s, t = np.linspace(0, 1, 11), np.linspace(0, 1, 7) ** 1.5
+    Z = np.sin(3 * s)[:, None] * np.exp(t)[None, :] + s[:, None] * t[None, :] ** 2
+    data = {"s": s, "t": t, "P": Z}
+    for n in (3, 4):
+        model = fn.models.tensor_product_surface(n, n)
+        row = _evaluate({"n": n}, lambda n: model, lambda n: BSpline(n + 1), data, data, None, {"grid": True})
+        fitted = fit(model, data, bases=BSpline(n + 1), grid=True)
+        residual = [Z[i, j] - float(np.ravel(fitted.predict(s=np.array([s[i]]), t=np.array([t[j]])))[0])
+                    for i in range(len(s)) for j in range(len(t))]
+        assert row["error"] is None
+        for prefix in ("train", "test"):
+            assert row[f"{prefix}_rmse"] == pytest.approx(np.sqrt(np.mean(np.square(residual))), rel=1e-9)
+            assert row[f"{prefix}_max"] == pytest.approx(np.max(np.abs(residual)), rel=1e-9)

@@ -201,3 +201,21 @@ def test_grid_cross_validation_equals_refits_on_the_training_points():
                 surf = fit_surface(points[train], params=(fs[train], ft[train]), size=(M, N))
                 squares += np.sum((surf(fs[held], ft[held]) - points[held]) ** 2)
             assert sel.tables["cv_rms"][0, i, j] == pytest.approx(np.sqrt(squares / len(points)), rel=1e-9)
+
+
+def test_a_grid_as_scattered_points_is_row_major_with_its_weights():
+    """The one flattening of a grid (:meth:`SurfaceData.scattered`, used by the sweep and the
+    rational fit) against a naive loop: point ``i * n_t + j`` is ``X[i, j]`` at ``(s[i], t[j])``
+    with weight ``w[i, j]``; scattered data are returned as they are."""
+    from funcnets.surface.problem import prepare_data
+
+    rng = np.random.default_rng(4)
+    s, t = np.sort(rng.random(5)), np.sort(rng.random(3))
+    X, w = rng.random((5, 3, 3)), rng.random((5, 3)) + 0.5
+    flat = prepare_data(X, (s, t), w).scattered()
+    loop = [(i, j) for i in range(5) for j in range(3)]
+    assert flat.layout == "scattered"
+    np.testing.assert_array_equal(flat.values, [X[i, j] for i, j in loop])
+    np.testing.assert_array_equal(np.c_[flat.s, flat.t], [(s[i], t[j]) for i, j in loop])
+    np.testing.assert_array_equal(flat.weights, [w[i, j] for i, j in loop])
+    assert flat.scattered() is flat and prepare_data(X, (s, t)).scattered().weights is None

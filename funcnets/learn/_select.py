@@ -50,6 +50,7 @@ from .fitted import error_summary
 from .tensor import ErrorStats
 from ..errors import DataError
 from .solvers.problem import check_data, with_uniqueness
+from .solvers.system import expand_grid
 from .form.spec import ModelSpec
 from ..bases import Basis
 from .._figures import heat_map
@@ -259,12 +260,10 @@ def _evaluate(params, model, bases, data, test, folds, fit_kwargs):
 
 
 def _residual(fitted, data, grid):
-    inputs = {k: np.asarray(data[k], float) for k in fitted.input_names}
     if grid:
-        s, t = fitted.input_names[:2]
-        S, T = np.meshgrid(inputs[s], inputs[t], indexing="ij")
-        inputs = {s: S.ravel(), t: T.ravel()}
-    pred = fitted.predict(**inputs)
+        form = fitted._form
+        data = expand_grid(data, None, form.tensor.inputs, form.spec.outputs[0])[0]
+    pred = fitted.predict(**{k: np.asarray(data[k], float) for k in fitted.input_names})
     pred = pred if isinstance(pred, dict) else {fitted.output_names[0]: pred}
     parts = [np.asarray(data[name], float).reshape(pred[name].shape) - pred[name] for name in pred]
     return np.concatenate([p.ravel() for p in parts])

@@ -25,6 +25,7 @@ from ..errors import DataError, ParameterError
 from ..learn.form.constraints import CoefficientConstraints
 from ..learn.smoothing._penalty import roughness_order
 from ..learn.solvers.problem import check_smoothing_weight
+from ..learn.solvers.system import expand_grid
 from ..learn.tensor import ErrorStats
 from .bspline_surface import _degree_pair
 from .curve_constraints import isocurve_constraints
@@ -70,6 +71,14 @@ class SurfaceData:
     @property
     def dim(self):
         return self.values.shape[-1]
+
+    def scattered(self):
+        """These data as scattered points: a grid's in row-major order at their grid parameters,
+        weights alike (:func:`funcnets.learn.solvers.system.expand_grid`); scattered data as they are."""
+        if self.layout != "grid":
+            return self
+        flat, w = expand_grid({"s": self.s, "t": self.t, "x": self.values}, self.weights, ("s", "t"), "x")
+        return replace(self, layout="scattered", values=flat["x"], s=flat["s"], t=flat["t"], weights=w)
 
     def foot_pointed(self, surface):
         """These data with every point's parameters moved to its foot point on ``surface`` (one round)."""

@@ -48,7 +48,7 @@ def fit_rational_surface(data, size, degree, knots, iterations=None):
     family = tuple(spline_family(U, V, (p, q)).values())
     for basis, x in zip(family, (data.s, data.t)):
         basis.check_coverage(x)  # an empty knot span, by name (as the polynomial fit says it)
-    data = _scattered(data)
+    data = data.scattered()  # a grid's points at their grid parameters (the rounds move each one)
     X, pw = data.values, data.weights
     design = TensorDesign(family, (data.s, data.t)).scattered  # the compiled kernels' rows where they pay
     w, Nw = linear_stage((M, N), X.shape[1])(design, X, pw)
@@ -64,16 +64,5 @@ def fit_rational_surface(data, size, degree, knots, iterations=None):
     method = f"{data.method}+orthogonal({done.steps})" if done.steps else data.method
     u = done.parameters
     return surf, replace(data, s=u[:, 0], t=u[:, 1], method=method)
-
-
-def _scattered(data):
-    """A grid's points as scattered points at their grid parameters (the rounds move each one)."""
-    if data.layout != "grid":
-        return data
-    n_s, n_t, d = data.values.shape
-    S, T = np.meshgrid(data.s, data.t, indexing="ij")
-    w = None if data.weights is None else np.asarray(data.weights, dtype=float).ravel()
-    return replace(data, layout="scattered", values=data.values.reshape(-1, d), s=S.ravel(),
-                   t=T.ravel(), weights=w)
 
 

@@ -150,7 +150,7 @@ class SizeSweep:
         self._specs = knot_specs(knots)
         self._sides = OrderedDict()
         self.separable = data.layout == "grid" and data.weights is None
-        self.flat = _flatten(data)
+        self.flat = data.scattered()
         w = self.flat.weights
         self._w = np.ones(self.flat.n_points) if w is None else w
         self._rows = {"all": None}  # part of the (flattened) points -> their indices
@@ -352,12 +352,3 @@ class _FoldSystems:
     def training(self, f):
         """The system of every fold but ``f``."""
         return self._system(self._sum - self.parts[f])
-
-
-def _flatten(data):
-    """Grid data as scattered points (row-major), weights flattened alike."""
-    if data.layout == "scattered":
-        return data
-    S, T = np.meshgrid(data.s, data.t, indexing="ij")
-    w = None if data.weights is None else data.weights.ravel()
-    return SurfaceData("scattered", data.values.reshape(-1, data.dim), S.ravel(), T.ravel(), w)

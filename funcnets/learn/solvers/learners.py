@@ -214,7 +214,8 @@ class InMemory:
         self.data, self.weights, self.grid = problem.data, problem.weights, problem.grid
         self.vector = problem.vector
         if self.grid and not structured:
-            self.data, self.weights = expand_grid(self.data, self.weights, self.form.tensor, problem.spec)
+            self.data, self.weights = expand_grid(self.data, self.weights, self.form.tensor.inputs,
+                                                    problem.spec.outputs[0])
             self.grid = False
 
     def attach(self):

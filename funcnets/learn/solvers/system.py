@@ -72,9 +72,12 @@ def n_samples(data, grid):
     return int(np.prod(sorted(sizes)[:2])) if grid else sizes[0]
 
 
-def expand_grid(data, weights, tensor, spec):
-    s, t = tensor.inputs
-    out = spec.outputs[0]
+def expand_grid(data, weights, inputs, output):
+    """Grid data (``{s: (n_s,), t: (n_t,), output: (n_s, n_t, ...)}``, ``inputs = (s, t)``) as
+    scattered points in row-major order, the weights ``(n_s, n_t)`` flattened alike: the one
+    flattening of a grid (dict data here, :meth:`funcnets.surface.problem.SurfaceData.scattered`)."""
+    s, t = inputs
+    out = output
     S, T = np.meshgrid(data[s], data[t], indexing="ij")
     z = data[out]
     flat = {s: S.ravel(), t: T.ravel(), out: z.reshape(S.size, *z.shape[2:])}
