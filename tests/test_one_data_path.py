@@ -158,6 +158,28 @@ def test_the_refinement_pass_is_the_dense_gradient(n):
     _close(got, want, 1e-12)
 
 
+@pytest.mark.parametrize("weighted", [False, True])
+def test_the_tensor_gradient_of_the_streamed_fit_and_the_sweep_is_the_kronecker_transpose(weighted):
+    """The one ``A^T W r`` of a chunk's tensor rows (:func:`tensor_gradient`: the streamed fit's
+    refinement and the size sweep's), from sparse or dense ``Bs``, ``Bt``, against the dense
+    Kronecker design: column ``i * N + j`` is ``Bs[:, i] * Bt[:, j]``."""
+    import scipy.sparse as sp
+    from scipy.interpolate import BSpline
+
+    from funcnets.learn.solvers.streamed import tensor_gradient
+
+    rng = np.random.default_rng(6)
+    s, t = rng.random((2, 80))
+    Bs = BSpline.design_matrix(s, np.r_[[0.0] * 3, np.linspace(0, 1, 5), [1.0] * 3], 3)  # (80, 7)
+    Bt = BSpline.design_matrix(t, np.r_[[0.0] * 2, np.linspace(0, 1, 4), [1.0] * 2], 2)  # (80, 5)
+    r = rng.standard_normal((80, 2))
+    w = rng.uniform(0.5, 2.0, 80) if weighted else None
+    A = (Bs.toarray()[:, :, None] * Bt.toarray()[:, None, :]).reshape(80, 35)
+    want = A.T @ (r if w is None else w[:, None] * r)
+    for pair in ((Bs, Bt), (Bs, Bt.toarray()), (Bs.toarray(), sp.csr_array(Bt))):
+        _close(tensor_gradient(*pair, r, w), want, 1e-12)
+
+
 @pytest.mark.parametrize("kind", ["additive, constrained", "tensor block"])
 def test_a_knot_span_without_data_is_the_same_basis_error_from_memory_and_chunks(kind):
     """One coverage check (funcnets.learn.solvers.system.covered) on the counts of the one

@@ -52,6 +52,7 @@ import scipy.sparse as sp
 from ..errors import DataError, FuncNetError, SingularSystemError
 from ..learn._select import cross_validated
 from ..learn.tensor import ErrorStats, GridFactor, predict_tensor, solve_tensor_normal, tensor_normal_equations
+from ..learn.solvers.streamed import tensor_gradient
 from ..learn.tensor._grid import solve_grid
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
@@ -271,15 +272,12 @@ class SizeSweep:
 
     def _gradient(self, side_s, side_t, part, c):
         """``A^T W r`` (M N, d) at the points of ``part`` for coefficients ``c`` (M N, d), from the
-        sweep's kept design matrices of the part.  (The streamed fit's refinement pass,
-        :meth:`~funcnets.learn.solvers.streamed.ChunkJob.gradient`, computes the same from a
-        learner's form, building the part's design matrices twice a call: on a selection that
-        costs more than the solves it refines.)"""
+        sweep's kept design matrices of the part, by the streamed fit's refinement pass
+        (:func:`~funcnets.learn.solvers.streamed.tensor_gradient`)."""
         C = c.reshape(side_s.n_basis, side_t.n_basis, -1)
         r = self._part(self.flat.values, part) - self._predict(side_s, side_t, C, part)
-        r *= self._part(self._w, part)[:, None]
         Bs, Bt = self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True)
-        return np.stack([Bs.T @ (Bt * r[:, [k]]) for k in range(r.shape[1])], axis=-1).reshape(len(c), -1)
+        return tensor_gradient(Bs, Bt, r, self._part(self._w, part))
 
     def _cell(self, M, N, degree, side_s, side_t, C, residual):
         """The :class:`Cell` of coefficients ``C`` and the ``residual`` (n, d) at the data (summed in place)."""

@@ -82,13 +82,15 @@ from ..sources.arrays import CHUNK_ROWS, ArraySource, IterableSource, as_source,
 from ..sources.protocol import WEIGHTS, ChunkSource, chunk_weights, Range, StreamErrors, Sums, _Trailing, is_dask
 from ..tensor import tensor_normal_equations
 from ..tensor._block import mean_sums
+from .._null_space import dense
+from ...bases.bspline_kernels import SplineRows
 from .problem import check_finite, check_names, check_rows, check_samples
 from .lstsq import MatrixSystem, _gradient, normal_equations, solve_normal, weighted_residuals
 from .system import (column_labels, coverage_counts, covered, fix_gauge, resolve_gauge, shuffled_outputs,
                      tensor_constraints)
 from .system import FormSystem
 
-__all__ = ["Passes", "ChunkJob", "solve_block", "error_pass", "error_sums", "summarize_errors", "solve_normal",
+__all__ = ["Passes", "ChunkJob", "solve_block", "tensor_gradient", "error_pass", "error_sums", "summarize_errors", "solve_normal",
            "is_streamed", "is_dask", "as_source", "ChunkSource", "ArraySource",
            "IterableSource", "Sums", "Range", "StreamErrors", "CHUNK_ROWS", "WEIGHTS"]
 
@@ -325,9 +327,14 @@ class ChunkJob:
     # -- pass 3: refinement -------------------------------------------------------------
     def gradient(self, coef, chunk):
         if self.tensor_path:  # (M N, d), natural order i * N + j
+            tensor = self.form.tensor
+            design = tensor.design(self.form, chunk)  # built once: for the prediction and the gradient
             values = np.asarray(chunk[self.output], dtype=float)
-            residual = values.reshape(len(values), -1) - self.form.tensor.predict(self.form, coef, chunk)
-            return self._tensor_sums(chunk, residual).h
+            residual = values.reshape(len(values), -1) - tensor.predict(self.form, coef, chunk, design=design)
+            Bs, Bt = design.scattered
+            if isinstance(Bs, SplineRows):  # compiled rows: their kernel's sums (with the Gram) take half
+                return tensor_normal_equations(Bs, Bt, residual, chunk.get(WEIGHTS)).h  # the time of matrices
+            return tensor_gradient(Bs, Bt, residual, chunk.get(WEIGHTS))
         system, weights = _form_system(self.form, chunk)
         return _gradient(system, coef, weights)
 
@@ -335,6 +342,26 @@ class ChunkJob:
         """The block's :class:`~funcnets.learn.tensor.TensorNormal` of ``values`` on the chunk's points."""
         Bs, Bt = self.form.tensor.design(self.form, chunk).scattered
         return tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
+
+def tensor_gradient(Bs, Bt, residual, weights=None):
+    """``A^T W r`` ``(M N, d)``, natural order ``i * N + j``, of a chunk's tensor rows: row ``r`` of
+    ``A`` is ``Bs[r] (x) Bt[r]`` (``Bs (n, M)`` sparse or dense, ``Bt (n, N)``), ``residual (n, d)``,
+    ``weights (n,)`` or None.
+
+    The refinement pass of a tensor block (:meth:`ChunkJob.gradient`) and of the
+    size sweep (:mod:`funcnets.surface.sweep`), from the design matrices alone:
+    no learner's form, no Gram matrix.  (Where a chunk's rows are the compiled
+    kernels' :class:`~funcnets.bases.bspline_kernels.SplineRows`, the streamed
+    pass keeps their accumulation: building scipy's matrices for this product
+    costs twice as much, 40 ms against 17 ms on 65536 rows.)
+    """
+    r = np.asarray(residual, dtype=float)
+    if weights is not None:
+        r = r * np.asarray(weights, dtype=float)[:, None]
+    M, Bt = Bs.shape[1], dense(Bt)
+    return np.stack([np.asarray(Bs.T @ (Bt * r[:, [k]])) for k in range(r.shape[1])], axis=-1).reshape(
+        M * Bt.shape[1], -1)
+
 
 def error_pass(form, coef, vector, source, output=None, label=None):
     """The error pass over ``source`` (arrays in memory: one chunk): the summed :func:`error_sums`

@@ -245,9 +245,9 @@ class TensorBlock:
         fs, ft = self.families
         return tensor_penalties(form.given_bases[fs], form.given_bases[ft], energy, weight)
 
-    def predict(self, form, coef, data):
-        """``(n, d)`` predictions at scattered ``(s, t)``."""
-        design = self.design(form, data)
+    def predict(self, form, coef, data, design=None):
+        """``(n, d)`` predictions at scattered ``(s, t)`` (``design``: :meth:`design` on ``data``, if built)."""
+        design = self.design(form, data) if design is None else design
         C = self.control_net(form, coef)
         return _evaluate_rows(design.rows, C) if design.rows is not None else predict_tensor(*design, C)
 
