@@ -57,7 +57,7 @@ from ..solution import (CHUNK_ROWS, MAX_CONDITION, NORMAL_LIMIT, QR_FALLBACK_LIM
                         REFINE_ABOVE, Solution)
 from ..smoothing._penalty import penalty_matrix
 from ..smoothing._search import NormalEquations, choose_weight, weight_scale
-from ..smoothing._solve import edf
+from ..smoothing._solve import edf, gcv_score, reported_gcv
 from ..tensor._equations import NullSpace, Solved, factorize, refine
 from ..tensor._result import qr_lstsq, undetermined
 
@@ -254,7 +254,7 @@ def solve_penalized(system, G, h, bb, a_p, Z, n_constraints, penalty, P, max_con
         rss = data_rss(coef) if data_rss is not None else np.maximum(normal_rss(G, h, bb, coef), 0.0)
     sol = Solution(coef, factor.rank, factor.condition, Gr.shape[0], n_constraints, "penalized-cholesky", rss,
                    system.n_rows, penalty=lam, edf=float(dof))
-    sol.gcv = float(n_data * np.sum(rss) / max(n_data - dof, 1e-300) ** 2)
+    sol.gcv = reported_gcv(gcv_score(n_data, np.sum(rss), dof))
     return sol
 
 
@@ -283,14 +283,17 @@ def _n_rhs(system):
     raise FitError(f"The system '{getattr(system, 'name', 'system')}' has no equations (no data rows).")
 
 
-def _gradient(system, coef, weights):
-    g = np.zeros_like(coef)
+def _residual_pass(system, coef, weights):
+    """``(rows, A, r, W r)`` of each chunk of ``system``, ``r = b - A coef``: the one pass over the
+    rows of the refinement's gradient and of :func:`weighted_residuals`."""
     for rows, A, b in system.chunks():
         r = b - A @ coef
-        if weights is not None:
-            r = r * weights[rows][:, None]
-        g += np.asarray(A.T @ r)
-    return g
+        yield rows, A, r, (r if weights is None else r * weights[rows][:, None])
+
+
+def _gradient(system, coef, weights):
+    """``A^T W (b - A coef)``, a pass over the rows (the refinement's right-hand side)."""
+    return sum((np.asarray(A.T @ wr) for _, A, _, wr in _residual_pass(system, coef, weights)), np.zeros_like(coef))
 
 
 def _normal_rss(G, h, bb, coef):
@@ -302,9 +305,8 @@ def _normal_rss(G, h, bb, coef):
 def weighted_residuals(system, coef, weights=None):
     """``(rows, residual, weighted rss)`` of each chunk of ``system`` for coefficients ``coef``:
     the one residual pass of the general learner's rss and of its streamed errors."""
-    for rows, A, b in system.chunks():
-        r = b - A @ coef
-        yield rows, r, np.einsum("ij,ij->j", r, r * (weights[rows][:, None] if weights is not None else 1.0))
+    for rows, _, r, wr in _residual_pass(system, coef, weights):
+        yield rows, r, np.einsum("ij,ij->j", r, wr)
 
 
 def _data_rss(system, coef, weights):
