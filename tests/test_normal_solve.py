@@ -20,6 +20,7 @@ from funcnets.learn.lstsq import MatrixSystem, solve_lstsq, solve_normal
 from funcnets.learn.solvers.lstsq import _gradient, normal_equations, weighted_residuals
 from funcnets.learn.tensor import solve_tensor_normal, tensor_normal_equations
 from funcnets.learn.tensor._equations import Augmented, NullSpace, refine
+from funcnets.learn.tensor import _normal
 from funcnets.learn.tensor._normal import face_splitting
 
 
@@ -266,3 +267,14 @@ def test_the_banded_factor_solves_in_the_narrower_order(monkeypatch):
     dense = equations.factorize(G, ((4, 4), (30, 8)))
     np.testing.assert_allclose(banded.solve(b), np.linalg.solve(G.toarray(), b), rtol=1e-9)
     assert banded.condition == pytest.approx(dense.condition, rel=1e-8)
+
+
+def test_the_cell_index_table_is_every_cells_unknowns_and_kept_only_for_small_nets():
+    for (M, N, ks, kt) in [(7, 5, 4, 4), (9, 6, 3, 2)]:
+        table = _normal._cell_indices(M, N, ks, kt)
+        naive = [[(ci + a) * N + (cj + b) for a in range(ks) for b in range(kt)]
+                 for ci in range(M - ks + 1) for cj in range(N - kt + 1)]
+        np.testing.assert_array_equal(table, naive)
+        assert table is _normal._cell_indices(M, N, ks, kt) and not table.flags.writeable  # kept, shared
+    M = 2 + int(np.sqrt(_normal.CACHED_CELL_INDICES))  # a net whose table is above the limit: made anew
+    assert _normal._cell_indices(M, M, 4, 4) is not _normal._cell_indices(M, M, 4, 4)

@@ -343,6 +343,7 @@ class ChunkJob:
         Bs, Bt = self.form.tensor.design(self.form, chunk).scattered
         return tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
 
+
 def tensor_gradient(Bs, Bt, residual, weights=None):
     """``A^T W r`` ``(M N, d)``, natural order ``i * N + j``, of a chunk's tensor rows: row ``r`` of
     ``A`` is ``Bs[r] (x) Bt[r]`` (``Bs (n, M)`` sparse or dense, ``Bt (n, N)``), ``residual (n, d)``,

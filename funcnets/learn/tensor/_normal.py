@@ -462,10 +462,25 @@ class _KernelCells:
         return rss, corr if with_correction else None
 
 
-@functools.lru_cache(maxsize=64)
+#: Entries of a net's cell-index table up to which it is kept for the next solve of that net (64 of
+#: them at most: 32 MB; a larger net's table is made again, a small cost beside its solve).
+CACHED_CELL_INDICES = 1 << 16
+
+
 def _cell_indices(M, N, ks, kt):
-    """(n_cells, ks kt) natural indices of every cell's unknowns (read-only: kept for the next solve of
-    the net, as the tolerance rounds and knot removal solve the same nets again)."""
+    """(n_cells, ks kt) natural indices of every cell's unknowns (read-only; kept for small nets, which
+    the tolerance rounds and knot removal solve again and again, where making them is a visible cost)."""
+    if (M - ks + 1) * (N - kt + 1) * ks * kt <= CACHED_CELL_INDICES:
+        return _kept_cell_indices(M, N, ks, kt)
+    return _make_cell_indices(M, N, ks, kt)
+
+
+@functools.lru_cache(maxsize=64)
+def _kept_cell_indices(M, N, ks, kt):
+    return _make_cell_indices(M, N, ks, kt)
+
+
+def _make_cell_indices(M, N, ks, kt):
     ci, cj = np.divmod(np.arange((M - ks + 1) * (N - kt + 1)), N - kt + 1)
     a, b = np.divmod(np.arange(ks * kt), kt)
     local = (ci[:, None] + a) * N + (cj[:, None] + b)
