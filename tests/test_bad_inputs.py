@@ -2030,6 +2030,45 @@ def _(tmp_path):
     solve_scattered(b.design_matrix(s), b.design_matrix(t), s * t, penalty=(tensor_penalties(b, b, AUTO_ORDERS), 0.1))
 
 
+def _grid_designs():
+    B = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
+    return B, np.vstack([B, [[0.0, 1.0]]])  # a 3 x 4 grid
+
+
+@case("tensor solve: grid column weights of the wrong shape", fn.DataError,
+      "The 'weights' parameter of solve_tensor_lstsq must be one number per grid column, shape (4,). Got shape (3,)")
+def _(tmp_path):
+    from funcnets.learn.tensor import solve_tensor_lstsq
+
+    solve_tensor_lstsq(*_grid_designs(), np.ones((3, 4)), grid=True, weights=(np.ones(3), np.ones(3)))
+
+
+@case("tensor solve: grid column weights of the wrong shape, penalized (the same check)", fn.DataError,
+      "The 'weights' parameter of solve_tensor_lstsq must be one number per grid column, shape (4,). Got shape (3,)")
+def _(tmp_path):
+    from funcnets.learn.tensor import solve_tensor_lstsq
+
+    solve_tensor_lstsq(*_grid_designs(), np.ones((3, 4)), grid=True, weights=(np.ones(3), np.ones(3)),
+                       penalty=(np.eye(4), 0.1))
+
+
+@case("tensor solve: grid values of the wrong shape with full grid weights", fn.DataError,
+      "values must have shape (3, 4) or (3, 4, 'd') to match the design matrices")
+def _(tmp_path):
+    from funcnets.learn.tensor import solve_tensor_lstsq
+
+    solve_tensor_lstsq(*_grid_designs(), np.ones((3, 3)), grid=True, weights=np.ones((3, 4)))
+
+
+@case("grid_normal_equations: a full array of grid weights", fn.DataError,
+      "The 'weights' parameter of grid_normal_equations must be a pair (ws, wt) of per-row and per-column weights")
+def _(tmp_path):
+    from funcnets.learn.tensor import grid_normal_equations
+
+    B = _grid_designs()[0]
+    grid_normal_equations(B, B, np.ones((3, 3)), np.ones((3, 3)))
+
+
 @case("remove_knots: a normal matrix G of the wrong shape", fn.ParameterError,
       "The normal matrix G given to remove_knots must have shape (25, 25) for the 5 x 5 net")
 def _(tmp_path):

@@ -148,17 +148,16 @@ def solve_tensor_lstsq(Bs, Bt, values, *, grid=False, weights=None, max_conditio
     path = tensor_path(grid, weights, penalty, constraints)
     if path == "scattered":
         return solve_scattered(Bs, Bt, values, weights, max_condition, penalty, constraints)
-    Bs, Bt = as_matrix(Bs, "Bs"), as_matrix(Bt, "Bt")
-    values = np.asarray(values, dtype=float)
+    Bs, Bt, Z, scalar = _grid_inputs(Bs, Bt, values)
+    if path == "grid-rows":
+        return solve_scattered(*_grid_as_scattered(Bs, Bt, Z, scalar, weights), max_condition, penalty, constraints)
+    weights = _grid_weights(weights, Z.shape[:2], "solve_tensor_lstsq")
     if path == "grid":
-        return _solve_grid(Bs, Bt, values, weights, max_condition)
-    if path == "grid-normal":
-        normal = grid_normal_equations(Bs, Bt, values, weights)
-        sol = solve_tensor_normal(normal, max_condition=max_condition, penalty=penalty,
-                                  constraints=constraints)
-        sol.method = sol.method.replace("scattered", "grid-normal", 1)
-        return sol
-    return solve_scattered(*_grid_as_scattered(Bs, Bt, values, weights), max_condition, penalty, constraints)
+        return _solve_grid(Bs, Bt, Z, scalar, weights, max_condition)
+    sol = solve_tensor_normal(_grid_normal(Bs, Bt, Z, scalar, weights), max_condition=max_condition,
+                              penalty=penalty, constraints=constraints)
+    sol.method = sol.method.replace("scattered", "grid-normal", 1)
+    return sol
 
 
 def grid_normal_equations(Bs, Bt, values, weights=None):
@@ -173,15 +172,15 @@ def grid_normal_equations(Bs, Bt, values, weights=None):
     >>> normal.shape, normal.n_data
     ((2, 2), 9)
     """
-    Bs, Bt = as_matrix(Bs, "Bs"), as_matrix(Bt, "Bt")
+    Bs, Bt, Z, scalar = _grid_inputs(Bs, Bt, values)
+    return _grid_normal(Bs, Bt, Z, scalar, _grid_weights(weights, Z.shape[:2], "grid_normal_equations"))
+
+
+def _grid_normal(Bs, Bt, Z, scalar, weights):
+    """:func:`grid_normal_equations` of checked inputs (:func:`_grid_inputs`, :func:`_grid_weights`)."""
     Bs, Bt = dense(Bs), dense(Bt)
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
-    Z, scalar = check_values(np.asarray(values, dtype=float), (n_s, n_t),
-                             f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
-    ws, wt = np.ones(n_s), np.ones(n_t)
-    if weights is not None:
-        ws = check_weights(weights[0], (n_s,), "grid_normal_equations", whole=False)
-        wt = check_weights(weights[1], (n_t,), "grid_normal_equations", whole=False)
+    ws, wt = (np.ones(n_s), np.ones(n_t)) if weights is None else weights
     Gs, Gt = Bs.T @ (Bs * ws[:, None]), Bt.T @ (Bt * wt[:, None])
     d = Z.shape[2]
     Zw = Z * ws[:, None, None] * wt[None, :, None]
@@ -193,17 +192,39 @@ def grid_normal_equations(Bs, Bt, values, weights=None):
     return TensorNormal(G, H.reshape(M * N, d), bb, n_data, (M, N), support, scalar)
 
 
+def _grid_inputs(Bs, Bt, values):
+    """``(Bs, Bt, Z (n_s, n_t, d), scalar)``: the design matrices and values of a grid, checked."""
+    Bs, Bt = as_matrix(Bs, "Bs"), as_matrix(Bt, "Bt")
+    Z, scalar = check_values(np.asarray(values, dtype=float), (Bs.shape[0], Bt.shape[0]),
+                             f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
+    return Bs, Bt, Z, scalar
+
+
+def _grid_weights(weights, shape, owner):
+    """The pair ``(ws, wt)`` of per-row and per-column weights of a grid of ``shape``, checked (None
+    stays None): the one check of the weights of both Kronecker paths."""
+    if weights is None:
+        return None
+    if _full_grid_weights(weights):
+        raise DataError(
+            f"The 'weights' parameter of {owner} must be a pair (ws, wt) of per-row and per-column "
+            f"weights, shapes ({shape[0]},) and ({shape[1]},). Got {type(weights).__name__} instead; "
+            "solve_tensor_lstsq(..., grid=True) takes a full (n_s, n_t) array of weights.")
+    return tuple(check_weights(w, (n,), owner, per=f"grid {line}")
+                 for w, n, line in zip(weights, shape, ("row", "column")))
+
+
 def _full_grid_weights(weights):
     return weights is not None and not (isinstance(weights, tuple) and len(weights) == 2)
 
 
-def _grid_as_scattered(Bs, Bt, values, weights):
+def _grid_as_scattered(Bs, Bt, Z, scalar, weights):
     """The rows of a grid with full ``(n_s, n_t)`` weights, as a scattered problem."""
-    n_s, n_t = Bs.shape[0], Bt.shape[0]
+    n_s, n_t = Z.shape[:2]
     w = check_weights(weights, (n_s, n_t), "solve_tensor_lstsq", per="grid point")
     rows, cols = np.repeat(np.arange(n_s), n_t), np.tile(np.arange(n_t), n_s)
-    vals = values.reshape(n_s * n_t, *values.shape[2:])
-    return sp.csr_array(Bs)[rows], sp.csr_array(Bt)[cols], vals, w.ravel()
+    vals = Z.reshape(n_s * n_t, -1)
+    return sp.csr_array(Bs)[rows], sp.csr_array(Bt)[cols], vals[:, 0] if scalar else vals, w.ravel()
 
 
 # ------------------------------------------------------------------------- scattered
@@ -255,13 +276,12 @@ def solve_grid_factors(fs, ft, Z, limit=MAX_CONDITION, projected=None):
     return None if sol is None else sol.coefficients
 
 
-def _solve_grid(Bs, Bt, values, weights, max_condition):
+def _solve_grid(Bs, Bt, Z, scalar, weights, max_condition):
+    """The ``"grid"`` path on checked inputs (:func:`_grid_inputs`, :func:`_grid_weights`)."""
     (n_s, M), (n_t, N) = Bs.shape, Bt.shape
-    Z, scalar = check_values(values, (n_s, n_t), f"Bs {Bs.shape}, Bt {Bt.shape}, grid")
     Bs, Bt = (B if isinstance(B, sp.csr_array) else sp.csr_array(B, dtype=float) for B in (Bs, Bt))
     if weights is not None:
-        ws = np.sqrt(check_weights(weights[0], (n_s,), "solve_tensor_lstsq", per="grid row"))
-        wt = np.sqrt(check_weights(weights[1], (n_t,), "solve_tensor_lstsq", per="grid column"))
+        ws, wt = np.sqrt(weights[0]), np.sqrt(weights[1])
         Bs, Bt = sp.csr_array(sp.diags_array(ws) @ Bs), sp.csr_array(sp.diags_array(wt) @ Bt)
         Z = Z * ws[:, None, None] * wt[None, :, None]
     limit = MAX_CONDITION if max_condition is None else float(max_condition)
@@ -535,11 +555,7 @@ def _solution(normal, solved, smoothing, penalty, constraints, rss, gradient=Non
     """The TensorSolution of the summed normal equations' ``solved``, refined once by ``gradient(c)``
     (``A^T W (z - A c)``) where :func:`_refines` says so: the one ending of both normal-equation paths."""
     c, condition, (M, N) = solved.coefficients, solved.factor.condition, normal.shape
-    method = "scattered-cholesky"
-    if penalty is not None:
-        method += "+penalty"
-    if constraints is not None:
-        method += "+constraints"
+    method = "scattered-cholesky" + "+penalty" * (penalty is not None) + "+constraints" * (constraints is not None)
     if gradient is not None and _refines(penalty, constraints, condition):
         c, rss = refine(solved, normal.G, gradient(c), rss)
         method += "+refined"
