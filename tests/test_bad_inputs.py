@@ -1270,6 +1270,12 @@ def _(tmp_path):
     fit_henon().predict(a=["q", 2], b=[1, 1])
 
 
+@case("predict: inputs of two shapes (the one check of predict's inputs and a function's arguments)", fn.DataError,
+      "The inputs of predict must have one shape (or broadcast to one). Got shapes [(2,), (3,)] ('a', 'b')")
+def _(tmp_path):
+    fit_henon().predict(a=[0.1, 0.2], b=[0.1, 0.2, 0.3])
+
+
 @case("invert: a learned function that is not monotone", fn.NotMonotoneError,
       ("The learned function 'f' is not monotone on [", "so its inverse f^-1, which the model "
        "needs, is not defined there"))

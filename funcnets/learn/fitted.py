@@ -251,7 +251,7 @@ class FittedNetwork:
             if len(args) != len(variables):
                 raise ParameterError(
                     f"The function '{name}' takes {len(variables)} arguments. Got {len(args)} instead.")
-            arrays = _broadcast_arguments(name, args)
+            arrays = _broadcast("argument", f"'{name}'", dict(zip(map(str, variables), args)))
             env = {v: _vector(a) for v, a in zip(variables, arrays)}
             return self._evaluate(body, env).reshape(arrays[0].shape)
 
@@ -433,17 +433,7 @@ class FittedNetwork:
                 f"predict of '{self.spec.name}' needs the inputs {list(self.input_names)}. "
                 + (f"Missing: {missing}. " if missing else "")
                 + (f"Not inputs: {unknown}." if unknown else ""))
-        arrays = []
-        for name in self.input_names:
-            try:
-                arrays.append(np.asarray(inputs[name], dtype=float))
-            except (TypeError, ValueError) as err:
-                raise DataError(f"The input '{name}' of predict must be numeric ({err}).") from None
-        try:
-            arrays = np.broadcast_arrays(*arrays)
-        except ValueError:
-            shapes = {n: np.shape(inputs[n]) for n in self.input_names}
-            raise DataError(f"The inputs of predict must have equal lengths. Got shapes {shapes}.") from None
+        arrays = _broadcast("input", "predict", {n: inputs[n] for n in self.input_names})
         return {n: _vector(a) for n, a in zip(self.input_names, arrays)}
 
     def _predict_output(self, output, data):
@@ -569,17 +559,33 @@ def _prefix(name):
     return name.rsplit("_", 2)[0]
 
 
-def _broadcast_arguments(name, args):
-    """The arguments of a learned function of several variables as arrays of one shape."""
-    try:
-        arrays = [np.asarray(a, dtype=float) for a in args]
-    except (TypeError, ValueError) as err:
-        raise DataError(f"The arguments of '{name}' must be numeric ({err}).") from None
+def _broadcast(kind, owner, values):
+    """``values`` (name -> value) as float arrays of one shape: the one check of the inputs of
+    :meth:`FittedNetwork.predict` and of the arguments of a function of several variables.
+
+    >>> _broadcast("argument", "'F'", {"x": [1, 2], "y": 3.0})[1].tolist()
+    [3.0, 3.0]
+    >>> _broadcast("input", "predict", {"a": [1, 2], "b": [1, 2, 3]})
+    Traceback (most recent call last):
+    ...
+    funcnets.errors.DataError: The inputs of predict must have one shape (or broadcast to one). Got shapes [(2,), (3,)] ('a', 'b').
+    """
+    arrays = []
+    for name, value in values.items():
+        try:
+            arrays.append(np.asarray(value, dtype=float))
+        except (TypeError, ValueError) as err:
+            raise DataError(f"The {kind} {name!r} of {owner} must be numeric ({err}).") from None
     try:
         return np.broadcast_arrays(*arrays)
     except ValueError:
-        raise DataError(f"The arguments of '{name}' must have one shape (or broadcast to one). "
-                        f"Got shapes {[a.shape for a in arrays]}.") from None
+        raise DataError(f"The {kind}s of {owner} must have one shape (or broadcast to one). Got shapes "
+                        f"{[a.shape for a in arrays]} ({', '.join(map(repr, values))}).") from None
+
+
+def _broadcast_arguments(name, args):
+    """The arguments of the function ``name`` as arrays of one shape, by position (:func:`_broadcast`)."""
+    return _broadcast("argument", f"'{name}'", dict(enumerate(args, 1)))
 
 
 def _check_basis_sizes(data):
