@@ -34,7 +34,7 @@ import numpy as np
 import sympy
 from sympy.core.function import AppliedUndef
 
-from .._io import jsonable
+from .._io import jsonable, parse_json
 from .._fields import check_file
 from .._render import render
 from .._schemas import FITTED_FILE, basis_sizes
@@ -47,7 +47,6 @@ from .form.linear_form import CONSTANTS, LinearForm
 from .solution import CHUNK_ROWS
 from .tensor._result import ErrorStats
 from .form.spec import ModelSpec
-from .._io import parse_json
 from ..network import Network
 
 __all__ = ["FittedNetwork", "error_summary"]
@@ -194,19 +193,16 @@ class FittedNetwork:
 
         Inputs are given by name (arrays of equal length, or scalars).
         """
-        data = self._check_inputs(inputs)
+        data, tensor = self._check_inputs(inputs), self._form.tensor
         if data and len(next(iter(data.values()))) == 0:  # no samples: empty predictions
             width = self._coef.shape[1]
             out = {name: np.zeros((0, width)) if self.vector_outputs.get(name) else np.zeros(0)
                    for name in self.output_names}
-            return out[self.output_names[0]] if len(out) == 1 else out
-        tensor = self._form.tensor
-        if tensor is not None:  # the structured path: no sympy
+        elif tensor is not None:  # the structured path: no sympy
             value = tensor.predict(self._form, self._coef, data)
             return value if self.vector_outputs.get(tensor.output) else value[:, 0]
-        out = {}
-        for output in self._form.outputs:
-            out[output.name] = self._predict_output(output, data)
+        else:
+            out = {output.name: self._predict_output(output, data) for output in self._form.outputs}
         return out[self.output_names[0]] if len(out) == 1 else out
 
     def function(self, name, values=None):

@@ -83,14 +83,7 @@ class TensorBlock:
         if len(spec.outputs) != 1 or not spec.constants:
             return None
         out = spec.outputs[0]
-        expr = spec.expressions[out]
-        if isinstance(expr, sympy.Sum):
-            return cls._from_indexed(spec, out, expr)
-        return None
-
-    @classmethod
-    def _from_indexed(cls, spec, out, expr):
-        found = indexed_block(spec, expr)
+        found = indexed_block(spec, spec.expressions[out])  # None but for an indexed Sum
         if found is None:
             return None
         (s, t), (fs, ft), (M, N), prefix = found
@@ -272,8 +265,9 @@ class TensorBlock:
             Bs, Bt = (dense(B) for B in design)
             d = C.shape[2]
             values = values.reshape(Bs.shape[0], Bt.shape[0], d)
-            for start in range(0, Bs.shape[0], max(1, chunk // max(Bt.shape[0], 1))):
-                rows = slice(start, start + max(1, chunk // max(Bt.shape[0], 1)))
+            step = max(1, chunk // max(Bt.shape[0], 1))  # grid rows a chunk holds
+            for start in range(0, Bs.shape[0], step):
+                rows = slice(start, start + step)
                 pred = np.einsum("am,mnd,bn->abd", Bs[rows], C, Bt, optimize=True)
                 stats.add((values[rows] - pred).reshape(-1, d))
             return stats

@@ -111,8 +111,8 @@ def from_outputs(spec, outputs):
         return None
     columns = [b[2][key] for b in blocks for key in keys]
     weights = np.array([W[key] for key in keys])
-    if len(set(columns) | set(weights)) != len(columns) + len(weights) or len(spec.constants) != len(
-            columns) + len(weights):
+    n = len(columns) + len(weights)
+    if len(set(columns) | set(weights)) != n or len(spec.constants) != n:  # every constant, each once
         return None
     return HomogeneousStructure(inputs, families, shape, weights, tuple(coords),
                                 np.array(columns).reshape(len(blocks), -1))

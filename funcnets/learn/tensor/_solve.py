@@ -376,9 +376,8 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     QR, and without the keyword.
     """
     normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
-    rows = None
-    if penalty is None and constraints is None:
-        rows = lambda *_: _scattered_qr(Bs, Bt, values, weights, max_condition)  # noqa: E731
+    plain = penalty is None and constraints is None  # then pivoted QR of the rows where Cholesky cannot
+    rows = (lambda *_: _scattered_qr(Bs, Bt, values, weights, max_condition)) if plain else None
     out = _solve(normal, max_condition, penalty, constraints, rows)
     if isinstance(out, TensorSolution):
         out.normal = None
