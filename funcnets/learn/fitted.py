@@ -167,8 +167,7 @@ class FittedNetwork:
             return coef[form.block(name).columns].copy()
         tensor = form.tensor
         if tensor is not None and name == _prefix(self.spec.constants[int(tensor.order[0, 0])]):
-            return tensor.control_net(form, coef if coef.ndim > 1 else coef[:, None]).reshape(
-                tensor.shape + coef.shape[1:])
+            return tensor.control_net(form, self._coef).reshape(tensor.shape + coef.shape[1:])
         constants = list(self.spec.constants)
         if name in constants:
             value = coef[form.block(CONSTANTS).start + constants.index(name)].copy()

@@ -157,9 +157,9 @@ def _indexed_output(spec, expr):
 
 
 def _find_indexed(spec):
-    if not spec.constants or not all(isinstance(spec.expressions[o], sympy.Add) for o in spec.outputs):
+    if not spec.constants:
         return None
-    found = [_indexed_output(spec, spec.expressions[o]) for o in spec.outputs]
+    found = [_indexed_output(spec, spec.expressions[o]) for o in spec.outputs]  # None but for x * Sum - Sum
     if not found or any(f is None for f in found):
         return None
     coords, (inputs, families, shape, prefix) = [f[0] for f in found], found[0][1]
