@@ -211,10 +211,7 @@ class TensorBlock:
         where the families cannot make a constant.
         """
         values = np.asarray(values, dtype=float)
-        total, weight = mean_sums(values, weights, lead)
-        if weight <= 0:  # no positive weight: the points' own mean
-            total, weight = mean_sums(values, None, lead)
-        shift = self.shift(form, total, weight)
+        shift = self.shift(form, *mean_sums(values, weights, lead))  # None for weights all 0: the solve refuses them
         if shift is None:
             return values, None, constraints
         return shift.remove(values, lead), shift, shift.constraints(constraints)
