@@ -2066,6 +2066,17 @@ def _(tmp_path):
     solve_tensor_lstsq(*_grid_designs(), np.ones((3, 3)), grid=True, weights=np.ones((3, 4)))
 
 
+@case("tensor solve: a constraint on no coefficient with a nonzero value", fn.DataError,
+      "1 equality constraints read 0 = (nonzero value): they involve no coefficient")
+def _(tmp_path):
+    from funcnets.learn.tensor import solve_tensor_lstsq
+
+    B = _grid_designs()[0]
+    K = np.zeros((2, 4))
+    K[0, 0] = 1.0
+    solve_tensor_lstsq(B, B, np.ones((3, 3)), grid=True, constraints=(K, np.array([1.0, 2.0])))
+
+
 @case("grid_normal_equations: a full array of grid weights", fn.DataError,
       "The 'weights' parameter of grid_normal_equations must be a pair (ws, wt) of per-row and per-column weights")
 def _(tmp_path):

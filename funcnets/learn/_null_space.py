@@ -112,9 +112,10 @@ def check_constraints(constraints, K, d):
     if not (np.all(np.isfinite(Kc)) and np.all(np.isfinite(kc))):
         raise DataError("The equality constraints contain non-finite numbers.")
     empty = ~np.any(Kc != 0, axis=1)
-    if np.any(empty & np.any(kc != 0, axis=1)):
+    false = empty & np.any(kc != 0, axis=1)
+    if np.any(false):
         raise DataError(
-            f"{int(np.sum(empty & np.any(kc != 0, axis=1)))} equality constraints read 0 = (nonzero "
+            f"{int(np.sum(false))} equality constraints read 0 = (nonzero "
             "value): they involve no coefficient. Check the constraint matrix.")
     return Kc[~empty], kc[~empty]
 
