@@ -83,11 +83,12 @@ class ErrorStats:
         self.n = self.k = 0
 
     @classmethod
-    def of(cls, residual):
-        """The sums of one residual array: ``(n,)`` or ``(n, d, ...)`` (then ``d ...`` coordinates)."""
+    def of(cls, residual, overwrite=False):
+        """The sums of one residual array: ``(n,)`` or ``(n, d, ...)`` (then ``d ...`` coordinates);
+        ``overwrite`` as in :meth:`add`."""
         r = np.asarray(residual, dtype=float)
         stats = cls()
-        stats.add(r.reshape(-1, 1) if r.ndim < 2 else r.reshape(len(r), -1))
+        stats.add(r.reshape(-1, 1) if r.ndim < 2 else r.reshape(len(r), -1), overwrite)
         return stats
 
     def add(self, r, overwrite=False):

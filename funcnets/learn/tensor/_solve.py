@@ -251,11 +251,7 @@ def _scattered_qr(Bs, Bt, values, weights, max_condition):
 def _result(C, scalar, rank, condition, n_data, rss, method, residual=None, smoothing=None):
     """The :class:`TensorSolution` of coefficients ``C`` (M, N, d); ``residual`` (n, d), where given, is
     the error at the data, summarized here (and overwritten)."""
-    errors = None
-    if residual is not None:
-        stats = ErrorStats()
-        stats.add(residual, overwrite=True)
-        errors = stats.summary()
+    errors = None if residual is None else ErrorStats.of(residual, overwrite=True).summary()
     return TensorSolution(coefficients=C[..., 0] if scalar else C, rank=int(rank), condition=float(condition),
                           n_data=int(n_data), rss=rss, method=method, shape=C.shape[:2], errors=errors,
                           smoothing=smoothing)
