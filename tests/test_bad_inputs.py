@@ -1653,7 +1653,7 @@ def _(tmp_path):
 
 
 @case("select: a grid parameter nothing takes", fn.ParameterError,
-      "The 'grid' parameter of select names ['degre'], which neither 'model' nor 'bases' accepts")
+      "The 'candidates' parameter of select names ['degre'], which neither 'model' nor 'bases' accepts")
 def _(tmp_path):
     select_henon(grid={"degre": [1, 2]})
 

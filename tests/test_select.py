@@ -108,24 +108,27 @@ def test_cross_validated_rmse_equals_refits_on_each_training_fold():
 
 
 
-def test_a_candidate_fitted_on_a_grid_is_scored_at_the_grid_points_in_their_order():
-    """A candidate fitted with ``grid=True`` is scored after the one flattening of the learner
-    (:func:`funcnets.learn.solvers.system.expand_grid`): its training errors are those of the
-    same fit predicted at every grid point, looped over naively (a non-square grid, so that
-    another order would show).  (``select`` itself cannot pass ``grid=True`` to ``fit``: its
-    third parameter is named ``grid``; the candidate's evaluation is called directly.)"""
-    from funcnets.learn._select import _evaluate
-
+def test_select_passes_grid_true_to_fit_and_scores_every_grid_point_in_its_order():
+    """``select(..., grid=True)`` fits every candidate on gridded data (its third parameter,
+    ``candidates``, no longer takes fit's ``grid=`` keyword): each row's training and test
+    errors are those of ``fit(..., grid=True)`` predicted at every grid point, looped over
+    naively (a non-square grid, so that another order would show); the best candidate is
+    refitted on the grid; the old keyword ``grid={...}`` for the candidates still works."""
     s, t = np.linspace(0, 1, 11), np.linspace(0, 1, 7) ** 1.5
     Z = np.sin(3 * s)[:, None] * np.exp(t)[None, :] + s[:, None] * t[None, :] ** 2
     data = {"s": s, "t": t, "P": Z}
-    for n in (3, 4):
-        model = fn.models.tensor_product_surface(n, n)
-        row = _evaluate({"n": n}, lambda n: model, lambda n: BSpline(n + 1), data, data, None, {"grid": True})
-        fitted = fit(model, data, bases=BSpline(n + 1), grid=True)
+    model = lambda n: fn.models.tensor_product_surface(n, n)  # noqa: E731
+    sel = select(model, data, {"n": [3, 4]}, bases=lambda n: BSpline(n + 1), test=data, grid=True,
+                 progress=False)
+    for row in sel.table:
+        fitted = fit(model(row["n"]), data, bases=BSpline(row["n"] + 1), grid=True)
         residual = [Z[i, j] - float(np.ravel(fitted.predict(s=np.array([s[i]]), t=np.array([t[j]])))[0])
                     for i in range(len(s)) for j in range(len(t))]
         assert row["error"] is None
         for prefix in ("train", "test"):
             assert row[f"{prefix}_rmse"] == pytest.approx(np.sqrt(np.mean(np.square(residual))), rel=1e-9)
             assert row[f"{prefix}_max"] == pytest.approx(np.max(np.abs(residual)), rel=1e-9)
+    assert sel.best == {"n": 4} and "grid" in sel.best_fitted.diagnostics["solver"]
+    flat = {"s": np.repeat(s, len(t)), "t": np.tile(t, len(s)), "P": Z.ravel()}  # scattered points
+    old = select(model, flat, bases=lambda n: BSpline(n + 1), grid={"n": [3, 4]}, progress=False)
+    assert [row["n"] for row in old.table] == [3, 4] and all(row["error"] is None for row in old.table)

@@ -49,9 +49,8 @@ from .solvers._fit import fit
 from .fitted import error_summary
 from .tensor import ErrorStats
 from ..errors import DataError
-from .solvers.problem import check_data, with_uniqueness
+from .solvers.problem import check_problem
 from .solvers.system import expand_grid
-from .form.spec import ModelSpec
 from ..bases import Basis
 from .._figures import heat_map
 
@@ -153,9 +152,9 @@ class Selection:
         return ax.figure
 
 
-def select(model, data, grid, *, bases, test=None, cv=None, criterion=None, progress=True,
+def select(model, data, candidates=None, *, bases, test=None, cv=None, criterion=None, progress=True,
            random_state=0, **fit_kwargs):
-    """Fit every candidate of ``grid`` and tabulate training, test, CV errors and MDL.
+    """Fit every candidate of ``candidates`` and tabulate training, test, CV errors and MDL.
 
     Parameters
     ----------
@@ -164,8 +163,10 @@ def select(model, data, grid, *, bases, test=None, cv=None, criterion=None, prog
         ``lambda M, N: fn.models.tensor_product_surface(M - 1, N - 1)``).
     data : dict
         Training data (as for :func:`fit`).
-    grid : dict
-        Parameter name -> list of values; every combination is a candidate.
+    candidates : dict
+        The grid of parameters: name -> list of values; every combination is
+        a candidate.  (Its old keyword name ``grid=`` is still taken when
+        given a dict; ``grid=True`` is fit's flag for gridded data.)
     bases : Basis, dict or callable
         As for :func:`fit`, or ``bases(**params)`` returning them.
     test : dict, optional
@@ -180,16 +181,20 @@ def select(model, data, grid, *, bases, test=None, cv=None, criterion=None, prog
     random_state : int
         Seed of the fold assignment.
     **fit_kwargs
-        Passed to :func:`fit` (``method``, ``penalty``, ``constraints``, ...).
+        Passed to :func:`fit` (``method``, ``penalty``, ``constraints``,
+        ``grid=True`` for gridded data, ...).
     """
-    grid = _check_grid(grid, model, bases)
+    if candidates is None and isinstance(fit_kwargs.get("grid"), dict):  # the old keyword name
+        candidates = fit_kwargs.pop("grid")
+    candidates = _check_grid(candidates, model, bases)
     criterion = _check_criterion(criterion, test, cv)
     _check_fit_kwargs(fit_kwargs)
-    names = tuple(grid)
-    combos = list(itertools.product(*grid.values()))
+    gridded = bool(fit_kwargs.get("grid", False))
+    names = tuple(candidates)
+    combos = list(itertools.product(*candidates.values()))
     if test is not None:
-        _check_test(test, _call(model, dict(zip(names, combos[0]))), fit_kwargs.get("grid", False))
-    if cv and fit_kwargs.get("grid", False):
+        _check_test(test, _call(model, dict(zip(names, combos[0]))), gridded)
+    if cv and gridded:
         raise ParameterError("The 'cv' parameter of select must be None for gridded data (grid=True). "
                              f"Got {cv!r} instead.")
     folds = kfold_labels(len(next(iter(data.values()))), cv, random_state, "select") if cv else None
@@ -220,28 +225,20 @@ def _check_fit_kwargs(fit_kwargs):
 
 def _check_test(test, model, grid):
     """The held-out data checked once, as fit checks training data (DataError naming 'test')."""
-    spec = ModelSpec.coerce(with_uniqueness(model))
-    if not isinstance(test, dict):
-        raise DataError(f"The 'test' data of select must be a dict name -> array. Got {type(test).__name__}.")
-    if grid:
-        expected = set(spec.inputs) | set(spec.outputs)
-        if set(test) != expected:
-            raise DataError(f"The 'test' data of select must hold {sorted(expected)}. Got {sorted(test)}.")
-        return
     try:
-        check_data(spec, test, False, None)
+        check_problem(model, test, None, grid=grid)
     except DataError as err:
         raise DataError(f"The 'test' data of select: {err}") from None
 
 
 def _evaluate(params, model, bases, data, test, folds, fit_kwargs):
-    row = dict(params)
+    row, grid = dict(params), fit_kwargs.get("grid", False)
     try:
         fitted = fit(_call(model, params), data, bases=_call(bases, params), **fit_kwargs)
-        train = _residual(fitted, data, fit_kwargs.get("grid", False))
+        train = _residual(fitted, data, grid)
         row.update(_summary("train", train))
         if test is not None:
-            row.update(_summary("test", _residual(fitted, test, fit_kwargs.get("grid", False))))
+            row.update(_summary("test", _residual(fitted, test, grid)))
         if folds is not None:
             row["cv_rmse"] = _cv_rmse(params, model, bases, data, folds, fit_kwargs)
         n, p = train.size, fitted.diagnostics["n_free"]
@@ -350,7 +347,7 @@ def _is_factory(obj):
 def _check_grid(grid, model, bases):
     if not isinstance(grid, dict) or not grid or not all(
             isinstance(v, (list, tuple, range)) and len(v) for v in grid.values()):
-        raise ParameterError("The 'grid' parameter of select must be a non-empty dict of parameter "
+        raise ParameterError("The 'candidates' parameter of select must be a non-empty dict of parameter "
                              f"name -> non-empty list of values. Got {grid!r} instead.")
     accepted = set()
     for obj in (model, bases):
@@ -359,7 +356,7 @@ def _check_grid(grid, model, bases):
     unused = [p for p in grid if p not in accepted]
     if unused:
         raise ParameterError(
-            f"The 'grid' parameter of select names {unused}, which neither 'model' nor 'bases' "
+            f"The 'candidates' parameter of select names {unused}, which neither 'model' nor 'bases' "
             "accepts. Pass callables taking these parameters, e.g. bases=lambda degree: "
             "Polynomial(degree).")
     return {k: list(v) for k, v in grid.items()}
