@@ -135,12 +135,10 @@ def solve_lstsq(system, C=None, d=None, weights=None, penalty=None, penalty_matr
         Force a path (mainly for tests); "auto" picks as described in the module docstring.
     """
     reduction = null_space(C, d, system.n_columns, _n_rhs(system))
-    if system.n_columns == reduction[2]:
-        return Solution(reduction[0], 0, 1.0, 0, reduction[2], "constraints",
-                        _data_rss(system, reduction[0], weights), system.n_rows)
     if weights is not None:
         weights = np.asarray(weights, dtype=float)
-    if penalty is None and (method == "qr" or (method == "auto" and system.n_rows * system.n_columns <= QR_LIMIT)):
+    qr = method == "qr" or (method == "auto" and system.n_rows * system.n_columns <= QR_LIMIT)
+    if penalty is None and qr and reduction[2] < system.n_columns:  # (constraints fixing all: _summed)
         return _qr(system, reduction, weights, max_condition)
     G, h, bb = normal_equations(system, weights)
     rows = None
@@ -169,16 +167,18 @@ def solve_normal(system, G, h, bb, C=None, d=None, penalty=None, max_condition=M
     Solution's ``rss`` is None where the normal equations cannot give it reliably.
     """
     reduction = null_space(C, d, G.shape[0], h.shape[1])
-    if G.shape[0] == reduction[2]:
-        return Solution(reduction[0], 0, 1.0, 0, reduction[2], "constraints",
-                        _normal_rss(G, h, bb, reduction[0]), system.n_rows)
     P = None if penalty is None else penalty_matrix(system.blocks, system.n_columns)
     return _summed(system, G, h, bb, reduction, penalty, P, max_condition, getattr(system, "n_data_rows", None),
                    refine)
 
 
 def _summed(system, G, h, bb, reduction, penalty, P, max_condition, n_data, gradient, rows=None, data_rss=None):
-    """The summed normal equations solved, penalized (:func:`solve_penalized`) or not (:func:`_cholesky`)."""
+    """The summed normal equations solved, penalized (:func:`solve_penalized`) or not (:func:`_cholesky`);
+    where the constraints fix every coefficient, their solution (``data_rss(coef)``: its rss from the rows)."""
+    coef, n_constraints = reduction[0], reduction[2]
+    if n_constraints == G.shape[0]:
+        rss = data_rss(coef) if data_rss is not None else _normal_rss(G, h, bb, coef)
+        return Solution(coef, 0, 1.0, 0, n_constraints, "constraints", rss, system.n_rows)
     if penalty is not None:
         return solve_penalized(system, G, h, bb, *reduction, penalty, P, max_condition, n_data, data_rss)
     return _cholesky(system, G, h, bb, reduction, min(max_condition, NORMAL_LIMIT), gradient, rows)
