@@ -54,6 +54,7 @@ from ..learn._select import cross_validated
 from ..learn.tensor import ErrorStats, GridFactor, predict_tensor, solve_tensor_normal, tensor_normal_equations
 from ..learn.solvers.streamed import tensor_gradient
 from ..learn.tensor._grid import solve_grid
+from ..learn.tensor._solve import _grid_as_scattered
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
 from .learner import _spline_basis, fit_data
@@ -178,24 +179,29 @@ class SizeSweep:
             kept -= old.nbytes()
         return side
 
-    def _design(self, side, direction, part, dense=False):
-        """The side's design matrix at the flattened points of ``part`` ("all", ("fold", f) or
-        ("train", f)), sparse or dense (grids: rows repeated).  The sparse matrices of all points
-        and of each fold are kept (together twice the sparse design), and the dense ones of the
-        folds while they are small; the rest is cut when needed."""
+    def _designs(self, side_s, side_t, part, dense=False):
+        """The two sides' design matrices at the flattened points of ``part`` ("all", ("fold", f) or
+        ("train", f)), the one in t dense if ``dense``.  A grid's rows of all points are those of
+        the tensor solver's flattening (:func:`~funcnets.learn.tensor._solve._grid_as_scattered`)."""
+        if self.data.layout == "grid" and not all(("all", False) in side.parts for side in (side_s, side_t)):
+            Bs, Bt, _, _ = _grid_as_scattered(side_s.B, side_t.B, self.data.values,
+                                              self._w.reshape(self.data.values.shape[:2]))
+            side_s.parts["all", False], side_t.parts["all", False] = Bs, Bt
+        return self._design(side_s, part), self._design(side_t, part, dense)
+
+    def _design(self, side, part, dense=False):
+        """The side's design matrix at the flattened points of ``part``, sparse or dense.  The sparse
+        matrices of all points and of each fold are kept (together twice the sparse design), and the
+        dense ones of the folds while they are small; the rest is cut when needed."""
         key = (part, dense)
         if key in side.parts:
             return side.parts[key]
         if dense:
-            B = self._design(side, direction, part).toarray()
-        elif part == "all" and self.data.layout == "scattered":
+            B = self._design(side, part).toarray()
+        elif part == "all":  # scattered points (a grid's rows are made by _designs)
             B = side.B
-        elif part == "all":
-            n_s, n_t = self.data.values.shape[:2]
-            index = np.repeat(np.arange(n_s), n_t) if direction == "s" else np.tile(np.arange(n_t), n_s)
-            B = sp.csr_array(side.B)[index]
         else:
-            B = self._design(side, direction, "all")[self._rows[part]]
+            B = self._design(side, "all")[self._rows[part]]
         if part == "all" or (part[0] == "fold" and (not dense or B.size <= _KEEP_DENSE)):
             side.parts[key] = B
         return B
@@ -276,8 +282,7 @@ class SizeSweep:
         (:func:`~funcnets.learn.solvers.streamed.tensor_gradient`)."""
         C = c.reshape(side_s.n_basis, side_t.n_basis, -1)
         r = self._part(self.flat.values, part) - self._predict(side_s, side_t, C, part)
-        Bs, Bt = self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True)
-        return tensor_gradient(Bs, Bt, r, self._part(self._w, part))
+        return tensor_gradient(*self._designs(side_s, side_t, part, dense=True), r, self._part(self._w, part))
 
     def _cell(self, M, N, degree, side_s, side_t, C, residual):
         """The :class:`Cell` of coefficients ``C`` and the ``residual`` (n, d) at the data (summed in place)."""
@@ -324,12 +329,12 @@ class SizeSweep:
         return self._normals[key]
 
     def _normal(self, side_s, side_t, part):
-        return tensor_normal_equations(self._design(side_s, "s", part), self._design(side_t, "t", part),
-                                       self._part(self.flat.values, part), self._part(self._w, part))
+        return tensor_normal_equations(*self._designs(side_s, side_t, part), self._part(self.flat.values, part),
+                                       self._part(self._w, part))
 
     def _predict(self, side_s, side_t, C, part):
         """``sum_ij C_ij Bs[r, i] Bt[r, j]`` at the flattened points of ``part``: (n, d)."""
-        return predict_tensor(self._design(side_s, "s", part), self._design(side_t, "t", part, dense=True), C)
+        return predict_tensor(*self._designs(side_s, side_t, part, dense=True), C)
 
 
 class _FoldSystems:
