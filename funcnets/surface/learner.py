@@ -58,8 +58,8 @@ from ..learn.solvers.system import coverage_counts, covered, smoothing_diagnosti
 from .bspline_surface import BSplineSurface
 from .knots import resolve_knots
 from .fit_check import check_fit_to_points
-from .problem import (FOOT_POINT_METHODS, check_enough, check_roughness, check_shape, check_smoothing, curve_constraints,
-                      knot_specs, prepare_data)
+from .problem import (FOOT_POINT_METHODS, SurfaceData, check_enough, check_roughness, check_shape, check_smoothing,
+                      curve_constraints, knot_specs, prepare_data)
 from .. import bases, models
 from ..simplify import simplify
 
@@ -263,8 +263,9 @@ def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=Non
 
 def fit_in_memory(points, params=None, size=None, degree=3, knots="uniform", weights=None, *,
                   smoothing=None, roughness="auto", curves=None, iterations=4):
-    """:func:`funcnets.surface.fit_surface` on points in memory: checked once, fitted, checked against them."""
-    data = prepare_data(points, params, weights)
+    """:func:`funcnets.surface.fit_surface` on points in memory: checked once (``points`` a
+    :class:`~funcnets.surface.problem.SurfaceData`: checked already), fitted, checked against them."""
+    data = points if isinstance(points, SurfaceData) else prepare_data(points, params, weights)
     surf, data = fit_data(data, size, degree, knots, iterations, check_smoothing(smoothing), curves,
                           check_roughness(roughness))
     check_fit_to_points(surf, data.values, data.weights)

@@ -51,8 +51,7 @@ from .._blas import blas_threads
 from .._progress import progress as progress_bar
 from ..errors import FuncNetError, ParameterError
 from ..learn import kfold_labels, nearly_best
-from .fit_check import check_fit_to_points
-from .learner import fit_data
+from .learner import fit_in_memory
 from .problem import SurfaceData, check_roughness, check_smoothing, prepare_data
 from .bspline_surface import BSplineSurface, _degree_pair
 from .sweep import SizeSweep
@@ -186,8 +185,7 @@ def select_surface(points, params=None, sizes=range(4, 9), degrees=3, knots="uni
             "No size could be fitted: " + "; ".join(f"{k}: {v}" for k, v in list(failures.items())[:3])
             + ". Choose smaller sizes or give more points."
         )
-    surface, _ = fit_data(data, best[:2], best[2], knots, smoothing=smoothing, roughness=roughness)
-    check_fit_to_points(surface, data.values, data.weights)
+    surface = fit_in_memory(data, size=best[:2], degree=best[2], knots=knots, smoothing=smoothing, roughness=roughness)
     return SurfaceSelection(sizes_s, sizes_t, degrees, tables, criterion, best, surface, failures)
 
 
