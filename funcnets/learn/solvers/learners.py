@@ -103,7 +103,16 @@ class Learner(abc.ABC):
         return f"{type(self).__name__}()"
 
 
-class TensorBlockLeastSquares(Learner):
+class _FormLearner(Learner):
+    """A learner of the model's linear form: :func:`fit_form`, on the block's structure or not."""
+
+    structured = False
+
+    def fit(self, problem, source=None):
+        return fit_form(problem, source, self.structured)
+
+
+class TensorBlockLeastSquares(_FormLearner):
     """A single tensor-product block by least squares, never forming its ``n x (M N)`` design.
 
     Matches least squares on a model whose linear form is one block
@@ -112,13 +121,10 @@ class TensorBlockLeastSquares(Learner):
     """
 
     name = "tensor_block"
-    thin_plate = True
+    thin_plate = structured = True
 
     def matches(self, problem):
         return problem.method == "lstsq" and problem.tensor is not None
-
-    def fit(self, problem, source=None):
-        return fit_form(problem, source, structured=True)
 
     @staticmethod
     def solve(problem, data, weights=None, design=None, constraints=None):
@@ -135,7 +141,7 @@ class TensorBlockLeastSquares(Learner):
                                  problem.penalty, constraints, problem.energy)
 
 
-class LinearProgram(Learner):
+class LinearProgram(_FormLearner):
     """Minimax (Chebyshev) or least absolute deviations, by linear programming.
 
     Matches ``method="minimax"`` or ``"l1"`` on any linear form; the rows are
@@ -148,9 +154,6 @@ class LinearProgram(Learner):
     def matches(self, problem):
         return problem.method in ("minimax", "l1")
 
-    def fit(self, problem, source=None):
-        return fit_form(problem, source, structured=False)
-
     def refuse_streamed(self, problem):
         raise ParameterError(
             f"The 'method' parameter of fit must be 'lstsq' for streamed data (minimax and L1 are "
@@ -158,7 +161,7 @@ class LinearProgram(Learner):
             "into memory for those.")
 
 
-class GeneralLeastSquares(Learner):
+class GeneralLeastSquares(_FormLearner):
     """Constrained, optionally penalized least squares on the rows of any linear form.
 
     Matches every least-squares problem (the last learner tried); an output
@@ -169,9 +172,6 @@ class GeneralLeastSquares(Learner):
 
     def matches(self, problem):
         return problem.method == "lstsq"
-
-    def fit(self, problem, source=None):
-        return fit_form(problem, source, structured=False)
 
 
 def fit_form(problem, source, structured):
@@ -232,9 +232,18 @@ class InMemory:
         return covered(self.form, counts, self._solve_structured if structured else self._solve_rows, structured)
 
     def _solve_rows(self):
-        problem, form, data = self.problem, self.form, self.data
-        resolve_gauge(form, ArraySource(data, chunk_rows=max(self.n_samples, 1)))  # one chunk
-        return _solve_rows(form, data, problem.method, problem.penalty, self.weights, problem.max_condition)
+        """The general solve on the assembled rows: least squares (QR, penalized) or a linear program."""
+        problem, form, data, weights = self.problem, self.form, self.data, self.weights
+        resolve_gauge(form, self._one_chunk())
+        system = FormSystem(form, data)
+        row_weights = None if weights is None else np.tile(weights, len(form.spec.outputs))
+        homogeneous = form.n_columns > 0 and form.rhs_is_zero(data)  # nothing to learn: z = 2 on z = 2 fits
+        C, d = fix_gauge(form, *form.constraint_system(data, weights), system, row_weights, homogeneous,
+                         shuffled_outputs(form, data) if homogeneous else None)
+        if problem.method != "lstsq":
+            return solve_lp(*system.full(), C, d, row_weights, problem.method, form.spec.name)
+        P = penalty_matrix(form.blocks, form.n_columns) if problem.penalty is not None else None
+        return solve_lstsq(system, C, d, row_weights, problem.penalty, P, problem.max_condition)
 
     def _solve_structured(self):
         """The block's own dispatch (it falls back to QR where that can help)."""
@@ -249,8 +258,10 @@ class InMemory:
         if form.tensor is not None:
             return solution.errors or form.tensor.errors(form, coef, self.data, self.grid,
                                                          design=self.design)
-        errors, _ = error_pass(form, coef, self.vector, ArraySource(self.data, chunk_rows=max(self.n_samples, 1)))
-        return summarize_errors(form, errors)
+        return summarize_errors(form, error_pass(form, coef, self.vector, self._one_chunk())[0])
+
+    def _one_chunk(self):
+        return ArraySource(self.data, chunk_rows=max(self.n_samples, 1))
 
 
 def _refinable(form, coef, data):
@@ -258,17 +269,3 @@ def _refinable(form, coef, data):
     if coef.shape[1] != 1 or not any(o.transform is not None for o in form.outputs):
         return False
     return form.n_rows(data) * form.n_columns <= REFINE_LIMIT
-
-
-def _solve_rows(form, data, method, penalty, weights, max_condition):
-    """The general solve on the assembled rows: least squares (QR, penalized) or a linear program."""
-    system = FormSystem(form, data)
-    row_weights = None if weights is None else np.tile(weights, len(form.spec.outputs))
-    homogeneous = form.n_columns > 0 and form.rhs_is_zero(data)  # nothing to learn: z = 2 on z = 2 fits
-    C, d = fix_gauge(form, *form.constraint_system(data, weights), system, row_weights, homogeneous,
-                     shuffled_outputs(form, data) if homogeneous else None)
-    if method != "lstsq":
-        A, b = system.full()
-        return solve_lp(A, b, C, d, row_weights, method, form.spec.name)
-    P = penalty_matrix(form.blocks, form.n_columns) if penalty is not None else None
-    return solve_lstsq(system, C, d, row_weights, penalty, P, max_condition)

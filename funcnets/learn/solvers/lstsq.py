@@ -95,23 +95,14 @@ class MatrixSystem:
 def normal_equations(system, weights=None):
     """Accumulate ``G = A^T W A``, ``h = A^T W b`` and ``bb = diag(b^T W b)`` over row chunks."""
     p = system.n_columns
-    G, h, bb = np.zeros((p, p)), None, None
+    G, h, bb = np.zeros((p, p)), 0.0, 0.0
     for rows, A, b in system.chunks():
+        Aw, bw = A, b
         if weights is not None:
-            w = weights[rows]
-            Aw = (A.multiply(w[:, None]).tocsr() if sp.issparse(A) else A * w[:, None])
-            bw = b * w[:, None]
-        else:
-            Aw, bw = A, b
-        if sp.issparse(A):
-            G += (Aw.T @ A).toarray()
-            hc = np.asarray(Aw.T @ b)
-        else:
-            G += Aw.T @ A
-            hc = Aw.T @ b
-        h = hc if h is None else h + hc
-        bbc = np.einsum("ij,ij->j", bw, b)
-        bb = bbc if bb is None else bb + bbc
+            w = weights[rows][:, None]
+            Aw, bw = (A.multiply(w).tocsr() if sp.issparse(A) else A * w), b * w
+        G += dense(Aw.T @ A)
+        h, bb = h + np.asarray(Aw.T @ b), bb + np.einsum("ij,ij->j", bw, b)
     return G, h, bb
 
 

@@ -53,7 +53,7 @@ class DaskSource(ChunkSource):
 
     def chunks(self):
         for block in self.blocks:
-            yield self._compute(block)
+            yield block.compute() if self.client is None else self.client.compute(block).result()
 
     def reduce(self, func, desc="pass"):
         """The sum of ``func(block)`` over the blocks: one task per block, a tree of additions.
@@ -87,11 +87,6 @@ class DaskSource(ChunkSource):
         if persist:
             blocks = list(self.client.persist(blocks) if self.client is not None else dask.persist(*blocks))
         return DaskSource(None, client=self.client, blocks=blocks)
-
-    def _compute(self, value):
-        if self.client is not None:
-            return self.client.compute(value).result()
-        return value.compute()
 
 
 def _tree(parts, add):
