@@ -1125,6 +1125,25 @@ def _(tmp_path):
     fn.fit(henon_spec(), chunks, bases=fn.bases.Polynomial(2), weights=[w[:25], w[26:]])
 
 
+@case("fit, streamed: memory-mapped arrays of different lengths", fn.DataError,
+      "Streamed arrays must share their first axis (one row per sample). Got shapes {'a': (50,), 'b': (49,),")
+def _(tmp_path):
+    data = henon_data()
+    for k, v in data.items():
+        np.save(tmp_path / f"{k}.npy", v[:49] if k == "b" else v)
+    mapped = {k: np.load(tmp_path / f"{k}.npy", mmap_mode="r") for k in data}
+    fn.fit(henon_spec(), mapped, bases=fn.bases.Polynomial(2))
+
+
+@case("fit, dask: arrays of different lengths", fn.DataError,
+      "Streamed arrays must share their first axis (one row per sample). Got shapes {'a': (50,), 'b': (49,),")
+def _(tmp_path):
+    da = pytest.importorskip("dask.array")
+    data = henon_data()
+    fn.fit(henon_spec(), {k: da.from_array(v[:49] if k == "b" else v, chunks=25) for k, v in data.items()},
+           bases=fn.bases.Polynomial(2))
+
+
 @case("fit: training values beyond a B-spline's given domain", fn.DataError,
       "is defined on [0, 1] but the training values reach [-0.99")
 def _(tmp_path):

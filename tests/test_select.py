@@ -132,3 +132,15 @@ def test_select_passes_grid_true_to_fit_and_scores_every_grid_point_in_its_order
     flat = {"s": np.repeat(s, len(t)), "t": np.tile(t, len(s)), "P": Z.ravel()}  # scattered points
     old = select(model, flat, bases=lambda n: BSpline(n + 1), grid={"n": [3, 4]}, progress=False)
     assert [row["n"] for row in old.table] == [3, 4] and all(row["error"] is None for row in old.table)
+
+
+def test_a_candidate_that_cannot_be_fitted_has_the_columns_of_a_fitted_one_in_their_order():
+    """A failed candidate's row holds NaN in every column a fitted row has, in the same order (the
+    table's columns are its first row's), and the reason in ``error``."""
+    train, test = _separable_data(30, 0), _separable_data(30, 1)
+    sel = select(_separable, train, {"degree": [7, 2]}, bases=lambda degree: Polynomial(degree), test=test,
+                 cv=3, progress=False)
+    failed, fitted = sel.table
+    assert list(failed) == list(fitted) and failed["error"] and fitted["error"] is None
+    assert all(np.isnan(failed[c]) for c in failed if c.endswith(("rmse", "mae", "max")) or c == "mdl")
+    assert sel.columns == list(fitted) and sel.best == {"degree": 2}

@@ -246,13 +246,11 @@ def _evaluate(params, model, bases, data, test, folds, fit_kwargs):
         row["mdl"] = 0.5 * n * math.log(max(rss / n, 1e-300)) + 0.5 * p * math.log(n)
         row["n_free"] = p
         row["error"] = None
-    except FuncNetError as err:
-        row.update({"train_rmse": math.nan, "train_mae": math.nan, "train_max": math.nan, "mdl": math.nan,
-                    "n_free": None, "error": f"{type(err).__name__}: {str(err).split('. ')[0]}"})
-        if test is not None:
-            row.update({"test_rmse": math.nan, "test_mae": math.nan, "test_max": math.nan})
-        if folds is not None:
-            row["cv_rmse"] = math.nan
+    except FuncNetError as err:  # the columns of a fitted row, in its order, NaN
+        parts = ("train",) + (("test",) if test is not None else ())
+        row.update(dict.fromkeys([f"{part}_{k}" for part in parts for k in ("rmse", "mae", "max")], math.nan))
+        row.update(dict.fromkeys(["cv_rmse"] if folds is not None else [], math.nan), mdl=math.nan, n_free=None,
+                   error=f"{type(err).__name__}: {str(err).split('. ')[0]}")
     return row
 
 

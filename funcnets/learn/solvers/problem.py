@@ -150,10 +150,7 @@ def check_problem(network, data, bases, method="lstsq", penalty=None, constraint
 def with_uniqueness(model):
     """Steps 3 and 4 for a plain Network: its :func:`~funcnets.simplify.simplify` result
     (the simplified network and its uniqueness constraints); other models as they are."""
-    if not isinstance(model, Network):
-        return model
-
-    return simplify(model)
+    return simplify(model) if isinstance(model, Network) else model
 
 
 def check_smoothing_weight(weight, name="penalty", owner="fit"):
@@ -173,9 +170,7 @@ def check_smoothing_weight(weight, name="penalty", owner="fit"):
 def check_penalty(penalty, method):
     """``penalty=`` of fit: :func:`check_smoothing_weight`, least squares only."""
     penalty = check_smoothing_weight(penalty)
-    if penalty is None:
-        return None
-    if method != "lstsq":
+    if penalty is not None and method != "lstsq":
         raise ParameterError(
             f"The 'penalty' parameter of fit must be None with method={method!r} (penalties apply "
             f"to least squares only). Got {penalty!r} instead.")
@@ -255,9 +250,5 @@ def _check_grid(spec, arrays, tensor):
 
 def check_sample_weights(weights, data, spec, grid):
     """One weight per sample (``(n_s, n_t)`` on a grid), by :func:`funcnets._validation.check_weights`."""
-    if grid:
-        s, t = [n for n in spec.inputs][:2]
-        shape = (len(data[s]), len(data[t]))
-    else:
-        shape = (len(data[spec.inputs[0]]),)
+    shape = tuple(len(data[name]) for name in spec.inputs[:2 if grid else 1])
     return check_weights(weights, shape, "fit")

@@ -148,8 +148,6 @@ class Passes:
         tell the gauge from what these data happen to leave free.
         """
         form = self.form
-        if form.general_constraints is not None:
-            return
         if not homogeneous:
             N = free_directions(G)
             if rank(form.constraint_system(None)[0] @ N) >= N.shape[1]:
@@ -281,7 +279,8 @@ class ChunkJob:
         out = Sums(counts=coverage_counts(self.form, _data(chunk)) if self.coverage else Sums())
         if self.tensor_path:
             values = chunk[self.output] if self.shift is None else self.shift.remove(chunk[self.output])
-            out["normal"] = self._tensor_sums(chunk, values)
+            Bs, Bt = self.form.tensor.design(self.form, chunk).scattered  # the block's TensorNormal
+            out["normal"] = tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
             return out
         system, weights = _form_system(self.form, chunk)
         out["G"], out["h"], out["bb"] = normal_equations(system, weights)
@@ -337,11 +336,6 @@ class ChunkJob:
             return tensor_gradient(Bs, Bt, residual, chunk.get(WEIGHTS))
         system, weights = _form_system(self.form, chunk)
         return _gradient(system, coef, weights)
-
-    def _tensor_sums(self, chunk, values):
-        """The block's :class:`~funcnets.learn.tensor.TensorNormal` of ``values`` on the chunk's points."""
-        Bs, Bt = self.form.tensor.design(self.form, chunk).scattered
-        return tensor_normal_equations(Bs, Bt, values, chunk.get(WEIGHTS))
 
 
 def tensor_gradient(Bs, Bt, residual, weights=None):

@@ -76,11 +76,9 @@ def expand_grid(data, weights, inputs, output):
     """Grid data (``{s: (n_s,), t: (n_t,), output: (n_s, n_t, ...)}``, ``inputs = (s, t)``) as
     scattered points in row-major order, the weights ``(n_s, n_t)`` flattened alike: the one
     flattening of a grid (dict data here, :meth:`funcnets.surface.problem.SurfaceData.scattered`)."""
-    s, t = inputs
-    out = output
+    (s, t), z = inputs, data[output]
     S, T = np.meshgrid(data[s], data[t], indexing="ij")
-    z = data[out]
-    flat = {s: S.ravel(), t: T.ravel(), out: z.reshape(S.size, *z.shape[2:])}
+    flat = {s: S.ravel(), t: T.ravel(), output: z.reshape(S.size, *z.shape[2:])}
     return flat, None if weights is None else weights.ravel()
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from ...errors import DataError, ParameterError
 from .blocks import DaskSource, is_dask
-from .protocol import WEIGHTS, ChunkSource, float_array
+from .protocol import WEIGHTS, ChunkSource, aligned_rows, float_array
 
 __all__ = ["CHUNK_ROWS", "is_streamed", "as_source", "ArraySource", "IterableSource"]
 
@@ -75,12 +75,7 @@ class ArraySource(ChunkSource):
         self.columns = dict(columns)
         if weights is not None:
             self.columns[WEIGHTS] = weights
-        lengths = {k: np.shape(v)[0] if np.ndim(v) else None for k, v in self.columns.items()}
-        if len(set(lengths.values())) != 1 or None in lengths.values():
-            shapes = {k: np.shape(v) for k, v in self.columns.items()}
-            raise DataError(f"Streamed arrays must share their first axis (one row per sample). "
-                            f"Got shapes {shapes}.")
-        self.n_rows = next(iter(lengths.values()))
+        self.n_rows = aligned_rows(self.columns)
         self.chunk_rows = int(chunk_rows or CHUNK_ROWS)
         self.n_chunks = max(1, -(-self.n_rows // self.chunk_rows))
 

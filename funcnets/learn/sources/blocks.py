@@ -13,7 +13,7 @@ import numpy as np
 
 from ..._progress import progress
 from ...errors import DataError, ParameterError
-from .protocol import WEIGHTS, ChunkSource, is_dask
+from .protocol import WEIGHTS, ChunkSource, aligned_rows, is_dask
 
 __all__ = ["DaskSource", "require_dask", "is_dask", "npy_array"]
 
@@ -182,13 +182,10 @@ def _aligned_blocks(columns, weights, chunk_rows):
     if lead is None:
         raise DataError("A DaskSource needs at least one dask array.")
     rows = int(chunk_rows) if chunk_rows else lead.chunks[0]
+    aligned_rows(columns)
     arrays = {}
     for name, value in columns.items():
         arr = value if is_dask(value) else da.from_array(np.asarray(value, dtype=float))
-        if arr.ndim == 0 or arr.shape[0] != lead.shape[0]:
-            shapes = {k: np.shape(v) for k, v in columns.items()}
-            raise DataError(f"Streamed arrays must share their first axis (one row per sample). "
-                            f"Got shapes {shapes}.")
         arrays[name] = arr.rechunk((rows,) + (-1,) * (arr.ndim - 1))
     names = list(arrays)
     delayed = [arrays[n].to_delayed().ravel() for n in names]

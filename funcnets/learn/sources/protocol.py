@@ -24,7 +24,7 @@ from ..._validation import WeightTally, is_complex
 from ...errors import DataError
 from ..tensor import ErrorStats
 
-__all__ = ["ChunkSource", "WEIGHTS", "is_dask", "float_array", "chunk_weights", "Sums", "Range", "StreamErrors"]
+__all__ = ["ChunkSource", "WEIGHTS", "is_dask", "float_array", "aligned_rows", "chunk_weights", "Sums", "Range", "StreamErrors"]
 
 #: The key under which a chunk carries its samples' weights.
 WEIGHTS = "(weights)"
@@ -47,6 +47,15 @@ def float_array(value, name, copy=True):
     except (TypeError, ValueError) as err:
         raise DataError(f"The data entry '{name}' must be a numeric array of equal-length rows "
                         f"({err}).") from None
+
+
+def aligned_rows(columns):
+    """The number of rows that the arrays of ``columns`` (numpy or dask) share, else a DataError."""
+    lengths = {np.shape(v)[0] if np.ndim(v) else None for v in columns.values()}
+    if len(lengths) != 1 or None in lengths:
+        shapes = {k: np.shape(v) for k, v in columns.items()}
+        raise DataError(f"Streamed arrays must share their first axis (one row per sample). Got shapes {shapes}.")
+    return lengths.pop()
 
 
 def chunk_weights(chunk, n, owner, per):
