@@ -1677,6 +1677,20 @@ def _(tmp_path):
     select_henon(grid={"degre": [1, 2]})
 
 
+@case("select: cross-validation of gridded data", fn.ParameterError,
+      "The 'cv' parameter of select must be None for gridded data (grid=True). Got 3 instead.")
+def _(tmp_path):
+    u = np.linspace(0, 1, 8)
+    fn.select(lambda n: fn.models.tensor_product_surface(n, n), {"s": u, "t": u, "P": np.outer(u, u)}, {"n": [3]},
+              bases=lambda n: fn.bases.BSpline(n + 1), grid=True, cv=3, progress=False)
+
+
+@case("select: an empty grid of candidates", fn.ParameterError,
+      "The 'candidates' parameter of select must be a non-empty dict of parameter name -> non-empty list")
+def _(tmp_path):
+    select_henon(grid={"degree": []})
+
+
 @case("select: unknown criterion", fn.ParameterError,
       "The 'criterion' parameter of select must be one of 'test_rmse'")
 def _(tmp_path):
