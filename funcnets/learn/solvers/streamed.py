@@ -119,13 +119,11 @@ class Passes:
         self.n_samples = int(self.scan["n"])
 
     def solve(self, structured, coverage):
-        job, source, scan, form = self.job, self.source, self.scan, self.form
+        job, scan = self.job, self.scan
         if structured:
-            return solve_block(job, source, self.problem.max_condition, (scan["output_sum"], scan["weight_sum"]),
+            return solve_block(job, self.source, self.problem.max_condition, (scan["output_sum"], scan["weight_sum"]),
                                coverage)
-        job.coverage = coverage
-        sums = source.reduce(job.normal, desc=f"{form.spec.name}: normal equations")
-        return covered(form, _counts(sums, coverage), functools.partial(self._solve_normal, sums), structured)
+        return _normal_pass(job, self.source, coverage, self._solve_normal, structured)
 
     def _solve_normal(self, sums):
         job, source, scan, form = self.job, self.source, self.scan, self.form
@@ -198,16 +196,17 @@ def solve_block(job, source, max_condition, mean=None, coverage=False):
     """
     form, tensor = job.form, job.form.tensor
     job.shift = None if job.penalty is None or mean is None else tensor.shift(form, *mean)
-    job.coverage = coverage
-    sums = source.reduce(_threaded(job.normal), desc=f"{job.label}: normal equations")
     refine = functools.partial(_refinement_pass, job, source)
-    return covered(form, _counts(sums, coverage), lambda: job.solve_tensor(sums["normal"], max_condition, refine),
-                   True)
+    return _normal_pass(job, source, coverage, lambda sums: job.solve_tensor(sums["normal"], max_condition, refine))
 
 
-def _counts(sums, coverage):
-    """The summed span counts of a normal-equations pass as :func:`covered` asks for them (None: no check)."""
-    return (lambda keys: {k: c for k, c in sums["counts"].items() if k in keys}) if coverage else None
+def _normal_pass(job, source, coverage, solve, structured=True):
+    """The normal-equations pass over ``source`` (a tensor block's in threads), then ``solve(sums)``
+    after the check of the summed span counts (``coverage``: :func:`covered`)."""
+    job.coverage = coverage
+    sums = source.reduce(_threaded(job.normal, threads=structured), desc=f"{job.label}: normal equations")
+    counts = (lambda keys: {k: c for k, c in sums["counts"].items() if k in keys}) if coverage else None
+    return covered(job.form, counts, lambda: solve(sums), structured)
 
 
 def _threaded(step, *args, threads=True):
