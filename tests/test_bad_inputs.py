@@ -1685,6 +1685,15 @@ def _(tmp_path):
               bases=lambda n: fn.bases.BSpline(n + 1), grid=True, cv=3, progress=False)
 
 
+@case("select: the candidates given twice, also by their old name grid=", fn.ParameterError,
+      "select takes its grid of candidates once: as 'candidates' (its third argument) or by the old name 'grid='.")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    fn.select(henon_network(), henon_data(), {"degree": [1]}, bases=lambda degree: Polynomial(degree),
+              grid={"degree": [2]}, progress=False)
+
+
 @case("select: an empty grid of candidates", fn.ParameterError,
       "The 'candidates' parameter of select must be a non-empty dict of parameter name -> non-empty list")
 def _(tmp_path):

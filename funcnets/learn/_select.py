@@ -184,7 +184,10 @@ def select(model, data, candidates=None, *, bases, test=None, cv=None, criterion
         Passed to :func:`fit` (``method``, ``penalty``, ``constraints``,
         ``grid=True`` for gridded data, ...).
     """
-    if candidates is None and isinstance(fit_kwargs.get("grid"), dict):  # the old keyword name
+    if isinstance(fit_kwargs.get("grid"), dict):  # the candidates by their old keyword name
+        if candidates is not None:
+            raise ParameterError("select takes its grid of candidates once: as 'candidates' (its third "
+                                 "argument) or by the old name 'grid='. Got both.")
         candidates = fit_kwargs.pop("grid")
     candidates = _check_grid(candidates, model, bases)
     criterion = _check_criterion(criterion, test, cv)
