@@ -1125,6 +1125,25 @@ def _(tmp_path):
     fn.fit(henon_spec(), chunks, bases=fn.bases.Polynomial(2), weights=[w[:25], w[26:]])
 
 
+@case("fit, streamed: memory-mapped arrays of different lengths", fn.DataError,
+      "Streamed arrays must share their first axis (one row per sample). Got shapes {'a': (50,), 'b': (49,),")
+def _(tmp_path):
+    data = henon_data()
+    for k, v in data.items():
+        np.save(tmp_path / f"{k}.npy", v[:49] if k == "b" else v)
+    mapped = {k: np.load(tmp_path / f"{k}.npy", mmap_mode="r") for k in data}
+    fn.fit(henon_spec(), mapped, bases=fn.bases.Polynomial(2))
+
+
+@case("fit, dask: arrays of different lengths", fn.DataError,
+      "Streamed arrays must share their first axis (one row per sample). Got shapes {'a': (50,), 'b': (49,),")
+def _(tmp_path):
+    da = pytest.importorskip("dask.array")
+    data = henon_data()
+    fn.fit(henon_spec(), {k: da.from_array(v[:49] if k == "b" else v, chunks=25) for k, v in data.items()},
+           bases=fn.bases.Polynomial(2))
+
+
 @case("fit: training values beyond a B-spline's given domain", fn.DataError,
       "is defined on [0, 1] but the training values reach [-0.99")
 def _(tmp_path):
@@ -1659,9 +1678,32 @@ def _(tmp_path):
 
 
 @case("select: a grid parameter nothing takes", fn.ParameterError,
-      "The 'grid' parameter of select names ['degre'], which neither 'model' nor 'bases' accepts")
+      "The 'candidates' parameter of select names ['degre'], which neither 'model' nor 'bases' accepts")
 def _(tmp_path):
     select_henon(grid={"degre": [1, 2]})
+
+
+@case("select: cross-validation of gridded data", fn.ParameterError,
+      "The 'cv' parameter of select must be None for gridded data (grid=True). Got 3 instead.")
+def _(tmp_path):
+    u = np.linspace(0, 1, 8)
+    fn.select(lambda n: fn.models.tensor_product_surface(n, n), {"s": u, "t": u, "P": np.outer(u, u)}, {"n": [3]},
+              bases=lambda n: fn.bases.BSpline(n + 1), grid=True, cv=3, progress=False)
+
+
+@case("select: the candidates given twice, also by their old name grid=", fn.ParameterError,
+      "select takes its grid of candidates once: as 'candidates' (its third argument) or by the old name 'grid='.")
+def _(tmp_path):
+    from funcnets.bases import Polynomial
+
+    fn.select(henon_network(), henon_data(), {"degree": [1]}, bases=lambda degree: Polynomial(degree),
+              grid={"degree": [2]}, progress=False)
+
+
+@case("select: an empty grid of candidates", fn.ParameterError,
+      "The 'candidates' parameter of select must be a non-empty dict of parameter name -> non-empty list")
+def _(tmp_path):
+    select_henon(grid={"degree": []})
 
 
 @case("select: unknown criterion", fn.ParameterError,
