@@ -15,7 +15,7 @@ Rice (1984) and Gasser, Sroka and Jennen-Steinmetz (1986):
   point left out), divided by ``sqrt(1 + h)`` (``h`` the leverage of the
   point in that local fit); the neighbours come from all the points up to
   :data:`NEIGHBOURHOOD` of them, beyond that from every k-th point (the local
-  fits then span about the same area as at :data:`NEIGHBOURHOOD` points).
+  fits then span about the same area as at :data:`NEIGHBOURHOOD` points), found by :func:`nearest`.
 
 The variance is the median of the squared pseudo-residuals over
 ``0.4549`` (the median of a chi-square with one degree of freedom), per
@@ -37,10 +37,14 @@ Examples
 True
 """
 
+import importlib
+
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["line_noise", "grid_noise", "scattered_noise", "noise_level"]
+from ..bases.bspline_kernels import kernels
+
+__all__ = ["line_noise", "grid_noise", "scattered_noise", "noise_level", "nearest"]
 
 #: The median of a chi-square variable with one degree of freedom.
 CHI2_MEDIAN = 0.45493642311957283
@@ -108,8 +112,7 @@ def scattered_noise(values, s, t):
         return 0.0
     step = -(-n // SAMPLE)
     at = st[::step]
-    _, idx = cKDTree(st, balanced_tree=False, compact_nodes=False).query(at, k + 1)  # quicker to build
-    idx, n = idx[:, 1:], len(at)  # the point itself left out
+    idx, n = nearest(st, at, k + 1)[:, 1:], len(at)  # the point itself left out
     ds, dt = (st[idx, axis] - at[:, axis, None] for axis in (0, 1))  # (n, k) each, centred at the point
     scale = np.maximum(np.maximum(np.abs(ds).max(axis=1), np.abs(dt).max(axis=1)), 1e-300)[:, None]
     ds, dt = ds / scale, dt / scale
@@ -124,6 +127,29 @@ def scattered_noise(values, s, t):
     sol = np.linalg.solve(G, rhs)  # the local fit (n, m, d) and, last, G^-1 e_1 (leverage of (1, 0, ...))
     e = (values[::step] - sol[:, 0, :d]) / np.sqrt(1.0 + sol[:, 0, d])[:, None]
     return _from_pseudo_residuals(e)
+
+
+def nearest(points, at, k):
+    """The indices ``(m, k)`` of the ``k`` rows of ``points`` (n, 2) nearest to each row of ``at`` (m, 2),
+    nearest first (equal distances in either order).
+
+    By the compiled grid search (:mod:`funcnets.surface._neighbours_numba`)
+    where the kernels are on (:func:`~funcnets.bases.bspline_kernels.kernels`):
+    for a few hundred queries it takes a tenth of the time of building a k-d
+    tree; else by scipy's ``cKDTree``.
+
+    >>> import numpy as np
+    >>> pts = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 2.0], [3.0, 3.0]])
+    >>> nearest(pts, np.array([[0.9, 0.1]]), 3).tolist()
+    [[1, 0, 2]]
+    """
+    compiled = kernels()
+    if compiled is None:
+        return cKDTree(points, balanced_tree=False, compact_nodes=False).query(at, k)[1]  # quicker to build
+    idx = np.empty((len(at), k), dtype=np.int64)
+    importlib.import_module("._neighbours_numba", __package__).k_nearest(
+        np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(at, dtype=float), k, idx)
+    return idx
 
 
 def noise_level(data):
