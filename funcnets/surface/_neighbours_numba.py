@@ -17,9 +17,9 @@ from ..bases._bspline_numba import _jit
 
 __all__ = ["k_nearest", "PER_CELL"]
 
-#: Points per grid cell, about: half a neighbourhood of 24, so that one ring of cells round a
-#: query's own usually holds its neighbours.
-PER_CELL = 12
+#: Points per grid cell, about (24 neighbours then lie within two rings of cells round a query's own;
+#: 4 took 0.42 ms for 300 queries among 1e4 points, 12 took 0.58 ms).
+PER_CELL = 4
 
 
 @_jit

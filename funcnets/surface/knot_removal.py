@@ -65,19 +65,25 @@ def insertion_matrix(coarse, fine, degree):
     for x in t:
         extra.remove(x)
     for x in extra:
-        k = int(np.searchsorted(t, x, "right")) - 1
-        step = np.zeros((len(t) - degree, len(t) - degree - 1))
-        i = np.arange(len(t) - degree)
-        keep, mix = i <= k - degree, (i > k - degree) & (i <= k)
-        step[i[keep], i[keep]] = 1.0
-        step[i[i > k], i[i > k] - 1] = 1.0
-        j = i[mix]
-        a = (x - t[j]) / (t[j + degree] - t[j])
-        step[j, j] = a
-        step[j, j - 1] = 1.0 - a
-        T = step @ T
-        t = np.insert(t, k + 1, x)
+        T = _boehm(t, x, degree) @ T
+        t = np.insert(t, int(np.searchsorted(t, x, "right")), x)
     return T
+
+
+def _boehm(t, x, degree):
+    """The insertion matrix of the one knot ``x`` into ``t`` (:func:`insertion_matrix` of ``t`` and ``t``
+    with ``x``; the removals of :func:`_greedy` take one knot each, and this is their ``T``)."""
+    k = int(np.searchsorted(t, x, "right")) - 1
+    step = np.zeros((len(t) - degree, len(t) - degree - 1))
+    i = np.arange(len(t) - degree)
+    keep, mix = i <= k - degree, (i > k - degree) & (i <= k)
+    step[i[keep], i[keep]] = 1.0
+    step[i[i > k], i[i > k] - 1] = 1.0
+    j = i[mix]
+    a = (x - t[j]) / (t[j + degree] - t[j])
+    step[j, j] = a
+    step[j, j - 1] = 1.0 - a
+    return step
 
 
 def removable(n_coefficients):
@@ -135,7 +141,7 @@ def _greedy(G, c, knots, degree, fp, target, refine_t):
             return current[0], current[1], fp, removed
         _, cost, axis, x, a = best
         (smaller,) = _without(current[axis], x)
-        T1 = insertion_matrix(smaller, current[axis], degree[axis])
+        T1 = _boehm(smaller, x, degree[axis])
         H, c = _coarser(*_constrain(c, H, a, shape, axis), np.linalg.solve(T1.T @ T1, T1.T).T, shape, axis)
         fp, removed = fp + cost, removed + 1
         current[axis] = smaller
