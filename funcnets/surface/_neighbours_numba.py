@@ -1,21 +1,24 @@
-"""The compiled nearest-neighbour search of :mod:`funcnets.surface.noise` (numba, ``cache=True``).
+"""The compiled neighbours and local fits of :mod:`funcnets.surface.noise` (numba, ``cache=True``).
 
-Imported only by :func:`funcnets.surface.noise.nearest` where the compiled
-kernels are on (:func:`funcnets.bases.bspline_kernels.kernels`), never at
-``import funcnets``.  The points are sorted once into a grid of cells over
+Imported only by :mod:`funcnets.surface.noise` where the compiled kernels are
+on (:func:`funcnets.bases.bspline_kernels.kernels`), never at ``import
+funcnets``.  :func:`k_nearest` sorts the points once into a grid of cells over
 their bounding box (a counting sort, about :data:`PER_CELL` points a cell);
 each query visits the rings of cells around its own, nearest first, and stops
 once no point outside the rings visited can be nearer than its ``k``-th
 nearest so far.  The answer is that of a k-d tree (scipy's ``cKDTree.query``),
 equal distances in either order: the ``k`` nearest points by the Euclidean
-distance, nearest first.
+distance, nearest first.  :func:`local_residuals` fits each sampled point's
+local cubic to those neighbours, as the numpy path of
+:func:`~funcnets.surface.noise.scattered_noise` does for all of them at once
+(the same pseudo-residuals to rounding).
 """
 
 import numpy as np
 
 from ..bases._bspline_numba import _jit
 
-__all__ = ["k_nearest", "PER_CELL"]
+__all__ = ["k_nearest", "local_residuals", "PER_CELL"]
 
 #: Points per grid cell, about (24 neighbours then lie within two rings of cells round a query's own;
 #: 4 took 0.42 ms for 300 queries among 1e4 points, 12 took 0.58 ms).
@@ -97,3 +100,74 @@ def _visit(points, order, lo, hi, x, y, best_d, best_i):
                 best_d[v], best_i[v] = best_d[v - 1], best_i[v - 1]
                 v -= 1
             best_d[v], best_i[v] = d, r
+
+
+@_jit
+def local_residuals(points, values, step, idx, e):
+    """The pseudo-residual of each point ``q * step`` (``e`` (m, d)) from the local cubic fitted to its
+    neighbours ``idx[q]`` (m, k): the point's value less the fit at it, over ``sqrt(1 + h)``, ``h`` its
+    leverage -- :func:`funcnets.surface.noise.scattered_noise`'s numpy fits, point by point (the 10 x 10
+    normal equations by Cholesky, where numpy takes LU: the same to rounding)."""
+    m, k = idx.shape
+    d = values.shape[1]
+    A, G, b = np.empty((10, k)), np.empty((10, 10)), np.empty((10, d + 1))
+    for q in range(m):
+        x0, y0 = points[q * step, 0], points[q * step, 1]
+        scale = 1e-300
+        for u in range(k):
+            scale = max(scale, abs(points[idx[q, u], 0] - x0), abs(points[idx[q, u], 1] - y0))
+        for u in range(k):  # the monomials s^a t^b, a + b <= 3, in numpy's order (a, then b)
+            ds, dt = (points[idx[q, u], 0] - x0) / scale, (points[idx[q, u], 1] - y0) / scale
+            ps, pt = (1.0, ds, ds * ds, ds * ds * ds), (1.0, dt, dt * dt, dt * dt * dt)
+            row = 0
+            for a in range(4):
+                for c in range(4 - a):
+                    A[row, u] = ps[a] * pt[c]
+                    row += 1
+        trace = 0.0
+        for i in range(10):
+            for j in range(i + 1):
+                acc = 0.0
+                for u in range(k):
+                    acc += A[i, u] * A[j, u]
+                G[i, j] = acc
+            trace += G[i, i]
+            for c in range(d):
+                acc = 0.0
+                for u in range(k):
+                    acc += A[i, u] * values[idx[q, u], c]
+                b[i, c] = acc
+            b[i, d] = 1.0 if i == 0 else 0.0
+        for i in range(10):
+            G[i, i] += 1e-10 * trace
+        _cholesky_solve(G, b)
+        for c in range(d):
+            e[q, c] = (values[q * step, c] - b[0, c]) / np.sqrt(1.0 + b[0, d])
+
+
+@_jit
+def _cholesky_solve(G, b):
+    """``b := G^-1 b`` for the symmetric positive definite ``G`` (its lower triangle; overwritten by its
+    Cholesky factor)."""
+    n = G.shape[0]
+    for j in range(n):
+        s = G[j, j]
+        for l in range(j):
+            s -= G[j, l] * G[j, l]
+        G[j, j] = np.sqrt(max(s, 1e-300))
+        for i in range(j + 1, n):
+            s = G[i, j]
+            for l in range(j):
+                s -= G[i, l] * G[j, l]
+            G[i, j] = s / G[j, j]
+    for c in range(b.shape[1]):
+        for i in range(n):  # L y = b
+            s = b[i, c]
+            for l in range(i):
+                s -= G[i, l] * b[l, c]
+            b[i, c] = s / G[i, i]
+        for i in range(n - 1, -1, -1):  # L^T x = y
+            s = b[i, c]
+            for l in range(i + 1, n):
+                s -= G[l, i] * b[l, c]
+            b[i, c] = s / G[i, i]

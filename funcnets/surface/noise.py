@@ -15,7 +15,10 @@ Rice (1984) and Gasser, Sroka and Jennen-Steinmetz (1986):
   point left out), divided by ``sqrt(1 + h)`` (``h`` the leverage of the
   point in that local fit); the neighbours come from all the points up to
   :data:`NEIGHBOURHOOD` of them, beyond that from every k-th point (the local
-  fits then span about the same area as at :data:`NEIGHBOURHOOD` points), found by :func:`nearest`.
+  fits then span about the same area as at :data:`NEIGHBOURHOOD` points), found by :func:`nearest`
+  (with the compiled kernels on, the neighbours and the local fits are compiled loops,
+  :mod:`funcnets.surface._neighbours_numba`: a quarter of the time of the k-d tree and the
+  batched numpy fits, the same estimate to rounding).
 
 The variance is the median of the squared pseudo-residuals over
 ``0.4549`` (the median of a chi-square with one degree of freedom), per
@@ -112,7 +115,13 @@ def scattered_noise(values, s, t):
         return 0.0
     step = -(-n // SAMPLE)
     at = st[::step]
-    idx, n = nearest(st, at, k + 1)[:, 1:], len(at)  # the point itself left out
+    idx = nearest(st, at, k + 1)[:, 1:]  # the point itself left out
+    compiled = _compiled()
+    if compiled is not None:  # (the same fits point by point: no (n, m, k) arrays)
+        e = np.empty((len(at), values.shape[1]))
+        compiled.local_residuals(st, np.ascontiguousarray(values, dtype=float), step, idx, e)
+        return _from_pseudo_residuals(e)
+    n = len(at)
     ds, dt = (st[idx, axis] - at[:, axis, None] for axis in (0, 1))  # (n, k) each, centred at the point
     scale = np.maximum(np.maximum(np.abs(ds).max(axis=1), np.abs(dt).max(axis=1)), 1e-300)[:, None]
     ds, dt = ds / scale, dt / scale
@@ -143,13 +152,19 @@ def nearest(points, at, k):
     >>> nearest(pts, np.array([[0.9, 0.1]]), 3).tolist()
     [[1, 0, 2]]
     """
-    compiled = kernels()
+    compiled = _compiled()
     if compiled is None:
         return cKDTree(points, balanced_tree=False, compact_nodes=False).query(at, k)[1]  # quicker to build
     idx = np.empty((len(at), k), dtype=np.int64)
-    importlib.import_module("._neighbours_numba", __package__).k_nearest(
-        np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(at, dtype=float), k, idx)
+    compiled.k_nearest(np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(at, dtype=float), k, idx)
     return idx
+
+
+def _compiled():
+    """The compiled neighbour search and local fits (:mod:`funcnets.surface._neighbours_numba`) where the
+    kernels are on (:func:`~funcnets.bases.bspline_kernels.kernels`: numba installed, ``FUNCNETS_KERNELS``
+    not ``numpy``), else None."""
+    return None if kernels() is None else importlib.import_module("._neighbours_numba", __package__)
 
 
 def noise_level(data):
