@@ -24,7 +24,8 @@ def test_a_front_across_s_gets_knots_in_s_only_and_beats_a_uniform_net_of_its_si
     assert surf.metadata["rms_error"] <= 1e-3 and meta["met"]
     assert surf.size[1] == 4  # linear in t: no t knot gains anything
     assert np.allclose(meta["knots"][0], surf.knots[0]) and np.allclose(meta["knots"][1], surf.knots[1])
-    assert meta["rounds"][-1]["error"] <= 1e-3 < meta["rounds"][0]["error"]
+    chosen = [r for r in meta["rounds"] if r["size"] == list(surf.size)]
+    assert chosen[-1]["error"] <= 1e-3 < meta["rounds"][0]["error"]
     uniform = fit_surface(z[..., None], params=(s, t), size=surf.size)  # the same count, uniform knots
     assert uniform.metadata["rms_error"] > 1e-3  # uniform knots of that count miss the tolerance
 

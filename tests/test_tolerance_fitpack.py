@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline, RectBivariateSpline, SmoothBivariateSpline
 
-from funcnets.surface import fit_surface
+from funcnets.surface import fit_surface, tolerance
 from funcnets.surface.problem import prepare_data
 from funcnets.surface.tolerance_grid import GridRounds, _factor
 from funcnets.surface.tolerance_scattered import PanelKnots
@@ -21,14 +21,18 @@ def franke(x, y):
 
 
 @pytest.mark.parametrize("tol", [0.02, 0.005, 0.001])
-def test_grid_knots_are_those_of_regrid_and_no_more(tol):
+def test_grid_knots_are_those_of_regrid_and_no_more(tol, monkeypatch):
     s, t = np.linspace(0, 1, 80), np.linspace(0, 1, 90)
     S, T = np.meshgrid(s, t, indexing="ij")
     z = np.sin(6 * S) * np.cos(4 * T) + np.tanh(15 * (S + T - 1))
-    surf = fit_surface(z[..., None], params=(s, t), tolerance=tol)
     rbs = RectBivariateSpline(s, t, z, s=tol**2 * z.size)  # FITPACK's fp <= s: the same RMS
+    tx, ty = rbs.get_knots()
+    surf = fit_surface(z[..., None], params=(s, t), tolerance=tol)  # the rule's knots or a uniform net: fewer
+    assert surf.metadata["rms_error"] <= tol and np.prod(surf.size) <= (len(tx) - 4) * (len(ty) - 4)
+    monkeypatch.setattr(tolerance, "_uniform", lambda *args: None)  # the rule alone: FITPACK's knots
+    surf = fit_surface(z[..., None], params=(s, t), tolerance=tol)
     assert surf.metadata["rms_error"] <= tol
-    for ours, theirs in zip(surf.knots, rbs.get_knots()):
+    for ours, theirs in zip(surf.knots, (tx, ty)):
         assert len(ours) <= len(theirs)
         assert np.all(np.isin(np.unique(ours), np.unique(theirs)))  # a prefix of FITPACK's knots: trimmed
 

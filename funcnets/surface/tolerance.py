@@ -128,11 +128,11 @@ from .bspline_surface import BSplineSurface, _degree_pair
 from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
 from .knot_removal import removable, remove_knots
-from .knots import insert_knot, resolve_knots, split_point
+from .knots import insert_knot, resolve_knots, split_point, uniform_knots
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
 from .noise import line_noise, noise_level
-from .tolerance_grid import REDUCIBLE, USEFUL, GridRounds, GridRule
+from .tolerance_grid import REDUCIBLE, USEFUL, GridRounds, GridRule, smallest_uniform
 from .tolerance_scattered import HeldRows, PanelKnots
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
@@ -366,8 +366,10 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     noise = noise_level(data)
     _check_noise(measure, noise)
     U, V = _start_knots(knots, degree, data)
+    started = len(U) > 2 * (p + 1) or len(V) > 2 * (q + 1)  # interior knots given to start from
     cap = _cap(size, degree)
     rounds, best, nplus, fpold, order = [], None, 0, None, []
+    ruled = None  # the rule's best where a uniform net is tried beside it
     method = data.method
     fixed = not refine_positions and method != "plane"  # the parameters stay: FITPACK's rules, set up once
     grid = GridRounds(data, degree) if fixed and data.layout == "grid" else None
@@ -393,9 +395,16 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
             if measure.met(error):
                 # the fewest of the round's knots that still meet it, by refits (knot removal, where it follows,
                 # prices every knot from one pass instead)
-                if len(order) > 1 and not (removes and removable(M * N)):
+                uniform = None  # a grid: the uniform net of fewest coefficients below this round's (if any)
+                if grid is not None and data.weights is None and refine_t and not started:
+                    uniform = _uniform(grid, degree, measure, cap, distinct, rounds, best[1], M * N)
+                if len(order) > 1 and not (removes and removable(M * N)) and not (
+                        uniform is not None and _count(uniform[3], degree) <= _count(last, degree)):  # (trim can't win)
                     best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
                                    method, rounds, grid, held)
+                ruled = best
+                if uniform is not None and _count(uniform[3], degree) < _count(best[3], degree):
+                    best = uniform
                 break
             if method == "plane":  # of this round's parameters (foot points move them)
                 distinct = (np.unique(data.s), np.unique(data.t))
@@ -427,6 +436,11 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     else:  # the learner's fit of the chosen knots, once: its metadata (and errors), as a fit of that size has
         result, data, _ = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
                                      False)
+        if ruled is not None and best is not ruled and not measure.met(_learned_error(result, measure)):
+            # (a uniform net at the edge of the tolerance: the learner's fit misses it by rounding)
+            _, data, error, (U, V) = best = ruled
+            result, data, _ = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
+                                         False)
     result.metadata["tolerance"] = {
         "value": tolerance, "norm": norm, "met": bool(measure.met(error)), "error": error,
         "noise": noise, "knots": [np.asarray(U).tolist(), np.asarray(V).tolist()], "rounds": rounds}
@@ -640,6 +654,49 @@ def _plain_round(data, U, V, degree, held=None):
         held.keep_normal((U, V), None if sol.normal is None else sol.normal.G)
     C = np.asarray(sol.coefficients, dtype=float).reshape(len(U) - degree[0] - 1, len(V) - degree[1] - 1, -1)
     return BSplineSurface._trusted(C, (U, V), degree), getattr(sol, "residual", None)
+
+
+def _uniform(grid, degree, measure, cap, distinct, rounds, data, bound):
+    """The candidate ``(None, data, error, knots)`` of the uniform net of fewest coefficients below ``bound``
+    that meets the tolerance, or None (:func:`~funcnets.surface.tolerance_grid.smallest_uniform`; its tries
+    are rounds marked ``"uniform"``).
+
+    A try's error comes from :meth:`~funcnets.surface.tolerance_grid.GridRounds.energy` (no residual
+    formed), for ``norm="max"`` from the residual of :meth:`~funcnets.surface.tolerance_grid.GridRounds.fit`.
+    A net where the normal equations are not trusted does not meet.  The candidate's surface is left to
+    the learner's final fit (None here).
+    """
+    p, q = degree
+    errors = {}
+
+    def error(M, N):
+        Uu, Vu = uniform_knots(M, p), uniform_knots(N, q)
+        if measure.norm == "max":
+            solved = grid.fit(Uu, Vu)
+            value = None if solved is None else measure.of_residual(solved[1])[0]
+        else:
+            fp = grid.energy(Uu, Vu)
+            value = None if fp is None else fp if measure.norm == "sse" else float(np.sqrt(fp / measure.total))
+        if value is not None:
+            rounds.append({"size": [M, N], "n_coefficients": M * N, "error": value, "uniform": True})
+            errors[M, N] = value
+        return value
+
+    high = (min(cap[0], len(distinct[0])), min(cap[1], len(distinct[1])))
+    net = smallest_uniform(error, measure.tolerance, bound, (p + 1, q + 1), high)
+    return None if net is None else (None, data, errors[net], (uniform_knots(net[0], p), uniform_knots(net[1], q)))
+
+
+def _count(knots, degree):
+    """The coefficients of a net with these knot vectors."""
+    return (len(knots[0]) - degree[0] - 1) * (len(knots[1]) - degree[1] - 1)
+
+
+def _learned_error(surf, measure):
+    """The error of the learner's unweighted fit in the tolerance's norm (from its metadata)."""
+    meta = surf.metadata
+    return {"rms": meta["rms_error"], "max": meta["max_error"],
+            "sse": meta["rms_error"] ** 2 * meta["n_points"]}[measure.norm]
 
 
 def _check_determined(data, M, N, rounds, best):

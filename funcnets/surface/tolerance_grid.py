@@ -46,15 +46,18 @@ round (``tests/test_tolerance_fitpack.py`` checks the knots against
 ((4, 4, 1), True)
 """
 
+import math
+
 import numpy as np
 
 from .._blas import one_thread
 from ..bases.bspline_kernels import basis_rows
 from ..learn.tensor import GridFactor
+from ..learn.solution import NORMAL_LIMIT
 from ..learn.tensor._grid import solve_grid, solve_s, solve_t, times_s, times_t
 from .curve_refine import distinct_knots, fitpack_count, fitpack_knots, span_energies
 
-__all__ = ["GridRounds", "GridRule", "REDUCIBLE", "USEFUL"]
+__all__ = ["GridRounds", "GridRule", "smallest_uniform", "REDUCIBLE", "USEFUL", "UNIFORM_WALK"]
 
 #: A direction whose knots could lower the residual energy by at most this fraction of it gets none.
 REDUCIBLE = 1e-9
@@ -92,6 +95,7 @@ class GridRounds:
         self._factors = ({}, {})  # per direction: knot vector (bytes) -> GridFactor
         self._products = ({}, {})  # per direction: its knots -> the data solved in that direction
         self._last = (None, None)  # the knot vectors (bytes) of the last fit
+        self._sides, self._centred = ({}, {}), None  # for energy(): the centred data times each direction's design
 
     def direction(self, axis, knots):
         """The :class:`~funcnets.learn.tensor.GridFactor` of ``knots`` in direction ``axis`` (kept per
@@ -129,6 +133,38 @@ class GridRounds:
         sol = solve_grid(fs, ft, self.Z, refine=False, half=(stayed, lambda: self._half(stayed, V if stayed else U)))
         return None if sol is None else (sol.coefficients, sol.residual)
 
+    def energy(self, U, V):
+        """The residual energy ``|Z - S|^2`` of the least-squares surface with knots ``U``, ``V``, without
+        its residual: ``|Z'|^2 - <H, Gs^-1 H Gt^-1>`` with ``H = Bs^T Z' Bt`` and ``Z'`` the data less
+        their mean (a constant lies in every clamped spline space: the same energy, with less to cancel);
+        None where ``cond(Bs) cond(Bt)`` is above :data:`~funcnets.learn.solution.NORMAL_LIMIT`.
+
+        Per direction the data's product with its design is kept (``Bs^T Z'`` per s knots, ``Bt^T Z'^T``
+        per t knots, a few of each), so that a search whose nets change one direction at a time
+        (:func:`smallest_uniform`) takes one small product and two banded solves per net."""
+        with one_thread():
+            fs, ft = self.direction(0, U), self.direction(1, V)
+            if fs.condition * ft.condition > NORMAL_LIMIT:
+                return None
+            if np.asarray(V).tobytes() in self._sides[1] or np.asarray(U).tobytes() not in self._sides[0]:
+                inner = _inner(ft, fs, self._side(1, V, ft))  # in the transposed grid: the same sum
+            else:
+                inner = _inner(fs, ft, self._side(0, U, fs))
+            return max(self._centred[2] - inner, 0.0)
+
+    def _side(self, axis, knots, factor):
+        """``Bs^T Z'`` (axis 0, ``(M, n_t, d)``) or ``Bt^T Z'^T`` (axis 1, ``(N, n_s, d)``), kept per knot
+        vector."""
+        cache, key = self._sides[axis], np.asarray(knots).tobytes()
+        if key not in cache:
+            if len(cache) > 3:  # the search moves on: old sizes are not asked again
+                cache.pop(next(iter(cache)))
+            if self._centred is None:
+                Zc = self.Z - self.Z.mean(axis=(0, 1))
+                self._centred = (Zc, np.ascontiguousarray(Zc.transpose(1, 0, 2)), float(np.sum(Zc * Zc)))
+            cache[key] = times_s(factor.BT, self._centred[axis])
+        return cache[key]
+
     def reducible(self, axis, knots, R):
         """The most residual energy new knots in direction ``axis`` can remove from the residual ``R``
         ``(n_s, n_t, d)`` of the surface with ``knots`` (a pair): the part of ``R`` in the other
@@ -146,6 +182,93 @@ class GridRounds:
             Y = times_s(fs.BT, R)
             inside, A = np.sum(Y * solve_s(fs, Y)), times_t(Y, ft.BT)
         return float(inside - np.sum(A * solve_t(solve_s(fs, A), ft)))
+
+
+#: Nets each way from the smallest uniform square that :func:`smallest_uniform` walks at most.
+UNIFORM_WALK = 3
+#: The power of the knot spacing the error of a uniform net is first taken to fall as (a cubic
+#: spline's on smooth data: 4; on a DEM about 2), for the first guess below a net that meets.
+SPACING_POWER = 2.0
+
+
+def smallest_uniform(error, tolerance, bound, low, high, walk=UNIFORM_WALK):
+    """``(M, N)``, the fewest coefficients below ``bound`` among the uniform nets whose ``error(M, N)``
+    is at most ``tolerance`` (sizes from ``low`` to ``high``, pairs), or None where no net it tries has
+    fewer than ``bound``.  ``error`` returns None for a net it cannot fit (it does not meet).
+
+    A fit to a tolerance on a grid (:func:`~funcnets.surface.tolerance.refine`)
+    compares FITPACK's knots with uniform nets: on data with detail everywhere
+    (a DEM) uniform knots need fewer coefficients than FITPACK's rule, which
+    adds knots where the residual is largest and so leaves the other spans
+    finer than they need be.  The search takes the error to fall as either
+    size grows (uniform spaces of growing size are not nested, so this holds
+    closely, not exactly): first the smallest square ``m x m`` below ``bound``
+    (:func:`_smallest_square`), then the staircase of rectangles beside it,
+    ``walk`` sizes of ``M`` each way, for each ``M`` the smallest ``N`` (from
+    the last one: down where ``M`` grows, up where it shrinks) while ``M N``
+    can still beat the best.  Each net is fitted once (the caller records it
+    as a round).
+    """
+    tried = {}
+
+    def meets(M, N):
+        if (M, N) not in tried:
+            e = error(M, N)
+            tried[M, N] = math.inf if e is None else e
+        return tried[M, N] <= tolerance
+
+    top, first = min(high[0], high[1], math.isqrt(max(bound - 1, 0))), max(low)
+    if top < first or not meets(top, top):
+        return None
+    m = _smallest_square(lambda m: (meets(m, m), tried[m, m]), tolerance, first, top)
+    best, N = (m * m, m, m), m
+    for M in range(m + 1, min(high[0], m + walk) + 1):  # wider, lower
+        while N > low[1] and M * (N - 1) < best[0] and meets(M, N - 1):
+            N -= 1
+            best = min(best, (M * N, M, N))
+    N = m
+    for M in range(m - 1, max(low[0], m - walk) - 1, -1):  # narrower, taller
+        while N <= high[1] and M * N < best[0]:
+            if meets(M, N):
+                best = (M * N, M, N)
+                break
+            N += 1
+    return best[1:]
+
+
+def _smallest_square(meets, tolerance, first, top):
+    """The smallest ``m`` from ``first`` to ``top`` with ``meets(m) = (met, error)`` met (``top`` meets).
+
+    The bracket (largest ``m`` known to fail, smallest known to meet) shrinks
+    by the crossing of the tolerance on the line through its two ends in
+    ``log m`` and ``log error`` (a spline's error falls as a power of its knot
+    spacing; below a meeting end alone, :data:`SPACING_POWER` is taken), by
+    bisection where that leaves more than half of the bracket two tries running.
+    """
+    fails, met = (first - 1, None), (top, meets(top)[1])
+    widths = [top - first + 1]
+    while met[0] - fails[0] > 1:
+        if fails[1] is not None and 0 < met[1] < fails[1] < math.inf:
+            slope = math.log(met[1] / fails[1]) / math.log(met[0] / fails[0])
+        else:
+            slope = -SPACING_POWER
+        guess = math.floor(met[0] * math.exp(math.log(tolerance / met[1]) / slope)) if met[1] > 0 else first
+        if fails[1] is not None and len(widths) > 2 and widths[-1] > widths[-3] / 2:
+            guess = (fails[0] + met[0]) // 2
+        m = min(max(guess, fails[0] + 1), met[0] - 1)
+        ok, error = meets(m)
+        if ok:
+            met = (m, error)
+        else:
+            fails = (m, error)
+        widths.append(met[0] - fails[0])
+    return met[0]
+
+
+def _inner(fa, fb, A):
+    """``<H, Ga^-1 H Gb^-1>`` for ``H = A Bb`` (``A`` ``(M, n_b, d)``, the data times ``Ba^T``)."""
+    H = times_t(A, fb.BT)
+    return float(np.sum(H * solve_t(solve_s(fa, H), fb)))
 
 
 class GridRule:
