@@ -43,6 +43,7 @@ def summary_text(spline):
             size = r["size"] if np.ndim(r["size"]) == 0 else " x ".join(str(v) for v in r["size"])
             lines.append(f"{k:5d}  {size:<10}  {r['n_coefficients']:12d}  {r['error']:.6g}"
                          + ("  (trim)" if r.get("trim") else "")
+                         + ("  (uniform)" if r.get("uniform") else "")
                          + (f"  (on every k-th point: {r['points']})" if r.get("points") else "")
                          + (f"  ({r['removed']} knots removed)" if r.get("removed") else ""))
     return SummaryText("\n".join(lines))

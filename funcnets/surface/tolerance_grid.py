@@ -202,8 +202,9 @@ def smallest_uniform(error, tolerance, bound, low, high, walk=UNIFORM_WALK):
     adds knots where the residual is largest and so leaves the other spans
     finer than they need be.  The search takes the error to fall as either
     size grows (uniform spaces of growing size are not nested, so this holds
-    closely, not exactly): first the smallest square ``m x m`` below ``bound``
-    (:func:`_smallest_square`), then the staircase of rectangles beside it,
+    closely, not exactly): first the smallest square ``m x m`` that meets, up
+    to ``walk`` beyond ``sqrt(bound)`` (:func:`_smallest_square`), then the
+    staircase of rectangles beside it,
     ``walk`` sizes of ``M`` each way, for each ``M`` the smallest ``N`` (from
     the last one: down where ``M`` grows, up where it shrinks) while ``M N``
     can still beat the best.  Each net is fitted once (the caller records it
@@ -217,11 +218,11 @@ def smallest_uniform(error, tolerance, bound, low, high, walk=UNIFORM_WALK):
             tried[M, N] = math.inf if e is None else e
         return tried[M, N] <= tolerance
 
-    top, first = min(high[0], high[1], math.isqrt(max(bound - 1, 0))), max(low)
+    top, first = min(high[0], high[1], math.isqrt(max(bound - 1, 0)) + walk), max(low)
     if top < first or not meets(top, top):
         return None
     m = _smallest_square(lambda m: (meets(m, m), tried[m, m]), tolerance, first, top)
-    best, N = (m * m, m, m), m
+    best, N = (m * m, m, m) if m * m < bound else (bound, None, None), m
     for M in range(m + 1, min(high[0], m + walk) + 1):  # wider, lower
         while N > low[1] and M * (N - 1) < best[0] and meets(M, N - 1):
             N -= 1
@@ -233,7 +234,7 @@ def smallest_uniform(error, tolerance, bound, low, high, walk=UNIFORM_WALK):
                 best = (M * N, M, N)
                 break
             N += 1
-    return best[1:]
+    return None if best[1] is None else best[1:]
 
 
 def _smallest_square(meets, tolerance, first, top):
