@@ -5,11 +5,14 @@ default).  Every row prints the coefficients (control points) and the seconds of
 
 * dem: the Jacksboro DEM (344 x 403, index-uniform parameters) at RMS 10, 5 and 2 m:
   ``fit_surface(tolerance=T)`` vs ``RectBivariateSpline`` with ``s = T^2 n`` (FITPACK meets
-  ``fp <= s``: the same RMS) and vs the smallest uniform square net meeting T (bisection on M).
+  ``fp <= s``: the same RMS), vs the smallest uniform square net meeting T (bisection on M) and vs the
+  fewest coefficients of a uniform M x N net, M within 40 of that square's (:class:`UniformNets`, an
+  oracle on scipy's design matrices: for each M the smallest N, the staircase).
 * franke: Franke's function at 1e4 scattered points, noise-free and with noise 0.01, vs
   ``SmoothBivariateSpline`` with ``s = T^2 n``: the median seconds of 3 calls of each, in turn, and
   the ratio of the medians.
-* feature: a narrow ridge; tolerance vs the smallest uniform square net that meets it.
+* feature: a narrow ridge; tolerance vs the smallest uniform square net that meets it and the
+  smallest uniform M x N net (every M).
 * curves: ``fit_curve(tolerance=s, norm="sse")`` vs ``make_splrep(s=s)`` on scipy's splrep test
   data and on a noisy curve with a kink: knots, residual sums, median milliseconds of 101 calls
   in turn and the median ratio of the pairs, and the oracle (``make_lsq_spline`` on our knots: the same residual to rounding).
@@ -29,6 +32,7 @@ from scipy.interpolate import BSpline, RectBivariateSpline, SmoothBivariateSplin
 
 from funcnets.errors import FuncNetError
 from funcnets.surface import fit_curve, fit_surface
+from funcnets.surface.knots import uniform_knots
 
 
 def timed(f, *a, collect=True, **k):
@@ -55,20 +59,59 @@ def smallest_uniform(points, params, tol, lo=4, hi=200):
     return lo
 
 
+class UniformNets:
+    """The RMS error of every uniform M x N net on a grid, by an oracle of its own: scipy's B-spline
+    design matrices, numpy's QR per direction and size (kept), ``|Z'|^2 - |Qs^T Z' Qt|^2`` (``Z'`` the
+    data less their mean)."""
+
+    def __init__(self, z, s, t):
+        self.z = z - z.mean()
+        self.params, self.Q, self.rows = (s, t), ({}, {}), {}
+        self.total = float(np.sum(self.z**2))
+
+    def _q(self, axis, m):
+        if m not in self.Q[axis]:
+            B = BSpline.design_matrix(self.params[axis], uniform_knots(m, 3), 3).toarray()
+            self.Q[axis][m] = np.linalg.qr(B)[0]
+        return self.Q[axis][m]
+
+    def rms(self, M, N):
+        if M not in self.rows:
+            self.rows = {M: self._q(0, M).T @ self.z}  # (M, n_t): one M at a time in the staircase
+        inside = float(np.sum((self.rows[M] @ self._q(1, N)) ** 2))
+        return np.sqrt(max(self.total - inside, 0.0) / self.z.size)
+
+    def smallest(self, tol, Ms):
+        """``(M N, M, N)``, the fewest coefficients over ``M`` in ``Ms`` (ascending) of the smallest N that
+        meets tol: the staircase (N falls as M grows), N from the t size down to 4."""
+        best, N = None, len(self.params[1])
+        for M in Ms:
+            if self.rms(M, N) > tol:
+                continue
+            while N > 4 and self.rms(M, N - 1) <= tol:
+                N -= 1
+            if best is None or M * N < best[0]:
+                best = (M * N, M, N)
+        return best
+
+
 def dem():
     z = np.asarray(cbook.get_sample_data("jacksboro_fault_dem.npz")["elevation"], dtype=float)
     s, t = np.arange(344) / 343, np.arange(403) / 402
     fit_surface(z[..., None], params=(s, t), tolerance=20.0)  # warm-up
-    print("DEM 344 x 403: tolerance | ours coef, s, rms | RectBivariateSpline coef, s, rms | uniform M x M")
+    print("DEM 344 x 403: tolerance | ours coef, s, rms | RectBivariateSpline coef, s, rms | uniform M x M "
+          "| uniform M x N (M within 40 of the square's)")
+    nets = UniformNets(z, s, t)
     for tol in (10.0, 5.0, 2.0):
         surf, t_ours = timed(fit_surface, z[..., None], params=(s, t), tolerance=tol)
         rbs, t_rbs = timed(RectBivariateSpline, s, t, z, s=tol**2 * z.size)
         tx, ty = rbs.get_knots()
         rms_rbs = np.sqrt(np.mean((rbs(s, t) - z) ** 2))
         M = smallest_uniform(z[..., None], (s, t), tol, hi=344)
+        count, Mr, Nr = nets.smallest(tol, range(max(4, M - 40), min(344, M + 40) + 1))
         print(f"  {tol:4.0f} m | {np.prod(surf.size):6d} {t_ours:6.2f} {surf.metadata['rms_error']:.3f} "
               f"{len(surf.metadata['tolerance']['rounds'])} rounds | {(len(tx) - 4) * (len(ty) - 4):6d} "
-              f"{t_rbs:6.2f} {rms_rbs:.3f} | {M} x {M} = {M * M}")
+              f"{t_rbs:6.2f} {rms_rbs:.3f} | {M} x {M} = {M * M} | {Mr} x {Nr} = {count}")
 
 
 def franke_function(x, y):
@@ -108,8 +151,9 @@ def feature():
     tol = 5e-3
     surf, t_ours = timed(fit_surface, z[..., None], params=(s, t), tolerance=tol)
     M = smallest_uniform(z[..., None], (s, t), tol)
+    count, Mr, Nr = UniformNets(z, s, t).smallest(tol, range(4, 201))
     print(f"ridge 200 x 200, RMS {tol}: ours {surf.size} = {np.prod(surf.size)} coefficients ({t_ours:.2f} s); "
-          f"smallest uniform {M} x {M} = {M * M}")
+          f"smallest uniform {M} x {M} = {M * M}, M x N {Mr} x {Nr} = {count}")
 
 
 def alternate(a, b, repeats=101):

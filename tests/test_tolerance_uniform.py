@@ -6,8 +6,10 @@ import itertools
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from scipy.interpolate import BSpline
 
+from funcnets.learn.tensor._grid import BandCholesky
 from funcnets.surface import fit_surface
 from funcnets.surface.knots import uniform_knots
 from funcnets.surface.problem import prepare_data
@@ -122,3 +124,22 @@ def test_the_search_finds_the_fewest_of_a_model_error_and_fits_each_net_once():
     assert net[0] * net[1] == exhaustive[0]
     assert len(calls) == len(set(calls)) and len(calls) < 30
     assert smallest_uniform(error, tol, exhaustive[0], (4, 4), (200, 200)) is None  # nothing below the bound
+
+
+@pytest.mark.parametrize("M", [9, 40])  # a dense factor (few functions) and a banded one
+def test_the_energy_by_one_substitution_a_direction_is_the_least_squares_energy(M):
+    rng = np.random.default_rng(5)
+    s, t = np.linspace(0, 1, 90), np.sort(rng.random(70))
+    t[0], t[-1] = 0.0, 1.0
+    z = rng.standard_normal((90, 70, 1)) + 3 * np.sin(7 * s)[:, None, None]
+    U, V = uniform_knots(M, 3), uniform_knots(30, 3)
+    oracle = naive_energy(s, t, z[..., 0], U, V)
+    assert GridRounds(prepare_data(z, params=(s, t)), (3, 3)).energy(U, V) == pytest.approx(oracle, rel=1e-9)
+
+
+def test_the_forward_substitution_gives_the_quadratic_form_of_the_gram_inverse():
+    B = BSpline.design_matrix(np.linspace(0, 1, 300), uniform_knots(150, 3), 3)
+    G = (B.T @ B).toarray()
+    h = np.random.default_rng(6).standard_normal((150, 3))
+    L = BandCholesky(sp.csr_array(G))
+    assert np.allclose(np.sum(L.forward(h) ** 2, axis=0), np.einsum("ir,ir->r", h, np.linalg.solve(G, h)), rtol=1e-10)

@@ -185,7 +185,7 @@ class GridRounds:
 
 
 #: Nets each way from the smallest uniform square that :func:`smallest_uniform` walks at most.
-UNIFORM_WALK = 3
+UNIFORM_WALK = 6
 #: The power of the knot spacing the error of a uniform net is first taken to fall as (a cubic
 #: spline's on smooth data: 4; on a DEM about 2), for the first guess below a net that meets.
 SPACING_POWER = 2.0
@@ -205,10 +205,11 @@ def smallest_uniform(error, tolerance, bound, low, high, walk=UNIFORM_WALK):
     closely, not exactly): first the smallest square ``m x m`` that meets, up
     to ``walk`` beyond ``sqrt(bound)`` (:func:`_smallest_square`), then the
     staircase of rectangles beside it,
-    ``walk`` sizes of ``M`` each way, for each ``M`` the smallest ``N`` (from
-    the last one: down where ``M`` grows, up where it shrinks) while ``M N``
-    can still beat the best.  Each net is fitted once (the caller records it
-    as a round).
+    ``walk`` sizes of ``M`` each way, for each ``M`` the smallest ``N`` that
+    beats the best so far, if any: the largest ``N`` that would is tried
+    first (one try where none does), then ``N`` down from it where ``M``
+    grows, up from the last ``M``'s where it shrinks.  Each net is fitted
+    once (the caller records it as a round).
     """
     tried = {}
 
@@ -223,52 +224,66 @@ def smallest_uniform(error, tolerance, bound, low, high, walk=UNIFORM_WALK):
         return None
     m = _smallest_square(lambda m: (meets(m, m), tried[m, m]), tolerance, first, top)
     best, N = (m * m, m, m) if m * m < bound else (bound, None, None), m
-    for M in range(m + 1, min(high[0], m + walk) + 1):  # wider, lower
-        while N > low[1] and M * (N - 1) < best[0] and meets(M, N - 1):
+    for M in range(m + 1, min(high[0], m + walk) + 1):  # wider, lower: N from the largest that would beat the best
+        N = min(N, -(-best[0] // M) - 1)
+        if N < low[1] or not meets(M, N):
+            continue
+        while N > low[1] and meets(M, N - 1):
             N -= 1
-            best = min(best, (M * N, M, N))
+        best = min(best, (M * N, M, N))
     N = m
-    for M in range(m - 1, max(low[0], m - walk) - 1, -1):  # narrower, taller
-        while N <= high[1] and M * N < best[0]:
-            if meets(M, N):
-                best = (M * N, M, N)
-                break
+    for M in range(m - 1, max(low[0], m - walk) - 1, -1):  # narrower, taller: N up from the last one's
+        top = min(high[1], -(-best[0] // M) - 1)
+        if top < N or not meets(M, top):
+            N = max(N, top + 1)
+            continue
+        while N < top and not meets(M, N):
             N += 1
+        best = (M * N, M, N)
     return None if best[1] is None else best[1:]
 
 
 def _smallest_square(meets, tolerance, first, top):
     """The smallest ``m`` from ``first`` to ``top`` with ``meets(m) = (met, error)`` met (``top`` meets).
 
-    The bracket (largest ``m`` known to fail, smallest known to meet) shrinks
-    by the crossing of the tolerance on the line through its two ends in
-    ``log m`` and ``log error`` (a spline's error falls as a power of its knot
-    spacing; below a meeting end alone, :data:`SPACING_POWER` is taken), by
-    bisection where that leaves more than half of the bracket two tries running.
+    The next try is where the line through the last two tries, in ``log m``
+    and ``log error``, crosses the tolerance (the secant: a spline's error
+    falls about as a power of its knot spacing; after the first try alone,
+    :data:`SPACING_POWER` is taken), rounded down and kept inside the bracket
+    (the largest ``m`` known to fail, the smallest known to meet); by
+    bisection where the bracket (both ends known) did not halve in two tries.
     """
-    fails, met = (first - 1, None), (top, meets(top)[1])
-    widths = [top - first + 1]
-    while met[0] - fails[0] > 1:
-        if fails[1] is not None and 0 < met[1] < fails[1] < math.inf:
-            slope = math.log(met[1] / fails[1]) / math.log(met[0] / fails[0])
+    fails, met = first - 1, top
+    last, widths = [(top, meets(top)[1])], []  # widths: of the bracket once both ends are known
+    while met - fails > 1:
+        (m1, e1), (m0, e0) = last[-1], last[-2] if len(last) > 1 else (None, None)
+        if m0 is not None and m0 != m1 and 0 < e1 < math.inf and 0 < e0 < math.inf and e0 != e1:
+            slope = math.log(e1 / e0) / math.log(m1 / m0)
         else:
             slope = -SPACING_POWER
-        guess = math.floor(met[0] * math.exp(math.log(tolerance / met[1]) / slope)) if met[1] > 0 else first
-        if fails[1] is not None and len(widths) > 2 and widths[-1] > widths[-3] / 2:
-            guess = (fails[0] + met[0]) // 2
-        m = min(max(guess, fails[0] + 1), met[0] - 1)
+        guess = math.floor(m1 * math.exp(math.log(tolerance / e1) / slope)) if 0 < e1 < math.inf and slope < 0 \
+            else (fails + met) // 2
+        if len(widths) > 2 and widths[-1] > widths[-3] / 2:
+            guess = (fails + met) // 2
+        m = min(max(guess, fails + 1), met - 1)
         ok, error = meets(m)
-        if ok:
-            met = (m, error)
-        else:
-            fails = (m, error)
-        widths.append(met[0] - fails[0])
-    return met[0]
+        fails, met = (fails, m) if ok else (m, met)
+        last.append((m, error))
+        if fails >= first:
+            widths.append(met - fails)
+    return met
 
 
 def _inner(fa, fb, A):
-    """``<H, Ga^-1 H Gb^-1>`` for ``H = A Bb`` (``A`` ``(M, n_b, d)``, the data times ``Ba^T``)."""
+    """``<H, Ga^-1 H Gb^-1>`` for ``H = A Bb`` (``A`` ``(M, n_b, d)``, the data times ``Ba^T``): with banded
+    factors ``G = L L^T``, ``|La^-1 H Lb^-T|^2``, one substitution per direction instead of two."""
     H = times_t(A, fb.BT)
+    M, N, d = H.shape
+    X = fa.forward(np.ascontiguousarray(H).reshape(M, N * d))
+    if X is not None:
+        Y = fb.forward(np.ascontiguousarray(X.reshape(M, N, d).transpose(1, 0, 2)).reshape(N, M * d))
+        if Y is not None:
+            return float(np.sum(Y * Y))
     return float(np.sum(H * solve_t(solve_s(fa, H), fb)))
 
 

@@ -19,17 +19,34 @@ so on small systems) and the blocks run.
 
 import functools
 
-__all__ = ["band_solve", "compiled"]
+__all__ = ["band_solve", "band_forward", "compiled"]
 
 
-def compiled(kernels):
-    """The compiled :func:`band_solve`, with the numba of the kernels module ``kernels`` (made once)."""
-    return _compile(kernels.numba)
+def compiled(kernels, forward=False):
+    """The compiled :func:`band_solve` (``forward``: :func:`band_forward`), with the numba of the kernels
+    module ``kernels`` (made once)."""
+    return _compile(kernels.numba, forward)
 
 
 @functools.cache
-def _compile(numba):
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(band_solve)
+def _compile(numba, forward):
+    return numba.njit(cache=True, nogil=True, error_model="numpy")(band_forward if forward else band_solve)
+
+
+def band_forward(band, Y):
+    """``Y`` overwritten by ``L^-1 Y`` (the first substitution of :func:`band_solve`): for a quadratic
+    form ``y^T G^-1 y = |L^-1 y|^2`` at half a solve's work."""
+    k1, M = band.shape
+    r = Y.shape[1]
+    for i in range(M):
+        for o in range(1, min(k1, i + 1)):
+            lik = band[o, i - o]
+            for c in range(r):
+                Y[i, c] -= lik * Y[i - o, c]
+        inv = 1.0 / band[0, i]
+        for c in range(r):
+            Y[i, c] *= inv
+    return Y
 
 
 def band_solve(band, Y):

@@ -37,7 +37,7 @@ from ._band_solve import compiled
 from ._equations import factorize, inverse_norm
 from ._result import rank_condition
 
-_PBTRF, _PBTRS, _TRTRI = sla.lapack.get_lapack_funcs(("pbtrf", "pbtrs", "trtri"), (np.empty(1),))
+_PBTRF, _PBTRS, _TRTRI, _TBTRS = sla.lapack.get_lapack_funcs(("pbtrf", "pbtrs", "trtri", "tbtrs"), (np.empty(1),))
 
 #: Rows of the blocks by which :class:`BandCholesky` solves many right-hand sides at once (one core:
 #: 32 solves 247 or 600 functions for 280 to 1000 right-hand sides in 0.6 of the time 64 takes; the
@@ -104,6 +104,11 @@ class GridFactor:
     def solve(self, rhs):
         """``(B^T B)^-1 rhs`` for ``rhs`` ``(M, r)`` (a definite ``B^T B``: finite ``condition``)."""
         return self._factor.solve(rhs)
+
+    def forward(self, rhs):
+        """``L^-1 rhs`` for ``rhs`` ``(M, r)``, ``B^T B = L L^T`` (``|L^-1 h|^2 = h^T (B^T B)^-1 h``), or None
+        where the factor is dense (few basis functions): :meth:`BandCholesky.forward`."""
+        return self._factor.forward(rhs) if isinstance(self._factor, BandCholesky) else None
 
     def half(self, Z, axis):
         """The data solved in this direction: ``G^-1 B^T Z`` along the first axis of ``Z``
@@ -192,6 +197,14 @@ class BandCholesky:
             inv, _ = _TRTRI(W[b, :j1 - j0, k:k + j1 - j0], lower=1)
             blocks.append((j0, j1, inv, W[b, :j1 - j0, :k]))  # (trtri keeps the zero upper triangle)
         return blocks
+
+    def forward(self, rhs):
+        """``L^-1 rhs`` for ``rhs`` ``(M, r)`` (a copy): the compiled first substitution
+        (:func:`~funcnets.learn.tensor._band_solve.band_forward`), else LAPACK's ``tbtrs``."""
+        K = kernels()
+        if K is not None:
+            return compiled(K, forward=True)(self._band, np.array(rhs, dtype=float, order="C"))
+        return _TBTRS(self._band, np.array(rhs, dtype=float, order="F"), uplo="L")[0]
 
     def solve(self, rhs):
         """``G^-1 rhs`` for ``rhs`` ``(M, r)``: ``L^-T L^-1 rhs``, by the compiled substitutions
