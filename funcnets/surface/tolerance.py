@@ -144,6 +144,10 @@ NORMS = ("rms", "max", "sse")
 NOISE_FACTOR = 0.5
 #: Refinement rounds at most, by default (each round is one fit).
 MAX_ROUNDS = 60
+#: On a grid, uniform nets are searched beside the rule once its error is within this factor of the tolerance.
+UNIFORM_NEAR = 1.25
+#: A uniform net meets below the tolerance less this fraction of it (its error from the energy formula).
+UNIFORM_MARGIN = 1e-9
 #: Scattered points the first rounds run on at most (every k-th point: :func:`_coarse_rounds`) ...
 COARSE_POINTS = 2000
 #: ... while their RMS error is above this many times the tolerance (an RMS distance), and
@@ -377,6 +381,8 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     panels = PanelKnots((data.s, data.t)) if fixed and data.layout == "scattered" else None
     held = HeldRows((data.s, data.t), degree) if panels is not None else None
     distinct = (np.unique(data.s), np.unique(data.t))
+    nets = _UniformNets(grid, degree, measure, cap, distinct, rounds,
+                        grid is not None and data.weights is None and refine_t and not started)
     removes = panels is not None and norm != "max" and smoothing is None and curves is None
     threads = contextlib.ExitStack()
     if held is not None:  # the scattered rounds' small solves in one BLAS thread, set once (not a round)
@@ -394,17 +400,19 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
                 best = (surf, data, error, (U, V))
             if measure.met(error):
                 # the fewest of the round's knots that still meet it, by refits (knot removal, where it follows,
-                # prices every knot from one pass instead)
-                uniform = None  # a grid: the uniform net of fewest coefficients below this round's (if any)
-                if grid is not None and data.weights is None and refine_t and not started:
-                    uniform = _uniform(grid, degree, measure, cap, distinct, rounds, best[1], M * N)
+                # prices every knot from one pass instead); on a grid the uniform net of fewest coefficients
+                # below this round's, if any, beside them (the trim is left out where it cannot win)
+                uniform = nets.search(data, M * N)
                 if len(order) > 1 and not (removes and removable(M * N)) and not (
-                        uniform is not None and _count(uniform[3], degree) <= _count(last, degree)):  # (trim can't win)
+                        uniform is not None and _count(uniform[3], degree) <= _count(last, degree)):
                     best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
                                    method, rounds, grid, held)
                 ruled = best
                 if uniform is not None and _count(uniform[3], degree) < _count(best[3], degree):
                     best = uniform
+                break
+            if nets.beaten(data, M * N, error):  # a uniform net has no more coefficients than the rule's next
+                best = nets.candidate
                 break
             if method == "plane":  # of this round's parameters (foot points move them)
                 distinct = (np.unique(data.s), np.unique(data.t))
@@ -656,13 +664,54 @@ def _plain_round(data, U, V, degree, held=None):
     return BSplineSurface._trusted(C, (U, V), degree), getattr(sol, "residual", None)
 
 
+class _UniformNets:
+    """Uniform nets beside FITPACK's rule, on an unweighted grid started without interior knots (``eligible``).
+
+    :meth:`search` finds the uniform net of fewest coefficients below a bound
+    (:func:`_uniform`), once for each larger bound.  It is asked first while the
+    rule still runs, once the rule's error comes within :data:`UNIFORM_NEAR`
+    times the tolerance (below a bound of the rule's count scaled by the
+    squared ratio of error to tolerance: the count the rule would need were
+    its error to fall as the knot spacing), so that the rule stops
+    (:meth:`beaten`) as soon as its count reaches the uniform net's -- every
+    later round of the rule, and so its result, has more coefficients.
+    """
+
+    def __init__(self, grid, degree, measure, cap, distinct, rounds, eligible):
+        self.grid, self.degree, self.measure, self.cap, self.distinct, self.rounds = (grid, degree, measure, cap,
+                                                                                    distinct, rounds)
+        self.bound = 0 if eligible else None  # the largest bound searched below (None: never)
+        self.candidate = None
+
+    def search(self, data, bound):
+        """The candidate ``(None, data, error, knots)`` of the uniform net of fewest coefficients below
+        ``bound`` that meets the tolerance, or None."""
+        if self.bound is not None and bound > self.bound:
+            self.candidate = _uniform(self.grid, self.degree, self.measure, self.cap, self.distinct, self.rounds,
+                                      data, bound)
+            self.bound = bound
+        return self.candidate
+
+    def beaten(self, data, count, error):
+        """Whether the rule, at ``count`` coefficients with ``error`` (not met), can stop: a uniform net
+        meets with at most ``count`` (searched here once the error is near the tolerance)."""
+        if self.bound == 0:
+            ratio = error / self.measure.tolerance
+            ratio = np.sqrt(ratio) if self.measure.norm == "sse" else ratio  # (sse: an energy)
+            if ratio <= UNIFORM_NEAR:
+                self.search(data, int(np.ceil(count * ratio**2)) + 1)
+        return self.candidate is not None and count >= _count(self.candidate[3], self.degree)
+
+
 def _uniform(grid, degree, measure, cap, distinct, rounds, data, bound):
     """The candidate ``(None, data, error, knots)`` of the uniform net of fewest coefficients below ``bound``
     that meets the tolerance, or None (:func:`~funcnets.surface.tolerance_grid.smallest_uniform`; its tries
     are rounds marked ``"uniform"``).
 
     A try's error comes from :meth:`~funcnets.surface.tolerance_grid.GridRounds.energy` (no residual
-    formed), for ``norm="max"`` from the residual of :meth:`~funcnets.surface.tolerance_grid.GridRounds.fit`.
+    formed), for ``norm="max"`` from the residual of :meth:`~funcnets.surface.tolerance_grid.GridRounds.fit`;
+    it meets below the tolerance less :data:`UNIFORM_MARGIN` of it, so that the learner's own fit of the
+    net, which differs by rounding, meets it too.
     A net where the normal equations are not trusted does not meet.  The candidate's surface is left to
     the learner's final fit (None here).
     """
@@ -683,7 +732,7 @@ def _uniform(grid, degree, measure, cap, distinct, rounds, data, bound):
         return value
 
     high = (min(cap[0], len(distinct[0])), min(cap[1], len(distinct[1])))
-    net = smallest_uniform(error, measure.tolerance, bound, (p + 1, q + 1), high)
+    net = smallest_uniform(error, measure.tolerance * (1 - UNIFORM_MARGIN), bound, (p + 1, q + 1), high)
     return None if net is None else (None, data, errors[net], (uniform_knots(net[0], p), uniform_knots(net[1], q)))
 
 
