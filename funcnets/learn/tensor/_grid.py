@@ -178,7 +178,10 @@ class BandCholesky:
         if info != 0:
             return
         self._band, self.k = band, k
-        inverse = inverse_norm(lambda b: _PBTRS(band, b, lower=1)[0], M)
+        kernel = compiled_band_solve()  # (the estimate's 5 or 6 solves of one right-hand side: less call overhead)
+        solve = ((lambda b: kernel(band, np.array(b, dtype=float).reshape(M, 1))[:, 0]) if kernel is not None
+                 else (lambda b: _PBTRS(band, b, lower=1)[0]))
+        inverse = inverse_norm(solve, M)
         if np.isfinite(inverse) and inverse > 0:
             self.condition = float(np.sqrt(float(norm.max()) * inverse))
 
