@@ -153,8 +153,8 @@ class GridRounds:
             return max(self._centred[2] - inner, 0.0)
 
     def _side(self, axis, knots, factor):
-        """``Bs^T Z'`` (axis 0, ``(M, n_t, d)``) or ``Bt^T Z'^T`` (axis 1, ``(N, n_s, d)``), kept per knot
-        vector."""
+        """``(Bs^T Z')^T`` (axis 0, ``(n_t, M, d)``) or ``(Bt^T Z'^T)^T`` (axis 1, ``(n_s, N, d)``), kept per
+        knot vector (transposed once here: each net's product with the other design then needs none)."""
         cache, key = self._sides[axis], np.asarray(knots).tobytes()
         if key not in cache:
             if len(cache) > 3:  # the search moves on: old sizes are not asked again
@@ -162,7 +162,7 @@ class GridRounds:
             if self._centred is None:
                 Zc = self.Z - self.Z.mean(axis=(0, 1))
                 self._centred = (Zc, np.ascontiguousarray(Zc.transpose(1, 0, 2)), float(np.sum(Zc * Zc)))
-            cache[key] = times_s(factor.BT, self._centred[axis])
+            cache[key] = np.ascontiguousarray(times_s(factor.BT, self._centred[axis]).transpose(1, 0, 2))
         return cache[key]
 
     def reducible(self, axis, knots, R):
@@ -274,17 +274,17 @@ def _smallest_square(meets, tolerance, first, top):
     return met
 
 
-def _inner(fa, fb, A):
-    """``<H, Ga^-1 H Gb^-1>`` for ``H = A Bb`` (``A`` ``(M, n_b, d)``, the data times ``Ba^T``): with banded
-    factors ``G = L L^T``, ``|La^-1 H Lb^-T|^2``, one substitution per direction instead of two."""
-    H = times_t(A, fb.BT)
-    M, N, d = H.shape
-    X = fa.forward(np.ascontiguousarray(H).reshape(M, N * d))
-    if X is not None:
-        Y = fb.forward(np.ascontiguousarray(X.reshape(M, N, d).transpose(1, 0, 2)).reshape(N, M * d))
-        if Y is not None:
-            return float(np.sum(Y * Y))
-    return float(np.sum(H * solve_t(solve_s(fa, H), fb)))
+def _inner(fa, fb, S):
+    """``<H, Ga^-1 H Gb^-1>`` for ``H = Ba^T Z' Bb``, from ``S = (Ba^T Z')^T`` ``(n_b, M, d)``: with banded
+    factors ``G = L L^T``, ``|Lb^-1 H^T La^-T|^2``, one substitution per direction instead of two."""
+    HT = times_s(fb.BT, S)  # H^T (N, M, d), contiguous
+    N, M, d = HT.shape
+    if not (fa.banded and fb.banded):
+        H = HT.transpose(1, 0, 2)
+        return float(np.sum(H * solve_t(solve_s(fa, H), fb)))
+    Y = fb.forward(HT.reshape(N, M * d))
+    X = fa.forward(np.ascontiguousarray(Y.reshape(N, M, d).transpose(1, 0, 2)).reshape(M, N * d))
+    return float(np.sum(X * X))
 
 
 class GridRule:

@@ -105,10 +105,17 @@ class GridFactor:
         """``(B^T B)^-1 rhs`` for ``rhs`` ``(M, r)`` (a definite ``B^T B``: finite ``condition``)."""
         return self._factor.solve(rhs)
 
+    @property
+    def banded(self):
+        """Whether the factor is a :class:`BandCholesky` (more than :data:`DENSE_BASES` functions, or
+        :data:`COMPILED_DENSE_BASES` where compiled): :meth:`forward` works then."""
+        return isinstance(self._factor, BandCholesky)
+
     def forward(self, rhs):
-        """``L^-1 rhs`` for ``rhs`` ``(M, r)``, ``B^T B = L L^T`` (``|L^-1 h|^2 = h^T (B^T B)^-1 h``), or None
-        where the factor is dense (few basis functions): :meth:`BandCholesky.forward`."""
-        return self._factor.forward(rhs) if isinstance(self._factor, BandCholesky) else None
+        """``L^-1 rhs`` for ``rhs`` ``(M, r)`` with ``B^T B = L L^T`` (``|L^-1 h|^2 = h^T (B^T B)^-1 h``), a
+        :attr:`banded` factor's (:meth:`BandCholesky.forward`: ``rhs`` is overwritten where it is
+        C-contiguous)."""
+        return self._factor.forward(rhs)
 
     def half(self, Z, axis):
         """The data solved in this direction: ``G^-1 B^T Z`` along the first axis of ``Z``
@@ -202,11 +209,12 @@ class BandCholesky:
         return blocks
 
     def forward(self, rhs):
-        """``L^-1 rhs`` for ``rhs`` ``(M, r)`` (a copy): the compiled first substitution
-        (:func:`~funcnets.learn.tensor._band_solve.band_forward`), else LAPACK's ``tbtrs``."""
+        """``L^-1 rhs`` for ``rhs`` ``(M, r)``: the compiled first substitution
+        (:func:`~funcnets.learn.tensor._band_solve.band_forward`, in place where ``rhs`` is C-contiguous),
+        else LAPACK's ``tbtrs`` (on a copy)."""
         K = kernels()
         if K is not None:
-            return compiled(K, forward=True)(self._band, np.array(rhs, dtype=float, order="C"))
+            return compiled(K, forward=True)(self._band, np.require(rhs, dtype=float, requirements="C"))
         return _TBTRS(self._band, np.array(rhs, dtype=float, order="F"), uplo="L")[0]
 
     def solve(self, rhs):
