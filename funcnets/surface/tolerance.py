@@ -66,9 +66,17 @@ and ``fpknot``'s spans):
    knots taken away again, any of them, each priced exactly from one pass
    over the points (:mod:`funcnets.surface.knot_removal`; a round marked
    ``"removed"``), and their first rounds run on every k-th point
-   (:func:`_coarse_rounds`; rounds marked ``"points"``).  So a grid
+   (:func:`_coarse_rounds`; rounds marked ``"points"``);
+5. an unweighted grid started without interior knots also tries uniform
+   nets (:class:`_UniformNets`, rounds marked ``"uniform"``: the smallest
+   square, then the rectangles beside it,
+   :func:`~funcnets.surface.tolerance_grid.smallest_uniform`), from the
+   round where the rule's error comes within :data:`UNIFORM_NEAR` times the
+   tolerance; the rule stops once its count reaches the uniform net's, and
+   the fewer coefficients are returned (on data with detail everywhere, a
+   DEM, the uniform net).  So a grid
    gets at most FITPACK's coefficients (its knots are ``regrid``'s up to the
-   trim), and scattered points, whose rounds take several knots at once,
+   trim, or a uniform net of fewer), and scattered points, whose rounds take several knots at once,
    usually fewer than ``surfit``'s.  This is refinement where the error is,
    as in Lee, Wolberg and Shin (1997, multilevel B-splines), but with the
    knot vectors non-uniform and separate per direction.

@@ -31,6 +31,11 @@ two pieces here:
     in the other direction's spline space, e.g. data linear in t fitted by a
     cubic in t) is passed over; FITPACK would add knots there too.
 
+:func:`smallest_uniform`
+    The uniform nets tried beside the rule (the smallest square, then the
+    rectangles beside it), each by :meth:`GridRounds.energy`: the residual
+    energy of a net's least-squares surface without its residual.
+
 Each round's knots are thus FITPACK's (where no direction is passed over),
 and the fit of given knots is the same least-squares spline, so the counts are
 FITPACK's before :func:`~funcnets.surface.tolerance.refine` trims the last
