@@ -58,8 +58,7 @@ import numpy as np
 from .._blas import one_thread
 from ..bases.bspline_kernels import basis_rows
 from ..learn.tensor import GridFactor
-from ..learn.solution import NORMAL_LIMIT
-from ..learn.tensor._grid import solve_grid, solve_s, solve_t, times_s, times_t
+from ..learn.tensor._grid import normal_trusted, solve_grid, solve_s, solve_t, times_s, times_t
 from .curve_refine import distinct_knots, fitpack_count, fitpack_knots, span_energies
 
 __all__ = ["GridRounds", "GridRule", "smallest_uniform", "REDUCIBLE", "USEFUL", "UNIFORM_WALK"]
@@ -149,7 +148,7 @@ class GridRounds:
         (:func:`smallest_uniform`) takes one small product and two banded solves per net."""
         with one_thread():
             fs, ft = self.direction(0, U), self.direction(1, V)
-            if fs.condition * ft.condition > NORMAL_LIMIT:
+            if not normal_trusted(fs, ft):
                 return None
             if np.asarray(V).tobytes() in self._sides[1] or np.asarray(U).tobytes() not in self._sides[0]:
                 inner = _inner(ft, fs, self._side(1, V, ft))  # in the transposed grid: the same sum

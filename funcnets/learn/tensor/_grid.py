@@ -51,7 +51,7 @@ DENSE_BASES = 128
 #: 128 functions, even at 16).
 COMPILED_DENSE_BASES = 16
 
-__all__ = ["GridFactor", "BandCholesky", "GridSolve", "solve_grid", "times_s", "times_t", "solve_s", "solve_t"]
+__all__ = ["GridFactor", "BandCholesky", "GridSolve", "normal_trusted", "solve_grid", "times_s", "times_t", "solve_s", "solve_t"]
 
 
 class GridFactor:
@@ -316,6 +316,12 @@ class GridSolve:
     method: str
 
 
+def normal_trusted(fs, ft):
+    """Whether the normal equations of the grid with the factors ``fs``, ``ft`` are trusted,
+    ``cond(Bs) cond(Bt) <= NORMAL_LIMIT`` (as :func:`solve_grid` decides for them)."""
+    return fs.condition * ft.condition <= NORMAL_LIMIT
+
+
 def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None, qr=False):
     """The least-squares coefficients of the grid values ``Z`` ``(n_s, n_t, d)`` from the factors
     ``fs`` and ``ft`` of its two directions (module docstring): a :class:`GridSolve`, or None.
@@ -334,7 +340,7 @@ def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None,
     ``fs.project(Z)``), the size sweeps' tables.
     """
     condition = fs.condition * ft.condition
-    if not qr and condition <= NORMAL_LIMIT and (condition <= limit or not refine):  # (inf: a factor failed)
+    if not qr and normal_trusted(fs, ft) and (condition <= limit or not refine):  # (inf: a factor failed)
         C = _normal(fs, ft, Z, half)
         residual = _residual(fs, C, ft, Z, out)
         C = np.ascontiguousarray(C)  # (after the residual: its product takes C's transpose)
