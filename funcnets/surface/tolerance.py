@@ -66,9 +66,17 @@ and ``fpknot``'s spans):
    knots taken away again, any of them, each priced exactly from one pass
    over the points (:mod:`funcnets.surface.knot_removal`; a round marked
    ``"removed"``), and their first rounds run on every k-th point
-   (:func:`_coarse_rounds`; rounds marked ``"points"``).  So a grid
+   (:func:`_coarse_rounds`; rounds marked ``"points"``);
+5. an unweighted grid started without interior knots also tries uniform
+   nets (:class:`_UniformNets`, rounds marked ``"uniform"``: the smallest
+   square, then the rectangles beside it,
+   :func:`~funcnets.surface.tolerance_grid.smallest_uniform`), from the
+   round where the rule's error comes within :data:`UNIFORM_NEAR` times the
+   tolerance; the rule stops once its count reaches the uniform net's, and
+   the fewer coefficients are returned (on data with detail everywhere, a
+   DEM, the uniform net).  So a grid
    gets at most FITPACK's coefficients (its knots are ``regrid``'s up to the
-   trim), and scattered points, whose rounds take several knots at once,
+   trim, or a uniform net of fewer), and scattered points, whose rounds take several knots at once,
    usually fewer than ``surfit``'s.  This is refinement where the error is,
    as in Lee, Wolberg and Shin (1997, multilevel B-splines), but with the
    knot vectors non-uniform and separate per direction.
@@ -128,11 +136,11 @@ from .bspline_surface import BSplineSurface, _degree_pair
 from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
 from .knot_removal import removable, remove_knots
-from .knots import insert_knot, resolve_knots, split_point
+from .knots import insert_knot, resolve_knots, split_point, uniform_knots
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
 from .noise import line_noise, noise_level
-from .tolerance_grid import REDUCIBLE, USEFUL, GridRounds, GridRule
+from .tolerance_grid import REDUCIBLE, USEFUL, GridRounds, GridRule, smallest_uniform
 from .tolerance_scattered import HeldRows, PanelKnots
 from .problem import SurfaceData, check_roughness, check_smoothing, knot_specs, prepare_data
 
@@ -144,6 +152,10 @@ NORMS = ("rms", "max", "sse")
 NOISE_FACTOR = 0.5
 #: Refinement rounds at most, by default (each round is one fit).
 MAX_ROUNDS = 60
+#: On a grid, uniform nets are searched beside the rule once its error is within this factor of the tolerance.
+UNIFORM_NEAR = 1.25
+#: A uniform net meets below the tolerance less this fraction of it (its error from the energy formula).
+UNIFORM_MARGIN = 1e-9
 #: Scattered points the first rounds run on at most (every k-th point: :func:`_coarse_rounds`) ...
 COARSE_POINTS = 2000
 #: ... while their RMS error is above this many times the tolerance (an RMS distance), and
@@ -366,8 +378,10 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     noise = noise_level(data)
     _check_noise(measure, noise)
     U, V = _start_knots(knots, degree, data)
+    started = len(U) > 2 * (p + 1) or len(V) > 2 * (q + 1)  # interior knots given to start from
     cap = _cap(size, degree)
     rounds, best, nplus, fpold, order = [], None, 0, None, []
+    ruled = None  # the rule's best where a uniform net is tried beside it
     method = data.method
     fixed = not refine_positions and method != "plane"  # the parameters stay: FITPACK's rules, set up once
     grid = GridRounds(data, degree) if fixed and data.layout == "grid" else None
@@ -375,6 +389,8 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     panels = PanelKnots((data.s, data.t)) if fixed and data.layout == "scattered" else None
     held = HeldRows((data.s, data.t), degree) if panels is not None else None
     distinct = (np.unique(data.s), np.unique(data.t))
+    nets = _UniformNets(grid, degree, measure, cap, distinct, rounds,
+                        grid is not None and data.weights is None and refine_t and not started)
     removes = panels is not None and norm != "max" and smoothing is None and curves is None
     threads = contextlib.ExitStack()
     if held is not None:  # the scattered rounds' small solves in one BLAS thread, set once (not a round)
@@ -392,10 +408,19 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
                 best = (surf, data, error, (U, V))
             if measure.met(error):
                 # the fewest of the round's knots that still meet it, by refits (knot removal, where it follows,
-                # prices every knot from one pass instead)
-                if len(order) > 1 and not (removes and removable(M * N)):
+                # prices every knot from one pass instead); on a grid the uniform net of fewest coefficients
+                # below this round's, if any, beside them (the trim is left out where it cannot win)
+                uniform = nets.search(data, M * N)
+                if len(order) > 1 and not (removes and removable(M * N)) and not (
+                        uniform is not None and _count(uniform[3], degree) <= _count(last, degree)):
                     best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
                                    method, rounds, grid, held)
+                ruled = best
+                if uniform is not None and _count(uniform[3], degree) < _count(best[3], degree):
+                    best = uniform
+                break
+            if nets.beaten(data, M * N, error):  # a uniform net has no more coefficients than the rule's next
+                best = nets.candidate
                 break
             if method == "plane":  # of this round's parameters (foot points move them)
                 distinct = (np.unique(data.s), np.unique(data.t))
@@ -427,6 +452,11 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     else:  # the learner's fit of the chosen knots, once: its metadata (and errors), as a fit of that size has
         result, data, _ = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
                                      False)
+        if ruled is not None and best is not ruled and not measure.met(_learned_error(result, measure)):
+            # (a uniform net at the edge of the tolerance: the learner's fit misses it by rounding)
+            _, data, error, (U, V) = best = ruled
+            result, data, _ = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
+                                         False)
     result.metadata["tolerance"] = {
         "value": tolerance, "norm": norm, "met": bool(measure.met(error)), "error": error,
         "noise": noise, "knots": [np.asarray(U).tolist(), np.asarray(V).tolist()], "rounds": rounds}
@@ -640,6 +670,90 @@ def _plain_round(data, U, V, degree, held=None):
         held.keep_normal((U, V), None if sol.normal is None else sol.normal.G)
     C = np.asarray(sol.coefficients, dtype=float).reshape(len(U) - degree[0] - 1, len(V) - degree[1] - 1, -1)
     return BSplineSurface._trusted(C, (U, V), degree), getattr(sol, "residual", None)
+
+
+class _UniformNets:
+    """Uniform nets beside FITPACK's rule, on an unweighted grid started without interior knots (``eligible``).
+
+    :meth:`search` finds the uniform net of fewest coefficients below a bound
+    (:func:`_uniform`), once for each larger bound.  It is asked first while the
+    rule still runs, once the rule's error comes within :data:`UNIFORM_NEAR`
+    times the tolerance (below a bound of the rule's count scaled by the
+    squared ratio of error to tolerance: the count the rule would need were
+    its error to fall as the knot spacing), so that the rule stops
+    (:meth:`beaten`) as soon as its count reaches the uniform net's -- every
+    later round of the rule, and so its result, has more coefficients.
+    """
+
+    def __init__(self, grid, degree, measure, cap, distinct, rounds, eligible):
+        self.grid, self.degree, self.measure, self.cap, self.distinct, self.rounds = (grid, degree, measure, cap,
+                                                                                    distinct, rounds)
+        self.bound = 0 if eligible else None  # the largest bound searched below (None: never)
+        self.candidate = None
+
+    def search(self, data, bound):
+        """The candidate ``(None, data, error, knots)`` of the uniform net of fewest coefficients below
+        ``bound`` that meets the tolerance, or None."""
+        if self.bound is not None and bound > self.bound:
+            self.candidate = _uniform(self.grid, self.degree, self.measure, self.cap, self.distinct, self.rounds,
+                                      data, bound)
+            self.bound = bound
+        return self.candidate
+
+    def beaten(self, data, count, error):
+        """Whether the rule, at ``count`` coefficients with ``error`` (not met), can stop: a uniform net
+        meets with at most ``count`` (searched here once the error is near the tolerance)."""
+        if self.bound == 0:
+            ratio = error / self.measure.tolerance
+            ratio = np.sqrt(ratio) if self.measure.norm == "sse" else ratio  # (sse: an energy)
+            if ratio <= UNIFORM_NEAR:
+                self.search(data, int(np.ceil(count * ratio**2)) + 1)
+        return self.candidate is not None and count >= _count(self.candidate[3], self.degree)
+
+
+def _uniform(grid, degree, measure, cap, distinct, rounds, data, bound):
+    """The candidate ``(None, data, error, knots)`` of the uniform net of fewest coefficients below ``bound``
+    that meets the tolerance, or None (:func:`~funcnets.surface.tolerance_grid.smallest_uniform`; its tries
+    are rounds marked ``"uniform"``).
+
+    A try's error comes from :meth:`~funcnets.surface.tolerance_grid.GridRounds.energy` (no residual
+    formed), for ``norm="max"`` from the residual of :meth:`~funcnets.surface.tolerance_grid.GridRounds.fit`;
+    it meets below the tolerance less :data:`UNIFORM_MARGIN` of it, so that the learner's own fit of the
+    net, which differs by rounding, meets it too.
+    A net where the normal equations are not trusted does not meet.  The candidate's surface is left to
+    the learner's final fit (None here).
+    """
+    p, q = degree
+    errors = {}
+
+    def error(M, N):
+        Uu, Vu = uniform_knots(M, p), uniform_knots(N, q)
+        if measure.norm == "max":
+            solved = grid.fit(Uu, Vu)
+            value = None if solved is None else measure.of_residual(solved[1])[0]
+        else:
+            fp = grid.energy(Uu, Vu)
+            value = None if fp is None else fp if measure.norm == "sse" else float(np.sqrt(fp / measure.total))
+        if value is not None:
+            rounds.append({"size": [M, N], "n_coefficients": M * N, "error": value, "uniform": True})
+            errors[M, N] = value
+        return value
+
+    high = (min(cap[0], len(distinct[0])), min(cap[1], len(distinct[1])))
+    net = smallest_uniform(error, measure.tolerance * (1 - UNIFORM_MARGIN), bound, (p + 1, q + 1), high)
+    return None if net is None else (None, data, errors[net], (uniform_knots(net[0], p), uniform_knots(net[1], q)))
+
+
+def _count(knots, degree):
+    """The coefficients of a net with these knot vectors."""
+    return (len(knots[0]) - degree[0] - 1) * (len(knots[1]) - degree[1] - 1)
+
+
+def _learned_error(surf, measure):
+    """The error of the learner's unweighted fit in the tolerance's norm (from its metadata)."""
+    meta = surf.metadata
+    return {"rms": meta["rms_error"], "max": meta["max_error"],
+            "sse": meta["rms_error"] ** 2 * meta["n_points"]}[measure.norm]
 
 
 def _check_determined(data, M, N, rounds, best):

@@ -37,7 +37,7 @@ from ._band_solve import compiled
 from ._equations import factorize, inverse_norm
 from ._result import rank_condition
 
-_PBTRF, _PBTRS, _TRTRI = sla.lapack.get_lapack_funcs(("pbtrf", "pbtrs", "trtri"), (np.empty(1),))
+_PBTRF, _PBTRS, _TRTRI, _TBTRS = sla.lapack.get_lapack_funcs(("pbtrf", "pbtrs", "trtri", "tbtrs"), (np.empty(1),))
 
 #: Rows of the blocks by which :class:`BandCholesky` solves many right-hand sides at once (one core:
 #: 32 solves 247 or 600 functions for 280 to 1000 right-hand sides in 0.6 of the time 64 takes; the
@@ -51,7 +51,7 @@ DENSE_BASES = 128
 #: 128 functions, even at 16).
 COMPILED_DENSE_BASES = 16
 
-__all__ = ["GridFactor", "BandCholesky", "GridSolve", "solve_grid", "times_s", "times_t", "solve_s", "solve_t"]
+__all__ = ["GridFactor", "BandCholesky", "GridSolve", "normal_trusted", "solve_grid", "times_s", "times_t", "solve_s", "solve_t"]
 
 
 class GridFactor:
@@ -104,6 +104,18 @@ class GridFactor:
     def solve(self, rhs):
         """``(B^T B)^-1 rhs`` for ``rhs`` ``(M, r)`` (a definite ``B^T B``: finite ``condition``)."""
         return self._factor.solve(rhs)
+
+    @property
+    def banded(self):
+        """Whether the factor is a :class:`BandCholesky` (more than :data:`DENSE_BASES` functions, or
+        :data:`COMPILED_DENSE_BASES` where compiled): :meth:`forward` works then."""
+        return isinstance(self._factor, BandCholesky)
+
+    def forward(self, rhs):
+        """``L^-1 rhs`` for ``rhs`` ``(M, r)`` with ``B^T B = L L^T`` (``|L^-1 h|^2 = h^T (B^T B)^-1 h``), a
+        :attr:`banded` factor's (:meth:`BandCholesky.forward`: ``rhs`` is overwritten where it is
+        C-contiguous)."""
+        return self._factor.forward(rhs)
 
     def half(self, Z, axis):
         """The data solved in this direction: ``G^-1 B^T Z`` along the first axis of ``Z``
@@ -173,7 +185,10 @@ class BandCholesky:
         if info != 0:
             return
         self._band, self.k = band, k
-        inverse = inverse_norm(lambda b: _PBTRS(band, b, lower=1)[0], M)
+        kernel = compiled_band_solve()  # (the estimate's 5 or 6 solves of one right-hand side: less call overhead)
+        solve = ((lambda b: kernel(band, np.array(b, dtype=float).reshape(M, 1))[:, 0]) if kernel is not None
+                 else (lambda b: _PBTRS(band, b, lower=1)[0]))
+        inverse = inverse_norm(solve, M)
         if np.isfinite(inverse) and inverse > 0:
             self.condition = float(np.sqrt(float(norm.max()) * inverse))
 
@@ -192,6 +207,15 @@ class BandCholesky:
             inv, _ = _TRTRI(W[b, :j1 - j0, k:k + j1 - j0], lower=1)
             blocks.append((j0, j1, inv, W[b, :j1 - j0, :k]))  # (trtri keeps the zero upper triangle)
         return blocks
+
+    def forward(self, rhs):
+        """``L^-1 rhs`` for ``rhs`` ``(M, r)``: the compiled first substitution
+        (:func:`~funcnets.learn.tensor._band_solve.band_forward`, in place where ``rhs`` is C-contiguous),
+        else LAPACK's ``tbtrs`` (on a copy)."""
+        K = kernels()
+        if K is not None:
+            return compiled(K, forward=True)(self._band, np.require(rhs, dtype=float, requirements="C"))
+        return _TBTRS(self._band, np.array(rhs, dtype=float, order="F"), uplo="L")[0]
 
     def solve(self, rhs):
         """``G^-1 rhs`` for ``rhs`` ``(M, r)``: ``L^-T L^-1 rhs``, by the compiled substitutions
@@ -292,6 +316,12 @@ class GridSolve:
     method: str
 
 
+def normal_trusted(fs, ft):
+    """Whether the normal equations of the grid with the factors ``fs``, ``ft`` are trusted,
+    ``cond(Bs) cond(Bt) <= NORMAL_LIMIT`` (as :func:`solve_grid` decides for them)."""
+    return fs.condition * ft.condition <= NORMAL_LIMIT
+
+
 def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None, qr=False):
     """The least-squares coefficients of the grid values ``Z`` ``(n_s, n_t, d)`` from the factors
     ``fs`` and ``ft`` of its two directions (module docstring): a :class:`GridSolve`, or None.
@@ -310,7 +340,7 @@ def solve_grid(fs, ft, Z, limit=MAX_CONDITION, refine=True, half=None, out=None,
     ``fs.project(Z)``), the size sweeps' tables.
     """
     condition = fs.condition * ft.condition
-    if not qr and condition <= NORMAL_LIMIT and (condition <= limit or not refine):  # (inf: a factor failed)
+    if not qr and normal_trusted(fs, ft) and (condition <= limit or not refine):  # (inf: a factor failed)
         C = _normal(fs, ft, Z, half)
         residual = _residual(fs, C, ft, Z, out)
         C = np.ascontiguousarray(C)  # (after the residual: its product takes C's transpose)
