@@ -20,6 +20,7 @@ from ..learn.smoothing import inverse_band
 from ..learn.tensor import solve_tensor_lstsq
 from ..learn.tensor._grid import BandCholesky
 from ..surface import fit_surface
+from ..surface.noise import scattered_noise
 
 __all__ = ["status", "compile_kernels"]
 
@@ -59,6 +60,7 @@ def compile_kernels():
         fit_surface(np.c_[s, t, z], params=(s, t), size=(6, 6), weights=np.ones(400))
         (U, V), (p, q) = surf.knots, surf.degree
         solve_tensor_lstsq(BSpline.design_matrix(s, U, p), BSpline.design_matrix(t, V, q), z)  # supports
+        scattered_noise(z[:, None], s, t)  # the tolerance fits' noise estimate (funcnets.surface._neighbours_numba)
         inverse_band(np.ones((2, 3)))  # the GCV search's band of the inverse (funcnets.learn.smoothing._takahashi)
         BandCholesky(4 * np.eye(3) + np.eye(3, k=1) + np.eye(3, k=-1)).solve(np.ones((3, 2)))  # grid solves
         return time.perf_counter() - start

@@ -40,8 +40,6 @@ Examples
 True
 """
 
-import importlib
-
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -164,7 +162,10 @@ def _compiled():
     """The compiled neighbour search and local fits (:mod:`funcnets.surface._neighbours_numba`) where the
     kernels are on (:func:`~funcnets.bases.bspline_kernels.kernels`: numba installed, ``FUNCNETS_KERNELS``
     not ``numpy``), else None."""
-    return None if kernels() is None else importlib.import_module("._neighbours_numba", __package__)
+    if kernels() is None:
+        return None
+    from . import _neighbours_numba  # (numba is optional, and the kernels load on first use, not at import)
+    return _neighbours_numba
 
 
 def noise_level(data):
