@@ -38,9 +38,12 @@ def public_modules(package="funcnets"):
 
 
 def moved_modules(package="funcnets"):
-    """``{old path: module name}`` of the public paths that are a moved module under its old name."""
-    return {n: importlib.import_module(n).__name__ for n in _public_names(package)
-            if importlib.import_module(n).__name__ != n}
+    """``{old path: module name}`` of the public paths that are a moved module under its old name
+    (a file of its own, or a name of ``funcnets.learn._MOVED``, which the import system resolves)."""
+    learn = importlib.import_module("funcnets.learn")
+    names = _public_names(package) + [f"{learn.__name__}.{old}" for old in learn._MOVED
+                                      if not old.startswith("_") and package in ("funcnets", "funcnets.learn")]
+    return {n: importlib.import_module(n).__name__ for n in names if importlib.import_module(n).__name__ != n}
 
 
 def _public_names(package):

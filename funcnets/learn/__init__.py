@@ -23,9 +23,12 @@ A package per idea, in the order a fit goes through them:
 
 The modules of :func:`fit` and :func:`select` are private (their names are the
 functions').  A module that moved into a package keeps its old flat path
-(``funcnets.learn.spec`` is ``funcnets.learn.form.spec``), so every documented
-import works as before.
+(``funcnets.learn.spec`` is ``funcnets.learn.form.spec``, the same module object:
+:data:`_MOVED`), so every documented import works as before.
 """
+
+import importlib.machinery
+import sys
 
 from .estimator import FunctionalNetworkRegressor
 from .solvers._fit import METHODS, FormSystem, fit, with_uniqueness
@@ -37,3 +40,35 @@ from .form.spec import ModelSpec
 __all__ = ["fit", "FittedNetwork", "select", "Selection", "ModelSpec", "LinearForm",
            "FunctionalNetworkRegressor", "METHODS", "FormSystem", "with_uniqueness", "CRITERIA",
            "kfold_labels"]
+
+#: The old flat paths of the modules that moved into the packages -> the module each is now
+#: (``import funcnets.learn.spec`` gives ``funcnets.learn.form.spec`` itself: every name,
+#: pickle and documented import of the old path keeps working); :class:`_OldPath` imports them.
+_MOVED = {
+    **{name: f"form.{name}" for name in ("constraints", "context", "linear_form", "linearize", "outer", "spec")},
+    **{name: f"solvers.{name}" for name in ("_fit", "distributed", "gauge", "learners", "lp", "lstsq",
+                                            "nonlinear", "problem", "projection", "rank", "registry", "system")},
+    "roughness": "smoothing._penalty", "selected_inverse": "smoothing._selected_inverse",
+    "tensor_gcv": "smoothing._search", "tensor_block": "tensor._block", "tensor_result": "tensor._result",
+}
+
+
+class _OldPath:
+    """The import hook of :data:`_MOVED`, last on ``sys.meta_path`` (a file of the package comes first)."""
+
+    def find_spec(self, name, path=None, target=None):
+        package, _, old = name.rpartition(".")
+        return importlib.machinery.ModuleSpec(name, self) if package == __name__ and old in _MOVED else None
+
+    def create_module(self, spec):
+        return None
+
+    def exec_module(self, module):
+        # the module replaces itself in sys.modules, which the import then returns (the moved
+        # module, its own name and spec untouched), as a file ``sys.modules[__name__] = moved`` would
+        old = module.__name__.rpartition(".")[2]
+        sys.modules[module.__name__] = importlib.import_module(f"{__name__}.{_MOVED[old]}")
+
+
+if not any(type(finder).__name__ == "_OldPath" for finder in sys.meta_path):  # (once, also when reimported)
+    sys.meta_path.append(_OldPath())
