@@ -21,7 +21,6 @@ Examples
 'rank_limited'
 """
 
-import dataclasses
 import argparse
 
 import sympy
@@ -31,7 +30,7 @@ from .._io import atomic_write
 from ..simplify import REGISTRY, simplify
 from .form.linear_form import LinearForm
 from .solvers.problem import check_problem
-from .solvers.projection import projected_constants
+from .solvers.projection import lifted, projected_constants
 from .solvers.registry import learner_for
 
 __all__ = ["render_catalogue", "learned", "learner_of", "branches_of"]
@@ -66,10 +65,9 @@ def learned(theorem):
     if learner.name == "variable_projection":  # the constants become data while the linear part is solved
         projected = projected_constants(spec)
         names = ", ".join(projected)
-        lifted = dataclasses.replace(spec, inputs=tuple(spec.inputs) + projected,
-                                     constants=tuple(c for c in spec.constants if c not in projected))
-        form = LinearForm(lifted)
-        inner = (_describe(form, lifted) if form.functions or lifted.constants else
+        spec = lifted(spec, projected)
+        form = LinearForm(spec)
+        inner = (_describe(form, spec) if form.functions or spec.constants else
                  "nothing linear is left: least_squares fits the residual itself")
         return (f"variable projection (funcnets.learn.projection): least_squares over {names}; "
                 f"for fixed {names}, {inner}")

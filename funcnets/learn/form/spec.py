@@ -232,7 +232,7 @@ class ModelSpec:
             "given": {k: list(v) for k, v in self.given.items()},
             "constants": list(self.constants),
             "constraints": [sympy.srepr(c) for c in self.constraints],
-            "gauge": {k: (None if v is None else float(v)) for k, v in self.gauge.items()},
+            "gauge": _gauge_values(self.gauge),
             "solutions": {k: sympy.srepr(v) for k, v in self.solutions.items()},
             # what the solutions may name beyond the model (a Pexider solution's free constant,
             # generalized associativity's operators): allowed in 'solutions' only

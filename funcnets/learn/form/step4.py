@@ -96,9 +96,7 @@ def free_directions(G):
     Gs[~seen, :] = Gs[:, ~seen] = 0.0
     evals, evecs = np.linalg.eigh(Gs)
     free = evecs[:, evals <= max(float(evals[-1]), np.finfo(float).tiny) * NULL_TOLERANCE]
-    if free.shape[1] == 0:
-        return free
-    return np.linalg.qr(scale[:, None] * free)[0]
+    return free if free.shape[1] == 0 else np.linalg.qr(scale[:, None] * free)[0]  # (columns' units)
 
 
 def free_rows(R):
@@ -123,9 +121,7 @@ def free_rows(R):
     _, sv, vt = np.linalg.svd(Rs, full_matrices=True)
     sv = np.concatenate([sv, np.zeros(p - len(sv))])
     free = vt[sv <= sv[0] * ROW_TOLERANCE].T
-    if free.shape[1] == 0:
-        return free
-    return np.linalg.qr(scale[:, None] * free)[0]
+    return free if free.shape[1] == 0 else np.linalg.qr(scale[:, None] * free)[0]
 
 
 def triangle(chunks):

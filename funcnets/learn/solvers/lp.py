@@ -51,11 +51,8 @@ def solve_lp(A, b, C=None, d=None, weights=None, method="minimax", name="system"
         d_all = np.broadcast_to(np.asarray(d, float).reshape(len(C), -1), (len(C), b.shape[1]))
     else:
         C, d_all = None, np.zeros((0, b.shape[1]))
-    coefs, objectives = [], []
-    for k in range(b.shape[1]):
-        x, obj = _solve_column(A, b[:, k], C, d_all[:, k], method, name)
-        coefs.append(x)
-        objectives.append(obj)
+    columns = [_solve_column(A, b[:, k], C, d_all[:, k], method, name) for k in range(b.shape[1])]
+    coefs, objectives = zip(*columns)
     coef = np.column_stack(coefs)
     r = b - A @ coef
     rss = np.einsum("ij,ij->j", r, r)
@@ -65,12 +62,9 @@ def solve_lp(A, b, C=None, d=None, weights=None, method="minimax", name="system"
 
 def _solve_column(A, b, C, d, method, name):
     n, p = A.shape
-    if method == "minimax":
-        slack = -sp.csr_array(np.ones((n, 1)))
-        n_slack = 1
-    else:
-        slack = -sp.eye_array(n, format="csr")
-        n_slack = n
+    # minimax: one bound t on every |residual|; L1: one slack per row
+    slack = -sp.csr_array(np.ones((n, 1))) if method == "minimax" else -sp.eye_array(n, format="csr")
+    n_slack = slack.shape[1]
     A_ub = sp.vstack([sp.hstack([A, slack]), sp.hstack([-A, slack])], format="csr")
     b_ub = np.concatenate([b, -b])
     c = np.concatenate([np.zeros(p), np.ones(n_slack)])

@@ -181,7 +181,7 @@ def _inside_known_functions(spec):
     x**r) whose fixing leaves a model the linear path takes, or None.
 
     Tried by increasing size, in the spec's order, each by building the linear form of the
-    spec with those constants lifted to inputs (as :class:`_Projection` does).
+    spec with those constants :func:`lifted` to inputs (as :class:`_Projection` does).
     """
     inner = set()
     for expr in spec.expressions.values():
@@ -195,10 +195,16 @@ def _inside_known_functions(spec):
         return None
     for size in range(1, min(len(candidates), MAX_PROJECTED) + 1):
         for names in itertools.combinations(candidates, size):
-            rest = tuple(c for c in spec.constants if c not in names)
-            if _linear(dataclasses.replace(spec, inputs=tuple(spec.inputs) + names, constants=rest)):
+            if _linear(lifted(spec, names)):
                 return names
     return None
+
+
+def lifted(spec, names):
+    """``spec`` with the projected constants ``names`` as inputs: their values are data while the
+    linear unknowns are solved (:class:`_Projection`)."""
+    return dataclasses.replace(spec, inputs=tuple(spec.inputs) + tuple(names),
+                               constants=tuple(c for c in spec.constants if c not in names))
 
 
 def _linear(spec):
@@ -465,13 +471,11 @@ class _Projection:
     def __init__(self, spec, names, data, bases, constraints, weights):
         self.names, self.spec = names, spec
         self.n = len(data[spec.inputs[0]])
-        rest = tuple(c for c in spec.constants if c not in names)
-        lifted = dataclasses.replace(spec, inputs=tuple(spec.inputs) + names, constants=rest)
         # the lifted constants at a generic point while the forms are built: Step 4 finds the
         # gauge on these rows, and at a special one (all 1) c_1 exp(l_1 u) + c_2 exp(l_2 u)
         # would read as one column twice and get a constraint (c_1 = 0) the model does not have
         self.data = {**data, **{p: np.full(self.n, v) for p, v in zip(names, _generic(len(names)))}}
-        self.form = LinearForm(lifted, constraints)
+        self.form = LinearForm(lifted(spec, names), constraints)
         self.form.attach_bases(bases, self.data)
         C, d = self.form.constraint_system(self.data, weights)
         C, d = np.asarray(_dense(C), dtype=float), np.asarray(d, dtype=float).ravel()

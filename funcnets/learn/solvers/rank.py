@@ -156,8 +156,6 @@ class RankLimited(Learner):
                 "funcnets.learn.rank.fit_rank)")
 
 
-
-
 def alternate(Phi, Psi, z, w, B, D, iterations=None, tolerance=None):
     """Alternating least squares for ``z ~ sum_k (Phi B)[:, k] (Psi D)[:, k]``.
 
