@@ -313,9 +313,7 @@ class VariableProjection(Learner):
     def refuse_streamed(self, problem):
         """A model linear once its pins are substituted streams (weighted Pexider's ``c = 1``);
         one that keeps projected constants needs its rows (module docstring)."""
-        names = projected_constants(problem.spec)
-        _check_method(problem.spec, names, problem.method, problem.penalty)
-        rest, _ = _pinned_problem(problem, names)
+        names, rest, _ = _pinned_problem(problem)
         left = names if rest is None else projected_constants(rest.spec)
         if left:
             raise DataError(
@@ -328,9 +326,7 @@ class VariableProjection(Learner):
 
     def fit(self, problem, source=None):
         spec, bases, constraints, weights = problem.spec, problem.bases, problem.constraints, problem.weights
-        names = projected_constants(spec)
-        _check_method(spec, names, problem.method, problem.penalty)
-        rest, pinned = _pinned_problem(problem, names)
+        names, rest, pinned = _pinned_problem(problem)
         if rest is not None:  # a constraint fixes a projected constant: substitute it, fit the rest
             learner = VariableProjection() if self.matches(rest) else GeneralLeastSquares()
             return _with_pinned(learner.fit(rest, source), spec, pinned)
@@ -415,14 +411,16 @@ def pins(spec, names, constraints):
     return pinned, (drop, left if user else constraints)
 
 
-def _pinned_problem(problem, names):
-    """``(problem, pinned)``: the problem with the projected constants its constraints pin
-    substituted (:func:`pins`), or ``(None, {})`` when they pin none."""
+def _pinned_problem(problem):
+    """``(names, problem, pinned)``: the projected constants (the method checked for them), the
+    problem with those its constraints pin substituted (:func:`pins`), or None when they pin none."""
+    names = projected_constants(problem.spec)
+    _check_method(problem.spec, names, problem.method, problem.penalty)
     pinned, kept = pins(problem.spec, names, problem.constraints)
     if not (pinned or kept[0]):
-        return None, pinned
+        return names, None, pinned
     spec = _substituted(problem.spec, tuple(pinned), tuple(pinned.values()), drop=kept[0])
-    return problem.derive(spec=spec, constraints=kept[1]), pinned
+    return names, problem.derive(spec=spec, constraints=kept[1]), pinned
 
 
 def _with_pinned(fitted, spec, pinned):
@@ -739,16 +737,9 @@ class _Table:
 
     def weights(self, P):
         """The tensor Lagrange weights of the grid nodes at ``P`` (in ``itertools.product`` order)."""
-        factors = []
-        for t, p in zip(self.nodes, P):
-            ell = np.ones(len(t))
-            for m in range(len(t)):
-                for l in range(len(t)):
-                    if l != m:
-                        ell[m] *= (p - t[l]) / (t[m] - t[l])
-            factors.append(ell)
-        out = factors[0]
-        for ell in factors[1:]:
+        out = np.ones(1)
+        for t, p in zip(self.nodes, P):  # the Lagrange basis of the nodes t at p
+            ell = [np.prod([(p - t[l]) / (t[m] - t[l]) for l in range(len(t)) if l != m]) for m in range(len(t))]
             out = np.multiply.outer(out, ell).ravel()
         return out
 
@@ -756,13 +747,8 @@ class _Table:
 def _degrees(spec, names):
     """The largest power (at least 1) of each projected constant in the expanded outputs; a
     constant that also sits inside a function is caught by the table's test point."""
-    degrees = dict.fromkeys(names, 0)
-    for expr in spec.expressions.values():
-        for mul in _products(sympy.expand(expr)):
-            consts, _ = _factors(mul, set(names).__contains__, spec.unknown)
-            for name in names:
-                degrees[name] = max(degrees[name], consts.count(name))
-    return [max(degrees[n], 1) for n in names]
+    _, products = _multipliers(spec)
+    return [max([1] + [consts.count(name) for consts, _ in products]) for name in names]
 
 
 def _generic(k):
