@@ -464,9 +464,7 @@ class LinearForm:
         rows, rhs = [], []
         for rel in self.constraint_relations:
             self._check_constraint_functions(rel)
-            expr = (rel.lhs - rel.rhs) if isinstance(rel, sympy.Equality) else sympy.sympify(rel)
-            expr = expr.xreplace({sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items()})
-            lin = linearize(expr, self.unknown, self.spec.constants, f"constraint {rel}")
+            lin = linearize(relation_residual(rel, gauge), self.unknown, self.spec.constants, f"constraint {rel}")
             _check_numeric(lin, rel)
             row = np.zeros(self.n_columns)
             ctx = Context(self, {}, 1)
@@ -663,6 +661,13 @@ def _rows(data, rows):
 
 def _written_out(expr):
     return expand(expr) if isinstance(expr, sympy.Basic) and expr.has(sympy.Sum) else expr
+
+
+def relation_residual(rel, gauge):
+    """``lhs - rhs`` of a constraint relation (an expression is itself ``= 0``), with the gauge
+    symbols of ``gauge`` (name -> value, or None: not yet placed) that have a value substituted."""
+    expr = (rel.lhs - rel.rhs) if isinstance(rel, sympy.Equality) else sympy.sympify(rel)
+    return expr.xreplace({sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items() if v is not None})
 
 
 def _check_numeric(lin, rel):

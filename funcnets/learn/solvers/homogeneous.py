@@ -31,7 +31,7 @@ import sympy
 
 from ...errors import SingularSystemError
 from ..fitted import FittedNetwork
-from ..form.linear_form import CONSTANTS
+from ..form.linear_form import CONSTANTS, relation_residual
 from ..solution import Solution
 from ..sources.arrays import ArraySource
 from ..tensor._block import TensorDesign
@@ -47,9 +47,7 @@ def _gauge(form, found):
     """``(c, g)``: the form's one constraint, ``c^T w = g`` with ``g != 0`` on the weights alone; else None."""
     if len(form.constraint_relations) != 1 or None in form.gauge.values():
         return None
-    rel = form.constraint_relations[0]
-    expr = (rel.lhs - rel.rhs) if isinstance(rel, sympy.Equality) else sympy.sympify(rel)
-    expr = sympy.expand(expr.xreplace({sympy.Symbol(k): sympy.Float(v) for k, v in form.gauge.items()}))
+    expr = sympy.expand(relation_residual(form.constraint_relations[0], form.gauge))
     position = {name: k for k, name in enumerate(form.spec.constants)}
     row, g = np.zeros(len(position)), 0.0
     for key, coeff in expr.as_coefficients_dict().items():

@@ -102,7 +102,7 @@ from ...errors import DataError, FitError, ParameterError, SingularSystemError
 from ...network.functions import base_name
 from ..fitted import FittedNetwork
 from .learners import GeneralLeastSquares, Learner
-from ..form.linear_form import LinearForm, _merge_gauge
+from ..form.linear_form import LinearForm, _merge_gauge, relation_residual
 from ..form.context import Context
 from .nonlinear import UNDEFINED, _dense, _OutputPart, eliminate, in_own_units, minimize, projected_jacobian, \
     refine, walled
@@ -387,12 +387,10 @@ def pins(spec, names, constraints):
     """
     user = isinstance(constraints, (list, tuple))
     gauge, extra = _merge_gauge(spec, constraints)
-    values = {sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items() if v is not None}
     pinned, drop, left = {}, [], []
     relations = [(r, False) for r in extra] + [(r, True) for r in spec.constraints]
     for rel, auto in relations:
-        expr = (rel.lhs - rel.rhs) if isinstance(rel, sympy.Equality) else sympy.sympify(rel)
-        expr = expr.xreplace(values)
+        expr = relation_residual(rel, gauge)
         held = sorted((s.name for s in expr.free_symbols if s.name in names))
         if not held or (auto and user):  # Step 4's pins give way to the user's list
             left.append(rel) if not auto else drop.append(rel) if held else None
