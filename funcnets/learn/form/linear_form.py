@@ -405,8 +405,9 @@ class LinearForm:
             self.bases[name].sparse_design for name in self.functions)
 
     def _matrix(self, terms, ctx, n, out=None):
-        if self._is_sparse():
-            return self._sparse_matrix(terms, ctx, n)
+        return self._sparse_matrix(terms, ctx, n) if self._is_sparse() else self._dense_matrix(terms, ctx, n, out)
+
+    def _dense_matrix(self, terms, ctx, n, out=None):
         if out is None:
             A = np.zeros((n, self.n_columns))
         else:
@@ -465,18 +466,8 @@ class LinearForm:
         for rel in self.constraint_relations:
             self._check_constraint_functions(rel)
             lin = linearize(relation_residual(rel, gauge), self.unknown, self.spec.constants, f"constraint {rel}")
-            _check_numeric(lin, rel)
-            row = np.zeros(self.n_columns)
-            ctx = Context(self, {}, 1)
-            for term in lin.terms:
-                fac = float(ctx.value(term.factor))
-                if term.block == CONSTANTS:
-                    row[self.block(CONSTANTS).start + term.column] += fac
-                    continue
-                block = self.block(term.block)  # a learned function: _check_constraint_functions
-                phi = block.basis.dense_design_matrix(np.array([float(term.argument)]))
-                row[block.columns] += fac * phi[0]
-            rows.append(row)
+            _check_numeric(lin, rel)  # numbers only: one row of the design (at the points of its functions)
+            rows.append(self._dense_matrix(lin.terms, Context(self, {}, 1), 1)[0])
             rhs.append(-float(lin.offset))
         return np.array(rows).reshape(len(rows), self.n_columns), np.array(rhs, dtype=float)
 

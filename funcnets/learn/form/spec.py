@@ -36,9 +36,7 @@ from ...simplify import simplify
 from ...network import Network
 from ...simplify.result import Simplification
 
-__all__ = ["ModelSpec", "INVERSE_SUFFIX"]
-
-#: Suffix of the sympy name of an inverse function (``f^-1``), as in funcnets.network.
+__all__ = ["ModelSpec", "INVERSE_SUFFIX"]  # (INVERSE_SUFFIX: funcnets.network's, the suffix of f^-1)
 
 
 @dataclass
