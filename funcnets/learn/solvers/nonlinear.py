@@ -199,10 +199,11 @@ class _OutputPart:
         return self.root * (self.form.apply_outer(self.output, inside, self.data)[:, 0] - self.z)
 
     def jacobian(self, a):
-        root = np.reshape(self.root, (-1, 1)) if np.ndim(self.root) else 1.0
         if self.output.transform is None:
-            return root * self.A
-        return root * self._slope(self.A @ a + self.offset)[:, None] * self.A
+            return self.A * np.reshape(self.root, (-1, 1)) if np.ndim(self.root) else self.A
+        inside = self.A @ a + self.offset
+        slope = self._slope(inside)
+        return (np.reshape(self.root, (-1, 1)) if np.ndim(self.root) else 1.0) * slope[:, None] * self.A
 
     def _slope(self, inside):
         ctx = Context(self.form, self.data, len(inside))

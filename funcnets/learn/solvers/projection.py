@@ -735,9 +735,16 @@ class _Table:
 
     def weights(self, P):
         """The tensor Lagrange weights of the grid nodes at ``P`` (in ``itertools.product`` order)."""
-        out = np.ones(1)
-        for t, p in zip(self.nodes, P):  # the Lagrange basis of the nodes t at p
-            ell = [np.prod([(p - t[l]) / (t[m] - t[l]) for l in range(len(t)) if l != m]) for m in range(len(t))]
+        factors = []
+        for t, p in zip(self.nodes, P):  # (scalar loops: faster than numpy's calls on a few nodes)
+            ell = np.ones(len(t))
+            for m in range(len(t)):
+                for l in range(len(t)):
+                    if l != m:
+                        ell[m] *= (p - t[l]) / (t[m] - t[l])
+            factors.append(ell)
+        out = factors[0]
+        for ell in factors[1:]:
             out = np.multiply.outer(out, ell).ravel()
         return out
 
