@@ -36,9 +36,7 @@ from ...simplify import simplify
 from ...network import Network
 from ...simplify.result import Simplification
 
-__all__ = ["ModelSpec", "INVERSE_SUFFIX"]
-
-#: Suffix of the sympy name of an inverse function (``f^-1``), as in funcnets.network.
+__all__ = ["ModelSpec", "INVERSE_SUFFIX"]  # (INVERSE_SUFFIX: funcnets.network's, the suffix of f^-1)
 
 
 @dataclass
@@ -232,7 +230,7 @@ class ModelSpec:
             "given": {k: list(v) for k, v in self.given.items()},
             "constants": list(self.constants),
             "constraints": [sympy.srepr(c) for c in self.constraints],
-            "gauge": {k: (None if v is None else float(v)) for k, v in self.gauge.items()},
+            "gauge": _gauge_values(self.gauge),
             "solutions": {k: sympy.srepr(v) for k, v in self.solutions.items()},
             # what the solutions may name beyond the model (a Pexider solution's free constant,
             # generalized associativity's operators): allowed in 'solutions' only

@@ -102,7 +102,7 @@ from ...errors import DataError, FitError, ParameterError, SingularSystemError
 from ...network.functions import base_name
 from ..fitted import FittedNetwork
 from .learners import GeneralLeastSquares, Learner
-from ..form.linear_form import LinearForm, _merge_gauge
+from ..form.linear_form import LinearForm, _merge_gauge, relation_residual
 from ..form.context import Context
 from .nonlinear import UNDEFINED, _dense, _OutputPart, eliminate, in_own_units, minimize, projected_jacobian, \
     refine, walled
@@ -181,7 +181,7 @@ def _inside_known_functions(spec):
     x**r) whose fixing leaves a model the linear path takes, or None.
 
     Tried by increasing size, in the spec's order, each by building the linear form of the
-    spec with those constants lifted to inputs (as :class:`_Projection` does).
+    spec with those constants :func:`lifted` to inputs (as :class:`_Projection` does).
     """
     inner = set()
     for expr in spec.expressions.values():
@@ -195,10 +195,16 @@ def _inside_known_functions(spec):
         return None
     for size in range(1, min(len(candidates), MAX_PROJECTED) + 1):
         for names in itertools.combinations(candidates, size):
-            rest = tuple(c for c in spec.constants if c not in names)
-            if _linear(dataclasses.replace(spec, inputs=tuple(spec.inputs) + names, constants=rest)):
+            if _linear(lifted(spec, names)):
                 return names
     return None
+
+
+def lifted(spec, names):
+    """``spec`` with the projected constants ``names`` as inputs: their values are data while the
+    linear unknowns are solved (:class:`_Projection`)."""
+    return dataclasses.replace(spec, inputs=tuple(spec.inputs) + tuple(names),
+                               constants=tuple(c for c in spec.constants if c not in names))
 
 
 def _linear(spec):
@@ -307,9 +313,7 @@ class VariableProjection(Learner):
     def refuse_streamed(self, problem):
         """A model linear once its pins are substituted streams (weighted Pexider's ``c = 1``);
         one that keeps projected constants needs its rows (module docstring)."""
-        names = projected_constants(problem.spec)
-        _check_method(problem.spec, names, problem.method, problem.penalty)
-        rest, _ = _pinned_problem(problem, names)
+        names, rest, _ = _pinned_problem(problem)
         left = names if rest is None else projected_constants(rest.spec)
         if left:
             raise DataError(
@@ -322,9 +326,7 @@ class VariableProjection(Learner):
 
     def fit(self, problem, source=None):
         spec, bases, constraints, weights = problem.spec, problem.bases, problem.constraints, problem.weights
-        names = projected_constants(spec)
-        _check_method(spec, names, problem.method, problem.penalty)
-        rest, pinned = _pinned_problem(problem, names)
+        names, rest, pinned = _pinned_problem(problem)
         if rest is not None:  # a constraint fixes a projected constant: substitute it, fit the rest
             learner = VariableProjection() if self.matches(rest) else GeneralLeastSquares()
             return _with_pinned(learner.fit(rest, source), spec, pinned)
@@ -385,12 +387,10 @@ def pins(spec, names, constraints):
     """
     user = isinstance(constraints, (list, tuple))
     gauge, extra = _merge_gauge(spec, constraints)
-    values = {sympy.Symbol(k): sympy.Float(v) for k, v in gauge.items() if v is not None}
     pinned, drop, left = {}, [], []
     relations = [(r, False) for r in extra] + [(r, True) for r in spec.constraints]
     for rel, auto in relations:
-        expr = (rel.lhs - rel.rhs) if isinstance(rel, sympy.Equality) else sympy.sympify(rel)
-        expr = expr.xreplace(values)
+        expr = relation_residual(rel, gauge)
         held = sorted((s.name for s in expr.free_symbols if s.name in names))
         if not held or (auto and user):  # Step 4's pins give way to the user's list
             left.append(rel) if not auto else drop.append(rel) if held else None
@@ -409,14 +409,16 @@ def pins(spec, names, constraints):
     return pinned, (drop, left if user else constraints)
 
 
-def _pinned_problem(problem, names):
-    """``(problem, pinned)``: the problem with the projected constants its constraints pin
-    substituted (:func:`pins`), or ``(None, {})`` when they pin none."""
+def _pinned_problem(problem):
+    """``(names, problem, pinned)``: the projected constants (the method checked for them), the
+    problem with those its constraints pin substituted (:func:`pins`), or None when they pin none."""
+    names = projected_constants(problem.spec)
+    _check_method(problem.spec, names, problem.method, problem.penalty)
     pinned, kept = pins(problem.spec, names, problem.constraints)
     if not (pinned or kept[0]):
-        return None, pinned
+        return names, None, pinned
     spec = _substituted(problem.spec, tuple(pinned), tuple(pinned.values()), drop=kept[0])
-    return problem.derive(spec=spec, constraints=kept[1]), pinned
+    return names, problem.derive(spec=spec, constraints=kept[1]), pinned
 
 
 def _with_pinned(fitted, spec, pinned):
@@ -465,13 +467,11 @@ class _Projection:
     def __init__(self, spec, names, data, bases, constraints, weights):
         self.names, self.spec = names, spec
         self.n = len(data[spec.inputs[0]])
-        rest = tuple(c for c in spec.constants if c not in names)
-        lifted = dataclasses.replace(spec, inputs=tuple(spec.inputs) + names, constants=rest)
         # the lifted constants at a generic point while the forms are built: Step 4 finds the
         # gauge on these rows, and at a special one (all 1) c_1 exp(l_1 u) + c_2 exp(l_2 u)
         # would read as one column twice and get a constraint (c_1 = 0) the model does not have
         self.data = {**data, **{p: np.full(self.n, v) for p, v in zip(names, _generic(len(names)))}}
-        self.form = LinearForm(lifted, constraints)
+        self.form = LinearForm(lifted(spec, names), constraints)
         self.form.attach_bases(bases, self.data)
         C, d = self.form.constraint_system(self.data, weights)
         C, d = np.asarray(_dense(C), dtype=float), np.asarray(d, dtype=float).ravel()
@@ -736,7 +736,7 @@ class _Table:
     def weights(self, P):
         """The tensor Lagrange weights of the grid nodes at ``P`` (in ``itertools.product`` order)."""
         factors = []
-        for t, p in zip(self.nodes, P):
+        for t, p in zip(self.nodes, P):  # (scalar loops: faster than numpy's calls on a few nodes)
             ell = np.ones(len(t))
             for m in range(len(t)):
                 for l in range(len(t)):
@@ -752,13 +752,8 @@ class _Table:
 def _degrees(spec, names):
     """The largest power (at least 1) of each projected constant in the expanded outputs; a
     constant that also sits inside a function is caught by the table's test point."""
-    degrees = dict.fromkeys(names, 0)
-    for expr in spec.expressions.values():
-        for mul in _products(sympy.expand(expr)):
-            consts, _ = _factors(mul, set(names).__contains__, spec.unknown)
-            for name in names:
-                degrees[name] = max(degrees[name], consts.count(name))
-    return [max(degrees[n], 1) for n in names]
+    _, products = _multipliers(spec)
+    return [max([1] + [consts.count(name) for consts, _ in products]) for name in names]
 
 
 def _generic(k):
