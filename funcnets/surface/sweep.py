@@ -184,7 +184,7 @@ class SizeSweep:
         ("train", f)), the one in t dense if ``dense``.  A grid's rows of all points are those of
         the tensor solver's flattening (:func:`~funcnets.learn.tensor._solve._grid_as_scattered`)."""
         if self.data.layout == "grid" and not all(("all", False) in side.parts for side in (side_s, side_t)):
-            Bs, Bt, _, _ = _grid_as_scattered(side_s.B, side_t.B, self.data.values,
+            Bs, Bt, _, _ = _grid_as_scattered(side_s.B, side_t.B, self.data.values, False,
                                               self._w.reshape(self.data.values.shape[:2]))
             side_s.parts["all", False], side_t.parts["all", False] = Bs, Bt
         return self._design(side_s, part), self._design(side_t, part, dense)
