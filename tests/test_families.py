@@ -267,3 +267,33 @@ def test_tensor_weight_names_are_the_written_out_ones(prefix, M, N):
     names = TensorWeights(prefix, (M, N)).names
     assert names == tuple(f"{prefix}_{i}_{j}" for i in range(M) for j in range(N))
     assert TensorWeights(prefix, (M, N)).names is names
+
+
+def test_a_lone_tensor_lists_its_shared_names_and_others_follow_in_order():
+    """``net.constants`` of Fig. 2 is the tensor's one tuple of names (no copy of its ``M N``
+    names); with other weights it is every name in order of first use, as written out."""
+    from funcnets.network.families import TensorWeights
+
+    simp = fn.simplify(fn.models.tensor_product_surface(6, 4), cache=False)
+    assert simp.network.constants is TensorWeights("P", (7, 5)).names
+    net = fn.Network("both")
+    s, t = net.inputs("s", "t")
+    f, g = net.functions("f", 2, known=True), net.functions("g", 3, known=True)
+    z = net.tensor(net.neurons_from(f, s), net.neurons_from(g, t), constants="Q")
+    net.output("w", net.neuron(fn.SUM, z, s, weights=["c", 1]))
+    assert net.constants == tuple(f"Q_{i}_{j}" for i in range(2) for j in range(3)) + ("c",)
+
+
+def test_the_simplifier_and_the_learner_share_one_tensor_sum():
+    """The indexed Fig. 2 sum is made once per prefix, families, sizes and symbols (sympy
+    expressions are immutable): the step's result and the learner's model are one object, equal
+    to a sum made afresh and, written out, to the network's expressions."""
+    from funcnets.learn.form.spec import ModelSpec
+    from funcnets.network.families import expand, tensor_sum
+
+    simp = fn.simplify(fn.models.tensor_product_surface(3, 2), cache=False)
+    model = ModelSpec.coerce(simp).expressions["P"]
+    assert next(st.result for st in simp.steps if st.theorem == "tensor_product") is model
+    s, t, i, j = sympy.symbols("s t i j")
+    assert model == tensor_sum.__wrapped__("P", ("f", 4), s, ("f*", 3), t, i, j)
+    assert sympy.expand(expand(model) - simp.network.expressions()["P"][0]) == 0

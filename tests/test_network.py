@@ -280,3 +280,45 @@ def test_to_networkx_carries_kinds_and_weights():
     assert kinds == {"input", "neuron", "output"}
     weights = [w for _, _, w in g.edges(data="weight") if w]
     assert weights == ["c_0_0", "c_1_0"]
+
+
+def _members_by_loop(net, functions, *units):
+    return [net.neuron(f, *units) for f in functions]
+
+
+@pytest.mark.parametrize("bulk", [_members_by_loop, fn.Network.neurons_from])
+def test_neurons_from_builds_what_a_loop_of_neuron_builds(bulk):
+    """``net.neurons_from(functions, *units)`` is ``[net.neuron(f, *units) for f in functions]``: the
+    same names, links, history (the simplifier's cache key) and file, also for a mix of members, a
+    function of two arguments, an inverse and an operator (each of those through :meth:`neuron`)."""
+    def build(make):
+        net = fn.Network("bulk")
+        s, t = net.inputs("s", "t")
+        f = net.functions("f", 4, known=True)
+        g = net.function("g")
+        h = net.function("h", arity=2)
+        net.neuron(f[1], t, name="f_2#0")  # a taken name: the next f_2 neuron is f_2#1
+        out = make(net, [*f, g, g.inverse], s) + make(net, [h, fn.SUM], s, t)
+        net.output("z", net.neuron(fn.SUM, *out))
+        return net, out
+
+    (ref, ref_units), (net, units) = build(_members_by_loop), build(bulk)
+    assert [u.name for u in units] == [u.name for u in ref_units]
+    assert "f_2#1" in [u.name for u in units]
+    assert net._key() == ref._key() and net.to_json() == ref.to_json()
+    assert net._family_index.applied == ref._family_index.applied
+    assert net.expressions() == ref.expressions()
+
+
+def test_neurons_from_refuses_what_neuron_refuses():
+    net, other = fn.Network("n"), fn.Network("other")
+    s, t = net.inputs("s", "t")
+    f = net.functions("f", 2, known=True)
+    with pytest.raises(NetworkStructureError, match="Function 'q_0' belongs to 'other'"):
+        net.neurons_from([f[0], *other.functions("q", 2)], s)
+    with pytest.raises(NetworkStructureError, match="declared with arity 1 but neuron 'f_1#0' links 2"):
+        net.neurons_from([net.function("k", arity=2), f[1]], s, t)
+    z = net.output("z", s)
+    with pytest.raises(NetworkStructureError, match="links from output unit 'z'"):
+        net.neurons_from(f, z)
+    assert net.neurons_from([], s) == []

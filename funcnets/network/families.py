@@ -450,11 +450,15 @@ def family_sums(net):
     return out
 
 
+@lru_cache(maxsize=256)
 def tensor_sum(prefix, rows, s, cols, t, i, j):
     """``Sum(P[i, j] * rows_i(s) * cols_j(t), (i, 0, M - 1), (j, 0, N - 1))``.
 
     ``rows`` and ``cols`` are ``(family, size)`` pairs; ``s`` and ``t`` sympy
-    expressions of the arguments.
+    expressions of the arguments.  Made once per arguments (sympy expressions
+    are immutable): the simplifier's Fig. 2 (its step's result) and the
+    learner's model (``expressions(indexed="tensors")`` of that network) ask
+    for the same sum.
     """
     (fr, M), (fc, N) = rows, cols
     P = sympy.IndexedBase(prefix)
