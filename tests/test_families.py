@@ -279,7 +279,7 @@ def test_a_lone_tensor_lists_its_shared_names_and_others_follow_in_order():
     net = fn.Network("both")
     s, t = net.inputs("s", "t")
     f, g = net.functions("f", 2, known=True), net.functions("g", 3, known=True)
-    z = net.tensor(net.neurons_from(f, s), net.neurons_from(g, t), constants="Q")
+    z = net.tensor([net.neuron(fi, s) for fi in f], [net.neuron(gj, t) for gj in g], constants="Q")
     net.output("w", net.neuron(fn.SUM, z, s, weights=["c", 1]))
     assert net.constants == tuple(f"Q_{i}_{j}" for i in range(2) for j in range(3)) + ("c",)
 

@@ -528,7 +528,13 @@ class Network:
         fname = function.name
         kinds = self._kinds
         if name is None:
-            name = self._fresh_neuron_name(fname)
+            counts = self._counts
+            k = counts.get(fname, 0)
+            name = f"{fname}#{k}"
+            while name in kinds:
+                k += 1
+                name = f"{fname}#{k}"
+            counts[fname] = k + 1
         else:
             self._check_name(name, "neuron")
         args = []
@@ -550,24 +556,7 @@ class Network:
                 )
         if weights is not None:
             weights = self._check_weights(function, weights, len(args), name)
-        return self._add_neuron(name, function, args, weights, plain, _tensor)
-
-    def _fresh_neuron_name(self, fname):
-        """``"<function>#<k>"``, the first ``k`` from the function's count on whose name is free."""
-        counts, kinds = self._counts, self._kinds
-        k = counts.get(fname, 0)
-        name = f"{fname}#{k}"
-        while name in kinds:
-            k += 1
-            name = f"{fname}#{k}"
-        counts[fname] = k + 1
-        return name
-
-    def _add_neuron(self, name, function, args, weights, plain, _tensor=False):
-        """Record the checked neuron ``name`` (``plain``: its function is a NeuralFunction of this
-        network); the one place a neuron enters the network, for :meth:`neuron` and :meth:`neurons_from`."""
-        fname = function.name
-        self._kinds[name] = "neuron"
+        kinds[name] = "neuron"
         edges, used = self._edges, self._used
         for pos, a in enumerate(args):
             edges.append((a, name, pos))
@@ -601,43 +590,6 @@ class Network:
         self._log.append(("neuron", name, fkey, args, None if weights is None else tuple(
             w.name if isinstance(w, sympy.Symbol) else (sympy.srepr(w),) for w in weights)))
         return _unit(name, "neuron", self)
-
-    def neurons_from(self, functions, *units):
-        """Add one neuron per function of ``functions``, each applied to ``units``; return their output units.
-
-        The network ``[net.neuron(f, *units) for f in functions]`` builds (the
-        same names, links and history), in one pass: the units are resolved
-        and checked once, by the first neuron, and each further function only
-        for being a neural function of this network that takes that many
-        arguments (any other goes through :meth:`neuron`, which names what is
-        wrong).  A family applied to one input, ``net.neurons_from(f, s)`` with
-        ``f = net.functions("f", m)``, is how Fig. 1 and Fig. 2 of Iglesias
-        et al. (2004) read.
-
-        Examples
-        --------
-        >>> import funcnets as fn
-        >>> net = fn.Network("n")
-        >>> s = net.input("s")
-        >>> f = net.functions("f", 3, known=True)
-        >>> [u.name for u in net.neurons_from(f, s)]
-        ['f_0#0', 'f_1#0', 'f_2#0']
-        >>> net.neurons["f_2#0"].args
-        ('s',)
-        """
-        functions = list(functions)
-        if not functions:
-            return []
-        first = self.neuron(functions[0], *units)  # every check of the units
-        args = self._neurons[first.name].args
-        out, owned = [first], self._functions
-        for function in functions[1:]:
-            if (type(function) is NeuralFunction and function.network is self and owned.get(function.name) is function
-                    and function.arity == len(args)):
-                out.append(self._add_neuron(self._fresh_neuron_name(function.name), function, args, None, True))
-            else:
-                out.append(self.neuron(function, *args))
-        return out
 
     def tensor(self, rows, cols, constants="P", name=None):
         """Add a tensor-product neuron ``sum_ij P_ij rows[i] cols[j]``; return its output unit.

@@ -137,8 +137,8 @@ class TensorProduct(Theorem):
         prefix = _free_prefix(net, match.site, M, N)
         new = Network(net.name)
         units = {name: new.input(name) for name in net.input_names}
-        rows = new.neurons_from(new.functions(D, M, known=True), units[s])
-        cols = new.neurons_from(new.functions(B, N, known=True), units[t])
+        rows = [new.neuron(f, units[s]) for f in new.functions(D, M, known=True)]
+        cols = [new.neuron(f, units[t]) for f in new.functions(B, N, known=True)]
         new.output(match.site, new.tensor(rows, cols, constants=prefix))
         i, j = sympy.symbols("i j")
         sv, tv = sympy.Symbol(s), sympy.Symbol(t)
