@@ -778,6 +778,10 @@ class Network:
     @property
     def constants(self):
         """Names of the unknown constants (link weights), in order of first use."""
+        if len(self._constants) == 1:  # one tensor's names (Fig. 2): its shared tuple, not a copy
+            (only,) = self._constants
+            if isinstance(only, TensorWeights):
+                return only.names
         out = []
         for c in self._constants:
             if isinstance(c, TensorWeights):
