@@ -99,6 +99,7 @@ import sympy
 from sympy.core.function import AppliedUndef
 
 from ...errors import DataError, FitError, ParameterError, SingularSystemError
+from ...network.families import Member
 from ...network.functions import base_name
 from ..fitted import FittedNetwork
 from .learners import GeneralLeastSquares, Learner
@@ -187,10 +188,12 @@ def _inside_known_functions(spec):
     for expr in spec.expressions.values():
         for node in sympy.preorder_traversal(expr):
             if isinstance(node, sympy.Function) and not isinstance(node, AppliedUndef):
-                inner |= {s.name for s in node.free_symbols}
+                args = node.args[2:] if isinstance(node, Member) else node.args  # (f_i(s): s, not f and i)
+                inner |= {s.name for a in args for s in a.free_symbols}
             elif isinstance(node, sympy.Pow) and not node.exp.is_number:  # x**r: r
                 inner |= {s.name for s in node.exp.free_symbols}
-    candidates = [c for c in spec.constants if c in inner] if inner else []  # (a tensor's M N names: none)
+    inner -= set(spec.inputs)
+    candidates = [c for c in spec.constants if c in inner] if inner else []  # (a tensor's M N names: not walked)
     if not candidates or _linear(spec):  # the linear path takes it as it is (d exp(c (x + y)))
         return None
     for size in range(1, min(len(candidates), MAX_PROJECTED) + 1):
