@@ -19,9 +19,14 @@ default).  Every row prints the coefficients (control points) and the seconds of
 * exact: data from a spline with non-uniform knots (60 x 60 grid), to 1e-10, without and with
   ``refine_positions=True``.
 * franke 100000: ``python benchmarks/bench_tolerance.py franke100k``.
+* dem-processes: the DEM rows' times again as medians over 7 fresh processes (each one warm-up fit,
+  then every tolerance once, ours then ``RectBivariateSpline``): ``python benchmarks/bench_tolerance.py
+  dem-processes``.  A row of ``dem`` is one cold call of each, which at 2 m reads either way.
 """
 
 import gc
+import json
+import subprocess
 import sys
 import time
 import warnings
@@ -217,9 +222,36 @@ def franke100k():
     franke(100_000)
 
 
+def dem_once():
+    """One process's DEM times: a warm-up fit, then per tolerance ours then RectBivariateSpline (JSON)."""
+    z = np.asarray(cbook.get_sample_data("jacksboro_fault_dem.npz")["elevation"], dtype=float)
+    s, t = np.arange(344) / 343, np.arange(403) / 402
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fit_surface(z[..., None], params=(s, t), tolerance=20.0)
+        times = {}
+        for tol in (10.0, 5.0, 2.0):
+            surf, t_ours = timed(fit_surface, z[..., None], params=(s, t), tolerance=tol)
+            _, t_rbs = timed(RectBivariateSpline, s, t, z, s=tol**2 * z.size)
+            times[tol] = (int(np.prod(surf.size)), t_ours, t_rbs)
+    print(json.dumps(times))
+
+
+def dem_processes(n=7):
+    runs = [json.loads(subprocess.run([sys.executable, __file__, "dem-once"], capture_output=True, text=True,
+                                      check=True).stdout) for _ in range(n)]
+    print(f"DEM 344 x 403, {n} processes: tolerance | ours coef | median s ours, RectBivariateSpline | "
+          "median of the ratios ours / RectBivariateSpline")
+    for tol in runs[0]:
+        rows = np.array([run[tol] for run in runs])
+        print(f"  {float(tol):4.0f} m | {int(rows[0, 0]):6d} | {np.median(rows[:, 1]):.3f} {np.median(rows[:, 2]):.3f} | "
+              f"{np.median(rows[:, 1] / rows[:, 2]):.2f}")
+
+
 if __name__ == "__main__":
     chosen = sys.argv[1:] or ["dem", "franke", "feature", "curves", "exact"]
-    if any(name not in ("dem", "franke", "feature", "curves", "exact", "franke100k") for name in chosen):
+    names = ("dem", "franke", "feature", "curves", "exact", "franke100k", "dem-processes", "dem-once")
+    if any(name not in names for name in chosen):
         sys.exit(__doc__)
     for name in chosen:
-        globals()[name]()
+        globals()[name.replace("-", "_")]()
