@@ -970,7 +970,7 @@ def _rank_fit(**options):
     from funcnets.simplify.aczel import AczelBilinear
 
     s, t = np.random.default_rng(0).uniform(0, 1, (2, 60))
-    fit_rank(AczelBilinear.examples()[0], {"s": s, "t": t, "P": (1 + s) * t**2 + s**2 * (1 - t)}, **options)
+    return fit_rank(AczelBilinear.examples()[0], {"s": s, "t": t, "P": (1 + s) * t**2 + s**2 * (1 - t)}, **options)
 
 
 @case("fit_rank: a dict of bases missing a function", fn.ParameterError,
@@ -997,6 +997,18 @@ def _(tmp_path):
       "must map the gauge points ['s_0', 's_1'] to values. Got the unknown key(s) ['x_9'] instead.")
 def _(tmp_path):
     _rank_fit(bases=fn.bases.Polynomial(2), constraints={"x_9": 0.3})
+
+
+@case("rank-limited fit: an original function called with two arguments (was evaluated at the first)",
+      fn.ParameterError, "The function 'alpha_0' takes 1 argument. Got 2 instead.")
+def _(tmp_path):
+    _rank_fit(bases=fn.bases.Polynomial(2)).function("alpha_0")(0.3, 0.4)
+
+
+@case("rank-limited fit: a function it does not know (the message lists the p_k, q_k)", fn.ParameterError,
+      "The 'name' parameter of function must be one of 'p_0', 'p_1', 'q_0', 'q_1', 'p_0^-1'")
+def _(tmp_path):
+    _rank_fit(bases=fn.bases.Polynomial(2)).function("r_0")
 
 
 @case("fit_rank: not a sum of products", fn.FitError, "fit_rank needs a model whose one output is")
@@ -1348,6 +1360,67 @@ def _(tmp_path):
       "Got 'c', which the fit determines or 'g' does not contain")
 def _(tmp_path):
     pexider_fit().function("g", values={"a_1": 0.5, "c": 7.0})
+
+
+@case("function: an original function called with the wrong number of arguments", fn.ParameterError,
+      "The function 'g' takes 1 argument. Got 2 instead.")
+def _(tmp_path):
+    pexider_fit().function("g", values={"a_1": 0.5})(0.1, 0.2)
+
+
+@case("function: a free function given a number", fn.ParameterError,
+      "must give the free function 'f' of 'F' a vectorized callable (e.g. np.exp). Got float.")
+def _(tmp_path):
+    from funcnets.simplify import simplify
+
+    x, y, z = np.random.default_rng(18).uniform(0.5, 1.5, (3, 100))
+    fitted = fn.fit(simplify(fn.models.generalized_associative()), {"x": x, "y": y, "z": z, "u": x + y + z},
+                    bases=fn.bases.Polynomial(2))
+    fitted.function("F", values={"f": 3.0})
+
+
+@case("function: a name the fit does not know", fn.ParameterError,
+      "The 'name' parameter of function must be one of 'f', 'g', 'f^-1', 'g^-1'. Got 'h' instead.")
+def _(tmp_path):
+    fit_henon().function("h")
+
+
+@case("coefficients: a name the fit does not know", fn.ParameterError,
+      "The 'name' parameter of coefficients must be a learned function, an unknown constant or a "
+      "constant prefix of 'henon' (f, g). Got 'h' instead.")
+def _(tmp_path):
+    fit_henon().coefficients("h")
+
+
+@case("function: the inverse of a vector-valued learned function", fn.DataError,
+      "The learned function 'f' is vector-valued and cannot be inverted.")
+def _(tmp_path):
+    data = henon_data()
+    fit_henon({**data, "x": np.c_[data["x"], data["a"]]}).function("f^-1")(0.3)
+
+
+@case("fitted JSON: a basis its family refuses", fn.FileFormatError,
+      "The fitted-network JSON's basis of 'f' is invalid: The 'domain' parameter of Polynomial must be")
+def _(tmp_path):
+    edited_fitted(lambda d: d["bases"]["f"].update(domain=[1.0, -1.0]))
+
+
+@case("fitted JSON: no basis for a learned function (was a 'fit' parameter error)", fn.FileFormatError,
+      "The fitted-network JSON has no basis for 'f', which its model learns or is given")
+def _(tmp_path):
+    edited_fitted(lambda d: d["bases"].pop("f"))
+
+
+@case("fitted JSON: an output without an expression", fn.FileFormatError,
+      "The fitted-network JSON lacks the entry 'y'.")
+def _(tmp_path):
+    edited_fitted(lambda d: d["spec"].update(outputs=["y"]))
+
+
+@case("fitted JSON: choices that are not numbers", fn.FileFormatError,
+      "The fitted-network JSON's 'choices' entry is invalid (ValueError(")
+def _(tmp_path):
+    edited_fitted(lambda d: d.update(choices={"constant": "a", "options": [["x", None]]}))
 
 
 def bisymmetry_fit(A=-0.4, B=0.6, C=0.5):

@@ -111,11 +111,17 @@ class FittedNetwork:
 
     @property
     def network(self):
-        return self.spec.network
+        return self._model.network
 
     @property
     def original(self):
-        return self.spec.original
+        return self._model.original
+
+    @property
+    def _model(self):
+        """The spec of the model the user fitted (its networks, the solutions of its original
+        functions); :class:`~funcnets.learn.rank.RankFittedNetwork` fits another spec in its place."""
+        return self.spec
 
     @property
     def input_names(self):
@@ -144,11 +150,10 @@ class FittedNetwork:
         """
         x = sympy.Symbol("x")
         out = {}
-        for name in self._form.functions:
-            symbolic = self._form.bases[name].symbolic(x)
-            coef = self.coefficients(name)
-            if coef.ndim == 1:
-                out[name] = _expression(coef, symbolic)
+        for name, (basis, coef) in self._learned().items():
+            symbolic = basis.symbolic(x)
+            if coef.shape[1] == 1:
+                out[name] = _expression(coef[:, 0], symbolic)
             else:
                 out[name] = sympy.Matrix([[_expression(col, symbolic) for col in coef.T]])
         return out
@@ -162,9 +167,9 @@ class FittedNetwork:
         ``[i, j]``, e.g. the control points ``P`` of a tensor-product surface).
         """
         coef = self._coef if self._coef.shape[1] > 1 else self._coef[:, 0]
-        form = self._form
-        if name in form.functions:
-            return coef[form.block(name).columns].copy()
+        form, learned = self._form, self._learned()
+        if name in learned:
+            return _squeeze(learned[name][1]).copy()
         tensor = form.tensor
         if tensor is not None and name == _prefix(self.spec.constants[int(tensor.order[0, 0])]):
             return tensor.control_net(form, self._coef).reshape(tensor.shape + coef.shape[1:])
@@ -180,7 +185,7 @@ class FittedNetwork:
             for idx, col in indexed:
                 out[idx] = coef[start + col]
             return out
-        known = ", ".join(list(form.functions) + constants)
+        known = ", ".join(list(learned) + constants)
         raise ParameterError(
             f"The 'name' parameter of coefficients must be a learned function, an unknown constant "
             f"or a constant prefix of '{self.spec.name}' ({known}). Got {name!r} instead."
@@ -219,17 +224,18 @@ class FittedNetwork:
         lists them all and ``values={constant: value}`` picks one.
         """
         values = dict(values or {})
-        form = self._form
-        if name in form.functions:
-            return lambda x: _squeeze(form.bases[name].evaluate(self._function_coef(name), _vector(x)))
-        if is_inverse_name(name) and base_name(name) in form.functions:
+        learned = self._learned()
+        if name in learned:
+            basis, coef = learned[name]
+            return lambda x: _squeeze(basis.evaluate(coef, _vector(x)))
+        if is_inverse_name(name) and base_name(name) in learned:
             return lambda v: self._inverse(base_name(name), _vector(v))
         if name in self.spec.given:
             return lambda x: self._given(name, _vector(x))
-        if name in self.spec.solutions:
+        if name in self._model.solutions:
             chosen, values = self._chosen(name, values)
             return chosen._solution(name, values)
-        known = list(form.functions) + [inverse_name(f) for f in form.functions] + list(self.spec.solutions)
+        known = list(learned) + [inverse_name(f) for f in learned] + list(self._model.solutions)
         raise ParameterError(
             f"The 'name' parameter of function must be one of {', '.join(map(repr, known))}. "
             f"Got {name!r} instead."
@@ -237,7 +243,7 @@ class FittedNetwork:
 
     def _solution(self, name, values):
         """The callable of the original function ``name`` of this fit, its free parts fixed by ``values``."""
-        lam = self.spec.solutions[name]
+        lam = self._model.solutions[name]
         variables = lam.variables if isinstance(lam, sympy.Lambda) else ()
         body = lam.expr if isinstance(lam, sympy.Lambda) else lam
         body = self._fix_free_parts(name, variables, body, values)
@@ -245,7 +251,8 @@ class FittedNetwork:
         def original(*args):
             if len(args) != len(variables):
                 raise ParameterError(
-                    f"The function '{name}' takes {len(variables)} arguments. Got {len(args)} instead.")
+                    f"The function '{name}' takes {len(variables)} argument{'s' * (len(variables) != 1)}. "
+                    f"Got {len(args)} instead.")
             arrays = _broadcast("argument", f"'{name}'", dict(zip(map(str, variables), args)))
             env = {v: _vector(a) for v, a in zip(variables, arrays)}
             return self._evaluate(body, env).reshape(arrays[0].shape)
@@ -263,7 +270,7 @@ class FittedNetwork:
         if self.choices is None:
             return self, values
         key, options = self.choices
-        bodies = [fit.spec.solutions.get(name) for _, fit in options]
+        bodies = [fit._model.solutions.get(name) for _, fit in options]
         if all(b == bodies[0] for b in bodies):
             return self, values  # the same whichever fit: determined
         values = dict(values or {})
@@ -336,6 +343,11 @@ class FittedNetwork:
                     bases[n] = basis_from_dict(d)
                 except (ParameterError, DataError) as err:  # a file's field, not a fit argument
                     raise FileFormatError(f"The fitted-network JSON's basis of {n!r} is invalid: {err}") from None
+            missing = [n for n in sum(form.basis_names(), []) if n not in bases]
+            if missing:
+                raise FileFormatError(
+                    f"The fitted-network JSON has no basis for {', '.join(map(repr, missing))}, which its "
+                    "model learns or is given ('bases' and 'given_bases'). Was the file edited?")
             form.signs = _output_signs(data["diagnostics"].get("output_signs", {}), spec)
             form.attach_bases(bases, None, refit=False)
             coef = np.array(data["coefficients"], dtype=float).reshape(len(data["coefficients"]), -1) \
@@ -358,7 +370,7 @@ class FittedNetwork:
         return fitted
 
     def __repr__(self):
-        funcs = ", ".join(self._form.functions) or "none"
+        funcs = ", ".join(self._learned()) or "none"
         return (f"<FittedNetwork {self.spec.name!r}: learned {funcs}; "
                 f"{len(self.spec.constants)} constants; method {self.diagnostics.get('method')}>")
 
@@ -380,7 +392,7 @@ class FittedNetwork:
         """Constants and functions of a solution that the fit does not determine."""
         known = set(self.spec.constants) | {str(v) for v in variables}
         symbols = sorted(s.name for s in body.free_symbols if s.name not in known)
-        learned = set(self._form.functions) | set(self.spec.given)
+        learned = set(self._learned()) | set(self.spec.given)
         conventional = getattr(self._form, "conventional", {})
         funcs = sorted({a.func.__name__ for a in body.atoms(AppliedUndef)
                         if base_name(a.func.__name__) not in learned
@@ -417,8 +429,11 @@ class FittedNetwork:
         self._fixed_functions = {k: values[k] for k in funcs}
         return body
 
-    def _function_coef(self, name):
-        return self._coef[self._form.block(name).columns]
+    def _learned(self):
+        """Learned function name -> ``(basis, coefficients (n_basis, width))``: the functions
+        :meth:`function`, :meth:`coefficients` and :attr:`functions` give by name."""
+        return {name: (self._form.bases[name], self._coef[self._form.block(name).columns])
+                for name in self._form.functions}
 
     def _check_inputs(self, inputs):
         missing = [n for n in self.input_names if n not in inputs]
@@ -451,11 +466,11 @@ class FittedNetwork:
         return matrix[:, index if family is not None else 0]
 
     def _inverse(self, name, values):
-        coef = self._function_coef(name)
+        basis, coef = self._learned()[name]
         if coef.shape[1] != 1:
             raise DataError(f"The learned function '{name}' is vector-valued and cannot be inverted.")
-        domain = self.inverse_domains.get(name) or self._form.bases[name].domain
-        return invert_monotone(self._form.bases[name], coef[:, 0], values, domain, name)
+        domain = self.inverse_domains.get(name) or basis.domain
+        return invert_monotone(basis, coef[:, 0], values, domain, name)
 
     def _evaluate(self, expr, env):
         """Numeric value of a sympy expression in learned functions (vectorized over ``env``)."""
@@ -471,7 +486,7 @@ class FittedNetwork:
 
 def _solution_text(name, fit):
     """``M(x, y) = f^-1(0.4*f(x) - 0.6*f(y) + 0.3)``: a solution with the fit's constants."""
-    lam = fit.spec.solutions[name]
+    lam = fit._model.solutions[name]
     body = lam.expr if isinstance(lam, sympy.Lambda) else lam
     subs = {sympy.Symbol(c): sympy.Float(float(fit.coefficients(c))) for c in fit.spec.constants
             if sympy.Symbol(c) in body.free_symbols}
@@ -576,11 +591,6 @@ def _broadcast(kind, owner, values):
     except ValueError:
         raise DataError(f"The {kind}s of {owner} must have one shape (or broadcast to one). Got shapes "
                         f"{[a.shape for a in arrays]} ({', '.join(map(repr, values))}).") from None
-
-
-def _broadcast_arguments(name, args):
-    """The arguments of the function ``name`` as arrays of one shape, by position (:func:`_broadcast`)."""
-    return _broadcast("argument", f"'{name}'", dict(enumerate(args, 1)))
 
 
 def _check_basis_sizes(data):

@@ -289,6 +289,11 @@ class LinearForm:
             out.setdefault(key, []).append(ctx.vector(app.args[0]))
         return {k: np.concatenate(v) for k, v in out.items()}
 
+    def basis_names(self):
+        """``(learned functions, given keys)``: the names a basis is needed for, in the spec's order."""
+        used = self.given_keys()
+        return list(self.functions), [k for k in self.spec.given_keys() if k in used]
+
     def given_keys(self):
         """The given-basis keys (families, or single given functions) the outputs use."""
         if self._tensor is not None:
@@ -728,9 +733,7 @@ def _given_atoms(inner, given):
 
 def _resolve_bases(form, bases):
     spec = form.spec
-    wanted = list(form.functions)
-    used = form.given_keys()
-    given_keys = [k for k in spec.given_keys() if k in used]
+    wanted, given_keys = form.basis_names()
     if isinstance(bases, Basis):
         bases = {name: bases for name in wanted + given_keys}
     if not isinstance(bases, dict):

@@ -45,7 +45,7 @@ import sympy
 from sympy.core.function import AppliedUndef
 
 from ...errors import FitError, ParameterError
-from ..fitted import FittedNetwork, _broadcast_arguments, _squeeze, _vector
+from ..fitted import FittedNetwork, _vector
 from .learners import Learner, TensorBlockLeastSquares
 from .nonlinear import _dense
 from .problem import check_problem, with_uniqueness
@@ -277,48 +277,14 @@ class RankFittedNetwork(FittedNetwork):
         self.training_errors = self.errors(data)
 
     @property
-    def network(self):
-        return self.rank_spec.network
+    def _model(self):
+        return self.rank_spec
 
-    @property
-    def original(self):
-        return self.rank_spec.original
-
-    @property
-    def functions(self):
-        x = sympy.Symbol("x")
-        out = {}
-        for names, basis, coef in self._sides():
-            symbolic = basis.symbolic(x)
-            for k, name in enumerate(names):
-                out[name] = sympy.Add(*[float(c) * e for c, e in zip(coef[:, k], symbolic)])
-        return out
-
-    def coefficients(self, name):
-        for names, _, coef in self._sides():
-            if name in names:
-                return coef[:, names.index(name)].copy()
-        return super().coefficients(name)
-
-    def function(self, name, values=None):
-        for names, basis, coef in self._sides():
-            if name in names:
-                column = coef[:, names.index(name)]
-                return lambda x: _squeeze(basis.evaluate(column[:, None], _vector(x)))
-        if name in self.rank_spec.solutions:
-            lam = self.rank_spec.solutions[name]
-
-            def original(*args):
-                arrays = _broadcast_arguments(name, args)
-                env = {v: _vector(a) for v, a in zip(lam.variables, arrays)}
-                return self._evaluate(lam.expr, env).reshape(arrays[0].shape)
-
-            return original
-        return super().function(name, values)
-
-    def _sides(self):
-        return ((self._p_names, self._form.given_bases["rows"], self._B),
-                (self._q_names, self._form.given_bases["cols"], self._D))
+    def _learned(self):
+        """The ``p_k`` and ``q_k`` by name, each ``(basis, coefficients (n_basis, 1))``."""
+        rows, cols = self._form.given_bases["rows"], self._form.given_bases["cols"]
+        return {**{name: (rows, self._B[:, [k]]) for k, name in enumerate(self._p_names)},
+                **{name: (cols, self._D[:, [k]]) for k, name in enumerate(self._q_names)}}
 
 
 def gauge_names(spec, s, r):
