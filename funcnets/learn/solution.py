@@ -3,8 +3,9 @@
 A leaf module (it imports nothing of funcnets), so that the linear form
 (:mod:`funcnets.learn.form`), the tensor-block solver (:mod:`funcnets.learn.tensor`) and
 the general solvers (:mod:`funcnets.learn.solvers`) share them without importing one
-another: :class:`Solution`, the condition limits, :data:`CHUNK_ROWS` and the coefficient
-key :data:`CONSTANTS` of a model's constants.  :mod:`funcnets.learn.solvers.lstsq` exports
+another: :class:`Solution`, the condition limits, :data:`CHUNK_ROWS`, the coefficient
+key :data:`CONSTANTS` of a model's constants and :func:`found_once`, the one cache of
+what a spec's or a form's structure is.  :mod:`funcnets.learn.solvers.lstsq` exports
 them too (their documented home before).
 
 >>> from funcnets.learn.solution import MAX_CONDITION, NORMAL_LIMIT
@@ -16,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Solution", "CONSTANTS", "CHUNK_ROWS", "QR_LIMIT", "NORMAL_LIMIT", "QR_FALLBACK_LIMIT",
-           "REFINE_ABOVE", "MAX_CONDITION"]
+__all__ = ["Solution", "found_once", "CONSTANTS", "CHUNK_ROWS", "QR_LIMIT", "NORMAL_LIMIT",
+           "QR_FALLBACK_LIMIT", "REFINE_ABOVE", "MAX_CONDITION"]
 
 #: Name of the block that holds the unknown constants.
 CONSTANTS = "constants"
@@ -37,6 +38,25 @@ QR_FALLBACK_LIMIT = 100_000_000
 REFINE_ABOVE = 1e2
 #: Default largest acceptable condition number of A Z.
 MAX_CONDITION = 1e12
+
+
+def found_once(owner, key, find):
+    """``find(owner)``, computed once per ``owner`` and kept in its ``__dict__`` under ``key``.
+
+    For the structure of a :class:`~funcnets.learn.spec.ModelSpec` or a
+    :class:`~funcnets.learn.linear_form.LinearForm` (a tensor block, a homogeneous
+    form, the projected constants): it does not change once they are built, and
+    ``fn.fit`` asks for it on every call.  None is kept as found.
+
+    >>> class Spec: pass
+    >>> spec, calls = Spec(), []
+    >>> [found_once(spec, "_n", lambda s: calls.append(1)) for _ in range(2)], len(calls)
+    ([None, None], 1)
+    """
+    cache = owner.__dict__
+    if key not in cache:
+        cache[key] = find(owner)
+    return cache[key]
 
 
 @dataclass

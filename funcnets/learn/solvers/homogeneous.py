@@ -32,7 +32,7 @@ import sympy
 from ...errors import SingularSystemError
 from ..fitted import FittedNetwork
 from ..form.linear_form import CONSTANTS, relation_residual
-from ..solution import Solution
+from ..solution import Solution, found_once
 from ..sources.arrays import ArraySource
 from ..tensor._block import TensorDesign
 from ..tensor._homogeneous import solve_homogeneous
@@ -70,13 +70,13 @@ def homogeneous_structure(form):
 
     Found once per form.
     """
-    if "_homogeneous_gauged" not in form.__dict__:
-        found = form.homogeneous
-        if found is not None:
-            gauge = _gauge(form, found)
-            found = None if gauge is None else replace(found, gauge=gauge)
-        form.__dict__["_homogeneous_gauged"] = found
-    return form.__dict__["_homogeneous_gauged"]
+    return found_once(form, "_homogeneous_gauged", _gauged)
+
+
+def _gauged(form):
+    found = form.homogeneous
+    gauge = None if found is None else _gauge(form, found)
+    return None if gauge is None else replace(found, gauge=gauge)
 
 
 class HomogeneousTensor(Learner):

@@ -110,6 +110,7 @@ from .nonlinear import UNDEFINED, _dense, _OutputPart, eliminate, in_own_units, 
 from .problem import check_problem, with_uniqueness
 from ..form.spec import ModelSpec
 from .._null_space import null_space
+from ..solution import found_once
 
 __all__ = ["VariableProjection", "projected_constants", "fit_projected", "ProjectedFittedNetwork", "STARTS"]
 
@@ -145,9 +146,7 @@ def projected_constants(model):
     ('w',)
     """
     spec = model if isinstance(model, ModelSpec) else ModelSpec.coerce(model)
-    if "_projected" not in spec.__dict__:  # once per spec: fn.fit asks on every call
-        spec.__dict__["_projected"] = _projected_constants(spec)
-    return spec.__dict__["_projected"]
+    return found_once(spec, "_projected", _projected_constants)
 
 
 def _projected_constants(spec):

@@ -34,7 +34,7 @@ from ...bases.bspline import BSpline
 from ...bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, evaluate_tensor, kernels
 from ...network.families import Member, TensorWeights
 from .._null_space import dense
-from ..solution import CHUNK_ROWS, CONSTANTS, Solution
+from ..solution import CHUNK_ROWS, CONSTANTS, Solution, found_once
 from ..smoothing import tensor_penalties
 from ._result import ErrorStats
 from ._solve import solve_tensor_lstsq, solve_tensor_normal
@@ -74,9 +74,7 @@ class TensorBlock:
 
         Found once per spec (cached on it).
         """
-        if "_tensor_block" not in spec.__dict__:
-            spec.__dict__["_tensor_block"] = cls._find(spec)
-        return spec.__dict__["_tensor_block"]
+        return found_once(spec, "_tensor_block", cls._find)
 
     @classmethod
     def _find(cls, spec):

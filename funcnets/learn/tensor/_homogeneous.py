@@ -26,7 +26,7 @@ import sympy
 
 from ...bases.bspline_kernels import SplineRows
 from ...errors import SingularSystemError
-from ..solution import CONSTANTS
+from ..solution import CONSTANTS, found_once
 from ._block import block_columns, indexed_block, term_members
 from ._normal import face_splitting, scattered_inputs, tensor_normal_equations
 
@@ -126,9 +126,7 @@ def find_indexed(spec):
     :meth:`~funcnets.learn.tensor.TensorBlock.find` recognizes one block.
     Found once per spec (cached on it).
     """
-    if "_homogeneous_blocks" not in spec.__dict__:
-        spec.__dict__["_homogeneous_blocks"] = _find_indexed(spec)
-    return spec.__dict__["_homogeneous_blocks"]
+    return found_once(spec, "_homogeneous_blocks", _find_indexed)
 
 
 def _indexed_output(spec, expr):
