@@ -33,11 +33,9 @@ from ...errors import SingularSystemError
 from ..fitted import FittedNetwork
 from ..form.linear_form import CONSTANTS, relation_residual
 from ..solution import Solution, found_once
-from ..sources.arrays import ArraySource
 from ..tensor._block import TensorDesign
 from ..tensor._homogeneous import solve_homogeneous
-from .learners import GeneralLeastSquares, Learner
-from .streamed import error_pass, summarize_errors
+from .learners import GeneralLeastSquares, InMemory, Learner
 from .system import diagnostics
 
 __all__ = ["HomogeneousTensor", "homogeneous_structure"]
@@ -103,8 +101,8 @@ class HomogeneousTensor(Learner):
     def fit(self, problem, source=None):
         if source is not None:  # the streamed passes sum the general normal equations
             return GeneralLeastSquares().fit(problem, source)
-        form, data = problem.form, problem.data
-        form.attach_bases(problem.bases, data)
+        form, data, rows = problem.form, problem.data, InMemory(problem, structured=False)
+        rows.attach()  # the bases learn their domains, as every linear-form learner's do
         found = homogeneous_structure(form)
         sol = self.solve(problem, data, problem.weights)
         if sol.N is None:
@@ -117,12 +115,12 @@ class HomogeneousTensor(Learner):
         coef[start + found.weights, 0] = sol.w
         for k, columns in enumerate(found.numerators):
             coef[start + columns, 0] = sol.N[:, k]
-        n, d = len(data[found.inputs[0]]), len(found.coordinates)
+        d = len(found.coordinates)
         free = sol.w.size * (d + 1) - 1  # the columns less the gauge, all determined
-        solution = Solution(coef, free, sol.condition, free, 1, "homogeneous-tensor", np.array([sol.rss]), n * d)
-        errors, _ = error_pass(form, coef, problem.vector, ArraySource(data, chunk_rows=max(n, 1)))
+        solution = Solution(coef, free, sol.condition, free, 1, "homogeneous-tensor", np.array([sol.rss]),
+                            rows.n_samples * d)
         return FittedNetwork(form, coef, diagnostics(form, solution, problem.method, data), problem.vector,
-                             training_errors=summarize_errors(form, errors))
+                             training_errors=rows.errors(solution))
 
     @staticmethod
     def solve(problem, data, weights=None, design=None):
