@@ -2192,6 +2192,22 @@ def _(tmp_path):
     solve_tensor_lstsq(B, B, np.ones((3, 3)), grid=True, constraints=(K, np.array([1.0, 2.0])))
 
 
+@case("TensorBlock.solve: a NaN weight with a penalty (was \"values contain 200 non-finite entries\")",
+      fn.DataError, "The 'weights' parameter of TensorBlock.solve must be finite and nonnegative: 1 of the 200 "
+      "are not (the first at index 3: nan)")
+def _(tmp_path):
+    from funcnets.learn.problem import check_problem
+
+    u = np.random.default_rng(0).random((200, 2))
+    problem = check_problem(fn.models.tensor_product_surface(3, 3),
+                            {"s": u[:, 0], "t": u[:, 1], "P": np.sin(u[:, 0])}, fn.bases.BSpline(4))
+    form = problem.form
+    form.attach_bases(problem.bases, problem.data)
+    weights = np.ones(200)
+    weights[3] = np.nan
+    form.tensor.solve(form, problem.data, weights, False, 1e12, penalty=0.1)
+
+
 @case("grid_normal_equations: a full array of grid weights", fn.DataError,
       "The 'weights' parameter of grid_normal_equations must be a pair (ws, wt) of per-row and per-column weights")
 def _(tmp_path):

@@ -95,10 +95,6 @@ class Learner(abc.ABC):
         """How this learner learns ``problem``, for the message of :meth:`refuse_streamed`."""
         return f"by {self.name}"
 
-    def summary(self):
-        """The first line of the docstring."""
-        return (type(self).__doc__ or "").strip().split("\n", 1)[0]
-
     def __repr__(self):
         return f"{type(self).__name__}()"
 

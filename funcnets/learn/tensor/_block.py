@@ -30,6 +30,7 @@ import scipy.sparse as sparse
 import sympy
 from sympy.core.function import AppliedUndef
 
+from ..._validation import check_weights
 from ...bases.bspline import BSpline
 from ...bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, evaluate_tensor, kernels
 from ...network.families import Member, TensorWeights
@@ -209,7 +210,9 @@ class TensorBlock:
         where the families cannot make a constant.
         """
         values = np.asarray(values, dtype=float)
-        shift = self.shift(form, *mean_sums(values, weights, lead))  # None for weights all 0: the solve refuses them
+        weights = check_weights(weights, values.shape[:lead], "TensorBlock.solve",
+                                per="grid point" if lead == 2 else "sample")  # before they enter the mean
+        shift = self.shift(form, *mean_sums(values, weights, lead))
         if shift is None:
             return values, None, constraints
         return shift.remove(values, lead), shift, shift.constraints(constraints)
