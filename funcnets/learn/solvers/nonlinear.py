@@ -57,7 +57,7 @@ import numpy as np
 import scipy.optimize
 
 from ...errors import FitError, ParameterError
-from .._null_space import dense as _dense, null_space  # (_dense: projection and rank import it here)
+from .._null_space import dense, null_space
 from ..form.context import Context
 
 __all__ = ["refine", "minimize", "eliminate", "projected_jacobian", "walled", "in_own_units",
@@ -146,7 +146,7 @@ def refine(fitted, data, weights=None, max_nfev=200):
                              f"Got {fitted._coef.shape[1]} columns instead.")
     a0 = fitted._coef[:, 0]
     C, d = form.constraint_system(data)
-    _, Z, _ = null_space(_dense(C), d, len(a0), 1)
+    _, Z, _ = null_space(dense(C), d, len(a0), 1)
     Z = np.eye(len(a0)) if Z is None else Z
     parts = [_OutputPart(form, output, data, weights) for output in form.outputs]
     coef, report = in_own_units(parts, a0, Z, max_nfev=max_nfev)
@@ -185,10 +185,10 @@ class _OutputPart:
         if output.transform is None:  # the linear residual as the solve saw it
             n = len(data[form.spec.inputs[0]])
             A, b = form._assemble_output(output, data, n)
-            self.A, self.b = _dense(A), b[:, 0]
+            self.A, self.b = dense(A), b[:, 0]
         else:
             A, offset = form.inner_matrix(output, data)
-            self.A, self.offset = _dense(A), offset
+            self.A, self.offset = dense(A), offset
             self.z = np.asarray(data[output.name], dtype=float)
         self.root = 1.0 if weights is None else np.sqrt(np.asarray(weights, dtype=float))
 

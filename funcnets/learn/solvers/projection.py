@@ -105,11 +105,11 @@ from ..fitted import FittedNetwork
 from .learners import GeneralLeastSquares, Learner
 from ..form.linear_form import LinearForm, _merge_gauge, relation_residual
 from ..form.context import Context
-from .nonlinear import UNDEFINED, _dense, _OutputPart, eliminate, in_own_units, minimize, projected_jacobian, \
+from .nonlinear import UNDEFINED, _OutputPart, eliminate, in_own_units, minimize, projected_jacobian, \
     refine, walled
 from .problem import check_problem, with_uniqueness
 from ..form.spec import ModelSpec
-from .._null_space import null_space
+from .._null_space import dense, null_space
 from ..solution import found_once
 
 __all__ = ["VariableProjection", "projected_constants", "fit_projected", "ProjectedFittedNetwork", "STARTS"]
@@ -476,7 +476,7 @@ class _Projection:
         self.form = LinearForm(lifted(spec, names), constraints)
         self.form.attach_bases(bases, self.data)
         C, d = self.form.constraint_system(self.data, weights)
-        C, d = np.asarray(_dense(C), dtype=float), np.asarray(d, dtype=float).ravel()
+        C, d = dense(C), np.asarray(d, dtype=float).ravel()
         # the user's constraints replace Step 4's (they fix the same freedom); else Step 4's all
         user = [k for k, auto in enumerate(self.form.automatic) if not auto]
         self.rows = user or list(range(len(C)))
@@ -509,7 +509,7 @@ class _Projection:
             return np.tensordot(weights, self.table.A, 1), np.tensordot(weights, self.table.b, 1)
         self._lift(P)
         A, b = self.form.assemble(self.data)
-        return np.asarray(_dense(A), dtype=float), np.asarray(b, dtype=float)[:, 0]
+        return dense(A), np.asarray(b, dtype=float)[:, 0]
 
     def _system(self, P):
         """``(M, rhs)``: the weighted design on the free directions and its right-hand side."""

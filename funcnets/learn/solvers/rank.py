@@ -47,7 +47,6 @@ from sympy.core.function import AppliedUndef
 from ...errors import FitError, ParameterError
 from ..fitted import FittedNetwork, _vector
 from .learners import Learner, TensorBlockLeastSquares
-from .nonlinear import _dense
 from .problem import check_problem, with_uniqueness
 from ..form.linear_form import fresh_gauge_name
 from ..form.spec import ModelSpec
@@ -255,10 +254,10 @@ class RankFittedNetwork(FittedNetwork):
         B, D = U[:, :r] * sigma[:r], Vt[:r].T
         basis_s, basis_t = self._form.given_bases["rows"], self._form.given_bases["cols"]
         S, T = _vector(data[s]), _vector(data[t])
-        Phi, Psi = np.asarray(_dense(basis_s.design_matrix(S))), np.asarray(_dense(basis_t.design_matrix(T)))
+        Phi, Psi = basis_s.dense_design_matrix(S), basis_t.dense_design_matrix(T)
         B, D, rss_truncated, rss, rounds = alternate(Phi, Psi, _vector(data[out]), weights, B, D)
         points = _gauge_points(spec, s, data[s], constraints, r)
-        Pm = np.asarray(_dense(basis_s.design_matrix(np.array(points))) @ B)  # [l, k] = p_k(s_l)
+        Pm = basis_s.dense_design_matrix(np.array(points)) @ B  # [l, k] = p_k(s_l)
         if np.linalg.cond(Pm) > 1e12:
             raise FitError(
                 f"The gauge points {points} do not fix p: the matrix [p_k(s_l)] is singular there. "
