@@ -246,7 +246,7 @@ class FittedNetwork:
         lam = self._model.solutions[name]
         variables = lam.variables if isinstance(lam, sympy.Lambda) else ()
         body = lam.expr if isinstance(lam, sympy.Lambda) else lam
-        body = self._fix_free_parts(name, variables, body, values)
+        body, fixed = self._fix_free_parts(name, variables, body, values)
 
         def original(*args):
             if len(args) != len(variables):
@@ -255,7 +255,7 @@ class FittedNetwork:
                     f"Got {len(args)} instead.")
             arrays = _broadcast("argument", f"'{name}'", dict(zip(map(str, variables), args)))
             env = {v: _vector(a) for v, a in zip(variables, arrays)}
-            return self._evaluate(body, env).reshape(arrays[0].shape)
+            return self._evaluate(body, env, fixed).reshape(arrays[0].shape)
 
         return original
 
@@ -400,7 +400,8 @@ class FittedNetwork:
         return symbols, funcs
 
     def _fix_free_parts(self, name, variables, body, values):
-        """``body`` with the user's ``values`` for its free parts, or a ParameterError saying what is free."""
+        """``(body, fixed)``: ``body`` with the user's ``values`` for its free constants and ``fixed``,
+        free function name -> the user's callable; or a ParameterError saying what is free."""
         symbols, funcs = self._free_parts(variables, body)
         missing = [k for k in symbols + funcs if k not in values]
         if missing:
@@ -426,8 +427,7 @@ class FittedNetwork:
                 raise ParameterError(
                     f"The 'values' parameter of function must give the free function {key!r} of "
                     f"'{name}' a vectorized callable (e.g. np.exp). Got {type(values[key]).__name__}.")
-        self._fixed_functions = {k: values[k] for k in funcs}
-        return body
+        return body, {k: values[k] for k in funcs}
 
     def _learned(self):
         """Learned function name -> ``(basis, coefficients (n_basis, width))``: the functions
@@ -472,12 +472,12 @@ class FittedNetwork:
         domain = self.inverse_domains.get(name) or basis.domain
         return invert_monotone(basis, coef[:, 0], values, domain, name)
 
-    def _evaluate(self, expr, env):
-        """Numeric value of a sympy expression in learned functions (vectorized over ``env``)."""
+    def _evaluate(self, expr, env, fixed):
+        """Numeric value of a sympy expression in learned functions (vectorized over ``env``), the
+        free ones ``fixed`` (name -> callable) by the caller."""
         n = len(next(iter(env.values()))) if env else 1
         expr = expr.xreplace({c: sympy.Float(float(self.coefficients(c.name))) for c in expr.free_symbols
                               if c.name in self.spec.constants and c not in env})
-        fixed = getattr(self, "_fixed_functions", {})
         functions = {a.func.__name__: fixed.get(a.func.__name__) or self.function(a.func.__name__)
                      for a in expr.atoms(AppliedUndef)}
         value = lambdify(tuple(env), expr, functions, what=f"The function {expr}")(*env.values())

@@ -1,5 +1,9 @@
-"""A rank-limited fit (funcnets.learn.rank.RankFittedNetwork) gives its p_k, q_k the way every fit
-gives its learned functions (FittedNetwork's one mechanism): by name, as expressions, inverted."""
+"""The functions a fit gives (funcnets.learn.fitted.FittedNetwork.function, .functions, .coefficients).
+
+A rank-limited fit (funcnets.learn.rank.RankFittedNetwork) gives its p_k, q_k the way every fit
+gives its learned functions (FittedNetwork's one mechanism): by name, as expressions, inverted; an
+original function's callable keeps the free parts it was given.  Oracles: sympy's own lambdify of
+the expressions, the truth of exact data, the composition of the learned callables."""
 
 import numpy as np
 import pytest
@@ -46,3 +50,19 @@ def test_an_original_function_checks_its_arguments_as_every_fit_does(fitted):
     with pytest.raises(fn.ParameterError, match="takes 1 argument. Got 2 instead"):
         fitted.function("alpha_0")(s, s)
     assert "learned p_0, p_1, q_0, q_1" in repr(fitted)
+
+
+def test_a_callable_keeps_the_free_functions_it_was_given():
+    """Two callables of one original function with different free parts: each keeps its own
+    (the second used to overwrite the first's, which then answered with the second's)."""
+    from funcnets.simplify import simplify
+
+    x, y, z = np.random.default_rng(18).uniform(0.5, 1.5, (3, 300))
+    fitted = fn.fit(simplify(fn.models.generalized_associative()), {"x": x, "y": y, "z": z, "u": x + y + z},
+                    bases=fn.bases.Polynomial(2))
+    k_inv, r = fitted.function("k^-1"), fitted.function("r")  # F = k^-1(f(x) + r(y))
+    plain = fitted.function("F", values={"f": lambda v: v, "f^-1": lambda v: v})
+    exp = fitted.function("F", values={"f": np.exp, "f^-1": np.log})
+    a, b = np.array([0.7, 0.9]), np.array([0.8, 1.1])
+    np.testing.assert_allclose(plain(a, b), k_inv(a + r(b)), rtol=1e-10)
+    np.testing.assert_allclose(exp(a, b), k_inv(np.exp(a) + r(b)), rtol=1e-10)
