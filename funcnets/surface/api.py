@@ -191,8 +191,10 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
 
         if is_streamed_points(points):
             if tolerance is not None:
-                raise ParameterError("fit_surface(tolerance=...) needs the points in memory: it is not "
-                                     "done for streamed or Dask points. Fit a size, or load the points.")
+                return _streamed_to_tolerance(points, params, size, degree, knots, weights, tolerance=tolerance,
+                                              norm=norm, max_rounds=max_rounds, smoothing=smoothing,
+                                              roughness=roughness, curves=curves, iterations=iterations,
+                                              refine_positions=refine_positions)
             return fit_surface_streamed(points, params, size, degree, knots, weights,
                                         smoothing=smoothing, roughness=roughness, curves=curves,
                                         iterations=iterations)
@@ -203,3 +205,16 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
                                 curves=curves, iterations=iterations, refine_positions=refine_positions)
     return fit_in_memory(points, params, size, degree, knots, weights, smoothing=smoothing,
                          roughness=roughness, curves=curves, iterations=iterations)
+
+
+def _streamed_to_tolerance(points, params, size, degree, knots, weights, **options):
+    """Streamed points to a tolerance (:mod:`funcnets.surface.tolerance_streamed`); a memory-mapped grid,
+    which the streamed fits do not take, is read into memory as :func:`~funcnets.surface.stream.fit_surface_streamed`
+    reads it."""
+    from .stream import _loaded, _needs_memory
+    from .tolerance_streamed import fit_streamed_to_tolerance
+
+    if isinstance(points, np.memmap) and _needs_memory(points, params, knots):
+        return fit_to_tolerance(np.asarray(points), _loaded(params), size, degree, knots, _loaded(weights),
+                                **options)
+    return fit_streamed_to_tolerance(points, params, size, degree, knots, weights, **options)

@@ -88,7 +88,8 @@ from .parameterize import (Moments, PlaneFrame, choose_scattered, foot_points, h
 from .problem import (check_finite, check_pair, check_roughness, check_shape, check_smoothing,
                       check_unit_interval, knot_specs, xy_frame)
 
-__all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks", "StreamedPoints"]
+__all__ = ["fit_surface_streamed", "is_streamed_points", "point_chunks", "StreamedPoints", "streamed_points",
+           "check_streamed_fit"]
 
 
 def is_streamed_points(points):
@@ -154,17 +155,32 @@ def fit_surface_streamed(points, params=None, size=None, degree=3, knots="unifor
     check_shape(size, degree)
     rounds = check_int(iterations, "iterations", "fit_surface", minimum=0)
     _refuse_averaging(knots)
-    source = _source(points, params, weights, chunk_rows, client)
-    scan = source.reduce(_scan, desc="points: scan")  # the one check of the points
-    data = _streamed_points(source, params, scan)
+    data, scan, source = streamed_points(points, params, weights, chunk_rows, client)
     foot_point = data.method == "plane" and rounds > 0
     with _Parameters(source, data.source, scan["n"]) if foot_point else contextlib.nullcontext() as stored:
         if stored is not None:
             data = replace(data, source=stored.source, stored=stored)
         surf, _ = fit_data(data, size, degree, knots, rounds, smoothing, curves, roughness)
+    check_streamed_fit(surf, scan)
+    return surf
+
+
+def streamed_points(points, params, weights=None, chunk_rows=None, client=None):
+    """``(StreamedPoints, scan, source)``: the points as a chunk source, checked by one pass (the scan),
+    at their first parameters (``params`` None, "xy", "plane" or a pair; see the module docstring).
+
+    ``scan`` holds the sums of that pass (``"n"``, ``"moments"``, ``"box"``,
+    ``"weight_sum"`` ...); :func:`check_streamed_fit` checks a fit against them.
+    """
+    source = _source(points, params, weights, chunk_rows, client)
+    scan = source.reduce(_scan, desc="points: scan")  # the one check of the points
+    return _streamed_points(source, params, scan), scan, source
+
+
+def check_streamed_fit(surf, scan):
+    """:func:`~funcnets.surface.fit_check.check_fit` of a surface fitted to the scanned points."""
     moments = scan["moments"]
     check_fit(surf, scan["box"], float(np.sqrt(np.trace(moments.scatter) / moments.n)))
-    return surf
 
 
 @dataclass
