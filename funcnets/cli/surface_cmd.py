@@ -17,6 +17,7 @@ one cloud in chunks; ``--workers N`` fits it on a local Dask cluster and
 """
 
 import contextlib
+import functools
 import os
 import re
 
@@ -82,9 +83,6 @@ def _fit_surface(args):
         what = "--select" if args.select else "--tolerance" if args.tolerance is not None else ".npy (streamed) input"
         raise ParameterError(f"--rational fits a NURBS surface of one --size to points in memory; it is not "
                              f"done with {what}. Use --rational --size MxN on a .csv/.xyz/.ply file.")
-    if streamed and args.tolerance is not None:
-        raise ParameterError("--tolerance needs the points in memory: it is not done for .npy (streamed) "
-                             "input. Use --size, or a .csv/.xyz/.ply file.")
     if streamed and not args.select:
         return _report(args, _fit_streamed(args, paths, smoothing), None)
     points = read_points(paths[0]) if len(paths) == 1 else np.vstack([read_points(p) for p in paths])
@@ -133,16 +131,22 @@ def _fit_streamed(args, paths, smoothing=None):
     if args.params == "xy" and d != 3:
         raise ParameterError("--params xy needs x y z points (3 columns): it treats z as a height over (x, y).")
     params = None if args.params == "auto" else args.params
-    options = {"params": params, "size": _size(args.size), "degree": args.degree, "smoothing": smoothing,
-               "roughness": args.roughness}
+    options = {"params": params, "size": _size(args.size) if args.size else None, "degree": args.degree,
+               "smoothing": smoothing, "roughness": args.roughness}
+    fit = fit_surface_streamed
+    if args.tolerance is not None:  # (the size, where given, is the largest net allowed)
+        from ..surface.tolerance_streamed import fit_streamed_to_tolerance
+
+        fit = functools.partial(fit_streamed_to_tolerance, knots="uniform", weights=None,
+                                tolerance=args.tolerance, norm=args.norm)
     if not (args.scheduler or args.workers):
         points = arrays[0] if len(arrays) == 1 else point_chunks(arrays)
-        return fit_surface_streamed(points, **options)
+        return fit(points, **options)
     from ..learn.sources.blocks import npy_array
 
     with _client(args) as client:
         points = npy_array([os.path.abspath(p) for p in paths], chunk_rows=_CLUSTER_CHUNK)
-        return fit_surface_streamed(points, client=client, **options)
+        return fit(points, client=client, **options)
 
 
 @contextlib.contextmanager
