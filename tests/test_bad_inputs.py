@@ -2000,6 +2000,50 @@ def _(tmp_path):
     fit_surface(lambda: iter([X[:50], X[50:]]), params="xy", size=4, weights=lambda: iter([w[:49], w[50:]]))
 
 
+def _streamed_cloud():
+    xy = np.random.default_rng(0).random((400, 2))
+    X = np.c_[xy, np.sin(3 * xy[:, 0]) * xy[:, 1]]
+    return lambda: iter([X[:200], X[200:]])
+
+
+@case("surface, streamed: a tolerance in norm='max'", fn.ParameterError,
+      "fit_surface(tolerance=...) on streamed points does not take norm='max'")
+def _(tmp_path):
+    fit_surface(_streamed_cloud(), params="xy", tolerance=0.01, norm="max")
+
+
+@case("surface, streamed: a tolerance with smoothing", fn.ParameterError,
+      "on streamed points does not take smoothing: the rounds are plain least squares")
+def _(tmp_path):
+    fit_surface(_streamed_cloud(), params="xy", tolerance=0.01, smoothing=1e-3)
+
+
+@case("surface, streamed: a tolerance with prescribed curves", fn.ParameterError,
+      "on streamed points does not take curves: the rounds are plain least squares")
+def _(tmp_path):
+    fit_surface(_streamed_cloud(), params="xy", tolerance=0.01, curves={"s": []})
+
+
+@case("surface, streamed: a tolerance with refine_positions=True", fn.ParameterError,
+      "on streamed points does not take refine_positions=True")
+def _(tmp_path):
+    fit_surface(_streamed_cloud(), params="xy", tolerance=0.01, refine_positions=True)
+
+
+@case("surface, streamed: a tolerance with params='plane'", fn.ParameterError,
+      ("does not take the 'plane' parameterization: its foot points move every round", "Give params='xy'"))
+def _(tmp_path):
+    fit_surface(_streamed_cloud(), params="plane", tolerance=0.01)
+
+
+@case("surface, streamed: a tolerance where the default parameterization is 'plane'", fn.ParameterError,
+      "does not take the 'plane' parameterization (chosen by default: ")
+def _(tmp_path):
+    u, v = np.random.default_rng(1).random((2, 400))  # a tilted patch: the default projects on its plane
+    X = np.c_[u, v, u + v] @ np.linalg.qr(np.random.default_rng(2).standard_normal((3, 3)))[0]
+    fit_surface(lambda: iter([X[:200], X[200:]]), tolerance=0.01)
+
+
 @case("surface: all weights zero", fn.DataError,
       "The 'weights' parameter of fit_surface is all zero: no point enters the fit")
 def _(tmp_path):
@@ -2765,6 +2809,8 @@ CLI_ERRORS = [
      "--shape sets the cells of a raster prediction; points.csv is not a raster (.tif, .tiff)."),
     (["predict", "surface.json", "dem.tif"], "predict on the raster dem.tif writes a GeoTIFF: give -o out.tif."),
     (["simplify", "f(x) = "], "The equation 'f(x) = ' cannot be read: not a formula"),
+    (["fit-surface", "points.npy", "--tolerance", "0.01", "--norm", "max"],
+     "fit_surface(tolerance=...) on streamed points does not take norm='max'"),
 ]
 
 
@@ -2773,6 +2819,7 @@ def write_cli_inputs(folder):
     table = np.column_stack([s.ravel(), t.ravel(), np.sin(s + t).ravel()])
     atomic_write(folder / "points.csv", "x,y,z\n" + "".join(f"{a},{b},{c}\n" for a, b, c in table.tolist()))
     atomic_write(folder / "bad.csv", "x,y,z\n0,0,1\n1,2\n")
+    np.save(folder / "points.npy", table)  # (streamed input)
 
 
 def cli_id(param):

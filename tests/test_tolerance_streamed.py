@@ -44,8 +44,17 @@ def _design(s, t, knots, degree=(3, 3)):
 KNOTS = (np.r_[0, 0, 0, 0, 0.3, 0.55, 0.55, 0.8, 1, 1, 1, 1], np.r_[0, 0, 0, 0, 0.4, 0.7, 1, 1, 1, 1])
 
 
+@pytest.fixture(params=["numba", "numpy"])
+def kernels_mode(request, monkeypatch):
+    """Both ways of summing a cell's blocks: the compiled kernel and _CellBlocks (numpy)."""
+    if request.param == "numba":
+        pytest.importorskip("numba")
+    monkeypatch.setenv("FUNCNETS_KERNELS", request.param)
+    return request.param
+
+
 @pytest.mark.parametrize("weighted", [False, True])
-def test_cell_energies_are_every_points_residuals_summed(weighted):
+def test_cell_energies_are_every_points_residuals_summed(weighted, kernels_mode):
     rng = np.random.default_rng(0)
     s, t = rng.random(5000), rng.random(5000)
     s[:40] = 0.55  # points on a (double) knot belong to the span above it
@@ -146,7 +155,7 @@ def _mapped(tmp_path, name, value):
 
 
 @pytest.mark.parametrize("chunk_rows", [997, 2500, None])
-def test_the_rounds_are_the_in_memory_replay_of_the_rule(tmp_path, cloud, chunk_rows):
+def test_the_rounds_are_the_in_memory_replay_of_the_rule(tmp_path, cloud, chunk_rows, kernels_mode):
     tolerance = 4e-3
     (error, (U, V)), rounds = _replay(cloud, *((cloud[:, :2] - cloud[:, :2].min(0)) / np.ptp(cloud[:, :2], 0)).T,
                                       tolerance)

@@ -72,10 +72,12 @@ Examples
 (True, True)
 """
 
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 
-from ..bases.bspline_kernels import basis_rows
+from ..bases.bspline_kernels import MIN_FIT_ROWS, basis_rows, kernels
 from ..errors import ParameterError, SingularSystemError, ToleranceError
 from ..learn.chunked import WEIGHTS
 from ..learn.tensor import TensorNormal, solve_tensor_normal
@@ -261,21 +263,57 @@ class RoundPass:
         return sums
 
     def _blocks(self, sums, Z, params, w):
-        """The cells' blocks with the weights ``w``, ``w s``, ``w t`` added to ``sums``."""
+        """The cells' blocks with the weights ``w``, ``w s``, ``w t`` added to ``sums``: by the compiled
+        kernel where the kernels are on (:func:`_kernel_blocks`), else by :class:`_CellBlocks` on the rows
+        sorted by cell."""
         (U, V), (p, q) = self.knots, self.degree
         (fs, vs), (ft, vt) = basis_rows(params[0], U, p), basis_rows(params[1], V, q)
         cell = fs * (self.shape[1] - q) + ft
+        weights = (w, w * params[0], w * params[1])
+        compiled = kernels(len(cell), MIN_FIT_ROWS)
+        if compiled is not None:
+            return _kernel_blocks(compiled, sums, (fs, vs, ft, vt), self.shape[1] - q, Z, weights)
         order = np.argsort(cell, kind="stable")
         ids, starts = np.unique(cell[order], return_index=True)
         bounds, local = np.r_[starts, len(cell)], sums.local[ids]
         rows = (vs[order, :, None] * vt[order, None, :]).reshape(len(cell), -1)
-        Z, w = Z[order], w[order]
-        for k, weight in enumerate((w, w * params[0][order], w * params[1][order])):
+        Z = Z[order]
+        for k, weight in enumerate(weights):
+            weight = weight[order]
             root = np.sqrt(weight)[:, None]
             gram, rhs = _CellBlocks(rows * root, Z * root, bounds, local).normal_equations()
             sums.gram[k, ids] += gram
             sums.rhs[k, ids] += rhs
             sums.zz[k, ids] += np.add.reduceat(weight[:, None] * Z * Z, starts, axis=0)
+
+
+def _kernel_blocks(compiled, sums, rows, n_cells_t, Z, weights):
+    """:meth:`RoundPass._blocks` by the compiled accumulation (``accumulate_supports``, the kernel of
+    :class:`~funcnets.learn.tensor._normal._KernelCells`): each cell's Gram block as its symmetric sums,
+    expanded by :func:`_moment_map`."""
+    n_cells, kl, d = sums.rhs.shape[1:]
+    ks, kt = rows[1].shape[1], rows[3].shape[1]
+    cell = rows[0] * n_cells_t + rows[2]
+    Z = np.ascontiguousarray(Z)
+    for k, weight in enumerate(weights):
+        weight = np.ascontiguousarray(weight)
+        mom = np.zeros((n_cells, compiled.moments_width(ks, kt)))
+        rhs, bb = np.zeros((n_cells, kl, d)), np.zeros(d)
+        compiled.accumulate_supports(*rows, n_cells_t, Z, weight, mom, rhs, bb)
+        sums.gram[k] += mom[:, _moment_map(compiled, ks, kt)]
+        sums.rhs[k] += rhs
+        for j in range(d):
+            sums.zz[k, :, j] += np.bincount(cell, weight * Z[:, j] ** 2, n_cells)
+
+
+@functools.lru_cache(maxsize=16)
+def _moment_map(compiled, ks, kt):
+    """``(kl, kl)``: which of a cell's symmetric sums each entry of its Gram block is -- read off the
+    kernels' own expansion (``cells_to_csr``) of a one-cell net whose sums are numbered 1, 2, ..."""
+    width = compiled.moments_width(ks, kt)
+    data, indices, indptr = compiled.cells_to_csr(np.arange(1.0, width + 1)[None, :], ks, kt, ks, kt)
+    block = sp.csr_array((data, indices, indptr), shape=(ks * kt, ks * kt)).toarray()
+    return block.astype(np.intp) - 1
 
 
 class PanelSums:
