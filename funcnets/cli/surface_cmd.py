@@ -119,7 +119,7 @@ def _check_columns(d, name):
 
 def _fit_streamed(args, paths, smoothing=None):
     """Memory-mapped .npy input, chunked over files; on a Dask cluster with --scheduler/--workers."""
-    from ..surface.stream import fit_surface_streamed, point_chunks
+    from ..surface import stream, tolerance_streamed
 
     arrays = [open_points(p) for p in paths]
     columns = {a.shape[1] for a in arrays}
@@ -133,14 +133,12 @@ def _fit_streamed(args, paths, smoothing=None):
     params = None if args.params == "auto" else args.params
     options = {"params": params, "size": _size(args.size) if args.size else None, "degree": args.degree,
                "smoothing": smoothing, "roughness": args.roughness}
-    fit = fit_surface_streamed
+    fit = stream.fit_surface_streamed
     if args.tolerance is not None:  # (the size, where given, is the largest net allowed)
-        from ..surface.tolerance_streamed import fit_streamed_to_tolerance
-
-        fit = functools.partial(fit_streamed_to_tolerance, knots="uniform", weights=None,
+        fit = functools.partial(tolerance_streamed.fit_streamed_to_tolerance, knots="uniform", weights=None,
                                 tolerance=args.tolerance, norm=args.norm)
     if not (args.scheduler or args.workers):
-        points = arrays[0] if len(arrays) == 1 else point_chunks(arrays)
+        points = arrays[0] if len(arrays) == 1 else stream.point_chunks(arrays)
         return fit(points, **options)
     from ..learn.sources.blocks import npy_array
 

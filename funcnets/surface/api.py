@@ -131,7 +131,9 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         residual is, per knot span and direction (FITPACK's rule), until the
         error in ``norm`` is at most ``tolerance`` (:mod:`funcnets.surface.tolerance`,
         docs/tolerance.md).  ``knots`` is then "uniform" (start with no interior
-        knots) or the starting knot vectors.
+        knots) or the starting knot vectors.  Streamed points (``params="xy"``
+        or streamed ``(s, t)``; norms "rms" and "sse") are read once a round
+        (:mod:`funcnets.surface.tolerance_streamed`).
     norm : {"rms", "max", "sse"}
         The error the tolerance bounds: the RMS or the largest distance, or the
         sum of squared distances (FITPACK's and scipy's ``s``).
@@ -187,15 +189,15 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         return fit_rational_in_memory(points, params, size, degree, knots, weights, smoothing=smoothing,
                                       curves=curves, iterations=None if iterations else 0)
     if type(points) is not np.ndarray:
-        from .stream import fit_surface_streamed, is_streamed_points
+        from . import stream, tolerance_streamed
 
-        if is_streamed_points(points):
+        if stream.is_streamed_points(points):
             if tolerance is not None:
-                return _streamed_to_tolerance(points, params, size, degree, knots, weights, tolerance=tolerance,
-                                              norm=norm, max_rounds=max_rounds, smoothing=smoothing,
-                                              roughness=roughness, curves=curves, iterations=iterations,
-                                              refine_positions=refine_positions)
-            return fit_surface_streamed(points, params, size, degree, knots, weights,
+                return tolerance_streamed.to_tolerance(
+                    points, params, size, degree, knots, weights, tolerance=tolerance, norm=norm,
+                    max_rounds=max_rounds, smoothing=smoothing, roughness=roughness, curves=curves,
+                    iterations=iterations, refine_positions=refine_positions)
+            return stream.fit_surface_streamed(points, params, size, degree, knots, weights,
                                         smoothing=smoothing, roughness=roughness, curves=curves,
                                         iterations=iterations)
     # -- end of streamed input --
@@ -206,15 +208,3 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
     return fit_in_memory(points, params, size, degree, knots, weights, smoothing=smoothing,
                          roughness=roughness, curves=curves, iterations=iterations)
 
-
-def _streamed_to_tolerance(points, params, size, degree, knots, weights, **options):
-    """Streamed points to a tolerance (:mod:`funcnets.surface.tolerance_streamed`); a memory-mapped grid,
-    which the streamed fits do not take, is read into memory as :func:`~funcnets.surface.stream.fit_surface_streamed`
-    reads it."""
-    from .stream import _loaded, _needs_memory
-    from .tolerance_streamed import fit_streamed_to_tolerance
-
-    if isinstance(points, np.memmap) and _needs_memory(points, params, knots):
-        return fit_to_tolerance(np.asarray(points), _loaded(params), size, degree, knots, _loaded(weights),
-                                **options)
-    return fit_streamed_to_tolerance(points, params, size, degree, knots, weights, **options)

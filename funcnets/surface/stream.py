@@ -45,7 +45,8 @@ Parameters (``params=``):
     or functions returning iterables of chunks aligned with the points').
 
 Not streamed: grids, ``knots="averaging"`` (it sorts every parameter) and
-model selection.
+model selection.  A fit to a tolerance reads the points once a refinement
+round (:mod:`funcnets.surface.tolerance_streamed`).
 
 Examples
 --------

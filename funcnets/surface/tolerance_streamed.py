@@ -87,12 +87,22 @@ from .curve_refine import distinct_knots
 from .knots import insert_knot
 from .learner import fit_data
 from .noise import NEIGHBOURHOOD, scattered_noise
-from .stream import check_streamed_fit, streamed_points
+from .stream import _loaded, _needs_memory, check_streamed_fit, streamed_points
 from .tolerance import (_Measure, _cap, _check_determined, _check_noise, _how_many, _limit, _scattered_insert,
-                        _shortest_prefix, _start_knots, check_tolerance)
+                        _shortest_prefix, _start_knots, check_tolerance, fit_to_tolerance)
 from .tolerance_scattered import PanelKnots
 
-__all__ = ["fit_streamed_to_tolerance", "RoundPass", "PanelSums", "StreamedRound"]
+__all__ = ["to_tolerance", "fit_streamed_to_tolerance", "RoundPass", "PanelSums", "StreamedRound"]
+
+
+def to_tolerance(points, params, size, degree, knots, weights, **options):
+    """:func:`funcnets.surface.fit_surface` with ``tolerance=`` on streamed points: a memory-mapped grid,
+    which the streamed fits do not take, read into memory and fitted there (as
+    :func:`~funcnets.surface.stream.fit_surface_streamed` reads it), else :func:`fit_streamed_to_tolerance`."""
+    if isinstance(points, np.memmap) and _needs_memory(points, params, knots):
+        return fit_to_tolerance(np.asarray(points), _loaded(params), size, degree, knots, _loaded(weights),
+                                **options)
+    return fit_streamed_to_tolerance(points, params, size, degree, knots, weights, **options)
 
 
 def fit_streamed_to_tolerance(points, params, size, degree, knots, weights, *, tolerance, norm="rms",
