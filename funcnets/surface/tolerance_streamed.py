@@ -110,7 +110,8 @@ def fit_streamed_to_tolerance(points, params, size, degree, knots, weights, *, t
                               refine_positions=False, chunk_rows=None, client=None):
     """:func:`funcnets.surface.fit_surface` with ``tolerance=`` on streamed points (module docstring).
 
-    ``chunk_rows`` and ``client`` as for :func:`~funcnets.surface.stream.fit_surface_streamed`.
+    ``chunk_rows`` and ``client`` as for :func:`~funcnets.surface.stream.fit_surface_streamed`;
+    ``iterations`` is not used (no foot points: ``"plane"`` is refused).
     """
     tolerance, norm, max_rounds = check_tolerance(tolerance, norm, max_rounds)
     _refuse(norm, smoothing, curves, refine_positions, params)
@@ -123,7 +124,7 @@ def fit_streamed_to_tolerance(points, params, size, degree, knots, weights, *, t
     measure = _Measure(tolerance, norm, None, scan["weight_sum"])  # (the total: the points' weight)
     rule = _Rule(data, degree, measure, cap, max_rounds, -(-scan["n"] // NEIGHBOURHOOD))
     U, V, error = rule.run(U, V)
-    (M, N), (p, q) = (len(U) - degree[0] - 1, len(V) - degree[1] - 1), degree
+    M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
     surf, _ = fit_data(data, (M, N), degree, (U, V), 0, None, None, roughness)  # the learner, once
     check_streamed_fit(surf, scan)
     surf.metadata["tolerance"] = {
