@@ -2044,6 +2044,16 @@ def _(tmp_path):
     fit_surface(lambda: iter([X[:200], X[200:]]), tolerance=0.01)
 
 
+@case("surface, streamed: a tolerance whose round leaves tensor basis functions without data", fn.ToleranceError,
+      ("Meeting the tolerance needs more control points than the data determine: the fit with 5 x 5",
+       "have no data under their support"))
+def _(tmp_path):
+    a = np.random.default_rng(0).random((3000, 2)) * 0.5  # two opposite quarters of the square: no data
+    xy = np.r_[a, a + 0.5]                               # in the other two once a knot splits both directions
+    X = np.c_[xy, np.sin(6 * xy[:, 0]) * np.cos(5 * xy[:, 1])]
+    fit_surface(lambda: iter([X[:3000], X[3000:]]), params="xy", tolerance=1e-3)
+
+
 @case("surface: all weights zero", fn.DataError,
       "The 'weights' parameter of fit_surface is all zero: no point enters the fit")
 def _(tmp_path):
