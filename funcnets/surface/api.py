@@ -131,7 +131,9 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         residual is, per knot span and direction (FITPACK's rule), until the
         error in ``norm`` is at most ``tolerance`` (:mod:`funcnets.surface.tolerance`,
         docs/tolerance.md).  ``knots`` is then "uniform" (start with no interior
-        knots) or the starting knot vectors.
+        knots) or the starting knot vectors.  Streamed points (``params="xy"``
+        or streamed ``(s, t)``; norms "rms" and "sse") are read once a round
+        (:mod:`funcnets.surface.tolerance_streamed`).
     norm : {"rms", "max", "sse"}
         The error the tolerance bounds: the RMS or the largest distance, or the
         sum of squared distances (FITPACK's and scipy's ``s``).
@@ -187,13 +189,15 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
         return fit_rational_in_memory(points, params, size, degree, knots, weights, smoothing=smoothing,
                                       curves=curves, iterations=None if iterations else 0)
     if type(points) is not np.ndarray:
-        from .stream import fit_surface_streamed, is_streamed_points
+        from . import stream, tolerance_streamed
 
-        if is_streamed_points(points):
+        if stream.is_streamed_points(points):
             if tolerance is not None:
-                raise ParameterError("fit_surface(tolerance=...) needs the points in memory: it is not "
-                                     "done for streamed or Dask points. Fit a size, or load the points.")
-            return fit_surface_streamed(points, params, size, degree, knots, weights,
+                return tolerance_streamed.to_tolerance(
+                    points, params, size, degree, knots, weights, tolerance=tolerance, norm=norm,
+                    max_rounds=max_rounds, smoothing=smoothing, roughness=roughness, curves=curves,
+                    iterations=iterations, refine_positions=refine_positions)
+            return stream.fit_surface_streamed(points, params, size, degree, knots, weights,
                                         smoothing=smoothing, roughness=roughness, curves=curves,
                                         iterations=iterations)
     # -- end of streamed input --
@@ -203,3 +207,4 @@ def fit_surface(points, params=None, size=None, degree=3, knots="uniform", weigh
                                 curves=curves, iterations=iterations, refine_positions=refine_positions)
     return fit_in_memory(points, params, size, degree, knots, weights, smoothing=smoothing,
                          roughness=roughness, curves=curves, iterations=iterations)
+
