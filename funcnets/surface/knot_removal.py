@@ -35,14 +35,16 @@ after costs products of ``G``'s size, a rank update and a projection).
 """
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.linalg import lapack
 
 from .._blas import one_thread
 from ..errors import ParameterError
 from ..learn.tensor import tensor_normal_equations
+from ..learn.tensor._grid import BandCholesky
 
-__all__ = ["remove_knots", "removable", "insertion_matrix", "REMOVAL_LIMIT", "MARGIN"]
+__all__ = ["remove_knots", "remove_grid_knots", "removable", "insertion_matrix", "REMOVAL_LIMIT", "MARGIN"]
 
 #: Nets of more coefficients are not tried for removal.
 REMOVAL_LIMIT = 400
@@ -115,6 +117,90 @@ def remove_knots(rows, values, weights, knots, degree, coefficients, fp, target,
         return _greedy(G, coefficients.reshape(M * N, -1), (U, V), degree, fp, target, refine_t)
 
 
+def remove_grid_knots(grams, coefficients, knots, degree, fp, target, refine_t=True):
+    """``(U, V, fp, removed)``: :func:`remove_knots` on an unweighted grid, from each direction's ``B^T B``.
+
+    On a grid the normal matrix is the Kronecker product ``G = Gs (x) Gt``
+    (``grams``, each direction's ``B^T B``, dense or sparse) and a coarser space
+    in s is ``T (x) I`` (:func:`insertion_matrix`), so the least-squares fit
+    without an s knot is ``C' = (T^T Gs T)^{-1} T^T Gs C`` along s alone, and
+    the price of taking the knot away, :func:`_single_costs`'s ``v^T S^{-1} v``
+    with ``S = (a^T Gs^{-1} a) Gt^{-1}``, is ``fp' - fp = tr(V^T Gt V) / (a^T
+    Gs^{-1} a)``, ``V = a^T C`` ``(N, d)`` -- ``tr((C - T C')^T Gs (C - T C')
+    Gt)`` without ``C'`` (:func:`_grid_costs`).  Every step works on the
+    banded ``M x M`` and ``N x N`` matrices and the ``M x N`` net: no ``M N x
+    M N`` matrix, so any grid net is tried (the DEM's 1e4-7e4 coefficients).
+    The removals are :func:`remove_knots`'s (:func:`_best`): the knot that
+    takes the most coefficients away within ``target``, then the next from the
+    coarser space's ``T^T Gs T`` and fit (:func:`_grid_coarser`), until none
+    can go.  ``coefficients`` ``(M, N, d)`` the least-squares fit with
+    ``knots``, ``fp`` its residual energy.
+    """
+    (U, V), (M, N) = knots, coefficients.shape[:2]
+    grams = [G if isinstance(G, sp.csr_array) else sp.csr_array(G, dtype=float) for G in grams]
+    if [G.shape for G in grams] != [(M, M), (N, N)]:
+        raise ParameterError(f"The normal matrices given to remove_grid_knots must have shapes ({M}, {M}) and "
+                             f"({N}, {N}) for the {M} x {N} net of the knots. Got {grams[0].shape} and "
+                             f"{grams[1].shape} instead.")
+    C, current, removed, nulls = np.array(coefficients, dtype=float), [U, V], 0, {}
+    with one_thread():  # small banded products: threads only wait on each other
+        while True:
+            best = _best(_grid_costs(C, grams, current, degree, refine_t, nulls), C.shape, fp, target)
+            if best is None:
+                return current[0], current[1], fp, removed
+            axis, x, cost, _ = best
+            (smaller,) = _without(current[axis], x)
+            coarser = _grid_coarser(grams[axis], C, _boehm(smaller, x, degree[axis]), axis)
+            if coarser is None:
+                return current[0], current[1], fp, removed
+            grams[axis], C = coarser
+            fp, removed, current[axis] = fp + cost, removed + 1, smaller
+
+
+def _grid_costs(C, grams, knots, degree, refine_t, nulls):
+    """``[(axis, x, extra energy, a), ...]`` of taking each interior knot away alone from the grid fit
+    ``C`` ``(M, N, d)`` with ``knots`` and the directions' normal matrices ``grams`` (``(Gs, Gt)``, sparse):
+    :func:`_single_costs` for ``H = Gs^{-1} (x) Gt^{-1}``, a candidate's block ``S = (a^T Gs^{-1} a)
+    Gt^{-1}`` (in s), so ``v^T S^{-1} v = tr(V^T Gt V) / (a^T Gs^{-1} a)``, ``V = a^T C``; ``a^T Gs^{-1} a =
+    |L^{-1} a|^2`` by the banded factor ``Gs = L L^T`` (:class:`~funcnets.learn.tensor._grid.BandCholesky`)."""
+    out = []
+    for axis in (0, 1) if refine_t else (0,):
+        key = (axis, knots[axis].tobytes())
+        if key not in nulls:
+            xs, A = _null_vectors(knots[axis], degree[axis])
+            nulls[key] = xs, A, sp.csr_array(A.T)  # (p + 2 entries a row)
+        xs, A, AT = nulls[key]
+        if not len(xs):
+            continue
+        factor = BandCholesky(grams[axis])
+        if not np.isfinite(factor.condition):
+            continue
+        along = np.moveaxis(C, axis, 0)  # (m, n_other, d)
+        V = AT @ along.reshape(len(A), -1)  # (K, n_other d): a^T C of each candidate
+        V = V.reshape(len(xs), *along.shape[1:])
+        GV = grams[1 - axis] @ V.transpose(1, 0, 2).reshape(V.shape[1], -1)  # the other direction's G times V
+        cost = np.einsum("okd,kod->k", GV.reshape(V.shape[1], len(xs), -1), V) / np.sum(np.square(factor.forward(A.copy())), axis=0)
+        out += [(axis, x, extra, A[:, k]) for k, (x, extra) in enumerate(zip(xs.tolist(), cost.tolist()))]
+    return out
+
+
+def _grid_coarser(G, C, T1, axis):
+    """``(T1^T G T1, C')``: the normal matrix of direction ``axis`` in the coarser space ``T1`` (one knot
+    fewer, :func:`_boehm`) and the least-squares fit there, ``C' = (T1^T G T1)^{-1} T1^T G C`` along that
+    axis (the other direction's factor of the Kronecker product cancels); None where ``T1^T G T1`` is not
+    positive definite (:class:`~funcnets.learn.tensor._grid.BandCholesky`: ``G`` and ``T1^T G T1`` are
+    banded)."""
+    T1 = sp.csr_array(T1)
+    coarse = sp.csr_array(T1.T @ G @ T1)
+    along = np.moveaxis(C, axis, 0)
+    rhs = T1.T @ (G @ along.reshape(G.shape[0], -1))
+    factor = BandCholesky(coarse)
+    if not np.isfinite(factor.condition):
+        return None
+    fit = factor.solve(rhs)
+    return coarse, np.ascontiguousarray(np.moveaxis(fit.reshape(-1, *along.shape[1:]), 0, axis))
+
+
 def _greedy(G, c, knots, degree, fp, target, refine_t):
     """The removals of :func:`remove_knots`, from the normal matrix ``G`` and the fit ``c`` ``(M N, d)``.
 
@@ -132,19 +218,28 @@ def _greedy(G, c, knots, degree, fp, target, refine_t):
     (c, H), current, removed, nulls = solved, list(knots), 0, {}
     while True:
         shape = tuple(len(k) - p - 1 for k, p in zip(current, degree))
-        best = None
-        for axis, x, cost, a in _single_costs(c, H, current, degree, refine_t, nulls):
-            gone = shape[1 - axis]  # one row (s) or column (t) of the net
-            if fp + cost <= (1 - MARGIN) * target and (best is None or (-gone, cost) < (-best[0], best[1])):
-                best = (gone, cost, axis, x, a)
+        best = _best(_single_costs(c, H, current, degree, refine_t, nulls), shape, fp, target)
         if best is None:
             return current[0], current[1], fp, removed
-        _, cost, axis, x, a = best
+        axis, x, cost, a = best
         (smaller,) = _without(current[axis], x)
         T1 = _boehm(smaller, x, degree[axis])
         H, c = _coarser(*_constrain(c, H, a, shape, axis), np.linalg.solve(T1.T @ T1, T1.T).T, shape, axis)
         fp, removed = fp + cost, removed + 1
         current[axis] = smaller
+
+
+def _best(candidates, shape, fp, target):
+    """The removal to take of ``candidates`` ``[(axis, x, extra energy, a), ...]`` from the net ``shape``:
+    the one that takes the most coefficients away (a knot in s one row of the net, ``N`` of them; in t a
+    column) while ``fp`` plus its extra energy stays below ``(1 - MARGIN) target``, the cheapest among
+    equals; None where none can go.  One rule for the scattered and the grid removals."""
+    best, key = None, None
+    for candidate in candidates:
+        gone, cost = shape[1 - candidate[0]], candidate[2]
+        if fp + cost <= (1 - MARGIN) * target and (key is None or (-gone, cost) < key):
+            best, key = candidate, (-gone, cost)
+    return best
 
 
 def _constrain(c, H, a, shape, axis):

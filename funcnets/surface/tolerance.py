@@ -135,7 +135,7 @@ from . import curve as curve_module
 from .bspline_surface import BSplineSurface, _degree_pair
 from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
-from .knot_removal import removable, remove_knots
+from .knot_removal import removable, remove_grid_knots, remove_knots
 from .knots import insert_knot, resolve_knots, split_point, uniform_knots
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
@@ -392,6 +392,8 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     nets = _UniformNets(grid, degree, measure, cap, distinct, rounds,
                         grid is not None and data.weights is None and refine_t and not started)
     removes = panels is not None and norm != "max" and smoothing is None and curves is None
+    grid_removes = (grid is not None and data.weights is None and norm != "max" and smoothing is None
+                    and curves is None and not started)
     threads = contextlib.ExitStack()
     if held is not None:  # the scattered rounds' small solves in one BLAS thread, set once (not a round)
         threads.enter_context(one_thread())
@@ -411,7 +413,7 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
                 # prices every knot from one pass instead); on a grid the uniform net of fewest coefficients
                 # below this round's, if any, beside them (the trim is left out where it cannot win)
                 uniform = nets.search(data, M * N)
-                if len(order) > 1 and not (removes and removable(M * N)) and not (
+                if len(order) > 1 and not (removes and removable(M * N)) and not grid_removes and not (
                         uniform is not None and _count(uniform[3], degree) <= _count(last, degree)):
                     best = _fewest(last, order, measure, best, data, degree, smoothing, roughness, curves,
                                    method, rounds, grid, held)
@@ -443,6 +445,9 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
                 U, V = optimize_positions(data, U, V, degree, smoothing, roughness, refine_t)
         else:
             _limit(rounds, best[2], measure, cap, data.n_points, "rounds")
+        fallbacks = [] if ruled is None or best is ruled else [ruled]
+        if grid_removes and measure.met(best[2]):
+            best, fallbacks = _grid_removals(grid, best, ruled, measure, degree, rounds, refine_t)
         surf, data, error, (U, V) = best
         if removes and measure.met(error):
             U, V, error = _removal(held, data, surf, measure, error, rounds, refine_t)
@@ -452,9 +457,10 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     else:  # the learner's fit of the chosen knots, once: its metadata (and errors), as a fit of that size has
         result, data, _ = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
                                      False)
-        if ruled is not None and best is not ruled and not measure.met(_learned_error(result, measure)):
-            # (a uniform net at the edge of the tolerance: the learner's fit misses it by rounding)
-            _, data, error, (U, V) = best = ruled
+        for fallback in fallbacks:  # (a grid's removal or uniform net at the edge of the tolerance: the
+            if measure.met(_learned_error(result, measure)):  # learner's fit misses it by rounding)
+                break
+            _, data, error, (U, V) = best = fallback
             result, data, _ = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
                                          False)
     result.metadata["tolerance"] = {
@@ -742,6 +748,38 @@ def _uniform(grid, degree, measure, cap, distinct, rounds, data, bound):
     high = (min(cap[0], len(distinct[0])), min(cap[1], len(distinct[1])))
     net = smallest_uniform(error, measure.tolerance * (1 - UNIFORM_MARGIN), bound, (p + 1, q + 1), high)
     return None if net is None else (None, data, errors[net], (uniform_knots(net[0], p), uniform_knots(net[1], q)))
+
+
+def _grid_removals(grid, best, ruled, measure, degree, rounds, refine_t):
+    """``(candidate, fallbacks)``: knot removal on an unweighted grid from the rule's result (``ruled``,
+    where it met) and from the uniform net chosen (``best``, where it is one), the fewer coefficients
+    (a tie: ``best``'s); ``fallbacks`` the candidates it came from, fewest coefficients first, for a
+    learner's fit that misses by rounding.  Each removal is a round marked ``"removed"``."""
+    starts = [best] + ([ruled] if ruled is not None and ruled is not best else [])
+    removed = [_grid_removal(grid, start, measure, degree, rounds, refine_t) for start in starts]
+    k = min(range(len(starts)), key=lambda k: (_count(removed[k][3], degree), k))
+    others = sorted((start for start in starts if start is not starts[k]), key=lambda c: _count(c[3], degree))
+    return removed[k], [c for c in [starts[k]] + others if c is not removed[k]]
+
+
+def _grid_removal(grid, candidate, measure, degree, rounds, refine_t):
+    """The candidate ``(None, data, error, knots)`` after knot removal from ``candidate`` on an unweighted
+    grid (:func:`~funcnets.surface.knot_removal.remove_grid_knots`, from each direction's ``B^T B`` and
+    the least-squares fit with its knots), recorded as a round; ``candidate`` itself where no knot can go
+    or the normal equations are not trusted."""
+    surf, data, error, (U, V) = candidate
+    grams = grid.grams(U, V)
+    if grams is None:
+        return candidate
+    C = grid.coefficients(U, V) if surf is None else surf.control_points  # (a uniform net's is left to the learner)
+    fp = error if measure.norm == "sse" else error**2 * measure.total
+    U2, V2, fp2, removed = remove_grid_knots(grams, C, (U, V), degree, fp, measure.target, refine_t)
+    if not removed:
+        return candidate
+    error = fp2 if measure.norm == "sse" else float(np.sqrt(fp2 / measure.total))
+    M, N = len(U2) - degree[0] - 1, len(V2) - degree[1] - 1
+    rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "removed": removed})
+    return None, data, error, (U2, V2)
 
 
 def _count(knots, degree):

@@ -54,6 +54,7 @@ round (``tests/test_tolerance_fitpack.py`` checks the knots against
 import math
 
 import numpy as np
+import scipy.sparse as sp
 
 from .._blas import one_thread
 from ..bases.bspline_kernels import basis_rows
@@ -168,6 +169,23 @@ class GridRounds:
                 self._centred = (Zc, np.ascontiguousarray(Zc.transpose(1, 0, 2)), float(np.sum(Zc * Zc)))
             cache[key] = np.ascontiguousarray(times_s(factor.BT, self._centred[axis]).transpose(1, 0, 2))
         return cache[key]
+
+    def coefficients(self, U, V):
+        """The control points ``(M, N, d)`` of the least-squares surface with knots ``U``, ``V`` without its
+        residual (the normal equations, ``Gs^-1 Bs^T Z Bt Gt^-1``), or None where they are not trusted."""
+        fs, ft = self.direction(0, U), self.direction(1, V)
+        if not normal_trusted(fs, ft):
+            return None
+        with one_thread():
+            return solve_t(times_t(fs.half(self.Z, 0), ft.BT), ft)
+
+    def grams(self, U, V):
+        """``(Gs, Gt)``, each direction's ``B^T B`` (sparse) for the knots ``U``, ``V``, or None where
+        ``cond(Bs) cond(Bt)`` is above :data:`~funcnets.learn.solution.NORMAL_LIMIT` (the normal equations
+        are not trusted): the normal matrix ``Gs (x) Gt`` that knot removal prices from
+        (:func:`~funcnets.surface.knot_removal.remove_grid_knots`)."""
+        fs, ft = self.direction(0, U), self.direction(1, V)
+        return [sp.csr_array(f.BT @ f.B) for f in (fs, ft)] if normal_trusted(fs, ft) else None
 
     def reducible(self, axis, knots, R):
         """The most residual energy new knots in direction ``axis`` can remove from the residual ``R``
