@@ -2140,6 +2140,15 @@ def _(tmp_path):
                  np.zeros((5, 5, 1)), 1.0, 2.0, G=np.eye(16))
 
 
+@case("remove_grid_knots: a direction's normal matrix of the wrong shape", fn.ParameterError,
+      "The normal matrices given to remove_grid_knots must have shapes (5, 5) and (5, 5) for the 5 x 5 net")
+def _(tmp_path):
+    from funcnets.surface.knot_removal import remove_grid_knots
+
+    U = np.r_[[0.0] * 4, 0.5, [1.0] * 4]
+    remove_grid_knots((np.eye(4), np.eye(5)), np.zeros((5, 5, 1)), (U, U), (3, 3), 1.0, 2.0)
+
+
 @case("choose_weight: a penalty matrix of the wrong shape", fn.ParameterError,
       "A penalty matrix for these normal equations must have shape (25, 25). Got (3, 3) instead.")
 def _(tmp_path):

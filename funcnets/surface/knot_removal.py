@@ -141,7 +141,8 @@ def remove_grid_knots(grams, coefficients, knots, degree, fp, target, refine_t=T
     if [G.shape for G in grams] != [(M, M), (N, N)]:
         raise ParameterError(f"The normal matrices given to remove_grid_knots must have shapes ({M}, {M}) and "
                              f"({N}, {N}) for the {M} x {N} net of the knots. Got {grams[0].shape} and "
-                             f"{grams[1].shape} instead.")
+                             f"{grams[1].shape} instead; pass each direction's B^T B for those knots "
+                             "(GridRounds.grams).")
     C, current, removed, nulls = np.array(coefficients, dtype=float), [U, V], 0, {}
     with one_thread():  # small banded products: threads only wait on each other
         while True:

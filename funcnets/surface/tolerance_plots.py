@@ -24,6 +24,8 @@ def plot_refinement(result, path=None):
     """Two panels: the knot lines of each direction over the data's parameters, and the error per round.
 
     ``result`` is a surface (or curve) from ``fit_surface`` / ``fit_curve`` with ``tolerance=``;
+    the error panel joins the rule's rounds and marks the uniform nets tried beside them and a knot
+    removal apart (:data:`KINDS`: they are tries and a pricing, not rounds of the rule);
     the data (at their parameters, shaded by their last coordinate) are drawn where the surface was
     fitted in this session.
     """
@@ -49,12 +51,30 @@ def plot_refinement(result, path=None):
         ax.axhline(y, color="tab:blue", lw=0.6)
     ax.set(xlim=(0, 1), ylim=(0, 1), xlabel="s (red: knots in s)", ylabel="t (blue: knots in t)",
            title="knots over the data")
-    rounds = [r for r in meta["rounds"]]
-    ax2.semilogy(range(1, len(rounds) + 1), [r["error"] for r in rounds], "o-", ms=3)
+    _plot_rounds(ax2, meta["rounds"])
     ax2.axhline(meta["value"], color="tab:red", ls="--", lw=1, label=f"tolerance {meta['value']:g} ({meta['norm']})")
-    ax2.set(xlabel="round (fit)", ylabel=f"error ({meta['norm']})", title="error per round")
+    ax2.set(xlabel="round (fit or try)", ylabel=f"error ({meta['norm']})", title="error per round")
     ax2.legend(frameon=False, fontsize=8)
     fig.tight_layout()
     if path is not None:
         save_figure(fig, path, 120)
     return fig
+
+
+#: How the error per round marks a round that is not the rule's (its key in the round's record).
+KINDS = (("uniform", "uniform nets tried", dict(marker="x", ls="none", color="tab:gray", ms=4)),
+         ("removed", "knots removed", dict(marker="v", ls="none", color="tab:green", ms=6)))
+
+
+def _plot_rounds(ax, rounds):
+    """The error of each round at its number: the rule's rounds as a line (``"rounds"``), the uniform
+    nets tried beside it and the knot removal as marks of their own (:data:`KINDS`), not joined to it."""
+    at = np.arange(1, len(rounds) + 1)
+    errors = np.array([r["error"] for r in rounds], dtype=float)
+    other = np.zeros(len(rounds), dtype=bool)
+    for key, label, style in KINDS:
+        mine = np.array([bool(r.get(key)) for r in rounds], dtype=bool)
+        if mine.any():
+            ax.semilogy(at[mine], errors[mine], label=label, **style)
+        other |= mine
+    ax.semilogy(at[~other], errors[~other], "o-", ms=3, label="rounds")
