@@ -1,7 +1,8 @@
 """Knots taken away again after the rounds: fewer coefficients that still meet the tolerance.
 
-FITPACK only ever adds knots.  Once the rounds of a scattered fit to a
-tolerance meet it (:func:`funcnets.surface.tolerance.refine`), each interior
+FITPACK only ever adds knots.  Once the rounds of a fit to a tolerance meet
+it (:func:`funcnets.surface.tolerance.refine`: scattered points, and
+unweighted grids, :func:`remove_grid_knots`), each interior
 knot is tried for removal (knot removal, Lyche and Morken 1988, who remove
 knots where the spline hardly changes; here the test is the exact residual).
 The spline space without a knot is a subspace of the space with it: its
@@ -23,9 +24,12 @@ of least ``fp'`` among equals; then the next, from the same ``G`` (every
 coarser space is a subspace of the first), until none can go.  The learner
 fits the knots left once, as it fits the rounds' knots.
 
-Only nets of at most :data:`REMOVAL_LIMIT` coefficients are tried (the
-removal starts from a dense Cholesky factor and inverse of ``G``; each step
-after costs products of ``G``'s size, a rank update and a projection).
+Scattered points: only nets of at most :data:`REMOVAL_LIMIT` coefficients
+are tried (the removal starts from a dense Cholesky factor and inverse of
+``G``; each step after costs products of ``G``'s size, a rank update and a
+projection).  On a grid ``G = Gs (x) Gt``, and the same price and the same
+choice (:func:`_best`) need only each direction's banded ``B^T B`` and the
+``M x N`` net (:func:`remove_grid_knots`): nets of any size are tried.
 
 >>> import numpy as np
 >>> U = np.r_[0, 0, 0, 0, 0.5, 1, 1, 1, 1]

@@ -62,10 +62,13 @@ and ``fpknot``'s spans):
 4. repeat from 2; once the tolerance holds, the last round's knots are cut
    to the shortest prefix (in their order) that still meets it, by bisection
    (rounds marked ``"trim"``): FITPACK's count may overshoot.  Scattered
-   points (least squares in the ``"rms"`` or ``"sse"`` norm) instead have
-   knots taken away again, any of them, each priced exactly from one pass
-   over the points (:mod:`funcnets.surface.knot_removal`; a round marked
-   ``"removed"``), and their first rounds run on every k-th point
+   points and unweighted grids (least squares in the ``"rms"`` or ``"sse"``
+   norm, no penalty or prescribed curves; a grid started without interior
+   knots) instead have knots taken away again, any of them, each priced
+   exactly (:mod:`funcnets.surface.knot_removal`: from one pass over the
+   points, on a grid from each direction's ``B^T B``,
+   :func:`_grid_removals`; a round marked ``"removed"``), and the first
+   rounds of scattered points run on every k-th point
    (:func:`_coarse_rounds`; rounds marked ``"points"``);
 5. an unweighted grid started without interior knots also tries uniform
    nets (:class:`_UniformNets`, rounds marked ``"uniform"``: the smallest
@@ -74,9 +77,10 @@ and ``fpknot``'s spans):
    round where the rule's error comes within :data:`UNIFORM_NEAR` times the
    tolerance; the rule stops once its count reaches the uniform net's, and
    the fewer coefficients are returned (on data with detail everywhere, a
-   DEM, the uniform net).  So a grid
-   gets at most FITPACK's coefficients (its knots are ``regrid``'s up to the
-   trim, or a uniform net of fewer), and scattered points, whose rounds take several knots at once,
+   DEM, the uniform net), after knot removal from each (the rule's knots
+   and the uniform net's).  So a grid
+   gets at most FITPACK's coefficients (its knots are some of ``regrid``'s,
+   or of a uniform net of fewer), and scattered points, whose rounds take several knots at once,
    usually fewer than ``surfit``'s.  This is refinement where the error is,
    as in Lee, Wolberg and Shin (1997, multilevel B-splines), but with the
    knot vectors non-uniform and separate per direction.
@@ -98,7 +102,7 @@ fit stops with the best surface found and a
 optimum (:mod:`funcnets.surface.knot_positions`, free knots), one knot a
 round: for small knot counts.
 
-Not done: knot removal on grids and for ``norm="max"``; streamed and Dask points (a
+Not done: knot removal on weighted grids and for ``norm="max"``; streamed and Dask points (a
 tolerance fit needs the residual of every point each round, one more pass a
 round that is not written; :func:`funcnets.surface.fit_surface` refuses the
 combination); reuse of factorizations between the rounds of scattered points
