@@ -12,7 +12,7 @@ default).  Every row prints the coefficients (control points) and the seconds of
   ``SmoothBivariateSpline`` with ``s = T^2 n``: the median seconds of 3 calls of each, in turn, and
   the ratio of the medians.
 * feature: a narrow ridge; tolerance vs the smallest uniform square net that meets it and the
-  smallest uniform M x N net (every M).
+  smallest uniform M x N net (every M), their ratio and the knots the grid removal took away.
 * curves: ``fit_curve(tolerance=s, norm="sse")`` vs ``make_splrep(s=s)`` on scipy's splrep test
   data and on a noisy curve with a kink: knots, residual sums, median milliseconds of 101 calls
   in turn and the median ratio of the pairs, and the oracle (``make_lsq_spline`` on our knots: the same residual to rounding).
@@ -158,7 +158,8 @@ def feature():
     M = smallest_uniform(z[..., None], (s, t), tol)
     count, Mr, Nr = UniformNets(z, s, t).smallest(tol, range(4, 201))
     print(f"ridge 200 x 200, RMS {tol}: ours {surf.size} = {np.prod(surf.size)} coefficients ({t_ours:.2f} s); "
-          f"smallest uniform {M} x {M} = {M * M}, M x N {Mr} x {Nr} = {count}")
+          f"smallest uniform {M} x {M} = {M * M}, M x N {Mr} x {Nr} = {count} ({count / np.prod(surf.size):.2f} "
+          f"times ours); {sum(r.get('removed', 0) for r in surf.metadata['tolerance']['rounds'])} knots removed")
 
 
 def alternate(a, b, repeats=101):

@@ -43,7 +43,7 @@ def test_each_grid_removal_is_priced_at_the_energy_of_its_least_squares_refit(de
     U = np.r_[[0.0] * 4, 0.2, 0.4, 0.4, 0.55, 0.75, [1.0] * 4]  # a double knot: its null vector by an SVD
     V = np.r_[[0.0] * (q + 1), 0.3, 0.35, 0.7, [1.0] * (q + 1)]
     C, fp, Gs, Gt = refit(s, t, z, U, V, p, q)
-    costs = knot_removal._grid_costs(C, [Gs, Gt], (U, V), degree, True, {})
+    costs = knot_removal._grid_costs(C, *knot_removal._directions([Gs, Gt], degree), (U, V), degree, True, {})
     assert sorted((axis, x) for axis, x, _, _ in costs) == [(0, 0.2), (0, 0.4), (0, 0.55), (0, 0.75),
                                                            (1, 0.3), (1, 0.35), (1, 0.7)]
     for axis, x, cost, _ in costs:  # each against the refit without that knot (one copy of it)
@@ -158,3 +158,16 @@ def test_the_picture_marks_uniform_tries_and_the_removal_apart_from_the_rounds()
         assert sorted(labels[label].get_ydata()) == sorted(r["error"] for r in chosen)
     rule = labels["rounds"].get_ydata()
     assert len(rule) == len(rounds) - sum(len(c) for c in kinds.values())
+
+
+def test_a_band_factor_without_its_condition_estimate_solves_alike_and_says_when_not_definite():
+    import scipy.sparse as sp
+
+    from funcnets.learn.tensor._grid import BandCholesky
+
+    G = sp.csr_array(np.diag(np.full(6, 4.0)) + np.diag(np.ones(5), 1) + np.diag(np.ones(5), -1))
+    rhs = np.arange(12.0).reshape(6, 2)
+    quick, full = BandCholesky(G, estimate=False), BandCholesky(G)
+    assert quick.definite and np.isnan(quick.condition) and np.isfinite(full.condition)
+    assert np.allclose(quick.solve(rhs), np.linalg.solve(G.toarray(), rhs), rtol=0, atol=1e-13)
+    assert not BandCholesky(sp.csr_array(G.toarray() - 5 * np.eye(6)), estimate=False).definite

@@ -46,7 +46,7 @@ from scipy.linalg import lapack
 from .._blas import one_thread
 from ..errors import ParameterError
 from ..learn.tensor import tensor_normal_equations
-from ..learn.tensor._grid import BandCholesky
+from ..learn.tensor._grid import BandCholesky, lower_band
 
 __all__ = ["remove_knots", "remove_grid_knots", "removable", "insertion_matrix", "REMOVAL_LIMIT", "MARGIN"]
 
@@ -141,33 +141,36 @@ def remove_grid_knots(grams, coefficients, knots, degree, fp, target, refine_t=T
     ``knots``, ``fp`` its residual energy.
     """
     (U, V), (M, N) = knots, coefficients.shape[:2]
-    grams = [G if isinstance(G, sp.csr_array) else sp.csr_array(G, dtype=float) for G in grams]
-    if [G.shape for G in grams] != [(M, M), (N, N)]:
+    if [np.shape(G) for G in grams] != [(M, M), (N, N)]:
         raise ParameterError(f"The normal matrices given to remove_grid_knots must have shapes ({M}, {M}) and "
-                             f"({N}, {N}) for the {M} x {N} net of the knots. Got {grams[0].shape} and "
-                             f"{grams[1].shape} instead; pass each direction's B^T B for those knots "
+                             f"({N}, {N}) for the {M} x {N} net of the knots. Got {np.shape(grams[0])} and "
+                             f"{np.shape(grams[1])} instead; pass each direction's B^T B for those knots "
                              "(GridRounds.grams).")
+    bands, factors = _directions(grams, degree)
     C, current, removed, nulls = np.array(coefficients, dtype=float), [U, V], 0, {}
+    if not all(f.definite for f in factors):
+        return U, V, fp, 0
     with one_thread():  # small banded products: threads only wait on each other
         while True:
-            best = _best(_grid_costs(C, grams, current, degree, refine_t, nulls), C.shape, fp, target)
+            best = _best(_grid_costs(C, bands, factors, current, degree, refine_t, nulls), C.shape, fp, target)
             if best is None:
                 return current[0], current[1], fp, removed
             axis, x, cost, _ = best
             (smaller,) = _without(current[axis], x)
-            coarser = _grid_coarser(grams[axis], C, _boehm(smaller, x, degree[axis]), axis)
+            coarser = _grid_coarser(bands[axis], C, _boehm(smaller, x, degree[axis]), axis)
             if coarser is None:
                 return current[0], current[1], fp, removed
-            grams[axis], C = coarser
+            bands[axis], factors[axis], C = coarser
             fp, removed, current[axis] = fp + cost, removed + 1, smaller
 
 
-def _grid_costs(C, grams, knots, degree, refine_t, nulls):
+def _grid_costs(C, bands, factors, knots, degree, refine_t, nulls):
     """``[(axis, x, extra energy, a), ...]`` of taking each interior knot away alone from the grid fit
-    ``C`` ``(M, N, d)`` with ``knots`` and the directions' normal matrices ``grams`` (``(Gs, Gt)``, sparse):
+    ``C`` ``(M, N, d)`` with ``knots``, from each direction's normal matrix (``bands``, its lower band, and
+    ``factors``, its :class:`~funcnets.learn.tensor._grid.BandCholesky` ``G = L L^T``):
     :func:`_single_costs` for ``H = Gs^{-1} (x) Gt^{-1}``, a candidate's block ``S = (a^T Gs^{-1} a)
-    Gt^{-1}`` (in s), so ``v^T S^{-1} v = tr(V^T Gt V) / (a^T Gs^{-1} a)``, ``V = a^T C``; ``a^T Gs^{-1} a =
-    |L^{-1} a|^2`` by the banded factor ``Gs = L L^T`` (:class:`~funcnets.learn.tensor._grid.BandCholesky`)."""
+    Gt^{-1}`` (in s), so ``v^T S^{-1} v = tr(V^T Gt V) / (a^T Gs^{-1} a)``, ``V = a^T C``, and
+    ``a^T Gs^{-1} a = |L^{-1} a|^2``."""
     out = []
     for axis in (0, 1) if refine_t else (0,):
         key = (axis, knots[axis].tobytes())
@@ -177,33 +180,59 @@ def _grid_costs(C, grams, knots, degree, refine_t, nulls):
         xs, A, AT = nulls[key]
         if not len(xs):
             continue
-        factor = BandCholesky(grams[axis])
-        if not np.isfinite(factor.condition):
-            continue
         along = np.moveaxis(C, axis, 0)  # (m, n_other, d)
-        V = AT @ along.reshape(len(A), -1)  # (K, n_other d): a^T C of each candidate
-        V = V.reshape(len(xs), *along.shape[1:])
-        GV = grams[1 - axis] @ V.transpose(1, 0, 2).reshape(V.shape[1], -1)  # the other direction's G times V
-        cost = np.einsum("okd,kod->k", GV.reshape(V.shape[1], len(xs), -1), V) / np.sum(np.square(factor.forward(A.copy())), axis=0)
+        V = (AT @ along.reshape(len(A), -1)).reshape(len(xs), *along.shape[1:])  # a^T C of each candidate
+        VT = np.ascontiguousarray(V.transpose(1, 0, 2)).reshape(V.shape[1], -1)  # (n_other, K d)
+        energy = np.sum((VT * _band_times(bands[1 - axis], VT)).reshape(V.shape[1], len(xs), -1), axis=(0, 2))
+        cost = energy / np.sum(np.square(factors[axis].forward(A.copy())), axis=0)
         out += [(axis, x, extra, A[:, k]) for k, (x, extra) in enumerate(zip(xs.tolist(), cost.tolist()))]
     return out
 
 
-def _grid_coarser(G, C, T1, axis):
-    """``(T1^T G T1, C')``: the normal matrix of direction ``axis`` in the coarser space ``T1`` (one knot
-    fewer, :func:`_boehm`) and the least-squares fit there, ``C' = (T1^T G T1)^{-1} T1^T G C`` along that
-    axis (the other direction's factor of the Kronecker product cancels); None where ``T1^T G T1`` is not
-    positive definite (:class:`~funcnets.learn.tensor._grid.BandCholesky`: ``G`` and ``T1^T G T1`` are
-    banded)."""
-    T1 = sp.csr_array(T1)
-    coarse = sp.csr_array(T1.T @ G @ T1)
-    along = np.moveaxis(C, axis, 0)
-    rhs = T1.T @ (G @ along.reshape(G.shape[0], -1))
-    factor = BandCholesky(coarse)
-    if not np.isfinite(factor.condition):
+def _directions(grams, degree):
+    """``(bands, factors)``: each direction's lower band of ``B^T B`` (:func:`_band_of`) and its
+    :class:`~funcnets.learn.tensor._grid.BandCholesky` (no condition estimate: ``definite`` is read)."""
+    bands = [_band_of(G, p) for G, p in zip(grams, degree)]
+    return bands, [BandCholesky.of_band(ab, estimate=False) for ab in bands]
+
+
+def _band_of(G, degree):
+    """The lower band (LAPACK's, ``ab[o, j] = G[j + o, j]``, ``o <= degree``) of a B-spline direction's
+    ``B^T B`` (dense or sparse): its B-splines ``degree + 1`` or more apart have supports that meet in a
+    point at most, so the entries beyond are 0 (or rounding, in a product such as ``T^T G T``)."""
+    ab = lower_band(sp.csr_array(G))
+    out = np.zeros((degree + 1, ab.shape[1]), order="F")
+    out[: min(len(ab), degree + 1)] = ab[: degree + 1]
+    return out
+
+
+def _band_times(ab, X):
+    """``G X`` for the symmetric ``G`` of the lower band ``ab`` and ``X`` ``(m, r)``."""
+    out = ab[0][:, None] * X
+    for o in range(1, len(ab)):
+        w = ab[o, : len(X) - o, None]
+        out[o:] += w * X[:-o]
+        out[:-o] += w * X[o:]
+    return out
+
+
+def _grid_coarser(ab, C, T1, axis):
+    """``(band, factor, C')``: the normal matrix ``T1^T G T1`` of direction ``axis`` in the coarser space
+    ``T1`` (one knot fewer, :func:`_boehm`; ``ab`` the band of ``G``), its lower band and banded factor,
+    and the least-squares fit there, ``C' = (T1^T G T1)^{-1} T1^T G C`` along that axis (the other
+    direction's factor of the Kronecker product cancels); None where ``T1^T G T1`` is not positive
+    definite."""
+    TT = sp.csr_array(T1.T)
+    coarse = TT @ _band_times(ab, T1)  # (m - 1, m - 1), dense
+    band = np.zeros((len(ab), len(coarse)), order="F")
+    for o in range(len(ab)):
+        band[o, : len(coarse) - o] = np.diagonal(coarse, -o)
+    factor = BandCholesky.of_band(band, estimate=False)
+    if not factor.definite:
         return None
-    fit = factor.solve(rhs)
-    return coarse, np.ascontiguousarray(np.moveaxis(fit.reshape(-1, *along.shape[1:]), 0, axis))
+    along = np.moveaxis(C, axis, 0)
+    fit = factor.solve(TT @ _band_times(ab, along.reshape(len(T1), -1)))
+    return band, factor, np.ascontiguousarray(np.moveaxis(fit.reshape(-1, *along.shape[1:]), 0, axis))
 
 
 def _greedy(G, c, knots, degree, fp, target, refine_t):

@@ -147,7 +147,8 @@ class GridFactor:
 class BandCholesky:
     """The Cholesky factor ``L`` of a symmetric positive definite banded ``G`` (sparse), and
     ``condition``: ``sqrt`` of an estimate of its 1-norm condition number (``inf`` where ``G`` is
-    not definite).
+    not definite; ``nan`` with ``estimate=False``, for a caller that needs the factor alone and reads
+    ``definite``).
 
     LAPACK's ``pbtrf`` factorizes the band (``k`` sub-diagonals: ``M k^2`` operations).  Its
     ``pbtrs`` solves one right-hand side at a time, so :meth:`solve` takes many at once: compiled
@@ -165,26 +166,29 @@ class BandCholesky:
     True
     """
 
-    def __init__(self, G):
-        self._from_band(lower_band(G))
+    def __init__(self, G, estimate=True):
+        self._from_band(lower_band(G), estimate)
 
     @classmethod
-    def of_band(cls, ab):
+    def of_band(cls, ab, estimate=True):
         """The factor of the matrix whose lower band (LAPACK's: ``ab[o, j] = G[j + o, j]``) is ``ab``."""
         self = cls.__new__(cls)
-        self._from_band(np.array(ab, dtype=float, order="F"))  # (pbtrf overwrites its copy)
+        self._from_band(np.array(ab, dtype=float, order="F"), estimate)  # (pbtrf overwrites its copy)
         return self
 
-    def _from_band(self, ab):
+    def _from_band(self, ab, estimate=True):
         k, M = ab.shape[0] - 1, ab.shape[1]
         norm = np.abs(ab).sum(axis=0)  # ||G||_1 (symmetric): column sums, below and above the diagonal
         for o in range(1, k + 1):
             norm[o:] += np.abs(ab[o, :M - o])
         band, info = _PBTRF(ab, lower=1, overwrite_ab=1)
-        self.condition, self._blocks = np.inf, None
+        self.condition, self._blocks, self.definite = np.inf, None, info == 0
         if info != 0:
             return
         self._band, self.k = band, k
+        if not estimate:  # (a caller that needs the factor only: ``definite``, the condition left at nan)
+            self.condition = np.nan
+            return
         kernel = compiled_band_solve()  # (the estimate's 5 or 6 solves of one right-hand side: less call overhead)
         solve = ((lambda b: kernel(band, np.array(b, dtype=float).reshape(M, 1))[:, 0]) if kernel is not None
                  else (lambda b: _PBTRS(band, b, lower=1)[0]))
