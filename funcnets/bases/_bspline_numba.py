@@ -254,23 +254,33 @@ def _accumulate_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom
 @_jit
 def _accumulate_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom, rhs, bb):
     """:func:`_accumulate_general` for ``ks = kt = 4``, unrolled: the factors' entries computed at once and
-    loops of known length, which the compiler turns into vector instructions (2.5x faster)."""
+    the 100 sums of a row written one by one into the flat sums at unsigned positions (a signed index
+    is checked for wrapping around at every access; 1.2-2x faster than a loop over ``mom[cell, u * 10 + v]``,
+    the same products added in the same order, so the same sums bit for bit)."""
     weighted = w.shape[0] > 0
-    S, T = np.empty(10), np.empty(10)  # (arrays, not tuples, and no per-row views: 10-20% faster)
+    flat = mom.reshape(-1)
     for r in range(first_s.shape[0]):
         wr = w[start + r] if weighted else 1.0
         cell = first_s[r] * n_cells_t + first_t[r]
         s0, s1, s2, s3 = val_s[r, 0], val_s[r, 1], val_s[r, 2], val_s[r, 3]
         t0, t1, t2, t3 = val_t[r, 0], val_t[r, 1], val_t[r, 2], val_t[r, 3]
         w0, w1, w2, w3 = wr * s0, wr * s1, wr * s2, wr * s3
-        S[0], S[1], S[2], S[3], S[4] = w0 * s0, w0 * s1, w0 * s2, w0 * s3, w1 * s1
-        S[5], S[6], S[7], S[8], S[9] = w1 * s2, w1 * s3, w2 * s2, w2 * s3, w3 * s3
-        T[0], T[1], T[2], T[3], T[4] = t0 * t0, t0 * t1, t0 * t2, t0 * t3, t1 * t1
-        T[5], T[6], T[7], T[8], T[9] = t1 * t2, t1 * t3, t2 * t2, t2 * t3, t3 * t3
+        S = (w0 * s0, w0 * s1, w0 * s2, w0 * s3, w1 * s1, w1 * s2, w1 * s3, w2 * s2, w2 * s3, w3 * s3)
+        T0, T1, T2, T3, T4 = t0 * t0, t0 * t1, t0 * t2, t0 * t3, t1 * t1
+        T5, T6, T7, T8, T9 = t1 * t2, t1 * t3, t2 * t2, t2 * t3, t3 * t3
+        base = np.uint64(cell) * np.uint64(100)
         for u in range(10):
-            su, base = S[u], u * 10
-            for v in range(10):
-                mom[cell, base + v] += su * T[v]
+            su, b = S[u], base + np.uint64(10 * u)
+            flat[b] += su * T0
+            flat[b + np.uint64(1)] += su * T1
+            flat[b + np.uint64(2)] += su * T2
+            flat[b + np.uint64(3)] += su * T3
+            flat[b + np.uint64(4)] += su * T4
+            flat[b + np.uint64(5)] += su * T5
+            flat[b + np.uint64(6)] += su * T6
+            flat[b + np.uint64(7)] += su * T7
+            flat[b + np.uint64(8)] += su * T8
+            flat[b + np.uint64(9)] += su * T9
         for j in range(Z.shape[1]):
             wz = wr * Z[start + r, j]
             bb[j] += wz * Z[start + r, j]
