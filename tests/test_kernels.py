@@ -12,6 +12,7 @@ import sys
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from scipy.interpolate import BSpline, NdBSpline
 
 from funcnets.bases import bspline_kernels as bk
@@ -203,6 +204,37 @@ def test_normal_equations_equal_dense_oracle(use, monkeypatch, names_s, names_t,
     np.testing.assert_allclose(normal.h, A.T @ (W[:, None] * Z), rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(normal.bb, np.sum(W[:, None] * Z * Z, axis=0), rtol=1e-12)
     assert normal.support == (p + 1, q + 1) and normal.n_data == len(s)
+
+
+@pytest.mark.parametrize("names_s, names_t, d, weighted", CASES)
+def test_plain_solve_sums_its_normal_matrix_dense_as_the_sparse_one(use, monkeypatch, names_s, names_t, d, weighted):
+    """A plain scattered solve sums ``G`` dense (``cells_to_dense``): the sparse sums of
+    ``tensor_normal_equations`` bit for bit, the dense oracle to rounding, and the same solve."""
+    from funcnets.bases import _bspline_numba as kernels
+    from funcnets.learn.tensor import _solve
+
+    (U, p), (V, q) = KNOTS[names_s], KNOTS[names_t]
+    s, t, Z, w = scattered(np.random.default_rng(21), 700, U, p, V, q, d, weighted)
+    A = kron_rows(s, t, U, p, V, q)
+    W = np.ones(len(s)) if w is None else w
+    use("numba")
+    rows = SplineRows(s, U, p), SplineRows(t, V, q)
+    sparse = tensor_normal_equations(*rows, Z, w).G
+    sol = solve_scattered(*rows, Z, w, keep_normal=True)
+    assert isinstance(sol.normal.G, np.ndarray) and np.array_equal(sol.normal.G, sparse.toarray())
+    scale = np.max(np.abs(A.T @ (W[:, None] * A)))
+    np.testing.assert_allclose(sol.normal.G, A.T @ (W[:, None] * A), rtol=0, atol=1e-12 * scale)
+    M, N = len(U) - p - 1, len(V) - q - 1
+    mom = np.random.default_rng(22).random(((M - p) * (N - q), kernels.moments_width(p + 1, q + 1)))
+    data, indices, indptr = kernels.cells_to_csr(mom, M, N, p + 1, q + 1)
+    as_csr = sp.csr_array((data, indices, indptr), shape=(M * N, M * N)).toarray()
+    assert np.array_equal(kernels.cells_to_dense(mom, M, N, p + 1, q + 1), as_csr)
+    accumulate = _solve._accumulate
+    monkeypatch.setattr(_solve, "_accumulate", lambda *a, dense=False: accumulate(*a))  # the sparse G
+    again = solve_scattered(*rows, Z, w, keep_normal=True)
+    assert sp.issparse(again.normal.G)
+    np.testing.assert_allclose(sol.coefficients, again.coefficients, rtol=1e-10, atol=1e-10)
+    assert sol.condition == pytest.approx(again.condition, rel=1e-10)
 
 
 @pytest.mark.parametrize("names_s, names_t, d, weighted", CASES)

@@ -177,7 +177,7 @@ def test_the_solve_keeps_the_normal_equations_it_solved_and_removal_reads_them()
     for weights in (None, w):
         sol = solve_scattered(*rows, z, weights, residual=True, keep_normal=True)
         Bw = B if weights is None else B * weights[:, None]
-        assert np.allclose(sol.normal.G.toarray(), B.T @ Bw, rtol=1e-12, atol=1e-12)
+        assert np.allclose(np.asarray(sol.normal.G), B.T @ Bw, rtol=1e-12, atol=1e-12)  # (dense: a plain solve's)
         assert np.allclose(sol.normal.h[:, 0], Bw.T @ z, rtol=1e-12, atol=1e-12)
         assert sol.normal.n_data == len(x)
     assert solve_scattered(*rows, z).normal is None  # only where asked for

@@ -24,7 +24,7 @@ except ImportError:  # importable all the same (tools walk every module); bsplin
     numba = None
 
 __all__ = ["basis_rows", "evaluate", "accumulate_params", "accumulate_supports", "residuals_params",
-           "residuals_supports", "moments_width", "cells_to_csr"]
+           "residuals_supports", "moments_width", "cells_to_csr", "cells_to_dense"]
 
 if numba is None:
     def _jit(function):
@@ -505,18 +505,13 @@ def moments_width(ks, kt):
 
 
 @_jit
-def cells_to_csr(mom, M, N, ks, kt):
-    """Expand and sum the cells' Gram blocks into ``G`` (M N, M N) in natural order ``i * N + j``, as CSR.
-
-    ``mom`` (n_cells, :func:`moments_width`) from the accumulation.  Returns
-    ``(data, indices, indptr)``: row ``(i, j)`` holds the columns
-    ``(i + di, j + dj)`` with ``|di| < ks``, ``|dj| < kt`` inside the net, in
-    increasing order (every pair that some cell couples).
-    """
+def _cells_band(mom, M, N, ks, kt):
+    """The cells' Gram blocks expanded and summed into ``G``'s band, ``(M, N, 2 ks - 1, 2 kt - 1)``:
+    ``[i, j, di + ks - 1, dj + kt - 1] = G[(i, j), (i + di, j + dj)]`` (:func:`cells_to_csr`, :func:`cells_to_dense`)."""
     n_cells_t = N - kt + 1
     pt = kt * (kt + 1) // 2
     wi, wj = 2 * ks - 1, 2 * kt - 1
-    band = np.zeros(M * N * wi * wj)  # [i, j, di + ks - 1, dj + kt - 1] = G[(i, j), (i + di, j + dj)], flat
+    band = np.zeros(M * N * wi * wj)  # flat
     # a cell's products, in the order the loops always took them: where each goes in the band (from
     # the cell's first entry) and which moment it is
     n_pairs = ks * kt * ks * kt
@@ -534,7 +529,19 @@ def cells_to_csr(mom, M, N, ks, kt):
         first = ((c // n_cells_t) * N + c % n_cells_t) * wi * wj
         for k in range(n_pairs):
             band[first + into[k]] += mom[c, moment[k]]
-    band = band.reshape(M, N, wi, wj)
+    return band.reshape(M, N, wi, wj)
+
+
+@_jit
+def cells_to_csr(mom, M, N, ks, kt):
+    """Expand and sum the cells' Gram blocks into ``G`` (M N, M N) in natural order ``i * N + j``, as CSR.
+
+    ``mom`` (n_cells, :func:`moments_width`) from the accumulation.  Returns
+    ``(data, indices, indptr)``: row ``(i, j)`` holds the columns
+    ``(i + di, j + dj)`` with ``|di| < ks``, ``|dj| < kt`` inside the net, in
+    increasing order (every pair that some cell couples).
+    """
+    band = _cells_band(mom, M, N, ks, kt)
     indptr = np.zeros(M * N + 1, dtype=np.int64)
     for i in range(M):
         ni = min(i + ks, M) - max(i - ks + 1, 0)
@@ -554,3 +561,16 @@ def cells_to_csr(mom, M, N, ks, kt):
                     indices[pos] = i2 * N + j2
                     pos += 1
     return data, indices, indptr
+
+
+@_jit
+def cells_to_dense(mom, M, N, ks, kt):
+    """:func:`cells_to_csr`'s ``G`` as a dense ``(M N, M N)`` array (the same sums; 0 off the band)."""
+    band = _cells_band(mom, M, N, ks, kt)
+    G = np.zeros((M * N, M * N))
+    for i in range(M):
+        for j in range(N):
+            for i2 in range(max(i - ks + 1, 0), min(i + ks, M)):
+                for j2 in range(max(j - kt + 1, 0), min(j + kt, N)):
+                    G[i * N + j, i2 * N + j2] = band[i, j, i2 - i + ks - 1, j2 - j + kt - 1]
+    return G

@@ -809,8 +809,10 @@ def _scattered_insert(panels, U, V, degree, energy, nplus, cap, refine_t):
     sizes = [len(k) - d - 1 for k, d in zip(knots, degree)]
     room = [cap[0] - sizes[0], cap[1] - sizes[1] if refine_t else 0]
     order = panels(knots, energy, nplus, room)
-    for axis, x in order:
-        knots[axis] = insert_knot(knots[axis], x)
+    for axis in (0, 1):  # (all of a direction's new knots at once: one sort, as insert_knot one by one)
+        new = [x for a, x in order if a == axis]
+        if new:
+            knots[axis] = np.sort(np.concatenate([knots[axis], new]))
     capped = any(sizes[a] >= cap[a] for a in (0, 1) if a == 0 or refine_t)
     return knots[0], knots[1], order, capped
 

@@ -57,8 +57,10 @@ class PanelKnots:
         number of those at or below its parameter.  Kept between rounds; a round whose knots add to
         the last ones adds 1 past each new knot (no search per point)."""
         u, (known, span) = self.params[axis], self._spans_of[axis]
-        new = np.setdiff1d(inner, known, assume_unique=True)
-        if len(known) + len(new) != len(inner):  # a knot went away: search anew
+        at = np.searchsorted(inner, known)  # (both sorted: where each known knot is among the new ones)
+        kept = len(known) <= len(inner) and bool(np.all(inner[np.minimum(at, len(inner) - 1)] == known))
+        new = np.delete(inner, at) if kept else inner
+        if not kept:  # a knot went away: search anew
             span = np.searchsorted(inner, u, "right")
         else:
             span = span.copy()

@@ -134,7 +134,7 @@ def _dense(G):
     L, info = sla.lapack.dpotrf(G, lower=1, clean=0)
     if info != 0:
         return Factor(None, np.inf)
-    rcond, _ = sla.lapack.dpocon(L, np.max(np.sum(np.abs(G), axis=0)), uplo="L")
+    rcond, _ = sla.lapack.dpocon(L, np.abs(G).sum(axis=0).max(), uplo="L")  # (||G||_1: methods, not wrappers)
     if not rcond > 0:
         return Factor(None, np.inf)
     return Factor(lambda b: _potrs(L, b), float(np.sqrt(1.0 / rcond)))

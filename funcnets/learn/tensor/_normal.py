@@ -50,6 +50,7 @@ from ..._validation import check_weights
 from ...bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, kernels
 from ...errors import DataError
 from .._null_space import dense
+from ._equations import DENSE_LIMIT
 from ._result import as_matrix, check_values
 
 __all__ = ["TensorNormal", "tensor_normal_equations", "scattered_inputs", "face_splitting"]
@@ -69,7 +70,10 @@ class TensorNormal:
     Attributes
     ----------
     G : scipy.sparse.csr_array, shape (M N, M N)
-        ``A^T W A`` in natural order (``q = i * N + j``).
+        ``A^T W A`` in natural order (``q = i * N + j``); a dense array in the
+        normal equations a plain :func:`~funcnets.learn.tensor.solve_scattered`
+        of at most 400 unknowns sums with the compiled kernels (and keeps, with
+        ``keep_normal=True``), which it factors dense.
     h : ndarray, shape (M N, d)
         ``A^T W z``.
     bb : ndarray, shape (d,)
@@ -169,8 +173,14 @@ def scattered_inputs(Bs, Bt, values, weights):
     return Bs, Bt, Z, w, scalar
 
 
-def _accumulate(Bs, Bt, Z, w, scalar):
-    """(TensorNormal, cell blocks, per-cell natural indices) of scattered rows."""
+def _accumulate(Bs, Bt, Z, w, scalar, dense=False):
+    """(TensorNormal, cell blocks, per-cell natural indices) of scattered rows.
+
+    ``dense``: the compiled kernels' sums give ``G`` as a dense array where it
+    has at most :data:`~funcnets.learn.tensor._equations.DENSE_LIMIT` unknowns
+    (the size :func:`~funcnets.learn.tensor._equations.factorize` factors
+    dense: a plain solve then builds no sparse matrix); else ``G`` is CSR.
+    """
     (n, M), N = Bs.shape, Bt.shape[1]
     K = M * N
     compiled = kernels(n, MIN_FIT_ROWS)
@@ -180,7 +190,7 @@ def _accumulate(Bs, Bt, Z, w, scalar):
             source, rows = ("params", Bs.kernel_args() + Bt.kernel_args()) if None in held else \
                 ("supports", held[0] + held[1])  # rows held (SplineRows.hold_rows): read, not recomputed
             cells = _KernelCells(compiled, source, rows, Z, w, (M, N), (Bs.degree + 1, Bt.degree + 1))
-            return cells.accumulate(scalar)
+            return cells.accumulate(scalar, dense)
         Bs, Bt = Bs.matrix(), Bt.matrix()
     if compiled is None and K <= _DENSE_ROWS and n * K <= _SMALL_ROWS:
         return _accumulate_dense(Bs, Bt, Z, w, scalar)
@@ -410,7 +420,7 @@ class _KernelCells:
         to rounding.
         """
         n = len(self.Z)
-        parts = max(1, min(cores(), n // PARALLEL_ROWS))
+        parts = 1 if n < 2 * PARALLEL_ROWS else min(cores(), n // PARALLEL_ROWS)  # (cores(): a system call)
         if parts == 1:
             return self._call(name, weights, *args)
         bounds = np.linspace(0, n, parts + 1).astype(int)
@@ -435,14 +445,17 @@ class _KernelCells:
                 if kind == "sum":
                     total += part
 
-    def accumulate(self, scalar):
-        """(TensorNormal, these cells, per-cell natural indices), as :func:`_accumulate`."""
+    def accumulate(self, scalar, dense=False):
+        """(TensorNormal, these cells, per-cell natural indices), as :func:`_accumulate` (``dense`` too)."""
         (M, N), (ks, kt) = self.shape, self.support
         kl, d, K = ks * kt, self.Z.shape[1], M * N
         mom = np.zeros((self.n_cells, self.compiled.moments_width(ks, kt)))
         rhs, bb = np.zeros((self.n_cells, kl, d)), np.zeros(d)
         self._parts("accumulate", self.w, (mom, rhs, bb), ("sum", "sum", "sum"))
-        G = sp.csr_array(self.compiled.cells_to_csr(mom, M, N, ks, kt), shape=(K, K))
+        if dense and K <= DENSE_LIMIT:
+            G = self.compiled.cells_to_dense(mom, M, N, ks, kt)
+        else:
+            G = sp.csr_array(self.compiled.cells_to_csr(mom, M, N, ks, kt), shape=(K, K))
         n_data = _n_weighted(len(self.Z), self.w)
         normal = TensorNormal(G, _scatter(self.local, rhs, K), bb, n_data, self.shape, self.support, scalar)
         return normal, self, self.local

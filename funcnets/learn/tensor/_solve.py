@@ -369,10 +369,13 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     :func:`~funcnets.learn.tensor.tensor_normal_equations` on the same rows) as
     the solution's ``normal``, for a caller that works on the same system again
     (knot removal prices every knot from ``G``); None where the solve was by
-    QR, and without the keyword.
+    QR, and without the keyword.  A plain solve (no penalty or constraints) of
+    at most :data:`~funcnets.learn.tensor._equations.DENSE_LIMIT` unknowns sums
+    ``G`` dense with the compiled kernels, as its factorization takes it (no
+    sparse matrix built and converted).
     """
-    normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
     plain = penalty is None and constraints is None  # then pivoted QR of the rows where Cholesky cannot
+    normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights), dense=plain)
     rows = (lambda *_: _scattered_qr(Bs, Bt, values, weights, max_condition)) if plain else None
     out = _solve(normal, max_condition, penalty, constraints, rows)
     if isinstance(out, TensorSolution):
