@@ -362,7 +362,8 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     ``residual=True`` keeps the residual pass's rows ``z - A c`` (n, d) as the
     solution's ``residual`` where that pass is of the final coefficients
     (unweighted, not refined) and by the compiled kernels (the rows in the
-    points' order); else ``residual`` is None.
+    points' order); else ``residual`` is None.  Where it keeps them, the
+    solution's ``errors`` are left to the rows (None: nothing summed over them).
 
     ``keep_normal=True`` keeps the :class:`TensorNormal` the solve accumulated
     (``G = A^T W A``, ``h``, ``bb``: that of
@@ -394,14 +395,17 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     return sol
 
 
-class _KeptResidual(ErrorStats):
-    """:class:`ErrorStats` that keeps (a copy of) the residual rows it sums: ``solve_scattered(residual=True)``."""
+class _KeptResidual:
+    """Where :class:`ErrorStats` would sum the residual pass's rows, ``solve_scattered(residual=True)``
+    keeps them (the kernels' own array, made for this pass) and sums nothing: the caller has the rows."""
 
     residual = None
 
     def add(self, r, overwrite=False):
-        self.residual = np.array(r, dtype=float)
-        super().add(r, overwrite)
+        self.residual = r
+
+    def summary(self):
+        return None
 
 
 def _refines(penalty, constraints, condition):
