@@ -79,7 +79,14 @@ _MODES = ("auto", "numpy", "numba")
 
 def mode():
     """The value of ``FUNCNETS_KERNELS`` (``auto`` when unset), checked."""
-    value = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
+    return _mode_of(os.environ.get(ENV_VAR, "auto"))
+
+
+@functools.lru_cache(maxsize=16)
+def _mode_of(raw):
+    """:func:`mode` of the variable's text ``raw`` (kept: the solves ask for it on every call, the
+    variable may change between them; a refused text is not kept)."""
+    value = raw.strip().lower() or "auto"
     if value not in _MODES:
         raise ParameterError(
             f"The environment variable {ENV_VAR} must be one of {', '.join(_MODES)}. "

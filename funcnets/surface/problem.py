@@ -16,6 +16,7 @@ without validating the points again.
 * :func:`curve_constraints`: isoparametric curves as constraints on the net.
 """
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -66,7 +67,7 @@ class SurfaceData:
 
     @property
     def n_points(self):
-        return int(np.prod(self.values.shape[:-1]))
+        return math.prod(self.values.shape[:-1])  # (math.prod: numpy's prod of a tuple costs 3 us a call)
 
     @property
     def dim(self):
