@@ -103,8 +103,11 @@ class PanelKnots:
         """Whether the span ``[a, b)`` (``[a, b]`` the ``last``) has data parameters in ``(a, x)`` and past ``x``."""
         srt = self.sorted[axis]
         after_a, after_x = np.searchsorted(srt, (a, x), "right")
-        return bool(np.searchsorted(srt, x, "left") > after_a
-                    and np.searchsorted(srt, b, "right" if last else "left") > after_x)
+        if last:
+            before_x, before_b = np.searchsorted(srt, x, "left"), np.searchsorted(srt, b, "right")
+        else:  # (one search for both: the common case)
+            before_x, before_b = np.searchsorted(srt, (x, b), "left")
+        return bool(before_x > after_a and before_b > after_x)
 
 
 class HeldRows:
