@@ -51,6 +51,8 @@ import numpy as np
 from .._blas import blas_threads
 from .._progress import progress
 from .._validation import check_int
+from ..errors import SingularSystemError
+from ..learn.solution import REFINE_ABOVE
 from ..learn.solvers.problem import check_problem
 from ..learn.solvers.registry import learner_for
 from ..learn.solvers.streamed import ChunkJob, error_pass, solve_block
@@ -110,7 +112,15 @@ class SurfaceLearner:
     Calling it with a :class:`~funcnets.surface.problem.SurfaceData` (checked)
     returns a :class:`~funcnets.surface.BSplineSurface` whose metadata hold the
     errors at the data (``distance_rms``, ``distance_mean``, ``distance_max``)
-    and what the learner chose (:data:`LEARNER_META`).
+    and what the learner chose (:data:`LEARNER_META`).  ``normal``, where given
+    (unpenalized, unconstrained scattered points in memory), is the
+    :class:`~funcnets.learn.tensor.TensorNormal` of these knots on those points,
+    summed already (the tolerance rounds hold it): the block solves it as it
+    solves summed chunks (:meth:`~funcnets.learn.tensor.TensorBlock.solve_normal`),
+    and one pass over the points gives the errors -- unless the system is too
+    ill-conditioned to trust the normal equations alone (condition number above
+    :data:`~funcnets.learn.solution.REFINE_ABOVE`, which the solve from the
+    points refines, or singular): then the points are solved as without it.
     """
 
     def __init__(self, U, V, degree, layout, smoothing=None, constraints=None, roughness="auto"):
@@ -132,9 +142,13 @@ class SurfaceLearner:
         # no penalty nor constraints: a singular solve names the knot spans without data, as fn.fit's
         self.coverage = smoothing is None and constraints is None
 
-    def __call__(self, data):
+    def __call__(self, data, normal=None):
         if data.source is not None:
             return self._from_source(data)
+        if normal is not None and self.coverage and not self.grid:
+            surface = self._from_normal(data, normal)
+            if surface is not None:
+                return surface
         held = None if self.constraints is None else self.constraints.over(self.form.spec.constants,
                                                                             data.dim)
         values = {"s": data.s, "t": data.t, "P": data.values}
@@ -145,6 +159,22 @@ class SurfaceLearner:
                           lambda: self.learner.solve(self.problem, values, data.weights, design, held), True)
         coef = np.asarray(sol.coefficients, dtype=float)
         errors = sol.errors or self.block.errors(self.form, coef, values, self.grid, design=design)
+        return self._surface(self.block.control_net(self.form, coef), errors["P"], _diagnostics(sol))
+
+    def _from_normal(self, data, normal):
+        """The surface from the summed normal equations ``normal`` of ``data`` (:meth:`__call__`), or None
+        where the solve from the points is needed (its QR, or its step of refinement)."""
+        problem = self.problem
+        try:
+            with blas_threads(self.M * self.N, banded=True):
+                sol = self.block.solve_normal(self.form, normal, problem.max_condition)
+        except SingularSystemError:
+            return None
+        if not sol.condition <= REFINE_ABOVE:
+            return None
+        values = {"s": data.s, "t": data.t, "P": data.values}
+        coef = np.asarray(sol.coefficients, dtype=float)
+        errors = self.block.errors(self.form, coef, values, False)
         return self._surface(self.block.control_net(self.form, coef), errors["P"], _diagnostics(sol))
 
     def _from_source(self, data):
@@ -227,7 +257,7 @@ def learn_control_points(data, U, V, degree):
     return SurfaceLearner(U, V, degree, data.layout)(data).control_points
 
 
-def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=None, roughness="auto"):
+def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=None, roughness="auto", normal=None):
     """Fit checked ``data``; returns (surface, data with the final parameters).
 
     ``data`` is a :class:`~funcnets.surface.problem.SurfaceData` (points in
@@ -236,7 +266,9 @@ def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=Non
     ``roughness`` are checked already; ``size``, ``degree``, ``knots``,
     ``curves`` and ``iterations`` are checked here.  One
     :class:`SurfaceLearner` serves the first fit and every foot-point round
-    of ``"plane"`` parameters (``data.foot_pointed``).
+    of ``"plane"`` parameters (``data.foot_pointed``).  ``normal``: the summed
+    normal equations of these knots on ``data``, for the first fit
+    (:class:`SurfaceLearner`).
     """
     (M, N), (p, q) = check_shape(size, degree)
     if smoothing is None and curves is None:
@@ -250,7 +282,7 @@ def fit_data(data, size, degree, knots, iterations=4, smoothing=None, curves=Non
     else:
         learner = SurfaceLearner(U, V, (p, q), data.layout, smoothing,
                                  curve_constraints(curves, U, V, (p, q)), roughness)
-    surf = learner(data)
+    surf = learner(data, normal)
     if data.layout == "scattered" and data.method in FOOT_POINT_METHODS:
         for _ in progress(range(rounds), total=rounds, desc="foot-point rounds"):
             data = data.foot_pointed(surf)

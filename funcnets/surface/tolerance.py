@@ -123,6 +123,7 @@ import contextlib
 from dataclasses import replace
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.interpolate import BSpline
 
 from .._blas import blas_threads, one_thread
@@ -135,7 +136,7 @@ from . import curve as curve_module
 from .bspline_surface import BSplineSurface, _degree_pair
 from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
-from .knot_removal import removable, remove_knots
+from .knot_removal import insertion_matrix, removable, remove_knots
 from .knots import insert_knot, resolve_knots, split_point, uniform_knots
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
@@ -450,8 +451,9 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         data = replace(data, method=f"plane+foot-point({len(rounds)})")
         result = with_errors(surf, data)
     else:  # the learner's fit of the chosen knots, once: its metadata (and errors), as a fit of that size has
+        # (scattered rounds: from the normal equations they hold for those knots, where they do: no pass to sum them)
         result, data, _ = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
-                                     False)
+                                     False, normal=None if held is None else held.normal_in((U, V)))
         if ruled is not None and best is not ruled and not measure.met(_learned_error(result, measure)):
             # (a uniform net at the edge of the tolerance: the learner's fit misses it by rounding)
             _, data, error, (U, V) = best = ruled
@@ -516,10 +518,26 @@ def _removal(held, data, surf, measure, error, rounds, refine_t):
                                         G=held.normal_of((U, V)))
     if not removed:
         return U, V, error
+    held.keep_normal((U2, V2), _carried(held.normal_in((U, V)), (U, V), (U2, V2), surf.degree))
     error = fp2 if measure.norm == "sse" else float(np.sqrt(fp2 / measure.total))
     M, N = len(U2) - surf.degree[0] - 1, len(V2) - surf.degree[1] - 1
     rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "removed": removed})
     return U2, V2, error
+
+
+def _carried(normal, fine, knots, degree):
+    """The normal equations ``normal`` of the knots ``fine`` carried into the spline space of ``knots``
+    (``fine`` less the knots removal took away): ``T^T G T`` and ``T^T h``, ``T`` the knot insertion
+    matrices of both directions (``B_coarse = B_fine T``: the normal equations of the same points on
+    the coarser rows, to rounding); None without ``normal``."""
+    if normal is None:
+        return None
+    Ts, Tt = (insertion_matrix(k, f, p) for k, f, p in zip(knots, fine, degree))
+    (Mf, Nf), (M, N) = normal.shape, (Ts.shape[1], Tt.shape[1])
+    G = normal.G.toarray() if sp.issparse(normal.G) else np.asarray(normal.G, dtype=float)
+    G = np.einsum("ai,bj,abcd,ck,dl->ijkl", Ts, Tt, G.reshape(Mf, Nf, Mf, Nf), Ts, Tt, optimize=True)
+    h = np.einsum("ai,bj,abd->ijd", Ts, Tt, normal.h.reshape(Mf, Nf, -1), optimize=True)
+    return replace(normal, G=G.reshape(M * N, M * N), h=h.reshape(M * N, -1), shape=(M, N))
 
 
 def _check_noise(measure, noise):
@@ -600,7 +618,7 @@ def _cap(size, degree):
 
 
 def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True, grid=None,
-               rows=None):
+               rows=None, normal=None):
     """One candidate ``(surface, data, residual at the data)``: the linear fit with knots ``U``, ``V``
     (one foot-point round for "plane"); not ``plain``, the learner's fit with its metadata and errors
     (:func:`~funcnets.surface.learner.fit_data`) and no residual.
@@ -611,7 +629,8 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
     (``grid``), which keeps each direction's factor between rounds, else
     :func:`_plain_round` (scattered points: on the rows ``rows``, a
     :class:`~funcnets.surface.tolerance_scattered.HeldRows`, holds); otherwise, or where that solve is singular, the
-    learner's fit, which names why.
+    learner's fit, which names why.  ``normal``: the normal equations of these
+    knots on ``data``, summed already, for the learner (:func:`~funcnets.surface.learner.fit_data`).
     """
     M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
     if smoothing is None and curves is None:
@@ -626,7 +645,7 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
     try:
         surf, fitted = fit_data(replace(data, method=method), (M, N), degree, (U, V),
                                 iterations=1 if method == "plane" else 0, smoothing=smoothing,
-                                curves=curves, roughness=roughness)
+                                curves=curves, roughness=roughness, normal=normal)
     except (DataError, FuncNetError) as err:
         if best is None:
             raise
@@ -667,7 +686,7 @@ def _plain_round(data, U, V, degree, held=None):
     except SingularSystemError:
         return None, None
     if held is not None and not grid:  # (knot removal after the rounds reads the last G)
-        held.keep_normal((U, V), None if sol.normal is None else sol.normal.G)
+        held.keep_normal((U, V), sol.normal)
     C = np.asarray(sol.coefficients, dtype=float).reshape(len(U) - degree[0] - 1, len(V) - degree[1] - 1, -1)
     return BSplineSurface._trusted(C, (U, V), degree), getattr(sol, "residual", None)
 

@@ -119,9 +119,11 @@ class HeldRows:
     residual), and a round that inserts knots in one direction only computes
     that direction's rows alone (the other's knots, and so its rows, stay).
 
-    The normal matrix ``G`` of the last solve on the held rows is kept with its
-    knots (:meth:`keep_normal`): knot removal after the rounds reads it
-    (:meth:`normal_of`) instead of accumulating it again.
+    The normal equations of the last solve on the held rows are kept with their
+    knots (:meth:`keep_normal`): knot removal after the rounds reads their ``G``
+    (:meth:`normal_of`) instead of accumulating it again; removal keeps them
+    carried into the spline space of the knots it leaves, which the learner's
+    final fit solves (:meth:`normal_in`) instead of a pass over the points.
     """
 
     def __init__(self, params, degree):
@@ -129,17 +131,24 @@ class HeldRows:
         self.held = [None, None]
         self._normal = None
 
-    def keep_normal(self, knots, G):
-        """Keep ``G``, the normal matrix of the last solve on the rows of ``knots`` (a pair)."""
-        self._normal = None if G is None else ([np.array(k, dtype=float) for k in knots], G)
+    def keep_normal(self, knots, normal):
+        """Keep ``normal``, the :class:`~funcnets.learn.tensor.TensorNormal` of the last solve on the rows
+        of ``knots`` (a pair), or None."""
+        self._normal = None if normal is None else ([np.array(k, dtype=float) for k in knots], normal)
 
     def normal_of(self, knots):
-        """The kept normal matrix where it is that of ``knots`` (the same vectors), else None."""
+        """The kept normal matrix ``G`` where it is that of ``knots`` (the same vectors), else None."""
+        normal = self.normal_in(knots)
+        return None if normal is None else normal.G
+
+    def normal_in(self, knots):
+        """The kept :class:`~funcnets.learn.tensor.TensorNormal` where it is that of ``knots`` (the same
+        vectors), else None."""
         if self._normal is None:
             return None
-        kept, G = self._normal
+        kept, normal = self._normal
         same = all(np.array_equal(a, np.asarray(b, dtype=float)) for a, b in zip(kept, knots))
-        return G if same else None
+        return normal if same else None
 
     def rows(self, axis, knots):
         knots = np.asarray(knots, dtype=float)
@@ -149,3 +158,4 @@ class HeldRows:
             held.hold_rows()
             self.held[axis] = held
         return held
+
