@@ -533,11 +533,9 @@ def _carried(normal, fine, knots, degree):
     if normal is None:
         return None
     Ts, Tt = (insertion_matrix(k, f, p) for k, f, p in zip(knots, fine, degree))
-    (Mf, Nf), (M, N) = normal.shape, (Ts.shape[1], Tt.shape[1])
+    T = np.kron(Ts, Tt)  # (the unknowns in natural order i * N + j: s outer)
     G = normal.G.toarray() if sp.issparse(normal.G) else np.asarray(normal.G, dtype=float)
-    G = np.einsum("ai,bj,abcd,ck,dl->ijkl", Ts, Tt, G.reshape(Mf, Nf, Mf, Nf), Ts, Tt, optimize=True)
-    h = np.einsum("ai,bj,abd->ijd", Ts, Tt, normal.h.reshape(Mf, Nf, -1), optimize=True)
-    return replace(normal, G=G.reshape(M * N, M * N), h=h.reshape(M * N, -1), shape=(M, N))
+    return replace(normal, G=T.T @ G @ T, h=T.T @ normal.h, shape=(Ts.shape[1], Tt.shape[1]))
 
 
 def _check_noise(measure, noise):
