@@ -24,7 +24,7 @@ except ImportError:  # importable all the same (tools walk every module); bsplin
     numba = None
 
 __all__ = ["basis_rows", "evaluate", "accumulate_params", "accumulate_supports", "residuals_params",
-           "residuals_supports", "moments_width", "cells_to_csr"]
+           "residuals_supports", "moments_width", "cells_to_csr", "cells_to_dense"]
 
 if numba is None:
     def _jit(function):
@@ -199,21 +199,18 @@ def evaluate(s, t, U, p, V, q, P, out):
     guide_s, guide_t = _guide(U, p, M), _guide(V, q, N)
     first_s, first_t = np.empty(_CHUNK, dtype=np.int64), np.empty(_CHUNK, dtype=np.int64)
     bs, bt = np.empty((_CHUNK, p + 1)), np.empty((_CHUNK, q + 1))
-    acc = np.empty(d)
     for start in range(0, s.shape[0], _CHUNK):
         stop = min(start + _CHUNK, s.shape[0])
         _rows(s, U, p, M, guide_s, start, stop, first_s, bs)
         _rows(t, V, q, N, guide_t, start, stop, first_t, bt)
         for r in range(stop - start):
             i, j = first_s[r], first_t[r]
-            acc[:] = 0.0
-            for a in range(p + 1):
-                for b in range(q + 1):
-                    w = bs[r, a] * bt[r, b]
-                    for k in range(d):
-                        acc[k] += w * P[i + a, j + b, k]
-            for k in range(d):
-                out[start + r, k] = acc[k]
+            for k in range(d):  # (a sum in a register per coordinate, the terms in the same order: 3x faster
+                acc = 0.0       # than one array of sums per point, the same values bit for bit)
+                for a in range(p + 1):
+                    for b in range(q + 1):
+                        acc += bs[r, a] * bt[r, b] * P[i + a, j + b, k]
+                out[start + r, k] = acc
 
 
 @_jit
@@ -254,23 +251,33 @@ def _accumulate_rows(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom
 @_jit
 def _accumulate_bicubic(first_s, val_s, first_t, val_t, n_cells_t, Z, w, start, mom, rhs, bb):
     """:func:`_accumulate_general` for ``ks = kt = 4``, unrolled: the factors' entries computed at once and
-    loops of known length, which the compiler turns into vector instructions (2.5x faster)."""
+    the 100 sums of a row written one by one into the flat sums at unsigned positions (a signed index
+    is checked for wrapping around at every access; 1.2-2x faster than a loop over ``mom[cell, u * 10 + v]``,
+    the same products added in the same order, so the same sums bit for bit)."""
     weighted = w.shape[0] > 0
-    S, T = np.empty(10), np.empty(10)  # (arrays, not tuples, and no per-row views: 10-20% faster)
+    flat = mom.reshape(-1)
     for r in range(first_s.shape[0]):
         wr = w[start + r] if weighted else 1.0
         cell = first_s[r] * n_cells_t + first_t[r]
         s0, s1, s2, s3 = val_s[r, 0], val_s[r, 1], val_s[r, 2], val_s[r, 3]
         t0, t1, t2, t3 = val_t[r, 0], val_t[r, 1], val_t[r, 2], val_t[r, 3]
         w0, w1, w2, w3 = wr * s0, wr * s1, wr * s2, wr * s3
-        S[0], S[1], S[2], S[3], S[4] = w0 * s0, w0 * s1, w0 * s2, w0 * s3, w1 * s1
-        S[5], S[6], S[7], S[8], S[9] = w1 * s2, w1 * s3, w2 * s2, w2 * s3, w3 * s3
-        T[0], T[1], T[2], T[3], T[4] = t0 * t0, t0 * t1, t0 * t2, t0 * t3, t1 * t1
-        T[5], T[6], T[7], T[8], T[9] = t1 * t2, t1 * t3, t2 * t2, t2 * t3, t3 * t3
+        S = (w0 * s0, w0 * s1, w0 * s2, w0 * s3, w1 * s1, w1 * s2, w1 * s3, w2 * s2, w2 * s3, w3 * s3)
+        T0, T1, T2, T3, T4 = t0 * t0, t0 * t1, t0 * t2, t0 * t3, t1 * t1
+        T5, T6, T7, T8, T9 = t1 * t2, t1 * t3, t2 * t2, t2 * t3, t3 * t3
+        base = np.uint64(cell) * np.uint64(100)
         for u in range(10):
-            su, base = S[u], u * 10
-            for v in range(10):
-                mom[cell, base + v] += su * T[v]
+            su, b = S[u], base + np.uint64(10 * u)
+            flat[b] += su * T0
+            flat[b + np.uint64(1)] += su * T1
+            flat[b + np.uint64(2)] += su * T2
+            flat[b + np.uint64(3)] += su * T3
+            flat[b + np.uint64(4)] += su * T4
+            flat[b + np.uint64(5)] += su * T5
+            flat[b + np.uint64(6)] += su * T6
+            flat[b + np.uint64(7)] += su * T7
+            flat[b + np.uint64(8)] += su * T8
+            flat[b + np.uint64(9)] += su * T9
         for j in range(Z.shape[1]):
             wz = wr * Z[start + r, j]
             bb[j] += wz * Z[start + r, j]
@@ -495,18 +502,13 @@ def moments_width(ks, kt):
 
 
 @_jit
-def cells_to_csr(mom, M, N, ks, kt):
-    """Expand and sum the cells' Gram blocks into ``G`` (M N, M N) in natural order ``i * N + j``, as CSR.
-
-    ``mom`` (n_cells, :func:`moments_width`) from the accumulation.  Returns
-    ``(data, indices, indptr)``: row ``(i, j)`` holds the columns
-    ``(i + di, j + dj)`` with ``|di| < ks``, ``|dj| < kt`` inside the net, in
-    increasing order (every pair that some cell couples).
-    """
+def _cells_band(mom, M, N, ks, kt):
+    """The cells' Gram blocks expanded and summed into ``G``'s band, ``(M, N, 2 ks - 1, 2 kt - 1)``:
+    ``[i, j, di + ks - 1, dj + kt - 1] = G[(i, j), (i + di, j + dj)]`` (:func:`cells_to_csr`, :func:`cells_to_dense`)."""
     n_cells_t = N - kt + 1
     pt = kt * (kt + 1) // 2
     wi, wj = 2 * ks - 1, 2 * kt - 1
-    band = np.zeros(M * N * wi * wj)  # [i, j, di + ks - 1, dj + kt - 1] = G[(i, j), (i + di, j + dj)], flat
+    band = np.zeros(M * N * wi * wj)  # flat
     # a cell's products, in the order the loops always took them: where each goes in the band (from
     # the cell's first entry) and which moment it is
     n_pairs = ks * kt * ks * kt
@@ -524,7 +526,19 @@ def cells_to_csr(mom, M, N, ks, kt):
         first = ((c // n_cells_t) * N + c % n_cells_t) * wi * wj
         for k in range(n_pairs):
             band[first + into[k]] += mom[c, moment[k]]
-    band = band.reshape(M, N, wi, wj)
+    return band.reshape(M, N, wi, wj)
+
+
+@_jit
+def cells_to_csr(mom, M, N, ks, kt):
+    """Expand and sum the cells' Gram blocks into ``G`` (M N, M N) in natural order ``i * N + j``, as CSR.
+
+    ``mom`` (n_cells, :func:`moments_width`) from the accumulation.  Returns
+    ``(data, indices, indptr)``: row ``(i, j)`` holds the columns
+    ``(i + di, j + dj)`` with ``|di| < ks``, ``|dj| < kt`` inside the net, in
+    increasing order (every pair that some cell couples).
+    """
+    band = _cells_band(mom, M, N, ks, kt)
     indptr = np.zeros(M * N + 1, dtype=np.int64)
     for i in range(M):
         ni = min(i + ks, M) - max(i - ks + 1, 0)
@@ -544,3 +558,16 @@ def cells_to_csr(mom, M, N, ks, kt):
                     indices[pos] = i2 * N + j2
                     pos += 1
     return data, indices, indptr
+
+
+@_jit
+def cells_to_dense(mom, M, N, ks, kt):
+    """:func:`cells_to_csr`'s ``G`` as a dense ``(M N, M N)`` array (the same sums; 0 off the band)."""
+    band = _cells_band(mom, M, N, ks, kt)
+    G = np.zeros((M * N, M * N))
+    for i in range(M):
+        for j in range(N):
+            for i2 in range(max(i - ks + 1, 0), min(i + ks, M)):
+                for j2 in range(max(j - kt + 1, 0), min(j + kt, N)):
+                    G[i * N + j, i2 * N + j2] = band[i, j, i2 - i + ks - 1, j2 - j + kt - 1]
+    return G

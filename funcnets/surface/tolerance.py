@@ -102,10 +102,10 @@ fit stops with the best surface found and a
 optimum (:mod:`funcnets.surface.knot_positions`, free knots), one knot a
 round: for small knot counts.
 
-Not done: knot removal on weighted grids and for ``norm="max"``; streamed and Dask points (a
-tolerance fit needs the residual of every point each round, one more pass a
-round that is not written; :func:`funcnets.surface.fit_surface` refuses the
-combination); reuse of factorizations between the rounds of scattered points
+Streamed and Dask points run the scattered rule on one pass over the source a
+round (:mod:`funcnets.surface.tolerance_streamed`).
+
+Not done: knot removal on weighted grids and for ``norm="max"``; reuse of factorizations between the rounds of scattered points
 (their knots change in both directions; what a round reuses is each
 direction's B-spline rows while its knots stay, and its residual comes from
 the solve's own pass over the points,
@@ -127,6 +127,7 @@ import contextlib
 from dataclasses import replace
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.interpolate import BSpline
 
 from .._blas import blas_threads, one_thread
@@ -139,7 +140,7 @@ from . import curve as curve_module
 from .bspline_surface import BSplineSurface, _degree_pair
 from .curve_refine import BandedCurveFit, distinct_knots, fitpack_count, fitpack_knots, span_energies
 from .knot_positions import optimize_positions
-from .knot_removal import removable, remove_grid_knots, remove_knots
+from .knot_removal import insertion_matrix, removable, remove_grid_knots, remove_knots
 from .knots import insert_knot, resolve_knots, split_point, uniform_knots
 from .fit_check import check_fit_to_points
 from .learner import fit_data, with_errors
@@ -459,8 +460,9 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
         data = replace(data, method=f"plane+foot-point({len(rounds)})")
         result = with_errors(surf, data)
     else:  # the learner's fit of the chosen knots, once: its metadata (and errors), as a fit of that size has
+        # (scattered rounds: from the normal equations they hold for those knots, where they do: no pass to sum them)
         result, data, _ = _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best,
-                                     False)
+                                     False, normal=None if held is None else held.normal_in((U, V)))
         for fallback in fallbacks:  # (a grid's removal or uniform net at the edge of the tolerance: the
             if measure.met(_learned_error(result, measure)):  # learner's fit misses it by rounding)
                 break
@@ -526,10 +528,24 @@ def _removal(held, data, surf, measure, error, rounds, refine_t):
                                         G=held.normal_of((U, V)))
     if not removed:
         return U, V, error
+    held.keep_normal((U2, V2), _carried(held.normal_in((U, V)), (U, V), (U2, V2), surf.degree))
     error = fp2 if measure.norm == "sse" else float(np.sqrt(fp2 / measure.total))
     M, N = len(U2) - surf.degree[0] - 1, len(V2) - surf.degree[1] - 1
     rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "removed": removed})
     return U2, V2, error
+
+
+def _carried(normal, fine, knots, degree):
+    """The normal equations ``normal`` of the knots ``fine`` carried into the spline space of ``knots``
+    (``fine`` less the knots removal took away): ``T^T G T`` and ``T^T h``, ``T`` the knot insertion
+    matrices of both directions (``B_coarse = B_fine T``: the normal equations of the same points on
+    the coarser rows, to rounding); None without ``normal``."""
+    if normal is None:
+        return None
+    Ts, Tt = (insertion_matrix(k, f, p) for k, f, p in zip(knots, fine, degree))
+    T = np.kron(Ts, Tt)  # (the unknowns in natural order i * N + j: s outer)
+    G = normal.G.toarray() if sp.issparse(normal.G) else np.asarray(normal.G, dtype=float)
+    return replace(normal, G=T.T @ G @ T, h=T.T @ normal.h, shape=(Ts.shape[1], Tt.shape[1]))
 
 
 def _check_noise(measure, noise):
@@ -610,7 +626,7 @@ def _cap(size, degree):
 
 
 def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds, best, plain=True, grid=None,
-               rows=None):
+               rows=None, normal=None):
     """One candidate ``(surface, data, residual at the data)``: the linear fit with knots ``U``, ``V``
     (one foot-point round for "plane"); not ``plain``, the learner's fit with its metadata and errors
     (:func:`~funcnets.surface.learner.fit_data`) and no residual.
@@ -621,7 +637,8 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
     (``grid``), which keeps each direction's factor between rounds, else
     :func:`_plain_round` (scattered points: on the rows ``rows``, a
     :class:`~funcnets.surface.tolerance_scattered.HeldRows`, holds); otherwise, or where that solve is singular, the
-    learner's fit, which names why.
+    learner's fit, which names why.  ``normal``: the normal equations of these
+    knots on ``data``, summed already, for the learner (:func:`~funcnets.surface.learner.fit_data`).
     """
     M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
     if smoothing is None and curves is None:
@@ -636,7 +653,7 @@ def _fit_round(data, U, V, degree, smoothing, roughness, curves, method, rounds,
     try:
         surf, fitted = fit_data(replace(data, method=method), (M, N), degree, (U, V),
                                 iterations=1 if method == "plane" else 0, smoothing=smoothing,
-                                curves=curves, roughness=roughness)
+                                curves=curves, roughness=roughness, normal=normal)
     except (DataError, FuncNetError) as err:
         if best is None:
             raise
@@ -677,7 +694,7 @@ def _plain_round(data, U, V, degree, held=None):
     except SingularSystemError:
         return None, None
     if held is not None and not grid:  # (knot removal after the rounds reads the last G)
-        held.keep_normal((U, V), None if sol.normal is None else sol.normal.G)
+        held.keep_normal((U, V), sol.normal)
     C = np.asarray(sol.coefficients, dtype=float).reshape(len(U) - degree[0] - 1, len(V) - degree[1] - 1, -1)
     return BSplineSurface._trusted(C, (U, V), degree), getattr(sol, "residual", None)
 
@@ -851,8 +868,10 @@ def _scattered_insert(panels, U, V, degree, energy, nplus, cap, refine_t):
     sizes = [len(k) - d - 1 for k, d in zip(knots, degree)]
     room = [cap[0] - sizes[0], cap[1] - sizes[1] if refine_t else 0]
     order = panels(knots, energy, nplus, room)
-    for axis, x in order:
-        knots[axis] = insert_knot(knots[axis], x)
+    for axis in (0, 1):  # (all of a direction's new knots at once: one sort, as insert_knot one by one)
+        new = [x for a, x in order if a == axis]
+        if new:
+            knots[axis] = np.sort(np.concatenate([knots[axis], new]))
     capped = any(sizes[a] >= cap[a] for a in (0, 1) if a == 0 or refine_t)
     return knots[0], knots[1], order, capped
 

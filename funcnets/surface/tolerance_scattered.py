@@ -57,8 +57,10 @@ class PanelKnots:
         number of those at or below its parameter.  Kept between rounds; a round whose knots add to
         the last ones adds 1 past each new knot (no search per point)."""
         u, (known, span) = self.params[axis], self._spans_of[axis]
-        new = np.setdiff1d(inner, known, assume_unique=True)
-        if len(known) + len(new) != len(inner):  # a knot went away: search anew
+        at = np.searchsorted(inner, known)  # (both sorted: where each known knot is among the new ones)
+        kept = len(known) <= len(inner) and bool(np.all(inner[np.minimum(at, len(inner) - 1)] == known))
+        new = np.delete(inner, at) if kept else inner
+        if not kept:  # a knot went away: search anew
             span = np.searchsorted(inner, u, "right")
         else:
             span = span.copy()
@@ -101,8 +103,11 @@ class PanelKnots:
         """Whether the span ``[a, b)`` (``[a, b]`` the ``last``) has data parameters in ``(a, x)`` and past ``x``."""
         srt = self.sorted[axis]
         after_a, after_x = np.searchsorted(srt, (a, x), "right")
-        return bool(np.searchsorted(srt, x, "left") > after_a
-                    and np.searchsorted(srt, b, "right" if last else "left") > after_x)
+        if last:
+            before_x, before_b = np.searchsorted(srt, x, "left"), np.searchsorted(srt, b, "right")
+        else:  # (one search for both: the common case)
+            before_x, before_b = np.searchsorted(srt, (x, b), "left")
+        return bool(before_x > after_a and before_b > after_x)
 
 
 class HeldRows:
@@ -114,9 +119,11 @@ class HeldRows:
     residual), and a round that inserts knots in one direction only computes
     that direction's rows alone (the other's knots, and so its rows, stay).
 
-    The normal matrix ``G`` of the last solve on the held rows is kept with its
-    knots (:meth:`keep_normal`): knot removal after the rounds reads it
-    (:meth:`normal_of`) instead of accumulating it again.
+    The normal equations of the last solve on the held rows are kept with their
+    knots (:meth:`keep_normal`): knot removal after the rounds reads their ``G``
+    (:meth:`normal_of`) instead of accumulating it again; removal keeps them
+    carried into the spline space of the knots it leaves, which the learner's
+    final fit solves (:meth:`normal_in`) instead of a pass over the points.
     """
 
     def __init__(self, params, degree):
@@ -124,17 +131,24 @@ class HeldRows:
         self.held = [None, None]
         self._normal = None
 
-    def keep_normal(self, knots, G):
-        """Keep ``G``, the normal matrix of the last solve on the rows of ``knots`` (a pair)."""
-        self._normal = None if G is None else ([np.array(k, dtype=float) for k in knots], G)
+    def keep_normal(self, knots, normal):
+        """Keep ``normal``, the :class:`~funcnets.learn.tensor.TensorNormal` of the last solve on the rows
+        of ``knots`` (a pair), or None."""
+        self._normal = None if normal is None else ([np.array(k, dtype=float) for k in knots], normal)
 
     def normal_of(self, knots):
-        """The kept normal matrix where it is that of ``knots`` (the same vectors), else None."""
+        """The kept normal matrix ``G`` where it is that of ``knots`` (the same vectors), else None."""
+        normal = self.normal_in(knots)
+        return None if normal is None else normal.G
+
+    def normal_in(self, knots):
+        """The kept :class:`~funcnets.learn.tensor.TensorNormal` where it is that of ``knots`` (the same
+        vectors), else None."""
         if self._normal is None:
             return None
-        kept, G = self._normal
+        kept, normal = self._normal
         same = all(np.array_equal(a, np.asarray(b, dtype=float)) for a, b in zip(kept, knots))
-        return G if same else None
+        return normal if same else None
 
     def rows(self, axis, knots):
         knots = np.asarray(knots, dtype=float)
@@ -144,3 +158,4 @@ class HeldRows:
             held.hold_rows()
             self.held[axis] = held
         return held
+

@@ -362,17 +362,21 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     ``residual=True`` keeps the residual pass's rows ``z - A c`` (n, d) as the
     solution's ``residual`` where that pass is of the final coefficients
     (unweighted, not refined) and by the compiled kernels (the rows in the
-    points' order); else ``residual`` is None.
+    points' order); else ``residual`` is None.  Where it keeps them, the
+    solution's ``errors`` are left to the rows (None: nothing summed over them).
 
     ``keep_normal=True`` keeps the :class:`TensorNormal` the solve accumulated
     (``G = A^T W A``, ``h``, ``bb``: that of
     :func:`~funcnets.learn.tensor.tensor_normal_equations` on the same rows) as
     the solution's ``normal``, for a caller that works on the same system again
     (knot removal prices every knot from ``G``); None where the solve was by
-    QR, and without the keyword.
+    QR, and without the keyword.  A plain solve (no penalty or constraints) of
+    at most :data:`~funcnets.learn.tensor._equations.DENSE_LIMIT` unknowns sums
+    ``G`` dense with the compiled kernels, as its factorization takes it (no
+    sparse matrix built and converted).
     """
-    normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights))
     plain = penalty is None and constraints is None  # then pivoted QR of the rows where Cholesky cannot
+    normal, blocks, local = _accumulate(*scattered_inputs(Bs, Bt, values, weights), dense=plain)
     rows = (lambda *_: _scattered_qr(Bs, Bt, values, weights, max_condition)) if plain else None
     out = _solve(normal, max_condition, penalty, constraints, rows)
     if isinstance(out, TensorSolution):
@@ -391,14 +395,17 @@ def solve_scattered(Bs, Bt, values, weights=None, max_condition=None, penalty=No
     return sol
 
 
-class _KeptResidual(ErrorStats):
-    """:class:`ErrorStats` that keeps (a copy of) the residual rows it sums: ``solve_scattered(residual=True)``."""
+class _KeptResidual:
+    """Where :class:`ErrorStats` would sum the residual pass's rows, ``solve_scattered(residual=True)``
+    keeps them (the kernels' own array, made for this pass) and sums nothing: the caller has the rows."""
 
     residual = None
 
     def add(self, r, overwrite=False):
-        self.residual = np.array(r, dtype=float)
-        super().add(r, overwrite)
+        self.residual = r
+
+    def summary(self):
+        return None
 
 
 def _refines(penalty, constraints, condition):
