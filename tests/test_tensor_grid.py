@@ -225,3 +225,18 @@ def test_a_band_factor_leaves_the_callers_band_alone():
     f = BandCholesky.of_band(ab)
     np.testing.assert_array_equal(ab, kept)
     np.testing.assert_allclose(f.solve(np.eye(5)), np.linalg.inv(G.toarray()), rtol=1e-12)
+
+
+def test_solve_grid_factors_matches_lstsq_and_deprecates_projected():
+    """The public separable solve equals a dense least-squares solve on the Kronecker design, and its
+    unused ``projected`` argument warns instead of being silently ignored."""
+    from funcnets.learn.tensor import GridFactor, solve_grid_factors
+
+    rng = np.random.default_rng(7)
+    Bs, Bt, Z = rng.normal(size=(9, 4)), rng.normal(size=(7, 3)), rng.normal(size=(9, 7, 2))
+    C = solve_grid_factors(GridFactor(Bs), GridFactor(Bt), Z)
+    dense = np.linalg.lstsq(np.kron(Bs, Bt), Z.reshape(63, 2), rcond=None)[0].reshape(4, 3, 2)
+    np.testing.assert_allclose(C, dense, rtol=1e-10, atol=1e-12)
+    with pytest.warns(DeprecationWarning, match="projected"):
+        again = solve_grid_factors(GridFactor(Bs), GridFactor(Bt), Z, projected=Bs.T @ Z[:, :, 0])
+    np.testing.assert_allclose(again, C, rtol=0, atol=0)

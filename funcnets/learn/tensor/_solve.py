@@ -7,6 +7,8 @@ their conventions.
 ('scattered', 'grid')
 """
 
+import warnings
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -265,9 +267,20 @@ def solve_grid_factors(fs, ft, Z, limit=MAX_CONDITION, projected=None):
     by the one separable solve (:func:`~funcnets.learn.tensor._grid.solve_grid`), or None where
     the factors do not determine them (rank below ``M N`` or condition above ``limit``).
 
-    ``projected`` (``Q_s^T Z`` for the QR solve this once was) is accepted and not needed: a
-    caller that keeps one direction passes ``solve_grid`` its ``half``.
+    ``projected`` (``Q_s^T Z`` for the QR solve this once was) is deprecated: the separable solve
+    does not need it, so it cannot change the answer, and giving it warns (a caller that keeps one
+    direction passes ``solve_grid`` its ``half``).
+
+    >>> import numpy as np
+    >>> from funcnets.learn.tensor import GridFactor, solve_grid_factors
+    >>> B = np.vander(np.linspace(0, 1, 5), 2)                  # two basis functions on five grid lines
+    >>> C = solve_grid_factors(GridFactor(B), GridFactor(B), (B @ np.ones((2, 2)) @ B.T)[..., None])
+    >>> bool(np.allclose(C[..., 0], 1.0))
+    True
     """
+    if projected is not None:
+        warnings.warn("solve_grid_factors(projected=...) is deprecated and has no effect: the separable "
+                      "solve does not use Q_s^T Z. Leave it out.", DeprecationWarning, stacklevel=2)
     sol = solve_grid(fs, ft, Z, limit)
     return None if sol is None else sol.coefficients
 
