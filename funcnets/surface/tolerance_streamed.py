@@ -88,8 +88,10 @@ from .knots import insert_knot
 from .learner import fit_data
 from .noise import NEIGHBOURHOOD, scattered_noise
 from .stream import _loaded, _needs_memory, check_streamed_fit, streamed_points
-from .tolerance import (_Measure, _cap, _check_determined, _check_noise, _how_many, _limit, _scattered_insert,
-                        _shortest_prefix, _start_knots, check_tolerance, fit_to_tolerance)
+from .knot_removal import removable, remove_knots
+from .problem import SurfaceData
+from .tolerance import (_Measure, _cap, _check_determined, _check_noise, _coarse_rounds, _how_many, _learned_error,
+                        _limit, _scattered_insert, _shortest_prefix, _start_knots, check_tolerance, fit_to_tolerance)
 from .tolerance_scattered import PanelKnots
 
 __all__ = ["to_tolerance", "fit_streamed_to_tolerance", "RoundPass", "PanelSums", "StreamedRound"]
@@ -124,13 +126,23 @@ def fit_streamed_to_tolerance(points, params, size, degree, knots, weights, *, t
     measure = _Measure(tolerance, norm, None, scan["weight_sum"])  # (the total: the points' weight)
     rule = _Rule(data, degree, measure, cap, max_rounds, -(-scan["n"] // NEIGHBOURHOOD))
     U, V, error = rule.run(U, V)
-    M, N = len(U) - degree[0] - 1, len(V) - degree[1] - 1
-    surf, _ = fit_data(data, (M, N), degree, (U, V), 0, None, None, roughness)  # the learner, once
+    surf = _final_fit(data, (U, V), degree, roughness)
+    if rule.rounds[-1].get("removed") and "weights" not in scan \
+            and not measure.met(_learned_error(surf, measure)):  # (removal at the edge of the tolerance:
+        _, _, error, (U, V) = rule.unremoved                   # the learner's fit misses it by rounding)
+        surf = _final_fit(data, (U, V), degree, roughness)
     check_streamed_fit(surf, scan)
     surf.metadata["tolerance"] = {
         "value": tolerance, "norm": norm, "met": bool(measure.met(error)), "error": error,
         "noise": rule.noise, "knots": [U.tolist(), V.tolist()], "rounds": rule.rounds, "streamed": True}
     return surf
+
+
+def _final_fit(data, knots, degree, roughness):
+    """The learner's fit of the chosen knots (:func:`~funcnets.surface.learner.fit_data`: a pass to fit,
+    one for the errors)."""
+    M, N = len(knots[0]) - degree[0] - 1, len(knots[1]) - degree[1] - 1
+    return fit_data(data, (M, N), degree, knots, 0, None, None, roughness)[0]
 
 
 def _refuse(norm, smoothing, curves, refine_positions, params):
@@ -162,20 +174,21 @@ class _Rule:
 
     def __init__(self, data, degree, measure, cap, max_rounds, stride):
         self.data, self.degree, self.measure, self.cap, self.max_rounds = data, degree, measure, cap, max_rounds
-        self.stride, self.noise, self.rounds = stride, None, []
+        self.stride, self.noise, self.rounds, self.unremoved = stride, None, [], None
         self.panels = _StreamedPanels()
 
-    def fit(self, U, V, best, **mark):
-        """The :class:`StreamedRound` of knots ``U``, ``V`` (one pass), recorded as a round."""
+    def sums(self, U, V):
+        """The :class:`PanelSums` of knots ``U``, ``V``: one pass (the first one also keeps the sample)."""
+        sample = self.stride if self.noise is None else None
+        return self.data.source.reduce(RoundPass((U, V), self.degree, self.data.mean, sample),
+                                       desc=f"tolerance: round {len(self.rounds) + 1}")
+
+    def fit(self, U, V, best, sums=None, **mark):
+        """The :class:`StreamedRound` of knots ``U``, ``V`` (one pass, unless its ``sums`` are given),
+        recorded as a round."""
         M, N = len(U) - self.degree[0] - 1, len(V) - self.degree[1] - 1
         _check_determined(self.data, M, N, self.rounds, best)
-        sample = self.stride if self.noise is None else None
-        sums = self.data.source.reduce(RoundPass((U, V), self.degree, self.data.mean, sample),
-                                       desc=f"tolerance: round {len(self.rounds) + 1}")
-        if self.noise is None:  # the first pass: refuse a tolerance below the noise before any solve
-            X = sums.sample.points
-            self.noise = scattered_noise(X[:, :-2], X[:, -2], X[:, -1])
-            _check_noise(self.measure, self.noise)
+        sums = self.sums(U, V) if sums is None else sums
         try:
             fitted = StreamedRound(sums, (U, V), self.degree)
         except SingularSystemError as err:
@@ -186,20 +199,43 @@ class _Rule:
                 f"{M} x {N} control points fails ({err}). The best fit had {best[2]:.4g} with "
                 f"{self.rounds[-1]['size'][0]} x {self.rounds[-1]['size'][1]}; ask for a larger "
                 "tolerance.") from None
-        fp = max(fitted.fp, 0.0)
-        error = fp if self.measure.norm == "sse" else float(np.sqrt(fp / self.measure.total))
+        error = self.error(max(fitted.fp, 0.0))
         self.rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error} | mark)
         return fitted, error
 
+    def error(self, fp):
+        """The error in the tolerance's norm of the residual energy ``fp``."""
+        return fp if self.measure.norm == "sse" else float(np.sqrt(fp / self.measure.total))
+
+    def first(self, U, V):
+        """``(U, V, nplus, fpold, sums)``: the first pass at the starting knots (it keeps every k-th
+        point: the noise is estimated and a tolerance below it refused), then the coarse rounds on that
+        sample (:func:`~funcnets.surface.tolerance._coarse_rounds`); ``sums`` the first pass's, for the
+        first round on all points where the coarse rounds left the knots as they were, else None."""
+        M, N = len(U) - self.degree[0] - 1, len(V) - self.degree[1] - 1
+        _check_determined(self.data, M, N, self.rounds, None)
+        sums = self.sums(U, V)
+        sample = _sample_data(sums.sample, self.data.method)
+        self.noise = scattered_noise(sample.values, sample.s, sample.t)
+        _check_noise(self.measure, self.noise)
+        U2, V2, nplus, fpold = _coarse_rounds(sample, U, V, self.degree, self.measure, self.cap, True,
+                                              self.max_rounds - 1, self.rounds)
+        same = np.array_equal(U2, U) and np.array_equal(V2, V)
+        return U2, V2, nplus, fpold, sums if same else None
+
     def run(self, U, V):
         """``(U, V, error)``: the knots the rule ends with and their error (the rounds recorded)."""
-        best, nplus, fpold, order, last = None, 0, None, [], None
-        for _ in range(self.max_rounds):
-            fitted, error = self.fit(U, V, best)
+        U, V, nplus, fpold, sums = self.first(U, V)
+        best, order, last = None, [], None
+        for _ in range(self.max_rounds - len(self.rounds)):
+            fitted, error = self.fit(U, V, best, sums)
+            sums = None
             if best is None or error < best[2]:
                 best = (fitted, None, error, (U, V))
             if self.measure.met(error):
-                if len(order) > 1:  # the fewest of the round's knots, in their order, that still meet it
+                if len(order) > 1 and not removable(fitted.coefficients.shape[0]):
+                    # the fewest of the round's knots, in their order, that still meet it (where removal,
+                    # which prices every knot from this round's G, does not apply)
                     best = _shortest_prefix(len(order), lambda m: self._trim(last, order[:m], best), best)
                 break
             nplus = _how_many(nplus, fitted.fp, fpold, self.measure.target)
@@ -210,8 +246,28 @@ class _Rule:
                 break
         else:
             _limit(self.rounds, best[2], self.measure, self.cap, self.data.n_points, "rounds")
+        self.unremoved = best
+        if self.measure.met(best[2]):
+            best = self._removal(best)
         _, _, error, (U, V) = best
         return U, V, error
+
+    def _removal(self, best):
+        """``best`` after knot removal (:func:`~funcnets.surface.knot_removal.remove_knots`) from its
+        round's normal matrix ``G`` (the cell blocks summed: no pass), recorded as a round; ``best``
+        itself where no knot can go (or the net is too large to try)."""
+        fitted, _, error, (U, V) = best
+        M, N = len(U) - self.degree[0] - 1, len(V) - self.degree[1] - 1
+        fp = error if self.measure.norm == "sse" else error**2 * self.measure.total
+        C = fitted.coefficients.reshape(M, N, -1)  # (of the centred values: a removal's price is the same)
+        U2, V2, fp2, removed = remove_knots(None, None, None, (U, V), self.degree, C, fp, self.measure.target,
+                                            True, G=fitted.G)
+        if not removed:
+            return best
+        M, N = len(U2) - self.degree[0] - 1, len(V2) - self.degree[1] - 1
+        error = self.error(fp2)
+        self.rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "removed": removed})
+        return None, None, error, (U2, V2)
 
     def _trim(self, last, order, best):
         U, V = last
@@ -219,6 +275,13 @@ class _Rule:
             U, V = (insert_knot(U, x), V) if axis == 0 else (U, insert_knot(V, x))
         fitted, error = self.fit(U, V, best, trim=True)
         return self.measure.met(error), (fitted, None, error, (U, V))
+
+
+def _sample_data(rows, method):
+    """The :class:`~funcnets.surface.problem.SurfaceData` of the kept rows ``[x, s, t, w]`` (weights None
+    where all are 1, as points in memory without weights)."""
+    X, s, t, w = rows.points[:, :-3], rows.points[:, -3], rows.points[:, -2], rows.points[:, -1]
+    return SurfaceData("scattered", X, s, t, None if np.all(w == 1) else w, method)
 
 
 class _StreamedPanels(PanelKnots):
@@ -270,7 +333,7 @@ class RoundPass:
                 sums.add_ends(axis, x)
         sums.n_data = int(np.count_nonzero(w))
         if self.sample is not None:
-            sums.sample = _Rows(np.c_[X, u, v][:: self.sample])
+            sums.sample = _Rows(np.c_[X, u, v, w][:: self.sample])
         return sums
 
     def _blocks(self, sums, Z, params, w):
@@ -413,6 +476,7 @@ class StreamedRound:
                       + np.einsum("cad,kcab,cbd->kc", c, sums.gram, c))
         self.fp = float(self.cells[0].sum())
         self.sums, self.knots, self.degree = sums, (np.asarray(U, float), np.asarray(V, float)), degree
+        self.G = G  # (knot removal reads it)
 
     def spans(self, axis):
         """``(edges, fpint, coord)`` of direction ``axis``: per distinct knot span the residual energy of
