@@ -17,7 +17,9 @@ from funcnets.surface.knots import insert_knot
 from funcnets.surface.noise import noise_level
 from funcnets.surface.problem import prepare_data
 from funcnets.surface.stream import point_chunks
-from funcnets.surface.tolerance import _how_many, _scattered_insert, _shortest_prefix
+from funcnets.surface import knot_removal
+from funcnets.surface.tolerance import (COARSE_ABOVE, COARSE_PER_COEFFICIENT, COARSE_POINTS, _how_many,
+                                        _scattered_insert, _shortest_prefix)
 from funcnets.surface.tolerance_scattered import PanelKnots
 from funcnets.surface.tolerance_streamed import PanelSums, RoundPass, StreamedRound, fit_streamed_to_tolerance
 
@@ -109,31 +111,34 @@ def test_either_side_is_the_sorted_parameters_answer():
 # ------------------------------------------------------------------------- the rule, replayed in memory
 
 
-def _replay(X, s, t, tolerance, norm="rms", w=None, max_rounds=60):
-    """The streamed rule in memory, naively: dense weighted least squares on every point a round,
-    PanelKnots on every point's energy, the count rule, the shortest prefix of the last round's knots."""
+def _replay(X, s, t, tolerance, norm="rms", w=None, max_rounds=60, sample=None):
+    """The streamed rule in memory, naively: the coarse rounds on every k-th point of ``sample`` (the
+    indices of the points the first pass keeps), then dense weighted least squares on every point a round,
+    PanelKnots on every point's energy, the count rule, the shortest prefix of the last round's knots where
+    the net is too large for removal, and knot removal by refits (each knot taken away in turn)."""
     w = np.ones(len(X)) if w is None else w
     total = w.sum()
+    target = tolerance**2 * total if norm == "rms" else tolerance
     panels = PanelKnots((s, t))
     rounds = []
 
     def fit(U, V, **mark):
-        A = _design(s, t, (U, V))
-        C = np.linalg.lstsq(A * np.sqrt(w)[:, None], X * np.sqrt(w)[:, None], rcond=None)[0]
-        energy = w * np.sum((X - A @ C) ** 2, axis=1)
-        fp = energy.sum()
-        error = fp if norm == "sse" else np.sqrt(fp / total)
+        error, energy, fp = _lsq(X, s, t, w, U, V, total, norm)
         rounds.append({"size": [len(U) - 4, len(V) - 4], "error": error} | mark)
         return error, energy, fp
 
     U = V = np.r_[0, 0, 0, 0, 1, 1, 1, 1.0]
-    nplus, fpold, order, best = 0, None, [], None
-    for _ in range(max_rounds):
+    sample = np.arange(len(X)) if sample is None else sample
+    rms = tolerance if norm == "rms" else np.sqrt(tolerance / total)
+    U, V, nplus, fpold = _coarse_replay(X[sample], s[sample], t[sample], w[sample], U, V, rms, total, rounds,
+                                        max_rounds - 1)
+    order, best = [], None
+    for _ in range(max_rounds - len(rounds)):
         error, energy, fp = fit(U, V)
         if best is None or error < best[0]:
             best = (error, (U, V))
         if error <= tolerance:
-            if len(order) > 1:
+            if len(order) > 1 and not knot_removal.removable((len(U) - 4) * (len(V) - 4)):
                 def attempt(m):
                     U2, V2 = last
                     for axis, x in order[:m]:
@@ -142,10 +147,78 @@ def _replay(X, s, t, tolerance, norm="rms", w=None, max_rounds=60):
                     return err <= tolerance, (err, (U2, V2))
                 best = _shortest_prefix(len(order), attempt, best)
             break
-        nplus = _how_many(nplus, fp, fpold, tolerance**2 * total if norm == "rms" else tolerance)
+        nplus = _how_many(nplus, fp, fpold, target)
         fpold, last = fp, (U, V)
         U, V, order, _ = _scattered_insert(panels, U, V, (3, 3), energy, nplus, (200, 200), True)
+    if best[0] <= tolerance and knot_removal.removable((len(best[1][0]) - 4) * (len(best[1][1]) - 4)):
+        best = _removal_replay(X, s, t, w, best, target, total, norm, rounds)
     return best, rounds
+
+
+def _lsq(X, s, t, w, U, V, total, norm="rms"):
+    """``(error, energy per point, fp)`` of the weighted least-squares fit (lstsq on scipy's design)."""
+    A = _design(s, t, (U, V))
+    C = np.linalg.lstsq(A * np.sqrt(w)[:, None], X * np.sqrt(w)[:, None], rcond=None)[0]
+    energy = w * np.sum((X - A @ C) ** 2, axis=1)
+    fp = energy.sum()
+    return (fp if norm == "sse" else np.sqrt(fp / total)), energy, fp
+
+
+def _coarse_replay(X, s, t, w, U, V, rms, total_all, rounds, max_rounds):
+    """The coarse rounds on every k-th point of the sample (at most COARSE_POINTS), naively."""
+    step = -(-len(X) // COARSE_POINTS)
+    if step < 2:
+        return U, V, 0, None
+    X, s, t, w = X[::step], s[::step], t[::step], w[::step]
+    panels, total, nplus, fpold = PanelKnots((s, t)), w.sum(), 0, None
+    for _ in range(max_rounds):
+        M, N = len(U) - 4, len(V) - 4
+        if M * N * COARSE_PER_COEFFICIENT > len(X):
+            break
+        error, energy, fp = _lsq(X, s, t, w, U, V, total)
+        if error <= COARSE_ABOVE * rms:
+            break
+        rounds.append({"size": [M, N], "error": error, "points": len(X)})
+        nplus, fpold = _how_many(nplus, fp, fpold, rms**2 * total), fp
+        U2, V2, order, _ = _scattered_insert(panels, U, V, (3, 3), energy, nplus, (200, 200), True)
+        if not order:
+            break
+        U, V = U2, V2
+    return U, V, nplus, None if fpold is None else fpold * total_all / total
+
+
+def _removal_replay(X, s, t, w, best, target, total, norm, rounds):
+    """Knot removal by refits: each step takes away the interior knot that removes the most coefficients
+    while the refit's energy stays below (1 - 1e-9) target, the least energy among equals."""
+    _, knots = best
+    knots, removed, fp = list(knots), 0, None
+    while True:
+        tries = []
+        for axis in (0, 1):
+            for x in np.unique(knots[axis][4:-4]):
+                fewer = list(knots)
+                fewer[axis] = np.delete(knots[axis], np.searchsorted(knots[axis], x))
+                energy = _lsq(X, s, t, w, *fewer, total, "sse")[0]
+                gone = len(knots[1 - axis]) - 4
+                if energy <= (1 - 1e-9) * target:
+                    tries.append((-gone, energy, fewer))
+        if not tries:
+            break
+        _, fp, knots = min(tries, key=lambda c: c[:2])
+        removed += 1
+    if not removed:
+        return best
+    error = fp if norm == "sse" else np.sqrt(fp / total)
+    rounds.append({"size": [len(knots[0]) - 4, len(knots[1]) - 4], "error": error, "removed": removed})
+    return error, tuple(knots)
+
+
+def _same_rounds(got, want):
+    """The streamed rounds are the replay's: sizes, marks and errors (and so the knots chosen)."""
+    assert [r["size"] for r in got] == [r["size"] for r in want]
+    for mark in ("trim", "points", "removed"):
+        assert [r.get(mark) for r in got] == [r.get(mark) for r in want], mark
+    np.testing.assert_allclose([r["error"] for r in got], [r["error"] for r in want], rtol=1e-7)
 
 
 def _mapped(tmp_path, name, value):
@@ -162,15 +235,18 @@ def test_the_rounds_are_the_in_memory_replay_of_the_rule(tmp_path, cloud, chunk_
     surf = fit_streamed_to_tolerance(_mapped(tmp_path, "cloud", cloud), "xy", None, 3, "uniform", None,
                                      tolerance=tolerance, chunk_rows=chunk_rows)
     tol = surf.metadata["tolerance"]
-    assert [r["size"] for r in tol["rounds"]] == [r["size"] for r in rounds]
-    assert [bool(r.get("trim")) for r in tol["rounds"]] == [bool(r.get("trim")) for r in rounds]
-    np.testing.assert_allclose([r["error"] for r in tol["rounds"]], [r["error"] for r in rounds], rtol=1e-7)
+    _same_rounds(tol["rounds"], rounds)
     for got, want in zip(tol["knots"], (U, V)):
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
     assert tol["met"] and tol["error"] == pytest.approx(error, rel=1e-7)
     assert surf.metadata["rms_error"] <= tolerance  # the learner's final fit meets it too
+    assert surf.metadata["rms_error"] == pytest.approx(error, rel=1e-7)  # the removal's price is the refit's
     assert surf.metadata["n_points"] == len(cloud) and surf.metadata["parameterization"] == "xy"
-    assert len(tol["rounds"]) > 4  # (the rule ran: several rounds, the trim among them)
+    marks = [next((m for m in ("points", "removed") if r.get(m)), None) for r in tol["rounds"]]
+    assert marks[0] == "points" and marks[-1] == "removed" and None in marks  # coarse, on all points, removal
+    # on 6000 points the first pass keeps all of them, so the coarse rounds are in memory's too: the same fit
+    memory = fn.surface.fit_surface(cloud, params="xy", tolerance=tolerance).metadata["tolerance"]
+    _same_rounds(tol["rounds"], memory["rounds"])
 
 
 def test_heights_with_streamed_params_weights_and_sse(tmp_path):
@@ -184,11 +260,43 @@ def test_heights_with_streamed_params_weights_and_sse(tmp_path):
     surf = fn.surface.fit_surface(lambda: iter(chunks[0]), params=(lambda: iter(chunks[1]), lambda: iter(chunks[2])),
                                   weights=lambda: iter(chunks[3]), tolerance=tolerance, norm="sse")
     tol = surf.metadata["tolerance"]
-    assert [r["size"] for r in tol["rounds"]] == [r["size"] for r in rounds]
+    _same_rounds(tol["rounds"], rounds)
+    assert tol["rounds"][0]["points"] == 2000 and tol["rounds"][-1]["removed"]
     np.testing.assert_allclose(tol["knots"][0], best[1][0], atol=1e-9)
     np.testing.assert_allclose(tol["knots"][1], best[1][1], atol=1e-9)
     assert tol["met"] and tol["error"] <= tolerance
     assert surf.control_points.shape[2] == 1
+
+
+def test_the_trim_where_removal_does_not_apply(tmp_path, cloud, monkeypatch):
+    monkeypatch.setattr(knot_removal, "REMOVAL_LIMIT", 60)  # (nets above 60 coefficients: no removal)
+    st = ((cloud[:, :2] - cloud[:, :2].min(0)) / np.ptp(cloud[:, :2], 0)).T
+    (error, (U, V)), rounds = _replay(cloud, *st, 4e-3)
+    surf = fit_streamed_to_tolerance(_mapped(tmp_path, "cloud", cloud), "xy", None, 3, "uniform", None,
+                                     tolerance=4e-3, chunk_rows=2500)
+    tol = surf.metadata["tolerance"]
+    _same_rounds(tol["rounds"], rounds)
+    assert any(r.get("trim") for r in tol["rounds"]) and not any(r.get("removed") for r in tol["rounds"])
+    for got, want in zip(tol["knots"], (U, V)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+
+
+def test_the_coarse_rounds_run_on_every_kth_point_of_each_chunk(tmp_path):
+    # 45000 points: the first pass keeps every 3rd point of each chunk of 7000 (the chunks' lengths are not
+    # multiples of 3); the coarse rounds take every 8th of those 15000, as the replay does on the same ones
+    xy = np.random.default_rng(11).random((45000, 2))
+    cloud = np.c_[xy, franke(*xy.T)]
+    sample = np.concatenate([np.arange(lo, min(lo + 7000, 45000))[::3] for lo in range(0, 45000, 7000)])
+    st = ((cloud[:, :2] - cloud[:, :2].min(0)) / np.ptp(cloud[:, :2], 0)).T
+    (error, (U, V)), rounds = _replay(cloud, *st, 4e-3, sample=sample)
+    surf = fit_streamed_to_tolerance(_mapped(tmp_path, "cloud", cloud), "xy", None, 3, "uniform", None,
+                                     tolerance=4e-3, chunk_rows=7000)
+    tol = surf.metadata["tolerance"]
+    _same_rounds(tol["rounds"], rounds)
+    assert tol["rounds"][0]["points"] == len(sample[::8])
+    for got, want in zip(tol["knots"], (U, V)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    assert surf.metadata["rms_error"] == pytest.approx(error, rel=1e-7) and error <= 4e-3
 
 
 def test_dask_points_give_the_chunked_fit(tmp_path, cloud):
@@ -199,7 +307,7 @@ def test_dask_points_give_the_chunked_fit(tmp_path, cloud):
     with dask.config.set(scheduler="synchronous"):
         blocks = fn.surface.fit_surface(da.from_array(cloud, chunks=(1500, 3)), params="xy", tolerance=4e-3)
     a, b = local.metadata["tolerance"], blocks.metadata["tolerance"]
-    assert [r["size"] for r in a["rounds"]] == [r["size"] for r in b["rounds"]]
+    _same_rounds(b["rounds"], a["rounds"])
     for x, y in zip(a["knots"], b["knots"]):
         np.testing.assert_allclose(x, y, atol=1e-9)
     np.testing.assert_allclose(blocks.control_points, local.control_points, atol=1e-8)
