@@ -7,13 +7,15 @@ Franke's function at ``--points`` uniform random points (seed 0, noise-free), sa
 file.  Each contender runs in a fresh process (its peak memory its own):
 
 * ``streamed``: ``fit_surface(np.load(path, mmap_mode="r"), params="xy", tolerance=T)`` -- the
-  points read ``--chunk-rows`` rows at a time, one pass a round
+  points read ``--chunk-rows`` rows at a time, one pass a round on all points, the coarse rounds on
+  the first pass's sample and knot removal from the last round's sums
   (:mod:`funcnets.surface.tolerance_streamed`);
 * ``memory``: ``fit_surface(np.load(path), params="xy", tolerance=T)`` -- the rule in memory
   (coarse rounds on every k-th point, knot removal).
 
 A row prints the seconds of the fit (after a warm-up fit of 2000 points in the same process: the
-compiled kernels loaded), the rounds (those on every k-th point apart), the passes over the file
+compiled kernels loaded), the rounds (those on every k-th point apart, the trims, the knots removed),
+the passes over the file
 (streamed: chunk reads counted by a wrapper in a second, untimed run, divided by the chunks of a
 pass), the coefficients and the error, and the peak memory: the largest resident set of the process
 (``resource.getrusage``) and the growth of the resident set over the fit.
@@ -67,6 +69,7 @@ def child(mode, path, tolerance, chunk_rows):
            "rms_error": surf.metadata["rms_error"], "met": tol["met"],
            "rounds": len(tol["rounds"]), "coarse_rounds": sum(1 for r in tol["rounds"] if r.get("points")),
            "trim_rounds": sum(1 for r in tol["rounds"] if r.get("trim")),
+           "removed": sum(r.get("removed", 0) for r in tol["rounds"]),
            "peak_rss_mb": _rss_mb(), "rss_growth_mb": _rss_mb() - before}
     if mode == "streamed":  # the passes, counted (a second run, not timed)
         reads = [0]
@@ -104,7 +107,7 @@ def main():
             r = json.loads(line)
             passes = f"  passes {r['passes']}" if "passes" in r else ""
             print(f"{mode:9s} {r['seconds']:7.2f} s  rounds {r['rounds']} ({r['coarse_rounds']} coarse, "
-                  f"{r['trim_rounds']} trim){passes}  {r['size'][0]} x {r['size'][1]} = {r['n_coefficients']} "
+                  f"{r['trim_rounds']} trim, {r['removed']} knots removed){passes}  {r['size'][0]} x {r['size'][1]} = {r['n_coefficients']} "
                   f"coefficients  rms {r['rms_error']:.3g} (met: {r['met']})  peak RSS {r['peak_rss_mb']:.0f} MB, "
                   f"growth over the fit {r['rss_growth_mb']:.0f} MB")
 

@@ -104,8 +104,10 @@ def remove_knots(rows, values, weights, knots, degree, coefficients, fp, target,
     for ``knots`` at the points, ``coefficients`` ``(M, N, d)`` the least-squares
     fit with them and ``fp`` its residual energy (weighted like ``weights``).
     ``G``, where given, is the normal matrix of those rows (sparse or dense;
-    ``solve_scattered(keep_normal=True)`` keeps the fit's): it is used as it is
-    instead of accumulated again.
+    ``solve_scattered(keep_normal=True)`` keeps the fit's, a streamed round sums
+    it from its cell blocks, :mod:`funcnets.surface.tolerance_streamed`): it is
+    used as it is instead of accumulated again, and ``rows``, ``values`` and
+    ``weights`` are not read (None will do).
     """
     (U, V), (M, N) = knots, coefficients.shape[:2]
     if not removable(M * N):

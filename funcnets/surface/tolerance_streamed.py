@@ -35,18 +35,39 @@ equal numbers where the fit is close: a cell's energy is exact to about
 squares are rounding (a tolerance that small is refused as below the noise
 for any data a double holds).
 
-How it differs from the rule in memory (:func:`~funcnets.surface.tolerance.refine`):
+The rounds are the rule in memory's (:func:`~funcnets.surface.tolerance.refine`):
 
-* no coarse rounds: every round runs on all points (in memory the first
-  rounds run on every k-th point, :func:`~funcnets.surface.tolerance._coarse_rounds`);
-* no knot removal: where the tolerance holds, the last round's knots are cut
-  to the shortest prefix that still meets it by bisection (one pass a try,
-  rounds marked ``"trim"``), the step the rule in memory takes where removal
-  does not apply;
-* the noise estimate (:func:`~funcnets.surface.noise.scattered_noise`) is made
-  on every k-th point of each chunk, ``k = ceil(n / NEIGHBOURHOOD)``, collected
-  in the first round's pass (the estimate in memory takes every k-th point of
-  all of them: the same points where the chunks' lengths are multiples of k).
+* the first pass, at the starting knots, keeps every k-th point of each
+  chunk, ``k = ceil(n / NEIGHBOURHOOD)`` (values, parameters and weights):
+  the noise estimate (:func:`~funcnets.surface.noise.scattered_noise`) is made
+  on them, and the coarse rounds run on them
+  (:func:`~funcnets.surface.tolerance._coarse_rounds` on their
+  :class:`~funcnets.surface.problem.SurfaceData`, which takes every k'-th of
+  them, at most :data:`~funcnets.surface.tolerance.COARSE_POINTS`; rounds
+  marked ``"points"``).  The first pass's sums serve as the first round on
+  all points where the coarse rounds leave the starting knots;
+* once a round meets the tolerance, knots are taken away again
+  (:func:`~funcnets.surface.knot_removal.remove_knots`, each priced exactly)
+  from that round's normal matrix ``G``, the cell blocks summed (no pass;
+  the coefficients of the centred values: a knot's price ``a^T C`` does not
+  see a constant), a round marked ``"removed"``; only where the net is too
+  large for removal (:func:`~funcnets.surface.knot_removal.removable`) are
+  the round's knots first cut to the shortest prefix that still meets it, by
+  bisection (one pass a try, rounds marked ``"trim"``), and removal then runs
+  from the prefix where it has become small enough, as in memory.  Where the
+  learner's final fit of the knots left misses the tolerance by rounding
+  (unweighted points: its error is in the metadata), the met round's knots
+  are fitted instead.
+
+What differs from the rule in memory: the coarse rounds' points.  In memory
+they are every ``ceil(n / COARSE_POINTS)``-th point; here every k'-th of the
+first pass's sample, ``k' = ceil(m / COARSE_POINTS)`` of its ``m`` points: the
+same points where the first pass keeps all of them (``n <= NEIGHBOURHOOD``),
+nearly the same stride beyond (``k k'`` against ``ceil(n / COARSE_POINTS)``:
+50 x 10 = 500 at 1e6 points, exactly), and every ``k k'``-th point overall
+where the chunks' lengths are multiples of ``k`` (else every k-th of each
+chunk).  The noise estimate likewise is the one in memory on the same points
+where the chunks' lengths are multiples of k.
 
 Refused by name: ``norm="max"`` (its energy is each point's excess over the
 tolerance, which no cell sum gives), ``smoothing``, ``curves``,
@@ -54,7 +75,9 @@ tolerance, which no cell sum gives), ``smoothing``, ``curves``,
 move every round: points in memory only).  The final fit of the chosen knots is
 the streamed learner's (:func:`~funcnets.surface.learner.fit_data` on the
 :class:`~funcnets.surface.stream.StreamedPoints`: a pass to fit, one for the
-errors), once.  Passes: the scan, one a round (``len(rounds)``), the final fit.
+errors), once (twice where the fit after removal misses).  Passes: the scan, the first pass (its sums
+the first round's where the coarse rounds moved no knot), one a round on all points (the rounds
+without ``"points"`` or ``"removed"``), two for the final fit.
 
 Examples
 --------
@@ -309,7 +332,8 @@ class RoundPass:
     mean : ndarray (d,)
         Taken from the values before they are summed (module docstring).
     sample : int or None
-        Keep every ``sample``-th point of each chunk (values and parameters) for the noise estimate.
+        Keep every ``sample``-th point of each chunk (values, parameters and weights) for the noise
+        estimate and the coarse rounds.
     """
 
     threadsafe = True  # (numpy on its own arrays: the chunks of a local pass run in threads)
@@ -410,7 +434,7 @@ class PanelSums:
     n_data : int
         Points of positive weight.
     sample : _Rows or None
-        The points kept for the noise estimate (rows ``[x, s, t]``).
+        The points kept for the noise estimate and the coarse rounds (rows ``[x, s, t, w]``).
     """
 
     def __init__(self, gram, rhs, zz, low, high, edges, local, n_data=0, sample=None):
@@ -443,7 +467,8 @@ class PanelSums:
 
 
 class _Rows:
-    """The rows ``[x, s, t]`` kept for the noise estimate (every k-th point of each chunk); ``+`` stacks them."""
+    """The rows ``[x, s, t, w]`` kept for the noise estimate and the coarse rounds (every k-th point of each
+    chunk); ``+`` stacks them."""
 
     def __init__(self, points):
         self.points = points
