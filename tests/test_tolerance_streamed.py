@@ -268,6 +268,26 @@ def test_heights_with_streamed_params_weights_and_sse(tmp_path):
     assert surf.control_points.shape[2] == 1
 
 
+def test_the_passes_and_the_first_pass_as_the_first_round(cloud):
+    # 1500 points: no coarse rounds (fewer than 2 COARSE_POINTS), so the first pass is the first round;
+    # 6000 points: coarse rounds, the first pass only their sample. Removal reads no pass.
+    for n, coarse in ((1500, False), (6000, True)):
+        reads = [0]
+
+        def chunks():
+            reads[0] += 1
+            return iter(np.array_split(cloud[:n], 4))
+
+        st = ((cloud[:n, :2] - cloud[:n, :2].min(0)) / np.ptp(cloud[:n, :2], 0)).T
+        _, rounds = _replay(cloud[:n], *st, 4e-3)
+        surf = fn.surface.fit_surface(chunks, params="xy", tolerance=4e-3)
+        got = surf.metadata["tolerance"]["rounds"]
+        _same_rounds(got, rounds)
+        assert any(r.get("points") for r in got) == coarse and got[-1].get("removed")
+        on_all = sum(1 for r in got if not r.get("points") and not r.get("removed"))
+        assert reads[0] == 1 + coarse + on_all + 2  # the scan, the sample, the rounds, the final fit
+
+
 def test_the_trim_where_removal_does_not_apply(tmp_path, cloud, monkeypatch):
     monkeypatch.setattr(knot_removal, "REMOVAL_LIMIT", 60)  # (nets above 60 coefficients: no removal)
     st = ((cloud[:, :2] - cloud[:, :2].min(0)) / np.ptp(cloud[:, :2], 0)).T
