@@ -215,13 +215,14 @@ class _Rule:
         try:
             fitted = StreamedRound(sums, (U, V), self.degree)
         except SingularSystemError as err:
-            if best is None:
+            if best is None and not self.rounds:  # (the starting knots: the solve's own refusal)
                 raise
+            done = (f"The coarse rounds on {self.rounds[-1]['points']} points chose these knots" if best is None
+                    else f"The best fit had {best[2]:.4g} with {self.rounds[-1]['size'][0]} x "
+                         f"{self.rounds[-1]['size'][1]}")
             raise ToleranceError(
                 f"Meeting the tolerance needs more control points than the data determine: the fit with "
-                f"{M} x {N} control points fails ({err}). The best fit had {best[2]:.4g} with "
-                f"{self.rounds[-1]['size'][0]} x {self.rounds[-1]['size'][1]}; ask for a larger "
-                "tolerance.") from None
+                f"{M} x {N} control points fails ({err}). {done}; ask for a larger tolerance.") from None
         error = self.error(max(fitted.fp, 0.0))
         self.rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error} | mark)
         return fitted, error
