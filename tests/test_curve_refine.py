@@ -117,6 +117,24 @@ def fpsurf_fpint(x, energy, edges):
     return fpint
 
 
+@pytest.mark.parametrize("mode", ["numpy", "auto"])
+def test_span_energies_with_coord_are_fpsurfs_sums_on_either_path(monkeypatch, mode):
+    monkeypatch.setenv("FUNCNETS_KERNELS", mode)  # auto: the compiled sums at these 3000 points, where numba is
+    rng = np.random.default_rng(8)
+    u, e = rng.random(3000), rng.random(3000)
+    u[:40] = 0.25  # on a knot: the span above
+    edges = np.array([0.0, 0.25, 0.6, 0.61, 1.0])
+    fpint, coord = span_energies(u, e, edges, split=False, coord=True)
+    assert np.allclose(fpint, fpsurf_fpint(u, e, edges), rtol=1e-12, atol=0)
+    assert np.allclose(coord, fpsurf_fpint(u, e * u, edges), rtol=1e-12, atol=0)
+    span = np.searchsorted(edges[1:-1], u, "right")  # the compiled sums are bincount's, in its order
+    assert np.array_equal(fpint, np.bincount(span, e, minlength=4))
+    assert np.array_equal(coord, np.bincount(span, e * u, minlength=4))
+    assert np.array_equal(span_energies(u, e, edges, split=False), fpint)
+    with pytest.raises(ValueError, match="without split"):
+        span_energies(u, e, edges, coord=True)
+
+
 def test_span_energies_are_fitpacks_fpint_against_its_loops():
     rng = np.random.default_rng(4)
     s = np.sort(np.r_[0.0, rng.random(50), 0.25, 0.25, 1.0])  # two points on the knot 0.25; 0.6 between points

@@ -24,7 +24,7 @@ except ImportError:  # importable all the same (tools walk every module); bsplin
     numba = None
 
 __all__ = ["basis_rows", "evaluate", "accumulate_params", "accumulate_supports", "residuals_params",
-           "residuals_supports", "moments_width", "cells_to_csr", "cells_to_dense"]
+           "residuals_supports", "moments_width", "cells_to_csr", "cells_to_dense", "span_sums"]
 
 if numba is None:
     def _jit(function):
@@ -571,3 +571,16 @@ def cells_to_dense(mom, M, N, ks, kt):
                 for j2 in range(max(j - kt + 1, 0), min(j + kt, N)):
                     G[i * N + j, i2 * N + j2] = band[i, j, i2 - i + ks - 1, j2 - j + kt - 1]
     return G
+
+
+@_jit
+def span_sums(span, energy, u, fpint, coord):
+    """Add each point's ``energy`` to ``fpint[span]`` and, where ``coord`` has entries, ``energy * u`` to
+    ``coord[span]`` (``span`` each point's knot span, in range): ``np.bincount``'s weighted sums, in its
+    order (point by point), so the same to the last bit; both in one pass over the points."""
+    with_coord = coord.shape[0] > 0
+    for i in range(span.shape[0]):
+        j = span[i]
+        fpint[j] += energy[i]
+        if with_coord:
+            coord[j] += energy[i] * u[i]

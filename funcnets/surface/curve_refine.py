@@ -47,7 +47,7 @@ Examples
 import numpy as np
 from scipy.linalg import lapack
 
-from ..bases.bspline_kernels import basis_rows, kernels
+from ..bases.bspline_kernels import MIN_FIT_ROWS, basis_rows, kernels
 from ..learn.tensor._grid import band_gram
 
 __all__ = ["BandedCurveFit", "GramBand", "span_energies", "fitpack_knots", "fitpack_count", "distinct_knots"]
@@ -127,7 +127,7 @@ class GramBand:
         return upper
 
 
-def span_energies(u, energy, edges, span=None, split=True):
+def span_energies(u, energy, edges, span=None, split=True, coord=False):
     """FITPACK's ``fpint``: the sum of ``energy`` (per point) over the points of each knot span.
 
     ``edges`` the distinct knots (the spans' ends).  A point belongs to the
@@ -144,18 +144,30 @@ def span_energies(u, energy, edges, span=None, split=True):
     it is known already (:class:`~funcnets.surface.tolerance_scattered.PanelKnots`
     keeps it between rounds).  All of ``fpcurf``, ``fpgrre`` and ``fpsurf``
     assume every span has data; here a span without any gets 0 and takes no
-    half from the span above.
+    half from the span above.  ``coord``: also the sums of ``energy * u`` per
+    span (``fpsurf``'s ``coord``; without ``split`` only), returned after
+    fpint.  The sums are ``np.bincount``'s, point by point; from
+    :data:`~funcnets.bases.bspline_kernels.MIN_FIT_ROWS` points the compiled
+    kernels take them, both in one pass (``span_sums``: the same sums in the
+    same order, so the same to the last bit).
 
     >>> span_energies(np.array([0.0, 0.5, 1.0]), np.array([1.0, 2.0, 4.0]), np.array([0.0, 0.5, 1.0])).tolist()
     [2.0, 5.0]
     >>> span_energies(np.array([0.0, 0.5, 1.0]), np.array([1.0, 2.0, 4.0]), np.array([0.0, 0.5, 1.0]),
     ...               split=False).tolist()
     [1.0, 6.0]
+    >>> [a.tolist() for a in span_energies(np.array([0.0, 0.5, 1.0]), np.array([1.0, 2.0, 4.0]),
+    ...                                    np.array([0.0, 0.5, 1.0]), split=False, coord=True)]
+    [[1.0, 6.0], [0.0, 5.0]]
     """
+    if coord and split:
+        raise ValueError("span_energies: coord is fpsurf's, without split")  # a programming error
     inner = edges[1:-1]
     if span is None:
         span = np.searchsorted(inner, u, "right")
-    fpint = np.bincount(span, energy, minlength=len(edges) - 1)
+    fpint, moment = _span_sums(u, energy, span, len(edges) - 1, coord)
+    if coord:
+        return fpint, moment
     if split and len(inner):
         first = np.searchsorted(u, inner, "left")  # the first point at or past each interior knot
         ok = first < len(u)
@@ -165,6 +177,17 @@ def span_energies(u, energy, edges, span=None, split=True):
         fpint[j] -= half  # (each knot once: no repeated index)
         fpint[j - 1] += half
     return fpint
+
+
+def _span_sums(u, energy, span, n_spans, coord):
+    """``(fpint, coord)`` of :func:`span_energies` before any split (``coord`` None unless asked for)."""
+    compiled = kernels(len(span), MIN_FIT_ROWS)
+    if compiled is None:
+        return (np.bincount(span, energy, minlength=n_spans),
+                np.bincount(span, energy * u, minlength=n_spans) if coord else None)
+    fpint, moment = np.zeros(n_spans), np.zeros(n_spans if coord else 0)
+    compiled.span_sums(span, energy, u, fpint, moment)
+    return fpint, moment if coord else None
 
 
 def fitpack_knots(edges, distinct, fpint, nplus, limit):

@@ -393,7 +393,9 @@ def refine(data, tolerance, norm, degree, knots="uniform", size=None, *, smoothi
     rule = GridRule(measure.target) if grid is not None else None
     panels = PanelKnots((data.s, data.t)) if fixed and data.layout == "scattered" else None
     held = HeldRows((data.s, data.t), degree) if panels is not None else None
-    distinct = (np.unique(data.s), np.unique(data.t))
+    # the distinct parameters, for the grid's rules and the insertion by gains (FITPACK's scattered rule,
+    # PanelKnots, has the sorted parameters it needs)
+    distinct = None if panels is not None else (np.unique(data.s), np.unique(data.t))
     nets = _UniformNets(grid, degree, measure, cap, distinct, rounds,
                         grid is not None and data.weights is None and refine_t and not started)
     removes = panels is not None and norm != "max" and smoothing is None and curves is None

@@ -74,8 +74,7 @@ class PanelKnots:
         as ``fpsurf``: a point on a knot belongs to the span above it, nothing shared)."""
         u, edges = self.params[axis], distinct_knots(knots)
         span = self._span_index(axis, edges[1:-1])
-        return (edges, span_energies(u, energy, edges, span, split=False),
-                span_energies(u, energy * u, edges, span, split=False))
+        return (edges, *span_energies(u, energy, edges, span, split=False, coord=True))
 
     def __call__(self, knots, energy, nplus, room):
         spans = []
