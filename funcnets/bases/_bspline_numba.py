@@ -24,7 +24,8 @@ except ImportError:  # importable all the same (tools walk every module); bsplin
     numba = None
 
 __all__ = ["basis_rows", "evaluate", "accumulate_params", "accumulate_supports", "residuals_params",
-           "residuals_supports", "moments_width", "cells_to_csr", "cells_to_dense", "span_sums"]
+           "residuals_supports", "moments_width", "cells_to_csr", "cells_to_dense", "span_sums",
+           "shift_spans"]
 
 if numba is None:
     def _jit(function):
@@ -584,3 +585,15 @@ def span_sums(span, energy, u, fpint, coord):
         fpint[j] += energy[i]
         if with_coord:
             coord[j] += energy[i] * u[i]
+
+
+@_jit
+def shift_spans(u, new, span):
+    """Add to each point's ``span`` the number of the knots ``new`` at or below its parameter ``u``
+    (in place): the spans after inserting ``new``, where ``span`` held them before."""
+    for i in range(span.shape[0]):
+        x, c = u[i], 0
+        for k in range(new.shape[0]):
+            if x >= new[k]:
+                c += 1
+        span[i] += c

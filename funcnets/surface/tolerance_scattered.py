@@ -28,7 +28,7 @@ Sec. 5.2.2; routine ``fpsurf``, which scipy's ``SmoothBivariateSpline`` runs):
 
 import numpy as np
 
-from ..bases.bspline_kernels import SplineRows
+from ..bases.bspline_kernels import MIN_FIT_ROWS, SplineRows, kernels
 from .curve_refine import distinct_knots, span_energies
 
 __all__ = ["PanelKnots", "HeldRows", "SKEW"]
@@ -62,10 +62,14 @@ class PanelKnots:
         new = np.delete(inner, at) if kept else inner
         if not kept:  # a knot went away: search anew
             span = np.searchsorted(inner, u, "right")
-        else:
+        elif len(new):
             span = span.copy()
-            for x in new:
-                span += u >= x
+            compiled = kernels(len(u), MIN_FIT_ROWS)
+            if compiled is not None:  # (one pass for all the new knots)
+                compiled.shift_spans(u, new, span)
+            else:
+                for x in new:
+                    span += u >= x
         self._spans_of[axis] = (inner, span)
         return span
 
