@@ -251,3 +251,21 @@ def test_the_span_energies_kept_between_rounds_are_the_naive_sums():
         for j in range(len(edges) - 1):
             assert np.isclose(fpint[j], energy[span == j].sum(), rtol=1e-12)
             assert np.isclose(coord[j], (energy * x)[span == j].sum(), rtol=1e-12)
+
+
+@pytest.mark.parametrize("mode", ["numpy", "numba"])
+def test_the_span_indices_shifted_by_new_knots_are_the_naive_spans_on_either_path(monkeypatch, mode):
+    from funcnets.bases.bspline_kernels import kernels
+    from funcnets.surface.tolerance_scattered import PanelKnots
+
+    if mode == "numba":
+        pytest.importorskip("numba", reason="the compiled kernels need numba (funcnets[fast])")
+        assert kernels().shift_spans  # the compiled shift, one pass for all of a round's new knots
+    monkeypatch.setenv("FUNCNETS_KERNELS", mode)
+    rng = np.random.default_rng(9)
+    x = rng.random(500)
+    x[:30] = 0.4  # on a new knot: the span above it
+    panels, inner = PanelKnots((x, x)), np.empty(0)
+    for added in ([0.4], [0.1, 0.7, 0.75], [], [0.05, 0.95]):  # a round adds 1, 3, none, 2 knots
+        inner = np.sort(np.r_[inner, added])
+        assert np.array_equal(panels._span_index(0, inner), np.searchsorted(inner, x, "right"))
