@@ -59,11 +59,12 @@ class PanelKnots:
         u, (known, span) = self.params[axis], self._spans_of[axis]
         at = np.searchsorted(inner, known)  # (both sorted: where each known knot is among the new ones)
         kept = len(known) <= len(inner) and bool(np.all(inner[np.minimum(at, len(inner) - 1)] == known))
-        new = np.delete(inner, at) if kept else inner
         if not kept:  # a knot went away: search anew
             span = np.searchsorted(inner, u, "right")
-        elif len(new):
-            span = span.copy()
+        elif len(inner) > len(known):
+            fresh = np.ones(len(inner), dtype=bool)  # (the new knots by a mask: np.delete costs as much as a shift)
+            fresh[at] = False
+            new, span = inner[fresh], span.copy()
             compiled = kernels(len(u), MIN_FIT_ROWS)
             if compiled is not None:  # (one pass for all the new knots)
                 compiled.shift_spans(u, new, span)
