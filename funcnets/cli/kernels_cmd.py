@@ -61,6 +61,7 @@ def compile_kernels():
         (U, V), (p, q) = surf.knots, surf.degree
         solve_tensor_lstsq(BSpline.design_matrix(s, U, p), BSpline.design_matrix(t, V, q), z)  # supports
         scattered_noise(z[:, None], s, t)  # the tolerance fits' noise estimate (funcnets.surface._neighbours_numba)
+        fit_surface(z, params=(s, t), tolerance=1e-3)  # the tolerance rounds' (span sums and shifts, dense G, removal)
         inverse_band(np.ones((2, 3)))  # the GCV search's band of the inverse (funcnets.learn.smoothing._takahashi)
         BandCholesky(4 * np.eye(3) + np.eye(3, k=1) + np.eye(3, k=-1)).solve(np.ones((3, 2)))  # grid solves
         return time.perf_counter() - start
