@@ -2919,6 +2919,7 @@ CLI_ERRORS = [
     (["simplify", "f(x) = "], "The equation 'f(x) = ' cannot be read: not a formula"),
     (["fit-surface", "points.npy", "--tolerance", "0.01", "--norm", "max"],
      "fit_surface(tolerance=...) on streamed points does not take norm='max'"),
+    (["fit-surface", "points.npy", "--tolerance", "0.01"], "Give params='xy' (a height field; --params xy from"),
 ]
 
 

@@ -189,7 +189,8 @@ def _refuse_plane(reason):
     raise ParameterError(
         f"fit_surface(tolerance=...) on streamed points does not take the 'plane' parameterization{chosen}: "
         "its foot points move every round, which is done for points in memory only. Give params='xy' "
-        "(a height field) or params=(s, t), or load the points into memory.")
+        "(a height field; --params xy from the command line) or params=(s, t), or load the points into "
+        "memory.")
 
 
 class _Rule:
