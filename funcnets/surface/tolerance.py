@@ -325,13 +325,21 @@ class _Measure:
         e = np.maximum(dist - self.tolerance, 0.0) if self.norm == "max" else dist
         return e**2 if self.w is None else self.w * e**2
 
+    def error_of(self, fp):
+        """The error in a least-squares norm ("rms", "sse") of the residual energy ``fp``."""
+        return fp if self.norm == "sse" else float(np.sqrt(fp / self.total))
+
+    def energy_of(self, error):
+        """The residual energy ``fp`` of an ``error`` in a least-squares norm (:meth:`error_of` inverted)."""
+        return error if self.norm == "sse" else error**2 * self.total
+
     def errors(self, dist, energy=None):
         """``(error in the norm, fp)`` of the distances ``dist``: fp is FITPACK's energy (the sum of
         :meth:`energy`, given or computed)."""
         fp = float((self.energy(dist) if energy is None else energy).sum())
         if self.norm == "max":
             return float(dist.max()), fp
-        return (fp if self.norm == "sse" else float(np.sqrt(fp / self.total))), fp
+        return self.error_of(fp), fp
 
     def of_residual(self, R):
         """``(error in the norm, fp, energy per point)`` of residual vectors ``R`` (last axis the coordinates)."""
@@ -342,7 +350,7 @@ class _Measure:
             return float(dist.max()), float(energy.sum()), energy
         energy = sq if self.w is None else self.w * sq
         fp = float(energy.sum())
-        return (fp if self.norm == "sse" else float(np.sqrt(fp / self.total))), fp, energy
+        return self.error_of(fp), fp, energy
 
     def met(self, error):
         return error <= self.tolerance
@@ -524,14 +532,14 @@ def _coarse_rounds(data, U, V, degree, measure, cap, refine_t, max_rounds, round
 def _removal(held, data, surf, measure, error, rounds, refine_t):
     """``(U, V, error)`` after knot removal (:mod:`funcnets.surface.knot_removal`), recorded as a round."""
     U, V = surf.knots
-    fp = error if measure.norm == "sse" else error**2 * measure.total
+    fp = measure.energy_of(error)
     U2, V2, fp2, removed = remove_knots((held.rows(0, U), held.rows(1, V)), data.values, data.weights, (U, V),
                                         surf.degree, surf.control_points, fp, measure.target, refine_t,
                                         G=held.normal_of((U, V)))
     if not removed:
         return U, V, error
     held.keep_normal((U2, V2), _carried(held.normal_in((U, V)), (U, V), (U2, V2), surf.degree))
-    error = fp2 if measure.norm == "sse" else float(np.sqrt(fp2 / measure.total))
+    error = measure.error_of(fp2)
     M, N = len(U2) - surf.degree[0] - 1, len(V2) - surf.degree[1] - 1
     rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "removed": removed})
     return U2, V2, error
@@ -762,7 +770,7 @@ def _uniform(grid, degree, measure, cap, distinct, rounds, data, bound):
             value = None if solved is None else measure.of_residual(solved[1])[0]
         else:
             fp = grid.energy(Uu, Vu)
-            value = None if fp is None else fp if measure.norm == "sse" else float(np.sqrt(fp / measure.total))
+            value = None if fp is None else measure.error_of(fp)
         if value is not None:
             rounds.append({"size": [M, N], "n_coefficients": M * N, "error": value, "uniform": True})
             errors[M, N] = value
@@ -795,11 +803,11 @@ def _grid_removal(grid, candidate, measure, degree, rounds, refine_t):
     if grams is None:
         return candidate
     C = grid.coefficients(U, V) if surf is None else surf.control_points  # (a uniform net's is left to the learner)
-    fp = error if measure.norm == "sse" else error**2 * measure.total
+    fp = measure.energy_of(error)
     U2, V2, fp2, removed = remove_grid_knots(grams, C, (U, V), degree, fp, measure.target, refine_t)
     if not removed:
         return candidate
-    error = fp2 if measure.norm == "sse" else float(np.sqrt(fp2 / measure.total))
+    error = measure.error_of(fp2)
     M, N = len(U2) - degree[0] - 1, len(V2) - degree[1] - 1
     rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "removed": removed})
     return None, data, error, (U2, V2)

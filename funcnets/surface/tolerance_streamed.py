@@ -224,13 +224,9 @@ class _Rule:
             raise ToleranceError(
                 f"Meeting the tolerance needs more control points than the data determine: the fit with "
                 f"{M} x {N} control points fails ({err}). {done}; ask for a larger tolerance.") from None
-        error = self.error(max(fitted.fp, 0.0))
+        error = self.measure.error_of(max(fitted.fp, 0.0))
         self.rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error} | mark)
         return fitted, error
-
-    def error(self, fp):
-        """The error in the tolerance's norm of the residual energy ``fp``."""
-        return fp if self.measure.norm == "sse" else float(np.sqrt(fp / self.measure.total))
 
     def first(self, U, V):
         """``(U, V, nplus, fpold, sums)``: the first pass at the starting knots (it keeps every k-th
@@ -283,14 +279,14 @@ class _Rule:
         itself where no knot can go (or the net is too large to try)."""
         fitted, _, error, (U, V) = best
         M, N = len(U) - self.degree[0] - 1, len(V) - self.degree[1] - 1
-        fp = error if self.measure.norm == "sse" else error**2 * self.measure.total
+        fp = self.measure.energy_of(error)
         C = fitted.coefficients.reshape(M, N, -1)  # (of the centred values: a removal's price is the same)
         U2, V2, fp2, removed = remove_knots(None, None, None, (U, V), self.degree, C, fp, self.measure.target,
                                             True, G=fitted.G)
         if not removed:
             return best
         M, N = len(U2) - self.degree[0] - 1, len(V2) - self.degree[1] - 1
-        error = self.error(fp2)
+        error = self.measure.error_of(fp2)
         self.rounds.append({"size": [M, N], "n_coefficients": M * N, "error": error, "removed": removed})
         return None, None, error, (U2, V2)
 
